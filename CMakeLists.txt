@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.20)
+project(caustica VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(CAUSTICA_WERROR "Treat warnings as errors" OFF)
+option(CAUSTICA_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(CAUSTICA_BENCHMARKS "Build the Google Benchmark binaries" ON)
+
+find_package(embree 3 REQUIRED)
+find_package(flann REQUIRED)
+find_package(TBB REQUIRED)
+find_package(glm REQUIRED)
+find_package(OpenEXR REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(assimp REQUIRED)
+find_package(GTest REQUIRED)
+find_package(PkgConfig REQUIRED)
+# OpenImageIO's CMake config on Debian 12 points at a missing opencv4 include dir.
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+
+add_library(caustica_warnings INTERFACE)
+target_compile_options(caustica_warnings INTERFACE -Wall -Wextra -Wshadow)
+if(CAUSTICA_WERROR)
+  target_compile_options(caustica_warnings INTERFACE -Werror)
+endif()
+
+add_library(caustica_options INTERFACE)
+if(CAUSTICA_SANITIZE)
+  target_compile_options(caustica_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(caustica_options INTERFACE -fsanitize=address,undefined)
+endif()
+target_compile_definitions(caustica_options INTERFACE GLM_FORCE_XYZW_ONLY GLM_ENABLE_EXPERIMENTAL
+  $<$<CONFIG:Debug>:CAUSTICA_DEBUG>)
+
+add_subdirectory(core)
+add_subdirectory(mapping)
+add_subdirectory(passes)
+add_subdirectory(apps)
+
+enable_testing()
+add_subdirectory(tests)

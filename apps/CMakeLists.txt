@@ -1,0 +1,11 @@
+add_library(caustica_app STATIC
+  cmd_render.cpp
+  progress.cpp
+  render_output.cpp
+)
+target_include_directories(caustica_app PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(caustica_app PUBLIC caustica_passes CLI11::CLI11 nlohmann_json::nlohmann_json
+  PRIVATE caustica_warnings)
+
+add_executable(caustica main.cpp)
+target_link_libraries(caustica PRIVATE caustica_app caustica_warnings)

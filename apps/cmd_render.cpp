@@ -1,0 +1,139 @@
+// `caustica render`: load a scene and its pass configuration, run the passes,
+// write the layers, previews and statistics.
+#include <tbb/global_control.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <filesystem>
+#include <memory>
+#include <optional>
+
+#include "apps/commands.h"
+#include "apps/progress.h"
+#include "apps/render_output.h"
+#include "core/log.h"
+#include "core/scene_loader.h"
+#include "passes/pass_config.h"
+
+namespace caustica {
+
+namespace {
+
+std::atomic<bool> g_interrupted{false};
+
+extern "C" void on_sigint(int) { g_interrupted = true; }
+
+struct RenderOptions {
+    std::string scene;
+    std::string passes;
+    std::vector<std::string> overrides;
+    std::string out_dir = "out";
+    int threads = 0;
+    uint64_t seed = 1;
+    double time_limit = 0.0;
+    bool quiet = false;
+};
+
+// passes.toml beside scene.toml, when --passes is not given.
+std::optional<std::string> find_passes_file(const RenderOptions& o) {
+    if (!o.passes.empty()) return o.passes;
+    const auto beside = std::filesystem::path(o.scene).parent_path() / "passes.toml";
+    if (std::filesystem::exists(beside)) return beside.string();
+    return std::nullopt;
+}
+
+void run_render(const RenderOptions& o) {
+    if (o.quiet) set_log_level(LogLevel::Warning);
+    const auto t0 = std::chrono::steady_clock::now();
+    const PassConfig config = PassConfig::load(find_passes_file(o), o.overrides);
+    const Scene scene = load_scene(o.scene);
+    const double load_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    log_info("loaded " + scene.summary() + " in " + std::to_string(load_seconds) + " s");
+
+    std::optional<tbb::global_control> threads;
+    if (o.threads > 0) {
+        threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
+    }
+    const int thread_count = static_cast<int>(
+        tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+
+    g_interrupted = false;
+    const auto previous = std::signal(SIGINT, on_sigint);
+    Film film(scene.camera.width, scene.camera.height);
+    const GatheringPass gather(scene, config.gather, CausticMode::PathTraced, o.seed);
+    ProgressReporter progress("gather", o.quiet);
+    RenderControl control;
+    control.time_limit_seconds = o.time_limit;
+    control.interrupt = &g_interrupted;
+    control.progress = [&](int done, int planned, double elapsed, double frac) {
+        progress.update(frac, elapsed,
+                        planned > 0 ? "pass " + std::to_string(done) + "/" + std::to_string(planned)
+                                    : "pass " + std::to_string(done));
+    };
+    const GatherStats gs = gather.render(film, control);
+    std::signal(SIGINT, previous);
+    progress.finish(gs.seconds, std::to_string(gs.passes) + " spp, " +
+                                    std::to_string(static_cast<uint64_t>(gs.rays / gs.seconds)) +
+                                    " rays/s");
+    if (gs.interrupted) log_warning("interrupted: writing the " + std::to_string(gs.passes) +
+                                    " whole sample passes done so far (and a partial one)");
+
+    const std::string config_toml = config.to_toml();
+    nlohmann::json stats;
+    stats["scene"] = o.scene;
+    stats["name"] = scene.name;
+    stats["resolution"] = {scene.camera.width, scene.camera.height};
+    stats["seed"] = o.seed;
+    stats["threads"] = thread_count;
+    stats["time_limit_seconds"] = o.time_limit;
+    stats["interrupted"] = gs.interrupted;
+    stats["passes"]["load"]["seconds"] = load_seconds;
+    stats["passes"]["gather"]["seconds"] = gs.seconds;
+    stats["gather"]["spp"] = gs.passes;
+    stats["gather"]["samples"] = gs.samples;
+    stats["rays"]["traced"] = gs.rays;
+    stats["rays"]["shadow"] = gs.shadow_rays;
+    stats["rays"]["per_second"] = gs.seconds > 0 ? gs.rays / gs.seconds : 0.0;
+    stats["config"] = toml_text_to_json(config_toml);
+    stats["config_toml"] = config_toml;
+    stats["total_seconds"] =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+    const RenderOutputs out = write_render_outputs(
+        o.out_dir, scene.name, film.to_image(), stats,
+        {{"caustica:config", config_toml}, {"caustica:scene", o.scene}});
+    log_info("wrote " + out.exr + ", " + std::to_string(out.pngs.size()) + " previews, " +
+             out.stats);
+}
+
+}  // namespace
+
+void add_render_command(CLI::App& app) {
+    auto o = std::make_shared<RenderOptions>();
+    CLI::App* cmd = app.add_subcommand(
+        "render",
+        "Render a scene: writes OUT/NAME.exr (combined R,G,B plus one <layer>.R/G/B per partial\n"
+        "solution: emission, direct, indirect, caustic), OUT/NAME.<layer>.png previews and\n"
+        "OUT/NAME.stats.json. NAME is the scene's folder for scene.toml, else the file's stem.");
+    cmd->add_option("scene", o->scene, "scene file (scene.toml)")->required()->check(CLI::ExistingFile);
+    cmd->add_option("--passes", o->passes,
+                    "pass configuration (default: passes.toml beside the scene, else defaults)")
+        ->check(CLI::ExistingFile);
+    cmd->add_option("--set", o->overrides,
+                    "override a pass configuration key, e.g. --set gather.spp=16 (repeatable)")
+        ->type_name("SECTION.KEY=VALUE");
+    cmd->add_option("--out", o->out_dir, "output folder (created if missing)")->capture_default_str();
+    cmd->add_option("--threads", o->threads, "worker threads (0 = all cores)")
+        ->check(CLI::NonNegativeNumber)->capture_default_str();
+    cmd->add_option("--seed", o->seed, "random seed; the same seed gives the same image")
+        ->capture_default_str();
+    cmd->add_option("--time-limit", o->time_limit,
+                    "render whole sample passes until SECONDS are spent (overrides gather.spp)")
+        ->check(CLI::NonNegativeNumber)->type_name("SECONDS");
+    cmd->add_flag("--quiet", o->quiet, "only warnings and errors on stderr");
+    cmd->callback([o] { run_render(*o); });
+}
+
+}  // namespace caustica

@@ -1,0 +1,29 @@
+// caustica: a two-pass hybrid renderer for caustics through glass and mirrors.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <exception>
+
+#include "apps/commands.h"
+#include "core/error.h"
+
+int main(int argc, char** argv) {
+    CLI::App app{
+        "caustica - a two-pass hybrid renderer for scenes where light reaches diffuse surfaces\n"
+        "through glass and mirrors. Run 'caustica COMMAND --help' for a command's options."};
+    app.require_subcommand(1);
+    app.set_version_flag("--version", "caustica 0.1.0");
+    caustica::add_render_command(app);
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e) == 0 ? 0 : 2;
+    } catch (const caustica::InputError& e) {
+        std::fprintf(stderr, "caustica: error: %s\n", e.what());
+        return 2;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "caustica: error: %s\n", e.what());
+        return 1;
+    }
+    return 0;
+}

@@ -1,0 +1,27 @@
+// Writes a render's outputs: DIR/NAME.exr (multi-layer), DIR/NAME.<layer>.png
+// previews and DIR/NAME.stats.json, each atomically.
+#pragma once
+
+#include <map>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/image_io.h"
+
+namespace caustica {
+
+struct RenderOutputs {
+    std::string exr;
+    std::vector<std::string> pngs;
+    std::string stats;
+};
+
+RenderOutputs write_render_outputs(const std::string& dir, const std::string& name,
+                                   const LayeredImage& image, const nlohmann::json& stats,
+                                   const std::map<std::string, std::string>& exr_attributes);
+
+// The TOML text as a JSON object (for stats.json).
+nlohmann::json toml_text_to_json(const std::string& toml_text);
+
+}  // namespace caustica

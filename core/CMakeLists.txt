@@ -1,0 +1,22 @@
+add_library(caustica_core STATIC
+  bsdf.cpp
+  camera.cpp
+  color.cpp
+  embree_scene.cpp
+  ies.cpp
+  image_io.cpp
+  lights.cpp
+  log.cpp
+  math.cpp
+  mesh_io.cpp
+  sampler.cpp
+  sampling.cpp
+  scene.cpp
+  scene_loader.cpp
+  shapes.cpp
+  toml_reader.cpp
+)
+target_include_directories(caustica_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(caustica_core
+  PUBLIC glm::glm tomlplusplus::tomlplusplus caustica_options
+  PRIVATE caustica_warnings embree PkgConfig::OIIO OpenEXR::OpenEXR assimp::assimp)

@@ -1,0 +1,45 @@
+// Perspective camera: pinhole, or thin lens when lens_radius > 0.
+// Image +x is the camera's right, normalize(cross(forward, up)); rows run top
+// to bottom; fov_y is the full vertical field of view.
+//   [camera]
+//   position = [0.0, 1.0, 3.6]
+//   look_at = [0.0, 1.0, 0.0]
+//   up = [0.0, 1.0, 0.0]
+//   fov_y = 38.0              # degrees, in (0, 180)
+//   resolution = [384, 384]
+//   lens_radius = 0.0         # thin lens aperture radius; 0 = pinhole
+//   focus_distance = 3.6      # distance of the plane in focus (default: to look_at)
+#pragma once
+
+#include <string>
+
+#include "core/math.h"
+
+namespace caustica {
+
+struct Ray {
+    Vec3 o;
+    Vec3 d;  // unit
+};
+
+struct Camera {
+    Vec3 position{0.0f, 0.0f, 1.0f};
+    Vec3 look_at{0.0f};
+    Vec3 up{0.0f, 1.0f, 0.0f};
+    float fov_y = 40.0f;
+    int width = 256, height = 256;
+    float lens_radius = 0.0f;
+    float focus_distance = 1.0f;
+
+    // Derived by prepare().
+    Vec3 forward, right, true_up;
+    float tan_half_fov = 0.0f;
+    void prepare();
+
+    // Ray through film position (x, y) in pixels (x right, y down, pixel
+    // centres at i + 0.5), lens sample u in [0,1)^2.
+    Ray generate_ray(Vec2 film, Vec2 u_lens) const;
+    std::string to_string() const;
+};
+
+}  // namespace caustica

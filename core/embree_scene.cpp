@@ -1,0 +1,215 @@
+#include "core/embree_scene.h"
+
+#include <embree3/rtcore.h>
+
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "core/log.h"
+#include "core/scene.h"
+
+namespace caustica {
+
+namespace {
+
+void embree_error(void* user, RTCError code, const char* message) {
+    auto* last = static_cast<std::string*>(user);
+    *last = "Embree error " + std::to_string(static_cast<int>(code)) + ": " +
+            (message ? message : "");
+}
+
+struct DeviceHandle {
+    RTCDevice device = nullptr;
+    std::string last_error;
+    DeviceHandle() {
+        device = rtcNewDevice("verbose=0");
+        if (!device) throw std::runtime_error("cannot create the Embree device");
+        rtcSetDeviceErrorFunction(device, embree_error, &last_error);
+    }
+    ~DeviceHandle() { rtcReleaseDevice(device); }
+};
+
+template <typename G>
+void user_bounds(const RTCBoundsFunctionArguments* args) {
+    const auto* g = static_cast<const G*>(args->geometryUserPtr);
+    const Bounds3 b = primitive_bounds(ShapeGeometry(*g), 0);
+    // Pad by a relative epsilon so that the double-precision hit is inside.
+    const Vec3 pad = 1e-5f * (glm::abs(b.lo) + glm::abs(b.hi) + Vec3(1e-3f));
+    args->bounds_o->lower_x = b.lo.x - pad.x;
+    args->bounds_o->lower_y = b.lo.y - pad.y;
+    args->bounds_o->lower_z = b.lo.z - pad.z;
+    args->bounds_o->upper_x = b.hi.x + pad.x;
+    args->bounds_o->upper_y = b.hi.y + pad.y;
+    args->bounds_o->upper_z = b.hi.z + pad.z;
+}
+
+std::optional<double> user_hit(const SphereGeometry& g, const DVec3& o, const DVec3& d, double t0,
+                               double t1) {
+    return intersect_sphere(g, o, d, t0, t1);
+}
+std::optional<double> user_hit(const DiskGeometry& g, const DVec3& o, const DVec3& d, double t0,
+                               double t1) {
+    return intersect_disk(g, o, d, t0, t1);
+}
+std::optional<double> user_hit(const CylinderGeometry& g, const DVec3& o, const DVec3& d,
+                               double t0, double t1) {
+    return intersect_cylinder(g, o, d, t0, t1);
+}
+
+template <typename G>
+void user_intersect(const RTCIntersectFunctionNArguments* args) {
+    if (!args->valid[0]) return;
+    auto* rayhit = reinterpret_cast<RTCRayHit*>(args->rayhit);
+    RTCRay& ray = rayhit->ray;
+    const DVec3 o(ray.org_x, ray.org_y, ray.org_z), d(ray.dir_x, ray.dir_y, ray.dir_z);
+    const auto t = user_hit(*static_cast<const G*>(args->geometryUserPtr), o, d, ray.tnear,
+                            ray.tfar);
+    if (!t) return;
+    ray.tfar = static_cast<float>(*t);
+    rayhit->hit.u = rayhit->hit.v = 0.0f;
+    rayhit->hit.Ng_x = rayhit->hit.Ng_y = rayhit->hit.Ng_z = 0.0f;
+    rayhit->hit.primID = args->primID;
+    rayhit->hit.geomID = args->geomID;
+    rayhit->hit.instID[0] = args->context->instID[0];
+}
+
+template <typename G>
+void user_occluded(const RTCOccludedFunctionNArguments* args) {
+    if (!args->valid[0]) return;
+    auto* ray = reinterpret_cast<RTCRay*>(args->ray);
+    const DVec3 o(ray->org_x, ray->org_y, ray->org_z), d(ray->dir_x, ray->dir_y, ray->dir_z);
+    if (user_hit(*static_cast<const G*>(args->geometryUserPtr), o, d, ray->tnear, ray->tfar)) {
+        ray->tfar = -std::numeric_limits<float>::infinity();
+    }
+}
+
+template <typename G>
+RTCGeometry make_user_geometry(RTCDevice device, const G& g) {
+    RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_USER);
+    rtcSetGeometryUserPrimitiveCount(geom, 1);
+    rtcSetGeometryUserData(geom, const_cast<G*>(&g));
+    rtcSetGeometryBoundsFunction(geom, user_bounds<G>, nullptr);
+    rtcSetGeometryIntersectFunction(geom, user_intersect<G>);
+    rtcSetGeometryOccludedFunction(geom, user_occluded<G>);
+    return geom;
+}
+
+RTCGeometry make_quad(RTCDevice device, const QuadGeometry& q) {
+    RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_QUAD);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                          RTC_FORMAT_FLOAT3, 3 * sizeof(float), 4));
+    for (int i = 0; i < 4; ++i) {
+        v[3 * i] = q.v[i].x;
+        v[3 * i + 1] = q.v[i].y;
+        v[3 * i + 2] = q.v[i].z;
+    }
+    auto* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT4, 4 * sizeof(uint32_t), 1));
+    for (uint32_t i = 0; i < 4; ++i) idx[i] = i;
+    return geom;
+}
+
+RTCGeometry make_mesh(RTCDevice device, const MeshGeometry& m) {
+    RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    // Vec3 is three packed floats; Embree reads them in place (it may read
+    // 4 bytes past the last vertex, hence the shared buffer with padding).
+    static_assert(sizeof(Vec3) == 3 * sizeof(float));
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                          RTC_FORMAT_FLOAT3, sizeof(Vec3),
+                                                          m.positions.size()));
+    std::memcpy(v, m.positions.data(), m.positions.size() * sizeof(Vec3));
+    auto* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0,
+                                                               RTC_FORMAT_UINT3, 3 * sizeof(uint32_t),
+                                                               m.triangle_count()));
+    std::memcpy(idx, m.indices.data(), m.indices.size() * sizeof(uint32_t));
+    return geom;
+}
+
+}  // namespace
+
+struct EmbreeScene::Impl {
+    DeviceHandle device;
+    RTCScene scene = nullptr;
+    ~Impl() {
+        if (scene) rtcReleaseScene(scene);
+    }
+};
+
+EmbreeScene::EmbreeScene(const std::vector<Shape>& shapes) : impl_(std::make_unique<Impl>()) {
+    RTCDevice device = impl_->device.device;
+    impl_->scene = rtcNewScene(device);
+    rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_ROBUST);
+    rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
+    for (uint32_t id = 0; id < shapes.size(); ++id) {
+        const ShapeGeometry& g = shapes[id].geometry;
+        RTCGeometry geom = std::visit(
+            [&](const auto& s) -> RTCGeometry {
+                using T = std::decay_t<decltype(s)>;
+                if constexpr (std::is_same_v<T, QuadGeometry>) {
+                    return make_quad(device, s);
+                } else if constexpr (std::is_same_v<T, MeshGeometry>) {
+                    return make_mesh(device, s);
+                } else {
+                    return make_user_geometry(device, s);
+                }
+            },
+            g);
+        rtcCommitGeometry(geom);
+        rtcAttachGeometryByID(impl_->scene, geom, id);
+        rtcReleaseGeometry(geom);
+    }
+    rtcCommitScene(impl_->scene);
+    if (!impl_->device.last_error.empty()) {
+        throw std::runtime_error("building the ray engine's scene: " + impl_->device.last_error);
+    }
+}
+
+EmbreeScene::~EmbreeScene() = default;
+
+std::optional<PreliminaryHit> EmbreeScene::intersect(const Vec3& o, const Vec3& d,
+                                                     float tmax) const {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    RTCRayHit rh;
+    rh.ray.org_x = o.x;
+    rh.ray.org_y = o.y;
+    rh.ray.org_z = o.z;
+    rh.ray.dir_x = d.x;
+    rh.ray.dir_y = d.y;
+    rh.ray.dir_z = d.z;
+    rh.ray.tnear = 0.0f;
+    rh.ray.tfar = tmax;
+    rh.ray.time = 0.0f;
+    rh.ray.mask = 0xffffffffu;
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(impl_->scene, &context, &rh);
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+    return PreliminaryHit{rh.ray.tfar, rh.hit.geomID, rh.hit.primID, Vec2(rh.hit.u, rh.hit.v)};
+}
+
+bool EmbreeScene::occluded(const Vec3& o, const Vec3& d, float tmax) const {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    RTCRay ray;
+    ray.org_x = o.x;
+    ray.org_y = o.y;
+    ray.org_z = o.z;
+    ray.dir_x = d.x;
+    ray.dir_y = d.y;
+    ray.dir_z = d.z;
+    ray.tnear = 0.0f;
+    ray.tfar = tmax;
+    ray.time = 0.0f;
+    ray.mask = 0xffffffffu;
+    ray.id = 0;
+    ray.flags = 0;
+    rtcOccluded1(impl_->scene, &context, &ray);
+    return ray.tfar < 0.0f;
+}
+
+}  // namespace caustica

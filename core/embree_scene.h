@@ -1,0 +1,45 @@
+// The ray engine: Embree 3 over the scene's shapes. The only file pair that
+// includes Embree; the rest of caustica sees PreliminaryHit.
+//
+// Quads and triangle meshes are Embree's native (watertight, robust-mode)
+// primitives; spheres, disks and cylinders are user geometry intersected in
+// double precision by core/shapes.cpp. Embree geometry IDs equal shape
+// indices.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "core/math.h"
+
+namespace caustica {
+
+struct Shape;
+
+// A cheap first answer from the ray engine, kept apart from the full shading
+// record that Scene::intersect builds from it.
+struct PreliminaryHit {
+    float t;
+    uint32_t shape;
+    uint32_t primitive;
+    Vec2 b;  // barycentrics (triangles, quads)
+};
+
+class EmbreeScene {
+public:
+    explicit EmbreeScene(const std::vector<Shape>& shapes);
+    ~EmbreeScene();
+    EmbreeScene(const EmbreeScene&) = delete;
+    EmbreeScene& operator=(const EmbreeScene&) = delete;
+
+    std::optional<PreliminaryHit> intersect(const Vec3& o, const Vec3& d, float tmax) const;
+    bool occluded(const Vec3& o, const Vec3& d, float tmax) const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace caustica

@@ -1,0 +1,316 @@
+// Image files through OpenImageIO (the only file that includes it).
+//
+// Atomic writes: every file is first written to ".NAME.tmp-<pid>-<n>.<ext>"
+// in the target's folder, then renamed over the target (rename(2) replaces
+// atomically within one file system). A TempFile guard removes the temporary
+// on every failure path, so a failed write leaves neither a partial target
+// nor a stray temporary. No fsync: this protects against an interrupted or
+// failing process, not against power loss.
+#include "core/image_io.h"
+
+#include <OpenImageIO/imageio.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+namespace caustica {
+
+namespace fs = std::filesystem;
+
+const ImageLayer* LayeredImage::find(const std::string& name) const {
+    for (const ImageLayer& layer : layers) {
+        if (layer.name == name) return &layer;
+    }
+    return nullptr;
+}
+
+namespace {
+
+[[noreturn]] void fail(const std::string& what, const std::string& path,
+                       const std::string& detail) {
+    std::string message = what + " '" + path + "'";
+    if (!detail.empty()) message += ": " + detail;
+    throw std::runtime_error(message);
+}
+
+// A temporary sibling of the target; removed on destruction unless commit()
+// renamed it over the target.
+class TempFile {
+  public:
+    TempFile(const std::string& target, const std::string& extension) : target_(target) {
+        static std::atomic<uint64_t> counter{0};
+        const fs::path t(target);
+        const std::string name = "." + t.filename().string() + ".tmp-" +
+                                 std::to_string(::getpid()) + "-" +
+                                 std::to_string(counter.fetch_add(1)) + extension;
+        path_ = (t.parent_path() / name).string();
+    }
+    TempFile(const TempFile&) = delete;
+    TempFile& operator=(const TempFile&) = delete;
+    ~TempFile() {
+        if (committed_) return;
+        std::error_code ec;
+        fs::remove(path_, ec);
+    }
+
+    const std::string& path() const { return path_; }
+
+    void commit(const std::string& what) {
+        std::error_code ec;
+        fs::rename(path_, target_, ec);
+        if (ec) fail(what, target_, "cannot rename temporary file: " + ec.message());
+        committed_ = true;
+    }
+
+  private:
+    std::string target_, path_;
+    bool committed_ = false;
+};
+
+std::string oiio_error(const OIIO::ImageOutput* out) {
+    std::string message = out ? out->geterror() : std::string();
+    if (message.empty()) message = OIIO::geterror();
+    return message.empty() ? std::string("unknown OpenImageIO error") : message;
+}
+
+std::string oiio_error(const OIIO::ImageInput* in) {
+    std::string message = in ? in->geterror() : std::string();
+    if (message.empty()) message = OIIO::geterror();
+    return message.empty() ? std::string("unknown OpenImageIO error") : message;
+}
+
+// Writes `spec` with pixels produced row band by row band by
+// `fill(y0, y1, band)` (interleaved, spec.format, rows y0..y1-1), so that a
+// many-layer image never needs a second full-size interleaved copy.
+template <typename T, typename Fill>
+void write_atomic_image(const std::string& path, const char* format, const char* extension,
+                        const char* what, const OIIO::ImageSpec& spec, Fill fill) {
+    TempFile temp(path, extension);
+    {
+        std::unique_ptr<OIIO::ImageOutput> out = OIIO::ImageOutput::create(format);
+        if (!out) fail(what, path, oiio_error(out.get()));
+        if (!out->open(temp.path(), spec)) fail(what, path, oiio_error(out.get()));
+        constexpr int kBandRows = 64;
+        const size_t row_values = size_t(spec.width) * size_t(spec.nchannels);
+        std::vector<T> band(row_values * kBandRows);
+        for (int y0 = 0; y0 < spec.height; y0 += kBandRows) {
+            const int y1 = std::min(spec.height, y0 + kBandRows);
+            fill(y0, y1, band.data());
+            if (!out->write_scanlines(y0, y1, 0, spec.format, band.data())) {
+                fail(what, path, oiio_error(out.get()));
+            }
+        }
+        if (!out->close()) fail(what, path, oiio_error(out.get()));
+    }
+    temp.commit(what);
+}
+
+// Exact sRGB OETF (IEC 61966-2-1), linear [0, 1] -> encoded [0, 1].
+float srgb_oetf(float linear) {
+    if (linear <= 0.0031308f) return 12.92f * linear;
+    return 1.055f * std::pow(linear, 1.0f / 2.4f) - 0.055f;
+}
+
+// Splits "diffuse.R" into layer "diffuse" and component 0; plain "R" is the
+// combined layer "". Returns -1 when the channel is not R, G or B.
+int rgb_component(const std::string& channel, std::string& layer) {
+    const size_t dot = channel.rfind('.');
+    const std::string suffix = dot == std::string::npos ? channel : channel.substr(dot + 1);
+    layer = dot == std::string::npos ? std::string() : channel.substr(0, dot);
+    if (suffix == "R" || suffix == "r") return 0;
+    if (suffix == "G" || suffix == "g") return 1;
+    if (suffix == "B" || suffix == "b") return 2;
+    return -1;
+}
+
+struct LayerChannels {
+    std::string name;
+    std::array<int, 3> channel{-1, -1, -1};
+};
+
+// Groups the channels of one subimage into complete R,G,B triples, the
+// combined layer "" first, the others in file order.
+std::vector<LayerChannels> group_rgb_channels(const OIIO::ImageSpec& spec,
+                                              const std::string& part_name) {
+    std::vector<LayerChannels> groups;
+    for (int c = 0; c < spec.nchannels; ++c) {
+        std::string layer;
+        const int component = rgb_component(spec.channel_name(c), layer);
+        if (component < 0) continue;
+        // A later part of a multi-part EXR may store its layer as plain R,G,B
+        // with the layer name as the part name.
+        if (layer.empty()) layer = part_name;
+        auto it = std::find_if(groups.begin(), groups.end(),
+                               [&](const LayerChannels& g) { return g.name == layer; });
+        if (it == groups.end()) it = groups.insert(groups.end(), LayerChannels{layer});
+        if (it->channel[component] < 0) it->channel[component] = c;
+    }
+    std::erase_if(groups, [](const LayerChannels& g) {
+        return std::find(g.channel.begin(), g.channel.end(), -1) != g.channel.end();
+    });
+    std::stable_partition(groups.begin(), groups.end(),
+                          [](const LayerChannels& g) { return g.name.empty(); });
+    return groups;
+}
+
+void check_layers(const std::string& path, const LayeredImage& image) {
+    if (image.width <= 0 || image.height <= 0) fail("cannot write EXR", path, "empty image");
+    if (image.layers.empty()) fail("cannot write EXR", path, "no layers");
+    const size_t expected = size_t(image.width) * size_t(image.height) * 3;
+    for (size_t i = 0; i < image.layers.size(); ++i) {
+        const ImageLayer& layer = image.layers[i];
+        if (layer.rgb.size() != expected) {
+            fail("cannot write EXR", path,
+                 "layer '" + layer.name + "' has " + std::to_string(layer.rgb.size()) +
+                     " values, expected " + std::to_string(expected));
+        }
+        for (size_t j = 0; j < i; ++j) {
+            if (image.layers[j].name == layer.name) {
+                fail("cannot write EXR", path, "duplicate layer '" + layer.name + "'");
+            }
+        }
+    }
+}
+
+}  // namespace
+
+void write_exr(const std::string& path, const LayeredImage& image,
+               const std::map<std::string, std::string>& attributes) {
+    check_layers(path, image);
+    // Channel order: the combined layer's R,G,B first, then each other layer
+    // as <name>.R, <name>.G, <name>.B in the given order. (OpenEXR itself
+    // stores channels sorted by name; read_image() groups by name.)
+    std::vector<const ImageLayer*> order;
+    if (const ImageLayer* combined = image.find("")) order.push_back(combined);
+    for (const ImageLayer& layer : image.layers) {
+        if (!layer.name.empty()) order.push_back(&layer);
+    }
+    const int nchannels = int(order.size()) * 3;
+    OIIO::ImageSpec spec(image.width, image.height, nchannels, OIIO::TypeDesc::FLOAT);
+    spec.channelnames.clear();
+    for (const ImageLayer* layer : order) {
+        const std::string prefix = layer->name.empty() ? std::string() : layer->name + ".";
+        for (const char* c : {"R", "G", "B"}) spec.channelnames.push_back(prefix + c);
+    }
+    spec.alpha_channel = -1;
+    spec.z_channel = -1;
+    for (const auto& [name, value] : attributes) spec.attribute(name, value);
+    spec.attribute("compression", "zip");  // after the map: ours wins
+
+    write_atomic_image<float>(
+        path, "openexr", ".exr", "cannot write EXR", spec, [&](int y0, int y1, float* band) {
+            const size_t w = size_t(image.width);
+            for (int y = y0; y < y1; ++y) {
+                for (size_t x = 0; x < w; ++x) {
+                    const size_t src = (size_t(y) * w + x) * 3;
+                    float* dst = band + ((size_t(y - y0) * w + x) * size_t(nchannels));
+                    for (const ImageLayer* layer : order) {
+                        *dst++ = layer->rgb[src + 0];
+                        *dst++ = layer->rgb[src + 1];
+                        *dst++ = layer->rgb[src + 2];
+                    }
+                }
+            }
+        });
+}
+
+LayeredImage read_image(const std::string& path) {
+    std::unique_ptr<OIIO::ImageInput> in = OIIO::ImageInput::open(path);
+    if (!in) fail("cannot read image", path, oiio_error(in.get()));
+    LayeredImage image;
+    image.width = in->spec().width;
+    image.height = in->spec().height;
+    // Every subimage (EXR part) of the first one's size contributes its RGB
+    // layers; a layer name seen in an earlier part wins. Sizes are those of
+    // the data window.
+    for (int subimage = 0; in->seek_subimage(subimage, 0); ++subimage) {
+        const OIIO::ImageSpec spec = in->spec();
+        if (spec.deep) fail("cannot read image", path, "deep images are not supported");
+        if (spec.width != image.width || spec.height != image.height) continue;
+        const std::string part_name =
+            subimage == 0 ? std::string()
+                          : std::string(spec.get_string_attribute("oiio:subimagename"));
+        std::vector<LayerChannels> groups = group_rgb_channels(spec, part_name);
+        std::erase_if(groups, [&](const LayerChannels& g) { return image.find(g.name); });
+        if (groups.empty()) continue;
+
+        const size_t pixels = size_t(spec.width) * size_t(spec.height);
+        const size_t nch = size_t(spec.nchannels);
+        std::vector<float> pixels_in(pixels * nch);
+        if (!in->read_image(subimage, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT,
+                            pixels_in.data())) {
+            fail("cannot read image", path, oiio_error(in.get()));
+        }
+        for (const LayerChannels& g : groups) {
+            ImageLayer layer{g.name, std::vector<float>(pixels * 3)};
+            for (size_t p = 0; p < pixels; ++p) {
+                for (int k = 0; k < 3; ++k) {
+                    layer.rgb[p * 3 + k] = pixels_in[p * nch + size_t(g.channel[k])];
+                }
+            }
+            image.layers.push_back(std::move(layer));
+        }
+    }
+    std::stable_partition(image.layers.begin(), image.layers.end(),
+                          [](const ImageLayer& l) { return l.name.empty(); });
+    return image;
+}
+
+std::string read_image_attribute(const std::string& path, const std::string& name) {
+    std::unique_ptr<OIIO::ImageInput> in = OIIO::ImageInput::open(path);
+    if (!in) fail("cannot read image", path, oiio_error(in.get()));
+    return std::string(in->spec().get_string_attribute(name));
+}
+
+void write_png_preview(const std::string& path, int width, int height,
+                       const std::vector<float>& rgb, float exposure) {
+    if (width <= 0 || height <= 0) fail("cannot write PNG", path, "empty image");
+    if (rgb.size() != size_t(width) * size_t(height) * 3) {
+        fail("cannot write PNG", path,
+             std::to_string(rgb.size()) + " values for a " + std::to_string(width) + "x" +
+                 std::to_string(height) + " RGB image");
+    }
+    OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
+    spec.attribute("oiio:ColorSpace", "sRGB");
+    write_atomic_image<uint8_t>(
+        path, "png", ".png", "cannot write PNG", spec, [&](int y0, int y1, uint8_t* band) {
+            const size_t begin = size_t(y0) * size_t(width) * 3;
+            const size_t end = size_t(y1) * size_t(width) * 3;
+            for (size_t i = begin; i < end; i += 3) {
+                uint8_t* dst = band + (i - begin);
+                const bool finite =
+                    std::isfinite(rgb[i]) && std::isfinite(rgb[i + 1]) && std::isfinite(rgb[i + 2]);
+                if (!finite) {
+                    dst[0] = 255, dst[1] = 0, dst[2] = 255;  // magenta marks NaN/inf
+                    continue;
+                }
+                for (int k = 0; k < 3; ++k) {
+                    // A NaN product (0 * inf exposure) clamps to 0 via the ! test.
+                    const float v = rgb[i + k] * exposure;
+                    const float linear = !(v > 0.0f) ? 0.0f : std::min(v, 1.0f);
+                    dst[k] = uint8_t(std::lround(srgb_oetf(linear) * 255.0f));
+                }
+            }
+        });
+}
+
+void write_text_file_atomic(const std::string& path, const std::string& text) {
+    TempFile temp(path, "");
+    {
+        std::ofstream out(temp.path(), std::ios::binary | std::ios::trunc);
+        if (!out) fail("cannot write", path, "cannot create temporary file " + temp.path());
+        out.write(text.data(), std::streamsize(text.size()));
+        out.close();
+        if (!out) fail("cannot write", path, "write to temporary file failed");
+    }
+    temp.commit("cannot write");
+}
+
+}  // namespace caustica

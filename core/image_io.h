@@ -1,0 +1,49 @@
+// Image files: the only place that talks to OpenImageIO / OpenEXR.
+// Every write goes to a temporary file in the target's folder and is renamed
+// over the target when complete, so an interrupted run never leaves a
+// truncated file behind.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace caustica {
+
+// One RGB layer of width * height pixels, rows top to bottom, interleaved RGB
+// floats (linear Rec.709).
+struct ImageLayer {
+    std::string name;  // "" is the combined image, stored as plain R, G, B
+    std::vector<float> rgb;
+};
+
+struct LayeredImage {
+    int width = 0, height = 0;
+    std::vector<ImageLayer> layers;
+    const ImageLayer* find(const std::string& name) const;
+};
+
+// Writes one multi-layer OpenEXR: the layer named "" as R,G,B, every other
+// layer as <name>.R, <name>.G, <name>.B (32-bit float, ZIP compression).
+// `attributes` become string attributes in the header. Throws
+// std::runtime_error naming the path on failure; the target is untouched then.
+void write_exr(const std::string& path, const LayeredImage& image,
+               const std::map<std::string, std::string>& attributes = {});
+
+// Reads every RGB layer of an EXR (or any format OpenImageIO reads; a plain
+// RGB(A) file gives one layer ""). Channels that do not form an R,G,B triple
+// are ignored. Throws std::runtime_error naming the path.
+LayeredImage read_image(const std::string& path);
+// A string attribute of the file's header, "" when absent.
+std::string read_image_attribute(const std::string& path, const std::string& name);
+
+// Writes an 8-bit sRGB PNG preview: value * exposure, clamped to [0, 1],
+// then the sRGB transfer function. NaN/inf pixels are written as magenta so
+// that they are visible. Atomic like write_exr.
+void write_png_preview(const std::string& path, int width, int height,
+                       const std::vector<float>& rgb, float exposure = 1.0f);
+
+// Writes `text` to `path` atomically (temporary file + rename).
+void write_text_file_atomic(const std::string& path, const std::string& text);
+
+}  // namespace caustica

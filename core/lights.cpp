@@ -1,0 +1,237 @@
+#include "core/lights.h"
+
+#include <sstream>
+
+#include "core/scene.h"
+
+namespace caustica {
+
+namespace {
+
+const ShapeGeometry& geometry_of(const AreaLight& l, const Scene& scene) {
+    return scene.shapes[l.shape].geometry;
+}
+
+float spot_falloff(const SpotLight& l, float cos_theta) {
+    return smoothstep(l.cos_outer, l.cos_inner, cos_theta);
+}
+
+// Uniform sampling of the cone a sphere subtends from an outside point
+// (pbrt-v4, "Sampling Spheres"); nullopt when ref is inside.
+std::optional<LightLiSample> sample_sphere_cone(const AreaLight& l, const SphereGeometry& s,
+                                                const Vec3& ref, Vec2 u) {
+    const Vec3 to_center = s.center - ref;
+    const float d2 = glm::dot(to_center, to_center);
+    const float r2 = s.radius * s.radius;
+    if (d2 <= r2 * 1.0001f) return std::nullopt;
+    const float sin2_max = r2 / d2;
+    const float one_minus_cos_max = sin2_max / (1.0f + safe_sqrt(1.0f - sin2_max));
+    const float one_minus_cos = u.x * one_minus_cos_max;
+    const float cos_theta = 1.0f - one_minus_cos;
+    const float sin_theta = safe_sqrt(one_minus_cos * (2.0f - one_minus_cos));
+    const Frame frame(glm::normalize(to_center));
+    const Vec3 wi = frame.to_world(spherical_direction(sin_theta, cos_theta, 2.0f * kPi * u.y));
+    const DVec3 o(ref), d(wi);
+    double t = glm::dot(DVec3(to_center), d);  // closest approach, for grazing samples
+    if (const auto hit = intersect_sphere(s, o, d, 0.0, 1e30)) t = *hit;
+    const Vec3 n = glm::normalize(Vec3(o + t * d) - s.center);
+    LightLiSample ls;
+    ls.p_light = s.center + s.radius * n;
+    ls.n_light = n;
+    ls.wi = wi;
+    ls.distance = glm::length(ls.p_light - ref);
+    ls.pdf = 1.0f / (2.0f * kPi * one_minus_cos_max);
+    ls.Li = area_light_L(l, n, -wi);
+    return ls;
+}
+
+std::optional<LightLiSample> sample_area_light(const AreaLight& l, const Scene& scene,
+                                               const Vec3& ref, float uc, Vec2 u) {
+    const ShapeGeometry& g = geometry_of(l, scene);
+    if (const auto* s = std::get_if<SphereGeometry>(&g)) {
+        if (auto ls = sample_sphere_cone(l, *s, ref, u)) return ls;
+    }
+    const AreaSample as = sample_area(g, uc, u);
+    const Vec3 to_light = as.p - ref;
+    const float dist2 = glm::dot(to_light, to_light);
+    if (dist2 == 0.0f) return std::nullopt;
+    LightLiSample ls;
+    ls.distance = std::sqrt(dist2);
+    ls.wi = to_light / ls.distance;
+    const float cos_light = std::abs(glm::dot(as.n, ls.wi));
+    if (cos_light == 0.0f) return std::nullopt;
+    ls.pdf = as.pdf_area * dist2 / cos_light;
+    ls.p_light = as.p;
+    ls.n_light = as.n;
+    ls.Li = area_light_L(l, as.n, -ls.wi);
+    return ls;
+}
+
+LightLiSample delta_sample(const Vec3& position, const Vec3& ref, const Color& I) {
+    LightLiSample ls;
+    const Vec3 to_light = position - ref;
+    const float dist2 = glm::dot(to_light, to_light);
+    ls.distance = std::sqrt(dist2);
+    ls.wi = to_light / ls.distance;
+    ls.pdf = 1.0f;
+    ls.delta = true;
+    ls.p_light = position;
+    ls.Li = I / dist2;
+    return ls;
+}
+
+}  // namespace
+
+bool is_delta(const Light& light) { return !std::holds_alternative<AreaLight>(light); }
+
+Color area_light_L(const AreaLight& light, const Vec3& n, const Vec3& w) {
+    return light.two_sided || glm::dot(n, w) > 0.0f ? light.L : Color(0.0f);
+}
+
+Color delta_intensity(const Light& light, const Vec3& w) {
+    return std::visit(
+        [&](const auto& l) -> Color {
+            using T = std::decay_t<decltype(l)>;
+            if constexpr (std::is_same_v<T, PointLight>) {
+                return l.I;
+            } else if constexpr (std::is_same_v<T, SpotLight>) {
+                return l.I * spot_falloff(l, glm::dot(w, l.frame.n));
+            } else if constexpr (std::is_same_v<T, GoniometricLight>) {
+                return l.I_per_unit * l.distribution->intensity(l.frame.to_local(w));
+            } else {
+                return Color(0.0f);
+            }
+        },
+        light);
+}
+
+Color light_power(const Light& light, const Scene& scene) {
+    return std::visit(
+        [&](const auto& l) -> Color {
+            using T = std::decay_t<decltype(l)>;
+            if constexpr (std::is_same_v<T, AreaLight>) {
+                // Phi = L pi A per emitting side (Lambertian).
+                return l.L * (kPi * shape_area(geometry_of(l, scene)) * (l.two_sided ? 2.f : 1.f));
+            } else if constexpr (std::is_same_v<T, PointLight>) {
+                return l.I * (4.0f * kPi);
+            } else if constexpr (std::is_same_v<T, SpotLight>) {
+                // 2 pi I [ (1 - cos_inner) + (cos_inner - cos_outer) / 2 ]: the
+                // smoothstep averages 1/2 over its interval in cos theta.
+                return l.I * (2.0f * kPi * ((1.0f - l.cos_inner) +
+                                            0.5f * (l.cos_inner - l.cos_outer)));
+            } else {
+                return l.I_per_unit * static_cast<float>(l.distribution->integral());
+            }
+        },
+        light);
+}
+
+std::optional<LightLiSample> sample_li(const Light& light, const Scene& scene, const Vec3& ref,
+                                       float uc, Vec2 u) {
+    return std::visit(
+        [&](const auto& l) -> std::optional<LightLiSample> {
+            using T = std::decay_t<decltype(l)>;
+            if constexpr (std::is_same_v<T, AreaLight>) {
+                return sample_area_light(l, scene, ref, uc, u);
+            } else {
+                LightLiSample ls = delta_sample(l.position, ref, Color(1.0f));
+                ls.Li *= delta_intensity(light, -ls.wi);
+                return ls;
+            }
+        },
+        light);
+}
+
+float pdf_li(const Light& light, const Scene& scene, const Vec3& ref, const Vec3& p_light,
+             const Vec3& n_light) {
+    const auto* l = std::get_if<AreaLight>(&light);
+    if (!l) return 0.0f;
+    const ShapeGeometry& g = geometry_of(*l, scene);
+    if (const auto* s = std::get_if<SphereGeometry>(&g)) {
+        const float d2 = glm::dot(s->center - ref, s->center - ref);
+        const float r2 = s->radius * s->radius;
+        if (d2 > r2 * 1.0001f) {
+            const float sin2_max = r2 / d2;
+            return 1.0f / (2.0f * kPi * sin2_max / (1.0f + safe_sqrt(1.0f - sin2_max)));
+        }
+    }
+    const Vec3 to_light = p_light - ref;
+    const float dist2 = glm::dot(to_light, to_light);
+    const float cos_light = std::abs(glm::dot(n_light, to_light)) / std::sqrt(dist2);
+    if (cos_light == 0.0f) return 0.0f;
+    return dist2 / (cos_light * shape_area(g));
+}
+
+std::optional<LightLeSample> sample_le(const Light& light, const Scene& scene, float uc, Vec2 u_pos,
+                                       Vec2 u_dir) {
+    return std::visit(
+        [&](const auto& l) -> std::optional<LightLeSample> {
+            using T = std::decay_t<decltype(l)>;
+            LightLeSample s;
+            if constexpr (std::is_same_v<T, AreaLight>) {
+                const AreaSample as = sample_area(geometry_of(l, scene), uc, u_pos);
+                Vec3 n = as.n;
+                float sides = 1.0f;
+                if (l.two_sided) {
+                    // Reuse the direction sample's first dimension to pick a side.
+                    sides = 2.0f;
+                    if (u_dir.x < 0.5f) {
+                        n = -n;
+                        u_dir.x = u_dir.x * 2.0f;
+                    } else {
+                        u_dir.x = (u_dir.x - 0.5f) * 2.0f;
+                    }
+                }
+                const Frame frame(n);
+                s.origin = as.p;
+                s.normal = n;
+                s.direction = frame.to_world(sample_cosine_hemisphere(u_dir));
+                // L cos / (pdf_A * cos / (sides * pi)) = sides * pi * L / pdf_A.
+                s.weight = l.L * (sides * kPi / as.pdf_area);
+            } else if constexpr (std::is_same_v<T, PointLight>) {
+                s.origin = l.position;
+                s.direction = sample_uniform_sphere(u_dir);
+                s.normal = s.direction;
+                s.weight = l.I * (4.0f * kPi);
+            } else if constexpr (std::is_same_v<T, SpotLight>) {
+                s.origin = l.position;
+                const Vec3 local = sample_uniform_cone(u_dir, l.cos_outer);
+                s.direction = l.frame.to_world(local);
+                s.normal = s.direction;
+                s.weight = l.I * (spot_falloff(l, local.z) / uniform_cone_pdf(l.cos_outer));
+            } else {
+                float pdf = 0.0f;
+                const Vec3 local = l.distribution->sample(u_dir, &pdf);
+                if (pdf <= 0.0f) return std::nullopt;
+                s.origin = l.position;
+                s.direction = l.frame.to_world(local);
+                s.normal = s.direction;
+                s.weight = l.I_per_unit * (l.distribution->intensity(local) / pdf);
+            }
+            return s;
+        },
+        light);
+}
+
+std::string to_string(const Light& light) {
+    std::ostringstream out;
+    std::visit(
+        [&](const auto& l) {
+            using T = std::decay_t<decltype(l)>;
+            if constexpr (std::is_same_v<T, AreaLight>) {
+                out << "area_light(shape=" << l.shape << ", radiance=" << l.L.to_string()
+                    << (l.two_sided ? ", two_sided" : "") << ")";
+            } else if constexpr (std::is_same_v<T, PointLight>) {
+                out << "point_light(intensity=" << l.I.to_string() << ")";
+            } else if constexpr (std::is_same_v<T, SpotLight>) {
+                out << "spot_light(intensity=" << l.I.to_string() << ", cos_inner=" << l.cos_inner
+                    << ", cos_outer=" << l.cos_outer << ")";
+            } else {
+                out << "ies_light(file=" << l.file << ", scale=" << l.I_per_unit.to_string() << ")";
+            }
+        },
+        light);
+    return out.str();
+}
+
+}  // namespace caustica

@@ -1,0 +1,111 @@
+// Luminaires: a closed set (std::variant). Area lights are shapes that carry
+// an emitter; point, spot and goniometric lights are delta lights.
+//
+// All quantities are radiometric (per RGB channel): radiance L in
+// W / (sr m^2), intensity I in W / sr, power Phi in W. Photometric inputs are
+// converted in core/photometry.h.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <variant>
+
+#include "core/color.h"
+#include "core/ies.h"
+#include "core/math.h"
+
+namespace caustica {
+
+struct Scene;
+
+// Uniform Lambertian emitter on a shape (sphere, quad, disk, cylinder, mesh),
+// on the side its normal points to, or on both sides.
+//   [[shapes]] ... emitter = { radiance = [100, 100, 100] }   # or power / lumens
+struct AreaLight {
+    uint32_t shape = 0;
+    Color L;                 // radiance
+    bool two_sided = false;
+};
+
+// Isotropic point light.
+//   [[lights]]
+//   type = "point"
+//   position = [0, 1.9, 0]
+//   intensity = [5, 5, 5]    # W/sr; or power = W, or candela / lumens
+struct PointLight {
+    Vec3 position{0.0f};
+    Color I;
+};
+
+// Spot light: full intensity within cone_angle/2 - falloff of the axis, zero
+// beyond cone_angle/2, smoothstep(cos outer, cos inner, cos theta) between.
+//   [[lights]]
+//   type = "spot"
+//   position = [0.55, 1.1, 0.8]
+//   look_at = [0.0, 0.15, 0.0]   # or direction = [...]
+//   intensity = [6, 6, 6]        # W/sr on the axis; or power, candela, lumens
+//   cone_angle = 25.0            # total cone width, degrees
+//   falloff = 5.0                # width of the smooth edge, degrees
+struct SpotLight {
+    Vec3 position{0.0f};
+    Frame frame;             // +z along the axis
+    Color I;
+    float cos_inner = 1.0f;  // cos(cone_angle / 2 - falloff)
+    float cos_outer = 0.0f;  // cos(cone_angle / 2)
+};
+
+// Goniometric light from an IES LM-63 file (type C). Local +z (nadir) is
+// mapped to `direction` (default down), the C0 plane rotated by `rotate`
+// degrees about it; `scale` multiplies the file's candela.
+//   [[lights]]
+//   type = "ies"
+//   file = "downlight.ies"
+//   position = [0, 1.95, 0]
+//   direction = [0, -1, 0]
+//   rotate = 0.0
+//   scale = 1.0
+//   color = [1, 1, 1]
+struct GoniometricLight {
+    Vec3 position{0.0f};
+    Frame frame;                    // +z = photometric nadir
+    Color I_per_unit;               // W/sr per unit of the table (candela)
+    std::shared_ptr<const GoniometricDistribution> distribution;
+    std::string file;
+};
+
+using Light = std::variant<AreaLight, PointLight, SpotLight, GoniometricLight>;
+
+// A sample of incident light at a reference point.
+struct LightLiSample {
+    Color Li;               // incident radiance (area) or intensity / d^2 (delta)
+    Vec3 wi;                // unit direction toward the light
+    float distance = 0.0f;  // to the sampled point on the light
+    float pdf = 0.0f;       // solid angle density; 1 for delta lights
+    Vec3 p_light, n_light;  // sampled point and its normal (area lights)
+    bool delta = false;
+};
+
+// A sampled emitted ray for photon shooting: E[weight] = light power.
+struct LightLeSample {
+    Vec3 origin, direction, normal;
+    Color weight;  // Le cos / (pdf_position pdf_direction)
+};
+
+bool is_delta(const Light& light);
+Color light_power(const Light& light, const Scene& scene);
+std::optional<LightLiSample> sample_li(const Light& light, const Scene& scene, const Vec3& ref,
+                                       float uc, Vec2 u);
+// Solid-angle density of sample_li for the direction wi that reaches the light
+// at p_light with normal n_light (area lights only).
+float pdf_li(const Light& light, const Scene& scene, const Vec3& ref, const Vec3& p_light,
+             const Vec3& n_light);
+// Emitted radiance of an area light at a surface point with normal n toward w.
+Color area_light_L(const AreaLight& light, const Vec3& n, const Vec3& w);
+std::optional<LightLeSample> sample_le(const Light& light, const Scene& scene, float uc, Vec2 u_pos,
+                                       Vec2 u_dir);
+// Intensity of a delta light toward world direction w (unit, from the light).
+Color delta_intensity(const Light& light, const Vec3& w);
+std::string to_string(const Light& light);
+
+}  // namespace caustica

@@ -1,0 +1,35 @@
+// Low-discrepancy pixel samples: Sobol' (0,2)-sequence points, padded across
+// dimensions, with hash-based Owen scrambling keyed by pixel, dimension and
+// seed (Burley 2020, "Practical Hash-based Owen Scrambling", JCGT 9(4)).
+// Every value depends only on (pixel, sample index, dimension, seed), so an
+// image is the same for any thread count and tile order.
+#pragma once
+
+#include <cstdint>
+
+#include "core/math.h"
+
+namespace caustica {
+
+// The first two Sobol' dimensions of `index`, as 32-bit fixed point.
+uint32_t sobol_dim0(uint32_t index);
+uint32_t sobol_dim1(uint32_t index);
+// Nested uniform (Owen) scramble of a 32-bit fixed-point value.
+uint32_t owen_scramble(uint32_t x, uint32_t seed);
+
+// One pixel sample's stream of dimensions. get1d()/get2d() consume the next
+// dimension; a path vertex draws its numbers in a fixed order.
+class PixelSampler {
+public:
+    PixelSampler(uint32_t px, uint32_t py, uint32_t sample_index, uint64_t seed);
+    float get1d();
+    Vec2 get2d();
+
+private:
+    uint32_t dimension_seed();
+    uint64_t pixel_key_;
+    uint32_t index_;
+    uint32_t dimension_ = 0;
+};
+
+}  // namespace caustica

@@ -1,0 +1,67 @@
+// The scene: camera, materials, shapes, luminaires and the ray engine over
+// them. Built by core/scene_loader.cpp from scene.toml.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/bsdf.h"
+#include "core/camera.h"
+#include "core/lights.h"
+#include "core/sampling.h"
+#include "core/shapes.h"
+
+namespace caustica {
+
+class EmbreeScene;
+
+struct Shape {
+    std::string name;
+    ShapeGeometry geometry;
+    uint32_t material = 0;
+    int32_t light = -1;  // index into Scene::lights when the shape emits
+};
+
+// What a camera or photon ray hit, with everything shading needs.
+struct SurfaceInteraction {
+    SurfacePoint sp;
+    float t = 0.0f;
+    uint32_t shape = 0;
+    uint32_t primitive = 0;
+};
+
+struct Scene {
+    std::string file;  // scene.toml path, for messages
+    std::string name;  // output name: the scene's folder for scene.toml, else the stem
+    Camera camera;
+    std::vector<Material> materials;
+    std::vector<std::string> material_names;
+    std::vector<Shape> shapes;
+    std::vector<Light> lights;
+    Distribution1D light_selection;  // lights by power, for next-event estimation
+    Bounds3 bounds;
+    std::shared_ptr<EmbreeScene> rt;
+
+    Scene();
+    ~Scene();
+    Scene(Scene&&) noexcept;
+    Scene& operator=(Scene&&) noexcept;
+
+    // Builds the light distribution, bounds and the ray engine. Call once
+    // after shapes and lights are filled in.
+    void finalize();
+
+    std::optional<SurfaceInteraction> intersect(const Ray& ray, float tmax) const;
+    // True when anything blocks the segment (0, tmax) along the ray.
+    bool occluded(const Vec3& o, const Vec3& d, float tmax) const;
+
+    const Material& material_of(const SurfaceInteraction& si) const {
+        return materials[shapes[si.shape].material];
+    }
+    bool has_specular_shape() const;
+    std::string summary() const;
+};
+
+}  // namespace caustica

@@ -1,0 +1,16 @@
+// Loads scene.toml (format: scenes/README.md) into a finalized Scene.
+// Every mistake is an InputError naming the file, line and key.
+#pragma once
+
+#include <string>
+
+#include "core/scene.h"
+
+namespace caustica {
+
+Scene load_scene(const std::string& path);
+// Loads from TOML text; relative mesh and IES paths resolve against `base_dir`.
+Scene load_scene_from_string(const std::string& text, const std::string& source_name,
+                             const std::string& base_dir);
+
+}  // namespace caustica

@@ -1,0 +1,273 @@
+#include "core/shapes.h"
+
+#include "core/error.h"
+
+namespace caustica {
+
+namespace {
+
+Vec3 triangle_point(const Vec3& a, const Vec3& b, const Vec3& c, Vec2 bary) {
+    return a + bary.x * (b - a) + bary.y * (c - a);
+}
+
+float triangle_area(const Vec3& a, const Vec3& b, const Vec3& c) {
+    return 0.5f * glm::length(glm::cross(b - a, c - a));
+}
+
+// Picks one of two roots of a t^2 + b t + c = 0 in (tmin, tmax), nearest
+// first, with the cancellation-free form of the quadratic formula.
+std::optional<double> nearest_root(double a, double b, double c, double tmin, double tmax,
+                                   double* t_far = nullptr) {
+    const double disc = b * b - 4.0 * a * c;
+    if (disc < 0.0 || a == 0.0) return std::nullopt;
+    const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
+    double t0 = q / a, t1 = q != 0.0 ? c / q : t0;
+    if (t0 > t1) std::swap(t0, t1);
+    if (t_far) *t_far = t1;
+    if (t0 > tmin && t0 < tmax) return t0;
+    if (t1 > tmin && t1 < tmax) return t1;
+    return std::nullopt;
+}
+
+}  // namespace
+
+Vec3 QuadGeometry::normal() const { return glm::normalize(glm::cross(v[1] - v[0], v[3] - v[0])); }
+
+float QuadGeometry::area() const {
+    return triangle_area(v[0], v[1], v[3]) + triangle_area(v[2], v[3], v[1]);
+}
+
+void MeshGeometry::finalize() {
+    const size_t n = triangle_count();
+    triangle_areas.resize(n);
+    total_area = 0.0;
+    for (size_t i = 0; i < n; ++i) {
+        triangle_areas[i] = triangle_area(positions[indices[3 * i]], positions[indices[3 * i + 1]],
+                                          positions[indices[3 * i + 2]]);
+        total_area += triangle_areas[i];
+    }
+    area_distribution = Distribution1D(triangle_areas);
+}
+
+float shape_area(const ShapeGeometry& g) {
+    return std::visit(
+        [](const auto& s) -> float {
+            using T = std::decay_t<decltype(s)>;
+            if constexpr (std::is_same_v<T, SphereGeometry>) {
+                return 4.0f * kPi * s.radius * s.radius;
+            } else if constexpr (std::is_same_v<T, QuadGeometry>) {
+                return s.area();
+            } else if constexpr (std::is_same_v<T, DiskGeometry>) {
+                return kPi * s.radius * s.radius;
+            } else if constexpr (std::is_same_v<T, CylinderGeometry>) {
+                return 2.0f * kPi * s.radius * s.height;
+            } else {
+                return static_cast<float>(s.total_area);
+            }
+        },
+        g);
+}
+
+uint32_t primitive_count(const ShapeGeometry& g) {
+    if (const auto* m = std::get_if<MeshGeometry>(&g)) {
+        return static_cast<uint32_t>(m->triangle_count());
+    }
+    return 1;
+}
+
+Bounds3 primitive_bounds(const ShapeGeometry& g, uint32_t prim) {
+    Bounds3 b;
+    std::visit(
+        [&](const auto& s) {
+            using T = std::decay_t<decltype(s)>;
+            if constexpr (std::is_same_v<T, SphereGeometry>) {
+                b.extend(s.center - Vec3(s.radius));
+                b.extend(s.center + Vec3(s.radius));
+            } else if constexpr (std::is_same_v<T, QuadGeometry>) {
+                for (const Vec3& v : s.v) b.extend(v);
+            } else if constexpr (std::is_same_v<T, DiskGeometry>) {
+                // Extent of a disk along each axis: r sqrt(1 - n_i^2).
+                const Vec3 e = s.radius * glm::sqrt(glm::max(Vec3(0.0f), 1.0f - s.normal * s.normal));
+                b.extend(s.center - e);
+                b.extend(s.center + e);
+            } else if constexpr (std::is_same_v<T, CylinderGeometry>) {
+                const Vec3 e =
+                    s.radius * glm::sqrt(glm::max(Vec3(0.0f), 1.0f - s.axis * s.axis));
+                const Vec3 top = s.base + s.height * s.axis;
+                b.extend(s.base - e);
+                b.extend(s.base + e);
+                b.extend(top - e);
+                b.extend(top + e);
+            } else {
+                for (int k = 0; k < 3; ++k) b.extend(s.positions[s.indices[3 * prim + k]]);
+            }
+        },
+        g);
+    return b;
+}
+
+Bounds3 shape_bounds(const ShapeGeometry& g) {
+    if (const auto* m = std::get_if<MeshGeometry>(&g)) {
+        Bounds3 b;
+        for (const Vec3& p : m->positions) b.extend(p);
+        return b;
+    }
+    return primitive_bounds(g, 0);
+}
+
+AreaSample sample_area(const ShapeGeometry& g, float uc, Vec2 u) {
+    return std::visit(
+        [&](const auto& s) -> AreaSample {
+            using T = std::decay_t<decltype(s)>;
+            if constexpr (std::is_same_v<T, SphereGeometry>) {
+                const Vec3 n = sample_uniform_sphere(u);
+                return {s.center + s.radius * n, n, 1.0f / shape_area(g)};
+            } else if constexpr (std::is_same_v<T, QuadGeometry>) {
+                const float a0 = triangle_area(s.v[0], s.v[1], s.v[3]);
+                const float total = s.area();
+                const Vec2 b = sample_uniform_triangle(u);
+                const Vec3 p = uc * total < a0 ? triangle_point(s.v[0], s.v[1], s.v[3], b)
+                                               : triangle_point(s.v[2], s.v[3], s.v[1], b);
+                return {p, s.normal(), 1.0f / total};
+            } else if constexpr (std::is_same_v<T, DiskGeometry>) {
+                const Vec2 d = s.radius * sample_uniform_disk_concentric(u);
+                const Frame f = s.frame();
+                return {s.center + f.s * d.x + f.t * d.y, s.normal, 1.0f / shape_area(g)};
+            } else if constexpr (std::is_same_v<T, CylinderGeometry>) {
+                const Frame f = s.frame();
+                const float phi = 2.0f * kPi * u.y;
+                const Vec3 radial = f.s * std::cos(phi) + f.t * std::sin(phi);
+                return {s.base + s.axis * (u.x * s.height) + s.radius * radial, radial,
+                        1.0f / shape_area(g)};
+            } else {
+                float pmf = 0.0f;
+                const size_t tri = s.area_distribution.sample_discrete(uc, &pmf);
+                const Vec3& a = s.positions[s.indices[3 * tri]];
+                const Vec3& b = s.positions[s.indices[3 * tri + 1]];
+                const Vec3& c = s.positions[s.indices[3 * tri + 2]];
+                const Vec3 p = triangle_point(a, b, c, sample_uniform_triangle(u));
+                return {p, glm::normalize(glm::cross(b - a, c - a)),
+                        static_cast<float>(1.0 / s.total_area)};
+            }
+        },
+        g);
+}
+
+std::optional<double> intersect_sphere(const SphereGeometry& s, const DVec3& o, const DVec3& d,
+                                       double tmin, double tmax) {
+    // Hearn-Baker form for the discriminant (Haines et al., "Precision
+    // Improvements for Ray/Sphere Intersection", Ray Tracing Gems, ch. 7).
+    const DVec3 f = o - DVec3(s.center);
+    const double a = glm::dot(d, d);
+    const double b = 2.0 * glm::dot(f, d);
+    const double r = s.radius;
+    const DVec3 l = f - (glm::dot(f, d) / a) * d;
+    const double disc = 4.0 * a * (r * r - glm::dot(l, l));
+    if (disc < 0.0) return std::nullopt;
+    const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
+    const double c = glm::dot(f, f) - r * r;
+    double t0 = q / a, t1 = q != 0.0 ? c / q : t0;
+    if (t0 > t1) std::swap(t0, t1);
+    if (t0 > tmin && t0 < tmax) return t0;
+    if (t1 > tmin && t1 < tmax) return t1;
+    return std::nullopt;
+}
+
+std::optional<double> intersect_disk(const DiskGeometry& s, const DVec3& o, const DVec3& d,
+                                     double tmin, double tmax) {
+    const DVec3 n(s.normal);
+    const double denom = glm::dot(n, d);
+    if (denom == 0.0) return std::nullopt;
+    const double t = glm::dot(DVec3(s.center) - o, n) / denom;
+    if (!(t > tmin && t < tmax)) return std::nullopt;
+    const DVec3 p = o + t * d - DVec3(s.center);
+    if (glm::dot(p, p) > static_cast<double>(s.radius) * s.radius) return std::nullopt;
+    return t;
+}
+
+std::optional<double> intersect_cylinder(const CylinderGeometry& s, const DVec3& o,
+                                         const DVec3& d, double tmin, double tmax) {
+    const DVec3 axis(s.axis);
+    const DVec3 f = o - DVec3(s.base);
+    // Components perpendicular to the axis.
+    const DVec3 dp = d - glm::dot(d, axis) * axis;
+    const DVec3 fp = f - glm::dot(f, axis) * axis;
+    const double a = glm::dot(dp, dp);
+    const double b = 2.0 * glm::dot(fp, dp);
+    const double c = glm::dot(fp, fp) - static_cast<double>(s.radius) * s.radius;
+    double t_far = 0.0;
+    auto t = nearest_root(a, b, c, tmin, tmax, &t_far);
+    auto within_height = [&](double tt) {
+        const double h = glm::dot(f + tt * d, axis);
+        return h >= 0.0 && h <= s.height;
+    };
+    if (t && within_height(*t)) return t;
+    // The near root lies outside the height range: the far root may still hit.
+    if (t && *t < t_far && t_far < tmax && within_height(t_far)) return t_far;
+    return std::nullopt;
+}
+
+SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const Vec3& p_hit) {
+    return std::visit(
+        [&](const auto& s) -> SurfacePoint {
+            using T = std::decay_t<decltype(s)>;
+            SurfacePoint sp;
+            if constexpr (std::is_same_v<T, SphereGeometry>) {
+                const Vec3 n = glm::normalize(p_hit - s.center);
+                // Re-project onto the surface to remove the error of o + t d.
+                sp.p = s.center + s.radius * n;
+                sp.ng = sp.ns = n;
+                const float phi = std::atan2(n.z, n.x);
+                sp.uv = {(phi < 0 ? phi + 2 * kPi : phi) * kInv2Pi,
+                         std::acos(std::clamp(n.y, -1.0f, 1.0f)) * kInvPi};
+            } else if constexpr (std::is_same_v<T, QuadGeometry>) {
+                sp.p = b.x + b.y <= 1.0f
+                           ? triangle_point(s.v[0], s.v[1], s.v[3], b)
+                           : triangle_point(s.v[2], s.v[3], s.v[1], Vec2(1.0f) - b);
+                sp.ng = sp.ns = s.normal();
+                sp.uv = b;
+            } else if constexpr (std::is_same_v<T, DiskGeometry>) {
+                const Frame f = s.frame();
+                Vec3 local = f.to_local(p_hit - s.center);
+                local.z = 0.0f;
+                sp.p = s.center + f.to_world(local);
+                sp.ng = sp.ns = s.normal;
+                const float phi = std::atan2(local.y, local.x);
+                sp.uv = {std::sqrt(local.x * local.x + local.y * local.y) / s.radius,
+                         (phi < 0 ? phi + 2 * kPi : phi) * kInv2Pi};
+            } else if constexpr (std::is_same_v<T, CylinderGeometry>) {
+                const Frame f = s.frame();
+                const Vec3 local = f.to_local(p_hit - s.base);
+                const Vec3 radial = glm::normalize(Vec3(local.x, local.y, 0.0f));
+                sp.p = s.base + f.to_world(Vec3(s.radius * radial.x, s.radius * radial.y, local.z));
+                sp.ng = sp.ns = f.to_world(radial);
+                const float phi = std::atan2(radial.y, radial.x);
+                sp.uv = {(phi < 0 ? phi + 2 * kPi : phi) * kInv2Pi, local.z / s.height};
+            } else {
+                const uint32_t i0 = s.indices[3 * prim], i1 = s.indices[3 * prim + 1],
+                               i2 = s.indices[3 * prim + 2];
+                const Vec3 &a = s.positions[i0], &bb = s.positions[i1], &c = s.positions[i2];
+                sp.p = triangle_point(a, bb, c, b);
+                sp.ng = glm::normalize(glm::cross(bb - a, c - a));
+                sp.ns = sp.ng;
+                if (!s.normals.empty()) {
+                    const Vec3 ns = (1.0f - b.x - b.y) * s.normals[i0] + b.x * s.normals[i1] +
+                                    b.y * s.normals[i2];
+                    const float len = glm::length(ns);
+                    if (len > 0.0f) sp.ns = glm::dot(ns, sp.ng) < 0 ? -ns / len : ns / len;
+                }
+                sp.uv = s.uvs.empty() ? b
+                                      : (1.0f - b.x - b.y) * s.uvs[i0] + b.x * s.uvs[i1] +
+                                            b.y * s.uvs[i2];
+            }
+            return sp;
+        },
+        g);
+}
+
+std::string shape_type_name(const ShapeGeometry& g) {
+    static const char* names[] = {"sphere", "quad", "disk", "cylinder", "mesh"};
+    return names[g.index()];
+}
+
+}  // namespace caustica

@@ -1,0 +1,115 @@
+// Shape geometry: analytic spheres, quads, disks and cylinders, and triangle
+// meshes, all in world space (transforms are applied at load time). This file
+// holds the math — intersection, surface points, area sampling — and no ray
+// engine: core/embree_scene.cpp calls into it.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "core/math.h"
+#include "core/sampling.h"
+
+namespace caustica {
+
+// Sphere; outward normal; uv = (phi / 2pi, theta / pi) with theta from +y.
+struct SphereGeometry {
+    Vec3 center{0.0f};
+    float radius = 1.0f;
+};
+
+// Planar quad v0 v1 v2 v3 (a parallelogram or any planar convex quad).
+// Normal n = normalize((v1 - v0) x (v3 - v0)): counter-clockwise seen from
+// the side it points to. uv: bilinear coordinates with v0 at (0,0), v1 at
+// (1,0), v3 at (0,1).
+struct QuadGeometry {
+    Vec3 v[4];
+    Vec3 normal() const;
+    float area() const;
+};
+
+// Disk of `radius` around `center`, facing `normal`; uv = (r / radius, phi / 2pi).
+struct DiskGeometry {
+    Vec3 center{0.0f};
+    Vec3 normal{0.0f, 1.0f, 0.0f};
+    float radius = 1.0f;
+    Frame frame() const { return Frame(normal); }
+};
+
+// Open cylinder side around `axis` from `base` to base + height * axis; the
+// normal points away from the axis. uv = (phi / 2pi, height fraction).
+struct CylinderGeometry {
+    Vec3 base{0.0f};
+    Vec3 axis{0.0f, 1.0f, 0.0f};
+    float radius = 1.0f;
+    float height = 1.0f;
+    Frame frame() const { return Frame(axis); }
+};
+
+// Indexed triangle mesh; flat shaded unless per-vertex normals are given.
+struct MeshGeometry {
+    std::vector<Vec3> positions;
+    std::vector<Vec3> normals;  // empty: flat
+    std::vector<Vec2> uvs;      // empty: per-triangle barycentric uv
+    std::vector<uint32_t> indices;
+    std::vector<float> triangle_areas;
+    Distribution1D area_distribution;  // triangles by area, for sampling
+    double total_area = 0.0;
+    size_t triangle_count() const { return indices.size() / 3; }
+    void finalize();  // fills triangle_areas, area_distribution, total_area
+};
+
+using ShapeGeometry =
+    std::variant<SphereGeometry, QuadGeometry, DiskGeometry, CylinderGeometry, MeshGeometry>;
+
+struct Bounds3 {
+    Vec3 lo{std::numeric_limits<float>::max()};
+    Vec3 hi{-std::numeric_limits<float>::max()};
+    void extend(const Vec3& p) { lo = glm::min(lo, p); hi = glm::max(hi, p); }
+    void extend(const Bounds3& b) { lo = glm::min(lo, b.lo); hi = glm::max(hi, b.hi); }
+    bool empty() const { return lo.x > hi.x; }
+    Vec3 center() const { return 0.5f * (lo + hi); }
+};
+
+// A point on a surface with what shading needs.
+struct SurfacePoint {
+    Vec3 p;
+    Vec3 ng;  // geometric normal, the shape's outward side
+    Vec3 ns;  // shading normal, same side as ng
+    Vec2 uv;
+};
+
+// Area sample of a shape: point, normal and density per unit area.
+struct AreaSample {
+    Vec3 p;
+    Vec3 n;
+    float pdf_area = 0.0f;
+};
+
+float shape_area(const ShapeGeometry& g);
+Bounds3 shape_bounds(const ShapeGeometry& g);
+// Bounds of one primitive (triangle index for meshes; 0 otherwise).
+Bounds3 primitive_bounds(const ShapeGeometry& g, uint32_t prim);
+uint32_t primitive_count(const ShapeGeometry& g);
+AreaSample sample_area(const ShapeGeometry& g, float uc, Vec2 u);
+
+// Analytic ray intersection for spheres, disks and cylinders in double
+// precision: nearest t in (tmin, tmax), or nullopt. Used by the ray engine's
+// user-geometry callbacks.
+std::optional<double> intersect_sphere(const SphereGeometry& s, const DVec3& o, const DVec3& d,
+                                       double tmin, double tmax);
+std::optional<double> intersect_disk(const DiskGeometry& s, const DVec3& o, const DVec3& d,
+                                     double tmin, double tmax);
+std::optional<double> intersect_cylinder(const CylinderGeometry& s, const DVec3& o,
+                                         const DVec3& d, double tmin, double tmax);
+
+// Surface point from a hit. `b` is the ray engine's barycentric (u, v) for
+// triangles and quads; analytic shapes recompute from `p_hit`.
+SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const Vec3& p_hit);
+
+std::string shape_type_name(const ShapeGeometry& g);
+
+}  // namespace caustica

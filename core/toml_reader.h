@@ -1,0 +1,84 @@
+// Reading TOML with checks: every getter names the file, line and key in its
+// error; finish() rejects every key nobody read, suggesting the nearest valid
+// one. toml++ appears in this pair of files and in the config parsers that
+// take a TomlTable.
+#pragma once
+
+#include <optional>
+#include <set>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <toml++/toml.h>
+
+#include "core/color.h"
+#include "core/error.h"
+#include "core/math.h"
+
+namespace caustica {
+
+// Parses a file; a syntax error becomes an InputError with its line.
+toml::table parse_toml_file(const std::string& path);
+toml::table parse_toml_string(std::string_view text, const std::string& source_name);
+
+// Levenshtein distance, for "did you mean" suggestions.
+size_t edit_distance(std::string_view a, std::string_view b);
+
+class TomlTable {
+public:
+    // `path` is the dotted name of this table in messages ("camera",
+    // "shapes[2]", "" for the root); `file` names the document for nodes
+    // without a source (inserted by overrides).
+    TomlTable(const toml::table& table, std::string path, std::string file);
+
+    bool has(std::string_view key) const { return table_->contains(key); }
+    const std::string& path() const { return path_; }
+    const std::string& file() const { return file_; }
+    std::string key_path(std::string_view key) const;
+
+    std::optional<double> number(std::string_view key) const;
+    double number(std::string_view key, double fallback) const;
+    double required_number(std::string_view key) const;
+    std::optional<int64_t> integer(std::string_view key) const;
+    int64_t integer(std::string_view key, int64_t fallback) const;
+    bool boolean(std::string_view key, bool fallback) const;
+    std::optional<std::string> string(std::string_view key) const;
+    std::string string(std::string_view key, const std::string& fallback) const;
+    std::string required_string(std::string_view key) const;
+    std::optional<Vec3> vec3(std::string_view key) const;
+    Vec3 required_vec3(std::string_view key) const;
+    std::optional<Vec2> vec2(std::string_view key) const;
+    // A colour: an array of three numbers, or one number for grey.
+    std::optional<Color> color(std::string_view key) const;
+    std::vector<Vec3> vec3_list(std::string_view key) const;
+    std::vector<double> number_list(std::string_view key) const;
+    std::optional<std::vector<std::string>> string_list(std::string_view key) const;
+    std::optional<TomlTable> table(std::string_view key) const;
+    std::vector<TomlTable> table_array(std::string_view key) const;
+    // The value must be one of `choices`.
+    std::string choice(std::string_view key, const std::string& fallback,
+                       const std::vector<std::string>& choices) const;
+
+    // Marks a key as read without reading it (keys handled elsewhere).
+    void accept(std::string_view key) const { read_.insert(std::string(key)); }
+    [[noreturn]] void fail(std::string_view key, const std::string& message) const;
+    // Throws for the first key that no getter read.
+    void finish() const;
+
+    // Source line of a key (0 if unknown), and of the table itself.
+    int line_of(std::string_view key) const;
+    std::string file_of(std::string_view key) const;
+
+private:
+    const toml::node* get(std::string_view key) const;
+    const toml::table* table_;
+    std::string path_;
+    std::string file_;
+    mutable std::set<std::string> read_;
+};
+
+// Finite-number check for user values: throws naming the key.
+void require_finite(const TomlTable& t, std::string_view key, const Vec3& v);
+
+}  // namespace caustica

@@ -1,0 +1,246 @@
+#include "passes/gathering_pass.h"
+
+#include <tbb/blocked_range2d.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <chrono>
+#include <sstream>
+
+#include "core/sampler.h"
+
+namespace caustica {
+
+void GatherConfig::parse(const TomlTable& t) {
+    spp = static_cast<int>(t.integer("spp", spp));
+    max_depth = static_cast<int>(t.integer("max_depth", max_depth));
+    rr_depth = static_cast<int>(t.integer("rr_depth", rr_depth));
+    tile_size = static_cast<int>(t.integer("tile_size", tile_size));
+    t.finish();
+    if (spp < 1 || spp > (1 << 24)) t.fail("spp", "must be in [1, 16777216]");
+    if (max_depth < 1 || max_depth > 1024) t.fail("max_depth", "must be in [1, 1024]");
+    if (rr_depth < 1) t.fail("rr_depth", "must be >= 1");
+    if (tile_size < 4 || tile_size > 256) t.fail("tile_size", "must be in [4, 256]");
+}
+
+void GatherConfig::validate() const {
+    if (spp < 1 || max_depth < 1 || rr_depth < 1 || tile_size < 4) {
+        throw InputError("", 0, "gather", "invalid gathering configuration: " + to_toml());
+    }
+}
+
+std::string GatherConfig::to_toml() const {
+    std::ostringstream out;
+    out << "[gather]\n"
+        << "spp = " << spp << "\n"
+        << "max_depth = " << max_depth << "\n"
+        << "rr_depth = " << rr_depth << "\n"
+        << "tile_size = " << tile_size << "\n";
+    return out.str();
+}
+
+GatheringPass::GatheringPass(const Scene& scene, const GatherConfig& config, CausticMode mode,
+                             uint64_t seed)
+    : scene_(scene), config_(config), mode_(mode), seed_(seed) {
+    config_.validate();
+}
+
+namespace {
+
+// The geometric normal on the side of direction w.
+Vec3 facing(const Vec3& ng, const Vec3& w) { return glm::dot(ng, w) >= 0.0f ? ng : -ng; }
+
+}  // namespace
+
+PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index, uint64_t* rays,
+                                              uint64_t* shadow_rays) const {
+    PixelSampler sampler(static_cast<uint32_t>(px), static_cast<uint32_t>(py), index, seed_);
+    PathContributions out;
+    const Vec2 film = Vec2(px, py) + sampler.get2d();
+    const Vec2 lens = sampler.get2d();
+    Ray ray = scene_.camera.generate_ray(film, lens);
+
+    Color beta(1.0f);
+    float eta_scale = 1.0f;
+    int diffuse_vertices = 0;          // D vertices so far on the camera path
+    bool specular_since_diffuse = false;
+    bool prev_specular = true;         // the camera counts as a delta "vertex"
+    float prev_bsdf_pdf = 0.0f;
+    Vec3 prev_p(0.0f);
+
+    for (int depth = 0;; ++depth) {
+        ++*rays;
+        const auto si = scene_.intersect(ray, std::numeric_limits<float>::infinity());
+        if (!si) break;
+        const Shape& shape = scene_.shapes[si->shape];
+        const Material& material = scene_.materials[shape.material];
+        const Vec3 ng = si->sp.ng;
+
+        // Beer-Lambert absorption over a segment that ran inside a dielectric.
+        if (const auto* d = std::get_if<DielectricBsdf>(&material)) {
+            if (!d->absorption.is_black() && glm::dot(ray.d, ng) > 0.0f) {
+                beta *= exp(d->absorption * -si->t);
+            }
+        }
+
+        // Emission found by the path (camera ray or BSDF sample).
+        if (shape.light >= 0) {
+            const auto& light = std::get<AreaLight>(scene_.lights[shape.light]);
+            const Color Le = area_light_L(light, ng, -ray.d);
+            if (!Le.is_black()) {
+                PathClass cls = PathClass::Emission;
+                bool counted = true;
+                if (diffuse_vertices > 0) {
+                    if (specular_since_diffuse) {
+                        cls = PathClass::Caustic;
+                        counted = mode_ == CausticMode::PathTraced;
+                    } else {
+                        cls = diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect;
+                    }
+                }
+                if (counted) {
+                    float w = 1.0f;
+                    if (!prev_specular) {
+                        const float light_pdf =
+                            scene_.light_selection.discrete_pmf(shape.light) *
+                            pdf_li(scene_.lights[shape.light], scene_, prev_p, si->sp.p, ng);
+                        w = power_heuristic(prev_bsdf_pdf, light_pdf);
+                    }
+                    out.add(cls, beta * Le * w);
+                }
+            }
+        }
+        if (depth >= config_.max_depth) break;
+
+        const Frame frame(si->sp.ns);
+        const Vec3 wo = frame.to_local(-ray.d);
+        const float u_light_select = sampler.get1d();
+        const Vec2 u_light = sampler.get2d();
+        const float u_bsdf_lobe = sampler.get1d();
+        const Vec2 u_bsdf = sampler.get2d();
+        const float u_rr = sampler.get1d();
+
+        const bool diffuse_vertex = !is_specular(material);
+        if (diffuse_vertex) {
+            ++diffuse_vertices;
+            specular_since_diffuse = false;
+            // Next-event estimation.
+            float select_pmf = 0.0f, u_light_c = 0.0f;
+            if (!scene_.lights.empty()) {
+                const size_t li =
+                    scene_.light_selection.sample_discrete(u_light_select, &select_pmf, &u_light_c);
+                const Light& light = scene_.lights[li];
+                const auto ls = sample_li(light, scene_, si->sp.p, u_light_c, u_light);
+                if (ls && ls->pdf > 0.0f && !ls->Li.is_black() &&
+                    glm::dot(ls->wi, ng) * glm::dot(-ray.d, ng) > 0.0f) {
+                    const Vec3 wi = frame.to_local(ls->wi);
+                    const Color f = bsdf_f(material, wo, wi, TransportMode::Radiance) *
+                                    abs_cos_theta(wi);
+                    if (!f.is_black()) {
+                        const Vec3 o = offset_ray_origin(si->sp.p, facing(ng, ls->wi));
+                        const float tmax =
+                            ls->delta ? glm::length(ls->p_light - o) : ls->distance * (1.0f - 1e-4f);
+                        ++*rays;
+                        ++*shadow_rays;
+                        if (!scene_.occluded(o, ls->wi, tmax)) {
+                            const float light_pdf = select_pmf * ls->pdf;
+                            const float w =
+                                ls->delta ? 1.0f
+                                          : power_heuristic(light_pdf, bsdf_pdf(material, wo, wi));
+                            const PathClass cls =
+                                diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect;
+                            out.add(cls, beta * f * ls->Li * (w / light_pdf));
+                        }
+                    }
+                }
+            }
+        }
+
+        // Continue the path by sampling the BSDF.
+        const auto bs = bsdf_sample(material, wo, u_bsdf_lobe, u_bsdf, TransportMode::Radiance);
+        if (!bs || bs->pdf <= 0.0f || bs->f.is_black()) break;
+        const Vec3 wi = frame.to_world(bs->wi);
+        // A reflection must leave on the side it arrived from, a transmission
+        // on the other: otherwise shading normals would leak light.
+        const bool same_side = glm::dot(wi, ng) * glm::dot(-ray.d, ng) > 0.0f;
+        if (same_side == bs->is_transmission()) break;
+        beta *= bs->f * (abs_cos_theta(bs->wi) / bs->pdf);
+        if (bs->is_specular()) {
+            specular_since_diffuse = true;
+        }
+        if (bs->is_transmission()) eta_scale *= sqr(bs->eta);
+        prev_specular = bs->is_specular();
+        prev_bsdf_pdf = bs->pdf;
+        prev_p = si->sp.p;
+        ray = Ray{offset_ray_origin(si->sp.p, facing(ng, wi)), wi};
+
+        // Russian roulette on the throughput (with the radiance scaling by
+        // eta^2 removed, as pbrt-v4 does).
+        if (depth + 1 >= config_.rr_depth) {
+            const float q = std::max(0.0f, 1.0f - (beta * eta_scale).max_component());
+            if (u_rr < q) break;
+            beta /= 1.0f - q;
+        }
+        if (!beta.is_finite()) break;
+    }
+    return out;
+}
+
+GatherStats GatheringPass::render(Film& film, const RenderControl& control) const {
+    using clock = std::chrono::steady_clock;
+    const auto start = clock::now();
+    const int w = film.width(), h = film.height(), ts = config_.tile_size;
+    const bool timed = control.time_limit_seconds > 0.0;
+    const int planned = timed ? (1 << 24) : config_.spp;
+    tbb::enumerable_thread_specific<std::pair<uint64_t, uint64_t>> counters(
+        std::make_pair(uint64_t{0}, uint64_t{0}));
+    GatherStats stats;
+    double last_pass_seconds = 0.0;
+    for (int pass = 0; pass < planned; ++pass) {
+        const auto pass_start = clock::now();
+        tbb::parallel_for(
+            tbb::blocked_range2d<int>(0, (h + ts - 1) / ts, 1, 0, (w + ts - 1) / ts, 1),
+            [&](const tbb::blocked_range2d<int>& r) {
+                auto& [rays, shadow] = counters.local();
+                for (int ty = r.rows().begin(); ty < r.rows().end(); ++ty) {
+                    for (int tx = r.cols().begin(); tx < r.cols().end(); ++tx) {
+                        if (control.interrupt && control.interrupt->load()) return;
+                        for (int y = ty * ts; y < std::min(h, (ty + 1) * ts); ++y) {
+                            for (int x = tx * ts; x < std::min(w, (tx + 1) * ts); ++x) {
+                                PathContributions c = sample_pixel(
+                                    x, y, static_cast<uint32_t>(pass), &rays, &shadow);
+                                for (Color& v : c.L) {
+                                    if (!v.is_finite()) v = Color(0.0f);
+                                }
+                                film.add_sample(x, y, c);
+                            }
+                        }
+                    }
+                }
+            });
+        const double elapsed = std::chrono::duration<double>(clock::now() - start).count();
+        last_pass_seconds = std::chrono::duration<double>(clock::now() - pass_start).count();
+        if (control.interrupt && control.interrupt->load()) {
+            stats.interrupted = true;
+            break;
+        }
+        stats.passes = pass + 1;
+        if (control.progress) {
+            const double frac = timed ? std::min(1.0, elapsed / control.time_limit_seconds)
+                                      : static_cast<double>(pass + 1) / planned;
+            control.progress(pass + 1, timed ? 0 : planned, elapsed, frac);
+        }
+        // Stop when one more pass would, on average, end farther past the
+        // limit than stopping now ends before it.
+        if (timed && elapsed + 0.5 * last_pass_seconds >= control.time_limit_seconds) break;
+    }
+    for (const auto& [rays, shadow] : counters) {
+        stats.rays += rays;
+        stats.shadow_rays += shadow;
+    }
+    stats.samples = film.total_samples();
+    stats.seconds = std::chrono::duration<double>(clock::now() - start).count();
+    return stats;
+}
+
+}  // namespace caustica

@@ -1,0 +1,82 @@
+// The gathering pass: a unidirectional path tracer from the camera with
+// next-event estimation and multiple importance sampling (power heuristic,
+// Veach 1997, ch. 9), Russian roulette, Owen-scrambled Sobol' pixel samples
+// and a one-pixel box filter. Every contribution is tagged with its path
+// class (passes/film.h).
+//
+// Parameters ([gather] in passes.toml):
+//
+// | key         | default | meaning                                              |
+// |-------------|---------|------------------------------------------------------|
+// | spp         | 16      | samples per pixel, >= 1 (ignored under --time-limit) |
+// | max_depth   | 10      | scattering events per path, >= 1                     |
+// | rr_depth    | 3       | scattering events before Russian roulette starts     |
+// | tile_size   | 16      | pixels per tile side (parallel work unit), 4..256    |
+//
+//   [gather]
+//   spp = 64
+//   max_depth = 10
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "core/scene.h"
+#include "core/toml_reader.h"
+#include "passes/film.h"
+
+namespace caustica {
+
+struct GatherConfig {
+    int spp = 16;
+    int max_depth = 10;
+    int rr_depth = 3;
+    int tile_size = 16;
+
+    void parse(const TomlTable& t);
+    void validate() const;  // throws InputError for impossible values
+    std::string to_toml() const;
+};
+
+// Which caustic paths the gathering pass counts itself.
+enum class CausticMode {
+    PathTraced,  // emission reached from a D vertex through S vertices is counted
+    External,    // a caustic estimator (photon map, illumination map) covers L S+ D
+};
+
+// How long to run and how to report, set by the command line.
+struct RenderControl {
+    double time_limit_seconds = 0.0;  // > 0: sample passes until the time is spent
+    const std::atomic<bool>* interrupt = nullptr;
+    // Called after each sample pass with (passes done, planned passes or 0
+    // when time-limited, elapsed seconds, fraction done in [0, 1]).
+    std::function<void(int, int, double, double)> progress;
+};
+
+struct GatherStats {
+    double seconds = 0.0;
+    int passes = 0;          // whole sample passes completed
+    uint64_t samples = 0;    // camera samples taken (all pixels)
+    uint64_t rays = 0;       // intersection + shadow rays
+    uint64_t shadow_rays = 0;
+    bool interrupted = false;
+};
+
+class GatheringPass {
+public:
+    GatheringPass(const Scene& scene, const GatherConfig& config, CausticMode mode, uint64_t seed);
+    GatherStats render(Film& film, const RenderControl& control) const;
+    // Radiance of one camera sample (pixel px, py; sample index i).
+    PathContributions sample_pixel(int px, int py, uint32_t index, uint64_t* rays,
+                                   uint64_t* shadow_rays) const;
+
+private:
+    const Scene& scene_;
+    GatherConfig config_;
+    CausticMode mode_;
+    uint64_t seed_;
+};
+
+}  // namespace caustica

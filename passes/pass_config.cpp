@@ -1,0 +1,106 @@
+#include "passes/pass_config.h"
+
+#include <filesystem>
+#include <sstream>
+
+namespace caustica {
+
+void CausticConfig::parse(const TomlTable& t) {
+    estimator = t.choice("estimator", estimator, {"pathtraced", "photonmap", "illummap"});
+    t.finish();
+    if (estimator != "pathtraced") {
+        t.fail("estimator", "\"" + estimator +
+                                "\" is not implemented yet in this version; use \"pathtraced\"");
+    }
+}
+
+std::string CausticConfig::to_toml() const {
+    return "[caustic]\nestimator = \"" + estimator + "\"\n";
+}
+
+namespace {
+
+bool is_bare_word(const std::string& s) {
+    if (s.empty()) return false;
+    for (char c : s) {
+        if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.')) {
+            return false;
+        }
+    }
+    return !(std::isdigit(static_cast<unsigned char>(s[0])) || s[0] == '-' || s[0] == '.');
+}
+
+std::string trim(const std::string& s) {
+    const size_t a = s.find_first_not_of(" \t");
+    const size_t b = s.find_last_not_of(" \t");
+    return a == std::string::npos ? "" : s.substr(a, b - a + 1);
+}
+
+// Quotes bare words so that `photonmap` and `[photonmap, pathtraced]` are
+// accepted as strings.
+std::string normalise_value(const std::string& value) {
+    const std::string v = trim(value);
+    if (v == "true" || v == "false" || v == "inf" || v == "nan") return v;
+    if (is_bare_word(v)) return "\"" + v + "\"";
+    if (v.size() >= 2 && v.front() == '[' && v.back() == ']') {
+        std::string out = "[";
+        std::stringstream items(v.substr(1, v.size() - 2));
+        std::string item;
+        bool first = true;
+        while (std::getline(items, item, ',')) {
+            const std::string t = trim(item);
+            if (t.empty()) continue;
+            out += (first ? "" : ", ") + (is_bare_word(t) ? "\"" + t + "\"" : t);
+            first = false;
+        }
+        return out + "]";
+    }
+    return v;
+}
+
+}  // namespace
+
+void apply_override(toml::table& root, const std::string& assignment) {
+    const std::string source = "--set " + assignment;
+    const size_t eq = assignment.find('=');
+    if (eq == std::string::npos) {
+        throw InputError("--set", 0, assignment, "expected section.key=value");
+    }
+    const std::string key = trim(assignment.substr(0, eq));
+    const size_t dot = key.find('.');
+    if (dot == std::string::npos || dot == 0 || dot + 1 == key.size()) {
+        throw InputError("--set", 0, key, "expected section.key=value (e.g. gather.spp=16)");
+    }
+    const std::string section = key.substr(0, dot), name = key.substr(dot + 1);
+    const toml::table doc =
+        parse_toml_string("value = " + normalise_value(assignment.substr(eq + 1)), source);
+    if (!root.contains(section)) root.insert(section, toml::table{});
+    toml::table* t = root[section].as_table();
+    if (!t) throw InputError("--set", 0, section, "is not a section");
+    t->insert_or_assign(name, *doc.get("value"));
+}
+
+PassConfig PassConfig::load(const std::optional<std::string>& file,
+                            const std::vector<std::string>& overrides) {
+    PassConfig config;
+    toml::table root;
+    if (file) {
+        if (!std::filesystem::exists(*file)) throw InputError(*file, 0, "", "passes file not found");
+        root = parse_toml_file(*file);
+        config.source = *file;
+    } else {
+        config.source = "(defaults)";
+    }
+    for (const std::string& o : overrides) apply_override(root, o);
+    const TomlTable t(root, "", config.source);
+    if (const auto g = t.table("gather")) config.gather.parse(*g);
+    if (const auto c = t.table("caustic")) config.caustic.parse(*c);
+    t.finish();
+    return config;
+}
+
+std::string PassConfig::to_toml() const {
+    return "# resolved from " + source + "\n" + gather.to_toml() + "\n" + caustic.to_toml();
+}
+
+}  // namespace caustica

@@ -1,0 +1,294 @@
+// Tests of core/image_io: multi-layer EXR round trip, header attributes, the
+// 8-bit sRGB preview, and atomic writes.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/image_io.h"
+
+namespace caustica {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A fresh directory per test, removed afterwards.
+class ImageIoTest : public ::testing::Test {
+  protected:
+    void SetUp() override {
+        const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+        dir_ = fs::temp_directory_path() /
+               ("caustica_image_io_" + std::to_string(::getpid()) + "_" + info->name());
+        fs::remove_all(dir_);
+        fs::create_directories(dir_);
+    }
+    void TearDown() override { fs::remove_all(dir_); }
+
+    std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+    std::vector<std::string> files() const {
+        std::vector<std::string> names;
+        for (const auto& entry : fs::directory_iterator(dir_)) {
+            names.push_back(entry.path().filename().string());
+        }
+        std::sort(names.begin(), names.end());
+        return names;
+    }
+
+    fs::path dir_;
+};
+
+std::string read_text(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream out;
+    out << in.rdbuf();
+    return out.str();
+}
+
+// Writes a minimal uncompressed scanline OpenEXR by hand (OpenEXR file
+// layout, version 2): channels A, B, G, R, Z as 32-bit float, the way another
+// renderer's output looks, without going through image_io itself.
+void write_foreign_rgba_exr(const std::string& path, int width, int height,
+                            const std::vector<float>& rgb) {
+    std::string out;
+    const auto put_bytes = [&](const void* p, size_t n) {
+        out.append(static_cast<const char*>(p), n);
+    };
+    const auto put_i32 = [&](int32_t v) { put_bytes(&v, 4); };  // little-endian host
+    const auto put_f32 = [&](float v) { put_bytes(&v, 4); };
+    const auto put_str = [&](const std::string& v) { out.append(v).push_back('\0'); };
+    const auto attribute = [&](const std::string& name, const std::string& type,
+                               const std::string& value) {
+        put_str(name);
+        put_str(type);
+        put_i32(int32_t(value.size()));
+        out += value;
+    };
+    const auto bytes_of = [](std::initializer_list<int32_t> ints) {
+        return std::string(reinterpret_cast<const char*>(ints.begin()), ints.size() * 4);
+    };
+    const std::vector<std::string> channels = {"A", "B", "G", "R", "Z"};  // sorted
+    std::string chlist;
+    for (const std::string& c : channels) {
+        chlist += c;
+        chlist.push_back('\0');
+        chlist += bytes_of({2, 0, 1, 1});  // FLOAT; pLinear + reserved; x, y sampling
+    }
+    chlist.push_back('\0');
+
+    put_i32(20000630);  // magic
+    put_i32(2);         // version 2, single-part scanline
+    attribute("channels", "chlist", chlist);
+    attribute("compression", "compression", std::string(1, '\0'));
+    attribute("dataWindow", "box2i", bytes_of({0, 0, width - 1, height - 1}));
+    attribute("displayWindow", "box2i", bytes_of({0, 0, width - 1, height - 1}));
+    attribute("lineOrder", "lineOrder", std::string(1, '\0'));
+    const float one = 1.0f, zero = 0.0f;
+    attribute("pixelAspectRatio", "float", std::string(reinterpret_cast<const char*>(&one), 4));
+    std::string center(reinterpret_cast<const char*>(&zero), 4);
+    attribute("screenWindowCenter", "v2f", center + center);
+    attribute("screenWindowWidth", "float", std::string(reinterpret_cast<const char*>(&one), 4));
+    out.push_back('\0');  // end of header
+
+    const size_t line_bytes = size_t(width) * channels.size() * 4;
+    const uint64_t first_block = out.size() + size_t(height) * 8;
+    for (int y = 0; y < height; ++y) {
+        const uint64_t offset = first_block + uint64_t(y) * (8 + line_bytes);
+        put_bytes(&offset, 8);
+    }
+    for (int y = 0; y < height; ++y) {
+        put_i32(y);
+        put_i32(int32_t(line_bytes));
+        for (int c : {-1, 2, 1, 0, -2}) {  // A, B, G, R, Z
+            for (int x = 0; x < width; ++x) {
+                const size_t p = size_t(y) * size_t(width) + size_t(x);
+                put_f32(c >= 0 ? rgb[p * 3 + size_t(c)] : (c == -1 ? 0.5f : 7.0f));
+            }
+        }
+    }
+    std::ofstream(path, std::ios::binary) << out;
+}
+
+// Values that a lossy or half-float path would not keep bit for bit.
+LayeredImage make_layered_image(int width, int height) {
+    LayeredImage image;
+    image.width = width;
+    image.height = height;
+    for (const std::string name : {"", "caustic", "direct.diffuse"}) {
+        ImageLayer layer{name, {}};
+        for (int i = 0; i < width * height * 3; ++i) {
+            const float salt = float(name.size()) * 0.1234567f;
+            layer.rgb.push_back(std::ldexp(1.0f + 1e-7f * float(i), (i % 40) - 20) + salt);
+        }
+        image.layers.push_back(layer);
+    }
+    image.layers[1].rgb[5] = -3.25e-30f;  // a negative and a tiny value survive too
+    image.layers[2].rgb[0] = 6.5e30f;
+    return image;
+}
+
+TEST_F(ImageIoTest, ExrRoundTripIsExact) {
+    const LayeredImage image = make_layered_image(7, 5);
+    write_exr(path("out.exr"), image);
+    const LayeredImage back = read_image(path("out.exr"));
+    EXPECT_EQ(back.width, 7);
+    EXPECT_EQ(back.height, 5);
+    ASSERT_EQ(back.layers.size(), image.layers.size());
+    EXPECT_EQ(back.layers[0].name, "");  // the combined layer comes first
+    for (const ImageLayer& layer : image.layers) {
+        const ImageLayer* read = back.find(layer.name);
+        ASSERT_NE(read, nullptr) << "layer '" << layer.name << "'";
+        ASSERT_EQ(read->rgb.size(), layer.rgb.size());
+        for (size_t i = 0; i < layer.rgb.size(); ++i) {
+            ASSERT_EQ(read->rgb[i], layer.rgb[i]) << "layer '" << layer.name << "' value " << i;
+        }
+    }
+}
+
+TEST_F(ImageIoTest, ExrWithoutCombinedLayerKeepsNamedLayers) {
+    LayeredImage image = make_layered_image(3, 2);
+    image.layers.erase(image.layers.begin());
+    write_exr(path("named.exr"), image);
+    const LayeredImage back = read_image(path("named.exr"));
+    EXPECT_EQ(back.find(""), nullptr);
+    ASSERT_NE(back.find("caustic"), nullptr);
+    ASSERT_NE(back.find("direct.diffuse"), nullptr);
+    EXPECT_EQ(back.find("direct.diffuse")->rgb, image.layers[1].rgb);
+}
+
+TEST_F(ImageIoTest, ExrAttributesRoundTrip) {
+    const std::string config = "[shooting]\nphotons = 1000000\nname = \"caustic \\\"test\\\"\"\n" +
+                               std::string(20000, 'x');
+    write_exr(path("attr.exr"), make_layered_image(2, 2),
+              {{"caustica:config", config}, {"caustica:version", "0.1.0"}});
+    EXPECT_EQ(read_image_attribute(path("attr.exr"), "caustica:config"), config);
+    EXPECT_EQ(read_image_attribute(path("attr.exr"), "caustica:version"), "0.1.0");
+    EXPECT_EQ(read_image_attribute(path("attr.exr"), "caustica:absent"), "");
+    EXPECT_EQ(read_image_attribute(path("attr.exr"), "compression"), "zip");
+}
+
+TEST_F(ImageIoTest, ReadsRgbaExrWrittenByAnotherTool) {
+    // A single-part EXR as pbrt writes it: R, G, B, A (plus a lone Z here),
+    // with no layer prefix. Alpha and Z are not RGB triples and are ignored.
+    const int width = 3, height = 2;
+    std::vector<float> rgb(width * height * 3);
+    for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = 0.25f * float(i) - 1.0f;
+    write_foreign_rgba_exr(path("pbrt.exr"), width, height, rgb);
+
+    const LayeredImage back = read_image(path("pbrt.exr"));
+    EXPECT_EQ(back.width, width);
+    EXPECT_EQ(back.height, height);
+    ASSERT_EQ(back.layers.size(), 1u);
+    EXPECT_EQ(back.layers[0].name, "");
+    EXPECT_EQ(back.layers[0].rgb, rgb);
+}
+
+TEST_F(ImageIoTest, PngPreviewUsesExactSrgbCurve) {
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    const float inf = std::numeric_limits<float>::infinity();
+    // 4 x 2 pixels; expected bytes computed from the piecewise sRGB OETF:
+    // 0.5 -> 187.516, 0.18 -> 117.646, 0.002 -> 6.589 (linear segment; a pure
+    // 2.2 gamma would give 15), 0.0031308 -> 10.315, 0.25 -> 136.960.
+    const std::vector<float> rgb = {
+        0.5f,   0.18f,      0.002f,  // (0, 0)
+        0.0f,   1.0f,       3.0f,    // (1, 0): clamped to [0, 1]
+        -1.0f,  0.0031308f, 0.25f,   // (2, 0): negative clamps to 0
+        nan,    0.5f,       0.5f,    // (3, 0): NaN -> magenta
+        0.5f,   inf,        0.5f,    // (0, 1): inf -> magenta
+        -inf,   0.0f,       0.0f,    // (1, 1): -inf -> magenta
+        0.125f, 0.09f,      0.001f,  // (2, 1): times exposure 2 below
+        1.0f,   1.0f,       1.0f,    // (3, 1)
+    };
+    write_png_preview(path("preview.png"), 4, 2, rgb, 2.0f);
+    write_png_preview(path("unit.png"), 4, 2, rgb);
+    const auto bytes = [](const LayeredImage& image) {
+        std::vector<int> out;
+        for (float v : image.layers.at(0).rgb) out.push_back(int(std::lround(v * 255.0f)));
+        return out;
+    };
+    const std::vector<int> unit = bytes(read_image(path("unit.png")));
+    const std::vector<int> expected_unit = {
+        188, 118, 7,   0,   255, 255, 0,  10, 137, 255, 0,   255,
+        255, 0,   255, 255, 0,   255, 99, 85, 3,   255, 255, 255,
+    };
+    // 0.125 -> 99.086, 0.09 -> 84.617, 0.001 -> 3.295
+    EXPECT_EQ(unit, expected_unit);
+
+    const std::vector<int> doubled = bytes(read_image(path("preview.png")));
+    // exposure 2: 0.125 -> 0.25 -> 137, 0.09 -> 0.18 -> 118, 0.001 -> 0.002 -> 7,
+    // 0.5 -> 1 -> 255, 0.18 -> 0.36 -> 161.734, 0.002 -> 0.004 -> 12.931
+    EXPECT_EQ(doubled[0], 255);
+    EXPECT_EQ(doubled[1], 162);
+    EXPECT_EQ(doubled[2], 13);
+    EXPECT_EQ(doubled[9], 255);  // NaN stays magenta whatever the exposure
+    EXPECT_EQ(doubled[10], 0);
+    EXPECT_EQ(doubled[11], 255);
+    EXPECT_EQ(doubled[18], 137);
+    EXPECT_EQ(doubled[19], 118);
+    EXPECT_EQ(doubled[20], 7);
+}
+
+TEST_F(ImageIoTest, PngPreviewRejectsWrongSize) {
+    EXPECT_THROW(write_png_preview(path("bad.png"), 2, 2, std::vector<float>(11)),
+                 std::runtime_error);
+    EXPECT_TRUE(files().empty());
+}
+
+TEST_F(ImageIoTest, WriteIntoMissingDirectoryThrowsAndLeavesNothing) {
+    const std::string target = path("missing/out.exr");
+    try {
+        write_exr(target, make_layered_image(2, 2));
+        FAIL() << "write_exr into a missing directory did not throw";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find(target), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(write_png_preview(path("missing/out.png"), 1, 1, {0, 0, 0}), std::runtime_error);
+    EXPECT_THROW(write_text_file_atomic(path("missing/out.txt"), "x"), std::runtime_error);
+    EXPECT_TRUE(files().empty());
+}
+
+TEST_F(ImageIoTest, WriteReplacesExistingFilesAndLeavesNoTemporaries) {
+    write_text_file_atomic(path("out.exr"), "not an image");
+    write_text_file_atomic(path("out.png"), "not an image");
+    write_text_file_atomic(path("notes.txt"), "first version, longer than the second");
+
+    LayeredImage image = make_layered_image(3, 3);
+    write_exr(path("out.exr"), image);
+    write_png_preview(path("out.png"), 1, 1, {1.0f, 0.0f, 0.0f});
+    write_text_file_atomic(path("notes.txt"), "second");
+
+    EXPECT_EQ(read_image(path("out.exr")).find("caustic")->rgb, image.layers[1].rgb);
+    EXPECT_EQ(read_image(path("out.png")).layers.at(0).rgb, (std::vector<float>{1, 0, 0}));
+    EXPECT_EQ(read_text(path("notes.txt")), "second");
+    EXPECT_EQ(files(), (std::vector<std::string>{"notes.txt", "out.exr", "out.png"}));
+}
+
+TEST_F(ImageIoTest, ExrWriteFailureKeepsTarget) {
+    write_text_file_atomic(path("keep.exr"), "old");
+    LayeredImage image = make_layered_image(2, 2);
+    image.layers[1].rgb.pop_back();  // wrong size
+    EXPECT_THROW(write_exr(path("keep.exr"), image), std::runtime_error);
+    EXPECT_EQ(read_text(path("keep.exr")), "old");
+    EXPECT_EQ(files(), std::vector<std::string>{"keep.exr"});
+}
+
+TEST_F(ImageIoTest, ReadMissingFileThrowsNamingPath) {
+    const std::string missing = path("nothing.exr");
+    try {
+        read_image(missing);
+        FAIL() << "read_image of a missing file did not throw";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find(missing), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(read_image_attribute(missing, "x"), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace caustica
