@@ -66,18 +66,28 @@ float phong_cos_power(const PhongBsdf& b, const Vec3& wo, const Vec3& wi) {
     return cos_alpha > 0.0f ? std::pow(std::min(cos_alpha, 1.0f), b.exponent) : 0.0f;
 }
 
+// f and the mixture pdf from a precomputed cos^n(alpha), for wo and wi in the
+// same hemisphere; eval and sample share them so a sample's f and pdf equal
+// bsdf_f and bsdf_pdf bit for bit.
+Color phong_f(const PhongBsdf& b, float cos_power) {
+    return b.kd * kInvPi + b.ks * ((b.exponent + 2.0f) * kInv2Pi * cos_power);
+}
+
+float phong_pdf(const PhongBsdf& b, float abs_cos_wi, float cos_power) {
+    const float p_specular = phong_specular_probability(b);
+    const float pdf_diffuse = cosine_hemisphere_pdf(abs_cos_wi);
+    const float pdf_specular = (b.exponent + 1.0f) * kInv2Pi * cos_power;
+    return (1.0f - p_specular) * pdf_diffuse + p_specular * pdf_specular;
+}
+
 Color eval_f(const PhongBsdf& b, const Vec3& wo, const Vec3& wi) {
     if (!same_hemisphere(wo, wi)) return Color(0.0f);
-    const float specular = (b.exponent + 2.0f) * kInv2Pi * phong_cos_power(b, wo, wi);
-    return b.kd * kInvPi + b.ks * specular;
+    return phong_f(b, phong_cos_power(b, wo, wi));
 }
 
 float eval_pdf(const PhongBsdf& b, const Vec3& wo, const Vec3& wi) {
     if (!same_hemisphere(wo, wi)) return 0.0f;
-    const float p_specular = phong_specular_probability(b);
-    const float pdf_diffuse = cosine_hemisphere_pdf(abs_cos_theta(wi));
-    const float pdf_specular = (b.exponent + 1.0f) * kInv2Pi * phong_cos_power(b, wo, wi);
-    return (1.0f - p_specular) * pdf_diffuse + p_specular * pdf_specular;
+    return phong_pdf(b, abs_cos_theta(wi), phong_cos_power(b, wo, wi));
 }
 
 std::optional<BsdfSample> sample_wi(const PhongBsdf& b, const Vec3& wo, float uc, Vec2 u,
@@ -87,7 +97,7 @@ std::optional<BsdfSample> sample_wi(const PhongBsdf& b, const Vec3& wo, float uc
     const bool specular = uc < phong_specular_probability(b);
     Vec3 wi;
     if (specular) {
-        // Inverting the cdf of (n + 1) cos^n(alpha) in cos(alpha): u^(1 / (n + 1)).
+        // The density of c = cos(alpha) is (n + 1) c^n, its cdf c^(n + 1).
         const float cos_alpha = std::pow(u.x, 1.0f / (b.exponent + 1.0f));
         const float sin_alpha = safe_sqrt(1.0f - cos_alpha * cos_alpha);
         const Frame lobe_frame(mirror_local(wo));
@@ -97,11 +107,13 @@ std::optional<BsdfSample> sample_wi(const PhongBsdf& b, const Vec3& wo, float uc
         if (wo.z < 0.0f) wi.z = -wi.z;
     }
     // Lobe directions below the horizon are rejected; MIS needs the mixture pdf.
-    const float pdf = eval_pdf(b, wo, wi);
+    if (!same_hemisphere(wo, wi)) return std::nullopt;
+    const float cos_power = phong_cos_power(b, wo, wi);
+    const float pdf = phong_pdf(b, abs_cos_theta(wi), cos_power);
     if (pdf <= 0.0f) return std::nullopt;
-    const uint8_t flags = specular ? lobe(kBsdfReflection, kBsdfGlossy)
-                                   : lobe(kBsdfReflection, kBsdfDiffuse);
-    return BsdfSample{eval_f(b, wo, wi), wi, pdf, flags, 1.0f};
+    const uint8_t flags =
+        specular ? lobe(kBsdfReflection, kBsdfGlossy) : lobe(kBsdfReflection, kBsdfDiffuse);
+    return BsdfSample{phong_f(b, cos_power), wi, pdf, flags, 1.0f};
 }
 
 // ---------------------------------------------------------------- mirror
@@ -147,8 +159,8 @@ std::optional<BsdfSample> sample_wi(const DielectricBsdf& b, const Vec3& wo, flo
     const float T = 1.0f - R;
     if (uc < R) {
         const Vec3 wi = mirror_local(wo);
-        return BsdfSample{Color(R / abs_cos_theta(wi)), wi, R,
-                          lobe(kBsdfReflection, kBsdfSpecular), 1.0f};
+        return BsdfSample{Color(R / abs_cos_theta(wi)), wi, R, lobe(kBsdfReflection, kBsdfSpecular),
+                          1.0f};
     }
     float eta_p = 1.0f;
     Vec3 wi;
@@ -174,7 +186,9 @@ Color albedo(const MirrorBsdf& b) { return b.reflectance; }
 Color albedo(const ConductorBsdf& b) { return fresnel_conductor(1.0f, b.eta, b.k); }
 Color albedo(const DielectricBsdf&) { return Color(1.0f); }
 
-std::string describe(const DiffuseBsdf& b) { return "diffuse(albedo=" + b.albedo.to_string() + ")"; }
+std::string describe(const DiffuseBsdf& b) {
+    return "diffuse(albedo=" + b.albedo.to_string() + ")";
+}
 std::string describe(const PhongBsdf& b) {
     char exponent[32];
     std::snprintf(exponent, sizeof exponent, "%g", b.exponent);
@@ -190,8 +204,7 @@ std::string describe(const ConductorBsdf& b) {
 std::string describe(const DielectricBsdf& b) {
     char ior[32];
     std::snprintf(ior, sizeof ior, "%g", b.eta);
-    return std::string("dielectric(ior=") + ior + ", absorption=" + b.absorption.to_string() +
-           ")";
+    return std::string("dielectric(ior=") + ior + ", absorption=" + b.absorption.to_string() + ")";
 }
 
 // Fresnel reflectance of one channel of a conductor, eta + i k, seen from a
@@ -199,7 +212,7 @@ std::string describe(const DielectricBsdf& b) {
 // "Principles of Optics", sec. 1.5.2, eqs. 21a/21b),
 //   r_s = (cos_i - eta cos_t) / (cos_i + eta cos_t),
 //   r_p = (eta cos_i - cos_t) / (eta cos_i + cos_t),
-// hold unchanged for a complex eta (Born and Wolf sec. 14.2) with the complex
+// hold unchanged for a complex eta (Born and Wolf ch. 14) with the complex
 // cos_t = sqrt(1 - sin^2_i / eta^2) from Snell's law; unpolarised
 // R = (|r_s|^2 + |r_p|^2) / 2.
 float fresnel_conductor_channel(float cos_i, float n, float k) {

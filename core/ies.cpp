@@ -110,8 +110,8 @@ public:
     int integer(const std::string& key, int lo, int hi) {
         const double x = number(key, "an integer");
         if (x != std::floor(x) || x < lo || x > hi) {
-            fail(key, "expected an integer in [" + std::to_string(lo) + ", " +
-                          std::to_string(hi) + "], found " + to_text(x));
+            fail(key, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                          "], found " + to_text(x));
         }
         return static_cast<int>(x);
     }
@@ -145,7 +145,7 @@ struct Preamble {
     bool has_ballast_lamp_factor = false;  // LM-63-1986/-1991: line 10 field 2 is a factor
     std::string tilt;                      // text after "TILT=", upper-cased
     int tilt_line = 0;
-    size_t data_offset = 0;                // first character after the TILT= line
+    size_t data_offset = 0;  // first character after the TILT= line
 };
 
 // LM-63-1995 and later name themselves "IESNA:LM-63-<year>" (LM-63-2019:
@@ -201,8 +201,8 @@ std::vector<float> read_angles(NumberReader& in, const std::string& key, int n, 
         const std::string what = "angle " + std::to_string(i + 1) + " of " + std::to_string(n);
         const float a = static_cast<float>(in.number(key, what));
         if (a < lo - kAngleEps || a > hi + kAngleEps) {
-            in.fail(key, "angle " + to_text(a) + " outside [" + to_text(lo) + ", " +
-                             to_text(hi) + "]");
+            in.fail(key,
+                    "angle " + to_text(a) + " outside [" + to_text(lo) + ", " + to_text(hi) + "]");
         }
         if (i > 0 && a <= angles[i - 1]) {
             in.fail(key, "angles must be strictly ascending: " + to_text(a) + " after " +
@@ -294,8 +294,8 @@ double read_lamp_lines(NumberReader& in, const Preamble& pre, IesProfile& p, int
     in.number("height");
     const double ballast = in.number("ballast factor");
     if (ballast < 0.0) in.fail("ballast factor", "must not be negative");
-    const char* second = pre.has_ballast_lamp_factor ? "ballast-lamp photometric factor"
-                                                     : "future use";
+    const char* second =
+        pre.has_ballast_lamp_factor ? "ballast-lamp photometric factor" : "future use";
     const double ballast_lamp = in.number(second);
     if (pre.has_ballast_lamp_factor && ballast_lamp < 0.0) in.fail(second, "must not be negative");
     in.number("input watts");
@@ -348,8 +348,8 @@ ColumnLerp horizontal_lerp(const IesProfile& p, float c) {
         }
         return {n - 1, n - 1, 0.0f};
     }
-    const size_t j = std::clamp<size_t>(std::upper_bound(h.begin(), h.end(), x) - h.begin(), 1,
-                                        n - 1);
+    const size_t j =
+        std::clamp<size_t>(std::upper_bound(h.begin(), h.end(), x) - h.begin(), 1, n - 1);
     const float t = (x - h[j - 1]) / (h[j] - h[j - 1]);
     return {j - 1, j, std::clamp(t, 0.0f, 1.0f)};
 }
@@ -401,10 +401,10 @@ float IesProfile::intensity(float gamma_deg, float c_deg) const {
     const size_t nv = vertical_deg.size();
     if (nv < 2 || candela.size() != nv * horizontal_deg.size()) return 0.0f;
     if (!(gamma_deg >= vertical_deg.front() && gamma_deg <= vertical_deg.back())) return 0.0f;
-    const size_t i = std::clamp<size_t>(
-        std::upper_bound(vertical_deg.begin(), vertical_deg.end(), gamma_deg) -
-            vertical_deg.begin(),
-        1, nv - 1);
+    const size_t i =
+        std::clamp<size_t>(std::upper_bound(vertical_deg.begin(), vertical_deg.end(), gamma_deg) -
+                               vertical_deg.begin(),
+                           1, nv - 1);
     const float s = std::clamp(
         (gamma_deg - vertical_deg[i - 1]) / (vertical_deg[i] - vertical_deg[i - 1]), 0.0f, 1.0f);
     const ColumnLerp h = horizontal_lerp(*this, c_deg);
@@ -432,8 +432,10 @@ double IesProfile::total_lumens() const {
         sum += 0.5 * (horizontal_deg[j + 1] - horizontal_deg[j]) * kDegToRad * (g[j] + g[j + 1]);
     }
     switch (symmetry) {
-        case IesSymmetry::Quadrilateral: return 4.0 * sum;
-        case IesSymmetry::Bilateral: return 2.0 * sum;
+        case IesSymmetry::Quadrilateral:
+            return 4.0 * sum;
+        case IesSymmetry::Bilateral:
+            return 2.0 * sum;
         default: {
             const double gap = horizontal_deg.front() + 360.0 - horizontal_deg.back();
             return sum + 0.5 * std::max(0.0, gap) * kDegToRad * (g[nh - 1] + g[0]);

@@ -325,16 +325,17 @@ void parse_shape(const TomlTable& t, LoadContext& ctx) {
 Color parse_intensity(const TomlTable& t, float power_per_intensity) {
     const int given = t.has("intensity") + t.has("power") + t.has("candela") + t.has("lumens");
     if (given != 1) t.fail("intensity", "give exactly one of intensity, power, candela, lumens");
-    const Color color = t.color("color").value_or(Color(1.0f));
+    // A colour goes with photometric quantities only (radiometric ones are RGB).
+    const auto color = [&t] { return t.color("color").value_or(Color(1.0f)); };
     Color I;
     if (t.has("intensity")) {
         I = *t.color("intensity");
     } else if (t.has("power")) {
         I = *t.color("power") / power_per_intensity;
     } else if (t.has("candela")) {
-        I = photometric_to_radiometric(static_cast<float>(*t.number("candela")), color);
+        I = photometric_to_radiometric(static_cast<float>(*t.number("candela")), color());
     } else {
-        I = photometric_to_radiometric(static_cast<float>(*t.number("lumens")), color) /
+        I = photometric_to_radiometric(static_cast<float>(*t.number("lumens")), color()) /
             power_per_intensity;
     }
     if (I.has_negative()) t.fail("intensity", "must not be negative");

@@ -52,6 +52,19 @@ Vec3 facing(const Vec3& ng, const Vec3& w) { return glm::dot(ng, w) >= 0.0f ? ng
 
 }  // namespace
 
+// Both ends of a shadow ray are offset off their surfaces (the light's toward
+// the shaded point), so neither the receiver nor the emitter blocks it.
+bool GatheringPass::shadow_ray_blocked(const Vec3& p, const Vec3& n_out,
+                                       const LightLiSample& ls) const {
+    const Vec3 o = offset_ray_origin(p, n_out);
+    const Vec3 target =
+        ls.delta ? ls.p_light : offset_ray_origin(ls.p_light, facing(ls.n_light, o - ls.p_light));
+    const Vec3 d = target - o;
+    const float dist = glm::length(d);
+    if (dist == 0.0f) return false;
+    return scene_.occluded(o, d / dist, dist);
+}
+
 PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index, uint64_t* rays,
                                               uint64_t* shadow_rays) const {
     PixelSampler sampler(static_cast<uint32_t>(px), static_cast<uint32_t>(py), index, seed_);
@@ -137,12 +150,9 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index, ui
                     const Color f = bsdf_f(material, wo, wi, TransportMode::Radiance) *
                                     abs_cos_theta(wi);
                     if (!f.is_black()) {
-                        const Vec3 o = offset_ray_origin(si->sp.p, facing(ng, ls->wi));
-                        const float tmax =
-                            ls->delta ? glm::length(ls->p_light - o) : ls->distance * (1.0f - 1e-4f);
                         ++*rays;
                         ++*shadow_rays;
-                        if (!scene_.occluded(o, ls->wi, tmax)) {
+                        if (!shadow_ray_blocked(si->sp.p, facing(ng, ls->wi), *ls)) {
                             const float light_pdf = select_pmf * ls->pdf;
                             const float w =
                                 ls->delta ? 1.0f

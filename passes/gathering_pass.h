@@ -73,6 +73,7 @@ public:
                                    uint64_t* shadow_rays) const;
 
 private:
+    bool shadow_ray_blocked(const Vec3& p, const Vec3& n_out, const LightLiSample& ls) const;
     const Scene& scene_;
     GatherConfig config_;
     CausticMode mode_;

@@ -1,1 +1,22 @@
+add_executable(caustica_tests
+  chi2.cpp
+  test_util.cpp
+  test_bsdf.cpp
+  test_cli.cpp
+  test_ies.cpp
+  test_image_io.cpp
+  test_lights.cpp
+  test_mesh_io.cpp
+  test_render.cpp
+  test_sampling.cpp
+  test_scene.cpp
+)
+target_link_libraries(caustica_tests PRIVATE caustica_passes GTest::gtest GTest::gtest_main
+  caustica_warnings)
+target_compile_definitions(caustica_tests PRIVATE
+  CAUSTICA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CAUSTICA_BINARY="$<TARGET_FILE:caustica>")
+add_dependencies(caustica_tests caustica)
 
+include(GoogleTest)
+gtest_discover_tests(caustica_tests DISCOVERY_TIMEOUT 60)

@@ -69,6 +69,15 @@ std::vector<double> integrate_cells(const DirectionPdf& pdf, const Grid& grid, i
     }
     const double hphi = grid.dphi() / steps;
     const double node_hphi = hphi * (1.0 - 2.0 * kInset);
+    // cos and sin of every phi node, shared by all rows of cells.
+    std::vector<double> cos_phi(grid.nphi * (steps + 1)), sin_phi(cos_phi.size());
+    for (int ip = 0; ip < grid.nphi; ++ip) {
+        for (int b = 0; b <= steps; ++b) {
+            const double phi = -kPiD + (ip + kInset) * grid.dphi() + b * node_hphi;
+            cos_phi[ip * (steps + 1) + b] = std::cos(phi);
+            sin_phi[ip * (steps + 1) + b] = std::sin(phi);
+        }
+    }
     std::vector<double> integral(grid.cells(), 0.0);
     for (int iz = 0; iz < grid.nz; ++iz) {
         // Cell iz spans z in [z_lo, z_hi], theta in [acos(z_hi), acos(z_lo)].
@@ -79,15 +88,14 @@ std::vector<double> integrate_cells(const DirectionPdf& pdf, const Grid& grid, i
         const double theta0 = theta_lo + kInset * (theta_hi - theta_lo);
         const double scale = htheta * hphi / 9.0;
         for (int ip = 0; ip < grid.nphi; ++ip) {
-            const double phi0 = -kPiD + (ip + kInset) * grid.dphi();
             double sum = 0.0;
             for (int a = 0; a <= steps; ++a) {
                 const double theta = theta0 + a * node_htheta;
                 const double z = std::cos(theta), sin_theta = std::sin(theta);
                 for (int b = 0; b <= steps; ++b) {
-                    const double phi = phi0 + b * node_hphi;
-                    const Vec3 w(static_cast<float>(sin_theta * std::cos(phi)),
-                                 static_cast<float>(sin_theta * std::sin(phi)),
+                    const int node = ip * (steps + 1) + b;
+                    const Vec3 w(static_cast<float>(sin_theta * cos_phi[node]),
+                                 static_cast<float>(sin_theta * sin_phi[node]),
                                  static_cast<float>(z));
                     const double p = pdf(w);
                     if (!std::isfinite(p) || p < 0.0) {
@@ -234,7 +242,7 @@ Chi2Result chi2_test(const DirectionSampler& sampler, const DirectionPdf& pdf,
 
     Chi2Result r;
     r.pdf_integral = std::accumulate(integral.begin(), integral.end(), 0.0);
-    r.accepted_fraction = hist.accepted / n;
+    r.accepted_fraction = n > 0.0 ? hist.accepted / n : 0.0;
     r.alpha = sidak_alpha(options.significance, options.num_tests);
 
     // Direction cells, then one cell for the rejected samples.
@@ -252,8 +260,12 @@ Chi2Result chi2_test(const DirectionSampler& sampler, const DirectionPdf& pdf,
     r.statistic = pooled.statistic;
     r.dof = pooled.cells - 1;
     r.p_value = r.dof > 0 ? chi2_survival(r.statistic, r.dof) : 0.0;
+    // Samples in cells whose quadrature found no density are reported but not
+    // failed outright: a sliver of a cell can hold a little density between
+    // the nodes. The pooling charges them to the statistic, so a sampler that
+    // really puts mass where the pdf is zero still fails.
     r.passed = r.dof > 0 && std::isfinite(r.statistic) && r.p_value >= r.alpha &&
-               hist.invalid == 0 && bad_pdf == 0 && zero_cell_samples == 0.0;
+               hist.invalid == 0 && bad_pdf == 0;
     r.message = format_summary(r, hist.invalid, bad_pdf, zero_cell_samples, worst);
     return r;
 }

@@ -27,13 +27,13 @@ using DirectionSampler = std::function<std::optional<Vec3>(Rng&)>;
 using DirectionPdf = std::function<float(const Vec3&)>;  // solid-angle density
 
 struct Chi2Options {
-    int cos_theta_bins = 40;        // cells in cos(theta) over [-1, 1]
-    int phi_bins = 80;              // cells in phi over [-pi, pi]
-    int sample_count = 1'000'000;   // N
-    int integration_steps = 16;     // Simpson sub-intervals per cell side (even)
-    double min_expected = 5.0;      // cells expecting fewer samples are pooled
-    double significance = 0.01;     // family-wise level over num_tests tests
-    int num_tests = 1;              // for the Šidák correction
+    int cos_theta_bins = 40;       // cells in cos(theta) over [-1, 1]
+    int phi_bins = 80;             // cells in phi over [-pi, pi]
+    int sample_count = 1'000'000;  // N
+    int integration_steps = 16;    // Simpson sub-intervals per cell side (even)
+    double min_expected = 5.0;     // cells expecting fewer samples are pooled
+    double significance = 0.01;    // family-wise level over num_tests tests
+    int num_tests = 1;             // for the Šidák correction
     uint64_t seed = 1;
 };
 

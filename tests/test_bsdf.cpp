@@ -2,8 +2,6 @@
 // against the pdf, pdf/eval consistency, energy), exact tests of the delta
 // lobes and of the Fresnel equations, and tests of the chi-square helper
 // itself. Every random stream has a fixed seed.
-#include "core/bsdf.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/bsdf.h"
 #include "core/rng.h"
 #include "core/sampling.h"
 #include "tests/chi2.h"
@@ -86,7 +85,9 @@ int chi2_test_count() { return static_cast<int>(sampling_cases().size()) + 2; }
 // Readable test parameter in gtest's output instead of a byte dump.
 void PrintTo(const SamplingCase& c, std::ostream* os) { *os << c.name; }
 
-std::string describe(const SamplingCase& c) { return to_string(c.material) + ", wo = " + str(c.wo); }
+std::string describe(const SamplingCase& c) {
+    return to_string(c.material) + ", wo = " + str(c.wo);
+}
 
 class SampledBsdfTest : public ::testing::TestWithParam<SamplingCase> {};
 
@@ -264,7 +265,7 @@ TEST(PhongBsdf, LobeChosenByUcAgainstAverageWeights) {
 
 // ------------------------------------------------------------ delta lobes
 
-const Vec3 kDeltaWo[] = {direction_deg(0, 0),    direction_deg(30, 40),  direction_deg(75, 200),
+const Vec3 kDeltaWo[] = {direction_deg(0, 0),     direction_deg(30, 40),   direction_deg(75, 200),
                          direction_deg(89.5f, 5), direction_deg(110, 300), direction_deg(160, 80)};
 
 TEST(MirrorBsdf, ReflectsExactly) {
@@ -288,7 +289,7 @@ TEST(MirrorBsdf, ReflectsExactly) {
 }
 
 // Conductor Fresnel in the real closed form (Born and Wolf, "Principles of
-// Optics", sec. 14.4.1, with a^2 + b^2 = |eta^2 - sin^2|), independent of the
+// Optics", ch. 14, with a^2 + b^2 = |eta^2 - sin^2|), independent of the
 // complex-amplitude form in bsdf.cpp.
 double conductor_reference(double cos_i, double n, double k) {
     const double c2 = cos_i * cos_i, s2 = 1.0 - c2;
@@ -296,8 +297,8 @@ double conductor_reference(double cos_i, double n, double k) {
     const double a2b2 = std::sqrt(t * t + 4.0 * n * n * k * k);
     const double a = std::sqrt(std::max(0.0, 0.5 * (a2b2 + t)));
     const double Rs = (a2b2 - 2.0 * a * cos_i + c2) / (a2b2 + 2.0 * a * cos_i + c2);
-    const double Rp =
-        Rs * (c2 * a2b2 - 2.0 * a * cos_i * s2 + s2 * s2) / (c2 * a2b2 + 2.0 * a * cos_i * s2 + s2 * s2);
+    const double Rp = Rs * (c2 * a2b2 - 2.0 * a * cos_i * s2 + s2 * s2) /
+                      (c2 * a2b2 + 2.0 * a * cos_i * s2 + s2 * s2);
     return 0.5 * (Rs + Rp);
 }
 
@@ -462,10 +463,9 @@ TEST(Refract, SnellsLaw) {
 }
 
 // wo from outside (z > 0) and from inside below the critical angle.
-const Vec3 kDielectricWo[] = {direction_deg(0, 0),      direction_deg(30, 40),
-                              direction_deg(60, 100),   direction_deg(85, 200),
-                              direction_deg(180, 0),    direction_deg(160, 300),
-                              direction_deg(140, 20)};
+const Vec3 kDielectricWo[] = {
+    direction_deg(0, 0),   direction_deg(30, 40),   direction_deg(60, 100), direction_deg(85, 200),
+    direction_deg(180, 0), direction_deg(160, 300), direction_deg(140, 20)};
 
 TEST(DielectricBsdf, ReflectionFractionEqualsFresnel) {
     const float eta = 1.5f;
@@ -614,8 +614,8 @@ TEST(Chi2, PassesCorrectPdfIncludingRejection) {
     const auto uniform = [](Rng& rng) -> std::optional<Vec3> {
         return sample_uniform_sphere(rng.uniform2());
     };
-    const stats::Chi2Result r =
-        stats::chi2_test(uniform, [](const Vec3&) { return kInv4Pi; }, small_options(21));
+    const stats::Chi2Result r = stats::chi2_test(
+        uniform, [](const Vec3&) { return kInv4Pi; }, small_options(21));
     EXPECT_TRUE(r.passed) << r.message;
     EXPECT_NEAR(r.pdf_integral, 1.0, 1e-6);
 
@@ -654,6 +654,14 @@ TEST(Chi2, FailsWrongPdf) {
     };
     const stats::Chi2Result c = stats::chi2_test(cosine, narrow, small_options(25));
     EXPECT_FALSE(c.passed) << c.message;
+    // Samples where the pdf is zero: the whole sphere sampled, density only
+    // on the upper hemisphere (normalised there).
+    const auto sphere = [](Rng& rng) -> std::optional<Vec3> {
+        return sample_uniform_sphere(rng.uniform2());
+    };
+    const auto upper_only = [](const Vec3& w) { return w.z > 0.0f ? kInv2Pi : 0.0f; };
+    const stats::Chi2Result d = stats::chi2_test(sphere, upper_only, small_options(26));
+    EXPECT_FALSE(d.passed) << d.message;
 }
 
 }  // namespace

@@ -57,8 +57,8 @@ std::string ies_text(const Table& t, const FileOptions& o = {}) {
     std::ostringstream out;
     out << std::setprecision(10);
     out << o.header << o.tilt;
-    out << "1 -1 " << o.multiplier << " " << t.vertical.size() << " " << t.horizontal.size()
-        << " " << o.type << " 2 0.1 0.2 0.05\n";
+    out << "1 -1 " << o.multiplier << " " << t.vertical.size() << " " << t.horizontal.size() << " "
+        << o.type << " 2 0.1 0.2 0.05\n";
     out << o.ballast << " " << o.second << " 12.5\n";
     out << join(t.vertical, 0, t.vertical.size()) << "\n";
     out << join(t.horizontal, 0, t.horizontal.size()) << "\n";
@@ -88,12 +88,14 @@ Table bilateral_90_270_table() { return {{0, 90}, {90, 180, 270}, {50, 10, 50, 3
 Table full_signed_table() {
     return {{0, 10, 35, 90, 150, 180},
             {-180, -90, -20, 0, 90, 180},
-            {5, 8, 30, 12, 2, 0,  9, 10, 25, 40, 3, 1,  2, 7, 33, 22, 6, 0,
-             4, 4, 20, 18, 1, 1,  6, 9, 15, 31, 0, 0,  5, 8, 30, 12, 2, 0}};
+            {5, 8, 30, 12, 2, 0, 9, 10, 25, 40, 3, 1, 2, 7, 33, 22, 6, 0,
+             4, 4, 20, 18, 1, 1, 6, 9,  15, 31, 0, 0, 5, 8, 30, 12, 2, 0}};
 }
 // No symmetry with the last angle short of 360: wraps from 270 back to 0.
 Table full_gap_table() {
-    return {{0, 45, 90, 180}, {0, 90, 180, 270}, {10, 30, 0, 0, 20, 15, 5, 0, 40, 10, 0, 0, 8, 60, 20, 0}};
+    return {{0, 45, 90, 180},
+            {0, 90, 180, 270},
+            {10, 30, 0, 0, 20, 15, 5, 0, 40, 10, 0, 0, 8, 60, 20, 0}};
 }
 // I0 cos(gamma) sampled every half degree over the lower (or upper) hemisphere.
 Table cosine_table(double i0, bool upper) {

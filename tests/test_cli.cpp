@@ -1,0 +1,136 @@
+// The command line as a user meets it: exit status 2 and a clear message for
+// bad input, outputs written atomically, --set overrides checked.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+
+#include "core/image_io.h"
+#include "tests/test_util.h"
+
+namespace caustica {
+namespace {
+
+using testing::TempDir;
+
+struct RunResult {
+    int status;
+    std::string output;
+};
+
+RunResult run(const std::string& args) {
+    const std::string cmd = std::string(CAUSTICA_BINARY) + " " + args + " 2>&1";
+    FILE* pipe = popen(cmd.c_str(), "r");
+    std::string out;
+    std::array<char, 4096> buf{};
+    while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
+    const int status = pclose(pipe);
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+const char* kScene = R"([camera]
+position = [0, 1, 3]
+look_at = [0, 1, 0]
+fov_y = 40
+resolution = [16, 12]
+[materials.white]
+type = "diffuse"
+albedo = 0.5
+[[shapes]]
+type = "quad"
+material = "white"
+vertices = [[-1, 0, -1], [-1, 0, 1], [1, 0, 1], [1, 0, -1]]
+[[lights]]
+type = "point"
+position = [0, 1, 0]
+intensity = 1
+)";
+
+TEST(Cli, RendersAllOutputs) {
+    TempDir dir;
+    const std::string scene = dir.write("room/scene.toml", kScene);
+    const RunResult r = run("render " + scene + " --out " + dir.file("out") +
+                            " --set gather.spp=2 --quiet");
+    ASSERT_EQ(r.status, 0) << r.output;
+    for (const char* f : {"room.exr", "room.combined.png", "room.direct.png", "room.caustic.png",
+                          "room.stats.json"}) {
+        EXPECT_TRUE(std::filesystem::exists(dir.file("out/") + f)) << f;
+    }
+    const LayeredImage image = read_image(dir.file("out/room.exr"));
+    EXPECT_EQ(image.width, 16);
+    EXPECT_TRUE(image.find("") && image.find("direct") && image.find("indirect") &&
+                image.find("emission") && image.find("caustic"));
+    EXPECT_NE(read_image_attribute(dir.file("out/room.exr"), "caustica:config").find("spp = 2"),
+              std::string::npos);
+    std::ifstream stats(dir.file("out/room.stats.json"));
+    const std::string text((std::istreambuf_iterator<char>(stats)), {});
+    for (const char* key : {"\"passes\"", "\"gather\"", "\"seconds\"", "\"rays\"", "\"traced\"",
+                            "\"spp\": 2", "\"config\""}) {
+        EXPECT_NE(text.find(key), std::string::npos) << key;
+    }
+    // No temporary file is left behind.
+    for (const auto& e : std::filesystem::directory_iterator(dir.file("out"))) {
+        EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+    }
+}
+
+struct CliError {
+    const char* args_after_scene;
+    const char* passes_toml;  // written as passes.toml beside the scene when non-empty
+    const char* expect;
+};
+
+class CliRejects : public ::testing::TestWithParam<CliError> {};
+
+TEST_P(CliRejects, WithStatusTwoAndLocation) {
+    TempDir dir;
+    const std::string scene = dir.write("s/scene.toml", kScene);
+    if (*GetParam().passes_toml) dir.write("s/passes.toml", GetParam().passes_toml);
+    const RunResult r = run("render " + scene + " --out " + dir.file("out") + " " +
+                            GetParam().args_after_scene);
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_NE(r.output.find(GetParam().expect), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(dir.file("out/s.exr")));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Errors, CliRejects,
+    ::testing::Values(
+        CliError{"", "[gather]\nspp = 4\nmax_dept = 3\n",
+                 "passes.toml:3: gather.max_dept: unknown key; did you mean \"max_depth\"?"},
+        CliError{"", "[gather]\nspp = \"many\"\n",
+                 "passes.toml:2: gather.spp: expected an integer, found a string"},
+        CliError{"", "[gathr]\nspp = 4\n", "passes.toml:1: gathr: unknown key; did you mean"},
+        CliError{"--set gather.spp=0", "", "gather.spp: must be in [1, 16777216]"},
+        CliError{"--set gather.sp=4", "", "gather.sp: unknown key; did you mean \"spp\"?"},
+        CliError{"--set gather", "", "expected section.key=value"},
+        CliError{"--set caustic.estimator=magic", "", "caustic.estimator: unknown value \"magic\""},
+        CliError{"--passes /nonexistent/passes.toml", "", "passes"}));
+
+TEST(Cli, MissingSceneFails) {
+    const RunResult r = run("render /nonexistent/scene.toml");
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.output.find("/nonexistent/scene.toml"), std::string::npos) << r.output;
+}
+
+TEST(Cli, BadSceneKeyFailsWithLine) {
+    TempDir dir;
+    std::string text = kScene;
+    text += "color = [1, 1, 1]\n";  // not a key of a point light
+    const std::string scene = dir.write("bad.toml", text);
+    const RunResult r = run("render " + scene + " --out " + dir.file("out"));
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_NE(r.output.find("bad.toml:17: lights[0].color"), std::string::npos) << r.output;
+}
+
+TEST(Cli, HelpListsTheRenderOptions) {
+    const RunResult r = run("render --help");
+    EXPECT_EQ(r.status, 0);
+    for (const char* opt : {"--passes", "--set", "--out", "--threads", "--seed", "--time-limit",
+                            "--quiet"}) {
+        EXPECT_NE(r.output.find(opt), std::string::npos) << opt;
+    }
+}
+
+}  // namespace
+}  // namespace caustica

@@ -1,0 +1,239 @@
+// Scene loading: what the format accepts, and a clear error — file, line,
+// key — for everything it must reject.
+#include <gtest/gtest.h>
+
+#include "tests/test_util.h"
+
+namespace caustica {
+namespace {
+
+using testing::TempDir;
+
+const std::string kHeader = R"([camera]
+position = [0, 1, 3]
+look_at = [0, 1, 0]
+fov_y = 40
+resolution = [32, 24]
+[materials.white]
+type = "diffuse"
+albedo = 0.5
+)";
+
+// Loads `body` after the header and returns the error message ("" if none).
+std::string load_error(const std::string& body, const std::string& base = ".") {
+    try {
+        testing::scene_from_string(kHeader + body, base);
+    } catch (const InputError& e) {
+        return e.what();
+    }
+    return "";
+}
+
+TEST(SceneLoader, LoadsEveryShapeType) {
+    TempDir dir;
+    dir.write("tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    const Scene s = testing::scene_from_string(kHeader + R"(
+[materials.glass]
+type = "dielectric"
+ior = 1.5
+absorption = [0.1, 0.2, 0.3]
+[materials.gold]
+type = "conductor"
+metal = "gold"
+[materials.ring]
+type = "conductor"
+reflectance = 0.9
+[materials.satin]
+type = "phong"
+diffuse = 0.4
+specular = 0.5
+exponent = 30
+[[shapes]]
+type = "sphere"
+material = "glass"
+center = [0, 1, 0]
+radius = 0.5
+transform = { translate = [1, 0, 0], scale = 2.0 }
+[[shapes]]
+type = "quad"
+material = "white"
+vertices = [[-1, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1]]
+[[shapes]]
+type = "disk"
+material = "gold"
+center = [0, 0.1, 0]
+normal = [0, 1, 0]
+radius = 0.2
+[[shapes]]
+type = "cylinder"
+material = "ring"
+base = [0, 0, 0]
+axis = [0, 1, 0]
+radius = 0.5
+height = 0.25
+caps = "both"
+[[shapes]]
+type = "mesh"
+material = "satin"
+file = "tri.obj"
+transform = { rotate = [90, 0, 1, 0], translate = [0, 2, 0] }
+[[lights]]
+type = "spot"
+position = [0, 2, 0]
+direction = [0, -1, 0]
+power = 10
+cone_angle = 30
+falloff = 5
+)",
+                                               dir.path().string());
+    ASSERT_EQ(s.shapes.size(), 7u);  // the capped cylinder adds two disks
+    const auto& sphere = std::get<SphereGeometry>(s.shapes[0].geometry);
+    EXPECT_FLOAT_EQ(sphere.radius, 1.0f);
+    EXPECT_FLOAT_EQ(sphere.center.x, 1.0f);
+    EXPECT_FLOAT_EQ(sphere.center.y, 2.0f);
+    const auto& mesh = std::get<MeshGeometry>(s.shapes[6].geometry);
+    // rotate 90 degrees about y maps x to -z.
+    EXPECT_NEAR(mesh.positions[1].z, -1.0f, 1e-6f);
+    EXPECT_NEAR(mesh.positions[1].y, 2.0f, 1e-6f);
+    const auto ring_it = std::find(s.material_names.begin(), s.material_names.end(), "ring");
+    ASSERT_NE(ring_it, s.material_names.end());
+    const auto& ring = std::get<ConductorBsdf>(s.materials[ring_it - s.material_names.begin()]);
+    EXPECT_FLOAT_EQ(ring.eta.r, 1.0f);
+    EXPECT_NEAR(ring.k.r, 2.0f * std::sqrt(0.9f) / std::sqrt(0.1f), 1e-4f);
+    EXPECT_NEAR(light_power(s.lights[0], s).r, 10.0f, 1e-4f);
+    EXPECT_TRUE(s.has_specular_shape());
+}
+
+TEST(SceneLoader, RayHitsAnalyticAndMeshShapes) {
+    TempDir dir;
+    dir.write("tri.obj", "v -1 -1 -2\nv 1 -1 -2\nv 0 1 -2\nf 1 2 3\n");
+    const Scene s = testing::scene_from_string(kHeader + R"(
+[[shapes]]
+type = "sphere"
+material = "white"
+center = [0, 0, 0]
+radius = 0.5
+[[shapes]]
+type = "mesh"
+material = "white"
+file = "tri.obj"
+[[shapes]]
+type = "cylinder"
+material = "white"
+base = [3, -1, 0]
+axis = [0, 1, 0]
+radius = 0.5
+height = 2
+)",
+                                               dir.path().string());
+    auto hit = s.intersect(Ray{Vec3(0, 0, 2), Vec3(0, 0, -1)}, 100.0f);
+    ASSERT_TRUE(hit);
+    EXPECT_EQ(hit->shape, 0u);
+    EXPECT_NEAR(hit->t, 1.5f, 1e-5f);
+    EXPECT_NEAR(hit->sp.ng.z, 1.0f, 1e-5f);
+    hit = s.intersect(Ray{Vec3(0, 0.7f, 2), Vec3(0, 0, -1)}, 100.0f);
+    ASSERT_TRUE(hit);
+    EXPECT_EQ(hit->shape, 1u);
+    EXPECT_NEAR(hit->t, 4.0f, 1e-5f);
+    // From inside the cylinder the ray hits the far wall, normal pointing out.
+    hit = s.intersect(Ray{Vec3(3, 0, 0), Vec3(1, 0, 0)}, 100.0f);
+    ASSERT_TRUE(hit);
+    EXPECT_EQ(hit->shape, 2u);
+    EXPECT_NEAR(hit->t, 0.5f, 1e-5f);
+    EXPECT_NEAR(hit->sp.ng.x, 1.0f, 1e-5f);
+    // A ray leaving the sphere from its surface does not hit it again.
+    const Vec3 p(0, 0, 0.5f);
+    EXPECT_FALSE(s.occluded(offset_ray_origin(p, Vec3(0, 0, 1)), Vec3(0, 0, 1), 10.0f));
+    // ... and a ray entering it reaches the far side.
+    hit = s.intersect(Ray{offset_ray_origin(p, Vec3(0, 0, -1)), Vec3(0, 0, -1)}, 100.0f);
+    ASSERT_TRUE(hit);
+    EXPECT_NEAR(hit->t, 1.0f, 1e-5f);
+}
+
+struct BadInput {
+    const char* what;
+    const char* body;
+    const char* expect;  // substring of the message: "line: key: ..."
+};
+
+class SceneLoaderRejects : public ::testing::TestWithParam<BadInput> {};
+
+TEST_P(SceneLoaderRejects, WithFileLineAndKey) {
+    const std::string message = load_error(GetParam().body);
+    EXPECT_NE(message.find(GetParam().expect), std::string::npos)
+        << GetParam().what << ": got \"" << message << "\"";
+    EXPECT_NE(message.find("test.toml"), std::string::npos) << message;
+}
+
+// Line numbers count from the header's 8 lines.
+INSTANTIATE_TEST_SUITE_P(
+    Errors, SceneLoaderRejects,
+    ::testing::Values(
+        BadInput{"unknown key", "[[shapes]]\ntype = \"sphere\"\nmaterial = \"white\"\n"
+                                "center = [0, 0, 0]\nradius = 1\nradiuss = 2\n",
+                 ":14: shapes[0].radiuss: unknown key; did you mean \"radius\"?"},
+        BadInput{"wrong type", "[[shapes]]\ntype = \"sphere\"\nmaterial = \"white\"\n"
+                               "center = [0, 0, 0]\nradius = \"big\"\n",
+                 ":13: shapes[0].radius: expected a number, found a string"},
+        BadInput{"nan vertex", "[[shapes]]\ntype = \"quad\"\nmaterial = \"white\"\n"
+                               "vertices = [[0, 0, 0], [1, 0, nan], [1, 1, 0], [0, 1, 0]]\n",
+                 ":12: shapes[0].vertices: coordinates must be finite"},
+        BadInput{"infinite centre", "[[shapes]]\ntype = \"sphere\"\nmaterial = \"white\"\n"
+                                    "center = [0, inf, 0]\nradius = 1\n",
+                 ":12: shapes[0].center: every element must be finite"},
+        BadInput{"negative albedo", "[materials.bad]\ntype = \"diffuse\"\nalbedo = [0.5, -0.1, 0.5]\n",
+                 ":11: materials.bad.albedo: must not be negative"},
+        BadInput{"albedo above one", "[materials.bad]\ntype = \"diffuse\"\nalbedo = 1.5\n",
+                 ":11: materials.bad.albedo: must not exceed 1"},
+        BadInput{"unknown material type", "[materials.bad]\ntype = \"difuse\"\n",
+                 ":10: materials.bad.type: unknown value \"difuse\""},
+        BadInput{"missing material", "[[shapes]]\ntype = \"sphere\"\nmaterial = \"steel\"\n"
+                                     "center = [0, 0, 0]\nradius = 1\n",
+                 ":11: shapes[0].material: no material named \"steel\""},
+        BadInput{"zero radius", "[[shapes]]\ntype = \"sphere\"\nmaterial = \"white\"\n"
+                                "center = [0, 0, 0]\nradius = 0\n",
+                 ":13: shapes[0].radius: must be > 0"},
+        BadInput{"missing mesh", "[[shapes]]\ntype = \"mesh\"\nmaterial = \"white\"\n"
+                                 "file = \"nowhere.ply\"\n",
+                 ":12: shapes[0].file: mesh file not found"},
+        BadInput{"missing IES", "[[lights]]\ntype = \"ies\"\nfile = \"nowhere.ies\"\n"
+                                "position = [0, 1, 0]\n",
+                 ":11: lights[0].file: IES file not found"},
+        BadInput{"non-planar quad", "[[shapes]]\ntype = \"quad\"\nmaterial = \"white\"\n"
+                                    "vertices = [[0, 0, 0], [1, 0, 0], [1, 1, 0.5], [0, 1, 0]]\n",
+                 ":12: shapes[0].vertices: the 4 vertices must lie in one plane"},
+        BadInput{"two emitter quantities",
+                 "[[lights]]\ntype = \"sphere\"\ncenter = [0, 1, 0]\nradius = 0.1\n"
+                 "radiance = 1\npower = 2\n",
+                 "lights[0].radiance: an emitter needs exactly one of radiance, power, lumens"},
+        BadInput{"spot falloff too wide",
+                 "[[lights]]\ntype = \"spot\"\nposition = [0, 1, 0]\nintensity = 1\n"
+                 "cone_angle = 20\nfalloff = 15\n",
+                 ":14: lights[0].falloff: must be in [0, cone_angle / 2] degrees"},
+        BadInput{"non-uniform scale of a sphere",
+                 "[[shapes]]\ntype = \"sphere\"\nmaterial = \"white\"\ncenter = [0, 0, 0]\n"
+                 "radius = 1\ntransform = { scale = [1, 2, 1] }\n",
+                 "shapes[0].transform: analytic shapes take only rotation"},
+        BadInput{"TOML syntax", "[[shapes]\ntype = \"sphere\"\n", ":9: TOML syntax error"}));
+
+TEST(SceneLoader, MeshWithNaNVertexNamesTheFile) {
+    TempDir dir;
+    dir.write("bad.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n");
+    const std::string message = load_error(
+        "[[shapes]]\ntype = \"mesh\"\nmaterial = \"white\"\nfile = \"bad.obj\"\n",
+        dir.path().string());
+    EXPECT_NE(message.find("shapes[0].file"), std::string::npos) << message;
+    EXPECT_NE(message.find("bad.obj"), std::string::npos) << message;
+}
+
+TEST(SceneLoader, DropsDegenerateTriangles) {
+    TempDir dir;
+    dir.write("mesh.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 2 4\n");
+    const Scene s = testing::scene_from_string(
+        kHeader + "[[shapes]]\ntype = \"mesh\"\nmaterial = \"white\"\nfile = \"mesh.obj\"\n",
+        dir.path().string());
+    EXPECT_EQ(std::get<MeshGeometry>(s.shapes[0].geometry).triangle_count(), 1u);
+}
+
+}  // namespace
+}  // namespace caustica
