@@ -1,4 +1,6 @@
 add_library(caustica_app STATIC
+  cmd_bench.cpp
+  cmd_compare.cpp
   cmd_render.cpp
   progress.cpp
   render_output.cpp

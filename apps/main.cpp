@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
     app.require_subcommand(1);
     app.set_version_flag("--version", "caustica 0.1.0");
     caustica::add_render_command(app);
+    caustica::add_bench_command(app);
+    caustica::add_compare_command(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

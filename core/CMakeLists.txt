@@ -5,6 +5,7 @@ add_library(caustica_core STATIC
   embree_scene.cpp
   ies.cpp
   image_io.cpp
+  image_metrics.cpp
   lights.cpp
   log.cpp
   math.cpp

@@ -47,9 +47,15 @@ class TempFile {
     TempFile(const std::string& target, const std::string& extension) : target_(target) {
         static std::atomic<uint64_t> counter{0};
         const fs::path t(target);
-        const std::string name = "." + t.filename().string() + ".tmp-" +
-                                 std::to_string(::getpid()) + "-" +
-                                 std::to_string(counter.fetch_add(1)) + extension;
+        // Appended piece by piece: GCC 12 warns (falsely, -Wrestrict) on
+        // "literal" + std::string chains.
+        std::string name(".");
+        name.append(t.filename().string())
+            .append(".tmp-")
+            .append(std::to_string(::getpid()))
+            .append("-")
+            .append(std::to_string(counter.fetch_add(1)))
+            .append(extension);
         path_ = (t.parent_path() / name).string();
     }
     TempFile(const TempFile&) = delete;
@@ -298,6 +304,24 @@ void write_png_preview(const std::string& path, int width, int height,
                     dst[k] = uint8_t(std::lround(srgb_oetf(linear) * 255.0f));
                 }
             }
+        });
+}
+
+void write_png_rgb8(const std::string& path, int width, int height,
+                    const std::vector<uint8_t>& rgb) {
+    if (width <= 0 || height <= 0) fail("cannot write PNG", path, "empty image");
+    if (rgb.size() != size_t(width) * size_t(height) * 3) {
+        fail("cannot write PNG", path,
+             std::to_string(rgb.size()) + " values for a " + std::to_string(width) + "x" +
+                 std::to_string(height) + " RGB image");
+    }
+    OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
+    spec.attribute("oiio:ColorSpace", "sRGB");
+    write_atomic_image<uint8_t>(
+        path, "png", ".png", "cannot write PNG", spec, [&](int y0, int y1, uint8_t* band) {
+            const size_t row = size_t(width) * 3;
+            std::copy(rgb.begin() + std::ptrdiff_t(size_t(y0) * row),
+                      rgb.begin() + std::ptrdiff_t(size_t(y1) * row), band);
         });
 }
 

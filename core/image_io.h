@@ -4,6 +4,7 @@
 // truncated file behind.
 #pragma once
 
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -42,6 +43,11 @@ std::string read_image_attribute(const std::string& path, const std::string& nam
 // that they are visible. Atomic like write_exr.
 void write_png_preview(const std::string& path, int width, int height,
                        const std::vector<float>& rgb, float exposure = 1.0f);
+
+// Writes an 8-bit RGB PNG of already encoded values (width * height * 3,
+// rows top to bottom), e.g. a false-colour diagram. Atomic like write_exr.
+void write_png_rgb8(const std::string& path, int width, int height,
+                    const std::vector<uint8_t>& rgb);
 
 // Writes `text` to `path` atomically (temporary file + rename).
 void write_text_file_atomic(const std::string& path, const std::string& text);

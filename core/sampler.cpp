@@ -1,5 +1,7 @@
 #include "core/sampler.h"
 
+#include <array>
+
 #include "core/rng.h"
 
 namespace caustica {
@@ -14,7 +16,8 @@ uint32_t reverse_bits(uint32_t x) {
     return (x >> 16) | (x << 16);
 }
 
-// Laine-Karras style permutation, Burley's constants.
+// Laine-Karras style permutation, Burley's constants: an Owen scramble of the
+// bit-reversed value.
 uint32_t laine_karras_permutation(uint32_t x, uint32_t seed) {
     x += seed;
     x ^= x * 0x6c50b47cu;
@@ -24,17 +27,37 @@ uint32_t laine_karras_permutation(uint32_t x, uint32_t seed) {
     return x;
 }
 
+// Generator matrix columns of Sobol' dimension 1: v_0 = 2^31,
+// v_i = v_{i-1} ^ (v_{i-1} >> 1).
+constexpr std::array<uint32_t, 32> kSobol1 = [] {
+    std::array<uint32_t, 32> v{};
+    v[0] = 1u << 31;
+    for (int i = 1; i < 32; ++i) v[i] = v[i - 1] ^ (v[i - 1] >> 1);
+    return v;
+}();
+
+// The same matrix applied one byte of the index at a time.
+constexpr std::array<std::array<uint32_t, 256>, 4> kSobol1Bytes = [] {
+    std::array<std::array<uint32_t, 256>, 4> t{};
+    for (int b = 0; b < 4; ++b) {
+        for (uint32_t x = 0; x < 256; ++x) {
+            uint32_t r = 0;
+            for (int bit = 0; bit < 8; ++bit) {
+                if (x & (1u << bit)) r ^= kSobol1[8 * b + bit];
+            }
+            t[b][x] = r;
+        }
+    }
+    return t;
+}();
+
 }  // namespace
 
 uint32_t sobol_dim0(uint32_t index) { return reverse_bits(index); }
 
 uint32_t sobol_dim1(uint32_t index) {
-    uint32_t result = 0;
-    uint32_t v = 1u << 31;
-    for (; index != 0; index >>= 1, v ^= v >> 1) {
-        if (index & 1u) result ^= v;
-    }
-    return result;
+    return kSobol1Bytes[0][index & 0xffu] ^ kSobol1Bytes[1][(index >> 8) & 0xffu] ^
+           kSobol1Bytes[2][(index >> 16) & 0xffu] ^ kSobol1Bytes[3][index >> 24];
 }
 
 uint32_t owen_scramble(uint32_t x, uint32_t seed) {
@@ -42,24 +65,29 @@ uint32_t owen_scramble(uint32_t x, uint32_t seed) {
 }
 
 PixelSampler::PixelSampler(uint32_t px, uint32_t py, uint32_t sample_index, uint64_t seed)
-    : pixel_key_(hash_values(seed, px, py)), index_(sample_index) {}
+    : pixel_key_(hash_values(seed, px, py)), index_(reverse_bits(sample_index)) {}
 
-uint32_t PixelSampler::dimension_seed() {
-    return static_cast<uint32_t>(hash_combine(pixel_key_, dimension_++));
-}
+uint64_t PixelSampler::dimension_key() { return hash_combine(pixel_key_, dimension_++); }
 
+// The sample index is shuffled by an Owen scramble per dimension (Burley 2020,
+// section 4), then each coordinate is Owen-scrambled. Since
+// sobol_dim0 = reverse_bits, owen_scramble(sobol_dim0(i)) reduces to
+// reverse_bits(laine_karras_permutation(i)).
 float PixelSampler::get1d() {
-    const uint32_t seed = dimension_seed();
-    const uint32_t shuffled = owen_scramble(index_, static_cast<uint32_t>(mix_bits(seed)));
-    return u32_to_unit_float(owen_scramble(sobol_dim0(shuffled), seed));
+    const uint64_t key = dimension_key();
+    const uint32_t shuffled =
+        reverse_bits(laine_karras_permutation(index_, static_cast<uint32_t>(key)));
+    const uint32_t x = laine_karras_permutation(shuffled, static_cast<uint32_t>(key >> 32));
+    return u32_to_unit_float(reverse_bits(x));
 }
 
 Vec2 PixelSampler::get2d() {
-    const uint32_t seed = dimension_seed();
-    const uint32_t shuffled = owen_scramble(index_, static_cast<uint32_t>(mix_bits(seed)));
-    const uint32_t x = owen_scramble(sobol_dim0(shuffled), static_cast<uint32_t>(hash_values(seed, 1)));
-    const uint32_t y = owen_scramble(sobol_dim1(shuffled), static_cast<uint32_t>(hash_values(seed, 2)));
-    return {u32_to_unit_float(x), u32_to_unit_float(y)};
+    const uint64_t key = dimension_key();
+    const uint32_t shuffled =
+        reverse_bits(laine_karras_permutation(index_, static_cast<uint32_t>(key)));
+    const uint32_t x = laine_karras_permutation(shuffled, static_cast<uint32_t>(key >> 32));
+    const uint32_t y = owen_scramble(sobol_dim1(shuffled), static_cast<uint32_t>(mix_bits(key)));
+    return {u32_to_unit_float(reverse_bits(x)), u32_to_unit_float(y)};
 }
 
 }  // namespace caustica

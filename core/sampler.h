@@ -26,9 +26,9 @@ public:
     Vec2 get2d();
 
 private:
-    uint32_t dimension_seed();
+    uint64_t dimension_key();
     uint64_t pixel_key_;
-    uint32_t index_;
+    uint32_t index_;  // bit-reversed sample index
     uint32_t dimension_ = 0;
 };
 

@@ -54,19 +54,20 @@ Vec3 facing(const Vec3& ng, const Vec3& w) { return glm::dot(ng, w) >= 0.0f ? ng
 
 // Both ends of a shadow ray are offset off their surfaces (the light's toward
 // the shaded point), so neither the receiver nor the emitter blocks it.
-bool GatheringPass::shadow_ray_blocked(const Vec3& p, const Vec3& n_out,
-                                       const LightLiSample& ls) const {
+bool GatheringPass::shadow_ray_blocked(const Vec3& p, const Vec3& n_out, const LightLiSample& ls,
+                                       RayCounters& counters) const {
     const Vec3 o = offset_ray_origin(p, n_out);
     const Vec3 target =
         ls.delta ? ls.p_light : offset_ray_origin(ls.p_light, facing(ls.n_light, o - ls.p_light));
     const Vec3 d = target - o;
     const float dist = glm::length(d);
     if (dist == 0.0f) return false;
+    counters.count(o, d / dist, dist, true);
     return scene_.occluded(o, d / dist, dist);
 }
 
-PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index, uint64_t* rays,
-                                              uint64_t* shadow_rays) const {
+PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
+                                              RayCounters& counters) const {
     PixelSampler sampler(static_cast<uint32_t>(px), static_cast<uint32_t>(py), index, seed_);
     PathContributions out;
     const Vec2 film = Vec2(px, py) + sampler.get2d();
@@ -82,8 +83,9 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index, ui
     Vec3 prev_p(0.0f);
 
     for (int depth = 0;; ++depth) {
-        ++*rays;
-        const auto si = scene_.intersect(ray, std::numeric_limits<float>::infinity());
+        constexpr float kInfinity = std::numeric_limits<float>::infinity();
+        counters.count(ray.o, ray.d, kInfinity, false);
+        const auto si = scene_.intersect(ray, kInfinity);
         if (!si) break;
         const Shape& shape = scene_.shapes[si->shape];
         const Material& material = scene_.materials[shape.material];
@@ -150,9 +152,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index, ui
                     const Color f = bsdf_f(material, wo, wi, TransportMode::Radiance) *
                                     abs_cos_theta(wi);
                     if (!f.is_black()) {
-                        ++*rays;
-                        ++*shadow_rays;
-                        if (!shadow_ray_blocked(si->sp.p, facing(ng, ls->wi), *ls)) {
+                        if (!shadow_ray_blocked(si->sp.p, facing(ng, ls->wi), *ls, counters)) {
                             const float light_pdf = select_pmf * ls->pdf;
                             const float w =
                                 ls->delta ? 1.0f
@@ -202,8 +202,7 @@ GatherStats GatheringPass::render(Film& film, const RenderControl& control) cons
     const int w = film.width(), h = film.height(), ts = config_.tile_size;
     const bool timed = control.time_limit_seconds > 0.0;
     const int planned = timed ? (1 << 24) : config_.spp;
-    tbb::enumerable_thread_specific<std::pair<uint64_t, uint64_t>> counters(
-        std::make_pair(uint64_t{0}, uint64_t{0}));
+    tbb::enumerable_thread_specific<RayCounters> counters;
     GatherStats stats;
     double last_pass_seconds = 0.0;
     for (int pass = 0; pass < planned; ++pass) {
@@ -211,14 +210,14 @@ GatherStats GatheringPass::render(Film& film, const RenderControl& control) cons
         tbb::parallel_for(
             tbb::blocked_range2d<int>(0, (h + ts - 1) / ts, 1, 0, (w + ts - 1) / ts, 1),
             [&](const tbb::blocked_range2d<int>& r) {
-                auto& [rays, shadow] = counters.local();
+                RayCounters& local = counters.local();
                 for (int ty = r.rows().begin(); ty < r.rows().end(); ++ty) {
                     for (int tx = r.cols().begin(); tx < r.cols().end(); ++tx) {
                         if (control.interrupt && control.interrupt->load()) return;
                         for (int y = ty * ts; y < std::min(h, (ty + 1) * ts); ++y) {
                             for (int x = tx * ts; x < std::min(w, (tx + 1) * ts); ++x) {
-                                PathContributions c = sample_pixel(
-                                    x, y, static_cast<uint32_t>(pass), &rays, &shadow);
+                                PathContributions c =
+                                    sample_pixel(x, y, static_cast<uint32_t>(pass), local);
                                 for (Color& v : c.L) {
                                     if (!v.is_finite()) v = Color(0.0f);
                                 }
@@ -244,9 +243,9 @@ GatherStats GatheringPass::render(Film& film, const RenderControl& control) cons
         // limit than stopping now ends before it.
         if (timed && elapsed + 0.5 * last_pass_seconds >= control.time_limit_seconds) break;
     }
-    for (const auto& [rays, shadow] : counters) {
-        stats.rays += rays;
-        stats.shadow_rays += shadow;
+    for (const RayCounters& c : counters) {
+        stats.rays += c.rays;
+        stats.shadow_rays += c.shadow_rays;
     }
     stats.samples = film.total_samples();
     stats.seconds = std::chrono::duration<double>(clock::now() - start).count();

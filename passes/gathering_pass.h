@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "core/scene.h"
 #include "core/toml_reader.h"
@@ -55,6 +56,26 @@ struct RenderControl {
     std::function<void(int, int, double, double)> progress;
 };
 
+// A ray as the gathering pass traced it, for replaying through the bare ray
+// engine in `caustica bench`.
+struct RecordedRay {
+    Vec3 o, d;
+    float tmax;
+    bool shadow;
+};
+
+// Per-task ray counters; `record` is null except when benchmarking.
+struct RayCounters {
+    uint64_t rays = 0;
+    uint64_t shadow_rays = 0;
+    std::vector<RecordedRay>* record = nullptr;
+    void count(const Vec3& o, const Vec3& d, float tmax, bool shadow) {
+        ++rays;
+        shadow_rays += shadow;
+        if (record) record->push_back({o, d, tmax, shadow});
+    }
+};
+
 struct GatherStats {
     double seconds = 0.0;
     int passes = 0;          // whole sample passes completed
@@ -69,11 +90,11 @@ public:
     GatheringPass(const Scene& scene, const GatherConfig& config, CausticMode mode, uint64_t seed);
     GatherStats render(Film& film, const RenderControl& control) const;
     // Radiance of one camera sample (pixel px, py; sample index i).
-    PathContributions sample_pixel(int px, int py, uint32_t index, uint64_t* rays,
-                                   uint64_t* shadow_rays) const;
+    PathContributions sample_pixel(int px, int py, uint32_t index, RayCounters& counters) const;
 
 private:
-    bool shadow_ray_blocked(const Vec3& p, const Vec3& n_out, const LightLiSample& ls) const;
+    bool shadow_ray_blocked(const Vec3& p, const Vec3& n_out, const LightLiSample& ls,
+                            RayCounters& counters) const;
     const Scene& scene_;
     GatherConfig config_;
     CausticMode mode_;

@@ -3,6 +3,7 @@ add_executable(caustica_tests
   test_util.cpp
   test_bsdf.cpp
   test_cli.cpp
+  test_compare.cpp
   test_ies.cpp
   test_image_io.cpp
   test_lights.cpp

@@ -32,13 +32,13 @@ RegionEstimate estimate_region(const Scene& scene, const GatherConfig& config, i
                                int x1, int y1, int spp, uint64_t seed, int channel) {
     const GatheringPass pass(scene, config, CausticMode::PathTraced, seed);
     RegionEstimate est;
-    uint64_t rays = 0, shadow = 0;
+    RayCounters counters;
     auto value = [&](const Color& c) { return channel < 0 ? c.luminance() : c[channel]; };
     for (int y = y0; y < y1; ++y) {
         for (int x = x0; x < x1; ++x) {
             for (int s = 0; s < spp; ++s) {
                 const PathContributions c =
-                    pass.sample_pixel(x, y, static_cast<uint32_t>(s), &rays, &shadow);
+                    pass.sample_pixel(x, y, static_cast<uint32_t>(s), counters);
                 est.total.add(value(c.total()));
                 for (int k = 0; k < kPathClassCount; ++k) est.per_class[k].add(value(c.L[k]));
             }

@@ -1,0 +1,126 @@
+// `caustica bench gather`: the gathering pass's ray throughput next to the
+// bare ray engine's on the same scene and the very same rays, measured side
+// by side in alternating runs.
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <optional>
+
+#include "apps/commands.h"
+#include "core/embree_scene.h"
+#include "core/log.h"
+#include "core/scene_loader.h"
+#include "passes/pass_config.h"
+
+namespace caustica {
+
+namespace {
+
+struct BenchOptions {
+    std::string scene;
+    std::string passes;
+    std::vector<std::string> overrides;
+    int repeats = 7;
+    int threads = 0;
+};
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+double median(std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    const size_t n = v.size();
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// Every ray of one sample pass, in pixel order.
+std::vector<RecordedRay> record_rays(const Scene& scene, const GatheringPass& pass) {
+    std::vector<RecordedRay> rays;
+    RayCounters counters;
+    counters.record = &rays;
+    for (int y = 0; y < scene.camera.height; ++y) {
+        for (int x = 0; x < scene.camera.width; ++x) pass.sample_pixel(x, y, 0, counters);
+    }
+    return rays;
+}
+
+// Rays per second of the bare engine on the recorded rays, in parallel
+// blocks as the gathering pass runs its tiles.
+double replay(const EmbreeScene& rt, const std::vector<RecordedRay>& rays, uint64_t* hits) {
+    std::atomic<uint64_t> hit_count{0};
+    const auto t0 = std::chrono::steady_clock::now();
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, rays.size(), 4096),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                          uint64_t local = 0;
+                          for (size_t i = r.begin(); i < r.end(); ++i) {
+                              const RecordedRay& ray = rays[i];
+                              local += ray.shadow ? rt.occluded(ray.o, ray.d, ray.tmax)
+                                                  : rt.intersect(ray.o, ray.d, ray.tmax).has_value();
+                          }
+                          hit_count += local;
+                      });
+    const double s = seconds_since(t0);
+    *hits = hit_count;
+    return rays.size() / s;
+}
+
+void run_bench(const BenchOptions& o) {
+    set_log_level(LogLevel::Warning);
+    PassConfig config = PassConfig::load(
+        o.passes.empty() ? std::nullopt : std::optional<std::string>(o.passes), o.overrides);
+    config.gather.spp = 1;
+    const Scene scene = load_scene(o.scene);
+    std::optional<tbb::global_control> threads;
+    if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
+    const GatheringPass pass(scene, config.gather, CausticMode::PathTraced, 1);
+    const std::vector<RecordedRay> rays = record_rays(scene, pass);
+    std::printf("scene %s, %dx%d, one sample per pixel per run, %zu rays per run (%s)\n",
+                o.scene.c_str(), scene.camera.width, scene.camera.height, rays.size(),
+                "closest-hit and shadow");
+    std::vector<double> gather_rate, raw_rate, ratio;
+    for (int i = 0; i < o.repeats; ++i) {
+        Film film(scene.camera.width, scene.camera.height);
+        const GatherStats gs = pass.render(film, RenderControl{});
+        uint64_t hits = 0;
+        const double raw = replay(*scene.rt, rays, &hits);
+        gather_rate.push_back(gs.rays / gs.seconds);
+        raw_rate.push_back(raw);
+        ratio.push_back(gather_rate.back() / raw);
+    }
+    std::printf("%-32s %14s %14s %14s\n", "", "min", "median", "max");
+    auto row = [](const char* name, std::vector<double> v, double scale) {
+        std::sort(v.begin(), v.end());
+        std::printf("%-32s %14.3f %14.3f %14.3f\n", name, v.front() * scale, median(v) * scale,
+                    v.back() * scale);
+    };
+    row("gathering pass (Mrays/s)", gather_rate, 1e-6);
+    row("bare ray engine (Mrays/s)", raw_rate, 1e-6);
+    row("ratio gathering / bare", ratio, 1.0);
+}
+
+}  // namespace
+
+void add_bench_command(CLI::App& app) {
+    CLI::App* bench = app.add_subcommand("bench", "Benchmarks (medians over alternating runs)");
+    bench->require_subcommand(1);
+    auto o = std::make_shared<BenchOptions>();
+    CLI::App* gather = bench->add_subcommand(
+        "gather",
+        "Rays per second of the gathering pass (one sample per pixel, all its closest-hit and\n"
+        "shadow rays) next to the bare ray engine tracing exactly the same rays, and the ratio");
+    gather->add_option("scene", o->scene, "scene file")->required()->check(CLI::ExistingFile);
+    gather->add_option("--passes", o->passes, "pass configuration")->check(CLI::ExistingFile);
+    gather->add_option("--set", o->overrides, "override a pass configuration key");
+    gather->add_option("--repeats", o->repeats, "alternating runs of each")
+        ->check(CLI::Range(1, 1000))->capture_default_str();
+    gather->add_option("--threads", o->threads, "worker threads (0 = all cores)")
+        ->check(CLI::NonNegativeNumber);
+    gather->callback([o] { run_bench(*o); });
+}
+
+}  // namespace caustica

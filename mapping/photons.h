@@ -1,0 +1,35 @@
+// Photon records as the shooting pass stores them (DESIGN.md, "Shooting
+// pass"): one per caustic photon that reached a non-specular surface after at
+// least one specular bounce. The photon map and the illumination maps build
+// their own compact structures from this list.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/color.h"
+#include "core/math.h"
+
+namespace caustica {
+
+struct Photon {
+    Vec3 position;
+    Vec3 wi;        // unit direction toward where the photon came from
+    Vec3 normal;    // unit geometric normal on the side the photon arrived from
+    Color power;    // flux Phi in W, already divided by the paths emitted
+    uint32_t surface = 0;    // shape index
+    uint32_t primitive = 0;  // triangle index for meshes, 0 otherwise
+    Vec2 uv;                 // surface coordinates (core/shapes.h, SurfacePoint::uv)
+};
+
+struct PhotonList {
+    std::vector<Photon> photons;
+    uint64_t paths_emitted = 0;  // photon paths traced, stored or not
+    Color total_power() const {
+        Color sum;
+        for (const Photon& p : photons) sum += p.power;
+        return sum;
+    }
+};
+
+}  // namespace caustica

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Quick start, step 1: install what is missing, build Release, render the
+# default scene to out/ (EXR, PNG previews, stats.json).
+set -euo pipefail
+top="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$top"
+bash scripts/install-deps.sh
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build -j"$(nproc)" --target caustica
+scene="${CAUSTICA_DEFAULT_SCENE:-scenes/cornell-glass/scene.toml}"
+build/bin/caustica render "$scene" --out out
+echo "caustica: rendered $scene into $top/out/"
