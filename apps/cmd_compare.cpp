@@ -2,6 +2,7 @@
 // layer, over a region and optionally without the pixels that show an emitter;
 // a table or JSON on stdout and an optional false-colour relative-error PNG.
 // The metrics live in core/image_metrics.h; docs/compare.md has the formulas.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -52,7 +53,11 @@ LayeredImage load(const std::string& path) {
     try {
         image = read_image(path);
     } catch (const std::runtime_error& e) {
-        throw InputError(path, 0, "", e.what());
+        // read_image's message names the path again; keep only its detail.
+        std::string detail = e.what();
+        const std::string prefix = "cannot read image '" + path + "': ";
+        if (detail.starts_with(prefix)) detail.erase(0, prefix.size());
+        throw InputError(path, 0, "", "cannot read image: " + detail);
     }
     if (image.layers.empty()) throw InputError(path, 0, "", "has no R,G,B layer");
     return image;
@@ -153,7 +158,7 @@ struct LayerResult {
 };
 
 nlohmann::ordered_json to_json(const CompareOptions& o, const CompareDomain& domain,
-                       const std::vector<LayerResult>& results) {
+                               const std::vector<LayerResult>& results) {
     nlohmann::ordered_json j;
     j["image"] = o.image;
     j["reference"] = o.reference;
@@ -183,6 +188,14 @@ nlohmann::ordered_json to_json(const CompareOptions& o, const CompareDomain& dom
     return j;
 }
 
+// %.6g, with NaN as "nan" whatever its sign bit.
+std::string number(double v) {
+    if (std::isnan(v)) return "nan";
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return buf;
+}
+
 void print_table(const CompareOptions& o, const CompareDomain& domain,
                  const std::vector<LayerResult>& results) {
     std::printf("image      %s\n", o.image.c_str());
@@ -209,13 +222,31 @@ void print_table(const CompareOptions& o, const CompareDomain& domain,
                 "mae", "mean_ratio", "ssim", "pixels");
     for (const LayerResult& r : results) {
         const ImageMetrics& m = r.metrics;
-        std::printf("%-*s  %-12.6g %-12.6g %-12.6g %-12.6g %-12.6g %llu\n", name_width,
-                    r.label().c_str(), m.rmse, m.relmse, m.mae, m.mean_ratio, m.ssim,
+        std::printf("%-*s  %-12s %-12s %-12s %-12s %-12s %llu\n", name_width, r.label().c_str(),
+                    number(m.rmse).c_str(), number(m.relmse).c_str(), number(m.mae).c_str(),
+                    number(m.mean_ratio).c_str(), number(m.ssim).c_str(),
                     static_cast<unsigned long long>(m.pixels));
     }
 }
 
+// Command-line values that need no file to be checked.
+void check_options(const CompareOptions& o) {
+    if (o.mask && !(o.mask_threshold >= 0.0 && std::isfinite(o.mask_threshold))) {
+        throw InputError(kCommandLine, 0, "--mask-emitters",
+                         "expected a luminance >= 0, got " + number(o.mask_threshold));
+    }
+    if (!o.diff.empty()) {
+        const std::filesystem::path folder = std::filesystem::path(o.diff).parent_path();
+        std::error_code ec;
+        if (!folder.empty() && !std::filesystem::is_directory(folder, ec)) {
+            throw InputError(kCommandLine, 0, "--diff",
+                             "folder " + folder.string() + " does not exist");
+        }
+    }
+}
+
 void run_compare(const CompareOptions& o) {
+    check_options(o);
     const LayeredImage a = load(o.image);
     const LayeredImage b = load(o.reference);
     const CompareDomain domain = make_domain(o, a, b);
@@ -276,8 +307,7 @@ void add_compare_command(CLI::App& app) {
                "--mask-emitters", o->mask_threshold,
                "leave out pixels whose reference luminance (0.2126 R + 0.7152 G + 0.0722 B "
                "of B's combined layer) is above T, grown by 2 pixels in each direction")
-            ->type_name("T")
-            ->check(CLI::NonNegativeNumber);
+            ->type_name("T");
     cmd->add_flag("--json", o->json, "print a JSON object instead of the table");
     cmd->add_option("--diff", o->diff,
                     "write a false-colour PNG of the per-pixel relative error "

@@ -20,6 +20,16 @@ void check_layer(const ImageLayer& layer, int width, int height) {
     CHECK(layer.rgb.size() == size_t(width) * size_t(height) * 3);
 }
 
+// The two layers fit the domain and its region lies inside the image.
+void check_domain(const ImageLayer& image, const ImageLayer& reference,
+                  const CompareDomain& domain) {
+    check_layer(image, domain.width, domain.height);
+    check_layer(reference, domain.width, domain.height);
+    CHECK(region_problem(domain.region, domain.width, domain.height).empty());
+    CHECK(domain.excluded.empty() ||
+          domain.excluded.size() == size_t(domain.width) * size_t(domain.height));
+}
+
 const float* pixel(const ImageLayer& layer, int width, int x, int y) {
     return layer.rgb.data() + (size_t(y) * size_t(width) + size_t(x)) * 3;
 }
@@ -68,8 +78,9 @@ uint64_t CompareDomain::excluded_count() const {
     if (excluded.empty()) return 0;
     uint64_t n = 0;
     for (int y = region.y0; y < region.y1; ++y) {
-        for (int x = region.x0; x < region.x1; ++x)
+        for (int x = region.x0; x < region.x1; ++x) {
             n += excluded[size_t(y) * size_t(width) + size_t(x)] ? 1 : 0;
+        }
     }
     return n;
 }
@@ -111,8 +122,7 @@ std::string ImageMetrics::to_string() const {
 
 ImageMetrics compare_layers(const ImageLayer& image, const ImageLayer& reference,
                             const CompareDomain& domain) {
-    check_layer(image, domain.width, domain.height);
-    check_layer(reference, domain.width, domain.height);
+    check_domain(image, reference, domain);
     double squared = 0.0, relative = 0.0, absolute = 0.0, sum_x = 0.0, sum_r = 0.0;
     uint64_t n = 0;
     for (int y = domain.region.y0; y < domain.region.y1; ++y) {
@@ -141,7 +151,7 @@ ImageMetrics compare_layers(const ImageLayer& image, const ImageLayer& reference
     m.rmse = std::sqrt(squared / values);
     m.relmse = relative / values;
     m.mae = absolute / values;
-    m.mean_ratio = sum_x / sum_r;
+    m.mean_ratio = sum_x == 0.0 && sum_r == 0.0 ? 1.0 : sum_x / sum_r;  // black == black
     m.ssim = structural_similarity(image, reference, domain);
     return m;
 }
@@ -214,8 +224,7 @@ double ssim_index(const Moments& s) {
 
 double structural_similarity(const ImageLayer& image, const ImageLayer& reference,
                              const CompareDomain& domain) {
-    check_layer(image, domain.width, domain.height);
-    check_layer(reference, domain.width, domain.height);
+    check_domain(image, reference, domain);
     const PixelRect& region = domain.region;
     const int rw = region.width(), rh = region.height();
     if (domain.pixel_count() == 0) return kNaN;
@@ -385,7 +394,7 @@ Rgb8Image render_error_diagram(const std::vector<float>& error, const CompareDom
     const int decades = scale.max_decade - scale.min_decade;
 
     // Layout of the bar panel, in units of the font pixel s.
-    const int s = std::max(1, h / 240);
+    const int s = std::max(1, h / 192);
     const int pad = 4 * s, bar_w = 8 * s, tick = 2 * s, gap = 2 * s, label_h = 5 * s;
     int label_w = 0;
     for (int k = scale.min_decade; k <= scale.max_decade; ++k) {

@@ -63,7 +63,8 @@ std::vector<uint8_t> emitter_mask(const ImageLayer& reference, int width, int he
 //   rmse       = sqrt( sum (x - r)^2 / 3N )
 //   relmse     = sum (x - r)^2 / (r^2 + 0.01) / 3N
 //   mae        = sum |x - r| / 3N
-//   mean_ratio = sum x / sum r
+//   mean_ratio = sum x / sum r   (1 when both sums are 0; +-inf or NaN when
+//                                 only the reference's is)
 //   ssim       = structural_similarity(image, reference, domain)
 // With no pixel included every value is NaN and pixels is 0.
 struct ImageMetrics {

@@ -25,21 +25,26 @@ std::optional<LightLiSample> sample_sphere_cone(const AreaLight& l, const Sphere
     const float r2 = s.radius * s.radius;
     if (d2 <= r2 * 1.0001f) return std::nullopt;
     const float sin2_max = r2 / d2;
+    const float sin_max = std::sqrt(sin2_max);
     const float one_minus_cos_max = sin2_max / (1.0f + safe_sqrt(1.0f - sin2_max));
     const float one_minus_cos = u.x * one_minus_cos_max;
     const float cos_theta = 1.0f - one_minus_cos;
-    const float sin_theta = safe_sqrt(one_minus_cos * (2.0f - one_minus_cos));
-    const Frame frame(glm::normalize(to_center));
-    const Vec3 wi = frame.to_world(spherical_direction(sin_theta, cos_theta, 2.0f * kPi * u.y));
-    const DVec3 o(ref), d(wi);
-    double t = glm::dot(DVec3(to_center), d);  // closest approach, for grazing samples
-    if (const auto hit = intersect_sphere(s, o, d, 0.0, 1e30)) t = *hit;
-    const Vec3 n = glm::normalize(Vec3(o + t * d) - s.center);
+    const float sin2_theta = one_minus_cos * (2.0f - one_minus_cos);
+    // The point on the sphere seen along the sampled direction, from the
+    // angle alpha at the centre between the normal there and the direction
+    // to ref (pbrt-v4, "Sampling Spheres"): no ray-sphere intersection.
+    const float cos_alpha =
+        sin2_theta / sin_max + cos_theta * safe_sqrt(1.0f - sin2_theta / sin2_max);
+    const float sin_alpha = safe_sqrt(1.0f - cos_alpha * cos_alpha);
+    const Frame frame(to_center / std::sqrt(d2));
+    const Vec3 n = frame.to_world(-spherical_direction(sin_alpha, cos_alpha, 2.0f * kPi * u.y));
     LightLiSample ls;
     ls.p_light = s.center + s.radius * n;
     ls.n_light = n;
-    ls.wi = wi;
-    ls.distance = glm::length(ls.p_light - ref);
+    const Vec3 to_light = ls.p_light - ref;
+    ls.distance = glm::length(to_light);
+    ls.wi = to_light / ls.distance;
+    const Vec3 wi = ls.wi;
     ls.pdf = 1.0f / (2.0f * kPi * one_minus_cos_max);
     ls.Li = area_light_L(l, n, -wi);
     return ls;
@@ -209,6 +214,48 @@ std::optional<LightLeSample> sample_le(const Light& light, const Scene& scene, f
                 s.weight = l.I_per_unit * (l.distribution->intensity(local) / pdf);
             }
             return s;
+        },
+        light);
+}
+
+LightPositionSample sample_le_position(const Light& light, const Scene& scene, float uc,
+                                       Vec2 u_pos) {
+    return std::visit(
+        [&](const auto& l) -> LightPositionSample {
+            using T = std::decay_t<decltype(l)>;
+            LightPositionSample ps;
+            if constexpr (std::is_same_v<T, AreaLight>) {
+                const AreaSample as = sample_area(geometry_of(l, scene), uc, u_pos);
+                ps.p = as.p;
+                ps.n = as.n;
+                ps.pdf_area = as.pdf_area;
+            } else {
+                ps.p = l.position;
+                ps.delta = true;
+            }
+            return ps;
+        },
+        light);
+}
+
+Color emitted_radiance_or_intensity(const Light& light, const LightPositionSample& ps,
+                                    const Vec3& w) {
+    if (const auto* l = std::get_if<AreaLight>(&light)) return area_light_L(*l, ps.n, w);
+    return delta_intensity(light, w);
+}
+
+DirectionCone emission_cone(const Light& light, const LightPositionSample& ps) {
+    return std::visit(
+        [&](const auto& l) -> DirectionCone {
+            using T = std::decay_t<decltype(l)>;
+            if constexpr (std::is_same_v<T, AreaLight>) {
+                if (l.two_sided) return DirectionCone{};
+                return DirectionCone{ps.n, 0.0f};
+            } else if constexpr (std::is_same_v<T, SpotLight>) {
+                return DirectionCone{l.frame.n, l.cos_outer};
+            } else {
+                return DirectionCone{};
+            }
         },
         light);
 }

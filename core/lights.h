@@ -106,6 +106,38 @@ std::optional<LightLeSample> sample_le(const Light& light, const Scene& scene, f
                                        Vec2 u_dir);
 // Intensity of a delta light toward world direction w (unit, from the light).
 Color delta_intensity(const Light& light, const Vec3& w);
+
+// The position half of sample_le, for photon shooting that chooses the
+// direction itself (passes/shooting_pass.h aims photons at specular objects).
+// With the direction's solid-angle density pdf_dir, the emitted ray's weight is
+//   area lights:  L(p, w) |cos(n, w)| / (pdf_area pdf_dir),
+//   delta lights: I(w) / pdf_dir,
+// where L or I is emitted_radiance_or_intensity.
+struct LightPositionSample {
+    Vec3 p;                 // emission point (the light's position for delta lights)
+    Vec3 n{0.0f};           // the emitter's surface normal at p; zero for delta lights
+    float pdf_area = 1.0f;  // density per unit area; 1 for delta lights
+    bool delta = false;
+};
+// Uses the same numbers as sample_le's position (uc, u_pos), so the two
+// agree on the point for the same inputs.
+LightPositionSample sample_le_position(const Light& light, const Scene& scene, float uc,
+                                       Vec2 u_pos);
+// Radiance (area lights: zero behind a one-sided emitter) or intensity (delta
+// lights) that the luminaire emits from `ps` toward unit world direction w.
+Color emitted_radiance_or_intensity(const Light& light, const LightPositionSample& ps,
+                                    const Vec3& w);
+
+// A cone of directions, all unit w with dot(w, axis) >= cos_max; cos_max = -1
+// is the whole sphere.
+struct DirectionCone {
+    Vec3 axis{0.0f, 0.0f, 1.0f};
+    float cos_max = -1.0f;
+};
+// A cone that holds every direction with non-zero emission from `ps`: the
+// outer cone of a spot light, the front hemisphere of a one-sided area light,
+// the whole sphere otherwise (point, goniometric, two-sided area lights).
+DirectionCone emission_cone(const Light& light, const LightPositionSample& ps);
 std::string to_string(const Light& light);
 
 }  // namespace caustica

@@ -240,10 +240,10 @@ std::vector<ShapeGeometry> parse_geometry(const TomlTable& t, const std::string&
     } else if (type == "quad") {
         const auto v = t.vec3_list("vertices");
         if (v.size() != 4) t.fail("vertices", "a quad needs exactly 4 vertices");
-        QuadGeometry q;
-        for (int i = 0; i < 4; ++i) q.v[i] = tr.point(v[i]);
-        const Vec3 n = glm::cross(q.v[1] - q.v[0], q.v[3] - q.v[0]);
+        const Vec3 p0 = tr.point(v[0]), p1 = tr.point(v[1]), p2 = tr.point(v[2]), p3 = tr.point(v[3]);
+        const Vec3 n = glm::cross(p1 - p0, p3 - p0);
         if (glm::length(n) == 0.0f) t.fail("vertices", "the quad is degenerate (zero area)");
+        const QuadGeometry q = QuadGeometry::make(p0, p1, p2, p3);
         const float off_plane = std::abs(glm::dot(glm::normalize(n), q.v[2] - q.v[0]));
         const float size = glm::length(q.v[2] - q.v[0]);
         if (off_plane > 1e-4f * size) t.fail("vertices", "the 4 vertices must lie in one plane");

@@ -31,7 +31,10 @@ std::optional<double> nearest_root(double a, double b, double c, double tmin, do
 
 }  // namespace
 
-Vec3 QuadGeometry::normal() const { return glm::normalize(glm::cross(v[1] - v[0], v[3] - v[0])); }
+QuadGeometry QuadGeometry::make(const Vec3& v0, const Vec3& v1, const Vec3& v2, const Vec3& v3) {
+    QuadGeometry q{{v0, v1, v2, v3}, glm::normalize(glm::cross(v1 - v0, v3 - v0))};
+    return q;
+}
 
 float QuadGeometry::area() const {
     return triangle_area(v[0], v[1], v[3]) + triangle_area(v[2], v[3], v[1]);

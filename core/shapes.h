@@ -27,7 +27,9 @@ struct SphereGeometry {
 // (1,0), v3 at (0,1).
 struct QuadGeometry {
     Vec3 v[4];
-    Vec3 normal() const;
+    Vec3 n;  // unit normal, set by make()
+    static QuadGeometry make(const Vec3& v0, const Vec3& v1, const Vec3& v2, const Vec3& v3);
+    const Vec3& normal() const { return n; }
     float area() const;
 };
 

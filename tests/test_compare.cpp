@@ -111,6 +111,59 @@ TEST(ImageMetrics, SsimIsSymmetricAndSeesOnlyToneMappedLuma) {
     EXPECT_EQ(structural_similarity(constant_layer(2.0f), constant_layer(5.0f), all), 1.0);
 }
 
+// A reference with grey 21 (luminance 21 > 20) at `bright`, 0.5 elsewhere.
+ImageLayer reference_with_emitters(const std::vector<std::pair<int, int>>& bright) {
+    return make_layer("", kW, kH, [&](int x, int y, int) {
+        for (const auto& [bx, by] : bright) {
+            if (x == bx && y == by) return 21.0f;
+        }
+        return 0.5f;
+    });
+}
+
+// SSIM straight from its definition: for each included pixel, the 11x11
+// Gaussian window (sigma 1.5) over the included pixels around it, normalised.
+double brute_force_ssim(const ImageLayer& a, const ImageLayer& b, const CompareDomain& d) {
+    auto luma = [&](const ImageLayer& l, int x, int y) {
+        return ssim_luma(&l.rgb[(size_t(y) * size_t(d.width) + size_t(x)) * 3]);
+    };
+    double sum = 0.0;
+    int n = 0;
+    for (int y = 0; y < d.height; ++y) {
+        for (int x = 0; x < d.width; ++x) {
+            if (!d.includes(x, y)) continue;
+            double w = 0, ma = 0, mb = 0, aa = 0, bb = 0, ab = 0;
+            for (int dy = -5; dy <= 5; ++dy) {
+                for (int dx = -5; dx <= 5; ++dx) {
+                    if (!d.includes(x + dx, y + dy)) continue;
+                    const double g = std::exp(-(dx * dx + dy * dy) / (2.0 * 1.5 * 1.5));
+                    const double va = luma(a, x + dx, y + dy), vb = luma(b, x + dx, y + dy);
+                    w += g, ma += g * va, mb += g * vb;
+                    aa += g * va * va, bb += g * vb * vb, ab += g * va * vb;
+                }
+            }
+            ma /= w, mb /= w;
+            const double sa = aa / w - ma * ma, sb = bb / w - mb * mb, sab = ab / w - ma * mb;
+            const double c1 = 1e-4, c2 = 9e-4;
+            sum +=
+                (2 * ma * mb + c1) * (2 * sab + c2) / ((ma * ma + mb * mb + c1) * (sa + sb + c2));
+            ++n;
+        }
+    }
+    return sum / n;
+}
+
+TEST(ImageMetrics, SsimMatchesItsDefinition) {
+    const ImageLayer a = pattern_layer();
+    const ImageLayer b = make_layer(
+        "", kW, kH, [](int x, int y, int c) { return 0.1f * float((x * 7 + y * 3 + c) % 11); });
+    CompareDomain d = CompareDomain::whole(kW, kH);
+    EXPECT_NEAR(structural_similarity(a, b, d), brute_force_ssim(a, b, d), 1e-12);
+    d.region = {1, 2, 15, 11};
+    d.excluded = emitter_mask(reference_with_emitters({{6, 6}}), kW, kH, 20.0);
+    EXPECT_NEAR(structural_similarity(a, b, d), brute_force_ssim(a, b, d), 1e-12);
+}
+
 TEST(ImageMetrics, RegionIsTheCroppedImage) {
     const ImageLayer r = pattern_layer();
     // Differs by 0.25 inside the region 4,3,12,9 and by 3 outside it.
@@ -144,16 +197,6 @@ TEST(ImageMetrics, RegionProblems) {
               std::string::npos);
     EXPECT_NE(region_problem({-1, 0, 3, 3}, kW, kH).find("outside"), std::string::npos);
     EXPECT_NE(region_problem({0, 0, 3, kH + 1}, kW, kH).find("outside"), std::string::npos);
-}
-
-// A reference with grey 21 (luminance 21 > 20) at `bright`, 0.5 elsewhere.
-ImageLayer reference_with_emitters(const std::vector<std::pair<int, int>>& bright) {
-    return make_layer("", kW, kH, [&](int x, int y, int) {
-        for (const auto& [bx, by] : bright) {
-            if (x == bx && y == by) return 21.0f;
-        }
-        return 0.5f;
-    });
 }
 
 TEST(ImageMetrics, EmitterMaskIsAFiveByFiveDilation) {
@@ -427,7 +470,9 @@ INSTANTIATE_TEST_SUITE_P(
         CompareError{"@/a.exr @/foo.exr --mask-emitters 20",
                      "foo.exr: --mask-emitters: needs the reference's combined R,G,B layer"},
         CompareError{"@/a.exr @/bright.exr --mask-emitters 20", "is masked out"},
-        CompareError{"@/a.exr @/b.exr --mask-emitters -1", "--mask-emitters"}));
+        CompareError{"@/a.exr @/b.exr --mask-emitters -1",
+                     "command line: --mask-emitters: expected a luminance >= 0, got -1"},
+        CompareError{"@/a.exr @/b.exr --diff @/no/such/folder/d.png", "--diff: folder "}));
 
 }  // namespace
 }  // namespace caustica

@@ -246,7 +246,7 @@ TEST(GatheringPass, BitIdenticalForAnyThreadCount) {
 
 TEST(GatheringPass, LayersSumToCombinedAndHoldNoNaN) {
     const Scene scene = scene_from_string(kSmallGlassScene);
-    const LayeredImage image = render_with_threads(scene, 2, 8);
+    const LayeredImage image = render_with_threads(scene, 2, 64);
     ASSERT_EQ(image.layers.size(), 5u);
     const auto& combined = image.layers[0].rgb;
     double caustic_sum = 0.0;
