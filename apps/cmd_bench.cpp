@@ -50,8 +50,11 @@ std::vector<RecordedRay> record_rays(const Scene& scene, const GatheringPass& pa
 }
 
 // Rays per second of the bare engine on the recorded rays, in parallel
-// blocks as the gathering pass runs its tiles.
-double replay(const EmbreeScene& rt, const std::vector<RecordedRay>& rays, uint64_t* hits) {
+// blocks as the gathering pass runs its tiles. Shadow rays go through the
+// occlusion query, or, with `closest_only`, through the closest-hit query
+// like every other ray (rtcIntersect1 throughput on the same rays).
+double replay(const EmbreeScene& rt, const std::vector<RecordedRay>& rays, bool closest_only,
+              uint64_t* hits) {
     std::atomic<uint64_t> hit_count{0};
     const auto t0 = std::chrono::steady_clock::now();
     tbb::parallel_for(tbb::blocked_range<size_t>(0, rays.size(), 4096),
@@ -59,8 +62,9 @@ double replay(const EmbreeScene& rt, const std::vector<RecordedRay>& rays, uint6
                           uint64_t local = 0;
                           for (size_t i = r.begin(); i < r.end(); ++i) {
                               const RecordedRay& ray = rays[i];
-                              local += ray.shadow ? rt.occluded(ray.o, ray.d, ray.tmax)
-                                                  : rt.intersect(ray.o, ray.d, ray.tmax).has_value();
+                              local += ray.shadow && !closest_only
+                                           ? rt.occluded(ray.o, ray.d, ray.tmax)
+                                           : rt.intersect(ray.o, ray.d, ray.tmax).has_value();
                           }
                           hit_count += local;
                       });
@@ -82,15 +86,18 @@ void run_bench(const BenchOptions& o) {
     std::printf("scene %s, %dx%d, one sample per pixel per run, %zu rays per run (%s)\n",
                 o.scene.c_str(), scene.camera.width, scene.camera.height, rays.size(),
                 "closest-hit and shadow");
-    std::vector<double> gather_rate, raw_rate, ratio;
+    std::vector<double> gather_rate, raw_rate, closest_rate, ratio, closest_ratio;
     for (int i = 0; i < o.repeats; ++i) {
         Film film(scene.camera.width, scene.camera.height);
         const GatherStats gs = pass.render(film, RenderControl{});
         uint64_t hits = 0;
-        const double raw = replay(*scene.rt, rays, &hits);
+        const double raw = replay(*scene.rt, rays, false, &hits);
+        const double closest = replay(*scene.rt, rays, true, &hits);
         gather_rate.push_back(gs.rays / gs.seconds);
         raw_rate.push_back(raw);
+        closest_rate.push_back(closest);
         ratio.push_back(gather_rate.back() / raw);
+        closest_ratio.push_back(gather_rate.back() / closest);
     }
     std::printf("%-32s %14s %14s %14s\n", "", "min", "median", "max");
     auto row = [](const char* name, std::vector<double> v, double scale) {
@@ -98,9 +105,12 @@ void run_bench(const BenchOptions& o) {
         std::printf("%-32s %14.3f %14.3f %14.3f\n", name, v.front() * scale, median(v) * scale,
                     v.back() * scale);
     };
-    row("gathering pass (Mrays/s)", gather_rate, 1e-6);
-    row("bare ray engine (Mrays/s)", raw_rate, 1e-6);
+    std::printf("(rays per second in millions; ratios per alternating pair)\n");
+    row("gathering pass", gather_rate, 1e-6);
+    row("bare: closest + occlusion", raw_rate, 1e-6);
+    row("bare: closest-hit only", closest_rate, 1e-6);
     row("ratio gathering / bare", ratio, 1.0);
+    row("ratio gathering / closest-only", closest_ratio, 1.0);
 }
 
 }  // namespace
