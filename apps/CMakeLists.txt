@@ -11,3 +11,10 @@ target_link_libraries(caustica_app PUBLIC caustica_passes CLI11::CLI11 nlohmann_
 
 add_executable(caustica main.cpp)
 target_link_libraries(caustica PRIVATE caustica_app caustica_warnings)
+
+if(CAUSTICA_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(bench_mapping bench_mapping.cpp)
+  target_link_libraries(bench_mapping PRIVATE caustica_mapping benchmark::benchmark
+    caustica_warnings)
+endif()

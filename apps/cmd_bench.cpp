@@ -41,10 +41,10 @@ double median(std::vector<double> v) {
 // Every ray of one sample pass, in pixel order.
 std::vector<RecordedRay> record_rays(const Scene& scene, const GatheringPass& pass) {
     std::vector<RecordedRay> rays;
-    RayCounters counters;
-    counters.record = &rays;
+    GatherScratch scratch;
+    scratch.counters.record = &rays;
     for (int y = 0; y < scene.camera.height; ++y) {
-        for (int x = 0; x < scene.camera.width; ++x) pass.sample_pixel(x, y, 0, counters);
+        for (int x = 0; x < scene.camera.width; ++x) pass.sample_pixel(x, y, 0, scratch);
     }
     return rays;
 }
@@ -81,7 +81,7 @@ void run_bench(const BenchOptions& o) {
     const Scene scene = load_scene(o.scene);
     std::optional<tbb::global_control> threads;
     if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
-    const GatheringPass pass(scene, config.gather, CausticMode::PathTraced, 1);
+    const GatheringPass pass(scene, config.gather, CausticSetup{}, 1);
     const std::vector<RecordedRay> rays = record_rays(scene, pass);
     std::printf("scene %s, %dx%d, one sample per pixel per run, %zu rays per run (%s)\n",
                 o.scene.c_str(), scene.camera.width, scene.camera.height, rays.size(),

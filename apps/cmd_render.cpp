@@ -14,7 +14,9 @@
 #include "apps/render_output.h"
 #include "core/log.h"
 #include "core/scene_loader.h"
+#include "mapping/photon_map.h"
 #include "passes/pass_config.h"
+#include "passes/shooting_pass.h"
 
 namespace caustica {
 
@@ -43,6 +45,50 @@ std::optional<std::string> find_passes_file(const RenderOptions& o) {
     return std::nullopt;
 }
 
+// The light caches the pass configuration asks for: the shooting pass and
+// the photon map, skipped with a notice when the scene has no specular shape.
+struct CausticCaches {
+    CausticSetup setup;
+    ShootStats shoot;
+    double index_seconds = 0.0;
+    std::unique_ptr<PhotonMap> photon_map;
+};
+
+CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config, uint64_t seed,
+                                   bool quiet) {
+    CausticCaches c;
+    c.setup.estimator = config.caustic.estimator;
+    c.setup.lookup_all = config.caustic.lookup_all;
+    c.setup.compare_photon_map = config.caustic.compares(CausticEstimator::PhotonMap);
+    c.setup.compare_path_traced = config.caustic.compares(CausticEstimator::PathTraced);
+    c.setup.photon_map_config = config.photonmap;
+    if (!config.caustic.needs_photon_map()) return c;
+    if (!scene.has_specular_shape()) {
+        log_info("no specular shape in the scene: skipping the shooting pass (no caustics)");
+        c.setup.estimator = CausticEstimator::PathTraced;
+        c.setup.compare_photon_map = false;
+        return c;
+    }
+    const ShootingPass shoot(scene, config.shoot, seed);
+    const PhotonList photons = shoot.run(&c.shoot);
+    ProgressReporter("shoot", quiet)
+        .finish(c.shoot.seconds, std::to_string(c.shoot.paths_emitted) + " paths, " +
+                                     std::to_string(c.shoot.photons_stored) + " photons stored");
+    if (photons.photons.empty()) {
+        log_warning("the shooting pass stored no photon: no caustic reaches a diffuse surface");
+        c.setup.estimator = CausticEstimator::PathTraced;
+        c.setup.compare_photon_map = false;
+        return c;
+    }
+    c.photon_map = std::make_unique<PhotonMap>(photons);
+    c.index_seconds = c.photon_map->build_seconds();
+    c.setup.photon_map = c.photon_map.get();
+    log_info("photon map: " + std::to_string(c.photon_map->size()) + " photons, " +
+             std::to_string(c.photon_map->memory_bytes() / (1 << 20)) + " MiB, kd-tree built in " +
+             std::to_string(c.index_seconds) + " s");
+    return c;
+}
+
 void run_render(const RenderOptions& o) {
     if (o.quiet) set_log_level(LogLevel::Warning);
     const auto t0 = std::chrono::steady_clock::now();
@@ -61,11 +107,18 @@ void run_render(const RenderOptions& o) {
 
     g_interrupted = false;
     const auto previous = std::signal(SIGINT, on_sigint);
+    const auto t_passes = std::chrono::steady_clock::now();
+    const CausticCaches caches = build_caustic_caches(scene, config, o.seed, o.quiet);
     Film film(scene.camera.width, scene.camera.height);
-    const GatheringPass gather(scene, config.gather, CausticMode::PathTraced, o.seed);
+    const GatheringPass gather(scene, config.gather, caches.setup, o.seed);
     ProgressReporter progress("gather", o.quiet);
     RenderControl control;
-    control.time_limit_seconds = o.time_limit;
+    if (o.time_limit > 0.0) {
+        // The budget covers every pass: the gathering pass gets what is left.
+        const double spent =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t_passes).count();
+        control.time_limit_seconds = std::max(1e-3, o.time_limit - spent);
+    }
     control.interrupt = &g_interrupted;
     control.progress = [&](int done, int planned, double elapsed, double frac) {
         progress.update(frac, elapsed,
@@ -91,6 +144,13 @@ void run_render(const RenderOptions& o) {
     stats["interrupted"] = gs.interrupted;
     stats["passes"]["load"]["seconds"] = load_seconds;
     stats["passes"]["gather"]["seconds"] = gs.seconds;
+    stats["passes"]["shoot"]["seconds"] = caches.shoot.seconds;
+    stats["passes"]["build_index"]["seconds"] = caches.index_seconds;
+    stats["photons"]["emitted"] = caches.shoot.paths_emitted;
+    stats["photons"]["stored"] = caches.shoot.photons_stored;
+    stats["memory"]["photon_map_bytes"] = caches.photon_map ? caches.photon_map->memory_bytes() : 0;
+    stats["memory"]["illumination_map_bytes"] = 0;
+    stats["caustic"]["estimator"] = estimator_name(caches.setup.estimator);
     stats["gather"]["spp"] = gs.passes;
     stats["gather"]["samples"] = gs.samples;
     stats["rays"]["traced"] = gs.rays;
@@ -102,7 +162,7 @@ void run_render(const RenderOptions& o) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
     const RenderOutputs out = write_render_outputs(
-        o.out_dir, scene.name, film.to_image(), stats,
+        o.out_dir, scene.name, film.to_image(caches.setup.extra_layers()), stats,
         {{"caustica:config", config_toml}, {"caustica:scene", o.scene}});
     log_info("wrote " + out.exr + ", " + std::to_string(out.pngs.size()) + " previews, " +
              out.stats);

@@ -138,6 +138,7 @@ struct DirectionCone {
 // outer cone of a spot light, the front hemisphere of a one-sided area light,
 // the whole sphere otherwise (point, goniometric, two-sided area lights).
 DirectionCone emission_cone(const Light& light, const LightPositionSample& ps);
+
 std::string to_string(const Light& light);
 
 }  // namespace caustica

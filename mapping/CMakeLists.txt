@@ -1,5 +1,7 @@
 add_library(caustica_mapping STATIC
   kernels.cpp
+  photon_map.cpp
 )
 target_include_directories(caustica_mapping PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(caustica_mapping PUBLIC caustica_core PRIVATE caustica_warnings)
+target_link_libraries(caustica_mapping PUBLIC caustica_core PRIVATE caustica_warnings
+  flann::flann_cpp)

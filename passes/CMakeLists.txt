@@ -2,6 +2,7 @@ add_library(caustica_passes STATIC
   film.cpp
   gathering_pass.cpp
   pass_config.cpp
+  shooting_pass.cpp
 )
 target_include_directories(caustica_passes PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(caustica_passes PUBLIC caustica_core caustica_mapping TBB::tbb

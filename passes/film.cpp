@@ -10,6 +10,8 @@ const char* path_class_name(PathClass c) {
         case PathClass::Direct: return "direct";
         case PathClass::Indirect: return "indirect";
         case PathClass::Caustic: return "caustic";
+        case PathClass::CausticPhotonMap: return "caustic_photonmap";
+        case PathClass::CausticPathTraced: return "caustic_pathtraced";
     }
     return "?";
 }
@@ -42,14 +44,12 @@ Color Film::mean(PathClass c, int x, int y) const {
                  static_cast<float>(s[3 * i + 2] * inv));
 }
 
-LayeredImage Film::to_image() const {
+LayeredImage Film::to_image(const std::vector<PathClass>& extra_layers) const {
     LayeredImage image;
     image.width = width_;
     image.height = height_;
     const size_t n = static_cast<size_t>(width_) * height_;
-    ImageLayer combined{"", std::vector<float>(3 * n, 0.0f)};
-    std::vector<ImageLayer> layers;
-    for (int k = 0; k < kPathClassCount; ++k) {
+    auto layer_of = [&](int k) {
         ImageLayer layer{path_class_name(static_cast<PathClass>(k)), std::vector<float>(3 * n)};
         for (size_t i = 0; i < n; ++i) {
             const double inv = samples_[i] ? 1.0 / samples_[i] : 0.0;
@@ -57,17 +57,21 @@ LayeredImage Film::to_image() const {
                 layer.rgb[3 * i + ch] = static_cast<float>(sums_[k][3 * i + ch] * inv);
             }
         }
-        layers.push_back(std::move(layer));
-    }
+        return layer;
+    };
+    std::vector<ImageLayer> layers;
+    for (int k = 0; k < kCombinedClassCount; ++k) layers.push_back(layer_of(k));
     // The combined image is the sum of the layers as stored, so that the
     // written layers add up to it exactly (up to float rounding of the sum).
+    ImageLayer combined{"", std::vector<float>(3 * n, 0.0f)};
     for (size_t i = 0; i < 3 * n; ++i) {
         double sum = 0.0;
-        for (int k = 0; k < kPathClassCount; ++k) sum += layers[k].rgb[i];
+        for (int k = 0; k < kCombinedClassCount; ++k) sum += layers[k].rgb[i];
         combined.rgb[i] = static_cast<float>(sum);
     }
     image.layers.push_back(std::move(combined));
     for (auto& l : layers) image.layers.push_back(std::move(l));
+    for (PathClass c : extra_layers) image.layers.push_back(layer_of(static_cast<int>(c)));
     return image;
 }
 

@@ -18,9 +18,14 @@ enum class PathClass : uint8_t {
     Emission,  // L E, L S+ E
     Direct,    // L D S* E
     Indirect,  // L D (S|D)* D ... E
-    Caustic,   // L S+ D (S|D)* E
+    Caustic,   // L S+ D (S|D)* E, from the selected estimator
+    // The caustic of each estimator computed for comparison on the same
+    // camera paths (caustic.compare); not part of the combined image.
+    CausticPhotonMap,
+    CausticPathTraced,
 };
-inline constexpr int kPathClassCount = 4;
+inline constexpr int kPathClassCount = 6;
+inline constexpr int kCombinedClassCount = 4;  // the classes that add up to the image
 const char* path_class_name(PathClass c);
 
 // One camera sample's radiance, split by path class.
@@ -42,8 +47,9 @@ public:
     uint64_t total_samples() const;
     // Mean of layer `c` at (x, y).
     Color mean(PathClass c, int x, int y) const;
-    // The combined image ("") and one layer per path class, as pixel means.
-    LayeredImage to_image() const;
+    // The combined image ("") and one layer per combined path class, plus
+    // the comparison layers listed, as pixel means.
+    LayeredImage to_image(const std::vector<PathClass>& extra_layers = {}) const;
 
 private:
     int width_, height_;

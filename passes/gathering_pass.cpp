@@ -12,15 +12,19 @@
 namespace caustica {
 
 void GatherConfig::parse(const TomlTable& t) {
-    spp = static_cast<int>(t.integer("spp", spp));
-    max_depth = static_cast<int>(t.integer("max_depth", max_depth));
-    rr_depth = static_cast<int>(t.integer("rr_depth", rr_depth));
-    tile_size = static_cast<int>(t.integer("tile_size", tile_size));
+    // Range checks before narrowing, so that no value wraps into range.
+    auto read = [&t](std::string_view key, int current, int64_t lo, int64_t hi) {
+        const int64_t v = t.integer(key, current);
+        if (v < lo || v > hi) {
+            t.fail(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+        }
+        return static_cast<int>(v);
+    };
+    spp = read("spp", spp, 1, 1 << 24);
+    max_depth = read("max_depth", max_depth, 1, 1024);
+    rr_depth = read("rr_depth", rr_depth, 1, 1 << 20);
+    tile_size = read("tile_size", tile_size, 4, 256);
     t.finish();
-    if (spp < 1 || spp > (1 << 24)) t.fail("spp", "must be in [1, 16777216]");
-    if (max_depth < 1 || max_depth > 1024) t.fail("max_depth", "must be in [1, 1024]");
-    if (rr_depth < 1) t.fail("rr_depth", "must be >= 1");
-    if (tile_size < 4 || tile_size > 256) t.fail("tile_size", "must be in [4, 256]");
 }
 
 void GatherConfig::validate() const {
@@ -39,10 +43,26 @@ std::string GatherConfig::to_toml() const {
     return out.str();
 }
 
-GatheringPass::GatheringPass(const Scene& scene, const GatherConfig& config, CausticMode mode,
-                             uint64_t seed)
-    : scene_(scene), config_(config), mode_(mode), seed_(seed) {
+const char* estimator_name(CausticEstimator e) {
+    switch (e) {
+        case CausticEstimator::PathTraced: return "pathtraced";
+        case CausticEstimator::PhotonMap: return "photonmap";
+    }
+    return "?";
+}
+
+std::vector<PathClass> CausticSetup::extra_layers() const {
+    std::vector<PathClass> out;
+    if (compare_photon_map) out.push_back(PathClass::CausticPhotonMap);
+    if (compare_path_traced) out.push_back(PathClass::CausticPathTraced);
+    return out;
+}
+
+GatheringPass::GatheringPass(const Scene& scene, const GatherConfig& config,
+                             const CausticSetup& caustics, uint64_t seed)
+    : scene_(scene), config_(config), caustics_(caustics), seed_(seed) {
     config_.validate();
+    CHECK(!caustics_.uses_photon_map() || caustics_.photon_map != nullptr);
 }
 
 namespace {
@@ -66,8 +86,25 @@ bool GatheringPass::shadow_ray_blocked(const Vec3& p, const Vec3& n_out, const L
     return scene_.occluded(o, d / dist, dist);
 }
 
+void GatheringPass::add_map_caustics(const SurfaceInteraction& si, const Vec3& ng,
+                                     const Frame& frame, const Vec3& wo, const Material& material,
+                                     int diffuse_vertices, const Color& beta,
+                                     GatherScratch& scratch, PathContributions& out,
+                                     bool* map_used, bool* photon_map_used) const {
+    const bool lookup = caustics_.lookup_all || diffuse_vertices == 1;
+    *photon_map_used = lookup && caustics_.uses_photon_map();
+    *map_used = lookup && caustics_.estimator != CausticEstimator::PathTraced;
+    if (!*photon_map_used || material_albedo(material).is_black()) return;
+    const Color L = beta * caustics_.photon_map->estimate_radiance(
+                               si.sp.p, ng, frame, wo, material, caustics_.photon_map_config,
+                               scratch.photon_query);
+    if (caustics_.estimator == CausticEstimator::PhotonMap) out.add(PathClass::Caustic, L);
+    if (caustics_.compare_photon_map) out.add(PathClass::CausticPhotonMap, L);
+}
+
 PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
-                                              RayCounters& counters) const {
+                                              GatherScratch& scratch) const {
+    RayCounters& counters = scratch.counters;
     PixelSampler sampler(static_cast<uint32_t>(px), static_cast<uint32_t>(py), index, seed_);
     PathContributions out;
     const Vec2 film = Vec2(px, py) + sampler.get2d();
@@ -79,6 +116,8 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
     int diffuse_vertices = 0;          // D vertices so far on the camera path
     bool specular_since_diffuse = false;
     bool prev_specular = true;         // the camera counts as a delta "vertex"
+    bool map_at_last_diffuse = false;  // the selected map covered L S+ D at the last D vertex
+    bool photon_map_at_last_diffuse = false;
     float prev_bsdf_pdf = 0.0f;
     Vec3 prev_p(0.0f);
 
@@ -103,25 +142,26 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
             const auto& light = std::get<AreaLight>(scene_.lights[shape.light]);
             const Color Le = area_light_L(light, ng, -ray.d);
             if (!Le.is_black()) {
-                PathClass cls = PathClass::Emission;
-                bool counted = true;
-                if (diffuse_vertices > 0) {
-                    if (specular_since_diffuse) {
-                        cls = PathClass::Caustic;
-                        counted = mode_ == CausticMode::PathTraced;
-                    } else {
-                        cls = diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect;
-                    }
+                float w = 1.0f;
+                if (!prev_specular) {
+                    const float light_pdf =
+                        scene_.light_selection.discrete_pmf(shape.light) *
+                        pdf_li(scene_.lights[shape.light], scene_, prev_p, si->sp.p, ng);
+                    w = power_heuristic(prev_bsdf_pdf, light_pdf);
                 }
-                if (counted) {
-                    float w = 1.0f;
-                    if (!prev_specular) {
-                        const float light_pdf =
-                            scene_.light_selection.discrete_pmf(shape.light) *
-                            pdf_li(scene_.lights[shape.light], scene_, prev_p, si->sp.p, ng);
-                        w = power_heuristic(prev_bsdf_pdf, light_pdf);
+                const Color L = beta * Le * w;
+                if (diffuse_vertices == 0) {
+                    out.add(PathClass::Emission, L);
+                } else if (!specular_since_diffuse) {
+                    out.add(diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect, L);
+                } else {
+                    // L S+ D ...: the path tracer's own caustic estimate, kept
+                    // where no map was looked up at that diffuse vertex.
+                    if (!map_at_last_diffuse) out.add(PathClass::Caustic, L);
+                    if (caustics_.compare_path_traced) out.add(PathClass::CausticPathTraced, L);
+                    if (caustics_.compare_photon_map && !photon_map_at_last_diffuse) {
+                        out.add(PathClass::CausticPhotonMap, L);
                     }
-                    out.add(cls, beta * Le * w);
                 }
             }
         }
@@ -139,6 +179,8 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
         if (diffuse_vertex) {
             ++diffuse_vertices;
             specular_since_diffuse = false;
+            add_map_caustics(*si, ng, frame, wo, material, diffuse_vertices, beta, scratch, out,
+                             &map_at_last_diffuse, &photon_map_at_last_diffuse);
             // Next-event estimation.
             float select_pmf = 0.0f, u_light_c = 0.0f;
             if (!scene_.lights.empty()) {
@@ -202,7 +244,7 @@ GatherStats GatheringPass::render(Film& film, const RenderControl& control) cons
     const int w = film.width(), h = film.height(), ts = config_.tile_size;
     const bool timed = control.time_limit_seconds > 0.0;
     const int planned = timed ? (1 << 24) : config_.spp;
-    tbb::enumerable_thread_specific<RayCounters> counters;
+    tbb::enumerable_thread_specific<GatherScratch> scratch;
     GatherStats stats;
     double last_pass_seconds = 0.0;
     for (int pass = 0; pass < planned; ++pass) {
@@ -210,7 +252,7 @@ GatherStats GatheringPass::render(Film& film, const RenderControl& control) cons
         tbb::parallel_for(
             tbb::blocked_range2d<int>(0, (h + ts - 1) / ts, 1, 0, (w + ts - 1) / ts, 1),
             [&](const tbb::blocked_range2d<int>& r) {
-                RayCounters& local = counters.local();
+                GatherScratch& local = scratch.local();
                 for (int ty = r.rows().begin(); ty < r.rows().end(); ++ty) {
                     for (int tx = r.cols().begin(); tx < r.cols().end(); ++tx) {
                         if (control.interrupt && control.interrupt->load()) return;
@@ -243,9 +285,9 @@ GatherStats GatheringPass::render(Film& film, const RenderControl& control) cons
         // limit than stopping now ends before it.
         if (timed && elapsed + 0.5 * last_pass_seconds >= control.time_limit_seconds) break;
     }
-    for (const RayCounters& c : counters) {
-        stats.rays += c.rays;
-        stats.shadow_rays += c.shadow_rays;
+    for (const GatherScratch& c : scratch) {
+        stats.rays += c.counters.rays;
+        stats.shadow_rays += c.counters.shadow_rays;
     }
     stats.samples = film.total_samples();
     stats.seconds = std::chrono::duration<double>(clock::now() - start).count();

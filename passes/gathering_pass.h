@@ -26,6 +26,7 @@
 
 #include "core/scene.h"
 #include "core/toml_reader.h"
+#include "mapping/photon_map.h"
 #include "passes/film.h"
 
 namespace caustica {
@@ -41,10 +42,28 @@ struct GatherConfig {
     std::string to_toml() const;
 };
 
-// Which caustic paths the gathering pass counts itself.
-enum class CausticMode {
-    PathTraced,  // emission reached from a D vertex through S vertices is counted
-    External,    // a caustic estimator (photon map, illumination map) covers L S+ D
+// Estimators of the caustic paths L S+ D.
+enum class CausticEstimator { PathTraced, PhotonMap };
+const char* estimator_name(CausticEstimator e);
+
+// How the gathering pass obtains caustics. With a map estimator, emission
+// reached from a diffuse vertex through specular vertices is not counted by
+// the path tracer at the vertices where the map is looked up: the map holds
+// exactly those paths (L S+ D). Compared estimators go into their own layers
+// (PathClass::CausticPhotonMap, CausticPathTraced) on the same camera paths.
+struct CausticSetup {
+    CausticEstimator estimator = CausticEstimator::PathTraced;
+    bool lookup_all = true;  // look the map up at every diffuse vertex, else the first only
+    bool compare_photon_map = false;
+    bool compare_path_traced = false;
+    const PhotonMap* photon_map = nullptr;
+    PhotonMapConfig photon_map_config;
+
+    bool uses_photon_map() const {
+        return estimator == CausticEstimator::PhotonMap || compare_photon_map;
+    }
+    // The comparison layers this setup fills.
+    std::vector<PathClass> extra_layers() const;
 };
 
 // How long to run and how to report, set by the command line.
@@ -76,6 +95,12 @@ struct RayCounters {
     }
 };
 
+// What one task reuses across camera samples: counters and query buffers.
+struct GatherScratch {
+    RayCounters counters;
+    PhotonQuery photon_query;
+};
+
 struct GatherStats {
     double seconds = 0.0;
     int passes = 0;          // whole sample passes completed
@@ -87,17 +112,24 @@ struct GatherStats {
 
 class GatheringPass {
 public:
-    GatheringPass(const Scene& scene, const GatherConfig& config, CausticMode mode, uint64_t seed);
+    GatheringPass(const Scene& scene, const GatherConfig& config, const CausticSetup& caustics,
+                  uint64_t seed);
     GatherStats render(Film& film, const RenderControl& control) const;
     // Radiance of one camera sample (pixel px, py; sample index i).
-    PathContributions sample_pixel(int px, int py, uint32_t index, RayCounters& counters) const;
+    PathContributions sample_pixel(int px, int py, uint32_t index, GatherScratch& scratch) const;
 
 private:
     bool shadow_ray_blocked(const Vec3& p, const Vec3& n_out, const LightLiSample& ls,
                             RayCounters& counters) const;
+    // The caustic from the maps at a diffuse vertex, into the selected and
+    // the compared layers; reports whether a map covered L S+ D there.
+    void add_map_caustics(const SurfaceInteraction& si, const Vec3& ng, const Frame& frame,
+                          const Vec3& wo, const Material& material, int diffuse_vertices,
+                          const Color& beta, GatherScratch& scratch, PathContributions& out,
+                          bool* map_used, bool* photon_map_used) const;
     const Scene& scene_;
     GatherConfig config_;
-    CausticMode mode_;
+    CausticSetup caustics_;
     uint64_t seed_;
 };
 

@@ -1,21 +1,57 @@
 #include "passes/pass_config.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <sstream>
 
 namespace caustica {
 
-void CausticConfig::parse(const TomlTable& t) {
-    estimator = t.choice("estimator", estimator, {"pathtraced", "photonmap", "illummap"});
-    t.finish();
-    if (estimator != "pathtraced") {
-        t.fail("estimator", "\"" + estimator +
-                                "\" is not implemented yet in this version; use \"pathtraced\"");
+namespace {
+
+CausticEstimator parse_estimator(const TomlTable& t, std::string_view key, const std::string& v) {
+    if (v == "pathtraced") return CausticEstimator::PathTraced;
+    if (v == "photonmap") return CausticEstimator::PhotonMap;
+    if (v == "illummap") {
+        t.fail(key, "\"illummap\" (illumination maps) is not available yet; use \"photonmap\" or "
+                    "\"pathtraced\"");
     }
+    t.fail(key, "unknown value \"" + v + "\"; expected \"photonmap\" or \"pathtraced\"");
+}
+
+}  // namespace
+
+void CausticConfig::parse(const TomlTable& t) {
+    if (const auto e = t.string("estimator")) estimator = parse_estimator(t, "estimator", *e);
+    if (const auto list = t.string_list("compare")) {
+        compare.clear();
+        for (const std::string& name : *list) {
+            const CausticEstimator e = parse_estimator(t, "compare", name);
+            if (std::find(compare.begin(), compare.end(), e) != compare.end()) {
+                t.fail("compare", "\"" + name + "\" is listed twice");
+            }
+            compare.push_back(e);
+        }
+    }
+    lookup_all = t.choice("lookup_depth", lookup_all ? "all" : "first", {"first", "all"}) == "all";
+    t.finish();
 }
 
 std::string CausticConfig::to_toml() const {
-    return "[caustic]\nestimator = \"" + estimator + "\"\n";
+    std::string list;
+    for (const CausticEstimator e : compare) {
+        list += (list.empty() ? "\"" : ", \"") + std::string(estimator_name(e)) + "\"";
+    }
+    return "[caustic]\nestimator = \"" + std::string(estimator_name(estimator)) +
+           "\"\ncompare = [" + list + "]\nlookup_depth = \"" + (lookup_all ? "all" : "first") +
+           "\"\n";
+}
+
+bool CausticConfig::compares(CausticEstimator e) const {
+    return std::find(compare.begin(), compare.end(), e) != compare.end();
+}
+
+bool CausticConfig::needs_photon_map() const {
+    return estimator == CausticEstimator::PhotonMap || compares(CausticEstimator::PhotonMap);
 }
 
 namespace {
@@ -93,14 +129,17 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
     }
     for (const std::string& o : overrides) apply_override(root, o);
     const TomlTable t(root, "", config.source);
+    if (const auto s = t.table("shoot")) config.shoot.parse(*s);
     if (const auto g = t.table("gather")) config.gather.parse(*g);
     if (const auto c = t.table("caustic")) config.caustic.parse(*c);
+    if (const auto p = t.table("photonmap")) config.photonmap.parse(*p);
     t.finish();
     return config;
 }
 
 std::string PassConfig::to_toml() const {
-    return "# resolved from " + source + "\n" + gather.to_toml() + "\n" + caustic.to_toml();
+    return "# resolved from " + source + "\n" + shoot.to_toml() + "\n" + gather.to_toml() + "\n" +
+           caustic.to_toml() + "\n" + photonmap.to_toml();
 }
 
 }  // namespace caustica

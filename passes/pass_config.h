@@ -8,25 +8,45 @@
 #include <string>
 #include <vector>
 
+#include "mapping/photon_map.h"
 #include "passes/gathering_pass.h"
+#include "passes/shooting_pass.h"
 
 namespace caustica {
 
-// [caustic]: which estimator provides L S+ D paths.
+// [caustic]: which estimator provides L S+ D paths, which others are
+// computed alongside on the same camera paths, and where lookups happen.
 //
-// | key       | default      | meaning                                           |
-// |-----------|--------------|---------------------------------------------------|
-// | estimator | "pathtraced" | "pathtraced": the gathering pass finds caustics by |
-// |           |              | brute force (the only estimator so far)           |
+// | key          | default      | meaning                                            |
+// |--------------|--------------|----------------------------------------------------|
+// | estimator    | "photonmap"  | "photonmap": density estimation in the photon map; |
+// |              |              | "pathtraced": brute force, no shooting pass        |
+// | compare      | []           | other estimators computed on the same camera paths |
+// |              |              | into layers caustic_<name>                         |
+// | lookup_depth | "all"        | "first": the map at the first diffuse vertex only  |
+// |              |              | (the path tracer finds caustics at later ones);    |
+// |              |              | "all": at every diffuse vertex                     |
+//
+//   [caustic]
+//   estimator = "photonmap"
+//   compare = ["pathtraced"]
 struct CausticConfig {
-    std::string estimator = "pathtraced";
+    CausticEstimator estimator = CausticEstimator::PhotonMap;
+    std::vector<CausticEstimator> compare;
+    bool lookup_all = true;
+
     void parse(const TomlTable& t);
     std::string to_toml() const;
+    // True when the selected or a compared estimator needs the photon map.
+    bool needs_photon_map() const;
+    bool compares(CausticEstimator e) const;
 };
 
 struct PassConfig {
+    ShootingConfig shoot;
     GatherConfig gather;
     CausticConfig caustic;
+    PhotonMapConfig photonmap;
     std::string source;  // the passes.toml read, or "(defaults)"
 
     // Reads `file` (if any), applies the overrides ("section.key=value") in

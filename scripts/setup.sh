@@ -5,7 +5,7 @@ set -euo pipefail
 top="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$top"
 bash scripts/install-deps.sh
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DCAUSTICA_WERROR=ON >/dev/null
 cmake --build build -j"$(nproc)" --target caustica
 scene="${CAUSTICA_DEFAULT_SCENE:-scenes/cornell-glass/scene.toml}"
 build/bin/caustica render "$scene" --out out

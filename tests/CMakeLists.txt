@@ -8,9 +8,11 @@ add_executable(caustica_tests
   test_image_io.cpp
   test_lights.cpp
   test_mesh_io.cpp
+  test_photon_map.cpp
   test_render.cpp
   test_sampling.cpp
   test_scene.cpp
+  test_shooting_pass.cpp
 )
 target_link_libraries(caustica_tests PRIVATE caustica_passes GTest::gtest GTest::gtest_main
   caustica_warnings)

@@ -229,7 +229,7 @@ LayeredImage render_with_threads(const Scene& scene, int threads, int spp) {
     Film film(scene.camera.width, scene.camera.height);
     tbb::task_arena arena(threads);
     arena.execute([&] {
-        GatheringPass(scene, config, CausticMode::PathTraced, 3).render(film, RenderControl{});
+        GatheringPass(scene, config, CausticSetup{}, 3).render(film, RenderControl{});
     });
     return film.to_image();
 }
@@ -274,7 +274,7 @@ TEST(GatheringPass, TimeLimitStopsAfterWholePasses) {
     RenderControl control;
     control.time_limit_seconds = 0.3;
     const GatherStats stats =
-        GatheringPass(scene, config, CausticMode::PathTraced, 1).render(film, control);
+        GatheringPass(scene, config, CausticSetup{}, 1).render(film, control);
     EXPECT_GT(stats.passes, 1);
     EXPECT_EQ(stats.samples, static_cast<uint64_t>(stats.passes) * 24 * 20);
     for (int y = 0; y < 20; ++y) {
@@ -294,7 +294,7 @@ TEST(GatheringPass, InterruptStopsEarly) {
         if (done == 2) stop = true;
     };
     const GatherStats stats =
-        GatheringPass(scene, config, CausticMode::PathTraced, 1).render(film, control);
+        GatheringPass(scene, config, CausticSetup{}, 1).render(film, control);
     EXPECT_EQ(stats.passes, 2);
     EXPECT_TRUE(stats.interrupted);
 }

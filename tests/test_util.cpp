@@ -30,15 +30,15 @@ Scene scene_from_string(const std::string& toml, const std::string& base_dir) {
 
 RegionEstimate estimate_region(const Scene& scene, const GatherConfig& config, int x0, int y0,
                                int x1, int y1, int spp, uint64_t seed, int channel) {
-    const GatheringPass pass(scene, config, CausticMode::PathTraced, seed);
+    const GatheringPass pass(scene, config, CausticSetup{}, seed);
     RegionEstimate est;
-    RayCounters counters;
+    GatherScratch scratch;
     auto value = [&](const Color& c) { return channel < 0 ? c.luminance() : c[channel]; };
     for (int y = y0; y < y1; ++y) {
         for (int x = x0; x < x1; ++x) {
             for (int s = 0; s < spp; ++s) {
                 const PathContributions c =
-                    pass.sample_pixel(x, y, static_cast<uint32_t>(s), counters);
+                    pass.sample_pixel(x, y, static_cast<uint32_t>(s), scratch);
                 est.total.add(value(c.total()));
                 for (int k = 0; k < kPathClassCount; ++k) est.per_class[k].add(value(c.L[k]));
             }

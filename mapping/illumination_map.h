@@ -1,0 +1,198 @@
+// Illumination maps (DESIGN.md, "Illumination maps"): the caustic photons
+// of a PhotonList splatted into texel grids attached to the surfaces they
+// landed on, so that the gathering pass can read caustic irradiance at any
+// diffuse vertex with an O(1) bilinear fetch instead of a photon search.
+//
+// Charts. Each surface side that holds photons gets texels in the surface's
+// own parameter space (core/shapes.h, SurfacePoint::uv):
+//
+// | shape    | grid over                        | texels along the two directions      |
+// |----------|----------------------------------|--------------------------------------|
+// | sphere   | (phi / 2pi, theta / pi)          | 2 pi R tpu (periodic) x pi R tpu     |
+// | quad     | its (u, v)                       | longer of each pair of opposite edges|
+// | disk     | (phi / 2pi, r / radius)          | 2 pi R tpu (periodic) x R tpu        |
+// | cylinder | (phi / 2pi, height fraction)     | 2 pi R tpu (periodic) x height tpu   |
+// | mesh     | one grid per face (Ptex-style), over the barycentrics of the face's   |
+// |          | two edges from its most right-angled corner; rows end at the          |
+// |          | hypotenuse, so a face holds about half its bounding parallelogram     |
+//
+// tpu is `texels_per_unit`, lowered for the whole surface side when it would
+// exceed `max_texels` (every face keeps at least one texel). A sliver face
+// holds at most four times the texels its area asks for. Meshes are
+// addressed by their barycentrics even when they have UVs (a lookup inverts
+// the face's UV triangle), so overlapping or mirrored UVs do no harm.
+//
+// Splatting. A texel holds irradiance E (W/m^2) at its centre:
+//
+//   E(c) = sum_i Phi_i K(|c - x_i|, r_i) / N_i,
+//
+// with K a normalised 2D kernel (mapping/kernels.h) of the WORLD-space
+// distance, so stretched parameterisations (sphere poles, disk centre) get
+// no distortion. N_i = sum over the photon's own texel lattice, extended
+// beyond the surface's borders, of K(|c - x_i|, r_i) x (true texel area), the
+// midpoint-rule value of the kernel's integral (about 1): it makes every
+// photon deposit exactly Phi_i however coarse the lattice, so that
+//
+//   sum over texels of E x (true area of the texel on the surface) = sum_i Phi_i
+//
+// except for the kernel mass that falls beyond a border (a quad's edges, a
+// disk's rim, a cylinder's ends, a mesh's open edges and creases of more
+// than 60 degrees), which is lost: within r of a straight border a uniform
+// caustic falls to half its value at the border, and a uniformly lit convex
+// region of area A and perimeter P keeps 1 - P r c_K / A of its power, with
+// c_K = E[max(0, y)] / r for y one coordinate of the kernel's distribution
+// (8 / (15 pi) for Epanechnikov). On meshes a footprint spreads over every
+// face within r of the photon that turns by less than 60 degrees from the
+// photon's face, breadth first through shared vertices, so that faces meet
+// without seams; such faces get texels too (faces farther away than every
+// photon's footprint get none).
+//
+// Footprint radius r_i: `splat_radius`, or, when it is 0, adaptive: the
+// radius whose disc holds `adaptive_k` photons at the local photon density
+// rho, r = sqrt(k / (pi rho)). rho comes from a pyramid of photon counts and
+// true areas over each chart's lattice (base cells 2 x 2 texels, each level
+// halving the resolution): the smallest 2 x 2-cell window around the photon
+// holding at least k photons gives rho = count / area. A mesh face whose
+// whole grid holds fewer than k continues over its neighbours (at most 256
+// faces, breadth first). r is capped at sqrt(A / pi) for A the area
+// consulted, and is never below 1.5 texel spacings, so that every footprint
+// covers texels. The estimate's relative standard error at a texel is about
+// sqrt((1 + s_K^2) / n), n the photons in its footprint (s_K^2 as in
+// mapping/photon_map.h: 1/3 for Epanechnikov).
+//
+// Sides. A diffuse surface is lit on both sides, and a caustic on one side
+// of a table top or a wall must not show on the other, so the two sides
+// (front: the outward normal's side) have separate maps.
+//
+// Cost: a surface side's texels (12 bytes each) plus, per mesh face with
+// texels, a chart record and a hash slot; building splats each photon over
+// its footprint twice (normalisation, deposit), so it costs about 2 k texel
+// visits per texel of lit surface in adaptive mode. The build is serial and
+// deterministic.
+//
+// Parameters ([illummap] in passes.toml):
+//
+// | key             | default        | meaning                                           |
+// |-----------------|----------------|---------------------------------------------------|
+// | texels_per_unit | 256            | texels per scene unit of length along each        |
+// |                 |                | parameter direction, in (0, 1e6]                  |
+// | max_texels      | 4000000        | most texels per surface side, 1..1e9              |
+// | splat_radius    | 0              | kernel radius in scene units, >= 0; 0: adaptive   |
+// | adaptive_k      | 32             | photons per adaptive footprint, 1..65536          |
+// | kernel          | "epanechnikov" | "uniform", "cone", "epanechnikov" or "biweight"   |
+//
+//   [illummap]
+//   texels_per_unit = 256
+//   adaptive_k = 64
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/color.h"
+#include "core/math.h"
+#include "core/scene.h"
+#include "core/toml_reader.h"
+#include "mapping/kernels.h"
+#include "mapping/photons.h"
+
+namespace caustica {
+
+struct IllumMapConfig {
+    float texels_per_unit = 256.0f;   // texels per scene unit of length
+    uint32_t max_texels = 4'000'000;  // per surface side
+    float splat_radius = 0.0f;        // world-space kernel radius, scene units; 0 = adaptive
+    int adaptive_k = 32;              // photons per adaptive footprint
+    KernelType kernel = KernelType::Epanechnikov;
+
+    void parse(const TomlTable& t);
+    void validate() const;  // throws InputError for impossible values
+    std::string to_toml() const;
+};
+
+// The side of a surface: Front is the side its outward geometric normal
+// (core/shapes.h) points to.
+enum class SurfaceSide : uint8_t { Front = 0, Back = 1 };
+
+// The side that direction w (e.g. wo, or a photon's wi) lies on.
+inline SurfaceSide side_of(const Vec3& ng, const Vec3& w) {
+    return glm::dot(ng, w) >= 0.0f ? SurfaceSide::Front : SurfaceSide::Back;
+}
+
+struct IllumMapStats {
+    uint32_t surfaces = 0;          // surface sides with a map
+    uint32_t charts = 0;            // texel grids: one per analytic side, one per mesh face side
+    uint64_t texels = 0;
+    uint64_t photons_splatted = 0;
+    uint64_t photons_dropped = 0;   // invalid records (shape, face, power or position)
+    size_t memory_bytes = 0;
+    double build_seconds = 0.0;
+};
+
+class IlluminationMaps {
+public:
+    IlluminationMaps() = default;  // no maps: every lookup is zero
+    IlluminationMaps(const Scene& scene, const PhotonList& photons, const IllumMapConfig& config);
+
+    // Caustic irradiance E (W/m^2) on `side` of a shape at surface
+    // coordinates uv (core/shapes.h; `primitive` is the triangle of a mesh),
+    // bilinearly filtered; zero where no map exists. The reflected caustic
+    // radiance of a diffuse surface is albedo / pi times this.
+    Color irradiance(uint32_t shape, uint32_t primitive, Vec2 uv, SurfaceSide side) const;
+
+    bool has_map(uint32_t shape, SurfaceSide side) const;
+    // Whether a mesh face has texels (for other shapes: has_map).
+    bool has_map(uint32_t shape, uint32_t primitive, SurfaceSide side) const;
+    uint32_t mapped_faces(uint32_t shape, SurfaceSide side) const;  // 1 for analytic shapes
+    uint64_t texel_count(uint32_t shape, SurfaceSide side) const;
+    // Sum over the side's texels of E x true texel area (W): the power
+    // splatted there, for checks of energy conservation.
+    Color integrated_power(uint32_t shape, SurfaceSide side) const;
+    // Sum of the true areas of those texels' parts on the surface.
+    double texel_area(uint32_t shape, SurfaceSide side) const;
+
+    const IllumMapStats& stats() const { return stats_; }
+    size_t memory_bytes() const;
+    std::string summary() const;
+
+private:
+    struct Chart {
+        float st_from_uv[6];   // s = [0] u + [1] v + [2], t = [3] u + [4] v + [5]
+        uint64_t texel_base;   // first texel in texels_
+        uint32_t row_base;     // first of nv + 1 row starts in rows_ (relative to texel_base)
+        uint32_t nu, nv;       // texels along s (longest row), rows along t
+        uint32_t periodic;     // s wraps around
+    };
+    struct FaceSlot {
+        uint32_t key = 0;  // face + 1; 0: empty
+        uint32_t chart = 0;
+    };
+    struct SurfaceMap {
+        bool mesh = false;
+        uint32_t chart = 0;        // analytic shapes
+        uint32_t slot_base = 0;    // meshes: open-addressing table in slots_
+        uint32_t slot_mask = 0;
+        uint32_t faces = 0;
+        uint64_t texels = 0;
+        Color power;               // W
+        double area = 0.0;         // m^2
+    };
+    struct Builder;
+    friend struct Builder;
+
+    const SurfaceMap* find(uint32_t shape, SurfaceSide side) const;
+    const Chart* find_chart(const SurfaceMap& m, uint32_t primitive) const;
+    Color sample(const Chart& c, Vec2 uv) const;
+
+    std::vector<int32_t> surface_of_;  // 2 * shape + side -> index into surfaces_, or -1
+    std::vector<SurfaceMap> surfaces_;
+    std::vector<Chart> charts_;
+    std::vector<FaceSlot> slots_;
+    std::vector<uint32_t> rows_;
+    std::vector<Color> texels_;
+    IllumMapStats stats_;
+};
+
+}  // namespace caustica

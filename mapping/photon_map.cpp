@@ -1,0 +1,495 @@
+// The photon map: compact photon arrays and FLANN's exact single kd-tree.
+// FLANN appears in this file only.
+//
+// Storage per photon: position 12 bytes (float x, y, z, contiguous so that
+// flann::Matrix<float> wraps them without a copy), incident direction and
+// normal 4 bytes each (octahedral, Cigolle et al. 2014, "A Survey of
+// Efficient Representations for Independent Unit Vectors", 2 x 16-bit snorm),
+// power 4 bytes (three 9-bit mantissas and a 5-bit exponent shared by the
+// channels, relative to the map's largest channel). The kd-tree is built
+// without FLANN's `reorder` (which would copy the positions); instead the
+// photons are stored along a Morton curve, so a leaf's photons sit close in
+// memory anyway.
+#include "mapping/photon_map.h"
+
+#include <flann/algorithms/dist.h>
+#include <flann/algorithms/kdtree_single_index.h>
+#include <flann/util/matrix.h>
+#include <flann/util/params.h>
+#include <flann/util/result_set.h>
+
+#include <algorithm>
+#include <charconv>
+#include <chrono>
+#include <climits>
+#include <cstring>
+#include <numeric>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace caustica {
+
+// ------------------------------------------------------------ configuration
+
+namespace {
+
+std::vector<std::string> kernel_names() {
+    std::vector<std::string> names;
+    for (int i = 0;; ++i) {
+        const char* name = kernel_name(static_cast<KernelType>(i));
+        if (std::strcmp(name, "?") == 0) break;
+        names.emplace_back(name);
+    }
+    return names;
+}
+
+// Shortest text that reads back as the same float.
+std::string float_text(float v) {
+    char buf[32];
+    const auto end = std::to_chars(buf, buf + sizeof buf, v).ptr;
+    std::string s(buf, end);
+    if (s.find_first_of(".en") == std::string::npos) s += ".0";  // keep it a TOML float
+    return s;
+}
+
+constexpr int kMaxK = 4096;
+
+}  // namespace
+
+void PhotonMapConfig::parse(const TomlTable& t) {
+    const int64_t k_read = t.integer("k", k);
+    const double radius_read = t.number("max_radius", max_radius);
+    const std::string kernel_read = t.choice("kernel", kernel_name(kernel), kernel_names());
+    const double cos_read = t.number("normal_cos", normal_cos);
+    const double tolerance_read = t.number("plane_tolerance", plane_tolerance);
+    t.finish();
+    if (k_read < 1 || k_read > kMaxK) t.fail("k", "must be in [1, " + std::to_string(kMaxK) + "]");
+    if (!(radius_read > 0.0) || radius_read > 1e30) t.fail("max_radius", "must be > 0");
+    if (cos_read < -1.0 || cos_read > 1.0) t.fail("normal_cos", "must be in [-1, 1]");
+    if (tolerance_read < 0.0 || tolerance_read > 1e30) t.fail("plane_tolerance", "must be >= 0");
+    k = static_cast<int>(k_read);
+    max_radius = static_cast<float>(radius_read);
+    parse_kernel(kernel_read, &kernel);
+    normal_cos = static_cast<float>(cos_read);
+    plane_tolerance = static_cast<float>(tolerance_read);
+}
+
+void PhotonMapConfig::validate() const {
+    const bool ok = k >= 1 && k <= kMaxK && max_radius > 0.0f && std::isfinite(max_radius) &&
+                    normal_cos >= -1.0f && normal_cos <= 1.0f && plane_tolerance >= 0.0f &&
+                    std::isfinite(plane_tolerance);
+    if (!ok) throw InputError("", 0, "photonmap", "invalid photon map configuration: " + to_toml());
+}
+
+std::string PhotonMapConfig::to_toml() const {
+    std::ostringstream out;
+    out << "[photonmap]\n"
+        << "k = " << k << "\n"
+        << "max_radius = " << float_text(max_radius) << "\n"
+        << "kernel = \"" << kernel_name(kernel) << "\"\n"
+        << "normal_cos = " << float_text(normal_cos) << "\n"
+        << "plane_tolerance = " << float_text(plane_tolerance) << "\n";
+    return out.str();
+}
+
+// ----------------------------------------------------------------- encoding
+
+namespace {
+
+// Octahedral map of a unit vector to two 16-bit snorm values.
+uint32_t encode_direction(const Vec3& v) {
+    const float l1 = std::abs(v.x) + std::abs(v.y) + std::abs(v.z);
+    float x = v.x / l1, y = v.y / l1;
+    if (v.z < 0.0f) {
+        const float fx = (1.0f - std::abs(y)) * (x >= 0.0f ? 1.0f : -1.0f);
+        const float fy = (1.0f - std::abs(x)) * (y >= 0.0f ? 1.0f : -1.0f);
+        x = fx;
+        y = fy;
+    }
+    const auto q = [](float f) {
+        const auto s = static_cast<int16_t>(std::lround(std::clamp(f, -1.0f, 1.0f) * 32767.0f));
+        return static_cast<uint32_t>(static_cast<uint16_t>(s));
+    };
+    return q(x) | (q(y) << 16);
+}
+
+// The decoded direction before normalisation: a positive multiple of it, so
+// enough for sign tests.
+Vec3 decode_direction_unnormalised(uint32_t code) {
+    const float x = static_cast<float>(static_cast<int16_t>(code & 0xffffu)) * (1.0f / 32767.0f);
+    const float y = static_cast<float>(static_cast<int16_t>(code >> 16)) * (1.0f / 32767.0f);
+    Vec3 v(x, y, 1.0f - std::abs(x) - std::abs(y));
+    const float t = std::max(-v.z, 0.0f);
+    v.x += v.x >= 0.0f ? -t : t;
+    v.y += v.y >= 0.0f ? -t : t;
+    return v;
+}
+
+Vec3 decode_direction(uint32_t code) { return glm::normalize(decode_direction_unnormalised(code)); }
+
+// Power relative to the map's largest channel `scale`, in the manner of
+// the RGB9E5 shared-exponent format: value = scale m 2^(E - 9), m a 9-bit
+// mantissa per channel, E in [-30, 1] the smallest exponent at which the
+// largest channel's mantissa fits. The largest channel keeps m >= 256, so
+// every channel is within largest / 511 (half a step), down to 2^-31 of
+// `scale`; ratios that are powers of two (equal powers in particular) are
+// exact.
+constexpr int kPowerMantissaBits = 9;
+constexpr uint32_t kPowerMantissaMax = (1u << kPowerMantissaBits) - 1;  // 511
+constexpr int kPowerExponentMin = -30;
+
+uint32_t encode_power(const Color& phi, float scale) {
+    const double c[3] = {std::max(0.0f, phi.r) / static_cast<double>(scale),
+                         std::max(0.0f, phi.g) / static_cast<double>(scale),
+                         std::max(0.0f, phi.b) / static_cast<double>(scale)};
+    const double largest = std::max(c[0], std::max(c[1], c[2]));
+    if (!(largest > 0.0)) return 0;
+    int exponent = 0;
+    std::frexp(largest, &exponent);  // largest < 2^exponent: mantissa < 512
+    exponent = std::max(exponent, kPowerExponentMin);
+    if (std::floor(std::ldexp(largest, kPowerMantissaBits - exponent) + 0.5) > kPowerMantissaMax) {
+        ++exponent;  // rounds up to 512
+    }
+    uint32_t code = static_cast<uint32_t>(exponent - kPowerExponentMin) << 27;
+    for (int i = 0; i < 3; ++i) {
+        const double m = std::floor(std::ldexp(c[i], kPowerMantissaBits - exponent) + 0.5);
+        code |= static_cast<uint32_t>(std::min<double>(m, kPowerMantissaMax))
+                << (kPowerMantissaBits * i);
+    }
+    return code;
+}
+
+// Morton order of the positions (21 bits per axis over the bounding cube).
+uint64_t spread_bits(uint32_t v) {
+    uint64_t x = v & 0x1fffffu;
+    x = (x | x << 32) & 0x1f00000000ffffULL;
+    x = (x | x << 16) & 0x1f0000ff0000ffULL;
+    x = (x | x << 8) & 0x100f00f00f00f00fULL;
+    x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
+    x = (x | x << 2) & 0x1249249249249249ULL;
+    return x;
+}
+
+std::vector<uint32_t> morton_order(const std::vector<Photon>& photons) {
+    Vec3 lo(INFINITY), hi(-INFINITY);
+    for (const Photon& p : photons) {
+        lo = glm::min(lo, p.position);
+        hi = glm::max(hi, p.position);
+    }
+    const float extent = std::max(max_component(hi - lo), 1e-30f);
+    const float to_cells = 2097151.0f / extent;
+    struct Keyed {
+        uint64_t code;
+        uint32_t index;
+    };
+    std::vector<Keyed> keys(photons.size());
+    for (size_t i = 0; i < photons.size(); ++i) {
+        const Vec3 q = (photons[i].position - lo) * to_cells;
+        keys[i] = {spread_bits(static_cast<uint32_t>(q.x)) |
+                       spread_bits(static_cast<uint32_t>(q.y)) << 1 |
+                       spread_bits(static_cast<uint32_t>(q.z)) << 2,
+                   static_cast<uint32_t>(i)};
+    }
+    std::sort(keys.begin(), keys.end(), [](const Keyed& a, const Keyed& b) {
+        return a.code < b.code || (a.code == b.code && a.index < b.index);
+    });
+    std::vector<uint32_t> order(photons.size());
+    for (size_t i = 0; i < keys.size(); ++i) order[i] = keys[i].index;
+    return order;
+}
+
+}  // namespace
+
+Vec3 PhotonMap::wi(size_t i) const { return decode_direction(wi_[i]); }
+Vec3 PhotonMap::normal(size_t i) const { return decode_direction(normal_[i]); }
+
+Color PhotonMap::power(size_t i) const {
+    const uint32_t code = power_[i];
+    const float unit = power_unit_[code >> 27];
+    return {static_cast<float>(code & kPowerMantissaMax) * unit,
+            static_cast<float>((code >> kPowerMantissaBits) & kPowerMantissaMax) * unit,
+            static_cast<float>((code >> (2 * kPowerMantissaBits)) & kPowerMantissaMax) * unit};
+}
+
+// ------------------------------------------------------------------ kd-tree
+
+using FlannTree = flann::KDTreeSingleIndex<flann::L2_Simple<float>>;
+
+// FLANN's tree, with access to the protected members of flann::NNIndex that
+// memory_bytes() counts.
+struct PhotonMap::Index : FlannTree {
+    Index(float* positions, size_t n, int leaf_size)
+        : FlannTree(flann::Matrix<float>(positions, n, 3),
+                    flann::KDTreeSingleIndexParams(leaf_size, /*reorder=*/false)) {
+        buildIndex();
+    }
+
+    // FLANN 1.9.2 reports usedMemory() = bytes taken from its node pool
+    // (used + wasted) + size * sizeof(int) for its index permutation `vind_`,
+    // but neither the pool blocks' headers and unused tails nor the dataset's
+    // row pointers (`points_`, one float* per point). The pool hands out
+    // nodes from malloc'd blocks of flann::BLOCKSIZE bytes, each starting with
+    // a pointer to the previous block, so the blocks malloc'd follow from the
+    // pool's count. Fixed parts (the root bounding box, the parameter map,
+    // the object itself) are bounded by kFixedBytes. Not counted: malloc's
+    // own per-block headers (16 bytes per 8 KiB block, 0.2%).
+    size_t heap_bytes() const {
+        constexpr size_t kFixedBytes = 1024;
+        const int reported = usedMemory();
+        CHECK(reported >= 0);  // FLANN counts in int: a pool over 2 GiB would overflow
+        using Base = flann::NNIndex<flann::L2_Simple<float>>;
+        const size_t vind_bytes = this->Base::size_ * sizeof(int);
+        const size_t pool_counted = static_cast<size_t>(reported) - vind_bytes;
+        const size_t block_payload = flann::BLOCKSIZE - sizeof(void*);
+        const size_t blocks = (pool_counted + block_payload - 1) / block_payload;
+        return blocks * flann::BLOCKSIZE + vind_bytes + this->Base::points_.capacity() * sizeof(float*) +
+               this->Base::ids_.capacity() * sizeof(size_t) + sizeof(*this) + kFixedBytes;
+    }
+};
+
+PhotonMap::~PhotonMap() = default;
+PhotonMap::PhotonMap(PhotonMap&&) noexcept = default;
+PhotonMap& PhotonMap::operator=(PhotonMap&&) noexcept = default;
+
+PhotonMap::PhotonMap(const PhotonList& list, int leaf_size) {
+    const auto start = std::chrono::steady_clock::now();
+    const std::vector<Photon>& photons = list.photons;
+    const size_t n = photons.size();
+    CHECK(n <= static_cast<size_t>(INT_MAX));  // FLANN indexes with int
+    CHECK(leaf_size >= 1);
+
+    float scale = 0.0f;
+    for (const Photon& p : photons) {
+        CHECK(is_finite(p.position));
+        scale = std::max(scale, std::max(p.power.max_component(), 0.0f));
+    }
+    if (scale > 0.0f) {
+        for (int e = 0; e < 32; ++e) {
+            power_unit_[e] = static_cast<float>(std::ldexp(
+                static_cast<double>(scale), e + kPowerExponentMin - kPowerMantissaBits));
+        }
+    }
+
+    const std::vector<uint32_t> order = morton_order(photons);
+    positions_.resize(3 * n);
+    wi_.resize(n);
+    normal_.resize(n);
+    power_.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+        const Photon& p = photons[order[i]];
+        positions_[3 * i] = p.position.x;
+        positions_[3 * i + 1] = p.position.y;
+        positions_[3 * i + 2] = p.position.z;
+        wi_[i] = encode_direction(p.wi);
+        normal_[i] = encode_direction(p.normal);
+        power_[i] = encode_power(p.power, scale);
+    }
+    if (n > 0) index_ = std::make_unique<Index>(positions_.data(), n, leaf_size);
+    build_seconds_ =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+size_t PhotonMap::memory_bytes() const {
+    return sizeof(*this) + positions_.capacity() * sizeof(float) +
+           (wi_.capacity() + normal_.capacity() + power_.capacity()) * sizeof(uint32_t) +
+           (index_ ? index_->heap_bytes() : 0);
+}
+
+// -------------------------------------------------------------- result sets
+
+namespace {
+
+// The k nearest so far as a max-heap on d2 in caller-provided storage;
+// worstDist() is the search radius^2 until k are held.
+class KnnResult : public flann::ResultSet<float> {
+public:
+    KnnResult(PhotonNeighbor* heap, int k, float radius2) : heap_(heap), k_(k), radius2_(radius2) {}
+    bool full() const override { return count_ == k_; }
+    float worstDist() const override { return count_ == k_ ? heap_[0].d2 : radius2_; }
+    void addPoint(float d2, size_t index) override {
+        if (d2 < worstDist()) insert(d2, static_cast<uint32_t>(index));
+    }
+    int count() const { return count_; }
+
+protected:
+    void insert(float d2, uint32_t index) {
+        if (count_ < k_) {
+            int i = count_++;  // sift up
+            while (i > 0 && heap_[(i - 1) / 2].d2 < d2) {
+                heap_[i] = heap_[(i - 1) / 2];
+                i = (i - 1) / 2;
+            }
+            heap_[i] = {index, d2};
+            return;
+        }
+        int i = 0;  // replace the top and sift down
+        for (;;) {
+            const int l = 2 * i + 1;
+            if (l >= k_) break;
+            const int c = (l + 1 < k_ && heap_[l + 1].d2 > heap_[l].d2) ? l + 1 : l;
+            if (heap_[c].d2 <= d2) break;
+            heap_[i] = heap_[c];
+            i = c;
+        }
+        heap_[i] = {index, d2};
+    }
+
+private:
+    PhotonNeighbor* heap_;
+    int k_;
+    float radius2_;
+    int count_ = 0;
+};
+
+// Every point within the radius, appended to a growing buffer.
+class RadiusResult final : public flann::ResultSet<float> {
+public:
+    RadiusResult(std::vector<PhotonNeighbor>& buffer, float radius2)
+        : buffer_(buffer), radius2_(radius2) {}
+    bool full() const override { return true; }
+    float worstDist() const override { return radius2_; }
+    void addPoint(float d2, size_t index) override {
+        if (!(d2 < radius2_)) return;
+        if (count_ == buffer_.size()) buffer_.resize(std::max<size_t>(64, 2 * count_));
+        buffer_[count_++] = {static_cast<uint32_t>(index), d2};
+    }
+    size_t count() const { return count_; }
+
+private:
+    std::vector<PhotonNeighbor>& buffer_;
+    float radius2_;
+    size_t count_ = 0;
+};
+
+// What decides whether a photon may enter an estimate at a query point.
+struct Acceptance {
+    const float* positions;
+    const uint32_t* normals;
+    const uint32_t* wis;
+    Vec3 p, n;          // query point and unit normal on the query's side
+    float normal_cos;   // minimum n_i . n
+    float tolerance2;   // plane_tolerance^2
+
+    // Plane test against the search radius^2 r2.
+    bool near_plane(uint32_t i, float r2) const {
+        const Vec3 x(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]);
+        return sqr(glm::dot(x - p, n)) <= tolerance2 * r2;
+    }
+    bool operator()(uint32_t i, float r2) const {
+        return glm::dot(decode_direction(normals[i]), n) >= normal_cos && near_plane(i, r2) &&
+               glm::dot(decode_direction_unnormalised(wis[i]), n) > 0.0f;
+    }
+};
+
+// k nearest accepted photons. The plane test uses the current search radius,
+// which only shrinks, so every photon that passes it for the final radius
+// has passed it here; PhotonMap::gather re-applies it for the final one.
+class AcceptedKnnResult final : public KnnResult {
+public:
+    AcceptedKnnResult(PhotonNeighbor* heap, int k, float radius2, const Acceptance& accept)
+        : KnnResult(heap, k, radius2), accept_(accept) {}
+    void addPoint(float d2, size_t index) override {
+        const float worst = worstDist();
+        if (d2 < worst && accept_(static_cast<uint32_t>(index), worst)) {
+            insert(d2, static_cast<uint32_t>(index));
+        }
+    }
+
+private:
+    const Acceptance& accept_;
+};
+
+const flann::SearchParams& exact_search() {
+    static const flann::SearchParams params(-1, 0.0f, false);
+    return params;
+}
+
+constexpr auto nearer = [](const PhotonNeighbor& a, const PhotonNeighbor& b) {
+    return a.d2 < b.d2 || (a.d2 == b.d2 && a.index < b.index);
+};
+
+}  // namespace
+
+PhotonQuery::PhotonQuery(int k_capacity) : found_(static_cast<size_t>(std::max(k_capacity, 1))) {}
+
+// FLANN 1.9.2's KDTreeSingleIndex::findNeighbors allocates one small vector
+// (the per-axis distances, 12 bytes) per call itself; that is the only
+// allocation of a query once the scratch has grown.
+std::span<const PhotonNeighbor> PhotonMap::knn(const Vec3& p, int k, float max_radius,
+                                               PhotonQuery& scratch) const {
+    if (!index_ || k < 1 || !(max_radius > 0.0f)) return {};
+    if (scratch.found_.size() < static_cast<size_t>(k)) scratch.found_.resize(k);
+    KnnResult result(scratch.found_.data(), k, sqr(max_radius));
+    index_->findNeighbors(result, &p.x, exact_search());
+    const auto found = scratch.found_.begin();
+    std::sort(found, found + result.count(), nearer);
+    return {scratch.found_.data(), static_cast<size_t>(result.count())};
+}
+
+std::span<const PhotonNeighbor> PhotonMap::within_radius(const Vec3& p, float r,
+                                                         PhotonQuery& scratch) const {
+    if (!index_ || !(r > 0.0f)) return {};
+    RadiusResult result(scratch.found_, sqr(r));
+    index_->findNeighbors(result, &p.x, exact_search());
+    const auto found = scratch.found_.begin();
+    std::sort(found, found + static_cast<ptrdiff_t>(result.count()), nearer);
+    return {scratch.found_.data(), result.count()};
+}
+
+// ------------------------------------------------------- density estimation
+
+float PhotonMap::gather(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
+                        PhotonQuery& scratch) const {
+    DCHECK(c.k >= 1 && c.max_radius > 0.0f);
+    scratch.count_ = 0;
+    if (!index_) return c.max_radius;
+    if (scratch.found_.size() < static_cast<size_t>(c.k)) scratch.found_.resize(c.k);
+    const Acceptance accept{positions_.data(), normal_.data(), wi_.data(), p, n,
+                            c.normal_cos, sqr(c.plane_tolerance)};
+    AcceptedKnnResult result(scratch.found_.data(), c.k, sqr(c.max_radius), accept);
+    index_->findNeighbors(result, &p.x, exact_search());
+    const float r2 = result.worstDist();  // the k-th distance^2, or max_radius^2
+    int kept = 0;
+    for (int i = 0; i < result.count(); ++i) {
+        const PhotonNeighbor& q = scratch.found_[i];
+        if (accept.near_plane(q.index, r2)) scratch.found_[kept++] = q;
+    }
+    scratch.count_ = static_cast<size_t>(kept);
+    return result.full() ? std::sqrt(r2) : c.max_radius;
+}
+
+Color PhotonMap::estimate_irradiance(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
+                                     PhotonQuery& scratch, float* radius_used) const {
+    const float r = gather(p, n, c, scratch);
+    if (radius_used) *radius_used = r;
+    Color E;
+    if (!(r > 0.0f)) return E;  // k photons at one point: no density
+    for (size_t i = 0; i < scratch.count_; ++i) {
+        const PhotonNeighbor& q = scratch.found_[i];
+        E += power(q.index) * kernel_weight(c.kernel, std::sqrt(q.d2), r);
+    }
+    return E;
+}
+
+Color PhotonMap::estimate_radiance(const Vec3& p, const Vec3& n_geometric, const Frame& shading,
+                                   const Vec3& wo_local, const Material& m,
+                                   const PhotonMapConfig& c, PhotonQuery& scratch,
+                                   float* radius_used) const {
+    const Vec3 wo = shading.to_world(wo_local);
+    const Vec3 n = glm::dot(n_geometric, wo) >= 0.0f ? n_geometric : -n_geometric;
+    const float r = gather(p, n, c, scratch);
+    if (radius_used) *radius_used = r;
+    Color L;
+    if (!(r > 0.0f)) return L;
+    for (size_t i = 0; i < scratch.count_; ++i) {
+        const PhotonNeighbor& q = scratch.found_[i];
+        const float w = kernel_weight(c.kernel, std::sqrt(q.d2), r);
+        if (w == 0.0f) continue;
+        const Vec3 wi_local = shading.to_local(wi(q.index));
+        L += bsdf_f(m, wo_local, wi_local, TransportMode::Radiance) * power(q.index) * w;
+    }
+    return L;
+}
+
+}  // namespace caustica

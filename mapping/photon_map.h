@@ -1,0 +1,162 @@
+// The caustic photon map (DESIGN.md, "Photon map"): the photons of a
+// PhotonList in flat structure-of-arrays storage, indexed by an exact FLANN
+// kd-tree over their positions, with k-nearest and fixed-radius queries that
+// do not allocate once their per-thread scratch has grown, and a density
+// estimate of reflected radiance (Jensen 2001, "Realistic Image Synthesis
+// Using Photon Mapping", eq. 7.6):
+//
+//   L(x, wo) ~= sum_i f(x, wo, wi_i) Phi_i K(|x - x_i|, r),
+//
+// where K is a normalised 2D kernel (mapping/kernels.h) over the disc of
+// radius r, r the distance to the k-th nearest accepted photon (or
+// max_radius when fewer than k accepted photons lie within it). A photon is
+// accepted when its normal agrees with the query's (n_i . n >= normal_cos),
+// when it lies within plane_tolerance * r of the query's tangent plane, and
+// when it arrived from the query's side (wi_i . n > 0), so that caustics do
+// not leak through thin walls or round corners.
+//
+// The k-th photon lies on the disc's boundary, where every kernel is zero, so
+// k - 1 photons carry the estimate. For photons of a Poisson process of
+// density lambda on a plane that is the unbiased choice: G = lambda pi r^2
+// is Gamma(k, 1) distributed, so E[(k - 1) / (pi r^2)] = lambda, and given r
+// the other k - 1 points are uniform on the disc, so any normalised kernel
+// keeps the expectation. The relative variance is then exactly
+// (1 + s_K^2) / (k - 2) (from E[1/G^2] = 1 / ((k - 1)(k - 2))), s_K^2 the
+// kernel's relative weight variance over the disc (0 uniform, 1/2 cone, 1/3
+// Epanechnikov, 4/5 biweight): a relative standard error of about
+// 1/sqrt(k) for the uniform kernel, 1.34/sqrt(k) for the biweight.
+//
+// Parameters ([photonmap] in passes.toml):
+//
+// | key             | default        | meaning                                          |
+// |-----------------|----------------|--------------------------------------------------|
+// | k               | 64             | photons per estimate, 1..4096                    |
+// | max_radius      | 0.05           | largest search radius, scene units, > 0          |
+// | kernel          | "epanechnikov" | "uniform", "cone", "epanechnikov" or "biweight"  |
+// | normal_cos      | 0.8            | reject photons whose normal . query normal is    |
+// |                 |                | below this, in [-1, 1] (-1: no normal test)      |
+// | plane_tolerance | 0.1            | reject photons farther than this times r from    |
+// |                 |                | the query's tangent plane, >= 0 (large: no test) |
+//
+//   [photonmap]
+//   k = 64
+//   max_radius = 0.05
+//   kernel = "epanechnikov"
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/bsdf.h"
+#include "core/color.h"
+#include "core/math.h"
+#include "core/toml_reader.h"
+#include "mapping/kernels.h"
+#include "mapping/photons.h"
+
+namespace caustica {
+
+struct PhotonMapConfig {
+    int k = 64;
+    float max_radius = 0.05f;  // scene units
+    KernelType kernel = KernelType::Epanechnikov;
+    float normal_cos = 0.8f;       // reject photons whose normal . query normal is below
+    float plane_tolerance = 0.1f;  // reject photons farther than this * r from the tangent plane
+
+    void parse(const TomlTable& t);
+    void validate() const;  // throws InputError for impossible values
+    std::string to_toml() const;
+};
+
+// One query result: a photon of the map and its squared distance to the
+// query point.
+struct PhotonNeighbor {
+    uint32_t index;
+    float d2;
+};
+
+// Per-thread scratch of the queries: its buffer grows to the largest query
+// seen and is then reused, so a thread's queries stop allocating (but for
+// the 12 bytes FLANN 1.9.2's findNeighbors allocates itself on every call,
+// see photon_map.cpp). The span a query returns points into it and is valid
+// until the next query.
+class PhotonQuery {
+public:
+    explicit PhotonQuery(int k_capacity = 256);
+
+private:
+    friend class PhotonMap;
+    std::vector<PhotonNeighbor> found_;  // size() is the capacity in use
+    size_t count_ = 0;                   // photons of the last estimate
+};
+
+class PhotonMap {
+public:
+    // Photons per kd-tree leaf; measured with bench_mapping (BM_KnnLeafSize).
+    static constexpr int kDefaultLeafSize = 32;
+
+    // Builds the map from the list (the list may be discarded afterwards).
+    // The map keeps the photons in its own order (along a Morton curve, for
+    // locality), so its indices are not those of the list.
+    explicit PhotonMap(const PhotonList& list, int leaf_size = kDefaultLeafSize);
+    ~PhotonMap();
+    PhotonMap(PhotonMap&&) noexcept;
+    PhotonMap& operator=(PhotonMap&&) noexcept;
+    PhotonMap(const PhotonMap&) = delete;
+    PhotonMap& operator=(const PhotonMap&) = delete;
+
+    size_t size() const { return positions_.size() / 3; }
+    // Every byte the map holds: its arrays and the kd-tree (see photon_map.cpp).
+    size_t memory_bytes() const;
+    double build_seconds() const { return build_seconds_; }
+
+    // The stored photon i, decoded (directions to 1e-4 rad, each power
+    // channel to 1/511 of the photon's largest channel).
+    Vec3 position(size_t i) const {
+        return {positions_[3 * i], positions_[3 * i + 1], positions_[3 * i + 2]};
+    }
+    Vec3 wi(size_t i) const;
+    Vec3 normal(size_t i) const;
+    Color power(size_t i) const;
+
+    // The min(k, all) photons nearest to p with squared distance below
+    // max_radius^2, nearest first. Exact.
+    std::span<const PhotonNeighbor> knn(const Vec3& p, int k, float max_radius,
+                                        PhotonQuery& scratch) const;
+    // Every photon with squared distance to p below r^2, nearest first.
+    std::span<const PhotonNeighbor> within_radius(const Vec3& p, float r,
+                                                  PhotonQuery& scratch) const;
+
+    // Reflected radiance L(p, wo) by density estimation (Jensen 2001,
+    // eq. 7.6), with f = bsdf_f in radiance mode in the local shading frame.
+    // The query's side is that of wo: n_geometric is flipped toward it.
+    // `radius_used` receives r.
+    Color estimate_radiance(const Vec3& p, const Vec3& n_geometric, const Frame& shading,
+                            const Vec3& wo_local, const Material& m, const PhotonMapConfig& c,
+                            PhotonQuery& scratch, float* radius_used = nullptr) const;
+    // Irradiance E(p) = sum_i Phi_i K(d_i, r) on the side n points to, with
+    // the same photon selection as estimate_radiance (diagnostics, tests).
+    Color estimate_irradiance(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
+                              PhotonQuery& scratch, float* radius_used = nullptr) const;
+
+private:
+    struct Index;  // the FLANN kd-tree, only in photon_map.cpp
+    // Collects the accepted photons for an estimate at p on the side of the
+    // unit normal n into scratch; returns r.
+    float gather(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
+                 PhotonQuery& scratch) const;
+
+    std::vector<float> positions_;  // x, y, z per photon, scene units
+    std::vector<uint32_t> wi_;      // octahedral, 2 x 16 bits, toward the photon's origin
+    std::vector<uint32_t> normal_;  // octahedral, 2 x 16 bits, on the arrival side
+    std::vector<uint32_t> power_;   // Phi in W: 3 x 9-bit mantissas, 5-bit shared exponent
+    float power_unit_[32] = {};     // W per mantissa step for each exponent
+    std::unique_ptr<Index> index_;
+    double build_seconds_ = 0.0;
+};
+
+}  // namespace caustica

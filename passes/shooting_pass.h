@@ -1,0 +1,170 @@
+// The shooting pass: emits photon paths from the luminaires, follows them
+// through specular surfaces (mirror, conductor, dielectric) and stores a
+// photon where a path that has been specularly scattered at least once first
+// reaches a non-specular surface: the L S+ D paths of DESIGN.md, "Light
+// transport, split between the passes".
+//
+//   emit   a luminaire in proportion to its power (Scene::light_selection),
+//          then a ray from its true emission (sample_le), or, with
+//          target_specular, a direction inside the cones toward the bounding
+//          spheres of the specular shapes (TargetCones);
+//   trace  specular scattering with bsdf_sample(..., Importance): the
+//          Fresnel-weighted choice of reflection or refraction, Beer-Lambert
+//          absorption inside dielectrics, Russian roulette after rr_depth
+//          bounces, at most max_depth bounces;
+//   store  one Photon per stored path, power = weight * throughput / N with N
+//          the paths emitted (stored or not; STYLE.md, point 7).
+//
+// Every photon path draws its numbers from PixelSampler(0, 0, index, seed'),
+// an Owen-scrambled Sobol' stream keyed by the path's global index, and the
+// paths are split into fixed-size chunks whose photon lists are concatenated
+// in chunk order, so the result is bit-identical for any thread count.
+//
+// Targeting does not change the expected caustic flux: a direction outside
+// every cone misses every specular shape, so its photon could only land on a
+// non-specular surface first and would not be stored. It only removes those
+// wasted paths, and with them most of the variance of the stored flux.
+//
+// Parameters ([shoot] in passes.toml):
+//
+// | key             | default   | meaning                                            |
+// |-----------------|-----------|----------------------------------------------------|
+// | photons         | 1000000   | photon paths emitted N, in [1, kMaxPhotons]        |
+// |                 |           | (2^28: at most 16 GiB of stored Photon records)    |
+// | target_specular | true      | aim photons only at the specular shapes' bounding  |
+// |                 |           | spheres (same flux, far less noise)                |
+// | max_depth       | 16        | specular bounces per path, in [1, 1024]            |
+// | rr_depth        | 4         | specular bounces before Russian roulette, >= 1     |
+//
+//   [shoot]
+//   photons = 2_000_000
+//   target_specular = true
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/sampler.h"
+#include "core/scene.h"
+#include "core/toml_reader.h"
+#include "mapping/photons.h"
+
+namespace caustica {
+
+struct ShootingConfig {
+    // Cap on the memory the stored photons may take; a path stores at most
+    // one photon, so N photon paths need at most N * sizeof(Photon) bytes
+    // (twice that for a moment, while the chunks are concatenated).
+    static constexpr uint64_t kMaxPhotonBytes = uint64_t{16} << 30;  // 16 GiB
+    // Both the memory cap and the 32-bit Sobol' sample index bound N.
+    static constexpr uint64_t kMaxPhotons =
+        std::min<uint64_t>(kMaxPhotonBytes / sizeof(Photon), uint64_t{1} << 32);
+
+    uint64_t photons = 1'000'000;  // photon paths emitted
+    bool target_specular = true;
+    int max_depth = 16;  // specular bounces
+    int rr_depth = 4;
+
+    void parse(const TomlTable& t);
+    void validate() const;  // throws InputError for impossible values
+    std::string to_toml() const;
+};
+
+struct ShootStats {
+    double seconds = 0.0;
+    uint64_t paths_emitted = 0;  // photon paths traced, stored or not
+    uint64_t photons_stored = 0;
+    uint64_t paths_specular = 0;  // paths whose first hit was a specular surface
+    uint64_t rays = 0;            // intersection rays traced
+};
+
+// A bounding sphere of one specular shape.
+struct BoundingSphere {
+    Vec3 center{0.0f};
+    float radius = 0.0f;
+};
+
+// Bounding spheres of every shape whose material is specular, in shape order.
+std::vector<BoundingSphere> specular_bounding_spheres(const Scene& scene);
+
+// The directions from one emission point toward a set of bounding spheres: a
+// mixture of uniform cones, one per sphere (the whole sphere of directions
+// when the point is inside it), each replaced by the luminaire's emission cone
+// when that is narrower and dropped when the two do not meet. Cone k is chosen
+// with probability Omega_k / sum_j Omega_j (Omega: solid angle), so the
+// mixture density is
+//   pdf(w) = sum_k P(k) [w in cone k] / Omega_k = #{k : w in cone k} / sum_j Omega_j,
+// which is also right where cones overlap. Reused across photons: build()
+// allocates only when the number of spheres grows.
+class TargetCones {
+  public:
+    void build(std::span<const BoundingSphere> spheres, const Vec3& p,
+               const DirectionCone& emission);
+    bool empty() const { return cones_.empty(); }
+    size_t size() const { return cones_.size(); }
+    // A direction from cone `uc` picks, uniform within it (u); *pdf receives
+    // the mixture's solid-angle density.
+    Vec3 sample(float uc, Vec2 u, float* pdf) const;
+    float pdf(const Vec3& w) const;
+
+  private:
+    struct Cone {
+        Vec3 axis;
+        float cos_max;        // -1: the whole sphere
+        float one_minus_cos;  // 1 - cos_max, exact for narrow cones
+    };
+    std::vector<Cone> cones_;
+    float total_solid_angle_ = 0.0f;  // sum of 2 pi (1 - cos_max)
+};
+
+// A photon path's first ray and its weight: E[weight], over all emitted rays,
+// is the total power of the luminaires (restricted, with targeting, to the
+// directions toward the specular shapes).
+struct EmittedPhoton {
+    Ray ray;
+    Color weight;  // Le cos / (pmf_light pdf_position pdf_direction), in W
+};
+
+class ShootingPass {
+  public:
+    ShootingPass(const Scene& scene, const ShootingConfig& config, uint64_t seed);
+
+    // Traces config.photons paths. Returns an empty list (no path emitted)
+    // when the scene has no specular shape or no light.
+    PhotonList run(ShootStats* stats) const;
+
+    // Phase "emit" for one path: the first ray, or nullopt when it carries no
+    // power. `cones` is scratch space, reused across calls.
+    std::optional<EmittedPhoton> emit(PixelSampler& sampler, TargetCones& cones) const;
+    const std::vector<BoundingSphere>& targets() const { return targets_; }
+
+  private:
+    struct PathCounters {
+        uint64_t photons_stored = 0;
+        uint64_t paths_specular = 0;
+        uint64_t rays = 0;
+    };
+    struct Chunk {
+        std::vector<Photon> photons;
+        PathCounters counters;
+    };
+
+    // Phase "trace": follows one emitted ray; appends at most one photon.
+    void trace(const EmittedPhoton& emitted, PixelSampler& sampler, std::vector<Photon>& out,
+               PathCounters& counters) const;
+    Chunk shoot_chunk(uint64_t first, uint64_t end) const;
+    // Phase "store": the chunks' photons concatenated in chunk order.
+    static PhotonList store(std::vector<Chunk>& chunks, uint64_t paths_emitted, ShootStats* stats);
+
+    const Scene& scene_;
+    ShootingConfig config_;
+    uint64_t seed_;  // of the photon streams, decorrelated from the gathering pass's
+    std::vector<BoundingSphere> targets_;
+    float inv_paths_ = 0.0f;  // 1 / N
+};
+
+}  // namespace caustica

@@ -1,0 +1,725 @@
+// The shooting pass (STYLE.md, points 11 and 12): stored caustic flux against
+// analytic values (a spot light through a glass slab, a point light in a
+// mirror), targeted against untargeted emission, the targeting mixture's
+// sampler against its pdf, determinism across thread counts, and what must
+// never be stored.
+//
+// Error bounds come from the photons themselves: path i contributes
+// X_i = N Phi_i (Phi_i the power it stored, 0 if none), the stored flux is
+// S = mean(X), and its standard error is sqrt((N sum Phi_i^2 - S^2) / (N - 1)).
+// That is the independent-sample error; the Sobol' streams are at least as
+// good, so kSigmas standard errors is a conservative bound.
+#include <gtest/gtest.h>
+#include <tbb/task_arena.h>
+
+#include <cstdio>
+#include <cstring>
+
+#include "core/error.h"
+#include "passes/shooting_pass.h"
+#include "tests/chi2.h"
+#include "tests/test_util.h"
+
+namespace caustica {
+namespace {
+
+using testing::scene_from_string;
+
+constexpr double kSigmas = 4.5;
+
+double sq(double x) { return x * x; }
+
+struct Flux {
+    double phi[3] = {0, 0, 0};  // stored power per channel, W
+    double se[3] = {0, 0, 0};   // its standard error
+};
+
+// Stored flux on one surface (surface < 0: all), with its standard error.
+Flux stored_flux(const PhotonList& list, int surface = -1) {
+    Flux f;
+    const double n = static_cast<double>(list.paths_emitted);
+    double sum2[3] = {0, 0, 0};
+    for (const Photon& p : list.photons) {
+        if (surface >= 0 && p.surface != static_cast<uint32_t>(surface)) continue;
+        for (int c = 0; c < 3; ++c) {
+            f.phi[c] += p.power[c];
+            sum2[c] += static_cast<double>(p.power[c]) * p.power[c];
+        }
+    }
+    for (int c = 0; c < 3; ++c) {
+        f.se[c] =
+            n > 1 ? std::sqrt(std::max(0.0, (n * sum2[c] - f.phi[c] * f.phi[c]) / (n - 1))) : 0.0;
+    }
+    return f;
+}
+
+PhotonList shoot(const Scene& scene, uint64_t photons, bool target, uint64_t seed = 1,
+                 ShootStats* stats = nullptr, int rr_depth = 4) {
+    ShootingConfig config;
+    config.photons = photons;
+    config.target_specular = target;
+    config.rr_depth = rr_depth;
+    return ShootingPass(scene, config, seed).run(stats);
+}
+
+const char* kHeader = R"(
+    [camera]
+    position = [0, 1, 6]
+    look_at = [0, 1, 0]
+    fov_y = 40
+    resolution = [4, 4]
+    [materials.white]
+    type = "diffuse"
+    albedo = 0.5
+)";
+
+std::string vec(const Vec3& v) {
+    char s[96];
+    std::snprintf(s, sizeof s, "[%.9g, %.9g, %.9g]", v.x, v.y, v.z);
+    return s;
+}
+
+std::string quad(const std::string& material, const Vec3& a, const Vec3& b, const Vec3& c,
+                 const Vec3& d) {
+    return "[[shapes]]\ntype = \"quad\"\nmaterial = \"" + material + "\"\nvertices = [" + vec(a) +
+           ", " + vec(b) + ", " + vec(c) + ", " + vec(d) + "]\n";
+}
+
+// A closed axis-aligned box of six quads, normals outward ((v1-v0) x (v3-v0)).
+std::string box(const std::string& material, const Vec3& lo, const Vec3& hi) {
+    const auto p = [&](int x, int y, int z) {
+        return Vec3(x ? hi.x : lo.x, y ? hi.y : lo.y, z ? hi.z : lo.z);
+    };
+    return quad(material, p(0, 1, 0), p(0, 1, 1), p(1, 1, 1), p(1, 1, 0)) +  // +y
+           quad(material, p(0, 0, 0), p(1, 0, 0), p(1, 0, 1), p(0, 0, 1)) +  // -y
+           quad(material, p(1, 0, 0), p(1, 1, 0), p(1, 1, 1), p(1, 0, 1)) +  // +x
+           quad(material, p(0, 0, 0), p(0, 0, 1), p(0, 1, 1), p(0, 1, 0)) +  // -x
+           quad(material, p(0, 0, 1), p(1, 0, 1), p(1, 1, 1), p(0, 1, 1)) +  // +z
+           quad(material, p(0, 0, 0), p(0, 1, 0), p(1, 1, 0), p(1, 0, 0));   // -z
+}
+
+// The same box as a Wavefront OBJ with per-face vertex normals, so that the
+// mesh path (interpolated shading normals) is traced.
+std::string box_obj(const Vec3& lo, const Vec3& hi) {
+    std::string obj;
+    char line[128];
+    for (int i = 0; i < 8; ++i) {
+        std::snprintf(line, sizeof line, "v %.9g %.9g %.9g\n", (i & 1) ? hi.x : lo.x,
+                      (i & 2) ? hi.y : lo.y, (i & 4) ? hi.z : lo.z);
+        obj += line;
+    }
+    obj += "vn 0 1 0\nvn 0 -1 0\nvn 1 0 0\nvn -1 0 0\nvn 0 0 1\nvn 0 0 -1\n";
+    // Corners as in box(), 1-based vertex index = 1 + x + 2 y + 4 z.
+    const int faces[6][4][3] = {
+        {{0, 1, 0}, {0, 1, 1}, {1, 1, 1}, {1, 1, 0}}, {{0, 0, 0}, {1, 0, 0}, {1, 0, 1}, {0, 0, 1}},
+        {{1, 0, 0}, {1, 1, 0}, {1, 1, 1}, {1, 0, 1}}, {{0, 0, 0}, {0, 0, 1}, {0, 1, 1}, {0, 1, 0}},
+        {{0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}}, {{0, 0, 0}, {0, 1, 0}, {1, 1, 0}, {1, 0, 0}}};
+    for (int f = 0; f < 6; ++f) {
+        obj += "f";
+        for (const auto& c : faces[f]) {
+            std::snprintf(line, sizeof line, " %d//%d", 1 + c[0] + 2 * c[1] + 4 * c[2], f + 1);
+            obj += line;
+        }
+        obj += "\n";
+    }
+    return obj;
+}
+
+// A large diffuse floor at y = 0 facing up.
+std::string floor_quad(float half) {
+    return quad("white", Vec3(-half, 0, -half), Vec3(-half, 0, half), Vec3(half, 0, half),
+                Vec3(half, 0, -half));
+}
+
+// ---------------------------------------------------------------- slab
+
+// Unpolarised Fresnel reflectance for incidence cos_i from the outside of an
+// interface with relative index eta (Born and Wolf, sec. 1.5.2), in double.
+double fresnel(double cos_i, double eta) {
+    const double sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+    if (sin2_t >= 1.0) return 1.0;
+    const double cos_t = std::sqrt(1.0 - sin2_t);
+    const double r_par = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    const double r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    return 0.5 * (r_par * r_par + r_perp * r_perp);
+}
+
+// Transmittance of a slab of thickness d, index eta and absorption sigma at
+// incidence cos_i, summed over all internal reflections (the renderer's
+// model: unpolarised Fresnel at each interface):
+//   T = (1 - R)^2 a / (1 - R^2 a^2),  a = exp(-sigma d / cos_t).
+double slab_transmittance(double cos_i, double eta, double sigma, double d) {
+    const double R = fresnel(cos_i, eta);
+    const double cos_t = std::sqrt(1.0 - (1.0 - cos_i * cos_i) / (eta * eta));
+    const double a = std::exp(-sigma * d / cos_t);
+    return (1.0 - R) * (1.0 - R) * a / (1.0 - R * R * a * a);
+}
+
+double smoothstep_d(double a, double b, double x) {
+    const double t = std::clamp((x - a) / (b - a), 0.0, 1.0);
+    return t * t * (3.0 - 2.0 * t);
+}
+
+// Simpson's rule with n (even) intervals.
+template <typename F>
+double simpson(F f, double a, double b, int n) {
+    const double h = (b - a) / n;
+    double s = f(a) + f(b);
+    for (int i = 1; i < n; ++i) s += f(a + i * h) * (i % 2 ? 4.0 : 2.0);
+    return s * h / 3.0;
+}
+
+struct SlabCase {
+    const char* name;
+    Color absorption;
+    int rr_depth;
+    bool mesh;  // the slab as an OBJ triangle mesh instead of six quads
+};
+
+void PrintTo(const SlabCase& c, std::ostream* os) { *os << c.name; }
+
+class SlabFlux : public ::testing::TestWithParam<SlabCase> {};
+
+// A spot light straight down through a glass slab (a closed box) onto a large
+// floor: the flux stored on the floor is the spot's power weighted by the
+// slab's transmittance, integrated over the spot's directions,
+//   Phi = 2 pi I integral over cos_outer..1 of smoothstep(cos) T(cos) dcos.
+// Photons reflected back up hit nothing and are lost.
+TEST_P(SlabFlux, MatchesAnalyticTransmittance) {
+    const SlabCase& c = GetParam();
+    const double eta = 1.5, thickness = 0.3, intensity = 4.0;
+    const double outer = 20.0, falloff = 10.0;  // half-angle and smooth edge, degrees
+    char spot[512];
+    std::snprintf(spot, sizeof spot, R"(
+        [materials.glass]
+        type = "dielectric"
+        ior = %g
+        absorption = [%g, %g, %g]
+        [[lights]]
+        type = "spot"
+        position = [0, 2, 0]
+        direction = [0, -1, 0]
+        intensity = %g
+        cone_angle = %g
+        falloff = %g
+    )",
+                  eta, c.absorption.r, c.absorption.g, c.absorption.b, intensity, 2.0 * outer,
+                  falloff);
+    const Vec3 lo(-1, 1, -1), hi(1, 1.3f, 1);
+    testing::TempDir dir;
+    const std::string slab =
+        c.mesh ? (dir.write("slab.obj", box_obj(lo, hi)),
+                  "[[shapes]]\ntype = \"mesh\"\nmaterial = \"glass\"\nfile = \"slab.obj\"\n")
+               : box("glass", lo, hi);
+    const Scene scene = scene_from_string(std::string(kHeader) + spot + slab + floor_quad(10.0f),
+                                          dir.path().string());
+    const int floor_index = c.mesh ? 1 : 6;
+    if (c.mesh) {
+        ASSERT_FALSE(std::get<MeshGeometry>(scene.shapes[0].geometry).normals.empty())
+            << "the mesh keeps its vertex normals";
+    }
+    for (int i = 0; i < (c.mesh ? 0 : 6); ++i) {  // the box's quads face outward
+        const auto& q = std::get<QuadGeometry>(scene.shapes[i].geometry);
+        const Vec3 centre = 0.25f * (q.v[0] + q.v[1] + q.v[2] + q.v[3]);
+        ASSERT_GT(glm::dot(q.normal(), centre - Vec3(0, 1.15f, 0)), 0.0f) << "face " << i;
+    }
+
+    const double cos_outer = std::cos(outer * kPi / 180.0);
+    const double cos_inner = std::cos((outer - falloff) * kPi / 180.0);
+    const double power = light_power(scene.lights[0], scene).average();
+    for (const bool target : {false, true}) {
+        ShootStats stats;
+        const PhotonList list = shoot(scene, 200000, target, 3, &stats, c.rr_depth);
+        EXPECT_EQ(stats.paths_emitted, 200000u);
+        EXPECT_EQ(stats.photons_stored, list.photons.size());
+        const Flux f = stored_flux(list, floor_index);
+        EXPECT_EQ(stored_flux(list).phi[0], f.phi[0]) << "photons only land on the floor";
+        for (int ch = 0; ch < 3; ++ch) {
+            const double sigma = c.absorption[ch];
+            const auto integrand = [&](double mu) {
+                return smoothstep_d(cos_outer, cos_inner, mu) *
+                       slab_transmittance(mu, eta, sigma, thickness);
+            };
+            const double expected = 2.0 * kPi * intensity *
+                                    (simpson(integrand, cos_outer, cos_inner, 2000) +
+                                     simpson(integrand, cos_inner, 1.0, 2000));
+            EXPECT_NEAR(f.phi[ch], expected, kSigmas * f.se[ch])
+                << c.name << (target ? " targeted" : " untargeted") << ", channel " << ch
+                << ": ratio " << f.phi[ch] / expected << ", standard error " << f.se[ch] / expected
+                << " of the expected value";
+            std::printf(
+                "[ slab %-10s %-10s ch %d ] stored / expected = %.5f +- %.5f "
+                "(expected %.5f of the power)\n",
+                c.name, target ? "targeted" : "untargeted", ch, f.phi[ch] / expected,
+                f.se[ch] / expected, expected / power);
+        }
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(Shooting, SlabFlux,
+                         ::testing::Values(SlabCase{"coloured", Color(0.0f, 0.5f, 2.0f), 4, false},
+                                           SlabCase{"grey_rr", Color(1.5f), 1, false},
+                                           SlabCase{"mesh", Color(0.0f, 0.5f, 2.0f), 4, true}),
+                         [](const ::testing::TestParamInfo<SlabCase>& p) {
+                             return std::string(p.param.name);
+                         });
+
+// ---------------------------------------------------------------- mirror
+
+// Solid angle of the rectangle [u0, u1] x [v0, v1] in a plane at distance d,
+// coordinates relative to the foot of the perpendicular: inclusion-exclusion
+// over corner rectangles, each atan(u v / (d sqrt(d^2 + u^2 + v^2))).
+double rectangle_solid_angle(double d, double u0, double u1, double v0, double v1) {
+    const auto g = [d](double u, double v) {
+        return std::atan(u * v / (d * std::sqrt(d * d + u * u + v * v)));
+    };
+    return g(u1, v1) - g(u0, v1) - g(u1, v0) + g(u0, v0);
+}
+
+// A point light beside a vertical mirror whose top edge is below the light:
+// every reflected ray heads down onto the floor, so the stored power is
+//   Phi = I Omega_mirror R.
+TEST(Shooting, PointLightInMirrorStoresIntensityTimesSolidAngleTimesReflectance) {
+    const Color R(0.9f, 0.6f, 0.3f);
+    const Scene scene =
+        scene_from_string(std::string(kHeader) + R"(
+        [materials.mirror]
+        type = "mirror"
+        reflectance = [0.9, 0.6, 0.3]
+        [[lights]]
+        type = "point"
+        position = [0, 1, 0]
+        intensity = 3.0
+    )" + floor_quad(10.0f) +
+                          quad("mirror", Vec3(0.5f, 0, -0.5f), Vec3(0.5f, 0.8f, -0.5f),
+                               Vec3(0.5f, 0.8f, 0.5f), Vec3(0.5f, 0, 0.5f)));
+    const double omega = rectangle_solid_angle(0.5, -1.0, -0.2, -0.5, 0.5);
+    double se_untargeted = 0.0, se_targeted = 0.0;
+    for (const bool target : {false, true}) {
+        const PhotonList list = shoot(scene, 200000, target);
+        const Flux f = stored_flux(list);
+        for (int ch = 0; ch < 3; ++ch) {
+            const double expected = 3.0 * omega * R[ch];
+            EXPECT_NEAR(f.phi[ch], expected, kSigmas * f.se[ch])
+                << (target ? "targeted" : "untargeted") << ", channel " << ch;
+            std::printf("[ mirror %-10s ch %d ] stored / expected = %.5f +- %.5f\n",
+                        target ? "targeted" : "untargeted", ch, f.phi[ch] / expected,
+                        f.se[ch] / expected);
+        }
+        (target ? se_targeted : se_untargeted) = f.se[0];
+        for (const Photon& p : list.photons) {
+            ASSERT_EQ(p.surface, 0u) << "only the floor is diffuse";
+            EXPECT_LT(p.position.x, 0.5f) << "in front of the mirror";
+            EXPECT_EQ(p.normal, Vec3(0, 1, 0)) << "arrived from above";
+            EXPECT_NEAR(glm::length(p.wi), 1.0f, 1e-5f);
+            EXPECT_GT(glm::dot(p.wi, p.normal), 0.0f);
+            EXPECT_GT(p.wi.x, 0.0f) << "wi points back toward the mirror";
+            EXPECT_GE(p.uv.x, 0.0f);
+            EXPECT_LE(p.uv.x, 1.0f);
+            EXPECT_GE(p.uv.y, 0.0f);
+            EXPECT_LE(p.uv.y, 1.0f);
+        }
+    }
+    // From the light, the mirror fills about 44% of its bounding sphere's cone
+    // and 10% of all directions: about 7 times less variance.
+    const double variance_ratio = sq(se_untargeted / se_targeted);
+    std::printf("[ mirror ] variance untargeted / targeted = %.1f\n", variance_ratio);
+    EXPECT_GT(variance_ratio, 4.0);
+}
+
+// ---------------------------------------------------------------- targeting
+
+struct LightCase {
+    const char* name;
+    const char* toml;
+    bool needs_ies;
+};
+
+void PrintTo(const LightCase& c, std::ostream* os) { *os << c.name; }
+
+std::vector<LightCase> light_cases() {
+    return {
+        {"point", R"(
+            [[lights]]
+            type = "point"
+            position = [0, 2, 0]
+            intensity = [2, 3, 4]
+        )",
+         false},
+        {"spot", R"(
+            [[lights]]
+            type = "spot"
+            position = [0, 2, 0]
+            look_at = [0.3, 0, 0]
+            intensity = 5
+            cone_angle = 120
+            falloff = 20
+        )",
+         false},
+        {"ies", R"(
+            [[lights]]
+            type = "ies"
+            file = "down.ies"
+            position = [0, 2, 0]
+            direction = [0, -1, 0]
+            scale = 0.01
+        )",
+         true},
+        {"sphere", R"(
+            [[lights]]
+            type = "sphere"
+            center = [0, 2.2, 0]
+            radius = 0.1
+            radiance = 40
+        )",
+         false},
+        {"quad_down", R"(
+            [[lights]]
+            type = "quad"
+            vertices = [[-0.2, 2.2, -0.2], [0.2, 2.2, -0.2], [0.2, 2.2, 0.2], [-0.2, 2.2, 0.2]]
+            radiance = 20
+        )",
+         false},
+        {"disk_two_sided", R"(
+            [[lights]]
+            type = "disk"
+            center = [0.1, 2.2, 0]
+            normal = [1, 0, 0]
+            radius = 0.2
+            radiance = 20
+            two_sided = true
+        )",
+         false},
+    };
+}
+
+// Two glass balls, the second partly behind the first as seen from the
+// lights (their cones overlap), and a mirror ball, over a diffuse floor.
+const char* kBalls = R"(
+    [materials.glass]
+    type = "dielectric"
+    ior = 1.5
+    absorption = [0.2, 0.5, 1.0]
+    [materials.gold]
+    type = "conductor"
+    metal = "gold"
+    [[shapes]]
+    type = "sphere"
+    material = "glass"
+    center = [0, 1, 0]
+    radius = 0.25
+    [[shapes]]
+    type = "sphere"
+    material = "glass"
+    center = [0.15, 0.5, 0.1]
+    radius = 0.2
+    [[shapes]]
+    type = "sphere"
+    material = "gold"
+    center = [-0.6, 0.3, 0.2]
+    radius = 0.15
+)";
+
+Scene balls_scene(const LightCase& c, const testing::TempDir& dir) {
+    if (c.needs_ies) {
+        // Axially symmetric, 1000 cd from 0 to 90 degrees, nothing upward.
+        dir.write("down.ies",
+                  "IESNA:LM-63-2002\n[TEST] test\nTILT=NONE\n"
+                  "1 -1 1 3 1 1 2 0 0 0\n1 1 10\n0 45 90\n0\n1000 1000 1000\n");
+    }
+    return scene_from_string(std::string(kHeader) + kBalls + floor_quad(20.0f) + c.toml,
+                             dir.path().string());
+}
+
+class TargetingByLight : public ::testing::TestWithParam<LightCase> {};
+
+// Targeted and untargeted emission store the same flux within their combined
+// error, and targeting has a much smaller error for the same paths.
+TEST_P(TargetingByLight, SameFluxLowerVariance) {
+    const LightCase& c = GetParam();
+    testing::TempDir dir;
+    const Scene scene = balls_scene(c, dir);
+    const uint64_t n = 300000;
+    ShootStats s_off, s_on;
+    const Flux off = stored_flux(shoot(scene, n, false, 5, &s_off));
+    const Flux on = stored_flux(shoot(scene, n, true, 6, &s_on));
+    for (int ch = 0; ch < 3; ++ch) {
+        const double combined = std::sqrt(sq(off.se[ch]) + sq(on.se[ch]));
+        EXPECT_GT(on.phi[ch], 0.0) << c.name;
+        EXPECT_NEAR(on.phi[ch], off.phi[ch], kSigmas * combined)
+            << c.name << ", channel " << ch
+            << ": targeted / untargeted = " << on.phi[ch] / off.phi[ch];
+    }
+    const double variance_ratio = sq(off.se[1] / on.se[1]);
+    std::printf(
+        "[ targeting %-14s ] targeted / untargeted flux = %.4f +- %.4f, variance "
+        "untargeted / targeted = %.1f, paths reaching a specular surface %.2f%% -> "
+        "%.2f%%\n",
+        c.name, on.phi[1] / off.phi[1],
+        std::sqrt(sq(off.se[1] / off.phi[1]) + sq(on.se[1] / on.phi[1])), variance_ratio,
+        100.0 * s_off.paths_specular / n, 100.0 * s_on.paths_specular / n);
+    EXPECT_GT(variance_ratio, 4.0) << c.name;
+    EXPECT_GT(s_on.paths_specular, 4 * s_off.paths_specular) << c.name;
+}
+
+INSTANTIATE_TEST_SUITE_P(Shooting, TargetingByLight, ::testing::ValuesIn(light_cases()),
+                         [](const ::testing::TestParamInfo<LightCase>& p) {
+                             return std::string(p.param.name);
+                         });
+
+TEST(Shooting, TargetSpheresBoundTheirShapes) {
+    const Scene scene = scene_from_string(std::string(kHeader) + kBalls + R"(
+        [[shapes]]
+        type = "quad"
+        material = "glass"
+        vertices = [[0, 0, 0], [1, 0, 0], [1, 0, 2], [0, 0, 2]]
+        [[shapes]]
+        type = "cylinder"
+        material = "gold"
+        base = [0, 0, 0]
+        axis = [0, 1, 0]
+        radius = 0.5
+        height = 2
+    )" + floor_quad(5.0f) + R"(
+        [[lights]]
+        type = "point"
+        position = [0, 3, 0]
+        intensity = 1
+    )");
+    const auto targets = specular_bounding_spheres(scene);
+    ASSERT_EQ(targets.size(), 5u) << "the floor is not a target";
+    EXPECT_NEAR(targets[0].radius, 0.25f, 1e-3f);
+    EXPECT_NEAR(targets[3].radius, std::sqrt(1.25f), 1e-3f);
+    EXPECT_NEAR(targets[4].radius, std::sqrt(1.25f), 1e-3f);
+    // Every point of every specular shape lies inside its sphere.
+    for (size_t i = 0; i < targets.size(); ++i) {
+        Rng rng(i);
+        for (int k = 0; k < 200; ++k) {
+            const AreaSample a =
+                sample_area(scene.shapes[i].geometry, rng.uniform(), rng.uniform2());
+            EXPECT_LE(glm::length(a.p - targets[i].center), targets[i].radius) << "shape " << i;
+        }
+    }
+}
+
+// The targeting mixture samples what its pdf says (chi-square, Šidák-
+// corrected over the cases), including overlapping cones, a point inside a
+// bounding sphere, and cones clipped or dropped by the emission cone.
+struct ConeCase {
+    const char* name;
+    std::vector<BoundingSphere> spheres;
+    Vec3 p;
+    DirectionCone emission;
+};
+
+std::vector<ConeCase> cone_cases() {
+    return {
+        {"overlapping", {{Vec3(0, 0, 2), 0.8f}, {Vec3(0.5f, 0.2f, 2.5f), 1.0f}}, Vec3(0.0f), {}},
+        {"inside_one",
+         {{Vec3(0.1f, 0, 0), 0.5f}, {Vec3(0, 2, 0), 1.2f}, {Vec3(-2, -1, 0), 1.0f}},
+         Vec3(0.0f),
+         {}},
+        {"hemisphere_clip",
+         {{Vec3(0, 0, -2), 1.0f}, {Vec3(2, 0, 0.5f), 1.5f}, {Vec3(0.2f, 0, 0), 0.5f}},
+         Vec3(0.0f),
+         {Vec3(0, 0, 1), 0.0f}},
+        {"spot_clip",
+         {{Vec3(0, 0, 1), 3.0f}, {Vec3(0, 3, 1), 1.0f}},
+         Vec3(0.0f),
+         {glm::normalize(Vec3(0, 0.3f, 1)), 0.8f}},
+    };
+}
+
+TEST(Shooting, TargetConesChiSquare) {
+    const auto cases = cone_cases();
+    for (const ConeCase& c : cases) {
+        TargetCones cones;
+        cones.build(c.spheres, c.p, c.emission);
+        ASSERT_FALSE(cones.empty()) << c.name;
+        stats::Chi2Options options;
+        options.sample_count = 200000;
+        // The pdf steps at every cone's edge; Simpson's rule converges only
+        // linearly there, so the cells need many sub-intervals.
+        options.integration_steps = 128;
+        options.num_tests = static_cast<int>(cases.size());
+        int pdf_mismatches = 0;  // sampled pdf != pdf(w): only where w is on a cone's edge
+        const auto sampler = [&](Rng& rng) -> std::optional<Vec3> {
+            float pdf = 0.0f;
+            const float uc = rng.uniform();
+            const Vec3 w = cones.sample(uc, rng.uniform2(), &pdf);
+            pdf_mismatches += pdf != cones.pdf(w);
+            return w;
+        };
+        const auto pdf = [&](const Vec3& w) { return cones.pdf(w); };
+        const stats::Chi2Result r = stats::chi2_test(sampler, pdf, options);
+        EXPECT_TRUE(r.passed) << c.name << ": " << r.message;
+        EXPECT_NEAR(r.pdf_integral, 1.0, 2e-3) << c.name;
+        EXPECT_LE(pdf_mismatches, options.sample_count / 100000) << c.name;
+        std::printf("[ cones %-15s ] %s\n", c.name, r.message.c_str());
+        if (std::string(c.name) == "overlapping") {
+            // Negative control: a density that counts overlapping cones once
+            // is wrong, and the test sees it.
+            double total_solid_angle = 0.0;
+            for (const BoundingSphere& b : c.spheres) {
+                const double sin2 = sq(b.radius) / glm::dot(b.center - c.p, b.center - c.p);
+                total_solid_angle += 2.0 * kPi * (1.0 - std::sqrt(1.0 - sin2));
+            }
+            const auto once = [&](const Vec3& w) {
+                return cones.pdf(w) > 0.0f ? static_cast<float>(1.0 / total_solid_angle) : 0.0f;
+            };
+            EXPECT_FALSE(stats::chi2_test(sampler, once, options).passed);
+        }
+    }
+    // A sphere behind a one-sided emitter gets no cone at all.
+    TargetCones cones;
+    const BoundingSphere behind{Vec3(0, 0, -2), 1.0f};
+    cones.build(std::span(&behind, 1), Vec3(0.0f), DirectionCone{Vec3(0, 0, 1), 0.0f});
+    EXPECT_TRUE(cones.empty());
+}
+
+// ---------------------------------------------------------------- determinism
+
+TEST(Shooting, SameSeedSameListForAnyThreadCount) {
+    testing::TempDir dir;
+    const Scene scene = balls_scene(light_cases()[3], dir);  // sphere light
+    for (const bool target : {false, true}) {
+        PhotonList lists[2];
+        ShootStats stats[2];
+        for (int t = 0; t < 2; ++t) {
+            tbb::task_arena arena(t + 1);
+            arena.execute([&] { lists[t] = shoot(scene, 50000, target, 9, &stats[t]); });
+        }
+        ASSERT_GT(lists[0].photons.size(), 100u);
+        ASSERT_EQ(lists[0].photons.size(), lists[1].photons.size());
+        static_assert(sizeof(Photon) == 64, "Photon has no padding to compare");
+        EXPECT_EQ(std::memcmp(lists[0].photons.data(), lists[1].photons.data(),
+                              lists[0].photons.size() * sizeof(Photon)),
+                  0);
+        EXPECT_EQ(stats[0].rays, stats[1].rays);
+        EXPECT_EQ(stats[0].paths_specular, stats[1].paths_specular);
+        const PhotonList other = shoot(scene, 50000, target, 10);
+        EXPECT_FALSE(other.photons.size() == lists[0].photons.size() &&
+                     std::memcmp(other.photons.data(), lists[0].photons.data(),
+                                 other.photons.size() * sizeof(Photon)) == 0)
+            << "another seed gives other photons";
+    }
+}
+
+// ---------------------------------------------------------------- what is not stored
+
+TEST(Shooting, NothingWithoutSpecularShapes) {
+    const Scene scene = scene_from_string(std::string(kHeader) + floor_quad(5.0f) + R"(
+        [[lights]]
+        type = "point"
+        position = [0, 1, 0]
+        intensity = 1
+    )");
+    for (const bool target : {false, true}) {
+        ShootStats stats;
+        stats.rays = 99;
+        const PhotonList list = shoot(scene, 10000, target, 1, &stats);
+        EXPECT_TRUE(list.photons.empty());
+        EXPECT_EQ(list.paths_emitted, 0u);
+        EXPECT_EQ(stats.paths_emitted, 0u);
+        EXPECT_EQ(stats.rays, 0u);
+    }
+}
+
+// A diffuse plate between the light and the glass: every path that reaches
+// the glass hit the plate first, so nothing is stored, though rays are traced.
+TEST(Shooting, FirstHitOnDiffuseIsNotStored) {
+    const Scene scene = scene_from_string(
+        std::string(kHeader) + kBalls + floor_quad(20.0f) +
+        quad("white", Vec3(-5, 1.5f, -5), Vec3(-5, 1.5f, 5), Vec3(5, 1.5f, 5), Vec3(5, 1.5f, -5)) +
+        R"(
+        [[lights]]
+        type = "point"
+        position = [0, 2, 0]
+        intensity = 1
+    )");
+    for (const bool target : {false, true}) {
+        ShootStats stats;
+        const PhotonList list = shoot(scene, 20000, target, 1, &stats);
+        EXPECT_TRUE(list.photons.empty());
+        EXPECT_EQ(stats.paths_specular, 0u);
+        EXPECT_EQ(stats.paths_emitted, 20000u);
+        EXPECT_EQ(stats.rays, 20000u) << "one ray per path";
+    }
+}
+
+// A one-sided emitter facing away from every specular shape sends them nothing.
+TEST(Shooting, OneSidedLightFacingAwayStoresNothing) {
+    const Scene scene = scene_from_string(std::string(kHeader) + kBalls + floor_quad(20.0f) + R"(
+        [[lights]]
+        type = "quad"
+        vertices = [[-0.2, 2.2, -0.2], [-0.2, 2.2, 0.2], [0.2, 2.2, 0.2], [0.2, 2.2, -0.2]]
+        radiance = 20
+    )");
+    for (const bool target : {false, true}) {
+        ShootStats stats;
+        const PhotonList list = shoot(scene, 20000, target, 1, &stats);
+        EXPECT_TRUE(list.photons.empty()) << (target ? "targeted" : "untargeted");
+        EXPECT_EQ(stats.paths_specular, 0u);
+    }
+}
+
+// ---------------------------------------------------------------- config
+
+ShootingConfig parse_shoot(const std::string& text) {
+    const toml::table root = parse_toml_string(text, "passes.toml");
+    const TomlTable t(root, "", "passes.toml");
+    ShootingConfig config;
+    config.parse(*t.table("shoot"));
+    return config;
+}
+
+std::string parse_error(const std::string& text) {
+    try {
+        parse_shoot(text);
+    } catch (const InputError& e) {
+        return e.what();
+    }
+    return "";
+}
+
+TEST(Shooting, ConfigParsesChecksAndPrints) {
+    const ShootingConfig d;
+    EXPECT_EQ(d.photons, 1000000u);
+    EXPECT_TRUE(d.target_specular);
+    EXPECT_EQ(d.max_depth, 16);
+    EXPECT_EQ(d.rr_depth, 4);
+    const ShootingConfig c = parse_shoot(
+        "[shoot]\nphotons = 2_000_000\ntarget_specular = false\nmax_depth = 8\nrr_depth = 2\n");
+    EXPECT_EQ(c.photons, 2000000u);
+    EXPECT_FALSE(c.target_specular);
+    EXPECT_EQ(c.max_depth, 8);
+    EXPECT_EQ(c.rr_depth, 2);
+    const ShootingConfig round = parse_shoot(c.to_toml());
+    EXPECT_EQ(round.to_toml(), c.to_toml());
+    EXPECT_NO_THROW(c.validate());
+
+    EXPECT_EQ(ShootingConfig::kMaxPhotons, uint64_t{1} << 28);
+    EXPECT_NE(parse_error("[shoot]\nphotons = 0\n").find("photons"), std::string::npos);
+    EXPECT_NE(parse_error("[shoot]\nphotons = -5\n").find("photons"), std::string::npos);
+    const std::string huge = parse_error("[shoot]\nphotons = 300_000_000\n");
+    EXPECT_NE(huge.find("photons"), std::string::npos) << huge;
+    EXPECT_NE(huge.find("16 GiB"), std::string::npos) << huge;
+    EXPECT_NE(parse_error("[shoot]\nphotons = 4294967297\n").find("photons"), std::string::npos)
+        << "no wrap-around into range";
+    EXPECT_EQ(parse_error("[shoot]\nphotons = 268435456\n"), "");
+    EXPECT_NE(parse_error("[shoot]\nmax_depth = 0\n").find("max_depth"), std::string::npos);
+    EXPECT_NE(parse_error("[shoot]\nmax_depth = 4294967297\n").find("max_depth"),
+              std::string::npos);
+    EXPECT_NE(parse_error("[shoot]\nrr_depth = 0\n").find("rr_depth"), std::string::npos);
+    EXPECT_NE(parse_error("[shoot]\ntarget_specular = 1\n").find("target_specular"),
+              std::string::npos);
+    EXPECT_NE(parse_error("[shoot]\nphoton = 5\n").find("photon"), std::string::npos)
+        << "unknown keys are errors";
+
+    ShootingConfig bad;
+    bad.photons = 0;
+    EXPECT_THROW(bad.validate(), InputError);
+}
+
+}  // namespace
+}  // namespace caustica
