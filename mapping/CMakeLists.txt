@@ -1,4 +1,5 @@
 add_library(caustica_mapping STATIC
+  illumination_map.cpp
   kernels.cpp
   photon_map.cpp
 )

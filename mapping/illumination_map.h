@@ -180,7 +180,6 @@ private:
         double area = 0.0;         // m^2
     };
     struct Builder;
-    friend struct Builder;
 
     const SurfaceMap* find(uint32_t shape, SurfaceSide side) const;
     const Chart* find_chart(const SurfaceMap& m, uint32_t primitive) const;

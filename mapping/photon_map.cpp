@@ -23,7 +23,6 @@
 #include <chrono>
 #include <climits>
 #include <cstring>
-#include <numeric>
 #include <sstream>
 
 #include "core/error.h"
@@ -276,7 +275,9 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size) {
     wi_.resize(n);
     normal_.resize(n);
     power_.resize(n);
+    constexpr size_t kPrefetchAhead = 16;  // the gather in Morton order misses the cache
     for (size_t i = 0; i < n; ++i) {
+        if (i + kPrefetchAhead < n) __builtin_prefetch(&photons[order[i + kPrefetchAhead]]);
         const Photon& p = photons[order[i]];
         positions_[3 * i] = p.position.x;
         positions_[3 * i + 1] = p.position.y;

@@ -2,6 +2,7 @@ add_executable(caustica_tests
   chi2.cpp
   test_util.cpp
   test_bsdf.cpp
+  test_caustics.cpp
   test_cli.cpp
   test_compare.cpp
   test_ies.cpp

@@ -3,6 +3,8 @@
 #include <cstdlib>
 #include <random>
 
+#include <tbb/parallel_for.h>
+
 namespace caustica::testing {
 
 TempDir::TempDir() {
@@ -28,22 +30,39 @@ Scene scene_from_string(const std::string& toml, const std::string& base_dir) {
     return load_scene_from_string(toml, "test.toml", base_dir);
 }
 
+void RegionEstimate::merge(const RegionEstimate& o) {
+    total.merge(o.total);
+    for (int k = 0; k < kPathClassCount; ++k) per_class[k].merge(o.per_class[k]);
+    caustic_minus_photon_map.merge(o.caustic_minus_photon_map);
+    caustic_minus_path_traced.merge(o.caustic_minus_path_traced);
+}
+
 RegionEstimate estimate_region(const Scene& scene, const GatherConfig& config, int x0, int y0,
-                               int x1, int y1, int spp, uint64_t seed, int channel) {
-    const GatheringPass pass(scene, config, CausticSetup{}, seed);
-    RegionEstimate est;
-    GatherScratch scratch;
+                               int x1, int y1, int spp, uint64_t seed, int channel,
+                               const CausticSetup& caustics) {
+    const GatheringPass pass(scene, config, caustics, seed);
     auto value = [&](const Color& c) { return channel < 0 ? c.luminance() : c[channel]; };
-    for (int y = y0; y < y1; ++y) {
+    // Rows in parallel, merged in row order: the same numbers for any thread count.
+    std::vector<RegionEstimate> rows(static_cast<size_t>(y1 - y0));
+    tbb::parallel_for(y0, y1, [&](int y) {
+        GatherScratch scratch;
+        RegionEstimate& est = rows[y - y0];
         for (int x = x0; x < x1; ++x) {
             for (int s = 0; s < spp; ++s) {
                 const PathContributions c =
                     pass.sample_pixel(x, y, static_cast<uint32_t>(s), scratch);
                 est.total.add(value(c.total()));
                 for (int k = 0; k < kPathClassCount; ++k) est.per_class[k].add(value(c.L[k]));
+                const double caustic = value(c.L[static_cast<int>(PathClass::Caustic)]);
+                est.caustic_minus_photon_map.add(
+                    caustic - value(c.L[static_cast<int>(PathClass::CausticPhotonMap)]));
+                est.caustic_minus_path_traced.add(
+                    caustic - value(c.L[static_cast<int>(PathClass::CausticPathTraced)]));
             }
         }
-    }
+    });
+    RegionEstimate est;
+    for (const RegionEstimate& r : rows) est.merge(r);
     return est;
 }
 

@@ -37,6 +37,15 @@ struct RunningStats {
         mean += d / static_cast<double>(n);
         m2 += d * (x - mean);
     }
+    // Combines two sets (Chan, Golub and LeVeque 1979).
+    void merge(const RunningStats& o) {
+        if (o.n == 0) return;
+        const double total = static_cast<double>(n + o.n);
+        const double d = o.mean - mean;
+        m2 += o.m2 + d * d * static_cast<double>(n) * static_cast<double>(o.n) / total;
+        mean += d * static_cast<double>(o.n) / total;
+        n += o.n;
+    }
     double variance() const { return n > 1 ? m2 / static_cast<double>(n - 1) : 0.0; }
     double standard_error() const { return std::sqrt(variance() / static_cast<double>(n)); }
 };
@@ -47,10 +56,15 @@ struct RunningStats {
 struct RegionEstimate {
     RunningStats total;
     RunningStats per_class[kPathClassCount];
+    // Per sample: the selected caustic minus each compared one.
+    RunningStats caustic_minus_photon_map, caustic_minus_path_traced;
+    const RunningStats& of(PathClass c) const { return per_class[static_cast<int>(c)]; }
+    void merge(const RegionEstimate& o);
 };
 RegionEstimate estimate_region(const Scene& scene, const GatherConfig& config, int x0, int y0,
                                int x1, int y1, int spp, uint64_t seed = 7,
-                               int channel = -1 /* -1: luminance */);
+                               int channel = -1 /* -1: luminance */,
+                               const CausticSetup& caustics = CausticSetup{});
 
 // Where the shared validation data lives, or "" when it is absent.
 std::string shared_dir();

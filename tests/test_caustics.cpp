@@ -1,0 +1,189 @@
+// Caustics from the two passes: the shooting pass's photons through the
+// photon map against closed forms, and the partition between the passes (no
+// double counting, nothing missing) against brute-force path tracing.
+#include <gtest/gtest.h>
+#include <tbb/task_arena.h>
+
+#include "passes/shooting_pass.h"
+#include "tests/test_util.h"
+
+namespace caustica {
+namespace {
+
+using testing::estimate_region;
+using testing::scene_from_string;
+
+constexpr double kSigmas = 4.5;
+
+// A point light of intensity I at (0.5, 1, 0) beside a vertical mirror of
+// reflectance R in the plane x = 1, above a diffuse floor. The mirror's image
+// of the light sits at (1.5, 1, 0): a floor point p whose segment to the
+// image crosses the mirror receives the caustic irradiance
+//   E(p) = R I cos(theta') / d'^2,  d' = |p - image|, cos(theta') = 1 / d'.
+const char* kMirrorScene = R"(
+    [camera]
+    position = [0, 2, 3]
+    look_at = [0, 0, 0]
+    fov_y = 40
+    resolution = [16, 16]
+    [materials.floor]
+    type = "diffuse"
+    albedo = 0.5
+    [materials.mirror]
+    type = "mirror"
+    reflectance = 0.9
+    [[shapes]]
+    type = "quad"
+    material = "floor"
+    vertices = [[-3, 0, -3], [-3, 0, 3], [3, 0, 3], [3, 0, -3]]
+    [[shapes]]
+    type = "quad"
+    material = "mirror"
+    vertices = [[1, 0, -2], [1, 2, -2], [1, 2, 2], [1, 0, 2]]
+    [[lights]]
+    type = "point"
+    position = [0.5, 1, 0]
+    intensity = 10
+)";
+
+double mirrored_irradiance(double x, double z) {
+    const double dx = x - 1.5, dy = -1.0, dz = z;
+    const double d2 = dx * dx + dy * dy + dz * dz;
+    return 0.9 * 10.0 * (1.0 / std::sqrt(d2)) / d2;
+}
+
+TEST(Caustics, PhotonMapMatchesMirroredPointLight) {
+    const Scene scene = scene_from_string(kMirrorScene);
+    PhotonMapConfig pm;
+    pm.k = 128;
+    pm.max_radius = 0.2f;
+    const std::vector<Vec2> points = {Vec2(0.0f, 0.0f), Vec2(-0.5f, 0.3f), Vec2(0.5f, -0.5f),
+                                      Vec2(-1.0f, 0.8f), Vec2(0.8f, 0.2f)};
+    // The estimator's own noise, measured: independent photon maps (seeds)
+    // give independent estimates at each point.
+    constexpr int kRuns = 8;
+    std::vector<testing::RunningStats> estimate(points.size());
+    std::vector<double> radius(points.size(), 0.0);
+    for (int run = 0; run < kRuns; ++run) {
+        ShootingConfig shoot;
+        shoot.photons = 200'000;
+        const PhotonList photons = ShootingPass(scene, shoot, 100 + run).run(nullptr);
+        ASSERT_GT(photons.photons.size(), 20000u);
+        const PhotonMap map(photons);
+        PhotonQuery query;
+        for (size_t i = 0; i < points.size(); ++i) {
+            float r = 0.0f;
+            const Vec3 p(points[i].x, 0.0f, points[i].y);
+            estimate[i].add(map.estimate_irradiance(p, Vec3(0, 1, 0), pm, query, &r).r);
+            radius[i] = std::max(radius[i], static_cast<double>(r));
+        }
+        // Nothing behind the mirror: no photon reaches x > 1.
+        EXPECT_EQ(map.estimate_irradiance(Vec3(2.0f, 0.0f, 0.0f), Vec3(0, 1, 0), pm, query).r, 0.0f);
+    }
+    for (size_t i = 0; i < points.size(); ++i) {
+        const double x = points[i].x, z = points[i].y;
+        const double truth = mirrored_irradiance(x, z);
+        // Kernel bias to second order: Laplacian(E) E[u_x^2] / 2, and for the
+        // Epanechnikov kernel on a disc of radius r, E[u_x^2] = r^2 / 6.
+        const double h = 1e-3;
+        const double laplacian =
+            (mirrored_irradiance(x + h, z) + mirrored_irradiance(x - h, z) +
+             mirrored_irradiance(x, z + h) + mirrored_irradiance(x, z - h) - 4.0 * truth) /
+            (h * h);
+        const double bias = std::abs(laplacian) * radius[i] * radius[i] / 12.0;
+        const double se = estimate[i].standard_error();
+        EXPECT_NEAR(estimate[i].mean, truth, kSigmas * se + 2.0 * bias)
+            << "at (" << x << ", " << z << "): standard error " << se << ", bias bound " << bias;
+        EXPECT_LT(kSigmas * se + 2.0 * bias, 0.05 * truth) << "the test must resolve 5 %";
+    }
+}
+
+// A glass sphere on a diffuse floor under a large quad light: brute-force path
+// tracing converges here, so its caustic and the photon map's must agree on
+// the same camera paths, and the other layers are the same paths' anyway.
+const char* kLargeLightScene = R"(
+    [camera]
+    position = [0, 1.3, 1.3]
+    look_at = [0, 0, 0]
+    fov_y = 40
+    resolution = [16, 16]
+    [materials.floor]
+    type = "diffuse"
+    albedo = 0.7
+    [materials.glass]
+    type = "dielectric"
+    ior = 1.5
+    [[shapes]]
+    type = "quad"
+    material = "floor"
+    vertices = [[-4, 0, -4], [-4, 0, 4], [4, 0, 4], [4, 0, -4]]
+    [[shapes]]
+    type = "sphere"
+    material = "glass"
+    center = [0, 0.3, 0]
+    radius = 0.3
+    [[lights]]
+    type = "quad"
+    vertices = [[-0.6, 1.5, -0.6], [0.6, 1.5, -0.6], [0.6, 1.5, 0.6], [-0.6, 1.5, 0.6]]
+    radiance = 4.0
+)";
+
+TEST(Caustics, PhotonMapAndPathTracingPartitionTheSamePaths) {
+    const Scene scene = scene_from_string(kLargeLightScene);
+    ShootingConfig shoot;
+    shoot.photons = 2'000'000;
+    const PhotonList photons = ShootingPass(scene, shoot, 5).run(nullptr);
+    const PhotonMap map(photons);
+    CausticSetup setup;
+    setup.estimator = CausticEstimator::PhotonMap;
+    setup.compare_path_traced = true;
+    setup.photon_map = &map;
+    setup.photon_map_config.k = 64;
+    setup.photon_map_config.max_radius = 0.03f;
+    GatherConfig config;
+    config.max_depth = 6;
+    const auto est = estimate_region(scene, config, 0, 0, 16, 16, 512, 9, -1, setup);
+    const double pm = est.of(PathClass::Caustic).mean;
+    const double pt = est.of(PathClass::CausticPathTraced).mean;
+    ASSERT_GT(pm, 0.0);
+    // Paired per-sample difference: its standard error covers both
+    // estimators' noise. The kernel-bias bound: blurring by r <= 0.03 moves
+    // caustic energy within the floor, which the image covers with a wide
+    // margin, so its bias on the image mean is second order, (r / w)^2 for a
+    // caustic of width w ~ 0.3: 1 %.
+    const double se = est.caustic_minus_path_traced.standard_error();
+    EXPECT_NEAR(pm, pt, kSigmas * se + 0.01 * pt)
+        << "photon map " << pm << ", path traced " << pt << ", standard error " << se;
+    EXPECT_LT(se, 0.1 * pt) << "the comparison must have resolving power";
+}
+
+TEST(Caustics, PhotonMapRenderIsDeterministicAcrossThreadCounts) {
+    const Scene scene = scene_from_string(kLargeLightScene);
+    ShootingConfig shoot;
+    shoot.photons = 100'000;
+    auto render = [&](int threads) {
+        tbb::task_arena arena(threads);
+        LayeredImage image;
+        arena.execute([&] {
+            const PhotonList photons = ShootingPass(scene, shoot, 5).run(nullptr);
+            const PhotonMap map(photons);
+            CausticSetup setup;
+            setup.estimator = CausticEstimator::PhotonMap;
+            setup.compare_path_traced = true;
+            setup.photon_map = &map;
+            GatherConfig config;
+            config.spp = 2;
+            config.tile_size = 4;
+            Film film(scene.camera.width, scene.camera.height);
+            GatheringPass(scene, config, setup, 1).render(film, RenderControl{});
+            image = film.to_image(setup.extra_layers());
+        });
+        return image;
+    };
+    const LayeredImage a = render(1), b = render(2);
+    ASSERT_EQ(a.layers.size(), 6u);
+    for (size_t l = 0; l < a.layers.size(); ++l) EXPECT_EQ(a.layers[l].rgb, b.layers[l].rgb);
+}
+
+}  // namespace
+}  // namespace caustica
