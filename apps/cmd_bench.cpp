@@ -14,7 +14,9 @@
 #include "core/embree_scene.h"
 #include "core/log.h"
 #include "core/scene_loader.h"
+#include "mapping/photon_map.h"
 #include "passes/pass_config.h"
+#include "passes/shooting_pass.h"
 
 namespace caustica {
 
@@ -113,6 +115,56 @@ void run_bench(const BenchOptions& o) {
     row("ratio gathering / closest-only", closest_ratio, 1.0);
 }
 
+struct ShootBenchOptions {
+    std::string scene;
+    std::vector<std::string> overrides;
+    int repeats = 5;
+    int threads = 0;
+};
+
+void run_shoot_bench(const ShootBenchOptions& o) {
+    set_log_level(LogLevel::Warning);
+    const PassConfig config = PassConfig::load(std::nullopt, o.overrides);
+    const Scene scene = load_scene(o.scene);
+    std::optional<tbb::global_control> threads;
+    if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
+    const ShootingPass shoot(scene, config.shoot, 1);
+    std::vector<double> paths_rate, stored_rate, build;
+    uint64_t stored = 0, emitted = 0;
+    size_t bytes = 0;
+    for (int i = 0; i < o.repeats; ++i) {
+        ShootStats stats;
+        const PhotonList photons = shoot.run(&stats);
+        paths_rate.push_back(stats.paths_emitted / stats.seconds);
+        stored_rate.push_back(stats.photons_stored / stats.seconds);
+        stored = stats.photons_stored;
+        emitted = stats.paths_emitted;
+        if (!photons.photons.empty()) {
+            const PhotonMap map(photons);
+            build.push_back(map.build_seconds());
+            bytes = map.memory_bytes();
+        }
+    }
+    std::printf("scene %s: %llu photon paths per run, %llu photons stored (targeting %s)\n",
+                o.scene.c_str(), static_cast<unsigned long long>(emitted),
+                static_cast<unsigned long long>(stored),
+                config.shoot.target_specular ? "on" : "off");
+    std::printf("%-32s %14s %14s %14s\n", "", "min", "median", "max");
+    auto row = [](const char* name, std::vector<double> v, double scale) {
+        if (v.empty()) return;
+        std::sort(v.begin(), v.end());
+        std::printf("%-32s %14.3f %14.3f %14.3f\n", name, v.front() * scale, median(v) * scale,
+                    v.back() * scale);
+    };
+    row("photon paths (M/s)", paths_rate, 1e-6);
+    row("photons stored (M/s)", stored_rate, 1e-6);
+    row("kd-tree build (s)", build, 1.0);
+    if (stored > 0) {
+        std::printf("photon map memory: %zu bytes, %.1f bytes per photon\n", bytes,
+                    static_cast<double>(bytes) / static_cast<double>(stored));
+    }
+}
+
 }  // namespace
 
 void add_bench_command(CLI::App& app) {
@@ -131,6 +183,17 @@ void add_bench_command(CLI::App& app) {
     gather->add_option("--threads", o->threads, "worker threads (0 = all cores)")
         ->check(CLI::NonNegativeNumber);
     gather->callback([o] { run_bench(*o); });
+
+    auto so = std::make_shared<ShootBenchOptions>();
+    CLI::App* shoot = bench->add_subcommand(
+        "shoot", "Photon paths and stored photons per second of the shooting pass, and the\n"
+                 "photon map's kd-tree build time and memory");
+    shoot->add_option("scene", so->scene, "scene file")->required()->check(CLI::ExistingFile);
+    shoot->add_option("--set", so->overrides, "override a pass configuration key, e.g. shoot.photons=2000000");
+    shoot->add_option("--repeats", so->repeats, "runs")->check(CLI::Range(1, 1000))->capture_default_str();
+    shoot->add_option("--threads", so->threads, "worker threads (0 = all cores)")
+        ->check(CLI::NonNegativeNumber);
+    shoot->callback([so] { run_shoot_bench(*so); });
 }
 
 }  // namespace caustica
