@@ -23,9 +23,9 @@ struct Plane {
 };
 
 const Plane kPlanes[] = {
-    {{-1, 0, -1}, {2, 0, 0}, {0, 0, 2}, {0, 1, 0}},   // floor
-    {{-1, 0, -1}, {2, 0, 0}, {0, 2, 0}, {0, 0, 1}},   // back wall
-    {{-1, 0, -1}, {0, 0, 2}, {0, 2, 0}, {1, 0, 0}},   // side wall
+    {{-1, 0, -1}, {2, 0, 0}, {0, 0, 2}, {0, 1, 0}},                                     // floor
+    {{-1, 0, -1}, {2, 0, 0}, {0, 2, 0}, {0, 0, 1}},                                     // back wall
+    {{-1, 0, -1}, {0, 0, 2}, {0, 2, 0}, {1, 0, 0}},                                     // side wall
     {{-0.5f, 0.3f, 0}, {1, 0.5f, 0}, {0, 0, 0.8f}, glm::normalize(Vec3(-0.5f, 1, 0))},  // panel
 };
 
@@ -82,13 +82,13 @@ void BM_Build(benchmark::State& state) {
     double bytes_per_photon = 0.0;
     for (auto _ : state) {
         const PhotonMap map(list);
-        bytes_per_photon = static_cast<double>(map.memory_bytes()) / static_cast<double>(map.size());
+        bytes_per_photon =
+            static_cast<double>(map.memory_bytes()) / static_cast<double>(map.size());
         benchmark::DoNotOptimize(map.size());
     }
     state.counters["bytes_per_photon"] = bytes_per_photon;
-    state.counters["photons_per_second"] =
-        benchmark::Counter(static_cast<double>(state.iterations() * state.range(0)),
-                           benchmark::Counter::kIsRate);
+    state.counters["photons_per_second"] = benchmark::Counter(
+        static_cast<double>(state.iterations() * state.range(0)), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_Build)->Arg(100000)->Arg(1000000)->Arg(10000000)->Unit(benchmark::kMillisecond);
 
@@ -134,8 +134,9 @@ BENCHMARK(BM_KnnLeafSize)
 // surface, on maps of 10^6 and 10^7 photons.
 void BM_EstimateRadiance(benchmark::State& state) {
     const PhotonMap& map = shared_map(static_cast<size_t>(state.range(0)));
-    const Material material = state.range(1) == 0 ? Material(DiffuseBsdf{Color(0.75f)})
-                                                  : Material(PhongBsdf{Color(0.4f), Color(0.4f), 30.0f});
+    const Material material = state.range(1) == 0
+                                  ? Material(DiffuseBsdf{Color(0.75f)})
+                                  : Material(PhongBsdf{Color(0.4f), Color(0.4f), 30.0f});
     const std::vector<QueryPoint> queries = make_queries(1 << 14);
     const PhotonMapConfig config;
     PhotonQuery scratch(config.k);

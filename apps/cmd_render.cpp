@@ -81,6 +81,7 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         return c;
     }
     c.photon_map = std::make_unique<PhotonMap>(photons);
+    c.photon_map->build_occupancy(2.0f * config.photonmap.max_radius);
     c.index_seconds = c.photon_map->build_seconds();
     c.setup.photon_map = c.photon_map.get();
     log_info("photon map: " + std::to_string(c.photon_map->size()) + " photons, " +

@@ -12,6 +12,8 @@
 // memory anyway.
 #include "mapping/photon_map.h"
 
+#include "core/rng.h"
+
 #include <flann/algorithms/dist.h>
 #include <flann/algorithms/kdtree_single_index.h>
 #include <flann/util/matrix.h>
@@ -224,15 +226,17 @@ struct PhotonMap::Index : FlannTree {
         buildIndex();
     }
 
-    // FLANN 1.9.2 reports usedMemory() = bytes taken from its node pool
-    // (used + wasted) + size * sizeof(int) for its index permutation `vind_`,
-    // but neither the pool blocks' headers and unused tails nor the dataset's
-    // row pointers (`points_`, one float* per point). The pool hands out
-    // nodes from malloc'd blocks of flann::BLOCKSIZE bytes, each starting with
-    // a pointer to the previous block, so the blocks malloc'd follow from the
-    // pool's count. Fixed parts (the root bounding box, the parameter map,
-    // the object itself) are bounded by kFixedBytes. Not counted: malloc's
-    // own per-block headers (16 bytes per 8 KiB block, 0.2%).
+    // FLANN 1.9.2's usedMemory() is the bytes handed out by its node pool
+    // (used + wasted tails of full blocks) + size * sizeof(int) for its index
+    // permutation `vind_`; it leaves out the pool blocks' headers and the last
+    // block's tail, and the dataset's row pointers (`points_`, one float* per
+    // point, 8 bytes per photon). The pool hands out nodes (40 bytes, rounded
+    // to flann::WORDSIZE = 16: 48) from malloc'd blocks of flann::BLOCKSIZE
+    // bytes that each start with a pointer to the previous block, so the
+    // number of blocks follows from the pool's count. `ids_` stays empty (no
+    // point is ever removed). Fixed parts (the root bounding box, the
+    // parameter map, the object itself) are bounded by kFixedBytes. Not
+    // counted: malloc's own headers (16 bytes per 8 KiB block, 0.2%).
     size_t heap_bytes() const {
         constexpr size_t kFixedBytes = 1024;
         const int reported = usedMemory();
@@ -242,11 +246,15 @@ struct PhotonMap::Index : FlannTree {
         const size_t pool_counted = static_cast<size_t>(reported) - vind_bytes;
         const size_t block_payload = flann::BLOCKSIZE - sizeof(void*);
         const size_t blocks = (pool_counted + block_payload - 1) / block_payload;
-        return blocks * flann::BLOCKSIZE + vind_bytes + this->Base::points_.capacity() * sizeof(float*) +
-               this->Base::ids_.capacity() * sizeof(size_t) + sizeof(*this) + kFixedBytes;
+        const size_t per_point_bytes = this->Base::points_.capacity() * sizeof(float*) +
+                                       this->Base::ids_.capacity() * sizeof(size_t);
+        return blocks * flann::BLOCKSIZE + vind_bytes + per_point_bytes + sizeof(*this) +
+               kFixedBytes;
     }
 };
 
+// Moving the vectors keeps their buffers, so the tree's row pointers into
+// positions_ stay valid.
 PhotonMap::~PhotonMap() = default;
 PhotonMap::PhotonMap(PhotonMap&&) noexcept = default;
 PhotonMap& PhotonMap::operator=(PhotonMap&&) noexcept = default;
@@ -265,8 +273,8 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size) {
     }
     if (scale > 0.0f) {
         for (int e = 0; e < 32; ++e) {
-            power_unit_[e] = static_cast<float>(std::ldexp(
-                static_cast<double>(scale), e + kPowerExponentMin - kPowerMantissaBits));
+            power_unit_[e] = static_cast<float>(
+                std::ldexp(static_cast<double>(scale), e + kPowerExponentMin - kPowerMantissaBits));
         }
     }
 
@@ -294,7 +302,55 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size) {
 size_t PhotonMap::memory_bytes() const {
     return sizeof(*this) + positions_.capacity() * sizeof(float) +
            (wi_.capacity() + normal_.capacity() + power_.capacity()) * sizeof(uint32_t) +
-           (index_ ? index_->heap_bytes() : 0);
+           occupancy_.capacity() * sizeof(uint64_t) + (index_ ? index_->heap_bytes() : 0);
+}
+
+// ---------------------------------------------------------------- occupancy
+
+namespace {
+
+constexpr int kOccupancyBitsLog2 = 24;  // 2 MiB of bits: few collisions below ~10^6 cells
+
+uint64_t occupancy_slot(int64_t x, int64_t y, int64_t z) {
+    const uint64_t h = hash_values(static_cast<uint64_t>(x), static_cast<uint64_t>(y),
+                                   static_cast<uint64_t>(z));
+    return h >> (64 - kOccupancyBitsLog2);
+}
+
+}  // namespace
+
+void PhotonMap::build_occupancy(float cell_size) {
+    CHECK(cell_size > 0.0f);
+    occupancy_cell_ = cell_size;
+    occupancy_.assign((size_t{1} << kOccupancyBitsLog2) / 64, 0);
+    const float inv = 1.0f / cell_size;
+    for (size_t i = 0; i < size(); ++i) {
+        const uint64_t slot = occupancy_slot(
+            static_cast<int64_t>(std::floor(positions_[3 * i] * inv)),
+            static_cast<int64_t>(std::floor(positions_[3 * i + 1] * inv)),
+            static_cast<int64_t>(std::floor(positions_[3 * i + 2] * inv)));
+        occupancy_[slot >> 6] |= uint64_t{1} << (slot & 63);
+    }
+}
+
+bool PhotonMap::may_have_photons_near(const Vec3& p, float r) const {
+    if (occupancy_.empty() || r > occupancy_cell_) return size() > 0;
+    // The cube [p - r, p + r] meets at most two cells along each axis.
+    const float inv = 1.0f / occupancy_cell_;
+    int64_t lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+        lo[a] = static_cast<int64_t>(std::floor((p[a] - r) * inv));
+        hi[a] = static_cast<int64_t>(std::floor((p[a] + r) * inv));
+    }
+    for (int64_t x = lo[0]; x <= hi[0]; ++x) {
+        for (int64_t y = lo[1]; y <= hi[1]; ++y) {
+            for (int64_t z = lo[2]; z <= hi[2]; ++z) {
+                const uint64_t slot = occupancy_slot(x, y, z);
+                if (occupancy_[slot >> 6] & (uint64_t{1} << (slot & 63))) return true;
+            }
+        }
+    }
+    return false;
 }
 
 // -------------------------------------------------------------- result sets
@@ -368,9 +424,9 @@ struct Acceptance {
     const float* positions;
     const uint32_t* normals;
     const uint32_t* wis;
-    Vec3 p, n;          // query point and unit normal on the query's side
-    float normal_cos;   // minimum n_i . n
-    float tolerance2;   // plane_tolerance^2
+    Vec3 p, n;         // query point and unit normal on the query's side
+    float normal_cos;  // minimum n_i . n
+    float tolerance2;  // plane_tolerance^2
 
     // Plane test against the search radius^2 r2.
     bool near_plane(uint32_t i, float r2) const {
@@ -444,10 +500,10 @@ float PhotonMap::gather(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
                         PhotonQuery& scratch) const {
     DCHECK(c.k >= 1 && c.max_radius > 0.0f);
     scratch.count_ = 0;
-    if (!index_) return c.max_radius;
+    if (!index_ || !may_have_photons_near(p, c.max_radius)) return c.max_radius;
     if (scratch.found_.size() < static_cast<size_t>(c.k)) scratch.found_.resize(c.k);
-    const Acceptance accept{positions_.data(), normal_.data(), wi_.data(), p, n,
-                            c.normal_cos, sqr(c.plane_tolerance)};
+    const Acceptance accept{
+        positions_.data(), normal_.data(), wi_.data(), p, n, c.normal_cos, sqr(c.plane_tolerance)};
     AcceptedKnnResult result(scratch.found_.data(), c.k, sqr(c.max_radius), accept);
     index_->findNeighbors(result, &p.x, exact_search());
     const float r2 = result.worstDist();  // the k-th distance^2, or max_radius^2

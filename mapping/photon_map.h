@@ -1,7 +1,8 @@
 // The caustic photon map (DESIGN.md, "Photon map"): the photons of a
 // PhotonList in flat structure-of-arrays storage, indexed by an exact FLANN
-// kd-tree over their positions, with k-nearest and fixed-radius queries that
-// do not allocate once their per-thread scratch has grown, and a density
+// kd-tree over their positions, with k-nearest and fixed-radius queries whose
+// only allocation, once their per-thread scratch has grown, is the 12 bytes
+// FLANN allocates inside each search (measured: 1 per query), and a density
 // estimate of reflected radiance (Jensen 2001, "Realistic Image Synthesis
 // Using Photon Mapping", eq. 7.6):
 //
@@ -96,8 +97,12 @@ private:
 
 class PhotonMap {
 public:
-    // Photons per kd-tree leaf; measured with bench_mapping (BM_KnnLeafSize).
-    static constexpr int kDefaultLeafSize = 32;
+    // Most photons per kd-tree leaf. Measured with bench_mapping
+    // (BM_KnnLeafSize, 10^6 photons): k-nearest queries get faster from 8 to
+    // about 48 and stay flat to 128 (the photons are Morton-ordered, so a
+    // leaf is one contiguous run), while the tree's nodes shrink from 17 to
+    // 1 byte per photon.
+    static constexpr int kDefaultLeafSize = 64;
 
     // Builds the map from the list (the list may be discarded afterwards).
     // The map keeps the photons in its own order (along a Morton curve, for
@@ -122,6 +127,15 @@ public:
     Vec3 wi(size_t i) const;
     Vec3 normal(size_t i) const;
     Color power(size_t i) const;
+
+    // Builds a coarse occupancy table (cells of `cell_size`, hashed into a
+    // bit set) so that queries far from every photon return at once, without
+    // a tree search. Call before querying, with a cell size of at least the
+    // search radius (2 * max_radius is a good choice). Queries with a radius
+    // above the cell size do not use it.
+    void build_occupancy(float cell_size);
+    // False only when no photon can lie within r of p (no false negatives).
+    bool may_have_photons_near(const Vec3& p, float r) const;
 
     // The min(k, all) photons nearest to p with squared distance below
     // max_radius^2, nearest first. Exact.
@@ -157,6 +171,8 @@ private:
     float power_unit_[32] = {};     // W per mantissa step for each exponent
     std::unique_ptr<Index> index_;
     double build_seconds_ = 0.0;
+    std::vector<uint64_t> occupancy_;  // one bit per hashed cell; empty: not built
+    float occupancy_cell_ = 0.0f;
 };
 
 }  // namespace caustica

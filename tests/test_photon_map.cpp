@@ -24,8 +24,8 @@
 namespace caustica {
 namespace {
 
-const KernelType kAllKernels[] = {KernelType::Uniform, KernelType::Cone,
-                                  KernelType::Epanechnikov, KernelType::Biweight};
+const KernelType kAllKernels[] = {KernelType::Uniform, KernelType::Cone, KernelType::Epanechnikov,
+                                  KernelType::Biweight};
 
 // Relative variance of the kernel's weight over the uniform disc (see
 // mapping/photon_map.h): E[(K pi r^2)^2] - 1.
@@ -163,8 +163,8 @@ TEST(PhotonMapTest, KnnEqualsBruteForce) {
                 for (const int k : {1, 16, 64, 256, 3000, 5000}) {
                     for (const float radius : {0.05f, 0.2f, 10.0f}) {
                         char what[128];
-                        std::snprintf(what, sizeof what, "planes=%d leaf=%d q=%d k=%d r=%g",
-                                      planes, leaf, q, k, radius);
+                        std::snprintf(what, sizeof what, "planes=%d leaf=%d q=%d k=%d r=%g", planes,
+                                      leaf, q, k, radius);
                         expect_same(map.knn(p, k, radius, scratch),
                                     brute_force(map, p, static_cast<size_t>(k), radius), what);
                     }
@@ -191,6 +191,35 @@ TEST(PhotonMapTest, RadiusSearchEqualsBruteForce) {
     }
 }
 
+TEST(PhotonMapTest, OccupancyHasNoFalseNegativesAndSkipsEmptySpace) {
+    const PhotonList list = random_cloud(20000, 4, true);
+    PhotonMap with(list), without(list);
+    const float r = 0.05f;
+    with.build_occupancy(2.0f * r);
+    // Every photon's own neighbourhood is occupied.
+    for (size_t i = 0; i < with.size(); ++i) {
+        const Vec3 jitter(0.7f * r, -0.6f * r, 0.3f * r);
+        ASSERT_TRUE(with.may_have_photons_near(with.position(i) + jitter, r)) << i;
+    }
+    // Far from the cloud, nothing.
+    int skipped = 0;
+    Rng rng(9);
+    for (int i = 0; i < 1000; ++i) {
+        const Vec3 far = Vec3(10.0f) + 5.0f * Vec3(rng.uniform(), rng.uniform(), rng.uniform());
+        skipped += !with.may_have_photons_near(far, r);
+    }
+    EXPECT_GT(skipped, 990) << "hash collisions are rare";
+    // Estimates are the same with and without the table.
+    PhotonMapConfig c;
+    c.max_radius = r;
+    PhotonQuery qa, qb;
+    for (int i = 0; i < 500; ++i) {
+        const Vec3 p = 2.0f * Vec3(rng.uniform(), rng.uniform(), rng.uniform()) - Vec3(1.0f);
+        EXPECT_EQ(with.estimate_irradiance(p, Vec3(0, 1, 0), c, qa).r,
+                  without.estimate_irradiance(p, Vec3(0, 1, 0), c, qb).r);
+    }
+}
+
 TEST(PhotonMapTest, EmptyMapAnswersEverything) {
     const PhotonMap map(PhotonList{});
     PhotonQuery scratch;
@@ -209,8 +238,9 @@ TEST(PhotonMapTest, EmptyMapAnswersEverything) {
 TEST(PhotonMapTest, MemoryPerPhotonIsAtMost48Bytes) {
     const PhotonMap map(random_cloud(100000, 3, true));
     const double per_photon = static_cast<double>(map.memory_bytes()) / map.size();
-    std::printf("photon map: %.2f bytes per photon (10^5 photons, index included), built in %.3f s\n",
-                per_photon, map.build_seconds());
+    std::printf(
+        "photon map: %.2f bytes per photon (10^5 photons, index included), built in %.3f s\n",
+        per_photon, map.build_seconds());
     EXPECT_LE(per_photon, 48.0);
     EXPECT_GE(per_photon, 24.0 + 12.0);  // the arrays and FLANN's per-point vectors alone
     EXPECT_GT(map.build_seconds(), 0.0);
@@ -315,9 +345,11 @@ TEST(PhotonMapTest, UniformIrradianceWithinCountTolerance) {
                 }
             }
             const double rel_se = std::sqrt((1.0 + kernel_weight_variance(kernel)) / (k - 2));
-            std::printf("%-12s k=%3d: mean E / E_true %.4f (+- %.4f), spread %.4f (predicted %.4f)\n",
-                        kernel_name(kernel), k, ratio.mean, rel_se / std::sqrt(static_cast<double>(ratio.n)),
-                        std::sqrt(ratio.variance()), rel_se);
+            std::printf(
+                "%-12s k=%3d: mean E / E_true %.4f (+- %.4f), spread %.4f (predicted %.4f)\n",
+                kernel_name(kernel), k, ratio.mean,
+                rel_se / std::sqrt(static_cast<double>(ratio.n)), std::sqrt(ratio.variance()),
+                rel_se);
             EXPECT_NEAR(ratio.mean, 1.0, 4.0 * rel_se / std::sqrt(static_cast<double>(ratio.n)))
                 << kernel_name(kernel) << " k=" << k;
             EXPECT_NEAR(std::sqrt(ratio.variance()) / rel_se, 1.0, 0.25)
@@ -410,13 +442,13 @@ TEST(PhotonMapTest, ThinWallDoesNotLeak) {
             const Frame up(Vec3(0, 0, 1));
             const Color L_top =
                 map.estimate_radiance({x, y, half}, {0, 0, 1}, up, wo_local, white, c, scratch);
-            const Color L_alone = top_map.estimate_radiance({x, y, half}, {0, 0, 1}, up,
-                                                            wo_local, white, c, scratch);
+            const Color L_alone =
+                top_map.estimate_radiance({x, y, half}, {0, 0, 1}, up, wo_local, white, c, scratch);
             EXPECT_NEAR(L_top.r, L_alone.r, 1e-5f * L_alone.r);
             // Bottom face, seen from below; n_geometric given as +z, flipped toward wo.
             const Frame down(Vec3(0, 0, -1));
-            const Color L_bottom = map.estimate_radiance({x, y, -half}, {0, 0, 1}, down, wo_local,
-                                                         white, c, scratch);
+            const Color L_bottom =
+                map.estimate_radiance({x, y, -half}, {0, 0, 1}, down, wo_local, white, c, scratch);
             top.add(L_top.r * kPi);
             bottom.add(L_bottom.r * kPi);
         }
@@ -493,8 +525,8 @@ TEST(PhotonMapTest, FewerThanKPhotonsUseMaxRadius) {
     const PhotonMap map(coincident(count));
     PhotonQuery scratch;
     float r = -1.0f;
-    const Color E = map.estimate_irradiance({0.5f, 0.5f + 0.5f * c.max_radius, 0}, {0, 0, 1}, c,
-                                            scratch, &r);
+    const Color E =
+        map.estimate_irradiance({0.5f, 0.5f + 0.5f * c.max_radius, 0}, {0, 0, 1}, c, scratch, &r);
     EXPECT_EQ(r, c.max_radius);
     EXPECT_NEAR(E.r, count * kernel_weight(c.kernel, 0.5f * c.max_radius, c.max_radius),
                 1e-3f * E.r);
@@ -551,8 +583,9 @@ TEST(PhotonMapConfigTest, DefaultsAndRoundTrip) {
 }
 
 TEST(PhotonMapConfigTest, BadValuesNameFileLineAndKey) {
-    EXPECT_NE(parse_error("[photonmap]\nmax_radius = 0.1\nk = 0\n").find("passes.toml:3: photonmap.k:"),
-              std::string::npos);
+    EXPECT_NE(
+        parse_error("[photonmap]\nmax_radius = 0.1\nk = 0\n").find("passes.toml:3: photonmap.k:"),
+        std::string::npos);
     EXPECT_NE(parse_error("[photonmap]\nk = 5000\n").find("photonmap.k:"), std::string::npos);
     EXPECT_NE(parse_error("[photonmap]\nk = 2.5\n").find("photonmap.k:"), std::string::npos);
     EXPECT_NE(parse_error("[photonmap]\nmax_radius = 0\n").find("photonmap.max_radius:"),
@@ -564,8 +597,9 @@ TEST(PhotonMapConfigTest, BadValuesNameFileLineAndKey) {
     EXPECT_NE(kernel.find("biweight"), std::string::npos) << kernel;
     EXPECT_NE(parse_error("[photonmap]\nnormal_cos = 1.5\n").find("photonmap.normal_cos:"),
               std::string::npos);
-    EXPECT_NE(parse_error("[photonmap]\nplane_tolerance = -0.1\n").find("photonmap.plane_tolerance:"),
-              std::string::npos);
+    EXPECT_NE(
+        parse_error("[photonmap]\nplane_tolerance = -0.1\n").find("photonmap.plane_tolerance:"),
+        std::string::npos);
     const std::string typo = parse_error("[photonmap]\nmax_raduis = 0.1\n");
     EXPECT_NE(typo.find("max_raduis"), std::string::npos) << typo;
     EXPECT_NE(typo.find("max_radius"), std::string::npos) << typo;  // the suggestion
