@@ -204,10 +204,6 @@ MeshGeometry load_mesh_shape(const TomlTable& t, const LoadContext& ctx, const T
     } catch (const InputError& e) {
         t.fail("file", e.what());
     }
-    if (data.dropped_degenerate > 0) {
-        log_info(p.filename().string() + ": dropped " + std::to_string(data.dropped_degenerate) +
-                 " degenerate triangles");
-    }
     MeshGeometry m;
     m.positions = std::move(data.positions);
     m.normals = std::move(data.normals);

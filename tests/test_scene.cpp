@@ -150,6 +150,36 @@ height = 2
     EXPECT_NEAR(hit->t, 1.0f, 1e-5f);
 }
 
+TEST(Camera, ThinLensFocusesOnThePlaneInFocus) {
+    Camera c;
+    c.position = Vec3(0, 1, 3);
+    c.look_at = Vec3(0, 1, 0);
+    c.fov_y = 40.0f;
+    c.width = 64;
+    c.height = 48;
+    c.lens_radius = 0.1f;
+    c.focus_distance = 2.0f;
+    c.prepare();
+    // Rays through one film point from different lens points meet on the
+    // focus plane (z = 1, 2 units in front of the camera) and nowhere else.
+    for (const Vec2 film : {Vec2(32, 24), Vec2(3.5f, 40.2f), Vec2(60, 2)}) {
+        const Ray a = c.generate_ray(film, Vec2(0.1f, 0.2f));
+        const Ray b = c.generate_ray(film, Vec2(0.9f, 0.7f));
+        EXPECT_GT(glm::length(a.o - b.o), 0.01f);
+        const Vec3 pa = a.o + ((1.0f - a.o.z) / a.d.z) * a.d;
+        const Vec3 pb = b.o + ((1.0f - b.o.z) / b.d.z) * b.d;
+        EXPECT_NEAR(glm::length(pa - pb), 0.0f, 1e-5f);
+        const Vec3 qa = a.o + ((0.0f - a.o.z) / a.d.z) * a.d;
+        const Vec3 qb = b.o + ((0.0f - b.o.z) / b.d.z) * b.d;
+        EXPECT_GT(glm::length(qa - qb), 0.01f) << "out of focus elsewhere";
+    }
+    // A pinhole (lens_radius 0) ignores the lens sample; image +x is the right.
+    c.lens_radius = 0.0f;
+    const Ray r = c.generate_ray(Vec2(64, 24), Vec2(0.3f, 0.8f));
+    EXPECT_EQ(r.o, c.position);
+    EXPECT_GT(r.d.x, 0.0f);
+}
+
 struct BadInput {
     const char* what;
     const char* body;
