@@ -14,6 +14,7 @@
 #include "apps/render_output.h"
 #include "core/log.h"
 #include "core/scene_loader.h"
+#include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
 #include "passes/pass_config.h"
 #include "passes/shooting_pass.h"
@@ -52,6 +53,7 @@ struct CausticCaches {
     ShootStats shoot;
     double index_seconds = 0.0;
     std::unique_ptr<PhotonMap> photon_map;
+    std::unique_ptr<IlluminationMaps> illum_maps;
 };
 
 CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config, uint64_t seed,
@@ -60,13 +62,17 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
     c.setup.estimator = config.caustic.estimator;
     c.setup.lookup_all = config.caustic.lookup_all;
     c.setup.compare_photon_map = config.caustic.compares(CausticEstimator::PhotonMap);
+    c.setup.compare_illum_map = config.caustic.compares(CausticEstimator::IllumMap);
     c.setup.compare_path_traced = config.caustic.compares(CausticEstimator::PathTraced);
     c.setup.photon_map_config = config.photonmap;
-    if (!config.caustic.needs_photon_map()) return c;
+    if (!config.caustic.needs_photons()) return c;
+    auto no_maps = [&c] {
+        c.setup.estimator = CausticEstimator::PathTraced;
+        c.setup.compare_photon_map = c.setup.compare_illum_map = false;
+    };
     if (!scene.has_specular_shape()) {
         log_info("no specular shape in the scene: skipping the shooting pass (no caustics)");
-        c.setup.estimator = CausticEstimator::PathTraced;
-        c.setup.compare_photon_map = false;
+        no_maps();
         return c;
     }
     const ShootingPass shoot(scene, config.shoot, seed);
@@ -76,10 +82,15 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
                                      std::to_string(c.shoot.photons_stored) + " photons stored");
     if (photons.photons.empty()) {
         log_warning("the shooting pass stored no photon: no caustic reaches a diffuse surface");
-        c.setup.estimator = CausticEstimator::PathTraced;
-        c.setup.compare_photon_map = false;
+        no_maps();
         return c;
     }
+    if (config.caustic.needs_illum_maps()) {
+        c.illum_maps = std::make_unique<IlluminationMaps>(scene, photons, config.illummap);
+        c.setup.illum_maps = c.illum_maps.get();
+        log_info(c.illum_maps->summary());
+    }
+    if (!config.caustic.needs_photon_map()) return c;
     c.photon_map = std::make_unique<PhotonMap>(photons);
     c.photon_map->build_occupancy(2.0f * config.photonmap.max_radius);
     c.index_seconds = c.photon_map->build_seconds();
@@ -150,7 +161,14 @@ void run_render(const RenderOptions& o) {
     stats["photons"]["emitted"] = caches.shoot.paths_emitted;
     stats["photons"]["stored"] = caches.shoot.photons_stored;
     stats["memory"]["photon_map_bytes"] = caches.photon_map ? caches.photon_map->memory_bytes() : 0;
-    stats["memory"]["illumination_map_bytes"] = 0;
+    stats["memory"]["illumination_map_bytes"] = caches.illum_maps ? caches.illum_maps->memory_bytes() : 0;
+    if (caches.illum_maps) {
+        const IllumMapStats& is = caches.illum_maps->stats();
+        stats["illummap"]["surfaces"] = is.surfaces;
+        stats["illummap"]["charts"] = is.charts;
+        stats["illummap"]["texels"] = is.texels;
+        stats["passes"]["illummap"]["seconds"] = is.build_seconds;
+    }
     stats["caustic"]["estimator"] = estimator_name(caches.setup.estimator);
     stats["gather"]["spp"] = gs.passes;
     stats["gather"]["samples"] = gs.samples;

@@ -138,18 +138,20 @@ uint32_t face_row_length(uint64_t nu, uint64_t nv, uint64_t j) {
 // Texel (i, j) spans s in [i, i + 1] / nu and t in [j, j + 1] / nv.
 struct BuildChart {
     ChartKind kind = ChartKind::Quad;
-    uint32_t face = 0;          // meshes
+    uint32_t face = 0;  // meshes
     uint32_t nu = 1, nv = 1;
-    bool periodic = false;      // s wraps (sphere, disk, cylinder)
+    bool periodic = false;            // s wraps (sphere, disk, cylinder)
     double len_s = 0.0, len_t = 0.0;  // world length of the parameter directions
-    double area = 0.0;          // true area of the surface (face)
+    double area = 0.0;                // true area of the surface (face)
     float st_from_uv[6] = {1.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f};
-    Affine lower, upper;        // quad: the halves s + t <= 1 and beyond; face: lower
-    Vec3 centre{0.0f};          // sphere and disk centre, cylinder base
-    Frame frame;                // disk: normal as z; cylinder: axis as z
+    Affine lower, upper;  // quad: the halves s + t <= 1 and beyond; face: lower
+    Vec3 centre{0.0f};    // sphere and disk centre, cylinder base
+    Frame frame;          // disk: normal as z; cylinder: axis as z
     float radius = 0.0f, height = 0.0f;
-    float spacing = 0.0f;       // largest texel side, world units
-    std::vector<uint32_t> row_start;  // nv + 1 entries
+    float spacing = 0.0f;                 // largest texel side, world units
+    double cell_area = 0.0;               // texel area: quad and face below the diagonal, cylinder;
+                                          // disk: dphi / 2 (R / nv)^2, times 2 j + 1 for row j
+    std::vector<uint32_t> row_start;      // nv + 1 entries
     std::vector<float> row_cos, row_sin;  // sphere: cos, sin theta of each row
     std::vector<double> row_area;         // sphere: texel area of each row
     std::vector<float> col_cos, col_sin;  // periodic charts: cos, sin phi of each column
@@ -231,7 +233,7 @@ BuildChart face_chart(const MeshGeometry& m, uint32_t f) {
     double B[3][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
     if (!m.uvs.empty()) {
         const glm::dvec2 uv0(m.uvs[idx[0]]), d1 = glm::dvec2(m.uvs[idx[1]]) - uv0,
-                         d2 = glm::dvec2(m.uvs[idx[2]]) - uv0;
+                                             d2 = glm::dvec2(m.uvs[idx[2]]) - uv0;
         const double det = d1.x * d2.y - d2.x * d1.y;
         const double scale = std::max(glm::dot(d1, d1), glm::dot(d2, d2));
         if (std::abs(det) <= 1e-9 * scale || scale == 0.0) {
@@ -333,34 +335,45 @@ void set_resolution(BuildChart& c, const Resolution& r) {
             break;
         case ChartKind::Disk:
             c.spacing = static_cast<float>(std::max(2.0 * kPi * R / c.nu, R / c.nv));
+            c.cell_area = 0.5 * dphi * (R / c.nv) * (R / c.nv);
             break;
         case ChartKind::Cylinder:
             c.spacing = static_cast<float>(std::max(2.0 * kPi * R / c.nu, double(c.height) / c.nv));
+            c.cell_area = R * dphi * c.height / c.nv;
             break;
         case ChartKind::Quad:
         case ChartKind::Face:
             c.spacing = static_cast<float>(std::max(c.len_s / c.nu, c.len_t / c.nv));
+            c.cell_area = c.lower.jac / (double(c.nu) * c.nv);
             break;
     }
 }
 
+// Area of a quad's or face's texel (i, j) that the diagonal s + t = 1 cuts.
+double cut_texel_area(const BuildChart& c, uint32_t i, uint32_t j) {
+    const double s0 = double(i) / c.nu, s1 = double(i + 1) / c.nu;
+    const double t0 = double(j) / c.nv, t1 = double(j + 1) / c.nv;
+    const double below = area_below_diagonal(s0, s1, t0, t1), cell = 1.0 / (double(c.nu) * c.nv);
+    if (c.kind == ChartKind::Face) return c.lower.jac * below;
+    return c.lower.jac * below + c.upper.jac * std::max(0.0, cell - below);
+}
+
 // True area of the part of texel (i, j) on the surface.
 double true_texel_area(const BuildChart& c, uint32_t i, uint32_t j) {
-    const double cell = 1.0 / (double(c.nu) * c.nv);
     switch (c.kind) {
-        case ChartKind::Sphere: return c.row_area[j];
-        case ChartKind::Disk:  // dphi / 2 (r1^2 - r0^2)
-            return kPi / c.nu * sqr(c.radius / c.nv) * (2.0 * j + 1.0);
-        case ChartKind::Cylinder: return 2.0 * kPi * c.radius * c.height * cell;
+        case ChartKind::Sphere:
+            return c.row_area[j];
+        case ChartKind::Disk:
+            return c.cell_area * (2.0 * j + 1.0);
+        case ChartKind::Cylinder:
+            return c.cell_area;
         case ChartKind::Quad:
-        case ChartKind::Face: {
-            const double s0 = double(i) / c.nu, s1 = double(i + 1) / c.nu;
-            const double t0 = double(j) / c.nv, t1 = double(j + 1) / c.nv;
-            if (s1 + t1 <= 1.0) return c.lower.jac * cell;
-            const double below = area_below_diagonal(s0, s1, t0, t1);
-            if (c.kind == ChartKind::Face) return c.lower.jac * below;
-            return c.lower.jac * below + c.upper.jac * std::max(0.0, cell - below);
-        }
+        case ChartKind::Face:
+            // Below the diagonal: (i + 1) / nu + (j + 1) / nv <= 1.
+            if (uint64_t(i + 1) * c.nv + uint64_t(j + 1) * c.nu <= uint64_t(c.nu) * c.nv) {
+                return c.cell_area;
+            }
+            return cut_texel_area(c, i, j);
     }
     return 0.0;
 }
@@ -442,7 +455,8 @@ void sphere_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
     const float gamma = cmin <= -1.0f ? kPi : std::acos(cmin);
     const float ct_p = std::clamp(n.y, -1.0f, 1.0f), st_p = safe_sqrt(1.0f - ct_p * ct_p);
     const float theta_p = std::acos(ct_p), phi_p = wrapped_atan2(n.z, n.x);
-    const auto [j_lo, j_hi] = centre_range((theta_p - gamma) * kInvPi, (theta_p + gamma) * kInvPi, c.nv);
+    const auto [j_lo, j_hi] =
+        centre_range((theta_p - gamma) * kInvPi, (theta_p + gamma) * kInvPi, c.nv);
     const float radial2 = sqr(rho - R), cross = R * rho;
     for (int64_t j = j_lo; j <= j_hi; ++j) {
         const float st = c.row_sin[j], ct = c.row_cos[j];
@@ -470,7 +484,8 @@ void disk_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
         const float delta = arc_half_width(rho * rho + rho_p * rho_p - rp2, 2.0f * rho * rho_p);
         if (delta < 0.0f) continue;
         for_each_column(c.nu, phi_p, delta, [&](uint32_t i) {
-            const float d2 = sqr(rho * c.col_cos[i] - l.x) + sqr(rho * c.col_sin[i] - l.y) + l.z * l.z;
+            const float d2 =
+                sqr(rho * c.col_cos[i] - l.x) + sqr(rho * c.col_sin[i] - l.y) + l.z * l.z;
             if (d2 < r2) f(i, static_cast<uint32_t>(j), d2);
         });
     }
@@ -539,8 +554,9 @@ void affine_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
         const uint32_t row = static_cast<uint32_t>(j);
         auto [i_lo, i_hi] = centre_range(s_lo, s_hi, c.nu);
         i_hi = std::min<int64_t>(i_hi, int64_t(c.row_length(row)) - 1);
+        const float inv_nu = 1.0f / c.nu;
         for (int64_t i = i_lo; i <= i_hi; ++i) {
-            const float s = (i + 0.5f) / c.nu;
+            const float s = (i + 0.5f) * inv_nu;
             const Affine& a = (c.kind == ChartKind::Quad && s + t > 1.0f) ? c.upper : c.lower;
             const Vec3 d = a.point(s, t) - x;
             const float d2 = glm::dot(d, d);
@@ -552,28 +568,47 @@ void affine_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
 template <class F>
 void for_each_texel_near(const BuildChart& c, const Vec3& x, float r, F&& f) {
     switch (c.kind) {
-        case ChartKind::Sphere: sphere_footprint(c, x, r, f); break;
-        case ChartKind::Disk: disk_footprint(c, x, r, f); break;
-        case ChartKind::Cylinder: cylinder_footprint(c, x, r, f); break;
+        case ChartKind::Sphere:
+            sphere_footprint(c, x, r, f);
+            break;
+        case ChartKind::Disk:
+            disk_footprint(c, x, r, f);
+            break;
+        case ChartKind::Cylinder:
+            cylinder_footprint(c, x, r, f);
+            break;
         case ChartKind::Quad:
-        case ChartKind::Face: affine_footprint(c, x, r, f); break;
+        case ChartKind::Face:
+            affine_footprint(c, x, r, f);
+            break;
     }
 }
 
-// sum over the footprint's texels of K x true texel area (the midpoint rule
-// for the kernel's integral over the surface; about 1 away from borders).
+// K(d, r) r^2 = K(d / r, 1): the kernel on the unit disc, so that the
+// footprint loops need no division.
+float unit_kernel(KernelType k, float d2_over_r2) {
+    return kernel_weight(k, std::sqrt(d2_over_r2), 1.0f);
+}
+
+// r^2 x the sum over the footprint's texels of K x true texel area (the
+// midpoint rule for the kernel's integral over the surface: r^2 away from
+// borders).
 double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k) {
     double mass = 0.0;
+    const float inv_r2 = 1.0f / (r * r);
     for_each_texel_near(c, x, r, [&](uint32_t i, uint32_t j, float d2) {
-        mass += double(kernel_weight(k, std::sqrt(d2), r)) * true_texel_area(c, i, j);
+        mass += double(unit_kernel(k, d2 * inv_r2)) * true_texel_area(c, i, j);
     });
     return mass;
 }
 
+// Adds scale x K r^2 to the footprint's texels.
 void deposit(const BuildChart& c, Color* texels, const Vec3& x, float r, KernelType k,
              const Color& scale) {
+    const float inv_r2 = 1.0f / (r * r);
+    const uint32_t* rows = c.row_start.data();
     for_each_texel_near(c, x, r, [&](uint32_t i, uint32_t j, float d2) {
-        texels[c.row_start[j] + i] += scale * kernel_weight(k, std::sqrt(d2), r);
+        texels[rows[j] + i] += scale * unit_kernel(k, d2 * inv_r2);
     });
 }
 
@@ -727,14 +762,15 @@ float point_triangle_distance2(const Vec3& p, const Vec3& a, const Vec3& b, cons
 // by position, so that split vertices still connect).
 class FaceWalker {
 public:
-    explicit FaceWalker(const MeshGeometry& m) : mesh_(m) {
+    explicit FaceWalker(const MeshGeometry& m) {
         const size_t nv = m.positions.size();
         std::vector<uint32_t> order(nv);
         std::iota(order.begin(), order.end(), 0u);
         auto key = [&](uint32_t v) {
             return std::tuple(m.positions[v].x, m.positions[v].y, m.positions[v].z, v);
         };
-        std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return key(a) < key(b); });
+        std::sort(order.begin(), order.end(),
+                  [&](uint32_t a, uint32_t b) { return key(a) < key(b); });
         std::vector<uint32_t> welded(nv);
         uint32_t id = 0;
         for (size_t k = 0; k < nv; ++k) {
@@ -784,7 +820,6 @@ public:
     }
 
 private:
-    const MeshGeometry& mesh_;
     std::vector<uint32_t> corner_vertex_;  // welded vertex of each index
     std::vector<uint32_t> first_, faces_;  // welded vertex -> faces (CSR)
     std::vector<uint32_t> stamp_;
@@ -838,6 +873,15 @@ struct IlluminationMaps::Builder {
         uint32_t chart;  // its own chart in the current surface's build list
     };
 
+    // A mesh side while it is built.
+    struct MeshBuild {
+        const MeshGeometry& mesh;
+        FaceWalker& walker;
+        std::vector<BuildChart> charts;
+        std::vector<uint32_t> chart_of;  // face -> index into charts, or kNone
+        std::vector<Splat> splats;       // the side's photons, in list order
+    };
+
     void build();
     void build_analytic(uint32_t shape, SurfaceSide side, const std::vector<uint32_t>& ids);
     void build_mesh(uint32_t shape, SurfaceSide side, const std::vector<uint32_t>& ids,
@@ -845,6 +889,9 @@ struct IlluminationMaps::Builder {
     void mesh_radii(const MeshGeometry& m, FaceWalker& walker, std::span<const uint32_t> ids,
                     std::span<const uint32_t> face_photons, std::span<const BuildChart> charts,
                     std::vector<Splat>& splats);
+    void reach(MeshBuild& b, const Splat& s, bool charted_only);
+    void add_reached_faces(MeshBuild& b, double tpu, float r_cap);
+    void splat_mesh(MeshBuild& b, std::span<const uint32_t> ids, uint32_t first);
     uint32_t add_chart(const BuildChart& c);
     void finish_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
                         std::span<const BuildChart> charts, uint32_t first_chart);
@@ -887,10 +934,10 @@ void IlluminationMaps::Builder::build() {
     for (size_t i = 0; i < list.photons.size(); ++i) {
         const Photon& p = list.photons[i];
         Vec3 ng;
-        const bool valid = p.surface < n_shapes && is_finite(p.position) && p.power.is_finite() &&
-                           !p.power.has_negative() &&
-                           outward_normal(scene.shapes[p.surface].geometry, p.primitive,
-                                          p.position, &ng);
+        const bool valid =
+            p.surface < n_shapes && is_finite(p.position) && p.power.is_finite() &&
+            !p.power.has_negative() &&
+            outward_normal(scene.shapes[p.surface].geometry, p.primitive, p.position, &ng);
         if (!valid) {
             ++maps.stats_.photons_dropped;
             continue;
@@ -1055,6 +1102,71 @@ void IlluminationMaps::Builder::mesh_radii(const MeshGeometry& m, FaceWalker& wa
     }
 }
 
+// The faces that photon s's footprint reaches from its own face: within r
+// of it and turning by less than the crease angle from it; with
+// `charted_only`, only faces that have charts.
+void IlluminationMaps::Builder::reach(MeshBuild& b, const Splat& s, bool charted_only) {
+    const MeshGeometry& m = b.mesh;
+    const uint32_t f0 = b.charts[s.chart].face;
+    const Vec3 n0 = face_normal(m, f0);
+    b.walker.walk(
+        f0,
+        [&](uint32_t g) {
+            if (charted_only && b.chart_of[g] == kNone) return false;
+            if (glm::dot(face_normal(m, g), n0) < kCreaseCos) return false;
+            const uint32_t* v = &m.indices[3 * size_t(g)];
+            return point_triangle_distance2(s.x, m.positions[v[0]], m.positions[v[1]],
+                                            m.positions[v[2]]) < s.r * s.r;
+        },
+        walk_buffer);
+}
+
+// Charts for the faces the footprints reach, then the resolution lowered
+// again if they exceed max_texels.
+void IlluminationMaps::Builder::add_reached_faces(MeshBuild& b, double tpu, float r_cap) {
+    const size_t photon_faces = b.charts.size();
+    for (const Splat& s : b.splats) {
+        reach(b, s, false);
+        for (uint32_t g : walk_buffer) {
+            if (b.chart_of[g] != kNone) continue;
+            b.chart_of[g] = static_cast<uint32_t>(b.charts.size());
+            b.charts.push_back(face_chart(b.mesh, g));
+            set_resolution(b.charts.back(), resolution_for(b.charts.back(), tpu));
+        }
+    }
+    if (b.charts.size() == photon_faces) return;
+    const double fitted = capped_tpu(b.charts, tpu, cfg.max_texels);
+    if (fitted >= tpu) return;
+    for (BuildChart& c : b.charts) set_resolution(c, resolution_for(c, fitted));
+    for (Splat& s : b.splats) s.r = clamp_radius(s.r, b.charts[s.chart], r_cap);
+}
+
+// Each photon over every charted face its footprint reaches, normalised
+// over all of them.
+void IlluminationMaps::Builder::splat_mesh(MeshBuild& b, std::span<const uint32_t> ids,
+                                           uint32_t first) {
+    auto texels_of = [&](uint32_t chart) {
+        return maps.texels_.data() + maps.charts_[first + chart].texel_base;
+    };
+    for (size_t n = 0; n < b.splats.size(); ++n) {
+        const Splat& s = b.splats[n];
+        reach(b, s, true);
+        double mass = 0.0;
+        for (uint32_t g : walk_buffer) {
+            mass += footprint_mass(b.charts[b.chart_of[g]], s.x, s.r, cfg.kernel);
+        }
+        if (!(mass > 0.0)) {
+            deposit_in_own_texel(b.charts[s.chart], texels_of(s.chart), list.photons[ids[n]]);
+            continue;
+        }
+        const Color scale = s.power / static_cast<float>(mass);
+        for (uint32_t g : walk_buffer) {
+            const uint32_t chart = b.chart_of[g];
+            deposit(b.charts[chart], texels_of(chart), s.x, s.r, cfg.kernel, scale);
+        }
+    }
+}
+
 void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side,
                                            const std::vector<uint32_t>& ids, FaceWalker& walker) {
     const MeshGeometry& m = std::get<MeshGeometry>(scene.shapes[shape].geometry);
@@ -1063,100 +1175,49 @@ void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side,
     for (uint32_t id : ids) ++face_photons[list.photons[id].primitive];
 
     // Charts of the faces with photons, at the density that fits max_texels.
-    std::vector<BuildChart> charts;
-    std::vector<uint32_t> chart_of(n_faces, kNone);
+    MeshBuild b{m, walker, {}, std::vector<uint32_t>(n_faces, kNone), {}};
     for (uint32_t f = 0; f < n_faces; ++f) {
         if (face_photons[f] == 0) continue;
-        chart_of[f] = static_cast<uint32_t>(charts.size());
-        charts.push_back(face_chart(m, f));
+        b.chart_of[f] = static_cast<uint32_t>(b.charts.size());
+        b.charts.push_back(face_chart(m, f));
     }
-    double tpu = capped_tpu(charts, cfg.texels_per_unit, cfg.max_texels);
-    for (BuildChart& c : charts) set_resolution(c, resolution_for(c, tpu));
+    const double tpu = capped_tpu(b.charts, cfg.texels_per_unit, cfg.max_texels);
+    for (BuildChart& c : b.charts) set_resolution(c, resolution_for(c, tpu));
 
-    std::vector<Splat> splats(ids.size());
+    b.splats.resize(ids.size());
     for (size_t n = 0; n < ids.size(); ++n) {
         const Photon& p = list.photons[ids[n]];
-        splats[n] = {p.position, p.power, 0.0f, chart_of[p.primitive]};
+        b.splats[n] = {p.position, p.power, 0.0f, b.chart_of[p.primitive]};
     }
-    mesh_radii(m, walker, ids, face_photons, charts, splats);
+    mesh_radii(m, walker, ids, face_photons, b.charts, b.splats);
     const Bounds3 bounds = shape_bounds(m);
     const float r_cap = glm::length(bounds.hi - bounds.lo);
-    for (Splat& s : splats) s.r = clamp_radius(s.r, charts[s.chart], r_cap);
-
-    // Faces that footprints reach get charts too.
-    auto reach = [&](const Splat& s, bool charted_only) {
-        const uint32_t f0 = charts[s.chart].face;
-        const Vec3 n0 = face_normal(m, f0);
-        walker.walk(
-            f0,
-            [&](uint32_t g) {
-                if (charted_only && chart_of[g] == kNone) return false;
-                if (glm::dot(face_normal(m, g), n0) < kCreaseCos) return false;
-                const uint32_t* v = &m.indices[3 * size_t(g)];
-                return point_triangle_distance2(s.x, m.positions[v[0]], m.positions[v[1]],
-                                                m.positions[v[2]]) < s.r * s.r;
-            },
-            walk_buffer);
-    };
-    const size_t photon_faces = charts.size();
-    for (const Splat& s : splats) {
-        reach(s, false);
-        for (uint32_t g : walk_buffer) {
-            if (chart_of[g] != kNone) continue;
-            chart_of[g] = static_cast<uint32_t>(charts.size());
-            charts.push_back(face_chart(m, g));
-            set_resolution(charts.back(), resolution_for(charts.back(), tpu));
-        }
-    }
-    if (charts.size() > photon_faces) {
-        const double fitted = capped_tpu(charts, tpu, cfg.max_texels);
-        if (fitted < tpu) {
-            tpu = fitted;
-            for (BuildChart& c : charts) set_resolution(c, resolution_for(c, tpu));
-            for (Splat& s : splats) s.r = clamp_radius(s.r, charts[s.chart], r_cap);
-        }
-    }
+    for (Splat& s : b.splats) s.r = clamp_radius(s.r, b.charts[s.chart], r_cap);
+    add_reached_faces(b, tpu, r_cap);
 
     const uint32_t first = static_cast<uint32_t>(maps.charts_.size());
-    for (const BuildChart& c : charts) add_chart(c);
-    auto texels_of = [&](uint32_t chart) {
-        return maps.texels_.data() + maps.charts_[first + chart].texel_base;
-    };
-    for (size_t n = 0; n < splats.size(); ++n) {
-        const Splat& s = splats[n];
-        reach(s, true);
-        double mass = 0.0;
-        for (uint32_t g : walk_buffer) mass += footprint_mass(charts[chart_of[g]], s.x, s.r, cfg.kernel);
-        if (!(mass > 0.0)) {
-            deposit_in_own_texel(charts[s.chart], texels_of(s.chart), list.photons[ids[n]]);
-            continue;
-        }
-        const Color scale = s.power / static_cast<float>(mass);
-        for (uint32_t g : walk_buffer) {
-            deposit(charts[chart_of[g]], texels_of(chart_of[g]), s.x, s.r, cfg.kernel, scale);
-        }
-    }
+    for (const BuildChart& c : b.charts) add_chart(c);
+    splat_mesh(b, ids, first);
 
     // Open-addressing table face -> chart, at most half full.
     SurfaceMap map;
     map.mesh = true;
     uint32_t capacity = 2;
-    while (capacity < 2 * charts.size()) capacity *= 2;
+    while (capacity < 2 * b.charts.size()) capacity *= 2;
     map.slot_base = static_cast<uint32_t>(maps.slots_.size());
     map.slot_mask = capacity - 1;
     maps.slots_.resize(maps.slots_.size() + capacity);
-    for (size_t k = 0; k < charts.size(); ++k) {
-        uint32_t h = face_hash(charts[k].face) & map.slot_mask;
+    for (size_t k = 0; k < b.charts.size(); ++k) {
+        uint32_t h = face_hash(b.charts[k].face) & map.slot_mask;
         while (maps.slots_[map.slot_base + h].key != 0) h = (h + 1) & map.slot_mask;
-        maps.slots_[map.slot_base + h] = {charts[k].face + 1, first + static_cast<uint32_t>(k)};
+        maps.slots_[map.slot_base + h] = {b.charts[k].face + 1, first + static_cast<uint32_t>(k)};
     }
-    finish_surface(shape, side, map, charts, first);
+    finish_surface(shape, side, map, b.charts, first);
 }
 
 // ================================================================== lookups
 
-const IlluminationMaps::SurfaceMap* IlluminationMaps::find(uint32_t shape,
-                                                           SurfaceSide side) const {
+const IlluminationMaps::SurfaceMap* IlluminationMaps::find(uint32_t shape, SurfaceSide side) const {
     const size_t key = 2 * size_t(shape) + static_cast<size_t>(side);
     if (key >= surface_of_.size() || surface_of_[key] < 0) return nullptr;
     return &surfaces_[static_cast<size_t>(surface_of_[key])];

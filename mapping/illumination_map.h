@@ -27,25 +27,26 @@
 //   E(c) = sum_i Phi_i K(|c - x_i|, r_i) / N_i,
 //
 // with K a normalised 2D kernel (mapping/kernels.h) of the WORLD-space
-// distance, so stretched parameterisations (sphere poles, disk centre) get
-// no distortion. N_i = sum over the photon's own texel lattice, extended
-// beyond the surface's borders, of K(|c - x_i|, r_i) x (true texel area), the
-// midpoint-rule value of the kernel's integral (about 1): it makes every
+// distance, so that stretched parameterisations (sphere poles, disk centre)
+// are not distorted, and N_i the sum, over the texels the footprint covers
+// on every chart it reaches, of K(|c - x_i|, r_i) x (true area of the
+// texel's part on the surface): the midpoint rule for the kernel's integral
+// over the surface, about 1 away from borders. Dividing by it makes each
 // photon deposit exactly Phi_i however coarse the lattice, so that
 //
-//   sum over texels of E x (true area of the texel on the surface) = sum_i Phi_i
+//   sum over texels of E x (true texel area) = sum_i Phi_i  (to rounding).
 //
-// except for the kernel mass that falls beyond a border (a quad's edges, a
-// disk's rim, a cylinder's ends, a mesh's open edges and creases of more
-// than 60 degrees), which is lost: within r of a straight border a uniform
-// caustic falls to half its value at the border, and a uniformly lit convex
-// region of area A and perimeter P keeps 1 - P r c_K / A of its power, with
-// c_K = E[max(0, y)] / r for y one coordinate of the kernel's distribution
-// (8 / (15 pi) for Epanechnikov). On meshes a footprint spreads over every
-// face within r of the photon that turns by less than 60 degrees from the
-// photon's face, breadth first through shared vertices, so that faces meet
-// without seams; such faces get texels too (faces farther away than every
-// photon's footprint get none).
+// The price is paid at borders (a quad's edges, a disk's rim, a cylinder's
+// ends, a mesh's open edges and creases beyond 60 degrees): a kernel cut by
+// a border is renormalised onto the surface, so a uniform caustic reads
+// 0.69 of its value at a straight border, 1.10 at 0.75 r inside and within
+// 2 % beyond 1.25 r (Epanechnikov, integrated in 2D). A plainly truncated
+// kernel would read 0.5 at the border, lose energy there, and lose most of
+// it on surfaces narrower than the footprint. On meshes a footprint spreads
+// over every face within r of the photon that turns by less than 60 degrees
+// from the photon's face, breadth first through shared vertices, so faces
+// meet without seams; such faces get texels too (faces out of every
+// photon's reach get none).
 //
 // Footprint radius r_i: `splat_radius`, or, when it is 0, adaptive: the
 // radius whose disc holds `adaptive_k` photons at the local photon density
@@ -64,11 +65,12 @@
 // of a table top or a wall must not show on the other, so the two sides
 // (front: the outward normal's side) have separate maps.
 //
-// Cost: a surface side's texels (12 bytes each) plus, per mesh face with
-// texels, a chart record and a hash slot; building splats each photon over
-// its footprint twice (normalisation, deposit), so it costs about 2 k texel
-// visits per texel of lit surface in adaptive mode. The build is serial and
-// deterministic.
+// Cost: 12 bytes per texel (one Color) and 4 per texel row, plus per mesh
+// face with texels a 48-byte chart record and two 8-byte hash slots; a
+// lookup is one hash probe for meshes, then four texel reads. Building
+// splats each photon over its footprint twice (normalisation, deposit), so
+// in adaptive mode it costs about 2 k texel visits per texel of lit
+// surface. The build is serial and deterministic.
 //
 // Parameters ([illummap] in passes.toml):
 //
@@ -122,11 +124,11 @@ inline SurfaceSide side_of(const Vec3& ng, const Vec3& w) {
 }
 
 struct IllumMapStats {
-    uint32_t surfaces = 0;          // surface sides with a map
-    uint32_t charts = 0;            // texel grids: one per analytic side, one per mesh face side
+    uint32_t surfaces = 0;  // surface sides with a map
+    uint32_t charts = 0;    // texel grids: one per analytic side, one per mesh face side
     uint64_t texels = 0;
     uint64_t photons_splatted = 0;
-    uint64_t photons_dropped = 0;   // invalid records (shape, face, power or position)
+    uint64_t photons_dropped = 0;  // invalid records (shape, face, power or position)
     size_t memory_bytes = 0;
     double build_seconds = 0.0;
 };
@@ -137,9 +139,10 @@ public:
     IlluminationMaps(const Scene& scene, const PhotonList& photons, const IllumMapConfig& config);
 
     // Caustic irradiance E (W/m^2) on `side` of a shape at surface
-    // coordinates uv (core/shapes.h; `primitive` is the triangle of a mesh),
-    // bilinearly filtered; zero where no map exists. The reflected caustic
-    // radiance of a diffuse surface is albedo / pi times this.
+    // coordinates uv (core/shapes.h, SurfacePoint::uv; `primitive` is the
+    // triangle of a mesh), bilinearly filtered; zero where no map exists.
+    // For reflection toward wo, side = side_of(ng, wo); the reflected
+    // caustic radiance of a diffuse surface is albedo / pi times this.
     Color irradiance(uint32_t shape, uint32_t primitive, Vec2 uv, SurfaceSide side) const;
 
     bool has_map(uint32_t shape, SurfaceSide side) const;
@@ -159,11 +162,11 @@ public:
 
 private:
     struct Chart {
-        float st_from_uv[6];   // s = [0] u + [1] v + [2], t = [3] u + [4] v + [5]
-        uint64_t texel_base;   // first texel in texels_
-        uint32_t row_base;     // first of nv + 1 row starts in rows_ (relative to texel_base)
-        uint32_t nu, nv;       // texels along s (longest row), rows along t
-        uint32_t periodic;     // s wraps around
+        float st_from_uv[6];  // s = [0] u + [1] v + [2], t = [3] u + [4] v + [5]
+        uint64_t texel_base;  // first texel in texels_
+        uint32_t row_base;    // first of nv + 1 row starts in rows_ (relative to texel_base)
+        uint32_t nu, nv;      // texels along s (longest row), rows along t
+        uint32_t periodic;    // s wraps around
     };
     struct FaceSlot {
         uint32_t key = 0;  // face + 1; 0: empty
@@ -171,13 +174,13 @@ private:
     };
     struct SurfaceMap {
         bool mesh = false;
-        uint32_t chart = 0;        // analytic shapes
-        uint32_t slot_base = 0;    // meshes: open-addressing table in slots_
+        uint32_t chart = 0;      // analytic shapes
+        uint32_t slot_base = 0;  // meshes: open-addressing table in slots_
         uint32_t slot_mask = 0;
         uint32_t faces = 0;
         uint64_t texels = 0;
-        Color power;               // W
-        double area = 0.0;         // m^2
+        Color power;        // W
+        double area = 0.0;  // m^2
     };
     struct Builder;
 

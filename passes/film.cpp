@@ -11,6 +11,7 @@ const char* path_class_name(PathClass c) {
         case PathClass::Indirect: return "indirect";
         case PathClass::Caustic: return "caustic";
         case PathClass::CausticPhotonMap: return "caustic_photonmap";
+        case PathClass::CausticIllumMap: return "caustic_illummap";
         case PathClass::CausticPathTraced: return "caustic_pathtraced";
     }
     return "?";

@@ -22,9 +22,10 @@ enum class PathClass : uint8_t {
     // The caustic of each estimator computed for comparison on the same
     // camera paths (caustic.compare); not part of the combined image.
     CausticPhotonMap,
+    CausticIllumMap,
     CausticPathTraced,
 };
-inline constexpr int kPathClassCount = 6;
+inline constexpr int kPathClassCount = 7;
 inline constexpr int kCombinedClassCount = 4;  // the classes that add up to the image
 const char* path_class_name(PathClass c);
 

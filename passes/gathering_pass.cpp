@@ -47,6 +47,7 @@ const char* estimator_name(CausticEstimator e) {
     switch (e) {
         case CausticEstimator::PathTraced: return "pathtraced";
         case CausticEstimator::PhotonMap: return "photonmap";
+        case CausticEstimator::IllumMap: return "illummap";
     }
     return "?";
 }
@@ -54,6 +55,7 @@ const char* estimator_name(CausticEstimator e) {
 std::vector<PathClass> CausticSetup::extra_layers() const {
     std::vector<PathClass> out;
     if (compare_photon_map) out.push_back(PathClass::CausticPhotonMap);
+    if (compare_illum_map) out.push_back(PathClass::CausticIllumMap);
     if (compare_path_traced) out.push_back(PathClass::CausticPathTraced);
     return out;
 }
@@ -63,6 +65,7 @@ GatheringPass::GatheringPass(const Scene& scene, const GatherConfig& config,
     : scene_(scene), config_(config), caustics_(caustics), seed_(seed) {
     config_.validate();
     CHECK(!caustics_.uses_photon_map() || caustics_.photon_map != nullptr);
+    CHECK(!caustics_.uses_illum_maps() || caustics_.illum_maps != nullptr);
 }
 
 namespace {
@@ -86,20 +89,43 @@ bool GatheringPass::shadow_ray_blocked(const Vec3& p, const Vec3& n_out, const L
     return scene_.occluded(o, d / dist, dist);
 }
 
+namespace {
+
+// The Lambertian part of a material, which is what an illumination map's
+// irradiance reflects (radiance = rho / pi E).
+Color diffuse_reflectance(const Material& m) {
+    if (const auto* d = std::get_if<DiffuseBsdf>(&m)) return d->albedo;
+    if (const auto* p = std::get_if<PhongBsdf>(&m)) return p->kd;
+    return Color(0.0f);
+}
+
+}  // namespace
+
 void GatheringPass::add_map_caustics(const SurfaceInteraction& si, const Vec3& ng,
                                      const Frame& frame, const Vec3& wo, const Material& material,
                                      int diffuse_vertices, const Color& beta,
                                      GatherScratch& scratch, PathContributions& out,
-                                     bool* map_used, bool* photon_map_used) const {
+                                     bool* map_used, bool* photon_map_used,
+                                     bool* illum_map_used) const {
     const bool lookup = caustics_.lookup_all || diffuse_vertices == 1;
     *photon_map_used = lookup && caustics_.uses_photon_map();
+    *illum_map_used = lookup && caustics_.uses_illum_maps();
     *map_used = lookup && caustics_.estimator != CausticEstimator::PathTraced;
-    if (!*photon_map_used || material_albedo(material).is_black()) return;
-    const Color L = beta * caustics_.photon_map->estimate_radiance(
-                               si.sp.p, ng, frame, wo, material, caustics_.photon_map_config,
-                               scratch.photon_query);
-    if (caustics_.estimator == CausticEstimator::PhotonMap) out.add(PathClass::Caustic, L);
-    if (caustics_.compare_photon_map) out.add(PathClass::CausticPhotonMap, L);
+    if (!lookup || material_albedo(material).is_black()) return;
+    if (*photon_map_used) {
+        const Color L = beta * caustics_.photon_map->estimate_radiance(
+                                   si.sp.p, ng, frame, wo, material, caustics_.photon_map_config,
+                                   scratch.photon_query);
+        if (caustics_.estimator == CausticEstimator::PhotonMap) out.add(PathClass::Caustic, L);
+        if (caustics_.compare_photon_map) out.add(PathClass::CausticPhotonMap, L);
+    }
+    if (*illum_map_used) {
+        const SurfaceSide side = side_of(ng, frame.to_world(wo));
+        const Color E = caustics_.illum_maps->irradiance(si.shape, si.primitive, si.sp.uv, side);
+        const Color L = beta * diffuse_reflectance(material) * E * kInvPi;
+        if (caustics_.estimator == CausticEstimator::IllumMap) out.add(PathClass::Caustic, L);
+        if (caustics_.compare_illum_map) out.add(PathClass::CausticIllumMap, L);
+    }
 }
 
 PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
@@ -118,6 +144,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
     bool prev_specular = true;         // the camera counts as a delta "vertex"
     bool map_at_last_diffuse = false;  // the selected map covered L S+ D at the last D vertex
     bool photon_map_at_last_diffuse = false;
+    bool illum_map_at_last_diffuse = false;
     float prev_bsdf_pdf = 0.0f;
     Vec3 prev_p(0.0f);
 
@@ -162,6 +189,9 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
                     if (caustics_.compare_photon_map && !photon_map_at_last_diffuse) {
                         out.add(PathClass::CausticPhotonMap, L);
                     }
+                    if (caustics_.compare_illum_map && !illum_map_at_last_diffuse) {
+                        out.add(PathClass::CausticIllumMap, L);
+                    }
                 }
             }
         }
@@ -180,7 +210,8 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
             ++diffuse_vertices;
             specular_since_diffuse = false;
             add_map_caustics(*si, ng, frame, wo, material, diffuse_vertices, beta, scratch, out,
-                             &map_at_last_diffuse, &photon_map_at_last_diffuse);
+                             &map_at_last_diffuse, &photon_map_at_last_diffuse,
+                             &illum_map_at_last_diffuse);
             // Next-event estimation.
             float select_pmf = 0.0f, u_light_c = 0.0f;
             if (!scene_.lights.empty()) {

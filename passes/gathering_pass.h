@@ -26,6 +26,7 @@
 
 #include "core/scene.h"
 #include "core/toml_reader.h"
+#include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
 #include "passes/film.h"
 
@@ -43,24 +44,30 @@ struct GatherConfig {
 };
 
 // Estimators of the caustic paths L S+ D.
-enum class CausticEstimator { PathTraced, PhotonMap };
+enum class CausticEstimator { PathTraced, PhotonMap, IllumMap };
 const char* estimator_name(CausticEstimator e);
 
 // How the gathering pass obtains caustics. With a map estimator, emission
 // reached from a diffuse vertex through specular vertices is not counted by
 // the path tracer at the vertices where the map is looked up: the map holds
 // exactly those paths (L S+ D). Compared estimators go into their own layers
-// (PathClass::CausticPhotonMap, CausticPathTraced) on the same camera paths.
+// (PathClass::CausticPhotonMap, CausticIllumMap, CausticPathTraced) on the
+// same camera paths.
 struct CausticSetup {
     CausticEstimator estimator = CausticEstimator::PathTraced;
     bool lookup_all = true;  // look the map up at every diffuse vertex, else the first only
     bool compare_photon_map = false;
+    bool compare_illum_map = false;
     bool compare_path_traced = false;
     const PhotonMap* photon_map = nullptr;
     PhotonMapConfig photon_map_config;
+    const IlluminationMaps* illum_maps = nullptr;
 
     bool uses_photon_map() const {
         return estimator == CausticEstimator::PhotonMap || compare_photon_map;
+    }
+    bool uses_illum_maps() const {
+        return estimator == CausticEstimator::IllumMap || compare_illum_map;
     }
     // The comparison layers this setup fills.
     std::vector<PathClass> extra_layers() const;
@@ -126,7 +133,7 @@ private:
     void add_map_caustics(const SurfaceInteraction& si, const Vec3& ng, const Frame& frame,
                           const Vec3& wo, const Material& material, int diffuse_vertices,
                           const Color& beta, GatherScratch& scratch, PathContributions& out,
-                          bool* map_used, bool* photon_map_used) const;
+                          bool* map_used, bool* photon_map_used, bool* illum_map_used) const;
     const Scene& scene_;
     GatherConfig config_;
     CausticSetup caustics_;

@@ -11,11 +11,9 @@ namespace {
 CausticEstimator parse_estimator(const TomlTable& t, std::string_view key, const std::string& v) {
     if (v == "pathtraced") return CausticEstimator::PathTraced;
     if (v == "photonmap") return CausticEstimator::PhotonMap;
-    if (v == "illummap") {
-        t.fail(key, "\"illummap\" (illumination maps) is not available yet; use \"photonmap\" or "
-                    "\"pathtraced\"");
-    }
-    t.fail(key, "unknown value \"" + v + "\"; expected \"photonmap\" or \"pathtraced\"");
+    if (v == "illummap") return CausticEstimator::IllumMap;
+    t.fail(key, "unknown value \"" + v +
+                    "\"; expected \"photonmap\", \"illummap\" or \"pathtraced\"");
 }
 
 }  // namespace
@@ -48,6 +46,10 @@ std::string CausticConfig::to_toml() const {
 
 bool CausticConfig::compares(CausticEstimator e) const {
     return std::find(compare.begin(), compare.end(), e) != compare.end();
+}
+
+bool CausticConfig::needs_illum_maps() const {
+    return estimator == CausticEstimator::IllumMap || compares(CausticEstimator::IllumMap);
 }
 
 bool CausticConfig::needs_photon_map() const {
@@ -133,13 +135,14 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
     if (const auto g = t.table("gather")) config.gather.parse(*g);
     if (const auto c = t.table("caustic")) config.caustic.parse(*c);
     if (const auto p = t.table("photonmap")) config.photonmap.parse(*p);
+    if (const auto i = t.table("illummap")) config.illummap.parse(*i);
     t.finish();
     return config;
 }
 
 std::string PassConfig::to_toml() const {
     return "# resolved from " + source + "\n" + shoot.to_toml() + "\n" + gather.to_toml() + "\n" +
-           caustic.to_toml() + "\n" + photonmap.to_toml();
+           caustic.to_toml() + "\n" + photonmap.to_toml() + "\n" + illummap.to_toml();
 }
 
 }  // namespace caustica

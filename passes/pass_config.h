@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
 #include "passes/gathering_pass.h"
 #include "passes/shooting_pass.h"
@@ -20,7 +21,8 @@ namespace caustica {
 // | key          | default      | meaning                                            |
 // |--------------|--------------|----------------------------------------------------|
 // | estimator    | "photonmap"  | "photonmap": density estimation in the photon map; |
-// |              |              | "pathtraced": brute force, no shooting pass        |
+// |              |              | "illummap": per-surface illumination maps (O(1)     |
+// |              |              | lookups, diffuse part); "pathtraced": brute force  |
 // | compare      | []           | other estimators computed on the same camera paths |
 // |              |              | into layers caustic_<name>                         |
 // | lookup_depth | "all"        | "first": the map at the first diffuse vertex only  |
@@ -39,6 +41,9 @@ struct CausticConfig {
     std::string to_toml() const;
     // True when the selected or a compared estimator needs the photon map.
     bool needs_photon_map() const;
+    bool needs_illum_maps() const;
+    // Either map: the shooting pass runs.
+    bool needs_photons() const { return needs_photon_map() || needs_illum_maps(); }
     bool compares(CausticEstimator e) const;
 };
 
@@ -47,6 +52,7 @@ struct PassConfig {
     GatherConfig gather;
     CausticConfig caustic;
     PhotonMapConfig photonmap;
+    IllumMapConfig illummap;
     std::string source;  // the passes.toml read, or "(defaults)"
 
     // Reads `file` (if any), applies the overrides ("section.key=value") in

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <tbb/task_arena.h>
 
+#include "mapping/illumination_map.h"
 #include "passes/shooting_pass.h"
 #include "tests/test_util.h"
 
@@ -98,9 +99,56 @@ TEST(Caustics, PhotonMapMatchesMirroredPointLight) {
     }
 }
 
+// The same caustic from the illumination maps: the floor quad's (u, v) runs
+// from v0 = (-3, 0, -3) along z (u) and along x (v); its front side faces up.
+TEST(Caustics, IlluminationMapMatchesMirroredPointLight) {
+    const Scene scene = scene_from_string(kMirrorScene);
+    IllumMapConfig im;
+    im.texels_per_unit = 128.0f;
+    im.splat_radius = 0.1f;
+    const std::vector<Vec2> points = {Vec2(0.0f, 0.0f), Vec2(-0.5f, 0.3f), Vec2(0.5f, -0.5f),
+                                      Vec2(-1.0f, 0.8f), Vec2(0.8f, 0.2f)};
+    constexpr int kRuns = 8;
+    std::vector<testing::RunningStats> estimate(points.size());
+    for (int run = 0; run < kRuns; ++run) {
+        ShootingConfig shoot;
+        shoot.photons = 200'000;
+        const PhotonList photons = ShootingPass(scene, shoot, 200 + run).run(nullptr);
+        const IlluminationMaps maps(scene, photons, im);
+        EXPECT_FALSE(maps.has_map(1, SurfaceSide::Front)) << "no photon is stored on the mirror";
+        EXPECT_FALSE(maps.has_map(0, SurfaceSide::Back)) << "nor under the floor";
+        for (size_t i = 0; i < points.size(); ++i) {
+            const Vec2 uv((points[i].y + 3.0f) / 6.0f, (points[i].x + 3.0f) / 6.0f);
+            estimate[i].add(maps.irradiance(0, 0, uv, SurfaceSide::Front).r);
+        }
+    }
+    for (size_t i = 0; i < points.size(); ++i) {
+        const double x = points[i].x, z = points[i].y;
+        const double truth = mirrored_irradiance(x, z);
+        // Kernel bias to second order, Laplacian(E) r^2 / 12 (Epanechnikov, as
+        // for the photon map); bilinear texel interpolation adds at most
+        // h^2 / 8 of the second derivatives, h = 1 / 128: below 1e-4 relative.
+        const double h = 1e-3;
+        const double laplacian =
+            (mirrored_irradiance(x + h, z) + mirrored_irradiance(x - h, z) +
+             mirrored_irradiance(x, z + h) + mirrored_irradiance(x, z - h) - 4.0 * truth) /
+            (h * h);
+        const double bias = std::abs(laplacian) * (im.splat_radius * im.splat_radius / 12.0 +
+                                                   1.0 / (8.0 * 128.0 * 128.0));
+        const double se = estimate[i].standard_error();
+        EXPECT_NEAR(estimate[i].mean, truth, kSigmas * se + 2.0 * bias)
+            << "at (" << x << ", " << z << "): standard error " << se << ", bias bound " << bias;
+        EXPECT_LT(kSigmas * se + 2.0 * bias, 0.05 * truth) << "the test must resolve 5 %";
+    }
+}
+
 // A glass sphere on a diffuse floor under a large quad light: brute-force path
-// tracing converges here, so its caustic and the photon map's must agree on
-// the same camera paths, and the other layers are the same paths' anyway.
+// tracing converges here, so its caustic and the maps' must agree on the same
+// camera paths, and the other layers are the same paths' anyway. The maps are
+// looked up at the first diffuse vertex only: photon paths are not limited by
+// the camera path's remaining depth budget, so at deep vertices (with a small
+// max_depth) the maps rightly hold light that the truncated path tracer cannot
+// reach (measured: +15 % at max_depth 6 with lookups everywhere, +3 % at 40).
 const char* kLargeLightScene = R"(
     [camera]
     position = [0, 1.3, 1.3]
@@ -140,8 +188,8 @@ TEST(Caustics, PhotonMapAndPathTracingPartitionTheSamePaths) {
     setup.photon_map = &map;
     setup.photon_map_config.k = 64;
     setup.photon_map_config.max_radius = 0.03f;
+    setup.lookup_all = false;
     GatherConfig config;
-    config.max_depth = 6;
     const auto est = estimate_region(scene, config, 0, 0, 16, 16, 512, 9, -1, setup);
     const double pm = est.of(PathClass::Caustic).mean;
     const double pt = est.of(PathClass::CausticPathTraced).mean;
@@ -155,6 +203,33 @@ TEST(Caustics, PhotonMapAndPathTracingPartitionTheSamePaths) {
     EXPECT_NEAR(pm, pt, kSigmas * se + 0.01 * pt)
         << "photon map " << pm << ", path traced " << pt << ", standard error " << se;
     EXPECT_LT(se, 0.1 * pt) << "the comparison must have resolving power";
+}
+
+TEST(Caustics, IlluminationMapsAndPathTracingPartitionTheSamePaths) {
+    const Scene scene = scene_from_string(kLargeLightScene);
+    ShootingConfig shoot;
+    shoot.photons = 2'000'000;
+    const PhotonList photons = ShootingPass(scene, shoot, 5).run(nullptr);
+    IllumMapConfig im;
+    im.splat_radius = 0.03f;
+    im.texels_per_unit = 128.0f;
+    const IlluminationMaps maps(scene, photons, im);
+    CausticSetup setup;
+    setup.estimator = CausticEstimator::IllumMap;
+    setup.compare_path_traced = true;
+    setup.illum_maps = &maps;
+    setup.lookup_all = false;
+    GatherConfig config;
+    const auto est = estimate_region(scene, config, 0, 0, 16, 16, 512, 9, -1, setup);
+    const double im_mean = est.of(PathClass::Caustic).mean;
+    const double pt = est.of(PathClass::CausticPathTraced).mean;
+    ASSERT_GT(im_mean, 0.0);
+    // As for the photon map: paired standard error plus a 1 % kernel-bias
+    // bound (r = 0.03 on a caustic of width ~0.3).
+    const double se = est.caustic_minus_path_traced.standard_error();
+    EXPECT_NEAR(im_mean, pt, kSigmas * se + 0.01 * pt)
+        << "illumination maps " << im_mean << ", path traced " << pt << ", standard error " << se;
+    EXPECT_LT(se, 0.1 * pt);
 }
 
 TEST(Caustics, PhotonMapRenderIsDeterministicAcrossThreadCounts) {
