@@ -13,6 +13,8 @@
 
 #include "core/rng.h"
 #include "core/sampling.h"
+#include "core/scene_loader.h"
+#include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
 
 namespace caustica {
@@ -159,6 +161,50 @@ BENCHMARK(BM_EstimateRadiance)
     ->Args({1000000, 0})
     ->Args({1000000, 1})
     ->Args({10000000, 0});
+
+// Illumination-map lookups: one diffuse 4 x 4 quad with 10^6 photons, random
+// (u, v) fetches. Arg: texels per unit.
+void BM_IllumMapLookup(benchmark::State& state) {
+    const Scene scene = load_scene_from_string(R"(
+        [camera]
+        position = [0, 3, 3]
+        look_at = [0, 0, 0]
+        fov_y = 40
+        resolution = [8, 8]
+        [materials.floor]
+        type = "diffuse"
+        [[shapes]]
+        type = "quad"
+        material = "floor"
+        vertices = [[-2, 0, -2], [-2, 0, 2], [2, 0, 2], [2, 0, -2]]
+    )", "bench.toml", ".");
+    Rng rng(3);
+    PhotonList list;
+    for (int i = 0; i < 1000000; ++i) {
+        Photon p;
+        const Vec2 u = rng.uniform2();
+        p.position = Vec3(4.0f * u.y - 2.0f, 0.0f, 4.0f * u.x - 2.0f);
+        p.uv = u;
+        p.normal = Vec3(0, 1, 0);
+        p.wi = Vec3(0, 1, 0);
+        p.power = Color(1e-6f);
+        list.photons.push_back(p);
+    }
+    list.paths_emitted = list.photons.size();
+    IllumMapConfig config;
+    config.texels_per_unit = static_cast<float>(state.range(0));
+    const IlluminationMaps maps(scene, list, config);
+    std::vector<Vec2> queries(1 << 16);
+    for (Vec2& q : queries) q = rng.uniform2();
+    size_t i = 0;
+    for (auto _ : state) {
+        benchmark::DoNotOptimize(maps.irradiance(0, 0, queries[i++ & 0xffff], SurfaceSide::Front));
+    }
+    state.SetItemsProcessed(state.iterations());
+    state.counters["bytes_per_texel"] =
+        static_cast<double>(maps.memory_bytes()) / static_cast<double>(maps.stats().texels);
+}
+BENCHMARK(BM_IllumMapLookup)->Arg(64)->Arg(256)->Arg(1024);
 
 }  // namespace
 }  // namespace caustica

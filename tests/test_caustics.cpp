@@ -232,7 +232,7 @@ TEST(Caustics, IlluminationMapsAndPathTracingPartitionTheSamePaths) {
     EXPECT_LT(se, 0.1 * pt);
 }
 
-TEST(Caustics, PhotonMapRenderIsDeterministicAcrossThreadCounts) {
+TEST(Caustics, MapRendersAreDeterministicAcrossThreadCounts) {
     const Scene scene = scene_from_string(kLargeLightScene);
     ShootingConfig shoot;
     shoot.photons = 100'000;
@@ -242,10 +242,13 @@ TEST(Caustics, PhotonMapRenderIsDeterministicAcrossThreadCounts) {
         arena.execute([&] {
             const PhotonList photons = ShootingPass(scene, shoot, 5).run(nullptr);
             const PhotonMap map(photons);
+            const IlluminationMaps maps(scene, photons, IllumMapConfig{});
             CausticSetup setup;
             setup.estimator = CausticEstimator::PhotonMap;
             setup.compare_path_traced = true;
+            setup.compare_illum_map = true;
             setup.photon_map = &map;
+            setup.illum_maps = &maps;
             GatherConfig config;
             config.spp = 2;
             config.tile_size = 4;
@@ -256,7 +259,7 @@ TEST(Caustics, PhotonMapRenderIsDeterministicAcrossThreadCounts) {
         return image;
     };
     const LayeredImage a = render(1), b = render(2);
-    ASSERT_EQ(a.layers.size(), 6u);
+    ASSERT_EQ(a.layers.size(), 7u);
     for (size_t l = 0; l < a.layers.size(); ++l) EXPECT_EQ(a.layers[l].rgb, b.layers[l].rgb);
 }
 

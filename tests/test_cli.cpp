@@ -74,6 +74,82 @@ TEST(Cli, RendersAllOutputs) {
     }
 }
 
+const char* kGlassScene = R"([camera]
+position = [0, 1, 3.6]
+look_at = [0, 1, 0]
+fov_y = 38
+resolution = [32, 32]
+[materials.white]
+type = "diffuse"
+albedo = 0.75
+[materials.glass]
+type = "dielectric"
+ior = 1.5
+[[shapes]]
+type = "quad"
+material = "white"
+vertices = [[-1, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1]]
+[[shapes]]
+type = "sphere"
+material = "glass"
+center = [0.35, 0.4, 0.15]
+radius = 0.4
+[[lights]]
+type = "sphere"
+center = [-0.3, 1.7, -0.1]
+radius = 0.08
+radiance = 100
+)";
+
+TEST(Cli, RendersTheMapsAndTheirComparisonLayers) {
+    TempDir dir;
+    const std::string scene = dir.write("glass/scene.toml", kGlassScene);
+    const RunResult r = run("render " + scene + " --out " + dir.file("out") +
+                            " --set caustic.estimator=illummap" +
+                            " --set caustic.compare=[photonmap,pathtraced]" +
+                            " --set shoot.photons=200000 --set gather.spp=4 --quiet");
+    ASSERT_EQ(r.status, 0) << r.output;
+    const LayeredImage image = read_image(dir.file("out/glass.exr"));
+    for (const char* layer : {"", "emission", "direct", "indirect", "caustic", "caustic_photonmap",
+                              "caustic_pathtraced"}) {
+        ASSERT_TRUE(image.find(layer)) << layer;
+    }
+    EXPECT_FALSE(image.find("caustic_illummap")) << "the selected estimator is the caustic layer";
+    const auto& combined = image.find("")->rgb;
+    const auto& caustic = image.find("caustic")->rgb;
+    double caustic_lower = 0.0, caustic_upper = 0.0;
+    for (size_t i = 0; i < combined.size(); ++i) {
+        float sum = 0.0f;
+        for (const char* layer : {"emission", "direct", "indirect", "caustic"}) {
+            const float v = image.find(layer)->rgb[i];
+            ASSERT_TRUE(std::isfinite(v));
+            sum += v;
+        }
+        EXPECT_NEAR(combined[i], sum, 1e-5f * std::max(1.0f, sum));
+        ((i / 3) / 32 >= 24 ? caustic_lower : caustic_upper) += caustic[i];
+    }
+    // The caustic lies on the floor under the sphere: the image's lowest rows.
+    EXPECT_GT(caustic_lower, 0.0);
+    EXPECT_GT(caustic_lower, 2.0 * caustic_upper);
+    std::ifstream stats(dir.file("out/glass.stats.json"));
+    const std::string text((std::istreambuf_iterator<char>(stats)), {});
+    for (const char* key : {"\"emitted\": 200000", "\"stored\"", "\"photon_map_bytes\"",
+                            "\"illumination_map_bytes\"", "\"shoot\"", "\"texels\""}) {
+        EXPECT_NE(text.find(key), std::string::npos) << key;
+    }
+}
+
+TEST(Cli, SkipsTheShootingPassWithoutSpecularShapes) {
+    TempDir dir;
+    const std::string scene = dir.write("room/scene.toml", kScene);
+    const RunResult r = run("render " + scene + " --out " + dir.file("out") +
+                            " --set caustic.estimator=photonmap --set gather.spp=1");
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_NE(r.output.find("no specular shape in the scene: skipping the shooting pass"),
+              std::string::npos)
+        << r.output;
+}
+
 struct CliError {
     const char* args_after_scene;
     const char* passes_toml;  // written as passes.toml beside the scene when non-empty
