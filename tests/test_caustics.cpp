@@ -242,7 +242,9 @@ TEST(Caustics, MapRendersAreDeterministicAcrossThreadCounts) {
         arena.execute([&] {
             const PhotonList photons = ShootingPass(scene, shoot, 5).run(nullptr);
             const PhotonMap map(photons);
-            const IlluminationMaps maps(scene, photons, IllumMapConfig{});
+            IllumMapConfig im;
+            im.texels_per_unit = 64.0f;
+            const IlluminationMaps maps(scene, photons, im);
             CausticSetup setup;
             setup.estimator = CausticEstimator::PhotonMap;
             setup.compare_path_traced = true;
