@@ -1,6 +1,7 @@
 #include "core/toml_reader.h"
 
 #include <algorithm>
+#include <charconv>
 #include <fstream>
 #include <sstream>
 
@@ -47,6 +48,14 @@ toml::table parse_toml_string(std::string_view text, const std::string& source_n
         throw InputError(source_name, static_cast<int>(e.source().begin.line), "",
                          "TOML syntax error: " + std::string(e.description()));
     }
+}
+
+std::string toml_float(float v) {
+    char buf[32];
+    const auto end = std::to_chars(buf, buf + sizeof buf, v).ptr;
+    std::string s(buf, end);
+    if (s.find_first_of(".en") == std::string::npos) s += ".0";
+    return s;
 }
 
 size_t edit_distance(std::string_view a, std::string_view b) {

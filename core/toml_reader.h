@@ -22,6 +22,10 @@ namespace caustica {
 toml::table parse_toml_file(const std::string& path);
 toml::table parse_toml_string(std::string_view text, const std::string& source_name);
 
+// The shortest text that reads back as the same float, always a TOML float
+// ("256.0", not "256"), for printing resolved configurations.
+std::string toml_float(float v);
+
 // Levenshtein distance, for "did you mean" suggestions.
 size_t edit_distance(std::string_view a, std::string_view b);
 

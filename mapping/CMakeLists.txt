@@ -1,4 +1,7 @@
 add_library(caustica_mapping STATIC
+  illumination_charts.cpp
+  illumination_density.cpp
+  illumination_footprint.cpp
   illumination_map.cpp
   kernels.cpp
   photon_map.cpp

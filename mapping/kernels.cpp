@@ -21,4 +21,9 @@ const char* kernel_name(KernelType k) {
     return "?";
 }
 
+std::vector<std::string> kernel_names() {
+    return {kernel_name(KernelType::Uniform), kernel_name(KernelType::Cone),
+            kernel_name(KernelType::Epanechnikov), kernel_name(KernelType::Biweight)};
+}
+
 }  // namespace caustica

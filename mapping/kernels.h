@@ -6,6 +6,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "core/math.h"
 
@@ -29,5 +30,7 @@ inline float kernel_weight(KernelType k, float d, float r) {
 
 bool parse_kernel(const std::string& name, KernelType* out);
 const char* kernel_name(KernelType k);
+// Every kernel's name, for the `kernel` keys of the pass configuration.
+std::vector<std::string> kernel_names();
 
 }  // namespace caustica

@@ -35,25 +35,6 @@ namespace caustica {
 
 namespace {
 
-std::vector<std::string> kernel_names() {
-    std::vector<std::string> names;
-    for (int i = 0;; ++i) {
-        const char* name = kernel_name(static_cast<KernelType>(i));
-        if (std::strcmp(name, "?") == 0) break;
-        names.emplace_back(name);
-    }
-    return names;
-}
-
-// Shortest text that reads back as the same float.
-std::string float_text(float v) {
-    char buf[32];
-    const auto end = std::to_chars(buf, buf + sizeof buf, v).ptr;
-    std::string s(buf, end);
-    if (s.find_first_of(".en") == std::string::npos) s += ".0";  // keep it a TOML float
-    return s;
-}
-
 constexpr int kMaxK = 4096;
 
 }  // namespace
@@ -87,10 +68,10 @@ std::string PhotonMapConfig::to_toml() const {
     std::ostringstream out;
     out << "[photonmap]\n"
         << "k = " << k << "\n"
-        << "max_radius = " << float_text(max_radius) << "\n"
+        << "max_radius = " << toml_float(max_radius) << "\n"
         << "kernel = \"" << kernel_name(kernel) << "\"\n"
-        << "normal_cos = " << float_text(normal_cos) << "\n"
-        << "plane_tolerance = " << float_text(plane_tolerance) << "\n";
+        << "normal_cos = " << toml_float(normal_cos) << "\n"
+        << "plane_tolerance = " << toml_float(plane_tolerance) << "\n";
     return out.str();
 }
 

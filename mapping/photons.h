@@ -25,10 +25,14 @@ struct Photon {
 struct PhotonList {
     std::vector<Photon> photons;
     uint64_t paths_emitted = 0;  // photon paths traced, stored or not
+    // Summed in double: a float sum of 10^6 small powers drifts by percents.
     Color total_power() const {
-        Color sum;
-        for (const Photon& p : photons) sum += p.power;
-        return sum;
+        double sum[3] = {0.0, 0.0, 0.0};
+        for (const Photon& p : photons) {
+            for (int c = 0; c < 3; ++c) sum[c] += p.power[c];
+        }
+        return Color(static_cast<float>(sum[0]), static_cast<float>(sum[1]),
+                     static_cast<float>(sum[2]));
     }
 };
 

@@ -181,7 +181,11 @@ INSTANTIATE_TEST_SUITE_P(
         CliError{"--set gather.sp=4", "", "gather.sp: unknown key; did you mean \"spp\"?"},
         CliError{"--set gather", "", "expected section.key=value"},
         CliError{"--set caustic.estimator=magic", "", "caustic.estimator: unknown value \"magic\""},
-        CliError{"--passes /nonexistent/passes.toml", "", "passes"}));
+        CliError{"--passes /nonexistent/passes.toml", "", "passes"}),
+    [](const auto& param) {
+        return std::to_string(param.index) + "_" +
+               testing::test_name(param.param.expect).substr(0, 40);
+    });
 
 TEST(Cli, MissingSceneFails) {
     const RunResult r = run("render /nonexistent/scene.toml");

@@ -244,7 +244,8 @@ INSTANTIATE_TEST_SUITE_P(
                  "[[shapes]]\ntype = \"sphere\"\nmaterial = \"white\"\ncenter = [0, 0, 0]\n"
                  "radius = 1\ntransform = { scale = [1, 2, 1] }\n",
                  "shapes[0].transform: analytic shapes take only rotation"},
-        BadInput{"TOML syntax", "[[shapes]\ntype = \"sphere\"\n", ":9: TOML syntax error"}));
+        BadInput{"TOML syntax", "[[shapes]\ntype = \"sphere\"\n", ":9: TOML syntax error"}),
+    [](const auto& param) { return testing::test_name(param.param.what); });
 
 TEST(SceneLoader, MeshWithNaNVertexNamesTheFile) {
     TempDir dir;

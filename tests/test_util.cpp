@@ -1,5 +1,6 @@
 #include "tests/test_util.h"
 
+#include <cctype>
 #include <cstdlib>
 #include <random>
 
@@ -64,6 +65,14 @@ RegionEstimate estimate_region(const Scene& scene, const GatherConfig& config, i
     RegionEstimate est;
     for (const RegionEstimate& r : rows) est.merge(r);
     return est;
+}
+
+std::string test_name(const std::string& description) {
+    std::string out;
+    for (char c : description) {
+        out += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+    }
+    return out.empty() ? "case" : out;
 }
 
 std::string shared_dir() {

@@ -66,6 +66,10 @@ RegionEstimate estimate_region(const Scene& scene, const GatherConfig& config, i
                                int channel = -1 /* -1: luminance */,
                                const CausticSetup& caustics = CausticSetup{});
 
+// A GoogleTest-safe name ([A-Za-z0-9_]) from a description, for the names of
+// parameterised cases.
+std::string test_name(const std::string& description);
+
 // Where the shared validation data lives, or "" when it is absent.
 std::string shared_dir();
 

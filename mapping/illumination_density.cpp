@@ -1,0 +1,94 @@
+#include "mapping/illumination_density.h"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+namespace caustica::illum_detail {
+
+DensityPyramid::DensityPyramid(const BuildChart& c) : nu_(c.nu), nv_(c.nv), periodic_(c.periodic) {
+    Level base;
+    base.w = (c.nu + 1) / 2;
+    base.h = (c.nv + 1) / 2;
+    base.count.assign(size_t(base.w) * base.h, 0);
+    base.area.assign(size_t(base.w) * base.h, 0.0);
+    for (uint32_t j = 0; j < c.nv; ++j) {
+        for (uint32_t i = 0; i < c.row_length(j); ++i) {
+            base.area[size_t(j / 2) * base.w + i / 2] += true_texel_area(c, i, j);
+        }
+    }
+    levels_.push_back(std::move(base));
+}
+
+void DensityPyramid::add(Vec2 st) {
+    Level& b = levels_[0];
+    const uint32_t i = std::min(nu_ - 1, static_cast<uint32_t>(st.x * nu_)) / 2;
+    const uint32_t j = std::min(nv_ - 1, static_cast<uint32_t>(st.y * nv_)) / 2;
+    ++b.count[size_t(j) * b.w + i];
+}
+
+void DensityPyramid::finish() {
+    while (levels_.back().w > 1 || levels_.back().h > 1) {
+        const Level& l = levels_.back();
+        Level up;
+        up.w = (l.w + 1) / 2;
+        up.h = (l.h + 1) / 2;
+        up.count.assign(size_t(up.w) * up.h, 0);
+        up.area.assign(size_t(up.w) * up.h, 0.0);
+        for (uint32_t j = 0; j < l.h; ++j) {
+            for (uint32_t i = 0; i < l.w; ++i) {
+                up.count[size_t(j / 2) * up.w + i / 2] += l.count[size_t(j) * l.w + i];
+                up.area[size_t(j / 2) * up.w + i / 2] += l.area[size_t(j) * l.w + i];
+            }
+        }
+        levels_.push_back(std::move(up));
+    }
+}
+
+DensityPyramid::Window DensityPyramid::query(Vec2 st, uint32_t k) const {
+    Window win;
+    for (size_t level = 0; level < levels_.size(); ++level) {
+        const Level& l = levels_[level];
+        const double texels_per_cell = double(uint64_t(2) << level);
+        uint32_t is[2], js[2];
+        const int ni = pair(st.x * nu_ / texels_per_cell - 0.5, l.w, periodic_, is);
+        const int nj = pair(st.y * nv_ / texels_per_cell - 0.5, l.h, false, js);
+        win = {};
+        for (int b = 0; b < nj; ++b) {
+            for (int a = 0; a < ni; ++a) {
+                win.count += l.count[size_t(js[b]) * l.w + is[a]];
+                win.area += l.area[size_t(js[b]) * l.w + is[a]];
+            }
+        }
+        if (win.count >= k) break;
+    }
+    return win;
+}
+
+int DensityPyramid::pair(double x, uint32_t n, bool wrap, uint32_t out[2]) {
+    if (n == 1) {
+        out[0] = 0;
+        return 1;
+    }
+    auto i0 = static_cast<int64_t>(std::floor(x));
+    if (wrap) {
+        const int64_t m = int64_t(n);
+        out[0] = static_cast<uint32_t>(((i0 % m) + m) % m);
+        out[1] = static_cast<uint32_t>((((i0 + 1) % m) + m) % m);
+    } else {
+        i0 = std::clamp<int64_t>(i0, 0, int64_t(n) - 2);
+        out[0] = static_cast<uint32_t>(i0);
+        out[1] = static_cast<uint32_t>(i0 + 1);
+    }
+    return 2;
+}
+
+// r = sqrt(k / (pi rho)) with rho = count / area, at most the radius of a
+// disc of the area consulted.
+float density_radius(uint32_t count, double area, int k) {
+    const double cap = std::sqrt(area / kPi);
+    if (count == 0) return static_cast<float>(cap);
+    return static_cast<float>(std::min(cap, std::sqrt(k * area / (kPi * count))));
+}
+
+}  // namespace caustica::illum_detail

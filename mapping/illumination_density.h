@@ -1,0 +1,50 @@
+// The adaptive-radius density pyramid of the illumination maps
+// (mapping/illumination_map.h, "Footprint radius"): photon counts and true
+// areas over a chart's lattice, and the radius they give. Internal to the
+// illumination maps.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/math.h"
+#include "mapping/illumination_charts.h"
+
+namespace caustica::illum_detail {
+
+// Photon counts and true areas over a chart's lattice, in cells of 2 x 2
+// texels at the base and halving the resolution per level: the adaptive
+// footprint's density estimate.
+class DensityPyramid {
+public:
+    struct Window {
+        uint32_t count = 0;
+        double area = 0.0;
+    };
+
+    explicit DensityPyramid(const BuildChart& c);
+
+    void add(Vec2 st);
+    void finish();
+    // The smallest 2 x 2-cell window around st holding k photons, or the whole chart.
+    Window query(Vec2 st, uint32_t k) const;
+
+private:
+    struct Level {
+        uint32_t w = 1, h = 1;
+        std::vector<uint32_t> count;
+        std::vector<double> area;
+    };
+    // The two cells nearest to x (in cell units, centres at integers).
+    static int pair(double x, uint32_t n, bool wrap, uint32_t out[2]);
+
+    uint32_t nu_, nv_;
+    bool periodic_;
+    std::vector<Level> levels_;
+};
+
+// r = sqrt(k / (pi rho)) with rho = count / area, at most the radius of a
+// disc of the area consulted.
+float density_radius(uint32_t count, double area, int k);
+
+}  // namespace caustica::illum_detail

@@ -1,0 +1,287 @@
+#include "mapping/illumination_footprint.h"
+
+#include <cmath>
+#include <numeric>
+#include <tuple>
+#include <utility>
+
+namespace caustica::illum_detail {
+
+namespace {
+
+// ============================================================= footprints
+//
+// Each calls f(i, j, d2) for the texels (i, j) of a chart whose centre lies
+// within r of x (world space, d2 the squared distance). Rows come from the
+// parameterisation's own geometry, columns from the law of cosines (periodic
+// charts) or the footprint ellipse in parameter space (affine charts), and
+// every candidate is checked against its exact distance.
+
+// Calls f(i) for the columns of a periodic lattice whose centre angle lies
+// within delta of phi (delta >= pi: all).
+template <class F>
+void for_each_column(uint32_t nu, float phi, float delta, F&& f) {
+    if (delta < kPi) {
+        const float scale = nu * kInv2Pi;
+        const auto lo = static_cast<int64_t>(std::ceil((phi - delta) * scale - 0.5f));
+        const auto hi = static_cast<int64_t>(std::floor((phi + delta) * scale - 0.5f));
+        if (hi - lo + 1 < int64_t(nu)) {
+            for (int64_t i = lo; i <= hi; ++i) {
+                const int64_t w = i % int64_t(nu);
+                f(static_cast<uint32_t>(w < 0 ? w + nu : w));
+            }
+            return;
+        }
+    }
+    for (uint32_t i = 0; i < nu; ++i) f(i);
+}
+
+// Half-width of the arc of angles dphi with numer <= denom cos(dphi)
+// (denom >= 0): pi for the whole circle, negative for none.
+float arc_half_width(float numer, float denom) {
+    if (denom <= 0.0f) return numer <= 0.0f ? kPi : -1.0f;
+    const float q = numer / denom;
+    if (q <= -1.0f) return kPi;
+    if (q > 1.0f) return -1.0f;
+    return std::acos(q);
+}
+
+float wrapped_atan2(float y, float x) {
+    const float phi = std::atan2(y, x);
+    return phi < 0.0f ? phi + 2.0f * kPi : phi;
+}
+
+// Integer range [lo, hi] of lattice centres (k + 0.5) / n within [a, b], clamped to [0, n - 1].
+std::pair<int64_t, int64_t> centre_range(float a, float b, uint32_t n) {
+    const double lo = std::max(0.0, std::ceil(double(a) * n - 0.5));
+    const double hi = std::min(double(n) - 1.0, std::floor(double(b) * n - 0.5));
+    return {static_cast<int64_t>(lo), static_cast<int64_t>(hi)};
+}
+
+template <class F>
+void sphere_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
+    const Vec3 dx = x - c.centre;
+    const float rho = glm::length(dx), R = c.radius, r2 = r * r;
+    if (!(rho > 0.0f)) return;
+    const Vec3 n = dx / rho;
+    // d^2 = (rho - R)^2 + 2 R rho (1 - cos gamma), gamma the angle at the centre.
+    const float cmin = (rho * rho + R * R - r2) / (2.0f * R * rho);
+    if (cmin > 1.0f) return;
+    const float gamma = cmin <= -1.0f ? kPi : std::acos(cmin);
+    const float ct_p = std::clamp(n.y, -1.0f, 1.0f), st_p = safe_sqrt(1.0f - ct_p * ct_p);
+    const float theta_p = std::acos(ct_p), phi_p = wrapped_atan2(n.z, n.x);
+    const auto [j_lo, j_hi] =
+        centre_range((theta_p - gamma) * kInvPi, (theta_p + gamma) * kInvPi, c.nv);
+    const float radial2 = sqr(rho - R), cross = R * rho;
+    for (int64_t j = j_lo; j <= j_hi; ++j) {
+        const float st = c.row_sin[j], ct = c.row_cos[j];
+        const float delta = arc_half_width(cmin - ct * ct_p, st * st_p);
+        if (delta < 0.0f) continue;
+        for_each_column(c.nu, phi_p, delta, [&](uint32_t i) {
+            const Vec3 nt(st * c.col_cos[i], ct, st * c.col_sin[i]);
+            const Vec3 dn = nt - n;  // |nt - n|^2 = 2 (1 - cos gamma), without cancellation
+            const float d2 = radial2 + cross * glm::dot(dn, dn);
+            if (d2 < r2) f(i, static_cast<uint32_t>(j), d2);
+        });
+    }
+}
+
+template <class F>
+void disk_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
+    const Vec3 l = c.frame.to_local(x - c.centre);
+    const float r2 = r * r, rp2 = r2 - l.z * l.z;
+    if (!(rp2 > 0.0f)) return;
+    const float rp = std::sqrt(rp2), rho_p = std::sqrt(l.x * l.x + l.y * l.y), R = c.radius;
+    const float phi_p = wrapped_atan2(l.y, l.x);
+    const auto [j_lo, j_hi] = centre_range((rho_p - rp) / R, (rho_p + rp) / R, c.nv);
+    for (int64_t j = j_lo; j <= j_hi; ++j) {
+        const float rho = (j + 0.5f) * R / c.nv;
+        const float delta = arc_half_width(rho * rho + rho_p * rho_p - rp2, 2.0f * rho * rho_p);
+        if (delta < 0.0f) continue;
+        for_each_column(c.nu, phi_p, delta, [&](uint32_t i) {
+            const float d2 =
+                sqr(rho * c.col_cos[i] - l.x) + sqr(rho * c.col_sin[i] - l.y) + l.z * l.z;
+            if (d2 < r2) f(i, static_cast<uint32_t>(j), d2);
+        });
+    }
+}
+
+template <class F>
+void cylinder_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
+    const Vec3 l = c.frame.to_local(x - c.centre);
+    const float r2 = r * r, R = c.radius, H = c.height;
+    const float rho_p = std::sqrt(l.x * l.x + l.y * l.y), phi_p = wrapped_atan2(l.y, l.x);
+    const auto [j_lo, j_hi] = centre_range((l.z - r) / H, (l.z + r) / H, c.nv);
+    for (int64_t j = j_lo; j <= j_hi; ++j) {
+        const float dh2 = sqr((j + 0.5f) * H / c.nv - l.z);
+        if (dh2 >= r2) continue;
+        const float delta = arc_half_width(R * R + rho_p * rho_p + dh2 - r2, 2.0f * R * rho_p);
+        if (delta < 0.0f) continue;
+        for_each_column(c.nu, phi_p, delta, [&](uint32_t i) {
+            const float d2 = sqr(R * c.col_cos[i] - l.x) + sqr(R * c.col_sin[i] - l.y) + dh2;
+            if (d2 < r2) f(i, static_cast<uint32_t>(j), d2);
+        });
+    }
+}
+
+// Quads (two affine halves) and faces (one, with triangular rows): the
+// footprint of each affine piece is an ellipse in (s, t).
+template <class F>
+void affine_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
+    const float r2 = r * r;
+    struct Piece {
+        const Affine* map;
+        Vec2 st;    // parameters of x's projection
+        float rp2;  // squared footprint radius in the piece's plane
+    };
+    Piece pieces[2];
+    int count = 0;
+    float t_lo = std::numeric_limits<float>::max(), t_hi = -t_lo;
+    auto add = [&](const Affine& a) {
+        if (!(a.jac > 0.0f)) return;
+        const Vec2 st = a.project(x);
+        const Vec3 off = x - a.point(st.x, st.y);
+        const float rp2 = r2 - glm::dot(off, off);
+        if (!(rp2 > 0.0f)) return;
+        const float half = std::sqrt(a.aa * rp2) / a.jac;  // sqrt(a.a rp2 / det)
+        t_lo = std::min(t_lo, st.y - half);
+        t_hi = std::max(t_hi, st.y + half);
+        pieces[count++] = {&a, st, rp2};
+    };
+    add(c.lower);
+    if (c.kind == ChartKind::Quad) add(c.upper);
+    if (count == 0) return;
+    const auto [j_lo, j_hi] = centre_range(t_lo, t_hi, c.nv);
+    for (int64_t j = j_lo; j <= j_hi; ++j) {
+        const float t = (j + 0.5f) / c.nv;
+        float s_lo = std::numeric_limits<float>::max(), s_hi = -s_lo;
+        for (int k = 0; k < count; ++k) {
+            // a.a sigma^2 + 2 a.b tau sigma + b.b tau^2 <= rp2, sigma = s - s_x, tau = t - t_x
+            const Affine& a = *pieces[k].map;
+            const float tau = t - pieces[k].st.y;
+            const float disc = a.aa * pieces[k].rp2 - a.jac * a.jac * tau * tau;
+            if (disc < 0.0f) continue;
+            const float root = std::sqrt(disc), mid = pieces[k].st.x - a.ab * tau / a.aa;
+            s_lo = std::min(s_lo, mid - root / a.aa);
+            s_hi = std::max(s_hi, mid + root / a.aa);
+        }
+        if (s_lo > s_hi) continue;
+        const uint32_t row = static_cast<uint32_t>(j);
+        auto [i_lo, i_hi] = centre_range(s_lo, s_hi, c.nu);
+        i_hi = std::min<int64_t>(i_hi, int64_t(c.row_length(row)) - 1);
+        const float inv_nu = 1.0f / c.nu;
+        for (int64_t i = i_lo; i <= i_hi; ++i) {
+            const float s = (i + 0.5f) * inv_nu;
+            const Affine& a = (c.kind == ChartKind::Quad && s + t > 1.0f) ? c.upper : c.lower;
+            const Vec3 d = a.point(s, t) - x;
+            const float d2 = glm::dot(d, d);
+            if (d2 < r2) f(static_cast<uint32_t>(i), row, d2);
+        }
+    }
+}
+
+template <class F>
+void for_each_texel_near(const BuildChart& c, const Vec3& x, float r, F&& f) {
+    switch (c.kind) {
+        case ChartKind::Sphere:
+            sphere_footprint(c, x, r, f);
+            break;
+        case ChartKind::Disk:
+            disk_footprint(c, x, r, f);
+            break;
+        case ChartKind::Cylinder:
+            cylinder_footprint(c, x, r, f);
+            break;
+        case ChartKind::Quad:
+        case ChartKind::Face:
+            affine_footprint(c, x, r, f);
+            break;
+    }
+}
+
+// K(d, r) r^2 = K(d / r, 1): the kernel on the unit disc, so that the
+// footprint loops need no division.
+float unit_kernel(KernelType k, float d2_over_r2) {
+    return kernel_weight(k, std::sqrt(d2_over_r2), 1.0f);
+}
+
+}  // namespace
+
+// r^2 x the sum over the footprint's texels of K x true texel area (the
+// midpoint rule for the kernel's integral over the surface: r^2 away from
+// borders).
+double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k) {
+    double mass = 0.0;
+    const float inv_r2 = 1.0f / (r * r);
+    for_each_texel_near(c, x, r, [&](uint32_t i, uint32_t j, float d2) {
+        mass += double(unit_kernel(k, d2 * inv_r2)) * true_texel_area(c, i, j);
+    });
+    return mass;
+}
+
+// Adds scale x K r^2 to the footprint's texels.
+void deposit(const BuildChart& c, Color* texels, const Vec3& x, float r, KernelType k,
+             const Color& scale) {
+    const float inv_r2 = 1.0f / (r * r);
+    const uint32_t* rows = c.row_start.data();
+    for_each_texel_near(c, x, r, [&](uint32_t i, uint32_t j, float d2) {
+        texels[rows[j] + i] += scale * unit_kernel(k, d2 * inv_r2);
+    });
+}
+
+// ================================================================== meshes
+
+// Squared distance from p to triangle abc, from the Voronoi regions of its
+// vertices, edges and face (Ericson, "Real-Time Collision Detection", 5.1.5).
+float point_triangle_distance2(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+    auto d2 = [&](const Vec3& q) { return glm::dot(p - q, p - q); };
+    const Vec3 ab = b - a, ac = c - a, ap = p - a;
+    const float d1 = glm::dot(ab, ap), e1 = glm::dot(ac, ap);
+    if (d1 <= 0.0f && e1 <= 0.0f) return d2(a);
+    const Vec3 bp = p - b;
+    const float d3 = glm::dot(ab, bp), e3 = glm::dot(ac, bp);
+    if (d3 >= 0.0f && e3 <= d3) return d2(b);
+    const float vc = d1 * e3 - d3 * e1;
+    if (vc <= 0.0f && d1 >= 0.0f && d3 <= 0.0f) return d2(a + ab * (d1 / (d1 - d3)));
+    const Vec3 cp = p - c;
+    const float d5 = glm::dot(ab, cp), e5 = glm::dot(ac, cp);
+    if (e5 >= 0.0f && d5 <= e5) return d2(c);
+    const float vb = d5 * e1 - d1 * e5;
+    if (vb <= 0.0f && e1 >= 0.0f && e5 <= 0.0f) return d2(a + ac * (e1 / (e1 - e5)));
+    const float va = d3 * e5 - d5 * e3;
+    if (va <= 0.0f && e3 - d3 >= 0.0f && d5 - e5 >= 0.0f) {
+        return d2(b + (c - b) * ((e3 - d3) / ((e3 - d3) + (d5 - e5))));
+    }
+    const float denom = 1.0f / (va + vb + vc);
+    return d2(a + ab * (vb * denom) + ac * (vc * denom));
+}
+
+FaceWalker::FaceWalker(const MeshGeometry& m) {
+    const size_t nv = m.positions.size();
+    std::vector<uint32_t> order(nv);
+    std::iota(order.begin(), order.end(), 0u);
+    auto key = [&](uint32_t v) {
+        return std::tuple(m.positions[v].x, m.positions[v].y, m.positions[v].z, v);
+    };
+    std::sort(order.begin(), order.end(),
+              [&](uint32_t a, uint32_t b) { return key(a) < key(b); });
+    std::vector<uint32_t> welded(nv);
+    uint32_t id = 0;
+    for (size_t k = 0; k < nv; ++k) {
+        if (k > 0 && m.positions[order[k]] != m.positions[order[k - 1]]) ++id;
+        welded[order[k]] = id;
+    }
+    corner_vertex_.resize(m.indices.size());
+    for (size_t k = 0; k < m.indices.size(); ++k) corner_vertex_[k] = welded[m.indices[k]];
+    first_.assign(size_t(nv > 0 ? id + 2 : 1), 0);
+    for (uint32_t w : corner_vertex_) ++first_[w + 1];
+    std::partial_sum(first_.begin(), first_.end(), first_.begin());
+    faces_.resize(m.indices.size());
+    std::vector<uint32_t> cursor(first_.begin(), first_.end() - 1);
+    for (size_t k = 0; k < corner_vertex_.size(); ++k) {
+        faces_[cursor[corner_vertex_[k]]++] = static_cast<uint32_t>(k / 3);
+    }
+    stamp_.assign(m.triangle_count(), 0);
+}
+
+}  // namespace caustica::illum_detail

@@ -1,0 +1,86 @@
+// Illumination-map footprints (mapping/illumination_map.h, "Splatting"):
+// the kernel's normalisation and deposit over the texels of a chart within
+// a photon's footprint, and the breadth-first spreading of footprints over
+// a mesh's faces. Internal to the illumination maps.
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "core/color.h"
+#include "core/math.h"
+#include "core/shapes.h"
+#include "mapping/illumination_charts.h"
+#include "mapping/kernels.h"
+
+namespace caustica::illum_detail {
+
+// r^2 x the sum over the footprint's texels of K x true texel area (the
+// midpoint rule for the kernel's integral over the surface: r^2 away from
+// borders).
+double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k);
+
+// Adds scale x K r^2 to the footprint's texels.
+void deposit(const BuildChart& c, Color* texels, const Vec3& x, float r, KernelType k,
+             const Color& scale);
+
+// Unit normal of face f (zero for a degenerate face).
+inline Vec3 face_normal(const MeshGeometry& m, uint32_t f) {
+    const Vec3& a = m.positions[m.indices[3 * size_t(f)]];
+    const Vec3& b = m.positions[m.indices[3 * size_t(f) + 1]];
+    const Vec3& c = m.positions[m.indices[3 * size_t(f) + 2]];
+    const Vec3 n = glm::cross(b - a, c - a);
+    const float l = glm::length(n);
+    return l > 0.0f ? n / l : Vec3(0.0f);
+}
+
+// Squared distance from p to triangle abc, from the Voronoi regions of its
+// vertices, edges and face (Ericson, "Real-Time Collision Detection", 5.1.5).
+float point_triangle_distance2(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
+
+// Breadth-first walks over a mesh's faces through shared vertices (welded
+// by position, so that split vertices still connect).
+class FaceWalker {
+public:
+    explicit FaceWalker(const MeshGeometry& m);
+
+    // Fills `out` with the faces reached from `start` through accepted faces,
+    // in breadth-first order, at most max_faces of them.
+    template <class Accept>
+    void walk(uint32_t start, Accept&& accept, std::vector<uint32_t>& out,
+              size_t max_faces = std::numeric_limits<size_t>::max()) {
+        out.clear();
+        if (++epoch_ == 0) {
+            std::fill(stamp_.begin(), stamp_.end(), 0u);
+            epoch_ = 1;
+        }
+        stamp_[start] = epoch_;
+        if (!accept(start)) return;
+        out.push_back(start);
+        for (size_t head = 0; head < out.size(); ++head) {
+            const size_t f = out[head];
+            for (size_t k = 3 * f; k < 3 * f + 3; ++k) {
+                const uint32_t w = corner_vertex_[k];
+                for (uint32_t e = first_[w]; e < first_[w + 1]; ++e) {
+                    const uint32_t g = faces_[e];
+                    if (stamp_[g] == epoch_) continue;
+                    stamp_[g] = epoch_;
+                    if (!accept(g)) continue;
+                    out.push_back(g);
+                    if (out.size() >= max_faces) return;
+                }
+            }
+        }
+    }
+
+private:
+    std::vector<uint32_t> corner_vertex_;  // welded vertex of each index
+    std::vector<uint32_t> first_, faces_;  // welded vertex -> faces (CSR)
+    std::vector<uint32_t> stamp_;
+    uint32_t epoch_ = 0;
+};
+
+}  // namespace caustica::illum_detail
