@@ -139,8 +139,9 @@ void run_render(const RenderOptions& o) {
     };
     const GatherStats gs = gather.render(film, control);
     std::signal(SIGINT, previous);
+    const double rays_per_second = gs.seconds > 0.0 ? gs.rays / gs.seconds : 0.0;
     progress.finish(gs.seconds, std::to_string(gs.passes) + " spp, " +
-                                    std::to_string(static_cast<uint64_t>(gs.rays / gs.seconds)) +
+                                    std::to_string(static_cast<uint64_t>(rays_per_second)) +
                                     " rays/s");
     if (gs.interrupted) log_warning("interrupted: writing the " + std::to_string(gs.passes) +
                                     " whole sample passes done so far (and a partial one)");
@@ -174,7 +175,7 @@ void run_render(const RenderOptions& o) {
     stats["gather"]["samples"] = gs.samples;
     stats["rays"]["traced"] = gs.rays;
     stats["rays"]["shadow"] = gs.shadow_rays;
-    stats["rays"]["per_second"] = gs.seconds > 0 ? gs.rays / gs.seconds : 0.0;
+    stats["rays"]["per_second"] = rays_per_second;
     stats["config"] = toml_text_to_json(config_toml);
     stats["config_toml"] = config_toml;
     stats["total_seconds"] =
@@ -194,7 +195,8 @@ void add_render_command(CLI::App& app) {
     CLI::App* cmd = app.add_subcommand(
         "render",
         "Render a scene: writes OUT/NAME.exr (combined R,G,B plus one <layer>.R/G/B per partial\n"
-        "solution: emission, direct, indirect, caustic), OUT/NAME.<layer>.png previews and\n"
+        "solution: emission, direct, indirect, caustic, and caustic_<estimator> for each\n"
+        "estimator in caustic.compare), OUT/NAME.<layer>.png previews and\n"
         "OUT/NAME.stats.json. NAME is the scene's folder for scene.toml, else the file's stem.");
     cmd->add_option("scene", o->scene, "scene file (scene.toml)")->required()->check(CLI::ExistingFile);
     cmd->add_option("--passes", o->passes,
@@ -209,7 +211,8 @@ void add_render_command(CLI::App& app) {
     cmd->add_option("--seed", o->seed, "random seed; the same seed gives the same image")
         ->capture_default_str();
     cmd->add_option("--time-limit", o->time_limit,
-                    "render whole sample passes until SECONDS are spent (overrides gather.spp)")
+                    "budget for all passes: after shooting and map builds, whole sample passes\n"
+                    "until SECONDS are spent (overrides gather.spp)")
         ->check(CLI::NonNegativeNumber)->type_name("SECONDS");
     cmd->add_flag("--quiet", o->quiet, "only warnings and errors on stderr");
     cmd->callback([o] { run_render(*o); });
