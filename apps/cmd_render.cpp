@@ -66,9 +66,17 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
     c.setup.compare_path_traced = config.caustic.compares(CausticEstimator::PathTraced);
     c.setup.photon_map_config = config.photonmap;
     if (!config.caustic.needs_photons()) return c;
-    auto no_maps = [&c] {
-        c.setup.estimator = CausticEstimator::PathTraced;
-        c.setup.compare_photon_map = c.setup.compare_illum_map = false;
+    // Without photons the maps are empty: every lookup gives zero, and the
+    // requested layers are still written.
+    auto no_maps = [&c, &config] {
+        if (config.caustic.needs_illum_maps()) {
+            c.illum_maps = std::make_unique<IlluminationMaps>();
+            c.setup.illum_maps = c.illum_maps.get();
+        }
+        if (config.caustic.needs_photon_map()) {
+            c.photon_map = std::make_unique<PhotonMap>(PhotonList{});
+            c.setup.photon_map = c.photon_map.get();
+        }
     };
     if (!scene.has_specular_shape()) {
         log_info("no specular shape in the scene: skipping the shooting pass (no caustics)");
@@ -143,6 +151,10 @@ void run_render(const RenderOptions& o) {
     progress.finish(gs.seconds, std::to_string(gs.passes) + " spp, " +
                                     std::to_string(static_cast<uint64_t>(rays_per_second)) +
                                     " rays/s");
+    if (gs.nonfinite_samples > 0) {
+        log_warning(std::to_string(gs.nonfinite_samples) +
+                    " camera samples had a NaN or infinite value and were dropped");
+    }
     if (gs.interrupted) log_warning("interrupted: writing the " + std::to_string(gs.passes) +
                                     " whole sample passes done so far (and a partial one)");
 
@@ -176,6 +188,7 @@ void run_render(const RenderOptions& o) {
     stats["rays"]["traced"] = gs.rays;
     stats["rays"]["shadow"] = gs.shadow_rays;
     stats["rays"]["per_second"] = rays_per_second;
+    stats["gather"]["nonfinite_samples"] = gs.nonfinite_samples;
     stats["config"] = toml_text_to_json(config_toml);
     stats["config_toml"] = config_toml;
     stats["total_seconds"] =

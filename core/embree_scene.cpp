@@ -4,6 +4,7 @@
 
 #include <cstring>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 
@@ -14,21 +15,35 @@ namespace caustica {
 
 namespace {
 
+// Embree may report errors from any thread (also while rendering): each is
+// logged at once, and the first is kept for the build check.
+struct ErrorSink {
+    std::mutex mutex;
+    std::string first;
+};
+
 void embree_error(void* user, RTCError code, const char* message) {
-    auto* last = static_cast<std::string*>(user);
-    *last = "Embree error " + std::to_string(static_cast<int>(code)) + ": " +
-            (message ? message : "");
+    auto* sink = static_cast<ErrorSink*>(user);
+    const std::string text =
+        "Embree error " + std::to_string(static_cast<int>(code)) + ": " + (message ? message : "");
+    log_warning(text);
+    std::lock_guard lock(sink->mutex);
+    if (sink->first.empty()) sink->first = text;
 }
 
 struct DeviceHandle {
     RTCDevice device = nullptr;
-    std::string last_error;
+    ErrorSink errors;
     DeviceHandle() {
         device = rtcNewDevice("verbose=0");
         if (!device) throw std::runtime_error("cannot create the Embree device");
-        rtcSetDeviceErrorFunction(device, embree_error, &last_error);
+        rtcSetDeviceErrorFunction(device, embree_error, &errors);
     }
     ~DeviceHandle() { rtcReleaseDevice(device); }
+    std::string first_error() {
+        std::lock_guard lock(errors.mutex);
+        return errors.first;
+    }
 };
 
 template <typename G>
@@ -161,8 +176,8 @@ EmbreeScene::EmbreeScene(const std::vector<Shape>& shapes) : impl_(std::make_uni
         rtcReleaseGeometry(geom);
     }
     rtcCommitScene(impl_->scene);
-    if (!impl_->device.last_error.empty()) {
-        throw std::runtime_error("building the ray engine's scene: " + impl_->device.last_error);
+    if (const std::string error = impl_->device.first_error(); !error.empty()) {
+        throw std::runtime_error("building the ray engine's scene: " + error);
     }
 }
 

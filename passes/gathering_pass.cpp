@@ -101,31 +101,47 @@ Color diffuse_reflectance(const Material& m) {
 
 }  // namespace
 
-void GatheringPass::add_map_caustics(const SurfaceInteraction& si, const Vec3& ng,
-                                     const Frame& frame, const Vec3& wo, const Material& material,
-                                     int diffuse_vertices, const Color& beta,
-                                     GatherScratch& scratch, PathContributions& out,
-                                     bool* map_used, bool* photon_map_used,
-                                     bool* illum_map_used) const {
+// The share of the path tracer's own caustic estimate (emission reached
+// through specular vertices after the BSDF sample bs at a diffuse vertex) that
+// a map does not cover: none for the photon map (it uses the full BSDF), the
+// glossy lobe's share f_glossy / f of the sampled direction for the
+// illumination maps (they hold the Lambertian part only), all without a map.
+Color GatheringPass::path_traced_share(const MapLookup& lookup, CausticEstimator e,
+                                       const Material& material, const BsdfSample& bs) const {
+    if (e == CausticEstimator::PhotonMap && lookup.photon_map) return Color(0.0f);
+    if (e == CausticEstimator::IllumMap && lookup.illum_map) {
+        if (!std::holds_alternative<PhongBsdf>(material) || bs.f.is_black()) return Color(0.0f);
+        const Color share = Color(1.0f) - diffuse_reflectance(material) * kInvPi / bs.f;
+        return Color(std::clamp(share.r, 0.0f, 1.0f), std::clamp(share.g, 0.0f, 1.0f),
+                     std::clamp(share.b, 0.0f, 1.0f));
+    }
+    return Color(1.0f);
+}
+
+GatheringPass::MapLookup GatheringPass::add_map_caustics(const SurfaceInteraction& si,
+                                                         const Vec3& ng, const Frame& frame,
+                                                         const Vec3& wo, const Material& material,
+                                                         int diffuse_vertices, const Color& beta,
+                                                         GatherScratch& scratch,
+                                                         PathContributions& out) const {
     const bool lookup = caustics_.lookup_all || diffuse_vertices == 1;
-    *photon_map_used = lookup && caustics_.uses_photon_map();
-    *illum_map_used = lookup && caustics_.uses_illum_maps();
-    *map_used = lookup && caustics_.estimator != CausticEstimator::PathTraced;
-    if (!lookup || material_albedo(material).is_black()) return;
-    if (*photon_map_used) {
+    const MapLookup used{lookup && caustics_.uses_photon_map(), lookup && caustics_.uses_illum_maps()};
+    if (!lookup || material_albedo(material).is_black()) return used;
+    if (used.photon_map) {
         const Color L = beta * caustics_.photon_map->estimate_radiance(
                                    si.sp.p, ng, frame, wo, material, caustics_.photon_map_config,
                                    scratch.photon_query);
         if (caustics_.estimator == CausticEstimator::PhotonMap) out.add(PathClass::Caustic, L);
         if (caustics_.compare_photon_map) out.add(PathClass::CausticPhotonMap, L);
     }
-    if (*illum_map_used) {
+    if (used.illum_map) {
         const SurfaceSide side = side_of(ng, frame.to_world(wo));
         const Color E = caustics_.illum_maps->irradiance(si.shape, si.primitive, si.sp.uv, side);
         const Color L = beta * diffuse_reflectance(material) * E * kInvPi;
         if (caustics_.estimator == CausticEstimator::IllumMap) out.add(PathClass::Caustic, L);
         if (caustics_.compare_illum_map) out.add(PathClass::CausticIllumMap, L);
     }
+    return used;
 }
 
 PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
@@ -142,9 +158,10 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
     int diffuse_vertices = 0;          // D vertices so far on the camera path
     bool specular_since_diffuse = false;
     bool prev_specular = true;         // the camera counts as a delta "vertex"
-    bool map_at_last_diffuse = false;  // the selected map covered L S+ D at the last D vertex
-    bool photon_map_at_last_diffuse = false;
-    bool illum_map_at_last_diffuse = false;
+    // Share of the path tracer's caustic kept at the last D vertex, for the
+    // selected estimator and each compared map (path_traced_share).
+    Color keep_selected(1.0f), keep_photon_map(1.0f), keep_illum_map(1.0f);
+    MapLookup lookup;
     float prev_bsdf_pdf = 0.0f;
     Vec3 prev_p(0.0f);
 
@@ -183,14 +200,14 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
                     out.add(diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect, L);
                 } else {
                     // L S+ D ...: the path tracer's own caustic estimate, kept
-                    // where no map was looked up at that diffuse vertex.
-                    if (!map_at_last_diffuse) out.add(PathClass::Caustic, L);
+                    // for the part no map covered at that diffuse vertex.
+                    out.add(PathClass::Caustic, L * keep_selected);
                     if (caustics_.compare_path_traced) out.add(PathClass::CausticPathTraced, L);
-                    if (caustics_.compare_photon_map && !photon_map_at_last_diffuse) {
-                        out.add(PathClass::CausticPhotonMap, L);
+                    if (caustics_.compare_photon_map) {
+                        out.add(PathClass::CausticPhotonMap, L * keep_photon_map);
                     }
-                    if (caustics_.compare_illum_map && !illum_map_at_last_diffuse) {
-                        out.add(PathClass::CausticIllumMap, L);
+                    if (caustics_.compare_illum_map) {
+                        out.add(PathClass::CausticIllumMap, L * keep_illum_map);
                     }
                 }
             }
@@ -209,9 +226,8 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
         if (diffuse_vertex) {
             ++diffuse_vertices;
             specular_since_diffuse = false;
-            add_map_caustics(*si, ng, frame, wo, material, diffuse_vertices, beta, scratch, out,
-                             &map_at_last_diffuse, &photon_map_at_last_diffuse,
-                             &illum_map_at_last_diffuse);
+            lookup = add_map_caustics(*si, ng, frame, wo, material, diffuse_vertices, beta,
+                                      scratch, out);
             // Next-event estimation.
             float select_pmf = 0.0f, u_light_c = 0.0f;
             if (!scene_.lights.empty()) {
@@ -247,6 +263,11 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
         // on the other: otherwise shading normals would leak light.
         const bool same_side = glm::dot(wi, ng) * glm::dot(-ray.d, ng) > 0.0f;
         if (same_side == bs->is_transmission()) break;
+        if (diffuse_vertex) {
+            keep_selected = path_traced_share(lookup, caustics_.estimator, material, *bs);
+            keep_photon_map = path_traced_share(lookup, CausticEstimator::PhotonMap, material, *bs);
+            keep_illum_map = path_traced_share(lookup, CausticEstimator::IllumMap, material, *bs);
+        }
         beta *= bs->f * (abs_cos_theta(bs->wi) / bs->pdf);
         if (bs->is_specular()) {
             specular_since_diffuse = true;
@@ -291,8 +312,12 @@ GatherStats GatheringPass::render(Film& film, const RenderControl& control) cons
                             for (int x = tx * ts; x < std::min(w, (tx + 1) * ts); ++x) {
                                 PathContributions c =
                                     sample_pixel(x, y, static_cast<uint32_t>(pass), local);
-                                for (Color& v : c.L) {
-                                    if (!v.is_finite()) v = Color(0.0f);
+                                bool finite = true;
+                                for (const Color& v : c.L) finite = finite && v.is_finite();
+                                if (!finite) {
+                                    // Counted and reported; never written to the image.
+                                    c = PathContributions{};
+                                    ++local.nonfinite;
                                 }
                                 film.add_sample(x, y, c);
                             }
@@ -319,6 +344,7 @@ GatherStats GatheringPass::render(Film& film, const RenderControl& control) cons
     for (const GatherScratch& c : scratch) {
         stats.rays += c.counters.rays;
         stats.shadow_rays += c.counters.shadow_rays;
+        stats.nonfinite_samples += c.nonfinite;
     }
     stats.samples = film.total_samples();
     stats.seconds = std::chrono::duration<double>(clock::now() - start).count();

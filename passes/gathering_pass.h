@@ -106,6 +106,7 @@ struct RayCounters {
 struct GatherScratch {
     RayCounters counters;
     PhotonQuery photon_query;
+    uint64_t nonfinite = 0;  // camera samples with a NaN or infinite value, dropped
 };
 
 struct GatherStats {
@@ -114,6 +115,7 @@ struct GatherStats {
     uint64_t samples = 0;    // camera samples taken (all pixels)
     uint64_t rays = 0;       // intersection + shadow rays
     uint64_t shadow_rays = 0;
+    uint64_t nonfinite_samples = 0;  // dropped (set to zero) before reaching the film
     bool interrupted = false;
 };
 
@@ -128,12 +130,19 @@ public:
 private:
     bool shadow_ray_blocked(const Vec3& p, const Vec3& n_out, const LightLiSample& ls,
                             RayCounters& counters) const;
+    // Which maps were looked up at a diffuse vertex.
+    struct MapLookup {
+        bool photon_map = false;
+        bool illum_map = false;
+    };
     // The caustic from the maps at a diffuse vertex, into the selected and
-    // the compared layers; reports whether a map covered L S+ D there.
-    void add_map_caustics(const SurfaceInteraction& si, const Vec3& ng, const Frame& frame,
-                          const Vec3& wo, const Material& material, int diffuse_vertices,
-                          const Color& beta, GatherScratch& scratch, PathContributions& out,
-                          bool* map_used, bool* photon_map_used, bool* illum_map_used) const;
+    // the compared layers.
+    MapLookup add_map_caustics(const SurfaceInteraction& si, const Vec3& ng, const Frame& frame,
+                               const Vec3& wo, const Material& material, int diffuse_vertices,
+                               const Color& beta, GatherScratch& scratch,
+                               PathContributions& out) const;
+    Color path_traced_share(const MapLookup& lookup, CausticEstimator e, const Material& material,
+                            const BsdfSample& bs) const;
     const Scene& scene_;
     GatherConfig config_;
     CausticSetup caustics_;

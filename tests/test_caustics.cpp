@@ -205,8 +205,16 @@ TEST(Caustics, PhotonMapAndPathTracingPartitionTheSamePaths) {
     EXPECT_LT(se, 0.1 * pt) << "the comparison must have resolving power";
 }
 
-TEST(Caustics, IlluminationMapsAndPathTracingPartitionTheSamePaths) {
-    const Scene scene = scene_from_string(kLargeLightScene);
+// The illumination maps hold the Lambertian part of a caustic only; on a
+// Phong floor the path tracer keeps the glossy lobe's share at that vertex,
+// so the two still partition the same paths.
+class IllumMapPartition : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(IllumMapPartition, AgreesWithPathTracingOnTheSamePaths) {
+    std::string text = kLargeLightScene;
+    const std::string diffuse = "type = \"diffuse\"\n    albedo = 0.7";
+    text.replace(text.find(diffuse), diffuse.size(), GetParam());
+    const Scene scene = scene_from_string(text);
     ShootingConfig shoot;
     shoot.photons = 2'000'000;
     const PhotonList photons = ShootingPass(scene, shoot, 5).run(nullptr);
@@ -231,6 +239,12 @@ TEST(Caustics, IlluminationMapsAndPathTracingPartitionTheSamePaths) {
         << "illumination maps " << im_mean << ", path traced " << pt << ", standard error " << se;
     EXPECT_LT(se, 0.1 * pt);
 }
+
+INSTANTIATE_TEST_SUITE_P(
+    Floors, IllumMapPartition,
+    ::testing::Values("type = \"diffuse\"\n    albedo = 0.7",
+                      "type = \"phong\"\n    diffuse = 0.4\n    specular = 0.5\n    exponent = 8"),
+    [](const auto& param) { return param.index == 0 ? std::string("Diffuse") : std::string("Phong"); });
 
 TEST(Caustics, MapRendersAreDeterministicAcrossThreadCounts) {
     const Scene scene = scene_from_string(kLargeLightScene);
