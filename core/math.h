@@ -65,6 +65,9 @@ inline Vec3 spherical_direction(float sin_theta, float cos_theta, float phi) {
             std::clamp(cos_theta, -1.0f, 1.0f)};
 }
 
+// The geometric normal on the side of direction w.
+inline Vec3 facing(const Vec3& ng, const Vec3& w) { return glm::dot(ng, w) >= 0.0f ? ng : -ng; }
+
 // Offsets a ray origin along the geometric normal by a few ulps so that the
 // new ray cannot re-hit the surface it leaves (Wächter and Binder, "A Fast and
 // Robust Method for Avoiding Self-Intersection", Ray Tracing Gems, ch. 6).

@@ -91,7 +91,10 @@ std::string TomlTable::file_of(std::string_view key) const {
 }
 
 void TomlTable::fail(std::string_view key, const std::string& message) const {
-    throw InputError(file_of(key), line_of(key), key_path(key), message);
+    const std::string file = file_of(key);
+    // A value from the command line (--set) has no line worth naming.
+    const int line = file.rfind("--set ", 0) == 0 ? 0 : line_of(key);
+    throw InputError(file, line, key_path(key), message);
 }
 
 const toml::node* TomlTable::get(std::string_view key) const {

@@ -515,11 +515,22 @@ Color PhotonMap::estimate_radiance(const Vec3& p, const Vec3& n_geometric, const
                                    const PhotonMapConfig& c, PhotonQuery& scratch,
                                    float* radius_used) const {
     const Vec3 wo = shading.to_world(wo_local);
-    const Vec3 n = glm::dot(n_geometric, wo) >= 0.0f ? n_geometric : -n_geometric;
+    const Vec3 n = facing(n_geometric, wo);
     const float r = gather(p, n, c, scratch);
     if (radius_used) *radius_used = r;
     Color L;
     if (!(r > 0.0f)) return L;
+    // A Lambertian surface without shading normals reflects every accepted
+    // photon (they all arrived on wo's side) by albedo / pi.
+    const auto* diffuse = std::get_if<DiffuseBsdf>(&m);
+    if (diffuse && std::abs(glm::dot(shading.n, n)) > 1.0f - 1e-6f) {
+        Color E;
+        for (size_t i = 0; i < scratch.count_; ++i) {
+            const PhotonNeighbor& q = scratch.found_[i];
+            E += power(q.index) * kernel_weight(c.kernel, std::sqrt(q.d2), r);
+        }
+        return E * diffuse->albedo * kInvPi;
+    }
     for (size_t i = 0; i < scratch.count_; ++i) {
         const PhotonNeighbor& q = scratch.found_[i];
         const float w = kernel_weight(c.kernel, std::sqrt(q.d2), r);

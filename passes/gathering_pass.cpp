@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/sampler.h"
+#include "core/scattering.h"
 
 namespace caustica {
 
@@ -69,9 +70,6 @@ GatheringPass::GatheringPass(const Scene& scene, const GatherConfig& config,
 }
 
 namespace {
-
-// The geometric normal on the side of direction w.
-Vec3 facing(const Vec3& ng, const Vec3& w) { return glm::dot(ng, w) >= 0.0f ? ng : -ng; }
 
 }  // namespace
 
@@ -174,12 +172,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
         const Material& material = scene_.materials[shape.material];
         const Vec3 ng = si->sp.ng;
 
-        // Beer-Lambert absorption over a segment that ran inside a dielectric.
-        if (const auto* d = std::get_if<DielectricBsdf>(&material)) {
-            if (!d->absorption.is_black() && glm::dot(ray.d, ng) > 0.0f) {
-                beta *= exp(d->absorption * -si->t);
-            }
-        }
+        beta *= segment_transmittance(material, ray.d, ng, si->t);
 
         // Emission found by the path (camera ray or BSDF sample).
         if (shape.light >= 0) {
@@ -259,10 +252,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
         const auto bs = bsdf_sample(material, wo, u_bsdf_lobe, u_bsdf, TransportMode::Radiance);
         if (!bs || bs->pdf <= 0.0f || bs->f.is_black()) break;
         const Vec3 wi = frame.to_world(bs->wi);
-        // A reflection must leave on the side it arrived from, a transmission
-        // on the other: otherwise shading normals would leak light.
-        const bool same_side = glm::dot(wi, ng) * glm::dot(-ray.d, ng) > 0.0f;
-        if (same_side == bs->is_transmission()) break;
+        if (!leaves_on_its_side(-ray.d, wi, ng, bs->is_transmission())) break;
         if (diffuse_vertex) {
             keep_selected = path_traced_share(lookup, caustics_.estimator, material, *bs);
             keep_photon_map = path_traced_share(lookup, CausticEstimator::PhotonMap, material, *bs);
@@ -280,11 +270,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
 
         // Russian roulette on the throughput (with the radiance scaling by
         // eta^2 removed, as pbrt-v4 does).
-        if (depth + 1 >= config_.rr_depth) {
-            const float q = std::max(0.0f, 1.0f - (beta * eta_scale).max_component());
-            if (u_rr < q) break;
-            beta /= 1.0f - q;
-        }
+        if (depth + 1 >= config_.rr_depth && !survive_roulette(beta * eta_scale, u_rr, &beta)) break;
         if (!beta.is_finite()) break;
     }
     return out;

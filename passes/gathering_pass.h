@@ -45,6 +45,8 @@ struct GatherConfig {
 
 // Estimators of the caustic paths L S+ D.
 enum class CausticEstimator { PathTraced, PhotonMap, IllumMap };
+inline constexpr CausticEstimator kCausticEstimators[] = {
+    CausticEstimator::PhotonMap, CausticEstimator::IllumMap, CausticEstimator::PathTraced};
 const char* estimator_name(CausticEstimator e);
 
 // How the gathering pass obtains caustics. With a map estimator, emission

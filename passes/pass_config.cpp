@@ -9,11 +9,12 @@ namespace caustica {
 namespace {
 
 CausticEstimator parse_estimator(const TomlTable& t, std::string_view key, const std::string& v) {
-    if (v == "pathtraced") return CausticEstimator::PathTraced;
-    if (v == "photonmap") return CausticEstimator::PhotonMap;
-    if (v == "illummap") return CausticEstimator::IllumMap;
-    t.fail(key, "unknown value \"" + v +
-                    "\"; expected \"photonmap\", \"illummap\" or \"pathtraced\"");
+    std::string expected;
+    for (const CausticEstimator e : kCausticEstimators) {
+        if (v == estimator_name(e)) return e;
+        expected += (expected.empty() ? "\"" : ", \"") + std::string(estimator_name(e)) + "\"";
+    }
+    t.fail(key, "unknown value \"" + v + "\"; expected one of " + expected);
 }
 
 }  // namespace
@@ -110,12 +111,14 @@ void apply_override(toml::table& root, const std::string& assignment) {
         throw InputError("--set", 0, key, "expected section.key=value (e.g. gather.spp=16)");
     }
     const std::string section = key.substr(0, dot), name = key.substr(dot + 1);
-    const toml::table doc =
+    toml::table doc =
         parse_toml_string("value = " + normalise_value(assignment.substr(eq + 1)), source);
     if (!root.contains(section)) root.insert(section, toml::table{});
     toml::table* t = root[section].as_table();
     if (!t) throw InputError("--set", 0, section, "is not a section");
-    t->insert_or_assign(name, *doc.get("value"));
+    // Moved, not copied: toml++ keeps a node's source (here the --set text,
+    // for error messages) only when it is moved.
+    t->insert_or_assign(name, std::move(*doc.get("value")));
 }
 
 PassConfig PassConfig::load(const std::optional<std::string>& file,

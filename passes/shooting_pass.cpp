@@ -1,5 +1,7 @@
 #include "passes/shooting_pass.h"
 
+#include "core/scattering.h"
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -188,9 +190,6 @@ namespace {
 constexpr uint64_t kChunkSize = 4096;               // photon paths per parallel work unit
 constexpr uint64_t kShootStream = 0x73686f6f74ULL;  // "shoot": the photon streams' key
 
-// The geometric normal on the side of direction w.
-Vec3 facing(const Vec3& ng, const Vec3& w) { return glm::dot(ng, w) >= 0.0f ? ng : -ng; }
-
 }  // namespace
 
 ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uint64_t seed)
@@ -257,12 +256,7 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
         const Material& material = scene_.material_of(*si);
         const Vec3 ng = si->sp.ng;
 
-        // Beer-Lambert absorption over a segment that ran inside a dielectric.
-        if (const auto* d = std::get_if<DielectricBsdf>(&material)) {
-            if (!d->absorption.is_black() && glm::dot(ray.d, ng) > 0.0f) {
-                beta *= exp(d->absorption * -si->t);
-            }
-        }
+        beta *= segment_transmittance(material, ray.d, ng, si->t);
 
         if (!is_specular(material)) {
             if (bounces == 0) return;  // direct light: not a caustic
@@ -283,10 +277,8 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
         const auto bs = bsdf_sample(material, wo, u.x, Vec2(0.5f), TransportMode::Importance);
         if (!bs || !(bs->pdf > 0.0f) || bs->f.is_black()) return;
         const Vec3 wi = frame.to_world(bs->wi);
-        // A reflection must leave on the side it arrived from, a transmission
-        // on the other: otherwise shading normals would leak light.
+        if (!leaves_on_its_side(-ray.d, wi, ng, bs->is_transmission())) return;
         const float cos_in_g = glm::dot(-ray.d, ng), cos_out_g = glm::dot(wi, ng);
-        if ((cos_in_g * cos_out_g > 0.0f) == bs->is_transmission()) return;
         beta *= bs->f * (abs_cos_theta(bs->wi) / bs->pdf);
         // Adjoint BSDF with shading normals (Veach 1997, sec. 5.3.2): importance
         // scattered from wo to wi picks up |wo.ns| |wi.ng| / (|wo.ng| |wi.ns|).
@@ -298,11 +290,7 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
         ray = Ray{offset_ray_origin(si->sp.p, facing(ng, wi)), wi};
 
         // Russian roulette on the throughput.
-        if (bounces + 1 >= config_.rr_depth) {
-            const float q = std::max(0.0f, 1.0f - beta.max_component());
-            if (u.y < q) return;
-            beta /= 1.0f - q;
-        }
+        if (bounces + 1 >= config_.rr_depth && !survive_roulette(beta, u.y, &beta)) return;
         if (!beta.is_finite()) return;
     }
 }

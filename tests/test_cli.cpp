@@ -177,7 +177,7 @@ INSTANTIATE_TEST_SUITE_P(
         CliError{"", "[gather]\nspp = \"many\"\n",
                  "passes.toml:2: gather.spp: expected an integer, found a string"},
         CliError{"", "[gathr]\nspp = 4\n", "passes.toml:1: gathr: unknown key; did you mean"},
-        CliError{"--set gather.spp=0", "", "gather.spp: must be in [1, 16777216]"},
+        CliError{"--set gather.spp=0", "", "--set gather.spp=0: gather.spp: must be in [1, 16777216]"},
         CliError{"--set gather.sp=4", "", "gather.sp: unknown key; did you mean \"spp\"?"},
         CliError{"--set gather", "", "expected section.key=value"},
         CliError{"--set caustic.estimator=magic", "", "caustic.estimator: unknown value \"magic\""},
