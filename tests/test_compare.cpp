@@ -293,20 +293,9 @@ TEST(ErrorDiagram, ColoursBarAndLabels) {
 
 // ---- the command line -------------------------------------------------------
 
-struct RunResult {
-    int status;
-    std::string output;
-};
+using testing::RunResult;
 
-RunResult run(const std::string& args) {
-    const std::string cmd = std::string(CAUSTICA_BINARY) + " " + args + " 2>&1";
-    FILE* pipe = popen(cmd.c_str(), "r");
-    std::string out;
-    std::array<char, 4096> buf{};
-    while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
-    const int status = pclose(pipe);
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+RunResult run(const std::string& args) { return testing::run_caustica(args); }
 
 std::string write_image(const TempDir& dir, const std::string& name, std::vector<ImageLayer> layers,
                         int w = kW, int h = kH) {

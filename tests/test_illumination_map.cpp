@@ -153,20 +153,11 @@ void expect_power_conserved(const IlluminationMaps& maps, uint32_t shape, Surfac
 // ------------------------------------------------------------------ config
 
 IllumMapConfig parse_config(const std::string& text) {
-    const toml::table root = parse_toml_string(text, "passes.toml");
-    const TomlTable table(*root["illummap"].as_table(), "illummap", "passes.toml");
-    IllumMapConfig c;
-    c.parse(table);
-    return c;
+    return testing::parse_config_section<IllumMapConfig>(text, "illummap");
 }
 
 std::string parse_error(const std::string& text) {
-    try {
-        parse_config(text);
-    } catch (const InputError& e) {
-        return e.what();
-    }
-    return "(no error)";
+    return testing::config_error<IllumMapConfig>(text, "illummap");
 }
 
 TEST(IllumMapConfig, ParsesEveryKeyAndRoundTrips) {

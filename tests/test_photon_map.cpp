@@ -535,20 +535,11 @@ TEST(PhotonMapTest, FewerThanKPhotonsUseMaxRadius) {
 // ------------------------------------------------------------ configuration
 
 PhotonMapConfig parse_config(const std::string& text) {
-    const toml::table root = parse_toml_string(text, "passes.toml");
-    const TomlTable table(*root["photonmap"].as_table(), "photonmap", "passes.toml");
-    PhotonMapConfig c;
-    c.parse(table);
-    return c;
+    return testing::parse_config_section<PhotonMapConfig>(text, "photonmap");
 }
 
 std::string parse_error(const std::string& text) {
-    try {
-        parse_config(text);
-    } catch (const InputError& e) {
-        return e.what();
-    }
-    return "(no error)";
+    return testing::config_error<PhotonMapConfig>(text, "photonmap");
 }
 
 TEST(PhotonMapConfigTest, ParsesEveryKey) {

@@ -666,20 +666,11 @@ TEST(Shooting, OneSidedLightFacingAwayStoresNothing) {
 // ---------------------------------------------------------------- config
 
 ShootingConfig parse_shoot(const std::string& text) {
-    const toml::table root = parse_toml_string(text, "passes.toml");
-    const TomlTable t(root, "", "passes.toml");
-    ShootingConfig config;
-    config.parse(*t.table("shoot"));
-    return config;
+    return testing::parse_config_section<ShootingConfig>(text, "shoot");
 }
 
 std::string parse_error(const std::string& text) {
-    try {
-        parse_shoot(text);
-    } catch (const InputError& e) {
-        return e.what();
-    }
-    return "";
+    return testing::config_error<ShootingConfig>(text, "shoot");
 }
 
 TEST(Shooting, ConfigParsesChecksAndPrints) {
@@ -706,7 +697,7 @@ TEST(Shooting, ConfigParsesChecksAndPrints) {
     EXPECT_NE(huge.find("16 GiB"), std::string::npos) << huge;
     EXPECT_NE(parse_error("[shoot]\nphotons = 4294967297\n").find("photons"), std::string::npos)
         << "no wrap-around into range";
-    EXPECT_EQ(parse_error("[shoot]\nphotons = 268435456\n"), "");
+    EXPECT_EQ(parse_error("[shoot]\nphotons = 268435456\n"), "(no error)");
     EXPECT_NE(parse_error("[shoot]\nmax_depth = 0\n").find("max_depth"), std::string::npos);
     EXPECT_NE(parse_error("[shoot]\nmax_depth = 4294967297\n").find("max_depth"),
               std::string::npos);

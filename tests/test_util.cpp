@@ -1,6 +1,10 @@
 #include "tests/test_util.h"
 
+#include <sys/wait.h>
+
+#include <array>
 #include <cctype>
+#include <cstdio>
 #include <cstdlib>
 #include <random>
 
@@ -65,6 +69,16 @@ RegionEstimate estimate_region(const Scene& scene, const GatherConfig& config, i
     RegionEstimate est;
     for (const RegionEstimate& r : rows) est.merge(r);
     return est;
+}
+
+RunResult run_caustica(const std::string& args) {
+    const std::string cmd = std::string(CAUSTICA_BINARY) + " " + args + " 2>&1";
+    FILE* pipe = popen(cmd.c_str(), "r");
+    std::string out;
+    std::array<char, 4096> buf{};
+    while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
+    const int status = pclose(pipe);
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
 std::string test_name(const std::string& description) {
