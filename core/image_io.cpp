@@ -275,16 +275,26 @@ std::string read_image_attribute(const std::string& path, const std::string& nam
     return std::string(in->spec().get_string_attribute(name));
 }
 
-void write_png_preview(const std::string& path, int width, int height,
-                       const std::vector<float>& rgb, float exposure) {
+namespace {
+
+// The spec of an 8-bit sRGB PNG, after checking that `values` fill it.
+OIIO::ImageSpec png_spec(const std::string& path, int width, int height, size_t values) {
     if (width <= 0 || height <= 0) fail("cannot write PNG", path, "empty image");
-    if (rgb.size() != size_t(width) * size_t(height) * 3) {
+    if (values != size_t(width) * size_t(height) * 3) {
         fail("cannot write PNG", path,
-             std::to_string(rgb.size()) + " values for a " + std::to_string(width) + "x" +
+             std::to_string(values) + " values for a " + std::to_string(width) + "x" +
                  std::to_string(height) + " RGB image");
     }
     OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
     spec.attribute("oiio:ColorSpace", "sRGB");
+    return spec;
+}
+
+}  // namespace
+
+void write_png_preview(const std::string& path, int width, int height,
+                       const std::vector<float>& rgb, float exposure) {
+    const OIIO::ImageSpec spec = png_spec(path, width, height, rgb.size());
     write_atomic_image<uint8_t>(
         path, "png", ".png", "cannot write PNG", spec, [&](int y0, int y1, uint8_t* band) {
             const size_t begin = size_t(y0) * size_t(width) * 3;
@@ -309,14 +319,7 @@ void write_png_preview(const std::string& path, int width, int height,
 
 void write_png_rgb8(const std::string& path, int width, int height,
                     const std::vector<uint8_t>& rgb) {
-    if (width <= 0 || height <= 0) fail("cannot write PNG", path, "empty image");
-    if (rgb.size() != size_t(width) * size_t(height) * 3) {
-        fail("cannot write PNG", path,
-             std::to_string(rgb.size()) + " values for a " + std::to_string(width) + "x" +
-                 std::to_string(height) + " RGB image");
-    }
-    OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
-    spec.attribute("oiio:ColorSpace", "sRGB");
+    const OIIO::ImageSpec spec = png_spec(path, width, height, rgb.size());
     write_atomic_image<uint8_t>(
         path, "png", ".png", "cannot write PNG", spec, [&](int y0, int y1, uint8_t* band) {
             const size_t row = size_t(width) * 3;
