@@ -4,20 +4,20 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <memory>
 #include <optional>
 
 #include "apps/commands.h"
+#include "apps/config_options.h"
 #include "apps/progress.h"
 #include "apps/render_output.h"
 #include "core/log.h"
 #include "core/scene_loader.h"
-#include "mapping/illumination_map.h"
-#include "mapping/photon_map.h"
 #include "passes/pass_config.h"
-#include "passes/shooting_pass.h"
+#include "passes/render_job.h"
 
 namespace caustica {
 
@@ -28,9 +28,7 @@ std::atomic<bool> g_interrupted{false};
 extern "C" void on_sigint(int) { g_interrupted = true; }
 
 struct RenderOptions {
-    std::string scene;
-    std::string passes;
-    std::vector<std::string> overrides;
+    ConfigOptions config;
     std::string out_dir = "out";
     int threads = 0;
     uint64_t seed = 1;
@@ -38,82 +36,87 @@ struct RenderOptions {
     bool quiet = false;
 };
 
-// passes.toml beside scene.toml, when --passes is not given.
-std::optional<std::string> find_passes_file(const RenderOptions& o) {
-    if (!o.passes.empty()) return o.passes;
-    const auto beside = std::filesystem::path(o.scene).parent_path() / "passes.toml";
-    if (std::filesystem::exists(beside)) return beside.string();
-    return std::nullopt;
+nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const PassConfig& config,
+                            const RenderResult& r, double load_seconds, int thread_count) {
+    const GatherStats& gs = r.gather;
+    nlohmann::json stats;
+    stats["scene"] = o.config.scene;
+    stats["name"] = scene.name;
+    stats["resolution"] = {scene.camera.width, scene.camera.height};
+    stats["seed"] = o.seed;
+    stats["threads"] = thread_count;
+    stats["time_limit_seconds"] = o.time_limit;
+    stats["interrupted"] = gs.interrupted;
+    stats["passes"]["load"]["seconds"] = load_seconds;
+    stats["passes"]["gather"]["seconds"] = gs.seconds;
+    stats["passes"]["shoot"]["seconds"] = r.shoot.seconds;
+    stats["passes"]["build_index"]["seconds"] = r.index_seconds;
+    stats["photons"]["emitted"] = r.shoot.paths_emitted;
+    stats["photons"]["stored"] = r.shoot.photons_stored;
+    stats["memory"]["photon_map_bytes"] = r.photon_map_bytes;
+    stats["memory"]["illumination_map_bytes"] = r.illum_map_bytes;
+    if (r.illum_stats) {
+        stats["illummap"]["surfaces"] = r.illum_stats->surfaces;
+        stats["illummap"]["charts"] = r.illum_stats->charts;
+        stats["illummap"]["texels"] = r.illum_stats->texels;
+        stats["passes"]["illummap"]["seconds"] = r.illummap_seconds;
+    }
+    stats["caustic"]["estimator"] = estimator_name(config.caustic.estimator);
+    stats["caustic"]["progressive"] = config.caustic.progressive;
+    stats["caustic"]["iterations"] = r.iterations;
+    if (config.caustic.progressive) stats["caustic"]["final_radius_scale"] = r.final_radius_scale;
+    stats["gather"]["spp"] = gs.passes;
+    stats["gather"]["samples"] = gs.samples;
+    stats["gather"]["nonfinite_samples"] = gs.nonfinite_samples;
+    stats["rays"]["traced"] = gs.rays;
+    stats["rays"]["shadow"] = gs.shadow_rays;
+    stats["rays"]["per_second"] = gs.seconds > 0.0 ? gs.rays / gs.seconds : 0.0;
+    if (r.noise) {
+        stats["noise"]["halves_relmse"] = r.noise->halves_relmse;
+        stats["noise"]["estimated_relmse"] = r.noise->estimated_relmse;
+    }
+    const std::string config_toml = config.to_toml();
+    stats["config"] = toml_text_to_json(config_toml);
+    stats["config_toml"] = config_toml;
+    stats["config_source"] = config.source;
+    return stats;
 }
 
-// The light caches the pass configuration asks for: the shooting pass and
-// the photon map, skipped with a notice when the scene has no specular shape.
-struct CausticCaches {
-    CausticSetup setup;
-    ShootStats shoot;
-    double index_seconds = 0.0;
-    std::unique_ptr<PhotonMap> photon_map;
-    std::unique_ptr<IlluminationMaps> illum_maps;
-};
+void report(const RenderResult& r, bool progressive) {
+    if (r.gather.nonfinite_samples > 0) {
+        log_warning(std::to_string(r.gather.nonfinite_samples) +
+                    " camera samples had a NaN or infinite value and were dropped");
+    }
+    if (r.gather.interrupted) {
+        log_warning("interrupted: writing the " + std::to_string(r.gather.passes) +
+                    " whole sample passes done so far (and a partial one)");
+    }
+    if (progressive) {
+        log_info("progressive: " + std::to_string(r.iterations) + " iterations, radius now " +
+                 std::to_string(r.final_radius_scale) + " of the first");
+    }
+    if (r.noise) {
+        log_info("noise: relative MSE between the halves " +
+                 std::to_string(r.noise->halves_relmse) + ", of their average about " +
+                 std::to_string(r.noise->estimated_relmse));
+    }
+}
 
-CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config, uint64_t seed,
-                                   bool quiet) {
-    CausticCaches c;
-    c.setup.estimator = config.caustic.estimator;
-    c.setup.lookup_all = config.caustic.lookup_all;
-    c.setup.compare_photon_map = config.caustic.compares(CausticEstimator::PhotonMap);
-    c.setup.compare_illum_map = config.caustic.compares(CausticEstimator::IllumMap);
-    c.setup.compare_path_traced = config.caustic.compares(CausticEstimator::PathTraced);
-    c.setup.photon_map_config = config.photonmap;
-    if (!config.caustic.needs_photons()) return c;
-    // Without photons the maps are empty: every lookup gives zero, and the
-    // requested layers are still written.
-    auto no_maps = [&c, &config] {
-        if (config.caustic.needs_illum_maps()) {
-            c.illum_maps = std::make_unique<IlluminationMaps>();
-            c.setup.illum_maps = c.illum_maps.get();
-        }
-        if (config.caustic.needs_photon_map()) {
-            c.photon_map = std::make_unique<PhotonMap>(PhotonList{});
-            c.setup.photon_map = c.photon_map.get();
-        }
-    };
-    if (!scene.has_specular_shape()) {
-        log_info("no specular shape in the scene: skipping the shooting pass (no caustics)");
-        no_maps();
-        return c;
+PreviewOptions preview_options(const OutputConfig& output) {
+    PreviewOptions p;
+    p.png = output.png;
+    p.exposure = std::exp2(output.exposure);
+    for (const Diagnostic d : kDiagnostics) {
+        if (d != Diagnostic::Albedo) p.self_scaled.insert(diagnostic_name(d));
     }
-    const ShootingPass shoot(scene, config.shoot, seed);
-    const PhotonList photons = shoot.run(&c.shoot);
-    ProgressReporter("shoot", quiet)
-        .finish(c.shoot.seconds, std::to_string(c.shoot.paths_emitted) + " paths, " +
-                                     std::to_string(c.shoot.photons_stored) + " photons stored");
-    if (photons.photons.empty()) {
-        log_warning("the shooting pass stored no photon: no caustic reaches a diffuse surface");
-        no_maps();
-        return c;
-    }
-    if (config.caustic.needs_illum_maps()) {
-        c.illum_maps = std::make_unique<IlluminationMaps>(scene, photons, config.illummap);
-        c.setup.illum_maps = c.illum_maps.get();
-        log_info(c.illum_maps->summary());
-    }
-    if (!config.caustic.needs_photon_map()) return c;
-    c.photon_map = std::make_unique<PhotonMap>(photons);
-    c.photon_map->build_occupancy(2.0f * config.photonmap.max_radius);
-    c.index_seconds = c.photon_map->build_seconds();
-    c.setup.photon_map = c.photon_map.get();
-    log_info("photon map: " + std::to_string(c.photon_map->size()) + " photons, " +
-             std::to_string(c.photon_map->memory_bytes() / (1 << 20)) + " MiB, kd-tree built in " +
-             std::to_string(c.index_seconds) + " s");
-    return c;
+    return p;
 }
 
 void run_render(const RenderOptions& o) {
     if (o.quiet) set_log_level(LogLevel::Warning);
     const auto t0 = std::chrono::steady_clock::now();
-    const PassConfig config = PassConfig::load(find_passes_file(o), o.overrides);
-    const Scene scene = load_scene(o.scene);
+    const PassConfig config = o.config.resolve();
+    const Scene scene = load_scene(o.config.scene);
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log_info("loaded " + scene.summary() + " in " + std::to_string(load_seconds) + " s");
@@ -127,76 +130,33 @@ void run_render(const RenderOptions& o) {
 
     g_interrupted = false;
     const auto previous = std::signal(SIGINT, on_sigint);
-    const auto t_passes = std::chrono::steady_clock::now();
-    const CausticCaches caches = build_caustic_caches(scene, config, o.seed, o.quiet);
-    Film film(scene.camera.width, scene.camera.height);
-    const GatheringPass gather(scene, config.gather, caches.setup, o.seed);
-    ProgressReporter progress("gather", o.quiet);
+    ProgressReporter progress(config.caustic.progressive ? "render" : "gather", o.quiet);
     RenderControl control;
-    if (o.time_limit > 0.0) {
-        // The budget covers every pass: the gathering pass gets what is left.
-        const double spent =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t_passes).count();
-        control.time_limit_seconds = std::max(1e-3, o.time_limit - spent);
-    }
+    control.time_limit_seconds = o.time_limit;
     control.interrupt = &g_interrupted;
+    const char* unit = config.caustic.progressive ? "iteration " : "pass ";
     control.progress = [&](int done, int planned, double elapsed, double frac) {
         progress.update(frac, elapsed,
-                        planned > 0 ? "pass " + std::to_string(done) + "/" + std::to_string(planned)
-                                    : "pass " + std::to_string(done));
+                        unit + std::to_string(done) +
+                            (planned > 0 ? "/" + std::to_string(planned) : std::string()));
     };
-    const GatherStats gs = gather.render(film, control);
+    const RenderResult r = render_scene(scene, config, o.seed, control);
     std::signal(SIGINT, previous);
-    const double rays_per_second = gs.seconds > 0.0 ? gs.rays / gs.seconds : 0.0;
-    progress.finish(gs.seconds, std::to_string(gs.passes) + " spp, " +
-                                    std::to_string(static_cast<uint64_t>(rays_per_second)) +
-                                    " rays/s");
-    if (gs.nonfinite_samples > 0) {
-        log_warning(std::to_string(gs.nonfinite_samples) +
-                    " camera samples had a NaN or infinite value and were dropped");
-    }
-    if (gs.interrupted) log_warning("interrupted: writing the " + std::to_string(gs.passes) +
-                                    " whole sample passes done so far (and a partial one)");
+    const double rays_per_second = r.gather.seconds > 0.0 ? r.gather.rays / r.gather.seconds : 0.0;
+    progress.finish(r.gather.seconds, std::to_string(r.gather.passes) + " spp, " +
+                                          std::to_string(static_cast<uint64_t>(rays_per_second)) +
+                                          " rays/s");
+    report(r, config.caustic.progressive);
 
-    const std::string config_toml = config.to_toml();
-    nlohmann::json stats;
-    stats["scene"] = o.scene;
-    stats["name"] = scene.name;
-    stats["resolution"] = {scene.camera.width, scene.camera.height};
-    stats["seed"] = o.seed;
-    stats["threads"] = thread_count;
-    stats["time_limit_seconds"] = o.time_limit;
-    stats["interrupted"] = gs.interrupted;
-    stats["passes"]["load"]["seconds"] = load_seconds;
-    stats["passes"]["gather"]["seconds"] = gs.seconds;
-    stats["passes"]["shoot"]["seconds"] = caches.shoot.seconds;
-    stats["passes"]["build_index"]["seconds"] = caches.index_seconds;
-    stats["photons"]["emitted"] = caches.shoot.paths_emitted;
-    stats["photons"]["stored"] = caches.shoot.photons_stored;
-    stats["memory"]["photon_map_bytes"] = caches.photon_map ? caches.photon_map->memory_bytes() : 0;
-    stats["memory"]["illumination_map_bytes"] = caches.illum_maps ? caches.illum_maps->memory_bytes() : 0;
-    if (caches.illum_maps) {
-        const IllumMapStats& is = caches.illum_maps->stats();
-        stats["illummap"]["surfaces"] = is.surfaces;
-        stats["illummap"]["charts"] = is.charts;
-        stats["illummap"]["texels"] = is.texels;
-        stats["passes"]["illummap"]["seconds"] = is.build_seconds;
-    }
-    stats["caustic"]["estimator"] = estimator_name(caches.setup.estimator);
-    stats["gather"]["spp"] = gs.passes;
-    stats["gather"]["samples"] = gs.samples;
-    stats["rays"]["traced"] = gs.rays;
-    stats["rays"]["shadow"] = gs.shadow_rays;
-    stats["rays"]["per_second"] = rays_per_second;
-    stats["gather"]["nonfinite_samples"] = gs.nonfinite_samples;
-    stats["config"] = toml_text_to_json(config_toml);
-    stats["config_toml"] = config_toml;
+    nlohmann::json stats = render_stats(o, scene, config, r, load_seconds, thread_count);
     stats["total_seconds"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-
     const RenderOutputs out = write_render_outputs(
-        o.out_dir, scene.name, film.to_image(caches.setup.extra_layers()), stats,
-        {{"caustica:config", config_toml}, {"caustica:scene", o.scene}});
+        o.out_dir, scene.name, r.film.to_image(r.extra_layers), stats,
+        {{"caustica:config", config.to_toml()},
+         {"caustica:config_source", config.source},
+         {"caustica:scene", o.config.scene}},
+        preview_options(config.output));
     log_info("wrote " + out.exr + ", " + std::to_string(out.pngs.size()) + " previews, " +
              out.stats);
 }
@@ -209,15 +169,15 @@ void add_render_command(CLI::App& app) {
         "render",
         "Render a scene: writes OUT/NAME.exr (combined R,G,B plus one <layer>.R/G/B per partial\n"
         "solution: emission, direct, indirect, caustic, and caustic_<estimator> for each\n"
-        "estimator in caustic.compare), OUT/NAME.<layer>.png previews and\n"
-        "OUT/NAME.stats.json. NAME is the scene's folder for scene.toml, else the file's stem.");
-    cmd->add_option("scene", o->scene, "scene file (scene.toml)")->required()->check(CLI::ExistingFile);
-    cmd->add_option("--passes", o->passes,
-                    "pass configuration (default: passes.toml beside the scene, else defaults)")
+        "estimator in caustic.compare, and the diagnostic layers of output.layers),\n"
+        "OUT/NAME.<layer>.png previews and OUT/NAME.stats.json. NAME is the scene's folder\n"
+        "for scene.toml, else the file's stem. The pass configuration is passes.toml beside\n"
+        "the scene (or --passes), then each --preset, then each --set; 'caustica config'\n"
+        "prints it resolved.");
+    cmd->add_option("scene", o->config.scene, "scene file (scene.toml)")
+        ->required()
         ->check(CLI::ExistingFile);
-    cmd->add_option("--set", o->overrides,
-                    "override a pass configuration key, e.g. --set gather.spp=16 (repeatable)")
-        ->type_name("SECTION.KEY=VALUE");
+    add_config_options(cmd, o->config);
     cmd->add_option("--out", o->out_dir, "output folder (created if missing)")->capture_default_str();
     cmd->add_option("--threads", o->threads, "worker threads (0 = all cores)")
         ->check(CLI::NonNegativeNumber)->capture_default_str();
@@ -225,7 +185,8 @@ void add_render_command(CLI::App& app) {
         ->capture_default_str();
     cmd->add_option("--time-limit", o->time_limit,
                     "budget for all passes: after shooting and map builds, whole sample passes\n"
-                    "until SECONDS are spent (overrides gather.spp)")
+                    "until SECONDS are spent (overrides gather.spp; with caustic.progressive,\n"
+                    "iterations until SECONDS are spent, overriding caustic.iterations)")
         ->check(CLI::NonNegativeNumber)->type_name("SECONDS");
     cmd->add_flag("--quiet", o->quiet, "only warnings and errors on stderr");
     cmd->callback([o] { run_render(*o); });

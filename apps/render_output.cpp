@@ -1,5 +1,7 @@
 #include "apps/render_output.h"
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <sstream>
 
@@ -7,9 +9,28 @@
 
 namespace caustica {
 
+namespace {
+
+// The exposure that maps a diagnostic layer's 99th-percentile value to 1
+// (its values are densities, radii or variances, not radiance).
+float self_exposure(const ImageLayer& layer) {
+    std::vector<float> v;
+    v.reserve(layer.rgb.size());
+    for (float x : layer.rgb) {
+        if (std::isfinite(x) && x > 0.0f) v.push_back(x);
+    }
+    if (v.empty()) return 1.0f;
+    const size_t k = std::min(v.size() - 1, static_cast<size_t>(0.99 * v.size()));
+    std::nth_element(v.begin(), v.begin() + k, v.end());
+    return 1.0f / v[k];
+}
+
+}  // namespace
+
 RenderOutputs write_render_outputs(const std::string& dir, const std::string& name,
                                    const LayeredImage& image, const nlohmann::json& stats,
-                                   const std::map<std::string, std::string>& exr_attributes) {
+                                   const std::map<std::string, std::string>& exr_attributes,
+                                   const PreviewOptions& previews) {
     namespace fs = std::filesystem;
     std::error_code ec;
     fs::create_directories(dir, ec);
@@ -19,9 +40,12 @@ RenderOutputs write_render_outputs(const std::string& dir, const std::string& na
     out.exr = base.string() + ".exr";
     write_exr(out.exr, image, exr_attributes);
     for (const ImageLayer& layer : image.layers) {
+        if (!previews.png) break;
         const std::string png =
             base.string() + "." + (layer.name.empty() ? std::string("combined") : layer.name) + ".png";
-        write_png_preview(png, image.width, image.height, layer.rgb);
+        const bool scales_itself = previews.self_scaled.count(layer.name) > 0;
+        write_png_preview(png, image.width, image.height, layer.rgb,
+                          scales_itself ? self_exposure(layer) : previews.exposure);
         out.pngs.push_back(png);
     }
     out.stats = base.string() + ".stats.json";

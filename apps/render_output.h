@@ -3,6 +3,7 @@
 #pragma once
 
 #include <map>
+#include <set>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -17,9 +18,19 @@ struct RenderOutputs {
     std::string stats;
 };
 
+// PNG previews: whether to write them, the exposure factor of radiance
+// layers, and the layers (diagnostics) whose preview maps their own 99th
+// percentile to white instead.
+struct PreviewOptions {
+    bool png = true;
+    float exposure = 1.0f;
+    std::set<std::string> self_scaled;
+};
+
 RenderOutputs write_render_outputs(const std::string& dir, const std::string& name,
                                    const LayeredImage& image, const nlohmann::json& stats,
-                                   const std::map<std::string, std::string>& exr_attributes);
+                                   const std::map<std::string, std::string>& exr_attributes,
+                                   const PreviewOptions& previews = {});
 
 // The TOML text as a JSON object (for stats.json).
 nlohmann::json toml_text_to_json(const std::string& toml_text);

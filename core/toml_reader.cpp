@@ -50,13 +50,21 @@ toml::table parse_toml_string(std::string_view text, const std::string& source_n
     }
 }
 
-std::string toml_float(float v) {
-    char buf[32];
+namespace {
+
+template <typename T>
+std::string shortest_toml_float(T v) {
+    char buf[40];
     const auto end = std::to_chars(buf, buf + sizeof buf, v).ptr;
     std::string s(buf, end);
     if (s.find_first_of(".en") == std::string::npos) s += ".0";
     return s;
 }
+
+}  // namespace
+
+std::string toml_float(float v) { return shortest_toml_float(v); }
+std::string toml_double(double v) { return shortest_toml_float(v); }
 
 size_t edit_distance(std::string_view a, std::string_view b) {
     std::vector<size_t> prev(b.size() + 1), cur(b.size() + 1);
@@ -136,6 +144,27 @@ std::optional<int64_t> TomlTable::integer(std::string_view key) const {
 
 int64_t TomlTable::integer(std::string_view key, int64_t fallback) const {
     return integer(key).value_or(fallback);
+}
+
+int64_t TomlTable::integer_in(std::string_view key, int64_t fallback, int64_t lo,
+                              int64_t hi) const {
+    const int64_t v = integer(key, fallback);
+    if (v < lo || v > hi) {
+        fail(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    }
+    return v;
+}
+
+double TomlTable::number_in(std::string_view key, double fallback, double lo, double hi,
+                            Bound lo_bound) const {
+    const double v = number(key, fallback);
+    const bool above = lo_bound == Bound::Open ? v > lo : v >= lo;
+    if (!(above && v <= hi)) {
+        std::ostringstream range;
+        range << (lo_bound == Bound::Open ? "(" : "[") << lo << ", " << hi << "]";
+        fail(key, "must be in " + range.str());
+    }
+    return v;
 }
 
 bool TomlTable::boolean(std::string_view key, bool fallback) const {

@@ -25,6 +25,7 @@ toml::table parse_toml_string(std::string_view text, const std::string& source_n
 // The shortest text that reads back as the same float, always a TOML float
 // ("256.0", not "256"), for printing resolved configurations.
 std::string toml_float(float v);
+std::string toml_double(double v);
 
 // Levenshtein distance, for "did you mean" suggestions.
 size_t edit_distance(std::string_view a, std::string_view b);
@@ -46,6 +47,13 @@ public:
     double required_number(std::string_view key) const;
     std::optional<int64_t> integer(std::string_view key) const;
     int64_t integer(std::string_view key, int64_t fallback) const;
+    // Range-checked getters: a value outside [lo, hi] (or (lo, hi] with
+    // Bound::Open) fails naming the range. Checked before any narrowing,
+    // so no value wraps into range.
+    enum class Bound { Closed, Open };
+    int64_t integer_in(std::string_view key, int64_t fallback, int64_t lo, int64_t hi) const;
+    double number_in(std::string_view key, double fallback, double lo, double hi,
+                     Bound lo_bound = Bound::Closed) const;
     bool boolean(std::string_view key, bool fallback) const;
     std::optional<std::string> string(std::string_view key) const;
     std::string string(std::string_view key, const std::string& fallback) const;

@@ -57,7 +57,7 @@ void IllumMapConfig::validate() const {
     const bool ok = texels_per_unit > 0.0f && texels_per_unit <= kMaxTexelsPerUnit &&
                     max_texels >= 1 && max_texels <= kMaxTexelsLimit && splat_radius >= 0.0f &&
                     splat_radius <= kMaxSplatRadius && adaptive_k >= 1 &&
-                    adaptive_k <= kMaxAdaptiveK;
+                    adaptive_k <= kMaxAdaptiveK && radius_scale > 0.0f && radius_scale <= 1.0f;
     if (!ok) {
         throw InputError("", 0, "illummap", "invalid illumination map configuration: " + to_toml());
     }
@@ -285,7 +285,7 @@ void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
         pyramid.finish();
         for (size_t k = 0; k < ids.size(); ++k) {
             const auto win = pyramid.query(photon_st(c, list.photons[ids[k]]), cfg.adaptive_k);
-            radius[k] = density_radius(win.count, win.area, cfg.adaptive_k);
+            radius[k] = cfg.radius_scale * density_radius(win.count, win.area, cfg.adaptive_k);
         }
     }
 
@@ -355,7 +355,7 @@ void IlluminationMaps::Builder::mesh_radii(const MeshGeometry& m, FaceWalker& wa
             w = pyramids[chart]->query(photon_st(charts[chart], list.photons[ids[n]]), k);
         }
         if (w.count < k) w = neighbourhood(chart);
-        splats[n].r = density_radius(w.count, w.area, cfg.adaptive_k);
+        splats[n].r = cfg.radius_scale * density_radius(w.count, w.area, cfg.adaptive_k);
     }
 }
 
@@ -519,6 +519,28 @@ Color IlluminationMaps::sample(const Chart& c, Vec2 uv) const {
         return tex[start + i0] * (1.0f - fx) + tex[start + i1] * fx;
     };
     return row(std::max(j, 0)) * (1.0f - fy) + row(std::min(j + 1, last_row)) * fy;
+}
+
+IlluminationMaps::TexelView IlluminationMaps::nearest_texel(const Chart& c, Vec2 uv) const {
+    const float* m = c.st_from_uv;
+    float s = m[0] * uv.x + m[1] * uv.y + m[2];
+    float t = m[3] * uv.x + m[4] * uv.y + m[5];
+    if (!(std::isfinite(s) && std::isfinite(t))) return {};
+    s = c.periodic ? s - std::floor(s) : clamp01(s);
+    t = clamp01(t);
+    const int j = std::min(static_cast<int>(t * c.nv), static_cast<int>(c.nv) - 1);
+    const uint32_t* rows = rows_.data() + c.row_base;
+    const int len = static_cast<int>(rows[j + 1] - rows[j]);
+    const int i = std::clamp(static_cast<int>(s * c.nu), 0, len - 1);
+    return {texels_[c.texel_base + rows[j] + i], ((i + j) & 1) != 0, true};
+}
+
+IlluminationMaps::TexelView IlluminationMaps::texel_view(uint32_t shape, uint32_t primitive,
+                                                         Vec2 uv, SurfaceSide side) const {
+    const SurfaceMap* m = find(shape, side);
+    if (!m) return {};
+    const Chart* c = find_chart(*m, primitive);
+    return c ? nearest_texel(*c, uv) : TexelView{};
 }
 
 Color IlluminationMaps::irradiance(uint32_t shape, uint32_t primitive, Vec2 uv,

@@ -108,6 +108,9 @@ struct IllumMapConfig {
     float splat_radius = 0.0f;        // world-space kernel radius, scene units; 0 = adaptive
     int adaptive_k = 32;              // photons per adaptive footprint
     KernelType kernel = KernelType::Epanechnikov;
+    // Factor on every adaptive footprint radius, in (0, 1]: set by
+    // progressive rendering (passes/progressive.h), not read from passes.toml.
+    float radius_scale = 1.0f;
 
     void parse(const TomlTable& t);
     void validate() const;  // throws InputError for impossible values
@@ -144,6 +147,15 @@ public:
     // For reflection toward wo, side = side_of(ng, wo); the reflected
     // caustic radiance of a diffuse surface is albedo / pi times this.
     Color irradiance(uint32_t shape, uint32_t primitive, Vec2 uv, SurfaceSide side) const;
+
+    // The texel itself, unfiltered, for showing the texel grid: its
+    // irradiance, the parity of its (column + row) and whether a map holds it.
+    struct TexelView {
+        Color E;
+        bool odd = false;
+        bool mapped = false;
+    };
+    TexelView texel_view(uint32_t shape, uint32_t primitive, Vec2 uv, SurfaceSide side) const;
 
     bool has_map(uint32_t shape, SurfaceSide side) const;
     // Whether a mesh face has texels (for other shapes: has_map).
@@ -187,6 +199,7 @@ private:
     const SurfaceMap* find(uint32_t shape, SurfaceSide side) const;
     const Chart* find_chart(const SurfaceMap& m, uint32_t primitive) const;
     Color sample(const Chart& c, Vec2 uv) const;
+    TexelView nearest_texel(const Chart& c, Vec2 uv) const;
 
     std::vector<int32_t> surface_of_;  // 2 * shape + side -> index into surfaces_, or -1
     std::vector<SurfaceMap> surfaces_;

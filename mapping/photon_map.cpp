@@ -478,9 +478,10 @@ std::span<const PhotonNeighbor> PhotonMap::within_radius(const Vec3& p, float r,
 // ------------------------------------------------------- density estimation
 
 float PhotonMap::gather(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
-                        PhotonQuery& scratch) const {
+                        float fixed_radius, PhotonQuery& scratch) const {
     DCHECK(c.k >= 1 && c.max_radius > 0.0f);
     scratch.count_ = 0;
+    if (fixed_radius > 0.0f) return gather_within(p, n, c, fixed_radius, scratch);
     if (!index_ || !may_have_photons_near(p, c.max_radius)) return c.max_radius;
     if (scratch.found_.size() < static_cast<size_t>(c.k)) scratch.found_.resize(c.k);
     const Acceptance accept{
@@ -497,9 +498,30 @@ float PhotonMap::gather(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
     return result.full() ? std::sqrt(r2) : c.max_radius;
 }
 
+// Every accepted photon within the fixed radius r; with the normalised
+// kernel over that disc this is the fixed-radius density estimate
+// (E[estimate] = the kernel-weighted mean density, no k - 1 correction).
+float PhotonMap::gather_within(const Vec3& p, const Vec3& n, const PhotonMapConfig& c, float r,
+                               PhotonQuery& scratch) const {
+    if (!index_ || !may_have_photons_near(p, r)) return r;
+    const Acceptance accept{
+        positions_.data(), normal_.data(), wi_.data(), p, n, c.normal_cos, sqr(c.plane_tolerance)};
+    const float r2 = sqr(r);
+    RadiusResult result(scratch.found_, r2);
+    index_->findNeighbors(result, &p.x, exact_search());
+    size_t kept = 0;
+    for (size_t i = 0; i < result.count(); ++i) {
+        const PhotonNeighbor& q = scratch.found_[i];
+        if (accept(q.index, r2)) scratch.found_[kept++] = q;
+    }
+    scratch.count_ = kept;
+    return r;
+}
+
 Color PhotonMap::estimate_irradiance(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
-                                     PhotonQuery& scratch, float* radius_used) const {
-    const float r = gather(p, n, c, scratch);
+                                     PhotonQuery& scratch, float* radius_used,
+                                     float fixed_radius) const {
+    const float r = gather(p, n, c, fixed_radius, scratch);
     if (radius_used) *radius_used = r;
     Color E;
     if (!(r > 0.0f)) return E;  // k photons at one point: no density
@@ -513,10 +535,10 @@ Color PhotonMap::estimate_irradiance(const Vec3& p, const Vec3& n, const PhotonM
 Color PhotonMap::estimate_radiance(const Vec3& p, const Vec3& n_geometric, const Frame& shading,
                                    const Vec3& wo_local, const Material& m,
                                    const PhotonMapConfig& c, PhotonQuery& scratch,
-                                   float* radius_used) const {
+                                   float* radius_used, float fixed_radius) const {
     const Vec3 wo = shading.to_world(wo_local);
     const Vec3 n = facing(n_geometric, wo);
-    const float r = gather(p, n, c, scratch);
+    const float r = gather(p, n, c, fixed_radius, scratch);
     if (radius_used) *radius_used = r;
     Color L;
     if (!(r > 0.0f)) return L;

@@ -148,21 +148,29 @@ public:
     // Reflected radiance L(p, wo) by density estimation (Jensen 2001,
     // eq. 7.6), with f = bsdf_f in radiance mode in the local shading frame.
     // The query's side is that of wo: n_geometric is flipped toward it.
-    // `radius_used` receives r.
+    // `radius_used` receives r. With fixed_radius > 0 the estimate uses
+    // every accepted photon within that radius instead of the k nearest
+    // (progressive photon mapping, passes/progressive.h).
     Color estimate_radiance(const Vec3& p, const Vec3& n_geometric, const Frame& shading,
                             const Vec3& wo_local, const Material& m, const PhotonMapConfig& c,
-                            PhotonQuery& scratch, float* radius_used = nullptr) const;
+                            PhotonQuery& scratch, float* radius_used = nullptr,
+                            float fixed_radius = 0.0f) const;
     // Irradiance E(p) = sum_i Phi_i K(d_i, r) on the side n points to, with
     // the same photon selection as estimate_radiance (diagnostics, tests).
     Color estimate_irradiance(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
-                              PhotonQuery& scratch, float* radius_used = nullptr) const;
+                              PhotonQuery& scratch, float* radius_used = nullptr,
+                              float fixed_radius = 0.0f) const;
+    // Accepted photons in the last estimate made with this scratch.
+    static size_t last_count(const PhotonQuery& scratch) { return scratch.count_; }
 
 private:
     struct Index;  // the FLANN kd-tree, only in photon_map.cpp
     // Collects the accepted photons for an estimate at p on the side of the
     // unit normal n into scratch; returns r.
-    float gather(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
+    float gather(const Vec3& p, const Vec3& n, const PhotonMapConfig& c, float fixed_radius,
                  PhotonQuery& scratch) const;
+    float gather_within(const Vec3& p, const Vec3& n, const PhotonMapConfig& c, float r,
+                        PhotonQuery& scratch) const;
 
     std::vector<float> positions_;  // x, y, z per photon, scene units
     std::vector<uint32_t> wi_;      // octahedral, 2 x 16 bits, toward the photon's origin

@@ -1,7 +1,9 @@
 add_library(caustica_passes STATIC
+  caustic_caches.cpp
   film.cpp
   gathering_pass.cpp
   pass_config.cpp
+  render_job.cpp
   shooting_pass.cpp
 )
 target_include_directories(caustica_passes PUBLIC ${PROJECT_SOURCE_DIR})

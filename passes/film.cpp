@@ -1,6 +1,9 @@
 #include "passes/film.h"
 
+#include <algorithm>
 #include <numeric>
+
+#include "core/error.h"
 
 namespace caustica {
 
@@ -17,19 +20,80 @@ const char* path_class_name(PathClass c) {
     return "?";
 }
 
-Film::Film(int width, int height)
-    : width_(width), height_(height), samples_(static_cast<size_t>(width) * height, 0) {
-    for (auto& s : sums_) s.assign(static_cast<size_t>(width) * height * 3, 0.0);
+const char* diagnostic_name(Diagnostic d) {
+    switch (d) {
+        case Diagnostic::IllumTexels: return "illummap_texels";
+        case Diagnostic::PhotonDensity: return "photon_density";
+        case Diagnostic::Radius: return "radius";
+        case Diagnostic::Albedo: return "albedo";
+        case Diagnostic::Variance: return "variance";
+    }
+    return "?";
 }
+
+Film::Film(int width, int height, DiagnosticSet diagnostics)
+    : width_(width), height_(height), diagnostics_(diagnostics) {
+    const size_t n = static_cast<size_t>(width) * height;
+    samples_.assign(n, 0);
+    for (auto& s : sums_) s.assign(3 * n, 0.0);
+    if (diagnostics.has(Diagnostic::Albedo)) albedo_.assign(3 * n, 0.0);
+    if (diagnostics.has(Diagnostic::IllumTexels)) texels_.assign(3 * n, 0.0);
+    if (diagnostics.has(Diagnostic::Variance)) squares_.assign(3 * n, 0.0);
+    if (diagnostics.has(Diagnostic::PhotonDensity)) density_.assign(n, 0.0);
+    radius_sum_.assign(n, 0.0);
+    radius_count_.assign(n, 0);
+}
+
+namespace {
+
+void add_rgb(std::vector<double>& sums, size_t i, const Color& v) {
+    if (sums.empty()) return;
+    sums[3 * i] += v.r;
+    sums[3 * i + 1] += v.g;
+    sums[3 * i + 2] += v.b;
+}
+
+void add_all(std::vector<double>& into, const std::vector<double>& from) {
+    for (size_t i = 0; i < into.size(); ++i) into[i] += from[i];
+}
+
+}  // namespace
 
 void Film::add_sample(int x, int y, const PathContributions& c) {
     const size_t i = static_cast<size_t>(y) * width_ + x;
-    for (int k = 0; k < kPathClassCount; ++k) {
-        sums_[k][3 * i] += c.L[k].r;
-        sums_[k][3 * i + 1] += c.L[k].g;
-        sums_[k][3 * i + 2] += c.L[k].b;
-    }
+    for (int k = 0; k < kPathClassCount; ++k) add_rgb(sums_[k], i, c.L[k]);
     ++samples_[i];
+    add_rgb(albedo_, i, c.diag.albedo);
+    add_rgb(texels_, i, c.diag.texels);
+    if (!squares_.empty()) {
+        const Color L = c.total();
+        add_rgb(squares_, i, L * L);
+    }
+    if (!density_.empty()) density_[i] += c.diag.photon_density;
+    if (c.diag.radius > 0.0f) {
+        radius_sum_[i] += c.diag.radius;
+        ++radius_count_[i];
+    }
+}
+
+float Film::mean_radius(int x, int y) const {
+    const size_t i = static_cast<size_t>(y) * width_ + x;
+    return radius_count_[i] ? static_cast<float>(radius_sum_[i] / radius_count_[i]) : 0.0f;
+}
+
+void Film::merge(const Film& other) {
+    CHECK(other.width_ == width_ && other.height_ == height_ &&
+          other.diagnostics_.bits == diagnostics_.bits);
+    for (int k = 0; k < kPathClassCount; ++k) add_all(sums_[k], other.sums_[k]);
+    for (size_t i = 0; i < samples_.size(); ++i) {
+        samples_[i] += other.samples_[i];
+        radius_count_[i] += other.radius_count_[i];
+    }
+    add_all(albedo_, other.albedo_);
+    add_all(texels_, other.texels_);
+    add_all(squares_, other.squares_);
+    add_all(density_, other.density_);
+    add_all(radius_sum_, other.radius_sum_);
 }
 
 uint64_t Film::total_samples() const {
@@ -73,7 +137,62 @@ LayeredImage Film::to_image(const std::vector<PathClass>& extra_layers) const {
     image.layers.push_back(std::move(combined));
     for (auto& l : layers) image.layers.push_back(std::move(l));
     for (PathClass c : extra_layers) image.layers.push_back(layer_of(static_cast<int>(c)));
+    add_diagnostic_layers(image);
     return image;
+}
+
+void Film::add_diagnostic_layers(LayeredImage& image) const {
+    const size_t n = static_cast<size_t>(width_) * height_;
+    auto mean_rgb = [&](Diagnostic d, const std::vector<double>& sums) {
+        ImageLayer layer{diagnostic_name(d), std::vector<float>(3 * n)};
+        for (size_t i = 0; i < 3 * n; ++i) {
+            const uint32_t m = samples_[i / 3];
+            layer.rgb[i] = m ? static_cast<float>(sums[i] / m) : 0.0f;
+        }
+        return layer;
+    };
+    auto grey = [&](Diagnostic d, auto value_at) {
+        ImageLayer layer{diagnostic_name(d), std::vector<float>(3 * n)};
+        for (size_t i = 0; i < n; ++i) {
+            const float v = static_cast<float>(value_at(i));
+            layer.rgb[3 * i] = layer.rgb[3 * i + 1] = layer.rgb[3 * i + 2] = v;
+        }
+        return layer;
+    };
+    for (const Diagnostic d : kDiagnostics) {
+        if (!diagnostics_.has(d)) continue;
+        switch (d) {
+            case Diagnostic::IllumTexels: image.layers.push_back(mean_rgb(d, texels_)); break;
+            case Diagnostic::Albedo: image.layers.push_back(mean_rgb(d, albedo_)); break;
+            case Diagnostic::PhotonDensity:
+                image.layers.push_back(grey(d, [&](size_t i) {
+                    return samples_[i] ? density_[i] / samples_[i] : 0.0;
+                }));
+                break;
+            case Diagnostic::Radius:
+                image.layers.push_back(grey(d, [&](size_t i) {
+                    return radius_count_[i] ? radius_sum_[i] / radius_count_[i] : 0.0;
+                }));
+                break;
+            case Diagnostic::Variance: image.layers.push_back(variance_layer()); break;
+        }
+    }
+}
+
+// Unbiased sample variance per channel: (sum x^2 - (sum x)^2 / n) / (n - 1),
+// with x the combined radiance (the sum of the combined classes).
+ImageLayer Film::variance_layer() const {
+    const size_t n = static_cast<size_t>(width_) * height_;
+    ImageLayer layer{diagnostic_name(Diagnostic::Variance), std::vector<float>(3 * n, 0.0f)};
+    for (size_t i = 0; i < 3 * n; ++i) {
+        const uint32_t m = samples_[i / 3];
+        if (m < 2) continue;
+        double sum = 0.0;
+        for (int k = 0; k < kCombinedClassCount; ++k) sum += sums_[k][i];
+        const double var = (squares_[i] - sum * sum / m) / (m - 1);
+        layer.rgb[i] = static_cast<float>(std::max(0.0, var));
+    }
+    return layer;
 }
 
 }  // namespace caustica

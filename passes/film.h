@@ -29,16 +29,55 @@ inline constexpr int kPathClassCount = 7;
 inline constexpr int kCombinedClassCount = 4;  // the classes that add up to the image
 const char* path_class_name(PathClass c);
 
+// Diagnostic layers (output.layers in passes.toml), written beside the
+// partial solutions and never part of the combined image:
+//
+// | layer             | per pixel                                                     |
+// |-------------------|---------------------------------------------------------------|
+// | `illummap_texels` | the illumination map's texel at the first diffuse vertex,     |
+// |                   | unfiltered, every other texel darkened to 3/4: the grid shows |
+// | `photon_density`  | caustic photons per unit area (1/m^2) at the first diffuse    |
+// |                   | vertex, (k - 1) / (pi r^2) from its k-NN query                |
+// | `radius`          | the density-estimation radius used at the first photon-map    |
+// |                   | lookup (k-NN or progressive), scene units; 0 where none       |
+// | `albedo`          | albedo of the first diffuse vertex (seen through glass too)   |
+// | `variance`        | sample variance of the combined radiance over the pixel's     |
+// |                   | samples (divide by spp for the variance of the pixel value)   |
+enum class Diagnostic : uint8_t { IllumTexels, PhotonDensity, Radius, Albedo, Variance };
+inline constexpr Diagnostic kDiagnostics[] = {Diagnostic::IllumTexels, Diagnostic::PhotonDensity,
+                                              Diagnostic::Radius, Diagnostic::Albedo,
+                                              Diagnostic::Variance};
+const char* diagnostic_name(Diagnostic d);
+
+// A set of diagnostic layers.
+struct DiagnosticSet {
+    uint8_t bits = 0;
+    bool has(Diagnostic d) const { return (bits >> static_cast<int>(d)) & 1; }
+    void add(Diagnostic d) { bits |= static_cast<uint8_t>(1u << static_cast<int>(d)); }
+    bool empty() const { return bits == 0; }
+};
+
+// What one camera sample reports for the diagnostic layers.
+struct SampleDiagnostics {
+    Color albedo;
+    Color texels;
+    float photon_density = 0.0f;  // 1/m^2
+    float radius = 0.0f;          // 0: no photon-map lookup on this sample
+};
+
 // One camera sample's radiance, split by path class.
 struct PathContributions {
     std::array<Color, kPathClassCount> L{};
+    SampleDiagnostics diag;
     void add(PathClass c, const Color& v) { L[static_cast<int>(c)] += v; }
     Color total() const { return L[0] + L[1] + L[2] + L[3]; }
 };
 
 class Film {
 public:
-    Film(int width, int height);
+    // `diagnostics`: the diagnostic layers to accumulate. The lookup radius
+    // is always accumulated (progressive rendering reads it).
+    Film(int width, int height, DiagnosticSet diagnostics = {});
     int width() const { return width_; }
     int height() const { return height_; }
     // Adds one sample to pixel (x, y). Not thread-safe per pixel: each pixel
@@ -48,14 +87,29 @@ public:
     uint64_t total_samples() const;
     // Mean of layer `c` at (x, y).
     Color mean(PathClass c, int x, int y) const;
+    // Mean density-estimation radius over the samples of (x, y) that looked
+    // the photon map up; 0 when none did.
+    float mean_radius(int x, int y) const;
+    // Adds another film's samples (same size and diagnostics): two
+    // independent renders become one.
+    void merge(const Film& other);
+    DiagnosticSet diagnostics() const { return diagnostics_; }
     // The combined image ("") and one layer per combined path class, plus
     // the comparison layers listed, as pixel means.
     LayeredImage to_image(const std::vector<PathClass>& extra_layers = {}) const;
 
 private:
+    void add_diagnostic_layers(LayeredImage& image) const;
+    ImageLayer variance_layer() const;
+
     int width_, height_;
+    DiagnosticSet diagnostics_;
     std::array<std::vector<double>, kPathClassCount> sums_;  // RGB per pixel
     std::vector<uint32_t> samples_;
+    std::vector<double> albedo_, texels_, squares_;  // RGB per pixel, when asked for
+    std::vector<double> density_;                    // per pixel, when asked for
+    std::vector<double> radius_sum_;                 // per pixel
+    std::vector<uint32_t> radius_count_;             // per pixel
 };
 
 }  // namespace caustica

@@ -13,18 +13,10 @@
 namespace caustica {
 
 void GatherConfig::parse(const TomlTable& t) {
-    // Range checks before narrowing, so that no value wraps into range.
-    auto read = [&t](std::string_view key, int current, int64_t lo, int64_t hi) {
-        const int64_t v = t.integer(key, current);
-        if (v < lo || v > hi) {
-            t.fail(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-        }
-        return static_cast<int>(v);
-    };
-    spp = read("spp", spp, 1, 1 << 24);
-    max_depth = read("max_depth", max_depth, 1, 1024);
-    rr_depth = read("rr_depth", rr_depth, 1, 1 << 20);
-    tile_size = read("tile_size", tile_size, 4, 256);
+    spp = static_cast<int>(t.integer_in("spp", spp, 1, 1 << 24));
+    max_depth = static_cast<int>(t.integer_in("max_depth", max_depth, 1, 1024));
+    rr_depth = static_cast<int>(t.integer_in("rr_depth", rr_depth, 1, 1 << 20));
+    tile_size = static_cast<int>(t.integer_in("tile_size", tile_size, 4, 256));
     t.finish();
 }
 
@@ -61,9 +53,20 @@ std::vector<PathClass> CausticSetup::extra_layers() const {
     return out;
 }
 
+void GatherStats::accumulate(const GatherStats& later) {
+    seconds += later.seconds;
+    passes += later.passes;
+    samples += later.samples;
+    rays += later.rays;
+    shadow_rays += later.shadow_rays;
+    nonfinite_samples += later.nonfinite_samples;
+    interrupted = interrupted || later.interrupted;
+}
+
 GatheringPass::GatheringPass(const Scene& scene, const GatherConfig& config,
-                             const CausticSetup& caustics, uint64_t seed)
-    : scene_(scene), config_(config), caustics_(caustics), seed_(seed) {
+                             const CausticSetup& caustics, uint64_t seed,
+                             DiagnosticSet diagnostics)
+    : scene_(scene), config_(config), caustics_(caustics), seed_(seed), diagnostics_(diagnostics) {
     config_.validate();
     CHECK(!caustics_.uses_photon_map() || caustics_.photon_map != nullptr);
     CHECK(!caustics_.uses_illum_maps() || caustics_.illum_maps != nullptr);
@@ -116,34 +119,62 @@ Color GatheringPass::path_traced_share(const MapLookup& lookup, CausticEstimator
     return Color(1.0f);
 }
 
-GatheringPass::MapLookup GatheringPass::add_map_caustics(const SurfaceInteraction& si,
-                                                         const Vec3& ng, const Frame& frame,
-                                                         const Vec3& wo, const Material& material,
-                                                         int diffuse_vertices, const Color& beta,
+GatheringPass::MapLookup GatheringPass::add_map_caustics(const LookupVertex& v, const Color& beta,
                                                          GatherScratch& scratch,
                                                          PathContributions& out) const {
-    const bool lookup = caustics_.lookup_all || diffuse_vertices == 1;
+    const bool lookup = caustics_.lookup_all || v.diffuse_vertices == 1;
     const MapLookup used{lookup && caustics_.uses_photon_map(), lookup && caustics_.uses_illum_maps()};
-    if (!lookup || material_albedo(material).is_black()) return used;
+    if (!lookup || material_albedo(v.material).is_black()) return used;
     if (used.photon_map) {
+        const bool first = v.diffuse_vertices == 1;
+        const float fixed_radius = first ? (caustics_.pixel_radius
+                                                ? (*caustics_.pixel_radius)[v.pixel]
+                                                : 0.0f)
+                                         : caustics_.deep_radius;
+        float radius = 0.0f;
         const Color L = beta * caustics_.photon_map->estimate_radiance(
-                                   si.sp.p, ng, frame, wo, material, caustics_.photon_map_config,
-                                   scratch.photon_query);
+                                   v.si.sp.p, v.ng, v.frame, v.wo, v.material,
+                                   caustics_.photon_map_config, scratch.photon_query, &radius,
+                                   fixed_radius);
+        if (first) out.diag.radius = radius;
         if (caustics_.estimator == CausticEstimator::PhotonMap) out.add(PathClass::Caustic, L);
         if (caustics_.compare_photon_map) out.add(PathClass::CausticPhotonMap, L);
     }
     if (used.illum_map) {
-        const SurfaceSide side = side_of(ng, frame.to_world(wo));
-        const Color E = caustics_.illum_maps->irradiance(si.shape, si.primitive, si.sp.uv, side);
-        const Color L = beta * diffuse_reflectance(material) * E * kInvPi;
+        const SurfaceSide side = side_of(v.ng, v.frame.to_world(v.wo));
+        const Color E =
+            caustics_.illum_maps->irradiance(v.si.shape, v.si.primitive, v.si.sp.uv, side);
+        const Color L = beta * diffuse_reflectance(v.material) * E * kInvPi;
         if (caustics_.estimator == CausticEstimator::IllumMap) out.add(PathClass::Caustic, L);
         if (caustics_.compare_illum_map) out.add(PathClass::CausticIllumMap, L);
     }
     return used;
 }
 
+void GatheringPass::record_diagnostics(const LookupVertex& v, GatherScratch& scratch,
+                                       SampleDiagnostics& diag) const {
+    if (diagnostics_.has(Diagnostic::Albedo)) diag.albedo = material_albedo(v.material);
+    const SurfaceSide side = side_of(v.ng, v.frame.to_world(v.wo));
+    if (diagnostics_.has(Diagnostic::IllumTexels) && caustics_.illum_maps) {
+        const auto t =
+            caustics_.illum_maps->texel_view(v.si.shape, v.si.primitive, v.si.sp.uv, side);
+        diag.texels = t.E * (t.odd ? 0.75f : 1.0f);
+    }
+    if (diagnostics_.has(Diagnostic::PhotonDensity) && caustics_.photon_map) {
+        const PhotonMapConfig& c = caustics_.photon_map_config;
+        const Vec3 n = facing(v.ng, v.frame.to_world(v.wo));
+        float r = 0.0f;
+        caustics_.photon_map->estimate_irradiance(v.si.sp.p, n, c, scratch.photon_query, &r);
+        const size_t count = PhotonMap::last_count(scratch.photon_query);
+        // (k - 1) / (pi r^2) when the k-th photon set the radius (photon_map.h).
+        const size_t carried = count >= static_cast<size_t>(c.k) ? count - 1 : count;
+        if (r > 0.0f) diag.photon_density = static_cast<float>(carried) / (kPi * r * r);
+    }
+}
+
 PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
                                               GatherScratch& scratch) const {
+    const size_t pixel = static_cast<size_t>(py) * scene_.camera.width + px;
     RayCounters& counters = scratch.counters;
     PixelSampler sampler(static_cast<uint32_t>(px), static_cast<uint32_t>(py), index, seed_);
     PathContributions out;
@@ -219,8 +250,11 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
         if (diffuse_vertex) {
             ++diffuse_vertices;
             specular_since_diffuse = false;
-            lookup = add_map_caustics(*si, ng, frame, wo, material, diffuse_vertices, beta,
-                                      scratch, out);
+            const LookupVertex v{*si, ng, frame, wo, material, diffuse_vertices, pixel};
+            lookup = add_map_caustics(v, beta, scratch, out);
+            if (diffuse_vertices == 1 && !diagnostics_.empty()) {
+                record_diagnostics(v, scratch, out.diag);
+            }
             // Next-event estimation.
             float select_pmf = 0.0f, u_light_c = 0.0f;
             if (!scene_.lights.empty()) {
@@ -280,8 +314,9 @@ GatherStats GatheringPass::render(Film& film, const RenderControl& control) cons
     using clock = std::chrono::steady_clock;
     const auto start = clock::now();
     const int w = film.width(), h = film.height(), ts = config_.tile_size;
-    const bool timed = control.time_limit_seconds > 0.0;
-    const int planned = timed ? (1 << 24) : config_.spp;
+    const bool timed = control.time_limit_seconds > 0.0 && control.pass_count == 0;
+    const int planned =
+        control.pass_count > 0 ? control.pass_count : (timed ? (1 << 24) : config_.spp);
     tbb::enumerable_thread_specific<GatherScratch> scratch;
     GatherStats stats;
     double last_pass_seconds = 0.0;
@@ -296,8 +331,8 @@ GatherStats GatheringPass::render(Film& film, const RenderControl& control) cons
                         if (control.interrupt && control.interrupt->load()) return;
                         for (int y = ty * ts; y < std::min(h, (ty + 1) * ts); ++y) {
                             for (int x = tx * ts; x < std::min(w, (tx + 1) * ts); ++x) {
-                                PathContributions c =
-                                    sample_pixel(x, y, static_cast<uint32_t>(pass), local);
+                                PathContributions c = sample_pixel(
+                                    x, y, static_cast<uint32_t>(control.first_pass + pass), local);
                                 bool finite = true;
                                 for (const Color& v : c.L) finite = finite && v.is_finite();
                                 if (!finite) {

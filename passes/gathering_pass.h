@@ -64,6 +64,12 @@ struct CausticSetup {
     const PhotonMap* photon_map = nullptr;
     PhotonMapConfig photon_map_config;
     const IlluminationMaps* illum_maps = nullptr;
+    // Progressive photon mapping (passes/progressive.h): the fixed radius of
+    // the photon-map estimate at each pixel's first diffuse vertex
+    // (row-major, one per pixel; 0: k nearest there) and at later diffuse
+    // vertices (0: k nearest). Null and 0 outside progressive rendering.
+    const std::vector<float>* pixel_radius = nullptr;
+    float deep_radius = 0.0f;
 
     bool uses_photon_map() const {
         return estimator == CausticEstimator::PhotonMap || compare_photon_map;
@@ -78,6 +84,10 @@ struct CausticSetup {
 // How long to run and how to report, set by the command line.
 struct RenderControl {
     double time_limit_seconds = 0.0;  // > 0: sample passes until the time is spent
+    // The sample passes to render: indices first_pass, first_pass + 1, ...;
+    // pass_count 0 means gather.spp (or, time-limited, until the time is spent).
+    int first_pass = 0;
+    int pass_count = 0;
     const std::atomic<bool>* interrupt = nullptr;
     // Called after each sample pass with (passes done, planned passes or 0
     // when time-limited, elapsed seconds, fraction done in [0, 1]).
@@ -119,12 +129,16 @@ struct GatherStats {
     uint64_t shadow_rays = 0;
     uint64_t nonfinite_samples = 0;  // dropped (set to zero) before reaching the film
     bool interrupted = false;
+
+    // Adds the counts of a later run (progressive iterations, halves).
+    void accumulate(const GatherStats& later);
 };
 
 class GatheringPass {
 public:
+    // `diagnostics`: the diagnostic layers the samples report (passes/film.h).
     GatheringPass(const Scene& scene, const GatherConfig& config, const CausticSetup& caustics,
-                  uint64_t seed);
+                  uint64_t seed, DiagnosticSet diagnostics = {});
     GatherStats render(Film& film, const RenderControl& control) const;
     // Radiance of one camera sample (pixel px, py; sample index i).
     PathContributions sample_pixel(int px, int py, uint32_t index, GatherScratch& scratch) const;
@@ -139,16 +153,27 @@ private:
     };
     // The caustic from the maps at a diffuse vertex, into the selected and
     // the compared layers.
-    MapLookup add_map_caustics(const SurfaceInteraction& si, const Vec3& ng, const Frame& frame,
-                               const Vec3& wo, const Material& material, int diffuse_vertices,
-                               const Color& beta, GatherScratch& scratch,
+    struct LookupVertex {
+        const SurfaceInteraction& si;
+        const Vec3& ng;
+        const Frame& frame;
+        const Vec3& wo;  // local
+        const Material& material;
+        int diffuse_vertices;  // this one included
+        size_t pixel;          // y * width + x
+    };
+    MapLookup add_map_caustics(const LookupVertex& v, const Color& beta, GatherScratch& scratch,
                                PathContributions& out) const;
+    // The diagnostic layers' values at the first diffuse vertex.
+    void record_diagnostics(const LookupVertex& v, GatherScratch& scratch,
+                            SampleDiagnostics& diag) const;
     Color path_traced_share(const MapLookup& lookup, CausticEstimator e, const Material& material,
                             const BsdfSample& bs) const;
     const Scene& scene_;
     GatherConfig config_;
     CausticSetup caustics_;
     uint64_t seed_;
+    DiagnosticSet diagnostics_;
 };
 
 }  // namespace caustica

@@ -32,7 +32,17 @@ void CausticConfig::parse(const TomlTable& t) {
         }
     }
     lookup_all = t.choice("lookup_depth", lookup_all ? "all" : "first", {"first", "all"}) == "all";
+    progressive = t.boolean("progressive", progressive);
+    alpha = t.number_in("alpha", alpha, 0.0, 1.0, TomlTable::Bound::Open);
+    if (alpha >= 1.0) t.fail("alpha", "must be in (0, 1): at 1 the radius would not shrink");
+    iterations = static_cast<int>(t.integer_in("iterations", iterations, 1, 1 << 24));
+    iteration_spp = static_cast<int>(t.integer_in("iteration_spp", iteration_spp, 1, 1 << 16));
+    initial_radius =
+        static_cast<float>(t.number_in("initial_radius", initial_radius, 0.0, 1e30));
     t.finish();
+    if (progressive && estimator == CausticEstimator::PathTraced && !needs_photons()) {
+        t.fail("progressive", "needs a map estimator (photonmap or illummap), not pathtraced");
+    }
 }
 
 std::string CausticConfig::to_toml() const {
@@ -40,9 +50,53 @@ std::string CausticConfig::to_toml() const {
     for (const CausticEstimator e : compare) {
         list += (list.empty() ? "\"" : ", \"") + std::string(estimator_name(e)) + "\"";
     }
-    return "[caustic]\nestimator = \"" + std::string(estimator_name(estimator)) +
-           "\"\ncompare = [" + list + "]\nlookup_depth = \"" + (lookup_all ? "all" : "first") +
-           "\"\n";
+    std::ostringstream out;
+    out << "[caustic]\n"
+        << "estimator = \"" << estimator_name(estimator) << "\"\n"
+        << "compare = [" << list << "]\n"
+        << "lookup_depth = \"" << (lookup_all ? "all" : "first") << "\"\n"
+        << "progressive = " << (progressive ? "true" : "false") << "\n"
+        << "alpha = " << toml_double(alpha) << "\n"
+        << "iterations = " << iterations << "\n"
+        << "iteration_spp = " << iteration_spp << "\n"
+        << "initial_radius = " << toml_float(initial_radius) << "\n";
+    return out.str();
+}
+
+void OutputConfig::parse(const TomlTable& t) {
+    if (const auto list = t.string_list("layers")) {
+        layers = {};
+        for (const std::string& name : *list) {
+            bool known = false;
+            std::string expected;
+            for (const Diagnostic d : kDiagnostics) {
+                known = known || name == diagnostic_name(d);
+                if (name == diagnostic_name(d)) layers.add(d);
+                expected += (expected.empty() ? "\"" : ", \"") + std::string(diagnostic_name(d)) + "\"";
+            }
+            if (!known) {
+                t.fail("layers", "unknown layer \"" + name + "\"; expected some of " + expected);
+            }
+        }
+    }
+    png = t.boolean("png", png);
+    exposure = static_cast<float>(t.number_in("exposure", exposure, -20.0, 20.0));
+    noise_estimate = t.boolean("noise_estimate", noise_estimate);
+    t.finish();
+}
+
+std::string OutputConfig::to_toml() const {
+    std::string list;
+    for (const Diagnostic d : kDiagnostics) {
+        if (layers.has(d)) list += (list.empty() ? "\"" : ", \"") + std::string(diagnostic_name(d)) + "\"";
+    }
+    std::ostringstream out;
+    out << "[output]\n"
+        << "layers = [" << list << "]\n"
+        << "png = " << (png ? "true" : "false") << "\n"
+        << "exposure = " << toml_float(exposure) << "\n"
+        << "noise_estimate = " << (noise_estimate ? "true" : "false") << "\n";
+    return out.str();
 }
 
 bool CausticConfig::compares(CausticEstimator e) const {
@@ -121,7 +175,34 @@ void apply_override(toml::table& root, const std::string& assignment) {
     t->insert_or_assign(name, std::move(*doc.get("value")));
 }
 
+namespace {
+
+// Moves every key of `layer`'s sections into `root`, replacing keys of the
+// same name (toml++ keeps each node's source, so errors still name the
+// layer's file and line).
+void merge_layer(toml::table& root, toml::table&& layer, const std::string& source) {
+    for (auto&& [key, node] : layer) {
+        toml::table* section = node.as_table();
+        if (!section) {
+            throw InputError(source, node.source().begin.line, std::string(key.str()),
+                             "expected a section such as [gather]");
+        }
+        if (!root.contains(key.str())) root.insert(key.str(), toml::table{});
+        toml::table* into = root[key.str()].as_table();
+        if (!into) throw InputError(source, 0, std::string(key.str()), "is not a section");
+        for (auto&& [name, value] : *section) into->insert_or_assign(name.str(), std::move(value));
+    }
+}
+
+}  // namespace
+
 PassConfig PassConfig::load(const std::optional<std::string>& file,
+                            const std::vector<std::string>& overrides) {
+    return load(file, {}, overrides);
+}
+
+PassConfig PassConfig::load(const std::optional<std::string>& file,
+                            const std::vector<ConfigLayer>& presets,
                             const std::vector<std::string>& overrides) {
     PassConfig config;
     toml::table root;
@@ -132,6 +213,11 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
     } else {
         config.source = "(defaults)";
     }
+    for (const ConfigLayer& preset : presets) {
+        merge_layer(root, parse_toml_string(preset.text, preset.source), preset.source);
+        config.source += " + " + preset.source;
+    }
+    if (!overrides.empty()) config.source += " + --set";
     for (const std::string& o : overrides) apply_override(root, o);
     const TomlTable t(root, "", config.source);
     if (const auto s = t.table("shoot")) config.shoot.parse(*s);
@@ -139,13 +225,15 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
     if (const auto c = t.table("caustic")) config.caustic.parse(*c);
     if (const auto p = t.table("photonmap")) config.photonmap.parse(*p);
     if (const auto i = t.table("illummap")) config.illummap.parse(*i);
+    if (const auto u = t.table("output")) config.output.parse(*u);
     t.finish();
     return config;
 }
 
 std::string PassConfig::to_toml() const {
-    return "# resolved from " + source + "\n" + shoot.to_toml() + "\n" + gather.to_toml() + "\n" +
-           caustic.to_toml() + "\n" + photonmap.to_toml() + "\n" + illummap.to_toml();
+    return shoot.to_toml() + "\n" + gather.to_toml() + "\n" +
+           caustic.to_toml() + "\n" + photonmap.to_toml() + "\n" + illummap.to_toml() + "\n" +
+           output.to_toml();
 }
 
 }  // namespace caustica

@@ -16,26 +16,42 @@
 namespace caustica {
 
 // [caustic]: which estimator provides L S+ D paths, which others are
-// computed alongside on the same camera paths, and where lookups happen.
+// computed alongside on the same camera paths, where lookups happen, and
+// whether the caustic is rendered progressively (passes/progressive.h).
 //
-// | key          | default      | meaning                                            |
-// |--------------|--------------|----------------------------------------------------|
-// | estimator    | "photonmap"  | "photonmap": density estimation in the photon map; |
-// |              |              | "illummap": per-surface illumination maps (O(1)     |
-// |              |              | lookups, diffuse part); "pathtraced": brute force  |
-// | compare      | []           | other estimators computed on the same camera paths |
-// |              |              | into layers caustic_<name>                         |
-// | lookup_depth | "all"        | "first": the map at the first diffuse vertex only  |
-// |              |              | (the path tracer finds caustics at later ones);    |
-// |              |              | "all": at every diffuse vertex                     |
+// | key            | default      | meaning                                           |
+// |----------------|--------------|---------------------------------------------------|
+// | estimator      | "photonmap"  | "photonmap": density estimation in the photon map;|
+// |                |              | "illummap": per-surface illumination maps (O(1)   |
+// |                |              | lookups, diffuse part); "pathtraced": brute force |
+// | compare        | []           | other estimators computed on the same camera paths|
+// |                |              | into layers caustic_<name>                        |
+// | lookup_depth   | "all"        | "first": the map at the first diffuse vertex only |
+// |                |              | (the path tracer finds caustics at later ones);   |
+// |                |              | "all": at every diffuse vertex                    |
+// | progressive    | false        | alternate shooting and gathering iterations with a|
+// |                |              | shrinking radius (consistent caustics)            |
+// | alpha          | 2/3          | radius reduction, in (0, 1): r_{i+1}^2 =          |
+// |                |              | r_i^2 (i + alpha) / (i + 1)                       |
+// | iterations     | 64           | progressive iterations, >= 1 (--time-limit: until |
+// |                |              | the time is spent)                                |
+// | iteration_spp  | 1            | camera samples per pixel per iteration, >= 1      |
+// | initial_radius | 0            | first radius of the photon map, scene units; 0:   |
+// |                |              | each pixel's k-NN radius in the first iteration   |
 //
 //   [caustic]
 //   estimator = "photonmap"
 //   compare = ["pathtraced"]
+//   progressive = true
 struct CausticConfig {
     CausticEstimator estimator = CausticEstimator::PhotonMap;
     std::vector<CausticEstimator> compare;
     bool lookup_all = true;
+    bool progressive = false;
+    double alpha = 2.0 / 3.0;
+    int iterations = 64;
+    int iteration_spp = 1;
+    float initial_radius = 0.0f;
 
     void parse(const TomlTable& t);
     std::string to_toml() const;
@@ -47,16 +63,52 @@ struct CausticConfig {
     bool compares(CausticEstimator e) const;
 };
 
+// [output]: what a render writes beside the combined image and its layers.
+//
+// | key            | default | meaning                                              |
+// |----------------|---------|------------------------------------------------------|
+// | layers         | []      | diagnostic layers (passes/film.h): "illummap_texels",|
+// |                |         | "photon_density", "radius", "albedo", "variance"     |
+// | png            | true    | write a PNG preview of every layer                   |
+// | exposure       | 0       | stops applied to the radiance layers' PNG previews,  |
+// |                |         | in [-20, 20] (diagnostic previews scale themselves)  |
+// | noise_estimate | false   | render two independent halves (seeds s and s + 1,    |
+// |                |         | half the samples or time each), write their average  |
+// |                |         | and record the relative MSE between the halves in    |
+// |                |         | stats.json ("noise")                                 |
+//
+//   [output]
+//   layers = ["illummap_texels", "radius"]
+struct OutputConfig {
+    DiagnosticSet layers;
+    bool png = true;
+    float exposure = 0.0f;
+    bool noise_estimate = false;
+
+    void parse(const TomlTable& t);
+    std::string to_toml() const;
+};
+
 struct PassConfig {
     ShootingConfig shoot;
     GatherConfig gather;
     CausticConfig caustic;
     PhotonMapConfig photonmap;
     IllumMapConfig illummap;
+    OutputConfig output;
     std::string source;  // the passes.toml read, or "(defaults)"
 
-    // Reads `file` (if any), applies the overrides ("section.key=value") in
-    // order, and validates everything.
+    // A configuration text laid over the file's (a preset): its keys replace
+    // the file's, section by section. `source` names it in errors.
+    struct ConfigLayer {
+        std::string source;
+        std::string text;
+    };
+    // Reads `file` (if any), lays the presets over it in order, applies the
+    // overrides ("section.key=value") in order, and validates everything.
+    static PassConfig load(const std::optional<std::string>& file,
+                           const std::vector<ConfigLayer>& presets,
+                           const std::vector<std::string>& overrides);
     static PassConfig load(const std::optional<std::string>& file,
                            const std::vector<std::string>& overrides);
     // The fully resolved configuration as TOML, loadable as a passes.toml.

@@ -1,0 +1,71 @@
+#include "passes/caustic_caches.h"
+
+#include "core/log.h"
+
+namespace caustica {
+
+bool wants_photon_map(const PassConfig& config) {
+    return config.caustic.needs_photon_map() ||
+           config.output.layers.has(Diagnostic::PhotonDensity);
+}
+
+bool wants_illum_maps(const PassConfig& config) {
+    return config.caustic.needs_illum_maps() || config.output.layers.has(Diagnostic::IllumTexels);
+}
+
+namespace {
+
+// Empty maps for what was asked: every lookup gives zero.
+void empty_maps(CausticCaches& c, const PassConfig& config) {
+    if (wants_illum_maps(config)) {
+        c.illum_maps = std::make_unique<IlluminationMaps>();
+        c.setup.illum_maps = c.illum_maps.get();
+    }
+    if (wants_photon_map(config)) {
+        c.photon_map = std::make_unique<PhotonMap>(PhotonList{});
+        c.setup.photon_map = c.photon_map.get();
+    }
+}
+
+}  // namespace
+
+CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config, uint64_t seed,
+                                   bool notices) {
+    CausticCaches c;
+    c.setup.estimator = config.caustic.estimator;
+    c.setup.lookup_all = config.caustic.lookup_all;
+    c.setup.compare_photon_map = config.caustic.compares(CausticEstimator::PhotonMap);
+    c.setup.compare_illum_map = config.caustic.compares(CausticEstimator::IllumMap);
+    c.setup.compare_path_traced = config.caustic.compares(CausticEstimator::PathTraced);
+    c.setup.photon_map_config = config.photonmap;
+    if (!wants_photon_map(config) && !wants_illum_maps(config)) return c;
+    if (!scene.has_specular_shape()) {
+        if (notices) {
+            log_info("no specular shape in the scene: skipping the shooting pass (no caustics)");
+        }
+        empty_maps(c, config);
+        return c;
+    }
+    const ShootingPass shoot(scene, config.shoot, seed);
+    const PhotonList photons = shoot.run(&c.shoot);
+    if (photons.photons.empty()) {
+        if (notices) {
+            log_warning("the shooting pass stored no photon: no caustic reaches a diffuse surface");
+        }
+        empty_maps(c, config);
+        return c;
+    }
+    if (wants_illum_maps(config)) {
+        c.illum_maps = std::make_unique<IlluminationMaps>(scene, photons, config.illummap);
+        c.setup.illum_maps = c.illum_maps.get();
+    }
+    if (wants_photon_map(config)) {
+        c.photon_map = std::make_unique<PhotonMap>(photons);
+        c.photon_map->build_occupancy(2.0f * config.photonmap.max_radius);
+        c.index_seconds = c.photon_map->build_seconds();
+        c.setup.photon_map = c.photon_map.get();
+    }
+    return c;
+}
+
+}  // namespace caustica

@@ -1,0 +1,44 @@
+// The light caches a render needs: the shooting pass's photons, the photon
+// map (FLANN kd-tree) and the illumination maps, built only when the pass
+// configuration asks for them and the scene can produce caustics
+// (DESIGN.md, "Model no more than a scene needs").
+#pragma once
+
+#include <cstdint>
+#include <memory>
+
+#include "core/scene.h"
+#include "mapping/illumination_map.h"
+#include "mapping/photon_map.h"
+#include "passes/gathering_pass.h"
+#include "passes/pass_config.h"
+#include "passes/shooting_pass.h"
+
+namespace caustica {
+
+struct CausticCaches {
+    CausticSetup setup;  // what the gathering pass reads; points into the maps below
+    ShootStats shoot;
+    double index_seconds = 0.0;  // kd-tree build
+    std::unique_ptr<PhotonMap> photon_map;
+    std::unique_ptr<IlluminationMaps> illum_maps;
+
+    size_t photon_map_bytes() const { return photon_map ? photon_map->memory_bytes() : 0; }
+    size_t illum_map_bytes() const { return illum_maps ? illum_maps->memory_bytes() : 0; }
+};
+
+// Builds the caches `config` asks for. The photon map is needed by the
+// photonmap estimator and by the photon_density diagnostic; the
+// illumination maps by the illummap estimator and by illummap_texels. With
+// no specular shape the shooting pass is skipped and the maps are empty
+// (every lookup is zero; the requested layers are still written). `notices`
+// says once per render what was skipped (false inside progressive
+// iterations after the first).
+CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config, uint64_t seed,
+                                   bool notices = true);
+
+// Whether the configuration asks for each cache (estimators and diagnostics).
+bool wants_photon_map(const PassConfig& config);
+bool wants_illum_maps(const PassConfig& config);
+
+}  // namespace caustica

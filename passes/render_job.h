@@ -1,0 +1,79 @@
+// One render of a scene with a pass configuration: the light caches, the
+// gathering pass, and their two schedules.
+//
+// Plain: the shooting pass once, then gather.spp sample passes (or, under a
+// time limit, sample passes until the budget, which covers the shooting pass
+// and the map builds too, is spent).
+//
+// Progressive (caustic.progressive = true): iterations i = 1, 2, ... of a
+// fresh shooting pass (shoot.photons paths, its own seed), fresh maps, and
+// caustic.iteration_spp camera sample passes, accumulated into one film; the
+// caustic is the average of the iterations' estimates. The density
+// estimation radius shrinks from one iteration to the next as in
+// probabilistic progressive photon mapping (Knaus and Zwicker 2011, eq. 20),
+//
+//   r_{i+1}^2 = r_i^2 (i + alpha) / (i + 1),
+//
+// so that r_i^2 ~ i^(alpha - 1) -> 0: the bias of iteration i falls as
+// r_i^2 and that of the average of N iterations as N^(alpha - 1), while one
+// iteration's variance grows as 1 / r_i^2 ~ i^(1 - alpha) and that of the
+// average falls as N^(-alpha). The mean squared error of the average falls
+// as N^(-2/3) at alpha = 2/3, where the two balance. The photon map's radius is per pixel at the
+// first diffuse vertex (each pixel starts from its mean k-NN radius of the
+// first iteration, or caustic.initial_radius) and one radius for later
+// vertices (the median of the pixels' first radii); the illumination maps
+// shrink every splat footprint by r_i / r_1 and refine their texels by the
+// same factor (up to illummap.max_texels), so that their own resolution
+// does not become the bias that remains.
+//
+// With output.noise_estimate the render is made twice, seeds s and s + 1,
+// each with half the samples, iterations or time, and the films merged;
+// the relative MSE between the two halves' combined images measures the
+// noise of the average (about a quarter of it).
+#pragma once
+
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include "core/scene.h"
+#include "mapping/illumination_map.h"
+#include "passes/film.h"
+#include "passes/gathering_pass.h"
+#include "passes/pass_config.h"
+#include "passes/shooting_pass.h"
+
+namespace caustica {
+
+struct NoiseEstimate {
+    double halves_relmse = 0.0;     // relMSE between the halves' combined images
+    double estimated_relmse = 0.0;  // of their average against the converged image: 1/4 of it
+};
+
+struct RenderResult {
+    explicit RenderResult(Film f) : film(std::move(f)) {}
+
+    Film film;
+    GatherStats gather;
+    ShootStats shoot;                // summed over iterations
+    double index_seconds = 0.0;      // kd-tree builds, summed
+    double illummap_seconds = 0.0;   // illumination-map builds, summed
+    size_t photon_map_bytes = 0;     // largest over iterations
+    size_t illum_map_bytes = 0;      // largest over iterations
+    std::optional<IllumMapStats> illum_stats;  // of the last iteration
+    int iterations = 0;              // progressive iterations (1 when plain)
+    float final_radius_scale = 1.0f; // r_N / r_1 (progressive)
+    std::optional<NoiseEstimate> noise;
+    std::vector<PathClass> extra_layers;  // caustic_<estimator> layers
+};
+
+// Renders `scene`. `control` gives the time limit (covering every pass),
+// the interrupt flag and the progress callback (called after every sample
+// pass, or every iteration when progressive).
+RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
+                          const RenderControl& control);
+
+// The radius factor r_i / r_1 of iteration i (1-based) for alpha.
+double progressive_radius_scale(int iteration, double alpha);
+
+}  // namespace caustica
