@@ -5,6 +5,7 @@ add_executable(caustica_tests
   test_caustics.cpp
   test_cli.cpp
   test_compare.cpp
+  test_config.cpp
   test_ies.cpp
   test_illumination_map.cpp
   test_image_io.cpp
