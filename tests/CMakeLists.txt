@@ -12,6 +12,7 @@ add_executable(caustica_tests
   test_lights.cpp
   test_mesh_io.cpp
   test_photon_map.cpp
+  test_progressive.cpp
   test_render.cpp
   test_sampling.cpp
   test_scene.cpp
