@@ -910,3 +910,38 @@ TEST(IllumMapBuild, LookupRateAndMemory) {
 
 }  // namespace
 }  // namespace caustica
+
+namespace caustica {
+namespace {
+
+// The texel view (the illummap_texels diagnostic layer) shows the stored
+// texels themselves: constant across a texel, equal to the filtered lookup
+// at the texel's centre, with the parity alternating between neighbours,
+// and nothing where no map exists.
+TEST(IllumMapTexelView, ShowsTheStoredTexelGrid) {
+    const Scene scene = make_scene(kQuad);
+    // 8 x 4 texels over the 2 x 1 quad; photons on its left half only.
+    const PhotonList list = uniform_on_quad(scene, 0, 20000, 1.0, 3, Vec2(0.0f), Vec2(0.5f, 1.0f));
+    const IlluminationMaps maps(scene, list, fixed_radius(0.2f, 4));
+    ASSERT_EQ(maps.texel_count(0, SurfaceSide::Front), 32u);
+    for (int j = 0; j < 4; ++j) {
+        for (int i = 0; i < 8; ++i) {
+            const Vec2 centre((i + 0.5f) / 8, (j + 0.5f) / 4);
+            const auto t = maps.texel_view(0, 0, centre, SurfaceSide::Front);
+            ASSERT_TRUE(t.mapped);
+            EXPECT_EQ(t.odd, ((i + j) & 1) == 1) << i << "," << j;
+            EXPECT_NEAR(t.E.g, maps.irradiance(0, 0, centre, SurfaceSide::Front).g,
+                        1e-6f * std::max(1.0f, t.E.g));
+            // Within the texel: less than half a texel (1/16, 1/8) from its centre.
+            for (const Vec2 d : {Vec2(0.05f, 0.1f), Vec2(-0.05f, -0.1f)}) {
+                const auto inside = maps.texel_view(0, 0, centre + d, SurfaceSide::Front);
+                EXPECT_EQ(inside.E.g, t.E.g) << "constant across texel " << i << "," << j;
+            }
+        }
+    }
+    EXPECT_FALSE(maps.texel_view(0, 0, {0.5f, 0.5f}, SurfaceSide::Back).mapped);
+    EXPECT_FALSE(maps.texel_view(1, 0, {0.5f, 0.5f}, SurfaceSide::Front).mapped);
+}
+
+}  // namespace
+}  // namespace caustica

@@ -1,0 +1,229 @@
+// Diagnostic layers and the two-halves noise estimate: each checked against
+// what it claims to measure (passes/film.h, passes/render_job.h).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/rng.h"
+#include "passes/render_job.h"
+#include "tests/test_util.h"
+
+namespace caustica {
+namespace {
+
+using testing::RunningStats;
+using testing::scene_from_string;
+
+DiagnosticSet all_diagnostics() {
+    DiagnosticSet d;
+    for (const Diagnostic x : kDiagnostics) d.add(x);
+    return d;
+}
+
+// The variance layer is the unbiased sample variance of the combined
+// radiance, per channel; merging two films equals adding their samples to one.
+TEST(FilmDiagnostics, VarianceAndMergeAreExact) {
+    Film one(2, 1, all_diagnostics()), a(2, 1, all_diagnostics()), b(2, 1, all_diagnostics());
+    Rng rng(5);
+    RunningStats stats[3];
+    for (int i = 0; i < 40; ++i) {
+        PathContributions c;
+        c.add(PathClass::Direct, Color(rng.uniform(), 2.0f * rng.uniform(), 0.5f));
+        c.add(PathClass::Caustic, Color(rng.uniform() < 0.1f ? 8.0f : 0.0f, 0.0f, 0.0f));
+        c.diag.radius = i % 2 ? 0.0f : 0.01f * i;
+        c.diag.albedo = Color(0.25f);
+        const Color L = c.total();
+        for (int ch = 0; ch < 3; ++ch) stats[ch].add(L[ch]);
+        one.add_sample(1, 0, c);
+        (i < 15 ? a : b).add_sample(1, 0, c);
+    }
+    a.merge(b);
+    const LayeredImage image = one.to_image(), merged = a.to_image();
+    const ImageLayer* variance = image.find("variance");
+    ASSERT_TRUE(variance);
+    for (int ch = 0; ch < 3; ++ch) {
+        EXPECT_NEAR(variance->rgb[3 + ch], stats[ch].variance(), 1e-5 * (1.0 + stats[ch].variance()));
+        EXPECT_EQ(variance->rgb[ch], 0.0f) << "a pixel without samples has no variance";
+    }
+    // Radius: the mean over the samples that looked the map up (even i > 0:
+    // 0.01 i, mean 0.2; i = 0 reports 0, no lookup).
+    EXPECT_NEAR(image.find("radius")->rgb[3], 0.2, 1e-6);
+    EXPECT_FLOAT_EQ(image.find("albedo")->rgb[4], 0.25f);
+    ASSERT_EQ(image.layers.size(), merged.layers.size());
+    for (size_t l = 0; l < image.layers.size(); ++l) {
+        EXPECT_EQ(image.layers[l].name, merged.layers[l].name);
+        for (size_t i = 0; i < image.layers[l].rgb.size(); ++i) {
+            EXPECT_NEAR(image.layers[l].rgb[i], merged.layers[l].rgb[i],
+                        1e-5 * (1.0 + std::abs(image.layers[l].rgb[i])))
+                << image.layers[l].name;
+        }
+    }
+}
+
+// The mirrored point light of tests/test_progressive.cpp, seen from above:
+// the floor's caustic irradiance is E = 9 / d'^3, d' the distance to the
+// light's mirror image at (1.5, 1, 0), for x < 1. Every stored photon has
+// the same power Phi (a point light emits equal weights, the mirror takes
+// 0.9 of each), so the photon density is lambda = E / Phi.
+const char* kMirrorFromAbove = R"(
+    [camera]
+    position = [0.2, 3, 0]
+    look_at = [0.2, 0, 0]
+    up = [0, 0, -1]
+    fov_y = 30
+    resolution = [24, 24]
+    [materials.floor]
+    type = "diffuse"
+    albedo = [0.5, 0.4, 0.3]
+    [materials.mirror]
+    type = "mirror"
+    reflectance = 0.9
+    [[shapes]]
+    type = "quad"
+    material = "floor"
+    vertices = [[-3, 0, -3], [-3, 0, 3], [3, 0, 3], [3, 0, -3]]
+    [[shapes]]
+    type = "quad"
+    material = "mirror"
+    vertices = [[1, 0, -2], [1, 2, -2], [1, 2, 2], [1, 0, 2]]
+    [[lights]]
+    type = "point"
+    position = [0.5, 1, 0]
+    intensity = 10
+)";
+
+double mirrored_irradiance(double x, double z) {
+    const double dx = x - 1.5;
+    const double d2 = dx * dx + 1.0 + z * z;
+    return 9.0 / (d2 * std::sqrt(d2));
+}
+
+// The floor point a pixel's centre sees.
+Vec3 floor_point(const Scene& scene, int x, int y) {
+    const Ray ray = scene.camera.generate_ray(Vec2(x + 0.5f, y + 0.5f), Vec2(0.5f));
+    return ray.o + (-ray.o.y / ray.d.y) * ray.d;
+}
+
+// photon_density = (k - 1) / (pi r^2) estimates lambda; for photons of
+// density lambda the k-th neighbour distance has E[r] = Gamma(k + 1/2) /
+// (Gamma(k) sqrt(pi lambda)). Both are checked as means over the pixels
+// whose floor points lie well inside the caustic, over independent renders
+// (their spread gives the tolerance), plus the kernel's second-order bias
+// r^2 |Laplacian lambda| / (8 lambda), bounded over those pixels.
+TEST(GatherDiagnostics, PhotonDensityAndRadiusMatchTheClosedForm) {
+    const Scene scene = scene_from_string(kMirrorFromAbove);
+    const int k = 32;
+    PassConfig config = PassConfig::load(
+        std::nullopt, {"caustic.estimator=photonmap", "shoot.photons=200000", "gather.spp=2",
+                       "gather.max_depth=1", "photonmap.k=32", "photonmap.max_radius=0.5",
+                       "output.layers=[photon_density, radius, albedo]"});
+    RunningStats density_ratio, radius_ratio;
+    double bias_bound = 0.0;
+    for (uint64_t seed = 1; seed <= 6; ++seed) {
+        const PhotonList photons = ShootingPass(scene, config.shoot, seed).run(nullptr);
+        ASSERT_GT(photons.photons.size(), 10000u);
+        const float phi = photons.photons[0].power.r;
+        for (const Photon& p : photons.photons) ASSERT_NEAR(p.power.r, phi, 1e-5f * phi);
+        const RenderResult r = render_scene(scene, config, seed, RenderControl{});
+        const LayeredImage image = r.film.to_image();
+        const auto& density = image.find("photon_density")->rgb;
+        const auto& radius = image.find("radius")->rgb;
+        const auto& albedo = image.find("albedo")->rgb;
+        double got_density = 0.0, want_density = 0.0, got_radius = 0.0, want_radius = 0.0;
+        for (int y = 4; y < 20; ++y) {
+            for (int x = 0; x < 15; ++x) {  // floor x < 0.6
+                const Vec3 p = floor_point(scene, x, y);
+                const size_t i = 3 * (static_cast<size_t>(y) * 24 + x);
+                const double lambda = mirrored_irradiance(p.x, p.z) / phi;
+                got_density += density[i];
+                want_density += lambda;
+                got_radius += radius[i];
+                want_radius += std::exp(std::lgamma(k + 0.5) - std::lgamma(k)) / std::sqrt(kPi * lambda);
+                EXPECT_FLOAT_EQ(albedo[i], 0.5f);
+                EXPECT_FLOAT_EQ(albedo[i + 2], 0.3f);
+                if (seed == 1) {
+                    const double h = 1e-3, rr = radius[i];
+                    const double lap = (mirrored_irradiance(p.x + h, p.z) + mirrored_irradiance(p.x - h, p.z) +
+                                        mirrored_irradiance(p.x, p.z + h) + mirrored_irradiance(p.x, p.z - h) -
+                                        4.0 * mirrored_irradiance(p.x, p.z)) / (h * h);
+                    bias_bound = std::max(bias_bound, rr * rr * std::abs(lap) /
+                                                          (8.0 * mirrored_irradiance(p.x, p.z)));
+                }
+            }
+        }
+        density_ratio.add(got_density / want_density);
+        radius_ratio.add(got_radius / want_radius);
+    }
+    ASSERT_LT(bias_bound, 0.05);
+    // The expectations above hold for photons of a Poisson process. The
+    // shooting pass's photons are low-discrepancy, more even than that; for
+    // perfectly even photons the disc through the k-th neighbour holds
+    // about k - 1/2 photons' area (the k-th on its rim counts half), so
+    // (k - 1) / (pi r^2) reads (k - 1) / (k - 1/2) of lambda and E[r] is
+    // sqrt((k - 1/2) / (k - 1/4)) of the Poisson value. The two limits
+    // bracket the measured means (k = 32: density -1.4 %, radius -0.35 %;
+    // the even limits -1.6 %, -0.39 %).
+    const double tol_density = 4.5 * density_ratio.standard_error() + bias_bound;
+    const double tol_radius = 4.5 * radius_ratio.standard_error() + bias_bound;
+    EXPECT_GT(density_ratio.mean, (k - 1.0) / (k - 0.5) - tol_density);
+    EXPECT_LT(density_ratio.mean, 1.0 + tol_density);
+    EXPECT_GT(radius_ratio.mean, std::sqrt((k - 0.5) / (k - 0.25)) - tol_radius);
+    EXPECT_LT(radius_ratio.mean, 1.0 + tol_radius);
+    std::printf("photon_density / lambda = %.4f +- %.4f, radius / E[r] = %.4f +- %.4f\n",
+                density_ratio.mean, density_ratio.standard_error(), radius_ratio.mean,
+                radius_ratio.standard_error());
+}
+
+// A floor under a sphere light, path traced: the two halves' relative MSE,
+// divided by four, predicts the average's relative MSE against an
+// independent render of 64 times the samples, whose own error adds 32 / 2048
+// of the average's.
+TEST(NoiseEstimate, PredictsTheErrorAgainstAConvergedRender) {
+    const Scene scene = scene_from_string(R"(
+        [camera]
+        position = [0, 2, 2]
+        look_at = [0, 0, 0]
+        fov_y = 40
+        resolution = [24, 24]
+        [materials.white]
+        type = "diffuse"
+        albedo = 0.7
+        [[shapes]]
+        type = "quad"
+        material = "white"
+        vertices = [[-2, 0, -2], [-2, 0, 2], [2, 0, 2], [2, 0, -2]]
+        [[lights]]
+        type = "sphere"
+        center = [0.3, 0.8, 0]
+        radius = 0.3
+        radiance = 4
+    )");
+    PassConfig noisy = PassConfig::load(
+        std::nullopt, {"caustic.estimator=pathtraced", "gather.spp=32", "output.noise_estimate=true"});
+    const RenderResult r = render_scene(scene, noisy, 11, RenderControl{});
+    ASSERT_TRUE(r.noise);
+    EXPECT_EQ(r.gather.passes, 32);
+    PassConfig converged = PassConfig::load(std::nullopt, {"caustic.estimator=pathtraced", "gather.spp=2048"});
+    const RenderResult ref = render_scene(scene, converged, 99, RenderControl{});
+    const LayeredImage a = r.film.to_image(), b = ref.film.to_image();
+    const auto& x = a.find("")->rgb;
+    const auto& ref_rgb = b.find("")->rgb;
+    RunningStats terms;
+    for (size_t i = 0; i < x.size(); ++i) {
+        const double d = x[i] - ref_rgb[i];
+        terms.add(d * d / (static_cast<double>(ref_rgb[i]) * ref_rgb[i] + 0.01));
+    }
+    const double expected = r.noise->estimated_relmse * (1.0 + 32.0 / 2048.0);
+    // Both figures are means over the same pixels; the halves' has about the
+    // spread of the measured one.
+    const double sigma = std::sqrt(2.0) * terms.standard_error();
+    EXPECT_GT(r.noise->estimated_relmse, 0.0);
+    EXPECT_NEAR(terms.mean, expected, 4.5 * sigma)
+        << "measured " << terms.mean << " +- " << terms.standard_error() << ", predicted "
+        << r.noise->estimated_relmse;
+    std::printf("noise estimate: predicted %.5f, measured %.5f +- %.5f\n", expected, terms.mean,
+                terms.standard_error());
+}
+
+}  // namespace
+}  // namespace caustica
