@@ -17,6 +17,7 @@ add_executable(caustica_tests
   test_render.cpp
   test_sampling.cpp
   test_scene.cpp
+  test_shipped_scenes.cpp
   test_shooting_pass.cpp
 )
 target_link_libraries(caustica_tests PRIVATE caustica_passes GTest::gtest GTest::gtest_main
