@@ -21,6 +21,7 @@ add_executable(caustica_tests
   test_shooting_pass.cpp
 )
 target_link_libraries(caustica_tests PRIVATE caustica_passes GTest::gtest GTest::gtest_main
+  nlohmann_json::nlohmann_json
   caustica_warnings)
 target_compile_definitions(caustica_tests PRIVATE
   CAUSTICA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

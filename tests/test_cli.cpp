@@ -5,6 +5,8 @@
 #include <array>
 #include <cstdio>
 
+#include <nlohmann/json.hpp>
+
 #include "core/image_io.h"
 #include "tests/test_util.h"
 
@@ -126,6 +128,37 @@ TEST(Cli, RendersTheMapsAndTheirComparisonLayers) {
                             "\"illumination_map_bytes\"", "\"shoot\"", "\"texels\""}) {
         EXPECT_NE(text.find(key), std::string::npos) << key;
     }
+}
+
+// The reference preset through the command line: progressive iterations
+// until the time limit, two halves and their noise in stats.json, the
+// diagnostic layers asked for, and no PNG with output.png = false.
+TEST(Cli, ReferencePresetRecordsItsNoiseAndDiagnostics) {
+    TempDir dir;
+    const std::string scene = dir.write("glass/scene.toml", kGlassScene);
+    const RunResult r = run("render " + scene + " --out " + dir.file("out") +
+                            " --preset reference --time-limit 3 --set shoot.photons=20000" +
+                            " --set output.layers=[illummap_texels,photon_density,radius,albedo,variance]" +
+                            " --set output.png=false --quiet");
+    ASSERT_EQ(r.status, 0) << r.output;
+    const LayeredImage image = read_image(dir.file("out/glass.exr"));
+    for (const char* layer : {"", "caustic", "illummap_texels", "photon_density", "radius",
+                              "albedo", "variance"}) {
+        const ImageLayer* l = image.find(layer);
+        ASSERT_TRUE(l) << layer;
+        for (float v : l->rgb) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f) << layer;
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir.file("out/glass.combined.png")));
+    std::ifstream in(dir.file("out/glass.stats.json"));
+    const nlohmann::json stats = nlohmann::json::parse(in);
+    EXPECT_TRUE(stats["caustic"]["progressive"].get<bool>());
+    EXPECT_GE(stats["caustic"]["iterations"].get<int>(), 4) << "two halves of >= 2 iterations";
+    EXPECT_LT(stats["caustic"]["final_radius_scale"].get<double>(), 1.0);
+    EXPECT_GT(stats["noise"]["halves_relmse"].get<double>(), 0.0);
+    EXPECT_DOUBLE_EQ(stats["noise"]["estimated_relmse"].get<double>(),
+                     stats["noise"]["halves_relmse"].get<double>() / 4.0);
+    EXPECT_LT(stats["total_seconds"].get<double>(), 3.0 + 2.0) << "the time limit holds";
+    EXPECT_NE(stats["config_source"].get<std::string>().find("preset reference"), std::string::npos);
 }
 
 TEST(Cli, SkipsTheShootingPassWithoutSpecularShapes) {
