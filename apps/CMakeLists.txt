@@ -1,5 +1,5 @@
 # The presets (apps/presets/NAME.toml) compiled into the binary as strings.
-set(CAUSTICA_PRESETS preview final reference)
+set(CAUSTICA_PRESETS preview final reference pathtraced photonmap illummap progressive)
 set(PRESET_ENTRIES "")
 foreach(preset ${CAUSTICA_PRESETS})
   set(preset_file ${CMAKE_CURRENT_SOURCE_DIR}/presets/${preset}.toml)
@@ -14,6 +14,7 @@ add_library(caustica_app STATIC
   cmd_bench.cpp
   cmd_compare.cpp
   cmd_config.cpp
+  cmd_converge.cpp
   cmd_render.cpp
   config_options.cpp
   progress.cpp
@@ -21,6 +22,16 @@ add_library(caustica_app STATIC
   ${CMAKE_CURRENT_BINARY_DIR}/presets.cpp
 )
 target_include_directories(caustica_app PUBLIC ${PROJECT_SOURCE_DIR})
+# The chart script of `caustica converge`, run with Debian's python3 (which
+# has python3-matplotlib) in preference to another one on the PATH.
+find_program(CAUSTICA_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT CAUSTICA_PYTHON)
+  find_program(CAUSTICA_PYTHON python3 REQUIRED)
+endif()
+configure_file(plot_convergence.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/plot_convergence.py COPYONLY)
+target_compile_definitions(caustica_app PRIVATE
+  CAUSTICA_PYTHON="${CAUSTICA_PYTHON}"
+  CAUSTICA_CHART_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_convergence.py")
 target_link_libraries(caustica_app PUBLIC caustica_passes CLI11::CLI11 nlohmann_json::nlohmann_json
   PRIVATE caustica_warnings)
 

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
@@ -109,13 +110,12 @@ std::vector<LayerPair> select_layers(const CompareOptions& o, const LayeredImage
 }
 
 PixelRect parse_region(const std::string& text) {
-    int v[4];
-    char end = 0;
-    if (std::sscanf(text.c_str(), "%d,%d,%d,%d%c", &v[0], &v[1], &v[2], &v[3], &end) != 4) {
+    const std::optional<PixelRect> r = PixelRect::parse(text);
+    if (!r) {
         throw InputError(kCommandLine, 0, "--region",
                          "expected x0,y0,x1,y1 (four integers), got \"" + text + "\"");
     }
-    return {v[0], v[1], v[2], v[3]};
+    return *r;
 }
 
 CompareDomain make_domain(const CompareOptions& o, const LayeredImage& a, const LayeredImage& b) {

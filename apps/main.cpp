@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
     caustica::add_bench_command(app);
     caustica::add_compare_command(app);
     caustica::add_config_command(app);
+    caustica::add_converge_command(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

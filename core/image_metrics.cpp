@@ -44,6 +44,15 @@ std::string format_double(double v) {
 
 // ---- regions and masks ------------------------------------------------------
 
+std::optional<PixelRect> PixelRect::parse(const std::string& text) {
+    int v[4];
+    char end = 0;
+    if (std::sscanf(text.c_str(), "%d,%d,%d,%d%c", &v[0], &v[1], &v[2], &v[3], &end) != 4) {
+        return std::nullopt;
+    }
+    return PixelRect{v[0], v[1], v[2], v[3]};
+}
+
 std::string PixelRect::to_string() const {
     return std::to_string(x0) + "," + std::to_string(y0) + "," + std::to_string(x1) + "," +
            std::to_string(y1);

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,8 @@ struct PixelRect {
     int height() const { return y1 - y0; }
     bool contains(int x, int y) const { return x >= x0 && x < x1 && y >= y0 && y < y1; }
     std::string to_string() const;  // "x0,y0,x1,y1"
+    // "x0,y0,x1,y1" (four integers), or nullopt.
+    static std::optional<PixelRect> parse(const std::string& text);
 };
 
 // "" when `rect` is a non-empty rectangle inside a width x height image,

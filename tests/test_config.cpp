@@ -69,7 +69,8 @@ TEST(PassConfigText, RoundTripsThroughTheCommandLine) {
     }
     ASSERT_GE(cases.size(), 2u);
     for (const std::string& scene : cases) {
-        for (const std::string preset : {"", "preview", "final", "reference"}) {
+        for (const std::string preset : {"", "preview", "final", "reference", "pathtraced",
+                                          "photonmap", "illummap", "progressive"}) {
             const std::string args =
                 "config " + scene + (preset.empty() ? "" : " --preset " + preset);
             const RunResult first = testing::run_caustica(args);
@@ -181,8 +182,8 @@ INSTANTIATE_TEST_SUITE_P(
         ConfigErrorCase{"--set caustic.compare=[photonmap,magic]", "", "",
                         "--set caustic.compare=[photonmap,magic]: caustic.compare: unknown value"},
         ConfigErrorCase{"--set caustic.compare=[photonmap,photonmap]", "", "", "listed twice"},
-        ConfigErrorCase{"--preset nosuch", "", "", "--preset: nosuch: no such preset (built in: "
-                                                   "preview, final, reference)"},
+        ConfigErrorCase{"--preset nosuch", "", "", "--preset: nosuch: no such preset (built in: preview, final, "
+                                                   "reference, pathtraced, photonmap, illummap, progressive)"},
         ConfigErrorCase{"", "", "[gather]\n\nspp = 0\n", "preset.toml:3: gather.spp: must be in"},
         ConfigErrorCase{"", "", "[gather]\nsp = 2\n", "preset.toml:2: gather.sp: unknown key"},
         ConfigErrorCase{"", "", "spp = 2\n", "preset.toml:1: spp: expected a section"},

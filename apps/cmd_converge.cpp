@@ -1,0 +1,316 @@
+// `caustica converge`: renders a scene with several methods at increasing
+// wall-time budgets, measures each result against a reference, writes
+// DIR/convergence.csv and draws log-log charts of error against time with
+// apps/plot_convergence.py.
+#include <tbb/global_control.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <sstream>
+
+#include "apps/commands.h"
+#include "apps/config_options.h"
+#include "apps/presets.h"
+#include "core/error.h"
+#include "core/image_io.h"
+#include "core/image_metrics.h"
+#include "core/log.h"
+#include "core/scene_loader.h"
+#include "passes/render_job.h"
+
+namespace caustica {
+
+namespace {
+
+constexpr const char* kCommandLine = "command line";
+
+std::atomic<bool> g_interrupted{false};
+extern "C" void on_converge_sigint(int) { g_interrupted = true; }
+
+struct ConvergeOptions {
+    ConfigOptions config;
+    std::string reference;
+    std::vector<std::string> methods;
+    std::vector<double> times;
+    int repeats = 1;
+    std::string region;
+    std::string caustic_layer;
+    double mask_emitters = 0.0;
+    std::string out_dir = "converge";
+    std::string baseline;
+    int threads = 0;
+    uint64_t seed = 1;
+    bool keep = false;
+    bool no_chart = false;
+};
+
+// A method: a preset laid over the scene's passes.toml ("default": none).
+struct Method {
+    std::string name;
+    std::optional<PassConfig::ConfigLayer> preset;
+};
+
+Method resolve_method(const std::string& name) {
+    if (name == "default") return {name, std::nullopt};
+    const PassConfig::ConfigLayer layer = resolve_preset(name);
+    const bool builtin = layer.source.starts_with("preset ");
+    return {builtin ? name : std::filesystem::path(name).stem().string(), layer};
+}
+
+struct Domains {
+    CompareDomain whole;
+    std::optional<CompareDomain> caustic;
+};
+
+// The whole image (without the emitters' pixels with --mask-emitters) and
+// the caustic alone: the --region rectangle, or the pixels where the
+// reference's --caustic-layer is brighter than 5 % of its 99th percentile.
+Domains make_domains(const ConvergeOptions& o, const LayeredImage& ref) {
+    Domains d{CompareDomain::whole(ref.width, ref.height), std::nullopt};
+    if (o.mask_emitters > 0.0) {
+        d.whole.excluded = emitter_mask(*ref.find(""), ref.width, ref.height, o.mask_emitters, 2);
+    }
+    if (!o.region.empty()) {
+        const std::optional<PixelRect> r = PixelRect::parse(o.region);
+        if (!r) throw InputError(kCommandLine, 0, "--region", "expected x0,y0,x1,y1 (four integers)");
+        const std::string problem = region_problem(*r, ref.width, ref.height);
+        if (!problem.empty()) throw InputError(o.reference, 0, "--region", problem);
+        d.caustic = d.whole;
+        d.caustic->region = *r;
+    } else if (!o.caustic_layer.empty()) {
+        const ImageLayer* layer = ref.find(o.caustic_layer);
+        if (!layer) {
+            throw InputError(o.reference, 0, "--caustic-layer",
+                             "no layer \"" + o.caustic_layer + "\" in the reference");
+        }
+        std::vector<double> lum(static_cast<size_t>(ref.width) * ref.height);
+        for (size_t i = 0; i < lum.size(); ++i) lum[i] = luminance(&layer->rgb[3 * i]);
+        std::vector<double> sorted = lum;
+        const size_t k = static_cast<size_t>(0.99 * (sorted.size() - 1));
+        std::nth_element(sorted.begin(), sorted.begin() + k, sorted.end());
+        const double threshold = 0.05 * sorted[k];
+        d.caustic = d.whole;
+        d.caustic->excluded.assign(lum.size(), 0);
+        for (size_t i = 0; i < lum.size(); ++i) {
+            const bool masked = !d.whole.excluded.empty() && d.whole.excluded[i];
+            d.caustic->excluded[i] = masked || !(lum[i] > threshold);
+        }
+    }
+    if (d.caustic && d.caustic->pixel_count() == 0) {
+        throw InputError(o.reference, 0, o.region.empty() ? "--caustic-layer" : "--region",
+                         "selects no pixel of the reference");
+    }
+    return d;
+}
+
+struct Row {
+    std::string method;
+    double requested = 0.0, seconds = 0.0;
+    int spp = 0, iterations = 0, repeat = 0;
+    uint64_t photons = 0, seed = 0;
+    ImageMetrics whole;
+    std::optional<ImageMetrics> caustic;
+};
+
+std::string metrics_csv(const std::optional<ImageMetrics>& m) {
+    if (!m) return ",,,,";
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%.6g,%.6g,%.6g,%.6g,%.6g", m->rmse, m->relmse, m->mae,
+                  m->mean_ratio, m->ssim);
+    return buf;
+}
+
+std::string csv_text(const std::vector<Row>& rows) {
+    std::ostringstream out;
+    out << "method,requested_seconds,seconds,spp,photons,iterations,seed,repeat,"
+           "rmse,relmse,mae,mean_ratio,ssim,"
+           "caustic_rmse,caustic_relmse,caustic_mae,caustic_mean_ratio,caustic_ssim\n";
+    for (const Row& r : rows) {
+        char head[256];
+        std::snprintf(head, sizeof head, "%s,%g,%.3f,%d,%llu,%d,%llu,%d,", r.method.c_str(),
+                      r.requested, r.seconds, r.spp, static_cast<unsigned long long>(r.photons),
+                      r.iterations, static_cast<unsigned long long>(r.seed), r.repeat);
+        out << head << metrics_csv(r.whole) << "," << metrics_csv(r.caustic) << "\n";
+    }
+    return out.str();
+}
+
+void check_options(const ConvergeOptions& o) {
+    if (o.methods.empty()) throw InputError(kCommandLine, 0, "--methods", "name at least one method");
+    if (o.times.empty()) throw InputError(kCommandLine, 0, "--times", "name at least one time");
+    for (double t : o.times) {
+        if (!(t > 0.0) || !std::isfinite(t)) {
+            throw InputError(kCommandLine, 0, "--times", "every time must be a positive number of seconds");
+        }
+    }
+    if (!o.region.empty() && !o.caustic_layer.empty()) {
+        throw InputError(kCommandLine, 0, "--caustic-layer", "give --region or --caustic-layer, not both");
+    }
+}
+
+// The chart script: beside the binary (the build copies it there), else in
+// the source tree.
+std::string chart_script() {
+    std::error_code ec;
+    const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+    if (!ec) {
+        const auto beside = exe.parent_path() / "plot_convergence.py";
+        if (std::filesystem::exists(beside)) return beside.string();
+    }
+    return CAUSTICA_CHART_SCRIPT;
+}
+
+void draw_charts(const ConvergeOptions& o, const std::string& csv, const std::string& title) {
+    std::string cmd = std::string("'") + CAUSTICA_PYTHON + "' '" + chart_script() + "' '" + csv +
+                      "' --out '" + o.out_dir + "' --title '" + title + "'";
+    if (!o.baseline.empty()) cmd += " --baseline '" + o.baseline + "'";
+    log_info("charts: " + cmd);
+    if (std::system(cmd.c_str()) != 0) {
+        throw std::runtime_error("the chart script failed (it needs python3-matplotlib); the CSV " +
+                                 csv + " is written; rerun: " + cmd);
+    }
+}
+
+void run_converge(const ConvergeOptions& o) {
+    check_options(o);
+    std::vector<Method> methods;
+    for (const std::string& m : o.methods) methods.push_back(resolve_method(m));
+    std::vector<PassConfig> configs;
+    for (const Method& m : methods) {
+        std::vector<PassConfig::ConfigLayer> layers;
+        if (m.preset) layers.push_back(*m.preset);
+        PassConfig c = PassConfig::load(o.config.passes_file(), layers, o.config.overrides);
+        c.output = OutputConfig{};  // plain renders: no halves, no diagnostics
+        configs.push_back(c);
+    }
+    if (!std::filesystem::exists(o.reference)) throw InputError(o.reference, 0, "", "no such file");
+    const LayeredImage ref = read_image(o.reference);
+    if (!ref.find("")) throw InputError(o.reference, 0, "", "has no combined R,G,B layer");
+    const Scene scene = load_scene(o.config.scene);
+    if (scene.camera.width != ref.width || scene.camera.height != ref.height) {
+        throw InputError(o.reference, 0, "",
+                         "is " + std::to_string(ref.width) + "x" + std::to_string(ref.height) +
+                             ", the scene renders " + std::to_string(scene.camera.width) + "x" +
+                             std::to_string(scene.camera.height));
+    }
+    const Domains domains = make_domains(o, ref);
+    std::filesystem::create_directories(o.out_dir);
+
+    std::optional<tbb::global_control> threads;
+    if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
+    const int runs = static_cast<int>(methods.size() * o.times.size()) * o.repeats;
+    double planned = 0.0;
+    for (double t : o.times) planned += t * methods.size() * o.repeats;
+    log_info(std::to_string(runs) + " renders, about " + std::to_string(static_cast<int>(planned)) +
+             " s in all");
+
+    g_interrupted = false;
+    const auto previous = std::signal(SIGINT, on_converge_sigint);
+    const LogLevel level = log_level();
+    set_log_level(LogLevel::Warning);  // one line per render instead of each pass's
+    const std::string csv = (std::filesystem::path(o.out_dir) / "convergence.csv").string();
+    std::vector<Row> rows;
+    int done = 0;
+    for (size_t m = 0; m < methods.size() && !g_interrupted; ++m) {
+        for (const double t : o.times) {
+            for (int rep = 0; rep < o.repeats && !g_interrupted; ++rep) {
+                RenderControl control;
+                control.time_limit_seconds = t;
+                control.interrupt = &g_interrupted;
+                const uint64_t seed = o.seed + static_cast<uint64_t>(rep);
+                const auto start = std::chrono::steady_clock::now();
+                const RenderResult r = render_scene(scene, configs[m], seed, control);
+                Row row;
+                row.method = methods[m].name;
+                row.requested = t;
+                row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+                row.spp = r.gather.passes;
+                row.iterations = r.iterations;
+                row.photons = r.shoot.paths_emitted;
+                row.seed = seed;
+                row.repeat = rep;
+                const LayeredImage image = r.film.to_image();
+                row.whole = compare_layers(*image.find(""), *ref.find(""), domains.whole);
+                if (domains.caustic) {
+                    row.caustic = compare_layers(*image.find(""), *ref.find(""), *domains.caustic);
+                }
+                if (o.keep) {
+                    char name[256];
+                    std::snprintf(name, sizeof name, "%s-%gs-%d.exr", row.method.c_str(), t, rep);
+                    write_exr((std::filesystem::path(o.out_dir) / name).string(), image,
+                              {{"caustica:config", configs[m].to_toml()}});
+                }
+                rows.push_back(row);
+                write_text_file_atomic(csv, csv_text(rows));
+                ++done;
+                std::fprintf(stderr, "caustica: [%d/%d] %s, %g s (took %.1f s, %d spp): relMSE %.5f%s\n",
+                             done, runs, row.method.c_str(), t, row.seconds, row.spp,
+                             row.whole.relmse,
+                             row.caustic ? (", caustic " + std::to_string(row.caustic->relmse)).c_str()
+                                         : "");
+            }
+        }
+    }
+    std::signal(SIGINT, previous);
+    set_log_level(level);
+    log_info("wrote " + csv);
+    if (g_interrupted) {
+        log_warning("interrupted: the CSV holds the " + std::to_string(rows.size()) + " renders done");
+    }
+    if (!o.no_chart && !rows.empty()) draw_charts(o, csv, scene.name);
+}
+
+}  // namespace
+
+void add_converge_command(CLI::App& app) {
+    auto o = std::make_shared<ConvergeOptions>();
+    std::string names;
+    for (const Preset& p : builtin_presets()) names += ", " + std::string(p.name);
+    CLI::App* cmd = app.add_subcommand(
+        "converge",
+        "Render SCENE with each method at each wall-time budget (--time-limit), measure every\n"
+        "result against REF.exr, write OUT/convergence.csv and the log-log charts\n"
+        "OUT/convergence.png (whole image) and OUT/convergence_caustic.png (--region or\n"
+        "--caustic-layer) of relative MSE against time, one curve per method, error bars over\n"
+        "--repeats. Methods: default (the scene's passes.toml)" + names +
+            ", or a TOML file laid over passes.toml like a preset.");
+    cmd->add_option("scene", o->config.scene, "scene file (scene.toml)")->required()->check(CLI::ExistingFile);
+    cmd->add_option("--reference", o->reference, "reference image (EXR) of the same size")->required();
+    cmd->add_option("--methods", o->methods, "comma-separated methods")->required()->delimiter(',');
+    cmd->add_option("--times", o->times, "comma-separated wall-time budgets in seconds")
+        ->required()
+        ->delimiter(',');
+    cmd->add_option("--repeats", o->repeats, "renders per method and time, seeds SEED, SEED+1, ...")
+        ->check(CLI::Range(1, 1000))
+        ->capture_default_str();
+    cmd->add_option("--region", o->region, "the caustic's rectangle x0,y0,x1,y1 (rows from the top)");
+    cmd->add_option("--caustic-layer", o->caustic_layer,
+                    "the caustic: pixels where this reference layer is above 5 % of its 99th "
+                    "percentile");
+    cmd->add_option("--mask-emitters", o->mask_emitters,
+                    "leave out pixels whose reference luminance is above T, grown by 2 pixels")
+        ->check(CLI::NonNegativeNumber);
+    cmd->add_option("--passes", o->config.passes, "pass configuration (default: passes.toml beside the scene)")
+        ->check(CLI::ExistingFile);
+    cmd->add_option("--set", o->config.overrides, "override a pass configuration key for every method")
+        ->type_name("SECTION.KEY=VALUE");
+    cmd->add_option("--out", o->out_dir, "output folder")->capture_default_str();
+    cmd->add_option("--baseline", o->baseline,
+                    "CSV of other renderers' points drawn on the charts (method,seconds,relmse,"
+                    "caustic_relmse)")
+        ->check(CLI::ExistingFile);
+    cmd->add_option("--threads", o->threads, "worker threads (0 = all cores)")->check(CLI::NonNegativeNumber);
+    cmd->add_option("--seed", o->seed, "seed of the first repeat")->capture_default_str();
+    cmd->add_flag("--keep", o->keep, "also write every render as OUT/METHOD-Ts-REPEAT.exr");
+    cmd->add_flag("--no-chart", o->no_chart, "write the CSV only");
+    cmd->callback([o] { run_converge(*o); });
+}
+
+}  // namespace caustica

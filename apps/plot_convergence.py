@@ -1,0 +1,114 @@
+#!/usr/bin/env python3
+"""Charts of `caustica converge`: relative MSE against wall time, log-log.
+
+Reads the CSV that `caustica converge` writes and draws two PNG charts in
+OUT: convergence.png (the whole image) and convergence_caustic.png (the
+caustic region, when the CSV has it). One curve per method through the
+median of its repeats at each requested time, plotted at the median actual
+seconds; error bars span the repeats' minimum to maximum. A baseline CSV
+(method,seconds,relmse,caustic_relmse) adds other renderers' points.
+
+Usage: plot_convergence.py CONVERGENCE.csv --out DIR [--title T] [--baseline B.csv]
+"""
+import argparse
+import csv
+import math
+import os
+import statistics
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def read_rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def number(text):
+    try:
+        v = float(text)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+def series(rows, metric):
+    """method -> sorted list of (seconds median, value median, value min, value max)."""
+    groups = {}
+    for r in rows:
+        v = number(r.get(metric))
+        s = number(r.get("seconds"))
+        if v is None or s is None or v <= 0:
+            continue
+        groups.setdefault(r["method"], {}).setdefault(float(r["requested_seconds"]), []).append((s, v))
+    out = {}
+    for method, by_time in groups.items():
+        points = []
+        for _, runs in sorted(by_time.items()):
+            secs = [s for s, _ in runs]
+            vals = [v for _, v in runs]
+            points.append((statistics.median(secs), statistics.median(vals), min(vals), max(vals)))
+        out[method] = points
+    return out
+
+
+def chart(rows, baseline, metric, baseline_metric, title, path):
+    data = series(rows, metric)
+    if not data:
+        return False
+    fig, ax = plt.subplots(figsize=(7.0, 5.0), dpi=110)
+    for method, points in data.items():
+        xs = [p[0] for p in points]
+        ys = [p[1] for p in points]
+        lo = [p[1] - p[2] for p in points]
+        hi = [p[3] - p[1] for p in points]
+        ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, label=method)
+    for b in baseline:
+        v = number(b.get(baseline_metric))
+        s = number(b.get("seconds"))
+        if v is not None and s is not None and v > 0:
+            ax.plot([s], [v], marker="x", markersize=9, linestyle="none", label=b["method"])
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("wall time (s)")
+    ax.set_ylabel("relative MSE against the reference")
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    tmp = path + ".tmp.png"
+    fig.savefig(tmp)
+    plt.close(fig)
+    os.replace(tmp, path)
+    return True
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("csv")
+    p.add_argument("--out", required=True)
+    p.add_argument("--title", default="")
+    p.add_argument("--baseline")
+    a = p.parse_args()
+    rows = read_rows(a.csv)
+    baseline = read_rows(a.baseline) if a.baseline else []
+    written = []
+    whole = os.path.join(a.out, "convergence.png")
+    if chart(rows, baseline, "relmse", "relmse", f"{a.title}: whole image", whole):
+        written.append(whole)
+    caustic = os.path.join(a.out, "convergence_caustic.png")
+    if chart(rows, baseline, "caustic_relmse", "caustic_relmse", f"{a.title}: caustic region", caustic):
+        written.append(caustic)
+    if not written:
+        print("plot_convergence: no finite relative MSE in " + a.csv, file=sys.stderr)
+        return 1
+    print("plot_convergence: wrote " + ", ".join(written), file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
