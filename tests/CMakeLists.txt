@@ -6,6 +6,7 @@ add_executable(caustica_tests
   test_cli.cpp
   test_compare.cpp
   test_config.cpp
+  test_converge.cpp
   test_diagnostics.cpp
   test_ies.cpp
   test_illumination_map.cpp

@@ -1,0 +1,150 @@
+// `caustica converge` through the binary: a row per render with the
+// requested and actual time, the charts, and clear errors for bad input.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "core/image_io.h"
+#include "tests/test_util.h"
+
+namespace caustica {
+namespace {
+
+using testing::RunResult;
+using testing::TempDir;
+
+const char* kScene = R"([camera]
+position = [0, 1, 3]
+look_at = [0, 0.5, 0]
+fov_y = 40
+resolution = [24, 16]
+[materials.white]
+type = "diffuse"
+albedo = 0.6
+[materials.glass]
+type = "dielectric"
+ior = 1.5
+[[shapes]]
+type = "quad"
+material = "white"
+vertices = [[-2, 0, -2], [-2, 0, 2], [2, 0, 2], [2, 0, -2]]
+[[shapes]]
+type = "sphere"
+material = "glass"
+center = [0, 0.4, 0]
+radius = 0.3
+[[lights]]
+type = "sphere"
+center = [0.2, 1.5, 0]
+radius = 0.2
+radiance = 20
+)";
+
+std::vector<std::vector<std::string>> read_csv(const std::string& path) {
+    std::ifstream in(path);
+    std::vector<std::vector<std::string>> rows;
+    std::string line;
+    while (std::getline(in, line)) {
+        std::vector<std::string> cells;
+        std::stringstream s(line);
+        std::string cell;
+        while (std::getline(s, cell, ',')) cells.push_back(cell);
+        if (!line.empty() && line.back() == ',') cells.push_back("");
+        rows.push_back(cells);
+    }
+    return rows;
+}
+
+// The scene and a reference of it (256 spp), made once for all the cases.
+struct ConvergeScene {
+    TempDir dir;
+    std::string scene, reference;
+    ConvergeScene() {
+        scene = dir.write("glass/scene.toml", kScene);
+        dir.write("glass/passes.toml", "[shoot]\nphotons = 20000\n[gather]\nspp = 4\n");
+        const RunResult r = testing::run_caustica("render " + scene + " --out " + dir.file("ref") +
+                                                  " --set gather.spp=256 --quiet");
+        EXPECT_EQ(r.status, 0) << r.output;
+        reference = dir.file("ref/glass.exr");
+    }
+};
+
+class Converge : public ::testing::Test {
+protected:
+    void SetUp() override {
+        static const ConvergeScene shared;
+        scene_ = shared.scene;
+        reference_ = shared.reference;
+    }
+    TempDir dir_;  // this case's output
+    std::string scene_, reference_;
+};
+
+TEST_F(Converge, WritesARowPerRenderAndTheCharts) {
+    const RunResult r = testing::run_caustica(
+        "converge " + scene_ + " --reference " + reference_ + " --methods default,pathtraced" +
+        " --times 0.3,0.6 --repeats 2 --region 8,8,16,16 --out " + dir_.file("conv"));
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_NE(r.output.find("[8/8] pathtraced"), std::string::npos) << r.output;
+    const auto rows = read_csv(dir_.file("conv/convergence.csv"));
+    ASSERT_EQ(rows.size(), 9u);
+    const std::vector<std::string> header = {
+        "method", "requested_seconds", "seconds", "spp", "photons", "iterations", "seed", "repeat",
+        "rmse", "relmse", "mae", "mean_ratio", "ssim", "caustic_rmse", "caustic_relmse",
+        "caustic_mae", "caustic_mean_ratio", "caustic_ssim"};
+    EXPECT_EQ(rows[0], header);
+    for (size_t i = 1; i < rows.size(); ++i) {
+        ASSERT_EQ(rows[i].size(), header.size());
+        EXPECT_EQ(rows[i][0], i <= 4 ? "default" : "pathtraced");
+        EXPECT_GT(std::stod(rows[i][2]), 0.0);
+        EXPECT_GE(std::stoi(rows[i][3]), 1);
+        EXPECT_GT(std::stod(rows[i][9]), 0.0) << "relmse";
+        EXPECT_GT(std::stod(rows[i][14]), 0.0) << "caustic relmse";
+        EXPECT_EQ(rows[i][7], (i % 2) ? "0" : "1") << "repeats alternate";
+        EXPECT_EQ(rows[i][4] == "0", rows[i][0] == "pathtraced") << "only the hybrid shoots";
+    }
+    // Longer budgets take more samples.
+    EXPECT_GT(std::stoi(rows[3][3]), std::stoi(rows[1][3]));
+    for (const char* png : {"conv/convergence.png", "conv/convergence_caustic.png"}) {
+        const LayeredImage chart = read_image(dir_.file(png));
+        EXPECT_GT(chart.width, 300) << png;
+    }
+}
+
+struct ConvergeError {
+    const char* args;
+    const char* expect;
+};
+
+class ConvergeRejects : public Converge, public ::testing::WithParamInterface<ConvergeError> {};
+
+TEST_P(ConvergeRejects, WithStatusTwo) {
+    std::string args = GetParam().args;
+    for (const auto& [from, to] : {std::pair<std::string, std::string>{"SCENE", scene_},
+                                   {"REF", reference_}}) {
+        for (size_t at; (at = args.find(from)) != std::string::npos;) args.replace(at, from.size(), to);
+    }
+    const RunResult r = testing::run_caustica("converge " + args + " --out " + dir_.file("conv"));
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_NE(r.output.find(GetParam().expect), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(dir_.file("conv/convergence.csv")));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Errors, ConvergeRejects,
+    ::testing::Values(
+        ConvergeError{"SCENE --reference REF --methods magic --times 1", "magic: no such preset"},
+        ConvergeError{"SCENE --reference REF --methods default --times 0", "--times: every time"},
+        ConvergeError{"SCENE --reference /nonexistent.exr --methods default --times 1",
+                      "/nonexistent.exr: no such file"},
+        ConvergeError{"SCENE --reference REF --methods default --times 1 --region 0,0,99,99",
+                      "--region"},
+        ConvergeError{"SCENE --reference REF --methods default --times 1 --caustic-layer nope",
+                      "no layer \"nope\""},
+        ConvergeError{"SCENE --reference REF --methods default --times 1 --set gather.sp=2",
+                      "gather.sp: unknown key"}),
+    [](const auto& p) { return std::to_string(p.index); });
+
+}  // namespace
+}  // namespace caustica
