@@ -8,5 +8,6 @@ namespace caustica {
 void add_render_command(CLI::App& app);
 void add_bench_command(CLI::App& app);
 void add_compare_command(CLI::App& app);
+void add_mesh_command(CLI::App& app);
 
 }  // namespace caustica

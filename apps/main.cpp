@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
     caustica::add_render_command(app);
     caustica::add_bench_command(app);
     caustica::add_compare_command(app);
+    caustica::add_mesh_command(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
