@@ -140,10 +140,13 @@ void add_mesh_command(CLI::App& app) {
     auto o = std::make_shared<MeshOptions>();
     CLI::App* cmd = app.add_subcommand(
         "mesh",
-        "Write one of caustica's crystal meshes as binary PLY (metres, +y up, standing at\n"
-        "y = --lift) and print a summary line: triangles, vertices, bounding box, volume and\n"
-        "whether it is a closed 2-manifold. Kinds:\n" +
-            kinds_help());
+        "Write one of caustica's crystal meshes (glassware, a round brilliant) as binary PLY\n"
+        "and print a summary line: triangles, vertices, bounding box, volume, watertightness.");
+    cmd->footer(
+        "Meshes are in metres, +y up, standing at y = --lift; triangles counter-clockwise seen\n"
+        "from outside; \"watertight yes\" means a closed 2-manifold (every edge shared by two\n"
+        "triangles in opposite directions, no pinched, degenerate or duplicate ones). Kinds:\n" +
+        kinds_help());
     cmd->add_option("KIND", o->kind, "tumbler, wineglass, decanter, bowl or brilliant")->required();
     cmd->add_option("--out", o->out, "the PLY file to write (atomically)")
         ->type_name("FILE.ply")

@@ -10,13 +10,15 @@ add_executable(caustica_tests
   test_image_io.cpp
   test_lights.cpp
   test_mesh_io.cpp
+  test_meshgen.cpp
+  test_meshgen_gem.cpp
   test_photon_map.cpp
   test_render.cpp
   test_sampling.cpp
   test_scene.cpp
   test_shooting_pass.cpp
 )
-target_link_libraries(caustica_tests PRIVATE caustica_passes GTest::gtest GTest::gtest_main
+target_link_libraries(caustica_tests PRIVATE caustica_passes caustica_meshgen GTest::gtest GTest::gtest_main
   caustica_warnings)
 target_compile_definitions(caustica_tests PRIVATE
   CAUSTICA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

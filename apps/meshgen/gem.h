@@ -26,7 +26,7 @@
 // cut stone, thinning it (to 0.3 % of the diameter midway with the defaults).
 // Defaults: Tolkowsky's crown and pavilion angles with a modern 56 % table
 // (its corner-to-corner width over the girdle diameter), which give a crown
-// height of 15.2 %, a pavilion depth of 43.1 % and a total depth of 60.3 %.
+// height of 15.1 %, a pavilion depth of 43.1 % and a total depth of 60.2 %.
 //
 // | parameter        | default   | meaning                                              |
 // |------------------|-----------|------------------------------------------------------|

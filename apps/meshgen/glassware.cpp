@@ -77,7 +77,6 @@ Profile wineglass_profile(double max_arc_step) {
     constexpr double knop_radius = 5.5 * mm;
     const double knop_half_height =
         std::sqrt(knop_radius * knop_radius - (stem - knop_centre.x) * (stem - knop_centre.x));
-    const double knop_sweep = 2.0 * std::atan2(knop_half_height, stem - knop_centre.x);
     // The bowl's outside: from the top of the stem out to its widest round and
     // in again to the rim (a tulip).
     const VesselWall bowl = vessel_wall(
@@ -89,7 +88,7 @@ Profile wineglass_profile(double max_arc_step) {
         .corner({37 * mm, 3 * mm}, 1.5 * mm)
         .corner({stem, 9 * mm}, 5 * mm)  // the foot's top rises into the stem
         .corner({stem, knop_centre.y - knop_half_height})
-        .arc(knop_centre, knop_sweep)
+        .arc_to({stem, knop_centre.y + knop_half_height}, knop_centre, Turn::CounterClockwise)
         .corners(bowl.outside)
         .corners(bowl.inside)
         .corner({0, cavity_floor})

@@ -181,15 +181,23 @@ ProfileBuilder& ProfileBuilder::corners(const std::vector<Corner>& chain) {
     return *this;
 }
 
-ProfileBuilder& ProfileBuilder::arc(DVec2 centre, double sweep) {
-    if (corners_.empty())
-        throw std::invalid_argument("ProfileBuilder::arc: no corner to start from");
+ProfileBuilder& ProfileBuilder::arc_to(DVec2 end, DVec2 centre, Turn turn) {
+    if (corners_.empty()) {
+        throw std::invalid_argument("ProfileBuilder::arc_to: no corner to start from");
+    }
     const DVec2 from = corners_.back().p;
     const double radius = glm::length(from - centre);
-    const double end = std::atan2(from.y - centre.y, from.x - centre.x) + sweep;
+    if (std::abs(glm::length(end - centre) - radius) > 1e-9 * radius) {
+        throw std::invalid_argument("ProfileBuilder::arc_to: the end is not on the circle");
+    }
+    const double turned = std::atan2(end.y - centre.y, end.x - centre.x) -
+                          std::atan2(from.y - centre.y, from.x - centre.x);
+    // The counter-clockwise sweep in (0, 2 pi], or the clockwise one in [-2 pi, 0).
+    double sweep = std::fmod(turned + 4.0 * std::numbers::pi, 2.0 * std::numbers::pi);
+    if (sweep <= 0.0) sweep += 2.0 * std::numbers::pi;
+    if (turn == Turn::Clockwise) sweep -= 2.0 * std::numbers::pi;
     std::vector<DVec2> points;
-    append_arc(centre, from, centre + radius * DVec2(std::cos(end), std::sin(end)), sweep,
-               max_arc_step_, points);
+    append_arc(centre, from, end, sweep, max_arc_step_, points);
     for (const DVec2& p : points) corners_.push_back({p, 0.0});
     return *this;
 }

@@ -63,6 +63,8 @@ std::vector<Corner> offset_chain(const std::vector<Corner>& chain, double distan
 DVec2 at_height(DVec2 a, DVec2 b, double y);
 DVec2 at_radius(DVec2 a, DVec2 b, double r);
 
+enum class Turn { CounterClockwise, Clockwise };
+
 // Collects corners and arcs; build() rounds the corners and checks the result.
 class ProfileBuilder {
   public:
@@ -71,10 +73,11 @@ class ProfileBuilder {
 
     ProfileBuilder& corner(DVec2 p, double fillet = 0.0);
     ProfileBuilder& corners(const std::vector<Corner>& chain);
-    // A circular arc from the last corner around `centre` by `sweep` radians
-    // (positive: counter-clockwise in the (r, y) plane); its points become
-    // sharp corners.
-    ProfileBuilder& arc(DVec2 centre, double sweep);
+    // A circular arc from the last corner to `end` around `centre`, turning
+    // `turn` in the (r, y) plane; its points become sharp corners, `end`
+    // exactly. Throws std::invalid_argument when `end` is not as far from the
+    // centre as the last corner (to 1e-9 relative).
+    ProfileBuilder& arc_to(DVec2 end, DVec2 centre, Turn turn);
 
     // The rounded polygon. Throws std::invalid_argument when a fillet does not
     // fit on its edges (the tangent lengths of an edge's two ends exceed it),
