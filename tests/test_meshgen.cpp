@@ -389,21 +389,27 @@ std::vector<std::string> folder_entries(const std::filesystem::path& dir) {
     return names;
 }
 
-void expect_round_trip(const TriMesh& mesh, const std::string& path) {
-    write_ply(path, mesh, "test");
-    const TriangleMeshData loaded = load_mesh(path);
+// `loaded` has the mesh's triangles and its vertices to within `tolerance`
+// (metres; 0: bit for bit); no triangle dropped, no normals invented.
+void expect_loaded_as(const TriangleMeshData& loaded, const TriMesh& mesh, float tolerance) {
     EXPECT_EQ(loaded.dropped_degenerate, 0u);
     EXPECT_TRUE(loaded.normals.empty());
     ASSERT_EQ(loaded.positions.size(), mesh.positions.size());
     ASSERT_EQ(loaded.triangle_count(), mesh.triangles.size());
     for (size_t i = 0; i < mesh.positions.size(); ++i) {
-        ASSERT_EQ(loaded.positions[i], mesh.positions[i]) << "vertex " << i;
+        ASSERT_LE(glm::length(loaded.positions[i] - mesh.positions[i]), tolerance)
+            << "vertex " << i;
     }
     for (size_t t = 0; t < mesh.triangles.size(); ++t) {
         for (int k = 0; k < 3; ++k) {
             ASSERT_EQ(loaded.indices[3 * t + k], mesh.triangles[t][k]) << "triangle " << t;
         }
     }
+}
+
+void expect_round_trip(const TriMesh& mesh, const std::string& path) {
+    write_ply(path, mesh, "test");
+    expect_loaded_as(load_mesh(path), mesh, 0.0f);
 }
 
 TEST(MeshgenPly, EveryKindRoundTripsThroughMeshIo) {
@@ -480,6 +486,27 @@ TEST(MeshgenPly, WritesAtomically) {
     std::filesystem::create_directories(dir.file("busy.ply/inside"));
     EXPECT_THROW(write_ply(dir.file("busy.ply"), tetrahedron(), ""), std::runtime_error);
     EXPECT_EQ(folder_entries(dir.path()), (std::vector<std::string>{"busy.ply", "mesh.ply"}));
+}
+
+// The committed files in scenes/meshes are what the generator makes with the
+// defaults (the commands in scenes/meshes/README.md), to 0.1 um, a few float
+// ulps (another libm may round a sine differently), and stay under 1 MB.
+TEST(MeshgenShipped, FilesInScenesMeshesMatchTheGenerator) {
+    const std::filesystem::path dir =
+        std::filesystem::path(CAUSTICA_SOURCE_DIR) / "scenes" / "meshes";
+    const LatheParams defaults;
+    const std::vector<std::pair<std::string, TriMesh>> shipped = {
+        {"tumbler.ply", glassware_mesh(tumbler_profile, defaults)},
+        {"wineglass-lathe.ply", glassware_mesh(wineglass_profile, defaults)},
+        {"decanter.ply", glassware_mesh(decanter_profile, defaults)},
+        {"bowl.ply", glassware_mesh(bowl_profile, defaults)},
+        {"brilliant.ply", brilliant(BrilliantCut{}).mesh}};
+    for (const auto& [file, mesh] : shipped) {
+        SCOPED_TRACE(file);
+        const std::filesystem::path path = dir / file;
+        EXPECT_LT(std::filesystem::file_size(path), 1u << 20);
+        expect_loaded_as(load_mesh(path.string()), mesh, 1e-7f);
+    }
 }
 
 // ---- caustica mesh ------------------------------------------------------------------
