@@ -72,7 +72,8 @@ void check_output_path(const std::string& out) {
     }
 }
 
-// The common checks; the kind-specific ones come from the generators' problem().
+// The checks common to every kind; --segments means something else for each
+// and is checked by the generators' problem().
 void check_numbers(const MeshOptions& o) {
     if (!(o.scale > 0.0) || !std::isfinite(o.scale)) {
         throw InputError(kCommandLine, 0, "--scale",
@@ -81,10 +82,6 @@ void check_numbers(const MeshOptions& o) {
     if (!std::isfinite(o.lift)) {
         throw InputError(kCommandLine, 0, "--lift",
                          "expected a finite number, got " + number(o.lift));
-    }
-    if (o.segments < 3) {
-        throw InputError(kCommandLine, 0, "--segments",
-                         "expected at least 3, got " + std::to_string(o.segments));
     }
 }
 

@@ -545,7 +545,7 @@ TEST(MeshgenCli, BadParametersExitWithStatusTwo) {
         std::string args, message;
     };
     for (const Bad& bad : {
-             Bad{"tumbler --out " + out + " --segments 2", "--segments: expected at least 3"},
+             Bad{"tumbler --out " + out + " --segments 2", "--segments: segments must be at least 3"},
              Bad{"tumbler --out " + out + " --scale 0", "--scale: expected a finite number > 0"},
              Bad{"bowl --out " + out + " --scale -1", "--scale"},
              Bad{"bowl --out " + out + " --scale nan", "--scale"},
@@ -554,6 +554,7 @@ TEST(MeshgenCli, BadParametersExitWithStatusTwo) {
              Bad{"brilliant --out " + out + " --segments 40", "multiple of 16"},
              Bad{"decanter --out " + dir.file("no/such/x.ply"), "does not exist"},
              Bad{"decanter --out " + dir.file("x.obj"), "expected a .ply file name"},
+             Bad{"decanter --out /proc/caustica-meshgen-test.ply", "cannot write"},
              Bad{"decanter", "--out"},
          }) {
         const testing::RunResult r = testing::run_caustica("mesh " + bad.args);

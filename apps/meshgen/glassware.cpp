@@ -43,12 +43,20 @@ VesselWall vessel_wall(std::vector<Corner> outside, double wall, double floor,
     return {std::move(outside), reversed(std::move(inside))};
 }
 
+// An open vessel's profile: `base` (from the axis on the underside out to
+// where the wall begins), the wall, and the cavity's floor back to the axis.
+Profile open_vessel(ProfileBuilder& base, const VesselWall& wall) {
+    const double floor = wall.inside.back().p.y;
+    return base.corners(wall.outside).corners(wall.inside).corner({0, floor}).build();
+}
+
 }  // namespace
 
 std::string LatheParams::problem() const {
     if (segments < 3) return "segments must be at least 3, got " + std::to_string(segments);
-    if (segments > 100000)
+    if (segments > 100000) {
         return "segments must be at most 100000, got " + std::to_string(segments);
+    }
     if (!(scale > 0.0) || !std::isfinite(scale)) {
         return "scale must be a finite number > 0, got " + std::to_string(scale);
     }
@@ -62,12 +70,7 @@ Profile tumbler_profile(double max_arc_step) {
     constexpr double height = 80 * mm, wall = 3 * mm, base = 13 * mm;
     const VesselWall side =
         vessel_wall({{{38 * mm, 0}, 3 * mm}, {{41 * mm, height}}}, wall, base, 5 * mm);
-    return ProfileBuilder(max_arc_step)
-        .corner({0, 0})
-        .corners(side.outside)
-        .corners(side.inside)
-        .corner({0, base})
-        .build();
+    return open_vessel(ProfileBuilder(max_arc_step).corner({0, 0}), side);
 }
 
 Profile wineglass_profile(double max_arc_step) {
@@ -82,17 +85,15 @@ Profile wineglass_profile(double max_arc_step) {
     const VesselWall bowl = vessel_wall(
         {{{stem, 74 * mm}, 6 * mm}, {{44 * mm, 92 * mm}, 38 * mm}, {{34 * mm, 195 * mm}}}, wall,
         cavity_floor, 8 * mm);
-    return ProfileBuilder(max_arc_step)
-        .corner({0, 0})
-        .corner({37 * mm, 0}, 1.5 * mm)  // the foot's edge, rounded above and below
-        .corner({37 * mm, 3 * mm}, 1.5 * mm)
-        .corner({stem, 9 * mm}, 5 * mm)  // the foot's top rises into the stem
-        .corner({stem, knop_centre.y - knop_half_height})
-        .arc_to({stem, knop_centre.y + knop_half_height}, knop_centre, Turn::CounterClockwise)
-        .corners(bowl.outside)
-        .corners(bowl.inside)
-        .corner({0, cavity_floor})
-        .build();
+    return open_vessel(
+        ProfileBuilder(max_arc_step)
+            .corner({0, 0})
+            .corner({37 * mm, 0}, 1.5 * mm)  // the foot's edge, rounded above and below
+            .corner({37 * mm, 3 * mm}, 1.5 * mm)
+            .corner({stem, 9 * mm}, 5 * mm)  // the foot's top rises into the stem
+            .corner({stem, knop_centre.y - knop_half_height})
+            .arc_to({stem, knop_centre.y + knop_half_height}, knop_centre, Turn::CounterClockwise),
+        bowl);
 }
 
 Profile decanter_profile(double max_arc_step) {
@@ -103,12 +104,7 @@ Profile decanter_profile(double max_arc_step) {
                                          {{17 * mm, 250 * mm}, 4 * mm},   // lip flares out
                                          {{22 * mm, 262 * mm}}},
                                         wall, base, 10 * mm);
-    return ProfileBuilder(max_arc_step)
-        .corner({0, 0})
-        .corners(side.outside)
-        .corners(side.inside)
-        .corner({0, base})
-        .build();
+    return open_vessel(ProfileBuilder(max_arc_step).corner({0, 0}), side);
 }
 
 Profile bowl_profile(double max_arc_step) {
@@ -117,15 +113,12 @@ Profile bowl_profile(double max_arc_step) {
                                          {{96 * mm, 40 * mm}, 45 * mm},
                                          {{103 * mm, 62 * mm}}},
                                         wall, cavity_floor, 20 * mm);
-    return ProfileBuilder(max_arc_step)
-        .corner({0, 3 * mm})  // the underside is recessed 3 mm inside the foot ring
-        .corner({38 * mm, 3 * mm}, 2 * mm)
-        .corner({41 * mm, 0}, 1 * mm)
-        .corner({48 * mm, 0}, 1.5 * mm)
-        .corners(side.outside)
-        .corners(side.inside)
-        .corner({0, cavity_floor})
-        .build();
+    return open_vessel(ProfileBuilder(max_arc_step)
+                           .corner({0, 3 * mm})  // the underside is recessed 3 mm in the foot ring
+                           .corner({38 * mm, 3 * mm}, 2 * mm)
+                           .corner({41 * mm, 0}, 1 * mm)
+                           .corner({48 * mm, 0}, 1.5 * mm),
+                       side);
 }
 
 std::span<const GlasswareKind> glassware_kinds() {
