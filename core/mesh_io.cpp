@@ -189,17 +189,6 @@ void sanitize_attributes(const std::string& path, TriangleMeshData& data) {
     }
 }
 
-// A triangle is degenerate when it repeats an index or its area is zero:
-// |e0 x e1| <= 1e-12 * (longest edge)^2, evaluated in double.
-bool is_degenerate(const std::vector<Vec3>& positions, uint32_t a, uint32_t b, uint32_t c) {
-    if (a == b || b == c || a == c) return true;
-    const DVec3 pa(positions[a]), pb(positions[b]), pc(positions[c]);
-    const DVec3 e0 = pb - pa, e1 = pc - pa, e2 = pc - pb;
-    const double longest_sq =
-        std::max(glm::dot(e0, e0), std::max(glm::dot(e1, e1), glm::dot(e2, e2)));
-    return glm::length(glm::cross(e0, e1)) <= 1e-12 * longest_sq;
-}
-
 void drop_degenerate(TriangleMeshData& data) {
     size_t kept = 0;
     for (size_t t = 0; t < data.indices.size(); t += 3) {
@@ -216,6 +205,15 @@ void drop_degenerate(TriangleMeshData& data) {
 }
 
 }  // namespace
+
+bool is_degenerate(const std::vector<Vec3>& positions, uint32_t a, uint32_t b, uint32_t c) {
+    if (a == b || b == c || a == c) return true;
+    const DVec3 pa(positions[a]), pb(positions[b]), pc(positions[c]);
+    const DVec3 e0 = pb - pa, e1 = pc - pa, e2 = pc - pb;
+    const double longest_sq =
+        std::max(glm::dot(e0, e0), std::max(glm::dot(e1, e1), glm::dot(e2, e2)));
+    return glm::length(glm::cross(e0, e1)) <= 1e-12 * longest_sq;
+}
 
 TriangleMeshData load_mesh(const std::string& path) {
     std::error_code ec;

@@ -26,4 +26,8 @@ struct TriangleMeshData {
 // (repeated index or zero area) are dropped and counted.
 TriangleMeshData load_mesh(const std::string& path);
 
+// Whether load_mesh drops the triangle (a, b, c): a repeated index, or zero
+// area, |e0 x e1| <= 1e-12 (longest edge)^2 evaluated in double.
+bool is_degenerate(const std::vector<Vec3>& positions, uint32_t a, uint32_t b, uint32_t c);
+
 }  // namespace caustica

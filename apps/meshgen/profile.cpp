@@ -59,35 +59,45 @@ void append_arc(DVec2 centre, DVec2 from, DVec2 to, double sweep, double max_ste
     out.push_back(to);
 }
 
-// A fillet's tangent length along each of its edges: radius / tan(theta/2)
-// for the angle theta between the edges (0 for a straight-through corner).
-double tangent_length(DVec2 prev, const Corner& c, DVec2 next) {
-    if (c.fillet == 0.0) return 0.0;
+// The round at corner c between the edge from prev and the edge to next: a
+// circle of radius c.fillet tangent to both, touching them at distance
+// c.fillet / tan(theta / 2) from the corner (theta: the angle between the
+// edges), its centre on the bisector at c.fillet / sin(theta / 2).
+struct Round {
+    double tangent_length = 0.0;  // 0: no round (none asked for, or a straight corner)
+    DVec2 t_in, t_out, centre;
+    double sweep = 0.0;  // signed: the way the polygon turns there
+};
+
+Round round_at(DVec2 prev, const Corner& c, DVec2 next) {
+    Round round;
+    if (c.fillet == 0.0) return round;
     const DVec2 u = glm::normalize(prev - c.p), v = glm::normalize(next - c.p);
     const double theta = std::acos(std::clamp(glm::dot(u, v), -1.0, 1.0));
-    return c.fillet / std::tan(0.5 * theta);
+    round.tangent_length = c.fillet / std::tan(0.5 * theta);
+    if (!(round.tangent_length > 0.0)) return Round{};
+    round.t_in = c.p + round.tangent_length * u;
+    round.t_out = c.p + round.tangent_length * v;
+    round.centre = c.p + glm::normalize(u + v) * (c.fillet / std::sin(0.5 * theta));
+    const double turn = cross(c.p - prev, next - c.p) > 0 ? 1.0 : -1.0;
+    round.sweep = turn * (std::numbers::pi - theta);
+    return round;
 }
 
 // Appends corner c rounded with its fillet: the tangent point on the edge
-// from prev, the arc (turning the way the polygon turns there), the tangent
-// point on the edge to next.
+// from prev, the arc, the tangent point on the edge to next.
 void append_rounded(DVec2 prev, const Corner& c, DVec2 next, double max_step,
                     std::vector<DVec2>& out) {
-    const double d = tangent_length(prev, c, next);
-    if (d == 0.0) {
+    const Round round = round_at(prev, c, next);
+    if (round.tangent_length == 0.0) {
         out.push_back(c.p);
         return;
     }
-    const DVec2 u = glm::normalize(prev - c.p), v = glm::normalize(next - c.p);
-    const double theta = std::acos(std::clamp(glm::dot(u, v), -1.0, 1.0));
-    const DVec2 t_in = c.p + d * u, t_out = c.p + d * v;
-    const DVec2 centre = c.p + glm::normalize(u + v) * (c.fillet / std::sin(0.5 * theta));
-    const double turn = cross(c.p - prev, next - c.p) > 0 ? 1.0 : -1.0;
     // Two fillets that use up their edge meet at one tangent point: keep it once.
-    if (out.empty() || glm::length(out.back() - t_in) > 1e-9 * glm::length(prev - c.p)) {
-        out.push_back(t_in);
+    if (out.empty() || glm::length(out.back() - round.t_in) > 1e-9 * glm::length(prev - c.p)) {
+        out.push_back(round.t_in);
     }
-    append_arc(centre, t_in, t_out, turn * (std::numbers::pi - theta), max_step, out);
+    append_arc(round.centre, round.t_in, round.t_out, round.sweep, max_step, out);
 }
 
 }  // namespace
@@ -208,11 +218,14 @@ Profile ProfileBuilder::build() const {
     if (corners_.front().fillet != 0.0 || corners_.back().fillet != 0.0) {
         throw std::invalid_argument("profile: the corners on the axis cannot be rounded");
     }
+    // How much of its two edges corner i's round takes (the axis corners: none).
+    const auto tangent = [&](size_t i) {
+        if (i == 0 || i + 1 == n) return 0.0;
+        return round_at(corners_[i - 1].p, corners_[i], corners_[i + 1].p).tangent_length;
+    };
     for (size_t i = 0; i + 1 < n; ++i) {
         const double edge = glm::length(corners_[i + 1].p - corners_[i].p);
-        const double used =
-            (i > 0 ? tangent_length(corners_[i - 1].p, corners_[i], corners_[i + 1].p) : 0.0) +
-            (i + 2 < n ? tangent_length(corners_[i].p, corners_[i + 1], corners_[i + 2].p) : 0.0);
+        const double used = tangent(i) + tangent(i + 1);
         if (used > edge * (1.0 + 1e-9)) {
             throw std::invalid_argument("profile: the fillets at corners " + std::to_string(i) +
                                         " and " + std::to_string(i + 1) + " need " +

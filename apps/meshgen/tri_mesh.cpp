@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "core/error.h"
+#include "core/mesh_io.h"
 
 namespace caustica::meshgen {
 
@@ -116,12 +117,7 @@ void TriMesh::append(const TriMesh& other) {
 }
 
 bool is_degenerate(const TriMesh& mesh, const glm::uvec3& t) {
-    if (t.x == t.y || t.y == t.z || t.x == t.z) return true;
-    const DVec3 a(mesh.positions[t.x]), b(mesh.positions[t.y]), c(mesh.positions[t.z]);
-    const DVec3 e0 = b - a, e1 = c - a, e2 = c - b;
-    const double longest_sq =
-        std::max(glm::dot(e0, e0), std::max(glm::dot(e1, e1), glm::dot(e2, e2)));
-    return glm::length(glm::cross(e0, e1)) <= 1e-12 * longest_sq;
+    return caustica::is_degenerate(mesh.positions, t.x, t.y, t.z);
 }
 
 MeshCheck check_mesh(const TriMesh& mesh) {

@@ -46,9 +46,8 @@ struct MeshCheck {
 
 MeshCheck check_mesh(const TriMesh& mesh);
 
-// A triangle is degenerate when it repeats an index or its area is zero to
-// the precision core/mesh_io drops triangles at: |e0 x e1| <= 1e-12 (longest
-// edge)^2, in double.
+// Whether core/mesh_io would drop the triangle at load (a repeated index or
+// zero area; see caustica::is_degenerate).
 bool is_degenerate(const TriMesh& mesh, const glm::uvec3& triangle);
 
 // Enclosed volume by the divergence theorem, V = 1/6 sum a . (b x c) over the
