@@ -44,9 +44,15 @@ std::string kinds_help() {
     for (const GlasswareKind& kind : glassware_kinds()) {
         help += "  " + std::string(kind.name) + ": " + kind.description + "\n";
     }
-    return help +
-           "  brilliant: round brilliant, 57 facets and a 64-sided girdle 2 % thick, table 56 %,\n"
-           "    crown 34.5 deg, pavilion 40.75 deg, stars 50 %, lower girdles 77.5 %, 1 cm across";
+    const BrilliantCut cut;
+    char line[256];
+    std::snprintf(line, sizeof line,
+                  "  brilliant: round brilliant, 57 facets and a %d-sided girdle %g %% thick, "
+                  "table %g %%,\n    crown %g deg, pavilion %g deg, stars %g %%, lower girdles "
+                  "%g %%, %g cm across (times --scale)",
+                  cut.girdle_sides, 100 * cut.girdle, 100 * cut.table, cut.crown_angle,
+                  cut.pavilion_angle, 100 * cut.star, 100 * cut.lower_girdle, 100 * cut.diameter);
+    return help + line;
 }
 
 // The argument of `--option`, for messages: %g, with "nan" for NaN.

@@ -109,9 +109,9 @@ TEST(MeshgenMeshCheck, FindsEachDefect) {
     EXPECT_EQ(p.unused_vertices, 1u);  // the second tetrahedron's own apex
 
     TriMesh flat = tetrahedron();
-    flat.positions[3] = {0.5f, 0.5f, 0.0f};  // on the plane of 0, 1, 2: triangle 1 2 3 flat
     flat.positions[2] = {1.0f, 1.0f, 0.0f};
-    EXPECT_GE(check_mesh(flat).degenerate_triangles, 1u);
+    flat.positions[3] = {0.5f, 0.5f, 0.0f};  // halfway from 0 to 2: triangle 0 3 2 has no area
+    EXPECT_EQ(check_mesh(flat).degenerate_triangles, 1u);
 
     TriMesh twice = tetrahedron();
     twice.triangles.push_back({2, 1, 0});
@@ -545,7 +545,8 @@ TEST(MeshgenCli, BadParametersExitWithStatusTwo) {
         std::string args, message;
     };
     for (const Bad& bad : {
-             Bad{"tumbler --out " + out + " --segments 2", "--segments: segments must be at least 3"},
+             Bad{"tumbler --out " + out + " --segments 2",
+                 "--segments: segments must be at least 3"},
              Bad{"tumbler --out " + out + " --scale 0", "--scale: expected a finite number > 0"},
              Bad{"bowl --out " + out + " --scale -1", "--scale"},
              Bad{"bowl --out " + out + " --scale nan", "--scale"},

@@ -31,7 +31,7 @@ struct Bounds {
 struct MeshCheck {
     size_t boundary_edges = 0;    // directed edges whose reverse no triangle has
     size_t overused_edges = 0;    // directed edges that two or more triangles share
-    size_t pinched_vertices = 0;  // vertices whose triangles form more than one fan
+    size_t pinched_vertices = 0;  // vertices whose triangles do not form one closed fan
     size_t unused_vertices = 0;   // vertices no triangle uses
     size_t degenerate_triangles = 0;
     size_t duplicate_triangles = 0;  // the same three vertices as an earlier triangle
