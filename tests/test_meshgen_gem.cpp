@@ -147,8 +147,26 @@ TEST(MeshgenBrilliant, EveryTriangleLiesInItsFacetsOnePlane) {
     }
 }
 
-TEST(MeshgenBrilliant, AnglesAndProportionsMeasuredOnTheMesh) {
-    const BrilliantCut cut;
+// The default (Tolkowsky) cut and one with other proportions, size and lift,
+// so that every parameter is seen to act.
+BrilliantCut other_cut() {
+    BrilliantCut cut;
+    cut.diameter = 0.0065;
+    cut.table = 0.54;
+    cut.crown_angle = 33.0;
+    cut.pavilion_angle = 41.5;
+    cut.girdle = 0.03;
+    cut.star = 0.45;
+    cut.lower_girdle = 0.8;
+    cut.girdle_sides = 32;
+    cut.lift = 0.0;
+    return cut;
+}
+
+class MeshgenBrilliantCut : public ::testing::TestWithParam<BrilliantCut> {};
+
+TEST_P(MeshgenBrilliantCut, AnglesAndProportionsMeasuredOnTheMesh) {
+    const BrilliantCut cut = GetParam();
     const Gem gem = brilliant(cut);
     const std::map<int, MeasuredFacet> facets = measure_facets(gem);
     const double d = cut.diameter, r = 0.5 * d;
@@ -203,6 +221,13 @@ TEST(MeshgenBrilliant, AnglesAndProportionsMeasuredOnTheMesh) {
     EXPECT_NEAR(girdle / d, cut.girdle, 1e-6);
     EXPECT_NEAR(box.hi.x / r, 1.0, 1e-6);
 }
+
+INSTANTIATE_TEST_SUITE_P(MeshgenCuts, MeshgenBrilliantCut,
+                         ::testing::Values(BrilliantCut{}, other_cut()),
+                         [](const ::testing::TestParamInfo<BrilliantCut>& cut) {
+                             return cut.index == 0 ? std::string("Tolkowsky")
+                                                   : std::string("Other");
+                         });
 
 // The mirror image of p in the vertical plane at azimuth phi.
 DVec3 mirrored(const DVec3& p, double phi) {
