@@ -11,6 +11,7 @@
 #include <fstream>
 #include <limits>
 #include <numbers>
+#include <ostream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -23,6 +24,11 @@
 #include "tests/test_util.h"
 
 namespace caustica::meshgen {
+
+// For GoogleTest's names of parameterised cases (found by argument-dependent
+// lookup, so outside the unnamed namespace).
+void PrintTo(const GlasswareKind& kind, std::ostream* os) { *os << kind.name; }
+
 namespace {
 
 using caustica::testing::TempDir;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <ostream>
 #include <set>
 #include <stdexcept>
 
@@ -14,6 +15,14 @@
 #include "tests/meshgen_checks.h"
 
 namespace caustica::meshgen {
+
+// For GoogleTest's names of parameterised cases (found by argument-dependent
+// lookup, so outside the unnamed namespace).
+void PrintTo(const BrilliantCut& cut, std::ostream* os) {
+    *os << cut.diameter * 1e3 << " mm, table " << cut.table << ", crown " << cut.crown_angle
+        << " deg, pavilion " << cut.pavilion_angle << " deg";
+}
+
 namespace {
 
 constexpr double kPi = std::numbers::pi;
