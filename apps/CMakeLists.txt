@@ -10,11 +10,14 @@ foreach(preset ${CAUSTICA_PRESETS})
 endforeach()
 configure_file(presets.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/presets.cpp @ONLY)
 
+add_subdirectory(meshgen)
+
 add_library(caustica_app STATIC
   cmd_bench.cpp
   cmd_compare.cpp
   cmd_config.cpp
   cmd_converge.cpp
+  cmd_mesh.cpp
   cmd_render.cpp
   config_options.cpp
   progress.cpp
@@ -32,7 +35,7 @@ configure_file(plot_convergence.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/plot_conver
 target_compile_definitions(caustica_app PRIVATE
   CAUSTICA_PYTHON="${CAUSTICA_PYTHON}"
   CAUSTICA_CHART_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_convergence.py")
-target_link_libraries(caustica_app PUBLIC caustica_passes CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(caustica_app PUBLIC caustica_passes caustica_meshgen CLI11::CLI11 nlohmann_json::nlohmann_json
   PRIVATE caustica_warnings)
 
 add_executable(caustica main.cpp)

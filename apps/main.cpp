@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
     caustica::add_compare_command(app);
     caustica::add_config_command(app);
     caustica::add_converge_command(app);
+    caustica::add_mesh_command(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
