@@ -172,6 +172,48 @@ void GatheringPass::record_diagnostics(const LookupVertex& v, GatherScratch& scr
     }
 }
 
+float GatheringPass::nee_selection_pmf(size_t light) const {
+    return scene_.lights.size() <= kEveryLightLimit
+               ? 1.0f
+               : scene_.light_selection.discrete_pmf(light);
+}
+
+// One light sample, weighted by the power heuristic against BSDF sampling
+// (which finds the same light with bsdf_pdf); `select_pmf` is the
+// probability that this light was the one sampled.
+Color GatheringPass::light_sample(const LookupVertex& v, const Vec3& wo_world, const Light& light,
+                                  float select_pmf, float uc, Vec2 u, RayCounters& counters) const {
+    const auto ls = sample_li(light, scene_, v.si.sp.p, uc, u);
+    if (!ls || !(ls->pdf > 0.0f) || ls->Li.is_black()) return Color(0.0f);
+    if (glm::dot(ls->wi, v.ng) * glm::dot(wo_world, v.ng) <= 0.0f) return Color(0.0f);
+    const Vec3 wi = v.frame.to_local(ls->wi);
+    const Color f = bsdf_f(v.material, v.wo, wi, TransportMode::Radiance) * abs_cos_theta(wi);
+    if (f.is_black()) return Color(0.0f);
+    if (shadow_ray_blocked(v.si.sp.p, facing(v.ng, ls->wi), *ls, counters)) return Color(0.0f);
+    const float light_pdf = select_pmf * ls->pdf;
+    const float w = ls->delta ? 1.0f : power_heuristic(light_pdf, bsdf_pdf(v.material, v.wo, wi));
+    return f * ls->Li * (w / light_pdf);
+}
+
+Color GatheringPass::estimate_direct(const LookupVertex& v, const Vec3& wo_world, float u_select,
+                                     Vec2 u_light, PixelSampler& sampler,
+                                     RayCounters& counters) const {
+    const size_t n = scene_.lights.size();
+    if (n == 0) return Color(0.0f);
+    if (n > kEveryLightLimit) {
+        float pmf = 0.0f, uc = 0.0f;
+        const size_t li = scene_.light_selection.sample_discrete(u_select, &pmf, &uc);
+        return light_sample(v, wo_world, scene_.lights[li], pmf, uc, u_light, counters);
+    }
+    Color L = light_sample(v, wo_world, scene_.lights[0], 1.0f, u_select, u_light, counters);
+    for (size_t i = 1; i < n; ++i) {
+        const float uc = sampler.get1d();
+        const Vec2 u = sampler.get2d();
+        L += light_sample(v, wo_world, scene_.lights[i], 1.0f, uc, u, counters);
+    }
+    return L;
+}
+
 PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
                                               GatherScratch& scratch) const {
     const size_t pixel = static_cast<size_t>(py) * scene_.camera.width + px;
@@ -213,7 +255,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
                 float w = 1.0f;
                 if (!prev_specular) {
                     const float light_pdf =
-                        scene_.light_selection.discrete_pmf(shape.light) *
+                        nee_selection_pmf(static_cast<size_t>(shape.light)) *
                         pdf_li(scene_.lights[shape.light], scene_, prev_p, si->sp.p, ng);
                     w = power_heuristic(prev_bsdf_pdf, light_pdf);
                 }
@@ -255,31 +297,9 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
             if (diffuse_vertices == 1 && !diagnostics_.empty()) {
                 record_diagnostics(v, scratch, out.diag);
             }
-            // Next-event estimation.
-            float select_pmf = 0.0f, u_light_c = 0.0f;
-            if (!scene_.lights.empty()) {
-                const size_t li =
-                    scene_.light_selection.sample_discrete(u_light_select, &select_pmf, &u_light_c);
-                const Light& light = scene_.lights[li];
-                const auto ls = sample_li(light, scene_, si->sp.p, u_light_c, u_light);
-                if (ls && ls->pdf > 0.0f && !ls->Li.is_black() &&
-                    glm::dot(ls->wi, ng) * glm::dot(-ray.d, ng) > 0.0f) {
-                    const Vec3 wi = frame.to_local(ls->wi);
-                    const Color f = bsdf_f(material, wo, wi, TransportMode::Radiance) *
-                                    abs_cos_theta(wi);
-                    if (!f.is_black()) {
-                        if (!shadow_ray_blocked(si->sp.p, facing(ng, ls->wi), *ls, counters)) {
-                            const float light_pdf = select_pmf * ls->pdf;
-                            const float w =
-                                ls->delta ? 1.0f
-                                          : power_heuristic(light_pdf, bsdf_pdf(material, wo, wi));
-                            const PathClass cls =
-                                diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect;
-                            out.add(cls, beta * f * ls->Li * (w / light_pdf));
-                        }
-                    }
-                }
-            }
+            const PathClass cls = diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect;
+            out.add(cls, beta * estimate_direct(v, -ray.d, u_light_select, u_light, sampler,
+                                                counters));
         }
 
         // Continue the path by sampling the BSDF.

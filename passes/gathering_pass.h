@@ -1,6 +1,8 @@
 // The gathering pass: a unidirectional path tracer from the camera with
-// next-event estimation and multiple importance sampling (power heuristic,
-// Veach 1997, ch. 9), Russian roulette, Owen-scrambled Sobol' pixel samples
+// next-event estimation (one sample of every light when there are at most
+// kEveryLightLimit, else one light chosen by power) and multiple importance
+// sampling (power heuristic, Veach 1997, ch. 9), Russian roulette,
+// Owen-scrambled Sobol' pixel samples
 // and a one-pixel box filter. Every contribution is tagged with its path
 // class (passes/film.h).
 //
@@ -24,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "core/sampler.h"
 #include "core/scene.h"
 #include "core/toml_reader.h"
 #include "mapping/illumination_map.h"
@@ -136,6 +139,10 @@ struct GatherStats {
 
 class GatheringPass {
 public:
+    // Next-event estimation samples every light up to this many lights, one
+    // light chosen by power beyond (estimate_direct).
+    static constexpr size_t kEveryLightLimit = 8;
+
     // `diagnostics`: the diagnostic layers the samples report (passes/film.h).
     GatheringPass(const Scene& scene, const GatherConfig& config, const CausticSetup& caustics,
                   uint64_t seed, DiagnosticSet diagnostics = {});
@@ -164,6 +171,17 @@ private:
     };
     MapLookup add_map_caustics(const LookupVertex& v, const Color& beta, GatherScratch& scratch,
                                PathContributions& out) const;
+    // Next-event estimation at a diffuse vertex: with at most
+    // kEveryLightLimit lights one sample of each, so that a bright small
+    // light is not starved by a faint large one; with more, one light
+    // chosen by power. `u_select` and `u_light` serve the first sample;
+    // further lights draw their own dimensions from `sampler`.
+    Color estimate_direct(const LookupVertex& v, const Vec3& wo_world, float u_select, Vec2 u_light,
+                          PixelSampler& sampler, RayCounters& counters) const;
+    Color light_sample(const LookupVertex& v, const Vec3& wo_world, const Light& light,
+                       float select_pmf, float uc, Vec2 u, RayCounters& counters) const;
+    // The probability that next-event estimation samples `light` at a vertex.
+    float nee_selection_pmf(size_t light) const;
     // The diagnostic layers' values at the first diffuse vertex.
     void record_diagnostics(const LookupVertex& v, GatherScratch& scratch,
                             SampleDiagnostics& diag) const;

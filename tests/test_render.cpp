@@ -120,6 +120,80 @@ INSTANTIATE_TEST_SUITE_P(Cases, IrradianceUnderSphereLight,
                                            SphereLightCase{50.0f, 0.2f, 0.05f},
                                            SphereLightCase{-3.0f, 0.05f, 0.02f}));
 
+// The same closed form for several sphere lights of very different
+// radiance at once: next-event estimation samples every light when there
+// are at most GatheringPass::kEveryLightLimit of them, one by power beyond;
+// both, with the MIS weights of BSDF-sampled hits, must add up to the sum.
+class IrradianceUnderSeveralLights : public ::testing::TestWithParam<int> {};
+
+TEST_P(IrradianceUnderSeveralLights, AddUpToTheSumOfClosedForms) {
+    const int lights = GetParam();
+    std::string toml = R"(
+        [camera]
+        position = [0.0, 0.6, 1.5]
+        look_at = [0.0, 0.0, 0.0]
+        fov_y = 30.0
+        resolution = [16, 16]
+        [materials.floor]
+        type = "diffuse"
+        albedo = 0.8
+        [[shapes]]
+        type = "quad"
+        material = "floor"
+        vertices = [[-10, 0, -10], [-10, 0, 10], [10, 0, 10], [10, 0, -10]]
+    )";
+    struct Sphere {
+        Vec3 c;
+        float r, L;
+    };
+    std::vector<Sphere> spheres;
+    for (int i = 0; i < lights; ++i) {
+        // A faint large light close above the floor, which gives most of the
+        // irradiance but holds a few percent of the power (so that sampling
+        // by power would pick it rarely), and small bright lights far away.
+        const float angle = 2.0f * kPi * i / lights;
+        const Sphere s = i == 0 ? Sphere{Vec3(1.0f, 0.5f, 0.3f), 0.3f, 1.0f}
+                                : Sphere{Vec3(3.0f * std::cos(angle), 2.0f, -1.0f + 3.0f * std::sin(angle)),
+                                         0.03f, 500.0f};
+        spheres.push_back(s);
+        char light[256];
+        std::snprintf(light, sizeof light,
+                      "[[lights]]\ntype = \"sphere\"\ncenter = [%.9g, %.9g, %.9g]\n"
+                      "radius = %.9g\nradiance = %.9g\n",
+                      s.c.x, s.c.y, s.c.z, s.r, s.L);
+        toml += light;
+    }
+    const Scene scene = scene_from_string(toml);
+    GatherConfig config;
+    config.max_depth = 1;
+    const int res = 16;
+    double truth = 0.0;
+    for (int y = 0; y < res; ++y) {
+        for (int x = 0; x < res; ++x) {
+            for (int j = 0; j < 6; ++j) {
+                for (int i = 0; i < 6; ++i) {
+                    const Ray ray = scene.camera.generate_ray(
+                        Vec2(x + (i + 0.5f) / 6.0f, y + (j + 0.5f) / 6.0f), Vec2(0.5f));
+                    ASSERT_LT(ray.d.y, 0.0f);
+                    const Vec3 p = ray.o + (-ray.o.y / ray.d.y) * ray.d;
+                    for (const Sphere& s : spheres) {
+                        const double d2 = glm::dot(s.c - p, s.c - p);
+                        truth += 0.8 * s.L * s.r * s.r * (s.c.y - p.y) / std::sqrt(d2) / d2;
+                    }
+                }
+            }
+        }
+    }
+    truth /= res * res * 36.0;
+    const auto est = estimate_region(scene, config, 0, 0, res, res, 64);
+    EXPECT_NEAR(est.total.mean, truth, kSigmas * est.total.standard_error() + 1e-4 * truth)
+        << lights << " lights; standard error " << est.total.standard_error();
+    EXPECT_EQ(est.per_class[static_cast<int>(PathClass::Emission)].mean, 0.0) << "no light in view";
+}
+
+INSTANTIATE_TEST_SUITE_P(Lights, IrradianceUnderSeveralLights,
+                         ::testing::Values(2, 5, static_cast<int>(GatheringPass::kEveryLightLimit) + 3));
+
 // A diffuse floor lit by a point light, seen directly and in a plane mirror of
 // reflectance R: each pixel's value is (R if through the mirror) * rho / pi *
 // I cos(theta) / d^2 at the floor point its ray reaches. Direct lighting only
