@@ -33,8 +33,18 @@ struct RenderOptions {
     int threads = 0;
     uint64_t seed = 1;
     double time_limit = 0.0;
+    double scale = 1.0;
     bool quiet = false;
 };
+
+// The scene's resolution times `scale` (each side at least one pixel), the
+// framing unchanged.
+void scale_resolution(Camera& camera, double scale) {
+    if (scale == 1.0) return;
+    camera.width = std::max(1, static_cast<int>(std::lround(camera.width * scale)));
+    camera.height = std::max(1, static_cast<int>(std::lround(camera.height * scale)));
+    camera.prepare();
+}
 
 nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const PassConfig& config,
                             const RenderResult& r, double load_seconds, int thread_count) {
@@ -116,7 +126,8 @@ void run_render(const RenderOptions& o) {
     if (o.quiet) set_log_level(LogLevel::Warning);
     const auto t0 = std::chrono::steady_clock::now();
     const PassConfig config = o.config.resolve();
-    const Scene scene = load_scene(o.config.scene);
+    Scene scene = load_scene(o.config.scene);
+    scale_resolution(scene.camera, o.scale);
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log_info("loaded " + scene.summary() + " in " + std::to_string(load_seconds) + " s");
@@ -188,6 +199,11 @@ void add_render_command(CLI::App& app) {
                     "until SECONDS are spent (overrides gather.spp; with caustic.progressive,\n"
                     "iterations until SECONDS are spent, overriding caustic.iterations)")
         ->check(CLI::NonNegativeNumber)->type_name("SECONDS");
+    cmd->add_option("--scale", o->scale,
+                    "multiply the scene's resolution by S, keeping its framing (e.g. 0.25 for a\n"
+                    "quick look)")
+        ->check(CLI::Range(1e-3, 16.0))
+        ->capture_default_str();
     cmd->add_flag("--quiet", o->quiet, "only warnings and errors on stderr");
     cmd->callback([o] { run_render(*o); });
 }
