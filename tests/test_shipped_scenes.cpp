@@ -69,5 +69,47 @@ TEST(ShippedScenes, CornellGlassRendersItsCausticUnderTheSphere) {
     EXPECT_LT(region_luminance(image, "caustic", beside), 0.05 * caustic);
 }
 
+// Every shipped scene at a tenth of its resolution under the preview
+// preset: it renders, its layers hold no NaN and add up, and its caustic
+// is where physics puts it: the caustic layer is brighter in the scene's
+// caustic rectangle (fractions of the image, rows from the top) than over
+// the whole image, by at least half the factor measured at this resolution
+// (cornell-glass 24.8, tumbler 5.0, gem 4.0, crystal-cabinet 2.2: there the
+// shelf and the mirror spread caustic light over the whole cabinet).
+struct SmokeCase {
+    const char* scene;
+    float x0, y0, x1, y1;  // the caustic's rectangle, fractions of width and height
+    double contrast;       // caustic mean in the rectangle over the image's, at least
+};
+
+class ShippedSceneSmoke : public ::testing::TestWithParam<SmokeCase> {};
+
+TEST_P(ShippedSceneSmoke, RendersWithItsCausticInPlace) {
+    const SmokeCase& c = GetParam();
+    TempDir dir;
+    const RunResult r = testing::run_caustica("render " + scene_path(c.scene) + " --out " +
+                                              dir.file("out") + " --preset preview --scale 0.1 --quiet");
+    ASSERT_EQ(r.status, 0) << r.output;
+    const LayeredImage image = read_image(dir.file(std::string("out/") + c.scene + ".exr"));
+    expect_layers_sum_without_nan(image);
+    const PixelRect rect{static_cast<int>(c.x0 * image.width), static_cast<int>(c.y0 * image.height),
+                         static_cast<int>(std::ceil(c.x1 * image.width)),
+                         static_cast<int>(std::ceil(c.y1 * image.height))};
+    const double inside = region_luminance(image, "caustic", rect);
+    const double all = region_luminance(image, "caustic", {0, 0, image.width, image.height});
+    std::printf("%s: caustic %.4g in %s, %.4g over the image (x%.2f)\n", c.scene, inside,
+                rect.to_string().c_str(), all, inside / all);
+    EXPECT_GT(all, 0.0);
+    EXPECT_GT(inside, c.contrast * all);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Scenes, ShippedSceneSmoke,
+    ::testing::Values(SmokeCase{"cornell-glass", 0.65f, 0.895f, 0.80f, 0.96f, 12.0},
+                      SmokeCase{"tumbler", 0.35f, 0.68f, 0.52f, 0.80f, 2.5},
+                      SmokeCase{"gem", 0.20f, 0.64f, 0.63f, 0.92f, 2.0},
+                      SmokeCase{"crystal-cabinet", 0.60f, 0.37f, 0.78f, 0.45f, 1.1}),
+    [](const auto& p) { return testing::test_name(p.param.scene); });
+
 }  // namespace
 }  // namespace caustica
