@@ -491,13 +491,19 @@ const IlluminationMaps::Chart* IlluminationMaps::find_chart(const SurfaceMap& m,
     }
 }
 
-Color IlluminationMaps::sample(const Chart& c, Vec2 uv) const {
+bool IlluminationMaps::chart_st(const Chart& c, Vec2 uv, float* s_out, float* t_out) {
     const float* m = c.st_from_uv;
-    float s = m[0] * uv.x + m[1] * uv.y + m[2];
-    float t = m[3] * uv.x + m[4] * uv.y + m[5];
-    if (!(std::isfinite(s) && std::isfinite(t))) return {};
-    s = c.periodic ? s - std::floor(s) : clamp01(s);
-    t = clamp01(t);
+    const float s = m[0] * uv.x + m[1] * uv.y + m[2];
+    const float t = m[3] * uv.x + m[4] * uv.y + m[5];
+    if (!(std::isfinite(s) && std::isfinite(t))) return false;
+    *s_out = c.periodic ? s - std::floor(s) : clamp01(s);
+    *t_out = clamp01(t);
+    return true;
+}
+
+Color IlluminationMaps::sample(const Chart& c, Vec2 uv) const {
+    float s, t;
+    if (!chart_st(c, uv, &s, &t)) return {};
     const float x = s * c.nu - 0.5f, y = t * c.nv - 0.5f;
     const float xf = std::floor(x), yf = std::floor(y);
     const float fx = x - xf, fy = y - yf;
@@ -522,12 +528,8 @@ Color IlluminationMaps::sample(const Chart& c, Vec2 uv) const {
 }
 
 IlluminationMaps::TexelView IlluminationMaps::nearest_texel(const Chart& c, Vec2 uv) const {
-    const float* m = c.st_from_uv;
-    float s = m[0] * uv.x + m[1] * uv.y + m[2];
-    float t = m[3] * uv.x + m[4] * uv.y + m[5];
-    if (!(std::isfinite(s) && std::isfinite(t))) return {};
-    s = c.periodic ? s - std::floor(s) : clamp01(s);
-    t = clamp01(t);
+    float s, t;
+    if (!chart_st(c, uv, &s, &t)) return {};
     const int j = std::min(static_cast<int>(t * c.nv), static_cast<int>(c.nv) - 1);
     const uint32_t* rows = rows_.data() + c.row_base;
     const int len = static_cast<int>(rows[j + 1] - rows[j]);

@@ -198,6 +198,9 @@ private:
 
     const SurfaceMap* find(uint32_t shape, SurfaceSide side) const;
     const Chart* find_chart(const SurfaceMap& m, uint32_t primitive) const;
+    // The chart coordinates (s, t) in [0, 1]^2 of surface coordinates uv
+    // (wrapped when periodic); false for non-finite ones.
+    static bool chart_st(const Chart& c, Vec2 uv, float* s, float* t);
     Color sample(const Chart& c, Vec2 uv) const;
     TexelView nearest_texel(const Chart& c, Vec2 uv) const;
 

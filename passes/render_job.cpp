@@ -23,13 +23,17 @@ bool interrupted(const RenderControl& control) {
     return control.interrupt && control.interrupt->load();
 }
 
+void add_shoot_stats(ShootStats& into, const ShootStats& s) {
+    into.seconds += s.seconds;
+    into.paths_emitted += s.paths_emitted;
+    into.photons_stored += s.photons_stored;
+    into.paths_specular += s.paths_specular;
+    into.rays += s.rays;
+}
+
 // The counters of one iteration's caches, added to the result.
 void add_cache_stats(RenderResult& r, const CausticCaches& c) {
-    r.shoot.seconds += c.shoot.seconds;
-    r.shoot.paths_emitted += c.shoot.paths_emitted;
-    r.shoot.photons_stored += c.shoot.photons_stored;
-    r.shoot.paths_specular += c.shoot.paths_specular;
-    r.shoot.rays += c.shoot.rays;
+    add_shoot_stats(r.shoot, c.shoot);
     r.index_seconds += c.index_seconds;
     r.photon_map_bytes = std::max(r.photon_map_bytes, c.photon_map_bytes());
     r.illum_map_bytes = std::max(r.illum_map_bytes, c.illum_map_bytes());
@@ -203,11 +207,7 @@ RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_
     noise.estimated_relmse = noise.halves_relmse / 4.0;
     a.film.merge(b.film);
     a.gather.accumulate(b.gather);
-    a.shoot.seconds += b.shoot.seconds;
-    a.shoot.paths_emitted += b.shoot.paths_emitted;
-    a.shoot.photons_stored += b.shoot.photons_stored;
-    a.shoot.paths_specular += b.shoot.paths_specular;
-    a.shoot.rays += b.shoot.rays;
+    add_shoot_stats(a.shoot, b.shoot);
     a.index_seconds += b.index_seconds;
     a.illummap_seconds += b.illummap_seconds;
     a.photon_map_bytes = std::max(a.photon_map_bytes, b.photon_map_bytes);

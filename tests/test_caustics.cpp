@@ -16,42 +16,15 @@ using testing::scene_from_string;
 
 constexpr double kSigmas = 4.5;
 
-// A point light of intensity I at (0.5, 1, 0) beside a vertical mirror of
-// reflectance R in the plane x = 1, above a diffuse floor. The mirror's image
-// of the light sits at (1.5, 1, 0): a floor point p whose segment to the
-// image crosses the mirror receives the caustic irradiance
-//   E(p) = R I cos(theta') / d'^2,  d' = |p - image|, cos(theta') = 1 / d'.
-const char* kMirrorScene = R"(
-    [camera]
+// The mirrored point light (tests/test_util.h) seen obliquely.
+const std::string kMirrorScene = testing::mirrored_light_scene(R"(
     position = [0, 2, 3]
     look_at = [0, 0, 0]
     fov_y = 40
     resolution = [16, 16]
-    [materials.floor]
-    type = "diffuse"
-    albedo = 0.5
-    [materials.mirror]
-    type = "mirror"
-    reflectance = 0.9
-    [[shapes]]
-    type = "quad"
-    material = "floor"
-    vertices = [[-3, 0, -3], [-3, 0, 3], [3, 0, 3], [3, 0, -3]]
-    [[shapes]]
-    type = "quad"
-    material = "mirror"
-    vertices = [[1, 0, -2], [1, 2, -2], [1, 2, 2], [1, 0, 2]]
-    [[lights]]
-    type = "point"
-    position = [0.5, 1, 0]
-    intensity = 10
-)";
+)", "0.5");
 
-double mirrored_irradiance(double x, double z) {
-    const double dx = x - 1.5, dy = -1.0, dz = z;
-    const double d2 = dx * dx + dy * dy + dz * dz;
-    return 0.9 * 10.0 * (1.0 / std::sqrt(d2)) / d2;
-}
+using testing::mirrored_irradiance;
 
 TEST(Caustics, PhotonMapMatchesMirroredPointLight) {
     const Scene scene = scene_from_string(kMirrorScene);

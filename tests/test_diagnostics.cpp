@@ -60,43 +60,18 @@ TEST(FilmDiagnostics, VarianceAndMergeAreExact) {
     }
 }
 
-// The mirrored point light of tests/test_progressive.cpp, seen from above:
-// the floor's caustic irradiance is E = 9 / d'^3, d' the distance to the
-// light's mirror image at (1.5, 1, 0), for x < 1. Every stored photon has
-// the same power Phi (a point light emits equal weights, the mirror takes
-// 0.9 of each), so the photon density is lambda = E / Phi.
-const char* kMirrorFromAbove = R"(
-    [camera]
+// The mirrored point light (tests/test_util.h) seen from above. Every
+// stored photon has the same power Phi (a point light emits equal weights,
+// the mirror takes 0.9 of each), so the photon density is lambda = E / Phi.
+const std::string kMirrorFromAbove = testing::mirrored_light_scene(R"(
     position = [0.2, 3, 0]
     look_at = [0.2, 0, 0]
     up = [0, 0, -1]
     fov_y = 30
     resolution = [24, 24]
-    [materials.floor]
-    type = "diffuse"
-    albedo = [0.5, 0.4, 0.3]
-    [materials.mirror]
-    type = "mirror"
-    reflectance = 0.9
-    [[shapes]]
-    type = "quad"
-    material = "floor"
-    vertices = [[-3, 0, -3], [-3, 0, 3], [3, 0, 3], [3, 0, -3]]
-    [[shapes]]
-    type = "quad"
-    material = "mirror"
-    vertices = [[1, 0, -2], [1, 2, -2], [1, 2, 2], [1, 0, 2]]
-    [[lights]]
-    type = "point"
-    position = [0.5, 1, 0]
-    intensity = 10
-)";
+)", "[0.5, 0.4, 0.3]");
 
-double mirrored_irradiance(double x, double z) {
-    const double dx = x - 1.5;
-    const double d2 = dx * dx + 1.0 + z * z;
-    return 9.0 / (d2 * std::sqrt(d2));
-}
+using testing::mirrored_irradiance;
 
 // The floor point a pixel's centre sees.
 Vec3 floor_point(const Scene& scene, int x, int y) {

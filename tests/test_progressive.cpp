@@ -27,64 +27,27 @@ TEST(ProgressiveRadius, FollowsTheReductionRecursion) {
     }
 }
 
-// A point light of intensity 10 at (0.5, 1, 0) beside a plane mirror
-// (reflectance 0.9) at x = 1, over a diffuse floor of albedo 0.5, seen from
-// straight above. The mirror's image of the light is at (1.5, 1, 0), so the
-// floor's caustic irradiance is E = 0.9 * 10 / d'^3 (d' the distance to the
-// image) for x < 1 within view, and it ends sharply at the mirror's foot,
-// where a fixed-k density estimate is biased low (half its disc is empty).
-const char* kScene = R"(
-    [camera]
+// The mirrored point light (tests/test_util.h) seen from straight above.
+// Its caustic ends sharply at the mirror's foot, where a fixed-k density
+// estimate is biased low (half its disc is empty).
+const std::string kScene = testing::mirrored_light_scene(R"(
     position = [0.2, 3, 0]
     look_at = [0.2, 0, 0]
     up = [0, 0, -1]
     fov_y = 30
     resolution = [24, 24]
-    [materials.floor]
-    type = "diffuse"
-    albedo = 0.5
-    [materials.mirror]
-    type = "mirror"
-    reflectance = 0.9
-    [[shapes]]
-    type = "quad"
-    material = "floor"
-    vertices = [[-3, 0, -3], [-3, 0, 3], [3, 0, 3], [3, 0, -3]]
-    [[shapes]]
-    type = "quad"
-    material = "mirror"
-    vertices = [[1, 0, -2], [1, 2, -2], [1, 2, 2], [1, 0, 2]]
-    [[lights]]
-    type = "point"
-    position = [0.5, 1, 0]
-    intensity = 10
-)";
+)", "0.5");
 
-double caustic_radiance(const Vec3& p) {
-    if (p.x >= 1.0f) return 0.0;
-    const double dx = p.x - 1.5, dz = p.z;
-    const double d2 = dx * dx + 1.0 + dz * dz;
-    return 0.5 / kPi * 0.9 * 10.0 / (d2 * std::sqrt(d2));
-}
-
-// The caustic layer's exact pixel values: the radiance averaged over each
-// pixel's footprint on the floor (16 x 16 points per pixel).
+// The caustic layer's exact pixel values: the reflected radiance
+// albedo / pi E averaged over each pixel's footprint on the floor.
 std::vector<double> exact_caustic(const Scene& scene) {
     const int w = scene.camera.width, h = scene.camera.height;
     std::vector<double> out(static_cast<size_t>(w) * h);
-    constexpr int n = 16;
     for (int y = 0; y < h; ++y) {
         for (int x = 0; x < w; ++x) {
-            double sum = 0.0;
-            for (int j = 0; j < n; ++j) {
-                for (int i = 0; i < n; ++i) {
-                    const Ray ray = scene.camera.generate_ray(
-                        Vec2(x + (i + 0.5f) / n, y + (j + 0.5f) / n), Vec2(0.5f));
-                    const float t = -ray.o.y / ray.d.y;
-                    sum += caustic_radiance(ray.o + t * ray.d);
-                }
-            }
-            out[static_cast<size_t>(y) * w + x] = sum / (n * n);
+            out[static_cast<size_t>(y) * w + x] = testing::pixel_average_on_plane(
+                scene.camera, x, y, 16, 0.0f,
+                [](const Vec3& p) { return 0.5 / kPi * testing::mirrored_irradiance(p.x, p.z); });
         }
     }
     return out;

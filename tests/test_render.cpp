@@ -95,20 +95,13 @@ TEST_P(IrradianceUnderSphereLight, MatchesClosedForm) {
     const Vec3 c(0.0f, y0 + h, 0.0f);
     for (int y = 0; y < res; ++y) {
         for (int x = 0; x < res; ++x) {
-            for (int j = 0; j < 6; ++j) {
-                for (int i = 0; i < 6; ++i) {
-                    const Ray ray = scene.camera.generate_ray(
-                        Vec2(x + (i + 0.5f) / 6.0f, y + (j + 0.5f) / 6.0f), Vec2(0.5f));
-                    ASSERT_LT(ray.d.y, 0.0f);
-                    const Vec3 p = ray.o + ((y0 - ray.o.y) / ray.d.y) * ray.d;
-                    const double d2 = glm::dot(c - p, c - p);
-                    const double cos_theta = (c.y - p.y) / std::sqrt(d2);
-                    truth += 0.8 * 10.0 * r * r * cos_theta / d2;
-                }
-            }
+            truth += testing::pixel_average_on_plane(scene.camera, x, y, 6, y0, [&](const Vec3& p) {
+                const double d2 = glm::dot(c - p, c - p);
+                return 0.8 * 10.0 * r * r * ((c.y - p.y) / std::sqrt(d2)) / d2;
+            });
         }
     }
-    truth /= res * res * 36.0;
+    truth /= res * res;
     const auto est = estimate_region(scene, config, 0, 0, res, res, 32);
     EXPECT_NEAR(est.total.mean, truth, kSigmas * est.total.standard_error() + 1e-4 * truth)
         << "standard error " << est.total.standard_error();
@@ -170,21 +163,17 @@ TEST_P(IrradianceUnderSeveralLights, AddUpToTheSumOfClosedForms) {
     double truth = 0.0;
     for (int y = 0; y < res; ++y) {
         for (int x = 0; x < res; ++x) {
-            for (int j = 0; j < 6; ++j) {
-                for (int i = 0; i < 6; ++i) {
-                    const Ray ray = scene.camera.generate_ray(
-                        Vec2(x + (i + 0.5f) / 6.0f, y + (j + 0.5f) / 6.0f), Vec2(0.5f));
-                    ASSERT_LT(ray.d.y, 0.0f);
-                    const Vec3 p = ray.o + (-ray.o.y / ray.d.y) * ray.d;
-                    for (const Sphere& s : spheres) {
-                        const double d2 = glm::dot(s.c - p, s.c - p);
-                        truth += 0.8 * s.L * s.r * s.r * (s.c.y - p.y) / std::sqrt(d2) / d2;
-                    }
+            truth += testing::pixel_average_on_plane(scene.camera, x, y, 6, 0.0f, [&](const Vec3& p) {
+                double L = 0.0;
+                for (const Sphere& s : spheres) {
+                    const double d2 = glm::dot(s.c - p, s.c - p);
+                    L += 0.8 * s.L * s.r * s.r * ((s.c.y - p.y) / std::sqrt(d2)) / d2;
                 }
-            }
+                return L;
+            });
         }
     }
-    truth /= res * res * 36.0;
+    truth /= res * res;
     const auto est = estimate_region(scene, config, 0, 0, res, res, 64);
     EXPECT_NEAR(est.total.mean, truth, kSigmas * est.total.standard_error() + 1e-4 * truth)
         << lights << " lights; standard error " << est.total.standard_error();

@@ -89,6 +89,36 @@ std::string test_name(const std::string& description) {
     return out.empty() ? "case" : out;
 }
 
+std::string mirrored_light_scene(const std::string& camera, const std::string& floor_albedo) {
+    return "[camera]\n" + camera + R"(
+        [materials.floor]
+        type = "diffuse"
+        albedo = )" + floor_albedo + R"(
+        [materials.mirror]
+        type = "mirror"
+        reflectance = 0.9
+        [[shapes]]
+        type = "quad"
+        material = "floor"
+        vertices = [[-3, 0, -3], [-3, 0, 3], [3, 0, 3], [3, 0, -3]]
+        [[shapes]]
+        type = "quad"
+        material = "mirror"
+        vertices = [[1, 0, -2], [1, 2, -2], [1, 2, 2], [1, 0, 2]]
+        [[lights]]
+        type = "point"
+        position = [0.5, 1, 0]
+        intensity = 10
+    )";
+}
+
+double mirrored_irradiance(double x, double z) {
+    if (x >= 1.0) return 0.0;
+    const double dx = x - 1.5;
+    const double d2 = dx * dx + 1.0 + z * z;
+    return 0.9 * 10.0 / (d2 * std::sqrt(d2));
+}
+
 std::string shared_dir() {
     if (const char* env = std::getenv("CAUSTICA_SHARED_DIR")) {
         return std::filesystem::is_directory(env) ? env : "";

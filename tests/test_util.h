@@ -100,6 +100,33 @@ std::string config_error(const std::string& text, const std::string& section) {
 // parameterised cases.
 std::string test_name(const std::string& description);
 
+// The mirrored point light, an analytic caustic: a point light of intensity
+// 10 at (0.5, 1, 0) beside a plane mirror of reflectance 0.9 in x = 1
+// (z in [-2, 2], y in [0, 2]) above a diffuse floor y = 0 in [-3, 3]^2. The
+// mirror's image of the light sits at (1.5, 1, 0), so a floor point whose
+// segment to the image crosses the mirror (every x < 1 within the floor's
+// middle) receives the caustic irradiance E = R I cos(theta') / d'^2 with
+// cos(theta') = 1 / d', d' the distance to the image. `camera` is the
+// [camera] table's body, `floor_albedo` a TOML value.
+std::string mirrored_light_scene(const std::string& camera, const std::string& floor_albedo);
+double mirrored_irradiance(double x, double z);
+
+// The mean of f over a pixel's footprint on the plane y = plane_y, at n x n
+// film positions of pixel (x, y) (the camera must look down at the plane).
+template <typename F>
+double pixel_average_on_plane(const Camera& camera, int x, int y, int n, float plane_y, F&& f) {
+    double sum = 0.0;
+    for (int j = 0; j < n; ++j) {
+        for (int i = 0; i < n; ++i) {
+            const Ray ray =
+                camera.generate_ray(Vec2(x + (i + 0.5f) / n, y + (j + 0.5f) / n), Vec2(0.5f));
+            const Vec3 p = ray.o + ((plane_y - ray.o.y) / ray.d.y) * ray.d;
+            sum += f(p);
+        }
+    }
+    return sum / (n * n);
+}
+
 // Where the shared validation data lives, or "" when it is absent.
 std::string shared_dir();
 
