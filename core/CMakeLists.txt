@@ -9,6 +9,7 @@ add_library(caustica_core STATIC
   lights.cpp
   log.cpp
   math.cpp
+  mesh_check.cpp
   mesh_io.cpp
   sampler.cpp
   sampling.cpp

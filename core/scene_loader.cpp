@@ -5,6 +5,7 @@
 #include <map>
 
 #include "core/log.h"
+#include "core/mesh_check.h"
 #include "core/mesh_io.h"
 #include "core/photometry.h"
 #include "core/toml_reader.h"
@@ -194,9 +195,13 @@ float scaled_radius(const TomlTable& t, const Transform& tr, float r) {
     return r * *s;
 }
 
-MeshGeometry load_mesh_shape(const TomlTable& t, const LoadContext& ctx, const Transform& tr) {
+fs::path mesh_path(const TomlTable& t, const LoadContext& ctx) {
     const std::string rel = t.required_string("file");
-    const fs::path p = fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
+    return fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
+}
+
+MeshGeometry load_mesh_shape(const TomlTable& t, const LoadContext& ctx, const Transform& tr) {
+    const fs::path p = mesh_path(t, ctx);
     if (!fs::exists(p)) t.fail("file", "mesh file not found: " + p.string());
     TriangleMeshData data;
     try {
@@ -219,6 +224,18 @@ MeshGeometry load_mesh_shape(const TomlTable& t, const LoadContext& ctx, const T
     }
     m.finalize();
     return m;
+}
+
+// A glass mesh must be a closed, outward-oriented surface without doubled
+// triangles (core/mesh_check.h); each kind of problem is one warning line
+// naming the file. Other materials scatter alike on both sides and are not
+// checked.
+void warn_about_glass_mesh(const MeshGeometry& m, const std::string& path,
+                           const std::string& material) {
+    const MeshTopology topology = analyse_mesh_topology(m.positions, m.indices);
+    for (const std::string& problem : dielectric_mesh_problems(topology)) {
+        log_warning(path + ": glass mesh (dielectric material \"" + material + "\") " + problem);
+    }
 }
 
 // Parses one [[shapes]] entry into one or more shapes (a capped cylinder
@@ -305,6 +322,9 @@ void parse_shape(const TomlTable& t, LoadContext& ctx) {
     if (it == ctx.material_ids.end()) t.fail("material", "no material named \"" + mat + "\"");
     const std::string name = t.string("name", type + std::to_string(ctx.scene->shapes.size()));
     const auto pieces = parse_geometry(t, type, ctx);
+    if (type == "mesh" && std::holds_alternative<DielectricBsdf>(ctx.scene->materials[it->second])) {
+        warn_about_glass_mesh(std::get<MeshGeometry>(pieces[0]), mesh_path(t, ctx).string(), mat);
+    }
     const auto emitter = t.table("emitter");
     if (emitter && pieces.size() > 1) t.fail("emitter", "capped cylinders cannot emit; use caps = \"none\"");
     for (const ShapeGeometry& g : pieces) {

@@ -1,6 +1,14 @@
+# What the test binaries share: temporary folders, scenes from strings,
+# region statistics, running the caustica binary.
+add_library(caustica_test_util STATIC test_util.cpp)
+target_link_libraries(caustica_test_util PUBLIC caustica_passes GTest::gtest
+  PRIVATE caustica_warnings)
+target_compile_definitions(caustica_test_util PUBLIC
+  CAUSTICA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CAUSTICA_BINARY="$<TARGET_FILE:caustica>")
+
 add_executable(caustica_tests
   chi2.cpp
-  test_util.cpp
   test_bsdf.cpp
   test_caustics.cpp
   test_cli.cpp
@@ -11,6 +19,7 @@ add_executable(caustica_tests
   test_illumination_map.cpp
   test_image_io.cpp
   test_lights.cpp
+  test_mesh_check.cpp
   test_mesh_io.cpp
   test_photon_map.cpp
   test_progressive.cpp
@@ -20,13 +29,19 @@ add_executable(caustica_tests
   test_shipped_scenes.cpp
   test_shooting_pass.cpp
 )
-target_link_libraries(caustica_tests PRIVATE caustica_passes GTest::gtest GTest::gtest_main
-  nlohmann_json::nlohmann_json
-  caustica_warnings)
-target_compile_definitions(caustica_tests PRIVATE
-  CAUSTICA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  CAUSTICA_BINARY="$<TARGET_FILE:caustica>")
+target_link_libraries(caustica_tests PRIVATE caustica_test_util caustica_passes GTest::gtest
+  GTest::gtest_main nlohmann_json::nlohmann_json caustica_warnings)
 add_dependencies(caustica_tests caustica)
+
+# The stability suite (docs/stability.md): each case a scene in
+# scenes/tests/ put where a method is known to fail, and a measured
+# assertion. `ctest -L stability` runs exactly these.
+add_executable(caustica_stability_tests test_stability.cpp)
+target_link_libraries(caustica_stability_tests PRIVATE caustica_test_util caustica_passes
+  GTest::gtest GTest::gtest_main caustica_warnings)
+add_dependencies(caustica_stability_tests caustica)
 
 include(GoogleTest)
 gtest_discover_tests(caustica_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(caustica_stability_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS stability)

@@ -1,0 +1,329 @@
+// The stability suite (docs/stability.md; DESIGN.md, "Evaluation"): each
+// method put where it is known to fail, with a scene in scenes/tests/ and a
+// measured assertion. `ctest -L stability` runs exactly these tests.
+//
+// Tolerances come from the estimators' own noise: the per-photon-path
+// standard error of a stored flux (as in test_shooting_pass.cpp), the known
+// variance of a k-nearest-neighbour estimate (mapping/photon_map.h), or the
+// spread over independent seeds, plus a stated bias bound. Every test prints
+// the numbers it measured.
+#include <gtest/gtest.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/log.h"
+#include "core/mesh_check.h"
+#include "mapping/illumination_map.h"
+#include "mapping/photon_map.h"
+#include "passes/render_job.h"
+#include "passes/shooting_pass.h"
+#include "tests/test_util.h"
+
+namespace caustica {
+namespace {
+
+using testing::RunningStats;
+
+constexpr double kSigmas = 4.5;  // bound on |estimate - truth| in standard errors
+
+// ------------------------------------------------------------ scene files
+
+std::string test_scene_path(const std::string& file) {
+    return std::string(CAUSTICA_SOURCE_DIR) + "/scenes/tests/" + file;
+}
+
+std::string read_text(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    EXPECT_TRUE(in.good()) << "cannot read " << path;
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+// scenes/tests/<name>.toml, with each `from` text (which must occur exactly
+// once) replaced by `to`.
+Scene load_test_scene(const std::string& name,
+                      const std::vector<std::pair<std::string, std::string>>& replace = {}) {
+    const std::string path = test_scene_path(name + ".toml");
+    std::string text = read_text(path);
+    for (const auto& [from, to] : replace) {
+        const size_t at = text.find(from);
+        EXPECT_NE(at, std::string::npos) << from << " not in " << path;
+        EXPECT_EQ(text.find(from, at + 1), std::string::npos) << from << " twice in " << path;
+        if (at != std::string::npos) text.replace(at, from.size(), to);
+    }
+    return load_scene_from_string(text, path, test_scene_path(""));
+}
+
+PassConfig pass_config(const std::vector<std::string>& overrides) {
+    return PassConfig::load(std::nullopt, overrides);
+}
+
+// ------------------------------------------------------------ closed forms
+
+double sq(double x) { return x * x; }
+
+// Unpolarised Fresnel reflectance at incidence cos_i with relative index
+// eta (Born and Wolf, sec. 1.5.2), in double; 1 under total internal
+// reflection.
+double fresnel(double cos_i, double eta) {
+    const double sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+    if (sin2_t >= 1.0) return 1.0;
+    const double cos_t = std::sqrt(1.0 - sin2_t);
+    const double r_par = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    const double r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    return 0.5 * (r_par * r_par + r_perp * r_perp);
+}
+
+// Transmittance of a clear slab summed over all internal reflections:
+// (1 - R)^2 (1 + R^2 + R^4 + ...) = (1 - R)^2 / (1 - R^2).
+double slab_transmittance(double cos_i, double eta) {
+    const double R = fresnel(cos_i, eta);
+    return (1.0 - R) * (1.0 - R) / (1.0 - R * R);
+}
+
+double smoothstep_d(double a, double b, double x) {
+    const double t = std::clamp((x - a) / (b - a), 0.0, 1.0);
+    return t * t * (3.0 - 2.0 * t);
+}
+
+// Simpson's rule with n (even) intervals.
+template <typename F>
+double simpson(F f, double a, double b, int n) {
+    const double h = (b - a) / n;
+    double s = f(a) + f(b);
+    for (int i = 1; i < n; ++i) s += f(a + i * h) * (i % 2 ? 4.0 : 2.0);
+    return s * h / 3.0;
+}
+
+// Irradiance straight below a point light of intensity I at height D above
+// a floor, through a clear slab of thickness t and index eta: the slab
+// brings the light's image closer, by t (1 - 1/eta) for the direct pass and
+// by t (1 - (2m + 1)/eta) after 2m internal reflections (paraxial, exact on
+// the axis).
+double irradiance_below_slab(double I, double D, double t, double eta) {
+    const double R = fresnel(1.0, eta);
+    double E = 0.0;
+    for (int m = 0; m < 8; ++m) {
+        E += I * sq(1.0 - R) * std::pow(R, 2 * m) / sq(D - t + (2 * m + 1) * t / eta);
+    }
+    return E;
+}
+
+// ------------------------------------------------------------ measurement
+
+struct Flux {
+    double phi = 0.0;  // W (luminance)
+    double se = 0.0;   // standard error
+};
+
+// Stored flux on one surface with its standard error: path i contributes
+// X_i = N Phi_i (0 if it stored nothing on it), the flux is mean(X), and
+// its standard error sqrt((N sum Phi_i^2 - Phi^2) / (N - 1)) (independent
+// paths; the Sobol' streams are at least as good).
+Flux stored_flux(const PhotonList& list, int surface = -1) {
+    Flux f;
+    const double n = static_cast<double>(list.paths_emitted);
+    double sum2 = 0.0;
+    for (const Photon& p : list.photons) {
+        if (surface >= 0 && p.surface != static_cast<uint32_t>(surface)) continue;
+        const double phi = p.power.luminance();
+        f.phi += phi;
+        sum2 += phi * phi;
+    }
+    f.se = n > 1 ? std::sqrt(std::max(0.0, (n * sum2 - f.phi * f.phi) / (n - 1))) : 0.0;
+    return f;
+}
+
+// Every pixel of every layer of a film is finite.
+bool film_is_finite(const Film& film) {
+    for (int y = 0; y < film.height(); ++y) {
+        for (int x = 0; x < film.width(); ++x) {
+            for (int c = 0; c < kPathClassCount; ++c) {
+                if (!film.mean(static_cast<PathClass>(c), x, y).is_finite()) return false;
+            }
+        }
+    }
+    return true;
+}
+
+// ============================================================ case 1
+// Delta lights through glass: path tracing finds nothing, the maps find the
+// transmitted flux.
+
+struct DeltaLightCase {
+    const char* name;
+    const char* scene;
+    uint64_t photons;
+    double flux;  // analytic flux onto the floor, W
+};
+
+void PrintTo(const DeltaLightCase& c, std::ostream* os) { *os << c.name; }
+
+constexpr double kEta = 1.5;
+
+double spot_flux() {
+    const double I = 4.0, cos_outer = std::cos(20.0 * kPi / 180.0),
+                 cos_inner = std::cos(10.0 * kPi / 180.0);
+    const auto f = [&](double mu) {
+        return smoothstep_d(cos_outer, cos_inner, mu) * slab_transmittance(mu, kEta);
+    };
+    return 2.0 * kPi * I * (simpson(f, cos_outer, cos_inner, 2000) + simpson(f, cos_inner, 1.0, 2000));
+}
+
+double aperture_flux() {
+    const double I = 4.0, h = 0.65, a = 0.3;
+    const auto row = [&](double x) {
+        return simpson(
+            [&](double z) {
+                const double r2 = h * h + x * x + z * z;
+                const double mu = h / std::sqrt(r2);
+                return I * slab_transmittance(mu, kEta) * mu / r2;
+            },
+            -a, a, 400);
+    };
+    return simpson(row, -a, a, 400);
+}
+
+class DeltaLightThroughGlass : public ::testing::TestWithParam<DeltaLightCase> {};
+
+TEST_P(DeltaLightThroughGlass, PathTracingFindsNothingMapsFindTheFlux) {
+    const DeltaLightCase& c = GetParam();
+    const Scene scene = load_test_scene(c.scene);
+    constexpr int kFloor = 0;
+    const double albedo = 0.5;
+    const uint64_t seed = 11;
+
+    // The shooting pass: flux stored on the floor against the closed form.
+    ShootingConfig shoot;
+    shoot.photons = c.photons;
+    const PhotonList photons = ShootingPass(scene, shoot, seed).run(nullptr);
+    const Flux stored = stored_flux(photons, kFloor);
+    std::printf("[ %s ] analytic flux onto the floor %.6f W; stored %.6f +- %.6f (ratio %.5f)\n",
+                c.name, c.flux, stored.phi, stored.se, stored.phi / c.flux);
+    EXPECT_NEAR(stored.phi, c.flux, kSigmas * stored.se);
+    EXPECT_LT(stored.se, 0.01 * c.flux) << "the test must resolve 1 %";
+
+    // The photon map holds that flux: its photons on the floor (y = 0), each
+    // power rounded to within 1/512 of itself (9-bit mantissas).
+    const PhotonMap map(photons);
+    double map_phi = 0.0, rounding = 0.0;
+    for (size_t i = 0; i < map.size(); ++i) {
+        if (std::abs(map.position(i).y) > 1e-4f) continue;
+        map_phi += map.power(i).luminance();
+        rounding += map.power(i).max_component() / 512.0;
+    }
+    std::printf("[ %s ] photon map: %.6f W on the floor (rounding bound %.2g)\n", c.name, map_phi,
+                rounding);
+    EXPECT_NEAR(map_phi, stored.phi, rounding);
+    EXPECT_NEAR(map_phi, c.flux, kSigmas * stored.se + rounding);
+
+    // The illumination maps hold it too: every photon deposits exactly its
+    // power (mapping/illumination_map.h), to float rounding.
+    IllumMapConfig im;
+    im.texels_per_unit = 64.0f;
+    const IlluminationMaps maps(scene, photons, im);
+    const double im_phi = maps.integrated_power(kFloor, SurfaceSide::Front).luminance();
+    std::printf("[ %s ] illumination map: %.6f W on the floor, %llu photons dropped\n", c.name,
+                im_phi, static_cast<unsigned long long>(maps.stats().photons_dropped));
+    EXPECT_EQ(maps.stats().photons_dropped, 0u);
+    EXPECT_NEAR(im_phi, stored.phi, 1e-4 * stored.phi);
+
+    // Point estimate straight below the light against E(0). The photons there
+    // all carry the same power, so the k-NN estimate's relative variance is
+    // at most the Poisson value (1 + 1/3) / (k - 2) (Epanechnikov kernel;
+    // photon_map.h). The kernel's bias is Laplacian(E) r^2 / 12: near the
+    // axis E / E(0) ~ (1 + rho^2 / D'^2)^(-3/2) with D' = 1.9 (the light's
+    // image through the slab), whose Laplacian is -6 / D'^2 = -1.66 E(0).
+    const double E0 = irradiance_below_slab(4.0, 2.0, 0.3, kEta);
+    PhotonMapConfig pm;
+    pm.k = 2048;
+    pm.max_radius = 0.2f;
+    PhotonQuery query;
+    float r0 = 0.0f;
+    const double E0_map = map.estimate_irradiance(Vec3(0.0f), Vec3(0, 1, 0), pm, query, &r0).luminance();
+    const double E0_se = E0 * std::sqrt((4.0 / 3.0) / (pm.k - 2));
+    std::printf("[ %s ] E(0) analytic %.5f, photon map %.5f (k = %d, r = %.4f), Poisson se %.5f\n",
+                c.name, E0, E0_map, pm.k, r0, E0_se);
+    const double E0_bias = 1.66 * sq(r0) / 12.0 * E0;
+    EXPECT_LT(r0, pm.max_radius) << "the k-th photon sets the radius";
+    EXPECT_NEAR(E0_map, E0, kSigmas * E0_se + E0_bias) << "bias bound " << E0_bias;
+
+    // The rendered caustic layers, on the same camera paths: the camera sees
+    // only the floor, each pixel the same area, so each layer integrates to
+    // the flux in view. One bounce, lookups at the first vertex only, so
+    // the layer is the floor's caustic and nothing reflected back onto it.
+    const std::vector<std::string> common = {
+        "shoot.photons=" + std::to_string(c.photons), "gather.max_depth=1",
+        "caustic.lookup_depth=first", "illummap.texels_per_unit=64", "output.layers=[variance]"};
+    PassConfig config = pass_config(common);
+    config.caustic.estimator = CausticEstimator::IllumMap;
+    config.caustic.compare = {CausticEstimator::PhotonMap, CausticEstimator::PathTraced};
+    config.gather.spp = 16;
+    const RenderResult r = render_scene(scene, config, seed, RenderControl{});
+    const Camera& cam = scene.camera;
+    const double side = 2.0 * 0.9 * std::tan(0.5 * cam.fov_y * kPi / 180.0) / cam.height;
+    const double to_flux = kPi / albedo * side * side;  // radiance of one pixel -> W
+    double im_render = 0.0, pm_render = 0.0, var_sum = 0.0;
+    const LayeredImage image = r.film.to_image(r.extra_layers);
+    const ImageLayer* variance = image.find("variance");
+    ASSERT_NE(variance, nullptr);
+    for (int y = 0; y < cam.height; ++y) {
+        for (int x = 0; x < cam.width; ++x) {
+            im_render += to_flux * r.film.mean(PathClass::Caustic, x, y).luminance();
+            pm_render += to_flux * r.film.mean(PathClass::CausticPhotonMap, x, y).luminance();
+            const size_t i = 3 * (static_cast<size_t>(y) * cam.width + x);
+            var_sum += Color(variance->rgb[i], variance->rgb[i + 1], variance->rgb[i + 2]).luminance();
+            EXPECT_EQ(r.film.mean(PathClass::CausticPathTraced, x, y), Color(0.0f))
+                << "pixel " << x << ", " << y;
+        }
+    }
+    // Camera-sampling error of the image's sum, as if the samples were
+    // independent (the Sobol' samples do better).
+    const double camera_se = to_flux * std::sqrt(var_sum / config.gather.spp);
+    std::printf("[ %s ] rendered caustic flux in view: illummap %.6f (camera se %.2g), photonmap "
+                "%.6f (k-NN estimates need not integrate to the flux), pathtraced 0\n",
+                c.name, im_render, camera_se, pm_render);
+    EXPECT_EQ(r.gather.nonfinite_samples, 0u);
+    EXPECT_TRUE(film_is_finite(r.film));
+    EXPECT_NEAR(im_render, im_phi, kSigmas * camera_se);
+    EXPECT_NEAR(im_render, c.flux, kSigmas * std::hypot(camera_se, stored.se));
+    EXPECT_GT(pm_render, 0.5 * c.flux);
+
+    // Brute force at any sample count: exactly nothing.
+    for (const int spp : {1, 16, 256}) {
+        PassConfig pt = pass_config({"caustic.estimator=pathtraced", "gather.max_depth=1"});
+        pt.gather.spp = spp;
+        const RenderResult p = render_scene(scene, pt, seed, RenderControl{});
+        double sum = 0.0;
+        for (int y = 0; y < cam.height; ++y) {
+            for (int x = 0; x < cam.width; ++x) {
+                sum += p.film.mean(PathClass::Caustic, x, y).luminance() +
+                       p.film.mean(PathClass::Direct, x, y).luminance();
+            }
+        }
+        std::printf("[ %s ] pathtraced, %d spp: caustic + direct in view %.17g\n", c.name, spp,
+                    sum);
+        EXPECT_EQ(sum, 0.0) << spp << " spp";
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(Stability, DeltaLightThroughGlass,
+                         ::testing::Values(DeltaLightCase{"spot", "slab_spot", 200'000, spot_flux()},
+                                           DeltaLightCase{"point", "slab_point", 1'000'000,
+                                                          aperture_flux()}),
+                         [](const ::testing::TestParamInfo<DeltaLightCase>& p) {
+                             return std::string(p.param.name);
+                         });
+
+}  // namespace
+}  // namespace caustica
