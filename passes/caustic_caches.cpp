@@ -27,6 +27,23 @@ void empty_maps(CausticCaches& c, const PassConfig& config) {
     }
 }
 
+// k-nearest estimates (mapping/photon_map.h) weigh the k-th photon by 0, so
+// k - 1 photons carry them: none for k = 1, one for k = 2, whose variance
+// is infinite. Said once per render, when the estimate uses k.
+void warn_about_small_k(const PassConfig& config) {
+    const int k = config.photonmap.k;
+    const bool knn = !config.caustic.progressive || config.caustic.initial_radius <= 0.0f;
+    if (!config.caustic.needs_photon_map() || !knn || k > 2) return;
+    if (k == 1) {
+        log_warning("photonmap.k = 1: the nearest photon lies on the kernel's edge and weighs "
+                    "nothing, so no photon carries the estimate and the photon-map caustic is zero; "
+                    "use k >= 3");
+    } else {
+        log_warning("photonmap.k = 2: a single photon carries each estimate, whose variance is "
+                    "infinite; use k >= 3");
+    }
+}
+
 }  // namespace
 
 CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config, uint64_t seed,
@@ -38,6 +55,7 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
     c.setup.compare_illum_map = config.caustic.compares(CausticEstimator::IllumMap);
     c.setup.compare_path_traced = config.caustic.compares(CausticEstimator::PathTraced);
     c.setup.photon_map_config = config.photonmap;
+    if (notices) warn_about_small_k(config);
     if (!wants_photon_map(config) && !wants_illum_maps(config)) return c;
     if (!scene.has_specular_shape()) {
         if (notices) {

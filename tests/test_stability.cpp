@@ -145,6 +145,14 @@ Flux stored_flux(const PhotonList& list, int surface = -1) {
     return f;
 }
 
+// Lines of `text` that contain `what`.
+int count_lines(const std::string& text, const std::string& what) {
+    std::istringstream in(text);
+    int n = 0;
+    for (std::string line; std::getline(in, line);) n += line.find(what) != std::string::npos;
+    return n;
+}
+
 // Every pixel of every layer of a film is finite.
 bool film_is_finite(const Film& film) {
     for (int y = 0; y < film.height(); ++y) {
@@ -484,6 +492,273 @@ TEST(Stability, TinyLightBehindGlass) {
         EXPECT_NEAR(r.pm.image_mean, r.pt.mean(),
                     kSigmas * std::hypot(r.pt.se_mean(), std::sqrt(r.pm.mean / kSeeds)));
     }
+}
+
+// ============================================================ cases 3 and 4
+// Noise against blur: photons per estimate (photonmap.k) and texel density
+// (illummap.texels_per_unit), against the mirrored point light's caustic.
+
+// scenes/tests/mirror_point.toml: E = R I / d'^3 in front of the mirror.
+double mirrored_irradiance(double x, double z) {
+    if (x >= 1.0) return 0.0;
+    const double d2 = sq(x - 1.5) + 1.0 + sq(z);
+    return 0.9 * 10.0 / (d2 * std::sqrt(d2));
+}
+
+// Where the estimates are compared with E: interior points (the nearest
+// 0.4 from the mirror's foot) and one point 0.08 in front of it, where a
+// kernel of radius above 0.08 reaches into the dark behind the mirror.
+struct QueryPoints {
+    std::vector<Vec2> interior;
+    Vec2 edge{0.92f, 0.0f};
+    QueryPoints() {
+        for (const float x : {-0.3f, 0.0f, 0.3f, 0.6f}) {
+            for (const float z : {-0.4f, 0.0f, 0.4f}) interior.emplace_back(x, z);
+        }
+    }
+};
+
+// Estimates at the query points, one row per independent photon set
+// (seed): est[seed][point], the edge point last.
+using SeedTable = std::vector<std::vector<double>>;
+
+// The statistics of a SeedTable against the truth: relative variance
+// pooled over the interior points and relative biases, with jackknife
+// standard errors over the seeds (which keeps the points' correlation in).
+struct SweepStats {
+    double rel_var = 0.0, rel_var_se = 0.0;
+    double bias = 0.0, bias_se = 0.0;            // interior, pooled, relative
+    double edge_bias = 0.0, edge_bias_se = 0.0;  // relative
+    bool finite = true;
+};
+
+SweepStats sweep_stats(const SeedTable& est, const std::vector<double>& truth) {
+    const size_t n = est.size(), points = truth.size(), interior = points - 1;
+    SweepStats s;
+    for (const auto& row : est) {
+        for (double v : row) s.finite = s.finite && std::isfinite(v);
+    }
+    // Pooled relative variance over the seeds in `use`.
+    const auto rel_var = [&](size_t skip) {
+        double sum = 0.0;
+        for (size_t p = 0; p < interior; ++p) {
+            RunningStats r;
+            for (size_t i = 0; i < n; ++i) {
+                if (i != skip) r.add(est[i][p] / truth[p]);
+            }
+            sum += r.variance();
+        }
+        return sum / static_cast<double>(interior);
+    };
+    s.rel_var = rel_var(n);
+    RunningStats jack;
+    for (size_t i = 0; i < n; ++i) jack.add(rel_var(i));
+    s.rel_var_se = std::sqrt((n - 1.0) / n * jack.m2);
+    RunningStats bias, edge;
+    for (size_t i = 0; i < n; ++i) {
+        double b = 0.0;
+        for (size_t p = 0; p < interior; ++p) b += (est[i][p] - truth[p]) / truth[p] / interior;
+        bias.add(b);
+        edge.add((est[i][interior] - truth[interior]) / truth[interior]);
+    }
+    s.bias = bias.mean;
+    s.bias_se = bias.standard_error();
+    s.edge_bias = edge.mean;
+    s.edge_bias_se = edge.standard_error();
+    return s;
+}
+
+std::vector<PhotonList> mirror_photons(const Scene& scene, int seeds, uint64_t photons) {
+    std::vector<PhotonList> out;
+    for (int s = 0; s < seeds; ++s) {
+        ShootingConfig shoot;
+        shoot.photons = photons;
+        out.push_back(ShootingPass(scene, shoot, 500 + s).run(nullptr));
+    }
+    return out;
+}
+
+std::vector<double> mirror_truth(const QueryPoints& q) {
+    std::vector<double> t;
+    for (const Vec2& p : q.interior) t.push_back(mirrored_irradiance(p.x, p.y));
+    t.push_back(mirrored_irradiance(q.edge.x, q.edge.y));
+    return t;
+}
+
+TEST(Stability, PhotonsPerEstimateNoiseAgainstBlur) {
+    const Scene scene = load_test_scene("mirror_point");
+    constexpr int kSeeds = 16;
+    const std::vector<PhotonList> lists = mirror_photons(scene, kSeeds, 100'000);
+    std::vector<PhotonMap> maps;
+    for (const PhotonList& l : lists) maps.emplace_back(l);
+    const QueryPoints q;
+    const std::vector<double> truth = mirror_truth(q);
+    std::vector<Vec2> all = q.interior;
+    all.push_back(q.edge);
+
+    const std::vector<int> ks = {1, 2, 3, 8, 32, 128, 512, 2048};
+    PhotonMapConfig pm;
+    pm.max_radius = 0.3f;
+    std::vector<SweepStats> stats;
+    std::printf("photons stored per map: %zu of 100000 paths; max_radius %.2f\n",
+                lists[0].photons.size(), pm.max_radius);
+    std::printf("    k | relative variance (interior) | Poisson (4/3)/(k-2) | relative bias "
+                "interior | relative bias at the edge | edge radius, at max_radius\n");
+    for (const int k : ks) {
+        pm.k = k;
+        SeedTable est(kSeeds);
+        RunningStats edge_radius;
+        int at_max = 0;
+        for (int s = 0; s < kSeeds; ++s) {
+            PhotonQuery query;
+            for (const Vec2& p : all) {
+                float r = 0.0f;
+                est[s].push_back(maps[s]
+                                     .estimate_irradiance(Vec3(p.x, 0.0f, p.y), Vec3(0, 1, 0), pm,
+                                                          query, &r)
+                                     .luminance());
+                if (p == q.edge) {
+                    edge_radius.add(r);
+                    at_max += r == pm.max_radius;
+                }
+            }
+        }
+        const SweepStats st = sweep_stats(est, truth);
+        stats.push_back(st);
+        std::printf("%5d | %10.4g +- %-9.2g | %10.4g | %+8.4f +- %.4f | %+8.4f +- %.4f | %.4f, "
+                    "%d of %d\n",
+                    k, st.rel_var, st.rel_var_se, k > 2 ? (4.0 / 3.0) / (k - 2) : INFINITY,
+                    st.bias, st.bias_se, st.edge_bias, st.edge_bias_se, edge_radius.mean, at_max,
+                    kSeeds);
+        EXPECT_TRUE(st.finite) << "k = " << k;
+        if (k == 1) {
+            // The k-th photon sits on the kernel's edge, where every kernel
+            // is 0: k - 1 = 0 photons carry the estimate (photon_map.h), so
+            // the estimate is exactly 0, never NaN.
+            for (const auto& row : est) {
+                for (double v : row) EXPECT_EQ(v, 0.0);
+            }
+        }
+        if (k == ks.back()) {
+            EXPECT_EQ(at_max, kSeeds) << "with too many photons asked for, r = max_radius";
+        }
+    }
+    // From k = 3 on (k = 2 has an infinite variance: E[1/G^2] diverges for
+    // a Gamma(2) count), the variance falls with k and the edge's bias
+    // grows, each step judged by its own noise, and both trends are large
+    // against it over the whole sweep.
+    for (size_t j = 3; j < ks.size(); ++j) {
+        const SweepStats &a = stats[j - 1], &b = stats[j];
+        EXPECT_LT(b.rel_var, a.rel_var + kSigmas * std::hypot(a.rel_var_se, b.rel_var_se))
+            << "k " << ks[j - 1] << " -> " << ks[j];
+        EXPECT_LT(b.edge_bias, a.edge_bias + kSigmas * std::hypot(a.edge_bias_se, b.edge_bias_se))
+            << "k " << ks[j - 1] << " -> " << ks[j];
+        // Quasi-random photons do at least as well as Poisson ones.
+        EXPECT_LT(a.rel_var, (4.0 / 3.0) / (ks[j - 1] - 2) + kSigmas * a.rel_var_se);
+    }
+    const SweepStats &few = stats[3], &many = stats.back();  // k = 8 and the largest
+    EXPECT_GT(few.rel_var - many.rel_var, kSigmas * std::hypot(few.rel_var_se, many.rel_var_se));
+    EXPECT_GT(few.edge_bias - many.edge_bias,
+              kSigmas * std::hypot(few.edge_bias_se, many.edge_bias_se));
+    EXPECT_LT(many.edge_bias, -0.1) << "r = max_radius reaches 0.22 past the mirror's foot";
+    EXPECT_NEAR(few.edge_bias, 0.0, kSigmas * few.edge_bias_se) << "k = 8: unbiased at the edge";
+
+    // A render with k = 1: a black, finite caustic, and one warning that
+    // says why.
+    PassConfig config = pass_config({"photonmap.k=1", "shoot.photons=20000", "gather.max_depth=1"});
+    config.gather.spp = 4;
+    ::testing::internal::CaptureStderr();
+    const RenderResult r = render_scene(scene, config, 1, RenderControl{});
+    const std::string log = ::testing::internal::GetCapturedStderr();
+    EXPECT_EQ(count_lines(log, "warning:"), 1) << log;
+    EXPECT_NE(log.find("photonmap.k = 1"), std::string::npos) << log;
+    EXPECT_TRUE(film_is_finite(r.film));
+    EXPECT_EQ(r.gather.nonfinite_samples, 0u);
+    double caustic = 0.0;
+    for (int y = 0; y < r.film.height(); ++y) {
+        for (int x = 0; x < r.film.width(); ++x) caustic += r.film.mean(PathClass::Caustic, x, y).luminance();
+    }
+    EXPECT_EQ(caustic, 0.0);
+    config.photonmap.k = 8;
+    const RenderResult lit = render_scene(scene, config, 1, RenderControl{});
+    double lit_caustic = 0.0;
+    for (int y = 0; y < lit.film.height(); ++y) {
+        for (int x = 0; x < lit.film.width(); ++x) {
+            lit_caustic += lit.film.mean(PathClass::Caustic, x, y).luminance();
+        }
+    }
+    EXPECT_GT(lit_caustic, 0.0) << "the same render with k = 8 sees the caustic";
+}
+
+
+TEST(Stability, TexelDensityNoiseAgainstBlur) {
+    const Scene scene = load_test_scene("mirror_point");
+    constexpr int kSeeds = 16;
+    const std::vector<PhotonList> lists = mirror_photons(scene, kSeeds, 100'000);
+    const QueryPoints q;
+    const std::vector<double> truth = mirror_truth(q);
+    std::vector<Vec2> all = q.interior;
+    all.push_back(q.edge);
+    // The floor quad's (u, v) runs from (-0.5, 0, -0.75) along z (u, 1.5
+    // long) and along x (v, 2 long).
+    const auto uv = [](const Vec2& p) { return Vec2((p.y + 0.75f) / 1.5f, (p.x + 0.5f) / 2.0f); };
+
+    // A fixed footprint of 0.03 (about 4 photons): every footprint spans at
+    // least 1.5 texel spacings, so the texels set it up to 50 per unit.
+    constexpr float kSplat = 0.03f;
+    // (1024 per unit behaves as 512 does, at 0.4 s per build.)
+    const std::vector<float> densities = {4, 16, 64, 256, 512};
+    std::vector<SweepStats> stats;
+    std::printf("texels per unit | texel, footprint | relative variance (interior) | relative bias interior | "
+                "relative bias at the edge | texels, build seconds\n");
+    for (const float tpu : densities) {
+        IllumMapConfig im;
+        im.texels_per_unit = tpu;
+        im.splat_radius = kSplat;
+        SeedTable est(kSeeds);
+        uint64_t texels = 0;
+        double seconds = 0.0;
+        for (int s = 0; s < kSeeds; ++s) {
+            const IlluminationMaps maps(scene, lists[s], im);
+            texels = maps.texel_count(0, SurfaceSide::Front);
+            seconds += maps.stats().build_seconds / kSeeds;
+            for (const Vec2& p : all) {
+                est[s].push_back(maps.irradiance(0, 0, uv(p), SurfaceSide::Front).luminance());
+            }
+        }
+        const SweepStats st = sweep_stats(est, truth);
+        stats.push_back(st);
+        std::printf("%15g | %.4f, %.4f | %10.4g +- %-9.2g | %+8.4f +- %.4f | %+8.4f +- %.4f | %llu, %.3f\n", tpu,
+                    1.0 / tpu, std::max(kSplat, 1.5f / tpu), st.rel_var, st.rel_var_se, st.bias, st.bias_se, st.edge_bias,
+                    st.edge_bias_se, static_cast<unsigned long long>(texels), seconds);
+        EXPECT_TRUE(st.finite) << tpu << " texels per unit";
+    }
+    // Coarse texels blur (bias), fine ones leave the noise of the footprint:
+    // from one density to the next the variance does not fall and the bias
+    // does not grow, each judged by its own noise; over the sweep both
+    // changes are large against it.
+    for (size_t j = 1; j < densities.size(); ++j) {
+        const SweepStats &a = stats[j - 1], &b = stats[j];
+        const std::string step =
+            std::to_string(densities[j - 1]) + " -> " + std::to_string(densities[j]);
+        EXPECT_GT(b.rel_var, a.rel_var - kSigmas * std::hypot(a.rel_var_se, b.rel_var_se)) << step;
+        EXPECT_LT(std::abs(b.bias), std::abs(a.bias) + kSigmas * std::hypot(a.bias_se, b.bias_se))
+            << step;
+        EXPECT_LT(std::abs(b.edge_bias),
+                  std::abs(a.edge_bias) + kSigmas * std::hypot(a.edge_bias_se, b.edge_bias_se))
+            << step;
+    }
+    const SweepStats &coarse = stats.front(), &fine = stats.back(), &finer = stats[stats.size() - 2];
+    EXPECT_GT(fine.rel_var - coarse.rel_var, kSigmas * std::hypot(fine.rel_var_se, coarse.rel_var_se));
+    EXPECT_GT(std::abs(coarse.edge_bias) - std::abs(fine.edge_bias),
+              kSigmas * std::hypot(coarse.edge_bias_se, fine.edge_bias_se));
+    EXPECT_LT(coarse.edge_bias, -0.3) << "a 0.375 footprint reaches far behind the mirror";
+    // Once the footprint, not the texel, is the larger, the texels no longer
+    // matter: the same variance, and a bias within the noise (the kernel's
+    // own, Laplacian(E) r^2 / 12, is below 1e-3 here).
+    EXPECT_NEAR(fine.rel_var, finer.rel_var, kSigmas * std::hypot(fine.rel_var_se, finer.rel_var_se));
+    EXPECT_NEAR(fine.bias, 0.0, kSigmas * fine.bias_se + 1e-3);
+    EXPECT_NEAR(fine.edge_bias, 0.0, kSigmas * fine.edge_bias_se + 1e-3);
 }
 
 }  // namespace
