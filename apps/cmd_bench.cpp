@@ -65,8 +65,9 @@ double replay(const EmbreeScene& rt, const std::vector<RecordedRay>& rays, bool 
                           for (size_t i = r.begin(); i < r.end(); ++i) {
                               const RecordedRay& ray = rays[i];
                               local += ray.shadow && !closest_only
-                                           ? rt.occluded(ray.o, ray.d, ray.tmax)
-                                           : rt.intersect(ray.o, ray.d, ray.tmax).has_value();
+                                           ? rt.occluded(ray.o, ray.d, ray.tmax, ray.origin_shape)
+                                           : rt.intersect(ray.o, ray.d, ray.tmax, ray.origin_shape)
+                                                 .has_value();
                           }
                           hit_count += local;
                       });

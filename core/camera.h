@@ -11,15 +11,22 @@
 //   focus_distance = 3.6      # distance of the plane in focus (default: to look_at)
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "core/math.h"
 
 namespace caustica {
 
+// No shape: a ray whose origin was offset off its surface, or lies on none.
+inline constexpr uint32_t kNoShape = 0xffffffffu;
+
 struct Ray {
     Vec3 o;
     Vec3 d;  // unit
+    // The sphere or cylinder whose surface the origin lies on, not offset
+    // from it (Scene::spawn_ray): its intersector skips the origin itself.
+    uint32_t origin_shape = kNoShape;
 };
 
 struct Camera {

@@ -2,7 +2,9 @@
 
 #include <embree3/rtcore.h>
 
+#include <cstddef>
 #include <cstring>
+#include <type_traits>
 #include <limits>
 #include <mutex>
 #include <stdexcept>
@@ -60,17 +62,30 @@ void user_bounds(const RTCBoundsFunctionArguments* args) {
     args->bounds_o->upper_z = b.hi.z + pad.z;
 }
 
+// Embree's intersection context, extended (as Embree allows) by the shape
+// whose surface the ray's origin lies on (Ray::origin_shape).
+struct RayContext {
+    RTCIntersectContext context;
+    uint32_t origin_shape;
+};
+static_assert(std::is_standard_layout_v<RayContext> && offsetof(RayContext, context) == 0,
+              "Embree hands the callbacks a pointer to the context member");
+
+bool from_surface(const RTCIntersectContext* context, unsigned geom_id) {
+    return reinterpret_cast<const RayContext*>(context)->origin_shape == geom_id;
+}
+
 std::optional<double> user_hit(const SphereGeometry& g, const DVec3& o, const DVec3& d, double t0,
-                               double t1) {
-    return intersect_sphere(g, o, d, t0, t1);
+                               double t1, bool on_surface) {
+    return intersect_sphere(g, o, d, t0, t1, on_surface);
 }
 std::optional<double> user_hit(const DiskGeometry& g, const DVec3& o, const DVec3& d, double t0,
-                               double t1) {
+                               double t1, bool) {
     return intersect_disk(g, o, d, t0, t1);
 }
 std::optional<double> user_hit(const CylinderGeometry& g, const DVec3& o, const DVec3& d,
-                               double t0, double t1) {
-    return intersect_cylinder(g, o, d, t0, t1);
+                               double t0, double t1, bool on_surface) {
+    return intersect_cylinder(g, o, d, t0, t1, on_surface);
 }
 
 template <typename G>
@@ -80,7 +95,7 @@ void user_intersect(const RTCIntersectFunctionNArguments* args) {
     RTCRay& ray = rayhit->ray;
     const DVec3 o(ray.org_x, ray.org_y, ray.org_z), d(ray.dir_x, ray.dir_y, ray.dir_z);
     const auto t = user_hit(*static_cast<const G*>(args->geometryUserPtr), o, d, ray.tnear,
-                            ray.tfar);
+                            ray.tfar, from_surface(args->context, args->geomID));
     if (!t) return;
     ray.tfar = static_cast<float>(*t);
     rayhit->hit.u = rayhit->hit.v = 0.0f;
@@ -95,7 +110,8 @@ void user_occluded(const RTCOccludedFunctionNArguments* args) {
     if (!args->valid[0]) return;
     auto* ray = reinterpret_cast<RTCRay*>(args->ray);
     const DVec3 o(ray->org_x, ray->org_y, ray->org_z), d(ray->dir_x, ray->dir_y, ray->dir_z);
-    if (user_hit(*static_cast<const G*>(args->geometryUserPtr), o, d, ray->tnear, ray->tfar)) {
+    if (user_hit(*static_cast<const G*>(args->geometryUserPtr), o, d, ray->tnear, ray->tfar,
+                 from_surface(args->context, args->geomID))) {
         ray->tfar = -std::numeric_limits<float>::infinity();
     }
 }
@@ -183,10 +199,11 @@ EmbreeScene::EmbreeScene(const std::vector<Shape>& shapes) : impl_(std::make_uni
 
 EmbreeScene::~EmbreeScene() = default;
 
-std::optional<PreliminaryHit> EmbreeScene::intersect(const Vec3& o, const Vec3& d,
-                                                     float tmax) const {
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
+std::optional<PreliminaryHit> EmbreeScene::intersect(const Vec3& o, const Vec3& d, float tmax,
+                                                     uint32_t origin_shape) const {
+    RayContext context;
+    rtcInitIntersectContext(&context.context);
+    context.origin_shape = origin_shape;
     RTCRayHit rh;
     rh.ray.org_x = o.x;
     rh.ray.org_y = o.y;
@@ -202,14 +219,16 @@ std::optional<PreliminaryHit> EmbreeScene::intersect(const Vec3& o, const Vec3& 
     rh.ray.flags = 0;
     rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
     rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(impl_->scene, &context, &rh);
+    rtcIntersect1(impl_->scene, &context.context, &rh);
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
     return PreliminaryHit{rh.ray.tfar, rh.hit.geomID, rh.hit.primID, Vec2(rh.hit.u, rh.hit.v)};
 }
 
-bool EmbreeScene::occluded(const Vec3& o, const Vec3& d, float tmax) const {
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
+bool EmbreeScene::occluded(const Vec3& o, const Vec3& d, float tmax,
+                           uint32_t origin_shape) const {
+    RayContext context;
+    rtcInitIntersectContext(&context.context);
+    context.origin_shape = origin_shape;
     RTCRay ray;
     ray.org_x = o.x;
     ray.org_y = o.y;
@@ -223,7 +242,7 @@ bool EmbreeScene::occluded(const Vec3& o, const Vec3& d, float tmax) const {
     ray.mask = 0xffffffffu;
     ray.id = 0;
     ray.flags = 0;
-    rtcOccluded1(impl_->scene, &context, &ray);
+    rtcOccluded1(impl_->scene, &context.context, &ray);
     return ray.tfar < 0.0f;
 }
 

@@ -12,6 +12,7 @@
 #include <optional>
 #include <vector>
 
+#include "core/camera.h"
 #include "core/math.h"
 
 namespace caustica {
@@ -34,8 +35,12 @@ public:
     EmbreeScene(const EmbreeScene&) = delete;
     EmbreeScene& operator=(const EmbreeScene&) = delete;
 
-    std::optional<PreliminaryHit> intersect(const Vec3& o, const Vec3& d, float tmax) const;
-    bool occluded(const Vec3& o, const Vec3& d, float tmax) const;
+    // `origin_shape`: the sphere or cylinder whose surface o lies on
+    // (Ray::origin_shape), or kNoShape.
+    std::optional<PreliminaryHit> intersect(const Vec3& o, const Vec3& d, float tmax,
+                                            uint32_t origin_shape = kNoShape) const;
+    bool occluded(const Vec3& o, const Vec3& d, float tmax,
+                  uint32_t origin_shape = kNoShape) const;
 
 private:
     struct Impl;

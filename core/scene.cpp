@@ -29,7 +29,7 @@ void Scene::finalize() {
 }
 
 std::optional<SurfaceInteraction> Scene::intersect(const Ray& ray, float tmax) const {
-    const auto hit = rt->intersect(ray.o, ray.d, tmax);
+    const auto hit = rt->intersect(ray.o, ray.d, tmax, ray.origin_shape);
     if (!hit) return std::nullopt;
     SurfaceInteraction si;
     si.t = hit->t;
@@ -40,8 +40,13 @@ std::optional<SurfaceInteraction> Scene::intersect(const Ray& ray, float tmax) c
     return si;
 }
 
-bool Scene::occluded(const Vec3& o, const Vec3& d, float tmax) const {
-    return rt->occluded(o, d, tmax);
+bool Scene::occluded(const Vec3& o, const Vec3& d, float tmax, uint32_t origin_shape) const {
+    return rt->occluded(o, d, tmax, origin_shape);
+}
+
+Ray Scene::spawn_ray(const SurfaceInteraction& si, const Vec3& w) const {
+    if (spawns_from_surface(shapes[si.shape].geometry)) return Ray{si.sp.p, w, si.shape};
+    return Ray{offset_ray_origin(si.sp.p, facing(si.sp.ng, w)), w};
 }
 
 bool Scene::has_specular_shape() const {

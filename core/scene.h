@@ -55,7 +55,13 @@ struct Scene {
 
     std::optional<SurfaceInteraction> intersect(const Ray& ray, float tmax) const;
     // True when anything blocks the segment (0, tmax) along the ray.
-    bool occluded(const Vec3& o, const Vec3& d, float tmax) const;
+    bool occluded(const Vec3& o, const Vec3& d, float tmax,
+                  uint32_t origin_shape = kNoShape) const;
+    // A ray leaving the surface point of `si` in direction w (or, for a
+    // shadow ray, toward w's side): from the point itself on spheres and
+    // cylinders (their intersectors skip the origin, core/shapes.h), else
+    // from the point offset off the surface (offset_ray_origin).
+    Ray spawn_ray(const SurfaceInteraction& si, const Vec3& w) const;
 
     const Material& material_of(const SurfaceInteraction& si) const {
         return materials[shapes[si.shape].material];

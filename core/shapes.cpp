@@ -157,7 +157,7 @@ AreaSample sample_area(const ShapeGeometry& g, float uc, Vec2 u) {
 }
 
 std::optional<double> intersect_sphere(const SphereGeometry& s, const DVec3& o, const DVec3& d,
-                                       double tmin, double tmax) {
+                                       double tmin, double tmax, bool from_surface) {
     // Hearn-Baker form for the discriminant (Haines et al., "Precision
     // Improvements for Ray/Sphere Intersection", Ray Tracing Gems, ch. 7).
     const DVec3 f = o - DVec3(s.center);
@@ -168,6 +168,13 @@ std::optional<double> intersect_sphere(const SphereGeometry& s, const DVec3& o, 
     const double disc = 4.0 * a * (r * r - glm::dot(l, l));
     if (disc < 0.0) return std::nullopt;
     const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
+    if (from_surface) {
+        // Roots 0 (the origin) and -b / a; heading inside (b < 0) the far
+        // one is q / a, q = (|b| + sqrt(disc)) / 2 without cancellation.
+        if (!(b < 0.0)) return std::nullopt;
+        const double t = q / a;
+        return t > tmin && t < tmax ? std::optional(t) : std::nullopt;
+    }
     const double c = glm::dot(f, f) - r * r;
     double t0 = q / a, t1 = q != 0.0 ? c / q : t0;
     if (t0 > t1) std::swap(t0, t1);
@@ -189,7 +196,8 @@ std::optional<double> intersect_disk(const DiskGeometry& s, const DVec3& o, cons
 }
 
 std::optional<double> intersect_cylinder(const CylinderGeometry& s, const DVec3& o,
-                                         const DVec3& d, double tmin, double tmax) {
+                                         const DVec3& d, double tmin, double tmax,
+                                         bool from_surface) {
     const DVec3 axis(s.axis);
     const DVec3 f = o - DVec3(s.base);
     // Components perpendicular to the axis.
@@ -198,12 +206,20 @@ std::optional<double> intersect_cylinder(const CylinderGeometry& s, const DVec3&
     const double a = glm::dot(dp, dp);
     const double b = 2.0 * glm::dot(fp, dp);
     const double c = glm::dot(fp, fp) - static_cast<double>(s.radius) * s.radius;
-    double t_far = 0.0;
-    auto t = nearest_root(a, b, c, tmin, tmax, &t_far);
-    auto within_height = [&](double tt) {
+    const auto within_height = [&](double tt) {
         const double h = glm::dot(f + tt * d, axis);
         return h >= 0.0 && h <= s.height;
     };
+    if (from_surface) {
+        // As for the sphere: the far root (-b + sqrt(disc)) / (2 a) when
+        // heading inside (b < 0), nothing when heading outside.
+        if (!(b < 0.0) || a == 0.0) return std::nullopt;
+        const double t = (-b + std::sqrt(std::max(0.0, b * b - 4.0 * a * c))) / (2.0 * a);
+        if (t > tmin && t < tmax && within_height(t)) return t;
+        return std::nullopt;
+    }
+    double t_far = 0.0;
+    auto t = nearest_root(a, b, c, tmin, tmax, &t_far);
     if (t && within_height(*t)) return t;
     // The near root lies outside the height range: the far root may still hit.
     if (t && *t < t_far && t_far < tmax && within_height(t_far)) return t_far;
@@ -266,6 +282,10 @@ SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const 
             return sp;
         },
         g);
+}
+
+bool spawns_from_surface(const ShapeGeometry& g) {
+    return std::holds_alternative<SphereGeometry>(g) || std::holds_alternative<CylinderGeometry>(g);
 }
 
 std::string shape_type_name(const ShapeGeometry& g) {

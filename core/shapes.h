@@ -101,12 +101,26 @@ AreaSample sample_area(const ShapeGeometry& g, float uc, Vec2 u);
 // Analytic ray intersection for spheres, disks and cylinders in double
 // precision: nearest t in (tmin, tmax), or nullopt. Used by the ray engine's
 // user-geometry callbacks.
+//
+// `from_surface`: the origin lies on this sphere's (cylinder side's)
+// surface, not offset from it (its re-projected hit point, within float
+// rounding). The root at the origin itself is then skipped by the
+// direction instead of by an offset: a ray heading inside meets the far
+// root only, one heading outside nothing. An offset along the normal would
+// move every internally reflected ray inward, shrinking its angle of
+// incidence at each bounce (by offset / radius: 3e-3 per bounce for a 2 mm
+// ball with the 256-ulp offset), so that light trapped by total internal
+// reflection leaked out.
 std::optional<double> intersect_sphere(const SphereGeometry& s, const DVec3& o, const DVec3& d,
-                                       double tmin, double tmax);
+                                       double tmin, double tmax, bool from_surface = false);
 std::optional<double> intersect_disk(const DiskGeometry& s, const DVec3& o, const DVec3& d,
                                      double tmin, double tmax);
 std::optional<double> intersect_cylinder(const CylinderGeometry& s, const DVec3& o,
-                                         const DVec3& d, double tmin, double tmax);
+                                         const DVec3& d, double tmin, double tmax,
+                                         bool from_surface = false);
+// Spheres and cylinder sides: rays leave their surface without an offset
+// (see intersect_sphere).
+bool spawns_from_surface(const ShapeGeometry& g);
 
 // Surface point from a hit. `b` is the ray engine's barycentric (u, v) for
 // triangles and quads; analytic shapes recompute from `p_hit`.

@@ -78,16 +78,17 @@ namespace {
 
 // Both ends of a shadow ray are offset off their surfaces (the light's toward
 // the shaded point), so neither the receiver nor the emitter blocks it.
-bool GatheringPass::shadow_ray_blocked(const Vec3& p, const Vec3& n_out, const LightLiSample& ls,
+bool GatheringPass::shadow_ray_blocked(const SurfaceInteraction& si, const LightLiSample& ls,
                                        RayCounters& counters) const {
-    const Vec3 o = offset_ray_origin(p, n_out);
+    const Ray from = scene_.spawn_ray(si, ls.wi);
+    const Vec3 o = from.o;
     const Vec3 target =
         ls.delta ? ls.p_light : offset_ray_origin(ls.p_light, facing(ls.n_light, o - ls.p_light));
     const Vec3 d = target - o;
     const float dist = glm::length(d);
     if (dist == 0.0f) return false;
-    counters.count(o, d / dist, dist, true);
-    return scene_.occluded(o, d / dist, dist);
+    counters.count(o, d / dist, dist, true, from.origin_shape);
+    return scene_.occluded(o, d / dist, dist, from.origin_shape);
 }
 
 namespace {
@@ -196,7 +197,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
 
     for (int depth = 0;; ++depth) {
         constexpr float kInfinity = std::numeric_limits<float>::infinity();
-        counters.count(ray.o, ray.d, kInfinity, false);
+        counters.count(ray.o, ray.d, kInfinity, false, ray.origin_shape);
         const auto si = scene_.intersect(ray, kInfinity);
         if (!si) break;
         const Shape& shape = scene_.shapes[si->shape];
@@ -268,7 +269,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
                     const Color f = bsdf_f(material, wo, wi, TransportMode::Radiance) *
                                     abs_cos_theta(wi);
                     if (!f.is_black()) {
-                        if (!shadow_ray_blocked(si->sp.p, facing(ng, ls->wi), *ls, counters)) {
+                        if (!shadow_ray_blocked(*si, *ls, counters)) {
                             const float light_pdf = select_pmf * ls->pdf;
                             const float w =
                                 ls->delta ? 1.0f
@@ -300,7 +301,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
         prev_specular = bs->is_specular();
         prev_bsdf_pdf = bs->pdf;
         prev_p = si->sp.p;
-        ray = Ray{offset_ray_origin(si->sp.p, facing(ng, wi)), wi};
+        ray = scene_.spawn_ray(*si, wi);
 
         // Russian roulette on the throughput (with the radiance scaling by
         // eta^2 removed, as pbrt-v4 does).

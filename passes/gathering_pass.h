@@ -100,6 +100,7 @@ struct RecordedRay {
     Vec3 o, d;
     float tmax;
     bool shadow;
+    uint32_t origin_shape;  // Ray::origin_shape
 };
 
 // Per-task ray counters; `record` is null except when benchmarking.
@@ -107,10 +108,10 @@ struct RayCounters {
     uint64_t rays = 0;
     uint64_t shadow_rays = 0;
     std::vector<RecordedRay>* record = nullptr;
-    void count(const Vec3& o, const Vec3& d, float tmax, bool shadow) {
+    void count(const Vec3& o, const Vec3& d, float tmax, bool shadow, uint32_t origin_shape) {
         ++rays;
         shadow_rays += shadow;
-        if (record) record->push_back({o, d, tmax, shadow});
+        if (record) record->push_back({o, d, tmax, shadow, origin_shape});
     }
 };
 
@@ -144,7 +145,7 @@ public:
     PathContributions sample_pixel(int px, int py, uint32_t index, GatherScratch& scratch) const;
 
 private:
-    bool shadow_ray_blocked(const Vec3& p, const Vec3& n_out, const LightLiSample& ls,
+    bool shadow_ray_blocked(const SurfaceInteraction& si, const LightLiSample& ls,
                             RayCounters& counters) const;
     // Which maps were looked up at a diffuse vertex.
     struct MapLookup {

@@ -287,7 +287,7 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
             if (!(denom > 0.0f)) return;
             beta *= abs_cos_theta(wo) * std::abs(cos_out_g) / denom;
         }
-        ray = Ray{offset_ray_origin(si->sp.p, facing(ng, wi)), wi};
+        ray = scene_.spawn_ray(*si, wi);
 
         // Russian roulette on the throughput.
         if (bounces + 1 >= config_.rr_depth && !survive_roulette(beta, u.y, &beta)) return;

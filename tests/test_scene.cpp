@@ -150,6 +150,67 @@ height = 2
     EXPECT_NEAR(hit->t, 1.0f, 1e-5f);
 }
 
+// Rays leave spheres and cylinders from their surface without an offset
+// (core/shapes.h): the intersector skips the origin by the direction. A ray
+// reflected inside keeps its angle of incidence bounce after bounce, as
+// total internal reflection needs; with the 256-ulp offset a 2 mm ball lost
+// 3e-3 of sin(theta) per bounce and its trapped light escaped.
+TEST(SceneLoader, InternalReflectionKeepsItsAngleOnSpheresAndCylinders) {
+    const Scene s = testing::scene_from_string(kHeader + R"(
+        [materials.glass]
+        type = "dielectric"
+        [[shapes]]
+        type = "sphere"
+        material = "glass"
+        center = [0, 1, 0]
+        radius = 0.002
+        [[shapes]]
+        type = "cylinder"
+        material = "glass"
+        base = [3, 0, 0]
+        radius = 0.002
+        height = 2
+    )");
+    struct Case {
+        Vec3 o, d;
+        Vec3 center;  // a point on the axis (cylinder) or the centre
+        bool cylinder;
+    };
+    for (const Case& c : {Case{Vec3(0.0018f, 1.0f, 0.0f), glm::normalize(Vec3(0.2f, 1.0f, 0.1f)),
+                               Vec3(0, 1, 0), false},
+                          Case{Vec3(3.0018f, 1.0f, 0.0f), glm::normalize(Vec3(0.2f, 1e-4f, 1.0f)),
+                               Vec3(3, 1, 0), true}}) {
+        Ray ray{c.o, c.d};
+        double sin_first = 0.0, sin_last = 0.0;
+        int bounces = 0;
+        for (; bounces < 1000; ++bounces) {
+            const auto hit = s.intersect(ray, 1e30f);
+            ASSERT_TRUE(hit) << "bounce " << bounces;
+            const Vec3 n = hit->sp.ng;  // outward
+            Vec3 d = ray.d;
+            if (c.cylinder) d.y = 0.0f;  // the angle in the cross-section
+            const double cos_i = glm::dot(glm::normalize(DVec3(d)), DVec3(n));
+            sin_last = std::sqrt(std::max(0.0, 1.0 - cos_i * cos_i));
+            if (bounces == 0) sin_first = sin_last;
+            const Vec3 wi = reflect(-ray.d, n);
+            ray = s.spawn_ray(*hit, wi);
+            EXPECT_EQ(ray.origin_shape, hit->shape);
+        }
+        // Float positions 1 to 3 units from the origin resolve 1e-7 to 2.4e-7:
+        // 6e-5 to 1.2e-4 of the radius, the random error of each bounce's
+        // normal. The old offset took 3e-3 (sphere) and 3e-2 (cylinder) of
+        // sin(theta) per bounce.
+        EXPECT_NEAR(sin_last, sin_first, 1e-3 * sin_first)
+            << (c.cylinder ? "cylinder" : "sphere") << " after " << bounces << " bounces";
+        // Leaving the surface outward meets nothing of the shape itself.
+        const auto hit = s.intersect(ray, 1e30f);
+        ASSERT_TRUE(hit);
+        const Ray out = s.spawn_ray(*hit, hit->sp.ng);
+        EXPECT_FALSE(s.occluded(out.o, out.d, 10.0f, out.origin_shape));
+        EXPECT_FALSE(s.intersect(out, 1e30f));
+    }
+}
+
 TEST(Camera, ThinLensFocusesOnThePlaneInFocus) {
     Camera c;
     c.position = Vec3(0, 1, 3);
