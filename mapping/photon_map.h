@@ -17,7 +17,9 @@
 // not leak through thin walls or round corners.
 //
 // The k-th photon lies on the disc's boundary, where every kernel is zero, so
-// k - 1 photons carry the estimate. For photons of a Poisson process of
+// k - 1 photons carry the estimate: for k = 1 none (the estimate is exactly
+// 0, never NaN), for k = 2 one, with infinite variance (see below; the render
+// warns for both, passes/caustic_caches.cpp). For photons of a Poisson process of
 // density lambda on a plane that is the unbiased choice: G = lambda pi r^2
 // is Gamma(k, 1) distributed, so E[(k - 1) / (pi r^2)] = lambda, and given r
 // the other k - 1 points are uniform on the disc, so any normalised kernel
@@ -25,7 +27,10 @@
 // (1 + s_K^2) / (k - 2) (from E[1/G^2] = 1 / ((k - 1)(k - 2))), s_K^2 the
 // kernel's relative weight variance over the disc (0 uniform, 1/2 cone, 1/3
 // Epanechnikov, 4/5 biweight): a relative standard error of about
-// 1/sqrt(k) for the uniform kernel, 1.34/sqrt(k) for the biweight.
+// 1/sqrt(k) for the uniform kernel, 1.34/sqrt(k) for the biweight. The
+// shooting pass's quasi-random photons are more evenly spread than Poisson
+// ones: measured, 5 to 30 times less variance (k = 3 to 32) and an estimate
+// about 0.3/k low (docs/stability.md, case 3).
 //
 // Parameters ([photonmap] in passes.toml):
 //
