@@ -267,13 +267,15 @@ TEST_P(DeltaLightThroughGlass, PathTracingFindsNothingMapsFindTheFlux) {
     EXPECT_LT(r0, pm.max_radius) << "the k-th photon sets the radius";
     EXPECT_NEAR(E0_map, E0, kSigmas * E0_se + E0_bias) << "bias bound " << E0_bias;
 
-    // The rendered caustic layers, on the same camera paths: the camera sees
-    // only the floor, each pixel the same area, so each layer integrates to
-    // the flux in view. One bounce, lookups at the first vertex only, so
-    // the layer is the floor's caustic and nothing reflected back onto it.
+    // The rendered caustic layers, on the same camera paths (gather.max_depth
+    // 10, deep enough for path tracing to pass the slab both ways): the
+    // camera sees only the floor, each pixel the same area, so each layer
+    // integrates to the flux in view. Lookups at the first vertex only, so
+    // the map layers are the floor's caustic and nothing reflected back
+    // onto it; nothing else reaches the image.
     const std::vector<std::string> common = {
-        "shoot.photons=" + std::to_string(c.photons), "gather.max_depth=1",
-        "caustic.lookup_depth=first", "illummap.texels_per_unit=64", "output.layers=[variance]"};
+        "shoot.photons=" + std::to_string(c.photons), "caustic.lookup_depth=first",
+        "illummap.texels_per_unit=64", "output.layers=[variance]"};
     PassConfig config = pass_config(common);
     config.caustic.estimator = CausticEstimator::IllumMap;
     config.caustic.compare = {CausticEstimator::PhotonMap, CausticEstimator::PathTraced};
@@ -308,21 +310,23 @@ TEST_P(DeltaLightThroughGlass, PathTracingFindsNothingMapsFindTheFlux) {
     EXPECT_NEAR(im_render, c.flux, kSigmas * std::hypot(camera_se, stored.se));
     EXPECT_GT(pm_render, 0.5 * c.flux);
 
-    // Brute force at any sample count: exactly nothing.
+    // Brute force at any sample count (gather.max_depth 10): exactly
+    // nothing, in any layer.
     for (const int spp : {1, 16, 256}) {
-        PassConfig pt = pass_config({"caustic.estimator=pathtraced", "gather.max_depth=1"});
+        PassConfig pt = pass_config({"caustic.estimator=pathtraced"});
         pt.gather.spp = spp;
         const RenderResult p = render_scene(scene, pt, seed, RenderControl{});
         double sum = 0.0;
         for (int y = 0; y < cam.height; ++y) {
             for (int x = 0; x < cam.width; ++x) {
-                sum += p.film.mean(PathClass::Caustic, x, y).luminance() +
-                       p.film.mean(PathClass::Direct, x, y).luminance();
+                for (int k = 0; k < kCombinedClassCount; ++k) {
+                    sum += p.film.mean(static_cast<PathClass>(k), x, y).luminance();
+                }
             }
         }
-        std::printf("[ %s ] pathtraced, %d spp: caustic + direct in view %.17g\n", c.name, spp,
-                    sum);
+        std::printf("[ %s ] pathtraced, %d spp: the whole image sums to %.17g\n", c.name, spp, sum);
         EXPECT_EQ(sum, 0.0) << spp << " spp";
+        EXPECT_GT(p.gather.rays, p.gather.samples * 2) << "paths went on past the floor";
     }
 }
 
@@ -466,8 +470,9 @@ TEST(Stability, TinyLightBehindGlass) {
     }
     for (size_t i = 1; i < radii.size(); ++i) {
         const Row &big = rows[0], &r = rows[i];
-        // Path tracing: E[X^2] r^2 is the same at every radius (the solid
-        // angle's r^4 / D'^4 correction is below 1e-5 here).
+        // Path tracing: E[X^2] r^2 is the same at every radius (the light's
+        // solid angle pi r^2 / D'^2 (1 + r^2 / (4 D'^2)) departs from r^2 by
+        // at most 1.3e-3 here, against a 10 % standard error).
         const double a = big.pt.m2() * sq(radii[0]), b = r.pt.m2() * sq(radii[i]);
         const double se = std::hypot(big.pt.se_m2() * sq(radii[0]), r.pt.se_m2() * sq(radii[i]));
         EXPECT_NEAR(b, a, kSigmas * se) << "radius " << radii[i];
