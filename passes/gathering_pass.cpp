@@ -78,16 +78,17 @@ namespace {
 
 // Both ends of a shadow ray are offset off their surfaces (the light's toward
 // the shaded point), so neither the receiver nor the emitter blocks it.
-bool GatheringPass::shadow_ray_blocked(const Vec3& p, const Vec3& n_out, const LightLiSample& ls,
+bool GatheringPass::shadow_ray_blocked(const SurfaceInteraction& si, const LightLiSample& ls,
                                        RayCounters& counters) const {
-    const Vec3 o = offset_ray_origin(p, n_out);
+    const Ray from = scene_.spawn_ray(si, ls.wi);
+    const Vec3 o = from.o;
     const Vec3 target =
         ls.delta ? ls.p_light : offset_ray_origin(ls.p_light, facing(ls.n_light, o - ls.p_light));
     const Vec3 d = target - o;
     const float dist = glm::length(d);
     if (dist == 0.0f) return false;
-    counters.count(o, d / dist, dist, true);
-    return scene_.occluded(o, d / dist, dist);
+    counters.count(o, d / dist, dist, true, from.origin_shape);
+    return scene_.occluded(o, d / dist, dist, from.origin_shape);
 }
 
 namespace {
@@ -189,7 +190,7 @@ Color GatheringPass::light_sample(const LookupVertex& v, const Vec3& wo_world, c
     const Vec3 wi = v.frame.to_local(ls->wi);
     const Color f = bsdf_f(v.material, v.wo, wi, TransportMode::Radiance) * abs_cos_theta(wi);
     if (f.is_black()) return Color(0.0f);
-    if (shadow_ray_blocked(v.si.sp.p, facing(v.ng, ls->wi), *ls, counters)) return Color(0.0f);
+    if (shadow_ray_blocked(v.si, *ls, counters)) return Color(0.0f);
     const float light_pdf = select_pmf * ls->pdf;
     const float w = ls->delta ? 1.0f : power_heuristic(light_pdf, bsdf_pdf(v.material, v.wo, wi));
     return f * ls->Li * (w / light_pdf);
@@ -238,7 +239,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
 
     for (int depth = 0;; ++depth) {
         constexpr float kInfinity = std::numeric_limits<float>::infinity();
-        counters.count(ray.o, ray.d, kInfinity, false);
+        counters.count(ray.o, ray.d, kInfinity, false, ray.origin_shape);
         const auto si = scene_.intersect(ray, kInfinity);
         if (!si) break;
         const Shape& shape = scene_.shapes[si->shape];
@@ -320,7 +321,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
         prev_specular = bs->is_specular();
         prev_bsdf_pdf = bs->pdf;
         prev_p = si->sp.p;
-        ray = Ray{offset_ray_origin(si->sp.p, facing(ng, wi)), wi};
+        ray = scene_.spawn_ray(*si, wi);
 
         // Russian roulette on the throughput (with the radiance scaling by
         // eta^2 removed, as pbrt-v4 does).
