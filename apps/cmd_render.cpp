@@ -61,6 +61,11 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
     CausticCaches c;
     c.setup.estimator = config.caustic.estimator;
     c.setup.lookup_all = config.caustic.lookup_all;
+    c.setup.path_depth_budget = config.caustic.path_depth_budget;
+    if (config.caustic.path_depth_budget && config.caustic.compares(CausticEstimator::IllumMap)) {
+        log_warning("caustic.depth_budget = \"path\" holds for the photon map only: the "
+                    "caustic_illummap layer uses every photon (shoot.max_depth bounces)");
+    }
     c.setup.compare_photon_map = config.caustic.compares(CausticEstimator::PhotonMap);
     c.setup.compare_illum_map = config.caustic.compares(CausticEstimator::IllumMap);
     c.setup.compare_path_traced = config.caustic.compares(CausticEstimator::PathTraced);

@@ -6,10 +6,10 @@
 // normal 4 bytes each (octahedral, Cigolle et al. 2014, "A Survey of
 // Efficient Representations for Independent Unit Vectors", 2 x 16-bit snorm),
 // power 4 bytes (three 9-bit mantissas and a 5-bit exponent shared by the
-// channels, relative to the map's largest channel). The kd-tree is built
-// without FLANN's `reorder` (which would copy the positions); instead the
-// photons are stored along a Morton curve, so a leaf's photons sit close in
-// memory anyway.
+// channels, relative to the map's largest channel), specular bounces 2 bytes
+// (shoot.max_depth is at most 1024). The kd-tree is built without FLANN's
+// `reorder` (which would copy the positions); instead the photons are stored
+// along a Morton curve, so a leaf's photons sit close in memory anyway.
 #include "mapping/photon_map.h"
 
 #include "core/rng.h"
@@ -264,6 +264,7 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size) {
     wi_.resize(n);
     normal_.resize(n);
     power_.resize(n);
+    bounces_.resize(n);
     constexpr size_t kPrefetchAhead = 16;  // the gather in Morton order misses the cache
     for (size_t i = 0; i < n; ++i) {
         if (i + kPrefetchAhead < n) __builtin_prefetch(&photons[order[i + kPrefetchAhead]]);
@@ -274,6 +275,8 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size) {
         wi_[i] = encode_direction(p.wi);
         normal_[i] = encode_direction(p.normal);
         power_[i] = encode_power(p.power, scale);
+        CHECK(p.bounces <= std::numeric_limits<uint16_t>::max());
+        bounces_[i] = static_cast<uint16_t>(p.bounces);
     }
     if (n > 0) index_ = std::make_unique<Index>(positions_.data(), n, leaf_size);
     build_seconds_ =
@@ -283,6 +286,7 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size) {
 size_t PhotonMap::memory_bytes() const {
     return sizeof(*this) + positions_.capacity() * sizeof(float) +
            (wi_.capacity() + normal_.capacity() + power_.capacity()) * sizeof(uint32_t) +
+           bounces_.capacity() * sizeof(uint16_t) +
            occupancy_.capacity() * sizeof(uint64_t) + (index_ ? index_->heap_bytes() : 0);
 }
 
@@ -405,9 +409,11 @@ struct Acceptance {
     const float* positions;
     const uint32_t* normals;
     const uint32_t* wis;
+    const uint16_t* bounces;
     Vec3 p, n;         // query point and unit normal on the query's side
     float normal_cos;  // minimum n_i . n
     float tolerance2;  // plane_tolerance^2
+    int max_bounces;   // most specular bounces of an accepted photon's path
 
     // Plane test against the search radius^2 r2.
     bool near_plane(uint32_t i, float r2) const {
@@ -415,7 +421,8 @@ struct Acceptance {
         return sqr(glm::dot(x - p, n)) <= tolerance2 * r2;
     }
     bool operator()(uint32_t i, float r2) const {
-        return glm::dot(decode_direction(normals[i]), n) >= normal_cos && near_plane(i, r2) &&
+        return bounces[i] <= max_bounces &&
+               glm::dot(decode_direction(normals[i]), n) >= normal_cos && near_plane(i, r2) &&
                glm::dot(decode_direction_unnormalised(wis[i]), n) > 0.0f;
     }
 };
@@ -477,14 +484,14 @@ std::span<const PhotonNeighbor> PhotonMap::within_radius(const Vec3& p, float r,
 
 // ------------------------------------------------------- density estimation
 
-float PhotonMap::gather(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
+float PhotonMap::gather(const Vec3& p, const Vec3& n, const PhotonMapConfig& c, int max_bounces,
                         PhotonQuery& scratch) const {
     DCHECK(c.k >= 1 && c.max_radius > 0.0f);
     scratch.count_ = 0;
     if (!index_ || !may_have_photons_near(p, c.max_radius)) return c.max_radius;
     if (scratch.found_.size() < static_cast<size_t>(c.k)) scratch.found_.resize(c.k);
-    const Acceptance accept{
-        positions_.data(), normal_.data(), wi_.data(), p, n, c.normal_cos, sqr(c.plane_tolerance)};
+    const Acceptance accept{positions_.data(), normal_.data(), wi_.data(), bounces_.data(), p,
+                            n, c.normal_cos, sqr(c.plane_tolerance), max_bounces};
     AcceptedKnnResult result(scratch.found_.data(), c.k, sqr(c.max_radius), accept);
     index_->findNeighbors(result, &p.x, exact_search());
     const float r2 = result.worstDist();  // the k-th distance^2, or max_radius^2
@@ -498,8 +505,9 @@ float PhotonMap::gather(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
 }
 
 Color PhotonMap::estimate_irradiance(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
-                                     PhotonQuery& scratch, float* radius_used) const {
-    const float r = gather(p, n, c, scratch);
+                                     PhotonQuery& scratch, float* radius_used,
+                                     int max_bounces) const {
+    const float r = gather(p, n, c, max_bounces, scratch);
     if (radius_used) *radius_used = r;
     Color E;
     if (!(r > 0.0f)) return E;  // k photons at one point: no density
@@ -513,10 +521,10 @@ Color PhotonMap::estimate_irradiance(const Vec3& p, const Vec3& n, const PhotonM
 Color PhotonMap::estimate_radiance(const Vec3& p, const Vec3& n_geometric, const Frame& shading,
                                    const Vec3& wo_local, const Material& m,
                                    const PhotonMapConfig& c, PhotonQuery& scratch,
-                                   float* radius_used) const {
+                                   float* radius_used, int max_bounces) const {
     const Vec3 wo = shading.to_world(wo_local);
     const Vec3 n = facing(n_geometric, wo);
-    const float r = gather(p, n, c, scratch);
+    const float r = gather(p, n, c, max_bounces, scratch);
     if (radius_used) *radius_used = r;
     Color L;
     if (!(r > 0.0f)) return L;

@@ -14,7 +14,10 @@
 // accepted when its normal agrees with the query's (n_i . n >= normal_cos),
 // when it lies within plane_tolerance * r of the query's tangent plane, and
 // when it arrived from the query's side (wi_i . n > 0), so that caustics do
-// not leak through thin walls or round corners.
+// not leak through thin walls or round corners, and, when the query gives a
+// depth budget, when its path had at most that many specular bounces (the
+// gathering pass's caustic.depth_budget = "path": a camera vertex after d
+// scattering events sees only photons of at most max_depth - d bounces).
 //
 // The k-th photon lies on the disc's boundary, where every kernel is zero, so
 // k - 1 photons carry the estimate. For photons of a Poisson process of
@@ -47,6 +50,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <span>
 #include <string>
@@ -114,6 +118,9 @@ public:
     PhotonMap(const PhotonMap&) = delete;
     PhotonMap& operator=(const PhotonMap&) = delete;
 
+    // max_bounces for a lookup without a depth budget.
+    static constexpr int kAnyBounces = std::numeric_limits<int>::max();
+
     size_t size() const { return positions_.size() / 3; }
     // Every byte the map holds: its arrays and the kd-tree (see photon_map.cpp).
     size_t memory_bytes() const;
@@ -127,6 +134,7 @@ public:
     Vec3 wi(size_t i) const;
     Vec3 normal(size_t i) const;
     Color power(size_t i) const;
+    int bounces(size_t i) const { return bounces_[i]; }  // specular bounces of its path
 
     // Builds a coarse occupancy table (cells of `cell_size`, hashed into a
     // bit set) so that queries far from every photon return at once, without
@@ -148,26 +156,30 @@ public:
     // Reflected radiance L(p, wo) by density estimation (Jensen 2001,
     // eq. 7.6), with f = bsdf_f in radiance mode in the local shading frame.
     // The query's side is that of wo: n_geometric is flipped toward it.
-    // `radius_used` receives r.
+    // `radius_used` receives r. Only photons of at most `max_bounces`
+    // specular bounces take part (the k nearest among them).
     Color estimate_radiance(const Vec3& p, const Vec3& n_geometric, const Frame& shading,
                             const Vec3& wo_local, const Material& m, const PhotonMapConfig& c,
-                            PhotonQuery& scratch, float* radius_used = nullptr) const;
+                            PhotonQuery& scratch, float* radius_used = nullptr,
+                            int max_bounces = kAnyBounces) const;
     // Irradiance E(p) = sum_i Phi_i K(d_i, r) on the side n points to, with
     // the same photon selection as estimate_radiance (diagnostics, tests).
     Color estimate_irradiance(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
-                              PhotonQuery& scratch, float* radius_used = nullptr) const;
+                              PhotonQuery& scratch, float* radius_used = nullptr,
+                              int max_bounces = kAnyBounces) const;
 
 private:
     struct Index;  // the FLANN kd-tree, only in photon_map.cpp
     // Collects the accepted photons for an estimate at p on the side of the
     // unit normal n into scratch; returns r.
-    float gather(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
+    float gather(const Vec3& p, const Vec3& n, const PhotonMapConfig& c, int max_bounces,
                  PhotonQuery& scratch) const;
 
     std::vector<float> positions_;  // x, y, z per photon, scene units
     std::vector<uint32_t> wi_;      // octahedral, 2 x 16 bits, toward the photon's origin
     std::vector<uint32_t> normal_;  // octahedral, 2 x 16 bits, on the arrival side
     std::vector<uint32_t> power_;   // Phi in W: 3 x 9-bit mantissas, 5-bit shared exponent
+    std::vector<uint16_t> bounces_; // specular bounces of the photon's path (<= 1024)
     float power_unit_[32] = {};     // W per mantissa step for each exponent
     std::unique_ptr<Index> index_;
     double build_seconds_ = 0.0;

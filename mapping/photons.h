@@ -20,6 +20,7 @@ struct Photon {
     uint32_t surface = 0;    // shape index
     uint32_t primitive = 0;  // triangle index for meshes, 0 otherwise
     Vec2 uv;                 // surface coordinates (core/shapes.h, SurfacePoint::uv)
+    uint32_t bounces = 0;    // specular scattering events on the path before arrival (>= 1)
 };
 
 struct PhotonList {

@@ -119,16 +119,19 @@ Color GatheringPass::path_traced_share(const MapLookup& lookup, CausticEstimator
 GatheringPass::MapLookup GatheringPass::add_map_caustics(const SurfaceInteraction& si,
                                                          const Vec3& ng, const Frame& frame,
                                                          const Vec3& wo, const Material& material,
-                                                         int diffuse_vertices, const Color& beta,
-                                                         GatherScratch& scratch,
+                                                         int diffuse_vertices, int events,
+                                                         const Color& beta, GatherScratch& scratch,
                                                          PathContributions& out) const {
     const bool lookup = caustics_.lookup_all || diffuse_vertices == 1;
     const MapLookup used{lookup && caustics_.uses_photon_map(), lookup && caustics_.uses_illum_maps()};
     if (!lookup || material_albedo(material).is_black()) return used;
-    if (used.photon_map) {
+    // Photon paths have at least one bounce: a budget below 1 leaves none.
+    const int max_bounces =
+        caustics_.path_depth_budget ? config_.max_depth - events : PhotonMap::kAnyBounces;
+    if (used.photon_map && max_bounces >= 1) {
         const Color L = beta * caustics_.photon_map->estimate_radiance(
                                    si.sp.p, ng, frame, wo, material, caustics_.photon_map_config,
-                                   scratch.photon_query);
+                                   scratch.photon_query, nullptr, max_bounces);
         if (caustics_.estimator == CausticEstimator::PhotonMap) out.add(PathClass::Caustic, L);
         if (caustics_.compare_photon_map) out.add(PathClass::CausticPhotonMap, L);
     }
@@ -219,8 +222,8 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
         if (diffuse_vertex) {
             ++diffuse_vertices;
             specular_since_diffuse = false;
-            lookup = add_map_caustics(*si, ng, frame, wo, material, diffuse_vertices, beta,
-                                      scratch, out);
+            lookup = add_map_caustics(*si, ng, frame, wo, material, diffuse_vertices, depth + 1,
+                                      beta, scratch, out);
             // Next-event estimation.
             float select_pmf = 0.0f, u_light_c = 0.0f;
             if (!scene_.lights.empty()) {

@@ -55,9 +55,19 @@ const char* estimator_name(CausticEstimator e);
 // exactly those paths (L S+ D). Compared estimators go into their own layers
 // (PathClass::CausticPhotonMap, CausticIllumMap, CausticPathTraced) on the
 // same camera paths.
+//
+// The photon map's depth budget: by default a lookup uses every stored photon
+// (the photon paths have their own budget, shoot.max_depth bounces). With
+// path_depth_budget, a lookup at a camera vertex reached after d scattering
+// events (the vertex itself included) uses only photons of at most
+// max_depth - d specular bounces, so that every caustic path, like every other
+// path, has at most max_depth scattering events: the depth convention of a
+// unidirectional reference. The illumination maps sum photons of every depth
+// in their texels and cannot do this.
 struct CausticSetup {
     CausticEstimator estimator = CausticEstimator::PathTraced;
     bool lookup_all = true;  // look the map up at every diffuse vertex, else the first only
+    bool path_depth_budget = false;  // photon map: photon bounces <= max_depth - camera depth
     bool compare_photon_map = false;
     bool compare_illum_map = false;
     bool compare_path_traced = false;
@@ -137,11 +147,12 @@ private:
         bool photon_map = false;
         bool illum_map = false;
     };
-    // The caustic from the maps at a diffuse vertex, into the selected and
-    // the compared layers.
+    // The caustic from the maps at a diffuse vertex, reached after `events`
+    // scattering events (itself included), into the selected and the
+    // compared layers.
     MapLookup add_map_caustics(const SurfaceInteraction& si, const Vec3& ng, const Frame& frame,
                                const Vec3& wo, const Material& material, int diffuse_vertices,
-                               const Color& beta, GatherScratch& scratch,
+                               int events, const Color& beta, GatherScratch& scratch,
                                PathContributions& out) const;
     Color path_traced_share(const MapLookup& lookup, CausticEstimator e, const Material& material,
                             const BsdfSample& bs) const;

@@ -32,6 +32,8 @@ void CausticConfig::parse(const TomlTable& t) {
         }
     }
     lookup_all = t.choice("lookup_depth", lookup_all ? "all" : "first", {"first", "all"}) == "all";
+    const std::string budget = path_depth_budget ? "path" : "photon";
+    path_depth_budget = t.choice("depth_budget", budget, {"photon", "path"}) == "path";
     t.finish();
 }
 
@@ -42,7 +44,7 @@ std::string CausticConfig::to_toml() const {
     }
     return "[caustic]\nestimator = \"" + std::string(estimator_name(estimator)) +
            "\"\ncompare = [" + list + "]\nlookup_depth = \"" + (lookup_all ? "all" : "first") +
-           "\"\n";
+           "\"\ndepth_budget = \"" + (path_depth_budget ? "path" : "photon") + "\"\n";
 }
 
 bool CausticConfig::compares(CausticEstimator e) const {
@@ -140,6 +142,20 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
     if (const auto p = t.table("photonmap")) config.photonmap.parse(*p);
     if (const auto i = t.table("illummap")) config.illummap.parse(*i);
     t.finish();
+    if (config.caustic.path_depth_budget) {
+        // Only from a [caustic] table that says depth_budget = "path".
+        const TomlTable c = *t.table("caustic");
+        if (config.caustic.estimator == CausticEstimator::IllumMap) {
+            c.fail("depth_budget",
+                   "\"path\" needs estimator = \"photonmap\": the illumination maps sum "
+                   "photons of every depth in their texels");
+        }
+        if (config.shoot.max_depth < config.gather.max_depth - 1) {
+            c.fail("depth_budget", "\"path\" needs shoot.max_depth >= gather.max_depth - 1 = " +
+                                       std::to_string(config.gather.max_depth - 1) +
+                                       " (photon paths stop at shoot.max_depth bounces)");
+        }
+    }
     return config;
 }
 

@@ -28,14 +28,21 @@ namespace caustica {
 // | lookup_depth | "all"        | "first": the map at the first diffuse vertex only  |
 // |              |              | (the path tracer finds caustics at later ones);    |
 // |              |              | "all": at every diffuse vertex                     |
+// | depth_budget | "photon"     | "photon": photon paths have their own budget,      |
+// |              |              | shoot.max_depth bounces; "path": a photon-map      |
+// |              |              | lookup after d scattering events uses photons of   |
+// |              |              | at most gather.max_depth - d bounces (every path   |
+// |              |              | within gather.max_depth events, CausticSetup)      |
 //
 //   [caustic]
 //   estimator = "photonmap"
 //   compare = ["pathtraced"]
+//   depth_budget = "path"
 struct CausticConfig {
     CausticEstimator estimator = CausticEstimator::PhotonMap;
     std::vector<CausticEstimator> compare;
     bool lookup_all = true;
+    bool path_depth_budget = false;  // depth_budget = "path"
 
     void parse(const TomlTable& t);
     std::string to_toml() const;

@@ -263,7 +263,7 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
             const Color power = emitted.weight * beta * inv_paths_;
             if (!power.is_finite() || power.is_black()) return;
             out.push_back(Photon{si->sp.p, -ray.d, facing(ng, -ray.d), power, si->shape,
-                                 si->primitive, si->sp.uv});
+                                 si->primitive, si->sp.uv, static_cast<uint32_t>(bounces)});
             ++counters.photons_stored;
             return;
         }

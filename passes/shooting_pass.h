@@ -13,7 +13,9 @@
 //          absorption inside dielectrics, Russian roulette after rr_depth
 //          bounces, at most max_depth bounces;
 //   store  one Photon per stored path, power = weight * throughput / N with N
-//          the paths emitted (stored or not; STYLE.md, point 7).
+//          the paths emitted (stored or not; STYLE.md, point 7), and the
+//          number of specular bounces before it (1 .. max_depth), so that a
+//          lookup can keep the whole path within a depth budget.
 //
 // Every photon path draws its numbers from PixelSampler(0, 0, index, seed'),
 // an Owen-scrambled Sobol' stream keyed by the path's global index, and the
@@ -30,7 +32,7 @@
 // | key             | default   | meaning                                            |
 // |-----------------|-----------|----------------------------------------------------|
 // | photons         | 1000000   | photon paths emitted N, in [1, kMaxPhotons]        |
-// |                 |           | (2^28: at most 16 GiB of stored Photon records)    |
+// |                 |           | (2^28: at most 17 GiB of stored Photon records)    |
 // | target_specular | true      | aim photons only at the specular shapes' bounding  |
 // |                 |           | spheres (same flux, far less noise)                |
 // | max_depth       | 16        | specular bounces per path, in [1, 1024]            |
@@ -58,8 +60,9 @@ namespace caustica {
 struct ShootingConfig {
     // Cap on the memory the stored photons may take; a path stores at most
     // one photon, so N photon paths need at most N * sizeof(Photon) bytes
-    // (twice that for a moment, while the chunks are concatenated).
-    static constexpr uint64_t kMaxPhotonBytes = uint64_t{16} << 30;  // 16 GiB
+    // (twice that for a moment, while the chunks are concatenated): 17 GiB,
+    // 2^28 photons of 68 bytes.
+    static constexpr uint64_t kMaxPhotonBytes = uint64_t{17} << 30;
     // Both the memory cap and the 32-bit Sobol' sample index bound N.
     static constexpr uint64_t kMaxPhotons =
         std::min<uint64_t>(kMaxPhotonBytes / sizeof(Photon), uint64_t{1} << 32);

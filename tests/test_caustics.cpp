@@ -205,6 +205,50 @@ TEST(Caustics, PhotonMapAndPathTracingPartitionTheSamePaths) {
     EXPECT_LT(se, 0.1 * pt) << "the comparison must have resolving power";
 }
 
+// With caustic.depth_budget = "path" the photon map keeps every caustic path
+// within max_depth scattering events, as the path tracer does, so the two
+// agree with lookups at every diffuse vertex even where max_depth truncates.
+// Here max_depth is 3: the floor seen directly takes photons of up to two
+// bounces (through the sphere), the floor seen through the sphere (three
+// events) none. Without the budget the map holds the deeper paths too
+// (measured: +17 %), and the test must be able to see that difference.
+TEST(Caustics, PathDepthBudgetMatchesTheTruncatedPathTracer) {
+    const Scene scene = scene_from_string(kLargeLightScene);
+    ShootingConfig shoot;
+    shoot.photons = 2'000'000;
+    const PhotonList photons = ShootingPass(scene, shoot, 5).run(nullptr);
+    const PhotonMap map(photons);
+    CausticSetup setup;
+    setup.estimator = CausticEstimator::PhotonMap;
+    setup.compare_path_traced = true;
+    setup.photon_map = &map;
+    setup.photon_map_config.k = 64;
+    setup.photon_map_config.max_radius = 0.03f;
+    setup.lookup_all = true;
+    GatherConfig config;
+    config.max_depth = 3;
+    double mean[2], se[2], pt[2];
+    for (const bool budget : {false, true}) {
+        setup.path_depth_budget = budget;
+        const auto est = estimate_region(scene, config, 0, 0, 16, 16, 1024, 9, -1, setup);
+        mean[budget] = est.of(PathClass::Caustic).mean;
+        pt[budget] = est.of(PathClass::CausticPathTraced).mean;
+        se[budget] = est.caustic_minus_path_traced.standard_error();
+    }
+    std::printf("max_depth %d: photon map %.5g with the path's budget, %.5g without; path traced "
+                "%.5g (standard error of the paired difference %.2g)\n",
+                config.max_depth, mean[1], mean[0], pt[1], se[1]);
+    ASSERT_GT(mean[1], 0.0);
+    // Paired standard error and the 1 % kernel-bias bound of
+    // PhotonMapAndPathTracingPartitionTheSamePaths.
+    EXPECT_NEAR(mean[1], pt[1], kSigmas * se[1] + 0.01 * pt[1])
+        << "photon map with the path's budget " << mean[1] << ", path traced " << pt[1]
+        << ", standard error " << se[1];
+    EXPECT_GT(mean[0] - pt[0], kSigmas * se[0] + 0.01 * pt[0])
+        << "without the budget the map holds deeper paths: " << mean[0] << " vs " << pt[0];
+    EXPECT_LT(se[1], 0.1 * pt[1]) << "the comparison must have resolving power";
+}
+
 // The illumination maps hold the Lambertian part of a caustic only; on a
 // Phong floor the path tracer keeps the glossy lobe's share at that vertex,
 // so the two still partition the same paths.

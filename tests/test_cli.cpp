@@ -170,6 +170,11 @@ INSTANTIATE_TEST_SUITE_P(
         CliError{"--set gather.sp=4", "", "gather.sp: unknown key; did you mean \"spp\"?"},
         CliError{"--set gather", "", "expected section.key=value"},
         CliError{"--set caustic.estimator=magic", "", "caustic.estimator: unknown value \"magic\""},
+        CliError{"", "[caustic]\nestimator = \"illummap\"\ndepth_budget = \"path\"\n",
+                 "passes.toml:3: caustic.depth_budget: \"path\" needs estimator = \"photonmap\""},
+        CliError{"", "[shoot]\nmax_depth = 4\n[caustic]\ndepth_budget = \"path\"\n",
+                 "passes.toml:4: caustic.depth_budget: \"path\" needs shoot.max_depth >= "
+                 "gather.max_depth - 1 = 9"},
         CliError{"--passes /nonexistent/passes.toml", "", "passes"}),
     [](const auto& param) {
         return std::to_string(param.index) + "_" +

@@ -242,7 +242,7 @@ TEST(PhotonMapTest, MemoryPerPhotonIsAtMost48Bytes) {
         "photon map: %.2f bytes per photon (10^5 photons, index included), built in %.3f s\n",
         per_photon, map.build_seconds());
     EXPECT_LE(per_photon, 48.0);
-    EXPECT_GE(per_photon, 24.0 + 12.0);  // the arrays and FLANN's per-point vectors alone
+    EXPECT_GE(per_photon, 26.0 + 12.0);  // the arrays and FLANN's per-point vectors alone
     EXPECT_GT(map.build_seconds(), 0.0);
 }
 
@@ -530,6 +530,39 @@ TEST(PhotonMapTest, FewerThanKPhotonsUseMaxRadius) {
     EXPECT_EQ(r, c.max_radius);
     EXPECT_NEAR(E.r, count * kernel_weight(c.kernel, 0.5f * c.max_radius, c.max_radius),
                 1e-3f * E.r);
+}
+
+// A depth budget keeps only the photons of at most max_bounces specular
+// bounces, and the estimate is then that of a map holding only those: the k
+// nearest are taken among them, not thinned out of all.
+TEST(PhotonMapTest, BounceBudgetEstimatesFromTheShallowPhotonsOnly) {
+    PhotonList all = random_cloud(30000, 6, true);
+    PhotonList shallow;
+    for (size_t i = 0; i < all.photons.size(); ++i) {
+        all.photons[i].bounces = 1 + static_cast<uint32_t>(i % 3);  // 1, 2, 3
+        if (all.photons[i].bounces <= 2) shallow.photons.push_back(all.photons[i]);
+    }
+    const PhotonMap map(all), shallow_map(shallow);
+    std::map<int, size_t> counts;
+    for (size_t i = 0; i < map.size(); ++i) ++counts[map.bounces(i)];
+    EXPECT_EQ(counts, (std::map<int, size_t>{{1, 10000}, {2, 10000}, {3, 10000}}));
+    PhotonMapConfig c;
+    c.max_radius = 0.2f;
+    PhotonQuery qa, qb;
+    Rng rng(12);
+    for (int i = 0; i < 300; ++i) {
+        const Vec3 p(rng.uniform(), rng.uniform(), 0.0f);  // on the z = 0 rectangle
+        float ra = 0.0f, rb = 0.0f;
+        const float budget = map.estimate_irradiance(p, {0, 0, 1}, c, qa, &ra, 2).r;
+        const float alone = shallow_map.estimate_irradiance(p, {0, 0, 1}, c, qb, &rb).r;
+        ASSERT_GT(alone, 0.0f);
+        EXPECT_EQ(ra, rb) << "the same k nearest photons";
+        EXPECT_NEAR(budget, alone, 1e-5f * alone);
+        EXPECT_EQ(map.estimate_irradiance(p, {0, 0, 1}, c, qa, nullptr, 3).r,
+                  map.estimate_irradiance(p, {0, 0, 1}, c, qb).r)
+            << "a budget above every photon's depth changes nothing";
+        EXPECT_TRUE(map.estimate_irradiance(p, {0, 0, 1}, c, qa, nullptr, 0).is_black());
+    }
 }
 
 // ------------------------------------------------------------ configuration

@@ -2,6 +2,10 @@
 // key — for everything it must reject.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
+#include "passes/pass_config.h"
+#include "passes/shooting_pass.h"
 #include "tests/test_util.h"
 
 namespace caustica {
@@ -264,6 +268,195 @@ TEST(SceneLoader, DropsDegenerateTriangles) {
         kHeader + "[[shapes]]\ntype = \"mesh\"\nmaterial = \"white\"\nfile = \"mesh.obj\"\n",
         dir.path().string());
     EXPECT_EQ(std::get<MeshGeometry>(s.shapes[0].geometry).triangle_count(), 1u);
+}
+
+// ------------------------------------------------------- canonical scenes
+//
+// The shipped scenes/ring-caustic and scenes/crystal-spot express
+// ../shared/scenes/{ring-caustic,crystal-spot}.json number for number; these
+// tests hold the key numbers of those files (no /work/shared needed).
+
+std::string shipped(const std::string& name, const std::string& file) {
+    return (std::filesystem::path(CAUSTICA_SOURCE_DIR) / "scenes" / name / file).string();
+}
+
+const Shape& shape_named(const Scene& s, const std::string& name) {
+    for (const Shape& shape : s.shapes) {
+        if (shape.name == name) return shape;
+    }
+    ADD_FAILURE() << "no shape " << name;
+    return s.shapes.front();
+}
+
+// Where a world point lands on the image, in pixels (x right, y down).
+Vec2 project(const Camera& c, const Vec3& p) {
+    const Vec3 d = p - c.position;
+    const float z = glm::dot(d, c.forward);
+    const float aspect = static_cast<float>(c.width) / static_cast<float>(c.height);
+    const float x = glm::dot(d, c.right) / (z * c.tan_half_fov * aspect);
+    const float y = glm::dot(d, c.true_up) / (z * c.tan_half_fov);
+    return {0.5f * (x + 1.0f) * c.width, 0.5f * (1.0f - y) * c.height};
+}
+
+void expect_camera(const Camera& c, Vec3 position, Vec3 look_at, float fov_y, int w, int h) {
+    EXPECT_EQ(c.position, position);
+    EXPECT_EQ(c.look_at, look_at);
+    EXPECT_EQ(c.up, Vec3(0, 1, 0));
+    EXPECT_EQ(c.fov_y, fov_y);
+    EXPECT_EQ(c.width, w);
+    EXPECT_EQ(c.height, h);
+    EXPECT_EQ(c.lens_radius, 0.0f) << "pinhole";
+}
+
+TEST(CanonicalScene, RingCausticMatchesItsJson) {
+    const Scene s = load_scene(shipped("ring-caustic", "scene.toml"));
+    expect_camera(s.camera, {0.0f, 1.9f, 1.6f}, {0.0f, 0.0f, -0.05f}, 40.0f, 400, 300);
+    ASSERT_EQ(s.shapes.size(), 3u) << "floor, ring (open: no cap disks), light sphere";
+
+    const Shape& floor = shape_named(s, "floor");
+    const auto& quad = std::get<QuadGeometry>(floor.geometry);
+    EXPECT_EQ(quad.v[0], Vec3(-4, 0, -4));
+    EXPECT_EQ(quad.v[2], Vec3(4, 0, 4));
+    EXPECT_EQ(std::get<DiffuseBsdf>(s.materials[floor.material]).albedo, Color(0.8f));
+
+    const Shape& ring = shape_named(s, "ring");
+    const auto& cylinder = std::get<CylinderGeometry>(ring.geometry);  // analytic, not a mesh
+    EXPECT_EQ(cylinder.base, Vec3(0.0f));
+    EXPECT_EQ(cylinder.axis, Vec3(0, 1, 0));
+    EXPECT_EQ(cylinder.radius, 0.5f);
+    EXPECT_EQ(cylinder.height, 0.25f);
+    // Normal-incidence reflectance 0.9: eta = 1, k = 2 sqrt(0.9) / sqrt(0.1) = 6.
+    const auto& mirror = std::get<ConductorBsdf>(s.materials[ring.material]);
+    EXPECT_EQ(mirror.eta, Color(1.0f));
+    EXPECT_NEAR(mirror.k.g, 6.0f, 1e-5f);
+    EXPECT_NEAR(fresnel_conductor(1.0f, mirror.eta, mirror.k).g, 0.9f, 1e-6f);
+    EXPECT_NEAR(fresnel_conductor(1e-4f, mirror.eta, mirror.k).g, 1.0f, 1e-3f);
+
+    ASSERT_EQ(s.lights.size(), 1u);
+    const auto& lamp = std::get<AreaLight>(s.lights[0]);
+    const Shape& bulb = s.shapes[lamp.shape];
+    EXPECT_EQ(bulb.name, "light_sphere");
+    const auto& sphere = std::get<SphereGeometry>(bulb.geometry);
+    EXPECT_EQ(sphere.center, Vec3(1.8f, 0.9f, 0.0f));
+    EXPECT_EQ(sphere.radius, 0.05f);
+    EXPECT_EQ(lamp.L, Color(1500.0f));
+    EXPECT_FALSE(lamp.two_sided) << "emits outward only";
+    EXPECT_TRUE(material_albedo(s.materials[bulb.material]).is_black()) << "reflects nothing";
+    // The JSON's equivalent_total_power_W = L pi (4 pi r^2).
+    EXPECT_NEAR(light_power(s.lights[0], s).r, 148.04407f, 1e-3f);
+    // The JSON: the light (+x) is off-screen to the right.
+    EXPECT_GT(project(s.camera, sphere.center - Vec3(sphere.radius, 0, 0)).x, 400.0f);
+}
+
+TEST(CanonicalScene, CrystalSpotMatchesItsJson) {
+    const Scene s = load_scene(shipped("crystal-spot", "scene.toml"));
+    expect_camera(s.camera, {-0.1f, 0.34f, 0.95f}, {0.0f, 0.12f, -0.08f}, 30.0f, 400, 300);
+    ASSERT_EQ(s.shapes.size(), 3u) << "table, back wall, wine glass";
+
+    for (const char* name : {"table", "back_wall"}) {
+        const Shape& shape = shape_named(s, name);
+        EXPECT_TRUE(std::holds_alternative<QuadGeometry>(shape.geometry)) << name;
+        EXPECT_EQ(std::get<DiffuseBsdf>(s.materials[shape.material]).albedo, Color(0.75f)) << name;
+    }
+    EXPECT_EQ(std::get<QuadGeometry>(shape_named(s, "table").geometry).v[1], Vec3(-1.0f, 0, 1.2f));
+    EXPECT_EQ(std::get<QuadGeometry>(shape_named(s, "back_wall").geometry).v[2],
+              Vec3(1.0f, 1.0f, -0.35f));
+
+    // ../shared/scenes/meshes/wineglass.json: 6002 vertices, 12000 flat
+    // triangles, world space, bbox y in [0.001, 0.31225].
+    const Shape& glass = shape_named(s, "wine_glass");
+    const auto& mesh = std::get<MeshGeometry>(glass.geometry);
+    EXPECT_EQ(mesh.positions.size(), 6002u);
+    EXPECT_EQ(mesh.triangle_count(), 12000u);
+    EXPECT_TRUE(mesh.normals.empty()) << "flat facets";
+    Bounds3 box;
+    for (const Vec3& p : mesh.positions) box.extend(p);
+    EXPECT_NEAR(box.lo.y, 0.001f, 1e-6f);
+    EXPECT_NEAR(box.hi.y, 0.31225f, 1e-6f);
+    EXPECT_NEAR(box.hi.x, 0.0469966f, 1e-6f);
+    const auto& crystal = std::get<DielectricBsdf>(s.materials[glass.material]);
+    EXPECT_EQ(crystal.eta, 1.5f);
+    EXPECT_TRUE(crystal.absorption.is_black());
+
+    ASSERT_EQ(s.lights.size(), 1u);
+    const auto& spot = std::get<SpotLight>(s.lights[0]);
+    EXPECT_EQ(spot.position, Vec3(0.55f, 1.1f, 0.8f));
+    const Vec3 axis = glm::normalize(Vec3(0.0f, 0.15f, 0.0f) - spot.position);
+    EXPECT_NEAR(glm::dot(spot.frame.n, axis), 1.0f, 1e-6f);
+    EXPECT_EQ(spot.I, Color(6.0f));
+    EXPECT_NEAR(spot.cos_inner, std::cos(radians(7.5f)), 1e-6f);
+    EXPECT_NEAR(spot.cos_outer, std::cos(radians(12.5f)), 1e-6f);
+    // Full intensity within 7.5 degrees, none beyond 12.5, smoothstep between.
+    const auto intensity_at = [&](double degrees) {
+        const Frame f(axis);
+        const float t = static_cast<float>(degrees * kPi / 180.0);
+        return delta_intensity(s.lights[0], f.to_world({std::sin(t), 0.0f, std::cos(t)})).g;
+    };
+    EXPECT_NEAR(intensity_at(7.0), 6.0f, 1e-5f);
+    EXPECT_NEAR(intensity_at(13.0), 0.0f, 1e-6f);
+    const double c10 = std::cos(10.0 * kPi / 180.0), ci = std::cos(7.5 * kPi / 180.0),
+                 co = std::cos(12.5 * kPi / 180.0);
+    const double t = (c10 - co) / (ci - co);
+    EXPECT_NEAR(intensity_at(10.0), 6.0 * t * t * (3.0 - 2.0 * t), 2e-3);
+    const double power = 2.0 * kPi * 6.0 * ((1.0 - ci) + 0.5 * (ci - co));
+    EXPECT_NEAR(light_power(s.lights[0], s).b, power, 1e-5 * power);
+}
+
+// The shipped passes.toml files load, use an estimator that can render a
+// delta light's caustic, and keep every path within the JSON's
+// max_path_depth_bounces (8 and 16 scattering events).
+TEST(CanonicalScene, PassesKeepTheReferenceDepth) {
+    const std::pair<const char*, int> scenes[] = {{"ring-caustic", 8}, {"crystal-spot", 16}};
+    for (const auto& [name, depth] : scenes) {
+        const PassConfig c = PassConfig::load(shipped(name, "passes.toml"), {});
+        EXPECT_EQ(c.gather.max_depth, depth) << name;
+        EXPECT_EQ(c.caustic.estimator, CausticEstimator::PhotonMap) << name;
+        EXPECT_TRUE(c.caustic.path_depth_budget) << name;
+        EXPECT_TRUE(c.caustic.lookup_all) << name << ": the caustic also after diffuse bounces";
+        EXPECT_GE(c.shoot.max_depth, depth - 1) << name;
+    }
+}
+
+// Where physics puts the caustics, from the photons themselves: inside the
+// ring on the floor, on the half away from the light (x < 0), where the far
+// inner wall focuses it (measured: 87 % of the power); on the table beyond
+// the glass, away from the spot (measured: 77 %; the rest is the foot's and
+// the bowl's light thrown sideways and forward).
+TEST(CanonicalScene, CausticPhotonsLandAwayFromTheLight) {
+    {
+        const Scene s = load_scene(shipped("ring-caustic", "scene.toml"));
+        ShootingConfig shoot;
+        shoot.photons = 100000;
+        const PhotonList list = ShootingPass(s, shoot, 3).run(nullptr);
+        double inside = 0.0, away = 0.0;
+        for (const Photon& p : list.photons) {
+            if (s.shapes[p.surface].name != "floor") continue;
+            if (p.position.x * p.position.x + p.position.z * p.position.z > 0.25f) continue;
+            inside += p.power.g;
+            if (p.position.x < 0.0f) away += p.power.g;
+        }
+        ASSERT_GT(inside, 0.0);
+        std::printf("ring-caustic: %.3f of the caustic inside the ring on its far half\n",
+                    away / inside);
+        EXPECT_GT(away / inside, 0.8) << "ring: share of the caustic inside it on the far half";
+    }
+    {
+        const Scene s = load_scene(shipped("crystal-spot", "scene.toml"));
+        ShootingConfig shoot;
+        shoot.photons = 100000;
+        const PhotonList list = ShootingPass(s, shoot, 3).run(nullptr);
+        const Vec3 light = std::get<SpotLight>(s.lights[0]).position;
+        const Vec3 toward = glm::normalize(Vec3(light.x, 0.0f, light.z));  // from the glass
+        double total = 0.0, beyond = 0.0;
+        for (const Photon& p : list.photons) {
+            if (s.shapes[p.surface].name != "table") continue;
+            total += p.power.g;
+            if (glm::dot(p.position, toward) < 0.0f) beyond += p.power.g;
+        }
+        ASSERT_GT(total, 0.0);
+        std::printf("crystal-spot: %.3f of the table's caustic beyond the glass\n", beyond / total);
+        EXPECT_GT(beyond / total, 0.65) << "crystal-spot: share of the table caustic beyond";
+    }
 }
 
 }  // namespace

@@ -591,7 +591,7 @@ TEST(Shooting, SameSeedSameListForAnyThreadCount) {
         }
         ASSERT_GT(lists[0].photons.size(), 100u);
         ASSERT_EQ(lists[0].photons.size(), lists[1].photons.size());
-        static_assert(sizeof(Photon) == 64, "Photon has no padding to compare");
+        static_assert(sizeof(Photon) == 68, "Photon has no padding to compare");
         EXPECT_EQ(std::memcmp(lists[0].photons.data(), lists[1].photons.data(),
                               lists[0].photons.size() * sizeof(Photon)),
                   0);
@@ -694,7 +694,7 @@ TEST(Shooting, ConfigParsesChecksAndPrints) {
     EXPECT_NE(parse_error("[shoot]\nphotons = -5\n").find("photons"), std::string::npos);
     const std::string huge = parse_error("[shoot]\nphotons = 300_000_000\n");
     EXPECT_NE(huge.find("photons"), std::string::npos) << huge;
-    EXPECT_NE(huge.find("16 GiB"), std::string::npos) << huge;
+    EXPECT_NE(huge.find("17 GiB"), std::string::npos) << huge;
     EXPECT_NE(parse_error("[shoot]\nphotons = 4294967297\n").find("photons"), std::string::npos)
         << "no wrap-around into range";
     EXPECT_EQ(parse_error("[shoot]\nphotons = 268435456\n"), "(no error)");
