@@ -403,17 +403,22 @@ TEST(CanonicalScene, CrystalSpotMatchesItsJson) {
 }
 
 // The shipped passes.toml files load, use an estimator that can render a
-// delta light's caustic, and keep every path within the JSON's
-// max_path_depth_bounces (8 and 16 scattering events).
+// delta light's caustic (not the path tracer), and keep the paths within the
+// JSON's max_path_depth_bounces (8 and 16 scattering events): the gathering
+// pass by max_depth, the photons by shoot.max_depth = max_depth - 1 (exact
+// for the caustic at the first diffuse vertex, the whole path with the photon
+// map's depth_budget = "path").
 TEST(CanonicalScene, PassesKeepTheReferenceDepth) {
     const std::pair<const char*, int> scenes[] = {{"ring-caustic", 8}, {"crystal-spot", 16}};
     for (const auto& [name, depth] : scenes) {
         const PassConfig c = PassConfig::load(shipped(name, "passes.toml"), {});
         EXPECT_EQ(c.gather.max_depth, depth) << name;
-        EXPECT_EQ(c.caustic.estimator, CausticEstimator::PhotonMap) << name;
-        EXPECT_TRUE(c.caustic.path_depth_budget) << name;
+        EXPECT_EQ(c.shoot.max_depth, depth - 1) << name;
+        EXPECT_NE(c.caustic.estimator, CausticEstimator::PathTraced) << name;
+        if (c.caustic.estimator == CausticEstimator::PhotonMap) {
+            EXPECT_TRUE(c.caustic.path_depth_budget) << name;
+        }
         EXPECT_TRUE(c.caustic.lookup_all) << name << ": the caustic also after diffuse bounces";
-        EXPECT_GE(c.shoot.max_depth, depth - 1) << name;
     }
 }
 
