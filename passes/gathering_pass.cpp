@@ -126,17 +126,19 @@ GatheringPass::MapLookup GatheringPass::add_map_caustics(const LookupVertex& v, 
     const bool lookup = caustics_.lookup_all || v.diffuse_vertices == 1;
     const MapLookup used{lookup && caustics_.uses_photon_map(), lookup && caustics_.uses_illum_maps()};
     if (!lookup || material_albedo(v.material).is_black()) return used;
-    if (used.photon_map) {
+    // Photon paths have at least one bounce: a budget below 1 leaves none.
+    PhotonSelection select;
+    if (caustics_.path_depth_budget) select.max_bounces = config_.max_depth - v.events;
+    if (used.photon_map && select.max_bounces >= 1) {
         const bool first = v.diffuse_vertices == 1;
-        const float fixed_radius = first ? (caustics_.pixel_radius
-                                                ? (*caustics_.pixel_radius)[v.pixel]
-                                                : 0.0f)
-                                         : caustics_.deep_radius;
+        select.fixed_radius = first ? (caustics_.pixel_radius ? (*caustics_.pixel_radius)[v.pixel]
+                                                              : 0.0f)
+                                    : caustics_.deep_radius;
         float radius = 0.0f;
         const Color L = beta * caustics_.photon_map->estimate_radiance(
                                    v.si.sp.p, v.ng, v.frame, v.wo, v.material,
                                    caustics_.photon_map_config, scratch.photon_query, &radius,
-                                   fixed_radius);
+                                   select);
         if (first) out.diag.radius = radius;
         if (caustics_.estimator == CausticEstimator::PhotonMap) out.add(PathClass::Caustic, L);
         if (caustics_.compare_photon_map) out.add(PathClass::CausticPhotonMap, L);
@@ -293,7 +295,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
         if (diffuse_vertex) {
             ++diffuse_vertices;
             specular_since_diffuse = false;
-            const LookupVertex v{*si, ng, frame, wo, material, diffuse_vertices, pixel};
+            const LookupVertex v{*si, ng, frame, wo, material, diffuse_vertices, depth + 1, pixel};
             lookup = add_map_caustics(v, beta, scratch, out);
             if (diffuse_vertices == 1 && !diagnostics_.empty()) {
                 record_diagnostics(v, scratch, out.diag);

@@ -32,6 +32,8 @@ void CausticConfig::parse(const TomlTable& t) {
         }
     }
     lookup_all = t.choice("lookup_depth", lookup_all ? "all" : "first", {"first", "all"}) == "all";
+    const std::string budget = path_depth_budget ? "path" : "photon";
+    path_depth_budget = t.choice("depth_budget", budget, {"photon", "path"}) == "path";
     progressive = t.boolean("progressive", progressive);
     alpha = t.number_in("alpha", alpha, 0.0, 1.0, TomlTable::Bound::Open);
     if (alpha >= 1.0) t.fail("alpha", "must be in (0, 1): at 1 the radius would not shrink");
@@ -55,6 +57,7 @@ std::string CausticConfig::to_toml() const {
         << "estimator = \"" << estimator_name(estimator) << "\"\n"
         << "compare = [" << list << "]\n"
         << "lookup_depth = \"" << (lookup_all ? "all" : "first") << "\"\n"
+        << "depth_budget = \"" << (path_depth_budget ? "path" : "photon") << "\"\n"
         << "progressive = " << (progressive ? "true" : "false") << "\n"
         << "alpha = " << toml_double(alpha) << "\n"
         << "iterations = " << iterations << "\n"
@@ -227,6 +230,20 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
     if (const auto i = t.table("illummap")) config.illummap.parse(*i);
     if (const auto u = t.table("output")) config.output.parse(*u);
     t.finish();
+    if (config.caustic.path_depth_budget) {
+        // Only from a [caustic] table that says depth_budget = "path".
+        const TomlTable c = *t.table("caustic");
+        if (config.caustic.estimator == CausticEstimator::IllumMap) {
+            c.fail("depth_budget",
+                   "\"path\" needs estimator = \"photonmap\": the illumination maps sum "
+                   "photons of every depth in their texels");
+        }
+        if (config.shoot.max_depth < config.gather.max_depth - 1) {
+            c.fail("depth_budget", "\"path\" needs shoot.max_depth >= gather.max_depth - 1 = " +
+                                       std::to_string(config.gather.max_depth - 1) +
+                                       " (photon paths stop at shoot.max_depth bounces)");
+        }
+    }
     return config;
 }
 

@@ -29,6 +29,11 @@ namespace caustica {
 // | lookup_depth   | "all"        | "first": the map at the first diffuse vertex only |
 // |                |              | (the path tracer finds caustics at later ones);   |
 // |                |              | "all": at every diffuse vertex                    |
+// | depth_budget   | "photon"     | "photon": photon paths have their own budget,     |
+// |                |              | shoot.max_depth bounces; "path": a photon-map     |
+// |                |              | lookup after d scattering events uses photons of  |
+// |                |              | at most gather.max_depth - d bounces (every path  |
+// |                |              | within gather.max_depth events, CausticSetup)     |
 // | progressive    | false        | alternate shooting and gathering iterations with a|
 // |                |              | shrinking radius (consistent caustics)            |
 // | alpha          | 2/3          | radius reduction, in (0, 1): r_{i+1}^2 =          |
@@ -47,6 +52,7 @@ struct CausticConfig {
     CausticEstimator estimator = CausticEstimator::PhotonMap;
     std::vector<CausticEstimator> compare;
     bool lookup_all = true;
+    bool path_depth_budget = false;  // depth_budget = "path"
     bool progressive = false;
     double alpha = 2.0 / 3.0;
     int iterations = 64;
