@@ -6,7 +6,7 @@
 set -euo pipefail
 top="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$top"
-bin=build/bin/caustica
+bin="${CAUSTICA_BIN:-build/bin/caustica}"
 [ -x "$bin" ] || { echo "make-gallery: build first (bash scripts/setup.sh)" >&2; exit 2; }
 mkdir -p docs/gallery
 scenes=("$@")

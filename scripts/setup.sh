@@ -7,6 +7,6 @@ cd "$top"
 bash scripts/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DCAUSTICA_WERROR=ON >/dev/null
 cmake --build build -j"$(nproc)" --target caustica
-scene="${CAUSTICA_DEFAULT_SCENE:-scenes/cornell-glass/scene.toml}"
+scene="${CAUSTICA_DEFAULT_SCENE:-scenes/crystal-spot/scene.toml}"
 build/bin/caustica render "$scene" --out out
 echo "caustica: rendered $scene into $top/out/"

@@ -74,8 +74,10 @@ TEST(ShippedScenes, CornellGlassRendersItsCausticUnderTheSphere) {
 // is where physics puts it: the caustic layer is brighter in the scene's
 // caustic rectangle (fractions of the image, rows from the top) than over
 // the whole image, by at least half the factor measured at this resolution
-// (cornell-glass 24.8, tumbler 5.0, gem 4.0, crystal-cabinet 2.2: there the
-// shelf and the mirror spread caustic light over the whole cabinet).
+// (cornell-glass 24.8, tumbler 5.0, gem 4.0, ring-caustic 6.4 in the
+// nephroid, crystal-spot 7.5 in the glass's striped shadow, crystal-cabinet
+// 2.2: there the shelf and the mirror spread caustic light over the whole
+// cabinet).
 struct SmokeCase {
     const char* scene;
     float x0, y0, x1, y1;  // the caustic's rectangle, fractions of width and height
@@ -108,7 +110,9 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(SmokeCase{"cornell-glass", 0.65f, 0.895f, 0.80f, 0.96f, 12.0},
                       SmokeCase{"tumbler", 0.35f, 0.68f, 0.52f, 0.80f, 2.5},
                       SmokeCase{"gem", 0.20f, 0.64f, 0.63f, 0.92f, 2.0},
-                      SmokeCase{"crystal-cabinet", 0.60f, 0.37f, 0.78f, 0.45f, 1.1}),
+                      SmokeCase{"crystal-cabinet", 0.60f, 0.37f, 0.78f, 0.45f, 1.1},
+                      SmokeCase{"ring-caustic", 0.30f, 0.43f, 0.50f, 0.60f, 3.2},
+                      SmokeCase{"crystal-spot", 0.25f, 0.57f, 0.43f, 0.70f, 3.7}),
     [](const auto& p) { return testing::test_name(p.param.scene); });
 
 }  // namespace
