@@ -133,41 +133,10 @@ std::string floor_quad(float half) {
 
 // ---------------------------------------------------------------- slab
 
-// Unpolarised Fresnel reflectance for incidence cos_i from the outside of an
-// interface with relative index eta (Born and Wolf, sec. 1.5.2), in double.
-double fresnel(double cos_i, double eta) {
-    const double sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
-    if (sin2_t >= 1.0) return 1.0;
-    const double cos_t = std::sqrt(1.0 - sin2_t);
-    const double r_par = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
-    const double r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
-    return 0.5 * (r_par * r_par + r_perp * r_perp);
-}
-
-// Transmittance of a slab of thickness d, index eta and absorption sigma at
-// incidence cos_i, summed over all internal reflections (the renderer's
-// model: unpolarised Fresnel at each interface):
-//   T = (1 - R)^2 a / (1 - R^2 a^2),  a = exp(-sigma d / cos_t).
-double slab_transmittance(double cos_i, double eta, double sigma, double d) {
-    const double R = fresnel(cos_i, eta);
-    const double cos_t = std::sqrt(1.0 - (1.0 - cos_i * cos_i) / (eta * eta));
-    const double a = std::exp(-sigma * d / cos_t);
-    return (1.0 - R) * (1.0 - R) * a / (1.0 - R * R * a * a);
-}
-
-double smoothstep_d(double a, double b, double x) {
-    const double t = std::clamp((x - a) / (b - a), 0.0, 1.0);
-    return t * t * (3.0 - 2.0 * t);
-}
-
-// Simpson's rule with n (even) intervals.
-template <typename F>
-double simpson(F f, double a, double b, int n) {
-    const double h = (b - a) / n;
-    double s = f(a) + f(b);
-    for (int i = 1; i < n; ++i) s += f(a + i * h) * (i % 2 ? 4.0 : 2.0);
-    return s * h / 3.0;
-}
+using testing::fresnel;
+using testing::simpson;
+using testing::slab_transmittance;
+using testing::smoothstep_d;
 
 struct SlabCase {
     const char* name;

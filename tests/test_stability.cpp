@@ -73,38 +73,10 @@ PassConfig pass_config(const std::vector<std::string>& overrides) {
 
 double sq(double x) { return x * x; }
 
-// Unpolarised Fresnel reflectance at incidence cos_i with relative index
-// eta (Born and Wolf, sec. 1.5.2), in double; 1 under total internal
-// reflection.
-double fresnel(double cos_i, double eta) {
-    const double sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
-    if (sin2_t >= 1.0) return 1.0;
-    const double cos_t = std::sqrt(1.0 - sin2_t);
-    const double r_par = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
-    const double r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
-    return 0.5 * (r_par * r_par + r_perp * r_perp);
-}
-
-// Transmittance of a clear slab summed over all internal reflections:
-// (1 - R)^2 (1 + R^2 + R^4 + ...) = (1 - R)^2 / (1 - R^2).
-double slab_transmittance(double cos_i, double eta) {
-    const double R = fresnel(cos_i, eta);
-    return (1.0 - R) * (1.0 - R) / (1.0 - R * R);
-}
-
-double smoothstep_d(double a, double b, double x) {
-    const double t = std::clamp((x - a) / (b - a), 0.0, 1.0);
-    return t * t * (3.0 - 2.0 * t);
-}
-
-// Simpson's rule with n (even) intervals.
-template <typename F>
-double simpson(F f, double a, double b, int n) {
-    const double h = (b - a) / n;
-    double s = f(a) + f(b);
-    for (int i = 1; i < n; ++i) s += f(a + i * h) * (i % 2 ? 4.0 : 2.0);
-    return s * h / 3.0;
-}
+using testing::fresnel;
+using testing::simpson;
+using testing::slab_transmittance;
+using testing::smoothstep_d;
 
 // Irradiance straight below a point light of intensity I at height D above
 // a floor, through a clear slab of thickness t and index eta: the slab

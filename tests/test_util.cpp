@@ -1,5 +1,7 @@
 #include "tests/test_util.h"
 
+#include <algorithm>
+
 #include <sys/wait.h>
 
 #include <array>
@@ -117,6 +119,27 @@ double mirrored_irradiance(double x, double z) {
     const double dx = x - 1.5;
     const double d2 = dx * dx + 1.0 + z * z;
     return 0.9 * 10.0 / (d2 * std::sqrt(d2));
+}
+
+double fresnel(double cos_i, double eta) {
+    const double sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+    if (sin2_t >= 1.0) return 1.0;
+    const double cos_t = std::sqrt(1.0 - sin2_t);
+    const double r_par = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    const double r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    return 0.5 * (r_par * r_par + r_perp * r_perp);
+}
+
+double slab_transmittance(double cos_i, double eta, double sigma, double d) {
+    const double R = fresnel(cos_i, eta);
+    const double cos_t = std::sqrt(1.0 - (1.0 - cos_i * cos_i) / (eta * eta));
+    const double a = std::exp(-sigma * d / cos_t);
+    return (1.0 - R) * (1.0 - R) * a / (1.0 - R * R * a * a);
+}
+
+double smoothstep_d(double a, double b, double x) {
+    const double t = std::clamp((x - a) / (b - a), 0.0, 1.0);
+    return t * t * (3.0 - 2.0 * t);
 }
 
 std::string shared_dir() {

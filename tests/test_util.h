@@ -127,6 +127,27 @@ double pixel_average_on_plane(const Camera& camera, int x, int y, int n, float p
     return sum / (n * n);
 }
 
+// Closed forms shared by the tests of glass.
+// Unpolarised Fresnel reflectance for incidence cos_i from the outside of an
+// interface with relative index eta (Born and Wolf, sec. 1.5.2), in double;
+// 1 under total internal reflection.
+double fresnel(double cos_i, double eta);
+// Transmittance of a slab of thickness d, index eta and absorption sigma at
+// incidence cos_i, summed over all internal reflections (the renderer's
+// model: unpolarised Fresnel at each interface):
+//   T = (1 - R)^2 a / (1 - R^2 a^2),  a = exp(-sigma d / cos_t);
+// for a clear slab (sigma = 0) (1 - R)^2 / (1 - R^2).
+double slab_transmittance(double cos_i, double eta, double sigma = 0.0, double d = 0.0);
+double smoothstep_d(double a, double b, double x);
+// Simpson's rule with n (even) intervals.
+template <typename F>
+double simpson(F f, double a, double b, int n) {
+    const double h = (b - a) / n;
+    double s = f(a) + f(b);
+    for (int i = 1; i < n; ++i) s += f(a + i * h) * (i % 2 ? 4.0 : 2.0);
+    return s * h / 3.0;
+}
+
 // Where the shared validation data lives, or "" when it is absent.
 std::string shared_dir();
 
