@@ -4,6 +4,7 @@
 // apps/plot_convergence.py.
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
