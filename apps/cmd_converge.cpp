@@ -272,15 +272,13 @@ void run_converge(const ConvergeOptions& o) {
 
 void add_converge_command(CLI::App& app) {
     auto o = std::make_shared<ConvergeOptions>();
-    std::string names;
-    for (const Preset& p : builtin_presets()) names += ", " + std::string(p.name);
     CLI::App* cmd = app.add_subcommand(
         "converge",
         "Render SCENE with each method at each wall-time budget (--time-limit), measure every\n"
         "result against REF.exr, write OUT/convergence.csv and the log-log charts\n"
         "OUT/convergence.png (whole image) and OUT/convergence_caustic.png (--region or\n"
         "--caustic-layer) of relative MSE against time, one curve per method, error bars over\n"
-        "--repeats. Methods: default (the scene's passes.toml)" + names +
+        "--repeats. Methods: default (the scene's passes.toml), " + builtin_preset_names() +
             ", or a TOML file laid over passes.toml like a preset.");
     cmd->add_option("scene", o->config.scene, "scene file (scene.toml)")->required()->check(CLI::ExistingFile);
     cmd->add_option("--reference", o->reference, "reference image (EXR) of the same size")->required();

@@ -20,13 +20,11 @@ PassConfig ConfigOptions::resolve() const {
 }
 
 void add_config_options(CLI::App* cmd, ConfigOptions& o) {
-    std::string names;
-    for (const Preset& p : builtin_presets()) names += (names.empty() ? "" : ", ") + std::string(p.name);
     cmd->add_option("--passes", o.passes,
                     "pass configuration (default: passes.toml beside the scene, else defaults)")
         ->check(CLI::ExistingFile);
     cmd->add_option("--preset", o.presets,
-                    "lay a preset over the pass configuration: " + names +
+                    "lay a preset over the pass configuration: " + builtin_preset_names() +
                         ", or a TOML file (repeatable; applied in order, before --set)")
         ->type_name("NAME");
     cmd->add_option("--set", o.overrides,

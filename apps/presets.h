@@ -15,6 +15,8 @@ struct Preset {
     const char* text;  // the file's contents
 };
 const std::vector<Preset>& builtin_presets();
+// Their names, comma-separated ("preview, final, ...").
+std::string builtin_preset_names();
 
 // The preset `name_or_file` as a configuration layer; throws InputError
 // naming the built-in presets when it is neither built in nor a file.

@@ -19,23 +19,7 @@ using testing::RunResult;
 
 RunResult run(const std::string& args) { return testing::run_caustica(args); }
 
-const char* kScene = R"([camera]
-position = [0, 1, 3]
-look_at = [0, 1, 0]
-fov_y = 40
-resolution = [16, 12]
-[materials.white]
-type = "diffuse"
-albedo = 0.5
-[[shapes]]
-type = "quad"
-material = "white"
-vertices = [[-1, 0, -1], [-1, 0, 1], [1, 0, 1], [1, 0, -1]]
-[[lights]]
-type = "point"
-position = [0, 1, 0]
-intensity = 1
-)";
+const char* const kScene = testing::kPointLitRoom;
 
 TEST(Cli, RendersAllOutputs) {
     TempDir dir;

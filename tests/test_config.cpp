@@ -16,31 +16,10 @@ namespace {
 using testing::RunResult;
 using testing::TempDir;
 
-std::string source_path(const std::string& relative) {
-    return std::string(CAUSTICA_SOURCE_DIR) + "/" + relative;
-}
+using testing::read_text;
+using testing::source_path;
 
-std::string read_text(const std::string& path) {
-    std::ifstream in(path);
-    return std::string((std::istreambuf_iterator<char>(in)), {});
-}
-
-const char* kRoom = R"([camera]
-position = [0, 1, 3]
-look_at = [0, 1, 0]
-fov_y = 40
-resolution = [8, 8]
-[materials.white]
-type = "diffuse"
-[[shapes]]
-type = "quad"
-material = "white"
-vertices = [[-1, 0, -1], [-1, 0, 1], [1, 0, 1], [1, 0, -1]]
-[[lights]]
-type = "point"
-position = [0, 1, 0]
-intensity = 1
-)";
+const char* const kRoom = testing::kPointLitRoom;
 
 TEST(PassConfigText, RoundTripsInProcess) {
     TempDir dir;

@@ -13,6 +13,7 @@
 #include <stdexcept>
 
 #include "core/image_io.h"
+#include "tests/test_util.h"
 
 namespace caustica {
 namespace {
@@ -45,12 +46,7 @@ class ImageIoTest : public ::testing::Test {
     fs::path dir_;
 };
 
-std::string read_text(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream out;
-    out << in.rdbuf();
-    return out.str();
-}
+using testing::read_text;
 
 // Writes a minimal uncompressed scanline OpenEXR by hand (OpenEXR file
 // layout, version 2): channels A, B, G, R, Z as 32-bit float, the way another

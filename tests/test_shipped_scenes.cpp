@@ -16,7 +16,7 @@ using testing::RunResult;
 using testing::TempDir;
 
 std::string scene_path(const std::string& name) {
-    return std::string(CAUSTICA_SOURCE_DIR) + "/scenes/" + name + "/scene.toml";
+    return testing::source_path("scenes/" + name + "/scene.toml");
 }
 
 const char* kCombinedLayers[] = {"emission", "direct", "indirect", "caustic"};

@@ -39,16 +39,10 @@ constexpr double kSigmas = 4.5;  // bound on |estimate - truth| in standard erro
 // ------------------------------------------------------------ scene files
 
 std::string test_scene_path(const std::string& file) {
-    return std::string(CAUSTICA_SOURCE_DIR) + "/scenes/tests/" + file;
+    return testing::source_path("scenes/tests/" + file);
 }
 
-std::string read_text(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    EXPECT_TRUE(in.good()) << "cannot read " << path;
-    std::ostringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
+using testing::read_text;
 
 // scenes/tests/<name>.toml, with each `from` text (which must occur exactly
 // once) replaced by `to`.
@@ -56,6 +50,7 @@ Scene load_test_scene(const std::string& name,
                       const std::vector<std::pair<std::string, std::string>>& replace = {}) {
     const std::string path = test_scene_path(name + ".toml");
     std::string text = read_text(path);
+    EXPECT_FALSE(text.empty()) << "cannot read " << path;
     for (const auto& [from, to] : replace) {
         const size_t at = text.find(from);
         EXPECT_NE(at, std::string::npos) << from << " not in " << path;

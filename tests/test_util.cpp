@@ -1,6 +1,8 @@
 #include "tests/test_util.h"
 
 #include <algorithm>
+#include <sstream>
+#include <fstream>
 
 #include <sys/wait.h>
 
@@ -120,6 +122,35 @@ double mirrored_irradiance(double x, double z) {
     const double d2 = dx * dx + 1.0 + z * z;
     return 0.9 * 10.0 / (d2 * std::sqrt(d2));
 }
+
+std::string read_text(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream out;
+    out << in.rdbuf();
+    return out.str();
+}
+
+std::string source_path(const std::string& relative) {
+    return std::string(CAUSTICA_SOURCE_DIR) + "/" + relative;
+}
+
+const char* const kPointLitRoom = R"([camera]
+position = [0, 1, 3]
+look_at = [0, 1, 0]
+fov_y = 40
+resolution = [16, 12]
+[materials.white]
+type = "diffuse"
+albedo = 0.5
+[[shapes]]
+type = "quad"
+material = "white"
+vertices = [[-1, 0, -1], [-1, 0, 1], [1, 0, 1], [1, 0, -1]]
+[[lights]]
+type = "point"
+position = [0, 1, 0]
+intensity = 1
+)";
 
 double fresnel(double cos_i, double eta) {
     const double sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);

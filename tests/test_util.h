@@ -148,6 +148,14 @@ double simpson(F f, double a, double b, int n) {
     return s * h / 3.0;
 }
 
+// A file's whole contents ("" when it cannot be read).
+std::string read_text(const std::string& path);
+// A path inside the source tree.
+std::string source_path(const std::string& relative);
+// A small scene: a diffuse quad floor under a point light, 16 x 12 pixels,
+// no specular shape.
+extern const char* const kPointLitRoom;
+
 // Where the shared validation data lives, or "" when it is absent.
 std::string shared_dir();
 
