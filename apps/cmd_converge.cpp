@@ -111,6 +111,29 @@ Domains make_domains(const ConvergeOptions& o, const LayeredImage& ref) {
     return d;
 }
 
+// The reference's own noise in a domain, in the metric's units: with its
+// "noise" layer d = |a - b| / 2 of two independent halves (render with
+// output.noise_estimate), the reference r + d measured against r gives the
+// mean of d^2 / (r^2 + 0.01), which estimates the reference's relative MSE
+// against the converged image. Measured errors below it cannot be told
+// apart from the reference's noise.
+struct ReferenceNoise {
+    double whole = 0.0;
+    std::optional<double> caustic;
+};
+
+std::optional<ReferenceNoise> reference_noise(const LayeredImage& ref, const Domains& d) {
+    const ImageLayer* noise = ref.find("noise");
+    const ImageLayer& combined = *ref.find("");
+    if (!noise || noise->rgb.size() != combined.rgb.size()) return std::nullopt;
+    ImageLayer shifted = combined;
+    for (size_t i = 0; i < shifted.rgb.size(); ++i) shifted.rgb[i] += noise->rgb[i];
+    ReferenceNoise n;
+    n.whole = compare_layers(shifted, combined, d.whole).relmse;
+    if (d.caustic) n.caustic = compare_layers(shifted, combined, *d.caustic).relmse;
+    return n;
+}
+
 struct Row {
     std::string method;
     double requested = 0.0, seconds = 0.0;
@@ -128,17 +151,28 @@ std::string metrics_csv(const std::optional<ImageMetrics>& m) {
     return buf;
 }
 
-std::string csv_text(const std::vector<Row>& rows) {
+std::string optional_number(std::optional<double> v) {
+    if (!v) return "";
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", *v);
+    return buf;
+}
+
+std::string csv_text(const std::vector<Row>& rows, const std::optional<ReferenceNoise>& noise) {
+    const std::string noise_cells =
+        "," + optional_number(noise ? std::optional<double>(noise->whole) : std::nullopt) + "," +
+        optional_number(noise ? noise->caustic : std::nullopt);
     std::ostringstream out;
     out << "method,requested_seconds,seconds,spp,photons,iterations,seed,repeat,"
            "rmse,relmse,mae,mean_ratio,ssim,"
-           "caustic_rmse,caustic_relmse,caustic_mae,caustic_mean_ratio,caustic_ssim\n";
+           "caustic_rmse,caustic_relmse,caustic_mae,caustic_mean_ratio,caustic_ssim,"
+           "reference_relmse,reference_caustic_relmse\n";
     for (const Row& r : rows) {
         char head[256];
         std::snprintf(head, sizeof head, "%s,%g,%.3f,%d,%llu,%d,%llu,%d,", r.method.c_str(),
                       r.requested, r.seconds, r.spp, static_cast<unsigned long long>(r.photons),
                       r.iterations, static_cast<unsigned long long>(r.seed), r.repeat);
-        out << head << metrics_csv(r.whole) << "," << metrics_csv(r.caustic) << "\n";
+        out << head << metrics_csv(r.whole) << "," << metrics_csv(r.caustic) << noise_cells << "\n";
     }
     return out.str();
 }
@@ -202,6 +236,15 @@ void run_converge(const ConvergeOptions& o) {
                              std::to_string(scene.camera.height));
     }
     const Domains domains = make_domains(o, ref);
+    const std::optional<ReferenceNoise> noise = reference_noise(ref, domains);
+    if (noise) {
+        log_info("the reference's own noise (its \"noise\" layer): relMSE " +
+                 optional_number(noise->whole) +
+                 (noise->caustic ? ", caustic " + optional_number(noise->caustic) : std::string()));
+    } else {
+        log_info("the reference has no \"noise\" layer (render it with output.noise_estimate = "
+                 "true): its own noise is not known");
+    }
     std::filesystem::create_directories(o.out_dir);
 
     std::optional<tbb::global_control> threads;
@@ -249,7 +292,7 @@ void run_converge(const ConvergeOptions& o) {
                               {{"caustica:config", configs[m].to_toml()}});
                 }
                 rows.push_back(row);
-                write_text_file_atomic(csv, csv_text(rows));
+                write_text_file_atomic(csv, csv_text(rows, noise));
                 ++done;
                 std::fprintf(stderr, "caustica: [%d/%d] %s, %g s (took %.1f s, %d spp): relMSE %.5f%s\n",
                              done, runs, row.method.c_str(), t, row.seconds, row.spp,

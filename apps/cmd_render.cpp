@@ -119,6 +119,7 @@ PreviewOptions preview_options(const OutputConfig& output) {
     for (const Diagnostic d : kDiagnostics) {
         if (d != Diagnostic::Albedo) p.self_scaled.insert(diagnostic_name(d));
     }
+    p.self_scaled.insert("noise");
     return p;
 }
 
@@ -162,8 +163,10 @@ void run_render(const RenderOptions& o) {
     nlohmann::json stats = render_stats(o, scene, config, r, load_seconds, thread_count);
     stats["total_seconds"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    LayeredImage image = r.film.to_image(r.extra_layers);
+    if (r.noise) image.layers.push_back({"noise", r.noise->half_difference});
     const RenderOutputs out = write_render_outputs(
-        o.out_dir, scene.name, r.film.to_image(r.extra_layers), stats,
+        o.out_dir, scene.name, image, stats,
         {{"caustica:config", config.to_toml()},
          {"caustica:config_source", config.source},
          {"caustica:scene", o.config.scene}},

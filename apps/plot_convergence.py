@@ -6,7 +6,9 @@ OUT: convergence.png (the whole image) and convergence_caustic.png (the
 caustic region, when the CSV has it). One curve per method through the
 median of its repeats at each requested time, plotted at the median actual
 seconds; error bars span the repeats' minimum to maximum. A baseline CSV
-(method,seconds,relmse,caustic_relmse) adds other renderers' points.
+(method,seconds,relmse,caustic_relmse) adds other renderers' points. When the
+CSV has the reference's own noise (reference_relmse, reference_caustic_relmse),
+a dashed line marks it: errors near it are the reference's, not the method's.
 
 Usage: plot_convergence.py CONVERGENCE.csv --out DIR [--title T] [--baseline B.csv]
 """
@@ -61,6 +63,9 @@ def chart(rows, baseline, metric, baseline_metric, title, path):
     if not data:
         return False
     fig, ax = plt.subplots(figsize=(7.0, 5.0), dpi=110)
+    floor = next((v for v in (number(r.get("reference_" + metric)) for r in rows) if v), None)
+    if floor is not None and floor > 0:
+        ax.axhline(floor, color="grey", linestyle="--", linewidth=1, label="reference's own noise")
     for method, points in data.items():
         xs = [p[0] for p in points]
         ys = [p[1] for p in points]

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <utility>
 
 #include "core/image_metrics.h"
 #include "core/log.h"
@@ -178,18 +179,24 @@ RenderResult render_once(const Scene& scene, const PassConfig& config, uint64_t 
                                       : render_plain(scene, config, seed, control);
 }
 
-double halves_relmse(const Film& a, const Film& b) {
+// The two halves' combined images: relMSE between them (each against their
+// average, (a - b)^2 / (m^2 + 0.01)) and |a - b| / 2 per channel.
+NoiseEstimate halves_noise(const Film& a, const Film& b) {
     const LayeredImage ia = a.to_image(), ib = b.to_image();
     const ImageLayer& la = *ia.find("");
     const ImageLayer& lb = *ib.find("");
-    // Symmetric: each half against their average, (a - b)^2 / (m^2 + 0.01).
+    NoiseEstimate noise;
+    noise.half_difference.resize(la.rgb.size());
     double sum = 0.0;
     for (size_t i = 0; i < la.rgb.size(); ++i) {
         const double m = 0.5 * (static_cast<double>(la.rgb[i]) + lb.rgb[i]);
         const double d = static_cast<double>(la.rgb[i]) - lb.rgb[i];
         sum += d * d / (m * m + 0.01);
+        noise.half_difference[i] = static_cast<float>(0.5 * std::abs(d));
     }
-    return la.rgb.empty() ? 0.0 : sum / static_cast<double>(la.rgb.size());
+    noise.halves_relmse = la.rgb.empty() ? 0.0 : sum / static_cast<double>(la.rgb.size());
+    noise.estimated_relmse = noise.halves_relmse / 4.0;
+    return noise;
 }
 
 RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_t seed,
@@ -202,9 +209,7 @@ RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_
     RenderResult a = render_once(scene, half, seed, half_control);
     if (interrupted(control)) return a;
     RenderResult b = render_once(scene, half, seed + 1, half_control);
-    NoiseEstimate noise;
-    noise.halves_relmse = halves_relmse(a.film, b.film);
-    noise.estimated_relmse = noise.halves_relmse / 4.0;
+    NoiseEstimate noise = halves_noise(a.film, b.film);
     a.film.merge(b.film);
     a.gather.accumulate(b.gather);
     add_shoot_stats(a.shoot, b.shoot);
@@ -213,7 +218,7 @@ RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_
     a.photon_map_bytes = std::max(a.photon_map_bytes, b.photon_map_bytes);
     a.illum_map_bytes = std::max(a.illum_map_bytes, b.illum_map_bytes);
     a.iterations += b.iterations;
-    a.noise = noise;
+    a.noise = std::move(noise);
     return a;
 }
 

@@ -48,6 +48,10 @@ namespace caustica {
 struct NoiseEstimate {
     double halves_relmse = 0.0;     // relMSE between the halves' combined images
     double estimated_relmse = 0.0;  // of their average against the converged image: 1/4 of it
+    // Per pixel and channel |a - b| / 2 of the halves' combined images: its
+    // square estimates the squared error of their average, so the noise of
+    // any region follows (written as the layer "noise").
+    std::vector<float> half_difference;
 };
 
 struct RenderResult {

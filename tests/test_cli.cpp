@@ -127,7 +127,7 @@ TEST(Cli, ReferencePresetRecordsItsNoiseAndDiagnostics) {
     ASSERT_EQ(r.status, 0) << r.output;
     const LayeredImage image = read_image(dir.file("out/glass.exr"));
     for (const char* layer : {"", "caustic", "illummap_texels", "photon_density", "radius",
-                              "albedo", "variance"}) {
+                              "albedo", "variance", "noise"}) {
         const ImageLayer* l = image.find(layer);
         ASSERT_TRUE(l) << layer;
         for (float v : l->rgb) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f) << layer;

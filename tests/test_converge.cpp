@@ -2,7 +2,9 @@
 // requested and actual time, the charts, and clear errors for bad input.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "core/image_io.h"
@@ -56,10 +58,11 @@ std::vector<std::vector<std::string>> read_csv(const std::string& path) {
     return rows;
 }
 
-// The scene and a reference of it (256 spp), made once for all the cases.
+// The scene and a reference of it (256 spp), made once for all the cases,
+// and one made as two halves (with its "noise" layer).
 struct ConvergeScene {
     TempDir dir;
-    std::string scene, reference;
+    std::string scene, reference, halves_reference;
     ConvergeScene() {
         scene = dir.write("glass/scene.toml", kScene);
         dir.write("glass/passes.toml", "[shoot]\nphotons = 20000\n[gather]\nspp = 4\n");
@@ -67,6 +70,11 @@ struct ConvergeScene {
                                                   " --set gather.spp=256 --quiet");
         EXPECT_EQ(r.status, 0) << r.output;
         reference = dir.file("ref/glass.exr");
+        const RunResult h = testing::run_caustica("render " + scene + " --out " + dir.file("halves") +
+                                                  " --set gather.spp=64 --set output.noise_estimate=true" +
+                                                  " --quiet");
+        EXPECT_EQ(h.status, 0) << h.output;
+        halves_reference = dir.file("halves/glass.exr");
     }
 };
 
@@ -76,9 +84,10 @@ protected:
         static const ConvergeScene shared;
         scene_ = shared.scene;
         reference_ = shared.reference;
+        halves_reference_ = shared.halves_reference;
     }
     TempDir dir_;  // this case's output
-    std::string scene_, reference_;
+    std::string scene_, reference_, halves_reference_;
 };
 
 TEST_F(Converge, WritesARowPerRenderAndTheCharts) {
@@ -92,7 +101,8 @@ TEST_F(Converge, WritesARowPerRenderAndTheCharts) {
     const std::vector<std::string> header = {
         "method", "requested_seconds", "seconds", "spp", "photons", "iterations", "seed", "repeat",
         "rmse", "relmse", "mae", "mean_ratio", "ssim", "caustic_rmse", "caustic_relmse",
-        "caustic_mae", "caustic_mean_ratio", "caustic_ssim"};
+        "caustic_mae", "caustic_mean_ratio", "caustic_ssim", "reference_relmse",
+        "reference_caustic_relmse"};
     EXPECT_EQ(rows[0], header);
     for (size_t i = 1; i < rows.size(); ++i) {
         ASSERT_EQ(rows[i].size(), header.size());
@@ -103,6 +113,8 @@ TEST_F(Converge, WritesARowPerRenderAndTheCharts) {
         EXPECT_GT(std::stod(rows[i][14]), 0.0) << "caustic relmse";
         EXPECT_EQ(rows[i][7], (i % 2) ? "0" : "1") << "repeats alternate";
         EXPECT_EQ(rows[i][4] == "0", rows[i][0] == "pathtraced") << "only the hybrid shoots";
+        EXPECT_EQ(rows[i][18], "") << "a reference without halves: its noise is not known";
+        EXPECT_EQ(rows[i][19], "");
     }
     // Longer budgets take more samples.
     EXPECT_GT(std::stoi(rows[3][3]), std::stoi(rows[1][3]));
@@ -110,6 +122,29 @@ TEST_F(Converge, WritesARowPerRenderAndTheCharts) {
         const LayeredImage chart = read_image(dir_.file(png));
         EXPECT_GT(chart.width, 300) << png;
     }
+}
+
+// A reference made as two halves carries its noise layer; converge reports
+// the reference's own relative MSE from it: over the whole image exactly the
+// figure the render put in stats.json, and over the region a number of its own.
+TEST_F(Converge, ReportsTheReferencesOwnNoise) {
+    const RunResult r = testing::run_caustica(
+        "converge " + scene_ + " --reference " + halves_reference_ + " --methods default" +
+        " --times 0.3 --region 8,8,16,16 --no-chart --out " + dir_.file("conv"));
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_NE(r.output.find("the reference's own noise"), std::string::npos) << r.output;
+    const auto rows = read_csv(dir_.file("conv/convergence.csv"));
+    ASSERT_EQ(rows.size(), 2u);
+    ASSERT_EQ(rows[1].size(), 20u);
+    std::ifstream in(std::filesystem::path(halves_reference_).replace_extension(".stats.json"));
+    const std::string stats((std::istreambuf_iterator<char>(in)), {});
+    const size_t at = stats.find("\"estimated_relmse\": ");
+    ASSERT_NE(at, std::string::npos) << stats;
+    const double recorded = std::stod(stats.substr(at + 20));
+    EXPECT_NEAR(std::stod(rows[1][18]), recorded, 1e-5 * recorded);
+    const double region = std::stod(rows[1][19]);
+    EXPECT_GT(region, 0.0);
+    EXPECT_NE(rows[1][19], rows[1][18]);
 }
 
 struct ConvergeError {

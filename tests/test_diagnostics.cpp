@@ -198,6 +198,27 @@ TEST(NoiseEstimate, PredictsTheErrorAgainstAConvergedRender) {
         << r.noise->estimated_relmse;
     std::printf("noise estimate: predicted %.5f, measured %.5f +- %.5f\n", expected, terms.mean,
                 terms.standard_error());
+
+    // The per-pixel layer |a - b| / 2: over the whole image its squares give
+    // the same figure; over a part of it (the left half), the error there.
+    const std::vector<float>& half = r.noise->half_difference;
+    ASSERT_EQ(half.size(), x.size());
+    double whole = 0.0;
+    RunningStats predicted_left, measured_left;
+    for (size_t i = 0; i < x.size(); ++i) {
+        const double h = half[i];
+        ASSERT_TRUE(std::isfinite(h) && h >= 0.0);
+        whole += h * h / (static_cast<double>(x[i]) * x[i] + 0.01);
+        if ((i / 3) % 24 >= 12) continue;
+        const double r2 = static_cast<double>(ref_rgb[i]) * ref_rgb[i] + 0.01;
+        const double d = x[i] - ref_rgb[i];
+        predicted_left.add(h * h / r2);
+        measured_left.add(d * d / r2);
+    }
+    EXPECT_NEAR(whole / x.size(), r.noise->estimated_relmse, 1e-6 * r.noise->estimated_relmse);
+    const double sigma_left = std::hypot(measured_left.standard_error(), predicted_left.standard_error());
+    EXPECT_NEAR(measured_left.mean, predicted_left.mean * (1.0 + 32.0 / 2048.0), 4.5 * sigma_left)
+        << "left half: measured " << measured_left.mean << ", predicted " << predicted_left.mean;
 }
 
 }  // namespace

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Renders the reference image of every shipped scene with --preset reference
+# (progressive photon mapping at every diffuse vertex, two independent halves)
+# into DIR/<scene>/<scene>.exr, for `caustica converge --reference`.
+#
+#   bash scripts/make-references.sh [DIR] [SCENE ...]
+#
+# DIR defaults to refs/; SCENE defaults to all six. The references are fixed by
+# their iteration counts, not by wall time, so the same build makes the same
+# images on any machine (the seed is fixed too). Times below are for 2 cores;
+# docs/accuracy.md lists each reference's noise (stats.json "noise").
+# CAUSTICA_BIN overrides the binary (default build/bin/caustica).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bin=${CAUSTICA_BIN:-build/bin/caustica}
+out=${1:-refs}
+shift || true
+
+# scene | extra settings laid over --preset reference | about
+declare -A extra=(
+    [cornell-glass]="--set caustic.iterations=520"                          # 10 min
+    [crystal-cabinet]="--set caustic.iterations=380"                        # 10 min
+    [gem]="--set caustic.iterations=250"                                    # 5 min
+    [tumbler]="--set caustic.iterations=420"                                # 5 min
+    # The wine glass's and the ring's caustics are sharp lines that the
+    # scenes' own configurations resolve with ~10^8 photons per estimate:
+    # 4M photons per iteration (16x the preset's) keep the reference's
+    # starting radius below theirs.
+    [crystal-spot]="--set shoot.photons=4000000 --set caustic.iterations=200" # 10 min
+    [ring-caustic]="--set shoot.photons=4000000 --set caustic.iterations=260" # 8 min
+)
+scenes=("$@")
+[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic)
+for s in "${scenes[@]}"; do
+    [ -n "${extra[$s]+x}" ] || { echo "make-references: unknown scene '$s'" >&2; exit 2; }
+    echo "== $s"
+    # shellcheck disable=SC2086
+    "$bin" render "scenes/$s/scene.toml" --preset reference ${extra[$s]} \
+        --seed 1 --out "$out/$s" --quiet
+    grep -A3 '"noise"' "$out/$s/$s.stats.json" | tr -d '\n '; echo
+done
