@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <set>
 
 #include "core/image_io.h"
 #include "core/image_metrics.h"
@@ -114,6 +116,28 @@ INSTANTIATE_TEST_SUITE_P(
                       SmokeCase{"ring-caustic", 0.30f, 0.43f, 0.50f, 0.60f, 3.2},
                       SmokeCase{"crystal-spot", 0.25f, 0.57f, 0.43f, 0.70f, 3.7}),
     [](const auto& p) { return testing::test_name(p.param.scene); });
+
+// The accuracy scripts know every shipped scene: each scene folder has an
+// entry ("[name]=") in scripts/make-references.sh and scripts/make-accuracy.sh,
+// and neither names a scene that is not shipped.
+TEST(ShippedScenes, EveryOneHasAReferenceAndAConvergenceRecipe) {
+    std::set<std::string> shipped;
+    for (const auto& entry : std::filesystem::directory_iterator(testing::source_path("scenes"))) {
+        if (std::filesystem::exists(entry.path() / "scene.toml")) {
+            shipped.insert(entry.path().filename().string());
+        }
+    }
+    ASSERT_GE(shipped.size(), 6u);
+    for (const char* script : {"scripts/make-references.sh", "scripts/make-accuracy.sh"}) {
+        const std::string text = testing::read_text(testing::source_path(script));
+        std::set<std::string> named;
+        for (size_t at = text.find("\n    ["); at != std::string::npos; at = text.find("\n    [", at + 1)) {
+            const size_t end = text.find("]=", at);
+            if (end != std::string::npos) named.insert(text.substr(at + 6, end - at - 6));
+        }
+        EXPECT_EQ(named, shipped) << script;
+    }
+}
 
 }  // namespace
 }  // namespace caustica

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Regenerates the convergence charts of docs/accuracy.md: `caustica converge`
+# for every shipped scene against its reference, then copies each scene's
+# CSV and charts to docs/accuracy/<scene>.{csv,png,caustic.png}.
+#
+#   bash scripts/make-accuracy.sh [REFS] [SCENE ...]
+#
+# REFS (default refs/) holds the references of scripts/make-references.sh;
+# cornell-glass is measured against ../shared/refs/cornell-glass-pbrt.exr, the
+# independent pbrt-v4 reference, when it is there, else against REFS. Run it on
+# a quiet machine: the budgets are wall time. About 75 minutes on 2 cores.
+# CAUSTICA_BIN overrides the binary (default build/bin/caustica).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bin=${CAUSTICA_BIN:-build/bin/caustica}
+refs=${1:-refs}
+shift || true
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+# scene -> converge options (besides --reference)
+declare -A opts=(
+    [cornell-glass]="--methods default,progressive,pathtraced --times 7.5,15,30,60 --repeats 3
+                     --region 250,344,308,368 --mask-emitters 20
+                     --baseline docs/accuracy/pbrt-cornell-glass.csv"
+    [crystal-cabinet]="--methods default,progressive,pathtraced,illummap --times 5,10,20,40
+                       --caustic-layer caustic"
+    [gem]="--methods default,progressive,pathtraced,illummap --times 5,10,20,40
+           --caustic-layer caustic"
+    [tumbler]="--methods default,progressive,pathtraced,illummap --times 5,10,20,40
+               --caustic-layer caustic"
+    # Their default shoots ~10^8 photons before the first sample (about 30 s).
+    [crystal-spot]="--methods default,progressive,pathtraced,photonmap --times 20,40,80
+                    --caustic-layer caustic"
+    [ring-caustic]="--methods default,progressive,pathtraced,photonmap --times 20,40,80
+                    --caustic-layer caustic"
+)
+scenes=("$@")
+[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic)
+mkdir -p docs/accuracy
+for s in "${scenes[@]}"; do
+    [ -n "${opts[$s]+x}" ] || { echo "make-accuracy: unknown scene '$s'" >&2; exit 2; }
+    ref="$refs/$s/$s.exr"
+    if [ "$s" = cornell-glass ] && [ -f ../shared/refs/cornell-glass-pbrt.exr ]; then
+        ref=../shared/refs/cornell-glass-pbrt.exr
+    fi
+    [ -f "$ref" ] || { echo "make-accuracy: no reference $ref (bash scripts/make-references.sh)" >&2; exit 2; }
+    echo "== $s against $ref"
+    # shellcheck disable=SC2086
+    "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${opts[$s]} --out "$work/$s"
+    cp "$work/$s/convergence.csv" "docs/accuracy/$s.csv"
+    cp "$work/$s/convergence.png" "docs/accuracy/$s.png"
+    cp "$work/$s/convergence_caustic.png" "docs/accuracy/$s.caustic.png"
+done
