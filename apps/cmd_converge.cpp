@@ -324,7 +324,10 @@ void add_converge_command(CLI::App& app) {
         "--repeats. Methods: default (the scene's passes.toml), " + builtin_preset_names() +
             ", or a TOML file laid over passes.toml like a preset.");
     cmd->add_option("scene", o->config.scene, "scene file (scene.toml)")->required()->check(CLI::ExistingFile);
-    cmd->add_option("--reference", o->reference, "reference image (EXR) of the same size")->required();
+    cmd->add_option("--reference", o->reference,
+                    "reference image (EXR) of the same size; its \"noise\" layer (renders with\n"
+                    "output.noise_estimate, e.g. --preset reference) gives its own noise")
+        ->required();
     cmd->add_option("--methods", o->methods, "comma-separated methods")->required()->delimiter(',');
     cmd->add_option("--times", o->times, "comma-separated wall-time budgets in seconds")
         ->required()
