@@ -98,7 +98,10 @@ std::vector<LayerPair> select_layers(const CompareOptions& o, const LayeredImage
                          &named_layer(b, o.reference, "--layer", name)});
     }
     if (!o.layers.empty()) return pairs;
+    // Every layer both files have, but not their noise estimates (reported
+    // apart, as each file's own noise; --layer noise compares them).
     for (const ImageLayer& layer : a.layers) {
+        if (layer.name == "noise") continue;
         if (const ImageLayer* ref = b.find(layer.name)) pairs.push_back({&layer, ref});
     }
     if (pairs.empty()) {
@@ -150,6 +153,22 @@ CompareDomain make_domain(const CompareOptions& o, const LayeredImage& a, const 
     return domain;
 }
 
+// Each file's own noise over the domain, from its "noise" layer (renders
+// with output.noise_estimate), in relmse's units against the reference's
+// combined image: two converged but noisy images differ by about their sum.
+struct OwnNoise {
+    std::optional<double> image, reference;
+};
+
+OwnNoise own_noise(const LayeredImage& a, const LayeredImage& b, const CompareDomain& domain) {
+    OwnNoise n;
+    const ImageLayer* ref = b.find("");
+    if (!ref) return n;
+    if (const ImageLayer* l = a.find("noise")) n.image = noise_relmse(*l, *ref, domain);
+    if (const ImageLayer* l = b.find("noise")) n.reference = noise_relmse(*l, *ref, domain);
+    return n;
+}
+
 struct LayerResult {
     std::string a, b;  // display names
     ImageMetrics metrics;
@@ -158,7 +177,7 @@ struct LayerResult {
 };
 
 nlohmann::ordered_json to_json(const CompareOptions& o, const CompareDomain& domain,
-                               const std::vector<LayerResult>& results) {
+                               const std::vector<LayerResult>& results, const OwnNoise& noise) {
     nlohmann::ordered_json j;
     j["image"] = o.image;
     j["reference"] = o.reference;
@@ -184,6 +203,9 @@ nlohmann::ordered_json to_json(const CompareOptions& o, const CompareDomain& dom
                                {"ssim", m.ssim},
                                {"pixels", m.pixels}});
     }
+    j["image_noise_relmse"] = noise.image ? nlohmann::ordered_json(*noise.image) : nullptr;
+    j["reference_noise_relmse"] =
+        noise.reference ? nlohmann::ordered_json(*noise.reference) : nullptr;
     if (!o.diff.empty()) j["diff"] = o.diff;
     return j;
 }
@@ -197,7 +219,7 @@ std::string number(double v) {
 }
 
 void print_table(const CompareOptions& o, const CompareDomain& domain,
-                 const std::vector<LayerResult>& results) {
+                 const std::vector<LayerResult>& results, const OwnNoise& noise) {
     std::printf("image      %s\n", o.image.c_str());
     std::printf("reference  %s\n", o.reference.c_str());
     std::printf("region     %s of %dx%d\n", domain.region.to_string().c_str(), domain.width,
@@ -210,6 +232,11 @@ void print_table(const CompareOptions& o, const CompareDomain& domain,
         std::printf("mask       none\n");
     }
     std::printf("ssim       %s\n", kSsimWindow);
+    if (noise.image || noise.reference) {
+        std::printf("noise      own relmse from the noise layers (two halves): image %s, reference %s\n",
+                    noise.image ? number(*noise.image).c_str() : "unknown",
+                    noise.reference ? number(*noise.reference).c_str() : "unknown");
+    }
     if (!o.diff.empty()) {
         std::printf("diff       %s (relative error of %s, log scale)\n", o.diff.c_str(),
                     results.front().label().c_str());
@@ -252,6 +279,7 @@ void run_compare(const CompareOptions& o) {
     const CompareDomain domain = make_domain(o, a, b);
     const std::vector<LayerPair> pairs = select_layers(o, a, b);
 
+    const OwnNoise noise = own_noise(a, b, domain);
     std::vector<LayerResult> results;
     for (const LayerPair& p : pairs) {
         results.push_back(
@@ -264,9 +292,9 @@ void run_compare(const CompareOptions& o) {
         write_png_rgb8(o.diff, diagram.width, diagram.height, diagram.rgb);
     }
     if (o.json) {
-        std::printf("%s\n", to_json(o, domain, results).dump(2).c_str());
+        std::printf("%s\n", to_json(o, domain, results, noise).dump(2).c_str());
     } else {
-        print_table(o, domain, results);
+        print_table(o, domain, results, noise);
     }
 }
 

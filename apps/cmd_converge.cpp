@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -50,6 +51,7 @@ struct ConvergeOptions {
     uint64_t seed = 1;
     bool keep = false;
     bool no_chart = false;
+    std::string from;  // a --keep folder to measure again instead of rendering
 };
 
 // A method: a preset laid over the scene's passes.toml ("default": none).
@@ -111,12 +113,9 @@ Domains make_domains(const ConvergeOptions& o, const LayeredImage& ref) {
     return d;
 }
 
-// The reference's own noise in a domain, in the metric's units: with its
-// "noise" layer d = |a - b| / 2 of two independent halves (render with
-// output.noise_estimate), the reference r + d measured against r gives the
-// mean of d^2 / (r^2 + 0.01), which estimates the reference's relative MSE
-// against the converged image. Measured errors below it cannot be told
-// apart from the reference's noise.
+// The reference's own noise over each domain, from its "noise" layer (render
+// with output.noise_estimate): its relative MSE against the converged image
+// (noise_relmse). Measured errors near it are the reference's.
 struct ReferenceNoise {
     double whole = 0.0;
     std::optional<double> caustic;
@@ -125,12 +124,10 @@ struct ReferenceNoise {
 std::optional<ReferenceNoise> reference_noise(const LayeredImage& ref, const Domains& d) {
     const ImageLayer* noise = ref.find("noise");
     const ImageLayer& combined = *ref.find("");
-    if (!noise || noise->rgb.size() != combined.rgb.size()) return std::nullopt;
-    ImageLayer shifted = combined;
-    for (size_t i = 0; i < shifted.rgb.size(); ++i) shifted.rgb[i] += noise->rgb[i];
+    if (!noise) return std::nullopt;
     ReferenceNoise n;
-    n.whole = compare_layers(shifted, combined, d.whole).relmse;
-    if (d.caustic) n.caustic = compare_layers(shifted, combined, *d.caustic).relmse;
+    n.whole = noise_relmse(*noise, combined, d.whole);
+    if (d.caustic) n.caustic = noise_relmse(*noise, combined, *d.caustic);
     return n;
 }
 
@@ -177,9 +174,57 @@ std::string csv_text(const std::vector<Row>& rows, const std::optional<Reference
     return out.str();
 }
 
+// Where --keep writes a row's render: DIR/METHOD-Ts-REPEAT.exr.
+std::string kept_path(const std::string& dir, const Row& row) {
+    char name[256];
+    std::snprintf(name, sizeof name, "%s-%gs-%d.exr", row.method.c_str(), row.requested, row.repeat);
+    return (std::filesystem::path(dir) / name).string();
+}
+
+// The rows of a convergence.csv (their first eight columns; the metrics are
+// measured again). Throws InputError naming the file and line.
+std::vector<Row> read_rows(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) throw InputError(path, 0, "", "cannot read (is --from a converge --keep folder?)");
+    std::vector<Row> rows;
+    std::string line;
+    int number = 0;
+    while (std::getline(in, line)) {
+        if (++number == 1 || line.empty()) continue;
+        std::vector<std::string> cells;
+        std::stringstream cells_in(line);
+        for (std::string cell; std::getline(cells_in, cell, ',');) cells.push_back(cell);
+        Row r;
+        try {
+            if (cells.size() < 8) throw std::invalid_argument("too few columns");
+            r.method = cells[0];
+            r.requested = std::stod(cells[1]);
+            r.seconds = std::stod(cells[2]);
+            r.spp = std::stoi(cells[3]);
+            r.photons = std::stoull(cells[4]);
+            r.iterations = std::stoi(cells[5]);
+            r.seed = std::stoull(cells[6]);
+            r.repeat = std::stoi(cells[7]);
+        } catch (const std::exception&) {
+            throw InputError(path, number, "", "expected method,requested_seconds,seconds,spp,photons,"
+                                               "iterations,seed,repeat,...");
+        }
+        rows.push_back(r);
+    }
+    if (rows.empty()) throw InputError(path, 0, "", "holds no render");
+    return rows;
+}
+
 void check_options(const ConvergeOptions& o) {
-    if (o.methods.empty()) throw InputError(kCommandLine, 0, "--methods", "name at least one method");
-    if (o.times.empty()) throw InputError(kCommandLine, 0, "--times", "name at least one time");
+    if (!o.from.empty()) {
+        if (!o.methods.empty() || !o.times.empty()) {
+            throw InputError(kCommandLine, 0, "--from",
+                             "measures the renders kept in " + o.from + ": give no --methods or --times");
+        }
+    } else {
+        if (o.methods.empty()) throw InputError(kCommandLine, 0, "--methods", "name at least one method");
+        if (o.times.empty()) throw InputError(kCommandLine, 0, "--times", "name at least one time");
+    }
     for (double t : o.times) {
         if (!(t > 0.0) || !std::isfinite(t)) {
             throw InputError(kCommandLine, 0, "--times", "every time must be a positive number of seconds");
@@ -213,6 +258,30 @@ void draw_charts(const ConvergeOptions& o, const std::string& csv, const std::st
     }
 }
 
+// The renders a converge --keep run left in o.from, measured against
+// o.reference: the same CSV and charts without rendering again.
+void measure_kept(const ConvergeOptions& o, const LayeredImage& ref, const Domains& domains,
+                  const std::optional<ReferenceNoise>& noise, const std::string& title) {
+    std::vector<Row> rows = read_rows((std::filesystem::path(o.from) / "convergence.csv").string());
+    for (Row& row : rows) {
+        const std::string path = kept_path(o.from, row);
+        if (!std::filesystem::exists(path)) {
+            throw InputError(path, 0, "", "no such file: the run did not keep its renders (--keep)");
+        }
+        const LayeredImage image = read_image(path);
+        if (image.width != ref.width || image.height != ref.height || !image.find("")) {
+            throw InputError(path, 0, "", "is not a render of the reference's size");
+        }
+        row.whole = compare_layers(*image.find(""), *ref.find(""), domains.whole);
+        if (domains.caustic) row.caustic = compare_layers(*image.find(""), *ref.find(""), *domains.caustic);
+    }
+    std::filesystem::create_directories(o.out_dir);
+    const std::string csv = (std::filesystem::path(o.out_dir) / "convergence.csv").string();
+    write_text_file_atomic(csv, csv_text(rows, noise));
+    log_info("measured the " + std::to_string(rows.size()) + " renders of " + o.from + "; wrote " + csv);
+    if (!o.no_chart) draw_charts(o, csv, title);
+}
+
 void run_converge(const ConvergeOptions& o) {
     check_options(o);
     std::vector<Method> methods;
@@ -224,6 +293,9 @@ void run_converge(const ConvergeOptions& o) {
         PassConfig c = PassConfig::load(o.config.passes_file(), layers, o.config.overrides);
         c.output = OutputConfig{};  // plain renders: no halves, no diagnostics
         configs.push_back(c);
+    }
+    if (!o.from.empty() && std::filesystem::absolute(o.from) == std::filesystem::absolute(o.out_dir)) {
+        throw InputError(kCommandLine, 0, "--out", "must differ from --from (its CSV is read)");
     }
     if (!std::filesystem::exists(o.reference)) throw InputError(o.reference, 0, "", "no such file");
     const LayeredImage ref = read_image(o.reference);
@@ -245,6 +317,7 @@ void run_converge(const ConvergeOptions& o) {
         log_info("the reference has no \"noise\" layer (render it with output.noise_estimate = "
                  "true): its own noise is not known");
     }
+    if (!o.from.empty()) return measure_kept(o, ref, domains, noise, scene.name);
     std::filesystem::create_directories(o.out_dir);
 
     std::optional<tbb::global_control> threads;
@@ -286,9 +359,7 @@ void run_converge(const ConvergeOptions& o) {
                     row.caustic = compare_layers(*image.find(""), *ref.find(""), *domains.caustic);
                 }
                 if (o.keep) {
-                    char name[256];
-                    std::snprintf(name, sizeof name, "%s-%gs-%d.exr", row.method.c_str(), t, rep);
-                    write_exr((std::filesystem::path(o.out_dir) / name).string(), image,
+                    write_exr(kept_path(o.out_dir, row), image,
                               {{"caustica:config", configs[m].to_toml()}});
                 }
                 rows.push_back(row);
@@ -328,9 +399,9 @@ void add_converge_command(CLI::App& app) {
                     "reference image (EXR) of the same size; its \"noise\" layer (renders with\n"
                     "output.noise_estimate, e.g. --preset reference) gives its own noise")
         ->required();
-    cmd->add_option("--methods", o->methods, "comma-separated methods")->required()->delimiter(',');
-    cmd->add_option("--times", o->times, "comma-separated wall-time budgets in seconds")
-        ->required()
+    cmd->add_option("--methods", o->methods, "comma-separated methods (required unless --from)")
+        ->delimiter(',');
+    cmd->add_option("--times", o->times, "comma-separated wall-time budgets in seconds (required unless --from)")
         ->delimiter(',');
     cmd->add_option("--repeats", o->repeats, "renders per method and time, seeds SEED, SEED+1, ...")
         ->check(CLI::Range(1, 1000))
@@ -355,6 +426,10 @@ void add_converge_command(CLI::App& app) {
     cmd->add_option("--seed", o->seed, "seed of the first repeat")->capture_default_str();
     cmd->add_flag("--keep", o->keep, "also write every render as OUT/METHOD-Ts-REPEAT.exr");
     cmd->add_flag("--no-chart", o->no_chart, "write the CSV only");
+    cmd->add_option("--from", o->from,
+                    "render nothing: measure the renders a --keep run left in this folder against\n"
+                    "--reference (e.g. a better reference) and write OUT's CSV and charts")
+        ->check(CLI::ExistingDirectory);
     cmd->callback([o] { run_converge(*o); });
 }
 

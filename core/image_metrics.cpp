@@ -129,6 +129,26 @@ std::string ImageMetrics::to_string() const {
            format_double(ssim) + ", pixels " + std::to_string(pixels) + "}";
 }
 
+double noise_relmse(const ImageLayer& noise, const ImageLayer& reference,
+                    const CompareDomain& domain) {
+    check_domain(noise, reference, domain);
+    double sum = 0.0;
+    uint64_t n = 0;
+    for (int y = domain.region.y0; y < domain.region.y1; ++y) {
+        for (int x = domain.region.x0; x < domain.region.x1; ++x) {
+            if (!domain.includes(x, y)) continue;
+            const float* pn = pixel(noise, domain.width, x, y);
+            const float* pr = pixel(reference, domain.width, x, y);
+            for (int c = 0; c < 3; ++c) {
+                const double v = pn[c], r = pr[c];
+                sum += v * v / (r * r + 0.01);
+            }
+            n += 3;
+        }
+    }
+    return n > 0 ? sum / static_cast<double>(n) : kNaN;
+}
+
 ImageMetrics compare_layers(const ImageLayer& image, const ImageLayer& reference,
                             const CompareDomain& domain) {
     check_domain(image, reference, domain);

@@ -84,6 +84,13 @@ struct ImageMetrics {
 ImageMetrics compare_layers(const ImageLayer& image, const ImageLayer& reference,
                             const CompareDomain& domain);
 
+// The own relative MSE of an image that carries a "noise" layer n (|a - b| / 2
+// of two independent halves a, b, so E[n^2] is its variance): the mean of
+// n^2 / (r^2 + 0.01) over the domain's pixels and channels, in relmse's units,
+// r being the reference the image is measured against. NaN with no pixel.
+double noise_relmse(const ImageLayer& noise, const ImageLayer& reference,
+                    const CompareDomain& domain);
+
 // The value SSIM is computed on: luma of tone-mapped RGB,
 // 0.2126 t(R) + 0.7152 t(G) + 0.0722 t(B) with t(v) = clamp(v, 0, 1)^(1/2.2).
 double ssim_luma(const float* rgb);

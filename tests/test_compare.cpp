@@ -67,6 +67,19 @@ TEST(ImageMetrics, ConstantOffsetGivesTheOffset) {
     EXPECT_LT(m.ssim, 1.0);
 }
 
+TEST(ImageMetrics, NoiseRelmseByHand) {
+    // noise 0.1 over reference 0: 0.01 / (0 + 0.01) = 1; over reference 0.5:
+    // 0.01 / 0.26; a rectangle of the right half sees only the second.
+    const ImageLayer noise = constant_layer(0.1f);
+    const ImageLayer ref = make_layer("", kW, kH, [](int x, int, int) { return x < kW / 2 ? 0.0f : 0.5f; });
+    CompareDomain d = CompareDomain::whole(kW, kH);
+    EXPECT_NEAR(noise_relmse(noise, ref, d), 0.5 * (1.0 + 0.01 / 0.26), 1e-6);
+    d.region = {kW / 2, 0, kW, kH};
+    EXPECT_NEAR(noise_relmse(noise, ref, d), 0.01 / 0.26, 1e-6);
+    d.excluded.assign(size_t(kW) * kH, 1);
+    EXPECT_TRUE(std::isnan(noise_relmse(noise, ref, d))) << "no pixel left";
+}
+
 TEST(ImageMetrics, ConstantImagesByHand) {
     // r = 0.5, x = 1: rmse = mae = 0.5, relmse = 0.25 / (0.25 + 0.01),
     // mean ratio 2; SSIM of two flat fields is (2 mu_x mu_r + C1) / (mu_x^2 +
@@ -358,6 +371,26 @@ TEST(CompareCli, JsonWithRegionAndNamedLayer) {
     const RunResult c = run("compare " + a + " " + b + " --layer combined --json");
     ASSERT_EQ(c.status, 0) << c.output;
     EXPECT_TRUE(contains(c.output, "\"rmse\": 0.5")) << c.output;
+}
+
+// Files made as two halves carry a "noise" layer: compare reports each
+// file's own noise instead of comparing the noise layers as images.
+TEST(CompareCli, ReportsEachFilesOwnNoise) {
+    TempDir dir;
+    ImageLayer noise = constant_layer(0.1f);
+    noise.name = "noise";
+    const std::string a = write_image(dir, "a.exr", {offset_layer("", 0.5f), noise});
+    const std::string b = write_image(dir, "b.exr", {constant_layer(0.0f)});
+    const RunResult r = run("compare " + a + " " + b);
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_TRUE(contains(r.output, "noise      own relmse from the noise layers (two halves): image 1, "
+                                   "reference unknown"))
+        << r.output;
+    EXPECT_EQ(occurrences(r.output, "\nnoise "), 1) << "no row for the noise layer\n" << r.output;
+    const RunResult j = run("compare " + a + " " + b + " --json");
+    ASSERT_EQ(j.status, 0) << j.output;
+    EXPECT_TRUE(contains(j.output, "\"image_noise_relmse\": 1.0")) << j.output;
+    EXPECT_TRUE(contains(j.output, "\"reference_noise_relmse\": null")) << j.output;
 }
 
 TEST(CompareCli, TwoLayersOfOneFile) {

@@ -147,6 +147,37 @@ TEST_F(Converge, ReportsTheReferencesOwnNoise) {
     EXPECT_NE(rows[1][19], rows[1][18]);
 }
 
+// --from measures a --keep run's renders again without rendering: against
+// the same reference it reproduces the run's CSV cell for cell; against
+// another (here the one made as two halves) it gives other errors and that
+// reference's own noise.
+TEST_F(Converge, MeasuresKeptRendersAgainstAnotherReference) {
+    const RunResult r = testing::run_caustica(
+        "converge " + scene_ + " --reference " + reference_ + " --methods default,pathtraced" +
+        " --times 0.3 --region 8,8,16,16 --keep --no-chart --out " + dir_.file("conv"));
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_TRUE(std::filesystem::exists(dir_.file("conv/pathtraced-0.3s-0.exr")));
+    const RunResult same = testing::run_caustica(
+        "converge " + scene_ + " --reference " + reference_ + " --region 8,8,16,16 --no-chart" +
+        " --from " + dir_.file("conv") + " --out " + dir_.file("same"));
+    ASSERT_EQ(same.status, 0) << same.output;
+    EXPECT_EQ(testing::read_text(dir_.file("same/convergence.csv")),
+              testing::read_text(dir_.file("conv/convergence.csv")));
+    const RunResult other = testing::run_caustica(
+        "converge " + scene_ + " --reference " + halves_reference_ + " --region 8,8,16,16" +
+        " --from " + dir_.file("conv") + " --out " + dir_.file("other"));
+    ASSERT_EQ(other.status, 0) << other.output;
+    const auto first = read_csv(dir_.file("conv/convergence.csv"));
+    const auto again = read_csv(dir_.file("other/convergence.csv"));
+    ASSERT_EQ(again.size(), 3u);
+    for (size_t i = 1; i < again.size(); ++i) {
+        for (size_t c = 0; c < 8; ++c) EXPECT_EQ(again[i][c], first[i][c]) << "column " << c;
+        EXPECT_NE(again[i][9], first[i][9]) << "another reference, another error";
+        EXPECT_GT(std::stod(again[i][18]), 0.0) << "its own noise";
+    }
+    EXPECT_TRUE(std::filesystem::exists(dir_.file("other/convergence.png")));
+}
+
 struct ConvergeError {
     const char* args;
     const char* expect;
@@ -178,7 +209,11 @@ INSTANTIATE_TEST_SUITE_P(
         ConvergeError{"SCENE --reference REF --methods default --times 1 --caustic-layer nope",
                       "no layer \"nope\""},
         ConvergeError{"SCENE --reference REF --methods default --times 1 --set gather.sp=2",
-                      "gather.sp: unknown key"}),
+                      "gather.sp: unknown key"},
+        ConvergeError{"SCENE --reference REF --times 1", "--methods: name at least one method"},
+        ConvergeError{"SCENE --reference REF --methods default --times 1 --from /tmp",
+                      "give no --methods or --times"},
+        ConvergeError{"SCENE --reference REF --from /", "cannot read"}),
     [](const auto& p) { return std::to_string(p.index); });
 
 }  // namespace
