@@ -7,7 +7,8 @@
 #
 # REFS (default refs/) holds the references of scripts/make-references.sh;
 # cornell-glass is measured against ../shared/refs/cornell-glass-pbrt.exr, the
-# independent pbrt-v4 reference, when it is there, else against REFS. Run it on
+# independent pbrt-v4 reference, when it is there, and the same renders again
+# against REFS's (converge --from; docs/accuracy/cornell-glass.own.*). Run it on
 # a quiet machine: the budgets are wall time. About 75 minutes on 2 cores.
 # CAUSTICA_BIN overrides the binary (default build/bin/caustica).
 set -euo pipefail
@@ -21,8 +22,7 @@ trap 'rm -rf "$work"' EXIT
 # scene -> converge options (besides --reference)
 declare -A opts=(
     [cornell-glass]="--methods default,progressive,pathtraced --times 7.5,15,30,60 --repeats 3
-                     --region 250,344,308,368 --mask-emitters 20
-                     --baseline docs/accuracy/pbrt-cornell-glass.csv"
+                     --region 250,344,308,368 --mask-emitters 20"
     [crystal-cabinet]="--methods default,progressive,pathtraced,illummap --times 5,10,20,40
                        --caustic-layer caustic"
     [gem]="--methods default,progressive,pathtraced,illummap --times 5,10,20,40
@@ -46,9 +46,26 @@ for s in "${scenes[@]}"; do
     fi
     [ -f "$ref" ] || { echo "make-accuracy: no reference $ref (bash scripts/make-references.sh)" >&2; exit 2; }
     echo "== $s against $ref"
-    # shellcheck disable=SC2086
-    "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${opts[$s]} --out "$work/$s"
+    own="$refs/$s/$s.exr"
+    if [ "$ref" != "$own" ]; then
+        # The pbrt-v4 reference: its figures at 60 s on the charts, and every
+        # render kept to be measured against the project's own reference.
+        # shellcheck disable=SC2086
+        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${opts[$s]} \
+            --baseline docs/accuracy/pbrt-$s.csv --keep --out "$work/$s"
+    else
+        # shellcheck disable=SC2086
+        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${opts[$s]} --out "$work/$s"
+    fi
     cp "$work/$s/convergence.csv" "docs/accuracy/$s.csv"
     cp "$work/$s/convergence.png" "docs/accuracy/$s.png"
     cp "$work/$s/convergence_caustic.png" "docs/accuracy/$s.caustic.png"
+    if [ "$ref" != "$own" ] && [ -f "$own" ]; then
+        echo "== $s again against $own"
+        "$bin" converge "scenes/$s/scene.toml" --reference "$own" --from "$work/$s" \
+            --region 250,344,308,368 --mask-emitters 20 --out "$work/$s-own"
+        cp "$work/$s-own/convergence.csv" "docs/accuracy/$s.own.csv"
+        cp "$work/$s-own/convergence.png" "docs/accuracy/$s.own.png"
+        cp "$work/$s-own/convergence_caustic.png" "docs/accuracy/$s.own.caustic.png"
+    fi
 done
