@@ -10,6 +10,9 @@ seconds; error bars span the repeats' minimum to maximum. A baseline CSV
 CSV has the reference's own noise (reference_relmse, reference_caustic_relmse),
 a dashed line marks it: errors near it are the reference's, not the method's.
 
+It also writes OUT/convergence.md: per method the median relative MSE at
+each time and the least-squares slope of log error against log time.
+
 Usage: plot_convergence.py CONVERGENCE.csv --out DIR [--title T] [--baseline B.csv]
 """
 import argparse
@@ -39,7 +42,8 @@ def number(text):
 
 
 def series(rows, metric):
-    """method -> sorted list of (seconds median, value median, value min, value max)."""
+    """method -> list of (seconds median, value median, value min, value max,
+    requested seconds), by requested time."""
     groups = {}
     for r in rows:
         v = number(r.get(metric))
@@ -50,10 +54,11 @@ def series(rows, metric):
     out = {}
     for method, by_time in groups.items():
         points = []
-        for _, runs in sorted(by_time.items()):
+        for requested, runs in sorted(by_time.items()):
             secs = [s for s, _ in runs]
             vals = [v for _, v in runs]
-            points.append((statistics.median(secs), statistics.median(vals), min(vals), max(vals)))
+            points.append((statistics.median(secs), statistics.median(vals), min(vals), max(vals),
+                           requested))
         out[method] = points
     return out
 
@@ -92,6 +97,46 @@ def chart(rows, baseline, metric, baseline_metric, title, path):
     return True
 
 
+def slope(points):
+    """Least-squares slope of log(median error) against log(median seconds)."""
+    if len(points) < 2:
+        return None
+    xs = [math.log(p[0]) for p in points]
+    ys = [math.log(p[1]) for p in points]
+    mx, my = statistics.fmean(xs), statistics.fmean(ys)
+    sxx = sum((x - mx) ** 2 for x in xs)
+    if sxx == 0:
+        return None
+    return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx
+
+
+def summary(rows, title):
+    """Markdown: per method the median relative MSE at each requested time
+    (its median actual seconds in brackets) and the log-log slope."""
+    lines = [f"# {title}: relative MSE, median over the repeats", ""]
+    for metric, name in (("relmse", "whole image"), ("caustic_relmse", "caustic region")):
+        data = series(rows, metric)
+        if not data:
+            continue
+        times = sorted({float(r["requested_seconds"]) for r in rows})
+        lines.append(f"## {name}")
+        lines.append("")
+        lines.append("| method | " + " | ".join(f"{t:g} s" for t in times) + " | slope |")
+        lines.append("|---|" + "---|" * (len(times) + 1))
+        floor = next((v for v in (number(r.get("reference_" + metric)) for r in rows) if v), None)
+        for method, points in data.items():
+            at = {p[4]: p for p in points}
+            cells = [f"{at[t][1]:.4g} ({at[t][0]:.1f} s)" if t in at else "" for t in times]
+            k = slope(points)
+            cells.append(f"{k:.2f}" if k is not None else "")
+            lines.append(f"| {method} | " + " | ".join(cells) + " |")
+        if floor:
+            lines.append("")
+            lines.append(f"The reference's own noise: {floor:.4g}.")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("csv")
@@ -100,6 +145,7 @@ def main():
     p.add_argument("--baseline")
     a = p.parse_args()
     rows = read_rows(a.csv)
+    os.makedirs(a.out, exist_ok=True)
     baseline = read_rows(a.baseline) if a.baseline else []
     written = []
     whole = os.path.join(a.out, "convergence.png")
@@ -111,6 +157,11 @@ def main():
     if not written:
         print("plot_convergence: no finite relative MSE in " + a.csv, file=sys.stderr)
         return 1
+    table = os.path.join(a.out, "convergence.md")
+    with open(table + ".tmp", "w") as f:
+        f.write(summary(rows, a.title))
+    os.replace(table + ".tmp", table)
+    written.append(table)
     print("plot_convergence: wrote " + ", ".join(written), file=sys.stderr)
     return 0
 

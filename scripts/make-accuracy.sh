@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerates the convergence charts of docs/accuracy.md: `caustica converge`
 # for every shipped scene against its reference, then copies each scene's
-# CSV and charts to docs/accuracy/<scene>.{csv,png,caustic.png}.
+# CSV, charts and summary to docs/accuracy/<scene>.{csv,png,caustic.png,md}.
 #
 #   bash scripts/make-accuracy.sh [REFS] [SCENE ...]
 #
@@ -60,6 +60,7 @@ for s in "${scenes[@]}"; do
     cp "$work/$s/convergence.csv" "docs/accuracy/$s.csv"
     cp "$work/$s/convergence.png" "docs/accuracy/$s.png"
     cp "$work/$s/convergence_caustic.png" "docs/accuracy/$s.caustic.png"
+    cp "$work/$s/convergence.md" "docs/accuracy/$s.md"
     if [ "$ref" != "$own" ] && [ -f "$own" ]; then
         echo "== $s again against $own"
         "$bin" converge "scenes/$s/scene.toml" --reference "$own" --from "$work/$s" \
@@ -67,5 +68,6 @@ for s in "${scenes[@]}"; do
         cp "$work/$s-own/convergence.csv" "docs/accuracy/$s.own.csv"
         cp "$work/$s-own/convergence.png" "docs/accuracy/$s.own.png"
         cp "$work/$s-own/convergence_caustic.png" "docs/accuracy/$s.own.caustic.png"
+        cp "$work/$s-own/convergence.md" "docs/accuracy/$s.own.md"
     fi
 done

@@ -122,6 +122,11 @@ TEST_F(Converge, WritesARowPerRenderAndTheCharts) {
         const LayeredImage chart = read_image(dir_.file(png));
         EXPECT_GT(chart.width, 300) << png;
     }
+    // The summary: a row per method with its medians and slope.
+    const std::string table = testing::read_text(dir_.file("conv/convergence.md"));
+    EXPECT_NE(table.find("| method | 0.3 s | 0.6 s | slope |"), std::string::npos) << table;
+    EXPECT_NE(table.find("| pathtraced | "), std::string::npos) << table;
+    EXPECT_NE(table.find("## caustic region"), std::string::npos) << table;
 }
 
 // A reference made as two halves carries its noise layer; converge reports
