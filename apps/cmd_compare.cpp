@@ -18,7 +18,6 @@ namespace caustica {
 
 namespace {
 
-constexpr int kEmitterGrow = 2;  // pixels the emitter mask grows in each direction
 constexpr const char* kCommandLine = "command line";
 constexpr const char* kSsimWindow = "Gaussian 11x11 (sigma 1.5) on luma of clamp(x,0,1)^(1/2.2)";
 
@@ -142,12 +141,13 @@ CompareDomain make_domain(const CompareOptions& o, const LayeredImage& a, const 
                                  layer_list(b) + ")");
         }
         domain.excluded =
-            emitter_mask(*combined, b.width, b.height, o.mask_threshold, kEmitterGrow);
+            emitter_mask(*combined, b.width, b.height, o.mask_threshold, kEmitterMaskGrow);
         if (domain.pixel_count() == 0) {
             throw InputError(o.reference, 0, "--mask-emitters",
                              "every pixel of region " + domain.region.to_string() +
                                  " is masked out (reference luminance above " +
-                                 std::to_string(o.mask_threshold) + ", grown by 2 pixels)");
+                                 std::to_string(o.mask_threshold) + ", grown by " +
+                                 std::to_string(kEmitterMaskGrow) + " pixels)");
         }
     }
     return domain;
@@ -187,7 +187,7 @@ nlohmann::ordered_json to_json(const CompareOptions& o, const CompareDomain& dom
     j["mask_emitters"] = nullptr;
     if (o.mask) {
         j["mask_emitters"] = {{"threshold", o.mask_threshold},
-                              {"grow", kEmitterGrow},
+                              {"grow", kEmitterMaskGrow},
                               {"excluded_pixels", domain.excluded_count()}};
     }
     j["ssim_window"] = kSsimWindow;
@@ -226,7 +226,7 @@ void print_table(const CompareOptions& o, const CompareDomain& domain,
                 domain.height);
     if (o.mask) {
         std::printf("mask       reference luminance > %g grown by %d px: %llu pixels left out\n",
-                    o.mask_threshold, kEmitterGrow,
+                    o.mask_threshold, kEmitterMaskGrow,
                     static_cast<unsigned long long>(domain.excluded_count()));
     } else {
         std::printf("mask       none\n");
@@ -334,7 +334,8 @@ void add_compare_command(CLI::App& app) {
         cmd->add_option(
                "--mask-emitters", o->mask_threshold,
                "leave out pixels whose reference luminance (0.2126 R + 0.7152 G + 0.0722 B "
-               "of B's combined layer) is above T, grown by 2 pixels in each direction")
+               "of B's combined layer) is above T, grown by " + std::to_string(kEmitterMaskGrow) +
+                   " pixels in each direction")
             ->type_name("T");
     cmd->add_flag("--json", o->json, "print a JSON object instead of the table");
     cmd->add_option("--diff", o->diff,

@@ -78,7 +78,7 @@ struct Domains {
 Domains make_domains(const ConvergeOptions& o, const LayeredImage& ref) {
     Domains d{CompareDomain::whole(ref.width, ref.height), std::nullopt};
     if (o.mask_emitters > 0.0) {
-        d.whole.excluded = emitter_mask(*ref.find(""), ref.width, ref.height, o.mask_emitters, 2);
+        d.whole.excluded = emitter_mask(*ref.find(""), ref.width, ref.height, o.mask_emitters);
     }
     if (!o.region.empty()) {
         const std::optional<PixelRect> r = PixelRect::parse(o.region);
@@ -411,7 +411,8 @@ void add_converge_command(CLI::App& app) {
                     "the caustic: pixels where this reference layer is above 5 % of its 99th "
                     "percentile");
     cmd->add_option("--mask-emitters", o->mask_emitters,
-                    "leave out pixels whose reference luminance is above T, grown by 2 pixels")
+                    "leave out pixels whose reference luminance is above T, grown by " +
+                        std::to_string(kEmitterMaskGrow) + " pixels")
         ->check(CLI::NonNegativeNumber);
     cmd->add_option("--passes", o->config.passes, "pass configuration (default: passes.toml beside the scene)")
         ->check(CLI::ExistingFile);

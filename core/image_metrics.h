@@ -56,10 +56,11 @@ double luminance(const float* rgb);
 
 // Flags (1) the pixels whose luminance in `reference` is above `threshold`,
 // grown by `grow` pixels in each direction: a (2 grow + 1)^2 square dilation,
-// clipped at the image border. The emitter mask of /work/shared/refs uses
-// threshold 20, grow 2.
+// clipped at the image border. compare and converge grow it by
+// kEmitterMaskGrow; with threshold 20 it is cornell-glass's usual mask.
+constexpr int kEmitterMaskGrow = 2;
 std::vector<uint8_t> emitter_mask(const ImageLayer& reference, int width, int height,
-                                  double threshold, int grow = 2);
+                                  double threshold, int grow = kEmitterMaskGrow);
 
 // Error of `image` (x) against `reference` (r) over the domain's pixels p and
 // the three channels c (N = pixels included):
