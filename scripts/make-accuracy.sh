@@ -16,8 +16,15 @@ cd "$(dirname "$0")/.."
 bin=${CAUSTICA_BIN:-build/bin/caustica}
 refs=${1:-refs}
 shift || true
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+# CAUSTICA_ACCURACY_WORK keeps converge's folders (with every render, --keep)
+# there instead of in a temporary folder removed at the end.
+if [ -n "${CAUSTICA_ACCURACY_WORK:-}" ]; then
+    work=$CAUSTICA_ACCURACY_WORK
+    mkdir -p "$work"
+else
+    work=$(mktemp -d)
+    trap 'rm -rf "$work"' EXIT
+fi
 
 # scene -> converge options (besides --reference)
 declare -A opts=(
@@ -55,7 +62,7 @@ for s in "${scenes[@]}"; do
             --baseline docs/accuracy/pbrt-$s.csv --keep --out "$work/$s"
     else
         # shellcheck disable=SC2086
-        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${opts[$s]} --out "$work/$s"
+        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${opts[$s]} --keep --out "$work/$s"
     fi
     cp "$work/$s/convergence.csv" "docs/accuracy/$s.csv"
     cp "$work/$s/convergence.png" "docs/accuracy/$s.png"
