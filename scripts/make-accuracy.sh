@@ -10,6 +10,9 @@
 # independent pbrt-v4 reference, when it is there, and the same renders again
 # against REFS's (converge --from; docs/accuracy/cornell-glass.own.*). Run it on
 # a quiet machine: the budgets are wall time. About 75 minutes on 2 cores.
+# The renders use seeds from 101 on: a reference made with seed 1 (and 2 for
+# its second half) shares its random numbers with renders of those seeds,
+# which would make their errors look smaller than they are.
 # CAUSTICA_BIN overrides the binary (default build/bin/caustica).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -58,11 +61,12 @@ for s in "${scenes[@]}"; do
         # The pbrt-v4 reference: its figures at 60 s on the charts, and every
         # render kept to be measured against the project's own reference.
         # shellcheck disable=SC2086
-        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${opts[$s]} \
+        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${opts[$s]} --seed 101 \
             --baseline docs/accuracy/pbrt-$s.csv --keep --out "$work/$s"
     else
         # shellcheck disable=SC2086
-        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${opts[$s]} --keep --out "$work/$s"
+        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${opts[$s]} --seed 101 --keep \
+            --out "$work/$s"
     fi
     cp "$work/$s/convergence.csv" "docs/accuracy/$s.csv"
     cp "$work/$s/convergence.png" "docs/accuracy/$s.png"
