@@ -49,6 +49,7 @@ struct ConvergeOptions {
     std::string baseline;
     int threads = 0;
     uint64_t seed = 1;
+    bool seed_given = false;  // --seed on the command line
     bool keep = false;
     bool no_chart = false;
     std::string from;  // a --keep folder to measure again instead of rendering
@@ -258,6 +259,48 @@ void draw_charts(const ConvergeOptions& o, const std::string& csv, const std::st
     }
 }
 
+// The seeds the reference was rendered with (its header's caustica:seeds,
+// written by render: the seed, and seed + 1 for a two-halves render).
+std::vector<uint64_t> reference_seeds(const std::string& path) {
+    std::vector<uint64_t> seeds;
+    std::stringstream in(read_image_attribute(path, "caustica:seeds"));
+    for (std::string cell; std::getline(in, cell, ',');) {
+        try {
+            seeds.push_back(std::stoull(cell));
+        } catch (const std::exception&) {
+            return {};  // not ours: nothing known
+        }
+    }
+    return seeds;
+}
+
+// The first repeat's seed. A render with one of the reference's seeds
+// shares its random numbers (the same sample sequences per pixel, the same
+// photons), so its error against the reference would look smaller than it
+// is: without --seed the repeats start above the reference's seeds; an
+// explicit --seed that overlaps them is refused.
+uint64_t first_seed(const ConvergeOptions& o) {
+    const std::vector<uint64_t> taken = reference_seeds(o.reference);
+    const uint64_t last = o.seed + static_cast<uint64_t>(o.repeats) - 1;
+    uint64_t highest = 0;
+    bool overlaps = false;
+    for (uint64_t s : taken) {
+        highest = std::max(highest, s);
+        overlaps |= s >= o.seed && s <= last;
+    }
+    if (!overlaps) return o.seed;
+    if (o.seed_given) {
+        throw InputError(kCommandLine, 0, "--seed",
+                         "the repeats' seeds " + std::to_string(o.seed) + ".." + std::to_string(last) +
+                             " include a seed of the reference (" + read_image_attribute(o.reference, "caustica:seeds") +
+                             "), whose random numbers they would share; use --seed " +
+                             std::to_string(highest + 1) + " or above");
+    }
+    log_info("seeds from " + std::to_string(highest + 1) + ": the reference was rendered with seeds " +
+             read_image_attribute(o.reference, "caustica:seeds"));
+    return highest + 1;
+}
+
 // The renders a converge --keep run left in o.from, measured against
 // o.reference: the same CSV and charts without rendering again.
 void measure_kept(const ConvergeOptions& o, const LayeredImage& ref, const Domains& domains,
@@ -318,6 +361,7 @@ void run_converge(const ConvergeOptions& o) {
                  "true): its own noise is not known");
     }
     if (!o.from.empty()) return measure_kept(o, ref, domains, noise, scene.name);
+    const uint64_t seed0 = first_seed(o);
     std::filesystem::create_directories(o.out_dir);
 
     std::optional<tbb::global_control> threads;
@@ -341,7 +385,7 @@ void run_converge(const ConvergeOptions& o) {
                 RenderControl control;
                 control.time_limit_seconds = t;
                 control.interrupt = &g_interrupted;
-                const uint64_t seed = o.seed + static_cast<uint64_t>(rep);
+                const uint64_t seed = seed0 + static_cast<uint64_t>(rep);
                 const auto start = std::chrono::steady_clock::now();
                 const RenderResult r = render_scene(scene, configs[m], seed, control);
                 Row row;
@@ -360,7 +404,8 @@ void run_converge(const ConvergeOptions& o) {
                 }
                 if (o.keep) {
                     write_exr(kept_path(o.out_dir, row), image,
-                              {{"caustica:config", configs[m].to_toml()}});
+                              {{"caustica:config", configs[m].to_toml()},
+                               {"caustica:seeds", std::to_string(seed)}});
                 }
                 rows.push_back(row);
                 write_text_file_atomic(csv, csv_text(rows, noise));
@@ -424,14 +469,20 @@ void add_converge_command(CLI::App& app) {
                     "caustic_relmse)")
         ->check(CLI::ExistingFile);
     cmd->add_option("--threads", o->threads, "worker threads (0 = all cores)")->check(CLI::NonNegativeNumber);
-    cmd->add_option("--seed", o->seed, "seed of the first repeat")->capture_default_str();
+    CLI::Option* seed = cmd->add_option(
+        "--seed", o->seed,
+        "seed of the first repeat (default: 1, or above the reference's own seeds, which\n"
+        "renders must not share)");
     cmd->add_flag("--keep", o->keep, "also write every render as OUT/METHOD-Ts-REPEAT.exr");
     cmd->add_flag("--no-chart", o->no_chart, "write the CSV only");
     cmd->add_option("--from", o->from,
                     "render nothing: measure the renders a --keep run left in this folder against\n"
                     "--reference (e.g. a better reference) and write OUT's CSV and charts")
         ->check(CLI::ExistingDirectory);
-    cmd->callback([o] { run_converge(*o); });
+    cmd->callback([o, seed] {
+        o->seed_given = seed->count() > 0;
+        run_converge(*o);
+    });
 }
 
 }  // namespace caustica

@@ -169,7 +169,10 @@ void run_render(const RenderOptions& o) {
         o.out_dir, scene.name, image, stats,
         {{"caustica:config", config.to_toml()},
          {"caustica:config_source", config.source},
-         {"caustica:scene", o.config.scene}},
+         {"caustica:scene", o.config.scene},
+         {"caustica:seeds", config.output.noise_estimate
+                                ? std::to_string(o.seed) + "," + std::to_string(o.seed + 1)
+                                : std::to_string(o.seed)}},
         preview_options(config.output));
     log_info("wrote " + out.exr + ", " + std::to_string(out.pngs.size()) + " previews, " +
              out.stats);

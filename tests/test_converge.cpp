@@ -112,6 +112,7 @@ TEST_F(Converge, WritesARowPerRenderAndTheCharts) {
         EXPECT_GT(std::stod(rows[i][9]), 0.0) << "relmse";
         EXPECT_GT(std::stod(rows[i][14]), 0.0) << "caustic relmse";
         EXPECT_EQ(rows[i][7], (i % 2) ? "0" : "1") << "repeats alternate";
+        EXPECT_EQ(rows[i][6], (i % 2) ? "2" : "3") << "above the reference's seed 1";
         EXPECT_EQ(rows[i][4] == "0", rows[i][0] == "pathtraced") << "only the hybrid shoots";
         EXPECT_EQ(rows[i][18], "") << "a reference without halves: its noise is not known";
         EXPECT_EQ(rows[i][19], "");
@@ -141,6 +142,7 @@ TEST_F(Converge, ReportsTheReferencesOwnNoise) {
     const auto rows = read_csv(dir_.file("conv/convergence.csv"));
     ASSERT_EQ(rows.size(), 2u);
     ASSERT_EQ(rows[1].size(), 20u);
+    EXPECT_EQ(rows[1][6], "3") << "above the seeds 1 and 2 of the reference's halves";
     std::ifstream in(std::filesystem::path(halves_reference_).replace_extension(".stats.json"));
     const std::string stats((std::istreambuf_iterator<char>(in)), {});
     const size_t at = stats.find("\"estimated_relmse\": ");
@@ -216,6 +218,9 @@ INSTANTIATE_TEST_SUITE_P(
         ConvergeError{"SCENE --reference REF --methods default --times 1 --set gather.sp=2",
                       "gather.sp: unknown key"},
         ConvergeError{"SCENE --reference REF --times 1", "--methods: name at least one method"},
+        ConvergeError{"SCENE --reference REF --methods default --times 1 --seed 1",
+                      "include a seed of the reference (1), whose random numbers they would share; "
+                      "use --seed 2 or above"},
         ConvergeError{"SCENE --reference REF --methods default --times 1 --from /tmp",
                       "give no --methods or --times"},
         ConvergeError{"SCENE --reference REF --from /", "cannot read"}),
