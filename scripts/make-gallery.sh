@@ -28,4 +28,9 @@ print(f"{sys.argv[2]}: {s['total_seconds']:.1f} s, {s['gather']['spp']} spp, "
 PY
   echo "make-gallery: $(tail -n 1 "$tmp/renders.txt")"
 done
-cat "$tmp/renders.txt" > docs/gallery/renders.txt
+# Keep the lines of the scenes not rendered this time.
+if [ -f docs/gallery/renders.txt ]; then
+  pattern="^($(IFS='|'; echo "${scenes[*]}")):"
+  grep -v -E "$pattern" docs/gallery/renders.txt >> "$tmp/renders.txt" || true
+fi
+sort "$tmp/renders.txt" > docs/gallery/renders.txt
