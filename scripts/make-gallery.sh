@@ -22,8 +22,11 @@ for name in "${scenes[@]}"; do
   /usr/bin/python3 - "$tmp/$name.stats.json" "$name" >> "$tmp/renders.txt" <<'PY'
 import json, sys
 s = json.load(open(sys.argv[1]))
+c = s['caustic']
+method = (f"progressive {c['estimator']}, {c['iterations']} iterations" if c.get('progressive')
+          else c['estimator'])
 print(f"{sys.argv[2]}: {s['total_seconds']:.1f} s, {s['gather']['spp']} spp, "
-      f"{s['photons']['emitted']} photon paths, {s['caustic']['estimator']}, "
+      f"{s['photons']['emitted']} photon paths, {method}, "
       f"{s['resolution'][0]}x{s['resolution'][1]}, {s['threads']} threads")
 PY
   echo "make-gallery: $(tail -n 1 "$tmp/renders.txt")"
