@@ -34,6 +34,21 @@ const float* pixel(const ImageLayer& layer, int width, int x, int y) {
     return layer.rgb.data() + (size_t(y) * size_t(width) + size_t(x)) * 3;
 }
 
+// Calls f(a's pixel, b's pixel) for every pixel the domain includes, row by
+// row; returns how many.
+template <class F>
+uint64_t for_each_included(const ImageLayer& a, const ImageLayer& b, const CompareDomain& domain, F f) {
+    uint64_t n = 0;
+    for (int y = domain.region.y0; y < domain.region.y1; ++y) {
+        for (int x = domain.region.x0; x < domain.region.x1; ++x) {
+            if (!domain.includes(x, y)) continue;
+            f(pixel(a, domain.width, x, y), pixel(b, domain.width, x, y));
+            ++n;
+        }
+    }
+    return n;
+}
+
 std::string format_double(double v) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.6g", v);
@@ -133,43 +148,26 @@ double noise_relmse(const ImageLayer& noise, const ImageLayer& reference,
                     const CompareDomain& domain) {
     check_domain(noise, reference, domain);
     double sum = 0.0;
-    uint64_t n = 0;
-    for (int y = domain.region.y0; y < domain.region.y1; ++y) {
-        for (int x = domain.region.x0; x < domain.region.x1; ++x) {
-            if (!domain.includes(x, y)) continue;
-            const float* pn = pixel(noise, domain.width, x, y);
-            const float* pr = pixel(reference, domain.width, x, y);
-            for (int c = 0; c < 3; ++c) {
-                const double v = pn[c], r = pr[c];
-                sum += v * v / (r * r + 0.01);
-            }
-            n += 3;
-        }
-    }
-    return n > 0 ? sum / static_cast<double>(n) : kNaN;
+    const uint64_t n = for_each_included(noise, reference, domain, [&](const float* pn, const float* pr) {
+        for (int c = 0; c < 3; ++c) sum += relative_squared_error(pn[c], pr[c]);
+    });
+    return n > 0 ? sum / (3.0 * static_cast<double>(n)) : kNaN;
 }
 
 ImageMetrics compare_layers(const ImageLayer& image, const ImageLayer& reference,
                             const CompareDomain& domain) {
     check_domain(image, reference, domain);
     double squared = 0.0, relative = 0.0, absolute = 0.0, sum_x = 0.0, sum_r = 0.0;
-    uint64_t n = 0;
-    for (int y = domain.region.y0; y < domain.region.y1; ++y) {
-        for (int x = domain.region.x0; x < domain.region.x1; ++x) {
-            if (!domain.includes(x, y)) continue;
-            const float* px = pixel(image, domain.width, x, y);
-            const float* pr = pixel(reference, domain.width, x, y);
-            for (int c = 0; c < 3; ++c) {
-                const double xv = px[c], r = pr[c], d = xv - r;
-                squared += d * d;
-                relative += d * d / (r * r + 0.01);
-                absolute += std::abs(d);
-                sum_x += xv;
-                sum_r += r;
-            }
-            ++n;
+    const uint64_t n = for_each_included(image, reference, domain, [&](const float* px, const float* pr) {
+        for (int c = 0; c < 3; ++c) {
+            const double xv = px[c], r = pr[c], d = xv - r;
+            squared += d * d;
+            relative += relative_squared_error(d, r);
+            absolute += std::abs(d);
+            sum_x += xv;
+            sum_r += r;
         }
-    }
+    });
     ImageMetrics m;
     m.pixels = n;
     if (n == 0) {

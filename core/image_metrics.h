@@ -85,6 +85,10 @@ struct ImageMetrics {
 ImageMetrics compare_layers(const ImageLayer& image, const ImageLayer& reference,
                             const CompareDomain& domain);
 
+// One term of relmse: the squared difference d of a value from its reference
+// r, relative to r^2 + 0.01.
+inline double relative_squared_error(double d, double r) { return d * d / (r * r + 0.01); }
+
 // The own relative MSE of an image that carries a "noise" layer n (|a - b| / 2
 // of two independent halves a, b, so E[n^2] is its variance): the mean of
 // n^2 / (r^2 + 0.01) over the domain's pixels and channels, in relmse's units,

@@ -191,7 +191,7 @@ NoiseEstimate halves_noise(const Film& a, const Film& b) {
     for (size_t i = 0; i < la.rgb.size(); ++i) {
         const double m = 0.5 * (static_cast<double>(la.rgb[i]) + lb.rgb[i]);
         const double d = static_cast<double>(la.rgb[i]) - lb.rgb[i];
-        sum += d * d / (m * m + 0.01);
+        sum += relative_squared_error(d, m);
         noise.half_difference[i] = static_cast<float>(0.5 * std::abs(d));
     }
     noise.halves_relmse = la.rgb.empty() ? 0.0 : sum / static_cast<double>(la.rgb.size());
