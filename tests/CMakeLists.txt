@@ -48,3 +48,19 @@ include(GoogleTest)
 gtest_discover_tests(caustica_tests DISCOVERY_TIMEOUT 60)
 gtest_discover_tests(caustica_stability_tests DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS stability)
+
+# Bad input and faults (docs/robustness.md): malformed and hostile files,
+# special files, extreme numbers, signals, a full disk. Part of the normal
+# suite; `ctest -L robustness` runs exactly these.
+add_executable(caustica_robustness_tests
+  test_robust_cli.cpp
+  test_robust_files.cpp
+  test_robust_mesh.cpp
+  test_robust_output.cpp
+  test_robust_scene.cpp
+)
+target_link_libraries(caustica_robustness_tests PRIVATE caustica_test_util caustica_passes
+  GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json caustica_warnings)
+add_dependencies(caustica_robustness_tests caustica)
+gtest_discover_tests(caustica_robustness_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS robustness)

@@ -1,0 +1,84 @@
+#include "core/file_read.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include "core/error.h"
+
+namespace caustica {
+
+namespace {
+
+std::string kind_of(mode_t mode) {
+    if (S_ISDIR(mode)) return "a directory";
+    if (S_ISFIFO(mode)) return "a FIFO";
+    if (S_ISCHR(mode)) return "a character device";
+    if (S_ISBLK(mode)) return "a block device";
+    if (S_ISSOCK(mode)) return "a socket";
+    return "not a regular file";
+}
+
+std::string size_text(uint64_t bytes) {
+    if (bytes >= (uint64_t(1) << 20)) return std::to_string(bytes >> 20) + " MiB";
+    if (bytes >= (uint64_t(1) << 10)) return std::to_string(bytes >> 10) + " KiB";
+    return std::to_string(bytes) + " bytes";
+}
+
+}  // namespace
+
+void require_regular_file(const std::string& path, const std::string& what) {
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0) {
+        throw InputError(path, 0, "", "cannot open the " + what + ": " + std::strerror(errno));
+    }
+    if (!S_ISREG(st.st_mode)) {
+        throw InputError(path, 0, "", "the " + what + " is " + kind_of(st.st_mode) +
+                                          ", not a regular file");
+    }
+}
+
+std::string read_input_file(const std::string& path, const std::string& what, uint64_t max_bytes) {
+    require_regular_file(path, what);
+    // O_NONBLOCK: should the path have been swapped for a FIFO since the
+    // check, open() must not wait for a writer; fstat below refuses it.
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+    if (fd < 0) {
+        throw InputError(path, 0, "", "cannot open the " + what + ": " + std::strerror(errno));
+    }
+    struct Closer {
+        int fd;
+        ~Closer() { ::close(fd); }
+    } closer{fd};
+    struct stat st {};
+    if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+        throw InputError(path, 0, "", "the " + what + " is not a regular file");
+    }
+    const uint64_t size = static_cast<uint64_t>(st.st_size);
+    if (size > max_bytes) {
+        throw InputError(path, 0, "", "the " + what + " is " + size_text(size) +
+                                          ", more than the " + size_text(max_bytes) +
+                                          " allowed for it");
+    }
+    std::string text(size, '\0');
+    size_t done = 0;
+    while (done < size) {
+        const ssize_t n = ::read(fd, text.data() + done, size - done);
+        if (n < 0 && errno == EINTR) continue;
+        if (n < 0) {
+            throw InputError(path, 0, "", "cannot read the " + what + ": " + std::strerror(errno));
+        }
+        if (n == 0) {
+            throw InputError(path, 0, "", "the " + what + " shrank while it was read (" +
+                                              std::to_string(done) + " of " +
+                                              std::to_string(size) + " bytes)");
+        }
+        done += static_cast<size_t>(n);
+    }
+    return text;
+}
+
+}  // namespace caustica

@@ -1,0 +1,29 @@
+// Reading input files with bounds: only regular files (never a FIFO, a
+// device or a directory, also behind a symlink), and never more bytes than
+// the file had when it was opened or than the caller's limit. Every loader of
+// user files goes through here, so no input can block a render or grow
+// without bound.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+namespace caustica {
+
+// Text inputs (scene files, pass configurations, IES files, CSV baselines)
+// are small; 64 MiB leaves room for any real one.
+inline constexpr uint64_t kMaxTextInputBytes = uint64_t(64) << 20;
+
+// Throws InputError(path, 0, "", ...) unless `path` names an existing regular
+// file (after following symlinks); `what` says what the file is for in the
+// message ("scene file", "IES file").
+void require_regular_file(const std::string& path, const std::string& what);
+
+// The whole file, after require_regular_file, refusing files larger than
+// `max_bytes` (naming both sizes) and failing cleanly when the file changes
+// size while it is read.
+std::string read_input_file(const std::string& path, const std::string& what,
+                            uint64_t max_bytes = kMaxTextInputBytes);
+
+}  // namespace caustica
