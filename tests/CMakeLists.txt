@@ -58,6 +58,7 @@ add_executable(caustica_robustness_tests
   test_robust_mesh.cpp
   test_robust_output.cpp
   test_robust_scene.cpp
+  test_robust_toml.cpp
 )
 target_link_libraries(caustica_robustness_tests PRIVATE caustica_test_util caustica_passes
   GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json caustica_warnings)
