@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 
 #include "core/error.h"
@@ -23,9 +24,10 @@ std::string kind_of(mode_t mode) {
 }
 
 std::string size_text(uint64_t bytes) {
-    if (bytes >= (uint64_t(1) << 20)) return std::to_string(bytes >> 20) + " MiB";
-    if (bytes >= (uint64_t(1) << 10)) return std::to_string(bytes >> 10) + " KiB";
-    return std::to_string(bytes) + " bytes";
+    if (bytes < (uint64_t(1) << 20)) return std::to_string(bytes) + " bytes";
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.1f MiB", static_cast<double>(bytes) / (1 << 20));
+    return buf;
 }
 
 }  // namespace

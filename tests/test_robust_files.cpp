@@ -52,7 +52,7 @@ TEST(FileRead, RefusesFilesOverTheLimitNamingBothSizes) {
     const std::string path = (dir.path() / "big.toml").string();
     std::ofstream(path) << std::string(3000, '#');
     const std::string e = error_of(path, 2048);
-    EXPECT_NE(e.find("2 KiB, more than the 2 KiB allowed"), std::string::npos) << e;
+    EXPECT_NE(e.find("3000 bytes, more than the 2048 bytes allowed"), std::string::npos) << e;
     EXPECT_EQ(read_input_file(path, "scene file", 3000).size(), 3000u);
 }
 
