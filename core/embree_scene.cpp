@@ -2,7 +2,9 @@
 
 #include <embree3/rtcore.h>
 
+#include <atomic>
 #include <cstddef>
+#include <cstdio>
 #include <cstring>
 #include <type_traits>
 #include <limits>
@@ -158,13 +160,37 @@ RTCGeometry make_mesh(RTCDevice device, const MeshGeometry& m) {
     return geom;
 }
 
+// What Embree accepts (RayK::valid, asserted in rtcIntersect1 and
+// rtcOccluded1): every origin and direction component within FLT_LARGE
+// (1.844e18; NaN fails the comparison), tnear and tfar not NaN. tnear is 0
+// here, and tfar may be infinite.
+bool traceable(const Vec3& o, const Vec3& d, float tmax) {
+    constexpr float kLarge = 1.844e18f;
+    for (int i = 0; i < 3; ++i) {
+        if (!(std::abs(o[i]) <= kLarge && std::abs(d[i]) <= kLarge)) return false;
+    }
+    return !std::isnan(tmax);
+}
+
 }  // namespace
 
 struct EmbreeScene::Impl {
     DeviceHandle device;
     RTCScene scene = nullptr;
+    std::atomic<uint64_t> dropped{0};
     ~Impl() {
         if (scene) rtcReleaseScene(scene);
+    }
+    // Counts a ray that cannot be traced; the first is described at once.
+    void drop(const Vec3& o, const Vec3& d, float tmax) {
+        if (dropped.fetch_add(1, std::memory_order_relaxed) > 0) return;
+        char buf[512];
+        std::snprintf(buf, sizeof buf,
+                      "a ray with origin (%g, %g, %g), direction (%g, %g, %g) and length %g "
+                      "is not finite or beyond the ray engine's range; it and any like it are "
+                      "not traced (a miss; a shadow ray counts as blocked)",
+                      o.x, o.y, o.z, d.x, d.y, d.z, tmax);
+        log_warning(buf);
     }
 };
 
@@ -197,10 +223,23 @@ EmbreeScene::EmbreeScene(const std::vector<Shape>& shapes) : impl_(std::make_uni
     }
 }
 
-EmbreeScene::~EmbreeScene() = default;
+EmbreeScene::~EmbreeScene() {
+    if (const uint64_t n = dropped_rays(); n > 0) {
+        log_warning(std::to_string(n) + (n == 1 ? " ray was" : " rays were") +
+                    " not traced: not finite or beyond the ray engine's range");
+    }
+}
+
+uint64_t EmbreeScene::dropped_rays() const {
+    return impl_->dropped.load(std::memory_order_relaxed);
+}
 
 std::optional<PreliminaryHit> EmbreeScene::intersect(const Vec3& o, const Vec3& d, float tmax,
                                                      uint32_t origin_shape) const {
+    if (!traceable(o, d, tmax)) {
+        impl_->drop(o, d, tmax);
+        return std::nullopt;
+    }
     RayContext context;
     rtcInitIntersectContext(&context.context);
     context.origin_shape = origin_shape;
@@ -226,6 +265,10 @@ std::optional<PreliminaryHit> EmbreeScene::intersect(const Vec3& o, const Vec3& 
 
 bool EmbreeScene::occluded(const Vec3& o, const Vec3& d, float tmax,
                            uint32_t origin_shape) const {
+    if (!traceable(o, d, tmax)) {
+        impl_->drop(o, d, tmax);
+        return true;
+    }
     RayContext context;
     rtcInitIntersectContext(&context.context);
     context.origin_shape = origin_shape;

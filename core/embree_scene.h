@@ -37,10 +37,17 @@ public:
 
     // `origin_shape`: the sphere or cylinder whose surface o lies on
     // (Ray::origin_shape), or kNoShape.
+    //
+    // A ray that the ray engine cannot take (a NaN or a component beyond
+    // 1.8e18 in its origin or direction, a NaN length) is not traced: it
+    // misses, and as a shadow ray it is blocked, so it adds no light. Such
+    // rays are counted (dropped_rays); the first is described in a warning
+    // at once, and the count in another when the scene is destroyed.
     std::optional<PreliminaryHit> intersect(const Vec3& o, const Vec3& d, float tmax,
                                             uint32_t origin_shape = kNoShape) const;
     bool occluded(const Vec3& o, const Vec3& d, float tmax,
                   uint32_t origin_shape = kNoShape) const;
+    uint64_t dropped_rays() const;
 
 private:
     struct Impl;

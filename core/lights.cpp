@@ -1,5 +1,6 @@
 #include "core/lights.h"
 
+#include <limits>
 #include <sstream>
 
 #include "core/scene.h"
@@ -16,6 +17,15 @@ float spot_falloff(const SpotLight& l, float cos_theta) {
     return smoothstep(l.cos_outer, l.cos_inner, cos_theta);
 }
 
+// Whether the cone a sphere of squared radius r2 subtends from a point at
+// squared distance d2 from its centre can be sampled: the point is outside,
+// and the cone's squared sine is a normal float (a far and tiny sphere's
+// flushes to zero, and the sampling would divide by it). Otherwise the
+// sphere is sampled by area; sample_li and pdf_li agree on which.
+bool sphere_cone_samplable(float d2, float r2) {
+    return d2 > r2 * 1.0001f && r2 / d2 >= std::numeric_limits<float>::min();
+}
+
 // Uniform sampling of the cone a sphere subtends from an outside point
 // (pbrt-v4, "Sampling Spheres"); nullopt when ref is inside.
 std::optional<LightLiSample> sample_sphere_cone(const AreaLight& l, const SphereGeometry& s,
@@ -23,7 +33,7 @@ std::optional<LightLiSample> sample_sphere_cone(const AreaLight& l, const Sphere
     const Vec3 to_center = s.center - ref;
     const float d2 = glm::dot(to_center, to_center);
     const float r2 = s.radius * s.radius;
-    if (d2 <= r2 * 1.0001f) return std::nullopt;
+    if (!sphere_cone_samplable(d2, r2)) return std::nullopt;
     const float sin2_max = r2 / d2;
     const float sin_max = std::sqrt(sin2_max);
     const float one_minus_cos_max = sin2_max / (1.0f + safe_sqrt(1.0f - sin2_max));
@@ -155,7 +165,7 @@ float pdf_li(const Light& light, const Scene& scene, const Vec3& ref, const Vec3
     if (const auto* s = std::get_if<SphereGeometry>(&g)) {
         const float d2 = glm::dot(s->center - ref, s->center - ref);
         const float r2 = s->radius * s->radius;
-        if (d2 > r2 * 1.0001f) {
+        if (sphere_cone_samplable(d2, r2)) {
             const float sin2_max = r2 / d2;
             return 1.0f / (2.0f * kPi * sin2_max / (1.0f + safe_sqrt(1.0f - sin2_max)));
         }

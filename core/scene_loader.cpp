@@ -1,6 +1,9 @@
 #include "core/scene_loader.h"
 
+#include <algorithm>
+#include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <glm/gtc/matrix_transform.hpp>
 #include <map>
 
@@ -22,15 +25,145 @@ struct LoadContext {
     Scene* scene = nullptr;
 };
 
+// ---- numbers ----------------------------------------------------------------
+//
+// Every number of a scene ends up in single precision, and every one is
+// converted here, with a check, so that none overflows to infinity, flushes
+// to zero or turns into a NaN on the way (the TOML getters check finiteness
+// in double only).
+//
+// Coordinates are bounded by kMaxCoordinate. The highest power of the
+// coordinates that the renderer computes in single precision is the cube in
+// the ray engine's watertight triangle and quad test (Embree's Pluecker test:
+// dot(v0 - o, cross(e0, e1)), each factor a difference of two points): at
+// most 96 kMaxCoordinate^3 ~ 1e38, below FLT_MAX ~ 3.4e38; squared distances
+// (light sampling) stay below 1e25. The bound is far inside the ray engine's
+// own limit on ray origins (1.8e19). Lengths (radii, heights, apertures,
+// focus distances) lie in [kMinLength, kMaxCoordinate], so that their squares
+// and inverse squares (areas, densities) are normal floats.
+constexpr double kMaxCoordinate = 1e12;
+constexpr double kMinLength = 1e-12;
+constexpr double kMaxFloat = std::numeric_limits<float>::max();
+
+std::string number_text(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", v);
+    return buf;
+}
+
+const std::string kCoordinateRange = "within +-" + number_text(kMaxCoordinate);
+
+// A number of any meaning that becomes a float: representable.
+float to_float(const TomlTable& t, std::string_view key, double v) {
+    if (!(std::abs(v) <= kMaxFloat)) {
+        t.fail(key, "is too large for single precision (|value| <= 3.4e38)");
+    }
+    return static_cast<float>(v);
+}
+
+// A scalar in [lo, hi], narrowed after the check.
+float float_in(const TomlTable& t, std::string_view key, double fallback, double lo, double hi) {
+    const double v = t.number(key, fallback);
+    if (!(v >= lo && v <= hi)) {
+        t.fail(key, "must be in [" + number_text(lo) + ", " + number_text(hi) + "]");
+    }
+    return to_float(t, key, v);
+}
+
+// Three numbers in double, finite (toml_reader's number_list).
+std::optional<DVec3> dvec3(const TomlTable& t, std::string_view key) {
+    if (!t.has(key)) {
+        t.accept(key);
+        return std::nullopt;
+    }
+    const auto v = t.number_list(key);
+    if (v.size() != 3) t.fail(key, "expected 3 numbers, found " + std::to_string(v.size()));
+    return DVec3(v[0], v[1], v[2]);
+}
+
+// A point of the scene, `after` saying what moved it there (" after the
+// transform", or "").
+Vec3 checked_point(const TomlTable& t, std::string_view key, const DVec3& p,
+                   const std::string& after = "") {
+    for (int i = 0; i < 3; ++i) {
+        if (!(std::abs(p[i]) <= kMaxCoordinate)) {
+            t.fail(key, "coordinates must be " + kCoordinateRange + after + " (found " +
+                            number_text(p[i]) + ")");
+        }
+    }
+    return Vec3(p);
+}
+
+Vec3 required_point(const TomlTable& t, std::string_view key) {
+    const auto p = dvec3(t, key);
+    if (!p) t.fail(key, "is required (an array of 3 numbers)");
+    return checked_point(t, key, *p);
+}
+
+// A length, in [kMinLength, kMaxCoordinate] (checked in double, so that the
+// bounds themselves pass); `after` as for checked_point.
+float checked_length(const TomlTable& t, std::string_view key, double v,
+                     const std::string& after = "") {
+    if (!(v > 0.0)) t.fail(key, "must be > 0");
+    if (!(v >= kMinLength && v <= kMaxCoordinate)) {
+        t.fail(key, "must be in [" + number_text(kMinLength) + ", " +
+                        number_text(kMaxCoordinate) + "]" + after + " (found " + number_text(v) +
+                        ")");
+    }
+    return static_cast<float>(v);
+}
+
+double positive(const TomlTable& t, std::string_view key) {
+    const double v = t.required_number(key);
+    checked_length(t, key, v);
+    return v;
+}
+
+// The unit vector along v in double, without overflow or underflow of its
+// squared length (v is rescaled by its largest component first); nullopt
+// for the zero vector.
+std::optional<DVec3> safe_normalize(const DVec3& v) {
+    const double m = std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)});
+    if (!(m > 0.0) || !std::isfinite(m)) return std::nullopt;
+    return glm::normalize(v / m);
+}
+
+Vec3 unit_vector(const TomlTable& t, std::string_view key, Vec3 fallback) {
+    const DVec3 v = dvec3(t, key).value_or(DVec3(fallback));
+    const auto n = safe_normalize(v);
+    if (!n) t.fail(key, "must not be the zero vector");
+    return Vec3(*n);
+}
+
+// A colour or other per-channel quantity: representable in single precision.
+std::optional<Color> float_color(const TomlTable& t, std::string_view key) {
+    const auto c = t.color(key);
+    if (c && !c->is_finite()) {
+        t.fail(key, "is too large for single precision (|value| <= 3.4e38)");
+    }
+    return c;
+}
+
+Color float_color(const TomlTable& t, std::string_view key, Color fallback) {
+    return float_color(t, key).value_or(fallback);
+}
+
+// An angle in degrees, reduced to (-360, 360) in double before it becomes a
+// float (whose cos and sin of a huge value are noise, of infinity NaN).
+float angle_degrees(const TomlTable& t, std::string_view key, double fallback) {
+    return static_cast<float>(std::fmod(t.number(key, fallback), 360.0));
+}
+
 // ---- camera -----------------------------------------------------------------
 
 Camera parse_camera(const TomlTable& t) {
     Camera c;
-    c.position = t.required_vec3("position");
-    c.look_at = t.required_vec3("look_at");
-    c.up = t.vec3("up").value_or(Vec3(0, 1, 0));
-    c.fov_y = static_cast<float>(t.required_number("fov_y"));
-    if (!(c.fov_y > 0.0f && c.fov_y < 180.0f)) t.fail("fov_y", "must be in (0, 180) degrees");
+    c.position = required_point(t, "position");
+    c.look_at = required_point(t, "look_at");
+    c.up = unit_vector(t, "up", Vec3(0, 1, 0));
+    const double fov_y = t.required_number("fov_y");
+    if (!(fov_y > 0.0 && fov_y < 180.0)) t.fail("fov_y", "must be in (0, 180) degrees");
+    c.fov_y = static_cast<float>(fov_y);
     const auto res = t.number_list("resolution");
     if (res.size() != 2) t.fail("resolution", "expected [width, height]");
     for (double r : res) {
@@ -40,27 +173,62 @@ Camera parse_camera(const TomlTable& t) {
     }
     c.width = static_cast<int>(res[0]);
     c.height = static_cast<int>(res[1]);
-    c.lens_radius = static_cast<float>(t.number("lens_radius", 0.0));
-    if (c.lens_radius < 0.0f) t.fail("lens_radius", "must be >= 0");
+    const double lens_radius = t.number("lens_radius", 0.0);
+    if (lens_radius < 0.0) t.fail("lens_radius", "must be >= 0");
+    c.lens_radius = lens_radius == 0.0 ? 0.0f : checked_length(t, "lens_radius", lens_radius);
+    // The frame as Camera::prepare computes it, in single precision.
     const Vec3 forward = c.look_at - c.position;
-    if (glm::length(forward) == 0.0f) t.fail("look_at", "must differ from position");
-    if (glm::length(glm::cross(forward, c.up)) < 1e-6f * glm::length(forward) * glm::length(c.up)) {
+    const double distance = glm::length(DVec3(forward));
+    if (distance == 0.0) t.fail("look_at", "must differ from position");
+    if (distance < kMinLength) {
+        t.fail("look_at", "must be at least " + number_text(kMinLength) + " from position");
+    }
+    if (glm::length(glm::cross(glm::normalize(DVec3(forward)), DVec3(c.up))) < 1e-6) {
         t.fail("up", "must not be parallel to the viewing direction");
     }
-    c.focus_distance = static_cast<float>(t.number("focus_distance", glm::length(forward)));
-    if (!(c.focus_distance > 0.0f)) t.fail("focus_distance", "must be > 0");
+    c.focus_distance = checked_length(t, "focus_distance", t.number("focus_distance", distance));
     t.finish();
+    // Every derived quantity, and the rays through the film's corners and
+    // the lens's rim, must be finite: the last word on what reaches the ray
+    // engine from the camera.
+    c.prepare();
+    if (!(std::isfinite(c.tan_half_fov) && c.tan_half_fov > 0.0f)) {
+        t.fail("fov_y", "must be in (0, 180) degrees, not so close to either end that its "
+                        "tangent is lost in single precision");
+    }
+    if (!is_finite(c.forward) || !is_finite(c.right) || !is_finite(c.true_up)) {
+        t.fail("up", "gives no camera frame in single precision");
+    }
+    for (const Vec2 film : {Vec2(0.0f), Vec2(c.width, 0), Vec2(0, c.height), Vec2(c.width, c.height)}) {
+        for (const Vec2 lens : {Vec2(0.0f), Vec2(kOneMinusEpsilon)}) {
+            const Ray r = c.generate_ray(film, lens);
+            if (!is_finite(r.o) || !is_finite(r.d)) {
+                t.fail("position", "the camera's rays are not finite in single precision");
+            }
+        }
+    }
     return c;
 }
 
 // ---- materials --------------------------------------------------------------
 
 Color reflectance(const TomlTable& t, std::string_view key, Color fallback) {
-    const Color c = t.color(key).value_or(fallback);
+    const Color c = float_color(t, key, fallback);
     if (c.has_negative()) t.fail(key, "must not be negative");
     if (c.max_component() > 1.0f) t.fail(key, "must not exceed 1 (energy conservation)");
     return c;
 }
+
+// Limits of the material parameters. A Phong lobe narrower than exponent
+// 1e6 (about 0.1 degree) is below the angular resolution of single-precision
+// directions near the lobe's axis, and (n + 2) / (2 pi) cos^n must stay
+// finite. An index of refraction below 0.1 or above 10, and a complex index
+// beyond 1000, are no material; absorption is per scene unit of length, and
+// 1 / kMinLength keeps sigma t finite over any distance of the scene.
+constexpr double kMaxPhongExponent = 1e6;
+constexpr double kMinIor = 0.1, kMaxIor = 10.0;
+constexpr float kMaxConductorIor = 1000.0f;
+constexpr float kMaxAbsorption = static_cast<float>(1.0 / kMinLength);
 
 Material parse_material(const TomlTable& t) {
     const std::string type =
@@ -72,8 +240,7 @@ Material parse_material(const TomlTable& t) {
         PhongBsdf p;
         p.kd = reflectance(t, "diffuse", Color(0.5f));
         p.ks = reflectance(t, "specular", Color(0.2f));
-        p.exponent = static_cast<float>(t.number("exponent", 20.0));
-        if (!(p.exponent >= 0.0f)) t.fail("exponent", "must be >= 0");
+        p.exponent = float_in(t, "exponent", 20.0, 0.0, kMaxPhongExponent);
         if ((p.kd + p.ks).max_component() > 1.0f) {
             t.fail("specular", "diffuse + specular must not exceed 1 per channel");
         }
@@ -94,20 +261,31 @@ Material parse_material(const TomlTable& t) {
             if (R.max_component() >= 1.0f) t.fail("reflectance", "must be below 1 (use a mirror)");
             conductor_from_reflectance(R, &c.eta, &c.k);
         } else {
-            const auto eta = t.color("eta");
-            const auto k = t.color("k");
+            const auto eta = float_color(t, "eta");
+            const auto k = float_color(t, "k");
             if (!eta || !k) t.fail(eta ? "k" : "eta", "eta and k are both required");
             if (eta->has_negative() || k->has_negative()) t.fail("eta", "eta and k must be >= 0");
+            if (eta->max_component() > kMaxConductorIor) t.fail("eta", "must not exceed 1000");
+            if (k->max_component() > kMaxConductorIor) t.fail("k", "must not exceed 1000");
+            for (int i = 0; i < 3; ++i) {
+                if ((*eta)[i] == 0.0f && (*k)[i] == 0.0f) {
+                    t.fail("eta", "eta and k must not both be 0 in a channel (no Fresnel "
+                                  "reflectance is defined there)");
+                }
+            }
             c.eta = *eta;
             c.k = *k;
         }
         m = c;
     } else {
         DielectricBsdf d;
-        d.eta = static_cast<float>(t.number("ior", 1.5));
-        if (!(d.eta > 0.0f) || d.eta > 10.0f) t.fail("ior", "must be in (0, 10]");
-        d.absorption = t.color("absorption").value_or(Color(0.0f));
+        d.eta = float_in(t, "ior", 1.5, kMinIor, kMaxIor);
+        d.absorption = float_color(t, "absorption", Color(0.0f));
         if (d.absorption.has_negative()) t.fail("absorption", "must not be negative");
+        if (d.absorption.max_component() > kMaxAbsorption) {
+            t.fail("absorption", "must not exceed " + number_text(kMaxAbsorption) +
+                                     " per scene unit of length");
+        }
         m = d;
     }
     t.finish();
@@ -116,16 +294,20 @@ Material parse_material(const TomlTable& t) {
 
 // ---- transforms -------------------------------------------------------------
 
+// In double precision; the points it makes are checked (checked_point) before
+// they become floats.
 struct Transform {
     glm::dmat4 m{1.0};
+    glm::dmat3 normal_matrix{1.0};  // inverse transpose of the linear part
     bool identity = true;
-    Vec3 point(const Vec3& p) const { return Vec3(m * glm::dvec4(DVec3(p), 1.0)); }
-    Vec3 vector(const Vec3& v) const { return Vec3(glm::dmat3(m) * DVec3(v)); }
+    DVec3 point(const DVec3& p) const { return DVec3(m * glm::dvec4(p, 1.0)); }
+    DVec3 vector(const DVec3& v) const { return glm::dmat3(m) * v; }
+    // The unit normal, or zero for a zero normal.
     Vec3 normal(const Vec3& n) const {
-        return glm::normalize(Vec3(glm::transpose(glm::inverse(glm::dmat3(m))) * DVec3(n)));
+        return Vec3(safe_normalize(normal_matrix * DVec3(n)).value_or(DVec3(0.0)));
     }
     // The uniform scale factor of a similarity transform, or nullopt.
-    std::optional<float> uniform_scale() const {
+    std::optional<double> uniform_scale() const {
         const glm::dmat3 a(m);
         const double s0 = glm::length(a[0]), s1 = glm::length(a[1]), s2 = glm::length(a[2]);
         const double tol = 1e-5 * std::max({s0, s1, s2});
@@ -134,13 +316,39 @@ struct Transform {
             std::abs(glm::dot(a[1], a[2])) > tol * s0) {
             return std::nullopt;
         }
-        return static_cast<float>(s0);
+        return s0;
     }
 };
+
+// Scale factors (the lengths of the linear part's columns) are bounded like
+// lengths, relative to 1, and the linear part must not flatten space: its
+// determinant against the product of the column lengths (1 for a similarity,
+// 0 for a singular matrix) at least 1e-9. So mesh normals (inverse
+// transpose) and scaled radii stay finite.
+constexpr double kMinScale = kMinLength, kMaxScale = 1.0 / kMinLength;
+constexpr double kMinSkew = 1e-9;
+
+void check_linear_part(const TomlTable& t, std::string_view key, Transform& tr) {
+    const glm::dmat3 a(tr.m);
+    double product = 1.0;
+    for (int c = 0; c < 3; ++c) {
+        const double s = glm::length(a[c]);
+        if (!(s >= kMinScale && s <= kMaxScale)) {
+            t.fail(key, "scale factors must be in [" + number_text(kMinScale) + ", " +
+                            number_text(kMaxScale) + "] (found " + number_text(s) + ")");
+        }
+        product *= s;
+    }
+    if (!(std::abs(glm::determinant(a)) >= kMinSkew * product)) {
+        t.fail(key, "the transform is singular (it flattens the shape)");
+    }
+    tr.normal_matrix = glm::transpose(glm::inverse(a));
+}
 
 Transform parse_transform(const TomlTable& t) {
     Transform tr;
     tr.identity = false;
+    std::string_view linear_key = "matrix";
     if (t.has("matrix")) {
         const auto v = t.number_list("matrix");
         if (v.size() != 16) t.fail("matrix", "expected 16 numbers (4x4, row by row)");
@@ -155,6 +363,7 @@ Transform parse_transform(const TomlTable& t) {
         }
     } else {
         glm::dmat4 s(1.0), r(1.0), tt(1.0);
+        linear_key = t.has("scale") ? "scale" : "rotate";
         if (t.has("scale")) {
             DVec3 sc(1.0);
             if (const auto c = t.color("scale")) sc = DVec3(c->r, c->g, c->b);
@@ -164,35 +373,41 @@ Transform parse_transform(const TomlTable& t) {
         if (t.has("rotate")) {
             const auto v = t.number_list("rotate");
             if (v.size() != 4) t.fail("rotate", "expected [angle_degrees, axis_x, axis_y, axis_z]");
-            const DVec3 axis(v[1], v[2], v[3]);
-            if (glm::length(axis) == 0.0) t.fail("rotate", "the axis must not be zero");
-            r = glm::rotate(glm::dmat4(1.0), glm::radians(v[0]), glm::normalize(axis));
+            const auto axis = safe_normalize(DVec3(v[1], v[2], v[3]));
+            if (!axis) t.fail("rotate", "the axis must not be zero");
+            r = glm::rotate(glm::dmat4(1.0), glm::radians(std::fmod(v[0], 360.0)), *axis);
         }
-        if (const auto v = t.vec3("translate")) tt = glm::translate(glm::dmat4(1.0), DVec3(*v));
+        if (const auto v = dvec3(t, "translate")) {
+            for (int i = 0; i < 3; ++i) {
+                if (!(std::abs((*v)[i]) <= kMaxCoordinate)) {
+                    t.fail("translate", "must be " + kCoordinateRange);
+                }
+            }
+            tt = glm::translate(glm::dmat4(1.0), *v);
+        }
         tr.m = tt * r * s;
     }
+    check_linear_part(t, linear_key, tr);
     t.finish();
     return tr;
 }
 
 // ---- shapes -----------------------------------------------------------------
 
-float positive(const TomlTable& t, std::string_view key) {
-    const double v = t.required_number(key);
-    if (!(v > 0.0)) t.fail(key, "must be > 0");
-    return static_cast<float>(v);
+const std::string kAfterTransform = " after the transform";
+
+Vec3 transformed_point(const TomlTable& t, std::string_view key, const Transform& tr) {
+    const auto p = dvec3(t, key);
+    if (!p) t.fail(key, "is required (an array of 3 numbers)");
+    checked_point(t, key, *p);
+    return checked_point(t, key, tr.point(*p), tr.identity ? "" : kAfterTransform);
 }
 
-Vec3 unit_vector(const TomlTable& t, std::string_view key, Vec3 fallback) {
-    const Vec3 v = t.vec3(key).value_or(fallback);
-    if (glm::length(v) == 0.0f) t.fail(key, "must not be the zero vector");
-    return glm::normalize(v);
-}
-
-float scaled_radius(const TomlTable& t, const Transform& tr, float r) {
+float scaled_length(const TomlTable& t, std::string_view key, const Transform& tr) {
     const auto s = tr.uniform_scale();
     if (!s) t.fail("transform", "analytic shapes take only rotation, translation and uniform scale");
-    return r * *s;
+    const double r = positive(t, key);
+    return checked_length(t, key, r * *s, tr.identity ? "" : kAfterTransform);
 }
 
 fs::path mesh_path(const TomlTable& t, const LoadContext& ctx) {
@@ -214,8 +429,20 @@ MeshGeometry load_mesh_shape(const TomlTable& t, const LoadContext& ctx, const T
     m.normals = std::move(data.normals);
     m.uvs = std::move(data.uvs);
     m.indices = std::move(data.indices);
+    // Every vertex, where the transform puts it, must be a scene point.
+    const std::string_view key = tr.identity ? "file" : "transform";
+    for (size_t i = 0; i < m.positions.size(); ++i) {
+        const DVec3 q = tr.point(DVec3(m.positions[i]));
+        for (int k = 0; k < 3; ++k) {
+            if (!(std::abs(q[k]) <= kMaxCoordinate)) {
+                t.fail(key, p.string() + ": vertex " + std::to_string(i) + " lies outside +-" +
+                                number_text(kMaxCoordinate) + (tr.identity ? "" : kAfterTransform) +
+                                " (coordinate " + number_text(q[k]) + ")");
+            }
+        }
+        m.positions[i] = Vec3(q);
+    }
     if (!tr.identity) {
-        for (Vec3& v : m.positions) v = tr.point(v);
         for (Vec3& n : m.normals) n = tr.normal(n);
         // A mirroring transform flips the winding: restore counter-clockwise.
         if (glm::determinant(glm::dmat3(tr.m)) < 0.0) {
@@ -238,42 +465,68 @@ void warn_about_glass_mesh(const MeshGeometry& m, const std::string& path,
     }
 }
 
+// A quad is two triangles, (v0, v1, v3) and (v2, v3, v1), and its area and
+// sampling assume they do not overlap: the four vertices must lie in one
+// plane and form a convex outline in their order (a bowtie, whose edges
+// cross, or a dart with a reflex corner, has triangles that overlap or stick
+// out). Checked in double on the single-precision vertices the renderer uses.
+QuadGeometry checked_quad(const TomlTable& t, const Vec3 (&v)[4]) {
+    const DVec3 p[4] = {DVec3(v[0]), DVec3(v[1]), DVec3(v[2]), DVec3(v[3])};
+    const DVec3 n = glm::cross(p[1] - p[0], p[3] - p[0]);
+    const DVec3 d = p[2] - p[0];
+    const double n_len = glm::length(n), size = glm::length(d);
+    if (!(n_len > 0.0) || glm::length(glm::cross(Vec3(v[1] - v[0]), Vec3(v[3] - v[0]))) == 0.0f) {
+        t.fail("vertices", "the quad is degenerate (zero area)");
+    }
+    if (std::abs(glm::dot(n / n_len, d)) > 1e-4 * size) {
+        t.fail("vertices", "the 4 vertices must lie in one plane");
+    }
+    for (int i = 0; i < 4; ++i) {
+        const DVec3 a = p[(i + 1) % 4] - p[i], b = p[(i + 2) % 4] - p[(i + 1) % 4];
+        if (glm::dot(glm::cross(a, b), n) < -1e-6 * glm::length(a) * glm::length(b) * n_len) {
+            t.fail("vertices", "the quad is not convex (vertex " + std::to_string((i + 1) % 4) +
+                                   " is a reflex corner, or two edges cross); give the vertices "
+                                   "in order around the outline");
+        }
+    }
+    return QuadGeometry::make(v[0], v[1], v[2], v[3]);
+}
+
 // Parses one [[shapes]] entry into one or more shapes (a capped cylinder
 // becomes the side plus two disks).
 std::vector<ShapeGeometry> parse_geometry(const TomlTable& t, const std::string& type,
                                           const LoadContext& ctx) {
     Transform tr;
     if (const auto tt = t.table("transform")) tr = parse_transform(*tt);
+    const std::string after = tr.identity ? "" : kAfterTransform;
     std::vector<ShapeGeometry> out;
     if (type == "sphere") {
         SphereGeometry s;
-        s.center = tr.point(t.required_vec3("center"));
-        s.radius = scaled_radius(t, tr, positive(t, "radius"));
+        s.center = transformed_point(t, "center", tr);
+        s.radius = scaled_length(t, "radius", tr);
         out.push_back(s);
     } else if (type == "quad") {
         const auto v = t.vec3_list("vertices");
         if (v.size() != 4) t.fail("vertices", "a quad needs exactly 4 vertices");
-        const Vec3 p0 = tr.point(v[0]), p1 = tr.point(v[1]), p2 = tr.point(v[2]), p3 = tr.point(v[3]);
-        const Vec3 n = glm::cross(p1 - p0, p3 - p0);
-        if (glm::length(n) == 0.0f) t.fail("vertices", "the quad is degenerate (zero area)");
-        const QuadGeometry q = QuadGeometry::make(p0, p1, p2, p3);
-        const float off_plane = std::abs(glm::dot(glm::normalize(n), q.v[2] - q.v[0]));
-        const float size = glm::length(q.v[2] - q.v[0]);
-        if (off_plane > 1e-4f * size) t.fail("vertices", "the 4 vertices must lie in one plane");
-        out.push_back(q);
+        Vec3 p[4];
+        for (int i = 0; i < 4; ++i) {
+            checked_point(t, "vertices", DVec3(v[i]));
+            p[i] = checked_point(t, "vertices", tr.point(DVec3(v[i])), after);
+        }
+        out.push_back(checked_quad(t, p));
     } else if (type == "disk") {
         DiskGeometry d;
-        d.center = tr.point(t.required_vec3("center"));
+        d.center = transformed_point(t, "center", tr);
         d.normal = tr.normal(unit_vector(t, "normal", Vec3(0, 1, 0)));
-        d.radius = scaled_radius(t, tr, positive(t, "radius"));
+        d.radius = scaled_length(t, "radius", tr);
         out.push_back(d);
     } else if (type == "cylinder") {
         CylinderGeometry c;
-        c.base = tr.point(t.required_vec3("base"));
-        c.axis = glm::normalize(tr.vector(unit_vector(t, "axis", Vec3(0, 1, 0))));
-        const float s = scaled_radius(t, tr, 1.0f);
-        c.radius = s * positive(t, "radius");
-        c.height = s * positive(t, "height");
+        c.base = transformed_point(t, "base", tr);
+        c.axis = Vec3(*safe_normalize(tr.vector(DVec3(unit_vector(t, "axis", Vec3(0, 1, 0))))));
+        c.radius = scaled_length(t, "radius", tr);
+        c.height = scaled_length(t, "height", tr);
+        checked_point(t, "height", DVec3(c.base) + double(c.height) * DVec3(c.axis), after);
         const std::string caps = t.choice("caps", "none", {"none", "both", "top", "bottom"});
         out.push_back(c);
         if (caps == "both" || caps == "bottom") out.push_back(DiskGeometry{c.base, -c.axis, c.radius});
@@ -286,6 +539,37 @@ std::vector<ShapeGeometry> parse_geometry(const TomlTable& t, const std::string&
     return out;
 }
 
+// ---- light power ------------------------------------------------------------
+
+// The key of an emitter or light table that sets its power: the one given
+// of `keys` (exactly one is, checked before).
+std::string_view given_key(const TomlTable& t, std::initializer_list<std::string_view> keys) {
+    for (std::string_view k : keys) {
+        if (t.has(k)) return k;
+    }
+    return *keys.begin();
+}
+
+// A photometric quantity's colour must have a luminance to carry it.
+void warn_if_colour_is_dark(const TomlTable& t, std::string_view photometric_key) {
+    if (!t.has(photometric_key) || !t.has("color")) return;
+    if (float_color(t, "color", Color(1.0f)).luminance() > 0.0f) return;
+    log_warning(t.file_of("color") + ":" + std::to_string(t.line_of("color")) + ": " +
+                t.key_path("color") + ": has no luminance, so the " +
+                std::string(photometric_key) + " give no light; the light emits nothing");
+}
+
+// The light just made from `t`, whose power `key` sets: its power (and
+// every quantity it derives from) must be finite in single precision.
+void check_light_power(const TomlTable& t, std::string_view key, const Light& light,
+                       const Scene& scene) {
+    const Color power = light_power(light, scene);
+    if (!power.is_finite()) {
+        t.fail(key, "the light's power is not finite in single precision (" +
+                        power.to_string() + " W); lower it or make the emitter larger");
+    }
+}
+
 // Radiance of a uniform Lambertian emitter from radiance, power or lumens.
 Color parse_emitter_radiance(const TomlTable& t, float area, bool two_sided) {
     const int given = t.has("radiance") + t.has("power") + t.has("lumens");
@@ -293,15 +577,21 @@ Color parse_emitter_radiance(const TomlTable& t, float area, bool two_sided) {
     const float projected = kPi * area * (two_sided ? 2.0f : 1.0f);  // Phi = L * pi * A
     Color L;
     if (t.has("radiance")) {
-        L = *t.color("radiance");
+        L = *float_color(t, "radiance");
     } else if (t.has("power")) {
-        L = *t.color("power") / projected;
+        L = *float_color(t, "power") / projected;
     } else {
-        const float lm = static_cast<float>(*t.number("lumens"));
+        const float lm = to_float(t, "lumens", *t.number("lumens"));
         if (lm < 0.0f) t.fail("lumens", "must not be negative");
-        L = photometric_to_radiometric(lm, t.color("color").value_or(Color(1.0f))) / projected;
+        L = photometric_to_radiometric(lm, float_color(t, "color", Color(1.0f))) / projected;
+        warn_if_colour_is_dark(t, "lumens");
     }
     if (L.has_negative()) t.fail(t.has("radiance") ? "radiance" : "power", "must not be negative");
+    if (!L.is_finite()) {
+        t.fail(given_key(t, {"radiance", "power", "lumens"}),
+               "the radiance is not finite in single precision; the emitter is too small for "
+               "its power");
+    }
     return L;
 }
 
@@ -310,6 +600,7 @@ void add_emitter(const TomlTable& e, Scene& scene, uint32_t shape_index) {
     l.shape = shape_index;
     l.two_sided = e.boolean("two_sided", false);
     l.L = parse_emitter_radiance(e, shape_area(scene.shapes[shape_index].geometry), l.two_sided);
+    check_light_power(e, given_key(e, {"radiance", "power", "lumens"}), l, scene);
     e.finish();
     scene.shapes[shape_index].light = static_cast<int32_t>(scene.lights.size());
     scene.lights.push_back(l);
@@ -337,32 +628,40 @@ void parse_shape(const TomlTable& t, LoadContext& ctx) {
 // ---- delta lights -----------------------------------------------------------
 
 // Intensity (W/sr) of a delta light from intensity, power, candela or lumens;
-// `solid_angle_factor` converts power to intensity (4 pi for a point light).
+// `power_per_intensity` converts power to intensity (4 pi for a point light).
 Color parse_intensity(const TomlTable& t, float power_per_intensity) {
     const int given = t.has("intensity") + t.has("power") + t.has("candela") + t.has("lumens");
     if (given != 1) t.fail("intensity", "give exactly one of intensity, power, candela, lumens");
     // A colour goes with photometric quantities only (radiometric ones are RGB).
-    const auto color = [&t] { return t.color("color").value_or(Color(1.0f)); };
+    const auto color = [&t] { return float_color(t, "color", Color(1.0f)); };
     Color I;
     if (t.has("intensity")) {
-        I = *t.color("intensity");
+        I = *float_color(t, "intensity");
     } else if (t.has("power")) {
-        I = *t.color("power") / power_per_intensity;
+        I = *float_color(t, "power") / power_per_intensity;
     } else if (t.has("candela")) {
-        I = photometric_to_radiometric(static_cast<float>(*t.number("candela")), color());
+        I = photometric_to_radiometric(to_float(t, "candela", *t.number("candela")), color());
+        warn_if_colour_is_dark(t, "candela");
     } else {
-        I = photometric_to_radiometric(static_cast<float>(*t.number("lumens")), color()) /
+        I = photometric_to_radiometric(to_float(t, "lumens", *t.number("lumens")), color()) /
             power_per_intensity;
+        warn_if_colour_is_dark(t, "lumens");
     }
     if (I.has_negative()) t.fail("intensity", "must not be negative");
     return I;
 }
 
+std::string_view intensity_key(const TomlTable& t) {
+    return given_key(t, {"intensity", "power", "candela", "lumens"});
+}
+
 Vec3 light_direction(const TomlTable& t, const Vec3& position, Vec3 fallback) {
     if (t.has("look_at") && t.has("direction")) t.fail("direction", "give direction or look_at, not both");
-    if (const auto target = t.vec3("look_at")) {
-        if (*target == position) t.fail("look_at", "must differ from position");
-        return glm::normalize(*target - position);
+    if (t.has("look_at")) {
+        const Vec3 target = required_point(t, "look_at");
+        const auto d = safe_normalize(DVec3(target) - DVec3(position));
+        if (!d) t.fail("look_at", "must differ from position");
+        return Vec3(*d);
     }
     return unit_vector(t, "direction", fallback);
 }
@@ -381,24 +680,32 @@ void parse_light(const TomlTable& t, LoadContext& ctx) {
         add_emitter(t, scene, static_cast<uint32_t>(scene.shapes.size() - 1));
         return;
     }
-    const Vec3 position = t.required_vec3("position");
+    const Vec3 position = required_point(t, "position");
     if (type == "point") {
-        scene.lights.push_back(PointLight{position, parse_intensity(t, 4.0f * kPi)});
+        const PointLight l{position, parse_intensity(t, 4.0f * kPi)};
+        check_light_power(t, intensity_key(t), l, scene);
+        scene.lights.push_back(l);
     } else if (type == "spot") {
         SpotLight s;
         s.position = position;
         s.frame = Frame(light_direction(t, position, Vec3(0, -1, 0)));
-        const float cone = static_cast<float>(t.required_number("cone_angle"));
-        const float falloff = static_cast<float>(t.number("falloff", 0.0));
-        if (!(cone > 0.0f && cone < 360.0f)) t.fail("cone_angle", "must be in (0, 360) degrees");
-        if (!(falloff >= 0.0f && falloff <= cone * 0.5f)) {
+        const double cone = t.required_number("cone_angle");
+        const double falloff = t.number("falloff", 0.0);
+        if (!(cone > 0.0 && cone < 360.0)) t.fail("cone_angle", "must be in (0, 360) degrees");
+        if (!(falloff >= 0.0 && falloff <= cone * 0.5)) {
             t.fail("falloff", "must be in [0, cone_angle / 2] degrees");
         }
-        s.cos_outer = std::cos(radians(cone * 0.5f));
-        s.cos_inner = std::cos(radians(cone * 0.5f - falloff));
+        s.cos_outer = std::cos(radians(static_cast<float>(cone) * 0.5f));
+        s.cos_inner = std::cos(radians(static_cast<float>(cone * 0.5 - falloff)));
+        // The cone's solid angle, 2 pi (1 - cos_outer), must not vanish in
+        // single precision: the photons' directions are sampled in it.
+        if (!(s.cos_outer < 1.0f)) {
+            t.fail("cone_angle", "is too narrow for single precision (its cosine rounds to 1)");
+        }
         const float power_per_intensity =
             2.0f * kPi * ((1.0f - s.cos_inner) + 0.5f * (s.cos_inner - s.cos_outer));
         s.I = parse_intensity(t, power_per_intensity);
+        check_light_power(t, intensity_key(t), s, scene);
         scene.lights.push_back(s);
     } else {
         GoniometricLight g;
@@ -414,23 +721,29 @@ void parse_light(const TomlTable& t, LoadContext& ctx) {
             t.fail("file", e.what());
         }
         const Vec3 dir = light_direction(t, position, Vec3(0, -1, 0));
-        const float rotate = static_cast<float>(t.number("rotate", 0.0));
+        const float rotate = angle_degrees(t, "rotate", 0.0);
         const Frame base(dir);
         const float c = std::cos(radians(rotate)), s = std::sin(radians(rotate));
         g.frame.n = base.n;
         g.frame.s = c * base.s + s * base.t;
         g.frame.t = glm::cross(g.frame.n, g.frame.s);
         auto dist = std::make_shared<GoniometricDistribution>(profile);
-        const Color color = t.color("color").value_or(Color(1.0f));
-        float scale = static_cast<float>(t.number("scale", 1.0));
-        if (!(scale >= 0.0f)) t.fail("scale", "must be >= 0");
+        const Color color = float_color(t, "color", Color(1.0f));
+        const double scale_value = t.number("scale", 1.0);
+        if (!(scale_value >= 0.0)) t.fail("scale", "must be >= 0");
+        double scale = to_float(t, "scale", scale_value);
+        std::string_view power_key = t.has("scale") ? "scale" : "file";
         if (const auto lm = t.number("lumens")) {
+            if (*lm < 0.0) t.fail("lumens", "must not be negative");
             if (dist->integral() <= 0.0) t.fail("lumens", "the IES file emits no light");
-            scale *= static_cast<float>(*lm / dist->integral());
+            scale *= *lm / dist->integral();
+            power_key = "lumens";
+            warn_if_colour_is_dark(t, "lumens");
         }
         // Candela to W/sr (core/photometry.h).
-        g.I_per_unit = photometric_to_radiometric(scale, color);
+        g.I_per_unit = photometric_to_radiometric(to_float(t, power_key, scale), color);
         g.distribution = std::move(dist);
+        check_light_power(t, power_key, g, scene);
         scene.lights.push_back(g);
     }
     t.finish();
@@ -470,11 +783,12 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
     t.finish();
     if (scene.lights.empty()) log_warning(source + ": the scene has no light; the image will be black");
     if (scene.shapes.empty()) log_warning(source + ": the scene has no shapes");
-    for (size_t i = 0; i < scene.lights.size(); ++i) {
-        const Color power = light_power(scene.lights[i], scene);
-        if (!power.is_finite()) {
-            throw InputError(source, 0, "lights", "light " + std::to_string(i) + " has non-finite power");
-        }
+    // Each light's power was checked where it was made (check_light_power).
+    const bool all_dark = std::all_of(scene.lights.begin(), scene.lights.end(), [&](const Light& l) {
+        return light_power(l, scene).max_component() <= 0.0f;
+    });
+    if (!scene.lights.empty() && all_dark) {
+        log_warning(source + ": every light has zero power; the image will be black");
     }
     scene.finalize();
     return scene;
