@@ -246,7 +246,7 @@ TEST(RobustScene, TinyDirectionIsNormalisedInDouble) {
     EXPECT_FLOAT_EQ(s.frame.n.y, -1.0f);
 }
 
-TEST(RobustScene, TheShippedMeshAndQuadsStillLoad) {
+TEST(RobustScene, ConvexQuadsInEitherWindingStillLoad) {
     // Convex quads in either winding and a parallelogram pass the bowtie check.
     EXPECT_EQ(load_error(kHeader + "[[shapes]]\ntype = \"quad\"\nmaterial = \"white\"\n"
                                    "vertices = [[0, 0, 0], [0, 1, 0], [1, 1, 0], [1, 0, 0]]\n"
@@ -274,26 +274,36 @@ TEST(RobustScene, TinyFarSphereLightSamplesNoNaN) {
 // take is not handed to it (Embree asserts, exit 134), but counted and
 // treated as a miss, or as blocked for a shadow ray.
 TEST(RobustScene, RayEngineDropsNonFiniteRays) {
-    const Scene scene = testing::scene_from_string(testing::kPointLitRoom);
-    const float nan = std::numeric_limits<float>::quiet_NaN();
-    const float inf = std::numeric_limits<float>::infinity();
-    const Vec3 down(0.0f, -1.0f, 0.0f), above(0.0f, 1.0f, 0.0f);
-    // A good ray first: it hits the floor and counts nothing.
-    ASSERT_TRUE(scene.intersect(Ray{above, down}, inf).has_value());
-    EXPECT_EQ(scene.rt->dropped_rays(), 0u);
-    EXPECT_FALSE(scene.intersect(Ray{Vec3(0.0f, nan, 0.0f), down}, inf).has_value());
-    EXPECT_FALSE(scene.intersect(Ray{above, Vec3(nan)}, inf).has_value());
-    EXPECT_FALSE(scene.intersect(Ray{above, down}, nan).has_value());
-    // Finite but beyond Embree's range (1.8e18).
-    EXPECT_FALSE(scene.intersect(Ray{Vec3(0.0f, 1e20f, 0.0f), down}, inf).has_value());
-    EXPECT_FALSE(scene.intersect(Ray{above, Vec3(0.0f, -inf, 0.0f)}, inf).has_value());
-    EXPECT_TRUE(scene.occluded(Vec3(nan), down, 1.0f));
-    EXPECT_TRUE(scene.occluded(above, down, nan));
-    EXPECT_EQ(scene.rt->dropped_rays(), 7u);
-    // Good rays still work after.
-    EXPECT_TRUE(scene.occluded(above, down, 2.0f));
-    EXPECT_FALSE(scene.occluded(above, -down, 2.0f));
-    EXPECT_EQ(scene.rt->dropped_rays(), 7u);
+    ::testing::internal::CaptureStderr();
+    {
+        const Scene scene = testing::scene_from_string(testing::kPointLitRoom);
+        const float nan = std::numeric_limits<float>::quiet_NaN();
+        const float inf = std::numeric_limits<float>::infinity();
+        const Vec3 down(0.0f, -1.0f, 0.0f), above(0.0f, 1.0f, 0.0f);
+        // A good ray first: it hits the floor and counts nothing.
+        EXPECT_TRUE(scene.intersect(Ray{above, down}, inf).has_value());
+        EXPECT_EQ(scene.rt->dropped_rays(), 0u);
+        EXPECT_FALSE(scene.intersect(Ray{Vec3(0.0f, nan, 0.0f), down}, inf).has_value());
+        EXPECT_FALSE(scene.intersect(Ray{above, Vec3(nan)}, inf).has_value());
+        EXPECT_FALSE(scene.intersect(Ray{above, down}, nan).has_value());
+        // Finite but beyond Embree's range (1.8e18).
+        EXPECT_FALSE(scene.intersect(Ray{Vec3(0.0f, 1e20f, 0.0f), down}, inf).has_value());
+        EXPECT_FALSE(scene.intersect(Ray{above, Vec3(0.0f, -inf, 0.0f)}, inf).has_value());
+        EXPECT_TRUE(scene.occluded(Vec3(nan), down, 1.0f));
+        EXPECT_TRUE(scene.occluded(above, down, nan));
+        EXPECT_EQ(scene.rt->dropped_rays(), 7u);
+        // Good rays still work after.
+        EXPECT_TRUE(scene.occluded(above, down, 2.0f));
+        EXPECT_FALSE(scene.occluded(above, -down, 2.0f));
+        EXPECT_EQ(scene.rt->dropped_rays(), 7u);
+    }
+    // The first such ray is described at once, the count when the scene goes.
+    const std::string log = ::testing::internal::GetCapturedStderr();
+    EXPECT_NE(log.find("warning: a ray with origin (0, nan, 0)"), std::string::npos) << log;
+    EXPECT_NE(log.find("warning: 7 rays were not traced: not finite or beyond the ray engine's "
+                       "range"),
+              std::string::npos)
+        << log;
 }
 
 TEST(RobustScene, EveryLightAtZeroPowerWarns) {
