@@ -6,11 +6,11 @@
 #include <cstddef>
 #include <cstdio>
 #include <cstring>
-#include <type_traits>
 #include <limits>
 #include <mutex>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #include "core/log.h"
 #include "core/scene.h"

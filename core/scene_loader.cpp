@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
-#include <limits>
 #include <glm/gtc/matrix_transform.hpp>
+#include <limits>
 #include <map>
 
 #include "core/log.h"
@@ -106,9 +106,8 @@ float checked_length(const TomlTable& t, std::string_view key, double v,
                      const std::string& after = "") {
     if (!(v > 0.0)) t.fail(key, "must be > 0");
     if (!(v >= kMinLength && v <= kMaxCoordinate)) {
-        t.fail(key, "must be in [" + number_text(kMinLength) + ", " +
-                        number_text(kMaxCoordinate) + "]" + after + " (found " + number_text(v) +
-                        ")");
+        t.fail(key, "must be in [" + number_text(kMinLength) + ", " + number_text(kMaxCoordinate) +
+                        "]" + after + " (found " + number_text(v) + ")");
     }
     return static_cast<float>(v);
 }
@@ -193,13 +192,15 @@ Camera parse_camera(const TomlTable& t) {
     // engine from the camera.
     c.prepare();
     if (!(std::isfinite(c.tan_half_fov) && c.tan_half_fov > 0.0f)) {
-        t.fail("fov_y", "must be in (0, 180) degrees, not so close to either end that its "
-                        "tangent is lost in single precision");
+        t.fail("fov_y",
+               "must be in (0, 180) degrees, not so close to either end that its "
+               "tangent is lost in single precision");
     }
     if (!is_finite(c.forward) || !is_finite(c.right) || !is_finite(c.true_up)) {
         t.fail("up", "gives no camera frame in single precision");
     }
-    for (const Vec2 film : {Vec2(0.0f), Vec2(c.width, 0), Vec2(0, c.height), Vec2(c.width, c.height)}) {
+    for (const Vec2 film :
+         {Vec2(0.0f), Vec2(c.width, 0), Vec2(0, c.height), Vec2(c.width, c.height)}) {
         for (const Vec2 lens : {Vec2(0.0f), Vec2(kOneMinusEpsilon)}) {
             const Ray r = c.generate_ray(film, lens);
             if (!is_finite(r.o) || !is_finite(r.d)) {
@@ -269,8 +270,9 @@ Material parse_material(const TomlTable& t) {
             if (k->max_component() > kMaxConductorIor) t.fail("k", "must not exceed 1000");
             for (int i = 0; i < 3; ++i) {
                 if ((*eta)[i] == 0.0f && (*k)[i] == 0.0f) {
-                    t.fail("eta", "eta and k must not both be 0 in a channel (no Fresnel "
-                                  "reflectance is defined there)");
+                    t.fail("eta",
+                           "eta and k must not both be 0 in a channel (no Fresnel "
+                           "reflectance is defined there)");
                 }
             }
             c.eta = *eta;
@@ -283,8 +285,8 @@ Material parse_material(const TomlTable& t) {
         d.absorption = float_color(t, "absorption", Color(0.0f));
         if (d.absorption.has_negative()) t.fail("absorption", "must not be negative");
         if (d.absorption.max_component() > kMaxAbsorption) {
-            t.fail("absorption", "must not exceed " + number_text(kMaxAbsorption) +
-                                     " per scene unit of length");
+            t.fail("absorption",
+                   "must not exceed " + number_text(kMaxAbsorption) + " per scene unit of length");
         }
         m = d;
     }
@@ -555,8 +557,8 @@ void warn_if_colour_is_dark(const TomlTable& t, std::string_view photometric_key
     if (!t.has(photometric_key) || !t.has("color")) return;
     if (float_color(t, "color", Color(1.0f)).luminance() > 0.0f) return;
     log_warning(t.file_of("color") + ":" + std::to_string(t.line_of("color")) + ": " +
-                t.key_path("color") + ": has no luminance, so the " +
-                std::string(photometric_key) + " give no light; the light emits nothing");
+                t.key_path("color") + ": has no luminance, so the " + std::string(photometric_key) +
+                " give no light; the light emits nothing");
 }
 
 // The light just made from `t`, whose power `key` sets: its power (and
@@ -565,8 +567,8 @@ void check_light_power(const TomlTable& t, std::string_view key, const Light& li
                        const Scene& scene) {
     const Color power = light_power(light, scene);
     if (!power.is_finite()) {
-        t.fail(key, "the light's power is not finite in single precision (" +
-                        power.to_string() + " W); lower it or make the emitter larger");
+        t.fail(key, "the light's power is not finite in single precision (" + power.to_string() +
+                        " W); lower it or make the emitter larger");
     }
 }
 
@@ -784,9 +786,9 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
     if (scene.lights.empty()) log_warning(source + ": the scene has no light; the image will be black");
     if (scene.shapes.empty()) log_warning(source + ": the scene has no shapes");
     // Each light's power was checked where it was made (check_light_power).
-    const bool all_dark = std::all_of(scene.lights.begin(), scene.lights.end(), [&](const Light& l) {
-        return light_power(l, scene).max_component() <= 0.0f;
-    });
+    const bool all_dark =
+        std::all_of(scene.lights.begin(), scene.lights.end(),
+                    [&](const Light& l) { return light_power(l, scene).max_component() <= 0.0f; });
     if (!scene.lights.empty() && all_dark) {
         log_warning(source + ": every light has zero power; the image will be black");
     }

@@ -157,20 +157,24 @@ INSTANTIATE_TEST_SUITE_P(
     Lights, RobustSceneRejects,
     ::testing::Values(
         BadScene{"point light at 1e39",
-                 kHeader + kFloor + "[[lights]]\ntype = \"point\"\nposition = [0, 1e39, 0]\n"
-                                    "intensity = 1\n",
+                 kHeader + kFloor +
+                     "[[lights]]\ntype = \"point\"\nposition = [0, 1e39, 0]\n"
+                     "intensity = 1\n",
                  "test.toml:14: lights[0].position: coordinates must be within +-1e+12"},
         BadScene{"spot look_at 1e39",
-                 kHeader + kFloor + "[[lights]]\ntype = \"spot\"\nposition = [0, 1, 0]\n"
-                                    "look_at = [0, -1e39, 0]\ncone_angle = 30\nintensity = 1\n",
+                 kHeader + kFloor +
+                     "[[lights]]\ntype = \"spot\"\nposition = [0, 1, 0]\n"
+                     "look_at = [0, -1e39, 0]\ncone_angle = 30\nintensity = 1\n",
                  "test.toml:15: lights[0].look_at: coordinates must be within +-1e+12"},
         BadScene{"spot cone too narrow for a float",
-                 kHeader + kFloor + "[[lights]]\ntype = \"spot\"\nposition = [0, 1, 0]\n"
-                                    "cone_angle = 1e-6\nintensity = 1\n",
+                 kHeader + kFloor +
+                     "[[lights]]\ntype = \"spot\"\nposition = [0, 1, 0]\n"
+                     "cone_angle = 1e-6\nintensity = 1\n",
                  "test.toml:15: lights[0].cone_angle: is too narrow for single precision"},
         BadScene{"sphere light radius 1e39",
-                 kHeader + kFloor + "[[lights]]\ntype = \"sphere\"\ncenter = [0, 1, 0]\n"
-                                    "radius = 1e39\nradiance = 1\n",
+                 kHeader + kFloor +
+                     "[[lights]]\ntype = \"sphere\"\ncenter = [0, 1, 0]\n"
+                     "radius = 1e39\nradiance = 1\n",
                  "test.toml:15: lights[0].radius: must be in [1e-12, 1e+12]"},
         BadScene{"infinite power of a point light, after an emitting shape",
                  kHeader + kFloor + "emitter = { radiance = 1 }\n" +
@@ -214,8 +218,9 @@ INSTANTIATE_TEST_SUITE_P(
 TEST(RobustScene, MeshVerticesAreCheckedWhereTheTransformPutsThem) {
     TempDir dir;
     dir.write("far.obj", "v 0 0 0\nv 1e11 0 0\nv 0 1 0\nf 1 2 3\n");
-    const std::string shape = "[[shapes]]\ntype = \"mesh\"\nmaterial = \"white\"\n"
-                              "file = \"far.obj\"\n";
+    const std::string shape =
+        "[[shapes]]\ntype = \"mesh\"\nmaterial = \"white\"\n"
+        "file = \"far.obj\"\n";
     EXPECT_EQ(load_error(kHeader + shape, dir.path().string()), "(no error)");
     const std::string message =
         load_error(kHeader + shape + "transform = { scale = 100 }\n", dir.path().string());
@@ -228,10 +233,10 @@ TEST(RobustScene, MeshVerticesAreCheckedWhereTheTransformPutsThem) {
 // An angle is reduced before it becomes a float: cos and sin of a float
 // overflowed to infinity would make the light's frame NaN.
 TEST(RobustScene, HugeIesRotationGivesAFiniteFrame) {
-    const Scene scene = testing::scene_from_string(
-        kHeader + kFloor + "[[lights]]\ntype = \"ies\"\nfile = \"" +
-        testing::source_path("scenes/crystal-cabinet/downlight.ies") +
-        "\"\nposition = [0, 1, 0]\nrotate = 1e300\n");
+    const Scene scene =
+        testing::scene_from_string(kHeader + kFloor + "[[lights]]\ntype = \"ies\"\nfile = \"" +
+                                   testing::source_path("scenes/crystal-cabinet/downlight.ies") +
+                                   "\"\nposition = [0, 1, 0]\nrotate = 1e300\n");
     const auto& g = std::get<GoniometricLight>(scene.lights.at(0));
     EXPECT_TRUE(is_finite(g.frame.s) && is_finite(g.frame.t) && is_finite(g.frame.n));
 }
@@ -239,9 +244,10 @@ TEST(RobustScene, HugeIesRotationGivesAFiniteFrame) {
 // A light direction as small as 1e-300 is still a direction: normalised in
 // double, it does not underflow to a zero vector (or a NaN frame).
 TEST(RobustScene, TinyDirectionIsNormalisedInDouble) {
-    const Scene scene = testing::scene_from_string(
-        kHeader + kFloor + "[[lights]]\ntype = \"spot\"\nposition = [0, 1, 0]\n"
-                           "direction = [0, -1e-300, 0]\ncone_angle = 30\nintensity = 1\n");
+    const Scene scene =
+        testing::scene_from_string(kHeader + kFloor +
+                                   "[[lights]]\ntype = \"spot\"\nposition = [0, 1, 0]\n"
+                                   "direction = [0, -1e-300, 0]\ncone_angle = 30\nintensity = 1\n");
     const auto& s = std::get<SpotLight>(scene.lights.at(0));
     EXPECT_FLOAT_EQ(s.frame.n.y, -1.0f);
 }
@@ -258,16 +264,17 @@ TEST(RobustScene, ConvexQuadsInEitherWindingStillLoad) {
 // A far and tiny sphere light: the squared sine of the cone it subtends
 // flushes to zero in single precision, where cone sampling divided 0 by 0.
 TEST(RobustScene, TinyFarSphereLightSamplesNoNaN) {
-    const Scene scene = testing::scene_from_string(
-        kHeader + kFloor + "[[lights]]\ntype = \"sphere\"\ncenter = [9e11, 0, 0]\n"
-                           "radius = 1e-12\nradiance = 1\n");
+    const Scene scene =
+        testing::scene_from_string(kHeader + kFloor +
+                                   "[[lights]]\ntype = \"sphere\"\ncenter = [9e11, 0, 0]\n"
+                                   "radius = 1e-12\nradiance = 1\n");
     const Light& light = scene.lights.at(0);
     const auto ls = sample_li(light, scene, Vec3(-9e11f, 0.0f, 0.0f), 0.5f, Vec2(0.3f, 0.7f));
     ASSERT_TRUE(ls.has_value());
     EXPECT_TRUE(is_finite(ls->wi)) << ls->wi.x;
     EXPECT_FALSE(std::isnan(ls->pdf));
-    EXPECT_FALSE(std::isnan(
-        pdf_li(light, scene, Vec3(-9e11f, 0.0f, 0.0f), ls->p_light, ls->n_light)));
+    EXPECT_FALSE(
+        std::isnan(pdf_li(light, scene, Vec3(-9e11f, 0.0f, 0.0f), ls->p_light, ls->n_light)));
 }
 
 // The last line of defence: whatever made it, a ray the ray engine cannot
@@ -350,9 +357,8 @@ class RobustSceneCameraCli : public ::testing::TestWithParam<CameraCase> {};
 TEST_P(RobustSceneCameraCli, ExitsTwoWithoutACrash) {
     TempDir dir;
     const std::string scene = dir.write("cam/scene.toml", camera_scene(GetParam().lines));
-    const testing::RunResult r =
-        testing::run_caustica("render " + scene + " --out " + dir.file("out") +
-                              " --set gather.spp=1 --quiet");
+    const testing::RunResult r = testing::run_caustica(
+        "render " + scene + " --out " + dir.file("out") + " --set gather.spp=1 --quiet");
     EXPECT_EQ(r.status, 2) << r.output;
     EXPECT_NE(r.output.find("scene.toml:" + std::string(GetParam().expect)), std::string::npos)
         << r.output;
@@ -362,7 +368,8 @@ TEST_P(RobustSceneCameraCli, ExitsTwoWithoutACrash) {
 INSTANTIATE_TEST_SUITE_P(
     Cases, RobustSceneCameraCli,
     ::testing::Values(
-        CameraCase{"zero up", "position = [0, 1, 3]\nlook_at = [0, 1, 0]\nup = [0, 0, 0]\nfov_y = 40\n",
+        CameraCase{"zero up",
+                   "position = [0, 1, 3]\nlook_at = [0, 1, 0]\nup = [0, 0, 0]\nfov_y = 40\n",
                    "4: camera.up: must not be the zero vector"},
         CameraCase{"position 1e20", "position = [0, 1, 1e20]\nlook_at = [0, 1, 0]\nfov_y = 40\n",
                    "2: camera.position: coordinates must be within"},
