@@ -12,6 +12,9 @@ add_library(caustica_core STATIC
   math.cpp
   mesh_check.cpp
   mesh_io.cpp
+  mesh_readers.cpp
+  obj_reader.cpp
+  ply_reader.cpp
   sampler.cpp
   sampling.cpp
   scene.cpp
@@ -22,4 +25,4 @@ add_library(caustica_core STATIC
 target_include_directories(caustica_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(caustica_core
   PUBLIC glm::glm tomlplusplus::tomlplusplus caustica_options
-  PRIVATE caustica_warnings embree PkgConfig::OIIO OpenEXR::OpenEXR assimp::assimp)
+  PRIVATE caustica_warnings embree PkgConfig::OIIO OpenEXR::OpenEXR)
