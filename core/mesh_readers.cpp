@@ -11,9 +11,10 @@ namespace caustica {
 
 namespace {
 
-std::string mebibytes(uint64_t bytes) {
-    const uint64_t mib = (bytes + (uint64_t(1) << 20) - 1) >> 20;
-    return std::to_string(mib) + " MiB";
+std::string size_text(uint64_t bytes) {
+    if (bytes >= (uint64_t(10) << 20)) return std::to_string(bytes >> 20) + " MiB";
+    if (bytes >= (uint64_t(10) << 10)) return std::to_string(bytes >> 10) + " KiB";
+    return std::to_string(bytes) + " bytes";
 }
 
 // A unit vector the way the quad rule below has always computed it (the
@@ -34,8 +35,8 @@ void MeshBudget::charge(const std::string& path, int line, uint64_t bytes,
                         const std::string& what) {
     if (bytes > limit_ - used_) {
         throw InputError(path, line, "",
-                         what + " would need about " + mebibytes(used_ + bytes) +
-                             " of memory, more than the " + mebibytes(limit_) +
+                         what + " would need about " + size_text(used_ + bytes) +
+                             " of memory, more than the " + size_text(limit_) +
                              " a mesh may take on this machine (half its physical memory)");
     }
     used_ += bytes;

@@ -176,6 +176,7 @@ private:
         const size_t stop = end == std::string_view::npos ? bytes_.size() : end;
         line = bytes_.substr(pos_, stop - pos_);
         pos_ = end == std::string_view::npos ? bytes_.size() : end + 1;
+        line_unterminated_ = end == std::string_view::npos;
         if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
         if (line_ < std::numeric_limits<int>::max()) ++line_;
         return true;
@@ -204,6 +205,10 @@ private:
                             "the file (line " + std::to_string(line_) + ")");
             }
             const std::vector<std::string_view> words = split_words(line);
+            if (line_unterminated_ && (words.empty() || words[0] != "end_header")) {
+                fail(line_, "the PLY header is incomplete: no end_header line before the end of "
+                            "the file (line " + std::to_string(line_) + ")");
+            }
             if (words.empty()) continue;
             const std::string_view key = words[0];
             if (key == "comment" || key == "obj_info") continue;
@@ -279,7 +284,8 @@ private:
                 e.properties.push_back(std::move(p));
                 continue;
             }
-            fail(line_, "unknown PLY header line starting with " + quote_token(key));
+            fail(line_, "unknown PLY header line starting with " + quote_token(key) +
+                            (elements_.empty() ? "" : " (is the end_header line missing?)"));
         }
         if (!have_format) fail(line_, "the PLY header has no format line");
         body_ = pos_;
@@ -378,6 +384,12 @@ private:
                                std::to_string(row) + " bytes each";
                 }
                 message += ", but only " + std::to_string(left) + " bytes are left";
+                if (ascii) {
+                    message += " (the file ends at line " +
+                               std::to_string(line_ + std::count(bytes_.begin() + long(body_),
+                                                                 bytes_.end(), '\n')) +
+                               ")";
+                }
                 if (!ascii && exact && !e.has_lists()) {
                     message += "; the file ends inside " + row_name(e, fit) +
                                " at byte offset " + std::to_string(body_ + needed + fit * row);
@@ -695,6 +707,7 @@ private:
 
     size_t pos_ = 0;  // next byte to read
     int line_ = 0;    // lines read so far
+    bool line_unterminated_ = false;  // the last line read ends the file without a newline
     size_t body_ = 0;  // the first byte after the header
     Format format_ = Format::kAscii;
     std::vector<Element> elements_;

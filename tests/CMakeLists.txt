@@ -33,7 +33,7 @@ add_executable(caustica_tests
   test_shooting_pass.cpp
 )
 target_link_libraries(caustica_tests PRIVATE caustica_test_util caustica_passes caustica_meshgen GTest::gtest
-  GTest::gtest_main nlohmann_json::nlohmann_json caustica_warnings)
+  GTest::gtest_main nlohmann_json::nlohmann_json caustica_warnings assimp::assimp)
 add_dependencies(caustica_tests caustica)
 
 # The stability suite (docs/stability.md): each case a scene in
