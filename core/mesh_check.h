@@ -8,8 +8,8 @@
 // surfaces scatter on both sides the same way, so none of this changes how
 // they render.
 //
-// Vertices are welded by exact position first (Assimp's OBJ reader gives
-// every face corner its own vertex, core/mesh_io.cpp), so a mesh is closed
+// Vertices are welded by exact position first (the OBJ reader gives every
+// face corner its own vertex, core/obj_reader.cpp), so a mesh is closed
 // when its triangles share positions, not necessarily indices.
 #pragma once
 

@@ -88,6 +88,15 @@ std::pair<double, double> integer_range(Scalar type) {
     }
 }
 
+// A double as float; beyond float's range it is an infinity (or NaN stays
+// NaN), which the conversion itself does not promise.
+float to_float(double value) {
+    constexpr double kMax = double(std::numeric_limits<float>::max());
+    if (value > kMax) return std::numeric_limits<float>::infinity();
+    if (value < -kMax) return -std::numeric_limits<float>::infinity();
+    return static_cast<float>(value);
+}
+
 // What a vertex property is used for.
 enum class Role : uint8_t { kNone, kX, kY, kZ, kNx, kNy, kNz, kU, kV, kIndices };
 
@@ -453,8 +462,8 @@ private:
     void end_row() {
         if (row_element_ == &elements_[*vertex_]) {
             const auto& r = row_values_;
-            const Vec3 p{float(r[size_t(Role::kX)]), float(r[size_t(Role::kY)]),
-                         float(r[size_t(Role::kZ)])};
+            const Vec3 p{to_float(r[size_t(Role::kX)]), to_float(r[size_t(Role::kY)]),
+                         to_float(r[size_t(Role::kZ)])};
             if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
                 std::ostringstream text;
                 text << "(" << p.x << ", " << p.y << ", " << p.z << ")";
@@ -463,13 +472,13 @@ private:
             }
             result_.mesh.positions.push_back(p);
             if (with_normals_) {
-                result_.mesh.normals.emplace_back(float(r[size_t(Role::kNx)]),
-                                                  float(r[size_t(Role::kNy)]),
-                                                  float(r[size_t(Role::kNz)]));
+                result_.mesh.normals.emplace_back(to_float(r[size_t(Role::kNx)]),
+                                                  to_float(r[size_t(Role::kNy)]),
+                                                  to_float(r[size_t(Role::kNz)]));
             }
             if (with_uvs_) {
-                result_.mesh.uvs.emplace_back(float(r[size_t(Role::kU)]),
-                                              float(r[size_t(Role::kV)]));
+                result_.mesh.uvs.emplace_back(to_float(r[size_t(Role::kU)]),
+                                              to_float(r[size_t(Role::kV)]));
             }
         } else if (face_ && row_element_ == &elements_[*face_]) {
             const size_t n = face_corners_.size();

@@ -65,3 +65,10 @@ target_link_libraries(caustica_robustness_tests PRIVATE caustica_test_util caust
 add_dependencies(caustica_robustness_tests caustica)
 gtest_discover_tests(caustica_robustness_tests DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS robustness)
+
+# libFuzzer targets of the file readers (tests/fuzz/); clang only, off by
+# default so that the normal build does not need clang.
+option(CAUSTICA_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+if(CAUSTICA_FUZZ)
+  add_subdirectory(fuzz)
+endif()

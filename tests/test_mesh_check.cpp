@@ -14,8 +14,8 @@ namespace caustica {
 namespace {
 
 // The cube [0, s]^3 as 12 triangles, counter-clockwise seen from outside.
-// `split` gives every triangle its own three vertices, as Assimp's OBJ
-// reader does.
+// `split` gives every triangle its own three vertices, as the OBJ reader
+// does.
 struct Mesh {
     std::vector<Vec3> positions;
     std::vector<uint32_t> indices;

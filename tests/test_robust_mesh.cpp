@@ -96,6 +96,7 @@ TEST(RobustMesh, BinaryPlyCutInsideTheVertexList) {
     const std::string path = dir.write("cut.ply", data.substr(0, header + 12 * 2 + 5));
     const std::string message = mesh_error(path);
     EXPECT_HAS(message, "truncated");
+    EXPECT_HAS(message, "but only 29 bytes are left");
     EXPECT_HAS(message, "the file ends inside vertex 2 (counted from 0) at byte offset " +
                             std::to_string(header + 24));
 }
@@ -150,7 +151,7 @@ TEST(RobustMesh, HugeDeclaredCountInATinyFile) {
     const std::string message = mesh_error(path);
     EXPECT_HAS(message, path + ":4:");
     EXPECT_HAS(message, "truncated or its header is wrong: the 536870912 vertices");
-    EXPECT_HAS(message, "12 bytes each");
+    EXPECT_HAS(message, "12 bytes each, but only 32 bytes are left");
     // The same in ASCII: two bytes a value at least.
     const std::string ascii = dir.write(
         "huge_ascii.ply", "ply\nformat ascii 1.0\nelement vertex 536870912\n"

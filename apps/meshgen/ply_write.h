@@ -1,6 +1,6 @@
 // Writes a TriMesh as binary little-endian PLY (vertex x, y, z as float;
-// faces as "list uchar int vertex_indices"), the layout core/mesh_io reads
-// back through Assimp.
+// faces as "list uchar int vertex_indices"), a layout core/mesh_io reads
+// back exactly.
 #pragma once
 
 #include <string>
