@@ -33,7 +33,7 @@ add_executable(caustica_tests
   test_shooting_pass.cpp
 )
 target_link_libraries(caustica_tests PRIVATE caustica_test_util caustica_passes caustica_meshgen GTest::gtest
-  GTest::gtest_main nlohmann_json::nlohmann_json caustica_warnings)
+  GTest::gtest_main nlohmann_json::nlohmann_json caustica_warnings assimp::assimp)
 add_dependencies(caustica_tests caustica)
 
 # The stability suite (docs/stability.md): each case a scene in
@@ -65,3 +65,10 @@ target_link_libraries(caustica_robustness_tests PRIVATE caustica_test_util caust
 add_dependencies(caustica_robustness_tests caustica)
 gtest_discover_tests(caustica_robustness_tests DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS robustness)
+
+# libFuzzer targets of the file readers (tests/fuzz/); clang only, off by
+# default so that the normal build does not need clang.
+option(CAUSTICA_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+if(CAUSTICA_FUZZ)
+  add_subdirectory(fuzz)
+endif()
