@@ -38,8 +38,19 @@ add_dependencies(caustica_tests caustica)
 
 # The stability suite (docs/stability.md): each case a scene in
 # scenes/tests/ put where a method is known to fail, and a measured
-# assertion. `ctest -L stability` runs exactly these.
-add_executable(caustica_stability_tests test_stability.cpp)
+# assertion; one file per case in stability/. `ctest -L stability` runs
+# exactly these.
+add_executable(caustica_stability_tests
+  stability/stability_util.cpp
+  stability/noise_blur_sweep.cpp
+  stability/test_delta_lights.cpp
+  stability/test_tiny_light.cpp
+  stability/test_photon_count.cpp
+  stability/test_texel_density.cpp
+  stability/test_thin_wall.cpp
+  stability/test_broken_meshes.cpp
+  stability/test_total_internal_reflection.cpp
+)
 target_link_libraries(caustica_stability_tests PRIVATE caustica_test_util caustica_passes
   GTest::gtest GTest::gtest_main caustica_warnings)
 add_dependencies(caustica_stability_tests caustica)
