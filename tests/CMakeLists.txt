@@ -16,6 +16,8 @@ add_executable(caustica_tests
   test_config.cpp
   test_converge.cpp
   test_diagnostics.cpp
+  test_film.cpp
+  test_gathering_pass.cpp
   test_ies.cpp
   test_illumination_map.cpp
   test_image_io.cpp
@@ -31,6 +33,7 @@ add_executable(caustica_tests
   test_scene.cpp
   test_shipped_scenes.cpp
   test_shooting_pass.cpp
+  test_toml_reader.cpp
 )
 target_link_libraries(caustica_tests PRIVATE caustica_test_util caustica_passes caustica_meshgen GTest::gtest
   GTest::gtest_main nlohmann_json::nlohmann_json caustica_warnings)

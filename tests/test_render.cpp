@@ -1,8 +1,8 @@
 // End-to-end tests of the gathering pass on scenes with known answers
 // (STYLE.md, point 12): each compares an estimate with the analytic value
-// within a bound derived from the estimator's own noise.
+// within a bound derived from the estimator's own noise. The pass's
+// structural checks (threads, layers, stopping) are in test_gathering_pass.cpp.
 #include <gtest/gtest.h>
-#include <tbb/task_arena.h>
 
 #include "tests/test_util.h"
 
@@ -250,116 +250,6 @@ TEST(AnalyticScenes, PointLitFloorSeenInPlaneMirror) {
     const auto est = estimate_region(scene, config, 0, 0, res, res, 16);
     EXPECT_NEAR(est.total.mean, truth, kSigmas * est.total.standard_error() + 2e-4 * truth);
     EXPECT_NEAR(est.per_class[static_cast<int>(PathClass::Direct)].mean, est.total.mean, 1e-9);
-}
-
-// A small Cornell-like scene with glass, used for the structural checks.
-const char* kSmallGlassScene = R"(
-    [camera]
-    position = [0.0, 1.0, 3.6]
-    look_at = [0.0, 1.0, 0.0]
-    fov_y = 38.0
-    resolution = [24, 20]
-    [materials.white]
-    type = "diffuse"
-    albedo = 0.75
-    [materials.glass]
-    type = "dielectric"
-    ior = 1.5
-    [[shapes]]
-    type = "quad"
-    material = "white"
-    vertices = [[-1, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1]]
-    [[shapes]]
-    type = "quad"
-    material = "white"
-    vertices = [[-1, 0, -1], [-1, 2, -1], [1, 2, -1], [1, 0, -1]]
-    [[shapes]]
-    type = "sphere"
-    material = "glass"
-    center = [0.35, 0.4, 0.15]
-    radius = 0.4
-    [[lights]]
-    type = "sphere"
-    center = [-0.3, 1.7, -0.1]
-    radius = 0.3
-    radiance = 20.0
-)";
-
-LayeredImage render_with_threads(const Scene& scene, int threads, int spp) {
-    GatherConfig config;
-    config.spp = spp;
-    config.tile_size = 4;
-    Film film(scene.camera.width, scene.camera.height);
-    tbb::task_arena arena(threads);
-    arena.execute([&] {
-        GatheringPass(scene, config, CausticSetup{}, 3).render(film, RenderControl{});
-    });
-    return film.to_image();
-}
-
-TEST(GatheringPass, BitIdenticalForAnyThreadCount) {
-    const Scene scene = scene_from_string(kSmallGlassScene);
-    const LayeredImage one = render_with_threads(scene, 1, 4);
-    const LayeredImage two = render_with_threads(scene, 2, 4);
-    ASSERT_EQ(one.layers.size(), two.layers.size());
-    for (size_t l = 0; l < one.layers.size(); ++l) {
-        EXPECT_EQ(one.layers[l].rgb, two.layers[l].rgb) << "layer " << one.layers[l].name;
-    }
-}
-
-TEST(GatheringPass, LayersSumToCombinedAndHoldNoNaN) {
-    const Scene scene = scene_from_string(kSmallGlassScene);
-    const LayeredImage image = render_with_threads(scene, 2, 64);
-    ASSERT_EQ(image.layers.size(), 5u);
-    const auto& combined = image.layers[0].rgb;
-    double caustic_sum = 0.0;
-    for (size_t i = 0; i < combined.size(); ++i) {
-        float sum = 0.0f;
-        for (size_t l = 1; l < image.layers.size(); ++l) {
-            ASSERT_TRUE(std::isfinite(image.layers[l].rgb[i]));
-            ASSERT_GE(image.layers[l].rgb[i], 0.0f);
-            sum += image.layers[l].rgb[i];
-        }
-        EXPECT_NEAR(combined[i], sum, 1e-5f * std::max(1.0f, sum));
-    }
-    for (float v : image.find("caustic")->rgb) caustic_sum += v;
-    EXPECT_GT(caustic_sum, 0.0) << "path tracing finds the caustic under a large light";
-    double emission_sum = 0.0;
-    for (float v : image.find("emission")->rgb) emission_sum += v;
-    EXPECT_GT(emission_sum, 0.0) << "the light is in view";
-}
-
-TEST(GatheringPass, TimeLimitStopsAfterWholePasses) {
-    const Scene scene = scene_from_string(kSmallGlassScene);
-    GatherConfig config;
-    config.spp = 1;  // ignored under a time limit
-    Film film(scene.camera.width, scene.camera.height);
-    RenderControl control;
-    control.time_limit_seconds = 0.3;
-    const GatherStats stats =
-        GatheringPass(scene, config, CausticSetup{}, 1).render(film, control);
-    EXPECT_GT(stats.passes, 1);
-    EXPECT_EQ(stats.samples, static_cast<uint64_t>(stats.passes) * 24 * 20);
-    for (int y = 0; y < 20; ++y) {
-        for (int x = 0; x < 24; ++x) EXPECT_EQ(film.samples(x, y), static_cast<uint32_t>(stats.passes));
-    }
-}
-
-TEST(GatheringPass, InterruptStopsEarly) {
-    const Scene scene = scene_from_string(kSmallGlassScene);
-    GatherConfig config;
-    config.spp = 1000;
-    Film film(scene.camera.width, scene.camera.height);
-    std::atomic<bool> stop{false};
-    RenderControl control;
-    control.interrupt = &stop;
-    control.progress = [&](int done, int, double, double) {
-        if (done == 2) stop = true;
-    };
-    const GatherStats stats =
-        GatheringPass(scene, config, CausticSetup{}, 1).render(film, control);
-    EXPECT_EQ(stats.passes, 2);
-    EXPECT_TRUE(stats.interrupted);
 }
 
 }  // namespace
