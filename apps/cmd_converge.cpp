@@ -19,6 +19,7 @@
 
 #include "apps/commands.h"
 #include "apps/config_options.h"
+#include "apps/interrupt_signals.h"
 #include "apps/presets.h"
 #include "core/error.h"
 #include "core/image_io.h"
@@ -32,9 +33,6 @@ namespace caustica {
 namespace {
 
 constexpr const char* kCommandLine = "command line";
-
-std::atomic<bool> g_interrupted{false};
-extern "C" void on_converge_sigint(int) { g_interrupted = true; }
 
 struct ConvergeOptions {
     ConfigOptions config;
@@ -372,22 +370,26 @@ void run_converge(const ConvergeOptions& o) {
     log_info(std::to_string(runs) + " renders, about " + std::to_string(static_cast<int>(planned)) +
              " s in all");
 
-    g_interrupted = false;
-    const auto previous = std::signal(SIGINT, on_converge_sigint);
+    // SIGINT or SIGTERM ends the run after the renders done (a second one at
+    // once); the one cut short is left out of the CSV, since it did not get
+    // its time.
+    std::optional<InterruptSignals> signals(std::in_place);
+    const std::atomic<bool>* interrupt = signals->flag();
     const LogLevel level = log_level();
     set_log_level(LogLevel::Warning);  // one line per render instead of each pass's
     const std::string csv = (std::filesystem::path(o.out_dir) / "convergence.csv").string();
     std::vector<Row> rows;
     int done = 0;
-    for (size_t m = 0; m < methods.size() && !g_interrupted; ++m) {
+    for (size_t m = 0; m < methods.size() && !interrupt->load(); ++m) {
         for (const double t : o.times) {
-            for (int rep = 0; rep < o.repeats && !g_interrupted; ++rep) {
+            for (int rep = 0; rep < o.repeats && !interrupt->load(); ++rep) {
                 RenderControl control;
                 control.time_limit_seconds = t;
-                control.interrupt = &g_interrupted;
+                control.interrupt = interrupt;
                 const uint64_t seed = seed0 + static_cast<uint64_t>(rep);
                 const auto start = std::chrono::steady_clock::now();
                 const RenderResult r = render_scene(scene, configs[m], seed, control);
+                if (r.interrupted) break;
                 Row row;
                 row.method = methods[m].name;
                 row.requested = t;
@@ -418,13 +420,20 @@ void run_converge(const ConvergeOptions& o) {
             }
         }
     }
-    std::signal(SIGINT, previous);
+    const bool interrupted = signals->interrupted();
     set_log_level(level);
-    log_info("wrote " + csv);
-    if (g_interrupted) {
-        log_warning("interrupted: the CSV holds the " + std::to_string(rows.size()) + " renders done");
+    if (!rows.empty()) log_info("wrote " + csv);
+    if (interrupted) {
+        log_warning("interrupted: the CSV holds the " + std::to_string(rows.size()) +
+                    " renders done" + (rows.empty() ? " (none: nothing written)" : ""));
     }
     if (!o.no_chart && !rows.empty()) draw_charts(o, csv, scene.name);
+    if (interrupted) {
+        signals.reset();
+        threads.reset();
+        std::fflush(nullptr);
+        std::exit(InterruptSignals::kExitStatus);
+    }
 }
 
 }  // namespace

@@ -1,31 +1,31 @@
 // `caustica render`: load a scene and its pass configuration, run the passes,
 // write the layers, previews and statistics.
 #include <tbb/global_control.h>
+#include <unistd.h>
 
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <csignal>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <optional>
 
 #include "apps/commands.h"
 #include "apps/config_options.h"
+#include "apps/interrupt_signals.h"
 #include "apps/progress.h"
 #include "apps/render_output.h"
+#include "core/error.h"
 #include "core/log.h"
 #include "core/scene_loader.h"
+#include "core/toml_reader.h"
 #include "passes/pass_config.h"
 #include "passes/render_job.h"
 
 namespace caustica {
 
 namespace {
-
-std::atomic<bool> g_interrupted{false};
-
-extern "C" void on_sigint(int) { g_interrupted = true; }
 
 struct RenderOptions {
     ConfigOptions config;
@@ -46,6 +46,49 @@ void scale_resolution(Camera& camera, double scale) {
     camera.prepare();
 }
 
+uint64_t physical_memory_bytes() {
+    const long pages = ::sysconf(_SC_PHYS_PAGES);
+    const long page_size = ::sysconf(_SC_PAGESIZE);
+    return pages > 0 && page_size > 0 ? uint64_t(pages) * uint64_t(page_size) : 0;
+}
+
+std::string gibibytes(uint64_t bytes) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.1f GiB", static_cast<double>(bytes) / double(1ull << 30));
+    return text;
+}
+
+// Refuses, before any pass runs, a resolution whose film and image buffers
+// cannot fit in physical memory (they would fail with bad_alloc after the
+// shooting pass, or push the machine into swap).
+void check_buffers_fit(const RenderOptions& o, const Camera& camera, const PassConfig& config) {
+    const uint64_t need = render_buffer_bytes(camera.width, camera.height, config);
+    const uint64_t have = physical_memory_bytes();
+    if (have == 0 || need <= have) return;
+    int line = 0;
+    try {
+        const toml::table t = parse_toml_file(o.config.scene);
+        if (const toml::node* n = t["camera"]["resolution"].node()) {
+            line = static_cast<int>(n->source().begin.line);
+        }
+    } catch (const std::exception&) {
+        // The scene loaded; without its line the message still names the key.
+    }
+    std::string size = std::to_string(camera.width) + "x" + std::to_string(camera.height);
+    if (o.scale != 1.0) size += " (after --scale " + toml_double(o.scale) + ")";
+    throw InputError(o.config.scene, line, "camera.resolution",
+                     size + " needs about " + gibibytes(need) +
+                         " for the film and image buffers of the layers configured, more than "
+                         "the " + gibibytes(have) +
+                         " of physical memory; lower the resolution or use --scale");
+}
+
+std::string join_seeds(const std::vector<uint64_t>& seeds) {
+    std::string out;
+    for (const uint64_t s : seeds) out += (out.empty() ? "" : ",") + std::to_string(s);
+    return out;
+}
+
 nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const PassConfig& config,
                             const RenderResult& r, double load_seconds, int thread_count) {
     const GatherStats& gs = r.gather;
@@ -55,8 +98,10 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
     stats["resolution"] = {scene.camera.width, scene.camera.height};
     stats["seed"] = o.seed;
     stats["threads"] = thread_count;
+    stats["seeds"] = r.seeds;
     stats["time_limit_seconds"] = o.time_limit;
-    stats["interrupted"] = gs.interrupted;
+    stats["interrupted"] = r.interrupted;
+    if (r.interrupted) stats["interrupted_during"] = r.interrupted_during;
     stats["passes"]["load"]["seconds"] = load_seconds;
     stats["passes"]["gather"]["seconds"] = gs.seconds;
     stats["passes"]["shoot"]["seconds"] = r.shoot.seconds;
@@ -84,6 +129,11 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
     if (r.noise) {
         stats["noise"]["halves_relmse"] = r.noise->halves_relmse;
         stats["noise"]["estimated_relmse"] = r.noise->estimated_relmse;
+        stats["noise"]["half_samples"] = {r.noise->half_samples[0], r.noise->half_samples[1]};
+    } else if (config.output.noise_estimate) {
+        stats["noise"]["available"] = false;
+        stats["noise"]["reason"] = "interrupted before the second half (seed " +
+                                   std::to_string(o.seed + 1) + ") took a sample";
     }
     const std::string config_toml = config.to_toml();
     stats["config"] = toml_text_to_json(config_toml);
@@ -92,14 +142,19 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
     return stats;
 }
 
-void report(const RenderResult& r, bool progressive) {
+void report(const RenderResult& r, bool progressive, bool noise_estimate) {
     if (r.gather.nonfinite_samples > 0) {
         log_warning(std::to_string(r.gather.nonfinite_samples) +
                     " camera samples had a NaN or infinite value and were dropped");
     }
-    if (r.gather.interrupted) {
-        log_warning("interrupted: writing the " + std::to_string(r.gather.passes) +
+    if (r.interrupted) {
+        log_warning("interrupted during " + r.interrupted_during + ": writing the " +
+                    std::to_string(r.gather.passes) +
                     " whole sample passes done so far (and a partial one)");
+        if (noise_estimate && !r.noise) {
+            log_warning("no noise estimate: the render holds its first half (seed " +
+                        join_seeds(r.seeds) + ") only");
+        }
     }
     if (progressive) {
         log_info("progressive: " + std::to_string(r.iterations) + " iterations, radius now " +
@@ -123,15 +178,20 @@ PreviewOptions preview_options(const OutputConfig& output) {
     return p;
 }
 
-void run_render(const RenderOptions& o) {
+// Returns the exit status: 0, or InterruptSignals::kExitStatus after an
+// interrupt (with what the render had written, or nothing when it had no
+// sample yet).
+int run_render(const RenderOptions& o) {
     if (o.quiet) set_log_level(LogLevel::Warning);
     const auto t0 = std::chrono::steady_clock::now();
     const PassConfig config = o.config.resolve();
     Scene scene = load_scene(o.config.scene);
     scale_resolution(scene.camera, o.scale);
+    check_buffers_fit(o, scene.camera, config);
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log_info("loaded " + scene.summary() + " in " + std::to_string(load_seconds) + " s");
+    prepare_output_folder(o.out_dir, scene.name);
 
     std::optional<tbb::global_control> threads;
     if (o.threads > 0) {
@@ -140,12 +200,14 @@ void run_render(const RenderOptions& o) {
     const int thread_count = static_cast<int>(
         tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
 
-    g_interrupted = false;
-    const auto previous = std::signal(SIGINT, on_sigint);
+    // Installed until the outputs are written: an interrupt during the
+    // writes lets them finish (a second one ends the process, leaving only
+    // a temporary, which the next render into the folder removes).
+    const InterruptSignals signals;
     ProgressReporter progress(config.caustic.progressive ? "render" : "gather", o.quiet);
     RenderControl control;
     control.time_limit_seconds = o.time_limit;
-    control.interrupt = &g_interrupted;
+    control.interrupt = signals.flag();
     const char* unit = config.caustic.progressive ? "iteration " : "pass ";
     control.progress = [&](int done, int planned, double elapsed, double frac) {
         progress.update(frac, elapsed,
@@ -153,29 +215,34 @@ void run_render(const RenderOptions& o) {
                             (planned > 0 ? "/" + std::to_string(planned) : std::string()));
     };
     const RenderResult r = render_scene(scene, config, o.seed, control);
-    std::signal(SIGINT, previous);
+    if (r.interrupted && r.gather.samples == 0) {
+        log_warning(std::string(signals.signal_name()) + " during " + r.interrupted_during +
+                    ", before any camera sample: nothing written (earlier files in " +
+                    o.out_dir + " are left as they were)");
+        return InterruptSignals::kExitStatus;
+    }
     const double rays_per_second = r.gather.seconds > 0.0 ? r.gather.rays / r.gather.seconds : 0.0;
     progress.finish(r.gather.seconds, std::to_string(r.gather.passes) + " spp, " +
                                           std::to_string(static_cast<uint64_t>(rays_per_second)) +
                                           " rays/s");
-    report(r, config.caustic.progressive);
+    report(r, config.caustic.progressive, config.output.noise_estimate);
 
     nlohmann::json stats = render_stats(o, scene, config, r, load_seconds, thread_count);
     stats["total_seconds"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     LayeredImage image = r.film.to_image(r.extra_layers);
     if (r.noise) image.layers.push_back({"noise", r.noise->half_difference});
-    const RenderOutputs out = write_render_outputs(
-        o.out_dir, scene.name, image, stats,
-        {{"caustica:config", config.to_toml()},
-         {"caustica:config_source", config.source},
-         {"caustica:scene", o.config.scene},
-         {"caustica:seeds", config.output.noise_estimate
-                                ? std::to_string(o.seed) + "," + std::to_string(o.seed + 1)
-                                : std::to_string(o.seed)}},
-        preview_options(config.output));
+    std::map<std::string, std::string> attributes = {
+        {"caustica:config", config.to_toml()},
+        {"caustica:config_source", config.source},
+        {"caustica:scene", o.config.scene},
+        {"caustica:seeds", join_seeds(r.seeds)}};
+    if (r.interrupted) attributes["caustica:interrupted"] = r.interrupted_during;
+    const RenderOutputs out = write_render_outputs(o.out_dir, scene.name, image, stats, attributes,
+                                                   preview_options(config.output));
     log_info("wrote " + out.exr + ", " + std::to_string(out.pngs.size()) + " previews, " +
              out.stats);
+    return signals.interrupted() ? InterruptSignals::kExitStatus : 0;
 }
 
 }  // namespace
@@ -211,7 +278,14 @@ void add_render_command(CLI::App& app) {
         ->check(CLI::Range(1e-3, 16.0))
         ->capture_default_str();
     cmd->add_flag("--quiet", o->quiet, "only warnings and errors on stderr");
-    cmd->callback([o] { run_render(*o); });
+    cmd->callback([o] {
+        const int status = run_render(*o);
+        // After the outputs and every destructor: the status of an interrupt.
+        if (status != 0) {
+            std::fflush(nullptr);
+            std::exit(status);
+        }
+    });
 }
 
 }  // namespace caustica

@@ -1,5 +1,8 @@
 // Writes a render's outputs: DIR/NAME.exr (multi-layer), DIR/NAME.<layer>.png
-// previews and DIR/NAME.stats.json, each atomically.
+// previews and DIR/NAME.stats.json, as one: every file is written to a
+// temporary first and all are renamed into place only when every one was
+// written completely, so a failure (a full disk) leaves the earlier set as
+// it was.
 #pragma once
 
 #include <map>
@@ -31,6 +34,13 @@ RenderOutputs write_render_outputs(const std::string& dir, const std::string& na
                                    const LayeredImage& image, const nlohmann::json& stats,
                                    const std::map<std::string, std::string>& exr_attributes,
                                    const PreviewOptions& previews = {});
+
+// Prepares DIR for a render's outputs named NAME: creates it, removes the
+// temporaries a killed render left there (image_io.h), and takes an advisory
+// lock on DIR/.NAME.lock, held until the process exits, warning when another
+// process holds it (two renders of one name into one folder overwrite each
+// other's files).
+void prepare_output_folder(const std::string& dir, const std::string& name);
 
 // The TOML text as a JSON object (for stats.json).
 nlohmann::json toml_text_to_json(const std::string& toml_text);

@@ -2,23 +2,36 @@
 //
 // Atomic writes: every file is first written to ".NAME.tmp-<pid>-<n>.<ext>"
 // in the target's folder, then renamed over the target (rename(2) replaces
-// atomically within one file system). A TempFile guard removes the temporary
-// on every failure path, so a failed write leaves neither a partial target
-// nor a stray temporary. No fsync: this protects against an interrupted or
-// failing process, not against power loss.
+// atomically within one file system). OpenImageIO writes through an IOProxy
+// of our own that checks every write(2) itself, because the libraries
+// beneath it do not report every short write (a full disk gave truncated
+// files that were renamed into place). Each temporary is fsync'ed before the
+// rename, so that a file renamed over a good one is complete on disk. A Temp
+// guard removes the temporary on every failure path, so a failed write
+// leaves neither a partial target nor a stray temporary; a process killed
+// mid-write leaves one, which remove_stale_temporaries() recognises by its
+// dead PID.
 #include "core/image_io.h"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
-#include <fstream>
+#include <limits>
+#include <mutex>
 #include <stdexcept>
+#include <string_view>
 
 namespace caustica {
 
@@ -40,45 +53,129 @@ namespace {
     throw std::runtime_error(message);
 }
 
-// A temporary sibling of the target; removed on destruction unless commit()
-// renamed it over the target.
-class TempFile {
+constexpr const char* kTempMarker = ".tmp-";
+
+// Writes at explicit offsets to a file descriptor, checking every byte; the
+// first failure (errno) is kept and reported after the library is done.
+class CheckedOutput final : public OIIO::Filesystem::IOProxy {
   public:
-    TempFile(const std::string& target, const std::string& extension) : target_(target) {
-        static std::atomic<uint64_t> counter{0};
-        const fs::path t(target);
-        // Appended piece by piece: GCC 12 warns (falsely, -Wrestrict) on
-        // "literal" + std::string chains.
-        std::string name(".");
-        name.append(t.filename().string())
-            .append(".tmp-")
-            .append(std::to_string(::getpid()))
-            .append("-")
-            .append(std::to_string(counter.fetch_add(1)))
-            .append(extension);
-        path_ = (t.parent_path() / name).string();
+    CheckedOutput(int fd, const std::string& name) : IOProxy(name, Write), fd_(fd) {}
+    const char* proxytype() const override { return "caustica-checked"; }
+    size_t write(const void* buf, size_t size) override {
+        const size_t n = pwrite(buf, size, m_pos);
+        m_pos += static_cast<int64_t>(n);
+        return n;
     }
-    TempFile(const TempFile&) = delete;
-    TempFile& operator=(const TempFile&) = delete;
-    ~TempFile() {
-        if (committed_) return;
-        std::error_code ec;
-        fs::remove(path_, ec);
+    size_t pwrite(const void* buf, size_t size, int64_t offset) override {
+        std::lock_guard<std::mutex> lock(mutex_);
+        const char* p = static_cast<const char*>(buf);
+        size_t done = 0;
+        while (done < size) {
+            const ssize_t k = ::pwrite(fd_, p + done, size - done, offset + off_t(done));
+            if (k < 0 && errno == EINTR) continue;
+            if (k <= 0) {
+                if (error_ == 0) error_ = k < 0 ? errno : EIO;
+                break;
+            }
+            done += size_t(k);
+        }
+        end_ = std::max(end_, uint64_t(offset) + done);
+        return done;
     }
-
-    const std::string& path() const { return path_; }
-
-    void commit(const std::string& what) {
-        std::error_code ec;
-        fs::rename(path_, target_, ec);
-        if (ec) fail(what, target_, "cannot rename temporary file: " + ec.message());
-        committed_ = true;
-    }
+    size_t read(void*, size_t) override { return 0; }
+    size_t pread(void*, size_t, int64_t) override { return 0; }
+    size_t size() const override { return size_t(end_); }
+    int error() const { return error_; }
 
   private:
-    std::string target_, path_;
-    bool committed_ = false;
+    int fd_;
+    std::mutex mutex_;
+    uint64_t end_ = 0;
+    int error_ = 0;
 };
+
+std::string temp_name(const std::string& target, const std::string& extension) {
+    static std::atomic<uint64_t> counter{0};
+    const fs::path t(target);
+    // Appended piece by piece: GCC 12 warns (falsely, -Wrestrict) on
+    // "literal" + std::string chains.
+    std::string name(".");
+    name.append(t.filename().string())
+        .append(kTempMarker)
+        .append(std::to_string(::getpid()))
+        .append("-")
+        .append(std::to_string(counter.fetch_add(1)))
+        .append(extension);
+    return (t.parent_path() / name).string();
+}
+
+}  // namespace
+
+// A temporary sibling of the target, created exclusively (never through a
+// symlink or over another file); removed on destruction unless commit()
+// renamed it over the target.
+struct StagedFiles::Temp {
+    Temp(const std::string& target_path, const std::string& extension, const char* failure)
+        : target(target_path), path(temp_name(target_path, extension)), what(failure) {
+        fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+        if (fd < 0) {
+            fail(what, target, "cannot create temporary file " + path + ": " + std::strerror(errno));
+        }
+    }
+    Temp(const Temp&) = delete;
+    Temp& operator=(const Temp&) = delete;
+    ~Temp() {
+        if (fd >= 0) ::close(fd);
+        if (committed) return;
+        std::error_code ec;
+        fs::remove(path, ec);
+    }
+
+    [[noreturn]] void fail_errno(int error, const std::string& doing) const {
+        fail(what, target, std::string(std::strerror(error)) + " (" + doing + " " + path + ")");
+    }
+
+    // After the library closed its writer: every byte written (`expected`
+    // of them), on disk, the descriptor closed.
+    void finish(const CheckedOutput* proxy, uint64_t expected) {
+        if (proxy && proxy->error() != 0) fail_errno(proxy->error(), "writing");
+        if (::fsync(fd) != 0) fail_errno(errno, "syncing");
+        struct stat st {};
+        if (::fstat(fd, &st) != 0) fail_errno(errno, "checking");
+        if (uint64_t(st.st_size) != expected) {
+            fail(what, target,
+                 "short write: " + std::to_string(st.st_size) + " of " + std::to_string(expected) +
+                     " bytes in " + path);
+        }
+        const int closing = fd;
+        fd = -1;
+        if (::close(closing) != 0) fail_errno(errno, "closing");
+    }
+
+    void commit() {
+        std::error_code ec;
+        fs::rename(path, target, ec);
+        if (ec) fail(what, target, "cannot rename temporary file: " + ec.message());
+        committed = true;
+        // The rename itself on disk: sync the folder (best effort; some file
+        // systems refuse fsync on directories).
+        const fs::path dir = fs::path(target).parent_path();
+        const int dfd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+        if (dfd >= 0) {
+            ::fsync(dfd);
+            ::close(dfd);
+        }
+    }
+
+    std::string target, path;
+    const char* what;
+    int fd = -1;
+    bool committed = false;
+};
+
+namespace {
+
+using Temp = StagedFiles::Temp;
 
 std::string oiio_error(const OIIO::ImageOutput* out) {
     std::string message = out ? out->geterror() : std::string();
@@ -93,29 +190,50 @@ std::string oiio_error(const OIIO::ImageInput* in) {
 }
 
 // Writes `spec` with pixels produced row band by row band by
-// `fill(y0, y1, band)` (interleaved, spec.format, rows y0..y1-1), so that a
-// many-layer image never needs a second full-size interleaved copy.
+// `fill(y0, y1, band)` (interleaved, spec.format, rows y0..y1-1) into a new
+// temporary beside `path`, so that a many-layer image never needs a second
+// full-size interleaved copy. Returns the complete, synced temporary.
 template <typename T, typename Fill>
-void write_atomic_image(const std::string& path, const char* format, const char* extension,
-                        const char* what, const OIIO::ImageSpec& spec, Fill fill) {
-    TempFile temp(path, extension);
+std::unique_ptr<Temp> stage_image(const std::string& path, const char* format,
+                                  const char* extension, const char* what,
+                                  const OIIO::ImageSpec& spec, Fill fill) {
+    auto temp = std::make_unique<Temp>(path, extension, what);
+    CheckedOutput proxy(temp->fd, temp->path);
     {
         std::unique_ptr<OIIO::ImageOutput> out = OIIO::ImageOutput::create(format);
         if (!out) fail(what, path, oiio_error(out.get()));
-        if (!out->open(temp.path(), spec)) fail(what, path, oiio_error(out.get()));
+        if (!out->supports("ioproxy") || !out->set_ioproxy(&proxy)) {
+            fail(what, path, std::string("OpenImageIO cannot write ") + format + " through a proxy");
+        }
+        if (!out->open(temp->path, spec)) {
+            if (proxy.error() != 0) temp->fail_errno(proxy.error(), "writing");
+            fail(what, path, oiio_error(out.get()));
+        }
         constexpr int kBandRows = 64;
         const size_t row_values = size_t(spec.width) * size_t(spec.nchannels);
         std::vector<T> band(row_values * kBandRows);
         for (int y0 = 0; y0 < spec.height; y0 += kBandRows) {
             const int y1 = std::min(spec.height, y0 + kBandRows);
             fill(y0, y1, band.data());
-            if (!out->write_scanlines(y0, y1, 0, spec.format, band.data())) {
-                fail(what, path, oiio_error(out.get()));
-            }
+            const bool ok = out->write_scanlines(y0, y1, 0, spec.format, band.data());
+            // A failing disk is named by errno, clearer than the library's text.
+            if (proxy.error() != 0) temp->fail_errno(proxy.error(), "writing");
+            if (!ok) fail(what, path, oiio_error(out.get()));
         }
-        if (!out->close()) fail(what, path, oiio_error(out.get()));
+        const bool closed = out->close();
+        if (proxy.error() != 0) temp->fail_errno(proxy.error(), "writing");
+        if (!closed) fail(what, path, oiio_error(out.get()));
     }
-    temp.commit(what);
+    temp->finish(&proxy, proxy.size());
+    return temp;
+}
+
+std::unique_ptr<Temp> stage_text(const std::string& path, const std::string& text) {
+    auto temp = std::make_unique<Temp>(path, "", "cannot write");
+    CheckedOutput proxy(temp->fd, temp->path);
+    proxy.write(text.data(), text.size());
+    temp->finish(&proxy, text.size());
+    return temp;
 }
 
 // Exact sRGB OETF (IEC 61966-2-1), linear [0, 1] -> encoded [0, 1].
@@ -187,8 +305,10 @@ void check_layers(const std::string& path, const LayeredImage& image) {
 
 }  // namespace
 
-void write_exr(const std::string& path, const LayeredImage& image,
-               const std::map<std::string, std::string>& attributes) {
+namespace {
+
+std::unique_ptr<Temp> stage_exr(const std::string& path, const LayeredImage& image,
+                                const std::map<std::string, std::string>& attributes) {
     check_layers(path, image);
     // Channel order: the combined layer's R,G,B first, then each other layer
     // as <name>.R, <name>.G, <name>.B in the given order. (OpenEXR itself
@@ -210,7 +330,7 @@ void write_exr(const std::string& path, const LayeredImage& image,
     for (const auto& [name, value] : attributes) spec.attribute(name, value);
     spec.attribute("compression", "zip");  // after the map: ours wins
 
-    write_atomic_image<float>(
+    return stage_image<float>(
         path, "openexr", ".exr", "cannot write EXR", spec, [&](int y0, int y1, float* band) {
             const size_t w = size_t(image.width);
             for (int y = y0; y < y1; ++y) {
@@ -225,6 +345,13 @@ void write_exr(const std::string& path, const LayeredImage& image,
                 }
             }
         });
+}
+
+}  // namespace
+
+void write_exr(const std::string& path, const LayeredImage& image,
+               const std::map<std::string, std::string>& attributes) {
+    stage_exr(path, image, attributes)->commit();
 }
 
 LayeredImage read_image(const std::string& path) {
@@ -290,12 +417,10 @@ OIIO::ImageSpec png_spec(const std::string& path, int width, int height, size_t 
     return spec;
 }
 
-}  // namespace
-
-void write_png_preview(const std::string& path, int width, int height,
-                       const std::vector<float>& rgb, float exposure) {
+std::unique_ptr<Temp> stage_png_preview(const std::string& path, int width, int height,
+                                        const std::vector<float>& rgb, float exposure) {
     const OIIO::ImageSpec spec = png_spec(path, width, height, rgb.size());
-    write_atomic_image<uint8_t>(
+    return stage_image<uint8_t>(
         path, "png", ".png", "cannot write PNG", spec, [&](int y0, int y1, uint8_t* band) {
             const size_t begin = size_t(y0) * size_t(width) * 3;
             const size_t end = size_t(y1) * size_t(width) * 3;
@@ -317,27 +442,98 @@ void write_png_preview(const std::string& path, int width, int height,
         });
 }
 
+}  // namespace
+
+void write_png_preview(const std::string& path, int width, int height,
+                       const std::vector<float>& rgb, float exposure) {
+    stage_png_preview(path, width, height, rgb, exposure)->commit();
+}
+
 void write_png_rgb8(const std::string& path, int width, int height,
                     const std::vector<uint8_t>& rgb) {
     const OIIO::ImageSpec spec = png_spec(path, width, height, rgb.size());
-    write_atomic_image<uint8_t>(
-        path, "png", ".png", "cannot write PNG", spec, [&](int y0, int y1, uint8_t* band) {
-            const size_t row = size_t(width) * 3;
-            std::copy(rgb.begin() + std::ptrdiff_t(size_t(y0) * row),
-                      rgb.begin() + std::ptrdiff_t(size_t(y1) * row), band);
-        });
+    stage_image<uint8_t>(path, "png", ".png", "cannot write PNG", spec,
+                         [&](int y0, int y1, uint8_t* band) {
+                             const size_t row = size_t(width) * 3;
+                             std::copy(rgb.begin() + std::ptrdiff_t(size_t(y0) * row),
+                                       rgb.begin() + std::ptrdiff_t(size_t(y1) * row), band);
+                         })
+        ->commit();
 }
 
 void write_text_file_atomic(const std::string& path, const std::string& text) {
-    TempFile temp(path, "");
-    {
-        std::ofstream out(temp.path(), std::ios::binary | std::ios::trunc);
-        if (!out) fail("cannot write", path, "cannot create temporary file " + temp.path());
-        out.write(text.data(), std::streamsize(text.size()));
-        out.close();
-        if (!out) fail("cannot write", path, "write to temporary file failed");
+    stage_text(path, text)->commit();
+}
+
+StagedFiles::StagedFiles() = default;
+StagedFiles::~StagedFiles() = default;
+
+void StagedFiles::add_exr(const std::string& path, const LayeredImage& image,
+                          const std::map<std::string, std::string>& attributes) {
+    staged_.push_back(stage_exr(path, image, attributes));
+}
+
+void StagedFiles::add_png_preview(const std::string& path, int width, int height,
+                                  const std::vector<float>& rgb, float exposure) {
+    staged_.push_back(stage_png_preview(path, width, height, rgb, exposure));
+}
+
+void StagedFiles::add_text(const std::string& path, const std::string& text) {
+    staged_.push_back(stage_text(path, text));
+}
+
+void StagedFiles::commit() {
+    for (const std::unique_ptr<Temp>& t : staged_) t->commit();
+    staged_.clear();
+}
+
+namespace {
+
+// The PID in a temporary's name ".NAME.tmp-PID-N[.exr|.png]", 0 when the
+// name is not one of ours.
+pid_t temporary_pid(const std::string& name) {
+    if (name.size() < 2 || name[0] != '.') return 0;
+    std::string_view rest(name);
+    for (const char* ext : {".exr", ".png"}) {
+        if (rest.ends_with(ext)) {
+            rest.remove_suffix(std::strlen(ext));
+            break;
+        }
     }
-    temp.commit("cannot write");
+    const size_t marker = rest.rfind(kTempMarker);
+    if (marker == std::string_view::npos || marker < 2) return 0;
+    const std::string_view numbers = rest.substr(marker + std::strlen(kTempMarker));
+    const size_t dash = numbers.find('-');
+    if (dash == std::string_view::npos || dash == 0 || dash + 1 == numbers.size()) return 0;
+    const auto digits = [](std::string_view v) {
+        return !v.empty() && v.size() <= 18 &&
+               std::all_of(v.begin(), v.end(), [](char c) { return c >= '0' && c <= '9'; });
+    };
+    const std::string_view pid = numbers.substr(0, dash);
+    if (!digits(pid) || !digits(numbers.substr(dash + 1))) return 0;
+    const long long value = std::stoll(std::string(pid));
+    if (value <= 0 || value > std::numeric_limits<pid_t>::max()) return 0;
+    return static_cast<pid_t>(value);
+}
+
+}  // namespace
+
+std::vector<std::string> remove_stale_temporaries(const std::string& dir) {
+    std::vector<std::string> removed;
+    std::error_code ec;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string name = it->path().filename().string();
+        const pid_t pid = temporary_pid(name);
+        if (pid == 0 || pid == ::getpid()) continue;
+        // Only regular files (never a symlink or a folder of that name).
+        std::error_code type_ec;
+        if (!fs::is_regular_file(it->symlink_status(type_ec)) || type_ec) continue;
+        // EPERM: the process exists under another user; only ESRCH is dead.
+        if (::kill(pid, 0) == 0 || errno != ESRCH) continue;
+        std::error_code remove_ec;
+        if (fs::remove(it->path(), remove_ec)) removed.push_back(it->path().string());
+    }
+    return removed;
 }
 
 }  // namespace caustica

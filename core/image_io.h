@@ -1,11 +1,13 @@
 // Image files: the only place that talks to OpenImageIO / OpenEXR.
-// Every write goes to a temporary file in the target's folder and is renamed
-// over the target when complete, so an interrupted run never leaves a
-// truncated file behind.
+// Every write goes to a temporary file in the target's folder, every byte of
+// it checked, is synced to disk and only then renamed over the target, so an
+// interrupted run or a full disk never leaves a truncated file behind and
+// never replaces a good one.
 #pragma once
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -51,5 +53,36 @@ void write_png_rgb8(const std::string& path, int width, int height,
 
 // Writes `text` to `path` atomically (temporary file + rename).
 void write_text_file_atomic(const std::string& path, const std::string& text);
+
+// Several files written as one: each add_* writes a complete, synced
+// temporary beside its target (throwing std::runtime_error naming the target
+// on any failure, e.g. a full disk), and commit() renames them all over
+// their targets. When any write fails no target has been touched; the
+// destructor removes the temporaries that were not committed.
+class StagedFiles {
+  public:
+    StagedFiles();
+    ~StagedFiles();
+    StagedFiles(const StagedFiles&) = delete;
+    StagedFiles& operator=(const StagedFiles&) = delete;
+
+    void add_exr(const std::string& path, const LayeredImage& image,
+                 const std::map<std::string, std::string>& attributes = {});
+    void add_png_preview(const std::string& path, int width, int height,
+                         const std::vector<float>& rgb, float exposure = 1.0f);
+    void add_text(const std::string& path, const std::string& text);
+    void commit();
+
+    struct Temp;
+
+  private:
+    std::vector<std::unique_ptr<Temp>> staged_;
+};
+
+// Temporaries of the naming above (".NAME.tmp-PID-N", optionally followed by
+// ".exr" or ".png") in `dir` whose process no longer runs, e.g. one killed
+// during a write, are removed; a live process's are left alone, and so is
+// every other file. Returns the paths removed.
+std::vector<std::string> remove_stale_temporaries(const std::string& dir);
 
 }  // namespace caustica

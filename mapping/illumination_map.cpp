@@ -12,11 +12,16 @@
 #include <variant>
 
 #include "core/error.h"
+#include "core/interrupt.h"
 #include "mapping/illumination_charts.h"
 #include "mapping/illumination_density.h"
 #include "mapping/illumination_footprint.h"
 
 namespace caustica {
+
+namespace {
+constexpr const char* kPhase = "the illumination-map build";  // in interrupt messages
+}  // namespace
 
 using namespace illum_detail;  // the builder's charts, footprints and density pyramid
 
@@ -120,7 +125,15 @@ struct IlluminationMaps::Builder {
     const Scene& scene;
     const PhotonList& list;
     const IllumMapConfig& cfg;
+    const std::atomic<bool>* interrupt;
     std::vector<uint32_t> walk_buffer;
+    uint32_t polls = 0;
+
+    // Called once per photon in each loop over photons: checks the flag
+    // every 4096 calls, so an interrupt is seen within milliseconds.
+    void poll() {
+        if ((++polls & 4095u) == 0) throw_if_interrupted(interrupt, kPhase);
+    }
 
     // A photon in the build: where it is, its power and footprint radius.
     struct Splat {
@@ -176,10 +189,13 @@ struct IlluminationMaps::Builder {
 };
 
 IlluminationMaps::IlluminationMaps(const Scene& scene, const PhotonList& photons,
-                                   const IllumMapConfig& config) {
+                                   const IllumMapConfig& config,
+                                   const std::atomic<bool>* interrupt) {
     config.validate();
+    throw_if_interrupted(interrupt, kPhase);
     const auto t0 = std::chrono::steady_clock::now();
-    Builder{*this, scene, photons, config, {}}.build();
+    Builder{*this, scene, photons, config, interrupt, {}}.build();
+    throw_if_interrupted(interrupt, kPhase);
     stats_.build_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -189,6 +205,7 @@ void IlluminationMaps::Builder::build() {
     // Photons by surface side, in list order.
     std::vector<std::vector<uint32_t>> groups(2 * n_shapes);
     for (size_t i = 0; i < list.photons.size(); ++i) {
+        poll();
         const Photon& p = list.photons[i];
         Vec3 ng;
         const bool valid =
@@ -212,6 +229,7 @@ void IlluminationMaps::Builder::build() {
         for (SurfaceSide side : {SurfaceSide::Front, SurfaceSide::Back}) {
             const auto& ids = groups[2 * shape + static_cast<size_t>(side)];
             if (ids.empty()) continue;
+            throw_if_interrupted(interrupt, kPhase);
             maps.stats_.photons_splatted += ids.size();
             if (!mesh) {
                 build_analytic(shape, side, ids);
@@ -284,6 +302,7 @@ void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
         for (uint32_t id : ids) pyramid.add(photon_st(c, list.photons[id]));
         pyramid.finish();
         for (size_t k = 0; k < ids.size(); ++k) {
+            poll();
             const auto win = pyramid.query(photon_st(c, list.photons[ids[k]]), cfg.adaptive_k);
             radius[k] = cfg.radius_scale * density_radius(win.count, win.area, cfg.adaptive_k);
         }
@@ -292,6 +311,7 @@ void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
     const uint32_t index = add_chart(c);
     Color* tex = maps.texels_.data() + maps.charts_[index].texel_base;
     for (size_t k = 0; k < ids.size(); ++k) {
+        poll();
         const Photon& p = list.photons[ids[k]];
         const float r = clamp_radius(radius[k], c, r_cap);
         const double mass = footprint_mass(c, p.position, r, cfg.kernel);
@@ -349,6 +369,7 @@ void IlluminationMaps::Builder::mesh_radii(const MeshGeometry& m, FaceWalker& wa
         if (pyr) pyr->finish();
     }
     for (size_t n = 0; n < ids.size(); ++n) {
+        poll();
         const uint32_t chart = splats[n].chart;
         DensityPyramid::Window w;
         if (pyramids[chart]) {
@@ -383,6 +404,7 @@ void IlluminationMaps::Builder::reach(MeshBuild& b, const Splat& s, bool charted
 void IlluminationMaps::Builder::add_reached_faces(MeshBuild& b, double tpu, float r_cap) {
     const size_t photon_faces = b.charts.size();
     for (const Splat& s : b.splats) {
+        poll();
         reach(b, s, false);
         for (uint32_t g : walk_buffer) {
             if (b.chart_of[g] != kNone) continue;
@@ -406,6 +428,7 @@ void IlluminationMaps::Builder::splat_mesh(MeshBuild& b, std::span<const uint32_
         return maps.texels_.data() + maps.charts_[first + chart].texel_base;
     };
     for (size_t n = 0; n < b.splats.size(); ++n) {
+        poll();
         const Splat& s = b.splats[n];
         reach(b, s, true);
         double mass = 0.0;

@@ -88,6 +88,7 @@
 //   adaptive_k = 64
 #pragma once
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -139,7 +140,10 @@ struct IllumMapStats {
 class IlluminationMaps {
 public:
     IlluminationMaps() = default;  // no maps: every lookup is zero
-    IlluminationMaps(const Scene& scene, const PhotonList& photons, const IllumMapConfig& config);
+    // Builds the maps; polls `interrupt` every few thousand photons and
+    // throws Interrupted when it is set.
+    IlluminationMaps(const Scene& scene, const PhotonList& photons, const IllumMapConfig& config,
+                     const std::atomic<bool>* interrupt = nullptr);
 
     // Caustic irradiance E (W/m^2) on `side` of a shape at surface
     // coordinates uv (core/shapes.h, SurfacePoint::uv; `primitive` is the

@@ -28,8 +28,13 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/interrupt.h"
 
 namespace caustica {
+
+namespace {
+constexpr const char* kPhase = "the photon map's kd-tree build";  // in interrupt messages
+}  // namespace
 
 // ------------------------------------------------------------ configuration
 
@@ -240,7 +245,8 @@ PhotonMap::~PhotonMap() = default;
 PhotonMap::PhotonMap(PhotonMap&&) noexcept = default;
 PhotonMap& PhotonMap::operator=(PhotonMap&&) noexcept = default;
 
-PhotonMap::PhotonMap(const PhotonList& list, int leaf_size) {
+PhotonMap::PhotonMap(const PhotonList& list, int leaf_size, const std::atomic<bool>* interrupt) {
+    throw_if_interrupted(interrupt, kPhase);
     const auto start = std::chrono::steady_clock::now();
     const std::vector<Photon>& photons = list.photons;
     const size_t n = photons.size();
@@ -260,6 +266,7 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size) {
     }
 
     const std::vector<uint32_t> order = morton_order(photons);
+    throw_if_interrupted(interrupt, kPhase);
     positions_.resize(3 * n);
     wi_.resize(n);
     normal_.resize(n);
@@ -278,7 +285,9 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size) {
         CHECK(p.bounces <= std::numeric_limits<uint16_t>::max());
         bounces_[i] = static_cast<uint16_t>(p.bounces);
     }
+    throw_if_interrupted(interrupt, kPhase);
     if (n > 0) index_ = std::make_unique<Index>(positions_.data(), n, leaf_size);
+    throw_if_interrupted(interrupt, kPhase);
     build_seconds_ =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }

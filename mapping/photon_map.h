@@ -53,6 +53,7 @@
 //   kernel = "epanechnikov"
 #pragma once
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -123,8 +124,12 @@ public:
 
     // Builds the map from the list (the list may be discarded afterwards).
     // The map keeps the photons in its own order (along a Morton curve, for
-    // locality), so its indices are not those of the list.
-    explicit PhotonMap(const PhotonList& list, int leaf_size = kDefaultLeafSize);
+    // locality), so its indices are not those of the list. Polls `interrupt`
+    // between the steps of the build and throws Interrupted when it is set;
+    // FLANN's tree build itself cannot be interrupted (about a second per
+    // 10^6 photons), so the flag is checked right before and after it.
+    explicit PhotonMap(const PhotonList& list, int leaf_size = kDefaultLeafSize,
+                       const std::atomic<bool>* interrupt = nullptr);
     ~PhotonMap();
     PhotonMap(PhotonMap&&) noexcept;
     PhotonMap& operator=(PhotonMap&&) noexcept;

@@ -47,7 +47,7 @@ void warn_about_small_k(const PassConfig& config) {
 }  // namespace
 
 CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config, uint64_t seed,
-                                   bool notices) {
+                                   bool notices, const std::atomic<bool>* interrupt) {
     CausticCaches c;
     c.setup.estimator = config.caustic.estimator;
     c.setup.lookup_all = config.caustic.lookup_all;
@@ -71,7 +71,7 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         return c;
     }
     const ShootingPass shoot(scene, config.shoot, seed);
-    const PhotonList photons = shoot.run(&c.shoot);
+    const PhotonList photons = shoot.run(&c.shoot, interrupt);
     if (photons.photons.empty()) {
         if (notices) {
             log_warning("the shooting pass stored no photon: no caustic reaches a diffuse surface");
@@ -80,11 +80,12 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         return c;
     }
     if (wants_illum_maps(config)) {
-        c.illum_maps = std::make_unique<IlluminationMaps>(scene, photons, config.illummap);
+        c.illum_maps = std::make_unique<IlluminationMaps>(scene, photons, config.illummap, interrupt);
         c.setup.illum_maps = c.illum_maps.get();
     }
     if (wants_photon_map(config)) {
-        c.photon_map = std::make_unique<PhotonMap>(photons);
+        c.photon_map =
+            std::make_unique<PhotonMap>(photons, PhotonMap::kDefaultLeafSize, interrupt);
         c.photon_map->build_occupancy(2.0f * config.photonmap.max_radius);
         c.index_seconds = c.photon_map->build_seconds();
         c.setup.photon_map = c.photon_map.get();

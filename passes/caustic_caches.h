@@ -4,6 +4,7 @@
 // (DESIGN.md, "Model no more than a scene needs").
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 
@@ -33,9 +34,11 @@ struct CausticCaches {
 // no specular shape the shooting pass is skipped and the maps are empty
 // (every lookup is zero; the requested layers are still written). `notices`
 // says once per render what was skipped (false inside progressive
-// iterations after the first).
+// iterations after the first). Throws Interrupted when `interrupt` is set
+// during the shooting pass or a build.
 CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config, uint64_t seed,
-                                   bool notices = true);
+                                   bool notices = true,
+                                   const std::atomic<bool>* interrupt = nullptr);
 
 // Whether the configuration asks for each cache (estimators and diagnostics).
 bool wants_photon_map(const PassConfig& config);

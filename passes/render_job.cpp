@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "core/image_metrics.h"
+#include "core/interrupt.h"
 #include "core/log.h"
 #include "core/rng.h"
 #include "passes/caustic_caches.h"
@@ -58,11 +59,43 @@ void log_caches(const CausticCaches& c) {
     }
 }
 
+// Said before the shooting pass, which may take minutes, so that its start
+// is visible (and an interrupt can be aimed at it).
+void log_shooting_start(const Scene& scene, const PassConfig& config) {
+    if ((wants_photon_map(config) || wants_illum_maps(config)) && scene.has_specular_shape()) {
+        log_info("shoot: tracing " + std::to_string(config.shoot.photons) + " photon paths");
+    }
+}
+
+// The caches, or nullopt (r marked interrupted) when an interrupt stopped
+// the shooting pass or a build.
+std::optional<CausticCaches> build_caches(RenderResult& r, const Scene& scene,
+                                          const PassConfig& config, uint64_t seed, bool first,
+                                          const RenderControl& control) {
+    try {
+        if (first) log_shooting_start(scene, config);
+        return build_caustic_caches(scene, config, seed, first, control.interrupt);
+    } catch (const Interrupted& e) {
+        r.interrupted = true;
+        r.interrupted_during = e.during();
+        return std::nullopt;
+    }
+}
+
+void note_gather_interrupt(RenderResult& r) {
+    if (!r.gather.interrupted || r.interrupted) return;
+    r.interrupted = true;
+    r.interrupted_during = "the gathering pass";
+}
+
 RenderResult render_plain(const Scene& scene, const PassConfig& config, uint64_t seed,
                           const RenderControl& control) {
     const auto start = Clock::now();
     RenderResult r(Film(scene.camera.width, scene.camera.height, config.output.layers));
-    const CausticCaches caches = build_caustic_caches(scene, config, seed);
+    r.seeds = {seed};
+    const std::optional<CausticCaches> built = build_caches(r, scene, config, seed, true, control);
+    if (!built) return r;
+    const CausticCaches& caches = *built;
     log_caches(caches);
     add_cache_stats(r, caches);
     r.extra_layers = caches.setup.extra_layers();
@@ -75,6 +108,7 @@ RenderResult render_plain(const Scene& scene, const PassConfig& config, uint64_t
     }
     const GatheringPass gather(scene, config.gather, caches.setup, seed, config.output.layers);
     r.gather = gather.render(r.film, gather_control);
+    note_gather_interrupt(r);
     return r;
 }
 
@@ -130,6 +164,7 @@ RenderResult render_progressive(const Scene& scene, const PassConfig& config, ui
     const auto start = Clock::now();
     const CausticConfig& cc = config.caustic;
     RenderResult r(Film(scene.camera.width, scene.camera.height, config.output.layers));
+    r.seeds = {seed};
     const bool timed = control.time_limit_seconds > 0.0;
     ProgressiveRadii radii;
     std::vector<float> pixel_radius;
@@ -137,8 +172,11 @@ RenderResult render_progressive(const Scene& scene, const PassConfig& config, ui
     for (int i = 1; timed || i <= cc.iterations; ++i) {
         const auto iteration_start = Clock::now();
         const float s = static_cast<float>(progressive_radius_scale(i, cc.alpha));
-        const CausticCaches caches = build_caustic_caches(
-            scene, iteration_config(config, s), hash_values(seed, static_cast<uint64_t>(i)), i == 1);
+        const std::optional<CausticCaches> built =
+            build_caches(r, scene, iteration_config(config, s),
+                         hash_values(seed, static_cast<uint64_t>(i)), i == 1, control);
+        if (!built) break;
+        const CausticCaches& caches = *built;
         if (i == 1) log_caches(caches);
         add_cache_stats(r, caches);
         CausticSetup setup = caches.setup;
@@ -155,6 +193,7 @@ RenderResult render_progressive(const Scene& scene, const PassConfig& config, ui
         pass_control.pass_count = cc.iteration_spp;
         const GatheringPass gather(scene, config.gather, setup, seed, config.output.layers);
         r.gather.accumulate(gather.render(r.film, pass_control));
+        note_gather_interrupt(r);
         if (i == 1 && cc.initial_radius <= 0.0f) {
             radii.start(r.film, cc, config.photonmap.max_radius);
         }
@@ -162,7 +201,15 @@ RenderResult render_progressive(const Scene& scene, const PassConfig& config, ui
         r.final_radius_scale = s;
         const double elapsed = seconds_since(start);
         last_iteration = seconds_since(iteration_start);
-        if (interrupted(control)) break;
+        if (interrupted(control)) {
+            // Set between two iterations' checks: nothing was cut short, but
+            // the render ends before its plan.
+            if (!r.interrupted) {
+                r.interrupted = true;
+                r.interrupted_during = "the gathering pass";
+            }
+            break;
+        }
         if (control.progress) {
             const double frac = timed ? std::min(1.0, elapsed / control.time_limit_seconds)
                                       : static_cast<double>(i) / cc.iterations;
@@ -180,22 +227,43 @@ RenderResult render_once(const Scene& scene, const PassConfig& config, uint64_t 
 }
 
 // The two halves' combined images: relMSE between them (each against their
-// average, (a - b)^2 / (m^2 + 0.01)) and |a - b| / 2 per channel.
+// average, (a - b)^2 / (m^2 + 0.01)) and |a - b| / 2 per channel. When the
+// second half was cut short, pixel p holds n_a and n_b samples: the merged
+// pixel is the n-weighted mean, whose squared error (a - b)^2 n_a n_b /
+// (n_a + n_b)^2 estimates (1/4 of the squared difference when n_a = n_b).
 NoiseEstimate halves_noise(const Film& a, const Film& b) {
     const LayeredImage ia = a.to_image(), ib = b.to_image();
     const ImageLayer& la = *ia.find("");
     const ImageLayer& lb = *ib.find("");
     NoiseEstimate noise;
     noise.half_difference.resize(la.rgb.size());
-    double sum = 0.0;
+    double sum = 0.0, estimated = 0.0;
+    const int w = a.width();
     for (size_t i = 0; i < la.rgb.size(); ++i) {
-        const double m = 0.5 * (static_cast<double>(la.rgb[i]) + lb.rgb[i]);
+        const size_t pixel = i / 3;
+        const int x = static_cast<int>(pixel % static_cast<size_t>(w));
+        const int y = static_cast<int>(pixel / static_cast<size_t>(w));
+        const double na = a.samples(x, y), nb = b.samples(x, y);
         const double d = static_cast<double>(la.rgb[i]) - lb.rgb[i];
-        sum += relative_squared_error(d, m);
-        noise.half_difference[i] = static_cast<float>(0.5 * std::abs(d));
+        if (na == nb) {
+            const double m = 0.5 * (static_cast<double>(la.rgb[i]) + lb.rgb[i]);
+            const double e = relative_squared_error(d, m);
+            sum += e;
+            estimated += e / 4.0;
+            noise.half_difference[i] = static_cast<float>(0.5 * std::abs(d));
+            continue;
+        }
+        // A pixel one half never reached (0 samples) carries no estimate.
+        const double share = na > 0.0 && nb > 0.0 ? na * nb / ((na + nb) * (na + nb)) : 0.0;
+        const double m = (na * la.rgb[i] + nb * lb.rgb[i]) / std::max(1.0, na + nb);
+        const double e = relative_squared_error(d, m);
+        sum += e;
+        estimated += e * share;
+        noise.half_difference[i] = static_cast<float>(std::sqrt(share) * std::abs(d));
     }
-    noise.halves_relmse = la.rgb.empty() ? 0.0 : sum / static_cast<double>(la.rgb.size());
-    noise.estimated_relmse = noise.halves_relmse / 4.0;
+    const double count = static_cast<double>(la.rgb.size());
+    noise.halves_relmse = la.rgb.empty() ? 0.0 : sum / count;
+    noise.estimated_relmse = la.rgb.empty() ? 0.0 : estimated / count;
     return noise;
 }
 
@@ -207,9 +275,26 @@ RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_
     RenderControl half_control = control;
     half_control.time_limit_seconds = control.time_limit_seconds / 2.0;
     RenderResult a = render_once(scene, half, seed, half_control);
-    if (interrupted(control)) return a;
+    if (interrupted(control)) {
+        // No second half: the result is the first half alone, without a
+        // noise estimate.
+        if (!a.interrupted) {
+            a.interrupted = true;
+            a.interrupted_during = "the first half of the noise estimate";
+        }
+        return a;
+    }
     RenderResult b = render_once(scene, half, seed + 1, half_control);
+    if (b.interrupted && b.gather.samples == 0) {
+        // Interrupted before the second half took a sample.
+        a.interrupted = true;
+        a.interrupted_during = b.interrupted_during;
+        add_shoot_stats(a.shoot, b.shoot);
+        return a;
+    }
     NoiseEstimate noise = halves_noise(a.film, b.film);
+    noise.half_samples[0] = a.film.total_samples();
+    noise.half_samples[1] = b.film.total_samples();
     a.film.merge(b.film);
     a.gather.accumulate(b.gather);
     add_shoot_stats(a.shoot, b.shoot);
@@ -219,6 +304,11 @@ RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_
     a.illum_map_bytes = std::max(a.illum_map_bytes, b.illum_map_bytes);
     a.iterations += b.iterations;
     a.noise = std::move(noise);
+    a.seeds.push_back(seed + 1);
+    if (b.interrupted) {
+        a.interrupted = true;
+        a.interrupted_during = b.interrupted_during + " (second half of the noise estimate)";
+    }
     return a;
 }
 
@@ -229,6 +319,34 @@ RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_
 double progressive_radius_scale(int iteration, double alpha) {
     const double i = iteration;
     return std::exp(0.5 * (std::lgamma(i + alpha) - std::lgamma(1.0 + alpha) - std::lgamma(i + 1.0)));
+}
+
+uint64_t render_buffer_bytes(int width, int height, const PassConfig& config) {
+    const uint64_t pixels = uint64_t(std::max(width, 0)) * uint64_t(std::max(height, 0));
+    const DiagnosticSet& d = config.output.layers;
+    // Film: per pixel a sample count, an RGB double sum per path class, the
+    // radius sum and count, and the diagnostics' sums.
+    uint64_t film = 4 + kPathClassCount * 24 + 8 + 4;
+    if (d.has(Diagnostic::Albedo)) film += 24;
+    if (d.has(Diagnostic::IllumTexels)) film += 24;
+    if (d.has(Diagnostic::Variance)) film += 24;
+    if (d.has(Diagnostic::PhotonDensity)) film += 8;
+    // Written layers: the combined image, the combined classes, the compared
+    // estimators and the diagnostics, 3 floats each, and one more layer's
+    // worth for a preview's percentile copy.
+    uint64_t layers = 1 + kCombinedClassCount + 1;
+    for (const CausticEstimator e :
+         {CausticEstimator::PhotonMap, CausticEstimator::IllumMap, CausticEstimator::PathTraced}) {
+        if (config.caustic.compares(e)) ++layers;
+    }
+    for (const Diagnostic diag : kDiagnostics) layers += d.has(diag) ? 1 : 0;
+    uint64_t per_pixel = film + layers * 12;
+    if (config.caustic.progressive) per_pixel += 8;  // the per-pixel radii
+    if (config.output.noise_estimate) {
+        // Two films at once, then both halves' images and the noise layer.
+        per_pixel += film + 2 * (1 + kCombinedClassCount) * 12 + 2 * 12;
+    }
+    return pixels * per_pixel;
 }
 
 RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t seed,

@@ -30,9 +30,21 @@
 // each with half the samples, iterations or time, and the films merged;
 // the relative MSE between the two halves' combined images measures the
 // noise of the average (about a quarter of it).
+//
+// An interrupt (RenderControl::interrupt) stops the shooting pass, the map
+// builds and the gathering pass within milliseconds (FLANN's kd-tree build
+// excepted, which is checked right before and after); the result keeps the
+// samples taken so far and says what was rendered: `interrupted`, the phase,
+// and the seeds whose samples it holds. Interrupted during the second half
+// of a noise estimate, the halves' difference is weighed by their per-pixel
+// sample counts, so the noise layer still estimates the error of the merged
+// image; interrupted during the first half, there is no noise estimate and
+// the result holds the first seed only.
 #pragma once
 
+#include <cstdint>
 #include <optional>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -52,6 +64,7 @@ struct NoiseEstimate {
     // square estimates the squared error of their average, so the noise of
     // any region follows (written as the layer "noise").
     std::vector<float> half_difference;
+    uint64_t half_samples[2] = {0, 0};  // camera samples of each half (fewer in an interrupted one)
 };
 
 struct RenderResult {
@@ -69,6 +82,9 @@ struct RenderResult {
     float final_radius_scale = 1.0f; // r_N / r_1 (progressive)
     std::optional<NoiseEstimate> noise;
     std::vector<PathClass> extra_layers;  // caustic_<estimator> layers
+    bool interrupted = false;
+    std::string interrupted_during;  // "the shooting pass", "the gathering pass", ...
+    std::vector<uint64_t> seeds;     // of the renders whose samples the film holds
 };
 
 // Renders `scene`. `control` gives the time limit (covering every pass),
@@ -79,5 +95,10 @@ RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t
 
 // The radius factor r_i / r_1 of iteration i (1-based) for alpha.
 double progressive_radius_scale(int iteration, double alpha);
+
+// Bytes the film and image buffers of a width x height render with
+// `config` take at their peak (films, the written layers, the noise
+// estimate's halves): what must fit in memory before any pass starts.
+uint64_t render_buffer_bytes(int width, int height, const PassConfig& config);
 
 }  // namespace caustica

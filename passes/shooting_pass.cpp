@@ -9,9 +9,14 @@
 #include <limits>
 #include <sstream>
 
+#include "core/interrupt.h"
 #include "core/rng.h"
 
 namespace caustica {
+
+namespace {
+constexpr const char* kPhase = "the shooting pass";  // in interrupt messages
+}  // namespace
 
 // ---------------------------------------------------------------- config
 
@@ -326,20 +331,24 @@ PhotonList ShootingPass::store(std::vector<Chunk>& chunks, uint64_t paths_emitte
     return list;
 }
 
-PhotonList ShootingPass::run(ShootStats* stats) const {
+PhotonList ShootingPass::run(ShootStats* stats, const std::atomic<bool>* interrupt) const {
     const auto start = std::chrono::steady_clock::now();
     ShootStats local;
     PhotonList list;
     if (!targets_.empty() && !scene_.lights.empty() && scene_.light_selection.integral() > 0.0) {
         const uint64_t n = config_.photons;
         std::vector<Chunk> chunks((n + kChunkSize - 1) / kChunkSize);
+        // A chunk takes milliseconds: the remaining ones are skipped soon
+        // after the flag is set, and the partial list is never used.
         tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks.size(), 1),
                           [&](const tbb::blocked_range<size_t>& r) {
                               for (size_t c = r.begin(); c < r.end(); ++c) {
+                                  if (interrupt_requested(interrupt)) return;
                                   chunks[c] = shoot_chunk(c * kChunkSize,
                                                           std::min(n, (c + 1) * kChunkSize));
                               }
                           });
+        throw_if_interrupted(interrupt, kPhase);
         list = store(chunks, n, &local);
         local.paths_emitted = n;
     }

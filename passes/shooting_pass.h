@@ -44,6 +44,7 @@
 #pragma once
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -137,8 +138,9 @@ class ShootingPass {
     ShootingPass(const Scene& scene, const ShootingConfig& config, uint64_t seed);
 
     // Traces config.photons paths. Returns an empty list (no path emitted)
-    // when the scene has no specular shape or no light.
-    PhotonList run(ShootStats* stats) const;
+    // when the scene has no specular shape or no light. Polls `interrupt`
+    // between chunks of paths and throws Interrupted when it is set.
+    PhotonList run(ShootStats* stats, const std::atomic<bool>* interrupt = nullptr) const;
 
     // Phase "emit" for one path: the first ray, or nullopt when it carries no
     // power. `cones` is scratch space, reused across calls.
