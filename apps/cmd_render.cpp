@@ -257,7 +257,10 @@ void add_render_command(CLI::App& app) {
         "OUT/NAME.<layer>.png previews and OUT/NAME.stats.json. NAME is the scene's folder\n"
         "for scene.toml, else the file's stem. The pass configuration is passes.toml beside\n"
         "the scene (or --passes), then each --preset, then each --set; 'caustica config'\n"
-        "prints it resolved.");
+        "prints it resolved. Ctrl-C or SIGTERM stops the render, writes what it has and\n"
+        "exits with status 130 (nothing is written before the first camera sample); a\n"
+        "second one ends it at once. A failed write (a full disk) keeps the earlier files\n"
+        "and exits with status 1.");
     cmd->add_option("scene", o->config.scene, "scene file (scene.toml)")
         ->required()
         ->check(CLI::ExistingFile);

@@ -126,8 +126,9 @@ public:
     // The map keeps the photons in its own order (along a Morton curve, for
     // locality), so its indices are not those of the list. Polls `interrupt`
     // between the steps of the build and throws Interrupted when it is set;
-    // FLANN's tree build itself cannot be interrupted (about a second per
-    // 10^6 photons), so the flag is checked right before and after it.
+    // FLANN's tree build itself cannot be interrupted, so the flag is
+    // checked right before and after it (the whole build takes about 0.3 s
+    // of CPU per 10^6 photons, bench_mapping BM_Build).
     explicit PhotonMap(const PhotonList& list, int leaf_size = kDefaultLeafSize,
                        const std::atomic<bool>* interrupt = nullptr);
     ~PhotonMap();

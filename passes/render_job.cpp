@@ -228,10 +228,11 @@ RenderResult render_once(const Scene& scene, const PassConfig& config, uint64_t 
 
 // The two halves' combined images: relMSE between them (each against their
 // average, (a - b)^2 / (m^2 + 0.01)) and |a - b| / 2 per channel. When the
-// second half was cut short, pixel p holds n_a and n_b samples: the merged
-// pixel is the n-weighted mean, whose squared error (a - b)^2 n_a n_b /
-// (n_a + n_b)^2 estimates (1/4 of the squared difference when n_a = n_b).
-NoiseEstimate halves_noise(const Film& a, const Film& b) {
+// second half was cut short (`cut_short`), pixel p holds n_a and n_b
+// samples: the merged pixel is the n-weighted mean, whose squared error
+// (a - b)^2 n_a n_b / (n_a + n_b)^2 estimates (1/4 of the squared
+// difference when n_a = n_b).
+NoiseEstimate halves_noise(const Film& a, const Film& b, bool cut_short) {
     const LayeredImage ia = a.to_image(), ib = b.to_image();
     const ImageLayer& la = *ia.find("");
     const ImageLayer& lb = *ib.find("");
@@ -245,7 +246,7 @@ NoiseEstimate halves_noise(const Film& a, const Film& b) {
         const int y = static_cast<int>(pixel / static_cast<size_t>(w));
         const double na = a.samples(x, y), nb = b.samples(x, y);
         const double d = static_cast<double>(la.rgb[i]) - lb.rgb[i];
-        if (na == nb) {
+        if (!cut_short || na == nb) {
             const double m = 0.5 * (static_cast<double>(la.rgb[i]) + lb.rgb[i]);
             const double e = relative_squared_error(d, m);
             sum += e;
@@ -292,7 +293,7 @@ RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_
         add_shoot_stats(a.shoot, b.shoot);
         return a;
     }
-    NoiseEstimate noise = halves_noise(a.film, b.film);
+    NoiseEstimate noise = halves_noise(a.film, b.film, b.interrupted);
     noise.half_samples[0] = a.film.total_samples();
     noise.half_samples[1] = b.film.total_samples();
     a.film.merge(b.film);

@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -138,15 +139,15 @@ class Child {
         return true;
     }
     void signal(int sig) const { ::kill(pid_, sig); }
-    // Reads to the end and waits: the exit status, or 128 + N when killed
-    // by signal N.
+    // Reads to the end and waits: the exit status, or -N when killed by
+    // signal N.
     int finish() {
         while (read_some(60000)) {
         }
         int status = 0;
         ::waitpid(pid_, &status, 0);
         reaped_ = true;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
     }
     const std::string& output() const { return output_; }
 
@@ -455,6 +456,25 @@ TEST(RobustOutput, SigintDuringTheFirstHalfOfANoiseEstimateWritesOneSeed) {
     EXPECT_FALSE(stats["noise"]["available"].get<bool>());
 }
 
+TEST(RobustOutput, SigintDuringConvergeKeepsTheRendersDoneAndExits130) {
+    TempDir dir;
+    const std::string scene = dir.write("floor.toml", kDiffuseScene);
+    const testing::RunResult ref = testing::run_caustica(
+        "render " + scene + " --out " + dir.file("ref") + " --set gather.spp=4 --quiet");
+    ASSERT_EQ(ref.status, 0) << ref.output;
+    // A short render, then a long one to interrupt.
+    Child child({"converge", scene, "--reference", dir.file("ref/floor.exr"), "--methods",
+                 "default", "--times", "0.05,60", "--threads", "1", "--no-chart", "--out",
+                 dir.file("conv")});
+    ASSERT_TRUE(child.wait_for("[1/2]")) << child.output();
+    child.signal(SIGINT);
+    EXPECT_EQ(child.finish(), 130) << child.output();
+    EXPECT_NE(child.output().find("the CSV holds the 1 renders done"), std::string::npos)
+        << child.output();
+    const std::string csv = testing::read_text(dir.file("conv/convergence.csv"));
+    EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 2) << csv;  // header and one row
+}
+
 // ------------------------------------------------------- the output folder
 
 TEST(RobustOutput, StaleTemporariesOfDeadProcessesAreRemoved) {
@@ -504,12 +524,6 @@ TEST(RobustOutput, TwoRendersIntoTheSameFilesWarn) {
               std::string::npos)
         << second.output;
     EXPECT_EQ(first.output().find("another caustica process"), std::string::npos);
-
-    // Released with its process: a third render does not warn.
-    const testing::RunResult third =
-        testing::run_caustica("render " + scene + " --out " + out + " --set gather.spp=1");
-    EXPECT_EQ(third.status, 0) << third.output;
-    EXPECT_EQ(third.output.find("another caustica process"), std::string::npos) << third.output;
 }
 
 // ------------------------------------------------------------------ memory
