@@ -148,9 +148,11 @@ void report(const RenderResult& r, bool progressive, bool noise_estimate) {
                     " camera samples had a NaN or infinite value and were dropped");
     }
     if (r.interrupted) {
+        // A build interrupted between progressive iterations cuts no pass short.
+        const bool partial_pass = r.interrupted_during.find("gathering") != std::string::npos;
         log_warning("interrupted during " + r.interrupted_during + ": writing the " +
-                    std::to_string(r.gather.passes) +
-                    " whole sample passes done so far (and a partial one)");
+                    std::to_string(r.gather.passes) + " whole sample passes done so far" +
+                    (partial_pass ? " (and a partial one)" : ""));
         if (noise_estimate && !r.noise) {
             log_warning("no noise estimate: the render holds its first half (seed " +
                         join_seeds(r.seeds) + ") only");
