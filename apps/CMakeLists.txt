@@ -13,6 +13,7 @@ configure_file(presets.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/presets.cpp @ONLY)
 add_subdirectory(meshgen)
 
 add_library(caustica_app STATIC
+  cli_checks.cpp
   cmd_bench.cpp
   cmd_compare.cpp
   cmd_config.cpp

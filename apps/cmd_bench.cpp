@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 
+#include "apps/cli_checks.h"
 #include "apps/commands.h"
 #include "core/embree_scene.h"
 #include "core/log.h"
@@ -176,24 +177,32 @@ void add_bench_command(CLI::App& app) {
         "gather",
         "Rays per second of the gathering pass (one sample per pixel, all its closest-hit and\n"
         "shadow rays) next to the bare ray engine tracing exactly the same rays, and the ratio");
-    gather->add_option("scene", o->scene, "scene file")->required()->check(CLI::ExistingFile);
-    gather->add_option("--passes", o->passes, "pass configuration")->check(CLI::ExistingFile);
-    gather->add_option("--set", o->overrides, "override a pass configuration key");
-    gather->add_option("--repeats", o->repeats, "alternating runs of each")
-        ->check(CLI::Range(1, 1000))->capture_default_str();
-    gather->add_option("--threads", o->threads, "worker threads (0 = all cores)")
-        ->check(CLI::NonNegativeNumber);
+    gather->add_option("scene", o->scene, "scene file")
+        ->required()
+        ->check(cli::regular_file("scene file"));
+    gather->add_option("--passes", o->passes, "pass configuration")
+        ->check(cli::regular_file("pass configuration"));
+    gather->add_option("--set", o->overrides, "override a pass configuration key")
+        ->type_name("SECTION.KEY=VALUE")
+        ->check(cli::config_override());
+    gather->add_option("--repeats", o->repeats, "alternating runs of each, 1 to 1000")
+        ->transform(cli::integer_in(1, 1000))->capture_default_str();
+    gather->add_option("--threads", o->threads, cli::kThreadsHelp)->transform(cli::thread_count());
     gather->callback([o] { run_bench(*o); });
 
     auto so = std::make_shared<ShootBenchOptions>();
     CLI::App* shoot = bench->add_subcommand(
         "shoot", "Photon paths and stored photons per second of the shooting pass, and the\n"
                  "photon map's kd-tree build time and memory");
-    shoot->add_option("scene", so->scene, "scene file")->required()->check(CLI::ExistingFile);
-    shoot->add_option("--set", so->overrides, "override a pass configuration key, e.g. shoot.photons=2000000");
-    shoot->add_option("--repeats", so->repeats, "runs")->check(CLI::Range(1, 1000))->capture_default_str();
-    shoot->add_option("--threads", so->threads, "worker threads (0 = all cores)")
-        ->check(CLI::NonNegativeNumber);
+    shoot->add_option("scene", so->scene, "scene file")
+        ->required()
+        ->check(cli::regular_file("scene file"));
+    shoot->add_option("--set", so->overrides, "override a pass configuration key, e.g. shoot.photons=2000000")
+        ->type_name("SECTION.KEY=VALUE")
+        ->check(cli::config_override());
+    shoot->add_option("--repeats", so->repeats, "runs, 1 to 1000")
+        ->transform(cli::integer_in(1, 1000))->capture_default_str();
+    shoot->add_option("--threads", so->threads, cli::kThreadsHelp)->transform(cli::thread_count());
     shoot->callback([so] { run_shoot_bench(*so); });
 }
 

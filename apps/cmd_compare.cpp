@@ -9,8 +9,10 @@
 #include <optional>
 #include <nlohmann/json.hpp>
 
+#include "apps/cli_checks.h"
 #include "apps/commands.h"
 #include "core/error.h"
+#include "core/file_read.h"
 #include "core/image_io.h"
 #include "core/image_metrics.h"
 
@@ -46,9 +48,9 @@ std::string layer_list(const LayeredImage& image) {
 LayeredImage load(const std::string& path) {
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw InputError(path, 0, "", "no such file");
-    if (std::filesystem::is_directory(path, ec)) {
-        throw InputError(path, 0, "", "is a folder, not an image");
-    }
+    // Before the image library opens it: a FIFO or a device would block it
+    // or feed it without end.
+    require_regular_file(path, "image");
     LayeredImage image;
     try {
         image = read_image(path);
@@ -279,6 +281,20 @@ void run_compare(const CompareOptions& o) {
     const CompareDomain domain = make_domain(o, a, b);
     const std::vector<LayerPair> pairs = select_layers(o, a, b);
 
+    // Every layer a number comes from must be finite, or the number is nan.
+    for (const LayerPair& p : pairs) {
+        cli::require_finite_layer(o.image, a, *p.a);
+        cli::require_finite_layer(o.reference, b, *p.b);
+    }
+    // The reference's combined layer also scales the noise estimates and
+    // decides --mask-emitters.
+    const ImageLayer* noise_a = a.find("noise");
+    const ImageLayer* noise_b = b.find("noise");
+    if (const ImageLayer* combined = b.find(""); combined && (o.mask || noise_a || noise_b)) {
+        cli::require_finite_layer(o.reference, b, *combined);
+    }
+    if (noise_a) cli::require_finite_layer(o.image, a, *noise_a);
+    if (noise_b) cli::require_finite_layer(o.reference, b, *noise_b);
     const OwnNoise noise = own_noise(a, b, domain);
     std::vector<LayerResult> results;
     for (const LayerPair& p : pairs) {

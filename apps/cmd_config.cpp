@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "apps/cli_checks.h"
 #include "apps/commands.h"
 #include "apps/config_options.h"
 
@@ -18,7 +19,7 @@ void add_config_command(CLI::App& app) {
         "and EXR header.");
     cmd->add_option("scene", o->scene, "scene file (scene.toml); only its folder is used")
         ->required()
-        ->check(CLI::ExistingFile);
+        ->check(cli::regular_file("scene file"));
     add_config_options(cmd, *o);
     cmd->callback([o] { std::fputs(o->resolve().to_toml().c_str(), stdout); });
 }

@@ -12,15 +12,16 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <optional>
 #include <sstream>
 
+#include "apps/cli_checks.h"
 #include "apps/commands.h"
 #include "apps/config_options.h"
 #include "apps/presets.h"
 #include "core/error.h"
+#include "core/file_read.h"
 #include "core/image_io.h"
 #include "core/image_metrics.h"
 #include "core/log.h"
@@ -39,7 +40,9 @@ extern "C" void on_converge_sigint(int) { g_interrupted = true; }
 struct ConvergeOptions {
     ConfigOptions config;
     std::string reference;
-    std::vector<std::string> methods;
+    std::vector<std::string> method_args;  // as given: comma-separated, repeatable
+    std::vector<std::string> time_args;
+    std::vector<std::string> methods;      // their items, checked by check_options
     std::vector<double> times;
     int repeats = 1;
     std::string region;
@@ -182,41 +185,179 @@ std::string kept_path(const std::string& dir, const Row& row) {
     return (std::filesystem::path(dir) / name).string();
 }
 
+// The cells of one CSV line (no quoting: none of the files read here
+// needs it), or an InputError naming the file and line.
+std::vector<std::string> csv_cells(const std::string& line, const std::string& path, int number) {
+    if (line.find('"') != std::string::npos) {
+        throw InputError(path, number, "", "quoted cells are not supported");
+    }
+    std::vector<std::string> cells;
+    size_t start = 0;
+    while (true) {
+        const size_t comma = line.find(',', start);
+        cells.push_back(line.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+        if (comma == std::string::npos) break;
+        start = comma + 1;
+    }
+    return cells;
+}
+
+// The lines of a text file read whole, without their line ends ("\n" or
+// "\r\n").
+std::vector<std::string> text_lines(const std::string& text) {
+    std::vector<std::string> lines;
+    std::stringstream in(text);
+    for (std::string line; std::getline(in, line);) {
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        lines.push_back(line);
+    }
+    return lines;
+}
+
+// A number cell of a CSV: finite and at least `lo`, else an InputError
+// naming the file, line and column.
+double csv_number(const std::string& cell, const std::string& path, int line,
+                  const std::string& column, double lo) {
+    const std::optional<double> v = cli::parse_number(cell);
+    if (!v || !std::isfinite(*v) || *v < lo) {
+        throw InputError(path, line, column,
+                         "expected a finite number >= " + cli::number_text(lo) + ", got " +
+                             cli::quote_text(cell));
+    }
+    return *v;
+}
+
+int64_t csv_integer(const std::string& cell, const std::string& path, int line,
+                    const std::string& column, int64_t lo, int64_t hi) {
+    const std::optional<int64_t> v = cli::parse_integer(cell);
+    if (!v || *v < lo || *v > hi) {
+        throw InputError(path, line, column,
+                         "expected an integer in [" + std::to_string(lo) + ", " +
+                             std::to_string(hi) + "], got " + cli::quote_text(cell));
+    }
+    return *v;
+}
+
+constexpr const char* kRowColumns[] = {"method", "requested_seconds", "seconds", "spp",
+                                       "photons", "iterations", "seed",    "repeat"};
+
 // The rows of a convergence.csv (their first eight columns; the metrics are
 // measured again). Throws InputError naming the file and line.
 std::vector<Row> read_rows(const std::string& path) {
-    std::ifstream in(path);
-    if (!in) throw InputError(path, 0, "", "cannot read (is --from a converge --keep folder?)");
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) {
+        throw InputError(path, 0, "", "cannot read (is --from a converge --keep folder?)");
+    }
+    const std::vector<std::string> lines = text_lines(read_input_file(path, "convergence CSV"));
     std::vector<Row> rows;
-    std::string line;
-    int number = 0;
-    while (std::getline(in, line)) {
-        if (++number == 1 || line.empty()) continue;
-        std::vector<std::string> cells;
-        std::stringstream cells_in(line);
-        for (std::string cell; std::getline(cells_in, cell, ',');) cells.push_back(cell);
-        Row r;
-        try {
-            if (cells.size() < 8) throw std::invalid_argument("too few columns");
-            r.method = cells[0];
-            r.requested = std::stod(cells[1]);
-            r.seconds = std::stod(cells[2]);
-            r.spp = std::stoi(cells[3]);
-            r.photons = std::stoull(cells[4]);
-            r.iterations = std::stoi(cells[5]);
-            r.seed = std::stoull(cells[6]);
-            r.repeat = std::stoi(cells[7]);
-        } catch (const std::exception&) {
-            throw InputError(path, number, "", "expected method,requested_seconds,seconds,spp,photons,"
-                                               "iterations,seed,repeat,...");
+    size_t columns = 0;
+    for (size_t i = 0; i < lines.size(); ++i) {
+        const int number = static_cast<int>(std::min<size_t>(i + 1, INT32_MAX));
+        if (lines[i].empty()) continue;
+        const std::vector<std::string> cells = csv_cells(lines[i], path, number);
+        if (columns == 0) {
+            for (size_t c = 0; c < std::size(kRowColumns); ++c) {
+                if (c >= cells.size() || cells[c] != kRowColumns[c]) {
+                    throw InputError(path, number, "",
+                                     "expected the header of a converge CSV (method,"
+                                     "requested_seconds,seconds,spp,photons,iterations,seed,"
+                                     "repeat,...)");
+                }
+            }
+            columns = cells.size();
+            continue;
         }
+        if (cells.size() != columns) {
+            throw InputError(path, number, "",
+                             "has " + std::to_string(cells.size()) + " cells, the header " +
+                                 std::to_string(columns));
+        }
+        Row r;
+        r.method = cells[0];
+        if (r.method.empty()) throw InputError(path, number, "method", "is empty");
+        r.requested = csv_number(cells[1], path, number, "requested_seconds", 0.0);
+        if (!(r.requested > 0.0 && r.requested <= cli::kMaxSeconds)) {
+            throw InputError(path, number, "requested_seconds",
+                             "expected a time in (0, " + cli::number_text(cli::kMaxSeconds) +
+                                 "] seconds, got " + cli::quote_text(cells[1]));
+        }
+        r.seconds = csv_number(cells[2], path, number, "seconds", 0.0);
+        r.spp = static_cast<int>(csv_integer(cells[3], path, number, "spp", 0, INT32_MAX));
+        r.photons = static_cast<uint64_t>(
+            csv_integer(cells[4], path, number, "photons", 0, INT64_MAX));
+        r.iterations =
+            static_cast<int>(csv_integer(cells[5], path, number, "iterations", 0, INT32_MAX));
+        r.seed = static_cast<uint64_t>(
+            csv_integer(cells[6], path, number, "seed", 0, static_cast<int64_t>(cli::kMaxSeed)));
+        r.repeat = static_cast<int>(csv_integer(cells[7], path, number, "repeat", 0, INT32_MAX));
         rows.push_back(r);
     }
     if (rows.empty()) throw InputError(path, 0, "", "holds no render");
     return rows;
 }
 
-void check_options(const ConvergeOptions& o) {
+// A --baseline CSV: the header method,seconds,relmse,caustic_relmse, then a
+// point per line (either error may be empty, not both). The chart script
+// reads it; it is checked here first, so that a bad file is an error naming
+// its line instead of points missing from the charts.
+void check_baseline(const std::string& path) {
+    const std::vector<std::string> lines = text_lines(read_input_file(path, "baseline CSV"));
+    const std::vector<std::string> header = {"method", "seconds", "relmse", "caustic_relmse"};
+    bool seen_header = false;
+    int points = 0;
+    for (size_t i = 0; i < lines.size(); ++i) {
+        const int number = static_cast<int>(std::min<size_t>(i + 1, INT32_MAX));
+        if (lines[i].empty()) continue;
+        const std::vector<std::string> cells = csv_cells(lines[i], path, number);
+        if (!seen_header) {
+            if (cells != header) {
+                throw InputError(path, number, "",
+                                 "expected the header method,seconds,relmse,caustic_relmse, got " +
+                                     cli::quote_text(lines[i]));
+            }
+            seen_header = true;
+            continue;
+        }
+        if (cells.size() != header.size()) {
+            throw InputError(path, number, "",
+                             "has " + std::to_string(cells.size()) +
+                                 " cells, expected 4 (method,seconds,relmse,caustic_relmse)");
+        }
+        if (cells[0].empty()) throw InputError(path, number, "method", "is empty");
+        const double seconds = csv_number(cells[1], path, number, "seconds", 0.0);
+        if (!(seconds > 0.0)) {
+            throw InputError(path, number, "seconds", "expected a time > 0, got " + cli::quote_text(cells[1]));
+        }
+        if (cells[2].empty() && cells[3].empty()) {
+            throw InputError(path, number, "", "gives neither relmse nor caustic_relmse");
+        }
+        for (size_t c = 2; c < 4; ++c) {
+            if (!cells[c].empty()) csv_number(cells[c], path, number, header[c], 0.0);
+        }
+        ++points;
+    }
+    if (points == 0) throw InputError(path, 0, "", "holds no point");
+}
+
+// Splits and checks --methods and --times (no empty or repeated item, every
+// time a positive finite number of seconds up to kMaxSeconds), and the rest
+// that needs no file.
+void check_options(ConvergeOptions& o) {
+    o.methods = cli::list_items(o.method_args, "--methods");
+    o.times.clear();
+    for (const std::string& item : cli::list_items(o.time_args, "--times")) {
+        const std::optional<double> t = cli::parse_number(item);
+        if (!t || !(*t > 0.0) || !(*t <= cli::kMaxSeconds)) {
+            throw InputError(kCommandLine, 0, "--times",
+                             "every time must be a positive number of seconds up to " +
+                                 cli::number_text(cli::kMaxSeconds) + ", got " + cli::quote_text(item));
+        }
+        // list_items refuses "1,1" but not "1,1.0": compare the numbers too.
+        if (std::find(o.times.begin(), o.times.end(), *t) != o.times.end()) {
+            throw InputError(kCommandLine, 0, "--times", "the time " + cli::quote_text(item) + " repeats");
+        }
+        o.times.push_back(*t);
+    }
     if (!o.from.empty()) {
         if (!o.methods.empty() || !o.times.empty()) {
             throw InputError(kCommandLine, 0, "--from",
@@ -225,11 +366,6 @@ void check_options(const ConvergeOptions& o) {
     } else {
         if (o.methods.empty()) throw InputError(kCommandLine, 0, "--methods", "name at least one method");
         if (o.times.empty()) throw InputError(kCommandLine, 0, "--times", "name at least one time");
-    }
-    for (double t : o.times) {
-        if (!(t > 0.0) || !std::isfinite(t)) {
-            throw InputError(kCommandLine, 0, "--times", "every time must be a positive number of seconds");
-        }
     }
     if (!o.region.empty() && !o.caustic_layer.empty()) {
         throw InputError(kCommandLine, 0, "--caustic-layer", "give --region or --caustic-layer, not both");
@@ -248,10 +384,18 @@ std::string chart_script() {
     return CAUSTICA_CHART_SCRIPT;
 }
 
+// `text` as one word for /bin/sh, whatever quotes it holds.
+std::string shell_word(const std::string& text) {
+    std::string out = "'";
+    for (const char c : text) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    return out + "'";
+}
+
 void draw_charts(const ConvergeOptions& o, const std::string& csv, const std::string& title) {
-    std::string cmd = std::string("'") + CAUSTICA_PYTHON + "' '" + chart_script() + "' '" + csv +
-                      "' --out '" + o.out_dir + "' --title '" + title + "'";
-    if (!o.baseline.empty()) cmd += " --baseline '" + o.baseline + "'";
+    std::string cmd = shell_word(CAUSTICA_PYTHON) + " " + shell_word(chart_script()) + " " +
+                      shell_word(csv) + " --out " + shell_word(o.out_dir) + " --title " +
+                      shell_word(title);
+    if (!o.baseline.empty()) cmd += " --baseline " + shell_word(o.baseline);
     log_info("charts: " + cmd);
     if (std::system(cmd.c_str()) != 0) {
         throw std::runtime_error("the chart script failed (it needs python3-matplotlib); the CSV " +
@@ -289,6 +433,12 @@ uint64_t first_seed(const ConvergeOptions& o) {
         overlaps |= s >= o.seed && s <= last;
     }
     if (!overlaps) return o.seed;
+    if (highest >= cli::kMaxSeed) {
+        throw InputError(o.reference, 0, "caustica:seeds",
+                         "the reference's seed " + std::to_string(highest) +
+                             " leaves no seed above it (seeds are 0 to " +
+                             std::to_string(cli::kMaxSeed) + ")");
+    }
     if (o.seed_given) {
         throw InputError(kCommandLine, 0, "--seed",
                          "the repeats' seeds " + std::to_string(o.seed) + ".." + std::to_string(last) +
@@ -311,10 +461,12 @@ void measure_kept(const ConvergeOptions& o, const LayeredImage& ref, const Domai
         if (!std::filesystem::exists(path)) {
             throw InputError(path, 0, "", "no such file: the run did not keep its renders (--keep)");
         }
+        require_regular_file(path, "kept render");
         const LayeredImage image = read_image(path);
         if (image.width != ref.width || image.height != ref.height || !image.find("")) {
             throw InputError(path, 0, "", "is not a render of the reference's size");
         }
+        cli::require_finite_layer(path, image, *image.find(""));
         row.whole = compare_layers(*image.find(""), *ref.find(""), domains.whole);
         if (domains.caustic) row.caustic = compare_layers(*image.find(""), *ref.find(""), *domains.caustic);
     }
@@ -325,8 +477,9 @@ void measure_kept(const ConvergeOptions& o, const LayeredImage& ref, const Domai
     if (!o.no_chart) draw_charts(o, csv, title);
 }
 
-void run_converge(const ConvergeOptions& o) {
+void run_converge(ConvergeOptions& o) {
     check_options(o);
+    if (!o.baseline.empty()) check_baseline(o.baseline);
     std::vector<Method> methods;
     for (const std::string& m : o.methods) methods.push_back(resolve_method(m));
     std::vector<PassConfig> configs;
@@ -340,9 +493,17 @@ void run_converge(const ConvergeOptions& o) {
     if (!o.from.empty() && std::filesystem::absolute(o.from) == std::filesystem::absolute(o.out_dir)) {
         throw InputError(kCommandLine, 0, "--out", "must differ from --from (its CSV is read)");
     }
-    if (!std::filesystem::exists(o.reference)) throw InputError(o.reference, 0, "", "no such file");
+    std::error_code ec;
+    if (!std::filesystem::exists(o.reference, ec)) throw InputError(o.reference, 0, "", "no such file");
+    require_regular_file(o.reference, "reference image");
     const LayeredImage ref = read_image(o.reference);
     if (!ref.find("")) throw InputError(o.reference, 0, "", "has no combined R,G,B layer");
+    // NaN or infinite pixels would make every measurement nan.
+    cli::require_finite_layer(o.reference, ref, *ref.find(""));
+    for (const std::string& name : {o.caustic_layer, std::string("noise")}) {
+        const ImageLayer* layer = name.empty() ? nullptr : ref.find(name);
+        if (layer) cli::require_finite_layer(o.reference, ref, *layer);
+    }
     const Scene scene = load_scene(o.config.scene);
     if (scene.camera.width != ref.width || scene.camera.height != ref.height) {
         throw InputError(o.reference, 0, "",
@@ -366,11 +527,14 @@ void run_converge(const ConvergeOptions& o) {
 
     std::optional<tbb::global_control> threads;
     if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
-    const int runs = static_cast<int>(methods.size() * o.times.size()) * o.repeats;
+    // Bounded: methods and times are lists of arguments, repeats at most
+    // 1000, each time at most kMaxSeconds; the total stays a double.
+    const size_t runs = methods.size() * o.times.size() * static_cast<size_t>(o.repeats);
     double planned = 0.0;
-    for (double t : o.times) planned += t * methods.size() * o.repeats;
-    log_info(std::to_string(runs) + " renders, about " + std::to_string(static_cast<int>(planned)) +
-             " s in all");
+    for (double t : o.times) planned += t * static_cast<double>(methods.size()) * o.repeats;
+    char planned_text[64];
+    std::snprintf(planned_text, sizeof planned_text, "%.0f s (%.1f h)", planned, planned / 3600.0);
+    log_info(std::to_string(runs) + " renders, about " + planned_text + " in all");
 
     g_interrupted = false;
     const auto previous = std::signal(SIGINT, on_converge_sigint);
@@ -378,7 +542,7 @@ void run_converge(const ConvergeOptions& o) {
     set_log_level(LogLevel::Warning);  // one line per render instead of each pass's
     const std::string csv = (std::filesystem::path(o.out_dir) / "convergence.csv").string();
     std::vector<Row> rows;
-    int done = 0;
+    size_t done = 0;
     for (size_t m = 0; m < methods.size() && !g_interrupted; ++m) {
         for (const double t : o.times) {
             for (int rep = 0; rep < o.repeats && !g_interrupted; ++rep) {
@@ -410,7 +574,7 @@ void run_converge(const ConvergeOptions& o) {
                 rows.push_back(row);
                 write_text_file_atomic(csv, csv_text(rows, noise));
                 ++done;
-                std::fprintf(stderr, "caustica: [%d/%d] %s, %g s (took %.1f s, %d spp): relMSE %.5f%s\n",
+                std::fprintf(stderr, "caustica: [%zu/%zu] %s, %g s (took %.1f s, %d spp): relMSE %.5f%s\n",
                              done, runs, row.method.c_str(), t, row.seconds, row.spp,
                              row.whole.relmse,
                              row.caustic ? (", caustic " + std::to_string(row.caustic->relmse)).c_str()
@@ -439,40 +603,47 @@ void add_converge_command(CLI::App& app) {
         "--caustic-layer) of relative MSE against time, one curve per method, error bars over\n"
         "--repeats. Methods: default (the scene's passes.toml), " + builtin_preset_names() +
             ", or a TOML file laid over passes.toml like a preset.");
-    cmd->add_option("scene", o->config.scene, "scene file (scene.toml)")->required()->check(CLI::ExistingFile);
+    cmd->add_option("scene", o->config.scene, "scene file (scene.toml)")
+        ->required()
+        ->check(cli::regular_file("scene file"));
     cmd->add_option("--reference", o->reference,
                     "reference image (EXR) of the same size; its \"noise\" layer (renders with\n"
                     "output.noise_estimate, e.g. --preset reference) gives its own noise")
         ->required();
-    cmd->add_option("--methods", o->methods, "comma-separated methods (required unless --from)")
-        ->delimiter(',');
-    cmd->add_option("--times", o->times, "comma-separated wall-time budgets in seconds (required unless --from)")
-        ->delimiter(',');
-    cmd->add_option("--repeats", o->repeats, "renders per method and time, seeds SEED, SEED+1, ...")
-        ->check(CLI::Range(1, 1000))
+    cmd->add_option("--methods", o->method_args,
+                    "comma-separated methods, none empty or repeated (required unless --from)");
+    cmd->add_option("--times", o->time_args,
+                    "comma-separated wall-time budgets in seconds, each in (0, 1e6], none empty or\n"
+                    "repeated (required unless --from)");
+    cmd->add_option("--repeats", o->repeats,
+                    "renders per method and time, seeds SEED, SEED+1, ...; 1 to 1000")
+        ->transform(cli::integer_in(1, 1000))
         ->capture_default_str();
     cmd->add_option("--region", o->region, "the caustic's rectangle x0,y0,x1,y1 (rows from the top)");
     cmd->add_option("--caustic-layer", o->caustic_layer,
                     "the caustic: pixels where this reference layer is above 5 % of its 99th "
                     "percentile");
     cmd->add_option("--mask-emitters", o->mask_emitters,
-                    "leave out pixels whose reference luminance is above T, grown by " +
-                        std::to_string(kEmitterMaskGrow) + " pixels")
-        ->check(CLI::NonNegativeNumber);
+                    "leave out pixels whose reference luminance is above T (a finite T >= 0), "
+                    "grown by " + std::to_string(kEmitterMaskGrow) + " pixels")
+        ->check(cli::number_in(0.0, std::numeric_limits<double>::max()))
+        ->type_name("T");
     cmd->add_option("--passes", o->config.passes, "pass configuration (default: passes.toml beside the scene)")
-        ->check(CLI::ExistingFile);
+        ->check(cli::regular_file("pass configuration"));
     cmd->add_option("--set", o->config.overrides, "override a pass configuration key for every method")
-        ->type_name("SECTION.KEY=VALUE");
+        ->type_name("SECTION.KEY=VALUE")
+        ->check(cli::config_override());
     cmd->add_option("--out", o->out_dir, "output folder")->capture_default_str();
     cmd->add_option("--baseline", o->baseline,
-                    "CSV of other renderers' points drawn on the charts (method,seconds,relmse,"
-                    "caustic_relmse)")
-        ->check(CLI::ExistingFile);
-    cmd->add_option("--threads", o->threads, "worker threads (0 = all cores)")->check(CLI::NonNegativeNumber);
+                    "CSV of other renderers' points drawn on the charts: the header\n"
+                    "method,seconds,relmse,caustic_relmse, then one point per line")
+        ->check(cli::regular_file("baseline CSV"));
+    cmd->add_option("--threads", o->threads, cli::kThreadsHelp)->transform(cli::thread_count());
     CLI::Option* seed = cmd->add_option(
         "--seed", o->seed,
-        "seed of the first repeat (default: 1, or above the reference's own seeds, which\n"
-        "renders must not share)");
+        "seed of the first repeat, 0 to 2^63-1 (default: 1, or above the reference's own\n"
+        "seeds, which renders must not share)")
+        ->transform(cli::seed_value());
     cmd->add_flag("--keep", o->keep, "also write every render as OUT/METHOD-Ts-REPEAT.exr");
     cmd->add_flag("--no-chart", o->no_chart, "write the CSV only");
     cmd->add_option("--from", o->from,

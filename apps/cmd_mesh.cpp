@@ -10,6 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "apps/cli_checks.h"
 #include "apps/commands.h"
 #include "apps/meshgen/gem.h"
 #include "apps/meshgen/glassware.h"
@@ -24,6 +25,18 @@ using namespace meshgen;
 
 constexpr const char* kCommandLine = "command line";
 constexpr const char* kBrilliant = "brilliant";
+
+// Limits of the command-line values. The coordinates are stored as 32-bit
+// floats, which keep about 7 significant digits: a 10 um stone (--scale
+// 0.001) still has its facets, and --lift stays where the mesh's own detail
+// survives the offset (checked after generating; see check_representable).
+constexpr double kMinScale = 1e-3, kMaxScale = 1e3;
+constexpr double kMaxLift = 1e3;  // m
+constexpr int kMaxSegments = 4096;
+// The glassware's arcs are split as finely as the circle, so its vertex
+// count grows with the square of --segments; 2^22 vertices (8 M triangles,
+// about 150 MB of PLY) is far beyond any render's need.
+constexpr size_t kMaxVertices = size_t(1) << 22;
 
 struct MeshOptions {
     std::string kind;
@@ -78,17 +91,16 @@ void check_output_path(const std::string& out) {
     }
 }
 
-// The checks common to every kind; --segments means something else for each
-// and is checked by the generators' problem().
-void check_numbers(const MeshOptions& o) {
-    if (!(o.scale > 0.0) || !std::isfinite(o.scale)) {
-        throw InputError(kCommandLine, 0, "--scale",
-                         "expected a finite number > 0, got " + number(o.scale));
-    }
-    if (!std::isfinite(o.lift)) {
-        throw InputError(kCommandLine, 0, "--lift",
-                         "expected a finite number, got " + number(o.lift));
-    }
+// A mesh whose float coordinates no longer form a closed solid: the lift
+// is too large for its size (its detail falls below the floats' precision
+// there).
+void check_representable(const MeshOptions& o, const TriMesh& mesh) {
+    if (check_mesh(mesh).closed_manifold()) return;
+    throw InputError(kCommandLine, 0, "--lift",
+                     "at --lift " + number(o.lift) + " and --scale " + number(o.scale) + " the " +
+                         o.kind +
+                         "'s detail is lost in 32-bit float coordinates (the mesh is no longer "
+                         "closed); lift it less or scale it up");
 }
 
 TriMesh make_brilliant(const MeshOptions& o, std::string& detail) {
@@ -114,17 +126,26 @@ TriMesh make_mesh(const MeshOptions& o, std::string& detail) {
         params.lift = o.lift;
         const std::string problem = params.problem();
         if (!problem.empty()) throw InputError(kCommandLine, 0, "--segments", problem);
-        return glassware_mesh(kind.profile, params);
+        // lathe()'s vertex count, known from the profile before any is made.
+        const Profile profile = placed_profile(kind.profile, params);
+        const size_t vertices = (profile.points.size() - 2) * size_t(o.segments) + 2;
+        if (profile.points.size() < 3 || vertices > kMaxVertices) {
+            throw InputError(kCommandLine, 0, "--segments",
+                             std::to_string(o.segments) + " segments make a " + o.kind + " of " +
+                                 std::to_string(vertices) + " vertices, more than the " +
+                                 std::to_string(kMaxVertices) + " allowed");
+        }
+        return lathe(profile, params.segments);
     }
     throw InputError(kCommandLine, 0, "KIND",
                      "unknown mesh \"" + o.kind + "\" (kinds: " + kind_list() + ")");
 }
 
 void run_mesh(const MeshOptions& o) {
-    check_numbers(o);
     check_output_path(o.out);
     std::string detail;
     const TriMesh mesh = make_mesh(o, detail);
+    check_representable(o, mesh);
     const std::string command = "caustica mesh " + o.kind + " --segments " +
                                 std::to_string(o.segments) + " --scale " + number(o.scale) +
                                 " --lift " + number(o.lift);
@@ -155,15 +176,22 @@ void add_mesh_command(CLI::App& app) {
         ->type_name("FILE.ply")
         ->required();
     cmd->add_option("--segments", o->segments,
-                    "flat segments around the axis (glassware, >= 3; its arcs are split as "
-                    "finely), or girdle sides (brilliant, a multiple of 16); default 64")
-        ->type_name("N");
-    cmd->add_option("--scale", o->scale, "uniform scale, > 0 (default 1: real size)")
-        ->type_name("S");
+                    "flat segments around the axis (glassware, 3 to 4096 and at most " +
+                        std::to_string(kMaxVertices) +
+                        " vertices; its arcs are split as finely), or girdle sides (brilliant, a "
+                        "multiple of 16 up to 4096); default 64")
+        ->type_name("N")
+        ->transform(cli::integer_in(3, kMaxSegments));
+    cmd->add_option("--scale", o->scale,
+                    "uniform scale, 0.001 to 1000 (default 1: real size)")
+        ->type_name("S")
+        ->check(cli::number_in(kMinScale, kMaxScale));
     cmd->add_option("--lift", o->lift,
-                    "height in metres the mesh rests at (default 0.001: 1 mm above a table at "
-                    "y = 0)")
-        ->type_name("L");
+                    "height in metres the mesh rests at, -1000 to 1000 (default 0.001: 1 mm "
+                    "above a table at y = 0); refused where 32-bit floats would lose the mesh's "
+                    "detail")
+        ->type_name("L")
+        ->check(cli::number_in(-kMaxLift, kMaxLift));
     cmd->callback([o] { run_mesh(*o); });
 }
 

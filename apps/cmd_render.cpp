@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 
+#include "apps/cli_checks.h"
 #include "apps/commands.h"
 #include "apps/config_options.h"
 #include "apps/progress.h"
@@ -193,22 +194,24 @@ void add_render_command(CLI::App& app) {
         "prints it resolved.");
     cmd->add_option("scene", o->config.scene, "scene file (scene.toml)")
         ->required()
-        ->check(CLI::ExistingFile);
+        ->check(cli::regular_file("scene file"));
     add_config_options(cmd, o->config);
     cmd->add_option("--out", o->out_dir, "output folder (created if missing)")->capture_default_str();
-    cmd->add_option("--threads", o->threads, "worker threads (0 = all cores)")
-        ->check(CLI::NonNegativeNumber)->capture_default_str();
-    cmd->add_option("--seed", o->seed, "random seed; the same seed gives the same image")
-        ->capture_default_str();
+    cmd->add_option("--threads", o->threads, cli::kThreadsHelp)
+        ->transform(cli::thread_count())->capture_default_str();
+    cmd->add_option("--seed", o->seed,
+                    "random seed, 0 to 2^63-1; the same seed gives the same image")
+        ->transform(cli::seed_value())->capture_default_str();
     cmd->add_option("--time-limit", o->time_limit,
                     "budget for all passes: after shooting and map builds, whole sample passes\n"
                     "until SECONDS are spent (overrides gather.spp; with caustic.progressive,\n"
-                    "iterations until SECONDS are spent, overriding caustic.iterations)")
-        ->check(CLI::NonNegativeNumber)->type_name("SECONDS");
+                    "iterations until SECONDS are spent, overriding caustic.iterations);\n"
+                    "at most 1e6 s (11.6 days): longer is taken for a typing mistake")
+        ->check(cli::time_limit())->type_name("SECONDS");
     cmd->add_option("--scale", o->scale,
                     "multiply the scene's resolution by S, keeping its framing (e.g. 0.25 for a\n"
-                    "quick look)")
-        ->check(CLI::Range(1e-3, 16.0))
+                    "quick look); 0.001 to 16")
+        ->check(cli::number_in(1e-3, 16.0))
         ->capture_default_str();
     cmd->add_flag("--quiet", o->quiet, "only warnings and errors on stderr");
     cmd->callback([o] { run_render(*o); });

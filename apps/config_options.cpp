@@ -2,15 +2,21 @@
 
 #include <filesystem>
 
+#include "apps/cli_checks.h"
 #include "apps/presets.h"
+#include "core/file_read.h"
 
 namespace caustica {
 
 std::optional<std::string> ConfigOptions::passes_file() const {
     if (!passes.empty()) return passes;
     const auto beside = std::filesystem::path(scene).parent_path() / "passes.toml";
-    if (std::filesystem::exists(beside)) return beside.string();
-    return std::nullopt;
+    // Anything of that name counts, a dangling symlink too: a folder or a
+    // FIFO called passes.toml is an error, not a configuration to skip.
+    std::error_code ec;
+    if (!std::filesystem::exists(std::filesystem::symlink_status(beside, ec))) return std::nullopt;
+    require_regular_file(beside.string(), "pass configuration");
+    return beside.string();
 }
 
 PassConfig ConfigOptions::resolve() const {
@@ -22,15 +28,17 @@ PassConfig ConfigOptions::resolve() const {
 void add_config_options(CLI::App* cmd, ConfigOptions& o) {
     cmd->add_option("--passes", o.passes,
                     "pass configuration (default: passes.toml beside the scene, else defaults)")
-        ->check(CLI::ExistingFile);
+        ->check(cli::regular_file("pass configuration"));
     cmd->add_option("--preset", o.presets,
                     "lay a preset over the pass configuration: " + builtin_preset_names() +
                         ", or a TOML file (repeatable; applied in order, before --set)")
         ->type_name("NAME");
     cmd->add_option("--set", o.overrides,
                     "override a pass configuration key, e.g. --set gather.spp=16 or\n"
-                    "--set caustic.compare=[photonmap,pathtraced] (repeatable)")
-        ->type_name("SECTION.KEY=VALUE");
+                    "--set caustic.compare=[photonmap,pathtraced] (repeatable; one line, no control\n"
+                    "characters)")
+        ->type_name("SECTION.KEY=VALUE")
+        ->check(cli::config_override());
 }
 
 }  // namespace caustica

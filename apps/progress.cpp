@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -12,6 +13,8 @@ ProgressReporter::ProgressReporter(std::string label, bool quiet)
 
 void ProgressReporter::update(double fraction, double elapsed, const std::string& detail) {
     if (quiet_) return;
+    // In [0, 1] before it becomes a bar width and a percentage (NaN: 0).
+    fraction = fraction >= 0.0 ? std::min(fraction, 1.0) : 0.0;
     const double eta = fraction > 0.0 ? elapsed * (1.0 - fraction) / fraction : 0.0;
     if (tty_) {
         constexpr int kWidth = 30;
