@@ -552,8 +552,9 @@ TEST(MeshgenCli, BadParametersExitWithStatusTwo) {
     };
     for (const Bad& bad : {
              Bad{"tumbler --out " + out + " --segments 2",
-                 "--segments: segments must be at least 3"},
-             Bad{"tumbler --out " + out + " --scale 0", "--scale: expected a finite number > 0"},
+                 "--segments: expected an integer in [3, 4096], got \"2\""},
+             Bad{"tumbler --out " + out + " --scale 0",
+                 "--scale: expected a finite number in [0.001, 1000], got \"0\""},
              Bad{"bowl --out " + out + " --scale -1", "--scale"},
              Bad{"bowl --out " + out + " --scale nan", "--scale"},
              Bad{"bowl --out " + out + " --lift inf", "--lift"},
