@@ -461,6 +461,16 @@ INSTANTIATE_TEST_SUITE_P(
         ConvergeCase{kKeptHeader, ": holds no render"}),
     [](const auto& p) { return std::to_string(p.index); });
 
+TEST_F(ConvergeInput, QuotesPathsForTheChartScript) {
+    // A quote in --out broke the shell command that runs the chart script.
+    static const KeptReference reference;
+    const std::string out = dir_.file("it's");
+    const RunResult r = run("converge " + scene_ + " --reference " + reference.path +
+                            " --methods default --times 0.05 --out \"" + out + "\"");
+    EXPECT_EQ(r.status, 0) << r.output;
+    EXPECT_TRUE(fs::exists(fs::path(out) / "convergence.png")) << r.output;
+}
+
 // ---- compare and converge: image inputs ---------------------------------------
 
 constexpr int kW = 8, kH = 6;
