@@ -214,15 +214,15 @@ std::vector<std::string> text_lines(const std::string& text) {
     return lines;
 }
 
-// A number cell of a CSV: finite and at least `lo`, else an InputError
-// naming the file, line and column.
+// A number cell of a CSV: finite and at least `lo` (above it with
+// `lo_open`), else an InputError naming the file, line and column.
 double csv_number(const std::string& cell, const std::string& path, int line,
-                  const std::string& column, double lo) {
+                  const std::string& column, double lo, bool lo_open = false) {
     const std::optional<double> v = cli::parse_number(cell);
-    if (!v || !std::isfinite(*v) || *v < lo) {
+    if (!v || !std::isfinite(*v) || *v < lo || (lo_open && *v == lo)) {
         throw InputError(path, line, column,
-                         "expected a finite number >= " + cli::number_text(lo) + ", got " +
-                             cli::quote_text(cell));
+                         "expected a finite number " + std::string(lo_open ? "> " : ">= ") +
+                             cli::number_text(lo) + ", got " + cli::quote_text(cell));
     }
     return *v;
 }
@@ -275,8 +275,8 @@ std::vector<Row> read_rows(const std::string& path) {
         Row r;
         r.method = cells[0];
         if (r.method.empty()) throw InputError(path, number, "method", "is empty");
-        r.requested = csv_number(cells[1], path, number, "requested_seconds", 0.0);
-        if (!(r.requested > 0.0 && r.requested <= cli::kMaxSeconds)) {
+        r.requested = csv_number(cells[1], path, number, "requested_seconds", 0.0, true);
+        if (!(r.requested <= cli::kMaxSeconds)) {
             throw InputError(path, number, "requested_seconds",
                              "expected a time in (0, " + cli::number_text(cli::kMaxSeconds) +
                                  "] seconds, got " + cli::quote_text(cells[1]));
@@ -324,10 +324,7 @@ void check_baseline(const std::string& path) {
                                  " cells, expected 4 (method,seconds,relmse,caustic_relmse)");
         }
         if (cells[0].empty()) throw InputError(path, number, "method", "is empty");
-        const double seconds = csv_number(cells[1], path, number, "seconds", 0.0);
-        if (!(seconds > 0.0)) {
-            throw InputError(path, number, "seconds", "expected a time > 0, got " + cli::quote_text(cells[1]));
-        }
+        csv_number(cells[1], path, number, "seconds", 0.0, true);
         if (cells[2].empty() && cells[3].empty()) {
             throw InputError(path, number, "", "gives neither relmse nor caustic_relmse");
         }
@@ -533,7 +530,11 @@ void run_converge(ConvergeOptions& o) {
     double planned = 0.0;
     for (double t : o.times) planned += t * static_cast<double>(methods.size()) * o.repeats;
     char planned_text[64];
-    std::snprintf(planned_text, sizeof planned_text, "%.0f s (%.1f h)", planned, planned / 3600.0);
+    if (planned < 3600.0) {
+        std::snprintf(planned_text, sizeof planned_text, "%.1f s", planned);
+    } else {
+        std::snprintf(planned_text, sizeof planned_text, "%.0f s (%.1f h)", planned, planned / 3600.0);
+    }
     log_info(std::to_string(runs) + " renders, about " + planned_text + " in all");
 
     g_interrupted = false;
