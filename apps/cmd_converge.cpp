@@ -593,12 +593,7 @@ void run_converge(ConvergeOptions& o) {
                     " renders done" + (rows.empty() ? " (none: nothing written)" : ""));
     }
     if (!o.no_chart && !rows.empty()) draw_charts(o, csv, scene.name);
-    if (interrupted) {
-        signals.reset();
-        threads.reset();
-        std::fflush(nullptr);
-        std::exit(InterruptSignals::kExitStatus);
-    }
+    if (interrupted) throw ExitStatus{InterruptSignals::kExitStatus};
 }
 
 }  // namespace

@@ -288,11 +288,7 @@ void add_render_command(CLI::App& app) {
     cmd->add_flag("--quiet", o->quiet, "only warnings and errors on stderr");
     cmd->callback([o] {
         const int status = run_render(*o);
-        // After the outputs and every destructor: the status of an interrupt.
-        if (status != 0) {
-            std::fflush(nullptr);
-            std::exit(status);
-        }
+        if (status != 0) throw ExitStatus{status};  // an interrupt, after writing
     });
 }
 

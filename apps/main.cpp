@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
     });
     try {
         app.parse(argc, argv);
+    } catch (const caustica::ExitStatus& e) {
+        return e.code;
     } catch (const CLI::ParseError& e) {
         return app.exit(e) == 0 ? 0 : 2;
     } catch (const caustica::InputError& e) {
