@@ -22,12 +22,12 @@
 #include <algorithm>
 #include <cctype>
 #include <charconv>
-#include <fstream>
 #include <optional>
 #include <sstream>
 #include <string_view>
 
 #include "core/error.h"
+#include "core/file_read.h"
 #include "core/log.h"
 
 namespace caustica {
@@ -471,12 +471,7 @@ IesProfile parse_ies(const std::string& text, const std::string& file_name) {
 }
 
 IesProfile load_ies(const std::string& path) {
-    std::ifstream file(path, std::ios::binary);
-    if (!file) throw InputError(path, 0, "", "cannot open IES file (missing or unreadable)");
-    std::ostringstream text;
-    text << file.rdbuf();
-    if (file.bad()) throw InputError(path, 0, "", "error while reading IES file");
-    return parse_ies(text.str(), path);
+    return parse_ies(read_input_file(path, "IES file"), path);
 }
 
 GoniometricDistribution::GoniometricDistribution(const IesProfile& profile, int n_gamma, int n_c)

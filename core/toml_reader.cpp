@@ -2,8 +2,9 @@
 
 #include <algorithm>
 #include <charconv>
-#include <fstream>
 #include <sstream>
+
+#include "core/file_read.h"
 
 namespace caustica {
 
@@ -33,15 +34,281 @@ std::optional<double> as_number(const toml::node& node) {
 
 }  // namespace
 
-toml::table parse_toml_file(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw InputError(path, 0, "", "cannot open the file");
-    std::stringstream buffer;
-    buffer << in.rdbuf();
-    return parse_toml_string(buffer.str(), path);
+namespace {
+
+bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r'; }
+
+// Characters that end a bare key. Everything else counts as part of one, a
+// superset of TOML's bare-key characters, so that no key toml++ accepts can
+// hide from the count below.
+bool ends_bare_key(char c) {
+    switch (c) {
+        case ' ': case '\t': case '\r': case '\n': case '.': case '=': case '"': case '\'':
+        case '[': case ']': case '{': case '}': case ',': case '#':
+            return true;
+        default:
+            return false;
+    }
+}
+
+// A lexical pass over a TOML document that measures how deeply its keys nest
+// (table-header segments, dotted-key segments and the keys of enclosing
+// inline tables) without recursing, before toml++ sees it: toml++ bounds the
+// nesting of arrays and inline tables but builds (and later destroys) a
+// table per key segment recursively, so a long enough dotted key or header
+// overflows the stack. The scan understands strings of every kind, quoted
+// keys, comments, arrays and inline tables; on anything else it moves on a
+// character, leaving syntax errors to toml++.
+class KeyDepthScan {
+public:
+    KeyDepthScan(std::string_view text, const std::string& source) : s_(text), source_(source) {}
+
+    void run() {
+        size_t header_depth = 0;
+        while (i_ < s_.size()) {
+            if (!stack_.empty()) {
+                in_container();
+                continue;
+            }
+            skip_blank();
+            if (i_ >= s_.size()) break;
+            const char c = s_[i_];
+            if (c == '\n') {
+                ++line_;
+                ++i_;
+            } else if (c == '#') {
+                skip_comment();
+            } else if (c == '[') {
+                ++i_;
+                if (i_ < s_.size() && s_[i_] == '[') ++i_;
+                path_.clear();
+                depth_ = 0;
+                read_key();
+                header_depth = depth_;
+            } else {
+                path_.resize(std::min(header_depth, path_.size()));
+                depth_ = header_depth;
+                if (!read_key()) {
+                    ++i_;
+                    continue;
+                }
+                skip_blank();
+                if (i_ < s_.size() && s_[i_] == '=') {
+                    ++i_;
+                    value();
+                }
+            }
+        }
+    }
+
+private:
+    struct Frame {
+        bool table;     // an inline table, else an array
+        size_t depth;   // key depth of the key holding it
+        size_t stored;  // path_.size() then
+    };
+
+    // One step inside the innermost array or inline table.
+    void in_container() {
+        skip_space_and_comments();
+        if (i_ >= s_.size()) return;
+        const Frame top = stack_.back();
+        const char c = s_[i_];
+        if (c == ']' || c == '}') {
+            ++i_;
+            stack_.pop_back();
+            return;
+        }
+        if (c == ',') {
+            ++i_;
+            return;
+        }
+        path_.resize(top.stored);
+        depth_ = top.depth;
+        if (!top.table) {
+            value();
+            return;
+        }
+        if (!read_key()) {
+            ++i_;
+            return;
+        }
+        skip_blank();
+        if (i_ < s_.size() && s_[i_] == '=') {
+            ++i_;
+            value();
+        }
+    }
+
+    // One value: a string or scalar is skipped whole, an array or inline
+    // table is entered (its elements are scanned by in_container).
+    void value() {
+        skip_blank();
+        if (i_ >= s_.size()) return;
+        const char c = s_[i_];
+        // No value here (a syntax error): the caller goes on from the
+        // delimiter, so closing brackets still pair up.
+        if (c == '\n' || c == '#' || c == ',' || c == ']' || c == '}') return;
+        if (c == '"' || c == '\'') {
+            skip_string();
+        } else if (c == '[' || c == '{') {
+            ++i_;
+            stack_.push_back(Frame{c == '{', depth_, path_.size()});
+        } else {
+            skip_scalar();
+        }
+    }
+
+    // Key segments separated by dots; false when there is no key here.
+    bool read_key() {
+        bool any = false;
+        while (true) {
+            skip_blank();
+            if (i_ >= s_.size()) break;
+            const size_t start = i_;
+            const char c = s_[i_];
+            if (c == '"' || c == '\'') {
+                // Quoted keys are single-line strings; a multi-line one is a
+                // syntax error toml++ reports.
+                skip_single_line_string(c);
+            } else if (!ends_bare_key(c)) {
+                while (i_ < s_.size() && !ends_bare_key(s_[i_])) ++i_;
+            } else {
+                break;
+            }
+            any = true;
+            add_segment(s_.substr(start, i_ - start));
+            skip_blank();
+            if (i_ < s_.size() && s_[i_] == '.') {
+                ++i_;
+                continue;
+            }
+            break;
+        }
+        if (depth_ > kMaxTomlKeyDepth) fail();
+        return any;
+    }
+
+    void add_segment(std::string_view segment) {
+        ++depth_;
+        // Only the first segments are kept, for the message.
+        if (path_.size() < kShownSegments + 1) {
+            path_.emplace_back(segment.substr(0, 32));
+        }
+        if (depth_ == kMaxTomlKeyDepth + 1) key_line_ = line_;
+    }
+
+    [[noreturn]] void fail() const {
+        std::string prefix;
+        for (size_t k = 0; k < path_.size() && k < kShownSegments; ++k) {
+            prefix += (k ? "." : "") + path_[k];
+        }
+        if (depth_ > kShownSegments) prefix += ".…";
+        throw InputError(source_, key_line_, prefix,
+                         "key nesting is " + std::to_string(depth_) + " deep, at most " +
+                             std::to_string(kMaxTomlKeyDepth) + " allowed");
+    }
+
+    void skip_blank() {
+        while (i_ < s_.size() && is_blank(s_[i_])) ++i_;
+    }
+
+    void skip_comment() {
+        while (i_ < s_.size() && s_[i_] != '\n') ++i_;
+    }
+
+    void skip_space_and_comments() {
+        while (i_ < s_.size()) {
+            const char c = s_[i_];
+            if (is_blank(c)) {
+                ++i_;
+            } else if (c == '\n') {
+                ++line_;
+                ++i_;
+            } else if (c == '#') {
+                skip_comment();
+            } else {
+                break;
+            }
+        }
+    }
+
+    // Up to a delimiter; a local date-time may hold one space
+    // ("1979-05-27 07:32:00").
+    void skip_scalar() {
+        const size_t start = i_;
+        while (i_ < s_.size()) {
+            const char c = s_[i_];
+            if (c == ' ' && i_ - start == 10 && s_[start + 4] == '-' && s_[start + 7] == '-' &&
+                i_ + 1 < s_.size() && s_[i_ + 1] >= '0' && s_[i_ + 1] <= '9') {
+                ++i_;
+                continue;
+            }
+            if (ends_bare_key(c) && c != '.') break;
+            ++i_;
+        }
+        if (i_ == start) ++i_;  // a stray '=': step over it
+    }
+
+    // A basic or literal string, single- or multi-line.
+    void skip_string() {
+        const char q = s_[i_];
+        if (s_.substr(i_, 3) == std::string(3, q)) {
+            i_ += 3;
+            while (i_ < s_.size()) {
+                const char c = s_[i_];
+                if (c == '\\' && q == '"') {
+                    ++i_;
+                    if (i_ < s_.size() && s_[i_] == '\n') ++line_;
+                    if (i_ < s_.size()) ++i_;
+                } else if (c == q && s_.substr(i_, 3) == std::string(3, q)) {
+                    // Up to two more quotes belong to the content.
+                    size_t run = 0;
+                    while (i_ < s_.size() && s_[i_] == q && run < 5) {
+                        ++i_;
+                        ++run;
+                    }
+                    return;
+                } else {
+                    if (c == '\n') ++line_;
+                    ++i_;
+                }
+            }
+            return;
+        }
+        skip_single_line_string(q);
+    }
+
+    // Ends at its closing quote or, unterminated, before the newline.
+    void skip_single_line_string(char q) {
+        ++i_;
+        while (i_ < s_.size() && s_[i_] != '\n') {
+            const char c = s_[i_];
+            ++i_;
+            if (c == q) return;
+            if (c == '\\' && q == '"' && i_ < s_.size() && s_[i_] != '\n') ++i_;
+        }
+    }
+
+    static constexpr size_t kShownSegments = 6;
+    std::string_view s_;
+    const std::string& source_;
+    size_t i_ = 0;
+    int line_ = 1;
+    int key_line_ = 1;
+    size_t depth_ = 0;               // segments of the current key path
+    std::vector<std::string> path_;  // its first segments
+    std::vector<Frame> stack_;       // open arrays and inline tables
+};
+
+}  // namespace
+
+toml::table parse_toml_file(const std::string& path, const std::string& what) {
+    return parse_toml_string(read_input_file(path, what, kMaxTomlBytes), path);
 }
 
 toml::table parse_toml_string(std::string_view text, const std::string& source_name) {
+    KeyDepthScan(text, source_name).run();
     try {
         return toml::parse(text, source_name);
     } catch (const toml::parse_error& e) {
@@ -98,6 +365,45 @@ std::string TomlTable::file_of(std::string_view key) const {
     return src && !src->empty() ? *src : file_;
 }
 
+namespace {
+
+// The nearest of `candidates` to `key` within two edits (longer keys are
+// rarely a typo of each other), or "".
+template <typename Range>
+std::string nearest_key(std::string_view key, const Range& candidates) {
+    std::string best;
+    size_t best_distance = 3;
+    for (const auto& c : candidates) {
+        const std::string_view candidate(c);
+        if (candidate == key) continue;
+        const size_t d = edit_distance(key, candidate);
+        if (d < best_distance) {
+            best_distance = d;
+            best = std::string(candidate);
+        }
+    }
+    return best;
+}
+
+std::string unknown_key_message(const std::string& suggestion) {
+    return suggestion.empty() ? "unknown key" : "unknown key; did you mean \"" + suggestion + "\"?";
+}
+
+}  // namespace
+
+void TomlTable::fail_missing(std::string_view key, const std::string& message) const {
+    std::vector<std::string> unread;
+    for (const auto& [k, node] : *table_) {
+        if (!read_.count(std::string(k.str()))) unread.emplace_back(k.str());
+    }
+    const std::string typo = nearest_key(key, unread);
+    if (!typo.empty()) {
+        throw InputError(file_of(typo), line_of(typo), key_path(typo),
+                         unknown_key_message(std::string(key)));
+    }
+    fail(key, message);
+}
+
 void TomlTable::fail(std::string_view key, const std::string& message) const {
     const std::string file = file_of(key);
     // A value from the command line (--set) has no line worth naming.
@@ -125,7 +431,7 @@ double TomlTable::number(std::string_view key, double fallback) const {
 
 double TomlTable::required_number(std::string_view key) const {
     const auto v = number(key);
-    if (!v) fail(key, "is required (a number)");
+    if (!v) fail_missing(key, "is required (a number)");
     return *v;
 }
 
@@ -187,7 +493,7 @@ std::string TomlTable::string(std::string_view key, const std::string& fallback)
 
 std::string TomlTable::required_string(std::string_view key) const {
     const auto v = string(key);
-    if (!v) fail(key, "is required (a string)");
+    if (!v) fail_missing(key, "is required (a string)");
     return *v;
 }
 
@@ -218,7 +524,7 @@ std::optional<Vec3> TomlTable::vec3(std::string_view key) const {
 
 Vec3 TomlTable::required_vec3(std::string_view key) const {
     const auto v = vec3(key);
-    if (!v) fail(key, "is required (an array of 3 numbers)");
+    if (!v) fail_missing(key, "is required (an array of 3 numbers)");
     return *v;
 }
 
@@ -299,10 +605,15 @@ std::vector<TomlTable> TomlTable::table_array(std::string_view key) const {
 
 std::string TomlTable::choice(std::string_view key, const std::string& fallback,
                               const std::vector<std::string>& choices) const {
+    std::string list;
+    for (const auto& c : choices) list += (list.empty() ? "\"" : ", \"") + c + "\"";
+    const bool required = std::find(choices.begin(), choices.end(), fallback) == choices.end();
+    if (required && !has(key)) {
+        accept(key);
+        fail_missing(key, "is required (one of " + list + ")");
+    }
     const std::string v = string(key, fallback);
     if (std::find(choices.begin(), choices.end(), v) == choices.end()) {
-        std::string list;
-        for (const auto& c : choices) list += (list.empty() ? "\"" : ", \"") + c + "\"";
         fail(key, "unknown value \"" + v + "\"; expected one of " + list);
     }
     return v;
@@ -312,18 +623,8 @@ void TomlTable::finish() const {
     for (const auto& [k, node] : *table_) {
         const std::string key(k.str());
         if (read_.count(key)) continue;
-        std::string best;
-        size_t best_distance = 3;
-        for (const auto& r : read_) {
-            const size_t d = edit_distance(key, r);
-            if (d < best_distance) {
-                best_distance = d;
-                best = r;
-            }
-        }
-        std::string message = "unknown key";
-        if (!best.empty()) message += "; did you mean \"" + best + "\"?";
-        throw InputError(file_of(key), line_of_node(node), key_path(key), message);
+        throw InputError(file_of(key), line_of_node(node), key_path(key),
+                         unknown_key_message(nearest_key(key, read_)));
     }
 }
 

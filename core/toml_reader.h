@@ -4,6 +4,7 @@
 // take a TomlTable.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <set>
 #include <string>
@@ -18,8 +19,18 @@
 
 namespace caustica {
 
-// Parses a file; a syntax error becomes an InputError with its line.
-toml::table parse_toml_file(const std::string& path);
+// Keys may nest this deep: table-header segments, dotted-key segments and
+// the keys of enclosing inline tables together ([a.b] c.d = {e = 1} is 5).
+// Arrays and inline tables nest at most 256 deep (toml++'s own limit).
+inline constexpr size_t kMaxTomlKeyDepth = 64;
+// A scene or pass file is a few kilobytes; toml++ needs some hundred bytes
+// of memory per value, so this bounds a parse to well under a gigabyte.
+inline constexpr uint64_t kMaxTomlBytes = uint64_t(8) << 20;
+
+// Parses a file (a regular file, at most kMaxTomlBytes; `what` names it in
+// messages, "scene file"); a syntax error becomes an InputError with its
+// line, and so does a key nested deeper than kMaxTomlKeyDepth.
+toml::table parse_toml_file(const std::string& path, const std::string& what = "TOML file");
 toml::table parse_toml_string(std::string_view text, const std::string& source_name);
 
 // The shortest text that reads back as the same float, always a TOML float
@@ -68,13 +79,19 @@ public:
     std::optional<std::vector<std::string>> string_list(std::string_view key) const;
     std::optional<TomlTable> table(std::string_view key) const;
     std::vector<TomlTable> table_array(std::string_view key) const;
-    // The value must be one of `choices`.
+    // The value must be one of `choices`; with a fallback that is not one
+    // of them, the key is required.
     std::string choice(std::string_view key, const std::string& fallback,
                        const std::vector<std::string>& choices) const;
 
     // Marks a key as read without reading it (keys handled elsewhere).
     void accept(std::string_view key) const { read_.insert(std::string(key)); }
     [[noreturn]] void fail(std::string_view key, const std::string& message) const;
+    // For a required key that is missing: a key of this table that no getter
+    // has read and that is close to `key` is most likely it misspelt, and is
+    // reported as unknown with the suggestion ("radiuss" for "radius");
+    // otherwise fails with `message`.
+    [[noreturn]] void fail_missing(std::string_view key, const std::string& message) const;
     // Throws for the first key that no getter read.
     void finish() const;
 

@@ -211,7 +211,7 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
     toml::table root;
     if (file) {
         if (!std::filesystem::exists(*file)) throw InputError(*file, 0, "", "passes file not found");
-        root = parse_toml_file(*file);
+        root = parse_toml_file(*file, "pass configuration file");
         config.source = *file;
     } else {
         config.source = "(defaults)";
