@@ -12,6 +12,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 option(CAUSTICA_WERROR "Treat warnings as errors" OFF)
 option(CAUSTICA_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(CAUSTICA_BENCHMARKS "Build the Google Benchmark binaries" ON)
+option(CAUSTICA_FUZZ "Build the libFuzzer targets of tests/fuzz (needs clang)" OFF)
 
 find_package(embree 3 REQUIRED)
 find_package(flann REQUIRED)

@@ -23,8 +23,9 @@ namespace caustica {
 // the keys of enclosing inline tables together ([a.b] c.d = {e = 1} is 5).
 // Arrays and inline tables nest at most 256 deep (toml++'s own limit).
 inline constexpr size_t kMaxTomlKeyDepth = 64;
-// A scene or pass file is a few kilobytes; toml++ needs some hundred bytes
-// of memory per value, so this bounds a parse to well under a gigabyte.
+// A scene or pass file is a few kilobytes. toml++ needs tens of bytes of
+// memory per byte of input: 8 MiB of one array of numbers takes 430 MB and
+// 4 s to parse, the 64 MiB allowed other text inputs would take gigabytes.
 inline constexpr uint64_t kMaxTomlBytes = uint64_t(8) << 20;
 
 // Parses a file (a regular file, at most kMaxTomlBytes; `what` names it in

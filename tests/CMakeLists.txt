@@ -65,3 +65,7 @@ target_link_libraries(caustica_robustness_tests PRIVATE caustica_test_util caust
 add_dependencies(caustica_robustness_tests caustica)
 gtest_discover_tests(caustica_robustness_tests DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS robustness)
+
+if(CAUSTICA_FUZZ)
+  add_subdirectory(fuzz)
+endif()

@@ -1,0 +1,18 @@
+# libFuzzer targets for the parsers (-DCAUSTICA_FUZZ=ON, needs clang): every
+# library is built with coverage instrumentation and AddressSanitizer +
+# UBSan. Run one with its seed corpus and dictionary, for example
+#   build-fuzz/bin/fuzz_toml -dict=tests/fuzz/toml.dict -max_len=4096 \
+#       CORPUS_DIR scenes apps/presets
+#   build-fuzz/bin/fuzz_ies -dict=tests/fuzz/ies.dict CORPUS_DIR tests/fuzz/ies_seeds
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "CAUSTICA_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++)")
+endif()
+target_compile_options(caustica_options INTERFACE
+  -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+target_link_options(caustica_options INTERFACE -fsanitize=address,undefined)
+
+foreach(target fuzz_toml fuzz_ies)
+  add_executable(${target} ${target}.cpp)
+  target_link_libraries(${target} PRIVATE caustica_passes caustica_warnings)
+  target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+endforeach()
