@@ -39,6 +39,11 @@ constexpr double kDegToRad = kPiD / 180.0;
 constexpr float kRadToDeg = 180.0f / kPi;
 constexpr float kAngleEps = 1e-3f;  // degrees: tolerance when classifying angle ranges
 constexpr int kMaxAngles = 100000;  // guards allocations against garbage counts
+// No luminaire comes near this (the brightest searchlights reach about 10^9
+// cd); larger values, summed in float over a table, would overflow.
+constexpr double kMaxCandela = 1e15;
+// A 1-degree table over the whole sphere (181 x 361 values) is about 500 kB.
+constexpr uint64_t kMaxIesBytes = uint64_t(16) << 20;
 
 bool near(float a, float b) { return std::abs(a - b) < kAngleEps; }
 
@@ -86,6 +91,8 @@ public:
         : text_(text), pos_(pos), line_(line), last_line_(line - 1), file_(file) {}
 
     int line() const { return last_line_; }  // line of the last number read
+    // At most this many more numbers: each but the last needs a separator.
+    size_t numbers_left() const { return (text_.size() - pos_ + 1) / 2; }
     bool at_end() {
         skip_separators();
         return pos_ >= text_.size();
@@ -304,6 +311,13 @@ double read_lamp_lines(NumberReader& in, const Preamble& pre, IesProfile& p, int
 
 void read_candela(NumberReader& in, IesProfile& p, double factor) {
     const size_t nv = p.vertical_deg.size(), nh = p.horizontal_deg.size();
+    // Counted against the file before anything is allocated: a short file
+    // cannot make the table gigabytes large.
+    if (nv * nh > in.numbers_left()) {
+        in.fail("candela", std::to_string(nv) + " x " + std::to_string(nh) + " = " +
+                               std::to_string(nv * nh) +
+                               " values expected, more than the rest of the file holds");
+    }
     p.candela.resize(nv * nh);
     for (size_t i = 0; i < nv * nh; ++i) {
         const std::string what = "candela value " + std::to_string(i % nv + 1) + " of " +
@@ -311,6 +325,10 @@ void read_candela(NumberReader& in, IesProfile& p, double factor) {
                                  to_text(p.horizontal_deg[i / nv]);
         const double cd = in.number("candela", what);
         if (cd < 0.0) in.fail("candela", "negative value " + to_text(cd));
+        if (!(cd * factor <= kMaxCandela)) {
+            in.fail("candela", to_text(cd) + " times the multipliers (" + to_text(factor) +
+                                   ") exceeds " + to_text(kMaxCandela) + " cd");
+        }
         p.candela[i] = static_cast<float>(cd * factor);
     }
 }
@@ -471,7 +489,7 @@ IesProfile parse_ies(const std::string& text, const std::string& file_name) {
 }
 
 IesProfile load_ies(const std::string& path) {
-    return parse_ies(read_input_file(path, "IES file"), path);
+    return parse_ies(read_input_file(path, "IES file", kMaxIesBytes), path);
 }
 
 GoniometricDistribution::GoniometricDistribution(const IesProfile& profile, int n_gamma, int n_c)

@@ -61,7 +61,10 @@ bool ends_bare_key(char c) {
 // character, leaving syntax errors to toml++.
 class KeyDepthScan {
 public:
-    KeyDepthScan(std::string_view text, const std::string& source) : s_(text), source_(source) {}
+    KeyDepthScan(std::string_view text, const std::string& source, size_t limit)
+        : s_(text), source_(source), limit_(limit) {}
+
+    size_t deepest() const { return deepest_; }
 
     void run() {
         size_t header_depth = 0;
@@ -185,7 +188,8 @@ private:
             }
             break;
         }
-        if (depth_ > kMaxTomlKeyDepth) fail();
+        deepest_ = std::max(deepest_, depth_);
+        if (depth_ > limit_) fail();
         return any;
     }
 
@@ -195,7 +199,7 @@ private:
         if (path_.size() < kShownSegments + 1) {
             path_.emplace_back(segment.substr(0, 32));
         }
-        if (depth_ == kMaxTomlKeyDepth + 1) key_line_ = line_;
+        if (depth_ == limit_ + 1) key_line_ = line_;
     }
 
     [[noreturn]] void fail() const {
@@ -206,7 +210,7 @@ private:
         if (depth_ > kShownSegments) prefix += ".…";
         throw InputError(source_, key_line_, prefix,
                          "key nesting is " + std::to_string(depth_) + " deep, at most " +
-                             std::to_string(kMaxTomlKeyDepth) + " allowed");
+                             std::to_string(limit_) + " allowed");
     }
 
     void skip_blank() {
@@ -293,6 +297,8 @@ private:
     static constexpr size_t kShownSegments = 6;
     std::string_view s_;
     const std::string& source_;
+    const size_t limit_;
+    size_t deepest_ = 0;
     size_t i_ = 0;
     int line_ = 1;
     int key_line_ = 1;
@@ -303,12 +309,18 @@ private:
 
 }  // namespace
 
+size_t toml_key_nesting(std::string_view text) {
+    KeyDepthScan scan(text, "", SIZE_MAX);
+    scan.run();
+    return scan.deepest();
+}
+
 toml::table parse_toml_file(const std::string& path, const std::string& what) {
     return parse_toml_string(read_input_file(path, what, kMaxTomlBytes), path);
 }
 
 toml::table parse_toml_string(std::string_view text, const std::string& source_name) {
-    KeyDepthScan(text, source_name).run();
+    KeyDepthScan(text, source_name, kMaxTomlKeyDepth).run();
     try {
         return toml::parse(text, source_name);
     } catch (const toml::parse_error& e) {

@@ -33,6 +33,9 @@ inline constexpr uint64_t kMaxTomlBytes = uint64_t(8) << 20;
 // line, and so does a key nested deeper than kMaxTomlKeyDepth.
 toml::table parse_toml_file(const std::string& path, const std::string& what = "TOML file");
 toml::table parse_toml_string(std::string_view text, const std::string& source_name);
+// The deepest key nesting of a document as parse_toml_string measures it
+// (for tests: it must never be less than that of the table toml++ builds).
+size_t toml_key_nesting(std::string_view text);
 
 // The shortest text that reads back as the same float, always a TOML float
 // ("256.0", not "256"), for printing resolved configurations.

@@ -248,8 +248,8 @@ TEST(TomlSpecialFiles, OversizedFileIsRefusedUnread) {
     EXPECT_EQ(r.status, 2) << r.output;
     EXPECT_TRUE(contains(r.output, "more than the 8 MiB allowed")) << r.output;
     const std::string ies = dir.write("big.ies", "");
-    fs::resize_file(ies, kMaxTextInputBytes + 1);
-    EXPECT_TRUE(contains(input_error([&] { load_ies(ies); }), "more than the 64 MiB allowed"));
+    fs::resize_file(ies, (uint64_t(16) << 20) + 1);
+    EXPECT_TRUE(contains(input_error([&] { load_ies(ies); }), "more than the 16 MiB allowed"));
 }
 
 // ---- misspelt required keys -----------------------------------------------------
@@ -369,6 +369,23 @@ TEST(IesTruncation, EveryPrefixFailsCleanlyOrParses) {
         // The whole file and the cuts inside its last number.
         EXPECT_GE(parsed, 1);
     }
+}
+
+// Counts that the file cannot hold fail before the table is allocated (here
+// 10^10 values, 40 GB), and values the renderer's floats cannot carry fail.
+TEST(IesLimits, TableLargerThanTheFileAndHugeCandela) {
+    std::string angles_v, angles_h;
+    for (int i = 0; i < 100000; ++i) angles_v += std::to_string(i * 0.0018) + " ";
+    for (int i = 0; i < 100000; ++i) angles_h += std::to_string(i * 0.0009) + " ";
+    const std::string big = "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 100000 100000 1 1 0 0 0\n1 1 0\n" +
+                            angles_v + "\n" + angles_h + "\n1 2 3\n";
+    const std::string m = input_error([&] { parse_ies(big, "t.ies"); });
+    EXPECT_TRUE(contains(m, "t.ies:6: candela: 100000 x 100000 = 10000000000 values expected, "
+                            "more than the rest of the file holds")) << m;
+    const std::string head = "IESNA:LM-63-2002\nTILT=NONE\n1 -1 10 2 1 1 1 0 0 0\n1 1 0\n0 90\n0\n";
+    EXPECT_TRUE(contains(input_error([&] { parse_ies(head + "100 1e38\n", "t.ies"); }),
+                         "t.ies:7: candela: 1e+38 times the multipliers (10) exceeds 1e+15 cd"));
+    EXPECT_NO_THROW(parse_ies(head + "100 1e9\n", "t.ies"));
 }
 
 }  // namespace

@@ -1,8 +1,10 @@
 // libFuzzer target: TOML text through every reader of it — the guarded
-// parse, the scene loader's getters and the pass configuration (as a file
-// layer and as a --set value). Bad input must end in an InputError; any
+// parse (checked against toml++'s own tree), the scene loader's getters and
+// the pass configuration. Bad input must end in an InputError; any
 // other exception, a crash or a sanitizer report is a bug.
+#include <algorithm>
 #include <cstddef>
+#include <cstdlib>
 #include <cstdint>
 #include <string>
 
@@ -14,6 +16,21 @@
 
 using namespace caustica;
 
+namespace {
+
+// Keys along the deepest path of a parsed document (arrays add none).
+size_t key_depth(const toml::node& node) {
+    size_t d = 0;
+    if (const auto* t = node.as_table()) {
+        for (const auto& [k, v] : *t) d = std::max(d, 1 + key_depth(v));
+    } else if (const auto* a = node.as_array()) {
+        for (const auto& v : *a) d = std::max(d, key_depth(v));
+    }
+    return d;
+}
+
+}  // namespace
+
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
     set_log_level(LogLevel::Warning);
     return 0;
@@ -22,7 +39,10 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::string text(reinterpret_cast<const char*>(data), size);
     try {
-        parse_toml_string(text, "fuzz.toml");
+        const toml::table root = parse_toml_string(text, "fuzz.toml");
+        // The lexical scan that guards toml++ must never count less nesting
+        // than toml++ builds.
+        if (key_depth(root) > toml_key_nesting(text)) std::abort();
     } catch (const InputError&) {
         return 0;
     }
