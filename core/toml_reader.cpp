@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <limits>
 #include <sstream>
 
 #include "core/file_read.h"
@@ -524,6 +525,16 @@ std::vector<double> TomlTable::number_list(std::string_view key) const {
     return out;
 }
 
+namespace {
+
+// Vectors and colours are stored as floats: a finite double beyond their
+// range would become infinite.
+bool fits_float(double x) { return std::abs(x) <= std::numeric_limits<float>::max(); }
+
+constexpr const char* kFloatRange = "every element must be at most 3.4e38 in magnitude (a float)";
+
+}  // namespace
+
 std::optional<Vec3> TomlTable::vec3(std::string_view key) const {
     if (!has(key)) {
         accept(key);
@@ -531,6 +542,9 @@ std::optional<Vec3> TomlTable::vec3(std::string_view key) const {
     }
     const auto v = number_list(key);
     if (v.size() != 3) fail(key, "expected 3 numbers, found " + std::to_string(v.size()));
+    for (double x : v) {
+        if (!fits_float(x)) fail(key, kFloatRange);
+    }
     return Vec3(static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2]));
 }
 
@@ -547,12 +561,19 @@ std::optional<Vec2> TomlTable::vec2(std::string_view key) const {
     }
     const auto v = number_list(key);
     if (v.size() != 2) fail(key, "expected 2 numbers, found " + std::to_string(v.size()));
+    for (double x : v) {
+        if (!fits_float(x)) fail(key, kFloatRange);
+    }
     return Vec2(static_cast<float>(v[0]), static_cast<float>(v[1]));
 }
 
 std::optional<Color> TomlTable::color(std::string_view key) const {
     const toml::node* n = table_->get(key);
-    if (n && as_number(*n)) return Color(static_cast<float>(*number(key)));
+    if (n && as_number(*n)) {
+        const double grey = *number(key);
+        if (!fits_float(grey)) fail(key, "must be at most 3.4e38 in magnitude (a float)");
+        return Color(static_cast<float>(grey));
+    }
     const auto v = vec3(key);
     if (!v) return std::nullopt;
     return Color(v->x, v->y, v->z);
@@ -572,6 +593,7 @@ std::vector<Vec3> TomlTable::vec3_list(std::string_view key) const {
             const auto x = as_number(*p->get(i));
             if (!x) fail(key, "every element must be an array of 3 numbers");
             if (!std::isfinite(*x)) fail(key, "coordinates must be finite (found nan or inf)");
+            if (!fits_float(*x)) fail(key, "coordinates must be at most 3.4e38 in magnitude (a float)");
             v[i] = static_cast<float>(*x);
         }
         out.push_back(v);

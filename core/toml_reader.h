@@ -73,6 +73,8 @@ public:
     std::optional<std::string> string(std::string_view key) const;
     std::string string(std::string_view key, const std::string& fallback) const;
     std::string required_string(std::string_view key) const;
+    // Vectors, colours and point lists hold floats: an element beyond the
+    // float range (|x| > 3.4e38) fails rather than becoming infinite.
     std::optional<Vec3> vec3(std::string_view key) const;
     Vec3 required_vec3(std::string_view key) const;
     std::optional<Vec2> vec2(std::string_view key) const;

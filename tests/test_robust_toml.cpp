@@ -258,6 +258,7 @@ struct Typo {
     const char* what;
     const char* body;
     const char* expect;
+    friend void PrintTo(const Typo& t, std::ostream* os) { *os << t.what; }
 };
 
 class TypoOfRequiredKey : public ::testing::TestWithParam<Typo> {};
@@ -340,6 +341,27 @@ radius = 1
 )",
              "shapes[0].type: is required (one of \"sphere\", \"quad\""}),
     [](const auto& param) { return testing::test_name(param.param.what); });
+
+// ---- numbers beyond float range ------------------------------------------------
+
+// Finite as a double, infinite as the float a vector or colour holds.
+TEST(TomlFloatRange, VectorsColoursAndPointListsFail) {
+    auto error = [](const std::string& body) {
+        return input_error([&] { testing::scene_from_string(kCamera + body); });
+    };
+    EXPECT_TRUE(contains(error("[[shapes]]\ntype = \"sphere\"\nmaterial = \"white\"\n"
+                               "center = [1e39, 0, 0]\nradius = 1\n"),
+                         "test.toml:12: shapes[0].center: every element must be at most 3.4e38"));
+    EXPECT_TRUE(contains(error("[[shapes]]\ntype = \"quad\"\nmaterial = \"white\"\n"
+                               "vertices = [[0, 0, 0], [1, 0, 0], [1, -1e300, 0], [0, 1, 0]]\n"),
+                         "test.toml:12: shapes[0].vertices: coordinates must be at most 3.4e38"));
+    EXPECT_TRUE(contains(error("[[lights]]\ntype = \"point\"\nposition = [0, 2, 0]\n"
+                               "intensity = 1e39\n"),
+                         "test.toml:12: lights[0].intensity: must be at most 3.4e38"));
+    EXPECT_TRUE(contains(error("[[lights]]\ntype = \"point\"\nposition = [0, 2, 0]\n"
+                               "intensity = [1, 1e39, 1]\n"),
+                         "test.toml:12: lights[0].intensity: every element must be at most 3.4e38"));
+}
 
 // ---- IES files ------------------------------------------------------------------
 
