@@ -201,6 +201,19 @@ TEST(TomlSpecialFiles, PassesFileIsRefused) {
     }
 }
 
+// A folder named passes.toml beside the scene is an error, not silently no
+// configuration (while stats.json named it as the source).
+TEST(TomlSpecialFiles, BinaryRefusesAPassesFolderBesideTheScene) {
+    TempDir dir;
+    const std::string scene = dir.write("scene.toml", kCamera);
+    fs::create_directory(dir.file("passes.toml"));
+    const auto r = testing::run_caustica("config " + scene);
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_TRUE(contains(r.output, dir.file("passes.toml") +
+                                       ": the pass configuration file is a directory, not a regular file"))
+        << r.output;
+}
+
 TEST(TomlSpecialFiles, PresetFileIsRefused) {
     SpecialFiles s;
     const std::string scene = s.dir.write("scene.toml", kCamera);
