@@ -43,13 +43,7 @@ bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r'; }
 // superset of TOML's bare-key characters, so that no key toml++ accepts can
 // hide from the count below.
 bool ends_bare_key(char c) {
-    switch (c) {
-        case ' ': case '\t': case '\r': case '\n': case '.': case '=': case '"': case '\'':
-        case '[': case ']': case '{': case '}': case ',': case '#':
-            return true;
-        default:
-            return false;
-    }
+    return std::string_view(" \t\r\n.=\"'[]{},#").find(c) != std::string_view::npos;
 }
 
 // A lexical pass over a TOML document that measures how deeply its keys nest
@@ -593,7 +587,9 @@ std::vector<Vec3> TomlTable::vec3_list(std::string_view key) const {
             const auto x = as_number(*p->get(i));
             if (!x) fail(key, "every element must be an array of 3 numbers");
             if (!std::isfinite(*x)) fail(key, "coordinates must be finite (found nan or inf)");
-            if (!fits_float(*x)) fail(key, "coordinates must be at most 3.4e38 in magnitude (a float)");
+            if (!fits_float(*x)) {
+                fail(key, "coordinates must be at most 3.4e38 in magnitude (a float)");
+            }
             v[i] = static_cast<float>(*x);
         }
         out.push_back(v);

@@ -70,7 +70,7 @@ TEST(TomlDepth, DeepDottedKeyFileNamesFileLineAndPrefix) {
     const std::string path = dir.write("scene.toml", kCamera + dotted(100000) + " = 1\n");
     const std::string m = input_error([&] { load_scene(path); });
     EXPECT_TRUE(contains(m, path + ":9: materials.white.a.a.a.a.…: key nesting is 100002 deep, "
-                                    "at most 64 allowed"))
+                                   "at most 64 allowed"))
         << m;
 }
 
@@ -88,7 +88,8 @@ TEST(TomlDepth, HeaderDottedKeyAndInlineTablesAddUp) {
     const std::string ok = header + dotted(20) + " = {" + dotted(13) + " = {z = 1}}\n";
     EXPECT_EQ(toml_error(ok), "");
     const std::string deep = header + dotted(20) + " = {" + dotted(14) + " = {z = 1}}\n";
-    EXPECT_TRUE(contains(toml_error(deep), "t.toml:2: a.a.a.a.a.a.…: key nesting is 65 deep")) << toml_error(deep);
+    EXPECT_TRUE(contains(toml_error(deep), "t.toml:2: a.a.a.a.a.a.…: key nesting is 65 deep"))
+        << toml_error(deep);
     // Inside arrays, across lines.
     const std::string in_array = "x = [\n  1,\n  [{" + dotted(70) + " = 1}],\n]\n";
     EXPECT_TRUE(contains(toml_error(in_array), "t.toml:3: x.a.a.a.a.a.…: key nesting is 71 deep"))
@@ -120,7 +121,7 @@ TEST(TomlDepth, StringsCommentsAndQuotedKeysAreNotNesting) {
     EXPECT_EQ(toml_error("'" + deep + "'.b = 1\n"), "");
     EXPECT_EQ(toml_error("m = \"\"\"\n[" + deep + "]\n\"\"\"\n"), "");
     EXPECT_EQ(toml_error("m = '''\n" + deep + " = 1\n'''\n"), "");
-    EXPECT_EQ(toml_error("s = \"\\\"" + deep + "\"\n"), "");       // an escaped quote
+    EXPECT_EQ(toml_error("s = \"\\\"" + deep + "\"\n"), "");              // an escaped quote
     EXPECT_EQ(toml_error("m = \"\"\"\\\"\"\"" + deep + "\"\"\"\n"), "");  // \""" is not the end
     EXPECT_EQ(toml_error("a = [\"]\", '}', \"" + deep + "\"]\n"), "");
     EXPECT_EQ(toml_error("t = {s = \"}\", u = '" + deep + "'}\n"), "");
@@ -131,8 +132,8 @@ TEST(TomlDepth, StringsCommentsAndQuotedKeysAreNotNesting) {
     EXPECT_TRUE(contains(toml_error("m = \"\"\"x\"\"\"\"\"\n" + after), "t.toml:2:"));
     EXPECT_TRUE(contains(toml_error("m = '''\n\n'''\n" + after), "t.toml:4:"));
     EXPECT_TRUE(contains(toml_error("'a\\' = 1\n" + after), "t.toml:2:"));
-    EXPECT_TRUE(contains(toml_error("\"a.b\" . c . " + dotted(63) + " = 1\n"),
-                         "key nesting is 65 deep"));
+    EXPECT_TRUE(
+        contains(toml_error("\"a.b\" . c . " + dotted(63) + " = 1\n"), "key nesting is 65 deep"));
 }
 
 TEST(TomlDepth, PassesPresetAndSetOverrides) {
@@ -162,7 +163,8 @@ TEST(TomlDepth, BinaryExitsTwoAndWritesNothing) {
     const std::string scene = dir.write("deep.toml", kCamera + "[" + dotted(100000) + "]\n");
     const auto r = testing::run_caustica("render " + scene + " --out " + dir.file("out"));
     EXPECT_EQ(r.status, 2) << r.output;
-    EXPECT_TRUE(contains(r.output, scene + ":9: a.a.a.a.a.a.…: key nesting is 100000 deep")) << r.output;
+    EXPECT_TRUE(contains(r.output, scene + ":9: a.a.a.a.a.a.…: key nesting is 100000 deep"))
+        << r.output;
     EXPECT_FALSE(fs::exists(dir.file("out")) && !fs::is_empty(dir.file("out")));
 }
 
@@ -209,8 +211,9 @@ TEST(TomlSpecialFiles, BinaryRefusesAPassesFolderBesideTheScene) {
     fs::create_directory(dir.file("passes.toml"));
     const auto r = testing::run_caustica("config " + scene);
     EXPECT_EQ(r.status, 2) << r.output;
-    EXPECT_TRUE(contains(r.output, dir.file("passes.toml") +
-                                       ": the pass configuration file is a directory, not a regular file"))
+    EXPECT_TRUE(
+        contains(r.output, dir.file("passes.toml") +
+                               ": the pass configuration file is a directory, not a regular file"))
         << r.output;
 }
 
@@ -232,10 +235,11 @@ TEST(TomlSpecialFiles, IesFileIsRefused) {
         const std::string m = input_error([&] { load_ies(path); });
         EXPECT_TRUE(contains(m, path + ": the IES file " + kind)) << m;
         // From a scene: the light's line and key, then the file's problem.
-        const std::string body = "[[lights]]\ntype = \"ies\"\nposition = [0, 2, 0]\nfile = \"" +
-                                 path + "\"\n";
+        const std::string body =
+            "[[lights]]\ntype = \"ies\"\nposition = [0, 2, 0]\nfile = \"" + path + "\"\n";
         const std::string sm = input_error([&] { testing::scene_from_string(kCamera + body); });
-        EXPECT_TRUE(contains(sm, "test.toml:12: lights[0].file: " + path + ": the IES file " + kind))
+        EXPECT_TRUE(
+            contains(sm, "test.toml:12: lights[0].file: " + path + ": the IES file " + kind))
             << sm;
     }
 }
@@ -256,8 +260,8 @@ TEST(TomlSpecialFiles, OversizedFileIsRefusedUnread) {
     fs::resize_file(big, kMaxTomlBytes + 1);
     EXPECT_TRUE(contains(input_error([&] { load_scene(big); }),
                          big + ": the TOML file is 8 MiB, more than the 8 MiB allowed"));
-    const auto r = testing::run_caustica("config " + dir.write("scene.toml", kCamera) +
-                                         " --preset " + big);
+    const auto r =
+        testing::run_caustica("config " + dir.write("scene.toml", kCamera) + " --preset " + big);
     EXPECT_EQ(r.status, 2) << r.output;
     EXPECT_TRUE(contains(r.output, "more than the 8 MiB allowed")) << r.output;
     const std::string ies = dir.write("big.ies", "");
@@ -371,9 +375,10 @@ TEST(TomlFloatRange, VectorsColoursAndPointListsFail) {
     EXPECT_TRUE(contains(error("[[lights]]\ntype = \"point\"\nposition = [0, 2, 0]\n"
                                "intensity = 1e39\n"),
                          "test.toml:12: lights[0].intensity: must be at most 3.4e38"));
-    EXPECT_TRUE(contains(error("[[lights]]\ntype = \"point\"\nposition = [0, 2, 0]\n"
-                               "intensity = [1, 1e39, 1]\n"),
-                         "test.toml:12: lights[0].intensity: every element must be at most 3.4e38"));
+    EXPECT_TRUE(
+        contains(error("[[lights]]\ntype = \"point\"\nposition = [0, 2, 0]\n"
+                       "intensity = [1, 1e39, 1]\n"),
+                 "test.toml:12: lights[0].intensity: every element must be at most 3.4e38"));
 }
 
 // ---- IES files ------------------------------------------------------------------
@@ -415,8 +420,10 @@ TEST(IesLimits, TableLargerThanTheFileAndHugeCandela) {
     const std::string big = "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 100000 100000 1 1 0 0 0\n1 1 0\n" +
                             angles_v + "\n" + angles_h + "\n1 2 3\n";
     const std::string m = input_error([&] { parse_ies(big, "t.ies"); });
-    EXPECT_TRUE(contains(m, "t.ies:6: candela: 100000 x 100000 = 10000000000 values expected, "
-                            "more than the rest of the file holds")) << m;
+    EXPECT_TRUE(contains(m,
+                         "t.ies:6: candela: 100000 x 100000 = 10000000000 values expected, "
+                         "more than the rest of the file holds"))
+        << m;
     const std::string head = "IESNA:LM-63-2002\nTILT=NONE\n1 -1 10 2 1 1 1 0 0 0\n1 1 0\n0 90\n0\n";
     EXPECT_TRUE(contains(input_error([&] { parse_ies(head + "100 1e38\n", "t.ies"); }),
                          "t.ies:7: candela: 1e+38 times the multipliers (10) exceeds 1e+15 cd"));

@@ -4,8 +4,8 @@
 // other exception, a crash or a sanitizer report is a bug.
 #include <algorithm>
 #include <cstddef>
-#include <cstdlib>
 #include <cstdint>
+#include <cstdlib>
 #include <string>
 
 #include "core/error.h"
