@@ -1,20 +1,23 @@
-# libFuzzer targets (clang only): configure a build folder of their own,
+# libFuzzer targets for the parsers (-DCAUSTICA_FUZZ=ON, needs clang): every
+# library is built with coverage instrumentation and AddressSanitizer +
+# UBSan, in a build folder of its own:
 #   CXX=clang++ cmake -S . -B build-fuzz -DCAUSTICA_FUZZ=ON
-#   cmake --build build-fuzz --target caustica_fuzz_mesh
-#   build-fuzz/bin/caustica_fuzz_mesh -close_fd_mask=2 CORPUS_DIR
-# (the corpus folder may start with the seeds of make_mesh_seeds.sh).
+#   cmake --build build-fuzz --target fuzz_toml fuzz_ies fuzz_mesh
+# Run one with its seed corpus and dictionary, for example
+#   build-fuzz/bin/fuzz_toml -dict=tests/fuzz/toml.dict -max_len=4096 \
+#       CORPUS_DIR scenes apps/presets
+#   build-fuzz/bin/fuzz_ies -dict=tests/fuzz/ies.dict CORPUS_DIR tests/fuzz/ies_seeds
+#   build-fuzz/bin/fuzz_mesh -close_fd_mask=2 CORPUS_DIR
+# (the mesh corpus may start with the seeds of make_mesh_seeds.sh).
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-  message(FATAL_ERROR "CAUSTICA_FUZZ needs clang (libFuzzer): set CXX=clang++")
+  message(FATAL_ERROR "CAUSTICA_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++)")
 endif()
-add_executable(caustica_fuzz_mesh
-  fuzz_mesh.cpp
-  ${PROJECT_SOURCE_DIR}/core/log.cpp
-  ${PROJECT_SOURCE_DIR}/core/mesh_readers.cpp
-  ${PROJECT_SOURCE_DIR}/core/obj_reader.cpp
-  ${PROJECT_SOURCE_DIR}/core/ply_reader.cpp
-)
-target_include_directories(caustica_fuzz_mesh PRIVATE ${PROJECT_SOURCE_DIR})
-target_compile_options(caustica_fuzz_mesh PRIVATE -g -O1
-  -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
-target_link_options(caustica_fuzz_mesh PRIVATE -fsanitize=fuzzer,address,undefined)
-target_link_libraries(caustica_fuzz_mesh PRIVATE glm::glm caustica_options caustica_warnings)
+target_compile_options(caustica_options INTERFACE
+  -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+target_link_options(caustica_options INTERFACE -fsanitize=address,undefined)
+
+foreach(target fuzz_toml fuzz_ies fuzz_mesh)
+  add_executable(${target} ${target}.cpp)
+  target_link_libraries(${target} PRIVATE caustica_passes caustica_warnings)
+  target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+endforeach()

@@ -1,5 +1,5 @@
 #!/bin/sh
-# Seeds for caustica_fuzz_mesh: the shipped PLY and OBJ meshes of at most
+# Seeds for fuzz_mesh: the shipped PLY and OBJ meshes of at most
 # 64 KiB, each behind its reader-choosing byte (0: PLY, 1: OBJ).
 # Usage: tests/fuzz/make_mesh_seeds.sh OUT_DIR (from the source folder).
 set -eu
