@@ -181,7 +181,7 @@ void add_bench_command(CLI::App& app) {
         ->required()
         ->check(cli::regular_file("scene file"));
     gather->add_option("--passes", o->passes, "pass configuration")
-        ->check(cli::regular_file("pass configuration"));
+        ->check(cli::regular_file("pass configuration file"));
     gather->add_option("--set", o->overrides, "override a pass configuration key")
         ->type_name("SECTION.KEY=VALUE")
         ->check(cli::config_override());

@@ -634,7 +634,7 @@ void add_converge_command(CLI::App& app) {
         ->check(cli::number_in(0.0, std::numeric_limits<double>::max()))
         ->type_name("T");
     cmd->add_option("--passes", o->config.passes, "pass configuration (default: passes.toml beside the scene)")
-        ->check(cli::regular_file("pass configuration"));
+        ->check(cli::regular_file("pass configuration file"));
     cmd->add_option("--set", o->config.overrides, "override a pass configuration key for every method")
         ->type_name("SECTION.KEY=VALUE")
         ->check(cli::config_override());

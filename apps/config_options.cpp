@@ -15,7 +15,7 @@ std::optional<std::string> ConfigOptions::passes_file() const {
     // FIFO called passes.toml is an error, not a configuration to skip.
     std::error_code ec;
     if (!std::filesystem::exists(std::filesystem::symlink_status(beside, ec))) return std::nullopt;
-    require_regular_file(beside.string(), "pass configuration");
+    require_regular_file(beside.string(), "pass configuration file");
     return beside.string();
 }
 
@@ -28,7 +28,7 @@ PassConfig ConfigOptions::resolve() const {
 void add_config_options(CLI::App* cmd, ConfigOptions& o) {
     cmd->add_option("--passes", o.passes,
                     "pass configuration (default: passes.toml beside the scene, else defaults)")
-        ->check(cli::regular_file("pass configuration"));
+        ->check(cli::regular_file("pass configuration file"));
     cmd->add_option("--preset", o.presets,
                     "lay a preset over the pass configuration: " + builtin_preset_names() +
                         ", or a TOML file (repeatable; applied in order, before --set)")

@@ -23,10 +23,15 @@ std::string kind_of(mode_t mode) {
     return "not a regular file";
 }
 
+// Exact below 1 MiB and for whole MiB (the limits); otherwise the bytes with
+// the MiB beside them, so that a file just over a limit does not read as equal.
 std::string size_text(uint64_t bytes) {
-    if (bytes < (uint64_t(1) << 20)) return std::to_string(bytes) + " bytes";
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.1f MiB", static_cast<double>(bytes) / (1 << 20));
+    constexpr uint64_t kMiB = uint64_t(1) << 20;
+    if (bytes >= kMiB && bytes % kMiB == 0) return std::to_string(bytes / kMiB) + " MiB";
+    if (bytes < kMiB) return std::to_string(bytes) + " bytes";
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%llu bytes (%.1f MiB)", static_cast<unsigned long long>(bytes),
+                  static_cast<double>(bytes) / kMiB);
     return buf;
 }
 

@@ -237,7 +237,7 @@ TEST(CliPasses, RefusesAFolderGivenAsPasses) {
         const RunResult r = run(command + " --passes " + dir.file("p.toml"));
         EXPECT_EQ(r.status, 2) << command << "\n" << r.output;
         EXPECT_TRUE(contains(r.output, "--passes: " + dir.file("p.toml") +
-                                           ": the pass configuration is a directory"))
+                                           ": the pass configuration file is a directory"))
             << r.output;
     }
     EXPECT_TRUE(nothing_in(dir.path() / "out"));
@@ -253,7 +253,7 @@ TEST(CliPasses, RefusesAFolderNamedPassesTomlBesideTheScene) {
         const RunResult r = run(command);
         EXPECT_EQ(r.status, 2) << command << "\n" << r.output;
         EXPECT_TRUE(contains(r.output, dir.file("s/passes.toml") +
-                                           ": the pass configuration is a directory, not a "
+                                           ": the pass configuration file is a directory, not a "
                                            "regular file"))
             << r.output;
     }
@@ -262,7 +262,7 @@ TEST(CliPasses, RefusesAFolderNamedPassesTomlBesideTheScene) {
     fs::create_symlink(dir.path() / "nowhere.toml", dir.path() / "s" / "passes.toml");
     const RunResult dangling = run("config " + scene);
     EXPECT_EQ(dangling.status, 2) << dangling.output;
-    EXPECT_TRUE(contains(dangling.output, "passes.toml: cannot open the pass configuration"))
+    EXPECT_TRUE(contains(dangling.output, "passes.toml: cannot open the pass configuration file"))
         << dangling.output;
     EXPECT_TRUE(nothing_in(dir.path() / "out"));
 }
@@ -275,14 +275,14 @@ TEST(CliPasses, RefusesAFifoWithoutBlocking) {
     const FifoUnblocker unblocker(fifo);
     const RunResult given = run("render " + scene + " --out " + dir.file("out") + " --passes " + fifo);
     EXPECT_EQ(given.status, 2) << given.output;
-    EXPECT_TRUE(contains(given.output, "--passes: " + fifo + ": the pass configuration is a FIFO"))
+    EXPECT_TRUE(contains(given.output, "--passes: " + fifo + ": the pass configuration file is a FIFO"))
         << given.output;
     const std::string beside = dir.file("s/passes.toml");
     ASSERT_EQ(::mkfifo(beside.c_str(), 0600), 0);
     const FifoUnblocker unblocker2(beside);
     const RunResult found = run("render " + scene + " --out " + dir.file("out"));
     EXPECT_EQ(found.status, 2) << found.output;
-    EXPECT_TRUE(contains(found.output, beside + ": the pass configuration is a FIFO"))
+    EXPECT_TRUE(contains(found.output, beside + ": the pass configuration file is a FIFO"))
         << found.output;
     EXPECT_TRUE(nothing_in(dir.path() / "out"));
 }

@@ -135,7 +135,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadScene{"scale that overflows a float",
                  kHeader + "[[shapes]]\ntype = \"sphere\"\nmaterial = \"white\"\n"
                            "center = [0, 0, 0]\nradius = 1\ntransform = { scale = 1e39 }\n",
-                 "test.toml:13: shapes[0].transform.scale: scale factors must be in"},
+                 "test.toml:13: shapes[0].transform.scale: must be at most 3.4e38 in magnitude"},
         BadScene{"singular matrix",
                  kHeader + "[[shapes]]\ntype = \"quad\"\nmaterial = \"white\"\n"
                            "vertices = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]\n"
@@ -185,7 +185,7 @@ INSTANTIATE_TEST_SUITE_P(
                  "test.toml:12: shapes[0].emitter.radiance: the light's power is not finite"},
         BadScene{"radiance that overflows a float",
                  kHeader + kFloor + "emitter = { radiance = 1e39 }\n",
-                 "test.toml:12: shapes[0].emitter.radiance: is too large for single precision"},
+                 "test.toml:12: shapes[0].emitter.radiance: must be at most 3.4e38 in magnitude"},
         BadScene{"power on an emitter too small to carry it",
                  kHeader + "[[lights]]\ntype = \"disk\"\ncenter = [0, 1, 0]\n"
                            "radius = 1e-12\npower = 1e30\n",
@@ -198,7 +198,7 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(
         BadScene{"absorption 1e300",
                  kHeader + "[materials.glass]\ntype = \"dielectric\"\nabsorption = 1e300\n",
-                 "test.toml:10: materials.glass.absorption: is too large for single precision"},
+                 "test.toml:10: materials.glass.absorption: must be at most 3.4e38 in magnitude"},
         BadScene{"absorption 1e30",
                  kHeader + "[materials.glass]\ntype = \"dielectric\"\n"
                            "absorption = [0, 1e30, 0]\n",

@@ -191,7 +191,7 @@ TEST(TomlSpecialFiles, SceneFileIsRefused) {
     SpecialFiles s;
     for (const auto& [path, kind] : s.paths) {
         const std::string m = input_error([&] { load_scene(path); });
-        EXPECT_TRUE(contains(m, path + ": the TOML file " + kind + ", not a regular file")) << m;
+        EXPECT_TRUE(contains(m, path + ": the scene file " + kind + ", not a regular file")) << m;
     }
 }
 
@@ -250,7 +250,7 @@ TEST(TomlSpecialFiles, BinaryRefusesAFifoScene) {
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
     const auto r = testing::run_caustica("render " + fifo + " --out " + dir.file("out"));
     EXPECT_EQ(r.status, 2) << r.output;
-    EXPECT_TRUE(contains(r.output, fifo + ": the TOML file is a FIFO")) << r.output;
+    EXPECT_TRUE(contains(r.output, fifo + ": the scene file is a FIFO")) << r.output;
 }
 
 TEST(TomlSpecialFiles, OversizedFileIsRefusedUnread) {
@@ -259,7 +259,7 @@ TEST(TomlSpecialFiles, OversizedFileIsRefusedUnread) {
     const std::string big = dir.write("big.toml", "");
     fs::resize_file(big, kMaxTomlBytes + 1);
     EXPECT_TRUE(contains(input_error([&] { load_scene(big); }),
-                         big + ": the TOML file is 8 MiB, more than the 8 MiB allowed"));
+                         big + ": the scene file is 8388609 bytes (8.0 MiB), more than the 8 MiB allowed"));
     const auto r =
         testing::run_caustica("config " + dir.write("scene.toml", kCamera) + " --preset " + big);
     EXPECT_EQ(r.status, 2) << r.output;
@@ -368,7 +368,7 @@ TEST(TomlFloatRange, VectorsColoursAndPointListsFail) {
     };
     EXPECT_TRUE(contains(error("[[shapes]]\ntype = \"sphere\"\nmaterial = \"white\"\n"
                                "center = [1e39, 0, 0]\nradius = 1\n"),
-                         "test.toml:12: shapes[0].center: every element must be at most 3.4e38"));
+                         "test.toml:12: shapes[0].center: coordinates must be within +-1e+12"));
     EXPECT_TRUE(contains(error("[[shapes]]\ntype = \"quad\"\nmaterial = \"white\"\n"
                                "vertices = [[0, 0, 0], [1, 0, 0], [1, -1e300, 0], [0, 1, 0]]\n"),
                          "test.toml:12: shapes[0].vertices: coordinates must be at most 3.4e38"));
