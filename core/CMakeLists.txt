@@ -3,6 +3,7 @@ add_library(caustica_core STATIC
   camera.cpp
   color.cpp
   embree_scene.cpp
+  error.cpp
   file_read.cpp
   ies.cpp
   image_io.cpp

@@ -268,6 +268,14 @@ Color material_albedo(const Material& m) {
     return std::visit([](const auto& b) { return albedo(b); }, m);
 }
 
+Color diffuse_reflectance(const Material& m) {
+    if (const auto* d = std::get_if<DiffuseBsdf>(&m)) return d->albedo;
+    if (const auto* p = std::get_if<PhongBsdf>(&m)) return p->kd;
+    return Color(0.0f);
+}
+
+bool is_lambertian(const Material& m) { return std::holds_alternative<DiffuseBsdf>(m); }
+
 std::string to_string(const Material& m) {
     return std::visit([](const auto& b) { return describe(b); }, m);
 }

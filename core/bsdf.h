@@ -106,6 +106,13 @@ std::optional<BsdfSample> bsdf_sample(const Material& m, const Vec3& wo, float u
 bool is_specular(const Material& m);
 // Directional-hemispherical reflectance at normal incidence, for diagnostics.
 Color material_albedo(const Material& m);
+// The Lambertian part of a material, rho in f_diffuse = rho / pi (diffuse
+// albedo, Phong kd; zero for specular materials): what an illumination map's
+// irradiance E reflects as radiance rho / pi E.
+Color diffuse_reflectance(const Material& m);
+// True when the BSDF is Lambertian and nothing else: f = diffuse_reflectance / pi
+// for every pair of directions on one side.
+bool is_lambertian(const Material& m);
 std::string to_string(const Material& m);
 
 // Fresnel reflectance of a dielectric interface for unpolarised light.

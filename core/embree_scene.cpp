@@ -13,7 +13,7 @@
 #include <type_traits>
 
 #include "core/log.h"
-#include "core/scene.h"
+#include "core/shapes.h"
 
 namespace caustica {
 

@@ -14,10 +14,9 @@
 
 #include "core/camera.h"
 #include "core/math.h"
+#include "core/shapes.h"
 
 namespace caustica {
-
-struct Shape;
 
 // A cheap first answer from the ray engine, kept apart from the full shading
 // record that Scene::intersect builds from it.

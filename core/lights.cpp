@@ -3,14 +3,14 @@
 #include <limits>
 #include <sstream>
 
-#include "core/scene.h"
+#include "core/sampling.h"
 
 namespace caustica {
 
 namespace {
 
-const ShapeGeometry& geometry_of(const AreaLight& l, const Scene& scene) {
-    return scene.shapes[l.shape].geometry;
+const ShapeGeometry& geometry_of(const AreaLight& l, std::span<const Shape> shapes) {
+    return shapes[l.shape].geometry;
 }
 
 float spot_falloff(const SpotLight& l, float cos_theta) {
@@ -60,9 +60,9 @@ std::optional<LightLiSample> sample_sphere_cone(const AreaLight& l, const Sphere
     return ls;
 }
 
-std::optional<LightLiSample> sample_area_light(const AreaLight& l, const Scene& scene,
+std::optional<LightLiSample> sample_area_light(const AreaLight& l, std::span<const Shape> shapes,
                                                const Vec3& ref, float uc, Vec2 u) {
-    const ShapeGeometry& g = geometry_of(l, scene);
+    const ShapeGeometry& g = geometry_of(l, shapes);
     if (const auto* s = std::get_if<SphereGeometry>(&g)) {
         if (auto ls = sample_sphere_cone(l, *s, ref, u)) return ls;
     }
@@ -120,13 +120,13 @@ Color delta_intensity(const Light& light, const Vec3& w) {
         light);
 }
 
-Color light_power(const Light& light, const Scene& scene) {
+Color light_power(const Light& light, std::span<const Shape> shapes) {
     return std::visit(
         [&](const auto& l) -> Color {
             using T = std::decay_t<decltype(l)>;
             if constexpr (std::is_same_v<T, AreaLight>) {
                 // Phi = L pi A per emitting side (Lambertian).
-                return l.L * (kPi * shape_area(geometry_of(l, scene)) * (l.two_sided ? 2.f : 1.f));
+                return l.L * (kPi * shape_area(geometry_of(l, shapes)) * (l.two_sided ? 2.f : 1.f));
             } else if constexpr (std::is_same_v<T, PointLight>) {
                 return l.I * (4.0f * kPi);
             } else if constexpr (std::is_same_v<T, SpotLight>) {
@@ -141,13 +141,13 @@ Color light_power(const Light& light, const Scene& scene) {
         light);
 }
 
-std::optional<LightLiSample> sample_li(const Light& light, const Scene& scene, const Vec3& ref,
-                                       float uc, Vec2 u) {
+std::optional<LightLiSample> sample_li(const Light& light, std::span<const Shape> shapes,
+                                       const Vec3& ref, float uc, Vec2 u) {
     return std::visit(
         [&](const auto& l) -> std::optional<LightLiSample> {
             using T = std::decay_t<decltype(l)>;
             if constexpr (std::is_same_v<T, AreaLight>) {
-                return sample_area_light(l, scene, ref, uc, u);
+                return sample_area_light(l, shapes, ref, uc, u);
             } else {
                 LightLiSample ls = delta_sample(l.position, ref, Color(1.0f));
                 ls.Li *= delta_intensity(light, -ls.wi);
@@ -157,11 +157,11 @@ std::optional<LightLiSample> sample_li(const Light& light, const Scene& scene, c
         light);
 }
 
-float pdf_li(const Light& light, const Scene& scene, const Vec3& ref, const Vec3& p_light,
-             const Vec3& n_light) {
+float pdf_li(const Light& light, std::span<const Shape> shapes, const Vec3& ref,
+             const Vec3& p_light, const Vec3& n_light) {
     const auto* l = std::get_if<AreaLight>(&light);
     if (!l) return 0.0f;
-    const ShapeGeometry& g = geometry_of(*l, scene);
+    const ShapeGeometry& g = geometry_of(*l, shapes);
     if (const auto* s = std::get_if<SphereGeometry>(&g)) {
         const float d2 = glm::dot(s->center - ref, s->center - ref);
         const float r2 = s->radius * s->radius;
@@ -177,14 +177,14 @@ float pdf_li(const Light& light, const Scene& scene, const Vec3& ref, const Vec3
     return dist2 / (cos_light * shape_area(g));
 }
 
-std::optional<LightLeSample> sample_le(const Light& light, const Scene& scene, float uc, Vec2 u_pos,
-                                       Vec2 u_dir) {
+std::optional<LightLeSample> sample_le(const Light& light, std::span<const Shape> shapes, float uc,
+                                       Vec2 u_pos, Vec2 u_dir) {
     return std::visit(
         [&](const auto& l) -> std::optional<LightLeSample> {
             using T = std::decay_t<decltype(l)>;
             LightLeSample s;
             if constexpr (std::is_same_v<T, AreaLight>) {
-                const AreaSample as = sample_area(geometry_of(l, scene), uc, u_pos);
+                const AreaSample as = sample_area(geometry_of(l, shapes), uc, u_pos);
                 Vec3 n = as.n;
                 float sides = 1.0f;
                 if (l.two_sided) {
@@ -228,14 +228,14 @@ std::optional<LightLeSample> sample_le(const Light& light, const Scene& scene, f
         light);
 }
 
-LightPositionSample sample_le_position(const Light& light, const Scene& scene, float uc,
+LightPositionSample sample_le_position(const Light& light, std::span<const Shape> shapes, float uc,
                                        Vec2 u_pos) {
     return std::visit(
         [&](const auto& l) -> LightPositionSample {
             using T = std::decay_t<decltype(l)>;
             LightPositionSample ps;
             if constexpr (std::is_same_v<T, AreaLight>) {
-                const AreaSample as = sample_area(geometry_of(l, scene), uc, u_pos);
+                const AreaSample as = sample_area(geometry_of(l, shapes), uc, u_pos);
                 ps.p = as.p;
                 ps.n = as.n;
                 ps.pdf_area = as.pdf_area;

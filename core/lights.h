@@ -8,16 +8,16 @@
 
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <variant>
 
 #include "core/color.h"
 #include "core/ies.h"
 #include "core/math.h"
+#include "core/shapes.h"
 
 namespace caustica {
-
-struct Scene;
 
 // Uniform Lambertian emitter on a shape (sphere, quad, disk, cylinder, mesh),
 // on the side its normal points to, or on both sides.
@@ -93,17 +93,17 @@ struct LightLeSample {
 };
 
 bool is_delta(const Light& light);
-Color light_power(const Light& light, const Scene& scene);
-std::optional<LightLiSample> sample_li(const Light& light, const Scene& scene, const Vec3& ref,
-                                       float uc, Vec2 u);
+Color light_power(const Light& light, std::span<const Shape> shapes);
+std::optional<LightLiSample> sample_li(const Light& light, std::span<const Shape> shapes,
+                                       const Vec3& ref, float uc, Vec2 u);
 // Solid-angle density of sample_li for the direction wi that reaches the light
 // at p_light with normal n_light (area lights only).
-float pdf_li(const Light& light, const Scene& scene, const Vec3& ref, const Vec3& p_light,
-             const Vec3& n_light);
+float pdf_li(const Light& light, std::span<const Shape> shapes, const Vec3& ref,
+             const Vec3& p_light, const Vec3& n_light);
 // Emitted radiance of an area light at a surface point with normal n toward w.
 Color area_light_L(const AreaLight& light, const Vec3& n, const Vec3& w);
-std::optional<LightLeSample> sample_le(const Light& light, const Scene& scene, float uc, Vec2 u_pos,
-                                       Vec2 u_dir);
+std::optional<LightLeSample> sample_le(const Light& light, std::span<const Shape> shapes, float uc,
+                                       Vec2 u_pos, Vec2 u_dir);
 // Intensity of a delta light toward world direction w (unit, from the light).
 Color delta_intensity(const Light& light, const Vec3& w);
 
@@ -121,7 +121,7 @@ struct LightPositionSample {
 };
 // Uses the same numbers as sample_le's position (uc, u_pos), so the two
 // agree on the point for the same inputs.
-LightPositionSample sample_le_position(const Light& light, const Scene& scene, float uc,
+LightPositionSample sample_le_position(const Light& light, std::span<const Shape> shapes, float uc,
                                        Vec2 u_pos);
 // Radiance (area lights: zero behind a one-sided emitter) or intensity (delta
 // lights) that the luminaire emits from `ps` toward unit world direction w.

@@ -22,7 +22,7 @@ void Scene::finalize() {
     }
     std::vector<float> power(lights.size());
     for (size_t i = 0; i < lights.size(); ++i) {
-        power[i] = light_power(lights[i], *this).average();
+        power[i] = light_power(lights[i], shapes).average();
     }
     light_selection = Distribution1D(power);
     rt = std::make_shared<EmbreeScene>(shapes);

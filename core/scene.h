@@ -17,13 +17,6 @@ namespace caustica {
 
 class EmbreeScene;
 
-struct Shape {
-    std::string name;
-    ShapeGeometry geometry;
-    uint32_t material = 0;
-    int32_t light = -1;  // index into Scene::lights when the shape emits
-};
-
 // What a camera or photon ray hit, with everything shading needs.
 struct SurfaceInteraction {
     SurfacePoint sp;

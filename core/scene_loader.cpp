@@ -565,7 +565,7 @@ void warn_if_colour_is_dark(const TomlTable& t, std::string_view photometric_key
 // every quantity it derives from) must be finite in single precision.
 void check_light_power(const TomlTable& t, std::string_view key, const Light& light,
                        const Scene& scene) {
-    const Color power = light_power(light, scene);
+    const Color power = light_power(light, scene.shapes);
     if (!power.is_finite()) {
         t.fail(key, "the light's power is not finite in single precision (" + power.to_string() +
                         " W); lower it or make the emitter larger");
@@ -788,7 +788,7 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
     // Each light's power was checked where it was made (check_light_power).
     const bool all_dark =
         std::all_of(scene.lights.begin(), scene.lights.end(),
-                    [&](const Light& l) { return light_power(l, scene).max_component() <= 0.0f; });
+                    [&](const Light& l) { return light_power(l, scene.shapes).max_component() <= 0.0f; });
     if (!scene.lights.empty() && all_dark) {
         log_warning(source + ": every light has zero power; the image will be black");
     }

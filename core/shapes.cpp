@@ -29,6 +29,14 @@ std::optional<double> nearest_root(double a, double b, double c, double tmin, do
     return std::nullopt;
 }
 
+// A sphere around the centre c that holds every point in `points`.
+template <typename Points>
+BoundingSphere sphere_around(const Vec3& c, const Points& points) {
+    float r2 = 0.0f;
+    for (const Vec3& p : points) r2 = std::max(r2, glm::dot(p - c, p - c));
+    return {c, std::sqrt(r2)};
+}
+
 }  // namespace
 
 QuadGeometry QuadGeometry::make(const Vec3& v0, const Vec3& v1, const Vec3& v2, const Vec3& v3) {
@@ -286,6 +294,48 @@ SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const 
 
 bool spawns_from_surface(const ShapeGeometry& g) {
     return std::holds_alternative<SphereGeometry>(g) || std::holds_alternative<CylinderGeometry>(g);
+}
+
+bool outward_normal(const ShapeGeometry& g, uint32_t prim, const Vec3& p, Vec3* n) {
+    return std::visit(
+        [&](const auto& s) -> bool {
+            using T = std::decay_t<decltype(s)>;
+            if constexpr (std::is_same_v<T, SphereGeometry>) {
+                *n = p - s.center;
+            } else if constexpr (std::is_same_v<T, QuadGeometry>) {
+                *n = s.normal();
+            } else if constexpr (std::is_same_v<T, DiskGeometry>) {
+                *n = s.normal;
+            } else if constexpr (std::is_same_v<T, CylinderGeometry>) {
+                const Vec3 d = p - s.base;
+                *n = d - s.axis * glm::dot(d, s.axis);
+            } else {
+                if (prim >= s.triangle_count()) return false;
+                *n = face_normal(s, prim);
+            }
+            return true;
+        },
+        g);
+}
+
+BoundingSphere bounding_sphere(const ShapeGeometry& g) {
+    return std::visit(
+        [&](const auto& s) -> BoundingSphere {
+            using T = std::decay_t<decltype(s)>;
+            if constexpr (std::is_same_v<T, SphereGeometry>) {
+                return {s.center, s.radius};
+            } else if constexpr (std::is_same_v<T, QuadGeometry>) {
+                return sphere_around(0.25f * (s.v[0] + s.v[1] + s.v[2] + s.v[3]), s.v);
+            } else if constexpr (std::is_same_v<T, DiskGeometry>) {
+                return {s.center, s.radius};
+            } else if constexpr (std::is_same_v<T, CylinderGeometry>) {
+                return {s.base + (0.5f * s.height) * s.axis,
+                        std::sqrt(s.radius * s.radius + 0.25f * s.height * s.height)};
+            } else {
+                return sphere_around(shape_bounds(g).center(), s.positions);
+            }
+        },
+        g);
 }
 
 std::string shape_type_name(const ShapeGeometry& g) {

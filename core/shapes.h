@@ -67,6 +67,14 @@ struct MeshGeometry {
 using ShapeGeometry =
     std::variant<SphereGeometry, QuadGeometry, DiskGeometry, CylinderGeometry, MeshGeometry>;
 
+// A shape of the scene: its geometry and what it is made of.
+struct Shape {
+    std::string name;
+    ShapeGeometry geometry;
+    uint32_t material = 0;  // index into Scene::materials
+    int32_t light = -1;     // index into Scene::lights when the shape emits
+};
+
 struct Bounds3 {
     Vec3 lo{std::numeric_limits<float>::max()};
     Vec3 hi{-std::numeric_limits<float>::max()};
@@ -125,6 +133,28 @@ bool spawns_from_surface(const ShapeGeometry& g);
 // Surface point from a hit. `b` is the ray engine's barycentric (u, v) for
 // triangles and quads; analytic shapes recompute from `p_hit`.
 SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const Vec3& p_hit);
+
+// Unit normal of face f (zero for a degenerate face).
+inline Vec3 face_normal(const MeshGeometry& m, uint32_t f) {
+    const Vec3& a = m.positions[m.indices[3 * size_t(f)]];
+    const Vec3& b = m.positions[m.indices[3 * size_t(f) + 1]];
+    const Vec3& c = m.positions[m.indices[3 * size_t(f) + 2]];
+    const Vec3 n = glm::cross(b - a, c - a);
+    const float l = glm::length(n);
+    return l > 0.0f ? n / l : Vec3(0.0f);
+}
+
+// The outward geometric normal (not normalised) of a shape at a point p on
+// it: from the centre on spheres, from the axis on cylinders, the face's on
+// meshes; false for a primitive the shape does not have.
+bool outward_normal(const ShapeGeometry& g, uint32_t prim, const Vec3& p, Vec3* n);
+
+// A sphere that holds the whole shape.
+struct BoundingSphere {
+    Vec3 center{0.0f};
+    float radius = 0.0f;
+};
+BoundingSphere bounding_sphere(const ShapeGeometry& g);
 
 std::string shape_type_name(const ShapeGeometry& g);
 

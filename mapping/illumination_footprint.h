@@ -27,16 +27,6 @@ double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k)
 void deposit(const BuildChart& c, Color* texels, const Vec3& x, float r, KernelType k,
              const Color& scale);
 
-// Unit normal of face f (zero for a degenerate face).
-inline Vec3 face_normal(const MeshGeometry& m, uint32_t f) {
-    const Vec3& a = m.positions[m.indices[3 * size_t(f)]];
-    const Vec3& b = m.positions[m.indices[3 * size_t(f) + 1]];
-    const Vec3& c = m.positions[m.indices[3 * size_t(f) + 2]];
-    const Vec3 n = glm::cross(b - a, c - a);
-    const float l = glm::length(n);
-    return l > 0.0f ? n / l : Vec3(0.0f);
-}
-
 // Squared distance from p to triangle abc, from the Voronoi regions of its
 // vertices, edges and face (Ericson, "Real-Time Collision Detection", 5.1.5).
 float point_triangle_distance2(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);

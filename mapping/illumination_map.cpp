@@ -88,29 +88,6 @@ constexpr float kMinRadiusSpacings = 1.5f;  // a footprint spans at least this m
 constexpr float kCreaseCos = 0.5f;          // footprints stop at creases beyond 60 degrees
 constexpr size_t kDensityFaces = 256;       // faces an adaptive density estimate may consult
 
-// The outward geometric normal of a shape at p (false for an invalid primitive).
-bool outward_normal(const ShapeGeometry& g, uint32_t prim, const Vec3& p, Vec3* n) {
-    return std::visit(
-        [&](const auto& s) -> bool {
-            using T = std::decay_t<decltype(s)>;
-            if constexpr (std::is_same_v<T, SphereGeometry>) {
-                *n = p - s.center;
-            } else if constexpr (std::is_same_v<T, QuadGeometry>) {
-                *n = s.normal();
-            } else if constexpr (std::is_same_v<T, DiskGeometry>) {
-                *n = s.normal;
-            } else if constexpr (std::is_same_v<T, CylinderGeometry>) {
-                const Vec3 d = p - s.base;
-                *n = d - s.axis * glm::dot(d, s.axis);
-            } else {
-                if (prim >= s.triangle_count()) return false;
-                *n = face_normal(s, prim);
-            }
-            return true;
-        },
-        g);
-}
-
 uint32_t face_hash(uint32_t f) {
     uint32_t h = f * 0x9e3779b1u;
     return h ^ (h >> 15);

@@ -561,14 +561,13 @@ Color PhotonMap::estimate_radiance(const Vec3& p, const Vec3& n_geometric, const
     if (!(r > 0.0f)) return L;
     // A Lambertian surface without shading normals reflects every accepted
     // photon (they all arrived on wo's side) by albedo / pi.
-    const auto* diffuse = std::get_if<DiffuseBsdf>(&m);
-    if (diffuse && std::abs(glm::dot(shading.n, n)) > 1.0f - 1e-6f) {
+    if (is_lambertian(m) && std::abs(glm::dot(shading.n, n)) > 1.0f - 1e-6f) {
         Color E;
         for (size_t i = 0; i < scratch.count_; ++i) {
             const PhotonNeighbor& q = scratch.found_[i];
             E += power(q.index) * kernel_weight(c.kernel, std::sqrt(q.d2), r);
         }
-        return E * diffuse->albedo * kInvPi;
+        return E * diffuse_reflectance(m) * kInvPi;
     }
     for (size_t i = 0; i < scratch.count_; ++i) {
         const PhotonNeighbor& q = scratch.found_[i];

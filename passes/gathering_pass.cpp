@@ -72,10 +72,6 @@ GatheringPass::GatheringPass(const Scene& scene, const GatherConfig& config,
     CHECK(!caustics_.uses_illum_maps() || caustics_.illum_maps != nullptr);
 }
 
-namespace {
-
-}  // namespace
-
 // Both ends of a shadow ray are offset off their surfaces (the light's toward
 // the shaded point), so neither the receiver nor the emitter blocks it.
 bool GatheringPass::shadow_ray_blocked(const SurfaceInteraction& si, const LightLiSample& ls,
@@ -90,18 +86,6 @@ bool GatheringPass::shadow_ray_blocked(const SurfaceInteraction& si, const Light
     counters.count(o, d / dist, dist, true, from.origin_shape);
     return scene_.occluded(o, d / dist, dist, from.origin_shape);
 }
-
-namespace {
-
-// The Lambertian part of a material, which is what an illumination map's
-// irradiance reflects (radiance = rho / pi E).
-Color diffuse_reflectance(const Material& m) {
-    if (const auto* d = std::get_if<DiffuseBsdf>(&m)) return d->albedo;
-    if (const auto* p = std::get_if<PhongBsdf>(&m)) return p->kd;
-    return Color(0.0f);
-}
-
-}  // namespace
 
 // The share of the path tracer's own caustic estimate (emission reached
 // through specular vertices after the BSDF sample bs at a diffuse vertex) that
@@ -186,7 +170,7 @@ float GatheringPass::nee_selection_pmf(size_t light) const {
 // probability that this light was the one sampled.
 Color GatheringPass::light_sample(const LookupVertex& v, const Vec3& wo_world, const Light& light,
                                   float select_pmf, float uc, Vec2 u, RayCounters& counters) const {
-    const auto ls = sample_li(light, scene_, v.si.sp.p, uc, u);
+    const auto ls = sample_li(light, scene_.shapes, v.si.sp.p, uc, u);
     if (!ls || !(ls->pdf > 0.0f) || ls->Li.is_black()) return Color(0.0f);
     if (glm::dot(ls->wi, v.ng) * glm::dot(wo_world, v.ng) <= 0.0f) return Color(0.0f);
     const Vec3 wi = v.frame.to_local(ls->wi);
@@ -259,7 +243,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
                 if (!prev_specular) {
                     const float light_pdf =
                         nee_selection_pmf(static_cast<size_t>(shape.light)) *
-                        pdf_li(scene_.lights[shape.light], scene_, prev_p, si->sp.p, ng);
+                        pdf_li(scene_.lights[shape.light], scene_.shapes, prev_p, si->sp.p, ng);
                     w = power_heuristic(prev_bsdf_pdf, light_pdf);
                 }
                 const Color L = beta * Le * w;

@@ -65,34 +65,6 @@ std::string ShootingConfig::to_toml() const {
 
 namespace {
 
-// A sphere around the centre c that holds every point in `points`.
-template <typename Points>
-BoundingSphere sphere_around(const Vec3& c, const Points& points) {
-    float r2 = 0.0f;
-    for (const Vec3& p : points) r2 = std::max(r2, glm::dot(p - c, p - c));
-    return {c, std::sqrt(r2)};
-}
-
-BoundingSphere bounding_sphere(const ShapeGeometry& g) {
-    return std::visit(
-        [&](const auto& s) -> BoundingSphere {
-            using T = std::decay_t<decltype(s)>;
-            if constexpr (std::is_same_v<T, SphereGeometry>) {
-                return {s.center, s.radius};
-            } else if constexpr (std::is_same_v<T, QuadGeometry>) {
-                return sphere_around(0.25f * (s.v[0] + s.v[1] + s.v[2] + s.v[3]), s.v);
-            } else if constexpr (std::is_same_v<T, DiskGeometry>) {
-                return {s.center, s.radius};
-            } else if constexpr (std::is_same_v<T, CylinderGeometry>) {
-                return {s.base + (0.5f * s.height) * s.axis,
-                        std::sqrt(s.radius * s.radius + 0.25f * s.height * s.height)};
-            } else {
-                return sphere_around(shape_bounds(g).center(), s.positions);
-            }
-        },
-        g);
-}
-
 // Uniform direction in a cone around +z with 1 - cos(theta_max) = one_minus_cos_max,
 // in the form that keeps narrow cones exact (pbrt-v4, "Sampling Spheres").
 Vec3 sample_cone_local(Vec2 u, float one_minus_cos_max) {
@@ -221,7 +193,7 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
 
     EmittedPhoton e;
     if (!config_.target_specular) {
-        const auto le = sample_le(light, scene_, uc, u_pos, u_dir);
+        const auto le = sample_le(light, scene_.shapes, uc, u_pos, u_dir);
         if (!le || le->weight.is_black()) return std::nullopt;
         const Vec3 o = is_delta(light)
                            ? le->origin
@@ -229,7 +201,7 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
         e.ray = Ray{o, le->direction};
         e.weight = le->weight / pmf;
     } else {
-        const LightPositionSample ps = sample_le_position(light, scene_, uc, u_pos);
+        const LightPositionSample ps = sample_le_position(light, scene_.shapes, uc, u_pos);
         cones.build(targets_, ps.p, emission_cone(light, ps));
         if (cones.empty()) return std::nullopt;
         float pdf_dir = 0.0f;

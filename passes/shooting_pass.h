@@ -86,12 +86,6 @@ struct ShootStats {
     uint64_t rays = 0;            // intersection rays traced
 };
 
-// A bounding sphere of one specular shape.
-struct BoundingSphere {
-    Vec3 center{0.0f};
-    float radius = 0.0f;
-};
-
 // Bounding spheres of every shape whose material is specular, in shape order.
 std::vector<BoundingSphere> specular_bounding_spheres(const Scene& scene);
 

@@ -41,7 +41,7 @@ RunningStats power_through_enclosing_sphere(const Scene& scene, const Vec3& cent
     for (int i = 0; i < n; ++i) {
         const Vec3 n_out = sample_uniform_sphere(rng.uniform2());
         const Vec3 x = centre + R * n_out;
-        const auto ls = sample_li(scene.lights[0], scene, x, rng.uniform(), rng.uniform2());
+        const auto ls = sample_li(scene.lights[0], scene.shapes, x, rng.uniform(), rng.uniform2());
         double e = 0.0;
         if (ls && ls->pdf > 0.0f) {
             e = ls->Li.average() * std::max(0.0f, glm::dot(ls->wi, -n_out)) / ls->pdf;
@@ -55,7 +55,7 @@ RunningStats photon_weight(const Scene& scene, int n) {
     Rng rng(5);
     RunningStats w;
     for (int i = 0; i < n; ++i) {
-        const auto s = sample_le(scene.lights[0], scene, rng.uniform(), rng.uniform2(),
+        const auto s = sample_le(scene.lights[0], scene.shapes, rng.uniform(), rng.uniform2(),
                                  rng.uniform2());
         w.add(s ? s->weight.average() : 0.0);
     }
@@ -63,7 +63,7 @@ RunningStats photon_weight(const Scene& scene, int n) {
 }
 
 void check_area_light(const Scene& scene, const Vec3& centre, double expected_power) {
-    const double power = light_power(scene.lights[0], scene).average();
+    const double power = light_power(scene.lights[0], scene.shapes).average();
     EXPECT_NEAR(power, expected_power, 1e-4 * expected_power);
     const RunningStats phi = power_through_enclosing_sphere(scene, centre, 3.0f, 200000);
     EXPECT_NEAR(phi.mean, power, kSigmas * phi.standard_error())
@@ -74,9 +74,9 @@ void check_area_light(const Scene& scene, const Vec3& centre, double expected_po
     Rng rng(3);
     for (int i = 0; i < 1000; ++i) {
         const Vec3 ref = centre + 2.0f * sample_uniform_sphere(rng.uniform2());
-        const auto ls = sample_li(scene.lights[0], scene, ref, rng.uniform(), rng.uniform2());
+        const auto ls = sample_li(scene.lights[0], scene.shapes, ref, rng.uniform(), rng.uniform2());
         ASSERT_TRUE(ls);
-        const float pdf = pdf_li(scene.lights[0], scene, ref, ls->p_light, ls->n_light);
+        const float pdf = pdf_li(scene.lights[0], scene.shapes, ref, ls->p_light, ls->n_light);
         ASSERT_NEAR(ls->pdf, pdf, 2e-3f * pdf);
     }
 }
@@ -161,7 +161,7 @@ TEST(Lights, PointLightPowerAndPhotometry) {
         position = [0, 1, 0]
         lumens = 683.0
     )");
-    EXPECT_NEAR(light_power(s.lights[0], s).average(), 1.0, 1e-5);
+    EXPECT_NEAR(light_power(s.lights[0], s.shapes).average(), 1.0, 1e-5);
     EXPECT_NEAR(integrate_intensity(s.lights[0], Frame(), 64, 64), 1.0, 1e-5);
     const RunningStats w = photon_weight(s, 1000);
     EXPECT_NEAR(w.mean, 1.0, 1e-5);
@@ -180,7 +180,7 @@ TEST(Lights, SpotLightPowerMatchesIntegralOfSmoothstepProfile) {
     const auto& spot = std::get<SpotLight>(s.lights[0]);
     EXPECT_NEAR(spot.cos_outer, std::cos(radians(12.5f)), 1e-6);
     EXPECT_NEAR(spot.cos_inner, std::cos(radians(7.5f)), 1e-6);
-    const double power = light_power(s.lights[0], s).average();
+    const double power = light_power(s.lights[0], s.shapes).average();
     // The profile only lives within 12.5 degrees: a fine grid in cos theta.
     const double numeric = integrate_intensity(s.lights[0], spot.frame, 200000, 8);
     EXPECT_NEAR(numeric, power, 1e-4 * power);
@@ -209,7 +209,7 @@ TEST(Lights, GoniometricLightPowerEqualsFileLumens) {
                                dir.path().string());
     // 1000 cd over the lower hemisphere = 2000 pi lm = 2000 pi / 683 W.
     const double expected = 2000.0 * kPi / kLumensPerWatt;
-    EXPECT_NEAR(light_power(s.lights[0], s).average(), expected, 2e-3 * expected);
+    EXPECT_NEAR(light_power(s.lights[0], s.shapes).average(), expected, 2e-3 * expected);
     const auto& g = std::get<GoniometricLight>(s.lights[0]);
     EXPECT_NEAR(integrate_intensity(s.lights[0], g.frame, 2000, 16), expected, 2e-3 * expected);
     const RunningStats w = photon_weight(s, 100000);
@@ -217,7 +217,7 @@ TEST(Lights, GoniometricLightPowerEqualsFileLumens) {
     // No power leaves upward (the sampling table may touch the horizon).
     Rng rng(1);
     for (int i = 0; i < 10000; ++i) {
-        const auto e = sample_le(s.lights[0], s, rng.uniform(), rng.uniform2(), rng.uniform2());
+        const auto e = sample_le(s.lights[0], s.shapes, rng.uniform(), rng.uniform2(), rng.uniform2());
         if (e && e->direction.y > 1e-5f) {
             EXPECT_EQ(e->weight.average(), 0.0f);
         }

@@ -269,12 +269,12 @@ TEST(RobustScene, TinyFarSphereLightSamplesNoNaN) {
                                    "[[lights]]\ntype = \"sphere\"\ncenter = [9e11, 0, 0]\n"
                                    "radius = 1e-12\nradiance = 1\n");
     const Light& light = scene.lights.at(0);
-    const auto ls = sample_li(light, scene, Vec3(-9e11f, 0.0f, 0.0f), 0.5f, Vec2(0.3f, 0.7f));
+    const auto ls = sample_li(light, scene.shapes, Vec3(-9e11f, 0.0f, 0.0f), 0.5f, Vec2(0.3f, 0.7f));
     ASSERT_TRUE(ls.has_value());
     EXPECT_TRUE(is_finite(ls->wi)) << ls->wi.x;
     EXPECT_FALSE(std::isnan(ls->pdf));
     EXPECT_FALSE(
-        std::isnan(pdf_li(light, scene, Vec3(-9e11f, 0.0f, 0.0f), ls->p_light, ls->n_light)));
+        std::isnan(pdf_li(light, scene.shapes, Vec3(-9e11f, 0.0f, 0.0f), ls->p_light, ls->n_light)));
 }
 
 // The last line of defence: whatever made it, a ray the ray engine cannot

@@ -104,7 +104,7 @@ falloff = 5
     const auto& ring = std::get<ConductorBsdf>(s.materials[ring_it - s.material_names.begin()]);
     EXPECT_FLOAT_EQ(ring.eta.r, 1.0f);
     EXPECT_NEAR(ring.k.r, 2.0f * std::sqrt(0.9f) / std::sqrt(0.1f), 1e-4f);
-    EXPECT_NEAR(light_power(s.lights[0], s).r, 10.0f, 1e-4f);
+    EXPECT_NEAR(light_power(s.lights[0], s.shapes).r, 10.0f, 1e-4f);
     EXPECT_TRUE(s.has_specular_shape());
 }
 
@@ -404,7 +404,7 @@ TEST(CanonicalScene, RingCausticMatchesItsJson) {
     EXPECT_FALSE(lamp.two_sided) << "emits outward only";
     EXPECT_TRUE(material_albedo(s.materials[bulb.material]).is_black()) << "reflects nothing";
     // The JSON's equivalent_total_power_W = L pi (4 pi r^2).
-    EXPECT_NEAR(light_power(s.lights[0], s).r, 148.04407f, 1e-3f);
+    EXPECT_NEAR(light_power(s.lights[0], s.shapes).r, 148.04407f, 1e-3f);
     // The JSON: the light (+x) is off-screen to the right.
     EXPECT_GT(project(s.camera, sphere.center - Vec3(sphere.radius, 0, 0)).x, 400.0f);
 }
@@ -460,7 +460,7 @@ TEST(CanonicalScene, CrystalSpotMatchesItsJson) {
     const double t = (c10 - co) / (ci - co);
     EXPECT_NEAR(intensity_at(10.0), 6.0 * t * t * (3.0 - 2.0 * t), 2e-3);
     const double power = 2.0 * kPi * 6.0 * ((1.0 - ci) + 0.5 * (ci - co));
-    EXPECT_NEAR(light_power(s.lights[0], s).b, power, 1e-5 * power);
+    EXPECT_NEAR(light_power(s.lights[0], s.shapes).b, power, 1e-5 * power);
 }
 
 // The shipped passes.toml files load, use an estimator that can render a

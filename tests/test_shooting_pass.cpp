@@ -195,7 +195,7 @@ TEST_P(SlabFlux, MatchesAnalyticTransmittance) {
 
     const double cos_outer = std::cos(outer * kPi / 180.0);
     const double cos_inner = std::cos((outer - falloff) * kPi / 180.0);
-    const double power = light_power(scene.lights[0], scene).average();
+    const double power = light_power(scene.lights[0], scene.shapes).average();
     for (const bool target : {false, true}) {
         ShootStats stats;
         const PhotonList list = shoot(scene, 200000, target, 3, &stats, c.rr_depth);

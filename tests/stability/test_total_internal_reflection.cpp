@@ -192,7 +192,7 @@ TEST(Stability, GrazingIncidenceOnSlab) {
     ShootStats stats;
     const PhotonList list = ShootingPass(scene, shoot, 6).run(&stats);
     const Flux stored = stored_flux(list, 0);
-    const double power = light_power(scene.lights[0], scene).average();
+    const double power = light_power(scene.lights[0], scene.shapes).average();
     std::printf(
         "grazing: floor flux %.6f +- %.6f W, closed form %.6f (ratio %.4f) of %.4f W "
         "emitted; %zu photons\n",
