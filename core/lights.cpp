@@ -36,10 +36,8 @@ std::optional<LightLiSample> sample_sphere_cone(const AreaLight& l, const Sphere
     if (!sphere_cone_samplable(d2, r2)) return std::nullopt;
     const float sin2_max = r2 / d2;
     const float sin_max = std::sqrt(sin2_max);
-    const float one_minus_cos_max = sin2_max / (1.0f + safe_sqrt(1.0f - sin2_max));
-    const float one_minus_cos = u.x * one_minus_cos_max;
-    const float cos_theta = 1.0f - one_minus_cos;
-    const float sin2_theta = one_minus_cos * (2.0f - one_minus_cos);
+    const float one_minus_cos_max = subtended_cone_one_minus_cos(sin2_max);
+    const auto [cos_theta, sin2_theta] = sample_cone_angle(u.x, one_minus_cos_max);
     // The point on the sphere seen along the sampled direction, from the
     // angle alpha at the centre between the normal there and the direction
     // to ref (pbrt-v4, "Sampling Spheres"): no ray-sphere intersection.
@@ -55,7 +53,7 @@ std::optional<LightLiSample> sample_sphere_cone(const AreaLight& l, const Sphere
     ls.distance = glm::length(to_light);
     ls.wi = to_light / ls.distance;
     const Vec3 wi = ls.wi;
-    ls.pdf = 1.0f / (2.0f * kPi * one_minus_cos_max);
+    ls.pdf = cone_pdf(one_minus_cos_max);
     ls.Li = area_light_L(l, n, -wi);
     return ls;
 }
@@ -166,6 +164,9 @@ float pdf_li(const Light& light, std::span<const Shape> shapes, const Vec3& ref,
         const float d2 = glm::dot(s->center - ref, s->center - ref);
         const float r2 = s->radius * s->radius;
         if (sphere_cone_samplable(d2, r2)) {
+            // cone_pdf(subtended_cone_one_minus_cos(sin2_max)), as sample_li
+            // gives it, up to the rounding of this order of operations, which
+            // the renders keep.
             const float sin2_max = r2 / d2;
             return 1.0f / (2.0f * kPi * sin2_max / (1.0f + safe_sqrt(1.0f - sin2_max)));
         }
@@ -210,10 +211,10 @@ std::optional<LightLeSample> sample_le(const Light& light, std::span<const Shape
                 s.weight = l.I * (4.0f * kPi);
             } else if constexpr (std::is_same_v<T, SpotLight>) {
                 s.origin = l.position;
-                const Vec3 local = sample_uniform_cone(u_dir, l.cos_outer);
+                const Vec3 local = sample_cone(u_dir, 1.0f - l.cos_outer);
                 s.direction = l.frame.to_world(local);
                 s.normal = s.direction;
-                s.weight = l.I * (spot_falloff(l, local.z) / uniform_cone_pdf(l.cos_outer));
+                s.weight = l.I * (spot_falloff(l, local.z) / cone_pdf(1.0f - l.cos_outer));
             } else {
                 float pdf = 0.0f;
                 const Vec3 local = l.distribution->sample(u_dir, &pdf);

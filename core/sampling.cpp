@@ -32,11 +32,9 @@ Vec3 sample_uniform_sphere(Vec2 u) {
     return {r * std::cos(phi), r * std::sin(phi), z};
 }
 
-Vec3 sample_uniform_cone(Vec2 u, float cos_theta_max) {
-    const float cos_theta = (1.0f - u.x) + u.x * cos_theta_max;
-    const float sin_theta = safe_sqrt(1.0f - cos_theta * cos_theta);
-    const float phi = u.y * 2.0f * kPi;
-    return spherical_direction(sin_theta, cos_theta, phi);
+Vec3 sample_cone(Vec2 u, float one_minus_cos_max) {
+    const ConeAngle a = sample_cone_angle(u.x, one_minus_cos_max);
+    return spherical_direction(safe_sqrt(a.sin2_theta), a.cos_theta, 2.0f * kPi * u.y);
 }
 
 Vec2 sample_uniform_triangle(Vec2 u) {

@@ -16,11 +16,28 @@ Vec3 sample_cosine_hemisphere(Vec2 u);
 inline float cosine_hemisphere_pdf(float cos_theta) { return cos_theta * kInvPi; }
 // Uniform on the unit sphere; pdf = 1 / (4 pi).
 Vec3 sample_uniform_sphere(Vec2 u);
-// Uniform over the cone of directions within acos(cos_theta_max) of +z;
-// pdf = 1 / (2 pi (1 - cos_theta_max)).
-Vec3 sample_uniform_cone(Vec2 u, float cos_theta_max);
-inline float uniform_cone_pdf(float cos_theta_max) {
-    return 1.0f / (2.0f * kPi * (1.0f - cos_theta_max));
+// Uniform over the cone of directions within theta_max of +z. The cone is
+// given by one_minus_cos_max = 1 - cos(theta_max), the form that keeps narrow
+// cones exact where cos(theta_max) rounds to 1 (pbrt-v4, "Sampling Spheres"):
+// solid angle 2 pi one_minus_cos_max, pdf = 1 / solid angle.
+struct ConeAngle {
+    float cos_theta;
+    float sin2_theta;
+};
+// The polar angle of the cone sample for u in [0, 1).
+inline ConeAngle sample_cone_angle(float u, float one_minus_cos_max) {
+    const float one_minus_cos = u * one_minus_cos_max;
+    return {1.0f - one_minus_cos, one_minus_cos * (2.0f - one_minus_cos)};
+}
+Vec3 sample_cone(Vec2 u, float one_minus_cos_max);
+inline float cone_solid_angle(float one_minus_cos_max) { return 2.0f * kPi * one_minus_cos_max; }
+inline float cone_pdf(float one_minus_cos_max) {
+    return 1.0f / cone_solid_angle(one_minus_cos_max);
+}
+// 1 - cos(theta_max) of the cone that a sphere subtends from an outside
+// point, from sin^2(theta_max) = r^2 / d^2 without the cancellation in 1 - cos.
+inline float subtended_cone_one_minus_cos(float sin2_max) {
+    return sin2_max / (1.0f + safe_sqrt(1.0f - sin2_max));
 }
 // Uniform barycentrics (b0, b1) on a triangle; b2 = 1 - b0 - b1.
 Vec2 sample_uniform_triangle(Vec2 u);

@@ -1,5 +1,6 @@
 add_library(caustica_passes STATIC
   caustic_caches.cpp
+  emission_targets.cpp
   film.cpp
   gathering_pass.cpp
   pass_config.cpp

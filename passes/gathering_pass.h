@@ -20,9 +20,7 @@
 //   max_depth = 10
 #pragma once
 
-#include <atomic>
 #include <cstdint>
-#include <functional>
 #include <string>
 #include <vector>
 
@@ -32,6 +30,8 @@
 #include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
 #include "passes/film.h"
+#include "passes/ray_counters.h"
+#include "passes/render_control.h"
 
 namespace caustica {
 
@@ -92,40 +92,6 @@ struct CausticSetup {
     }
     // The comparison layers this setup fills.
     std::vector<PathClass> extra_layers() const;
-};
-
-// How long to run and how to report, set by the command line.
-struct RenderControl {
-    double time_limit_seconds = 0.0;  // > 0: sample passes until the time is spent
-    // The sample passes to render: indices first_pass, first_pass + 1, ...;
-    // pass_count 0 means gather.spp (or, time-limited, until the time is spent).
-    int first_pass = 0;
-    int pass_count = 0;
-    const std::atomic<bool>* interrupt = nullptr;
-    // Called after each sample pass with (passes done, planned passes or 0
-    // when time-limited, elapsed seconds, fraction done in [0, 1]).
-    std::function<void(int, int, double, double)> progress;
-};
-
-// A ray as the gathering pass traced it, for replaying through the bare ray
-// engine in `caustica bench`.
-struct RecordedRay {
-    Vec3 o, d;
-    float tmax;
-    bool shadow;
-    uint32_t origin_shape;  // Ray::origin_shape
-};
-
-// Per-task ray counters; `record` is null except when benchmarking.
-struct RayCounters {
-    uint64_t rays = 0;
-    uint64_t shadow_rays = 0;
-    std::vector<RecordedRay>* record = nullptr;
-    void count(const Vec3& o, const Vec3& d, float tmax, bool shadow, uint32_t origin_shape) {
-        ++rays;
-        shadow_rays += shadow;
-        if (record) record->push_back({o, d, tmax, shadow, origin_shape});
-    }
 };
 
 // What one task reuses across camera samples: counters and query buffers.

@@ -59,7 +59,7 @@ TEST(Warps, ConeAndHemisphereStayInTheirDomain) {
         const Vec3 h = sample_cosine_hemisphere(u);
         EXPECT_NEAR(glm::length(h), 1.0f, 1e-5f);
         EXPECT_GE(h.z, 0.0f);
-        const Vec3 c = sample_uniform_cone(u, 0.9f);
+        const Vec3 c = sample_cone(u, 1.0f - 0.9f);
         EXPECT_GE(c.z, 0.9f - 1e-6f);
         const Vec2 b = sample_uniform_triangle(u);
         EXPECT_GE(b.x, 0.0f);
