@@ -4,24 +4,32 @@
 
 namespace caustica {
 
-bool wants_photon_map(const PassConfig& config) {
-    return config.caustic.needs_photon_map() ||
-           config.output.layers.has(Diagnostic::PhotonDensity);
+bool wants_cache(const PassConfig& config, CausticCache c) {
+    switch (c) {
+        case CausticCache::PhotonMap:
+            return config.caustic.needs(c) || config.output.layers.has(Diagnostic::PhotonDensity);
+        case CausticCache::IllumMaps:
+            return config.caustic.needs(c) || config.output.layers.has(Diagnostic::IllumTexels);
+        case CausticCache::None:
+            break;
+    }
+    return false;
 }
 
-bool wants_illum_maps(const PassConfig& config) {
-    return config.caustic.needs_illum_maps() || config.output.layers.has(Diagnostic::IllumTexels);
+bool wants_photons(const PassConfig& config) {
+    return wants_cache(config, CausticCache::PhotonMap) ||
+           wants_cache(config, CausticCache::IllumMaps);
 }
 
 namespace {
 
 // Empty maps for what was asked: every lookup gives zero.
 void empty_maps(CausticCaches& c, const PassConfig& config) {
-    if (wants_illum_maps(config)) {
+    if (wants_cache(config, CausticCache::IllumMaps)) {
         c.illum_maps = std::make_unique<IlluminationMaps>();
         c.setup.illum_maps = c.illum_maps.get();
     }
-    if (wants_photon_map(config)) {
+    if (wants_cache(config, CausticCache::PhotonMap)) {
         c.photon_map = std::make_unique<PhotonMap>(PhotonList{});
         c.setup.photon_map = c.photon_map.get();
     }
@@ -33,7 +41,7 @@ void empty_maps(CausticCaches& c, const PassConfig& config) {
 void warn_about_small_k(const PassConfig& config) {
     const int k = config.photonmap.k;
     const bool knn = !config.caustic.progressive || config.caustic.initial_radius <= 0.0f;
-    if (!config.caustic.needs_photon_map() || !knn || k > 2) return;
+    if (!config.caustic.needs(CausticCache::PhotonMap) || !knn || k > 2) return;
     if (k == 1) {
         log_warning("photonmap.k = 1: the nearest photon lies on the kernel's edge and weighs "
                     "nothing, so no photon carries the estimate and the photon-map caustic is zero; "
@@ -57,12 +65,12 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         log_warning("caustic.depth_budget = \"path\" holds for the photon map only: the "
                     "caustic_illummap layer uses every photon (shoot.max_depth bounces)");
     }
-    c.setup.compare_photon_map = config.caustic.compares(CausticEstimator::PhotonMap);
-    c.setup.compare_illum_map = config.caustic.compares(CausticEstimator::IllumMap);
-    c.setup.compare_path_traced = config.caustic.compares(CausticEstimator::PathTraced);
+    for (const CausticEstimator e : kCausticEstimators) {
+        c.setup.compare[e] = config.caustic.compares(e);
+    }
     c.setup.photon_map_config = config.photonmap;
     if (notices) warn_about_small_k(config);
-    if (!wants_photon_map(config) && !wants_illum_maps(config)) return c;
+    if (!wants_photons(config)) return c;
     if (!scene.has_specular_shape()) {
         if (notices) {
             log_info("no specular shape in the scene: skipping the shooting pass (no caustics)");
@@ -79,11 +87,11 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         empty_maps(c, config);
         return c;
     }
-    if (wants_illum_maps(config)) {
+    if (wants_cache(config, CausticCache::IllumMaps)) {
         c.illum_maps = std::make_unique<IlluminationMaps>(scene, photons, config.illummap, interrupt);
         c.setup.illum_maps = c.illum_maps.get();
     }
-    if (wants_photon_map(config)) {
+    if (wants_cache(config, CausticCache::PhotonMap)) {
         c.photon_map =
             std::make_unique<PhotonMap>(photons, PhotonMap::kDefaultLeafSize, interrupt);
         c.photon_map->build_occupancy(2.0f * config.photonmap.max_radius);

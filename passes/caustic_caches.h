@@ -40,8 +40,9 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
                                    bool notices = true,
                                    const std::atomic<bool>* interrupt = nullptr);
 
-// Whether the configuration asks for each cache (estimators and diagnostics).
-bool wants_photon_map(const PassConfig& config);
-bool wants_illum_maps(const PassConfig& config);
+// Whether the configuration asks for cache c (estimators and diagnostics).
+bool wants_cache(const PassConfig& config, CausticCache c);
+// Either cache: the shooting pass runs (when the scene has a specular shape).
+bool wants_photons(const PassConfig& config);
 
 }  // namespace caustica

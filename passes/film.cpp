@@ -13,10 +13,9 @@ const char* path_class_name(PathClass c) {
         case PathClass::Direct: return "direct";
         case PathClass::Indirect: return "indirect";
         case PathClass::Caustic: return "caustic";
-        case PathClass::CausticPhotonMap: return "caustic_photonmap";
-        case PathClass::CausticIllumMap: return "caustic_illummap";
-        case PathClass::CausticPathTraced: return "caustic_pathtraced";
     }
+    const int e = static_cast<int>(c) - kCombinedClassCount;
+    if (e >= 0 && e < int{kCausticEstimatorCount}) return kCausticEstimatorTable[e].layer;
     return "?";
 }
 

@@ -11,6 +11,7 @@
 
 #include "core/color.h"
 #include "core/image_io.h"
+#include "passes/caustic_estimators.h"
 
 namespace caustica {
 
@@ -19,14 +20,16 @@ enum class PathClass : uint8_t {
     Direct,    // L D S* E
     Indirect,  // L D (S|D)* D ... E
     Caustic,   // L S+ D (S|D)* E, from the selected estimator
-    // The caustic of each estimator computed for comparison on the same
-    // camera paths (caustic.compare); not part of the combined image.
-    CausticPhotonMap,
-    CausticIllumMap,
-    CausticPathTraced,
+    // Then one class per caustic estimator (caustic_layer): its caustic
+    // computed for comparison on the same camera paths (caustic.compare);
+    // not part of the combined image.
 };
-inline constexpr int kPathClassCount = 7;
 inline constexpr int kCombinedClassCount = 4;  // the classes that add up to the image
+inline constexpr int kPathClassCount = kCombinedClassCount + int{kCausticEstimatorCount};
+// The comparison layer of estimator e.
+constexpr PathClass caustic_layer(CausticEstimator e) {
+    return static_cast<PathClass>(kCombinedClassCount + static_cast<int>(e));
+}
 const char* path_class_name(PathClass c);
 
 // Diagnostic layers (output.layers in passes.toml), written beside the

@@ -36,20 +36,18 @@ std::string GatherConfig::to_toml() const {
     return out.str();
 }
 
-const char* estimator_name(CausticEstimator e) {
-    switch (e) {
-        case CausticEstimator::PathTraced: return "pathtraced";
-        case CausticEstimator::PhotonMap: return "photonmap";
-        case CausticEstimator::IllumMap: return "illummap";
+bool CausticSetup::uses(CausticCache c) const {
+    for (const CausticEstimator e : kCausticEstimators) {
+        if (uses(e) && estimator_info(e).cache == c) return true;
     }
-    return "?";
+    return false;
 }
 
 std::vector<PathClass> CausticSetup::extra_layers() const {
     std::vector<PathClass> out;
-    if (compare_photon_map) out.push_back(PathClass::CausticPhotonMap);
-    if (compare_illum_map) out.push_back(PathClass::CausticIllumMap);
-    if (compare_path_traced) out.push_back(PathClass::CausticPathTraced);
+    for (const CausticEstimator e : kCausticEstimators) {
+        if (compare[e]) out.push_back(caustic_layer(e));
+    }
     return out;
 }
 
@@ -68,8 +66,8 @@ GatheringPass::GatheringPass(const Scene& scene, const GatherConfig& config,
                              DiagnosticSet diagnostics)
     : scene_(scene), config_(config), caustics_(caustics), seed_(seed), diagnostics_(diagnostics) {
     config_.validate();
-    CHECK(!caustics_.uses_photon_map() || caustics_.photon_map != nullptr);
-    CHECK(!caustics_.uses_illum_maps() || caustics_.illum_maps != nullptr);
+    CHECK(!caustics_.uses(CausticCache::PhotonMap) || caustics_.photon_map != nullptr);
+    CHECK(!caustics_.uses(CausticCache::IllumMaps) || caustics_.illum_maps != nullptr);
 }
 
 // Both ends of a shadow ray are offset off their surfaces (the light's toward
@@ -89,51 +87,77 @@ bool GatheringPass::shadow_ray_blocked(const SurfaceInteraction& si, const Light
 
 // The share of the path tracer's own caustic estimate (emission reached
 // through specular vertices after the BSDF sample bs at a diffuse vertex) that
-// a map does not cover: none for the photon map (it uses the full BSDF), the
-// glossy lobe's share f_glossy / f of the sampled direction for the
-// illumination maps (they hold the Lambertian part only), all without a map.
-Color GatheringPass::path_traced_share(const MapLookup& lookup, CausticEstimator e,
+// the estimator's lookup there did not cover: none for the photon map (it uses
+// the full BSDF), the glossy lobe's share f_glossy / f of the sampled
+// direction for the illumination maps (they hold the Lambertian part only),
+// all without a lookup.
+Color GatheringPass::path_traced_share(const EstimatorSet& looked_up, CausticEstimator e,
                                        const Material& material, const BsdfSample& bs) const {
-    if (e == CausticEstimator::PhotonMap && lookup.photon_map) return Color(0.0f);
-    if (e == CausticEstimator::IllumMap && lookup.illum_map) {
-        if (!std::holds_alternative<PhongBsdf>(material) || bs.f.is_black()) return Color(0.0f);
-        const Color share = Color(1.0f) - diffuse_reflectance(material) * kInvPi / bs.f;
-        return Color(std::clamp(share.r, 0.0f, 1.0f), std::clamp(share.g, 0.0f, 1.0f),
-                     std::clamp(share.b, 0.0f, 1.0f));
+    if (!looked_up[e]) return Color(1.0f);
+    switch (estimator_info(e).covers) {
+        case LookupCovers::FullBsdf: return Color(0.0f);
+        case LookupCovers::DiffusePart: {
+            if (!std::holds_alternative<PhongBsdf>(material) || bs.f.is_black()) return Color(0.0f);
+            const Color share = Color(1.0f) - diffuse_reflectance(material) * kInvPi / bs.f;
+            return Color(std::clamp(share.r, 0.0f, 1.0f), std::clamp(share.g, 0.0f, 1.0f),
+                         std::clamp(share.b, 0.0f, 1.0f));
+        }
+        case LookupCovers::Nothing: break;
     }
     return Color(1.0f);
 }
 
-GatheringPass::MapLookup GatheringPass::add_map_caustics(const LookupVertex& v, const Color& beta,
-                                                         GatherScratch& scratch,
-                                                         PathContributions& out) const {
-    const bool lookup = caustics_.lookup_all || v.diffuse_vertices == 1;
-    const MapLookup used{lookup && caustics_.uses_photon_map(), lookup && caustics_.uses_illum_maps()};
-    if (!lookup || material_albedo(v.material).is_black()) return used;
+std::optional<Color> GatheringPass::photon_map_caustic(const LookupVertex& v, const Color& beta,
+                                                       GatherScratch& scratch,
+                                                       SampleDiagnostics& diag) const {
     // Photon paths have at least one bounce: a budget below 1 leaves none.
     PhotonSelection select;
     if (caustics_.path_depth_budget) select.max_bounces = config_.max_depth - v.events;
-    if (used.photon_map && select.max_bounces >= 1) {
-        const bool first = v.diffuse_vertices == 1;
-        select.fixed_radius = first ? (caustics_.pixel_radius ? (*caustics_.pixel_radius)[v.pixel]
-                                                              : 0.0f)
-                                    : caustics_.deep_radius;
-        float radius = 0.0f;
-        const Color L = beta * caustics_.photon_map->estimate_radiance(
-                                   v.si.sp.p, v.ng, v.frame, v.wo, v.material,
-                                   caustics_.photon_map_config, scratch.photon_query, &radius,
-                                   select);
-        if (first) out.diag.radius = radius;
-        if (caustics_.estimator == CausticEstimator::PhotonMap) out.add(PathClass::Caustic, L);
-        if (caustics_.compare_photon_map) out.add(PathClass::CausticPhotonMap, L);
+    if (select.max_bounces < 1) return std::nullopt;
+    const bool first = v.diffuse_vertices == 1;
+    select.fixed_radius = first ? (caustics_.pixel_radius ? (*caustics_.pixel_radius)[v.pixel]
+                                                          : 0.0f)
+                                : caustics_.deep_radius;
+    float radius = 0.0f;
+    const Color L = beta * caustics_.photon_map->estimate_radiance(
+                               v.si.sp.p, v.ng, v.frame, v.wo, v.material,
+                               caustics_.photon_map_config, scratch.photon_query, &radius, select);
+    if (first) diag.radius = radius;
+    return L;
+}
+
+Color GatheringPass::illum_map_caustic(const LookupVertex& v, const Color& beta) const {
+    const SurfaceSide side = side_of(v.ng, v.frame.to_world(v.wo));
+    const Color E = caustics_.illum_maps->irradiance(v.si.shape, v.si.primitive, v.si.sp.uv, side);
+    return beta * diffuse_reflectance(v.material) * E * kInvPi;
+}
+
+std::optional<Color> GatheringPass::map_caustic(CausticCache cache, const LookupVertex& v,
+                                                const Color& beta, GatherScratch& scratch,
+                                                SampleDiagnostics& diag) const {
+    switch (cache) {
+        case CausticCache::PhotonMap: return photon_map_caustic(v, beta, scratch, diag);
+        case CausticCache::IllumMaps: return illum_map_caustic(v, beta);
+        case CausticCache::None: break;
     }
-    if (used.illum_map) {
-        const SurfaceSide side = side_of(v.ng, v.frame.to_world(v.wo));
-        const Color E =
-            caustics_.illum_maps->irradiance(v.si.shape, v.si.primitive, v.si.sp.uv, side);
-        const Color L = beta * diffuse_reflectance(v.material) * E * kInvPi;
-        if (caustics_.estimator == CausticEstimator::IllumMap) out.add(PathClass::Caustic, L);
-        if (caustics_.compare_illum_map) out.add(PathClass::CausticIllumMap, L);
+    return std::nullopt;
+}
+
+EstimatorSet GatheringPass::add_map_caustics(const LookupVertex& v, const Color& beta,
+                                             GatherScratch& scratch,
+                                             PathContributions& out) const {
+    const bool lookup = caustics_.lookup_all || v.diffuse_vertices == 1;
+    EstimatorSet used;
+    for (const CausticEstimator e : kCausticEstimators) {
+        used[e] = lookup && estimator_info(e).cache != CausticCache::None && caustics_.uses(e);
+    }
+    if (!lookup || material_albedo(v.material).is_black()) return used;
+    for (const CausticEstimator e : kCausticEstimators) {
+        if (!used[e]) continue;
+        const auto L = map_caustic(estimator_info(e).cache, v, beta, scratch, out.diag);
+        if (!L) continue;
+        if (caustics_.estimator == e) out.add(PathClass::Caustic, *L);
+        if (caustics_.compare[e]) out.add(caustic_layer(e), *L);
     }
     return used;
 }
@@ -201,118 +225,137 @@ Color GatheringPass::estimate_direct(const LookupVertex& v, const Vec3& wo_world
     return L;
 }
 
+struct GatheringPass::PathState {
+    PathState(const Ray& r, size_t px) : ray(r), pixel(px) { keep.values.fill(Color(1.0f)); }
+    Ray ray;
+    size_t pixel;  // y * width + x
+    Color beta{1.0f};
+    float eta_scale = 1.0f;
+    int diffuse_vertices = 0;  // D vertices so far on the camera path
+    bool specular_since_diffuse = false;
+    bool prev_specular = true;  // the camera counts as a delta "vertex"
+    // Share of the path tracer's caustic kept at the last D vertex, for each
+    // estimator (path_traced_share), and the estimators looked up there.
+    PerEstimator<Color> keep;
+    EstimatorSet looked_up;
+    float prev_bsdf_pdf = 0.0f;
+    Vec3 prev_p{0.0f};
+};
+
+struct GatheringPass::VertexSamples {
+    float light_select;
+    Vec2 light;
+    float bsdf_lobe;
+    Vec2 bsdf;
+    float rr;
+};
+
+void GatheringPass::add_emission(const PathState& s, const SurfaceInteraction& si,
+                                 PathContributions& out) const {
+    const Shape& shape = scene_.shapes[si.shape];
+    if (shape.light < 0) return;
+    const Vec3& ng = si.sp.ng;
+    const auto& light = std::get<AreaLight>(scene_.lights[shape.light]);
+    const Color Le = area_light_L(light, ng, -s.ray.d);
+    if (Le.is_black()) return;
+    float w = 1.0f;
+    if (!s.prev_specular) {
+        const float light_pdf = nee_selection_pmf(static_cast<size_t>(shape.light)) *
+                                pdf_li(scene_.lights[shape.light], scene_.shapes, s.prev_p,
+                                       si.sp.p, ng);
+        w = power_heuristic(s.prev_bsdf_pdf, light_pdf);
+    }
+    const Color L = s.beta * Le * w;
+    if (s.diffuse_vertices == 0) {
+        out.add(PathClass::Emission, L);
+    } else if (!s.specular_since_diffuse) {
+        out.add(s.diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect, L);
+    } else {
+        // L S+ D ...: the path tracer's own caustic estimate, kept for the
+        // part no lookup covered at that diffuse vertex.
+        out.add(PathClass::Caustic, L * s.keep[caustics_.estimator]);
+        for (const CausticEstimator e : kCausticEstimators) {
+            if (caustics_.compare[e]) out.add(caustic_layer(e), L * s.keep[e]);
+        }
+    }
+}
+
+void GatheringPass::shade_diffuse_vertex(PathState& s, const LookupVertex& v,
+                                         const VertexSamples& u, PixelSampler& sampler,
+                                         GatherScratch& scratch, PathContributions& out) const {
+    s.looked_up = add_map_caustics(v, s.beta, scratch, out);
+    if (v.diffuse_vertices == 1 && !diagnostics_.empty()) record_diagnostics(v, scratch, out.diag);
+    const PathClass cls = v.diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect;
+    out.add(cls, s.beta * estimate_direct(v, -s.ray.d, u.light_select, u.light, sampler,
+                                          scratch.counters));
+}
+
+bool GatheringPass::continue_path(PathState& s, const LookupVertex& v, const VertexSamples& u,
+                                  bool diffuse_vertex) const {
+    const auto bs = bsdf_sample(v.material, v.wo, u.bsdf_lobe, u.bsdf, TransportMode::Radiance);
+    if (!bs || bs->pdf <= 0.0f || bs->f.is_black()) return false;
+    const Vec3 wi = v.frame.to_world(bs->wi);
+    if (!leaves_on_its_side(-s.ray.d, wi, v.ng, bs->is_transmission())) return false;
+    if (diffuse_vertex) {
+        for (const CausticEstimator e : kCausticEstimators) {
+            s.keep[e] = path_traced_share(s.looked_up, e, v.material, *bs);
+        }
+    }
+    s.beta *= bs->f * (abs_cos_theta(bs->wi) / bs->pdf);
+    if (bs->is_specular()) s.specular_since_diffuse = true;
+    if (bs->is_transmission()) s.eta_scale *= sqr(bs->eta);
+    s.prev_specular = bs->is_specular();
+    s.prev_bsdf_pdf = bs->pdf;
+    s.prev_p = v.si.sp.p;
+    s.ray = scene_.spawn_ray(v.si, wi);
+    // Russian roulette on the throughput (with the radiance scaling by
+    // eta^2 removed, as pbrt-v4 does), after rr_depth scattering events.
+    if (v.events >= config_.rr_depth && !survive_roulette(s.beta * s.eta_scale, u.rr, &s.beta)) {
+        return false;
+    }
+    return s.beta.is_finite();
+}
+
+bool GatheringPass::extend_path(PathState& s, const SurfaceInteraction& si, int depth,
+                                PixelSampler& sampler, GatherScratch& scratch,
+                                PathContributions& out) const {
+    const Material& material = scene_.material_of(si);
+    const Frame frame(si.sp.ns);
+    const Vec3 wo = frame.to_local(-s.ray.d);
+    VertexSamples u;
+    u.light_select = sampler.get1d();
+    u.light = sampler.get2d();
+    u.bsdf_lobe = sampler.get1d();
+    u.bsdf = sampler.get2d();
+    u.rr = sampler.get1d();
+    const bool diffuse_vertex = !is_specular(material);
+    if (diffuse_vertex) {
+        ++s.diffuse_vertices;
+        s.specular_since_diffuse = false;
+    }
+    const LookupVertex v{si, si.sp.ng, frame, wo, material, s.diffuse_vertices, depth + 1,
+                         s.pixel};
+    if (diffuse_vertex) shade_diffuse_vertex(s, v, u, sampler, scratch, out);
+    return continue_path(s, v, u, diffuse_vertex);
+}
+
 PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
                                               GatherScratch& scratch) const {
-    const size_t pixel = static_cast<size_t>(py) * scene_.camera.width + px;
-    RayCounters& counters = scratch.counters;
     PixelSampler sampler(static_cast<uint32_t>(px), static_cast<uint32_t>(py), index, seed_);
     PathContributions out;
     const Vec2 film = Vec2(px, py) + sampler.get2d();
     const Vec2 lens = sampler.get2d();
-    Ray ray = scene_.camera.generate_ray(film, lens);
-
-    Color beta(1.0f);
-    float eta_scale = 1.0f;
-    int diffuse_vertices = 0;          // D vertices so far on the camera path
-    bool specular_since_diffuse = false;
-    bool prev_specular = true;         // the camera counts as a delta "vertex"
-    // Share of the path tracer's caustic kept at the last D vertex, for the
-    // selected estimator and each compared map (path_traced_share).
-    Color keep_selected(1.0f), keep_photon_map(1.0f), keep_illum_map(1.0f);
-    MapLookup lookup;
-    float prev_bsdf_pdf = 0.0f;
-    Vec3 prev_p(0.0f);
-
+    PathState s(scene_.camera.generate_ray(film, lens),
+                static_cast<size_t>(py) * scene_.camera.width + px);
     for (int depth = 0;; ++depth) {
         constexpr float kInfinity = std::numeric_limits<float>::infinity();
-        counters.count(ray.o, ray.d, kInfinity, false, ray.origin_shape);
-        const auto si = scene_.intersect(ray, kInfinity);
+        scratch.counters.count(s.ray.o, s.ray.d, kInfinity, false, s.ray.origin_shape);
+        const auto si = scene_.intersect(s.ray, kInfinity);
         if (!si) break;
-        const Shape& shape = scene_.shapes[si->shape];
-        const Material& material = scene_.materials[shape.material];
-        const Vec3 ng = si->sp.ng;
-
-        beta *= segment_transmittance(material, ray.d, ng, si->t);
-
-        // Emission found by the path (camera ray or BSDF sample).
-        if (shape.light >= 0) {
-            const auto& light = std::get<AreaLight>(scene_.lights[shape.light]);
-            const Color Le = area_light_L(light, ng, -ray.d);
-            if (!Le.is_black()) {
-                float w = 1.0f;
-                if (!prev_specular) {
-                    const float light_pdf =
-                        nee_selection_pmf(static_cast<size_t>(shape.light)) *
-                        pdf_li(scene_.lights[shape.light], scene_.shapes, prev_p, si->sp.p, ng);
-                    w = power_heuristic(prev_bsdf_pdf, light_pdf);
-                }
-                const Color L = beta * Le * w;
-                if (diffuse_vertices == 0) {
-                    out.add(PathClass::Emission, L);
-                } else if (!specular_since_diffuse) {
-                    out.add(diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect, L);
-                } else {
-                    // L S+ D ...: the path tracer's own caustic estimate, kept
-                    // for the part no map covered at that diffuse vertex.
-                    out.add(PathClass::Caustic, L * keep_selected);
-                    if (caustics_.compare_path_traced) out.add(PathClass::CausticPathTraced, L);
-                    if (caustics_.compare_photon_map) {
-                        out.add(PathClass::CausticPhotonMap, L * keep_photon_map);
-                    }
-                    if (caustics_.compare_illum_map) {
-                        out.add(PathClass::CausticIllumMap, L * keep_illum_map);
-                    }
-                }
-            }
-        }
+        s.beta *= segment_transmittance(scene_.material_of(*si), s.ray.d, si->sp.ng, si->t);
+        add_emission(s, *si, out);
         if (depth >= config_.max_depth) break;
-
-        const Frame frame(si->sp.ns);
-        const Vec3 wo = frame.to_local(-ray.d);
-        const float u_light_select = sampler.get1d();
-        const Vec2 u_light = sampler.get2d();
-        const float u_bsdf_lobe = sampler.get1d();
-        const Vec2 u_bsdf = sampler.get2d();
-        const float u_rr = sampler.get1d();
-
-        const bool diffuse_vertex = !is_specular(material);
-        if (diffuse_vertex) {
-            ++diffuse_vertices;
-            specular_since_diffuse = false;
-            const LookupVertex v{*si, ng, frame, wo, material, diffuse_vertices, depth + 1, pixel};
-            lookup = add_map_caustics(v, beta, scratch, out);
-            if (diffuse_vertices == 1 && !diagnostics_.empty()) {
-                record_diagnostics(v, scratch, out.diag);
-            }
-            const PathClass cls = diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect;
-            out.add(cls, beta * estimate_direct(v, -ray.d, u_light_select, u_light, sampler,
-                                                counters));
-        }
-
-        // Continue the path by sampling the BSDF.
-        const auto bs = bsdf_sample(material, wo, u_bsdf_lobe, u_bsdf, TransportMode::Radiance);
-        if (!bs || bs->pdf <= 0.0f || bs->f.is_black()) break;
-        const Vec3 wi = frame.to_world(bs->wi);
-        if (!leaves_on_its_side(-ray.d, wi, ng, bs->is_transmission())) break;
-        if (diffuse_vertex) {
-            keep_selected = path_traced_share(lookup, caustics_.estimator, material, *bs);
-            keep_photon_map = path_traced_share(lookup, CausticEstimator::PhotonMap, material, *bs);
-            keep_illum_map = path_traced_share(lookup, CausticEstimator::IllumMap, material, *bs);
-        }
-        beta *= bs->f * (abs_cos_theta(bs->wi) / bs->pdf);
-        if (bs->is_specular()) {
-            specular_since_diffuse = true;
-        }
-        if (bs->is_transmission()) eta_scale *= sqr(bs->eta);
-        prev_specular = bs->is_specular();
-        prev_bsdf_pdf = bs->pdf;
-        prev_p = si->sp.p;
-        ray = scene_.spawn_ray(*si, wi);
-
-        // Russian roulette on the throughput (with the radiance scaling by
-        // eta^2 removed, as pbrt-v4 does).
-        if (depth + 1 >= config_.rr_depth && !survive_roulette(beta * eta_scale, u_rr, &beta)) break;
-        if (!beta.is_finite()) break;
+        if (!extend_path(s, *si, depth, sampler, scratch, out)) break;
     }
     return out;
 }

@@ -21,6 +21,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,7 @@
 #include "core/toml_reader.h"
 #include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
+#include "passes/caustic_estimators.h"
 #include "passes/film.h"
 #include "passes/ray_counters.h"
 #include "passes/render_control.h"
@@ -46,18 +48,11 @@ struct GatherConfig {
     std::string to_toml() const;
 };
 
-// Estimators of the caustic paths L S+ D.
-enum class CausticEstimator { PathTraced, PhotonMap, IllumMap };
-inline constexpr CausticEstimator kCausticEstimators[] = {
-    CausticEstimator::PhotonMap, CausticEstimator::IllumMap, CausticEstimator::PathTraced};
-const char* estimator_name(CausticEstimator e);
-
 // How the gathering pass obtains caustics. With a map estimator, emission
 // reached from a diffuse vertex through specular vertices is not counted by
 // the path tracer at the vertices where the map is looked up: the map holds
 // exactly those paths (L S+ D). Compared estimators go into their own layers
-// (PathClass::CausticPhotonMap, CausticIllumMap, CausticPathTraced) on the
-// same camera paths.
+// (caustic_layer in passes/film.h) on the same camera paths.
 //
 // The photon map's depth budget: by default a lookup uses every stored photon
 // (the photon paths have their own budget, shoot.max_depth bounces). With
@@ -71,9 +66,7 @@ struct CausticSetup {
     CausticEstimator estimator = CausticEstimator::PathTraced;
     bool lookup_all = true;  // look the map up at every diffuse vertex, else the first only
     bool path_depth_budget = false;  // photon map: photon bounces <= max_depth - camera depth
-    bool compare_photon_map = false;
-    bool compare_illum_map = false;
-    bool compare_path_traced = false;
+    EstimatorSet compare;  // the estimators computed alongside, into their own layers
     const PhotonMap* photon_map = nullptr;
     PhotonMapConfig photon_map_config;
     const IlluminationMaps* illum_maps = nullptr;
@@ -84,12 +77,10 @@ struct CausticSetup {
     const std::vector<float>* pixel_radius = nullptr;
     float deep_radius = 0.0f;
 
-    bool uses_photon_map() const {
-        return estimator == CausticEstimator::PhotonMap || compare_photon_map;
-    }
-    bool uses_illum_maps() const {
-        return estimator == CausticEstimator::IllumMap || compare_illum_map;
-    }
+    // The selected or a compared estimator.
+    bool uses(CausticEstimator e) const { return estimator == e || compare[e]; }
+    // Some estimator used looks cache c up.
+    bool uses(CausticCache c) const;
     // The comparison layers this setup fills.
     std::vector<PathClass> extra_layers() const;
 };
@@ -128,15 +119,14 @@ public:
     PathContributions sample_pixel(int px, int py, uint32_t index, GatherScratch& scratch) const;
 
 private:
+    // One camera path as it is traced (gathering_pass.cpp).
+    struct PathState;
+    // The sample dimensions every path vertex draws, in order.
+    struct VertexSamples;
+
     bool shadow_ray_blocked(const SurfaceInteraction& si, const LightLiSample& ls,
                             RayCounters& counters) const;
-    // Which maps were looked up at a diffuse vertex.
-    struct MapLookup {
-        bool photon_map = false;
-        bool illum_map = false;
-    };
-    // The caustic from the maps at a diffuse vertex, into the selected and
-    // the compared layers.
+    // A path vertex at a surface, with what lookups and shading there need.
     struct LookupVertex {
         const SurfaceInteraction& si;
         const Vec3& ng;
@@ -147,8 +137,32 @@ private:
         int events;            // scattering events up to this vertex, itself included
         size_t pixel;          // y * width + x
     };
-    MapLookup add_map_caustics(const LookupVertex& v, const Color& beta, GatherScratch& scratch,
-                               PathContributions& out) const;
+    // Emission that the path reached (camera ray or BSDF sample), into its
+    // path class.
+    void add_emission(const PathState& s, const SurfaceInteraction& si,
+                      PathContributions& out) const;
+    // Scatters the path at its current vertex: the lookups and next-event
+    // estimation at a diffuse vertex, then the BSDF sample. False when the
+    // path ends there.
+    bool extend_path(PathState& s, const SurfaceInteraction& si, int depth,
+                     PixelSampler& sampler, GatherScratch& scratch, PathContributions& out) const;
+    void shade_diffuse_vertex(PathState& s, const LookupVertex& v, const VertexSamples& u,
+                              PixelSampler& sampler, GatherScratch& scratch,
+                              PathContributions& out) const;
+    // Continues the path by sampling the BSDF, with Russian roulette.
+    bool continue_path(PathState& s, const LookupVertex& v, const VertexSamples& u,
+                       bool diffuse_vertex) const;
+    // The caustic from the caches at a diffuse vertex, into the selected and
+    // the compared layers; returns the estimators whose cache was looked up.
+    EstimatorSet add_map_caustics(const LookupVertex& v, const Color& beta,
+                                  GatherScratch& scratch, PathContributions& out) const;
+    // One estimator's cache lookup, times beta; nullopt for no lookup (no
+    // cache, or a depth budget that leaves no photon).
+    std::optional<Color> map_caustic(CausticCache cache, const LookupVertex& v, const Color& beta,
+                                     GatherScratch& scratch, SampleDiagnostics& diag) const;
+    std::optional<Color> photon_map_caustic(const LookupVertex& v, const Color& beta,
+                                            GatherScratch& scratch, SampleDiagnostics& diag) const;
+    Color illum_map_caustic(const LookupVertex& v, const Color& beta) const;
     // Next-event estimation at a diffuse vertex: with at most
     // kEveryLightLimit lights one sample of each, so that a bright small
     // light is not starved by a faint large one; with more, one light
@@ -163,8 +177,8 @@ private:
     // The diagnostic layers' values at the first diffuse vertex.
     void record_diagnostics(const LookupVertex& v, GatherScratch& scratch,
                             SampleDiagnostics& diag) const;
-    Color path_traced_share(const MapLookup& lookup, CausticEstimator e, const Material& material,
-                            const BsdfSample& bs) const;
+    Color path_traced_share(const EstimatorSet& looked_up, CausticEstimator e,
+                            const Material& material, const BsdfSample& bs) const;
     const Scene& scene_;
     GatherConfig config_;
     CausticSetup caustics_;

@@ -106,12 +106,12 @@ bool CausticConfig::compares(CausticEstimator e) const {
     return std::find(compare.begin(), compare.end(), e) != compare.end();
 }
 
-bool CausticConfig::needs_illum_maps() const {
-    return estimator == CausticEstimator::IllumMap || compares(CausticEstimator::IllumMap);
-}
-
-bool CausticConfig::needs_photon_map() const {
-    return estimator == CausticEstimator::PhotonMap || compares(CausticEstimator::PhotonMap);
+bool CausticConfig::needs(CausticCache c) const {
+    if (estimator_info(estimator).cache == c) return true;
+    for (const CausticEstimator e : compare) {
+        if (estimator_info(e).cache == c) return true;
+    }
+    return false;
 }
 
 namespace {

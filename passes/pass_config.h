@@ -61,11 +61,12 @@ struct CausticConfig {
 
     void parse(const TomlTable& t);
     std::string to_toml() const;
-    // True when the selected or a compared estimator needs the photon map.
-    bool needs_photon_map() const;
-    bool needs_illum_maps() const;
+    // True when the selected or a compared estimator looks cache c up.
+    bool needs(CausticCache c) const;
     // Either map: the shooting pass runs.
-    bool needs_photons() const { return needs_photon_map() || needs_illum_maps(); }
+    bool needs_photons() const {
+        return needs(CausticCache::PhotonMap) || needs(CausticCache::IllumMaps);
+    }
     bool compares(CausticEstimator e) const;
 };
 

@@ -62,7 +62,7 @@ void log_caches(const CausticCaches& c) {
 // Said before the shooting pass, which may take minutes, so that its start
 // is visible (and an interrupt can be aimed at it).
 void log_shooting_start(const Scene& scene, const PassConfig& config) {
-    if ((wants_photon_map(config) || wants_illum_maps(config)) && scene.has_specular_shape()) {
+    if (wants_photons(config) && scene.has_specular_shape()) {
         log_info("shoot: tracing " + std::to_string(config.shoot.photons) + " photon paths");
     }
 }
@@ -336,8 +336,7 @@ uint64_t render_buffer_bytes(int width, int height, const PassConfig& config) {
     // estimators and the diagnostics, 3 floats each, and one more layer's
     // worth for a preview's percentile copy.
     uint64_t layers = 1 + kCombinedClassCount + 1;
-    for (const CausticEstimator e :
-         {CausticEstimator::PhotonMap, CausticEstimator::IllumMap, CausticEstimator::PathTraced}) {
+    for (const CausticEstimator e : kCausticEstimators) {
         if (config.caustic.compares(e)) ++layers;
     }
     for (const Diagnostic diag : kDiagnostics) layers += d.has(diag) ? 1 : 0;

@@ -157,7 +157,7 @@ TEST(Caustics, PhotonMapAndPathTracingPartitionTheSamePaths) {
     const PhotonMap map(photons);
     CausticSetup setup;
     setup.estimator = CausticEstimator::PhotonMap;
-    setup.compare_path_traced = true;
+    setup.compare[CausticEstimator::PathTraced] = true;
     setup.photon_map = &map;
     setup.photon_map_config.k = 64;
     setup.photon_map_config.max_radius = 0.03f;
@@ -165,7 +165,7 @@ TEST(Caustics, PhotonMapAndPathTracingPartitionTheSamePaths) {
     GatherConfig config;
     const auto est = estimate_region(scene, config, 0, 0, 16, 16, 512, 9, -1, setup);
     const double pm = est.of(PathClass::Caustic).mean;
-    const double pt = est.of(PathClass::CausticPathTraced).mean;
+    const double pt = est.of(caustic_layer(CausticEstimator::PathTraced)).mean;
     ASSERT_GT(pm, 0.0);
     // Paired per-sample difference: its standard error covers both
     // estimators' noise. The kernel-bias bound: blurring by r <= 0.03 moves
@@ -193,7 +193,7 @@ TEST(Caustics, PathDepthBudgetMatchesTheTruncatedPathTracer) {
     const PhotonMap map(photons);
     CausticSetup setup;
     setup.estimator = CausticEstimator::PhotonMap;
-    setup.compare_path_traced = true;
+    setup.compare[CausticEstimator::PathTraced] = true;
     setup.photon_map = &map;
     setup.photon_map_config.k = 64;
     setup.photon_map_config.max_radius = 0.03f;
@@ -205,7 +205,7 @@ TEST(Caustics, PathDepthBudgetMatchesTheTruncatedPathTracer) {
         setup.path_depth_budget = budget;
         const auto est = estimate_region(scene, config, 0, 0, 16, 16, 1024, 9, -1, setup);
         mean[budget] = est.of(PathClass::Caustic).mean;
-        pt[budget] = est.of(PathClass::CausticPathTraced).mean;
+        pt[budget] = est.of(caustic_layer(CausticEstimator::PathTraced)).mean;
         se[budget] = est.caustic_minus_path_traced.standard_error();
     }
     std::printf("max_depth %d: photon map %.5g with the path's budget, %.5g without; path traced "
@@ -241,13 +241,13 @@ TEST_P(IllumMapPartition, AgreesWithPathTracingOnTheSamePaths) {
     const IlluminationMaps maps(scene, photons, im);
     CausticSetup setup;
     setup.estimator = CausticEstimator::IllumMap;
-    setup.compare_path_traced = true;
+    setup.compare[CausticEstimator::PathTraced] = true;
     setup.illum_maps = &maps;
     setup.lookup_all = false;
     GatherConfig config;
     const auto est = estimate_region(scene, config, 0, 0, 16, 16, 512, 9, -1, setup);
     const double im_mean = est.of(PathClass::Caustic).mean;
-    const double pt = est.of(PathClass::CausticPathTraced).mean;
+    const double pt = est.of(caustic_layer(CausticEstimator::PathTraced)).mean;
     ASSERT_GT(im_mean, 0.0);
     // As for the photon map: paired standard error plus a 1 % kernel-bias
     // bound (r = 0.03 on a caustic of width ~0.3).
@@ -278,8 +278,8 @@ TEST(Caustics, MapRendersAreDeterministicAcrossThreadCounts) {
             const IlluminationMaps maps(scene, photons, im);
             CausticSetup setup;
             setup.estimator = CausticEstimator::PhotonMap;
-            setup.compare_path_traced = true;
-            setup.compare_illum_map = true;
+            setup.compare[CausticEstimator::PathTraced] = true;
+            setup.compare[CausticEstimator::IllumMap] = true;
             setup.photon_map = &map;
             setup.illum_maps = &maps;
             GatherConfig config;

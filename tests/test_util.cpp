@@ -64,9 +64,11 @@ RegionEstimate estimate_region(const Scene& scene, const GatherConfig& config, i
                 for (int k = 0; k < kPathClassCount; ++k) est.per_class[k].add(value(c.L[k]));
                 const double caustic = value(c.L[static_cast<int>(PathClass::Caustic)]);
                 est.caustic_minus_photon_map.add(
-                    caustic - value(c.L[static_cast<int>(PathClass::CausticPhotonMap)]));
+                    caustic -
+                    value(c.L[static_cast<int>(caustic_layer(CausticEstimator::PhotonMap))]));
                 est.caustic_minus_path_traced.add(
-                    caustic - value(c.L[static_cast<int>(PathClass::CausticPathTraced)]));
+                    caustic -
+                    value(c.L[static_cast<int>(caustic_layer(CausticEstimator::PathTraced))]));
             }
         }
     });

@@ -164,11 +164,12 @@ void check_rendered_flux(const DeltaLightCase& c, const Scene& scene, double im_
     for (int y = 0; y < cam.height; ++y) {
         for (int x = 0; x < cam.width; ++x) {
             im_render += to_flux * r.film.mean(PathClass::Caustic, x, y).luminance();
-            pm_render += to_flux * r.film.mean(PathClass::CausticPhotonMap, x, y).luminance();
+            pm_render +=
+                to_flux * r.film.mean(caustic_layer(CausticEstimator::PhotonMap), x, y).luminance();
             const size_t i = 3 * (static_cast<size_t>(y) * cam.width + x);
             var_sum +=
                 Color(variance->rgb[i], variance->rgb[i + 1], variance->rgb[i + 2]).luminance();
-            EXPECT_EQ(r.film.mean(PathClass::CausticPathTraced, x, y), Color(0.0f))
+            EXPECT_EQ(r.film.mean(caustic_layer(CausticEstimator::PathTraced), x, y), Color(0.0f))
                 << "pixel " << x << ", " << y;
         }
     }

@@ -73,7 +73,7 @@ void check_render_from_behind(const Scene& scene) {
     for (int y = 0; y < r.film.height(); ++y) {
         for (int x = 0; x < r.film.width(); ++x) {
             rendered += r.film.mean(PathClass::Caustic, x, y).luminance() +
-                        r.film.mean(PathClass::CausticIllumMap, x, y).luminance();
+                        r.film.mean(caustic_layer(CausticEstimator::IllumMap), x, y).luminance();
         }
     }
     std::printf("rendered caustic of the dark face (both maps): %.17g\n", rendered);

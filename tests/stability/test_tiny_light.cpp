@@ -131,7 +131,7 @@ Row measure_radius(size_t i) {
         films.push_back(std::move(r.film));
     }
     row.pm = pixel_variance(films, PathClass::Caustic);
-    row.im = pixel_variance(films, PathClass::CausticIllumMap);
+    row.im = pixel_variance(films, caustic_layer(CausticEstimator::IllumMap));
     return row;
 }
 
