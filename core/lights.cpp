@@ -3,14 +3,14 @@
 #include <limits>
 #include <sstream>
 
-#include "core/scene.h"
+#include "core/sampling.h"
 
 namespace caustica {
 
 namespace {
 
-const ShapeGeometry& geometry_of(const AreaLight& l, const Scene& scene) {
-    return scene.shapes[l.shape].geometry;
+const ShapeGeometry& geometry_of(const AreaLight& l, std::span<const Shape> shapes) {
+    return shapes[l.shape].geometry;
 }
 
 float spot_falloff(const SpotLight& l, float cos_theta) {
@@ -36,10 +36,8 @@ std::optional<LightLiSample> sample_sphere_cone(const AreaLight& l, const Sphere
     if (!sphere_cone_samplable(d2, r2)) return std::nullopt;
     const float sin2_max = r2 / d2;
     const float sin_max = std::sqrt(sin2_max);
-    const float one_minus_cos_max = sin2_max / (1.0f + safe_sqrt(1.0f - sin2_max));
-    const float one_minus_cos = u.x * one_minus_cos_max;
-    const float cos_theta = 1.0f - one_minus_cos;
-    const float sin2_theta = one_minus_cos * (2.0f - one_minus_cos);
+    const float one_minus_cos_max = subtended_cone_one_minus_cos(sin2_max);
+    const auto [cos_theta, sin2_theta] = sample_cone_angle(u.x, one_minus_cos_max);
     // The point on the sphere seen along the sampled direction, from the
     // angle alpha at the centre between the normal there and the direction
     // to ref (pbrt-v4, "Sampling Spheres"): no ray-sphere intersection.
@@ -55,14 +53,14 @@ std::optional<LightLiSample> sample_sphere_cone(const AreaLight& l, const Sphere
     ls.distance = glm::length(to_light);
     ls.wi = to_light / ls.distance;
     const Vec3 wi = ls.wi;
-    ls.pdf = 1.0f / (2.0f * kPi * one_minus_cos_max);
+    ls.pdf = cone_pdf(one_minus_cos_max);
     ls.Li = area_light_L(l, n, -wi);
     return ls;
 }
 
-std::optional<LightLiSample> sample_area_light(const AreaLight& l, const Scene& scene,
+std::optional<LightLiSample> sample_area_light(const AreaLight& l, std::span<const Shape> shapes,
                                                const Vec3& ref, float uc, Vec2 u) {
-    const ShapeGeometry& g = geometry_of(l, scene);
+    const ShapeGeometry& g = geometry_of(l, shapes);
     if (const auto* s = std::get_if<SphereGeometry>(&g)) {
         if (auto ls = sample_sphere_cone(l, *s, ref, u)) return ls;
     }
@@ -120,13 +118,13 @@ Color delta_intensity(const Light& light, const Vec3& w) {
         light);
 }
 
-Color light_power(const Light& light, const Scene& scene) {
+Color light_power(const Light& light, std::span<const Shape> shapes) {
     return std::visit(
         [&](const auto& l) -> Color {
             using T = std::decay_t<decltype(l)>;
             if constexpr (std::is_same_v<T, AreaLight>) {
                 // Phi = L pi A per emitting side (Lambertian).
-                return l.L * (kPi * shape_area(geometry_of(l, scene)) * (l.two_sided ? 2.f : 1.f));
+                return l.L * (kPi * shape_area(geometry_of(l, shapes)) * (l.two_sided ? 2.f : 1.f));
             } else if constexpr (std::is_same_v<T, PointLight>) {
                 return l.I * (4.0f * kPi);
             } else if constexpr (std::is_same_v<T, SpotLight>) {
@@ -141,13 +139,13 @@ Color light_power(const Light& light, const Scene& scene) {
         light);
 }
 
-std::optional<LightLiSample> sample_li(const Light& light, const Scene& scene, const Vec3& ref,
-                                       float uc, Vec2 u) {
+std::optional<LightLiSample> sample_li(const Light& light, std::span<const Shape> shapes,
+                                       const Vec3& ref, float uc, Vec2 u) {
     return std::visit(
         [&](const auto& l) -> std::optional<LightLiSample> {
             using T = std::decay_t<decltype(l)>;
             if constexpr (std::is_same_v<T, AreaLight>) {
-                return sample_area_light(l, scene, ref, uc, u);
+                return sample_area_light(l, shapes, ref, uc, u);
             } else {
                 LightLiSample ls = delta_sample(l.position, ref, Color(1.0f));
                 ls.Li *= delta_intensity(light, -ls.wi);
@@ -157,15 +155,18 @@ std::optional<LightLiSample> sample_li(const Light& light, const Scene& scene, c
         light);
 }
 
-float pdf_li(const Light& light, const Scene& scene, const Vec3& ref, const Vec3& p_light,
-             const Vec3& n_light) {
+float pdf_li(const Light& light, std::span<const Shape> shapes, const Vec3& ref,
+             const Vec3& p_light, const Vec3& n_light) {
     const auto* l = std::get_if<AreaLight>(&light);
     if (!l) return 0.0f;
-    const ShapeGeometry& g = geometry_of(*l, scene);
+    const ShapeGeometry& g = geometry_of(*l, shapes);
     if (const auto* s = std::get_if<SphereGeometry>(&g)) {
         const float d2 = glm::dot(s->center - ref, s->center - ref);
         const float r2 = s->radius * s->radius;
         if (sphere_cone_samplable(d2, r2)) {
+            // cone_pdf(subtended_cone_one_minus_cos(sin2_max)), as sample_li
+            // gives it, up to the rounding of this order of operations, which
+            // the renders keep.
             const float sin2_max = r2 / d2;
             return 1.0f / (2.0f * kPi * sin2_max / (1.0f + safe_sqrt(1.0f - sin2_max)));
         }
@@ -177,14 +178,14 @@ float pdf_li(const Light& light, const Scene& scene, const Vec3& ref, const Vec3
     return dist2 / (cos_light * shape_area(g));
 }
 
-std::optional<LightLeSample> sample_le(const Light& light, const Scene& scene, float uc, Vec2 u_pos,
-                                       Vec2 u_dir) {
+std::optional<LightLeSample> sample_le(const Light& light, std::span<const Shape> shapes, float uc,
+                                       Vec2 u_pos, Vec2 u_dir) {
     return std::visit(
         [&](const auto& l) -> std::optional<LightLeSample> {
             using T = std::decay_t<decltype(l)>;
             LightLeSample s;
             if constexpr (std::is_same_v<T, AreaLight>) {
-                const AreaSample as = sample_area(geometry_of(l, scene), uc, u_pos);
+                const AreaSample as = sample_area(geometry_of(l, shapes), uc, u_pos);
                 Vec3 n = as.n;
                 float sides = 1.0f;
                 if (l.two_sided) {
@@ -210,10 +211,10 @@ std::optional<LightLeSample> sample_le(const Light& light, const Scene& scene, f
                 s.weight = l.I * (4.0f * kPi);
             } else if constexpr (std::is_same_v<T, SpotLight>) {
                 s.origin = l.position;
-                const Vec3 local = sample_uniform_cone(u_dir, l.cos_outer);
+                const Vec3 local = sample_cone(u_dir, 1.0f - l.cos_outer);
                 s.direction = l.frame.to_world(local);
                 s.normal = s.direction;
-                s.weight = l.I * (spot_falloff(l, local.z) / uniform_cone_pdf(l.cos_outer));
+                s.weight = l.I * (spot_falloff(l, local.z) / cone_pdf(1.0f - l.cos_outer));
             } else {
                 float pdf = 0.0f;
                 const Vec3 local = l.distribution->sample(u_dir, &pdf);
@@ -228,14 +229,14 @@ std::optional<LightLeSample> sample_le(const Light& light, const Scene& scene, f
         light);
 }
 
-LightPositionSample sample_le_position(const Light& light, const Scene& scene, float uc,
+LightPositionSample sample_le_position(const Light& light, std::span<const Shape> shapes, float uc,
                                        Vec2 u_pos) {
     return std::visit(
         [&](const auto& l) -> LightPositionSample {
             using T = std::decay_t<decltype(l)>;
             LightPositionSample ps;
             if constexpr (std::is_same_v<T, AreaLight>) {
-                const AreaSample as = sample_area(geometry_of(l, scene), uc, u_pos);
+                const AreaSample as = sample_area(geometry_of(l, shapes), uc, u_pos);
                 ps.p = as.p;
                 ps.n = as.n;
                 ps.pdf_area = as.pdf_area;

@@ -20,9 +20,8 @@
 //   max_depth = 10
 #pragma once
 
-#include <atomic>
 #include <cstdint>
-#include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,7 +30,10 @@
 #include "core/toml_reader.h"
 #include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
+#include "passes/caustic_estimators.h"
 #include "passes/film.h"
+#include "passes/ray_counters.h"
+#include "passes/render_control.h"
 
 namespace caustica {
 
@@ -46,18 +48,11 @@ struct GatherConfig {
     std::string to_toml() const;
 };
 
-// Estimators of the caustic paths L S+ D.
-enum class CausticEstimator { PathTraced, PhotonMap, IllumMap };
-inline constexpr CausticEstimator kCausticEstimators[] = {
-    CausticEstimator::PhotonMap, CausticEstimator::IllumMap, CausticEstimator::PathTraced};
-const char* estimator_name(CausticEstimator e);
-
 // How the gathering pass obtains caustics. With a map estimator, emission
 // reached from a diffuse vertex through specular vertices is not counted by
 // the path tracer at the vertices where the map is looked up: the map holds
 // exactly those paths (L S+ D). Compared estimators go into their own layers
-// (PathClass::CausticPhotonMap, CausticIllumMap, CausticPathTraced) on the
-// same camera paths.
+// (caustic_layer in passes/film.h) on the same camera paths.
 //
 // The photon map's depth budget: by default a lookup uses every stored photon
 // (the photon paths have their own budget, shoot.max_depth bounces). With
@@ -71,9 +66,7 @@ struct CausticSetup {
     CausticEstimator estimator = CausticEstimator::PathTraced;
     bool lookup_all = true;  // look the map up at every diffuse vertex, else the first only
     bool path_depth_budget = false;  // photon map: photon bounces <= max_depth - camera depth
-    bool compare_photon_map = false;
-    bool compare_illum_map = false;
-    bool compare_path_traced = false;
+    EstimatorSet compare;  // the estimators computed alongside, into their own layers
     const PhotonMap* photon_map = nullptr;
     PhotonMapConfig photon_map_config;
     const IlluminationMaps* illum_maps = nullptr;
@@ -84,48 +77,12 @@ struct CausticSetup {
     const std::vector<float>* pixel_radius = nullptr;
     float deep_radius = 0.0f;
 
-    bool uses_photon_map() const {
-        return estimator == CausticEstimator::PhotonMap || compare_photon_map;
-    }
-    bool uses_illum_maps() const {
-        return estimator == CausticEstimator::IllumMap || compare_illum_map;
-    }
+    // The selected or a compared estimator.
+    bool uses(CausticEstimator e) const { return estimator == e || compare[e]; }
+    // Some estimator used looks cache c up.
+    bool uses(CausticCache c) const;
     // The comparison layers this setup fills.
     std::vector<PathClass> extra_layers() const;
-};
-
-// How long to run and how to report, set by the command line.
-struct RenderControl {
-    double time_limit_seconds = 0.0;  // > 0: sample passes until the time is spent
-    // The sample passes to render: indices first_pass, first_pass + 1, ...;
-    // pass_count 0 means gather.spp (or, time-limited, until the time is spent).
-    int first_pass = 0;
-    int pass_count = 0;
-    const std::atomic<bool>* interrupt = nullptr;
-    // Called after each sample pass with (passes done, planned passes or 0
-    // when time-limited, elapsed seconds, fraction done in [0, 1]).
-    std::function<void(int, int, double, double)> progress;
-};
-
-// A ray as the gathering pass traced it, for replaying through the bare ray
-// engine in `caustica bench`.
-struct RecordedRay {
-    Vec3 o, d;
-    float tmax;
-    bool shadow;
-    uint32_t origin_shape;  // Ray::origin_shape
-};
-
-// Per-task ray counters; `record` is null except when benchmarking.
-struct RayCounters {
-    uint64_t rays = 0;
-    uint64_t shadow_rays = 0;
-    std::vector<RecordedRay>* record = nullptr;
-    void count(const Vec3& o, const Vec3& d, float tmax, bool shadow, uint32_t origin_shape) {
-        ++rays;
-        shadow_rays += shadow;
-        if (record) record->push_back({o, d, tmax, shadow, origin_shape});
-    }
 };
 
 // What one task reuses across camera samples: counters and query buffers.
@@ -162,15 +119,14 @@ public:
     PathContributions sample_pixel(int px, int py, uint32_t index, GatherScratch& scratch) const;
 
 private:
+    // One camera path as it is traced (gathering_pass.cpp).
+    struct PathState;
+    // The sample dimensions every path vertex draws, in order.
+    struct VertexSamples;
+
     bool shadow_ray_blocked(const SurfaceInteraction& si, const LightLiSample& ls,
                             RayCounters& counters) const;
-    // Which maps were looked up at a diffuse vertex.
-    struct MapLookup {
-        bool photon_map = false;
-        bool illum_map = false;
-    };
-    // The caustic from the maps at a diffuse vertex, into the selected and
-    // the compared layers.
+    // A path vertex at a surface, with what lookups and shading there need.
     struct LookupVertex {
         const SurfaceInteraction& si;
         const Vec3& ng;
@@ -181,8 +137,32 @@ private:
         int events;            // scattering events up to this vertex, itself included
         size_t pixel;          // y * width + x
     };
-    MapLookup add_map_caustics(const LookupVertex& v, const Color& beta, GatherScratch& scratch,
-                               PathContributions& out) const;
+    // Emission that the path reached (camera ray or BSDF sample), into its
+    // path class.
+    void add_emission(const PathState& s, const SurfaceInteraction& si,
+                      PathContributions& out) const;
+    // Scatters the path at its current vertex: the lookups and next-event
+    // estimation at a diffuse vertex, then the BSDF sample. False when the
+    // path ends there.
+    bool extend_path(PathState& s, const SurfaceInteraction& si, int depth,
+                     PixelSampler& sampler, GatherScratch& scratch, PathContributions& out) const;
+    void shade_diffuse_vertex(PathState& s, const LookupVertex& v, const VertexSamples& u,
+                              PixelSampler& sampler, GatherScratch& scratch,
+                              PathContributions& out) const;
+    // Continues the path by sampling the BSDF, with Russian roulette.
+    bool continue_path(PathState& s, const LookupVertex& v, const VertexSamples& u,
+                       bool diffuse_vertex) const;
+    // The caustic from the caches at a diffuse vertex, into the selected and
+    // the compared layers; returns the estimators whose cache was looked up.
+    EstimatorSet add_map_caustics(const LookupVertex& v, const Color& beta,
+                                  GatherScratch& scratch, PathContributions& out) const;
+    // One estimator's cache lookup, times beta; nullopt for no lookup (no
+    // cache, or a depth budget that leaves no photon).
+    std::optional<Color> map_caustic(CausticCache cache, const LookupVertex& v, const Color& beta,
+                                     GatherScratch& scratch, SampleDiagnostics& diag) const;
+    std::optional<Color> photon_map_caustic(const LookupVertex& v, const Color& beta,
+                                            GatherScratch& scratch, SampleDiagnostics& diag) const;
+    Color illum_map_caustic(const LookupVertex& v, const Color& beta) const;
     // Next-event estimation at a diffuse vertex: with at most
     // kEveryLightLimit lights one sample of each, so that a bright small
     // light is not starved by a faint large one; with more, one light
@@ -197,8 +177,8 @@ private:
     // The diagnostic layers' values at the first diffuse vertex.
     void record_diagnostics(const LookupVertex& v, GatherScratch& scratch,
                             SampleDiagnostics& diag) const;
-    Color path_traced_share(const MapLookup& lookup, CausticEstimator e, const Material& material,
-                            const BsdfSample& bs) const;
+    Color path_traced_share(const EstimatorSet& looked_up, CausticEstimator e,
+                            const Material& material, const BsdfSample& bs) const;
     const Scene& scene_;
     GatherConfig config_;
     CausticSetup caustics_;
