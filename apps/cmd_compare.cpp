@@ -54,6 +54,8 @@ LayeredImage load(const std::string& path) {
     LayeredImage image;
     try {
         image = read_image(path);
+    } catch (const InputError&) {
+        throw;  // names the file already
     } catch (const std::runtime_error& e) {
         // read_image's message names the path again; keep only its detail.
         std::string detail = e.what();

@@ -18,6 +18,7 @@
 #include "apps/progress.h"
 #include "apps/render_output.h"
 #include "core/error.h"
+#include "core/file_read.h"
 #include "core/log.h"
 #include "core/scene_loader.h"
 #include "core/toml_reader.h"
@@ -45,12 +46,6 @@ void scale_resolution(Camera& camera, double scale) {
     camera.width = std::max(1, static_cast<int>(std::lround(camera.width * scale)));
     camera.height = std::max(1, static_cast<int>(std::lround(camera.height * scale)));
     camera.prepare();
-}
-
-uint64_t physical_memory_bytes() {
-    const long pages = ::sysconf(_SC_PHYS_PAGES);
-    const long page_size = ::sysconf(_SC_PAGESIZE);
-    return pages > 0 && page_size > 0 ? uint64_t(pages) * uint64_t(page_size) : 0;
 }
 
 std::string gibibytes(uint64_t bytes) {

@@ -15,6 +15,11 @@ namespace caustica {
 // are small; 64 MiB leaves room for any real one.
 inline constexpr uint64_t kMaxTextInputBytes = uint64_t(64) << 20;
 
+// The machine's physical memory in bytes (0 when the system does not say):
+// inputs that declare their own size (meshes, images) are refused up front
+// when they could not fit in it.
+uint64_t physical_memory_bytes();
+
 // Throws InputError(path, 0, "", ...) unless `path` names an existing regular
 // file (after following symlinks); `what` says what the file is for in the
 // message ("scene file", "IES file").

@@ -26,12 +26,16 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <limits>
 #include <mutex>
 #include <stdexcept>
 #include <string_view>
+
+#include "core/error.h"
+#include "core/file_read.h"
 
 namespace caustica {
 
@@ -354,9 +358,44 @@ void write_exr(const std::string& path, const LayeredImage& image,
     stage_exr(path, image, attributes)->commit();
 }
 
+namespace {
+
+// An image file declares its own size: refuse, before anything is allocated,
+// one whose pixels could not fit in half the physical memory (a 1 KB file
+// may claim 100000 x 100000 pixels). Counted in double: the product of
+// declared sizes may not fit in 64 bits.
+void check_declared_size(const std::string& path, OIIO::ImageInput& in) {
+    double bytes = 0.0;
+    for (int subimage = 0; in.seek_subimage(subimage, 0); ++subimage) {
+        const OIIO::ImageSpec& spec = in.spec();
+        if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) {
+            throw InputError(path, 0, "", "the image declares an empty size (" +
+                                              std::to_string(spec.width) + "x" +
+                                              std::to_string(spec.height) + ")");
+        }
+        // The channels as read, and as many again for the RGB layers made of them.
+        bytes += 2.0 * double(spec.width) * double(spec.height) * double(spec.nchannels) *
+                 sizeof(float);
+    }
+    const uint64_t memory = physical_memory_bytes();
+    const double budget = memory > 0 ? double(memory) / 2.0 : double(uint64_t(1) << 34);
+    if (bytes > budget) {
+        char text[160];
+        std::snprintf(text, sizeof text,
+                      "the image's declared size needs about %.1f GiB to read, more than the "
+                      "%.1f GiB an input may take (half the physical memory)",
+                      bytes / double(1ull << 30), budget / double(1ull << 30));
+        throw InputError(path, 0, "", text);
+    }
+    in.seek_subimage(0, 0);
+}
+
+}  // namespace
+
 LayeredImage read_image(const std::string& path) {
     std::unique_ptr<OIIO::ImageInput> in = OIIO::ImageInput::open(path);
     if (!in) fail("cannot read image", path, oiio_error(in.get()));
+    check_declared_size(path, *in);
     LayeredImage image;
     image.width = in->spec().width;
     image.height = in->spec().height;

@@ -39,9 +39,8 @@ MeshFormat format_of(const std::string& path) {
 
 // What one mesh may take: half the physical memory, the file included.
 uint64_t mesh_memory_budget() {
-    const long pages = ::sysconf(_SC_PHYS_PAGES), page_size = ::sysconf(_SC_PAGESIZE);
-    if (pages <= 0 || page_size <= 0) return uint64_t(1) << 34;  // unknown: 16 GiB
-    return uint64_t(pages) * uint64_t(page_size) / 2;
+    const uint64_t memory = physical_memory_bytes();
+    return memory > 0 ? memory / 2 : uint64_t(1) << 34;  // unknown: 16 GiB
 }
 
 // Per-vertex normals and UVs are kept only when all of them are usable.

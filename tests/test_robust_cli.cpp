@@ -17,6 +17,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/error.h"
+#include "core/file_read.h"
 #include "core/image_io.h"
 #include "tests/test_util.h"
 
@@ -540,6 +542,28 @@ TEST(CompareInput, RefusesSpecialFilesWithoutBlocking) {
         const RunResult r = run("compare " + c.args);
         EXPECT_EQ(r.status, 2) << c.args << "\n" << r.output;
         EXPECT_TRUE(contains(r.output, c.expect)) << c.args << "\n" << r.output;
+    }
+}
+
+// An image file declares its own size; a 1 KB file claiming 10^10 pixels
+// used to be allocated (bad_alloc, or the machine pushed into swap).
+TEST(CompareInput, RefusesADeclaredSizeThatCannotFitInMemory) {
+    if (physical_memory_bytes() > (uint64_t(400) << 30)) GTEST_SKIP() << "447 GiB would fit here";
+    TempDir dir;
+    const std::string good = write_image(dir, "good.exr", {layer_of("", 0.5f)});
+    const std::string huge =
+        dir.write("huge.pfm", "PF\n100000 100000\n-1.0\n" + std::string(1000, '\0'));
+    const RunResult r = run("compare " + huge + " " + good);
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_TRUE(contains(r.output, huge + ": the image's declared size needs about 223.5 GiB to "
+                                          "read, more than the"))
+        << r.output;
+    // In process too: read_image refuses it before allocating.
+    try {
+        read_image(huge);
+        ADD_FAILURE() << "read_image accepted " << huge;
+    } catch (const InputError& e) {
+        EXPECT_TRUE(contains(e.what(), "half the physical memory")) << e.what();
     }
 }
 
