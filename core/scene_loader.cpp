@@ -96,7 +96,7 @@ Vec3 checked_point(const TomlTable& t, std::string_view key, const DVec3& p,
 
 Vec3 required_point(const TomlTable& t, std::string_view key) {
     const auto p = dvec3(t, key);
-    if (!p) t.fail_missing(key, "is required (an array of 3 numbers)");
+    if (!p) t.fail(key, "is required (an array of 3 numbers)");
     return checked_point(t, key, *p);
 }
 
@@ -264,7 +264,7 @@ Material parse_material(const TomlTable& t) {
         } else {
             const auto eta = float_color(t, "eta");
             const auto k = float_color(t, "k");
-            if (!eta || !k) t.fail_missing(eta ? "k" : "eta", "eta and k are both required");
+            if (!eta || !k) t.fail(eta ? "k" : "eta", "eta and k are both required");
             if (eta->has_negative() || k->has_negative()) t.fail("eta", "eta and k must be >= 0");
             if (eta->max_component() > kMaxConductorIor) t.fail("eta", "must not exceed 1000");
             if (k->max_component() > kMaxConductorIor) t.fail("k", "must not exceed 1000");
@@ -400,7 +400,7 @@ const std::string kAfterTransform = " after the transform";
 
 Vec3 transformed_point(const TomlTable& t, std::string_view key, const Transform& tr) {
     const auto p = dvec3(t, key);
-    if (!p) t.fail_missing(key, "is required (an array of 3 numbers)");
+    if (!p) t.fail(key, "is required (an array of 3 numbers)");
     checked_point(t, key, *p);
     return checked_point(t, key, tr.point(*p), tr.identity ? "" : kAfterTransform);
 }

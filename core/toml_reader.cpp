@@ -398,20 +398,21 @@ std::string unknown_key_message(const std::string& suggestion) {
 
 }  // namespace
 
-void TomlTable::fail_missing(std::string_view key, const std::string& message) const {
-    std::vector<std::string> unread;
-    for (const auto& [k, node] : *table_) {
-        if (!read_.count(std::string(k.str()))) unread.emplace_back(k.str());
-    }
-    const std::string typo = nearest_key(key, unread);
-    if (!typo.empty()) {
-        throw InputError(file_of(typo), line_of(typo), key_path(typo),
-                         unknown_key_message(std::string(key)));
-    }
-    fail(key, message);
-}
-
 void TomlTable::fail(std::string_view key, const std::string& message) const {
+    // An error about a key the table lacks (required, one of several, a
+    // table the scene needs) is most often a misspelt key: report an unread
+    // key close to it as unknown first, at its own line.
+    if (!table_->contains(key)) {
+        std::vector<std::string> unread;
+        for (const auto& [k, node] : *table_) {
+            if (!read_.count(std::string(k.str()))) unread.emplace_back(k.str());
+        }
+        const std::string typo = nearest_key(key, unread);
+        if (!typo.empty()) {
+            throw InputError(file_of(typo), line_of(typo), key_path(typo),
+                             unknown_key_message(std::string(key)));
+        }
+    }
     const std::string file = file_of(key);
     // A value from the command line (--set) has no line worth naming.
     const int line = file.rfind("--set ", 0) == 0 ? 0 : line_of(key);
@@ -438,7 +439,7 @@ double TomlTable::number(std::string_view key, double fallback) const {
 
 double TomlTable::required_number(std::string_view key) const {
     const auto v = number(key);
-    if (!v) fail_missing(key, "is required (a number)");
+    if (!v) fail(key, "is required (a number)");
     return *v;
 }
 
@@ -500,7 +501,7 @@ std::string TomlTable::string(std::string_view key, const std::string& fallback)
 
 std::string TomlTable::required_string(std::string_view key) const {
     const auto v = string(key);
-    if (!v) fail_missing(key, "is required (a string)");
+    if (!v) fail(key, "is required (a string)");
     return *v;
 }
 
@@ -544,7 +545,7 @@ std::optional<Vec3> TomlTable::vec3(std::string_view key) const {
 
 Vec3 TomlTable::required_vec3(std::string_view key) const {
     const auto v = vec3(key);
-    if (!v) fail_missing(key, "is required (an array of 3 numbers)");
+    if (!v) fail(key, "is required (an array of 3 numbers)");
     return *v;
 }
 
@@ -640,7 +641,7 @@ std::string TomlTable::choice(std::string_view key, const std::string& fallback,
     const bool required = std::find(choices.begin(), choices.end(), fallback) == choices.end();
     if (required && !has(key)) {
         accept(key);
-        fail_missing(key, "is required (one of " + list + ")");
+        fail(key, "is required (one of " + list + ")");
     }
     const std::string v = string(key, fallback);
     if (std::find(choices.begin(), choices.end(), v) == choices.end()) {

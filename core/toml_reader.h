@@ -92,12 +92,12 @@ public:
 
     // Marks a key as read without reading it (keys handled elsewhere).
     void accept(std::string_view key) const { read_.insert(std::string(key)); }
+    // Throws an InputError for `key` with `message`. When the table lacks
+    // `key` (a required key, one of several, a table the scene needs), a key
+    // of this table that no getter has read and that is close to it is most
+    // likely it misspelt, and is reported instead as unknown with the
+    // suggestion ("radiuss" for "radius", "[camra]" for "[camera]").
     [[noreturn]] void fail(std::string_view key, const std::string& message) const;
-    // For a required key that is missing: a key of this table that no getter
-    // has read and that is close to `key` is most likely it misspelt, and is
-    // reported as unknown with the suggestion ("radiuss" for "radius");
-    // otherwise fails with `message`.
-    [[noreturn]] void fail_missing(std::string_view key, const std::string& message) const;
     // Throws for the first key that no getter read.
     void finish() const;
 

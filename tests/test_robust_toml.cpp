@@ -341,6 +341,47 @@ resolution = [4, 3]
 typ = "sphere"
 )",
              "test.toml:7: shapes[0].typ: unknown key; did you mean \"type\"?"},
+        // The same for every error about an absent key, not only "required".
+        Typo{"camera table", R"([camra]
+position = [0, 1, 3]
+look_at = [0, 1, 0]
+fov_y = 40
+resolution = [4, 3]
+)",
+             "test.toml:1: camra: unknown key; did you mean \"camera\"?"},
+        Typo{"resolution", R"([camera]
+position = [0, 1, 3]
+look_at = [0, 1, 0]
+fov_y = 40
+resolutoin = [4, 3]
+)",
+             "test.toml:5: camera.resolutoin: unknown key; did you mean \"resolution\"?"},
+        Typo{"one of a light's intensities", R"([camera]
+position = [0, 1, 3]
+look_at = [0, 1, 0]
+fov_y = 40
+resolution = [4, 3]
+[[lights]]
+type = "point"
+position = [0, 2, 0]
+intensty = 1
+)",
+             "test.toml:9: lights[0].intensty: unknown key; did you mean \"intensity\"?"},
+        Typo{"one of an emitter's radiances", R"([camera]
+position = [0, 1, 3]
+look_at = [0, 1, 0]
+fov_y = 40
+resolution = [4, 3]
+[materials.white]
+type = "diffuse"
+[[shapes]]
+type = "sphere"
+material = "white"
+center = [0, 0, 0]
+radius = 1
+emitter = { radiannce = 1 }
+)",
+             "test.toml:13: shapes[0].emitter.radiannce: unknown key; did you mean \"radiance\"?"},
         // Nothing near the missing key: it is reported missing.
         Typo{"missing", R"([camera]
 position = [0, 1, 3]
