@@ -149,11 +149,9 @@ void run_mesh(const MeshOptions& o) {
     const std::string command = "caustica mesh " + o.kind + " --segments " +
                                 std::to_string(o.segments) + " --scale " + number(o.scale) +
                                 " --lift " + number(o.lift);
-    try {
-        write_ply(o.out, mesh, "made by " + command);
-    } catch (const std::runtime_error& e) {
-        throw InputError(o.out, 0, "--out", e.what());
-    }
+    // A failed write (a full disk) is an I/O error, exit 1, naming the file;
+    // bad --out values were refused above.
+    write_ply(o.out, mesh, "made by " + command);
     std::printf("%s: %s: %s%s\n", o.out.c_str(), o.kind.c_str(), summary(mesh).c_str(),
                 detail.c_str());
 }

@@ -42,6 +42,9 @@ class InterruptSignals {
         interrupt_detail::signal_number = 0;
         struct sigaction action {};
         action.sa_handler = interrupt_detail::on_interrupt_signal;
+        // The writes after a first signal go on: a slow system call it
+        // interrupted is restarted instead of failing with EINTR.
+        action.sa_flags = SA_RESTART;
         sigemptyset(&action.sa_mask);
         sigaddset(&action.sa_mask, SIGINT);
         sigaddset(&action.sa_mask, SIGTERM);

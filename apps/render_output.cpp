@@ -65,9 +65,44 @@ RenderOutputs write_render_outputs(const std::string& dir, const std::string& na
     return out;
 }
 
+namespace {
+
+// The file names write_render_outputs() gives NAME's outputs: NAME.exr,
+// NAME.stats.json, NAME.<layer>.png (layer names have no dot, so another
+// scene "NAME.v2" is not taken for NAME).
+bool is_output_of(const std::string& file, const std::string& name) {
+    if (file.size() <= name.size() + 1 || file.compare(0, name.size() + 1, name + ".") != 0) {
+        return false;
+    }
+    const std::string rest = file.substr(name.size() + 1);
+    if (rest == "exr" || rest == "stats.json") return true;
+    const size_t dot = rest.find('.');
+    return dot != std::string::npos && dot > 0 && rest.substr(dot) == ".png";
+}
+
+// Errors that mean nothing can be written into the folder: found now rather
+// than after the whole render.
+bool cannot_write_here(int error) {
+    return error == EROFS || error == EACCES || error == EPERM || error == ENOSPC ||
+           error == EDQUOT;
+}
+
+[[noreturn]] void unwritable_folder(const std::string& dir, int error, const std::string& doing) {
+    throw std::runtime_error("cannot write to output folder " + dir + ": " + std::strerror(error) +
+                             " (" + doing + ")");
+}
+
+}  // namespace
+
 void prepare_output_folder(const std::string& dir, const std::string& name) {
     create_folder(dir);
-    for (const std::string& stale : remove_stale_temporaries(dir)) {
+    // A folder that cannot be written (a read-only file system, no
+    // permission) fails the render before any pass, not after it.
+    if (::access(dir.c_str(), W_OK | X_OK) != 0 && cannot_write_here(errno)) {
+        unwritable_folder(dir, errno, "checking it is writable");
+    }
+    const auto ours = [&name](const std::string& file) { return is_output_of(file, name); };
+    for (const std::string& stale : remove_stale_temporaries(dir, ours)) {
         log_info("removed " + stale + ", left by a render that was killed while writing");
     }
     // The descriptor stays open (and the lock held) until the process ends;
@@ -75,7 +110,9 @@ void prepare_output_folder(const std::string& dir, const std::string& name) {
     const std::string lock = (std::filesystem::path(dir) / ("." + name + ".lock")).string();
     const int fd = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0666);
     if (fd < 0) {
-        log_warning("cannot create the lock file " + lock + " (" + std::strerror(errno) +
+        const int error = errno;
+        if (cannot_write_here(error)) unwritable_folder(dir, error, "creating " + lock);
+        log_warning("cannot create the lock file " + lock + " (" + std::strerror(error) +
                     "): not checking for another render into the same files");
         return;
     }

@@ -35,11 +35,13 @@ RenderOutputs write_render_outputs(const std::string& dir, const std::string& na
                                    const std::map<std::string, std::string>& exr_attributes,
                                    const PreviewOptions& previews = {});
 
-// Prepares DIR for a render's outputs named NAME: creates it, removes the
-// temporaries a killed render left there (image_io.h), and takes an advisory
-// lock on DIR/.NAME.lock, held until the process exits, warning when another
-// process holds it (two renders of one name into one folder overwrite each
-// other's files).
+// Prepares DIR for a render's outputs named NAME: creates it, throws
+// std::runtime_error naming DIR when it cannot be written (a read-only file
+// system, no permission, no space for the lock file), removes the
+// temporaries of NAME's outputs a killed render left there (image_io.h), and
+// takes an advisory lock on DIR/.NAME.lock, held until the process exits,
+// warning when another process holds it (two renders of one name into one
+// folder overwrite each other's files).
 void prepare_output_folder(const std::string& dir, const std::string& name);
 
 // The TOML text as a JSON object (for stats.json).

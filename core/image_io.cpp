@@ -10,7 +10,7 @@
 // guard removes the temporary on every failure path, so a failed write
 // leaves neither a partial target nor a stray temporary; a process killed
 // mid-write leaves one, which remove_stale_temporaries() recognises by its
-// dead PID.
+// target's name and its dead (or reused) PID.
 #include "core/image_io.h"
 
 #include <OpenImageIO/filesystem.h>
@@ -28,6 +28,7 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <mutex>
 #include <stdexcept>
@@ -113,13 +114,20 @@ std::string temp_name(const std::string& target, const std::string& extension) {
 
 // A temporary sibling of the target, created exclusively (never through a
 // symlink or over another file); removed on destruction unless commit()
-// renamed it over the target.
+// renamed it over the target. A name already taken (a temporary left by an
+// earlier process of the same PID: in containers PIDs repeat from run to
+// run) is skipped for the next counter, a bounded number of times.
 struct StagedFiles::Temp {
     Temp(const std::string& target_path, const std::string& extension, const char* failure)
-        : target(target_path), path(temp_name(target_path, extension)), what(failure) {
-        fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-        if (fd < 0) {
-            fail(what, target, "cannot create temporary file " + path + ": " + std::strerror(errno));
+        : target(target_path), what(failure) {
+        constexpr int kTries = 100;
+        for (int attempt = 0;; ++attempt) {
+            path = temp_name(target_path, extension);
+            fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+            if (fd >= 0) break;
+            const int error = errno;
+            if (error == EINTR || (error == EEXIST && attempt + 1 < kTries)) continue;
+            fail(what, target, "cannot create temporary file " + path + ": " + std::strerror(error));
         }
     }
     Temp(const Temp&) = delete;
@@ -139,7 +147,13 @@ struct StagedFiles::Temp {
     // of them), on disk, the descriptor closed.
     void finish(const CheckedOutput* proxy, uint64_t expected) {
         if (proxy && proxy->error() != 0) fail_errno(proxy->error(), "writing");
-        if (::fsync(fd) != 0) fail_errno(errno, "syncing");
+        // A signal during the sync (a first Ctrl-C lets the writes finish)
+        // interrupts it without failing it: sync again.
+        int synced;
+        do {
+            synced = ::fsync(fd);
+        } while (synced != 0 && errno == EINTR);
+        if (synced != 0) fail_errno(errno, "syncing");
         struct stat st {};
         if (::fstat(fd, &st) != 0) fail_errno(errno, "checking");
         if (uint64_t(st.st_size) != expected) {
@@ -149,10 +163,37 @@ struct StagedFiles::Temp {
         }
         const int closing = fd;
         fd = -1;
-        if (::close(closing) != 0) fail_errno(errno, "closing");
+        // On Linux the descriptor is released even when close() reports
+        // EINTR (retrying could close another thread's new descriptor), and
+        // the data is already synced: only other errors fail the write.
+        if (::close(closing) != 0 && errno != EINTR) fail_errno(errno, "closing");
+    }
+
+    // Before any of a set is renamed: the target must be absent, a regular
+    // file, or a symlink to a regular file (the link is replaced, the file it
+    // points to is kept). A folder (or FIFO, device, socket, a link to one
+    // of those or to nothing) in its place would make the rename fail after
+    // others had been replaced.
+    void check_target() const {
+        struct stat st {};
+        if (::lstat(target.c_str(), &st) != 0) {
+            if (errno == ENOENT) return;
+            fail(what, target, std::string(std::strerror(errno)) + " (checking it before renaming)");
+        }
+        if (S_ISREG(st.st_mode)) return;
+        const char* kind = S_ISDIR(st.st_mode)    ? "a folder"
+                           : S_ISLNK(st.st_mode)  ? "a symlink to no regular file"
+                           : S_ISFIFO(st.st_mode) ? "a FIFO"
+                                                  : "not a regular file";
+        if (S_ISLNK(st.st_mode)) {
+            struct stat to {};
+            if (::stat(target.c_str(), &to) == 0 && S_ISREG(to.st_mode)) return;
+        }
+        fail(what, target, std::string("the target is ") + kind + "; nothing was renamed");
     }
 
     void commit() {
+        check_target();
         std::error_code ec;
         fs::rename(path, target, ec);
         if (ec) fail(what, target, "cannot rename temporary file: " + ec.message());
@@ -483,16 +524,19 @@ void StagedFiles::add_text(const std::string& path, const std::string& text) {
 }
 
 void StagedFiles::commit() {
+    // Every target checked first, so that a folder in the way of one fails
+    // the set before any file is replaced.
+    for (const std::unique_ptr<Temp>& t : staged_) t->check_target();
     for (const std::unique_ptr<Temp>& t : staged_) t->commit();
     staged_.clear();
 }
 
 namespace {
 
-// The PID in a temporary's name ".NAME.tmp-PID-N[.exr|.png]", 0 when the
-// name is not one of ours.
-pid_t temporary_pid(const std::string& name) {
-    if (name.size() < 2 || name[0] != '.') return 0;
+// A temporary's name ".TARGET.tmp-PID-N[.exr|.png]" split into its
+// target's file name and PID; false when the name is not one of ours.
+bool parse_temporary(const std::string& name, std::string& target, pid_t& pid) {
+    if (name.size() < 2 || name[0] != '.') return false;
     std::string_view rest(name);
     for (const char* ext : {".exr", ".png"}) {
         if (rest.ends_with(ext)) {
@@ -501,35 +545,42 @@ pid_t temporary_pid(const std::string& name) {
         }
     }
     const size_t marker = rest.rfind(kTempMarker);
-    if (marker == std::string_view::npos || marker < 2) return 0;
+    if (marker == std::string_view::npos || marker < 2) return false;
     const std::string_view numbers = rest.substr(marker + std::strlen(kTempMarker));
     const size_t dash = numbers.find('-');
-    if (dash == std::string_view::npos || dash == 0 || dash + 1 == numbers.size()) return 0;
+    if (dash == std::string_view::npos || dash == 0 || dash + 1 == numbers.size()) return false;
     const auto digits = [](std::string_view v) {
         return !v.empty() && v.size() <= 18 &&
                std::all_of(v.begin(), v.end(), [](char c) { return c >= '0' && c <= '9'; });
     };
-    const std::string_view pid = numbers.substr(0, dash);
-    if (!digits(pid) || !digits(numbers.substr(dash + 1))) return 0;
-    const long long value = std::stoll(std::string(pid));
-    if (value <= 0 || value > std::numeric_limits<pid_t>::max()) return 0;
-    return static_cast<pid_t>(value);
+    const std::string_view pid_text = numbers.substr(0, dash);
+    if (!digits(pid_text) || !digits(numbers.substr(dash + 1))) return false;
+    const long long value = std::stoll(std::string(pid_text));
+    if (value <= 0 || value > std::numeric_limits<pid_t>::max()) return false;
+    target = std::string(rest.substr(1, marker - 1));
+    pid = static_cast<pid_t>(value);
+    return true;
 }
 
 }  // namespace
 
-std::vector<std::string> remove_stale_temporaries(const std::string& dir) {
+std::vector<std::string> remove_stale_temporaries(
+    const std::string& dir, const std::function<bool(const std::string&)>& ours) {
     std::vector<std::string> removed;
     std::error_code ec;
     for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
         const std::string name = it->path().filename().string();
-        const pid_t pid = temporary_pid(name);
-        if (pid == 0 || pid == ::getpid()) continue;
+        std::string target;
+        pid_t pid = 0;
+        if (!parse_temporary(name, target, pid) || !ours(target)) continue;
         // Only regular files (never a symlink or a folder of that name).
         std::error_code type_ec;
         if (!fs::is_regular_file(it->symlink_status(type_ec)) || type_ec) continue;
-        // EPERM: the process exists under another user; only ESRCH is dead.
-        if (::kill(pid, 0) == 0 || errno != ESRCH) continue;
+        // Our own PID: an earlier process's that had the same PID (PIDs
+        // repeat, in containers from run to run); nothing of this process
+        // is being written yet. Another PID: only a dead one (EPERM means
+        // the process exists under another user).
+        if (pid != ::getpid() && (::kill(pid, 0) == 0 || errno != ESRCH)) continue;
         std::error_code remove_ec;
         if (fs::remove(it->path(), remove_ec)) removed.push_back(it->path().string());
     }

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -79,10 +80,13 @@ class StagedFiles {
     std::vector<std::unique_ptr<Temp>> staged_;
 };
 
-// Temporaries of the naming above (".NAME.tmp-PID-N", optionally followed by
-// ".exr" or ".png") in `dir` whose process no longer runs, e.g. one killed
-// during a write, are removed; a live process's are left alone, and so is
-// every other file. Returns the paths removed.
-std::vector<std::string> remove_stale_temporaries(const std::string& dir);
+// Temporaries of the naming above (".TARGET.tmp-PID-N", optionally followed
+// by ".exr" or ".png") in `dir` whose TARGET (a file name) `ours` accepts and
+// whose process no longer runs (e.g. one killed during a write) or had this
+// process's PID (PIDs repeat; call this before writing any of those
+// targets) are removed. A live process's are left alone, and so is every
+// other file. Returns the paths removed.
+std::vector<std::string> remove_stale_temporaries(
+    const std::string& dir, const std::function<bool(const std::string&)>& ours);
 
 }  // namespace caustica

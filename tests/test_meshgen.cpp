@@ -562,7 +562,6 @@ TEST(MeshgenCli, BadParametersExitWithStatusTwo) {
              Bad{"brilliant --out " + out + " --segments 40", "multiple of 16"},
              Bad{"decanter --out " + dir.file("no/such/x.ply"), "does not exist"},
              Bad{"decanter --out " + dir.file("x.obj"), "expected a .ply file name"},
-             Bad{"decanter --out /proc/caustica-meshgen-test.ply", "cannot write"},
              Bad{"decanter", "--out"},
          }) {
         const testing::RunResult r = testing::run_caustica("mesh " + bad.args);
@@ -570,6 +569,12 @@ TEST(MeshgenCli, BadParametersExitWithStatusTwo) {
         EXPECT_NE(r.output.find(bad.message), std::string::npos) << bad.args << "\n" << r.output;
     }
     EXPECT_TRUE(folder_entries(dir.path()).empty()) << "nothing is written";
+    // A folder that cannot be written is an I/O error, not a bad argument.
+    const testing::RunResult r =
+        testing::run_caustica("mesh decanter --out /proc/caustica-meshgen-test.ply");
+    EXPECT_EQ(r.status, 1) << r.output;
+    EXPECT_NE(r.output.find("cannot write '/proc/caustica-meshgen-test.ply'"), std::string::npos)
+        << r.output;
 }
 
 TEST(MeshgenCli, HelpNamesEveryKind) {

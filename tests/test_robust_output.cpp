@@ -15,6 +15,7 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -238,6 +239,29 @@ void fill(const std::string& dir) {
     ::close(fd);
 }
 
+// Runs `script` with bash, whose last command execs caustica (as $BIN): the
+// process keeps the shell's PID ($$), so the script can leave files named
+// after the PID caustica will have.
+testing::RunResult run_script(const std::string& script) {
+    const std::string cmd = "BIN=" + std::string(CAUSTICA_BINARY) + " bash -c '" + script + "' 2>&1";
+    FILE* pipe = ::popen(cmd.c_str(), "r");
+    std::string out;
+    char buf[4096];
+    while (size_t n = std::fread(buf, 1, sizeof buf, pipe)) out.append(buf, n);
+    const int status = ::pclose(pipe);
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+// Every regular file of a folder (dot files too) and its bytes.
+std::map<std::string, std::string> file_snapshot(const std::string& dir) {
+    std::map<std::string, std::string> files;
+    for (const auto& e : fs::directory_iterator(dir)) {
+        if (!e.is_regular_file()) continue;
+        files[e.path().filename().string()] = testing::read_text(e.path().string());
+    }
+    return files;
+}
+
 // ----------------------------------------------------------- the full disk
 
 TEST(RobustOutput, FullDiskKeepsTheEarlierRenderAndExitsOne) {
@@ -296,6 +320,93 @@ TEST(RobustOutput, FullDiskFailsEveryWriterAndKeepsTheOldFile) {
     std::map<std::string, std::string> after = snapshot(disk.path());
     after.erase("filler");
     EXPECT_EQ(after, before);
+}
+
+TEST(RobustOutput, MeshOnAFullDiskExitsOne) {
+    TempDir dir;
+    SmallDisk disk(dir, 64 << 10);
+    if (!disk.mounted()) GTEST_SKIP() << "cannot mount a tmpfs here: " << disk.error();
+    fill(disk.path());
+    const std::string out = disk.path() + "/glass.ply";
+    const testing::RunResult r = testing::run_caustica("mesh tumbler --out " + out);
+    EXPECT_EQ(r.status, 1) << r.output;
+    EXPECT_NE(r.output.find("caustica: error: cannot write '" + out + "'"), std::string::npos)
+        << r.output;
+    EXPECT_NE(r.output.find("No space left on device"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(out));
+    EXPECT_FALSE(has_temporary(disk.path()));
+}
+
+TEST(RobustOutput, AReadOnlyOutputFolderFailsBeforeAnyPass) {
+    TempDir dir;
+    SmallDisk disk(dir, 1 << 20);
+    if (!disk.mounted()) GTEST_SKIP() << "cannot mount a tmpfs here: " << disk.error();
+    const std::string scene = dir.write("room/scene.toml", kMirrorScene);
+    const std::string common = "render " + scene + " --out " + disk.path() +
+                               " --set shoot.photons=2000 --set gather.spp=1";
+    const testing::RunResult first = testing::run_caustica(common);
+    ASSERT_EQ(first.status, 0) << first.output;
+    const auto before = snapshot(disk.path());
+    if (::mount("tmpfs", disk.path().c_str(), "tmpfs", MS_REMOUNT | MS_RDONLY, nullptr) != 0) {
+        GTEST_SKIP() << "cannot remount the tmpfs read-only: " << std::strerror(errno);
+    }
+    // The lock file exists from the first render: found anyway.
+    const testing::RunResult r = testing::run_caustica(common);
+    EXPECT_EQ(r.status, 1) << r.output;
+    EXPECT_NE(r.output.find("caustica: error: cannot write to output folder " + disk.path() +
+                            ": Read-only file system"),
+              std::string::npos)
+        << r.output;
+    EXPECT_EQ(r.output.find("shoot"), std::string::npos) << "a pass ran first:\n" << r.output;
+    EXPECT_EQ(r.output.find("gather"), std::string::npos) << "a pass ran first:\n" << r.output;
+    EXPECT_EQ(snapshot(disk.path()), before);
+}
+
+TEST(RobustOutput, AFolderInTheWayOfOneOutputRenamesNothing) {
+    TempDir dir;
+    const std::string scene = dir.write("floor.toml", kDiffuseScene);
+    const std::string out = dir.file("out");
+    const std::string common = "render " + scene + " --out " + out + " --set gather.spp=1";
+    const testing::RunResult first = testing::run_caustica(common + " --seed 1");
+    ASSERT_EQ(first.status, 0) << first.output;
+    fs::remove(out + "/floor.combined.png");
+    fs::create_directories(out + "/floor.combined.png/x");
+    const auto before = file_snapshot(out);
+    ASSERT_TRUE(before.count("floor.exr") && before.count("floor.stats.json"));
+
+    const testing::RunResult r = testing::run_caustica(common + " --seed 2");
+    EXPECT_EQ(r.status, 1) << r.output;
+    EXPECT_NE(r.output.find("caustica: error: cannot write PNG '" + out +
+                            "/floor.combined.png': the target is a folder; nothing was renamed"),
+              std::string::npos)
+        << r.output;
+    EXPECT_EQ(r.output.find("wrote"), std::string::npos) << r.output;
+    EXPECT_EQ(file_snapshot(out), before) << "a file was replaced";
+    EXPECT_TRUE(fs::is_directory(out + "/floor.combined.png/x"));
+    EXPECT_FALSE(has_temporary(out));
+}
+
+// A symlink to a regular file is replaced by the new file (the file it
+// pointed to is kept); a symlink to a folder is refused like a folder.
+TEST(RobustOutput, ASymlinkTargetIsReplacedOnlyWhenItLeadsToAFile) {
+    TempDir dir;
+    const std::string kept = dir.write("kept.txt", "old\n");
+    const std::string link = dir.file("out.txt");
+    fs::create_symlink(kept, link);
+    write_text_file_atomic(link, "new\n");
+    EXPECT_FALSE(fs::is_symlink(link));
+    EXPECT_EQ(testing::read_text(link), "new\n");
+    EXPECT_EQ(testing::read_text(kept), "old\n");
+
+    fs::create_directories(dir.file("folder"));
+    const std::string to_folder = dir.file("to_folder.txt");
+    fs::create_symlink(dir.file("folder"), to_folder);
+    StagedFiles files;
+    files.add_text(dir.file("first.txt"), "1\n");
+    files.add_text(to_folder, "2\n");
+    EXPECT_THROW(files.commit(), std::runtime_error);
+    EXPECT_FALSE(fs::exists(dir.file("first.txt"))) << "renamed before the check";
+    EXPECT_TRUE(fs::is_symlink(to_folder));
 }
 
 // ----------------------------------------------------------------- signals
@@ -373,6 +484,25 @@ TEST(RobustOutput, TheFirstSignalRestoresTheDefaultsSoASecondOneEndsTheProcess) 
     ASSERT_EQ(::waitpid(pid, &status, 0), pid);
     ASSERT_TRUE(WIFSIGNALED(status)) << "exit status " << WEXITSTATUS(status);
     EXPECT_EQ(WTERMSIG(status), SIGINT);
+}
+
+TEST(RobustOutput, TheHandlerRestartsInterruptedSystemCalls) {
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        ::signal(SIGINT, SIG_DFL);
+        const InterruptSignals signals;
+        struct sigaction sa {};
+        ::sigaction(SIGINT, nullptr, &sa);
+        const bool int_restarts = (sa.sa_flags & SA_RESTART) != 0;
+        ::sigaction(SIGTERM, nullptr, &sa);
+        const bool term_restarts = (sa.sa_flags & SA_RESTART) != 0;
+        ::_exit(int_restarts && term_restarts ? 0 : 3);
+    }
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 0) << "SA_RESTART not set";
 }
 
 // The shooting pass and the map builds poll the flag: set, they stop with
@@ -490,23 +620,56 @@ TEST(RobustOutput, StaleTemporariesOfDeadProcessesAreRemoved) {
     const std::string d = std::to_string(dead), alive = std::to_string(::getpid());
     const std::vector<std::string> stale = {".floor.exr.tmp-" + d + "-0.exr",
                                             ".floor.combined.png.tmp-" + d + "-3.png",
-                                            ".floor.stats.json.tmp-" + d + "-7",
-                                            ".other.exr.tmp-" + d + "-0.exr"};
-    const std::vector<std::string> kept = {".floor.exr.tmp-" + alive + "-0.exr",  // live
-                                           ".floor.exr.tmp-x" + d + "-0.exr",     // not ours
-                                           "floor.exr.tmp-" + d + "-0.exr",       // not hidden
-                                           "notes.txt"};
+                                            ".floor.stats.json.tmp-" + d + "-7"};
+    const std::vector<std::string> kept = {
+        ".floor.exr.tmp-" + alive + "-0.exr",  // live
+        ".floor.exr.tmp-x" + d + "-0.exr",     // not ours
+        "floor.exr.tmp-" + d + "-0.exr",       // not hidden
+        // Another render's (or another program's) temporaries: not this
+        // render's to remove, whatever their PID.
+        ".other.exr.tmp-" + d + "-0.exr",
+        ".other.exr.tmp-999999-0.exr",
+        ".notes.tmp-424242-1",
+        ".floor.v2.exr.tmp-" + d + "-0.exr",  // scene "floor.v2"
+        ".floor.txt.tmp-" + d + "-0",
+        "notes.txt"};
     for (const std::string& name : stale) write_file(out + "/" + name, "x");
     for (const std::string& name : kept) write_file(out + "/" + name, "x");
-    fs::create_symlink("notes.txt", out + "/.link.exr.tmp-" + d + "-1.exr");
+    fs::create_symlink("notes.txt", out + "/.floor.exr.tmp-" + d + "-1.exr");
 
     const testing::RunResult r =
         testing::run_caustica("render " + scene + " --out " + out + " --set gather.spp=1");
     ASSERT_EQ(r.status, 0) << r.output;
     for (const std::string& name : stale) EXPECT_FALSE(fs::exists(out + "/" + name)) << name;
     for (const std::string& name : kept) EXPECT_TRUE(fs::exists(out + "/" + name)) << name;
-    EXPECT_TRUE(fs::is_symlink(out + "/.link.exr.tmp-" + d + "-1.exr"));
+    EXPECT_TRUE(fs::is_symlink(out + "/.floor.exr.tmp-" + d + "-1.exr"));
     EXPECT_NE(r.output.find("killed while writing"), std::string::npos) << r.output;
+}
+
+// PIDs repeat (in a container caustica is often PID 1): a temporary left
+// under the PID the process now has neither blocks a write nor, for a
+// render's own outputs, survives the render.
+TEST(RobustOutput, ATemporaryLeftUnderOurOwnPidNeitherBlocksNorSurvives) {
+    TempDir dir;
+    const std::string m = dir.file("m");
+    fs::create_directories(m);
+    // A fresh process's temporaries count from 0: both first names taken.
+    const testing::RunResult mesh = run_script("touch " + m + "/.glass.ply.tmp-$$-0 " + m +
+                                               "/.glass.ply.tmp-$$-1; exec $BIN mesh tumbler "
+                                               "--out " + m + "/glass.ply");
+    EXPECT_EQ(mesh.status, 0) << mesh.output;
+    EXPECT_GT(fs::file_size(m + "/glass.ply"), 1000u);
+
+    const std::string scene = dir.write("floor.toml", kDiffuseScene);
+    const std::string out = dir.file("out");
+    fs::create_directories(out);
+    const testing::RunResult r = run_script(
+        "touch " + out + "/.floor.exr.tmp-$$-0.exr " + out +
+        "/.floor.stats.json.tmp-$$-2; exec $BIN render " + scene + " --out " + out +
+        " --set gather.spp=1");
+    EXPECT_EQ(r.status, 0) << r.output;
+    EXPECT_GT(fs::file_size(out + "/floor.exr"), 0u);
+    EXPECT_FALSE(has_temporary(out)) << r.output;
 }
 
 TEST(RobustOutput, TwoRendersIntoTheSameFilesWarn) {
