@@ -1,4 +1,4 @@
-// Illumination maps (DESIGN.md, "Illumination maps"): the caustic photons
+// Illumination maps (docs/design.md, "The transport split"): the caustic photons
 // of a PhotonList splatted into texel grids attached to the surfaces they
 // landed on, so that the gathering pass can read caustic irradiance at any
 // diffuse vertex with an O(1) bilinear fetch instead of a photon search.
@@ -110,7 +110,7 @@ struct IllumMapConfig {
     int adaptive_k = 32;              // photons per adaptive footprint
     KernelType kernel = KernelType::Epanechnikov;
     // Factor on every adaptive footprint radius, in (0, 1]: set by
-    // progressive rendering (passes/progressive.h), not read from passes.toml.
+    // progressive rendering (passes/render_job.h), not read from passes.toml.
     float radius_scale = 1.0f;
 
     void parse(const TomlTable& t);

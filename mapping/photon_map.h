@@ -1,4 +1,4 @@
-// The caustic photon map (DESIGN.md, "Photon map"): the photons of a
+// The caustic photon map (docs/design.md, "The transport split"): the photons of a
 // PhotonList in flat structure-of-arrays storage, indexed by an exact FLANN
 // kd-tree over their positions, with k-nearest and fixed-radius queries whose
 // only allocation, once their per-thread scratch has grown, is the 12 bytes

@@ -1,5 +1,5 @@
-// Photon records as the shooting pass stores them (DESIGN.md, "Shooting
-// pass"): one per caustic photon that reached a non-specular surface after at
+// Photon records as the shooting pass stores them (docs/design.md, "Data
+// flow"): one per caustic photon that reached a non-specular surface after at
 // least one specular bounce. The photon map and the illumination maps build
 // their own compact structures from this list.
 #pragma once

@@ -1,7 +1,7 @@
 // The light caches a render needs: the shooting pass's photons, the photon
 // map (FLANN kd-tree) and the illumination maps, built only when the pass
 // configuration asks for them and the scene can produce caustics
-// (DESIGN.md, "Model no more than a scene needs").
+// (docs/design.md, "Data flow": only the caches a configuration reads).
 #pragma once
 
 #include <atomic>

@@ -1,5 +1,5 @@
 // Per-pixel accumulation of the partial solutions, one layer per path class
-// (DESIGN.md, "Light transport, split between the passes"). Sums are double
+// (docs/design.md, "The transport split"). Sums are double
 // and each pixel keeps its own sample count, so an interrupted pass still
 // averages correctly.
 #pragma once

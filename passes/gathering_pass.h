@@ -70,7 +70,7 @@ struct CausticSetup {
     const PhotonMap* photon_map = nullptr;
     PhotonMapConfig photon_map_config;
     const IlluminationMaps* illum_maps = nullptr;
-    // Progressive photon mapping (passes/progressive.h): the fixed radius of
+    // Progressive photon mapping (passes/render_job.h): the fixed radius of
     // the photon-map estimate at each pixel's first diffuse vertex
     // (row-major, one per pixel; 0: k nearest there) and at later diffuse
     // vertices (0: k nearest). Null and 0 outside progressive rendering.

@@ -17,7 +17,7 @@ namespace caustica {
 
 // [caustic]: which estimator provides L S+ D paths, which others are
 // computed alongside on the same camera paths, where lookups happen, and
-// whether the caustic is rendered progressively (passes/progressive.h).
+// whether the caustic is rendered progressively (passes/render_job.h).
 //
 // | key            | default      | meaning                                           |
 // |----------------|--------------|---------------------------------------------------|

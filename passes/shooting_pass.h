@@ -1,8 +1,8 @@
 // The shooting pass: emits photon paths from the luminaires, follows them
 // through specular surfaces (mirror, conductor, dielectric) and stores a
 // photon where a path that has been specularly scattered at least once first
-// reaches a non-specular surface: the L S+ D paths of DESIGN.md, "Light
-// transport, split between the passes".
+// reaches a non-specular surface: the L S+ D paths of docs/design.md, "The
+// transport split".
 //
 //   emit   a luminaire in proportion to its power (Scene::light_selection),
 //          then a ray from its true emission (sample_le), or, with
@@ -13,7 +13,7 @@
 //          absorption inside dielectrics, Russian roulette after rr_depth
 //          bounces, at most max_depth bounces;
 //   store  one Photon per stored path, power = weight * throughput / N with N
-//          the paths emitted (stored or not; STYLE.md, point 7), and the
+//          the paths emitted (stored or not; docs/design.md, "Data flow"), and the
 //          number of specular bounces before it (1 .. max_depth), so that a
 //          lookup can keep the whole path within a depth budget.
 //

@@ -1,4 +1,4 @@
-// Luminaires (STYLE.md, point 11): each light's power against an independent
+// Luminaires (docs/style.md, point 13): each light's power against an independent
 // numeric integral, emitted photon weight equal to that power, and sample_li
 // densities consistent with pdf_li.
 #include <gtest/gtest.h>

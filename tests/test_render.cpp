@@ -1,5 +1,5 @@
 // End-to-end tests of the gathering pass on scenes with known answers
-// (STYLE.md, point 12): each compares an estimate with the analytic value
+// (docs/style.md, point 14): each compares an estimate with the analytic value
 // within a bound derived from the estimator's own noise. The pass's
 // structural checks (threads, layers, stopping) are in test_gathering_pass.cpp.
 #include <gtest/gtest.h>

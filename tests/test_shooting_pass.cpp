@@ -1,4 +1,4 @@
-// The shooting pass (STYLE.md, points 11 and 12): stored caustic flux against
+// The shooting pass (docs/style.md, points 13 and 14): stored caustic flux against
 // analytic values (a spot light through a glass slab, a point light in a
 // mirror), targeted against untargeted emission, the targeting mixture's
 // sampler against its pdf, determinism across thread counts, and what must
