@@ -1,7 +1,8 @@
 // Reading TOML with checks: every getter names the file, line and key in its
 // error; finish() rejects every key nobody read, suggesting the nearest valid
-// one. toml++ appears in this pair of files and in the config parsers that
-// take a TomlTable.
+// one. toml++ appears in this pair of files and in the two readers built on
+// them, the scene loader (core/scene_loader.cpp) and the pass configuration
+// (passes/pass_config.cpp).
 #pragma once
 
 #include <cstdint>

@@ -27,56 +27,17 @@ using namespace illum_detail;  // the builder's charts, footprints and density p
 
 // ================================================================= config
 
-namespace {
-
-constexpr double kMaxTexelsPerUnit = 1e6;
-constexpr int64_t kMaxTexelsLimit = 1'000'000'000;
-constexpr int64_t kMaxAdaptiveK = 65536;
-constexpr double kMaxSplatRadius = 1e30;
-
-}  // namespace
-
-void IllumMapConfig::parse(const TomlTable& t) {
-    const double tpu = t.number("texels_per_unit", texels_per_unit);
-    const int64_t cap = t.integer("max_texels", max_texels);
-    const double radius = t.number("splat_radius", splat_radius);
-    const int64_t k = t.integer("adaptive_k", adaptive_k);
-    const std::string kernel_read = t.choice("kernel", kernel_name(kernel), kernel_names());
-    t.finish();
-    if (!(tpu > 0.0) || tpu > kMaxTexelsPerUnit) {
-        t.fail("texels_per_unit", "must be in (0, 1000000]");
-    }
-    if (cap < 1 || cap > kMaxTexelsLimit) t.fail("max_texels", "must be in [1, 1000000000]");
-    if (!(radius >= 0.0) || radius > kMaxSplatRadius) {
-        t.fail("splat_radius", "must be >= 0 (0: adaptive) and finite");
-    }
-    if (k < 1 || k > kMaxAdaptiveK) t.fail("adaptive_k", "must be in [1, 65536]");
-    texels_per_unit = static_cast<float>(tpu);
-    max_texels = static_cast<uint32_t>(cap);
-    splat_radius = static_cast<float>(radius);
-    adaptive_k = static_cast<int>(k);
-    parse_kernel(kernel_read, &kernel);
-}
-
 void IllumMapConfig::validate() const {
     const bool ok = texels_per_unit > 0.0f && texels_per_unit <= kMaxTexelsPerUnit &&
-                    max_texels >= 1 && max_texels <= kMaxTexelsLimit && splat_radius >= 0.0f &&
+                    max_texels >= 1 && max_texels <= kMaxTexels && splat_radius >= 0.0f &&
                     splat_radius <= kMaxSplatRadius && adaptive_k >= 1 &&
                     adaptive_k <= kMaxAdaptiveK && radius_scale > 0.0f && radius_scale <= 1.0f;
     if (!ok) {
-        throw InputError("", 0, "illummap", "invalid illumination map configuration: " + to_toml());
+        throw InputError("", 0, "illummap",
+                         "invalid illumination map configuration: texels_per_unit must be in "
+                         "(0, 1000000], max_texels in [1, 1000000000], splat_radius in [0, 1e30], "
+                         "adaptive_k in [1, 65536], radius_scale in (0, 1]");
     }
-}
-
-std::string IllumMapConfig::to_toml() const {
-    std::ostringstream out;
-    out << "[illummap]\n"
-        << "texels_per_unit = " << toml_float(texels_per_unit) << "\n"
-        << "max_texels = " << max_texels << "\n"
-        << "splat_radius = " << toml_float(splat_radius) << "\n"
-        << "adaptive_k = " << adaptive_k << "\n"
-        << "kernel = \"" << kernel_name(kernel) << "\"\n";
-    return out.str();
 }
 
 // ========================================================== builder helpers

@@ -97,13 +97,18 @@
 #include "core/color.h"
 #include "core/math.h"
 #include "core/scene.h"
-#include "core/toml_reader.h"
 #include "mapping/kernels.h"
 #include "mapping/photons.h"
 
 namespace caustica {
 
 struct IllumMapConfig {
+    // The ranges of the table above.
+    static constexpr double kMaxTexelsPerUnit = 1e6;
+    static constexpr int64_t kMaxTexels = 1'000'000'000;
+    static constexpr double kMaxSplatRadius = 1e30;
+    static constexpr int64_t kMaxAdaptiveK = 65536;
+
     float texels_per_unit = 256.0f;   // texels per scene unit of length
     uint32_t max_texels = 4'000'000;  // per surface side
     float splat_radius = 0.0f;        // world-space kernel radius, scene units; 0 = adaptive
@@ -113,9 +118,9 @@ struct IllumMapConfig {
     // progressive rendering (passes/progressive.h), not read from passes.toml.
     float radius_scale = 1.0f;
 
-    void parse(const TomlTable& t);
-    void validate() const;  // throws InputError for impossible values
-    std::string to_toml() const;
+    // Throws InputError for impossible values (passes.toml is read and
+    // checked by passes/pass_config.cpp).
+    void validate() const;
 };
 
 // The side of a surface: Front is the side its outward geometric normal

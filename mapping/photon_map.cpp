@@ -38,46 +38,16 @@ constexpr const char* kPhase = "the photon map's kd-tree build";  // in interrup
 
 // ------------------------------------------------------------ configuration
 
-namespace {
-
-constexpr int kMaxK = 4096;
-
-}  // namespace
-
-void PhotonMapConfig::parse(const TomlTable& t) {
-    const int64_t k_read = t.integer("k", k);
-    const double radius_read = t.number("max_radius", max_radius);
-    const std::string kernel_read = t.choice("kernel", kernel_name(kernel), kernel_names());
-    const double cos_read = t.number("normal_cos", normal_cos);
-    const double tolerance_read = t.number("plane_tolerance", plane_tolerance);
-    t.finish();
-    if (k_read < 1 || k_read > kMaxK) t.fail("k", "must be in [1, " + std::to_string(kMaxK) + "]");
-    if (!(radius_read > 0.0) || radius_read > 1e30) t.fail("max_radius", "must be > 0");
-    if (cos_read < -1.0 || cos_read > 1.0) t.fail("normal_cos", "must be in [-1, 1]");
-    if (tolerance_read < 0.0 || tolerance_read > 1e30) t.fail("plane_tolerance", "must be >= 0");
-    k = static_cast<int>(k_read);
-    max_radius = static_cast<float>(radius_read);
-    parse_kernel(kernel_read, &kernel);
-    normal_cos = static_cast<float>(cos_read);
-    plane_tolerance = static_cast<float>(tolerance_read);
-}
-
 void PhotonMapConfig::validate() const {
     const bool ok = k >= 1 && k <= kMaxK && max_radius > 0.0f && std::isfinite(max_radius) &&
                     normal_cos >= -1.0f && normal_cos <= 1.0f && plane_tolerance >= 0.0f &&
                     std::isfinite(plane_tolerance);
-    if (!ok) throw InputError("", 0, "photonmap", "invalid photon map configuration: " + to_toml());
-}
-
-std::string PhotonMapConfig::to_toml() const {
-    std::ostringstream out;
-    out << "[photonmap]\n"
-        << "k = " << k << "\n"
-        << "max_radius = " << toml_float(max_radius) << "\n"
-        << "kernel = \"" << kernel_name(kernel) << "\"\n"
-        << "normal_cos = " << toml_float(normal_cos) << "\n"
-        << "plane_tolerance = " << toml_float(plane_tolerance) << "\n";
-    return out.str();
+    if (!ok) {
+        throw InputError("", 0, "photonmap",
+                         "invalid photon map configuration: k must be in [1, " +
+                             std::to_string(kMaxK) + "], max_radius > 0, normal_cos in [-1, 1], "
+                             "plane_tolerance >= 0, each finite");
+    }
 }
 
 // ----------------------------------------------------------------- encoding

@@ -65,22 +65,23 @@
 #include "core/bsdf.h"
 #include "core/color.h"
 #include "core/math.h"
-#include "core/toml_reader.h"
 #include "mapping/kernels.h"
 #include "mapping/photons.h"
 
 namespace caustica {
 
 struct PhotonMapConfig {
+    static constexpr int kMaxK = 4096;  // most photons per estimate
+
     int k = 64;
     float max_radius = 0.05f;  // scene units
     KernelType kernel = KernelType::Epanechnikov;
     float normal_cos = 0.8f;       // reject photons whose normal . query normal is below
     float plane_tolerance = 0.1f;  // reject photons farther than this * r from the tangent plane
 
-    void parse(const TomlTable& t);
-    void validate() const;  // throws InputError for impossible values
-    std::string to_toml() const;
+    // Throws InputError for impossible values (the ranges of the table
+    // above; passes.toml is read and checked by passes/pass_config.cpp).
+    void validate() const;
 };
 
 // One query result: a photon of the map and its squared distance to the

@@ -7,33 +7,18 @@
 #include <chrono>
 #include <sstream>
 
+#include "core/error.h"
 #include "core/sampler.h"
 #include "core/scattering.h"
 
 namespace caustica {
 
-void GatherConfig::parse(const TomlTable& t) {
-    spp = static_cast<int>(t.integer_in("spp", spp, 1, 1 << 24));
-    max_depth = static_cast<int>(t.integer_in("max_depth", max_depth, 1, 1024));
-    rr_depth = static_cast<int>(t.integer_in("rr_depth", rr_depth, 1, 1 << 20));
-    tile_size = static_cast<int>(t.integer_in("tile_size", tile_size, 4, 256));
-    t.finish();
-}
-
 void GatherConfig::validate() const {
     if (spp < 1 || max_depth < 1 || rr_depth < 1 || tile_size < 4) {
-        throw InputError("", 0, "gather", "invalid gathering configuration: " + to_toml());
+        throw InputError("", 0, "gather",
+                         "invalid gathering configuration: spp, max_depth and rr_depth must be "
+                         ">= 1, tile_size >= 4");
     }
-}
-
-std::string GatherConfig::to_toml() const {
-    std::ostringstream out;
-    out << "[gather]\n"
-        << "spp = " << spp << "\n"
-        << "max_depth = " << max_depth << "\n"
-        << "rr_depth = " << rr_depth << "\n"
-        << "tile_size = " << tile_size << "\n";
-    return out.str();
 }
 
 const char* estimator_name(CausticEstimator e) {

@@ -28,7 +28,6 @@
 
 #include "core/sampler.h"
 #include "core/scene.h"
-#include "core/toml_reader.h"
 #include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
 #include "passes/film.h"
@@ -41,9 +40,7 @@ struct GatherConfig {
     int rr_depth = 3;
     int tile_size = 16;
 
-    void parse(const TomlTable& t);
     void validate() const;  // throws InputError for impossible values
-    std::string to_toml() const;
 };
 
 // Estimators of the caustic paths L S+ D.

@@ -2,104 +2,396 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <functional>
 #include <sstream>
+#include <string_view>
+#include <variant>
+
+#include "core/toml_reader.h"
 
 namespace caustica {
 
+// ------------------------------------------------------------ field tables
+//
+// Each section of passes.toml is one table of fields, in the order
+// `caustica config` prints them. A field reads its key (a wrong type or an
+// unknown name fails at once), checks the range of the value as read, before
+// it is narrowed to the member's type (so that no value wraps into range),
+// stores it and prints it back. The same tables list the keys
+// (pass_config_sections) for the check that scenes/README.md documents them.
+
 namespace {
 
-CausticEstimator parse_estimator(const TomlTable& t, std::string_view key, const std::string& v) {
-    std::string expected;
-    for (const CausticEstimator e : kCausticEstimators) {
-        if (v == estimator_name(e)) return e;
-        expected += (expected.empty() ? "\"" : ", \"") + std::string(estimator_name(e)) + "\"";
+// A key's value as read, before narrowing.
+using Value = std::variant<int64_t, double, bool, std::string, std::vector<std::string>>;
+
+// What is wrong with a value ("must be in [1, 1024]"), empty when nothing is.
+template <typename T>
+using Check = std::function<std::string(T)>;
+
+template <typename C>
+struct Field {
+    std::string key;
+    // The key's value, or the member's when the key is absent.
+    std::function<Value(const TomlTable&, const C&)> read;
+    Check<const Value&> check;
+    std::function<void(const Value&, C&)> store;
+    std::function<std::string(const C&)> print;
+};
+
+// When a section's ranges are checked: as each key is read (a bad value is
+// reported before an unknown key after it), or once the unknown keys have
+// been (the sections read by their passes' own code before: shoot and the
+// maps).
+enum class Ranges { AsRead, AfterUnknownKeys };
+
+template <typename C>
+struct Section {
+    std::string name;
+    Ranges ranges;
+    std::vector<Field<C>> fields;
+    // Checks between keys of the section, on the stored values.
+    std::function<void(const TomlTable&, const C&)> check = nullptr;
+};
+
+// The ranges of the tables: [lo, hi] (or (lo, hi] for open_lo), stated as
+// "must be in [lo, hi]" unless `says` states it otherwise.
+struct IntRange {
+    int64_t lo, hi;
+    std::string says = "";
+    std::string operator()(int64_t v) const {
+        if (v >= lo && v <= hi) return "";
+        return !says.empty() ? says
+                             : "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
     }
-    t.fail(key, "unknown value \"" + v + "\"; expected one of " + expected);
+};
+
+struct Range {
+    double lo, hi;
+    bool open_lo = false;
+    std::string says = "";
+    std::string operator()(double v) const {
+        if ((open_lo ? v > lo : v >= lo) && v <= hi) return "";
+        if (!says.empty()) return says;
+        std::ostringstream range;
+        range << "must be in " << (open_lo ? "(" : "[") << lo << ", " << hi << "]";
+        return range.str();
+    }
+};
+
+std::string quoted_list(const std::vector<std::string>& names) {
+    std::string list;
+    for (const std::string& n : names) list += (list.empty() ? "\"" : ", \"") + n + "\"";
+    return list;
 }
 
-}  // namespace
+std::string print_number(float v) { return toml_float(v); }
+std::string print_number(double v) { return toml_double(v); }
 
-void CausticConfig::parse(const TomlTable& t) {
-    if (const auto e = t.string("estimator")) estimator = parse_estimator(t, "estimator", *e);
-    if (const auto list = t.string_list("compare")) {
-        compare.clear();
-        for (const std::string& name : *list) {
-            const CausticEstimator e = parse_estimator(t, "compare", name);
-            if (std::find(compare.begin(), compare.end(), e) != compare.end()) {
-                t.fail("compare", "\"" + name + "\" is listed twice");
-            }
-            compare.push_back(e);
+template <typename C, typename M>
+Field<C> integer_field(std::string key, M C::*member, Check<int64_t> check) {
+    return {key,
+            [key, member](const TomlTable& t, const C& c) -> Value {
+                return t.integer(key, static_cast<int64_t>(c.*member));
+            },
+            [check](const Value& v) { return check(std::get<int64_t>(v)); },
+            [member](const Value& v, C& c) { c.*member = static_cast<M>(std::get<int64_t>(v)); },
+            [member](const C& c) { return std::to_string(c.*member); }};
+}
+
+template <typename C, typename M>
+Field<C> number_field(std::string key, M C::*member, Check<double> check) {
+    return {key,
+            [key, member](const TomlTable& t, const C& c) -> Value {
+                return t.number(key, static_cast<double>(c.*member));
+            },
+            [check](const Value& v) { return check(std::get<double>(v)); },
+            [member](const Value& v, C& c) { c.*member = static_cast<M>(std::get<double>(v)); },
+            [member](const C& c) { return print_number(c.*member); }};
+}
+
+template <typename C>
+Field<C> boolean_field(std::string key, bool C::*member) {
+    return {key,
+            [key, member](const TomlTable& t, const C& c) -> Value {
+                return t.boolean(key, c.*member);
+            },
+            [](const Value&) { return std::string(); },
+            [member](const Value& v, C& c) { c.*member = std::get<bool>(v); },
+            [member](const C& c) { return std::string(c.*member ? "true" : "false"); }};
+}
+
+// A value named by one of `names`, in the order the error message lists them.
+template <typename C, typename M>
+Field<C> choice_field(std::string key, M C::*member, std::vector<std::pair<std::string, M>> names) {
+    const auto name_of = [names](M m) {
+        for (const auto& [n, v] : names) {
+            if (v == m) return n;
         }
+        return std::string("?");
+    };
+    std::vector<std::string> choices;
+    for (const auto& n : names) choices.push_back(n.first);
+    return {key,
+            [key, member, name_of, choices](const TomlTable& t, const C& c) -> Value {
+                return t.choice(key, name_of(c.*member), choices);
+            },
+            [](const Value&) { return std::string(); },
+            [member, names](const Value& v, C& c) {
+                for (const auto& [n, m] : names) {
+                    if (n == std::get<std::string>(v)) c.*member = m;
+                }
+            },
+            [member, name_of](const C& c) { return "\"" + name_of(c.*member) + "\""; }};
+}
+
+// A list of names, each one of `names` (else the error says `unknown` "x";
+// `expected` and the names); a name listed twice fails when `distinct`, else
+// counts once. The member holds them in any form: `get` and `set` convert.
+template <typename C>
+Field<C> name_list_field(std::string key, std::vector<std::string> names, const char* unknown,
+                         const char* expected, bool distinct,
+                         std::function<std::vector<std::string>(const C&)> get,
+                         std::function<void(const std::vector<std::string>&, C&)> set) {
+    return {key,
+            [=](const TomlTable& t, const C& c) -> Value {
+                const auto list = t.string_list(key);
+                if (!list) return get(c);
+                std::vector<std::string> seen;
+                for (const std::string& name : *list) {
+                    if (std::find(names.begin(), names.end(), name) == names.end()) {
+                        t.fail(key, std::string(unknown) + " \"" + name + "\"; " + expected + " " +
+                                        quoted_list(names));
+                    }
+                    if (distinct && std::find(seen.begin(), seen.end(), name) != seen.end()) {
+                        t.fail(key, "\"" + name + "\" is listed twice");
+                    }
+                    seen.push_back(name);
+                }
+                return seen;
+            },
+            [](const Value&) { return std::string(); },
+            [set](const Value& v, C& c) { set(std::get<std::vector<std::string>>(v), c); },
+            [get](const C& c) { return "[" + quoted_list(get(c)) + "]"; }};
+}
+
+template <typename C>
+void parse_section(const Section<C>& s, const TomlTable& t, C& c) {
+    std::vector<Value> values;
+    const auto check = [&](size_t i) {
+        const std::string wrong = s.fields[i].check(values[i]);
+        if (!wrong.empty()) t.fail(s.fields[i].key, wrong);
+    };
+    for (const Field<C>& f : s.fields) {
+        values.push_back(f.read(t, c));
+        if (s.ranges == Ranges::AsRead) check(values.size() - 1);
     }
-    lookup_all = t.choice("lookup_depth", lookup_all ? "all" : "first", {"first", "all"}) == "all";
-    const std::string budget = path_depth_budget ? "path" : "photon";
-    path_depth_budget = t.choice("depth_budget", budget, {"photon", "path"}) == "path";
-    progressive = t.boolean("progressive", progressive);
-    alpha = t.number_in("alpha", alpha, 0.0, 1.0, TomlTable::Bound::Open);
-    if (alpha >= 1.0) t.fail("alpha", "must be in (0, 1): at 1 the radius would not shrink");
-    iterations = static_cast<int>(t.integer_in("iterations", iterations, 1, 1 << 24));
-    iteration_spp = static_cast<int>(t.integer_in("iteration_spp", iteration_spp, 1, 1 << 16));
-    initial_radius =
-        static_cast<float>(t.number_in("initial_radius", initial_radius, 0.0, 1e30));
     t.finish();
-    if (progressive && estimator == CausticEstimator::PathTraced && !needs_photons()) {
+    if (s.ranges == Ranges::AfterUnknownKeys) {
+        for (size_t i = 0; i < values.size(); ++i) check(i);
+    }
+    for (size_t i = 0; i < values.size(); ++i) s.fields[i].store(values[i], c);
+    if (s.check) s.check(t, c);
+}
+
+template <typename C>
+std::string print_section(const Section<C>& s, const C& c) {
+    std::string out = "[" + s.name + "]\n";
+    for (const Field<C>& f : s.fields) out += f.key + " = " + f.print(c) + "\n";
+    return out;
+}
+
+// ------------------------------------------------------------------ sections
+
+std::vector<std::pair<std::string, KernelType>> kernel_choices() {
+    std::vector<std::pair<std::string, KernelType>> out;
+    for (const std::string& name : kernel_names()) {
+        KernelType k{};
+        parse_kernel(name, &k);
+        out.emplace_back(name, k);
+    }
+    return out;
+}
+
+std::vector<std::string> estimator_names() {
+    std::vector<std::string> out;
+    for (const CausticEstimator e : kCausticEstimators) out.emplace_back(estimator_name(e));
+    return out;
+}
+
+CausticEstimator estimator_named(const std::string& name) {
+    for (const CausticEstimator e : kCausticEstimators) {
+        if (name == estimator_name(e)) return e;
+    }
+    return CausticEstimator::PhotonMap;  // never: the names were checked on reading
+}
+
+// The shooting pass's photons: the message says what the count would store.
+std::string photons_range(int64_t n) {
+    constexpr uint64_t kMax = ShootingConfig::kMaxPhotons;
+    if (n >= 1 && static_cast<uint64_t>(n) <= kMax) return "";
+    std::ostringstream msg;
+    msg << "must be in [1, " << kMax << "]";
+    if (n > 0) {
+        msg << ": " << n << " photon paths may store up to "
+            << static_cast<double>(n) * sizeof(Photon) / double(uint64_t{1} << 30)
+            << " GiB of photons, above the cap of " << (ShootingConfig::kMaxPhotonBytes >> 30)
+            << " GiB";
+    }
+    return msg.str();
+}
+
+const Section<ShootingConfig>& shoot_section() {
+    using C = ShootingConfig;
+    static const Section<C> s{"shoot", Ranges::AfterUnknownKeys,
+                              {integer_field("photons", &C::photons, photons_range),
+                               boolean_field("target_specular", &C::target_specular),
+                               integer_field("max_depth", &C::max_depth, IntRange{1, 1024}),
+                               integer_field("rr_depth", &C::rr_depth, IntRange{1, 1024})}};
+    return s;
+}
+
+const Section<GatherConfig>& gather_section() {
+    using C = GatherConfig;
+    static const Section<C> s{"gather", Ranges::AsRead,
+                              {integer_field("spp", &C::spp, IntRange{1, 1 << 24}),
+                               integer_field("max_depth", &C::max_depth, IntRange{1, 1024}),
+                               integer_field("rr_depth", &C::rr_depth, IntRange{1, 1 << 20}),
+                               integer_field("tile_size", &C::tile_size, IntRange{4, 256})}};
+    return s;
+}
+
+// alpha = 1 is inside the range as first stated, and then refused with why.
+std::string alpha_range(double alpha) {
+    const std::string wrong = Range{0.0, 1.0, true}(alpha);
+    if (!wrong.empty()) return wrong;
+    return alpha >= 1.0 ? "must be in (0, 1): at 1 the radius would not shrink" : "";
+}
+
+void check_caustic(const TomlTable& t, const CausticConfig& c) {
+    if (c.progressive && c.estimator == CausticEstimator::PathTraced && !c.needs_photons()) {
         t.fail("progressive", "needs a map estimator (photonmap or illummap), not pathtraced");
     }
 }
 
-std::string CausticConfig::to_toml() const {
-    std::string list;
-    for (const CausticEstimator e : compare) {
-        list += (list.empty() ? "\"" : ", \"") + std::string(estimator_name(e)) + "\"";
-    }
-    std::ostringstream out;
-    out << "[caustic]\n"
-        << "estimator = \"" << estimator_name(estimator) << "\"\n"
-        << "compare = [" << list << "]\n"
-        << "lookup_depth = \"" << (lookup_all ? "all" : "first") << "\"\n"
-        << "depth_budget = \"" << (path_depth_budget ? "path" : "photon") << "\"\n"
-        << "progressive = " << (progressive ? "true" : "false") << "\n"
-        << "alpha = " << toml_double(alpha) << "\n"
-        << "iterations = " << iterations << "\n"
-        << "iteration_spp = " << iteration_spp << "\n"
-        << "initial_radius = " << toml_float(initial_radius) << "\n";
-    return out.str();
+const Section<CausticConfig>& caustic_section() {
+    using C = CausticConfig;
+    std::vector<std::pair<std::string, CausticEstimator>> estimators;
+    for (const CausticEstimator e : kCausticEstimators) estimators.emplace_back(estimator_name(e), e);
+    const auto compared = [](const C& c) {
+        std::vector<std::string> names;
+        for (const CausticEstimator e : c.compare) names.emplace_back(estimator_name(e));
+        return names;
+    };
+    const auto set_compared = [](const std::vector<std::string>& names, C& c) {
+        c.compare.clear();
+        for (const std::string& n : names) c.compare.push_back(estimator_named(n));
+    };
+    static const Section<C> s{
+        "caustic",
+        Ranges::AsRead,
+        {choice_field("estimator", &C::estimator, estimators),
+         name_list_field<C>("compare", estimator_names(), "unknown value", "expected one of",
+                            true, compared, set_compared),
+         choice_field<C, bool>("lookup_depth", &C::lookup_all, {{"first", false}, {"all", true}}),
+         choice_field<C, bool>("depth_budget", &C::path_depth_budget,
+                               {{"photon", false}, {"path", true}}),
+         boolean_field("progressive", &C::progressive),
+         number_field("alpha", &C::alpha, alpha_range),
+         integer_field("iterations", &C::iterations, IntRange{1, 1 << 24}),
+         integer_field("iteration_spp", &C::iteration_spp, IntRange{1, 1 << 16}),
+         number_field("initial_radius", &C::initial_radius, Range{0.0, 1e30})},
+        check_caustic};
+    return s;
 }
 
-void OutputConfig::parse(const TomlTable& t) {
-    if (const auto list = t.string_list("layers")) {
-        layers = {};
-        for (const std::string& name : *list) {
-            bool known = false;
-            std::string expected;
-            for (const Diagnostic d : kDiagnostics) {
-                known = known || name == diagnostic_name(d);
-                if (name == diagnostic_name(d)) layers.add(d);
-                expected += (expected.empty() ? "\"" : ", \"") + std::string(diagnostic_name(d)) + "\"";
-            }
-            if (!known) {
-                t.fail("layers", "unknown layer \"" + name + "\"; expected some of " + expected);
+const Section<PhotonMapConfig>& photonmap_section() {
+    using C = PhotonMapConfig;
+    static const Section<C> s{
+        "photonmap",
+        Ranges::AfterUnknownKeys,
+        {integer_field("k", &C::k, IntRange{1, C::kMaxK}),
+         number_field("max_radius", &C::max_radius, Range{0.0, 1e30, true, "must be > 0"}),
+         choice_field("kernel", &C::kernel, kernel_choices()),
+         number_field("normal_cos", &C::normal_cos, Range{-1.0, 1.0}),
+         number_field("plane_tolerance", &C::plane_tolerance,
+                      Range{0.0, 1e30, false, "must be >= 0"})}};
+    return s;
+}
+
+const Section<IllumMapConfig>& illummap_section() {
+    using C = IllumMapConfig;
+    static const Section<C> s{
+        "illummap",
+        Ranges::AfterUnknownKeys,
+        {number_field("texels_per_unit", &C::texels_per_unit,
+                      Range{0.0, C::kMaxTexelsPerUnit, true, "must be in (0, 1000000]"}),
+         integer_field("max_texels", &C::max_texels, IntRange{1, C::kMaxTexels}),
+         number_field("splat_radius", &C::splat_radius,
+                      Range{0.0, C::kMaxSplatRadius, false, "must be >= 0 (0: adaptive) and finite"}),
+         integer_field("adaptive_k", &C::adaptive_k, IntRange{1, C::kMaxAdaptiveK}),
+         choice_field("kernel", &C::kernel, kernel_choices())}};
+    return s;
+}
+
+const Section<OutputConfig>& output_section() {
+    using C = OutputConfig;
+    std::vector<std::string> names;
+    for (const Diagnostic d : kDiagnostics) names.emplace_back(diagnostic_name(d));
+    const auto layers = [](const C& c) {
+        std::vector<std::string> out;
+        for (const Diagnostic d : kDiagnostics) {
+            if (c.layers.has(d)) out.emplace_back(diagnostic_name(d));
+        }
+        return out;
+    };
+    const auto set_layers = [](const std::vector<std::string>& list, C& c) {
+        c.layers = {};
+        for (const Diagnostic d : kDiagnostics) {
+            if (std::find(list.begin(), list.end(), diagnostic_name(d)) != list.end()) {
+                c.layers.add(d);
             }
         }
-    }
-    png = t.boolean("png", png);
-    exposure = static_cast<float>(t.number_in("exposure", exposure, -20.0, 20.0));
-    noise_estimate = t.boolean("noise_estimate", noise_estimate);
-    t.finish();
+    };
+    static const Section<C> s{
+        "output",
+        Ranges::AsRead,
+        {name_list_field<C>("layers", names, "unknown layer", "expected some of", false,
+                            layers, set_layers),
+         boolean_field("png", &C::png),
+         number_field("exposure", &C::exposure, Range{-20.0, 20.0}),
+         boolean_field("noise_estimate", &C::noise_estimate)}};
+    return s;
 }
 
-std::string OutputConfig::to_toml() const {
-    std::string list;
-    for (const Diagnostic d : kDiagnostics) {
-        if (layers.has(d)) list += (list.empty() ? "\"" : ", \"") + std::string(diagnostic_name(d)) + "\"";
-    }
-    std::ostringstream out;
-    out << "[output]\n"
-        << "layers = [" << list << "]\n"
-        << "png = " << (png ? "true" : "false") << "\n"
-        << "exposure = " << toml_float(exposure) << "\n"
-        << "noise_estimate = " << (noise_estimate ? "true" : "false") << "\n";
-    return out.str();
+// Calls f(section, member) for every section of PassConfig, in order.
+template <typename F>
+void for_each_section(F&& f) {
+    f(shoot_section(), &PassConfig::shoot);
+    f(gather_section(), &PassConfig::gather);
+    f(caustic_section(), &PassConfig::caustic);
+    f(photonmap_section(), &PassConfig::photonmap);
+    f(illummap_section(), &PassConfig::illummap);
+    f(output_section(), &PassConfig::output);
+}
+
+}  // namespace
+
+std::string to_toml(const ShootingConfig& c) { return print_section(shoot_section(), c); }
+std::string to_toml(const GatherConfig& c) { return print_section(gather_section(), c); }
+std::string to_toml(const CausticConfig& c) { return print_section(caustic_section(), c); }
+std::string to_toml(const PhotonMapConfig& c) { return print_section(photonmap_section(), c); }
+std::string to_toml(const IllumMapConfig& c) { return print_section(illummap_section(), c); }
+std::string to_toml(const OutputConfig& c) { return print_section(output_section(), c); }
+
+std::vector<PassConfigSection> pass_config_sections() {
+    std::vector<PassConfigSection> out;
+    for_each_section([&](const auto& section, auto) {
+        PassConfigSection s{section.name, {}};
+        for (const auto& f : section.fields) s.keys.push_back(f.key);
+        out.push_back(s);
+    });
+    return out;
 }
 
 bool CausticConfig::compares(CausticEstimator e) const {
@@ -154,8 +446,9 @@ std::string normalise_value(const std::string& value) {
     return v;
 }
 
-}  // namespace
-
+// Applies one "section.key=value" override to a parsed TOML document. The
+// value is TOML ("16", "0.5", "\"x\"", "[1, 2]"); a bare word is a string,
+// and a bracketed list of bare words is a list of strings.
 void apply_override(toml::table& root, const std::string& assignment) {
     const std::string source = "--set " + assignment;
     const size_t eq = assignment.find('=');
@@ -177,8 +470,6 @@ void apply_override(toml::table& root, const std::string& assignment) {
     // for error messages) only when it is moved.
     t->insert_or_assign(name, std::move(*doc.get("value")));
 }
-
-namespace {
 
 // Moves every key of `layer`'s sections into `root`, replacing keys of the
 // same name (toml++ keeps each node's source, so errors still name the
@@ -223,12 +514,9 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
     if (!overrides.empty()) config.source += " + --set";
     for (const std::string& o : overrides) apply_override(root, o);
     const TomlTable t(root, "", config.source);
-    if (const auto s = t.table("shoot")) config.shoot.parse(*s);
-    if (const auto g = t.table("gather")) config.gather.parse(*g);
-    if (const auto c = t.table("caustic")) config.caustic.parse(*c);
-    if (const auto p = t.table("photonmap")) config.photonmap.parse(*p);
-    if (const auto i = t.table("illummap")) config.illummap.parse(*i);
-    if (const auto u = t.table("output")) config.output.parse(*u);
+    for_each_section([&](const auto& section, auto member) {
+        if (const auto table = t.table(section.name)) parse_section(section, *table, config.*member);
+    });
     t.finish();
     if (config.caustic.path_depth_budget) {
         // Only from a [caustic] table that says depth_budget = "path".
@@ -248,9 +536,11 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
 }
 
 std::string PassConfig::to_toml() const {
-    return shoot.to_toml() + "\n" + gather.to_toml() + "\n" +
-           caustic.to_toml() + "\n" + photonmap.to_toml() + "\n" + illummap.to_toml() + "\n" +
-           output.to_toml();
+    std::string out;
+    for_each_section([&](const auto& section, auto member) {
+        out += (out.empty() ? "" : "\n") + print_section(section, this->*member);
+    });
+    return out;
 }
 
 }  // namespace caustica

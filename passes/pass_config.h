@@ -1,6 +1,9 @@
 // The pass configuration (passes.toml), parsed in one place: one section per
 // pass, every key checked, unknown keys rejected with a suggestion, and
-// `--set section.key=value` overrides applied with the same checks.
+// `--set section.key=value` overrides applied with the same checks. The
+// sections' structs stay plain (values and defaults, in the headers of the
+// passes and maps that use them); pass_config.cpp holds one table of fields
+// per section that reads, range-checks and prints them, and lists the keys.
 // Formats and defaults: scenes/README.md.
 #pragma once
 
@@ -59,8 +62,6 @@ struct CausticConfig {
     int iteration_spp = 1;
     float initial_radius = 0.0f;
 
-    void parse(const TomlTable& t);
-    std::string to_toml() const;
     // True when the selected or a compared estimator needs the photon map.
     bool needs_photon_map() const;
     bool needs_illum_maps() const;
@@ -90,9 +91,6 @@ struct OutputConfig {
     bool png = true;
     float exposure = 0.0f;
     bool noise_estimate = false;
-
-    void parse(const TomlTable& t);
-    std::string to_toml() const;
 };
 
 struct PassConfig {
@@ -121,9 +119,21 @@ struct PassConfig {
     std::string to_toml() const;
 };
 
-// Applies one "section.key=value" override to a parsed TOML document. The
-// value is TOML ("16", "0.5", "\"x\"", "[1, 2]"); a bare word is a string,
-// and a bracketed list of bare words is a list of strings.
-void apply_override(toml::table& root, const std::string& assignment);
+// One section as `caustica config` prints it ("[photonmap]\nk = 64\n..."),
+// loadable as a passes.toml.
+std::string to_toml(const ShootingConfig& c);
+std::string to_toml(const GatherConfig& c);
+std::string to_toml(const CausticConfig& c);
+std::string to_toml(const PhotonMapConfig& c);
+std::string to_toml(const IllumMapConfig& c);
+std::string to_toml(const OutputConfig& c);
+
+// The sections of passes.toml and their keys, in the order `caustica config`
+// prints them (for the check that scenes/README.md documents every key).
+struct PassConfigSection {
+    std::string name;
+    std::vector<std::string> keys;
+};
+std::vector<PassConfigSection> pass_config_sections();
 
 }  // namespace caustica

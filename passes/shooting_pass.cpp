@@ -9,6 +9,7 @@
 #include <limits>
 #include <sstream>
 
+#include "core/error.h"
 #include "core/interrupt.h"
 #include "core/rng.h"
 
@@ -20,45 +21,14 @@ constexpr const char* kPhase = "the shooting pass";  // in interrupt messages
 
 // ---------------------------------------------------------------- config
 
-void ShootingConfig::parse(const TomlTable& t) {
-    const int64_t n = t.integer("photons", static_cast<int64_t>(photons));
-    target_specular = t.boolean("target_specular", target_specular);
-    const int64_t depth = t.integer("max_depth", max_depth);
-    const int64_t rr = t.integer("rr_depth", rr_depth);
-    t.finish();
-    // Range checks before narrowing, so that no value wraps into range.
-    if (n < 1 || static_cast<uint64_t>(n) > kMaxPhotons) {
-        std::ostringstream msg;
-        msg << "must be in [1, " << kMaxPhotons << "]";
-        if (n > 0) {
-            msg << ": " << n << " photon paths may store up to "
-                << static_cast<double>(n) * sizeof(Photon) / double(uint64_t{1} << 30)
-                << " GiB of photons, above the cap of " << (kMaxPhotonBytes >> 30) << " GiB";
-        }
-        t.fail("photons", msg.str());
-    }
-    if (depth < 1 || depth > 1024) t.fail("max_depth", "must be in [1, 1024]");
-    if (rr < 1 || rr > 1024) t.fail("rr_depth", "must be in [1, 1024]");
-    photons = static_cast<uint64_t>(n);
-    max_depth = static_cast<int>(depth);
-    rr_depth = static_cast<int>(rr);
-}
-
 void ShootingConfig::validate() const {
     if (photons < 1 || photons > kMaxPhotons || max_depth < 1 || max_depth > 1024 || rr_depth < 1 ||
         rr_depth > 1024) {
-        throw InputError("", 0, "shoot", "invalid shooting configuration: " + to_toml());
+        throw InputError("", 0, "shoot",
+                         "invalid shooting configuration: photons must be in [1, " +
+                             std::to_string(kMaxPhotons) +
+                             "], max_depth and rr_depth in [1, 1024]");
     }
-}
-
-std::string ShootingConfig::to_toml() const {
-    std::ostringstream out;
-    out << "[shoot]\n"
-        << "photons = " << photons << "\n"
-        << "target_specular = " << (target_specular ? "true" : "false") << "\n"
-        << "max_depth = " << max_depth << "\n"
-        << "rr_depth = " << rr_depth << "\n";
-    return out.str();
 }
 
 // ---------------------------------------------------------------- targets

@@ -53,7 +53,6 @@
 
 #include "core/sampler.h"
 #include "core/scene.h"
-#include "core/toml_reader.h"
 #include "mapping/photons.h"
 
 namespace caustica {
@@ -73,9 +72,7 @@ struct ShootingConfig {
     int max_depth = 16;  // specular bounces
     int rr_depth = 4;
 
-    void parse(const TomlTable& t);
     void validate() const;  // throws InputError for impossible values
-    std::string to_toml() const;
 };
 
 struct ShootStats {

@@ -7,6 +7,7 @@
 #include <regex>
 #include <set>
 
+#include "core/error.h"
 #include "passes/pass_config.h"
 #include "tests/test_util.h"
 
@@ -62,33 +63,42 @@ TEST(PassConfigText, RoundTripsThroughTheCommandLine) {
     }
 }
 
-// Every key `caustica config` prints appears in scenes/README.md's tables,
-// as `key` in the row of its section.
+// Every key of the sections' field tables appears in scenes/README.md's
+// tables, as `key` in the rows of its section.
 TEST(PassConfigText, EveryKeyIsDocumented) {
     const std::string doc = read_text(source_path("scenes/README.md"));
     ASSERT_FALSE(doc.empty());
-    const std::string text = PassConfig::load(std::nullopt, {}).to_toml();
-    std::istringstream lines(text);
-    std::string line, section;
     int keys = 0;
-    while (std::getline(lines, line)) {
-        if (line.size() > 2 && line.front() == '[') {
-            section = line.substr(1, line.size() - 2);
-            EXPECT_NE(doc.find("### `[" + section + "]`"), std::string::npos) << section;
-            continue;
-        }
-        const size_t eq = line.find(" = ");
-        if (eq == std::string::npos) continue;
-        const std::string key = line.substr(0, eq);
-        ++keys;
+    for (const PassConfigSection& section : pass_config_sections()) {
         // The section's part of the document: from its heading to the next one.
-        const size_t from = doc.find("### `[" + section + "]`");
+        const size_t from = doc.find("### `[" + section.name + "]`");
+        ASSERT_NE(from, std::string::npos) << section.name;
         const size_t to = doc.find("\n### ", from + 1);
         const std::string part = doc.substr(from, to == std::string::npos ? to : to - from);
-        EXPECT_NE(part.find("| `" + key + "` |"), std::string::npos)
-            << section << "." << key << " is not in scenes/README.md";
+        for (const std::string& key : section.keys) {
+            ++keys;
+            EXPECT_NE(part.find("| `" + key + "` |"), std::string::npos)
+                << section.name << "." << key << " is not in scenes/README.md";
+        }
     }
     EXPECT_GE(keys, 30);
+}
+
+// `caustica config` prints the keys of those tables, section by section, in
+// their order, and nothing else.
+TEST(PassConfigText, PrintsTheKeysOfTheFieldTables) {
+    std::string expected;
+    for (const PassConfigSection& section : pass_config_sections()) {
+        expected += (expected.empty() ? "[" : "\n[") + section.name + "]\n";
+        for (const std::string& key : section.keys) expected += key + "\n";
+    }
+    std::istringstream lines(PassConfig::load(std::nullopt, {}).to_toml());
+    std::string line, printed;
+    while (std::getline(lines, line)) {
+        const size_t eq = line.find(" = ");
+        printed += (eq == std::string::npos ? line : line.substr(0, eq)) + "\n";
+    }
+    EXPECT_EQ(printed, expected);
 }
 
 TEST(Presets, LayOverTheScenesFileAndUnderTheOverrides) {
@@ -178,6 +188,149 @@ TEST(Presets, HelpNamesThem) {
         EXPECT_EQ(r.status, 0);
         EXPECT_NE(r.output.find("preview, final, reference"), std::string::npos) << r.output;
     }
+}
+
+// ------------------------------------------------- sections one at a time
+
+// The configuration read from `text` alone, as a passes.toml named
+// "passes.toml" over the defaults, with every check of PassConfig::load.
+PassConfig parse_passes(const std::string& text) {
+    return PassConfig::load(std::nullopt, {PassConfig::ConfigLayer{"passes.toml", text}}, {});
+}
+
+// The error message parse_passes throws, or "(no error)".
+std::string passes_error(const std::string& text) {
+    try {
+        parse_passes(text);
+    } catch (const InputError& e) {
+        return e.what();
+    }
+    return "(no error)";
+}
+
+PhotonMapConfig parse_photonmap(const std::string& text) { return parse_passes(text).photonmap; }
+IllumMapConfig parse_illummap(const std::string& text) { return parse_passes(text).illummap; }
+ShootingConfig parse_shoot(const std::string& text) { return parse_passes(text).shoot; }
+
+TEST(PhotonMapConfigTest, ParsesEveryKey) {
+    const PhotonMapConfig c = parse_photonmap(
+        "[photonmap]\nk = 32\nmax_radius = 0.02\nkernel = \"cone\"\nnormal_cos = 0.5\n"
+        "plane_tolerance = 0.25\n");
+    EXPECT_EQ(c.k, 32);
+    EXPECT_FLOAT_EQ(c.max_radius, 0.02f);
+    EXPECT_EQ(c.kernel, KernelType::Cone);
+    EXPECT_FLOAT_EQ(c.normal_cos, 0.5f);
+    EXPECT_FLOAT_EQ(c.plane_tolerance, 0.25f);
+    c.validate();
+}
+
+TEST(PhotonMapConfigTest, DefaultsAndRoundTrip) {
+    const PhotonMapConfig defaults = parse_photonmap("[photonmap]\n");
+    EXPECT_EQ(defaults.k, 64);
+    EXPECT_EQ(defaults.kernel, KernelType::Epanechnikov);
+    PhotonMapConfig c;
+    c.k = 100;
+    c.max_radius = 0.125f;
+    c.kernel = KernelType::Biweight;
+    c.normal_cos = -1.0f;
+    c.plane_tolerance = 3.0f;
+    const PhotonMapConfig back = parse_photonmap(to_toml(c));
+    EXPECT_EQ(back.k, c.k);
+    EXPECT_EQ(back.max_radius, c.max_radius);
+    EXPECT_EQ(back.kernel, c.kernel);
+    EXPECT_EQ(back.normal_cos, c.normal_cos);
+    EXPECT_EQ(back.plane_tolerance, c.plane_tolerance);
+    EXPECT_EQ(to_toml(back), to_toml(c));
+}
+
+TEST(PhotonMapConfigTest, BadValuesNameFileLineAndKey) {
+    EXPECT_NE(
+        passes_error("[photonmap]\nmax_radius = 0.1\nk = 0\n").find("passes.toml:3: photonmap.k:"),
+        std::string::npos);
+    EXPECT_NE(passes_error("[photonmap]\nk = 5000\n").find("photonmap.k:"), std::string::npos);
+    EXPECT_NE(passes_error("[photonmap]\nk = 2.5\n").find("photonmap.k:"), std::string::npos);
+    EXPECT_NE(passes_error("[photonmap]\nmax_radius = 0\n").find("photonmap.max_radius:"),
+              std::string::npos);
+    EXPECT_NE(passes_error("[photonmap]\nmax_radius = -1\n").find("photonmap.max_radius:"),
+              std::string::npos);
+    const std::string kernel = passes_error("[photonmap]\nkernel = \"gauss\"\n");
+    EXPECT_NE(kernel.find("photonmap.kernel:"), std::string::npos) << kernel;
+    EXPECT_NE(kernel.find("biweight"), std::string::npos) << kernel;
+    EXPECT_NE(passes_error("[photonmap]\nnormal_cos = 1.5\n").find("photonmap.normal_cos:"),
+              std::string::npos);
+    EXPECT_NE(
+        passes_error("[photonmap]\nplane_tolerance = -0.1\n").find("photonmap.plane_tolerance:"),
+        std::string::npos);
+    const std::string typo = passes_error("[photonmap]\nmax_raduis = 0.1\n");
+    EXPECT_NE(typo.find("max_raduis"), std::string::npos) << typo;
+    EXPECT_NE(typo.find("max_radius"), std::string::npos) << typo;  // the suggestion
+}
+
+TEST(IllumMapConfig, ParsesEveryKeyAndRoundTrips) {
+    const IllumMapConfig c = parse_illummap(
+        "[illummap]\ntexels_per_unit = 128\nmax_texels = 1_000_000\nsplat_radius = 0.01\n"
+        "adaptive_k = 48\nkernel = \"biweight\"\n");
+    EXPECT_EQ(c.texels_per_unit, 128.0f);
+    EXPECT_EQ(c.max_texels, 1'000'000u);
+    EXPECT_EQ(c.splat_radius, 0.01f);
+    EXPECT_EQ(c.adaptive_k, 48);
+    EXPECT_EQ(c.kernel, KernelType::Biweight);
+    c.validate();
+    const IllumMapConfig back = parse_illummap(to_toml(c));
+    EXPECT_EQ(to_toml(back), to_toml(c));
+    const IllumMapConfig defaults = parse_illummap("[illummap]\n");
+    EXPECT_EQ(to_toml(defaults), to_toml(IllumMapConfig()));
+    EXPECT_EQ(defaults.texels_per_unit, 256.0f);
+    EXPECT_EQ(defaults.splat_radius, 0.0f);
+}
+
+TEST(IllumMapConfig, BadValuesNameTheKey) {
+    const std::pair<const char*, const char*> cases[] = {
+        {"texels_per_unit = 0", "illummap.texels_per_unit:"},
+        {"texels_per_unit = -3", "illummap.texels_per_unit:"},
+        {"max_texels = 0", "illummap.max_texels:"},
+        {"max_texels = 2.5", "illummap.max_texels:"},
+        {"splat_radius = -0.1", "illummap.splat_radius:"},
+        {"splat_radius = nan", "illummap.splat_radius:"},
+        {"adaptive_k = 0", "illummap.adaptive_k:"},
+        {"adaptive_k = 100000", "illummap.adaptive_k:"},
+        {"kernel = \"gauss\"", "illummap.kernel:"},
+        {"texels_per_units = 3", "illummap.texels_per_units:"},
+    };
+    for (const auto& [line, key] : cases) {
+        const std::string err = passes_error(std::string("[illummap]\n") + line + "\n");
+        EXPECT_NE(err.find(std::string("passes.toml:2: ") + key), std::string::npos)
+            << line << " -> " << err;
+    }
+}
+
+TEST(Shooting, ConfigParsesChecksAndPrints) {
+    const ShootingConfig c = parse_shoot(
+        "[shoot]\nphotons = 2_000_000\ntarget_specular = false\nmax_depth = 8\nrr_depth = 2\n");
+    EXPECT_EQ(c.photons, 2000000u);
+    EXPECT_FALSE(c.target_specular);
+    EXPECT_EQ(c.max_depth, 8);
+    EXPECT_EQ(c.rr_depth, 2);
+    const ShootingConfig round = parse_shoot(to_toml(c));
+    EXPECT_EQ(to_toml(round), to_toml(c));
+    EXPECT_NO_THROW(c.validate());
+
+    EXPECT_NE(passes_error("[shoot]\nphotons = 0\n").find("photons"), std::string::npos);
+    EXPECT_NE(passes_error("[shoot]\nphotons = -5\n").find("photons"), std::string::npos);
+    const std::string huge = passes_error("[shoot]\nphotons = 300_000_000\n");
+    EXPECT_NE(huge.find("photons"), std::string::npos) << huge;
+    EXPECT_NE(huge.find("17 GiB"), std::string::npos) << huge;
+    EXPECT_NE(passes_error("[shoot]\nphotons = 4294967297\n").find("photons"), std::string::npos)
+        << "no wrap-around into range";
+    EXPECT_EQ(passes_error("[shoot]\nphotons = 268435456\n"), "(no error)");
+    EXPECT_NE(passes_error("[shoot]\nmax_depth = 0\n").find("max_depth"), std::string::npos);
+    EXPECT_NE(passes_error("[shoot]\nmax_depth = 4294967297\n").find("max_depth"),
+              std::string::npos);
+    EXPECT_NE(passes_error("[shoot]\nrr_depth = 0\n").find("rr_depth"), std::string::npos);
+    EXPECT_NE(passes_error("[shoot]\ntarget_specular = 1\n").find("target_specular"),
+              std::string::npos);
+    EXPECT_NE(passes_error("[shoot]\nphoton = 5\n").find("photon"), std::string::npos)
+        << "unknown keys are errors";
 }
 
 }  // namespace

@@ -152,50 +152,7 @@ void expect_power_conserved(const IlluminationMaps& maps, uint32_t shape, Surfac
 
 // ------------------------------------------------------------------ config
 
-IllumMapConfig parse_config(const std::string& text) {
-    return testing::parse_config_section<IllumMapConfig>(text, "illummap");
-}
-
-std::string parse_error(const std::string& text) {
-    return testing::config_error<IllumMapConfig>(text, "illummap");
-}
-
-TEST(IllumMapConfig, ParsesEveryKeyAndRoundTrips) {
-    const IllumMapConfig c = parse_config(
-        "[illummap]\ntexels_per_unit = 128\nmax_texels = 1_000_000\nsplat_radius = 0.01\n"
-        "adaptive_k = 48\nkernel = \"biweight\"\n");
-    EXPECT_EQ(c.texels_per_unit, 128.0f);
-    EXPECT_EQ(c.max_texels, 1'000'000u);
-    EXPECT_EQ(c.splat_radius, 0.01f);
-    EXPECT_EQ(c.adaptive_k, 48);
-    EXPECT_EQ(c.kernel, KernelType::Biweight);
-    c.validate();
-    const IllumMapConfig back = parse_config(c.to_toml());
-    EXPECT_EQ(back.to_toml(), c.to_toml());
-    const IllumMapConfig defaults = parse_config("[illummap]\n");
-    EXPECT_EQ(defaults.to_toml(), IllumMapConfig().to_toml());
-    EXPECT_EQ(defaults.texels_per_unit, 256.0f);
-    EXPECT_EQ(defaults.splat_radius, 0.0f);
-}
-
-TEST(IllumMapConfig, BadValuesNameTheKey) {
-    const std::pair<const char*, const char*> cases[] = {
-        {"texels_per_unit = 0", "illummap.texels_per_unit:"},
-        {"texels_per_unit = -3", "illummap.texels_per_unit:"},
-        {"max_texels = 0", "illummap.max_texels:"},
-        {"max_texels = 2.5", "illummap.max_texels:"},
-        {"splat_radius = -0.1", "illummap.splat_radius:"},
-        {"splat_radius = nan", "illummap.splat_radius:"},
-        {"adaptive_k = 0", "illummap.adaptive_k:"},
-        {"adaptive_k = 100000", "illummap.adaptive_k:"},
-        {"kernel = \"gauss\"", "illummap.kernel:"},
-        {"texels_per_units = 3", "illummap.texels_per_units:"},
-    };
-    for (const auto& [line, key] : cases) {
-        const std::string err = parse_error(std::string("[illummap]\n") + line + "\n");
-        EXPECT_NE(err.find(std::string("passes.toml:2: ") + key), std::string::npos)
-            << line << " -> " << err;
-    }
+TEST(IllumMapConfig, ValidateRejectsImpossibleValues) {
     IllumMapConfig c;
     c.adaptive_k = 0;
     EXPECT_THROW(c.validate(), InputError);

@@ -567,68 +567,6 @@ TEST(PhotonMapTest, BounceBudgetEstimatesFromTheShallowPhotonsOnly) {
 
 // ------------------------------------------------------------ configuration
 
-PhotonMapConfig parse_config(const std::string& text) {
-    return testing::parse_config_section<PhotonMapConfig>(text, "photonmap");
-}
-
-std::string parse_error(const std::string& text) {
-    return testing::config_error<PhotonMapConfig>(text, "photonmap");
-}
-
-TEST(PhotonMapConfigTest, ParsesEveryKey) {
-    const PhotonMapConfig c = parse_config(
-        "[photonmap]\nk = 32\nmax_radius = 0.02\nkernel = \"cone\"\nnormal_cos = 0.5\n"
-        "plane_tolerance = 0.25\n");
-    EXPECT_EQ(c.k, 32);
-    EXPECT_FLOAT_EQ(c.max_radius, 0.02f);
-    EXPECT_EQ(c.kernel, KernelType::Cone);
-    EXPECT_FLOAT_EQ(c.normal_cos, 0.5f);
-    EXPECT_FLOAT_EQ(c.plane_tolerance, 0.25f);
-    c.validate();
-}
-
-TEST(PhotonMapConfigTest, DefaultsAndRoundTrip) {
-    const PhotonMapConfig defaults = parse_config("[photonmap]\n");
-    EXPECT_EQ(defaults.k, 64);
-    EXPECT_EQ(defaults.kernel, KernelType::Epanechnikov);
-    PhotonMapConfig c;
-    c.k = 100;
-    c.max_radius = 0.125f;
-    c.kernel = KernelType::Biweight;
-    c.normal_cos = -1.0f;
-    c.plane_tolerance = 3.0f;
-    const PhotonMapConfig back = parse_config(c.to_toml());
-    EXPECT_EQ(back.k, c.k);
-    EXPECT_EQ(back.max_radius, c.max_radius);
-    EXPECT_EQ(back.kernel, c.kernel);
-    EXPECT_EQ(back.normal_cos, c.normal_cos);
-    EXPECT_EQ(back.plane_tolerance, c.plane_tolerance);
-    EXPECT_EQ(back.to_toml(), c.to_toml());
-}
-
-TEST(PhotonMapConfigTest, BadValuesNameFileLineAndKey) {
-    EXPECT_NE(
-        parse_error("[photonmap]\nmax_radius = 0.1\nk = 0\n").find("passes.toml:3: photonmap.k:"),
-        std::string::npos);
-    EXPECT_NE(parse_error("[photonmap]\nk = 5000\n").find("photonmap.k:"), std::string::npos);
-    EXPECT_NE(parse_error("[photonmap]\nk = 2.5\n").find("photonmap.k:"), std::string::npos);
-    EXPECT_NE(parse_error("[photonmap]\nmax_radius = 0\n").find("photonmap.max_radius:"),
-              std::string::npos);
-    EXPECT_NE(parse_error("[photonmap]\nmax_radius = -1\n").find("photonmap.max_radius:"),
-              std::string::npos);
-    const std::string kernel = parse_error("[photonmap]\nkernel = \"gauss\"\n");
-    EXPECT_NE(kernel.find("photonmap.kernel:"), std::string::npos) << kernel;
-    EXPECT_NE(kernel.find("biweight"), std::string::npos) << kernel;
-    EXPECT_NE(parse_error("[photonmap]\nnormal_cos = 1.5\n").find("photonmap.normal_cos:"),
-              std::string::npos);
-    EXPECT_NE(
-        parse_error("[photonmap]\nplane_tolerance = -0.1\n").find("photonmap.plane_tolerance:"),
-        std::string::npos);
-    const std::string typo = parse_error("[photonmap]\nmax_raduis = 0.1\n");
-    EXPECT_NE(typo.find("max_raduis"), std::string::npos) << typo;
-    EXPECT_NE(typo.find("max_radius"), std::string::npos) << typo;  // the suggestion
-}
-
 TEST(PhotonMapConfigTest, ValidateRejectsImpossibleValues) {
     PhotonMapConfig c;
     c.validate();

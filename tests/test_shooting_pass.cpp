@@ -634,47 +634,13 @@ TEST(Shooting, OneSidedLightFacingAwayStoresNothing) {
 
 // ---------------------------------------------------------------- config
 
-ShootingConfig parse_shoot(const std::string& text) {
-    return testing::parse_config_section<ShootingConfig>(text, "shoot");
-}
-
-std::string parse_error(const std::string& text) {
-    return testing::config_error<ShootingConfig>(text, "shoot");
-}
-
-TEST(Shooting, ConfigParsesChecksAndPrints) {
+TEST(Shooting, ConfigDefaultsAndValidate) {
     const ShootingConfig d;
     EXPECT_EQ(d.photons, 1000000u);
     EXPECT_TRUE(d.target_specular);
     EXPECT_EQ(d.max_depth, 16);
     EXPECT_EQ(d.rr_depth, 4);
-    const ShootingConfig c = parse_shoot(
-        "[shoot]\nphotons = 2_000_000\ntarget_specular = false\nmax_depth = 8\nrr_depth = 2\n");
-    EXPECT_EQ(c.photons, 2000000u);
-    EXPECT_FALSE(c.target_specular);
-    EXPECT_EQ(c.max_depth, 8);
-    EXPECT_EQ(c.rr_depth, 2);
-    const ShootingConfig round = parse_shoot(c.to_toml());
-    EXPECT_EQ(round.to_toml(), c.to_toml());
-    EXPECT_NO_THROW(c.validate());
-
     EXPECT_EQ(ShootingConfig::kMaxPhotons, uint64_t{1} << 28);
-    EXPECT_NE(parse_error("[shoot]\nphotons = 0\n").find("photons"), std::string::npos);
-    EXPECT_NE(parse_error("[shoot]\nphotons = -5\n").find("photons"), std::string::npos);
-    const std::string huge = parse_error("[shoot]\nphotons = 300_000_000\n");
-    EXPECT_NE(huge.find("photons"), std::string::npos) << huge;
-    EXPECT_NE(huge.find("17 GiB"), std::string::npos) << huge;
-    EXPECT_NE(parse_error("[shoot]\nphotons = 4294967297\n").find("photons"), std::string::npos)
-        << "no wrap-around into range";
-    EXPECT_EQ(parse_error("[shoot]\nphotons = 268435456\n"), "(no error)");
-    EXPECT_NE(parse_error("[shoot]\nmax_depth = 0\n").find("max_depth"), std::string::npos);
-    EXPECT_NE(parse_error("[shoot]\nmax_depth = 4294967297\n").find("max_depth"),
-              std::string::npos);
-    EXPECT_NE(parse_error("[shoot]\nrr_depth = 0\n").find("rr_depth"), std::string::npos);
-    EXPECT_NE(parse_error("[shoot]\ntarget_specular = 1\n").find("target_specular"),
-              std::string::npos);
-    EXPECT_NE(parse_error("[shoot]\nphoton = 5\n").find("photon"), std::string::npos)
-        << "unknown keys are errors";
 
     ShootingConfig bad;
     bad.photons = 0;

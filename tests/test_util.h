@@ -7,8 +7,8 @@
 #include <fstream>
 #include <string>
 
+#include "core/error.h"
 #include "core/scene_loader.h"
-#include "core/toml_reader.h"
 #include "passes/gathering_pass.h"
 
 namespace caustica::testing {
@@ -74,27 +74,6 @@ struct RunResult {
     std::string output;
 };
 RunResult run_caustica(const std::string& args);
-
-// Parses `text` (a passes.toml) and feeds its [section] to Config::parse.
-template <typename Config>
-Config parse_config_section(const std::string& text, const std::string& section) {
-    const toml::table root = parse_toml_string(text, "passes.toml");
-    const TomlTable table(*root[section].as_table(), section, "passes.toml");
-    Config c;
-    c.parse(table);
-    return c;
-}
-
-// The error message parse_config_section throws, or "(no error)".
-template <typename Config>
-std::string config_error(const std::string& text, const std::string& section) {
-    try {
-        parse_config_section<Config>(text, section);
-    } catch (const InputError& e) {
-        return e.what();
-    }
-    return "(no error)";
-}
 
 // A GoogleTest-safe name ([A-Za-z0-9_]) from a description, for the names of
 // parameterised cases.
