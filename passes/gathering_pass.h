@@ -27,7 +27,6 @@
 
 #include "core/sampler.h"
 #include "core/scene.h"
-#include "core/toml_reader.h"
 #include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
 #include "passes/caustic_estimators.h"
@@ -43,9 +42,7 @@ struct GatherConfig {
     int rr_depth = 3;
     int tile_size = 16;
 
-    void parse(const TomlTable& t);
     void validate() const;  // throws InputError for impossible values
-    std::string to_toml() const;
 };
 
 // How the gathering pass obtains caustics. With a map estimator, emission
