@@ -43,6 +43,11 @@ uint64_t physical_memory_bytes() {
     return pages > 0 && page_size > 0 ? uint64_t(pages) * uint64_t(page_size) : 0;
 }
 
+uint64_t input_memory_budget() {
+    const uint64_t memory = physical_memory_bytes();
+    return memory > 0 ? memory / 2 : uint64_t(1) << 34;
+}
+
 void require_regular_file(const std::string& path, const std::string& what) {
     struct stat st {};
     if (::stat(path.c_str(), &st) != 0) {

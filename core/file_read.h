@@ -20,6 +20,10 @@ inline constexpr uint64_t kMaxTextInputBytes = uint64_t(64) << 20;
 // when they could not fit in it.
 uint64_t physical_memory_bytes();
 
+// What one such input may take: half the physical memory (16 GiB when the
+// system does not say).
+uint64_t input_memory_budget();
+
 // Throws InputError(path, 0, "", ...) unless `path` names an existing regular
 // file (after following symlinks); `what` says what the file is for in the
 // message ("scene file", "IES file").

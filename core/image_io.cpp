@@ -418,8 +418,7 @@ void check_declared_size(const std::string& path, OIIO::ImageInput& in) {
         bytes += 2.0 * double(spec.width) * double(spec.height) * double(spec.nchannels) *
                  sizeof(float);
     }
-    const uint64_t memory = physical_memory_bytes();
-    const double budget = memory > 0 ? double(memory) / 2.0 : double(uint64_t(1) << 34);
+    const double budget = double(input_memory_budget());
     if (bytes > budget) {
         char text[160];
         std::snprintf(text, sizeof text,

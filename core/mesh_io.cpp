@@ -37,12 +37,6 @@ MeshFormat format_of(const std::string& path) {
                          ": meshes are PLY (.ply, ASCII or binary) or Wavefront OBJ (.obj)");
 }
 
-// What one mesh may take: half the physical memory, the file included.
-uint64_t mesh_memory_budget() {
-    const uint64_t memory = physical_memory_bytes();
-    return memory > 0 ? memory / 2 : uint64_t(1) << 34;  // unknown: 16 GiB
-}
-
 // Per-vertex normals and UVs are kept only when all of them are usable.
 // Normals are normalised (they may have passed through a scaling transform).
 void sanitize_attributes(const std::string& path, TriangleMeshData& data) {
@@ -91,7 +85,7 @@ bool is_degenerate(const std::vector<Vec3>& positions, uint32_t a, uint32_t b, u
 }
 
 TriangleMeshData load_mesh(const std::string& path) {
-    return load_mesh(path, mesh_memory_budget());
+    return load_mesh(path, input_memory_budget());
 }
 
 TriangleMeshData load_mesh(const std::string& path, uint64_t memory_budget) {
