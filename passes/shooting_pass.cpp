@@ -46,7 +46,6 @@ ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uin
       seed_(hash_values(seed, kShootStream)),
       targets_(specular_bounding_spheres(scene)) {
     config_.validate();
-    inv_paths_ = static_cast<float>(1.0 / static_cast<double>(config_.photons));
 }
 
 // Dimensions: light choice (1D, its remainder picks the point on an area
@@ -108,7 +107,8 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
 
         if (!is_specular(material)) {
             if (bounces == 0) return;  // direct light: not a caustic
-            const Color power = emitted.weight * beta * inv_paths_;
+            // Divided by the paths emitted in store(), once their count is known.
+            const Color power = emitted.weight * beta;
             if (!power.is_finite() || power.is_black()) return;
             out.push_back(Photon{si->sp.p, -ray.d, facing(ng, -ray.d), power, si->shape,
                                  si->primitive, si->sp.uv, static_cast<uint32_t>(bounces)});
@@ -159,11 +159,16 @@ PhotonList ShootingPass::store(std::vector<Chunk>& chunks, uint64_t paths_emitte
                                ShootStats* stats) {
     PhotonList list;
     list.paths_emitted = paths_emitted;
+    const float inv_paths = static_cast<float>(1.0 / static_cast<double>(paths_emitted));
     size_t total = 0;
     for (const Chunk& c : chunks) total += c.photons.size();
     list.photons.reserve(total);
     for (Chunk& c : chunks) {
-        list.photons.insert(list.photons.end(), c.photons.begin(), c.photons.end());
+        for (Photon& p : c.photons) {
+            p.power = p.power * inv_paths;
+            // An underflow to zero carries nothing.
+            if (!p.power.is_black()) list.photons.push_back(p);
+        }
         std::vector<Photon>().swap(c.photons);
         if (stats) {
             stats->photons_stored += c.counters.photons_stored;
@@ -175,27 +180,76 @@ PhotonList ShootingPass::store(std::vector<Chunk>& chunks, uint64_t paths_emitte
 }
 
 PhotonList ShootingPass::run(ShootStats* stats, const std::atomic<bool>* interrupt) const {
-    const auto start = std::chrono::steady_clock::now();
+    ShootControl control;
+    control.interrupt = interrupt;
+    return run(stats, control);
+}
+
+// The paths are traced in batches of whole chunks, sized from the rate so
+// far to take about kBatchSeconds, so that a deadline, an interrupt and the
+// progress report are looked at a few times a second; chunks inside a
+// batch run in parallel. A batch never straddles the deadline unless it is
+// the first: the next batch starts only when, at the measured rate, it
+// ends before the deadline. Without a deadline the batches change nothing
+// but when the progress is reported.
+PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) const {
+    using Clock = std::chrono::steady_clock;
+    constexpr double kBatchSeconds = 0.25;
+    const auto start = Clock::now();
+    const auto since_start = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
     ShootStats local;
+    local.paths_planned = config_.photons;
     PhotonList list;
     if (!targets_.empty() && !scene_.lights.empty() && scene_.light_selection.integral() > 0.0) {
         const uint64_t n = config_.photons;
-        std::vector<Chunk> chunks((n + kChunkSize - 1) / kChunkSize);
-        // A chunk takes milliseconds: the remaining ones are skipped soon
-        // after the flag is set, and the partial list is never used.
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks.size(), 1),
-                          [&](const tbb::blocked_range<size_t>& r) {
-                              for (size_t c = r.begin(); c < r.end(); ++c) {
-                                  if (interrupt_requested(interrupt)) return;
-                                  chunks[c] = shoot_chunk(c * kChunkSize,
-                                                          std::min(n, (c + 1) * kChunkSize));
-                              }
-                          });
-        throw_if_interrupted(interrupt, kPhase);
-        list = store(chunks, n, &local);
-        local.paths_emitted = n;
+        const size_t chunk_count = static_cast<size_t>((n + kChunkSize - 1) / kChunkSize);
+        std::vector<Chunk> chunks(chunk_count);
+        size_t done = 0;       // chunks traced: [0, done)
+        size_t batch = 4;      // chunks in the next batch
+        while (done < chunk_count) {
+            const size_t begin = done;
+            const size_t end = std::min(chunk_count, begin + batch);
+            const auto batch_start = Clock::now();
+            // A chunk takes milliseconds: the remaining ones are skipped
+            // soon after the flag is set, and the partial list is never used.
+            tbb::parallel_for(tbb::blocked_range<size_t>(begin, end, 1),
+                              [&](const tbb::blocked_range<size_t>& r) {
+                                  for (size_t c = r.begin(); c < r.end(); ++c) {
+                                      if (interrupt_requested(control.interrupt)) return;
+                                      chunks[c] = shoot_chunk(c * kChunkSize,
+                                                              std::min(n, (c + 1) * kChunkSize));
+                                  }
+                              });
+            throw_if_interrupted(control.interrupt, kPhase);
+            const double took = std::chrono::duration<double>(Clock::now() - batch_start).count();
+            done = end;
+            if (control.progress) {
+                control.progress(std::min<uint64_t>(n, done * kChunkSize), n, since_start());
+            }
+            const double per_chunk = took / static_cast<double>(end - begin);
+            const double wanted = kBatchSeconds / std::max(per_chunk, 1e-9);
+            batch = static_cast<size_t>(std::clamp(wanted, 1.0, 65536.0));
+            if (control.deadline && done < chunk_count) {
+                const size_t next = std::min(chunk_count - done, batch);
+                const auto next_end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                         std::chrono::duration<double>(
+                                                             per_chunk * static_cast<double>(next)));
+                if (next_end > *control.deadline) {
+                    // Fewer chunks may still fit.
+                    const double left =
+                        std::chrono::duration<double>(*control.deadline - Clock::now()).count();
+                    const size_t fit = left > 0.0 ? static_cast<size_t>(left / per_chunk) : 0;
+                    if (fit == 0) break;
+                    batch = fit;
+                }
+            }
+        }
+        const uint64_t emitted = std::min<uint64_t>(n, done * kChunkSize);
+        chunks.resize(done);
+        list = store(chunks, emitted, &local);
+        local.paths_emitted = emitted;
     }
-    local.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    local.seconds = since_start();
     if (stats) *stats = local;
     return list;
 }

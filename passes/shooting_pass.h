@@ -13,7 +13,8 @@
 //          absorption inside dielectrics, Russian roulette after rr_depth
 //          bounces, at most max_depth bounces;
 //   store  one Photon per stored path, power = weight * throughput / N with N
-//          the paths emitted (stored or not; docs/design.md, "Data flow"), and the
+//          the paths emitted (stored or not; docs/design.md, "Data flow"; fewer
+//          than shoot.photons when a deadline stopped the pass), and the
 //          number of specular bounces before it (1 .. max_depth), so that a
 //          lookup can keep the whole path within a depth budget.
 //
@@ -45,7 +46,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <span>
 #include <string>
@@ -78,7 +81,8 @@ struct ShootingConfig {
 
 struct ShootStats {
     double seconds = 0.0;
-    uint64_t paths_emitted = 0;  // photon paths traced, stored or not
+    uint64_t paths_planned = 0;  // config.photons
+    uint64_t paths_emitted = 0;  // photon paths traced, stored or not (fewer at a deadline)
     uint64_t photons_stored = 0;
     uint64_t paths_specular = 0;  // paths whose first hit was a specular surface
     uint64_t rays = 0;            // intersection rays traced
@@ -92,6 +96,19 @@ struct EmittedPhoton {
     Color weight;  // Le cos / (pmf_light pdf_position pdf_direction), in W
 };
 
+// How a shooting pass may end early, and how it reports.
+struct ShootControl {
+    // Set: stop before the first batch of paths that would end past it. The
+    // photons are then those of the paths traced (a prefix of the path
+    // indices), with power divided by that count, so the estimate stays
+    // unbiased; at least one batch is always traced.
+    std::optional<std::chrono::steady_clock::time_point> deadline;
+    const std::atomic<bool>* interrupt = nullptr;  // set: throws Interrupted
+    // Called between batches (about 4 a second) with (paths traced, paths
+    // planned, seconds so far).
+    std::function<void(uint64_t, uint64_t, double)> progress;
+};
+
 class ShootingPass {
   public:
     ShootingPass(const Scene& scene, const ShootingConfig& config, uint64_t seed);
@@ -100,6 +117,8 @@ class ShootingPass {
     // when the scene has no specular shape or no light. Polls `interrupt`
     // between chunks of paths and throws Interrupted when it is set.
     PhotonList run(ShootStats* stats, const std::atomic<bool>* interrupt = nullptr) const;
+    // The same under a deadline and with progress reports (ShootControl).
+    PhotonList run(ShootStats* stats, const ShootControl& control) const;
 
     // Phase "emit" for one path: the first ray, or nullopt when it carries no
     // power. `cones` is scratch space, reused across calls.
@@ -122,13 +141,13 @@ class ShootingPass {
                PathCounters& counters) const;
     Chunk shoot_chunk(uint64_t first, uint64_t end) const;
     // Phase "store": the chunks' photons concatenated in chunk order.
+    // Their powers are divided by the paths emitted here.
     static PhotonList store(std::vector<Chunk>& chunks, uint64_t paths_emitted, ShootStats* stats);
 
     const Scene& scene_;
     ShootingConfig config_;
     uint64_t seed_;  // of the photon streams, decorrelated from the gathering pass's
     std::vector<BoundingSphere> targets_;
-    float inv_paths_ = 0.0f;  // 1 / N
 };
 
 }  // namespace caustica
