@@ -19,6 +19,7 @@ add_library(caustica_app STATIC
   cmd_config.cpp
   cmd_converge.cpp
   cmd_mesh.cpp
+  cmd_plan.cpp
   cmd_render.cpp
   config_options.cpp
   progress.cpp

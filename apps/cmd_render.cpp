@@ -39,15 +39,6 @@ struct RenderOptions {
     bool quiet = false;
 };
 
-// The scene's resolution times `scale` (each side at least one pixel), the
-// framing unchanged.
-void scale_resolution(Camera& camera, double scale) {
-    if (scale == 1.0) return;
-    camera.width = std::max(1, static_cast<int>(std::lround(camera.width * scale)));
-    camera.height = std::max(1, static_cast<int>(std::lround(camera.height * scale)));
-    camera.prepare();
-}
-
 std::string gibibytes(uint64_t bytes) {
     char text[32];
     std::snprintf(text, sizeof text, "%.1f GiB", static_cast<double>(bytes) / double(1ull << 30));
@@ -184,7 +175,7 @@ int run_render(const RenderOptions& o) {
     const auto t0 = std::chrono::steady_clock::now();
     const PassConfig config = o.config.resolve();
     Scene scene = load_scene(o.config.scene);
-    scale_resolution(scene.camera, o.scale);
+    scene.camera.scale_resolution(o.scale);
     check_buffers_fit(o, scene.camera, config);
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

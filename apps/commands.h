@@ -18,5 +18,6 @@ void add_compare_command(CLI::App& app);
 void add_config_command(CLI::App& app);
 void add_converge_command(CLI::App& app);
 void add_mesh_command(CLI::App& app);
+void add_plan_command(CLI::App& app);
 
 }  // namespace caustica

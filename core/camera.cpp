@@ -1,10 +1,19 @@
 #include "core/camera.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "core/sampling.h"
 
 namespace caustica {
+
+void Camera::scale_resolution(double scale) {
+    if (scale == 1.0) return;
+    width = std::max(1, static_cast<int>(std::lround(width * scale)));
+    height = std::max(1, static_cast<int>(std::lround(height * scale)));
+    prepare();
+}
 
 void Camera::prepare() {
     forward = glm::normalize(look_at - position);

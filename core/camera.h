@@ -42,6 +42,9 @@ struct Camera {
     Vec3 forward, right, true_up;
     float tan_half_fov = 0.0f;
     void prepare();
+    // The resolution times `scale` (each side at least one pixel), the
+    // framing unchanged (--scale).
+    void scale_resolution(double scale);
 
     // Ray through film position (x, y) in pixels (x right, y down, pixel
     // centres at i + 0.5), lens sample u in [0,1)^2.

@@ -41,11 +41,17 @@ constexpr uint64_t kShootStream = 0x73686f6f74ULL;  // "shoot": the photon strea
 }  // namespace
 
 ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uint64_t seed)
+    : ShootingPass(scene, config, seed, scene.light_selection) {}
+
+ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uint64_t seed,
+                           Distribution1D light_selection)
     : scene_(scene),
       config_(config),
       seed_(hash_values(seed, kShootStream)),
-      targets_(specular_bounding_spheres(scene)) {
+      targets_(specular_bounding_spheres(scene)),
+      light_selection_(std::move(light_selection)) {
     config_.validate();
+    CHECK(light_selection_.size() == scene.lights.size());
 }
 
 // Dimensions: light choice (1D, its remainder picks the point on an area
@@ -57,7 +63,7 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
     const Vec2 u_dir = sampler.get2d();
     const float u_cone = sampler.get1d();
     float pmf = 0.0f, uc = 0.0f;
-    const size_t index = scene_.light_selection.sample_discrete(u_light, &pmf, &uc);
+    const size_t index = light_selection_.sample_discrete(u_light, &pmf, &uc);
     if (!(pmf > 0.0f)) return std::nullopt;
     const Light& light = scene_.lights[index];
 
@@ -200,7 +206,7 @@ PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) con
     ShootStats local;
     local.paths_planned = config_.photons;
     PhotonList list;
-    if (!targets_.empty() && !scene_.lights.empty() && scene_.light_selection.integral() > 0.0) {
+    if (!targets_.empty() && !scene_.lights.empty() && light_selection_.integral() > 0.0) {
         const uint64_t n = config_.photons;
         const size_t chunk_count = static_cast<size_t>((n + kChunkSize - 1) / kChunkSize);
         std::vector<Chunk> chunks(chunk_count);

@@ -112,6 +112,13 @@ struct ShootControl {
 class ShootingPass {
   public:
     ShootingPass(const Scene& scene, const ShootingConfig& config, uint64_t seed);
+    // Emitting the lights by `light_selection` (one weight per light; 0: the
+    // light emits no photon) instead of by power, e.g. by the caustic flux
+    // a pilot measured for each (passes/scene_pilot.h). The photon weights
+    // divide by the selection's probability, so the caustic of every light
+    // with weight > 0 keeps its expected value.
+    ShootingPass(const Scene& scene, const ShootingConfig& config, uint64_t seed,
+                 Distribution1D light_selection);
 
     // Traces config.photons paths. Returns an empty list (no path emitted)
     // when the scene has no specular shape or no light. Polls `interrupt`
@@ -148,6 +155,7 @@ class ShootingPass {
     ShootingConfig config_;
     uint64_t seed_;  // of the photon streams, decorrelated from the gathering pass's
     std::vector<BoundingSphere> targets_;
+    Distribution1D light_selection_;
 };
 
 }  // namespace caustica

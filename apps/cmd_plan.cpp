@@ -1,0 +1,78 @@
+// `caustica plan`: runs the pilot on a scene and prints the render plan the
+// planner makes from it (passes/render_plan.h) as a table, one row per
+// choice with its reason.
+#include <cstdio>
+#include <memory>
+
+#include "apps/cli_checks.h"
+#include "apps/commands.h"
+#include "apps/config_options.h"
+#include "core/log.h"
+#include "core/scene_loader.h"
+#include "passes/render_plan.h"
+#include "passes/scene_pilot.h"
+
+#include <tbb/global_control.h>
+
+namespace caustica {
+
+namespace {
+
+struct PlanOptions {
+    ConfigOptions config;
+    double time_limit = 0.0;
+    double scale = 1.0;
+    uint64_t seed = 1;
+    int threads = 0;
+};
+
+void run_plan(const PlanOptions& o) {
+    const PassConfig config = o.config.resolve();
+    Scene scene = load_scene(o.config.scene);
+    scene.camera.scale_resolution(o.scale);
+    std::optional<tbb::global_control> threads;
+    if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
+    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, o.seed);
+    PlanInputs in;
+    in.time_limit_seconds = o.time_limit;
+    in.threads_inverse = 1.0 / static_cast<double>(tbb::global_control::active_value(
+                                   tbb::global_control::max_allowed_parallelism));
+    const RenderPlan plan = make_plan(scene, config, pilot, in);
+    std::printf("plan for %s (%dx%d%s), pilot: %llu photon paths at %.3g M paths/s, %.3g s\n",
+                scene.name.c_str(), scene.camera.width, scene.camera.height,
+                o.time_limit > 0.0 ? (", " + std::to_string(o.time_limit) + " s").c_str() : "",
+                static_cast<unsigned long long>(pilot.paths), pilot.paths_per_second / 1e6,
+                pilot.seconds);
+    std::fputs(plan.table().c_str(), stdout);
+}
+
+}  // namespace
+
+void add_plan_command(CLI::App& app) {
+    auto o = std::make_shared<PlanOptions>();
+    CLI::App* cmd = app.add_subcommand(
+        "plan",
+        "Run the pilot on SCENE (a few photon paths from every light, a coarse grid of camera\n"
+        "rays) and print the plan made from it: whether to shoot photons and from which\n"
+        "lights, which caustic estimator, how many photon paths, how fine the illumination\n"
+        "maps' texels, each with its reason (docs/planner.md).");
+    cmd->add_option("scene", o->config.scene, "scene file (scene.toml)")
+        ->required()
+        ->check(cli::regular_file("scene file"));
+    add_config_options(cmd, o->config);
+    cmd->add_option("--time-limit", o->time_limit, "plan for a render of SECONDS")
+        ->check(cli::time_limit())
+        ->type_name("SECONDS");
+    cmd->add_option("--scale", o->scale, "plan for the scene's resolution times S")
+        ->check(cli::number_in(1e-3, 16.0))
+        ->capture_default_str();
+    cmd->add_option("--seed", o->seed, "random seed of the pilot")
+        ->transform(cli::seed_value())
+        ->capture_default_str();
+    cmd->add_option("--threads", o->threads, cli::kThreadsHelp)
+        ->transform(cli::thread_count())
+        ->capture_default_str();
+    cmd->callback([o] { run_plan(*o); });
+}
+
+}  // namespace caustica

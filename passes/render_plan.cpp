@@ -1,0 +1,293 @@
+#include "passes/render_plan.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+#include "core/math.h"
+
+namespace caustica {
+
+namespace {
+
+// Thresholds of the rules (docs/planner.md says why each is where it is).
+constexpr double kNegligibleShare = 1e-3;   // caustic flux / light power: path tracing suffices
+constexpr double kMainShare = 0.9;          // the receivers holding this share of the caustic
+constexpr size_t kManyReceivers = 8;        // more: a photon map, one structure for all
+constexpr double kSmallCurvedPixels = 48.0; // a curved receiver narrower than this many pixels
+constexpr double kFootprintsPerRadius = 1.5;  // the density estimate's radius, in pixel footprints
+constexpr double kShootShare = 0.25;        // of a time limit, for shooting and the cache builds
+constexpr uint64_t kMinPhotons = uint64_t{1} << 16;
+constexpr uint64_t kMaxPlannedPhotons = uint64_t{1} << 27;
+
+std::string fmt(double v, int digits = 3) {
+    std::ostringstream s;
+    s << std::setprecision(digits) << v;
+    return s.str();
+}
+
+std::string percent(double share) { return fmt(100.0 * share, 2) + " %"; }
+
+std::string shape_label(const Scene& scene, uint32_t shape) {
+    const std::string& name = scene.shapes[shape].name;
+    return name.empty() ? "shape " + std::to_string(shape) : name;
+}
+
+bool light_is_delta(const Scene& scene, size_t l) { return is_delta(scene.lights[l]); }
+
+// The receivers that hold kMainShare of the caustic flux, brightest first.
+std::vector<const ReceiverPilot*> main_receivers(const ScenePilot& pilot) {
+    std::vector<const ReceiverPilot*> out;
+    const double total = pilot.caustic_flux();
+    double sum = 0.0;
+    for (const ReceiverPilot& r : pilot.receivers) {
+        if (r.photons == 0 || sum >= kMainShare * total) break;
+        out.push_back(&r);
+        sum += r.flux;
+    }
+    return out;
+}
+
+// The side of a pixel where the caustic is seen: the receiver's own, else
+// (not seen directly: only through glass, or not at all) the scene's size
+// at the image's resolution.
+double footprint_of(const Scene& scene, const ReceiverPilot& r) {
+    if (r.pixel_footprint > 0.0) return r.pixel_footprint;
+    const Vec3 d = scene.bounds.hi - scene.bounds.lo;
+    return glm::length(d) * 2.0 * scene.camera.tan_half_fov / scene.camera.height;
+}
+
+struct Decision {
+    bool shoot = false;
+    std::string reason;
+};
+
+Decision decide_shooting(const Scene& scene, const ScenePilot& pilot, RenderPlan& plan) {
+    if (!pilot.has_specular) return {false, "no specular shape in the scene"};
+    const double flux = pilot.caustic_flux(), power = pilot.light_power();
+    if (!(flux > 0.0)) {
+        return {false, "none of the pilot's " + std::to_string(pilot.paths) +
+                           " photon paths reached a diffuse surface through a specular one"};
+    }
+    bool delta_caustic = false;
+    for (size_t l = 0; l < pilot.lights.size(); ++l) {
+        delta_caustic = delta_caustic || (light_is_delta(scene, l) && pilot.lights[l].caustic_flux > 0.0);
+    }
+    const double share = power > 0.0 ? flux / power : 0.0;
+    if (!delta_caustic && share < kNegligibleShare) {
+        return {false, "the caustic carries " + percent(share) + " of the lights' power (below " +
+                           percent(kNegligibleShare) + "): the path tracer's own estimate suffices"};
+    }
+    (void)plan;
+    return {true, "the caustic carries " + percent(share) + " of the lights' power" +
+                      (delta_caustic ? ", some of it from point-like lights the path tracer cannot hit"
+                                     : "")};
+}
+
+void plan_lights(const Scene& scene, const ScenePilot& pilot, RenderPlan& plan) {
+    const double flux = pilot.caustic_flux();
+    plan.light_weights.assign(pilot.lights.size(), 0.0f);
+    for (size_t l = 0; l < pilot.lights.size(); ++l) {
+        const LightPilot& lp = pilot.lights[l];
+        plan.light_weights[l] = static_cast<float>(lp.caustic_flux);
+        const std::string subject = "light " + std::to_string(l);
+        (void)scene;
+        if (lp.caustic_flux > 0.0) {
+            plan.rows.push_back({subject, percent(lp.caustic_flux / flux) + " of the photons",
+                                 "its share of the caustic flux (" + std::to_string(lp.photons) +
+                                     " pilot photons)"});
+        } else {
+            plan.rows.push_back({subject, "no photons",
+                                 "none of its pilot paths reached a diffuse surface through a "
+                                 "specular one"});
+        }
+    }
+}
+
+// Why the photon map rather than the illumination maps, or "" for the maps.
+std::string photon_map_reason(const Scene& scene, const std::vector<const ReceiverPilot*>& main) {
+    if (main.size() > kManyReceivers) {
+        return std::to_string(main.size()) + " receivers share 90 % of the caustic: one photon map "
+                                             "serves them all";
+    }
+    for (const ReceiverPilot* r : main) {
+        if (!r->curved) continue;
+        const double fp = footprint_of(scene, *r);
+        const double width_px = std::sqrt(std::max(r->lit_area, 0.0)) / fp;
+        if (width_px < kSmallCurvedPixels) {
+            return shape_label(scene, r->shape) + " is curved and its caustic spans about " +
+                   fmt(width_px, 2) + " pixels: too small for texels of its own";
+        }
+    }
+    return "";
+}
+
+// The density estimate's radius at N paths on receiver r.
+double radius_at(const ReceiverPilot& r, double k, double paths) {
+    const double rho = r.density_per_path * paths;
+    return rho > 0.0 ? std::sqrt(k / (kPi * rho)) : 0.0;
+}
+
+uint64_t plan_photons(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
+                      const ReceiverPilot& main, CausticEstimator estimator,
+                      const PlanInputs& in, RenderPlan& plan) {
+    const double k = estimator == CausticEstimator::IllumMap ? config.illummap.adaptive_k
+                                                             : config.photonmap.k;
+    const double fp = footprint_of(scene, main);
+    const double r_target = kFootprintsPerRadius * fp;
+    // rho N = k / (pi r^2): the paths at which the radius is r_target.
+    const double wanted =
+        main.density_per_path > 0.0 ? k / (kPi * r_target * r_target * main.density_per_path) : 0.0;
+    double n = std::clamp(wanted, double(kMinPhotons), double(kMaxPlannedPhotons));
+    std::string reason = "a density-estimation radius of " + fmt(kFootprintsPerRadius, 2) +
+                         " pixel footprints (" + fmt(r_target * 1e3, 3) + " mm) on " +
+                         shape_label(scene, main.shape);
+    if (in.time_limit_seconds > 0.0) {
+        // The shooting pass runs to its deadline; the count is its ceiling,
+        // twice what the pilot's rate (measured on small batches, so low)
+        // would trace in that time.
+        plan.shoot_seconds = kShootShare * in.time_limit_seconds;
+        n = std::max(double(kMinPhotons), 2.0 * plan.shoot_seconds * pilot.paths_per_second);
+        reason = "as many as " + fmt(plan.shoot_seconds, 3) + " s trace (" +
+                 fmt(100.0 * kShootShare, 2) + " % of the time limit; the radius wanted needs " +
+                 fmt(wanted / 1e6, 3) + " M)";
+    } else if (pilot.paths_per_second > 0.0 && pilot.sample_seconds > 0.0) {
+        // As long as the camera samples take, when that is more.
+        const double gather_seconds = pilot.sample_seconds * in.threads_inverse *
+                                      scene.camera.width * scene.camera.height * config.gather.spp;
+        const double equal = gather_seconds * pilot.paths_per_second;
+        if (equal > n) {
+            n = std::min(equal, double(kMaxPlannedPhotons));
+            reason = "as long as the " + std::to_string(config.gather.spp) +
+                     " samples per pixel take (about " + fmt(gather_seconds, 3) +
+                     " s); more than the radius wanted needs (" + fmt(wanted / 1e6, 3) + " M)";
+        }
+    }
+    // The stored photons must fit: at most the cap of the shooting pass.
+    const double per_path = std::max(pilot.photons_per_path, 1e-9);
+    const double cap = double(ShootingConfig::kMaxPhotonBytes / sizeof(Photon)) / per_path;
+    if (n > cap) {
+        n = cap;
+        reason += "; capped by the photons' memory";
+    }
+    if (config.caustic.progressive) {
+        n = std::max(4096.0, n / std::max(1, config.caustic.iterations));
+        reason += ", spread over " + std::to_string(config.caustic.iterations) + " iterations";
+    }
+    const uint64_t photons = static_cast<uint64_t>(n);
+    plan.rows.push_back({"photon paths", fmt(static_cast<double>(photons), 4), reason});
+    return photons;
+}
+
+float plan_texels(const Scene& scene, const PassConfig& config, const std::vector<const ReceiverPilot*>& main,
+                  uint64_t photons, RenderPlan& plan) {
+    // Texels of about half a pixel footprint, or a third of the splat radius
+    // when that is coarser: finer would show nothing the image or the
+    // estimate can resolve.
+    double spacing = 0.0, area = 0.0;
+    const double k = config.illummap.adaptive_k;
+    for (const ReceiverPilot* r : main) {
+        const double fp = footprint_of(scene, *r);
+        const double s = std::max(0.5 * fp, radius_at(*r, k, static_cast<double>(photons)) / 3.0);
+        spacing = spacing > 0.0 ? std::min(spacing, s) : s;
+        const bool mesh = std::holds_alternative<MeshGeometry>(scene.shapes[r->shape].geometry);
+        area += mesh ? std::min(r->area, 1.5 * r->lit_area) : r->area;
+    }
+    double tpu = spacing > 0.0 ? 1.0 / spacing : config.illummap.texels_per_unit;
+    std::string reason = "half a pixel footprint or a third of the splat radius, the coarser";
+    const double texels = area * tpu * tpu;
+    if (texels > static_cast<double>(config.illummap.max_texels)) {
+        tpu *= std::sqrt(static_cast<double>(config.illummap.max_texels) / texels);
+        reason += "; lowered to illummap.max_texels";
+    }
+    tpu = std::clamp(tpu, 1.0, 1e6);
+    plan.rows.push_back({"texels per unit", fmt(tpu, 4),
+                         reason + " (" + fmt(area * tpu * tpu / 1e6, 3) + " M texels)"});
+    return static_cast<float>(tpu);
+}
+
+void add_receiver_rows(const Scene& scene, const ScenePilot& pilot, RenderPlan& plan) {
+    const double flux = pilot.caustic_flux();
+    for (const ReceiverPilot& r : pilot.receivers) {
+        if (r.photons == 0) continue;
+        std::string seen = r.camera_hits > 0
+                               ? "pixel " + fmt(r.pixel_footprint * 1e3, 3) + " mm"
+                               : "not seen directly";
+        plan.rows.push_back({"receiver " + shape_label(scene, r.shape),
+                             percent(r.flux / flux) + " of the caustic",
+                             std::to_string(r.photons) + " pilot photons over " +
+                                 fmt(r.lit_area, 3) + " m^2 of " + fmt(r.area, 3) + " m^2, " + seen});
+    }
+}
+
+}  // namespace
+
+RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
+                     const PlanInputs& in) {
+    RenderPlan plan;
+    plan.estimator = config.caustic.estimator;
+    plan.photons = config.shoot.photons;
+    plan.texels_per_unit = config.illummap.texels_per_unit;
+    const Decision shooting = decide_shooting(scene, pilot, plan);
+    plan.shoot = shooting.shoot;
+    plan.rows.push_back({"shooting pass", shooting.shoot ? "yes" : "no", shooting.reason});
+    if (!plan.shoot) {
+        if (in.free.estimator) plan.estimator = CausticEstimator::PathTraced;
+        plan.rows.push_back({"estimator", estimator_name(plan.estimator),
+                             in.free.estimator ? "nothing to look up" : "set in the configuration"});
+        return plan;
+    }
+    plan_lights(scene, pilot, plan);
+    add_receiver_rows(scene, pilot, plan);
+    const std::vector<const ReceiverPilot*> main = main_receivers(pilot);
+    if (in.free.estimator) {
+        const std::string why = photon_map_reason(scene, main);
+        plan.estimator = why.empty() ? CausticEstimator::IllumMap : CausticEstimator::PhotonMap;
+        plan.rows.push_back({"estimator", estimator_name(plan.estimator),
+                             why.empty() ? "the caustic falls on " + std::to_string(main.size()) +
+                                               " large receiver(s): O(1) texel lookups"
+                                         : why});
+    } else {
+        plan.rows.push_back({"estimator", estimator_name(plan.estimator), "set in the configuration"});
+    }
+    if (plan.estimator == CausticEstimator::PathTraced) return plan;
+    if (in.free.photons) {
+        plan.photons = plan_photons(scene, config, pilot, *main.front(), plan.estimator, in, plan);
+    } else {
+        plan.rows.push_back({"photon paths", std::to_string(plan.photons), "set in the configuration"});
+    }
+    if (plan.estimator == CausticEstimator::IllumMap || config.caustic.compares(CausticEstimator::IllumMap)) {
+        if (in.free.texels_per_unit) {
+            plan.texels_per_unit = plan_texels(scene, config, main, plan.photons, plan);
+        } else {
+            plan.rows.push_back({"texels per unit", fmt(plan.texels_per_unit, 4),
+                                 "set in the configuration"});
+        }
+    }
+    return plan;
+}
+
+PassConfig RenderPlan::apply(const PassConfig& config, const PlanFreedom& free) const {
+    PassConfig c = config;
+    if (free.estimator) c.caustic.estimator = estimator;
+    if (free.photons && shoot) c.shoot.photons = photons;
+    if (free.texels_per_unit && texels_per_unit > 0.0f) c.illummap.texels_per_unit = texels_per_unit;
+    return c;
+}
+
+std::string RenderPlan::table() const {
+    size_t w0 = 0, w1 = 0;
+    for (const PlanRow& r : rows) {
+        w0 = std::max(w0, r.subject.size());
+        w1 = std::max(w1, r.choice.size());
+    }
+    std::ostringstream out;
+    for (const PlanRow& r : rows) {
+        out << std::left << std::setw(static_cast<int>(w0)) << r.subject << "  "
+            << std::setw(static_cast<int>(w1)) << r.choice << "  " << r.reason << "\n";
+    }
+    return out.str();
+}
+
+}  // namespace caustica

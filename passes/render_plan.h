@@ -1,0 +1,59 @@
+// The planner: from the pilot (passes/scene_pilot.h), the pass
+// configuration and the time given, how much of each pass a render runs —
+// whether photons are shot at all and by which lights, which caustic
+// estimator reads them, how many photon paths, how fine the illumination
+// maps' texels. Every choice has its reason, printed by `caustica plan` and
+// recorded in stats.json; the rules and their derivation are in
+// docs/planner.md. A key set in passes.toml (or by --set) is honoured: the
+// planner decides only what is left "auto".
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "passes/caustic_estimators.h"
+#include "passes/pass_config.h"
+#include "passes/scene_pilot.h"
+
+namespace caustica {
+
+// What the planner may decide (true: "auto", false: the configuration's value).
+struct PlanFreedom {
+    bool estimator = true;
+    bool photons = true;
+    bool texels_per_unit = true;
+};
+
+struct PlanRow {
+    std::string subject;  // "shooting", "estimator", "light 0", "receiver floor", ...
+    std::string choice;
+    std::string reason;
+};
+
+struct RenderPlan {
+    bool shoot = false;  // false: no shooting pass, the path tracer finds every caustic
+    CausticEstimator estimator = CausticEstimator::PathTraced;
+    uint64_t photons = 0;              // photon paths (per iteration when progressive)
+    double shoot_seconds = 0.0;        // > 0: the shooting pass's deadline, from the start
+    float texels_per_unit = 0.0f;      // illumination maps
+    std::vector<float> light_weights;  // emission by light: the pilot's caustic flux
+    std::vector<PlanRow> rows;
+
+    // The configuration with the plan's choices laid over the free keys.
+    PassConfig apply(const PassConfig& config, const PlanFreedom& free) const;
+    // The rows as an aligned text table.
+    std::string table() const;
+};
+
+struct PlanInputs {
+    double time_limit_seconds = 0.0;  // 0: none
+    double threads_inverse = 1.0;     // 1 / worker threads (the camera samples' wall time)
+    PlanFreedom free;
+};
+
+RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
+                     const PlanInputs& inputs);
+
+}  // namespace caustica

@@ -1,0 +1,248 @@
+#include "passes/scene_pilot.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <unordered_map>
+
+#include "core/rng.h"
+#include "core/scattering.h"
+
+namespace caustica {
+
+double ScenePilot::caustic_flux() const {
+    double sum = 0.0;
+    for (const LightPilot& l : lights) sum += l.caustic_flux;
+    return sum;
+}
+
+double ScenePilot::light_power() const {
+    double sum = 0.0;
+    for (const LightPilot& l : lights) sum += l.power;
+    return sum;
+}
+
+const ReceiverPilot* ScenePilot::receiver(uint32_t shape) const {
+    for (const ReceiverPilot& r : receivers) {
+        if (r.shape == shape) return &r;
+    }
+    return nullptr;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr int kUvCells = 64;  // per direction, for the photons' coverage of an analytic shape
+constexpr uint64_t kCameraStream = 0x70696c6f74ULL;  // "pilot"
+
+// Where one shape's pilot photons fell: cells of its (u, v) square, or
+// faces for a mesh.
+struct Coverage {
+    std::unordered_map<uint64_t, uint64_t> cells;
+    uint64_t photons = 0;
+    double flux = 0.0;
+};
+
+uint64_t coverage_cell(const Shape& shape, const Photon& p) {
+    if (std::holds_alternative<MeshGeometry>(shape.geometry)) return p.primitive;
+    const auto cell = [](float u) {
+        return static_cast<uint64_t>(std::clamp(static_cast<int>(u * kUvCells), 0, kUvCells - 1));
+    };
+    return cell(p.uv.x) * kUvCells + cell(p.uv.y);
+}
+
+double cell_area(const Shape& shape, uint64_t cell) {
+    if (const auto* m = std::get_if<MeshGeometry>(&shape.geometry)) {
+        return m->triangle_areas[cell];
+    }
+    return shape_area(shape.geometry) / (kUvCells * kUvCells);
+}
+
+// The lit area, and the density around a typical photon (each photon
+// weighs the density of its cell), per pilot path.
+void finish_coverage(const Shape& shape, const Coverage& c, uint64_t paths, ReceiverPilot& r) {
+    r.photons = c.photons;
+    r.flux = c.flux;
+    double lit = 0.0, weighted = 0.0;
+    for (const auto& [cell, n] : c.cells) {
+        const double a = std::max(cell_area(shape, cell), 1e-30);
+        lit += a;
+        weighted += static_cast<double>(n) * (static_cast<double>(n) / a);
+    }
+    r.lit_area = lit;
+    r.lit_faces = std::holds_alternative<MeshGeometry>(shape.geometry) ? c.cells.size() : 0;
+    if (c.photons > 0 && paths > 0) {
+        r.density_per_path = weighted / static_cast<double>(c.photons) / static_cast<double>(paths);
+    }
+}
+
+ReceiverPilot& receiver_of(std::vector<ReceiverPilot>& all, std::vector<int>& index,
+                           const Scene& scene, uint32_t shape) {
+    if (index[shape] < 0) {
+        index[shape] = static_cast<int>(all.size());
+        ReceiverPilot r;
+        r.shape = shape;
+        r.area = shape_area(scene.shapes[shape].geometry);
+        r.curved = !std::holds_alternative<QuadGeometry>(scene.shapes[shape].geometry) &&
+                   !std::holds_alternative<DiskGeometry>(scene.shapes[shape].geometry);
+        all.push_back(r);
+    }
+    return all[static_cast<size_t>(index[shape])];
+}
+
+void photon_pilot(const Scene& scene, const ShootingConfig& shoot, uint64_t seed,
+                  const PilotConfig& config, ScenePilot& out, std::vector<int>& index) {
+    std::vector<Coverage> coverage(scene.shapes.size());
+    ShootingConfig c = shoot;
+    c.photons = config.paths_per_light;
+    c.max_depth = std::min(c.max_depth, config.max_depth);
+    const auto start = Clock::now();
+    std::vector<uint64_t> paths(scene.lights.size(), 0);
+    for (size_t l = 0; l < scene.lights.size(); ++l) {
+        LightPilot& lp = out.lights[l];
+        lp.power = light_power(scene.lights[l], scene.shapes).luminance();
+        if (!(lp.power > 0.0)) continue;
+        std::vector<float> only(scene.lights.size(), 0.0f);
+        only[l] = 1.0f;
+        ShootStats stats;
+        const PhotonList list =
+            ShootingPass(scene, c, hash_values(seed, l), Distribution1D(only)).run(&stats);
+        paths[l] = stats.paths_emitted;
+        out.paths += stats.paths_emitted;
+        for (const Photon& p : list.photons) {
+            const double y = p.power.luminance();
+            lp.caustic_flux += y;
+            ++lp.photons;
+            Coverage& cov = coverage[p.surface];
+            ++cov.cells[coverage_cell(scene.shapes[p.surface], p)];
+            ++cov.photons;
+            cov.flux += y;
+        }
+    }
+    out.shoot_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    out.paths_per_second =
+        out.shoot_seconds > 0.0 ? static_cast<double>(out.paths) / out.shoot_seconds : 0.0;
+    // Stored photons per path when the lights shoot by caustic flux (the
+    // plan's selection): sum_l p_l photons_l / paths_l.
+    const double total = out.caustic_flux();
+    for (size_t l = 0; l < scene.lights.size(); ++l) {
+        if (total > 0.0 && paths[l] > 0) {
+            out.photons_per_path += out.lights[l].caustic_flux / total *
+                                    static_cast<double>(out.lights[l].photons) /
+                                    static_cast<double>(paths[l]);
+        }
+    }
+    // Photon densities are per path of the whole render: the photons of a
+    // receiver come from the lights in proportion p_l, so per render path a
+    // receiver gets sum_l p_l photons_l / paths_l of them; the pilot's
+    // mix of lights (equal paths each) is close enough for a plan.
+    const uint64_t mean_paths = scene.lights.empty() ? 0 : out.paths / scene.lights.size();
+    for (uint32_t s = 0; s < scene.shapes.size(); ++s) {
+        if (coverage[s].photons == 0) continue;
+        finish_coverage(scene.shapes[s], coverage[s], mean_paths,
+                        receiver_of(out.receivers, index, scene, s));
+    }
+}
+
+// A camera ray followed through specular surfaces to its first diffuse
+// vertex: the shape and the side of a pixel there, or nullopt (it left).
+struct CameraHit {
+    uint32_t shape;
+    double footprint;
+};
+
+std::optional<CameraHit> camera_path(const Scene& scene, Ray ray, double pixel_angle,
+                                     int max_depth, Rng& rng) {
+    double length = 0.0;
+    for (int depth = 0; depth <= max_depth; ++depth) {
+        const auto si = scene.intersect(ray, std::numeric_limits<float>::infinity());
+        if (!si) return std::nullopt;
+        length += si->t;
+        const Material& m = scene.material_of(*si);
+        if (!is_specular(m)) {
+            const double cos = std::abs(glm::dot(si->sp.ng, ray.d));
+            return CameraHit{si->shape, length * pixel_angle / std::max(cos, 0.25)};
+        }
+        const Frame frame(si->sp.ns);
+        const auto bs = bsdf_sample(m, frame.to_local(-ray.d), rng.uniform(), rng.uniform2(),
+                                    TransportMode::Radiance);
+        if (!bs || !(bs->pdf > 0.0f)) return std::nullopt;
+        ray = scene.spawn_ray(*si, frame.to_world(bs->wi));
+    }
+    return std::nullopt;
+}
+
+// The grid's pixels path traced once each, timed: the cost of a camera
+// sample before any cache exists (lookups add to it).
+double time_camera_samples(const Scene& scene, const GatherConfig& gather, uint64_t seed, int gx,
+                           int gy) {
+    const GatheringPass pass(scene, gather, CausticSetup{}, seed);
+    GatherScratch scratch;
+    const auto start = Clock::now();
+    const Camera& cam = scene.camera;
+    for (int j = 0; j < gy; ++j) {
+        for (int i = 0; i < gx; ++i) {
+            (void)pass.sample_pixel(i * cam.width / gx, j * cam.height / gy, 0, scratch);
+        }
+    }
+    const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    return seconds / static_cast<double>(gx * gy);
+}
+
+void camera_pilot(const Scene& scene, const GatherConfig& gather, uint64_t seed,
+                  const PilotConfig& config, ScenePilot& out, std::vector<int>& index) {
+    const Camera& cam = scene.camera;
+    const int longer = std::max(cam.width, cam.height);
+    const int gx = std::max(1, config.camera_grid * cam.width / longer);
+    const int gy = std::max(1, config.camera_grid * cam.height / longer);
+    // The angle one pixel subtends at the image centre.
+    const double pixel_angle = 2.0 * cam.tan_half_fov / cam.height;
+    Rng rng(hash_values(seed, kCameraStream));
+    std::vector<std::vector<double>> footprints(scene.shapes.size());
+    for (int j = 0; j < gy; ++j) {
+        for (int i = 0; i < gx; ++i) {
+            const Vec2 film((i + 0.5f) * cam.width / gx, (j + 0.5f) * cam.height / gy);
+            const Ray ray = cam.generate_ray(film, Vec2(0.5f));
+            if (const auto hit = camera_path(scene, ray, pixel_angle, config.max_depth, rng)) {
+                footprints[hit->shape].push_back(hit->footprint);
+            }
+        }
+    }
+    out.sample_seconds = time_camera_samples(scene, gather, seed, gx, gy);
+    for (uint32_t s = 0; s < scene.shapes.size(); ++s) {
+        std::vector<double>& f = footprints[s];
+        if (f.empty()) continue;
+        ReceiverPilot& r = receiver_of(out.receivers, index, scene, s);
+        r.camera_hits = f.size();
+        // The finest fifth of what is seen sets the detail it needs.
+        const size_t k = f.size() / 5;
+        std::nth_element(f.begin(), f.begin() + static_cast<std::ptrdiff_t>(k), f.end());
+        r.pixel_footprint = f[k];
+    }
+}
+
+}  // namespace
+
+ScenePilot run_pilot(const Scene& scene, const ShootingConfig& shoot, const GatherConfig& gather,
+                     uint64_t seed, const PilotConfig& config) {
+    const auto start = Clock::now();
+    ScenePilot out;
+    out.has_specular = scene.has_specular_shape();
+    out.lights.resize(scene.lights.size());
+    std::vector<int> index(scene.shapes.size(), -1);
+    for (size_t l = 0; l < scene.lights.size(); ++l) {
+        out.lights[l].power = light_power(scene.lights[l], scene.shapes).luminance();
+    }
+    if (out.has_specular) photon_pilot(scene, shoot, seed, config, out, index);
+    camera_pilot(scene, gather, seed, config, out, index);
+    std::sort(out.receivers.begin(), out.receivers.end(),
+              [](const ReceiverPilot& a, const ReceiverPilot& b) {
+                  return a.flux != b.flux ? a.flux > b.flux : a.shape < b.shape;
+              });
+    out.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    return out;
+}
+
+}  // namespace caustica
