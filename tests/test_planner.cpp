@@ -1,0 +1,218 @@
+// The pilot and the planner (passes/scene_pilot.h, passes/render_plan.h) on
+// small synthetic scenes: each rule of docs/planner.md decides as it says;
+// and the shooting pass under a deadline.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <string>
+
+#include "passes/render_plan.h"
+#include "passes/scene_pilot.h"
+#include "passes/shooting_pass.h"
+#include "tests/test_util.h"
+
+namespace caustica {
+namespace {
+
+using testing::scene_from_string;
+
+const char* kCamera = R"(
+    [camera]
+    position = [0, 1.5, 3]
+    look_at = [0, 0.3, 0]
+    fov_y = 40
+    resolution = [64, 48]
+    [materials.white]
+    type = "diffuse"
+    albedo = 0.7
+    [materials.glass]
+    type = "dielectric"
+    ior = 1.5
+)";
+
+const char* kFloor = R"(
+    [[shapes]]
+    name = "floor"
+    type = "quad"
+    material = "white"
+    vertices = [[-4, 0, -4], [-4, 0, 4], [4, 0, 4], [4, 0, -4]]
+)";
+
+const char* kGlassBall = R"(
+    [[shapes]]
+    name = "ball"
+    type = "sphere"
+    material = "glass"
+    center = [0, 0.6, 0]
+    radius = 0.3
+)";
+
+const char* kLightAbove = R"(
+    [[lights]]
+    type = "point"
+    position = [0, 2.5, 0]
+    intensity = 10.0
+)";
+
+RenderPlan plan_for(const std::string& toml, double time_limit = 0.0) {
+    const Scene scene = scene_from_string(toml);
+    PassConfig config;
+    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
+    PlanInputs in;
+    in.time_limit_seconds = time_limit;
+    return make_plan(scene, config, pilot, in);
+}
+
+const PlanRow* row(const RenderPlan& plan, const std::string& subject) {
+    for (const PlanRow& r : plan.rows) {
+        if (r.subject == subject) return &r;
+    }
+    return nullptr;
+}
+
+TEST(Planner, NoSpecularShapeMeansNoShooting) {
+    const RenderPlan plan = plan_for(std::string(kCamera) + kFloor + kLightAbove);
+    EXPECT_FALSE(plan.shoot);
+    EXPECT_EQ(plan.estimator, CausticEstimator::PathTraced);
+    ASSERT_NE(row(plan, "shooting pass"), nullptr);
+    EXPECT_NE(row(plan, "shooting pass")->reason.find("no specular shape"), std::string::npos);
+}
+
+TEST(Planner, SpecularShapeOutOfEveryLightsReachMeansNoShooting) {
+    // The glass is below the floor's far side, the light shines down on the
+    // floor from above it: no light path reaches the glass.
+    const std::string toml = std::string(kCamera) + kFloor + R"(
+    [[shapes]]
+    type = "sphere"
+    material = "glass"
+    center = [0, -1, 0]
+    radius = 0.3
+    )" + kLightAbove;
+    const RenderPlan plan = plan_for(toml);
+    EXPECT_FALSE(plan.shoot);
+    EXPECT_EQ(plan.estimator, CausticEstimator::PathTraced);
+}
+
+TEST(Planner, LargeFloorUnderAGlassGetsIlluminationMaps) {
+    const RenderPlan plan = plan_for(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    ASSERT_TRUE(plan.shoot);
+    EXPECT_EQ(plan.estimator, CausticEstimator::IllumMap) << plan.table();
+    EXPECT_GT(plan.texels_per_unit, 0.0f);
+    EXPECT_GT(plan.photons, 0u);
+}
+
+TEST(Planner, CausticOnlyOnASmallSphereGetsThePhotonMap) {
+    // The glass ball focuses the light onto a small diffuse ball below it;
+    // nothing else receives light.
+    const std::string toml = std::string(kCamera) + kGlassBall + R"(
+    [[shapes]]
+    name = "bead"
+    type = "sphere"
+    material = "white"
+    center = [0, 0.15, 0]
+    radius = 0.04
+    )" + kLightAbove;
+    const RenderPlan plan = plan_for(toml);
+    ASSERT_TRUE(plan.shoot);
+    EXPECT_EQ(plan.estimator, CausticEstimator::PhotonMap) << plan.table();
+    EXPECT_NE(row(plan, "estimator")->reason.find("bead"), std::string::npos);
+}
+
+TEST(Planner, ALightWhosePhotonsNeverReachASpecularSurfaceGetsNone) {
+    // A second light, a spot aimed away from the glass.
+    const std::string toml = std::string(kCamera) + kFloor + kGlassBall + kLightAbove + R"(
+    [[lights]]
+    type = "spot"
+    position = [2, 1, 0]
+    look_at = [3, 0, 0]
+    intensity = 50.0
+    cone_angle = 20
+    )";
+    const RenderPlan plan = plan_for(toml);
+    ASSERT_TRUE(plan.shoot);
+    ASSERT_EQ(plan.light_weights.size(), 2u);
+    EXPECT_GT(plan.light_weights[0], 0.0f);
+    EXPECT_EQ(plan.light_weights[1], 0.0f);
+    EXPECT_EQ(row(plan, "light 1")->choice, "no photons");
+}
+
+TEST(Planner, AnExplicitEstimatorIsKept) {
+    const Scene scene = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    PassConfig config;
+    config.caustic.estimator = CausticEstimator::PhotonMap;
+    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
+    PlanInputs in;
+    in.free.estimator = false;
+    const RenderPlan plan = make_plan(scene, config, pilot, in);
+    EXPECT_EQ(plan.estimator, CausticEstimator::PhotonMap);
+    EXPECT_EQ(plan.apply(config, in.free).caustic.estimator, CausticEstimator::PhotonMap);
+}
+
+TEST(Planner, TheTimeLimitSetsTheShootingDeadline) {
+    const RenderPlan plan =
+        plan_for(std::string(kCamera) + kFloor + kGlassBall + kLightAbove, 8.0);
+    ASSERT_TRUE(plan.shoot);
+    EXPECT_GT(plan.shoot_seconds, 0.0);
+    EXPECT_LT(plan.shoot_seconds, 8.0);
+}
+
+TEST(Planner, ThePilotIsDeterministic) {
+    const Scene scene = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    PassConfig config;
+    const ScenePilot a = run_pilot(scene, config.shoot, config.gather, 3);
+    const ScenePilot b = run_pilot(scene, config.shoot, config.gather, 3);
+    ASSERT_EQ(a.receivers.size(), b.receivers.size());
+    for (size_t i = 0; i < a.receivers.size(); ++i) {
+        EXPECT_EQ(a.receivers[i].photons, b.receivers[i].photons);
+        EXPECT_EQ(a.receivers[i].flux, b.receivers[i].flux);
+        EXPECT_EQ(a.receivers[i].pixel_footprint, b.receivers[i].pixel_footprint);
+    }
+}
+
+// Under a deadline the shooting pass traces a prefix of its paths and
+// divides the powers by that count: the same total flux as a full pass,
+// within the noise of the smaller one.
+TEST(ShootingDeadline, StopsEarlyWithTheFluxUnchanged) {
+    const Scene scene = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    ShootingConfig shoot;
+    shoot.photons = 400'000;
+    ShootStats full_stats;
+    const PhotonList full = ShootingPass(scene, shoot, 7).run(&full_stats);
+    shoot.photons = ShootingConfig::kMaxPhotons;  // far more than fits before the deadline
+    ShootControl control;
+    control.deadline = std::chrono::steady_clock::now();  // already passed: one batch only
+    ShootStats cut_stats;
+    const PhotonList cut = ShootingPass(scene, shoot, 7).run(&cut_stats, control);
+    EXPECT_LT(cut_stats.paths_emitted, shoot.photons);
+    EXPECT_GT(cut_stats.paths_emitted, 0u);
+    EXPECT_EQ(cut.paths_emitted, cut_stats.paths_emitted);
+    ASSERT_GT(cut.photons.size(), 1000u);
+    // The relative standard error of a total flux over n photons of nearly
+    // equal power is about 1 / sqrt(n) times their spread; 5 sigma of the
+    // smaller pass, with a spread of powers of at most 1 (measured 0.3).
+    const double a = full.total_power().luminance(), b = cut.total_power().luminance();
+    EXPECT_NEAR(b / a, 1.0, 5.0 / std::sqrt(static_cast<double>(cut.photons.size())));
+}
+
+TEST(ShootingDeadline, ReportsProgressBetweenBatches) {
+    const Scene scene = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    ShootingConfig shoot;
+    shoot.photons = 100'000;
+    ShootControl control;
+    uint64_t last = 0;
+    int calls = 0;
+    control.progress = [&](uint64_t done, uint64_t planned, double) {
+        EXPECT_EQ(planned, shoot.photons);
+        EXPECT_GT(done, last);
+        last = done;
+        ++calls;
+    };
+    ShootStats stats;
+    (void)ShootingPass(scene, shoot, 7).run(&stats, control);
+    EXPECT_GE(calls, 1);
+    EXPECT_EQ(last, shoot.photons);
+    EXPECT_EQ(stats.paths_emitted, shoot.photons);
+}
+
+}  // namespace
+}  // namespace caustica
