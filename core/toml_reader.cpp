@@ -495,6 +495,17 @@ std::optional<std::string> TomlTable::string(std::string_view key) const {
     fail(key, "expected a string, found " + type_name(*n));
 }
 
+bool TomlTable::holds_word(std::string_view key, std::string_view word) const {
+    const toml::node* n = get(key);
+    const auto* s = n ? n->as_string() : nullptr;
+    return s && s->get() == word;
+}
+
+bool TomlTable::holds_string(std::string_view key) const {
+    const toml::node* n = get(key);
+    return n && n->as_string();
+}
+
 std::string TomlTable::string(std::string_view key, const std::string& fallback) const {
     return string(key).value_or(fallback);
 }

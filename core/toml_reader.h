@@ -72,6 +72,10 @@ public:
                      Bound lo_bound = Bound::Closed) const;
     bool boolean(std::string_view key, bool fallback) const;
     std::optional<std::string> string(std::string_view key) const;
+    // True when the key holds the string `word` (e.g. "auto"), which reads it;
+    // any other value is left to the key's own getter.
+    bool holds_word(std::string_view key, std::string_view word) const;
+    bool holds_string(std::string_view key) const;
     std::string string(std::string_view key, const std::string& fallback) const;
     std::string required_string(std::string_view key) const;
     // Vectors, colours and point lists hold floats: an element beyond the

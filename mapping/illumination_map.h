@@ -110,6 +110,7 @@ struct IllumMapConfig {
     static constexpr int64_t kMaxAdaptiveK = 65536;
 
     float texels_per_unit = 256.0f;   // texels per scene unit of length
+    bool texels_per_unit_auto = false;  // "auto": the planner chooses (passes/render_plan.h)
     uint32_t max_texels = 4'000'000;  // per surface side
     float splat_radius = 0.0f;        // world-space kernel radius, scene units; 0 = adaptive
     int adaptive_k = 32;              // photons per adaptive footprint

@@ -175,6 +175,34 @@ Field<C> name_list_field(std::string key, std::vector<std::string> names, const 
             [get](const C& c) { return "[" + quoted_list(get(c)) + "]"; }};
 }
 
+// `inner`, or the string "auto": the planner decides the value
+// (passes/render_plan.h); `planned` is set while it does. `what` names the
+// inner value for the error about another string.
+template <typename C>
+Field<C> auto_field(Field<C> inner, bool C::*planned, const char* what = nullptr) {
+    const std::string key = inner.key;
+    const auto is_auto = [](const Value& v) {
+        const auto* s = std::get_if<std::string>(&v);
+        return s && *s == "auto";
+    };
+    return {key,
+            [key, inner, planned](const TomlTable& t, const C& c) -> Value {
+                if (t.holds_word(key, "auto")) return std::string("auto");
+                if (!t.has(key) && c.*planned) return std::string("auto");
+                if (what && t.holds_string(key)) {
+                    t.fail(key, std::string("expected \"auto\" or ") + what + ", found \"" +
+                                    t.string(key, "") + "\"");
+                }
+                return inner.read(t, c);
+            },
+            [inner, is_auto](const Value& v) { return is_auto(v) ? std::string() : inner.check(v); },
+            [inner, planned, is_auto](const Value& v, C& c) {
+                c.*planned = is_auto(v);
+                if (!(c.*planned)) inner.store(v, c);
+            },
+            [inner, planned](const C& c) { return c.*planned ? std::string("\"auto\"") : inner.print(c); }};
+}
+
 template <typename C>
 void parse_section(const Section<C>& s, const TomlTable& t, C& c) {
     std::vector<Value> values;
@@ -244,7 +272,8 @@ std::string photons_range(int64_t n) {
 const Section<ShootingConfig>& shoot_section() {
     using C = ShootingConfig;
     static const Section<C> s{"shoot", Ranges::AfterUnknownKeys,
-                              {integer_field("photons", &C::photons, photons_range),
+                              {auto_field(integer_field("photons", &C::photons, photons_range), &C::photons_auto,
+                                          "a number of photon paths"),
                                boolean_field("target_specular", &C::target_specular),
                                integer_field("max_depth", &C::max_depth, IntRange{1, 1024}),
                                integer_field("rr_depth", &C::rr_depth, IntRange{1, 1024})}};
@@ -290,7 +319,7 @@ const Section<CausticConfig>& caustic_section() {
     static const Section<C> s{
         "caustic",
         Ranges::AsRead,
-        {choice_field("estimator", &C::estimator, estimators),
+        {auto_field(choice_field("estimator", &C::estimator, estimators), &C::estimator_auto),
          name_list_field<C>("compare", estimator_names(), "unknown value", "expected one of",
                             true, compared, set_compared),
          choice_field<C, bool>("lookup_depth", &C::lookup_all, {{"first", false}, {"all", true}}),
@@ -324,8 +353,9 @@ const Section<IllumMapConfig>& illummap_section() {
     static const Section<C> s{
         "illummap",
         Ranges::AfterUnknownKeys,
-        {number_field("texels_per_unit", &C::texels_per_unit,
-                      Range{0.0, C::kMaxTexelsPerUnit, true, "must be in (0, 1000000]"}),
+        {auto_field(number_field("texels_per_unit", &C::texels_per_unit,
+                                 Range{0.0, C::kMaxTexelsPerUnit, true, "must be in (0, 1000000]"}),
+                    &C::texels_per_unit_auto, "a number"),
          integer_field("max_texels", &C::max_texels, IntRange{1, C::kMaxTexels}),
          number_field("splat_radius", &C::splat_radius,
                       Range{0.0, C::kMaxSplatRadius, false, "must be >= 0 (0: adaptive) and finite"}),

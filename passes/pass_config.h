@@ -53,6 +53,7 @@ namespace caustica {
 //   progressive = true
 struct CausticConfig {
     CausticEstimator estimator = CausticEstimator::PhotonMap;
+    bool estimator_auto = false;  // "auto": the planner chooses (passes/render_plan.h)
     std::vector<CausticEstimator> compare;
     bool lookup_all = true;
     bool path_depth_budget = false;  // depth_budget = "path"

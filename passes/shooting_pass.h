@@ -72,6 +72,7 @@ struct ShootingConfig {
         std::min<uint64_t>(kMaxPhotonBytes / sizeof(Photon), uint64_t{1} << 32);
 
     uint64_t photons = 1'000'000;  // photon paths emitted
+    bool photons_auto = false;     // "auto": the planner chooses (passes/render_plan.h)
     bool target_specular = true;
     int max_depth = 16;  // specular bounces
     int rr_depth = 4;
