@@ -186,7 +186,7 @@ Field<C> auto_field(Field<C> inner, bool C::*planned, const char* what = nullptr
         return s && *s == "auto";
     };
     return {key,
-            [key, inner, planned](const TomlTable& t, const C& c) -> Value {
+            [key, inner, planned, what](const TomlTable& t, const C& c) -> Value {
                 if (t.holds_word(key, "auto")) return std::string("auto");
                 if (!t.has(key) && c.*planned) return std::string("auto");
                 if (what && t.holds_string(key)) {
