@@ -12,6 +12,11 @@ configure_file(presets.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/presets.cpp @ONLY)
 
 add_subdirectory(meshgen)
 
+# Image comparison metrics (compare, converge and their tests).
+add_library(caustica_image_metrics STATIC image_metrics.cpp)
+target_include_directories(caustica_image_metrics PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(caustica_image_metrics PUBLIC caustica_io PRIVATE caustica_warnings)
+
 add_library(caustica_app STATIC
   cli_checks.cpp
   cmd_bench.cpp
@@ -36,7 +41,7 @@ configure_file(plot_convergence.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/plot_conver
 target_compile_definitions(caustica_app PRIVATE
   CAUSTICA_PYTHON="${CAUSTICA_PYTHON}"
   CAUSTICA_CHART_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_convergence.py")
-target_link_libraries(caustica_app PUBLIC caustica_passes caustica_meshgen CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(caustica_app PUBLIC caustica_passes caustica_meshgen caustica_image_metrics CLI11::CLI11 nlohmann_json::nlohmann_json
   PRIVATE caustica_warnings)
 
 add_executable(caustica main.cpp)
@@ -45,6 +50,6 @@ target_link_libraries(caustica PRIVATE caustica_app caustica_warnings)
 if(CAUSTICA_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(bench_mapping bench_mapping.cpp)
-  target_link_libraries(bench_mapping PRIVATE caustica_mapping benchmark::benchmark
+  target_link_libraries(bench_mapping PRIVATE caustica_mapping caustica_io benchmark::benchmark
     caustica_warnings)
 endif()

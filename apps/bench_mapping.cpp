@@ -11,9 +11,9 @@
 #include <memory>
 #include <vector>
 
+#include "core/io/scene_loader.h"
 #include "core/rng.h"
 #include "core/sampling.h"
-#include "core/scene_loader.h"
 #include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
 

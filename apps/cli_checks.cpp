@@ -10,7 +10,7 @@
 #include <thread>
 
 #include "core/error.h"
-#include "core/file_read.h"
+#include "core/io/file_read.h"
 
 namespace caustica::cli {
 

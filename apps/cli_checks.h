@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "core/image_io.h"
+#include "core/io/image_io.h"
 
 namespace caustica::cli {
 

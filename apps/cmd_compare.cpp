@@ -1,7 +1,7 @@
 // `caustica compare`: error metrics of an image against a reference, layer by
 // layer, over a region and optionally without the pixels that show an emitter;
 // a table or JSON on stdout and an optional false-colour relative-error PNG.
-// The metrics live in core/image_metrics.h; docs/compare.md has the formulas.
+// The metrics live in apps/image_metrics.h; docs/compare.md has the formulas.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -11,10 +11,10 @@
 
 #include "apps/cli_checks.h"
 #include "apps/commands.h"
+#include "apps/image_metrics.h"
 #include "core/error.h"
-#include "core/file_read.h"
-#include "core/image_io.h"
-#include "core/image_metrics.h"
+#include "core/io/file_read.h"
+#include "core/io/image_io.h"
 
 namespace caustica {
 

@@ -19,14 +19,14 @@
 #include "apps/cli_checks.h"
 #include "apps/commands.h"
 #include "apps/config_options.h"
+#include "apps/image_metrics.h"
 #include "apps/interrupt_signals.h"
 #include "apps/presets.h"
 #include "core/error.h"
-#include "core/file_read.h"
-#include "core/image_io.h"
-#include "core/image_metrics.h"
+#include "core/io/file_read.h"
+#include "core/io/image_io.h"
+#include "core/io/scene_loader.h"
 #include "core/log.h"
-#include "core/scene_loader.h"
 #include "passes/render_job.h"
 
 namespace caustica {

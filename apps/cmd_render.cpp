@@ -18,10 +18,10 @@
 #include "apps/progress.h"
 #include "apps/render_output.h"
 #include "core/error.h"
-#include "core/file_read.h"
+#include "core/io/file_read.h"
+#include "core/io/scene_loader.h"
+#include "core/io/toml_reader.h"
 #include "core/log.h"
-#include "core/scene_loader.h"
-#include "core/toml_reader.h"
 #include "passes/pass_config.h"
 #include "passes/render_job.h"
 

@@ -4,7 +4,7 @@
 
 #include "apps/cli_checks.h"
 #include "apps/presets.h"
-#include "core/file_read.h"
+#include "core/io/file_read.h"
 
 namespace caustica {
 

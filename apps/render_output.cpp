@@ -11,8 +11,8 @@
 #include <filesystem>
 #include <sstream>
 
+#include "core/io/toml_reader.h"
 #include "core/log.h"
-#include "core/toml_reader.h"
 
 namespace caustica {
 

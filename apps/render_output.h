@@ -11,7 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/image_io.h"
+#include "core/io/image_io.h"
 
 namespace caustica {
 
@@ -38,7 +38,7 @@ RenderOutputs write_render_outputs(const std::string& dir, const std::string& na
 // Prepares DIR for a render's outputs named NAME: creates it, throws
 // std::runtime_error naming DIR when it cannot be written (a read-only file
 // system, no permission, no space for the lock file), removes the
-// temporaries of NAME's outputs a killed render left there (image_io.h), and
+// temporaries of NAME's outputs a killed render left there (core/io/image_io.h), and
 // takes an advisory lock on DIR/.NAME.lock, held until the process exits,
 // warning when another process holds it (two renders of one name into one
 // folder overwrite each other's files).

@@ -13,7 +13,7 @@
 #include <variant>
 
 #include "core/color.h"
-#include "core/ies.h"
+#include "core/goniometric.h"
 #include "core/math.h"
 #include "core/shapes.h"
 

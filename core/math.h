@@ -68,6 +68,11 @@ inline Vec3 spherical_direction(float sin_theta, float cos_theta, float phi) {
 // The geometric normal on the side of direction w.
 inline Vec3 facing(const Vec3& ng, const Vec3& w) { return glm::dot(ng, w) >= 0.0f ? ng : -ng; }
 
+// The squared difference d of a value from its reference r, relative to
+// r^2 + 0.01: one term of the relative MSE that image comparisons
+// (apps/image_metrics.h) and a render's noise estimate report.
+inline double relative_squared_error(double d, double r) { return d * d / (r * r + 0.01); }
+
 // Offsets a ray origin along the geometric normal by a few ulps so that the
 // new ray cannot re-hit the surface it leaves (Wächter and Binder, "A Fast and
 // Robust Method for Avoiding Self-Intersection", Ray Tracing Gems, ch. 6).

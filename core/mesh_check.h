@@ -9,7 +9,7 @@
 // they render.
 //
 // Vertices are welded by exact position first (the OBJ reader gives every
-// face corner its own vertex, core/obj_reader.cpp), so a mesh is closed
+// face corner its own vertex, core/io/obj_reader.cpp), so a mesh is closed
 // when its triangles share positions, not necessarily indices.
 #pragma once
 

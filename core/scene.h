@@ -1,5 +1,5 @@
 // The scene: camera, materials, shapes, luminaires and the ray engine over
-// them. Built by core/scene_loader.cpp from scene.toml.
+// them. Built by core/io/scene_loader.cpp from scene.toml.
 #pragma once
 
 #include <memory>

@@ -8,5 +8,5 @@ add_library(caustica_passes STATIC
   shooting_pass.cpp
 )
 target_include_directories(caustica_passes PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(caustica_passes PUBLIC caustica_core caustica_mapping TBB::tbb
+target_link_libraries(caustica_passes PUBLIC caustica_core caustica_io caustica_mapping TBB::tbb
   PRIVATE caustica_warnings)

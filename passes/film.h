@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "core/color.h"
-#include "core/image_io.h"
+#include "core/io/image_io.h"
 #include "passes/caustic_estimators.h"
 
 namespace caustica {

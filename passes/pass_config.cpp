@@ -7,7 +7,7 @@
 #include <string_view>
 #include <variant>
 
-#include "core/toml_reader.h"
+#include "core/io/toml_reader.h"
 
 namespace caustica {
 

@@ -5,9 +5,9 @@
 #include <cmath>
 #include <utility>
 
-#include "core/image_metrics.h"
 #include "core/interrupt.h"
 #include "core/log.h"
+#include "core/math.h"
 #include "core/rng.h"
 #include "passes/caustic_caches.h"
 

@@ -35,7 +35,8 @@ add_executable(caustica_tests
   test_shooting_pass.cpp
   test_toml_reader.cpp
 )
-target_link_libraries(caustica_tests PRIVATE caustica_test_util caustica_passes caustica_meshgen GTest::gtest
+target_link_libraries(caustica_tests PRIVATE caustica_test_util caustica_passes caustica_meshgen
+  caustica_image_metrics GTest::gtest
   GTest::gtest_main nlohmann_json::nlohmann_json caustica_warnings assimp::assimp)
 add_dependencies(caustica_tests caustica)
 

@@ -7,7 +7,7 @@
 #include <iterator>
 #include <sstream>
 
-#include "core/image_io.h"
+#include "core/io/image_io.h"
 #include "tests/test_util.h"
 
 namespace caustica {

@@ -1,10 +1,10 @@
-// Tests of core/ies: LM-63 parsing (every symmetry, TILT=INCLUDE, free-format
+// Tests of core/io/ies: LM-63 parsing (every symmetry, TILT=INCLUDE, free-format
 // numbers, multipliers), error reports with file and line, total lumens
 // against analytic and brute-force integrals, and the goniometric sampler
 // (chi-square against its pdf, unbiased Monte Carlo power, conservative
 // table). Real luminaire files are used when CAUSTICA_SHARED_DIR (or
 // CAUSTICA_SOURCE_DIR/../shared) holds them, and skipped otherwise.
-#include "core/ies.h"
+#include "core/io/ies.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>

@@ -1,4 +1,4 @@
-// Tests of core/image_io: multi-layer EXR round trip, header attributes, the
+// Tests of core/io/image_io: multi-layer EXR round trip, header attributes, the
 // 8-bit sRGB preview, and atomic writes.
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -12,7 +12,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "core/image_io.h"
+#include "core/io/image_io.h"
 #include "tests/test_util.h"
 
 namespace caustica {

@@ -6,8 +6,8 @@
 #include <algorithm>
 #include <string>
 
+#include "core/io/mesh_io.h"
 #include "core/mesh_check.h"
-#include "core/mesh_io.h"
 #include "tests/test_util.h"
 
 namespace caustica {

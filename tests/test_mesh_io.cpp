@@ -1,4 +1,4 @@
-// Tests of core/mesh_io: OBJ and PLY (ASCII, binary little and big endian),
+// Tests of core/io/mesh_io: OBJ and PLY (ASCII, binary little and big endian),
 // degenerate triangles, input errors, and the readers against Assimp 5.2
 // (the loader before them) on every shipped mesh.
 #include <assimp/postprocess.h>
@@ -20,9 +20,9 @@
 #include <string>
 
 #include "core/error.h"
-#include "core/file_read.h"
-#include "core/mesh_io.h"
-#include "core/mesh_readers.h"
+#include "core/io/file_read.h"
+#include "core/io/mesh_io.h"
+#include "core/io/mesh_readers.h"
 
 namespace caustica {
 namespace {

@@ -2,7 +2,7 @@
 // Pappus's theorem), the lathe against closed-form volumes, the glassware
 // (closed outward 2-manifolds; volumes against Pappus times the N-gon area
 // factor; wall and base thickness measured), the PLY writer read back through
-// core/mesh_io and the scene loader, and `caustica mesh` through the binary.
+// core/io/mesh_io and the scene loader, and `caustica mesh` through the binary.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -20,7 +20,7 @@
 #include "apps/meshgen/gem.h"
 #include "apps/meshgen/glassware.h"
 #include "apps/meshgen/ply_write.h"
-#include "core/mesh_io.h"
+#include "core/io/mesh_io.h"
 #include "tests/meshgen_checks.h"
 #include "tests/test_util.h"
 

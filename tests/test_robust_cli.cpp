@@ -18,8 +18,8 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
-#include "core/file_read.h"
-#include "core/image_io.h"
+#include "core/io/file_read.h"
+#include "core/io/image_io.h"
 #include "tests/test_util.h"
 
 namespace caustica {

@@ -6,7 +6,7 @@
 #include <fstream>
 
 #include "core/error.h"
-#include "core/file_read.h"
+#include "core/io/file_read.h"
 #include "tests/test_util.h"
 
 namespace caustica {

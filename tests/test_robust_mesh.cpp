@@ -12,7 +12,7 @@
 #include <string>
 
 #include "core/error.h"
-#include "core/mesh_io.h"
+#include "core/io/mesh_io.h"
 #include "tests/test_util.h"
 
 namespace caustica {

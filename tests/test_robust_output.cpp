@@ -25,8 +25,8 @@
 #include <vector>
 
 #include "apps/interrupt_signals.h"
-#include "core/image_io.h"
 #include "core/interrupt.h"
+#include "core/io/image_io.h"
 #include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
 #include "passes/pass_config.h"

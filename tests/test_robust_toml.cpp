@@ -12,9 +12,9 @@
 #include <string>
 
 #include "core/error.h"
-#include "core/file_read.h"
-#include "core/ies.h"
-#include "core/toml_reader.h"
+#include "core/io/file_read.h"
+#include "core/io/ies.h"
+#include "core/io/toml_reader.h"
 #include "passes/pass_config.h"
 #include "tests/test_util.h"
 

@@ -7,8 +7,8 @@
 #include <filesystem>
 #include <set>
 
-#include "core/image_io.h"
-#include "core/image_metrics.h"
+#include "apps/image_metrics.h"
+#include "core/io/image_io.h"
 #include "tests/test_util.h"
 
 namespace caustica {

@@ -1,4 +1,4 @@
-// The TOML reader (core/toml_reader.h) on its own: every error an
+// The TOML reader (core/io/toml_reader.h) on its own: every error an
 // InputError naming file, line and key; range checks before any narrowing;
 // unread keys rejected with the nearest valid one; floats printed so they
 // read back the same. The configurations and the scene loader that use it
@@ -11,7 +11,7 @@
 #include <optional>
 #include <string>
 
-#include "core/toml_reader.h"
+#include "core/io/toml_reader.h"
 
 namespace caustica {
 namespace {

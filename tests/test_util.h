@@ -8,7 +8,7 @@
 #include <string>
 
 #include "core/error.h"
-#include "core/scene_loader.h"
+#include "core/io/scene_loader.h"
 #include "passes/gathering_pass.h"
 
 namespace caustica::testing {

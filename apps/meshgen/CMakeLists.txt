@@ -8,4 +8,4 @@ add_library(caustica_meshgen STATIC
   tri_mesh.cpp
 )
 target_include_directories(caustica_meshgen PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(caustica_meshgen PUBLIC caustica_core PRIVATE caustica_warnings)
+target_link_libraries(caustica_meshgen PUBLIC caustica_io PRIVATE caustica_warnings)

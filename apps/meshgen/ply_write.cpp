@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <stdexcept>
 
-#include "core/image_io.h"
+#include "core/io/image_io.h"
 
 namespace caustica::meshgen {
 

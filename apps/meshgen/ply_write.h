@@ -1,5 +1,5 @@
 // Writes a TriMesh as binary little-endian PLY (vertex x, y, z as float;
-// faces as "list uchar int vertex_indices"), a layout core/mesh_io reads
+// faces as "list uchar int vertex_indices"), a layout core/io/mesh_io reads
 // back exactly.
 #pragma once
 

@@ -8,7 +8,7 @@
 #include <utility>
 
 #include "core/error.h"
-#include "core/mesh_io.h"
+#include "core/io/mesh_io.h"
 
 namespace caustica::meshgen {
 

@@ -46,7 +46,7 @@ struct MeshCheck {
 
 MeshCheck check_mesh(const TriMesh& mesh);
 
-// Whether core/mesh_io would drop the triangle at load (a repeated index or
+// Whether core/io/mesh_io would drop the triangle at load (a repeated index or
 // zero area; see caustica::is_degenerate).
 bool is_degenerate(const TriMesh& mesh, const glm::uvec3& triangle);
 

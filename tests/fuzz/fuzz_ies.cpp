@@ -8,7 +8,7 @@
 #include <string>
 
 #include "core/error.h"
-#include "core/ies.h"
+#include "core/io/ies.h"
 #include "core/log.h"
 
 using namespace caustica;

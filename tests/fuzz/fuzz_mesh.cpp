@@ -1,4 +1,4 @@
-// libFuzzer target for the mesh readers (core/mesh_readers.h): the first
+// libFuzzer target for the mesh readers (core/io/mesh_readers.h): the first
 // byte chooses the reader (even: PLY, odd: OBJ), the rest is the file. A
 // reader may return a mesh or throw InputError; anything else (another
 // exception, a crash, a sanitizer report, a hang, unbounded memory) is a
@@ -8,7 +8,7 @@
 #include <string_view>
 
 #include "core/error.h"
-#include "core/mesh_readers.h"
+#include "core/io/mesh_readers.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (size == 0) return 0;

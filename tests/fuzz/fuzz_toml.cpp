@@ -9,9 +9,9 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/io/scene_loader.h"
+#include "core/io/toml_reader.h"
 #include "core/log.h"
-#include "core/scene_loader.h"
-#include "core/toml_reader.h"
 #include "passes/pass_config.h"
 
 using namespace caustica;

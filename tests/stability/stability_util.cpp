@@ -7,7 +7,7 @@
 #include <optional>
 #include <sstream>
 
-#include "core/scene_loader.h"
+#include "core/io/scene_loader.h"
 #include "tests/test_util.h"
 
 namespace caustica::stability {

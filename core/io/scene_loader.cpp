@@ -1,4 +1,4 @@
-#include "core/scene_loader.h"
+#include "core/io/scene_loader.h"
 
 #include <algorithm>
 #include <cstdio>
@@ -7,11 +7,12 @@
 #include <limits>
 #include <map>
 
+#include "core/io/ies.h"
+#include "core/io/mesh_io.h"
+#include "core/io/toml_reader.h"
 #include "core/log.h"
 #include "core/mesh_check.h"
-#include "core/mesh_io.h"
 #include "core/photometry.h"
-#include "core/toml_reader.h"
 
 namespace caustica {
 

@@ -1,10 +1,10 @@
 // Triangle meshes: PLY and OBJ through the checked readers of
-// core/mesh_readers.h, which see the whole file in memory (read once,
+// core/io/mesh_readers.h, which see the whole file in memory (read once,
 // bounded by its size), so a truncated, inconsistent or hostile file is an
 // InputError and never a hang. Positions, winding and vertex order are those
 // of the file: no vertices are joined, no normals generated, nothing is
 // reordered; an OBJ face corner is a vertex of its own.
-#include "core/mesh_io.h"
+#include "core/io/mesh_io.h"
 
 #include <unistd.h>
 
@@ -14,9 +14,9 @@
 #include <filesystem>
 
 #include "core/error.h"
-#include "core/file_read.h"
+#include "core/io/file_read.h"
+#include "core/io/mesh_readers.h"
 #include "core/log.h"
-#include "core/mesh_readers.h"
 
 namespace caustica {
 

@@ -1,6 +1,6 @@
 // Image comparison metrics and the relative-error diagram (see image_metrics.h
 // and docs/compare.md for the formulas).
-#include "core/image_metrics.h"
+#include "apps/image_metrics.h"
 
 #include <algorithm>
 #include <array>

@@ -1,5 +1,5 @@
 // Triangle mesh files: PLY (ASCII, binary little and big endian) and
-// Wavefront OBJ, read by the checked readers of core/mesh_readers.h.
+// Wavefront OBJ, read by the checked readers of core/io/mesh_readers.h.
 #pragma once
 
 #include <cstdint>

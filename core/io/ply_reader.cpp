@@ -22,8 +22,8 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/io/mesh_readers.h"
 #include "core/log.h"
-#include "core/mesh_readers.h"
 
 namespace caustica {
 

@@ -13,8 +13,8 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/io/mesh_readers.h"
 #include "core/log.h"
-#include "core/mesh_readers.h"
 
 namespace caustica {
 

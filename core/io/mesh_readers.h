@@ -1,4 +1,4 @@
-// The checked mesh readers behind load_mesh (core/mesh_io.h): PLY (ASCII,
+// The checked mesh readers behind load_mesh (core/io/mesh_io.h): PLY (ASCII,
 // binary little and big endian) and Wavefront OBJ, parsed from the file's
 // bytes already in memory. Every count a file declares is checked against
 // the bytes that follow it and against a memory budget before anything is
@@ -14,8 +14,8 @@
 #include <string_view>
 #include <vector>
 
+#include "core/io/mesh_io.h"
 #include "core/math.h"
-#include "core/mesh_io.h"
 
 namespace caustica {
 

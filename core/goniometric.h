@@ -1,5 +1,6 @@
-// IES LM-63 photometric files (LM-63-1986, -1991, -1995, -2002; type C
-// photometry) and the goniometric intensity distribution built from them.
+// The goniometric intensity distribution of a luminaire (type C photometry)
+// and its sampling table, as an IES LM-63 file gives it (read by
+// core/io/ies.h).
 //
 // Local frame of a goniometric luminaire: +z is the photometric nadir
 // (vertical angle gamma = 0), the C = 0 half-plane contains +x, and C grows
@@ -14,6 +15,10 @@
 #include "core/sampling.h"
 
 namespace caustica {
+
+// Angles closer than this (degrees) count as equal: when a file's angle
+// ranges are classified, and when a table's knots are found in a cell.
+inline constexpr float kIesAngleToleranceDeg = 1e-3f;
 
 enum class IesSymmetry {
     Axial,          // a single horizontal angle (0): rotationally symmetric
@@ -42,10 +47,6 @@ struct IesProfile {
     // sphere, exactly for the bilinear interpolant used by intensity().
     double total_lumens() const;
 };
-
-// Parses an LM-63 file; throws InputError naming the file and line.
-IesProfile load_ies(const std::string& path);
-IesProfile parse_ies(const std::string& text, const std::string& file_name);
 
 // Intensity table over the whole sphere of local directions, resampled from
 // a profile (or any function), importance-sampled as a 2D piecewise-constant

@@ -1,4 +1,4 @@
-#include "core/file_read.h"
+#include "core/io/file_read.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>

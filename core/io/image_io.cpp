@@ -11,7 +11,7 @@
 // leaves neither a partial target nor a stray temporary; a process killed
 // mid-write leaves one, which remove_stale_temporaries() recognises by its
 // target's name and its dead (or reused) PID.
-#include "core/image_io.h"
+#include "core/io/image_io.h"
 
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
@@ -36,7 +36,7 @@
 #include <string_view>
 
 #include "core/error.h"
-#include "core/file_read.h"
+#include "core/io/file_read.h"
 
 namespace caustica {
 

@@ -1,7 +1,7 @@
 // Reading TOML with checks: every getter names the file, line and key in its
 // error; finish() rejects every key nobody read, suggesting the nearest valid
 // one. toml++ appears in this pair of files and in the two readers built on
-// them, the scene loader (core/scene_loader.cpp) and the pass configuration
+// them, the scene loader (core/io/scene_loader.cpp) and the pass configuration
 // (passes/pass_config.cpp).
 #pragma once
 

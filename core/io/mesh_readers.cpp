@@ -1,4 +1,4 @@
-#include "core/mesh_readers.h"
+#include "core/io/mesh_readers.h"
 
 #include <charconv>
 #include <cmath>

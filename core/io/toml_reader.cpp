@@ -1,11 +1,11 @@
-#include "core/toml_reader.h"
+#include "core/io/toml_reader.h"
 
 #include <algorithm>
 #include <charconv>
 #include <limits>
 #include <sstream>
 
-#include "core/file_read.h"
+#include "core/io/file_read.h"
 
 namespace caustica {
 

@@ -12,7 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "core/image_io.h"
+#include "core/io/image_io.h"
+#include "core/math.h"
 
 namespace caustica {
 
@@ -85,9 +86,7 @@ struct ImageMetrics {
 ImageMetrics compare_layers(const ImageLayer& image, const ImageLayer& reference,
                             const CompareDomain& domain);
 
-// One term of relmse: the squared difference d of a value from its reference
-// r, relative to r^2 + 0.01.
-inline double relative_squared_error(double d, double r) { return d * d / (r * r + 0.01); }
+// One term of relmse is relative_squared_error (core/math.h).
 
 // The own relative MSE of an image that carries a "noise" layer n (|a - b| / 2
 // of two independent halves a, b, so E[n^2] is its variance): the mean of

@@ -1,0 +1,15 @@
+add_library(caustica_io STATIC
+  file_read.cpp
+  ies.cpp
+  image_io.cpp
+  mesh_io.cpp
+  mesh_readers.cpp
+  obj_reader.cpp
+  ply_reader.cpp
+  scene_loader.cpp
+  toml_reader.cpp
+)
+target_include_directories(caustica_io PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(caustica_io
+  PUBLIC caustica_core tomlplusplus::tomlplusplus
+  PRIVATE caustica_warnings PkgConfig::OIIO OpenEXR::OpenEXR)
