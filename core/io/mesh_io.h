@@ -6,18 +6,10 @@
 #include <string>
 #include <vector>
 
+#include "core/io/mesh_data.h"
 #include "core/math.h"
 
 namespace caustica {
-
-struct TriangleMeshData {
-    std::vector<Vec3> positions;
-    std::vector<Vec3> normals;   // per vertex, empty when the file has none
-    std::vector<Vec2> uvs;       // per vertex, empty when the file has none
-    std::vector<uint32_t> indices;  // 3 per triangle, counter-clockwise seen from outside
-    size_t dropped_degenerate = 0;  // zero-area triangles removed at load
-    size_t triangle_count() const { return indices.size() / 3; }
-};
 
 // Loads the mesh of a .ply or .obj file (by its extension, in any case) into
 // one triangle list (polygons are triangulated, vertices are not welded, no

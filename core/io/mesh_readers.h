@@ -14,7 +14,7 @@
 #include <string_view>
 #include <vector>
 
-#include "core/io/mesh_io.h"
+#include "core/io/mesh_data.h"
 #include "core/math.h"
 
 namespace caustica {
