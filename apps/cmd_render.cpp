@@ -19,8 +19,8 @@
 #include "apps/render_output.h"
 #include "core/error.h"
 #include "core/io/file_read.h"
+#include "core/io/number_text.h"
 #include "core/io/scene_loader.h"
-#include "core/io/toml_reader.h"
 #include "core/log.h"
 #include "passes/pass_config.h"
 #include "passes/render_job.h"
@@ -61,15 +61,7 @@ void check_buffers_fit(const RenderOptions& o, const Camera& camera, const PassC
     const uint64_t need = render_buffer_bytes(camera.width, camera.height, config);
     const uint64_t have = physical_memory_bytes();
     if (have == 0 || need <= have) return;
-    int line = 0;
-    try {
-        const toml::table t = parse_toml_file(o.config.scene);
-        if (const toml::node* n = t["camera"]["resolution"].node()) {
-            line = static_cast<int>(n->source().begin.line);
-        }
-    } catch (const std::exception&) {
-        // The scene loaded; without its line the message still names the key.
-    }
+    const int line = scene_key_line(o.config.scene, "camera.resolution");
     std::string size = std::to_string(camera.width) + "x" + std::to_string(camera.height);
     if (o.scale != 1.0) size += " (after --scale " + toml_double(o.scale) + ")";
     throw InputError(o.config.scene, line, "camera.resolution",

@@ -9,10 +9,9 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <sstream>
 
-#include "core/io/toml_reader.h"
 #include "core/log.h"
+#include "passes/pass_config.h"
 
 namespace caustica {
 
@@ -127,10 +126,7 @@ void prepare_output_folder(const std::string& dir, const std::string& name) {
 }
 
 nlohmann::json toml_text_to_json(const std::string& toml_text) {
-    const toml::table t = parse_toml_string(toml_text, "(resolved configuration)");
-    std::ostringstream out;
-    out << toml::json_formatter{t};
-    return nlohmann::json::parse(out.str());
+    return nlohmann::json::parse(config_toml_to_json(toml_text));
 }
 
 }  // namespace caustica

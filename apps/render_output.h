@@ -44,7 +44,8 @@ RenderOutputs write_render_outputs(const std::string& dir, const std::string& na
 // folder overwrite each other's files).
 void prepare_output_folder(const std::string& dir, const std::string& name);
 
-// The TOML text as a JSON object (for stats.json).
+// A resolved configuration's TOML text (PassConfig::to_toml) as a JSON
+// object (for stats.json).
 nlohmann::json toml_text_to_json(const std::string& toml_text);
 
 }  // namespace caustica

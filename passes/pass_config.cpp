@@ -7,6 +7,8 @@
 #include <string_view>
 #include <variant>
 
+#include "core/io/file_read.h"
+#include "core/io/number_text.h"
 #include "core/io/toml_reader.h"
 
 namespace caustica {
@@ -535,12 +537,24 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
     return config;
 }
 
+PassConfig::ConfigLayer PassConfig::ConfigLayer::from_file(const std::string& path,
+                                                            const std::string& what) {
+    return {path, read_input_file(path, what, kMaxTomlBytes)};
+}
+
 std::string PassConfig::to_toml() const {
     std::string out;
     for_each_section([&](const auto& section, auto member) {
         out += (out.empty() ? "" : "\n") + print_section(section, this->*member);
     });
     return out;
+}
+
+std::string config_toml_to_json(const std::string& config_toml) {
+    const toml::table t = parse_toml_string(config_toml, "(resolved configuration)");
+    std::ostringstream out;
+    out << toml::json_formatter{t};
+    return out.str();
 }
 
 }  // namespace caustica

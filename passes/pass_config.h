@@ -108,6 +108,9 @@ struct PassConfig {
     struct ConfigLayer {
         std::string source;
         std::string text;
+        // The layer in a file (a preset file), read as configuration files
+        // are: a regular file within the TOML size limit. `source` is `path`.
+        static ConfigLayer from_file(const std::string& path, const std::string& what);
     };
     // Reads `file` (if any), lays the presets over it in order, applies the
     // overrides ("section.key=value") in order, and validates everything.
@@ -119,6 +122,10 @@ struct PassConfig {
     // The fully resolved configuration as TOML, loadable as a passes.toml.
     std::string to_toml() const;
 };
+
+// A configuration text as PassConfig::to_toml prints it, as JSON text with
+// the same tables and values (for stats.json).
+std::string config_toml_to_json(const std::string& config_toml);
 
 // One section as `caustica config` prints it ("[photonmap]\nk = 64\n..."),
 // loadable as a passes.toml.

@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 
+#include "core/io/number_text.h"
 #include "core/io/toml_reader.h"
 
 namespace caustica {

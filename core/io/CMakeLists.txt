@@ -4,6 +4,7 @@ add_library(caustica_io STATIC
   image_io.cpp
   mesh_io.cpp
   mesh_readers.cpp
+  number_text.cpp
   obj_reader.cpp
   ply_reader.cpp
   scene_loader.cpp

@@ -811,4 +811,21 @@ Scene load_scene_from_string(const std::string& text, const std::string& source_
     return load_from_table(root, source_name, base_dir);
 }
 
+int scene_key_line(const std::string& path, std::string_view dotted_key) {
+    try {
+        const toml::table root = parse_toml_file(path, "scene file");
+        const toml::node* node = &root;
+        for (size_t begin = 0; node;) {
+            const size_t end = std::min(dotted_key.find('.', begin), dotted_key.size());
+            const toml::table* table = node->as_table();
+            node = table ? table->get(dotted_key.substr(begin, end - begin)) : nullptr;
+            if (end == dotted_key.size()) break;
+            begin = end + 1;
+        }
+        return node ? static_cast<int>(node->source().begin.line) : 0;
+    } catch (const std::exception&) {
+        return 0;  // the message still names the key
+    }
+}
+
 }  // namespace caustica

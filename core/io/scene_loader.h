@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 
 #include "core/scene.h"
 
@@ -12,5 +13,10 @@ Scene load_scene(const std::string& path);
 // Loads from TOML text; relative mesh and IES paths resolve against `base_dir`.
 Scene load_scene_from_string(const std::string& text, const std::string& source_name,
                              const std::string& base_dir);
+
+// The line of a dotted key ("camera.resolution") in the scene file `path`,
+// for messages about a scene that has loaded; 0 when the key is absent or
+// the file can no longer be read.
+int scene_key_line(const std::string& path, std::string_view dotted_key);
 
 }  // namespace caustica

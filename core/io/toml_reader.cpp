@@ -1,7 +1,6 @@
 #include "core/io/toml_reader.h"
 
 #include <algorithm>
-#include <charconv>
 #include <limits>
 #include <sstream>
 
@@ -323,22 +322,6 @@ toml::table parse_toml_string(std::string_view text, const std::string& source_n
                          "TOML syntax error: " + std::string(e.description()));
     }
 }
-
-namespace {
-
-template <typename T>
-std::string shortest_toml_float(T v) {
-    char buf[40];
-    const auto end = std::to_chars(buf, buf + sizeof buf, v).ptr;
-    std::string s(buf, end);
-    if (s.find_first_of(".en") == std::string::npos) s += ".0";
-    return s;
-}
-
-}  // namespace
-
-std::string toml_float(float v) { return shortest_toml_float(v); }
-std::string toml_double(double v) { return shortest_toml_float(v); }
 
 size_t edit_distance(std::string_view a, std::string_view b) {
     std::vector<size_t> prev(b.size() + 1), cur(b.size() + 1);

@@ -38,11 +38,6 @@ toml::table parse_toml_string(std::string_view text, const std::string& source_n
 // (for tests: it must never be less than that of the table toml++ builds).
 size_t toml_key_nesting(std::string_view text);
 
-// The shortest text that reads back as the same float, always a TOML float
-// ("256.0", not "256"), for printing resolved configurations.
-std::string toml_float(float v);
-std::string toml_double(double v);
-
 // Levenshtein distance, for "did you mean" suggestions.
 size_t edit_distance(std::string_view a, std::string_view b);
 
