@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <set>
 
@@ -34,6 +35,28 @@ TEST(PassConfigText, RoundTripsInProcess) {
     EXPECT_EQ(PassConfig::load(file, {}).to_toml(), text);
     EXPECT_NE(text.find("compare = [\"illummap\", \"pathtraced\"]"), std::string::npos) << text;
     EXPECT_NE(text.find("layers = [\"radius\", \"variance\"]"), std::string::npos) << text;
+}
+
+TEST(PassConfigText, ConvertsToJsonWithTheSameValues) {
+    const PassConfig c = PassConfig::load(std::nullopt, {"photonmap.k=17", "caustic.alpha=0.7"});
+    const nlohmann::json json = nlohmann::json::parse(config_toml_to_json(c.to_toml()));
+    EXPECT_EQ(json["photonmap"]["k"], 17) << json;
+    EXPECT_EQ(json["caustic"]["alpha"], 0.7) << json;
+    EXPECT_EQ(json["caustic"]["estimator"], "photonmap") << json;
+    EXPECT_EQ(json.size(), pass_config_sections().size()) << json;
+}
+
+TEST(Presets, ALayerFromAFileIsReadAsConfigurationFilesAre) {
+    TempDir dir;
+    const std::string file = dir.write("p.toml", "[photonmap]\nk = 9\n");
+    const PassConfig::ConfigLayer layer = PassConfig::ConfigLayer::from_file(file, "preset file");
+    EXPECT_EQ(layer.source, file);
+    EXPECT_EQ(layer.text, "[photonmap]\nk = 9\n");
+    EXPECT_EQ(PassConfig::load(std::nullopt, {layer}, {}).photonmap.k, 9);
+    const std::string big = dir.write("big.toml", std::string((8 << 20) + 1, '#'));
+    EXPECT_THROW(PassConfig::ConfigLayer::from_file(big, "preset file"), InputError);
+    EXPECT_THROW(PassConfig::ConfigLayer::from_file(dir.path().string(), "preset file"),
+                 InputError);
 }
 
 // print, load, print: the same text, for the defaults, every shipped scene

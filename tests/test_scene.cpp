@@ -331,6 +331,17 @@ TEST(SceneLoader, DropsDegenerateTriangles) {
     EXPECT_EQ(std::get<MeshGeometry>(s.shapes[0].geometry).triangle_count(), 1u);
 }
 
+TEST(SceneLoader, FindsTheLineOfADottedKey) {
+    TempDir dir;
+    const std::string scene =
+        dir.write("s.toml", "name = \"x\"\n\n[camera]\nfov = 40\nresolution = [8, 8]\n");
+    EXPECT_EQ(scene_key_line(scene, "camera.resolution"), 5);
+    EXPECT_EQ(scene_key_line(scene, "name"), 1);
+    EXPECT_EQ(scene_key_line(scene, "camera.position"), 0);
+    EXPECT_EQ(scene_key_line(scene, "name.x"), 0);  // not a table
+    EXPECT_EQ(scene_key_line(dir.file("missing.toml"), "camera.resolution"), 0);
+}
+
 // ------------------------------------------------------- canonical scenes
 //
 // The shipped scenes/ring-caustic and scenes/crystal-spot express
