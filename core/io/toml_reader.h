@@ -1,7 +1,7 @@
 // Reading TOML with checks: every getter names the file, line and key in its
 // error; finish() rejects every key nobody read, suggesting the nearest valid
 // one. toml++ appears in this pair of files and in the two readers built on
-// them, the scene loader (core/scene_loader.cpp) and the pass configuration
+// them, the scene loader (core/io/scene_loader.cpp) and the pass configuration
 // (passes/pass_config.cpp).
 #pragma once
 
@@ -37,11 +37,6 @@ toml::table parse_toml_string(std::string_view text, const std::string& source_n
 // The deepest key nesting of a document as parse_toml_string measures it
 // (for tests: it must never be less than that of the table toml++ builds).
 size_t toml_key_nesting(std::string_view text);
-
-// The shortest text that reads back as the same float, always a TOML float
-// ("256.0", not "256"), for printing resolved configurations.
-std::string toml_float(float v);
-std::string toml_double(double v);
 
 // Levenshtein distance, for "did you mean" suggestions.
 size_t edit_distance(std::string_view a, std::string_view b);
