@@ -8,7 +8,7 @@
 #include "apps/commands.h"
 #include "apps/config_options.h"
 #include "core/log.h"
-#include "core/scene_loader.h"
+#include "core/io/scene_loader.h"
 #include "passes/render_plan.h"
 #include "passes/scene_pilot.h"
 
