@@ -5,6 +5,7 @@ add_library(caustica_passes STATIC
   gathering_pass.cpp
   pass_config.cpp
   render_job.cpp
+  render_schedule.cpp
   shooting_pass.cpp
 )
 target_include_directories(caustica_passes PUBLIC ${PROJECT_SOURCE_DIR})

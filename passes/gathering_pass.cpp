@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/sampler.h"
 #include "core/scattering.h"
+#include "passes/render_schedule.h"
 
 namespace caustica {
 
@@ -345,66 +346,61 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
     return out;
 }
 
-GatherStats GatheringPass::render(Film& film, const RenderControl& control) const {
-    using clock = std::chrono::steady_clock;
-    const auto start = clock::now();
+GatherStats GatheringPass::render_pass(Film& film, int index,
+                                       const std::atomic<bool>* interrupt) const {
+    const auto start = std::chrono::steady_clock::now();
     const int w = film.width(), h = film.height(), ts = config_.tile_size;
-    const bool timed = control.time_limit_seconds > 0.0 && control.pass_count == 0;
-    const int planned =
-        control.pass_count > 0 ? control.pass_count : (timed ? (1 << 24) : config_.spp);
     tbb::enumerable_thread_specific<GatherScratch> scratch;
-    GatherStats stats;
-    double last_pass_seconds = 0.0;
-    for (int pass = 0; pass < planned; ++pass) {
-        const auto pass_start = clock::now();
-        tbb::parallel_for(
-            tbb::blocked_range2d<int>(0, (h + ts - 1) / ts, 1, 0, (w + ts - 1) / ts, 1),
-            [&](const tbb::blocked_range2d<int>& r) {
-                GatherScratch& local = scratch.local();
-                for (int ty = r.rows().begin(); ty < r.rows().end(); ++ty) {
-                    for (int tx = r.cols().begin(); tx < r.cols().end(); ++tx) {
-                        if (control.interrupt && control.interrupt->load()) return;
-                        for (int y = ty * ts; y < std::min(h, (ty + 1) * ts); ++y) {
-                            for (int x = tx * ts; x < std::min(w, (tx + 1) * ts); ++x) {
-                                PathContributions c = sample_pixel(
-                                    x, y, static_cast<uint32_t>(control.first_pass + pass), local);
-                                bool finite = true;
-                                for (const Color& v : c.L) finite = finite && v.is_finite();
-                                if (!finite) {
-                                    // Counted and reported; never written to the image.
-                                    c = PathContributions{};
-                                    ++local.nonfinite;
-                                }
-                                film.add_sample(x, y, c);
-                            }
-                        }
-                    }
+    tbb::parallel_for(
+        tbb::blocked_range2d<int>(0, (h + ts - 1) / ts, 1, 0, (w + ts - 1) / ts, 1),
+        [&](const tbb::blocked_range2d<int>& r) {
+            GatherScratch& local = scratch.local();
+            for (int ty = r.rows().begin(); ty < r.rows().end(); ++ty) {
+                for (int tx = r.cols().begin(); tx < r.cols().end(); ++tx) {
+                    if (interrupt && interrupt->load()) return;
+                    render_tile(film, tx * ts, ty * ts, static_cast<uint32_t>(index), local);
                 }
-            });
-        const double elapsed = std::chrono::duration<double>(clock::now() - start).count();
-        last_pass_seconds = std::chrono::duration<double>(clock::now() - pass_start).count();
-        if (control.interrupt && control.interrupt->load()) {
-            stats.interrupted = true;
-            break;
-        }
-        stats.passes = pass + 1;
-        if (control.progress) {
-            const double frac = timed ? std::min(1.0, elapsed / control.time_limit_seconds)
-                                      : static_cast<double>(pass + 1) / planned;
-            control.progress(pass + 1, timed ? 0 : planned, elapsed, frac);
-        }
-        // Stop when one more pass would, on average, end farther past the
-        // limit than stopping now ends before it.
-        if (timed && elapsed + 0.5 * last_pass_seconds >= control.time_limit_seconds) break;
-    }
+            }
+        });
+    GatherStats stats;
     for (const GatherScratch& c : scratch) {
+        stats.samples += c.samples;
         stats.rays += c.counters.rays;
         stats.shadow_rays += c.counters.shadow_rays;
         stats.nonfinite_samples += c.nonfinite;
     }
-    stats.samples = film.total_samples();
-    stats.seconds = std::chrono::duration<double>(clock::now() - start).count();
+    stats.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return stats;
+}
+
+void GatheringPass::render_tile(Film& film, int x0, int y0, uint32_t index,
+                                GatherScratch& scratch) const {
+    const int ts = config_.tile_size;
+    for (int y = y0; y < std::min(film.height(), y0 + ts); ++y) {
+        for (int x = x0; x < std::min(film.width(), x0 + ts); ++x) {
+            PathContributions c = sample_pixel(x, y, index, scratch);
+            bool finite = true;
+            for (const Color& v : c.L) finite = finite && v.is_finite();
+            if (!finite) {
+                // Counted and reported; never written to the image.
+                c = PathContributions{};
+                ++scratch.nonfinite;
+            }
+            film.add_sample(x, y, c);
+            ++scratch.samples;
+        }
+    }
+}
+
+GatherStats GatheringPass::render(Film& film, const RenderControl& control) const {
+    const bool timed = control.time_limit_seconds > 0.0;
+    Schedule schedule;
+    schedule.next = repeated_rounds(1, timed ? RoundPlan::kUntilDeadline : config_.spp);
+    schedule.planned = config_.spp;
+    RoundWork work;
+    work.sample_pass = [&](int index) { return render_pass(film, index, control.interrupt); };
+    return run_schedule(schedule, work, control).gather;
 }
 
 }  // namespace caustica

@@ -86,6 +86,7 @@ struct CausticSetup {
 struct GatherScratch {
     RayCounters counters;
     PhotonQuery photon_query;
+    uint64_t samples = 0;    // camera samples taken
     uint64_t nonfinite = 0;  // camera samples with a NaN or infinite value, dropped
 };
 
@@ -111,11 +112,19 @@ public:
     // `diagnostics`: the diagnostic layers the samples report (passes/film.h).
     GatheringPass(const Scene& scene, const GatherConfig& config, const CausticSetup& caustics,
                   uint64_t seed, DiagnosticSet diagnostics = {});
+    // Renders the sample passes control asks for (gather.spp, or until its
+    // time limit) through the render schedule (passes/render_schedule.h).
     GatherStats render(Film& film, const RenderControl& control) const;
+    // One sample pass: sample `index` of every pixel, into `film`; its
+    // counters (passes left 0: the schedule counts whole passes). An
+    // interrupt stops it between tiles, leaving it partial.
+    GatherStats render_pass(Film& film, int index, const std::atomic<bool>* interrupt) const;
     // Radiance of one camera sample (pixel px, py; sample index i).
     PathContributions sample_pixel(int px, int py, uint32_t index, GatherScratch& scratch) const;
 
 private:
+    // The samples `index` of the pixels of the tile at (x0, y0).
+    void render_tile(Film& film, int x0, int y0, uint32_t index, GatherScratch& scratch) const;
     // One camera path as it is traced (gathering_pass.cpp).
     struct PathState;
     // The sample dimensions every path vertex draws, in order.

@@ -1,5 +1,5 @@
-// The render control: a render's time limit, sample passes, interrupt flag
-// and progress report, which the sample loops read.
+// The render control: a render's time limit, interrupt flag and progress
+// report, which the render schedule (passes/render_schedule.h) reads.
 #pragma once
 
 #include <atomic>
@@ -9,14 +9,11 @@ namespace caustica {
 
 // How long to run and how to report, set by the command line.
 struct RenderControl {
-    double time_limit_seconds = 0.0;  // > 0: sample passes until the time is spent
-    // The sample passes to render: indices first_pass, first_pass + 1, ...;
-    // pass_count 0 means gather.spp (or, time-limited, until the time is spent).
-    int first_pass = 0;
-    int pass_count = 0;
+    double time_limit_seconds = 0.0;  // > 0: the budget of every phase, caches included
     const std::atomic<bool>* interrupt = nullptr;
-    // Called after each sample pass with (passes done, planned passes or 0
-    // when time-limited, elapsed seconds, fraction done in [0, 1]).
+    // Called after each sample pass (each iteration when progressive) with
+    // (passes or iterations done, planned ones or 0 when time-limited,
+    // seconds since the render began, fraction done in [0, 1]).
     std::function<void(int, int, double, double)> progress;
 };
 

@@ -1,7 +1,6 @@
 #include "passes/render_job.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <utility>
 
@@ -10,16 +9,11 @@
 #include "core/log.h"
 #include "core/rng.h"
 #include "passes/caustic_caches.h"
+#include "passes/render_schedule.h"
 
 namespace caustica {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t) {
-    return std::chrono::duration<double>(Clock::now() - t).count();
-}
 
 bool interrupted(const RenderControl& control) {
     return control.interrupt && control.interrupt->load();
@@ -82,36 +76,6 @@ std::optional<CausticCaches> build_caches(RenderResult& r, const Scene& scene,
     }
 }
 
-void note_gather_interrupt(RenderResult& r) {
-    if (!r.gather.interrupted || r.interrupted) return;
-    r.interrupted = true;
-    r.interrupted_during = "the gathering pass";
-}
-
-RenderResult render_plain(const Scene& scene, const PassConfig& config, uint64_t seed,
-                          const RenderControl& control) {
-    const auto start = Clock::now();
-    RenderResult r(Film(scene.camera.width, scene.camera.height, config.output.layers));
-    r.seeds = {seed};
-    const std::optional<CausticCaches> built = build_caches(r, scene, config, seed, true, control);
-    if (!built) return r;
-    const CausticCaches& caches = *built;
-    log_caches(caches);
-    add_cache_stats(r, caches);
-    r.extra_layers = caches.setup.extra_layers();
-    r.iterations = 1;
-    RenderControl gather_control = control;
-    if (control.time_limit_seconds > 0.0) {
-        // The budget covers every pass: the gathering pass gets what is left.
-        gather_control.time_limit_seconds =
-            std::max(1e-3, control.time_limit_seconds - seconds_since(start));
-    }
-    const GatheringPass gather(scene, config.gather, caches.setup, seed, config.output.layers);
-    r.gather = gather.render(r.film, gather_control);
-    note_gather_interrupt(r);
-    return r;
-}
-
 // The first iteration's radii: each pixel's mean k-NN radius (or the
 // configured initial radius), pixels without a lookup taking the median.
 struct ProgressiveRadii {
@@ -159,71 +123,111 @@ PassConfig iteration_config(const PassConfig& config, float s) {
     return c;
 }
 
-RenderResult render_progressive(const Scene& scene, const PassConfig& config, uint64_t seed,
-                                const RenderControl& control) {
-    const auto start = Clock::now();
-    const CausticConfig& cc = config.caustic;
-    RenderResult r(Film(scene.camera.width, scene.camera.height, config.output.layers));
-    r.seeds = {seed};
-    const bool timed = control.time_limit_seconds > 0.0;
-    ProgressiveRadii radii;
-    std::vector<float> pixel_radius;
-    double last_iteration = 0.0;
-    for (int i = 1; timed || i <= cc.iterations; ++i) {
-        const auto iteration_start = Clock::now();
-        const float s = static_cast<float>(progressive_radius_scale(i, cc.alpha));
-        const std::optional<CausticCaches> built =
-            build_caches(r, scene, iteration_config(config, s),
-                         hash_values(seed, static_cast<uint64_t>(i)), i == 1, control);
-        if (!built) break;
-        const CausticCaches& caches = *built;
-        if (i == 1) log_caches(caches);
-        add_cache_stats(r, caches);
-        CausticSetup setup = caches.setup;
-        if (i > 1 || cc.initial_radius > 0.0f) {
-            if (i == 1) radii.start(r.film, cc, config.photonmap.max_radius);
-            pixel_radius = radii.scaled(s);
-            setup.pixel_radius = &pixel_radius;
-            setup.deep_radius = radii.deep * s;
-        }
-        if (i == 1) r.extra_layers = setup.extra_layers();
-        RenderControl pass_control;
-        pass_control.interrupt = control.interrupt;
-        pass_control.first_pass = (i - 1) * cc.iteration_spp;
-        pass_control.pass_count = cc.iteration_spp;
-        const GatheringPass gather(scene, config.gather, setup, seed, config.output.layers);
-        r.gather.accumulate(gather.render(r.film, pass_control));
-        note_gather_interrupt(r);
-        if (i == 1 && cc.initial_radius <= 0.0f) {
-            radii.start(r.film, cc, config.photonmap.max_radius);
-        }
-        r.iterations = i;
-        r.final_radius_scale = s;
-        const double elapsed = seconds_since(start);
-        last_iteration = seconds_since(iteration_start);
-        if (interrupted(control)) {
-            // Set between two iterations' checks: nothing was cut short, but
-            // the render ends before its plan.
-            if (!r.interrupted) {
-                r.interrupted = true;
-                r.interrupted_during = "the gathering pass";
-            }
-            break;
-        }
-        if (control.progress) {
-            const double frac = timed ? std::min(1.0, elapsed / control.time_limit_seconds)
-                                      : static_cast<double>(i) / cc.iterations;
-            control.progress(i, timed ? 0 : cc.iterations, elapsed, frac);
-        }
-        if (timed && elapsed + 0.5 * last_iteration >= control.time_limit_seconds) break;
+// The schedule of a render: one round of gather.spp sample passes (or
+// passes until the deadline), or, progressive, caustic.iterations rounds
+// (or rounds until the deadline) of caustic.iteration_spp passes.
+Schedule schedule_of(const PassConfig& config, bool timed) {
+    Schedule s;
+    if (config.caustic.progressive) {
+        const CausticConfig& cc = config.caustic;
+        s.next = repeated_rounds(timed ? 0 : cc.iterations, cc.iteration_spp);
+        s.unit = ProgressUnit::Rounds;
+        s.planned = cc.iterations;
+    } else {
+        s.next = repeated_rounds(1, timed ? RoundPlan::kUntilDeadline : config.gather.spp);
+        s.planned = config.gather.spp;
     }
-    return r;
+    return s;
 }
+
+// The rounds of one render, plain or progressive, as the render schedule
+// runs them: each round's caches and gathering pass, and what the result
+// records of them.
+class RoundRenderer {
+public:
+    RoundRenderer(RenderResult& r, const Scene& scene, const PassConfig& config, uint64_t seed,
+                  const RenderControl& control)
+        : r_(r), scene_(scene), config_(config), seed_(seed), control_(control) {}
+
+    RoundWork work() {
+        RoundWork w;
+        w.prepare = [this](const RoundPlan& round) { return prepare(round); };
+        w.sample_pass = [this](int index) {
+            return gather_->render_pass(r_.film, index, control_.interrupt);
+        };
+        w.finish = [this](const RoundPlan& round) { finish(round); };
+        return w;
+    }
+
+private:
+    bool progressive() const { return config_.caustic.progressive; }
+
+    // Round i's caches and gathering pass. Progressive: a fresh shooting
+    // pass (its own seed) and maps at the radius factor s = r_i / r_1.
+    bool prepare(const RoundPlan& round) {
+        const int i = round.index;
+        gather_.reset();
+        caches_.reset();  // the last round's maps go before the next are built
+        const float s = progressive()
+                            ? static_cast<float>(progressive_radius_scale(i, config_.caustic.alpha))
+                            : 1.0f;
+        const PassConfig round_config = progressive() ? iteration_config(config_, s) : config_;
+        const uint64_t round_seed =
+            progressive() ? hash_values(seed_, static_cast<uint64_t>(i)) : seed_;
+        caches_ = build_caches(r_, scene_, round_config, round_seed, i == 1, control_);
+        if (!caches_) return false;
+        if (i == 1) log_caches(*caches_);
+        add_cache_stats(r_, *caches_);
+        CausticSetup setup = caches_->setup;
+        if (progressive()) set_radii(setup, i, s);
+        if (i == 1) r_.extra_layers = setup.extra_layers();
+        gather_.emplace(scene_, config_.gather, setup, seed_, config_.output.layers);
+        r_.final_radius_scale = s;
+        return true;
+    }
+
+    // Progressive photon mapping's fixed radii, from the first round's
+    // (or the configured initial) radii scaled by s.
+    void set_radii(CausticSetup& setup, int i, float s) {
+        const CausticConfig& cc = config_.caustic;
+        if (i == 1 && cc.initial_radius <= 0.0f) return;  // k nearest, measured in round 1
+        if (i == 1) radii_.start(r_.film, cc, config_.photonmap.max_radius);
+        pixel_radius_ = radii_.scaled(s);
+        setup.pixel_radius = &pixel_radius_;
+        setup.deep_radius = radii_.deep * s;
+    }
+
+    void finish(const RoundPlan& round) {
+        if (progressive() && round.index == 1 && config_.caustic.initial_radius <= 0.0f) {
+            radii_.start(r_.film, config_.caustic, config_.photonmap.max_radius);
+        }
+    }
+
+    RenderResult& r_;
+    const Scene& scene_;
+    const PassConfig& config_;
+    const uint64_t seed_;
+    const RenderControl& control_;
+    std::optional<CausticCaches> caches_;
+    std::optional<GatheringPass> gather_;  // reads caches_ and pixel_radius_
+    ProgressiveRadii radii_;
+    std::vector<float> pixel_radius_;
+};
 
 RenderResult render_once(const Scene& scene, const PassConfig& config, uint64_t seed,
                          const RenderControl& control) {
-    return config.caustic.progressive ? render_progressive(scene, config, seed, control)
-                                      : render_plain(scene, config, seed, control);
+    RenderResult r(Film(scene.camera.width, scene.camera.height, config.output.layers));
+    r.seeds = {seed};
+    RoundRenderer rounds(r, scene, config, seed, control);
+    const ScheduleResult done =
+        run_schedule(schedule_of(config, control.time_limit_seconds > 0.0), rounds.work(), control);
+    r.gather = done.gather;
+    r.iterations = done.rounds;
+    if (done.gather.interrupted && !r.interrupted) {
+        r.interrupted = true;
+        r.interrupted_during = "the gathering pass";
+    }
+    return r;
 }
 
 // The two halves' combined images: relMSE between them (each against their

@@ -1,0 +1,118 @@
+#include "passes/render_schedule.h"
+
+#include <algorithm>
+#include <chrono>
+
+namespace caustica {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_between(Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double>(b - a).count();
+}
+
+// The schedule's clock, counters and stop decisions for one run.
+class Scheduler {
+public:
+    Scheduler(const Schedule& schedule, const RoundWork& work, const RenderControl& control)
+        : schedule_(schedule), work_(work), control_(control), start_(Clock::now()) {
+        state_.time_limit = std::max(0.0, control.time_limit_seconds);
+    }
+
+    ScheduleResult run() {
+        while (const std::optional<RoundPlan> round = schedule_.next(measured())) {
+            const auto round_start = Clock::now();
+            ++state_.rounds;
+            if (work_.prepare && !work_.prepare(*round)) {
+                result_.interrupted = true;
+                break;
+            }
+            ++result_.rounds;
+            const bool go_on = run_passes(*round);
+            if (work_.finish) work_.finish(*round);
+            state_.last_round_seconds = seconds_between(round_start, Clock::now());
+            if (!go_on || stop_for_interrupt()) break;
+            report(ProgressUnit::Rounds, state_.rounds);
+            if (past_deadline(state_.last_round_seconds)) break;
+        }
+        result_.gather.passes = state_.passes;
+        return result_;
+    }
+
+private:
+    bool timed() const { return state_.time_limit > 0.0; }
+    bool interrupt_set() const { return control_.interrupt && control_.interrupt->load(); }
+
+    const ScheduleState& measured() {
+        state_.elapsed = seconds_between(start_, Clock::now());
+        return state_;
+    }
+
+    // The stop rule for a unit of work that took `last` seconds.
+    bool past_deadline(double last) {
+        return timed() && measured().elapsed + 0.5 * last >= state_.time_limit;
+    }
+
+    bool stop_for_interrupt() {
+        if (!interrupt_set()) return false;
+        result_.interrupted = true;
+        result_.gather.interrupted = true;
+        return true;
+    }
+
+    void report(ProgressUnit unit, int done) {
+        if (unit != schedule_.unit || !control_.progress) return;
+        const double elapsed = measured().elapsed;
+        const int planned = timed() ? 0 : schedule_.planned;
+        const double fraction = timed() ? std::min(1.0, elapsed / state_.time_limit)
+                                : planned > 0 ? static_cast<double>(done) / planned
+                                              : 0.0;
+        control_.progress(done, planned, elapsed, fraction);
+    }
+
+    // The round's sample passes; false when the render ends with them (an
+    // interrupt).
+    bool run_passes(const RoundPlan& round) {
+        const bool until_deadline = round.passes == RoundPlan::kUntilDeadline;
+        for (int k = 0; until_deadline || k < round.passes; ++k) {
+            if (stop_for_interrupt()) return false;
+            const auto pass_start = Clock::now();
+            const GatherStats pass = work_.sample_pass(round.first_pass + k);
+            state_.last_pass_seconds = seconds_between(pass_start, Clock::now());
+            state_.next_pass = round.first_pass + k + 1;
+            result_.gather.accumulate(pass);
+            // An interrupt during the pass (or right after it) leaves it
+            // partial: not counted as a whole pass.
+            if (stop_for_interrupt()) return false;
+            ++state_.passes;
+            report(ProgressUnit::Passes, state_.passes);
+            if (until_deadline && past_deadline(state_.last_pass_seconds)) break;
+        }
+        return true;
+    }
+
+    const Schedule& schedule_;
+    const RoundWork& work_;
+    const RenderControl& control_;
+    const Clock::time_point start_;
+    ScheduleState state_;
+    ScheduleResult result_;
+};
+
+}  // namespace
+
+RoundPolicy repeated_rounds(int rounds, int passes) {
+    return [rounds, passes](const ScheduleState& s) -> std::optional<RoundPlan> {
+        if (rounds > 0 && s.rounds >= rounds) return std::nullopt;
+        return RoundPlan{s.rounds + 1, s.next_pass, passes};
+    };
+}
+
+ScheduleResult run_schedule(const Schedule& schedule, const RoundWork& work,
+                            const RenderControl& control) {
+    return Scheduler(schedule, work, control).run();
+}
+
+}  // namespace caustica
