@@ -19,24 +19,18 @@ bool interrupted(const RenderControl& control) {
     return control.interrupt && control.interrupt->load();
 }
 
-void add_shoot_stats(ShootStats& into, const ShootStats& s) {
-    into.seconds += s.seconds;
-    into.paths_emitted += s.paths_emitted;
-    into.photons_stored += s.photons_stored;
-    into.paths_specular += s.paths_specular;
-    into.rays += s.rays;
-}
-
-// The counters of one iteration's caches, added to the result.
-void add_cache_stats(RenderResult& r, const CausticCaches& c) {
-    add_shoot_stats(r.shoot, c.shoot);
-    r.index_seconds += c.index_seconds;
-    r.photon_map_bytes = std::max(r.photon_map_bytes, c.photon_map_bytes());
-    r.illum_map_bytes = std::max(r.illum_map_bytes, c.illum_map_bytes());
+// The counters of one round's caches.
+RenderCounters cache_counters(const CausticCaches& c) {
+    RenderCounters r;
+    r.shoot = c.shoot;
+    r.index_seconds = c.index_seconds;
+    r.photon_map_bytes = c.photon_map_bytes();
+    r.illum_map_bytes = c.illum_map_bytes();
     if (c.illum_maps) {
         r.illum_stats = c.illum_maps->stats();
-        r.illummap_seconds += c.illum_maps->stats().build_seconds;
+        r.illummap_seconds = c.illum_maps->stats().build_seconds;
     }
+    return r;
 }
 
 void log_caches(const CausticCaches& c) {
@@ -177,7 +171,7 @@ private:
         caches_ = build_caches(r_, scene_, round_config, round_seed, i == 1, control_);
         if (!caches_) return false;
         if (i == 1) log_caches(*caches_);
-        add_cache_stats(r_, *caches_);
+        r_.accumulate(cache_counters(*caches_));
         CausticSetup setup = caches_->setup;
         if (progressive()) set_radii(setup, i, s);
         if (i == 1) r_.extra_layers = setup.extra_layers();
@@ -221,8 +215,10 @@ RenderResult render_once(const Scene& scene, const PassConfig& config, uint64_t 
     RoundRenderer rounds(r, scene, config, seed, control);
     const ScheduleResult done =
         run_schedule(schedule_of(config, control.time_limit_seconds > 0.0), rounds.work(), control);
-    r.gather = done.gather;
-    r.iterations = done.rounds;
+    RenderCounters gathered;
+    gathered.gather = done.gather;
+    gathered.iterations = done.rounds;
+    r.accumulate(gathered);
     if (done.gather.interrupted && !r.interrupted) {
         r.interrupted = true;
         r.interrupted_during = "the gathering pass";
@@ -294,20 +290,14 @@ RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_
         // Interrupted before the second half took a sample.
         a.interrupted = true;
         a.interrupted_during = b.interrupted_during;
-        add_shoot_stats(a.shoot, b.shoot);
+        a.accumulate(b);  // the time its caches took
         return a;
     }
     NoiseEstimate noise = halves_noise(a.film, b.film, b.interrupted);
     noise.half_samples[0] = a.film.total_samples();
     noise.half_samples[1] = b.film.total_samples();
     a.film.merge(b.film);
-    a.gather.accumulate(b.gather);
-    add_shoot_stats(a.shoot, b.shoot);
-    a.index_seconds += b.index_seconds;
-    a.illummap_seconds += b.illummap_seconds;
-    a.photon_map_bytes = std::max(a.photon_map_bytes, b.photon_map_bytes);
-    a.illum_map_bytes = std::max(a.illum_map_bytes, b.illum_map_bytes);
-    a.iterations += b.iterations;
+    a.accumulate(b);
     a.noise = std::move(noise);
     a.seeds.push_back(seed + 1);
     if (b.interrupted) {
@@ -318,6 +308,21 @@ RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_
 }
 
 }  // namespace
+
+void RenderCounters::accumulate(const RenderCounters& later) {
+    gather.accumulate(later.gather);
+    shoot.seconds += later.shoot.seconds;
+    shoot.paths_emitted += later.shoot.paths_emitted;
+    shoot.photons_stored += later.shoot.photons_stored;
+    shoot.paths_specular += later.shoot.paths_specular;
+    shoot.rays += later.shoot.rays;
+    index_seconds += later.index_seconds;
+    illummap_seconds += later.illummap_seconds;
+    photon_map_bytes = std::max(photon_map_bytes, later.photon_map_bytes);
+    illum_map_bytes = std::max(illum_map_bytes, later.illum_map_bytes);
+    if (later.illum_stats) illum_stats = later.illum_stats;
+    iterations += later.iterations;
+}
 
 // r_i^2 / r_1^2 = prod_{j=1}^{i-1} (j + alpha) / (j + 1)
 //              = Gamma(i + alpha) / (Gamma(1 + alpha) Gamma(i + 1)).

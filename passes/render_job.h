@@ -67,10 +67,9 @@ struct NoiseEstimate {
     uint64_t half_samples[2] = {0, 0};  // camera samples of each half (fewer in an interrupted one)
 };
 
-struct RenderResult {
-    explicit RenderResult(Film f) : film(std::move(f)) {}
-
-    Film film;
+// A render's counters: summed over its rounds and over the halves of a
+// noise estimate, in one place (accumulate).
+struct RenderCounters {
     GatherStats gather;
     ShootStats shoot;                // summed over iterations
     double index_seconds = 0.0;      // kd-tree builds, summed
@@ -79,6 +78,15 @@ struct RenderResult {
     size_t illum_map_bytes = 0;      // largest over iterations
     std::optional<IllumMapStats> illum_stats;  // of the last iteration
     int iterations = 0;              // progressive iterations (1 when plain)
+
+    // Adds a later round's or half's counters.
+    void accumulate(const RenderCounters& later);
+};
+
+struct RenderResult : RenderCounters {
+    explicit RenderResult(Film f) : film(std::move(f)) {}
+
+    Film film;
     float final_radius_scale = 1.0f; // r_N / r_1 (progressive)
     std::optional<NoiseEstimate> noise;
     std::vector<PathClass> extra_layers;  // caustic_<estimator> layers
