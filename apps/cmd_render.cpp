@@ -228,7 +228,7 @@ int run_render(const RenderOptions& o) {
     nlohmann::json stats = render_stats(o, scene, config, r, load_seconds, thread_count);
     stats["total_seconds"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    LayeredImage image = r.film.to_image(r.extra_layers);
+    LayeredImage image = r.film.to_image();
     if (r.noise) image.layers.push_back({"noise", r.noise->half_difference});
     std::map<std::string, std::string> attributes = {
         {"caustica:config", config.to_toml()},

@@ -30,8 +30,8 @@ const char* diagnostic_name(Diagnostic d) {
     return "?";
 }
 
-Film::Film(int width, int height, DiagnosticSet diagnostics)
-    : width_(width), height_(height), diagnostics_(diagnostics) {
+Film::Film(int width, int height, DiagnosticSet diagnostics, EstimatorSet compared)
+    : width_(width), height_(height), diagnostics_(diagnostics), compared_(compared) {
     const size_t n = static_cast<size_t>(width) * height;
     samples_.assign(n, 0);
     for (auto& s : sums_) s.assign(3 * n, 0.0);
@@ -82,7 +82,8 @@ float Film::mean_radius(int x, int y) const {
 
 void Film::merge(const Film& other) {
     CHECK(other.width_ == width_ && other.height_ == height_ &&
-          other.diagnostics_.bits == diagnostics_.bits);
+          other.diagnostics_.bits == diagnostics_.bits &&
+          other.compared_.values == compared_.values);
     for (int k = 0; k < kPathClassCount; ++k) add_all(sums_[k], other.sums_[k]);
     for (size_t i = 0; i < samples_.size(); ++i) {
         samples_[i] += other.samples_[i];
@@ -108,7 +109,7 @@ Color Film::mean(PathClass c, int x, int y) const {
                  static_cast<float>(s[3 * i + 2] * inv));
 }
 
-LayeredImage Film::to_image(const std::vector<PathClass>& extra_layers) const {
+LayeredImage Film::to_image() const {
     LayeredImage image;
     image.width = width_;
     image.height = height_;
@@ -123,21 +124,28 @@ LayeredImage Film::to_image(const std::vector<PathClass>& extra_layers) const {
         }
         return layer;
     };
-    std::vector<ImageLayer> layers;
-    for (int k = 0; k < kCombinedClassCount; ++k) layers.push_back(layer_of(k));
-    // The combined image is the sum of the layers as stored, so that the
-    // written layers add up to it exactly (up to float rounding of the sum).
-    ImageLayer combined{"", std::vector<float>(3 * n, 0.0f)};
-    for (size_t i = 0; i < 3 * n; ++i) {
-        double sum = 0.0;
-        for (int k = 0; k < kCombinedClassCount; ++k) sum += layers[k].rgb[i];
-        combined.rgb[i] = static_cast<float>(sum);
+    image.layers.push_back(combined_layer());
+    for (int k = 0; k < kCombinedClassCount; ++k) image.layers.push_back(layer_of(k));
+    for (const CausticEstimator e : kCausticEstimators) {
+        if (compared_[e]) image.layers.push_back(layer_of(static_cast<int>(caustic_layer(e))));
     }
-    image.layers.push_back(std::move(combined));
-    for (auto& l : layers) image.layers.push_back(std::move(l));
-    for (PathClass c : extra_layers) image.layers.push_back(layer_of(static_cast<int>(c)));
     add_diagnostic_layers(image);
     return image;
+}
+
+// The sum of the combined classes' layers as stored (float pixel means),
+// so that the written layers add up to it exactly (up to float rounding of
+// the sum).
+ImageLayer Film::combined_layer() const {
+    const size_t n = static_cast<size_t>(width_) * height_;
+    ImageLayer combined{"", std::vector<float>(3 * n, 0.0f)};
+    for (size_t i = 0; i < 3 * n; ++i) {
+        const double inv = samples_[i / 3] ? 1.0 / samples_[i / 3] : 0.0;
+        double sum = 0.0;
+        for (int k = 0; k < kCombinedClassCount; ++k) sum += static_cast<float>(sums_[k][i] * inv);
+        combined.rgb[i] = static_cast<float>(sum);
+    }
+    return combined;
 }
 
 void Film::add_diagnostic_layers(LayeredImage& image) const {

@@ -79,8 +79,9 @@ struct PathContributions {
 class Film {
 public:
     // `diagnostics`: the diagnostic layers to accumulate. The lookup radius
-    // is always accumulated (progressive rendering reads it).
-    Film(int width, int height, DiagnosticSet diagnostics = {});
+    // is always accumulated (progressive rendering reads it). `compared`:
+    // the estimators whose comparison layers (caustic_layer) the image has.
+    Film(int width, int height, DiagnosticSet diagnostics = {}, EstimatorSet compared = {});
     int width() const { return width_; }
     int height() const { return height_; }
     // Adds one sample to pixel (x, y). Not thread-safe per pixel: each pixel
@@ -93,13 +94,16 @@ public:
     // Mean density-estimation radius over the samples of (x, y) that looked
     // the photon map up; 0 when none did.
     float mean_radius(int x, int y) const;
-    // Adds another film's samples (same size and diagnostics): two
-    // independent renders become one.
+    // Adds another film's samples (same size and layers): two independent
+    // renders become one.
     void merge(const Film& other);
     DiagnosticSet diagnostics() const { return diagnostics_; }
-    // The combined image ("") and one layer per combined path class, plus
-    // the comparison layers listed, as pixel means.
-    LayeredImage to_image(const std::vector<PathClass>& extra_layers = {}) const;
+    const EstimatorSet& compared() const { return compared_; }
+    // The combined image ("") and one layer per combined path class, the
+    // comparison layers and the diagnostic layers, as pixel means.
+    LayeredImage to_image() const;
+    // Its combined image ("") alone.
+    ImageLayer combined_layer() const;
 
 private:
     void add_diagnostic_layers(LayeredImage& image) const;
@@ -107,6 +111,7 @@ private:
 
     int width_, height_;
     DiagnosticSet diagnostics_;
+    EstimatorSet compared_;
     std::array<std::vector<double>, kPathClassCount> sums_;  // RGB per pixel
     std::vector<uint32_t> samples_;
     std::vector<double> albedo_, texels_, squares_;  // RGB per pixel, when asked for

@@ -29,14 +29,6 @@ bool CausticSetup::uses(CausticCache c) const {
     return false;
 }
 
-std::vector<PathClass> CausticSetup::extra_layers() const {
-    std::vector<PathClass> out;
-    for (const CausticEstimator e : kCausticEstimators) {
-        if (compare[e]) out.push_back(caustic_layer(e));
-    }
-    return out;
-}
-
 void GatherStats::accumulate(const GatherStats& later) {
     seconds += later.seconds;
     passes += later.passes;

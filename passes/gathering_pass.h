@@ -78,8 +78,6 @@ struct CausticSetup {
     bool uses(CausticEstimator e) const { return estimator == e || compare[e]; }
     // Some estimator used looks cache c up.
     bool uses(CausticCache c) const;
-    // The comparison layers this setup fills.
-    std::vector<PathClass> extra_layers() const;
 };
 
 // What one task reuses across camera samples: counters and query buffers.

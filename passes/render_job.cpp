@@ -174,7 +174,6 @@ private:
         r_.accumulate(cache_counters(*caches_));
         CausticSetup setup = caches_->setup;
         if (progressive()) set_radii(setup, i, s);
-        if (i == 1) r_.extra_layers = setup.extra_layers();
         gather_.emplace(scene_, config_.gather, setup, seed_, config_.output.layers);
         r_.final_radius_scale = s;
         return true;
@@ -208,9 +207,16 @@ private:
     std::vector<float> pixel_radius_;
 };
 
+// The film of a render with `config`: its diagnostic and comparison layers.
+Film film_for(const Camera& camera, const PassConfig& config) {
+    EstimatorSet compared;
+    for (const CausticEstimator e : kCausticEstimators) compared[e] = config.caustic.compares(e);
+    return Film(camera.width, camera.height, config.output.layers, compared);
+}
+
 RenderResult render_once(const Scene& scene, const PassConfig& config, uint64_t seed,
                          const RenderControl& control) {
-    RenderResult r(Film(scene.camera.width, scene.camera.height, config.output.layers));
+    RenderResult r(film_for(scene.camera, config));
     r.seeds = {seed};
     RoundRenderer rounds(r, scene, config, seed, control);
     const ScheduleResult done =
@@ -233,9 +239,7 @@ RenderResult render_once(const Scene& scene, const PassConfig& config, uint64_t 
 // (a - b)^2 n_a n_b / (n_a + n_b)^2 estimates (1/4 of the squared
 // difference when n_a = n_b).
 NoiseEstimate halves_noise(const Film& a, const Film& b, bool cut_short) {
-    const LayeredImage ia = a.to_image(), ib = b.to_image();
-    const ImageLayer& la = *ia.find("");
-    const ImageLayer& lb = *ib.find("");
+    const ImageLayer la = a.combined_layer(), lb = b.combined_layer();
     NoiseEstimate noise;
     noise.half_difference.resize(la.rgb.size());
     double sum = 0.0, estimated = 0.0;

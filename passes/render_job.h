@@ -86,10 +86,9 @@ struct RenderCounters {
 struct RenderResult : RenderCounters {
     explicit RenderResult(Film f) : film(std::move(f)) {}
 
-    Film film;
+    Film film;  // with its layers: film.to_image() is the image to write
     float final_radius_scale = 1.0f; // r_N / r_1 (progressive)
     std::optional<NoiseEstimate> noise;
-    std::vector<PathClass> extra_layers;  // caustic_<estimator> layers
     bool interrupted = false;
     std::string interrupted_during;  // "the shooting pass", "the gathering pass", ...
     std::vector<uint64_t> seeds;     // of the renders whose samples the film holds

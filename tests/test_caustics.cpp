@@ -285,9 +285,9 @@ TEST(Caustics, MapRendersAreDeterministicAcrossThreadCounts) {
             GatherConfig config;
             config.spp = 2;
             config.tile_size = 4;
-            Film film(scene.camera.width, scene.camera.height);
+            Film film(scene.camera.width, scene.camera.height, {}, setup.compare);
             GatheringPass(scene, config, setup, 1).render(film, RenderControl{});
-            image = film.to_image(setup.extra_layers());
+            image = film.to_image();
         });
         return image;
     };

@@ -158,7 +158,7 @@ void check_rendered_flux(const DeltaLightCase& c, const Scene& scene, double im_
     const double side = 2.0 * 0.9 * std::tan(0.5 * cam.fov_y * kPi / 180.0) / cam.height;
     const double to_flux = kPi / kAlbedo * side * side;  // radiance of one pixel -> W
     double im_render = 0.0, pm_render = 0.0, var_sum = 0.0;
-    const LayeredImage image = r.film.to_image(r.extra_layers);
+    const LayeredImage image = r.film.to_image();
     const ImageLayer* variance = image.find("variance");
     ASSERT_NE(variance, nullptr);
     for (int y = 0; y < cam.height; ++y) {
