@@ -472,11 +472,9 @@ void measure_kept(const ConvergeOptions& o, const LayeredImage& ref, const Domai
     if (!o.no_chart) draw_charts(o, csv, title);
 }
 
-void run_converge(ConvergeOptions& o) {
-    check_options(o);
-    if (!o.baseline.empty()) check_baseline(o.baseline);
-    std::vector<Method> methods;
-    for (const std::string& m : o.methods) methods.push_back(resolve_method(m));
+// Each method's pass configuration: the scene's passes.toml, the method's
+// preset, then --set.
+std::vector<PassConfig> method_configs(const ConvergeOptions& o, const std::vector<Method>& methods) {
     std::vector<PassConfig> configs;
     for (const Method& m : methods) {
         std::vector<PassConfig::ConfigLayer> layers;
@@ -485,29 +483,35 @@ void run_converge(ConvergeOptions& o) {
         c.output = OutputConfig{};  // plain renders: no halves, no diagnostics
         configs.push_back(c);
     }
-    if (!o.from.empty() && std::filesystem::absolute(o.from) == std::filesystem::absolute(o.out_dir)) {
-        throw InputError(kCommandLine, 0, "--out", "must differ from --from (its CSV is read)");
-    }
+    return configs;
+}
+
+// The reference image, checked: a regular file with a finite combined
+// layer (NaN or infinite pixels would make every measurement nan), and
+// finite caustic and noise layers where it has them.
+LayeredImage read_reference(const ConvergeOptions& o) {
     std::error_code ec;
     if (!std::filesystem::exists(o.reference, ec)) throw InputError(o.reference, 0, "", "no such file");
     require_regular_file(o.reference, "reference image");
-    const LayeredImage ref = read_image(o.reference);
+    LayeredImage ref = read_image(o.reference);
     if (!ref.find("")) throw InputError(o.reference, 0, "", "has no combined R,G,B layer");
-    // NaN or infinite pixels would make every measurement nan.
     cli::require_finite_layer(o.reference, ref, *ref.find(""));
     for (const std::string& name : {o.caustic_layer, std::string("noise")}) {
         const ImageLayer* layer = name.empty() ? nullptr : ref.find(name);
         if (layer) cli::require_finite_layer(o.reference, ref, *layer);
     }
-    const Scene scene = load_scene(o.config.scene);
-    if (scene.camera.width != ref.width || scene.camera.height != ref.height) {
-        throw InputError(o.reference, 0, "",
-                         "is " + std::to_string(ref.width) + "x" + std::to_string(ref.height) +
-                             ", the scene renders " + std::to_string(scene.camera.width) + "x" +
-                             std::to_string(scene.camera.height));
-    }
-    const Domains domains = make_domains(o, ref);
-    const std::optional<ReferenceNoise> noise = reference_noise(ref, domains);
+    return ref;
+}
+
+void check_reference_size(const ConvergeOptions& o, const LayeredImage& ref, const Scene& scene) {
+    if (scene.camera.width == ref.width && scene.camera.height == ref.height) return;
+    throw InputError(o.reference, 0, "",
+                     "is " + std::to_string(ref.width) + "x" + std::to_string(ref.height) +
+                         ", the scene renders " + std::to_string(scene.camera.width) + "x" +
+                         std::to_string(scene.camera.height));
+}
+
+void log_reference_noise(const std::optional<ReferenceNoise>& noise) {
     if (noise) {
         log_info("the reference's own noise (its \"noise\" layer): relMSE " +
                  optional_number(noise->whole) +
@@ -516,17 +520,13 @@ void run_converge(ConvergeOptions& o) {
         log_info("the reference has no \"noise\" layer (render it with output.noise_estimate = "
                  "true): its own noise is not known");
     }
-    if (!o.from.empty()) return measure_kept(o, ref, domains, noise, scene.name);
-    const uint64_t seed0 = first_seed(o);
-    std::filesystem::create_directories(o.out_dir);
+}
 
-    std::optional<tbb::global_control> threads;
-    if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
-    // Bounded: methods and times are lists of arguments, repeats at most
-    // 1000, each time at most kMaxSeconds; the total stays a double.
-    const size_t runs = methods.size() * o.times.size() * static_cast<size_t>(o.repeats);
+// Bounded: methods and times are lists of arguments, repeats at most 1000,
+// each time at most kMaxSeconds; the total stays a double.
+void log_plan(const ConvergeOptions& o, size_t methods, size_t runs) {
     double planned = 0.0;
-    for (double t : o.times) planned += t * static_cast<double>(methods.size()) * o.repeats;
+    for (double t : o.times) planned += t * static_cast<double>(methods) * o.repeats;
     char planned_text[64];
     if (planned < 3600.0) {
         std::snprintf(planned_text, sizeof planned_text, "%.1f s", planned);
@@ -534,66 +534,125 @@ void run_converge(ConvergeOptions& o) {
         std::snprintf(planned_text, sizeof planned_text, "%.0f s (%.1f h)", planned, planned / 3600.0);
     }
     log_info(std::to_string(runs) + " renders, about " + planned_text + " in all");
+}
 
-    // SIGINT or SIGTERM ends the run after the renders done (a second one at
-    // once); the one cut short is left out of the CSV, since it did not get
-    // its time.
-    std::optional<InterruptSignals> signals(std::in_place);
-    const std::atomic<bool>* interrupt = signals->flag();
-    const LogLevel level = log_level();
-    set_log_level(LogLevel::Warning);  // one line per render instead of each pass's
-    const std::string csv = (std::filesystem::path(o.out_dir) / "convergence.csv").string();
+// What every render of a run is measured against and where it goes.
+struct ConvergeRun {
+    const ConvergeOptions& o;
+    const Scene& scene;
+    const LayeredImage& ref;
+    const Domains& domains;
+    const std::optional<ReferenceNoise>& noise;
+    std::string csv;
+    size_t runs = 0;
     std::vector<Row> rows;
-    size_t done = 0;
+};
+
+// One render of method m at t seconds with `seed`, measured (and kept with
+// --keep); nullopt when an interrupt cut it short (it did not get its time).
+std::optional<Row> render_row(const ConvergeRun& run, const Method& method, const PassConfig& config,
+                              double t, uint64_t seed, int rep, const std::atomic<bool>* interrupt) {
+    RenderControl control;
+    control.time_limit_seconds = t;
+    control.interrupt = interrupt;
+    const auto start = std::chrono::steady_clock::now();
+    const RenderResult r = render_scene(run.scene, config, seed, control);
+    if (r.interrupted) return std::nullopt;
+    Row row;
+    row.method = method.name;
+    row.requested = t;
+    row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    row.spp = r.gather.passes;
+    row.iterations = r.iterations;
+    row.photons = r.shoot.paths_emitted;
+    row.seed = seed;
+    row.repeat = rep;
+    const LayeredImage image = r.film.to_image();
+    row.whole = compare_layers(*image.find(""), *run.ref.find(""), run.domains.whole);
+    if (run.domains.caustic) {
+        row.caustic = compare_layers(*image.find(""), *run.ref.find(""), *run.domains.caustic);
+    }
+    if (run.o.keep) {
+        write_exr(kept_path(run.o.out_dir, row), image,
+                  {{"caustica:config", config.to_toml()}, {"caustica:seeds", std::to_string(seed)}});
+    }
+    return row;
+}
+
+// Adds a measured render to the CSV (rewritten after each, so that an
+// interrupted run keeps what it measured) and says so.
+void add_row(ConvergeRun& run, const Row& row) {
+    run.rows.push_back(row);
+    write_text_file_atomic(run.csv, csv_text(run.rows, run.noise));
+    std::fprintf(stderr, "caustica: [%zu/%zu] %s, %g s (took %.1f s, %d spp): relMSE %.5f%s\n",
+                 run.rows.size(), run.runs, row.method.c_str(), row.requested, row.seconds, row.spp,
+                 row.whole.relmse,
+                 row.caustic ? (", caustic " + std::to_string(row.caustic->relmse)).c_str() : "");
+}
+
+// Every method at every time, `repeats` times each, until an interrupt.
+void render_all(ConvergeRun& run, const std::vector<Method>& methods,
+                const std::vector<PassConfig>& configs, uint64_t seed0,
+                const std::atomic<bool>* interrupt) {
     for (size_t m = 0; m < methods.size() && !interrupt->load(); ++m) {
-        for (const double t : o.times) {
-            for (int rep = 0; rep < o.repeats && !interrupt->load(); ++rep) {
-                RenderControl control;
-                control.time_limit_seconds = t;
-                control.interrupt = interrupt;
+        for (const double t : run.o.times) {
+            for (int rep = 0; rep < run.o.repeats && !interrupt->load(); ++rep) {
                 const uint64_t seed = seed0 + static_cast<uint64_t>(rep);
-                const auto start = std::chrono::steady_clock::now();
-                const RenderResult r = render_scene(scene, configs[m], seed, control);
-                if (r.interrupted) break;
-                Row row;
-                row.method = methods[m].name;
-                row.requested = t;
-                row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-                row.spp = r.gather.passes;
-                row.iterations = r.iterations;
-                row.photons = r.shoot.paths_emitted;
-                row.seed = seed;
-                row.repeat = rep;
-                const LayeredImage image = r.film.to_image();
-                row.whole = compare_layers(*image.find(""), *ref.find(""), domains.whole);
-                if (domains.caustic) {
-                    row.caustic = compare_layers(*image.find(""), *ref.find(""), *domains.caustic);
-                }
-                if (o.keep) {
-                    write_exr(kept_path(o.out_dir, row), image,
-                              {{"caustica:config", configs[m].to_toml()},
-                               {"caustica:seeds", std::to_string(seed)}});
-                }
-                rows.push_back(row);
-                write_text_file_atomic(csv, csv_text(rows, noise));
-                ++done;
-                std::fprintf(stderr, "caustica: [%zu/%zu] %s, %g s (took %.1f s, %d spp): relMSE %.5f%s\n",
-                             done, runs, row.method.c_str(), t, row.seconds, row.spp,
-                             row.whole.relmse,
-                             row.caustic ? (", caustic " + std::to_string(row.caustic->relmse)).c_str()
-                                         : "");
+                const std::optional<Row> row =
+                    render_row(run, methods[m], configs[m], t, seed, rep, interrupt);
+                if (!row) break;
+                add_row(run, *row);
             }
         }
     }
+}
+
+// Renders and measures every method at every time and draws the charts.
+// SIGINT or SIGTERM ends the run after the renders done (a second one at
+// once); the one cut short is left out of the CSV.
+void render_and_measure(ConvergeRun& run, const std::vector<Method>& methods,
+                        const std::vector<PassConfig>& configs) {
+    const ConvergeOptions& o = run.o;
+    const uint64_t seed0 = first_seed(o);
+    std::filesystem::create_directories(o.out_dir);
+    std::optional<tbb::global_control> threads;
+    if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
+    run.runs = methods.size() * o.times.size() * static_cast<size_t>(o.repeats);
+    log_plan(o, methods.size(), run.runs);
+    run.csv = (std::filesystem::path(o.out_dir) / "convergence.csv").string();
+    std::optional<InterruptSignals> signals(std::in_place);
+    const LogLevel level = log_level();
+    set_log_level(LogLevel::Warning);  // one line per render instead of each pass's
+    render_all(run, methods, configs, seed0, signals->flag());
     const bool interrupted = signals->interrupted();
     set_log_level(level);
-    if (!rows.empty()) log_info("wrote " + csv);
+    if (!run.rows.empty()) log_info("wrote " + run.csv);
     if (interrupted) {
-        log_warning("interrupted: the CSV holds the " + std::to_string(rows.size()) +
-                    " renders done" + (rows.empty() ? " (none: nothing written)" : ""));
+        log_warning("interrupted: the CSV holds the " + std::to_string(run.rows.size()) +
+                    " renders done" + (run.rows.empty() ? " (none: nothing written)" : ""));
     }
-    if (!o.no_chart && !rows.empty()) draw_charts(o, csv, scene.name);
+    if (!o.no_chart && !run.rows.empty()) draw_charts(o, run.csv, run.scene.name);
     if (interrupted) throw ExitStatus{InterruptSignals::kExitStatus};
+}
+
+void run_converge(ConvergeOptions& o) {
+    check_options(o);
+    if (!o.baseline.empty()) check_baseline(o.baseline);
+    std::vector<Method> methods;
+    for (const std::string& m : o.methods) methods.push_back(resolve_method(m));
+    const std::vector<PassConfig> configs = method_configs(o, methods);
+    if (!o.from.empty() && std::filesystem::absolute(o.from) == std::filesystem::absolute(o.out_dir)) {
+        throw InputError(kCommandLine, 0, "--out", "must differ from --from (its CSV is read)");
+    }
+    const LayeredImage ref = read_reference(o);
+    const Scene scene = load_scene(o.config.scene);
+    check_reference_size(o, ref, scene);
+    const Domains domains = make_domains(o, ref);
+    const std::optional<ReferenceNoise> noise = reference_noise(ref, domains);
+    log_reference_noise(noise);
+    if (!o.from.empty()) return measure_kept(o, ref, domains, noise, scene.name);
+    ConvergeRun run{o, scene, ref, domains, noise, {}, 0, {}};
+    render_and_measure(run, methods, configs);
 }
 
 }  // namespace
