@@ -1,13 +1,18 @@
-// One render of a scene with a pass configuration: the light caches, the
-// gathering pass, and their two schedules.
+// One render of a scene with a pass configuration: the light caches and
+// the gathering pass, as rounds of the render schedule
+// (passes/render_schedule.h), which owns the time limit (covering every
+// phase, cache builds included), the stop rule, the interrupt checks, the
+// progress reports and the counters. This file supplies what a round does
+// and which rounds there are.
 //
-// Plain: the shooting pass once, then gather.spp sample passes (or, under a
-// time limit, sample passes until the budget, which covers the shooting pass
-// and the map builds too, is spent).
+// Plain: one round: the shooting pass and the maps once, then gather.spp
+// sample passes (or, under a time limit, sample passes until the budget is
+// spent).
 //
-// Progressive (caustic.progressive = true): iterations i = 1, 2, ... of a
-// fresh shooting pass (shoot.photons paths, its own seed), fresh maps, and
-// caustic.iteration_spp camera sample passes, accumulated into one film; the
+// Progressive (caustic.progressive = true): rounds (iterations) i = 1, 2,
+// ... of a fresh shooting pass (shoot.photons paths, its own seed), fresh
+// maps, and caustic.iteration_spp camera sample passes, accumulated into one
+// film (caustic.iterations rounds, or rounds until the time limit); the
 // caustic is the average of the iterations' estimates. The density
 // estimation radius shrinks from one iteration to the next as in
 // probabilistic progressive photon mapping (Knaus and Zwicker 2011, eq. 20),
