@@ -18,6 +18,7 @@ add_executable(caustica_tests
   test_diagnostics.cpp
   test_film.cpp
   test_gathering_pass.cpp
+  test_render_schedule.cpp
   test_ies.cpp
   test_illumination_map.cpp
   test_image_io.cpp
