@@ -294,7 +294,12 @@ RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_
         // Interrupted before the second half took a sample.
         a.interrupted = true;
         a.interrupted_during = b.interrupted_during;
-        a.accumulate(b);  // the time its caches took
+        // Its caches' counters (the time they took) count; its iterations
+        // and passes, which took no sample, do not.
+        RenderCounters caches = b;
+        caches.gather = GatherStats{};
+        caches.iterations = 0;
+        a.accumulate(caches);
         return a;
     }
     NoiseEstimate noise = halves_noise(a.film, b.film, b.interrupted);
