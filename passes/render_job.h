@@ -1,13 +1,18 @@
-// One render of a scene with a pass configuration: the light caches, the
-// gathering pass, and their two schedules.
+// One render of a scene with a pass configuration: the light caches and
+// the gathering pass, as rounds of the render schedule
+// (passes/render_schedule.h), which owns the time limit (covering every
+// phase, cache builds included), the stop rule, the interrupt checks, the
+// progress reports and the counters. This file supplies what a round does
+// and which rounds there are.
 //
-// Plain: the shooting pass once, then gather.spp sample passes (or, under a
-// time limit, sample passes until the budget, which covers the shooting pass
-// and the map builds too, is spent).
+// Plain: one round: the shooting pass and the maps once, then gather.spp
+// sample passes (or, under a time limit, sample passes until the budget is
+// spent).
 //
-// Progressive (caustic.progressive = true): iterations i = 1, 2, ... of a
-// fresh shooting pass (shoot.photons paths, its own seed), fresh maps, and
-// caustic.iteration_spp camera sample passes, accumulated into one film; the
+// Progressive (caustic.progressive = true): rounds (iterations) i = 1, 2,
+// ... of a fresh shooting pass (shoot.photons paths, its own seed), fresh
+// maps, and caustic.iteration_spp camera sample passes, accumulated into one
+// film (caustic.iterations rounds, or rounds until the time limit); the
 // caustic is the average of the iterations' estimates. The density
 // estimation radius shrinks from one iteration to the next as in
 // probabilistic progressive photon mapping (Knaus and Zwicker 2011, eq. 20),
@@ -67,10 +72,9 @@ struct NoiseEstimate {
     uint64_t half_samples[2] = {0, 0};  // camera samples of each half (fewer in an interrupted one)
 };
 
-struct RenderResult {
-    explicit RenderResult(Film f) : film(std::move(f)) {}
-
-    Film film;
+// A render's counters: summed over its rounds and over the halves of a
+// noise estimate, in one place (accumulate).
+struct RenderCounters {
     GatherStats gather;
     ShootStats shoot;                // summed over iterations
     double index_seconds = 0.0;      // kd-tree builds, summed
@@ -79,9 +83,17 @@ struct RenderResult {
     size_t illum_map_bytes = 0;      // largest over iterations
     std::optional<IllumMapStats> illum_stats;  // of the last iteration
     int iterations = 0;              // progressive iterations (1 when plain)
+
+    // Adds a later round's or half's counters.
+    void accumulate(const RenderCounters& later);
+};
+
+struct RenderResult : RenderCounters {
+    explicit RenderResult(Film f) : film(std::move(f)) {}
+
+    Film film;  // with its layers: film.to_image() is the image to write
     float final_radius_scale = 1.0f; // r_N / r_1 (progressive)
     std::optional<NoiseEstimate> noise;
-    std::vector<PathClass> extra_layers;  // caustic_<estimator> layers
     bool interrupted = false;
     std::string interrupted_during;  // "the shooting pass", "the gathering pass", ...
     std::vector<uint64_t> seeds;     // of the renders whose samples the film holds
