@@ -6,6 +6,7 @@ add_library(caustica_passes STATIC
   pass_config.cpp
   render_job.cpp
   render_plan.cpp
+  render_schedule.cpp
   scene_pilot.cpp
   shooting_pass.cpp
 )
