@@ -1,20 +1,25 @@
 // `caustica bench gather`: the gathering pass's ray throughput next to the
 // bare ray engine's on the same scene and the very same rays, measured side
-// by side in alternating runs.
+// by side in alternating runs. `bench shoot`: the shooting pass's rates.
+// `bench illummap`: the illumination-map build, phase by phase, on one
+// photon list.
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <memory>
 #include <optional>
 
 #include "apps/cli_checks.h"
 #include "apps/commands.h"
+#include "apps/config_options.h"
 #include "core/embree_scene.h"
 #include "core/log.h"
 #include "core/scene_loader.h"
+#include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
 #include "passes/pass_config.h"
 #include "passes/shooting_pass.h"
@@ -167,6 +172,77 @@ void run_shoot_bench(const ShootBenchOptions& o) {
     }
 }
 
+struct IllumBenchOptions {
+    ConfigOptions config;
+    int repeats = 5;
+    int threads = 0;
+};
+
+// CPU time (user + system) of the whole process, in seconds.
+double process_cpu_seconds() {
+    timespec ts{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+void run_illummap_bench(const IllumBenchOptions& o) {
+    set_log_level(LogLevel::Warning);
+    const PassConfig config = o.config.resolve();
+    const Scene scene = load_scene(o.config.scene);
+    std::optional<tbb::global_control> threads;
+    if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
+    const ShootingPass shoot(scene, config.shoot, 1);
+    ShootStats ss;
+    const PhotonList photons = shoot.run(&ss);
+    std::printf("scene %s: %llu photon paths, %zu photons stored in %.2f s; texels_per_unit %g, "
+                "adaptive_k %d, splat_radius %g, kernel %s\n",
+                o.config.scene.c_str(), static_cast<unsigned long long>(ss.paths_emitted),
+                photons.photons.size(), ss.seconds, double(config.illummap.texels_per_unit),
+                config.illummap.adaptive_k, double(config.illummap.splat_radius),
+                kernel_name(config.illummap.kernel));
+    if (photons.photons.empty()) return;
+    std::vector<double> wall, cpu, group, radius, charts, normalise, deposit, finish;
+    IllumMapStats last;
+    for (int i = 0; i < o.repeats; ++i) {
+        const double cpu0 = process_cpu_seconds();
+        const IlluminationMaps maps(scene, photons, config.illummap);
+        cpu.push_back(process_cpu_seconds() - cpu0);
+        last = maps.stats();
+        wall.push_back(last.build_seconds);
+        group.push_back(last.phases.group);
+        radius.push_back(last.phases.radius);
+        charts.push_back(last.phases.charts);
+        normalise.push_back(last.phases.normalise);
+        deposit.push_back(last.phases.deposit);
+        finish.push_back(last.phases.finish);
+    }
+    const double splatted = static_cast<double>(last.photons_splatted);
+    std::printf("%llu photons splatted, %llu dropped; %u surface sides, %u charts, %llu texels, "
+                "%.1f MiB; %.1f texel visits per photon\n",
+                static_cast<unsigned long long>(last.photons_splatted),
+                static_cast<unsigned long long>(last.photons_dropped), last.surfaces, last.charts,
+                static_cast<unsigned long long>(last.texels),
+                static_cast<double>(last.memory_bytes) / (1024.0 * 1024.0),
+                splatted > 0 ? static_cast<double>(last.texel_visits) / splatted : 0.0);
+    std::printf("%-32s %14s %14s %14s\n", "", "min", "median", "max");
+    auto row = [](const char* name, std::vector<double> v, double scale) {
+        std::sort(v.begin(), v.end());
+        std::printf("%-32s %14.3f %14.3f %14.3f\n", name, v.front() * scale, median(v) * scale,
+                    v.back() * scale);
+    };
+    std::vector<double> rate;
+    for (double w : wall) rate.push_back(splatted / w);
+    row("build, wall (s)", wall, 1.0);
+    row("build, CPU user+sys (s)", cpu, 1.0);
+    row("photons splatted (M/s, wall)", rate, 1e-6);
+    row("  group by surface (s)", group, 1.0);
+    row("  radius: density (s)", radius, 1.0);
+    row("  charts, texel allocation (s)", charts, 1.0);
+    row("  normalisation splat (s)", normalise, 1.0);
+    row("  deposit splat (s)", deposit, 1.0);
+    row("  totals, tables (s)", finish, 1.0);
+}
+
 }  // namespace
 
 void add_bench_command(CLI::App& app) {
@@ -204,6 +280,22 @@ void add_bench_command(CLI::App& app) {
         ->transform(cli::integer_in(1, 1000))->capture_default_str();
     shoot->add_option("--threads", so->threads, cli::kThreadsHelp)->transform(cli::thread_count());
     shoot->callback([so] { run_shoot_bench(*so); });
+
+    auto io = std::make_shared<IllumBenchOptions>();
+    CLI::App* illummap = bench->add_subcommand(
+        "illummap",
+        "The illumination-map build: shoots the scene's photons once, builds the maps\n"
+        "--repeats times and prints the build's wall and CPU time, photons splatted per second,\n"
+        "texels, memory, texel visits per photon and the time of each phase");
+    illummap->add_option("scene", io->config.scene, "scene file")
+        ->required()
+        ->check(cli::regular_file("scene file"));
+    add_config_options(illummap, io->config);
+    illummap->add_option("--repeats", io->repeats, "builds, 1 to 1000")
+        ->transform(cli::integer_in(1, 1000))->capture_default_str();
+    illummap->add_option("--threads", io->threads, cli::kThreadsHelp)
+        ->transform(cli::thread_count());
+    illummap->callback([io] { run_illummap_bench(*io); });
 }
 
 }  // namespace caustica

@@ -210,12 +210,16 @@ float unit_kernel(KernelType k, float d2_over_r2) {
 // r^2 x the sum over the footprint's texels of K x true texel area (the
 // midpoint rule for the kernel's integral over the surface: r^2 away from
 // borders).
-double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k) {
+double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k,
+                      uint64_t* visits) {
     double mass = 0.0;
+    uint64_t n = 0;
     const float inv_r2 = 1.0f / (r * r);
     for_each_texel_near(c, x, r, [&](uint32_t i, uint32_t j, float d2) {
         mass += double(unit_kernel(k, d2 * inv_r2)) * true_texel_area(c, i, j);
+        ++n;
     });
+    *visits += n;
     return mass;
 }
 

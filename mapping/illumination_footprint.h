@@ -20,8 +20,9 @@ namespace caustica::illum_detail {
 
 // r^2 x the sum over the footprint's texels of K x true texel area (the
 // midpoint rule for the kernel's integral over the surface: r^2 away from
-// borders).
-double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k);
+// borders). Adds the texels visited to *visits.
+double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k,
+                      uint64_t* visits);
 
 // Adds scale x K r^2 to the footprint's texels.
 void deposit(const BuildChart& c, Color* texels, const Vec3& x, float r, KernelType k,

@@ -66,6 +66,15 @@ struct IlluminationMaps::Builder {
     const std::atomic<bool>* interrupt;
     std::vector<uint32_t> walk_buffer;
     uint32_t polls = 0;
+    std::chrono::steady_clock::time_point lap_start = std::chrono::steady_clock::now();
+
+    // Adds the time since the last lap to `phase` (IllumMapStats::Phases).
+    void lap(double& phase) {
+        const auto now = std::chrono::steady_clock::now();
+        phase += std::chrono::duration<double>(now - lap_start).count();
+        lap_start = now;
+    }
+    IllumMapStats::Phases& phases() { return maps.stats_.phases; }
 
     // Called once per photon in each loop over photons: checks the flag
     // every 4096 calls, so an interrupt is seen within milliseconds.
@@ -160,6 +169,7 @@ void IlluminationMaps::Builder::build() {
         groups[2 * p.surface + static_cast<size_t>(side)].push_back(static_cast<uint32_t>(i));
     }
     maps.surface_of_.assign(2 * n_shapes, -1);
+    lap(phases().group);
     for (uint32_t shape = 0; shape < n_shapes; ++shape) {
         const ShapeGeometry& g = scene.shapes[shape].geometry;
         const bool mesh = std::holds_alternative<MeshGeometry>(g);
@@ -173,13 +183,17 @@ void IlluminationMaps::Builder::build() {
                 build_analytic(shape, side, ids);
                 continue;
             }
-            if (!walker) walker.emplace(std::get<MeshGeometry>(g));
+            if (!walker) {
+                walker.emplace(std::get<MeshGeometry>(g));
+                lap(phases().charts);
+            }
             build_mesh(shape, side, ids, *walker);
         }
     }
     maps.texels_.shrink_to_fit();
     maps.rows_.shrink_to_fit();
     maps.charts_.shrink_to_fit();
+    lap(phases().finish);
     maps.stats_.surfaces = static_cast<uint32_t>(maps.surfaces_.size());
     maps.stats_.charts = static_cast<uint32_t>(maps.charts_.size());
     maps.stats_.texels = maps.texels_.size();
@@ -231,6 +245,7 @@ void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
     BuildChart c = analytic_chart(g);
     const double tpu = capped_tpu(std::span(&c, 1), cfg.texels_per_unit, cfg.max_texels);
     set_resolution(c, resolution_for(c, tpu));
+    lap(phases().charts);
 
     const Bounds3 bounds = shape_bounds(g);
     const float r_cap = glm::length(bounds.hi - bounds.lo);
@@ -246,22 +261,33 @@ void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
         }
     }
 
+    lap(phases().radius);
     const uint32_t index = add_chart(c);
     Color* tex = maps.texels_.data() + maps.charts_[index].texel_base;
+    lap(phases().charts);
+    std::vector<double> masses(ids.size());
+    for (size_t k = 0; k < ids.size(); ++k) {
+        poll();
+        radius[k] = clamp_radius(radius[k], c, r_cap);
+        masses[k] = footprint_mass(c, list.photons[ids[k]].position, radius[k], cfg.kernel,
+                                   &maps.stats_.texel_visits);
+    }
+    lap(phases().normalise);
     for (size_t k = 0; k < ids.size(); ++k) {
         poll();
         const Photon& p = list.photons[ids[k]];
-        const float r = clamp_radius(radius[k], c, r_cap);
-        const double mass = footprint_mass(c, p.position, r, cfg.kernel);
-        if (mass > 0.0) {
-            deposit(c, tex, p.position, r, cfg.kernel, p.power / static_cast<float>(mass));
+        if (masses[k] > 0.0) {
+            deposit(c, tex, p.position, radius[k], cfg.kernel,
+                    p.power / static_cast<float>(masses[k]));
         } else {
             deposit_in_own_texel(c, tex, p);
         }
     }
+    lap(phases().deposit);
     SurfaceMap map;
     map.chart = index;
     finish_surface(shape, side, map, std::span(&c, 1), index);
+    lap(phases().finish);
 }
 
 // Adaptive or fixed radii of a mesh side's photons (splats[k].chart set).
@@ -371,10 +397,13 @@ void IlluminationMaps::Builder::splat_mesh(MeshBuild& b, std::span<const uint32_
         reach(b, s, true);
         double mass = 0.0;
         for (uint32_t g : walk_buffer) {
-            mass += footprint_mass(b.charts[b.chart_of[g]], s.x, s.r, cfg.kernel);
+            mass += footprint_mass(b.charts[b.chart_of[g]], s.x, s.r, cfg.kernel,
+                                   &maps.stats_.texel_visits);
         }
+        lap(phases().normalise);
         if (!(mass > 0.0)) {
             deposit_in_own_texel(b.charts[s.chart], texels_of(s.chart), list.photons[ids[n]]);
+            lap(phases().deposit);
             continue;
         }
         const Color scale = s.power / static_cast<float>(mass);
@@ -382,6 +411,7 @@ void IlluminationMaps::Builder::splat_mesh(MeshBuild& b, std::span<const uint32_
             const uint32_t chart = b.chart_of[g];
             deposit(b.charts[chart], texels_of(chart), s.x, s.r, cfg.kernel, scale);
         }
+        lap(phases().deposit);
     }
 }
 
@@ -401,6 +431,7 @@ void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side,
     }
     const double tpu = capped_tpu(b.charts, cfg.texels_per_unit, cfg.max_texels);
     for (BuildChart& c : b.charts) set_resolution(c, resolution_for(c, tpu));
+    lap(phases().charts);
 
     b.splats.resize(ids.size());
     for (size_t n = 0; n < ids.size(); ++n) {
@@ -408,6 +439,7 @@ void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side,
         b.splats[n] = {p.position, p.power, 0.0f, b.chart_of[p.primitive]};
     }
     mesh_radii(m, walker, ids, face_photons, b.charts, b.splats);
+    lap(phases().radius);
     const Bounds3 bounds = shape_bounds(m);
     const float r_cap = glm::length(bounds.hi - bounds.lo);
     for (Splat& s : b.splats) s.r = clamp_radius(s.r, b.charts[s.chart], r_cap);
@@ -415,6 +447,7 @@ void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side,
 
     const uint32_t first = static_cast<uint32_t>(maps.charts_.size());
     for (const BuildChart& c : b.charts) add_chart(c);
+    lap(phases().charts);
     splat_mesh(b, ids, first);
 
     // Open-addressing table face -> chart, at most half full.
@@ -431,6 +464,7 @@ void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side,
         maps.slots_[map.slot_base + h] = {b.charts[k].face + 1, first + static_cast<uint32_t>(k)};
     }
     finish_surface(shape, side, map, b.charts, first);
+    lap(phases().finish);
 }
 
 // ================================================================== lookups

@@ -140,6 +140,17 @@ struct IllumMapStats {
     uint64_t photons_dropped = 0;  // invalid records (shape, face, power or position)
     size_t memory_bytes = 0;
     double build_seconds = 0.0;
+    // Footprint texels the normalisation visited (the deposit visits as many).
+    uint64_t texel_visits = 0;
+    // Wall time of the build's phases, in seconds (they sum to about build_seconds).
+    struct Phases {
+        double group = 0.0;      // photons checked and grouped by surface side
+        double radius = 0.0;     // adaptive radii: density pyramids and their queries
+        double charts = 0.0;     // charts, their lattices, footprint reach, texel allocation
+        double normalise = 0.0;  // each footprint's kernel mass
+        double deposit = 0.0;    // each footprint's deposit
+        double finish = 0.0;     // per-surface totals, lookup tables
+    } phases;
 };
 
 class IlluminationMaps {
