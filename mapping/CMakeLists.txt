@@ -8,4 +8,4 @@ add_library(caustica_mapping STATIC
 )
 target_include_directories(caustica_mapping PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(caustica_mapping PUBLIC caustica_core PRIVATE caustica_warnings
-  flann::flann_cpp)
+  flann::flann_cpp TBB::tbb)

@@ -210,6 +210,8 @@ void set_resolution(BuildChart& c, const Resolution& r) {
         case ChartKind::Face:
             c.spacing = static_cast<float>(std::max(c.len_s / c.nu, c.len_t / c.nv));
             c.cell_area = c.lower.jac / (double(c.nu) * c.nv);
+            // As cut_texel_area computes it for a texel wholly beyond the diagonal.
+            c.upper_cell_area = c.upper.jac * (1.0 / (double(c.nu) * c.nv));
             break;
     }
 }

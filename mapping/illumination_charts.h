@@ -55,6 +55,7 @@ struct BuildChart {
     float spacing = 0.0f;                 // largest texel side, world units
     double cell_area = 0.0;               // texel area: quad and face below the diagonal, cylinder;
                                           // disk: dphi / 2 (R / nv)^2, times 2 j + 1 for row j
+    double upper_cell_area = 0.0;         // quad: texel area beyond the diagonal
     std::vector<uint32_t> row_start;      // nv + 1 entries
     std::vector<float> row_cos, row_sin;  // sphere: cos, sin theta of each row
     std::vector<double> row_area;         // sphere: texel area of each row
@@ -102,11 +103,16 @@ inline double true_texel_area(const BuildChart& c, uint32_t i, uint32_t j) {
             return c.cell_area;
         case ChartKind::Quad:
         case ChartKind::Face:
-            // Below the diagonal: (i + 1) / nu + (j + 1) / nv <= 1.
-            if (uint64_t(i + 1) * c.nv + uint64_t(j + 1) * c.nu <= uint64_t(c.nu) * c.nv) {
-                return c.cell_area;
+        {
+            // Below the diagonal: (i + 1) / nu + (j + 1) / nv <= 1; wholly
+            // beyond it (quads): i / nu + j / nv >= 1.
+            const uint64_t nn = uint64_t(c.nu) * c.nv;
+            if (uint64_t(i + 1) * c.nv + uint64_t(j + 1) * c.nu <= nn) return c.cell_area;
+            if (c.kind == ChartKind::Quad && uint64_t(i) * c.nv + uint64_t(j) * c.nu >= nn) {
+                return c.upper_cell_area;
             }
             return cut_texel_area(c, i, j);
+        }
     }
     return 0.0;
 }

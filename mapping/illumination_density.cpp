@@ -4,6 +4,9 @@
 #include <cmath>
 #include <utility>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 namespace caustica::illum_detail {
 
 DensityPyramid::DensityPyramid(const BuildChart& c) : nu_(c.nu), nv_(c.nv), periodic_(c.periodic) {
@@ -12,11 +15,19 @@ DensityPyramid::DensityPyramid(const BuildChart& c) : nu_(c.nu), nv_(c.nv), peri
     base.h = (c.nv + 1) / 2;
     base.count.assign(size_t(base.w) * base.h, 0);
     base.area.assign(size_t(base.w) * base.h, 0.0);
-    for (uint32_t j = 0; j < c.nv; ++j) {
-        for (uint32_t i = 0; i < c.row_length(j); ++i) {
-            base.area[size_t(j / 2) * base.w + i / 2] += true_texel_area(c, i, j);
-        }
-    }
+    // Row by row of cells: each cell sums its texels in the same order
+    // whatever the threads.
+    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, base.h, 16),
+                      [&](const tbb::blocked_range<uint32_t>& rows) {
+                          for (uint32_t cj = rows.begin(); cj < rows.end(); ++cj) {
+                              double* area = base.area.data() + size_t(cj) * base.w;
+                              for (uint32_t j = 2 * cj; j < std::min(c.nv, 2 * cj + 2); ++j) {
+                                  for (uint32_t i = 0; i < c.row_length(j); ++i) {
+                                      area[i / 2] += true_texel_area(c, i, j);
+                                  }
+                              }
+                          }
+                      });
     levels_.push_back(std::move(base));
 }
 
@@ -35,12 +46,19 @@ void DensityPyramid::finish() {
         up.h = (l.h + 1) / 2;
         up.count.assign(size_t(up.w) * up.h, 0);
         up.area.assign(size_t(up.w) * up.h, 0.0);
-        for (uint32_t j = 0; j < l.h; ++j) {
-            for (uint32_t i = 0; i < l.w; ++i) {
-                up.count[size_t(j / 2) * up.w + i / 2] += l.count[size_t(j) * l.w + i];
-                up.area[size_t(j / 2) * up.w + i / 2] += l.area[size_t(j) * l.w + i];
-            }
-        }
+        tbb::parallel_for(tbb::blocked_range<uint32_t>(0, up.h, 16),
+                          [&](const tbb::blocked_range<uint32_t>& rows) {
+                              for (uint32_t uj = rows.begin(); uj < rows.end(); ++uj) {
+                                  for (uint32_t j = 2 * uj; j < std::min(l.h, 2 * uj + 2); ++j) {
+                                      for (uint32_t i = 0; i < l.w; ++i) {
+                                          up.count[size_t(uj) * up.w + i / 2] +=
+                                              l.count[size_t(j) * l.w + i];
+                                          up.area[size_t(uj) * up.w + i / 2] +=
+                                              l.area[size_t(j) * l.w + i];
+                                      }
+                                  }
+                              }
+                          });
         levels_.push_back(std::move(up));
     }
 }

@@ -59,21 +59,21 @@ std::pair<int64_t, int64_t> centre_range(float a, float b, uint32_t n) {
 }
 
 template <class F>
-void sphere_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
+RowRange sphere_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
     const Vec3 dx = x - c.centre;
     const float rho = glm::length(dx), R = c.radius, r2 = r * r;
-    if (!(rho > 0.0f)) return;
+    if (!(rho > 0.0f)) return {};
     const Vec3 n = dx / rho;
     // d^2 = (rho - R)^2 + 2 R rho (1 - cos gamma), gamma the angle at the centre.
     const float cmin = (rho * rho + R * R - r2) / (2.0f * R * rho);
-    if (cmin > 1.0f) return;
+    if (cmin > 1.0f) return {};
     const float gamma = cmin <= -1.0f ? kPi : std::acos(cmin);
     const float ct_p = std::clamp(n.y, -1.0f, 1.0f), st_p = safe_sqrt(1.0f - ct_p * ct_p);
     const float theta_p = std::acos(ct_p), phi_p = wrapped_atan2(n.z, n.x);
     const auto [j_lo, j_hi] =
         centre_range((theta_p - gamma) * kInvPi, (theta_p + gamma) * kInvPi, c.nv);
     const float radial2 = sqr(rho - R), cross = R * rho;
-    for (int64_t j = j_lo; j <= j_hi; ++j) {
+    for (int64_t j = std::max(j_lo, clip.lo); j <= std::min(j_hi, clip.hi); ++j) {
         const float st = c.row_sin[j], ct = c.row_cos[j];
         const float delta = arc_half_width(cmin - ct * ct_p, st * st_p);
         if (delta < 0.0f) continue;
@@ -84,17 +84,18 @@ void sphere_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
             if (d2 < r2) f(i, static_cast<uint32_t>(j), d2);
         });
     }
+    return {j_lo, j_hi};
 }
 
 template <class F>
-void disk_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
+RowRange disk_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
     const Vec3 l = c.frame.to_local(x - c.centre);
     const float r2 = r * r, rp2 = r2 - l.z * l.z;
-    if (!(rp2 > 0.0f)) return;
+    if (!(rp2 > 0.0f)) return {};
     const float rp = std::sqrt(rp2), rho_p = std::sqrt(l.x * l.x + l.y * l.y), R = c.radius;
     const float phi_p = wrapped_atan2(l.y, l.x);
     const auto [j_lo, j_hi] = centre_range((rho_p - rp) / R, (rho_p + rp) / R, c.nv);
-    for (int64_t j = j_lo; j <= j_hi; ++j) {
+    for (int64_t j = std::max(j_lo, clip.lo); j <= std::min(j_hi, clip.hi); ++j) {
         const float rho = (j + 0.5f) * R / c.nv;
         const float delta = arc_half_width(rho * rho + rho_p * rho_p - rp2, 2.0f * rho * rho_p);
         if (delta < 0.0f) continue;
@@ -104,15 +105,16 @@ void disk_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
             if (d2 < r2) f(i, static_cast<uint32_t>(j), d2);
         });
     }
+    return {j_lo, j_hi};
 }
 
 template <class F>
-void cylinder_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
+RowRange cylinder_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
     const Vec3 l = c.frame.to_local(x - c.centre);
     const float r2 = r * r, R = c.radius, H = c.height;
     const float rho_p = std::sqrt(l.x * l.x + l.y * l.y), phi_p = wrapped_atan2(l.y, l.x);
     const auto [j_lo, j_hi] = centre_range((l.z - r) / H, (l.z + r) / H, c.nv);
-    for (int64_t j = j_lo; j <= j_hi; ++j) {
+    for (int64_t j = std::max(j_lo, clip.lo); j <= std::min(j_hi, clip.hi); ++j) {
         const float dh2 = sqr((j + 0.5f) * H / c.nv - l.z);
         if (dh2 >= r2) continue;
         const float delta = arc_half_width(R * R + rho_p * rho_p + dh2 - r2, 2.0f * R * rho_p);
@@ -122,12 +124,13 @@ void cylinder_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
             if (d2 < r2) f(i, static_cast<uint32_t>(j), d2);
         });
     }
+    return {j_lo, j_hi};
 }
 
 // Quads (two affine halves) and faces (one, with triangular rows): the
 // footprint of each affine piece is an ellipse in (s, t).
 template <class F>
-void affine_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
+RowRange affine_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
     const float r2 = r * r;
     struct Piece {
         const Affine* map;
@@ -150,87 +153,142 @@ void affine_footprint(const BuildChart& c, const Vec3& x, float r, F&& f) {
     };
     add(c.lower);
     if (c.kind == ChartKind::Quad) add(c.upper);
-    if (count == 0) return;
+    if (count == 0) return {};
     const auto [j_lo, j_hi] = centre_range(t_lo, t_hi, c.nv);
-    for (int64_t j = j_lo; j <= j_hi; ++j) {
+    for (int64_t j = std::max(j_lo, clip.lo); j <= std::min(j_hi, clip.hi); ++j) {
         const float t = (j + 0.5f) / c.nv;
-        float s_lo = std::numeric_limits<float>::max(), s_hi = -s_lo;
+        const auto row = static_cast<uint32_t>(j);
+        const int64_t len = c.row_length(row);
+        const float inv_nu = 1.0f / c.nu;
+        // A quad's texels beyond its diagonal, (i + 0.5) / nu + t > 1, lie
+        // on the upper piece: they start at `split`.
+        int64_t split = len;
+        if (c.kind == ChartKind::Quad) {
+            auto beyond = [&](int64_t i) { return (i + 0.5f) * inv_nu + t > 1.0f; };
+            split = std::clamp<int64_t>(
+                static_cast<int64_t>(std::ceil((1.0 - double(t)) * c.nu - 0.5)), 0, len);
+            while (split > 0 && beyond(split - 1)) --split;
+            while (split < len && !beyond(split)) ++split;
+        }
         for (int k = 0; k < count; ++k) {
             // a.a sigma^2 + 2 a.b tau sigma + b.b tau^2 <= rp2, sigma = s - s_x, tau = t - t_x
-            const Affine& a = *pieces[k].map;
-            const float tau = t - pieces[k].st.y;
-            const float disc = a.aa * pieces[k].rp2 - a.jac * a.jac * tau * tau;
+            const Piece& piece = pieces[k];
+            const Affine& a = *piece.map;
+            const float tau = t - piece.st.y;
+            const float disc = a.aa * piece.rp2 - a.jac * a.jac * tau * tau;
             if (disc < 0.0f) continue;
-            const float root = std::sqrt(disc), mid = pieces[k].st.x - a.ab * tau / a.aa;
-            s_lo = std::min(s_lo, mid - root / a.aa);
-            s_hi = std::max(s_hi, mid + root / a.aa);
-        }
-        if (s_lo > s_hi) continue;
-        const uint32_t row = static_cast<uint32_t>(j);
-        auto [i_lo, i_hi] = centre_range(s_lo, s_hi, c.nu);
-        i_hi = std::min<int64_t>(i_hi, int64_t(c.row_length(row)) - 1);
-        const float inv_nu = 1.0f / c.nu;
-        for (int64_t i = i_lo; i <= i_hi; ++i) {
-            const float s = (i + 0.5f) * inv_nu;
-            const Affine& a = (c.kind == ChartKind::Quad && s + t > 1.0f) ? c.upper : c.lower;
-            const Vec3 d = a.point(s, t) - x;
-            const float d2 = glm::dot(d, d);
-            if (d2 < r2) f(static_cast<uint32_t>(i), row, d2);
+            const float root = std::sqrt(disc), mid = piece.st.x - a.ab * tau / a.aa;
+            auto [i_lo, i_hi] = centre_range(mid - root / a.aa, mid + root / a.aa, c.nu);
+            if (&a == &c.upper) {
+                i_lo = std::max(i_lo, split);
+                i_hi = std::min(i_hi, len - 1);
+            } else {
+                i_hi = std::min(i_hi, split - 1);
+            }
+            // d(i) = e + sigma_i a with e the offset at the projection's own
+            // s: |d|^2 = |e|^2 + sigma (2 e.a + sigma a.a), without the
+            // cancellation of far-away chart coordinates.
+            const Vec3 e = a.point(piece.st.x, t) - x;
+            const float E = glm::dot(e, e), B2 = 2.0f * glm::dot(e, a.a);
+            for (int64_t i = i_lo; i <= i_hi; ++i) {
+                const float sigma = (i + 0.5f) * inv_nu - piece.st.x;
+                const float d2 = E + sigma * (B2 + sigma * a.aa);
+                if (d2 < r2) f(static_cast<uint32_t>(i), row, d2);
+            }
         }
     }
+    return {j_lo, j_hi};
 }
 
+// Visits the footprint's texels in rows `clip` and returns the rows the
+// whole footprint spans.
 template <class F>
-void for_each_texel_near(const BuildChart& c, const Vec3& x, float r, F&& f) {
+RowRange for_each_texel_near(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
     switch (c.kind) {
         case ChartKind::Sphere:
-            sphere_footprint(c, x, r, f);
-            break;
+            return sphere_footprint(c, x, r, clip, f);
         case ChartKind::Disk:
-            disk_footprint(c, x, r, f);
-            break;
+            return disk_footprint(c, x, r, clip, f);
         case ChartKind::Cylinder:
-            cylinder_footprint(c, x, r, f);
-            break;
+            return cylinder_footprint(c, x, r, clip, f);
         case ChartKind::Quad:
         case ChartKind::Face:
-            affine_footprint(c, x, r, f);
-            break;
+            return affine_footprint(c, x, r, clip, f);
     }
+    return {};
 }
 
-// K(d, r) r^2 = K(d / r, 1): the kernel on the unit disc, so that the
-// footprint loops need no division.
-float unit_kernel(KernelType k, float d2_over_r2) {
-    return kernel_weight(k, std::sqrt(d2_over_r2), 1.0f);
+// K(d, r) r^2 = K(d / r, 1) as a function of q = d^2 / r^2: the kernel on
+// the unit disc (mapping/kernels.h), with no division and, but for the
+// cone, no square root.
+template <KernelType K>
+inline float unit_kernel(float q) {
+    constexpr float kInvPiF = kInvPi;
+    const float inside = q < 1.0f ? 1.0f : 0.0f;
+    const float u = std::max(0.0f, 1.0f - q);
+    if constexpr (K == KernelType::Uniform) return inside * kInvPiF;
+    if constexpr (K == KernelType::Cone) return inside * 3.0f * kInvPiF * (1.0f - std::sqrt(q));
+    if constexpr (K == KernelType::Epanechnikov) return 2.0f * kInvPiF * u;
+    if constexpr (K == KernelType::Biweight) return 3.0f * kInvPiF * u * u;
+    return 0.0f;
 }
 
-}  // namespace
-
-// r^2 x the sum over the footprint's texels of K x true texel area (the
-// midpoint rule for the kernel's integral over the surface: r^2 away from
-// borders).
-double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k,
-                      uint64_t* visits) {
+template <KernelType K>
+double mass_with(const BuildChart& c, const Vec3& x, float r, uint64_t* visits) {
     double mass = 0.0;
     uint64_t n = 0;
     const float inv_r2 = 1.0f / (r * r);
-    for_each_texel_near(c, x, r, [&](uint32_t i, uint32_t j, float d2) {
-        mass += double(unit_kernel(k, d2 * inv_r2)) * true_texel_area(c, i, j);
+    for_each_texel_near(c, x, r, RowRange{0, kAllRows}, [&](uint32_t i, uint32_t j, float d2) {
+        mass += double(unit_kernel<K>(d2 * inv_r2)) * true_texel_area(c, i, j);
         ++n;
     });
     *visits += n;
     return mass;
 }
 
-// Adds scale x K r^2 to the footprint's texels.
-void deposit(const BuildChart& c, Color* texels, const Vec3& x, float r, KernelType k,
-             const Color& scale) {
+template <KernelType K>
+void deposit_with(const BuildChart& c, Color* texels, const Vec3& x, float r, const Color& scale,
+                  RowRange rows) {
     const float inv_r2 = 1.0f / (r * r);
-    const uint32_t* rows = c.row_start.data();
-    for_each_texel_near(c, x, r, [&](uint32_t i, uint32_t j, float d2) {
-        texels[rows[j] + i] += scale * unit_kernel(k, d2 * inv_r2);
+    const uint32_t* starts = c.row_start.data();
+    for_each_texel_near(c, x, r, rows, [&](uint32_t i, uint32_t j, float d2) {
+        texels[starts[j] + i] += scale * unit_kernel<K>(d2 * inv_r2);
     });
+}
+
+}  // namespace
+
+RowRange footprint_rows(const BuildChart& c, const Vec3& x, float r) {
+    return for_each_texel_near(c, x, r, RowRange{}, [](uint32_t, uint32_t, float) {});
+}
+
+// r^2 x the sum over the footprint's texels of K x true texel area (the
+// midpoint rule for the kernel's integral over the surface: r^2 away from
+// borders).
+double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k,
+                      uint64_t* visits) {
+    switch (k) {
+        case KernelType::Uniform: return mass_with<KernelType::Uniform>(c, x, r, visits);
+        case KernelType::Cone: return mass_with<KernelType::Cone>(c, x, r, visits);
+        case KernelType::Epanechnikov: return mass_with<KernelType::Epanechnikov>(c, x, r, visits);
+        case KernelType::Biweight: return mass_with<KernelType::Biweight>(c, x, r, visits);
+    }
+    return 0.0;
+}
+
+// Adds scale x K r^2 to the footprint's texels in `rows`.
+void deposit(const BuildChart& c, Color* texels, const Vec3& x, float r, KernelType k,
+             const Color& scale, RowRange rows) {
+    switch (k) {
+        case KernelType::Uniform:
+            return deposit_with<KernelType::Uniform>(c, texels, x, r, scale, rows);
+        case KernelType::Cone:
+            return deposit_with<KernelType::Cone>(c, texels, x, r, scale, rows);
+        case KernelType::Epanechnikov:
+            return deposit_with<KernelType::Epanechnikov>(c, texels, x, r, scale, rows);
+        case KernelType::Biweight:
+            return deposit_with<KernelType::Biweight>(c, texels, x, r, scale, rows);
+    }
 }
 
 // ================================================================== meshes

@@ -18,15 +18,28 @@
 
 namespace caustica::illum_detail {
 
+// A range of texel rows [lo, hi] (empty when lo > hi).
+constexpr int64_t kAllRows = std::numeric_limits<int64_t>::max();
+struct RowRange {
+    int64_t lo = 1, hi = 0;
+    bool empty() const { return lo > hi; }
+};
+
+// The rows of chart c within the footprint of radius r around x (a few of
+// them may hold no texel within r); empty when it reaches no texel centre.
+RowRange footprint_rows(const BuildChart& c, const Vec3& x, float r);
+
 // r^2 x the sum over the footprint's texels of K x true texel area (the
 // midpoint rule for the kernel's integral over the surface: r^2 away from
 // borders). Adds the texels visited to *visits.
 double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k,
                       uint64_t* visits);
 
-// Adds scale x K r^2 to the footprint's texels.
+// Adds scale x K r^2 to the footprint's texels in `rows`: a band of rows
+// can be splatted on its own, the summation order in each texel staying
+// that of the calls.
 void deposit(const BuildChart& c, Color* texels, const Vec3& x, float r, KernelType k,
-             const Color& scale);
+             const Color& scale, RowRange rows = RowRange{0, kAllRows});
 
 // Squared distance from p to triangle abc, from the Voronoi regions of its
 // vertices, edges and face (Ericson, "Real-Time Collision Detection", 5.1.5).

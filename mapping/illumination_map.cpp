@@ -11,6 +11,9 @@
 #include <type_traits>
 #include <variant>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include "core/error.h"
 #include "core/interrupt.h"
 #include "mapping/illumination_charts.h"
@@ -48,6 +51,40 @@ constexpr uint32_t kNone = std::numeric_limits<uint32_t>::max();
 constexpr float kMinRadiusSpacings = 1.5f;  // a footprint spans at least this many texel spacings
 constexpr float kCreaseCos = 0.5f;          // footprints stop at creases beyond 60 degrees
 constexpr size_t kDensityFaces = 256;       // faces an adaptive density estimate may consult
+
+constexpr int64_t kBandRows = 16;    // texel rows per deposit task
+constexpr size_t kPhotonBlock = 1024;  // photons per parallel block (and interrupt poll)
+
+// Photons (indices into a surface side's list) binned by the bands of
+// kBandRows texel rows their footprints reach, each band's in list order.
+struct Bands {
+    std::vector<uint32_t> first;  // band -> its first entry in `items`; one more at the end
+    std::vector<uint32_t> items;
+    size_t count() const { return first.size() - 1; }
+    std::span<const uint32_t> members(size_t band) const {
+        return std::span(items).subspan(first[band], first[band + 1] - first[band]);
+    }
+};
+
+Bands bin_by_band(uint32_t nv, std::span<const RowRange> rows) {
+    const auto n_bands = static_cast<size_t>((int64_t(nv) + kBandRows - 1) / kBandRows);
+    Bands b;
+    b.first.assign(n_bands + 1, 0);
+    for (const RowRange& r : rows) {
+        if (r.empty()) continue;
+        for (int64_t band = r.lo / kBandRows; band <= r.hi / kBandRows; ++band) ++b.first[band + 1];
+    }
+    for (size_t band = 0; band < n_bands; ++band) b.first[band + 1] += b.first[band];
+    b.items.resize(b.first.back());
+    std::vector<uint32_t> cursor(b.first.begin(), b.first.end() - 1);
+    for (size_t k = 0; k < rows.size(); ++k) {
+        if (rows[k].empty()) continue;
+        for (int64_t band = rows[k].lo / kBandRows; band <= rows[k].hi / kBandRows; ++band) {
+            b.items[cursor[band]++] = static_cast<uint32_t>(k);
+        }
+    }
+    return b;
+}
 
 uint32_t face_hash(uint32_t f) {
     uint32_t h = f * 0x9e3779b1u;
@@ -110,24 +147,50 @@ struct IlluminationMaps::Builder {
     void add_reached_faces(MeshBuild& b, double tpu, float r_cap);
     void splat_mesh(MeshBuild& b, std::span<const uint32_t> ids, uint32_t first);
     uint32_t add_chart(const BuildChart& c);
+    struct SurfaceTotals {
+        double power[3] = {0.0, 0.0, 0.0};
+        double area = 0.0;
+    };
+    static SurfaceTotals row_totals(const BuildChart& c, const Color* tex, RowRange rows,
+                                    bool lit = true);
+    void add_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
+                     std::span<const SurfaceTotals> totals, uint32_t faces);
     void finish_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
                         std::span<const BuildChart> charts, uint32_t first_chart);
+
+    // f(k) for k in [0, n), in parallel blocks, polling the interrupt flag
+    // once per block. The calls must be independent of each other.
+    template <class F>
+    void for_blocks(size_t n, F&& f) const {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, n, kPhotonBlock),
+                          [&](const tbb::blocked_range<size_t>& r) {
+                              throw_if_interrupted(interrupt, kPhase);
+                              for (size_t k = r.begin(); k < r.end(); ++k) f(k);
+                          });
+    }
 
     bool adaptive() const { return cfg.splat_radius <= 0.0f; }
     float clamp_radius(float r, const BuildChart& own, float r_cap) const {
         const float r_min = kMinRadiusSpacings * own.spacing;
         return std::clamp(r, r_min, std::max(r_min, r_cap));
     }
-    // Puts the whole power in the texel holding the photon: the footprint
-    // missed every texel centre (it cannot when r >= 1.5 texel spacings,
-    // but a degenerate surface might).
-    void deposit_in_own_texel(const BuildChart& c, Color* texels, const Photon& p) {
+    // The texel holding the photon, which takes its whole power when the
+    // footprint missed every texel centre (it cannot when r >= 1.5 texel
+    // spacings, but a degenerate surface might); none when its area is 0.
+    struct OwnTexel {
+        uint32_t i = 0, j = 0;
+        double area = 0.0;
+    };
+    static OwnTexel own_texel(const BuildChart& c, const Photon& p) {
         const Vec2 st = photon_st(c, p);
         const uint32_t j = std::min(c.nv - 1, static_cast<uint32_t>(st.y * c.nv));
         const uint32_t i = std::min(c.row_length(j) - 1, static_cast<uint32_t>(st.x * c.nu));
-        const double a = true_texel_area(c, i, j);
-        if (a > 0.0) {
-            texels[c.row_start[j] + i] += p.power / static_cast<float>(a);
+        return {i, j, true_texel_area(c, i, j)};
+    }
+    void deposit_in_own_texel(const BuildChart& c, Color* texels, const Photon& p) {
+        const OwnTexel t = own_texel(c, p);
+        if (t.area > 0.0) {
+            texels[c.row_start[t.j] + t.i] += p.power / static_cast<float>(t.area);
         } else {
             ++maps.stats_.photons_dropped;
             --maps.stats_.photons_splatted;
@@ -209,34 +272,78 @@ uint32_t IlluminationMaps::Builder::add_chart(const BuildChart& c) {
     rec.nv = c.nv;
     rec.periodic = c.periodic ? 1u : 0u;
     maps.rows_.insert(maps.rows_.end(), c.row_start.begin(), c.row_start.end());
+    // Zero pages, touched first by the splat's tasks (mapping/zeroed_allocator.h).
     maps.texels_.resize(maps.texels_.size() + c.texels());
     maps.charts_.push_back(rec);
     return static_cast<uint32_t>(maps.charts_.size() - 1);
+}
+
+// The power (sum of E x true texel area) and area of a chart's texels in
+// `rows`; with `lit` false the texels are known to be zero and are not read.
+IlluminationMaps::Builder::SurfaceTotals IlluminationMaps::Builder::row_totals(const BuildChart& c,
+                                                                               const Color* tex,
+                                                                               RowRange rows,
+                                                                               bool lit) {
+    SurfaceTotals t;
+    for (auto j = static_cast<uint32_t>(rows.lo); j <= rows.hi; ++j) {
+        const uint32_t len = c.row_length(j);
+        const Color* row = tex + c.row_start[j];
+        // Rows are uniform but for a quad's or face's texels at and beyond
+        // its diagonal.
+        uint32_t uniform = len;
+        if (c.kind == ChartKind::Quad || c.kind == ChartKind::Face) {
+            const uint64_t nn = uint64_t(c.nu) * c.nv, jj = uint64_t(j + 1) * c.nu;
+            uniform = jj > nn ? 0 : static_cast<uint32_t>(std::min<uint64_t>(len, (nn - jj) / c.nv));
+        }
+        const double a = uniform > 0 ? true_texel_area(c, 0, j) : 0.0;
+        t.area += a * uniform;
+        if (lit) {
+            double sum[3] = {0.0, 0.0, 0.0};
+            for (uint32_t i = 0; i < uniform; ++i) {
+                for (int ch = 0; ch < 3; ++ch) sum[ch] += row[i][ch];
+            }
+            for (int ch = 0; ch < 3; ++ch) t.power[ch] += a * sum[ch];
+        }
+        for (uint32_t i = uniform; i < len; ++i) {
+            const double ai = true_texel_area(c, i, j);
+            if (lit) {
+                for (int ch = 0; ch < 3; ++ch) t.power[ch] += ai * row[i][ch];
+            }
+            t.area += ai;
+        }
+    }
+    return t;
+}
+
+// The surface side's map record, from the totals of its bands or charts
+// summed in order.
+void IlluminationMaps::Builder::add_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
+                                            std::span<const SurfaceTotals> totals,
+                                            uint32_t faces) {
+    double power[3] = {0.0, 0.0, 0.0};
+    for (const SurfaceTotals& t : totals) {
+        for (int ch = 0; ch < 3; ++ch) power[ch] += t.power[ch];
+        map.area += t.area;
+    }
+    map.power = Color(float(power[0]), float(power[1]), float(power[2]));
+    map.faces = faces;
+    maps.surface_of_[2 * size_t(shape) + static_cast<size_t>(side)] =
+        static_cast<int32_t>(maps.surfaces_.size());
+    maps.surfaces_.push_back(map);
 }
 
 // Totals of the surface side's charts (charts[k] is maps.charts_[first_chart + k]).
 void IlluminationMaps::Builder::finish_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
                                                std::span<const BuildChart> charts,
                                                uint32_t first_chart) {
-    double power[3] = {0.0, 0.0, 0.0};
-    for (size_t k = 0; k < charts.size(); ++k) {
+    std::vector<SurfaceTotals> totals(charts.size());
+    tbb::parallel_for(size_t(0), charts.size(), [&](size_t k) {
         const BuildChart& c = charts[k];
         const Color* tex = maps.texels_.data() + maps.charts_[first_chart + k].texel_base;
-        for (uint32_t j = 0; j < c.nv; ++j) {
-            for (uint32_t i = 0; i < c.row_length(j); ++i) {
-                const double a = true_texel_area(c, i, j);
-                const Color& E = tex[c.row_start[j] + i];
-                for (int ch = 0; ch < 3; ++ch) power[ch] += a * E[ch];
-                map.area += a;
-            }
-        }
-        map.texels += c.texels();
-    }
-    map.power = Color(float(power[0]), float(power[1]), float(power[2]));
-    map.faces = static_cast<uint32_t>(charts.size());
-    maps.surface_of_[2 * size_t(shape) + static_cast<size_t>(side)] =
-        static_cast<int32_t>(maps.surfaces_.size());
-    maps.surfaces_.push_back(map);
+        totals[k] = row_totals(c, tex, RowRange{0, int64_t(c.nv) - 1});
+    });
+    for (const BuildChart& c : charts) map.texels += c.texels();
+    add_surface(shape, side, map, totals, static_cast<uint32_t>(charts.size()));
 }
 
 void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
@@ -249,44 +356,81 @@ void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
 
     const Bounds3 bounds = shape_bounds(g);
     const float r_cap = glm::length(bounds.hi - bounds.lo);
-    std::vector<float> radius(ids.size(), cfg.splat_radius);
+    const size_t n = ids.size();
+    std::vector<float> radius(n, cfg.splat_radius);
     if (adaptive()) {
+        std::vector<Vec2> st(n);
+        for_blocks(n, [&](size_t k) { st[k] = photon_st(c, list.photons[ids[k]]); });
         DensityPyramid pyramid(c);
-        for (uint32_t id : ids) pyramid.add(photon_st(c, list.photons[id]));
+        for (const Vec2& x : st) pyramid.add(x);
         pyramid.finish();
-        for (size_t k = 0; k < ids.size(); ++k) {
-            poll();
-            const auto win = pyramid.query(photon_st(c, list.photons[ids[k]]), cfg.adaptive_k);
+        throw_if_interrupted(interrupt, kPhase);
+        const auto k_min = static_cast<uint32_t>(cfg.adaptive_k);
+        for_blocks(n, [&](size_t k) {
+            const auto win = pyramid.query(st[k], k_min);
             radius[k] = cfg.radius_scale * density_radius(win.count, win.area, cfg.adaptive_k);
-        }
+        });
     }
-
     lap(phases().radius);
+
     const uint32_t index = add_chart(c);
     Color* tex = maps.texels_.data() + maps.charts_[index].texel_base;
     lap(phases().charts);
-    std::vector<double> masses(ids.size());
-    for (size_t k = 0; k < ids.size(); ++k) {
-        poll();
-        radius[k] = clamp_radius(radius[k], c, r_cap);
-        masses[k] = footprint_mass(c, list.photons[ids[k]].position, radius[k], cfg.kernel,
-                                   &maps.stats_.texel_visits);
-    }
-    lap(phases().normalise);
-    for (size_t k = 0; k < ids.size(); ++k) {
-        poll();
+
+    // Normalisation, photon by photon, and the rows each footprint spans.
+    std::vector<double> mass(n);
+    std::vector<RowRange> rows(n);
+    std::atomic<uint64_t> visits{0};
+    for_blocks(n, [&](size_t k) {
         const Photon& p = list.photons[ids[k]];
-        if (masses[k] > 0.0) {
-            deposit(c, tex, p.position, radius[k], cfg.kernel,
-                    p.power / static_cast<float>(masses[k]));
+        radius[k] = clamp_radius(radius[k], c, r_cap);
+        uint64_t v = 0;
+        mass[k] = footprint_mass(c, p.position, radius[k], cfg.kernel, &v);
+        visits.fetch_add(v, std::memory_order_relaxed);
+        if (mass[k] > 0.0) {
+            rows[k] = footprint_rows(c, p.position, radius[k]);
         } else {
-            deposit_in_own_texel(c, tex, p);
+            const OwnTexel own = own_texel(c, p);
+            rows[k] = own.area > 0.0 ? RowRange{own.j, own.j} : RowRange{};
+        }
+    });
+    maps.stats_.texel_visits += visits.load();
+    for (size_t k = 0; k < n; ++k) {
+        if (!(mass[k] > 0.0) && rows[k].empty()) {
+            ++maps.stats_.photons_dropped;
+            --maps.stats_.photons_splatted;
         }
     }
+    lap(phases().normalise);
+
+    // Deposit band by band of rows: each band is one task's, and takes its
+    // photons in list order, so that every texel sums its terms in the same
+    // order whatever the threads.
+    const Bands bands = bin_by_band(c.nv, rows);
+    std::vector<SurfaceTotals> totals(bands.count());
+    tbb::parallel_for(size_t(0), bands.count(), [&](size_t band) {
+        const RowRange own{int64_t(band) * kBandRows,
+                           std::min<int64_t>(int64_t(band + 1) * kBandRows, c.nv) - 1};
+        const auto members = bands.members(band);
+        for (size_t m = 0; m < members.size(); ++m) {
+            if ((m & 1023u) == 1023u) throw_if_interrupted(interrupt, kPhase);
+            const uint32_t k = members[m];
+            const Photon& p = list.photons[ids[k]];
+            if (mass[k] > 0.0) {
+                deposit(c, tex, p.position, radius[k], cfg.kernel,
+                        p.power / static_cast<float>(mass[k]), own);
+            } else {
+                const OwnTexel t = own_texel(c, p);
+                tex[c.row_start[t.j] + t.i] += p.power / static_cast<float>(t.area);
+            }
+        }
+        totals[band] = row_totals(c, tex, own, !members.empty());
+    });
     lap(phases().deposit);
     SurfaceMap map;
     map.chart = index;
-    finish_surface(shape, side, map, std::span(&c, 1), index);
+    map.texels = c.texels();
+    add_surface(shape, side, map, totals, 1);
     lap(phases().finish);
 }
 

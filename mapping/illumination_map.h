@@ -99,6 +99,7 @@
 #include "core/scene.h"
 #include "mapping/kernels.h"
 #include "mapping/photons.h"
+#include "mapping/zeroed_allocator.h"
 
 namespace caustica {
 
@@ -229,7 +230,7 @@ private:
     std::vector<Chart> charts_;
     std::vector<FaceSlot> slots_;
     std::vector<uint32_t> rows_;
-    std::vector<Color> texels_;
+    std::vector<Color, ZeroedAllocator<Color>> texels_;  // only grows (zeroed_allocator.h)
     IllumMapStats stats_;
 };
 

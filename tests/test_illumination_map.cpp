@@ -20,6 +20,7 @@
 // to kSigmas standard errors; uniform densities have no kernel bias away
 // from borders, so that is the whole tolerance.
 #include <gtest/gtest.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <chrono>
@@ -790,6 +791,102 @@ TEST(IllumMapBuild, IsDeterministic) {
         const Vec2 uv = rng.uniform2();
         EXPECT_EQ(a.irradiance(0, 0, uv, SurfaceSide::Front),
                   b.irradiance(0, 0, uv, SurfaceSide::Front));
+    }
+}
+
+// The build is parallel (photon blocks for radii and normalisation, bands
+// of texel rows for the deposit, each band's photons in list order): one
+// and two threads give the same maps bit for bit, on every chart kind
+// (a trapezoid's cut diagonal texels included), both sides, adaptive and
+// fixed radii, and a mesh.
+TEST(IllumMapBuild, OneAndTwoThreadsGiveIdenticalMaps) {
+    const TempDir dir;
+    dir.write("grid.obj", grid_obj(false));
+    const Scene scene = make_scene(R"(
+        [[shapes]]
+        type = "quad"
+        material = "white"
+        vertices = [[-1, 0, 0.5], [1, 0, 0.5], [0.6, 0, -0.5], [-0.4, 0, -0.5]]
+        [[shapes]]
+        type = "sphere"
+        material = "white"
+        center = [0.5, 1, -0.25]
+        radius = 0.5
+        [[shapes]]
+        type = "disk"
+        material = "white"
+        center = [0, 0.5, 0]
+        normal = [0.6, 0.8, 0]
+        radius = 0.7
+        [[shapes]]
+        type = "cylinder"
+        material = "white"
+        base = [0, 0, 0]
+        axis = [0, 0, 1]
+        radius = 0.5
+        height = 1.0
+        [[shapes]]
+        type = "mesh"
+        material = "white"
+        file = "grid.obj"
+    )",
+                                   dir.path().string());
+    const auto& mesh = std::get<MeshGeometry>(scene.shapes[4].geometry);
+    // Each shape: a uniform part and a tight cluster (small adaptive radii
+    // beside large ones), a fifth of the photons on the back side.
+    Rng rng(21);
+    PhotonList list;
+    for (uint32_t shape = 0; shape < 4; ++shape) {
+        for (int i = 0; i < 12'000; ++i) {
+            Vec2 u = rng.uniform2();
+            if (i % 2) u = Vec2(0.3f) + 0.05f * u;
+            const SurfaceSide side = i % 5 == 0 ? SurfaceSide::Back : SurfaceSide::Front;
+            const Color power(1e-4f, 2e-4f, 3e-4f);
+            if (shape == 0) {
+                list.photons.push_back(quad_photon(scene, shape, u, power, side));
+            } else {
+                const AreaSample a = sample_area(scene.shapes[shape].geometry, 0.0f, u);
+                list.photons.push_back(analytic_photon(scene, shape, a.p, power, side));
+            }
+        }
+    }
+    for (int i = 0; i < 12'000; ++i) {
+        const auto f = static_cast<uint32_t>(i % 2 ? 9 : rng.uniform() * mesh.triangle_count());
+        list.photons.push_back(mesh_photon(scene, 4, std::min(f, 31u),
+                                           sample_uniform_triangle(rng.uniform2()),
+                                           Color(2e-4f)));
+        if (i % 5 == 0) list.photons.back().normal = list.photons.back().wi = -list.photons.back().wi;
+    }
+    IllumMapConfig adaptive;
+    adaptive.texels_per_unit = 200;
+    for (const IllumMapConfig& config : {adaptive, fixed_radius(0.03f, 150)}) {
+        auto build = [&](int threads) {
+            tbb::task_arena arena(threads);
+            return arena.execute([&] { return IlluminationMaps(scene, list, config); });
+        };
+        const IlluminationMaps one = build(1), two = build(2);
+        EXPECT_EQ(one.stats().texels, two.stats().texels);
+        EXPECT_EQ(one.stats().texel_visits, two.stats().texel_visits);
+        Rng probe(22);
+        for (uint32_t shape = 0; shape < 5; ++shape) {
+            for (SurfaceSide side : {SurfaceSide::Front, SurfaceSide::Back}) {
+                ASSERT_TRUE(one.has_map(shape, side)) << "shape " << shape;
+                EXPECT_EQ(one.texel_count(shape, side), two.texel_count(shape, side));
+                EXPECT_EQ(one.integrated_power(shape, side), two.integrated_power(shape, side))
+                    << "shape " << shape;
+                EXPECT_EQ(one.texel_area(shape, side), two.texel_area(shape, side));
+                int lit = 0;
+                for (int i = 0; i < 4000; ++i) {
+                    const Vec2 uv = probe.uniform2();
+                    const auto face = static_cast<uint32_t>(probe.uniform() * 32.0f) % 32;
+                    const Color a = one.irradiance(shape, face, uv, side);
+                    ASSERT_EQ(a, two.irradiance(shape, face, uv, side))
+                        << "shape " << shape << " uv " << uv.x << " " << uv.y;
+                    lit += a.g > 0.0f;
+                }
+                EXPECT_GT(lit, 100) << "shape " << shape;
+            }
+        }
     }
 }
 
