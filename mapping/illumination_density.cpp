@@ -13,8 +13,8 @@ DensityPyramid::DensityPyramid(const BuildChart& c) : nu_(c.nu), nv_(c.nv), peri
     Level base;
     base.w = (c.nu + 1) / 2;
     base.h = (c.nv + 1) / 2;
-    base.count.assign(size_t(base.w) * base.h, 0);
-    base.area.assign(size_t(base.w) * base.h, 0.0);
+    base.count.resize(size_t(base.w) * base.h);
+    base.area.resize(size_t(base.w) * base.h);
     // Row by row of cells: each cell sums its texels in the same order
     // whatever the threads.
     tbb::parallel_for(tbb::blocked_range<uint32_t>(0, base.h, 16),
@@ -44,8 +44,8 @@ void DensityPyramid::finish() {
         Level up;
         up.w = (l.w + 1) / 2;
         up.h = (l.h + 1) / 2;
-        up.count.assign(size_t(up.w) * up.h, 0);
-        up.area.assign(size_t(up.w) * up.h, 0.0);
+        up.count.resize(size_t(up.w) * up.h);
+        up.area.resize(size_t(up.w) * up.h);
         tbb::parallel_for(tbb::blocked_range<uint32_t>(0, up.h, 16),
                           [&](const tbb::blocked_range<uint32_t>& rows) {
                               for (uint32_t uj = rows.begin(); uj < rows.end(); ++uj) {

@@ -9,6 +9,7 @@
 
 #include "core/math.h"
 #include "mapping/illumination_charts.h"
+#include "mapping/zeroed_allocator.h"
 
 namespace caustica::illum_detail {
 
@@ -32,8 +33,8 @@ public:
 private:
     struct Level {
         uint32_t w = 1, h = 1;
-        std::vector<uint32_t> count;
-        std::vector<double> area;
+        std::vector<uint32_t, ZeroedAllocator<uint32_t>> count;  // zero pages, no memset
+        std::vector<double, ZeroedAllocator<double>> area;
     };
     // The two cells nearest to x (in cell units, centres at integers).
     static int pair(double x, uint32_t n, bool wrap, uint32_t out[2]);

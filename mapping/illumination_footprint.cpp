@@ -11,6 +11,10 @@ namespace {
 
 // ============================================================= footprints
 //
+// Each is inlined into its caller, so that an accumulator the visitor
+// captures stays in a register instead of being stored per texel (it might
+// alias the chart's tables otherwise).
+//
 // Each calls f(i, j, d2) for the texels (i, j) of a chart whose centre lies
 // within r of x (world space, d2 the squared distance). Rows come from the
 // parameterisation's own geometry, columns from the law of cosines (periodic
@@ -20,7 +24,7 @@ namespace {
 // Calls f(i) for the columns of a periodic lattice whose centre angle lies
 // within delta of phi (delta >= pi: all).
 template <class F>
-void for_each_column(uint32_t nu, float phi, float delta, F&& f) {
+[[gnu::always_inline]] inline void for_each_column(uint32_t nu, float phi, float delta, F&& f) {
     if (delta < kPi) {
         const float scale = nu * kInv2Pi;
         const auto lo = static_cast<int64_t>(std::ceil((phi - delta) * scale - 0.5f));
@@ -52,14 +56,26 @@ float wrapped_atan2(float y, float x) {
 }
 
 // Integer range [lo, hi] of lattice centres (k + 0.5) / n within [a, b], clamped to [0, n - 1].
+// Called for every row of every footprint: rounds by truncation of
+// non-negative values instead of calling ceil and floor; NaN bounds give
+// the whole range.
 std::pair<int64_t, int64_t> centre_range(float a, float b, uint32_t n) {
-    const double lo = std::max(0.0, std::ceil(double(a) * n - 0.5));
-    const double hi = std::min(double(n) - 1.0, std::floor(double(b) * n - 0.5));
-    return {static_cast<int64_t>(lo), static_cast<int64_t>(hi)};
+    const double x = double(a) * n - 0.5, y = double(b) * n - 0.5, last = double(n) - 1.0;
+    int64_t lo = 0, hi = int64_t(n) - 1;
+    if (x > 0.0) {
+        if (x >= last) {
+            lo = x > last ? int64_t(n) : hi;
+        } else {
+            lo = static_cast<int64_t>(x);
+            lo += double(lo) < x;
+        }
+    }
+    if (y < last) hi = y < 0.0 ? -1 : static_cast<int64_t>(y);
+    return {lo, hi};
 }
 
 template <class F>
-RowRange sphere_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
+[[gnu::always_inline]] inline RowRange sphere_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
     const Vec3 dx = x - c.centre;
     const float rho = glm::length(dx), R = c.radius, r2 = r * r;
     if (!(rho > 0.0f)) return {};
@@ -88,7 +104,7 @@ RowRange sphere_footprint(const BuildChart& c, const Vec3& x, float r, RowRange 
 }
 
 template <class F>
-RowRange disk_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
+[[gnu::always_inline]] inline RowRange disk_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
     const Vec3 l = c.frame.to_local(x - c.centre);
     const float r2 = r * r, rp2 = r2 - l.z * l.z;
     if (!(rp2 > 0.0f)) return {};
@@ -109,7 +125,7 @@ RowRange disk_footprint(const BuildChart& c, const Vec3& x, float r, RowRange cl
 }
 
 template <class F>
-RowRange cylinder_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
+[[gnu::always_inline]] inline RowRange cylinder_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
     const Vec3 l = c.frame.to_local(x - c.centre);
     const float r2 = r * r, R = c.radius, H = c.height;
     const float rho_p = std::sqrt(l.x * l.x + l.y * l.y), phi_p = wrapped_atan2(l.y, l.x);
@@ -130,7 +146,7 @@ RowRange cylinder_footprint(const BuildChart& c, const Vec3& x, float r, RowRang
 // Quads (two affine halves) and faces (one, with triangular rows): the
 // footprint of each affine piece is an ellipse in (s, t).
 template <class F>
-RowRange affine_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
+[[gnu::always_inline]] inline RowRange affine_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
     const float r2 = r * r;
     struct Piece {
         const Affine* map;
@@ -203,7 +219,7 @@ RowRange affine_footprint(const BuildChart& c, const Vec3& x, float r, RowRange 
 // Visits the footprint's texels in rows `clip` and returns the rows the
 // whole footprint spans.
 template <class F>
-RowRange for_each_texel_near(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
+[[gnu::always_inline]] inline RowRange for_each_texel_near(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
     switch (c.kind) {
         case ChartKind::Sphere:
             return sphere_footprint(c, x, r, clip, f);
@@ -251,8 +267,9 @@ void deposit_with(const BuildChart& c, Color* texels, const Vec3& x, float r, co
                   RowRange rows) {
     const float inv_r2 = 1.0f / (r * r);
     const uint32_t* starts = c.row_start.data();
+    const Color w = scale;  // a copy: the stores to texels cannot change it
     for_each_texel_near(c, x, r, rows, [&](uint32_t i, uint32_t j, float d2) {
-        texels[starts[j] + i] += scale * unit_kernel<K>(d2 * inv_r2);
+        texels[starts[j] + i] += w * unit_kernel<K>(d2 * inv_r2);
     });
 }
 

@@ -232,6 +232,20 @@ void IlluminationMaps::Builder::build() {
         groups[2 * p.surface + static_cast<size_t>(side)].push_back(static_cast<uint32_t>(i));
     }
     maps.surface_of_.assign(2 * n_shapes, -1);
+    // The analytic sides' texels in one allocation: growing and shrinking
+    // the array would copy every texel splatted before.
+    uint64_t analytic_texels = 0;
+    for (uint32_t shape = 0; shape < n_shapes; ++shape) {
+        const ShapeGeometry& g = scene.shapes[shape].geometry;
+        if (std::holds_alternative<MeshGeometry>(g)) continue;
+        for (size_t side = 0; side < 2; ++side) {
+            if (groups[2 * shape + side].empty()) continue;
+            const BuildChart c = analytic_chart(g);
+            const double tpu = capped_tpu(std::span(&c, 1), cfg.texels_per_unit, cfg.max_texels);
+            analytic_texels += resolution_for(c, tpu).texels;
+        }
+    }
+    maps.texels_.reserve(analytic_texels);
     lap(phases().group);
     for (uint32_t shape = 0; shape < n_shapes; ++shape) {
         const ShapeGeometry& g = scene.shapes[shape].geometry;
