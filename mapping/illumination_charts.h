@@ -4,6 +4,7 @@
 // Internal to the illumination maps.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -115,6 +116,16 @@ inline double true_texel_area(const BuildChart& c, uint32_t i, uint32_t j) {
         }
     }
     return 0.0;
+}
+
+// The texels at the start of row j that all have the row's first texel's
+// area: the whole row but for a quad's or face's texels at and beyond its
+// diagonal.
+inline uint32_t uniform_texels(const BuildChart& c, uint32_t j) {
+    const uint32_t len = c.row_length(j);
+    if (c.kind != ChartKind::Quad && c.kind != ChartKind::Face) return len;
+    const uint64_t nn = uint64_t(c.nu) * c.nv, jj = uint64_t(j + 1) * c.nu;
+    return jj > nn ? 0 : static_cast<uint32_t>(std::min<uint64_t>(len, (nn - jj) / c.nv));
 }
 
 // The chart coordinates of a photon: from its uv, or for a face from its

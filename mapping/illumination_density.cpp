@@ -6,10 +6,15 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
+
+#include "core/interrupt.h"
 
 namespace caustica::illum_detail {
 
-DensityPyramid::DensityPyramid(const BuildChart& c) : nu_(c.nu), nv_(c.nv), periodic_(c.periodic) {
+DensityPyramid::DensityPyramid(const BuildChart& c, const std::atomic<bool>* interrupt,
+                               const char* phase)
+    : nu_(c.nu), nv_(c.nv), periodic_(c.periodic), interrupt_(interrupt), phase_(phase) {
     Level base;
     base.w = (c.nu + 1) / 2;
     base.h = (c.nv + 1) / 2;
@@ -19,15 +24,21 @@ DensityPyramid::DensityPyramid(const BuildChart& c) : nu_(c.nu), nv_(c.nv), peri
     // whatever the threads.
     tbb::parallel_for(tbb::blocked_range<uint32_t>(0, base.h, 16),
                       [&](const tbb::blocked_range<uint32_t>& rows) {
+                          throw_if_interrupted(interrupt_, phase_);
                           for (uint32_t cj = rows.begin(); cj < rows.end(); ++cj) {
                               double* area = base.area.data() + size_t(cj) * base.w;
                               for (uint32_t j = 2 * cj; j < std::min(c.nv, 2 * cj + 2); ++j) {
-                                  for (uint32_t i = 0; i < c.row_length(j); ++i) {
+                                  const uint32_t len = c.row_length(j);
+                                  const uint32_t uniform = uniform_texels(c, j);
+                                  const double a = uniform > 0 ? true_texel_area(c, 0, j) : 0.0;
+                                  for (uint32_t i = 0; i < uniform; ++i) area[i / 2] += a;
+                                  for (uint32_t i = uniform; i < len; ++i) {
                                       area[i / 2] += true_texel_area(c, i, j);
                                   }
                               }
                           }
-                      });
+                      },
+                      tbb::simple_partitioner());
     levels_.push_back(std::move(base));
 }
 
@@ -48,6 +59,7 @@ void DensityPyramid::finish() {
         up.area.resize(size_t(up.w) * up.h);
         tbb::parallel_for(tbb::blocked_range<uint32_t>(0, up.h, 16),
                           [&](const tbb::blocked_range<uint32_t>& rows) {
+                              throw_if_interrupted(interrupt_, phase_);
                               for (uint32_t uj = rows.begin(); uj < rows.end(); ++uj) {
                                   for (uint32_t j = 2 * uj; j < std::min(l.h, 2 * uj + 2); ++j) {
                                       for (uint32_t i = 0; i < l.w; ++i) {
@@ -58,7 +70,8 @@ void DensityPyramid::finish() {
                                       }
                                   }
                               }
-                          });
+                          },
+                          tbb::simple_partitioner());
         levels_.push_back(std::move(up));
     }
 }

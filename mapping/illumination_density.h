@@ -4,6 +4,7 @@
 // illumination maps.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <vector>
 
@@ -23,7 +24,10 @@ public:
         double area = 0.0;
     };
 
-    explicit DensityPyramid(const BuildChart& c);
+    // The constructor and finish() poll `interrupt` every few rows and throw
+    // Interrupted (core/interrupt.h) naming `phase` when it is set.
+    explicit DensityPyramid(const BuildChart& c, const std::atomic<bool>* interrupt = nullptr,
+                            const char* phase = "");
 
     void add(Vec2 st);
     void finish();
@@ -41,6 +45,8 @@ private:
 
     uint32_t nu_, nv_;
     bool periodic_;
+    const std::atomic<bool>* interrupt_;
+    const char* phase_;
     std::vector<Level> levels_;
 };
 

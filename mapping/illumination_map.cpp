@@ -13,6 +13,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
 
 #include "core/error.h"
 #include "core/interrupt.h"
@@ -158,15 +159,18 @@ struct IlluminationMaps::Builder {
     void finish_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
                         std::span<const BuildChart> charts, uint32_t first_chart);
 
-    // f(k) for k in [0, n), in parallel blocks, polling the interrupt flag
-    // once per block. The calls must be independent of each other.
+    // f(k) for k in [0, n), in parallel blocks of at most kPhotonBlock,
+    // polling the interrupt flag once per block. The calls must be
+    // independent of each other.
     template <class F>
     void for_blocks(size_t n, F&& f) const {
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, n, kPhotonBlock),
-                          [&](const tbb::blocked_range<size_t>& r) {
-                              throw_if_interrupted(interrupt, kPhase);
-                              for (size_t k = r.begin(); k < r.end(); ++k) f(k);
-                          });
+        tbb::parallel_for(
+            tbb::blocked_range<size_t>(0, n, kPhotonBlock),
+            [&](const tbb::blocked_range<size_t>& r) {
+                throw_if_interrupted(interrupt, kPhase);
+                for (size_t k = r.begin(); k < r.end(); ++k) f(k);
+            },
+            tbb::simple_partitioner());
     }
 
     bool adaptive() const { return cfg.splat_radius <= 0.0f; }
@@ -302,13 +306,7 @@ IlluminationMaps::Builder::SurfaceTotals IlluminationMaps::Builder::row_totals(c
     for (auto j = static_cast<uint32_t>(rows.lo); j <= rows.hi; ++j) {
         const uint32_t len = c.row_length(j);
         const Color* row = tex + c.row_start[j];
-        // Rows are uniform but for a quad's or face's texels at and beyond
-        // its diagonal.
-        uint32_t uniform = len;
-        if (c.kind == ChartKind::Quad || c.kind == ChartKind::Face) {
-            const uint64_t nn = uint64_t(c.nu) * c.nv, jj = uint64_t(j + 1) * c.nu;
-            uniform = jj > nn ? 0 : static_cast<uint32_t>(std::min<uint64_t>(len, (nn - jj) / c.nv));
-        }
+        const uint32_t uniform = uniform_texels(c, j);
         const double a = uniform > 0 ? true_texel_area(c, 0, j) : 0.0;
         t.area += a * uniform;
         if (lit) {
@@ -352,6 +350,7 @@ void IlluminationMaps::Builder::finish_surface(uint32_t shape, SurfaceSide side,
                                                uint32_t first_chart) {
     std::vector<SurfaceTotals> totals(charts.size());
     tbb::parallel_for(size_t(0), charts.size(), [&](size_t k) {
+        throw_if_interrupted(interrupt, kPhase);
         const BuildChart& c = charts[k];
         const Color* tex = maps.texels_.data() + maps.charts_[first_chart + k].texel_base;
         totals[k] = row_totals(c, tex, RowRange{0, int64_t(c.nv) - 1});
@@ -375,7 +374,7 @@ void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
     if (adaptive()) {
         std::vector<Vec2> st(n);
         for_blocks(n, [&](size_t k) { st[k] = photon_st(c, list.photons[ids[k]]); });
-        DensityPyramid pyramid(c);
+        DensityPyramid pyramid(c, interrupt, kPhase);
         for (const Vec2& x : st) pyramid.add(x);
         pyramid.finish();
         throw_if_interrupted(interrupt, kPhase);
@@ -423,6 +422,7 @@ void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
     const Bands bands = bin_by_band(c.nv, rows);
     std::vector<SurfaceTotals> totals(bands.count());
     tbb::parallel_for(size_t(0), bands.count(), [&](size_t band) {
+        throw_if_interrupted(interrupt, kPhase);
         const RowRange own{int64_t(band) * kBandRows,
                            std::min<int64_t>(int64_t(band + 1) * kBandRows, c.nv) - 1};
         const auto members = bands.members(band);
@@ -484,7 +484,7 @@ void IlluminationMaps::Builder::mesh_radii(const MeshGeometry& m, FaceWalker& wa
         const BuildChart& c = charts[splats[n].chart];
         if (face_photons[c.face] < k) continue;
         auto& pyr = pyramids[splats[n].chart];
-        if (!pyr) pyr.emplace(c);
+        if (!pyr) pyr.emplace(c, interrupt, kPhase);
         pyr->add(photon_st(c, list.photons[ids[n]]));
     }
     for (auto& pyr : pyramids) {

@@ -70,7 +70,17 @@
 // lookup is one hash probe for meshes, then four texel reads. Building
 // splats each photon over its footprint twice (normalisation, deposit), so
 // in adaptive mode it costs about 2 k texel visits per texel of lit
-// surface. The build is serial and deterministic.
+// surface (IllumMapStats::texel_visits; `caustica bench illummap`).
+//
+// The build is parallel and deterministic: the same maps bit for bit for
+// any thread count. Adaptive radii and normalisations are computed photon
+// by photon in parallel blocks; the deposit on an analytic side runs in
+// bands of 16 texel rows, one task per band, each taking the photons whose
+// footprints reach its rows in list order, so that every texel sums its
+// terms in the order a serial build would; totals are summed per band,
+// then over bands in order. Mesh sides are splatted serially (their
+// footprints walk the face graph). The texel array comes from zero pages
+// (mapping/zeroed_allocator.h), first touched by the deposit's tasks.
 //
 // Parameters ([illummap] in passes.toml):
 //
