@@ -250,15 +250,17 @@ inline float unit_kernel(float q) {
 }
 
 template <KernelType K>
-double mass_with(const BuildChart& c, const Vec3& x, float r, uint64_t* visits) {
+double mass_with(const BuildChart& c, const Vec3& x, float r, uint64_t* visits, RowRange* rows) {
     double mass = 0.0;
     uint64_t n = 0;
     const float inv_r2 = 1.0f / (r * r);
-    for_each_texel_near(c, x, r, RowRange{0, kAllRows}, [&](uint32_t i, uint32_t j, float d2) {
-        mass += double(unit_kernel<K>(d2 * inv_r2)) * true_texel_area(c, i, j);
-        ++n;
-    });
+    const RowRange span =
+        for_each_texel_near(c, x, r, RowRange{0, kAllRows}, [&](uint32_t i, uint32_t j, float d2) {
+            mass += double(unit_kernel<K>(d2 * inv_r2)) * true_texel_area(c, i, j);
+            ++n;
+        });
     *visits += n;
+    if (rows) *rows = span;
     return mass;
 }
 
@@ -283,12 +285,13 @@ RowRange footprint_rows(const BuildChart& c, const Vec3& x, float r) {
 // midpoint rule for the kernel's integral over the surface: r^2 away from
 // borders).
 double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k,
-                      uint64_t* visits) {
+                      uint64_t* visits, RowRange* rows) {
     switch (k) {
-        case KernelType::Uniform: return mass_with<KernelType::Uniform>(c, x, r, visits);
-        case KernelType::Cone: return mass_with<KernelType::Cone>(c, x, r, visits);
-        case KernelType::Epanechnikov: return mass_with<KernelType::Epanechnikov>(c, x, r, visits);
-        case KernelType::Biweight: return mass_with<KernelType::Biweight>(c, x, r, visits);
+        case KernelType::Uniform: return mass_with<KernelType::Uniform>(c, x, r, visits, rows);
+        case KernelType::Cone: return mass_with<KernelType::Cone>(c, x, r, visits, rows);
+        case KernelType::Epanechnikov:
+            return mass_with<KernelType::Epanechnikov>(c, x, r, visits, rows);
+        case KernelType::Biweight: return mass_with<KernelType::Biweight>(c, x, r, visits, rows);
     }
     return 0.0;
 }

@@ -31,9 +31,10 @@ RowRange footprint_rows(const BuildChart& c, const Vec3& x, float r);
 
 // r^2 x the sum over the footprint's texels of K x true texel area (the
 // midpoint rule for the kernel's integral over the surface: r^2 away from
-// borders). Adds the texels visited to *visits.
+// borders). Adds the texels visited to *visits and sets *rows, when given,
+// to footprint_rows(c, x, r).
 double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k,
-                      uint64_t* visits);
+                      uint64_t* visits, RowRange* rows = nullptr);
 
 // Adds scale x K r^2 to the footprint's texels in `rows`: a band of rows
 // can be splatted on its own, the summation order in each texel staying

@@ -53,7 +53,7 @@ constexpr float kMinRadiusSpacings = 1.5f;  // a footprint spans at least this m
 constexpr float kCreaseCos = 0.5f;          // footprints stop at creases beyond 60 degrees
 constexpr size_t kDensityFaces = 256;       // faces an adaptive density estimate may consult
 
-constexpr int64_t kBandRows = 16;    // texel rows per deposit task
+constexpr int64_t kBandRows = 32;    // texel rows per deposit task
 constexpr size_t kPhotonBlock = 1024;  // photons per parallel block (and interrupt poll)
 
 // Photons (indices into a surface side's list) binned by the bands of
@@ -393,21 +393,19 @@ void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
     // Normalisation, photon by photon, and the rows each footprint spans.
     std::vector<double> mass(n);
     std::vector<RowRange> rows(n);
-    std::atomic<uint64_t> visits{0};
+    std::vector<uint32_t> visits(n);  // per photon: no shared counter between the tasks
     for_blocks(n, [&](size_t k) {
         const Photon& p = list.photons[ids[k]];
         radius[k] = clamp_radius(radius[k], c, r_cap);
         uint64_t v = 0;
-        mass[k] = footprint_mass(c, p.position, radius[k], cfg.kernel, &v);
-        visits.fetch_add(v, std::memory_order_relaxed);
-        if (mass[k] > 0.0) {
-            rows[k] = footprint_rows(c, p.position, radius[k]);
-        } else {
+        mass[k] = footprint_mass(c, p.position, radius[k], cfg.kernel, &v, &rows[k]);
+        visits[k] = static_cast<uint32_t>(std::min<uint64_t>(v, UINT32_MAX));
+        if (!(mass[k] > 0.0)) {
             const OwnTexel own = own_texel(c, p);
             rows[k] = own.area > 0.0 ? RowRange{own.j, own.j} : RowRange{};
         }
     });
-    maps.stats_.texel_visits += visits.load();
+    for (uint32_t v : visits) maps.stats_.texel_visits += v;
     for (size_t k = 0; k < n; ++k) {
         if (!(mass[k] > 0.0) && rows[k].empty()) {
             ++maps.stats_.photons_dropped;

@@ -75,7 +75,7 @@
 // The build is parallel and deterministic: the same maps bit for bit for
 // any thread count. Adaptive radii and normalisations are computed photon
 // by photon in parallel blocks; the deposit on an analytic side runs in
-// bands of 16 texel rows, one task per band, each taking the photons whose
+// bands of 32 texel rows, one task per band, each taking the photons whose
 // footprints reach its rows in list order, so that every texel sums its
 // terms in the order a serial build would; totals are summed per band,
 // then over bands in order. Mesh sides are splatted serially (their
