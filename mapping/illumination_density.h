@@ -4,11 +4,13 @@
 // illumination maps.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <vector>
 
 #include "core/math.h"
 #include "mapping/illumination_charts.h"
+#include "mapping/zeroed_allocator.h"
 
 namespace caustica::illum_detail {
 
@@ -22,7 +24,10 @@ public:
         double area = 0.0;
     };
 
-    explicit DensityPyramid(const BuildChart& c);
+    // The constructor and finish() poll `interrupt` every few rows and throw
+    // Interrupted (core/interrupt.h) naming `phase` when it is set.
+    explicit DensityPyramid(const BuildChart& c, const std::atomic<bool>* interrupt = nullptr,
+                            const char* phase = "");
 
     void add(Vec2 st);
     void finish();
@@ -32,14 +37,16 @@ public:
 private:
     struct Level {
         uint32_t w = 1, h = 1;
-        std::vector<uint32_t> count;
-        std::vector<double> area;
+        std::vector<uint32_t, ZeroedAllocator<uint32_t>> count;  // zero pages, no memset
+        std::vector<double, ZeroedAllocator<double>> area;
     };
     // The two cells nearest to x (in cell units, centres at integers).
     static int pair(double x, uint32_t n, bool wrap, uint32_t out[2]);
 
     uint32_t nu_, nv_;
     bool periodic_;
+    const std::atomic<bool>* interrupt_;
+    const char* phase_;
     std::vector<Level> levels_;
 };
 

@@ -11,6 +11,10 @@
 #include <type_traits>
 #include <variant>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
+
 #include "core/error.h"
 #include "core/interrupt.h"
 #include "mapping/illumination_charts.h"
@@ -49,6 +53,40 @@ constexpr float kMinRadiusSpacings = 1.5f;  // a footprint spans at least this m
 constexpr float kCreaseCos = 0.5f;          // footprints stop at creases beyond 60 degrees
 constexpr size_t kDensityFaces = 256;       // faces an adaptive density estimate may consult
 
+constexpr int64_t kBandRows = 32;    // texel rows per deposit task
+constexpr size_t kPhotonBlock = 1024;  // photons per parallel block (and interrupt poll)
+
+// Photons (indices into a surface side's list) binned by the bands of
+// kBandRows texel rows their footprints reach, each band's in list order.
+struct Bands {
+    std::vector<uint32_t> first;  // band -> its first entry in `items`; one more at the end
+    std::vector<uint32_t> items;
+    size_t count() const { return first.size() - 1; }
+    std::span<const uint32_t> members(size_t band) const {
+        return std::span(items).subspan(first[band], first[band + 1] - first[band]);
+    }
+};
+
+Bands bin_by_band(uint32_t nv, std::span<const RowRange> rows) {
+    const auto n_bands = static_cast<size_t>((int64_t(nv) + kBandRows - 1) / kBandRows);
+    Bands b;
+    b.first.assign(n_bands + 1, 0);
+    for (const RowRange& r : rows) {
+        if (r.empty()) continue;
+        for (int64_t band = r.lo / kBandRows; band <= r.hi / kBandRows; ++band) ++b.first[band + 1];
+    }
+    for (size_t band = 0; band < n_bands; ++band) b.first[band + 1] += b.first[band];
+    b.items.resize(b.first.back());
+    std::vector<uint32_t> cursor(b.first.begin(), b.first.end() - 1);
+    for (size_t k = 0; k < rows.size(); ++k) {
+        if (rows[k].empty()) continue;
+        for (int64_t band = rows[k].lo / kBandRows; band <= rows[k].hi / kBandRows; ++band) {
+            b.items[cursor[band]++] = static_cast<uint32_t>(k);
+        }
+    }
+    return b;
+}
+
 uint32_t face_hash(uint32_t f) {
     uint32_t h = f * 0x9e3779b1u;
     return h ^ (h >> 15);
@@ -66,6 +104,15 @@ struct IlluminationMaps::Builder {
     const std::atomic<bool>* interrupt;
     std::vector<uint32_t> walk_buffer;
     uint32_t polls = 0;
+    std::chrono::steady_clock::time_point lap_start = std::chrono::steady_clock::now();
+
+    // Adds the time since the last lap to `phase` (IllumMapStats::Phases).
+    void lap(double& phase) {
+        const auto now = std::chrono::steady_clock::now();
+        phase += std::chrono::duration<double>(now - lap_start).count();
+        lap_start = now;
+    }
+    IllumMapStats::Phases& phases() { return maps.stats_.phases; }
 
     // Called once per photon in each loop over photons: checks the flag
     // every 4096 calls, so an interrupt is seen within milliseconds.
@@ -101,24 +148,53 @@ struct IlluminationMaps::Builder {
     void add_reached_faces(MeshBuild& b, double tpu, float r_cap);
     void splat_mesh(MeshBuild& b, std::span<const uint32_t> ids, uint32_t first);
     uint32_t add_chart(const BuildChart& c);
+    struct SurfaceTotals {
+        double power[3] = {0.0, 0.0, 0.0};
+        double area = 0.0;
+    };
+    static SurfaceTotals row_totals(const BuildChart& c, const Color* tex, RowRange rows,
+                                    bool lit = true);
+    void add_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
+                     std::span<const SurfaceTotals> totals, uint32_t faces);
     void finish_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
                         std::span<const BuildChart> charts, uint32_t first_chart);
+
+    // f(k) for k in [0, n), in parallel blocks of at most kPhotonBlock,
+    // polling the interrupt flag once per block. The calls must be
+    // independent of each other.
+    template <class F>
+    void for_blocks(size_t n, F&& f) const {
+        tbb::parallel_for(
+            tbb::blocked_range<size_t>(0, n, kPhotonBlock),
+            [&](const tbb::blocked_range<size_t>& r) {
+                throw_if_interrupted(interrupt, kPhase);
+                for (size_t k = r.begin(); k < r.end(); ++k) f(k);
+            },
+            tbb::simple_partitioner());
+    }
 
     bool adaptive() const { return cfg.splat_radius <= 0.0f; }
     float clamp_radius(float r, const BuildChart& own, float r_cap) const {
         const float r_min = kMinRadiusSpacings * own.spacing;
         return std::clamp(r, r_min, std::max(r_min, r_cap));
     }
-    // Puts the whole power in the texel holding the photon: the footprint
-    // missed every texel centre (it cannot when r >= 1.5 texel spacings,
-    // but a degenerate surface might).
-    void deposit_in_own_texel(const BuildChart& c, Color* texels, const Photon& p) {
+    // The texel holding the photon, which takes its whole power when the
+    // footprint missed every texel centre (it cannot when r >= 1.5 texel
+    // spacings, but a degenerate surface might); none when its area is 0.
+    struct OwnTexel {
+        uint32_t i = 0, j = 0;
+        double area = 0.0;
+    };
+    static OwnTexel own_texel(const BuildChart& c, const Photon& p) {
         const Vec2 st = photon_st(c, p);
         const uint32_t j = std::min(c.nv - 1, static_cast<uint32_t>(st.y * c.nv));
         const uint32_t i = std::min(c.row_length(j) - 1, static_cast<uint32_t>(st.x * c.nu));
-        const double a = true_texel_area(c, i, j);
-        if (a > 0.0) {
-            texels[c.row_start[j] + i] += p.power / static_cast<float>(a);
+        return {i, j, true_texel_area(c, i, j)};
+    }
+    void deposit_in_own_texel(const BuildChart& c, Color* texels, const Photon& p) {
+        const OwnTexel t = own_texel(c, p);
+        if (t.area > 0.0) {
+            texels[c.row_start[t.j] + t.i] += p.power / static_cast<float>(t.area);
         } else {
             ++maps.stats_.photons_dropped;
             --maps.stats_.photons_splatted;
@@ -160,6 +236,21 @@ void IlluminationMaps::Builder::build() {
         groups[2 * p.surface + static_cast<size_t>(side)].push_back(static_cast<uint32_t>(i));
     }
     maps.surface_of_.assign(2 * n_shapes, -1);
+    // The analytic sides' texels in one allocation: growing and shrinking
+    // the array would copy every texel splatted before.
+    uint64_t analytic_texels = 0;
+    for (uint32_t shape = 0; shape < n_shapes; ++shape) {
+        const ShapeGeometry& g = scene.shapes[shape].geometry;
+        if (std::holds_alternative<MeshGeometry>(g)) continue;
+        for (size_t side = 0; side < 2; ++side) {
+            if (groups[2 * shape + side].empty()) continue;
+            const BuildChart c = analytic_chart(g);
+            const double tpu = capped_tpu(std::span(&c, 1), cfg.texels_per_unit, cfg.max_texels);
+            analytic_texels += resolution_for(c, tpu).texels;
+        }
+    }
+    maps.texels_.reserve(analytic_texels);
+    lap(phases().group);
     for (uint32_t shape = 0; shape < n_shapes; ++shape) {
         const ShapeGeometry& g = scene.shapes[shape].geometry;
         const bool mesh = std::holds_alternative<MeshGeometry>(g);
@@ -173,13 +264,17 @@ void IlluminationMaps::Builder::build() {
                 build_analytic(shape, side, ids);
                 continue;
             }
-            if (!walker) walker.emplace(std::get<MeshGeometry>(g));
+            if (!walker) {
+                walker.emplace(std::get<MeshGeometry>(g));
+                lap(phases().charts);
+            }
             build_mesh(shape, side, ids, *walker);
         }
     }
     maps.texels_.shrink_to_fit();
     maps.rows_.shrink_to_fit();
     maps.charts_.shrink_to_fit();
+    lap(phases().finish);
     maps.stats_.surfaces = static_cast<uint32_t>(maps.surfaces_.size());
     maps.stats_.charts = static_cast<uint32_t>(maps.charts_.size());
     maps.stats_.texels = maps.texels_.size();
@@ -195,34 +290,73 @@ uint32_t IlluminationMaps::Builder::add_chart(const BuildChart& c) {
     rec.nv = c.nv;
     rec.periodic = c.periodic ? 1u : 0u;
     maps.rows_.insert(maps.rows_.end(), c.row_start.begin(), c.row_start.end());
+    // Zero pages, touched first by the splat's tasks (mapping/zeroed_allocator.h).
     maps.texels_.resize(maps.texels_.size() + c.texels());
     maps.charts_.push_back(rec);
     return static_cast<uint32_t>(maps.charts_.size() - 1);
+}
+
+// The power (sum of E x true texel area) and area of a chart's texels in
+// `rows`; with `lit` false the texels are known to be zero and are not read.
+IlluminationMaps::Builder::SurfaceTotals IlluminationMaps::Builder::row_totals(const BuildChart& c,
+                                                                               const Color* tex,
+                                                                               RowRange rows,
+                                                                               bool lit) {
+    SurfaceTotals t;
+    for (auto j = static_cast<uint32_t>(rows.lo); j <= rows.hi; ++j) {
+        const uint32_t len = c.row_length(j);
+        const Color* row = tex + c.row_start[j];
+        const uint32_t uniform = uniform_texels(c, j);
+        const double a = uniform > 0 ? true_texel_area(c, 0, j) : 0.0;
+        t.area += a * uniform;
+        if (lit) {
+            double sum[3] = {0.0, 0.0, 0.0};
+            for (uint32_t i = 0; i < uniform; ++i) {
+                for (int ch = 0; ch < 3; ++ch) sum[ch] += row[i][ch];
+            }
+            for (int ch = 0; ch < 3; ++ch) t.power[ch] += a * sum[ch];
+        }
+        for (uint32_t i = uniform; i < len; ++i) {
+            const double ai = true_texel_area(c, i, j);
+            if (lit) {
+                for (int ch = 0; ch < 3; ++ch) t.power[ch] += ai * row[i][ch];
+            }
+            t.area += ai;
+        }
+    }
+    return t;
+}
+
+// The surface side's map record, from the totals of its bands or charts
+// summed in order.
+void IlluminationMaps::Builder::add_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
+                                            std::span<const SurfaceTotals> totals,
+                                            uint32_t faces) {
+    double power[3] = {0.0, 0.0, 0.0};
+    for (const SurfaceTotals& t : totals) {
+        for (int ch = 0; ch < 3; ++ch) power[ch] += t.power[ch];
+        map.area += t.area;
+    }
+    map.power = Color(float(power[0]), float(power[1]), float(power[2]));
+    map.faces = faces;
+    maps.surface_of_[2 * size_t(shape) + static_cast<size_t>(side)] =
+        static_cast<int32_t>(maps.surfaces_.size());
+    maps.surfaces_.push_back(map);
 }
 
 // Totals of the surface side's charts (charts[k] is maps.charts_[first_chart + k]).
 void IlluminationMaps::Builder::finish_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
                                                std::span<const BuildChart> charts,
                                                uint32_t first_chart) {
-    double power[3] = {0.0, 0.0, 0.0};
-    for (size_t k = 0; k < charts.size(); ++k) {
+    std::vector<SurfaceTotals> totals(charts.size());
+    tbb::parallel_for(size_t(0), charts.size(), [&](size_t k) {
+        throw_if_interrupted(interrupt, kPhase);
         const BuildChart& c = charts[k];
         const Color* tex = maps.texels_.data() + maps.charts_[first_chart + k].texel_base;
-        for (uint32_t j = 0; j < c.nv; ++j) {
-            for (uint32_t i = 0; i < c.row_length(j); ++i) {
-                const double a = true_texel_area(c, i, j);
-                const Color& E = tex[c.row_start[j] + i];
-                for (int ch = 0; ch < 3; ++ch) power[ch] += a * E[ch];
-                map.area += a;
-            }
-        }
-        map.texels += c.texels();
-    }
-    map.power = Color(float(power[0]), float(power[1]), float(power[2]));
-    map.faces = static_cast<uint32_t>(charts.size());
-    maps.surface_of_[2 * size_t(shape) + static_cast<size_t>(side)] =
-        static_cast<int32_t>(maps.surfaces_.size());
-    maps.surfaces_.push_back(map);
+        totals[k] = row_totals(c, tex, RowRange{0, int64_t(c.nv) - 1});
+    });
+    for (const BuildChart& c : charts) map.texels += c.texels();
+    add_surface(shape, side, map, totals, static_cast<uint32_t>(charts.size()));
 }
 
 void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
@@ -231,37 +365,85 @@ void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
     BuildChart c = analytic_chart(g);
     const double tpu = capped_tpu(std::span(&c, 1), cfg.texels_per_unit, cfg.max_texels);
     set_resolution(c, resolution_for(c, tpu));
+    lap(phases().charts);
 
     const Bounds3 bounds = shape_bounds(g);
     const float r_cap = glm::length(bounds.hi - bounds.lo);
-    std::vector<float> radius(ids.size(), cfg.splat_radius);
+    const size_t n = ids.size();
+    std::vector<float> radius(n, cfg.splat_radius);
     if (adaptive()) {
-        DensityPyramid pyramid(c);
-        for (uint32_t id : ids) pyramid.add(photon_st(c, list.photons[id]));
+        std::vector<Vec2> st(n);
+        for_blocks(n, [&](size_t k) { st[k] = photon_st(c, list.photons[ids[k]]); });
+        DensityPyramid pyramid(c, interrupt, kPhase);
+        for (const Vec2& x : st) pyramid.add(x);
         pyramid.finish();
-        for (size_t k = 0; k < ids.size(); ++k) {
-            poll();
-            const auto win = pyramid.query(photon_st(c, list.photons[ids[k]]), cfg.adaptive_k);
+        throw_if_interrupted(interrupt, kPhase);
+        const auto k_min = static_cast<uint32_t>(cfg.adaptive_k);
+        for_blocks(n, [&](size_t k) {
+            const auto win = pyramid.query(st[k], k_min);
             radius[k] = cfg.radius_scale * density_radius(win.count, win.area, cfg.adaptive_k);
-        }
+        });
     }
+    lap(phases().radius);
 
     const uint32_t index = add_chart(c);
     Color* tex = maps.texels_.data() + maps.charts_[index].texel_base;
-    for (size_t k = 0; k < ids.size(); ++k) {
-        poll();
+    lap(phases().charts);
+
+    // Normalisation, photon by photon, and the rows each footprint spans.
+    std::vector<double> mass(n);
+    std::vector<RowRange> rows(n);
+    std::vector<uint32_t> visits(n);  // per photon: no shared counter between the tasks
+    for_blocks(n, [&](size_t k) {
         const Photon& p = list.photons[ids[k]];
-        const float r = clamp_radius(radius[k], c, r_cap);
-        const double mass = footprint_mass(c, p.position, r, cfg.kernel);
-        if (mass > 0.0) {
-            deposit(c, tex, p.position, r, cfg.kernel, p.power / static_cast<float>(mass));
-        } else {
-            deposit_in_own_texel(c, tex, p);
+        radius[k] = clamp_radius(radius[k], c, r_cap);
+        uint64_t v = 0;
+        mass[k] = footprint_mass(c, p.position, radius[k], cfg.kernel, &v, &rows[k]);
+        visits[k] = static_cast<uint32_t>(std::min<uint64_t>(v, UINT32_MAX));
+        if (!(mass[k] > 0.0)) {
+            const OwnTexel own = own_texel(c, p);
+            rows[k] = own.area > 0.0 ? RowRange{own.j, own.j} : RowRange{};
+        }
+    });
+    for (uint32_t v : visits) maps.stats_.texel_visits += v;
+    for (size_t k = 0; k < n; ++k) {
+        if (!(mass[k] > 0.0) && rows[k].empty()) {
+            ++maps.stats_.photons_dropped;
+            --maps.stats_.photons_splatted;
         }
     }
+    lap(phases().normalise);
+
+    // Deposit band by band of rows: each band is one task's, and takes its
+    // photons in list order, so that every texel sums its terms in the same
+    // order whatever the threads.
+    const Bands bands = bin_by_band(c.nv, rows);
+    std::vector<SurfaceTotals> totals(bands.count());
+    tbb::parallel_for(size_t(0), bands.count(), [&](size_t band) {
+        throw_if_interrupted(interrupt, kPhase);
+        const RowRange own{int64_t(band) * kBandRows,
+                           std::min<int64_t>(int64_t(band + 1) * kBandRows, c.nv) - 1};
+        const auto members = bands.members(band);
+        for (size_t m = 0; m < members.size(); ++m) {
+            if ((m & 1023u) == 1023u) throw_if_interrupted(interrupt, kPhase);
+            const uint32_t k = members[m];
+            const Photon& p = list.photons[ids[k]];
+            if (mass[k] > 0.0) {
+                deposit(c, tex, p.position, radius[k], cfg.kernel,
+                        p.power / static_cast<float>(mass[k]), own);
+            } else {
+                const OwnTexel t = own_texel(c, p);
+                tex[c.row_start[t.j] + t.i] += p.power / static_cast<float>(t.area);
+            }
+        }
+        totals[band] = row_totals(c, tex, own, !members.empty());
+    });
+    lap(phases().deposit);
     SurfaceMap map;
     map.chart = index;
-    finish_surface(shape, side, map, std::span(&c, 1), index);
+    map.texels = c.texels();
+    add_surface(shape, side, map, totals, 1);
+    lap(phases().finish);
 }
 
 // Adaptive or fixed radii of a mesh side's photons (splats[k].chart set).
@@ -300,7 +482,7 @@ void IlluminationMaps::Builder::mesh_radii(const MeshGeometry& m, FaceWalker& wa
         const BuildChart& c = charts[splats[n].chart];
         if (face_photons[c.face] < k) continue;
         auto& pyr = pyramids[splats[n].chart];
-        if (!pyr) pyr.emplace(c);
+        if (!pyr) pyr.emplace(c, interrupt, kPhase);
         pyr->add(photon_st(c, list.photons[ids[n]]));
     }
     for (auto& pyr : pyramids) {
@@ -371,10 +553,13 @@ void IlluminationMaps::Builder::splat_mesh(MeshBuild& b, std::span<const uint32_
         reach(b, s, true);
         double mass = 0.0;
         for (uint32_t g : walk_buffer) {
-            mass += footprint_mass(b.charts[b.chart_of[g]], s.x, s.r, cfg.kernel);
+            mass += footprint_mass(b.charts[b.chart_of[g]], s.x, s.r, cfg.kernel,
+                                   &maps.stats_.texel_visits);
         }
+        lap(phases().normalise);
         if (!(mass > 0.0)) {
             deposit_in_own_texel(b.charts[s.chart], texels_of(s.chart), list.photons[ids[n]]);
+            lap(phases().deposit);
             continue;
         }
         const Color scale = s.power / static_cast<float>(mass);
@@ -382,6 +567,7 @@ void IlluminationMaps::Builder::splat_mesh(MeshBuild& b, std::span<const uint32_
             const uint32_t chart = b.chart_of[g];
             deposit(b.charts[chart], texels_of(chart), s.x, s.r, cfg.kernel, scale);
         }
+        lap(phases().deposit);
     }
 }
 
@@ -401,6 +587,7 @@ void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side,
     }
     const double tpu = capped_tpu(b.charts, cfg.texels_per_unit, cfg.max_texels);
     for (BuildChart& c : b.charts) set_resolution(c, resolution_for(c, tpu));
+    lap(phases().charts);
 
     b.splats.resize(ids.size());
     for (size_t n = 0; n < ids.size(); ++n) {
@@ -408,6 +595,7 @@ void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side,
         b.splats[n] = {p.position, p.power, 0.0f, b.chart_of[p.primitive]};
     }
     mesh_radii(m, walker, ids, face_photons, b.charts, b.splats);
+    lap(phases().radius);
     const Bounds3 bounds = shape_bounds(m);
     const float r_cap = glm::length(bounds.hi - bounds.lo);
     for (Splat& s : b.splats) s.r = clamp_radius(s.r, b.charts[s.chart], r_cap);
@@ -415,6 +603,7 @@ void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side,
 
     const uint32_t first = static_cast<uint32_t>(maps.charts_.size());
     for (const BuildChart& c : b.charts) add_chart(c);
+    lap(phases().charts);
     splat_mesh(b, ids, first);
 
     // Open-addressing table face -> chart, at most half full.
@@ -431,6 +620,7 @@ void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side,
         maps.slots_[map.slot_base + h] = {b.charts[k].face + 1, first + static_cast<uint32_t>(k)};
     }
     finish_surface(shape, side, map, b.charts, first);
+    lap(phases().finish);
 }
 
 // ================================================================== lookups
