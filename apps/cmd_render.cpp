@@ -62,6 +62,19 @@ void check_buffers_fit(const RenderOptions& o, const Camera& camera, const PassC
                          " of physical memory; lower the resolution or use --scale");
 }
 
+// What writing the EXR and the previews is expected to take, so that a
+// time limit covers it: measured here at about 0.3 us per pixel and layer
+// with PNG previews (compression dominates), a third of that for the EXR
+// alone, plus a fixed 50 ms (files, fsync, renames).
+double expected_write_seconds(const Camera& camera, const PassConfig& config) {
+    double layers = 1 + kCombinedClassCount;
+    for (const CausticEstimator e : kCausticEstimators) layers += config.caustic.compares(e) ? 1 : 0;
+    for (const Diagnostic d : kDiagnostics) layers += config.output.layers.has(d) ? 1 : 0;
+    if (config.output.noise_estimate) layers += 1;
+    const double pixels = static_cast<double>(camera.width) * camera.height;
+    return 0.05 + 3e-7 * pixels * layers * (config.output.png ? 1.2 : 0.4);
+}
+
 std::string join_seeds(const std::vector<uint64_t>& seeds) {
     std::string out;
     for (const uint64_t s : seeds) out += (out.empty() ? "" : ",") + std::to_string(s);
@@ -118,6 +131,14 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
     stats["config"] = toml_text_to_json(config_toml);
     stats["config_toml"] = config_toml;
     stats["config_source"] = config.source;
+    if (r.plan) {
+        nlohmann::json rows = nlohmann::json::array();
+        for (const PlanRow& row : r.plan->rows) {
+            rows.push_back({{"subject", row.subject}, {"choice", row.choice}, {"reason", row.reason}});
+        }
+        stats["plan"]["rows"] = rows;
+        stats["plan"]["pilot_seconds"] = r.plan->pilot_seconds;
+    }
     return stats;
 }
 
@@ -187,15 +208,46 @@ int run_render(const RenderOptions& o) {
     const InterruptSignals signals;
     ProgressReporter progress(config.caustic.progressive ? "render" : "gather", o.quiet);
     RenderControl control;
-    control.time_limit_seconds = o.time_limit;
+    if (o.time_limit > 0.0) {
+        // The limit covers the whole command: what loading took, and what
+        // writing the files will take, are not the passes'.
+        const double spent =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        control.time_limit_seconds =
+            std::max(1e-3, o.time_limit - spent - expected_write_seconds(scene.camera, config));
+    }
     control.interrupt = signals.flag();
     const char* unit = config.caustic.progressive ? "iteration " : "pass ";
+    // The shooting pass's own progress, closed when the gathering's begins.
+    ProgressReporter shooting("shoot", o.quiet);
+    bool shooting_open = false;
+    double shooting_elapsed = 0.0;
+    std::string shooting_detail;
+    const auto close_shooting = [&] {
+        if (shooting_open) shooting.finish(shooting_elapsed, shooting_detail);
+        shooting_open = false;
+    };
+    control.shoot_progress = [&](uint64_t done, uint64_t planned, double elapsed, double frac) {
+        shooting_open = true;
+        shooting_elapsed = elapsed;
+        shooting_detail = std::to_string(done) + " photon paths";
+        // Under a time limit the fraction is of the whole render, so that
+        // the ETA is the render's; without one, of the shooting pass.
+        shooting.update(o.time_limit > 0.0 ? elapsed / o.time_limit : frac, elapsed,
+                        std::to_string(done) + (planned > 0 && o.time_limit <= 0.0
+                                                    ? "/" + std::to_string(planned)
+                                                    : std::string()) +
+                            " paths");
+    };
     control.progress = [&](int done, int planned, double elapsed, double frac) {
+        close_shooting();
         progress.update(frac, elapsed,
                         unit + std::to_string(done) +
                             (planned > 0 ? "/" + std::to_string(planned) : std::string()));
     };
+    control.plan_line = [](const std::string& line) { log_info("plan: " + line); };
     const RenderResult r = render_scene(scene, config, o.seed, control);
+    close_shooting();
     if (r.interrupted && r.gather.samples == 0) {
         log_warning(std::string(signals.signal_name()) + " during " + r.interrupted_during +
                     ", before any camera sample: nothing written (earlier files in " +
@@ -206,21 +258,22 @@ int run_render(const RenderOptions& o) {
     progress.finish(r.gather.seconds, std::to_string(r.gather.passes) + " spp, " +
                                           std::to_string(static_cast<uint64_t>(rays_per_second)) +
                                           " rays/s");
-    report(r, config.caustic.progressive, config.output.noise_estimate);
+    const PassConfig& rendered = r.config;  // the plan's choices laid in
+    report(r, rendered.caustic.progressive, rendered.output.noise_estimate);
 
-    nlohmann::json stats = render_stats(o, scene, config, r, load_seconds, thread_count);
+    nlohmann::json stats = render_stats(o, scene, rendered, r, load_seconds, thread_count);
     stats["total_seconds"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     LayeredImage image = r.film.to_image();
     if (r.noise) image.layers.push_back({"noise", r.noise->half_difference});
     std::map<std::string, std::string> attributes = {
-        {"caustica:config", config.to_toml()},
-        {"caustica:config_source", config.source},
+        {"caustica:config", rendered.to_toml()},
+        {"caustica:config_source", rendered.source},
         {"caustica:scene", o.config.scene},
         {"caustica:seeds", join_seeds(r.seeds)}};
     if (r.interrupted) attributes["caustica:interrupted"] = r.interrupted_during;
     const RenderOutputs out = write_render_outputs(o.out_dir, scene.name, image, stats, attributes,
-                                                   preview_options(config.output));
+                                                   preview_options(rendered.output));
     log_info("wrote " + out.exr + ", " + std::to_string(out.pngs.size()) + " previews, " +
              out.stats);
     return signals.interrupted() ? InterruptSignals::kExitStatus : 0;

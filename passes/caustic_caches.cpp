@@ -56,6 +56,14 @@ void warn_about_small_k(const PassConfig& config) {
 
 CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config, uint64_t seed,
                                    bool notices, const std::atomic<bool>* interrupt) {
+    CacheControl control;
+    control.interrupt = interrupt;
+    return build_caustic_caches(scene, config, seed, notices, control);
+}
+
+CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config, uint64_t seed,
+                                   bool notices, const CacheControl& control) {
+    const std::atomic<bool>* interrupt = control.interrupt;
     CausticCaches c;
     c.setup.estimator = config.caustic.estimator;
     c.setup.lookup_all = config.caustic.lookup_all;
@@ -78,8 +86,15 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         empty_maps(c, config);
         return c;
     }
-    const ShootingPass shoot(scene, config.shoot, seed);
-    const PhotonList photons = shoot.run(&c.shoot, interrupt);
+    const ShootingPass shoot =
+        control.light_weights.empty()
+            ? ShootingPass(scene, config.shoot, seed)
+            : ShootingPass(scene, config.shoot, seed, Distribution1D(control.light_weights));
+    ShootControl shoot_control;
+    shoot_control.interrupt = interrupt;
+    shoot_control.deadline = control.shoot_deadline;
+    shoot_control.progress = control.shoot_progress;
+    const PhotonList photons = shoot.run(&c.shoot, shoot_control);
     if (photons.photons.empty()) {
         if (notices) {
             log_warning("the shooting pass stored no photon: no caustic reaches a diffuse surface");

@@ -5,8 +5,12 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
+#include <optional>
+#include <vector>
 
 #include "core/scene.h"
 #include "mapping/illumination_map.h"
@@ -28,6 +32,16 @@ struct CausticCaches {
     size_t illum_map_bytes() const { return illum_maps ? illum_maps->memory_bytes() : 0; }
 };
 
+// How the caches of a round are built: the interrupt flag, the shooting
+// pass's deadline and light selection (from the plan, passes/render_plan.h)
+// and its progress report.
+struct CacheControl {
+    const std::atomic<bool>* interrupt = nullptr;
+    std::optional<std::chrono::steady_clock::time_point> shoot_deadline;
+    std::vector<float> light_weights;  // empty: the lights by power
+    std::function<void(uint64_t, uint64_t, double)> shoot_progress;  // ShootControl::progress
+};
+
 // Builds the caches `config` asks for. The photon map is needed by the
 // photonmap estimator and by the photon_density diagnostic; the
 // illumination maps by the illummap estimator and by illummap_texels. With
@@ -36,6 +50,8 @@ struct CausticCaches {
 // says once per render what was skipped (false inside progressive
 // iterations after the first). Throws Interrupted when `interrupt` is set
 // during the shooting pass or a build.
+CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config, uint64_t seed,
+                                   bool notices, const CacheControl& control);
 CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config, uint64_t seed,
                                    bool notices = true,
                                    const std::atomic<bool>* interrupt = nullptr);

@@ -3,7 +3,9 @@
 #pragma once
 
 #include <atomic>
+#include <cstdint>
 #include <functional>
+#include <string>
 
 namespace caustica {
 
@@ -15,6 +17,12 @@ struct RenderControl {
     // (passes or iterations done, planned ones or 0 when time-limited,
     // seconds since the render began, fraction done in [0, 1]).
     std::function<void(int, int, double, double)> progress;
+    // Called during the shooting pass of the first round, a few times a
+    // second, with (paths traced, paths planned, seconds since the render
+    // began, fraction done in [0, 1]).
+    std::function<void(uint64_t, uint64_t, double, double)> shoot_progress;
+    // Called with each line of the plan when the planner decided a key.
+    std::function<void(const std::string&)> plan_line;
 };
 
 }  // namespace caustica

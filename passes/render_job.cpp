@@ -1,6 +1,9 @@
 #include "passes/render_job.h"
 
+#include <tbb/task_arena.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <utility>
 
@@ -10,6 +13,7 @@
 #include "core/rng.h"
 #include "passes/caustic_caches.h"
 #include "passes/render_schedule.h"
+#include "passes/scene_pilot.h"
 
 namespace caustica {
 
@@ -59,10 +63,10 @@ void log_shooting_start(const Scene& scene, const PassConfig& config) {
 // the shooting pass or a build.
 std::optional<CausticCaches> build_caches(RenderResult& r, const Scene& scene,
                                           const PassConfig& config, uint64_t seed, bool first,
-                                          const RenderControl& control) {
+                                          const CacheControl& control) {
     try {
         if (first) log_shooting_start(scene, config);
-        return build_caustic_caches(scene, config, seed, first, control.interrupt);
+        return build_caustic_caches(scene, config, seed, first, control);
     } catch (const Interrupted& e) {
         r.interrupted = true;
         r.interrupted_during = e.during();
@@ -140,8 +144,9 @@ Schedule schedule_of(const PassConfig& config, bool timed) {
 class RoundRenderer {
 public:
     RoundRenderer(RenderResult& r, const Scene& scene, const PassConfig& config, uint64_t seed,
-                  const RenderControl& control)
-        : r_(r), scene_(scene), config_(config), seed_(seed), control_(control) {}
+                  const RenderControl& control, const RenderPlan* plan)
+        : r_(r), scene_(scene), config_(config), seed_(seed), control_(control), plan_(plan),
+          start_(std::chrono::steady_clock::now()) {}
 
     RoundWork work() {
         RoundWork w;
@@ -168,15 +173,58 @@ private:
         const PassConfig round_config = progressive() ? iteration_config(config_, s) : config_;
         const uint64_t round_seed =
             progressive() ? hash_values(seed_, static_cast<uint64_t>(i)) : seed_;
-        caches_ = build_caches(r_, scene_, round_config, round_seed, i == 1, control_);
+        caches_ = build_caches(r_, scene_, round_config, round_seed, i == 1, cache_control(i));
         if (!caches_) return false;
         if (i == 1) log_caches(*caches_);
+        const ShootStats& shot = caches_->shoot;
+        if (shot.paths_emitted < shot.paths_planned && shot.paths_emitted > 0 &&
+            !(plan_ && plan_->shoot_share > 0.0)) {
+            log_warning("the time limit stopped the shooting pass after " +
+                        std::to_string(shot.paths_emitted) + " of the " +
+                        std::to_string(shot.paths_planned) + " photon paths set (shoot.photons)");
+        }
         r_.accumulate(cache_counters(*caches_));
         CausticSetup setup = caches_->setup;
         if (progressive()) set_radii(setup, i, s);
         gather_.emplace(scene_, config_.gather, setup, seed_, config_.output.layers);
         r_.final_radius_scale = s;
         return true;
+    }
+
+    // Round i's shooting: the plan's lights; in the first round of a plain
+    // render under a time limit, a deadline (the plan's share of the time,
+    // or kExplicitShootShare of it for a count set by hand: the time limit
+    // is kept whatever the count), and its progress.
+    CacheControl cache_control(int i) const {
+        constexpr double kExplicitShootShare = 0.5;
+        CacheControl c;
+        c.interrupt = control_.interrupt;
+        if (plan_) c.light_weights = plan_->light_weights;
+        const double limit = control_.time_limit_seconds;
+        if (limit > 0.0 && !progressive()) {
+            const double share =
+                plan_ && plan_->shoot_share > 0.0 ? plan_->shoot_share : kExplicitShootShare;
+            c.shoot_deadline = start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                            std::chrono::duration<double>(share * limit));
+        }
+        if (i == 1 && control_.shoot_progress) {
+            const auto deadline = c.shoot_deadline;
+            const auto start = start_;
+            const auto report = control_.shoot_progress;
+            c.shoot_progress = [deadline, start, report, limit](uint64_t done, uint64_t planned,
+                                                                double) {
+                const auto now = std::chrono::steady_clock::now();
+                const double elapsed = std::chrono::duration<double>(now - start).count();
+                double frac = planned > 0 ? static_cast<double>(done) / planned : 1.0;
+                if (deadline) {
+                    const double span = std::chrono::duration<double>(*deadline - start).count();
+                    frac = std::max(frac, span > 0.0 ? elapsed / span : 1.0);
+                }
+                (void)limit;
+                report(done, planned, elapsed, std::min(frac, 1.0));
+            };
+        }
+        return c;
     }
 
     // Progressive photon mapping's fixed radii, from the first round's
@@ -201,6 +249,8 @@ private:
     const PassConfig& config_;
     const uint64_t seed_;
     const RenderControl& control_;
+    const RenderPlan* plan_;  // null: nothing planned
+    std::chrono::steady_clock::time_point start_;
     std::optional<CausticCaches> caches_;
     std::optional<GatheringPass> gather_;  // reads caches_ and pixel_radius_
     ProgressiveRadii radii_;
@@ -215,10 +265,10 @@ Film film_for(const Camera& camera, const PassConfig& config) {
 }
 
 RenderResult render_once(const Scene& scene, const PassConfig& config, uint64_t seed,
-                         const RenderControl& control) {
+                         const RenderControl& control, const RenderPlan* plan) {
     RenderResult r(film_for(scene.camera, config));
     r.seeds = {seed};
-    RoundRenderer rounds(r, scene, config, seed, control);
+    RoundRenderer rounds(r, scene, config, seed, control, plan);
     const ScheduleResult done =
         run_schedule(schedule_of(config, control.time_limit_seconds > 0.0), rounds.work(), control);
     RenderCounters gathered;
@@ -273,13 +323,13 @@ NoiseEstimate halves_noise(const Film& a, const Film& b, bool cut_short) {
 }
 
 RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_t seed,
-                           const RenderControl& control) {
+                           const RenderControl& control, const RenderPlan* plan) {
     PassConfig half = config;
     half.gather.spp = (config.gather.spp + 1) / 2;
     half.caustic.iterations = (config.caustic.iterations + 1) / 2;
     RenderControl half_control = control;
     half_control.time_limit_seconds = control.time_limit_seconds / 2.0;
-    RenderResult a = render_once(scene, half, seed, half_control);
+    RenderResult a = render_once(scene, half, seed, half_control, plan);
     if (interrupted(control)) {
         // No second half: the result is the first half alone, without a
         // noise estimate.
@@ -289,7 +339,7 @@ RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_
         }
         return a;
     }
-    RenderResult b = render_once(scene, half, seed + 1, half_control);
+    RenderResult b = render_once(scene, half, seed + 1, half_control, plan);
     if (b.interrupted && b.gather.samples == 0) {
         // Interrupted before the second half took a sample.
         a.interrupted = true;
@@ -367,10 +417,52 @@ uint64_t render_buffer_bytes(int width, int height, const PassConfig& config) {
     return pixels * per_pixel;
 }
 
+namespace {
+
+// The pilot and the plan of a render whose configuration leaves keys
+// "auto"; each row said through control.plan_line.
+RenderPlan plan_render(const Scene& scene, const PassConfig& config, uint64_t seed,
+                       const RenderControl& control, const PlanFreedom& free) {
+    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, seed);
+    PlanInputs in;
+    in.time_limit_seconds = control.time_limit_seconds;
+    in.threads_inverse = 1.0 / std::max(1, tbb::this_task_arena::max_concurrency());
+    in.free = free;
+    RenderPlan plan = make_plan(scene, config, pilot, in);
+    plan.pilot_seconds = pilot.seconds;
+    if (control.plan_line) {
+        for (const PlanRow& row : plan.rows) {
+            control.plan_line(row.subject + ": " + row.choice + " (" + row.reason + ")");
+        }
+    }
+    return plan;
+}
+
+}  // namespace
+
 RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
                           const RenderControl& control) {
-    return config.output.noise_estimate ? render_halves(scene, config, seed, control)
-                                        : render_once(scene, config, seed, control);
+    const auto start = std::chrono::steady_clock::now();
+    const PlanFreedom free = plan_freedom(config);
+    std::optional<RenderPlan> plan;
+    PassConfig rendered = config;
+    RenderControl rest = control;
+    if (free.any()) {
+        plan = plan_render(scene, config, seed, control, free);
+        rendered = plan->apply(config, free);
+        if (control.time_limit_seconds > 0.0) {
+            // The pilot's time is the budget's too.
+            const double spent =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            rest.time_limit_seconds = std::max(1e-3, control.time_limit_seconds - spent);
+        }
+    }
+    const RenderPlan* p = plan ? &*plan : nullptr;
+    RenderResult r = rendered.output.noise_estimate ? render_halves(scene, rendered, seed, rest, p)
+                                                    : render_once(scene, rendered, seed, rest, p);
+    r.plan = std::move(plan);
+    r.config = rendered;
+    return r;
 }
 
 }  // namespace caustica

@@ -58,6 +58,7 @@
 #include "passes/film.h"
 #include "passes/gathering_pass.h"
 #include "passes/pass_config.h"
+#include "passes/render_plan.h"
 #include "passes/shooting_pass.h"
 
 namespace caustica {
@@ -97,11 +98,15 @@ struct RenderResult : RenderCounters {
     bool interrupted = false;
     std::string interrupted_during;  // "the shooting pass", "the gathering pass", ...
     std::vector<uint64_t> seeds;     // of the renders whose samples the film holds
+    std::optional<RenderPlan> plan;  // when the planner decided a key ("auto")
+    PassConfig config;               // the configuration rendered, the plan's choices laid in
 };
 
-// Renders `scene`. `control` gives the time limit (covering every pass),
-// the interrupt flag and the progress callback (called after every sample
-// pass, or every iteration when progressive).
+// Renders `scene`. `control` gives the time limit (covering every pass, the
+// pilot included), the interrupt flag and the progress callbacks. When a key
+// of `config` is "auto", a pilot runs first and the planner decides it
+// (passes/render_plan.h); the result holds the plan and the configuration
+// rendered.
 RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
                           const RenderControl& control);
 

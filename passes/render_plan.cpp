@@ -147,9 +147,10 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
         // The shooting pass runs to its deadline; the count is its ceiling,
         // twice what the pilot's rate (measured on small batches, so low)
         // would trace in that time.
-        plan.shoot_seconds = kShootShare * in.time_limit_seconds;
-        n = std::max(double(kMinPhotons), 2.0 * plan.shoot_seconds * pilot.paths_per_second);
-        reason = "as many as " + fmt(plan.shoot_seconds, 3) + " s trace (" +
+        plan.shoot_share = kShootShare;
+        const double seconds = kShootShare * in.time_limit_seconds;
+        n = std::max(double(kMinPhotons), 2.0 * seconds * pilot.paths_per_second);
+        reason = "as many as " + fmt(seconds, 3) + " s trace (" +
                  fmt(100.0 * kShootShare, 2) + " % of the time limit; the radius wanted needs " +
                  fmt(wanted / 1e6, 3) + " M)";
     } else if (pilot.paths_per_second > 0.0 && pilot.sample_seconds > 0.0) {
@@ -223,6 +224,14 @@ void add_receiver_rows(const Scene& scene, const ScenePilot& pilot, RenderPlan& 
 
 }  // namespace
 
+PlanFreedom plan_freedom(const PassConfig& config) {
+    PlanFreedom f;
+    f.estimator = config.caustic.estimator_auto;
+    f.photons = config.shoot.photons_auto;
+    f.texels_per_unit = config.illummap.texels_per_unit_auto;
+    return f;
+}
+
 RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                      const PlanInputs& in) {
     RenderPlan plan;
@@ -273,6 +282,10 @@ PassConfig RenderPlan::apply(const PassConfig& config, const PlanFreedom& free) 
     if (free.estimator) c.caustic.estimator = estimator;
     if (free.photons && shoot) c.shoot.photons = photons;
     if (free.texels_per_unit && texels_per_unit > 0.0f) c.illummap.texels_per_unit = texels_per_unit;
+    // The values are decided: the configuration rendered says which.
+    c.caustic.estimator_auto = false;
+    c.shoot.photons_auto = false;
+    c.illummap.texels_per_unit_auto = false;
     return c;
 }
 

@@ -24,7 +24,12 @@ struct PlanFreedom {
     bool estimator = true;
     bool photons = true;
     bool texels_per_unit = true;
+
+    bool any() const { return estimator || photons || texels_per_unit; }
 };
+
+// The keys of `config` left "auto".
+PlanFreedom plan_freedom(const PassConfig& config);
 
 struct PlanRow {
     std::string subject;  // "shooting", "estimator", "light 0", "receiver floor", ...
@@ -36,10 +41,13 @@ struct RenderPlan {
     bool shoot = false;  // false: no shooting pass, the path tracer finds every caustic
     CausticEstimator estimator = CausticEstimator::PathTraced;
     uint64_t photons = 0;              // photon paths (per iteration when progressive)
-    double shoot_seconds = 0.0;        // > 0: the shooting pass's deadline, from the start
+    // > 0: under a time limit T, the shooting pass stops at shoot_share T
+    // from the render's start (photons is then only its ceiling).
+    double shoot_share = 0.0;
     float texels_per_unit = 0.0f;      // illumination maps
     std::vector<float> light_weights;  // emission by light: the pilot's caustic flux
     std::vector<PlanRow> rows;
+    double pilot_seconds = 0.0;  // the pilot the plan was made from
 
     // The configuration with the plan's choices laid over the free keys.
     PassConfig apply(const PassConfig& config, const PlanFreedom& free) const;

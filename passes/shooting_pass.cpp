@@ -161,28 +161,32 @@ ShootingPass::Chunk ShootingPass::shoot_chunk(uint64_t first, uint64_t end) cons
     return chunk;
 }
 
-PhotonList ShootingPass::store(std::vector<Chunk>& chunks, uint64_t paths_emitted,
-                               ShootStats* stats) {
-    PhotonList list;
+void ShootingPass::append(std::vector<Chunk>& chunks, size_t begin, size_t end, PhotonList& list,
+                          ShootStats& stats) {
+    for (size_t c = begin; c < end; ++c) {
+        const std::vector<Photon>& ph = chunks[c].photons;
+        list.photons.insert(list.photons.end(), ph.begin(), ph.end());
+        std::vector<Photon>().swap(chunks[c].photons);
+        stats.photons_stored += chunks[c].counters.photons_stored;
+        stats.paths_specular += chunks[c].counters.paths_specular;
+        stats.rays += chunks[c].counters.rays;
+    }
+}
+
+void ShootingPass::normalise(PhotonList& list, uint64_t paths_emitted) {
     list.paths_emitted = paths_emitted;
     const float inv_paths = static_cast<float>(1.0 / static_cast<double>(paths_emitted));
-    size_t total = 0;
-    for (const Chunk& c : chunks) total += c.photons.size();
-    list.photons.reserve(total);
-    for (Chunk& c : chunks) {
-        for (Photon& p : c.photons) {
-            p.power = p.power * inv_paths;
-            // An underflow to zero carries nothing.
-            if (!p.power.is_black()) list.photons.push_back(p);
-        }
-        std::vector<Photon>().swap(c.photons);
-        if (stats) {
-            stats->photons_stored += c.counters.photons_stored;
-            stats->paths_specular += c.counters.paths_specular;
-            stats->rays += c.counters.rays;
-        }
-    }
-    return list;
+    std::atomic<bool> underflow{false};
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, list.photons.size(), 1 << 16),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                          for (size_t i = r.begin(); i < r.end(); ++i) {
+                              Photon& p = list.photons[i];
+                              p.power = p.power * inv_paths;
+                              if (p.power.is_black()) underflow.store(true, std::memory_order_relaxed);
+                          }
+                      });
+    // An underflow to zero carries nothing.
+    if (underflow) std::erase_if(list.photons, [](const Photon& p) { return p.power.is_black(); });
 }
 
 PhotonList ShootingPass::run(ShootStats* stats, const std::atomic<bool>* interrupt) const {
@@ -227,6 +231,18 @@ PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) con
                                   }
                               });
             throw_if_interrupted(control.interrupt, kPhase);
+            if (begin == 0) {
+                // Room for what the whole pass would store at the first
+                // batch's rate (address space only, until written), so
+                // that the list does not grow by copies.
+                size_t first = 0;
+                for (size_t c = begin; c < end; ++c) first += chunks[c].photons.size();
+                const double per_chunk_stored = static_cast<double>(first) / (end - begin);
+                list.photons.reserve(static_cast<size_t>(1.05 * per_chunk_stored * chunk_count) + 4096);
+            }
+            // Appended batch by batch, so that the copy is timed with the
+            // batch it belongs to and the deadline accounts for it.
+            append(chunks, begin, end, list, local);
             const double took = std::chrono::duration<double>(Clock::now() - batch_start).count();
             done = end;
             if (control.progress) {
@@ -251,8 +267,7 @@ PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) con
             }
         }
         const uint64_t emitted = std::min<uint64_t>(n, done * kChunkSize);
-        chunks.resize(done);
-        list = store(chunks, emitted, &local);
+        normalise(list, emitted);
         local.paths_emitted = emitted;
     }
     local.seconds = since_start();

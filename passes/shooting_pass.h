@@ -148,9 +148,12 @@ class ShootingPass {
     void trace(const EmittedPhoton& emitted, PixelSampler& sampler, std::vector<Photon>& out,
                PathCounters& counters) const;
     Chunk shoot_chunk(uint64_t first, uint64_t end) const;
-    // Phase "store": the chunks' photons concatenated in chunk order.
-    // Their powers are divided by the paths emitted here.
-    static PhotonList store(std::vector<Chunk>& chunks, uint64_t paths_emitted, ShootStats* stats);
+    // Phase "store": chunks [begin, end) appended to the list in chunk
+    // order (and freed), their counters added to `stats`; once every chunk
+    // is in, the powers are divided by the paths emitted (normalise).
+    static void append(std::vector<Chunk>& chunks, size_t begin, size_t end, PhotonList& list,
+                       ShootStats& stats);
+    static void normalise(PhotonList& list, uint64_t paths_emitted);
 
     const Scene& scene_;
     ShootingConfig config_;

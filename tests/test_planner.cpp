@@ -152,8 +152,8 @@ TEST(Planner, TheTimeLimitSetsTheShootingDeadline) {
     const RenderPlan plan =
         plan_for(std::string(kCamera) + kFloor + kGlassBall + kLightAbove, 8.0);
     ASSERT_TRUE(plan.shoot);
-    EXPECT_GT(plan.shoot_seconds, 0.0);
-    EXPECT_LT(plan.shoot_seconds, 8.0);
+    EXPECT_GT(plan.shoot_share, 0.0);
+    EXPECT_LT(plan.shoot_share, 1.0);
 }
 
 TEST(Planner, ThePilotIsDeterministic) {
