@@ -235,10 +235,21 @@ PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) con
                 // Room for what the whole pass would store at the first
                 // batch's rate (address space only, until written), so
                 // that the list does not grow by copies.
+                // Under a deadline, only what fits before it at that rate.
                 size_t first = 0;
                 for (size_t c = begin; c < end; ++c) first += chunks[c].photons.size();
                 const double per_chunk_stored = static_cast<double>(first) / (end - begin);
-                list.photons.reserve(static_cast<size_t>(1.05 * per_chunk_stored * chunk_count) + 4096);
+                double expected_chunks = static_cast<double>(chunk_count);
+                if (control.deadline) {
+                    const double took_first =
+                        std::chrono::duration<double>(Clock::now() - batch_start).count();
+                    const double left =
+                        std::chrono::duration<double>(*control.deadline - Clock::now()).count();
+                    const double fit = (end - begin) * std::max(left, 0.0) / std::max(took_first, 1e-9);
+                    expected_chunks = std::min(expected_chunks, (end - begin) + fit);
+                }
+                list.photons.reserve(static_cast<size_t>(1.05 * per_chunk_stored * expected_chunks) +
+                                     4096);
             }
             // Appended batch by batch, so that the copy is timed with the
             // batch it belongs to and the deadline accounts for it.

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <string>
 
 #include "passes/render_plan.h"
@@ -212,6 +213,44 @@ TEST(ShootingDeadline, ReportsProgressBetweenBatches) {
     EXPECT_GE(calls, 1);
     EXPECT_EQ(last, shoot.photons);
     EXPECT_EQ(stats.paths_emitted, shoot.photons);
+}
+
+// The time limit covers a hand-set photon count that would take minutes:
+// the shooting pass stops at its deadline and the render, files written,
+// ends near the limit. (A timing, with a tolerance far above the contract's
+// 3 % + 0.5 s, so that a loaded machine does not fail it.)
+TEST(TimeLimit, CoversAShootingPassThatWouldTakeMinutes) {
+    testing::TempDir dir;
+    const std::string scene =
+        dir.write("glass/scene.toml", std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    dir.write("glass/passes.toml", "[shoot]\nphotons = 200_000_000\n[caustic]\nestimator = \"photonmap\"\n");
+    const auto start = std::chrono::steady_clock::now();
+    const testing::RunResult r =
+        testing::run_caustica("render " + scene + " --time-limit 2 --out " + dir.file("out"));
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_NE(r.output.find("the time limit stopped the shooting pass"), std::string::npos)
+        << r.output;
+    EXPECT_LT(wall, 2.0 * 1.5 + 1.0) << r.output;
+}
+
+// "auto" keys: the render runs the pilot, logs the plan and records it in
+// stats.json, and the configuration recorded is the one rendered.
+TEST(TimeLimit, AutoKeysArePlannedAndRecorded) {
+    testing::TempDir dir;
+    const std::string scene =
+        dir.write("glass/scene.toml", std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    dir.write("glass/passes.toml",
+              "[shoot]\nphotons = \"auto\"\n[caustic]\nestimator = \"auto\"\n"
+              "[illummap]\ntexels_per_unit = \"auto\"\n[gather]\nspp = 2\n");
+    const testing::RunResult r = testing::run_caustica("render " + scene + " --out " + dir.file("out"));
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_NE(r.output.find("plan: estimator: illummap"), std::string::npos) << r.output;
+    const std::string stats = testing::read_text(dir.file("out/glass.stats.json"));
+    EXPECT_NE(stats.find("\"plan\""), std::string::npos);
+    EXPECT_NE(stats.find("\"estimator\": \"illummap\""), std::string::npos) << stats;
+    EXPECT_EQ(stats.find("\"auto\""), std::string::npos) << "the rendered configuration has values";
 }
 
 }  // namespace
