@@ -8,5 +8,5 @@ bash scripts/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DCAUSTICA_WERROR=ON >/dev/null
 cmake --build build -j"$(nproc)" --target caustica
 scene="${CAUSTICA_DEFAULT_SCENE:-scenes/crystal-spot/scene.toml}"
-build/bin/caustica render "$scene" --out out
+build/bin/caustica render "$scene" --out out --time-limit 60
 echo "caustica: rendered $scene into $top/out/"
