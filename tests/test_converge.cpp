@@ -117,8 +117,13 @@ TEST_F(Converge, WritesARowPerRenderAndTheCharts) {
         EXPECT_EQ(rows[i][18], "") << "a reference without halves: its noise is not known";
         EXPECT_EQ(rows[i][19], "");
     }
-    // Longer budgets take more samples.
-    EXPECT_GT(std::stoi(rows[3][3]), std::stoi(rows[1][3]));
+    // Each row records the budget it was given, and a longer budget never
+    // takes fewer samples. (How many more depends on the machine's load at
+    // the time: a timing, which belongs in the benchmarks, not here.)
+    for (size_t i = 1; i < rows.size(); ++i) {
+        EXPECT_EQ(std::stod(rows[i][1]), ((i - 1) % 4) < 2 ? 0.3 : 0.6) << "requested_seconds";
+    }
+    EXPECT_GE(std::stoi(rows[3][3]), std::stoi(rows[1][3]));
     for (const char* png : {"conv/convergence.png", "conv/convergence_caustic.png"}) {
         const LayeredImage chart = read_image(dir_.file(png));
         EXPECT_GT(chart.width, 300) << png;
