@@ -70,7 +70,17 @@
 // lookup is one hash probe for meshes, then four texel reads. Building
 // splats each photon over its footprint twice (normalisation, deposit), so
 // in adaptive mode it costs about 2 k texel visits per texel of lit
-// surface. The build is serial and deterministic.
+// surface (IllumMapStats::texel_visits; `caustica bench illummap`).
+//
+// The build is parallel and deterministic: the same maps bit for bit for
+// any thread count. Adaptive radii and normalisations are computed photon
+// by photon in parallel blocks; the deposit on an analytic side runs in
+// bands of 32 texel rows, one task per band, each taking the photons whose
+// footprints reach its rows in list order, so that every texel sums its
+// terms in the order a serial build would; totals are summed per band,
+// then over bands in order. Mesh sides are splatted serially (their
+// footprints walk the face graph). The texel array comes from zero pages
+// (mapping/zeroed_allocator.h), first touched by the deposit's tasks.
 //
 // Parameters ([illummap] in passes.toml):
 //
@@ -99,6 +109,7 @@
 #include "core/scene.h"
 #include "mapping/kernels.h"
 #include "mapping/photons.h"
+#include "mapping/zeroed_allocator.h"
 
 namespace caustica {
 
@@ -110,6 +121,7 @@ struct IllumMapConfig {
     static constexpr int64_t kMaxAdaptiveK = 65536;
 
     float texels_per_unit = 256.0f;   // texels per scene unit of length
+    bool texels_per_unit_auto = false;  // "auto": the planner chooses (passes/render_plan.h)
     uint32_t max_texels = 4'000'000;  // per surface side
     float splat_radius = 0.0f;        // world-space kernel radius, scene units; 0 = adaptive
     int adaptive_k = 32;              // photons per adaptive footprint
@@ -140,6 +152,17 @@ struct IllumMapStats {
     uint64_t photons_dropped = 0;  // invalid records (shape, face, power or position)
     size_t memory_bytes = 0;
     double build_seconds = 0.0;
+    // Footprint texels the normalisation visited (the deposit visits as many).
+    uint64_t texel_visits = 0;
+    // Wall time of the build's phases, in seconds (they sum to about build_seconds).
+    struct Phases {
+        double group = 0.0;      // photons checked and grouped by surface side
+        double radius = 0.0;     // adaptive radii: density pyramids and their queries
+        double charts = 0.0;     // charts, their lattices, footprint reach, texel allocation
+        double normalise = 0.0;  // each footprint's kernel mass
+        double deposit = 0.0;    // each footprint's deposit
+        double finish = 0.0;     // per-surface totals, lookup tables
+    } phases;
 };
 
 class IlluminationMaps {
@@ -218,7 +241,7 @@ private:
     std::vector<Chart> charts_;
     std::vector<FaceSlot> slots_;
     std::vector<uint32_t> rows_;
-    std::vector<Color> texels_;
+    std::vector<Color, ZeroedAllocator<Color>> texels_;  // only grows (zeroed_allocator.h)
     IllumMapStats stats_;
 };
 

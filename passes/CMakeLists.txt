@@ -5,7 +5,9 @@ add_library(caustica_passes STATIC
   gathering_pass.cpp
   pass_config.cpp
   render_job.cpp
+  render_plan.cpp
   render_schedule.cpp
+  scene_pilot.cpp
   shooting_pass.cpp
 )
 target_include_directories(caustica_passes PUBLIC ${PROJECT_SOURCE_DIR})

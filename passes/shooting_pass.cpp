@@ -41,12 +41,17 @@ constexpr uint64_t kShootStream = 0x73686f6f74ULL;  // "shoot": the photon strea
 }  // namespace
 
 ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uint64_t seed)
+    : ShootingPass(scene, config, seed, scene.light_selection) {}
+
+ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uint64_t seed,
+                           Distribution1D light_selection)
     : scene_(scene),
       config_(config),
       seed_(hash_values(seed, kShootStream)),
-      targets_(specular_bounding_spheres(scene)) {
+      targets_(specular_bounding_spheres(scene)),
+      light_selection_(std::move(light_selection)) {
     config_.validate();
-    inv_paths_ = static_cast<float>(1.0 / static_cast<double>(config_.photons));
+    CHECK(light_selection_.size() == scene.lights.size());
 }
 
 // Dimensions: light choice (1D, its remainder picks the point on an area
@@ -58,7 +63,7 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
     const Vec2 u_dir = sampler.get2d();
     const float u_cone = sampler.get1d();
     float pmf = 0.0f, uc = 0.0f;
-    const size_t index = scene_.light_selection.sample_discrete(u_light, &pmf, &uc);
+    const size_t index = light_selection_.sample_discrete(u_light, &pmf, &uc);
     if (!(pmf > 0.0f)) return std::nullopt;
     const Light& light = scene_.lights[index];
 
@@ -108,7 +113,8 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
 
         if (!is_specular(material)) {
             if (bounces == 0) return;  // direct light: not a caustic
-            const Color power = emitted.weight * beta * inv_paths_;
+            // Divided by the paths emitted in store(), once their count is known.
+            const Color power = emitted.weight * beta;
             if (!power.is_finite() || power.is_black()) return;
             out.push_back(Photon{si->sp.p, -ray.d, facing(ng, -ray.d), power, si->shape,
                                  si->primitive, si->sp.uv, static_cast<uint32_t>(bounces)});
@@ -155,47 +161,127 @@ ShootingPass::Chunk ShootingPass::shoot_chunk(uint64_t first, uint64_t end) cons
     return chunk;
 }
 
-PhotonList ShootingPass::store(std::vector<Chunk>& chunks, uint64_t paths_emitted,
-                               ShootStats* stats) {
-    PhotonList list;
-    list.paths_emitted = paths_emitted;
-    size_t total = 0;
-    for (const Chunk& c : chunks) total += c.photons.size();
-    list.photons.reserve(total);
-    for (Chunk& c : chunks) {
-        list.photons.insert(list.photons.end(), c.photons.begin(), c.photons.end());
-        std::vector<Photon>().swap(c.photons);
-        if (stats) {
-            stats->photons_stored += c.counters.photons_stored;
-            stats->paths_specular += c.counters.paths_specular;
-            stats->rays += c.counters.rays;
-        }
+void ShootingPass::append(std::vector<Chunk>& chunks, size_t begin, size_t end, PhotonList& list,
+                          ShootStats& stats) {
+    for (size_t c = begin; c < end; ++c) {
+        const std::vector<Photon>& ph = chunks[c].photons;
+        list.photons.insert(list.photons.end(), ph.begin(), ph.end());
+        std::vector<Photon>().swap(chunks[c].photons);
+        stats.photons_stored += chunks[c].counters.photons_stored;
+        stats.paths_specular += chunks[c].counters.paths_specular;
+        stats.rays += chunks[c].counters.rays;
     }
-    return list;
+}
+
+void ShootingPass::normalise(PhotonList& list, uint64_t paths_emitted) {
+    list.paths_emitted = paths_emitted;
+    const float inv_paths = static_cast<float>(1.0 / static_cast<double>(paths_emitted));
+    std::atomic<bool> underflow{false};
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, list.photons.size(), 1 << 16),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                          for (size_t i = r.begin(); i < r.end(); ++i) {
+                              Photon& p = list.photons[i];
+                              p.power = p.power * inv_paths;
+                              if (p.power.is_black()) underflow.store(true, std::memory_order_relaxed);
+                          }
+                      });
+    // An underflow to zero carries nothing.
+    if (underflow) std::erase_if(list.photons, [](const Photon& p) { return p.power.is_black(); });
 }
 
 PhotonList ShootingPass::run(ShootStats* stats, const std::atomic<bool>* interrupt) const {
-    const auto start = std::chrono::steady_clock::now();
+    ShootControl control;
+    control.interrupt = interrupt;
+    return run(stats, control);
+}
+
+// The paths are traced in batches of whole chunks, sized from the rate so
+// far to take about kBatchSeconds, so that a deadline, an interrupt and the
+// progress report are looked at a few times a second; chunks inside a
+// batch run in parallel. A batch never straddles the deadline unless it is
+// the first: the next batch starts only when, at the measured rate, it
+// ends before the deadline. Without a deadline the batches change nothing
+// but when the progress is reported.
+PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) const {
+    using Clock = std::chrono::steady_clock;
+    constexpr double kBatchSeconds = 0.25;
+    const auto start = Clock::now();
+    const auto since_start = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
     ShootStats local;
+    local.paths_planned = config_.photons;
     PhotonList list;
-    if (!targets_.empty() && !scene_.lights.empty() && scene_.light_selection.integral() > 0.0) {
+    if (!targets_.empty() && !scene_.lights.empty() && light_selection_.integral() > 0.0) {
         const uint64_t n = config_.photons;
-        std::vector<Chunk> chunks((n + kChunkSize - 1) / kChunkSize);
-        // A chunk takes milliseconds: the remaining ones are skipped soon
-        // after the flag is set, and the partial list is never used.
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks.size(), 1),
-                          [&](const tbb::blocked_range<size_t>& r) {
-                              for (size_t c = r.begin(); c < r.end(); ++c) {
-                                  if (interrupt_requested(interrupt)) return;
-                                  chunks[c] = shoot_chunk(c * kChunkSize,
-                                                          std::min(n, (c + 1) * kChunkSize));
-                              }
-                          });
-        throw_if_interrupted(interrupt, kPhase);
-        list = store(chunks, n, &local);
-        local.paths_emitted = n;
+        const size_t chunk_count = static_cast<size_t>((n + kChunkSize - 1) / kChunkSize);
+        std::vector<Chunk> chunks(chunk_count);
+        size_t done = 0;       // chunks traced: [0, done)
+        size_t batch = 4;      // chunks in the next batch
+        while (done < chunk_count) {
+            const size_t begin = done;
+            const size_t end = std::min(chunk_count, begin + batch);
+            const auto batch_start = Clock::now();
+            // A chunk takes milliseconds: the remaining ones are skipped
+            // soon after the flag is set, and the partial list is never used.
+            tbb::parallel_for(tbb::blocked_range<size_t>(begin, end, 1),
+                              [&](const tbb::blocked_range<size_t>& r) {
+                                  for (size_t c = r.begin(); c < r.end(); ++c) {
+                                      if (interrupt_requested(control.interrupt)) return;
+                                      chunks[c] = shoot_chunk(c * kChunkSize,
+                                                              std::min(n, (c + 1) * kChunkSize));
+                                  }
+                              });
+            throw_if_interrupted(control.interrupt, kPhase);
+            if (begin == 0) {
+                // Room for what the whole pass would store at the first
+                // batch's rate (address space only, until written), so
+                // that the list does not grow by copies.
+                // Under a deadline, only what fits before it at that rate.
+                size_t first = 0;
+                for (size_t c = begin; c < end; ++c) first += chunks[c].photons.size();
+                const double per_chunk_stored = static_cast<double>(first) / (end - begin);
+                double expected_chunks = static_cast<double>(chunk_count);
+                if (control.deadline) {
+                    const double took_first =
+                        std::chrono::duration<double>(Clock::now() - batch_start).count();
+                    const double left =
+                        std::chrono::duration<double>(*control.deadline - Clock::now()).count();
+                    const double fit = (end - begin) * std::max(left, 0.0) / std::max(took_first, 1e-9);
+                    expected_chunks = std::min(expected_chunks, (end - begin) + fit);
+                }
+                list.photons.reserve(static_cast<size_t>(1.05 * per_chunk_stored * expected_chunks) +
+                                     4096);
+            }
+            // Appended batch by batch, so that the copy is timed with the
+            // batch it belongs to and the deadline accounts for it.
+            append(chunks, begin, end, list, local);
+            const double took = std::chrono::duration<double>(Clock::now() - batch_start).count();
+            done = end;
+            if (control.progress) {
+                control.progress(std::min<uint64_t>(n, done * kChunkSize), n, since_start());
+            }
+            const double per_chunk = took / static_cast<double>(end - begin);
+            const double wanted = kBatchSeconds / std::max(per_chunk, 1e-9);
+            batch = static_cast<size_t>(std::clamp(wanted, 1.0, 65536.0));
+            if (control.deadline && done < chunk_count) {
+                const size_t next = std::min(chunk_count - done, batch);
+                const auto next_end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                         std::chrono::duration<double>(
+                                                             per_chunk * static_cast<double>(next)));
+                if (next_end > *control.deadline) {
+                    // Fewer chunks may still fit.
+                    const double left =
+                        std::chrono::duration<double>(*control.deadline - Clock::now()).count();
+                    const size_t fit = left > 0.0 ? static_cast<size_t>(left / per_chunk) : 0;
+                    if (fit == 0) break;
+                    batch = fit;
+                }
+            }
+        }
+        const uint64_t emitted = std::min<uint64_t>(n, done * kChunkSize);
+        normalise(list, emitted);
+        local.paths_emitted = emitted;
     }
-    local.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    local.seconds = since_start();
     if (stats) *stats = local;
     return list;
 }
