@@ -309,8 +309,8 @@ void add_render_command(CLI::App& app) {
                     "budget for the whole render, files written: the shooting pass stops at a\n"
                     "deadline (half the budget for a hand-set shoot.photons), then whole sample\n"
                     "passes until SECONDS are spent (overrides gather.spp; with\n"
-                    "caustic.progressive, iterations, overriding caustic.iterations); at most\n"
-                    "1e6 s (11.6 days): longer is taken for a typing mistake")
+                    "caustic.progressive, iterations, overriding caustic.iterations);\n"
+                    "at most 1e6 s (11.6 days): longer is taken for a typing mistake")
         ->check(cli::time_limit())->type_name("SECONDS");
     cmd->add_option("--scale", o->scale,
                     "multiply the scene's resolution by S, keeping its framing (e.g. 0.25 for a\n"
