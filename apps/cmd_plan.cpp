@@ -38,9 +38,10 @@ void run_plan(const PlanOptions& o) {
     in.threads_inverse = 1.0 / static_cast<double>(tbb::global_control::active_value(
                                    tbb::global_control::max_allowed_parallelism));
     const RenderPlan plan = make_plan(scene, config, pilot, in);
+    char limit[64] = "";
+    if (o.time_limit > 0.0) std::snprintf(limit, sizeof limit, ", %.4g s", o.time_limit);
     std::printf("plan for %s (%dx%d%s), pilot: %llu photon paths at %.3g M paths/s, %.3g s\n",
-                scene.name.c_str(), scene.camera.width, scene.camera.height,
-                o.time_limit > 0.0 ? (", " + std::to_string(o.time_limit) + " s").c_str() : "",
+                scene.name.c_str(), scene.camera.width, scene.camera.height, limit,
                 static_cast<unsigned long long>(pilot.paths), pilot.paths_per_second / 1e6,
                 pilot.seconds);
     std::fputs(plan.table().c_str(), stdout);

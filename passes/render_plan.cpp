@@ -27,7 +27,15 @@ std::string fmt(double v, int digits = 3) {
     return s.str();
 }
 
-std::string percent(double share) { return fmt(100.0 * share, 2) + " %"; }
+// "100 %", "8.5 %", "0.032 %": two significant digits, never an exponent
+// above 1 %.
+std::string percent(double share) {
+    const double p = 100.0 * share;
+    if (p < 1.0) return fmt(p, 2) + " %";
+    std::ostringstream s;
+    s << std::fixed << std::setprecision(p < 10.0 ? 1 : 0) << p << " %";
+    return s.str();
+}
 
 std::string shape_label(const Scene& scene, uint32_t shape) {
     const std::string& name = scene.shapes[shape].name;
@@ -177,7 +185,7 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
         reason += ", spread over " + std::to_string(config.caustic.iterations) + " iterations";
     }
     const uint64_t photons = static_cast<uint64_t>(n);
-    plan.rows.push_back({"photon paths", fmt(static_cast<double>(photons), 4), reason});
+    plan.rows.push_back({"photon paths", std::to_string(photons), reason});
     return photons;
 }
 
