@@ -180,6 +180,7 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
         n = cap;
         reason += "; capped by the photons' memory";
     }
+    n = std::min(n, double(ShootingConfig::kMaxPhotons));  // the shooting pass's own bound
     if (config.caustic.progressive) {
         n = std::max(4096.0, n / std::max(1, config.caustic.iterations));
         reason += ", spread over " + std::to_string(config.caustic.iterations) + " iterations";

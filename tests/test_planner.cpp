@@ -157,6 +157,20 @@ TEST(Planner, TheTimeLimitSetsTheShootingDeadline) {
     EXPECT_LT(plan.shoot_share, 1.0);
 }
 
+// A time limit of days plans no more photon paths than the shooting pass
+// takes (its configuration would be refused).
+TEST(Planner, AHugeTimeLimitPlansAValidPhotonCount) {
+    const Scene scene = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    PassConfig config;
+    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
+    PlanInputs in;
+    in.time_limit_seconds = 1e6;
+    const RenderPlan plan = make_plan(scene, config, pilot, in);
+    ASSERT_TRUE(plan.shoot);
+    EXPECT_LE(plan.photons, ShootingConfig::kMaxPhotons);
+    EXPECT_NO_THROW(plan.apply(config, in.free).shoot.validate());
+}
+
 TEST(Planner, ThePilotIsDeterministic) {
     const Scene scene = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
     PassConfig config;
