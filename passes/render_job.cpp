@@ -211,8 +211,7 @@ private:
             const auto deadline = c.shoot_deadline;
             const auto start = start_;
             const auto report = control_.shoot_progress;
-            c.shoot_progress = [deadline, start, report, limit](uint64_t done, uint64_t planned,
-                                                                double) {
+            c.shoot_progress = [deadline, start, report](uint64_t done, uint64_t planned, double) {
                 const auto now = std::chrono::steady_clock::now();
                 const double elapsed = std::chrono::duration<double>(now - start).count();
                 double frac = planned > 0 ? static_cast<double>(done) / planned : 1.0;
@@ -220,7 +219,6 @@ private:
                     const double span = std::chrono::duration<double>(*deadline - start).count();
                     frac = std::max(frac, span > 0.0 ? elapsed / span : 1.0);
                 }
-                (void)limit;
                 report(done, planned, elapsed, std::min(frac, 1.0));
             };
         }

@@ -71,7 +71,7 @@ struct Decision {
     std::string reason;
 };
 
-Decision decide_shooting(const Scene& scene, const ScenePilot& pilot, RenderPlan& plan) {
+Decision decide_shooting(const Scene& scene, const ScenePilot& pilot) {
     if (!pilot.has_specular) return {false, "no specular shape in the scene"};
     const double flux = pilot.caustic_flux(), power = pilot.light_power();
     if (!(flux > 0.0)) {
@@ -87,20 +87,18 @@ Decision decide_shooting(const Scene& scene, const ScenePilot& pilot, RenderPlan
         return {false, "the caustic carries " + percent(share) + " of the lights' power (below " +
                            percent(kNegligibleShare) + "): the path tracer's own estimate suffices"};
     }
-    (void)plan;
     return {true, "the caustic carries " + percent(share) + " of the lights' power" +
                       (delta_caustic ? ", some of it from point-like lights the path tracer cannot hit"
                                      : "")};
 }
 
-void plan_lights(const Scene& scene, const ScenePilot& pilot, RenderPlan& plan) {
+void plan_lights(const ScenePilot& pilot, RenderPlan& plan) {
     const double flux = pilot.caustic_flux();
     plan.light_weights.assign(pilot.lights.size(), 0.0f);
     for (size_t l = 0; l < pilot.lights.size(); ++l) {
         const LightPilot& lp = pilot.lights[l];
         plan.light_weights[l] = static_cast<float>(lp.caustic_flux);
         const std::string subject = "light " + std::to_string(l);
-        (void)scene;
         if (lp.caustic_flux > 0.0) {
             plan.rows.push_back({subject, percent(lp.caustic_flux / flux) + " of the photons",
                                  "its share of the caustic flux (" + std::to_string(lp.photons) +
@@ -247,7 +245,7 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
     plan.estimator = config.caustic.estimator;
     plan.photons = config.shoot.photons;
     plan.texels_per_unit = config.illummap.texels_per_unit;
-    const Decision shooting = decide_shooting(scene, pilot, plan);
+    const Decision shooting = decide_shooting(scene, pilot);
     plan.shoot = shooting.shoot;
     plan.rows.push_back({"shooting pass", shooting.shoot ? "yes" : "no", shooting.reason});
     if (!plan.shoot) {
@@ -256,7 +254,7 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
                              in.free.estimator ? "nothing to look up" : "set in the configuration"});
         return plan;
     }
-    plan_lights(scene, pilot, plan);
+    plan_lights(pilot, plan);
     add_receiver_rows(scene, pilot, plan);
     const std::vector<const ReceiverPilot*> main = main_receivers(pilot);
     if (in.free.estimator) {
