@@ -199,7 +199,8 @@ private:
         constexpr double kExplicitShootShare = 0.5;
         CacheControl c;
         c.interrupt = control_.interrupt;
-        if (plan_) c.light_weights = plan_->light_weights;
+        // The lights by caustic flux go with the photon count the plan chose.
+        if (plan_ && plan_->decided.photons) c.light_weights = plan_->light_weights;
         const double limit = control_.time_limit_seconds;
         if (limit > 0.0 && !progressive()) {
             const double share =

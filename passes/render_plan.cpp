@@ -242,6 +242,7 @@ PlanFreedom plan_freedom(const PassConfig& config) {
 RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                      const PlanInputs& in) {
     RenderPlan plan;
+    plan.decided = in.free;
     plan.estimator = config.caustic.estimator;
     plan.photons = config.shoot.photons;
     plan.texels_per_unit = config.illummap.texels_per_unit;
@@ -254,7 +255,11 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
                              in.free.estimator ? "nothing to look up" : "set in the configuration"});
         return plan;
     }
-    plan_lights(pilot, plan);
+    if (in.free.photons) {
+        plan_lights(pilot, plan);
+    } else {
+        plan.rows.push_back({"lights", "by power", "shoot.photons is set in the configuration"});
+    }
     add_receiver_rows(scene, pilot, plan);
     const std::vector<const ReceiverPilot*> main = main_receivers(pilot);
     if (in.free.estimator) {

@@ -46,6 +46,7 @@ struct RenderPlan {
     double shoot_share = 0.0;
     float texels_per_unit = 0.0f;      // illumination maps
     std::vector<float> light_weights;  // emission by light: the pilot's caustic flux
+    PlanFreedom decided;               // the keys it decided (light_weights go with photons)
     std::vector<PlanRow> rows;
     double pilot_seconds = 0.0;  // the pilot the plan was made from
 

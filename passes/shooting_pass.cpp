@@ -195,93 +195,100 @@ PhotonList ShootingPass::run(ShootStats* stats, const std::atomic<bool>* interru
     return run(stats, control);
 }
 
-// The paths are traced in batches of whole chunks, sized from the rate so
-// far to take about kBatchSeconds, so that a deadline, an interrupt and the
-// progress report are looked at a few times a second; chunks inside a
-// batch run in parallel. A batch never straddles the deadline unless it is
-// the first: the next batch starts only when, at the measured rate, it
-// ends before the deadline. Without a deadline the batches change nothing
-// but when the progress is reported.
-PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) const {
-    using Clock = std::chrono::steady_clock;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_between(Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double>(b - a).count();
+}
+
+// The chunks of the next batch: about kBatchSeconds at `per_chunk` seconds
+// a chunk, and under a deadline only as many as end before it (0: stop).
+size_t next_batch(double per_chunk, size_t chunks_left, const ShootControl& control) {
     constexpr double kBatchSeconds = 0.25;
+    per_chunk = std::max(per_chunk, 1e-9);
+    size_t batch = static_cast<size_t>(std::clamp(kBatchSeconds / per_chunk, 1.0, 65536.0));
+    batch = std::min(batch, chunks_left);
+    if (control.deadline) {
+        const double left = seconds_between(Clock::now(), *control.deadline);
+        const double fit = left > 0.0 ? std::floor(left / per_chunk) : 0.0;
+        batch = std::min(batch, static_cast<size_t>(std::min(fit, 65536.0)));
+    }
+    return batch;
+}
+
+}  // namespace
+
+void ShootingPass::trace_batch(std::vector<Chunk>& chunks, size_t begin, size_t end,
+                               const ShootControl& control) const {
+    const uint64_t n = config_.photons;
+    // A chunk takes milliseconds: the remaining ones are skipped soon after
+    // the flag is set, and the partial list is never used.
+    tbb::parallel_for(tbb::blocked_range<size_t>(begin, end, 1),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                          for (size_t c = r.begin(); c < r.end(); ++c) {
+                              if (interrupt_requested(control.interrupt)) return;
+                              chunks[c] = shoot_chunk(c * kChunkSize, std::min(n, (c + 1) * kChunkSize));
+                          }
+                      });
+    throw_if_interrupted(control.interrupt, kPhase);
+}
+
+// Room for what the whole pass would store at the first batch's rate
+// (address space only, until written), so that the list does not grow by
+// copies; under a deadline, only for what fits before it at that rate.
+void ShootingPass::reserve(PhotonList& list, const std::vector<Chunk>& chunks, size_t first_batch,
+                           double first_seconds, const ShootControl& control) {
+    size_t stored = 0;
+    for (size_t c = 0; c < first_batch; ++c) stored += chunks[c].photons.size();
+    const double per_chunk_stored = static_cast<double>(stored) / static_cast<double>(first_batch);
+    double expected_chunks = static_cast<double>(chunks.size());
+    if (control.deadline) {
+        const double left = std::max(0.0, seconds_between(Clock::now(), *control.deadline));
+        expected_chunks = std::min(expected_chunks,
+                                   first_batch * (1.0 + left / std::max(first_seconds, 1e-9)));
+    }
+    list.photons.reserve(static_cast<size_t>(1.05 * per_chunk_stored * expected_chunks) + 4096);
+}
+
+// The paths are traced in batches of whole chunks, sized from the rate so
+// far to take about a quarter of a second, so that a deadline, an interrupt
+// and the progress report are looked at a few times a second; chunks inside
+// a batch run in parallel. A batch never straddles the deadline unless it
+// is the first: the next batch starts only when, at the measured rate, it
+// ends before the deadline. Each batch's photons are appended to the list
+// right after it, so that the copy is timed with the batch it belongs to
+// and the deadline accounts for it. Without a deadline the batches change
+// nothing but when the progress is reported.
+PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) const {
     const auto start = Clock::now();
-    const auto since_start = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
     ShootStats local;
     local.paths_planned = config_.photons;
     PhotonList list;
     if (!targets_.empty() && !scene_.lights.empty() && light_selection_.integral() > 0.0) {
         const uint64_t n = config_.photons;
-        const size_t chunk_count = static_cast<size_t>((n + kChunkSize - 1) / kChunkSize);
-        std::vector<Chunk> chunks(chunk_count);
-        size_t done = 0;       // chunks traced: [0, done)
-        size_t batch = 4;      // chunks in the next batch
-        while (done < chunk_count) {
-            const size_t begin = done;
-            const size_t end = std::min(chunk_count, begin + batch);
+        std::vector<Chunk> chunks(static_cast<size_t>((n + kChunkSize - 1) / kChunkSize));
+        size_t done = 0;   // chunks traced: [0, done)
+        size_t batch = std::min<size_t>(4, chunks.size());  // the first, whatever the deadline
+        while (batch > 0) {
             const auto batch_start = Clock::now();
-            // A chunk takes milliseconds: the remaining ones are skipped
-            // soon after the flag is set, and the partial list is never used.
-            tbb::parallel_for(tbb::blocked_range<size_t>(begin, end, 1),
-                              [&](const tbb::blocked_range<size_t>& r) {
-                                  for (size_t c = r.begin(); c < r.end(); ++c) {
-                                      if (interrupt_requested(control.interrupt)) return;
-                                      chunks[c] = shoot_chunk(c * kChunkSize,
-                                                              std::min(n, (c + 1) * kChunkSize));
-                                  }
-                              });
-            throw_if_interrupted(control.interrupt, kPhase);
-            if (begin == 0) {
-                // Room for what the whole pass would store at the first
-                // batch's rate (address space only, until written), so
-                // that the list does not grow by copies.
-                // Under a deadline, only what fits before it at that rate.
-                size_t first = 0;
-                for (size_t c = begin; c < end; ++c) first += chunks[c].photons.size();
-                const double per_chunk_stored = static_cast<double>(first) / (end - begin);
-                double expected_chunks = static_cast<double>(chunk_count);
-                if (control.deadline) {
-                    const double took_first =
-                        std::chrono::duration<double>(Clock::now() - batch_start).count();
-                    const double left =
-                        std::chrono::duration<double>(*control.deadline - Clock::now()).count();
-                    const double fit = (end - begin) * std::max(left, 0.0) / std::max(took_first, 1e-9);
-                    expected_chunks = std::min(expected_chunks, (end - begin) + fit);
-                }
-                list.photons.reserve(static_cast<size_t>(1.05 * per_chunk_stored * expected_chunks) +
-                                     4096);
-            }
-            // Appended batch by batch, so that the copy is timed with the
-            // batch it belongs to and the deadline accounts for it.
-            append(chunks, begin, end, list, local);
-            const double took = std::chrono::duration<double>(Clock::now() - batch_start).count();
-            done = end;
+            trace_batch(chunks, done, done + batch, control);
+            if (done == 0) reserve(list, chunks, batch, seconds_between(batch_start, Clock::now()), control);
+            append(chunks, done, done + batch, list, local);
+            done += batch;
             if (control.progress) {
-                control.progress(std::min<uint64_t>(n, done * kChunkSize), n, since_start());
+                control.progress(std::min<uint64_t>(n, done * kChunkSize), n,
+                                 seconds_between(start, Clock::now()));
             }
-            const double per_chunk = took / static_cast<double>(end - begin);
-            const double wanted = kBatchSeconds / std::max(per_chunk, 1e-9);
-            batch = static_cast<size_t>(std::clamp(wanted, 1.0, 65536.0));
-            if (control.deadline && done < chunk_count) {
-                const size_t next = std::min(chunk_count - done, batch);
-                const auto next_end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                                         std::chrono::duration<double>(
-                                                             per_chunk * static_cast<double>(next)));
-                if (next_end > *control.deadline) {
-                    // Fewer chunks may still fit.
-                    const double left =
-                        std::chrono::duration<double>(*control.deadline - Clock::now()).count();
-                    const size_t fit = left > 0.0 ? static_cast<size_t>(left / per_chunk) : 0;
-                    if (fit == 0) break;
-                    batch = fit;
-                }
-            }
+            const double per_chunk = seconds_between(batch_start, Clock::now()) / batch;
+            batch = next_batch(per_chunk, chunks.size() - done, control);
         }
         const uint64_t emitted = std::min<uint64_t>(n, done * kChunkSize);
         normalise(list, emitted);
         local.paths_emitted = emitted;
     }
-    local.seconds = since_start();
+    local.seconds = seconds_between(start, Clock::now());
     if (stats) *stats = local;
     return list;
 }

@@ -148,6 +148,12 @@ class ShootingPass {
     void trace(const EmittedPhoton& emitted, PixelSampler& sampler, std::vector<Photon>& out,
                PathCounters& counters) const;
     Chunk shoot_chunk(uint64_t first, uint64_t end) const;
+    // Chunks [begin, end) traced in parallel; throws Interrupted.
+    void trace_batch(std::vector<Chunk>& chunks, size_t begin, size_t end,
+                     const ShootControl& control) const;
+    // Reserves the list's room after the first batch (shooting_pass.cpp).
+    static void reserve(PhotonList& list, const std::vector<Chunk>& chunks, size_t first_batch,
+                        double first_seconds, const ShootControl& control);
     // Phase "store": chunks [begin, end) appended to the list in chunk
     // order (and freed), their counters added to `stats`; once every chunk
     // is in, the powers are divided by the paths emitted (normalise).
