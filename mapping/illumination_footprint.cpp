@@ -143,17 +143,64 @@ template <class F>
     return {j_lo, j_hi};
 }
 
+// One affine piece of a footprint: its map, the parameters of the
+// photon's projection and the squared footprint radius in its plane.
+struct AffinePiece {
+    const Affine* map;
+    Vec2 st;
+    float rp2;
+};
+
+// The first texel of row t (of `len`) beyond a quad's diagonal,
+// (i + 0.5) / nu + t > 1: those lie on the upper piece.
+[[gnu::always_inline]] inline int64_t diagonal_split(const BuildChart& c, float t, int64_t len) {
+    if (c.kind != ChartKind::Quad) return len;
+    const float inv_nu = 1.0f / c.nu;
+    auto beyond = [&](int64_t i) { return (i + 0.5f) * inv_nu + t > 1.0f; };
+    int64_t split =
+        std::clamp<int64_t>(static_cast<int64_t>(std::ceil((1.0 - double(t)) * c.nu - 0.5)), 0, len);
+    while (split > 0 && beyond(split - 1)) --split;
+    while (split < len && !beyond(split)) ++split;
+    return split;
+}
+
+// The texels of one row t of one piece inside the footprint:
+// a.a sigma^2 + 2 a.b tau sigma + b.b tau^2 <= rp2, sigma = s - s_x, tau = t - t_x.
+template <class F>
+[[gnu::always_inline]] inline void affine_row(const BuildChart& c, const Vec3& x, float r2,
+                                              const AffinePiece& piece, float t, uint32_t row,
+                                              int64_t split, int64_t len, F&& f) {
+    const Affine& a = *piece.map;
+    const float inv_nu = 1.0f / c.nu;
+    const float tau = t - piece.st.y;
+    const float disc = a.aa * piece.rp2 - a.jac * a.jac * tau * tau;
+    if (disc < 0.0f) return;
+    const float root = std::sqrt(disc), mid = piece.st.x - a.ab * tau / a.aa;
+    auto [i_lo, i_hi] = centre_range(mid - root / a.aa, mid + root / a.aa, c.nu);
+    if (&a == &c.upper) {
+        i_lo = std::max(i_lo, split);
+        i_hi = std::min(i_hi, len - 1);
+    } else {
+        i_hi = std::min(i_hi, split - 1);
+    }
+    // d(i) = e + sigma_i a with e the offset at the projection's own s:
+    // |d|^2 = |e|^2 + sigma (2 e.a + sigma a.a), without the cancellation of
+    // far-away chart coordinates.
+    const Vec3 e = a.point(piece.st.x, t) - x;
+    const float E = glm::dot(e, e), B2 = 2.0f * glm::dot(e, a.a);
+    for (int64_t i = i_lo; i <= i_hi; ++i) {
+        const float sigma = (i + 0.5f) * inv_nu - piece.st.x;
+        const float d2 = E + sigma * (B2 + sigma * a.aa);
+        if (d2 < r2) f(static_cast<uint32_t>(i), row, d2);
+    }
+}
+
 // Quads (two affine halves) and faces (one, with triangular rows): the
 // footprint of each affine piece is an ellipse in (s, t).
 template <class F>
 [[gnu::always_inline]] inline RowRange affine_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
     const float r2 = r * r;
-    struct Piece {
-        const Affine* map;
-        Vec2 st;    // parameters of x's projection
-        float rp2;  // squared footprint radius in the piece's plane
-    };
-    Piece pieces[2];
+    AffinePiece pieces[2];
     int count = 0;
     float t_lo = std::numeric_limits<float>::max(), t_hi = -t_lo;
     auto add = [&](const Affine& a) {
@@ -175,43 +222,8 @@ template <class F>
         const float t = (j + 0.5f) / c.nv;
         const auto row = static_cast<uint32_t>(j);
         const int64_t len = c.row_length(row);
-        const float inv_nu = 1.0f / c.nu;
-        // A quad's texels beyond its diagonal, (i + 0.5) / nu + t > 1, lie
-        // on the upper piece: they start at `split`.
-        int64_t split = len;
-        if (c.kind == ChartKind::Quad) {
-            auto beyond = [&](int64_t i) { return (i + 0.5f) * inv_nu + t > 1.0f; };
-            split = std::clamp<int64_t>(
-                static_cast<int64_t>(std::ceil((1.0 - double(t)) * c.nu - 0.5)), 0, len);
-            while (split > 0 && beyond(split - 1)) --split;
-            while (split < len && !beyond(split)) ++split;
-        }
-        for (int k = 0; k < count; ++k) {
-            // a.a sigma^2 + 2 a.b tau sigma + b.b tau^2 <= rp2, sigma = s - s_x, tau = t - t_x
-            const Piece& piece = pieces[k];
-            const Affine& a = *piece.map;
-            const float tau = t - piece.st.y;
-            const float disc = a.aa * piece.rp2 - a.jac * a.jac * tau * tau;
-            if (disc < 0.0f) continue;
-            const float root = std::sqrt(disc), mid = piece.st.x - a.ab * tau / a.aa;
-            auto [i_lo, i_hi] = centre_range(mid - root / a.aa, mid + root / a.aa, c.nu);
-            if (&a == &c.upper) {
-                i_lo = std::max(i_lo, split);
-                i_hi = std::min(i_hi, len - 1);
-            } else {
-                i_hi = std::min(i_hi, split - 1);
-            }
-            // d(i) = e + sigma_i a with e the offset at the projection's own
-            // s: |d|^2 = |e|^2 + sigma (2 e.a + sigma a.a), without the
-            // cancellation of far-away chart coordinates.
-            const Vec3 e = a.point(piece.st.x, t) - x;
-            const float E = glm::dot(e, e), B2 = 2.0f * glm::dot(e, a.a);
-            for (int64_t i = i_lo; i <= i_hi; ++i) {
-                const float sigma = (i + 0.5f) * inv_nu - piece.st.x;
-                const float d2 = E + sigma * (B2 + sigma * a.aa);
-                if (d2 < r2) f(static_cast<uint32_t>(i), row, d2);
-            }
-        }
+        const int64_t split = diagonal_split(c, t, len);
+        for (int k = 0; k < count; ++k) affine_row(c, x, r2, pieces[k], t, row, split, len, f);
     }
     return {j_lo, j_hi};
 }

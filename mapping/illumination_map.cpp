@@ -138,7 +138,19 @@ struct IlluminationMaps::Builder {
     };
 
     void build();
+    // The build's steps (build): photons by surface side, the analytic
+    // sides' texels reserved, then each side built.
+    std::vector<std::vector<uint32_t>> group_photons();
+    void reserve_analytic_texels(const std::vector<std::vector<uint32_t>>& groups);
+    void build_sides(const std::vector<std::vector<uint32_t>>& groups);
     void build_analytic(uint32_t shape, SurfaceSide side, const std::vector<uint32_t>& ids);
+    // An analytic side's photons while they are splatted.
+    struct AnalyticSplats {
+        std::vector<float> radius;
+        std::vector<double> mass;    // the kernel's texel mass, the normalisation
+        std::vector<RowRange> rows;  // the texel rows the footprint spans
+    };
+    std::vector<float> analytic_radii(const BuildChart& c, const std::vector<uint32_t>& ids);
     void build_mesh(uint32_t shape, SurfaceSide side, const std::vector<uint32_t>& ids,
                     FaceWalker& walker);
     void mesh_radii(const MeshGeometry& m, FaceWalker& walker, std::span<const uint32_t> ids,
@@ -154,6 +166,11 @@ struct IlluminationMaps::Builder {
     };
     static SurfaceTotals row_totals(const BuildChart& c, const Color* tex, RowRange rows,
                                     bool lit = true);
+    void analytic_masses(const BuildChart& c, const std::vector<uint32_t>& ids, float r_cap,
+                         AnalyticSplats& s);
+    std::vector<SurfaceTotals> analytic_deposit(const BuildChart& c, Color* tex,
+                                                const std::vector<uint32_t>& ids,
+                                                const AnalyticSplats& s);
     void add_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
                      std::span<const SurfaceTotals> totals, uint32_t faces);
     void finish_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
@@ -214,9 +231,9 @@ IlluminationMaps::IlluminationMaps(const Scene& scene, const PhotonList& photons
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-void IlluminationMaps::Builder::build() {
+// Photons by surface side, in list order; invalid ones counted as dropped.
+std::vector<std::vector<uint32_t>> IlluminationMaps::Builder::group_photons() {
     const size_t n_shapes = scene.shapes.size();
-    // Photons by surface side, in list order.
     std::vector<std::vector<uint32_t>> groups(2 * n_shapes);
     for (size_t i = 0; i < list.photons.size(); ++i) {
         poll();
@@ -235,11 +252,15 @@ void IlluminationMaps::Builder::build() {
         const SurfaceSide side = cos_n != 0.0f ? side_of(ng, p.normal) : side_of(ng, p.wi);
         groups[2 * p.surface + static_cast<size_t>(side)].push_back(static_cast<uint32_t>(i));
     }
-    maps.surface_of_.assign(2 * n_shapes, -1);
-    // The analytic sides' texels in one allocation: growing and shrinking
-    // the array would copy every texel splatted before.
+    return groups;
+}
+
+// The analytic sides' texels in one allocation: growing and shrinking the
+// array would copy every texel splatted before.
+void IlluminationMaps::Builder::reserve_analytic_texels(
+    const std::vector<std::vector<uint32_t>>& groups) {
     uint64_t analytic_texels = 0;
-    for (uint32_t shape = 0; shape < n_shapes; ++shape) {
+    for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
         const ShapeGeometry& g = scene.shapes[shape].geometry;
         if (std::holds_alternative<MeshGeometry>(g)) continue;
         for (size_t side = 0; side < 2; ++side) {
@@ -250,8 +271,10 @@ void IlluminationMaps::Builder::build() {
         }
     }
     maps.texels_.reserve(analytic_texels);
-    lap(phases().group);
-    for (uint32_t shape = 0; shape < n_shapes; ++shape) {
+}
+
+void IlluminationMaps::Builder::build_sides(const std::vector<std::vector<uint32_t>>& groups) {
+    for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
         const ShapeGeometry& g = scene.shapes[shape].geometry;
         const bool mesh = std::holds_alternative<MeshGeometry>(g);
         std::optional<FaceWalker> walker;
@@ -271,6 +294,14 @@ void IlluminationMaps::Builder::build() {
             build_mesh(shape, side, ids, *walker);
         }
     }
+}
+
+void IlluminationMaps::Builder::build() {
+    const std::vector<std::vector<uint32_t>> groups = group_photons();
+    maps.surface_of_.assign(2 * scene.shapes.size(), -1);
+    reserve_analytic_texels(groups);
+    lap(phases().group);
+    build_sides(groups);
     maps.texels_.shrink_to_fit();
     maps.rows_.shrink_to_fit();
     maps.charts_.shrink_to_fit();
@@ -359,65 +390,61 @@ void IlluminationMaps::Builder::finish_surface(uint32_t shape, SurfaceSide side,
     add_surface(shape, side, map, totals, static_cast<uint32_t>(charts.size()));
 }
 
-void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
-                                               const std::vector<uint32_t>& ids) {
-    const ShapeGeometry& g = scene.shapes[shape].geometry;
-    BuildChart c = analytic_chart(g);
-    const double tpu = capped_tpu(std::span(&c, 1), cfg.texels_per_unit, cfg.max_texels);
-    set_resolution(c, resolution_for(c, tpu));
-    lap(phases().charts);
-
-    const Bounds3 bounds = shape_bounds(g);
-    const float r_cap = glm::length(bounds.hi - bounds.lo);
+// Adaptive or fixed radii of an analytic side's photons.
+std::vector<float> IlluminationMaps::Builder::analytic_radii(const BuildChart& c,
+                                                             const std::vector<uint32_t>& ids) {
     const size_t n = ids.size();
     std::vector<float> radius(n, cfg.splat_radius);
-    if (adaptive()) {
-        std::vector<Vec2> st(n);
-        for_blocks(n, [&](size_t k) { st[k] = photon_st(c, list.photons[ids[k]]); });
-        DensityPyramid pyramid(c, interrupt, kPhase);
-        for (const Vec2& x : st) pyramid.add(x);
-        pyramid.finish();
-        throw_if_interrupted(interrupt, kPhase);
-        const auto k_min = static_cast<uint32_t>(cfg.adaptive_k);
-        for_blocks(n, [&](size_t k) {
-            const auto win = pyramid.query(st[k], k_min);
-            radius[k] = cfg.radius_scale * density_radius(win.count, win.area, cfg.adaptive_k);
-        });
-    }
-    lap(phases().radius);
+    if (!adaptive()) return radius;
+    std::vector<Vec2> st(n);
+    for_blocks(n, [&](size_t k) { st[k] = photon_st(c, list.photons[ids[k]]); });
+    DensityPyramid pyramid(c, interrupt, kPhase);
+    for (const Vec2& x : st) pyramid.add(x);
+    pyramid.finish();
+    throw_if_interrupted(interrupt, kPhase);
+    const auto k_min = static_cast<uint32_t>(cfg.adaptive_k);
+    for_blocks(n, [&](size_t k) {
+        const auto win = pyramid.query(st[k], k_min);
+        radius[k] = cfg.radius_scale * density_radius(win.count, win.area, cfg.adaptive_k);
+    });
+    return radius;
+}
 
-    const uint32_t index = add_chart(c);
-    Color* tex = maps.texels_.data() + maps.charts_[index].texel_base;
-    lap(phases().charts);
-
-    // Normalisation, photon by photon, and the rows each footprint spans.
-    std::vector<double> mass(n);
-    std::vector<RowRange> rows(n);
+// Normalisation, photon by photon (radius capped first), and the rows each
+// footprint spans; a photon whose footprint holds no texel mass goes whole
+// into its own texel, or is dropped when it has none.
+void IlluminationMaps::Builder::analytic_masses(const BuildChart& c, const std::vector<uint32_t>& ids,
+                                                float r_cap, AnalyticSplats& s) {
+    const size_t n = ids.size();
+    s.mass.resize(n);
+    s.rows.resize(n);
     std::vector<uint32_t> visits(n);  // per photon: no shared counter between the tasks
     for_blocks(n, [&](size_t k) {
         const Photon& p = list.photons[ids[k]];
-        radius[k] = clamp_radius(radius[k], c, r_cap);
+        s.radius[k] = clamp_radius(s.radius[k], c, r_cap);
         uint64_t v = 0;
-        mass[k] = footprint_mass(c, p.position, radius[k], cfg.kernel, &v, &rows[k]);
+        s.mass[k] = footprint_mass(c, p.position, s.radius[k], cfg.kernel, &v, &s.rows[k]);
         visits[k] = static_cast<uint32_t>(std::min<uint64_t>(v, UINT32_MAX));
-        if (!(mass[k] > 0.0)) {
+        if (!(s.mass[k] > 0.0)) {
             const OwnTexel own = own_texel(c, p);
-            rows[k] = own.area > 0.0 ? RowRange{own.j, own.j} : RowRange{};
+            s.rows[k] = own.area > 0.0 ? RowRange{own.j, own.j} : RowRange{};
         }
     });
     for (uint32_t v : visits) maps.stats_.texel_visits += v;
     for (size_t k = 0; k < n; ++k) {
-        if (!(mass[k] > 0.0) && rows[k].empty()) {
+        if (!(s.mass[k] > 0.0) && s.rows[k].empty()) {
             ++maps.stats_.photons_dropped;
             --maps.stats_.photons_splatted;
         }
     }
-    lap(phases().normalise);
+}
 
-    // Deposit band by band of rows: each band is one task's, and takes its
-    // photons in list order, so that every texel sums its terms in the same
-    // order whatever the threads.
-    const Bands bands = bin_by_band(c.nv, rows);
+// Deposit band by band of rows: each band is one task's, and takes its
+// photons in list order, so that every texel sums its terms in the same
+// order whatever the threads. Returns each band's totals.
+std::vector<IlluminationMaps::Builder::SurfaceTotals> IlluminationMaps::Builder::analytic_deposit(
+    const BuildChart& c, Color* tex, const std::vector<uint32_t>& ids, const AnalyticSplats& s) {
+    const Bands bands = bin_by_band(c.nv, s.rows);
     std::vector<SurfaceTotals> totals(bands.count());
     tbb::parallel_for(size_t(0), bands.count(), [&](size_t band) {
         throw_if_interrupted(interrupt, kPhase);
@@ -428,9 +455,9 @@ void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
             if ((m & 1023u) == 1023u) throw_if_interrupted(interrupt, kPhase);
             const uint32_t k = members[m];
             const Photon& p = list.photons[ids[k]];
-            if (mass[k] > 0.0) {
-                deposit(c, tex, p.position, radius[k], cfg.kernel,
-                        p.power / static_cast<float>(mass[k]), own);
+            if (s.mass[k] > 0.0) {
+                deposit(c, tex, p.position, s.radius[k], cfg.kernel,
+                        p.power / static_cast<float>(s.mass[k]), own);
             } else {
                 const OwnTexel t = own_texel(c, p);
                 tex[c.row_start[t.j] + t.i] += p.power / static_cast<float>(t.area);
@@ -438,6 +465,31 @@ void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
         }
         totals[band] = row_totals(c, tex, own, !members.empty());
     });
+    return totals;
+}
+
+void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
+                                               const std::vector<uint32_t>& ids) {
+    const ShapeGeometry& g = scene.shapes[shape].geometry;
+    BuildChart c = analytic_chart(g);
+    const double tpu = capped_tpu(std::span(&c, 1), cfg.texels_per_unit, cfg.max_texels);
+    set_resolution(c, resolution_for(c, tpu));
+    lap(phases().charts);
+
+    const Bounds3 bounds = shape_bounds(g);
+    const float r_cap = glm::length(bounds.hi - bounds.lo);
+    AnalyticSplats splats;
+    splats.radius = analytic_radii(c, ids);
+    lap(phases().radius);
+
+    const uint32_t index = add_chart(c);
+    Color* tex = maps.texels_.data() + maps.charts_[index].texel_base;
+    lap(phases().charts);
+
+    analytic_masses(c, ids, r_cap, splats);
+    lap(phases().normalise);
+
+    const std::vector<SurfaceTotals> totals = analytic_deposit(c, tex, ids, splats);
     lap(phases().deposit);
     SurfaceMap map;
     map.chart = index;
