@@ -10,7 +10,6 @@
 #include "core/log.h"
 #include "core/io/scene_loader.h"
 #include "passes/render_plan.h"
-#include "passes/scene_pilot.h"
 
 #include <tbb/global_control.h>
 
@@ -32,18 +31,13 @@ void run_plan(const PlanOptions& o) {
     scene.camera.scale_resolution(o.scale);
     std::optional<tbb::global_control> threads;
     if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
-    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, o.seed);
-    PlanInputs in;
-    in.time_limit_seconds = o.time_limit;
-    in.threads_inverse = 1.0 / static_cast<double>(tbb::global_control::active_value(
-                                   tbb::global_control::max_allowed_parallelism));
-    const RenderPlan plan = make_plan(scene, config, pilot, in);
+    const RenderPlan plan = plan_scene(scene, config, o.seed, o.time_limit, PlanFreedom{});
     char limit[64] = "";
     if (o.time_limit > 0.0) std::snprintf(limit, sizeof limit, ", %.4g s", o.time_limit);
     std::printf("plan for %s (%dx%d%s), pilot: %llu photon paths at %.3g M paths/s, %.3g s\n",
                 scene.name.c_str(), scene.camera.width, scene.camera.height, limit,
-                static_cast<unsigned long long>(pilot.paths), pilot.paths_per_second / 1e6,
-                pilot.seconds);
+                static_cast<unsigned long long>(plan.pilot_paths), plan.pilot_paths_per_second / 1e6,
+                plan.pilot_seconds);
     std::fputs(plan.table().c_str(), stdout);
 }
 

@@ -67,10 +67,7 @@ void check_buffers_fit(const RenderOptions& o, const Camera& camera, const PassC
 // with PNG previews (compression dominates), a third of that for the EXR
 // alone, plus a fixed 50 ms (files, fsync, renames).
 double expected_write_seconds(const Camera& camera, const PassConfig& config) {
-    double layers = 1 + kCombinedClassCount;
-    for (const CausticEstimator e : kCausticEstimators) layers += config.caustic.compares(e) ? 1 : 0;
-    for (const Diagnostic d : kDiagnostics) layers += config.output.layers.has(d) ? 1 : 0;
-    if (config.output.noise_estimate) layers += 1;
+    const double layers = written_layer_count(config) + (config.output.noise_estimate ? 1 : 0);
     const double pixels = static_cast<double>(camera.width) * camera.height;
     return 0.05 + 3e-7 * pixels * layers * (config.output.png ? 1.2 : 0.4);
 }
@@ -231,9 +228,7 @@ int run_render(const RenderOptions& o) {
         shooting_open = true;
         shooting_elapsed = elapsed;
         shooting_detail = std::to_string(done) + " photon paths";
-        // Under a time limit the fraction is of the whole render, so that
-        // the ETA is the render's; without one, of the shooting pass.
-        shooting.update(o.time_limit > 0.0 ? elapsed / o.time_limit : frac, elapsed,
+        shooting.update(frac, elapsed,
                         std::to_string(done) + (planned > 0 && o.time_limit <= 0.0
                                                     ? "/" + std::to_string(planned)
                                                     : std::string()) +

@@ -1,7 +1,5 @@
 #include "passes/render_job.h"
 
-#include <tbb/task_arena.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -209,17 +207,16 @@ private:
                                             std::chrono::duration<double>(share * limit));
         }
         if (i == 1 && control_.shoot_progress) {
-            const auto deadline = c.shoot_deadline;
+            // The fraction as the gathering pass reports it: of the time
+            // limit (one ETA for the whole render), else of the paths.
             const auto start = start_;
             const auto report = control_.shoot_progress;
-            c.shoot_progress = [deadline, start, report](uint64_t done, uint64_t planned, double) {
-                const auto now = std::chrono::steady_clock::now();
-                const double elapsed = std::chrono::duration<double>(now - start).count();
-                double frac = planned > 0 ? static_cast<double>(done) / planned : 1.0;
-                if (deadline) {
-                    const double span = std::chrono::duration<double>(*deadline - start).count();
-                    frac = std::max(frac, span > 0.0 ? elapsed / span : 1.0);
-                }
+            c.shoot_progress = [start, report, limit](uint64_t done, uint64_t planned, double) {
+                const double elapsed =
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+                const double frac = limit > 0.0   ? elapsed / limit
+                                    : planned > 0 ? static_cast<double>(done) / planned
+                                                  : 1.0;
                 report(done, planned, elapsed, std::min(frac, 1.0));
             };
         }
@@ -389,6 +386,13 @@ double progressive_radius_scale(int iteration, double alpha) {
     return std::exp(0.5 * (std::lgamma(i + alpha) - std::lgamma(1.0 + alpha) - std::lgamma(i + 1.0)));
 }
 
+int written_layer_count(const PassConfig& config) {
+    int layers = 1 + kCombinedClassCount;
+    for (const CausticEstimator e : kCausticEstimators) layers += config.caustic.compares(e) ? 1 : 0;
+    for (const Diagnostic d : kDiagnostics) layers += config.output.layers.has(d) ? 1 : 0;
+    return layers;
+}
+
 uint64_t render_buffer_bytes(int width, int height, const PassConfig& config) {
     const uint64_t pixels = uint64_t(std::max(width, 0)) * uint64_t(std::max(height, 0));
     const DiagnosticSet& d = config.output.layers;
@@ -399,14 +403,9 @@ uint64_t render_buffer_bytes(int width, int height, const PassConfig& config) {
     if (d.has(Diagnostic::IllumTexels)) film += 24;
     if (d.has(Diagnostic::Variance)) film += 24;
     if (d.has(Diagnostic::PhotonDensity)) film += 8;
-    // Written layers: the combined image, the combined classes, the compared
-    // estimators and the diagnostics, 3 floats each, and one more layer's
-    // worth for a preview's percentile copy.
-    uint64_t layers = 1 + kCombinedClassCount + 1;
-    for (const CausticEstimator e : kCausticEstimators) {
-        if (config.caustic.compares(e)) ++layers;
-    }
-    for (const Diagnostic diag : kDiagnostics) layers += d.has(diag) ? 1 : 0;
+    // Written layers, 3 floats each, and one more layer's worth for a
+    // preview's percentile copy.
+    const uint64_t layers = static_cast<uint64_t>(written_layer_count(config)) + 1;
     uint64_t per_pixel = film + layers * 12;
     if (config.caustic.progressive) per_pixel += 8;  // the per-pixel radii
     if (config.output.noise_estimate) {
@@ -422,13 +421,7 @@ namespace {
 // "auto"; each row said through control.plan_line.
 RenderPlan plan_render(const Scene& scene, const PassConfig& config, uint64_t seed,
                        const RenderControl& control, const PlanFreedom& free) {
-    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, seed);
-    PlanInputs in;
-    in.time_limit_seconds = control.time_limit_seconds;
-    in.threads_inverse = 1.0 / std::max(1, tbb::this_task_arena::max_concurrency());
-    in.free = free;
-    RenderPlan plan = make_plan(scene, config, pilot, in);
-    plan.pilot_seconds = pilot.seconds;
+    RenderPlan plan = plan_scene(scene, config, seed, control.time_limit_seconds, free);
     if (control.plan_line) {
         for (const PlanRow& row : plan.rows) {
             control.plan_line(row.subject + ": " + row.choice + " (" + row.reason + ")");
@@ -448,7 +441,7 @@ RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t
     RenderControl rest = control;
     if (free.any()) {
         plan = plan_render(scene, config, seed, control, free);
-        rendered = plan->apply(config, free);
+        rendered = plan->apply(config);
         if (control.time_limit_seconds > 0.0) {
             // The pilot's time is the budget's too.
             const double spent =

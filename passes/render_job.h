@@ -118,4 +118,9 @@ double progressive_radius_scale(int iteration, double alpha);
 // estimate's halves): what must fit in memory before any pass starts.
 uint64_t render_buffer_bytes(int width, int height, const PassConfig& config);
 
+// The image layers a render with `config` writes: the combined image, the
+// combined classes, the compared estimators and the diagnostics (and the
+// noise estimate's "noise" layer besides).
+int written_layer_count(const PassConfig& config);
+
 }  // namespace caustica

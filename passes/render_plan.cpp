@@ -5,6 +5,8 @@
 #include <iomanip>
 #include <sstream>
 
+#include <tbb/task_arena.h>
+
 #include "core/math.h"
 
 namespace caustica {
@@ -289,7 +291,8 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
     return plan;
 }
 
-PassConfig RenderPlan::apply(const PassConfig& config, const PlanFreedom& free) const {
+PassConfig RenderPlan::apply(const PassConfig& config) const {
+    const PlanFreedom& free = decided;
     PassConfig c = config;
     if (free.estimator) c.caustic.estimator = estimator;
     if (free.photons && shoot) c.shoot.photons = photons;
@@ -299,6 +302,20 @@ PassConfig RenderPlan::apply(const PassConfig& config, const PlanFreedom& free) 
     c.shoot.photons_auto = false;
     c.illummap.texels_per_unit_auto = false;
     return c;
+}
+
+RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
+                      double time_limit_seconds, const PlanFreedom& free) {
+    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, seed);
+    PlanInputs in;
+    in.time_limit_seconds = time_limit_seconds;
+    in.threads_inverse = 1.0 / std::max(1, tbb::this_task_arena::max_concurrency());
+    in.free = free;
+    RenderPlan plan = make_plan(scene, config, pilot, in);
+    plan.pilot_seconds = pilot.seconds;
+    plan.pilot_paths = pilot.paths;
+    plan.pilot_paths_per_second = pilot.paths_per_second;
+    return plan;
 }
 
 std::string RenderPlan::table() const {

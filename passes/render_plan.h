@@ -48,10 +48,13 @@ struct RenderPlan {
     std::vector<float> light_weights;  // emission by light: the pilot's caustic flux
     PlanFreedom decided;               // the keys it decided (light_weights go with photons)
     std::vector<PlanRow> rows;
-    double pilot_seconds = 0.0;  // the pilot the plan was made from
+    // The pilot the plan was made from (plan_scene).
+    double pilot_seconds = 0.0;
+    uint64_t pilot_paths = 0;
+    double pilot_paths_per_second = 0.0;
 
-    // The configuration with the plan's choices laid over the free keys.
-    PassConfig apply(const PassConfig& config, const PlanFreedom& free) const;
+    // The configuration with the plan's choices laid over the keys it decided.
+    PassConfig apply(const PassConfig& config) const;
     // The rows as an aligned text table.
     std::string table() const;
 };
@@ -64,5 +67,10 @@ struct PlanInputs {
 
 RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                      const PlanInputs& inputs);
+
+// The pilot (seed `seed`), then the plan for a render of `time_limit_seconds`
+// (0: none) on the threads the caller allows, deciding the keys `free`.
+RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
+                      double time_limit_seconds, const PlanFreedom& free);
 
 }  // namespace caustica

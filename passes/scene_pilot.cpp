@@ -101,8 +101,7 @@ void photon_pilot(const Scene& scene, const ShootingConfig& shoot, uint64_t seed
     const auto start = Clock::now();
     std::vector<uint64_t> paths(scene.lights.size(), 0);
     for (size_t l = 0; l < scene.lights.size(); ++l) {
-        LightPilot& lp = out.lights[l];
-        lp.power = light_power(scene.lights[l], scene.shapes).luminance();
+        LightPilot& lp = out.lights[l];  // its power set by run_pilot
         if (!(lp.power > 0.0)) continue;
         std::vector<float> only(scene.lights.size(), 0.0f);
         only[l] = 1.0f;

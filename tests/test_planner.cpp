@@ -146,7 +146,7 @@ TEST(Planner, AnExplicitEstimatorIsKept) {
     in.free.estimator = false;
     const RenderPlan plan = make_plan(scene, config, pilot, in);
     EXPECT_EQ(plan.estimator, CausticEstimator::PhotonMap);
-    EXPECT_EQ(plan.apply(config, in.free).caustic.estimator, CausticEstimator::PhotonMap);
+    EXPECT_EQ(plan.apply(config).caustic.estimator, CausticEstimator::PhotonMap);
 }
 
 TEST(Planner, TheTimeLimitSetsTheShootingDeadline) {
@@ -168,7 +168,7 @@ TEST(Planner, AHugeTimeLimitPlansAValidPhotonCount) {
     const RenderPlan plan = make_plan(scene, config, pilot, in);
     ASSERT_TRUE(plan.shoot);
     EXPECT_LE(plan.photons, ShootingConfig::kMaxPhotons);
-    EXPECT_NO_THROW(plan.apply(config, in.free).shoot.validate());
+    EXPECT_NO_THROW(plan.apply(config).shoot.validate());
 }
 
 TEST(Planner, ThePilotIsDeterministic) {
