@@ -14,6 +14,7 @@
 #include "apps/cli_checks.h"
 #include "apps/commands.h"
 #include "apps/config_options.h"
+#include "apps/image_metrics.h"
 #include "apps/interrupt_signals.h"
 #include "apps/progress.h"
 #include "apps/render_output.h"
@@ -37,7 +38,52 @@ struct RenderOptions {
     double time_limit = 0.0;
     double scale = 1.0;
     bool quiet = false;
+    std::string target_error;  // "E" or "caustic:E"; "" none
+    std::string reference;     // EXR logged against after every balanced round
 };
+
+// --target-error: "E" (the whole image's relMSE) or "caustic:E" (the
+// caustic layer's), E a finite number > 0.
+struct TargetError {
+    double value = 0.0;
+    bool caustic_layer = false;
+};
+
+std::optional<TargetError> parse_target_error(const std::string& text) {
+    TargetError t;
+    std::string number = text;
+    if (text.rfind("caustic:", 0) == 0) {
+        t.caustic_layer = true;
+        number = text.substr(8);
+    }
+    char* end = nullptr;
+    t.value = std::strtod(number.c_str(), &end);
+    if (number.empty() || end != number.c_str() + number.size() || !std::isfinite(t.value) ||
+        !(t.value > 0.0)) {
+        return std::nullopt;
+    }
+    return t;
+}
+
+// The reference a render logs its error against after every balanced round.
+struct RoundReference {
+    ImageLayer combined;
+    std::optional<ImageLayer> caustic;
+};
+
+RoundReference load_round_reference(const std::string& path, const Camera& camera) {
+    const LayeredImage ref = read_image(path);
+    if (ref.width != camera.width || ref.height != camera.height) {
+        throw std::runtime_error(path + ": the reference is " + std::to_string(ref.width) + "x" +
+                                 std::to_string(ref.height) + ", the render " +
+                                 std::to_string(camera.width) + "x" + std::to_string(camera.height));
+    }
+    const ImageLayer* combined = ref.find("");
+    if (!combined) throw std::runtime_error(path + ": no R,G,B layer");
+    RoundReference r{*combined, std::nullopt};
+    if (const ImageLayer* c = ref.find("caustic")) r.caustic = *c;
+    return r;
+}
 
 std::string gibibytes(uint64_t bytes) {
     char text[32];
@@ -78,8 +124,39 @@ std::string join_seeds(const std::vector<uint64_t>& seeds) {
     return out;
 }
 
+// Each balanced round's record, with its error against --reference when
+// one was given (`measured`, one entry per round), and the last round's
+// estimate as "error_estimate".
+nlohmann::json rounds_json(const std::vector<RoundRecord>& rounds,
+                           const std::vector<std::pair<double, double>>& measured) {
+    nlohmann::json list = nlohmann::json::array();
+    for (size_t i = 0; i < rounds.size(); ++i) {
+        const RoundRecord& r = rounds[i];
+        nlohmann::json j = {{"round", r.round},
+                            {"continued", r.continued},
+                            {"seconds", r.seconds},
+                            {"photon_paths", r.photon_paths},
+                            {"total_photon_paths", r.total_photon_paths},
+                            {"passes", r.passes},
+                            {"photon_share", r.photon_share}};
+        if (r.estimated) {
+            j["estimated_relmse"] = r.estimated_relmse;
+            j["estimated_caustic"] = r.estimated_caustic;
+            j["estimated_remainder"] = r.estimated_remainder;
+            j["estimated_caustic_layer_relmse"] = r.estimated_caustic_layer;
+        }
+        if (i < measured.size()) {
+            j["relmse"] = measured[i].first;
+            if (measured[i].second >= 0.0) j["caustic_layer_relmse"] = measured[i].second;
+        }
+        list.push_back(j);
+    }
+    return list;
+}
+
 nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const PassConfig& config,
-                            const RenderResult& r, double load_seconds, int thread_count) {
+                            const RenderResult& r, double load_seconds, int thread_count,
+                            const std::vector<std::pair<double, double>>& measured) {
     const GatherStats& gs = r.gather;
     nlohmann::json stats;
     stats["scene"] = o.config.scene;
@@ -124,10 +201,19 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
         stats["noise"]["reason"] = "interrupted before the second half (seed " +
                                    std::to_string(o.seed + 1) + ") took a sample";
     }
+    if (!r.rounds.empty() && r.rounds.back().estimated) {
+        const RoundRecord& last = r.rounds.back();
+        stats["error_estimate"] = {{"relmse", last.estimated_relmse},
+                                   {"caustic", last.estimated_caustic},
+                                   {"remainder", last.estimated_remainder},
+                                   {"caustic_layer_relmse", last.estimated_caustic_layer}};
+    }
     const std::string config_toml = config.to_toml();
     stats["config"] = toml_text_to_json(config_toml);
     stats["config_toml"] = config_toml;
     stats["config_source"] = config.source;
+    if (!r.rounds.empty()) stats["rounds"] = rounds_json(r.rounds, measured);
+    if (!r.stopped_because.empty()) stats["stopped_because"] = r.stopped_because;
     if (r.plan) {
         nlohmann::json rows = nlohmann::json::array();
         for (const PlanRow& row : r.plan->rows) {
@@ -177,6 +263,46 @@ PreviewOptions preview_options(const OutputConfig& output) {
     return p;
 }
 
+// The target error and the per-round log: one line per balanced round
+// (its estimate, and its error against the reference when there is one).
+void set_round_reports(const RenderOptions& o, const std::optional<RoundReference>& reference,
+                       RenderControl& control, std::vector<std::pair<double, double>>& measured) {
+    if (!o.target_error.empty()) {
+        const TargetError t = *parse_target_error(o.target_error);
+        control.target_error = t.value;
+        control.target_caustic_layer = t.caustic_layer;
+    }
+    control.round_done = [&o, &reference, &measured](const RoundRecord& rec, const Film& film) {
+        char line[256];
+        std::snprintf(line, sizeof line, "round %d%s: %.2f s, %d spp, %.3g M photon paths",
+                      rec.round, rec.continued ? " (last caches)" : "", rec.seconds, rec.passes,
+                      static_cast<double>(rec.total_photon_paths) / 1e6);
+        std::string text = line;
+        if (rec.estimated) {
+            std::snprintf(line, sizeof line, ", estimated relMSE %.4g (caustic %.3g, path traced %.3g)",
+                          rec.estimated_relmse, rec.estimated_caustic, rec.estimated_remainder);
+            text += line;
+        }
+        if (reference) {
+            const CompareDomain all = CompareDomain::whole(film.width(), film.height());
+            const double e = compare_layers(film.combined_layer(), reference->combined, all).relmse;
+            double ec = -1.0;
+            if (reference->caustic) {
+                const LayeredImage img = film.to_image();
+                if (const ImageLayer* c = img.find("caustic")) ec = compare_layers(*c, *reference->caustic, all).relmse;
+            }
+            measured.emplace_back(e, ec);
+            std::snprintf(line, sizeof line, ", measured %.4g", e);
+            text += line;
+            if (ec >= 0.0) {
+                std::snprintf(line, sizeof line, " (caustic layer %.4g)", ec);
+                text += line;
+            }
+        }
+        if (!o.quiet) log_info(text);
+    };
+}
+
 // Returns the exit status: 0, or InterruptSignals::kExitStatus after an
 // interrupt (with what the render had written, or nothing when it had no
 // sample yet).
@@ -184,12 +310,20 @@ int run_render(const RenderOptions& o) {
     if (o.quiet) set_log_level(LogLevel::Warning);
     const auto t0 = std::chrono::steady_clock::now();
     const PassConfig config = o.config.resolve();
+    if (!o.target_error.empty() && !config.shoot.photons_auto) {
+        throw std::runtime_error(
+            "--target-error needs shoot.photons = \"auto\" (the render in balanced rounds "
+            "estimates its own error); the configuration sets shoot.photons = " +
+            std::to_string(config.shoot.photons));
+    }
     Scene scene = load_scene(o.config.scene);
     scene.camera.scale_resolution(o.scale);
     check_buffers_fit(o, scene.camera, config);
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log_info("loaded " + scene.summary() + " in " + std::to_string(load_seconds) + " s");
+    std::optional<RoundReference> reference;
+    if (!o.reference.empty()) reference = load_round_reference(o.reference, scene.camera);
     prepare_output_folder(o.out_dir, scene.name);
 
     std::optional<tbb::global_control> threads;
@@ -241,6 +375,8 @@ int run_render(const RenderOptions& o) {
                             (planned > 0 ? "/" + std::to_string(planned) : std::string()));
     };
     control.plan_line = [](const std::string& line) { log_info("plan: " + line); };
+    std::vector<std::pair<double, double>> measured;  // per round: relMSE, caustic layer's (-1: none)
+    set_round_reports(o, reference, control, measured);
     const RenderResult r = render_scene(scene, config, o.seed, control);
     close_shooting();
     if (r.interrupted && r.gather.samples == 0) {
@@ -256,7 +392,7 @@ int run_render(const RenderOptions& o) {
     const PassConfig& rendered = r.config;  // the plan's choices laid in
     report(r, rendered.caustic.progressive, rendered.output.noise_estimate);
 
-    nlohmann::json stats = render_stats(o, scene, rendered, r, load_seconds, thread_count);
+    nlohmann::json stats = render_stats(o, scene, rendered, r, load_seconds, thread_count, measured);
     stats["total_seconds"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     LayeredImage image = r.film.to_image();
@@ -312,6 +448,22 @@ void add_render_command(CLI::App& app) {
                     "quick look); 0.001 to 16")
         ->check(cli::number_in(1e-3, 16.0))
         ->capture_default_str();
+    cmd->add_option("--target-error", o->target_error,
+                    "stop when the render's own estimate of its relative MSE falls to E (the whole\n"
+                    "image), or with caustic:E that of the caustic layer; --time-limit, if given,\n"
+                    "stays a cap. Needs shoot.photons = \"auto\" (balanced rounds, docs/planner.md)")
+        ->check(CLI::Validator(
+            [](std::string& v) {
+                return parse_target_error(v) ? std::string()
+                                             : "--target-error: '" + v + "' is not E or caustic:E with E > 0";
+            },
+            "E|caustic:E"))
+        ->type_name("E");
+    cmd->add_option("--reference", o->reference,
+                    "a reference EXR of the same size: after every balanced round the render logs\n"
+                    "its relative MSE against it (and the caustic layer's, if the reference has\n"
+                    "one), and stats.json records them per round")
+        ->check(cli::regular_file("reference image"));
     cmd->add_flag("--quiet", o->quiet, "only warnings and errors on stderr");
     cmd->callback([o] {
         const int status = run_render(*o);

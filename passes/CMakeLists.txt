@@ -1,4 +1,5 @@
 add_library(caustica_passes STATIC
+  balanced_rounds.cpp
   caustic_caches.cpp
   emission_targets.cpp
   film.cpp
@@ -7,6 +8,7 @@ add_library(caustica_passes STATIC
   render_job.cpp
   render_plan.cpp
   render_schedule.cpp
+  round_error.cpp
   scene_pilot.cpp
   shooting_pass.cpp
 )

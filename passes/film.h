@@ -89,6 +89,10 @@ public:
     void add_sample(int x, int y, const PathContributions& c);
     uint32_t samples(int x, int y) const { return samples_[y * width_ + x]; }
     uint64_t total_samples() const;
+    // Every pixel's samples, and the sums (RGB per pixel, row by row) of
+    // layer `c` (passes/round_error.h reads a round's share from them).
+    const std::vector<uint32_t>& sample_counts() const { return samples_; }
+    const std::vector<double>& sums(PathClass c) const { return sums_[static_cast<int>(c)]; }
     // Mean of layer `c` at (x, y).
     Color mean(PathClass c, int x, int y) const;
     // Mean density-estimation radius over the samples of (x, y) that looked

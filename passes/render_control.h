@@ -9,6 +9,25 @@
 
 namespace caustica {
 
+class Film;
+
+// What a render in balanced rounds (passes/balanced_rounds.h) reports after
+// each round.
+struct RoundRecord {
+    int round = 0;                 // 1-based
+    bool continued = false;        // with the last round's caches
+    double seconds = 0.0;          // since the render began, at the round's end
+    uint64_t photon_paths = 0;     // the round's own
+    uint64_t total_photon_paths = 0;
+    int passes = 0;                // sample passes so far
+    double photon_share = 0.0;     // the share of the time the round aimed at (0: none yet)
+    bool estimated = false;        // the estimate below exists (two rounds or more)
+    double estimated_relmse = 0.0;
+    double estimated_caustic = 0.0;    // its caustic part
+    double estimated_remainder = 0.0;  // its path-traced part
+    double estimated_caustic_layer = 0.0;  // the caustic layer's own relMSE
+};
+
 // How long to run and how to report, set by the command line.
 struct RenderControl {
     double time_limit_seconds = 0.0;  // > 0: the budget of every phase, caches included
@@ -23,6 +42,13 @@ struct RenderControl {
     std::function<void(uint64_t, uint64_t, double, double)> shoot_progress;
     // Called with each line of the plan when the planner decided a key.
     std::function<void(const std::string&)> plan_line;
+    // > 0: a render in balanced rounds stops when its error estimate falls
+    // below this relative MSE (of the whole image, or of the caustic layer),
+    // the time limit (if any) still a cap.
+    double target_error = 0.0;
+    bool target_caustic_layer = false;
+    // Called after each balanced round with its record and the film.
+    std::function<void(const RoundRecord&, const Film&)> round_done;
 };
 
 }  // namespace caustica

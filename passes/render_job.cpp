@@ -9,7 +9,9 @@
 #include "core/log.h"
 #include "core/math.h"
 #include "core/rng.h"
+#include "passes/balanced_rounds.h"
 #include "passes/caustic_caches.h"
+#include "passes/round_error.h"
 #include "passes/render_schedule.h"
 #include "passes/scene_pilot.h"
 
@@ -144,31 +146,57 @@ public:
     RoundRenderer(RenderResult& r, const Scene& scene, const PassConfig& config, uint64_t seed,
                   const RenderControl& control, const RenderPlan* plan)
         : r_(r), scene_(scene), config_(config), seed_(seed), control_(control), plan_(plan),
-          start_(std::chrono::steady_clock::now()) {}
+          start_(std::chrono::steady_clock::now()) {
+        if (balanced()) tracker_.emplace(r.film.width(), r.film.height());
+    }
 
     RoundWork work() {
         RoundWork w;
         w.prepare = [this](const RoundPlan& round) { return prepare(round); };
-        w.sample_pass = [this](int index) {
-            return gather_->render_pass(r_.film, index, control_.interrupt);
-        };
+        w.sample_pass = [this](int index) { return sample_pass(index); };
         w.finish = [this](const RoundPlan& round) { finish(round); };
         return w;
     }
 
+    // The schedule of the render: balanced rounds when the plan says so,
+    // else schedule_of(config).
+    Schedule schedule() {
+        if (!balanced()) return schedule_of(config_, control_.time_limit_seconds > 0.0);
+        Schedule s;
+        s.next = [this](const ScheduleState& state) { return next_balanced(state); };
+        s.policy_keeps_deadline = true;
+        return s;
+    }
+
 private:
+    bool balanced() const { return plan_ && plan_->rounds; }
     bool progressive() const { return config_.caustic.progressive; }
+    double since_start() const {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    }
 
     // Round i's caches and gathering pass. Progressive: a fresh shooting
     // pass (its own seed) and maps at the radius factor s = r_i / r_1.
     bool prepare(const RoundPlan& round) {
+        if (round.reuse_caches && gather_) return true;
+        const double t0 = since_start();
         const int i = round.index;
         gather_.reset();
         caches_.reset();  // the last round's maps go before the next are built
-        const float s = progressive()
-                            ? static_cast<float>(progressive_radius_scale(i, config_.caustic.alpha))
-                            : 1.0f;
-        const PassConfig round_config = progressive() ? iteration_config(config_, s) : config_;
+        const float s = progressive() ? static_cast<float>(round_radius_scale(i)) : 1.0f;
+        PassConfig round_config = progressive() ? iteration_config(config_, s) : config_;
+        if (round.photons > 0) {
+            round_config.shoot.photons = round.photons;
+            // The adaptive splat radius, sqrt(k / (pi rho)), shrinks as
+            // sqrt(1 / N) by itself: a round of more photons than the first
+            // gathers k N / N_1 of them, so that its radius is the one the
+            // photons traced so far give it (s), not less.
+            if (first_photons_ > 0.0) {
+                const double k = config_.illummap.adaptive_k * static_cast<double>(round.photons) / first_photons_;
+                round_config.illummap.adaptive_k = static_cast<int>(
+                    std::clamp(std::round(k), 1.0, double(IllumMapConfig::kMaxAdaptiveK)));
+            }
+        }
         const uint64_t round_seed =
             progressive() ? hash_values(seed_, static_cast<uint64_t>(i)) : seed_;
         caches_ = build_caches(r_, scene_, round_config, round_seed, i == 1, cache_control(i));
@@ -176,7 +204,7 @@ private:
         if (i == 1) log_caches(*caches_);
         const ShootStats& shot = caches_->shoot;
         if (shot.paths_emitted < shot.paths_planned && shot.paths_emitted > 0 &&
-            !(plan_ && plan_->shoot_share > 0.0)) {
+            !(plan_ && plan_->decided.photons)) {
             log_warning("the time limit stopped the shooting pass after " +
                         std::to_string(shot.paths_emitted) + " of the " +
                         std::to_string(shot.paths_planned) + " photon paths set (shoot.photons)");
@@ -186,13 +214,38 @@ private:
         if (progressive()) set_radii(setup, i, s);
         gather_.emplace(scene_, config_.gather, setup, seed_, config_.output.layers);
         r_.final_radius_scale = s;
+        const double photons = static_cast<double>(shot.paths_emitted);
+        if (i == 1) first_photons_ = photons;
+        photons_before_ += photons;
+        last_photons_ = photons;
+        last_photon_seconds_ = since_start() - t0;
+        photon_seconds_ += last_photon_seconds_;
         return true;
     }
 
-    // Round i's shooting: the plan's lights; in the first round of a plain
-    // render under a time limit, a deadline (the plan's share of the time,
-    // or kExplicitShootShare of it for a count set by hand: the time limit
-    // is kept whatever the count), and its progress.
+    // r_i / r_1 of round i: progressive_radius_scale at the round's place
+    // in the photon paths traced, 1 + (paths before it) / (the first
+    // round's), which is i when the rounds are equal.
+    double round_radius_scale(int i) const {
+        if (!balanced() || i == 1 || !(first_photons_ > 0.0)) {
+            return progressive_radius_scale(i, config_.caustic.alpha);
+        }
+        return progressive_radius_scale(1.0 + photons_before_ / first_photons_, config_.caustic.alpha);
+    }
+
+    GatherStats sample_pass(int index) {
+        const double t0 = since_start();
+        GatherStats g = gather_->render_pass(r_.film, index, control_.interrupt);
+        last_pass_seconds_ = since_start() - t0;
+        gather_seconds_ += last_pass_seconds_;
+        ++passes_done_;
+        return g;
+    }
+
+    // Round i's shooting: the plan's lights; under a time limit, a
+    // deadline: the limit itself for balanced rounds (each sized to the
+    // time left), in the first round of a plain render kExplicitShootShare
+    // of it (the time limit is kept whatever the count); and its progress.
     CacheControl cache_control(int i) const {
         constexpr double kExplicitShootShare = 0.5;
         CacheControl c;
@@ -200,9 +253,8 @@ private:
         // The lights by caustic flux go with the photon count the plan chose.
         if (plan_ && plan_->decided.photons) c.light_weights = plan_->light_weights;
         const double limit = control_.time_limit_seconds;
-        if (limit > 0.0 && !progressive()) {
-            const double share =
-                plan_ && plan_->shoot_share > 0.0 ? plan_->shoot_share : kExplicitShootShare;
+        if (limit > 0.0 && (!progressive() || balanced())) {
+            const double share = balanced() ? 1.0 : kExplicitShootShare;
             c.shoot_deadline = start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                             std::chrono::duration<double>(share * limit));
         }
@@ -238,6 +290,57 @@ private:
         if (progressive() && round.index == 1 && config_.caustic.initial_radius <= 0.0f) {
             radii_.start(r_.film, config_.caustic, config_.photonmap.max_radius);
         }
+        if (!tracker_) return;
+        // A round without photons has no caustic: any weight will do.
+        tracker_->add_round(r_.film, std::max(last_photons_, 1.0), round.reuse_caches);
+        const ErrorEstimate e = tracker_->estimate(r_.film);
+        RoundRecord rec;
+        rec.round = round.index;
+        rec.continued = round.reuse_caches;
+        rec.seconds = since_start();
+        rec.photon_paths = round.reuse_caches ? 0 : static_cast<uint64_t>(last_photons_);
+        rec.total_photon_paths = static_cast<uint64_t>(photons_before_);
+        rec.passes = passes_done_;
+        rec.photon_share = last_share_;
+        rec.estimated = e.valid;
+        rec.estimated_relmse = e.relmse;
+        rec.estimated_caustic = e.caustic;
+        rec.estimated_remainder = e.remainder;
+        rec.estimated_caustic_layer = e.caustic_layer_relmse;
+        estimate_ = e;
+        r_.rounds.push_back(rec);
+        if (control_.round_done) control_.round_done(rec, r_.film);
+    }
+
+    // The next balanced round (passes/balanced_rounds.h); the first as the
+    // plan sized it.
+    std::optional<RoundPlan> next_balanced(const ScheduleState& state) {
+        if (state.rounds == 0) {
+            return RoundPlan{1, 0, std::max(1, plan_->first_passes), plan_->photons, false};
+        }
+        BalanceInputs in;
+        in.time_limit = control_.time_limit_seconds;
+        in.elapsed = state.elapsed;
+        in.target_error = control_.target_error;
+        in.target_caustic_layer = control_.target_caustic_layer;
+        in.estimate = estimate_;
+        in.rounds = state.rounds;
+        in.photon_seconds = photon_seconds_;
+        in.gather_seconds = gather_seconds_;
+        in.last_photon_seconds = last_photon_seconds_;
+        in.last_photons = last_photons_;
+        in.last_pass_seconds = last_pass_seconds_;
+        in.max_photons = static_cast<double>(ShootingConfig::kMaxPhotons);
+        const RoundChoice c = next_balanced_round(in);
+        last_share_ = c.photon_share;
+        if (c.kind == RoundChoice::Stop) {
+            r_.stopped_because = c.why;
+            return std::nullopt;
+        }
+        RoundPlan p{state.rounds + 1, state.next_pass, c.passes, c.photons,
+                    c.kind == RoundChoice::Continue};
+        if (c.passes < 0) p.passes = RoundPlan::kUntilDeadline;
+        return p;
     }
 
     RenderResult& r_;
@@ -251,6 +354,14 @@ private:
     std::optional<GatheringPass> gather_;  // reads caches_ and pixel_radius_
     ProgressiveRadii radii_;
     std::vector<float> pixel_radius_;
+    // Balanced rounds: what they measured.
+    std::optional<RoundErrorTracker> tracker_;
+    ErrorEstimate estimate_;
+    double first_photons_ = 0.0, photons_before_ = 0.0, last_photons_ = 0.0;
+    double photon_seconds_ = 0.0, last_photon_seconds_ = 0.0;
+    double gather_seconds_ = 0.0, last_pass_seconds_ = 0.0;
+    double last_share_ = 0.0;
+    int passes_done_ = 0;  // sample passes begun
 };
 
 // The film of a render with `config`: its diagnostic and comparison layers.
@@ -265,8 +376,7 @@ RenderResult render_once(const Scene& scene, const PassConfig& config, uint64_t 
     RenderResult r(film_for(scene.camera, config));
     r.seeds = {seed};
     RoundRenderer rounds(r, scene, config, seed, control, plan);
-    const ScheduleResult done =
-        run_schedule(schedule_of(config, control.time_limit_seconds > 0.0), rounds.work(), control);
+    const ScheduleResult done = run_schedule(rounds.schedule(), rounds.work(), control);
     RenderCounters gathered;
     gathered.gather = done.gather;
     gathered.iterations = done.rounds;
@@ -381,7 +491,7 @@ void RenderCounters::accumulate(const RenderCounters& later) {
 
 // r_i^2 / r_1^2 = prod_{j=1}^{i-1} (j + alpha) / (j + 1)
 //              = Gamma(i + alpha) / (Gamma(1 + alpha) Gamma(i + 1)).
-double progressive_radius_scale(int iteration, double alpha) {
+double progressive_radius_scale(double iteration, double alpha) {
     const double i = iteration;
     return std::exp(0.5 * (std::lgamma(i + alpha) - std::lgamma(1.0 + alpha) - std::lgamma(i + 1.0)));
 }
@@ -421,7 +531,8 @@ namespace {
 // "auto"; each row said through control.plan_line.
 RenderPlan plan_render(const Scene& scene, const PassConfig& config, uint64_t seed,
                        const RenderControl& control, const PlanFreedom& free) {
-    RenderPlan plan = plan_scene(scene, config, seed, control.time_limit_seconds, free);
+    RenderPlan plan =
+        plan_scene(scene, config, seed, control.time_limit_seconds, free, control.target_error);
     if (control.plan_line) {
         for (const PlanRow& row : plan.rows) {
             control.plan_line(row.subject + ": " + row.choice + " (" + row.reason + ")");

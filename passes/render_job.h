@@ -58,6 +58,7 @@
 #include "passes/film.h"
 #include "passes/gathering_pass.h"
 #include "passes/pass_config.h"
+#include "passes/render_control.h"
 #include "passes/render_plan.h"
 #include "passes/shooting_pass.h"
 
@@ -99,6 +100,10 @@ struct RenderResult : RenderCounters {
     std::string interrupted_during;  // "the shooting pass", "the gathering pass", ...
     std::vector<uint64_t> seeds;     // of the renders whose samples the film holds
     std::optional<RenderPlan> plan;  // when the planner decided a key ("auto")
+    // Balanced rounds: each round's record (the last holds the final
+    // error estimate) and why the render stopped.
+    std::vector<RoundRecord> rounds;
+    std::string stopped_because;
     PassConfig config;               // the configuration rendered, the plan's choices laid in
 };
 
@@ -110,8 +115,9 @@ struct RenderResult : RenderCounters {
 RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
                           const RenderControl& control);
 
-// The radius factor r_i / r_1 of iteration i (1-based) for alpha.
-double progressive_radius_scale(int iteration, double alpha);
+// The radius factor r_i / r_1 of iteration i (1-based) for alpha; a
+// fractional i for rounds of unequal photon counts (passes/render_job.cpp).
+double progressive_radius_scale(double iteration, double alpha);
 
 // Bytes the film and image buffers of a width x height render with
 // `config` take at their peak (films, the written layers, the noise

@@ -19,7 +19,8 @@ constexpr double kMainShare = 0.9;          // the receivers holding this share 
 constexpr size_t kManyReceivers = 8;        // more: a photon map, one structure for all
 constexpr double kSmallCurvedPixels = 48.0; // a curved receiver narrower than this many pixels
 constexpr double kFootprintsPerRadius = 1.5;  // the density estimate's radius, in pixel footprints
-constexpr double kShootShare = 0.25;        // of a time limit, for shooting and the cache builds
+constexpr double kRoundsPerLimit = 64.0;    // a time limit's first round: this fraction of it
+constexpr double kRoundSeconds = 0.25;      // a target error's first round
 constexpr uint64_t kMinPhotons = uint64_t{1} << 16;
 constexpr uint64_t kMaxPlannedPhotons = uint64_t{1} << 27;
 
@@ -151,16 +152,23 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
     std::string reason = "a density-estimation radius of " + fmt(kFootprintsPerRadius, 2) +
                          " pixel footprints (" + fmt(r_target * 1e3, 3) + " mm) on " +
                          shape_label(scene, main.shape);
-    if (in.time_limit_seconds > 0.0) {
-        // The shooting pass runs to its deadline; the count is its ceiling,
-        // twice what the pilot's rate (measured on small batches, so low)
-        // would trace in that time.
-        plan.shoot_share = kShootShare;
-        const double seconds = kShootShare * in.time_limit_seconds;
-        n = std::max(double(kMinPhotons), 2.0 * seconds * pilot.paths_per_second);
-        reason = "as many as " + fmt(seconds, 3) + " s trace (" +
-                 fmt(100.0 * kShootShare, 2) + " % of the time limit; the radius wanted needs " +
-                 fmt(wanted / 1e6, 3) + " M)";
+    if ((in.time_limit_seconds > 0.0 || in.target_error > 0.0) && !config.caustic.progressive) {
+        // Balanced rounds: the first round's photons, at least those the
+        // radius wants and about 1/64 of the time limit's worth (a quarter
+        // of a second's with a target error alone), so that the rounds are
+        // many and their overheads small.
+        const double round_seconds = in.time_limit_seconds > 0.0 ? in.time_limit_seconds / kRoundsPerLimit
+                                                                 : kRoundSeconds;
+        n = std::max(n, round_seconds * pilot.paths_per_second);
+        plan.rounds = true;
+        const double pass_seconds = pilot.sample_seconds * in.threads_inverse *
+                                    scene.camera.width * scene.camera.height;
+        const double shoot_seconds = pilot.paths_per_second > 0.0 ? n / pilot.paths_per_second : 0.0;
+        plan.first_passes = pass_seconds > 0.0
+                                ? static_cast<int>(std::clamp(std::round(shoot_seconds / pass_seconds), 1.0, 16.0))
+                                : 1;
+        reason += "; rounds balanced by the measured error, the first of " +
+                  std::to_string(plan.first_passes) + " sample pass(es)";
     } else if (pilot.paths_per_second > 0.0 && pilot.sample_seconds > 0.0) {
         // As long as the camera samples take, when that is more.
         const double gather_seconds = pilot.sample_seconds * in.threads_inverse *
@@ -181,7 +189,7 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
         reason += "; capped by the photons' memory";
     }
     n = std::min(n, double(ShootingConfig::kMaxPhotons));  // the shooting pass's own bound
-    if (config.caustic.progressive) {
+    if (config.caustic.progressive && !plan.rounds) {
         n = std::max(4096.0, n / std::max(1, config.caustic.iterations));
         reason += ", spread over " + std::to_string(config.caustic.iterations) + " iterations";
     }
@@ -253,6 +261,12 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
     plan.rows.push_back({"shooting pass", shooting.shoot ? "yes" : "no", shooting.reason});
     if (!plan.shoot) {
         if (in.free.estimator) plan.estimator = CausticEstimator::PathTraced;
+        if (in.target_error > 0.0 && plan.estimator == CausticEstimator::PathTraced) {
+            // Rounds of sample passes, whose spread estimates the error.
+            plan.rounds = true;
+            plan.first_passes = 2;
+            plan.rows.push_back({"rounds", "sample passes only", "the target error is measured between rounds"});
+        }
         plan.rows.push_back({"estimator", estimator_name(plan.estimator),
                              in.free.estimator ? "nothing to look up" : "set in the configuration"});
         return plan;
@@ -296,6 +310,8 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
     PassConfig c = config;
     if (free.estimator) c.caustic.estimator = estimator;
     if (free.photons && shoot) c.shoot.photons = photons;
+    // Rounds are progressive: the configuration rendered says so.
+    if (rounds && shoot) c.caustic.progressive = true;
     if (free.texels_per_unit && texels_per_unit > 0.0f) c.illummap.texels_per_unit = texels_per_unit;
     // The values are decided: the configuration rendered says which.
     c.caustic.estimator_auto = false;
@@ -305,10 +321,11 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
 }
 
 RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
-                      double time_limit_seconds, const PlanFreedom& free) {
+                      double time_limit_seconds, const PlanFreedom& free, double target_error) {
     const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, seed);
     PlanInputs in;
     in.time_limit_seconds = time_limit_seconds;
+    in.target_error = target_error;
     in.threads_inverse = 1.0 / std::max(1, tbb::this_task_arena::max_concurrency());
     in.free = free;
     RenderPlan plan = make_plan(scene, config, pilot, in);

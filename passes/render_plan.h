@@ -40,10 +40,12 @@ struct PlanRow {
 struct RenderPlan {
     bool shoot = false;  // false: no shooting pass, the path tracer finds every caustic
     CausticEstimator estimator = CausticEstimator::PathTraced;
-    uint64_t photons = 0;              // photon paths (per iteration when progressive)
-    // > 0: under a time limit T, the shooting pass stops at shoot_share T
-    // from the render's start (photons is then only its ceiling).
-    double shoot_share = 0.0;
+    uint64_t photons = 0;              // photon paths (per iteration or round, if any)
+    // Balanced rounds (passes/balanced_rounds.h): the render runs in
+    // progressive rounds sized by the measured error; photons and
+    // first_passes size the first.
+    bool rounds = false;
+    int first_passes = 0;
     float texels_per_unit = 0.0f;      // illumination maps
     std::vector<float> light_weights;  // emission by light: the pilot's caustic flux
     PlanFreedom decided;               // the keys it decided (light_weights go with photons)
@@ -61,6 +63,7 @@ struct RenderPlan {
 
 struct PlanInputs {
     double time_limit_seconds = 0.0;  // 0: none
+    double target_error = 0.0;        // > 0: the render stops at an error estimate
     double threads_inverse = 1.0;     // 1 / worker threads (the camera samples' wall time)
     PlanFreedom free;
 };
@@ -69,8 +72,10 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
                      const PlanInputs& inputs);
 
 // The pilot (seed `seed`), then the plan for a render of `time_limit_seconds`
-// (0: none) on the threads the caller allows, deciding the keys `free`.
+// (0: none) or to `target_error` (0: none) on the threads the caller
+// allows, deciding the keys `free`.
 RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
-                      double time_limit_seconds, const PlanFreedom& free);
+                      double time_limit_seconds, const PlanFreedom& free,
+                      double target_error = 0.0);
 
 }  // namespace caustica

@@ -29,13 +29,13 @@ public:
                 result_.interrupted = true;
                 break;
             }
-            ++result_.rounds;
+            if (!round->reuse_caches) ++result_.rounds;
             const bool go_on = run_passes(*round);
             if (work_.finish) work_.finish(*round);
             state_.last_round_seconds = seconds_between(round_start, Clock::now());
             if (!go_on || stop_for_interrupt()) break;
             report(ProgressUnit::Rounds, state_.rounds);
-            if (past_deadline(state_.last_round_seconds)) break;
+            if (!schedule_.policy_keeps_deadline && past_deadline(state_.last_round_seconds)) break;
         }
         result_.gather.passes = state_.passes;
         return result_;

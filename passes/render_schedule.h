@@ -20,6 +20,7 @@
 // for lack of time.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <optional>
 
@@ -36,6 +37,8 @@ struct RoundPlan {
     int index = 1;  // 1-based
     int first_pass = 0;
     int passes = 0;
+    uint64_t photons = 0;       // > 0: the round's photon paths (else the configuration's)
+    bool reuse_caches = false;  // the last round's caches, more sample passes with them
 };
 
 // What the schedule has measured when it asks for the next round.
@@ -64,6 +67,9 @@ struct Schedule {
     RoundPolicy next;
     ProgressUnit unit = ProgressUnit::Passes;
     int planned = 0;  // units the plan holds, for the progress report; 0: until the deadline
+    // The policy keeps the deadline between rounds itself (it sizes each
+    // round to the time left): the stop rule then applies inside rounds only.
+    bool policy_keeps_deadline = false;
 };
 
 // The work of a round, supplied by the render mode (passes/render_job.cpp).
@@ -80,7 +86,7 @@ struct RoundWork {
 
 struct ScheduleResult {
     GatherStats gather;   // summed over every sample pass; interrupted: seen at a sample pass
-    int rounds = 0;       // rounds whose caches were built
+    int rounds = 0;       // rounds whose caches were built (reuse_caches rounds not counted)
     bool interrupted = false;  // in a round's caches (prepare) or at a sample pass
 };
 

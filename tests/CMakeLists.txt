@@ -29,6 +29,7 @@ add_executable(caustica_tests
   test_meshgen_gem.cpp
   test_photon_map.cpp
   test_planner.cpp
+  test_balanced_rounds.cpp
   test_progressive.cpp
   test_render.cpp
   test_sampling.cpp

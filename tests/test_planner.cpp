@@ -149,12 +149,13 @@ TEST(Planner, AnExplicitEstimatorIsKept) {
     EXPECT_EQ(plan.apply(config).caustic.estimator, CausticEstimator::PhotonMap);
 }
 
-TEST(Planner, TheTimeLimitSetsTheShootingDeadline) {
+TEST(Planner, ATimeLimitPlansBalancedRounds) {
     const RenderPlan plan =
         plan_for(std::string(kCamera) + kFloor + kGlassBall + kLightAbove, 8.0);
     ASSERT_TRUE(plan.shoot);
-    EXPECT_GT(plan.shoot_share, 0.0);
-    EXPECT_LT(plan.shoot_share, 1.0);
+    EXPECT_TRUE(plan.rounds);
+    EXPECT_GE(plan.first_passes, 1);
+    EXPECT_TRUE(plan.apply(PassConfig{}).caustic.progressive);
 }
 
 // A time limit of days plans no more photon paths than the shooting pass

@@ -1,0 +1,76 @@
+#include "passes/balanced_rounds.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace caustica {
+
+namespace {
+
+constexpr double kMinRoundPhotons = 16384.0;
+
+std::string percent(double f) { return std::to_string(static_cast<int>(std::lround(100.0 * f))) + " %"; }
+
+}  // namespace
+
+double balanced_photon_share(const ErrorEstimate& e, double photon_seconds, double gather_seconds) {
+    if (!e.valid || !(photon_seconds > 0.0) || !(gather_seconds > 0.0)) return 0.5;
+    const double a = std::sqrt(std::max(e.caustic, 0.0) * photon_seconds);
+    const double b = std::sqrt(std::max(e.remainder, 0.0) * gather_seconds);
+    if (!(a + b > 0.0)) return 0.5;
+    return std::clamp(a / (a + b), 0.02, 0.95);
+}
+
+RoundChoice next_balanced_round(const BalanceInputs& in) {
+    RoundChoice c;
+    if (in.target_error > 0.0 && in.estimate.valid) {
+        const double e = in.target_caustic_layer ? in.estimate.caustic_layer_relmse : in.estimate.relmse;
+        if (e <= in.target_error) {
+            c.why = "the error estimate reached the target";
+            return c;
+        }
+    }
+    const bool timed = in.time_limit > 0.0;
+    const double tp = std::max(in.last_pass_seconds, 1e-6);
+    const double ts = std::max(in.last_photon_seconds, 1e-6);
+    const double left = timed ? in.time_limit - in.elapsed : std::numeric_limits<double>::infinity();
+    if (timed && left < 0.5 * tp) {
+        c.why = "the time limit";
+        return c;
+    }
+    // The round's time: as long as the render so far (the estimate is
+    // renewed as often as the time doubles), or, when the one after it
+    // would not fit, all the time left.
+    double round_seconds = std::max(in.elapsed, ts + tp);
+    const bool last = timed && left < 2.0 * round_seconds;
+    if (last) round_seconds = left;
+    if (!(in.last_photons > 0.0)) {
+        // Nothing shot (the path tracer finds every caustic): sample passes only.
+        c.kind = RoundChoice::NewRound;
+        c.passes = last ? -1 : static_cast<int>(std::max(1.0, std::floor(round_seconds / tp)));
+        c.why = "no photons: sample passes only";
+        return c;
+    }
+    const double f = balanced_photon_share(in.estimate, in.photon_seconds, in.gather_seconds);
+    c.photon_share = in.estimate.valid ? f : 0.0;
+    const double seconds_per_photon = ts / std::max(in.last_photons, 1.0);
+    double photons = std::max(kMinRoundPhotons, f * round_seconds / seconds_per_photon);
+    if (in.max_photons > 0.0) photons = std::min(photons, in.max_photons);
+    const double photon_seconds = photons * seconds_per_photon;
+    if (last && photon_seconds + tp > left) {
+        c.kind = RoundChoice::Continue;
+        c.passes = -1;
+        c.why = "the last round: no time for more photons, the last caches until the time limit";
+        return c;
+    }
+    c.kind = RoundChoice::NewRound;
+    c.photons = static_cast<uint64_t>(photons);
+    c.passes = last ? -1 : static_cast<int>(std::max(1.0, std::round((1.0 - f) * round_seconds / tp)));
+    c.why = (in.estimate.valid ? "photons' share " + percent(f) + " by the measured error"
+                               : std::string("equal time until the error is measured")) +
+            (last ? ", the last round" : "");
+    return c;
+}
+
+}  // namespace caustica

@@ -1,0 +1,317 @@
+// Balanced rounds (passes/balanced_rounds.h) and the error estimate they
+// steer by (passes/round_error.h): the estimate against the squared error
+// of synthetic rounds of known variance, the share rule against the optimum
+// it is derived from, the next round's size, and whole renders that stop at
+// a target error and give a dominant caustic more photon time than a faint
+// one.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <random>
+#include <string>
+
+#include "passes/balanced_rounds.h"
+#include "passes/round_error.h"
+#include "tests/test_util.h"
+
+namespace caustica {
+namespace {
+
+// Synthetic rounds into a film: per pixel and channel a caustic mu_c plus
+// one N(0, a / N_i) offset per round (photon noise, shared by the round's
+// samples) and a remainder mu_p plus N(0, c) per sample (camera noise).
+struct SyntheticRounds {
+    static constexpr int kSize = 64;
+    static constexpr double kMuCaustic = 0.6, kMuRest = 0.4;
+    double a = 0.4e-3 * 1e5, c = 0.02;  // photon and camera variances' scales
+    Film film{kSize, kSize};
+    RoundErrorTracker tracker{kSize, kSize};
+    std::mt19937_64 rng{7};
+    double sum_m2_over_n = 0.0, sum_m = 0.0;  // for the analytic variance
+    double last_n = 0.0, last_m = 0.0;
+
+    void round(double photons, int passes, bool continues = false) {
+        std::normal_distribution<double> g(0.0, 1.0);
+        const double n = continues ? last_n : photons;
+        std::vector<double> offset(3 * kSize * kSize);
+        for (double& o : offset) o = std::sqrt(a / n) * g(rng);
+        if (continues) {
+            // The same photons: the last round's offsets. Keep them.
+            offset = last_offset;
+        }
+        for (int s = 0; s < passes; ++s) {
+            for (int y = 0; y < kSize; ++y) {
+                for (int x = 0; x < kSize; ++x) {
+                    PathContributions pc;
+                    const size_t k = 3 * (static_cast<size_t>(y) * kSize + x);
+                    Color caustic, rest;
+                    for (int ch = 0; ch < 3; ++ch) {
+                        caustic[ch] = static_cast<float>(kMuCaustic + offset[k + ch]);
+                        rest[ch] = static_cast<float>(kMuRest + std::sqrt(c) * g(rng));
+                    }
+                    pc.add(PathClass::Caustic, caustic);
+                    pc.add(PathClass::Direct, rest);
+                    film.add_sample(x, y, pc);
+                }
+            }
+        }
+        tracker.add_round(film, photons, continues);
+        if (continues) {
+            sum_m2_over_n += ((last_m + passes) * (last_m + passes) - last_m * last_m) / n;
+            last_m += passes;
+        } else {
+            sum_m2_over_n += double(passes) * passes / n;
+            last_m = passes;
+            last_n = n;
+        }
+        sum_m += passes;
+        last_offset = offset;
+    }
+
+    // The analytic parts of the relative MSE, and the squared error the
+    // film's combined image actually has against mu.
+    double caustic_part() const { return a * sum_m2_over_n / (sum_m * sum_m) / denominator(); }
+    double rest_part() const { return c / sum_m / denominator(); }
+    static double denominator() {
+        const double mu = kMuCaustic + kMuRest;
+        return mu * mu + 0.01;
+    }
+    double measured() const {
+        const ImageLayer img = film.combined_layer();
+        double sum = 0.0;
+        for (const float v : img.rgb) sum += relative_squared_error(v - (kMuCaustic + kMuRest), kMuCaustic + kMuRest);
+        return sum / static_cast<double>(img.rgb.size());
+    }
+
+    std::vector<double> last_offset;
+};
+
+TEST(RoundError, NoEstimateBeforeTwoRounds) {
+    SyntheticRounds s;
+    s.round(1e5, 2);
+    EXPECT_FALSE(s.tracker.estimate(s.film).valid);
+    s.round(1e5, 2);
+    EXPECT_TRUE(s.tracker.estimate(s.film).valid);
+}
+
+// 12 rounds of unequal photons and passes over 64 x 64 pixels: the
+// estimate's parts match the analytic variances, and their sum the squared
+// error the image has. The estimate averages 12288 values with (n - 1) = 11
+// degrees of freedom each: its relative spread is about sqrt(2 / 11 / 12288)
+// = 0.4 %, the measured error's sqrt(2 / 12288) = 1.3 %, and 1/(F^2 + 0.01)
+// against 1/(mu^2 + 0.01) adds a bias of about 3 var / mu^2 < 1 %: 6 %
+// holds them with room.
+TEST(RoundError, TheEstimateMatchesTheVarianceOfUnequalRounds) {
+    SyntheticRounds s;
+    const double photons[] = {1e5, 1e5, 2e5, 2e5, 4e5, 4e5, 4e5, 8e5, 8e5, 8e5, 8e5, 8e5};
+    const int passes[] = {2, 3, 1, 4, 2, 2, 6, 1, 3, 2, 5, 1};
+    for (int i = 0; i < 12; ++i) s.round(photons[i], passes[i]);
+    const ErrorEstimate e = s.tracker.estimate(s.film);
+    ASSERT_TRUE(e.valid);
+    EXPECT_EQ(e.rounds, 12);
+    EXPECT_NEAR(e.caustic, s.caustic_part(), 0.06 * s.caustic_part());
+    EXPECT_NEAR(e.remainder, s.rest_part(), 0.06 * s.rest_part());
+    const double measured = s.measured();
+    EXPECT_NEAR(e.relmse, measured, 0.06 * measured);
+}
+
+// A round that continues the last one with its caches adds samples, not
+// photons: the caustic's variance falls less than the remainder's, and the
+// estimate follows.
+TEST(RoundError, AContinuedRoundAddsSamplesNotPhotons) {
+    SyntheticRounds s;
+    for (int i = 0; i < 10; ++i) s.round(2e5, 2);
+    s.round(2e5, 20, true);
+    const ErrorEstimate e = s.tracker.estimate(s.film);
+    ASSERT_TRUE(e.valid);
+    EXPECT_EQ(e.rounds, 10);
+    EXPECT_NEAR(e.caustic, s.caustic_part(), 0.08 * s.caustic_part());
+    EXPECT_NEAR(e.remainder, s.rest_part(), 0.08 * s.rest_part());
+}
+
+// f minimises E_c T_c / (f T) + E_p T_p / ((1 - f) T) over f.
+TEST(BalancedRounds, TheShareIsTheOptimumOfTheErrorModel) {
+    ErrorEstimate e;
+    e.valid = true;
+    e.caustic = 0.004;
+    e.remainder = 0.02;
+    const double tc = 1.3, tp = 12.0;
+    const double f = balanced_photon_share(e, tc, tp);
+    const auto total = [&](double g) { return e.caustic * tc / g + e.remainder * tp / (1.0 - g); };
+    for (double g = 0.03; g < 0.95; g += 0.01) EXPECT_LE(total(f), total(g) + 1e-12) << g;
+    EXPECT_DOUBLE_EQ(balanced_photon_share(ErrorEstimate{}, tc, tp), 0.5);
+}
+
+BalanceInputs measured_after_three_rounds(double caustic, double remainder) {
+    BalanceInputs in;
+    in.time_limit = 60.0;
+    in.elapsed = 6.0;
+    in.rounds = 3;
+    in.estimate.valid = true;
+    in.estimate.caustic = caustic;
+    in.estimate.remainder = remainder;
+    in.estimate.relmse = caustic + remainder;
+    in.photon_seconds = 3.0;
+    in.gather_seconds = 3.0;
+    in.last_photon_seconds = 1.0;
+    in.last_photons = 1e6;
+    in.last_pass_seconds = 0.25;
+    return in;
+}
+
+// A caustic that dominates the error gets more of the next round's time in
+// photons (and fewer passes) than a faint one.
+TEST(BalancedRounds, TheSplitFollowsTheMeasuredError) {
+    const RoundChoice bright = next_balanced_round(measured_after_three_rounds(0.02, 0.0005));
+    const RoundChoice faint = next_balanced_round(measured_after_three_rounds(0.0005, 0.02));
+    ASSERT_EQ(bright.kind, RoundChoice::NewRound);
+    ASSERT_EQ(faint.kind, RoundChoice::NewRound);
+    EXPECT_GT(bright.photon_share, 0.5);
+    EXPECT_LT(faint.photon_share, 0.5);
+    EXPECT_GT(bright.photons, 4 * faint.photons);
+    EXPECT_LT(4 * bright.passes, faint.passes);
+    // The round lasts as long as the render so far (6 s): f of it photons.
+    const BalanceInputs in = measured_after_three_rounds(0.02, 0.0005);
+    const double seconds = double(bright.photons) * in.last_photon_seconds / in.last_photons +
+                           bright.passes * in.last_pass_seconds;
+    EXPECT_NEAR(seconds, in.elapsed, in.last_pass_seconds);
+}
+
+TEST(BalancedRounds, StopsAtTheTargetError) {
+    BalanceInputs in = measured_after_three_rounds(0.001, 0.001);
+    in.target_error = 0.003;
+    EXPECT_EQ(next_balanced_round(in).kind, RoundChoice::Stop);
+    in.target_error = 0.001;
+    EXPECT_NE(next_balanced_round(in).kind, RoundChoice::Stop);
+    in.target_caustic_layer = true;
+    in.estimate.caustic_layer_relmse = 0.0009;
+    EXPECT_EQ(next_balanced_round(in).kind, RoundChoice::Stop);
+}
+
+// Every round fits the time left; near the limit the last caches take the
+// rest, and past it nothing more is begun.
+TEST(BalancedRounds, NoRoundOverrunsTheTimeLimit) {
+    for (double elapsed = 1.0; elapsed < 60.0; elapsed += 0.37) {
+        for (const double caustic : {0.02, 0.001, 0.00001}) {
+            BalanceInputs in = measured_after_three_rounds(caustic, 0.001);
+            in.elapsed = elapsed;
+            const RoundChoice c = next_balanced_round(in);
+            if (c.kind != RoundChoice::NewRound || c.passes < 0) continue;
+            const double photon_seconds = in.last_photon_seconds * double(c.photons) / in.last_photons;
+            EXPECT_LE(elapsed + photon_seconds + c.passes * in.last_pass_seconds, in.time_limit)
+                << elapsed << " " << caustic;
+        }
+    }
+    BalanceInputs late = measured_after_three_rounds(0.001, 0.001);
+    late.elapsed = 59.5;  // room for a few photons, then passes to the limit
+    EXPECT_EQ(next_balanced_round(late).kind, RoundChoice::NewRound);
+    EXPECT_EQ(next_balanced_round(late).passes, -1);
+    late.estimate.caustic = 0.02;  // photons wanted, but no room for them
+    late.elapsed = 59.7;
+    EXPECT_EQ(next_balanced_round(late).kind, RoundChoice::Continue);
+    late.elapsed = 59.9;
+    EXPECT_EQ(next_balanced_round(late).kind, RoundChoice::Stop);
+}
+
+const char* kScene = R"(
+    [camera]
+    position = [0, 1.5, 3]
+    look_at = [0, 0.3, 0]
+    fov_y = 40
+    resolution = [48, 36]
+    [materials.white]
+    type = "diffuse"
+    albedo = 0.7
+    [materials.glass]
+    type = "dielectric"
+    ior = 1.5
+    [[shapes]]
+    name = "floor"
+    type = "quad"
+    material = "white"
+    vertices = [[-4, 0, -4], [-4, 0, 4], [4, 0, 4], [4, 0, -4]]
+    [[shapes]]
+    name = "ball"
+    type = "sphere"
+    material = "glass"
+    center = [0, 0.6, 0]
+    radius = 0.3
+    [[lights]]
+    type = "point"
+    position = [0, 2.5, 0]
+    intensity = 10.0
+)";
+
+// The same caustic from a light 20 times weaker, beside a small sphere
+// light whose direct and indirect light (off a diffuse ball) the path
+// tracer samples with noise: the caustic is then a faint part of the
+// image's error.
+std::string faint_caustic_scene() {
+    std::string scene = kScene;
+    scene.replace(scene.find("intensity = 10.0"), 16, "intensity = 0.5");
+    return scene + R"(
+    [[shapes]]
+    name = "lamp"
+    type = "sphere"
+    material = "white"
+    center = [1.2, 0.3, 0.5]
+    radius = 0.3
+    [[lights]]
+    type = "sphere"
+    center = [-1.5, 1.2, 0.8]
+    radius = 0.05
+    power = 60.0
+)";
+}
+
+const char* kAutoPasses = "[shoot]\nphotons = \"auto\"\n[caustic]\nestimator = \"auto\"\n"
+                          "[illummap]\ntexels_per_unit = \"auto\"\n";
+
+// The photons' share of the time in stats.json: shooting, builds over the
+// render's time.
+double photon_time_share(const std::string& text) {
+    const nlohmann::json stats = nlohmann::json::parse(text);
+    const nlohmann::json& p = stats["passes"];
+    const double build = p.contains("illummap") ? p["illummap"]["seconds"].get<double>() : 0.0;
+    const double photons = p["shoot"]["seconds"].get<double>() + p["build_index"]["seconds"].get<double>() + build;
+    return photons / (photons + p["gather"]["seconds"].get<double>());
+}
+
+TEST(BalancedRounds, ARenderStopsAtItsTargetErrorAndRecordsIt) {
+    testing::TempDir dir;
+    const std::string scene = dir.write("glass/scene.toml", kScene);
+    dir.write("glass/passes.toml", kAutoPasses);
+    const testing::RunResult r = testing::run_caustica(
+        "render " + scene + " --target-error 0.01 --time-limit 60 --out " + dir.file("out"));
+    ASSERT_EQ(r.status, 0) << r.output;
+    const std::string stats = testing::read_text(dir.file("out/glass.stats.json"));
+    EXPECT_NE(stats.find("\"stopped_because\": \"the error estimate reached the target\""),
+              std::string::npos)
+        << stats;
+    EXPECT_LE(nlohmann::json::parse(stats)["error_estimate"]["relmse"].get<double>(), 0.01) << stats;
+    EXPECT_NE(r.output.find("estimated relMSE"), std::string::npos) << r.output;
+}
+
+TEST(BalancedRounds, ADominantCausticGetsMorePhotonTimeThanAFaintOne) {
+    testing::TempDir dir;
+    const std::string bright = dir.write("bright/scene.toml", kScene);
+    const std::string faint = dir.write("faint/scene.toml", faint_caustic_scene());
+    dir.write("bright/passes.toml", kAutoPasses);
+    dir.write("faint/passes.toml", kAutoPasses);
+    double share[2] = {0.0, 0.0};
+    const std::string scenes[2] = {bright, faint};
+    for (int i = 0; i < 2; ++i) {
+        const testing::RunResult r = testing::run_caustica(
+            "render " + scenes[i] + " --time-limit 3 --out " + dir.file("out" + std::to_string(i)));
+        ASSERT_EQ(r.status, 0) << r.output;
+        const std::string name = i == 0 ? "bright" : "faint";
+        share[i] = photon_time_share(
+            testing::read_text(dir.file("out" + std::to_string(i) + "/" + name + ".stats.json")));
+    }
+    EXPECT_GT(share[0], 2.0 * share[1]) << share[0] << " " << share[1];
+}
+
+}  // namespace
+}  // namespace caustica
