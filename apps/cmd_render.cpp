@@ -40,6 +40,7 @@ struct RenderOptions {
     bool quiet = false;
     std::string target_error;  // "E" or "caustic:E"; "" none
     std::string reference;     // EXR logged against after every balanced round
+    double mask_emitters = -1.0;  // >= 0: pixels the reference shows brighter are left out
 };
 
 // --target-error: "E" (the whole image's relMSE) or "caustic:E" (the
@@ -69,9 +70,11 @@ std::optional<TargetError> parse_target_error(const std::string& text) {
 struct RoundReference {
     ImageLayer combined;
     std::optional<ImageLayer> caustic;
+    CompareDomain domain;
 };
 
-RoundReference load_round_reference(const std::string& path, const Camera& camera) {
+RoundReference load_round_reference(const std::string& path, const Camera& camera,
+                                    double mask_emitters) {
     const LayeredImage ref = read_image(path);
     if (ref.width != camera.width || ref.height != camera.height) {
         throw std::runtime_error(path + ": the reference is " + std::to_string(ref.width) + "x" +
@@ -80,8 +83,9 @@ RoundReference load_round_reference(const std::string& path, const Camera& camer
     }
     const ImageLayer* combined = ref.find("");
     if (!combined) throw std::runtime_error(path + ": no R,G,B layer");
-    RoundReference r{*combined, std::nullopt};
+    RoundReference r{*combined, std::nullopt, CompareDomain::whole(ref.width, ref.height)};
     if (const ImageLayer* c = ref.find("caustic")) r.caustic = *c;
+    if (mask_emitters >= 0.0) r.domain.excluded = emitter_mask(*combined, ref.width, ref.height, mask_emitters);
     return r;
 }
 
@@ -284,7 +288,7 @@ void set_round_reports(const RenderOptions& o, const std::optional<RoundReferenc
             text += line;
         }
         if (reference) {
-            const CompareDomain all = CompareDomain::whole(film.width(), film.height());
+            const CompareDomain& all = reference->domain;
             const double e = compare_layers(film.combined_layer(), reference->combined, all).relmse;
             double ec = -1.0;
             if (reference->caustic) {
@@ -323,7 +327,9 @@ int run_render(const RenderOptions& o) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log_info("loaded " + scene.summary() + " in " + std::to_string(load_seconds) + " s");
     std::optional<RoundReference> reference;
-    if (!o.reference.empty()) reference = load_round_reference(o.reference, scene.camera);
+    if (!o.reference.empty()) {
+        reference = load_round_reference(o.reference, scene.camera, o.mask_emitters);
+    }
     prepare_output_folder(o.out_dir, scene.name);
 
     std::optional<tbb::global_control> threads;
@@ -437,11 +443,13 @@ void add_render_command(CLI::App& app) {
                     "random seed, 0 to 2^63-1; the same seed gives the same image")
         ->transform(cli::seed_value())->capture_default_str();
     cmd->add_option("--time-limit", o->time_limit,
-                    "budget for the whole render, files written: the shooting pass stops at a\n"
-                    "deadline (half the budget for a hand-set shoot.photons), then whole sample\n"
-                    "passes until SECONDS are spent (overrides gather.spp; with\n"
-                    "caustic.progressive, iterations, overriding caustic.iterations);\n"
-                    "at most 1e6 s (11.6 days): longer is taken for a typing mistake")
+                    "budget for the whole render, files written. With shoot.photons = \"auto\":\n"
+                    "balanced rounds of photons and sample passes, sized by the measured error,\n"
+                    "until SECONDS are spent; with a hand-set count the shooting pass stops at\n"
+                    "half the budget, then whole sample passes until SECONDS are spent\n"
+                    "(overrides gather.spp; with caustic.progressive, iterations, overriding\n"
+                    "caustic.iterations); at most 1e6 s (11.6 days): longer is taken for a\n"
+                    "typing mistake")
         ->check(cli::time_limit())->type_name("SECONDS");
     cmd->add_option("--scale", o->scale,
                     "multiply the scene's resolution by S, keeping its framing (e.g. 0.25 for a\n"
@@ -464,6 +472,11 @@ void add_render_command(CLI::App& app) {
                     "its relative MSE against it (and the caustic layer's, if the reference has\n"
                     "one), and stats.json records them per round")
         ->check(cli::regular_file("reference image"));
+    cmd->add_option("--mask-emitters", o->mask_emitters,
+                    "with --reference: leave out pixels whose reference luminance is above T (a\n"
+                    "finite T >= 0), grown by 2 pixels, as caustica converge does")
+        ->check(cli::number_in(0.0, 1e30))
+        ->type_name("T");
     cmd->add_flag("--quiet", o->quiet, "only warnings and errors on stderr");
     cmd->callback([o] {
         const int status = run_render(*o);
