@@ -43,6 +43,13 @@ RoundChoice next_balanced_round(const BalanceInputs& in) {
     // renewed as often as the time doubles), or, when the one after it
     // would not fit, all the time left.
     double round_seconds = std::max(in.elapsed, ts + tp);
+    if (in.target_error > 0.0 && in.estimate.valid) {
+        // The error falls about as 1 / time: no longer than the target
+        // needs (a tenth more, so that one round usually reaches it).
+        const double e = in.target_caustic_layer ? in.estimate.caustic_layer_relmse : in.estimate.relmse;
+        const double needed = 1.1 * in.elapsed * (e / in.target_error - 1.0);
+        round_seconds = std::min(round_seconds, std::max(needed, ts + tp));
+    }
     const bool last = timed && left < 2.0 * round_seconds;
     if (last) round_seconds = left;
     if (!(in.last_photons > 0.0)) {

@@ -165,11 +165,26 @@ public:
         Schedule s;
         s.next = [this](const ScheduleState& state) { return next_balanced(state); };
         s.policy_keeps_deadline = true;
+        s.fraction = [this](double elapsed) { return fraction_done(elapsed); };
         return s;
     }
 
 private:
     bool balanced() const { return plan_ && plan_->rounds; }
+
+    // Of the time limit, or, with a target error alone, of the way from the
+    // first estimate down to the target on a log scale (the error falls
+    // about as 1 / time, so this is about the fraction of the time too).
+    double fraction_done(double elapsed) const {
+        const double limit = control_.time_limit_seconds;
+        double f = limit > 0.0 ? elapsed / limit : 0.0;
+        const double target = control_.target_error;
+        if (target > 0.0 && first_estimate_ > target && estimate_.valid) {
+            const double e = control_.target_caustic_layer ? estimate_.caustic_layer_relmse : estimate_.relmse;
+            f = std::max(f, std::log(first_estimate_ / std::max(e, 1e-300)) / std::log(first_estimate_ / target));
+        }
+        return f;
+    }
     bool progressive() const { return config_.caustic.progressive; }
     double since_start() const {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -308,6 +323,9 @@ private:
         rec.estimated_remainder = e.remainder;
         rec.estimated_caustic_layer = e.caustic_layer_relmse;
         estimate_ = e;
+        if (e.valid && first_estimate_ == 0.0) {
+            first_estimate_ = control_.target_caustic_layer ? e.caustic_layer_relmse : e.relmse;
+        }
         r_.rounds.push_back(rec);
         if (control_.round_done) control_.round_done(rec, r_.film);
     }
@@ -357,6 +375,7 @@ private:
     // Balanced rounds: what they measured.
     std::optional<RoundErrorTracker> tracker_;
     ErrorEstimate estimate_;
+    double first_estimate_ = 0.0;  // the first valid estimate (of what the target measures)
     double first_photons_ = 0.0, photons_before_ = 0.0, last_photons_ = 0.0;
     double photon_seconds_ = 0.0, last_photon_seconds_ = 0.0;
     double gather_seconds_ = 0.0, last_pass_seconds_ = 0.0;

@@ -66,7 +66,8 @@ private:
         if (unit != schedule_.unit || !control_.progress) return;
         const double elapsed = measured().elapsed;
         const int planned = timed() ? 0 : schedule_.planned;
-        const double fraction = timed() ? std::min(1.0, elapsed / state_.time_limit)
+        const double fraction = schedule_.fraction ? std::clamp(schedule_.fraction(elapsed), 0.0, 1.0)
+                                : timed() ? std::min(1.0, elapsed / state_.time_limit)
                                 : planned > 0 ? static_cast<double>(done) / planned
                                               : 0.0;
         control_.progress(done, planned, elapsed, fraction);

@@ -70,6 +70,10 @@ struct Schedule {
     // The policy keeps the deadline between rounds itself (it sizes each
     // round to the time left): the stop rule then applies inside rounds only.
     bool policy_keeps_deadline = false;
+    // The fraction done for the progress report, from the seconds elapsed,
+    // when the policy knows better than the time limit or the units planned
+    // (a render to a target error); empty: those.
+    std::function<double(double)> fraction;
 };
 
 // The work of a round, supplied by the render mode (passes/render_job.cpp).

@@ -39,7 +39,7 @@ struct Recorder {
 
 TEST(RenderSchedule, RoundsOfPassesWithRunningSampleIndices) {
     Recorder rec;
-    const Schedule schedule{repeated_rounds(3, 2), ProgressUnit::Rounds, 3};
+    const Schedule schedule{repeated_rounds(3, 2), ProgressUnit::Rounds, 3, false, {}};
     const ScheduleResult r = run_schedule(schedule, rec.work(), rec.control());
     EXPECT_EQ(rec.rounds, (std::vector<int>{1, 2, 3}));
     EXPECT_EQ(rec.indices, (std::vector<int>{0, 1, 2, 3, 4, 5}));
@@ -52,7 +52,7 @@ TEST(RenderSchedule, RoundsOfPassesWithRunningSampleIndices) {
 
 TEST(RenderSchedule, ProgressByPassesInOneRound) {
     Recorder rec;
-    const Schedule schedule{repeated_rounds(1, 4), ProgressUnit::Passes, 4};
+    const Schedule schedule{repeated_rounds(1, 4), ProgressUnit::Passes, 4, false, {}};
     run_schedule(schedule, rec.work(), rec.control());
     EXPECT_EQ(rec.progress, (std::vector<int>{1, 2, 3, 4}));
 }
@@ -62,7 +62,7 @@ TEST(RenderSchedule, ProgressByPassesInOneRound) {
 TEST(RenderSchedule, AnInterruptEndsTheRenderAtThePass) {
     Recorder rec;
     std::atomic<bool> stop{false};
-    const Schedule schedule{repeated_rounds(3, 2), ProgressUnit::Passes, 6};
+    const Schedule schedule{repeated_rounds(3, 2), ProgressUnit::Passes, 6, false, {}};
     const ScheduleResult r = run_schedule(schedule, rec.work(&stop, 2), rec.control(&stop));
     EXPECT_EQ(rec.indices, (std::vector<int>{0, 1, 2}));
     EXPECT_EQ(rec.rounds, (std::vector<int>{1, 2}));
@@ -77,7 +77,7 @@ TEST(RenderSchedule, AnInterruptedCacheBuildEndsTheRenderBeforeItsPasses) {
     Recorder rec;
     RoundWork work = rec.work();
     work.prepare = [](const RoundPlan& r) { return r.index < 2; };
-    const Schedule schedule{repeated_rounds(3, 2), ProgressUnit::Rounds, 3};
+    const Schedule schedule{repeated_rounds(3, 2), ProgressUnit::Rounds, 3, false, {}};
     const ScheduleResult r = run_schedule(schedule, work, rec.control());
     EXPECT_EQ(rec.indices, (std::vector<int>{0, 1}));
     EXPECT_EQ(r.rounds, 1);
