@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -53,6 +54,7 @@ struct ConvergeOptions {
     bool seed_given = false;  // --seed on the command line
     bool keep = false;
     bool no_chart = false;
+    bool rounds = false;  // also a point per balanced round
     std::string from;  // a --keep folder to measure again instead of rendering
 };
 
@@ -546,15 +548,45 @@ struct ConvergeRun {
     std::string csv;
     size_t runs = 0;
     std::vector<Row> rows;
+    size_t done = 0;  // renders measured (rows holds their rounds too)
 };
+
+// The film measured against the run's reference, whole and caustic.
+void measure_into(const ConvergeRun& run, const ImageLayer& combined, Row& row) {
+    row.whole = compare_layers(combined, *run.ref.find(""), run.domains.whole);
+    if (run.domains.caustic) row.caustic = compare_layers(combined, *run.ref.find(""), *run.domains.caustic);
+}
+
+// With --rounds: each balanced round of a render, measured when it ends,
+// as a row of method "METHOD/rounds" at the round's time.
+std::function<void(const RoundRecord&, const Film&)> round_rows(const ConvergeRun& run,
+                                                                const Method& method, uint64_t seed,
+                                                                int rep, std::vector<Row>& rows) {
+    return [&run, &rows, name = method.name + "/rounds", seed, rep](const RoundRecord& rec, const Film& film) {
+        Row row;
+        row.method = name;
+        row.requested = std::round(rec.seconds * 1000.0) / 1000.0;
+        row.seconds = rec.seconds;
+        row.spp = rec.passes;
+        row.iterations = rec.round;
+        row.photons = rec.total_photon_paths;
+        row.seed = seed;
+        row.repeat = rep;
+        measure_into(run, film.combined_layer(), row);
+        rows.push_back(row);
+    };
+}
 
 // One render of method m at t seconds with `seed`, measured (and kept with
 // --keep); nullopt when an interrupt cut it short (it did not get its time).
+// With --rounds, `rounds` gets a row per balanced round.
 std::optional<Row> render_row(const ConvergeRun& run, const Method& method, const PassConfig& config,
-                              double t, uint64_t seed, int rep, const std::atomic<bool>* interrupt) {
+                              double t, uint64_t seed, int rep, const std::atomic<bool>* interrupt,
+                              std::vector<Row>& rounds) {
     RenderControl control;
     control.time_limit_seconds = t;
     control.interrupt = interrupt;
+    if (run.o.rounds) control.round_done = round_rows(run, method, seed, rep, rounds);
     const auto start = std::chrono::steady_clock::now();
     const RenderResult r = render_scene(run.scene, config, seed, control);
     if (r.interrupted) return std::nullopt;
@@ -568,10 +600,7 @@ std::optional<Row> render_row(const ConvergeRun& run, const Method& method, cons
     row.seed = seed;
     row.repeat = rep;
     const LayeredImage image = r.film.to_image();
-    row.whole = compare_layers(*image.find(""), *run.ref.find(""), run.domains.whole);
-    if (run.domains.caustic) {
-        row.caustic = compare_layers(*image.find(""), *run.ref.find(""), *run.domains.caustic);
-    }
+    measure_into(run, *image.find(""), row);
     if (run.o.keep) {
         write_exr(kept_path(run.o.out_dir, row), image,
                   {{"caustica:config", config.to_toml()}, {"caustica:seeds", std::to_string(seed)}});
@@ -585,7 +614,7 @@ void add_row(ConvergeRun& run, const Row& row) {
     run.rows.push_back(row);
     write_text_file_atomic(run.csv, csv_text(run.rows, run.noise));
     std::fprintf(stderr, "caustica: [%zu/%zu] %s, %g s (took %.1f s, %d spp): relMSE %.5f%s\n",
-                 run.rows.size(), run.runs, row.method.c_str(), row.requested, row.seconds, row.spp,
+                 ++run.done, run.runs, row.method.c_str(), row.requested, row.seconds, row.spp,
                  row.whole.relmse,
                  row.caustic ? (", caustic " + std::to_string(row.caustic->relmse)).c_str() : "");
 }
@@ -598,9 +627,11 @@ void render_all(ConvergeRun& run, const std::vector<Method>& methods,
         for (const double t : run.o.times) {
             for (int rep = 0; rep < run.o.repeats && !interrupt->load(); ++rep) {
                 const uint64_t seed = seed0 + static_cast<uint64_t>(rep);
+                std::vector<Row> rounds;
                 const std::optional<Row> row =
-                    render_row(run, methods[m], configs[m], t, seed, rep, interrupt);
+                    render_row(run, methods[m], configs[m], t, seed, rep, interrupt, rounds);
                 if (!row) break;
+                run.rows.insert(run.rows.end(), rounds.begin(), rounds.end());
                 add_row(run, *row);
             }
         }
@@ -651,7 +682,7 @@ void run_converge(ConvergeOptions& o) {
     const std::optional<ReferenceNoise> noise = reference_noise(ref, domains);
     log_reference_noise(noise);
     if (!o.from.empty()) return measure_kept(o, ref, domains, noise, scene.name);
-    ConvergeRun run{o, scene, ref, domains, noise, {}, 0, {}};
+    ConvergeRun run{o, scene, ref, domains, noise, {}, 0, {}, 0};
     render_and_measure(run, methods, configs);
 }
 
@@ -710,6 +741,10 @@ void add_converge_command(CLI::App& app) {
         ->transform(cli::seed_value());
     cmd->add_flag("--keep", o->keep, "also write every render as OUT/METHOD-Ts-REPEAT.exr");
     cmd->add_flag("--no-chart", o->no_chart, "write the CSV only");
+    cmd->add_flag("--rounds", o->rounds,
+                  "also measure every balanced round of each render (shoot.photons = \"auto\",\n"
+                  "docs/planner.md) when it ends: one render draws a whole curve, method\n"
+                  "METHOD/rounds in the CSV and the charts");
     cmd->add_option("--from", o->from,
                     "render nothing: measure the renders a --keep run left in this folder against\n"
                     "--reference (e.g. a better reference) and write OUT's CSV and charts")
