@@ -313,5 +313,54 @@ TEST(BalancedRounds, ADominantCausticGetsMorePhotonTimeThanAFaintOne) {
     EXPECT_GT(share[0], 2.0 * share[1]) << share[0] << " " << share[1];
 }
 
+TEST(BalancedRounds, BadTargetsAndReferencesAreRefused) {
+    testing::TempDir dir;
+    const std::string scene = dir.write("glass/scene.toml", kScene);
+    dir.write("glass/passes.toml", kAutoPasses);
+    const std::string out = " --out " + dir.file("out");
+    for (const std::string bad : {"0", "-1", "caustic:", "caustic:abc", "1e400", "nan", "0.01x"}) {
+        const testing::RunResult r = testing::run_caustica("render " + scene + " --target-error " + bad + out);
+        EXPECT_NE(r.status, 0) << bad;
+        EXPECT_NE(r.output.find("--target-error"), std::string::npos) << r.output;
+    }
+    // A hand-set photon count has no rounds to estimate from.
+    const testing::RunResult fixed = testing::run_caustica(
+        "render " + scene + " --target-error 0.01 --set shoot.photons=10000" + out);
+    EXPECT_NE(fixed.status, 0);
+    EXPECT_NE(fixed.output.find("needs shoot.photons = \"auto\""), std::string::npos) << fixed.output;
+    // A reference of another size names itself.
+    const testing::RunResult a = testing::run_caustica("render " + scene + " --preset preview --scale 0.5" +
+                                                       " --out " + dir.file("half"));
+    ASSERT_EQ(a.status, 0) << a.output;
+    const testing::RunResult mismatch = testing::run_caustica(
+        "render " + scene + " --time-limit 2 --reference " + dir.file("half/glass.exr") + out);
+    EXPECT_NE(mismatch.status, 0);
+    EXPECT_NE(mismatch.output.find("half/glass.exr"), std::string::npos) << mismatch.output;
+    EXPECT_NE(mismatch.output.find("24x18"), std::string::npos) << mismatch.output;
+}
+
+// One converge render with --rounds gives a row per balanced round, each
+// measured against the reference, the last at the render's own error.
+TEST(BalancedRounds, ConvergeMeasuresEveryRound) {
+    testing::TempDir dir;
+    const std::string scene = dir.write("glass/scene.toml", kScene);
+    dir.write("glass/passes.toml", kAutoPasses);
+    const testing::RunResult ref = testing::run_caustica(
+        "render " + scene + " --set shoot.photons=400000 --set gather.spp=64 --out " + dir.file("ref"));
+    ASSERT_EQ(ref.status, 0) << ref.output;
+    const testing::RunResult r = testing::run_caustica(
+        "converge " + scene + " --reference " + dir.file("ref/glass.exr") +
+        " --methods default --times 2 --rounds --no-chart --out " + dir.file("conv"));
+    ASSERT_EQ(r.status, 0) << r.output;
+    const std::string csv = testing::read_text(dir.file("conv/convergence.csv"));
+    size_t rounds = 0;
+    for (size_t at = csv.find("\ndefault/rounds,"); at != std::string::npos;
+         at = csv.find("\ndefault/rounds,", at + 1)) {
+        ++rounds;
+    }
+    EXPECT_GE(rounds, 3u) << csv;
+    EXPECT_NE(csv.find("\ndefault,2,"), std::string::npos) << csv;
+}
+
 }  // namespace
 }  // namespace caustica
