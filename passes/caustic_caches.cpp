@@ -103,10 +103,13 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         return c;
     }
     if (wants_cache(config, CausticCache::IllumMaps)) {
+        // Said before a build that may take seconds, so that it shows.
+        if (notices) log_info("illumination maps: splatting " + std::to_string(photons.photons.size()) + " photons");
         c.illum_maps = std::make_unique<IlluminationMaps>(scene, photons, config.illummap, interrupt);
         c.setup.illum_maps = c.illum_maps.get();
     }
     if (wants_cache(config, CausticCache::PhotonMap)) {
+        if (notices) log_info("photon map: building the kd-tree over " + std::to_string(photons.photons.size()) + " photons");
         c.photon_map =
             std::make_unique<PhotonMap>(photons, PhotonMap::kDefaultLeafSize, interrupt);
         c.photon_map->build_occupancy(2.0f * config.photonmap.max_radius);

@@ -531,6 +531,10 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
                             const std::vector<ConfigLayer>& presets,
                             const std::vector<std::string>& overrides) {
     PassConfig config;
+    // What a file leaves out the planner decides (docs/planner.md).
+    config.shoot.photons_auto = true;
+    config.caustic.estimator_auto = true;
+    config.illummap.texels_per_unit_auto = true;
     toml::table root;
     if (file) {
         if (!std::filesystem::exists(*file)) throw InputError(*file, 0, "", "passes file not found");

@@ -169,16 +169,18 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
                                 : 1;
         reason += "; rounds balanced by the measured error, the first of " +
                   std::to_string(plan.first_passes) + " sample pass(es)";
-    } else if (pilot.paths_per_second > 0.0 && pilot.sample_seconds > 0.0) {
-        // As long as the camera samples take, when that is more.
-        const double gather_seconds = pilot.sample_seconds * in.threads_inverse *
-                                      scene.camera.width * scene.camera.height * config.gather.spp;
-        const double equal = gather_seconds * pilot.paths_per_second;
+    } else if (pilot.rays_per_path > 0.0 && pilot.rays_per_sample > 0.0) {
+        // As many rays as the camera samples trace, when that is more:
+        // equal work for the two passes, counted in rays (not seconds), so
+        // that the plan and the image are the same on any machine.
+        const double sample_rays = pilot.rays_per_sample * scene.camera.width *
+                                   scene.camera.height * config.gather.spp;
+        const double equal = sample_rays / pilot.rays_per_path;
         if (equal > n) {
             n = std::min(equal, double(kMaxPlannedPhotons));
-            reason = "as long as the " + std::to_string(config.gather.spp) +
-                     " samples per pixel take (about " + fmt(gather_seconds, 3) +
-                     " s); more than the radius wanted needs (" + fmt(wanted / 1e6, 3) + " M)";
+            reason = "as many rays as the " + std::to_string(config.gather.spp) +
+                     " samples per pixel trace (about " + fmt(sample_rays / 1e6, 3) +
+                     " M); more than the radius wanted needs (" + fmt(wanted / 1e6, 3) + " M)";
         }
     }
     // The stored photons must fit: at most the cap of the shooting pass.
@@ -243,7 +245,8 @@ void add_receiver_rows(const Scene& scene, const ScenePilot& pilot, RenderPlan& 
 
 PlanFreedom plan_freedom(const PassConfig& config) {
     PlanFreedom f;
-    f.estimator = config.caustic.estimator_auto;
+    // depth_budget = "path" holds for the photon map only (pass_config.cpp).
+    f.estimator = config.caustic.estimator_auto && !config.caustic.path_depth_budget;
     f.photons = config.shoot.photons_auto;
     f.texels_per_unit = config.illummap.texels_per_unit_auto;
     return f;
@@ -309,6 +312,10 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
     const PlanFreedom& free = decided;
     PassConfig c = config;
     if (free.estimator) c.caustic.estimator = estimator;
+    // Nothing to shoot: no progressive caustic either (it needs a map).
+    if (c.caustic.estimator == CausticEstimator::PathTraced && !c.caustic.needs_photons()) {
+        c.caustic.progressive = false;
+    }
     if (free.photons && shoot) c.shoot.photons = photons;
     // Rounds are progressive: the configuration rendered says so.
     if (rounds && shoot) c.caustic.progressive = true;

@@ -100,6 +100,7 @@ void photon_pilot(const Scene& scene, const ShootingConfig& shoot, uint64_t seed
     c.max_depth = std::min(c.max_depth, config.max_depth);
     const auto start = Clock::now();
     std::vector<uint64_t> paths(scene.lights.size(), 0);
+    uint64_t path_rays = 0;
     for (size_t l = 0; l < scene.lights.size(); ++l) {
         LightPilot& lp = out.lights[l];  // its power set by run_pilot
         if (!(lp.power > 0.0)) continue;
@@ -110,6 +111,7 @@ void photon_pilot(const Scene& scene, const ShootingConfig& shoot, uint64_t seed
             ShootingPass(scene, c, hash_values(seed, l), Distribution1D(only)).run(&stats);
         paths[l] = stats.paths_emitted;
         out.paths += stats.paths_emitted;
+        path_rays += stats.rays;
         for (const Photon& p : list.photons) {
             const double y = p.power.luminance();
             lp.caustic_flux += y;
@@ -121,6 +123,7 @@ void photon_pilot(const Scene& scene, const ShootingConfig& shoot, uint64_t seed
         }
     }
     out.shoot_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    out.rays_per_path = out.paths > 0 ? static_cast<double>(path_rays) / static_cast<double>(out.paths) : 0.0;
     out.paths_per_second =
         out.shoot_seconds > 0.0 ? static_cast<double>(out.paths) / out.shoot_seconds : 0.0;
     // Stored photons per path when the lights shoot by caustic flux (the
@@ -173,10 +176,10 @@ std::optional<CameraHit> camera_path(const Scene& scene, Ray ray, double pixel_a
     return std::nullopt;
 }
 
-// The grid's pixels path traced once each, timed: the cost of a camera
-// sample before any cache exists (lookups add to it).
+// The grid's pixels path traced once each, timed and their rays counted:
+// the cost of a camera sample before any cache exists (lookups add to it).
 double time_camera_samples(const Scene& scene, const GatherConfig& gather, uint64_t seed, int gx,
-                           int gy) {
+                           int gy, double& rays_per_sample) {
     const GatheringPass pass(scene, gather, CausticSetup{}, seed);
     GatherScratch scratch;
     const auto start = Clock::now();
@@ -187,6 +190,7 @@ double time_camera_samples(const Scene& scene, const GatherConfig& gather, uint6
         }
     }
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    rays_per_sample = static_cast<double>(scratch.counters.rays) / static_cast<double>(gx * gy);
     return seconds / static_cast<double>(gx * gy);
 }
 
@@ -209,7 +213,7 @@ void camera_pilot(const Scene& scene, const GatherConfig& gather, uint64_t seed,
             }
         }
     }
-    out.sample_seconds = time_camera_samples(scene, gather, seed, gx, gy);
+    out.sample_seconds = time_camera_samples(scene, gather, seed, gx, gy, out.rays_per_sample);
     for (uint32_t s = 0; s < scene.shapes.size(); ++s) {
         std::vector<double>& f = footprints[s];
         if (f.empty()) continue;

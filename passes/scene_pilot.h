@@ -63,6 +63,10 @@ struct ScenePilot {
     double paths_per_second = 0.0;   // shooting rate measured
     double photons_per_path = 0.0;   // stored photons per path (lights by the plan's selection)
     double sample_seconds = 0.0;     // CPU seconds of one camera sample (path traced, one thread)
+    // Rays (intersection and shadow) per photon path and per camera sample:
+    // counts, so that a plan made from them is the same on any machine.
+    double rays_per_path = 0.0;
+    double rays_per_sample = 0.0;
     double seconds = 0.0;            // the whole pilot
 
     double caustic_flux() const;

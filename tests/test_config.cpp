@@ -42,7 +42,10 @@ TEST(PassConfigText, ConvertsToJsonWithTheSameValues) {
     const nlohmann::json json = nlohmann::json::parse(config_toml_to_json(c.to_toml()));
     EXPECT_EQ(json["photonmap"]["k"], 17) << json;
     EXPECT_EQ(json["caustic"]["alpha"], 0.7) << json;
-    EXPECT_EQ(json["caustic"]["estimator"], "photonmap") << json;
+    // Left out of every file: the planner's (docs/planner.md).
+    EXPECT_EQ(json["caustic"]["estimator"], "auto") << json;
+    EXPECT_EQ(json["shoot"]["photons"], "auto") << json;
+    EXPECT_EQ(json["illummap"]["texels_per_unit"], "auto") << json;
     EXPECT_EQ(json.size(), pass_config_sections().size()) << json;
 }
 
@@ -301,7 +304,11 @@ TEST(IllumMapConfig, ParsesEveryKeyAndRoundTrips) {
     c.validate();
     const IllumMapConfig back = parse_illummap(to_toml(c));
     EXPECT_EQ(to_toml(back), to_toml(c));
-    const IllumMapConfig defaults = parse_illummap("[illummap]\n");
+    IllumMapConfig defaults = parse_illummap("[illummap]\n");
+    // A file's default density is the planner's; the value beneath it is
+    // the struct's.
+    EXPECT_TRUE(defaults.texels_per_unit_auto);
+    defaults.texels_per_unit_auto = false;
     EXPECT_EQ(to_toml(defaults), to_toml(IllumMapConfig()));
     EXPECT_EQ(defaults.texels_per_unit, 256.0f);
     EXPECT_EQ(defaults.splat_radius, 0.0f);

@@ -100,7 +100,8 @@ double caustic_sum(const Film& film) {
 // A render with k = 1: a black, finite caustic, and one warning that
 // says why.
 void check_render_with_one_photon(const Scene& scene) {
-    PassConfig config = pass_config({"photonmap.k=1", "shoot.photons=20000", "gather.max_depth=1"});
+    PassConfig config = pass_config(
+        {"caustic.estimator=photonmap", "photonmap.k=1", "shoot.photons=20000", "gather.max_depth=1"});
     config.gather.spp = 4;
     ::testing::internal::CaptureStderr();
     const RenderResult r = render_scene(scene, config, 1, RenderControl{});
