@@ -22,6 +22,7 @@ constexpr double kFootprintsPerRadius = 1.5;  // the density estimate's radius, 
 constexpr double kRoundsPerLimit = 64.0;    // a time limit's first round: this fraction of it
 constexpr double kRoundSeconds = 0.25;      // a target error's first round
 constexpr uint64_t kMinPhotons = uint64_t{1} << 16;
+constexpr uint32_t kPlannedTexels = 32'000'000;  // 384 MB of texels
 constexpr uint64_t kMaxPlannedPhotons = uint64_t{1} << 27;
 
 std::string fmt(double v, int digits = 3) {
@@ -217,10 +218,14 @@ float plan_texels(const Scene& scene, const PassConfig& config, const std::vecto
     double tpu = spacing > 0.0 ? 1.0 / spacing : config.illummap.texels_per_unit;
     std::string reason = "half a pixel footprint or a third of the splat radius, the coarser";
     const double texels = area * tpu * tpu;
-    if (texels > static_cast<double>(config.illummap.max_texels)) {
-        tpu *= std::sqrt(static_cast<double>(config.illummap.max_texels) / texels);
-        reason += "; lowered to illummap.max_texels";
+    // illummap.max_texels guards a hand-set density; a planned one may use
+    // up to kPlannedTexels (per surface side, and over the main receivers).
+    const double cap = std::max(static_cast<double>(config.illummap.max_texels), double(kPlannedTexels));
+    if (texels > cap) {
+        tpu *= std::sqrt(cap / texels);
+        reason += "; lowered to " + fmt(cap / 1e6, 3) + " M texels";
     }
+    plan.max_texels = static_cast<uint32_t>(std::min(cap, std::max(texels, double(config.illummap.max_texels))));
     tpu = std::clamp(tpu, 1.0, 1e6);
     plan.rows.push_back({"texels per unit", fmt(tpu, 4),
                          reason + " (" + fmt(area * tpu * tpu / 1e6, 3) + " M texels)"});
@@ -319,7 +324,10 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
     if (free.photons && shoot) c.shoot.photons = photons;
     // Rounds are progressive: the configuration rendered says so.
     if (rounds && shoot) c.caustic.progressive = true;
-    if (free.texels_per_unit && texels_per_unit > 0.0f) c.illummap.texels_per_unit = texels_per_unit;
+    if (free.texels_per_unit && texels_per_unit > 0.0f) {
+        c.illummap.texels_per_unit = texels_per_unit;
+        c.illummap.max_texels = std::max(c.illummap.max_texels, max_texels);
+    }
     // The values are decided: the configuration rendered says which.
     c.caustic.estimator_auto = false;
     c.shoot.photons_auto = false;
