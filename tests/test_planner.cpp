@@ -7,6 +7,7 @@
 #include <cmath>
 #include <string>
 
+#include "core/io/image_io.h"
 #include "passes/render_plan.h"
 #include "passes/scene_pilot.h"
 #include "passes/shooting_pass.h"
@@ -266,6 +267,27 @@ TEST(TimeLimit, AutoKeysArePlannedAndRecorded) {
     EXPECT_NE(stats.find("\"plan\""), std::string::npos);
     EXPECT_NE(stats.find("\"estimator\": \"illummap\""), std::string::npos) << stats;
     EXPECT_EQ(stats.find("\"auto\""), std::string::npos) << "the rendered configuration has values";
+}
+
+// Without a time limit the plan counts rays, not seconds: the same plan and
+// the same image for a seed with one thread and with two.
+TEST(TimeLimit, AnUntimedPlanIsTheSameForAnyThreadCount) {
+    testing::TempDir dir;
+    const std::string scene =
+        dir.write("glass/scene.toml", std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    dir.write("glass/passes.toml", "[gather]\nspp = 2\n");
+    std::vector<float> pixels[2];
+    for (int t = 0; t < 2; ++t) {
+        const std::string out = dir.file("out" + std::to_string(t));
+        const testing::RunResult r = testing::run_caustica("render " + scene + " --threads " +
+                                                           std::to_string(t + 1) + " --out " + out);
+        ASSERT_EQ(r.status, 0) << r.output;
+        EXPECT_NE(r.output.find("plan: photon paths"), std::string::npos) << r.output;
+        const LayeredImage image = read_image(out + "/glass.exr");
+        ASSERT_NE(image.find(""), nullptr);
+        pixels[t] = image.find("")->rgb;
+    }
+    EXPECT_EQ(pixels[0], pixels[1]);
 }
 
 }  // namespace
