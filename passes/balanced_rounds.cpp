@@ -12,6 +12,31 @@ constexpr double kMinRoundPhotons = 16384.0;
 
 std::string percent(double f) { return std::to_string(static_cast<int>(std::lround(100.0 * f))) + " %"; }
 
+// A round of the last round's photons and the passes that keep the share f.
+RoundChoice fixed_photon_round(const BalanceInputs& in, double f, double left, RoundChoice c) {
+    const double tp = std::max(in.last_pass_seconds, 1e-6);
+    const double ts = std::max(in.last_photon_seconds, 1e-6);
+    const double m = std::max(1.0, std::round((1.0 - f) / f * ts / tp));
+    const bool timed = in.time_limit > 0.0;
+    c.photons = static_cast<uint64_t>(std::max(in.last_photons, 1.0));
+    c.passes = static_cast<int>(m);
+    c.kind = RoundChoice::NewRound;
+    c.why = in.estimate.valid ? "photons' share " + percent(f) + " by the measured error"
+                              : std::string("equal time until the error is measured");
+    if (timed && left < 2.0 * (ts + m * tp)) {
+        // The last round: its photons if they fit, then passes to the limit.
+        c.passes = -1;
+        if (ts + tp > left) {
+            c.kind = RoundChoice::Continue;
+            c.photons = 0;
+            c.why = "the last round: no time for more photons, the last caches until the time limit";
+        } else {
+            c.why += ", the last round";
+        }
+    }
+    return c;
+}
+
 }  // namespace
 
 double balanced_photon_share(const ErrorEstimate& e, double photon_seconds, double gather_seconds) {
@@ -61,6 +86,7 @@ RoundChoice next_balanced_round(const BalanceInputs& in) {
     }
     const double f = balanced_photon_share(in.estimate, in.photon_seconds, in.gather_seconds);
     c.photon_share = in.estimate.valid ? f : 0.0;
+    if (in.fixed_photons) return fixed_photon_round(in, f, left, c);
     const double seconds_per_photon = ts / std::max(in.last_photons, 1.0);
     double photons = std::max(kMinRoundPhotons, f * round_seconds / seconds_per_photon);
     if (in.max_photons > 0.0) photons = std::min(photons, in.max_photons);

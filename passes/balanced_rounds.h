@@ -14,7 +14,8 @@
 //   f = sqrt(E_c T_c) / (sqrt(E_c T_c) + sqrt(E_p T_p)),
 //
 // and each next round spends that share of its time on photons and the
-// rest on sample passes. A round lasts as long as the render so far (so
+// rest on sample passes (with fixed_photons, the photon map's: the same
+// photons every round, and m = (1 - f) / f x their seconds / a pass's). A round lasts as long as the render so far (so
 // the rounds double and the estimate is renewed as the time doubles), the
 // last one all the time left. The photons and the passes of a round keep
 // the ratio f sets, so that the film, which averages the rounds' caustics
@@ -42,6 +43,10 @@ struct BalanceInputs {
     double last_photons = 0.0;        // the last round's photon paths (traced); 0: none shot
     double last_pass_seconds = 0.0;   // the last sample pass
     double max_photons = 0.0;         // a round's photon paths at most (memory)
+    // Every round the last one's photon paths (the photon map: its lookups
+    // at the progressive radius gather more photons as a round holds more,
+    // so that a pass's time would grow with them): only the passes follow f.
+    bool fixed_photons = false;
 };
 
 struct RoundChoice {

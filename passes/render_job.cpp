@@ -349,6 +349,7 @@ private:
         in.last_photons = last_photons_;
         in.last_pass_seconds = last_pass_seconds_;
         in.max_photons = static_cast<double>(ShootingConfig::kMaxPhotons);
+        in.fixed_photons = config_.caustic.needs(CausticCache::PhotonMap);
         const RoundChoice c = next_balanced_round(in);
         last_share_ = c.photon_share;
         if (c.kind == RoundChoice::Stop) {

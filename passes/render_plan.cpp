@@ -23,6 +23,10 @@ constexpr double kRoundsPerLimit = 64.0;    // a time limit's first round: this 
 constexpr double kRoundSeconds = 0.25;      // a target error's first round
 constexpr uint64_t kMinPhotons = uint64_t{1} << 16;
 constexpr uint32_t kPlannedTexels = 32'000'000;  // 384 MB of texels
+constexpr double kLatticeShare = 0.1;  // of a time limit, for the texel lattices' own work
+constexpr double kRoundsBuilt = 8.0;   // rounds under a time limit (they double from 1/64 of it)
+constexpr double kTexelShortfall = 4.0;   // texels needed / affordable beyond which: the photon map
+constexpr double kMaxRadiusPerRadius = 4.0;  // the planned photon map's search radius, in radii wanted
 constexpr uint64_t kMaxPlannedPhotons = uint64_t{1} << 27;
 
 std::string fmt(double v, int digits = 3) {
@@ -166,7 +170,7 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
                                     scene.camera.width * scene.camera.height;
         const double shoot_seconds = pilot.paths_per_second > 0.0 ? n / pilot.paths_per_second : 0.0;
         plan.first_passes = pass_seconds > 0.0
-                                ? static_cast<int>(std::clamp(std::round(shoot_seconds / pass_seconds), 1.0, 16.0))
+                                ? static_cast<int>(std::clamp(std::round(shoot_seconds / pass_seconds), 1.0, 4.0))
                                 : 1;
         reason += "; rounds balanced by the measured error, the first of " +
                   std::to_string(plan.first_passes) + " sample pass(es)";
@@ -201,8 +205,9 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
     return photons;
 }
 
-float plan_texels(const Scene& scene, const PassConfig& config, const std::vector<const ReceiverPilot*>& main,
-                  uint64_t photons, RenderPlan& plan) {
+float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
+                  const std::vector<const ReceiverPilot*>& main, uint64_t photons,
+                  const PlanInputs& in, RenderPlan& plan, double& shortfall) {
     // Texels of about half a pixel footprint, or a third of the splat radius
     // when that is coarser: finer would show nothing the image or the
     // estimate can resolve.
@@ -219,11 +224,24 @@ float plan_texels(const Scene& scene, const PassConfig& config, const std::vecto
     std::string reason = "half a pixel footprint or a third of the splat radius, the coarser";
     const double texels = area * tpu * tpu;
     // illummap.max_texels guards a hand-set density; a planned one may use
-    // up to kPlannedTexels (per surface side, and over the main receivers).
-    const double cap = std::max(static_cast<double>(config.illummap.max_texels), double(kPlannedTexels));
+    // up to kPlannedTexels (per surface side, and over the main receivers),
+    // and under a time limit no more than the rounds' builds can afford:
+    // each round rebuilds its texels, so about kRoundsBuilt lattices of
+    // texel_seconds a texel, within kLatticeShare of the time.
+    double cap = std::max(static_cast<double>(config.illummap.max_texels), double(kPlannedTexels));
+    bool timed_cap = false;
+    if (in.time_limit_seconds > 0.0 && pilot.texel_seconds > 0.0) {
+        const double affordable = kLatticeShare * in.time_limit_seconds / (kRoundsBuilt * pilot.texel_seconds);
+        if (affordable < cap) {
+            cap = std::max(affordable, 1e4);
+            timed_cap = true;
+        }
+        shortfall = std::max(1.0, texels / cap);
+    }
     if (texels > cap) {
         tpu *= std::sqrt(cap / texels);
-        reason += "; lowered to " + fmt(cap / 1e6, 3) + " M texels";
+        reason += "; lowered to " + fmt(cap / 1e6, 3) + " M texels" +
+                  (timed_cap ? ", what the time limit's builds afford" : "");
     }
     plan.max_texels = static_cast<uint32_t>(std::min(cap, std::max(texels, double(config.illummap.max_texels))));
     tpu = std::clamp(tpu, 1.0, 1e6);
@@ -244,6 +262,28 @@ void add_receiver_rows(const Scene& scene, const ScenePilot& pilot, RenderPlan& 
                              std::to_string(r.photons) + " pilot photons over " +
                                  fmt(r.lit_area, 3) + " m^2 of " + fmt(r.area, 3) + " m^2, " + seen});
     }
+}
+
+// The photon paths and the texels of an estimator chosen; the texels'
+// shortfall: how many times fewer the time limit affords than the image
+// needs (1: none).
+double plan_cache(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
+                  const std::vector<const ReceiverPilot*>& main, const PlanInputs& in, RenderPlan& plan) {
+    if (in.free.photons) {
+        plan.photons = plan_photons(scene, config, pilot, *main.front(), plan.estimator, in, plan);
+    } else {
+        plan.rows.push_back({"photon paths", std::to_string(plan.photons), "set in the configuration"});
+    }
+    double shortfall = 1.0;
+    if (plan.estimator == CausticEstimator::IllumMap || config.caustic.compares(CausticEstimator::IllumMap)) {
+        if (in.free.texels_per_unit) {
+            plan.texels_per_unit = plan_texels(scene, config, pilot, main, plan.photons, in, plan, shortfall);
+        } else {
+            plan.rows.push_back({"texels per unit", fmt(plan.texels_per_unit, 4),
+                                 "set in the configuration"});
+        }
+    }
+    return shortfall;
 }
 
 }  // namespace
@@ -297,18 +337,28 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
         plan.rows.push_back({"estimator", estimator_name(plan.estimator), "set in the configuration"});
     }
     if (plan.estimator == CausticEstimator::PathTraced) return plan;
-    if (in.free.photons) {
-        plan.photons = plan_photons(scene, config, pilot, *main.front(), plan.estimator, in, plan);
-    } else {
-        plan.rows.push_back({"photon paths", std::to_string(plan.photons), "set in the configuration"});
-    }
-    if (plan.estimator == CausticEstimator::IllumMap || config.caustic.compares(CausticEstimator::IllumMap)) {
-        if (in.free.texels_per_unit) {
-            plan.texels_per_unit = plan_texels(scene, config, main, plan.photons, plan);
-        } else {
-            plan.rows.push_back({"texels per unit", fmt(plan.texels_per_unit, 4),
-                                 "set in the configuration"});
+    const size_t rows = plan.rows.size();
+    const double shortfall = plan_cache(scene, config, pilot, main, in, plan);
+    if (in.free.estimator && plan.estimator == CausticEstimator::IllumMap && shortfall > kTexelShortfall) {
+        // The texels the image needs cost more than the time allows: the
+        // photon map, whose cost does not grow with the receivers' area.
+        plan.rows.resize(rows);
+        plan.estimator = CausticEstimator::PhotonMap;
+        for (PlanRow& r : plan.rows) {
+            if (r.subject != "estimator") continue;
+            r.choice = estimator_name(plan.estimator);
+            r.reason = "the texels the image needs are " + fmt(shortfall, 2) +
+                       " times what the time limit's builds afford: no texels";
         }
+        plan_cache(scene, config, pilot, main, in, plan);
+    }
+    if (in.free.estimator && plan.estimator == CausticEstimator::PhotonMap) {
+        // The search radius where the caustic is sparse: a few times the
+        // radius wanted, not the default's scene-wide reach.
+        const double r = kMaxRadiusPerRadius * kFootprintsPerRadius * footprint_of(scene, *main.front());
+        plan.max_radius = static_cast<float>(std::min(double(config.photonmap.max_radius), r));
+        plan.rows.push_back({"photon map radius", fmt(plan.max_radius * 1e3, 3) + " mm at most",
+                             fmt(kMaxRadiusPerRadius, 2) + " times the radius wanted"});
     }
     return plan;
 }
@@ -324,6 +374,7 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
     if (free.photons && shoot) c.shoot.photons = photons;
     // Rounds are progressive: the configuration rendered says so.
     if (rounds && shoot) c.caustic.progressive = true;
+    if (free.estimator && max_radius > 0.0f) c.photonmap.max_radius = max_radius;
     if (free.texels_per_unit && texels_per_unit > 0.0f) {
         c.illummap.texels_per_unit = texels_per_unit;
         c.illummap.max_texels = std::max(c.illummap.max_texels, max_texels);
@@ -337,7 +388,9 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
 
 RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
                       double time_limit_seconds, const PlanFreedom& free, double target_error) {
-    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, seed);
+    PilotConfig pc;
+    pc.time_texels = time_limit_seconds > 0.0 && free.texels_per_unit;
+    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, seed, pc);
     PlanInputs in;
     in.time_limit_seconds = time_limit_seconds;
     in.target_error = target_error;

@@ -48,6 +48,7 @@ struct RenderPlan {
     int first_passes = 0;
     float texels_per_unit = 0.0f;      // illumination maps
     uint32_t max_texels = 0;           // per surface side, with a planned density
+    float max_radius = 0.0f;           // > 0: the photon map's search radius (a planned photon map)
     std::vector<float> light_weights;  // emission by light: the pilot's caustic flux
     PlanFreedom decided;               // the keys it decided (light_weights go with photons)
     std::vector<PlanRow> rows;

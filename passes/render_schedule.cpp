@@ -89,7 +89,12 @@ private:
             if (stop_for_interrupt()) return false;
             ++state_.passes;
             report(ProgressUnit::Passes, state_.passes);
-            if (until_deadline && past_deadline(state_.last_pass_seconds)) break;
+            // A policy that keeps the deadline sized the round from what it
+            // measured before; a pass slower than that still stops it here.
+            if ((until_deadline || schedule_.policy_keeps_deadline) &&
+                past_deadline(state_.last_pass_seconds)) {
+                break;
+            }
         }
         return true;
     }

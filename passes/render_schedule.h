@@ -68,7 +68,9 @@ struct Schedule {
     ProgressUnit unit = ProgressUnit::Passes;
     int planned = 0;  // units the plan holds, for the progress report; 0: until the deadline
     // The policy keeps the deadline between rounds itself (it sizes each
-    // round to the time left): the stop rule then applies inside rounds only.
+    // round to the time left): the stop rule then applies after every pass
+    // inside the rounds (a pass slower than the policy measured before
+    // still ends the render at the limit), not between them.
     bool policy_keeps_deadline = false;
     // The fraction done for the progress report, from the seconds elapsed,
     // when the policy knows better than the time limit or the units planned

@@ -7,6 +7,7 @@
 #include <unordered_map>
 
 #include "core/rng.h"
+#include "mapping/illumination_map.h"
 #include "core/scattering.h"
 
 namespace caustica {
@@ -93,7 +94,8 @@ ReceiverPilot& receiver_of(std::vector<ReceiverPilot>& all, std::vector<int>& in
 }
 
 void photon_pilot(const Scene& scene, const ShootingConfig& shoot, uint64_t seed,
-                  const PilotConfig& config, ScenePilot& out, std::vector<int>& index) {
+                  const PilotConfig& config, ScenePilot& out, std::vector<int>& index,
+                  PhotonList& photons) {
     std::vector<Coverage> coverage(scene.shapes.size());
     ShootingConfig c = shoot;
     c.photons = config.paths_per_light;
@@ -112,6 +114,8 @@ void photon_pilot(const Scene& scene, const ShootingConfig& shoot, uint64_t seed
         paths[l] = stats.paths_emitted;
         out.paths += stats.paths_emitted;
         path_rays += stats.rays;
+        photons.photons.insert(photons.photons.end(), list.photons.begin(), list.photons.end());
+        photons.paths_emitted += stats.paths_emitted;
         for (const Photon& p : list.photons) {
             const double y = p.power.luminance();
             lp.caustic_flux += y;
@@ -226,6 +230,20 @@ void camera_pilot(const Scene& scene, const GatherConfig& gather, uint64_t seed,
     }
 }
 
+// An illumination-map build of the pilot's photons over about
+// PilotConfig::kTimedTexels texels on the receivers, timed per texel.
+double time_texel_build(const Scene& scene, const ScenePilot& pilot, const PhotonList& photons) {
+    double area = 0.0;
+    for (const ReceiverPilot& r : pilot.receivers) area += r.photons > 0 ? r.area : 0.0;
+    if (!(area > 0.0) || photons.photons.empty()) return 0.0;
+    IllumMapConfig c;
+    c.texels_per_unit = static_cast<float>(std::clamp(std::sqrt(PilotConfig::kTimedTexels / area), 1.0, 1e6));
+    c.max_texels = static_cast<uint32_t>(4.0 * PilotConfig::kTimedTexels);
+    const IlluminationMaps maps(scene, photons, c);
+    const IllumMapStats& st = maps.stats();
+    return st.texels > 0 ? st.build_seconds / static_cast<double>(st.texels) : 0.0;
+}
+
 }  // namespace
 
 ScenePilot run_pilot(const Scene& scene, const ShootingConfig& shoot, const GatherConfig& gather,
@@ -238,8 +256,10 @@ ScenePilot run_pilot(const Scene& scene, const ShootingConfig& shoot, const Gath
     for (size_t l = 0; l < scene.lights.size(); ++l) {
         out.lights[l].power = light_power(scene.lights[l], scene.shapes).luminance();
     }
-    if (out.has_specular) photon_pilot(scene, shoot, seed, config, out, index);
+    PhotonList photons;
+    if (out.has_specular) photon_pilot(scene, shoot, seed, config, out, index, photons);
     camera_pilot(scene, gather, seed, config, out, index);
+    if (config.time_texels) out.texel_seconds = time_texel_build(scene, out, photons);
     std::sort(out.receivers.begin(), out.receivers.end(),
               [](const ReceiverPilot& a, const ReceiverPilot& b) {
                   return a.flux != b.flux ? a.flux > b.flux : a.shape < b.shape;
