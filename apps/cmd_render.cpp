@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -120,6 +122,34 @@ double expected_write_seconds(const Camera& camera, const PassConfig& config) {
     const double layers = written_layer_count(config) + (config.output.noise_estimate ? 1 : 0);
     const double pixels = static_cast<double>(camera.width) * camera.height;
     return 0.05 + 3e-7 * pixels * layers * (config.output.png ? 1.2 : 0.4);
+}
+
+// Seconds since this process started: its start time in /proc/self/stat
+// (field 22, clock ticks since boot) against CLOCK_BOOTTIME; 0 where the
+// system does not say. The dynamic loader and the libraries' own start-up
+// run before main, and a time limit covers them too.
+double process_seconds() {
+    std::FILE* f = std::fopen("/proc/self/stat", "r");
+    if (!f) return 0.0;
+    char buf[1024];
+    const size_t n = std::fread(buf, 1, sizeof buf - 1, f);
+    std::fclose(f);
+    buf[n] = '\0';
+    const char* p = std::strrchr(buf, ')');  // the command name may hold spaces
+    if (!p) return 0.0;
+    ++p;
+    for (int field = 3; field <= 22 && *p; ++field) {
+        while (*p == ' ') ++p;
+        if (field == 22) break;
+        while (*p && *p != ' ') ++p;
+    }
+    const double ticks = static_cast<double>(std::strtoull(p, nullptr, 10));
+    const long hz = ::sysconf(_SC_CLK_TCK);
+    timespec now{};
+    if (hz <= 0 || ::clock_gettime(CLOCK_BOOTTIME, &now) != 0) return 0.0;
+    const double seconds = static_cast<double>(now.tv_sec) + 1e-9 * static_cast<double>(now.tv_nsec) -
+                           ticks / static_cast<double>(hz);
+    return seconds > 0.0 && seconds < 1e6 ? seconds : 0.0;
 }
 
 std::string join_seeds(const std::vector<uint64_t>& seeds) {
@@ -348,8 +378,8 @@ int run_render(const RenderOptions& o) {
     if (o.time_limit > 0.0) {
         // The limit covers the whole command: what loading took, and what
         // writing the files will take, are not the passes'.
-        const double spent =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const double spent = std::max(
+            process_seconds(), std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         control.time_limit_seconds =
             std::max(1e-3, o.time_limit - spent - expected_write_seconds(scene.camera, config));
     }

@@ -493,6 +493,10 @@ OIIO::ImageSpec png_spec(const std::string& path, int width, int height, size_t 
     }
     OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
     spec.attribute("oiio:ColorSpace", "sRGB");
+    // zlib's fastest level: previews are written at the end of every render
+    // (inside its time limit), and level 1 writes them several times faster
+    // than the default 6 for files about a fifth larger.
+    spec.attribute("png:compressionLevel", 1);
     return spec;
 }
 
