@@ -3,6 +3,7 @@ add_library(caustica_mapping STATIC
   illumination_density.cpp
   illumination_footprint.cpp
   illumination_map.cpp
+  illumination_splat.cpp
   kernels.cpp
   photon_map.cpp
 )

@@ -287,7 +287,35 @@ void deposit_with(const BuildChart& c, Color* texels, const Vec3& x, float r, co
     });
 }
 
+template <KernelType K>
+RowRange weights_with(const BuildChart& c, const Vec3& x, float r, RowRange clip,
+                      FootprintWeights& w) {
+    w.texels.clear();
+    double mass = 0.0;
+    const float inv_r2 = 1.0f / (r * r);
+    const uint32_t* starts = c.row_start.data();
+    const RowRange span = for_each_texel_near(c, x, r, clip, [&](uint32_t i, uint32_t j, float d2) {
+        const float k = unit_kernel<K>(d2 * inv_r2);
+        mass += double(k) * true_texel_area(c, i, j);
+        w.texels.push_back({starts[j] + i, k});
+    });
+    w.mass = mass;
+    return span;
+}
+
 }  // namespace
+
+RowRange footprint_weights(const BuildChart& c, const Vec3& x, float r, KernelType k,
+                           RowRange clip, FootprintWeights& w) {
+    switch (k) {
+        case KernelType::Uniform: return weights_with<KernelType::Uniform>(c, x, r, clip, w);
+        case KernelType::Cone: return weights_with<KernelType::Cone>(c, x, r, clip, w);
+        case KernelType::Epanechnikov:
+            return weights_with<KernelType::Epanechnikov>(c, x, r, clip, w);
+        case KernelType::Biweight: return weights_with<KernelType::Biweight>(c, x, r, clip, w);
+    }
+    return {};
+}
 
 RowRange footprint_rows(const BuildChart& c, const Vec3& x, float r) {
     return for_each_texel_near(c, x, r, RowRange{}, [](uint32_t, uint32_t, float) {});

@@ -42,6 +42,30 @@ double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k,
 void deposit(const BuildChart& c, Color* texels, const Vec3& x, float r, KernelType k,
              const Color& scale, RowRange rows = RowRange{0, kAllRows});
 
+// A footprint's texels, each visited once for both its normalisation and
+// its deposit: the texel's offset in the chart's texels and K r^2 there,
+// and the footprint's mass as footprint_mass gives it.
+struct FootprintWeights {
+    struct Texel {
+        uint32_t offset;
+        float weight;
+    };
+    std::vector<Texel> texels;
+    double mass = 0.0;
+};
+
+// Fills w with the footprint's texels in rows `clip` and their mass, and
+// returns the rows the whole footprint spans (within clip, w holds the
+// whole footprint and its mass is footprint_mass's).
+RowRange footprint_weights(const BuildChart& c, const Vec3& x, float r, KernelType k,
+                           RowRange clip, FootprintWeights& w);
+
+// Adds scale x weight to each of w's texels.
+inline void deposit_weights(Color* texels, const FootprintWeights& w, const Color& scale) {
+    const Color s = scale;  // a copy: the stores to texels cannot change it
+    for (const FootprintWeights::Texel& t : w.texels) texels[t.offset] += s * t.weight;
+}
+
 // Squared distance from p to triangle abc, from the Voronoi regions of its
 // vertices, edges and face (Ericson, "Real-Time Collision Detection", 5.1.5).
 float point_triangle_distance2(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);

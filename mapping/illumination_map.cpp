@@ -20,6 +20,7 @@
 #include "mapping/illumination_charts.h"
 #include "mapping/illumination_density.h"
 #include "mapping/illumination_footprint.h"
+#include "mapping/illumination_splat.h"
 
 namespace caustica {
 
@@ -49,43 +50,12 @@ void IllumMapConfig::validate() const {
 namespace {
 
 constexpr uint32_t kNone = std::numeric_limits<uint32_t>::max();
+constexpr uint32_t kInvalid = kNone - 1;  // an invalid photon's group
 constexpr float kMinRadiusSpacings = 1.5f;  // a footprint spans at least this many texel spacings
 constexpr float kCreaseCos = 0.5f;          // footprints stop at creases beyond 60 degrees
 constexpr size_t kDensityFaces = 256;       // faces an adaptive density estimate may consult
 
-constexpr int64_t kBandRows = 32;    // texel rows per deposit task
 constexpr size_t kPhotonBlock = 1024;  // photons per parallel block (and interrupt poll)
-
-// Photons (indices into a surface side's list) binned by the bands of
-// kBandRows texel rows their footprints reach, each band's in list order.
-struct Bands {
-    std::vector<uint32_t> first;  // band -> its first entry in `items`; one more at the end
-    std::vector<uint32_t> items;
-    size_t count() const { return first.size() - 1; }
-    std::span<const uint32_t> members(size_t band) const {
-        return std::span(items).subspan(first[band], first[band + 1] - first[band]);
-    }
-};
-
-Bands bin_by_band(uint32_t nv, std::span<const RowRange> rows) {
-    const auto n_bands = static_cast<size_t>((int64_t(nv) + kBandRows - 1) / kBandRows);
-    Bands b;
-    b.first.assign(n_bands + 1, 0);
-    for (const RowRange& r : rows) {
-        if (r.empty()) continue;
-        for (int64_t band = r.lo / kBandRows; band <= r.hi / kBandRows; ++band) ++b.first[band + 1];
-    }
-    for (size_t band = 0; band < n_bands; ++band) b.first[band + 1] += b.first[band];
-    b.items.resize(b.first.back());
-    std::vector<uint32_t> cursor(b.first.begin(), b.first.end() - 1);
-    for (size_t k = 0; k < rows.size(); ++k) {
-        if (rows[k].empty()) continue;
-        for (int64_t band = rows[k].lo / kBandRows; band <= rows[k].hi / kBandRows; ++band) {
-            b.items[cursor[band]++] = static_cast<uint32_t>(k);
-        }
-    }
-    return b;
-}
 
 uint32_t face_hash(uint32_t f) {
     uint32_t h = f * 0x9e3779b1u;
@@ -140,17 +110,12 @@ struct IlluminationMaps::Builder {
     void build();
     // The build's steps (build): photons by surface side, the analytic
     // sides' texels reserved, then each side built.
+    uint32_t group_of(const Photon& p) const;
     std::vector<std::vector<uint32_t>> group_photons();
     void reserve_analytic_texels(const std::vector<std::vector<uint32_t>>& groups);
     void build_sides(const std::vector<std::vector<uint32_t>>& groups);
     void build_analytic(uint32_t shape, SurfaceSide side, const std::vector<uint32_t>& ids);
-    // An analytic side's photons while they are splatted.
-    struct AnalyticSplats {
-        std::vector<float> radius;
-        std::vector<double> mass;    // the kernel's texel mass, the normalisation
-        std::vector<RowRange> rows;  // the texel rows the footprint spans
-    };
-    std::vector<float> analytic_radii(const BuildChart& c, const std::vector<uint32_t>& ids);
+    void analytic_radii(const BuildChart& c, SortedSplats& s, float r_cap);
     void build_mesh(uint32_t shape, SurfaceSide side, const std::vector<uint32_t>& ids,
                     FaceWalker& walker);
     void mesh_radii(const MeshGeometry& m, FaceWalker& walker, std::span<const uint32_t> ids,
@@ -166,11 +131,8 @@ struct IlluminationMaps::Builder {
     };
     static SurfaceTotals row_totals(const BuildChart& c, const Color* tex, RowRange rows,
                                     bool lit = true);
-    void analytic_masses(const BuildChart& c, const std::vector<uint32_t>& ids, float r_cap,
-                         AnalyticSplats& s);
-    std::vector<SurfaceTotals> analytic_deposit(const BuildChart& c, Color* tex,
-                                                const std::vector<uint32_t>& ids,
-                                                const AnalyticSplats& s);
+    std::vector<SurfaceTotals> band_totals(const BuildChart& c, const Color* tex,
+                                           const std::vector<uint8_t>& lit);
     void add_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
                      std::span<const SurfaceTotals> totals, uint32_t faces);
     void finish_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
@@ -231,27 +193,55 @@ IlluminationMaps::IlluminationMaps(const Scene& scene, const PhotonList& photons
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Photons by surface side, in list order; invalid ones counted as dropped.
-std::vector<std::vector<uint32_t>> IlluminationMaps::Builder::group_photons() {
+// The group (2 shape + side) of a photon; kNone for a black one, kInvalid
+// for an invalid one.
+uint32_t IlluminationMaps::Builder::group_of(const Photon& p) const {
     const size_t n_shapes = scene.shapes.size();
-    std::vector<std::vector<uint32_t>> groups(2 * n_shapes);
-    for (size_t i = 0; i < list.photons.size(); ++i) {
-        poll();
-        const Photon& p = list.photons[i];
-        Vec3 ng;
-        const bool valid =
-            p.surface < n_shapes && is_finite(p.position) && p.power.is_finite() &&
-            !p.power.has_negative() &&
-            outward_normal(scene.shapes[p.surface].geometry, p.primitive, p.position, &ng);
-        if (!valid) {
-            ++maps.stats_.photons_dropped;
-            continue;
+    Vec3 ng;
+    const bool valid =
+        p.surface < n_shapes && is_finite(p.position) && p.power.is_finite() &&
+        !p.power.has_negative() &&
+        outward_normal(scene.shapes[p.surface].geometry, p.primitive, p.position, &ng);
+    if (!valid) return kInvalid;
+    if (p.power.is_black()) return kNone;
+    const float cos_n = glm::dot(ng, p.normal);
+    const SurfaceSide side = cos_n != 0.0f ? side_of(ng, p.normal) : side_of(ng, p.wi);
+    return 2 * p.surface + static_cast<uint32_t>(side);
+}
+
+// Photons by surface side, in list order; invalid ones counted as dropped.
+// A counting sort in parallel blocks of the list (one block when the
+// scene has too many shapes for per-block counts).
+std::vector<std::vector<uint32_t>> IlluminationMaps::Builder::group_photons() {
+    const size_t n = list.photons.size(), n_groups = 2 * scene.shapes.size() + 1;
+    size_t n_blocks = list_blocks(n);
+    if (n_blocks * n_groups > n) n_blocks = 1;
+    std::vector<uint32_t> group(n);
+    std::vector<size_t> cursor(n_blocks * n_groups, 0);  // last of each block's: the invalid
+    for_each_block(n, n_blocks, interrupt, kPhase, [&](size_t b, size_t lo, size_t hi) {
+        size_t* count = cursor.data() + b * n_groups;
+        for (size_t i = lo; i < hi; ++i) {
+            group[i] = group_of(list.photons[i]);
+            if (group[i] != kNone) ++count[std::min<size_t>(group[i], n_groups - 1)];
         }
-        if (p.power.is_black()) continue;
-        const float cos_n = glm::dot(ng, p.normal);
-        const SurfaceSide side = cos_n != 0.0f ? side_of(ng, p.normal) : side_of(ng, p.wi);
-        groups[2 * p.surface + static_cast<size_t>(side)].push_back(static_cast<uint32_t>(i));
+    });
+    std::vector<std::vector<uint32_t>> groups(n_groups - 1);
+    for (size_t g = 0; g < n_groups; ++g) {
+        size_t total = 0;
+        for (size_t b = 0; b < n_blocks; ++b) {
+            const size_t m = cursor[b * n_groups + g];
+            cursor[b * n_groups + g] = total;
+            total += m;
+        }
+        if (g + 1 == n_groups) maps.stats_.photons_dropped += total;
+        else groups[g].resize(total);
     }
+    for_each_block(n, n_blocks, interrupt, kPhase, [&](size_t b, size_t lo, size_t hi) {
+        size_t* next = cursor.data() + b * n_groups;
+        for (size_t i = lo; i < hi; ++i) {
+            if (group[i] < n_groups - 1) groups[group[i]][next[group[i]]++] = static_cast<uint32_t>(i);
+        }
+    });
     return groups;
 }
 
@@ -390,80 +380,35 @@ void IlluminationMaps::Builder::finish_surface(uint32_t shape, SurfaceSide side,
     add_surface(shape, side, map, totals, static_cast<uint32_t>(charts.size()));
 }
 
-// Adaptive or fixed radii of an analytic side's photons.
-std::vector<float> IlluminationMaps::Builder::analytic_radii(const BuildChart& c,
-                                                             const std::vector<uint32_t>& ids) {
-    const size_t n = ids.size();
-    std::vector<float> radius(n, cfg.splat_radius);
-    if (!adaptive()) return radius;
-    std::vector<Vec2> st(n);
-    for_blocks(n, [&](size_t k) { st[k] = photon_st(c, list.photons[ids[k]]); });
+// Adaptive or fixed radii of an analytic side's photons, capped.
+void IlluminationMaps::Builder::analytic_radii(const BuildChart& c, SortedSplats& s, float r_cap) {
+    if (!adaptive()) {
+        const float r = clamp_radius(cfg.splat_radius, c, r_cap);
+        for_blocks(s.splats.size(), [&](size_t k) { s.splats[k].r = r; });
+        return;
+    }
     DensityPyramid pyramid(c, interrupt, kPhase);
-    for (const Vec2& x : st) pyramid.add(x);
+    add_to_pyramid(s, pyramid, interrupt, kPhase);
     pyramid.finish();
     throw_if_interrupted(interrupt, kPhase);
     const auto k_min = static_cast<uint32_t>(cfg.adaptive_k);
-    for_blocks(n, [&](size_t k) {
-        const auto win = pyramid.query(st[k], k_min);
-        radius[k] = cfg.radius_scale * density_radius(win.count, win.area, cfg.adaptive_k);
+    for_blocks(s.splats.size(), [&](size_t k) {
+        SideSplat& p = s.splats[k];
+        const auto win = pyramid.query(p.st, k_min);
+        p.r = clamp_radius(cfg.radius_scale * density_radius(win.count, win.area, cfg.adaptive_k),
+                           c, r_cap);
     });
-    return radius;
 }
 
-// Normalisation, photon by photon (radius capped first), and the rows each
-// footprint spans; a photon whose footprint holds no texel mass goes whole
-// into its own texel, or is dropped when it has none.
-void IlluminationMaps::Builder::analytic_masses(const BuildChart& c, const std::vector<uint32_t>& ids,
-                                                float r_cap, AnalyticSplats& s) {
-    const size_t n = ids.size();
-    s.mass.resize(n);
-    s.rows.resize(n);
-    std::vector<uint32_t> visits(n);  // per photon: no shared counter between the tasks
-    for_blocks(n, [&](size_t k) {
-        const Photon& p = list.photons[ids[k]];
-        s.radius[k] = clamp_radius(s.radius[k], c, r_cap);
-        uint64_t v = 0;
-        s.mass[k] = footprint_mass(c, p.position, s.radius[k], cfg.kernel, &v, &s.rows[k]);
-        visits[k] = static_cast<uint32_t>(std::min<uint64_t>(v, UINT32_MAX));
-        if (!(s.mass[k] > 0.0)) {
-            const OwnTexel own = own_texel(c, p);
-            s.rows[k] = own.area > 0.0 ? RowRange{own.j, own.j} : RowRange{};
-        }
-    });
-    for (uint32_t v : visits) maps.stats_.texel_visits += v;
-    for (size_t k = 0; k < n; ++k) {
-        if (!(s.mass[k] > 0.0) && s.rows[k].empty()) {
-            ++maps.stats_.photons_dropped;
-            --maps.stats_.photons_splatted;
-        }
-    }
-}
-
-// Deposit band by band of rows: each band is one task's, and takes its
-// photons in list order, so that every texel sums its terms in the same
-// order whatever the threads. Returns each band's totals.
-std::vector<IlluminationMaps::Builder::SurfaceTotals> IlluminationMaps::Builder::analytic_deposit(
-    const BuildChart& c, Color* tex, const std::vector<uint32_t>& ids, const AnalyticSplats& s) {
-    const Bands bands = bin_by_band(c.nv, s.rows);
-    std::vector<SurfaceTotals> totals(bands.count());
-    tbb::parallel_for(size_t(0), bands.count(), [&](size_t band) {
+// Totals band by band of rows (bands no photon reached are not read).
+std::vector<IlluminationMaps::Builder::SurfaceTotals> IlluminationMaps::Builder::band_totals(
+    const BuildChart& c, const Color* tex, const std::vector<uint8_t>& lit) {
+    std::vector<SurfaceTotals> totals(lit.size());
+    tbb::parallel_for(size_t(0), lit.size(), [&](size_t band) {
         throw_if_interrupted(interrupt, kPhase);
-        const RowRange own{int64_t(band) * kBandRows,
-                           std::min<int64_t>(int64_t(band + 1) * kBandRows, c.nv) - 1};
-        const auto members = bands.members(band);
-        for (size_t m = 0; m < members.size(); ++m) {
-            if ((m & 1023u) == 1023u) throw_if_interrupted(interrupt, kPhase);
-            const uint32_t k = members[m];
-            const Photon& p = list.photons[ids[k]];
-            if (s.mass[k] > 0.0) {
-                deposit(c, tex, p.position, s.radius[k], cfg.kernel,
-                        p.power / static_cast<float>(s.mass[k]), own);
-            } else {
-                const OwnTexel t = own_texel(c, p);
-                tex[c.row_start[t.j] + t.i] += p.power / static_cast<float>(t.area);
-            }
-        }
-        totals[band] = row_totals(c, tex, own, !members.empty());
+        const RowRange rows{int64_t(band) * kBandRows,
+                            std::min<int64_t>(int64_t(band + 1) * kBandRows, c.nv) - 1};
+        totals[band] = row_totals(c, tex, rows, lit[band] != 0);
     });
     return totals;
 }
@@ -476,21 +421,22 @@ void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
     set_resolution(c, resolution_for(c, tpu));
     lap(phases().charts);
 
+    SortedSplats splats = sort_splats(c, list.photons, ids, interrupt, kPhase);
+    lap(phases().group);
     const Bounds3 bounds = shape_bounds(g);
-    const float r_cap = glm::length(bounds.hi - bounds.lo);
-    AnalyticSplats splats;
-    splats.radius = analytic_radii(c, ids);
+    analytic_radii(c, splats, glm::length(bounds.hi - bounds.lo));
     lap(phases().radius);
 
     const uint32_t index = add_chart(c);
     Color* tex = maps.texels_.data() + maps.charts_[index].texel_base;
     lap(phases().charts);
 
-    analytic_masses(c, ids, r_cap, splats);
-    lap(phases().normalise);
-
-    const std::vector<SurfaceTotals> totals = analytic_deposit(c, tex, ids, splats);
+    const SplatResult result = splat_sorted(c, tex, splats, cfg.kernel, interrupt, kPhase);
+    maps.stats_.texel_visits += result.visits;
+    maps.stats_.photons_dropped += result.dropped;
+    maps.stats_.photons_splatted -= result.dropped;
     lap(phases().deposit);
+    const std::vector<SurfaceTotals> totals = band_totals(c, tex, result.lit);
     SurfaceMap map;
     map.chart = index;
     map.texels = c.texels();
