@@ -48,6 +48,9 @@ BuildChart analytic_chart(const ShapeGeometry& g) {
                 // diagonal, v2 + (1 - u)(v3 - v2) + (1 - v)(v1 - v2) beyond.
                 c.lower = Affine::make(s.v[0], s.v[1] - s.v[0], s.v[3] - s.v[0]);
                 c.upper = Affine::make(s.v[1] + s.v[3] - s.v[2], s.v[2] - s.v[3], s.v[2] - s.v[1]);
+                if (c.upper.o == c.lower.o && c.upper.a == c.lower.a && c.upper.b == c.lower.b) {
+                    c.kind = ChartKind::Parallelogram;
+                }
                 c.len_s = std::max(glm::length(s.v[1] - s.v[0]), glm::length(s.v[2] - s.v[3]));
                 c.len_t = std::max(glm::length(s.v[3] - s.v[0]), glm::length(s.v[2] - s.v[1]));
             } else if constexpr (std::is_same_v<T, DiskGeometry>) {
@@ -207,6 +210,7 @@ void set_resolution(BuildChart& c, const Resolution& r) {
             c.cell_area = R * dphi * c.height / c.nv;
             break;
         case ChartKind::Quad:
+        case ChartKind::Parallelogram:
         case ChartKind::Face:
             c.spacing = static_cast<float>(std::max(c.len_s / c.nu, c.len_t / c.nv));
             c.cell_area = c.lower.jac / (double(c.nu) * c.nv);

@@ -15,7 +15,9 @@
 
 namespace caustica::illum_detail {
 
-enum class ChartKind : uint8_t { Sphere, Quad, Disk, Cylinder, Face };
+// Parallelogram: a quad whose two halves are one affine map (the texels of
+// both halves alike, one piece per footprint).
+enum class ChartKind : uint8_t { Sphere, Quad, Parallelogram, Disk, Cylinder, Face };
 
 // p(s, t) = o + s a + t b.
 struct Affine {
@@ -49,7 +51,7 @@ struct BuildChart {
     double len_s = 0.0, len_t = 0.0;  // world length of the parameter directions
     double area = 0.0;                // true area of the surface (face)
     float st_from_uv[6] = {1.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f};
-    Affine lower, upper;  // quad: the halves s + t <= 1 and beyond; face: lower
+    Affine lower, upper;  // quad: the halves s + t <= 1 and beyond; parallelogram, face: lower
     Vec3 centre{0.0f};    // sphere and disk centre, cylinder base
     Frame frame;          // disk: normal as z; cylinder: axis as z
     float radius = 0.0f, height = 0.0f;
@@ -93,27 +95,41 @@ void set_resolution(BuildChart& c, const Resolution& r);
 // Area of a quad's or face's texel (i, j) that the diagonal s + t = 1 cuts.
 double cut_texel_area(const BuildChart& c, uint32_t i, uint32_t j);
 
-// True area of the part of texel (i, j) on the surface.
-inline double true_texel_area(const BuildChart& c, uint32_t i, uint32_t j) {
-    switch (c.kind) {
-        case ChartKind::Sphere:
-            return c.row_area[j];
-        case ChartKind::Disk:
-            return c.cell_area * (2.0 * j + 1.0);
-        case ChartKind::Cylinder:
-            return c.cell_area;
-        case ChartKind::Quad:
-        case ChartKind::Face:
-        {
-            // Below the diagonal: (i + 1) / nu + (j + 1) / nv <= 1; wholly
-            // beyond it (quads): i / nu + j / nv >= 1.
-            const uint64_t nn = uint64_t(c.nu) * c.nv;
-            if (uint64_t(i + 1) * c.nv + uint64_t(j + 1) * c.nu <= nn) return c.cell_area;
-            if (c.kind == ChartKind::Quad && uint64_t(i) * c.nv + uint64_t(j) * c.nu >= nn) {
-                return c.upper_cell_area;
-            }
-            return cut_texel_area(c, i, j);
+// True area of the part of texel (i, j) on the surface, for a chart of kind Kind.
+template <ChartKind Kind>
+[[gnu::always_inline]] inline double texel_area_of(const BuildChart& c, uint32_t i, uint32_t j) {
+    if constexpr (Kind == ChartKind::Sphere) {
+        return c.row_area[j];
+    } else if constexpr (Kind == ChartKind::Disk) {
+        return c.cell_area * (2.0 * j + 1.0);
+    } else if constexpr (Kind == ChartKind::Cylinder || Kind == ChartKind::Parallelogram) {
+        return c.cell_area;
+    } else {
+        // Below the diagonal: (i + 1) / nu + (j + 1) / nv <= 1; wholly
+        // beyond it (quads): i / nu + j / nv >= 1.
+        const uint64_t nn = uint64_t(c.nu) * c.nv;
+        if (uint64_t(i + 1) * c.nv + uint64_t(j + 1) * c.nu <= nn) return c.cell_area;
+        if (Kind == ChartKind::Quad && uint64_t(i) * c.nv + uint64_t(j) * c.nu >= nn) {
+            return c.upper_cell_area;
         }
+        return cut_texel_area(c, i, j);
+    }
+}
+
+// Whether every texel of a chart of kind Kind has the same area (cell_area).
+template <ChartKind Kind>
+constexpr bool uniform_texel_area =
+    Kind == ChartKind::Cylinder || Kind == ChartKind::Parallelogram;
+
+// True area of the part of texel (i, j) on the surface.
+[[gnu::always_inline]] inline double true_texel_area(const BuildChart& c, uint32_t i, uint32_t j) {
+    switch (c.kind) {
+        case ChartKind::Sphere: return texel_area_of<ChartKind::Sphere>(c, i, j);
+        case ChartKind::Disk: return texel_area_of<ChartKind::Disk>(c, i, j);
+        case ChartKind::Cylinder: return texel_area_of<ChartKind::Cylinder>(c, i, j);
+        case ChartKind::Parallelogram: return texel_area_of<ChartKind::Parallelogram>(c, i, j);
+        case ChartKind::Quad: return texel_area_of<ChartKind::Quad>(c, i, j);
+        case ChartKind::Face: return texel_area_of<ChartKind::Face>(c, i, j);
     }
     return 0.0;
 }

@@ -59,7 +59,7 @@ float wrapped_atan2(float y, float x) {
 // Called for every row of every footprint: rounds by truncation of
 // non-negative values instead of calling ceil and floor; NaN bounds give
 // the whole range.
-std::pair<int64_t, int64_t> centre_range(float a, float b, uint32_t n) {
+[[gnu::always_inline]] inline std::pair<int64_t, int64_t> centre_range(float a, float b, uint32_t n) {
     const double x = double(a) * n - 0.5, y = double(b) * n - 0.5, last = double(n) - 1.0;
     int64_t lo = 0, hi = int64_t(n) - 1;
     if (x > 0.0) {
@@ -228,6 +228,54 @@ template <class F>
     return {j_lo, j_hi};
 }
 
+// The lattice indices [lo, hi] of centres (k + 0.5) / n that may lie within
+// [a, b], clamped to [0, last]: one beyond each end, so that rounding in
+// float loses none (every candidate is checked against its distance).
+[[gnu::always_inline]] inline std::pair<int64_t, int64_t> candidate_range(float a, float b,
+                                                                          uint32_t n,
+                                                                          int64_t last) {
+    const float x = a * n - 0.5f, y = b * n - 0.5f;
+    const int64_t lo = x > 0.0f ? static_cast<int64_t>(x) : 0;  // at most ceil(x)
+    const int64_t hi = !(y < float(last)) ? last : (y < 0.0f ? -1 : static_cast<int64_t>(y) + 1);
+    return {lo, hi};
+}
+
+// A parallelogram: one affine piece whose footprint is an ellipse in (s, t),
+// |d|^2 = h^2 + a.a sigma^2 + 2 a.b sigma tau + b.b tau^2 (h the photon's
+// height over the plane, sigma = s - s_x, tau = t - t_x), in float with
+// precomputed reciprocals and conservative candidate ranges.
+template <class F>
+[[gnu::always_inline]] inline RowRange parallelogram_footprint(const BuildChart& c, const Vec3& x,
+                                                               float r, RowRange clip, F&& f) {
+    const Affine& a = c.lower;
+    if (!(a.jac > 0.0f)) return {};
+    const float r2 = r * r;
+    const Vec2 st = a.project(x);
+    const Vec3 off = x - a.point(st.x, st.y);
+    const float h2 = glm::dot(off, off), rp2 = r2 - h2;
+    if (!(rp2 > 0.0f)) return {};
+    const float bb = glm::dot(a.b, a.b), inv_aa = 1.0f / a.aa, jac2 = a.jac * a.jac;
+    const float half = std::sqrt(a.aa * rp2) / a.jac;
+    const auto [j_lo, j_hi] = candidate_range(st.y - half, st.y + half, c.nv, int64_t(c.nv) - 1);
+    const float inv_nu = 1.0f / c.nu, inv_nv = 1.0f / c.nv, aa_rp2 = a.aa * rp2;
+    const auto last_i = int64_t(c.nu) - 1;
+    for (int64_t j = std::max(j_lo, clip.lo); j <= std::min(j_hi, clip.hi); ++j) {
+        const float tau = (j + 0.5f) * inv_nv - st.y;
+        const float disc = aa_rp2 - jac2 * tau * tau;
+        if (!(disc >= 0.0f)) continue;
+        const float root = std::sqrt(disc) * inv_aa, mid = st.x - a.ab * tau * inv_aa;
+        const auto [i_lo, i_hi] = candidate_range(mid - root, mid + root, c.nu, last_i);
+        const float E = h2 + bb * tau * tau, B2 = 2.0f * a.ab * tau;
+        const auto row = static_cast<uint32_t>(j);
+        for (int64_t i = i_lo; i <= i_hi; ++i) {
+            const float sigma = (i + 0.5f) * inv_nu - st.x;
+            const float d2 = E + sigma * (B2 + sigma * a.aa);
+            if (d2 < r2) f(static_cast<uint32_t>(i), row, d2);
+        }
+    }
+    return {j_lo, j_hi};  // a superset of the rows holding footprint texels
+}
+
 // Visits the footprint's texels in rows `clip` and returns the rows the
 // whole footprint spans.
 template <class F>
@@ -239,6 +287,8 @@ template <class F>
             return disk_footprint(c, x, r, clip, f);
         case ChartKind::Cylinder:
             return cylinder_footprint(c, x, r, clip, f);
+        case ChartKind::Parallelogram:
+            return parallelogram_footprint(c, x, r, clip, f);
         case ChartKind::Quad:
         case ChartKind::Face:
             return affine_footprint(c, x, r, clip, f);
@@ -287,23 +337,70 @@ void deposit_with(const BuildChart& c, Color* texels, const Vec3& x, float r, co
     });
 }
 
-template <KernelType K>
-RowRange weights_with(const BuildChart& c, const Vec3& x, float r, RowRange clip,
-                      FootprintWeights& w) {
-    w.texels.clear();
+// The footprint of a chart of kind Kind (for_each_texel_near without the
+// switch on the kind).
+template <ChartKind Kind, class F>
+[[gnu::always_inline]] inline RowRange footprint_of(const BuildChart& c, const Vec3& x, float r,
+                                                    RowRange clip, F&& f) {
+    if constexpr (Kind == ChartKind::Sphere) return sphere_footprint(c, x, r, clip, f);
+    else if constexpr (Kind == ChartKind::Disk) return disk_footprint(c, x, r, clip, f);
+    else if constexpr (Kind == ChartKind::Cylinder) return cylinder_footprint(c, x, r, clip, f);
+    else if constexpr (Kind == ChartKind::Parallelogram) {
+        return parallelogram_footprint(c, x, r, clip, f);
+    }
+    else return affine_footprint(c, x, r, clip, f);
+}
+
+// The footprint's weights on a chart of kind Kind: each texel's kernel
+// value written to w's buffer (grown out of line), and the mass summed in
+// registers, with the texel area factored out where it is uniform.
+template <KernelType K, ChartKind Kind>
+RowRange weights_of(const BuildChart& c, const Vec3& x, float r, RowRange clip,
+                    FootprintWeights& w) {
     double mass = 0.0;
     const float inv_r2 = 1.0f / (r * r);
     const uint32_t* starts = c.row_start.data();
-    const RowRange span = for_each_texel_near(c, x, r, clip, [&](uint32_t i, uint32_t j, float d2) {
+    FootprintWeights::Texel* out = w.texels.data();
+    size_t n = 0, capacity = w.texels.size();
+    const RowRange span = footprint_of<Kind>(c, x, r, clip, [&](uint32_t i, uint32_t j, float d2) {
         const float k = unit_kernel<K>(d2 * inv_r2);
-        mass += double(k) * true_texel_area(c, i, j);
-        w.texels.push_back({starts[j] + i, k});
+        if constexpr (uniform_texel_area<Kind>) {
+            mass += double(k);
+        } else {
+            mass += double(k) * texel_area_of<Kind>(c, i, j);
+        }
+        if (n == capacity) [[unlikely]] {
+            out = w.grow();
+            capacity = w.texels.size();
+        }
+        out[n++] = {starts[j] + i, k};
     });
-    w.mass = mass;
+    w.count = n;
+    w.mass = uniform_texel_area<Kind> ? mass * c.cell_area : mass;
     return span;
 }
 
+template <KernelType K>
+RowRange weights_with(const BuildChart& c, const Vec3& x, float r, RowRange clip,
+                      FootprintWeights& w) {
+    switch (c.kind) {
+        case ChartKind::Sphere: return weights_of<K, ChartKind::Sphere>(c, x, r, clip, w);
+        case ChartKind::Disk: return weights_of<K, ChartKind::Disk>(c, x, r, clip, w);
+        case ChartKind::Cylinder: return weights_of<K, ChartKind::Cylinder>(c, x, r, clip, w);
+        case ChartKind::Parallelogram:
+            return weights_of<K, ChartKind::Parallelogram>(c, x, r, clip, w);
+        case ChartKind::Quad: return weights_of<K, ChartKind::Quad>(c, x, r, clip, w);
+        case ChartKind::Face: return weights_of<K, ChartKind::Face>(c, x, r, clip, w);
+    }
+    return {};
+}
+
 }  // namespace
+
+FootprintWeights::Texel* FootprintWeights::grow() {
+    texels.resize(std::max<size_t>(64, 2 * texels.size()));
+    return texels.data();
+}
 
 RowRange footprint_weights(const BuildChart& c, const Vec3& x, float r, KernelType k,
                            RowRange clip, FootprintWeights& w) {

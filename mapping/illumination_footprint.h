@@ -50,8 +50,11 @@ struct FootprintWeights {
         uint32_t offset;
         float weight;
     };
-    std::vector<Texel> texels;
+    std::vector<Texel> texels;  // the first `count` are the footprint's
+    size_t count = 0;
     double mass = 0.0;
+
+    Texel* grow();  // doubles the buffer, keeping its texels
 };
 
 // Fills w with the footprint's texels in rows `clip` and their mass, and
@@ -63,7 +66,7 @@ RowRange footprint_weights(const BuildChart& c, const Vec3& x, float r, KernelTy
 // Adds scale x weight to each of w's texels.
 inline void deposit_weights(Color* texels, const FootprintWeights& w, const Color& scale) {
     const Color s = scale;  // a copy: the stores to texels cannot change it
-    for (const FootprintWeights::Texel& t : w.texels) texels[t.offset] += s * t.weight;
+    for (size_t k = 0; k < w.count; ++k) texels[w.texels[k].offset] += s * w.texels[k].weight;
 }
 
 // Squared distance from p to triangle abc, from the Voronoi regions of its

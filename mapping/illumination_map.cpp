@@ -50,6 +50,8 @@ void IllumMapConfig::validate() const {
 namespace {
 
 constexpr uint32_t kNone = std::numeric_limits<uint32_t>::max();
+// A surface side's photons (indices into the list): from zero pages, no memset.
+using IdList = std::vector<uint32_t, ZeroedAllocator<uint32_t>>;
 constexpr uint32_t kInvalid = kNone - 1;  // an invalid photon's group
 constexpr float kMinRadiusSpacings = 1.5f;  // a footprint spans at least this many texel spacings
 constexpr float kCreaseCos = 0.5f;          // footprints stop at creases beyond 60 degrees
@@ -111,12 +113,12 @@ struct IlluminationMaps::Builder {
     // The build's steps (build): photons by surface side, the analytic
     // sides' texels reserved, then each side built.
     uint32_t group_of(const Photon& p) const;
-    std::vector<std::vector<uint32_t>> group_photons();
-    void reserve_analytic_texels(const std::vector<std::vector<uint32_t>>& groups);
-    void build_sides(const std::vector<std::vector<uint32_t>>& groups);
-    void build_analytic(uint32_t shape, SurfaceSide side, const std::vector<uint32_t>& ids);
+    std::vector<IdList> group_photons();
+    void reserve_analytic_texels(const std::vector<IdList>& groups);
+    void build_sides(const std::vector<IdList>& groups);
+    void build_analytic(uint32_t shape, SurfaceSide side, const IdList& ids);
     void analytic_radii(const BuildChart& c, SortedSplats& s, float r_cap);
-    void build_mesh(uint32_t shape, SurfaceSide side, const std::vector<uint32_t>& ids,
+    void build_mesh(uint32_t shape, SurfaceSide side, const IdList& ids,
                     FaceWalker& walker);
     void mesh_radii(const MeshGeometry& m, FaceWalker& walker, std::span<const uint32_t> ids,
                     std::span<const uint32_t> face_photons, std::span<const BuildChart> charts,
@@ -212,11 +214,11 @@ uint32_t IlluminationMaps::Builder::group_of(const Photon& p) const {
 // Photons by surface side, in list order; invalid ones counted as dropped.
 // A counting sort in parallel blocks of the list (one block when the
 // scene has too many shapes for per-block counts).
-std::vector<std::vector<uint32_t>> IlluminationMaps::Builder::group_photons() {
+std::vector<IdList> IlluminationMaps::Builder::group_photons() {
     const size_t n = list.photons.size(), n_groups = 2 * scene.shapes.size() + 1;
     size_t n_blocks = list_blocks(n);
     if (n_blocks * n_groups > n) n_blocks = 1;
-    std::vector<uint32_t> group(n);
+    std::vector<uint32_t, ZeroedAllocator<uint32_t>> group(n);
     std::vector<size_t> cursor(n_blocks * n_groups, 0);  // last of each block's: the invalid
     for_each_block(n, n_blocks, interrupt, kPhase, [&](size_t b, size_t lo, size_t hi) {
         size_t* count = cursor.data() + b * n_groups;
@@ -225,7 +227,7 @@ std::vector<std::vector<uint32_t>> IlluminationMaps::Builder::group_photons() {
             if (group[i] != kNone) ++count[std::min<size_t>(group[i], n_groups - 1)];
         }
     });
-    std::vector<std::vector<uint32_t>> groups(n_groups - 1);
+    std::vector<IdList> groups(n_groups - 1);
     for (size_t g = 0; g < n_groups; ++g) {
         size_t total = 0;
         for (size_t b = 0; b < n_blocks; ++b) {
@@ -248,7 +250,7 @@ std::vector<std::vector<uint32_t>> IlluminationMaps::Builder::group_photons() {
 // The analytic sides' texels in one allocation: growing and shrinking the
 // array would copy every texel splatted before.
 void IlluminationMaps::Builder::reserve_analytic_texels(
-    const std::vector<std::vector<uint32_t>>& groups) {
+    const std::vector<IdList>& groups) {
     uint64_t analytic_texels = 0;
     for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
         const ShapeGeometry& g = scene.shapes[shape].geometry;
@@ -263,7 +265,7 @@ void IlluminationMaps::Builder::reserve_analytic_texels(
     maps.texels_.reserve(analytic_texels);
 }
 
-void IlluminationMaps::Builder::build_sides(const std::vector<std::vector<uint32_t>>& groups) {
+void IlluminationMaps::Builder::build_sides(const std::vector<IdList>& groups) {
     for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
         const ShapeGeometry& g = scene.shapes[shape].geometry;
         const bool mesh = std::holds_alternative<MeshGeometry>(g);
@@ -287,7 +289,7 @@ void IlluminationMaps::Builder::build_sides(const std::vector<std::vector<uint32
 }
 
 void IlluminationMaps::Builder::build() {
-    const std::vector<std::vector<uint32_t>> groups = group_photons();
+    const std::vector<IdList> groups = group_photons();
     maps.surface_of_.assign(2 * scene.shapes.size(), -1);
     reserve_analytic_texels(groups);
     lap(phases().group);
@@ -414,7 +416,7 @@ std::vector<IlluminationMaps::Builder::SurfaceTotals> IlluminationMaps::Builder:
 }
 
 void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
-                                               const std::vector<uint32_t>& ids) {
+                                               const IdList& ids) {
     const ShapeGeometry& g = scene.shapes[shape].geometry;
     BuildChart c = analytic_chart(g);
     const double tpu = capped_tpu(std::span(&c, 1), cfg.texels_per_unit, cfg.max_texels);
@@ -570,7 +572,7 @@ void IlluminationMaps::Builder::splat_mesh(MeshBuild& b, std::span<const uint32_
 }
 
 void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side,
-                                           const std::vector<uint32_t>& ids, FaceWalker& walker) {
+                                           const IdList& ids, FaceWalker& walker) {
     const MeshGeometry& m = std::get<MeshGeometry>(scene.shapes[shape].geometry);
     const size_t n_faces = m.triangle_count();
     std::vector<uint32_t> face_photons(n_faces, 0);

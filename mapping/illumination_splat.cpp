@@ -156,7 +156,7 @@ void splat_band(const BuildChart& c, Color* tex, const SortedSplats& s, size_t b
             tally.wide.push_back(static_cast<uint32_t>(k));
             continue;
         }
-        tally.visits += w.texels.size();
+        tally.visits += w.count;
         if (w.mass > 0.0) {
             deposit_weights(tex, w, p.power / static_cast<float>(w.mass));
         } else if (!deposit_in_own_texel(c, tex, p)) {

@@ -794,11 +794,11 @@ TEST(IllumMapBuild, IsDeterministic) {
     }
 }
 
-// The build is parallel (photon blocks for radii and normalisation, bands
-// of texel rows for the deposit, each band's photons in list order): one
-// and two threads give the same maps bit for bit, on every chart kind
-// (a trapezoid's cut diagonal texels included), both sides, adaptive and
-// fixed radii, and a mesh.
+// The build is parallel (photons sorted by band and tile of texels, bands
+// three apart splatted at once, wide footprints band by band): one and two
+// threads give the same maps bit for bit, on every chart kind (a
+// trapezoid's cut diagonal texels and a parallelogram included), both
+// sides, adaptive and fixed radii, and a mesh.
 TEST(IllumMapBuild, OneAndTwoThreadsGiveIdenticalMaps) {
     const TempDir dir;
     dir.write("grid.obj", grid_obj(false));
@@ -829,6 +829,10 @@ TEST(IllumMapBuild, OneAndTwoThreadsGiveIdenticalMaps) {
         type = "mesh"
         material = "white"
         file = "grid.obj"
+        [[shapes]]
+        type = "quad"
+        material = "white"
+        vertices = [[-1, 1, 0.5], [1, 1, 0.5], [1.5, 1.5, -0.5], [-0.5, 1.5, -0.5]]
     )",
                                    dir.path().string());
     const auto& mesh = std::get<MeshGeometry>(scene.shapes[4].geometry);
@@ -836,13 +840,13 @@ TEST(IllumMapBuild, OneAndTwoThreadsGiveIdenticalMaps) {
     // beside large ones), a fifth of the photons on the back side.
     Rng rng(21);
     PhotonList list;
-    for (uint32_t shape = 0; shape < 4; ++shape) {
+    for (uint32_t shape : {0u, 1u, 2u, 3u, 5u}) {
         for (int i = 0; i < 12'000; ++i) {
             Vec2 u = rng.uniform2();
             if (i % 2) u = Vec2(0.3f) + 0.05f * u;
             const SurfaceSide side = i % 5 == 0 ? SurfaceSide::Back : SurfaceSide::Front;
             const Color power(1e-4f, 2e-4f, 3e-4f);
-            if (shape == 0) {
+            if (shape == 0 || shape == 5) {
                 list.photons.push_back(quad_photon(scene, shape, u, power, side));
             } else {
                 const AreaSample a = sample_area(scene.shapes[shape].geometry, 0.0f, u);
@@ -868,7 +872,7 @@ TEST(IllumMapBuild, OneAndTwoThreadsGiveIdenticalMaps) {
         EXPECT_EQ(one.stats().texels, two.stats().texels);
         EXPECT_EQ(one.stats().texel_visits, two.stats().texel_visits);
         Rng probe(22);
-        for (uint32_t shape = 0; shape < 5; ++shape) {
+        for (uint32_t shape = 0; shape < 6; ++shape) {
             for (SurfaceSide side : {SurfaceSide::Front, SurfaceSide::Back}) {
                 ASSERT_TRUE(one.has_map(shape, side)) << "shape " << shape;
                 EXPECT_EQ(one.texel_count(shape, side), two.texel_count(shape, side));
