@@ -28,6 +28,15 @@ uint32_t face_row_length(uint64_t nu, uint64_t nv, uint64_t j) {
     return static_cast<uint32_t>((nu * (nv - j) + nv - 1) / nv);
 }
 
+// Whether a quad's two halves are one affine map to within the rounding of
+// its vertices (a parallelogram, whose v1 + v3 - v2 rounds near v0).
+bool one_affine_map(const Affine& p, const Affine& q) {
+    auto largest = [](const Vec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); };
+    const float scale = std::max({largest(p.o), largest(p.a), largest(p.b)});
+    const float tol = 1e-6f * scale;
+    return largest(p.o - q.o) <= tol && largest(p.a - q.a) <= tol && largest(p.b - q.b) <= tol;
+}
+
 }  // namespace
 
 BuildChart analytic_chart(const ShapeGeometry& g) {
@@ -48,9 +57,7 @@ BuildChart analytic_chart(const ShapeGeometry& g) {
                 // diagonal, v2 + (1 - u)(v3 - v2) + (1 - v)(v1 - v2) beyond.
                 c.lower = Affine::make(s.v[0], s.v[1] - s.v[0], s.v[3] - s.v[0]);
                 c.upper = Affine::make(s.v[1] + s.v[3] - s.v[2], s.v[2] - s.v[3], s.v[2] - s.v[1]);
-                if (c.upper.o == c.lower.o && c.upper.a == c.lower.a && c.upper.b == c.lower.b) {
-                    c.kind = ChartKind::Parallelogram;
-                }
+                if (one_affine_map(c.lower, c.upper)) c.kind = ChartKind::Parallelogram;
                 c.len_s = std::max(glm::length(s.v[1] - s.v[0]), glm::length(s.v[2] - s.v[3]));
                 c.len_t = std::max(glm::length(s.v[3] - s.v[0]), glm::length(s.v[2] - s.v[1]));
             } else if constexpr (std::is_same_v<T, DiskGeometry>) {

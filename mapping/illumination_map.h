@@ -20,7 +20,11 @@
 // exceed `max_texels` (every face keeps at least one texel). A sliver face
 // holds at most four times the texels its area asks for. Meshes are
 // addressed by their barycentrics even when they have UVs (a lookup inverts
-// the face's UV triangle), so overlapping or mirrored UVs do no harm.
+// the face's UV triangle), so overlapping or mirrored UVs do no harm. A
+// quad's texels lie on two affine halves, below and beyond its diagonal
+// u + v = 1 (core/shapes.h); when the two are one map (a parallelogram, as
+// rectangles are), the chart is one affine piece, all its texels of one
+// area, and its footprints are the cheapest to visit.
 //
 // Splatting. A texel holds irradiance E (W/m^2) at its centre:
 //
@@ -68,19 +72,33 @@
 // Cost: 12 bytes per texel (one Color) and 4 per texel row, plus per mesh
 // face with texels a 48-byte chart record and two 8-byte hash slots; a
 // lookup is one hash probe for meshes, then four texel reads. Building
-// splats each photon over its footprint twice (normalisation, deposit), so
-// in adaptive mode it costs about 2 k texel visits per texel of lit
-// surface (IllumMapStats::texel_visits; `caustica bench illummap`).
+// visits each photon's footprint once on an analytic side (its texels'
+// kernel values kept for the deposit while their mass is summed), twice on
+// a mesh (normalisation, deposit), so that in adaptive mode it costs about
+// k texel visits per texel of lit surface (2 k on meshes;
+// IllumMapStats::texel_visits; `caustica bench illummap`), and 36 bytes per
+// photon of an analytic side while it is built.
 //
 // The build is parallel and deterministic: the same maps bit for bit for
-// any thread count. Adaptive radii and normalisations are computed photon
-// by photon in parallel blocks; the deposit on an analytic side runs in
-// bands of 32 texel rows, one task per band, each taking the photons whose
-// footprints reach its rows in list order, so that every texel sums its
-// terms in the order a serial build would; totals are summed per band,
+// any thread count. Photons are grouped by surface side in parallel blocks
+// of the list (a stable counting sort). An analytic side's photons are then
+// copied, with their chart coordinates, into the order of bands of 32
+// texel rows and within a band tiles of 64 texel columns (list order within
+// a tile; again a stable counting sort in blocks), so that the density
+// pyramid's cells and the texels that consecutive photons touch stay in
+// cache: the texel array of a large floor is hundreds of MiB. The pyramid
+// counts a band's photons in its own cells, band by band in parallel;
+// radii are queried in parallel blocks. The splat takes the bands in three
+// rounds (bands 0, 3, 6, ..., then 1, 4, ..., then 2, 5, ...), the bands of
+// a round in parallel, each taking its photons in sorted order; a footprint
+// reaching beyond its band's two neighbours is set aside, and those are
+// splatted last, band by band of the rows they reach, each band depositing
+// in its own rows only. Every texel thus sums its terms in an order fixed
+// by the sorted order, whatever the threads; totals are summed per band,
 // then over bands in order. Mesh sides are splatted serially (their
-// footprints walk the face graph). The texel array comes from zero pages
-// (mapping/zeroed_allocator.h), first touched by the deposit's tasks.
+// footprints walk the face graph). The texel array and the sorted photons
+// come from zero pages (mapping/zeroed_allocator.h), in huge pages where the
+// system allows, first touched by the tasks that fill them.
 //
 // Parameters ([illummap] in passes.toml):
 //
@@ -152,15 +170,16 @@ struct IllumMapStats {
     uint64_t photons_dropped = 0;  // invalid records (shape, face, power or position)
     size_t memory_bytes = 0;
     double build_seconds = 0.0;
-    // Footprint texels the normalisation visited (the deposit visits as many).
+    // Footprint texels visited, once per photon (a mesh's deposit visits as
+    // many again).
     uint64_t texel_visits = 0;
     // Wall time of the build's phases, in seconds (they sum to about build_seconds).
     struct Phases {
-        double group = 0.0;      // photons checked and grouped by surface side
+        double group = 0.0;      // photons checked, grouped by surface side, sorted by tile
         double radius = 0.0;     // adaptive radii: density pyramids and their queries
         double charts = 0.0;     // charts, their lattices, footprint reach, texel allocation
-        double normalise = 0.0;  // each footprint's kernel mass
-        double deposit = 0.0;    // each footprint's deposit
+        double normalise = 0.0;  // each footprint's kernel mass (mesh sides)
+        double deposit = 0.0;    // each footprint's deposit (analytic sides: with its mass)
         double finish = 0.0;     // per-surface totals, lookup tables
     } phases;
 };
