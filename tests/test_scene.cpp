@@ -474,22 +474,21 @@ TEST(CanonicalScene, CrystalSpotMatchesItsJson) {
     EXPECT_NEAR(light_power(s.lights[0], s.shapes).b, power, 1e-5 * power);
 }
 
-// The shipped passes.toml files load, use an estimator that can render a
-// delta light's caustic (not the path tracer), and keep the paths within the
-// JSON's max_path_depth_bounces (8 and 16 scattering events): the gathering
-// pass by max_depth, the photons by shoot.max_depth = max_depth - 1 (exact
-// for the caustic at the first diffuse vertex, the whole path with the photon
-// map's depth_budget = "path").
+// The shipped passes.toml files load, keep the paths within the JSON's
+// max_path_depth_bounces (8 and 16 scattering events): the gathering pass by
+// max_depth, the photons by shoot.max_depth = max_depth - 1 (exact for the
+// caustic at the first diffuse vertex), and leave the estimator, photon count
+// and texel density to the planner.
 TEST(CanonicalScene, PassesKeepTheReferenceDepth) {
     const std::pair<const char*, int> scenes[] = {{"ring-caustic", 8}, {"crystal-spot", 16}};
     for (const auto& [name, depth] : scenes) {
         const PassConfig c = PassConfig::load(shipped(name, "passes.toml"), {});
         EXPECT_EQ(c.gather.max_depth, depth) << name;
         EXPECT_EQ(c.shoot.max_depth, depth - 1) << name;
-        EXPECT_NE(c.caustic.estimator, CausticEstimator::PathTraced) << name;
-        if (c.caustic.estimator == CausticEstimator::PhotonMap) {
-            EXPECT_TRUE(c.caustic.path_depth_budget) << name;
-        }
+        // The rest is the planner's: the estimator, photons and texel density.
+        EXPECT_TRUE(c.caustic.estimator_auto) << name;
+        EXPECT_TRUE(c.shoot.photons_auto) << name;
+        EXPECT_TRUE(c.illummap.texels_per_unit_auto) << name;
         EXPECT_TRUE(c.caustic.lookup_all) << name << ": the caustic also after diffuse bounces";
     }
 }
