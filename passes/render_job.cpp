@@ -566,12 +566,17 @@ RenderPlan plan_render(const Scene& scene, const PassConfig& config, uint64_t se
 RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
                           const RenderControl& control) {
     const auto start = std::chrono::steady_clock::now();
-    const PlanFreedom free = plan_freedom(config);
+    PlanFreedom free = plan_freedom(config);
+    // A hand-set texel density under a time limit: the pilot times a build,
+    // and the density is lowered if its build would not fit the time.
+    free.texel_budget = control.time_limit_seconds > 0.0 && !free.texels_per_unit &&
+                        (free.estimator || config.caustic.needs(CausticCache::IllumMaps));
     std::optional<RenderPlan> plan;
     PassConfig rendered = config;
     RenderControl rest = control;
     if (free.any()) {
         plan = plan_render(scene, config, seed, control, free);
+        for (const std::string& w : plan->warnings) log_warning(w);
         rendered = plan->apply(config);
         if (control.time_limit_seconds > 0.0) {
             // The pilot's time is the budget's too.

@@ -24,7 +24,8 @@ constexpr double kRoundSeconds = 0.25;      // a target error's first round
 constexpr uint64_t kMinPhotons = uint64_t{1} << 16;
 constexpr uint32_t kPlannedTexels = 32'000'000;  // 384 MB of texels
 constexpr double kLatticeShare = 0.1;  // of a time limit, for the texel lattices' own work
-constexpr double kRoundsBuilt = 8.0;   // rounds under a time limit (they double from 1/64 of it)
+constexpr double kRoundsBuilt = 8.0;
+constexpr double kOneBuildShare = 0.25;  // of a time limit, for a hand-set density's one build   // rounds under a time limit (they double from 1/64 of it)
 constexpr double kTexelShortfall = 4.0;   // texels needed / affordable beyond which: the photon map
 constexpr double kMaxRadiusPerRadius = 4.0;  // the planned photon map's search radius, in radii wanted
 constexpr uint64_t kMaxPlannedPhotons = uint64_t{1} << 27;
@@ -250,6 +251,43 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
     return static_cast<float>(tpu);
 }
 
+// A hand-set texel density under a time limit: kept when its builds fit,
+// else lowered (with a warning) to what kOneBuildShare of the time affords
+// for one build (kLatticeShare over kRoundsBuilt builds with rounds), at the
+// pilot's measured seconds per texel. The maps cover every receiver photons
+// reach, as the pilot's timed build does.
+void budget_texels(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
+                   const PlanInputs& in, RenderPlan& plan) {
+    const double tpu = config.illummap.texels_per_unit;
+    double area = 0.0;
+    for (const ReceiverPilot& r : pilot.receivers) {
+        if (r.photons == 0) continue;
+        const bool mesh = std::holds_alternative<MeshGeometry>(scene.shapes[r.shape].geometry);
+        area += mesh ? std::min(r.area, 1.5 * r.lit_area) : r.area;
+    }
+    const double texels = area * tpu * tpu;
+    const double affordable =
+        plan.rounds ? kLatticeShare * in.time_limit_seconds / (kRoundsBuilt * pilot.texel_seconds)
+                    : kOneBuildShare * in.time_limit_seconds / pilot.texel_seconds;
+    if (!(pilot.texel_seconds > 0.0) || !(in.time_limit_seconds > 0.0) || texels <= affordable) {
+        plan.rows.push_back({"texels per unit", fmt(tpu, 4),
+                             "set in the configuration (" + fmt(texels / 1e6, 3) + " M texels" +
+                                 (pilot.texel_seconds > 0.0 ? ", built in about " +
+                                                                  fmt(texels * pilot.texel_seconds, 2) + " s)"
+                                                            : ")")});
+        return;
+    }
+    const float lowered = static_cast<float>(std::max(1.0, tpu * std::sqrt(affordable / texels)));
+    plan.texels_per_unit = lowered;
+    const std::string why = "illummap.texels_per_unit = " + fmt(tpu, 4) + " makes " +
+                            fmt(texels / 1e6, 3) + " M texels, whose build would take about " +
+                            fmt(texels * pilot.texel_seconds, 2) + " s of the " +
+                            fmt(in.time_limit_seconds, 3) + " s left: lowered to " + fmt(lowered, 4) +
+                            " (" + fmt(affordable / 1e6, 3) + " M texels)";
+    plan.rows.push_back({"texels per unit", fmt(lowered, 4), why});
+    plan.warnings.push_back(why);
+}
+
 void add_receiver_rows(const Scene& scene, const ScenePilot& pilot, RenderPlan& plan) {
     const double flux = pilot.caustic_flux();
     for (const ReceiverPilot& r : pilot.receivers) {
@@ -278,6 +316,8 @@ double plan_cache(const Scene& scene, const PassConfig& config, const ScenePilot
     if (plan.estimator == CausticEstimator::IllumMap || config.caustic.compares(CausticEstimator::IllumMap)) {
         if (in.free.texels_per_unit) {
             plan.texels_per_unit = plan_texels(scene, config, pilot, main, plan.photons, in, plan, shortfall);
+        } else if (in.free.texel_budget) {
+            budget_texels(scene, config, pilot, in, plan);
         } else {
             plan.rows.push_back({"texels per unit", fmt(plan.texels_per_unit, 4),
                                  "set in the configuration"});
@@ -375,7 +415,9 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
     // Rounds are progressive: the configuration rendered says so.
     if (rounds && shoot) c.caustic.progressive = true;
     if (free.estimator && max_radius > 0.0f) c.photonmap.max_radius = max_radius;
-    if (free.texels_per_unit && texels_per_unit > 0.0f) {
+    const bool lowered = free.texel_budget && texels_per_unit > 0.0f &&
+                         texels_per_unit < config.illummap.texels_per_unit;
+    if ((free.texels_per_unit && texels_per_unit > 0.0f) || lowered) {
         c.illummap.texels_per_unit = texels_per_unit;
         c.illummap.max_texels = std::max(c.illummap.max_texels, max_texels);
     }
@@ -389,7 +431,7 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
 RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
                       double time_limit_seconds, const PlanFreedom& free, double target_error) {
     PilotConfig pc;
-    pc.time_texels = time_limit_seconds > 0.0 && free.texels_per_unit;
+    pc.time_texels = time_limit_seconds > 0.0 && (free.texels_per_unit || free.texel_budget);
     const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, seed, pc);
     PlanInputs in;
     in.time_limit_seconds = time_limit_seconds;

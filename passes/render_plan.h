@@ -24,8 +24,11 @@ struct PlanFreedom {
     bool estimator = true;
     bool photons = true;
     bool texels_per_unit = true;
+    // A hand-set texel density under a time limit: kept unless the build it
+    // makes would not fit the time, then lowered (render_scene sets it).
+    bool texel_budget = false;
 
-    bool any() const { return estimator || photons || texels_per_unit; }
+    bool any() const { return estimator || photons || texels_per_unit || texel_budget; }
 };
 
 // The keys of `config` left "auto".
@@ -52,6 +55,7 @@ struct RenderPlan {
     std::vector<float> light_weights;  // emission by light: the pilot's caustic flux
     PlanFreedom decided;               // the keys it decided (light_weights go with photons)
     std::vector<PlanRow> rows;
+    std::vector<std::string> warnings;  // a hand-set value the plan had to change
     // The pilot the plan was made from (plan_scene).
     double pilot_seconds = 0.0;
     uint64_t pilot_paths = 0;

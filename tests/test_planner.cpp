@@ -159,6 +159,30 @@ TEST(Planner, ATimeLimitPlansBalancedRounds) {
     EXPECT_TRUE(plan.apply(PassConfig{}).caustic.progressive);
 }
 
+// A hand-set texel density is kept unless its build would not fit the time
+// limit; then it is lowered to what a quarter of the time affords at the
+// pilot's seconds per texel, with a warning.
+TEST(Planner, AHandSetTexelDensityIsLoweredOnlyWhenItsBuildWouldOverrun) {
+    const Scene scene = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    PassConfig config;
+    config.caustic.estimator = CausticEstimator::IllumMap;
+    config.illummap.texels_per_unit = 2000.0f;  // 256 M texels on the 8 x 8 floor
+    ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
+    pilot.texel_seconds = 1e-6;
+    PlanInputs in;
+    in.free = PlanFreedom{false, false, false, true};
+    in.time_limit_seconds = 10.0;  // affords 2.5 M texels
+    const RenderPlan tight = make_plan(scene, config, pilot, in);
+    ASSERT_EQ(tight.warnings.size(), 1u);
+    const float lowered = tight.apply(config).illummap.texels_per_unit;
+    EXPECT_NEAR(lowered, 2000.0 * std::sqrt(2.5e6 / 256e6), 0.02 * lowered);
+    EXPECT_EQ(tight.apply(config).shoot.photons, config.shoot.photons);
+    in.time_limit_seconds = 1e4;
+    const RenderPlan ample = make_plan(scene, config, pilot, in);
+    EXPECT_TRUE(ample.warnings.empty());
+    EXPECT_EQ(ample.apply(config).illummap.texels_per_unit, 2000.0f);
+}
+
 // A time limit of days plans no more photon paths than the shooting pass
 // takes (its configuration would be refused).
 TEST(Planner, AHugeTimeLimitPlansAValidPhotonCount) {
@@ -248,6 +272,27 @@ TEST(TimeLimit, CoversAShootingPassThatWouldTakeMinutes) {
     ASSERT_EQ(r.status, 0) << r.output;
     EXPECT_NE(r.output.find("the time limit stopped the shooting pass"), std::string::npos)
         << r.output;
+    EXPECT_LT(wall, 2.0 * 1.5 + 1.0) << r.output;
+}
+
+// A hand-set texel density whose maps would take longer to build than the
+// time limit allows is sized down before the build: the render keeps its
+// deadline (generous tolerance: a test machine may be loaded).
+TEST(TimeLimit, SizesDownAHandSetTexelDensityThatWouldOverrun) {
+    testing::TempDir dir;
+    const std::string scene =
+        dir.write("glass/scene.toml", std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    dir.write("glass/passes.toml",
+              "[shoot]\nphotons = 2_000_000\n[caustic]\nestimator = \"illummap\"\n"
+              "[illummap]\ntexels_per_unit = 1000\nmax_texels = 70_000_000\n");
+    const auto start = std::chrono::steady_clock::now();
+    const testing::RunResult r =
+        testing::run_caustica("render " + scene + " --time-limit 2 --out " + dir.file("out"));
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_NE(r.output.find("texels_per_unit = 1000 makes 64 M texels"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("lowered to"), std::string::npos) << r.output;
     EXPECT_LT(wall, 2.0 * 1.5 + 1.0) << r.output;
 }
 
