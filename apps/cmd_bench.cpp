@@ -238,7 +238,7 @@ void run_illummap_bench(const IllumBenchOptions& o) {
     row("  group by surface (s)", group, 1.0);
     row("  radius: density (s)", radius, 1.0);
     row("  charts, texel allocation (s)", charts, 1.0);
-    row("  normalisation splat (s)", normalise, 1.0);
+    row("  normalisation, mesh sides (s)", normalise, 1.0);
     row("  deposit splat (s)", deposit, 1.0);
     row("  totals, tables (s)", finish, 1.0);
 }

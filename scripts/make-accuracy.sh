@@ -9,7 +9,7 @@
 # cornell-glass is measured against ../shared/refs/cornell-glass-pbrt.exr, the
 # independent pbrt-v4 reference, when it is there, and the same renders again
 # against REFS's (converge --from; docs/accuracy/cornell-glass.own.*). Run it on
-# a quiet machine: the budgets are wall time. About 75 minutes on 2 cores.
+# a quiet machine: the budgets are wall time. About 55 minutes on 2 cores.
 # The renders use seeds from 101 on: a reference made with seed 1 (and 2 for
 # its second half) shares its random numbers with renders of those seeds,
 # which would make their errors look smaller than they are.
@@ -29,21 +29,19 @@ else
     trap 'rm -rf "$work"' EXIT
 fi
 
-# scene -> converge options (besides --reference)
+# scene -> converge options (besides --reference). Every scene: the planner
+# (`default`, the scene's passes.toml with its "auto" keys) at 5, 15, 60 and
+# 240 s, each render's balanced rounds as a curve of their own (--rounds),
+# and the configuration the scene was hand-tuned with before the planner
+# (scenes/NAME/hand-tuned.toml), in the same run.
+both="--methods default,scenes/%s/hand-tuned.toml --times 5,15,60,240 --rounds"
 declare -A opts=(
-    [cornell-glass]="--methods default,progressive,pathtraced --times 7.5,15,30,60 --repeats 3
-                     --region 250,344,308,368 --mask-emitters 20"
-    [crystal-cabinet]="--methods default,progressive,pathtraced,illummap --times 5,10,20,40
-                       --caustic-layer caustic"
-    [gem]="--methods default,progressive,pathtraced,illummap --times 5,10,20,40
-           --caustic-layer caustic"
-    [tumbler]="--methods default,progressive,pathtraced,illummap --times 5,10,20,40
-               --caustic-layer caustic"
-    # Their default shoots ~10^8 photons before the first sample (about 30 s).
-    [crystal-spot]="--methods default,progressive,pathtraced,photonmap --times 20,40,80
-                    --caustic-layer caustic"
-    [ring-caustic]="--methods default,progressive,pathtraced,photonmap --times 20,40,80
-                    --caustic-layer caustic"
+    [cornell-glass]="--region 250,344,308,368 --mask-emitters 20"
+    [crystal-cabinet]="--caustic-layer caustic"
+    [gem]="--caustic-layer caustic"
+    [tumbler]="--caustic-layer caustic"
+    [crystal-spot]="--caustic-layer caustic"
+    [ring-caustic]="--caustic-layer caustic"
 )
 scenes=("$@")
 [ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic)
@@ -60,13 +58,13 @@ for s in "${scenes[@]}"; do
     if [ "$ref" != "$own" ]; then
         # The pbrt-v4 reference: its figures at 60 s on the charts, and every
         # render kept to be measured against the project's own reference.
-        # shellcheck disable=SC2086
-        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${opts[$s]} --seed 101 \
-            --baseline docs/accuracy/pbrt-$s.csv --keep --out "$work/$s"
+        # shellcheck disable=SC2086,SC2059
+        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" $(printf "$both" "$s") ${opts[$s]} \
+            --seed 101 --baseline docs/accuracy/pbrt-$s.csv --keep --out "$work/$s"
     else
-        # shellcheck disable=SC2086
-        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${opts[$s]} --seed 101 --keep \
-            --out "$work/$s"
+        # shellcheck disable=SC2086,SC2059
+        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" $(printf "$both" "$s") ${opts[$s]} \
+            --seed 101 --keep --out "$work/$s"
     fi
     cp "$work/$s/convergence.csv" "docs/accuracy/$s.csv"
     cp "$work/$s/convergence.png" "docs/accuracy/$s.png"
