@@ -58,12 +58,12 @@ for s in "${scenes[@]}"; do
     if [ "$ref" != "$own" ]; then
         # The pbrt-v4 reference: its figures at 60 s on the charts, and every
         # render kept to be measured against the project's own reference.
-        # shellcheck disable=SC2086,SC2059
-        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" $(printf "$both" "$s") ${opts[$s]} \
+        # shellcheck disable=SC2086
+        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${both//%s/$s} ${opts[$s]} \
             --seed 101 --baseline docs/accuracy/pbrt-$s.csv --keep --out "$work/$s"
     else
-        # shellcheck disable=SC2086,SC2059
-        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" $(printf "$both" "$s") ${opts[$s]} \
+        # shellcheck disable=SC2086
+        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${both//%s/$s} ${opts[$s]} \
             --seed 101 --keep --out "$work/$s"
     fi
     cp "$work/$s/convergence.csv" "docs/accuracy/$s.csv"

@@ -294,6 +294,38 @@ TEST(BalancedRounds, ARenderStopsAtItsTargetErrorAndRecordsIt) {
     EXPECT_NE(r.output.find("estimated relMSE"), std::string::npos) << r.output;
 }
 
+// The estimate against the error measured against a long render: the last
+// round's estimate, which holds the noise only, and its relative MSE against
+// a progressive reference (its own noise a few per cent of the target, so
+// it barely adds to the measured error) agree within the factor 1.5 the
+// error-targeted stop promises (docs/planner.md); the estimate's own spread
+// over 48 x 36 x 3 values and 3+ rounds is a few per cent, so what the
+// factor holds is the model's bias (the radius's blur, the rounds' drift).
+TEST(BalancedRounds, TheErrorEstimateAgreesWithTheErrorAgainstALongRender) {
+    testing::TempDir dir;
+    const std::string scene = dir.write("glass/scene.toml", kScene);
+    dir.write("glass/passes.toml", kAutoPasses);
+    const testing::RunResult ref = testing::run_caustica(
+        "render " + scene + " --preset reference --set caustic.iterations=96 --out " + dir.file("ref"));
+    ASSERT_EQ(ref.status, 0) << ref.output;
+    const nlohmann::json ref_stats = nlohmann::json::parse(testing::read_text(dir.file("ref/glass.stats.json")));
+    const double ref_noise = ref_stats["noise"]["estimated_relmse"].get<double>();
+    const double target = 0.02;
+    ASSERT_LT(ref_noise, 0.05 * target) << "the reference is too noisy to measure against";
+    const testing::RunResult r = testing::run_caustica(
+        "render " + scene + " --target-error " + std::to_string(target) + " --time-limit 60 --seed 7 --reference " +
+        dir.file("ref/glass.exr") + " --out " + dir.file("out"));
+    ASSERT_EQ(r.status, 0) << r.output;
+    const nlohmann::json stats = nlohmann::json::parse(testing::read_text(dir.file("out/glass.stats.json")));
+    const nlohmann::json& last = stats["rounds"].back();
+    ASSERT_TRUE(last.contains("estimated_relmse")) << stats.dump(2);
+    const double estimated = last["estimated_relmse"].get<double>();
+    const double measured = last["relmse"].get<double>() - ref_noise;
+    EXPECT_LE(estimated, target) << r.output;
+    EXPECT_GT(measured, estimated / 1.5) << r.output;
+    EXPECT_LT(measured, estimated * 1.5) << r.output;
+}
+
 // The share the last round aimed at, and the photons' share of the time
 // spent, from stats.json.
 struct Shares {
