@@ -27,7 +27,7 @@ constexpr double kLatticeShare = 0.1;  // of a time limit, for the texel lattice
 constexpr double kRoundsBuilt = 8.0;
 constexpr double kOneBuildShare = 0.25;  // of a time limit, for a hand-set density's one build   // rounds under a time limit (they double from 1/64 of it)
 constexpr double kTexelShortfall = 4.0;   // texels needed / affordable beyond which: the photon map
-constexpr double kMaxRadiusPerRadius = 4.0;  // the planned photon map's search radius, in radii wanted
+constexpr double kMaxRadiusPerRadius = 1.0;  // the planned photon map's search radius, in radii wanted
 constexpr uint64_t kMaxPlannedPhotons = uint64_t{1} << 27;
 
 std::string fmt(double v, int digits = 3) {
@@ -244,7 +244,10 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
         reason += "; lowered to " + fmt(cap / 1e6, 3) + " M texels" +
                   (timed_cap ? ", what the time limit's builds afford" : "");
     }
-    plan.max_texels = static_cast<uint32_t>(std::min(cap, std::max(texels, double(config.illummap.max_texels))));
+    // Balanced rounds refine the texels as their radius shrinks (by r_1 / r_i,
+    // passes/render_job.cpp): up to the cap, not the first round's count.
+    plan.max_texels = static_cast<uint32_t>(
+        plan.rounds ? cap : std::min(cap, std::max(texels, double(config.illummap.max_texels))));
     tpu = std::clamp(tpu, 1.0, 1e6);
     plan.rows.push_back({"texels per unit", fmt(tpu, 4),
                          reason + " (" + fmt(area * tpu * tpu / 1e6, 3) + " M texels)"});
