@@ -259,16 +259,27 @@ TEST(ShootingDeadline, ReportsProgressBetweenBatches) {
 // the shooting pass stops at its deadline and the render, files written,
 // ends near the limit. (A timing, with a tolerance far above the contract's
 // 3 % + 0.5 s, so that a loaded machine does not fail it.)
-TEST(TimeLimit, CoversAShootingPassThatWouldTakeMinutes) {
-    testing::TempDir dir;
+// The glass scene rendered with these passes under --time-limit 2: the run
+// and its wall time.
+struct TimedRender {
+    testing::RunResult run;
+    double wall = 0.0;
+};
+TimedRender render_glass_in_two_seconds(testing::TempDir& dir, const std::string& passes) {
     const std::string scene =
         dir.write("glass/scene.toml", std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
-    dir.write("glass/passes.toml", "[shoot]\nphotons = 200_000_000\n[caustic]\nestimator = \"photonmap\"\n");
+    dir.write("glass/passes.toml", passes);
     const auto start = std::chrono::steady_clock::now();
-    const testing::RunResult r =
-        testing::run_caustica("render " + scene + " --time-limit 2 --out " + dir.file("out"));
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    TimedRender t;
+    t.run = testing::run_caustica("render " + scene + " --time-limit 2 --out " + dir.file("out"));
+    t.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return t;
+}
+
+TEST(TimeLimit, CoversAShootingPassThatWouldTakeMinutes) {
+    testing::TempDir dir;
+    const auto [r, wall] = render_glass_in_two_seconds(
+        dir, "[shoot]\nphotons = 200_000_000\n[caustic]\nestimator = \"photonmap\"\n");
     ASSERT_EQ(r.status, 0) << r.output;
     EXPECT_NE(r.output.find("the time limit stopped the shooting pass"), std::string::npos)
         << r.output;
@@ -280,16 +291,9 @@ TEST(TimeLimit, CoversAShootingPassThatWouldTakeMinutes) {
 // deadline (generous tolerance: a test machine may be loaded).
 TEST(TimeLimit, SizesDownAHandSetTexelDensityThatWouldOverrun) {
     testing::TempDir dir;
-    const std::string scene =
-        dir.write("glass/scene.toml", std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
-    dir.write("glass/passes.toml",
-              "[shoot]\nphotons = 2_000_000\n[caustic]\nestimator = \"illummap\"\n"
-              "[illummap]\ntexels_per_unit = 1000\nmax_texels = 70_000_000\n");
-    const auto start = std::chrono::steady_clock::now();
-    const testing::RunResult r =
-        testing::run_caustica("render " + scene + " --time-limit 2 --out " + dir.file("out"));
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const auto [r, wall] = render_glass_in_two_seconds(
+        dir, "[shoot]\nphotons = 2_000_000\n[caustic]\nestimator = \"illummap\"\n"
+             "[illummap]\ntexels_per_unit = 1000\nmax_texels = 70_000_000\n");
     ASSERT_EQ(r.status, 0) << r.output;
     EXPECT_NE(r.output.find("texels_per_unit = 1000 makes 64 M texels"), std::string::npos) << r.output;
     EXPECT_NE(r.output.find("lowered to"), std::string::npos) << r.output;
