@@ -20,7 +20,10 @@ shift || true
 declare -A extra=(
     [cornell-glass]="--set caustic.iterations=520"                          # 10 min
     [crystal-cabinet]="--set caustic.iterations=380"                        # 10 min
-    [gem]="--set caustic.iterations=250"                                    # 5 min
+    # The brilliant's spots come from a spot light that emission by power
+    # gives 3 % of the photons: 250 000 per iteration blur them (measured
+    # against this one: relMSE 0.00068, ten times the noise).
+    [gem]="--set shoot.photons=4000000 --set caustic.iterations=64"         # 5 min
     [tumbler]="--set caustic.iterations=420"                                # 5 min
     # The wine glass's and the ring's caustics are sharp lines that the
     # scenes' own configurations resolve with ~10^8 photons per estimate:
