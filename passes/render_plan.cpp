@@ -24,8 +24,8 @@ constexpr double kRoundSeconds = 0.25;      // a target error's first round
 constexpr uint64_t kMinPhotons = uint64_t{1} << 16;
 constexpr uint32_t kPlannedTexels = 32'000'000;  // 384 MB of texels
 constexpr double kLatticeShare = 0.1;  // of a time limit, for the texel lattices' own work
-constexpr double kRoundsBuilt = 8.0;
-constexpr double kOneBuildShare = 0.25;  // of a time limit, for a hand-set density's one build   // rounds under a time limit (they double from 1/64 of it)
+constexpr double kRoundsBuilt = 8.0;   // rounds under a time limit (they double from 1/64 of it)
+constexpr double kOneBuildShare = 0.25;  // of a time limit, for a hand-set density's one build
 constexpr double kTexelShortfall = 4.0;   // texels needed / affordable beyond which: the photon map
 constexpr double kMaxRadiusPerRadius = 1.0;  // the planned photon map's search radius, in radii wanted
 constexpr uint64_t kMaxPlannedPhotons = uint64_t{1} << 27;
@@ -206,6 +206,22 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
     return photons;
 }
 
+// The surface a receiver's maps cover: a mesh's charts only where photons
+// land (at most 1.5 times their lit area), an analytic shape's whole area.
+double texel_area(const Scene& scene, const ReceiverPilot& r) {
+    const bool mesh = std::holds_alternative<MeshGeometry>(scene.shapes[r.shape].geometry);
+    return mesh ? std::min(r.area, 1.5 * r.lit_area) : r.area;
+}
+
+// The texels a time limit's builds afford at the pilot's seconds per texel:
+// kRoundsBuilt lattices within kLatticeShare of it with balanced rounds,
+// one within kOneBuildShare without. 0: not timed.
+double affordable_texels(const PlanInputs& in, const ScenePilot& pilot, bool rounds) {
+    if (!(in.time_limit_seconds > 0.0) || !(pilot.texel_seconds > 0.0)) return 0.0;
+    return rounds ? kLatticeShare * in.time_limit_seconds / (kRoundsBuilt * pilot.texel_seconds)
+                  : kOneBuildShare * in.time_limit_seconds / pilot.texel_seconds;
+}
+
 float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                   const std::vector<const ReceiverPilot*>& main, uint64_t photons,
                   const PlanInputs& in, RenderPlan& plan, double& shortfall) {
@@ -218,8 +234,7 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
         const double fp = footprint_of(scene, *r);
         const double s = std::max(0.5 * fp, radius_at(*r, k, static_cast<double>(photons)) / 3.0);
         spacing = spacing > 0.0 ? std::min(spacing, s) : s;
-        const bool mesh = std::holds_alternative<MeshGeometry>(scene.shapes[r->shape].geometry);
-        area += mesh ? std::min(r->area, 1.5 * r->lit_area) : r->area;
+        area += texel_area(scene, *r);
     }
     double tpu = spacing > 0.0 ? 1.0 / spacing : config.illummap.texels_per_unit;
     std::string reason = "half a pixel footprint or a third of the splat radius, the coarser";
@@ -231,8 +246,7 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
     // texel_seconds a texel, within kLatticeShare of the time.
     double cap = std::max(static_cast<double>(config.illummap.max_texels), double(kPlannedTexels));
     bool timed_cap = false;
-    if (in.time_limit_seconds > 0.0 && pilot.texel_seconds > 0.0) {
-        const double affordable = kLatticeShare * in.time_limit_seconds / (kRoundsBuilt * pilot.texel_seconds);
+    if (const double affordable = affordable_texels(in, pilot, true); affordable > 0.0) {
         if (affordable < cap) {
             cap = std::max(affordable, 1e4);
             timed_cap = true;
@@ -255,24 +269,19 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
 }
 
 // A hand-set texel density under a time limit: kept when its builds fit,
-// else lowered (with a warning) to what kOneBuildShare of the time affords
-// for one build (kLatticeShare over kRoundsBuilt builds with rounds), at the
-// pilot's measured seconds per texel. The maps cover every receiver photons
-// reach, as the pilot's timed build does.
+// else lowered (with a warning) to what the time affords
+// (affordable_texels). The maps cover every receiver photons reach, as the
+// pilot's timed build does.
 void budget_texels(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                    const PlanInputs& in, RenderPlan& plan) {
     const double tpu = config.illummap.texels_per_unit;
     double area = 0.0;
     for (const ReceiverPilot& r : pilot.receivers) {
-        if (r.photons == 0) continue;
-        const bool mesh = std::holds_alternative<MeshGeometry>(scene.shapes[r.shape].geometry);
-        area += mesh ? std::min(r.area, 1.5 * r.lit_area) : r.area;
+        if (r.photons > 0) area += texel_area(scene, r);
     }
     const double texels = area * tpu * tpu;
-    const double affordable =
-        plan.rounds ? kLatticeShare * in.time_limit_seconds / (kRoundsBuilt * pilot.texel_seconds)
-                    : kOneBuildShare * in.time_limit_seconds / pilot.texel_seconds;
-    if (!(pilot.texel_seconds > 0.0) || !(in.time_limit_seconds > 0.0) || texels <= affordable) {
+    const double affordable = affordable_texels(in, pilot, plan.rounds);
+    if (!(affordable > 0.0) || texels <= affordable) {
         plan.rows.push_back({"texels per unit", fmt(tpu, 4),
                              "set in the configuration (" + fmt(texels / 1e6, 3) + " M texels" +
                                  (pilot.texel_seconds > 0.0 ? ", built in about " +

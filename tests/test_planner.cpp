@@ -255,10 +255,6 @@ TEST(ShootingDeadline, ReportsProgressBetweenBatches) {
     EXPECT_EQ(stats.paths_emitted, shoot.photons);
 }
 
-// The time limit covers a hand-set photon count that would take minutes:
-// the shooting pass stops at its deadline and the render, files written,
-// ends near the limit. (A timing, with a tolerance far above the contract's
-// 3 % + 0.5 s, so that a loaded machine does not fail it.)
 // The glass scene rendered with these passes under --time-limit 2: the run
 // and its wall time.
 struct TimedRender {
@@ -276,6 +272,10 @@ TimedRender render_glass_in_two_seconds(testing::TempDir& dir, const std::string
     return t;
 }
 
+// The time limit covers a hand-set photon count that would take minutes:
+// the shooting pass stops at its deadline and the render, files written,
+// ends near the limit. (A timing, with a tolerance far above the contract's
+// 3 % + 0.5 s, so that a loaded machine does not fail it.)
 TEST(TimeLimit, CoversAShootingPassThatWouldTakeMinutes) {
     testing::TempDir dir;
     const auto [r, wall] = render_glass_in_two_seconds(
