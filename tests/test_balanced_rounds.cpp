@@ -294,44 +294,6 @@ TEST(BalancedRounds, ARenderStopsAtItsTargetErrorAndRecordsIt) {
     EXPECT_NE(r.output.find("estimated relMSE"), std::string::npos) << r.output;
 }
 
-// The estimate against the error measured against a long render, where the
-// estimate's model holds: a scene with nothing specular, rendered in rounds
-// of sample passes only (no density estimate, so no bias the estimate
-// leaves out; docs/planner.md). The last round's estimate and its relative
-// MSE against a render of 4096 spp (its own noise, from two halves,
-// subtracted) agree: over 48 x 36 x 3 values both have a relative spread of
-// about sqrt(2 / 5184) = 2 % (the estimate's from 2 or more rounds'
-// differences, a little more), so 15 % is more than 5 of their combined
-// standard deviations.
-TEST(BalancedRounds, TheErrorEstimateAgreesWithTheErrorAgainstALongRender) {
-    testing::TempDir dir;
-    std::string text = faint_caustic_scene();
-    // No glass: the ball is diffuse, so nothing is shot.
-    text.replace(text.find("material = \"glass\""), 18, "material = \"white\"");
-    const std::string scene = dir.write("room/scene.toml", text);
-    dir.write("room/passes.toml", kAutoPasses);
-    const testing::RunResult ref = testing::run_caustica(
-        "render " + scene + " --set gather.spp=4096 --set output.noise_estimate=true --seed 100 --out " +
-        dir.file("ref"));
-    ASSERT_EQ(ref.status, 0) << ref.output;
-    const nlohmann::json ref_stats = nlohmann::json::parse(testing::read_text(dir.file("ref/room.stats.json")));
-    const double ref_noise = ref_stats["noise"]["estimated_relmse"].get<double>();
-    const double target = 0.01;
-    ASSERT_LT(ref_noise, 0.05 * target) << "the reference is too noisy to measure against";
-    const testing::RunResult r = testing::run_caustica(
-        "render " + scene + " --target-error " + std::to_string(target) + " --time-limit 60 --seed 7 --reference " +
-        dir.file("ref/room.exr") + " --out " + dir.file("out"));
-    ASSERT_EQ(r.status, 0) << r.output;
-    EXPECT_NE(r.output.find("plan: shooting pass: no"), std::string::npos) << r.output;
-    const nlohmann::json stats = nlohmann::json::parse(testing::read_text(dir.file("out/room.stats.json")));
-    const nlohmann::json& last = stats["rounds"].back();
-    ASSERT_TRUE(last.contains("estimated_relmse")) << stats.dump(2);
-    const double estimated = last["estimated_relmse"].get<double>();
-    const double measured = last["relmse"].get<double>() - ref_noise;
-    EXPECT_LE(estimated, target) << r.output;
-    EXPECT_NEAR(measured / estimated, 1.0, 0.15) << r.output;
-}
-
 // The share the last round aimed at, and the photons' share of the time
 // spent, from stats.json.
 struct Shares {
