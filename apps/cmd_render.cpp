@@ -176,6 +176,7 @@ nlohmann::json rounds_json(const std::vector<RoundRecord>& rounds,
         if (r.estimated) {
             j["estimated_relmse"] = r.estimated_relmse;
             j["estimated_caustic"] = r.estimated_caustic;
+            j["estimated_caustic_bias"] = r.estimated_bias;
             j["estimated_remainder"] = r.estimated_remainder;
             j["estimated_caustic_layer_relmse"] = r.estimated_caustic_layer;
         }
@@ -239,6 +240,7 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
         const RoundRecord& last = r.rounds.back();
         stats["error_estimate"] = {{"relmse", last.estimated_relmse},
                                    {"caustic", last.estimated_caustic},
+                                   {"caustic_bias", last.estimated_bias},
                                    {"remainder", last.estimated_remainder},
                                    {"caustic_layer_relmse", last.estimated_caustic_layer}};
     }
@@ -313,8 +315,10 @@ void set_round_reports(const RenderOptions& o, const std::optional<RoundReferenc
                       static_cast<double>(rec.total_photon_paths) / 1e6);
         std::string text = line;
         if (rec.estimated) {
-            std::snprintf(line, sizeof line, ", estimated relMSE %.4g (caustic %.3g, path traced %.3g)",
-                          rec.estimated_relmse, rec.estimated_caustic, rec.estimated_remainder);
+            std::snprintf(line, sizeof line,
+                          ", estimated relMSE %.4g (caustic %.3g of which bias %.3g, path traced %.3g)",
+                          rec.estimated_relmse, rec.estimated_caustic, rec.estimated_bias,
+                          rec.estimated_remainder);
             text += line;
         }
         if (reference) {

@@ -39,12 +39,46 @@ RoundChoice fixed_photon_round(const BalanceInputs& in, double f, double left, R
 
 }  // namespace
 
-double balanced_photon_share(const ErrorEstimate& e, double photon_seconds, double gather_seconds) {
+double balanced_photon_share(const ErrorEstimate& e, double photon_seconds, double gather_seconds,
+                             double render_seconds, double alpha) {
+    constexpr double kMin = 0.02, kMax = 0.95;
     if (!e.valid || !(photon_seconds > 0.0) || !(gather_seconds > 0.0)) return 0.5;
-    const double a = std::sqrt(std::max(e.caustic, 0.0) * photon_seconds);
+    const double bias = std::max(e.caustic_bias, 0.0);
+    const double noise = std::max(e.caustic - bias, 0.0);
+    const double a = std::sqrt(noise * photon_seconds);
     const double b = std::sqrt(std::max(e.remainder, 0.0) * gather_seconds);
-    if (!(a + b > 0.0)) return 0.5;
-    return std::clamp(a / (a + b), 0.02, 0.95);
+    if (!(bias > 0.0)) {
+        if (!(a + b > 0.0)) return 0.5;
+        return std::clamp(a / (a + b), kMin, kMax);
+    }
+    // E(f) is convex on (0, 1) (each term is): its minimum by golden-section
+    // search over [kMin, kMax].
+    const double T = std::max(render_seconds, photon_seconds + gather_seconds);
+    const double q = 2.0 * (1.0 - std::clamp(alpha, 0.0, 1.0));
+    const auto error = [&](double f) {
+        const double tc = photon_seconds / (f * T);
+        return noise * tc + bias * std::pow(tc, q) + std::max(e.remainder, 0.0) * gather_seconds / ((1.0 - f) * T);
+    };
+    const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+    double lo = kMin, hi = kMax;
+    double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
+    double e1 = error(x1), e2 = error(x2);
+    for (int it = 0; it < 60; ++it) {
+        if (e1 <= e2) {
+            hi = x2;
+            x2 = x1;
+            e2 = e1;
+            x1 = hi - g * (hi - lo);
+            e1 = error(x1);
+        } else {
+            lo = x1;
+            x1 = x2;
+            e1 = e2;
+            x2 = lo + g * (hi - lo);
+            e2 = error(x2);
+        }
+    }
+    return std::clamp(0.5 * (lo + hi), kMin, kMax);
 }
 
 RoundChoice next_balanced_round(const BalanceInputs& in) {
@@ -84,7 +118,8 @@ RoundChoice next_balanced_round(const BalanceInputs& in) {
         c.why = "no photons: sample passes only";
         return c;
     }
-    const double f = balanced_photon_share(in.estimate, in.photon_seconds, in.gather_seconds);
+    const double f = balanced_photon_share(in.estimate, in.photon_seconds, in.gather_seconds,
+                                           timed ? in.time_limit : in.elapsed + round_seconds, in.alpha);
     c.photon_share = in.estimate.valid ? f : 0.0;
     if (in.fixed_photons) return fixed_photon_round(in, f, left, c);
     const double seconds_per_photon = ts / std::max(in.last_photons, 1.0);

@@ -47,6 +47,7 @@ struct BalanceInputs {
     // at the progressive radius gather more photons as a round holds more,
     // so that a pass's time would grow with them): only the passes follow f.
     bool fixed_photons = false;
+    double alpha = 2.0 / 3.0;         // caustic.alpha: how fast the bias falls
 };
 
 struct RoundChoice {
@@ -62,7 +63,14 @@ RoundChoice next_balanced_round(const BalanceInputs& in);
 
 // f from the estimate's parts and the times spent (0.5 when either part
 // has no measurement); clamped to [0.02, 0.95], so that neither part is
-// starved on a noisy estimate.
-double balanced_photon_share(const ErrorEstimate& e, double photon_seconds, double gather_seconds);
+// starved on a noisy estimate. The caustic's bias (e.caustic_bias) falls
+// slower than its noise, as T_c^-q with q = 2 (1 - alpha) (the radius's
+// r^2 ~ (photons traced)^(alpha - 1)): with a bias, f minimises
+//
+//   E(f) = E_n T_c / (f T) + E_b (T_c / (f T))^q + E_p T_p / ((1 - f) T)
+//
+// for a render of `render_seconds` T (the closed form above when E_b = 0).
+double balanced_photon_share(const ErrorEstimate& e, double photon_seconds, double gather_seconds,
+                             double render_seconds = 0.0, double alpha = 2.0 / 3.0);
 
 }  // namespace caustica

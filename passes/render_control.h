@@ -23,7 +23,8 @@ struct RoundRecord {
     double photon_share = 0.0;     // the share of the time the round aimed at (0: none yet)
     bool estimated = false;        // the estimate below exists (two rounds or more)
     double estimated_relmse = 0.0;
-    double estimated_caustic = 0.0;    // its caustic part
+    double estimated_caustic = 0.0;    // its caustic part (noise and bias)
+    double estimated_bias = 0.0;       // the caustic's bias, of estimated_caustic
     double estimated_remainder = 0.0;  // its path-traced part
     double estimated_caustic_layer = 0.0;  // the caustic layer's own relMSE
 };

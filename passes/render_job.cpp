@@ -307,7 +307,8 @@ private:
         }
         if (!tracker_) return;
         // A round without photons has no caustic: any weight will do.
-        tracker_->add_round(r_.film, std::max(last_photons_, 1.0), round.reuse_caches);
+        tracker_->add_round(r_.film, std::max(last_photons_, 1.0), round.reuse_caches,
+                            progressive() ? r_.final_radius_scale : 1.0);
         const ErrorEstimate e = tracker_->estimate(r_.film);
         RoundRecord rec;
         rec.round = round.index;
@@ -322,6 +323,7 @@ private:
         rec.estimated_caustic = e.caustic;
         rec.estimated_remainder = e.remainder;
         rec.estimated_caustic_layer = e.caustic_layer_relmse;
+        rec.estimated_bias = e.caustic_bias;
         estimate_ = e;
         if (e.valid && first_estimate_ == 0.0) {
             first_estimate_ = control_.target_caustic_layer ? e.caustic_layer_relmse : e.relmse;
@@ -350,6 +352,7 @@ private:
         in.last_pass_seconds = last_pass_seconds_;
         in.max_photons = static_cast<double>(ShootingConfig::kMaxPhotons);
         in.fixed_photons = config_.caustic.needs(CausticCache::PhotonMap);
+        in.alpha = config_.caustic.alpha;
         const RoundChoice c = next_balanced_round(in);
         last_share_ = c.photon_share;
         if (c.kind == RoundChoice::Stop) {

@@ -32,7 +32,11 @@ struct SyntheticRounds {
     double sum_m2_over_n = 0.0, sum_m = 0.0;  // for the analytic variance
     double last_n = 0.0, last_m = 0.0;
 
-    void round(double photons, int passes, bool continues = false) {
+    double beta = 0.0;  // the caustic's bias per unit of x = (r_i / r_1)^2
+    double sum_mx = 0.0;
+
+    // xr: the round's (r_i / r_1)^2; its caustic's mean is mu_c + beta xr.
+    void round(double photons, int passes, bool continues = false, double xr = 1.0) {
         std::normal_distribution<double> g(0.0, 1.0);
         const double n = continues ? last_n : photons;
         std::vector<double> offset(3 * kSize * kSize);
@@ -48,7 +52,7 @@ struct SyntheticRounds {
                     const size_t k = 3 * (static_cast<size_t>(y) * kSize + x);
                     Color caustic, rest;
                     for (int ch = 0; ch < 3; ++ch) {
-                        caustic[ch] = static_cast<float>(kMuCaustic + offset[k + ch]);
+                        caustic[ch] = static_cast<float>(kMuCaustic + beta * xr + offset[k + ch]);
                         rest[ch] = static_cast<float>(kMuRest + std::sqrt(c) * g(rng));
                     }
                     pc.add(PathClass::Caustic, caustic);
@@ -57,7 +61,8 @@ struct SyntheticRounds {
                 }
             }
         }
-        tracker.add_round(film, photons, continues);
+        tracker.add_round(film, photons, continues, std::sqrt(xr));
+        sum_mx += passes * xr;
         if (continues) {
             sum_m2_over_n += ((last_m + passes) * (last_m + passes) - last_m * last_m) / n;
             last_m += passes;
@@ -74,6 +79,13 @@ struct SyntheticRounds {
     // film's combined image actually has against mu.
     double caustic_part() const { return a * sum_m2_over_n / (sum_m * sum_m) / denominator(); }
     double rest_part() const { return c / sum_m / denominator(); }
+    // The bias's part, relative to the image as the estimate is (it has
+    // no reference): (mu + b)^2 + 0.01, 2.5 % above mu^2 + 0.01 here.
+    double bias_part() const {
+        const double b = beta * sum_mx / sum_m;
+        const double mu = kMuCaustic + kMuRest + b;
+        return b * b / (mu * mu + 0.01);
+    }
     static double denominator() {
         const double mu = kMuCaustic + kMuRest;
         return mu * mu + 0.01;
@@ -131,6 +143,79 @@ TEST(RoundError, AContinuedRoundAddsSamplesNotPhotons) {
     EXPECT_NEAR(e.remainder, s.rest_part(), 0.08 * s.rest_part());
 }
 
+// Rounds as balanced renders have them: photons doubling, the radius
+// shrinking as progressive photon mapping's (alpha = 2/3) at each round's
+// place in the photons traced, x_i = (r_i / r_1)^2 from 1 down to 0.2.
+struct ShrinkingRounds {
+    static constexpr int kRounds = 8;
+    double photons[kRounds], x[kRounds];
+    int passes[kRounds] = {2, 2, 4, 8, 16, 32, 64, 128};
+    ShrinkingRounds() {
+        double before = 0.0;
+        for (int i = 0; i < kRounds; ++i) {
+            photons[i] = 1e5 * std::pow(2.0, std::max(i - 1, 0));
+            const double place = 1.0 + before / photons[0];
+            // r_i^2 / r_1^2 = Gamma(place + alpha) / (Gamma(1 + alpha) Gamma(place + 1))
+            const double alpha = 2.0 / 3.0;
+            x[i] = std::exp(std::lgamma(place + alpha) - std::lgamma(1.0 + alpha) - std::lgamma(place + 1.0));
+            before += photons[i];
+        }
+    }
+    // The bias estimate's spread: per pixel and channel beta^2 - Var beta
+    // has variance 4 beta^2 V + 2 V^2 (V = Var beta = a Sw / D, weights
+    // N_i), times x_image^4 / denominator^2, over 3 * 64 * 64 values.
+    double bias_sd(const SyntheticRounds& s) const {
+        double sw = 0.0, swx = 0.0, swxx = 0.0, sm = 0.0, smx = 0.0;
+        for (int i = 0; i < kRounds; ++i) {
+            sw += photons[i];
+            swx += photons[i] * x[i];
+            swxx += photons[i] * x[i] * x[i];
+            sm += passes[i];
+            smx += passes[i] * x[i];
+        }
+        const double V = s.a * sw / (sw * swxx - swx * swx);
+        const double xi = smx / sm;
+        const double n = 3.0 * SyntheticRounds::kSize * SyntheticRounds::kSize;
+        const double d = SyntheticRounds::denominator();
+        return std::sqrt((4.0 * s.beta * s.beta * V + 2.0 * V * V) / n) * xi * xi / d;
+    }
+};
+
+// A caustic whose mean drifts with the radius as a density estimate's bias
+// does (beta x_i): the estimate's bias part matches (beta x_image)^2, its
+// noise part the photon noise (the drift taken out of the successive
+// differences), and their sum with the remainder the squared error the
+// image has. Tolerances: 4 standard deviations of the bias estimate
+// (ShrinkingRounds::bias_sd, 2 % of it here), 8 % for the noise part (7
+// degrees of freedom less the fit's one per value, over 12288 values), and
+// for the total the measured error's own spread (1.3 %, see above) and the
+// parts'.
+TEST(RoundError, TheBiasEstimateMatchesADriftOfKnownSize) {
+    SyntheticRounds s;
+    const ShrinkingRounds r;
+    s.beta = 0.05;
+    for (int i = 0; i < ShrinkingRounds::kRounds; ++i) s.round(r.photons[i], r.passes[i], false, r.x[i]);
+    const ErrorEstimate e = s.tracker.estimate(s.film);
+    ASSERT_TRUE(e.valid);
+    ASSERT_GT(s.bias_part(), s.caustic_part());  // the bias is the larger part here
+    EXPECT_NEAR(e.caustic_bias, s.bias_part(), 4.0 * r.bias_sd(s));
+    EXPECT_NEAR(e.caustic - e.caustic_bias, s.caustic_part(), 0.08 * s.caustic_part());
+    const double measured = s.measured();
+    EXPECT_NEAR(e.relmse, measured, 0.06 * measured);
+}
+
+// Without a drift the bias part is 0 within its spread, and the noise part
+// is what it was without a fit.
+TEST(RoundError, NoDriftNoBias) {
+    SyntheticRounds s;
+    const ShrinkingRounds r;
+    for (int i = 0; i < ShrinkingRounds::kRounds; ++i) s.round(r.photons[i], r.passes[i], false, r.x[i]);
+    const ErrorEstimate e = s.tracker.estimate(s.film);
+    ASSERT_TRUE(e.valid);
+    EXPECT_LE(e.caustic_bias, 4.0 * r.bias_sd(s));
+    EXPECT_NEAR(e.caustic - e.caustic_bias, s.caustic_part(), 0.08 * s.caustic_part());
+}
+
 // f minimises E_c T_c / (f T) + E_p T_p / ((1 - f) T) over f.
 TEST(BalancedRounds, TheShareIsTheOptimumOfTheErrorModel) {
     ErrorEstimate e;
@@ -142,6 +227,26 @@ TEST(BalancedRounds, TheShareIsTheOptimumOfTheErrorModel) {
     const auto total = [&](double g) { return e.caustic * tc / g + e.remainder * tp / (1.0 - g); };
     for (double g = 0.03; g < 0.95; g += 0.01) EXPECT_LE(total(f), total(g) + 1e-12) << g;
     EXPECT_DOUBLE_EQ(balanced_photon_share(ErrorEstimate{}, tc, tp), 0.5);
+}
+
+// With a bias, which falls as T_c^-q (q = 2 (1 - alpha)), slower than the
+// noise: f minimises the model with it, and is larger than without it.
+TEST(BalancedRounds, TheShareWithABiasIsTheOptimumOfItsModel) {
+    ErrorEstimate e;
+    e.valid = true;
+    e.caustic = 0.004;
+    e.caustic_bias = 0.003;
+    e.remainder = 0.02;
+    const double tc = 1.3, tp = 12.0, T = 60.0, alpha = 2.0 / 3.0, q = 2.0 * (1.0 - alpha);
+    const double f = balanced_photon_share(e, tc, tp, T, alpha);
+    const auto total = [&](double g) {
+        return (e.caustic - e.caustic_bias) * tc / (g * T) + e.caustic_bias * std::pow(tc / (g * T), q) +
+               e.remainder * tp / ((1.0 - g) * T);
+    };
+    for (double g = 0.03; g < 0.95; g += 0.01) EXPECT_LE(total(f), total(g) + 1e-12) << g;
+    ErrorEstimate noise_only = e;
+    noise_only.caustic_bias = 0.0;
+    EXPECT_GT(f, balanced_photon_share(noise_only, tc, tp, T, alpha));
 }
 
 BalanceInputs measured_after_three_rounds(double caustic, double remainder) {
