@@ -8,23 +8,64 @@ namespace caustica {
 namespace {
 
 // Per pixel and channel, the film's remainder sum (emission, direct,
-// indirect) and its caustic sum.
+// indirect).
 double rest_sum(const Film& film, size_t k) {
     return film.sums(PathClass::Emission)[k] + film.sums(PathClass::Direct)[k] +
            film.sums(PathClass::Indirect)[k];
 }
 
+// A and B >= 0 of D_j ~ A u_j + B v_j, least squares relative to D_j.
+void fit_shape(const std::vector<double>& d, const std::vector<double>& u, const std::vector<double>& v,
+               bool two_terms, double& A, double& B) {
+    double uu = 0.0, uv = 0.0, vv = 0.0, ud = 0.0, vd = 0.0;
+    for (size_t j = 0; j < d.size(); ++j) {
+        if (!(d[j] > 0.0)) continue;
+        const double w = 1.0 / (d[j] * d[j]);
+        uu += w * u[j] * u[j];
+        uv += w * u[j] * v[j];
+        vv += w * v[j] * v[j];
+        ud += w * u[j] * d[j];
+        vd += w * v[j] * d[j];
+    }
+    const auto residual = [&](double a, double b) {
+        double r = 0.0;
+        for (size_t j = 0; j < d.size(); ++j) {
+            if (d[j] > 0.0) r += std::pow((d[j] - a * u[j] - b * v[j]) / d[j], 2);
+        }
+        return r;
+    };
+    // One term at a time, then both when they come out >= 0.
+    double best_a = uu > 0.0 ? ud / uu : 0.0, best_b = 0.0;
+    double best = residual(best_a, best_b);
+    if (!two_terms) {
+        A = best_a;
+        B = 0.0;
+        return;
+    }
+    if (vv > 0.0 && residual(0.0, vd / vv) < best) {
+        best_a = 0.0;
+        best_b = vd / vv;
+        best = residual(best_a, best_b);
+    }
+    const double det = uu * vv - uv * uv;
+    if (det > 1e-12 * uu * vv) {
+        const double a = (vv * ud - uv * vd) / det, b = (uu * vd - uv * ud) / det;
+        if (a >= 0.0 && b >= 0.0 && residual(a, b) <= best) {
+            best_a = a;
+            best_b = b;
+        }
+    }
+    A = best_a;
+    B = best_b;
+}
+
 }  // namespace
 
 RoundErrorTracker::RoundErrorTracker(int width, int height) {
-    const size_t n = static_cast<size_t>(std::max(width, 0)) * static_cast<size_t>(std::max(height, 0));
-    for (std::vector<double>* v : {&prev_caustic_, &prev_rest_, &last_c_, &last_p_, &c_dd_, &p_dd_, &fit_wc_, &fit_wxc_, &c_dx_}) {
-        v->assign(3 * n, 0.0);
-    }
-    for (std::vector<double>* v :
-         {&c_pairs_, &p_pairs_, &last_inv_n_, &last_inv_m_, &weight_m2_over_n_, &fit_w_, &fit_wx_, &fit_wxx_, &film_mx_, &dx2_, &last_x_pix_}) {
-        v->assign(n, 0.0);
-    }
+    pixels_ = static_cast<size_t>(std::max(width, 0)) * static_cast<size_t>(std::max(height, 0));
+    const size_t n = pixels_;
+    for (std::vector<double>* v : {&prev_caustic_, &prev_rest_, &last_p_, &p_dd_}) v->assign(3 * n, 0.0);
+    for (std::vector<double>* v : {&p_pairs_, &last_inv_m_, &m2_over_n_, &film_mx_}) v->assign(n, 0.0);
     prev_samples_.assign(n, 0);
     rounds_seen_.assign(n, 0);
     last_m_.assign(n, 0);
@@ -32,58 +73,54 @@ RoundErrorTracker::RoundErrorTracker(int width, int height) {
 
 void RoundErrorTracker::add_round(const Film& film, double photon_paths, bool continues_last,
                                   double radius_scale) {
+    if (continues_last && stored_.empty()) return;  // nothing to continue
     const double N = continues_last ? last_photons_ : std::max(photon_paths, 1.0);
-    if (!(N > 0.0)) return;  // nothing to continue
-    const double x = continues_last ? last_x_ : (std::isfinite(radius_scale) && radius_scale > 0.0
-                                                     ? radius_scale * radius_scale
-                                                     : 1.0);
-    // The fit's weights N_i relative to the first round's, for range.
-    if (rounds_ == 0 && !continues_last) weight_unit_ = N;
-    const double w = N / weight_unit_;
+    const double x = continues_last ? last_x_
+                     : std::isfinite(radius_scale) && radius_scale > 0.0 ? radius_scale * radius_scale
+                                                                         : 1.0;
+    if (!continues_last) {
+        if (stored_.size() == static_cast<size_t>(kStoredRounds)) stored_.erase(stored_.begin());
+        Stored s;
+        s.photons = N;
+        s.x = x;
+        s.c.assign(3 * pixels_, 0.0f);
+        s.m.assign(pixels_, 0);
+        stored_.push_back(std::move(s));
+    }
+    Stored& round = stored_.back();
     const std::vector<uint32_t>& samples = film.sample_counts();
     const std::vector<double>& caustic = film.sums(PathClass::Caustic);
-    for (size_t i = 0; i < prev_samples_.size(); ++i) {
+    for (size_t i = 0; i < pixels_; ++i) {
         const uint32_t m = samples[i] - prev_samples_[i];
         prev_samples_[i] = samples[i];
         if (m == 0) continue;
         const bool paired = !continues_last && rounds_seen_[i] > 0;
+        const uint32_t before = round.m[i];
+        round.m[i] += m;
         for (size_t k = 3 * i; k < 3 * i + 3; ++k) {
             const double c = caustic[k], r = rest_sum(film, k);
+            const double dc = (c - prev_caustic_[k]) / m;
+            // A continued round's samples join the last round's mean.
+            round.c[k] = static_cast<float>((round.c[k] * double(before) + dc * m) / round.m[i]);
             if (!continues_last) {
-                const double dc = (c - prev_caustic_[k]) / m, dr = (r - prev_rest_[k]) / m;
-                if (paired) {
-                    c_dd_[k] += (dc - last_c_[k]) * (dc - last_c_[k]);
-                    c_dx_[k] += (dc - last_c_[k]) * (x - last_x_pix_[i]);
-                    p_dd_[k] += (dr - last_p_[k]) * (dr - last_p_[k]);
-                }
-                last_c_[k] = dc;
+                const double dr = (r - prev_rest_[k]) / m;
+                if (paired) p_dd_[k] += (dr - last_p_[k]) * (dr - last_p_[k]);
                 last_p_[k] = dr;
-                fit_wc_[k] += w * dc;
-                fit_wxc_[k] += w * x * dc;
             }
             prev_caustic_[k] = c;
             prev_rest_[k] = r;
         }
         film_mx_[i] += m * x;
         if (continues_last) {
-            const double before = last_m_[i];
+            const double b = last_m_[i];
             last_m_[i] += m;
-            weight_m2_over_n_[i] += (double(last_m_[i]) * last_m_[i] - before * before) / N;
+            m2_over_n_[i] += (double(last_m_[i]) * last_m_[i] - b * b) / N;
             continue;
         }
-        if (paired) {
-            dx2_[i] += (x - last_x_pix_[i]) * (x - last_x_pix_[i]);
-            c_pairs_[i] += last_inv_n_[i] + 1.0 / N;
-            p_pairs_[i] += last_inv_m_[i] + 1.0 / m;
-        }
-        last_x_pix_[i] = x;
-        last_inv_n_[i] = 1.0 / N;
+        if (paired) p_pairs_[i] += last_inv_m_[i] + 1.0 / m;
         last_inv_m_[i] = 1.0 / m;
         ++rounds_seen_[i];
-        fit_w_[i] += w;
-        fit_wx_[i] += w * x;
-        fit_wxx_[i] += w * x * x;
-        weight_m2_over_n_[i] += double(m) * m / N;
+        m2_over_n_[i] += double(m) * m / N;
         last_m_[i] = m;
     }
     if (!continues_last) {
@@ -96,49 +133,121 @@ void RoundErrorTracker::add_round(const Film& film, double photon_paths, bool co
 ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     ErrorEstimate e;
     e.rounds = rounds_;
-    if (rounds_ < 2) return e;
+    if (rounds_ < 2 || stored_.size() < 2) return e;
     const std::vector<uint32_t>& samples = film.sample_counts();
     const std::vector<double>& caustic = film.sums(PathClass::Caustic);
-    // Two sets of sums: with a from the plain successive differences, and
-    // with the fitted drift taken out of them (and the bias then counted).
-    // The second is used only when the bias is significant over the image.
+    const size_t R = stored_.size();
+    const auto rel_of = [&](size_t k, double S) {
+        const double F = (caustic[k] + rest_sum(film, k)) / S;
+        return 1.0 / (F * F + 0.01);
+    };
+
+    // The noise's shape: per pair of stored rounds the image's sum of
+    // squared differences (relative, as the error), against 1/N and the
+    // mean 1/m of the pair's rounds.
+    std::vector<double> d(R - 1, 0.0), u(R - 1, 0.0), v(R - 1, 0.0), inv_m(R, 0.0);
+    for (size_t r = 0; r < R; ++r) {
+        double sum = 0.0, count = 0.0;
+        for (size_t i = 0; i < pixels_; ++i) {
+            if (stored_[r].m[i] > 0) {
+                sum += 1.0 / stored_[r].m[i];
+                count += 1.0;
+            }
+        }
+        inv_m[r] = count > 0.0 ? sum / count : 0.0;
+    }
+    for (size_t j = 0; j + 1 < R; ++j) {
+        const Stored &p = stored_[j], &q = stored_[j + 1];
+        double sum = 0.0, count = 0.0;
+        for (size_t i = 0; i < pixels_; ++i) {
+            const double S = samples[i];
+            if (p.m[i] == 0 || q.m[i] == 0 || !(S > 0.0)) continue;
+            for (size_t k = 3 * i; k < 3 * i + 3; ++k) {
+                const double dc = double(q.c[k]) - double(p.c[k]);
+                sum += dc * dc * rel_of(k, S);
+                count += 1.0;
+            }
+        }
+        d[j] = count > 0.0 ? sum / count : 0.0;
+        u[j] = 1.0 / p.photons + 1.0 / q.photons;
+        v[j] = inv_m[j] + inv_m[j + 1];
+    }
+    double A = 0.0, B = 0.0;
+    fit_shape(d, u, v, R >= 4, A, B);
+    if (!(A > 0.0) && !(B > 0.0)) A = 1.0;  // no differences at all: any shape
+    {
+        const Stored& last = stored_.back();
+        const double un = A / last.photons, um = B * inv_m[R - 1];
+        e.camera_share = un + um > 0.0 ? um / (un + um) : 0.0;
+    }
+
+    // Per pixel and channel: the noise scale s (plain, and without the
+    // fitted drift), the bias; two sets of sums, the second used only when
+    // the bias is significant over the image.
     double count = 0.0, pixels = 0.0;
     double noise[2] = {0.0, 0.0}, layer_noise[2] = {0.0, 0.0}, remainder = 0.0;
     double bias = 0.0, bias_sq = 0.0, layer_bias = 0.0;
-    for (size_t i = 0; i < samples.size(); ++i) {
+    std::vector<double> ur(R), xr(R);
+    for (size_t i = 0; i < pixels_; ++i) {
         const double S = samples[i];
         if (rounds_seen_[i] < 2 || !(S > 0.0)) continue;
-        // The fit's determinant; none when the radius stayed (nearly) the same.
-        const double sw = fit_w_[i], swx = fit_wx_[i];
-        const double D = sw * fit_wxx_[i] - swx * swx;
-        const bool fit = rounds_seen_[i] >= 3 && D > 1e-9 * sw * fit_wxx_[i];
-        const double x_image = film_mx_[i] / S;  // sum m_i x_i / sum m_i
-        // E sum (d_j - beta dx_j)^2 = a (sum (1/N_j + 1/N_{j+1}) - sum dx_j^2 Sw / D):
-        // the fitted beta takes up the part of the noise along x.
-        double pairs = c_pairs_[i];
-        if (fit) {
-            const double along = dx2_[i] * sw / (weight_unit_ * D);
-            if (pairs - along > 0.1 * pairs) pairs -= along;
+        // The stored rounds with samples here, their u and x, and the fit's sums.
+        size_t n = 0;
+        double pairs = 0.0, sw = 0.0, swx = 0.0, swxx = 0.0, dx2 = 0.0;
+        size_t idx[kStoredRounds];
+        for (size_t r = 0; r < R; ++r) {
+            const Stored& st = stored_[r];
+            if (st.m[i] == 0) continue;
+            const double ui = A / st.photons + B / st.m[i];
+            if (!(ui > 0.0)) continue;
+            ur[n] = ui;
+            xr[n] = st.x;
+            idx[n] = r;
+            sw += 1.0 / ui;
+            swx += st.x / ui;
+            swxx += st.x * st.x / ui;
+            if (n > 0) {
+                pairs += ur[n - 1] + ui;
+                dx2 += (st.x - xr[n - 1]) * (st.x - xr[n - 1]);
+            }
+            ++n;
         }
+        if (n < 2) continue;
+        const double D = sw * swxx - swx * swx;
+        const bool fit = R >= 4 && n >= 4 && D > 1e-9 * sw * swxx;
+        double pairs_fit = pairs;
+        if (fit) {
+            const double along = dx2 * sw / D;
+            if (pairs - along > 0.1 * pairs) pairs_fit = pairs - along;
+        }
+        const double x_image = film_mx_[i] / S;  // sum m_i x_i / sum m_i
+        // The image's caustic variance per unit s.
+        const double var_unit = (A * m2_over_n_[i] + B * S) / (S * S);
         double pixel_bias = 0.0;
         for (size_t k = 3 * i; k < 3 * i + 3; ++k) {
-            const double beta = fit ? (sw * fit_wxc_[k] - swx * fit_wc_[k]) / D : 0.0;
-            const double dd = c_dd_[k] - 2.0 * beta * c_dx_[k] + beta * beta * dx2_[i];
-            const double a[2] = {c_dd_[k] / c_pairs_[i], std::max(dd, 0.0) / pairs};
-            const double c = p_dd_[k] / p_pairs_[i];
-            const double C = caustic[k] / S;
-            const double F = C + rest_sum(film, k) / S;
-            const double rel = 1.0 / (F * F + 0.01), layer_rel = 1.0 / (C * C + 0.01);
-            for (int j = 0; j < 2; ++j) {
-                const double var_caustic = a[j] * weight_m2_over_n_[i] / (S * S);
-                noise[j] += var_caustic * rel;
-                layer_noise[j] += var_caustic * layer_rel;
+            double dd = 0.0, ddx = 0.0, wc = 0.0, wxc = 0.0;
+            for (size_t t = 0; t < n; ++t) {
+                const double c = stored_[idx[t]].c[k];
+                wc += c / ur[t];
+                wxc += xr[t] * c / ur[t];
+                if (t > 0) {
+                    const double dc = c - double(stored_[idx[t - 1]].c[k]);
+                    dd += dc * dc;
+                    ddx += dc * (xr[t] - xr[t - 1]);
+                }
             }
-            remainder += c / S * rel;
+            const double beta = fit ? (sw * wxc - swx * wc) / D : 0.0;
+            const double dd_fit = std::max(dd - 2.0 * beta * ddx + beta * beta * dx2, 0.0);
+            const double s[2] = {dd / pairs, dd_fit / pairs_fit};
+            const double C = caustic[k] / S;
+            const double rel = rel_of(k, S), layer_rel = 1.0 / (C * C + 0.01);
+            for (int j = 0; j < 2; ++j) {
+                noise[j] += s[j] * var_unit * rel;
+                layer_noise[j] += s[j] * var_unit * layer_rel;
+            }
+            if (rounds_seen_[i] >= 2 && p_pairs_[i] > 0.0) remainder += p_dd_[k] / p_pairs_[i] / S * rel;
             if (fit) {
-                // a in the fit's weight unit: Var C_i = a / N_i = (a / unit) / w_i.
-                const double var_beta = a[1] / weight_unit_ * sw / D;
-                const double b2 = (beta * beta - var_beta) * x_image * x_image;
+                const double b2 = (beta * beta - s[1] * sw / D) * x_image * x_image;
                 pixel_bias += b2 * rel;
                 layer_bias += b2 * layer_rel;
             }
@@ -152,17 +261,13 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     }
     if (count > 0.0) {
         e.valid = true;
-        // The bias's mean over pixels and its standard error; counted when
-        // it is at least two standard errors above 0, less those two (the
-        // per-pixel fits are noisy and heavy-tailed where the noise model
-        // fits less well, and an insignificant sum is no evidence of bias).
         const double mean = bias / pixels;
         const double se = std::sqrt(std::max(bias_sq / pixels - mean * mean, 0.0) / pixels);
         const bool biased = mean - 2.0 * se > 0.0;
         const int j = biased ? 1 : 0;
         const double kept = biased ? (mean - 2.0 * se) / mean : 0.0;  // the share of the sums kept
-        e.caustic_bias = kept * bias / count;
-        e.caustic_layer_bias = kept * std::max(layer_bias, 0.0) / count;
+        e.caustic_bias = biased ? kept * bias / count : 0.0;
+        e.caustic_layer_bias = biased ? kept * std::max(layer_bias, 0.0) / count : 0.0;
         e.caustic = noise[j] / count + e.caustic_bias;
         e.remainder = remainder / count;
         e.caustic_layer_relmse = layer_noise[j] / count + e.caustic_layer_bias;

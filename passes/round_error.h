@@ -5,31 +5,27 @@
 // m_i camera samples per pixel with them (passes/render_job.h). Per pixel
 // and channel its image splits into the caustic C_i (the caustic class)
 // and the remainder P_i (emission, direct and indirect, path traced). The
-// rounds are independent, and their variances are modelled as
+// rounds are independent.
 //
-//   Var C_i = a / N_i   (photon noise; the camera noise of the caustic's
-//                        lookups is counted in it)
-//   Var P_i = c / m_i   (camera noise)
+// The caustic's noise has two sources: the photons (the density estimate
+// of N_i paths) and the camera paths that look the caches up (a caustic
+// seen through glass or after a diffuse bounce is sampled by them). So
 //
-// with a and c per pixel and channel. Successive rounds differ by
+//   Var C_i = s u_i,   u_i = A / N_i + B / m_i,
 //
-//   E (C_{i+1} - C_i)^2 = a (1/N_i + 1/N_{i+1}) + (drift)^2,
-//   E (P_{i+1} - P_i)^2 = c (1/m_i + 1/m_{i+1}),
-//
-// so sum (C_{i+1} - C_i)^2 / sum (1/N_i + 1/N_{i+1}) estimates a from
-// n >= 2 rounds (and likewise c). Successive differences rather than the
-// spread about the mean: the rounds' radii shrink (progressive), so their
-// caustics' means drift slowly, and the drift between neighbours is a small
-// part of their difference where the drift over all rounds is not. The
-// film averages the rounds by their samples, so the image's caustic is
-// sum m_i C_i / sum m_i and the remainder sum m_i P_i / sum m_i, of
-// variances
-//
-//   Var C = a sum(m_i^2 / N_i) / (sum m_i)^2,   Var P = c / sum m_i.
-//
-// Relative to the image F (F^2 + 0.01, as relative_squared_error) and
-// averaged over pixels and channels they give the relative MSE of the
-// image's noise, split into its caustic and remainder parts.
+// with s per pixel and channel and the shape (A, B) one for the image.
+// Successive rounds differ by E (C_{i+1} - C_i)^2 = s (u_i + u_{i+1}) (and a
+// drift, below), so the image's sums of those squared differences, one per
+// pair of rounds, fit A and B (>= 0, by least squares relative to each
+// sum; B = 0 from fewer than 3 pairs); then per pixel and channel
+// s = sum (C_{i+1} - C_i)^2 / sum (u_i + u_{i+1}). The film averages the
+// rounds by their samples, so the image's caustic sum m_i C_i / sum m_i has
+// the variance s (A sum m_i^2 / N_i + B sum m_i) / (sum m_i)^2. The
+// remainder's is c / sum m_i with c from its successive differences,
+// E (P_{i+1} - P_i)^2 = c (1/m_i + 1/m_{i+1}). Relative to the image F
+// (F^2 + 0.01, as relative_squared_error) and averaged over pixels and
+// channels they give the relative MSE of the image's noise, split into its
+// caustic and remainder parts.
 //
 // The density estimate's bias. Round i's radius is r_i = s_i r_1 (s_i from
 // the progressive radius reduction), and where the caustic is smooth a
@@ -39,24 +35,24 @@
 //
 //   E C_i = L + beta x_i,   x_i = s_i^2.
 //
-// beta is fitted over the independent rounds by least squares weighted by
-// their 1 / Var C_i = N_i / a, of variance Var beta = a Sw / D (Sw = sum
-// N_i, D = Sw sum N_i x_i^2 - (sum N_i x_i)^2); beta^2 - Var beta is an
-// unbiased estimate of beta^2, and the image, which averages the rounds by
-// their samples, has the bias beta sum(m_i x_i) / sum m_i. Summed over the
-// pixels like the noise (and never below 0 in all), it is the caustic's
-// bias part. With two rounds it is 0 (the fit has no degree of freedom
-// left to tell a drift from noise), and so it is when the radius does not
-// change between rounds. With the fit, the photon noise a is estimated
-// from the successive differences less the fitted drift,
-// sum (C_{i+1} - C_i - beta (x_{i+1} - x_i))^2, whose expectation is
-// a (sum (1/N_i + 1/N_{i+1}) - sum (x_{i+1} - x_i)^2 Sw / D) (the fitted
-// beta takes up the noise along x), so that a strong bias does not pass
-// for noise.
+// beta is fitted over the (last kStoredRounds) independent rounds by least
+// squares weighted by 1 / u_i, of variance Var beta = s Sw / D (Sw = sum
+// 1/u_i, D = Sw sum x_i^2 / u_i - (sum x_i / u_i)^2); beta^2 - Var beta is
+// an unbiased estimate of beta^2, and the image has the bias
+// beta sum(m_i x_i) / sum m_i. With the fit, s comes from the successive
+// differences less the fitted drift, sum (d_j - beta dx_j)^2, whose
+// expectation is s (sum (u_j + u_{j+1}) - sum dx_j^2 Sw / D). The bias is
+// counted only when its mean over the pixels is more than two standard
+// errors above 0, and then less those two: per-pixel fits are noisy and
+// heavy-tailed, and an insignificant sum is no evidence of a bias. It
+// needs 4 rounds, as the noise's shape does: fitted with B = 0 where the
+// caustic has camera noise, a bias from 3 rounds came out 5 times the
+// whole error (cornell-glass), and with the shape fitted it was 0. With a
+// radius that does not change there is no fit.
 //
 // A round that continues the last one with its caches (more samples, no
-// new photons) is not independent of it: it adds to the last round's m,
-// not to the rounds the variances are estimated from.
+// new photons) is not independent of it: its samples join the last
+// round's (its C and its m), not the rounds the differences are taken of.
 #pragma once
 
 #include <cstdint>
@@ -76,10 +72,16 @@ struct ErrorEstimate {
     // Of the caustic layer alone, relative to its own values (C^2 + 0.01).
     double caustic_layer_relmse = 0.0;
     double caustic_layer_bias = 0.0;  // the bias's part of caustic_layer_relmse
+    // The caustic noise's shape u_i = A / N_i + B / m_i, as the share of the
+    // last round's variance that is camera noise: B / m / (A / N + B / m).
+    double camera_share = 0.0;
 };
 
 class RoundErrorTracker {
 public:
+    // The independent rounds whose caustic images are kept for the fits.
+    static constexpr int kStoredRounds = 8;
+
     RoundErrorTracker(int width, int height);
 
     // After a round's sample passes: `film` holds every round so far; the
@@ -92,30 +94,26 @@ public:
     ErrorEstimate estimate(const Film& film) const;
 
 private:
+    struct Stored {
+        double photons = 0.0, x = 1.0;
+        std::vector<float> c;       // per pixel and channel: the round's caustic
+        std::vector<uint32_t> m;    // per pixel: its samples
+    };
+    size_t pixels_ = 0;
     int rounds_ = 0;
-    double last_photons_ = 0.0;
+    double last_photons_ = 0.0, last_x_ = 1.0;
+    std::vector<Stored> stored_;  // the last kStoredRounds independent rounds, oldest first
     // Per pixel: the film's sums when the last round ended (caustic,
     // remainder; RGB) and its samples.
     std::vector<double> prev_caustic_, prev_rest_;
     std::vector<uint32_t> prev_samples_;
-    // Per pixel and channel: the last independent round's C and P, and
-    // the sums of squared differences of successive rounds.
-    std::vector<double> last_c_, last_p_, c_dd_, p_dd_;
-    // Per pixel: sum (1/N_i + 1/N_{i+1}) and sum (1/m_i + 1/m_{i+1}) over
-    // the successive pairs, 1/N and 1/m of the last independent round with
-    // samples there, the rounds with samples there; sum m_i^2 / N_i over
-    // every round (a continuing one added to the last) and m of the last.
-    std::vector<double> c_pairs_, p_pairs_, last_inv_n_, last_inv_m_, weight_m2_over_n_;
+    // Per pixel, over every round: sum m_i^2 / N_i, sum m_i x_i.
+    std::vector<double> m2_over_n_, film_mx_;
+    // The remainder: per pixel and channel the last independent round's P
+    // and sum (P_{i+1} - P_i)^2; per pixel sum (1/m_i + 1/m_{i+1}), 1/m of
+    // the last round with samples there, the rounds with samples there.
+    std::vector<double> last_p_, p_dd_, p_pairs_, last_inv_m_;
     std::vector<uint32_t> rounds_seen_, last_m_;
-    // The bias's fit. Per pixel: sum N_i, sum N_i x_i, sum N_i x_i^2 over
-    // the independent rounds with samples there, and sum m_i x_i over every
-    // round; per pixel and channel: sum N_i C_i and sum N_i x_i C_i.
-    // And for the photon noise a without the drift beta (x_{i+1} - x_i)
-    // that successive differences hold: per pixel sum (x_{i+1} - x_i)^2
-    // and the last independent round's x there, per pixel and channel
-    // sum (C_{i+1} - C_i)(x_{i+1} - x_i).
-    double last_x_ = 1.0, weight_unit_ = 1.0;
-    std::vector<double> fit_w_, fit_wx_, fit_wxx_, film_mx_, fit_wc_, fit_wxc_, dx2_, last_x_pix_, c_dx_;
 };
 
 }  // namespace caustica

@@ -32,6 +32,7 @@ struct SyntheticRounds {
     double sum_m2_over_n = 0.0, sum_m = 0.0;  // for the analytic variance
     double last_n = 0.0, last_m = 0.0;
 
+    double camera = 0.0;  // the caustic's camera noise: variance per sample
     double beta = 0.0;  // the caustic's bias per unit of x = (r_i / r_1)^2
     double sum_mx = 0.0;
 
@@ -52,7 +53,8 @@ struct SyntheticRounds {
                     const size_t k = 3 * (static_cast<size_t>(y) * kSize + x);
                     Color caustic, rest;
                     for (int ch = 0; ch < 3; ++ch) {
-                        caustic[ch] = static_cast<float>(kMuCaustic + beta * xr + offset[k + ch]);
+                        caustic[ch] = static_cast<float>(kMuCaustic + beta * xr + offset[k + ch] +
+                                                         std::sqrt(camera) * g(rng));
                         rest[ch] = static_cast<float>(kMuRest + std::sqrt(c) * g(rng));
                     }
                     pc.add(PathClass::Caustic, caustic);
@@ -77,7 +79,9 @@ struct SyntheticRounds {
 
     // The analytic parts of the relative MSE, and the squared error the
     // film's combined image actually has against mu.
-    double caustic_part() const { return a * sum_m2_over_n / (sum_m * sum_m) / denominator(); }
+    double caustic_part() const {
+        return (a * sum_m2_over_n + camera * sum_m) / (sum_m * sum_m) / denominator();
+    }
     double rest_part() const { return c / sum_m / denominator(); }
     // The bias's part, relative to the image as the estimate is (it has
     // no reference): (mu + b)^2 + 0.01, 2.5 % above mu^2 + 0.01 here.
@@ -186,7 +190,8 @@ struct ShrinkingRounds {
 // noise part the photon noise (the drift taken out of the successive
 // differences), and their sum with the remainder the squared error the
 // image has. Tolerances: 4 standard deviations of the bias estimate
-// (ShrinkingRounds::bias_sd, 2 % of it here), 8 % for the noise part (7
+// (ShrinkingRounds::bias_sd, 2 % of it here; the estimate keeps the bias
+// less two of its standard errors, about 2 sd), 8 % for the noise part (7
 // degrees of freedom less the fit's one per value, over 12288 values), and
 // for the total the measured error's own spread (1.3 %, see above) and the
 // parts'.
@@ -214,6 +219,27 @@ TEST(RoundError, NoDriftNoBias) {
     ASSERT_TRUE(e.valid);
     EXPECT_LE(e.caustic_bias, 4.0 * r.bias_sd(s));
     EXPECT_NEAR(e.caustic - e.caustic_bias, s.caustic_part(), 0.08 * s.caustic_part());
+}
+
+// A caustic with camera noise as well as photon noise (Var C_i = a / N_i +
+// b / m_i), in rounds whose samples per photon differ 20-fold, as a first
+// round's few passes and the next rounds' balanced ones do: the noise's
+// shape is fitted, the caustic part matches, and no drift is taken for a
+// bias. 10 % for the shape fitted from 7 pairs of rounds.
+TEST(RoundError, CameraNoiseInTheCausticIsNotTakenForPhotonNoise) {
+    SyntheticRounds s;
+    s.camera = 2e-3;
+    const ShrinkingRounds r;
+    const double photons[] = {1e5, 0.6e5, 0.7e5, 2.6e5, 5e5, 1.2e6, 2.4e6, 4.8e6};
+    const int passes[] = {2, 6, 18, 16, 30, 50, 120, 200};
+    for (int i = 0; i < 8; ++i) s.round(photons[i], passes[i], false, r.x[i]);
+    const ErrorEstimate e = s.tracker.estimate(s.film);
+    ASSERT_TRUE(e.valid);
+    EXPECT_NEAR(e.caustic, s.caustic_part(), 0.10 * s.caustic_part());
+    EXPECT_EQ(e.caustic_bias, 0.0);
+    EXPECT_GT(e.camera_share, 0.2);
+    const double measured = s.measured();
+    EXPECT_NEAR(e.relmse, measured, 0.06 * measured);
 }
 
 // f minimises E_c T_c / (f T) + E_p T_p / ((1 - f) T) over f.
