@@ -9,6 +9,11 @@ namespace caustica {
 namespace {
 
 constexpr double kMinRoundPhotons = 16384.0;
+// A target error stops a render from this many rounds on: before, the
+// estimate has neither the caustic noise's shape nor its bias
+// (passes/round_error.h). An estimate below the target earlier asks for
+// the smallest round (one pass more than the last round's photons take).
+constexpr int kMinRoundsToStop = 4;
 
 std::string percent(double f) { return std::to_string(static_cast<int>(std::lround(100.0 * f))) + " %"; }
 
@@ -83,7 +88,7 @@ double balanced_photon_share(const ErrorEstimate& e, double photon_seconds, doub
 
 RoundChoice next_balanced_round(const BalanceInputs& in) {
     RoundChoice c;
-    if (in.target_error > 0.0 && in.estimate.valid) {
+    if (in.target_error > 0.0 && in.estimate.valid && in.rounds >= kMinRoundsToStop) {
         const double e = in.target_caustic_layer ? in.estimate.caustic_layer_relmse : in.estimate.relmse;
         if (e <= in.target_error) {
             c.why = "the error estimate reached the target";

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace caustica {
 
@@ -14,49 +15,69 @@ double rest_sum(const Film& film, size_t k) {
            film.sums(PathClass::Indirect)[k];
 }
 
-// A and B >= 0 of D_j ~ A u_j + B v_j, least squares relative to D_j.
-void fit_shape(const std::vector<double>& d, const std::vector<double>& u, const std::vector<double>& v,
-               bool two_terms, double& A, double& B) {
-    double uu = 0.0, uv = 0.0, vv = 0.0, ud = 0.0, vd = 0.0;
-    for (size_t j = 0; j < d.size(); ++j) {
-        if (!(d[j] > 0.0)) continue;
-        const double w = 1.0 / (d[j] * d[j]);
-        uu += w * u[j] * u[j];
-        uv += w * u[j] * v[j];
-        vv += w * v[j] * v[j];
-        ud += w * u[j] * d[j];
-        vd += w * v[j] * d[j];
-    }
-    const auto residual = [&](double a, double b) {
-        double r = 0.0;
-        for (size_t j = 0; j < d.size(); ++j) {
-            if (d[j] > 0.0) r += std::pow((d[j] - a * u[j] - b * v[j]) / d[j], 2);
+// The coefficients >= 0 of D_j ~ sum_t coef_t X_t[j], least squares
+// relative to D_j: every subset of the terms with fewer coefficients than
+// sums (one of each term at least), solved, and the best fit whose
+// coefficients are all >= 0 kept (the terms are few: 3).
+std::vector<double> fit_nonnegative(const std::vector<double>& d, const std::vector<std::vector<double>>& X) {
+    const size_t T = X.size(), J = d.size();
+    std::vector<double> best(T, 0.0);
+    double best_residual = std::numeric_limits<double>::infinity();
+    for (unsigned mask = 1; mask < (1u << T); ++mask) {
+        std::vector<size_t> terms;
+        for (size_t t = 0; t < T; ++t) {
+            if (mask & (1u << t)) terms.push_back(t);
         }
-        return r;
-    };
-    // One term at a time, then both when they come out >= 0.
-    double best_a = uu > 0.0 ? ud / uu : 0.0, best_b = 0.0;
-    double best = residual(best_a, best_b);
-    if (!two_terms) {
-        A = best_a;
-        B = 0.0;
-        return;
-    }
-    if (vv > 0.0 && residual(0.0, vd / vv) < best) {
-        best_a = 0.0;
-        best_b = vd / vv;
-        best = residual(best_a, best_b);
-    }
-    const double det = uu * vv - uv * uv;
-    if (det > 1e-12 * uu * vv) {
-        const double a = (vv * ud - uv * vd) / det, b = (uu * vd - uv * ud) / det;
-        if (a >= 0.0 && b >= 0.0 && residual(a, b) <= best) {
-            best_a = a;
-            best_b = b;
+        const size_t k = terms.size();
+        if (k > 1 && k >= J) continue;  // keep a degree of freedom
+        // Normal equations, weights 1 / D_j^2, by Gaussian elimination.
+        std::vector<double> M(k * (k + 1), 0.0);
+        for (size_t j = 0; j < J; ++j) {
+            if (!(d[j] > 0.0)) continue;
+            const double w = 1.0 / (d[j] * d[j]);
+            for (size_t a = 0; a < k; ++a) {
+                for (size_t b = 0; b < k; ++b) M[a * (k + 1) + b] += w * X[terms[a]][j] * X[terms[b]][j];
+                M[a * (k + 1) + k] += w * X[terms[a]][j] * d[j];
+            }
+        }
+        bool ok = true;
+        for (size_t a = 0; a < k && ok; ++a) {
+            size_t pivot = a;
+            for (size_t r = a + 1; r < k; ++r) {
+                if (std::abs(M[r * (k + 1) + a]) > std::abs(M[pivot * (k + 1) + a])) pivot = r;
+            }
+            if (!(std::abs(M[pivot * (k + 1) + a]) > 1e-300)) {
+                ok = false;
+                break;
+            }
+            for (size_t c = 0; c <= k; ++c) std::swap(M[a * (k + 1) + c], M[pivot * (k + 1) + c]);
+            for (size_t r = 0; r < k; ++r) {
+                if (r == a) continue;
+                const double f = M[r * (k + 1) + a] / M[a * (k + 1) + a];
+                for (size_t c = a; c <= k; ++c) M[r * (k + 1) + c] -= f * M[a * (k + 1) + c];
+            }
+        }
+        if (!ok) continue;
+        std::vector<double> coef(T, 0.0);
+        for (size_t a = 0; a < k; ++a) {
+            coef[terms[a]] = M[a * (k + 1) + k] / M[a * (k + 1) + a];
+            if (!(coef[terms[a]] >= 0.0) || !std::isfinite(coef[terms[a]])) ok = false;
+        }
+        if (!ok) continue;
+        double residual = 0.0;
+        for (size_t j = 0; j < J; ++j) {
+            if (!(d[j] > 0.0)) continue;
+            double f = 0.0;
+            for (size_t t = 0; t < T; ++t) f += coef[t] * X[t][j];
+            residual += (d[j] - f) * (d[j] - f) / (d[j] * d[j]);
+        }
+        // A near tie goes to the fewer terms.
+        if (residual < best_residual * (1.0 - 1e-9 * k)) {
+            best_residual = residual;
+            best = coef;
         }
     }
-    A = best_a;
-    B = best_b;
+    return best;
 }
 
 }  // namespace
@@ -172,8 +193,16 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
         u[j] = 1.0 / p.photons + 1.0 / q.photons;
         v[j] = inv_m[j] + inv_m[j + 1];
     }
-    double A = 0.0, B = 0.0;
-    fit_shape(d, u, v, R >= 4, A, B);
+    // The drift between rounds: the image's sum of beta^2 (x_{j+1} - x_j)^2
+    // is a third term, so that the radius's drift, largest between the
+    // first rounds as their camera noise is, is not taken for camera noise.
+    std::vector<double> g(R - 1, 0.0);
+    for (size_t j = 0; j + 1 < R; ++j) g[j] = std::pow(stored_[j + 1].x - stored_[j].x, 2);
+    std::vector<std::vector<double>> terms = {u};
+    if (R >= 4) terms.push_back(v);
+    if (R >= 5) terms.push_back(g);
+    const std::vector<double> coef = fit_nonnegative(d, terms);
+    double A = coef[0], B = terms.size() > 1 ? coef[1] : 0.0;
     if (!(A > 0.0) && !(B > 0.0)) A = 1.0;  // no differences at all: any shape
     {
         const Stored& last = stored_.back();

@@ -313,6 +313,13 @@ TEST(BalancedRounds, TheSplitFollowsTheMeasuredError) {
 TEST(BalancedRounds, StopsAtTheTargetError) {
     BalanceInputs in = measured_after_three_rounds(0.001, 0.001);
     in.target_error = 0.003;
+    // Not before 4 rounds, whose estimate has the noise's shape and the
+    // bias: the smallest round first.
+    const RoundChoice more = next_balanced_round(in);
+    ASSERT_EQ(more.kind, RoundChoice::NewRound);
+    EXPECT_LE(double(more.photons) * in.last_photon_seconds / in.last_photons + more.passes * in.last_pass_seconds,
+              in.last_photon_seconds + 2.0 * in.last_pass_seconds);
+    in.rounds = 4;
     EXPECT_EQ(next_balanced_round(in).kind, RoundChoice::Stop);
     in.target_error = 0.001;
     EXPECT_NE(next_balanced_round(in).kind, RoundChoice::Stop);
