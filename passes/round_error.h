@@ -17,7 +17,9 @@
 // Successive rounds differ by E (C_{i+1} - C_i)^2 = s (u_i + u_{i+1}) (and a
 // drift, below), so the image's sums of those squared differences, one per
 // pair of rounds, fit A and B (>= 0, by least squares relative to each
-// sum; B = 0 from fewer than 3 pairs); then per pixel and channel
+// sum; B = 0 from fewer than 3 pairs; from 4 pairs on with a third term,
+// G (x_{i+1} - x_i)^2, the drift below, which is largest between the
+// first rounds as their camera noise is); then per pixel and channel
 // s = sum (C_{i+1} - C_i)^2 / sum (u_i + u_{i+1}). The film averages the
 // rounds by their samples, so the image's caustic sum m_i C_i / sum m_i has
 // the variance s (A sum m_i^2 / N_i + B sum m_i) / (sum m_i)^2. The
