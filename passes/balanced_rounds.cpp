@@ -9,11 +9,12 @@ namespace caustica {
 namespace {
 
 constexpr double kMinRoundPhotons = 16384.0;
-// A target error stops a render from this many rounds on: before, the
-// estimate has neither the caustic noise's shape nor its bias
+// A target error stops a render from this many independent rounds on
+// (continued ones not counted): before, the estimate has neither the
+// caustic noise's full shape, its drift term included, nor its bias
 // (passes/round_error.h). An estimate below the target earlier asks for
 // the smallest round (one pass more than the last round's photons take).
-constexpr int kMinRoundsToStop = 4;
+constexpr int kMinRoundsToStop = 5;
 
 std::string percent(double f) { return std::to_string(static_cast<int>(std::lround(100.0 * f))) + " %"; }
 
@@ -48,10 +49,12 @@ double balanced_photon_share(const ErrorEstimate& e, double photon_seconds, doub
                              double render_seconds, double alpha) {
     constexpr double kMin = 0.02, kMax = 0.95;
     if (!e.valid || !(photon_seconds > 0.0) || !(gather_seconds > 0.0)) return 0.5;
-    const double bias = std::max(e.caustic_bias, 0.0);
-    const double noise = std::max(e.caustic - bias, 0.0);
+    // The caustic's camera noise falls with the samples, as the remainder does.
+    const double bias = std::max(e.caustic_bias, 0.0), camera = std::max(e.caustic_camera, 0.0);
+    const double noise = std::max(e.caustic - bias - camera, 0.0);
+    const double samples_part = std::max(e.remainder, 0.0) + camera;
     const double a = std::sqrt(noise * photon_seconds);
-    const double b = std::sqrt(std::max(e.remainder, 0.0) * gather_seconds);
+    const double b = std::sqrt(samples_part * gather_seconds);
     if (!(bias > 0.0)) {
         if (!(a + b > 0.0)) return 0.5;
         return std::clamp(a / (a + b), kMin, kMax);
@@ -62,7 +65,7 @@ double balanced_photon_share(const ErrorEstimate& e, double photon_seconds, doub
     const double q = 2.0 * (1.0 - std::clamp(alpha, 0.0, 1.0));
     const auto error = [&](double f) {
         const double tc = photon_seconds / (f * T);
-        return noise * tc + bias * std::pow(tc, q) + std::max(e.remainder, 0.0) * gather_seconds / ((1.0 - f) * T);
+        return noise * tc + bias * std::pow(tc, q) + samples_part * gather_seconds / ((1.0 - f) * T);
     };
     const double g = 0.5 * (std::sqrt(5.0) - 1.0);
     double lo = kMin, hi = kMax;
@@ -88,7 +91,7 @@ double balanced_photon_share(const ErrorEstimate& e, double photon_seconds, doub
 
 RoundChoice next_balanced_round(const BalanceInputs& in) {
     RoundChoice c;
-    if (in.target_error > 0.0 && in.estimate.valid && in.rounds >= kMinRoundsToStop) {
+    if (in.target_error > 0.0 && in.estimate.valid && in.estimate.rounds >= kMinRoundsToStop) {
         const double e = in.target_caustic_layer ? in.estimate.caustic_layer_relmse : in.estimate.relmse;
         if (e <= in.target_error) {
             c.why = "the error estimate reached the target";

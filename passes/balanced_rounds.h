@@ -63,7 +63,9 @@ RoundChoice next_balanced_round(const BalanceInputs& in);
 
 // f from the estimate's parts and the times spent (0.5 when either part
 // has no measurement); clamped to [0.02, 0.95], so that neither part is
-// starved on a noisy estimate. The caustic's bias (e.caustic_bias) falls
+// starved on a noisy estimate. The caustic's camera noise
+// (e.caustic_camera) falls with the samples and counts with the remainder.
+// The caustic's bias (e.caustic_bias) falls
 // slower than its noise, as T_c^-q with q = 2 (1 - alpha) (the radius's
 // r^2 ~ (photons traced)^(alpha - 1)): with a bias, f minimises
 //

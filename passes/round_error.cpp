@@ -20,10 +20,17 @@ double rest_sum(const Film& film, size_t k) {
 // sums (one of each term at least), solved, and the best fit whose
 // coefficients are all >= 0 kept (the terms are few: 3).
 std::vector<double> fit_nonnegative(const std::vector<double>& d, const std::vector<std::vector<double>>& X) {
-    const size_t T = X.size(), J = d.size();
+    const size_t T = X.size();
+    size_t J = 0;  // the sums that count
+    for (const double dj : d) J += dj > 0.0 ? 1 : 0;
     std::vector<double> best(T, 0.0);
     double best_residual = std::numeric_limits<double>::infinity();
-    for (unsigned mask = 1; mask < (1u << T); ++mask) {
+    // Subsets by size, fewer terms first: a tie goes to the fewer.
+    std::vector<unsigned> masks;
+    for (unsigned mask = 1; mask < (1u << T); ++mask) masks.push_back(mask);
+    std::stable_sort(masks.begin(), masks.end(),
+                     [](unsigned a, unsigned b) { return __builtin_popcount(a) < __builtin_popcount(b); });
+    for (const unsigned mask : masks) {
         std::vector<size_t> terms;
         for (size_t t = 0; t < T; ++t) {
             if (mask & (1u << t)) terms.push_back(t);
@@ -41,12 +48,16 @@ std::vector<double> fit_nonnegative(const std::vector<double>& d, const std::vec
             }
         }
         bool ok = true;
+        double scale = 0.0;
+        for (size_t a = 0; a < k; ++a) scale = std::max(scale, std::abs(M[a * (k + 1) + a]));
         for (size_t a = 0; a < k && ok; ++a) {
             size_t pivot = a;
             for (size_t r = a + 1; r < k; ++r) {
                 if (std::abs(M[r * (k + 1) + a]) > std::abs(M[pivot * (k + 1) + a])) pivot = r;
             }
-            if (!(std::abs(M[pivot * (k + 1) + a]) > 1e-300)) {
+            // Relative to the matrix: collinear terms (photons and samples
+            // in proportion, as balanced rounds keep them) are one term.
+            if (!(std::abs(M[pivot * (k + 1) + a]) > 1e-10 * scale)) {
                 ok = false;
                 break;
             }
@@ -71,8 +82,7 @@ std::vector<double> fit_nonnegative(const std::vector<double>& d, const std::vec
             for (size_t t = 0; t < T; ++t) f += coef[t] * X[t][j];
             residual += (d[j] - f) * (d[j] - f) / (d[j] * d[j]);
         }
-        // A near tie goes to the fewer terms.
-        if (residual < best_residual * (1.0 - 1e-9 * k)) {
+        if (residual < best_residual) {
             best_residual = residual;
             best = coef;
         }
@@ -86,10 +96,9 @@ RoundErrorTracker::RoundErrorTracker(int width, int height) {
     pixels_ = static_cast<size_t>(std::max(width, 0)) * static_cast<size_t>(std::max(height, 0));
     const size_t n = pixels_;
     for (std::vector<double>* v : {&prev_caustic_, &prev_rest_, &last_p_, &p_dd_}) v->assign(3 * n, 0.0);
-    for (std::vector<double>* v : {&p_pairs_, &last_inv_m_, &m2_over_n_, &film_mx_}) v->assign(n, 0.0);
+    for (std::vector<double>* v : {&p_pairs_, &last_inv_m_, &m2_over_nx_, &film_mx_}) v->assign(n, 0.0);
     prev_samples_.assign(n, 0);
     rounds_seen_.assign(n, 0);
-    last_m_.assign(n, 0);
 }
 
 void RoundErrorTracker::add_round(const Film& film, double photon_paths, bool continues_last,
@@ -132,17 +141,12 @@ void RoundErrorTracker::add_round(const Film& film, double photon_paths, bool co
             prev_rest_[k] = r;
         }
         film_mx_[i] += m * x;
-        if (continues_last) {
-            const double b = last_m_[i];
-            last_m_[i] += m;
-            m2_over_n_[i] += (double(last_m_[i]) * last_m_[i] - b * b) / N;
-            continue;
-        }
+        // sum m_i^2 / (N_i x_i), the last round's m grown by a continued one.
+        m2_over_nx_[i] += (double(round.m[i]) * round.m[i] - double(before) * before) / (N * x);
+        if (continues_last) continue;
         if (paired) p_pairs_[i] += last_inv_m_[i] + 1.0 / m;
         last_inv_m_[i] = 1.0 / m;
         ++rounds_seen_[i];
-        m2_over_n_[i] += double(m) * m / N;
-        last_m_[i] = m;
     }
     if (!continues_last) {
         ++rounds_;
@@ -164,9 +168,9 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     };
 
     // The noise's shape: per pair of stored rounds the image's sum of
-    // squared differences (relative, as the error), against 1/N and the
-    // mean 1/m of the pair's rounds.
-    std::vector<double> d(R - 1, 0.0), u(R - 1, 0.0), v(R - 1, 0.0), inv_m(R, 0.0);
+    // squared differences (relative, as the error), against 1 / (N x), the
+    // mean 1/m of the pair's rounds and the drift's (x_{j+1} - x_j)^2.
+    std::vector<double> d(R - 1, 0.0), u(R - 1, 0.0), v(R - 1, 0.0), g(R - 1, 0.0), inv_m(R, 0.0);
     for (size_t r = 0; r < R; ++r) {
         double sum = 0.0, count = 0.0;
         for (size_t i = 0; i < pixels_; ++i) {
@@ -190,14 +194,12 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
             }
         }
         d[j] = count > 0.0 ? sum / count : 0.0;
-        u[j] = 1.0 / p.photons + 1.0 / q.photons;
+        u[j] = 1.0 / (p.photons * p.x) + 1.0 / (q.photons * q.x);
         v[j] = inv_m[j] + inv_m[j + 1];
+        g[j] = (q.x - p.x) * (q.x - p.x);
     }
-    // The drift between rounds: the image's sum of beta^2 (x_{j+1} - x_j)^2
-    // is a third term, so that the radius's drift, largest between the
-    // first rounds as their camera noise is, is not taken for camera noise.
-    std::vector<double> g(R - 1, 0.0);
-    for (size_t j = 0; j + 1 < R; ++j) g[j] = std::pow(stored_[j + 1].x - stored_[j].x, 2);
+    // The drift is largest between the first rounds, as their camera noise
+    // is: without its term the drift passes for camera noise.
     std::vector<std::vector<double>> terms = {u};
     if (R >= 4) terms.push_back(v);
     if (R >= 5) terms.push_back(g);
@@ -206,16 +208,26 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     if (!(A > 0.0) && !(B > 0.0)) A = 1.0;  // no differences at all: any shape
     {
         const Stored& last = stored_.back();
-        const double un = A / last.photons, um = B * inv_m[R - 1];
+        const double un = A / (last.photons * last.x), um = B * inv_m[R - 1];
         e.camera_share = un + um > 0.0 ? um / (un + um) : 0.0;
     }
 
     // Per pixel and channel: the noise scale s (plain, and without the
-    // fitted drift), the bias; two sets of sums, the second used only when
-    // the bias is significant over the image.
-    double count = 0.0, pixels = 0.0;
-    double noise[2] = {0.0, 0.0}, layer_noise[2] = {0.0, 0.0}, remainder = 0.0;
-    double bias = 0.0, bias_sq = 0.0, layer_bias = 0.0;
+    // fitted drift), split into the photons' part and the camera's, and
+    // the bias; two sets of sums, the second used only when the bias is
+    // significant over the image.
+    struct Sums {
+        double photon = 0.0, camera = 0.0, layer = 0.0;
+    } noise[2];
+    double count = 0.0, remainder = 0.0, bias = 0.0, layer_bias = 0.0;
+    // The bias per tile of kTile x kTile pixels, for its standard error:
+    // a density estimate's kernel spans a few pixels, so neighbouring
+    // pixels' fits are not independent; tiles wider than the kernel are.
+    constexpr int kTile = 8;
+    const int width = film.width(), height = film.height();
+    const int tiles_x = (width + kTile - 1) / kTile, tiles_y = (height + kTile - 1) / kTile;
+    std::vector<double> tile_bias(static_cast<size_t>(tiles_x) * tiles_y, 0.0);
+    std::vector<double> tile_pixels(tile_bias.size(), 0.0);
     std::vector<double> ur(R), xr(R);
     for (size_t i = 0; i < pixels_; ++i) {
         const double S = samples[i];
@@ -227,7 +239,7 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
         for (size_t r = 0; r < R; ++r) {
             const Stored& st = stored_[r];
             if (st.m[i] == 0) continue;
-            const double ui = A / st.photons + B / st.m[i];
+            const double ui = A / (st.photons * st.x) + B / st.m[i];
             if (!(ui > 0.0)) continue;
             ur[n] = ui;
             xr[n] = st.x;
@@ -242,16 +254,18 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
             ++n;
         }
         if (n < 2) continue;
+        // The fit needs 4 rounds here and x spread enough: D / (Sw Swxx) is
+        // x's weighted variance over its mean square.
         const double D = sw * swxx - swx * swx;
-        const bool fit = R >= 4 && n >= 4 && D > 1e-9 * sw * swxx;
+        bool fit = R >= 4 && n >= 4 && D > 1e-3 * sw * swxx;
         double pairs_fit = pairs;
         if (fit) {
-            const double along = dx2 * sw / D;
-            if (pairs - along > 0.1 * pairs) pairs_fit = pairs - along;
+            pairs_fit = pairs - dx2 * sw / D;
+            if (!(pairs_fit > 0.1 * pairs)) fit = false;
         }
         const double x_image = film_mx_[i] / S;  // sum m_i x_i / sum m_i
-        // The image's caustic variance per unit s.
-        const double var_unit = (A * m2_over_n_[i] + B * S) / (S * S);
+        // The image's caustic variance per unit s: its photons' and its camera's.
+        const double var_photon = A * m2_over_nx_[i] / (S * S), var_camera = B / S;
         double pixel_bias = 0.0;
         for (size_t k = 3 * i; k < 3 * i + 3; ++k) {
             double dd = 0.0, ddx = 0.0, wc = 0.0, wxc = 0.0;
@@ -266,15 +280,17 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
                 }
             }
             const double beta = fit ? (sw * wxc - swx * wc) / D : 0.0;
-            const double dd_fit = std::max(dd - 2.0 * beta * ddx + beta * beta * dx2, 0.0);
-            const double s[2] = {dd / pairs, dd_fit / pairs_fit};
+            const double s[2] = {dd / pairs,
+                                 fit ? std::max(dd - 2.0 * beta * ddx + beta * beta * dx2, 0.0) / pairs_fit
+                                     : dd / pairs};
             const double C = caustic[k] / S;
             const double rel = rel_of(k, S), layer_rel = 1.0 / (C * C + 0.01);
             for (int j = 0; j < 2; ++j) {
-                noise[j] += s[j] * var_unit * rel;
-                layer_noise[j] += s[j] * var_unit * layer_rel;
+                noise[j].photon += s[j] * var_photon * rel;
+                noise[j].camera += s[j] * var_camera * rel;
+                noise[j].layer += s[j] * (var_photon + var_camera) * layer_rel;
             }
-            if (rounds_seen_[i] >= 2 && p_pairs_[i] > 0.0) remainder += p_dd_[k] / p_pairs_[i] / S * rel;
+            if (p_pairs_[i] > 0.0) remainder += p_dd_[k] / p_pairs_[i] / S * rel;
             if (fit) {
                 const double b2 = (beta * beta - s[1] * sw / D) * x_image * x_image;
                 pixel_bias += b2 * rel;
@@ -282,24 +298,44 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
             }
             count += 1.0;
         }
-        // A pixel's three channels are one value for the spread (they
-        // share the photons and the camera paths).
+        const size_t tx = (i % static_cast<size_t>(width)) / kTile, ty = (i / static_cast<size_t>(width)) / kTile;
+        tile_bias[ty * tiles_x + tx] += pixel_bias;
+        tile_pixels[ty * tiles_x + tx] += 1.0;
         bias += pixel_bias;
-        bias_sq += pixel_bias * pixel_bias;
-        pixels += 1.0;
     }
     if (count > 0.0) {
         e.valid = true;
+        // The bias's mean per pixel and its standard error over the tiles;
+        // counted when it is at least two standard errors above 0, less
+        // those two (per-pixel fits are noisy and heavy-tailed, and an
+        // insignificant sum is no evidence of a bias).
+        double pixels = 0.0;
+        for (const double p : tile_pixels) pixels += p;
         const double mean = bias / pixels;
-        const double se = std::sqrt(std::max(bias_sq / pixels - mean * mean, 0.0) / pixels);
+        double var = 0.0;
+        for (size_t t = 0; t < tile_bias.size(); ++t) {
+            const double dev = tile_bias[t] - tile_pixels[t] * mean;
+            var += dev * dev;
+        }
+        const double se = std::sqrt(var) / pixels;
         const bool biased = mean - 2.0 * se > 0.0;
-        const int j = biased ? 1 : 0;
         const double kept = biased ? (mean - 2.0 * se) / mean : 0.0;  // the share of the sums kept
         e.caustic_bias = biased ? kept * bias / count : 0.0;
         e.caustic_layer_bias = biased ? kept * std::max(layer_bias, 0.0) / count : 0.0;
-        e.caustic = noise[j] / count + e.caustic_bias;
+        // With a bias the noise is the drift-free one, but never the two
+        // together below the plain noise: just past the threshold little of
+        // the bias is kept, and the estimate must not drop there.
+        const Sums& plain = noise[0];
+        const Sums& drift_free = noise[biased ? 1 : 0];
+        const double plain_caustic = (plain.photon + plain.camera) / count;
+        const double fitted = (drift_free.photon + drift_free.camera) / count + e.caustic_bias;
+        const double scale = fitted < plain_caustic && fitted > 0.0 ? plain_caustic / fitted : 1.0;
+        e.caustic_bias *= scale;
+        e.caustic_camera = scale * drift_free.camera / count;
+        e.caustic = scale * fitted;
         e.remainder = remainder / count;
-        e.caustic_layer_relmse = layer_noise[j] / count + e.caustic_layer_bias;
+        const double plain_layer = plain.layer / count;
+        e.caustic_layer_relmse = std::max(plain_layer, drift_free.layer / count + e.caustic_layer_bias);
         e.relmse = e.caustic + e.remainder;
     }
     return e;

@@ -8,10 +8,11 @@
 // rounds are independent.
 //
 // The caustic's noise has two sources: the photons (the density estimate
-// of N_i paths) and the camera paths that look the caches up (a caustic
+// of N_i paths, whose kernel at r_i = s_i r_1 holds about N_i x_i of them,
+// x_i = s_i^2) and the camera paths that look the caches up (a caustic
 // seen through glass or after a diffuse bounce is sampled by them). So
 //
-//   Var C_i = s u_i,   u_i = A / N_i + B / m_i,
+//   Var C_i = s u_i,   u_i = A / (N_i x_i) + B / m_i,
 //
 // with s per pixel and channel and the shape (A, B) one for the image.
 // Successive rounds differ by E (C_{i+1} - C_i)^2 = s (u_i + u_{i+1}) (and a
@@ -22,7 +23,8 @@
 // first rounds as their camera noise is); then per pixel and channel
 // s = sum (C_{i+1} - C_i)^2 / sum (u_i + u_{i+1}). The film averages the
 // rounds by their samples, so the image's caustic sum m_i C_i / sum m_i has
-// the variance s (A sum m_i^2 / N_i + B sum m_i) / (sum m_i)^2. The
+// the variance s (A sum m_i^2 / (N_i x_i) + B sum m_i) / (sum m_i)^2: a
+// photons' part and a camera part, which falls with the samples. The
 // remainder's is c / sum m_i with c from its successive differences,
 // E (P_{i+1} - P_i)^2 = c (1/m_i + 1/m_{i+1}). Relative to the image F
 // (F^2 + 0.01, as relative_squared_error) and averaged over pixels and
@@ -45,12 +47,16 @@
 // differences less the fitted drift, sum (d_j - beta dx_j)^2, whose
 // expectation is s (sum (u_j + u_{j+1}) - sum dx_j^2 Sw / D). The bias is
 // counted only when its mean over the pixels is more than two standard
-// errors above 0, and then less those two: per-pixel fits are noisy and
-// heavy-tailed, and an insignificant sum is no evidence of a bias. It
-// needs 4 rounds, as the noise's shape does: fitted with B = 0 where the
-// caustic has camera noise, a bias from 3 rounds came out 5 times the
-// whole error (cornell-glass), and with the shape fitted it was 0. With a
-// radius that does not change there is no fit.
+// errors above 0 (the error over 8 x 8 pixel tiles, wider than a kernel,
+// so that neighbouring pixels' correlated fits are not counted as
+// independent), and then less those two: per-pixel fits are noisy and
+// heavy-tailed, and an insignificant sum is no evidence of a bias. The
+// noise is then the drift-free one, the two never below the plain noise.
+// It needs 4 rounds, as the noise's shape does: fitted with B = 0 where
+// the caustic has camera noise, a bias from 3 rounds came out 5 times the
+// whole error (cornell-glass), and with the shape fitted it was 0. With x
+// spread too little (weighted variance below 1e-3 of its mean square)
+// there is no fit.
 //
 // A round that continues the last one with its caches (more samples, no
 // new photons) is not independent of it: its samples join the last
@@ -70,6 +76,9 @@ struct ErrorEstimate {
     double relmse = 0.0;     // of the combined image: caustic + remainder
     double caustic = 0.0;    // the caustic's part of relmse: its noise and its bias
     double caustic_bias = 0.0;  // the bias's part of caustic
+    // The camera's part of caustic: the noise of the camera paths' lookups,
+    // which falls with the samples, not with the photons.
+    double caustic_camera = 0.0;
     double remainder = 0.0;  // the path-traced remainder's part of relmse
     // Of the caustic layer alone, relative to its own values (C^2 + 0.01).
     double caustic_layer_relmse = 0.0;
@@ -109,13 +118,13 @@ private:
     // remainder; RGB) and its samples.
     std::vector<double> prev_caustic_, prev_rest_;
     std::vector<uint32_t> prev_samples_;
-    // Per pixel, over every round: sum m_i^2 / N_i, sum m_i x_i.
-    std::vector<double> m2_over_n_, film_mx_;
+    // Per pixel, over every round: sum m_i^2 / (N_i x_i), sum m_i x_i.
+    std::vector<double> m2_over_nx_, film_mx_;
     // The remainder: per pixel and channel the last independent round's P
     // and sum (P_{i+1} - P_i)^2; per pixel sum (1/m_i + 1/m_{i+1}), 1/m of
     // the last round with samples there, the rounds with samples there.
     std::vector<double> last_p_, p_dd_, p_pairs_, last_inv_m_;
-    std::vector<uint32_t> rounds_seen_, last_m_;
+    std::vector<uint32_t> rounds_seen_;
 };
 
 }  // namespace caustica

@@ -41,7 +41,8 @@ struct SyntheticRounds {
         std::normal_distribution<double> g(0.0, 1.0);
         const double n = continues ? last_n : photons;
         std::vector<double> offset(3 * kSize * kSize);
-        for (double& o : offset) o = std::sqrt(a / n) * g(rng);
+        // A kernel at r_i = sqrt(x) r_1 holds about n x photons.
+        for (double& o : offset) o = std::sqrt(a / (n * xr)) * g(rng);
         if (continues) {
             // The same photons: the last round's offsets. Keep them.
             offset = last_offset;
@@ -66,10 +67,10 @@ struct SyntheticRounds {
         tracker.add_round(film, photons, continues, std::sqrt(xr));
         sum_mx += passes * xr;
         if (continues) {
-            sum_m2_over_n += ((last_m + passes) * (last_m + passes) - last_m * last_m) / n;
+            sum_m2_over_n += ((last_m + passes) * (last_m + passes) - last_m * last_m) / (n * xr);
             last_m += passes;
         } else {
-            sum_m2_over_n += double(passes) * passes / n;
+            sum_m2_over_n += double(passes) * passes / (n * xr);
             last_m = passes;
             last_n = n;
         }
@@ -114,9 +115,12 @@ TEST(RoundError, NoEstimateBeforeTwoRounds) {
 
 // 12 rounds of unequal photons and passes over 64 x 64 pixels: the
 // estimate's parts match the analytic variances, and their sum the squared
-// error the image has. The estimate averages 12288 values with (n - 1) = 11
-// degrees of freedom each: its relative spread is about sqrt(2 / 11 / 12288)
-// = 0.4 %, the measured error's sqrt(2 / 12288) = 1.3 %, and 1/(F^2 + 0.01)
+// error the image has. The caustic's estimate averages 12288 values with
+// 7 degrees of freedom each (the differences of the last 8 rounds, which
+// the tracker keeps), the remainder's 11: relative spreads of about
+// sqrt(2 / 7 / 12288) = 0.5 % and 0.4 %; the noise's shape is fitted from
+// 7 sums of 12288 values each (their spread about 1 %); the measured
+// error's own spread is sqrt(2 / 12288) = 1.3 %, and 1/(F^2 + 0.01)
 // against 1/(mu^2 + 0.01) adds a bias of about 3 var / mu^2 < 1 %: 6 %
 // holds them with room.
 TEST(RoundError, TheEstimateMatchesTheVarianceOfUnequalRounds) {
@@ -149,7 +153,7 @@ TEST(RoundError, AContinuedRoundAddsSamplesNotPhotons) {
 
 // Rounds as balanced renders have them: photons doubling, the radius
 // shrinking as progressive photon mapping's (alpha = 2/3) at each round's
-// place in the photons traced, x_i = (r_i / r_1)^2 from 1 down to 0.2.
+// place in the photons traced, x_i = (r_i / r_1)^2 from 1 down to 0.28.
 struct ShrinkingRounds {
     static constexpr int kRounds = 8;
     double photons[kRounds], x[kRounds];
@@ -167,13 +171,14 @@ struct ShrinkingRounds {
     }
     // The bias estimate's spread: per pixel and channel beta^2 - Var beta
     // has variance 4 beta^2 V + 2 V^2 (V = Var beta = a Sw / D, weights
-    // N_i), times x_image^4 / denominator^2, over 3 * 64 * 64 values.
+    // N_i x_i), times x_image^4 / denominator^2, over 3 * 64 * 64 values.
     double bias_sd(const SyntheticRounds& s) const {
         double sw = 0.0, swx = 0.0, swxx = 0.0, sm = 0.0, smx = 0.0;
         for (int i = 0; i < kRounds; ++i) {
-            sw += photons[i];
-            swx += photons[i] * x[i];
-            swxx += photons[i] * x[i] * x[i];
+            const double w = photons[i] * x[i];
+            sw += w;
+            swx += w * x[i];
+            swxx += w * x[i] * x[i];
             sm += passes[i];
             smx += passes[i] * x[i];
         }
@@ -189,9 +194,10 @@ struct ShrinkingRounds {
 // does (beta x_i): the estimate's bias part matches (beta x_image)^2, its
 // noise part the photon noise (the drift taken out of the successive
 // differences), and their sum with the remainder the squared error the
-// image has. Tolerances: 4 standard deviations of the bias estimate
-// (ShrinkingRounds::bias_sd, 2 % of it here; the estimate keeps the bias
-// less two of its standard errors, about 2 sd), 8 % for the noise part (7
+// image has. Tolerances: the bias within 3 standard deviations
+// (ShrinkingRounds::bias_sd, 0.7 % of it here) of its size less the two
+// standard errors the estimate takes off (about 2 sd: the synthetic
+// pixels are independent), 8 % for the noise part (7
 // degrees of freedom less the fit's one per value, over 12288 values), and
 // for the total the measured error's own spread (1.3 %, see above) and the
 // parts'.
@@ -203,7 +209,7 @@ TEST(RoundError, TheBiasEstimateMatchesADriftOfKnownSize) {
     const ErrorEstimate e = s.tracker.estimate(s.film);
     ASSERT_TRUE(e.valid);
     ASSERT_GT(s.bias_part(), s.caustic_part());  // the bias is the larger part here
-    EXPECT_NEAR(e.caustic_bias, s.bias_part(), 4.0 * r.bias_sd(s));
+    EXPECT_NEAR(e.caustic_bias, s.bias_part() - 2.0 * r.bias_sd(s), 3.0 * r.bias_sd(s));
     EXPECT_NEAR(e.caustic - e.caustic_bias, s.caustic_part(), 0.08 * s.caustic_part());
     const double measured = s.measured();
     EXPECT_NEAR(e.relmse, measured, 0.06 * measured);
@@ -236,8 +242,28 @@ TEST(RoundError, CameraNoiseInTheCausticIsNotTakenForPhotonNoise) {
     const ErrorEstimate e = s.tracker.estimate(s.film);
     ASSERT_TRUE(e.valid);
     EXPECT_NEAR(e.caustic, s.caustic_part(), 0.10 * s.caustic_part());
-    EXPECT_EQ(e.caustic_bias, 0.0);
+    EXPECT_LT(e.caustic_bias, 0.1 * s.caustic_part());  // none, or a small false positive
     EXPECT_GT(e.camera_share, 0.2);
+    const double measured = s.measured();
+    EXPECT_NEAR(e.relmse, measured, 0.06 * measured);
+}
+
+// A bias in rounds whose first ones have few samples per photon, as
+// balanced renders' do (1 pass, then passes by the share), so that the
+// noise's shape is fitted with samples and photons out of proportion: the
+// bias is still found, at its size less the two standard errors the
+// estimate takes off (about 2 sd here, the pixels being independent),
+// within 3 sd.
+TEST(RoundError, TheBiasIsFoundInRoundsOfFewFirstSamples) {
+    SyntheticRounds s;
+    const ShrinkingRounds r;
+    s.beta = 0.05;
+    const int passes[] = {1, 2, 6, 12, 26, 50, 110, 220};
+    for (int i = 0; i < ShrinkingRounds::kRounds; ++i) s.round(r.photons[i], passes[i], false, r.x[i]);
+    const ErrorEstimate e = s.tracker.estimate(s.film);
+    ASSERT_TRUE(e.valid);
+    const double sd = r.bias_sd(s);
+    EXPECT_NEAR(e.caustic_bias, s.bias_part() - 2.0 * sd, 3.0 * sd);
     const double measured = s.measured();
     EXPECT_NEAR(e.relmse, measured, 0.06 * measured);
 }
@@ -280,6 +306,7 @@ BalanceInputs measured_after_three_rounds(double caustic, double remainder) {
     in.time_limit = 60.0;
     in.elapsed = 6.0;
     in.rounds = 3;
+    in.estimate.rounds = 3;
     in.estimate.valid = true;
     in.estimate.caustic = caustic;
     in.estimate.remainder = remainder;
@@ -313,13 +340,16 @@ TEST(BalancedRounds, TheSplitFollowsTheMeasuredError) {
 TEST(BalancedRounds, StopsAtTheTargetError) {
     BalanceInputs in = measured_after_three_rounds(0.001, 0.001);
     in.target_error = 0.003;
-    // Not before 4 rounds, whose estimate has the noise's shape and the
-    // bias: the smallest round first.
+    // Not before 5 independent rounds, whose estimate has the noise's
+    // shape with its drift term, and the bias: the smallest round first.
     const RoundChoice more = next_balanced_round(in);
     ASSERT_EQ(more.kind, RoundChoice::NewRound);
     EXPECT_LE(double(more.photons) * in.last_photon_seconds / in.last_photons + more.passes * in.last_pass_seconds,
               in.last_photon_seconds + 2.0 * in.last_pass_seconds);
-    in.rounds = 4;
+    in.rounds = 6;  // 4 independent, and a continued one
+    in.estimate.rounds = 4;
+    EXPECT_NE(next_balanced_round(in).kind, RoundChoice::Stop);
+    in.estimate.rounds = 5;
     EXPECT_EQ(next_balanced_round(in).kind, RoundChoice::Stop);
     in.target_error = 0.001;
     EXPECT_NE(next_balanced_round(in).kind, RoundChoice::Stop);
