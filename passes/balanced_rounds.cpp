@@ -126,8 +126,14 @@ RoundChoice next_balanced_round(const BalanceInputs& in) {
         c.why = "no photons: sample passes only";
         return c;
     }
-    const double f = balanced_photon_share(in.estimate, in.photon_seconds, in.gather_seconds,
-                                           timed ? in.time_limit : in.elapsed + round_seconds, in.alpha);
+    double f = balanced_photon_share(in.estimate, in.photon_seconds, in.gather_seconds,
+                                     timed ? in.time_limit : in.elapsed + round_seconds, in.alpha);
+    if (in.last_share > 0.0) {
+        // One round's estimate moves the share at most halfway to either
+        // end: a noisy estimate (a few sums fit its shape) must not starve
+        // a part for a whole round, which is as long as the render so far.
+        f = std::clamp(f, 0.5 * in.last_share, 1.0 - 0.5 * (1.0 - in.last_share));
+    }
     c.photon_share = in.estimate.valid ? f : 0.0;
     if (in.fixed_photons) return fixed_photon_round(in, f, left, c);
     const double seconds_per_photon = ts / std::max(in.last_photons, 1.0);

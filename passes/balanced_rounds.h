@@ -48,6 +48,7 @@ struct BalanceInputs {
     // so that a pass's time would grow with them): only the passes follow f.
     bool fixed_photons = false;
     double alpha = 2.0 / 3.0;         // caustic.alpha: how fast the bias falls
+    double last_share = 0.0;          // the share the last round aimed at (0: none)
 };
 
 struct RoundChoice {

@@ -353,6 +353,7 @@ private:
         in.max_photons = static_cast<double>(ShootingConfig::kMaxPhotons);
         in.fixed_photons = config_.caustic.needs(CausticCache::PhotonMap);
         in.alpha = config_.caustic.alpha;
+        in.last_share = last_share_;
         const RoundChoice c = next_balanced_round(in);
         last_share_ = c.photon_share;
         if (c.kind == RoundChoice::Stop) {

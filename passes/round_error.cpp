@@ -200,9 +200,15 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     }
     // The drift is largest between the first rounds, as their camera noise
     // is: without its term the drift passes for camera noise.
+    // The three terms from 5 rounds (4 sums) on, with a degree of freedom
+    // left; from fewer, photons alone. (From 4 rounds, two of the three
+    // fitted to 3 sums took crystal-cabinet's photon noise for camera
+    // noise, and the next round's photon share fell to its floor.)
     std::vector<std::vector<double>> terms = {u};
-    if (R >= 4) terms.push_back(v);
-    if (R >= 5) terms.push_back(g);
+    if (R >= 5) {
+        terms.push_back(v);
+        terms.push_back(g);
+    }
     const std::vector<double> coef = fit_nonnegative(d, terms);
     double A = coef[0], B = terms.size() > 1 ? coef[1] : 0.0;
     if (!(A > 0.0) && !(B > 0.0)) A = 1.0;  // no differences at all: any shape
@@ -254,10 +260,11 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
             ++n;
         }
         if (n < 2) continue;
-        // The fit needs 4 rounds here and x spread enough: D / (Sw Swxx) is
+        // The fit needs the noise's whole shape (5 stored rounds), 4 rounds
+        // with samples here and x spread enough: D / (Sw Swxx) is
         // x's weighted variance over its mean square.
         const double D = sw * swxx - swx * swx;
-        bool fit = R >= 4 && n >= 4 && D > 1e-3 * sw * swxx;
+        bool fit = R >= 5 && n >= 4 && D > 1e-3 * sw * swxx;
         double pairs_fit = pairs;
         if (fit) {
             pairs_fit = pairs - dx2 * sw / D;

@@ -18,9 +18,10 @@
 // Successive rounds differ by E (C_{i+1} - C_i)^2 = s (u_i + u_{i+1}) (and a
 // drift, below), so the image's sums of those squared differences, one per
 // pair of rounds, fit A and B (>= 0, by least squares relative to each
-// sum; B = 0 from fewer than 3 pairs; from 4 pairs on with a third term,
-// G (x_{i+1} - x_i)^2, the drift below, which is largest between the
-// first rounds as their camera noise is); then per pixel and channel
+// sum, with a third term G (x_{i+1} - x_i)^2, the drift below, which is
+// largest between the first rounds as their camera noise is; the three
+// from 4 pairs on, keeping a degree of freedom, A alone before); then per
+// pixel and channel
 // s = sum (C_{i+1} - C_i)^2 / sum (u_i + u_{i+1}). The film averages the
 // rounds by their samples, so the image's caustic sum m_i C_i / sum m_i has
 // the variance s (A sum m_i^2 / (N_i x_i) + B sum m_i) / (sum m_i)^2: a
@@ -52,9 +53,10 @@
 // independent), and then less those two: per-pixel fits are noisy and
 // heavy-tailed, and an insignificant sum is no evidence of a bias. The
 // noise is then the drift-free one, the two never below the plain noise.
-// It needs 4 rounds, as the noise's shape does: fitted with B = 0 where
-// the caustic has camera noise, a bias from 3 rounds came out 5 times the
-// whole error (cornell-glass), and with the shape fitted it was 0. With x
+// It needs the noise's whole shape (5 rounds): fitted with photons alone,
+// a bias from 3 rounds came out 5 times the whole error on cornell-glass
+// (whose caustic has camera noise), one from 4 rounds 1.2 times it on
+// crystal-cabinet; with the shape fitted both were 0. With x
 // spread too little (weighted variance below 1e-3 of its mean square)
 // there is no fit.
 //
