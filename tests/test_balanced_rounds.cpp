@@ -337,6 +337,17 @@ TEST(BalancedRounds, TheSplitFollowsTheMeasuredError) {
     EXPECT_NEAR(seconds, in.elapsed, in.last_pass_seconds);
 }
 
+// One round's estimate moves the share at most halfway to either end.
+TEST(BalancedRounds, OneEstimateMovesTheShareAtMostHalfway) {
+    BalanceInputs in = measured_after_three_rounds(0.00001, 0.02);  // f alone: its floor
+    EXPECT_NEAR(next_balanced_round(in).photon_share, 0.02, 1e-9);
+    in.last_share = 0.6;
+    EXPECT_NEAR(next_balanced_round(in).photon_share, 0.3, 1e-9);
+    in = measured_after_three_rounds(0.02, 0.00001);  // f alone: its ceiling
+    in.last_share = 0.6;
+    EXPECT_NEAR(next_balanced_round(in).photon_share, 0.8, 1e-9);
+}
+
 TEST(BalancedRounds, StopsAtTheTargetError) {
     BalanceInputs in = measured_after_three_rounds(0.001, 0.001);
     in.target_error = 0.003;
