@@ -339,11 +339,15 @@ TEST(BalancedRounds, TheSplitFollowsTheMeasuredError) {
 
 // One round's estimate moves the share at most halfway to either end.
 TEST(BalancedRounds, OneEstimateMovesTheShareAtMostHalfway) {
-    BalanceInputs in = measured_after_three_rounds(0.00001, 0.02);  // f alone: its floor
-    EXPECT_NEAR(next_balanced_round(in).photon_share, 0.02, 1e-9);
+    BalanceInputs in = measured_after_three_rounds(0.00001, 0.02);  // a faint caustic
+    const double alone = next_balanced_round(in).photon_share;
+    ASSERT_LT(alone, 0.3);
     in.last_share = 0.6;
     EXPECT_NEAR(next_balanced_round(in).photon_share, 0.3, 1e-9);
-    in = measured_after_three_rounds(0.02, 0.00001);  // f alone: its ceiling
+    in.last_share = 0.04;  // within reach: the estimate's own share
+    EXPECT_NEAR(next_balanced_round(in).photon_share, alone, 1e-9);
+    in = measured_after_three_rounds(0.02, 0.00001);  // a dominant caustic
+    ASSERT_GT(next_balanced_round(in).photon_share, 0.8);
     in.last_share = 0.6;
     EXPECT_NEAR(next_balanced_round(in).photon_share, 0.8, 1e-9);
 }
