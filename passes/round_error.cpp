@@ -21,8 +21,8 @@ double rest_sum(const Film& film, size_t k) {
 // coefficients are all >= 0 kept (the terms are few: 3).
 std::vector<double> fit_nonnegative(const std::vector<double>& d, const std::vector<std::vector<double>>& X) {
     const size_t T = X.size();
-    size_t J = 0;  // the sums that count
-    for (const double dj : d) J += dj > 0.0 ? 1 : 0;
+    size_t counted = 0;  // the sums that count (> 0), for the degrees of freedom
+    for (const double dj : d) counted += dj > 0.0 ? 1 : 0;
     std::vector<double> best(T, 0.0);
     double best_residual = std::numeric_limits<double>::infinity();
     // Subsets by size, fewer terms first: a tie goes to the fewer.
@@ -36,10 +36,10 @@ std::vector<double> fit_nonnegative(const std::vector<double>& d, const std::vec
             if (mask & (1u << t)) terms.push_back(t);
         }
         const size_t k = terms.size();
-        if (k > 1 && k >= J) continue;  // keep a degree of freedom
+        if (k > 1 && k >= counted) continue;  // keep a degree of freedom
         // Normal equations, weights 1 / D_j^2, by Gaussian elimination.
         std::vector<double> M(k * (k + 1), 0.0);
-        for (size_t j = 0; j < J; ++j) {
+        for (size_t j = 0; j < d.size(); ++j) {
             if (!(d[j] > 0.0)) continue;
             const double w = 1.0 / (d[j] * d[j]);
             for (size_t a = 0; a < k; ++a) {
@@ -76,7 +76,7 @@ std::vector<double> fit_nonnegative(const std::vector<double>& d, const std::vec
         }
         if (!ok) continue;
         double residual = 0.0;
-        for (size_t j = 0; j < J; ++j) {
+        for (size_t j = 0; j < d.size(); ++j) {
             if (!(d[j] > 0.0)) continue;
             double f = 0.0;
             for (size_t t = 0; t < T; ++t) f += coef[t] * X[t][j];
