@@ -162,10 +162,17 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     const std::vector<uint32_t>& samples = film.sample_counts();
     const std::vector<double>& caustic = film.sums(PathClass::Caustic);
     const size_t R = stored_.size();
-    const auto rel_of = [&](size_t k, double S) {
-        const double F = (caustic[k] + rest_sum(film, k)) / S;
-        return 1.0 / (F * F + 0.01);
-    };
+    // Per pixel and channel, 1 / (F^2 + 0.01) of the image F (0 where no
+    // sample fell), which every sum below weighs by.
+    std::vector<double> rel(3 * pixels_, 0.0);
+    for (size_t i = 0; i < pixels_; ++i) {
+        const double S = samples[i];
+        if (!(S > 0.0)) continue;
+        for (size_t k = 3 * i; k < 3 * i + 3; ++k) {
+            const double F = (caustic[k] + rest_sum(film, k)) / S;
+            rel[k] = 1.0 / (F * F + 0.01);
+        }
+    }
 
     // The noise's shape: per pair of stored rounds the image's sum of
     // squared differences (relative, as the error), against 1 / (N x), the
@@ -189,7 +196,7 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
             if (p.m[i] == 0 || q.m[i] == 0 || !(S > 0.0)) continue;
             for (size_t k = 3 * i; k < 3 * i + 3; ++k) {
                 const double dc = double(q.c[k]) - double(p.c[k]);
-                sum += dc * dc * rel_of(k, S);
+                sum += dc * dc * rel[k];
                 count += 1.0;
             }
         }
@@ -291,16 +298,16 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
                                  fit ? std::max(dd - 2.0 * beta * ddx + beta * beta * dx2, 0.0) / pairs_fit
                                      : dd / pairs};
             const double C = caustic[k] / S;
-            const double rel = rel_of(k, S), layer_rel = 1.0 / (C * C + 0.01);
+            const double layer_rel = 1.0 / (C * C + 0.01);
             for (int j = 0; j < 2; ++j) {
-                noise[j].photon += s[j] * var_photon * rel;
-                noise[j].camera += s[j] * var_camera * rel;
+                noise[j].photon += s[j] * var_photon * rel[k];
+                noise[j].camera += s[j] * var_camera * rel[k];
                 noise[j].layer += s[j] * (var_photon + var_camera) * layer_rel;
             }
-            if (p_pairs_[i] > 0.0) remainder += p_dd_[k] / p_pairs_[i] / S * rel;
+            if (p_pairs_[i] > 0.0) remainder += p_dd_[k] / p_pairs_[i] / S * rel[k];
             if (fit) {
                 const double b2 = (beta * beta - s[1] * sw / D) * x_image * x_image;
-                pixel_bias += b2 * rel;
+                pixel_bias += b2 * rel[k];
                 layer_bias += b2 * layer_rel;
             }
             count += 1.0;
