@@ -18,6 +18,7 @@ constexpr double kNegligibleShare = 1e-3;   // caustic flux / light power: path 
 constexpr double kMainShare = 0.9;          // the receivers holding this share of the caustic
 constexpr size_t kManyReceivers = 8;        // more: a photon map, one structure for all
 constexpr double kSmallCurvedPixels = 48.0; // a curved receiver narrower than this many pixels
+constexpr double kGlossyShare = 0.02;       // of the caustic reflected by glossy lobes: texels miss it
 constexpr double kFootprintsPerRadius = 1.5;  // the density estimate's radius, in pixel footprints
 constexpr double kRoundsPerLimit = 64.0;    // a time limit's first round: this fraction of it
 constexpr double kRoundSeconds = 0.25;      // a target error's first round
@@ -120,8 +121,34 @@ void plan_lights(const ScenePilot& pilot, RenderPlan& plan) {
     }
 }
 
+// The share of receiver r's reflectance in lobes other than the Lambertian
+// one (a Phong material's ks): what an illumination map, which holds
+// irradiance and reflects it by rho / pi, cannot give back.
+double glossy_share(const Scene& scene, const ReceiverPilot& r) {
+    const Material& m = scene.materials[scene.shapes[r.shape].material];
+    const double all = material_albedo(m).luminance();
+    if (!(all > 0.0)) return 0.0;
+    return std::clamp(1.0 - double(diffuse_reflectance(m).luminance()) / all, 0.0, 1.0);
+}
+
 // Why the photon map rather than the illumination maps, or "" for the maps.
 std::string photon_map_reason(const Scene& scene, const std::vector<const ReceiverPilot*>& main) {
+    // A glossy receiver's caustic: the texels hold the Lambertian part only
+    // and leave the rest to the path tracer, which from a point-like light
+    // never finds it and from any other finds it with a path-traced
+    // caustic's noise. The photon map evaluates the whole BSDF.
+    double flux = 0.0, glossy = 0.0;
+    const ReceiverPilot* most = nullptr;
+    for (const ReceiverPilot* r : main) {
+        const double g = glossy_share(scene, *r);
+        flux += r->flux;
+        glossy += g * r->flux;
+        if (g > 0.0 && (!most || g * r->flux > glossy_share(scene, *most) * most->flux)) most = r;
+    }
+    if (flux > 0.0 && glossy > kGlossyShare * flux) {
+        return percent(glossy / flux) + " of the caustic is reflected by glossy lobes (" +
+               shape_label(scene, most->shape) + "'s most), which texels do not hold";
+    }
     if (main.size() > kManyReceivers) {
         return std::to_string(main.size()) + " receivers share 90 % of the caustic: one photon map "
                                              "serves them all";

@@ -120,6 +120,39 @@ TEST(Planner, CausticOnlyOnASmallSphereGetsThePhotonMap) {
     EXPECT_NE(row(plan, "estimator")->reason.find("bead"), std::string::npos);
 }
 
+// The floor of LargeFloorUnderAGlassGetsIlluminationMaps made glossy: the
+// texels would hold only its Lambertian part, and from the point light the
+// path tracer never finds the rest, so the photon map takes it.
+std::string glossy_floor_scene(double ks) {
+    return std::string(kCamera) + R"(
+    [materials.cloth]
+    type = "phong"
+    diffuse = 0.3
+    specular = )" + std::to_string(ks) + R"(
+    exponent = 12
+    [[shapes]]
+    name = "floor"
+    type = "quad"
+    material = "cloth"
+    vertices = [[-4, 0, -4], [-4, 0, 4], [4, 0, 4], [4, 0, -4]]
+    )" + kGlassBall + kLightAbove;
+}
+
+TEST(Planner, AGlossyFloorUnderAGlassGetsThePhotonMap) {
+    const RenderPlan plan = plan_for(glossy_floor_scene(0.1));
+    ASSERT_TRUE(plan.shoot);
+    EXPECT_EQ(plan.estimator, CausticEstimator::PhotonMap) << plan.table();
+    const std::string& why = row(plan, "estimator")->reason;
+    EXPECT_NE(why.find("25 %"), std::string::npos) << why;  // 0.1 / (0.3 + 0.1)
+    EXPECT_NE(why.find("floor"), std::string::npos) << why;
+}
+
+TEST(Planner, AFloorWithANegligibleGlossyLobeKeepsIlluminationMaps) {
+    const RenderPlan plan = plan_for(glossy_floor_scene(0.003));  // 1 % of its reflectance
+    ASSERT_TRUE(plan.shoot);
+    EXPECT_EQ(plan.estimator, CausticEstimator::IllumMap) << plan.table();
+}
+
 TEST(Planner, ALightWhosePhotonsNeverReachASpecularSurfaceGetsNone) {
     // A second light, a spot aimed away from the glass.
     const std::string toml = std::string(kCamera) + kFloor + kGlassBall + kLightAbove + R"(
