@@ -27,6 +27,8 @@ constexpr uint32_t kPlannedTexels = 32'000'000;  // 384 MB of texels
 constexpr double kLatticeShare = 0.1;  // of a time limit, for the texel lattices' own work
 constexpr double kRoundsBuilt = 8.0;   // rounds under a time limit (they double from 1/64 of it)
 constexpr double kOneBuildShare = 0.25;  // of a time limit, for a hand-set density's one build
+constexpr double kTexelsPerFootprint = 0.25;  // texel spacing, in pixel footprints
+constexpr double kTexelsPerRadius = 1.0 / 6.0;  // texel spacing, in splat radii (the coarser counts)
 constexpr double kTexelShortfall = 4.0;   // texels needed / affordable beyond which: the photon map
 constexpr double kMaxRadiusPerRadius = 1.0;  // the planned photon map's search radius, in radii wanted
 constexpr uint64_t kMaxPlannedPhotons = uint64_t{1} << 27;
@@ -240,31 +242,41 @@ double texel_area(const Scene& scene, const ReceiverPilot& r) {
     return mesh ? std::min(r.area, 1.5 * r.lit_area) : r.area;
 }
 
-// The texels a time limit's builds afford at the pilot's seconds per texel:
-// kRoundsBuilt lattices within kLatticeShare of it with balanced rounds,
-// one within kOneBuildShare without. 0: not timed.
+// Seconds of one build of `texels` texels, by the pilot's timed builds.
+double build_seconds(const ScenePilot& pilot, double texels) {
+    return pilot.texel_build_seconds + texels * pilot.texel_seconds;
+}
+
+// The texels a time limit's builds afford at the pilot's cost per build and
+// per texel: kRoundsBuilt lattices within kLatticeShare of it with balanced
+// rounds, one within kOneBuildShare without. 0: not timed.
 double affordable_texels(const PlanInputs& in, const ScenePilot& pilot, bool rounds) {
     if (!(in.time_limit_seconds > 0.0) || !(pilot.texel_seconds > 0.0)) return 0.0;
-    return rounds ? kLatticeShare * in.time_limit_seconds / (kRoundsBuilt * pilot.texel_seconds)
-                  : kOneBuildShare * in.time_limit_seconds / pilot.texel_seconds;
+    const double per_build = rounds ? kLatticeShare * in.time_limit_seconds / kRoundsBuilt
+                                    : kOneBuildShare * in.time_limit_seconds;
+    return std::max(0.0, per_build - pilot.texel_build_seconds) / pilot.texel_seconds;
 }
 
 float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                   const std::vector<const ReceiverPilot*>& main, uint64_t photons,
                   const PlanInputs& in, RenderPlan& plan, double& shortfall) {
-    // Texels of about half a pixel footprint, or a third of the splat radius
-    // when that is coarser: finer would show nothing the image or the
-    // estimate can resolve.
+    // Texels of about a quarter of a pixel footprint, or a sixth of the
+    // splat radius when that is coarser. The lookup interpolates bilinearly,
+    // a tent two texels wide: at half a footprint it blurred ring-caustic's
+    // caustic lines enough to cost 1.4 times the whole image's relative MSE
+    // at 15 s (docs/planner.md, rule 5). Finer would cost texels and show
+    // nothing more.
     double spacing = 0.0, area = 0.0;
     const double k = config.illummap.adaptive_k;
     for (const ReceiverPilot* r : main) {
         const double fp = footprint_of(scene, *r);
-        const double s = std::max(0.5 * fp, radius_at(*r, k, static_cast<double>(photons)) / 3.0);
+        const double s = std::max(kTexelsPerFootprint * fp,
+                                  radius_at(*r, k, static_cast<double>(photons)) * kTexelsPerRadius);
         spacing = spacing > 0.0 ? std::min(spacing, s) : s;
         area += texel_area(scene, *r);
     }
     double tpu = spacing > 0.0 ? 1.0 / spacing : config.illummap.texels_per_unit;
-    std::string reason = "half a pixel footprint or a third of the splat radius, the coarser";
+    std::string reason = "a quarter of a pixel footprint or a sixth of the splat radius, the coarser";
     const double texels = area * tpu * tpu;
     // illummap.max_texels guards a hand-set density; a planned one may use
     // up to kPlannedTexels (per surface side, and over the main receivers),
@@ -312,7 +324,7 @@ void budget_texels(const Scene& scene, const PassConfig& config, const ScenePilo
         plan.rows.push_back({"texels per unit", fmt(tpu, 4),
                              "set in the configuration (" + fmt(texels / 1e6, 3) + " M texels" +
                                  (pilot.texel_seconds > 0.0 ? ", built in about " +
-                                                                  fmt(texels * pilot.texel_seconds, 2) + " s)"
+                                                                  fmt(build_seconds(pilot, texels), 2) + " s)"
                                                             : ")")});
         return;
     }
@@ -320,7 +332,7 @@ void budget_texels(const Scene& scene, const PassConfig& config, const ScenePilo
     plan.texels_per_unit = lowered;
     const std::string why = "illummap.texels_per_unit = " + fmt(tpu, 4) + " makes " +
                             fmt(texels / 1e6, 3) + " M texels, whose build would take about " +
-                            fmt(texels * pilot.texel_seconds, 2) + " s of the " +
+                            fmt(build_seconds(pilot, texels), 2) + " s of the " +
                             fmt(in.time_limit_seconds, 3) + " s left: lowered to " + fmt(lowered, 4) +
                             " (" + fmt(affordable / 1e6, 3) + " M texels)";
     plan.rows.push_back({"texels per unit", fmt(lowered, 4), why});

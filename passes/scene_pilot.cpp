@@ -230,18 +230,36 @@ void camera_pilot(const Scene& scene, const GatherConfig& gather, uint64_t seed,
     }
 }
 
-// An illumination-map build of the pilot's photons over about
-// PilotConfig::kTimedTexels texels on the receivers, timed per texel.
-double time_texel_build(const Scene& scene, const ScenePilot& pilot, const PhotonList& photons) {
+// Seconds of an illumination-map build of the pilot's photons over about
+// `texels` texels on the receivers (their exact count in *built).
+double timed_texel_build(const Scene& scene, const PhotonList& photons, double area, double texels,
+                         double* built) {
+    IllumMapConfig c;
+    c.texels_per_unit = static_cast<float>(std::clamp(std::sqrt(texels / area), 1.0, 1e6));
+    c.max_texels = static_cast<uint32_t>(4.0 * texels);
+    const IlluminationMaps maps(scene, photons, c);
+    *built = static_cast<double>(maps.stats().texels);
+    return maps.stats().build_seconds;
+}
+
+// The cost of a build as seconds per texel plus seconds per build, from two
+// builds of the pilot's photons, over PilotConfig::kTimedTexels texels and
+// four times as many: the slope is what a texel costs (zeroing, density
+// pyramid, tables) once a build's fixed work (threads, allocation, the
+// splats) is paid, which a single small build would spread over its few
+// texels (about 4 times too much on the shipped scenes).
+void time_texel_build(const Scene& scene, const PhotonList& photons, ScenePilot& pilot) {
     double area = 0.0;
     for (const ReceiverPilot& r : pilot.receivers) area += r.photons > 0 ? r.area : 0.0;
-    if (!(area > 0.0) || photons.photons.empty()) return 0.0;
-    IllumMapConfig c;
-    c.texels_per_unit = static_cast<float>(std::clamp(std::sqrt(PilotConfig::kTimedTexels / area), 1.0, 1e6));
-    c.max_texels = static_cast<uint32_t>(4.0 * PilotConfig::kTimedTexels);
-    const IlluminationMaps maps(scene, photons, c);
-    const IllumMapStats& st = maps.stats();
-    return st.texels > 0 ? st.build_seconds / static_cast<double>(st.texels) : 0.0;
+    if (!(area > 0.0) || photons.photons.empty()) return;
+    double n1 = 0.0, n2 = 0.0;
+    const double t1 = timed_texel_build(scene, photons, area, PilotConfig::kTimedTexels, &n1);
+    const double t2 = timed_texel_build(scene, photons, area, 4.0 * PilotConfig::kTimedTexels, &n2);
+    if (!(n2 > 0.0)) return;
+    const double slope = n2 > 1.5 * n1 ? (t2 - t1) / (n2 - n1) : 0.0;
+    // A slope below a quarter of the bound t2 / n2 is taken for timing noise.
+    pilot.texel_seconds = std::max(slope, 0.25 * t2 / n2);
+    pilot.texel_build_seconds = std::max(0.0, t2 - pilot.texel_seconds * n2);
 }
 
 }  // namespace
@@ -259,7 +277,7 @@ ScenePilot run_pilot(const Scene& scene, const ShootingConfig& shoot, const Gath
     PhotonList photons;
     if (out.has_specular) photon_pilot(scene, shoot, seed, config, out, index, photons);
     camera_pilot(scene, gather, seed, config, out, index);
-    if (config.time_texels) out.texel_seconds = time_texel_build(scene, out, photons);
+    if (config.time_texels) time_texel_build(scene, photons, out);
     std::sort(out.receivers.begin(), out.receivers.end(),
               [](const ReceiverPilot& a, const ReceiverPilot& b) {
                   return a.flux != b.flux ? a.flux > b.flux : a.shape < b.shape;

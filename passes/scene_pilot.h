@@ -30,8 +30,8 @@ struct PilotConfig {
     uint64_t paths_per_light = 1u << 15;  // photon paths each light traces
     int camera_grid = 48;                 // camera rays along the image's longer side
     int max_depth = 16;                   // specular bounces (photons and camera rays)
-    // Time an illumination-map build of the pilot's photons over about
-    // kTimedTexels texels (ScenePilot::texel_seconds): for a plan under a
+    // Time illumination-map builds of the pilot's photons over about
+    // kTimedTexels and 4 kTimedTexels texels (ScenePilot::texel_seconds): for a plan under a
     // time limit, whose texel density must fit it.
     bool time_texels = false;
     static constexpr double kTimedTexels = 2.5e5;
@@ -72,11 +72,13 @@ struct ScenePilot {
     // counts, so that a plan made from them is the same on any machine.
     double rays_per_path = 0.0;
     double rays_per_sample = 0.0;
-    // Seconds per texel of an illumination-map build (PilotConfig::
-    // time_texels; 0: not timed). The lattice's own work (density pyramid,
-    // zeroing, tables) grows with the texels whatever the photon count, and
-    // the timed build's splats are counted in it too: an upper bound.
+    // An illumination-map build's cost, texel_build_seconds + texel_seconds
+    // per texel (PilotConfig::time_texels; 0: not timed), from two timed
+    // builds of the pilot's photons. The lattice's own work (density
+    // pyramid, zeroing, tables) grows with the texels whatever the photon
+    // count; the per-build part holds the splats of the pilot's photons.
     double texel_seconds = 0.0;
+    double texel_build_seconds = 0.0;
     double seconds = 0.0;            // the whole pilot
 
     double caustic_flux() const;
