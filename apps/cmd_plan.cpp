@@ -31,7 +31,11 @@ void run_plan(const PlanOptions& o) {
     scene.camera.scale_resolution(o.scale);
     std::optional<tbb::global_control> threads;
     if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
-    const RenderPlan plan = plan_scene(scene, config, o.seed, o.time_limit, PlanFreedom{});
+    // The keys the render would plan: those left "auto" (an explicit value
+    // shows as "set in the configuration").
+    const RenderPlan plan =
+        plan_scene(scene, config, o.seed, o.time_limit, plan_freedom(config, o.time_limit));
+    for (const std::string& w : plan.warnings) log_warning(w);
     char limit[64] = "";
     if (o.time_limit > 0.0) std::snprintf(limit, sizeof limit, ", %.4g s", o.time_limit);
     std::printf("plan for %s (%dx%d%s), pilot: %llu photon paths at %.3g M paths/s, %.3g s\n",

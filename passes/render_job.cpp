@@ -570,11 +570,7 @@ RenderPlan plan_render(const Scene& scene, const PassConfig& config, uint64_t se
 RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
                           const RenderControl& control) {
     const auto start = std::chrono::steady_clock::now();
-    PlanFreedom free = plan_freedom(config);
-    // A hand-set texel density under a time limit: the pilot times a build,
-    // and the density is lowered if its build would not fit the time.
-    free.texel_budget = control.time_limit_seconds > 0.0 && !free.texels_per_unit &&
-                        (free.estimator || config.caustic.needs(CausticCache::IllumMaps));
+    const PlanFreedom free = plan_freedom(config, control.time_limit_seconds);
     std::optional<RenderPlan> plan;
     PassConfig rendered = config;
     RenderControl rest = control;

@@ -78,6 +78,15 @@ double footprint_of(const Scene& scene, const ReceiverPilot& r) {
     return glm::length(d) * 2.0 * scene.camera.tan_half_fov / scene.camera.height;
 }
 
+// True when a point-like light (point, spot, IES) puts light into the
+// caustic: the path tracer cannot find that part.
+bool has_delta_caustic(const Scene& scene, const ScenePilot& pilot) {
+    for (size_t l = 0; l < pilot.lights.size(); ++l) {
+        if (light_is_delta(scene, l) && pilot.lights[l].caustic_flux > 0.0) return true;
+    }
+    return false;
+}
+
 struct Decision {
     bool shoot = false;
     std::string reason;
@@ -90,10 +99,7 @@ Decision decide_shooting(const Scene& scene, const ScenePilot& pilot) {
         return {false, "none of the pilot's " + std::to_string(pilot.paths) +
                            " photon paths reached a diffuse surface through a specular one"};
     }
-    bool delta_caustic = false;
-    for (size_t l = 0; l < pilot.lights.size(); ++l) {
-        delta_caustic = delta_caustic || (light_is_delta(scene, l) && pilot.lights[l].caustic_flux > 0.0);
-    }
+    const bool delta_caustic = has_delta_caustic(scene, pilot);
     const double share = power > 0.0 ? flux / power : 0.0;
     if (!delta_caustic && share < kNegligibleShare) {
         return {false, "the caustic carries " + percent(share) + " of the lights' power (below " +
@@ -133,23 +139,38 @@ double glossy_share(const Scene& scene, const ReceiverPilot& r) {
     return std::clamp(1.0 - double(diffuse_reflectance(m).luminance()) / all, 0.0, 1.0);
 }
 
+// The share of the main receivers' caustic that their glossy lobes reflect,
+// weighted by each receiver's flux, and the receiver with the most of it.
+struct GlossyCaustic {
+    double share = 0.0;
+    const ReceiverPilot* most = nullptr;
+};
+GlossyCaustic glossy_caustic(const Scene& scene, const std::vector<const ReceiverPilot*>& main) {
+    GlossyCaustic out;
+    double flux = 0.0, glossy = 0.0, most = 0.0;
+    for (const ReceiverPilot* r : main) {
+        const double g = glossy_share(scene, *r) * r->flux;
+        flux += r->flux;
+        glossy += g;
+        if (g > most) most = g, out.most = r;
+    }
+    out.share = flux > 0.0 ? glossy / flux : 0.0;
+    return out;
+}
+
+std::string glossy_text(const Scene& scene, const GlossyCaustic& g) {
+    return percent(g.share) + " of the caustic is reflected by glossy lobes (" +
+           shape_label(scene, g.most->shape) + "'s most), which texels do not hold";
+}
+
 // Why the photon map rather than the illumination maps, or "" for the maps.
 std::string photon_map_reason(const Scene& scene, const std::vector<const ReceiverPilot*>& main) {
     // A glossy receiver's caustic: the texels hold the Lambertian part only
     // and leave the rest to the path tracer, which from a point-like light
     // never finds it and from any other finds it with a path-traced
     // caustic's noise. The photon map evaluates the whole BSDF.
-    double flux = 0.0, glossy = 0.0;
-    const ReceiverPilot* most = nullptr;
-    for (const ReceiverPilot* r : main) {
-        const double g = glossy_share(scene, *r);
-        flux += r->flux;
-        glossy += g * r->flux;
-        if (g > 0.0 && (!most || g * r->flux > glossy_share(scene, *most) * most->flux)) most = r;
-    }
-    if (flux > 0.0 && glossy > kGlossyShare * flux) {
-        return percent(glossy / flux) + " of the caustic is reflected by glossy lobes (" +
-               shape_label(scene, most->shape) + "'s most), which texels do not hold";
+    if (const GlossyCaustic g = glossy_caustic(scene, main); g.share > kGlossyShare) {
+        return glossy_text(scene, g);
     }
     if (main.size() > kManyReceivers) {
         return std::to_string(main.size()) + " receivers share 90 % of the caustic: one photon map "
@@ -388,6 +409,15 @@ PlanFreedom plan_freedom(const PassConfig& config) {
     return f;
 }
 
+PlanFreedom plan_freedom(const PassConfig& config, double time_limit_seconds) {
+    PlanFreedom free = plan_freedom(config);
+    // A hand-set texel density under a time limit: the pilot times a build,
+    // and the density is lowered if its build would not fit the time.
+    free.texel_budget = time_limit_seconds > 0.0 && !free.texels_per_unit &&
+                        (free.estimator || config.caustic.needs(CausticCache::IllumMaps));
+    return free;
+}
+
 RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                      const PlanInputs& in) {
     RenderPlan plan;
@@ -426,6 +456,13 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
                                          : why});
     } else {
         plan.rows.push_back({"estimator", estimator_name(plan.estimator), "set in the configuration"});
+        const GlossyCaustic g = glossy_caustic(scene, main);
+        if (plan.estimator == CausticEstimator::IllumMap && g.share > kGlossyShare &&
+            has_delta_caustic(scene, pilot)) {
+            plan.warnings.push_back("caustic.estimator = \"illummap\": " + glossy_text(scene, g) +
+                                    "; the part from point-like lights is missing from the "
+                                    "image (\"photonmap\" evaluates the whole BSDF)");
+        }
     }
     if (plan.estimator == CausticEstimator::PathTraced) return plan;
     const size_t rows = plan.rows.size();

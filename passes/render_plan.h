@@ -33,6 +33,10 @@ struct PlanFreedom {
 
 // The keys of `config` left "auto".
 PlanFreedom plan_freedom(const PassConfig& config);
+// What a render of `config` under a time limit of time_limit_seconds (0:
+// none) plans: the keys left "auto", and a hand-set texel density's budget
+// under a limit.
+PlanFreedom plan_freedom(const PassConfig& config, double time_limit_seconds);
 
 struct PlanRow {
     std::string subject;  // "shooting", "estimator", "light 0", "receiver floor", ...

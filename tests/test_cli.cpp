@@ -156,6 +156,21 @@ TEST(Cli, SkipsTheShootingPassWithoutSpecularShapes) {
         << r.output;
 }
 
+TEST(Cli, PlanShowsTheKeysSetAndPlansTheRest) {
+    TempDir dir;
+    const std::string scene = dir.write("glass/scene.toml", kGlassScene);
+    const RunResult planned = run("plan " + scene);
+    ASSERT_EQ(planned.status, 0) << planned.output;
+    EXPECT_EQ(planned.output.find("set in the configuration"), std::string::npos) << planned.output;
+    const RunResult set = run("plan " + scene + " --set caustic.estimator=photonmap");
+    ASSERT_EQ(set.status, 0) << set.output;
+    const size_t row = set.output.find("\nestimator");
+    ASSERT_NE(row, std::string::npos) << set.output;
+    const std::string line = set.output.substr(row + 1, set.output.find('\n', row + 1) - row - 1);
+    EXPECT_NE(line.find("photonmap"), std::string::npos) << line;
+    EXPECT_NE(line.find("set in the configuration"), std::string::npos) << line;
+}
+
 struct CliError {
     const char* args_after_scene;
     const char* passes_toml;  // written as passes.toml beside the scene when non-empty

@@ -153,6 +153,24 @@ TEST(Planner, AFloorWithANegligibleGlossyLobeKeepsIlluminationMaps) {
     EXPECT_EQ(plan.estimator, CausticEstimator::IllumMap) << plan.table();
 }
 
+TEST(Planner, IllumMapsSetOnAGlossyFloorUnderAPointLightAreWarnedOf) {
+    const Scene scene = scene_from_string(glossy_floor_scene(0.1));
+    PassConfig config;
+    config.caustic.estimator = CausticEstimator::IllumMap;
+    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
+    PlanInputs in;
+    in.free.estimator = false;
+    const RenderPlan plan = make_plan(scene, config, pilot, in);
+    EXPECT_EQ(plan.estimator, CausticEstimator::IllumMap);
+    ASSERT_EQ(plan.warnings.size(), 1u);
+    EXPECT_NE(plan.warnings[0].find("caustic.estimator"), std::string::npos) << plan.warnings[0];
+    EXPECT_NE(plan.warnings[0].find("floor"), std::string::npos) << plan.warnings[0];
+    // The Lambertian floor: nothing to warn of.
+    const Scene lambertian = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    EXPECT_TRUE(make_plan(lambertian, config, run_pilot(lambertian, config.shoot, config.gather, 1), in)
+                    .warnings.empty());
+}
+
 TEST(Planner, ALightWhosePhotonsNeverReachASpecularSurfaceGetsNone) {
     // A second light, a spot aimed away from the glass.
     const std::string toml = std::string(kCamera) + kFloor + kGlassBall + kLightAbove + R"(
