@@ -177,6 +177,7 @@ nlohmann::json rounds_json(const std::vector<RoundRecord>& rounds,
             j["estimated_relmse"] = r.estimated_relmse;
             j["estimated_caustic"] = r.estimated_caustic;
             j["estimated_caustic_bias"] = r.estimated_bias;
+            j["estimated_caustic_camera"] = r.estimated_camera;
             j["estimated_remainder"] = r.estimated_remainder;
             j["estimated_caustic_layer_relmse"] = r.estimated_caustic_layer;
         }
@@ -241,6 +242,7 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
         stats["error_estimate"] = {{"relmse", last.estimated_relmse},
                                    {"caustic", last.estimated_caustic},
                                    {"caustic_bias", last.estimated_bias},
+                                   {"caustic_camera", last.estimated_camera},
                                    {"remainder", last.estimated_remainder},
                                    {"caustic_layer_relmse", last.estimated_caustic_layer}};
     }
@@ -316,9 +318,10 @@ void set_round_reports(const RenderOptions& o, const std::optional<RoundReferenc
         std::string text = line;
         if (rec.estimated) {
             std::snprintf(line, sizeof line,
-                          ", estimated relMSE %.4g (caustic %.3g of which bias %.3g, path traced %.3g)",
+                          ", estimated relMSE %.4g (caustic %.3g of which bias %.3g and camera noise "
+                          "%.3g, path traced %.3g)",
                           rec.estimated_relmse, rec.estimated_caustic, rec.estimated_bias,
-                          rec.estimated_remainder);
+                          rec.estimated_camera, rec.estimated_remainder);
             text += line;
         }
         if (reference) {

@@ -13,8 +13,11 @@ constexpr double kMinRoundPhotons = 16384.0;
 // (continued ones not counted): before, the estimate has neither the
 // caustic noise's full shape, its drift term included, nor its bias
 // (passes/round_error.h). An estimate below the target earlier asks for
-// the smallest round (one pass more than the last round's photons take).
+// a small round: kSmallRound of the time so far (at least one pass and
+// kMinRoundPhotons photons, at most the last round's photons and a pass),
+// so that the rounds still needed move the error little.
 constexpr int kMinRoundsToStop = 5;
+constexpr double kSmallRound = 0.05;
 
 std::string percent(double f) { return std::to_string(static_cast<int>(std::lround(100.0 * f))) + " %"; }
 
@@ -115,7 +118,10 @@ RoundChoice next_balanced_round(const BalanceInputs& in) {
         // needs (a tenth more, so that one round usually reaches it).
         const double e = in.target_caustic_layer ? in.estimate.caustic_layer_relmse : in.estimate.relmse;
         const double needed = 1.1 * in.elapsed * (e / in.target_error - 1.0);
-        round_seconds = std::min(round_seconds, std::max(needed, ts + tp));
+        const double smallest = std::min(
+            ts + tp, std::max(kSmallRound * in.elapsed,
+                              tp + kMinRoundPhotons * ts / std::max(in.last_photons, 1.0)));
+        round_seconds = std::min(round_seconds, std::max(needed, smallest));
     }
     const bool last = timed && left < 2.0 * round_seconds;
     if (last) round_seconds = left;

@@ -25,6 +25,7 @@ struct RoundRecord {
     double estimated_relmse = 0.0;
     double estimated_caustic = 0.0;    // its caustic part (noise and bias)
     double estimated_bias = 0.0;       // the caustic's bias, of estimated_caustic
+    double estimated_camera = 0.0;     // the caustic's camera noise (falls with samples), of it
     double estimated_remainder = 0.0;  // its path-traced part
     double estimated_caustic_layer = 0.0;  // the caustic layer's own relMSE
 };

@@ -324,6 +324,7 @@ private:
         rec.estimated_remainder = e.remainder;
         rec.estimated_caustic_layer = e.caustic_layer_relmse;
         rec.estimated_bias = e.caustic_bias;
+        rec.estimated_camera = e.caustic_camera;
         estimate_ = e;
         if (e.valid && first_estimate_ == 0.0) {
             first_estimate_ = control_.target_caustic_layer ? e.caustic_layer_relmse : e.relmse;

@@ -361,6 +361,19 @@ TEST(BalancedRounds, StopsAtTheTargetError) {
     ASSERT_EQ(more.kind, RoundChoice::NewRound);
     EXPECT_LE(double(more.photons) * in.last_photon_seconds / in.last_photons + more.passes * in.last_pass_seconds,
               in.last_photon_seconds + 2.0 * in.last_pass_seconds);
+    // After a long render, a round of about 5 % of it: the rounds still
+    // needed move the error little.
+    BalanceInputs late = in;
+    late.elapsed = 100.0;
+    late.time_limit = 1000.0;
+    late.last_photon_seconds = 40.0;  // the last round's photons: 40 % of the render
+    late.last_photons = 4e7;
+    const RoundChoice small = next_balanced_round(late);
+    ASSERT_EQ(small.kind, RoundChoice::NewRound);
+    const double seconds = double(small.photons) * late.last_photon_seconds / late.last_photons +
+                           small.passes * late.last_pass_seconds;
+    EXPECT_LE(seconds, 0.05 * late.elapsed + 2.0 * late.last_pass_seconds);
+    EXPECT_GE(small.photons, 16384u);
     in.rounds = 6;  // 4 independent, and a continued one
     in.estimate.rounds = 4;
     EXPECT_NE(next_balanced_round(in).kind, RoundChoice::Stop);
@@ -494,13 +507,20 @@ Shares shares_of(const std::string& text) {
 }
 
 // Timed renders, so the shares move with the machine's load; the caustic's
-// part of the error differs by two orders of magnitude between the scenes,
-// and the shares by about 2 (0.55 against 0.25 aimed, 0.44 against 0.24
-// spent, on 2 loaded cores).
+// part of the error differs by two orders of magnitude between the scenes.
+// At 96 x 72 pixels the last shares aimed at were 0.43 to 0.62 against 0.21
+// to 0.24 (4 seeds, 2 cores); at 48 x 36 the image's estimate is too noisy
+// for one round's share (0.15 to 0.59 for the bright caustic).
+std::string at_96_by_72(std::string scene) {
+    const std::string from = "resolution = [48, 36]";
+    scene.replace(scene.find(from), from.size(), "resolution = [96, 72]");
+    return scene;
+}
+
 TEST(BalancedRounds, ADominantCausticGetsMorePhotonTimeThanAFaintOne) {
     testing::TempDir dir;
-    const std::string bright = dir.write("bright/scene.toml", kScene);
-    const std::string faint = dir.write("faint/scene.toml", faint_caustic_scene());
+    const std::string bright = dir.write("bright/scene.toml", at_96_by_72(kScene));
+    const std::string faint = dir.write("faint/scene.toml", at_96_by_72(faint_caustic_scene()));
     dir.write("bright/passes.toml", kAutoPasses);
     dir.write("faint/passes.toml", kAutoPasses);
     Shares share[2];
