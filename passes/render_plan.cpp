@@ -27,8 +27,8 @@ constexpr uint32_t kPlannedTexels = 32'000'000;  // 384 MB of texels
 constexpr double kLatticeShare = 0.1;  // of a time limit, for the texel lattices' own work
 constexpr double kRoundsBuilt = 8.0;   // rounds under a time limit (they double from 1/64 of it)
 constexpr double kOneBuildShare = 0.25;  // of a time limit, for a hand-set density's one build
-constexpr double kTexelsPerFootprint = 0.25;  // texel spacing, in pixel footprints
-constexpr double kTexelsPerRadius = 1.0 / 6.0;  // texel spacing, in splat radii (the coarser counts)
+constexpr double kTexelsPerFootprint = 0.4;  // texel spacing, in pixel footprints
+constexpr double kTexelsPerRadius = 0.8 / 3.0;  // texel spacing, in splat radii (the coarser counts)
 constexpr double kTexelShortfall = 4.0;   // texels needed / affordable beyond which: the photon map
 constexpr double kMaxRadiusPerRadius = 1.0;  // the planned photon map's search radius, in radii wanted
 constexpr uint64_t kMaxPlannedPhotons = uint64_t{1} << 27;
@@ -281,12 +281,12 @@ double affordable_texels(const PlanInputs& in, const ScenePilot& pilot, bool rou
 float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                   const std::vector<const ReceiverPilot*>& main, uint64_t photons,
                   const PlanInputs& in, RenderPlan& plan, double& shortfall) {
-    // Texels of about a quarter of a pixel footprint, or a sixth of the
-    // splat radius when that is coarser. The lookup interpolates bilinearly,
-    // a tent two texels wide: at half a footprint it blurred ring-caustic's
-    // caustic lines enough to cost 1.4 times the whole image's relative MSE
-    // at 15 s (docs/planner.md, rule 5). Finer would cost texels and show
-    // nothing more.
+    // Texels of 0.4 pixel footprints, or 0.27 splat radii when that is
+    // coarser. The lookup interpolates bilinearly, a tent two texels wide:
+    // at half a footprint it blurred ring-caustic's caustic lines, at a
+    // quarter the larger maps slowed cornell-glass's lookups (at every
+    // diffuse vertex, on six walls) by 7 % a sample (docs/planner.md,
+    // rule 5).
     double spacing = 0.0, area = 0.0;
     const double k = config.illummap.adaptive_k;
     for (const ReceiverPilot* r : main) {
@@ -297,7 +297,7 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
         area += texel_area(scene, *r);
     }
     double tpu = spacing > 0.0 ? 1.0 / spacing : config.illummap.texels_per_unit;
-    std::string reason = "a quarter of a pixel footprint or a sixth of the splat radius, the coarser";
+    std::string reason = "0.4 pixel footprints or 0.27 splat radii, the coarser";
     const double texels = area * tpu * tpu;
     // illummap.max_texels guards a hand-set density; a planned one may use
     // up to kPlannedTexels (per surface side, and over the main receivers),
