@@ -65,6 +65,17 @@ RenderPlan plan_for(const std::string& toml, double time_limit = 0.0) {
     return make_plan(scene, config, pilot, in);
 }
 
+// The plan of a configuration whose estimator is set (not "auto").
+RenderPlan plan_with_estimator(const std::string& toml, CausticEstimator estimator) {
+    const Scene scene = scene_from_string(toml);
+    PassConfig config;
+    config.caustic.estimator = estimator;
+    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
+    PlanInputs in;
+    in.free.estimator = false;
+    return make_plan(scene, config, pilot, in);
+}
+
 const PlanRow* row(const RenderPlan& plan, const std::string& subject) {
     for (const PlanRow& r : plan.rows) {
         if (r.subject == subject) return &r;
@@ -154,20 +165,14 @@ TEST(Planner, AFloorWithANegligibleGlossyLobeKeepsIlluminationMaps) {
 }
 
 TEST(Planner, IllumMapsSetOnAGlossyFloorUnderAPointLightAreWarnedOf) {
-    const Scene scene = scene_from_string(glossy_floor_scene(0.1));
-    PassConfig config;
-    config.caustic.estimator = CausticEstimator::IllumMap;
-    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
-    PlanInputs in;
-    in.free.estimator = false;
-    const RenderPlan plan = make_plan(scene, config, pilot, in);
+    const RenderPlan plan = plan_with_estimator(glossy_floor_scene(0.1), CausticEstimator::IllumMap);
     EXPECT_EQ(plan.estimator, CausticEstimator::IllumMap);
     ASSERT_EQ(plan.warnings.size(), 1u);
     EXPECT_NE(plan.warnings[0].find("caustic.estimator"), std::string::npos) << plan.warnings[0];
     EXPECT_NE(plan.warnings[0].find("floor"), std::string::npos) << plan.warnings[0];
     // The Lambertian floor: nothing to warn of.
-    const Scene lambertian = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
-    EXPECT_TRUE(make_plan(lambertian, config, run_pilot(lambertian, config.shoot, config.gather, 1), in)
+    EXPECT_TRUE(plan_with_estimator(std::string(kCamera) + kFloor + kGlassBall + kLightAbove,
+                                    CausticEstimator::IllumMap)
                     .warnings.empty());
 }
 
@@ -190,14 +195,11 @@ TEST(Planner, ALightWhosePhotonsNeverReachASpecularSurfaceGetsNone) {
 }
 
 TEST(Planner, AnExplicitEstimatorIsKept) {
-    const Scene scene = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    const RenderPlan plan = plan_with_estimator(
+        std::string(kCamera) + kFloor + kGlassBall + kLightAbove, CausticEstimator::PhotonMap);
+    EXPECT_EQ(plan.estimator, CausticEstimator::PhotonMap);
     PassConfig config;
     config.caustic.estimator = CausticEstimator::PhotonMap;
-    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
-    PlanInputs in;
-    in.free.estimator = false;
-    const RenderPlan plan = make_plan(scene, config, pilot, in);
-    EXPECT_EQ(plan.estimator, CausticEstimator::PhotonMap);
     EXPECT_EQ(plan.apply(config).caustic.estimator, CausticEstimator::PhotonMap);
 }
 
