@@ -284,9 +284,9 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
     // Texels of 0.4 pixel footprints, or 0.27 splat radii when that is
     // coarser. The lookup interpolates bilinearly, a tent two texels wide:
     // at half a footprint it blurred ring-caustic's caustic lines, at a
-    // quarter the larger maps slowed cornell-glass's lookups (at every
-    // diffuse vertex, on six walls) by 7 % a sample (docs/planner.md,
-    // rule 5).
+    // quarter the larger maps, looked up at every diffuse vertex on six
+    // walls, cost cornell-glass about 12 % of its samples in 15 s
+    // (docs/planner.md, rule 5).
     double spacing = 0.0, area = 0.0;
     const double k = config.illummap.adaptive_k;
     for (const ReceiverPilot* r : main) {
