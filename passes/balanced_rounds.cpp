@@ -16,7 +16,7 @@ constexpr double kMinRoundPhotons = 16384.0;
 // a small round: kSmallRound of the time so far (at least one pass and
 // kMinRoundPhotons photons, at most the last round's photons and a pass),
 // so that the rounds still needed move the error little.
-constexpr int kMinRoundsToStop = 5;
+constexpr int kMinRoundsToStop = RoundErrorTracker::kShapeRounds;
 constexpr double kSmallRound = 0.05;
 
 std::string percent(double f) { return std::to_string(static_cast<int>(std::lround(100.0 * f))) + " %"; }

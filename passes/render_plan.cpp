@@ -28,7 +28,8 @@ constexpr double kLatticeShare = 0.1;  // of a time limit, for the texel lattice
 constexpr double kRoundsBuilt = 8.0;   // rounds under a time limit (they double from 1/64 of it)
 constexpr double kOneBuildShare = 0.25;  // of a time limit, for a hand-set density's one build
 constexpr double kTexelsPerFootprint = 0.4;  // texel spacing, in pixel footprints
-constexpr double kTexelsPerRadius = 0.8 / 3.0;  // texel spacing, in splat radii (the coarser counts)
+// texel spacing in splat radii (the coarser counts): the same spacing at the radius wanted
+constexpr double kTexelsPerRadius = kTexelsPerFootprint / kFootprintsPerRadius;
 constexpr double kTexelShortfall = 4.0;   // texels needed / affordable beyond which: the photon map
 constexpr double kMaxRadiusPerRadius = 1.0;  // the planned photon map's search radius, in radii wanted
 constexpr uint64_t kMaxPlannedPhotons = uint64_t{1} << 27;

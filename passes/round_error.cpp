@@ -212,7 +212,7 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     // fitted to 3 sums took crystal-cabinet's photon noise for camera
     // noise, and the next round's photon share fell to its floor.)
     std::vector<std::vector<double>> terms = {u};
-    if (R >= 5) {
+    if (R >= static_cast<size_t>(kShapeRounds)) {
         terms.push_back(v);
         terms.push_back(g);
     }
@@ -271,7 +271,7 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
         // with samples here and x spread enough: D / (Sw Swxx) is
         // x's weighted variance over its mean square.
         const double D = sw * swxx - swx * swx;
-        bool fit = R >= 5 && n >= 4 && D > 1e-3 * sw * swxx;
+        bool fit = R >= static_cast<size_t>(kShapeRounds) && n >= 4 && D > 1e-3 * sw * swxx;
         double pairs_fit = pairs;
         if (fit) {
             pairs_fit = pairs - dx2 * sw / D;

@@ -94,6 +94,10 @@ class RoundErrorTracker {
 public:
     // The independent rounds whose caustic images are kept for the fits.
     static constexpr int kStoredRounds = 8;
+    // The rounds from which the noise's whole shape (camera and drift
+    // terms) and the bias are fitted; photons alone before.
+    static constexpr int kShapeRounds = 5;
+    static_assert(kShapeRounds <= kStoredRounds);
 
     RoundErrorTracker(int width, int height);
 
