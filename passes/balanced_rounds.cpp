@@ -18,6 +18,13 @@ constexpr double kMinRoundPhotons = 16384.0;
 // so that the rounds still needed move the error little.
 constexpr int kMinRoundsToStop = RoundErrorTracker::kShapeRounds;
 constexpr double kSmallRound = 0.05;
+// A round towards a target error aims at kTargetAim times the target, not
+// at the target: the small rounds after it end the render just below it,
+// where a round aimed at the target itself ended it well below whenever
+// the error fell faster than 1 / time (a share moved, an estimate high in
+// the first rounds): cornell-glass, crystal-spot and the tumbler at 0.52
+// to 0.67 of their targets.
+constexpr double kTargetAim = 1.25;
 
 std::string percent(double f) { return std::to_string(static_cast<int>(std::lround(100.0 * f))) + " %"; }
 
@@ -114,10 +121,10 @@ RoundChoice next_balanced_round(const BalanceInputs& in) {
     // would not fit, all the time left.
     double round_seconds = std::max(in.elapsed, ts + tp);
     if (in.target_error > 0.0 && in.estimate.valid) {
-        // The error falls about as 1 / time: no longer than the target
-        // needs (a tenth more, so that one round usually reaches it).
+        // The error falls about as 1 / time: no longer than kTargetAim
+        // times the target needs.
         const double e = in.target_caustic_layer ? in.estimate.caustic_layer_relmse : in.estimate.relmse;
-        const double needed = 1.1 * in.elapsed * (e / in.target_error - 1.0);
+        const double needed = in.elapsed * (e / (kTargetAim * in.target_error) - 1.0);
         const double smallest = std::min(
             ts + tp, std::max(kSmallRound * in.elapsed,
                               tp + kMinRoundPhotons * ts / std::max(in.last_photons, 1.0)));

@@ -1,6 +1,7 @@
 #include "passes/film.h"
 
 #include <algorithm>
+#include <limits>
 #include <numeric>
 
 #include "core/error.h"
@@ -68,11 +69,21 @@ void Film::add_sample(int x, int y, const PathContributions& c) {
         const Color L = c.total();
         add_rgb(squares_, i, L * L);
     }
+    if (!rest_max_.empty()) {
+        const Color P = c.L[static_cast<int>(PathClass::Emission)] + c.L[static_cast<int>(PathClass::Direct)] +
+                        c.L[static_cast<int>(PathClass::Indirect)];
+        for (int k = 0; k < 3; ++k) rest_max_[3 * i + k] = std::max(rest_max_[3 * i + k], P[k]);
+    }
     if (!density_.empty()) density_[i] += c.diag.photon_density;
     if (c.diag.radius > 0.0f) {
         radius_sum_[i] += c.diag.radius;
         ++radius_count_[i];
     }
+}
+
+void Film::track_remainder_max() {
+    CHECK(total_samples() == 0);
+    rest_max_.assign(3 * samples_.size(), -std::numeric_limits<float>::infinity());
 }
 
 float Film::mean_radius(int x, int y) const {
@@ -92,6 +103,12 @@ void Film::merge(const Film& other) {
     add_all(albedo_, other.albedo_);
     add_all(texels_, other.texels_);
     add_all(squares_, other.squares_);
+    // Tracked by both, or by neither from now on.
+    if (other.rest_max_.size() == rest_max_.size()) {
+        for (size_t k = 0; k < rest_max_.size(); ++k) rest_max_[k] = std::max(rest_max_[k], other.rest_max_[k]);
+    } else {
+        rest_max_.clear();
+    }
     add_all(density_, other.density_);
     add_all(radius_sum_, other.radius_sum_);
 }

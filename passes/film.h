@@ -93,6 +93,12 @@ public:
     // layer `c` (passes/round_error.h reads a round's share from them).
     const std::vector<uint32_t>& sample_counts() const { return samples_; }
     const std::vector<double>& sums(PathClass c) const { return sums_[static_cast<int>(c)]; }
+    // Per pixel and channel, the largest sample of the path-traced
+    // remainder (emission + direct + indirect), once asked for: the error
+    // estimate of balanced rounds reads it (passes/round_error.h). Empty
+    // before. Call before the first sample.
+    void track_remainder_max();
+    const std::vector<float>& remainder_max() const { return rest_max_; }
     // Mean of layer `c` at (x, y).
     Color mean(PathClass c, int x, int y) const;
     // Mean density-estimation radius over the samples of (x, y) that looked
@@ -119,6 +125,7 @@ private:
     std::array<std::vector<double>, kPathClassCount> sums_;  // RGB per pixel
     std::vector<uint32_t> samples_;
     std::vector<double> albedo_, texels_, squares_;  // RGB per pixel, when asked for
+    std::vector<float> rest_max_;                    // RGB per pixel, when asked for
     std::vector<double> density_;                    // per pixel, when asked for
     std::vector<double> radius_sum_;                 // per pixel
     std::vector<uint32_t> radius_count_;             // per pixel

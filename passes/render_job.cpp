@@ -147,7 +147,10 @@ public:
                   const RenderControl& control, const RenderPlan* plan)
         : r_(r), scene_(scene), config_(config), seed_(seed), control_(control), plan_(plan),
           start_(std::chrono::steady_clock::now()) {
-        if (balanced()) tracker_.emplace(r.film.width(), r.film.height());
+        if (balanced()) {
+            tracker_.emplace(r.film.width(), r.film.height());
+            if (r.film.total_samples() == 0) r.film.track_remainder_max();
+        }
     }
 
     RoundWork work() {

@@ -163,13 +163,15 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     const std::vector<double>& caustic = film.sums(PathClass::Caustic);
     const size_t R = stored_.size();
     // Per pixel and channel, 1 / (F^2 + 0.01) of the image F (0 where no
-    // sample fell), which every sum below weighs by.
-    std::vector<double> rel(3 * pixels_, 0.0);
+    // sample fell), which the noise shape's sums weigh by (the per-pixel
+    // sums further down take the variance out of F^2).
+    std::vector<double> rel(3 * pixels_, 0.0), image(3 * pixels_, 0.0);
     for (size_t i = 0; i < pixels_; ++i) {
         const double S = samples[i];
         if (!(S > 0.0)) continue;
         for (size_t k = 3 * i; k < 3 * i + 3; ++k) {
             const double F = (caustic[k] + rest_sum(film, k)) / S;
+            image[k] = F;
             rel[k] = 1.0 / (F * F + 0.01);
         }
     }
@@ -241,6 +243,57 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     const int tiles_x = (width + kTile - 1) / kTile, tiles_y = (height + kTile - 1) / kTile;
     std::vector<double> tile_bias(static_cast<size_t>(tiles_x) * tiles_y, 0.0);
     std::vector<double> tile_pixels(tile_bias.size(), 0.0);
+    // The variance of the image's remainder at k: from the rounds'
+    // differences, or, where one sample stands out, its share of the mean
+    // squared, (x_max - t) / S with t the mean of the others, if that is
+    // more. The differences are unbiased, but a lone bright sample (a
+    // small light seen through glass) moves them by the size of the round
+    // it fell in: on the tumbler, one hit among 71 samples in a round of
+    // 35 gave a ninth of its squared error. Where no sample stands out
+    // the share is a few standard deviations over S, below the noise.
+    const std::vector<float>& rest_max = film.remainder_max();
+    auto remainder_variance = [&](size_t k) {
+        const size_t i = k / 3;
+        const double S = samples[i];
+        const double rounds = p_pairs_[i] > 0.0 ? p_dd_[k] / p_pairs_[i] / S : 0.0;
+        if (rest_max.empty() || !(S >= 2.0)) return rounds;
+        const double others = (rest_sum(film, k) - rest_max[k]) / (S - 1.0);
+        const double share = (rest_max[k] - others) / S;
+        return std::max(rounds, share * share);
+    };
+    // The square of the image at k without the remainder's largest sample
+    // there ((sum - max) / (S - 1)): a lone rare bright path's pixel as it
+    // would be without it (F^2 less F's variance is no better: one hit of
+    // L among S samples over b keeps 2 L b / S of it, 100 times b^2 on the
+    // tumbler's firefly).
+    auto trimmed2 = [&](size_t k) {
+        const size_t i = k / 3;
+        const double S = samples[i];
+        if (rest_max.empty() || !(S >= 2.0)) return image[k] * image[k];
+        const double t = (caustic[k] + rest_sum(film, k) - rest_max[k]) / (S - 1.0);
+        return t * t;
+    };
+    // The square of the mean of the image's 8 neighbours of k (those with
+    // samples): where a pixel's own samples cannot tell the value it tends
+    // to (one hit looks the same on a highlight many pixels wide as on a
+    // lone firefly's dark background), its neighbours can.
+    auto neighbours2 = [&](size_t k) {
+        const size_t i = k / 3, ch = k % 3;
+        const int x = static_cast<int>(i % static_cast<size_t>(width)), y = static_cast<int>(i / static_cast<size_t>(width));
+        double sum = 0.0, n = 0.0;
+        for (int dy = -1; dy <= 1; ++dy) {
+            for (int dx = -1; dx <= 1; ++dx) {
+                const int nx = x + dx, ny = y + dy;
+                if ((dx == 0 && dy == 0) || nx < 0 || ny < 0 || nx >= width || ny >= height) continue;
+                const size_t j = static_cast<size_t>(ny) * width + nx;
+                if (samples[j] == 0) continue;
+                sum += image[3 * j + ch];
+                n += 1.0;
+            }
+        }
+        const double mean = n > 0.0 ? sum / n : 0.0;
+        return mean * mean;
+    };
     std::vector<double> ur(R), xr(R);
     for (size_t i = 0; i < pixels_; ++i) {
         const double S = samples[i];
@@ -297,17 +350,36 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
             const double s[2] = {dd / pairs,
                                  fit ? std::max(dd - 2.0 * beta * ddx + beta * beta * dx2, 0.0) / pairs_fit
                                      : dd / pairs};
+            // Relative to the square of the value the image tends to, not
+            // of its own: F^2 over-counts it by the variance (E F^2 = mu^2
+            // + Var F), and a pixel a rare bright path fell in (a small
+            // light seen through glass, one hit in its samples) has Var F
+            // about F^2: weighed by 1 / (F^2 + 0.01) its error vanished
+            // from the estimate while it dominated the image's.
+            const double var_caustic = s[0] * (var_photon + var_camera);
+            const double var_rest = remainder_variance(k);
             const double C = caustic[k] / S;
-            const double layer_rel = 1.0 / (C * C + 0.01);
+            // The value the pixel tends to: itself without its largest
+            // sample, or its neighbours, whichever is more, but never more
+            // than two standard deviations above its own value (a dark
+            // pixel beside a bright one is not as bright as its
+            // neighbours; a noisy one may be). (The smaller of F and the
+            // neighbours, the plain cap, was below the mean where the
+            // image is noisy: 1.6 times the error on cornell-glass.)
+            const double F = image[k];
+            const double cap = F + 2.0 * std::sqrt(var_caustic + var_rest);
+            const double value2 = std::min(cap * cap, std::max(trimmed2(k), neighbours2(k)));
+            const double pixel_rel = 1.0 / (value2 + 0.01);
+            const double layer_rel = 1.0 / (std::max(C * C - var_caustic, 0.0) + 0.01);
             for (int j = 0; j < 2; ++j) {
-                noise[j].photon += s[j] * var_photon * rel[k];
-                noise[j].camera += s[j] * var_camera * rel[k];
+                noise[j].photon += s[j] * var_photon * pixel_rel;
+                noise[j].camera += s[j] * var_camera * pixel_rel;
                 noise[j].layer += s[j] * (var_photon + var_camera) * layer_rel;
             }
-            if (p_pairs_[i] > 0.0) remainder += p_dd_[k] / p_pairs_[i] / S * rel[k];
+            remainder += var_rest * pixel_rel;
             if (fit) {
                 const double b2 = (beta * beta - s[1] * sw / D) * x_image * x_image;
-                pixel_bias += b2 * rel[k];
+                pixel_bias += b2 * pixel_rel;
                 layer_bias += b2 * layer_rel;
             }
             count += 1.0;

@@ -27,10 +27,21 @@
 // the variance s (A sum m_i^2 / (N_i x_i) + B sum m_i) / (sum m_i)^2: a
 // photons' part and a camera part, which falls with the samples. The
 // remainder's is c / sum m_i with c from its successive differences,
-// E (P_{i+1} - P_i)^2 = c (1/m_i + 1/m_{i+1}). Relative to the image F
-// (F^2 + 0.01, as relative_squared_error) and averaged over pixels and
-// channels they give the relative MSE of the image's noise, split into its
-// caustic and remainder parts.
+// E (P_{i+1} - P_i)^2 = c (1/m_i + 1/m_{i+1}), or, where one sample
+// stands out, the square of its share of the pixel's mean if that is more
+// (the film keeps each pixel's largest remainder sample). Relative to the
+// square of the value mu the image F tends to, plus 0.01 as in
+// relative_squared_error, and averaged over pixels and channels they give
+// the relative MSE of the image's noise, split into its caustic and
+// remainder parts. mu is the pixel without its largest sample or the mean
+// of its 8 neighbours, whichever is more, but at most F plus two standard
+// deviations. Relative to F itself, a pixel where one rare bright path
+// fell (a small light seen through glass: one hit of 700 among 71
+// samples over 0.14) counted about 1 where its error against the
+// converged image was F^2 / 0.03, and the tumbler's estimate was a fifth
+// of its error. One hit among few samples on a highlight looks the same
+// as a firefly until its neighbours have theirs: the first rounds'
+// estimate is high there.
 //
 // The density estimate's bias. Round i's radius is r_i = s_i r_1 (s_i from
 // the progressive radius reduction), and where the caustic is smooth a

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
@@ -31,6 +32,17 @@ struct SyntheticRounds {
     std::mt19937_64 rng{7};
     double sum_m2_over_n = 0.0, sum_m = 0.0;  // for the analytic variance
     double last_n = 0.0, last_m = 0.0;
+
+    // A lone bright sample of value `firefly` (every channel, in the
+    // remainder) in the first pass of round `firefly_round` (0 first) at
+    // each of these pixels: a rare path, a small light seen through glass,
+    // whose mean is negligible.
+    double firefly = 0.0;
+    int firefly_round = -1;
+    std::vector<size_t> firefly_pixels;
+    int rounds_done = 0;
+
+    SyntheticRounds() { film.track_remainder_max(); }
 
     double camera = 0.0;  // the caustic's camera noise: variance per sample
     double beta = 0.0;  // the caustic's bias per unit of x = (r_i / r_1)^2
@@ -58,6 +70,10 @@ struct SyntheticRounds {
                                                          std::sqrt(camera) * g(rng));
                         rest[ch] = static_cast<float>(kMuRest + std::sqrt(c) * g(rng));
                     }
+                    if (rounds_done == firefly_round && s == 0 &&
+                        std::find(firefly_pixels.begin(), firefly_pixels.end(), k / 3) != firefly_pixels.end()) {
+                        rest += Color(static_cast<float>(firefly));
+                    }
                     pc.add(PathClass::Caustic, caustic);
                     pc.add(PathClass::Direct, rest);
                     film.add_sample(x, y, pc);
@@ -76,6 +92,7 @@ struct SyntheticRounds {
         }
         sum_m += passes;
         last_offset = offset;
+        ++rounds_done;
     }
 
     // The analytic parts of the relative MSE, and the squared error the
@@ -104,6 +121,30 @@ struct SyntheticRounds {
 
     std::vector<double> last_offset;
 };
+
+// Fireflies: one bright sample (200, against a pixel value of 1) in 4
+// pixels of 4096, in the third of 8 rounds of 3 passes. Their squared error
+// (200 / 24)^2 / 1.01 per channel is 94 % of the image's. The estimate
+// weighs each pixel's variance by 1 / (mu^2 + 0.01), mu from the pixel
+// without its largest sample or from its neighbours: it finds them. (By
+// 1 / (F^2 + 0.01), F = 9.3 with the firefly, it counted them as 1 / 87 of
+// their error and the whole estimate was 3 % of the measured error.) The
+// firefly part is nearly exact (the pixel's variance from its 24 samples'
+// squares is (200 / 24)^2 (1 - 1/24) plus the background's); the rest is
+// the background's noise, estimated within a few per cent (above): 10 %.
+TEST(RoundError, ALoneBrightSampleCountsAgainstThePixelWithoutIt) {
+    SyntheticRounds s;
+    s.firefly = 200.0;
+    s.firefly_round = 2;
+    s.firefly_pixels = {130, 1500, 2222, 4000};
+    for (int i = 0; i < 8; ++i) s.round(2e5, 3);
+    const ErrorEstimate e = s.tracker.estimate(s.film);
+    ASSERT_TRUE(e.valid);
+    const double measured = s.measured();
+    const double fireflies = 4.0 * 3.0 * (200.0 / 24.0) * (200.0 / 24.0) / 1.01 / (3.0 * 64 * 64);
+    ASSERT_GT(fireflies, 0.9 * measured);
+    EXPECT_NEAR(e.relmse, measured, 0.10 * measured);
+}
 
 TEST(RoundError, NoEstimateBeforeTwoRounds) {
     SyntheticRounds s;
@@ -384,6 +425,21 @@ TEST(BalancedRounds, StopsAtTheTargetError) {
     in.target_caustic_layer = true;
     in.estimate.caustic_layer_relmse = 0.0009;
     EXPECT_EQ(next_balanced_round(in).kind, RoundChoice::Stop);
+}
+
+// Towards a target twice the estimate, a round as long as the error's
+// 1 / time fall needs to reach 1.25 times the target (the small rounds
+// after it end the render just below it): 0.6 of the time so far, whole
+// passes and photons at the last rounds' rates, within a pass.
+TEST(BalancedRounds, ARoundTowardsTheTargetAimsAQuarterAboveIt) {
+    BalanceInputs in = measured_after_three_rounds(0.002, 0.002);
+    in.target_error = 0.002;
+    in.elapsed = 20.0;
+    const RoundChoice c = next_balanced_round(in);
+    ASSERT_EQ(c.kind, RoundChoice::NewRound);
+    const double seconds =
+        double(c.photons) * in.last_photon_seconds / in.last_photons + c.passes * in.last_pass_seconds;
+    EXPECT_NEAR(seconds, 20.0 * (2.0 / 1.25 - 1.0), in.last_pass_seconds);
 }
 
 // Every round fits the time left; near the limit the last caches take the
