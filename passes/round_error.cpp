@@ -392,9 +392,9 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     if (count > 0.0) {
         e.valid = true;
         // The bias's mean per pixel and its standard error over the tiles;
-        // counted when it is at least two standard errors above 0, less
-        // those two (per-pixel fits are noisy and heavy-tailed, and an
-        // insignificant sum is no evidence of a bias).
+        // counted when it is at least kBiasSignificance standard errors
+        // above 0, less those (per-pixel fits are noisy and heavy-tailed,
+        // and an insignificant sum is no evidence of a bias).
         double pixels = 0.0;
         for (const double p : tile_pixels) pixels += p;
         const double mean = bias / pixels;
@@ -404,8 +404,8 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
             var += dev * dev;
         }
         const double se = std::sqrt(var) / pixels;
-        const bool biased = mean - 2.0 * se > 0.0;
-        const double kept = biased ? (mean - 2.0 * se) / mean : 0.0;  // the share of the sums kept
+        const bool biased = mean - kBiasSignificance * se > 0.0;
+        const double kept = biased ? (mean - kBiasSignificance * se) / mean : 0.0;  // the share of the sums kept
         e.caustic_bias = biased ? kept * bias / count : 0.0;
         e.caustic_layer_bias = biased ? kept * std::max(layer_bias, 0.0) / count : 0.0;
         // With a bias the noise is the drift-free one, but never the two

@@ -58,11 +58,14 @@
 // beta sum(m_i x_i) / sum m_i. With the fit, s comes from the successive
 // differences less the fitted drift, sum (d_j - beta dx_j)^2, whose
 // expectation is s (sum (u_j + u_{j+1}) - sum dx_j^2 Sw / D). The bias is
-// counted only when its mean over the pixels is more than two standard
+// counted only when its mean over the pixels is more than three standard
 // errors above 0 (the error over 8 x 8 pixel tiles, wider than a kernel,
 // so that neighbouring pixels' correlated fits are not counted as
-// independent), and then less those two: per-pixel fits are noisy and
-// heavy-tailed, and an insignificant sum is no evidence of a bias. The
+// independent), and then less those three: per-pixel fits are noisy and
+// heavy-tailed, and an insignificant sum is no evidence of a bias. (Two
+// were passed by chance in one of the rounds 5 to 9 of ring-caustic's
+// target-error render, whose next round, sized by the false bias, ended
+// at 0.56 times the target; the test runs every round.) The
 // noise is then the drift-free one, the two never below the plain noise.
 // It needs the noise's whole shape (5 rounds): fitted with photons alone,
 // a bias from 3 rounds came out 5 times the whole error on cornell-glass
@@ -109,6 +112,8 @@ public:
     // terms) and the bias are fitted; photons alone before.
     static constexpr int kShapeRounds = 5;
     static_assert(kShapeRounds <= kStoredRounds);
+    // The standard errors above 0 a bias must be to count (less those).
+    static constexpr double kBiasSignificance = 3.0;
 
     RoundErrorTracker(int width, int height);
 

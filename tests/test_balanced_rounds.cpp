@@ -236,8 +236,8 @@ struct ShrinkingRounds {
 // noise part the photon noise (the drift taken out of the successive
 // differences), and their sum with the remainder the squared error the
 // image has. Tolerances: the bias within 3 standard deviations
-// (ShrinkingRounds::bias_sd, 0.7 % of it here) of its size less the two
-// standard errors the estimate takes off (about 2 sd: the synthetic
+// (ShrinkingRounds::bias_sd, 0.7 % of it here) of its size less the three
+// standard errors the estimate takes off (about 3 sd: the synthetic
 // pixels are independent), 8 % for the noise part (7
 // degrees of freedom less the fit's one per value, over 12288 values), and
 // for the total the measured error's own spread (1.3 %, see above) and the
@@ -250,10 +250,12 @@ TEST(RoundError, TheBiasEstimateMatchesADriftOfKnownSize) {
     const ErrorEstimate e = s.tracker.estimate(s.film);
     ASSERT_TRUE(e.valid);
     ASSERT_GT(s.bias_part(), s.caustic_part());  // the bias is the larger part here
-    EXPECT_NEAR(e.caustic_bias, s.bias_part() - 2.0 * r.bias_sd(s), 3.0 * r.bias_sd(s));
+    EXPECT_NEAR(e.caustic_bias, s.bias_part() - RoundErrorTracker::kBiasSignificance * r.bias_sd(s),
+                3.0 * r.bias_sd(s));
     EXPECT_NEAR(e.caustic - e.caustic_bias, s.caustic_part(), 0.08 * s.caustic_part());
+    // The total less the standard errors the bias gives up.
     const double measured = s.measured();
-    EXPECT_NEAR(e.relmse, measured, 0.06 * measured);
+    EXPECT_NEAR(e.relmse, measured - RoundErrorTracker::kBiasSignificance * r.bias_sd(s), 0.06 * measured);
 }
 
 // Without a drift the bias part is 0 within its spread, and the noise part
@@ -292,8 +294,8 @@ TEST(RoundError, CameraNoiseInTheCausticIsNotTakenForPhotonNoise) {
 // A bias in rounds whose first ones have few samples per photon, as
 // balanced renders' do (1 pass, then passes by the share), so that the
 // noise's shape is fitted with samples and photons out of proportion: the
-// bias is still found, at its size less the two standard errors the
-// estimate takes off (about 2 sd here, the pixels being independent),
+// bias is still found, at its size less the three standard errors the
+// estimate takes off (about 3 sd here, the pixels being independent),
 // within 3 sd.
 TEST(RoundError, TheBiasIsFoundInRoundsOfFewFirstSamples) {
     SyntheticRounds s;
@@ -304,9 +306,9 @@ TEST(RoundError, TheBiasIsFoundInRoundsOfFewFirstSamples) {
     const ErrorEstimate e = s.tracker.estimate(s.film);
     ASSERT_TRUE(e.valid);
     const double sd = r.bias_sd(s);
-    EXPECT_NEAR(e.caustic_bias, s.bias_part() - 2.0 * sd, 3.0 * sd);
+    EXPECT_NEAR(e.caustic_bias, s.bias_part() - RoundErrorTracker::kBiasSignificance * sd, 3.0 * sd);
     const double measured = s.measured();
-    EXPECT_NEAR(e.relmse, measured, 0.06 * measured);
+    EXPECT_NEAR(e.relmse, measured - RoundErrorTracker::kBiasSignificance * sd, 0.06 * measured);
 }
 
 // f minimises E_c T_c / (f T) + E_p T_p / ((1 - f) T) over f.
