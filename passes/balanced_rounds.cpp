@@ -25,6 +25,12 @@ constexpr double kSmallRound = 0.05;
 // the first rounds): cornell-glass, crystal-spot and the tumbler at 0.52
 // to 0.67 of their targets.
 constexpr double kTargetAim = 1.25;
+// And before the estimate may stop the render (kMinRoundsToStop rounds), at
+// most kEarlyTargetRound of the time so far: the first rounds' estimate is
+// high where a highlight's hits are still lone (passes/round_error.h); on
+// the tumbler, 2.1 times the error at round 3 (107 spp), and the doubling
+// round it asked for ended at 0.59 times the target.
+constexpr double kEarlyTargetRound = 0.5;
 
 std::string percent(double f) { return std::to_string(static_cast<int>(std::lround(100.0 * f))) + " %"; }
 
@@ -129,6 +135,9 @@ RoundChoice next_balanced_round(const BalanceInputs& in) {
             ts + tp, std::max(kSmallRound * in.elapsed,
                               tp + kMinRoundPhotons * ts / std::max(in.last_photons, 1.0)));
         round_seconds = std::min(round_seconds, std::max(needed, smallest));
+        if (in.estimate.rounds < kMinRoundsToStop) {
+            round_seconds = std::min(round_seconds, std::max(kEarlyTargetRound * in.elapsed, smallest));
+        }
     }
     const bool last = timed && left < 2.0 * round_seconds;
     if (last) round_seconds = left;

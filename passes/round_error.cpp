@@ -246,11 +246,13 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     // The variance of the image's remainder at k: from the rounds'
     // differences, or, where one sample stands out, its share of the mean
     // squared, (x_max - t) / S with t the mean of the others, if that is
-    // more. The differences are unbiased, but a lone bright sample (a
-    // small light seen through glass) moves them by the size of the round
-    // it fell in: on the tumbler, one hit among 71 samples in a round of
-    // 35 gave a ninth of its squared error. Where no sample stands out
-    // the share is a few standard deviations over S, below the noise.
+    // more, and that share alone where it is more than half the pixel.
+    // The differences are unbiased, but a lone bright sample (a small
+    // light seen through glass) moves them by the size of the round it
+    // fell in: on the tumbler, one hit among 71 samples in a round of 35
+    // gave a ninth of its squared error, one among 282 in a round of 10
+    // 23 times it. Where no sample stands out the share is a few standard
+    // deviations over S, below the noise.
     const std::vector<float>& rest_max = film.remainder_max();
     auto remainder_variance = [&](size_t k) {
         const size_t i = k / 3;
@@ -259,6 +261,8 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
         if (rest_max.empty() || !(S >= 2.0)) return rounds;
         const double others = (rest_sum(film, k) - rest_max[k]) / (S - 1.0);
         const double share = (rest_max[k] - others) / S;
+        // One sample more than half the pixel: its share is the error.
+        if (share > 0.5 * image[k]) return share * share;
         return std::max(rounds, share * share);
     };
     // The square of the image at k without the remainder's largest sample
@@ -333,7 +337,7 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
         const double x_image = film_mx_[i] / S;  // sum m_i x_i / sum m_i
         // The image's caustic variance per unit s: its photons' and its camera's.
         const double var_photon = A * m2_over_nx_[i] / (S * S), var_camera = B / S;
-        double pixel_bias = 0.0;
+        double pixel_bias = 0.0, pixel_layer_bias = 0.0;
         for (size_t k = 3 * i; k < 3 * i + 3; ++k) {
             double dd = 0.0, ddx = 0.0, wc = 0.0, wxc = 0.0;
             for (size_t t = 0; t < n; ++t) {
@@ -380,24 +384,30 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
             if (fit) {
                 const double b2 = (beta * beta - s[1] * sw / D) * x_image * x_image;
                 pixel_bias += b2 * pixel_rel;
-                layer_bias += b2 * layer_rel;
+                pixel_layer_bias += b2 * layer_rel;
             }
             count += 1.0;
         }
         const size_t tx = (i % static_cast<size_t>(width)) / kTile, ty = (i / static_cast<size_t>(width)) / kTile;
-        tile_bias[ty * tiles_x + tx] += pixel_bias;
+        tile_bias[ty * tiles_x + tx] += pixel_layer_bias;
         tile_pixels[ty * tiles_x + tx] += 1.0;
         bias += pixel_bias;
+        layer_bias += pixel_layer_bias;
     }
     if (count > 0.0) {
         e.valid = true;
-        // The bias's mean per pixel and its standard error over the tiles;
-        // counted when it is at least kBiasSignificance standard errors
-        // above 0, less those (per-pixel fits are noisy and heavy-tailed,
-        // and an insignificant sum is no evidence of a bias).
+        // The bias's mean per pixel and its standard error over the tiles,
+        // relative to the caustic layer (a bias is the caustic's; weighed
+        // as the image's error is, a pixel where the remainder has a lone
+        // hit weighs its caustic's noisy fit by the dark value under the
+        // hit, and the tumbler's caustic had a false bias 3 times its
+        // measured error); counted when it is at least kBiasSignificance
+        // standard errors above 0, less those (per-pixel fits are noisy
+        // and heavy-tailed, and an insignificant sum is no evidence of a
+        // bias).
         double pixels = 0.0;
         for (const double p : tile_pixels) pixels += p;
-        const double mean = bias / pixels;
+        const double mean = layer_bias / pixels;
         double var = 0.0;
         for (size_t t = 0; t < tile_bias.size(); ++t) {
             const double dev = tile_bias[t] - tile_pixels[t] * mean;

@@ -429,19 +429,26 @@ TEST(BalancedRounds, StopsAtTheTargetError) {
     EXPECT_EQ(next_balanced_round(in).kind, RoundChoice::Stop);
 }
 
-// Towards a target twice the estimate, a round as long as the error's
+// Towards a target half the estimate, a round as long as the error's
 // 1 / time fall needs to reach 1.25 times the target (the small rounds
 // after it end the render just below it): 0.6 of the time so far, whole
-// passes and photons at the last rounds' rates, within a pass.
+// passes and photons at the last rounds' rates, within a pass. Before the
+// estimate may stop the render (5 rounds), at most half the time so far.
 TEST(BalancedRounds, ARoundTowardsTheTargetAimsAQuarterAboveIt) {
     BalanceInputs in = measured_after_three_rounds(0.002, 0.002);
     in.target_error = 0.002;
     in.elapsed = 20.0;
+    in.rounds = in.estimate.rounds = 5;
+    auto seconds = [&](const RoundChoice& c) {
+        return double(c.photons) * in.last_photon_seconds / in.last_photons + c.passes * in.last_pass_seconds;
+    };
     const RoundChoice c = next_balanced_round(in);
     ASSERT_EQ(c.kind, RoundChoice::NewRound);
-    const double seconds =
-        double(c.photons) * in.last_photon_seconds / in.last_photons + c.passes * in.last_pass_seconds;
-    EXPECT_NEAR(seconds, 20.0 * (2.0 / 1.25 - 1.0), in.last_pass_seconds);
+    EXPECT_NEAR(seconds(c), 20.0 * (2.0 / 1.25 - 1.0), in.last_pass_seconds);
+    in.rounds = in.estimate.rounds = 3;
+    const RoundChoice early = next_balanced_round(in);
+    ASSERT_EQ(early.kind, RoundChoice::NewRound);
+    EXPECT_NEAR(seconds(early), 0.5 * 20.0, in.last_pass_seconds);
 }
 
 // Every round fits the time left; near the limit the last caches take the
