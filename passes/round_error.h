@@ -58,7 +58,8 @@
 // beta sum(m_i x_i) / sum m_i. With the fit, s comes from the successive
 // differences less the fitted drift, sum (d_j - beta dx_j)^2, whose
 // expectation is s (sum (u_j + u_{j+1}) - sum dx_j^2 Sw / D). The bias is
-// counted only when its mean over the pixels is more than three standard
+// counted only when its mean over the pixels (relative to the caustic
+// layer's values) is more than three standard
 // errors above 0 (the error over 8 x 8 pixel tiles, wider than a kernel,
 // so that neighbouring pixels' correlated fits are not counted as
 // independent), and then less those three: per-pixel fits are noisy and
