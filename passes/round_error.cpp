@@ -397,11 +397,10 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     if (count > 0.0) {
         e.valid = true;
         // The bias's mean per pixel and its standard error over the tiles,
-        // relative to the caustic layer (a bias is the caustic's; weighed
-        // as the image's error is, a pixel where the remainder has a lone
-        // hit weighs its caustic's noisy fit by the dark value under the
-        // hit, and the tumbler's caustic had a false bias 3 times its
-        // measured error); counted when it is at least kBiasSignificance
+        // relative to the caustic layer's values (a bias is the caustic's:
+        // weighed as the image's error is, a pixel where the remainder has
+        // a lone hit would weigh its caustic's noisy fit by the dark value
+        // under the hit); counted when it is at least kBiasSignificance
         // standard errors above 0, less those (per-pixel fits are noisy
         // and heavy-tailed, and an insignificant sum is no evidence of a
         // bias).
