@@ -21,6 +21,34 @@ DiagnosticSet all_diagnostics() {
 
 // The variance layer is the unbiased sample variance of the combined
 // radiance, per channel; merging two films equals adding their samples to one.
+// The largest remainder sample per pixel and channel (emission, direct and
+// indirect, not the caustic), and its merge: the larger of the two films'.
+// A film that does not track it makes the merge drop it.
+TEST(FilmDiagnostics, TheRemainderMaximumIgnoresTheCausticAndMerges) {
+    Film a(2, 1), b(2, 1), untracked(2, 1);
+    a.track_remainder_max();
+    b.track_remainder_max();
+    auto sample = [](float direct, float emission, float caustic) {
+        PathContributions c;
+        c.add(PathClass::Direct, Color(direct, 0.0f, 1.0f));
+        c.add(PathClass::Emission, Color(emission, 0.0f, 0.0f));
+        c.add(PathClass::Caustic, Color(caustic));
+        return c;
+    };
+    a.add_sample(0, 0, sample(1.0f, 0.5f, 50.0f));
+    a.add_sample(0, 0, sample(3.0f, 0.0f, 0.0f));
+    b.add_sample(0, 0, sample(2.0f, 2.0f, 90.0f));
+    a.merge(b);
+    const std::vector<float>& m = a.remainder_max();
+    ASSERT_EQ(m.size(), 6u);
+    EXPECT_EQ(m[0], 4.0f);  // b's 2 + 2, above a's 3 and 1.5; the caustic not counted
+    EXPECT_EQ(m[1], 0.0f);
+    EXPECT_EQ(m[2], 1.0f);
+    EXPECT_TRUE(untracked.remainder_max().empty());
+    a.merge(untracked);
+    EXPECT_TRUE(a.remainder_max().empty());
+}
+
 TEST(FilmDiagnostics, VarianceAndMergeAreExact) {
     Film one(2, 1, all_diagnostics()), a(2, 1, all_diagnostics()), b(2, 1, all_diagnostics());
     Rng rng(5);
