@@ -162,9 +162,9 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     const std::vector<uint32_t>& samples = film.sample_counts();
     const std::vector<double>& caustic = film.sums(PathClass::Caustic);
     const size_t R = stored_.size();
-    // Per pixel and channel, 1 / (F^2 + 0.01) of the image F (0 where no
+    // Per pixel and channel, the image F and 1 / (F^2 + 0.01) (0 where no
     // sample fell), which the noise shape's sums weigh by (the per-pixel
-    // sums further down take the variance out of F^2).
+    // sums further down weigh by the value the pixel tends to instead).
     std::vector<double> rel(3 * pixels_, 0.0), image(3 * pixels_, 0.0);
     for (size_t i = 0; i < pixels_; ++i) {
         const double S = samples[i];

@@ -97,7 +97,8 @@ struct ErrorEstimate {
     // which falls with the samples, not with the photons.
     double caustic_camera = 0.0;
     double remainder = 0.0;  // the path-traced remainder's part of relmse
-    // Of the caustic layer alone, relative to its own values (C^2 + 0.01).
+    // Of the caustic layer alone, relative to its own values (C^2 less its
+    // estimated variance, + 0.01).
     double caustic_layer_relmse = 0.0;
     double caustic_layer_bias = 0.0;  // the bias's part of caustic_layer_relmse
     // The caustic noise's shape u_i = A / N_i + B / m_i, as the share of the
