@@ -74,6 +74,10 @@ void Film::add_sample(int x, int y, const PathContributions& c) {
                         c.L[static_cast<int>(PathClass::Indirect)];
         for (int k = 0; k < 3; ++k) rest_max_[3 * i + k] = std::max(rest_max_[3 * i + k], P[k]);
     }
+    if (!caustic_sq_.empty()) {
+        const Color C = c.L[static_cast<int>(PathClass::Caustic)];
+        add_rgb(caustic_sq_, i, C * C);
+    }
     if (!density_.empty()) density_[i] += c.diag.photon_density;
     if (c.diag.radius > 0.0f) {
         radius_sum_[i] += c.diag.radius;
@@ -84,6 +88,11 @@ void Film::add_sample(int x, int y, const PathContributions& c) {
 void Film::track_remainder_max() {
     CHECK(total_samples() == 0);
     rest_max_.assign(3 * samples_.size(), -std::numeric_limits<float>::infinity());
+}
+
+void Film::track_caustic_squares() {
+    CHECK(total_samples() == 0);
+    caustic_sq_.assign(3 * samples_.size(), 0.0);
 }
 
 float Film::mean_radius(int x, int y) const {
@@ -108,6 +117,11 @@ void Film::merge(const Film& other) {
         for (size_t k = 0; k < rest_max_.size(); ++k) rest_max_[k] = std::max(rest_max_[k], other.rest_max_[k]);
     } else {
         rest_max_.clear();
+    }
+    if (other.caustic_sq_.size() == caustic_sq_.size()) {
+        add_all(caustic_sq_, other.caustic_sq_);
+    } else {
+        caustic_sq_.clear();
     }
     add_all(density_, other.density_);
     add_all(radius_sum_, other.radius_sum_);

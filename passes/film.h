@@ -99,6 +99,12 @@ public:
     // before. Call before the first sample.
     void track_remainder_max();
     const std::vector<float>& remainder_max() const { return rest_max_; }
+    // Per pixel and channel, the sum of the caustic's squared samples, once
+    // asked for (the error estimate of balanced rounds reads a round's
+    // camera noise from it: within a round the caches are fixed). Empty
+    // before. Call before the first sample.
+    void track_caustic_squares();
+    const std::vector<double>& caustic_squares() const { return caustic_sq_; }
     // Mean of layer `c` at (x, y).
     Color mean(PathClass c, int x, int y) const;
     // Mean density-estimation radius over the samples of (x, y) that looked
@@ -126,6 +132,7 @@ private:
     std::vector<uint32_t> samples_;
     std::vector<double> albedo_, texels_, squares_;  // RGB per pixel, when asked for
     std::vector<float> rest_max_;                    // RGB per pixel, when asked for
+    std::vector<double> caustic_sq_;                 // RGB per pixel, when asked for
     std::vector<double> density_;                    // per pixel, when asked for
     std::vector<double> radius_sum_;                 // per pixel
     std::vector<uint32_t> radius_count_;             // per pixel

@@ -149,7 +149,10 @@ public:
           start_(std::chrono::steady_clock::now()) {
         if (balanced()) {
             tracker_.emplace(r.film.width(), r.film.height());
-            if (r.film.total_samples() == 0) r.film.track_remainder_max();
+            if (r.film.total_samples() == 0) {
+                r.film.track_remainder_max();
+                r.film.track_caustic_squares();
+            }
         }
     }
 

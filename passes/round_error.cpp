@@ -96,6 +96,9 @@ RoundErrorTracker::RoundErrorTracker(int width, int height) {
     pixels_ = static_cast<size_t>(std::max(width, 0)) * static_cast<size_t>(std::max(height, 0));
     const size_t n = pixels_;
     for (std::vector<double>* v : {&prev_caustic_, &prev_rest_, &last_p_, &p_dd_}) v->assign(3 * n, 0.0);
+    // The caustic's squares: filled when the film tracks them.
+    prev_caustic_sq_.assign(3 * n, 0.0);
+    round_sq_.assign(3 * n, 0.0);
     for (std::vector<double>* v : {&p_pairs_, &last_inv_m_, &m2_over_nx_, &film_mx_}) v->assign(n, 0.0);
     prev_samples_.assign(n, 0);
     rounds_seen_.assign(n, 0);
@@ -120,6 +123,9 @@ void RoundErrorTracker::add_round(const Film& film, double photon_paths, bool co
     Stored& round = stored_.back();
     const std::vector<uint32_t>& samples = film.sample_counts();
     const std::vector<double>& caustic = film.sums(PathClass::Caustic);
+    const std::vector<double>& squares = film.caustic_squares();
+    const bool squared = squares.size() == 3 * pixels_;
+    double camera = 0.0, camera_count = 0.0, camera_samples = 0.0;
     for (size_t i = 0; i < pixels_; ++i) {
         const uint32_t m = samples[i] - prev_samples_[i];
         prev_samples_[i] = samples[i];
@@ -139,6 +145,22 @@ void RoundErrorTracker::add_round(const Film& film, double photon_paths, bool co
             }
             prev_caustic_[k] = c;
             prev_rest_[k] = r;
+            if (squared) {
+                const double q = squares[k] - prev_caustic_sq_[k];
+                prev_caustic_sq_[k] = squares[k];
+                round_sq_[k] = continues_last ? round_sq_[k] + q : q;
+                const uint32_t M = round.m[i];
+                if (M >= 2) {
+                    // The samples' variance within the round, relative to
+                    // the image as the differences the shape is fitted to.
+                    const double mean = round.c[k];
+                    const double var = std::max(round_sq_[k] - M * mean * mean, 0.0) / (M - 1.0);
+                    const double F = (c + r) / samples[i];
+                    camera += var / (F * F + 0.01);
+                    camera_count += 1.0;
+                    camera_samples += M;
+                }
+            }
         }
         film_mx_[i] += m * x;
         // sum m_i^2 / (N_i x_i), the last round's m grown by a continued one.
@@ -148,6 +170,10 @@ void RoundErrorTracker::add_round(const Film& film, double photon_paths, bool co
         last_inv_m_[i] = 1.0 / m;
         ++rounds_seen_[i];
     }
+    // A continued round's measure replaces its round's: the same caches,
+    // more samples.
+    round.camera = camera_count > 0.0 ? camera / camera_count : 0.0;
+    round.camera_samples = camera_count > 0.0 ? camera_samples / 3.0 : 0.0;
     if (!continues_last) {
         ++rounds_;
         last_photons_ = N;
@@ -210,16 +236,38 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     // The drift is largest between the first rounds, as their camera noise
     // is: without its term the drift passes for camera noise.
     // The three terms from 5 rounds (4 sums) on, with a degree of freedom
-    // left; from fewer, photons alone. (From 4 rounds, two of the three
+    // left; from fewer, A alone, with B measured (below). (From 4 rounds, two of the three
     // fitted to 3 sums took crystal-cabinet's photon noise for camera
     // noise, and the next round's photon share fell to its floor.)
     std::vector<std::vector<double>> terms = {u};
-    if (R >= static_cast<size_t>(kShapeRounds)) {
+    const bool shape = R >= static_cast<size_t>(kShapeRounds);
+    if (shape) {
         terms.push_back(v);
         terms.push_back(g);
     }
-    const std::vector<double> coef = fit_nonnegative(d, terms);
-    double A = coef[0], B = terms.size() > 1 ? coef[1] : 0.0;
+    // Before the shape can be fitted, B is the camera noise the rounds
+    // measured within themselves (their caches fixed), and A is fitted to
+    // what of the differences it leaves. (With photons alone, a caustic
+    // seen through glass took its camera noise for photon noise: on
+    // cornell-glass round 4 put 0.0026 on the photons where the fit at
+    // round 5 found none, and the render shot 5.3 M photon paths where a
+    // hand-set 1 M did better.) Rounds balanced by the
+    // differences alone keep photons and samples nearly in proportion, so
+    // the differences cannot tell the two apart this early; the
+    // within-round measure can, though it ignores the gain of stratified
+    // samples (an upper bound on the camera part).
+    double measured_B = 0.0, measured_samples = 0.0;
+    for (const Stored& st : stored_) {
+        measured_B += st.camera * st.camera_samples;
+        measured_samples += st.camera_samples;
+    }
+    measured_B = measured_samples > 0.0 ? measured_B / measured_samples : 0.0;
+    std::vector<double> fitted_d = d;
+    if (!shape && measured_B > 0.0) {
+        for (size_t j = 0; j < fitted_d.size(); ++j) fitted_d[j] = std::max(d[j] - measured_B * v[j], 0.0);
+    }
+    const std::vector<double> coef = fit_nonnegative(fitted_d, terms);
+    double A = coef[0], B = shape ? coef[1] : measured_B;
     if (!(A > 0.0) && !(B > 0.0)) A = 1.0;  // no differences at all: any shape
     {
         const Stored& last = stored_.back();

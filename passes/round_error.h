@@ -20,8 +20,14 @@
 // pair of rounds, fit A and B (>= 0, by least squares relative to each
 // sum, with a third term G (x_{i+1} - x_i)^2, the drift below, which is
 // largest between the first rounds as their camera noise is; the three
-// from 4 pairs on, keeping a degree of freedom, A alone before); then per
-// pixel and channel
+// from 4 pairs on, keeping a degree of freedom). Before that B is
+// measured within the rounds: a round's caches are fixed, so its samples'
+// spread about their mean is camera noise alone (the film keeps the
+// caustic's sum of squares), B the mean of sigma^2 / (F^2 + 0.01) over
+// pixels, channels and rounds, and A is fitted to what of the sums B
+// leaves (the first rounds keep photons and samples nearly in
+// proportion, and their differences alone cannot tell the two apart);
+// then per pixel and channel
 // s = sum (C_{i+1} - C_i)^2 / sum (u_i + u_{i+1}). The film averages the
 // rounds by their samples, so the image's caustic sum m_i C_i / sum m_i has
 // the variance s (A sum m_i^2 / (N_i x_i) + B sum m_i) / (sum m_i)^2: a
@@ -111,7 +117,8 @@ public:
     // The independent rounds whose caustic images are kept for the fits.
     static constexpr int kStoredRounds = 8;
     // The rounds from which the noise's whole shape (camera and drift
-    // terms) and the bias are fitted; photons alone before.
+    // terms) and the bias are fitted; before, the camera term is measured
+    // within the rounds and the photons' fitted to the rest.
     static constexpr int kShapeRounds = 5;
     static_assert(kShapeRounds <= kStoredRounds);
     // The standard errors above 0 a bias must be to count (less those).
@@ -131,6 +138,11 @@ public:
 private:
     struct Stored {
         double photons = 0.0, x = 1.0;
+        // The caustic's camera noise measured within the round (its caches
+        // fixed): the mean over pixels and channels of the samples'
+        // variance relative to the image, sigma^2 / (F^2 + 0.01), and the
+        // samples it is from (0: none, no pixel had two).
+        double camera = 0.0, camera_samples = 0.0;
         std::vector<float> c;       // per pixel and channel: the round's caustic
         std::vector<uint32_t> m;    // per pixel: its samples
     };
@@ -140,7 +152,10 @@ private:
     std::vector<Stored> stored_;  // the last kStoredRounds independent rounds, oldest first
     // Per pixel: the film's sums when the last round ended (caustic,
     // remainder; RGB) and its samples.
-    std::vector<double> prev_caustic_, prev_rest_;
+    std::vector<double> prev_caustic_, prev_rest_, prev_caustic_sq_;
+    // Per pixel and channel, the last independent round's caustic sum of
+    // squares (a continued round's joined), for its camera noise.
+    std::vector<double> round_sq_;
     std::vector<uint32_t> prev_samples_;
     // Per pixel, over every round: sum m_i^2 / (N_i x_i), sum m_i x_i.
     std::vector<double> m2_over_nx_, film_mx_;

@@ -42,7 +42,10 @@ struct SyntheticRounds {
     std::vector<size_t> firefly_pixels;
     int rounds_done = 0;
 
-    SyntheticRounds() { film.track_remainder_max(); }
+    SyntheticRounds() {
+        film.track_remainder_max();
+        film.track_caustic_squares();
+    }
 
     double camera = 0.0;  // the caustic's camera noise: variance per sample
     double beta = 0.0;  // the caustic's bias per unit of x = (r_i / r_1)^2
@@ -289,6 +292,32 @@ TEST(RoundError, CameraNoiseInTheCausticIsNotTakenForPhotonNoise) {
     EXPECT_GT(e.camera_share, 0.2);
     const double measured = s.measured();
     EXPECT_NEAR(e.relmse, measured, 0.06 * measured);
+}
+
+// The first rounds, before the noise's shape can be fitted, with photons
+// and samples in proportion (the same in every round, as equal-time
+// rounds keep them): the differences alone cannot tell the caustic's
+// camera noise from its photon noise, and taken for photon noise it asked
+// for photons that could not lower it. Each round measures its camera noise
+// within itself (its caches are fixed): here 62.5 % of the caustic's
+// variance. The split is checked: the camera part from 3 rounds' 12288
+// pixel-channels of 2 degrees of freedom each (a spread of 0.5 %), the
+// photon part from 2 sums of 12288 differences (1.3 % each) of which it is
+// 38 %: the camera's share within 0.03 (about 2 sd). (With photons alone it
+// was 0.) The caustic's whole estimate is low by 8-10 % at 3 rounds with
+// or without camera noise (4 % at 8 rounds, as the tests above allow);
+// 15 % bounds that.
+TEST(RoundError, TheFirstRoundsMeasureTheCausticsCameraNoiseWithinThemselves) {
+    SyntheticRounds s;
+    s.camera = 2e-3;
+    for (int i = 0; i < 3; ++i) s.round(1e5, 3);
+    const ErrorEstimate e = s.tracker.estimate(s.film);
+    ASSERT_TRUE(e.valid);
+    ASSERT_LT(e.rounds, RoundErrorTracker::kShapeRounds);
+    const double camera = s.camera / s.sum_m / SyntheticRounds::denominator();
+    EXPECT_NEAR(e.caustic_camera / e.caustic, camera / s.caustic_part(), 0.03);
+    EXPECT_NEAR(e.camera_share, camera / s.caustic_part(), 0.03);
+    EXPECT_NEAR(e.caustic, s.caustic_part(), 0.15 * s.caustic_part());
 }
 
 // A bias in rounds whose first ones have few samples per photon, as
