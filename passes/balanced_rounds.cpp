@@ -34,11 +34,13 @@ constexpr double kEarlyTargetRound = 0.5;
 
 std::string percent(double f) { return std::to_string(static_cast<int>(std::lround(100.0 * f))) + " %"; }
 
-// A round of the last round's photons and the passes that keep the share f.
-RoundChoice fixed_photon_round(const BalanceInputs& in, double f, double left, RoundChoice c) {
+// A round of the last round's photons and the passes that keep the share f,
+// but no longer than `most` seconds (a round towards a target error).
+RoundChoice fixed_photon_round(const BalanceInputs& in, double f, double left, double most,
+                               RoundChoice c) {
     const double tp = std::max(in.last_pass_seconds, 1e-6);
     const double ts = std::max(in.last_photon_seconds, 1e-6);
-    const double m = std::max(1.0, std::round((1.0 - f) / f * ts / tp));
+    const double m = std::max(1.0, std::min(std::round((1.0 - f) / f * ts / tp), std::floor((most - ts) / tp)));
     const bool timed = in.time_limit > 0.0;
     c.photons = static_cast<uint64_t>(std::max(in.last_photons, 1.0));
     c.passes = static_cast<int>(m);
@@ -157,7 +159,14 @@ RoundChoice next_balanced_round(const BalanceInputs& in) {
         f = std::clamp(f, 0.5 * in.last_share, 1.0 - 0.5 * (1.0 - in.last_share));
     }
     c.photon_share = in.estimate.valid ? f : 0.0;
-    if (in.fixed_photons) return fixed_photon_round(in, f, left, c);
+    if (in.fixed_photons) {
+        // Towards a target the round's time is kept, the share bent (the
+        // photons are fixed): a share's passes alone ran the gem's round 4,
+        // due to be 5 % of the render, to 44 s and 0.55 times the target.
+        const double most = in.target_error > 0.0 && in.estimate.valid ? round_seconds
+                                                                     : std::numeric_limits<double>::infinity();
+        return fixed_photon_round(in, f, left, most, c);
+    }
     const double seconds_per_photon = ts / std::max(in.last_photons, 1.0);
     double photons = std::max(kMinRoundPhotons, f * round_seconds / seconds_per_photon);
     if (in.max_photons > 0.0) photons = std::min(photons, in.max_photons);

@@ -463,7 +463,9 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
         const double se = std::sqrt(var) / pixels;
         const bool biased = mean - kBiasSignificance * se > 0.0;
         const double kept = biased ? (mean - kBiasSignificance * se) / mean : 0.0;  // the share of the sums kept
-        e.caustic_bias = biased ? kept * bias / count : 0.0;
+        // The image's sum weighs the pixels' fits otherwise than the test's
+        // and may be below 0 where the layer's is above: no bias then.
+        e.caustic_bias = biased ? kept * std::max(bias, 0.0) / count : 0.0;
         e.caustic_layer_bias = biased ? kept * std::max(layer_bias, 0.0) / count : 0.0;
         // With a bias the noise is the drift-free one, but never the two
         // together below the plain noise: just past the threshold little of

@@ -480,6 +480,29 @@ TEST(BalancedRounds, ARoundTowardsTheTargetAimsAQuarterAboveIt) {
     EXPECT_NEAR(seconds(early), 0.5 * 20.0, in.last_pass_seconds);
 }
 
+// With a fixed photon count per round (the photon map), a round towards a
+// target is as long as the target needs too: its passes are cut to fit,
+// the share bent. (A share's passes alone made the gem's round due to be
+// 5 % of the render 150 % of it, and ended it at 0.55 times the target.)
+// Here the estimate is within the aim (the target times 1.25): a small
+// round, 5 % of the time so far (1 s), is its photons and one pass, where
+// the share (0.19, the caustic faint) asks for 17 passes, which it still
+// gets without a target.
+TEST(BalancedRounds, AFixedPhotonRoundTowardsTheTargetKeepsItsTime) {
+    BalanceInputs in = measured_after_three_rounds(0.0002, 0.0038);
+    in.fixed_photons = true;
+    in.elapsed = 20.0;
+    in.rounds = in.estimate.rounds = 3;
+    const RoundChoice free = next_balanced_round(in);
+    ASSERT_EQ(free.kind, RoundChoice::NewRound);
+    EXPECT_EQ(free.passes, 17);
+    in.target_error = 0.0035;
+    const RoundChoice c = next_balanced_round(in);
+    ASSERT_EQ(c.kind, RoundChoice::NewRound);
+    EXPECT_EQ(c.photons, free.photons);
+    EXPECT_EQ(c.passes, 1);
+}
+
 // Every round fits the time left; near the limit the last caches take the
 // rest, and past it nothing more is begun.
 TEST(BalancedRounds, NoRoundOverrunsTheTimeLimit) {
