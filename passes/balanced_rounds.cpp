@@ -120,6 +120,7 @@ RoundChoice next_balanced_round(const BalanceInputs& in) {
     const double tp = std::max(in.last_pass_seconds, 1e-6);
     const double ts = std::max(in.last_photon_seconds, 1e-6);
     const double left = timed ? in.time_limit - in.elapsed : std::numeric_limits<double>::infinity();
+    const double fewest = std::max(kMinRoundPhotons, in.min_photons);
     if (timed && left < 0.5 * tp) {
         c.why = "the time limit";
         return c;
@@ -135,7 +136,7 @@ RoundChoice next_balanced_round(const BalanceInputs& in) {
         const double needed = in.elapsed * (e / (kTargetAim * in.target_error) - 1.0);
         const double smallest = std::min(
             ts + tp, std::max(kSmallRound * in.elapsed,
-                              tp + kMinRoundPhotons * ts / std::max(in.last_photons, 1.0)));
+                              tp + fewest * ts / std::max(in.last_photons, 1.0)));
         round_seconds = std::min(round_seconds, std::max(needed, smallest));
         if (in.estimate.rounds < kMinRoundsToStop) {
             round_seconds = std::min(round_seconds, std::max(kEarlyTargetRound * in.elapsed, smallest));
@@ -168,7 +169,7 @@ RoundChoice next_balanced_round(const BalanceInputs& in) {
         return fixed_photon_round(in, f, left, most, c);
     }
     const double seconds_per_photon = ts / std::max(in.last_photons, 1.0);
-    double photons = std::max(kMinRoundPhotons, f * round_seconds / seconds_per_photon);
+    double photons = std::max(fewest, f * round_seconds / seconds_per_photon);
     if (in.max_photons > 0.0) photons = std::min(photons, in.max_photons);
     const double photon_seconds = photons * seconds_per_photon;
     if (last && photon_seconds + tp > left) {

@@ -43,6 +43,7 @@ struct BalanceInputs {
     double last_photons = 0.0;        // the last round's photon paths (traced); 0: none shot
     double last_pass_seconds = 0.0;   // the last sample pass
     double max_photons = 0.0;         // a round's photon paths at most (memory)
+    double min_photons = 0.0;         // a round's photon paths at least (0: kMinRoundPhotons)
     // Every round the last one's photon paths (the photon map: its lookups
     // at the progressive radius gather more photons as a round holds more,
     // so that a pass's time would grow with them): only the passes follow f.

@@ -359,6 +359,14 @@ private:
         in.last_pass_seconds = last_pass_seconds_;
         in.max_photons = static_cast<double>(ShootingConfig::kMaxPhotons);
         in.fixed_photons = config_.caustic.needs(CausticCache::PhotonMap);
+        // Towards a target no round has fewer photons than the first. The
+        // small rounds near the target had 16384, and the illumination
+        // maps' adaptive k (prepare) fell to 1 in them; with k kept
+        // instead, such rounds filled the estimate's 8 stored rounds and
+        // their caches' noise kept it wandering about the target
+        // (crystal-spot: 26 rounds of one pass, its estimate 1.0 to 1.4
+        // times the target).
+        if (control_.target_error > 0.0) in.min_photons = first_photons_;
         in.alpha = config_.caustic.alpha;
         in.last_share = last_share_;
         const RoundChoice c = next_balanced_round(in);

@@ -388,10 +388,19 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
         double pixel_bias = 0.0, pixel_layer_bias = 0.0;
         for (size_t k = 3 * i; k < 3 * i + 3; ++k) {
             double dd = 0.0, ddx = 0.0, wc = 0.0, wxc = 0.0;
+            // The same sums over the rounds of each half (alternate ones).
+            double h_sw[2] = {0.0, 0.0}, h_swx[2] = {0.0, 0.0}, h_swxx[2] = {0.0, 0.0};
+            double h_wc[2] = {0.0, 0.0}, h_wxc[2] = {0.0, 0.0};
             for (size_t t = 0; t < n; ++t) {
                 const double c = stored_[idx[t]].c[k];
                 wc += c / ur[t];
                 wxc += xr[t] * c / ur[t];
+                const size_t h = t % 2;
+                h_sw[h] += 1.0 / ur[t];
+                h_swx[h] += xr[t] / ur[t];
+                h_swxx[h] += xr[t] * xr[t] / ur[t];
+                h_wc[h] += c / ur[t];
+                h_wxc[h] += xr[t] * c / ur[t];
                 if (t > 0) {
                     const double dc = c - double(stored_[idx[t - 1]].c[k]);
                     dd += dc * dc;
@@ -430,7 +439,24 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
             }
             remainder += var_rest * pixel_rel;
             if (fit) {
-                const double b2 = (beta * beta - s[1] * sw / D) * x_image * x_image;
+                // beta^2 from the product of two independent halves' slopes
+                // (alternate rounds), unbiased whatever the noise model:
+                // beta^2 - Var beta relied on the model's variance, and
+                // where that was low every tile's sum was high together
+                // (ring-caustic's target rounds 5 to 7 counted a bias of
+                // 1.5 times their measured error).
+                double half_beta[2] = {0.0, 0.0};
+                bool halves = true;
+                for (int h = 0; h < 2; ++h) {
+                    const double Dh = h_sw[h] * h_swxx[h] - h_swx[h] * h_swx[h];
+                    if (!(Dh > 1e-3 * h_sw[h] * h_swxx[h])) {
+                        halves = false;
+                        break;
+                    }
+                    half_beta[h] = (h_sw[h] * h_wxc[h] - h_swx[h] * h_wc[h]) / Dh;
+                }
+                const double b2 = (halves ? half_beta[0] * half_beta[1] : beta * beta - s[1] * sw / D) *
+                                  x_image * x_image;
                 pixel_bias += b2 * pixel_rel;
                 pixel_layer_bias += b2 * layer_rel;
             }
