@@ -59,9 +59,13 @@
 //
 // beta is fitted over the (last kStoredRounds) independent rounds by least
 // squares weighted by 1 / u_i, of variance Var beta = s Sw / D (Sw = sum
-// 1/u_i, D = Sw sum x_i^2 / u_i - (sum x_i / u_i)^2); beta^2 - Var beta is
-// an unbiased estimate of beta^2, and the image has the bias
-// beta sum(m_i x_i) / sum m_i. With the fit, s comes from the successive
+// 1/u_i, D = Sw sum x_i^2 / u_i - (sum x_i / u_i)^2), and the image has
+// the bias beta sum(m_i x_i) / sum m_i. beta^2 is estimated by the product
+// of the slopes fitted to the two halves of the rounds (alternate ones),
+// independent, so unbiased whatever the noise model (beta^2 - Var beta,
+// the fallback where a half's x spread too little, takes Var beta from
+// the model: with noise the model lacks, a round part that does not fall
+// with its photons, it found a bias in every pixel together). With the fit, s comes from the successive
 // differences less the fitted drift, sum (d_j - beta dx_j)^2, whose
 // expectation is s (sum (u_j + u_{j+1}) - sum dx_j^2 Sw / D). The bias is
 // counted only when its mean over the pixels (relative to the caustic

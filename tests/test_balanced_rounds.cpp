@@ -48,6 +48,10 @@ struct SyntheticRounds {
     }
 
     double camera = 0.0;  // the caustic's camera noise: variance per sample
+    // A photon noise of the round that does not fall with its photons (a
+    // kernel of k nearest photons holds k whatever the round's count):
+    // variance per round, outside the estimate's model.
+    double round_variance = 0.0;
     double beta = 0.0;  // the caustic's bias per unit of x = (r_i / r_1)^2
     double sum_mx = 0.0;
 
@@ -57,7 +61,7 @@ struct SyntheticRounds {
         const double n = continues ? last_n : photons;
         std::vector<double> offset(3 * kSize * kSize);
         // A kernel at r_i = sqrt(x) r_1 holds about n x photons.
-        for (double& o : offset) o = std::sqrt(a / (n * xr)) * g(rng);
+        for (double& o : offset) o = std::sqrt(a / (n * xr) + round_variance) * g(rng);
         if (continues) {
             // The same photons: the last round's offsets. Keep them.
             offset = last_offset;
@@ -271,6 +275,24 @@ TEST(RoundError, NoDriftNoBias) {
     ASSERT_TRUE(e.valid);
     EXPECT_LE(e.caustic_bias, 4.0 * r.bias_sd(s));
     EXPECT_NEAR(e.caustic - e.caustic_bias, s.caustic_part(), 0.08 * s.caustic_part());
+}
+
+// Photon noise the model does not have: a part of each round's variance
+// that does not fall with its photons (as a kernel of the k nearest
+// photons holds k whatever the round's count), here 1e-4 per round on top
+// of a / (N x). No drift, so no bias. The square of the fitted slope less
+// its variance took its variance from the model, too low here for every
+// pixel together, and found a bias of 3 times the noise (56 standard
+// deviations); the product of alternate rounds' slopes is unbiased
+// whatever the variance. Within 4 sd as above.
+TEST(RoundError, NoiseOutsideTheModelIsNotTakenForABias) {
+    SyntheticRounds s;
+    s.round_variance = 1e-4;
+    const ShrinkingRounds r;
+    for (int i = 0; i < ShrinkingRounds::kRounds; ++i) s.round(r.photons[i], r.passes[i], false, r.x[i]);
+    const ErrorEstimate e = s.tracker.estimate(s.film);
+    ASSERT_TRUE(e.valid);
+    EXPECT_LE(e.caustic_bias, 4.0 * r.bias_sd(s));
 }
 
 // A caustic with camera noise as well as photon noise (Var C_i = a / N_i +
