@@ -22,6 +22,7 @@
 #include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
 #include "passes/pass_config.h"
+#include "passes/render_plan.h"
 #include "passes/shooting_pass.h"
 
 namespace caustica {
@@ -176,6 +177,7 @@ struct IllumBenchOptions {
     ConfigOptions config;
     int repeats = 5;
     int threads = 0;
+    double time_limit = 0.0;  // plan the "auto" keys for a render of this many seconds (0: none)
 };
 
 // CPU time (user + system) of the whole process, in seconds.
@@ -185,12 +187,34 @@ double process_cpu_seconds() {
     return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
+// The configuration the maps are built with: the keys left "auto" as the
+// planner decides them for a render (its first round, under a time limit),
+// so that a shipped scene is benchmarked as it renders; the plan's photon
+// paths, texel density and estimator are printed.
+PassConfig planned_bench_config(const Scene& scene, const PassConfig& config, double time_limit) {
+    const PlanFreedom free = plan_freedom(config, time_limit);
+    if (!free.any()) return config;
+    const RenderPlan plan = plan_scene(scene, config, 1, time_limit, free);
+    for (const std::string& w : plan.warnings) log_warning(w);
+    const PassConfig planned = plan.apply(config);
+    char limit[64] = "";
+    if (time_limit > 0.0) std::snprintf(limit, sizeof limit, " (first round of %.4g s)", time_limit);
+    std::printf("planned%s: %llu photon paths, texels_per_unit %g, estimator %s%s\n", limit,
+                static_cast<unsigned long long>(planned.shoot.photons),
+                double(planned.illummap.texels_per_unit),
+                estimator_name(planned.caustic.estimator),
+                planned.caustic.estimator == CausticEstimator::IllumMap
+                    ? ""
+                    : " (the render would build no illumination maps; built here all the same)");
+    return planned;
+}
+
 void run_illummap_bench(const IllumBenchOptions& o) {
     set_log_level(LogLevel::Warning);
-    const PassConfig config = o.config.resolve();
     const Scene scene = load_scene(o.config.scene);
     std::optional<tbb::global_control> threads;
     if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
+    const PassConfig config = planned_bench_config(scene, o.config.resolve(), o.time_limit);
     const ShootingPass shoot(scene, config.shoot, 1);
     ShootStats ss;
     const PhotonList photons = shoot.run(&ss);
@@ -295,6 +319,12 @@ void add_bench_command(CLI::App& app) {
         ->transform(cli::integer_in(1, 1000))->capture_default_str();
     illummap->add_option("--threads", io->threads, cli::kThreadsHelp)
         ->transform(cli::thread_count());
+    illummap->add_option("--time-limit", io->time_limit,
+                         "keys left \"auto\" (shoot.photons, illummap.texels_per_unit, ...) as the planner\n"
+                         "decides them for a render of SECONDS: its first round's photon paths and texels\n"
+                         "(without it: for a render with no time limit)")
+        ->check(cli::time_limit())
+        ->type_name("SECONDS");
     illummap->callback([io] { run_illummap_bench(*io); });
 }
 

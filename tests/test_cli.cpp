@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdio>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -169,6 +170,39 @@ TEST(Cli, PlanShowsTheKeysSetAndPlansTheRest) {
     const std::string line = set.output.substr(row + 1, set.output.find('\n', row + 1) - row - 1);
     EXPECT_NE(line.find("photonmap"), std::string::npos) << line;
     EXPECT_NE(line.find("set in the configuration"), std::string::npos) << line;
+}
+
+// bench illummap builds the maps a render would: the keys left "auto"
+// planned as `caustica plan` plans them (the first round under a time
+// limit), the keys set kept as they are.
+TEST(Cli, BenchIllumMapBuildsWhatThePlanDecides) {
+    TempDir dir;
+    const std::string scene = dir.write("glass/scene.toml", kGlassScene);
+    const RunResult plan = run("plan " + scene);
+    ASSERT_EQ(plan.status, 0) << plan.output;
+    const size_t row = plan.output.find("\nphoton paths");
+    ASSERT_NE(row, std::string::npos) << plan.output;
+    std::istringstream fields(plan.output.substr(row + 1));
+    std::string photon, paths, planned_paths;
+    fields >> photon >> paths >> planned_paths;
+    const RunResult bench = run("bench illummap " + scene + " --repeats 1");
+    ASSERT_EQ(bench.status, 0) << bench.output;
+    EXPECT_NE(bench.output.find("planned: " + planned_paths + " photon paths"), std::string::npos)
+        << plan.output << bench.output;
+    EXPECT_NE(bench.output.find(": " + planned_paths + " photon paths,"), std::string::npos)
+        << bench.output;
+
+    const RunResult timed = run("bench illummap " + scene + " --repeats 1 --time-limit 4");
+    ASSERT_EQ(timed.status, 0) << timed.output;
+    EXPECT_NE(timed.output.find("planned (first round of 4 s): "), std::string::npos) << timed.output;
+
+    const RunResult set = run("bench illummap " + scene +
+                              " --repeats 1 --set shoot.photons=20000 --set caustic.estimator=illummap"
+                              " --set illummap.texels_per_unit=64");
+    ASSERT_EQ(set.status, 0) << set.output;
+    EXPECT_EQ(set.output.find("planned"), std::string::npos) << set.output;
+    EXPECT_NE(set.output.find(": 20000 photon paths,"), std::string::npos) << set.output;
+    EXPECT_NE(set.output.find("texels_per_unit 64,"), std::string::npos) << set.output;
 }
 
 struct CliError {

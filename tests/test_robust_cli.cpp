@@ -122,6 +122,8 @@ INSTANTIATE_TEST_SUITE_P(
                  "--repeats: expected an integer in [1, 1000], got \"1001\""},
         BadValue{"bench gather", "SCENE --repeats 0", "--repeats: expected an integer in [1, 1000]"},
         BadValue{"bench shoot", "SCENE --repeats 1e3", "--repeats: expected an integer"},
+        BadValue{"bench illummap", "SCENE --time-limit nan",
+                 "--time-limit: expected a finite number in [0, 1e6], got \"nan\""},
         BadValue{"compare", "SCENE SCENE --mask-emitters nan", "--mask-emitters"},
         // Seeds: -1 wrapped to 2^64 - 1, 2^64 and more clamped.
         BadValue{"render", "SCENE --out OUT --seed -1",
