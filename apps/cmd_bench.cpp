@@ -199,12 +199,13 @@ PassConfig planned_bench_config(const Scene& scene, const PassConfig& config, do
     const PassConfig planned = plan.apply(config);
     char limit[64] = "";
     if (time_limit > 0.0) std::snprintf(limit, sizeof limit, " (first round of %.4g s)", time_limit);
+    const CausticEstimator e = planned.caustic.estimator;
     std::printf("planned%s: %llu photon paths, texels_per_unit %g, estimator %s%s\n", limit,
                 static_cast<unsigned long long>(planned.shoot.photons),
-                double(planned.illummap.texels_per_unit),
-                estimator_name(planned.caustic.estimator),
-                planned.caustic.estimator == CausticEstimator::IllumMap
-                    ? ""
+                double(planned.illummap.texels_per_unit), estimator_name(e),
+                e == CausticEstimator::IllumMap ? ""
+                : e == CausticEstimator::PathTraced
+                    ? " (the render would shoot no photons: these are the configuration's)"
                     : " (the render would build no illumination maps; built here all the same)");
     return planned;
 }
