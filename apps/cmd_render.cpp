@@ -124,6 +124,26 @@ double expected_write_seconds(const Camera& camera, const PassConfig& config) {
     return 0.05 + 3e-7 * pixels * layers * (config.output.png ? 1.2 : 0.4);
 }
 
+// A time limit the outputs' writing alone would overrun cannot be kept:
+// refused before anything is rendered or written (exit status 2). A
+// 3840 x 3840 render at --time-limit 20 otherwise took 46 s: a shooting
+// round and one sample pass, whatever the limit, then 21 s of writes.
+void check_time_limit_covers_writes(const RenderOptions& o, const Camera& camera,
+                                    const PassConfig& config) {
+    if (!(o.time_limit > 0.0)) return;
+    const double write = expected_write_seconds(camera, config);
+    if (write < o.time_limit) return;
+    char text[512];
+    std::snprintf(text, sizeof text,
+                  "%s s cannot be kept at %dx%d: writing the EXR%s of its %d layers is expected "
+                  "to take about %.3g s by itself; give a longer limit, a lower resolution "
+                  "(--scale) or fewer outputs (output.png = false, output.layers)",
+                  toml_double(o.time_limit).c_str(), camera.width, camera.height,
+                  config.output.png ? " and the PNG previews" : "",
+                  written_layer_count(config) + (config.output.noise_estimate ? 1 : 0), write);
+    throw CLI::ValidationError("--time-limit", text);
+}
+
 // Seconds since this process started: its start time in /proc/self/stat
 // (field 22, clock ticks since boot) against CLOCK_BOOTTIME; 0 where the
 // system does not say. The dynamic loader and the libraries' own start-up
@@ -360,6 +380,7 @@ int run_render(const RenderOptions& o) {
     Scene scene = load_scene(o.config.scene);
     scene.camera.scale_resolution(o.scale);
     check_buffers_fit(o, scene.camera, config);
+    check_time_limit_covers_writes(o, scene.camera, config);
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log_info("loaded " + scene.summary() + " in " + std::to_string(load_seconds) + " s");

@@ -111,6 +111,10 @@ INSTANTIATE_TEST_SUITE_P(
         BadValue{"render", "SCENE --out OUT --time-limit -1", "--time-limit"},
         BadValue{"render", "SCENE --out OUT --time-limit 5s",
                  "--time-limit: expected a number in [0, 1e6], got \"5s\""},
+        // A limit the writes alone overrun: a 3840 x 3840 render at 20 s took 46 s.
+        BadValue{"render", "SCENE --out OUT --scale 16 --time-limit 0.1",
+                 "--time-limit: 0.1 s cannot be kept at 256x192: writing the EXR and the PNG "
+                 "previews of its"},
         BadValue{"render", "SCENE --out OUT --scale nan",
                  "--scale: expected a finite number in [0.001, 16], got \"nan\""},
         BadValue{"render", "SCENE --out OUT --scale -inf", "--scale"},
