@@ -118,8 +118,13 @@ void check_buffers_fit(const RenderOptions& o, const Camera& camera, const PassC
 // time limit covers it: measured here at about 0.3 us per pixel and layer
 // with PNG previews (compression dominates), a third of that for the EXR
 // alone, plus a fixed 50 ms (files, fsync, renames).
+// The layers the EXR holds: those written, and the noise estimate's.
+int exr_layer_count(const PassConfig& config) {
+    return written_layer_count(config) + (config.output.noise_estimate ? 1 : 0);
+}
+
 double expected_write_seconds(const Camera& camera, const PassConfig& config) {
-    const double layers = written_layer_count(config) + (config.output.noise_estimate ? 1 : 0);
+    const double layers = exr_layer_count(config);
     const double pixels = static_cast<double>(camera.width) * camera.height;
     return 0.05 + 3e-7 * pixels * layers * (config.output.png ? 1.2 : 0.4);
 }
@@ -140,7 +145,7 @@ void check_time_limit_covers_writes(const RenderOptions& o, const Camera& camera
                   "(--scale) or fewer outputs (output.png = false, output.layers)",
                   toml_double(o.time_limit).c_str(), camera.width, camera.height,
                   config.output.png ? " and the PNG previews" : "",
-                  written_layer_count(config) + (config.output.noise_estimate ? 1 : 0), write);
+                  exr_layer_count(config), write);
     throw CLI::ValidationError("--time-limit", text);
 }
 
