@@ -178,6 +178,7 @@ struct IllumBenchOptions {
     int repeats = 5;
     int threads = 0;
     double time_limit = 0.0;  // plan the "auto" keys for a render of this many seconds (0: none)
+    bool fine_only = false;   // every footprint into the texels themselves, no coarse lattices
 };
 
 // CPU time (user + system) of the whole process, in seconds.
@@ -215,7 +216,8 @@ void run_illummap_bench(const IllumBenchOptions& o) {
     const Scene scene = load_scene(o.config.scene);
     std::optional<tbb::global_control> threads;
     if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
-    const PassConfig config = planned_bench_config(scene, o.config.resolve(), o.time_limit);
+    PassConfig config = planned_bench_config(scene, o.config.resolve(), o.time_limit);
+    config.illummap.coarse_levels = !o.fine_only;
     const ShootingPass shoot(scene, config.shoot, 1);
     ShootStats ss;
     const PhotonList photons = shoot.run(&ss);
@@ -326,6 +328,9 @@ void add_bench_command(CLI::App& app) {
                          "(without it: for a render with no time limit)")
         ->check(cli::time_limit())
         ->type_name("SECONDS");
+    illummap->add_flag("--fine-only", io->fine_only,
+                       "splat every footprint into the texels themselves, without the coarse\n"
+                       "lattices that take the wide ones (to compare their speed and maps)");
     illummap->callback([io] { run_illummap_bench(*io); });
 }
 

@@ -147,6 +147,10 @@ struct IllumMapConfig {
     // Factor on every adaptive footprint radius, in (0, 1]: set by
     // progressive rendering (passes/render_job.h), not read from passes.toml.
     float radius_scale = 1.0f;
+    // Wide footprints splatted into coarser lattices ("Coarse lattices"
+    // above); false splats every footprint into the texels themselves
+    // (`caustica bench illummap --fine-only`), not read from passes.toml.
+    bool coarse_levels = true;
 
     // Throws InputError for impossible values (passes.toml is read and
     // checked by passes/pass_config.cpp).

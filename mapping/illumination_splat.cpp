@@ -1,6 +1,9 @@
 #include "mapping/illumination_splat.h"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
+#include <utility>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -13,6 +16,13 @@ namespace caustica::illum_detail {
 namespace {
 
 constexpr size_t kPollMask = 1023;  // interrupt polled every 1024 photons
+
+// A footprint is splatted into the coarsest lattice whose texel spacing
+// its radius spans this many times (mapping/illumination_map.h, "Coarse
+// lattices").
+constexpr float kCoarseRadiusSpacings = 4.0f;
+constexpr uint32_t kMinCoarseAxis = 4;    // a coarse lattice has at least 4 x 4 texels
+constexpr size_t kMaxCoarseLevels = 12;
 
 uint32_t texel_row(const BuildChart& c, Vec2 st) {
     return std::min(c.nv - 1, static_cast<uint32_t>(st.y * c.nv));
@@ -32,15 +42,13 @@ struct TileKey {
     }
 };
 
-}  // namespace
-
-// A counting sort by band and tile, stable: per block of the list, counts
-// by key, then each block writes its splats from its own offsets (a single
-// block when there are too many keys for a count per key and block).
-SortedSplats sort_splats(const BuildChart& c, std::span<const Photon> photons,
-                         std::span<const uint32_t> ids, const std::atomic<bool>* interrupt,
-                         const char* phase) {
-    const size_t n = ids.size();
+// A counting sort by band and tile, stable: per block of the n entries,
+// counts by key, then each block writes its splats from its own offsets (a
+// single block when there are too many keys for a count per key and block).
+// get(k) gives entry k's splat, its st set.
+template <class Get>
+SortedSplats sort_by_tile(const BuildChart& c, size_t n, Get&& get,
+                          const std::atomic<bool>* interrupt, const char* phase) {
     const size_t n_bands = (size_t(c.nv) + kBandRows - 1) / kBandRows;
     const TileKey key{(c.nu + kTileColumns - 1) / kTileColumns};
     const size_t n_keys = n_bands * key.tiles;
@@ -48,7 +56,7 @@ SortedSplats sort_splats(const BuildChart& c, std::span<const Photon> photons,
     std::vector<uint32_t> cursor(n_blocks * n_keys, 0);
     for_each_block(n, n_blocks, interrupt, phase, [&](size_t b, size_t lo, size_t hi) {
         uint32_t* count = cursor.data() + b * n_keys;
-        for (size_t k = lo; k < hi; ++k) ++count[key(c, photon_st(c, photons[ids[k]]))];
+        for (size_t k = lo; k < hi; ++k) ++count[key(c, get(k).st)];
     });
     SortedSplats s;
     s.band_first.assign(n_bands + 1, n);
@@ -65,12 +73,25 @@ SortedSplats sort_splats(const BuildChart& c, std::span<const Photon> photons,
     for_each_block(n, n_blocks, interrupt, phase, [&](size_t b, size_t lo, size_t hi) {
         uint32_t* next = cursor.data() + b * n_keys;
         for (size_t k = lo; k < hi; ++k) {
-            const Photon& p = photons[ids[k]];
-            const Vec2 st = photon_st(c, p);
-            s.splats[next[key(c, st)]++] = {p.position, 0.0f, p.power, st};
+            const SideSplat p = get(k);
+            s.splats[next[key(c, p.st)]++] = p;
         }
     });
     return s;
+}
+
+}  // namespace
+
+SortedSplats sort_splats(const BuildChart& c, std::span<const Photon> photons,
+                         std::span<const uint32_t> ids, const std::atomic<bool>* interrupt,
+                         const char* phase) {
+    return sort_by_tile(
+        c, ids.size(),
+        [&](size_t k) {
+            const Photon& p = photons[ids[k]];
+            return SideSplat{p.position, 0.0f, p.power, photon_st(c, p)};
+        },
+        interrupt, phase);
 }
 
 void add_to_pyramid(const SortedSplats& s, DensityPyramid& pyramid,
@@ -141,15 +162,16 @@ struct BandTally {
 
 // The photons of `band` whose footprints stay within it and its two
 // neighbours, each footprint visited once.
-void splat_band(const BuildChart& c, Color* tex, const SortedSplats& s, size_t band,
-                KernelType kernel, const std::atomic<bool>* interrupt, const char* phase,
-                BandTally& tally, std::vector<uint8_t>& lit) {
+void splat_band(const BuildChart& c, Color* tex, const SortedSplats& s, const uint8_t* level,
+                size_t band, KernelType kernel, const std::atomic<bool>* interrupt,
+                const char* phase, BandTally& tally, std::vector<uint8_t>& lit) {
     const auto b = static_cast<int64_t>(band);
     const RowRange reach{band_rows(c, b - 1).lo, band_rows(c, b + 1).hi};
     const size_t first = s.band_first[band], last = s.band_first[band + 1];
     FootprintWeights w;
     for (size_t k = first; k < last; ++k) {
         if (((k - first) & kPollMask) == kPollMask) throw_if_interrupted(interrupt, phase);
+        if (level != nullptr && level[k] != 0) continue;
         const SideSplat& p = s.splats[k];
         const RowRange rows = footprint_weights(c, p.x, p.r, kernel, reach, w);
         if (!rows.empty() && (rows.lo < reach.lo || rows.hi > reach.hi)) {
@@ -210,10 +232,11 @@ void splat_wide(const BuildChart& c, Color* tex, const SortedSplats& s,
     for (uint64_t d : dropped) tally.dropped += d;
 }
 
-}  // namespace
-
-SplatResult splat_sorted(const BuildChart& c, Color* tex, const SortedSplats& s, KernelType kernel,
-                         const std::atomic<bool>* interrupt, const char* phase) {
+// The splats of s (those of level 0 when `level` is given) into the
+// lattice of c alone.
+SplatResult splat_lattice(const BuildChart& c, Color* tex, const SortedSplats& s,
+                          const uint8_t* level, KernelType kernel,
+                          const std::atomic<bool>* interrupt, const char* phase) {
     const size_t n_bands = s.bands();
     SplatResult out;
     out.lit.assign(n_bands, 0);
@@ -225,7 +248,7 @@ SplatResult splat_sorted(const BuildChart& c, Color* tex, const SortedSplats& s,
         tbb::parallel_for(size_t(0), count, [&](size_t m) {
             throw_if_interrupted(interrupt, phase);
             const size_t band = round + 3 * m;
-            splat_band(c, tex, s, band, kernel, interrupt, phase, tallies[band], out.lit);
+            splat_band(c, tex, s, level, band, kernel, interrupt, phase, tallies[band], out.lit);
         });
     }
     std::vector<uint32_t> wide;
@@ -239,6 +262,201 @@ SplatResult splat_sorted(const BuildChart& c, Color* tex, const SortedSplats& s,
     splat_wide(c, tex, s, wide, kernel, interrupt, phase, tally, out.lit);
     out.visits += tally.visits;
     out.dropped += tally.dropped;
+    return out;
+}
+
+// ======================================================== coarse lattices
+//
+// Level L's lattice halves level L - 1's along both directions (rounding
+// up); it covers the same chart coordinates, so a splat's st is the same at
+// every level.
+std::vector<BuildChart> coarse_lattices(const BuildChart& c) {
+    std::vector<BuildChart> levels;
+    uint32_t nu = c.nu, nv = c.nv;
+    while ((nu + 1) / 2 >= kMinCoarseAxis && (nv + 1) / 2 >= kMinCoarseAxis &&
+           levels.size() < kMaxCoarseLevels) {
+        nu = (nu + 1) / 2;
+        nv = (nv + 1) / 2;
+        BuildChart l = c;
+        set_resolution(l, Resolution{nu, nv, uint64_t(nu) * nv});
+        levels.push_back(std::move(l));
+    }
+    return levels;
+}
+
+// The two coarse centres around each fine centre along one direction and
+// the weight of the lower one; the upper one's is 1 - w_lo. Between the
+// two, the tent weight 1 - |distance| in coarse spacings; periodic
+// directions wrap; elsewhere a fine centre beyond the outermost coarse
+// centre is extrapolated linearly from the two outermost (a weight above
+// 1 and one below 0), so that the steep profile of a kernel renormalised
+// at a border is followed to the border.
+struct TentAxis {
+    std::vector<uint32_t> lo, hi;
+    std::vector<float> w_lo;
+};
+
+TentAxis tent_axis(uint32_t n_fine, uint32_t n_coarse, bool wrap) {
+    TentAxis a;
+    a.lo.resize(n_fine);
+    a.hi.resize(n_fine);
+    a.w_lo.resize(n_fine);
+    const double scale = double(n_coarse) / n_fine;
+    const int64_t n = n_coarse;
+    for (uint32_t i = 0; i < n_fine; ++i) {
+        const double x = (i + 0.5) * scale - 0.5;
+        int64_t lo = static_cast<int64_t>(std::floor(x));
+        if (!wrap) lo = std::clamp<int64_t>(lo, 0, std::max<int64_t>(0, n - 2));
+        const double w = 1.0 - (x - double(lo));
+        a.lo[i] = static_cast<uint32_t>(wrap ? (lo % n + n) % n : lo);
+        a.hi[i] = static_cast<uint32_t>(wrap ? (lo + 1) % n : std::min(lo + 1, n - 1));
+        a.w_lo[i] = static_cast<float>(n == 1 ? 1.0 : w);
+    }
+    return a;
+}
+
+// Adds the coarse lattice's irradiance `src` (bands of rows flagged in
+// src_lit) to the fine one's `dst`: the bilinear interpolation of the
+// coarse texels' values at the fine texels' centres (weights w_Cf, a
+// partition of unity, so that a uniform irradiance stays uniform to the
+// borders), scaled by sum_C E_C A_C / sum_C E_C N_C, N_C = sum_f w_Cf A_f,
+// per channel, so that the power the coarse lattice holds is kept (but
+// for what an extrapolation below zero, clamped, would take).
+// Rows of dst are written by one task each, in a fixed order.
+void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<uint8_t>& src_lit,
+                  const BuildChart& fine, Color* dst, std::vector<uint8_t>& dst_lit,
+                  const std::atomic<bool>* interrupt, const char* phase) {
+    const TentAxis u = tent_axis(fine.nu, coarse.nu, fine.periodic);
+    const TentAxis v = tent_axis(fine.nv, coarse.nv, false);
+    auto coarse_lit = [&](uint32_t J) { return src_lit[J / kBandRows] != 0; };
+    // The fine rows about coarse row J, with their weights.
+    std::vector<std::vector<std::pair<uint32_t, float>>> rows_of(coarse.nv);
+    for (uint32_t j = 0; j < fine.nv; ++j) {
+        rows_of[v.lo[j]].emplace_back(j, v.w_lo[j]);
+        rows_of[v.hi[j]].emplace_back(j, 1.0f - v.w_lo[j]);
+    }
+    // Per coarse row: sum_C E_C A_C and sum_C E_C N_C.
+    std::vector<std::array<double, 6>> row_power(coarse.nv, std::array<double, 6>{});
+    const bool uniform_rows = fine.kind != ChartKind::Quad;
+    tbb::parallel_for(uint32_t(0), coarse.nv, [&](uint32_t J) {
+        if (!coarse_lit(J)) return;
+        throw_if_interrupted(interrupt, phase);
+        std::vector<double> norm(coarse.nu, 0.0);
+        for (const auto& [j, wv] : rows_of[J]) {
+            if (wv == 0.0f) continue;
+            const double row_area = uniform_rows ? true_texel_area(fine, 0, j) : 0.0;
+            for (uint32_t i = 0; i < fine.nu; ++i) {
+                const double a = wv * (uniform_rows ? row_area : true_texel_area(fine, i, j));
+                norm[u.lo[i]] += u.w_lo[i] * a;
+                norm[u.hi[i]] += (1.0 - u.w_lo[i]) * a;
+            }
+        }
+        const Color* row = src + coarse.row_start[J];
+        std::array<double, 6>& p = row_power[J];
+        for (uint32_t I = 0; I < coarse.nu; ++I) {
+            const double area = true_texel_area(coarse, I, J);
+            for (int ch = 0; ch < 3; ++ch) {
+                p[ch] += double(row[I][ch]) * area;
+                p[3 + ch] += double(row[I][ch]) * norm[I];
+            }
+        }
+    });
+    std::array<double, 6> power{};
+    for (const auto& p : row_power) {
+        for (int k = 0; k < 6; ++k) power[k] += p[k];
+    }
+    Color scale(1.0f);
+    for (int ch = 0; ch < 3; ++ch) {
+        scale[ch] = power[3 + ch] > 0.0 ? static_cast<float>(power[ch] / power[3 + ch]) : 0.0f;
+    }
+    const size_t fine_bands = dst_lit.size();
+    std::vector<uint8_t> touched(fine_bands, 0);
+    tbb::parallel_for(size_t(0), fine_bands, [&](size_t band) {
+        throw_if_interrupted(interrupt, phase);
+        const RowRange rows = band_rows(fine, static_cast<int64_t>(band));
+        for (int64_t jj = rows.lo; jj <= rows.hi; ++jj) {
+            const auto j = static_cast<uint32_t>(jj);
+            const bool lo_lit = coarse_lit(v.lo[j]), hi_lit = coarse_lit(v.hi[j]);
+            if (!lo_lit && !hi_lit) continue;
+            touched[band] = 1;
+            const Color s_lo = lo_lit ? scale * v.w_lo[j] : Color(0.0f);
+            const Color s_hi = hi_lit ? scale * (1.0f - v.w_lo[j]) : Color(0.0f);
+            const Color* q_lo = src + coarse.row_start[v.lo[j]];
+            const Color* q_hi = src + coarse.row_start[v.hi[j]];
+            Color* out = dst + fine.row_start[j];
+            for (uint32_t i = 0; i < fine.nu; ++i) {
+                const uint32_t a = u.lo[i], b = u.hi[i];
+                const float wa = u.w_lo[i], wb = 1.0f - wa;
+                const Color add =
+                    s_lo * (q_lo[a] * wa + q_lo[b] * wb) + s_hi * (q_hi[a] * wa + q_hi[b] * wb);
+                out[i] += Color(std::max(add.r, 0.0f), std::max(add.g, 0.0f), std::max(add.b, 0.0f));
+            }
+        }
+    });
+    for (size_t band = 0; band < fine_bands; ++band) dst_lit[band] |= touched[band];
+}
+
+}  // namespace
+
+SplatResult splat_sorted(const BuildChart& c, Color* tex, const SortedSplats& s, KernelType kernel,
+                         bool coarse_levels, const std::atomic<bool>* interrupt,
+                         const char* phase) {
+    std::vector<BuildChart> coarse = coarse_levels ? coarse_lattices(c) : std::vector<BuildChart>{};
+    // Each splat's level: the coarsest whose spacing its radius spans
+    // kCoarseRadiusSpacings times.
+    const size_t n = s.splats.size();
+    std::vector<uint8_t> level(n, 0);
+    std::vector<size_t> per_level(coarse.size() + 1, 0);
+    if (!coarse.empty()) {
+        std::vector<float> reach(coarse.size());
+        for (size_t L = 0; L < coarse.size(); ++L) {
+            reach[L] = kCoarseRadiusSpacings * coarse[L].spacing;
+        }
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t k = r.begin(); k < r.end(); ++k) {
+                uint8_t L = 0;
+                while (L < reach.size() && s.splats[k].r >= reach[L]) ++L;
+                level[k] = L;
+            }
+        });
+        for (uint8_t L : level) ++per_level[L];
+    }
+    const size_t top = [&] {
+        size_t t = 0;
+        for (size_t L = 0; L < per_level.size(); ++L) if (per_level[L] > 0) t = L;
+        return t;
+    }();
+    if (top == 0) return splat_lattice(c, tex, s, nullptr, kernel, interrupt, phase);
+
+    SplatResult out = splat_lattice(c, tex, s, level.data(), kernel, interrupt, phase);
+    // Coarse levels 1..top, each splatted into its own lattice, then added
+    // to the next finer one, from the coarsest down.
+    std::vector<std::vector<Color, ZeroedAllocator<Color>>> buffers(top);
+    std::vector<std::vector<uint8_t>> lit(top);
+    for (size_t L = 1; L <= top; ++L) {
+        const BuildChart& cl = coarse[L - 1];
+        buffers[L - 1].resize(cl.texels());
+        lit[L - 1].assign((size_t(cl.nv) + kBandRows - 1) / kBandRows, 0);
+        if (per_level[L] == 0) continue;
+        std::vector<uint32_t> members;
+        members.reserve(per_level[L]);
+        for (size_t k = 0; k < n; ++k) {
+            if (level[k] == L) members.push_back(static_cast<uint32_t>(k));
+        }
+        const SortedSplats sl = sort_by_tile(
+            cl, members.size(), [&](size_t m) { return s.splats[members[m]]; }, interrupt, phase);
+        SplatResult r = splat_lattice(cl, buffers[L - 1].data(), sl, nullptr, kernel, interrupt, phase);
+        out.visits += r.visits;
+        out.dropped += r.dropped;
+        lit[L - 1] = std::move(r.lit);
+    }
+    for (size_t L = top; L >= 1; --L) {
+        const BuildChart& finer = L == 1 ? c : coarse[L - 2];
+        Color* dst = L == 1 ? tex : buffers[L - 2].data();
+        std::vector<uint8_t>& dst_lit = L == 1 ? out.lit : lit[L - 2];
+        upsample_add(coarse[L - 1], buffers[L - 1].data(), lit[L - 1], finer, dst, dst_lit,
+                     interrupt, phase);
+    }
     return out;
 }
 

@@ -87,12 +87,18 @@ struct SplatResult {
 
 // Splats every photon (radii set) into the chart's texels `tex`: each
 // footprint's kernel normalised over the texels it covers (or the whole
-// power into the photon's own texel when it covers none). Bands of photons
-// whose footprints stay within their neighbouring bands are splatted in
-// parallel, every third band at a time, in three rounds; the few wider
-// footprints after them, band by band of the rows they reach. Every texel
-// sums its terms in an order fixed by the sorted order alone.
+// power into the photon's own texel when it covers none). With
+// coarse_levels, a footprint whose radius spans 4 texel
+// spacings of a coarser lattice of the chart (each halving the last) is
+// splatted there instead, and each coarse lattice is added to the next
+// finer one once, power for power (mapping/illumination_map.h, "Coarse
+// lattices"). Within a lattice, bands of photons whose footprints stay
+// within their neighbouring bands are splatted in parallel, every third
+// band at a time, in three rounds; the few wider footprints after them,
+// band by band of the rows they reach. Every texel sums its terms in an
+// order fixed by the sorted order alone.
 SplatResult splat_sorted(const BuildChart& c, Color* tex, const SortedSplats& s, KernelType kernel,
-                         const std::atomic<bool>* interrupt, const char* phase);
+                         bool coarse_levels, const std::atomic<bool>* interrupt,
+                         const char* phase);
 
 }  // namespace caustica::illum_detail

@@ -1001,5 +1001,147 @@ TEST(IllumMapTexelView, ShowsTheStoredTexelGrid) {
     EXPECT_FALSE(maps.texel_view(1, 0, {0.5f, 0.5f}, SurfaceSide::Front).mapped);
 }
 
+
+// ------------------------------------------------------- coarse lattices
+
+// Wide footprints are splatted into coarser lattices of their chart and
+// added to the texels once (mapping/illumination_map.h, "Coarse
+// lattices"). A uniform irradiance through them stays uniform, at a
+// sphere's poles, a disk's centre and a cylinder's seam, with its power
+// kept, as does a trapezoid's (uniform in its parameters: not in area),
+// cut diagonal texels included; and they visit a fraction of the texels.
+// Lookups near borders, which follow the renormalised kernel's profile
+// there, match the fine-only build's. r = 0.1 is 9 texel spacings at 90
+// texels per unit: the footprints go to level 1, 4.5 of its spacings
+// wide, the coarsest a footprint gets.
+TEST(IllumMapCoarse, UniformIrradianceOnEveryChartKind) {
+    const Scene scene = make_scene(R"(
+        [[shapes]]
+        type = "sphere"
+        material = "white"
+        center = [0.5, 1, -0.25]
+        radius = 1.0
+        [[shapes]]
+        type = "disk"
+        material = "white"
+        center = [0, 0.5, 0]
+        normal = [0.6, 0.8, 0]
+        radius = 1.0
+        [[shapes]]
+        type = "cylinder"
+        material = "white"
+        base = [0, 0, 0]
+        axis = [0, 0, 1]
+        radius = 0.5
+        height = 2.0
+        [[shapes]]
+        type = "quad"
+        material = "white"
+        vertices = [[-1, 0, 0.5], [1, 0, 0.5], [0.6, 0, -0.5], [-0.4, 0, -0.5]]
+        [[shapes]]
+        type = "quad"
+        material = "white"
+        vertices = [[-1, 0, 1.5], [1, 0, 1.5], [1, 0, 0.5], [-1, 0, 0.5]]
+    )");
+    const double E0 = 2.0;
+    const size_t N = 200'000;  // per shape
+    const float r = 0.1f;
+    Rng rng(41);
+    PhotonList list;
+    std::vector<PhotonList> by_shape(5);
+    std::vector<double> areas;
+    for (uint32_t shape = 0; shape < 5; ++shape) {
+        const double area = shape_area(scene.shapes[shape].geometry);
+        areas.push_back(area);
+        const Color power(static_cast<float>(E0 * area / N));
+        for (size_t i = 0; i < N; ++i) {
+            if (shape >= 3) {
+                by_shape[shape].photons.push_back(quad_photon(scene, shape, rng.uniform2(), power));
+            } else {
+                const AreaSample s = sample_area(scene.shapes[shape].geometry, 0.0f, rng.uniform2());
+                by_shape[shape].photons.push_back(analytic_photon(scene, shape, s.p, power));
+            }
+        }
+        list.photons.insert(list.photons.end(), by_shape[shape].photons.begin(),
+                            by_shape[shape].photons.end());
+    }
+    IllumMapConfig coarse = fixed_radius(r, 90), fine = coarse;
+    fine.coarse_levels = false;
+    const IlluminationMaps maps(scene, list, coarse), exact(scene, list, fine);
+    EXPECT_LT(maps.stats().texel_visits, exact.stats().texel_visits / 3);
+    for (uint32_t shape = 0; shape < 5; ++shape) {
+        // Photons in a footprint: N pi r^2 / A (a fraction of it at borders).
+        const double tol = kSigmas * relative_sigma(N * kPi * r * r / areas[shape]);
+        for (float u : {0.0f, 0.001f, 0.3f, 0.5f, 0.999f}) {
+            for (float v : {0.0f, 0.004f, 0.2f, 0.5f, 0.8f, 0.996f, 1.0f}) {
+                // Borders of the quads and the cylinder's ends follow the
+                // renormalised kernel's profile, tested below; the sphere's
+                // poles, the disk's centre and the seams are interior.
+                const bool interior = shape == 0 || (shape == 1 && u < 0.9f) ||
+                                      (shape >= 2 && v > 0.1f && v < 0.9f &&
+                                       (shape == 2 || (u > 0.1f && u < 0.9f)));
+                const Color E = maps.irradiance(shape, 0, {u, v}, SurfaceSide::Front);
+                const Color F = exact.irradiance(shape, 0, {u, v}, SurfaceSide::Front);
+                if (interior && shape != 3) {
+                    EXPECT_LT(relative_error(E, E0), tol)
+                        << "shape " << shape << " u=" << u << " v=" << v << " E=" << E.g;
+                }
+                EXPECT_LT(relative_error(E, F.g), tol)
+                    << "shape " << shape << " u=" << u << " v=" << v << " E=" << E.g << " fine " << F.g;
+            }
+        }
+        expect_power_conserved(maps, shape, SurfaceSide::Front, by_shape[shape]);
+    }
+}
+
+// A caustic's gradients through coarse lattices: a Gaussian spot of few
+// photons on the 2 x 1 quad at 1024 texels per unit, adaptive footprints of
+// 32 photons (its faint skirt's footprints reach far into coarse levels).
+// Against the exact irradiance, its squared error over the spot stays
+// within 10 % of the fine-only build's, over four photon sets.
+TEST(IllumMapCoarse, AGaussianSpotIsAsAccurateAsInTheFineLattice) {
+    const Scene scene = make_scene(kQuad);
+    const double sigma = 0.08, Phi = 1.0;
+    const size_t N = 20'000;
+    IllumMapConfig coarse;
+    coarse.texels_per_unit = 1024;
+    IllumMapConfig fine = coarse;
+    fine.coarse_levels = false;
+    double err_coarse = 0.0, err_fine = 0.0;
+    uint64_t visits_coarse = 0, visits_fine = 0;
+    for (uint64_t seed = 0; seed < 4; ++seed) {
+        Rng rng(50 + seed);
+        PhotonList list;
+        const Color power(static_cast<float>(Phi / N));
+        for (size_t i = 0; i < N; ++i) {
+            const Vec2 g = rng.uniform2();
+            const double rad = sigma * std::sqrt(-2.0 * std::log(1.0 - g.x)), a = 2.0 * kPi * g.y;
+            const Vec2 xy(static_cast<float>(rad * std::cos(a)), static_cast<float>(rad * std::sin(a)));
+            // p = (-1 + 2u, 0, 0.5 - v): centre (0, 0, 0) at uv (0.5, 0.5).
+            const Vec2 uv(0.5f + xy.x / 2.0f, 0.5f - xy.y);
+            if (uv.x < 0.0f || uv.x > 1.0f || uv.y < 0.0f || uv.y > 1.0f) continue;
+            list.photons.push_back(quad_photon(scene, 0, uv, power));
+        }
+        const IlluminationMaps a(scene, list, coarse), b(scene, list, fine);
+        visits_coarse += a.stats().texel_visits;
+        visits_fine += b.stats().texel_visits;
+        for (int j = 0; j < 100; ++j) {
+            for (int i = 0; i < 200; ++i) {
+                const Vec2 uv((i + 0.5f) / 200, (j + 0.5f) / 100);
+                const double x = 2.0 * uv.x - 1.0, z = 0.5 - uv.y;
+                const double E = Phi / (2.0 * kPi * sigma * sigma) *
+                                 std::exp(-(x * x + z * z) / (2.0 * sigma * sigma));
+                if (E < 0.01 * Phi / (2.0 * kPi * sigma * sigma)) continue;
+                err_coarse += sqr(a.irradiance(0, 0, uv, SurfaceSide::Front).g - E);
+                err_fine += sqr(b.irradiance(0, 0, uv, SurfaceSide::Front).g - E);
+            }
+        }
+    }
+    std::printf("squared error: coarse %.5g, fine-only %.5g (ratio %.3f); visits %.3g vs %.3g\n",
+                err_coarse, err_fine, err_coarse / err_fine, double(visits_coarse), double(visits_fine));
+    EXPECT_LT(err_coarse, 1.1 * err_fine);
+    EXPECT_LT(visits_coarse, visits_fine / 2);
+}
+
 }  // namespace
 }  // namespace caustica
