@@ -29,11 +29,14 @@ template <class F>
         const float scale = nu * kInv2Pi;
         const auto lo = static_cast<int64_t>(std::ceil((phi - delta) * scale - 0.5f));
         const auto hi = static_cast<int64_t>(std::floor((phi + delta) * scale - 0.5f));
-        if (hi - lo + 1 < int64_t(nu)) {
-            for (int64_t i = lo; i <= hi; ++i) {
-                const int64_t w = i % int64_t(nu);
-                f(static_cast<uint32_t>(w < 0 ? w + nu : w));
-            }
+        const int64_t n = nu;
+        // phi in [0, 2 pi] and delta < pi: lo > -nu and hi < 2 nu, so one
+        // wrap at most, without a division per column.
+        if (hi - lo + 1 < n && lo > -n && hi < 2 * n) {
+            int64_t i = lo;
+            for (; i < 0 && i <= hi; ++i) f(static_cast<uint32_t>(i + n));
+            for (; i < n && i <= hi; ++i) f(static_cast<uint32_t>(i));
+            for (; i <= hi; ++i) f(static_cast<uint32_t>(i - n));
             return;
         }
     }

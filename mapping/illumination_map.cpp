@@ -387,6 +387,7 @@ void IlluminationMaps::Builder::analytic_radii(const BuildChart& c, SortedSplats
     if (!adaptive()) {
         const float r = clamp_radius(cfg.splat_radius, c, r_cap);
         for_blocks(s.splats.size(), [&](size_t k) { s.splats[k].r = r; });
+        s.max_radius = r;
         return;
     }
     DensityPyramid pyramid(c, interrupt, kPhase);
@@ -394,12 +395,26 @@ void IlluminationMaps::Builder::analytic_radii(const BuildChart& c, SortedSplats
     pyramid.finish();
     throw_if_interrupted(interrupt, kPhase);
     const auto k_min = static_cast<uint32_t>(cfg.adaptive_k);
-    for_blocks(s.splats.size(), [&](size_t k) {
-        SideSplat& p = s.splats[k];
-        const auto win = pyramid.query(p.st, k_min);
-        p.r = clamp_radius(cfg.radius_scale * density_radius(win.count, win.area, cfg.adaptive_k),
-                           c, r_cap);
-    });
+    std::atomic<float> max_radius{0.0f};
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, s.splats.size(), kPhotonBlock),
+        [&](const tbb::blocked_range<size_t>& range) {
+            throw_if_interrupted(interrupt, kPhase);
+            float block_max = 0.0f;
+            for (size_t k = range.begin(); k < range.end(); ++k) {
+                SideSplat& p = s.splats[k];
+                const auto win = pyramid.query(p.st, k_min);
+                p.r = clamp_radius(
+                    cfg.radius_scale * density_radius(win.count, win.area, cfg.adaptive_k), c,
+                    r_cap);
+                block_max = std::max(block_max, p.r);
+            }
+            float seen = max_radius.load();
+            while (block_max > seen && !max_radius.compare_exchange_weak(seen, block_max)) {
+            }
+        },
+        tbb::simple_partitioner());
+    s.max_radius = max_radius.load();
 }
 
 // Totals band by band of rows (bands no photon reached are not read).

@@ -65,6 +65,29 @@
 // sqrt((1 + s_K^2) / n), n the photons in its footprint (s_K^2 as in
 // mapping/photon_map.h: 1/3 for Epanechnikov).
 //
+// Coarse lattices. Where photons are sparse against the texels (a faint
+// caustic's skirt, a first round's few photons on fine texels), adaptive
+// footprints grow to hundreds of texels each, and visiting them all would
+// cost k texel visits per texel of lit surface. An analytic side's chart
+// therefore has coarser lattices over the same chart coordinates, each
+// halving the last along both directions (down to 4 x 4): a footprint whose
+// radius spans 4 texel spacings of one is splatted into the coarsest such
+// lattice, normalised there as above, so that it visits between about 50 and
+// 200 texels whatever its size. Each coarse lattice is then added to the
+// next finer one once per build, from the coarsest down: bilinear
+// interpolation of its irradiance at the finer centres (linear extrapolation
+// beyond the outermost centres, towards the borders; periodic directions
+// wrap), which keeps a uniform irradiance uniform, then scaled per channel
+// so that the power is kept (sum of E x area the same before and after, to
+// rounding, but for an extrapolation below zero near a border, clamped). The interpolation widens a coarse footprint by a tent of one
+// coarse spacing, a quarter of its radius at most (its variance by 6 %; 8 %
+// through every level below it). The cost is the coarse footprints plus
+// about 8 operations per finer texel of rows the coarse lattice lit. A
+// Gaussian spot of 20 000 photons at 1024 texels per unit has the same
+// squared error as through the fine lattice alone, with a third of the
+// visits (test IllumMapCoarse). Mesh faces, whose footprints span several
+// faces, are splatted at their own resolution.
+//
 // Sides. A diffuse surface is lit on both sides, and a caustic on one side
 // of a table top or a wall must not show on the other, so the two sides
 // (front: the outward normal's side) have separate maps.
@@ -75,9 +98,11 @@
 // visits each photon's footprint once on an analytic side (its texels'
 // kernel values kept for the deposit while their mass is summed), twice on
 // a mesh (normalisation, deposit), so that in adaptive mode it costs about
-// k texel visits per texel of lit surface (2 k on meshes;
-// IllumMapStats::texel_visits; `caustica bench illummap`), and 36 bytes per
-// photon of an analytic side while it is built.
+// k texel visits per texel of lit surface (2 k on meshes), and on an
+// analytic side at most about 200 per photon through the coarse lattices
+// (IllumMapStats::texel_visits; `caustica bench illummap`), and 36 bytes
+// per photon of an analytic side while it is built, plus the coarse
+// lattices' texels (a third of the fine ones at most) when they are used.
 //
 // The build is parallel and deterministic: the same maps bit for bit for
 // any thread count. Photons are grouped by surface side in parallel blocks

@@ -45,9 +45,10 @@ struct TileKey {
 // A counting sort by band and tile, stable: per block of the n entries,
 // counts by key, then each block writes its splats from its own offsets (a
 // single block when there are too many keys for a count per key and block).
-// get(k) gives entry k's splat, its st set.
-template <class Get>
-SortedSplats sort_by_tile(const BuildChart& c, size_t n, Get&& get,
+// st_of(k) gives entry k's chart coordinates; fill(k, st, out) writes its
+// splat in place.
+template <class St, class Fill>
+SortedSplats sort_by_tile(const BuildChart& c, size_t n, St&& st_of, Fill&& fill,
                           const std::atomic<bool>* interrupt, const char* phase) {
     const size_t n_bands = (size_t(c.nv) + kBandRows - 1) / kBandRows;
     const TileKey key{(c.nu + kTileColumns - 1) / kTileColumns};
@@ -56,7 +57,7 @@ SortedSplats sort_by_tile(const BuildChart& c, size_t n, Get&& get,
     std::vector<uint32_t> cursor(n_blocks * n_keys, 0);
     for_each_block(n, n_blocks, interrupt, phase, [&](size_t b, size_t lo, size_t hi) {
         uint32_t* count = cursor.data() + b * n_keys;
-        for (size_t k = lo; k < hi; ++k) ++count[key(c, get(k).st)];
+        for (size_t k = lo; k < hi; ++k) ++count[key(c, st_of(k))];
     });
     SortedSplats s;
     s.band_first.assign(n_bands + 1, n);
@@ -70,11 +71,12 @@ SortedSplats sort_by_tile(const BuildChart& c, size_t n, Get&& get,
         }
     }
     s.splats.resize(n);  // zero pages, first touched by the blocks below
+    SideSplat* out = s.splats.data();
     for_each_block(n, n_blocks, interrupt, phase, [&](size_t b, size_t lo, size_t hi) {
         uint32_t* next = cursor.data() + b * n_keys;
         for (size_t k = lo; k < hi; ++k) {
-            const SideSplat p = get(k);
-            s.splats[next[key(c, p.st)]++] = p;
+            const Vec2 st = st_of(k);
+            fill(k, st, out[next[key(c, st)]++]);
         }
     });
     return s;
@@ -85,11 +87,16 @@ SortedSplats sort_by_tile(const BuildChart& c, size_t n, Get&& get,
 SortedSplats sort_splats(const BuildChart& c, std::span<const Photon> photons,
                          std::span<const uint32_t> ids, const std::atomic<bool>* interrupt,
                          const char* phase) {
+    // Pointers by value: the sort's stores cannot change them.
+    const Photon* ph = photons.data();
+    const uint32_t* id = ids.data();
     return sort_by_tile(
-        c, ids.size(),
-        [&](size_t k) {
-            const Photon& p = photons[ids[k]];
-            return SideSplat{p.position, 0.0f, p.power, photon_st(c, p)};
+        c, ids.size(), [&c, ph, id](size_t k) { return photon_st(c, ph[id[k]]); },
+        [ph, id](size_t k, Vec2 st, SideSplat& out) {
+            const Photon& p = ph[id[k]];
+            out.x = p.position;
+            out.power = p.power;
+            out.st = st;
         },
         interrupt, phase);
 }
@@ -402,6 +409,11 @@ SplatResult splat_sorted(const BuildChart& c, Color* tex, const SortedSplats& s,
                          bool coarse_levels, const std::atomic<bool>* interrupt,
                          const char* phase) {
     std::vector<BuildChart> coarse = coarse_levels ? coarse_lattices(c) : std::vector<BuildChart>{};
+    // No footprint reaches the first coarse level: the lattice alone, without
+    // a pass over the splats.
+    if (coarse.empty() || s.max_radius < kCoarseRadiusSpacings * coarse[0].spacing) {
+        return splat_lattice(c, tex, s, nullptr, kernel, interrupt, phase);
+    }
     // Each splat's level: the coarsest whose spacing its radius spans
     // kCoarseRadiusSpacings times.
     const size_t n = s.splats.size();
@@ -444,7 +456,8 @@ SplatResult splat_sorted(const BuildChart& c, Color* tex, const SortedSplats& s,
             if (level[k] == L) members.push_back(static_cast<uint32_t>(k));
         }
         const SortedSplats sl = sort_by_tile(
-            cl, members.size(), [&](size_t m) { return s.splats[members[m]]; }, interrupt, phase);
+            cl, members.size(), [&](size_t m) { return s.splats[members[m]].st; },
+            [&](size_t m, Vec2, SideSplat& to) { to = s.splats[members[m]]; }, interrupt, phase);
         SplatResult r = splat_lattice(cl, buffers[L - 1].data(), sl, nullptr, kernel, interrupt, phase);
         out.visits += r.visits;
         out.dropped += r.dropped;

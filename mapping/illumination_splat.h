@@ -28,7 +28,7 @@
 
 namespace caustica::illum_detail {
 
-constexpr int64_t kBandRows = 32;      // texel rows per band (even: whole density cells)
+constexpr int64_t kBandRows = 16;      // texel rows per band (even: whole density cells)
 constexpr uint32_t kTileColumns = 64;  // texel columns per tile within a band
 
 // Blocks a list of n photons is split into for the parallel counting
@@ -64,6 +64,7 @@ struct SideSplat {
 struct SortedSplats {
     std::vector<SideSplat, ZeroedAllocator<SideSplat>> splats;
     std::vector<size_t> band_first;  // band -> its first splat; one more at the end
+    float max_radius = 0.0f;          // the largest splat radius, once the radii are set
 
     size_t bands() const { return band_first.size() - 1; }
 };
