@@ -195,6 +195,7 @@ nlohmann::json rounds_json(const std::vector<RoundRecord>& rounds,
                             {"continued", r.continued},
                             {"seconds", r.seconds},
                             {"photon_paths", r.photon_paths},
+                            {"adaptive_k", r.adaptive_k},
                             {"total_photon_paths", r.total_photon_paths},
                             {"passes", r.passes},
                             {"photon_share", r.photon_share}};

@@ -107,7 +107,7 @@
 // The build is parallel and deterministic: the same maps bit for bit for
 // any thread count. Photons are grouped by surface side in parallel blocks
 // of the list (a stable counting sort). An analytic side's photons are then
-// copied, with their chart coordinates, into the order of bands of 32
+// copied, with their chart coordinates, into the order of bands of 16
 // texel rows and within a band tiles of 64 texel columns (list order within
 // a tile; again a stable counting sort in blocks), so that the density
 // pyramid's cells and the texels that consecutive photons touch stay in
@@ -118,7 +118,12 @@
 // a round in parallel, each taking its photons in sorted order; a footprint
 // reaching beyond its band's two neighbours is set aside, and those are
 // splatted last, band by band of the rows they reach, each band depositing
-// in its own rows only. Every texel thus sums its terms in an order fixed
+// in its own rows only (with coarse lattices a footprint spans fewer than 8
+// spacings of its lattice, so only the coarsest lattice's can reach that
+// far; bands of 16 rows spread a concentrated caustic over more parallel
+// tasks than bands of 32 did). The coarse lattices are splatted the same
+// way, one after the other, and added to the finer ones row by row in
+// parallel. Every texel thus sums its terms in an order fixed
 // by the sorted order, whatever the threads; totals are summed per band,
 // then over bands in order. Mesh sides are splatted serially (their
 // footprints walk the face graph). The texel array and the sorted photons

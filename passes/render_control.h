@@ -21,6 +21,7 @@ struct RoundRecord {
     uint64_t total_photon_paths = 0;
     int passes = 0;                // sample passes so far
     double photon_share = 0.0;     // the share of the time the round aimed at (0: none yet)
+    int adaptive_k = 0;            // its illumination maps' photons per footprint (0: none)
     bool estimated = false;        // the estimate below exists (two rounds or more)
     double estimated_relmse = 0.0;
     double estimated_caustic = 0.0;    // its caustic part (noise and bias)

@@ -213,11 +213,13 @@ private:
             // gathers k N / N_1 of them, so that its radius is the one the
             // photons traced so far give it (s), not less.
             if (first_photons_ > 0.0) {
-                const double k = config_.illummap.adaptive_k * static_cast<double>(round.photons) / first_photons_;
-                round_config.illummap.adaptive_k = static_cast<int>(
-                    std::clamp(std::round(k), 1.0, double(IllumMapConfig::kMaxAdaptiveK)));
+                round_config.illummap.adaptive_k = round_adaptive_k(
+                    config_.illummap.adaptive_k, static_cast<double>(round.photons), first_photons_);
             }
         }
+        last_adaptive_k_ = config_.caustic.estimator == CausticEstimator::IllumMap
+                               ? round_config.illummap.adaptive_k
+                               : 0;
         const uint64_t round_seed =
             progressive() ? hash_values(seed_, static_cast<uint64_t>(i)) : seed_;
         caches_ = build_caches(r_, scene_, round_config, round_seed, i == 1, cache_control(i));
@@ -324,6 +326,7 @@ private:
         rec.total_photon_paths = static_cast<uint64_t>(photons_before_);
         rec.passes = passes_done_;
         rec.photon_share = last_share_;
+        rec.adaptive_k = round.reuse_caches ? 0 : last_adaptive_k_;
         rec.estimated = e.valid;
         rec.estimated_relmse = e.relmse;
         rec.estimated_caustic = e.caustic;
@@ -400,6 +403,7 @@ private:
     double photon_seconds_ = 0.0, last_photon_seconds_ = 0.0;
     double gather_seconds_ = 0.0, last_pass_seconds_ = 0.0;
     double last_share_ = 0.0;
+    int last_adaptive_k_ = 0;  // the last round's illumination maps' (0: none)
     int passes_done_ = 0;  // sample passes begun
 };
 
@@ -530,6 +534,19 @@ void RenderCounters::accumulate(const RenderCounters& later) {
 
 // r_i^2 / r_1^2 = prod_{j=1}^{i-1} (j + alpha) / (j + 1)
 //              = Gamma(i + alpha) / (Gamma(1 + alpha) Gamma(i + 1)).
+// k N / N_1, but never below a quarter of k (a radius at most twice the
+// one the paths so far give): at k N / N_1 alone a round of 2 % of the
+// first's paths gathered 2 photons per footprint, noise that the film,
+// which weighs the rounds' caustics by their samples, let through (the
+// tumbler's caustic layer at --time-limit 15 doubled its error once its
+// texels were fine enough not to hide it). A floor of k itself blurred the
+// small rounds of crystal-spot's sharp lines instead (docs/planner.md).
+int round_adaptive_k(int k, double round_paths, double first_paths) {
+    double n = k;
+    if (first_paths > 0.0) n = std::max(k * round_paths / first_paths, std::ceil(k / 4.0));
+    return static_cast<int>(std::clamp(std::round(n), 1.0, double(IllumMapConfig::kMaxAdaptiveK)));
+}
+
 double progressive_radius_scale(double iteration, double alpha) {
     const double i = iteration;
     return std::exp(0.5 * (std::lgamma(i + alpha) - std::lgamma(1.0 + alpha) - std::lgamma(i + 1.0)));

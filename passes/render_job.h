@@ -119,6 +119,14 @@ RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t
 // fractional i for rounds of unequal photon counts (passes/render_job.cpp).
 double progressive_radius_scale(double iteration, double alpha);
 
+// The illumination maps' photons per adaptive footprint in a balanced round
+// of round_paths photon paths after a first round of first_paths, for
+// illummap.adaptive_k = k: k N / N_1 (its radius the one the paths traced
+// so far give), but at least k / 4, so that a round of few paths gathers a
+// few photons per footprint and its radius grows instead, to at most twice
+// that (docs/planner.md, "Balanced rounds").
+int round_adaptive_k(int k, double round_paths, double first_paths);
+
 // Bytes the film and image buffers of a width x height render with
 // `config` take at their peak (films, the written layers, the noise
 // estimate's halves): what must fit in memory before any pass starts.

@@ -14,6 +14,7 @@
 #include <string>
 
 #include "passes/balanced_rounds.h"
+#include "passes/render_job.h"
 #include "passes/round_error.h"
 #include "tests/test_util.h"
 
@@ -612,6 +613,21 @@ double photon_time_share(const std::string& text) {
     const double build = p.contains("illummap") ? p["illummap"]["seconds"].get<double>() : 0.0;
     const double photons = p["shoot"]["seconds"].get<double>() + p["build_index"]["seconds"].get<double>() + build;
     return photons / (photons + p["gather"]["seconds"].get<double>());
+}
+
+// A round gathers photons per adaptive footprint in proportion to its
+// photon paths (its radius the one all paths so far give), but never fewer
+// than a quarter of illummap.adaptive_k: at k N / N_1 a round of 2 % of
+// the first's paths gathered 2.
+TEST(BalancedRounds, ARoundOfFewPathsKeepsAQuarterOfItsPhotonsPerFootprint) {
+    EXPECT_EQ(round_adaptive_k(32, 34417.0, 475318.0), 8);
+    EXPECT_EQ(round_adaptive_k(32, 16384.0, 2.0e6), 8);
+    EXPECT_EQ(round_adaptive_k(32, 0.5 * 475318.0, 475318.0), 16);
+    EXPECT_EQ(round_adaptive_k(32, 475318.0, 475318.0), 32);
+    EXPECT_EQ(round_adaptive_k(32, 4.0 * 475318.0, 475318.0), 128);
+    EXPECT_EQ(round_adaptive_k(64, 1.0e3, 1.0e6), 16);
+    EXPECT_EQ(round_adaptive_k(1, 1.0e3, 1.0e6), 1);
+    EXPECT_EQ(round_adaptive_k(32, 1.0e12, 1.0), 65536);  // IllumMapConfig::kMaxAdaptiveK
 }
 
 TEST(BalancedRounds, ARenderStopsAtItsTargetErrorAndRecordsIt) {
