@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <unordered_map>
+#include <vector>
 
 #include "core/rng.h"
 #include "mapping/illumination_map.h"
@@ -248,6 +249,13 @@ double timed_texel_build(const Scene& scene, const PhotonList& photons, double a
 // pyramid, tables) once a build's fixed work (threads, allocation, the
 // splats) is paid, which a single small build would spread over its few
 // texels (about 4 times too much on the shipped scenes).
+// A large build's texel arrays are fresh zero pages, first touched as it
+// fills them, at up to about 1 ns a byte (0.9 to 1.1 ns here for 64 to 732
+// MiB without huge pages; ten times less when the kernel has huge pages,
+// and a timed build's few MiB mostly do): 12 bytes a texel, a third of
+// that for the coarse lattices, about as much for the density pyramid.
+constexpr double kColdTexelSeconds = 20.0 * 1e-9;
+
 void time_texel_build(const Scene& scene, const PhotonList& photons, ScenePilot& pilot) {
     double area = 0.0;
     for (const ReceiverPilot& r : pilot.receivers) area += r.photons > 0 ? r.area : 0.0;
@@ -258,7 +266,11 @@ void time_texel_build(const Scene& scene, const PhotonList& photons, ScenePilot&
     if (!(n2 > 0.0)) return;
     const double slope = n2 > 1.5 * n1 ? (t2 - t1) / (n2 - n1) : 0.0;
     // A slope below a quarter of the bound t2 / n2 is taken for timing noise.
-    pilot.texel_seconds = std::max(slope, 0.25 * t2 / n2);
+    // A large build's texels are fresh pages, which the small timed builds,
+    // their arrays in a few huge pages and in cache, hardly pay for: with
+    // coarse lattices taking the wide footprints, the two builds' slope
+    // predicted 0.35 s for 64 M texels that a render built in 2.1 s.
+    pilot.texel_seconds = std::max({slope, 0.25 * t2 / n2, kColdTexelSeconds});
     pilot.texel_build_seconds = std::max(0.0, t2 - pilot.texel_seconds * n2);
 }
 
