@@ -448,7 +448,8 @@ void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
     Color* tex = maps.texels_.data() + maps.charts_[index].texel_base;
     lap(phases().charts);
 
-    const SplatResult result = splat_sorted(c, tex, splats, cfg.kernel, cfg.coarse_levels, interrupt, kPhase);
+    const SplatResult result =
+        splat_sorted(c, tex, splats, cfg.kernel, cfg.coarse_levels, interrupt, kPhase);
     maps.stats_.texel_visits += result.visits;
     maps.stats_.photons_dropped += result.dropped;
     maps.stats_.photons_splatted -= result.dropped;

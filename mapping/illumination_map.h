@@ -79,14 +79,15 @@
 // beyond the outermost centres, towards the borders; periodic directions
 // wrap), which keeps a uniform irradiance uniform, then scaled per channel
 // so that the power is kept (sum of E x area the same before and after, to
-// rounding, but for an extrapolation below zero near a border, clamped). The interpolation widens a coarse footprint by a tent of one
-// coarse spacing, a quarter of its radius at most (its variance by 6 %; 8 %
-// through every level below it). The cost is the coarse footprints plus
-// about 8 operations per finer texel of rows the coarse lattice lit. A
-// Gaussian spot of 20 000 photons at 1024 texels per unit has the same
-// squared error as through the fine lattice alone, with a third of the
-// visits (test IllumMapCoarse). Mesh faces, whose footprints span several
-// faces, are splatted at their own resolution.
+// rounding, but for an extrapolation below zero near a border, clamped). The
+// interpolation widens a coarse footprint by a tent of one coarse spacing, a
+// quarter of its radius at most (its variance by 6 %; 8 % through every
+// level below it). The cost is the coarse footprints plus about 8 operations
+// per finer texel of rows the coarse lattice lit. A Gaussian spot of 20 000
+// photons at 1024 texels per unit has the same squared error as through the
+// fine lattice alone, with a third of the visits (test IllumMapCoarse). Mesh
+// faces, whose footprints span several faces, are splatted at their own
+// resolution.
 //
 // Sides. A diffuse surface is lit on both sides, and a caustic on one side
 // of a table top or a wall must not show on the other, so the two sides

@@ -1,13 +1,13 @@
 #include "mapping/illumination_splat.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <utility>
-
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-#include <tbb/partitioner.h>
 
 #include "core/interrupt.h"
 
@@ -21,7 +21,7 @@ constexpr size_t kPollMask = 1023;  // interrupt polled every 1024 photons
 // its radius spans this many times (mapping/illumination_map.h, "Coarse
 // lattices").
 constexpr float kCoarseRadiusSpacings = 4.0f;
-constexpr uint32_t kMinCoarseAxis = 4;    // a coarse lattice has at least 4 x 4 texels
+constexpr uint32_t kMinCoarseAxis = 4;  // a coarse lattice has at least 4 x 4 texels
 constexpr size_t kMaxCoarseLevels = 12;
 
 uint32_t texel_row(const BuildChart& c, Vec2 st) {
@@ -396,7 +396,8 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
                 const float wa = u.w_lo[i], wb = 1.0f - wa;
                 const Color add =
                     s_lo * (q_lo[a] * wa + q_lo[b] * wb) + s_hi * (q_hi[a] * wa + q_hi[b] * wb);
-                out[i] += Color(std::max(add.r, 0.0f), std::max(add.g, 0.0f), std::max(add.b, 0.0f));
+                out[i] +=
+                    Color(std::max(add.r, 0.0f), std::max(add.g, 0.0f), std::max(add.b, 0.0f));
             }
         }
     });
@@ -419,30 +420,35 @@ SplatResult splat_sorted(const BuildChart& c, Color* tex, const SortedSplats& s,
     const size_t n = s.splats.size();
     std::vector<uint8_t> level(n, 0);
     std::vector<size_t> per_level(coarse.size() + 1, 0);
-    if (!coarse.empty()) {
-        std::vector<float> reach(coarse.size());
-        for (size_t L = 0; L < coarse.size(); ++L) {
-            reach[L] = kCoarseRadiusSpacings * coarse[L].spacing;
-        }
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
-            for (size_t k = r.begin(); k < r.end(); ++k) {
-                uint8_t L = 0;
-                while (L < reach.size() && s.splats[k].r >= reach[L]) ++L;
-                level[k] = L;
-            }
-        });
-        for (uint8_t L : level) ++per_level[L];
-    }
+    std::vector<float> reach(coarse.size());
+    for (size_t L = 0; L < coarse.size(); ++L) reach[L] = kCoarseRadiusSpacings * coarse[L].spacing;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                          throw_if_interrupted(interrupt, phase);
+                          for (size_t k = r.begin(); k < r.end(); ++k) {
+                              uint8_t L = 0;
+                              while (L < reach.size() && s.splats[k].r >= reach[L]) ++L;
+                              level[k] = L;
+                          }
+                      });
+    for (uint8_t L : level) ++per_level[L];
     const size_t top = [&] {
         size_t t = 0;
-        for (size_t L = 0; L < per_level.size(); ++L) if (per_level[L] > 0) t = L;
+        for (size_t L = 0; L < per_level.size(); ++L)
+            if (per_level[L] > 0) t = L;
         return t;
     }();
     if (top == 0) return splat_lattice(c, tex, s, nullptr, kernel, interrupt, phase);
 
     SplatResult out = splat_lattice(c, tex, s, level.data(), kernel, interrupt, phase);
     // Coarse levels 1..top, each splatted into its own lattice, then added
-    // to the next finer one, from the coarsest down.
+    // to the next finer one, from the coarsest down. Their splats (in
+    // sorted order) from one pass:
+    std::vector<std::vector<uint32_t>> members_of(top + 1);
+    for (size_t L = 1; L <= top; ++L) members_of[L].reserve(per_level[L]);
+    for (size_t k = 0; k < n; ++k) {
+        if (level[k] != 0) members_of[level[k]].push_back(static_cast<uint32_t>(k));
+    }
     std::vector<std::vector<Color, ZeroedAllocator<Color>>> buffers(top);
     std::vector<std::vector<uint8_t>> lit(top);
     for (size_t L = 1; L <= top; ++L) {
@@ -450,15 +456,12 @@ SplatResult splat_sorted(const BuildChart& c, Color* tex, const SortedSplats& s,
         buffers[L - 1].resize(cl.texels());
         lit[L - 1].assign((size_t(cl.nv) + kBandRows - 1) / kBandRows, 0);
         if (per_level[L] == 0) continue;
-        std::vector<uint32_t> members;
-        members.reserve(per_level[L]);
-        for (size_t k = 0; k < n; ++k) {
-            if (level[k] == L) members.push_back(static_cast<uint32_t>(k));
-        }
+        const std::vector<uint32_t>& members = members_of[L];
         const SortedSplats sl = sort_by_tile(
             cl, members.size(), [&](size_t m) { return s.splats[members[m]].st; },
             [&](size_t m, Vec2, SideSplat& to) { to = s.splats[members[m]]; }, interrupt, phase);
-        SplatResult r = splat_lattice(cl, buffers[L - 1].data(), sl, nullptr, kernel, interrupt, phase);
+        SplatResult r =
+            splat_lattice(cl, buffers[L - 1].data(), sl, nullptr, kernel, interrupt, phase);
         out.visits += r.visits;
         out.dropped += r.dropped;
         lit[L - 1] = std::move(r.lit);

@@ -64,7 +64,7 @@ struct SideSplat {
 struct SortedSplats {
     std::vector<SideSplat, ZeroedAllocator<SideSplat>> splats;
     std::vector<size_t> band_first;  // band -> its first splat; one more at the end
-    float max_radius = 0.0f;          // the largest splat radius, once the radii are set
+    float max_radius = 0.0f;         // the largest splat radius, once the radii are set
 
     size_t bands() const { return band_first.size() - 1; }
 };
@@ -99,7 +99,6 @@ struct SplatResult {
 // band by band of the rows they reach. Every texel sums its terms in an
 // order fixed by the sorted order alone.
 SplatResult splat_sorted(const BuildChart& c, Color* tex, const SortedSplats& s, KernelType kernel,
-                         bool coarse_levels, const std::atomic<bool>* interrupt,
-                         const char* phase);
+                         bool coarse_levels, const std::atomic<bool>* interrupt, const char* phase);
 
 }  // namespace caustica::illum_detail

@@ -213,8 +213,9 @@ private:
             // gathers k N / N_1 of them, so that its radius is the one the
             // photons traced so far give it (s), not less.
             if (first_photons_ > 0.0) {
-                round_config.illummap.adaptive_k = round_adaptive_k(
-                    config_.illummap.adaptive_k, static_cast<double>(round.photons), first_photons_);
+                round_config.illummap.adaptive_k =
+                    round_adaptive_k(config_.illummap.adaptive_k,
+                                     static_cast<double>(round.photons), first_photons_);
             }
         }
         last_adaptive_k_ = config_.caustic.estimator == CausticEstimator::IllumMap

@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "core/rng.h"
-#include "mapping/illumination_map.h"
 #include "core/scattering.h"
+#include "mapping/illumination_map.h"
 
 namespace caustica {
 

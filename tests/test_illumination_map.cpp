@@ -1001,7 +1001,6 @@ TEST(IllumMapTexelView, ShowsTheStoredTexelGrid) {
     EXPECT_FALSE(maps.texel_view(1, 0, {0.5f, 0.5f}, SurfaceSide::Front).mapped);
 }
 
-
 // ------------------------------------------------------- coarse lattices
 
 // Wide footprints are splatted into coarser lattices of their chart and
@@ -1058,7 +1057,8 @@ TEST(IllumMapCoarse, UniformIrradianceOnEveryChartKind) {
             if (shape >= 3) {
                 by_shape[shape].photons.push_back(quad_photon(scene, shape, rng.uniform2(), power));
             } else {
-                const AreaSample s = sample_area(scene.shapes[shape].geometry, 0.0f, rng.uniform2());
+                const AreaSample s =
+                    sample_area(scene.shapes[shape].geometry, 0.0f, rng.uniform2());
                 by_shape[shape].photons.push_back(analytic_photon(scene, shape, s.p, power));
             }
         }
@@ -1077,9 +1077,9 @@ TEST(IllumMapCoarse, UniformIrradianceOnEveryChartKind) {
                 // Borders of the quads and the cylinder's ends follow the
                 // renormalised kernel's profile, tested below; the sphere's
                 // poles, the disk's centre and the seams are interior.
-                const bool interior = shape == 0 || (shape == 1 && u < 0.9f) ||
-                                      (shape >= 2 && v > 0.1f && v < 0.9f &&
-                                       (shape == 2 || (u > 0.1f && u < 0.9f)));
+                const bool interior =
+                    shape == 0 || (shape == 1 && u < 0.9f) ||
+                    (shape >= 2 && v > 0.1f && v < 0.9f && (shape == 2 || (u > 0.1f && u < 0.9f)));
                 const Color E = maps.irradiance(shape, 0, {u, v}, SurfaceSide::Front);
                 const Color F = exact.irradiance(shape, 0, {u, v}, SurfaceSide::Front);
                 if (interior && shape != 3) {
@@ -1087,7 +1087,8 @@ TEST(IllumMapCoarse, UniformIrradianceOnEveryChartKind) {
                         << "shape " << shape << " u=" << u << " v=" << v << " E=" << E.g;
                 }
                 EXPECT_LT(relative_error(E, F.g), tol)
-                    << "shape " << shape << " u=" << u << " v=" << v << " E=" << E.g << " fine " << F.g;
+                    << "shape " << shape << " u=" << u << " v=" << v << " E=" << E.g << " fine "
+                    << F.g;
             }
         }
         expect_power_conserved(maps, shape, SurfaceSide::Front, by_shape[shape]);
@@ -1116,7 +1117,8 @@ TEST(IllumMapCoarse, AGaussianSpotIsAsAccurateAsInTheFineLattice) {
         for (size_t i = 0; i < N; ++i) {
             const Vec2 g = rng.uniform2();
             const double rad = sigma * std::sqrt(-2.0 * std::log(1.0 - g.x)), a = 2.0 * kPi * g.y;
-            const Vec2 xy(static_cast<float>(rad * std::cos(a)), static_cast<float>(rad * std::sin(a)));
+            const Vec2 xy(static_cast<float>(rad * std::cos(a)),
+                          static_cast<float>(rad * std::sin(a)));
             // p = (-1 + 2u, 0, 0.5 - v): centre (0, 0, 0) at uv (0.5, 0.5).
             const Vec2 uv(0.5f + xy.x / 2.0f, 0.5f - xy.y);
             if (uv.x < 0.0f || uv.x > 1.0f || uv.y < 0.0f || uv.y > 1.0f) continue;
@@ -1138,7 +1140,8 @@ TEST(IllumMapCoarse, AGaussianSpotIsAsAccurateAsInTheFineLattice) {
         }
     }
     std::printf("squared error: coarse %.5g, fine-only %.5g (ratio %.3f); visits %.3g vs %.3g\n",
-                err_coarse, err_fine, err_coarse / err_fine, double(visits_coarse), double(visits_fine));
+                err_coarse, err_fine, err_coarse / err_fine, double(visits_coarse),
+                double(visits_fine));
     EXPECT_LT(err_coarse, 1.1 * err_fine);
     EXPECT_LT(visits_coarse, visits_fine / 2);
 }
