@@ -243,12 +243,6 @@ double timed_texel_build(const Scene& scene, const PhotonList& photons, double a
     return maps.stats().build_seconds;
 }
 
-// The cost of a build as seconds per texel plus seconds per build, from two
-// builds of the pilot's photons, over PilotConfig::kTimedTexels texels and
-// four times as many: the slope is what a texel costs (zeroing, density
-// pyramid, tables) once a build's fixed work (threads, allocation, the
-// splats) is paid, which a single small build would spread over its few
-// texels (about 4 times too much on the shipped scenes).
 // A large build's texel arrays are fresh zero pages, first touched as it
 // fills them, at up to about 1 ns a byte (0.9 to 1.1 ns here for 64 to 732
 // MiB without huge pages; ten times less when the kernel has huge pages,
@@ -256,6 +250,13 @@ double timed_texel_build(const Scene& scene, const PhotonList& photons, double a
 // that for the coarse lattices, about as much for the density pyramid.
 constexpr double kColdTexelSeconds = 20.0 * 1e-9;
 
+// The cost of a build as seconds per texel plus seconds per build, from two
+// builds of the pilot's photons, over PilotConfig::kTimedTexels texels and
+// four times as many: the slope is what a texel costs (zeroing, density
+// pyramid, tables) once a build's fixed work (threads, allocation, the
+// splats) is paid, which a single small build would spread over its few
+// texels (about 4 times too much on the shipped scenes), and no less than
+// kColdTexelSeconds.
 void time_texel_build(const Scene& scene, const PhotonList& photons, ScenePilot& pilot) {
     double area = 0.0;
     for (const ReceiverPilot& r : pilot.receivers) area += r.photons > 0 ? r.area : 0.0;
