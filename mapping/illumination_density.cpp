@@ -82,8 +82,8 @@ DensityPyramid::Window DensityPyramid::query(Vec2 st, uint32_t k) const {
         const Level& l = levels_[level];
         const double texels_per_cell = double(uint64_t(2) << level);
         uint32_t is[2], js[2];
-        const int ni = pair(st.x * nu_ / texels_per_cell - 0.5, l.w, periodic_, is);
-        const int nj = pair(st.y * nv_ / texels_per_cell - 0.5, l.h, false, js);
+        const int ni = nearest_pair(st.x * nu_ / texels_per_cell - 0.5, l.w, periodic_, is);
+        const int nj = nearest_pair(st.y * nv_ / texels_per_cell - 0.5, l.h, false, js);
         win = {};
         for (int b = 0; b < nj; ++b) {
             for (int a = 0; a < ni; ++a) {
@@ -96,7 +96,7 @@ DensityPyramid::Window DensityPyramid::query(Vec2 st, uint32_t k) const {
     return win;
 }
 
-int DensityPyramid::pair(double x, uint32_t n, bool wrap, uint32_t out[2]) {
+int nearest_pair(double x, uint32_t n, bool wrap, uint32_t out[2]) {
     if (n == 1) {
         out[0] = 0;
         return 1;

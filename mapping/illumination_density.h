@@ -40,8 +40,6 @@ private:
         std::vector<uint32_t, ZeroedAllocator<uint32_t>> count;  // zero pages, no memset
         std::vector<double, ZeroedAllocator<double>> area;
     };
-    // The two cells nearest to x (in cell units, centres at integers).
-    static int pair(double x, uint32_t n, bool wrap, uint32_t out[2]);
 
     uint32_t nu_, nv_;
     bool periodic_;
@@ -49,6 +47,12 @@ private:
     const char* phase_;
     std::vector<Level> levels_;
 };
+
+// The two lattice cells of n nearest to x (in cell units, centres at
+// integers), in out; their count (1 when n is 1). Periodic (wrap) lattices
+// wrap; otherwise the pair is clamped to the lattice, [0, n - 2] and the
+// one after, so that beyond the outermost centres it is the outermost two.
+int nearest_pair(double x, uint32_t n, bool wrap, uint32_t out[2]);
 
 // r = sqrt(k / (pi rho)) with rho = count / area, at most the radius of a
 // disc of the area consulted.

@@ -309,15 +309,20 @@ TentAxis tent_axis(uint32_t n_fine, uint32_t n_coarse, bool wrap) {
     a.hi.resize(n_fine);
     a.w_lo.resize(n_fine);
     const double scale = double(n_coarse) / n_fine;
-    const int64_t n = n_coarse;
     for (uint32_t i = 0; i < n_fine; ++i) {
         const double x = (i + 0.5) * scale - 0.5;
-        int64_t lo = static_cast<int64_t>(std::floor(x));
-        if (!wrap) lo = std::clamp<int64_t>(lo, 0, std::max<int64_t>(0, n - 2));
-        const double w = 1.0 - (x - double(lo));
-        a.lo[i] = static_cast<uint32_t>(wrap ? (lo % n + n) % n : lo);
-        a.hi[i] = static_cast<uint32_t>(wrap ? (lo + 1) % n : std::min(lo + 1, n - 1));
-        a.w_lo[i] = static_cast<float>(n == 1 ? 1.0 : w);
+        uint32_t pair[2];
+        if (nearest_pair(x, n_coarse, wrap, pair) == 1) {
+            a.lo[i] = a.hi[i] = pair[0];
+            a.w_lo[i] = 1.0f;
+            continue;
+        }
+        // The lower centre's position: x's floor when wrapping, else the
+        // clamped pair's, from which x may lie outside (extrapolation).
+        const double lo = wrap ? std::floor(x) : double(pair[0]);
+        a.lo[i] = pair[0];
+        a.hi[i] = pair[1];
+        a.w_lo[i] = static_cast<float>(1.0 - (x - lo));
     }
     return a;
 }
