@@ -1,6 +1,7 @@
 #include "mapping/illumination_footprint.h"
 
 #include <cmath>
+#include <cstring>
 #include <numeric>
 #include <tuple>
 #include <utility>
@@ -62,7 +63,8 @@ float wrapped_atan2(float y, float x) {
 // Called for every row of every footprint: rounds by truncation of
 // non-negative values instead of calling ceil and floor; NaN bounds give
 // the whole range.
-[[gnu::always_inline]] inline std::pair<int64_t, int64_t> centre_range(float a, float b, uint32_t n) {
+[[gnu::always_inline]] inline std::pair<int64_t, int64_t> centre_range(float a, float b,
+                                                                       uint32_t n) {
     const double x = double(a) * n - 0.5, y = double(b) * n - 0.5, last = double(n) - 1.0;
     int64_t lo = 0, hi = int64_t(n) - 1;
     if (x > 0.0) {
@@ -78,7 +80,8 @@ float wrapped_atan2(float y, float x) {
 }
 
 template <class F>
-[[gnu::always_inline]] inline RowRange sphere_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
+[[gnu::always_inline]] inline RowRange sphere_footprint(const BuildChart& c, const Vec3& x, float r,
+                                                        RowRange clip, F&& f) {
     const Vec3 dx = x - c.centre;
     const float rho = glm::length(dx), R = c.radius, r2 = r * r;
     if (!(rho > 0.0f)) return {};
@@ -107,7 +110,8 @@ template <class F>
 }
 
 template <class F>
-[[gnu::always_inline]] inline RowRange disk_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
+[[gnu::always_inline]] inline RowRange disk_footprint(const BuildChart& c, const Vec3& x, float r,
+                                                      RowRange clip, F&& f) {
     const Vec3 l = c.frame.to_local(x - c.centre);
     const float r2 = r * r, rp2 = r2 - l.z * l.z;
     if (!(rp2 > 0.0f)) return {};
@@ -128,7 +132,8 @@ template <class F>
 }
 
 template <class F>
-[[gnu::always_inline]] inline RowRange cylinder_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
+[[gnu::always_inline]] inline RowRange cylinder_footprint(const BuildChart& c, const Vec3& x,
+                                                          float r, RowRange clip, F&& f) {
     const Vec3 l = c.frame.to_local(x - c.centre);
     const float r2 = r * r, R = c.radius, H = c.height;
     const float rho_p = std::sqrt(l.x * l.x + l.y * l.y), phi_p = wrapped_atan2(l.y, l.x);
@@ -160,8 +165,8 @@ struct AffinePiece {
     if (c.kind != ChartKind::Quad) return len;
     const float inv_nu = 1.0f / c.nu;
     auto beyond = [&](int64_t i) { return (i + 0.5f) * inv_nu + t > 1.0f; };
-    int64_t split =
-        std::clamp<int64_t>(static_cast<int64_t>(std::ceil((1.0 - double(t)) * c.nu - 0.5)), 0, len);
+    int64_t split = std::clamp<int64_t>(
+        static_cast<int64_t>(std::ceil((1.0 - double(t)) * c.nu - 0.5)), 0, len);
     while (split > 0 && beyond(split - 1)) --split;
     while (split < len && !beyond(split)) ++split;
     return split;
@@ -201,7 +206,8 @@ template <class F>
 // Quads (two affine halves) and faces (one, with triangular rows): the
 // footprint of each affine piece is an ellipse in (s, t).
 template <class F>
-[[gnu::always_inline]] inline RowRange affine_footprint(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
+[[gnu::always_inline]] inline RowRange affine_footprint(const BuildChart& c, const Vec3& x, float r,
+                                                        RowRange clip, F&& f) {
     const float r2 = r * r;
     AffinePiece pieces[2];
     int count = 0;
@@ -282,7 +288,8 @@ template <class F>
 // Visits the footprint's texels in rows `clip` and returns the rows the
 // whole footprint spans.
 template <class F>
-[[gnu::always_inline]] inline RowRange for_each_texel_near(const BuildChart& c, const Vec3& x, float r, RowRange clip, F&& f) {
+[[gnu::always_inline]] inline RowRange for_each_texel_near(const BuildChart& c, const Vec3& x,
+                                                           float r, RowRange clip, F&& f) {
     switch (c.kind) {
         case ChartKind::Sphere:
             return sphere_footprint(c, x, r, clip, f);
@@ -345,26 +352,34 @@ void deposit_with(const BuildChart& c, Color* texels, const Vec3& x, float r, co
 template <ChartKind Kind, class F>
 [[gnu::always_inline]] inline RowRange footprint_of(const BuildChart& c, const Vec3& x, float r,
                                                     RowRange clip, F&& f) {
-    if constexpr (Kind == ChartKind::Sphere) return sphere_footprint(c, x, r, clip, f);
-    else if constexpr (Kind == ChartKind::Disk) return disk_footprint(c, x, r, clip, f);
-    else if constexpr (Kind == ChartKind::Cylinder) return cylinder_footprint(c, x, r, clip, f);
+    if constexpr (Kind == ChartKind::Sphere)
+        return sphere_footprint(c, x, r, clip, f);
+    else if constexpr (Kind == ChartKind::Disk)
+        return disk_footprint(c, x, r, clip, f);
+    else if constexpr (Kind == ChartKind::Cylinder)
+        return cylinder_footprint(c, x, r, clip, f);
     else if constexpr (Kind == ChartKind::Parallelogram) {
         return parallelogram_footprint(c, x, r, clip, f);
-    }
-    else return affine_footprint(c, x, r, clip, f);
+    } else
+        return affine_footprint(c, x, r, clip, f);
 }
 
 // The footprint's weights on a chart of kind Kind: each texel's kernel
-// value written to w's buffer (grown out of line), and the mass summed in
-// registers, with the texel area factored out where it is uniform.
+// value written to w's buffer (grown out of line) and consecutive texels
+// of a row joined into runs, the mass summed in registers, with the texel
+// area factored out where it is uniform.
 template <KernelType K, ChartKind Kind>
 RowRange weights_of(const BuildChart& c, const Vec3& x, float r, RowRange clip,
                     FootprintWeights& w) {
     double mass = 0.0;
     const float inv_r2 = 1.0f / (r * r);
     const uint32_t* starts = c.row_start.data();
-    FootprintWeights::Texel* out = w.texels.data();
-    size_t n = 0, capacity = w.texels.size();
+    w.count = 0;
+    w.n_runs = 0;
+    w.reserve(0);
+    float* out = w.weights.data();
+    size_t n = 0, capacity = w.weights.size() - FootprintWeights::kSlack;
+    uint32_t run_offset = 0, run_count = 0, run_first = 0;
     const RowRange span = footprint_of<Kind>(c, x, r, clip, [&](uint32_t i, uint32_t j, float d2) {
         const float k = unit_kernel<K>(d2 * inv_r2);
         if constexpr (uniform_texel_area<Kind>) {
@@ -373,46 +388,148 @@ RowRange weights_of(const BuildChart& c, const Vec3& x, float r, RowRange clip,
             mass += double(k) * texel_area_of<Kind>(c, i, j);
         }
         if (n == capacity) [[unlikely]] {
-            out = w.grow();
-            capacity = w.texels.size();
+            w.count = n;
+            w.grow_weights(2 * w.weights.size());
+            out = w.weights.data();
+            capacity = w.weights.size() - FootprintWeights::kSlack;
         }
-        out[n++] = {starts[j] + i, k};
+        out[n++] = k;
+        const uint32_t offset = starts[j] + i;
+        if (run_count > 0 && offset == run_offset + run_count) {
+            ++run_count;
+            return;
+        }
+        if (run_count > 0) {
+            w.reserve(0);
+            w.runs[w.n_runs++] = {run_offset, run_count, run_first};
+        }
+        run_offset = offset;
+        run_count = 1;
+        run_first = static_cast<uint32_t>(n - 1);
     });
+    if (run_count > 0) {
+        w.reserve(0);
+        w.runs[w.n_runs++] = {run_offset, run_count, run_first};
+    }
     w.count = n;
+    w.visits = n;
     w.mass = uniform_texel_area<Kind> ? mass * c.cell_area : mass;
     return span;
+}
+
+// unit_kernel on four lanes.
+template <KernelType K>
+[[gnu::always_inline]] inline Float4 unit_kernel4(Float4 q) {
+    constexpr float kInvPiF = kInvPi;
+    const Float4 one = splat4(1.0f), zero = splat4(0.0f);
+    const Float4 u = one - q;
+    const Float4 u0 = select4(u > zero, u);  // max(0, 1 - q)
+    if constexpr (K == KernelType::Uniform) return select4(q < one, splat4(kInvPiF));
+    if constexpr (K == KernelType::Cone) {
+        Float4 root = zero;
+        for (int l = 0; l < 4; ++l) root[l] = std::sqrt(std::max(q[l], 0.0f));
+        return select4(q < one, splat4(3.0f * kInvPiF) * (one - root));
+    }
+    if constexpr (K == KernelType::Epanechnikov) return splat4(2.0f * kInvPiF) * u0;
+    if constexpr (K == KernelType::Biweight) return splat4(3.0f * kInvPiF) * u0 * u0;
+    return zero;
+}
+
+// A parallelogram's weights: per row, the run of texels whose centres lie
+// within the footprint's ellipse in (s, t) (parallelogram_footprint's
+// ellipse, its exact ends rounded inwards instead of candidates checked
+// one by one: a centre on the border, where it could round either way,
+// has a kernel weight of about 0), then its kernel values four at a time.
+template <KernelType K>
+RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowRange clip,
+                               FootprintWeights& w) {
+    w.count = 0;
+    w.n_runs = 0;
+    w.visits = 0;
+    w.mass = 0.0;
+    const Affine& a = c.lower;
+    if (!(a.jac > 0.0f)) return {};
+    const float r2 = r * r, inv_r2 = 1.0f / r2;
+    const Vec2 st = a.project(x);
+    const Vec3 off = x - a.point(st.x, st.y);
+    const float h2 = glm::dot(off, off), rp2 = r2 - h2;
+    if (!(rp2 > 0.0f)) return {};
+    const float bb = glm::dot(a.b, a.b), inv_aa = 1.0f / a.aa, jac2 = a.jac * a.jac;
+    const float half = std::sqrt(a.aa * rp2) / a.jac;
+    const auto [j_lo, j_hi] = centre_range(st.y - half, st.y + half, c.nv);
+    const float inv_nu = 1.0f / c.nu, inv_nv = 1.0f / c.nv, aa_rp2 = a.aa * rp2;
+    const Float4 lane = {0.5f, 1.5f, 2.5f, 3.5f}, v_inv_nu = splat4(inv_nu), v_s = splat4(st.x),
+                 v_aa = splat4(a.aa), v_inv_r2 = splat4(inv_r2);
+    const Mask4 lane_index = {0, 1, 2, 3};
+    double mass = 0.0;
+    for (int64_t j = std::max(j_lo, clip.lo); j <= std::min(j_hi, clip.hi); ++j) {
+        const float tau = (j + 0.5f) * inv_nv - st.y;
+        const float disc = aa_rp2 - jac2 * tau * tau;
+        if (!(disc >= 0.0f)) continue;
+        const float root = std::sqrt(disc) * inv_aa, mid = st.x - a.ab * tau * inv_aa;
+        const auto [i_lo, i_hi] = centre_range(mid - root, mid + root, c.nu);
+        if (i_lo > i_hi) continue;
+        const float E = h2 + bb * tau * tau, B2 = 2.0f * a.ab * tau;
+        const auto n = static_cast<uint32_t>(i_hi - i_lo + 1);
+        w.reserve(n);
+        float* out = w.weights.data() + w.count;
+        const Float4 v_E = splat4(E), v_B2 = splat4(B2);
+        Float4 sum = splat4(0.0f);
+        for (uint32_t m = 0; m < n; m += 4) {
+            const Float4 sigma = (lane + splat4(float(i_lo + m))) * v_inv_nu - v_s;
+            const Float4 d2 = v_E + sigma * (v_B2 + sigma * v_aa);
+            Float4 k = unit_kernel4<K>(d2 * v_inv_r2);
+            if (n - m < 4) k = select4(lane_index < Mask4{} + int32_t(n - m), k);
+            store4(out + m, k);
+            sum += k;
+        }
+        mass += double((sum[0] + sum[1]) + (sum[2] + sum[3]));
+        w.runs[w.n_runs++] = {c.row_start[j] + static_cast<uint32_t>(i_lo), n,
+                              static_cast<uint32_t>(w.count)};
+        w.count += n;
+    }
+    w.visits = w.count;
+    w.mass = mass * c.cell_area;
+    return {j_lo, j_hi};  // a superset of the rows holding footprint texels
 }
 
 template <KernelType K>
 RowRange weights_with(const BuildChart& c, const Vec3& x, float r, RowRange clip,
                       FootprintWeights& w) {
     switch (c.kind) {
-        case ChartKind::Sphere: return weights_of<K, ChartKind::Sphere>(c, x, r, clip, w);
-        case ChartKind::Disk: return weights_of<K, ChartKind::Disk>(c, x, r, clip, w);
-        case ChartKind::Cylinder: return weights_of<K, ChartKind::Cylinder>(c, x, r, clip, w);
+        case ChartKind::Sphere:
+            return weights_of<K, ChartKind::Sphere>(c, x, r, clip, w);
+        case ChartKind::Disk:
+            return weights_of<K, ChartKind::Disk>(c, x, r, clip, w);
+        case ChartKind::Cylinder:
+            return weights_of<K, ChartKind::Cylinder>(c, x, r, clip, w);
         case ChartKind::Parallelogram:
-            return weights_of<K, ChartKind::Parallelogram>(c, x, r, clip, w);
-        case ChartKind::Quad: return weights_of<K, ChartKind::Quad>(c, x, r, clip, w);
-        case ChartKind::Face: return weights_of<K, ChartKind::Face>(c, x, r, clip, w);
+            return parallelogram_weights<K>(c, x, r, clip, w);
+        case ChartKind::Quad:
+            return weights_of<K, ChartKind::Quad>(c, x, r, clip, w);
+        case ChartKind::Face:
+            return weights_of<K, ChartKind::Face>(c, x, r, clip, w);
     }
     return {};
 }
 
 }  // namespace
 
-FootprintWeights::Texel* FootprintWeights::grow() {
-    texels.resize(std::max<size_t>(64, 2 * texels.size()));
-    return texels.data();
+void FootprintWeights::grow_weights(size_t at_least) {
+    weights.resize(std::max<size_t>({64, 2 * weights.size(), at_least}));
 }
 
-RowRange footprint_weights(const BuildChart& c, const Vec3& x, float r, KernelType k,
-                           RowRange clip, FootprintWeights& w) {
+RowRange footprint_weights(const BuildChart& c, const Vec3& x, float r, KernelType k, RowRange clip,
+                           FootprintWeights& w) {
     switch (k) {
-        case KernelType::Uniform: return weights_with<KernelType::Uniform>(c, x, r, clip, w);
-        case KernelType::Cone: return weights_with<KernelType::Cone>(c, x, r, clip, w);
+        case KernelType::Uniform:
+            return weights_with<KernelType::Uniform>(c, x, r, clip, w);
+        case KernelType::Cone:
+            return weights_with<KernelType::Cone>(c, x, r, clip, w);
         case KernelType::Epanechnikov:
             return weights_with<KernelType::Epanechnikov>(c, x, r, clip, w);
-        case KernelType::Biweight: return weights_with<KernelType::Biweight>(c, x, r, clip, w);
+        case KernelType::Biweight:
+            return weights_with<KernelType::Biweight>(c, x, r, clip, w);
     }
     return {};
 }
@@ -424,14 +541,17 @@ RowRange footprint_rows(const BuildChart& c, const Vec3& x, float r) {
 // r^2 x the sum over the footprint's texels of K x true texel area (the
 // midpoint rule for the kernel's integral over the surface: r^2 away from
 // borders).
-double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k,
-                      uint64_t* visits, RowRange* rows) {
+double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k, uint64_t* visits,
+                      RowRange* rows) {
     switch (k) {
-        case KernelType::Uniform: return mass_with<KernelType::Uniform>(c, x, r, visits, rows);
-        case KernelType::Cone: return mass_with<KernelType::Cone>(c, x, r, visits, rows);
+        case KernelType::Uniform:
+            return mass_with<KernelType::Uniform>(c, x, r, visits, rows);
+        case KernelType::Cone:
+            return mass_with<KernelType::Cone>(c, x, r, visits, rows);
         case KernelType::Epanechnikov:
             return mass_with<KernelType::Epanechnikov>(c, x, r, visits, rows);
-        case KernelType::Biweight: return mass_with<KernelType::Biweight>(c, x, r, visits, rows);
+        case KernelType::Biweight:
+            return mass_with<KernelType::Biweight>(c, x, r, visits, rows);
     }
     return 0.0;
 }
@@ -485,8 +605,7 @@ FaceWalker::FaceWalker(const MeshGeometry& m) {
     auto key = [&](uint32_t v) {
         return std::tuple(m.positions[v].x, m.positions[v].y, m.positions[v].z, v);
     };
-    std::sort(order.begin(), order.end(),
-              [&](uint32_t a, uint32_t b) { return key(a) < key(b); });
+    std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return key(a) < key(b); });
     std::vector<uint32_t> welded(nv);
     uint32_t id = 0;
     for (size_t k = 0; k < nv; ++k) {

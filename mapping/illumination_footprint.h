@@ -7,7 +7,9 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "core/color.h"
@@ -33,8 +35,8 @@ RowRange footprint_rows(const BuildChart& c, const Vec3& x, float r);
 // midpoint rule for the kernel's integral over the surface: r^2 away from
 // borders). Adds the texels visited to *visits and sets *rows, when given,
 // to footprint_rows(c, x, r).
-double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k,
-                      uint64_t* visits, RowRange* rows = nullptr);
+double footprint_mass(const BuildChart& c, const Vec3& x, float r, KernelType k, uint64_t* visits,
+                      RowRange* rows = nullptr);
 
 // Adds scale x K r^2 to the footprint's texels in `rows`: a band of rows
 // can be splatted on its own, the summation order in each texel staying
@@ -43,30 +45,78 @@ void deposit(const BuildChart& c, Color* texels, const Vec3& x, float r, KernelT
              const Color& scale, RowRange rows = RowRange{0, kAllRows});
 
 // A footprint's texels, each visited once for both its normalisation and
-// its deposit: the texel's offset in the chart's texels and K r^2 there,
-// and the footprint's mass as footprint_mass gives it.
+// its deposit, as runs of consecutive texels of a chart's row: each run's
+// first texel's offset in the chart's texels, its length and where its
+// weights (K r^2 at each of its texels) start in `weights`; and the
+// footprint's mass as footprint_mass gives it.
 struct FootprintWeights {
-    struct Texel {
-        uint32_t offset;
-        float weight;
+    struct Run {
+        uint32_t offset;  // of its first texel
+        uint32_t count;
+        uint32_t first;  // its first weight
     };
-    std::vector<Texel> texels;  // the first `count` are the footprint's
-    size_t count = 0;
+    // Beyond the footprint's last weight, room for a whole vector's
+    // stores (the row loops write four weights at a time).
+    static constexpr size_t kSlack = 4;
+    std::vector<float> weights;  // the first `count` hold the runs' weights (and gaps)
+    std::vector<Run> runs;       // the first `n_runs` are the footprint's
+    size_t count = 0, n_runs = 0;
+    size_t visits = 0;  // texels in the runs
     double mass = 0.0;
 
-    Texel* grow();  // doubles the buffer, keeping its texels
+    // Room for n more weights (and the slack) and one more run.
+    [[gnu::always_inline]] void reserve(size_t n) {
+        if (count + n + kSlack > weights.size()) grow_weights(count + n + kSlack);
+        if (n_runs == runs.size()) runs.resize(std::max<size_t>(16, 2 * runs.size()));
+    }
+    void grow_weights(size_t at_least);  // keeps the weights
 };
 
 // Fills w with the footprint's texels in rows `clip` and their mass, and
 // returns the rows the whole footprint spans (within clip, w holds the
 // whole footprint and its mass is footprint_mass's).
-RowRange footprint_weights(const BuildChart& c, const Vec3& x, float r, KernelType k,
-                           RowRange clip, FootprintWeights& w);
+RowRange footprint_weights(const BuildChart& c, const Vec3& x, float r, KernelType k, RowRange clip,
+                           FootprintWeights& w);
 
-// Adds scale x weight to each of w's texels.
+// Four lanes of floats, and their comparison masks (GCC's and Clang's
+// vector extensions: SSE on x86-64, NEON on ARM).
+using Float4 = float __attribute__((vector_size(16)));
+using Mask4 = int32_t __attribute__((vector_size(16)));
+
+inline Float4 splat4(float v) { return Float4{v, v, v, v}; }
+inline Float4 select4(Mask4 m, Float4 v) {
+    return reinterpret_cast<Float4>(m & reinterpret_cast<Mask4>(v));
+}
+inline Float4 load4(const float* p) {
+    Float4 v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+}
+inline void store4(float* p, Float4 v) { std::memcpy(p, &v, sizeof v); }
+
+// Adds scale x weight to each of w's texels: four texels (twelve floats)
+// at a time, the weights spread over the channels by shuffles.
+static_assert(sizeof(Color) == 3 * sizeof(float) && std::is_standard_layout_v<Color>);
 inline void deposit_weights(Color* texels, const FootprintWeights& w, const Color& scale) {
-    const Color s = scale;  // a copy: the stores to texels cannot change it
-    for (size_t k = 0; k < w.count; ++k) texels[w.texels[k].offset] += s * w.texels[k].weight;
+    const float s0 = scale.r, s1 = scale.g, s2 = scale.b;  // copies: the stores cannot change them
+    const Float4 sa{s0, s1, s2, s0}, sb{s1, s2, s0, s1}, sc{s2, s0, s1, s2};
+    for (size_t k = 0; k < w.n_runs; ++k) {
+        float* __restrict t = &texels[w.runs[k].offset].r;
+        const float* __restrict wt = w.weights.data() + w.runs[k].first;
+        const uint32_t n = w.runs[k].count;
+        uint32_t m = 0;
+        for (; m + 4 <= n; m += 4, t += 12) {
+            const Float4 q = load4(wt + m);
+            store4(t, load4(t) + sa * __builtin_shufflevector(q, q, 0, 0, 0, 1));
+            store4(t + 4, load4(t + 4) + sb * __builtin_shufflevector(q, q, 1, 1, 2, 2));
+            store4(t + 8, load4(t + 8) + sc * __builtin_shufflevector(q, q, 2, 3, 3, 3));
+        }
+        for (; m < n; ++m, t += 3) {
+            t[0] += s0 * wt[m];
+            t[1] += s1 * wt[m];
+            t[2] += s2 * wt[m];
+        }
+    }
 }
 
 // Squared distance from p to triangle abc, from the Voronoi regions of its
@@ -76,7 +126,7 @@ float point_triangle_distance2(const Vec3& p, const Vec3& a, const Vec3& b, cons
 // Breadth-first walks over a mesh's faces through shared vertices (welded
 // by position, so that split vertices still connect).
 class FaceWalker {
-public:
+  public:
     explicit FaceWalker(const MeshGeometry& m);
 
     // Fills `out` with the faces reached from `start` through accepted faces,
@@ -108,7 +158,7 @@ public:
         }
     }
 
-private:
+  private:
     std::vector<uint32_t> corner_vertex_;  // welded vertex of each index
     std::vector<uint32_t> first_, faces_;  // welded vertex -> faces (CSR)
     std::vector<uint32_t> stamp_;

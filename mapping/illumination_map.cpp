@@ -1,5 +1,9 @@
 #include "mapping/illumination_map.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
+
 #include <algorithm>
 #include <charconv>
 #include <chrono>
@@ -10,10 +14,6 @@
 #include <sstream>
 #include <type_traits>
 #include <variant>
-
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-#include <tbb/partitioner.h>
 
 #include "core/error.h"
 #include "core/interrupt.h"
@@ -52,7 +52,7 @@ namespace {
 constexpr uint32_t kNone = std::numeric_limits<uint32_t>::max();
 // A surface side's photons (indices into the list): from zero pages, no memset.
 using IdList = std::vector<uint32_t, ZeroedAllocator<uint32_t>>;
-constexpr uint32_t kInvalid = kNone - 1;  // an invalid photon's group
+constexpr uint32_t kInvalid = kNone - 1;    // an invalid photon's group
 constexpr float kMinRadiusSpacings = 1.5f;  // a footprint spans at least this many texel spacings
 constexpr float kCreaseCos = 0.5f;          // footprints stop at creases beyond 60 degrees
 constexpr size_t kDensityFaces = 256;       // faces an adaptive density estimate may consult
@@ -116,10 +116,25 @@ struct IlluminationMaps::Builder {
     std::vector<IdList> group_photons();
     void reserve_analytic_texels(const std::vector<IdList>& groups);
     void build_sides(const std::vector<IdList>& groups);
-    void build_analytic(uint32_t shape, SurfaceSide side, const IdList& ids);
-    void analytic_radii(const BuildChart& c, SortedSplats& s, float r_cap);
-    void build_mesh(uint32_t shape, SurfaceSide side, const IdList& ids,
-                    FaceWalker& walker);
+    struct SurfaceTotals {
+        double power[3] = {0.0, 0.0, 0.0};
+        double area = 0.0;
+    };
+    // An analytic side: its chart allocated in order (serial), then built
+    // concurrently with the other analytic sides, then recorded in order.
+    struct AnalyticSide {
+        uint32_t shape = 0;
+        SurfaceSide side = SurfaceSide::Front;
+        const IdList* ids = nullptr;
+        BuildChart chart;
+        uint32_t index = 0;  // in maps.charts_
+        SplatResult result;
+        std::vector<SurfaceTotals> totals;
+        IllumMapStats::Phases phases;  // this side's own, in its task's wall time
+    };
+    void build_analytic(AnalyticSide& a) const;
+    void analytic_radii(const BuildChart& c, SortedSplats& s, float r_cap) const;
+    void build_mesh(uint32_t shape, SurfaceSide side, const IdList& ids, FaceWalker& walker);
     void mesh_radii(const MeshGeometry& m, FaceWalker& walker, std::span<const uint32_t> ids,
                     std::span<const uint32_t> face_photons, std::span<const BuildChart> charts,
                     std::vector<Splat>& splats);
@@ -127,14 +142,10 @@ struct IlluminationMaps::Builder {
     void add_reached_faces(MeshBuild& b, double tpu, float r_cap);
     void splat_mesh(MeshBuild& b, std::span<const uint32_t> ids, uint32_t first);
     uint32_t add_chart(const BuildChart& c);
-    struct SurfaceTotals {
-        double power[3] = {0.0, 0.0, 0.0};
-        double area = 0.0;
-    };
     static SurfaceTotals row_totals(const BuildChart& c, const Color* tex, RowRange rows,
                                     bool lit = true);
     std::vector<SurfaceTotals> band_totals(const BuildChart& c, const Color* tex,
-                                           const std::vector<uint8_t>& lit);
+                                           const std::vector<uint8_t>& lit) const;
     void add_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
                      std::span<const SurfaceTotals> totals, uint32_t faces);
     void finish_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
@@ -235,13 +246,16 @@ std::vector<IdList> IlluminationMaps::Builder::group_photons() {
             cursor[b * n_groups + g] = total;
             total += m;
         }
-        if (g + 1 == n_groups) maps.stats_.photons_dropped += total;
-        else groups[g].resize(total);
+        if (g + 1 == n_groups)
+            maps.stats_.photons_dropped += total;
+        else
+            groups[g].resize(total);
     }
     for_each_block(n, n_blocks, interrupt, kPhase, [&](size_t b, size_t lo, size_t hi) {
         size_t* next = cursor.data() + b * n_groups;
         for (size_t i = lo; i < hi; ++i) {
-            if (group[i] < n_groups - 1) groups[group[i]][next[group[i]]++] = static_cast<uint32_t>(i);
+            if (group[i] < n_groups - 1)
+                groups[group[i]][next[group[i]]++] = static_cast<uint32_t>(i);
         }
     });
     return groups;
@@ -249,8 +263,7 @@ std::vector<IdList> IlluminationMaps::Builder::group_photons() {
 
 // The analytic sides' texels in one allocation: growing and shrinking the
 // array would copy every texel splatted before.
-void IlluminationMaps::Builder::reserve_analytic_texels(
-    const std::vector<IdList>& groups) {
+void IlluminationMaps::Builder::reserve_analytic_texels(const std::vector<IdList>& groups) {
     uint64_t analytic_texels = 0;
     for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
         const ShapeGeometry& g = scene.shapes[shape].geometry;
@@ -265,20 +278,60 @@ void IlluminationMaps::Builder::reserve_analytic_texels(
     maps.texels_.reserve(analytic_texels);
 }
 
+// The analytic sides first: their charts allocated in order, then built
+// concurrently (each side in parallel within too), then recorded in order;
+// then the mesh sides, one after another.
 void IlluminationMaps::Builder::build_sides(const std::vector<IdList>& groups) {
+    std::vector<AnalyticSide> analytic;
     for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
         const ShapeGeometry& g = scene.shapes[shape].geometry;
-        const bool mesh = std::holds_alternative<MeshGeometry>(g);
+        if (std::holds_alternative<MeshGeometry>(g)) continue;
+        for (SurfaceSide side : {SurfaceSide::Front, SurfaceSide::Back}) {
+            const IdList& ids = groups[2 * shape + static_cast<size_t>(side)];
+            if (ids.empty()) continue;
+            AnalyticSide a;
+            a.shape = shape;
+            a.side = side;
+            a.ids = &ids;
+            a.chart = analytic_chart(g);
+            const double tpu =
+                capped_tpu(std::span(&a.chart, 1), cfg.texels_per_unit, cfg.max_texels);
+            set_resolution(a.chart, resolution_for(a.chart, tpu));
+            a.index = add_chart(a.chart);  // texels reserved: no reallocation
+            analytic.push_back(std::move(a));
+        }
+    }
+    lap(phases().charts);
+    tbb::parallel_for(
+        size_t(0), analytic.size(), [&](size_t k) { build_analytic(analytic[k]); },
+        tbb::simple_partitioner());
+    lap_start = std::chrono::steady_clock::now();
+    for (AnalyticSide& a : analytic) {
+        IllumMapStats::Phases& p = phases();
+        p.charts += a.phases.charts;
+        p.group += a.phases.group;
+        p.radius += a.phases.radius;
+        p.deposit += a.phases.deposit;
+        p.finish += a.phases.finish;
+        maps.stats_.photons_splatted += a.ids->size() - a.result.dropped;
+        maps.stats_.texel_visits += a.result.visits;
+        maps.stats_.photons_dropped += a.result.dropped;
+        SurfaceMap map;
+        map.chart = a.index;
+        map.texels = a.chart.texels();
+        add_surface(a.shape, a.side, map, a.totals, 1);
+    }
+    lap(phases().finish);
+
+    for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
+        const ShapeGeometry& g = scene.shapes[shape].geometry;
+        if (!std::holds_alternative<MeshGeometry>(g)) continue;
         std::optional<FaceWalker> walker;
         for (SurfaceSide side : {SurfaceSide::Front, SurfaceSide::Back}) {
             const auto& ids = groups[2 * shape + static_cast<size_t>(side)];
             if (ids.empty()) continue;
             throw_if_interrupted(interrupt, kPhase);
             maps.stats_.photons_splatted += ids.size();
-            if (!mesh) {
-                build_analytic(shape, side, ids);
-                continue;
-            }
             if (!walker) {
                 walker.emplace(std::get<MeshGeometry>(g));
                 lap(phases().charts);
@@ -353,8 +406,7 @@ IlluminationMaps::Builder::SurfaceTotals IlluminationMaps::Builder::row_totals(c
 // The surface side's map record, from the totals of its bands or charts
 // summed in order.
 void IlluminationMaps::Builder::add_surface(uint32_t shape, SurfaceSide side, SurfaceMap map,
-                                            std::span<const SurfaceTotals> totals,
-                                            uint32_t faces) {
+                                            std::span<const SurfaceTotals> totals, uint32_t faces) {
     double power[3] = {0.0, 0.0, 0.0};
     for (const SurfaceTotals& t : totals) {
         for (int ch = 0; ch < 3; ++ch) power[ch] += t.power[ch];
@@ -383,7 +435,8 @@ void IlluminationMaps::Builder::finish_surface(uint32_t shape, SurfaceSide side,
 }
 
 // Adaptive or fixed radii of an analytic side's photons, capped.
-void IlluminationMaps::Builder::analytic_radii(const BuildChart& c, SortedSplats& s, float r_cap) {
+void IlluminationMaps::Builder::analytic_radii(const BuildChart& c, SortedSplats& s,
+                                               float r_cap) const {
     if (!adaptive()) {
         const float r = clamp_radius(cfg.splat_radius, c, r_cap);
         for_blocks(s.splats.size(), [&](size_t k) { s.splats[k].r = r; });
@@ -419,7 +472,7 @@ void IlluminationMaps::Builder::analytic_radii(const BuildChart& c, SortedSplats
 
 // Totals band by band of rows (bands no photon reached are not read).
 std::vector<IlluminationMaps::Builder::SurfaceTotals> IlluminationMaps::Builder::band_totals(
-    const BuildChart& c, const Color* tex, const std::vector<uint8_t>& lit) {
+    const BuildChart& c, const Color* tex, const std::vector<uint8_t>& lit) const {
     std::vector<SurfaceTotals> totals(lit.size());
     tbb::parallel_for(size_t(0), lit.size(), [&](size_t band) {
         throw_if_interrupted(interrupt, kPhase);
@@ -430,36 +483,26 @@ std::vector<IlluminationMaps::Builder::SurfaceTotals> IlluminationMaps::Builder:
     return totals;
 }
 
-void IlluminationMaps::Builder::build_analytic(uint32_t shape, SurfaceSide side,
-                                               const IdList& ids) {
-    const ShapeGeometry& g = scene.shapes[shape].geometry;
-    BuildChart c = analytic_chart(g);
-    const double tpu = capped_tpu(std::span(&c, 1), cfg.texels_per_unit, cfg.max_texels);
-    set_resolution(c, resolution_for(c, tpu));
-    lap(phases().charts);
-
-    SortedSplats splats = sort_splats(c, list.photons, ids, interrupt, kPhase);
-    lap(phases().group);
-    const Bounds3 bounds = shape_bounds(g);
+void IlluminationMaps::Builder::build_analytic(AnalyticSide& a) const {
+    throw_if_interrupted(interrupt, kPhase);
+    auto start = std::chrono::steady_clock::now();
+    auto lap_into = [&](double& phase) {
+        const auto now = std::chrono::steady_clock::now();
+        phase += std::chrono::duration<double>(now - start).count();
+        start = now;
+    };
+    const BuildChart& c = a.chart;
+    SortedSplats splats = sort_splats(c, list.photons, *a.ids, interrupt, kPhase);
+    lap_into(a.phases.group);
+    const Bounds3 bounds = shape_bounds(scene.shapes[a.shape].geometry);
     analytic_radii(c, splats, glm::length(bounds.hi - bounds.lo));
-    lap(phases().radius);
+    lap_into(a.phases.radius);
 
-    const uint32_t index = add_chart(c);
-    Color* tex = maps.texels_.data() + maps.charts_[index].texel_base;
-    lap(phases().charts);
-
-    const SplatResult result =
-        splat_sorted(c, tex, splats, cfg.kernel, cfg.coarse_levels, interrupt, kPhase);
-    maps.stats_.texel_visits += result.visits;
-    maps.stats_.photons_dropped += result.dropped;
-    maps.stats_.photons_splatted -= result.dropped;
-    lap(phases().deposit);
-    const std::vector<SurfaceTotals> totals = band_totals(c, tex, result.lit);
-    SurfaceMap map;
-    map.chart = index;
-    map.texels = c.texels();
-    add_surface(shape, side, map, totals, 1);
-    lap(phases().finish);
+    Color* tex = maps.texels_.data() + maps.charts_[a.index].texel_base;
+    a.result = splat_sorted(c, tex, splats, cfg.kernel, cfg.coarse_levels, interrupt, kPhase);
+    lap_into(a.phases.deposit);
+    a.totals = band_totals(c, tex, a.result.lit);
+    lap_into(a.phases.finish);
 }
 
 // Adaptive or fixed radii of a mesh side's photons (splats[k].chart set).
@@ -587,8 +630,8 @@ void IlluminationMaps::Builder::splat_mesh(MeshBuild& b, std::span<const uint32_
     }
 }
 
-void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side,
-                                           const IdList& ids, FaceWalker& walker) {
+void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side, const IdList& ids,
+                                           FaceWalker& walker) {
     const MeshGeometry& m = std::get<MeshGeometry>(scene.shapes[shape].geometry);
     const size_t n_faces = m.triangle_count();
     std::vector<uint32_t> face_photons(n_faces, 0);

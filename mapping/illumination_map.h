@@ -97,7 +97,11 @@
 // face with texels a 48-byte chart record and two 8-byte hash slots; a
 // lookup is one hash probe for meshes, then four texel reads. Building
 // visits each photon's footprint once on an analytic side (its texels'
-// kernel values kept for the deposit while their mass is summed), twice on
+// kernel values kept for the deposit while their mass is summed, as runs
+// of consecutive texels of a row; on a parallelogram, the commonest
+// receiver, each row's run is the centres inside the footprint's ellipse
+// in chart coordinates, its kernel values computed and deposited four
+// texels at a time), twice on
 // a mesh (normalisation, deposit), so that in adaptive mode it costs about
 // k texel visits per texel of lit surface (2 k on meshes), and on an
 // analytic side at most about 200 per photon through the coarse lattices
@@ -107,7 +111,11 @@
 //
 // The build is parallel and deterministic: the same maps bit for bit for
 // any thread count. Photons are grouped by surface side in parallel blocks
-// of the list (a stable counting sort). An analytic side's photons are then
+// of the list (a stable counting sort). The analytic sides' charts are
+// allocated in the scene's order; the sides are then built concurrently,
+// each in parallel within as below (a room's walls fill the threads a
+// concentrated caustic on its floor leaves idle), and recorded in order;
+// the mesh sides follow. An analytic side's photons are then
 // copied, with their chart coordinates, into the order of bands of 16
 // texel rows and within a band tiles of 64 texel columns (list order within
 // a tile; again a stable counting sort in blocks), so that the density
@@ -208,7 +216,10 @@ struct IllumMapStats {
     // Footprint texels visited, once per photon (a mesh's deposit visits as
     // many again).
     uint64_t texel_visits = 0;
-    // Wall time of the build's phases, in seconds (they sum to about build_seconds).
+    // Time of the build's phases, in seconds: wall time, but for the
+    // analytic sides, built concurrently, whose phases are each side's own
+    // wall time summed over the sides (so that with several sides the
+    // phases can sum to more than build_seconds).
     struct Phases {
         double group = 0.0;      // photons checked, grouped by surface side, sorted by tile
         double radius = 0.0;     // adaptive radii: density pyramids and their queries
