@@ -457,36 +457,51 @@ RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowR
     const float bb = glm::dot(a.b, a.b), inv_aa = 1.0f / a.aa, jac2 = a.jac * a.jac;
     const float half = std::sqrt(a.aa * rp2) / a.jac;
     const auto [j_lo, j_hi] = centre_range(st.y - half, st.y + half, c.nv);
-    const float inv_nu = 1.0f / c.nu, inv_nv = 1.0f / c.nv, aa_rp2 = a.aa * rp2;
+    const float inv_nu = 1.0f / c.nu, inv_nv = 1.0f / c.nv;
     const Float4 lane = {0.5f, 1.5f, 2.5f, 3.5f}, v_inv_nu = splat4(inv_nu), v_s = splat4(st.x),
                  v_aa = splat4(a.aa), v_inv_r2 = splat4(inv_r2);
     const Mask4 lane_index = {0, 1, 2, 3};
     double mass = 0.0;
-    for (int64_t j = std::max(j_lo, clip.lo); j <= std::min(j_hi, clip.hi); ++j) {
-        const float tau = (j + 0.5f) * inv_nv - st.y;
-        const float disc = aa_rp2 - jac2 * tau * tau;
-        if (!(disc >= 0.0f)) continue;
-        const float root = std::sqrt(disc) * inv_aa, mid = st.x - a.ab * tau * inv_aa;
-        const auto [i_lo, i_hi] = centre_range(mid - root, mid + root, c.nu);
-        if (i_lo > i_hi) continue;
-        const float E = h2 + bb * tau * tau, B2 = 2.0f * a.ab * tau;
-        const auto n = static_cast<uint32_t>(i_hi - i_lo + 1);
-        w.reserve(n);
-        float* out = w.weights.data() + w.count;
-        const Float4 v_E = splat4(E), v_B2 = splat4(B2);
-        Float4 sum = splat4(0.0f);
-        for (uint32_t m = 0; m < n; m += 4) {
-            const Float4 sigma = (lane + splat4(float(i_lo + m))) * v_inv_nu - v_s;
-            const Float4 d2 = v_E + sigma * (v_B2 + sigma * v_aa);
-            Float4 k = unit_kernel4<K>(d2 * v_inv_r2);
-            if (n - m < 4) k = select4(lane_index < Mask4{} + int32_t(n - m), k);
-            store4(out + m, k);
-            sum += k;
+    const int64_t j_first = std::max(j_lo, clip.lo), j_last = std::min(j_hi, clip.hi);
+    // Four rows at a time: each row's run [lo, hi] of centres inside the
+    // ellipse (empty where the row misses it), and its squared distance's
+    // coefficients E + sigma (B2 + sigma a.a).
+    for (int64_t j0 = j_first; j0 <= j_last; j0 += 4) {
+        const Float4 tau = (lane + splat4(float(j0))) * splat4(inv_nv) - splat4(st.y);
+        const Float4 disc = splat4(a.aa * rp2) - splat4(jac2) * tau * tau;
+        const Mask4 in_rows = lane_index < Mask4{} + int32_t(std::min<int64_t>(4, j_last - j0 + 1));
+        const Mask4 hit = in_rows & (disc >= splat4(0.0f));
+        const Float4 root = sqrt4(select4(hit, disc)) * splat4(inv_aa);
+        const Float4 mid = v_s - splat4(a.ab * inv_aa) * tau;
+        const auto nu = float(c.nu);
+        const Float4 lo_f = clamp4((mid - root) * splat4(nu) - splat4(0.5f), -1.0f, nu);
+        const Float4 hi_f = clamp4((mid + root) * splat4(nu) - splat4(0.5f), -1.0f, nu - 1.0f);
+        const Mask4 tlo = __builtin_convertvector(lo_f, Mask4);  // truncations
+        const Mask4 thi = __builtin_convertvector(hi_f, Mask4);
+        Mask4 lo = tlo - (__builtin_convertvector(tlo, Float4) < lo_f);  // ceil
+        lo &= lo > Mask4{};                                              // at least 0
+        const Mask4 hi = (thi + (__builtin_convertvector(thi, Float4) > hi_f)) | ~hit;  // floor
+        const Float4 E = splat4(h2) + splat4(bb) * tau * tau, B2 = splat4(2.0f * a.ab) * tau;
+        for (int l = 0; l < 4; ++l) {
+            if (lo[l] > hi[l]) continue;
+            const auto n = static_cast<uint32_t>(hi[l] - lo[l] + 1);
+            w.reserve(n);
+            float* out = w.weights.data() + w.count;
+            const Float4 v_E = splat4(E[l]), v_B2 = splat4(B2[l]);
+            Float4 sum = splat4(0.0f);
+            for (uint32_t m = 0; m < n; m += 4) {
+                const Float4 sigma = (lane + splat4(float(lo[l] + int32_t(m)))) * v_inv_nu - v_s;
+                const Float4 d2 = v_E + sigma * (v_B2 + sigma * v_aa);
+                Float4 k = unit_kernel4<K>(d2 * v_inv_r2);
+                if (n - m < 4) k = select4(lane_index < Mask4{} + int32_t(n - m), k);
+                store4(out + m, k);
+                sum += k;
+            }
+            mass += double((sum[0] + sum[1]) + (sum[2] + sum[3]));
+            w.runs[w.n_runs++] = {c.row_start[j0 + l] + static_cast<uint32_t>(lo[l]), n,
+                                  static_cast<uint32_t>(w.count)};
+            w.count += n;
         }
-        mass += double((sum[0] + sum[1]) + (sum[2] + sum[3]));
-        w.runs[w.n_runs++] = {c.row_start[j] + static_cast<uint32_t>(i_lo), n,
-                              static_cast<uint32_t>(w.count)};
-        w.count += n;
     }
     w.visits = w.count;
     w.mass = mass * c.cell_area;

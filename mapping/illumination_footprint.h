@@ -5,12 +5,17 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <limits>
 #include <type_traits>
 #include <vector>
+
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
 
 #include "core/color.h"
 #include "core/math.h"
@@ -86,6 +91,26 @@ using Mask4 = int32_t __attribute__((vector_size(16)));
 inline Float4 splat4(float v) { return Float4{v, v, v, v}; }
 inline Float4 select4(Mask4 m, Float4 v) {
     return reinterpret_cast<Float4>(m & reinterpret_cast<Mask4>(v));
+}
+inline Float4 min4(Float4 a, Float4 b) {
+    const Mask4 m = a < b;
+    return reinterpret_cast<Float4>((m & reinterpret_cast<Mask4>(a)) |
+                                    (~m & reinterpret_cast<Mask4>(b)));
+}
+inline Float4 max4(Float4 a, Float4 b) {
+    const Mask4 m = a > b;
+    return reinterpret_cast<Float4>((m & reinterpret_cast<Mask4>(a)) |
+                                    (~m & reinterpret_cast<Mask4>(b)));
+}
+// Each lane clamped to [lo, hi]; a NaN lane gives lo.
+inline Float4 clamp4(Float4 v, float lo, float hi) { return min4(max4(v, splat4(lo)), splat4(hi)); }
+inline Float4 sqrt4(Float4 v) {
+#if defined(__SSE__)
+    return reinterpret_cast<Float4>(_mm_sqrt_ps(reinterpret_cast<__m128>(v)));
+#else
+    for (int l = 0; l < 4; ++l) v[l] = std::sqrt(v[l]);
+    return v;
+#endif
 }
 inline Float4 load4(const float* p) {
     Float4 v;

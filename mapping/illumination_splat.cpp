@@ -32,7 +32,6 @@ uint32_t texel_column(const BuildChart& c, Vec2 st, uint32_t j) {
     return std::min(c.row_length(j) - 1, static_cast<uint32_t>(st.x * c.nu));
 }
 
-
 // The sort key of a photon at chart coordinates st: its band, then its tile.
 struct TileKey {
     uint32_t tiles;  // per band
@@ -209,17 +208,18 @@ void splat_wide(const BuildChart& c, Color* tex, const SortedSplats& s,
     std::vector<double> mass(n);
     std::vector<RowRange> rows(n);
     std::vector<uint64_t> visits(n, 0);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 256), [&](const tbb::blocked_range<size_t>& r) {
-        throw_if_interrupted(interrupt, phase);
-        for (size_t m = r.begin(); m < r.end(); ++m) {
-            const SideSplat& p = s.splats[wide[m]];
-            mass[m] = footprint_mass(c, p.x, p.r, kernel, &visits[m], &rows[m]);
-            if (!(mass[m] > 0.0)) {
-                const uint32_t j = texel_row(c, p.st);
-                rows[m] = RowRange{j, j};
-            }
-        }
-    });
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 256),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                          throw_if_interrupted(interrupt, phase);
+                          for (size_t m = r.begin(); m < r.end(); ++m) {
+                              const SideSplat& p = s.splats[wide[m]];
+                              mass[m] = footprint_mass(c, p.x, p.r, kernel, &visits[m], &rows[m]);
+                              if (!(mass[m] > 0.0)) {
+                                  const uint32_t j = texel_row(c, p.st);
+                                  rows[m] = RowRange{j, j};
+                              }
+                          }
+                      });
     for (uint64_t v : visits) tally.visits += v;
     const Bands bands = bin_by_band(c.nv, rows);
     std::vector<uint64_t> dropped(bands.count(), 0);
@@ -350,17 +350,32 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
     // Per coarse row: sum_C E_C A_C and sum_C E_C N_C.
     std::vector<std::array<double, 6>> row_power(coarse.nv, std::array<double, 6>{});
     const bool uniform_rows = fine.kind != ChartKind::Quad;
+    // Where a fine row's texels share one area, N_C is separable: the
+    // row weights' area sum times the column weights' sum.
+    std::vector<double> column_sum;
+    if (uniform_rows) {
+        column_sum.assign(coarse.nu, 0.0);
+        for (uint32_t i = 0; i < fine.nu; ++i) {
+            column_sum[u.lo[i]] += u.w_lo[i];
+            column_sum[u.hi[i]] += 1.0 - u.w_lo[i];
+        }
+    }
     tbb::parallel_for(uint32_t(0), coarse.nv, [&](uint32_t J) {
         if (!coarse_lit(J)) return;
         throw_if_interrupted(interrupt, phase);
         std::vector<double> norm(coarse.nu, 0.0);
-        for (const auto& [j, wv] : rows_of[J]) {
-            if (wv == 0.0f) continue;
-            const double row_area = uniform_rows ? true_texel_area(fine, 0, j) : 0.0;
-            for (uint32_t i = 0; i < fine.nu; ++i) {
-                const double a = wv * (uniform_rows ? row_area : true_texel_area(fine, i, j));
-                norm[u.lo[i]] += u.w_lo[i] * a;
-                norm[u.hi[i]] += (1.0 - u.w_lo[i]) * a;
+        if (uniform_rows) {
+            double rows = 0.0;
+            for (const auto& [j, wv] : rows_of[J]) rows += wv * true_texel_area(fine, 0, j);
+            for (uint32_t I = 0; I < coarse.nu; ++I) norm[I] = rows * column_sum[I];
+        } else {
+            for (const auto& [j, wv] : rows_of[J]) {
+                if (wv == 0.0f) continue;
+                for (uint32_t i = 0; i < fine.nu; ++i) {
+                    const double a = wv * true_texel_area(fine, i, j);
+                    norm[u.lo[i]] += u.w_lo[i] * a;
+                    norm[u.hi[i]] += (1.0 - u.w_lo[i]) * a;
+                }
             }
         }
         const Color* row = src + coarse.row_start[J];
