@@ -6,7 +6,6 @@ add_library(caustica_mapping STATIC
   illumination_splat.cpp
   kernels.cpp
   photon_map.cpp
-  zeroed_allocator.cpp
 )
 target_include_directories(caustica_mapping PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(caustica_mapping PUBLIC caustica_core PRIVATE caustica_warnings

@@ -346,7 +346,6 @@ void IlluminationMaps::Builder::build() {
     maps.surface_of_.assign(2 * scene.shapes.size(), -1);
     reserve_analytic_texels(groups);
     lap(phases().group);
-    if (getenv("DBG_GROUP")) fprintf(stderr, "group_photons %.4f\n", phases().group);
     build_sides(groups);
     maps.texels_.shrink_to_fit();
     maps.rows_.shrink_to_fit();

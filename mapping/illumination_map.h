@@ -136,9 +136,8 @@
 // by the sorted order, whatever the threads; totals are summed per band,
 // then over bands in order. Mesh sides are splatted serially (their
 // footprints walk the face graph). The texel array and the sorted photons
-// come from zero pages (mapping/zeroed_allocator.h: fresh, or the blocks
-// an earlier build freed, zeroed again), first touched by the tasks that
-// fill them.
+// come from zero pages (mapping/zeroed_allocator.h), in huge pages where the
+// system allows, first touched by the tasks that fill them.
 //
 // Parameters ([illummap] in passes.toml):
 //

@@ -1,13 +1,10 @@
 // An allocator for large arrays of zero-initialised trivially copyable
 // values (the illumination maps' texels, their density pyramids, the
-// sorted splats and the builder's photon lists): memory comes from calloc,
-// or for blocks of 1 MiB and more from blocks mapped on their own, so that
-// an array of hundreds of MiB costs no serial memset and its pages are
-// touched first by the tasks that fill them. Freed blocks are kept for
-// reuse (up to min(2 GiB, RAM / 8) of them) and zeroed again when handed
-// out: first touching a fresh page costs far more than zeroing it again
-// (about 2 ns per byte against 0.1 on a virtual machine; one build after
-// another, e.g. a render's rounds, reuses the last one's blocks).
+// sorted splats): memory comes from calloc, or for blocks of 8 MiB and more
+// straight from mmap in huge pages where the system allows them, fresh zero
+// pages the kernel maps on first touch, so that an array of hundreds of MiB
+// costs no serial memset and its pages are touched first by the tasks that
+// fill them.
 // Value-initialisation (resize) constructs nothing and relies on that zero
 // memory, so a vector using it must only grow: a resize back up after a
 // shrink would not zero the elements again.
@@ -20,24 +17,35 @@
 #include <type_traits>
 #include <utility>
 
+#include <sys/mman.h>
+
 namespace caustica {
 
 namespace zeroed_detail {
 
-// Blocks of at least this many bytes are mapped on their own and reused.
-constexpr size_t kLarge = size_t(1) << 20;
+constexpr size_t kHugePage = size_t(2) << 20;
+// Blocks of at least this many bytes are mapped on their own, in huge pages
+// where the system allows them: a fault maps 2 MiB of zeros at once instead
+// of 4 KiB, and page faults are the cost of first touching such arrays.
+constexpr size_t kLarge = size_t(8) << 20;
 
-// A block of at least `bytes` zero bytes: a freed one of no more than
-// twice the size (its first `bytes` zeroed again, in parallel), else
-// fresh zero pages (in huge pages where the system allows them). Throws
-// std::bad_alloc.
-void* take_block(size_t bytes);
-// Returns a block from take_block, to be reused or unmapped.
-void give_block(void* p) noexcept;
-// Bytes of freed blocks kept for reuse (for tests and statistics).
-size_t cached_bytes() noexcept;
-// Unmaps every kept block.
-void release_cached_blocks() noexcept;
+inline size_t huge_round(size_t bytes) { return (bytes + kHugePage - 1) / kHugePage * kHugePage; }
+
+// Fresh zero pages for `bytes`, aligned to a huge page.
+inline void* map_large(size_t bytes) {
+    const size_t size = huge_round(bytes), span = size + kHugePage;
+    void* raw = mmap(nullptr, span, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (raw == MAP_FAILED) throw std::bad_alloc();
+    const auto start = reinterpret_cast<uintptr_t>(raw);
+    const uintptr_t aligned = (start + kHugePage - 1) / kHugePage * kHugePage;
+    if (aligned > start) munmap(raw, aligned - start);
+    if (const uintptr_t end = start + span, used = aligned + size; end > used) {
+        munmap(reinterpret_cast<void*>(used), end - used);
+    }
+    void* p = reinterpret_cast<void*>(aligned);
+    madvise(p, size, MADV_HUGEPAGE);  // advice only: fine if refused
+    return p;
+}
 
 }  // namespace zeroed_detail
 
@@ -52,15 +60,14 @@ struct ZeroedAllocator {
     ZeroedAllocator(const ZeroedAllocator<U>&) noexcept {}  // NOLINT: rebinding is implicit
 
     T* allocate(size_t n) {
-        if (n > kLarge / sizeof(T))
-            return static_cast<T*>(zeroed_detail::take_block(n * sizeof(T)));
+        if (n > kLarge / sizeof(T)) return static_cast<T*>(zeroed_detail::map_large(n * sizeof(T)));
         void* p = std::calloc(n, sizeof(T));
         if (!p) throw std::bad_alloc();
         return static_cast<T*>(p);
     }
     void deallocate(T* p, size_t n) noexcept {
         if (n > kLarge / sizeof(T)) {
-            zeroed_detail::give_block(p);
+            munmap(p, zeroed_detail::huge_round(n * sizeof(T)));
         } else {
             std::free(p);
         }

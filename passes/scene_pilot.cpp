@@ -247,10 +247,7 @@ double timed_texel_build(const Scene& scene, const PhotonList& photons, double a
 // fills them, at up to about 1 ns a byte (0.9 to 1.1 ns here for 64 to 732
 // MiB without huge pages; ten times less when the kernel has huge pages,
 // and a timed build's few MiB mostly do): 12 bytes a texel, a third of
-// that for the coarse lattices, about as much for the density pyramid. A
-// later round's build reuses the blocks an earlier one freed, zeroed again
-// at about a tenth of that (mapping/zeroed_allocator.h): the floor is then
-// conservative.
+// that for the coarse lattices, about as much for the density pyramid.
 constexpr double kColdTexelSeconds = 20.0 * 1e-9;
 
 // The cost of a build as seconds per texel plus seconds per build, from two

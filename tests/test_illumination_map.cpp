@@ -5,8 +5,8 @@
 // behaviour at borders and on strips narrower than a footprint; allocation
 // only on surfaces, sides and mesh faces with photons; seamless meshes; mesh
 // UVs; coarse against fine resolution and the texel cap; the adaptive
-// radius; determinism; a printed lookup rate; and the reuse of freed zeroed
-// blocks. Every random stream has a fixed seed.
+// radius; determinism; and a printed lookup rate. Every random stream has a
+// fixed seed.
 //
 // Tolerance. A texel's value is E(c) = sum_i Phi_i K(|c - x_i|, r) / N_i,
 // N_i ~= 1. For n photons of equal power expected in the footprint (n =
@@ -33,7 +33,6 @@
 #include "core/rng.h"
 #include "core/sampling.h"
 #include "mapping/illumination_map.h"
-#include "mapping/zeroed_allocator.h"
 #include "tests/test_util.h"
 
 namespace caustica {
@@ -1149,49 +1148,3 @@ TEST(IllumMapCoarse, AGaussianSpotIsAsAccurateAsInTheFineLattice) {
 
 }  // namespace
 }  // namespace caustica
-
-// ============================================================ zeroed blocks
-
-// A large block freed is kept and handed out again, zeroed, to a request
-// of up to its size (and no more than half of it); blocks too large for
-// the request's twice are not reused.
-TEST(ZeroedBlocks, AFreedBlockIsReusedZeroed) {
-    using namespace caustica::zeroed_detail;
-    release_cached_blocks();
-    const size_t bytes = size_t(6) << 20;
-    auto* a = static_cast<unsigned char*>(take_block(bytes));
-    for (size_t k = 0; k < bytes; k += 997) a[k] = 0xAB;
-    a[bytes - 1] = 0xCD;
-    give_block(a);
-    EXPECT_GE(cached_bytes(), bytes);
-
-    auto* b = static_cast<unsigned char*>(take_block(bytes - 12345));
-    EXPECT_EQ(b, a);  // the same block again
-    EXPECT_EQ(cached_bytes(), 0u);
-    size_t nonzero = 0;
-    for (size_t k = 0; k < bytes - 12345; ++k) nonzero += b[k] != 0;
-    EXPECT_EQ(nonzero, 0u);
-    give_block(b);
-
-    // Far smaller: a fresh block, the kept one stays kept.
-    auto* c = static_cast<unsigned char*>(take_block(size_t(1) << 20));
-    EXPECT_NE(c, a);
-    EXPECT_EQ(c[0], 0);
-    EXPECT_GE(cached_bytes(), bytes);
-    give_block(c);
-    release_cached_blocks();
-    EXPECT_EQ(cached_bytes(), 0u);
-}
-
-// Vectors with the allocator see zeros after a previous one's values, at
-// every size around the threshold of separately mapped blocks.
-TEST(ZeroedBlocks, VectorsStartZeroAfterAReusedBlock) {
-    for (size_t n : {size_t(1000), size_t(300000), size_t(2000000)}) {
-        {
-            std::vector<float, caustica::ZeroedAllocator<float>> v(n);
-            std::fill(v.begin(), v.end(), 7.0f);
-        }
-        std::vector<float, caustica::ZeroedAllocator<float>> w(n - 7);
-        EXPECT_EQ(std::count(w.begin(), w.end(), 0.0f), static_cast<std::ptrdiff_t>(w.size())) << n;
-    }
-}
