@@ -253,18 +253,40 @@ template <class F>
 // |d|^2 = h^2 + a.a sigma^2 + 2 a.b sigma tau + b.b tau^2 (h the photon's
 // height over the plane, sigma = s - s_x, tau = t - t_x), in float with
 // precomputed reciprocals and conservative candidate ranges.
+// The photon's projection on a parallelogram's plane and its footprint
+// ellipse's coefficients; false when the footprint misses the plane.
+struct ParallelogramEllipse {
+    Vec2 st;                 // the projection's chart coordinates
+    float r2, h2, rp2;       // r^2, the squared height over the plane, r^2 - h^2
+    float bb, inv_aa, jac2;  // b.b, 1 / a.a, |a x b|^2
+    float half;              // the ellipse's half-extent in t
+};
+
+[[gnu::always_inline]] inline bool parallelogram_ellipse(const Affine& a, const Vec3& x, float r,
+                                                         ParallelogramEllipse& e) {
+    if (!(a.jac > 0.0f)) return false;
+    e.r2 = r * r;
+    e.st = a.project(x);
+    const Vec3 off = x - a.point(e.st.x, e.st.y);
+    e.h2 = glm::dot(off, off);
+    e.rp2 = e.r2 - e.h2;
+    if (!(e.rp2 > 0.0f)) return false;
+    e.bb = glm::dot(a.b, a.b);
+    e.inv_aa = 1.0f / a.aa;
+    e.jac2 = a.jac * a.jac;
+    e.half = std::sqrt(a.aa * e.rp2) / a.jac;
+    return true;
+}
+
 template <class F>
 [[gnu::always_inline]] inline RowRange parallelogram_footprint(const BuildChart& c, const Vec3& x,
                                                                float r, RowRange clip, F&& f) {
     const Affine& a = c.lower;
-    if (!(a.jac > 0.0f)) return {};
-    const float r2 = r * r;
-    const Vec2 st = a.project(x);
-    const Vec3 off = x - a.point(st.x, st.y);
-    const float h2 = glm::dot(off, off), rp2 = r2 - h2;
-    if (!(rp2 > 0.0f)) return {};
-    const float bb = glm::dot(a.b, a.b), inv_aa = 1.0f / a.aa, jac2 = a.jac * a.jac;
-    const float half = std::sqrt(a.aa * rp2) / a.jac;
+    ParallelogramEllipse e;
+    if (!parallelogram_ellipse(a, x, r, e)) return {};
+    const Vec2 st = e.st;
+    const float r2 = e.r2, h2 = e.h2, rp2 = e.rp2, bb = e.bb, inv_aa = e.inv_aa, jac2 = e.jac2,
+                half = e.half;
     const auto [j_lo, j_hi] = candidate_range(st.y - half, st.y + half, c.nv, int64_t(c.nv) - 1);
     const float inv_nu = 1.0f / c.nu, inv_nv = 1.0f / c.nv, aa_rp2 = a.aa * rp2;
     const auto last_i = int64_t(c.nu) - 1;
@@ -448,15 +470,12 @@ RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowR
     w.visits = 0;
     w.mass = 0.0;
     const Affine& a = c.lower;
-    if (!(a.jac > 0.0f)) return {};
-    const float r2 = r * r, inv_r2 = 1.0f / r2;
-    const Vec2 st = a.project(x);
-    const Vec3 off = x - a.point(st.x, st.y);
-    const float h2 = glm::dot(off, off), rp2 = r2 - h2;
-    if (!(rp2 > 0.0f)) return {};
-    const float bb = glm::dot(a.b, a.b), inv_aa = 1.0f / a.aa, jac2 = a.jac * a.jac;
-    const float half = std::sqrt(a.aa * rp2) / a.jac;
-    const auto [j_lo, j_hi] = centre_range(st.y - half, st.y + half, c.nv);
+    ParallelogramEllipse e;
+    if (!parallelogram_ellipse(a, x, r, e)) return {};
+    const Vec2 st = e.st;
+    const float inv_r2 = 1.0f / e.r2, h2 = e.h2, rp2 = e.rp2, bb = e.bb, inv_aa = e.inv_aa,
+                jac2 = e.jac2;
+    const auto [j_lo, j_hi] = centre_range(st.y - e.half, st.y + e.half, c.nv);
     const float inv_nu = 1.0f / c.nu, inv_nv = 1.0f / c.nv;
     const Float4 lane = {0.5f, 1.5f, 2.5f, 3.5f}, v_inv_nu = splat4(inv_nu), v_s = splat4(st.x),
                  v_aa = splat4(a.aa), v_inv_r2 = splat4(inv_r2);
