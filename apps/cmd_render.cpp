@@ -196,6 +196,7 @@ nlohmann::json rounds_json(const std::vector<RoundRecord>& rounds,
                             {"seconds", r.seconds},
                             {"photon_paths", r.photon_paths},
                             {"adaptive_k", r.adaptive_k},
+                            {"photon_seconds", r.photon_seconds},
                             {"total_photon_paths", r.total_photon_paths},
                             {"passes", r.passes},
                             {"photon_share", r.photon_share}};

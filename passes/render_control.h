@@ -22,6 +22,7 @@ struct RoundRecord {
     int passes = 0;                // sample passes so far
     double photon_share = 0.0;     // the share of the time the round aimed at (0: none yet)
     int adaptive_k = 0;            // its illumination maps' photons per footprint (0: none)
+    double photon_seconds = 0.0;   // its shooting pass and cache builds (0: continued)
     bool estimated = false;        // the estimate below exists (two rounds or more)
     double estimated_relmse = 0.0;
     double estimated_caustic = 0.0;    // its caustic part (noise and bias)

@@ -328,6 +328,7 @@ private:
         rec.passes = passes_done_;
         rec.photon_share = last_share_;
         rec.adaptive_k = round.reuse_caches ? 0 : last_adaptive_k_;
+        rec.photon_seconds = round.reuse_caches ? 0.0 : last_photon_seconds_;
         rec.estimated = e.valid;
         rec.estimated_relmse = e.relmse;
         rec.estimated_caustic = e.caustic;

@@ -642,6 +642,20 @@ TEST(BalancedRounds, ARenderStopsAtItsTargetErrorAndRecordsIt) {
         << stats;
     EXPECT_LE(nlohmann::json::parse(stats)["error_estimate"]["relmse"].get<double>(), 0.01) << stats;
     EXPECT_NE(r.output.find("estimated relMSE"), std::string::npos) << r.output;
+    // Each round's photon time: positive where it shot photons, 0 where it
+    // continued the last round's caches, together within the render's time.
+    const nlohmann::json json = nlohmann::json::parse(stats);
+    double photon_seconds = 0.0;
+    for (const nlohmann::json& round : json["rounds"]) {
+        const double t = round["photon_seconds"].get<double>();
+        if (round["continued"].get<bool>()) {
+            EXPECT_EQ(t, 0.0) << stats;
+        } else if (round["photon_paths"].get<uint64_t>() > 0) {
+            EXPECT_GT(t, 0.0) << stats;
+        }
+        photon_seconds += t;
+    }
+    EXPECT_LE(photon_seconds, json["total_seconds"].get<double>()) << stats;
 }
 
 // The share the last round aimed at, and the photons' share of the time
