@@ -249,10 +249,6 @@ template <class F>
     return {lo, hi};
 }
 
-// A parallelogram: one affine piece whose footprint is an ellipse in (s, t),
-// |d|^2 = h^2 + a.a sigma^2 + 2 a.b sigma tau + b.b tau^2 (h the photon's
-// height over the plane, sigma = s - s_x, tau = t - t_x), in float with
-// precomputed reciprocals and conservative candidate ranges.
 // The photon's projection on a parallelogram's plane and its footprint
 // ellipse's coefficients; false when the footprint misses the plane.
 struct ParallelogramEllipse {
@@ -278,6 +274,10 @@ struct ParallelogramEllipse {
     return true;
 }
 
+// A parallelogram: one affine piece whose footprint is an ellipse in (s, t),
+// |d|^2 = h^2 + a.a sigma^2 + 2 a.b sigma tau + b.b tau^2 (h the photon's
+// height over the plane, sigma = s - s_x, tau = t - t_x), in float with
+// precomputed reciprocals and conservative candidate ranges.
 template <class F>
 [[gnu::always_inline]] inline RowRange parallelogram_footprint(const BuildChart& c, const Vec3& x,
                                                                float r, RowRange clip, F&& f) {
@@ -401,7 +401,7 @@ RowRange weights_of(const BuildChart& c, const Vec3& x, float r, RowRange clip,
     w.reserve(0);
     float* out = w.weights.data();
     size_t n = 0, capacity = w.weights.size() - FootprintWeights::kSlack;
-    uint32_t run_offset = 0, run_count = 0, run_first = 0;
+    uint32_t run_offset = 0, run_count = 0;
     const RowRange span = footprint_of<Kind>(c, x, r, clip, [&](uint32_t i, uint32_t j, float d2) {
         const float k = unit_kernel<K>(d2 * inv_r2);
         if constexpr (uniform_texel_area<Kind>) {
@@ -410,7 +410,6 @@ RowRange weights_of(const BuildChart& c, const Vec3& x, float r, RowRange clip,
             mass += double(k) * texel_area_of<Kind>(c, i, j);
         }
         if (n == capacity) [[unlikely]] {
-            w.count = n;
             w.grow_weights(2 * w.weights.size());
             out = w.weights.data();
             capacity = w.weights.size() - FootprintWeights::kSlack;
@@ -421,20 +420,12 @@ RowRange weights_of(const BuildChart& c, const Vec3& x, float r, RowRange clip,
             ++run_count;
             return;
         }
-        if (run_count > 0) {
-            w.reserve(0);
-            w.runs[w.n_runs++] = {run_offset, run_count, run_first};
-        }
+        if (run_count > 0) w.add_run(run_offset, run_count);
         run_offset = offset;
         run_count = 1;
-        run_first = static_cast<uint32_t>(n - 1);
     });
-    if (run_count > 0) {
-        w.reserve(0);
-        w.runs[w.n_runs++] = {run_offset, run_count, run_first};
-    }
+    if (run_count > 0) w.add_run(run_offset, run_count);
     w.count = n;
-    w.visits = n;
     w.mass = uniform_texel_area<Kind> ? mass * c.cell_area : mass;
     return span;
 }
@@ -467,7 +458,6 @@ RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowR
                                FootprintWeights& w) {
     w.count = 0;
     w.n_runs = 0;
-    w.visits = 0;
     w.mass = 0.0;
     const Affine& a = c.lower;
     ParallelogramEllipse e;
@@ -480,6 +470,7 @@ RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowR
     const Float4 lane = {0.5f, 1.5f, 2.5f, 3.5f}, v_inv_nu = splat4(inv_nu), v_s = splat4(st.x),
                  v_aa = splat4(a.aa), v_inv_r2 = splat4(inv_r2);
     const Mask4 lane_index = {0, 1, 2, 3};
+    const auto nu = float(c.nu);
     double mass = 0.0;
     const int64_t j_first = std::max(j_lo, clip.lo), j_last = std::min(j_hi, clip.hi);
     // Four rows at a time: each row's run [lo, hi] of centres inside the
@@ -492,7 +483,6 @@ RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowR
         const Mask4 hit = in_rows & (disc >= splat4(0.0f));
         const Float4 root = sqrt4(select4(hit, disc)) * splat4(inv_aa);
         const Float4 mid = v_s - splat4(a.ab * inv_aa) * tau;
-        const auto nu = float(c.nu);
         const Float4 lo_f = clamp4((mid - root) * splat4(nu) - splat4(0.5f), -1.0f, nu);
         const Float4 hi_f = clamp4((mid + root) * splat4(nu) - splat4(0.5f), -1.0f, nu - 1.0f);
         const Mask4 tlo = __builtin_convertvector(lo_f, Mask4);  // truncations
@@ -517,12 +507,10 @@ RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowR
                 sum += k;
             }
             mass += double((sum[0] + sum[1]) + (sum[2] + sum[3]));
-            w.runs[w.n_runs++] = {c.row_start[j0 + l] + static_cast<uint32_t>(lo[l]), n,
-                                  static_cast<uint32_t>(w.count)};
+            w.add_run(c.row_start[j0 + l] + static_cast<uint32_t>(lo[l]), n);
             w.count += n;
         }
     }
-    w.visits = w.count;
     w.mass = mass * c.cell_area;
     return {j_lo, j_hi};  // a superset of the rows holding footprint texels
 }

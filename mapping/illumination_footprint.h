@@ -51,28 +51,29 @@ void deposit(const BuildChart& c, Color* texels, const Vec3& x, float r, KernelT
 
 // A footprint's texels, each visited once for both its normalisation and
 // its deposit, as runs of consecutive texels of a chart's row: each run's
-// first texel's offset in the chart's texels, its length and where its
-// weights (K r^2 at each of its texels) start in `weights`; and the
+// first texel's offset in the chart's texels and its length, the runs'
+// weights (K r^2 at each of their texels) one after another; and the
 // footprint's mass as footprint_mass gives it.
 struct FootprintWeights {
     struct Run {
         uint32_t offset;  // of its first texel
         uint32_t count;
-        uint32_t first;  // its first weight
     };
     // Beyond the footprint's last weight, room for a whole vector's
     // stores (the row loops write four weights at a time).
     static constexpr size_t kSlack = 4;
-    std::vector<float> weights;  // the first `count` hold the runs' weights (and gaps)
+    std::vector<float> weights;  // the first `count` are the runs'
     std::vector<Run> runs;       // the first `n_runs` are the footprint's
     size_t count = 0, n_runs = 0;
-    size_t visits = 0;  // texels in the runs
     double mass = 0.0;
 
-    // Room for n more weights (and the slack) and one more run.
+    // Room for n more weights and the slack.
     [[gnu::always_inline]] void reserve(size_t n) {
         if (count + n + kSlack > weights.size()) grow_weights(count + n + kSlack);
+    }
+    [[gnu::always_inline]] void add_run(uint32_t offset, uint32_t n) {
         if (n_runs == runs.size()) runs.resize(std::max<size_t>(16, 2 * runs.size()));
+        runs[n_runs++] = {offset, n};
     }
     void grow_weights(size_t at_least);  // keeps the weights
 };
@@ -125,9 +126,9 @@ static_assert(sizeof(Color) == 3 * sizeof(float) && std::is_standard_layout_v<Co
 inline void deposit_weights(Color* texels, const FootprintWeights& w, const Color& scale) {
     const float s0 = scale.r, s1 = scale.g, s2 = scale.b;  // copies: the stores cannot change them
     const Float4 sa{s0, s1, s2, s0}, sb{s1, s2, s0, s1}, sc{s2, s0, s1, s2};
-    for (size_t k = 0; k < w.n_runs; ++k) {
+    const float* wt = w.weights.data();
+    for (size_t k = 0; k < w.n_runs; wt += w.runs[k].count, ++k) {
         float* __restrict t = &texels[w.runs[k].offset].r;
-        const float* __restrict wt = w.weights.data() + w.runs[k].first;
         const uint32_t n = w.runs[k].count;
         uint32_t m = 0;
         for (; m + 4 <= n; m += 4, t += 12) {

@@ -78,12 +78,14 @@ struct IlluminationMaps::Builder {
     uint32_t polls = 0;
     std::chrono::steady_clock::time_point lap_start = std::chrono::steady_clock::now();
 
-    // Adds the time since the last lap to `phase` (IllumMapStats::Phases).
-    void lap(double& phase) {
+    // Adds the time since `start` to `phase` (IllumMapStats::Phases) and
+    // starts the next lap.
+    static void lap_from(std::chrono::steady_clock::time_point& start, double& phase) {
         const auto now = std::chrono::steady_clock::now();
-        phase += std::chrono::duration<double>(now - lap_start).count();
-        lap_start = now;
+        phase += std::chrono::duration<double>(now - start).count();
+        start = now;
     }
+    void lap(double& phase) { lap_from(lap_start, phase); }
     IllumMapStats::Phases& phases() { return maps.stats_.phases; }
 
     // Called once per photon in each loop over photons: checks the flag
@@ -114,7 +116,6 @@ struct IlluminationMaps::Builder {
     // sides' texels reserved, then each side built.
     uint32_t group_of(const Photon& p) const;
     std::vector<IdList> group_photons();
-    void reserve_analytic_texels(const std::vector<IdList>& groups);
     void build_sides(const std::vector<IdList>& groups);
     struct SurfaceTotals {
         double power[3] = {0.0, 0.0, 0.0};
@@ -130,7 +131,7 @@ struct IlluminationMaps::Builder {
         uint32_t index = 0;  // in maps.charts_
         SplatResult result;
         std::vector<SurfaceTotals> totals;
-        IllumMapStats::Phases phases;  // this side's own, in its task's wall time
+        IllumMapStats::Phases phases;  // this side's own (group, radius, deposit, finish)
     };
     void build_analytic(AnalyticSide& a) const;
     void analytic_radii(const BuildChart& c, SortedSplats& s, float r_cap) const;
@@ -261,26 +262,10 @@ std::vector<IdList> IlluminationMaps::Builder::group_photons() {
     return groups;
 }
 
-// The analytic sides' texels in one allocation: growing and shrinking the
-// array would copy every texel splatted before.
-void IlluminationMaps::Builder::reserve_analytic_texels(const std::vector<IdList>& groups) {
-    uint64_t analytic_texels = 0;
-    for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
-        const ShapeGeometry& g = scene.shapes[shape].geometry;
-        if (std::holds_alternative<MeshGeometry>(g)) continue;
-        for (size_t side = 0; side < 2; ++side) {
-            if (groups[2 * shape + side].empty()) continue;
-            const BuildChart c = analytic_chart(g);
-            const double tpu = capped_tpu(std::span(&c, 1), cfg.texels_per_unit, cfg.max_texels);
-            analytic_texels += resolution_for(c, tpu).texels;
-        }
-    }
-    maps.texels_.reserve(analytic_texels);
-}
-
-// The analytic sides first: their charts allocated in order, then built
-// concurrently (each side in parallel within too), then recorded in order;
-// then the mesh sides, one after another.
+// The analytic sides first: their charts allocated in order (their texels
+// in one allocation: growing the array would copy every texel splatted
+// before), then built concurrently (each side in parallel within too),
+// then recorded in order; then the mesh sides, one after another.
 void IlluminationMaps::Builder::build_sides(const std::vector<IdList>& groups) {
     std::vector<AnalyticSide> analytic;
     for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
@@ -297,10 +282,13 @@ void IlluminationMaps::Builder::build_sides(const std::vector<IdList>& groups) {
             const double tpu =
                 capped_tpu(std::span(&a.chart, 1), cfg.texels_per_unit, cfg.max_texels);
             set_resolution(a.chart, resolution_for(a.chart, tpu));
-            a.index = add_chart(a.chart);  // texels reserved: no reallocation
             analytic.push_back(std::move(a));
         }
     }
+    uint64_t analytic_texels = 0;
+    for (const AnalyticSide& a : analytic) analytic_texels += a.chart.texels();
+    maps.texels_.reserve(analytic_texels);
+    for (AnalyticSide& a : analytic) a.index = add_chart(a.chart);  // no reallocation
     lap(phases().charts);
     tbb::parallel_for(
         size_t(0), analytic.size(), [&](size_t k) { build_analytic(analytic[k]); },
@@ -308,7 +296,6 @@ void IlluminationMaps::Builder::build_sides(const std::vector<IdList>& groups) {
     lap_start = std::chrono::steady_clock::now();
     for (AnalyticSide& a : analytic) {
         IllumMapStats::Phases& p = phases();
-        p.charts += a.phases.charts;
         p.group += a.phases.group;
         p.radius += a.phases.radius;
         p.deposit += a.phases.deposit;
@@ -344,7 +331,6 @@ void IlluminationMaps::Builder::build_sides(const std::vector<IdList>& groups) {
 void IlluminationMaps::Builder::build() {
     const std::vector<IdList> groups = group_photons();
     maps.surface_of_.assign(2 * scene.shapes.size(), -1);
-    reserve_analytic_texels(groups);
     lap(phases().group);
     build_sides(groups);
     maps.texels_.shrink_to_fit();
@@ -486,11 +472,7 @@ std::vector<IlluminationMaps::Builder::SurfaceTotals> IlluminationMaps::Builder:
 void IlluminationMaps::Builder::build_analytic(AnalyticSide& a) const {
     throw_if_interrupted(interrupt, kPhase);
     auto start = std::chrono::steady_clock::now();
-    auto lap_into = [&](double& phase) {
-        const auto now = std::chrono::steady_clock::now();
-        phase += std::chrono::duration<double>(now - start).count();
-        start = now;
-    };
+    auto lap_into = [&](double& phase) { lap_from(start, phase); };
     const BuildChart& c = a.chart;
     SortedSplats splats = sort_splats(c, list.photons, *a.ids, interrupt, kPhase);
     lap_into(a.phases.group);

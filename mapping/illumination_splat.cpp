@@ -184,7 +184,7 @@ void splat_band(const BuildChart& c, Color* tex, const SortedSplats& s, const ui
             tally.wide.push_back(static_cast<uint32_t>(k));
             continue;
         }
-        tally.visits += w.visits;
+        tally.visits += w.count;
         if (w.mass > 0.0) {
             deposit_weights(tex, w, p.power / static_cast<float>(w.mass));
         } else if (!deposit_in_own_texel(c, tex, p)) {
