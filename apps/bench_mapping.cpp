@@ -7,6 +7,7 @@
 //   bench_mapping --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <map>
 #include <memory>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "core/io/scene_loader.h"
 #include "core/rng.h"
 #include "core/sampling.h"
+#include "mapping/illumination_footprint.h"
 #include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
 
@@ -205,6 +207,39 @@ void BM_IllumMapLookup(benchmark::State& state) {
         static_cast<double>(maps.memory_bytes()) / static_cast<double>(maps.stats().texels);
 }
 BENCHMARK(BM_IllumMapLookup)->Arg(64)->Arg(256)->Arg(1024);
+
+// One illumination-map footprint's weights and deposit on a parallelogram
+// (a 2 x 2 floor at 256 texels per unit), as the build splats a band:
+// footprints at random points just above the floor, visited in the order
+// of their texel rows. Arg: the radius in texel spacings x 10.
+void BM_FootprintSplat(benchmark::State& state) {
+    using namespace illum_detail;
+    BuildChart c = analytic_chart(QuadGeometry::make({-1, 0, -1}, {-1, 0, 1}, {1, 0, 1}, {1, 0, -1}));
+    set_resolution(c, resolution_for(c, 256.0));
+    const float r = static_cast<float>(state.range(0)) / 10.0f / 256.0f;
+    Rng rng(5);
+    std::vector<Vec3> points(1 << 14);
+    for (Vec3& x : points) {
+        const Vec2 u = rng.uniform2();
+        x = Vec3(2.0f * u.x - 1.0f, 1e-4f * u.y, 0.25f * rng.uniform2().x);  // a band of rows
+    }
+    std::sort(points.begin(), points.end(), [](const Vec3& a, const Vec3& b) { return a.z < b.z; });
+    std::vector<Color> texels(c.texels());
+    FootprintWeights w;
+    uint64_t visits = 0;
+    size_t i = 0;
+    for (auto _ : state) {
+        const Vec3& x = points[i++ & 0x3fff];
+        footprint_weights(c, x, r, KernelType::Epanechnikov, RowRange{0, kAllRows}, w);
+        visits += w.count;
+        if (w.mass > 0.0) deposit_weights(texels.data(), w, Color(1e-3f / float(w.mass)));
+    }
+    benchmark::DoNotOptimize(texels.data());
+    state.SetItemsProcessed(state.iterations());
+    state.counters["texels_per_footprint"] =
+        static_cast<double>(visits) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_FootprintSplat)->Arg(17)->Arg(26)->Arg(60);
 
 }  // namespace
 }  // namespace caustica

@@ -178,6 +178,8 @@ double capped_tpu(std::span<const BuildChart> charts, double tpu, uint64_t max_t
 void set_resolution(BuildChart& c, const Resolution& r) {
     c.nu = r.nu;
     c.nv = r.nv;
+    c.inv_nu = 1.0f / float(c.nu);
+    c.inv_nv = 1.0f / float(c.nv);
     c.row_start.assign(size_t(c.nv) + 1, 0);
     for (uint32_t j = 0; j < c.nv; ++j) {
         c.row_start[j + 1] =

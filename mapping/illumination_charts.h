@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -23,21 +24,32 @@ enum class ChartKind : uint8_t { Sphere, Quad, Parallelogram, Disk, Cylinder, Fa
 struct Affine {
     Vec3 o{0.0f}, a{0.0f}, b{0.0f};
     float aa = 0.0f, ab = 0.0f, jac = 0.0f;  // a.a, a.b, |a x b| (det of the metric = jac^2)
+    // Derived, for the footprints' per-photon set-up (no division there):
+    // b.b, 1 / jac^2, 1 / a.a, sqrt(a.a) / jac and sqrt(b.b) / jac (a
+    // footprint ellipse's half-extents in t and s over its radius in the
+    // plane); 0 where jac or a.a is 0.
+    float bb = 0.0f, inv_det = 0.0f, inv_aa = 0.0f, half_scale = 0.0f, half_scale_s = 0.0f;
 
     static Affine make(const Vec3& o, const Vec3& a, const Vec3& b) {
         Affine p{o, a, b};
         p.aa = glm::dot(a, a);
         p.ab = glm::dot(a, b);
         p.jac = glm::length(glm::cross(a, b));
+        p.bb = glm::dot(b, b);
+        if (p.jac > 0.0f) {
+            p.inv_det = 1.0f / (p.jac * p.jac);
+            p.half_scale = std::sqrt(p.aa) / p.jac;
+            p.half_scale_s = std::sqrt(p.bb) / p.jac;
+        }
+        if (p.aa > 0.0f) p.inv_aa = 1.0f / p.aa;
         return p;
     }
     Vec3 point(float s, float t) const { return o + s * a + t * b; }
-    // Parameters of the point of the plane nearest x.
+    // Parameters of the point of the plane nearest x (jac > 0).
     Vec2 project(const Vec3& x) const {
         const Vec3 d = x - o;
-        const float da = glm::dot(d, a), db = glm::dot(d, b), bb = glm::dot(b, b);
-        const float det = jac * jac;
-        return {(bb * da - ab * db) / det, (aa * db - ab * da) / det};
+        const float da = glm::dot(d, a), db = glm::dot(d, b);
+        return {(bb * da - ab * db) * inv_det, (aa * db - ab * da) * inv_det};
     }
 };
 
@@ -47,6 +59,7 @@ struct BuildChart {
     ChartKind kind = ChartKind::Quad;
     uint32_t face = 0;  // meshes
     uint32_t nu = 1, nv = 1;
+    float inv_nu = 1.0f, inv_nv = 1.0f;  // 1 / nu, 1 / nv (set_resolution)
     bool periodic = false;            // s wraps (sphere, disk, cylinder)
     double len_s = 0.0, len_t = 0.0;  // world length of the parameter directions
     double area = 0.0;                // true area of the surface (face)

@@ -1,5 +1,6 @@
 #include "mapping/illumination_footprint.h"
 
+#include <cassert>
 #include <cmath>
 #include <cstring>
 #include <numeric>
@@ -218,7 +219,7 @@ template <class F>
         const Vec3 off = x - a.point(st.x, st.y);
         const float rp2 = r2 - glm::dot(off, off);
         if (!(rp2 > 0.0f)) return;
-        const float half = std::sqrt(a.aa * rp2) / a.jac;  // sqrt(a.a rp2 / det)
+        const float half = std::sqrt(rp2) * a.half_scale;  // sqrt(a.a rp2 / det)
         t_lo = std::min(t_lo, st.y - half);
         t_hi = std::max(t_hi, st.y + half);
         pieces[count++] = {&a, st, rp2};
@@ -254,7 +255,6 @@ template <class F>
 struct ParallelogramEllipse {
     Vec2 st;                 // the projection's chart coordinates
     float r2, h2, rp2;       // r^2, the squared height over the plane, r^2 - h^2
-    float bb, inv_aa, jac2;  // b.b, 1 / a.a, |a x b|^2
     float half;              // the ellipse's half-extent in t
 };
 
@@ -267,10 +267,7 @@ struct ParallelogramEllipse {
     e.h2 = glm::dot(off, off);
     e.rp2 = e.r2 - e.h2;
     if (!(e.rp2 > 0.0f)) return false;
-    e.bb = glm::dot(a.b, a.b);
-    e.inv_aa = 1.0f / a.aa;
-    e.jac2 = a.jac * a.jac;
-    e.half = std::sqrt(a.aa * e.rp2) / a.jac;
+    e.half = std::sqrt(e.rp2) * a.half_scale;
     return true;
 }
 
@@ -285,10 +282,10 @@ template <class F>
     ParallelogramEllipse e;
     if (!parallelogram_ellipse(a, x, r, e)) return {};
     const Vec2 st = e.st;
-    const float r2 = e.r2, h2 = e.h2, rp2 = e.rp2, bb = e.bb, inv_aa = e.inv_aa, jac2 = e.jac2,
-                half = e.half;
+    const float r2 = e.r2, h2 = e.h2, rp2 = e.rp2, bb = a.bb, inv_aa = a.inv_aa,
+                jac2 = a.jac * a.jac, half = e.half;
     const auto [j_lo, j_hi] = candidate_range(st.y - half, st.y + half, c.nv, int64_t(c.nv) - 1);
-    const float inv_nu = 1.0f / c.nu, inv_nv = 1.0f / c.nv, aa_rp2 = a.aa * rp2;
+    const float inv_nu = c.inv_nu, inv_nv = c.inv_nv, aa_rp2 = a.aa * rp2;
     const auto last_i = int64_t(c.nu) - 1;
     for (int64_t j = std::max(j_lo, clip.lo); j <= std::min(j_hi, clip.hi); ++j) {
         const float tau = (j + 0.5f) * inv_nv - st.y;
@@ -448,6 +445,44 @@ template <KernelType K>
     return zero;
 }
 
+// A narrow footprint's weights on a parallelogram: rows [j_first, j_last]
+// of one box of 4 V columns from i0 that holds every texel centre of the
+// footprint, each row a run of the box's width, its kernel values zero
+// outside the footprint (no row's ends are computed).
+template <KernelType K, int V>
+[[gnu::always_inline]] inline void box_weights(const BuildChart& c, const ParallelogramEllipse& e,
+                                               float inv_r2, int64_t i0, int64_t j_first,
+                                               int64_t j_last, FootprintWeights& w) {
+    const Affine& a = c.lower;
+    const auto n_rows = static_cast<size_t>(j_last - j_first + 1);
+    constexpr uint32_t kWidth = 4 * V;
+    w.reserve(n_rows * kWidth);
+    w.reserve_runs(n_rows);
+    const Float4 lane = {0.5f, 1.5f, 2.5f, 3.5f}, v_inv_r2 = splat4(inv_r2);
+    // |d|^2 = E(tau) + sigma B2(tau) + a.a sigma^2 at the box's columns.
+    Float4 sigma[V], quad[V];
+    for (int v = 0; v < V; ++v) {
+        sigma[v] = (lane + splat4(float(i0 + 4 * v))) * splat4(c.inv_nu) - splat4(e.st.x);
+        quad[v] = splat4(a.aa) * sigma[v] * sigma[v];
+    }
+    float* out = w.weights.data();
+    Float4 sum = splat4(0.0f);
+    const auto first = static_cast<uint32_t>(i0);
+    for (int64_t j = j_first; j <= j_last; ++j) {
+        const float tau = (float(j) + 0.5f) * c.inv_nv - e.st.y;
+        const Float4 E = splat4(e.h2 + a.bb * tau * tau), B2 = splat4(2.0f * a.ab * tau);
+        for (int v = 0; v < V; ++v) {
+            const Float4 k = unit_kernel4<K>((E + sigma[v] * B2 + quad[v]) * v_inv_r2);
+            store4(out + 4 * v, k);
+            sum += k;
+        }
+        w.runs[w.n_runs++] = {c.row_start[j] + first, kWidth};
+        out += kWidth;
+    }
+    w.count = n_rows * kWidth;
+    w.mass = double((sum[0] + sum[1]) + (sum[2] + sum[3])) * c.cell_area;
+}
+
 // A parallelogram's weights: per row, the run of texels whose centres lie
 // within the footprint's ellipse in (s, t) (parallelogram_footprint's
 // ellipse, its exact ends rounded inwards instead of candidates checked
@@ -463,21 +498,42 @@ RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowR
     ParallelogramEllipse e;
     if (!parallelogram_ellipse(a, x, r, e)) return {};
     const Vec2 st = e.st;
-    const float inv_r2 = 1.0f / e.r2, h2 = e.h2, rp2 = e.rp2, bb = e.bb, inv_aa = e.inv_aa,
-                jac2 = e.jac2;
+    const float inv_r2 = 1.0f / e.r2, h2 = e.h2, rp2 = e.rp2, bb = a.bb, inv_aa = a.inv_aa,
+                jac2 = a.jac * a.jac;
     const auto [j_lo, j_hi] = centre_range(st.y - e.half, st.y + e.half, c.nv);
-    const float inv_nu = 1.0f / c.nu, inv_nv = 1.0f / c.nv;
-    const Float4 lane = {0.5f, 1.5f, 2.5f, 3.5f}, v_inv_nu = splat4(inv_nu), v_s = splat4(st.x),
+    const Float4 lane = {0.5f, 1.5f, 2.5f, 3.5f}, v_inv_nu = splat4(c.inv_nu), v_s = splat4(st.x),
                  v_aa = splat4(a.aa), v_inv_r2 = splat4(inv_r2);
     const Mask4 lane_index = {0, 1, 2, 3};
     const auto nu = float(c.nu);
     double mass = 0.0;
     const int64_t j_first = std::max(j_lo, clip.lo), j_last = std::min(j_hi, clip.hi);
+    if (j_first > j_last) return {j_lo, j_hi};
+    // The columns whose centres may lie in the footprint: at most 8 of them
+    // in one box of 4 or 8.
+    const float half_s = std::sqrt(rp2) * a.half_scale_s;
+    const auto [i_lo, i_hi] = centre_range(st.x - half_s, st.x + half_s, c.nu);
+    if (i_lo > i_hi) return {j_lo, j_hi};  // no centre within the ellipse's columns
+    if (i_hi - i_lo < 4 && c.nu >= 4) {
+        box_weights<K, 1>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 4), j_first, j_last, w);
+        return {j_lo, j_hi};
+    }
+    if (i_hi - i_lo < 8 && c.nu >= 8) {
+        box_weights<K, 2>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 8), j_first, j_last, w);
+        return {j_lo, j_hi};
+    }
+    // Room for the whole footprint at once: a row's run spans at most
+    // 2 sqrt(rp2 / a.a) in s, so at most that many centres times nu and
+    // one more (three more for the roundings, which are far below one).
+    const auto n_rows = static_cast<size_t>(j_last - j_first + 1);
+    const float row_bound = std::min(nu, 2.0f * std::sqrt(rp2 * inv_aa) * nu + 4.0f);
+    w.reserve(n_rows * static_cast<size_t>(row_bound));
+    w.reserve_runs(n_rows + 3);
+    float* out = w.weights.data();
     // Four rows at a time: each row's run [lo, hi] of centres inside the
     // ellipse (empty where the row misses it), and its squared distance's
     // coefficients E + sigma (B2 + sigma a.a).
     for (int64_t j0 = j_first; j0 <= j_last; j0 += 4) {
-        const Float4 tau = (lane + splat4(float(j0))) * splat4(inv_nv) - splat4(st.y);
+        const Float4 tau = (lane + splat4(float(j0))) * splat4(c.inv_nv) - splat4(st.y);
         const Float4 disc = splat4(a.aa * rp2) - splat4(jac2) * tau * tau;
         const Mask4 in_rows = lane_index < Mask4{} + int32_t(std::min<int64_t>(4, j_last - j0 + 1));
         const Mask4 hit = in_rows & (disc >= splat4(0.0f));
@@ -490,27 +546,36 @@ RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowR
         Mask4 lo = tlo - (__builtin_convertvector(tlo, Float4) < lo_f);  // ceil
         lo &= lo > Mask4{};                                              // at least 0
         const Mask4 hi = (thi + (__builtin_convertvector(thi, Float4) > hi_f)) | ~hit;  // floor
+        Mask4 count = hi - lo + 1;  // each row's (0 where it misses)
+        count &= count > Mask4{};
         const Float4 E = splat4(h2) + splat4(bb) * tau * tau, B2 = splat4(2.0f * a.ab) * tau;
+        int32_t lo_l[4], n_l[4];
+        float E_l[4], B2_l[4];
+        std::memcpy(lo_l, &lo, sizeof lo_l);
+        std::memcpy(n_l, &count, sizeof n_l);
+        std::memcpy(E_l, &E, sizeof E_l);
+        std::memcpy(B2_l, &B2, sizeof B2_l);
+        Float4 sum = splat4(0.0f);
         for (int l = 0; l < 4; ++l) {
-            if (lo[l] > hi[l]) continue;
-            const auto n = static_cast<uint32_t>(hi[l] - lo[l] + 1);
-            w.reserve(n);
-            float* out = w.weights.data() + w.count;
-            const Float4 v_E = splat4(E[l]), v_B2 = splat4(B2[l]);
-            Float4 sum = splat4(0.0f);
+            if (n_l[l] <= 0) continue;
+            const auto n = static_cast<uint32_t>(n_l[l]);
+            const Float4 v_E = splat4(E_l[l]), v_B2 = splat4(B2_l[l]);
+            const Float4 first = lane + splat4(float(lo_l[l]));
             for (uint32_t m = 0; m < n; m += 4) {
-                const Float4 sigma = (lane + splat4(float(lo[l] + int32_t(m)))) * v_inv_nu - v_s;
+                const Float4 sigma = (first + splat4(float(m))) * v_inv_nu - v_s;
                 const Float4 d2 = v_E + sigma * (v_B2 + sigma * v_aa);
                 Float4 k = unit_kernel4<K>(d2 * v_inv_r2);
                 if (n - m < 4) k = select4(lane_index < Mask4{} + int32_t(n - m), k);
                 store4(out + m, k);
                 sum += k;
             }
-            mass += double((sum[0] + sum[1]) + (sum[2] + sum[3]));
-            w.add_run(c.row_start[j0 + l] + static_cast<uint32_t>(lo[l]), n);
-            w.count += n;
+            w.runs[w.n_runs++] = {c.row_start[j0 + l] + static_cast<uint32_t>(lo_l[l]), n};
+            out += n;
+            assert(size_t(out - w.weights.data()) + FootprintWeights::kSlack <= w.weights.size());
         }
+        mass += double((sum[0] + sum[1]) + (sum[2] + sum[3]));
     }
+    w.count = static_cast<size_t>(out - w.weights.data());
     w.mass = mass * c.cell_area;
     return {j_lo, j_hi};  // a superset of the rows holding footprint texels
 }

@@ -71,6 +71,10 @@ struct FootprintWeights {
     [[gnu::always_inline]] void reserve(size_t n) {
         if (count + n + kSlack > weights.size()) grow_weights(count + n + kSlack);
     }
+    // Room for n more runs.
+    [[gnu::always_inline]] void reserve_runs(size_t n) {
+        if (n_runs + n > runs.size()) runs.resize(std::max<size_t>(16, 2 * (n_runs + n)));
+    }
     [[gnu::always_inline]] void add_run(uint32_t offset, uint32_t n) {
         if (n_runs == runs.size()) runs.resize(std::max<size_t>(16, 2 * runs.size()));
         runs[n_runs++] = {offset, n};
@@ -121,14 +125,16 @@ inline Float4 load4(const float* p) {
 inline void store4(float* p, Float4 v) { std::memcpy(p, &v, sizeof v); }
 
 // Adds scale x weight to each of w's texels: four texels (twelve floats)
-// at a time, the weights spread over the channels by shuffles.
+// at a time, the weights spread over the channels by shuffles. `texels`
+// holds the chart's texels from offset `base` on.
 static_assert(sizeof(Color) == 3 * sizeof(float) && std::is_standard_layout_v<Color>);
-inline void deposit_weights(Color* texels, const FootprintWeights& w, const Color& scale) {
+inline void deposit_weights(Color* texels, const FootprintWeights& w, const Color& scale,
+                            uint32_t base = 0) {
     const float s0 = scale.r, s1 = scale.g, s2 = scale.b;  // copies: the stores cannot change them
     const Float4 sa{s0, s1, s2, s0}, sb{s1, s2, s0, s1}, sc{s2, s0, s1, s2};
     const float* wt = w.weights.data();
     for (size_t k = 0; k < w.n_runs; wt += w.runs[k].count, ++k) {
-        float* __restrict t = &texels[w.runs[k].offset].r;
+        float* __restrict t = &texels[w.runs[k].offset - base].r;
         const uint32_t n = w.runs[k].count;
         uint32_t m = 0;
         for (; m + 4 <= n; m += 4, t += 12) {

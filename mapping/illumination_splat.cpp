@@ -144,12 +144,14 @@ Bands bin_by_band(uint32_t nv, std::span<const RowRange> rows) {
 }
 
 // The texel holding a photon, which takes its whole power when its
-// footprint covers no texel mass; false when its area is 0.
-bool deposit_in_own_texel(const BuildChart& c, Color* tex, const SideSplat& p) {
+// footprint covers no texel mass; false when its area is 0. `tex` holds the
+// chart's texels from offset `base` on.
+bool deposit_in_own_texel(const BuildChart& c, Color* tex, const SideSplat& p,
+                          uint32_t base = 0) {
     const uint32_t j = texel_row(c, p.st), i = texel_column(c, p.st, j);
     const double area = true_texel_area(c, i, j);
     if (!(area > 0.0)) return false;
-    tex[c.row_start[j] + i] += p.power / static_cast<float>(area);
+    tex[c.row_start[j] + i - base] += p.power / static_cast<float>(area);
     return true;
 }
 
@@ -166,14 +168,21 @@ struct BandTally {
     std::vector<uint32_t> wide;
 };
 
-// The photons of `band` whose footprints stay within it and its two
-// neighbours, each footprint visited once.
-void splat_band(const BuildChart& c, Color* tex, const SortedSplats& s, const uint8_t* level,
-                size_t band, KernelType kernel, const std::atomic<bool>* interrupt,
-                const char* phase, BandTally& tally, std::vector<uint8_t>& lit) {
-    const auto b = static_cast<int64_t>(band);
-    const RowRange reach{band_rows(c, b - 1).lo, band_rows(c, b + 1).hi};
-    const size_t first = s.band_first[band], last = s.band_first[band + 1];
+// A band holding more splats than this is splatted in chunks of this many
+// in parallel, all but its first chunk into buffers of their own added to
+// the texels afterwards in chunk order: a caustic concentrated in a band
+// or two would leave the other threads idle otherwise. The chunks follow
+// from the splats alone, so that the sums' order does not depend on the
+// threads.
+constexpr size_t kChunkSplats = 16384;
+
+// Splats [first, last) of `band`, whose footprints stay within it and its
+// two neighbours (`reach`), each footprint visited once, into `tex`, which
+// holds the chart's texels from offset `base` on.
+void splat_range(const BuildChart& c, Color* tex, uint32_t base, const SortedSplats& s,
+                 const uint8_t* level, size_t first, size_t last, RowRange reach,
+                 KernelType kernel, const std::atomic<bool>* interrupt, const char* phase,
+                 BandTally& tally) {
     FootprintWeights w;
     for (size_t k = first; k < last; ++k) {
         if (((k - first) & kPollMask) == kPollMask) throw_if_interrupted(interrupt, phase);
@@ -186,12 +195,56 @@ void splat_band(const BuildChart& c, Color* tex, const SortedSplats& s, const ui
         }
         tally.visits += w.count;
         if (w.mass > 0.0) {
-            deposit_weights(tex, w, p.power / static_cast<float>(w.mass));
-        } else if (!deposit_in_own_texel(c, tex, p)) {
+            deposit_weights(tex, w, p.power / static_cast<float>(w.mass), base);
+        } else if (!deposit_in_own_texel(c, tex, p, base)) {
             ++tally.dropped;
         }
     }
+}
+
+// The splats of `band` whose footprints stay within it and its two
+// neighbours; the others are left in tally.wide, in sorted order.
+void splat_band(const BuildChart& c, Color* tex, const SortedSplats& s, const uint8_t* level,
+                size_t band, KernelType kernel, const std::atomic<bool>* interrupt,
+                const char* phase, BandTally& tally, std::vector<uint8_t>& lit) {
+    const auto b = static_cast<int64_t>(band);
+    const RowRange reach{band_rows(c, b - 1).lo, band_rows(c, b + 1).hi};
+    const size_t first = s.band_first[band], last = s.band_first[band + 1];
     if (first == last) return;
+    const size_t n_chunks = (last - first + kChunkSplats - 1) / kChunkSplats;
+    if (n_chunks == 1) {
+        splat_range(c, tex, 0, s, level, first, last, reach, kernel, interrupt, phase, tally);
+    } else {
+        const uint32_t base = c.row_start[reach.lo], span = c.row_start[reach.hi + 1] - base;
+        std::vector<std::vector<Color, ZeroedAllocator<Color>>> buffers(n_chunks - 1);
+        std::vector<BandTally> tallies(n_chunks);
+        tbb::parallel_for(size_t(0), n_chunks, [&](size_t m) {
+            const size_t lo = first + m * kChunkSplats, hi = std::min(last, lo + kChunkSplats);
+            Color* out = tex;
+            uint32_t at = 0;
+            if (m > 0) {
+                buffers[m - 1].resize(span);
+                out = buffers[m - 1].data();
+                at = base;
+            }
+            splat_range(c, out, at, s, level, lo, hi, reach, kernel, interrupt, phase,
+                        tallies[m]);
+        });
+        throw_if_interrupted(interrupt, phase);
+        // The chunks' sums added in chunk order, in parallel over the rows.
+        tbb::parallel_for(
+            tbb::blocked_range<uint32_t>(0, span, 4096), [&](const tbb::blocked_range<uint32_t>& r) {
+                Color* t = tex + base;
+                for (const auto& buffer : buffers) {
+                    for (uint32_t i = r.begin(); i < r.end(); ++i) t[i] += buffer[i];
+                }
+            });
+        for (BandTally& t : tallies) {
+            tally.visits += t.visits;
+            tally.dropped += t.dropped;
+            tally.wide.insert(tally.wide.end(), t.wide.begin(), t.wide.end());
+        }
+    }
     for (size_t m = band == 0 ? 0 : band - 1; m <= std::min(band + 1, s.bands() - 1); ++m) {
         lit[m] = 1;
     }

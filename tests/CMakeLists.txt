@@ -20,6 +20,7 @@ add_executable(caustica_tests
   test_gathering_pass.cpp
   test_render_schedule.cpp
   test_ies.cpp
+  test_illumination_footprint.cpp
   test_illumination_map.cpp
   test_image_io.cpp
   test_lights.cpp

@@ -894,6 +894,66 @@ TEST(IllumMapBuild, OneAndTwoThreadsGiveIdenticalMaps) {
     }
 }
 
+// A caustic concentrated in one band of texel rows is splatted in chunks
+// of its photons in parallel (mapping/illumination_splat.cpp), all but the
+// first into buffers of their own added afterwards. 2 x 16384 photons in
+// one tile of one band: the map they make is the sum of the maps each half
+// makes alone (a fixed radius, so that the halves' footprints are those of
+// the whole; each half is one chunk, splatted in place), to float
+// rounding, and one and two threads give it bit for bit.
+TEST(IllumMapBuild, AConcentratedCausticSplatsInChunksAsItsHalvesAdd) {
+    const Scene scene = make_scene(kQuad);
+    // 512 x 256 texels at 256 per unit; the cluster's centre is 40 texels
+    // into a tile of 64 columns and 8 rows into a band of 16 along both
+    // parameter directions, its photons within 2 texels of it and their
+    // footprints within 2.6 texels: all in one band and one tile.
+    const Vec2 centre(232.0f / 512.0f, 104.0f / 256.0f);
+    const Vec2 spread(2.0f / 512.0f, 2.0f / 256.0f);
+    Rng rng(31);
+    PhotonList a, b, both;
+    for (int i = 0; i < 2 * 16384; ++i) {
+        const Vec2 u = centre + spread * (2.0f * rng.uniform2() - Vec2(1.0f));
+        const Photon p = quad_photon(scene, 0, u, Color(1e-4f, 2e-4f, 3e-4f));
+        (i < 16384 ? a : b).photons.push_back(p);
+        both.photons.push_back(p);
+    }
+    a.paths_emitted = b.paths_emitted = both.paths_emitted = 1;
+    const IllumMapConfig config = fixed_radius(0.01f, 256);
+    auto build = [&](const PhotonList& list, int threads) {
+        tbb::task_arena arena(threads);
+        return arena.execute([&] { return IlluminationMaps(scene, list, config); });
+    };
+    const IlluminationMaps whole = build(both, 2), whole_one = build(both, 1);
+    const IlluminationMaps first = build(a, 2), second = build(b, 2);
+    EXPECT_EQ(whole.stats().photons_splatted, 2u * 16384u);
+    EXPECT_EQ(whole.stats().texel_visits, first.stats().texel_visits + second.stats().texel_visits);
+    const double power = whole.integrated_power(0, SurfaceSide::Front).g;
+    EXPECT_NEAR(power,
+                first.integrated_power(0, SurfaceSide::Front).g +
+                    second.integrated_power(0, SurfaceSide::Front).g,
+                1e-5 * power);
+    EXPECT_NEAR(power, 2 * 16384 * 2e-4, 1e-4 * power);
+    float peak = 0.0f;
+    for (int i = 0; i < 4000; ++i) {
+        const Vec2 uv = centre + 2.0f * spread * (2.0f * rng.uniform2() - Vec2(1.0f));
+        peak = std::max(peak, whole.irradiance(0, 0, uv, SurfaceSide::Front).b);
+    }
+    ASSERT_GT(peak, 0.0f);
+    int lit = 0;
+    for (int i = 0; i < 4000; ++i) {
+        const Vec2 uv = centre + 2.0f * spread * (2.0f * rng.uniform2() - Vec2(1.0f));
+        const Color got = whole.irradiance(0, 0, uv, SurfaceSide::Front);
+        ASSERT_EQ(got, whole_one.irradiance(0, 0, uv, SurfaceSide::Front));
+        const Color sum = first.irradiance(0, 0, uv, SurfaceSide::Front) +
+                          second.irradiance(0, 0, uv, SurfaceSide::Front);
+        for (int ch = 0; ch < 3; ++ch) {
+            ASSERT_NEAR(got[ch], sum[ch], 1e-5f * peak) << "uv " << uv.x << " " << uv.y;
+        }
+        lit += got.g > 0.0f;
+    }
+    EXPECT_GT(lit, 1000);
+}
+
 // Median of three timed runs of `lookups` calls of f(i), in calls per second.
 template <class F>
 double median_rate(int lookups, F&& f) {
