@@ -239,7 +239,7 @@ void BM_FootprintSplat(benchmark::State& state) {
     state.counters["texels_per_footprint"] =
         static_cast<double>(visits) / static_cast<double>(state.iterations());
 }
-BENCHMARK(BM_FootprintSplat)->Arg(17)->Arg(26)->Arg(60);
+BENCHMARK(BM_FootprintSplat)->Arg(17)->Arg(26)->Arg(45)->Arg(60)->Arg(90)->Arg(120);
 
 }  // namespace
 }  // namespace caustica

@@ -117,9 +117,9 @@ int nearest_pair(double x, uint32_t n, bool wrap, uint32_t out[2]) {
 // r = sqrt(k / (pi rho)) with rho = count / area, at most the radius of a
 // disc of the area consulted.
 float density_radius(uint32_t count, double area, int k) {
-    const double cap = std::sqrt(area / kPi);
-    if (count == 0) return static_cast<float>(cap);
-    return static_cast<float>(std::min(cap, std::sqrt(k * area / (kPi * count))));
+    // sqrt(min(area, k area / count) / pi): one root and one division.
+    const double fraction = count > uint32_t(k) ? double(k) / count : 1.0;
+    return static_cast<float>(std::sqrt(area * fraction * kInvPi));
 }
 
 }  // namespace caustica::illum_detail

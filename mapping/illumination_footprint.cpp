@@ -521,6 +521,22 @@ RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowR
         box_weights<K, 2>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 8), j_first, j_last, w);
         return {j_lo, j_hi};
     }
+    if (i_hi - i_lo < 12 && c.nu >= 12) {
+        box_weights<K, 3>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 12), j_first, j_last, w);
+        return {j_lo, j_hi};
+    }
+    if (i_hi - i_lo < 16 && c.nu >= 16) {
+        box_weights<K, 4>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 16), j_first, j_last, w);
+        return {j_lo, j_hi};
+    }
+    if (i_hi - i_lo < 24 && c.nu >= 24) {
+        box_weights<K, 6>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 24), j_first, j_last, w);
+        return {j_lo, j_hi};
+    }
+    if (i_hi - i_lo < 32 && c.nu >= 32) {
+        box_weights<K, 8>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 32), j_first, j_last, w);
+        return {j_lo, j_hi};
+    }
     // Room for the whole footprint at once: a row's run spans at most
     // 2 sqrt(rp2 / a.a) in s, so at most that many centres times nu and
     // one more (three more for the roundings, which are far below one).

@@ -454,6 +454,7 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
     tbb::parallel_for(size_t(0), fine_bands, [&](size_t band) {
         throw_if_interrupted(interrupt, phase);
         const RowRange rows = band_rows(fine, static_cast<int64_t>(band));
+        std::vector<Color> between;  // the coarse rows interpolated at a fine row's t
         for (int64_t jj = rows.lo; jj <= rows.hi; ++jj) {
             const auto j = static_cast<uint32_t>(jj);
             const bool lo_lit = coarse_lit(v.lo[j]), hi_lit = coarse_lit(v.hi[j]);
@@ -463,12 +464,13 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
             const Color s_hi = hi_lit ? scale * (1.0f - v.w_lo[j]) : Color(0.0f);
             const Color* q_lo = src + coarse.row_start[v.lo[j]];
             const Color* q_hi = src + coarse.row_start[v.hi[j]];
+            between.resize(coarse.nu);
+            for (uint32_t I = 0; I < coarse.nu; ++I) between[I] = s_lo * q_lo[I] + s_hi * q_hi[I];
+            const Color* q = between.data();
             Color* out = dst + fine.row_start[j];
             for (uint32_t i = 0; i < fine.nu; ++i) {
-                const uint32_t a = u.lo[i], b = u.hi[i];
-                const float wa = u.w_lo[i], wb = 1.0f - wa;
-                const Color add =
-                    s_lo * (q_lo[a] * wa + q_lo[b] * wb) + s_hi * (q_hi[a] * wa + q_hi[b] * wb);
+                const float wa = u.w_lo[i];
+                const Color add = q[u.lo[i]] * wa + q[u.hi[i]] * (1.0f - wa);
                 out[i] +=
                     Color(std::max(add.r, 0.0f), std::max(add.g, 0.0f), std::max(add.b, 0.0f));
             }
