@@ -393,7 +393,24 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
                   const std::atomic<bool>* interrupt, const char* phase) {
     const TentAxis u = tent_axis(fine.nu, coarse.nu, fine.periodic);
     const TentAxis v = tent_axis(fine.nv, coarse.nv, false);
-    auto coarse_lit = [&](uint32_t J) { return src_lit[J / kBandRows] != 0; };
+    // Each coarse row's span [first, last] of non-zero texels (empty where
+    // first > last): the wide footprints a coarse lattice holds are often
+    // few, and beyond the spans there is nothing to interpolate.
+    struct Span {
+        uint32_t first = 1, last = 0;
+        bool empty() const { return first > last; }
+    };
+    std::vector<Span> span(coarse.nv);
+    tbb::parallel_for(uint32_t(0), coarse.nv, [&](uint32_t J) {
+        if (src_lit[J / kBandRows] == 0) return;
+        const Color* row = src + coarse.row_start[J];
+        auto zero = [](const Color& c) { return c.r == 0.0f && c.g == 0.0f && c.b == 0.0f; };
+        uint32_t a = 0, b = coarse.nu;
+        while (a < b && zero(row[a])) ++a;
+        while (b > a && zero(row[b - 1])) --b;
+        if (a < b) span[J] = {a, b - 1};
+    });
+    throw_if_interrupted(interrupt, phase);
     // The fine rows about coarse row J, with their weights.
     std::vector<std::vector<std::pair<uint32_t, float>>> rows_of(coarse.nv);
     for (uint32_t j = 0; j < fine.nv; ++j) {
@@ -414,13 +431,14 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
         }
     }
     tbb::parallel_for(uint32_t(0), coarse.nv, [&](uint32_t J) {
-        if (!coarse_lit(J)) return;
+        if (span[J].empty()) return;
         throw_if_interrupted(interrupt, phase);
+        const uint32_t first = span[J].first, last = span[J].last;
         std::vector<double> norm(coarse.nu, 0.0);
         if (uniform_rows) {
             double rows = 0.0;
             for (const auto& [j, wv] : rows_of[J]) rows += wv * true_texel_area(fine, 0, j);
-            for (uint32_t I = 0; I < coarse.nu; ++I) norm[I] = rows * column_sum[I];
+            for (uint32_t I = first; I <= last; ++I) norm[I] = rows * column_sum[I];
         } else {
             for (const auto& [j, wv] : rows_of[J]) {
                 if (wv == 0.0f) continue;
@@ -433,7 +451,7 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
         }
         const Color* row = src + coarse.row_start[J];
         std::array<double, 6>& p = row_power[J];
-        for (uint32_t I = 0; I < coarse.nu; ++I) {
+        for (uint32_t I = first; I <= last; ++I) {
             const double area = true_texel_area(coarse, I, J);
             for (int ch = 0; ch < 3; ++ch) {
                 p[ch] += double(row[I][ch]) * area;
@@ -454,26 +472,42 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
     tbb::parallel_for(size_t(0), fine_bands, [&](size_t band) {
         throw_if_interrupted(interrupt, phase);
         const RowRange rows = band_rows(fine, static_cast<int64_t>(band));
-        std::vector<Color> between;  // the coarse rows interpolated at a fine row's t
+        // The two coarse rows interpolated at a fine row's t, zero beyond
+        // their spans.
+        std::vector<Color> between;
         for (int64_t jj = rows.lo; jj <= rows.hi; ++jj) {
             const auto j = static_cast<uint32_t>(jj);
-            const bool lo_lit = coarse_lit(v.lo[j]), hi_lit = coarse_lit(v.hi[j]);
-            if (!lo_lit && !hi_lit) continue;
+            const Span& lo_span = span[v.lo[j]];
+            const Span& hi_span = span[v.hi[j]];
+            if (lo_span.empty() && hi_span.empty()) continue;
             touched[band] = 1;
-            const Color s_lo = lo_lit ? scale * v.w_lo[j] : Color(0.0f);
-            const Color s_hi = hi_lit ? scale * (1.0f - v.w_lo[j]) : Color(0.0f);
+            const uint32_t first = std::min(lo_span.first, hi_span.first);
+            const uint32_t last = lo_span.empty()   ? hi_span.last
+                                  : hi_span.empty() ? lo_span.last
+                                                    : std::max(lo_span.last, hi_span.last);
+            const Color s_lo = scale * v.w_lo[j], s_hi = scale * (1.0f - v.w_lo[j]);
             const Color* q_lo = src + coarse.row_start[v.lo[j]];
             const Color* q_hi = src + coarse.row_start[v.hi[j]];
-            between.resize(coarse.nu);
-            for (uint32_t I = 0; I < coarse.nu; ++I) between[I] = s_lo * q_lo[I] + s_hi * q_hi[I];
+            between.resize(coarse.nu, Color(0.0f));
+            for (uint32_t I = first; I <= last; ++I) between[I] = s_lo * q_lo[I] + s_hi * q_hi[I];
+            // The fine columns whose coarse pair meets [first, last] (every
+            // one where the columns wrap).
+            uint32_t i_begin = 0, i_end = fine.nu;
+            if (!fine.periodic) {
+                i_begin = static_cast<uint32_t>(
+                    std::lower_bound(u.hi.begin(), u.hi.end(), first) - u.hi.begin());
+                i_end = static_cast<uint32_t>(
+                    std::upper_bound(u.lo.begin(), u.lo.end(), last) - u.lo.begin());
+            }
             const Color* q = between.data();
             Color* out = dst + fine.row_start[j];
-            for (uint32_t i = 0; i < fine.nu; ++i) {
+            for (uint32_t i = i_begin; i < i_end; ++i) {
                 const float wa = u.w_lo[i];
                 const Color add = q[u.lo[i]] * wa + q[u.hi[i]] * (1.0f - wa);
                 out[i] +=
                     Color(std::max(add.r, 0.0f), std::max(add.g, 0.0f), std::max(add.b, 0.0f));
             }
+            std::fill(between.begin() + first, between.begin() + last + 1, Color(0.0f));
         }
     });
     for (size_t band = 0; band < fine_bands; ++band) dst_lit[band] |= touched[band];
