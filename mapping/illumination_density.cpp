@@ -14,11 +14,27 @@ namespace caustica::illum_detail {
 
 DensityPyramid::DensityPyramid(const BuildChart& c, const std::atomic<bool>* interrupt,
                                const char* phase)
-    : nu_(c.nu), nv_(c.nv), periodic_(c.periodic), interrupt_(interrupt), phase_(phase) {
+    : nu_(c.nu),
+      nv_(c.nv),
+      periodic_(c.periodic),
+      separable_(c.kind != ChartKind::Quad && c.kind != ChartKind::Face),
+      interrupt_(interrupt),
+      phase_(phase) {
     Level base;
     base.w = (c.nu + 1) / 2;
     base.h = (c.nv + 1) / 2;
     base.count.resize(size_t(base.w) * base.h);
+    base.rows.resize(base.h);
+    if (separable_) {
+        // Every texel of row j has the area of its first: the cells' areas
+        // follow from the rows' sums (nu texels each) alone.
+        row_prefix_.assign(size_t(c.nv) + 1, 0.0);
+        for (uint32_t j = 0; j < c.nv; ++j) {
+            row_prefix_[j + 1] = row_prefix_[j] + true_texel_area(c, 0, j);
+        }
+        levels_.push_back(std::move(base));
+        return;
+    }
     base.area.resize(size_t(base.w) * base.h);
     // Row by row of cells: each cell sums its texels in the same order
     // whatever the threads.
@@ -47,6 +63,13 @@ void DensityPyramid::add(Vec2 st) {
     const uint32_t i = std::min(nu_ - 1, static_cast<uint32_t>(st.x * nu_)) / 2;
     const uint32_t j = std::min(nv_ - 1, static_cast<uint32_t>(st.y * nv_)) / 2;
     ++b.count[size_t(j) * b.w + i];
+    Span& row = b.rows[j];
+    if (row.empty()) {
+        row = {i, i};
+    } else {
+        row.first = std::min(row.first, i);
+        row.last = std::max(row.last, i);
+    }
 }
 
 void DensityPyramid::finish() {
@@ -56,15 +79,30 @@ void DensityPyramid::finish() {
         up.w = (l.w + 1) / 2;
         up.h = (l.h + 1) / 2;
         up.count.resize(size_t(up.w) * up.h);
-        up.area.resize(size_t(up.w) * up.h);
+        up.rows.resize(up.h);
+        if (!separable_) up.area.resize(size_t(up.w) * up.h);
+        // Counts over the rows' spans only (the rest are zero pages left
+        // untouched); areas of the whole level where there is a table.
         tbb::parallel_for(tbb::blocked_range<uint32_t>(0, up.h, 16),
                           [&](const tbb::blocked_range<uint32_t>& rows) {
                               throw_if_interrupted(interrupt_, phase_);
                               for (uint32_t uj = rows.begin(); uj < rows.end(); ++uj) {
+                                  Span& out = up.rows[uj];
                                   for (uint32_t j = 2 * uj; j < std::min(l.h, 2 * uj + 2); ++j) {
+                                      const Span& in = l.rows[j];
+                                      if (!in.empty()) {
+                                          const uint32_t* from = l.count.data() + size_t(j) * l.w;
+                                          uint32_t* to = up.count.data() + size_t(uj) * up.w;
+                                          for (uint32_t i = in.first; i <= in.last; ++i) {
+                                              to[i / 2] += from[i];
+                                          }
+                                          out = out.empty()
+                                                    ? Span{in.first / 2, in.last / 2}
+                                                    : Span{std::min(out.first, in.first / 2),
+                                                           std::max(out.last, in.last / 2)};
+                                      }
+                                      if (separable_) continue;
                                       for (uint32_t i = 0; i < l.w; ++i) {
-                                          up.count[size_t(uj) * up.w + i / 2] +=
-                                              l.count[size_t(j) * l.w + i];
                                           up.area[size_t(uj) * up.w + i / 2] +=
                                               l.area[size_t(j) * l.w + i];
                                       }
@@ -74,6 +112,15 @@ void DensityPyramid::finish() {
                           tbb::simple_partitioner());
         levels_.push_back(std::move(up));
     }
+}
+
+double DensityPyramid::cell_area(const Level& l, size_t level, uint32_t i, uint32_t j) const {
+    if (!separable_) return l.area[size_t(j) * l.w + i];
+    // Level `level`'s cells span 2^(level + 1) texels along each direction.
+    const uint64_t side = uint64_t(2) << level;
+    const uint64_t i0 = i * side, i1 = std::min<uint64_t>(i0 + side, nu_);
+    const uint64_t j0 = j * side, j1 = std::min<uint64_t>(j0 + side, nv_);
+    return double(i1 - i0) * (row_prefix_[j1] - row_prefix_[j0]);
 }
 
 DensityPyramid::Window DensityPyramid::query(Vec2 st, uint32_t k) const {
@@ -86,12 +133,13 @@ DensityPyramid::Window DensityPyramid::query(Vec2 st, uint32_t k) const {
         const int nj = nearest_pair(st.y * nv_ / texels_per_cell - 0.5, l.h, false, js);
         win = {};
         for (int b = 0; b < nj; ++b) {
-            for (int a = 0; a < ni; ++a) {
-                win.count += l.count[size_t(js[b]) * l.w + is[a]];
-                win.area += l.area[size_t(js[b]) * l.w + is[a]];
-            }
+            for (int a = 0; a < ni; ++a) win.count += l.count[size_t(js[b]) * l.w + is[a]];
         }
-        if (win.count >= k) break;
+        if (win.count < k && level + 1 < levels_.size()) continue;
+        for (int b = 0; b < nj; ++b) {
+            for (int a = 0; a < ni; ++a) win.area += cell_area(l, level, is[a], js[b]);
+        }
+        break;
     }
     return win;
 }

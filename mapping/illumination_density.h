@@ -29,20 +29,36 @@ public:
     explicit DensityPyramid(const BuildChart& c, const std::atomic<bool>* interrupt = nullptr,
                             const char* phase = "");
 
+    // Calls for photons in different bands of texel rows (kBandRows, whole
+    // rows of cells) may run at once.
     void add(Vec2 st);
     void finish();
     // The smallest 2 x 2-cell window around st holding k photons, or the whole chart.
     Window query(Vec2 st, uint32_t k) const;
 
 private:
+    // A row of cells' span [first, last] of cells that may hold photons
+    // (none where first > last).
+    struct Span {
+        uint32_t first = 1, last = 0;
+        bool empty() const { return first > last; }
+    };
     struct Level {
         uint32_t w = 1, h = 1;
         std::vector<uint32_t, ZeroedAllocator<uint32_t>> count;  // zero pages, no memset
-        std::vector<double, ZeroedAllocator<double>> area;
+        std::vector<double, ZeroedAllocator<double>> area;       // charts that are not separable
+        std::vector<Span> rows;
     };
+
+    // A cell's true area at `level`: from the rows' prefix sums where a
+    // texel's area depends on its row alone (every chart kind but quads and
+    // faces, whose diagonal cuts texels), else the level's table.
+    double cell_area(const Level& l, size_t level, uint32_t i, uint32_t j) const;
 
     uint32_t nu_, nv_;
     bool periodic_;
+    bool separable_;
+    std::vector<double> row_prefix_;  // separable: the sum of the rows' texel areas before row j
     const std::atomic<bool>* interrupt_;
     const char* phase_;
     std::vector<Level> levels_;
