@@ -451,6 +451,22 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
         }
         const Color* row = src + coarse.row_start[J];
         std::array<double, 6>& p = row_power[J];
+        if (uniform_rows) {
+            // One area for the row's texels, N_C = rows x column_sum.
+            double sum[3] = {}, weighted[3] = {};
+            for (uint32_t I = first; I <= last; ++I) {
+                for (int ch = 0; ch < 3; ++ch) {
+                    sum[ch] += double(row[I][ch]);
+                    weighted[ch] += double(row[I][ch]) * norm[I];
+                }
+            }
+            const double area = true_texel_area(coarse, 0, J);
+            for (int ch = 0; ch < 3; ++ch) {
+                p[ch] = sum[ch] * area;
+                p[3 + ch] = weighted[ch];
+            }
+            return;
+        }
         for (uint32_t I = first; I <= last; ++I) {
             const double area = true_texel_area(coarse, I, J);
             for (int ch = 0; ch < 3; ++ch) {
@@ -488,7 +504,7 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
             const Color s_lo = scale * v.w_lo[j], s_hi = scale * (1.0f - v.w_lo[j]);
             const Color* q_lo = src + coarse.row_start[v.lo[j]];
             const Color* q_hi = src + coarse.row_start[v.hi[j]];
-            between.resize(coarse.nu, Color(0.0f));
+            between.resize(size_t(coarse.nu) + 1, Color(0.0f));  // one beyond: vector loads
             for (uint32_t I = first; I <= last; ++I) between[I] = s_lo * q_lo[I] + s_hi * q_hi[I];
             // The fine columns whose coarse pair meets [first, last] (every
             // one where the columns wrap).
@@ -499,13 +515,33 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
                 i_end = static_cast<uint32_t>(
                     std::upper_bound(u.lo.begin(), u.lo.end(), last) - u.lo.begin());
             }
-            const Color* q = between.data();
+            const float* q = &between.data()->r;
             Color* out = dst + fine.row_start[j];
-            for (uint32_t i = i_begin; i < i_end; ++i) {
+            uint32_t i = i_begin;
+            // Four fine texels (twelve floats) at a time: each texel's value
+            // from two four-float loads of its coarse pair (the fourth lane
+            // unused), the four packed into three vectors by shuffles.
+            const Float4 zero = splat4(0.0f);
+            for (; i + 4 <= i_end; i += 4) {
+                Float4 t[4];
+                for (int m = 0; m < 4; ++m) {
+                    const float wa = u.w_lo[i + m];
+                    t[m] = max4(load4(q + 3 * size_t(u.lo[i + m])) * splat4(wa) +
+                                    load4(q + 3 * size_t(u.hi[i + m])) * splat4(1.0f - wa),
+                                zero);
+                }
+                float* o = &out[i].r;
+                store4(o, load4(o) + __builtin_shufflevector(t[0], t[1], 0, 1, 2, 4));
+                store4(o + 4, load4(o + 4) + __builtin_shufflevector(t[1], t[2], 1, 2, 4, 5));
+                store4(o + 8, load4(o + 8) + __builtin_shufflevector(t[2], t[3], 2, 4, 5, 6));
+            }
+            for (; i < i_end; ++i) {
                 const float wa = u.w_lo[i];
-                const Color add = q[u.lo[i]] * wa + q[u.hi[i]] * (1.0f - wa);
-                out[i] +=
-                    Color(std::max(add.r, 0.0f), std::max(add.g, 0.0f), std::max(add.b, 0.0f));
+                const float* a = q + 3 * size_t(u.lo[i]);
+                const float* b = q + 3 * size_t(u.hi[i]);
+                for (int ch = 0; ch < 3; ++ch) {
+                    out[i][ch] += std::max(a[ch] * wa + b[ch] * (1.0f - wa), 0.0f);
+                }
             }
             std::fill(between.begin() + first, between.begin() + last + 1, Color(0.0f));
         }
