@@ -398,7 +398,7 @@ RowRange weights_of(const BuildChart& c, const Vec3& x, float r, RowRange clip,
     w.reserve(0);
     float* out = w.weights.data();
     size_t n = 0, capacity = w.weights.size() - FootprintWeights::kSlack;
-    uint32_t run_offset = 0, run_count = 0;
+    uint32_t run_offset = 0, run_count = 0, run_row = 0;
     const RowRange span = footprint_of<Kind>(c, x, r, clip, [&](uint32_t i, uint32_t j, float d2) {
         const float k = unit_kernel<K>(d2 * inv_r2);
         if constexpr (uniform_texel_area<Kind>) {
@@ -413,15 +413,16 @@ RowRange weights_of(const BuildChart& c, const Vec3& x, float r, RowRange clip,
         }
         out[n++] = k;
         const uint32_t offset = starts[j] + i;
-        if (run_count > 0 && offset == run_offset + run_count) {
+        if (run_count > 0 && offset == run_offset + run_count && j == run_row) {
             ++run_count;
             return;
         }
-        if (run_count > 0) w.add_run(run_offset, run_count);
+        if (run_count > 0) w.add_run(run_offset, run_count, run_row);
         run_offset = offset;
         run_count = 1;
+        run_row = j;
     });
-    if (run_count > 0) w.add_run(run_offset, run_count);
+    if (run_count > 0) w.add_run(run_offset, run_count, run_row);
     w.count = n;
     w.mass = uniform_texel_area<Kind> ? mass * c.cell_area : mass;
     return span;
@@ -476,7 +477,7 @@ template <KernelType K, int V>
             store4(out + 4 * v, k);
             sum += k;
         }
-        w.runs[w.n_runs++] = {c.row_start[j] + first, kWidth};
+        w.runs[w.n_runs++] = {c.row_start[j] + first, kWidth, static_cast<uint32_t>(j)};
         out += kWidth;
     }
     w.count = n_rows * kWidth;
@@ -585,7 +586,8 @@ RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowR
                 store4(out + m, k);
                 sum += k;
             }
-            w.runs[w.n_runs++] = {c.row_start[j0 + l] + static_cast<uint32_t>(lo_l[l]), n};
+            w.runs[w.n_runs++] = {c.row_start[j0 + l] + static_cast<uint32_t>(lo_l[l]), n,
+                                  static_cast<uint32_t>(j0 + l)};
             out += n;
             assert(size_t(out - w.weights.data()) + FootprintWeights::kSlack <= w.weights.size());
         }

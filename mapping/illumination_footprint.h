@@ -58,6 +58,7 @@ struct FootprintWeights {
     struct Run {
         uint32_t offset;  // of its first texel
         uint32_t count;
+        uint32_t row;  // the texels' row (a run never leaves its row)
     };
     // Beyond the footprint's last weight, room for a whole vector's
     // stores (the row loops write four weights at a time).
@@ -75,9 +76,9 @@ struct FootprintWeights {
     [[gnu::always_inline]] void reserve_runs(size_t n) {
         if (n_runs + n > runs.size()) runs.resize(std::max<size_t>(16, 2 * (n_runs + n)));
     }
-    [[gnu::always_inline]] void add_run(uint32_t offset, uint32_t n) {
+    [[gnu::always_inline]] void add_run(uint32_t offset, uint32_t n, uint32_t row) {
         if (n_runs == runs.size()) runs.resize(std::max<size_t>(16, 2 * runs.size()));
-        runs[n_runs++] = {offset, n};
+        runs[n_runs++] = {offset, n, row};
     }
     void grow_weights(size_t at_least);  // keeps the weights
 };
@@ -125,16 +126,17 @@ inline Float4 load4(const float* p) {
 inline void store4(float* p, Float4 v) { std::memcpy(p, &v, sizeof v); }
 
 // Adds scale x weight to each of w's texels: four texels (twelve floats)
-// at a time, the weights spread over the channels by shuffles. `texels`
-// holds the chart's texels from offset `base` on.
+// at a time, the weights spread over the channels by shuffles. at(run)
+// gives the first texel of a run.
 static_assert(sizeof(Color) == 3 * sizeof(float) && std::is_standard_layout_v<Color>);
-inline void deposit_weights(Color* texels, const FootprintWeights& w, const Color& scale,
-                            uint32_t base = 0) {
+template <class At>
+[[gnu::always_inline]] inline void deposit_runs(const FootprintWeights& w, const Color& scale,
+                                                At&& at) {
     const float s0 = scale.r, s1 = scale.g, s2 = scale.b;  // copies: the stores cannot change them
     const Float4 sa{s0, s1, s2, s0}, sb{s1, s2, s0, s1}, sc{s2, s0, s1, s2};
     const float* wt = w.weights.data();
     for (size_t k = 0; k < w.n_runs; wt += w.runs[k].count, ++k) {
-        float* __restrict t = &texels[w.runs[k].offset - base].r;
+        float* __restrict t = &at(w.runs[k])->r;
         const uint32_t n = w.runs[k].count;
         uint32_t m = 0;
         for (; m + 4 <= n; m += 4, t += 12) {
@@ -149,6 +151,13 @@ inline void deposit_weights(Color* texels, const FootprintWeights& w, const Colo
             t[2] += s2 * wt[m];
         }
     }
+}
+
+// deposit_runs into a chart's texels.
+inline void deposit_weights(Color* texels, const FootprintWeights& w, const Color& scale) {
+    deposit_runs(w, scale, [texels](const FootprintWeights::Run& run) {
+        return texels + run.offset;
+    });
 }
 
 // Squared distance from p to triangle abc, from the Voronoi regions of its

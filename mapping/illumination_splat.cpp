@@ -143,16 +143,42 @@ Bands bin_by_band(uint32_t nv, std::span<const RowRange> rows) {
     return b;
 }
 
+// Where footprints are deposited: the chart's texels, or a buffer of the
+// rows [j0, j0 + rows) and columns [c0, c0 + width) of them.
+struct Target {
+    Color* texels = nullptr;
+    bool window = false;
+    int64_t j0 = 0;
+    uint32_t c0 = 0, width = 0;
+
+    Color* at(const BuildChart& c, uint32_t row, uint32_t offset) const {
+        if (!window) return texels + offset;
+        return texels + size_t(row - j0) * width + (offset - c.row_start[row] - c0);
+    }
+    // Whether every run of w lies within the window's columns.
+    bool holds(const BuildChart& c, const FootprintWeights& w) const {
+        if (!window) return true;
+        for (size_t k = 0; k < w.n_runs; ++k) {
+            const FootprintWeights::Run& run = w.runs[k];
+            const uint32_t column = run.offset - c.row_start[run.row];
+            if (column < c0 || column + run.count > c0 + width) return false;
+        }
+        return true;
+    }
+};
+
 // The texel holding a photon, which takes its whole power when its
-// footprint covers no texel mass; false when its area is 0. `tex` holds the
-// chart's texels from offset `base` on.
-bool deposit_in_own_texel(const BuildChart& c, Color* tex, const SideSplat& p,
-                          uint32_t base = 0) {
+// footprint covers no texel mass; false when its area is 0.
+bool deposit_in_own_texel(const BuildChart& c, const Target& to, const SideSplat& p) {
     const uint32_t j = texel_row(c, p.st), i = texel_column(c, p.st, j);
     const double area = true_texel_area(c, i, j);
     if (!(area > 0.0)) return false;
-    tex[c.row_start[j] + i - base] += p.power / static_cast<float>(area);
+    *to.at(c, j, c.row_start[j] + i) += p.power / static_cast<float>(area);
     return true;
+}
+
+bool deposit_in_own_texel(const BuildChart& c, Color* tex, const SideSplat& p) {
+    return deposit_in_own_texel(c, Target{tex}, p);
 }
 
 // The rows of `band`.
@@ -173,13 +199,16 @@ struct BandTally {
 // the texels afterwards in chunk order: a caustic concentrated in a band
 // or two would leave the other threads idle otherwise. The chunks follow
 // from the splats alone, so that the sums' order does not depend on the
-// threads.
+// threads. A chunk's buffer spans the band's reach and the columns of its
+// splats' tiles (sorted order: a run of tiles) and one tile more on either
+// side; a footprint beyond them is left to the wide ones.
 constexpr size_t kChunkSplats = 16384;
+constexpr uint32_t kChunkMargin = kTileColumns;
 
 // Splats [first, last) of `band`, whose footprints stay within it and its
-// two neighbours (`reach`), each footprint visited once, into `tex`, which
-// holds the chart's texels from offset `base` on.
-void splat_range(const BuildChart& c, Color* tex, uint32_t base, const SortedSplats& s,
+// two neighbours (`reach`) and within `to`, each footprint visited once;
+// the others are left in tally.wide.
+void splat_range(const BuildChart& c, const Target& to, const SortedSplats& s,
                  const uint8_t* level, size_t first, size_t last, RowRange reach,
                  KernelType kernel, const std::atomic<bool>* interrupt, const char* phase,
                  BandTally& tally) {
@@ -189,14 +218,17 @@ void splat_range(const BuildChart& c, Color* tex, uint32_t base, const SortedSpl
         if (level != nullptr && level[k] != 0) continue;
         const SideSplat& p = s.splats[k];
         const RowRange rows = footprint_weights(c, p.x, p.r, kernel, reach, w);
-        if (!rows.empty() && (rows.lo < reach.lo || rows.hi > reach.hi)) {
+        if ((!rows.empty() && (rows.lo < reach.lo || rows.hi > reach.hi)) || !to.holds(c, w)) {
             tally.wide.push_back(static_cast<uint32_t>(k));
             continue;
         }
         tally.visits += w.count;
         if (w.mass > 0.0) {
-            deposit_weights(tex, w, p.power / static_cast<float>(w.mass), base);
-        } else if (!deposit_in_own_texel(c, tex, p, base)) {
+            deposit_runs(w, p.power / static_cast<float>(w.mass),
+                         [&](const FootprintWeights::Run& run) {
+                             return to.at(c, run.row, run.offset);
+                         });
+        } else if (!deposit_in_own_texel(c, to, p)) {
             ++tally.dropped;
         }
     }
@@ -213,32 +245,41 @@ void splat_band(const BuildChart& c, Color* tex, const SortedSplats& s, const ui
     if (first == last) return;
     const size_t n_chunks = (last - first + kChunkSplats - 1) / kChunkSplats;
     if (n_chunks == 1) {
-        splat_range(c, tex, 0, s, level, first, last, reach, kernel, interrupt, phase, tally);
+        splat_range(c, Target{tex}, s, level, first, last, reach, kernel, interrupt, phase, tally);
     } else {
-        const uint32_t base = c.row_start[reach.lo], span = c.row_start[reach.hi + 1] - base;
-        std::vector<std::vector<Color, ZeroedAllocator<Color>>> buffers(n_chunks - 1);
+        const auto n_rows = static_cast<size_t>(reach.hi - reach.lo + 1);
+        auto column = [&](size_t k) {
+            const uint32_t j = texel_row(c, s.splats[k].st);
+            return texel_column(c, s.splats[k].st, j);
+        };
+        std::vector<Target> targets(n_chunks);
+        std::vector<std::vector<Color, ZeroedAllocator<Color>>> buffers(n_chunks);
         std::vector<BandTally> tallies(n_chunks);
         tbb::parallel_for(size_t(0), n_chunks, [&](size_t m) {
             const size_t lo = first + m * kChunkSplats, hi = std::min(last, lo + kChunkSplats);
-            Color* out = tex;
-            uint32_t at = 0;
+            Target& to = targets[m];
+            to.texels = tex;
             if (m > 0) {
-                buffers[m - 1].resize(span);
-                out = buffers[m - 1].data();
-                at = base;
+                // The chunk's tiles: those of its first and last splats.
+                const uint32_t t0 = column(lo) / kTileColumns, t1 = column(hi - 1) / kTileColumns;
+                const uint32_t c0 = t0 * kTileColumns > kChunkMargin ? t0 * kTileColumns - kChunkMargin : 0;
+                const uint32_t c1 = std::min<uint32_t>(c.nu, (t1 + 1) * kTileColumns + kChunkMargin);
+                buffers[m].resize(n_rows * (c1 - c0));
+                to = Target{buffers[m].data(), true, reach.lo, c0, c1 - c0};
             }
-            splat_range(c, out, at, s, level, lo, hi, reach, kernel, interrupt, phase,
-                        tallies[m]);
+            splat_range(c, to, s, level, lo, hi, reach, kernel, interrupt, phase, tallies[m]);
         });
         throw_if_interrupted(interrupt, phase);
         // The chunks' sums added in chunk order, in parallel over the rows.
-        tbb::parallel_for(
-            tbb::blocked_range<uint32_t>(0, span, 4096), [&](const tbb::blocked_range<uint32_t>& r) {
-                Color* t = tex + base;
-                for (const auto& buffer : buffers) {
-                    for (uint32_t i = r.begin(); i < r.end(); ++i) t[i] += buffer[i];
-                }
-            });
+        tbb::parallel_for(size_t(0), n_rows, [&](size_t r) {
+            const auto j = static_cast<uint32_t>(reach.lo + int64_t(r));
+            Color* row = tex + c.row_start[j];
+            for (size_t m = 1; m < n_chunks; ++m) {
+                const Target& to = targets[m];
+                const Color* from = buffers[m].data() + r * to.width;
+                for (uint32_t x = 0; x < to.width; ++x) row[to.c0 + x] += from[x];
+            }
+        });
         for (BandTally& t : tallies) {
             tally.visits += t.visits;
             tally.dropped += t.dropped;
