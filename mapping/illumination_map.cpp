@@ -373,7 +373,20 @@ IlluminationMaps::Builder::SurfaceTotals IlluminationMaps::Builder::row_totals(c
         t.area += a * uniform;
         if (lit) {
             double sum[3] = {0.0, 0.0, 0.0};
-            for (uint32_t i = 0; i < uniform; ++i) {
+            // Four texels (twelve floats) at a time into six running sums of
+            // two lanes each, whose lanes hold fixed channels.
+            using Double2 = double __attribute__((vector_size(16)));
+            Double2 acc[6] = {};
+            const float* f = &row->r;
+            uint32_t i = 0;
+            for (; i + 4 <= uniform; i += 4, f += 12) {
+                for (int m = 0; m < 6; ++m) acc[m] += Double2{double(f[2 * m]), double(f[2 * m + 1])};
+            }
+            // Lane l of sum m holds channel (2 m + l) mod 3.
+            for (int m = 0; m < 6; ++m) {
+                for (int l = 0; l < 2; ++l) sum[(2 * m + l) % 3] += acc[m][l];
+            }
+            for (; i < uniform; ++i) {
                 for (int ch = 0; ch < 3; ++ch) sum[ch] += row[i][ch];
             }
             for (int ch = 0; ch < 3; ++ch) t.power[ch] += a * sum[ch];

@@ -57,7 +57,10 @@
 // rho, r = sqrt(k / (pi rho)). rho comes from a pyramid of photon counts and
 // true areas over each chart's lattice (base cells 2 x 2 texels, each level
 // halving the resolution): the smallest 2 x 2-cell window around the photon
-// holding at least k photons gives rho = count / area. A mesh face whose
+// holding at least k photons gives rho = count / area (counts summed up the
+// levels only over each row's span of cells with photons; where a texel's
+// area depends on its row alone, every analytic chart but a trapezoid, a
+// window's area comes from the rows' prefix sums). A mesh face whose
 // whole grid holds fewer than k continues over its neighbours (at most 256
 // faces, breadth first). r is capped at sqrt(A / pi) for A the area
 // consulted, and is never below 1.5 texel spacings, so that every footprint
@@ -79,7 +82,9 @@
 // beyond the outermost centres, towards the borders; periodic directions
 // wrap), which keeps a uniform irradiance uniform, then scaled per channel
 // so that the power is kept (sum of E x area the same before and after, to
-// rounding, but for an extrapolation below zero near a border, clamped). The
+// rounding, but for an extrapolation below zero near a border, clamped);
+// only over each coarse row's span of non-zero texels, four finer texels at
+// a time. The
 // interpolation widens a coarse footprint by a tent of one coarse spacing, a
 // quarter of its radius at most (its variance by 6 %; 8 % through every
 // level below it). The cost is the coarse footprints plus about 8 operations
@@ -99,9 +104,11 @@
 // visits each photon's footprint once on an analytic side (its texels'
 // kernel values kept for the deposit while their mass is summed, as runs
 // of consecutive texels of a row; on a parallelogram, the commonest
-// receiver, each row's run is the centres inside the footprint's ellipse
-// in chart coordinates, its kernel values computed and deposited four
-// texels at a time), twice on
+// receiver, a footprint whose texel centres lie within 32 columns is one
+// box of 4 to 32 columns over its rows, its kernel values (zero outside the
+// footprint) computed for the whole box, and a wider one's row runs are the
+// centres inside its ellipse in chart coordinates, four rows' ends at a
+// time; kernel values and deposits go four texels at a time), twice on
 // a mesh (normalisation, deposit), so that in adaptive mode it costs about
 // k texel visits per texel of lit surface (2 k on meshes), and on an
 // analytic side at most about 200 per photon through the coarse lattices
@@ -124,7 +131,12 @@
 // counts a band's photons in its own cells, band by band in parallel;
 // radii are queried in parallel blocks. The splat takes the bands in three
 // rounds (bands 0, 3, 6, ..., then 1, 4, ..., then 2, 5, ...), the bands of
-// a round in parallel, each taking its photons in sorted order; a footprint
+// a round in parallel, each taking its photons in sorted order (a band of
+// more than 16 384 photons, as a concentrated caustic makes, in chunks of
+// 16 384 in parallel: the first into the texels, each other into a buffer
+// of the band's reach over its tiles' columns and one tile either side,
+// added in chunk order; a footprint beyond its chunk's buffer is set aside
+// as the wide ones are); a footprint
 // reaching beyond its band's two neighbours is set aside, and those are
 // splatted last, band by band of the rows they reach, each band depositing
 // in its own rows only (with coarse lattices a footprint spans fewer than 8
@@ -214,7 +226,8 @@ struct IllumMapStats {
     size_t memory_bytes = 0;
     double build_seconds = 0.0;
     // Footprint texels visited, once per photon (a mesh's deposit visits as
-    // many again).
+    // many again; a narrow footprint on a parallelogram visits its whole box,
+    // the texels beyond the footprint with a weight of 0).
     uint64_t texel_visits = 0;
     // Time of the build's phases, in seconds: wall time, but for the
     // analytic sides, built concurrently, whose phases are each side's own
