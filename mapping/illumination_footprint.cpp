@@ -509,8 +509,9 @@ RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowR
     double mass = 0.0;
     const int64_t j_first = std::max(j_lo, clip.lo), j_last = std::min(j_hi, clip.hi);
     if (j_first > j_last) return {j_lo, j_hi};
-    // The columns whose centres may lie in the footprint: at most 8 of them
-    // in one box of 4 or 8.
+    // The columns whose centres may lie in the footprint: within 32 of them,
+    // one box of the fewest vectors that holds them (spelt out: a recursive
+    // template of the same cases measured 7 % slower at 6 and 8 vectors).
     const float half_s = std::sqrt(rp2) * a.half_scale_s;
     const auto [i_lo, i_hi] = centre_range(st.x - half_s, st.x + half_s, c.nu);
     if (i_lo > i_hi) return {j_lo, j_hi};  // no centre within the ellipse's columns
