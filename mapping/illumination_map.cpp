@@ -116,6 +116,8 @@ struct IlluminationMaps::Builder {
     // sides' texels reserved, then each side built.
     uint32_t group_of(const Photon& p) const;
     std::vector<IdList> group_photons();
+    template <class Code>
+    std::vector<IdList> group_photons_as();
     void build_sides(const std::vector<IdList>& groups);
     struct SurfaceTotals {
         double power[3] = {0.0, 0.0, 0.0};
@@ -225,18 +227,35 @@ uint32_t IlluminationMaps::Builder::group_of(const Photon& p) const {
 
 // Photons by surface side, in list order; invalid ones counted as dropped.
 // A counting sort in parallel blocks of the list (one block when the
-// scene has too many shapes for per-block counts).
+// scene has too many shapes for per-block counts). Each photon's group is
+// kept between the two passes in the narrowest integer that holds the
+// groups (a byte for up to 127 shapes): its pages are first touched here,
+// and a fault per 4096 photons instead of per 1024 is most of the pass's
+// cost after the photons' own reads.
 std::vector<IdList> IlluminationMaps::Builder::group_photons() {
+    const size_t n_groups = 2 * scene.shapes.size() + 1;
+    if (n_groups < 0xff) return group_photons_as<uint8_t>();
+    if (n_groups < 0xffff) return group_photons_as<uint16_t>();
+    return group_photons_as<uint32_t>();
+}
+
+template <class Code>
+std::vector<IdList> IlluminationMaps::Builder::group_photons_as() {
     const size_t n = list.photons.size(), n_groups = 2 * scene.shapes.size() + 1;
+    // A photon's code: its group 2 shape + side, n_groups - 1 when it is
+    // invalid, n_groups when it is black (in no group).
+    const auto invalid = static_cast<Code>(n_groups - 1), none = static_cast<Code>(n_groups);
     size_t n_blocks = list_blocks(n);
     if (n_blocks * n_groups > n) n_blocks = 1;
-    std::vector<uint32_t, ZeroedAllocator<uint32_t>> group(n);
+    std::vector<Code, ZeroedAllocator<Code>> code(n);
     std::vector<size_t> cursor(n_blocks * n_groups, 0);  // last of each block's: the invalid
     for_each_block(n, n_blocks, interrupt, kPhase, [&](size_t b, size_t lo, size_t hi) {
         size_t* count = cursor.data() + b * n_groups;
         for (size_t i = lo; i < hi; ++i) {
-            group[i] = group_of(list.photons[i]);
-            if (group[i] != kNone) ++count[std::min<size_t>(group[i], n_groups - 1)];
+            const uint32_t g = group_of(list.photons[i]);
+            const Code c = g == kNone ? none : g == kInvalid ? invalid : static_cast<Code>(g);
+            code[i] = c;
+            if (c != none) ++count[c];
         }
     });
     std::vector<IdList> groups(n_groups - 1);
@@ -255,8 +274,8 @@ std::vector<IdList> IlluminationMaps::Builder::group_photons() {
     for_each_block(n, n_blocks, interrupt, kPhase, [&](size_t b, size_t lo, size_t hi) {
         size_t* next = cursor.data() + b * n_groups;
         for (size_t i = lo; i < hi; ++i) {
-            if (group[i] < n_groups - 1)
-                groups[group[i]][next[group[i]]++] = static_cast<uint32_t>(i);
+            const Code c = code[i];
+            if (c < invalid) groups[c][next[c]++] = static_cast<uint32_t>(i);
         }
     });
     return groups;

@@ -89,9 +89,24 @@ SortedSplats sort_splats(const BuildChart& c, std::span<const Photon> photons,
     // Pointers by value: the sort's stores cannot change them.
     const Photon* ph = photons.data();
     const uint32_t* id = ids.data();
+    // A side's photons lie scattered through the list where many surfaces
+    // share it: each pass fetches the records it will read a few photons
+    // ahead (68 bytes each, on one or two cache lines).
+    constexpr size_t kAhead = 16;
+    const size_t last = ids.empty() ? 0 : ids.size() - 1;
+    auto ahead = [ph, id, last](size_t k) -> const Photon& {
+        return ph[id[std::min(k + kAhead, last)]];
+    };
     return sort_by_tile(
-        c, ids.size(), [&c, ph, id](size_t k) { return photon_st(c, ph[id[k]]); },
-        [ph, id](size_t k, Vec2 st, SideSplat& out) {
+        c, ids.size(),
+        [&c, ph, id, &ahead](size_t k) {
+            __builtin_prefetch(&ahead(k).uv);
+            return photon_st(c, ph[id[k]]);
+        },
+        [ph, id, &ahead](size_t k, Vec2 st, SideSplat& out) {
+            const Photon& next = ahead(k);
+            __builtin_prefetch(&next.position);
+            __builtin_prefetch(&next.uv);
             const Photon& p = ph[id[k]];
             out.x = p.position;
             out.power = p.power;
