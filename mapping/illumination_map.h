@@ -118,14 +118,17 @@
 //
 // The build is parallel and deterministic: the same maps bit for bit for
 // any thread count. Photons are grouped by surface side in parallel blocks
-// of the list (a stable counting sort). The analytic sides' charts are
+// of the list (a stable counting sort, each photon's group kept between its
+// two passes in a byte where the scene has up to 127 shapes). The analytic sides' charts are
 // allocated in the scene's order; the sides are then built concurrently,
 // each in parallel within as below (a room's walls fill the threads a
 // concentrated caustic on its floor leaves idle), and recorded in order;
 // the mesh sides follow. An analytic side's photons are then
 // copied, with their chart coordinates, into the order of bands of 16
 // texel rows and within a band tiles of 64 texel columns (list order within
-// a tile; again a stable counting sort in blocks), so that the density
+// a tile; again a stable counting sort in blocks, each pass fetching the
+// photon records 16 ahead: a side's photons lie scattered through the list
+// where many surfaces share it), so that the density
 // pyramid's cells and the texels that consecutive photons touch stay in
 // cache: the texel array of a large floor is hundreds of MiB. The pyramid
 // counts a band's photons in its own cells, band by band in parallel;
