@@ -484,61 +484,26 @@ template <KernelType K, int V>
     w.mass = double((sum[0] + sum[1]) + (sum[2] + sum[3])) * c.cell_area;
 }
 
-// A parallelogram's weights: per row, the run of texels whose centres lie
-// within the footprint's ellipse in (s, t) (parallelogram_footprint's
-// ellipse, its exact ends rounded inwards instead of candidates checked
-// one by one: a centre on the border, where it could round either way,
-// has a kernel weight of about 0), then its kernel values four at a time.
+// A wide footprint's weights on a parallelogram, rows [j_first, j_last]:
+// per row, the run of texels whose centres lie within the footprint's
+// ellipse in (s, t) (parallelogram_footprint's ellipse, its exact ends
+// rounded inwards instead of candidates checked one by one: a centre on
+// the border, where it could round either way, has a kernel weight of
+// about 0), four rows' ends at a time, then its kernel values four at a
+// time.
 template <KernelType K>
-RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowRange clip,
-                               FootprintWeights& w) {
-    w.count = 0;
-    w.n_runs = 0;
-    w.mass = 0.0;
+[[gnu::always_inline]] inline void row_run_weights(const BuildChart& c,
+                                                   const ParallelogramEllipse& e, float inv_r2,
+                                                   int64_t j_first, int64_t j_last,
+                                                   FootprintWeights& w) {
     const Affine& a = c.lower;
-    ParallelogramEllipse e;
-    if (!parallelogram_ellipse(a, x, r, e)) return {};
     const Vec2 st = e.st;
-    const float inv_r2 = 1.0f / e.r2, h2 = e.h2, rp2 = e.rp2, bb = a.bb, inv_aa = a.inv_aa,
-                jac2 = a.jac * a.jac;
-    const auto [j_lo, j_hi] = centre_range(st.y - e.half, st.y + e.half, c.nv);
+    const float h2 = e.h2, rp2 = e.rp2, bb = a.bb, inv_aa = a.inv_aa, jac2 = a.jac * a.jac;
     const Float4 lane = {0.5f, 1.5f, 2.5f, 3.5f}, v_inv_nu = splat4(c.inv_nu), v_s = splat4(st.x),
                  v_aa = splat4(a.aa), v_inv_r2 = splat4(inv_r2);
     const Mask4 lane_index = {0, 1, 2, 3};
     const auto nu = float(c.nu);
     double mass = 0.0;
-    const int64_t j_first = std::max(j_lo, clip.lo), j_last = std::min(j_hi, clip.hi);
-    if (j_first > j_last) return {j_lo, j_hi};
-    // The columns whose centres may lie in the footprint: within 32 of them,
-    // one box of the fewest vectors that holds them (spelt out: a recursive
-    // template of the same cases measured 7 % slower at 6 and 8 vectors).
-    const float half_s = std::sqrt(rp2) * a.half_scale_s;
-    const auto [i_lo, i_hi] = centre_range(st.x - half_s, st.x + half_s, c.nu);
-    if (i_lo > i_hi) return {j_lo, j_hi};  // no centre within the ellipse's columns
-    if (i_hi - i_lo < 4 && c.nu >= 4) {
-        box_weights<K, 1>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 4), j_first, j_last, w);
-        return {j_lo, j_hi};
-    }
-    if (i_hi - i_lo < 8 && c.nu >= 8) {
-        box_weights<K, 2>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 8), j_first, j_last, w);
-        return {j_lo, j_hi};
-    }
-    if (i_hi - i_lo < 12 && c.nu >= 12) {
-        box_weights<K, 3>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 12), j_first, j_last, w);
-        return {j_lo, j_hi};
-    }
-    if (i_hi - i_lo < 16 && c.nu >= 16) {
-        box_weights<K, 4>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 16), j_first, j_last, w);
-        return {j_lo, j_hi};
-    }
-    if (i_hi - i_lo < 24 && c.nu >= 24) {
-        box_weights<K, 6>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 24), j_first, j_last, w);
-        return {j_lo, j_hi};
-    }
-    if (i_hi - i_lo < 32 && c.nu >= 32) {
-        box_weights<K, 8>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 32), j_first, j_last, w);
-        return {j_lo, j_hi};
-    }
     // Room for the whole footprint at once: a row's run spans at most
     // 2 sqrt(rp2 / a.a) in s, so at most that many centres times nu and
     // one more (three more for the roundings, which are far below one).
@@ -596,6 +561,45 @@ RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowR
     }
     w.count = static_cast<size_t>(out - w.weights.data());
     w.mass = mass * c.cell_area;
+}
+
+// A parallelogram's weights: one box of columns where the footprint's
+// texel centres lie within 32 columns (box_weights), else its rows' runs
+// (row_run_weights).
+template <KernelType K>
+RowRange parallelogram_weights(const BuildChart& c, const Vec3& x, float r, RowRange clip,
+                               FootprintWeights& w) {
+    w.count = 0;
+    w.n_runs = 0;
+    w.mass = 0.0;
+    const Affine& a = c.lower;
+    ParallelogramEllipse e;
+    if (!parallelogram_ellipse(a, x, r, e)) return {};
+    const float inv_r2 = 1.0f / e.r2;
+    const auto [j_lo, j_hi] = centre_range(e.st.y - e.half, e.st.y + e.half, c.nv);
+    const int64_t j_first = std::max(j_lo, clip.lo), j_last = std::min(j_hi, clip.hi);
+    if (j_first > j_last) return {j_lo, j_hi};
+    // The columns whose centres may lie in the footprint: within 32 of them,
+    // one box of the fewest vectors that holds them (spelt out: a recursive
+    // template of the same cases measured 7 % slower at 6 and 8 vectors).
+    const float half_s = std::sqrt(e.rp2) * a.half_scale_s;
+    const auto [i_lo, i_hi] = centre_range(e.st.x - half_s, e.st.x + half_s, c.nu);
+    if (i_lo > i_hi) return {j_lo, j_hi};  // no centre within the ellipse's columns
+    if (i_hi - i_lo < 4 && c.nu >= 4) {
+        box_weights<K, 1>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 4), j_first, j_last, w);
+    } else if (i_hi - i_lo < 8 && c.nu >= 8) {
+        box_weights<K, 2>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 8), j_first, j_last, w);
+    } else if (i_hi - i_lo < 12 && c.nu >= 12) {
+        box_weights<K, 3>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 12), j_first, j_last, w);
+    } else if (i_hi - i_lo < 16 && c.nu >= 16) {
+        box_weights<K, 4>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 16), j_first, j_last, w);
+    } else if (i_hi - i_lo < 24 && c.nu >= 24) {
+        box_weights<K, 6>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 24), j_first, j_last, w);
+    } else if (i_hi - i_lo < 32 && c.nu >= 32) {
+        box_weights<K, 8>(c, e, inv_r2, std::min<int64_t>(i_lo, c.nu - 32), j_first, j_last, w);
+    } else {
+        row_run_weights<K>(c, e, inv_r2, j_first, j_last, w);
+    }
     return {j_lo, j_hi};  // a superset of the rows holding footprint texels
 }
 

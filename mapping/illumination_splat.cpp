@@ -436,26 +436,16 @@ TentAxis tent_axis(uint32_t n_fine, uint32_t n_coarse, bool wrap) {
     return a;
 }
 
-// Adds the coarse lattice's irradiance `src` (bands of rows flagged in
-// src_lit) to the fine one's `dst`: the bilinear interpolation of the
-// coarse texels' values at the fine texels' centres (weights w_Cf, a
-// partition of unity, so that a uniform irradiance stays uniform to the
-// borders), scaled by sum_C E_C A_C / sum_C E_C N_C, N_C = sum_f w_Cf A_f,
-// per channel, so that the power the coarse lattice holds is kept (but
-// for what an extrapolation below zero, clamped, would take).
-// Rows of dst are written by one task each, in a fixed order.
-void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<uint8_t>& src_lit,
-                  const BuildChart& fine, Color* dst, std::vector<uint8_t>& dst_lit,
-                  const std::atomic<bool>* interrupt, const char* phase) {
-    const TentAxis u = tent_axis(fine.nu, coarse.nu, fine.periodic);
-    const TentAxis v = tent_axis(fine.nv, coarse.nv, false);
-    // Each coarse row's span [first, last] of non-zero texels (empty where
-    // first > last): the wide footprints a coarse lattice holds are often
-    // few, and beyond the spans there is nothing to interpolate.
-    struct Span {
-        uint32_t first = 1, last = 0;
-        bool empty() const { return first > last; }
-    };
+// A coarse row's span [first, last] of non-zero texels (empty where
+// first > last): the wide footprints a coarse lattice holds are often few,
+// and beyond the spans there is nothing to interpolate.
+struct Span {
+    uint32_t first = 1, last = 0;
+    bool empty() const { return first > last; }
+};
+
+std::vector<Span> nonzero_spans(const BuildChart& coarse, const Color* src,
+                                const std::vector<uint8_t>& src_lit) {
     std::vector<Span> span(coarse.nv);
     tbb::parallel_for(uint32_t(0), coarse.nv, [&](uint32_t J) {
         if (src_lit[J / kBandRows] == 0) return;
@@ -466,7 +456,14 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
         while (b > a && zero(row[b - 1])) --b;
         if (a < b) span[J] = {a, b - 1};
     });
-    throw_if_interrupted(interrupt, phase);
+    return span;
+}
+
+// The per-channel scale sum_C E_C A_C / sum_C E_C N_C of upsample_add, N_C
+// = sum_f w_Cf A_f over the fine texels f that coarse texel C reaches.
+Color power_scale(const BuildChart& coarse, const Color* src, const std::vector<Span>& span,
+                  const BuildChart& fine, const TentAxis& u, const TentAxis& v,
+                  const std::atomic<bool>* interrupt, const char* phase) {
     // The fine rows about coarse row J, with their weights.
     std::vector<std::vector<std::pair<uint32_t, float>>> rows_of(coarse.nv);
     for (uint32_t j = 0; j < fine.nv; ++j) {
@@ -539,13 +536,71 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
     for (int ch = 0; ch < 3; ++ch) {
         scale[ch] = power[3 + ch] > 0.0 ? static_cast<float>(power[ch] / power[3 + ch]) : 0.0f;
     }
+    return scale;
+}
+
+// Adds to fine row `out` the interpolation of q (a coarse row's values,
+// zero beyond [first, last]) at its texels: the fine columns whose coarse
+// pair meets [first, last] (every one where the columns wrap), four fine
+// texels (twelve floats) at a time, each texel's value from two four-float
+// loads of its coarse pair (the fourth lane unused, q holding one texel
+// more), the four packed into three vectors by shuffles.
+void add_interpolated_row(const BuildChart& fine, const TentAxis& u, const float* q,
+                          uint32_t first, uint32_t last, Color* out) {
+    uint32_t i = 0, i_end = fine.nu;
+    if (!fine.periodic) {
+        i = static_cast<uint32_t>(std::lower_bound(u.hi.begin(), u.hi.end(), first) -
+                                  u.hi.begin());
+        i_end = static_cast<uint32_t>(std::upper_bound(u.lo.begin(), u.lo.end(), last) -
+                                      u.lo.begin());
+    }
+    const Float4 zero = splat4(0.0f);
+    for (; i + 4 <= i_end; i += 4) {
+        Float4 t[4];
+        for (int m = 0; m < 4; ++m) {
+            const float wa = u.w_lo[i + m];
+            t[m] = max4(load4(q + 3 * size_t(u.lo[i + m])) * splat4(wa) +
+                            load4(q + 3 * size_t(u.hi[i + m])) * splat4(1.0f - wa),
+                        zero);
+        }
+        float* o = &out[i].r;
+        store4(o, load4(o) + __builtin_shufflevector(t[0], t[1], 0, 1, 2, 4));
+        store4(o + 4, load4(o + 4) + __builtin_shufflevector(t[1], t[2], 1, 2, 4, 5));
+        store4(o + 8, load4(o + 8) + __builtin_shufflevector(t[2], t[3], 2, 4, 5, 6));
+    }
+    for (; i < i_end; ++i) {
+        const float wa = u.w_lo[i];
+        const float* a = q + 3 * size_t(u.lo[i]);
+        const float* b = q + 3 * size_t(u.hi[i]);
+        for (int ch = 0; ch < 3; ++ch) {
+            out[i][ch] += std::max(a[ch] * wa + b[ch] * (1.0f - wa), 0.0f);
+        }
+    }
+}
+
+// Adds the coarse lattice's irradiance `src` (bands of rows flagged in
+// src_lit) to the fine one's `dst`: the bilinear interpolation of the
+// coarse texels' values at the fine texels' centres (weights w_Cf, a
+// partition of unity, so that a uniform irradiance stays uniform to the
+// borders), scaled by sum_C E_C A_C / sum_C E_C N_C, N_C = sum_f w_Cf A_f,
+// per channel, so that the power the coarse lattice holds is kept (but
+// for what an extrapolation below zero, clamped, would take).
+// Rows of dst are written by one task each, in a fixed order.
+void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<uint8_t>& src_lit,
+                  const BuildChart& fine, Color* dst, std::vector<uint8_t>& dst_lit,
+                  const std::atomic<bool>* interrupt, const char* phase) {
+    const TentAxis u = tent_axis(fine.nu, coarse.nu, fine.periodic);
+    const TentAxis v = tent_axis(fine.nv, coarse.nv, false);
+    const std::vector<Span> span = nonzero_spans(coarse, src, src_lit);
+    throw_if_interrupted(interrupt, phase);
+    const Color scale = power_scale(coarse, src, span, fine, u, v, interrupt, phase);
     const size_t fine_bands = dst_lit.size();
     std::vector<uint8_t> touched(fine_bands, 0);
     tbb::parallel_for(size_t(0), fine_bands, [&](size_t band) {
         throw_if_interrupted(interrupt, phase);
         const RowRange rows = band_rows(fine, static_cast<int64_t>(band));
         // The two coarse rows interpolated at a fine row's t, zero beyond
-        // their spans.
+        // their spans, and one texel more for the vector loads.
         std::vector<Color> between;
         for (int64_t jj = rows.lo; jj <= rows.hi; ++jj) {
             const auto j = static_cast<uint32_t>(jj);
@@ -560,45 +615,10 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
             const Color s_lo = scale * v.w_lo[j], s_hi = scale * (1.0f - v.w_lo[j]);
             const Color* q_lo = src + coarse.row_start[v.lo[j]];
             const Color* q_hi = src + coarse.row_start[v.hi[j]];
-            between.resize(size_t(coarse.nu) + 1, Color(0.0f));  // one beyond: vector loads
+            between.resize(size_t(coarse.nu) + 1, Color(0.0f));
             for (uint32_t I = first; I <= last; ++I) between[I] = s_lo * q_lo[I] + s_hi * q_hi[I];
-            // The fine columns whose coarse pair meets [first, last] (every
-            // one where the columns wrap).
-            uint32_t i_begin = 0, i_end = fine.nu;
-            if (!fine.periodic) {
-                i_begin = static_cast<uint32_t>(
-                    std::lower_bound(u.hi.begin(), u.hi.end(), first) - u.hi.begin());
-                i_end = static_cast<uint32_t>(
-                    std::upper_bound(u.lo.begin(), u.lo.end(), last) - u.lo.begin());
-            }
-            const float* q = &between.data()->r;
-            Color* out = dst + fine.row_start[j];
-            uint32_t i = i_begin;
-            // Four fine texels (twelve floats) at a time: each texel's value
-            // from two four-float loads of its coarse pair (the fourth lane
-            // unused), the four packed into three vectors by shuffles.
-            const Float4 zero = splat4(0.0f);
-            for (; i + 4 <= i_end; i += 4) {
-                Float4 t[4];
-                for (int m = 0; m < 4; ++m) {
-                    const float wa = u.w_lo[i + m];
-                    t[m] = max4(load4(q + 3 * size_t(u.lo[i + m])) * splat4(wa) +
-                                    load4(q + 3 * size_t(u.hi[i + m])) * splat4(1.0f - wa),
-                                zero);
-                }
-                float* o = &out[i].r;
-                store4(o, load4(o) + __builtin_shufflevector(t[0], t[1], 0, 1, 2, 4));
-                store4(o + 4, load4(o + 4) + __builtin_shufflevector(t[1], t[2], 1, 2, 4, 5));
-                store4(o + 8, load4(o + 8) + __builtin_shufflevector(t[2], t[3], 2, 4, 5, 6));
-            }
-            for (; i < i_end; ++i) {
-                const float wa = u.w_lo[i];
-                const float* a = q + 3 * size_t(u.lo[i]);
-                const float* b = q + 3 * size_t(u.hi[i]);
-                for (int ch = 0; ch < 3; ++ch) {
-                    out[i][ch] += std::max(a[ch] * wa + b[ch] * (1.0f - wa), 0.0f);
-                }
-            }
+            add_interpolated_row(fine, u, &between.data()->r, first, last,
+                                 dst + fine.row_start[j]);
             std::fill(between.begin() + first, between.begin() + last + 1, Color(0.0f));
         }
     });
