@@ -53,6 +53,18 @@ struct Affine {
     }
 };
 
+// A row's span [first, last] of cells or texels (none where first > last).
+struct Span {
+    uint32_t first = 1, last = 0;
+    bool empty() const { return first > last; }
+    // The smallest span holding both.
+    Span joined(Span o) const {
+        if (empty()) return o;
+        if (o.empty()) return *this;
+        return {std::min(first, o.first), std::max(last, o.last)};
+    }
+};
+
 // A chart while it is built: geometry, lattice and per-row/column tables.
 // Texel (i, j) spans s in [i, i + 1] / nu and t in [j, j + 1] / nv.
 struct BuildChart {

@@ -63,13 +63,7 @@ void DensityPyramid::add(Vec2 st) {
     const uint32_t i = std::min(nu_ - 1, static_cast<uint32_t>(st.x * nu_)) / 2;
     const uint32_t j = std::min(nv_ - 1, static_cast<uint32_t>(st.y * nv_)) / 2;
     ++b.count[size_t(j) * b.w + i];
-    Span& row = b.rows[j];
-    if (row.empty()) {
-        row = {i, i};
-    } else {
-        row.first = std::min(row.first, i);
-        row.last = std::max(row.last, i);
-    }
+    b.rows[j] = b.rows[j].joined({i, i});
 }
 
 void DensityPyramid::finish() {
@@ -96,10 +90,7 @@ void DensityPyramid::finish() {
                                           for (uint32_t i = in.first; i <= in.last; ++i) {
                                               to[i / 2] += from[i];
                                           }
-                                          out = out.empty()
-                                                    ? Span{in.first / 2, in.last / 2}
-                                                    : Span{std::min(out.first, in.first / 2),
-                                                           std::max(out.last, in.last / 2)};
+                                          out = out.joined({in.first / 2, in.last / 2});
                                       }
                                       if (separable_) continue;
                                       for (uint32_t i = 0; i < l.w; ++i) {

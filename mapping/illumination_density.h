@@ -37,17 +37,11 @@ public:
     Window query(Vec2 st, uint32_t k) const;
 
 private:
-    // A row of cells' span [first, last] of cells that may hold photons
-    // (none where first > last).
-    struct Span {
-        uint32_t first = 1, last = 0;
-        bool empty() const { return first > last; }
-    };
     struct Level {
         uint32_t w = 1, h = 1;
         std::vector<uint32_t, ZeroedAllocator<uint32_t>> count;  // zero pages, no memset
         std::vector<double, ZeroedAllocator<double>> area;       // charts that are not separable
-        std::vector<Span> rows;
+        std::vector<Span> rows;  // each row's span of cells that may hold photons
     };
 
     // A cell's true area at `level`: from the rows' prefix sums where a

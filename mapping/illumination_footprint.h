@@ -77,7 +77,7 @@ struct FootprintWeights {
         if (n_runs + n > runs.size()) runs.resize(std::max<size_t>(16, 2 * (n_runs + n)));
     }
     [[gnu::always_inline]] void add_run(uint32_t offset, uint32_t n, uint32_t row) {
-        if (n_runs == runs.size()) runs.resize(std::max<size_t>(16, 2 * runs.size()));
+        reserve_runs(1);
         runs[n_runs++] = {offset, n, row};
     }
     void grow_weights(size_t at_least);  // keeps the weights

@@ -32,12 +32,17 @@ uint32_t texel_column(const BuildChart& c, Vec2 st, uint32_t j) {
     return std::min(c.row_length(j) - 1, static_cast<uint32_t>(st.x * c.nu));
 }
 
+// The tile of columns, within its band, of a photon at st in texel row j.
+uint32_t tile_of(const BuildChart& c, Vec2 st, uint32_t j) {
+    return texel_column(c, st, j) / kTileColumns;
+}
+
 // The sort key of a photon at chart coordinates st: its band, then its tile.
 struct TileKey {
     uint32_t tiles;  // per band
     size_t operator()(const BuildChart& c, Vec2 st) const {
         const uint32_t j = texel_row(c, st);
-        return size_t(j / kBandRows) * tiles + texel_column(c, st, j) / kTileColumns;
+        return size_t(j / kBandRows) * tiles + tile_of(c, st, j);
     }
 };
 
@@ -192,10 +197,6 @@ bool deposit_in_own_texel(const BuildChart& c, const Target& to, const SideSplat
     return true;
 }
 
-bool deposit_in_own_texel(const BuildChart& c, Color* tex, const SideSplat& p) {
-    return deposit_in_own_texel(c, Target{tex}, p);
-}
-
 // The rows of `band`.
 RowRange band_rows(const BuildChart& c, int64_t band) {
     return {std::max<int64_t>(0, band * kBandRows),
@@ -263,9 +264,8 @@ void splat_band(const BuildChart& c, Color* tex, const SortedSplats& s, const ui
         splat_range(c, Target{tex}, s, level, first, last, reach, kernel, interrupt, phase, tally);
     } else {
         const auto n_rows = static_cast<size_t>(reach.hi - reach.lo + 1);
-        auto column = [&](size_t k) {
-            const uint32_t j = texel_row(c, s.splats[k].st);
-            return texel_column(c, s.splats[k].st, j);
+        auto tile = [&](size_t k) {
+            return tile_of(c, s.splats[k].st, texel_row(c, s.splats[k].st));
         };
         std::vector<Target> targets(n_chunks);
         std::vector<std::vector<Color, ZeroedAllocator<Color>>> buffers(n_chunks);
@@ -276,7 +276,7 @@ void splat_band(const BuildChart& c, Color* tex, const SortedSplats& s, const ui
             to.texels = tex;
             if (m > 0) {
                 // The chunk's tiles: those of its first and last splats.
-                const uint32_t t0 = column(lo) / kTileColumns, t1 = column(hi - 1) / kTileColumns;
+                const uint32_t t0 = tile(lo), t1 = tile(hi - 1);
                 const uint32_t c0 = t0 * kTileColumns > kChunkMargin ? t0 * kTileColumns - kChunkMargin : 0;
                 const uint32_t c1 = std::min<uint32_t>(c.nu, (t1 + 1) * kTileColumns + kChunkMargin);
                 buffers[m].resize(n_rows * (c1 - c0));
@@ -339,7 +339,7 @@ void splat_wide(const BuildChart& c, Color* tex, const SortedSplats& s,
             const SideSplat& p = s.splats[wide[m]];
             if (mass[m] > 0.0) {
                 deposit(c, tex, p.x, p.r, kernel, p.power / static_cast<float>(mass[m]), own);
-            } else if (!deposit_in_own_texel(c, tex, p)) {
+            } else if (!deposit_in_own_texel(c, Target{tex}, p)) {
                 ++dropped[band];
             }
         }
@@ -436,14 +436,9 @@ TentAxis tent_axis(uint32_t n_fine, uint32_t n_coarse, bool wrap) {
     return a;
 }
 
-// A coarse row's span [first, last] of non-zero texels (empty where
-// first > last): the wide footprints a coarse lattice holds are often few,
-// and beyond the spans there is nothing to interpolate.
-struct Span {
-    uint32_t first = 1, last = 0;
-    bool empty() const { return first > last; }
-};
-
+// Each coarse row's span of non-zero texels: the wide footprints a coarse
+// lattice holds are often few, and beyond the spans there is nothing to
+// interpolate.
 std::vector<Span> nonzero_spans(const BuildChart& coarse, const Color* src,
                                 const std::vector<uint8_t>& src_lit) {
     std::vector<Span> span(coarse.nv);
@@ -487,30 +482,18 @@ Color power_scale(const BuildChart& coarse, const Color* src, const std::vector<
         if (span[J].empty()) return;
         throw_if_interrupted(interrupt, phase);
         const uint32_t first = span[J].first, last = span[J].last;
-        std::vector<double> norm(coarse.nu, 0.0);
-        if (uniform_rows) {
-            double rows = 0.0;
-            for (const auto& [j, wv] : rows_of[J]) rows += wv * true_texel_area(fine, 0, j);
-            for (uint32_t I = first; I <= last; ++I) norm[I] = rows * column_sum[I];
-        } else {
-            for (const auto& [j, wv] : rows_of[J]) {
-                if (wv == 0.0f) continue;
-                for (uint32_t i = 0; i < fine.nu; ++i) {
-                    const double a = wv * true_texel_area(fine, i, j);
-                    norm[u.lo[i]] += u.w_lo[i] * a;
-                    norm[u.hi[i]] += (1.0 - u.w_lo[i]) * a;
-                }
-            }
-        }
         const Color* row = src + coarse.row_start[J];
         std::array<double, 6>& p = row_power[J];
         if (uniform_rows) {
             // One area for the row's texels, N_C = rows x column_sum.
+            double rows = 0.0;
+            for (const auto& [j, wv] : rows_of[J]) rows += wv * true_texel_area(fine, 0, j);
             double sum[3] = {}, weighted[3] = {};
             for (uint32_t I = first; I <= last; ++I) {
+                const double norm = rows * column_sum[I];
                 for (int ch = 0; ch < 3; ++ch) {
                     sum[ch] += double(row[I][ch]);
-                    weighted[ch] += double(row[I][ch]) * norm[I];
+                    weighted[ch] += double(row[I][ch]) * norm;
                 }
             }
             const double area = true_texel_area(coarse, 0, J);
@@ -519,6 +502,16 @@ Color power_scale(const BuildChart& coarse, const Color* src, const std::vector<
                 p[3 + ch] = weighted[ch];
             }
             return;
+        }
+        // Texel areas that differ along the row (a trapezoid's diagonal).
+        std::vector<double> norm(coarse.nu, 0.0);
+        for (const auto& [j, wv] : rows_of[J]) {
+            if (wv == 0.0f) continue;
+            for (uint32_t i = 0; i < fine.nu; ++i) {
+                const double a = wv * true_texel_area(fine, i, j);
+                norm[u.lo[i]] += u.w_lo[i] * a;
+                norm[u.hi[i]] += (1.0 - u.w_lo[i]) * a;
+            }
         }
         for (uint32_t I = first; I <= last; ++I) {
             const double area = true_texel_area(coarse, I, J);
@@ -608,10 +601,7 @@ void upsample_add(const BuildChart& coarse, const Color* src, const std::vector<
             const Span& hi_span = span[v.hi[j]];
             if (lo_span.empty() && hi_span.empty()) continue;
             touched[band] = 1;
-            const uint32_t first = std::min(lo_span.first, hi_span.first);
-            const uint32_t last = lo_span.empty()   ? hi_span.last
-                                  : hi_span.empty() ? lo_span.last
-                                                    : std::max(lo_span.last, hi_span.last);
+            const auto [first, last] = lo_span.joined(hi_span);
             const Color s_lo = scale * v.w_lo[j], s_hi = scale * (1.0f - v.w_lo[j]);
             const Color* q_lo = src + coarse.row_start[v.lo[j]];
             const Color* q_hi = src + coarse.row_start[v.hi[j]];
