@@ -188,6 +188,20 @@ double process_cpu_seconds() {
     return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
+// The densities of the shapes whose own differs from texels_per_unit, as
+// " (floor 690, wall 120)"; "" when none does.
+std::string receiver_densities(const Scene& scene, const IllumMapConfig& c) {
+    const std::vector<float> by_shape = texels_by_shape(scene, c);
+    std::string out;
+    char value[32];
+    for (uint32_t shape = 0; shape < by_shape.size(); ++shape) {
+        if (by_shape[shape] == c.texels_per_unit) continue;
+        std::snprintf(value, sizeof value, " %g", double(by_shape[shape]));
+        out += (out.empty() ? " (" : ", ") + receiver_name(scene, shape) + value;
+    }
+    return out.empty() ? out : out + ")";
+}
+
 // The configuration the maps are built with: the keys left "auto" as the
 // planner decides them for a render (its first round, under a time limit),
 // so that a shipped scene is benchmarked as it renders; the plan's photon
@@ -201,9 +215,10 @@ PassConfig planned_bench_config(const Scene& scene, const PassConfig& config, do
     char limit[64] = "";
     if (time_limit > 0.0) std::snprintf(limit, sizeof limit, " (first round of %.4g s)", time_limit);
     const CausticEstimator e = planned.caustic.estimator;
-    std::printf("planned%s: %llu photon paths, texels_per_unit %g, estimator %s%s\n", limit,
+    std::printf("planned%s: %llu photon paths, texels_per_unit %g%s, estimator %s%s\n", limit,
                 static_cast<unsigned long long>(planned.shoot.photons),
-                double(planned.illummap.texels_per_unit), estimator_name(e),
+                double(planned.illummap.texels_per_unit),
+                receiver_densities(scene, planned.illummap).c_str(), estimator_name(e),
                 e == CausticEstimator::IllumMap ? ""
                 : e == CausticEstimator::PathTraced
                     ? " (the render would shoot no photons: these are the configuration's)"
@@ -221,10 +236,11 @@ void run_illummap_bench(const IllumBenchOptions& o) {
     const ShootingPass shoot(scene, config.shoot, 1);
     ShootStats ss;
     const PhotonList photons = shoot.run(&ss);
-    std::printf("scene %s: %llu photon paths, %zu photons stored in %.2f s; texels_per_unit %g, "
+    std::printf("scene %s: %llu photon paths, %zu photons stored in %.2f s; texels_per_unit %g%s, "
                 "adaptive_k %d, splat_radius %g, kernel %s\n",
                 o.config.scene.c_str(), static_cast<unsigned long long>(ss.paths_emitted),
                 photons.photons.size(), ss.seconds, double(config.illummap.texels_per_unit),
+                receiver_densities(scene, config.illummap).c_str(),
                 config.illummap.adaptive_k, double(config.illummap.splat_radius),
                 kernel_name(config.illummap.kernel));
     if (photons.photons.empty()) return;

@@ -43,6 +43,61 @@ void IllumMapConfig::validate() const {
                          "(0, 1000000], max_texels in [1, 1000000000], splat_radius in [0, 1e30], "
                          "adaptive_k in [1, 65536], radius_scale in (0, 1]");
     }
+    for (const Receiver& r : receivers) {
+        if (!(r.texels_per_unit > 0.0f && r.texels_per_unit <= kMaxTexelsPerUnit)) {
+            throw InputError(r.file, r.line, "illummap.receivers." + r.name,
+                             "texels per unit must be in (0, 1000000]");
+        }
+    }
+    for (const float t : shape_texels_per_unit) {
+        if (!(t >= 0.0f && t <= kMaxTexelsPerUnit)) {
+            throw InputError("", 0, "illummap",
+                             "invalid illumination map configuration: a receiver's texels per "
+                             "unit must be in (0, 1000000] (0: texels_per_unit)");
+        }
+    }
+}
+
+void IllumMapConfig::refine_texels(float s) {
+    const auto refined = [s](float t) {
+        return std::min(static_cast<float>(kMaxTexelsPerUnit), t / s);
+    };
+    texels_per_unit = refined(texels_per_unit);
+    for (Receiver& r : receivers) r.texels_per_unit = refined(r.texels_per_unit);
+    for (float& t : shape_texels_per_unit) {
+        if (t > 0.0f) t = refined(t);
+    }
+}
+
+std::string receiver_name(const Scene& scene, uint32_t shape) {
+    const std::string& name = scene.shapes[shape].name;
+    return name.empty() ? "shape " + std::to_string(shape) : name;
+}
+
+std::vector<float> texels_by_shape(const Scene& scene, const IllumMapConfig& config) {
+    std::vector<float> out(scene.shapes.size(), config.texels_per_unit);
+    for (const IllumMapConfig::Receiver& r : config.receivers) {
+        bool found = false;
+        for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
+            if (receiver_name(scene, shape) != r.name) continue;
+            out[shape] = r.texels_per_unit;
+            found = true;
+        }
+        if (!found) {
+            std::string names;
+            for (uint32_t shape = 0; shape < scene.shapes.size() && shape < 12; ++shape) {
+                names += (names.empty() ? "" : ", ") + receiver_name(scene, shape);
+            }
+            if (scene.shapes.size() > 12) names += ", ...";
+            throw InputError(r.file, r.line, "illummap.receivers." + r.name,
+                             "no shape of the scene is named \"" + r.name + "\" (shapes: " +
+                                 names + ")");
+        }
+    }
+    for (size_t i = 0; i < config.shape_texels_per_unit.size() && i < out.size(); ++i) {
+        if (config.shape_texels_per_unit[i] > 0.0f) out[i] = config.shape_texels_per_unit[i];
+    }
+    return out;
 }
 
 // ========================================================== builder helpers
@@ -74,6 +129,7 @@ struct IlluminationMaps::Builder {
     const PhotonList& list;
     const IllumMapConfig& cfg;
     const std::atomic<bool>* interrupt;
+    std::vector<float> texels_per_unit;  // by shape (texels_by_shape)
     std::vector<uint32_t> walk_buffer;
     uint32_t polls = 0;
     std::chrono::steady_clock::time_point lap_start = std::chrono::steady_clock::now();
@@ -203,7 +259,7 @@ IlluminationMaps::IlluminationMaps(const Scene& scene, const PhotonList& photons
     config.validate();
     throw_if_interrupted(interrupt, kPhase);
     const auto t0 = std::chrono::steady_clock::now();
-    Builder{*this, scene, photons, config, interrupt, {}}.build();
+    Builder{*this, scene, photons, config, interrupt, texels_by_shape(scene, config), {}}.build();
     throw_if_interrupted(interrupt, kPhase);
     stats_.build_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -299,7 +355,7 @@ void IlluminationMaps::Builder::build_sides(const std::vector<IdList>& groups) {
             a.ids = &ids;
             a.chart = analytic_chart(g);
             const double tpu =
-                capped_tpu(std::span(&a.chart, 1), cfg.texels_per_unit, cfg.max_texels);
+                capped_tpu(std::span(&a.chart, 1), texels_per_unit[shape], cfg.max_texels);
             set_resolution(a.chart, resolution_for(a.chart, tpu));
             analytic.push_back(std::move(a));
         }
@@ -658,7 +714,7 @@ void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side, con
         b.chart_of[f] = static_cast<uint32_t>(b.charts.size());
         b.charts.push_back(face_chart(m, f));
     }
-    const double tpu = capped_tpu(b.charts, cfg.texels_per_unit, cfg.max_texels);
+    const double tpu = capped_tpu(b.charts, texels_per_unit[shape], cfg.max_texels);
     for (BuildChart& c : b.charts) set_resolution(c, resolution_for(c, tpu));
     lap(phases().charts);
 

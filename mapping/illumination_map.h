@@ -161,6 +161,8 @@
 // | texels_per_unit | 256            | texels per scene unit of length along each        |
 // |                 |                | parameter direction, in (0, 1e6]                  |
 // | max_texels      | 4000000        | most texels per surface side, 1..1e9              |
+// | receivers       | {}             | texels_per_unit of particular receivers, by shape |
+// |                 |                | name: { table = 1600, backdrop = 200 }             |
 // | splat_radius    | 0              | kernel radius in scene units, >= 0; 0: adaptive   |
 // | adaptive_k      | 32             | photons per adaptive footprint, 1..65536          |
 // | kernel          | "epanechnikov" | "uniform", "cone", "epanechnikov" or "biweight"   |
@@ -194,6 +196,21 @@ struct IllumMapConfig {
 
     float texels_per_unit = 256.0f;   // texels per scene unit of length
     bool texels_per_unit_auto = false;  // "auto": the planner chooses (passes/render_plan.h)
+    // The density of particular receivers, by shape name (every shape of
+    // that name, or "shape N" for shape N): `receivers` in passes.toml.
+    // `file` and `line` name the entry in errors (texels_by_shape).
+    struct Receiver {
+        std::string name;
+        float texels_per_unit = 0.0f;
+        std::string file;
+        int line = 0;
+        bool operator==(const Receiver&) const = default;
+    };
+    std::vector<Receiver> receivers;
+    // The density of shape i where shape_texels_per_unit[i] > 0, before
+    // `receivers` and texels_per_unit: the planner's own choice per receiver
+    // (passes/render_plan.h), not read from passes.toml.
+    std::vector<float> shape_texels_per_unit;
     uint32_t max_texels = 4'000'000;  // per surface side
     float splat_radius = 0.0f;        // world-space kernel radius, scene units; 0 = adaptive
     int adaptive_k = 32;              // photons per adaptive footprint
@@ -209,7 +226,18 @@ struct IllumMapConfig {
     // Throws InputError for impossible values (passes.toml is read and
     // checked by passes/pass_config.cpp).
     void validate() const;
+    // Every density by 1 / s (progressive rounds' refinement), each at most
+    // kMaxTexelsPerUnit.
+    void refine_texels(float s);
 };
+
+// The texel density of every shape of `scene`: shape_texels_per_unit where
+// set, else the last `receivers` entry naming the shape, else
+// texels_per_unit. Throws InputError naming the entry's file and line for a
+// name no shape of the scene has.
+std::vector<float> texels_by_shape(const Scene& scene, const IllumMapConfig& config);
+// A shape's name in `receivers` and in messages: its name, or "shape N".
+std::string receiver_name(const Scene& scene, uint32_t shape);
 
 // The side of a surface: Front is the side its outward geometric normal
 // (core/shapes.h) points to.

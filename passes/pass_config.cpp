@@ -25,7 +25,8 @@ namespace caustica {
 namespace {
 
 // A key's value as read, before narrowing.
-using Value = std::variant<int64_t, double, bool, std::string, std::vector<std::string>>;
+using Value = std::variant<int64_t, double, bool, std::string, std::vector<std::string>,
+                           std::vector<IllumMapConfig::Receiver>>;
 
 // What is wrong with a value ("must be in [1, 1024]"), empty when nothing is.
 template <typename T>
@@ -350,6 +351,40 @@ const Section<PhotonMapConfig>& photonmap_section() {
     return s;
 }
 
+// [illummap] receivers: a table of shape names, each with its texel
+// density. The names are matched against the scene where it is known
+// (texels_by_shape, mapping/illumination_map.h).
+Field<IllumMapConfig> receivers_field() {
+    using C = IllumMapConfig;
+    const std::string key = "receivers";
+    return {key,
+            [key](const TomlTable& t, const C& c) -> Value {
+                const auto table = t.table(key);
+                if (!table) return c.receivers;
+                std::vector<C::Receiver> out;
+                for (const std::string& name : table->keys()) {
+                    if (name.empty()) t.fail(key, "a receiver needs the name of a shape, not \"\"");
+                    const double tpu = table->number_in(name, 0.0, 0.0, C::kMaxTexelsPerUnit,
+                                                        TomlTable::Bound::Open);
+                    out.push_back({name, static_cast<float>(tpu), table->file_of(name),
+                                   table->line_of(name)});
+                }
+                return out;
+            },
+            [](const Value&) { return std::string(); },
+            [](const Value& v, C& c) { c.receivers = std::get<std::vector<C::Receiver>>(v); },
+            [](const C& c) {
+                toml::table t;
+                for (const C::Receiver& r : c.receivers) {
+                    t.insert_or_assign(r.name, static_cast<double>(r.texels_per_unit));
+                }
+                t.is_inline(true);
+                std::ostringstream out;
+                out << t;
+                return out.str();
+            }};
+}
+
 const Section<IllumMapConfig>& illummap_section() {
     using C = IllumMapConfig;
     static const Section<C> s{
@@ -358,6 +393,7 @@ const Section<IllumMapConfig>& illummap_section() {
         {auto_field(number_field("texels_per_unit", &C::texels_per_unit,
                                  Range{0.0, C::kMaxTexelsPerUnit, true, "must be in (0, 1000000]"}),
                     &C::texels_per_unit_auto, "a number"),
+         receivers_field(),
          integer_field("max_texels", &C::max_texels, IntRange{1, C::kMaxTexels}),
          number_field("splat_radius", &C::splat_radius,
                       Range{0.0, C::kMaxSplatRadius, false, "must be >= 0 (0: adaptive) and finite"}),

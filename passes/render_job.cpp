@@ -117,7 +117,7 @@ PassConfig iteration_config(const PassConfig& config, float s) {
     PassConfig c = config;
     c.illummap.radius_scale = s;
     c.illummap.splat_radius = config.illummap.splat_radius * s;
-    c.illummap.texels_per_unit = std::min(1e6f, config.illummap.texels_per_unit / s);
+    c.illummap.refine_texels(s);
     return c;
 }
 
@@ -604,6 +604,9 @@ RenderPlan plan_render(const Scene& scene, const PassConfig& config, uint64_t se
 RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
                           const RenderControl& control) {
     const auto start = std::chrono::steady_clock::now();
+    // A receiver named in [illummap] receivers that the scene lacks fails
+    // now, not after the shooting pass.
+    texels_by_shape(scene, config.illummap);
     const PlanFreedom free = plan_freedom(config, control.time_limit_seconds);
     std::optional<RenderPlan> plan;
     PassConfig rendered = config;

@@ -50,10 +50,6 @@ std::string percent(double share) {
     return s.str();
 }
 
-std::string shape_label(const Scene& scene, uint32_t shape) {
-    const std::string& name = scene.shapes[shape].name;
-    return name.empty() ? "shape " + std::to_string(shape) : name;
-}
 
 bool light_is_delta(const Scene& scene, size_t l) { return is_delta(scene.lights[l]); }
 
@@ -161,7 +157,7 @@ GlossyCaustic glossy_caustic(const Scene& scene, const std::vector<const Receive
 
 std::string glossy_text(const Scene& scene, const GlossyCaustic& g) {
     return percent(g.share) + " of the caustic is reflected by glossy lobes (" +
-           shape_label(scene, g.most->shape) + "'s most), which texels do not hold";
+           receiver_name(scene, g.most->shape) + "'s most), which texels do not hold";
 }
 
 // Why the photon map rather than the illumination maps, or "" for the maps.
@@ -182,7 +178,7 @@ std::string photon_map_reason(const Scene& scene, const std::vector<const Receiv
         const double fp = footprint_of(scene, *r);
         const double width_px = std::sqrt(std::max(r->lit_area, 0.0)) / fp;
         if (width_px < kSmallCurvedPixels) {
-            return shape_label(scene, r->shape) + " is curved and its caustic spans about " +
+            return receiver_name(scene, r->shape) + " is curved and its caustic spans about " +
                    fmt(width_px, 2) + " pixels: too small for texels of its own";
         }
     }
@@ -208,7 +204,7 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
     double n = std::clamp(wanted, double(kMinPhotons), double(kMaxPlannedPhotons));
     std::string reason = "a density-estimation radius of " + fmt(kFootprintsPerRadius, 2) +
                          " pixel footprints (" + fmt(r_target * 1e3, 3) + " mm) on " +
-                         shape_label(scene, main.shape);
+                         receiver_name(scene, main.shape);
     if ((in.time_limit_seconds > 0.0 || in.target_error > 0.0) && !config.caustic.progressive) {
         // Balanced rounds: the first round's photons, at least those the
         // radius wants and about 1/64 of the time limit's worth (a quarter
@@ -279,31 +275,52 @@ double affordable_texels(const PlanInputs& in, const ScenePilot& pilot, bool rou
     return std::max(0.0, per_build - pilot.texel_build_seconds) / pilot.texel_seconds;
 }
 
+// The densities set by hand per receiver ([illummap] receivers), by shape;
+// 0 where none is. Throws for a name no shape has.
+std::vector<float> hand_set_texels(const Scene& scene, const PassConfig& config) {
+    IllumMapConfig c;
+    c.texels_per_unit = 0.0f;
+    c.receivers = config.illummap.receivers;
+    return texels_by_shape(scene, c);
+}
+
+// Each receiver's texels: 0.4 pixel footprints on it, or 0.27 splat radii
+// at its own photon density when that is coarser (a backdrop's faint
+// caustic needs no texels as fine as the floor's bright one). The lookup
+// interpolates bilinearly, a tent two texels wide: at half a footprint it
+// blurred ring-caustic's caustic lines, at a quarter the larger maps,
+// looked up at every diffuse vertex on six walls, cost cornell-glass about
+// 12 % of its samples in 15 s (docs/planner.md, rule 5). The shapes the
+// pilot found no photons on get the coarsest receiver's density.
 float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
-                  const std::vector<const ReceiverPilot*>& main, uint64_t photons,
-                  const PlanInputs& in, RenderPlan& plan, double& shortfall) {
-    // Texels of 0.4 pixel footprints, or 0.27 splat radii when that is
-    // coarser. The lookup interpolates bilinearly, a tent two texels wide:
-    // at half a footprint it blurred ring-caustic's caustic lines, at a
-    // quarter the larger maps, looked up at every diffuse vertex on six
-    // walls, cost cornell-glass about 12 % of its samples in 15 s
-    // (docs/planner.md, rule 5).
-    double spacing = 0.0, area = 0.0;
+                  uint64_t photons, const PlanInputs& in, RenderPlan& plan, double& shortfall) {
     const double k = config.illummap.adaptive_k;
-    for (const ReceiverPilot* r : main) {
-        const double fp = footprint_of(scene, *r);
-        const double s = std::max(kTexelsPerFootprint * fp,
-                                  radius_at(*r, k, static_cast<double>(photons)) * kTexelsPerRadius);
-        spacing = spacing > 0.0 ? std::min(spacing, s) : s;
-        area += texel_area(scene, *r);
+    const std::vector<float> hand = hand_set_texels(scene, config);
+    struct Choice {
+        const ReceiverPilot* r;
+        double tpu;
+        bool by_footprint;
+    };
+    std::vector<Choice> planned;
+    double planned_texels = 0.0, hand_texels = 0.0;
+    for (const ReceiverPilot& r : pilot.receivers) {
+        if (r.photons == 0) continue;
+        if (hand[r.shape] > 0.0f) {
+            hand_texels += texel_area(scene, r) * double(hand[r.shape]) * hand[r.shape];
+            continue;
+        }
+        const double by_footprint = kTexelsPerFootprint * footprint_of(scene, r);
+        const double by_radius = radius_at(r, k, static_cast<double>(photons)) * kTexelsPerRadius;
+        const double spacing = std::max(by_footprint, by_radius);
+        const double tpu = std::clamp(1.0 / spacing, 1.0, IllumMapConfig::kMaxTexelsPerUnit);
+        planned.push_back({&r, tpu, by_footprint >= by_radius});
+        planned_texels += texel_area(scene, r) * tpu * tpu;
     }
-    double tpu = spacing > 0.0 ? 1.0 / spacing : config.illummap.texels_per_unit;
-    std::string reason = "0.4 pixel footprints or 0.27 splat radii, the coarser";
-    const double texels = area * tpu * tpu;
+    const double texels = planned_texels + hand_texels;
     // illummap.max_texels guards a hand-set density; a planned one may use
-    // up to kPlannedTexels (per surface side, and over the main receivers),
-    // and under a time limit no more than the rounds' builds can afford:
-    // each round rebuilds its texels, so about kRoundsBuilt lattices of
+    // up to kPlannedTexels (per surface side, and over the receivers), and
+    // under a time limit no more than the rounds' builds can afford: each
+    // round rebuilds its texels, so about kRoundsBuilt lattices of
     // texel_seconds a texel, within kLatticeShare of the time.
     double cap = std::max(static_cast<double>(config.illummap.max_texels), double(kPlannedTexels));
     bool timed_cap = false;
@@ -314,18 +331,44 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
         }
         shortfall = std::max(1.0, texels / cap);
     }
-    if (texels > cap) {
-        tpu *= std::sqrt(cap / texels);
-        reason += "; lowered to " + fmt(cap / 1e6, 3) + " M texels" +
-                  (timed_cap ? ", what the time limit's builds afford" : "");
+    // Over the cap, every planned density is lowered by one factor.
+    double f = 1.0;
+    if (texels > cap && planned_texels > 0.0) {
+        f = std::sqrt(std::max(cap - hand_texels, 0.1 * cap) / planned_texels);
     }
     // Balanced rounds refine the texels as their radius shrinks (by r_1 / r_i,
     // passes/render_job.cpp): up to the cap, not the first round's count.
     plan.max_texels = static_cast<uint32_t>(
         plan.rounds ? cap : std::min(cap, std::max(texels, double(config.illummap.max_texels))));
-    tpu = std::clamp(tpu, 1.0, 1e6);
+    plan.shape_texels_per_unit.assign(scene.shapes.size(), 0.0f);
+    double coarsest = 0.0, built = hand_texels;
+    for (const Choice& c : planned) {
+        const double tpu = std::clamp(c.tpu * f, 1.0, IllumMapConfig::kMaxTexelsPerUnit);
+        plan.shape_texels_per_unit[c.r->shape] = static_cast<float>(tpu);
+        plan.receivers.push_back({receiver_name(scene, c.r->shape), static_cast<float>(tpu), "(plan)", 0});
+        coarsest = coarsest > 0.0 ? std::min(coarsest, tpu) : tpu;
+        const double n = texel_area(scene, *c.r) * tpu * tpu;
+        built += n;
+        std::string reason = c.by_footprint
+                                 ? "0.4 pixel footprints (" + fmt(kTexelsPerFootprint * footprint_of(scene, *c.r) * 1e3, 3) + " mm)"
+                                 : "0.27 splat radii at its photons' density (" +
+                                       fmt(1e3 / c.tpu, 3) + " mm), coarser than 0.4 pixel footprints";
+        if (f < 1.0) {
+            reason += "; lowered " + fmt(1.0 / f, 3) + " times to " + fmt(cap / 1e6, 3) + " M texels in all" +
+                      (timed_cap ? ", what the time limit's builds afford" : "");
+        }
+        plan.rows.push_back({"texels on " + receiver_name(scene, c.r->shape), fmt(tpu, 4) + " per unit",
+                             reason + " (" + fmt(n / 1e6, 3) + " M texels)"});
+    }
+    for (const ReceiverPilot& r : pilot.receivers) {
+        if (r.photons == 0 || !(hand[r.shape] > 0.0f)) continue;
+        plan.rows.push_back({"texels on " + receiver_name(scene, r.shape), fmt(hand[r.shape], 4) + " per unit",
+                             "set in the configuration (illummap.receivers)"});
+    }
+    const double tpu = coarsest > 0.0 ? coarsest : config.illummap.texels_per_unit;
     plan.rows.push_back({"texels per unit", fmt(tpu, 4),
-                         reason + " (" + fmt(area * tpu * tpu / 1e6, 3) + " M texels)"});
+                         "elsewhere: the coarsest receiver's (" + fmt(built / 1e6, 3) +
+                             " M texels on the receivers)"});
     return static_cast<float>(tpu);
 }
 
@@ -336,11 +379,11 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
 void budget_texels(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                    const PlanInputs& in, RenderPlan& plan) {
     const double tpu = config.illummap.texels_per_unit;
-    double area = 0.0;
+    const std::vector<float> by_shape = texels_by_shape(scene, config.illummap);
+    double texels = 0.0;
     for (const ReceiverPilot& r : pilot.receivers) {
-        if (r.photons > 0) area += texel_area(scene, r);
+        if (r.photons > 0) texels += texel_area(scene, r) * double(by_shape[r.shape]) * by_shape[r.shape];
     }
-    const double texels = area * tpu * tpu;
     const double affordable = affordable_texels(in, pilot, plan.rounds);
     if (!(affordable > 0.0) || texels <= affordable) {
         plan.rows.push_back({"texels per unit", fmt(tpu, 4),
@@ -350,8 +393,14 @@ void budget_texels(const Scene& scene, const PassConfig& config, const ScenePilo
                                                             : ")")});
         return;
     }
-    const float lowered = static_cast<float>(std::max(1.0, tpu * std::sqrt(affordable / texels)));
+    const double f = std::sqrt(affordable / texels);
+    const float lowered = static_cast<float>(std::max(1.0, tpu * f));
     plan.texels_per_unit = lowered;
+    // The receivers set by hand by the same factor.
+    plan.receivers = config.illummap.receivers;
+    for (IllumMapConfig::Receiver& r : plan.receivers) {
+        r.texels_per_unit = static_cast<float>(std::max(1.0, r.texels_per_unit * f));
+    }
     const std::string why = "illummap.texels_per_unit = " + fmt(tpu, 4) + " makes " +
                             fmt(texels / 1e6, 3) + " M texels, whose build would take about " +
                             fmt(build_seconds(pilot, texels), 2) + " s of the " +
@@ -368,7 +417,7 @@ void add_receiver_rows(const Scene& scene, const ScenePilot& pilot, RenderPlan& 
         std::string seen = r.camera_hits > 0
                                ? "pixel " + fmt(r.pixel_footprint * 1e3, 3) + " mm"
                                : "not seen directly";
-        plan.rows.push_back({"receiver " + shape_label(scene, r.shape),
+        plan.rows.push_back({"receiver " + receiver_name(scene, r.shape),
                              percent(r.flux / flux) + " of the caustic",
                              std::to_string(r.photons) + " pilot photons over " +
                                  fmt(r.lit_area, 3) + " m^2 of " + fmt(r.area, 3) + " m^2, " + seen});
@@ -386,9 +435,11 @@ double plan_cache(const Scene& scene, const PassConfig& config, const ScenePilot
         plan.rows.push_back({"photon paths", std::to_string(plan.photons), "set in the configuration"});
     }
     double shortfall = 1.0;
+    plan.shape_texels_per_unit.clear();
+    plan.receivers.clear();
     if (plan.estimator == CausticEstimator::IllumMap || config.caustic.compares(CausticEstimator::IllumMap)) {
         if (in.free.texels_per_unit) {
-            plan.texels_per_unit = plan_texels(scene, config, pilot, main, plan.photons, in, plan, shortfall);
+            plan.texels_per_unit = plan_texels(scene, config, pilot, plan.photons, in, plan, shortfall);
         } else if (in.free.texel_budget) {
             budget_texels(scene, config, pilot, in, plan);
         } else {
@@ -509,6 +560,12 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
     if ((free.texels_per_unit && texels_per_unit > 0.0f) || lowered) {
         c.illummap.texels_per_unit = texels_per_unit;
         c.illummap.max_texels = std::max(c.illummap.max_texels, max_texels);
+        c.illummap.shape_texels_per_unit = shape_texels_per_unit;
+        // Named too, so that the configuration printed (stats.json) renders
+        // the same densities again; a lowered budget replaces the hand-set
+        // ones.
+        if (lowered) c.illummap.receivers.clear();
+        c.illummap.receivers.insert(c.illummap.receivers.end(), receivers.begin(), receivers.end());
     }
     // The values are decided: the configuration rendered says which.
     c.caustic.estimator_auto = false;

@@ -53,7 +53,14 @@ struct RenderPlan {
     // first_passes size the first.
     bool rounds = false;
     int first_passes = 0;
-    float texels_per_unit = 0.0f;      // illumination maps
+    float texels_per_unit = 0.0f;      // illumination maps (the shapes below leave at 0)
+    // By shape: each receiver's own density (0: texels_per_unit, or the
+    // receiver's entry in [illummap] receivers).
+    std::vector<float> shape_texels_per_unit;
+    // The same by name ([illummap] receivers): the planned ones, or with a
+    // hand-set density lowered to the time limit, the configuration's
+    // receivers lowered alike.
+    std::vector<IllumMapConfig::Receiver> receivers;
     uint32_t max_texels = 0;           // per surface side, with a planned density
     float max_radius = 0.0f;           // > 0: the photon map's search radius (a planned photon map)
     std::vector<float> light_weights;  // emission by light: the pilot's caustic flux

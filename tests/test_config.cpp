@@ -314,6 +314,37 @@ TEST(IllumMapConfig, ParsesEveryKeyAndRoundTrips) {
     EXPECT_EQ(defaults.splat_radius, 0.0f);
 }
 
+// Per-receiver densities: a table of shape names, printed back as one
+// inline table and laid over by --set like any key.
+TEST(IllumMapConfig, ReceiversParseRoundTripAndOverride) {
+    const IllumMapConfig c = parse_illummap(
+        "[illummap]\n\nreceivers = { table = 1600, \"shape 2\" = 40.5 }\n");
+    ASSERT_EQ(c.receivers.size(), 2u);
+    // In key order.
+    EXPECT_EQ(c.receivers[0].name, "shape 2");
+    EXPECT_EQ(c.receivers[0].texels_per_unit, 40.5f);
+    EXPECT_EQ(c.receivers[1].name, "table");
+    EXPECT_EQ(c.receivers[1].texels_per_unit, 1600.0f);
+    EXPECT_EQ(c.receivers[1].file, "passes.toml");
+    EXPECT_EQ(c.receivers[1].line, 3);
+    EXPECT_NO_THROW(c.validate());
+    const std::string text = to_toml(c);
+    EXPECT_NE(text.find("receivers = { "), std::string::npos) << text;
+    const IllumMapConfig back = parse_illummap(text);
+    ASSERT_EQ(back.receivers.size(), 2u);
+    EXPECT_EQ(back.receivers[0].texels_per_unit, 40.5f);
+    EXPECT_EQ(back.receivers[1].name, "table");
+    EXPECT_EQ(to_toml(back), text);
+    EXPECT_NE(to_toml(IllumMapConfig()).find("receivers = {}"), std::string::npos)
+        << to_toml(IllumMapConfig());
+    const PassConfig set = PassConfig::load(std::nullopt, {"illummap.receivers={ floor = 12 }"});
+    ASSERT_EQ(set.illummap.receivers.size(), 1u);
+    EXPECT_EQ(set.illummap.receivers[0].name, "floor");
+    EXPECT_EQ(set.illummap.receivers[0].texels_per_unit, 12.0f);
+    const nlohmann::json json = nlohmann::json::parse(config_toml_to_json(set.to_toml()));
+    EXPECT_EQ(json["illummap"]["receivers"]["floor"], 12.0) << json;
+}
+
 TEST(IllumMapConfig, BadValuesNameTheKey) {
     const std::pair<const char*, const char*> cases[] = {
         {"texels_per_unit = 0", "illummap.texels_per_unit:"},
@@ -326,6 +357,14 @@ TEST(IllumMapConfig, BadValuesNameTheKey) {
         {"adaptive_k = 100000", "illummap.adaptive_k:"},
         {"kernel = \"gauss\"", "illummap.kernel:"},
         {"texels_per_units = 3", "illummap.texels_per_units:"},
+        {"receivers = { table = 0 }", "illummap.receivers.table: must be in (0, 1e+06]"},
+        {"receivers = { table = -5 }", "illummap.receivers.table:"},
+        {"receivers = { table = inf }", "illummap.receivers.table:"},
+        {"receivers = { table = \"fine\" }", "illummap.receivers.table:"},
+        {"receivers = { table = { tpu = 3 } }", "illummap.receivers.table:"},
+        {"receivers = { \"\" = 3 }", "illummap.receivers: a receiver needs the name of a shape"},
+        {"receivers = 300", "illummap.receivers: expected a table"},
+        {"receivers = [\"table\"]", "illummap.receivers: expected a table"},
     };
     for (const auto& [line, key] : cases) {
         const std::string err = passes_error(std::string("[illummap]\n") + line + "\n");

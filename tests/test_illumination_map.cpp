@@ -741,6 +741,78 @@ TEST(IllumMapResolution, CoarseAndFineBehaveSensibly) {
     EXPECT_NEAR(at_x(small, 0.0f), E0, 0.05 * E0);
 }
 
+// Each receiver's texels at its own density: a shape's planned density
+// (shape_texels_per_unit) before its entry in `receivers` (by name, the
+// loader's "quad0" for an unnamed quad), before texels_per_unit; progressive
+// rounds refine them all alike; a name no shape has is an error naming the
+// entry's file and line.
+TEST(IllumMapResolution, EachReceiverTakesItsOwnDensity) {
+    const Scene scene = make_scene(std::string(kQuad) + R"(
+        [[shapes]]
+        name = "wall"
+        type = "quad"
+        material = "white"
+        vertices = [[-1, 1, 0.5], [1, 1, 0.5], [1, 1, -0.5], [-1, 1, -0.5]]
+        [[shapes]]
+        type = "quad"
+        material = "white"
+        vertices = [[-1, 2, 0.5], [1, 2, 0.5], [1, 2, -0.5], [-1, 2, -0.5]]
+    )");
+    const double E0 = 2.0;
+    const size_t N = 200'000;
+    PhotonList list = uniform_on_quad(scene, 0, N, E0, 3);
+    for (uint32_t shape : {1u, 2u}) {
+        const PhotonList more = uniform_on_quad(scene, shape, N, E0, 4 + shape);
+        list.photons.insert(list.photons.end(), more.photons.begin(), more.photons.end());
+    }
+    IllumMapConfig c = fixed_radius(0.1f, 64);
+    c.receivers = {{"quad0", 16.0f, "passes.toml", 3}, {"wall", 8.0f, "passes.toml", 4}};
+    c.shape_texels_per_unit = {32.0f};
+    const std::vector<float> by_shape = texels_by_shape(scene, c);
+    ASSERT_EQ(by_shape.size(), 3u);
+    EXPECT_EQ(by_shape[0], 32.0f);
+    EXPECT_EQ(by_shape[1], 8.0f);
+    EXPECT_EQ(by_shape[2], 64.0f);
+    const IlluminationMaps maps(scene, list, c);
+    EXPECT_EQ(maps.texel_count(0, SurfaceSide::Front), 64u * 32u);
+    EXPECT_EQ(maps.texel_count(1, SurfaceSide::Front), 16u * 8u);
+    EXPECT_EQ(maps.texel_count(2, SurfaceSide::Front), 128u * 64u);
+    // Each map reads E0 (n = N pi r^2 / 2 = 3142 photons a footprint).
+    const double tol = kSigmas * relative_sigma(N * kPi * 0.01 / 2.0);
+    for (uint32_t shape = 0; shape < 3; ++shape) {
+        const Color E = maps.irradiance(shape, 0, {0.5f, 0.5f}, SurfaceSide::Front);
+        EXPECT_LT(relative_error(E, E0), tol) << "shape " << shape << " E=" << E.g;
+    }
+    for (uint32_t shape = 0; shape < 3; ++shape) {
+        EXPECT_NEAR(maps.integrated_power(shape, SurfaceSide::Front).g, E0 * 2.0, 2e-4 * E0 * 2.0);
+    }
+
+    IllumMapConfig refined = c;
+    refined.refine_texels(0.5f);
+    EXPECT_EQ(refined.texels_per_unit, 128.0f);
+    EXPECT_EQ(refined.receivers[1].texels_per_unit, 16.0f);
+    EXPECT_EQ(refined.shape_texels_per_unit[0], 64.0f);
+    refined.refine_texels(1e-9f);
+    EXPECT_EQ(refined.texels_per_unit, IllumMapConfig::kMaxTexelsPerUnit);
+
+    IllumMapConfig unknown = c;
+    unknown.receivers.push_back({"tabel", 10.0f, "passes.toml", 5});
+    try {
+        texels_by_shape(scene, unknown);
+        ADD_FAILURE() << "no error for a receiver no shape has";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("passes.toml:5: illummap.receivers.tabel: no shape "
+                                             "of the scene is named \"tabel\" (shapes: quad0, "
+                                             "wall, quad2)"),
+                  std::string::npos)
+            << e.what();
+    }
+    EXPECT_THROW(IlluminationMaps(scene, list, unknown), InputError);
+    IllumMapConfig zero = c;
+    zero.receivers[0].texels_per_unit = 0.0f;
+    EXPECT_THROW(zero.validate(), InputError);
+}
+
 // The adaptive radius holds about k photons wherever the density is: on a
 // quad with a 16x denser right half, the texels' relative spread is
 // sqrt((1 + 1/3) / k) on both halves (a fixed radius would give the sparse

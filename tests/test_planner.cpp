@@ -5,8 +5,10 @@
 
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <string>
 
+#include "core/error.h"
 #include "core/io/image_io.h"
 #include "passes/render_plan.h"
 #include "passes/scene_pilot.h"
@@ -234,6 +236,80 @@ TEST(Planner, AHandSetTexelDensityIsLoweredOnlyWhenItsBuildWouldOverrun) {
     const RenderPlan ample = make_plan(scene, config, pilot, in);
     EXPECT_TRUE(ample.warnings.empty());
     EXPECT_EQ(ample.apply(config).illummap.texels_per_unit, 2000.0f);
+}
+
+// A back wall behind the glass ball, lit only by the light the ball
+// reflects, faint and sparse.
+const char* kBackWall = R"(
+    [[shapes]]
+    name = "wall"
+    type = "quad"
+    material = "white"
+    vertices = [[-4, 0, -4], [4, 0, -4], [4, 4, -4], [-4, 4, -4]]
+)";
+
+// Each receiver's texels from its own photons: the floor's bright caustic
+// under the ball at its pixels' footprint, the wall's faint one at its
+// splat radius, much coarser; the rest of the scene at the coarsest.
+TEST(Planner, EachReceiverGetsTheTexelsItsOwnPhotonsNeed) {
+    const Scene scene = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove + kBackWall);
+    PassConfig config;
+    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
+    const RenderPlan plan = make_plan(scene, config, pilot, PlanInputs{});
+    ASSERT_EQ(plan.estimator, CausticEstimator::IllumMap) << plan.table();
+    ASSERT_EQ(plan.shape_texels_per_unit.size(), 3u);
+    const float floor = plan.shape_texels_per_unit[0], wall = plan.shape_texels_per_unit[2];
+    EXPECT_GT(floor, 0.0f);
+    EXPECT_GT(wall, 0.0f);
+    EXPECT_LT(wall, 0.75f * floor) << plan.table();
+    EXPECT_EQ(plan.texels_per_unit, std::min(floor, wall));
+    ASSERT_NE(row(plan, "texels on wall"), nullptr) << plan.table();
+    EXPECT_NE(row(plan, "texels on wall")->reason.find("splat radii"), std::string::npos) << plan.table();
+    EXPECT_NE(row(plan, "texels on floor")->reason.find("pixel footprints"), std::string::npos) << plan.table();
+    const std::vector<float> applied = texels_by_shape(scene, plan.apply(config).illummap);
+    EXPECT_EQ(applied[0], floor);
+    EXPECT_EQ(applied[1], plan.texels_per_unit);  // the ball: no photons of its own
+    EXPECT_EQ(applied[2], wall);
+    // The configuration printed (stats.json) names them: it renders the
+    // same densities again.
+    const PassConfig printed = PassConfig::load(
+        std::nullopt, {PassConfig::ConfigLayer{"stats.json", plan.apply(config).to_toml()}}, {});
+    const std::vector<float> again = texels_by_shape(scene, printed.illummap);
+    for (size_t i = 0; i < applied.size(); ++i) EXPECT_FLOAT_EQ(again[i], applied[i]) << "shape " << i;
+}
+
+// A receiver's density set by hand is kept and counted; the others are
+// still planned; a name the scene lacks fails, naming the entry.
+TEST(Planner, AReceiverSetByHandKeepsItsDensity) {
+    const Scene scene = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove + kBackWall);
+    PassConfig config;
+    config.illummap.receivers = {{"wall", 3.0f, "passes.toml", 2}};
+    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
+    const RenderPlan plan = make_plan(scene, config, pilot, PlanInputs{});
+    ASSERT_EQ(plan.estimator, CausticEstimator::IllumMap) << plan.table();
+    EXPECT_EQ(plan.shape_texels_per_unit[2], 0.0f);
+    EXPECT_GT(plan.shape_texels_per_unit[0], 3.0f);
+    ASSERT_NE(row(plan, "texels on wall"), nullptr) << plan.table();
+    EXPECT_NE(row(plan, "texels on wall")->reason.find("set in the configuration"), std::string::npos);
+    const std::vector<float> applied = texels_by_shape(scene, plan.apply(config).illummap);
+    EXPECT_EQ(applied[2], 3.0f);
+    EXPECT_EQ(applied[0], plan.shape_texels_per_unit[0]);
+
+    config.illummap.receivers = {{"wal", 3.0f, "passes.toml", 2}};
+    EXPECT_THROW(make_plan(scene, config, pilot, PlanInputs{}), InputError);
+    testing::TempDir dir;
+    const std::string file =
+        dir.write("glass/scene.toml", std::string(kCamera) + kFloor + kGlassBall + kLightAbove + kBackWall);
+    dir.write("glass/passes.toml", "[gather]\nspp = 1\n[illummap]\nreceivers = { wal = 3 }\n");
+    for (const std::string& args : {"plan " + file, "render " + file + " --out " + dir.file("out")}) {
+        const testing::RunResult r = testing::run_caustica(args);
+        EXPECT_EQ(r.status, 2) << r.output;
+        EXPECT_NE(r.output.find("passes.toml:4: illummap.receivers.wal: no shape of the scene is "
+                                "named \"wal\" (shapes: floor, ball, wall)"),
+                  std::string::npos)
+            << r.output;
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir.file("out")));
 }
 
 // A time limit of days plans no more photon paths than the shooting pass

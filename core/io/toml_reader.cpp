@@ -644,6 +644,12 @@ std::string TomlTable::choice(std::string_view key, const std::string& fallback,
     return v;
 }
 
+std::vector<std::string> TomlTable::keys() const {
+    std::vector<std::string> out;
+    for (const auto& [k, node] : *table_) out.emplace_back(k.str());
+    return out;
+}
+
 void TomlTable::finish() const {
     for (const auto& [k, node] : *table_) {
         const std::string key(k.str());

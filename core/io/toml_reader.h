@@ -49,6 +49,9 @@ public:
     TomlTable(const toml::table& table, std::string path, std::string file);
 
     bool has(std::string_view key) const { return table_->contains(key); }
+    // The table's keys, in key order (a table of names, such as
+    // [illummap] receivers, read key by key).
+    std::vector<std::string> keys() const;
     const std::string& path() const { return path_; }
     const std::string& file() const { return file_; }
     std::string key_path(std::string_view key) const;

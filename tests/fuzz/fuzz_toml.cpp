@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
+#include <optional>
 #include <string>
 
 #include "core/error.h"
@@ -46,13 +47,17 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     } catch (const InputError&) {
         return 0;
     }
+    std::optional<Scene> scene;
     try {
         // Mesh and IES paths resolve into a folder that does not exist.
-        load_scene_from_string(text, "fuzz.toml", "/nonexistent-fuzz-dir");
+        scene = load_scene_from_string(text, "fuzz.toml", "/nonexistent-fuzz-dir");
     } catch (const InputError&) {
     }
     try {
-        PassConfig::load(std::nullopt, {PassConfig::ConfigLayer{"fuzz.toml", text}}, {});
+        const PassConfig config =
+            PassConfig::load(std::nullopt, {PassConfig::ConfigLayer{"fuzz.toml", text}}, {});
+        // [illummap] receivers named against the document's own shapes.
+        if (scene) texels_by_shape(*scene, config.illummap);
     } catch (const InputError&) {
     }
     return 0;
