@@ -388,7 +388,7 @@ int run_render(const RenderOptions& o) {
     scene.camera.scale_resolution(o.scale);
     check_buffers_fit(o, scene.camera, config);
     check_time_limit_covers_writes(o, scene.camera, config);
-    texels_by_shape(scene, config.illummap);  // every receiver named is in the scene
+    texels_by_shape(scene, config.illummap);  // a receiver named is in the scene, before the folder
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log_info("loaded " + scene.summary() + " in " + std::to_string(load_seconds) + " s");

@@ -52,8 +52,8 @@ void IllumMapConfig::validate() const {
     for (const float t : shape_texels_per_unit) {
         if (!(t >= 0.0f && t <= kMaxTexelsPerUnit)) {
             throw InputError("", 0, "illummap",
-                             "invalid illumination map configuration: a receiver's texels per "
-                             "unit must be in (0, 1000000] (0: texels_per_unit)");
+                             "invalid illumination map configuration: a shape's planned texels "
+                             "per unit must be in [0, 1000000] (0: none planned)");
         }
     }
 }
@@ -74,9 +74,34 @@ std::string receiver_name(const Scene& scene, uint32_t shape) {
     return name.empty() ? "shape " + std::to_string(shape) : name;
 }
 
+namespace {
+
+// Shape N of "#N" (digits only), else nullopt.
+std::optional<size_t> shape_index(const std::string& name) {
+    if (name.size() < 2 || name.size() > 10 || name[0] != '#') return std::nullopt;
+    size_t n = 0;
+    for (size_t i = 1; i < name.size(); ++i) {
+        if (name[i] < '0' || name[i] > '9') return std::nullopt;
+        n = 10 * n + static_cast<size_t>(name[i] - '0');
+    }
+    return n;
+}
+
+}  // namespace
+
 std::vector<float> texels_by_shape(const Scene& scene, const IllumMapConfig& config) {
     std::vector<float> out(scene.shapes.size(), config.texels_per_unit);
     for (const IllumMapConfig::Receiver& r : config.receivers) {
+        if (const auto index = shape_index(r.name)) {
+            if (*index >= scene.shapes.size()) {
+                throw InputError(r.file, r.line, "illummap.receivers." + r.name,
+                                 "the scene has no shape " + r.name + " (it has " +
+                                     std::to_string(scene.shapes.size()) + ", #0 to #" +
+                                     std::to_string(scene.shapes.size() - 1) + ")");
+            }
+            out[*index] = r.texels_per_unit;
+            continue;
+        }
         bool found = false;
         for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
             if (receiver_name(scene, shape) != r.name) continue;

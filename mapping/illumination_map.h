@@ -162,7 +162,7 @@
 // |                 |                | parameter direction, in (0, 1e6]                  |
 // | max_texels      | 4000000        | most texels per surface side, 1..1e9              |
 // | receivers       | {}             | texels_per_unit of particular receivers, by shape |
-// |                 |                | name: { table = 1600, backdrop = 200 }             |
+// |                 |                | name or "#N": { table = 1600, "#3" = 200 }        |
 // | splat_radius    | 0              | kernel radius in scene units, >= 0; 0: adaptive   |
 // | adaptive_k      | 32             | photons per adaptive footprint, 1..65536          |
 // | kernel          | "epanechnikov" | "uniform", "cone", "epanechnikov" or "biweight"   |
@@ -197,7 +197,8 @@ struct IllumMapConfig {
     float texels_per_unit = 256.0f;   // texels per scene unit of length
     bool texels_per_unit_auto = false;  // "auto": the planner chooses (passes/render_plan.h)
     // The density of particular receivers, by shape name (every shape of
-    // that name, or "shape N" for shape N): `receivers` in passes.toml.
+    // that name; "shape N" for an unnamed shape N) or "#N" (shape N
+    // alone): `receivers` in passes.toml.
     // `file` and `line` name the entry in errors (texels_by_shape).
     struct Receiver {
         std::string name;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <sstream>
 #include <string_view>
 #include <variant>
@@ -366,6 +367,8 @@ Field<IllumMapConfig> receivers_field() {
                     if (name.empty()) t.fail(key, "a receiver needs the name of a shape, not \"\"");
                     const double tpu = table->number_in(name, 0.0, 0.0, C::kMaxTexelsPerUnit,
                                                         TomlTable::Bound::Open);
+                    // Checked as the float it is kept in, too (1e-50 is 0).
+                    if (!(static_cast<float>(tpu) > 0.0f)) table->fail(name, "must be in (0, 1e+06]");
                     out.push_back({name, static_cast<float>(tpu), table->file_of(name),
                                    table->line_of(name)});
                 }
@@ -374,14 +377,21 @@ Field<IllumMapConfig> receivers_field() {
             [](const Value&) { return std::string(); },
             [](const Value& v, C& c) { c.receivers = std::get<std::vector<C::Receiver>>(v); },
             [](const C& c) {
-                toml::table t;
-                for (const C::Receiver& r : c.receivers) {
-                    t.insert_or_assign(r.name, static_cast<double>(r.texels_per_unit));
+                // One entry per name, the last (which holds), in key order;
+                // keys quoted by toml++, values as every number is printed.
+                std::map<std::string, float> last;
+                for (const C::Receiver& r : c.receivers) last[r.name] = r.texels_per_unit;
+                std::string out;
+                for (const auto& [name, tpu] : last) {
+                    toml::table entry;
+                    entry.insert(name, 0);
+                    std::ostringstream k;
+                    k << entry;  // "NAME = 0", NAME quoted where TOML needs it
+                    const std::string text = k.str();
+                    out += (out.empty() ? "{ " : ", ") + text.substr(0, text.rfind(" = ")) +
+                           " = " + print_number(tpu);
                 }
-                t.is_inline(true);
-                std::ostringstream out;
-                out << t;
-                return out.str();
+                return out.empty() ? std::string("{}") : out + " }";
             }};
 }
 

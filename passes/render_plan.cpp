@@ -284,6 +284,32 @@ std::vector<float> hand_set_texels(const Scene& scene, const PassConfig& config)
     return texels_by_shape(scene, c);
 }
 
+// The name a plan records a shape's choice under ([illummap] receivers):
+// its own when no other shape has it, else "#N".
+std::string plan_name(const Scene& scene, uint32_t shape) {
+    const std::string name = receiver_name(scene, shape);
+    for (uint32_t other = 0; other < scene.shapes.size(); ++other) {
+        if (other != shape && receiver_name(scene, other) == name) return "#" + std::to_string(shape);
+    }
+    return name;
+}
+
+// The hand-set receivers' texels under a time limit that cannot afford
+// them: each lowered by one factor (a warning says so), recorded in
+// plan.receivers after the configuration's own, which they override.
+void lower_hand_set(const PassConfig& config, double texels, double affordable, RenderPlan& plan) {
+    const double f = std::sqrt(affordable / texels);
+    std::string list;
+    for (IllumMapConfig::Receiver r : config.illummap.receivers) {
+        r.texels_per_unit = static_cast<float>(std::max(1.0, r.texels_per_unit * f));
+        list += (list.empty() ? "" : ", ") + r.name + " " + fmt(r.texels_per_unit, 4);
+        plan.receivers.push_back(r);
+    }
+    plan.warnings.push_back("illummap.receivers make " + fmt(texels / 1e6, 3) +
+                            " M texels, more than the time limit's builds afford (" +
+                            fmt(affordable / 1e6, 3) + " M): lowered to " + list);
+}
+
 // Each receiver's texels: 0.4 pixel footprints on it, or 0.27 splat radii
 // at its own photon density when that is coarser (a backdrop's faint
 // caustic needs no texels as fine as the floor's bright one). The lookup
@@ -291,7 +317,9 @@ std::vector<float> hand_set_texels(const Scene& scene, const PassConfig& config)
 // blurred ring-caustic's caustic lines, at a quarter the larger maps,
 // looked up at every diffuse vertex on six walls, cost cornell-glass about
 // 12 % of its samples in 15 s (docs/planner.md, rule 5). The shapes the
-// pilot found no photons on get the coarsest receiver's density.
+// pilot found no photons on get the coarsest receiver's density. A
+// receiver set by hand keeps its density (lowered only when a time limit
+// cannot afford the hand-set ones alone) and counts toward the cap.
 float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                   uint64_t photons, const PlanInputs& in, RenderPlan& plan, double& shortfall) {
     const double k = config.illummap.adaptive_k;
@@ -299,42 +327,52 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
     struct Choice {
         const ReceiverPilot* r;
         double tpu;
-        bool by_footprint;
+        double by_footprint;  // the spacing of 0.4 pixel footprints
+        bool footprint_bound;
     };
     std::vector<Choice> planned;
-    double planned_texels = 0.0, hand_texels = 0.0;
-    for (const ReceiverPilot& r : pilot.receivers) {
-        if (r.photons == 0) continue;
-        if (hand[r.shape] > 0.0f) {
-            hand_texels += texel_area(scene, r) * double(hand[r.shape]) * hand[r.shape];
-            continue;
-        }
-        const double by_footprint = kTexelsPerFootprint * footprint_of(scene, r);
-        const double by_radius = radius_at(r, k, static_cast<double>(photons)) * kTexelsPerRadius;
-        const double spacing = std::max(by_footprint, by_radius);
-        const double tpu = std::clamp(1.0 / spacing, 1.0, IllumMapConfig::kMaxTexelsPerUnit);
-        planned.push_back({&r, tpu, by_footprint >= by_radius});
-        planned_texels += texel_area(scene, r) * tpu * tpu;
-    }
-    const double texels = planned_texels + hand_texels;
+    std::vector<const ReceiverPilot*> by_hand;
+    std::vector<double> hand_sides;  // each hand-set receiver's texels at its density
+    double planned_texels = 0.0;
     // illummap.max_texels guards a hand-set density; a planned one may use
     // up to kPlannedTexels (per surface side, and over the receivers), and
     // under a time limit no more than the rounds' builds can afford: each
     // round rebuilds its texels, so about kRoundsBuilt lattices of
     // texel_seconds a texel, within kLatticeShare of the time.
     double cap = std::max(static_cast<double>(config.illummap.max_texels), double(kPlannedTexels));
-    bool timed_cap = false;
-    if (const double affordable = affordable_texels(in, pilot, true); affordable > 0.0) {
-        if (affordable < cap) {
-            cap = std::max(affordable, 1e4);
-            timed_cap = true;
+    for (const ReceiverPilot& r : pilot.receivers) {
+        if (r.photons == 0) continue;
+        if (hand[r.shape] > 0.0f) {
+            hand_sides.push_back(texel_area(scene, r) * double(hand[r.shape]) * hand[r.shape]);
+            by_hand.push_back(&r);
+            continue;
         }
-        shortfall = std::max(1.0, texels / cap);
+        const double by_footprint = kTexelsPerFootprint * footprint_of(scene, r);
+        const double by_radius = radius_at(r, k, static_cast<double>(photons)) * kTexelsPerRadius;
+        const double spacing = std::max(by_footprint, by_radius);
+        const double tpu = std::clamp(1.0 / spacing, 1.0, IllumMapConfig::kMaxTexelsPerUnit);
+        planned.push_back({&r, tpu, by_footprint, by_footprint >= by_radius});
+        planned_texels += texel_area(scene, r) * tpu * tpu;
     }
-    // Over the cap, every planned density is lowered by one factor.
+    bool timed_cap = false;
+    if (const double affordable = affordable_texels(in, pilot, true); affordable > 0.0 && affordable < cap) {
+        cap = std::max(affordable, 1e4);
+        timed_cap = true;
+    }
+    // A side holds at most the cap (the build lowers it to fit).
+    double hand_texels = 0.0, hand_raw = 0.0;
+    for (const double n : hand_sides) hand_texels += std::min(cap, n), hand_raw += n;
+    if (timed_cap && hand_texels > 0.5 * cap) {
+        lower_hand_set(config, hand_raw, 0.5 * cap, plan);
+        hand_texels = 0.5 * cap;
+    }
+    const double texels = planned_texels + hand_texels;
+    if (affordable_texels(in, pilot, true) > 0.0) shortfall = std::max(1.0, texels / cap);
+    // Over the cap, every planned density is lowered by one factor (to a
+    // tenth of the cap at most when the hand-set ones take the rest).
     double f = 1.0;
     if (texels > cap && planned_texels > 0.0) {
-        f = std::sqrt(std::max(cap - hand_texels, 0.1 * cap) / planned_texels);
+        f = std::min(1.0, std::sqrt(std::max(cap - hand_texels, 0.1 * cap) / planned_texels));
     }
     // Balanced rounds refine the texels as their radius shrinks (by r_1 / r_i,
     // passes/render_job.cpp): up to the cap, not the first round's count.
@@ -345,12 +383,12 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
     for (const Choice& c : planned) {
         const double tpu = std::clamp(c.tpu * f, 1.0, IllumMapConfig::kMaxTexelsPerUnit);
         plan.shape_texels_per_unit[c.r->shape] = static_cast<float>(tpu);
-        plan.receivers.push_back({receiver_name(scene, c.r->shape), static_cast<float>(tpu), "(plan)", 0});
+        plan.receivers.push_back({plan_name(scene, c.r->shape), static_cast<float>(tpu), "(plan)", 0});
         coarsest = coarsest > 0.0 ? std::min(coarsest, tpu) : tpu;
         const double n = texel_area(scene, *c.r) * tpu * tpu;
         built += n;
-        std::string reason = c.by_footprint
-                                 ? "0.4 pixel footprints (" + fmt(kTexelsPerFootprint * footprint_of(scene, *c.r) * 1e3, 3) + " mm)"
+        std::string reason = c.footprint_bound
+                                 ? "0.4 pixel footprints (" + fmt(c.by_footprint * 1e3, 3) + " mm)"
                                  : "0.27 splat radii at its photons' density (" +
                                        fmt(1e3 / c.tpu, 3) + " mm), coarser than 0.4 pixel footprints";
         if (f < 1.0) {
@@ -360,26 +398,36 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
         plan.rows.push_back({"texels on " + receiver_name(scene, c.r->shape), fmt(tpu, 4) + " per unit",
                              reason + " (" + fmt(n / 1e6, 3) + " M texels)"});
     }
-    for (const ReceiverPilot& r : pilot.receivers) {
-        if (r.photons == 0 || !(hand[r.shape] > 0.0f)) continue;
-        plan.rows.push_back({"texels on " + receiver_name(scene, r.shape), fmt(hand[r.shape], 4) + " per unit",
+    IllumMapConfig kept_config;  // the hand-set densities, as lowered
+    kept_config.texels_per_unit = 0.0f;
+    kept_config.receivers = config.illummap.receivers;
+    kept_config.receivers.insert(kept_config.receivers.end(), plan.receivers.begin(), plan.receivers.end());
+    const std::vector<float> kept = texels_by_shape(scene, kept_config);
+    for (const ReceiverPilot* r : by_hand) {
+        plan.rows.push_back({"texels on " + receiver_name(scene, r->shape), fmt(kept[r->shape], 4) + " per unit",
                              "set in the configuration (illummap.receivers)"});
     }
-    const double tpu = coarsest > 0.0 ? coarsest : config.illummap.texels_per_unit;
-    plan.rows.push_back({"texels per unit", fmt(tpu, 4),
+    if (!(coarsest > 0.0)) {
+        plan.rows.push_back({"texels per unit", fmt(config.illummap.texels_per_unit, 4),
+                             "elsewhere: illummap.texels_per_unit's value beneath \"auto\" (every receiver is set by hand)"});
+        return config.illummap.texels_per_unit;
+    }
+    plan.rows.push_back({"texels per unit", fmt(coarsest, 4),
                          "elsewhere: the coarsest receiver's (" + fmt(built / 1e6, 3) +
                              " M texels on the receivers)"});
-    return static_cast<float>(tpu);
+    return static_cast<float>(coarsest);
 }
 
 // A hand-set texel density under a time limit: kept when its builds fit,
 // else lowered (with a warning) to what the time affords
-// (affordable_texels). The maps cover every receiver photons reach, as the
-// pilot's timed build does.
+// (affordable_texels), the receivers set by hand alike. The maps cover
+// every receiver photons reach, as the pilot's timed build does.
 void budget_texels(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                    const PlanInputs& in, RenderPlan& plan) {
     const double tpu = config.illummap.texels_per_unit;
     const std::vector<float> by_shape = texels_by_shape(scene, config.illummap);
+    // At the densities set: lowered by one factor to fit, no side exceeds
+    // its share (a side the build lowers to max_texels only falls further).
     double texels = 0.0;
     for (const ReceiverPilot& r : pilot.receivers) {
         if (r.photons > 0) texels += texel_area(scene, r) * double(by_shape[r.shape]) * by_shape[r.shape];
@@ -396,15 +444,20 @@ void budget_texels(const Scene& scene, const PassConfig& config, const ScenePilo
     const double f = std::sqrt(affordable / texels);
     const float lowered = static_cast<float>(std::max(1.0, tpu * f));
     plan.texels_per_unit = lowered;
-    // The receivers set by hand by the same factor.
-    plan.receivers = config.illummap.receivers;
-    for (IllumMapConfig::Receiver& r : plan.receivers) {
+    plan.texels_lowered = true;
+    // The receivers set by hand by the same factor (after the
+    // configuration's entries, which they override).
+    for (IllumMapConfig::Receiver r : config.illummap.receivers) {
         r.texels_per_unit = static_cast<float>(std::max(1.0, r.texels_per_unit * f));
+        plan.receivers.push_back(r);
     }
-    const std::string why = "illummap.texels_per_unit = " + fmt(tpu, 4) + " makes " +
+    const bool receivers = !config.illummap.receivers.empty();
+    const std::string why = "illummap.texels_per_unit = " + fmt(tpu, 4) +
+                            (receivers ? " and illummap.receivers make " : " makes ") +
                             fmt(texels / 1e6, 3) + " M texels, whose build would take about " +
                             fmt(build_seconds(pilot, texels), 2) + " s of the " +
                             fmt(in.time_limit_seconds, 3) + " s left: lowered to " + fmt(lowered, 4) +
+                            (receivers ? ", the receivers " + fmt(1.0 / f, 3) + " times alike" : "") +
                             " (" + fmt(affordable / 1e6, 3) + " M texels)";
     plan.rows.push_back({"texels per unit", fmt(lowered, 4), why});
     plan.warnings.push_back(why);
@@ -472,6 +525,7 @@ PlanFreedom plan_freedom(const PassConfig& config, double time_limit_seconds) {
 
 RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                      const PlanInputs& in) {
+    texels_by_shape(scene, config.illummap);  // a receiver named is in the scene
     RenderPlan plan;
     plan.decided = in.free;
     plan.estimator = config.caustic.estimator;
@@ -555,16 +609,14 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
     // Rounds are progressive: the configuration rendered says so.
     if (rounds && shoot) c.caustic.progressive = true;
     if (free.estimator && max_radius > 0.0f) c.photonmap.max_radius = max_radius;
-    const bool lowered = free.texel_budget && texels_per_unit > 0.0f &&
-                         texels_per_unit < config.illummap.texels_per_unit;
+    const bool lowered = free.texel_budget && texels_lowered;
     if ((free.texels_per_unit && texels_per_unit > 0.0f) || lowered) {
         c.illummap.texels_per_unit = texels_per_unit;
         c.illummap.max_texels = std::max(c.illummap.max_texels, max_texels);
         c.illummap.shape_texels_per_unit = shape_texels_per_unit;
         // Named too, so that the configuration printed (stats.json) renders
-        // the same densities again; a lowered budget replaces the hand-set
-        // ones.
-        if (lowered) c.illummap.receivers.clear();
+        // the same densities again; after the configuration's own, which a
+        // lowered one overrides (texels_by_shape: the last entry holds).
         c.illummap.receivers.insert(c.illummap.receivers.end(), receivers.begin(), receivers.end());
     }
     // The values are decided: the configuration rendered says which.
@@ -576,6 +628,7 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
 
 RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
                       double time_limit_seconds, const PlanFreedom& free, double target_error) {
+    texels_by_shape(scene, config.illummap);  // before the pilot
     PilotConfig pc;
     pc.time_texels = time_limit_seconds > 0.0 && (free.texels_per_unit || free.texel_budget);
     const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, seed, pc);

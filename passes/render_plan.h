@@ -61,6 +61,8 @@ struct RenderPlan {
     // hand-set density lowered to the time limit, the configuration's
     // receivers lowered alike.
     std::vector<IllumMapConfig::Receiver> receivers;
+    // A hand-set density lowered to what the time limit's builds afford.
+    bool texels_lowered = false;
     uint32_t max_texels = 0;           // per surface side, with a planned density
     float max_radius = 0.0f;           // > 0: the photon map's search radius (a planned photon map)
     std::vector<float> light_weights;  // emission by light: the pilot's caustic flux

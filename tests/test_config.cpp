@@ -358,6 +358,7 @@ TEST(IllumMapConfig, BadValuesNameTheKey) {
         {"kernel = \"gauss\"", "illummap.kernel:"},
         {"texels_per_units = 3", "illummap.texels_per_units:"},
         {"receivers = { table = 0 }", "illummap.receivers.table: must be in (0, 1e+06]"},
+        {"receivers = { table = 1e-50 }", "illummap.receivers.table: must be in (0, 1e+06]"},
         {"receivers = { table = -5 }", "illummap.receivers.table:"},
         {"receivers = { table = inf }", "illummap.receivers.table:"},
         {"receivers = { table = \"fine\" }", "illummap.receivers.table:"},

@@ -287,6 +287,7 @@ TEST(Planner, AReceiverSetByHandKeepsItsDensity) {
     const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
     const RenderPlan plan = make_plan(scene, config, pilot, PlanInputs{});
     ASSERT_EQ(plan.estimator, CausticEstimator::IllumMap) << plan.table();
+    ASSERT_EQ(plan.shape_texels_per_unit.size(), 3u);
     EXPECT_EQ(plan.shape_texels_per_unit[2], 0.0f);
     EXPECT_GT(plan.shape_texels_per_unit[0], 3.0f);
     ASSERT_NE(row(plan, "texels on wall"), nullptr) << plan.table();
@@ -310,6 +311,93 @@ TEST(Planner, AReceiverSetByHandKeepsItsDensity) {
             << r.output;
     }
     EXPECT_FALSE(std::filesystem::exists(dir.file("out")));
+}
+
+// Hand-set receivers that fill the cap leave the planned ones as fine as
+// they would be alone (not finer); a time limit that cannot afford them
+// lowers them, with a warning; and a hand-set texels_per_unit already at
+// its floor of 1 still has the receivers set with it lowered.
+TEST(Planner, HandSetReceiversAreCountedAndLoweredWithTheTime) {
+    const Scene scene = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove + kBackWall);
+    PassConfig config;
+    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
+    const RenderPlan alone = make_plan(scene, config, pilot, PlanInputs{});
+    ASSERT_EQ(alone.shape_texels_per_unit.size(), 3u);
+    // 64 m^2 at 5000 per unit: 1.6e9 texels, the whole cap of a side.
+    config.illummap.receivers = {{"floor", 5000.0f, "passes.toml", 2}};
+    const RenderPlan full = make_plan(scene, config, pilot, PlanInputs{});
+    ASSERT_EQ(full.estimator, CausticEstimator::IllumMap) << full.table();
+    ASSERT_EQ(full.shape_texels_per_unit.size(), 3u);
+    EXPECT_GT(full.shape_texels_per_unit[2], 0.0f);
+    EXPECT_FLOAT_EQ(full.shape_texels_per_unit[2], alone.shape_texels_per_unit[2]) << full.table();
+    EXPECT_EQ(texels_by_shape(scene, full.apply(config).illummap)[0], 5000.0f);
+
+    ScenePilot timed = pilot;
+    timed.texel_seconds = 1e-6;
+    timed.texel_build_seconds = 0.0;
+    PlanInputs in;
+    in.time_limit_seconds = 10.0;  // rounds' builds: 0.1 x 10 s / 8 = 125 000 texels
+    const RenderPlan tight = make_plan(scene, config, timed, in);
+    ASSERT_EQ(tight.estimator, CausticEstimator::IllumMap) << tight.table();
+    ASSERT_EQ(tight.warnings.size(), 1u) << tight.table();
+    EXPECT_NE(tight.warnings[0].find("illummap.receivers make"), std::string::npos) << tight.warnings[0];
+    const float lowered = texels_by_shape(scene, tight.apply(config).illummap)[0];
+    // Half the cap for the hand-set ones: 62 500 texels over 64 m^2.
+    EXPECT_NEAR(lowered, std::sqrt(62500.0 / 64.0), 0.02 * lowered) << tight.table();
+
+    PassConfig hand;
+    hand.caustic.estimator = CausticEstimator::IllumMap;
+    hand.illummap.texels_per_unit = 1.0f;
+    hand.illummap.receivers = config.illummap.receivers;
+    in.free = PlanFreedom{false, false, false, true};
+    const RenderPlan budget = make_plan(scene, hand, timed, in);
+    ASSERT_EQ(budget.warnings.size(), 1u) << budget.table();
+    const std::vector<float> applied = texels_by_shape(scene, budget.apply(hand).illummap);
+    // One build's 2.5 M texels over the floor's 64 m^2.
+    EXPECT_NEAR(applied[0], std::sqrt(2.5e6 / 64.0), 0.03 * applied[0]) << budget.table();
+    EXPECT_EQ(applied[2], 1.0f);
+}
+
+// Shapes of one name get their own densities, recorded by index ("#N"),
+// so that the configuration printed renders them again.
+TEST(Planner, ReceiversOfOneNameAreRecordedByIndex) {
+    const Scene scene = scene_from_string(std::string(kCamera) + R"(
+    [[shapes]]
+    name = "floor"
+    type = "quad"
+    material = "white"
+    vertices = [[-4, 0, -4], [-4, 0, 4], [0, 0, 4], [0, 0, -4]]
+    [[shapes]]
+    name = "floor"
+    type = "quad"
+    material = "white"
+    vertices = [[0, 0, -4], [0, 0, 4], [4, 0, 4], [4, 0, -4]]
+    )" + kGlassBall + kLightAbove);
+    PassConfig config;
+    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
+    const RenderPlan plan = make_plan(scene, config, pilot, PlanInputs{});
+    ASSERT_EQ(plan.estimator, CausticEstimator::IllumMap) << plan.table();
+    const PassConfig applied = plan.apply(config);
+    const std::string text = applied.to_toml();
+    // (toml++ quotes the keys: '#0'.)
+    EXPECT_NE(text.find("#0' = "), std::string::npos) << text;
+    EXPECT_NE(text.find("#1' = "), std::string::npos) << text;
+    const PassConfig printed =
+        PassConfig::load(std::nullopt, {PassConfig::ConfigLayer{"stats.json", text}}, {});
+    const std::vector<float> want = texels_by_shape(scene, applied.illummap);
+    const std::vector<float> again = texels_by_shape(scene, printed.illummap);
+    ASSERT_EQ(want.size(), 3u);
+    for (size_t i = 0; i < want.size(); ++i) EXPECT_FLOAT_EQ(again[i], want[i]) << "shape " << i;
+    config.illummap.receivers = {{"#3", 10.0f, "passes.toml", 7}};
+    try {
+        make_plan(scene, config, pilot, PlanInputs{});
+        ADD_FAILURE() << "no error for #3 of 3 shapes";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("passes.toml:7: illummap.receivers.#3: the scene has "
+                                             "no shape #3 (it has 3, #0 to #2)"),
+                  std::string::npos)
+            << e.what();
+    }
 }
 
 // A time limit of days plans no more photon paths than the shooting pass
