@@ -54,7 +54,7 @@ void add_plan_command(CLI::App& app) {
         "Run the pilot on SCENE (a few photon paths from every light, a coarse grid of camera\n"
         "rays) and print the plan made from it: whether to shoot photons and from which\n"
         "lights, which caustic estimator, how many photon paths, how fine the illumination\n"
-        "maps' texels, each with its reason (docs/planner.md).");
+        "maps' texels on each receiver, each with its reason (docs/planner.md).");
     cmd->add_option("scene", o->config.scene, "scene file (scene.toml)")
         ->required()
         ->check(cli::regular_file("scene file"));
