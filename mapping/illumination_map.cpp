@@ -13,6 +13,7 @@
 #include <span>
 #include <sstream>
 #include <type_traits>
+#include <unordered_map>
 #include <variant>
 
 #include "core/error.h"
@@ -91,24 +92,29 @@ std::optional<size_t> shape_index(const std::string& name) {
 
 std::vector<float> texels_by_shape(const Scene& scene, const IllumMapConfig& config) {
     std::vector<float> out(scene.shapes.size(), config.texels_per_unit);
+    std::unordered_map<std::string, std::vector<uint32_t>> named;  // the shapes of each name
+    if (!config.receivers.empty()) {
+        for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
+            named[receiver_name(scene, shape)].push_back(shape);
+        }
+    }
     for (const IllumMapConfig::Receiver& r : config.receivers) {
         if (const auto index = shape_index(r.name)) {
             if (*index >= scene.shapes.size()) {
+                const size_t n = scene.shapes.size();
                 throw InputError(r.file, r.line, "illummap.receivers." + r.name,
-                                 "the scene has no shape " + r.name + " (it has " +
-                                     std::to_string(scene.shapes.size()) + ", #0 to #" +
-                                     std::to_string(scene.shapes.size() - 1) + ")");
+                                 "the scene has no shape " + r.name +
+                                     (n == 0 ? std::string(" (it has none)")
+                                             : " (it has " + std::to_string(n) + ", #0 to #" +
+                                                   std::to_string(n - 1) + ")"));
             }
             out[*index] = r.texels_per_unit;
             continue;
         }
-        bool found = false;
-        for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
-            if (receiver_name(scene, shape) != r.name) continue;
-            out[shape] = r.texels_per_unit;
-            found = true;
-        }
-        if (!found) {
+        const auto shapes = named.find(r.name);
+        if (shapes != named.end()) {
+            for (const uint32_t shape : shapes->second) out[shape] = r.texels_per_unit;
+        } else {
             std::string names;
             for (uint32_t shape = 0; shape < scene.shapes.size() && shape < 12; ++shape) {
                 names += (names.empty() ? "" : ", ") + receiver_name(scene, shape);

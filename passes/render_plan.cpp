@@ -4,6 +4,7 @@
 #include <cmath>
 #include <iomanip>
 #include <sstream>
+#include <unordered_map>
 
 #include <tbb/task_arena.h>
 
@@ -284,14 +285,19 @@ std::vector<float> hand_set_texels(const Scene& scene, const PassConfig& config)
     return texels_by_shape(scene, c);
 }
 
-// The name a plan records a shape's choice under ([illummap] receivers):
-// its own when no other shape has it, else "#N".
-std::string plan_name(const Scene& scene, uint32_t shape) {
-    const std::string name = receiver_name(scene, shape);
-    for (uint32_t other = 0; other < scene.shapes.size(); ++other) {
-        if (other != shape && receiver_name(scene, other) == name) return "#" + std::to_string(shape);
+// The names a plan records shapes' choices under ([illummap] receivers):
+// a shape's own when no other shape has it, else "#N".
+std::vector<std::string> plan_names(const Scene& scene) {
+    std::unordered_map<std::string, int> count;
+    std::vector<std::string> names;
+    for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
+        names.push_back(receiver_name(scene, shape));
+        ++count[names.back()];
     }
-    return name;
+    for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
+        if (count[names[shape]] > 1) names[shape] = "#" + std::to_string(shape);
+    }
+    return names;
 }
 
 // The hand-set receivers' texels under a time limit that cannot afford
@@ -379,11 +385,12 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
     plan.max_texels = static_cast<uint32_t>(
         plan.rounds ? cap : std::min(cap, std::max(texels, double(config.illummap.max_texels))));
     plan.shape_texels_per_unit.assign(scene.shapes.size(), 0.0f);
+    const std::vector<std::string> names = plan_names(scene);
     double coarsest = 0.0, built = hand_texels;
     for (const Choice& c : planned) {
         const double tpu = std::clamp(c.tpu * f, 1.0, IllumMapConfig::kMaxTexelsPerUnit);
         plan.shape_texels_per_unit[c.r->shape] = static_cast<float>(tpu);
-        plan.receivers.push_back({plan_name(scene, c.r->shape), static_cast<float>(tpu), "(plan)", 0});
+        plan.receivers.push_back({names[c.r->shape], static_cast<float>(tpu), "(plan)", 0});
         coarsest = coarsest > 0.0 ? std::min(coarsest, tpu) : tpu;
         const double n = texel_area(scene, *c.r) * tpu * tpu;
         built += n;
