@@ -51,7 +51,6 @@ std::string percent(double share) {
     return s.str();
 }
 
-
 bool light_is_delta(const Scene& scene, size_t l) { return is_delta(scene.lights[l]); }
 
 // The receivers that hold kMainShare of the caustic flux, brightest first.
