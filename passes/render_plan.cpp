@@ -531,7 +531,6 @@ PlanFreedom plan_freedom(const PassConfig& config, double time_limit_seconds) {
 
 RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                      const PlanInputs& in) {
-    texels_by_shape(scene, config.illummap);  // a receiver named is in the scene
     RenderPlan plan;
     plan.decided = in.free;
     plan.estimator = config.caustic.estimator;
@@ -634,7 +633,7 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
 
 RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
                       double time_limit_seconds, const PlanFreedom& free, double target_error) {
-    texels_by_shape(scene, config.illummap);  // before the pilot
+    texels_by_shape(scene, config.illummap);  // a receiver named is in the scene: before the pilot
     PilotConfig pc;
     pc.time_texels = time_limit_seconds > 0.0 && (free.texels_per_unit || free.texel_budget);
     const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, seed, pc);
