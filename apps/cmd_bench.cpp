@@ -21,6 +21,7 @@
 #include "core/log.h"
 #include "mapping/illumination_map.h"
 #include "mapping/photon_map.h"
+#include "passes/caustic_caches.h"
 #include "passes/pass_config.h"
 #include "passes/render_plan.h"
 #include "passes/shooting_pass.h"
@@ -215,10 +216,15 @@ PassConfig planned_bench_config(const Scene& scene, const PassConfig& config, do
     char limit[64] = "";
     if (time_limit > 0.0) std::snprintf(limit, sizeof limit, " (first round of %.4g s)", time_limit);
     const CausticEstimator e = planned.caustic.estimator;
-    std::printf("planned%s: %llu photon paths, texels_per_unit %g%s, estimator %s%s\n", limit,
+    std::string own;  // receivers with an estimator of their own
+    for (const CausticConfig::Receiver& r : planned.caustic.receivers) {
+        own += (own.empty() ? " (" : ", ") + r.name + ": " + estimator_name(r.estimator);
+    }
+    if (!own.empty()) own += ")";
+    std::printf("planned%s: %llu photon paths, texels_per_unit %g%s, estimator %s%s%s\n", limit,
                 static_cast<unsigned long long>(planned.shoot.photons),
                 double(planned.illummap.texels_per_unit),
-                receiver_densities(scene, planned.illummap).c_str(), estimator_name(e),
+                receiver_densities(scene, planned.illummap).c_str(), estimator_name(e), own.c_str(),
                 e == CausticEstimator::IllumMap ? ""
                 : e == CausticEstimator::PathTraced
                     ? " (the render would shoot no photons: these are the configuration's)"
@@ -235,11 +241,16 @@ void run_illummap_bench(const IllumBenchOptions& o) {
     config.illummap.coarse_levels = !o.fine_only;
     const ShootingPass shoot(scene, config.shoot, 1);
     ShootStats ss;
-    const PhotonList photons = shoot.run(&ss);
-    std::printf("scene %s: %llu photon paths, %zu photons stored in %.2f s; texels_per_unit %g%s, "
+    const PhotonList shot = shoot.run(&ss);
+    // As a render builds them: from the photons of the receivers with texels.
+    const std::optional<PhotonList> own = photons_read_by(scene, config, CausticCache::IllumMaps, shot);
+    const PhotonList& photons = own ? *own : shot;
+    const std::string on_texels =
+        own ? " (" + std::to_string(photons.photons.size()) + " on the receivers with texels)" : "";
+    std::printf("scene %s: %llu photon paths, %zu photons stored%s in %.2f s; texels_per_unit %g%s, "
                 "adaptive_k %d, splat_radius %g, kernel %s\n",
                 o.config.scene.c_str(), static_cast<unsigned long long>(ss.paths_emitted),
-                photons.photons.size(), ss.seconds, double(config.illummap.texels_per_unit),
+                shot.photons.size(), on_texels.c_str(), ss.seconds, double(config.illummap.texels_per_unit),
                 receiver_densities(scene, config.illummap).c_str(),
                 config.illummap.adaptive_k, double(config.illummap.splat_radius),
                 kernel_name(config.illummap.kernel));

@@ -246,6 +246,10 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
         stats["passes"]["illummap"]["seconds"] = r.illummap_seconds;
     }
     stats["caustic"]["estimator"] = estimator_name(config.caustic.estimator);
+    // Receivers with an estimator of their own (by hand or planned), the last entry of a name.
+    for (const CausticConfig::Receiver& rc : config.caustic.receivers) {
+        stats["caustic"]["receivers"][rc.name] = estimator_name(rc.estimator);
+    }
     stats["caustic"]["progressive"] = config.caustic.progressive;
     stats["caustic"]["iterations"] = r.iterations;
     if (config.caustic.progressive) stats["caustic"]["final_radius_scale"] = r.final_radius_scale;
@@ -388,7 +392,7 @@ int run_render(const RenderOptions& o) {
     scene.camera.scale_resolution(o.scale);
     check_buffers_fit(o, scene.camera, config);
     check_time_limit_covers_writes(o, scene.camera, config);
-    texels_by_shape(scene, config.illummap);  // a receiver named is in the scene, before the folder
+    check_receivers(scene, config);  // a receiver named is in the scene, before the folder
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log_info("loaded " + scene.summary() + " in " + std::to_string(load_seconds) + " s");

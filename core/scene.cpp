@@ -2,6 +2,8 @@
 
 #include <sstream>
 
+#include "core/error.h"
+
 #include "core/embree_scene.h"
 
 namespace caustica {
@@ -47,6 +49,56 @@ bool Scene::occluded(const Vec3& o, const Vec3& d, float tmax, uint32_t origin_s
 Ray Scene::spawn_ray(const SurfaceInteraction& si, const Vec3& w) const {
     if (spawns_from_surface(shapes[si.shape].geometry)) return Ray{si.sp.p, w, si.shape};
     return Ray{offset_ray_origin(si.sp.p, facing(si.sp.ng, w)), w};
+}
+
+std::string receiver_name(const Scene& scene, uint32_t shape) {
+    const std::string& name = scene.shapes[shape].name;
+    return name.empty() ? "shape " + std::to_string(shape) : name;
+}
+
+namespace {
+
+// Shape N of "#N" (digits only), else nullopt.
+std::optional<size_t> shape_index(const std::string& name) {
+    if (name.size() < 2 || name.size() > 10 || name[0] != '#') return std::nullopt;
+    size_t n = 0;
+    for (size_t i = 1; i < name.size(); ++i) {
+        if (name[i] < '0' || name[i] > '9') return std::nullopt;
+        n = 10 * n + static_cast<size_t>(name[i] - '0');
+    }
+    return n;
+}
+
+}  // namespace
+
+ShapeNames::ShapeNames(const Scene& scene) : scene_(scene) {
+    for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
+        named_[receiver_name(scene, shape)].push_back(shape);
+    }
+}
+
+std::vector<uint32_t> ShapeNames::shapes(const std::string& name, const std::string& file,
+                                         int line, const std::string& key) const {
+    const size_t n = scene_.shapes.size();
+    if (const auto index = shape_index(name)) {
+        if (*index >= n) {
+            throw InputError(file, line, key,
+                             "the scene has no shape " + name +
+                                 (n == 0 ? std::string(" (it has none)")
+                                         : " (it has " + std::to_string(n) + ", #0 to #" +
+                                               std::to_string(n - 1) + ")"));
+        }
+        return {static_cast<uint32_t>(*index)};
+    }
+    const auto found = named_.find(name);
+    if (found != named_.end()) return found->second;
+    std::string names;
+    for (uint32_t shape = 0; shape < n && shape < 12; ++shape) {
+        names += (names.empty() ? "" : ", ") + receiver_name(scene_, shape);
+    }
+    if (n > 12) names += ", ...";
+    throw InputError(file, line, key,
+                     "no shape of the scene is named \"" + name + "\" (shapes: " + names + ")");
 }
 
 bool Scene::has_specular_shape() const {

@@ -5,6 +5,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "core/bsdf.h"
@@ -61,6 +62,27 @@ struct Scene {
     }
     bool has_specular_shape() const;
     std::string summary() const;
+};
+
+// A shape's name in passes.toml's per-receiver tables ([illummap]
+// receivers, [caustic] receivers) and in messages: its name, or "shape N".
+std::string receiver_name(const Scene& scene, uint32_t shape);
+
+// The shapes a per-receiver entry names: every shape of that name (as
+// receiver_name gives it), or "#N" for shape N alone. One map of the
+// scene's names, built once, serves every entry.
+class ShapeNames {
+public:
+    explicit ShapeNames(const Scene& scene);
+    // Throws InputError(file, line, key) for a name no shape has, or a "#N"
+    // beyond the scene's shapes; `key` is the entry's dotted key
+    // ("illummap.receivers.floor").
+    std::vector<uint32_t> shapes(const std::string& name, const std::string& file, int line,
+                                 const std::string& key) const;
+
+private:
+    const Scene& scene_;
+    std::unordered_map<std::string, std::vector<uint32_t>> named_;
 };
 
 }  // namespace caustica

@@ -70,59 +70,14 @@ void IllumMapConfig::refine_texels(float s) {
     }
 }
 
-std::string receiver_name(const Scene& scene, uint32_t shape) {
-    const std::string& name = scene.shapes[shape].name;
-    return name.empty() ? "shape " + std::to_string(shape) : name;
-}
-
-namespace {
-
-// Shape N of "#N" (digits only), else nullopt.
-std::optional<size_t> shape_index(const std::string& name) {
-    if (name.size() < 2 || name.size() > 10 || name[0] != '#') return std::nullopt;
-    size_t n = 0;
-    for (size_t i = 1; i < name.size(); ++i) {
-        if (name[i] < '0' || name[i] > '9') return std::nullopt;
-        n = 10 * n + static_cast<size_t>(name[i] - '0');
-    }
-    return n;
-}
-
-}  // namespace
-
 std::vector<float> texels_by_shape(const Scene& scene, const IllumMapConfig& config) {
     std::vector<float> out(scene.shapes.size(), config.texels_per_unit);
-    std::unordered_map<std::string, std::vector<uint32_t>> named;  // the shapes of each name
     if (!config.receivers.empty()) {
-        for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
-            named[receiver_name(scene, shape)].push_back(shape);
-        }
-    }
-    for (const IllumMapConfig::Receiver& r : config.receivers) {
-        if (const auto index = shape_index(r.name)) {
-            if (*index >= scene.shapes.size()) {
-                const size_t n = scene.shapes.size();
-                throw InputError(r.file, r.line, "illummap.receivers." + r.name,
-                                 "the scene has no shape " + r.name +
-                                     (n == 0 ? std::string(" (it has none)")
-                                             : " (it has " + std::to_string(n) + ", #0 to #" +
-                                                   std::to_string(n - 1) + ")"));
+        const ShapeNames names(scene);
+        for (const IllumMapConfig::Receiver& r : config.receivers) {
+            for (const uint32_t shape : names.shapes(r.name, r.file, r.line, "illummap.receivers." + r.name)) {
+                out[shape] = r.texels_per_unit;
             }
-            out[*index] = r.texels_per_unit;
-            continue;
-        }
-        const auto shapes = named.find(r.name);
-        if (shapes != named.end()) {
-            for (const uint32_t shape : shapes->second) out[shape] = r.texels_per_unit;
-        } else {
-            std::string names;
-            for (uint32_t shape = 0; shape < scene.shapes.size() && shape < 12; ++shape) {
-                names += (names.empty() ? "" : ", ") + receiver_name(scene, shape);
-            }
-            if (scene.shapes.size() > 12) names += ", ...";
-            throw InputError(r.file, r.line, "illummap.receivers." + r.name,
-                             "no shape of the scene is named \"" + r.name + "\" (shapes: " +
-                                 names + ")");
         }
     }
     for (size_t i = 0; i < config.shape_texels_per_unit.size() && i < out.size(); ++i) {

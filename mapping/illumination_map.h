@@ -237,8 +237,7 @@ struct IllumMapConfig {
 // texels_per_unit. Throws InputError naming the entry's file and line for a
 // name no shape of the scene has.
 std::vector<float> texels_by_shape(const Scene& scene, const IllumMapConfig& config);
-// A shape's name in `receivers` and in messages: its name, or "shape N".
-std::string receiver_name(const Scene& scene, uint32_t shape);
+// (receiver_name and the "#N" names: core/scene.h, ShapeNames.)
 
 // The side of a surface: Front is the side its outward geometric normal
 // (core/shapes.h) points to.

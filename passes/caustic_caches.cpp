@@ -54,6 +54,28 @@ void warn_about_small_k(const PassConfig& config) {
 
 }  // namespace
 
+std::optional<PhotonList> photons_read_by(const Scene& scene, const PassConfig& config,
+                                          CausticCache cache, const PhotonList& photons) {
+    const std::vector<CausticEstimator> by_shape = estimators_by_shape(scene, config.caustic);
+    if (by_shape.empty()) return std::nullopt;
+    const Diagnostic layer =
+        cache == CausticCache::PhotonMap ? Diagnostic::PhotonDensity : Diagnostic::IllumTexels;
+    if (config.output.layers.has(layer)) return std::nullopt;
+    for (const CausticEstimator e : config.caustic.compare) {
+        if (estimator_info(e).cache == cache) return std::nullopt;
+    }
+    std::vector<bool> reads(by_shape.size());
+    for (size_t shape = 0; shape < reads.size(); ++shape) {
+        reads[shape] = estimator_info(by_shape[shape]).cache == cache;
+    }
+    PhotonList out;
+    out.paths_emitted = photons.paths_emitted;
+    for (const Photon& p : photons.photons) {
+        if (p.surface < reads.size() && reads[p.surface]) out.photons.push_back(p);
+    }
+    return out;
+}
+
 CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config, uint64_t seed,
                                    bool notices, const std::atomic<bool>* interrupt) {
     CacheControl control;
@@ -66,6 +88,7 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
     const std::atomic<bool>* interrupt = control.interrupt;
     CausticCaches c;
     c.setup.estimator = config.caustic.estimator;
+    c.setup.by_shape = estimators_by_shape(scene, config.caustic);
     c.setup.lookup_all = config.caustic.lookup_all;
     c.setup.path_depth_budget = config.caustic.path_depth_budget;
     if (notices && config.caustic.path_depth_budget &&
@@ -103,15 +126,19 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         return c;
     }
     if (wants_cache(config, CausticCache::IllumMaps)) {
+        const auto own = photons_read_by(scene, config, CausticCache::IllumMaps, photons);
+        const PhotonList& splatted = own ? *own : photons;
         // Said before a build that may take seconds, so that it shows.
-        if (notices) log_info("illumination maps: splatting " + std::to_string(photons.photons.size()) + " photons");
-        c.illum_maps = std::make_unique<IlluminationMaps>(scene, photons, config.illummap, interrupt);
+        if (notices) log_info("illumination maps: splatting " + std::to_string(splatted.photons.size()) + " photons");
+        c.illum_maps = std::make_unique<IlluminationMaps>(scene, splatted, config.illummap, interrupt);
         c.setup.illum_maps = c.illum_maps.get();
     }
     if (wants_cache(config, CausticCache::PhotonMap)) {
-        if (notices) log_info("photon map: building the kd-tree over " + std::to_string(photons.photons.size()) + " photons");
+        const auto own = photons_read_by(scene, config, CausticCache::PhotonMap, photons);
+        const PhotonList& indexed = own ? *own : photons;
+        if (notices) log_info("photon map: building the kd-tree over " + std::to_string(indexed.photons.size()) + " photons");
         c.photon_map =
-            std::make_unique<PhotonMap>(photons, PhotonMap::kDefaultLeafSize, interrupt);
+            std::make_unique<PhotonMap>(indexed, PhotonMap::kDefaultLeafSize, interrupt);
         c.photon_map->build_occupancy(2.0f * config.photonmap.max_radius);
         c.index_seconds = c.photon_map->build_seconds();
         c.setup.photon_map = c.photon_map.get();

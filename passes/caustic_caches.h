@@ -56,6 +56,15 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
                                    bool notices = true,
                                    const std::atomic<bool>* interrupt = nullptr);
 
+// Where receivers have estimators of their own ([caustic] receivers), a
+// cache holds only the photons of the shapes that look it up: a glossy
+// cloth's photons build no texels, a floor's none of the kd-tree. Those
+// photons of `photons` for `cache`, or nullopt for every photon: no
+// receivers' entries, or a compared estimator's layer or a diagnostic
+// layer (photon_density, illummap_texels) that reads the cache everywhere.
+std::optional<PhotonList> photons_read_by(const Scene& scene, const PassConfig& config,
+                                          CausticCache cache, const PhotonList& photons);
+
 // Whether the configuration asks for cache c (estimators and diagnostics).
 bool wants_cache(const PassConfig& config, CausticCache c);
 // Either cache: the shooting pass runs (when the scene has a specular shape).

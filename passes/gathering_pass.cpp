@@ -4,6 +4,7 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <chrono>
 #include <sstream>
 
@@ -20,6 +21,10 @@ void GatherConfig::validate() const {
                          "invalid gathering configuration: spp, max_depth and rr_depth must be "
                          ">= 1, tile_size >= 4");
     }
+}
+
+bool CausticSetup::uses(CausticEstimator e) const {
+    return estimator == e || compare[e] || std::find(by_shape.begin(), by_shape.end(), e) != by_shape.end();
 }
 
 bool CausticSetup::uses(CausticCache c) const {
@@ -125,16 +130,18 @@ EstimatorSet GatheringPass::add_map_caustics(const LookupVertex& v, const Color&
                                              GatherScratch& scratch,
                                              PathContributions& out) const {
     const bool lookup = caustics_.lookup_all || v.diffuse_vertices == 1;
+    const CausticEstimator selected = caustics_.selected(v.si.shape);
     EstimatorSet used;
     for (const CausticEstimator e : kCausticEstimators) {
-        used[e] = lookup && estimator_info(e).cache != CausticCache::None && caustics_.uses(e);
+        used[e] = lookup && estimator_info(e).cache != CausticCache::None &&
+                  (selected == e || caustics_.compare[e]);
     }
     if (!lookup || material_albedo(v.material).is_black()) return used;
     for (const CausticEstimator e : kCausticEstimators) {
         if (!used[e]) continue;
         const auto L = map_caustic(estimator_info(e).cache, v, beta, scratch, out.diag);
         if (!L) continue;
-        if (caustics_.estimator == e) out.add(PathClass::Caustic, *L);
+        if (selected == e) out.add(PathClass::Caustic, *L);
         if (caustics_.compare[e]) out.add(caustic_layer(e), *L);
     }
     return used;
@@ -216,6 +223,7 @@ struct GatheringPass::PathState {
     // estimator (path_traced_share), and the estimators looked up there.
     PerEstimator<Color> keep;
     EstimatorSet looked_up;
+    CausticEstimator selected = CausticEstimator::PathTraced;  // at the last D vertex
     float prev_bsdf_pdf = 0.0f;
     Vec3 prev_p{0.0f};
 };
@@ -251,7 +259,7 @@ void GatheringPass::add_emission(const PathState& s, const SurfaceInteraction& s
     } else {
         // L S+ D ...: the path tracer's own caustic estimate, kept for the
         // part no lookup covered at that diffuse vertex.
-        out.add(PathClass::Caustic, L * s.keep[caustics_.estimator]);
+        out.add(PathClass::Caustic, L * s.keep[s.selected]);
         for (const CausticEstimator e : kCausticEstimators) {
             if (caustics_.compare[e]) out.add(caustic_layer(e), L * s.keep[e]);
         }
@@ -262,6 +270,7 @@ void GatheringPass::shade_diffuse_vertex(PathState& s, const LookupVertex& v,
                                          const VertexSamples& u, PixelSampler& sampler,
                                          GatherScratch& scratch, PathContributions& out) const {
     s.looked_up = add_map_caustics(v, s.beta, scratch, out);
+    s.selected = caustics_.selected(v.si.shape);
     if (v.diffuse_vertices == 1 && !diagnostics_.empty()) record_diagnostics(v, scratch, out.diag);
     const PathClass cls = v.diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect;
     out.add(cls, s.beta * estimate_direct(v, -s.ray.d, u.light_select, u.light, sampler,

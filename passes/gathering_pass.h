@@ -61,6 +61,9 @@ struct GatherConfig {
 // in their texels and cannot do this.
 struct CausticSetup {
     CausticEstimator estimator = CausticEstimator::PathTraced;
+    // The estimator of each shape where receivers have their own
+    // ([caustic] receivers, estimators_by_shape); empty: `estimator` for all.
+    std::vector<CausticEstimator> by_shape;
     bool lookup_all = true;  // look the map up at every diffuse vertex, else the first only
     bool path_depth_budget = false;  // photon map: photon bounces <= max_depth - camera depth
     EstimatorSet compare;  // the estimators computed alongside, into their own layers
@@ -74,8 +77,12 @@ struct CausticSetup {
     const std::vector<float>* pixel_radius = nullptr;
     float deep_radius = 0.0f;
 
-    // The selected or a compared estimator.
-    bool uses(CausticEstimator e) const { return estimator == e || compare[e]; }
+    // The estimator selected on `shape`.
+    CausticEstimator selected(uint32_t shape) const {
+        return by_shape.empty() ? estimator : by_shape[shape];
+    }
+    // The estimator selected on some shape, or a compared one.
+    bool uses(CausticEstimator e) const;
     // Some estimator used looks cache c up.
     bool uses(CausticCache c) const;
 };
@@ -157,7 +164,8 @@ private:
     bool continue_path(PathState& s, const LookupVertex& v, const VertexSamples& u,
                        bool diffuse_vertex) const;
     // The caustic from the caches at a diffuse vertex, into the selected and
-    // the compared layers; returns the estimators whose cache was looked up.
+    // the compared layers; returns the estimators whose cache was looked up
+    // (the selected one is `caustics_.selected` of the vertex's shape).
     EstimatorSet add_map_caustics(const LookupVertex& v, const Color& beta,
                                   GatherScratch& scratch, PathContributions& out) const;
     // One estimator's cache lookup, times beta; nullopt for no lookup (no

@@ -27,7 +27,7 @@ namespace {
 
 // A key's value as read, before narrowing.
 using Value = std::variant<int64_t, double, bool, std::string, std::vector<std::string>,
-                           std::vector<IllumMapConfig::Receiver>>;
+                           std::vector<IllumMapConfig::Receiver>, std::vector<CausticConfig::Receiver>>;
 
 // What is wrong with a value ("must be in [1, 1024]"), empty when nothing is.
 template <typename T>
@@ -301,6 +301,48 @@ std::string alpha_range(double alpha) {
     return alpha >= 1.0 ? "must be in (0, 1): at 1 the radius would not shrink" : "";
 }
 
+// One key of a receivers table as TOML prints it, strings in double quotes
+// (as every other string of the printed configuration).
+toml::toml_formatter toml_entry(const toml::table& entry) {
+    return toml::toml_formatter{entry, toml::toml_formatter::default_flags & ~toml::format_flags::allow_literal_strings};
+}
+
+// [caustic] receivers: a table of shape names, each with its estimator.
+// The names are matched against the scene where it is known
+// (estimators_by_shape).
+Field<CausticConfig> caustic_receivers_field() {
+    using C = CausticConfig;
+    const std::string key = "receivers";
+    return {key,
+            [key](const TomlTable& t, const C& c) -> Value {
+                const auto table = t.table(key);
+                if (!table) return c.receivers;
+                std::vector<C::Receiver> out;
+                for (const std::string& name : table->keys()) {
+                    if (name.empty()) t.fail(key, "a receiver needs the name of a shape, not \"\"");
+                    const std::string e = table->choice(name, "", estimator_names());
+                    out.push_back({name, estimator_named(e), table->file_of(name), table->line_of(name)});
+                }
+                return out;
+            },
+            [](const Value&) { return std::string(); },
+            [](const Value& v, C& c) { c.receivers = std::get<std::vector<C::Receiver>>(v); },
+            [](const C& c) {
+                // One entry per name, the last (which holds), in key order.
+                std::map<std::string, CausticEstimator> last;
+                for (const C::Receiver& r : c.receivers) last[r.name] = r.estimator;
+                std::string out;
+                for (const auto& [name, e] : last) {
+                    toml::table entry;
+                    entry.insert(name, estimator_name(e));
+                    std::ostringstream k;
+                    k << toml_entry(entry);  // NAME = "estimator", NAME quoted where TOML needs it
+                    out += (out.empty() ? "{ " : ", ") + k.str();
+                }
+                return out.empty() ? std::string("{}") : out + " }";
+            }};
+}
+
 void check_caustic(const TomlTable& t, const CausticConfig& c) {
     if (c.progressive && c.estimator == CausticEstimator::PathTraced && !c.needs_photons()) {
         t.fail("progressive", "needs a map estimator (photonmap or illummap), not pathtraced");
@@ -324,6 +366,7 @@ const Section<CausticConfig>& caustic_section() {
         "caustic",
         Ranges::AsRead,
         {auto_field(choice_field("estimator", &C::estimator, estimators), &C::estimator_auto),
+         caustic_receivers_field(),
          name_list_field<C>("compare", estimator_names(), "unknown value", "expected one of",
                             true, compared, set_compared),
          choice_field<C, bool>("lookup_depth", &C::lookup_all, {{"first", false}, {"all", true}}),
@@ -386,7 +429,7 @@ Field<IllumMapConfig> receivers_field() {
                     toml::table entry;
                     entry.insert(name, 0);
                     std::ostringstream k;
-                    k << entry;  // "NAME = 0", NAME quoted where TOML needs it
+                    k << toml_entry(entry);  // "NAME = 0", NAME quoted where TOML needs it
                     const std::string text = k.str();
                     out += (out.empty() ? "{ " : ", ") + text.substr(0, text.rfind(" = ")) +
                            " = " + print_number(tpu);
@@ -476,12 +519,36 @@ bool CausticConfig::compares(CausticEstimator e) const {
     return std::find(compare.begin(), compare.end(), e) != compare.end();
 }
 
-bool CausticConfig::needs(CausticCache c) const {
-    if (estimator_info(estimator).cache == c) return true;
-    for (const CausticEstimator e : compare) {
-        if (estimator_info(e).cache == c) return true;
+bool CausticConfig::selects(CausticEstimator e) const {
+    if (estimator == e) return true;
+    for (const Receiver& r : receivers) {
+        if (r.estimator == e) return true;
     }
     return false;
+}
+
+bool CausticConfig::needs(CausticCache c) const {
+    for (const CausticEstimator e : kCausticEstimators) {
+        if (estimator_info(e).cache == c && (selects(e) || compares(e))) return true;
+    }
+    return false;
+}
+
+void check_receivers(const Scene& scene, const PassConfig& config) {
+    texels_by_shape(scene, config.illummap);
+    estimators_by_shape(scene, config.caustic);
+}
+
+std::vector<CausticEstimator> estimators_by_shape(const Scene& scene, const CausticConfig& config) {
+    if (config.receivers.empty()) return {};
+    std::vector<CausticEstimator> out(scene.shapes.size(), config.estimator);
+    const ShapeNames names(scene);
+    for (const CausticConfig::Receiver& r : config.receivers) {
+        for (const uint32_t shape : names.shapes(r.name, r.file, r.line, "caustic.receivers." + r.name)) {
+            out[shape] = r.estimator;
+        }
+    }
+    return out;
 }
 
 namespace {
@@ -603,7 +670,7 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
     if (config.caustic.path_depth_budget) {
         // Only from a [caustic] table that says depth_budget = "path".
         const TomlTable c = *t.table("caustic");
-        if (config.caustic.estimator == CausticEstimator::IllumMap) {
+        if (config.caustic.selects(CausticEstimator::IllumMap)) {
             c.fail("depth_budget",
                    "\"path\" needs estimator = \"photonmap\": the illumination maps sum "
                    "photons of every depth in their texels");

@@ -27,6 +27,9 @@ namespace caustica {
 // | estimator      | "photonmap"  | "photonmap": density estimation in the photon map;|
 // |                |              | "illummap": per-surface illumination maps (O(1)   |
 // |                |              | lookups, diffuse part); "pathtraced": brute force |
+// | receivers      | {}           | the estimator of particular receivers, by shape   |
+// |                |              | name or "#N": { cloth = "photonmap" } (every other|
+// |                |              | shape takes `estimator`)                          |
 // | compare        | []           | other estimators computed on the same camera paths|
 // |                |              | into layers caustic_<name>                        |
 // | lookup_depth   | "all"        | "first": the map at the first diffuse vertex only |
@@ -54,6 +57,17 @@ namespace caustica {
 struct CausticConfig {
     CausticEstimator estimator = CausticEstimator::PhotonMap;
     bool estimator_auto = false;  // "auto": the planner chooses (passes/render_plan.h)
+    // The estimator of particular receivers (`receivers`), by shape name or
+    // "#N" as [illummap] receivers names them (core/scene.h, ShapeNames);
+    // `file` and `line` name the entry in errors (estimators_by_shape).
+    struct Receiver {
+        std::string name;
+        CausticEstimator estimator = CausticEstimator::PhotonMap;
+        std::string file;
+        int line = 0;
+        bool operator==(const Receiver&) const = default;
+    };
+    std::vector<Receiver> receivers;
     std::vector<CausticEstimator> compare;
     bool lookup_all = true;
     bool path_depth_budget = false;  // depth_budget = "path"
@@ -63,14 +77,23 @@ struct CausticConfig {
     int iteration_spp = 1;
     float initial_radius = 0.0f;
 
-    // True when the selected or a compared estimator looks cache c up.
+    // True when the selected, a receiver's or a compared estimator looks
+    // cache c up.
     bool needs(CausticCache c) const;
     // Either map: the shooting pass runs.
     bool needs_photons() const {
         return needs(CausticCache::PhotonMap) || needs(CausticCache::IllumMaps);
     }
     bool compares(CausticEstimator e) const;
+    // Whether `estimator` or some receiver's entry is e.
+    bool selects(CausticEstimator e) const;
 };
+
+// The estimator of every shape of `scene`: the last `receivers` entry naming
+// it, else `estimator`; empty when there are no receivers' entries (every
+// shape takes `estimator`). Throws InputError naming the entry's file and
+// line for a name no shape of the scene has.
+std::vector<CausticEstimator> estimators_by_shape(const Scene& scene, const CausticConfig& config);
 
 // [output]: what a render writes beside the combined image and its layers.
 //
@@ -123,6 +146,11 @@ struct PassConfig {
     // The fully resolved configuration as TOML, loadable as a passes.toml.
     std::string to_toml() const;
 };
+
+// Every receiver named in `config` ([illummap] receivers, [caustic]
+// receivers) is a shape of `scene`; else the InputError of the first that
+// is not. Called before any pass (and before an output folder is made).
+void check_receivers(const Scene& scene, const PassConfig& config);
 
 // A configuration text as PassConfig::to_toml prints it, as JSON text with
 // the same tables and values (for stats.json).

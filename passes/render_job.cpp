@@ -218,7 +218,7 @@ private:
                                      static_cast<double>(round.photons), first_photons_);
             }
         }
-        last_adaptive_k_ = config_.caustic.estimator == CausticEstimator::IllumMap
+        last_adaptive_k_ = config_.caustic.selects(CausticEstimator::IllumMap)
                                ? round_config.illummap.adaptive_k
                                : 0;
         const uint64_t round_seed =
@@ -604,9 +604,9 @@ RenderPlan plan_render(const Scene& scene, const PassConfig& config, uint64_t se
 RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
                           const RenderControl& control) {
     const auto start = std::chrono::steady_clock::now();
-    // A receiver named in [illummap] receivers that the scene lacks fails
-    // now, not after the shooting pass.
-    texels_by_shape(scene, config.illummap);
+    // A receiver named in [illummap] or [caustic] receivers that the scene
+    // lacks fails now, not after the shooting pass.
+    check_receivers(scene, config);
     const PlanFreedom free = plan_freedom(config, control.time_limit_seconds);
     std::optional<RenderPlan> plan;
     PassConfig rendered = config;

@@ -160,29 +160,83 @@ std::string glossy_text(const Scene& scene, const GlossyCaustic& g) {
            receiver_name(scene, g.most->shape) + "'s most), which texels do not hold";
 }
 
-// Why the photon map rather than the illumination maps, or "" for the maps.
-std::string photon_map_reason(const Scene& scene, const std::vector<const ReceiverPilot*>& main) {
+// Why receiver r needs the photon map rather than texels of its own, or "".
+std::string receiver_photon_map_reason(const Scene& scene, const ReceiverPilot& r) {
     // A glossy receiver's caustic: the texels hold the Lambertian part only
     // and leave the rest to the path tracer, which from a point-like light
     // never finds it and from any other finds it with a path-traced
     // caustic's noise. The photon map evaluates the whole BSDF.
-    if (const GlossyCaustic g = glossy_caustic(scene, main); g.share > kGlossyShare) {
-        return glossy_text(scene, g);
+    if (const double g = glossy_share(scene, r); g > kGlossyShare) {
+        return receiver_name(scene, r.shape) + " reflects " + percent(g) +
+               " of its light by a glossy lobe, which texels do not hold";
     }
-    if (main.size() > kManyReceivers) {
-        return std::to_string(main.size()) + " receivers share 90 % of the caustic: one photon map "
-                                             "serves them all";
-    }
-    for (const ReceiverPilot* r : main) {
-        if (!r->curved) continue;
-        const double fp = footprint_of(scene, *r);
-        const double width_px = std::sqrt(std::max(r->lit_area, 0.0)) / fp;
+    if (r.curved) {
+        const double width_px = std::sqrt(std::max(r.lit_area, 0.0)) / footprint_of(scene, r);
         if (width_px < kSmallCurvedPixels) {
-            return receiver_name(scene, r->shape) + " is curved and its caustic spans about " +
+            return receiver_name(scene, r.shape) + " is curved and its caustic spans about " +
                    fmt(width_px, 2) + " pixels: too small for texels of its own";
         }
     }
     return "";
+}
+
+// The shapes named in [caustic] receivers (their estimator is the
+// configuration's).
+std::vector<bool> hand_set_estimators(const Scene& scene, const PassConfig& config) {
+    std::vector<bool> out(scene.shapes.size(), false);
+    if (config.caustic.receivers.empty()) return out;
+    const ShapeNames names(scene);
+    for (const CausticConfig::Receiver& r : config.caustic.receivers) {
+        for (const uint32_t shape : names.shapes(r.name, r.file, r.line, "caustic.receivers." + r.name)) {
+            out[shape] = true;
+        }
+    }
+    return out;
+}
+
+// The estimator of every shape but `own`'s, and the main receivers that
+// take the photon map among receivers that take texels: each main receiver
+// not set by hand gets the photon map when it is glossy or small and curved
+// (receiver_photon_map_reason), texels otherwise; with more than
+// kManyReceivers of them, one photon map serves all.
+struct EstimatorChoice {
+    CausticEstimator estimator = CausticEstimator::IllumMap;
+    std::string reason;
+    std::vector<std::pair<const ReceiverPilot*, std::string>> own;  // the photon map, with why
+};
+EstimatorChoice choose_estimator(const Scene& scene, const PassConfig& config,
+                                 const std::vector<const ReceiverPilot*>& main) {
+    const std::vector<bool> by_hand = hand_set_estimators(scene, config);
+    std::vector<const ReceiverPilot*> planned;
+    for (const ReceiverPilot* r : main) {
+        if (!by_hand[r->shape]) planned.push_back(r);
+    }
+    if (planned.empty()) planned = main;  // every main receiver set by hand: the rest as they
+    EstimatorChoice out;
+    if (planned.size() > kManyReceivers) {
+        out.estimator = CausticEstimator::PhotonMap;
+        out.reason = std::to_string(planned.size()) +
+                     " receivers share 90 % of the caustic: one photon map serves them all";
+        return out;
+    }
+    std::vector<std::pair<const ReceiverPilot*, std::string>> photon_map;
+    for (const ReceiverPilot* r : planned) {
+        std::string why = receiver_photon_map_reason(scene, *r);
+        if (!why.empty()) photon_map.emplace_back(r, std::move(why));
+    }
+    if (photon_map.size() == planned.size()) {
+        out.estimator = CausticEstimator::PhotonMap;
+        out.reason = photon_map.front().second;
+        if (photon_map.size() > 1) {
+            out.reason += ", and " + std::to_string(photon_map.size() - 1) + " more receiver(s) alike";
+        }
+        return out;
+    }
+    const size_t texels = planned.size() - photon_map.size();
+    out.reason = "the caustic falls on " + std::to_string(texels) +
+                 " large receiver(s): O(1) texel lookups";
+    out.own = std::move(photon_map);
+    return out;
 }
 
 // The density estimate's radius at N paths on receiver r.
@@ -275,6 +329,27 @@ double affordable_texels(const PlanInputs& in, const ScenePilot& pilot, bool rou
     return std::max(0.0, per_build - pilot.texel_build_seconds) / pilot.texel_seconds;
 }
 
+// The estimator of each shape under the plan so far: the plan's where it
+// decides the estimator, the configuration's receivers' where they are set.
+std::vector<CausticEstimator> plan_estimators(const Scene& scene, const PassConfig& config,
+                                              const RenderPlan& plan) {
+    CausticConfig c = config.caustic;
+    if (plan.decided.estimator) {
+        c.estimator = plan.estimator;
+        c.receivers = plan.caustic_receivers;
+        c.receivers.insert(c.receivers.end(), config.caustic.receivers.begin(), config.caustic.receivers.end());
+    }
+    std::vector<CausticEstimator> out = estimators_by_shape(scene, c);
+    if (out.empty()) out.assign(scene.shapes.size(), c.estimator);
+    return out;
+}
+
+// Whether shape `shape` gets texels: it looks them up, or every shape's
+// caustic_illummap layer does.
+bool gets_texels(const PassConfig& config, const std::vector<CausticEstimator>& by_shape, uint32_t shape) {
+    return by_shape[shape] == CausticEstimator::IllumMap || config.caustic.compares(CausticEstimator::IllumMap);
+}
+
 // The densities set by hand per receiver ([illummap] receivers), by shape;
 // 0 where none is. Throws for a name no shape has.
 std::vector<float> hand_set_texels(const Scene& scene, const PassConfig& config) {
@@ -345,8 +420,9 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
     // round rebuilds its texels, so about kRoundsBuilt lattices of
     // texel_seconds a texel, within kLatticeShare of the time.
     double cap = std::max(static_cast<double>(config.illummap.max_texels), double(kPlannedTexels));
+    const std::vector<CausticEstimator> by_shape = plan_estimators(scene, config, plan);
     for (const ReceiverPilot& r : pilot.receivers) {
-        if (r.photons == 0) continue;
+        if (r.photons == 0 || !gets_texels(config, by_shape, r.shape)) continue;
         if (hand[r.shape] > 0.0f) {
             hand_sides.push_back(texel_area(scene, r) * double(hand[r.shape]) * hand[r.shape]);
             by_hand.push_back(&r);
@@ -435,8 +511,11 @@ void budget_texels(const Scene& scene, const PassConfig& config, const ScenePilo
     // At the densities set: lowered by one factor to fit, no side exceeds
     // its share (a side the build lowers to max_texels only falls further).
     double texels = 0.0;
+    const std::vector<CausticEstimator> estimators = plan_estimators(scene, config, plan);
     for (const ReceiverPilot& r : pilot.receivers) {
-        if (r.photons > 0) texels += texel_area(scene, r) * double(by_shape[r.shape]) * by_shape[r.shape];
+        if (r.photons > 0 && gets_texels(config, estimators, r.shape)) {
+            texels += texel_area(scene, r) * double(by_shape[r.shape]) * by_shape[r.shape];
+        }
     }
     const double affordable = affordable_texels(in, pilot, plan.rounds);
     if (!(affordable > 0.0) || texels <= affordable) {
@@ -488,15 +567,17 @@ void add_receiver_rows(const Scene& scene, const ScenePilot& pilot, RenderPlan& 
 // needs (1: none).
 double plan_cache(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                   const std::vector<const ReceiverPilot*>& main, const PlanInputs& in, RenderPlan& plan) {
+    const std::vector<CausticEstimator> by_shape = plan_estimators(scene, config, plan);
     if (in.free.photons) {
-        plan.photons = plan_photons(scene, config, pilot, *main.front(), plan.estimator, in, plan);
+        plan.photons = plan_photons(scene, config, pilot, *main.front(), by_shape[main.front()->shape], in, plan);
     } else {
         plan.rows.push_back({"photon paths", std::to_string(plan.photons), "set in the configuration"});
     }
     double shortfall = 1.0;
     plan.shape_texels_per_unit.clear();
     plan.receivers.clear();
-    if (plan.estimator == CausticEstimator::IllumMap || config.caustic.compares(CausticEstimator::IllumMap)) {
+    if (std::find(by_shape.begin(), by_shape.end(), CausticEstimator::IllumMap) != by_shape.end() ||
+        config.caustic.compares(CausticEstimator::IllumMap)) {
         if (in.free.texels_per_unit) {
             plan.texels_per_unit = plan_texels(scene, config, pilot, plan.photons, in, plan, shortfall);
         } else if (in.free.texel_budget) {
@@ -559,16 +640,25 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
     add_receiver_rows(scene, pilot, plan);
     const std::vector<const ReceiverPilot*> main = main_receivers(pilot);
     if (in.free.estimator) {
-        const std::string why = photon_map_reason(scene, main);
-        plan.estimator = why.empty() ? CausticEstimator::IllumMap : CausticEstimator::PhotonMap;
-        plan.rows.push_back({"estimator", estimator_name(plan.estimator),
-                             why.empty() ? "the caustic falls on " + std::to_string(main.size()) +
-                                               " large receiver(s): O(1) texel lookups"
-                                         : why});
+        const EstimatorChoice choice = choose_estimator(scene, config, main);
+        plan.estimator = choice.estimator;
+        plan.rows.push_back({"estimator", estimator_name(plan.estimator), choice.reason});
+        const std::vector<std::string> names = plan_names(scene);
+        for (const auto& [r, why] : choice.own) {
+            plan.caustic_receivers.push_back({names[r->shape], CausticEstimator::PhotonMap, "(plan)", 0});
+            plan.rows.push_back({"estimator on " + receiver_name(scene, r->shape),
+                                 estimator_name(CausticEstimator::PhotonMap), why});
+        }
     } else {
         plan.rows.push_back({"estimator", estimator_name(plan.estimator), "set in the configuration"});
-        const GlossyCaustic g = glossy_caustic(scene, main);
-        if (plan.estimator == CausticEstimator::IllumMap && g.share > kGlossyShare &&
+        // The main receivers that read texels (not those set otherwise in caustic.receivers).
+        const std::vector<CausticEstimator> by_shape = plan_estimators(scene, config, plan);
+        std::vector<const ReceiverPilot*> on_texels;
+        for (const ReceiverPilot* r : main) {
+            if (by_shape[r->shape] == CausticEstimator::IllumMap) on_texels.push_back(r);
+        }
+        const GlossyCaustic g = glossy_caustic(scene, on_texels);
+        if (!on_texels.empty() && g.share > kGlossyShare &&
             has_delta_caustic(scene, pilot)) {
             plan.warnings.push_back("caustic.estimator = \"illummap\": " + glossy_text(scene, g) +
                                     "; the part from point-like lights is missing from the "
@@ -583,6 +673,8 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
         // photon map, whose cost does not grow with the receivers' area.
         plan.rows.resize(rows);
         plan.estimator = CausticEstimator::PhotonMap;
+        plan.caustic_receivers.clear();
+        std::erase_if(plan.rows, [](const PlanRow& r) { return r.subject.starts_with("estimator on "); });
         for (PlanRow& r : plan.rows) {
             if (r.subject != "estimator") continue;
             r.choice = estimator_name(plan.estimator);
@@ -591,10 +683,15 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
         }
         plan_cache(scene, config, pilot, main, in, plan);
     }
-    if (in.free.estimator && plan.estimator == CausticEstimator::PhotonMap) {
+    const std::vector<CausticEstimator> by_shape = plan_estimators(scene, config, plan);
+    const auto photon_mapped = std::find_if(main.begin(), main.end(), [&](const ReceiverPilot* r) {
+        return by_shape[r->shape] == CausticEstimator::PhotonMap;
+    });
+    if (in.free.estimator && photon_mapped != main.end()) {
         // The search radius where the caustic is sparse: a few times the
-        // radius wanted, not the default's scene-wide reach.
-        const double r = kMaxRadiusPerRadius * kFootprintsPerRadius * footprint_of(scene, *main.front());
+        // radius wanted on the brightest receiver that looks it up, not the
+        // default's scene-wide reach.
+        const double r = kMaxRadiusPerRadius * kFootprintsPerRadius * footprint_of(scene, **photon_mapped);
         plan.max_radius = static_cast<float>(std::min(double(config.photonmap.max_radius), r));
         plan.rows.push_back({"photon map radius", fmt(plan.max_radius * 1e3, 3) + " mm at most",
                              fmt(kMaxRadiusPerRadius, 2) + " times the radius wanted"});
@@ -602,10 +699,21 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
     return plan;
 }
 
+std::vector<CausticEstimator> RenderPlan::estimators(const Scene& scene, const PassConfig& config) const {
+    return plan_estimators(scene, config, *this);
+}
+
 PassConfig RenderPlan::apply(const PassConfig& config) const {
     const PlanFreedom& free = decided;
     PassConfig c = config;
-    if (free.estimator) c.caustic.estimator = estimator;
+    if (free.estimator) {
+        c.caustic.estimator = estimator;
+        // The planned receivers first: the configuration's own, which the
+        // plan did not decide, hold (estimators_by_shape: the last entry).
+        c.caustic.receivers = caustic_receivers;
+        c.caustic.receivers.insert(c.caustic.receivers.end(), config.caustic.receivers.begin(),
+                                   config.caustic.receivers.end());
+    }
     // Nothing to shoot: no progressive caustic either (it needs a map).
     if (c.caustic.estimator == CausticEstimator::PathTraced && !c.caustic.needs_photons()) {
         c.caustic.progressive = false;
@@ -633,7 +741,7 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
 
 RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
                       double time_limit_seconds, const PlanFreedom& free, double target_error) {
-    texels_by_shape(scene, config.illummap);  // a receiver named is in the scene: before the pilot
+    check_receivers(scene, config);  // a receiver named is in the scene: before the pilot
     PilotConfig pc;
     pc.time_texels = time_limit_seconds > 0.0 && (free.texels_per_unit || free.texel_budget);
     const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, seed, pc);

@@ -46,7 +46,11 @@ struct PlanRow {
 
 struct RenderPlan {
     bool shoot = false;  // false: no shooting pass, the path tracer finds every caustic
+    // The estimator of every shape but those below.
     CausticEstimator estimator = CausticEstimator::PathTraced;
+    // The main receivers whose estimator differs ([caustic] receivers):
+    // a glossy or a small curved one among large diffuse ones.
+    std::vector<CausticConfig::Receiver> caustic_receivers;
     uint64_t photons = 0;              // photon paths (per iteration or round, if any)
     // Balanced rounds (passes/balanced_rounds.h): the render runs in
     // progressive rounds sized by the measured error; photons and
@@ -76,6 +80,8 @@ struct RenderPlan {
 
     // The configuration with the plan's choices laid over the keys it decided.
     PassConfig apply(const PassConfig& config) const;
+    // The estimator of each shape that a render of apply(config) selects.
+    std::vector<CausticEstimator> estimators(const Scene& scene, const PassConfig& config) const;
     // The rows as an aligned text table.
     std::string table() const;
 };

@@ -5,6 +5,7 @@
 #include <tbb/task_arena.h>
 
 #include "mapping/illumination_map.h"
+#include "passes/caustic_caches.h"
 #include "passes/shooting_pass.h"
 #include "tests/test_util.h"
 
@@ -294,6 +295,131 @@ TEST(Caustics, MapRendersAreDeterministicAcrossThreadCounts) {
     const LayeredImage a = render(1), b = render(2);
     ASSERT_EQ(a.layers.size(), 7u);
     for (size_t l = 0; l < a.layers.size(); ++l) EXPECT_EQ(a.layers[l].rgb, b.layers[l].rgb);
+}
+
+// A large floor and a small bead both under a glass ball's caustic, with a
+// point light: the floor's caustic from texels, the bead's from the photon
+// map ([caustic] receivers). The bead is greyer than the floor, so that
+// each camera sample's first diffuse vertex shows in its albedo.
+const std::string kFloorAndBead = R"(
+    [camera]
+    position = [0, 0.8, 1.2]
+    look_at = [0, 0.15, 0]
+    fov_y = 30
+    resolution = [48, 36]
+    [materials.white]
+    type = "diffuse"
+    albedo = 0.7
+    [materials.grey]
+    type = "diffuse"
+    albedo = 0.5
+    [materials.glass]
+    type = "dielectric"
+    ior = 1.5
+    [[shapes]]
+    name = "floor"
+    type = "quad"
+    material = "white"
+    vertices = [[-4, 0, -4], [-4, 0, 4], [4, 0, 4], [4, 0, -4]]
+    [[shapes]]
+    name = "ball"
+    type = "sphere"
+    material = "glass"
+    center = [0, 0.6, 0]
+    radius = 0.3
+    [[shapes]]
+    name = "bead"
+    type = "sphere"
+    material = "grey"
+    center = [0, 0.15, 0]
+    radius = 0.04
+    [[lights]]
+    type = "point"
+    position = [0, 2.5, 0]
+    intensity = 10.0
+)";
+
+// Each camera sample's caustic is the one its first diffuse vertex's
+// receiver selects, sample for sample: the photon map's on the bead, the
+// texels' on the floor, the same values a render with that estimator
+// everywhere gives (lookups at the first vertex only, so that a path's
+// caustic has one receiver). Everything else is the same in the three.
+TEST(Caustics, EachReceiverTakesItsOwnEstimatorsLookups) {
+    const Scene scene = scene_from_string(kFloorAndBead);
+    ShootingConfig shoot;
+    shoot.photons = 300'000;
+    const PhotonList photons = ShootingPass(scene, shoot, 5).run(nullptr);
+    const PhotonMap map(photons);
+    IllumMapConfig im;
+    im.texels_per_unit = 100.0f;
+    const IlluminationMaps maps(scene, photons, im);
+    CausticSetup one;
+    one.photon_map = &map;
+    one.illum_maps = &maps;
+    one.lookup_all = false;
+    CausticSetup pm = one, texels = one, mixed = one;
+    pm.estimator = CausticEstimator::PhotonMap;
+    texels.estimator = CausticEstimator::IllumMap;
+    mixed.estimator = CausticEstimator::IllumMap;
+    mixed.by_shape = {CausticEstimator::IllumMap, CausticEstimator::IllumMap, CausticEstimator::PhotonMap};
+    DiagnosticSet albedo;
+    albedo.add(Diagnostic::Albedo);
+    const GatherConfig config;
+    const GatheringPass a(scene, config, pm, 1, albedo), b(scene, config, texels, 1, albedo),
+        m(scene, config, mixed, 1, albedo);
+    GatherScratch sa, sb, sm;
+    int bead = 0, floor = 0, differ = 0;
+    for (int y = 0; y < scene.camera.height; ++y) {
+        for (int x = 0; x < scene.camera.width; ++x) {
+            for (uint32_t i = 0; i < 4; ++i) {
+                const PathContributions ca = a.sample_pixel(x, y, i, sa), cb = b.sample_pixel(x, y, i, sb),
+                                        cm = m.sample_pixel(x, y, i, sm);
+                for (const PathClass c : {PathClass::Emission, PathClass::Direct, PathClass::Indirect}) {
+                    ASSERT_EQ(cm.L[static_cast<int>(c)], ca.L[static_cast<int>(c)]);
+                }
+                const Color caustic = cm.L[static_cast<int>(PathClass::Caustic)];
+                if (cm.diag.albedo == Color(0.5f)) {
+                    ASSERT_EQ(caustic, ca.L[static_cast<int>(PathClass::Caustic)]) << x << " " << y;
+                    bead += caustic.is_black() ? 0 : 1;
+                    differ += caustic == cb.L[static_cast<int>(PathClass::Caustic)] ? 0 : 1;
+                } else {
+                    ASSERT_EQ(caustic, cb.L[static_cast<int>(PathClass::Caustic)]) << x << " " << y;
+                    floor += caustic.is_black() ? 0 : 1;
+                }
+            }
+        }
+    }
+    // Both receivers seen with a caustic, and the two estimators telling
+    // the bead's apart (else the test could not see a wrong choice).
+    EXPECT_GT(bead, 20);
+    EXPECT_GT(floor, 200);
+    EXPECT_GT(differ, bead / 2);
+}
+
+// With receivers of their own estimators, each cache holds the photons of
+// the shapes that read it: the kd-tree the bead's, the texels the floor's;
+// with a compared estimator's layer, every photon.
+TEST(Caustics, EachCacheHoldsThePhotonsOfTheShapesThatReadIt) {
+    const Scene scene = scene_from_string(kFloorAndBead);
+    PassConfig config;
+    config.shoot.photons = 100'000;
+    config.caustic.estimator = CausticEstimator::IllumMap;
+    config.caustic.receivers = {{"bead", CausticEstimator::PhotonMap, "passes.toml", 3}};
+    config.illummap.texels_per_unit = 50.0f;
+    const PhotonList photons = ShootingPass(scene, config.shoot, 5).run(nullptr);
+    size_t on_bead = 0, on_floor = 0;
+    for (const Photon& p : photons.photons) (p.surface == 2 ? on_bead : on_floor) += 1;
+    ASSERT_GT(on_bead, 1000u);
+    ASSERT_GT(on_floor, 1000u);
+    const CausticCaches c = build_caustic_caches(scene, config, 5, false);
+    ASSERT_TRUE(c.photon_map && c.illum_maps);
+    EXPECT_EQ(c.photon_map->size(), on_bead);
+    EXPECT_TRUE(c.illum_maps->has_map(0, SurfaceSide::Front) || c.illum_maps->has_map(0, SurfaceSide::Back));
+    EXPECT_FALSE(c.illum_maps->has_map(2, SurfaceSide::Front) || c.illum_maps->has_map(2, SurfaceSide::Back));
+    EXPECT_EQ(c.setup.selected(0), CausticEstimator::IllumMap);
+    EXPECT_EQ(c.setup.selected(2), CausticEstimator::PhotonMap);
+    config.caustic.compare = {CausticEstimator::PhotonMap};
+    EXPECT_EQ(build_caustic_caches(scene, config, 5, false).photon_map->size(), photons.photons.size());
 }
 
 }  // namespace

@@ -374,6 +374,89 @@ TEST(IllumMapConfig, BadValuesNameTheKey) {
     }
 }
 
+TEST(CausticConfig, ReceiversParseRoundTripAndOverride) {
+    const PassConfig c = parse_passes(
+        "[caustic]\nestimator = \"illummap\"\nreceivers = { cloth = \"photonmap\", \"#3\" = \"pathtraced\" }\n");
+    ASSERT_EQ(c.caustic.receivers.size(), 2u);
+    // In key order.
+    EXPECT_EQ(c.caustic.receivers[0].name, "#3");
+    EXPECT_EQ(c.caustic.receivers[0].estimator, CausticEstimator::PathTraced);
+    EXPECT_EQ(c.caustic.receivers[1].name, "cloth");
+    EXPECT_EQ(c.caustic.receivers[1].estimator, CausticEstimator::PhotonMap);
+    EXPECT_EQ(c.caustic.receivers[1].file, "passes.toml");
+    EXPECT_EQ(c.caustic.receivers[1].line, 3);
+    EXPECT_TRUE(c.caustic.needs(CausticCache::PhotonMap));
+    EXPECT_TRUE(c.caustic.needs(CausticCache::IllumMaps));
+    const std::string text = to_toml(c.caustic);
+    EXPECT_NE(text.find("receivers = { \"#3\" = \"pathtraced\", cloth = \"photonmap\" }"), std::string::npos)
+        << text;
+    EXPECT_EQ(to_toml(parse_passes(text).caustic), text);
+    EXPECT_NE(to_toml(CausticConfig()).find("receivers = {}"), std::string::npos);
+    const PassConfig set = PassConfig::load(std::nullopt, {"caustic.receivers={ bead = \"photonmap\" }"});
+    ASSERT_EQ(set.caustic.receivers.size(), 1u);
+    EXPECT_EQ(set.caustic.receivers[0].name, "bead");
+    const nlohmann::json json = nlohmann::json::parse(config_toml_to_json(set.to_toml()));
+    EXPECT_EQ(json["caustic"]["receivers"]["bead"], "photonmap") << json;
+    // Resolved against a scene: every shape of the name, "#N" for shape N.
+    const Scene scene = testing::scene_from_string(R"(
+        [camera]
+        position = [0, 1, 3]
+        look_at = [0, 0, 0]
+        fov_y = 40
+        resolution = [32, 24]
+        [materials.white]
+        type = "diffuse"
+        [[shapes]]
+        name = "cloth"
+        type = "quad"
+        material = "white"
+        vertices = [[-1, 0, -1], [-1, 0, 1], [1, 0, 1], [1, 0, -1]]
+        [[shapes]]
+        type = "sphere"
+        material = "white"
+        center = [0, 1, 0]
+        radius = 0.1
+    )");
+    PassConfig two = parse_passes("[caustic]\nestimator = \"illummap\"\nreceivers = { cloth = \"photonmap\", \"#1\" = \"pathtraced\" }\n");
+    const std::vector<CausticEstimator> by_shape = estimators_by_shape(scene, two.caustic);
+    ASSERT_EQ(by_shape.size(), 2u);
+    EXPECT_EQ(by_shape[0], CausticEstimator::PhotonMap);
+    EXPECT_EQ(by_shape[1], CausticEstimator::PathTraced);
+    EXPECT_TRUE(estimators_by_shape(scene, CausticConfig()).empty());
+    // A name the scene lacks: the entry's file, line and key.
+    for (const char* wrong : {"table", "#2"}) {
+        PassConfig bad = parse_passes(std::string("[caustic]\n\nreceivers = { \"") + wrong + "\" = \"photonmap\" }\n");
+        try {
+            check_receivers(scene, bad);
+            ADD_FAILURE() << wrong << " was accepted";
+        } catch (const InputError& e) {
+            EXPECT_NE(std::string(e.what()).find(std::string("passes.toml:3: caustic.receivers.") + wrong),
+                      std::string::npos)
+                << e.what();
+        }
+    }
+}
+
+TEST(CausticConfig, BadReceiversNameTheKey) {
+    const std::pair<const char*, const char*> cases[] = {
+        {"receivers = { cloth = \"texels\" }", "caustic.receivers.cloth:"},
+        {"receivers = { cloth = 3 }", "caustic.receivers.cloth:"},
+        {"receivers = { cloth = \"auto\" }", "caustic.receivers.cloth:"},
+        {"receivers = { \"\" = \"photonmap\" }", "caustic.receivers: a receiver needs the name of a shape"},
+        {"receivers = \"cloth\"", "caustic.receivers: expected a table"},
+    };
+    for (const auto& [line, key] : cases) {
+        const std::string err = passes_error(std::string("[caustic]\n") + line + "\n");
+        EXPECT_NE(err.find(std::string("passes.toml:2: ") + key), std::string::npos)
+            << line << " -> " << err;
+    }
+    // The illumination maps sum photons of every depth: no depth budget on
+    // a receiver that reads them.
+    const std::string budget = passes_error(
+        "[caustic]\nestimator = \"photonmap\"\ndepth_budget = \"path\"\nreceivers = { floor = \"illummap\" }\n");
+    EXPECT_NE(budget.find("caustic.depth_budget"), std::string::npos) << budget;
+}
+
 TEST(Shooting, ConfigParsesChecksAndPrints) {
     const ShootingConfig c = parse_shoot(
         "[shoot]\nphotons = 2_000_000\ntarget_specular = false\nmax_depth = 8\nrr_depth = 2\n");

@@ -133,6 +133,92 @@ TEST(Planner, CausticOnlyOnASmallSphereGetsThePhotonMap) {
     EXPECT_NE(row(plan, "estimator")->reason.find("bead"), std::string::npos);
 }
 
+// The bead of CausticOnlyOnASmallSphereGetsThePhotonMap on a large floor
+// that takes the rest of the caustic: texels for the floor, the photon map
+// for the bead alone ([caustic] receivers), and no texels on the bead.
+const char* kBead = R"(
+    [[shapes]]
+    name = "bead"
+    type = "sphere"
+    material = "white"
+    center = [0, 0.15, 0]
+    radius = 0.04
+)";
+
+TEST(Planner, ASmallBeadOnALargeFloorTakesThePhotonMapAndTheFloorTexels) {
+    const std::string toml = std::string(kCamera) + kFloor + kGlassBall + kBead + kLightAbove;
+    const Scene scene = scene_from_string(toml);
+    const RenderPlan plan = plan_for(toml);
+    ASSERT_TRUE(plan.shoot);
+    EXPECT_EQ(plan.estimator, CausticEstimator::IllumMap) << plan.table();
+    ASSERT_EQ(plan.caustic_receivers.size(), 1u) << plan.table();
+    EXPECT_EQ(plan.caustic_receivers[0].name, "bead");
+    EXPECT_EQ(plan.caustic_receivers[0].estimator, CausticEstimator::PhotonMap);
+    ASSERT_NE(row(plan, "estimator on bead"), nullptr) << plan.table();
+    EXPECT_NE(row(plan, "estimator on bead")->reason.find("curved"), std::string::npos);
+    EXPECT_NE(row(plan, "texels on floor"), nullptr) << plan.table();
+    EXPECT_EQ(row(plan, "texels on bead"), nullptr) << plan.table();
+    EXPECT_GT(plan.max_radius, 0.0f);
+    // Applied, and printed back (stats.json), the same estimator on each shape.
+    PassConfig config;
+    config.caustic.estimator_auto = true;
+    const PassConfig applied = plan.apply(config);
+    const std::vector<CausticEstimator> by_shape = estimators_by_shape(scene, applied.caustic);
+    ASSERT_EQ(by_shape.size(), 3u);
+    EXPECT_EQ(by_shape[0], CausticEstimator::IllumMap);
+    EXPECT_EQ(by_shape[2], CausticEstimator::PhotonMap);
+    EXPECT_EQ(plan.estimators(scene, config), by_shape);
+    const PassConfig printed = PassConfig::load(std::nullopt, {PassConfig::ConfigLayer{"stats", applied.to_toml()}}, {});
+    EXPECT_EQ(estimators_by_shape(scene, printed.caustic), by_shape);
+}
+
+// A glossy plate on half of a diffuse floor, in the caustic's middle: the
+// plate's glossy part needs the photon map, the floor keeps its texels.
+TEST(Planner, AGlossyPlateAmongDiffuseReceiversTakesThePhotonMap) {
+    const std::string toml = std::string(kCamera) + kFloor + kGlassBall + kLightAbove + R"(
+    [materials.lacquer]
+    type = "phong"
+    diffuse = 0.3
+    specular = 0.2
+    exponent = 20
+    [[shapes]]
+    name = "plate"
+    type = "quad"
+    material = "lacquer"
+    vertices = [[0, 0.002, -1], [0, 0.002, 1], [1, 0.002, 1], [1, 0.002, -1]]
+    )";
+    const RenderPlan plan = plan_for(toml);
+    EXPECT_EQ(plan.estimator, CausticEstimator::IllumMap) << plan.table();
+    ASSERT_EQ(plan.caustic_receivers.size(), 1u) << plan.table();
+    EXPECT_EQ(plan.caustic_receivers[0].name, "plate");
+    EXPECT_NE(row(plan, "estimator on plate")->reason.find("glossy"), std::string::npos);
+}
+
+// A receiver's estimator set by hand is kept and not planned: with the floor
+// set to the photon map, the bead (the only receiver left to plan) decides
+// the rest, and every shape takes the photon map.
+TEST(Planner, AReceiversEstimatorSetByHandIsKept) {
+    const std::string toml = std::string(kCamera) + kFloor + kGlassBall + kBead + kLightAbove;
+    const Scene scene = scene_from_string(toml);
+    PassConfig config;
+    config.caustic.estimator_auto = true;
+    config.caustic.receivers = {{"floor", CausticEstimator::PhotonMap, "passes.toml", 2}};
+    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
+    const RenderPlan plan = make_plan(scene, config, pilot, PlanInputs{});
+    EXPECT_EQ(plan.estimator, CausticEstimator::PhotonMap) << plan.table();
+    EXPECT_TRUE(plan.caustic_receivers.empty());
+    const std::vector<CausticEstimator> by_shape = estimators_by_shape(scene, plan.apply(config).caustic);
+    EXPECT_EQ(by_shape[0], CausticEstimator::PhotonMap);
+    EXPECT_EQ(by_shape[2], CausticEstimator::PhotonMap);
+    EXPECT_EQ(row(plan, "texels per unit"), nullptr) << plan.table();
+    // The bead set to texels by hand: the floor is planned alone and takes them.
+    config.caustic.receivers = {{"bead", CausticEstimator::IllumMap, "passes.toml", 2}};
+    const RenderPlan texels = make_plan(scene, config, pilot, PlanInputs{});
+    EXPECT_EQ(texels.estimator, CausticEstimator::IllumMap) << texels.table();
+    EXPECT_TRUE(texels.caustic_receivers.empty());
+    EXPECT_NE(row(texels, "texels on bead"), nullptr) << texels.table();
+}
+
 // The floor of LargeFloorUnderAGlassGetsIlluminationMaps made glossy: the
 // texels would hold only its Lambertian part, and from the point light the
 // path tracer never finds the rest, so the photon map takes it.
@@ -379,9 +465,9 @@ TEST(Planner, ReceiversOfOneNameAreRecordedByIndex) {
     ASSERT_EQ(plan.estimator, CausticEstimator::IllumMap) << plan.table();
     const PassConfig applied = plan.apply(config);
     const std::string text = applied.to_toml();
-    // (toml++ quotes the keys: '#0'.)
-    EXPECT_NE(text.find("#0' = "), std::string::npos) << text;
-    EXPECT_NE(text.find("#1' = "), std::string::npos) << text;
+    // (Quoted keys, in double quotes as every string printed: "#0".)
+    EXPECT_NE(text.find("\"#0\" = "), std::string::npos) << text;
+    EXPECT_NE(text.find("\"#1\" = "), std::string::npos) << text;
     const PassConfig printed =
         PassConfig::load(std::nullopt, {PassConfig::ConfigLayer{"stats.json", text}}, {});
     const std::vector<float> want = texels_by_shape(scene, applied.illummap);

@@ -56,8 +56,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     try {
         const PassConfig config =
             PassConfig::load(std::nullopt, {PassConfig::ConfigLayer{"fuzz.toml", text}}, {});
-        // [illummap] receivers named against the document's own shapes.
-        if (scene) texels_by_shape(*scene, config.illummap);
+        // [illummap] and [caustic] receivers named against the document's
+        // own shapes.
+        if (scene) check_receivers(*scene, config);
     } catch (const InputError&) {
     }
     return 0;
