@@ -10,6 +10,7 @@
 #include <chrono>
 #include <ctime>
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <optional>
 
@@ -216,17 +217,19 @@ PassConfig planned_bench_config(const Scene& scene, const PassConfig& config, do
     char limit[64] = "";
     if (time_limit > 0.0) std::snprintf(limit, sizeof limit, " (first round of %.4g s)", time_limit);
     const CausticEstimator e = planned.caustic.estimator;
-    std::string own;  // receivers with an estimator of their own
-    for (const CausticConfig::Receiver& r : planned.caustic.receivers) {
-        own += (own.empty() ? " (" : ", ") + r.name + ": " + estimator_name(r.estimator);
+    std::map<std::string, CausticEstimator> last;  // receivers with an estimator of their own
+    for (const CausticConfig::Receiver& r : planned.caustic.receivers) last[r.name] = r.estimator;
+    std::string own;
+    for (const auto& [name, estimator] : last) {
+        own += (own.empty() ? " (" : ", ") + name + ": " + estimator_name(estimator);
     }
     if (!own.empty()) own += ")";
     std::printf("planned%s: %llu photon paths, texels_per_unit %g%s, estimator %s%s%s\n", limit,
                 static_cast<unsigned long long>(planned.shoot.photons),
                 double(planned.illummap.texels_per_unit),
                 receiver_densities(scene, planned.illummap).c_str(), estimator_name(e), own.c_str(),
-                e == CausticEstimator::IllumMap ? ""
-                : e == CausticEstimator::PathTraced
+                planned.caustic.needs(CausticCache::IllumMaps) ? ""
+                : !planned.caustic.needs_photons()
                     ? " (the render would shoot no photons: these are the configuration's)"
                     : " (the render would build no illumination maps; built here all the same)");
     return planned;
@@ -243,7 +246,10 @@ void run_illummap_bench(const IllumBenchOptions& o) {
     ShootStats ss;
     const PhotonList shot = shoot.run(&ss);
     // As a render builds them: from the photons of the receivers with texels.
-    const std::optional<PhotonList> own = photons_read_by(scene, config, CausticCache::IllumMaps, shot);
+    const std::optional<PhotonList> own =
+        config.caustic.needs(CausticCache::IllumMaps)
+            ? photons_read_by(scene, config, CausticCache::IllumMaps, shot)
+            : std::nullopt;
     const PhotonList& photons = own ? *own : shot;
     const std::string on_texels =
         own ? " (" + std::to_string(photons.photons.size()) + " on the receivers with texels)" : "";
@@ -254,7 +260,10 @@ void run_illummap_bench(const IllumBenchOptions& o) {
                 receiver_densities(scene, config.illummap).c_str(),
                 config.illummap.adaptive_k, double(config.illummap.splat_radius),
                 kernel_name(config.illummap.kernel));
-    if (photons.photons.empty()) return;
+    if (photons.photons.empty()) {
+        std::printf("no photon on a receiver with texels: nothing to build\n");
+        return;
+    }
     std::vector<double> wall, cpu, group, radius, charts, normalise, deposit, finish;
     IllumMapStats last;
     for (int i = 0; i < o.repeats; ++i) {

@@ -50,13 +50,6 @@ void IllumMapConfig::validate() const {
                              "texels per unit must be in (0, 1000000]");
         }
     }
-    for (const float t : shape_texels_per_unit) {
-        if (!(t >= 0.0f && t <= kMaxTexelsPerUnit)) {
-            throw InputError("", 0, "illummap",
-                             "invalid illumination map configuration: a shape's planned texels "
-                             "per unit must be in [0, 1000000] (0: none planned)");
-        }
-    }
 }
 
 void IllumMapConfig::refine_texels(float s) {
@@ -65,9 +58,6 @@ void IllumMapConfig::refine_texels(float s) {
     };
     texels_per_unit = refined(texels_per_unit);
     for (Receiver& r : receivers) r.texels_per_unit = refined(r.texels_per_unit);
-    for (float& t : shape_texels_per_unit) {
-        if (t > 0.0f) t = refined(t);
-    }
 }
 
 std::vector<float> texels_by_shape(const Scene& scene, const IllumMapConfig& config) {
@@ -79,9 +69,6 @@ std::vector<float> texels_by_shape(const Scene& scene, const IllumMapConfig& con
                 out[shape] = r.texels_per_unit;
             }
         }
-    }
-    for (size_t i = 0; i < config.shape_texels_per_unit.size() && i < out.size(); ++i) {
-        if (config.shape_texels_per_unit[i] > 0.0f) out[i] = config.shape_texels_per_unit[i];
     }
     return out;
 }

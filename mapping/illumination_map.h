@@ -208,10 +208,6 @@ struct IllumMapConfig {
         bool operator==(const Receiver&) const = default;
     };
     std::vector<Receiver> receivers;
-    // The density of shape i where shape_texels_per_unit[i] > 0, before
-    // `receivers` and texels_per_unit: the planner's own choice per receiver
-    // (passes/render_plan.h), not read from passes.toml.
-    std::vector<float> shape_texels_per_unit;
     uint32_t max_texels = 4'000'000;  // per surface side
     float splat_radius = 0.0f;        // world-space kernel radius, scene units; 0 = adaptive
     int adaptive_k = 32;              // photons per adaptive footprint
@@ -232,8 +228,8 @@ struct IllumMapConfig {
     void refine_texels(float s);
 };
 
-// The texel density of every shape of `scene`: shape_texels_per_unit where
-// set, else the last `receivers` entry naming the shape, else
+// The texel density of every shape of `scene`: the last `receivers` entry
+// naming the shape, else
 // texels_per_unit. Throws InputError naming the entry's file and line for a
 // name no shape of the scene has.
 std::vector<float> texels_by_shape(const Scene& scene, const IllumMapConfig& config);

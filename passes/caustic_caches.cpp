@@ -1,5 +1,7 @@
 #include "passes/caustic_caches.h"
 
+#include <algorithm>
+
 #include "core/log.h"
 
 namespace caustica {
@@ -54,8 +56,12 @@ void warn_about_small_k(const PassConfig& config) {
 
 }  // namespace
 
-std::optional<PhotonList> photons_read_by(const Scene& scene, const PassConfig& config,
-                                          CausticCache cache, const PhotonList& photons) {
+namespace {
+
+// By shape, whether its photons go into `cache`; nullopt: every photon
+// does (photons_read_by).
+std::optional<std::vector<bool>> shapes_reading(const Scene& scene, const PassConfig& config,
+                                                CausticCache cache) {
     const std::vector<CausticEstimator> by_shape = estimators_by_shape(scene, config.caustic);
     if (by_shape.empty()) return std::nullopt;
     const Diagnostic layer =
@@ -68,10 +74,25 @@ std::optional<PhotonList> photons_read_by(const Scene& scene, const PassConfig& 
     for (size_t shape = 0; shape < reads.size(); ++shape) {
         reads[shape] = estimator_info(by_shape[shape]).cache == cache;
     }
+    return reads;
+}
+
+bool reads(const std::vector<bool>& shapes, const Photon& p) {
+    return p.surface < shapes.size() && shapes[p.surface];
+}
+
+}  // namespace
+
+std::optional<PhotonList> photons_read_by(const Scene& scene, const PassConfig& config,
+                                          CausticCache cache, const PhotonList& photons) {
+    const auto shapes = shapes_reading(scene, config, cache);
+    if (!shapes) return std::nullopt;
     PhotonList out;
     out.paths_emitted = photons.paths_emitted;
+    out.photons.reserve(static_cast<size_t>(std::count_if(
+        photons.photons.begin(), photons.photons.end(), [&](const Photon& p) { return reads(*shapes, p); })));
     for (const Photon& p : photons.photons) {
-        if (p.surface < reads.size() && reads[p.surface]) out.photons.push_back(p);
+        if (reads(*shapes, p)) out.photons.push_back(p);
     }
     return out;
 }
@@ -117,7 +138,7 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
     shoot_control.interrupt = interrupt;
     shoot_control.deadline = control.shoot_deadline;
     shoot_control.progress = control.shoot_progress;
-    const PhotonList photons = shoot.run(&c.shoot, shoot_control);
+    PhotonList photons = shoot.run(&c.shoot, shoot_control);
     if (photons.photons.empty()) {
         if (notices) {
             log_warning("the shooting pass stored no photon: no caustic reaches a diffuse surface");
@@ -125,17 +146,32 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         empty_maps(c, config);
         return c;
     }
-    if (wants_cache(config, CausticCache::IllumMaps)) {
-        const auto own = photons_read_by(scene, config, CausticCache::IllumMaps, photons);
-        const PhotonList& splatted = own ? *own : photons;
+    // Where receivers have estimators of their own, each cache its shapes'
+    // photons (photons_read_by): the photon map's copied first, then the
+    // list itself cut down to the texels' in place when nothing else reads
+    // it, so that the photons are held about once, not twice.
+    const bool index = wants_cache(config, CausticCache::PhotonMap);
+    const bool splat = wants_cache(config, CausticCache::IllumMaps);
+    std::optional<PhotonList> indexed_own;
+    if (index) indexed_own = photons_read_by(scene, config, CausticCache::PhotonMap, photons);
+    std::optional<PhotonList> splatted_own;
+    if (splat) {
+        if (const auto shapes = shapes_reading(scene, config, CausticCache::IllumMaps)) {
+            if (!index || indexed_own) {
+                std::erase_if(photons.photons, [&](const Photon& p) { return !reads(*shapes, p); });
+                photons.photons.shrink_to_fit();
+            } else {
+                splatted_own = photons_read_by(scene, config, CausticCache::IllumMaps, photons);
+            }
+        }
+        const PhotonList& splatted = splatted_own ? *splatted_own : photons;
         // Said before a build that may take seconds, so that it shows.
         if (notices) log_info("illumination maps: splatting " + std::to_string(splatted.photons.size()) + " photons");
         c.illum_maps = std::make_unique<IlluminationMaps>(scene, splatted, config.illummap, interrupt);
         c.setup.illum_maps = c.illum_maps.get();
     }
-    if (wants_cache(config, CausticCache::PhotonMap)) {
-        const auto own = photons_read_by(scene, config, CausticCache::PhotonMap, photons);
-        const PhotonList& indexed = own ? *own : photons;
+    if (index) {
+        const PhotonList& indexed = indexed_own ? *indexed_own : photons;
         if (notices) log_info("photon map: building the kd-tree over " + std::to_string(indexed.photons.size()) + " photons");
         c.photon_map =
             std::make_unique<PhotonMap>(indexed, PhotonMap::kDefaultLeafSize, interrupt);

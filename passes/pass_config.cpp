@@ -672,7 +672,8 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
         const TomlTable c = *t.table("caustic");
         if (config.caustic.selects(CausticEstimator::IllumMap)) {
             c.fail("depth_budget",
-                   "\"path\" needs estimator = \"photonmap\": the illumination maps sum "
+                   "\"path\" needs estimator = \"photonmap\" and no receiver set to \"illummap\": "
+                   "the illumination maps sum "
                    "photons of every depth in their texels");
         }
         if (config.shoot.max_depth < config.gather.max_depth - 1) {

@@ -204,6 +204,8 @@ struct EstimatorChoice {
     std::string reason;
     std::vector<std::pair<const ReceiverPilot*, std::string>> own;  // the photon map, with why
 };
+EstimatorChoice choose_among(const Scene& scene, const std::vector<const ReceiverPilot*>& planned);
+
 EstimatorChoice choose_estimator(const Scene& scene, const PassConfig& config,
                                  const std::vector<const ReceiverPilot*>& main) {
     const std::vector<bool> by_hand = hand_set_estimators(scene, config);
@@ -211,7 +213,19 @@ EstimatorChoice choose_estimator(const Scene& scene, const PassConfig& config,
     for (const ReceiverPilot* r : main) {
         if (!by_hand[r->shape]) planned.push_back(r);
     }
-    if (planned.empty()) planned = main;  // every main receiver set by hand: the rest as they
+    // Every main receiver set by hand: `estimator` (for the other shapes)
+    // as the main receivers would have it, and no receiver of its own.
+    const bool all_by_hand = planned.empty();
+    if (all_by_hand) planned = main;
+    EstimatorChoice out = choose_among(scene, planned);
+    if (all_by_hand) {
+        out.own.clear();
+        out.reason = "elsewhere (every main receiver is set in caustic.receivers): " + out.reason;
+    }
+    return out;
+}
+
+EstimatorChoice choose_among(const Scene& scene, const std::vector<const ReceiverPilot*>& planned) {
     EstimatorChoice out;
     if (planned.size() > kManyReceivers) {
         out.estimator = CausticEstimator::PhotonMap;
@@ -245,16 +259,42 @@ double radius_at(const ReceiverPilot& r, double k, double paths) {
     return rho > 0.0 ? std::sqrt(k / (kPi * rho)) : 0.0;
 }
 
+// The photons per estimate of estimator e.
+double estimate_k(const PassConfig& config, CausticEstimator e) {
+    return e == CausticEstimator::IllumMap ? config.illummap.adaptive_k : config.photonmap.k;
+}
+
+// The photon paths at which the density estimate's radius on receiver r is
+// kFootprintsPerRadius of its pixel footprints: rho N = k / (pi r^2).
+double paths_wanted(const Scene& scene, const PassConfig& config, const ReceiverPilot& r, CausticEstimator e) {
+    const double r_target = kFootprintsPerRadius * footprint_of(scene, r);
+    return r.density_per_path > 0.0 ? estimate_k(config, e) / (kPi * r_target * r_target * r.density_per_path)
+                                    : 0.0;
+}
+
+// The receiver whose radius sets the photon count: of the brightest main
+// receiver of each estimator (texels, photon map), the one that wants the
+// most paths.
+const ReceiverPilot& photon_receiver(const Scene& scene, const PassConfig& config,
+                                     const std::vector<const ReceiverPilot*>& main,
+                                     const std::vector<CausticEstimator>& by_shape) {
+    const ReceiverPilot* best = main.front();
+    double most = paths_wanted(scene, config, *best, by_shape[best->shape]);
+    for (const CausticEstimator e : {CausticEstimator::PhotonMap, CausticEstimator::IllumMap}) {
+        const auto first = std::find_if(main.begin(), main.end(),
+                                        [&](const ReceiverPilot* r) { return by_shape[r->shape] == e; });
+        if (first == main.end()) continue;
+        const double n = paths_wanted(scene, config, **first, e);
+        if (n > most) best = *first, most = n;
+    }
+    return *best;
+}
+
 uint64_t plan_photons(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                       const ReceiverPilot& main, CausticEstimator estimator,
                       const PlanInputs& in, RenderPlan& plan) {
-    const double k = estimator == CausticEstimator::IllumMap ? config.illummap.adaptive_k
-                                                             : config.photonmap.k;
-    const double fp = footprint_of(scene, main);
-    const double r_target = kFootprintsPerRadius * fp;
-    // rho N = k / (pi r^2): the paths at which the radius is r_target.
-    const double wanted =
-        main.density_per_path > 0.0 ? k / (kPi * r_target * r_target * main.density_per_path) : 0.0;
+    const double r_target = kFootprintsPerRadius * footprint_of(scene, main);
+    const double wanted = paths_wanted(scene, config, main, estimator);
     double n = std::clamp(wanted, double(kMinPhotons), double(kMaxPlannedPhotons));
     std::string reason = "a density-estimation radius of " + fmt(kFootprintsPerRadius, 2) +
                          " pixel footprints (" + fmt(r_target * 1e3, 3) + " mm) on " +
@@ -345,9 +385,20 @@ std::vector<CausticEstimator> plan_estimators(const Scene& scene, const PassConf
 }
 
 // Whether shape `shape` gets texels: it looks them up, or every shape's
-// caustic_illummap layer does.
+// caustic_illummap layer or illummap_texels diagnostic does (the maps then
+// splat every photon, passes/caustic_caches.h).
 bool gets_texels(const PassConfig& config, const std::vector<CausticEstimator>& by_shape, uint32_t shape) {
-    return by_shape[shape] == CausticEstimator::IllumMap || config.caustic.compares(CausticEstimator::IllumMap);
+    return by_shape[shape] == CausticEstimator::IllumMap || config.caustic.compares(CausticEstimator::IllumMap) ||
+           config.output.layers.has(Diagnostic::IllumTexels);
+}
+
+// Whether some shape's selected estimator looks a map up (compared layers
+// aside: they get the configuration's photons).
+bool reads_a_map(const std::vector<CausticEstimator>& by_shape) {
+    for (const CausticEstimator e : by_shape) {
+        if (estimator_info(e).cache != CausticCache::None) return true;
+    }
+    return false;
 }
 
 // The densities set by hand per receiver ([illummap] receivers), by shape;
@@ -459,12 +510,10 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
     // passes/render_job.cpp): up to the cap, not the first round's count.
     plan.max_texels = static_cast<uint32_t>(
         plan.rounds ? cap : std::min(cap, std::max(texels, double(config.illummap.max_texels))));
-    plan.shape_texels_per_unit.assign(scene.shapes.size(), 0.0f);
     const std::vector<std::string> names = plan_names(scene);
     double coarsest = 0.0, built = hand_texels;
     for (const Choice& c : planned) {
         const double tpu = std::clamp(c.tpu * f, 1.0, IllumMapConfig::kMaxTexelsPerUnit);
-        plan.shape_texels_per_unit[c.r->shape] = static_cast<float>(tpu);
         plan.receivers.push_back({names[c.r->shape], static_cast<float>(tpu), "(plan)", 0});
         coarsest = coarsest > 0.0 ? std::min(coarsest, tpu) : tpu;
         const double n = texel_area(scene, *c.r) * tpu * tpu;
@@ -569,12 +618,12 @@ double plan_cache(const Scene& scene, const PassConfig& config, const ScenePilot
                   const std::vector<const ReceiverPilot*>& main, const PlanInputs& in, RenderPlan& plan) {
     const std::vector<CausticEstimator> by_shape = plan_estimators(scene, config, plan);
     if (in.free.photons) {
-        plan.photons = plan_photons(scene, config, pilot, *main.front(), by_shape[main.front()->shape], in, plan);
+        const ReceiverPilot& r = photon_receiver(scene, config, main, by_shape);
+        plan.photons = plan_photons(scene, config, pilot, r, by_shape[r.shape], in, plan);
     } else {
         plan.rows.push_back({"photon paths", std::to_string(plan.photons), "set in the configuration"});
     }
     double shortfall = 1.0;
-    plan.shape_texels_per_unit.clear();
     plan.receivers.clear();
     if (std::find(by_shape.begin(), by_shape.end(), CausticEstimator::IllumMap) != by_shape.end() ||
         config.caustic.compares(CausticEstimator::IllumMap)) {
@@ -622,7 +671,7 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
     plan.rows.push_back({"shooting pass", shooting.shoot ? "yes" : "no", shooting.reason});
     if (!plan.shoot) {
         if (in.free.estimator) plan.estimator = CausticEstimator::PathTraced;
-        if (in.target_error > 0.0 && plan.estimator == CausticEstimator::PathTraced) {
+        if (in.target_error > 0.0 && !reads_a_map(plan_estimators(scene, config, plan))) {
             // Rounds of sample passes, whose spread estimates the error.
             plan.rounds = true;
             plan.first_passes = 2;
@@ -665,7 +714,7 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
                                     "image (\"photonmap\" evaluates the whole BSDF)");
         }
     }
-    if (plan.estimator == CausticEstimator::PathTraced) return plan;
+    if (!reads_a_map(plan_estimators(scene, config, plan))) return plan;
     const size_t rows = plan.rows.size();
     const double shortfall = plan_cache(scene, config, pilot, main, in, plan);
     if (in.free.estimator && plan.estimator == CausticEstimator::IllumMap && shortfall > kTexelShortfall) {
@@ -726,8 +775,7 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
     if ((free.texels_per_unit && texels_per_unit > 0.0f) || lowered) {
         c.illummap.texels_per_unit = texels_per_unit;
         c.illummap.max_texels = std::max(c.illummap.max_texels, max_texels);
-        c.illummap.shape_texels_per_unit = shape_texels_per_unit;
-        // Named too, so that the configuration printed (stats.json) renders
+        // By name, so that the configuration printed (stats.json) renders
         // the same densities again; after the configuration's own, which a
         // lowered one overrides (texels_by_shape: the last entry holds).
         c.illummap.receivers.insert(c.illummap.receivers.end(), receivers.begin(), receivers.end());

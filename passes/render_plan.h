@@ -57,13 +57,10 @@ struct RenderPlan {
     // first_passes size the first.
     bool rounds = false;
     int first_passes = 0;
-    float texels_per_unit = 0.0f;      // illumination maps (the shapes below leave at 0)
-    // By shape: each receiver's own density (0: texels_per_unit, or the
-    // receiver's entry in [illummap] receivers).
-    std::vector<float> shape_texels_per_unit;
-    // The same by name ([illummap] receivers): the planned ones, or with a
-    // hand-set density lowered to the time limit, the configuration's
-    // receivers lowered alike.
+    float texels_per_unit = 0.0f;      // illumination maps (where `receivers` set none)
+    // Each receiver's own density by name ([illummap] receivers, "#N" where
+    // names repeat): the planned ones, or with a hand-set density lowered
+    // to the time limit, the configuration's receivers lowered alike.
     std::vector<IllumMapConfig::Receiver> receivers;
     // A hand-set density lowered to what the time limit's builds afford.
     bool texels_lowered = false;

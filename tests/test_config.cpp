@@ -142,6 +142,16 @@ TEST(Presets, LayOverTheScenesFileAndUnderTheOverrides) {
     for (const char* key : {"progressive = true", "noise_estimate = true", "lookup_depth = \"all\""}) {
         EXPECT_NE(ref.output.find(key), std::string::npos) << key;
     }
+    // A method preset is that method on every receiver, whatever the
+    // scene's passes.toml sets per receiver.
+    dir.write("room/passes.toml", "[caustic]\nreceivers = { floor = \"photonmap\" }\n");
+    for (const char* method : {"pathtraced", "photonmap", "illummap", "progressive", "reference"}) {
+        const RunResult m = testing::run_caustica("config " + room + " --preset " + method);
+        ASSERT_EQ(m.status, 0) << m.output;
+        const size_t caustic = m.output.find("[caustic]");
+        ASSERT_NE(caustic, std::string::npos);
+        EXPECT_EQ(m.output.find("receivers = {}", caustic), m.output.find("receivers", caustic)) << method << m.output;
+    }
     // A preset may be a file of the user's.
     const std::string mine = dir.write("mine.toml", "[gather]\nspp = 3\n");
     const RunResult own = testing::run_caustica("config " + room + " --preset " + mine);

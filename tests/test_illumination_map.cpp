@@ -741,9 +741,9 @@ TEST(IllumMapResolution, CoarseAndFineBehaveSensibly) {
     EXPECT_NEAR(at_x(small, 0.0f), E0, 0.05 * E0);
 }
 
-// Each receiver's texels at its own density: a shape's planned density
-// (shape_texels_per_unit) before its entry in `receivers` (by name, the
-// loader's "quad0" for an unnamed quad), before texels_per_unit; progressive
+// Each receiver's texels at its own density: its last entry in `receivers`
+// (by name, the loader's "quad0" for an unnamed quad, or "#N"), before
+// texels_per_unit; progressive
 // rounds refine them all alike; a name no shape has is an error naming the
 // entry's file and line.
 TEST(IllumMapResolution, EachReceiverTakesItsOwnDensity) {
@@ -766,8 +766,9 @@ TEST(IllumMapResolution, EachReceiverTakesItsOwnDensity) {
         list.photons.insert(list.photons.end(), more.photons.begin(), more.photons.end());
     }
     IllumMapConfig c = fixed_radius(0.1f, 64);
-    c.receivers = {{"quad0", 16.0f, "passes.toml", 3}, {"wall", 8.0f, "passes.toml", 4}};
-    c.shape_texels_per_unit = {32.0f};
+    c.receivers = {{"quad0", 16.0f, "passes.toml", 3},
+                   {"wall", 8.0f, "passes.toml", 4},
+                   {"#0", 32.0f, "passes.toml", 5}};
     const std::vector<float> by_shape = texels_by_shape(scene, c);
     ASSERT_EQ(by_shape.size(), 3u);
     EXPECT_EQ(by_shape[0], 32.0f);
@@ -791,7 +792,7 @@ TEST(IllumMapResolution, EachReceiverTakesItsOwnDensity) {
     refined.refine_texels(0.5f);
     EXPECT_EQ(refined.texels_per_unit, 128.0f);
     EXPECT_EQ(refined.receivers[1].texels_per_unit, 16.0f);
-    EXPECT_EQ(refined.shape_texels_per_unit[0], 64.0f);
+    EXPECT_EQ(refined.receivers[2].texels_per_unit, 64.0f);
     refined.refine_texels(1e-9f);
     EXPECT_EQ(refined.texels_per_unit, IllumMapConfig::kMaxTexelsPerUnit);
 

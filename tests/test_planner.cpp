@@ -211,6 +211,22 @@ TEST(Planner, AReceiversEstimatorSetByHandIsKept) {
     EXPECT_EQ(by_shape[0], CausticEstimator::PhotonMap);
     EXPECT_EQ(by_shape[2], CausticEstimator::PhotonMap);
     EXPECT_EQ(row(plan, "texels per unit"), nullptr) << plan.table();
+    // Every main receiver set by hand: none is planned an entry of its own.
+    config.caustic.receivers = {{"floor", CausticEstimator::IllumMap, "passes.toml", 2},
+                                {"bead", CausticEstimator::PhotonMap, "passes.toml", 3}};
+    const RenderPlan both = make_plan(scene, config, pilot, PlanInputs{});
+    EXPECT_TRUE(both.caustic_receivers.empty()) << both.table();
+    EXPECT_EQ(row(both, "estimator on bead"), nullptr) << both.table();
+    EXPECT_EQ(row(both, "estimator")->reason.rfind("elsewhere", 0), 0u) << both.table();
+    // estimator = "pathtraced" set by hand, a receiver on the photon map:
+    // its photons are planned all the same.
+    PassConfig traced;
+    traced.caustic.estimator = CausticEstimator::PathTraced;
+    traced.caustic.receivers = {{"bead", CausticEstimator::PhotonMap, "passes.toml", 2}};
+    PlanInputs hand;
+    hand.free.estimator = false;
+    const RenderPlan rest = make_plan(scene, traced, pilot, hand);
+    EXPECT_NE(row(rest, "photon paths"), nullptr) << rest.table();
     // The bead set to texels by hand: the floor is planned alone and takes them.
     config.caustic.receivers = {{"bead", CausticEstimator::IllumMap, "passes.toml", 2}};
     const RenderPlan texels = make_plan(scene, config, pilot, PlanInputs{});
@@ -334,6 +350,15 @@ const char* kBackWall = R"(
     vertices = [[-4, 0, -4], [4, 0, -4], [4, 4, -4], [-4, 4, -4]]
 )";
 
+// The density the plan recorded for `shape` (plan.receivers, by name or
+// "#N"), 0 where it recorded none.
+float planned_texels(const Scene& scene, const RenderPlan& plan, uint32_t shape) {
+    IllumMapConfig c;
+    c.texels_per_unit = 0.0f;
+    c.receivers = plan.receivers;
+    return texels_by_shape(scene, c)[shape];
+}
+
 // Each receiver's texels from its own photons: the floor's bright caustic
 // under the ball at its pixels' footprint, the wall's faint one at its
 // splat radius, much coarser; the rest of the scene at the coarsest.
@@ -343,8 +368,7 @@ TEST(Planner, EachReceiverGetsTheTexelsItsOwnPhotonsNeed) {
     const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
     const RenderPlan plan = make_plan(scene, config, pilot, PlanInputs{});
     ASSERT_EQ(plan.estimator, CausticEstimator::IllumMap) << plan.table();
-    ASSERT_EQ(plan.shape_texels_per_unit.size(), 3u);
-    const float floor = plan.shape_texels_per_unit[0], wall = plan.shape_texels_per_unit[2];
+    const float floor = planned_texels(scene, plan, 0), wall = planned_texels(scene, plan, 2);
     EXPECT_GT(floor, 0.0f);
     EXPECT_GT(wall, 0.0f);
     EXPECT_LT(wall, 0.75f * floor) << plan.table();
@@ -373,14 +397,13 @@ TEST(Planner, AReceiverSetByHandKeepsItsDensity) {
     const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
     const RenderPlan plan = make_plan(scene, config, pilot, PlanInputs{});
     ASSERT_EQ(plan.estimator, CausticEstimator::IllumMap) << plan.table();
-    ASSERT_EQ(plan.shape_texels_per_unit.size(), 3u);
-    EXPECT_EQ(plan.shape_texels_per_unit[2], 0.0f);
-    EXPECT_GT(plan.shape_texels_per_unit[0], 3.0f);
+    EXPECT_EQ(planned_texels(scene, plan, 2), 0.0f);
+    EXPECT_GT(planned_texels(scene, plan, 0), 3.0f);
     ASSERT_NE(row(plan, "texels on wall"), nullptr) << plan.table();
     EXPECT_NE(row(plan, "texels on wall")->reason.find("set in the configuration"), std::string::npos);
     const std::vector<float> applied = texels_by_shape(scene, plan.apply(config).illummap);
     EXPECT_EQ(applied[2], 3.0f);
-    EXPECT_EQ(applied[0], plan.shape_texels_per_unit[0]);
+    EXPECT_EQ(applied[0], planned_texels(scene, plan, 0));
 
     config.illummap.receivers = {{"wal", 3.0f, "passes.toml", 2}};
     EXPECT_THROW(make_plan(scene, config, pilot, PlanInputs{}), InputError);
@@ -408,14 +431,12 @@ TEST(Planner, HandSetReceiversAreCountedAndLoweredWithTheTime) {
     PassConfig config;
     const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
     const RenderPlan alone = make_plan(scene, config, pilot, PlanInputs{});
-    ASSERT_EQ(alone.shape_texels_per_unit.size(), 3u);
     // 64 m^2 at 5000 per unit: 1.6e9 texels, the whole cap of a side.
     config.illummap.receivers = {{"floor", 5000.0f, "passes.toml", 2}};
     const RenderPlan full = make_plan(scene, config, pilot, PlanInputs{});
     ASSERT_EQ(full.estimator, CausticEstimator::IllumMap) << full.table();
-    ASSERT_EQ(full.shape_texels_per_unit.size(), 3u);
-    EXPECT_GT(full.shape_texels_per_unit[2], 0.0f);
-    EXPECT_FLOAT_EQ(full.shape_texels_per_unit[2], alone.shape_texels_per_unit[2]) << full.table();
+    EXPECT_GT(planned_texels(scene, full, 2), 0.0f);
+    EXPECT_FLOAT_EQ(planned_texels(scene, full, 2), planned_texels(scene, alone, 2)) << full.table();
     EXPECT_EQ(texels_by_shape(scene, full.apply(config).illummap)[0], 5000.0f);
 
     ScenePilot timed = pilot;
