@@ -24,7 +24,11 @@ declare -A extra=(
     # gives 3 % of the photons: 250 000 per iteration blur them (measured
     # against this one: relMSE 0.00068, ten times the noise).
     [gem]="--set shoot.photons=4000000 --set caustic.iterations=64"         # 5 min
-    [tumbler]="--set caustic.iterations=420"                                # 5 min
+    # The tumbler's streaks too: at 250 000 photons per iteration (420
+    # iterations) the reference's own radius blurred them, a caustic-layer
+    # difference of 0.0003 that every render showed against it
+    # (docs/planner.md, "The caustic layer's target").
+    [tumbler]="--set shoot.photons=4000000 --set caustic.iterations=200"   # 10 min
     # The wine glass's and the ring's caustics are sharp lines that the
     # scenes' own configurations resolve with ~10^8 photons per estimate:
     # 4M photons per iteration (16x the preset's) keep the reference's
