@@ -301,10 +301,37 @@ std::string alpha_range(double alpha) {
     return alpha >= 1.0 ? "must be in (0, 1): at 1 the radius would not shrink" : "";
 }
 
-// One key of a receivers table as TOML prints it, strings in double quotes
-// (as every other string of the printed configuration).
-toml::toml_formatter toml_entry(const toml::table& entry) {
-    return toml::toml_formatter{entry, toml::toml_formatter::default_flags & ~toml::format_flags::allow_literal_strings};
+// A receivers table ([caustic] and [illummap] receivers): shape names,
+// each with a value that `parse` reads from the table (naming the key on
+// failure); the member's entries when the key is absent. In key order.
+template <typename R, typename Parse>
+std::vector<R> read_receivers(const TomlTable& t, const std::string& key, const std::vector<R>& current,
+                              Parse parse) {
+    const auto table = t.table(key);
+    if (!table) return current;
+    std::vector<R> out;
+    for (const std::string& name : table->keys()) {
+        if (name.empty()) t.fail(key, "a receiver needs the name of a shape, not \"\"");
+        out.push_back({name, parse(*table, name), table->file_of(name), table->line_of(name)});
+    }
+    return out;
+}
+
+// A receivers table as printed: one entry per name, the last (which
+// holds), in key order, each "NAME = VALUE" with NAME quoted (in double
+// quotes) where TOML needs it and VALUE the text given.
+std::string print_receivers(const std::map<std::string, std::string>& last) {
+    std::string out;
+    for (const auto& [name, value] : last) {
+        toml::table entry;
+        entry.insert(name, 0);
+        std::ostringstream k;
+        k << toml::toml_formatter{entry, toml::toml_formatter::default_flags &
+                                             ~toml::format_flags::allow_literal_strings};
+        const std::string text = k.str();
+        out += (out.empty() ? "{ " : ", ") + text.substr(0, text.rfind(" = ")) + " = " + value;
+    }
+    return out.empty() ? std::string("{}") : out + " }";
 }
 
 // [caustic] receivers: a table of shape names, each with its estimator.
@@ -315,31 +342,19 @@ Field<CausticConfig> caustic_receivers_field() {
     const std::string key = "receivers";
     return {key,
             [key](const TomlTable& t, const C& c) -> Value {
-                const auto table = t.table(key);
-                if (!table) return c.receivers;
-                std::vector<C::Receiver> out;
-                for (const std::string& name : table->keys()) {
-                    if (name.empty()) t.fail(key, "a receiver needs the name of a shape, not \"\"");
-                    const std::string e = table->choice(name, "", estimator_names());
-                    out.push_back({name, estimator_named(e), table->file_of(name), table->line_of(name)});
-                }
-                return out;
+                return read_receivers(t, key, c.receivers, [](const TomlTable& table, const std::string& name) {
+                    return estimator_named(table.choice(name, "", estimator_names()));
+                });
             },
             [](const Value&) { return std::string(); },
             [](const Value& v, C& c) { c.receivers = std::get<std::vector<C::Receiver>>(v); },
             [](const C& c) {
-                // One entry per name, the last (which holds), in key order.
-                std::map<std::string, CausticEstimator> last;
-                for (const C::Receiver& r : c.receivers) last[r.name] = r.estimator;
-                std::string out;
-                for (const auto& [name, e] : last) {
-                    toml::table entry;
-                    entry.insert(name, estimator_name(e));
-                    std::ostringstream k;
-                    k << toml_entry(entry);  // NAME = "estimator", NAME quoted where TOML needs it
-                    out += (out.empty() ? "{ " : ", ") + k.str();
+                std::map<std::string, std::string> last;
+                for (const C::Receiver& r : c.receivers) {
+                    std::string& value = last[r.name];
+                    value.assign(1, '"').append(estimator_name(r.estimator)).push_back('"');
                 }
-                return out.empty() ? std::string("{}") : out + " }";
+                return print_receivers(last);
             }};
 }
 
@@ -403,38 +418,21 @@ Field<IllumMapConfig> receivers_field() {
     const std::string key = "receivers";
     return {key,
             [key](const TomlTable& t, const C& c) -> Value {
-                const auto table = t.table(key);
-                if (!table) return c.receivers;
-                std::vector<C::Receiver> out;
-                for (const std::string& name : table->keys()) {
-                    if (name.empty()) t.fail(key, "a receiver needs the name of a shape, not \"\"");
-                    const double tpu = table->number_in(name, 0.0, 0.0, C::kMaxTexelsPerUnit,
-                                                        TomlTable::Bound::Open);
+                return read_receivers(t, key, c.receivers, [](const TomlTable& table, const std::string& name) {
+                    const double tpu = table.number_in(name, 0.0, 0.0, C::kMaxTexelsPerUnit,
+                                                       TomlTable::Bound::Open);
                     // Checked as the float it is kept in, too (1e-50 is 0).
-                    if (!(static_cast<float>(tpu) > 0.0f)) table->fail(name, "must be in (0, 1e+06]");
-                    out.push_back({name, static_cast<float>(tpu), table->file_of(name),
-                                   table->line_of(name)});
-                }
-                return out;
+                    if (!(static_cast<float>(tpu) > 0.0f)) table.fail(name, "must be in (0, 1e+06]");
+                    return static_cast<float>(tpu);
+                });
             },
             [](const Value&) { return std::string(); },
             [](const Value& v, C& c) { c.receivers = std::get<std::vector<C::Receiver>>(v); },
             [](const C& c) {
-                // One entry per name, the last (which holds), in key order;
-                // keys quoted by toml++, values as every number is printed.
-                std::map<std::string, float> last;
-                for (const C::Receiver& r : c.receivers) last[r.name] = r.texels_per_unit;
-                std::string out;
-                for (const auto& [name, tpu] : last) {
-                    toml::table entry;
-                    entry.insert(name, 0);
-                    std::ostringstream k;
-                    k << toml_entry(entry);  // "NAME = 0", NAME quoted where TOML needs it
-                    const std::string text = k.str();
-                    out += (out.empty() ? "{ " : ", ") + text.substr(0, text.rfind(" = ")) +
-                           " = " + print_number(tpu);
-                }
-                return out.empty() ? std::string("{}") : out + " }";
+                // Values as every number is printed.
+                std::map<std::string, std::string> last;
+                for (const C::Receiver& r : c.receivers) last[r.name] = print_number(r.texels_per_unit);
+                return print_receivers(last);
             }};
 }
 
