@@ -206,7 +206,7 @@ struct EstimatorChoice {
 };
 EstimatorChoice choose_among(const Scene& scene, const std::vector<const ReceiverPilot*>& planned);
 
-EstimatorChoice choose_estimator(const Scene& scene, const PassConfig& config,
+EstimatorChoice choose_estimator(const Scene& scene, const PassConfig& config, const ScenePilot& pilot,
                                  const std::vector<const ReceiverPilot*>& main) {
     const std::vector<bool> by_hand = hand_set_estimators(scene, config);
     std::vector<const ReceiverPilot*> planned;
@@ -221,6 +221,21 @@ EstimatorChoice choose_estimator(const Scene& scene, const PassConfig& config,
     if (all_by_hand) {
         out.own.clear();
         out.reason = "elsewhere (every main receiver is set in caustic.receivers): " + out.reason;
+    }
+    // A faint glossy receiver beside texels: from a point-like light its
+    // glossy caustic is found by photons only, so it takes the photon map
+    // too (its photons are few: the kd-tree is small).
+    if (out.estimator == CausticEstimator::IllumMap && has_delta_caustic(scene, pilot)) {
+        const double flux = pilot.caustic_flux();
+        for (const ReceiverPilot& r : pilot.receivers) {
+            const bool is_main = std::find(main.begin(), main.end(), &r) != main.end();
+            if (r.photons == 0 || is_main || by_hand[r.shape]) continue;
+            if (const double g = glossy_share(scene, r); g > kGlossyShare) {
+                out.own.emplace_back(&r, receiver_name(scene, r.shape) + " reflects " + percent(g) +
+                                             " of its light by a glossy lobe, which texels do not hold (" +
+                                             percent(r.flux / flux) + " of the caustic, some from point-like lights)");
+            }
+        }
     }
     return out;
 }
@@ -689,7 +704,7 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
     add_receiver_rows(scene, pilot, plan);
     const std::vector<const ReceiverPilot*> main = main_receivers(pilot);
     if (in.free.estimator) {
-        const EstimatorChoice choice = choose_estimator(scene, config, main);
+        const EstimatorChoice choice = choose_estimator(scene, config, pilot, main);
         plan.estimator = choice.estimator;
         plan.rows.push_back({"estimator", estimator_name(plan.estimator), choice.reason});
         const std::vector<std::string> names = plan_names(scene);

@@ -350,6 +350,33 @@ const char* kBackWall = R"(
     vertices = [[-4, 0, -4], [4, 0, -4], [4, 4, -4], [-4, 4, -4]]
 )";
 
+// A faint glossy receiver beside the main one (the back wall, lit by the
+// ball's reflection): from the point light its glossy caustic is found by
+// photons only, so it takes the photon map though it is not a main
+// receiver; a diffuse one keeps the texels.
+TEST(Planner, AFaintGlossyReceiverUnderAPointLightTakesThePhotonMap) {
+    const std::string glossy = R"(
+    [materials.lacquer]
+    type = "phong"
+    diffuse = 0.3
+    specular = 0.2
+    exponent = 20
+    [[shapes]]
+    name = "wall"
+    type = "quad"
+    material = "lacquer"
+    vertices = [[-4, 0, -4], [4, 0, -4], [4, 4, -4], [-4, 4, -4]]
+    )";
+    const RenderPlan plan = plan_for(std::string(kCamera) + kFloor + kGlassBall + kLightAbove + glossy);
+    EXPECT_EQ(plan.estimator, CausticEstimator::IllumMap) << plan.table();
+    ASSERT_NE(row(plan, "receiver wall"), nullptr) << plan.table();
+    ASSERT_EQ(plan.caustic_receivers.size(), 1u) << plan.table();
+    EXPECT_EQ(plan.caustic_receivers[0].name, "wall");
+    EXPECT_NE(row(plan, "estimator on wall")->reason.find("point-like"), std::string::npos) << plan.table();
+    const RenderPlan diffuse = plan_for(std::string(kCamera) + kFloor + kGlassBall + kLightAbove + kBackWall);
+    EXPECT_TRUE(diffuse.caustic_receivers.empty()) << diffuse.table();
+}
+
 // The density the plan recorded for `shape` (plan.receivers, by name or
 // "#N"), 0 where it recorded none.
 float planned_texels(const Scene& scene, const RenderPlan& plan, uint32_t shape) {
