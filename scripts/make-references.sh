@@ -19,7 +19,10 @@ shift || true
 # scene | extra settings laid over --preset reference | about
 declare -A extra=(
     [cornell-glass]="--set caustic.iterations=520"                          # 10 min
-    [crystal-cabinet]="--set caustic.iterations=380"                        # 10 min
+    # The bottles' ring caustics: at 250 000 photons per iteration (380
+    # iterations) the reference blurred them as a progressive photon map of
+    # as many photons does, and favoured it (docs/accuracy.md).
+    [crystal-cabinet]="--set shoot.photons=4000000 --set caustic.iterations=190" # 14 min
     # The brilliant's spots come from a spot light that emission by power
     # gives 3 % of the photons: 250 000 per iteration blur them (measured
     # against this one: relMSE 0.00068, ten times the noise).
