@@ -2,9 +2,8 @@
 
 #include <sstream>
 
-#include "core/error.h"
-
 #include "core/embree_scene.h"
+#include "core/error.h"
 
 namespace caustica {
 

@@ -79,6 +79,15 @@ public:
     // ("illummap.receivers.floor").
     std::vector<uint32_t> shapes(const std::string& name, const std::string& file, int line,
                                  const std::string& key) const;
+    // f(shape, entry) for every shape each entry of a receivers table names
+    // (entries with name, file and line), in order; `table` is the table's
+    // dotted key ("caustic.receivers"), for errors.
+    template <typename Entry, typename F>
+    void each(const std::vector<Entry>& entries, const std::string& table, F f) const {
+        for (const Entry& e : entries) {
+            for (const uint32_t shape : shapes(e.name, e.file, e.line, table + "." + e.name)) f(shape, e);
+        }
+    }
 
 private:
     const Scene& scene_;

@@ -13,7 +13,6 @@
 #include <span>
 #include <sstream>
 #include <type_traits>
-#include <unordered_map>
 #include <variant>
 
 #include "core/error.h"
@@ -63,12 +62,10 @@ void IllumMapConfig::refine_texels(float s) {
 std::vector<float> texels_by_shape(const Scene& scene, const IllumMapConfig& config) {
     std::vector<float> out(scene.shapes.size(), config.texels_per_unit);
     if (!config.receivers.empty()) {
-        const ShapeNames names(scene);
-        for (const IllumMapConfig::Receiver& r : config.receivers) {
-            for (const uint32_t shape : names.shapes(r.name, r.file, r.line, "illummap.receivers." + r.name)) {
-                out[shape] = r.texels_per_unit;
-            }
-        }
+        ShapeNames(scene).each(config.receivers, "illummap.receivers",
+                               [&](uint32_t shape, const IllumMapConfig::Receiver& r) {
+                                   out[shape] = r.texels_per_unit;
+                               });
     }
     return out;
 }

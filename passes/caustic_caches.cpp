@@ -54,15 +54,11 @@ void warn_about_small_k(const PassConfig& config) {
     }
 }
 
-}  // namespace
-
-namespace {
-
-// By shape, whether its photons go into `cache`; nullopt: every photon
-// does (photons_read_by).
-std::optional<std::vector<bool>> shapes_reading(const Scene& scene, const PassConfig& config,
-                                                CausticCache cache) {
-    const std::vector<CausticEstimator> by_shape = estimators_by_shape(scene, config.caustic);
+// By shape, whether its photons go into `cache`, from each shape's
+// estimator (estimators_by_shape); nullopt: every photon does
+// (photons_read_by).
+std::optional<std::vector<bool>> shapes_reading(const std::vector<CausticEstimator>& by_shape,
+                                                const PassConfig& config, CausticCache cache) {
     if (by_shape.empty()) return std::nullopt;
     const Diagnostic layer =
         cache == CausticCache::PhotonMap ? Diagnostic::PhotonDensity : Diagnostic::IllumTexels;
@@ -81,11 +77,10 @@ bool reads(const std::vector<bool>& shapes, const Photon& p) {
     return p.surface < shapes.size() && shapes[p.surface];
 }
 
-}  // namespace
-
-std::optional<PhotonList> photons_read_by(const Scene& scene, const PassConfig& config,
-                                          CausticCache cache, const PhotonList& photons) {
-    const auto shapes = shapes_reading(scene, config, cache);
+std::optional<PhotonList> photons_read_by(const std::vector<CausticEstimator>& by_shape,
+                                          const PassConfig& config, CausticCache cache,
+                                          const PhotonList& photons) {
+    const auto shapes = shapes_reading(by_shape, config, cache);
     if (!shapes) return std::nullopt;
     PhotonList out;
     out.paths_emitted = photons.paths_emitted;
@@ -95,6 +90,13 @@ std::optional<PhotonList> photons_read_by(const Scene& scene, const PassConfig& 
         if (reads(*shapes, p)) out.photons.push_back(p);
     }
     return out;
+}
+
+}  // namespace
+
+std::optional<PhotonList> photons_read_by(const Scene& scene, const PassConfig& config,
+                                          CausticCache cache, const PhotonList& photons) {
+    return photons_read_by(estimators_by_shape(scene, config.caustic), config, cache, photons);
 }
 
 CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config, uint64_t seed,
@@ -153,15 +155,16 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
     const bool index = wants_cache(config, CausticCache::PhotonMap);
     const bool splat = wants_cache(config, CausticCache::IllumMaps);
     std::optional<PhotonList> indexed_own;
-    if (index) indexed_own = photons_read_by(scene, config, CausticCache::PhotonMap, photons);
+    const std::vector<CausticEstimator>& by_shape = c.setup.by_shape;
+    if (index) indexed_own = photons_read_by(by_shape, config, CausticCache::PhotonMap, photons);
     std::optional<PhotonList> splatted_own;
     if (splat) {
-        if (const auto shapes = shapes_reading(scene, config, CausticCache::IllumMaps)) {
+        if (const auto shapes = shapes_reading(by_shape, config, CausticCache::IllumMaps)) {
             if (!index || indexed_own) {
                 std::erase_if(photons.photons, [&](const Photon& p) { return !reads(*shapes, p); });
                 photons.photons.shrink_to_fit();
             } else {
-                splatted_own = photons_read_by(scene, config, CausticCache::IllumMaps, photons);
+                splatted_own = photons_read_by(by_shape, config, CausticCache::IllumMaps, photons);
             }
         }
         const PhotonList& splatted = splatted_own ? *splatted_own : photons;

@@ -126,11 +126,10 @@ std::optional<Color> GatheringPass::map_caustic(CausticCache cache, const Lookup
     return std::nullopt;
 }
 
-EstimatorSet GatheringPass::add_map_caustics(const LookupVertex& v, const Color& beta,
-                                             GatherScratch& scratch,
+EstimatorSet GatheringPass::add_map_caustics(const LookupVertex& v, CausticEstimator selected,
+                                             const Color& beta, GatherScratch& scratch,
                                              PathContributions& out) const {
     const bool lookup = caustics_.lookup_all || v.diffuse_vertices == 1;
-    const CausticEstimator selected = caustics_.selected(v.si.shape);
     EstimatorSet used;
     for (const CausticEstimator e : kCausticEstimators) {
         used[e] = lookup && estimator_info(e).cache != CausticCache::None &&
@@ -269,8 +268,8 @@ void GatheringPass::add_emission(const PathState& s, const SurfaceInteraction& s
 void GatheringPass::shade_diffuse_vertex(PathState& s, const LookupVertex& v,
                                          const VertexSamples& u, PixelSampler& sampler,
                                          GatherScratch& scratch, PathContributions& out) const {
-    s.looked_up = add_map_caustics(v, s.beta, scratch, out);
     s.selected = caustics_.selected(v.si.shape);
+    s.looked_up = add_map_caustics(v, s.selected, s.beta, scratch, out);
     if (v.diffuse_vertices == 1 && !diagnostics_.empty()) record_diagnostics(v, scratch, out.diag);
     const PathClass cls = v.diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect;
     out.add(cls, s.beta * estimate_direct(v, -s.ray.d, u.light_select, u.light, sampler,

@@ -163,10 +163,11 @@ private:
     // Continues the path by sampling the BSDF, with Russian roulette.
     bool continue_path(PathState& s, const LookupVertex& v, const VertexSamples& u,
                        bool diffuse_vertex) const;
-    // The caustic from the caches at a diffuse vertex, into the selected and
-    // the compared layers; returns the estimators whose cache was looked up
-    // (the selected one is `caustics_.selected` of the vertex's shape).
-    EstimatorSet add_map_caustics(const LookupVertex& v, const Color& beta,
+    // The caustic from the caches at a diffuse vertex, from the estimator
+    // `selected` there (caustics_.selected of its shape) into the caustic
+    // layer and the compared ones into theirs; returns the estimators whose
+    // cache was looked up.
+    EstimatorSet add_map_caustics(const LookupVertex& v, CausticEstimator selected, const Color& beta,
                                   GatherScratch& scratch, PathContributions& out) const;
     // One estimator's cache lookup, times beta; nullopt for no lookup (no
     // cache, or a depth budget that leaves no photon).

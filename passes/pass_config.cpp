@@ -540,12 +540,8 @@ void check_receivers(const Scene& scene, const PassConfig& config) {
 std::vector<CausticEstimator> estimators_by_shape(const Scene& scene, const CausticConfig& config) {
     if (config.receivers.empty()) return {};
     std::vector<CausticEstimator> out(scene.shapes.size(), config.estimator);
-    const ShapeNames names(scene);
-    for (const CausticConfig::Receiver& r : config.receivers) {
-        for (const uint32_t shape : names.shapes(r.name, r.file, r.line, "caustic.receivers." + r.name)) {
-            out[shape] = r.estimator;
-        }
-    }
+    ShapeNames(scene).each(config.receivers, "caustic.receivers",
+                           [&](uint32_t shape, const CausticConfig::Receiver& r) { out[shape] = r.estimator; });
     return out;
 }
 

@@ -160,16 +160,21 @@ std::string glossy_text(const Scene& scene, const GlossyCaustic& g) {
            receiver_name(scene, g.most->shape) + "'s most), which texels do not hold";
 }
 
+// A glossy receiver's caustic: the texels hold the Lambertian part only
+// and leave the rest to the path tracer, which from a point-like light
+// never finds it and from any other finds it with a path-traced caustic's
+// noise. The photon map evaluates the whole BSDF. Why receiver r needs it
+// for that, or "" when r is not glossy.
+std::string glossy_reason(const Scene& scene, const ReceiverPilot& r) {
+    const double g = glossy_share(scene, r);
+    if (!(g > kGlossyShare)) return "";
+    return receiver_name(scene, r.shape) + " reflects " + percent(g) +
+           " of its light by a glossy lobe, which texels do not hold";
+}
+
 // Why receiver r needs the photon map rather than texels of its own, or "".
 std::string receiver_photon_map_reason(const Scene& scene, const ReceiverPilot& r) {
-    // A glossy receiver's caustic: the texels hold the Lambertian part only
-    // and leave the rest to the path tracer, which from a point-like light
-    // never finds it and from any other finds it with a path-traced
-    // caustic's noise. The photon map evaluates the whole BSDF.
-    if (const double g = glossy_share(scene, r); g > kGlossyShare) {
-        return receiver_name(scene, r.shape) + " reflects " + percent(g) +
-               " of its light by a glossy lobe, which texels do not hold";
-    }
+    if (std::string why = glossy_reason(scene, r); !why.empty()) return why;
     if (r.curved) {
         const double width_px = std::sqrt(std::max(r.lit_area, 0.0)) / footprint_of(scene, r);
         if (width_px < kSmallCurvedPixels) {
@@ -185,12 +190,8 @@ std::string receiver_photon_map_reason(const Scene& scene, const ReceiverPilot& 
 std::vector<bool> hand_set_estimators(const Scene& scene, const PassConfig& config) {
     std::vector<bool> out(scene.shapes.size(), false);
     if (config.caustic.receivers.empty()) return out;
-    const ShapeNames names(scene);
-    for (const CausticConfig::Receiver& r : config.caustic.receivers) {
-        for (const uint32_t shape : names.shapes(r.name, r.file, r.line, "caustic.receivers." + r.name)) {
-            out[shape] = true;
-        }
-    }
+    ShapeNames(scene).each(config.caustic.receivers, "caustic.receivers",
+                           [&](uint32_t shape, const CausticConfig::Receiver&) { out[shape] = true; });
     return out;
 }
 
@@ -230,10 +231,9 @@ EstimatorChoice choose_estimator(const Scene& scene, const PassConfig& config, c
         for (const ReceiverPilot& r : pilot.receivers) {
             const bool is_main = std::find(main.begin(), main.end(), &r) != main.end();
             if (r.photons == 0 || is_main || by_hand[r.shape]) continue;
-            if (const double g = glossy_share(scene, r); g > kGlossyShare) {
-                out.own.emplace_back(&r, receiver_name(scene, r.shape) + " reflects " + percent(g) +
-                                             " of its light by a glossy lobe, which texels do not hold (" +
-                                             percent(r.flux / flux) + " of the caustic, some from point-like lights)");
+            if (const std::string why = glossy_reason(scene, r); !why.empty()) {
+                out.own.emplace_back(&r, why + " (" + percent(r.flux / flux) +
+                                             " of the caustic, some from point-like lights)");
             }
         }
     }
@@ -389,11 +389,7 @@ double affordable_texels(const PlanInputs& in, const ScenePilot& pilot, bool rou
 std::vector<CausticEstimator> plan_estimators(const Scene& scene, const PassConfig& config,
                                               const RenderPlan& plan) {
     CausticConfig c = config.caustic;
-    if (plan.decided.estimator) {
-        c.estimator = plan.estimator;
-        c.receivers = plan.caustic_receivers;
-        c.receivers.insert(c.receivers.end(), config.caustic.receivers.begin(), config.caustic.receivers.end());
-    }
+    plan.lay_estimators(c);
     std::vector<CausticEstimator> out = estimators_by_shape(scene, c);
     if (out.empty()) out.assign(scene.shapes.size(), c.estimator);
     return out;
@@ -440,17 +436,23 @@ std::vector<std::string> plan_names(const Scene& scene) {
     return names;
 }
 
-// The hand-set receivers' texels under a time limit that cannot afford
-// them: each lowered by one factor (a warning says so), recorded in
-// plan.receivers after the configuration's own, which they override.
-void lower_hand_set(const PassConfig& config, double texels, double affordable, RenderPlan& plan) {
-    const double f = std::sqrt(affordable / texels);
+// The hand-set receivers' densities lowered by f (at least 1 per unit),
+// recorded in plan.receivers; returns them as "NAME tpu, ...".
+std::string lower_receivers(const PassConfig& config, double f, RenderPlan& plan) {
     std::string list;
     for (IllumMapConfig::Receiver r : config.illummap.receivers) {
         r.texels_per_unit = static_cast<float>(std::max(1.0, r.texels_per_unit * f));
         list += (list.empty() ? "" : ", ") + r.name + " " + fmt(r.texels_per_unit, 4);
         plan.receivers.push_back(r);
     }
+    return list;
+}
+
+// The hand-set receivers' texels under a time limit that cannot afford
+// them: each lowered by one factor (a warning says so), recorded in
+// plan.receivers after the configuration's own, which they override.
+void lower_hand_set(const PassConfig& config, double texels, double affordable, RenderPlan& plan) {
+    const std::string list = lower_receivers(config, std::sqrt(affordable / texels), plan);
     plan.warnings.push_back("illummap.receivers make " + fmt(texels / 1e6, 3) +
                             " M texels, more than the time limit's builds afford (" +
                             fmt(affordable / 1e6, 3) + " M): lowered to " + list);
@@ -596,10 +598,7 @@ void budget_texels(const Scene& scene, const PassConfig& config, const ScenePilo
     plan.texels_lowered = true;
     // The receivers set by hand by the same factor (after the
     // configuration's entries, which they override).
-    for (IllumMapConfig::Receiver r : config.illummap.receivers) {
-        r.texels_per_unit = static_cast<float>(std::max(1.0, r.texels_per_unit * f));
-        plan.receivers.push_back(r);
-    }
+    lower_receivers(config, f, plan);
     const bool receivers = !config.illummap.receivers.empty();
     const std::string why = "illummap.texels_per_unit = " + fmt(tpu, 4) +
                             (receivers ? " and illummap.receivers make " : " makes ") +
@@ -767,17 +766,18 @@ std::vector<CausticEstimator> RenderPlan::estimators(const Scene& scene, const P
     return plan_estimators(scene, config, *this);
 }
 
+void RenderPlan::lay_estimators(CausticConfig& c) const {
+    if (!decided.estimator) return;
+    c.estimator = estimator;
+    // The planned receivers first: the configuration's own, which the plan
+    // did not decide, hold (estimators_by_shape: the last entry).
+    c.receivers.insert(c.receivers.begin(), caustic_receivers.begin(), caustic_receivers.end());
+}
+
 PassConfig RenderPlan::apply(const PassConfig& config) const {
     const PlanFreedom& free = decided;
     PassConfig c = config;
-    if (free.estimator) {
-        c.caustic.estimator = estimator;
-        // The planned receivers first: the configuration's own, which the
-        // plan did not decide, hold (estimators_by_shape: the last entry).
-        c.caustic.receivers = caustic_receivers;
-        c.caustic.receivers.insert(c.caustic.receivers.end(), config.caustic.receivers.begin(),
-                                   config.caustic.receivers.end());
-    }
+    lay_estimators(c.caustic);
     // Nothing to shoot: no progressive caustic either (it needs a map).
     if (c.caustic.estimator == CausticEstimator::PathTraced && !c.caustic.needs_photons()) {
         c.caustic.progressive = false;

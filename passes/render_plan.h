@@ -77,6 +77,10 @@ struct RenderPlan {
 
     // The configuration with the plan's choices laid over the keys it decided.
     PassConfig apply(const PassConfig& config) const;
+    // The plan's estimators laid over a [caustic] configuration, as apply
+    // does: `estimator` and the planned receivers before the configuration's
+    // own, where the plan decided the estimator.
+    void lay_estimators(CausticConfig& c) const;
     // The estimator of each shape that a render of apply(config) selects.
     std::vector<CausticEstimator> estimators(const Scene& scene, const PassConfig& config) const;
     // The rows as an aligned text table.
