@@ -1,6 +1,7 @@
 // `caustica render`: load a scene and its pass configuration, run the passes,
 // write the layers, previews and statistics.
 #include <tbb/global_control.h>
+#include <tbb/task_arena.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -27,6 +28,7 @@
 #include "core/log.h"
 #include "passes/pass_config.h"
 #include "passes/render_job.h"
+#include "passes/scene_pilot.h"
 
 namespace caustica {
 
@@ -129,23 +131,43 @@ double expected_write_seconds(const Camera& camera, const PassConfig& config) {
     return 0.05 + 3e-7 * pixels * layers * (config.output.png ? 1.2 : 0.4);
 }
 
-// A time limit the outputs' writing alone would overrun cannot be kept:
-// refused before anything is rendered or written (exit status 2). A
-// 3840 x 3840 render at --time-limit 20 otherwise took 46 s: a shooting
-// round and one sample pass, whatever the limit, then 21 s of writes.
-void check_time_limit_covers_writes(const RenderOptions& o, const Camera& camera,
+// A time limit that the outputs' writing, with every pixel's first camera
+// sample, would overrun cannot be kept: refused before anything is
+// rendered or written (exit status 2). The deadline cuts a sample pass
+// between tiles only once every pixel has a sample (each half's, with the
+// noise estimate). A 3840 x 3840 render at --time-limit 20 otherwise took
+// 46 s: a shooting round and one sample pass, whatever the limit, then
+// 21 s of writes. The pass is estimated from camera samples timed before
+// any cache exists, a lower bound.
+void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
                                     const PassConfig& config) {
     if (!(o.time_limit > 0.0)) return;
+    const Camera& camera = scene.camera;
     const double write = expected_write_seconds(camera, config);
-    if (write < o.time_limit) return;
-    char text[512];
+    char text[640];
+    if (write >= o.time_limit) {
+        std::snprintf(text, sizeof text,
+                      "%s s cannot be kept at %dx%d: writing the EXR%s of its %d layers is expected "
+                      "to take about %.3g s by itself; give a longer limit, a lower resolution "
+                      "(--scale) or fewer outputs (output.png = false, output.layers)",
+                      toml_double(o.time_limit).c_str(), camera.width, camera.height,
+                      config.output.png ? " and the PNG previews" : "",
+                      exr_layer_count(config), write);
+        throw CLI::ValidationError("--time-limit", text);
+    }
+    const int hardware = std::max(1, tbb::this_task_arena::max_concurrency());
+    const int threads = o.threads > 0 ? std::min(o.threads, hardware) : hardware;
+    const int passes = config.output.noise_estimate ? 2 : 1;
+    const double pass = passes * estimate_sample_pass_seconds(scene, config.gather, o.seed, threads);
+    if (write + pass < o.time_limit) return;
     std::snprintf(text, sizeof text,
-                  "%s s cannot be kept at %dx%d: writing the EXR%s of its %d layers is expected "
-                  "to take about %.3g s by itself; give a longer limit, a lower resolution "
-                  "(--scale) or fewer outputs (output.png = false, output.layers)",
+                  "%s s cannot be kept at %dx%d: every pixel's first camera sample%s is expected "
+                  "to take at least %.3g s on %d thread(s), and writing the EXR%s of its %d "
+                  "layers about %.3g s; give a longer limit, a lower resolution (--scale) or "
+                  "fewer outputs (output.png = false, output.layers)",
                   toml_double(o.time_limit).c_str(), camera.width, camera.height,
-                  config.output.png ? " and the PNG previews" : "",
-                  exr_layer_count(config), write);
+                  passes > 1 ? " (in each half of the noise estimate)" : "", pass, threads,
+                  config.output.png ? " and the PNG previews" : "", exr_layer_count(config), write);
     throw CLI::ValidationError("--time-limit", text);
 }
 
@@ -256,6 +278,9 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
     stats["gather"]["spp"] = gs.passes;
     stats["gather"]["samples"] = gs.samples;
     stats["gather"]["nonfinite_samples"] = gs.nonfinite_samples;
+    // The deadline cut the last pass between tiles: their pixels hold one
+    // sample more than gather.spp.
+    stats["gather"]["last_pass_partial"] = gs.cut;
     stats["rays"]["traced"] = gs.rays;
     stats["rays"]["shadow"] = gs.shadow_rays;
     stats["rays"]["per_second"] = gs.seconds > 0.0 ? gs.rays / gs.seconds : 0.0;
@@ -391,7 +416,7 @@ int run_render(const RenderOptions& o) {
     Scene scene = load_scene(o.config.scene);
     scene.camera.scale_resolution(o.scale);
     check_buffers_fit(o, scene.camera, config);
-    check_time_limit_covers_writes(o, scene.camera, config);
+    check_time_limit_covers_writes(o, scene, config);
     check_receivers(scene, config);  // a receiver named is in the scene, before the folder
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -462,9 +487,10 @@ int run_render(const RenderOptions& o) {
         return InterruptSignals::kExitStatus;
     }
     const double rays_per_second = r.gather.seconds > 0.0 ? r.gather.rays / r.gather.seconds : 0.0;
-    progress.finish(r.gather.seconds, std::to_string(r.gather.passes) + " spp, " +
-                                          std::to_string(static_cast<uint64_t>(rays_per_second)) +
-                                          " rays/s");
+    std::string done = std::to_string(r.gather.passes) + " spp";
+    if (r.gather.cut) done += " and part of one more, cut at the deadline";
+    progress.finish(r.gather.seconds,
+                    done + ", " + std::to_string(static_cast<uint64_t>(rays_per_second)) + " rays/s");
     const PassConfig& rendered = r.config;  // the plan's choices laid in
     report(r, rendered.caustic.progressive, rendered.output.noise_estimate);
 

@@ -9,6 +9,8 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <functional>
+#include <vector>
 
 #include "core/log.h"
 #include "passes/pass_config.h"
@@ -48,16 +50,22 @@ RenderOutputs write_render_outputs(const std::string& dir, const std::string& na
     const std::filesystem::path base = std::filesystem::path(dir) / name;
     StagedFiles files;
     out.exr = base.string() + ".exr";
-    files.add_exr(out.exr, image, exr_attributes);
+    // The EXR and the previews compressed side by side (a 3840 x 3840
+    // render's six files took 18 s one after another on 2 cores).
+    std::vector<std::function<void(StagedFiles&)>> jobs;
+    jobs.push_back([&](StagedFiles& f) { f.add_exr(out.exr, image, exr_attributes); });
     for (const ImageLayer& layer : image.layers) {
         if (!previews.png) break;
         const std::string png =
             base.string() + "." + (layer.name.empty() ? std::string("combined") : layer.name) + ".png";
         const bool scales_itself = previews.self_scaled.count(layer.name) > 0;
-        files.add_png_preview(png, image.width, image.height, layer.rgb,
+        jobs.push_back([&image, &layer, &previews, png, scales_itself](StagedFiles& f) {
+            f.add_png_preview(png, image.width, image.height, layer.rgb,
                               scales_itself ? self_exposure(layer) : previews.exposure);
+        });
         out.pngs.push_back(png);
     }
+    files.add_side_by_side(jobs);
     out.stats = base.string() + ".stats.json";
     files.add_text(out.stats, stats.dump(2) + "\n");
     files.commit();

@@ -34,26 +34,28 @@ const char* diagnostic_name(Diagnostic d) {
 Film::Film(int width, int height, DiagnosticSet diagnostics, EstimatorSet compared)
     : width_(width), height_(height), diagnostics_(diagnostics), compared_(compared) {
     const size_t n = static_cast<size_t>(width) * height;
-    samples_.assign(n, 0);
-    for (auto& s : sums_) s.assign(3 * n, 0.0);
-    if (diagnostics.has(Diagnostic::Albedo)) albedo_.assign(3 * n, 0.0);
-    if (diagnostics.has(Diagnostic::IllumTexels)) texels_.assign(3 * n, 0.0);
-    if (diagnostics.has(Diagnostic::Variance)) squares_.assign(3 * n, 0.0);
-    if (diagnostics.has(Diagnostic::PhotonDensity)) density_.assign(n, 0.0);
-    radius_sum_.assign(n, 0.0);
-    radius_count_.assign(n, 0);
+    // resize on empty buffers: zero pages, no writes (PixelBuffer).
+    samples_.resize(n);
+    for (auto& s : sums_) s.resize(3 * n);
+    if (diagnostics.has(Diagnostic::Albedo)) albedo_.resize(3 * n);
+    if (diagnostics.has(Diagnostic::IllumTexels)) texels_.resize(3 * n);
+    if (diagnostics.has(Diagnostic::Variance)) squares_.resize(3 * n);
+    if (diagnostics.has(Diagnostic::PhotonDensity)) density_.resize(n);
+    radius_sum_.resize(n);
+    radius_count_.resize(n);
 }
 
 namespace {
 
-void add_rgb(std::vector<double>& sums, size_t i, const Color& v) {
+void add_rgb(PixelBuffer<double>& sums, size_t i, const Color& v) {
     if (sums.empty()) return;
     sums[3 * i] += v.r;
     sums[3 * i + 1] += v.g;
     sums[3 * i + 2] += v.b;
 }
 
-void add_all(std::vector<double>& into, const std::vector<double>& from) {
+template <class T>
+void add_all(PixelBuffer<T>& into, const PixelBuffer<T>& from) {
     for (size_t i = 0; i < into.size(); ++i) into[i] += from[i];
 }
 
@@ -92,7 +94,7 @@ void Film::track_remainder_max() {
 
 void Film::track_caustic_squares() {
     CHECK(total_samples() == 0);
-    caustic_sq_.assign(3 * samples_.size(), 0.0);
+    caustic_sq_.resize(3 * samples_.size());
 }
 
 float Film::mean_radius(int x, int y) const {
@@ -181,7 +183,7 @@ ImageLayer Film::combined_layer() const {
 
 void Film::add_diagnostic_layers(LayeredImage& image) const {
     const size_t n = static_cast<size_t>(width_) * height_;
-    auto mean_rgb = [&](Diagnostic d, const std::vector<double>& sums) {
+    auto mean_rgb = [&](Diagnostic d, const PixelBuffer<double>& sums) {
         ImageLayer layer{diagnostic_name(d), std::vector<float>(3 * n)};
         for (size_t i = 0; i < 3 * n; ++i) {
             const uint32_t m = samples_[i / 3];

@@ -11,6 +11,7 @@
 
 #include "core/color.h"
 #include "core/io/image_io.h"
+#include "mapping/zeroed_allocator.h"
 #include "passes/caustic_estimators.h"
 
 namespace caustica {
@@ -24,6 +25,14 @@ enum class PathClass : uint8_t {
     // computed for comparison on the same camera paths (caustic.compare);
     // not part of the combined image.
 };
+// A per-pixel array: fresh zero pages the kernel maps on first touch (in
+// huge pages for large images), so that a 4K film or error tracker of
+// gigabytes costs no serial memset before the first pass; its pages are
+// touched first by the tiles that fill them. Sized once (resize on an
+// empty buffer), never shrunk and grown again.
+template <class T>
+using PixelBuffer = std::vector<T, ZeroedAllocator<T>>;
+
 inline constexpr int kCombinedClassCount = 4;  // the classes that add up to the image
 inline constexpr int kPathClassCount = kCombinedClassCount + int{kCausticEstimatorCount};
 // The comparison layer of estimator e.
@@ -91,20 +100,20 @@ public:
     uint64_t total_samples() const;
     // Every pixel's samples, and the sums (RGB per pixel, row by row) of
     // layer `c` (passes/round_error.h reads a round's share from them).
-    const std::vector<uint32_t>& sample_counts() const { return samples_; }
-    const std::vector<double>& sums(PathClass c) const { return sums_[static_cast<int>(c)]; }
+    const PixelBuffer<uint32_t>& sample_counts() const { return samples_; }
+    const PixelBuffer<double>& sums(PathClass c) const { return sums_[static_cast<int>(c)]; }
     // Per pixel and channel, the largest sample of the path-traced
     // remainder (emission + direct + indirect), once asked for: the error
     // estimate of balanced rounds reads it (passes/round_error.h). Empty
     // before. Call before the first sample.
     void track_remainder_max();
-    const std::vector<float>& remainder_max() const { return rest_max_; }
+    const PixelBuffer<float>& remainder_max() const { return rest_max_; }
     // Per pixel and channel, the sum of the caustic's squared samples, once
     // asked for (the error estimate of balanced rounds reads a round's
     // camera noise from it: within a round the caches are fixed). Empty
     // before. Call before the first sample.
     void track_caustic_squares();
-    const std::vector<double>& caustic_squares() const { return caustic_sq_; }
+    const PixelBuffer<double>& caustic_squares() const { return caustic_sq_; }
     // Mean of layer `c` at (x, y).
     Color mean(PathClass c, int x, int y) const;
     // Mean density-estimation radius over the samples of (x, y) that looked
@@ -128,14 +137,14 @@ private:
     int width_, height_;
     DiagnosticSet diagnostics_;
     EstimatorSet compared_;
-    std::array<std::vector<double>, kPathClassCount> sums_;  // RGB per pixel
-    std::vector<uint32_t> samples_;
-    std::vector<double> albedo_, texels_, squares_;  // RGB per pixel, when asked for
-    std::vector<float> rest_max_;                    // RGB per pixel, when asked for
-    std::vector<double> caustic_sq_;                 // RGB per pixel, when asked for
-    std::vector<double> density_;                    // per pixel, when asked for
-    std::vector<double> radius_sum_;                 // per pixel
-    std::vector<uint32_t> radius_count_;             // per pixel
+    std::array<PixelBuffer<double>, kPathClassCount> sums_;  // RGB per pixel
+    PixelBuffer<uint32_t> samples_;
+    PixelBuffer<double> albedo_, texels_, squares_;  // RGB per pixel, when asked for
+    PixelBuffer<float> rest_max_;                    // RGB per pixel, when asked for
+    PixelBuffer<double> caustic_sq_;                 // RGB per pixel, when asked for
+    PixelBuffer<double> density_;                    // per pixel, when asked for
+    PixelBuffer<double> radius_sum_;                 // per pixel
+    PixelBuffer<uint32_t> radius_count_;             // per pixel
 };
 
 }  // namespace caustica

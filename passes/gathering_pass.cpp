@@ -42,6 +42,7 @@ void GatherStats::accumulate(const GatherStats& later) {
     shadow_rays += later.shadow_rays;
     nonfinite_samples += later.nonfinite_samples;
     interrupted = interrupted || later.interrupted;
+    cut = cut || later.cut;
 }
 
 GatheringPass::GatheringPass(const Scene& scene, const GatherConfig& config,
@@ -346,11 +347,12 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
     return out;
 }
 
-GatherStats GatheringPass::render_pass(Film& film, int index,
-                                       const std::atomic<bool>* interrupt) const {
+GatherStats GatheringPass::render_pass(Film& film, int index, const std::atomic<bool>* interrupt,
+                                       std::optional<std::chrono::steady_clock::time_point> cut_at) const {
     const auto start = std::chrono::steady_clock::now();
     const int w = film.width(), h = film.height(), ts = config_.tile_size;
     tbb::enumerable_thread_specific<GatherScratch> scratch;
+    std::atomic<bool> cut{false};
     tbb::parallel_for(
         tbb::blocked_range2d<int>(0, (h + ts - 1) / ts, 1, 0, (w + ts - 1) / ts, 1),
         [&](const tbb::blocked_range2d<int>& r) {
@@ -358,11 +360,17 @@ GatherStats GatheringPass::render_pass(Film& film, int index,
             for (int ty = r.rows().begin(); ty < r.rows().end(); ++ty) {
                 for (int tx = r.cols().begin(); tx < r.cols().end(); ++tx) {
                     if (interrupt && interrupt->load()) return;
+                    if (cut_at && (cut.load(std::memory_order_relaxed) ||
+                                   std::chrono::steady_clock::now() >= *cut_at)) {
+                        cut.store(true, std::memory_order_relaxed);
+                        return;
+                    }
                     render_tile(film, tx * ts, ty * ts, static_cast<uint32_t>(index), local);
                 }
             }
         });
     GatherStats stats;
+    stats.cut = cut.load();
     for (const GatherScratch& c : scratch) {
         stats.samples += c.samples;
         stats.rays += c.counters.rays;
@@ -399,7 +407,9 @@ GatherStats GatheringPass::render(Film& film, const RenderControl& control) cons
     schedule.next = repeated_rounds(1, timed ? RoundPlan::kUntilDeadline : config_.spp);
     schedule.planned = config_.spp;
     RoundWork work;
-    work.sample_pass = [&](int index) { return render_pass(film, index, control.interrupt); };
+    work.sample_pass = [&](int index, std::optional<std::chrono::steady_clock::time_point> cut_at) {
+        return render_pass(film, index, control.interrupt, cut_at);
+    };
     return run_schedule(schedule, work, control).gather;
 }
 

@@ -20,6 +20,8 @@
 //   max_depth = 10
 #pragma once
 
+#include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -103,6 +105,7 @@ struct GatherStats {
     uint64_t shadow_rays = 0;
     uint64_t nonfinite_samples = 0;  // dropped (set to zero) before reaching the film
     bool interrupted = false;
+    bool cut = false;  // the deadline left tiles of a pass unrendered
 
     // Adds the counts of a later run (progressive iterations, halves).
     void accumulate(const GatherStats& later);
@@ -122,8 +125,12 @@ public:
     GatherStats render(Film& film, const RenderControl& control) const;
     // One sample pass: sample `index` of every pixel, into `film`; its
     // counters (passes left 0: the schedule counts whole passes). An
-    // interrupt stops it between tiles, leaving it partial.
-    GatherStats render_pass(Film& film, int index, const std::atomic<bool>* interrupt) const;
+    // interrupt stops it between tiles, leaving it partial; so does
+    // `cut_at`, if given: no tile begins after it (the pass's stats say
+    // `cut`). Each pixel keeps its own sample count, so a partial pass
+    // leaves a valid image when every pixel had a sample before.
+    GatherStats render_pass(Film& film, int index, const std::atomic<bool>* interrupt,
+                            std::optional<std::chrono::steady_clock::time_point> cut_at = {}) const;
     // Radiance of one camera sample (pixel px, py; sample index i).
     PathContributions sample_pixel(int px, int py, uint32_t index, GatherScratch& scratch) const;
 

@@ -33,7 +33,7 @@ public:
             const bool go_on = run_passes(*round);
             if (work_.finish) work_.finish(*round);
             state_.last_round_seconds = seconds_between(round_start, Clock::now());
-            if (!go_on || stop_for_interrupt()) break;
+            if (!go_on || cut_ || stop_for_interrupt()) break;
             report(ProgressUnit::Rounds, state_.rounds);
             if (!schedule_.policy_keeps_deadline && past_deadline(state_.last_round_seconds)) break;
         }
@@ -80,13 +80,25 @@ private:
         for (int k = 0; until_deadline || k < round.passes; ++k) {
             if (stop_for_interrupt()) return false;
             const auto pass_start = Clock::now();
-            const GatherStats pass = work_.sample_pass(round.first_pass + k);
+            // Once every pixel has a sample, the deadline may cut a pass
+            // between tiles: a pass longer than the time a limit leaves (a
+            // large image's) then ends at the limit, not half a pass past it.
+            std::optional<Clock::time_point> cut_at;
+            if (timed() && state_.passes > 0) {
+                cut_at = start_ + std::chrono::duration_cast<Clock::duration>(
+                                      std::chrono::duration<double>(state_.time_limit));
+            }
+            const GatherStats pass = work_.sample_pass(round.first_pass + k, cut_at);
             state_.last_pass_seconds = seconds_between(pass_start, Clock::now());
             state_.next_pass = round.first_pass + k + 1;
             result_.gather.accumulate(pass);
             // An interrupt during the pass (or right after it) leaves it
-            // partial: not counted as a whole pass.
+            // partial: not counted as a whole pass; so does the deadline.
             if (stop_for_interrupt()) return false;
+            if (pass.cut) {
+                cut_ = true;
+                return false;
+            }
             ++state_.passes;
             report(ProgressUnit::Passes, state_.passes);
             // A policy that keeps the deadline sized the round from what it
@@ -105,6 +117,7 @@ private:
     const Clock::time_point start_;
     ScheduleState state_;
     ScheduleResult result_;
+    bool cut_ = false;  // the deadline cut a pass: the render ends
 };
 
 }  // namespace

@@ -20,6 +20,7 @@
 // for lack of time.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -84,8 +85,10 @@ struct RoundWork {
     // stopped it (the render mode notes where). Empty: nothing to build.
     std::function<bool(const RoundPlan&)> prepare;
     // Renders sample pass `index` into the film and returns its counters
-    // (GatheringPass::render_pass).
-    std::function<GatherStats(int index)> sample_pass;
+    // (GatheringPass::render_pass); under a time limit, once a whole pass
+    // exists, no tile of it begins after `cut_at`.
+    std::function<GatherStats(int index, std::optional<std::chrono::steady_clock::time_point> cut_at)>
+        sample_pass;
     // After the round's sample passes (also when an interrupt cut them).
     std::function<void(const RoundPlan&)> finish;
 };

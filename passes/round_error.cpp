@@ -95,13 +95,14 @@ std::vector<double> fit_nonnegative(const std::vector<double>& d, const std::vec
 RoundErrorTracker::RoundErrorTracker(int width, int height) {
     pixels_ = static_cast<size_t>(std::max(width, 0)) * static_cast<size_t>(std::max(height, 0));
     const size_t n = pixels_;
-    for (std::vector<double>* v : {&prev_caustic_, &prev_rest_, &last_p_, &p_dd_}) v->assign(3 * n, 0.0);
+    // resize on empty buffers: zero pages, no writes (PixelBuffer).
+    for (PixelBuffer<double>* v : {&prev_caustic_, &prev_rest_, &last_p_, &p_dd_}) v->resize(3 * n);
     // The caustic's squares: filled when the film tracks them.
-    prev_caustic_sq_.assign(3 * n, 0.0);
-    round_sq_.assign(3 * n, 0.0);
-    for (std::vector<double>* v : {&p_pairs_, &last_inv_m_, &m2_over_nx_, &film_mx_}) v->assign(n, 0.0);
-    prev_samples_.assign(n, 0);
-    rounds_seen_.assign(n, 0);
+    prev_caustic_sq_.resize(3 * n);
+    round_sq_.resize(3 * n);
+    for (PixelBuffer<double>* v : {&p_pairs_, &last_inv_m_, &m2_over_nx_, &film_mx_}) v->resize(n);
+    prev_samples_.resize(n);
+    rounds_seen_.resize(n);
 }
 
 void RoundErrorTracker::add_round(const Film& film, double photon_paths, bool continues_last,
@@ -116,14 +117,14 @@ void RoundErrorTracker::add_round(const Film& film, double photon_paths, bool co
         Stored s;
         s.photons = N;
         s.x = x;
-        s.c.assign(3 * pixels_, 0.0f);
-        s.m.assign(pixels_, 0);
+        s.c.resize(3 * pixels_);
+        s.m.resize(pixels_);
         stored_.push_back(std::move(s));
     }
     Stored& round = stored_.back();
-    const std::vector<uint32_t>& samples = film.sample_counts();
-    const std::vector<double>& caustic = film.sums(PathClass::Caustic);
-    const std::vector<double>& squares = film.caustic_squares();
+    const PixelBuffer<uint32_t>& samples = film.sample_counts();
+    const PixelBuffer<double>& caustic = film.sums(PathClass::Caustic);
+    const PixelBuffer<double>& squares = film.caustic_squares();
     const bool squared = squares.size() == 3 * pixels_;
     double camera = 0.0, camera_count = 0.0, camera_samples = 0.0;
     for (size_t i = 0; i < pixels_; ++i) {
@@ -185,8 +186,8 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     ErrorEstimate e;
     e.rounds = rounds_;
     if (rounds_ < 2 || stored_.size() < 2) return e;
-    const std::vector<uint32_t>& samples = film.sample_counts();
-    const std::vector<double>& caustic = film.sums(PathClass::Caustic);
+    const PixelBuffer<uint32_t>& samples = film.sample_counts();
+    const PixelBuffer<double>& caustic = film.sums(PathClass::Caustic);
     const size_t R = stored_.size();
     // Per pixel and channel, the image F and 1 / (F^2 + 0.01) (0 where no
     // sample fell), which the noise shape's sums weigh by (the per-pixel
@@ -301,7 +302,7 @@ ErrorEstimate RoundErrorTracker::estimate(const Film& film) const {
     // gave a ninth of its squared error, one among 282 in a round of 10
     // 23 times it. Where no sample stands out the share is a few standard
     // deviations over S, below the noise.
-    const std::vector<float>& rest_max = film.remainder_max();
+    const PixelBuffer<float>& rest_max = film.remainder_max();
     auto remainder_variance = [&](size_t k) {
         const size_t i = k / 3;
         const double S = samples[i];

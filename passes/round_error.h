@@ -147,8 +147,8 @@ private:
         // variance relative to the image, sigma^2 / (F^2 + 0.01), and the
         // samples it is from (0: none, no pixel had two).
         double camera = 0.0, camera_samples = 0.0;
-        std::vector<float> c;       // per pixel and channel: the round's caustic
-        std::vector<uint32_t> m;    // per pixel: its samples
+        PixelBuffer<float> c;       // per pixel and channel: the round's caustic
+        PixelBuffer<uint32_t> m;    // per pixel: its samples
     };
     size_t pixels_ = 0;
     int rounds_ = 0;
@@ -156,18 +156,18 @@ private:
     std::vector<Stored> stored_;  // the last kStoredRounds independent rounds, oldest first
     // Per pixel: the film's sums when the last round ended (caustic,
     // remainder; RGB) and its samples.
-    std::vector<double> prev_caustic_, prev_rest_, prev_caustic_sq_;
+    PixelBuffer<double> prev_caustic_, prev_rest_, prev_caustic_sq_;
     // Per pixel and channel, the last independent round's caustic sum of
     // squares (a continued round's joined), for its camera noise.
-    std::vector<double> round_sq_;
-    std::vector<uint32_t> prev_samples_;
+    PixelBuffer<double> round_sq_;
+    PixelBuffer<uint32_t> prev_samples_;
     // Per pixel, over every round: sum m_i^2 / (N_i x_i), sum m_i x_i.
-    std::vector<double> m2_over_nx_, film_mx_;
+    PixelBuffer<double> m2_over_nx_, film_mx_;
     // The remainder: per pixel and channel the last independent round's P
     // and sum (P_{i+1} - P_i)^2; per pixel sum (1/m_i + 1/m_{i+1}), 1/m of
     // the last round with samples there, the rounds with samples there.
-    std::vector<double> last_p_, p_dd_, p_pairs_, last_inv_m_;
-    std::vector<uint32_t> rounds_seen_;
+    PixelBuffer<double> last_p_, p_dd_, p_pairs_, last_inv_m_;
+    PixelBuffer<uint32_t> rounds_seen_;
 };
 
 }  // namespace caustica

@@ -199,12 +199,18 @@ double time_camera_samples(const Scene& scene, const GatherConfig& gather, uint6
     return seconds / static_cast<double>(gx * gy);
 }
 
+// The camera pilot's grid: config.camera_grid along the longer side.
+void camera_grid(const Camera& cam, const PilotConfig& config, int& gx, int& gy) {
+    const int longer = std::max(cam.width, cam.height);
+    gx = std::max(1, config.camera_grid * cam.width / longer);
+    gy = std::max(1, config.camera_grid * cam.height / longer);
+}
+
 void camera_pilot(const Scene& scene, const GatherConfig& gather, uint64_t seed,
                   const PilotConfig& config, ScenePilot& out, std::vector<int>& index) {
     const Camera& cam = scene.camera;
-    const int longer = std::max(cam.width, cam.height);
-    const int gx = std::max(1, config.camera_grid * cam.width / longer);
-    const int gy = std::max(1, config.camera_grid * cam.height / longer);
+    int gx = 1, gy = 1;
+    camera_grid(cam, config, gx, gy);
     // The angle one pixel subtends at the image centre.
     const double pixel_angle = 2.0 * cam.tan_half_fov / cam.height;
     Rng rng(hash_values(seed, kCameraStream));
@@ -297,6 +303,16 @@ ScenePilot run_pilot(const Scene& scene, const ShootingConfig& shoot, const Gath
               });
     out.seconds = std::chrono::duration<double>(Clock::now() - start).count();
     return out;
+}
+
+double estimate_sample_pass_seconds(const Scene& scene, const GatherConfig& gather, uint64_t seed,
+                                    int threads, const PilotConfig& config) {
+    int gx = 1, gy = 1;
+    camera_grid(scene.camera, config, gx, gy);
+    double rays = 0.0;
+    const double sample = time_camera_samples(scene, gather, seed, gx, gy, rays);
+    const double pixels = static_cast<double>(scene.camera.width) * scene.camera.height;
+    return sample * pixels / std::max(1, threads);
 }
 
 }  // namespace caustica

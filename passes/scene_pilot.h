@@ -89,4 +89,11 @@ struct ScenePilot {
 ScenePilot run_pilot(const Scene& scene, const ShootingConfig& shoot, const GatherConfig& gather,
                      uint64_t seed, const PilotConfig& config = {});
 
+// Wall seconds of one sample pass over the whole image on `threads`
+// workers, from the camera pilot's grid of samples path traced once each
+// before any cache exists: a lower bound (the caches' lookups and the
+// film's first touch add to a real pass's time).
+double estimate_sample_pass_seconds(const Scene& scene, const GatherConfig& gather, uint64_t seed,
+                                    int threads, const PilotConfig& config = {});
+
 }  // namespace caustica

@@ -39,7 +39,7 @@ TEST(FilmDiagnostics, TheRemainderMaximumIgnoresTheCausticAndMerges) {
     a.add_sample(0, 0, sample(3.0f, 0.0f, 0.0f));
     b.add_sample(0, 0, sample(2.0f, 2.0f, 90.0f));
     a.merge(b);
-    const std::vector<float>& m = a.remainder_max();
+    const PixelBuffer<float>& m = a.remainder_max();
     ASSERT_EQ(m.size(), 6u);
     EXPECT_EQ(m[0], 4.0f);  // b's 2 + 2, above a's 3 and 1.5; the caustic not counted
     EXPECT_EQ(m[1], 0.0f);

@@ -5,6 +5,7 @@
 #include <tbb/task_arena.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 
 #include "tests/test_util.h"
@@ -90,20 +91,49 @@ TEST(GatheringPass, LayersSumToCombinedAndHoldNoNaN) {
     EXPECT_GT(emission_sum, 0.0) << "the light is in view";
 }
 
-TEST(GatheringPass, TimeLimitStopsAfterWholePasses) {
+// Whole passes, then at most one cut at the deadline between tiles: every
+// pixel holds the whole passes' samples or one more, whole tiles at a time.
+TEST(GatheringPass, TimeLimitStopsAtTheDeadlineBetweenTiles) {
     const Scene scene = scene_from_string(kSmallGlassScene);
     GatherConfig config;
     config.spp = 1;  // ignored under a time limit
+    config.tile_size = 4;
     Film film(scene.camera.width, scene.camera.height);
     RenderControl control;
     control.time_limit_seconds = 0.3;
     const GatherStats stats = GatheringPass(scene, config, CausticSetup{}, 1).render(film, control);
     EXPECT_GT(stats.passes, 1);
-    EXPECT_EQ(stats.samples, static_cast<uint64_t>(stats.passes) * 24 * 20);
+    const uint64_t whole = static_cast<uint64_t>(stats.passes) * 24 * 20;
+    ASSERT_GE(stats.samples, whole);
+    EXPECT_LT(stats.samples, whole + 24 * 20);
+    EXPECT_EQ(stats.samples > whole, stats.cut);
+    uint64_t film_samples = 0;
     for (int y = 0; y < 20; ++y) {
-        for (int x = 0; x < 24; ++x)
-            EXPECT_EQ(film.samples(x, y), static_cast<uint32_t>(stats.passes));
+        for (int x = 0; x < 24; ++x) {
+            const uint32_t m = film.samples(x, y);
+            EXPECT_TRUE(m == uint32_t(stats.passes) || m == uint32_t(stats.passes) + 1) << x << " " << y;
+            // Tiles of 4 x 4 pixels: a tile's pixels alike.
+            EXPECT_EQ(m, film.samples(x / 4 * 4, y / 4 * 4)) << x << " " << y;
+            film_samples += m;
+        }
     }
+    EXPECT_EQ(film_samples, stats.samples);
+}
+
+// A pass given a deadline already past renders no tile and says so; one
+// whose deadline is far renders them all.
+TEST(GatheringPass, APassBeginsNoTileAfterItsDeadline) {
+    const Scene scene = scene_from_string(kSmallGlassScene);
+    const GatheringPass pass(scene, GatherConfig{}, CausticSetup{}, 1);
+    Film film(scene.camera.width, scene.camera.height);
+    const auto now = std::chrono::steady_clock::now();
+    const GatherStats past = pass.render_pass(film, 0, nullptr, now - std::chrono::seconds(1));
+    EXPECT_TRUE(past.cut);
+    EXPECT_EQ(past.samples, 0u);
+    EXPECT_EQ(film.total_samples(), 0u);
+    const GatherStats far = pass.render_pass(film, 0, nullptr, now + std::chrono::hours(1));
+    EXPECT_FALSE(far.cut);
+    EXPECT_EQ(far.samples, 24u * 20u);
 }
 
 TEST(GatheringPass, InterruptStopsEarly) {

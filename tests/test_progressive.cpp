@@ -147,7 +147,9 @@ TEST_P(ProgressiveCaustic, ErrorFallsWithIterations) {
 INSTANTIATE_TEST_SUITE_P(Estimators, ProgressiveCaustic, ::testing::Values("photonmap", "illummap"),
                          [](const auto& p) { return std::string(p.param); });
 
-TEST(ProgressiveCaustic, TimeLimitEndsAfterWholeIterations) {
+// Whole iterations, but for a last one whose pass the deadline cut
+// between tiles.
+TEST(ProgressiveCaustic, TimeLimitEndsAfterWholeIterationsOrAtTheDeadline) {
     const Scene scene = scene_from_string(kScene);
     PassConfig config = PassConfig::load(
         std::nullopt, {"caustic.progressive=true", "shoot.photons=20000", "caustic.iterations=3"});
@@ -155,7 +157,13 @@ TEST(ProgressiveCaustic, TimeLimitEndsAfterWholeIterations) {
     control.time_limit_seconds = 0.5;
     const RenderResult r = render_scene(scene, config, 1, control);
     EXPECT_GT(r.iterations, 3) << "the time limit overrides caustic.iterations";
-    EXPECT_EQ(r.gather.passes, r.iterations * config.caustic.iteration_spp);
+    const int spp = config.caustic.iteration_spp;
+    if (r.gather.cut) {
+        EXPECT_GE(r.gather.passes, (r.iterations - 1) * spp);
+        EXPECT_LT(r.gather.passes, r.iterations * spp);
+    } else {
+        EXPECT_EQ(r.gather.passes, r.iterations * spp);
+    }
     EXPECT_EQ(r.shoot.paths_emitted, 20000u * static_cast<uint64_t>(r.iterations));
     EXPECT_LT(r.final_radius_scale, 1.0f);
 }

@@ -1,10 +1,13 @@
 // The render schedule (passes/render_schedule.h) with stand-in work: the
 // rounds a policy plans, the sample indices running on across rounds, the
-// progress unit, and the stops for an interrupt (during a pass or a round's
-// caches). No clock: the deadline is covered by the renders' own tests.
+// progress unit, the stops for an interrupt (during a pass or a round's
+// caches) and for a pass the deadline cut. No clock: the deadline's timing
+// is covered by the renders' own tests.
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
+#include <optional>
 #include <vector>
 
 #include "passes/render_schedule.h"
@@ -20,7 +23,7 @@ struct Recorder {
             rounds.push_back(r.index);
             return true;
         };
-        w.sample_pass = [this, stop_at_index, stop_index](int index) {
+        w.sample_pass = [this, stop_at_index, stop_index](int index, auto) {
             indices.push_back(index);
             if (stop_at_index && index == stop_index) *stop_at_index = true;
             GatherStats s;
@@ -71,6 +74,42 @@ TEST(RenderSchedule, AnInterruptEndsTheRenderAtThePass) {
     EXPECT_TRUE(r.interrupted);
     EXPECT_TRUE(r.gather.interrupted);
     EXPECT_EQ(rec.progress, (std::vector<int>{1, 2}));
+}
+
+// Under a time limit the first pass runs whole (every pixel's first sample)
+// and each later one is given the deadline; a pass the deadline cut ends
+// the render, its samples kept, not counted as a whole pass.
+TEST(RenderSchedule, TheDeadlineCutsPassesAfterTheFirst) {
+    Recorder rec;
+    RoundWork work = rec.work();
+    std::vector<bool> given;
+    const auto before = std::chrono::steady_clock::now();
+    std::optional<std::chrono::steady_clock::time_point> last;
+    work.sample_pass = [&](int index, std::optional<std::chrono::steady_clock::time_point> cut_at) {
+        rec.indices.push_back(index);
+        given.push_back(cut_at.has_value());
+        last = cut_at;
+        GatherStats s;
+        s.samples = index == 2 ? 4 : 10;
+        s.cut = index == 2;
+        return s;
+    };
+    RenderControl control = rec.control();
+    control.time_limit_seconds = 1000.0;  // far: only the stand-in cuts
+    const Schedule schedule{repeated_rounds(3, RoundPlan::kUntilDeadline), ProgressUnit::Passes, 0,
+                            false, {}};
+    const ScheduleResult r = run_schedule(schedule, work, control);
+    EXPECT_EQ(rec.indices, (std::vector<int>{0, 1, 2}));
+    EXPECT_EQ(given, (std::vector<bool>{false, true, true}));
+    ASSERT_TRUE(last.has_value());
+    const double ahead = std::chrono::duration<double>(*last - before).count();
+    EXPECT_GE(ahead, 1000.0);
+    EXPECT_LT(ahead, 1010.0);
+    EXPECT_EQ(rec.rounds, (std::vector<int>{1}));
+    EXPECT_EQ(r.gather.passes, 2);
+    EXPECT_EQ(r.gather.samples, 24u);
+    EXPECT_TRUE(r.gather.cut);
+    EXPECT_FALSE(r.interrupted);
 }
 
 TEST(RenderSchedule, AnInterruptedCacheBuildEndsTheRenderBeforeItsPasses) {

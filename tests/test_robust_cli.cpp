@@ -181,6 +181,48 @@ TEST(CliValues, IntegersAreDecimalAndTheLimitsAreUsable) {
     EXPECT_EQ(s2["seed"].get<uint64_t>(), 9223372036854775807ull);
 }
 
+// A limit that every pixel's first sample overruns, with the writes well
+// inside it: the camera inside a mirror sphere, each of 256 x 192 samples
+// 1024 bounces on one thread (about 11 s a pass where the writes take
+// 0.08 s), refused at 0.5 s before anything is written.
+TEST(CliValues, ALimitOnePassWouldOverrunIsRefused) {
+    TempDir dir;
+    const std::string scene = dir.write("m/scene.toml", R"([camera]
+position = [0, 0, 0]
+look_at = [0, 0, -1]
+fov_y = 40
+resolution = [16, 12]
+[materials.silver]
+type = "mirror"
+[materials.white]
+type = "diffuse"
+albedo = 0.5
+[[shapes]]
+type = "sphere"
+center = [0, 0, 0]
+radius = 1
+material = "silver"
+[[shapes]]
+type = "quad"
+material = "white"
+vertices = [[-0.1, -0.5, -0.1], [-0.1, -0.5, 0.1], [0.1, -0.5, 0.1], [0.1, -0.5, -0.1]]
+[[lights]]
+type = "point"
+position = [0, 0.5, 0]
+intensity = 1
+)");
+    const RunResult r = run("render " + scene + " --out " + dir.file("out") +
+                            " --scale 16 --threads 1 --set gather.max_depth=1024 --set "
+                            "gather.rr_depth=1024 --set output.png=false --time-limit 0.5");
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_TRUE(contains(r.output, "--time-limit: 0.5 s cannot be kept at 256x192: every pixel's "
+                                   "first camera sample is expected to take at least"))
+        << r.output;
+    EXPECT_TRUE(contains(r.output, "on 1 thread(s), and writing the EXR of its 5 layers about"))
+        << r.output;
+    EXPECT_TRUE(nothing_in(dir.path() / "out"));
+}
+
 TEST(CliValues, HelpStatesTheLimits) {
     const RunResult render = run("render --help");
     EXPECT_EQ(render.status, 0);

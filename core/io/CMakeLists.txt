@@ -13,4 +13,4 @@ add_library(caustica_io STATIC
 target_include_directories(caustica_io PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(caustica_io
   PUBLIC caustica_core tomlplusplus::tomlplusplus
-  PRIVATE caustica_warnings PkgConfig::OIIO OpenEXR::OpenEXR)
+  PRIVATE caustica_warnings PkgConfig::OIIO OpenEXR::OpenEXR TBB::tbb)

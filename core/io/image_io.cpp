@@ -15,6 +15,7 @@
 
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
+#include <tbb/parallel_for.h>
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -563,6 +564,15 @@ void StagedFiles::add_png_preview(const std::string& path, int width, int height
 
 void StagedFiles::add_text(const std::string& path, const std::string& text) {
     staged_.push_back(stage_text(path, text));
+}
+
+void StagedFiles::add_side_by_side(const std::vector<std::function<void(StagedFiles&)>>& jobs) {
+    std::vector<StagedFiles> parts(jobs.size());
+    tbb::parallel_for(size_t(0), jobs.size(), [&](size_t i) { jobs[i](parts[i]); });
+    for (StagedFiles& part : parts) {
+        for (std::unique_ptr<Temp>& t : part.staged_) staged_.push_back(std::move(t));
+        part.staged_.clear();
+    }
 }
 
 void StagedFiles::commit() {

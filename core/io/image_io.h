@@ -72,6 +72,12 @@ class StagedFiles {
     void add_png_preview(const std::string& path, int width, int height,
                          const std::vector<float>& rgb, float exposure = 1.0f);
     void add_text(const std::string& path, const std::string& text);
+    // Each job's add_* calls staged on a StagedFiles of its own, the jobs
+    // side by side on the worker threads (an EXR's and each preview's
+    // compression are serial streams), then kept in the jobs' order. The
+    // first failure is thrown once every job has ended; no temporary is
+    // left of any.
+    void add_side_by_side(const std::vector<std::function<void(StagedFiles&)>>& jobs);
     void commit();
 
     struct Temp;
