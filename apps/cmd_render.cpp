@@ -542,9 +542,11 @@ void add_render_command(CLI::App& app) {
                     "budget for the whole render, files written. With shoot.photons = \"auto\":\n"
                     "balanced rounds of photons and sample passes, sized by the measured error,\n"
                     "until SECONDS are spent; with a hand-set count the shooting pass stops at\n"
-                    "half the budget, then whole sample passes until SECONDS are spent\n"
+                    "half the budget, then sample passes until SECONDS are spent, the last one\n"
+                    "cut between tiles at the deadline once every pixel has a sample\n"
                     "(overrides gather.spp; with caustic.progressive, iterations, overriding\n"
-                    "caustic.iterations); at most 1e6 s (11.6 days): longer is taken for a\n"
+                    "caustic.iterations); refused when the writes and every pixel's first\n"
+                    "sample would overrun it; at most 1e6 s (11.6 days): longer is taken for a\n"
                     "typing mistake")
         ->check(cli::time_limit())->type_name("SECONDS");
     cmd->add_option("--scale", o->scale,
