@@ -348,27 +348,42 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
 }
 
 GatherStats GatheringPass::render_pass(Film& film, int index, const std::atomic<bool>* interrupt,
-                                       std::optional<std::chrono::steady_clock::time_point> cut_at) const {
+                                       std::optional<PassCut> cut_at) const {
     const auto start = std::chrono::steady_clock::now();
     const int w = film.width(), h = film.height(), ts = config_.tile_size;
     tbb::enumerable_thread_specific<GatherScratch> scratch;
     std::atomic<bool> cut{false};
-    tbb::parallel_for(
-        tbb::blocked_range2d<int>(0, (h + ts - 1) / ts, 1, 0, (w + ts - 1) / ts, 1),
-        [&](const tbb::blocked_range2d<int>& r) {
-            GatherScratch& local = scratch.local();
-            for (int ty = r.rows().begin(); ty < r.rows().end(); ++ty) {
-                for (int tx = r.cols().begin(); tx < r.cols().end(); ++tx) {
-                    if (interrupt && interrupt->load()) return;
-                    if (cut_at && (cut.load(std::memory_order_relaxed) ||
-                                   std::chrono::steady_clock::now() >= *cut_at)) {
-                        cut.store(true, std::memory_order_relaxed);
-                        return;
+    const auto stop = [&] {
+        if (interrupt && interrupt->load()) return true;
+        if (!cut_at) return false;
+        if (cut.load(std::memory_order_relaxed) || std::chrono::steady_clock::now() >= cut_at->at) {
+            cut.store(true, std::memory_order_relaxed);
+            return true;
+        }
+        return false;
+    };
+    // One sweep over the tiles (sweep -1: every pixel), or, where the
+    // deadline may well cut the pass, kPassSweeps sweeps each over a
+    // dither set of their pixels (PassCut): the samples of a cut pass are
+    // then spread evenly over every tile (a 3840 x 3840 image's second
+    // pass cut at 80 % by whole tiles left rectangles of 1 and 2 samples
+    // per pixel, their clipped previews of visibly different brightness).
+    // Each pixel is sampled once per pass either way: a whole pass's image
+    // is the same.
+    const bool spread = cut_at && cut_at->spread;
+    for (int sweep = spread ? 0 : -1; sweep < (spread ? kPassSweeps : 0) && !stop(); ++sweep) {
+        tbb::parallel_for(
+            tbb::blocked_range2d<int>(0, (h + ts - 1) / ts, 1, 0, (w + ts - 1) / ts, 1),
+            [&](const tbb::blocked_range2d<int>& r) {
+                GatherScratch& local = scratch.local();
+                for (int ty = r.rows().begin(); ty < r.rows().end(); ++ty) {
+                    for (int tx = r.cols().begin(); tx < r.cols().end(); ++tx) {
+                        if (stop()) return;
+                        render_tile(film, tx * ts, ty * ts, static_cast<uint32_t>(index), sweep, local);
                     }
-                    render_tile(film, tx * ts, ty * ts, static_cast<uint32_t>(index), local);
                 }
-            }
-        });
+            });
+    }
     GatherStats stats;
     stats.cut = cut.load();
     for (const GatherScratch& c : scratch) {
@@ -382,11 +397,19 @@ GatherStats GatheringPass::render_pass(Film& film, int index, const std::atomic<
     return stats;
 }
 
-void GatheringPass::render_tile(Film& film, int x0, int y0, uint32_t index,
+int pass_sweep_of(int x, int y) {
+    // The 4 x 4 ordered-dither (Bayer) matrix: the first k sweeps' pixels
+    // are spread evenly over every 4 x 4 block.
+    static constexpr int kBayer[4][4] = {{0, 8, 2, 10}, {12, 4, 14, 6}, {3, 11, 1, 9}, {15, 7, 13, 5}};
+    return kBayer[y & 3][x & 3];
+}
+
+void GatheringPass::render_tile(Film& film, int x0, int y0, uint32_t index, int sweep,
                                 GatherScratch& scratch) const {
     const int ts = config_.tile_size;
     for (int y = y0; y < std::min(film.height(), y0 + ts); ++y) {
         for (int x = x0; x < std::min(film.width(), x0 + ts); ++x) {
+            if (sweep >= 0 && pass_sweep_of(x, y) != sweep) continue;
             PathContributions c = sample_pixel(x, y, index, scratch);
             bool finite = true;
             for (const Color& v : c.L) finite = finite && v.is_finite();
@@ -407,7 +430,7 @@ GatherStats GatheringPass::render(Film& film, const RenderControl& control) cons
     schedule.next = repeated_rounds(1, timed ? RoundPlan::kUntilDeadline : config_.spp);
     schedule.planned = config_.spp;
     RoundWork work;
-    work.sample_pass = [&](int index, std::optional<std::chrono::steady_clock::time_point> cut_at) {
+    work.sample_pass = [&](int index, std::optional<PassCut> cut_at) {
         return render_pass(film, index, control.interrupt, cut_at);
     };
     return run_schedule(schedule, work, control).gather;

@@ -111,6 +111,20 @@ struct GatherStats {
     void accumulate(const GatherStats& later);
 };
 
+// Where the deadline may cut a sample pass: no tile begins after `at`.
+// `spread`: the pass may well end there, so it renders its tiles in
+// kPassSweeps sweeps, sweep s the pixels (x, y) whose pass_sweep_of(x, y)
+// is s (a 4 x 4 ordered dither): cut short, it leaves its samples spread
+// evenly over the image, not a block of whole tiles. (Sweeps cost 3-7 %
+// of a pass's rays per second, as each pixel's film entries are fetched
+// once per sweep: only a pass likely to be cut takes them.)
+struct PassCut {
+    std::chrono::steady_clock::time_point at;
+    bool spread = false;
+};
+inline constexpr int kPassSweeps = 16;
+int pass_sweep_of(int x, int y);
+
 class GatheringPass {
 public:
     // Next-event estimation samples every light up to this many lights, one
@@ -126,17 +140,19 @@ public:
     // One sample pass: sample `index` of every pixel, into `film`; its
     // counters (passes left 0: the schedule counts whole passes). An
     // interrupt stops it between tiles, leaving it partial; so does
-    // `cut_at`, if given: no tile begins after it (the pass's stats say
+    // `cut`, if given: no tile begins after cut->at (the pass's stats say
     // `cut`). Each pixel keeps its own sample count, so a partial pass
     // leaves a valid image when every pixel had a sample before.
     GatherStats render_pass(Film& film, int index, const std::atomic<bool>* interrupt,
-                            std::optional<std::chrono::steady_clock::time_point> cut_at = {}) const;
+                            std::optional<PassCut> cut = {}) const;
     // Radiance of one camera sample (pixel px, py; sample index i).
     PathContributions sample_pixel(int px, int py, uint32_t index, GatherScratch& scratch) const;
 
 private:
     // The samples `index` of the pixels of the tile at (x0, y0).
-    void render_tile(Film& film, int x0, int y0, uint32_t index, GatherScratch& scratch) const;
+    // The pixels of the tile at (x0, y0) whose pass_sweep_of is `sweep`
+    // (-1: all).
+    void render_tile(Film& film, int x0, int y0, uint32_t index, int sweep, GatherScratch& scratch) const;
     // One camera path as it is traced (gathering_pass.cpp).
     struct PathState;
     // The sample dimensions every path vertex draws, in order.

@@ -159,7 +159,7 @@ public:
     RoundWork work() {
         RoundWork w;
         w.prepare = [this](const RoundPlan& round) { return prepare(round); };
-        w.sample_pass = [this](int index, std::optional<std::chrono::steady_clock::time_point> cut_at) {
+        w.sample_pass = [this](int index, std::optional<PassCut> cut_at) {
             return sample_pass(index, cut_at);
         };
         w.finish = [this](const RoundPlan& round) { finish(round); };
@@ -259,7 +259,7 @@ private:
         return progressive_radius_scale(1.0 + photons_before_ / first_photons_, config_.caustic.alpha);
     }
 
-    GatherStats sample_pass(int index, std::optional<std::chrono::steady_clock::time_point> cut_at) {
+    GatherStats sample_pass(int index, std::optional<PassCut> cut_at) {
         const double t0 = since_start();
         GatherStats g = gather_->render_pass(r_.film, index, control_.interrupt, cut_at);
         last_pass_seconds_ = since_start() - t0;

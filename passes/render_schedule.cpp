@@ -31,7 +31,14 @@ public:
             }
             if (!round->reuse_caches) ++result_.rounds;
             const bool go_on = run_passes(*round);
-            if (work_.finish) work_.finish(*round);
+            if (work_.finish) {
+                const auto finish_start = Clock::now();
+                work_.finish(*round);
+                // A round's finish (the error estimate, a reference's
+                // comparison) grows with the image: a 3840 x 3840 round's
+                // took 4 s. The longest so far is kept back from the passes.
+                finish_reserve_ = std::max(finish_reserve_, seconds_between(finish_start, Clock::now()));
+            }
             state_.last_round_seconds = seconds_between(round_start, Clock::now());
             if (!go_on || cut_ || stop_for_interrupt()) break;
             report(ProgressUnit::Rounds, state_.rounds);
@@ -50,9 +57,10 @@ private:
         return state_;
     }
 
-    // The stop rule for a unit of work that took `last` seconds.
+    // The stop rule for a unit of work that took `last` seconds (then the
+    // round's finish).
     bool past_deadline(double last) {
-        return timed() && measured().elapsed + 0.5 * last >= state_.time_limit;
+        return timed() && measured().elapsed + 0.5 * last + finish_reserve_ >= state_.time_limit;
     }
 
     bool stop_for_interrupt() {
@@ -83,10 +91,12 @@ private:
             // Once every pixel has a sample, the deadline may cut a pass
             // between tiles: a pass longer than the time a limit leaves (a
             // large image's) then ends at the limit, not half a pass past it.
-            std::optional<Clock::time_point> cut_at;
+            std::optional<PassCut> cut_at;
             if (timed() && state_.passes > 0) {
-                cut_at = start_ + std::chrono::duration_cast<Clock::duration>(
-                                      std::chrono::duration<double>(state_.time_limit));
+                const double at = std::max(0.0, state_.time_limit - finish_reserve_);
+                cut_at = PassCut{start_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(at)),
+                                 // A pass a quarter slower than the last would reach it.
+                                 measured().elapsed + 1.25 * state_.last_pass_seconds >= at};
             }
             const GatherStats pass = work_.sample_pass(round.first_pass + k, cut_at);
             state_.last_pass_seconds = seconds_between(pass_start, Clock::now());
@@ -118,6 +128,7 @@ private:
     ScheduleState state_;
     ScheduleResult result_;
     bool cut_ = false;  // the deadline cut a pass: the render ends
+    double finish_reserve_ = 0.0;  // seconds: the longest round finish so far
 };
 
 }  // namespace

@@ -86,8 +86,8 @@ struct RoundWork {
     std::function<bool(const RoundPlan&)> prepare;
     // Renders sample pass `index` into the film and returns its counters
     // (GatheringPass::render_pass); under a time limit, once a whole pass
-    // exists, no tile of it begins after `cut_at`.
-    std::function<GatherStats(int index, std::optional<std::chrono::steady_clock::time_point> cut_at)>
+    // exists, no tile of it begins after cut_at->at (PassCut).
+    std::function<GatherStats(int index, std::optional<PassCut> cut_at)>
         sample_pass;
     // After the round's sample passes (also when an interrupt cut them).
     std::function<void(const RoundPlan&)> finish;

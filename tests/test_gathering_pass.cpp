@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <vector>
 
 #include "tests/test_util.h"
 
@@ -92,7 +93,7 @@ TEST(GatheringPass, LayersSumToCombinedAndHoldNoNaN) {
 }
 
 // Whole passes, then at most one cut at the deadline between tiles: every
-// pixel holds the whole passes' samples or one more, whole tiles at a time.
+// pixel holds the whole passes' samples or one more.
 TEST(GatheringPass, TimeLimitStopsAtTheDeadlineBetweenTiles) {
     const Scene scene = scene_from_string(kSmallGlassScene);
     GatherConfig config;
@@ -112,8 +113,6 @@ TEST(GatheringPass, TimeLimitStopsAtTheDeadlineBetweenTiles) {
         for (int x = 0; x < 24; ++x) {
             const uint32_t m = film.samples(x, y);
             EXPECT_TRUE(m == uint32_t(stats.passes) || m == uint32_t(stats.passes) + 1) << x << " " << y;
-            // Tiles of 4 x 4 pixels: a tile's pixels alike.
-            EXPECT_EQ(m, film.samples(x / 4 * 4, y / 4 * 4)) << x << " " << y;
             film_samples += m;
         }
     }
@@ -127,13 +126,46 @@ TEST(GatheringPass, APassBeginsNoTileAfterItsDeadline) {
     const GatheringPass pass(scene, GatherConfig{}, CausticSetup{}, 1);
     Film film(scene.camera.width, scene.camera.height);
     const auto now = std::chrono::steady_clock::now();
-    const GatherStats past = pass.render_pass(film, 0, nullptr, now - std::chrono::seconds(1));
+    const GatherStats past = pass.render_pass(film, 0, nullptr, PassCut{now - std::chrono::seconds(1), true});
     EXPECT_TRUE(past.cut);
     EXPECT_EQ(past.samples, 0u);
     EXPECT_EQ(film.total_samples(), 0u);
-    const GatherStats far = pass.render_pass(film, 0, nullptr, now + std::chrono::hours(1));
+    const GatherStats far = pass.render_pass(film, 0, nullptr, PassCut{now + std::chrono::hours(1), false});
     EXPECT_FALSE(far.cut);
     EXPECT_EQ(far.samples, 24u * 20u);
+}
+
+// The dither sweeps: each 4 x 4 block of pixels holds each sweep once, and
+// a whole pass in sweeps is the same image, bit for bit, as one without.
+TEST(GatheringPass, APassInDitherSweepsIsTheSamePass) {
+    for (int by = 0; by < 8; by += 4) {
+        for (int bx = 0; bx < 8; bx += 4) {
+            std::vector<int> seen(kPassSweeps, 0);
+            for (int y = by; y < by + 4; ++y)
+                for (int x = bx; x < bx + 4; ++x) ++seen[pass_sweep_of(x, y)];
+            EXPECT_EQ(seen, std::vector<int>(kPassSweeps, 1));
+        }
+    }
+    // The first 4 sweeps: one pixel in each 2 x 2 block.
+    for (int y = 0; y < 4; y += 2) {
+        for (int x = 0; x < 4; x += 2) {
+            int first = 0;
+            for (int j = y; j < y + 2; ++j)
+                for (int i = x; i < x + 2; ++i) first += pass_sweep_of(i, j) < 4 ? 1 : 0;
+            EXPECT_EQ(first, 1) << x << " " << y;
+        }
+    }
+    const Scene scene = scene_from_string(kSmallGlassScene);
+    const GatheringPass pass(scene, GatherConfig{}, CausticSetup{}, 5);
+    Film plain(scene.camera.width, scene.camera.height), swept(scene.camera.width, scene.camera.height);
+    const auto far = std::chrono::steady_clock::now() + std::chrono::hours(1);
+    for (int index = 0; index < 3; ++index) {
+        (void)pass.render_pass(plain, index, nullptr);
+        (void)pass.render_pass(swept, index, nullptr, PassCut{far, true});
+    }
+    const LayeredImage a = plain.to_image(), b = swept.to_image();
+    ASSERT_EQ(a.layers.size(), b.layers.size());
+    for (size_t l = 0; l < a.layers.size(); ++l) EXPECT_EQ(a.layers[l].rgb, b.layers[l].rgb) << a.layers[l].name;
 }
 
 TEST(GatheringPass, InterruptStopsEarly) {

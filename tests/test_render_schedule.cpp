@@ -1,13 +1,14 @@
 // The render schedule (passes/render_schedule.h) with stand-in work: the
 // rounds a policy plans, the sample indices running on across rounds, the
 // progress unit, the stops for an interrupt (during a pass or a round's
-// caches) and for a pass the deadline cut. No clock: the deadline's timing
+// caches) and for a pass the deadline cut. The deadline's timing
 // is covered by the renders' own tests.
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <chrono>
 #include <optional>
+#include <thread>
 #include <vector>
 
 #include "passes/render_schedule.h"
@@ -85,10 +86,10 @@ TEST(RenderSchedule, TheDeadlineCutsPassesAfterTheFirst) {
     std::vector<bool> given;
     const auto before = std::chrono::steady_clock::now();
     std::optional<std::chrono::steady_clock::time_point> last;
-    work.sample_pass = [&](int index, std::optional<std::chrono::steady_clock::time_point> cut_at) {
+    work.sample_pass = [&](int index, std::optional<PassCut> cut_at) {
         rec.indices.push_back(index);
         given.push_back(cut_at.has_value());
-        last = cut_at;
+        if (cut_at) last = cut_at->at;
         GatherStats s;
         s.samples = index == 2 ? 4 : 10;
         s.cut = index == 2;
@@ -110,6 +111,33 @@ TEST(RenderSchedule, TheDeadlineCutsPassesAfterTheFirst) {
     EXPECT_EQ(r.gather.samples, 24u);
     EXPECT_TRUE(r.gather.cut);
     EXPECT_FALSE(r.interrupted);
+}
+
+// The longest round finish so far (the error estimate, a reference's
+// comparison: seconds on a large image) is kept back from the deadline a
+// pass is cut at.
+TEST(RenderSchedule, TheCutLeavesRoomForTheRoundsFinish) {
+    Recorder rec;
+    RoundWork work = rec.work();
+    std::vector<std::optional<std::chrono::steady_clock::time_point>> cuts;
+    work.sample_pass = [&](int index, std::optional<PassCut> cut_at) {
+        rec.indices.push_back(index);
+        cuts.push_back(cut_at ? std::optional(cut_at->at) : std::nullopt);
+        GatherStats s;
+        s.samples = 10;
+        return s;
+    };
+    work.finish = [](const RoundPlan&) { std::this_thread::sleep_for(std::chrono::milliseconds(50)); };
+    RenderControl control = rec.control();
+    control.time_limit_seconds = 1000.0;
+    const auto before = std::chrono::steady_clock::now();
+    run_schedule(Schedule{repeated_rounds(2, 1), ProgressUnit::Rounds, 2, false, {}}, work, control);
+    const auto after = std::chrono::steady_clock::now();
+    ASSERT_EQ(cuts.size(), 2u);
+    EXPECT_FALSE(cuts[0].has_value());
+    ASSERT_TRUE(cuts[1].has_value());
+    EXPECT_LE(std::chrono::duration<double>(*cuts[1] - after).count(), 1000.0 - 0.05);
+    EXPECT_GT(std::chrono::duration<double>(*cuts[1] - before).count(), 990.0);
 }
 
 TEST(RenderSchedule, AnInterruptedCacheBuildEndsTheRenderBeforeItsPasses) {
