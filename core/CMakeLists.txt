@@ -6,6 +6,7 @@ add_library(caustica_core STATIC
   bsdf.cpp
   camera.cpp
   color.cpp
+  dispersion.cpp
   embree_scene.cpp
   error.cpp
   goniometric.cpp

@@ -16,6 +16,7 @@ add_executable(caustica_tests
   test_config.cpp
   test_converge.cpp
   test_diagnostics.cpp
+  test_dispersion.cpp
   test_film.cpp
   test_gathering_pass.cpp
   test_render_schedule.cpp
