@@ -159,10 +159,13 @@ void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
     const int threads = o.threads > 0 ? std::min(o.threads, hardware) : hardware;
     const int passes = config.output.noise_estimate ? 2 : 1;
     const double pass = passes * estimate_sample_pass_seconds(scene, config.gather, o.seed, threads);
-    if (write + pass < o.time_limit) return;
+    // The estimate is from a sparse grid on one thread, scaled by the
+    // threads: a margin for its own noise (a loaded machine) before a
+    // limit is refused for it.
+    if (write + 0.75 * pass < o.time_limit) return;
     std::snprintf(text, sizeof text,
                   "%s s cannot be kept at %dx%d: every pixel's first camera sample%s is expected "
-                  "to take at least %.3g s on %d thread(s), and writing the EXR%s of its %d "
+                  "to take about %.3g s on %d thread(s), and writing the EXR%s of its %d "
                   "layers about %.3g s; give a longer limit, a lower resolution (--scale) or "
                   "fewer outputs (output.png = false, output.layers)",
                   toml_double(o.time_limit).c_str(), camera.width, camera.height,
@@ -278,8 +281,8 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
     stats["gather"]["spp"] = gs.passes;
     stats["gather"]["samples"] = gs.samples;
     stats["gather"]["nonfinite_samples"] = gs.nonfinite_samples;
-    // The deadline cut the last pass between tiles: their pixels hold one
-    // sample more than gather.spp.
+    // The deadline cut the last pass (of either half, with the noise
+    // estimate): the pixels it reached hold a sample more than gather.spp.
     stats["gather"]["last_pass_partial"] = gs.cut;
     stats["rays"]["traced"] = gs.rays;
     stats["rays"]["shadow"] = gs.shadow_rays;

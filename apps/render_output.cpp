@@ -58,10 +58,13 @@ RenderOutputs write_render_outputs(const std::string& dir, const std::string& na
         if (!previews.png) break;
         const std::string png =
             base.string() + "." + (layer.name.empty() ? std::string("combined") : layer.name) + ".png";
-        const bool scales_itself = previews.self_scaled.count(layer.name) > 0;
-        jobs.push_back([&image, &layer, &previews, png, scales_itself](StagedFiles& f) {
-            f.add_png_preview(png, image.width, image.height, layer.rgb,
-                              scales_itself ? self_exposure(layer) : previews.exposure);
+        // A self-scaled layer's exposure copies the layer: computed here,
+        // one at a time, not in the jobs side by side (a 3840 x 3840
+        // layer's copy is 177 MB; the memory check counts one).
+        const float exposure =
+            previews.self_scaled.count(layer.name) > 0 ? self_exposure(layer) : previews.exposure;
+        jobs.push_back([&image, &layer, png, exposure](StagedFiles& f) {
+            f.add_png_preview(png, image.width, image.height, layer.rgb, exposure);
         });
         out.pngs.push_back(png);
     }

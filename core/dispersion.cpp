@@ -97,7 +97,8 @@ struct Named {
 };
 
 // Published coefficients (Sellmeier, C in um^2):
-// - N-BK7, N-BAF10, SF11 and F2: the Schott optical glass catalogue.
+// - N-BK7 ("BK7"), N-BAF10 ("BAF10"), SF11 and F2: the Schott optical
+//   glass catalogue.
 // - Fused silica: I. H. Malitson, JOSA 55, 1205 (1965).
 // - Sapphire (ordinary ray): I. H. Malitson and M. J. Dodge, JOSA 62,
 //   1405 (1972).
@@ -129,17 +130,17 @@ const Named kCatalogue[] = {
     {"water", [] { return Dispersion::abbe(1.3330, 55.8); }},
 };
 
-// Lower case, without spaces, dashes and underscores; Schott's "N-" prefix
-// of the lead-free glasses dropped ("N-BK7" is "bk7").
+// Lower case, without spaces, dashes and underscores; "N-BK7" and
+// "N-BAF10" are the catalogue's BK7 and BAF10 (their coefficients are the
+// lead-free glasses'). SF11 and F2 are the lead glasses: N-SF11 and N-F2
+// are other glasses, not in the catalogue.
 std::string glass_key(std::string_view name) {
     std::string key;
     for (char c : name) {
         if (c == ' ' || c == '-' || c == '_') continue;
         key += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     }
-    if (key.size() > 1 && key[0] == 'n' && (key == "nbk7" || key == "nbaf10" || key == "nsf11" || key == "nf2")) {
-        key.erase(0, 1);
-    }
+    if (key == "nbk7" || key == "nbaf10") key.erase(0, 1);
     return key;
 }
 

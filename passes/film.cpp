@@ -118,12 +118,12 @@ void Film::merge(const Film& other) {
     if (other.rest_max_.size() == rest_max_.size()) {
         for (size_t k = 0; k < rest_max_.size(); ++k) rest_max_[k] = std::max(rest_max_[k], other.rest_max_[k]);
     } else {
-        rest_max_.clear();
+        rest_max_ = {};  // released, not kept: a PixelBuffer only grows from empty
     }
     if (other.caustic_sq_.size() == caustic_sq_.size()) {
         add_all(caustic_sq_, other.caustic_sq_);
     } else {
-        caustic_sq_.clear();
+        caustic_sq_ = {};
     }
     add_all(density_, other.density_);
     add_all(radius_sum_, other.radius_sum_);

@@ -201,6 +201,7 @@ private:
     // Round i's caches and gathering pass. Progressive: a fresh shooting
     // pass (its own seed) and maps at the radius factor s = r_i / r_1.
     bool prepare(const RoundPlan& round) {
+        round_samples_ = 0;
         if (round.reuse_caches && gather_) return true;
         const double t0 = since_start();
         const int i = round.index;
@@ -262,6 +263,7 @@ private:
     GatherStats sample_pass(int index, std::optional<PassCut> cut_at) {
         const double t0 = since_start();
         GatherStats g = gather_->render_pass(r_.film, index, control_.interrupt, cut_at);
+        round_samples_ += g.samples;
         last_pass_seconds_ = since_start() - t0;
         gather_seconds_ += last_pass_seconds_;
         ++passes_done_;
@@ -317,6 +319,9 @@ private:
             radii_.start(r_.film, config_.caustic, config_.photonmap.max_radius);
         }
         if (!tracker_) return;
+        // A round the deadline cut before its first tile has no samples to
+        // measure: it is not a round of the estimate.
+        if (round_samples_ == 0) return;
         // A round without photons has no caustic: any weight will do.
         tracker_->add_round(r_.film, std::max(last_photons_, 1.0), round.reuse_caches,
                             progressive() ? r_.final_radius_scale : 1.0);
@@ -409,6 +414,7 @@ private:
     double last_share_ = 0.0;
     int last_adaptive_k_ = 0;  // the last round's illumination maps' (0: none)
     int passes_done_ = 0;  // sample passes begun
+    uint64_t round_samples_ = 0;  // camera samples of the round so far
 };
 
 // The film of a render with `config`: its diagnostic and comparison layers.
@@ -505,7 +511,9 @@ RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_
         a.accumulate(caches);
         return a;
     }
-    NoiseEstimate noise = halves_noise(a.film, b.film, b.interrupted);
+    // The deadline may have cut either half's last pass: pixels then hold
+    // unequal counts too.
+    NoiseEstimate noise = halves_noise(a.film, b.film, b.interrupted || a.gather.cut || b.gather.cut);
     noise.half_samples[0] = a.film.total_samples();
     noise.half_samples[1] = b.film.total_samples();
     a.film.merge(b.film);

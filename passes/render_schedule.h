@@ -12,12 +12,12 @@
 // more unit (that pass, that round, timed as the last one) would end
 // farther past the limit than stopping now ends before it,
 //
-//   elapsed + last / 2 >= limit.
+//   elapsed + last / 2 + finish >= limit,
 //
-// A round is never cut by the deadline once begun except between the
-// sample passes of a round planned "until the deadline", and the first
-// round always takes at least one sample pass: a render never ends empty
-// for lack of time.
+// `finish` the longest round finish so far. Once every pixel has a sample,
+// the deadline (less that finish) also cuts a pass between tiles
+// (PassCut), and the render ends there; the first pass always runs whole:
+// a render never ends empty for lack of time.
 #pragma once
 
 #include <chrono>

@@ -22,7 +22,7 @@ struct Published {
 const Published kPublished[] = {
     {"N-BK7", 1.51680, 64.17, 1.52238, 1.51432},
     {"BAF10", 1.67003, 47.11, 0.0, 0.0},
-    {"SF11", 1.78472, 25.68, 0.0, 0.0},
+    {"SF11", 1.78472, 25.76, 0.0, 0.0},
     {"F2", 1.62004, 36.37, 0.0, 0.0},
     {"fused silica", 1.45846, 67.82, 1.46313, 1.45637},
 };
@@ -68,6 +68,7 @@ TEST(Dispersion, NamesIgnoreCaseSpacesAndTheLeadFreePrefix) {
     }
     EXPECT_TRUE(named_glass("Fused-Silica").has_value());
     EXPECT_FALSE(named_glass("unobtainium").has_value());
+    EXPECT_FALSE(named_glass("N-SF11").has_value()) << "another glass than SF11";
     EXPECT_FALSE(named_glass("").has_value());
 }
 

@@ -1,6 +1,7 @@
 // The gathering pass (passes/gathering_pass.h) as a whole: the same image
-// for any thread count, layers that add up to the combined image, and a
-// render that stops after whole passes at a time limit or an interrupt.
+// for any thread count, layers that add up to the combined image, a render
+// that stops at a time limit (its last pass cut between tiles) or after an
+// interrupt, and a pass in dither sweeps.
 #include <gtest/gtest.h>
 #include <tbb/task_arena.h>
 
@@ -107,7 +108,10 @@ TEST(GatheringPass, TimeLimitStopsAtTheDeadlineBetweenTiles) {
     const uint64_t whole = static_cast<uint64_t>(stats.passes) * 24 * 20;
     ASSERT_GE(stats.samples, whole);
     EXPECT_LT(stats.samples, whole + 24 * 20);
-    EXPECT_EQ(stats.samples > whole, stats.cut);
+    // A partial pass is a cut one (a cut may also land before its first tile).
+    if (stats.samples > whole) {
+        EXPECT_TRUE(stats.cut);
+    }
     uint64_t film_samples = 0;
     for (int y = 0; y < 20; ++y) {
         for (int x = 0; x < 24; ++x) {

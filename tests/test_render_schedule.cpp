@@ -136,7 +136,10 @@ TEST(RenderSchedule, TheCutLeavesRoomForTheRoundsFinish) {
     ASSERT_EQ(cuts.size(), 2u);
     EXPECT_FALSE(cuts[0].has_value());
     ASSERT_TRUE(cuts[1].has_value());
-    EXPECT_LE(std::chrono::duration<double>(*cuts[1] - after).count(), 1000.0 - 0.05);
+    // The cut is the schedule's start (after `before`) plus the limit less
+    // the first round's finish (at least 50 ms).
+    EXPECT_LE(std::chrono::duration<double>(*cuts[1] - before).count(), 1000.0 - 0.05 +
+              std::chrono::duration<double>(after - before).count() - 0.1);
     EXPECT_GT(std::chrono::duration<double>(*cuts[1] - before).count(), 990.0);
 }
 

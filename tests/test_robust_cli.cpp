@@ -216,7 +216,7 @@ intensity = 1
                             "gather.rr_depth=1024 --set output.png=false --time-limit 0.5");
     EXPECT_EQ(r.status, 2) << r.output;
     EXPECT_TRUE(contains(r.output, "--time-limit: 0.5 s cannot be kept at 256x192: every pixel's "
-                                   "first camera sample is expected to take at least"))
+                                   "first camera sample is expected to take about"))
         << r.output;
     EXPECT_TRUE(contains(r.output, "on 1 thread(s), and writing the EXR of its 5 layers about"))
         << r.output;
