@@ -140,8 +140,15 @@ TEST(Cli, ReferencePresetRecordsItsNoiseAndDiagnostics) {
     EXPECT_GE(stats["caustic"]["iterations"].get<int>(), 4) << "two halves of >= 2 iterations";
     EXPECT_LT(stats["caustic"]["final_radius_scale"].get<double>(), 1.0);
     EXPECT_GT(stats["noise"]["halves_relmse"].get<double>(), 0.0);
-    EXPECT_DOUBLE_EQ(stats["noise"]["estimated_relmse"].get<double>(),
-                     stats["noise"]["halves_relmse"].get<double>() / 4.0);
+    const double halves = stats["noise"]["halves_relmse"].get<double>();
+    if (stats["gather"]["last_pass_partial"].get<bool>()) {
+        // The deadline cut a half's last pass: each pixel's share is
+        // n_a n_b / (n_a + n_b)^2, a quarter where the counts are equal.
+        EXPECT_LE(stats["noise"]["estimated_relmse"].get<double>(), halves / 4.0 * (1.0 + 1e-12));
+        EXPECT_GT(stats["noise"]["estimated_relmse"].get<double>(), halves / 4.0 * 0.5);
+    } else {
+        EXPECT_DOUBLE_EQ(stats["noise"]["estimated_relmse"].get<double>(), halves / 4.0);
+    }
     EXPECT_LT(stats["total_seconds"].get<double>(), 3.0 + 2.0) << "the time limit holds";
     EXPECT_NE(stats["config_source"].get<std::string>().find("preset reference"), std::string::npos);
 }
