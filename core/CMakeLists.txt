@@ -2,6 +2,8 @@
 # model (shapes, materials, lights, camera), which reads no file; and
 # caustica_io (core/io/), the file formats that build the model or hold its
 # images, over it.
+include(${PROJECT_SOURCE_DIR}/cmake/cie_tables.cmake)
+caustica_cie_tables(${CMAKE_CURRENT_BINARY_DIR}/cie_data.cpp)
 add_library(caustica_core STATIC
   bsdf.cpp
   camera.cpp
@@ -18,6 +20,8 @@ add_library(caustica_core STATIC
   sampling.cpp
   scene.cpp
   shapes.cpp
+  spectrum.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/cie_data.cpp
 )
 target_include_directories(caustica_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(caustica_core

@@ -17,6 +17,7 @@ add_executable(caustica_tests
   test_converge.cpp
   test_diagnostics.cpp
   test_dispersion.cpp
+  test_spectrum.cpp
   test_film.cpp
   test_gathering_pass.cpp
   test_render_schedule.cpp

@@ -1,0 +1,48 @@
+// Spectra over the visible and their colour: the CIE 1931 2-degree
+// observer (5 nm tables, linearly interpolated), CIE XYZ, linear sRGB
+// (Rec. 709 primaries, D65 white), the CIE illuminants and Planck's
+// blackbody. Wavelengths in nanometres. The first part of spectral
+// transport (issue 14); nothing renders with it yet.
+#pragma once
+
+#include <array>
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace caustica {
+
+inline constexpr double kVisibleMin = 360.0, kVisibleMax = 830.0;
+
+// A tabulated spectrum: linear between samples, 0 outside them.
+struct TabulatedSpectrum {
+    double start = 0.0, step = 1.0;
+    std::vector<double> values;
+    double operator()(double lambda_nm) const;
+};
+
+// The colour-matching functions at `lambda_nm` (0 outside 360-830 nm).
+std::array<double, 3> cie_xyz_bar(double lambda_nm);
+
+// XYZ of spectrum f (relative: integral of f x-bar, y-bar, z-bar over
+// 360-830 nm in 1 nm steps, the CIE's summation).
+std::array<double, 3> spectrum_to_xyz(const std::function<double(double)>& f);
+// The chromaticity (x, y) of XYZ.
+std::array<double, 2> chromaticity(const std::array<double, 3>& xyz);
+// Linear sRGB (IEC 61966-2-1's matrix, D65 white) of XYZ.
+std::array<double, 3> xyz_to_linear_srgb(const std::array<double, 3>& xyz);
+
+// A CIE illuminant by name ("A", "D65", "F11", ...; case-insensitive), as
+// colord-data ships it; nullopt for another name.
+std::optional<TabulatedSpectrum> cie_illuminant(std::string_view name);
+std::vector<std::string> cie_illuminant_names();
+
+// Planck's law: spectral radiance of a blackbody at `kelvin`, W / (m^2 sr m)
+// at `lambda_nm`, with the radiation constant c2 given (the 2019 SI value
+// by default; CIE 15:2004 writes illuminant A as 2848 K with c2 = 1.435e-2
+// m K, 2856 K with today's c2).
+double blackbody(double kelvin, double lambda_nm, double c2 = 1.438776877e-2);
+
+}  // namespace caustica

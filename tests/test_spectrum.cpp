@@ -1,0 +1,94 @@
+// Spectra and colour (core/spectrum.h) against the CIE's published values:
+// the illuminants' white points, D65 white in linear sRGB, Planck's
+// blackbody on the Planckian locus (CIE illuminant A is one at 2856 K),
+// the observer's table.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/spectrum.h"
+
+namespace caustica {
+namespace {
+
+// The Planckian locus's chromaticity at T kelvin: Kim et al.'s cubic
+// spline fits (US patent 7,024,034, 2006; 1667-25000 K), an independent
+// published approximation of it.
+std::array<double, 2> planckian_locus(double T) {
+    const double t = 1e3 / T, t2 = t * t, t3 = t2 * t;
+    const double x = T <= 4000.0 ? -0.2661239 * t3 - 0.2343589 * t2 + 0.8776956 * t + 0.179910
+                                 : -3.0258469 * t3 + 2.1070379 * t2 + 0.2226347 * t + 0.240390;
+    const double x2 = x * x, x3 = x2 * x;
+    double y;
+    if (T <= 2222.0) {
+        y = -1.1063814 * x3 - 1.34811020 * x2 + 2.18555832 * x - 0.20219683;
+    } else if (T <= 4000.0) {
+        y = -0.9549476 * x3 - 1.37418593 * x2 + 2.09137015 * x - 0.16748867;
+    } else {
+        y = 3.0817580 * x3 - 5.87338670 * x2 + 3.75112997 * x - 0.37001483;
+    }
+    return {x, y};
+}
+
+TEST(Spectrum, TheIlluminantsHaveTheirPublishedWhitePoints) {
+    // CIE 15:2004, the 2-degree observer's white points.
+    struct White {
+        const char* name;
+        double x, y;
+    };
+    for (const White& w : {White{"A", 0.44757, 0.40745}, White{"D65", 0.31271, 0.32902},
+                           White{"D50", 0.34567, 0.35850}, White{"C", 0.31006, 0.31616},
+                           White{"E", 1.0 / 3.0, 1.0 / 3.0}}) {
+        const auto s = cie_illuminant(w.name);
+        ASSERT_TRUE(s.has_value()) << w.name;
+        const auto xy = chromaticity(spectrum_to_xyz(*s));
+        // The tables are 5 nm (A 1 nm) where the published points sum 1 nm
+        // or 5 nm tables: a few 1e-5.
+        EXPECT_NEAR(xy[0], w.x, 2e-4) << w.name;
+        EXPECT_NEAR(xy[1], w.y, 2e-4) << w.name;
+    }
+    EXPECT_FALSE(cie_illuminant("D66").has_value());
+    EXPECT_TRUE(cie_illuminant("f11").has_value());
+    EXPECT_EQ(cie_illuminant_names().size(), 20u);
+}
+
+TEST(Spectrum, D65WhiteIsSrgbWhite) {
+    const auto d65 = *cie_illuminant("D65");
+    const auto xyz = spectrum_to_xyz(d65);
+    const std::array<double, 3> unit{xyz[0] / xyz[1], 1.0, xyz[2] / xyz[1]};
+    const auto rgb = xyz_to_linear_srgb(unit);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(rgb[k], 1.0, 1e-3) << k;
+}
+
+TEST(Spectrum, BlackbodiesLieOnThePlanckianLocus) {
+    for (double T = 2000.0; T <= 10000.0; T += 500.0) {
+        const auto xy = chromaticity(spectrum_to_xyz([T](double l) { return blackbody(T, l); }));
+        const auto locus = planckian_locus(T);
+        EXPECT_NEAR(xy[0], locus[0], 1e-3) << T;
+        EXPECT_NEAR(xy[1], locus[1], 1e-3) << T;
+    }
+    // Illuminant A is Planck's law as CIE 15:2004 writes it, T = 2848 K
+    // with c2 = 1.435e-2 m K (2856 K with today's c2): the table and the
+    // formula agree in shape (ratios to 560 nm).
+    const auto a = *cie_illuminant("A");
+    for (double l = 380.0; l <= 780.0; l += 20.0) {
+        const double table = a(l) / a(560.0);
+        const double planck = blackbody(2848.0, l, 1.435e-2) / blackbody(2848.0, 560.0, 1.435e-2);
+        EXPECT_NEAR(table / planck, 1.0, 1e-4) << l;
+    }
+}
+
+TEST(Spectrum, TheObserverIsTheCie1931Table) {
+    // y-bar peaks at 555 nm at exactly 1; x-bar's and z-bar's published
+    // values there and at 600 nm.
+    EXPECT_DOUBLE_EQ(cie_xyz_bar(555.0)[1], 1.0);
+    EXPECT_NEAR(cie_xyz_bar(600.0)[0], 1.0622, 1e-9);
+    EXPECT_NEAR(cie_xyz_bar(450.0)[2], 1.77211, 1e-9);
+    EXPECT_EQ(cie_xyz_bar(359.0)[1], 0.0);
+    EXPECT_EQ(cie_xyz_bar(831.0)[1], 0.0);
+    // Linear between the 5 nm samples.
+    EXPECT_NEAR(cie_xyz_bar(552.5)[1], 0.5 * (cie_xyz_bar(550.0)[1] + cie_xyz_bar(555.0)[1]), 1e-12);
+}
+
+}  // namespace
+}  // namespace caustica
