@@ -89,3 +89,134 @@ double blackbody(double kelvin, double lambda_nm, double c2) {
 }
 
 }  // namespace caustica
+
+namespace caustica {
+
+namespace {
+
+double sigmoid(double x) { return 0.5 + x / (2.0 * std::sqrt(1.0 + x * x)); }
+
+// D65 times the observer, per 1 nm from 360 nm, normalised so that a
+// reflectance of 1 gives Y = 1.
+struct D65Observer {
+    std::vector<std::array<double, 3>> w;
+    D65Observer() {
+        const TabulatedSpectrum d65 = *cie_illuminant("D65");
+        double y = 0.0;
+        for (double l = kVisibleMin; l <= kVisibleMax; l += 1.0) {
+            const std::array<double, 3> bar = cie_xyz_bar(l);
+            const double e = d65(l);
+            w.push_back({e * bar[0], e * bar[1], e * bar[2]});
+            y += e * bar[1];
+        }
+        for (auto& v : w)
+            for (double& x : v) x /= y;
+    }
+};
+
+const D65Observer& d65_observer() {
+    static const D65Observer o;
+    return o;
+}
+
+std::array<double, 3> sigmoid_rgb(const std::array<double, 3>& c) {
+    const D65Observer& o = d65_observer();
+    std::array<double, 3> xyz{0.0, 0.0, 0.0};
+    for (size_t i = 0; i < o.w.size(); ++i) {
+        const double t = static_cast<double>(i) / static_cast<double>(o.w.size() - 1);
+        const double s = sigmoid((c[0] * t + c[1]) * t + c[2]);
+        for (int k = 0; k < 3; ++k) xyz[k] += s * o.w[i][k];
+    }
+    return xyz_to_linear_srgb(xyz);
+}
+
+// Solves the 3 x 3 system a x = b (Gaussian elimination with pivoting);
+// false when singular.
+bool solve3(std::array<std::array<double, 3>, 3> a, std::array<double, 3> b, std::array<double, 3>& x) {
+    for (int col = 0; col < 3; ++col) {
+        int pivot = col;
+        for (int r = col + 1; r < 3; ++r)
+            if (std::abs(a[r][col]) > std::abs(a[pivot][col])) pivot = r;
+        if (!(std::abs(a[pivot][col]) > 1e-300)) return false;
+        std::swap(a[col], a[pivot]);
+        std::swap(b[col], b[pivot]);
+        for (int r = col + 1; r < 3; ++r) {
+            const double f = a[r][col] / a[col][col];
+            for (int k = col; k < 3; ++k) a[r][k] -= f * a[col][k];
+            b[r] -= f * b[col];
+        }
+    }
+    for (int r = 2; r >= 0; --r) {
+        double v = b[r];
+        for (int k = r + 1; k < 3; ++k) v -= a[r][k] * x[k];
+        x[r] = v / a[r][r];
+    }
+    return true;
+}
+
+}  // namespace
+
+double SigmoidSpectrum::operator()(double lambda_nm) const {
+    const double t = (lambda_nm - kVisibleMin) / (kVisibleMax - kVisibleMin);
+    return sigmoid((c[0] * t + c[1]) * t + c[2]);
+}
+
+std::array<double, 3> reflectance_to_linear_srgb(const std::function<double(double)>& s) {
+    const D65Observer& o = d65_observer();
+    std::array<double, 3> xyz{0.0, 0.0, 0.0};
+    for (size_t i = 0; i < o.w.size(); ++i) {
+        const double v = s(kVisibleMin + static_cast<double>(i));
+        for (int k = 0; k < 3; ++k) xyz[k] += v * o.w[i][k];
+    }
+    return xyz_to_linear_srgb(xyz);
+}
+
+SigmoidSpectrum rgb_to_spectrum(const std::array<double, 3>& rgb_in) {
+    std::array<double, 3> target;
+    for (int k = 0; k < 3; ++k) target[k] = std::clamp(std::isfinite(rgb_in[k]) ? rgb_in[k] : 0.0, 1e-6, 1.0 - 1e-6);
+    SigmoidSpectrum s;  // grey: 1/2 everywhere, D65's (1/2, 1/2, 1/2)
+    const std::array<double, 3> grey = sigmoid_rgb(s.c);
+    constexpr int kSteps = 24;
+    for (int step = 1; step <= kSteps; ++step) {
+        // Along the line from grey, denser towards the target's edge.
+        const double f = 1.0 - std::pow(1.0 - static_cast<double>(step) / kSteps, 3.0);
+        std::array<double, 3> goal;
+        for (int k = 0; k < 3; ++k) goal[k] = grey[k] + f * (target[k] - grey[k]);
+        for (int iter = 0; iter < 30; ++iter) {
+            const std::array<double, 3> r0 = sigmoid_rgb(s.c);
+            std::array<double, 3> res;
+            double err = 0.0;
+            for (int k = 0; k < 3; ++k) {
+                res[k] = goal[k] - r0[k];
+                err = std::max(err, std::abs(res[k]));
+            }
+            if (err < (step == kSteps ? 1e-9 : 1e-5)) break;
+            std::array<std::array<double, 3>, 3> J;
+            for (int j = 0; j < 3; ++j) {
+                std::array<double, 3> c = s.c;
+                const double h = 1e-6 * std::max(1.0, std::abs(c[j]));
+                c[j] += h;
+                const std::array<double, 3> r1 = sigmoid_rgb(c);
+                for (int k = 0; k < 3; ++k) J[k][j] = (r1[k] - r0[k]) / h;
+            }
+            std::array<double, 3> dc{};
+            if (!solve3(J, res, dc)) break;
+            // Damped: halve the step until the residual falls.
+            double lambda = 1.0;
+            for (int tries = 0; tries < 20; ++tries, lambda *= 0.5) {
+                std::array<double, 3> c = s.c;
+                for (int j = 0; j < 3; ++j) c[j] += lambda * dc[j];
+                const std::array<double, 3> r1 = sigmoid_rgb(c);
+                double e1 = 0.0;
+                for (int k = 0; k < 3; ++k) e1 = std::max(e1, std::abs(goal[k] - r1[k]));
+                if (e1 < err) {
+                    s.c = c;
+                    break;
+                }
+            }
+        }
+    }
+    return s;
+}
+
+}  // namespace caustica

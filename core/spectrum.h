@@ -1,8 +1,9 @@
 // Spectra over the visible and their colour: the CIE 1931 2-degree
 // observer (5 nm tables, linearly interpolated), CIE XYZ, linear sRGB
 // (Rec. 709 primaries, D65 white), the CIE illuminants and Planck's
-// blackbody. Wavelengths in nanometres. The first part of spectral
-// transport (issue 14); nothing renders with it yet.
+// blackbody, and RGB reflectances upsampled to smooth spectra.
+// Wavelengths in nanometres. The first part of spectral transport (issue
+// 14); nothing renders with it yet.
 #pragma once
 
 #include <array>
@@ -44,5 +45,28 @@ std::vector<std::string> cie_illuminant_names();
 // by default; CIE 15:2004 writes illuminant A as 2848 K with c2 = 1.435e-2
 // m K, 2856 K with today's c2).
 double blackbody(double kelvin, double lambda_nm, double c2 = 1.438776877e-2);
+
+}  // namespace caustica
+
+namespace caustica {
+
+// A smooth reflectance spectrum, Jakob and Hanika's sigmoid of a quadratic
+// (2019): s(lambda) = S(c0 t^2 + c1 t + c2), S(x) = 1/2 + x / (2 sqrt(1 +
+// x^2)), t = (lambda - 360) / 470 over 360-830 nm. In (0, 1) at every
+// wavelength: an albedo that never exceeds 1.
+struct SigmoidSpectrum {
+    std::array<double, 3> c{0.0, 0.0, 0.0};
+    double operator()(double lambda_nm) const;
+};
+
+// The linear sRGB of reflectance `s` lit by D65 (D65's white is (1, 1, 1)).
+std::array<double, 3> reflectance_to_linear_srgb(const std::function<double(double)>& s);
+
+// The sigmoid spectrum whose reflectance under D65 is `rgb` (linear sRGB,
+// each channel clamped to [0, 1]): Gauss-Newton steps from grey, followed
+// along the line from grey to `rgb` so that each step starts near its
+// solution. Exactly 0 or 1 are limits the sigmoid only approaches; the
+// fit stops within 1e-6 of them.
+SigmoidSpectrum rgb_to_spectrum(const std::array<double, 3>& rgb);
 
 }  // namespace caustica

@@ -92,3 +92,38 @@ TEST(Spectrum, TheObserverIsTheCie1931Table) {
 
 }  // namespace
 }  // namespace caustica
+
+namespace caustica {
+namespace {
+
+// Jakob and Hanika's upsampling: over the sRGB cube (a grid of 9 steps per
+// channel, its faces included), the reflectance found gives back its RGB
+// under D65 within 1e-3, and stays in [0, 1] at every wavelength.
+TEST(Spectrum, AnRgbAlbedoRoundTripsThroughItsSpectrum) {
+    double worst = 0.0;
+    for (int r = 0; r <= 8; ++r) {
+        for (int g = 0; g <= 8; ++g) {
+            for (int b = 0; b <= 8; ++b) {
+                const std::array<double, 3> rgb{r / 8.0, g / 8.0, b / 8.0};
+                const SigmoidSpectrum s = rgb_to_spectrum(rgb);
+                const auto back = reflectance_to_linear_srgb(s);
+                for (int k = 0; k < 3; ++k) {
+                    worst = std::max(worst, std::abs(back[k] - rgb[k]));
+                    EXPECT_NEAR(back[k], rgb[k], 1e-3) << r << " " << g << " " << b << " channel " << k;
+                }
+                for (double l = kVisibleMin; l <= kVisibleMax; l += 10.0) {
+                    ASSERT_GE(s(l), 0.0);
+                    ASSERT_LE(s(l), 1.0);
+                }
+            }
+        }
+    }
+    RecordProperty("worst_channel_error", std::to_string(worst));
+    // Grey is flat; white is (nearly) 1 everywhere.
+    const SigmoidSpectrum grey = rgb_to_spectrum({0.5, 0.5, 0.5});
+    EXPECT_NEAR(grey(400.0), grey(700.0), 1e-3);
+    EXPECT_GT(rgb_to_spectrum({1.0, 1.0, 1.0})(550.0), 0.999);
+}
+
+}  // namespace
+}  // namespace caustica
