@@ -220,3 +220,91 @@ SigmoidSpectrum rgb_to_spectrum(const std::array<double, 3>& rgb_in) {
 }
 
 }  // namespace caustica
+
+namespace caustica {
+
+namespace {
+
+// p(lambda) proportional to x-bar + y-bar + z-bar, piecewise linear between
+// the tables' 5 nm samples: its values there and its CDF at them.
+struct WavelengthTable {
+    std::vector<double> lambda, p, cdf;
+    WavelengthTable() {
+        const cie_data::SampledData& x = cie_data::kCmf[0];
+        for (int i = 0; i < x.count; ++i) {
+            const double l = x.start + i * x.step;
+            const std::array<double, 3> bar = cie_xyz_bar(l);
+            lambda.push_back(l);
+            p.push_back(bar[0] + bar[1] + bar[2]);
+        }
+        cdf.assign(lambda.size(), 0.0);
+        for (size_t i = 1; i < lambda.size(); ++i) {
+            cdf[i] = cdf[i - 1] + 0.5 * (p[i - 1] + p[i]) * (lambda[i] - lambda[i - 1]);
+        }
+        const double total = cdf.back();
+        for (size_t i = 0; i < lambda.size(); ++i) {
+            p[i] /= total;
+            cdf[i] /= total;
+        }
+    }
+    double pdf(double l) const {
+        if (!(l >= lambda.front()) || l > lambda.back()) return 0.0;
+        const size_t i = std::min(static_cast<size_t>((l - lambda.front()) / (lambda[1] - lambda[0])), lambda.size() - 2);
+        const double t = (l - lambda[i]) / (lambda[i + 1] - lambda[i]);
+        return p[i] * (1.0 - t) + p[i + 1] * t;
+    }
+    // The inverse of the CDF: within a segment the pdf is linear, so the
+    // CDF is quadratic in t.
+    double invert(double u) const {
+        u = std::clamp(u, 0.0, 1.0);
+        const size_t i = std::min(static_cast<size_t>(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin()),
+                                  cdf.size() - 1);
+        const size_t k = i == 0 ? 0 : i - 1;
+        const double h = lambda[k + 1] - lambda[k];
+        const double a = p[k], b = p[k + 1];
+        const double target = (u - cdf[k]) / h;  // integral of the pdf over [0, t] / h
+        // a t + (b - a) t^2 / 2 = target
+        double t;
+        const double d = b - a;
+        if (std::abs(d) < 1e-12 * std::max(a, b)) {
+            t = a > 0.0 ? target / a : 0.0;
+        } else {
+            t = (-a + std::sqrt(std::max(a * a + 2.0 * d * target, 0.0))) / d;
+        }
+        return lambda[k] + std::clamp(t, 0.0, 1.0) * h;
+    }
+};
+
+const WavelengthTable& wavelength_table() {
+    static const WavelengthTable t;
+    return t;
+}
+
+}  // namespace
+
+WavelengthSample sample_wavelengths(double u) {
+    const WavelengthTable& t = wavelength_table();
+    WavelengthSample w;
+    for (int i = 0; i < WavelengthSample::kCount; ++i) {
+        double ui = u + static_cast<double>(i) / WavelengthSample::kCount;
+        ui -= std::floor(ui);
+        w.lambda[i] = t.invert(ui);
+        w.pdf[i] = t.pdf(w.lambda[i]);
+    }
+    return w;
+}
+
+double wavelength_pdf(double lambda_nm) { return wavelength_table().pdf(lambda_nm); }
+
+std::array<double, 3> xyz_estimate(const WavelengthSample& w, const std::array<double, WavelengthSample::kCount>& f) {
+    std::array<double, 3> xyz{0.0, 0.0, 0.0};
+    for (int i = 0; i < WavelengthSample::kCount; ++i) {
+        if (!(w.pdf[i] > 0.0)) continue;
+        const std::array<double, 3> bar = cie_xyz_bar(w.lambda[i]);
+        for (int k = 0; k < 3; ++k) xyz[k] += f[i] * bar[k] / w.pdf[i];
+    }
+    for (double& v : xyz) v /= WavelengthSample::kCount;
+    return xyz;
+}
+
+}  // namespace caustica

@@ -127,3 +127,65 @@ TEST(Spectrum, AnRgbAlbedoRoundTripsThroughItsSpectrum) {
 
 }  // namespace
 }  // namespace caustica
+
+namespace caustica {
+namespace {
+
+TEST(Spectrum, WavelengthSamplesFollowTheirPdf) {
+    // The pdf integrates to 1, and the inverse CDF puts u's quantiles where
+    // the pdf's integral reaches them.
+    double total = 0.0;
+    for (double l = kVisibleMin; l < kVisibleMax; l += 0.05) total += 0.05 * wavelength_pdf(l + 0.025);
+    EXPECT_NEAR(total, 1.0, 1e-6);
+    for (const double u : {0.1, 0.25, 0.5, 0.75, 0.9}) {
+        const double lambda = sample_wavelengths(u).lambda[0];
+        double below = 0.0;
+        for (double l = kVisibleMin; l < lambda; l += 0.01) below += 0.01 * wavelength_pdf(std::min(l + 0.005, lambda));
+        EXPECT_NEAR(below, u, 1e-4) << u;
+    }
+    // The hero's rotations: four wavelengths, each with its pdf.
+    const WavelengthSample w = sample_wavelengths(0.3);
+    for (int i = 0; i < 4; ++i) {
+        EXPECT_EQ(w.pdf[i], wavelength_pdf(w.lambda[i]));
+        EXPECT_GT(w.pdf[i], 0.0);
+        EXPECT_GE(w.lambda[i], kVisibleMin);
+        EXPECT_LE(w.lambda[i], kVisibleMax);
+    }
+}
+
+// The four-wavelength estimate of XYZ is unbiased: its mean over N
+// independent paths is the exact XYZ within its own standard error (4
+// sigma), for D65 and for a 2700 K blackbody.
+TEST(Spectrum, HeroWavelengthXyzEstimatesAreUnbiased) {
+    const TabulatedSpectrum d65 = *cie_illuminant("D65");
+    const auto warm = [](double l) { return blackbody(2700.0, l) * 1e-13; };
+    for (int which = 0; which < 2; ++which) {
+        const auto f = [&](double l) { return which == 0 ? d65(l) : warm(l); };
+        const std::array<double, 3> exact = spectrum_to_xyz(f);
+        constexpr int kPaths = 40000;
+        std::array<double, 3> sum{}, sq{};
+        uint64_t state = 0x9E3779B97F4A7C15ull;
+        for (int n = 0; n < kPaths; ++n) {
+            state = state * 6364136223846793005ull + 1442695040888963407ull;
+            const double u = static_cast<double>(state >> 11) * 0x1.0p-53;
+            const WavelengthSample w = sample_wavelengths(u);
+            std::array<double, 4> v;
+            for (int i = 0; i < 4; ++i) v[i] = f(w.lambda[i]);
+            const std::array<double, 3> e = xyz_estimate(w, v);
+            for (int k = 0; k < 3; ++k) {
+                sum[k] += e[k];
+                sq[k] += e[k] * e[k];
+            }
+        }
+        for (int k = 0; k < 3; ++k) {
+            const double mean = sum[k] / kPaths;
+            const double se = std::sqrt(std::max(sq[k] / kPaths - mean * mean, 0.0) / kPaths);
+            // The 1 nm sum against the continuous integral: 1e-5 of it.
+            EXPECT_NEAR(mean, exact[k], 4.0 * se + 1e-5 * exact[k]) << which << " " << k << " se " << se;
+            EXPECT_LT(se, 0.01 * exact[k]) << "the pdf follows the observer: a low variance";
+        }
+    }
+}
+
+}  // namespace
+}  // namespace caustica
