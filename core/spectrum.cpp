@@ -308,3 +308,16 @@ std::array<double, 3> xyz_estimate(const WavelengthSample& w, const std::array<d
 }
 
 }  // namespace caustica
+
+namespace caustica {
+
+double photometric_of_spectrum(const std::function<double(double)>& f) {
+    return 683.0 * spectrum_to_xyz(f)[1];
+}
+
+double photometric_scale(const std::function<double(double)>& f, double photometric) {
+    const double v = photometric_of_spectrum(f);
+    return v > 0.0 && std::isfinite(v) ? photometric / v : 0.0;
+}
+
+}  // namespace caustica

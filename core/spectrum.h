@@ -93,3 +93,16 @@ double wavelength_pdf(double lambda_nm);
 std::array<double, 3> xyz_estimate(const WavelengthSample& w, const std::array<double, WavelengthSample::kCount>& f);
 
 }  // namespace caustica
+
+namespace caustica {
+
+// Photometry of a spectrum f (radiometric, per nm): 683 lm/W times the
+// integral of f y-bar (the CIE luminous efficiency function V = y-bar), as
+// core/photometry.h's RGB conversion applies 683 lm/W to the luminance Y.
+double photometric_of_spectrum(const std::function<double(double)>& f);
+// The factor that makes f's photometric value `photometric` (lumens,
+// candela, nits): a source of any spectrum then gives exactly that. 0 for a
+// spectrum with no visible power.
+double photometric_scale(const std::function<double(double)>& f, double photometric);
+
+}  // namespace caustica

@@ -189,3 +189,30 @@ TEST(Spectrum, HeroWavelengthXyzEstimatesAreUnbiased) {
 
 }  // namespace
 }  // namespace caustica
+
+namespace caustica {
+namespace {
+
+// A 1000 lm source of any spectrum gives 1000 lm, and a white (D65) one of
+// 683 lm is linear sRGB (1, 1, 1) W, as core/photometry.h's RGB
+// convention has it: the two modes agree on a white light's power.
+TEST(Spectrum, PhotometricUnitsHoldForAnySpectrum) {
+    const TabulatedSpectrum d65 = *cie_illuminant("D65"), a = *cie_illuminant("A"), f11 = *cie_illuminant("F11");
+    const std::function<double(double)> spectra[] = {
+        [&](double l) { return d65(l); }, [&](double l) { return a(l); }, [&](double l) { return f11(l); },
+        [](double l) { return blackbody(2000.0, l); }, [](double l) { return blackbody(10000.0, l); },
+        [](double l) { return l > 600.0 && l < 610.0 ? 1.0 : 0.0; }};
+    for (const auto& f : spectra) {
+        const double s = photometric_scale(f, 1000.0);
+        ASSERT_GT(s, 0.0);
+        EXPECT_NEAR(photometric_of_spectrum([&](double l) { return s * f(l); }), 1000.0, 1e-9);
+    }
+    const double s = photometric_scale([&](double l) { return d65(l); }, 683.0);
+    const auto rgb = xyz_to_linear_srgb(spectrum_to_xyz([&](double l) { return s * d65(l); }));
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(rgb[k], 1.0, 1e-3) << k;
+    EXPECT_EQ(photometric_scale([](double) { return 0.0; }, 1000.0), 0.0);
+    EXPECT_EQ(photometric_scale([](double l) { return l > 900.0 ? 1.0 : 0.0; }, 1000.0), 0.0);
+}
+
+}  // namespace
+}  // namespace caustica
