@@ -137,8 +137,9 @@ double expected_write_seconds(const Camera& camera, const PassConfig& config) {
 // between tiles only once every pixel has a sample (each half's, with the
 // noise estimate). A 3840 x 3840 render at --time-limit 20 otherwise took
 // 46 s: a shooting round and one sample pass, whatever the limit, then
-// 21 s of writes. The pass is estimated from camera samples timed before
-// any cache exists, a lower bound.
+// 21 s of writes. The pass is estimated from the camera pilot's grid,
+// timed before any cache exists (the planner's pilot times it again: a
+// few milliseconds on the shipped scenes).
 void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
                                     const PassConfig& config) {
     if (!(o.time_limit > 0.0)) return;
