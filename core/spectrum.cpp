@@ -119,13 +119,14 @@ const D65Observer& d65_observer() {
     return o;
 }
 
-std::array<double, 3> sigmoid_rgb(const std::array<double, 3>& c) {
+// The linear sRGB of reflectance s(lambda) under D65, summed per 1 nm.
+template <class Reflectance>
+std::array<double, 3> rgb_under_d65(const Reflectance& s) {
     const D65Observer& o = d65_observer();
     std::array<double, 3> xyz{0.0, 0.0, 0.0};
     for (size_t i = 0; i < o.w.size(); ++i) {
-        const double t = static_cast<double>(i) / static_cast<double>(o.w.size() - 1);
-        const double s = sigmoid((c[0] * t + c[1]) * t + c[2]);
-        for (int k = 0; k < 3; ++k) xyz[k] += s * o.w[i][k];
+        const double v = s(kVisibleMin + static_cast<double>(i));
+        for (int k = 0; k < 3; ++k) xyz[k] += v * o.w[i][k];
     }
     return xyz_to_linear_srgb(xyz);
 }
@@ -162,20 +163,14 @@ double SigmoidSpectrum::operator()(double lambda_nm) const {
 }
 
 std::array<double, 3> reflectance_to_linear_srgb(const std::function<double(double)>& s) {
-    const D65Observer& o = d65_observer();
-    std::array<double, 3> xyz{0.0, 0.0, 0.0};
-    for (size_t i = 0; i < o.w.size(); ++i) {
-        const double v = s(kVisibleMin + static_cast<double>(i));
-        for (int k = 0; k < 3; ++k) xyz[k] += v * o.w[i][k];
-    }
-    return xyz_to_linear_srgb(xyz);
+    return rgb_under_d65(s);
 }
 
 SigmoidSpectrum rgb_to_spectrum(const std::array<double, 3>& rgb_in) {
     std::array<double, 3> target;
     for (int k = 0; k < 3; ++k) target[k] = std::clamp(std::isfinite(rgb_in[k]) ? rgb_in[k] : 0.0, 1e-6, 1.0 - 1e-6);
     SigmoidSpectrum s;  // grey: 1/2 everywhere, D65's (1/2, 1/2, 1/2)
-    const std::array<double, 3> grey = sigmoid_rgb(s.c);
+    const std::array<double, 3> grey = rgb_under_d65(s);
     constexpr int kSteps = 24;
     for (int step = 1; step <= kSteps; ++step) {
         // Along the line from grey, denser towards the target's edge.
@@ -183,7 +178,7 @@ SigmoidSpectrum rgb_to_spectrum(const std::array<double, 3>& rgb_in) {
         std::array<double, 3> goal;
         for (int k = 0; k < 3; ++k) goal[k] = grey[k] + f * (target[k] - grey[k]);
         for (int iter = 0; iter < 30; ++iter) {
-            const std::array<double, 3> r0 = sigmoid_rgb(s.c);
+            const std::array<double, 3> r0 = rgb_under_d65(s);
             std::array<double, 3> res;
             double err = 0.0;
             for (int k = 0; k < 3; ++k) {
@@ -196,7 +191,7 @@ SigmoidSpectrum rgb_to_spectrum(const std::array<double, 3>& rgb_in) {
                 std::array<double, 3> c = s.c;
                 const double h = 1e-6 * std::max(1.0, std::abs(c[j]));
                 c[j] += h;
-                const std::array<double, 3> r1 = sigmoid_rgb(c);
+                const std::array<double, 3> r1 = rgb_under_d65(SigmoidSpectrum{c});
                 for (int k = 0; k < 3; ++k) J[k][j] = (r1[k] - r0[k]) / h;
             }
             std::array<double, 3> dc{};
@@ -206,7 +201,7 @@ SigmoidSpectrum rgb_to_spectrum(const std::array<double, 3>& rgb_in) {
             for (int tries = 0; tries < 20; ++tries, lambda *= 0.5) {
                 std::array<double, 3> c = s.c;
                 for (int j = 0; j < 3; ++j) c[j] += lambda * dc[j];
-                const std::array<double, 3> r1 = sigmoid_rgb(c);
+                const std::array<double, 3> r1 = rgb_under_d65(SigmoidSpectrum{c});
                 double e1 = 0.0;
                 for (int k = 0; k < 3; ++k) e1 = std::max(e1, std::abs(goal[k] - r1[k]));
                 if (e1 < err) {

@@ -323,8 +323,7 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
                                                                  : kRoundSeconds;
         n = std::max(n, round_seconds * pilot.paths_per_second);
         plan.rounds = true;
-        const double pass_seconds = pilot.sample_seconds * in.threads_inverse *
-                                    scene.camera.width * scene.camera.height;
+        const double pass_seconds = sample_pass_seconds(pilot.sample_seconds, scene.camera, in.threads_inverse);
         const double shoot_seconds = pilot.paths_per_second > 0.0 ? n / pilot.paths_per_second : 0.0;
         plan.first_passes = pass_seconds > 0.0
                                 ? static_cast<int>(std::clamp(std::round(shoot_seconds / pass_seconds), 1.0, 4.0))

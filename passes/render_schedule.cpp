@@ -40,7 +40,7 @@ public:
                 finish_reserve_ = std::max(finish_reserve_, seconds_between(finish_start, Clock::now()));
             }
             state_.last_round_seconds = seconds_between(round_start, Clock::now());
-            if (!go_on || cut_ || stop_for_interrupt()) break;
+            if (!go_on || stop_for_interrupt()) break;
             report(ProgressUnit::Rounds, state_.rounds);
             if (!schedule_.policy_keeps_deadline && past_deadline(state_.last_round_seconds)) break;
         }
@@ -105,10 +105,7 @@ private:
             // An interrupt during the pass (or right after it) leaves it
             // partial: not counted as a whole pass; so does the deadline.
             if (stop_for_interrupt()) return false;
-            if (pass.cut) {
-                cut_ = true;
-                return false;
-            }
+            if (pass.cut) return false;  // the render ends at the cut
             ++state_.passes;
             report(ProgressUnit::Passes, state_.passes);
             // A policy that keeps the deadline sized the round from what it
@@ -127,7 +124,6 @@ private:
     const Clock::time_point start_;
     ScheduleState state_;
     ScheduleResult result_;
-    bool cut_ = false;  // the deadline cut a pass: the render ends
     double finish_reserve_ = 0.0;  // seconds: the longest round finish so far
 };
 

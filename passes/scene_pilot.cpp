@@ -305,14 +305,17 @@ ScenePilot run_pilot(const Scene& scene, const ShootingConfig& shoot, const Gath
     return out;
 }
 
+double sample_pass_seconds(double sample_seconds, const Camera& camera, double threads_inverse) {
+    return sample_seconds * threads_inverse * camera.width * camera.height;
+}
+
 double estimate_sample_pass_seconds(const Scene& scene, const GatherConfig& gather, uint64_t seed,
                                     int threads, const PilotConfig& config) {
     int gx = 1, gy = 1;
     camera_grid(scene.camera, config, gx, gy);
     double rays = 0.0;
     const double sample = time_camera_samples(scene, gather, seed, gx, gy, rays);
-    const double pixels = static_cast<double>(scene.camera.width) * scene.camera.height;
-    return sample * pixels / std::max(1, threads);
+    return sample_pass_seconds(sample, scene.camera, 1.0 / std::max(1, threads));
 }
 
 }  // namespace caustica

@@ -89,6 +89,11 @@ struct ScenePilot {
 ScenePilot run_pilot(const Scene& scene, const ShootingConfig& shoot, const GatherConfig& gather,
                      uint64_t seed, const PilotConfig& config = {});
 
+// Wall seconds of a sample pass over `camera`'s image at `sample_seconds`
+// of CPU per camera sample (ScenePilot::sample_seconds), on 1 /
+// `threads_inverse` workers.
+double sample_pass_seconds(double sample_seconds, const Camera& camera, double threads_inverse);
+
 // Wall seconds of one sample pass over the whole image on `threads`
 // workers, from the camera pilot's grid of samples path traced once each
 // before any cache exists: a lower bound (the caches' lookups and the
