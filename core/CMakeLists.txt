@@ -20,6 +20,7 @@ add_library(caustica_core STATIC
   sampling.cpp
   scene.cpp
   shapes.cpp
+  spectral.cpp
   spectrum.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/cie_data.cpp
 )

@@ -12,6 +12,22 @@ Scene::~Scene() = default;
 Scene::Scene(Scene&&) noexcept = default;
 Scene& Scene::operator=(Scene&&) noexcept = default;
 
+namespace {
+
+// The colour a luminaire's radiometric values are multiples of.
+Color light_color(const Light& light) {
+    return std::visit(
+        [](const auto& l) -> Color {
+            using T = std::decay_t<decltype(l)>;
+            if constexpr (std::is_same_v<T, AreaLight>) return l.L;
+            else if constexpr (std::is_same_v<T, GoniometricLight>) return l.I_per_unit;
+            else return l.I;
+        },
+        light);
+}
+
+}  // namespace
+
 void Scene::finalize() {
     camera.prepare();
     bounds = Bounds3{};
@@ -26,7 +42,23 @@ void Scene::finalize() {
         power[i] = light_power(lights[i], shapes).average();
     }
     light_selection = Distribution1D(power);
+    material_dispersion.resize(materials.size());
+    material_spectra.clear();
+    for (size_t i = 0; i < materials.size(); ++i) {
+        material_spectra.push_back(make_material_spectrum(materials[i], material_dispersion[i]));
+    }
+    light_spectra.resize(lights.size());
+    for (size_t i = 0; i < lights.size(); ++i) {
+        if (light_spectra[i].empty()) light_spectra[i] = rgb_emitter_spectrum(light_color(lights[i]));
+    }
     rt = std::make_shared<EmbreeScene>(shapes);
+}
+
+bool Scene::has_dispersion() const {
+    for (const auto& d : material_dispersion) {
+        if (d && d->dispersive()) return true;
+    }
+    return false;
 }
 
 std::optional<SurfaceInteraction> Scene::intersect(const Ray& ray, float tmax) const {

@@ -11,6 +11,7 @@
 #include "core/bsdf.h"
 #include "core/camera.h"
 #include "core/lights.h"
+#include "core/spectral.h"
 #include "core/sampling.h"
 #include "core/shapes.h"
 
@@ -37,6 +38,19 @@ struct Scene {
     Distribution1D light_selection;  // lights by power, for next-event estimation
     Bounds3 bounds;
     std::shared_ptr<EmbreeScene> rt;
+
+    // Spectral rendering (core/spectral.h; the passes' configurations say
+    // whether a render is spectral). The spectra are the scene's either
+    // way: a dielectric's index by wavelength (by material,
+    // set by the loader; none: its constant ior), every material's
+    // reflectance spectra (finalize), every luminaire's emission spectrum
+    // (by light: the loader's for an emitter given a spectrum or a
+    // temperature; finalize upsamples the RGB colour of the others).
+    std::vector<std::optional<Dispersion>> material_dispersion;
+    std::vector<MaterialSpectrum> material_spectra;
+    std::vector<EmitterSpectrum> light_spectra;
+    // True when some dielectric's index varies with wavelength.
+    bool has_dispersion() const;
 
     Scene();
     ~Scene();

@@ -74,19 +74,22 @@ SigmoidSpectrum rgb_to_spectrum(const std::array<double, 3>& rgb);
 namespace caustica {
 
 // The wavelengths of one path, hero-wavelength style (Wilkie et al. 2014):
-// the hero's primary sample u and its rotations u + i/4 (mod 1), each
+// the hero's primary sample u and its rotations u + i/3 (mod 1), each
 // mapped through the inverse CDF of p(lambda), proportional to x-bar +
 // y-bar + z-bar over 360-830 nm, so that each lambda_i is distributed by p
-// and the four are stratified.
+// and the three are stratified. Three, not Wilkie's four: a path's
+// spectral values travel in the three channels of Color (core/spectral.h),
+// so the per-ray code is the same in RGB and spectral rendering; the
+// estimator is unbiased for any count.
 struct WavelengthSample {
-    static constexpr int kCount = 4;
+    static constexpr int kCount = 3;
     std::array<double, kCount> lambda{}, pdf{};  // nm, 1/nm
 };
 WavelengthSample sample_wavelengths(double u);
 // p(lambda) of sample_wavelengths, in 1/nm (0 outside 360-830 nm).
 double wavelength_pdf(double lambda_nm);
 // The XYZ estimate of spectral values f(lambda_i) at `w`'s wavelengths:
-// (1/4) sum f(lambda_i) xyz-bar(lambda_i) / p(lambda_i), unbiased for the
+// (1/3) sum f(lambda_i) xyz-bar(lambda_i) / p(lambda_i), unbiased for the
 // integral of f xyz-bar over 360-830 nm (the continuous integral of the
 // interpolated tables, which spectrum_to_xyz's 1 nm sum equals to about
 // 1e-5).

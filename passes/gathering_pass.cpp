@@ -104,7 +104,7 @@ std::optional<Color> GatheringPass::photon_map_caustic(const LookupVertex& v, co
                                 : caustics_.deep_radius;
     float radius = 0.0f;
     const Color L = beta * caustics_.photon_map->estimate_radiance(
-                               v.si.sp.p, v.ng, v.frame, v.wo, v.material,
+                               v.si.sp.p, v.ng, v.frame, v.wo, v.lookup_material,
                                caustics_.photon_map_config, scratch.photon_query, &radius, select);
     if (first) diag.radius = radius;
     return L;
@@ -113,7 +113,7 @@ std::optional<Color> GatheringPass::photon_map_caustic(const LookupVertex& v, co
 Color GatheringPass::illum_map_caustic(const LookupVertex& v, const Color& beta) const {
     const SurfaceSide side = side_of(v.ng, v.frame.to_world(v.wo));
     const Color E = caustics_.illum_maps->irradiance(v.si.shape, v.si.primitive, v.si.sp.uv, side);
-    return beta * diffuse_reflectance(v.material) * E * kInvPi;
+    return beta * diffuse_reflectance(v.lookup_material) * E * kInvPi;
 }
 
 std::optional<Color> GatheringPass::map_caustic(CausticCache cache, const LookupVertex& v,
@@ -139,8 +139,9 @@ EstimatorSet GatheringPass::add_map_caustics(const LookupVertex& v, CausticEstim
     if (!lookup || material_albedo(v.material).is_black()) return used;
     for (const CausticEstimator e : kCausticEstimators) {
         if (!used[e]) continue;
-        const auto L = map_caustic(estimator_info(e).cache, v, beta, scratch, out.diag);
+        auto L = map_caustic(estimator_info(e).cache, v, v.wl ? Color(1.0f) : beta, scratch, out.diag);
         if (!L) continue;
+        if (v.wl) L = cache_to_film(beta, *v.wl, *L);
         if (selected == e) out.add(PathClass::Caustic, *L);
         if (caustics_.compare[e]) out.add(caustic_layer(e), *L);
     }
@@ -149,7 +150,7 @@ EstimatorSet GatheringPass::add_map_caustics(const LookupVertex& v, CausticEstim
 
 void GatheringPass::record_diagnostics(const LookupVertex& v, GatherScratch& scratch,
                                        SampleDiagnostics& diag) const {
-    if (diagnostics_.has(Diagnostic::Albedo)) diag.albedo = material_albedo(v.material);
+    if (diagnostics_.has(Diagnostic::Albedo)) diag.albedo = material_albedo(scene_.material_of(v.si));
     const SurfaceSide side = side_of(v.ng, v.frame.to_world(v.wo));
     if (diagnostics_.has(Diagnostic::IllumTexels) && caustics_.illum_maps) {
         const auto t =
@@ -177,9 +178,9 @@ float GatheringPass::nee_selection_pmf(size_t light) const {
 // One light sample, weighted by the power heuristic against BSDF sampling
 // (which finds the same light with bsdf_pdf); `select_pmf` is the
 // probability that this light was the one sampled.
-Color GatheringPass::light_sample(const LookupVertex& v, const Vec3& wo_world, const Light& light,
+Color GatheringPass::light_sample(const LookupVertex& v, const Vec3& wo_world, size_t light,
                                   float select_pmf, float uc, Vec2 u, RayCounters& counters) const {
-    const auto ls = sample_li(light, scene_.shapes, v.si.sp.p, uc, u);
+    const auto ls = sample_li(scene_.lights[light], scene_.shapes, v.si.sp.p, uc, u);
     if (!ls || !(ls->pdf > 0.0f) || ls->Li.is_black()) return Color(0.0f);
     if (glm::dot(ls->wi, v.ng) * glm::dot(wo_world, v.ng) <= 0.0f) return Color(0.0f);
     const Vec3 wi = v.frame.to_local(ls->wi);
@@ -188,6 +189,7 @@ Color GatheringPass::light_sample(const LookupVertex& v, const Vec3& wo_world, c
     if (shadow_ray_blocked(v.si, *ls, counters)) return Color(0.0f);
     const float light_pdf = select_pmf * ls->pdf;
     const float w = ls->delta ? 1.0f : power_heuristic(light_pdf, bsdf_pdf(v.material, v.wo, wi));
+    if (v.wl) return f * scene_.light_spectra[light].emission(ls->Li, *v.wl) * (w / light_pdf);
     return f * ls->Li * (w / light_pdf);
 }
 
@@ -199,15 +201,24 @@ Color GatheringPass::estimate_direct(const LookupVertex& v, const Vec3& wo_world
     if (n > kEveryLightLimit) {
         float pmf = 0.0f, uc = 0.0f;
         const size_t li = scene_.light_selection.sample_discrete(u_select, &pmf, &uc);
-        return light_sample(v, wo_world, scene_.lights[li], pmf, uc, u_light, counters);
+        return light_sample(v, wo_world, li, pmf, uc, u_light, counters);
     }
-    Color L = light_sample(v, wo_world, scene_.lights[0], 1.0f, u_select, u_light, counters);
+    Color L = light_sample(v, wo_world, 0, 1.0f, u_select, u_light, counters);
     for (size_t i = 1; i < n; ++i) {
         const float uc = sampler.get1d();
         const Vec2 u = sampler.get2d();
-        L += light_sample(v, wo_world, scene_.lights[i], 1.0f, uc, u, counters);
+        L += light_sample(v, wo_world, i, 1.0f, uc, u, counters);
     }
     return L;
+}
+
+Color GatheringPass::to_film(const PathWavelengths* wl, const Color& L) {
+    return wl ? xyz_to_rgb(wl->to_xyz(L)) : L;
+}
+
+Color GatheringPass::cache_to_film(const Color& beta, const PathWavelengths& wl, const Color& estimate) {
+    if (!wl.secondary_dropped && beta.r == beta.g && beta.g == beta.b) return xyz_to_rgb(estimate) * beta.r;
+    return xyz_to_rgb(wl.to_xyz(beta * xyz_metamer(estimate, wl)));
 }
 
 struct GatheringPass::PathState {
@@ -226,6 +237,8 @@ struct GatheringPass::PathState {
     CausticEstimator selected = CausticEstimator::PathTraced;  // at the last D vertex
     float prev_bsdf_pdf = 0.0f;
     Vec3 prev_p{0.0f};
+    PathWavelengths wl;  // spectral rendering only
+    const PathWavelengths* spectral = nullptr;  // &wl when spectral
 };
 
 struct GatheringPass::VertexSamples {
@@ -242,8 +255,9 @@ void GatheringPass::add_emission(const PathState& s, const SurfaceInteraction& s
     if (shape.light < 0) return;
     const Vec3& ng = si.sp.ng;
     const auto& light = std::get<AreaLight>(scene_.lights[shape.light]);
-    const Color Le = area_light_L(light, ng, -s.ray.d);
+    Color Le = area_light_L(light, ng, -s.ray.d);
     if (Le.is_black()) return;
+    if (s.spectral) Le = scene_.light_spectra[shape.light].emission(Le, *s.spectral);
     float w = 1.0f;
     if (!s.prev_specular) {
         const float light_pdf = nee_selection_pmf(static_cast<size_t>(shape.light)) *
@@ -253,15 +267,15 @@ void GatheringPass::add_emission(const PathState& s, const SurfaceInteraction& s
     }
     const Color L = s.beta * Le * w;
     if (s.diffuse_vertices == 0) {
-        out.add(PathClass::Emission, L);
+        out.add(PathClass::Emission, to_film(s.spectral, L));
     } else if (!s.specular_since_diffuse) {
-        out.add(s.diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect, L);
+        out.add(s.diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect, to_film(s.spectral, L));
     } else {
         // L S+ D ...: the path tracer's own caustic estimate, kept for the
         // part no lookup covered at that diffuse vertex.
-        out.add(PathClass::Caustic, L * s.keep[s.selected]);
+        out.add(PathClass::Caustic, to_film(s.spectral, L * s.keep[s.selected]));
         for (const CausticEstimator e : kCausticEstimators) {
-            if (caustics_.compare[e]) out.add(caustic_layer(e), L * s.keep[e]);
+            if (caustics_.compare[e]) out.add(caustic_layer(e), to_film(s.spectral, L * s.keep[e]));
         }
     }
 }
@@ -273,8 +287,8 @@ void GatheringPass::shade_diffuse_vertex(PathState& s, const LookupVertex& v,
     s.looked_up = add_map_caustics(v, s.selected, s.beta, scratch, out);
     if (v.diffuse_vertices == 1 && !diagnostics_.empty()) record_diagnostics(v, scratch, out.diag);
     const PathClass cls = v.diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect;
-    out.add(cls, s.beta * estimate_direct(v, -s.ray.d, u.light_select, u.light, sampler,
-                                          scratch.counters));
+    out.add(cls, to_film(s.spectral, s.beta * estimate_direct(v, -s.ray.d, u.light_select, u.light,
+                                                              sampler, scratch.counters)));
 }
 
 bool GatheringPass::continue_path(PathState& s, const LookupVertex& v, const VertexSamples& u,
@@ -303,10 +317,9 @@ bool GatheringPass::continue_path(PathState& s, const LookupVertex& v, const Ver
     return s.beta.is_finite();
 }
 
-bool GatheringPass::extend_path(PathState& s, const SurfaceInteraction& si, int depth,
-                                PixelSampler& sampler, GatherScratch& scratch,
+bool GatheringPass::extend_path(PathState& s, const SurfaceInteraction& si, const Material& material,
+                                int depth, PixelSampler& sampler, GatherScratch& scratch,
                                 PathContributions& out) const {
-    const Material& material = scene_.material_of(si);
     const Frame frame(si.sp.ns);
     const Vec3 wo = frame.to_local(-s.ray.d);
     VertexSamples u;
@@ -320,8 +333,11 @@ bool GatheringPass::extend_path(PathState& s, const SurfaceInteraction& si, int 
         ++s.diffuse_vertices;
         s.specular_since_diffuse = false;
     }
-    const LookupVertex v{si, si.sp.ng, frame, wo, material, s.diffuse_vertices, depth + 1,
-                         s.pixel};
+    const Material& lookup_material =
+        s.spectral ? scene_.material_spectra[scene_.shapes[si.shape].material].lookup_material
+                   : material;
+    const LookupVertex v{si, si.sp.ng, frame, wo, material, lookup_material, s.spectral,
+                         s.diffuse_vertices, depth + 1, s.pixel};
     if (diffuse_vertex) shade_diffuse_vertex(s, v, u, sampler, scratch, out);
     return continue_path(s, v, u, diffuse_vertex);
 }
@@ -334,15 +350,28 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
     const Vec2 lens = sampler.get2d();
     PathState s(scene_.camera.generate_ray(film, lens),
                 static_cast<size_t>(py) * scene_.camera.width + px);
+    if (config_.spectral) {
+        s.wl = PathWavelengths::sample(sampler.get1d());
+        s.spectral = &s.wl;
+    }
+    Material resolved;  // the hit's material at the path's wavelengths
     for (int depth = 0;; ++depth) {
         constexpr float kInfinity = std::numeric_limits<float>::infinity();
         scratch.counters.count(s.ray.o, s.ray.d, kInfinity, false, s.ray.origin_shape);
         const auto si = scene_.intersect(s.ray, kInfinity);
         if (!si) break;
-        s.beta *= segment_transmittance(scene_.material_of(*si), s.ray.d, si->sp.ng, si->t);
+        const Material* material = &scene_.material_of(*si);
+        bool dispersive = false;
+        if (s.spectral) {
+            resolved = at_wavelengths(*material, scene_.material_spectra[scene_.shapes[si->shape].material],
+                                      s.wl, &dispersive);
+            material = &resolved;
+        }
+        s.beta *= segment_transmittance(*material, s.ray.d, si->sp.ng, si->t);
+        if (dispersive) s.wl.drop_secondary(s.beta);
         add_emission(s, *si, out);
         if (depth >= config_.max_depth) break;
-        if (!extend_path(s, *si, depth, sampler, scratch, out)) break;
+        if (!extend_path(s, *si, *material, depth, sampler, scratch, out)) break;
     }
     return out;
 }

@@ -43,6 +43,9 @@ struct GatherConfig {
     int max_depth = 10;
     int rr_depth = 3;
     int tile_size = 16;
+    // Spectral transport (core/spectral.h): not a key of [gather], set from
+    // [render] spectral for the render (render_scene).
+    bool spectral = false;
 
     void validate() const;  // throws InputError for impossible values
 };
@@ -166,7 +169,11 @@ private:
         const Vec3& ng;
         const Frame& frame;
         const Vec3& wo;  // local
-        const Material& material;
+        const Material& material;  // at the path's wavelengths when spectral
+        // What the caches' lookups apply: the scene's material, or in
+        // spectral rendering its MaterialSpectrum::lookup_material.
+        const Material& lookup_material;
+        const PathWavelengths* wl;  // the path's wavelengths; null in RGB rendering
         int diffuse_vertices;  // this one included
         int events;            // scattering events up to this vertex, itself included
         size_t pixel;          // y * width + x
@@ -178,8 +185,8 @@ private:
     // Scatters the path at its current vertex: the lookups and next-event
     // estimation at a diffuse vertex, then the BSDF sample. False when the
     // path ends there.
-    bool extend_path(PathState& s, const SurfaceInteraction& si, int depth,
-                     PixelSampler& sampler, GatherScratch& scratch, PathContributions& out) const;
+    bool extend_path(PathState& s, const SurfaceInteraction& si, const Material& material,
+                     int depth, PixelSampler& sampler, GatherScratch& scratch, PathContributions& out) const;
     void shade_diffuse_vertex(PathState& s, const LookupVertex& v, const VertexSamples& u,
                               PixelSampler& sampler, GatherScratch& scratch,
                               PathContributions& out) const;
@@ -206,8 +213,16 @@ private:
     // further lights draw their own dimensions from `sampler`.
     Color estimate_direct(const LookupVertex& v, const Vec3& wo_world, float u_select, Vec2 u_light,
                           PixelSampler& sampler, RayCounters& counters) const;
-    Color light_sample(const LookupVertex& v, const Vec3& wo_world, const Light& light,
+    Color light_sample(const LookupVertex& v, const Vec3& wo_world, size_t light,
                        float select_pmf, float uc, Vec2 u, RayCounters& counters) const;
+    // A value of the path (spectral values in spectral rendering) as the
+    // film's linear sRGB.
+    static Color to_film(const PathWavelengths* wl, const Color& L);
+    // A cache's XYZ estimate in spectral rendering (computed with beta 1)
+    // continued along the path's throughput beta, as the film's linear
+    // sRGB: exactly when beta is the same at the three wavelengths, else
+    // through a smooth metamer of the estimate (xyz_metamer).
+    static Color cache_to_film(const Color& beta, const PathWavelengths& wl, const Color& estimate);
     // The probability that next-event estimation samples `light` at a vertex.
     float nee_selection_pmf(size_t light) const;
     // The diagnostic layers' values at the first diffuse vertex.

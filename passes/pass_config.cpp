@@ -483,6 +483,15 @@ const Section<OutputConfig>& output_section() {
     return s;
 }
 
+const Section<RenderConfig>& render_section() {
+    using C = RenderConfig;
+    static const Section<C> s{
+        "render",
+        Ranges::AsRead,
+        {auto_field(boolean_field("spectral", &C::spectral), &C::spectral_auto, "true or false")}};
+    return s;
+}
+
 // Calls f(section, member) for every section of PassConfig, in order.
 template <typename F>
 void for_each_section(F&& f) {
@@ -492,6 +501,7 @@ void for_each_section(F&& f) {
     f(photonmap_section(), &PassConfig::photonmap);
     f(illummap_section(), &PassConfig::illummap);
     f(output_section(), &PassConfig::output);
+    f(render_section(), &PassConfig::render);
 }
 
 }  // namespace
@@ -502,6 +512,7 @@ std::string to_toml(const CausticConfig& c) { return print_section(caustic_secti
 std::string to_toml(const PhotonMapConfig& c) { return print_section(photonmap_section(), c); }
 std::string to_toml(const IllumMapConfig& c) { return print_section(illummap_section(), c); }
 std::string to_toml(const OutputConfig& c) { return print_section(output_section(), c); }
+std::string to_toml(const RenderConfig& c) { return print_section(render_section(), c); }
 
 std::vector<PassConfigSection> pass_config_sections() {
     std::vector<PassConfigSection> out;

@@ -118,6 +118,25 @@ struct OutputConfig {
     bool noise_estimate = false;
 };
 
+// [render]: how light is represented.
+//
+// | key      | default | meaning                                             |
+// |----------|---------|-----------------------------------------------------|
+// | spectral | "auto"  | true: spectral transport, three hero wavelengths per|
+// |          |         | camera and photon path (core/spectral.h); false:    |
+// |          |         | linear sRGB triples; "auto": spectral when a        |
+// |          |         | dielectric of the scene disperses (an index that    |
+// |          |         | varies with wavelength), else RGB                   |
+//
+//   [render]
+//   spectral = true
+struct RenderConfig {
+    bool spectral = false;
+    bool spectral_auto = true;
+    // The choice for `scene`: spectral, or "auto" and the scene disperses.
+    bool spectral_for(bool scene_disperses) const { return spectral_auto ? scene_disperses : spectral; }
+};
+
 struct PassConfig {
     ShootingConfig shoot;
     GatherConfig gather;
@@ -125,6 +144,7 @@ struct PassConfig {
     PhotonMapConfig photonmap;
     IllumMapConfig illummap;
     OutputConfig output;
+    RenderConfig render;
     std::string source;  // the passes.toml read, or "(defaults)"
 
     // A configuration text laid over the file's (a preset): its keys replace
@@ -164,6 +184,7 @@ std::string to_toml(const CausticConfig& c);
 std::string to_toml(const PhotonMapConfig& c);
 std::string to_toml(const IllumMapConfig& c);
 std::string to_toml(const OutputConfig& c);
+std::string to_toml(const RenderConfig& c);
 
 // The sections of passes.toml and their keys, in the order `caustica config`
 // prints them (for the check that scenes/README.md documents every key).

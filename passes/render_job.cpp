@@ -632,6 +632,11 @@ RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t
             rest.time_limit_seconds = std::max(1e-3, control.time_limit_seconds - spent);
         }
     }
+    // Spectral or RGB transport, "auto" resolved for the scene: both passes
+    // alike, since the caches then hold XYZ (core/spectral.h).
+    const bool spectral = config.render.spectral_for(scene.has_dispersion());
+    rendered.render.spectral = rendered.gather.spectral = rendered.shoot.spectral = spectral;
+    rendered.render.spectral_auto = false;
     const RenderPlan* p = plan ? &*plan : nullptr;
     RenderResult r = rendered.output.noise_estimate ? render_halves(scene, rendered, seed, rest, p)
                                                     : render_once(scene, rendered, seed, rest, p);

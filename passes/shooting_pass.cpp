@@ -93,6 +93,13 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
             e.weight = Le * (cos_emit / (pmf * ps.pdf_area * pdf_dir));
         }
     }
+    // Spectral rendering: three wavelengths per photon path, drawn by the
+    // observer's x-bar + y-bar + z-bar like the camera's (the caches store
+    // XYZ), the emitter's spectrum applied as a weight.
+    if (config_.spectral) {
+        e.wl = PathWavelengths::sample(sampler.get1d());
+        e.weight = scene_.light_spectra[index].emission(e.weight, *e.wl);
+    }
     if (!e.weight.is_finite() || e.weight.is_black()) return std::nullopt;
     return e;
 }
@@ -102,19 +109,35 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
     constexpr float kInfinity = std::numeric_limits<float>::infinity();
     Ray ray = emitted.ray;
     Color beta(1.0f);  // throughput of the specular chain
+    std::optional<PathWavelengths> wl = emitted.wl;
+    Material resolved;  // the hit's material at the path's wavelengths
     for (int bounces = 0;; ++bounces) {
         ++counters.rays;
         const auto si = scene_.intersect(ray, kInfinity);
         if (!si) return;
-        const Material& material = scene_.material_of(*si);
+        const Material* hit = &scene_.material_of(*si);
+        const MaterialSpectrum* spectrum = nullptr;
+        bool dispersive = false;
+        if (wl) {
+            spectrum = &scene_.material_spectra[scene_.shapes[si->shape].material];
+            resolved = at_wavelengths(*hit, *spectrum, *wl, &dispersive);
+        }
+        const Material& material = wl ? resolved : *hit;
         const Vec3 ng = si->sp.ng;
 
         beta *= segment_transmittance(material, ray.d, ng, si->t);
+        if (dispersive) wl->drop_secondary(beta);
 
         if (!is_specular(material)) {
             if (bounces == 0) return;  // direct light: not a caustic
             // Divided by the paths emitted in store(), once their count is known.
-            const Color power = emitted.weight * beta;
+            // Spectral: the XYZ of the power reflected by the receiver's
+            // reflectance at the photon's wavelengths (store_reflectance),
+            // so that a lookup, which applies the lookup material
+            // (MaterialSpectrum::lookup_material), needs no wavelength.
+            const Color power = wl ? wl->to_xyz(emitted.weight * beta *
+                                                store_reflectance(*hit, *spectrum, *wl))
+                                   : emitted.weight * beta;
             if (!power.is_finite() || power.is_black()) return;
             out.push_back(Photon{si->sp.p, -ray.d, facing(ng, -ray.d), power, si->shape,
                                  si->primitive, si->sp.uv, static_cast<uint32_t>(bounces)});

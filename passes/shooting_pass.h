@@ -76,6 +76,9 @@ struct ShootingConfig {
     bool target_specular = true;
     int max_depth = 16;  // specular bounces
     int rr_depth = 4;
+    // Spectral transport (core/spectral.h): not a key of [shoot], set from
+    // [render] spectral for the render (render_scene).
+    bool spectral = false;
 
     void validate() const;  // throws InputError for impossible values
 };
@@ -95,6 +98,9 @@ struct ShootStats {
 struct EmittedPhoton {
     Ray ray;
     Color weight;  // Le cos / (pmf_light pdf_position pdf_direction), in W
+    // Spectral rendering: the path's wavelengths, and `weight` holds the
+    // spectral values there (core/spectral.h).
+    std::optional<PathWavelengths> wl;
 };
 
 // How a shooting pass may end early, and how it reports.

@@ -143,9 +143,9 @@ TEST(Spectrum, WavelengthSamplesFollowTheirPdf) {
         for (double l = kVisibleMin; l < lambda; l += 0.01) below += 0.01 * wavelength_pdf(std::min(l + 0.005, lambda));
         EXPECT_NEAR(below, u, 1e-4) << u;
     }
-    // The hero's rotations: four wavelengths, each with its pdf.
+    // The hero's rotations: three wavelengths, each with its pdf.
     const WavelengthSample w = sample_wavelengths(0.3);
-    for (int i = 0; i < 4; ++i) {
+    for (int i = 0; i < WavelengthSample::kCount; ++i) {
         EXPECT_EQ(w.pdf[i], wavelength_pdf(w.lambda[i]));
         EXPECT_GT(w.pdf[i], 0.0);
         EXPECT_GE(w.lambda[i], kVisibleMin);
@@ -153,7 +153,7 @@ TEST(Spectrum, WavelengthSamplesFollowTheirPdf) {
     }
 }
 
-// The four-wavelength estimate of XYZ is unbiased: its mean over N
+// The three-wavelength estimate of XYZ is unbiased: its mean over N
 // independent paths is the exact XYZ within its own standard error (4
 // sigma), for D65 and for a 2700 K blackbody.
 TEST(Spectrum, HeroWavelengthXyzEstimatesAreUnbiased) {
@@ -169,8 +169,8 @@ TEST(Spectrum, HeroWavelengthXyzEstimatesAreUnbiased) {
             state = state * 6364136223846793005ull + 1442695040888963407ull;
             const double u = static_cast<double>(state >> 11) * 0x1.0p-53;
             const WavelengthSample w = sample_wavelengths(u);
-            std::array<double, 4> v;
-            for (int i = 0; i < 4; ++i) v[i] = f(w.lambda[i]);
+            std::array<double, WavelengthSample::kCount> v;
+            for (int i = 0; i < WavelengthSample::kCount; ++i) v[i] = f(w.lambda[i]);
             const std::array<double, 3> e = xyz_estimate(w, v);
             for (int k = 0; k < 3; ++k) {
                 sum[k] += e[k];

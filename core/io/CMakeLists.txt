@@ -8,6 +8,7 @@ add_library(caustica_io STATIC
   obj_reader.cpp
   ply_reader.cpp
   scene_loader.cpp
+  spectrum_csv.cpp
   toml_reader.cpp
 )
 target_include_directories(caustica_io PUBLIC ${PROJECT_SOURCE_DIR})

@@ -9,10 +9,12 @@
 
 #include "core/io/ies.h"
 #include "core/io/mesh_io.h"
+#include "core/io/spectrum_csv.h"
 #include "core/io/toml_reader.h"
 #include "core/log.h"
 #include "core/mesh_check.h"
 #include "core/photometry.h"
+#include "core/spectral.h"
 
 namespace caustica {
 
@@ -232,7 +234,67 @@ constexpr double kMinIor = 0.1, kMaxIor = 10.0;
 constexpr float kMaxConductorIor = 1000.0f;
 constexpr float kMaxAbsorption = static_cast<float>(1.0 / kMinLength);
 
-Material parse_material(const TomlTable& t) {
+// A dielectric's index as a function of wavelength: exactly one of `ior`
+// (with `abbe`, the Abbe number V_d, when it disperses: ior is then n_d),
+// `glass` (a name of the catalogue, core/dispersion.h), `sellmeier` = { B =
+// [..], C = [..] } (C in um^2) or `cauchy` = { A = .., B = .. } (B in um^2).
+// nullopt for a constant index, which `ior` alone gives.
+std::optional<Dispersion> parse_dispersion(const TomlTable& t) {
+    const int given = (t.has("ior") || t.has("abbe")) + t.has("glass") + t.has("sellmeier") + t.has("cauchy");
+    if (given > 1) {
+        t.fail(t.has("glass") ? "glass" : (t.has("sellmeier") ? "sellmeier" : "cauchy"),
+               "give one of ior (with abbe), glass, sellmeier, cauchy");
+    }
+    std::optional<Dispersion> d;
+    std::string key;
+    if (const auto name = t.string("glass")) {
+        d = named_glass(*name);
+        if (!d) {
+            std::string names;
+            for (const std::string& n : glass_names()) names += (names.empty() ? "" : ", ") + n;
+            t.fail("glass", "unknown glass \"" + *name + "\"; the catalogue has " + names);
+        }
+        key = "glass";
+    } else if (const auto sm = t.table("sellmeier")) {
+        const std::vector<double> B = sm->number_list("B"), C = sm->number_list("C");
+        if (B.empty() || B.size() > 4 || B.size() != C.size()) {
+            sm->fail(B.empty() || B.size() > 4 ? "B" : "C",
+                     "B and C need the same number of terms, 1 to 4");
+        }
+        std::array<double, 4> b{}, c{};
+        for (size_t i = 0; i < B.size(); ++i) {
+            b[i] = B[i];
+            c[i] = C[i];
+        }
+        sm->finish();
+        d = Dispersion::sellmeier(b, c);
+        key = "sellmeier";
+    } else if (const auto ca = t.table("cauchy")) {
+        const double A = ca->required_number("A"), B = ca->number("B", 0.0);
+        ca->finish();
+        d = Dispersion::cauchy(A, B);
+        key = "cauchy";
+    } else if (t.has("abbe")) {
+        const double n_d = t.number_in("ior", 1.5, kMinIor, kMaxIor);
+        const double V = t.number("abbe", 0.0);
+        if (!(V == 0.0 || (V >= 1.0 && V <= 1000.0))) t.fail("abbe", "must be 0 (no dispersion) or in [1, 1000]");
+        d = Dispersion::abbe(n_d, V);
+        key = "abbe";
+    } else {
+        return std::nullopt;
+    }
+    if (const std::string why = d->problem(); !why.empty()) t.fail(key, why);
+    for (double l = kVisibleMin; l <= kVisibleMax; l += 1.0) {
+        const double n = d->ior(l);
+        if (!(n >= kMinIor && n <= kMaxIor)) {
+            t.fail(key, "the index must be in [0.1, 10] over 360-830 nm (it is " + number_text(n) +
+                            " at " + number_text(l) + " nm)");
+        }
+    }
+    return d;
+}
+
+Material parse_material(const TomlTable& t, std::optional<Dispersion>* dispersion) {
     const std::string type =
         t.choice("type", "", {"diffuse", "phong", "mirror", "conductor", "dielectric"});
     Material m;
@@ -282,7 +344,11 @@ Material parse_material(const TomlTable& t) {
         m = c;
     } else {
         DielectricBsdf d;
-        d.eta = float_in(t, "ior", 1.5, kMinIor, kMaxIor);
+        *dispersion = parse_dispersion(t);
+        // RGB rendering refracts every wavelength by the index at the d line.
+        d.eta = *dispersion ? static_cast<float>((*dispersion)->ior(kLineD))
+                            : float_in(t, "ior", 1.5, kMinIor, kMaxIor);
+        if (*dispersion && !(*dispersion)->dispersive()) dispersion->reset();
         d.absorption = float_color(t, "absorption", Color(0.0f));
         if (d.absorption.has_negative()) t.fail("absorption", "must not be negative");
         if (d.absorption.max_component() > kMaxAbsorption) {
@@ -573,20 +639,94 @@ void check_light_power(const TomlTable& t, std::string_view key, const Light& li
     }
 }
 
+// ---- emission spectra -------------------------------------------------------
+
+// The spectrum an emitter or light table gives instead of an RGB `color`:
+// `temperature` (a blackbody, kelvin) or `spectrum` (a CIE illuminant by
+// name, or a CSV file of `wavelength, value` lines relative to the scene).
+struct GivenSpectrum {
+    std::function<double(double)> f;
+};
+
+std::optional<GivenSpectrum> parse_emission_spectrum(const TomlTable& t, const std::string& base_dir) {
+    if (t.has("temperature") && t.has("spectrum")) t.fail("spectrum", "give temperature or spectrum, not both");
+    std::optional<GivenSpectrum> g;
+    if (t.has("temperature")) {
+        const double k = t.number_in("temperature", 6500.0, 500.0, 100000.0);
+        g = GivenSpectrum{[k](double l) { return blackbody(k, l); }};
+    } else if (const auto name = t.string("spectrum")) {
+        if (const auto ill = cie_illuminant(*name)) {
+            g = GivenSpectrum{[s = *ill](double l) { return s(l); }};
+        } else if (fs::path(*name).extension() == ".csv") {
+            const fs::path p = fs::path(*name).is_absolute() ? fs::path(*name) : fs::path(base_dir) / *name;
+            if (!fs::exists(p)) t.fail("spectrum", "spectrum file not found: " + p.string());
+            MeasuredSpectrum m;
+            try {
+                m = load_spectrum_csv(p.string());
+            } catch (const InputError& e) {
+                t.fail("spectrum", e.what());
+            }
+            g = GivenSpectrum{[m = std::move(m)](double l) { return m(l); }};
+        } else {
+            std::string names;
+            for (const std::string& n : cie_illuminant_names()) names += (names.empty() ? "" : ", ") + n;
+            t.fail("spectrum", "\"" + *name + "\" is neither a CIE illuminant (" + names +
+                                   ") nor a .csv file");
+        }
+    } else {
+        return std::nullopt;
+    }
+    if (t.has("color")) t.fail("color", "give color or a spectrum (temperature, spectrum), not both");
+    if (emitter_spectrum(g->f).empty()) {
+        t.fail(t.has("temperature") ? "temperature" : "spectrum", "the spectrum has no visible light");
+    }
+    return g;
+}
+
+// The linear sRGB of spectrum g scaled to `integral` over 360-830 nm, with
+// its luminance (what RGB rendering shows of a colour outside the sRGB
+// gamut: clipped to it, at the same luminance).
+Color spectrum_rgb(const GivenSpectrum& g, double integral) {
+    const Color c = rgb_of_spectrum(g.f, integral);
+    const Color clipped(std::max(0.0f, c.r), std::max(0.0f, c.g), std::max(0.0f, c.b));
+    const float y = c.luminance(), yc = clipped.luminance();
+    return yc > 0.0f && y > 0.0f ? clipped * (y / yc) : Color(0.0f);
+}
+
+// The colour of a radiometric key (RGB, or with a spectrum one number: its
+// integral over 360-830 nm) and of the photometric keys' `color`.
+Color radiometric_value(const TomlTable& t, std::string_view key, const std::optional<GivenSpectrum>& g) {
+    if (!g) return *float_color(t, key);
+    const auto v = t.number(key);
+    if (!v) t.fail(key, "with a spectrum, give one number (W, integrated over 360-830 nm)");
+    return spectrum_rgb(*g, to_float(t, key, *v));
+}
+
+Color photometric_color(const TomlTable& t, const std::optional<GivenSpectrum>& g) {
+    return g ? spectrum_rgb(*g, 1.0) : float_color(t, "color", Color(1.0f));
+}
+
+// The light just pushed takes spectrum g (else finalize upsamples its colour).
+void set_light_spectrum(Scene& scene, const std::optional<GivenSpectrum>& g) {
+    scene.light_spectra.resize(scene.lights.size());
+    if (g) scene.light_spectra.back() = emitter_spectrum(g->f);
+}
+
 // Radiance of a uniform Lambertian emitter from radiance, power or lumens.
-Color parse_emitter_radiance(const TomlTable& t, float area, bool two_sided) {
+Color parse_emitter_radiance(const TomlTable& t, float area, bool two_sided,
+                             const std::optional<GivenSpectrum>& spectrum) {
     const int given = t.has("radiance") + t.has("power") + t.has("lumens");
     if (given != 1) t.fail("radiance", "an emitter needs exactly one of radiance, power, lumens");
     const float projected = kPi * area * (two_sided ? 2.0f : 1.0f);  // Phi = L * pi * A
     Color L;
     if (t.has("radiance")) {
-        L = *float_color(t, "radiance");
+        L = radiometric_value(t, "radiance", spectrum);
     } else if (t.has("power")) {
-        L = *float_color(t, "power") / projected;
+        L = radiometric_value(t, "power", spectrum) / projected;
     } else {
         const float lm = to_float(t, "lumens", *t.number("lumens"));
         if (lm < 0.0f) t.fail("lumens", "must not be negative");
-        L = photometric_to_radiometric(lm, float_color(t, "color", Color(1.0f))) / projected;
+        L = photometric_to_radiometric(lm, photometric_color(t, spectrum)) / projected;
         warn_if_colour_is_dark(t, "lumens");
     }
     if (L.has_negative()) t.fail(t.has("radiance") ? "radiance" : "power", "must not be negative");
@@ -598,15 +738,17 @@ Color parse_emitter_radiance(const TomlTable& t, float area, bool two_sided) {
     return L;
 }
 
-void add_emitter(const TomlTable& e, Scene& scene, uint32_t shape_index) {
+void add_emitter(const TomlTable& e, Scene& scene, uint32_t shape_index, const LoadContext& ctx) {
     AreaLight l;
     l.shape = shape_index;
     l.two_sided = e.boolean("two_sided", false);
-    l.L = parse_emitter_radiance(e, shape_area(scene.shapes[shape_index].geometry), l.two_sided);
+    const auto spectrum = parse_emission_spectrum(e, ctx.base_dir);
+    l.L = parse_emitter_radiance(e, shape_area(scene.shapes[shape_index].geometry), l.two_sided, spectrum);
     check_light_power(e, given_key(e, {"radiance", "power", "lumens"}), l, scene);
     e.finish();
     scene.shapes[shape_index].light = static_cast<int32_t>(scene.lights.size());
     scene.lights.push_back(l);
+    set_light_spectrum(scene, spectrum);
 }
 
 void parse_shape(const TomlTable& t, LoadContext& ctx) {
@@ -624,7 +766,7 @@ void parse_shape(const TomlTable& t, LoadContext& ctx) {
     for (const ShapeGeometry& g : pieces) {
         ctx.scene->shapes.push_back(Shape{name, g, it->second, -1});
     }
-    if (emitter) add_emitter(*emitter, *ctx.scene, static_cast<uint32_t>(ctx.scene->shapes.size() - 1));
+    if (emitter) add_emitter(*emitter, *ctx.scene, static_cast<uint32_t>(ctx.scene->shapes.size() - 1), ctx);
     t.finish();
 }
 
@@ -632,16 +774,17 @@ void parse_shape(const TomlTable& t, LoadContext& ctx) {
 
 // Intensity (W/sr) of a delta light from intensity, power, candela or lumens;
 // `power_per_intensity` converts power to intensity (4 pi for a point light).
-Color parse_intensity(const TomlTable& t, float power_per_intensity) {
+Color parse_intensity(const TomlTable& t, float power_per_intensity,
+                      const std::optional<GivenSpectrum>& spectrum) {
     const int given = t.has("intensity") + t.has("power") + t.has("candela") + t.has("lumens");
     if (given != 1) t.fail("intensity", "give exactly one of intensity, power, candela, lumens");
     // A colour goes with photometric quantities only (radiometric ones are RGB).
-    const auto color = [&t] { return float_color(t, "color", Color(1.0f)); };
+    const auto color = [&] { return photometric_color(t, spectrum); };
     Color I;
     if (t.has("intensity")) {
-        I = *float_color(t, "intensity");
+        I = radiometric_value(t, "intensity", spectrum);
     } else if (t.has("power")) {
-        I = *float_color(t, "power") / power_per_intensity;
+        I = radiometric_value(t, "power", spectrum) / power_per_intensity;
     } else if (t.has("candela")) {
         I = photometric_to_radiometric(to_float(t, "candela", *t.number("candela")), color());
         warn_if_colour_is_dark(t, "candela");
@@ -680,12 +823,13 @@ void parse_light(const TomlTable& t, LoadContext& ctx) {
         const auto pieces = parse_geometry(t, type, ctx);
         scene.shapes.push_back(Shape{t.string("name", "light" + std::to_string(scene.lights.size())),
                                      pieces[0], black, -1});
-        add_emitter(t, scene, static_cast<uint32_t>(scene.shapes.size() - 1));
+        add_emitter(t, scene, static_cast<uint32_t>(scene.shapes.size() - 1), ctx);
         return;
     }
     const Vec3 position = required_point(t, "position");
+    const auto spectrum = parse_emission_spectrum(t, ctx.base_dir);
     if (type == "point") {
-        const PointLight l{position, parse_intensity(t, 4.0f * kPi)};
+        const PointLight l{position, parse_intensity(t, 4.0f * kPi, spectrum)};
         check_light_power(t, intensity_key(t), l, scene);
         scene.lights.push_back(l);
     } else if (type == "spot") {
@@ -707,7 +851,7 @@ void parse_light(const TomlTable& t, LoadContext& ctx) {
         }
         const float power_per_intensity =
             2.0f * kPi * ((1.0f - s.cos_inner) + 0.5f * (s.cos_inner - s.cos_outer));
-        s.I = parse_intensity(t, power_per_intensity);
+        s.I = parse_intensity(t, power_per_intensity, spectrum);
         check_light_power(t, intensity_key(t), s, scene);
         scene.lights.push_back(s);
     } else {
@@ -731,7 +875,7 @@ void parse_light(const TomlTable& t, LoadContext& ctx) {
         g.frame.s = c * base.s + s * base.t;
         g.frame.t = glm::cross(g.frame.n, g.frame.s);
         auto dist = std::make_shared<GoniometricDistribution>(profile);
-        const Color color = float_color(t, "color", Color(1.0f));
+        const Color color = photometric_color(t, spectrum);
         const double scale_value = t.number("scale", 1.0);
         if (!(scale_value >= 0.0)) t.fail("scale", "must be >= 0");
         double scale = to_float(t, "scale", scale_value);
@@ -749,6 +893,7 @@ void parse_light(const TomlTable& t, LoadContext& ctx) {
         check_light_power(t, power_key, g, scene);
         scene.lights.push_back(g);
     }
+    set_light_spectrum(scene, spectrum);
     t.finish();
 }
 
@@ -777,8 +922,11 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
             const std::string name(k.str());
             const auto mt = mats->table(name);
             ctx.material_ids[name] = static_cast<uint32_t>(scene.materials.size());
-            scene.materials.push_back(parse_material(*mt));
+            std::optional<Dispersion> dispersion;
+            scene.materials.push_back(parse_material(*mt, &dispersion));
             scene.material_names.push_back(name);
+            scene.material_dispersion.resize(scene.materials.size());
+            scene.material_dispersion.back() = dispersion;
         }
     }
     for (const TomlTable& s : t.table_array("shapes")) parse_shape(s, ctx);

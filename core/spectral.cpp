@@ -1,0 +1,291 @@
+#include "core/spectral.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace caustica {
+
+namespace {
+
+constexpr int kTableSize = static_cast<int>(kVisibleMax - kVisibleMin) + 1;  // 1 nm
+
+float table_at(const std::vector<float>& t, float lambda) {
+    const float u = lambda - static_cast<float>(kVisibleMin);
+    if (!(u >= 0.0f) || u > static_cast<float>(kTableSize - 1)) return 0.0f;
+    const int i = std::min(static_cast<int>(u), kTableSize - 2);
+    const float f = u - static_cast<float>(i);
+    return t[i] * (1.0f - f) + t[i + 1] * f;
+}
+
+// D65 scaled to luminance 1 (integral of D65 y-bar over 1 nm steps = 1).
+const std::vector<double>& d65_unit() {
+    static const std::vector<double> t = [] {
+        const TabulatedSpectrum d65 = *cie_illuminant("D65");
+        std::vector<double> v(kTableSize);
+        double y = 0.0;
+        for (int i = 0; i < kTableSize; ++i) {
+            v[i] = d65(kVisibleMin + i);
+            y += v[i] * cie_xyz_bar(kVisibleMin + i)[1];
+        }
+        for (double& x : v) x /= y;
+        return v;
+    }();
+    return t;
+}
+
+// The metamer basis: D65 times a partition of unity of three smooth steps
+// (blue below 490 nm, red above 600 nm, green between), mixed so that basis
+// c has XYZ e_c. The steps sum to 1, so the three bases sum to D65.
+struct MetamerBasis {
+    std::array<std::vector<float>, 3> b;
+    MetamerBasis() {
+        const auto logistic = [](double x) { return 1.0 / (1.0 + std::exp(-x)); };
+        std::array<std::vector<double>, 3> h;
+        for (auto& v : h) v.resize(kTableSize);
+        for (int i = 0; i < kTableSize; ++i) {
+            const double l = kVisibleMin + i;
+            const double blue = 1.0 - logistic((l - 490.0) / 15.0);
+            const double red = logistic((l - 600.0) / 15.0);
+            h[0][i] = blue;
+            h[1][i] = 1.0 - blue - red;
+            h[2][i] = red;
+        }
+        // T[j][k]: XYZ component k of D65 h_j.
+        double T[3][3] = {};
+        for (int i = 0; i < kTableSize; ++i) {
+            const auto bar = cie_xyz_bar(kVisibleMin + i);
+            for (int j = 0; j < 3; ++j) {
+                for (int k = 0; k < 3; ++k) T[j][k] += d65_unit()[i] * h[j][i] * bar[k];
+            }
+        }
+        // K = (T^T)^-1: basis c = sum_j K[j][c] D65 h_j has XYZ e_c.
+        double A[3][3];
+        for (int r = 0; r < 3; ++r) {
+            for (int c = 0; c < 3; ++c) A[r][c] = T[c][r];
+        }
+        const double det = A[0][0] * (A[1][1] * A[2][2] - A[1][2] * A[2][1]) -
+                           A[0][1] * (A[1][0] * A[2][2] - A[1][2] * A[2][0]) +
+                           A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]);
+        double K[3][3];
+        K[0][0] = (A[1][1] * A[2][2] - A[1][2] * A[2][1]) / det;
+        K[0][1] = (A[0][2] * A[2][1] - A[0][1] * A[2][2]) / det;
+        K[0][2] = (A[0][1] * A[1][2] - A[0][2] * A[1][1]) / det;
+        K[1][0] = (A[1][2] * A[2][0] - A[1][0] * A[2][2]) / det;
+        K[1][1] = (A[0][0] * A[2][2] - A[0][2] * A[2][0]) / det;
+        K[1][2] = (A[0][2] * A[1][0] - A[0][0] * A[1][2]) / det;
+        K[2][0] = (A[1][0] * A[2][1] - A[1][1] * A[2][0]) / det;
+        K[2][1] = (A[0][1] * A[2][0] - A[0][0] * A[2][1]) / det;
+        K[2][2] = (A[0][0] * A[1][1] - A[0][1] * A[1][0]) / det;
+        for (int c = 0; c < 3; ++c) {
+            b[c].resize(kTableSize);
+            for (int i = 0; i < kTableSize; ++i) {
+                double v = 0.0;
+                for (int j = 0; j < 3; ++j) v += K[j][c] * d65_unit()[i] * h[j][i];
+                b[c][i] = static_cast<float>(v);
+            }
+        }
+    }
+};
+
+const MetamerBasis& metamer_basis() {
+    static const MetamerBasis m;
+    return m;
+}
+
+// A reflectance's spectrum; a grey one exactly constant, so that a path
+// over grey surfaces keeps equal values at its three wavelengths.
+SigmoidSpectrum reflectance_spectrum(const Color& c) {
+    if (c.r == c.g && c.g == c.b) {
+        const double v = std::clamp(static_cast<double>(c.r), 1e-6, 1.0 - 1e-6);
+        const double y = 2.0 * v - 1.0;  // S(x) = 1/2 + x / (2 sqrt(1 + x^2)) = v
+        SigmoidSpectrum s;
+        s.c = {0.0, 0.0, y / std::sqrt(1.0 - y * y)};
+        return s;
+    }
+    return rgb_to_spectrum({c.r, c.g, c.b});
+}
+
+Color at3(const SigmoidSpectrum& s, const PathWavelengths& w) {
+    return {static_cast<float>(s(w.lambda[0])), static_cast<float>(s(w.lambda[1])),
+            static_cast<float>(s(w.lambda[2]))};
+}
+
+// Per-channel parameters (R, G, B) as a function of wavelength.
+float channel_interpolate(const Color& c, float lambda) {
+    constexpr float kB = 465.0f, kG = 550.0f, kR = 610.0f;
+    if (lambda <= kB) return c.b;
+    if (lambda >= kR) return c.r;
+    if (lambda <= kG) return c.b + (c.g - c.b) * (lambda - kB) / (kG - kB);
+    return c.g + (c.r - c.g) * (lambda - kG) / (kR - kG);
+}
+
+Color channels_at(const Color& c, const PathWavelengths& w) {
+    if (c.r == c.g && c.g == c.b) return c;
+    return {channel_interpolate(c, w.lambda[0]), channel_interpolate(c, w.lambda[1]),
+            channel_interpolate(c, w.lambda[2])};
+}
+
+}  // namespace
+
+PathWavelengths PathWavelengths::sample(float u) {
+    const WavelengthSample s = sample_wavelengths(u);
+    PathWavelengths w;
+    for (int i = 0; i < 3; ++i) {
+        w.lambda[i] = static_cast<float>(s.lambda[i]);
+        w.pdf[i] = static_cast<float>(s.pdf[i]);
+        const auto bar = cie_xyz_bar(s.lambda[i]);
+        for (int k = 0; k < 3; ++k) {
+            w.xyz_weight[i][k] = s.pdf[i] > 0.0 ? static_cast<float>(bar[k] / (3.0 * s.pdf[i])) : 0.0f;
+        }
+    }
+    return w;
+}
+
+Color PathWavelengths::to_xyz(const Color& s) const {
+    Color xyz(0.0f);
+    for (int i = 0; i < 3; ++i) {
+        xyz.r += s[i] * xyz_weight[i][0];
+        xyz.g += s[i] * xyz_weight[i][1];
+        xyz.b += s[i] * xyz_weight[i][2];
+    }
+    return xyz;
+}
+
+void PathWavelengths::drop_secondary(Color& beta) {
+    if (secondary_dropped) return;
+    secondary_dropped = true;
+    beta = Color(3.0f * beta.r, 0.0f, 0.0f);
+}
+
+Color xyz_to_rgb(const Color& c) {
+    return {3.2406f * c.r - 1.5372f * c.g - 0.4986f * c.b,
+            -0.9689f * c.r + 1.8758f * c.g + 0.0415f * c.b,
+            0.0557f * c.r - 0.2040f * c.g + 1.0570f * c.b};
+}
+
+Color rgb_to_xyz(const Color& c) {
+    // The inverse of IEC 61966-2-1's XYZ to sRGB matrix.
+    return {0.4124f * c.r + 0.3576f * c.g + 0.1805f * c.b,
+            0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b,
+            0.0193f * c.r + 0.1192f * c.g + 0.9505f * c.b};
+}
+
+MaterialSpectrum make_material_spectrum(const Material& m, const std::optional<Dispersion>& dispersion) {
+    MaterialSpectrum s;
+    s.lookup_material = m;
+    if (const auto* d = std::get_if<DiffuseBsdf>(&m)) {
+        s.a = reflectance_spectrum(d->albedo);
+        s.lookup_material = DiffuseBsdf{Color(1.0f)};
+    } else if (const auto* p = std::get_if<PhongBsdf>(&m)) {
+        s.a = reflectance_spectrum(p->kd);
+        s.b = reflectance_spectrum(p->ks);
+        PhongBsdf l = *p;
+        const float yd = p->kd.luminance(), ys = p->ks.luminance();
+        l.kd = Color(yd > 0.0f ? 1.0f : 0.0f);
+        l.ks = Color(yd > 0.0f ? ys / yd : (ys > 0.0f ? 1.0f : 0.0f));
+        s.lookup_material = l;
+    } else if (const auto* r = std::get_if<MirrorBsdf>(&m)) {
+        s.a = reflectance_spectrum(r->reflectance);
+    } else if (std::holds_alternative<DielectricBsdf>(m)) {
+        if (dispersion && dispersion->dispersive()) s.dispersion = dispersion;
+    }
+    return s;
+}
+
+Material at_wavelengths(const Material& m, const MaterialSpectrum& s, const PathWavelengths& w,
+                        bool* dispersive) {
+    *dispersive = false;
+    return std::visit(
+        [&](const auto& b) -> Material {
+            using T = std::decay_t<decltype(b)>;
+            if constexpr (std::is_same_v<T, DiffuseBsdf>) {
+                return DiffuseBsdf{at3(s.a, w)};
+            } else if constexpr (std::is_same_v<T, PhongBsdf>) {
+                PhongBsdf p = b;
+                p.kd = at3(s.a, w);
+                p.ks = at3(s.b, w);
+                // The fits of kd and ks, each in [0, 1], may sum to more
+                // than 1 where the RGB sum is at 1: scaled back.
+                for (int i = 0; i < 3; ++i) {
+                    const float sum = p.kd[i] + p.ks[i];
+                    if (sum > 1.0f) {
+                        p.kd[i] /= sum;
+                        p.ks[i] /= sum;
+                    }
+                }
+                return p;
+            } else if constexpr (std::is_same_v<T, MirrorBsdf>) {
+                return MirrorBsdf{at3(s.a, w)};
+            } else if constexpr (std::is_same_v<T, ConductorBsdf>) {
+                return ConductorBsdf{channels_at(b.eta, w), channels_at(b.k, w)};
+            } else {
+                DielectricBsdf d = b;
+                d.absorption = channels_at(b.absorption, w);
+                if (s.dispersion) {
+                    d.eta = static_cast<float>(s.dispersion->ior(w.lambda[0]));
+                    *dispersive = true;
+                }
+                return d;
+            }
+        },
+        m);
+}
+
+Color store_reflectance(const Material& m, const MaterialSpectrum& s, const PathWavelengths& w) {
+    if (std::holds_alternative<DiffuseBsdf>(m)) return at3(s.a, w);
+    if (const auto* p = std::get_if<PhongBsdf>(&m)) {
+        return p->kd.luminance() > 0.0f ? at3(s.a, w) : at3(s.b, w);
+    }
+    return Color(1.0f);
+}
+
+float EmitterSpectrum::operator()(float lambda_nm) const { return table_at(per_nm, lambda_nm); }
+
+Color EmitterSpectrum::at(const PathWavelengths& w) const {
+    return {(*this)(w.lambda[0]), (*this)(w.lambda[1]), (*this)(w.lambda[2])};
+}
+
+EmitterSpectrum emitter_spectrum(const std::function<double(double)>& s) {
+    std::vector<double> v(kTableSize);
+    double y = 0.0;
+    for (int i = 0; i < kTableSize; ++i) {
+        v[i] = std::max(0.0, s(kVisibleMin + i));
+        y += v[i] * cie_xyz_bar(kVisibleMin + i)[1];
+    }
+    EmitterSpectrum e;
+    if (!(y > 0.0) || !std::isfinite(y)) return e;
+    e.per_nm.resize(kTableSize);
+    for (int i = 0; i < kTableSize; ++i) e.per_nm[i] = static_cast<float>(v[i] / y);
+    return e;
+}
+
+EmitterSpectrum rgb_emitter_spectrum(const Color& rgb) {
+    const float m = rgb.max_component();
+    if (!(m > 0.0f)) return {};
+    const SigmoidSpectrum r = reflectance_spectrum(rgb / m);
+    return emitter_spectrum([&](double l) {
+        const int i = std::clamp(static_cast<int>(std::lround(l - kVisibleMin)), 0, kTableSize - 1);
+        return d65_unit()[i] * r(l);
+    });
+}
+
+Color rgb_of_spectrum(const std::function<double(double)>& s, double integral) {
+    double total = 0.0;
+    for (int i = 0; i < kTableSize; ++i) total += std::max(0.0, s(kVisibleMin + i));
+    if (!(total > 0.0)) return Color(0.0f);
+    const auto xyz = spectrum_to_xyz([&](double l) { return std::max(0.0, s(l)) * integral / total; });
+    const auto rgb = xyz_to_linear_srgb(xyz);
+    return {static_cast<float>(rgb[0]), static_cast<float>(rgb[1]), static_cast<float>(rgb[2])};
+}
+
+Color xyz_metamer(const Color& xyz, const PathWavelengths& w) {
+    const MetamerBasis& b = metamer_basis();
+    Color out;
+    for (int i = 0; i < 3; ++i) {
+        out[i] = xyz.r * table_at(b.b[0], w.lambda[i]) + xyz.g * table_at(b.b[1], w.lambda[i]) +
+                 xyz.b * table_at(b.b[2], w.lambda[i]);
+    }
+    return out;
+}
+
+}  // namespace caustica

@@ -1,0 +1,106 @@
+// Spectral transport: what a path carries when a render is spectral
+// ([render] spectral, scenes/README.md), and how a scene's colours become
+// spectra.
+//
+// A spectral path draws three hero wavelengths (core/spectrum.h,
+// sample_wavelengths) and every Color on it then holds spectral values, the
+// channel i at lambda[i], not RGB: throughput, emitted radiance, BSDF
+// values. The per-ray code (BSDFs, lights, tracers) is the same as in RGB
+// rendering; a material or luminaire is resolved at the path's wavelengths
+// first (at_wavelengths, EmitterSpectrum::at). A value the path hands to the
+// film or to a cache becomes CIE XYZ through PathWavelengths::to_xyz, the
+// hero-wavelength estimate (1/3) sum_i f(lambda_i) xyz-bar(lambda_i) /
+// p(lambda_i), and the film receives linear sRGB, a linear function of XYZ.
+//
+// At a dispersive interface (a dielectric whose index varies with
+// wavelength) only the hero's refracted direction is right for its own
+// wavelength: the other two are dropped and the hero alone carries the
+// estimate (Wilkie et al. 2014).
+#pragma once
+
+#include <array>
+#include <functional>
+#include <optional>
+#include <vector>
+
+#include "core/bsdf.h"
+#include "core/color.h"
+#include "core/dispersion.h"
+#include "core/spectrum.h"
+
+namespace caustica {
+
+struct PathWavelengths {
+    std::array<float, 3> lambda{}, pdf{};  // nm, 1/nm
+    // xyz-bar(lambda_i) / (3 p(lambda_i)): channel i's share of the XYZ estimate.
+    std::array<std::array<float, 3>, 3> xyz_weight{};
+    bool secondary_dropped = false;
+
+    // The three wavelengths of primary sample u (the hero at u).
+    static PathWavelengths sample(float u);
+    // XYZ of spectral values `s` at these wavelengths.
+    Color to_xyz(const Color& s) const;
+    // After a dispersive event: the secondary wavelengths leave the path
+    // (their values in beta set to 0) and the hero's value is multiplied by
+    // 3, so that beta's estimate stays unbiased: each wavelength is
+    // distributed by p, the hero alone included.
+    void drop_secondary(Color& beta);
+};
+
+// Linear sRGB (IEC 61966-2-1's matrix) of XYZ, and back.
+Color xyz_to_rgb(const Color& xyz);
+Color rgb_to_xyz(const Color& rgb);
+
+// A material's colours as spectra: the reflectances as sigmoid spectra
+// (rgb_to_spectrum: within [0, 1] at every wavelength), a dielectric's
+// index as a Dispersion.
+struct MaterialSpectrum {
+    SigmoidSpectrum a, b;  // diffuse: albedo; phong: kd, ks; mirror: reflectance
+    std::optional<Dispersion> dispersion;  // a dielectric whose index varies with wavelength
+    // What the caches' lookups apply in spectral rendering (the receiver's
+    // reflectance, store_reflectance, is in what they store): a Lambertian
+    // albedo of 1; for Phong, kd = 1 and ks = Y(ks) / Y(kd) (kd = 0: ks = 1).
+    Material lookup_material;
+};
+MaterialSpectrum make_material_spectrum(const Material& m, const std::optional<Dispersion>& dispersion);
+
+// `m` at w's wavelengths: each colour channel the spectrum's value at
+// lambda_i; conductors' eta and k and dielectrics' absorption, given per
+// RGB channel, interpolated between 610 nm (R), 550 nm (G) and 465 nm (B)
+// and constant beyond them; a dispersive dielectric's eta n(lambda_0), the
+// hero's (*dispersive set: the caller drops the secondary wavelengths).
+Material at_wavelengths(const Material& m, const MaterialSpectrum& s, const PathWavelengths& w,
+                        bool* dispersive);
+// The reflectance a cache stores with a photon that lands on `m`, at w's
+// wavelengths: Lambertian albedo; Phong kd (ks where kd is 0); 1 otherwise.
+Color store_reflectance(const Material& m, const MaterialSpectrum& s, const PathWavelengths& w);
+
+// An emitter's spectrum relative to its luminance: v(lambda) with
+// integral v y-bar = 1 (nm), tabulated at 1 nm over 360-830 nm. A
+// luminaire's radiometric value in RGB (lights.h: L, I, a sample's Li)
+// with luminance Y is the spectral value Y v(lambda): lumens are the same
+// in spectral and RGB rendering.
+struct EmitterSpectrum {
+    std::vector<float> per_nm;  // v at 360, 361, ..., 830 nm
+    float operator()(float lambda_nm) const;
+    Color at(const PathWavelengths& w) const;
+    // The spectral values at w of a luminaire's RGB value `rgb`.
+    Color emission(const Color& rgb, const PathWavelengths& w) const { return at(w) * rgb.luminance(); }
+    bool empty() const { return per_nm.empty(); }
+};
+// v of spectrum s (any scale); empty when s has no luminance.
+EmitterSpectrum emitter_spectrum(const std::function<double(double)>& s);
+// An RGB emitter's spectrum: D65 times the sigmoid reflectance of
+// rgb / max(rgb), so that its linear sRGB is rgb's chromaticity (within
+// the fit's 3e-4) and white is D65.
+EmitterSpectrum rgb_emitter_spectrum(const Color& rgb);
+// Linear sRGB of spectrum s scaled so that its integral over 360-830 nm
+// is `integral` (a radiometric quantity given as one number for a
+// spectral emitter).
+Color rgb_of_spectrum(const std::function<double(double)>& s, double integral);
+// Spectral values at w of a smooth spectrum whose XYZ is `xyz` (linear
+// in xyz; D65's XYZ gives D65): how a cache's XYZ continues along a camera
+// path whose throughput varies with wavelength.
+Color xyz_metamer(const Color& xyz, const PathWavelengths& w);
+
+}  // namespace caustica
