@@ -105,9 +105,16 @@ SigmoidSpectrum reflectance_spectrum(const Color& c) {
     return rgb_to_spectrum({c.r, c.g, c.b});
 }
 
+float sigmoid_at(const SigmoidSpectrum& s, float lambda) {
+    const float t = (lambda - static_cast<float>(kVisibleMin)) * (1.0f / static_cast<float>(kVisibleMax - kVisibleMin));
+    const float x = (static_cast<float>(s.c[0]) * t + static_cast<float>(s.c[1])) * t + static_cast<float>(s.c[2]);
+    if (!(std::abs(x) < 1e6f)) return x > 0.0f ? 1.0f : 0.0f;  // x * x stays finite
+    return 0.5f + 0.5f * x / std::sqrt(1.0f + x * x);
+}
+
 Color at3(const SigmoidSpectrum& s, const PathWavelengths& w) {
-    return {static_cast<float>(s(w.lambda[0])), static_cast<float>(s(w.lambda[1])),
-            static_cast<float>(s(w.lambda[2]))};
+    if (s.c[0] == 0.0 && s.c[1] == 0.0) return Color(sigmoid_at(s, w.lambda[0]));  // constant
+    return {sigmoid_at(s, w.lambda[0]), sigmoid_at(s, w.lambda[1]), sigmoid_at(s, w.lambda[2])};
 }
 
 // Per-channel parameters (R, G, B) as a function of wavelength.
@@ -127,16 +134,62 @@ Color channels_at(const Color& c, const PathWavelengths& w) {
 
 }  // namespace
 
+namespace {
+
+// sample_wavelengths' inverse CDF at kSegments + 1 evenly spaced u, linear
+// between them: per camera sample a table lookup instead of a search. The
+// density of what it draws is then constant on each segment, 1 /
+// (kSegments (lambda_{k+1} - lambda_k)), and that is the pdf the estimate
+// divides by, so it stays exact; with 2048 segments it follows p to a
+// fraction of a per cent. The observer is tabulated at 1 nm (linear
+// between the 5 nm samples, as cie_xyz_bar).
+struct FastWavelengths {
+    static constexpr int kSegments = 2048;
+    std::array<float, kSegments + 1> lambda;
+    std::vector<std::array<float, 3>> bar;  // 1 nm
+    FastWavelengths() {
+        for (int k = 0; k <= kSegments; ++k) {
+            lambda[k] = static_cast<float>(sample_wavelengths(static_cast<double>(k) / kSegments).lambda[0]);
+        }
+        lambda[0] = static_cast<float>(kVisibleMin);
+        lambda[kSegments] = static_cast<float>(kVisibleMax);
+        bar.resize(kTableSize);
+        for (int i = 0; i < kTableSize; ++i) {
+            const auto b = cie_xyz_bar(kVisibleMin + i);
+            bar[i] = {static_cast<float>(b[0]), static_cast<float>(b[1]), static_cast<float>(b[2])};
+        }
+    }
+    std::array<float, 3> bar_at(float l) const {
+        const float u = std::clamp(l - static_cast<float>(kVisibleMin), 0.0f, static_cast<float>(kTableSize - 1));
+        const int i = std::min(static_cast<int>(u), kTableSize - 2);
+        const float f = u - static_cast<float>(i);
+        return {bar[i][0] + f * (bar[i + 1][0] - bar[i][0]), bar[i][1] + f * (bar[i + 1][1] - bar[i][1]),
+                bar[i][2] + f * (bar[i + 1][2] - bar[i][2])};
+    }
+};
+
+const FastWavelengths& fast_wavelengths() {
+    static const FastWavelengths t;
+    return t;
+}
+
+}  // namespace
+
 PathWavelengths PathWavelengths::sample(float u) {
-    const WavelengthSample s = sample_wavelengths(u);
+    const FastWavelengths& t = fast_wavelengths();
     PathWavelengths w;
     for (int i = 0; i < 3; ++i) {
-        w.lambda[i] = static_cast<float>(s.lambda[i]);
-        w.pdf[i] = static_cast<float>(s.pdf[i]);
-        const auto bar = cie_xyz_bar(s.lambda[i]);
-        for (int k = 0; k < 3; ++k) {
-            w.xyz_weight[i][k] = s.pdf[i] > 0.0 ? static_cast<float>(bar[k] / (3.0 * s.pdf[i])) : 0.0f;
-        }
+        float ui = u + static_cast<float>(i) * (1.0f / 3.0f);
+        ui -= std::floor(ui);
+        const float x = ui * FastWavelengths::kSegments;
+        int k = static_cast<int>(x);
+        k = std::clamp(k, 0, FastWavelengths::kSegments - 1);
+        const float f = std::clamp(x - static_cast<float>(k), 0.0f, 1.0f);
+        const float width = t.lambda[k + 1] - t.lambda[k];
+        w.lambda[i] = t.lambda[k] + f * width;
+        w.pdf[i] = width > 0.0f ? 1.0f / (FastWavelengths::kSegments * width) : 0.0f;
+        const auto bar = t.bar_at(w.lambda[i]);
+        for (int c = 0; c < 3; ++c) w.xyz_weight[i][c] = w.pdf[i] > 0.0f ? bar[c] / (3.0f * w.pdf[i]) : 0.0f;
     }
     return w;
 }

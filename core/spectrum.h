@@ -75,8 +75,10 @@ namespace caustica {
 
 // The wavelengths of one path, hero-wavelength style (Wilkie et al. 2014):
 // the hero's primary sample u and its rotations u + i/3 (mod 1), each
-// mapped through the inverse CDF of p(lambda), proportional to x-bar +
-// y-bar + z-bar over 360-830 nm, so that each lambda_i is distributed by p
+// mapped through the inverse CDF of p(lambda), proportional to |r-bar| +
+// |g-bar| + |b-bar| (the linear sRGB colour-matching functions, the least
+// colour noise in the film's primaries of the pdfs tried; spectrum.cpp)
+// over 360-830 nm, so that each lambda_i is distributed by p
 // and the three are stratified. Three, not Wilkie's four: a path's
 // spectral values travel in the three channels of Color (core/spectral.h),
 // so the per-ray code is the same in RGB and spectral rendering; the

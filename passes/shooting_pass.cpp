@@ -93,9 +93,9 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
             e.weight = Le * (cos_emit / (pmf * ps.pdf_area * pdf_dir));
         }
     }
-    // Spectral rendering: three wavelengths per photon path, drawn by the
-    // observer's x-bar + y-bar + z-bar like the camera's (the caches store
-    // XYZ), the emitter's spectrum applied as a weight.
+    // Spectral rendering: three wavelengths per photon path, drawn like the
+    // camera's (core/spectrum.h, sample_wavelengths), the emitter's
+    // spectrum applied as a weight.
     if (config_.spectral) {
         e.wl = PathWavelengths::sample(sampler.get1d());
         e.weight = scene_.light_spectra[index].emission(e.weight, *e.wl);
