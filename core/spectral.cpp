@@ -308,7 +308,15 @@ EmitterSpectrum emitter_spectrum(const std::function<double(double)>& s) {
     EmitterSpectrum e;
     if (!(y > 0.0) || !std::isfinite(y)) return e;
     e.per_nm.resize(kTableSize);
-    for (int i = 0; i < kTableSize; ++i) e.per_nm[i] = static_cast<float>(v[i] / y);
+    std::array<double, 3> xyz{0.0, 0.0, 0.0};
+    for (int i = 0; i < kTableSize; ++i) {
+        e.per_nm[i] = static_cast<float>(v[i] / y);
+        const auto bar = cie_xyz_bar(kVisibleMin + i);
+        for (int k = 0; k < 3; ++k) xyz[k] += static_cast<double>(e.per_nm[i]) * bar[k];
+    }
+    e.xyz = Color(static_cast<float>(xyz[0]), static_cast<float>(xyz[1]), static_cast<float>(xyz[2]));
+    const auto rgb = xyz_to_linear_srgb(xyz);
+    e.rgb = Color(static_cast<float>(rgb[0]), static_cast<float>(rgb[1]), static_cast<float>(rgb[2]));
     return e;
 }
 

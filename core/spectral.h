@@ -45,6 +45,8 @@ struct PathWavelengths {
     // 3, so that beta's estimate stays unbiased: each wavelength is
     // distributed by p, the hero alone included.
     void drop_secondary(Color& beta);
+    // T is the same at the three wavelengths, which are all on the path.
+    bool flat(const Color& T) const { return !secondary_dropped && T.r == T.g && T.g == T.b; }
 };
 
 // Linear sRGB (IEC 61966-2-1's matrix) of XYZ, and back.
@@ -82,12 +84,24 @@ Color store_reflectance(const Material& m, const MaterialSpectrum& s, const Path
 // in spectral and RGB rendering.
 struct EmitterSpectrum {
     std::vector<float> per_nm;  // v at 360, 361, ..., 830 nm
+    // v's own XYZ and linear sRGB (1 nm sums): what a path whose throughput
+    // is the same at its three wavelengths receives from the emitter, with
+    // no colour noise (the estimate's expectation over the wavelengths,
+    // which such a path's value does not otherwise depend on).
+    Color xyz, rgb;
     float operator()(float lambda_nm) const;
     Color at(const PathWavelengths& w) const;
-    // The spectral values at w of a luminaire's RGB value `rgb`.
-    Color emission(const Color& rgb, const PathWavelengths& w) const { return at(w) * rgb.luminance(); }
     bool empty() const { return per_nm.empty(); }
 };
+// The XYZ of path values T (the throughput times the luminaire's
+// luminance, without its spectrum) times emitter spectrum e at w's
+// wavelengths: e.xyz T.r exactly when T is flat (the estimate's
+// expectation: such a path depends on the wavelengths only through e),
+// else the hero-wavelength estimate.
+inline Color emitted_xyz(const Color& T, const EmitterSpectrum& e, const PathWavelengths& w) {
+    return w.flat(T) ? e.xyz * T.r : w.to_xyz(T * e.at(w));
+}
+
 // v of spectrum s (any scale); empty when s has no luminance.
 EmitterSpectrum emitter_spectrum(const std::function<double(double)>& s);
 // An RGB emitter's spectrum: D65 times the sigmoid reflectance of

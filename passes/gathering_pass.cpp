@@ -189,7 +189,10 @@ Color GatheringPass::light_sample(const LookupVertex& v, const Vec3& wo_world, s
     if (shadow_ray_blocked(v.si, *ls, counters)) return Color(0.0f);
     const float light_pdf = select_pmf * ls->pdf;
     const float w = ls->delta ? 1.0f : power_heuristic(light_pdf, bsdf_pdf(v.material, v.wo, wi));
-    if (v.wl) return f * scene_.light_spectra[light].emission(ls->Li, *v.wl) * (w / light_pdf);
+    if (v.wl) {
+        return xyz_to_rgb(emitted_xyz(v.beta * f * (ls->Li.luminance() * (w / light_pdf)),
+                                      scene_.light_spectra[light], *v.wl));
+    }
     return f * ls->Li * (w / light_pdf);
 }
 
@@ -212,12 +215,8 @@ Color GatheringPass::estimate_direct(const LookupVertex& v, const Vec3& wo_world
     return L;
 }
 
-Color GatheringPass::to_film(const PathWavelengths* wl, const Color& L) {
-    return wl ? xyz_to_rgb(wl->to_xyz(L)) : L;
-}
-
 Color GatheringPass::cache_to_film(const Color& beta, const PathWavelengths& wl, const Color& estimate) {
-    if (!wl.secondary_dropped && beta.r == beta.g && beta.g == beta.b) return xyz_to_rgb(estimate) * beta.r;
+    if (wl.flat(beta)) return xyz_to_rgb(estimate) * beta.r;
     return xyz_to_rgb(wl.to_xyz(beta * xyz_metamer(estimate, wl)));
 }
 
@@ -255,9 +254,8 @@ void GatheringPass::add_emission(const PathState& s, const SurfaceInteraction& s
     if (shape.light < 0) return;
     const Vec3& ng = si.sp.ng;
     const auto& light = std::get<AreaLight>(scene_.lights[shape.light]);
-    Color Le = area_light_L(light, ng, -s.ray.d);
+    const Color Le = area_light_L(light, ng, -s.ray.d);
     if (Le.is_black()) return;
-    if (s.spectral) Le = scene_.light_spectra[shape.light].emission(Le, *s.spectral);
     float w = 1.0f;
     if (!s.prev_specular) {
         const float light_pdf = nee_selection_pmf(static_cast<size_t>(shape.light)) *
@@ -265,17 +263,22 @@ void GatheringPass::add_emission(const PathState& s, const SurfaceInteraction& s
                                        si.sp.p, ng);
         w = power_heuristic(s.prev_bsdf_pdf, light_pdf);
     }
-    const Color L = s.beta * Le * w;
+    // Spectral: the throughput times the luminance; the emitter's spectrum
+    // is applied as the film's value is made (emitted_xyz).
+    const Color L = s.spectral ? s.beta * (Le.luminance() * w) : s.beta * Le * w;
+    const auto film = [&](const Color& v) {
+        return s.spectral ? xyz_to_rgb(emitted_xyz(v, scene_.light_spectra[shape.light], *s.spectral)) : v;
+    };
     if (s.diffuse_vertices == 0) {
-        out.add(PathClass::Emission, to_film(s.spectral, L));
+        out.add(PathClass::Emission, film(L));
     } else if (!s.specular_since_diffuse) {
-        out.add(s.diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect, to_film(s.spectral, L));
+        out.add(s.diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect, film(L));
     } else {
         // L S+ D ...: the path tracer's own caustic estimate, kept for the
         // part no lookup covered at that diffuse vertex.
-        out.add(PathClass::Caustic, to_film(s.spectral, L * s.keep[s.selected]));
+        out.add(PathClass::Caustic, film(L * s.keep[s.selected]));
         for (const CausticEstimator e : kCausticEstimators) {
-            if (caustics_.compare[e]) out.add(caustic_layer(e), to_film(s.spectral, L * s.keep[e]));
+            if (caustics_.compare[e]) out.add(caustic_layer(e), film(L * s.keep[e]));
         }
     }
 }
@@ -287,8 +290,8 @@ void GatheringPass::shade_diffuse_vertex(PathState& s, const LookupVertex& v,
     s.looked_up = add_map_caustics(v, s.selected, s.beta, scratch, out);
     if (v.diffuse_vertices == 1 && !diagnostics_.empty()) record_diagnostics(v, scratch, out.diag);
     const PathClass cls = v.diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect;
-    out.add(cls, to_film(s.spectral, s.beta * estimate_direct(v, -s.ray.d, u.light_select, u.light,
-                                                              sampler, scratch.counters)));
+    const Color direct = estimate_direct(v, -s.ray.d, u.light_select, u.light, sampler, scratch.counters);
+    out.add(cls, s.spectral ? direct : s.beta * direct);
 }
 
 bool GatheringPass::continue_path(PathState& s, const LookupVertex& v, const VertexSamples& u,
@@ -336,7 +339,7 @@ bool GatheringPass::extend_path(PathState& s, const SurfaceInteraction& si, cons
     const Material& lookup_material =
         s.spectral ? scene_.material_spectra[scene_.shapes[si.shape].material].lookup_material
                    : material;
-    const LookupVertex v{si, si.sp.ng, frame, wo, material, lookup_material, s.spectral,
+    const LookupVertex v{si, si.sp.ng, frame, wo, material, lookup_material, s.spectral, s.beta,
                          s.diffuse_vertices, depth + 1, s.pixel};
     if (diffuse_vertex) shade_diffuse_vertex(s, v, u, sampler, scratch, out);
     return continue_path(s, v, u, diffuse_vertex);

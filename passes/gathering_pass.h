@@ -174,6 +174,7 @@ private:
         // spectral rendering its MaterialSpectrum::lookup_material.
         const Material& lookup_material;
         const PathWavelengths* wl;  // the path's wavelengths; null in RGB rendering
+        const Color& beta;          // the path's throughput up to this vertex
         int diffuse_vertices;  // this one included
         int events;            // scattering events up to this vertex, itself included
         size_t pixel;          // y * width + x
@@ -206,7 +207,9 @@ private:
     std::optional<Color> photon_map_caustic(const LookupVertex& v, const Color& beta,
                                             GatherScratch& scratch, SampleDiagnostics& diag) const;
     Color illum_map_caustic(const LookupVertex& v, const Color& beta) const;
-    // Next-event estimation at a diffuse vertex: with at most
+    // Next-event estimation at a diffuse vertex (in spectral rendering
+    // times the throughput v.beta and as the film's linear sRGB; in RGB
+    // without the throughput): with at most
     // kEveryLightLimit lights one sample of each, so that a bright small
     // light is not starved by a faint large one; with more, one light
     // chosen by power. `u_select` and `u_light` serve the first sample;
@@ -215,9 +218,6 @@ private:
                           PixelSampler& sampler, RayCounters& counters) const;
     Color light_sample(const LookupVertex& v, const Vec3& wo_world, size_t light,
                        float select_pmf, float uc, Vec2 u, RayCounters& counters) const;
-    // A value of the path (spectral values in spectral rendering) as the
-    // film's linear sRGB.
-    static Color to_film(const PathWavelengths* wl, const Color& L);
     // A cache's XYZ estimate in spectral rendering (computed with beta 1)
     // continued along the path's throughput beta, as the film's linear
     // sRGB: exactly when beta is the same at the three wavelengths, else

@@ -94,11 +94,12 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
         }
     }
     // Spectral rendering: three wavelengths per photon path, drawn like the
-    // camera's (core/spectrum.h, sample_wavelengths), the emitter's
-    // spectrum applied as a weight.
+    // camera's (core/spectrum.h, sample_wavelengths); the weight's
+    // luminance now, the emitter's spectrum when the photon is stored.
     if (config_.spectral) {
         e.wl = PathWavelengths::sample(sampler.get1d());
-        e.weight = scene_.light_spectra[index].emission(e.weight, *e.wl);
+        e.weight = Color(e.weight.luminance());
+        e.light = static_cast<uint32_t>(index);
     }
     if (!e.weight.is_finite() || e.weight.is_black()) return std::nullopt;
     return e;
@@ -135,9 +136,10 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
             // reflectance at the photon's wavelengths (store_reflectance),
             // so that a lookup, which applies the lookup material
             // (MaterialSpectrum::lookup_material), needs no wavelength.
-            const Color power = wl ? wl->to_xyz(emitted.weight * beta *
-                                                store_reflectance(*hit, *spectrum, *wl))
-                                   : emitted.weight * beta;
+            const Color power =
+                wl ? emitted_xyz(emitted.weight * beta * store_reflectance(*hit, *spectrum, *wl),
+                                 scene_.light_spectra[emitted.light], *wl)
+                   : emitted.weight * beta;
             if (!power.is_finite() || power.is_black()) return;
             out.push_back(Photon{si->sp.p, -ray.d, facing(ng, -ray.d), power, si->shape,
                                  si->primitive, si->sp.uv, static_cast<uint32_t>(bounces)});

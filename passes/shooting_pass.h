@@ -98,9 +98,11 @@ struct ShootStats {
 struct EmittedPhoton {
     Ray ray;
     Color weight;  // Le cos / (pmf_light pdf_position pdf_direction), in W
-    // Spectral rendering: the path's wavelengths, and `weight` holds the
-    // spectral values there (core/spectral.h).
+    // Spectral rendering: the path's wavelengths, and `weight` is the
+    // luminance of the RGB weight, the spectrum of luminaire `light` applied
+    // when the photon is stored (emitted_xyz, core/spectral.h).
     std::optional<PathWavelengths> wl;
+    uint32_t light = 0;
 };
 
 // How a shooting pass may end early, and how it reports.
