@@ -17,6 +17,7 @@ add_executable(caustica_tests
   test_converge.cpp
   test_diagnostics.cpp
   test_dispersion.cpp
+  test_spectral.cpp
   test_spectrum.cpp
   test_film.cpp
   test_gathering_pass.cpp

@@ -697,8 +697,13 @@ Color spectrum_rgb(const GivenSpectrum& g, double integral) {
 // integral over 360-830 nm) and of the photometric keys' `color`.
 Color radiometric_value(const TomlTable& t, std::string_view key, const std::optional<GivenSpectrum>& g) {
     if (!g) return *float_color(t, key);
-    const auto v = t.number(key);
-    if (!v) t.fail(key, "with a spectrum, give one number (W, integrated over 360-830 nm)");
+    std::optional<double> v;
+    try {
+        v = t.number(key);
+    } catch (const InputError&) {
+        v.reset();
+    }
+    if (!v) t.fail(key, "with a spectrum (temperature, spectrum), give one number: the integral over 360-830 nm");
     return spectrum_rgb(*g, to_float(t, key, *v));
 }
 
