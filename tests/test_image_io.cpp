@@ -168,6 +168,11 @@ TEST_F(ImageIoTest, ExrAttributesRoundTrip) {
     EXPECT_EQ(read_image_attribute(path("attr.exr"), "caustica:version"), "0.1.0");
     EXPECT_EQ(read_image_attribute(path("attr.exr"), "caustica:absent"), "");
     EXPECT_EQ(read_image_attribute(path("attr.exr"), "compression"), "zip");
+    // The values' primaries: linear sRGB, in every EXR (RGB and spectral
+    // rendering alike).
+    const auto c = read_chromaticities(path("attr.exr"));
+    ASSERT_TRUE(c.has_value());
+    for (size_t i = 0; i < 8; ++i) EXPECT_FLOAT_EQ((*c)[i], kRec709Chromaticities[i]) << i;
 }
 
 TEST_F(ImageIoTest, ReadsRgbaExrWrittenByAnotherTool) {

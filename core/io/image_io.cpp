@@ -375,6 +375,9 @@ std::unique_ptr<Temp> stage_exr(const std::string& path, const LayeredImage& ima
     spec.z_channel = -1;
     for (const auto& [name, value] : attributes) spec.attribute(name, value);
     spec.attribute("compression", "zip");  // after the map: ours wins
+    // The primaries and white of the values: linear sRGB (Rec. 709, D65),
+    // what the film holds in RGB and in spectral rendering alike.
+    spec.attribute("chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8), kRec709Chromaticities.data());
 
     return stage_image<float>(
         path, "openexr", ".exr", "cannot write EXR", spec, [&](int y0, int y1, float* band) {
@@ -474,6 +477,16 @@ LayeredImage read_image(const std::string& path) {
     std::stable_partition(image.layers.begin(), image.layers.end(),
                           [](const ImageLayer& l) { return l.name.empty(); });
     return image;
+}
+
+std::optional<std::array<float, 8>> read_chromaticities(const std::string& path) {
+    auto in = OIIO::ImageInput::open(path);
+    if (!in) return std::nullopt;
+    const OIIO::ParamValue* p = in->spec().find_attribute("chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8));
+    if (!p) return std::nullopt;
+    std::array<float, 8> c;
+    std::copy_n(static_cast<const float*>(p->data()), 8, c.begin());
+    return c;
 }
 
 std::string read_image_attribute(const std::string& path, const std::string& name) {

@@ -7,7 +7,9 @@
 
 #include <cstdint>
 #include <functional>
+#include <array>
 #include <map>
+#include <optional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -40,6 +42,13 @@ void write_exr(const std::string& path, const LayeredImage& image,
 LayeredImage read_image(const std::string& path);
 // A string attribute of the file's header, "" when absent.
 std::string read_image_attribute(const std::string& path, const std::string& name);
+// The primaries and white point every EXR caustica writes carries in its
+// `chromaticities` attribute (x, y of R, G, B and white): Rec. 709 / sRGB
+// with D65.
+inline constexpr std::array<float, 8> kRec709Chromaticities = {0.64f, 0.33f, 0.30f, 0.60f,
+                                                               0.15f, 0.06f, 0.3127f, 0.3290f};
+// A file's `chromaticities` attribute, or nullopt.
+std::optional<std::array<float, 8>> read_chromaticities(const std::string& path);
 
 // Writes an 8-bit sRGB PNG preview: value * exposure, clamped to [0, 1],
 // then the sRGB transfer function. NaN/inf pixels are written as magenta so
