@@ -105,6 +105,10 @@ struct Named {
 // - Diamond: F. Peter, Z. Phys. 15, 358 (1923).
 // - Cubic zirconia: D. L. Wood and K. Nassau, Appl. Opt. 21, 2978 (1982).
 // - Water at 20 C: n_d = 1.3330, V_d = 55.8 (the Abbe form).
+// - Lead crystal: Schott LF5 (glass code 581409: n_d 1.58144, V_d 40.85),
+//   the catalogue's light lead flint, standing for full lead crystal
+//   glassware (at least 30 % PbO and n_D >= 1.545 by EU directive
+//   69/493/EEC, which quotes no dispersion). Also by its own name, "LF5".
 const Named kCatalogue[] = {
     {"BK7", [] { return Dispersion::sellmeier({1.03961212, 0.231792344, 1.01046945, 0.0},
                                                {0.00600069867, 0.0200179144, 103.560653, 0.0}); }},
@@ -128,6 +132,10 @@ const Named kCatalogue[] = {
                                       {0.062543 * 0.062543, 0.166739 * 0.166739, 24.320570 * 24.320570, 0.0});
      }},
     {"water", [] { return Dispersion::abbe(1.3330, 55.8); }},
+    {"lead crystal", [] {
+         return Dispersion::sellmeier({1.28035628, 0.163505973, 0.893930112, 0.0},
+                                      {0.00929854416, 0.0449135769, 110.493685, 0.0});
+     }},
 };
 
 // Lower case, without spaces, dashes and underscores; "N-BK7" and
@@ -141,6 +149,7 @@ std::string glass_key(std::string_view name) {
         key += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     }
     if (key == "nbk7" || key == "nbaf10") key.erase(0, 1);
+    if (key == "lf5") key = "leadcrystal";
     return key;
 }
 

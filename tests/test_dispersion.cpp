@@ -25,6 +25,7 @@ const Published kPublished[] = {
     {"SF11", 1.78472, 25.76, 0.0, 0.0},
     {"F2", 1.62004, 36.37, 0.0, 0.0},
     {"fused silica", 1.45846, 67.82, 1.46313, 1.45637},
+    {"LF5", 1.58144, 40.85, 0.0, 0.0},
 };
 
 TEST(Dispersion, NamedGlassesMatchTheirPublishedIndices) {
