@@ -13,6 +13,9 @@
 #include "core/io/spectrum_csv.h"
 #include "core/spectral.h"
 #include "core/spectrum.h"
+#include "mapping/illumination_map.h"
+#include "mapping/photon_map.h"
+#include "passes/gathering_pass.h"
 #include "passes/shooting_pass.h"
 #include "tests/test_util.h"
 
@@ -22,6 +25,7 @@ namespace {
 constexpr double kSigmas = 4.0;
 using testing::scene_from_string;
 using testing::smoothstep_d;
+using testing::estimate_region;
 
 uint64_t lcg(uint64_t& state) {
     state = state * 6364136223846793005ull + 1442695040888963407ull;
@@ -588,6 +592,152 @@ TEST(SpectralTransport, PrismBandsWhereSnellPutsThem) {
     // Blue is deviated most (lowest on the wall), red least, well apart.
     EXPECT_LT(centroid[0], centroid[1] - 0.01);
     EXPECT_LT(centroid[1], centroid[2] - 0.01);
+}
+
+// ---------------------------------------------------------------- gathering
+
+// A spectral white furnace: the camera inside a two-sided emitting sphere of
+// equal-energy radiance (CIE E, 1 W/(sr m^2) over 360-830 nm) and a
+// coloured albedo rho(lambda) (the sigmoid spectrum of RGB (0.7, 0.4, 0.2)):
+// every direction sees L(lambda) = Le(lambda) / (1 - rho(lambda)), whose
+// linear sRGB the image's channels must match. Paths of every wavelength
+// differ here (the throughput varies with it), so this checks the estimate
+// along non-flat paths, Russian roulette included.
+TEST(SpectralTransport, ColouredFurnace) {
+    const Scene scene = scene_from_string(R"(
+        [camera]
+        position = [0.0, 0.0, 0.2]
+        look_at = [0.0, 0.0, -1.0]
+        fov_y = 60.0
+        resolution = [8, 8]
+        [materials.wall]
+        type = "diffuse"
+        albedo = [0.7, 0.4, 0.2]
+        [[shapes]]
+        type = "sphere"
+        material = "wall"
+        center = [0, 0, 0]
+        radius = 1.0
+        emitter = { radiance = 1.0, spectrum = "E", two_sided = true }
+    )");
+    const SigmoidSpectrum rho = rgb_to_spectrum({0.7, 0.4, 0.2});
+    // colord's E covers 380-830 nm; radiance 1 is its integral over 360-830.
+    const TabulatedSpectrum E = *cie_illuminant("E");
+    double total = 0.0;
+    for (double l = kVisibleMin; l <= kVisibleMax; l += 1.0) total += E(l);
+    const auto xyz = spectrum_to_xyz([&](double l) { return E(l) / total / (1.0 - rho(l)); });
+    const auto rgb = xyz_to_linear_srgb(xyz);
+    GatherConfig config;
+    config.max_depth = 200;  // truncation 0.75^200
+    config.spectral = true;
+    for (int c = 0; c < 3; ++c) {
+        const auto est = estimate_region(scene, config, 0, 0, 8, 8, 512, 3, c);
+        EXPECT_NEAR(est.total.mean, rgb[c], kSigmas * est.total.standard_error() + 2e-3 * rgb[c])
+            << "channel " << c << ": standard error " << est.total.standard_error();
+        EXPECT_LT(est.total.standard_error(), 0.01 * std::abs(rgb[c])) << "resolving power";
+        std::printf("[ coloured furnace ch %d ] %.5f against %.5f (+- %.5f)\n", c, est.total.mean, rgb[c],
+                    est.total.standard_error());
+    }
+}
+
+// A glass sphere on a coloured floor under a large quad light: the path
+// tracer converges here, so on the same camera paths its caustic and the
+// caches' agree, channel by channel, in spectral rendering with a
+// dispersive sphere (SF11): the photons' XYZ with the floor's reflectance
+// at their wavelengths against the camera's own paths (as
+// test_caustics.cpp's partition tests do in RGB).
+const char* kDispersiveSphere = R"(
+    [camera]
+    position = [0, 1.3, 1.3]
+    look_at = [0, 0, 0]
+    fov_y = 40
+    resolution = [16, 16]
+    [materials.floor]
+    type = "diffuse"
+    albedo = [0.7, 0.45, 0.2]
+    [materials.glass]
+    type = "dielectric"
+    glass = "SF11"
+    [[shapes]]
+    type = "quad"
+    material = "floor"
+    vertices = [[-4, 0, -4], [-4, 0, 4], [4, 0, 4], [4, 0, -4]]
+    [[shapes]]
+    type = "sphere"
+    material = "glass"
+    center = [0, 0.3, 0]
+    radius = 0.3
+    [[lights]]
+    type = "quad"
+    vertices = [[-0.6, 1.5, -0.6], [0.6, 1.5, -0.6], [0.6, 1.5, 0.6], [-0.6, 1.5, 0.6]]
+    radiance = 4.0
+    temperature = 3200
+)";
+
+TEST(SpectralTransport, CachesAndPathTracingPartitionTheSamePaths) {
+    const Scene scene = scene_from_string(kDispersiveSphere);
+    ShootingConfig shoot;
+    shoot.photons = 2'000'000;
+    shoot.spectral = true;
+    const PhotonList photons = ShootingPass(scene, shoot, 5).run(nullptr);
+    const PhotonMap map(photons);
+    IllumMapConfig im;
+    im.splat_radius = 0.03f;
+    im.texels_per_unit = 128.0f;
+    const IlluminationMaps maps(scene, photons, im);
+    GatherConfig config;
+    config.spectral = true;
+    for (const CausticEstimator e : {CausticEstimator::PhotonMap, CausticEstimator::IllumMap}) {
+        CausticSetup setup;
+        setup.estimator = e;
+        setup.compare[CausticEstimator::PathTraced] = true;
+        setup.photon_map = &map;
+        setup.photon_map_config.k = 64;
+        setup.photon_map_config.max_radius = 0.03f;
+        setup.illum_maps = &maps;
+        setup.lookup_all = false;
+        for (const int c : {0, 1}) {  // blue: a 3200 K light on an orange floor leaves too little
+            const auto est = estimate_region(scene, config, 0, 0, 16, 16, 512, 9, c, setup);
+            const double cache = est.of(PathClass::Caustic).mean;
+            const double pt = est.of(caustic_layer(CausticEstimator::PathTraced)).mean;
+            ASSERT_GT(cache, 0.0);
+            // Paired standard error and the 1 % kernel-bias bound of the RGB
+            // partition tests (r <= 0.03 on a caustic ~0.3 wide).
+            const double se = est.caustic_minus_path_traced.standard_error();
+            EXPECT_NEAR(cache, pt, kSigmas * se + 0.01 * pt)
+                << estimator_info(e).name << " channel " << c << ": cache " << cache << ", path traced " << pt
+                << ", standard error " << se;
+            EXPECT_LT(se, 0.1 * pt) << "resolving power";
+            std::printf("[ spectral partition %s ch %d ] cache %.5f, path traced %.5f (+- %.5f)\n",
+                        estimator_info(e).name, c, cache, pt, se);
+        }
+    }
+}
+
+// A scene without dispersion renders the same in spectral and RGB
+// transport, within the two renders' noise and the colour fit's 3e-4, when
+// RGB's products of colours are exact: a coloured light (its spectrum
+// keeps its sRGB) over grey surfaces. (Under a coloured light a coloured
+// surface's spectral product differs from the RGB product; that is RGB
+// rendering's approximation, not a difference of noise.)
+TEST(SpectralTransport, NonDispersiveSceneAgreesWithRgb) {
+    std::string text = kDispersiveSphere;
+    text.replace(text.find("albedo = [0.7, 0.45, 0.2]"), 25, "albedo = 0.7");
+    text.replace(text.find("glass = \"SF11\""), 14, "ior = 1.5");
+    text.replace(text.find("temperature = 3200"), 18, "");
+    text.replace(text.find("radiance = 4.0"), 14, "radiance = [4.0, 3.0, 1.5]");
+    const Scene scene = scene_from_string(text);
+    for (int c = 0; c < 3; ++c) {
+        GatherConfig config;
+        const auto rgb = estimate_region(scene, config, 0, 0, 16, 16, 256, 9, c);
+        config.spectral = true;
+        const auto spectral = estimate_region(scene, config, 0, 0, 16, 16, 256, 9, c);
+        const double se = std::hypot(rgb.total.standard_error(), spectral.total.standard_error());
+        EXPECT_NEAR(spectral.total.mean, rgb.total.mean, kSigmas * se + 1e-3 * rgb.total.mean)
+            << "channel " << c << ": standard error " << se;
+        EXPECT_LT(se, 0.02 * rgb.total.mean) << "resolving power";
+        std::printf("[ spectral vs RGB ch %d ] %.5f vs %.5f (+- %.5f)\n", c, spectral.total.mean, rgb.total.mean, se);
+    }
 }
 
 }  // namespace
