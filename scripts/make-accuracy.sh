@@ -42,9 +42,19 @@ declare -A opts=(
     [tumbler]="--caustic-layer caustic"
     [crystal-spot]="--caustic-layer caustic"
     [ring-caustic]="--caustic-layer caustic"
+    [crystal-spot-lead]="--caustic-layer caustic"
+    [prism]="--caustic-layer caustic"
+)
+# The dispersive scenes' charts compare the caustic estimators themselves
+# (issue 14): photon map, illumination maps, progressive photon mapping and
+# path tracing, each as the planner completes it, at 5, 15 and 60 s.
+estimators="--methods photonmap,illummap,progressive,pathtraced --times 5,15,60"
+declare -A recipe=(
+    [gem]="--methods default,photonmap,illummap,progressive,pathtraced --times 5,15,60"
+    [prism]="$estimators"
 )
 scenes=("$@")
-[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic)
+[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism)
 mkdir -p docs/accuracy
 for s in "${scenes[@]}"; do
     [ -n "${opts[$s]+x}" ] || { echo "make-accuracy: unknown scene '$s'" >&2; exit 2; }
@@ -62,8 +72,9 @@ for s in "${scenes[@]}"; do
         "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${both//%s/$s} ${opts[$s]} \
             --seed 101 --baseline docs/accuracy/pbrt-$s.csv --keep --out "$work/$s"
     else
+        methods=${recipe[$s]:-${both//%s/$s}}
         # shellcheck disable=SC2086
-        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" ${both//%s/$s} ${opts[$s]} \
+        "$bin" converge "scenes/$s/scene.toml" --reference "$ref" $methods ${opts[$s]} \
             --seed 101 --keep --out "$work/$s"
     fi
     cp "$work/$s/convergence.csv" "docs/accuracy/$s.csv"

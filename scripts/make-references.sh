@@ -5,7 +5,7 @@
 #
 #   bash scripts/make-references.sh [DIR] [SCENE ...]
 #
-# DIR defaults to refs/; SCENE defaults to all six. The references are fixed by
+# DIR defaults to refs/; SCENE defaults to all of them. The references are fixed by
 # their iteration counts, not by wall time, so the same build makes the same
 # images on any machine (the seed is fixed too). Times below are for 2 cores;
 # docs/accuracy.md lists each reference's noise (stats.json "noise").
@@ -38,9 +38,15 @@ declare -A extra=(
     # starting radius below theirs.
     [crystal-spot]="--set shoot.photons=4000000 --set caustic.iterations=200" # 10 min
     [ring-caustic]="--set shoot.photons=4000000 --set caustic.iterations=260" # 8 min
+    # Spectral (dispersive glass): each photon path carries three
+    # wavelengths, so the same photon counts resolve colour as well.
+    [crystal-spot-lead]="--set shoot.photons=4000000 --set caustic.iterations=200" # 12 min
+    # The spectrum on the card is one narrow beam's caustic: 4M photons per
+    # iteration keep the first radius below the band's width.
+    [prism]="--set shoot.photons=4000000 --set caustic.iterations=100"      # 6 min
 )
 scenes=("$@")
-[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic)
+[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism)
 for s in "${scenes[@]}"; do
     [ -n "${extra[$s]+x}" ] || { echo "make-references: unknown scene '$s'" >&2; exit 2; }
     echo "== $s"

@@ -114,7 +114,9 @@ INSTANTIATE_TEST_SUITE_P(
                       SmokeCase{"gem", 0.20f, 0.64f, 0.63f, 0.92f, 2.0},
                       SmokeCase{"crystal-cabinet", 0.60f, 0.37f, 0.78f, 0.45f, 1.1},
                       SmokeCase{"ring-caustic", 0.30f, 0.43f, 0.50f, 0.60f, 3.2},
-                      SmokeCase{"crystal-spot", 0.25f, 0.57f, 0.43f, 0.70f, 3.7}),
+                      SmokeCase{"crystal-spot", 0.25f, 0.57f, 0.43f, 0.70f, 3.7},
+                      SmokeCase{"crystal-spot-lead", 0.25f, 0.57f, 0.43f, 0.70f, 3.7},
+                      SmokeCase{"prism", 0.55f, 0.36f, 0.72f, 0.48f, 15.0}),
     [](const auto& p) { return testing::test_name(p.param.scene); });
 
 // The accuracy scripts know every shipped scene: each scene folder has an
