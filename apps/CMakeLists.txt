@@ -1,5 +1,5 @@
 # The presets (apps/presets/NAME.toml) compiled into the binary as strings.
-set(CAUSTICA_PRESETS preview final reference pathtraced photonmap illummap progressive)
+set(CAUSTICA_PRESETS preview final reference pathtraced photonmap illummap progressive spectral rgb)
 set(PRESET_ENTRIES "")
 foreach(preset ${CAUSTICA_PRESETS})
   set(preset_file ${CMAKE_CURRENT_SOURCE_DIR}/presets/${preset}.toml)

@@ -76,7 +76,7 @@ TEST(PassConfigText, RoundTripsThroughTheCommandLine) {
     ASSERT_GE(cases.size(), 2u);
     for (const std::string& scene : cases) {
         for (const std::string preset : {"", "preview", "final", "reference", "pathtraced",
-                                          "photonmap", "illummap", "progressive"}) {
+                                          "photonmap", "illummap", "progressive", "spectral", "rgb"}) {
             const std::string args =
                 "config " + scene + (preset.empty() ? "" : " --preset " + preset);
             const RunResult first = testing::run_caustica(args);
