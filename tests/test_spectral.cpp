@@ -342,6 +342,25 @@ TEST(SpectralScene, EmissionSpectrumKeysAndLumens) {
     EXPECT_NEAR(watts, 2.0, 2e-3);
     // 500 lm of an RGB colour: lumens kept.
     EXPECT_NEAR(light_power(s.lights[3], s.shapes).luminance() * 683.0, 500.0, 0.05);
+    // An IES luminaire with a colour temperature: rescaled to its lumens,
+    // warm, its spectrum the blackbody's.
+    dir.write("lamp.ies",
+              "IESNA:LM-63-2002\n[TEST]spectral\nTILT=NONE\n1 -1 1 3 1 1 2 0.1 0.2 0.05\n1 1 12.5\n"
+              "0 45 90\n0\n100 80 20\n");
+    const Scene ies = scene_from_string(std::string(kCamera) + R"(
+        [[lights]]
+        type = "ies"
+        file = "lamp.ies"
+        position = [0, 2, 0]
+        lumens = 800
+        temperature = 3000
+    )",
+                                        dir.path().string());
+    const Color Pi = light_power(ies.lights[0], ies.shapes);
+    EXPECT_NEAR(Pi.luminance() * 683.0, 800.0, 0.8);
+    EXPECT_GT(Pi.r, 1.5 * Pi.b) << "3000 K is warm";
+    const EmitterSpectrum bb = emitter_spectrum([](double l) { return blackbody(3000.0, l); });
+    EXPECT_NEAR(ies.light_spectra[0](600.0f), bb(600.0f), 1e-6f);
 
     EXPECT_NE(expect_scene_error("[[lights]]\ntype = \"point\"\nposition = [0, 1, 0]\nlumens = 10\n"
                                  "temperature = 3000\ncolor = [1, 1, 1]\n")
