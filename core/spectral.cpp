@@ -136,27 +136,29 @@ Color channels_at(const Color& c, const PathWavelengths& w) {
 
 namespace {
 
-// sample_wavelengths' inverse CDF at kSegments + 1 evenly spaced u, linear
-// between them: per camera sample a table lookup instead of a search. The
-// density of what it draws is then constant on each segment, 1 /
-// (kSegments (lambda_{k+1} - lambda_k)), and that is the pdf the estimate
-// divides by, so it stays exact; with 2048 segments it follows p to a
-// fraction of a per cent. The observer is tabulated at 1 nm (linear
-// between the 5 nm samples, as cie_xyz_bar).
+// The observer at 1 nm (linear between the 5 nm samples, as cie_xyz_bar),
+// and sample_wavelengths' inverse CDF as a WavelengthSampler: per sample a
+// table lookup instead of a search (with 2048 segments it follows
+// sample_wavelengths' density to a fraction of a per cent).
 struct FastWavelengths {
-    static constexpr int kSegments = 2048;
-    std::array<float, kSegments + 1> lambda;
+    WavelengthSampler standard;
     std::vector<std::array<float, 3>> bar;  // 1 nm
+    std::vector<double> rgb_weight;         // |r-bar| + |g-bar| + |b-bar| at 1 nm
     FastWavelengths() {
-        for (int k = 0; k <= kSegments; ++k) {
-            lambda[k] = static_cast<float>(sample_wavelengths(static_cast<double>(k) / kSegments).lambda[0]);
+        standard.lambda.resize(WavelengthSampler::kSegments + 1);
+        for (int k = 0; k <= WavelengthSampler::kSegments; ++k) {
+            standard.lambda[k] = static_cast<float>(
+                sample_wavelengths(static_cast<double>(k) / WavelengthSampler::kSegments).lambda[0]);
         }
-        lambda[0] = static_cast<float>(kVisibleMin);
-        lambda[kSegments] = static_cast<float>(kVisibleMax);
+        standard.lambda[0] = static_cast<float>(kVisibleMin);
+        standard.lambda.back() = static_cast<float>(kVisibleMax);
         bar.resize(kTableSize);
+        rgb_weight.resize(kTableSize);
         for (int i = 0; i < kTableSize; ++i) {
             const auto b = cie_xyz_bar(kVisibleMin + i);
             bar[i] = {static_cast<float>(b[0]), static_cast<float>(b[1]), static_cast<float>(b[2])};
+            const auto rgb = xyz_to_linear_srgb(b);
+            rgb_weight[i] = std::abs(rgb[0]) + std::abs(rgb[1]) + std::abs(rgb[2]);
         }
     }
     std::array<float, 3> bar_at(float l) const {
@@ -175,19 +177,48 @@ const FastWavelengths& fast_wavelengths() {
 
 }  // namespace
 
-PathWavelengths PathWavelengths::sample(float u) {
+WavelengthSampler WavelengthSampler::of_density(const std::vector<double>& p) {
+    WavelengthSampler s;
+    if (p.size() != static_cast<size_t>(kTableSize)) return s;
+    // The CDF of the piecewise-linear density at the 1 nm points.
+    std::vector<double> cdf(kTableSize, 0.0);
+    for (int i = 1; i < kTableSize; ++i) cdf[i] = cdf[i - 1] + 0.5 * (std::max(0.0, p[i - 1]) + std::max(0.0, p[i]));
+    const double total = cdf.back();
+    if (!(total > 0.0) || !std::isfinite(total)) return s;
+    s.lambda.resize(kSegments + 1);
+    int i = 0;
+    while (i < kTableSize - 2 && !(cdf[i + 1] > 0.0)) ++i;  // the table starts where the density does
+    for (int k = 0; k <= kSegments; ++k) {
+        const double target = total * static_cast<double>(k) / kSegments;
+        while (i < kTableSize - 2 && cdf[i + 1] < target) ++i;
+        // Within [i, i + 1] the CDF is quadratic; its linear interpolation
+        // is enough: the table defines the density it draws from (and the
+        // estimate stays unbiased wherever that density is not 0, a
+        // segment across a gap of the spectrum included).
+        const double span = cdf[i + 1] - cdf[i];
+        const double t = span > 0.0 ? std::clamp((target - cdf[i]) / span, 0.0, 1.0) : 0.0;
+        s.lambda[k] = static_cast<float>(kVisibleMin + i + t);
+    }
+    for (int k = 1; k <= kSegments; ++k) s.lambda[k] = std::max(s.lambda[k], s.lambda[k - 1]);
+    return s;
+}
+
+PathWavelengths PathWavelengths::sample(float u) { return sample(u, fast_wavelengths().standard); }
+
+PathWavelengths PathWavelengths::sample(float u, const WavelengthSampler& from) {
     const FastWavelengths& t = fast_wavelengths();
+    const std::vector<float>& table = from.empty() ? t.standard.lambda : from.lambda;
+    constexpr int kSegments = WavelengthSampler::kSegments;
     PathWavelengths w;
     for (int i = 0; i < 3; ++i) {
         float ui = u + static_cast<float>(i) * (1.0f / 3.0f);
         ui -= std::floor(ui);
-        const float x = ui * FastWavelengths::kSegments;
-        int k = static_cast<int>(x);
-        k = std::clamp(k, 0, FastWavelengths::kSegments - 1);
+        const float x = ui * kSegments;
+        const int k = std::clamp(static_cast<int>(x), 0, kSegments - 1);
         const float f = std::clamp(x - static_cast<float>(k), 0.0f, 1.0f);
-        const float width = t.lambda[k + 1] - t.lambda[k];
-        w.lambda[i] = t.lambda[k] + f * width;
-        w.pdf[i] = width > 0.0f ? 1.0f / (FastWavelengths::kSegments * width) : 0.0f;
+        const float width = table[k + 1] - table[k];
+        w.lambda[i] = table[k] + f * width;
+        w.pdf[i] = width > 0.0f ? 1.0f / (kSegments * width) : 0.0f;
         const auto bar = t.bar_at(w.lambda[i]);
         for (int c = 0; c < 3; ++c) w.xyz_weight[i][c] = w.pdf[i] > 0.0f ? bar[c] / (3.0f * w.pdf[i]) : 0.0f;
     }
@@ -315,6 +346,9 @@ EmitterSpectrum emitter_spectrum(const std::function<double(double)>& s) {
         for (int k = 0; k < 3; ++k) xyz[k] += static_cast<double>(e.per_nm[i]) * bar[k];
     }
     e.xyz = Color(static_cast<float>(xyz[0]), static_cast<float>(xyz[1]), static_cast<float>(xyz[2]));
+    std::vector<double> density(kTableSize);
+    for (int i = 0; i < kTableSize; ++i) density[i] = v[i] * fast_wavelengths().rgb_weight[i];
+    e.sampler = WavelengthSampler::of_density(density);
     const auto rgb = xyz_to_linear_srgb(xyz);
     e.rgb = Color(static_cast<float>(rgb[0]), static_cast<float>(rgb[1]), static_cast<float>(rgb[2]));
     return e;

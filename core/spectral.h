@@ -30,14 +30,31 @@
 
 namespace caustica {
 
+// What PathWavelengths::sample draws from: an inverse CDF over 360-830 nm
+// at kSegments + 1 evenly spaced u, linear between them. The density of
+// what it draws is constant on each segment, 1 / (kSegments (lambda_{k+1} -
+// lambda_k)), and that is the pdf the estimate divides by, so the estimate
+// is exact whatever density the table approximates.
+struct WavelengthSampler {
+    static constexpr int kSegments = 2048;
+    std::vector<float> lambda;  // kSegments + 1 wavelengths, nm, non-decreasing
+    bool empty() const { return lambda.empty(); }
+    // The table of a density given at 1 nm over 360-830 nm (linear between,
+    // any scale, >= 0); empty when it is 0 everywhere.
+    static WavelengthSampler of_density(const std::vector<double>& per_nm);
+};
+
 struct PathWavelengths {
     std::array<float, 3> lambda{}, pdf{};  // nm, 1/nm
     // xyz-bar(lambda_i) / (3 p(lambda_i)): channel i's share of the XYZ estimate.
     std::array<std::array<float, 3>, 3> xyz_weight{};
     bool secondary_dropped = false;
 
-    // The three wavelengths of primary sample u (the hero at u).
+    // The three wavelengths of primary sample u (the hero at u), by
+    // core/spectrum.h's sample_wavelengths (|r-bar| + |g-bar| + |b-bar|),
+    // or by `from`.
     static PathWavelengths sample(float u);
+    static PathWavelengths sample(float u, const WavelengthSampler& from);
     // XYZ of spectral values `s` at these wavelengths.
     Color to_xyz(const Color& s) const;
     // After a dispersive event: the secondary wavelengths leave the path
@@ -89,6 +106,11 @@ struct EmitterSpectrum {
     // no colour noise (the estimate's expectation over the wavelengths,
     // which such a path's value does not otherwise depend on).
     Color xyz, rgb;
+    // A photon path's wavelengths: by v(lambda) times |r-bar| + |g-bar| +
+    // |b-bar|, so that a spiky or narrow-band emitter's photons carry its
+    // own wavelengths (a photon whose secondary wavelengths a dispersive
+    // interface drops then never carries a wavelength it does not emit).
+    WavelengthSampler sampler;
     float operator()(float lambda_nm) const;
     Color at(const PathWavelengths& w) const;
     bool empty() const { return per_nm.empty(); }

@@ -93,11 +93,11 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
             e.weight = Le * (cos_emit / (pmf * ps.pdf_area * pdf_dir));
         }
     }
-    // Spectral rendering: three wavelengths per photon path, drawn like the
-    // camera's (core/spectrum.h, sample_wavelengths); the weight's
-    // luminance now, the emitter's spectrum when the photon is stored.
+    // Spectral rendering: three wavelengths per photon path, drawn by the
+    // emitter's spectrum (EmitterSpectrum::sampler); the weight's luminance
+    // now, the emitter's spectrum when the photon is stored.
     if (config_.spectral) {
-        e.wl = PathWavelengths::sample(sampler.get1d());
+        e.wl = PathWavelengths::sample(sampler.get1d(), scene_.light_spectra[index].sampler);
         e.weight = Color(e.weight.luminance());
         e.light = static_cast<uint32_t>(index);
     }

@@ -64,6 +64,35 @@ TEST(PathWavelengths, EachWavelengthIsDistributedByItsPdf) {
     }
 }
 
+// A photon's wavelengths are drawn by its emitter's spectrum: for a narrow
+// band every wavelength lies in it, and E[v(lambda) y-bar(lambda) /
+// p(lambda)] is the integral of v y-bar, 1.
+TEST(PathWavelengths, AnEmittersOwnSamplerStaysInItsSpectrum) {
+    const EmitterSpectrum e = emitter_spectrum([](double l) { return l >= 540.0 && l <= 550.0 ? 1.0 : 0.0; });
+    ASSERT_FALSE(e.sampler.empty());
+    constexpr int kPaths = 100000;
+    double sum = 0.0, sq = 0.0;
+    uint64_t state = 5;
+    for (int n = 0; n < kPaths; ++n) {
+        const PathWavelengths w = PathWavelengths::sample(static_cast<float>(uniform(state)), e.sampler);
+        double f = 0.0;
+        for (int i = 0; i < 3; ++i) {
+            ASSERT_GE(w.lambda[i], 539.0f);
+            ASSERT_LE(w.lambda[i], 551.0f);
+            ASSERT_GT(w.pdf[i], 0.0f);
+            f += e(w.lambda[i]) * cie_xyz_bar(w.lambda[i])[1] / w.pdf[i] / 3.0;
+        }
+        sum += f;
+        sq += f * f;
+    }
+    const double m = sum / kPaths, se = std::sqrt((sq / kPaths - m * m) / kPaths);
+    EXPECT_NEAR(m, 1.0, kSigmas * se + 1e-4);
+    // The XYZ weights follow that pdf: a flat estimate of v's own XYZ.
+    const PathWavelengths w = PathWavelengths::sample(0.3f, e.sampler);
+    const Color xyz = w.to_xyz(e.at(w));
+    EXPECT_GT(xyz.g, 0.5f);
+}
+
 // The XYZ estimate of spectral values at the path's wavelengths is unbiased
 // (D65 and a red sigmoid reflectance under it), and a flat emission takes
 // the emitter's exact XYZ.
