@@ -96,9 +96,13 @@ const MetamerBasis& metamer_basis() {
 // over grey surfaces keeps equal values at its three wavelengths.
 SigmoidSpectrum reflectance_spectrum(const Color& c) {
     if (c.r == c.g && c.g == c.b) {
+        SigmoidSpectrum s;
+        if (!(c.r > 0.0f)) {
+            s.c = {0.0, 0.0, -1e6};  // black: at3 gives exactly 0
+            return s;
+        }
         const double v = std::clamp(static_cast<double>(c.r), 1e-6, 1.0 - 1e-6);
         const double y = 2.0 * v - 1.0;  // S(x) = 1/2 + x / (2 sqrt(1 + x^2)) = v
-        SigmoidSpectrum s;
         s.c = {0.0, 0.0, y / std::sqrt(1.0 - y * y)};
         return s;
     }
@@ -113,7 +117,9 @@ float sigmoid_at(const SigmoidSpectrum& s, float lambda) {
 }
 
 Color at3(const SigmoidSpectrum& s, const PathWavelengths& w) {
-    if (s.c[0] == 0.0 && s.c[1] == 0.0) return Color(sigmoid_at(s, w.lambda[0]));  // constant
+    if (s.c[0] == 0.0 && s.c[1] == 0.0) {  // constant; black exactly 0 (the sigmoid only nears it)
+        return s.c[2] <= -1e5 ? Color(0.0f) : Color(sigmoid_at(s, w.lambda[0]));
+    }
     return {sigmoid_at(s, w.lambda[0]), sigmoid_at(s, w.lambda[1]), sigmoid_at(s, w.lambda[2])};
 }
 

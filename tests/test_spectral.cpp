@@ -188,6 +188,9 @@ TEST(SpectralColours, EmittersReflectancesAndMetamers) {
     const auto g = std::get<DiffuseBsdf>(at_wavelengths(DiffuseBsdf{Color(0.75f)}, grey, w, &dispersive));
     EXPECT_TRUE(w.flat(g.albedo));
     EXPECT_NEAR(g.albedo.r, 0.75f, 1e-5f);
+    // Black stays exactly black (a luminaire's own surface reflects nothing).
+    const MaterialSpectrum black = make_material_spectrum(DiffuseBsdf{Color(0.0f)}, std::nullopt);
+    EXPECT_TRUE(std::get<DiffuseBsdf>(at_wavelengths(DiffuseBsdf{Color(0.0f)}, black, w, &dispersive)).albedo.is_black());
     // The metamer of an XYZ has that XYZ (integrated at 1 nm), D65's is D65.
     for (const Color xyz : {Color(0.95047f, 1.0f, 1.08883f), Color(0.3f, 0.2f, 0.9f), Color(0.6f, 0.3f, 0.01f)}) {
         double got[3] = {};
