@@ -637,6 +637,11 @@ RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t
     const bool spectral = config.render.spectral_for(scene.has_dispersion());
     rendered.render.spectral = rendered.gather.spectral = rendered.shoot.spectral = spectral;
     rendered.render.spectral_auto = false;
+    if (spectral) {
+        log_info(std::string("spectral transport (") +
+                 (config.render.spectral_auto ? "a dielectric of the scene disperses" : "render.spectral = true") +
+                 "): three wavelengths per camera and photon path");
+    }
     const RenderPlan* p = plan ? &*plan : nullptr;
     RenderResult r = rendered.output.noise_estimate ? render_halves(scene, rendered, seed, rest, p)
                                                     : render_once(scene, rendered, seed, rest, p);
