@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Renders every shipped scene with its own passes.toml and copies the
+# Renders every shipped scene with its own passes.toml for one minute
+# (--time-limit 60, the quick start's budget) and copies the
 # combined and caustic previews into docs/gallery/, with each render's time
 # and spp in docs/gallery/renders.txt (quoted by docs/gallery.md).
 # Usage: bash scripts/make-gallery.sh [SCENE...]   (default: all of scenes/)
@@ -16,7 +17,7 @@ fi
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 for name in "${scenes[@]}"; do
-  "$bin" render "scenes/$name/scene.toml" --out "$tmp" --quiet
+  "$bin" render "scenes/$name/scene.toml" --out "$tmp" --time-limit 60 --quiet
   cp "$tmp/$name.combined.png" "docs/gallery/$name.png"
   cp "$tmp/$name.caustic.png" "docs/gallery/$name.caustic.png"
   /usr/bin/python3 - "$tmp/$name.stats.json" "$name" >> "$tmp/renders.txt" <<'PY'
