@@ -208,7 +208,7 @@ INSTANTIATE_TEST_SUITE_P(
                         "--set caustic.compare=[photonmap,magic]: caustic.compare: unknown value"},
         ConfigErrorCase{"--set caustic.compare=[photonmap,photonmap]", "", "", "listed twice"},
         ConfigErrorCase{"--preset nosuch", "", "", "--preset: nosuch: no such preset (built in: preview, final, "
-                                                   "reference, pathtraced, photonmap, illummap, progressive)"},
+                                                   "reference, pathtraced, photonmap, illummap, progressive, spectral, rgb)"},
         ConfigErrorCase{"", "", "[gather]\n\nspp = 0\n", "preset.toml:3: gather.spp: must be in"},
         ConfigErrorCase{"", "", "[gather]\nsp = 2\n", "preset.toml:2: gather.sp: unknown key"},
         ConfigErrorCase{"", "", "spp = 2\n", "preset.toml:1: spp: expected a section"},
