@@ -226,7 +226,8 @@ PathWavelengths PathWavelengths::sample(float u, const WavelengthSampler& from) 
         w.lambda[i] = table[k] + f * width;
         w.pdf[i] = width > 0.0f ? 1.0f / (kSegments * width) : 0.0f;
         const auto bar = t.bar_at(w.lambda[i]);
-        for (int c = 0; c < 3; ++c) w.xyz_weight[i][c] = w.pdf[i] > 0.0f ? bar[c] / (3.0f * w.pdf[i]) : 0.0f;
+        const float inv_3pdf = width * (static_cast<float>(kSegments) / 3.0f);  // 1 / (3 pdf), 0 with it
+        for (int c = 0; c < 3; ++c) w.xyz_weight[i][c] = bar[c] * inv_3pdf;
     }
     return w;
 }
@@ -245,12 +246,6 @@ void PathWavelengths::drop_secondary(Color& beta) {
     if (secondary_dropped) return;
     secondary_dropped = true;
     beta = Color(3.0f * beta.r, 0.0f, 0.0f);
-}
-
-Color xyz_to_rgb(const Color& c) {
-    return {3.2406f * c.r - 1.5372f * c.g - 0.4986f * c.b,
-            -0.9689f * c.r + 1.8758f * c.g + 0.0415f * c.b,
-            0.0557f * c.r - 0.2040f * c.g + 1.0570f * c.b};
 }
 
 Color rgb_to_xyz(const Color& c) {

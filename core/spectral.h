@@ -67,7 +67,10 @@ struct PathWavelengths {
 };
 
 // Linear sRGB (IEC 61966-2-1's matrix) of XYZ, and back.
-Color xyz_to_rgb(const Color& xyz);
+inline Color xyz_to_rgb(const Color& c) {
+    return {3.2406f * c.r - 1.5372f * c.g - 0.4986f * c.b, -0.9689f * c.r + 1.8758f * c.g + 0.0415f * c.b,
+            0.0557f * c.r - 0.2040f * c.g + 1.0570f * c.b};
+}
 Color rgb_to_xyz(const Color& rgb);
 
 // A material's colours as spectra: the reflectances as sigmoid spectra
@@ -122,6 +125,10 @@ struct EmitterSpectrum {
 // else the hero-wavelength estimate.
 inline Color emitted_xyz(const Color& T, const EmitterSpectrum& e, const PathWavelengths& w) {
     return w.flat(T) ? e.xyz * T.r : w.to_xyz(T * e.at(w));
+}
+// The same as the film's linear sRGB.
+inline Color emitted_rgb(const Color& T, const EmitterSpectrum& e, const PathWavelengths& w) {
+    return w.flat(T) ? e.rgb * T.r : xyz_to_rgb(w.to_xyz(T * e.at(w)));
 }
 
 // v of spectrum s (any scale); empty when s has no luminance.

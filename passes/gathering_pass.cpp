@@ -190,8 +190,8 @@ Color GatheringPass::light_sample(const LookupVertex& v, const Vec3& wo_world, s
     const float light_pdf = select_pmf * ls->pdf;
     const float w = ls->delta ? 1.0f : power_heuristic(light_pdf, bsdf_pdf(v.material, v.wo, wi));
     if (v.wl) {
-        return xyz_to_rgb(emitted_xyz(v.beta * f * (ls->Li.luminance() * (w / light_pdf)),
-                                      scene_.light_spectra[light], *v.wl));
+        return emitted_rgb(v.beta * f * (ls->Li.luminance() * (w / light_pdf)), scene_.light_spectra[light],
+                           *v.wl);
     }
     return f * ls->Li * (w / light_pdf);
 }
@@ -264,10 +264,10 @@ void GatheringPass::add_emission(const PathState& s, const SurfaceInteraction& s
         w = power_heuristic(s.prev_bsdf_pdf, light_pdf);
     }
     // Spectral: the throughput times the luminance; the emitter's spectrum
-    // is applied as the film's value is made (emitted_xyz).
+    // is applied as the film's value is made (emitted_rgb).
     const Color L = s.spectral ? s.beta * (Le.luminance() * w) : s.beta * Le * w;
     const auto film = [&](const Color& v) {
-        return s.spectral ? xyz_to_rgb(emitted_xyz(v, scene_.light_spectra[shape.light], *s.spectral)) : v;
+        return s.spectral ? emitted_rgb(v, scene_.light_spectra[shape.light], *s.spectral) : v;
     };
     if (s.diffuse_vertices == 0) {
         out.add(PathClass::Emission, film(L));
