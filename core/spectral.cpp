@@ -248,13 +248,6 @@ void PathWavelengths::drop_secondary(Color& beta) {
     beta = Color(3.0f * beta.r, 0.0f, 0.0f);
 }
 
-Color rgb_to_xyz(const Color& c) {
-    // The inverse of IEC 61966-2-1's XYZ to sRGB matrix.
-    return {0.4124f * c.r + 0.3576f * c.g + 0.1805f * c.b,
-            0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b,
-            0.0193f * c.r + 0.1192f * c.g + 0.9505f * c.b};
-}
-
 MaterialSpectrum make_material_spectrum(const Material& m, const std::optional<Dispersion>& dispersion) {
     MaterialSpectrum s;
     s.lookup_material = m;

@@ -66,12 +66,11 @@ struct PathWavelengths {
     bool flat(const Color& T) const { return !secondary_dropped && T.r == T.g && T.g == T.b; }
 };
 
-// Linear sRGB (IEC 61966-2-1's matrix) of XYZ, and back.
+// Linear sRGB (IEC 61966-2-1's matrix) of XYZ.
 inline Color xyz_to_rgb(const Color& c) {
     return {3.2406f * c.r - 1.5372f * c.g - 0.4986f * c.b, -0.9689f * c.r + 1.8758f * c.g + 0.0415f * c.b,
             0.0557f * c.r - 0.2040f * c.g + 1.0570f * c.b};
 }
-Color rgb_to_xyz(const Color& rgb);
 
 // A material's colours as spectra: the reflectances as sigmoid spectra
 // (rgb_to_spectrum: within [0, 1] at every wavelength), a dielectric's

@@ -410,6 +410,10 @@ TEST(SpectralScene, EmissionSpectrumKeysAndLumens) {
                                  "spectrum = \"D65\"\n")
                   .find("one number"),
               std::string::npos);
+    EXPECT_NE(expect_scene_error("[[lights]]\ntype = \"point\"\nposition = [0, 1, 0]\npower = -2\n"
+                                 "temperature = 3000\n")
+                  .find("must not be negative"),
+              std::string::npos);
     dir.write("broken.csv", "400, 1\n380, 1\n");
     const std::string broken = expect_scene_error(
         "[[lights]]\ntype = \"point\"\nposition = [0, 1, 0]\nlumens = 10\nspectrum = \"broken.csv\"\n",

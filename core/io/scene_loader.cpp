@@ -704,6 +704,7 @@ Color radiometric_value(const TomlTable& t, std::string_view key, const std::opt
         v.reset();
     }
     if (!v) t.fail(key, "with a spectrum (temperature, spectrum), give one number: the integral over 360-830 nm");
+    if (*v < 0.0) t.fail(key, "must not be negative");
     return spectrum_rgb(*g, to_float(t, key, *v));
 }
 
