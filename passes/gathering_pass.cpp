@@ -52,6 +52,9 @@ GatheringPass::GatheringPass(const Scene& scene, const GatherConfig& config,
     config_.validate();
     CHECK(!caustics_.uses(CausticCache::PhotonMap) || caustics_.photon_map != nullptr);
     CHECK(!caustics_.uses(CausticCache::IllumMaps) || caustics_.illum_maps != nullptr);
+    // Spectral paths read the spectra Scene::finalize makes.
+    CHECK(!config_.spectral || (scene.material_spectra.size() == scene.materials.size() &&
+                                scene.light_spectra.size() == scene.lights.size()));
 }
 
 // Both ends of a shadow ray are offset off their surfaces (the light's toward

@@ -52,6 +52,9 @@ ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uin
       light_selection_(std::move(light_selection)) {
     config_.validate();
     CHECK(light_selection_.size() == scene.lights.size());
+    // Spectral paths read the spectra Scene::finalize makes.
+    CHECK(!config_.spectral || (scene.material_spectra.size() == scene.materials.size() &&
+                                scene.light_spectra.size() == scene.lights.size()));
 }
 
 // Dimensions: light choice (1D, its remainder picks the point on an area
