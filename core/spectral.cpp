@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <glm/glm.hpp>
+
 namespace caustica {
 
 namespace {
@@ -50,37 +52,21 @@ struct MetamerBasis {
             h[1][i] = 1.0 - blue - red;
             h[2][i] = red;
         }
-        // T[j][k]: XYZ component k of D65 h_j.
-        double T[3][3] = {};
+        // Column j of M: the XYZ of D65 h_j. Basis c = sum_j K[c][j] D65 h_j
+        // with K = M^-1 (GLM's [column][row]) has XYZ e_c.
+        glm::dmat3 M(0.0);
         for (int i = 0; i < kTableSize; ++i) {
             const auto bar = cie_xyz_bar(kVisibleMin + i);
             for (int j = 0; j < 3; ++j) {
-                for (int k = 0; k < 3; ++k) T[j][k] += d65_unit()[i] * h[j][i] * bar[k];
+                for (int k = 0; k < 3; ++k) M[j][k] += d65_unit()[i] * h[j][i] * bar[k];
             }
         }
-        // K = (T^T)^-1: basis c = sum_j K[j][c] D65 h_j has XYZ e_c.
-        double A[3][3];
-        for (int r = 0; r < 3; ++r) {
-            for (int c = 0; c < 3; ++c) A[r][c] = T[c][r];
-        }
-        const double det = A[0][0] * (A[1][1] * A[2][2] - A[1][2] * A[2][1]) -
-                           A[0][1] * (A[1][0] * A[2][2] - A[1][2] * A[2][0]) +
-                           A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]);
-        double K[3][3];
-        K[0][0] = (A[1][1] * A[2][2] - A[1][2] * A[2][1]) / det;
-        K[0][1] = (A[0][2] * A[2][1] - A[0][1] * A[2][2]) / det;
-        K[0][2] = (A[0][1] * A[1][2] - A[0][2] * A[1][1]) / det;
-        K[1][0] = (A[1][2] * A[2][0] - A[1][0] * A[2][2]) / det;
-        K[1][1] = (A[0][0] * A[2][2] - A[0][2] * A[2][0]) / det;
-        K[1][2] = (A[0][2] * A[1][0] - A[0][0] * A[1][2]) / det;
-        K[2][0] = (A[1][0] * A[2][1] - A[1][1] * A[2][0]) / det;
-        K[2][1] = (A[0][1] * A[2][0] - A[0][0] * A[2][1]) / det;
-        K[2][2] = (A[0][0] * A[1][1] - A[0][1] * A[1][0]) / det;
+        const glm::dmat3 K = glm::inverse(M);
         for (int c = 0; c < 3; ++c) {
             b[c].resize(kTableSize);
             for (int i = 0; i < kTableSize; ++i) {
                 double v = 0.0;
-                for (int j = 0; j < 3; ++j) v += K[j][c] * d65_unit()[i] * h[j][i];
+                for (int j = 0; j < 3; ++j) v += K[c][j] * d65_unit()[i] * h[j][i];
                 b[c][i] = static_cast<float>(v);
             }
         }
