@@ -324,6 +324,7 @@ TEST(SpectralScene, DielectricDispersionKeys) {
     EXPECT_NE(expect_scene_error(glass + "cauchy = { A = 1.5, B = 0.0042, C = 1 }\n").find("C"),
               std::string::npos);
     EXPECT_NE(expect_scene_error(glass + "cauchy = { A = 0.05 }\n").find("1 or more"), std::string::npos);
+    EXPECT_NE(expect_scene_error(glass + "cauchy = { A = 11 }\n").find("must not exceed 10"), std::string::npos);
 }
 
 TEST(SpectralScene, EmissionSpectrumKeysAndLumens) {

@@ -283,12 +283,14 @@ std::optional<Dispersion> parse_dispersion(const TomlTable& t) {
     } else {
         return std::nullopt;
     }
+    // problem() has checked every nm for a finite index of 1 or more; what
+    // a material allows beyond that is its upper bound.
     if (const std::string why = d->problem(); !why.empty()) t.fail(key, why);
     for (double l = kVisibleMin; l <= kVisibleMax; l += 1.0) {
         const double n = d->ior(l);
-        if (!(n >= kMinIor && n <= kMaxIor)) {
-            t.fail(key, "the index must be in [0.1, 10] over 360-830 nm (it is " + number_text(n) +
-                            " at " + number_text(l) + " nm)");
+        if (n > kMaxIor) {
+            t.fail(key, "the index must not exceed 10 over 360-830 nm (it is " + number_text(n) + " at " +
+                            number_text(l) + " nm)");
         }
     }
     return d;
