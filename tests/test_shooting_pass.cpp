@@ -73,30 +73,9 @@ const char* kHeader = R"(
     albedo = 0.5
 )";
 
-std::string vec(const Vec3& v) {
-    char s[96];
-    std::snprintf(s, sizeof s, "[%.9g, %.9g, %.9g]", v.x, v.y, v.z);
-    return s;
-}
-
-std::string quad(const std::string& material, const Vec3& a, const Vec3& b, const Vec3& c,
-                 const Vec3& d) {
-    return "[[shapes]]\ntype = \"quad\"\nmaterial = \"" + material + "\"\nvertices = [" + vec(a) +
-           ", " + vec(b) + ", " + vec(c) + ", " + vec(d) + "]\n";
-}
-
-// A closed axis-aligned box of six quads, normals outward ((v1-v0) x (v3-v0)).
-std::string box(const std::string& material, const Vec3& lo, const Vec3& hi) {
-    const auto p = [&](int x, int y, int z) {
-        return Vec3(x ? hi.x : lo.x, y ? hi.y : lo.y, z ? hi.z : lo.z);
-    };
-    return quad(material, p(0, 1, 0), p(0, 1, 1), p(1, 1, 1), p(1, 1, 0)) +  // +y
-           quad(material, p(0, 0, 0), p(1, 0, 0), p(1, 0, 1), p(0, 0, 1)) +  // -y
-           quad(material, p(1, 0, 0), p(1, 1, 0), p(1, 1, 1), p(1, 0, 1)) +  // +x
-           quad(material, p(0, 0, 0), p(0, 0, 1), p(0, 1, 1), p(0, 1, 0)) +  // -x
-           quad(material, p(0, 0, 1), p(1, 0, 1), p(1, 1, 1), p(0, 1, 1)) +  // +z
-           quad(material, p(0, 0, 0), p(0, 1, 0), p(1, 1, 0), p(1, 0, 0));   // -z
-}
+using testing::box;
+using testing::quad;
+using testing::vec;
 
 // The same box as a Wavefront OBJ with per-face vertex normals, so that the
 // mesh path (interpolated shading normals) is traced.

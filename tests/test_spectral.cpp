@@ -446,12 +446,6 @@ std::string band_csv(double centre, double width) {
     return s;
 }
 
-std::string vec3(const Vec3& v) {
-    char s[96];
-    std::snprintf(s, sizeof s, "[%.9g, %.9g, %.9g]", v.x, v.y, v.z);
-    return s;
-}
-
 // The slab test of test_shooting_pass.cpp, spectral: a spot light of one
 // narrow band straight down through a dispersive slab (SF11) onto a grey
 // floor. Each band's stored XYZ is the receiver's albedo times the
@@ -480,20 +474,9 @@ TEST(SpectralTransport, DispersiveSlabFluxPerBand) {
             falloff = %g
         )",
                       intensity, 2.0 * outer, falloff);
-        std::string slab;
-        const Vec3 lo(-1, 1, -1), hi(1, 1.3f, 1);
-        const auto p = [&](int x, int y, int z) { return Vec3(x ? hi.x : lo.x, y ? hi.y : lo.y, z ? hi.z : lo.z); };
-        const auto quad = [&](const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d, const char* m) {
-            slab += std::string("[[shapes]]\ntype = \"quad\"\nmaterial = \"") + m + "\"\nvertices = [" + vec3(a) +
-                    ", " + vec3(b) + ", " + vec3(c) + ", " + vec3(d) + "]\n";
-        };
-        quad(p(0, 1, 0), p(0, 1, 1), p(1, 1, 1), p(1, 1, 0), "glass");
-        quad(p(0, 0, 0), p(1, 0, 0), p(1, 0, 1), p(0, 0, 1), "glass");
-        quad(p(1, 0, 0), p(1, 1, 0), p(1, 1, 1), p(1, 0, 1), "glass");
-        quad(p(0, 0, 0), p(0, 0, 1), p(0, 1, 1), p(0, 1, 0), "glass");
-        quad(p(0, 0, 1), p(1, 0, 1), p(1, 1, 1), p(0, 1, 1), "glass");
-        quad(p(0, 0, 0), p(0, 1, 0), p(1, 1, 0), p(1, 0, 0), "glass");
-        quad(Vec3(-10, 0, -10), Vec3(-10, 0, 10), Vec3(10, 0, 10), Vec3(10, 0, -10), "white");
+        const std::string slab = testing::box("glass", Vec3(-1, 1, -1), Vec3(1, 1.3f, 1)) +
+                                 testing::quad("white", Vec3(-10, 0, -10), Vec3(-10, 0, 10), Vec3(10, 0, 10),
+                                               Vec3(10, 0, -10));
         const Scene scene = scene_from_string(std::string(kCamera) + lights + slab, dir.path().string());
         const PhotonList list = shoot_spectral(scene, 200000, 5);
         double phi[3] = {}, sq[3] = {};

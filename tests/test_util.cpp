@@ -186,4 +186,28 @@ std::string shared_dir() {
     return "";
 }
 
+std::string vec(const Vec3& v) {
+    char s[96];
+    std::snprintf(s, sizeof s, "[%.9g, %.9g, %.9g]", v.x, v.y, v.z);
+    return s;
+}
+
+std::string quad(const std::string& material, const Vec3& a, const Vec3& b, const Vec3& c,
+                 const Vec3& d) {
+    return "[[shapes]]\ntype = \"quad\"\nmaterial = \"" + material + "\"\nvertices = [" + vec(a) +
+           ", " + vec(b) + ", " + vec(c) + ", " + vec(d) + "]\n";
+}
+
+std::string box(const std::string& material, const Vec3& lo, const Vec3& hi) {
+    const auto p = [&](int x, int y, int z) {
+        return Vec3(x ? hi.x : lo.x, y ? hi.y : lo.y, z ? hi.z : lo.z);
+    };
+    return quad(material, p(0, 1, 0), p(0, 1, 1), p(1, 1, 1), p(1, 1, 0)) +  // +y
+           quad(material, p(0, 0, 0), p(1, 0, 0), p(1, 0, 1), p(0, 0, 1)) +  // -y
+           quad(material, p(1, 0, 0), p(1, 1, 0), p(1, 1, 1), p(1, 0, 1)) +  // +x
+           quad(material, p(0, 0, 0), p(0, 0, 1), p(0, 1, 1), p(0, 1, 0)) +  // -x
+           quad(material, p(0, 0, 1), p(1, 0, 1), p(1, 1, 1), p(0, 1, 1)) +  // +z
+           quad(material, p(0, 0, 0), p(0, 1, 0), p(1, 1, 0), p(1, 0, 0));   // -z
+}
+
 }  // namespace caustica::testing

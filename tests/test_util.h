@@ -127,6 +127,13 @@ double simpson(F f, double a, double b, int n) {
     return s * h / 3.0;
 }
 
+// TOML text of scene pieces: a point "[x, y, z]" (exact to float), a quad
+// shape of `material` with corners a, b, c, d, and a closed axis-aligned box
+// of six such quads with normals outward ((v1 - v0) x (v3 - v0)).
+std::string vec(const Vec3& v);
+std::string quad(const std::string& material, const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
+std::string box(const std::string& material, const Vec3& lo, const Vec3& hi);
+
 // A file's whole contents ("" when it cannot be read).
 std::string read_text(const std::string& path);
 // A path inside the source tree.
