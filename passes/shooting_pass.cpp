@@ -122,11 +122,12 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
         const Material* hit = &scene_.material_of(*si);
         const MaterialSpectrum* spectrum = nullptr;
         bool dispersive = false;
-        if (wl) {
-            spectrum = &scene_.material_spectra[scene_.shapes[si->shape].material];
-            resolved = at_wavelengths(*hit, *spectrum, *wl, &dispersive);
-        }
-        const Material& material = wl ? resolved : *hit;
+        // Only a specular hit scatters the photon at its wavelengths; a
+        // receiver's reflectance is applied when it is stored.
+        const bool resolve = wl && is_specular(*hit);
+        if (wl) spectrum = &scene_.material_spectra[scene_.shapes[si->shape].material];
+        if (resolve) resolved = at_wavelengths(*hit, *spectrum, *wl, &dispersive);
+        const Material& material = resolve ? resolved : *hit;
         const Vec3 ng = si->sp.ng;
 
         beta *= segment_transmittance(material, ray.d, ng, si->t);
