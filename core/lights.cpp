@@ -1,13 +1,19 @@
 #include "core/lights.h"
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <limits>
 #include <sstream>
 
+#include "core/error.h"
 #include "core/sampling.h"
 
 namespace caustica {
 
 namespace {
+
+constexpr double kPiDouble = 3.14159265358979323846;
 
 const ShapeGeometry& geometry_of(const AreaLight& l, std::span<const Shape> shapes) {
     return shapes[l.shape].geometry;
@@ -93,9 +99,175 @@ LightLiSample delta_sample(const Vec3& position, const Vec3& ref, const Color& I
     return ls;
 }
 
+// 1 - cos of the angle between unit vectors a and b, from |a - b|^2 / 2:
+// exact for the sun's small disc, where 1 - dot(a, b) would cancel.
+float one_minus_cos_between(const Vec3& a, const Vec3& b) {
+    const Vec3 d = a - b;
+    return 0.5f * glm::dot(d, d);
+}
+
+bool in_sun_disc(const DistantLight& l, const Vec3& w) {
+    return !l.parallel() && one_minus_cos_between(w, l.frame.n) <= l.one_minus_cos;
+}
+
+// The light's photon ray from direction sample ds (untargeted): the point
+// uniform on the disk of the world sphere's radius facing the travel
+// direction, started behind the world sphere.
+LightLeSample infinite_le(const BoundingSphere& world, const InfiniteDirectionSample& ds, Vec2 u_pos) {
+    LightLeSample s;
+    const Vec3 d = -ds.to_light;
+    const Frame f(d);
+    const Vec2 p = sample_uniform_disk_concentric(u_pos) * world.radius;
+    s.origin = world.center + f.s * p.x + f.t * p.y - d * (world.radius * 1.001f);
+    s.direction = d;
+    s.normal = d;
+    const float disk_area = kPi * world.radius * world.radius;
+    s.weight = ds.L * (disk_area / ds.pdf);
+    return s;
+}
+
 }  // namespace
 
-bool is_delta(const Light& light) { return !std::holds_alternative<AreaLight>(light); }
+// ---------------------------------------------------------------- environment map
+
+EnvironmentMap::EnvironmentMap(int w, int h, std::vector<Color> radiance)
+    : width(w), height(h), texels(std::move(radiance)), row_cos(size_t(h) + 1) {
+    CHECK(w > 0 && h > 0 && texels.size() == size_t(w) * size_t(h));
+    for (int y = 0; y <= h; ++y) row_cos[y] = static_cast<float>(std::cos(kPiDouble * y / h));
+    row_cos[0] = 1.0f;
+    row_cos[h] = -1.0f;
+    std::vector<float> row_weight(h), column_weight(w);
+    columns.reserve(h);
+    std::array<double, 3> sum{}, upper{};
+    for (int y = 0; y < h; ++y) {
+        const double omega = texel_solid_angle(y);
+        // The integral of cos theta over the texel's part above the horizon.
+        const double c0 = std::max(0.0f, row_cos[y]), c1 = std::max(0.0f, row_cos[y + 1]);
+        const double cos_omega = (2.0 * kPiDouble / w) * 0.5 * (c0 * c0 - c1 * c1);
+        double row = 0.0;
+        for (int x = 0; x < w; ++x) {
+            const Color& c = texels[size_t(y) * w + x];
+            column_weight[x] = c.luminance();
+            row += column_weight[x];
+            for (int k = 0; k < 3; ++k) {
+                sum[k] += c[k] * omega;
+                upper[k] += c[k] * cos_omega;
+            }
+        }
+        columns.emplace_back(column_weight);
+        row_weight[y] = static_cast<float>(row * omega);
+    }
+    rows = Distribution1D(row_weight);
+    integral = Color(float(sum[0]), float(sum[1]), float(sum[2]));
+    upper_irradiance = Color(float(upper[0]), float(upper[1]), float(upper[2]));
+}
+
+float EnvironmentMap::texel_solid_angle(int row) const {
+    return static_cast<float>((2.0 * kPiDouble / width) * (double(row_cos[row]) - double(row_cos[row + 1])));
+}
+
+size_t EnvironmentMap::texel_of(const Vec3& local) const {
+    const float c = std::clamp(local.y, -1.0f, 1.0f);
+    int y = std::clamp(static_cast<int>(std::acos(c) * kInvPi * height), 0, height - 1);
+    // The row whose [row_cos[y + 1], row_cos[y]] holds c, as sample() draws it.
+    while (y > 0 && c > row_cos[y]) --y;
+    while (y + 1 < height && c < row_cos[y + 1]) ++y;
+    const float phi = std::atan2(local.x, -local.z);  // (-pi, pi]
+    const int x = std::clamp(static_cast<int>((phi * (0.5f * kInvPi) + 0.5f) * width), 0, width - 1);
+    return size_t(y) * width + x;
+}
+
+std::optional<Vec3> EnvironmentMap::sample(Vec2 u, float* pdf, Color* L) const {
+    if (!(rows.integral() > 0.0)) return std::nullopt;
+    float pmf_row = 0.0f, pmf_col = 0.0f, fv = 0.0f, fu = 0.0f;
+    const size_t y = rows.sample_discrete(u.y, &pmf_row, &fv);
+    const size_t x = columns[y].sample_discrete(u.x, &pmf_col, &fu);
+    const float omega = texel_solid_angle(static_cast<int>(y));
+    if (!(pmf_row > 0.0f && pmf_col > 0.0f && omega > 0.0f)) return std::nullopt;
+    // Uniform in solid angle within the texel: cos theta uniform, phi uniform.
+    const float cos_theta = std::clamp(row_cos[y] + fv * (row_cos[y + 1] - row_cos[y]), -1.0f, 1.0f);
+    const float sin_theta = safe_sqrt(1.0f - cos_theta * cos_theta);
+    const float phi = 2.0f * kPi * ((static_cast<float>(x) + fu) / width - 0.5f);
+    *pdf = pmf_row * pmf_col / omega;
+    *L = texels[y * width + x];
+    return Vec3(sin_theta * std::sin(phi), cos_theta, -sin_theta * std::cos(phi));
+}
+
+float EnvironmentMap::pdf(const Vec3& local) const {
+    if (!(rows.integral() > 0.0)) return 0.0f;
+    const size_t i = texel_of(local);
+    const size_t y = i / width, x = i % width;
+    return rows.discrete_pmf(y) * columns[y].discrete_pmf(x) / texel_solid_angle(static_cast<int>(y));
+}
+
+// ---------------------------------------------------------------- lights
+
+bool is_delta(const Light& light) {
+    if (const auto* d = std::get_if<DistantLight>(&light)) return d->parallel();
+    return !std::holds_alternative<AreaLight>(light) && !std::holds_alternative<EnvironmentLight>(light);
+}
+
+bool is_infinite(const Light& light) {
+    return std::holds_alternative<EnvironmentLight>(light) || std::holds_alternative<DistantLight>(light);
+}
+
+Color infinite_radiance(const Light& light, const Vec3& w) {
+    if (const auto* e = std::get_if<EnvironmentLight>(&light)) return e->radiance(w);
+    if (const auto* d = std::get_if<DistantLight>(&light)) return in_sun_disc(*d, w) ? d->L : Color(0.0f);
+    return Color(0.0f);
+}
+
+float pdf_li_infinite(const Light& light, const Vec3& w) {
+    if (const auto* e = std::get_if<EnvironmentLight>(&light)) {
+        return e->map ? e->map->pdf(e->to_local(w)) : 1.0f / (4.0f * kPi);
+    }
+    if (const auto* d = std::get_if<DistantLight>(&light)) {
+        return in_sun_disc(*d, w) ? cone_pdf(d->one_minus_cos) : 0.0f;
+    }
+    return 0.0f;
+}
+
+std::optional<InfiniteDirectionSample> sample_infinite_direction(const Light& light, Vec2 u) {
+    InfiniteDirectionSample ds;
+    if (const auto* e = std::get_if<EnvironmentLight>(&light)) {
+        if (e->map) {
+            Color Lm;
+            const auto local = e->map->sample(u, &ds.pdf, &Lm);
+            if (!local) return std::nullopt;
+            ds.to_light = e->to_world(*local);
+            ds.L = e->L * Lm;
+        } else {
+            ds.to_light = sample_uniform_sphere(u);
+            ds.pdf = 1.0f / (4.0f * kPi);
+            ds.L = e->L;
+        }
+        return ds;
+    }
+    if (const auto* d = std::get_if<DistantLight>(&light)) {
+        ds.L = d->L;
+        if (d->parallel()) {
+            ds.to_light = d->frame.n;
+            ds.pdf = 1.0f;
+            ds.delta = true;
+        } else {
+            ds.to_light = d->frame.to_world(sample_cone(u, d->one_minus_cos));
+            ds.pdf = cone_pdf(d->one_minus_cos);
+        }
+        return ds;
+    }
+    return std::nullopt;
+}
+
+BoundingSphere infinite_light_world(const Light& light) {
+    if (const auto* e = std::get_if<EnvironmentLight>(&light)) return e->world;
+    if (const auto* d = std::get_if<DistantLight>(&light)) return d->world;
+    return {};
+}
+
+void set_infinite_light_world(Light& light, const BoundingSphere& world) {
+    if (auto* e = std::get_if<EnvironmentLight>(&light)) e->world = world;
+    if (auto* d = std::get_if<DistantLight>(&light)) d->world = world;
+}
 
 Color area_light_L(const AreaLight& light, const Vec3& n, const Vec3& w) {
     return light.two_sided || glm::dot(n, w) > 0.0f ? light.L : Color(0.0f);
@@ -132,8 +304,16 @@ Color light_power(const Light& light, std::span<const Shape> shapes) {
                 // smoothstep averages 1/2 over its interval in cos theta.
                 return l.I * (2.0f * kPi * ((1.0f - l.cos_inner) +
                                             0.5f * (l.cos_inner - l.cos_outer)));
-            } else {
+            } else if constexpr (std::is_same_v<T, GoniometricLight>) {
                 return l.I_per_unit * static_cast<float>(l.distribution->integral());
+            } else if constexpr (std::is_same_v<T, EnvironmentLight>) {
+                // The flux through the disk of the world sphere facing each
+                // direction: pi R^2 times the integral of L over the sphere.
+                const float disk = kPi * l.world.radius * l.world.radius;
+                return (l.map ? l.L * l.map->integral : l.L * (4.0f * kPi)) * disk;
+            } else {
+                const float disk = kPi * l.world.radius * l.world.radius;
+                return (l.parallel() ? l.L : l.L * cone_solid_angle(l.one_minus_cos)) * disk;
             }
         },
         light);
@@ -146,6 +326,19 @@ std::optional<LightLiSample> sample_li(const Light& light, std::span<const Shape
             using T = std::decay_t<decltype(l)>;
             if constexpr (std::is_same_v<T, AreaLight>) {
                 return sample_area_light(l, shapes, ref, uc, u);
+            } else if constexpr (std::is_same_v<T, EnvironmentLight> || std::is_same_v<T, DistantLight>) {
+                const auto ds = sample_infinite_direction(light, u);
+                if (!ds || !(ds->pdf > 0.0f)) return std::nullopt;
+                LightLiSample ls;
+                ls.Li = ds->L;
+                ls.wi = ds->to_light;
+                ls.pdf = ds->pdf;
+                ls.delta = ds->delta;
+                ls.infinite = true;
+                ls.distance = std::numeric_limits<float>::infinity();
+                ls.p_light = ref + ds->to_light;
+                ls.n_light = -ds->to_light;
+                return ls;
             } else {
                 LightLiSample ls = delta_sample(l.position, ref, Color(1.0f));
                 ls.Li *= delta_intensity(light, -ls.wi);
@@ -215,6 +408,10 @@ std::optional<LightLeSample> sample_le(const Light& light, std::span<const Shape
                 s.direction = l.frame.to_world(local);
                 s.normal = s.direction;
                 s.weight = l.I * (spot_falloff(l, local.z) / cone_pdf(1.0f - l.cos_outer));
+            } else if constexpr (std::is_same_v<T, EnvironmentLight> || std::is_same_v<T, DistantLight>) {
+                const auto ds = sample_infinite_direction(light, u_dir);
+                if (!ds || !(ds->pdf > 0.0f) || l.world.radius <= 0.0f) return std::nullopt;
+                return infinite_le(l.world, *ds, u_pos);
             } else {
                 float pdf = 0.0f;
                 const Vec3 local = l.distribution->sample(u_dir, &pdf);
@@ -240,6 +437,11 @@ LightPositionSample sample_le_position(const Light& light, std::span<const Shape
                 ps.p = as.p;
                 ps.n = as.n;
                 ps.pdf_area = as.pdf_area;
+            } else if constexpr (std::is_same_v<T, EnvironmentLight> || std::is_same_v<T, DistantLight>) {
+                // No position: the shooting pass samples an infinite
+                // light's direction first (sample_infinite_direction).
+                ps.p = l.world.center;
+                ps.delta = true;
             } else {
                 ps.p = l.position;
                 ps.delta = true;
@@ -284,8 +486,14 @@ std::string to_string(const Light& light) {
             } else if constexpr (std::is_same_v<T, SpotLight>) {
                 out << "spot_light(intensity=" << l.I.to_string() << ", cos_inner=" << l.cos_inner
                     << ", cos_outer=" << l.cos_outer << ")";
-            } else {
+            } else if constexpr (std::is_same_v<T, GoniometricLight>) {
                 out << "ies_light(file=" << l.file << ", scale=" << l.I_per_unit.to_string() << ")";
+            } else if constexpr (std::is_same_v<T, EnvironmentLight>) {
+                out << "environment_light(" << (l.map ? "file=" + l.file + ", scale=" : "radiance=")
+                    << l.L.to_string() << ")";
+            } else {
+                out << "distant_light(" << (l.parallel() ? "irradiance=" : "radiance=") << l.L.to_string()
+                    << ", one_minus_cos=" << l.one_minus_cos << ")";
             }
         },
         light);

@@ -11,10 +11,12 @@
 #include <span>
 #include <string>
 #include <variant>
+#include <vector>
 
 #include "core/color.h"
 #include "core/goniometric.h"
 #include "core/math.h"
+#include "core/sampling.h"
 #include "core/shapes.h"
 
 namespace caustica {
@@ -74,7 +76,86 @@ struct GoniometricLight {
     std::string file;
 };
 
-using Light = std::variant<AreaLight, PointLight, SpotLight, GoniometricLight>;
+// An equirectangular radiance image over the sphere of directions, in the
+// environment's own frame (+y up): texel (x, y) of a width x height image
+// covers the azimuths phi in 2 pi [x / width - 1/2, (x + 1) / width - 1/2)
+// and the polar angles theta (from +y) in pi [y / height, (y + 1) / height);
+// a direction is
+//   (sin theta sin phi, cos theta, -sin theta cos phi),
+// so the image's centre is the horizon toward -z (the default camera's
+// view) and its right half lies toward +x. Lookups are nearest-texel: the
+// radiance is piecewise constant, exactly the function the sampling table
+// is built from, so that an image's power is its texels' sum.
+struct EnvironmentMap {
+    int width = 0, height = 0;
+    std::vector<Color> texels;  // radiance, rows top (zenith) to bottom
+    std::vector<float> row_cos;  // cos theta at the rows' edges, height + 1
+    // Sampling: a row by its texels' luminance times their solid angle,
+    // then a texel in it; within a texel, uniform in solid angle.
+    Distribution1D rows;
+    std::vector<Distribution1D> columns;
+    Color integral{0.0f};  // integral of L over the sphere (sum of texel L Omega)
+    // Illuminance-like integral of L cos over the upper hemisphere (+y), per
+    // channel (what an upward horizontal plane receives, unoccluded).
+    Color upper_irradiance{0.0f};
+
+    EnvironmentMap(int w, int h, std::vector<Color> radiance);
+    float texel_solid_angle(int row) const;
+    size_t texel_of(const Vec3& local) const;
+    Color lookup(const Vec3& local) const { return texels[texel_of(local)]; }
+    // A direction (environment frame) by luminance x solid angle, its
+    // solid-angle density and radiance; nullopt for a black image.
+    std::optional<Vec3> sample(Vec2 u, float* pdf, Color* L) const;
+    float pdf(const Vec3& local) const;
+};
+
+// Light from infinitely far away in every direction: a constant radiance, or
+// an equirectangular HDR image (EnvironmentMap) times `L`, turned by
+// `rotate` about +y. Photons come from a disk covering the scene's bounding
+// sphere `world` (set by Scene::finalize).
+//   [[lights]]
+//   type = "environment"
+//   file = "sky.exr"        # or color = [r, g, b], a constant radiance
+//   rotate = 90.0           # degrees about +y
+//   scale = 1.0             # or illuminance = lux on an upward plane
+struct EnvironmentLight {
+    Color L{1.0f};  // constant radiance, or the image's multiplier
+    std::shared_ptr<const EnvironmentMap> map;
+    float rotate_cos = 1.0f, rotate_sin = 0.0f;
+    BoundingSphere world;
+    std::string file;
+    Vec3 to_local(const Vec3& w) const {
+        return {rotate_cos * w.x - rotate_sin * w.z, w.y, rotate_sin * w.x + rotate_cos * w.z};
+    }
+    Vec3 to_world(const Vec3& l) const {
+        return {rotate_cos * l.x + rotate_sin * l.z, l.y, -rotate_sin * l.x + rotate_cos * l.z};
+    }
+    // Radiance arriving from world direction w (unit, toward the environment).
+    Color radiance(const Vec3& w) const { return map ? L * map->lookup(to_local(w)) : L; }
+};
+
+// A distant light (the sun): uniform radiance L over a disc of directions
+// of angular radius theta around frame.n (the direction toward it), or,
+// with a zero radius, parallel light of irradiance E on a plane facing it.
+//   [[lights]]
+//   type = "sun"
+//   direction = [-0.3, -1, -0.2]   # the light's travel; or elevation, azimuth
+//   angular_diameter = 0.53        # degrees; 0: parallel light
+//   irradiance = [1000, 1000, 1000]  # W/m^2 facing it; or illuminance (lux)
+struct DistantLight {
+    Frame frame;                 // n: unit direction toward the light
+    Color L{0.0f};               // radiance within the disc; parallel: irradiance E
+    float one_minus_cos = 0.0f;  // 1 - cos theta; 0: parallel (a delta light)
+    BoundingSphere world;
+    bool parallel() const { return one_minus_cos == 0.0f; }
+    // The irradiance on a plane facing it: L pi sin^2 theta.
+    Color irradiance() const {
+        return parallel() ? L : L * (kPi * one_minus_cos * (2.0f - one_minus_cos));
+    }
+};
+
+using Light = std::variant<AreaLight, PointLight, SpotLight, GoniometricLight, EnvironmentLight,
+                           DistantLight>;
 
 // A sample of incident light at a reference point.
 struct LightLiSample {
@@ -84,6 +165,7 @@ struct LightLiSample {
     float pdf = 0.0f;       // solid angle density; 1 for delta lights
     Vec3 p_light, n_light;  // sampled point and its normal (area lights)
     bool delta = false;
+    bool infinite = false;  // environment and distant lights: distance is infinite
 };
 
 // A sampled emitted ray for photon shooting: E[weight] = light power.
@@ -93,6 +175,28 @@ struct LightLeSample {
 };
 
 bool is_delta(const Light& light);
+// Environment and distant lights: no position, light from infinitely far.
+bool is_infinite(const Light& light);
+// Radiance that an infinite light sends along a ray that escapes the scene
+// in unit direction w (toward the light); zero for the others and for a
+// parallel distant light.
+Color infinite_radiance(const Light& light, const Vec3& w);
+// Solid-angle density of sample_li for an escaping direction w (infinite,
+// not delta, lights only).
+float pdf_li_infinite(const Light& light, const Vec3& w);
+// An infinite light's photon direction (the light's travel is -w_to_light):
+// by the environment's luminance, uniform over the sun's disc, or the
+// parallel light's one direction (pdf 1, delta).
+struct InfiniteDirectionSample {
+    Vec3 to_light;
+    Color L;  // radiance from to_light; parallel light: irradiance
+    float pdf = 0.0f;
+    bool delta = false;
+};
+std::optional<InfiniteDirectionSample> sample_infinite_direction(const Light& light, Vec2 u);
+// The bounding sphere of the scene an infinite light's photons cover.
+BoundingSphere infinite_light_world(const Light& light);
+void set_infinite_light_world(Light& light, const BoundingSphere& world);
 Color light_power(const Light& light, std::span<const Shape> shapes);
 std::optional<LightLiSample> sample_li(const Light& light, std::span<const Shape> shapes,
                                        const Vec3& ref, float uc, Vec2 u);

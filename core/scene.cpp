@@ -21,6 +21,8 @@ Color light_color(const Light& light) {
             using T = std::decay_t<decltype(l)>;
             if constexpr (std::is_same_v<T, AreaLight>) return l.L;
             else if constexpr (std::is_same_v<T, GoniometricLight>) return l.I_per_unit;
+            else if constexpr (std::is_same_v<T, EnvironmentLight>) return l.map ? l.L * l.map->integral : l.L;
+            else if constexpr (std::is_same_v<T, DistantLight>) return l.L;
             else return l.I;
         },
         light);
@@ -37,6 +39,13 @@ void Scene::finalize() {
         if (const auto* p = std::get_if<SpotLight>(&l)) bounds.extend(p->position);
         if (const auto* p = std::get_if<GoniometricLight>(&l)) bounds.extend(p->position);
     }
+    // The sphere infinite lights' photons cover (lights.h).
+    BoundingSphere world{Vec3(0.0f), 1.0f};
+    if (!bounds.empty()) {
+        world.center = bounds.center();
+        world.radius = std::max(0.5f * glm::length(bounds.hi - bounds.lo), 1e-3f);
+    }
+    for (Light& l : lights) set_infinite_light_world(l, world);
     std::vector<float> power(lights.size());
     for (size_t i = 0; i < lights.size(); ++i) {
         power[i] = light_power(lights[i], shapes).average();

@@ -72,6 +72,12 @@ inline Color xyz_to_rgb(const Color& c) {
             0.0557f * c.r - 0.2040f * c.g + 1.0570f * c.b};
 }
 
+// XYZ of linear sRGB (the inverse of xyz_to_rgb, D65 white).
+inline Color rgb_to_xyz(const Color& c) {
+    return {0.4124f * c.r + 0.3576f * c.g + 0.1805f * c.b, 0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b,
+            0.0193f * c.r + 0.1192f * c.g + 0.9505f * c.b};
+}
+
 // A material's colours as spectra: the reflectances as sigmoid spectra
 // (rgb_to_spectrum: within [0, 1] at every wavelength), a dielectric's
 // index as a Dispersion.
@@ -130,6 +136,23 @@ inline Color emitted_rgb(const Color& T, const EmitterSpectrum& e, const PathWav
     return w.flat(T) ? e.rgb * T.r : xyz_to_rgb(w.to_xyz(T * e.at(w)));
 }
 
+// Path values T times an RGB radiance `rgb` that varies from path to path
+// (an environment image's texel), the radiance upsampled as the smooth
+// metamer of its XYZ (xyz_metamer), as XYZ: exactly xyz(rgb) T.r when T is
+// flat. rgb_radiance_rgb gives the film's linear sRGB.
+//
+// xyz_metamer: spectral values at w of a smooth spectrum whose XYZ is
+// `xyz` (linear in xyz; D65's XYZ gives D65): also how a cache's XYZ
+// continues along a camera path whose throughput varies with wavelength.
+Color xyz_metamer(const Color& xyz, const PathWavelengths& w);
+inline Color rgb_radiance_xyz(const Color& T, const Color& rgb, const PathWavelengths& w) {
+    const Color xyz = rgb_to_xyz(rgb);
+    return w.flat(T) ? xyz * T.r : w.to_xyz(T * xyz_metamer(xyz, w));
+}
+inline Color rgb_radiance_rgb(const Color& T, const Color& rgb, const PathWavelengths& w) {
+    return w.flat(T) ? rgb * T.r : xyz_to_rgb(w.to_xyz(T * xyz_metamer(rgb_to_xyz(rgb), w)));
+}
+
 // v of spectrum s (any scale); empty when s has no luminance.
 EmitterSpectrum emitter_spectrum(const std::function<double(double)>& s);
 // An RGB emitter's spectrum: D65 times the sigmoid reflectance of
@@ -140,9 +163,4 @@ EmitterSpectrum rgb_emitter_spectrum(const Color& rgb);
 // is `integral` (a radiometric quantity given as one number for a
 // spectral emitter).
 Color rgb_of_spectrum(const std::function<double(double)>& s, double integral);
-// Spectral values at w of a smooth spectrum whose XYZ is `xyz` (linear
-// in xyz; D65's XYZ gives D65): how a cache's XYZ continues along a camera
-// path whose throughput varies with wavelength.
-Color xyz_metamer(const Color& xyz, const PathWavelengths& w);
-
 }  // namespace caustica

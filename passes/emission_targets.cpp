@@ -92,4 +92,44 @@ float TargetCones::pdf(const Vec3& w) const {
     return static_cast<float>(inside) / total_solid_angle_;
 }
 
+TargetDisks::TargetDisks(std::vector<BoundingSphere> spheres) : spheres_(std::move(spheres)) {
+    std::vector<float> r2(spheres_.size());
+    for (size_t k = 0; k < spheres_.size(); ++k) {
+        r2[k] = spheres_[k].radius * spheres_[k].radius;
+        total_area_ += double(kPi) * r2[k];
+    }
+    choice_ = Distribution1D(r2);
+}
+
+Vec3 behind_world(const BoundingSphere& world, const Vec3& x, const Vec3& d) {
+    return x - d * (glm::dot(x - world.center, d) + world.radius * 1.001f);
+}
+
+TargetDisks::Origin TargetDisks::sample(const BoundingSphere& world, const Vec3& d, float uc, Vec2 u) const {
+    Origin o;
+    if (spheres_.empty() || !(total_area_ > 0.0)) return o;
+    float pmf = 0.0f;
+    const size_t k = choice_.sample_discrete(uc, &pmf);
+    const BoundingSphere& s = spheres_[k];
+    const Frame f(d);
+    const Vec2 q = sample_uniform_disk_concentric(u) * s.radius;
+    const Vec3 x = s.center + f.s * q.x + f.t * q.y;
+    o.p = behind_world(world, x, d);
+    o.pdf_area = pdf(x, d);
+    return o;
+}
+
+float TargetDisks::pdf(const Vec3& x, const Vec3& d) const {
+    if (!(total_area_ > 0.0)) return 0.0f;
+    int covering = 0;
+    for (const BoundingSphere& s : spheres_) {
+        const Vec3 q = x - s.center;
+        const Vec3 perpendicular = q - d * glm::dot(q, d);
+        // The sampled point's own disk holds it up to round-off: the slack
+        // of specular_bounding_spheres keeps it inside.
+        if (glm::dot(perpendicular, perpendicular) <= s.radius * s.radius * 1.0001f) ++covering;
+    }
+    return static_cast<float>(covering / total_area_);
+}
+
 }  // namespace caustica

@@ -45,4 +45,35 @@ class TargetCones {
     float total_solid_angle_ = 0.0f;  // sum of 2 pi (1 - cos_max)
 };
 
+// Where the parallel rays of one direction d from an infinite light
+// (environment, sun) start so that they reach the spheres: a mixture of
+// disks, sphere k's projection along d, chosen with probability
+// r_k^2 / sum_j r_j^2 and uniform on it, so that the density per unit area
+// (of the plane facing d) is
+//   pdf(x) = sum_k P(k) [x in disk k] / (pi r_k^2) = #{k : x in disk k} / (pi sum_j r_j^2),
+// right where disks overlap, as TargetCones' mixture is. A ray that misses
+// every disk misses every sphere. The ray starts on the plane facing d
+// behind the sphere `world` (which holds the scene), outside it.
+class TargetDisks {
+  public:
+    explicit TargetDisks(std::vector<BoundingSphere> spheres);
+    bool empty() const { return spheres_.empty(); }
+    struct Origin {
+        Vec3 p;
+        float pdf_area = 0.0f;
+    };
+    Origin sample(const BoundingSphere& world, const Vec3& d, float uc, Vec2 u) const;
+    // The density per unit area of sample() at the ray through x along d.
+    float pdf(const Vec3& x, const Vec3& d) const;
+
+  private:
+    std::vector<BoundingSphere> spheres_;
+    Distribution1D choice_;     // by r^2
+    double total_area_ = 0.0;   // pi sum r^2
+};
+
+// The start, on the plane facing d behind `world`, of the ray along d
+// through x.
+Vec3 behind_world(const BoundingSphere& world, const Vec3& x, const Vec3& d);
+
 }  // namespace caustica

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <sstream>
 
 #include "core/error.h"
@@ -50,6 +51,9 @@ GatheringPass::GatheringPass(const Scene& scene, const GatherConfig& config,
                              DiagnosticSet diagnostics)
     : scene_(scene), config_(config), caustics_(caustics), seed_(seed), diagnostics_(diagnostics) {
     config_.validate();
+    for (size_t l = 0; l < scene.lights.size(); ++l) {
+        if (is_infinite(scene.lights[l])) infinite_lights_.push_back(static_cast<uint32_t>(l));
+    }
     CHECK(!caustics_.uses(CausticCache::PhotonMap) || caustics_.photon_map != nullptr);
     CHECK(!caustics_.uses(CausticCache::IllumMaps) || caustics_.illum_maps != nullptr);
     // Spectral paths read the spectra Scene::finalize makes.
@@ -63,6 +67,11 @@ bool GatheringPass::shadow_ray_blocked(const SurfaceInteraction& si, const Light
                                        RayCounters& counters) const {
     const Ray from = scene_.spawn_ray(si, ls.wi);
     const Vec3 o = from.o;
+    if (ls.infinite) {
+        constexpr float kInfinity = std::numeric_limits<float>::infinity();
+        counters.count(o, ls.wi, kInfinity, true, from.origin_shape);
+        return scene_.occluded(o, ls.wi, kInfinity, from.origin_shape);
+    }
     const Vec3 target =
         ls.delta ? ls.p_light : offset_ray_origin(ls.p_light, facing(ls.n_light, o - ls.p_light));
     const Vec3 d = target - o;
@@ -193,6 +202,12 @@ Color GatheringPass::light_sample(const LookupVertex& v, const Vec3& wo_world, s
     const float light_pdf = select_pmf * ls->pdf;
     const float w = ls->delta ? 1.0f : power_heuristic(light_pdf, bsdf_pdf(v.material, v.wo, wi));
     if (v.wl) {
+        // An environment's radiance is RGB that varies with direction: a
+        // smooth spectrum of its XYZ (rgb_radiance_rgb); the other lights'
+        // spectra are their own.
+        if (std::holds_alternative<EnvironmentLight>(scene_.lights[light])) {
+            return rgb_radiance_rgb(v.beta * f * (w / light_pdf), ls->Li, *v.wl);
+        }
         return emitted_rgb(v.beta * f * (ls->Li.luminance() * (w / light_pdf)), scene_.light_spectra[light],
                            *v.wl);
     }
@@ -266,11 +281,34 @@ void GatheringPass::add_emission(const PathState& s, const SurfaceInteraction& s
                                        si.sp.p, ng);
         w = power_heuristic(s.prev_bsdf_pdf, light_pdf);
     }
+    add_emitted(s, static_cast<size_t>(shape.light), Le, w, out);
+}
+
+void GatheringPass::add_escaped(const PathState& s, PathContributions& out) const {
+    for (const uint32_t l : infinite_lights_) {
+        const Color Le = infinite_radiance(scene_.lights[l], s.ray.d);
+        if (Le.is_black()) continue;
+        float w = 1.0f;
+        if (!s.prev_specular) {
+            const float light_pdf = nee_selection_pmf(l) * pdf_li_infinite(scene_.lights[l], s.ray.d);
+            w = power_heuristic(s.prev_bsdf_pdf, light_pdf);
+        }
+        add_emitted(s, l, Le, w, out);
+    }
+}
+
+void GatheringPass::add_emitted(const PathState& s, size_t light, const Color& Le, float w,
+                                PathContributions& out) const {
     // Spectral: the throughput times the luminance; the emitter's spectrum
-    // is applied as the film's value is made (emitted_rgb).
-    const Color L = s.spectral ? s.beta * (Le.luminance() * w) : s.beta * Le * w;
+    // is applied as the film's value is made (emitted_rgb). An
+    // environment's RGB varies with direction: the throughput alone, and
+    // the film's value through a smooth spectrum of Le (rgb_radiance_rgb).
+    const bool rgb_varying = s.spectral && std::holds_alternative<EnvironmentLight>(scene_.lights[light]);
+    const Color L = !s.spectral ? s.beta * Le * w : rgb_varying ? s.beta * w : s.beta * (Le.luminance() * w);
     const auto film = [&](const Color& v) {
-        return s.spectral ? emitted_rgb(v, scene_.light_spectra[shape.light], *s.spectral) : v;
+        if (!s.spectral) return v;
+        return rgb_varying ? rgb_radiance_rgb(v, Le, *s.spectral)
+                           : emitted_rgb(v, scene_.light_spectra[light], *s.spectral);
     };
     if (s.diffuse_vertices == 0) {
         out.add(PathClass::Emission, film(L));
@@ -365,7 +403,10 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
         constexpr float kInfinity = std::numeric_limits<float>::infinity();
         scratch.counters.count(s.ray.o, s.ray.d, kInfinity, false, s.ray.origin_shape);
         const auto si = scene_.intersect(s.ray, kInfinity);
-        if (!si) break;
+        if (!si) {
+            if (!infinite_lights_.empty()) add_escaped(s, out);
+            break;
+        }
         const Material* material = &scene_.material_of(*si);
         bool dispersive = false;
         if (s.spectral) {

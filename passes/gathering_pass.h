@@ -183,6 +183,12 @@ private:
     // path class.
     void add_emission(const PathState& s, const SurfaceInteraction& si,
                       PathContributions& out) const;
+    // Emission of the infinite lights (environment, sun) along a ray that
+    // left the scene, into its path class.
+    void add_escaped(const PathState& s, PathContributions& out) const;
+    // Radiance Le of luminaire `light` reached by the path, with MIS weight w.
+    void add_emitted(const PathState& s, size_t light, const Color& Le, float w,
+                     PathContributions& out) const;
     // Scatters the path at its current vertex: the lookups and next-event
     // estimation at a diffuse vertex, then the BSDF sample. False when the
     // path ends there.
@@ -235,6 +241,7 @@ private:
     CausticSetup caustics_;
     uint64_t seed_;
     DiagnosticSet diagnostics_;
+    std::vector<uint32_t> infinite_lights_;  // indices of the environment and distant lights
 };
 
 }  // namespace caustica

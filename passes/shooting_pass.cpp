@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/interrupt.h"
 #include "core/rng.h"
+#include "core/sampling.h"
 
 namespace caustica {
 
@@ -49,6 +50,7 @@ ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uin
       config_(config),
       seed_(hash_values(seed, kShootStream)),
       targets_(specular_bounding_spheres(scene)),
+      disks_(targets_),
       light_selection_(std::move(light_selection)) {
     config_.validate();
     CHECK(light_selection_.size() == scene.lights.size());
@@ -71,7 +73,29 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
     const Light& light = scene_.lights[index];
 
     EmittedPhoton e;
-    if (!config_.target_specular) {
+    if (is_infinite(light)) {
+        // A direction first (by the environment's luminance, or in the
+        // sun's disc), then a start on the plane facing it: uniform over
+        // the world sphere's disk, or on the target spheres' disks.
+        const auto ds = sample_infinite_direction(light, u_dir);
+        if (!ds || !(ds->pdf > 0.0f) || ds->L.is_black()) return std::nullopt;
+        const Vec3 d = -ds->to_light;
+        const BoundingSphere world = infinite_light_world(light);
+        if (!(world.radius > 0.0f)) return std::nullopt;
+        TargetDisks::Origin o;
+        if (config_.target_specular) {
+            if (disks_.empty()) return std::nullopt;
+            o = disks_.sample(world, d, u_cone, u_pos);
+        } else {
+            const Frame f(d);
+            const Vec2 q = sample_uniform_disk_concentric(u_pos) * world.radius;
+            o.p = behind_world(world, world.center + f.s * q.x + f.t * q.y, d);
+            o.pdf_area = 1.0f / (kPi * world.radius * world.radius);
+        }
+        if (!(o.pdf_area > 0.0f)) return std::nullopt;
+        e.ray = Ray{o.p, d};
+        e.weight = ds->L / (pmf * ds->pdf * o.pdf_area);
+    } else if (!config_.target_specular) {
         const auto le = sample_le(light, scene_.shapes, uc, u_pos, u_dir);
         if (!le || le->weight.is_black()) return std::nullopt;
         const Vec3 o = is_delta(light)
@@ -101,8 +125,11 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
     // now, the emitter's spectrum when the photon is stored.
     if (config_.spectral) {
         e.wl = PathWavelengths::sample(sampler.get1d(), scene_.light_spectra[index].sampler);
-        e.weight = Color(e.weight.luminance());
         e.light = static_cast<uint32_t>(index);
+        // An environment's RGB varies with direction: the weight stays RGB
+        // (its spectrum is made when the photon is stored, rgb_radiance_xyz).
+        e.rgb_varying = std::holds_alternative<EnvironmentLight>(light);
+        if (!e.rgb_varying) e.weight = Color(e.weight.luminance());
     }
     if (!e.weight.is_finite() || e.weight.is_black()) return std::nullopt;
     return e;
@@ -140,10 +167,17 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
             // reflectance at the photon's wavelengths (store_reflectance),
             // so that a lookup, which applies the lookup material
             // (MaterialSpectrum::lookup_material), needs no wavelength.
-            const Color power =
-                wl ? emitted_xyz(emitted.weight * beta * store_reflectance(*hit, *spectrum, *wl),
-                                 scene_.light_spectra[emitted.light], *wl)
-                   : emitted.weight * beta;
+            Color power = emitted.weight * beta;
+            if (wl && emitted.rgb_varying) {
+                // The smooth spectrum of an environment texel can dip below
+                // zero at a wavelength where the texel is saturated; a
+                // photon's XYZ must not (the map's shared-exponent power).
+                power = rgb_radiance_xyz(beta * store_reflectance(*hit, *spectrum, *wl), emitted.weight, *wl);
+                power = Color(std::max(power.r, 0.0f), std::max(power.g, 0.0f), std::max(power.b, 0.0f));
+            } else if (wl) {
+                power = emitted_xyz(emitted.weight * beta * store_reflectance(*hit, *spectrum, *wl),
+                                    scene_.light_spectra[emitted.light], *wl);
+            }
             if (!power.is_finite() || power.is_black()) return;
             out.push_back(Photon{si->sp.p, -ray.d, facing(ng, -ray.d), power, si->shape,
                                  si->primitive, si->sp.uv, static_cast<uint32_t>(bounces)});

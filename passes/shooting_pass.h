@@ -103,6 +103,9 @@ struct EmittedPhoton {
     // when the photon is stored (emitted_xyz, core/spectral.h).
     std::optional<PathWavelengths> wl;
     uint32_t light = 0;
+    // Spectral: `weight` is RGB that varies from photon to photon (an
+    // environment's texel), not the luminance of a luminaire's spectrum.
+    bool rgb_varying = false;
 };
 
 // How a shooting pass may end early, and how it reports.
@@ -173,6 +176,7 @@ class ShootingPass {
     ShootingConfig config_;
     uint64_t seed_;  // of the photon streams, decorrelated from the gathering pass's
     std::vector<BoundingSphere> targets_;
+    TargetDisks disks_;  // the targets seen along an infinite light's direction
     Distribution1D light_selection_;
 };
 

@@ -18,6 +18,7 @@ add_executable(caustica_tests
   test_diagnostics.cpp
   test_dispersion.cpp
   test_spectral.cpp
+  test_infinite_lights.cpp
   test_spectrum.cpp
   test_film.cpp
   test_gathering_pass.cpp

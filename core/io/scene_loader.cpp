@@ -8,6 +8,7 @@
 #include <map>
 
 #include "core/io/ies.h"
+#include "core/io/image_io.h"
 #include "core/io/mesh_io.h"
 #include "core/io/spectrum_csv.h"
 #include "core/io/toml_reader.h"
@@ -820,9 +821,143 @@ Vec3 light_direction(const TomlTable& t, const Vec3& position, Vec3 fallback) {
     return unit_vector(t, "direction", fallback);
 }
 
+// ---- infinite lights --------------------------------------------------------
+
+// An equirectangular environment image's radiance texels: finite, negative
+// values (a filter's ringing) clamped to 0 with a warning.
+std::shared_ptr<const EnvironmentMap> load_environment_map(const TomlTable& t, const fs::path& p) {
+    LayeredImage image;
+    try {
+        image = read_image(p.string());
+    } catch (const std::exception& e) {
+        t.fail("file", e.what());
+    }
+    const ImageLayer* layer = image.find("");
+    if (!layer && !image.layers.empty()) layer = &image.layers.front();
+    if (!layer) t.fail("file", p.string() + ": the image has no R, G, B channels");
+    if (image.width < 2 || image.height < 1) t.fail("file", p.string() + ": the image is too small for an environment");
+    std::vector<Color> texels(size_t(image.width) * size_t(image.height));
+    size_t negative = 0;
+    for (size_t i = 0; i < texels.size(); ++i) {
+        Color c(layer->rgb[3 * i], layer->rgb[3 * i + 1], layer->rgb[3 * i + 2]);
+        if (!c.is_finite()) {
+            t.fail("file", p.string() + ": pixel (" + std::to_string(i % image.width) + ", " +
+                               std::to_string(i / image.width) + ") is not finite");
+        }
+        if (c.has_negative()) {
+            ++negative;
+            c = Color(std::max(0.0f, c.r), std::max(0.0f, c.g), std::max(0.0f, c.b));
+        }
+        texels[i] = c;
+    }
+    if (negative > 0) {
+        log_warning(t.file_of("file") + ":" + std::to_string(t.line_of("file")) + ": " + p.string() + ": " +
+                    std::to_string(negative) + " pixels with a negative channel, taken as 0 there");
+    }
+    return std::make_shared<const EnvironmentMap>(image.width, image.height, std::move(texels));
+}
+
+void parse_environment(const TomlTable& t, Scene& scene, const LoadContext& ctx) {
+    for (const Light& l : scene.lights) {
+        if (std::holds_alternative<EnvironmentLight>(l)) t.fail("type", "a scene has at most one environment light");
+    }
+    EnvironmentLight e;
+    if (t.has("file") == t.has("radiance")) {
+        t.fail("file", "an environment needs exactly one of file (an equirectangular image) and radiance");
+    }
+    if (t.has("scale") && t.has("illuminance")) t.fail("illuminance", "give scale or illuminance, not both");
+    if (t.has("file")) {
+        const std::string rel = t.required_string("file");
+        const fs::path p = fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
+        if (!fs::exists(p)) t.fail("file", "environment image not found: " + p.string());
+        e.file = p.string();
+        e.map = load_environment_map(t, p);
+        const double scale = t.number("scale", 1.0);
+        if (!(scale >= 0.0)) t.fail("scale", "must be >= 0");
+        e.L = Color(to_float(t, "scale", scale));
+    } else {
+        e.L = *float_color(t, "radiance");
+        if (e.L.has_negative()) t.fail("radiance", "must not be negative");
+        if (t.has("scale")) t.fail("scale", "scales an environment image (file); give the radiance itself");
+    }
+    if (const auto lux = t.number("illuminance")) {
+        // The illuminance on an upward horizontal plane, unoccluded.
+        if (!(*lux >= 0.0)) t.fail("illuminance", "must be >= 0 (lux)");
+        const Color upper = e.map ? e.map->upper_irradiance : Color(kPi);
+        const Color radiance = e.map ? Color(1.0f) : e.L;
+        const float y = (upper * radiance).luminance();
+        if (!(y > 0.0f)) t.fail("illuminance", "the environment sends no light onto an upward plane to scale");
+        const float f = to_float(t, "illuminance", *lux) / (kLumensPerWatt * y);
+        e.L = (e.map ? Color(1.0f) : e.L) * f;
+        if (!e.L.is_finite()) t.fail("illuminance", "the radiance is not finite in single precision");
+    }
+    const float rotate = radians(angle_degrees(t, "rotate", 0.0));
+    e.rotate_cos = std::cos(rotate);
+    e.rotate_sin = std::sin(rotate);
+    if (t.has("spectrum") || t.has("temperature")) {
+        t.fail(t.has("spectrum") ? "spectrum" : "temperature",
+               "an environment's colour is its RGB (image or radiance); spectral rendering upsamples it");
+    }
+    const Color total = e.map ? e.L * e.map->integral : e.L * (4.0f * kPi);
+    if (!total.is_finite()) t.fail(t.has("file") ? "file" : "radiance", "the environment's radiance integral is not finite in single precision");
+    scene.lights.push_back(std::move(e));
+    set_light_spectrum(scene, std::nullopt);
+    t.finish();
+}
+
+void parse_sun(const TomlTable& t, Scene& scene, const LoadContext& ctx) {
+    DistantLight d;
+    const bool by_angles = t.has("elevation") || t.has("azimuth");
+    if (by_angles && t.has("direction")) t.fail("direction", "give direction or elevation and azimuth, not both");
+    Vec3 to_light;
+    if (by_angles) {
+        // Elevation above the horizon (+y up), azimuth from -z (north) toward +x (east).
+        const double el = t.number_in("elevation", 90.0, -90.0, 90.0);
+        const float az = radians(angle_degrees(t, "azimuth", 0.0));
+        const float e = radians(static_cast<float>(el));
+        to_light = Vec3(std::sin(az) * std::cos(e), std::sin(e), -std::cos(az) * std::cos(e));
+    } else {
+        to_light = -unit_vector(t, "direction", Vec3(0, -1, 0));
+    }
+    d.frame = Frame(glm::normalize(to_light));
+    const double diameter = t.number_in("angular_diameter", 0.53, 0.0, 90.0);
+    const double half = 0.5 * diameter * 3.14159265358979323846 / 180.0;
+    d.one_minus_cos = static_cast<float>(2.0 * std::sin(0.5 * half) * std::sin(0.5 * half));
+    if (diameter > 0.0 && !(d.one_minus_cos > 0.0f)) t.fail("angular_diameter", "is too small for single precision; give 0 for parallel light");
+    const auto spectrum = parse_emission_spectrum(t, ctx.base_dir);
+    const int given = t.has("irradiance") + t.has("illuminance") + t.has("radiance");
+    if (given != 1) t.fail("irradiance", "a sun needs exactly one of irradiance, illuminance, radiance");
+    // sin^2 of the disc's angular radius: E = L pi sin^2.
+    const float sin2 = d.one_minus_cos * (2.0f - d.one_minus_cos);
+    Color E;
+    std::string_view key = "irradiance";
+    if (t.has("irradiance")) {
+        E = radiometric_value(t, "irradiance", spectrum);
+    } else if (t.has("illuminance")) {
+        key = "illuminance";
+        const float lux = to_float(t, "illuminance", *t.number("illuminance"));
+        if (lux < 0.0f) t.fail("illuminance", "must not be negative");
+        E = photometric_to_radiometric(lux, photometric_color(t, spectrum));
+        warn_if_colour_is_dark(t, "illuminance");
+    } else {
+        key = "radiance";
+        if (d.parallel()) t.fail("radiance", "parallel light (angular_diameter 0) has no radiance; give irradiance");
+        E = radiometric_value(t, "radiance", spectrum) * (kPi * sin2);
+    }
+    if (E.has_negative()) t.fail(key, "must not be negative");
+    d.L = d.parallel() ? E : E / (kPi * sin2);
+    if (!d.L.is_finite()) t.fail(key, "the sun's radiance is not finite in single precision");
+    scene.lights.push_back(d);
+    set_light_spectrum(scene, spectrum);
+    t.finish();
+}
+
 void parse_light(const TomlTable& t, LoadContext& ctx) {
-    const std::string type = t.choice("type", "", {"point", "spot", "ies", "sphere", "quad", "disk"});
+    const std::string type = t.choice(
+        "type", "", {"point", "spot", "ies", "sphere", "quad", "disk", "environment", "sun", "distant"});
     Scene& scene = *ctx.scene;
+    if (type == "environment") return parse_environment(t, scene, ctx);
+    if (type == "sun" || type == "distant") return parse_sun(t, scene, ctx);
     if (type == "sphere" || type == "quad" || type == "disk") {
         // An emitting shape whose surface reflects nothing.
         const uint32_t black = static_cast<uint32_t>(scene.materials.size());
@@ -942,14 +1077,15 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
     t.finish();
     if (scene.lights.empty()) log_warning(source + ": the scene has no light; the image will be black");
     if (scene.shapes.empty()) log_warning(source + ": the scene has no shapes");
-    // Each light's power was checked where it was made (check_light_power).
+    scene.finalize();
+    // Each light's power was checked where it was made (check_light_power);
+    // an infinite light's needs the scene's bounds (finalize).
     const bool all_dark =
         std::all_of(scene.lights.begin(), scene.lights.end(),
                     [&](const Light& l) { return light_power(l, scene.shapes).max_component() <= 0.0f; });
     if (!scene.lights.empty() && all_dark) {
         log_warning(source + ": every light has zero power; the image will be black");
     }
-    scene.finalize();
     return scene;
 }
 
