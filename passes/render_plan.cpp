@@ -51,7 +51,12 @@ std::string percent(double share) {
     return s.str();
 }
 
-bool light_is_delta(const Scene& scene, size_t l) { return is_delta(scene.lights[l]); }
+// Lights whose caustic the path tracer cannot find, or hardly: delta
+// lights, and a sun, whose disc (0.53 degrees: 7e-5 sr) a path through
+// glass reaches once in tens of thousands of samples.
+bool light_is_pointlike(const Scene& scene, size_t l) {
+    return is_delta(scene.lights[l]) || std::holds_alternative<DistantLight>(scene.lights[l]);
+}
 
 // The receivers that hold kMainShare of the caustic flux, brightest first.
 std::vector<const ReceiverPilot*> main_receivers(const ScenePilot& pilot) {
@@ -75,11 +80,11 @@ double footprint_of(const Scene& scene, const ReceiverPilot& r) {
     return glm::length(d) * 2.0 * scene.camera.tan_half_fov / scene.camera.height;
 }
 
-// True when a point-like light (point, spot, IES) puts light into the
+// True when a point-like light (point, spot, IES, sun) puts light into the
 // caustic: the path tracer cannot find that part.
 bool has_delta_caustic(const Scene& scene, const ScenePilot& pilot) {
     for (size_t l = 0; l < pilot.lights.size(); ++l) {
-        if (light_is_delta(scene, l) && pilot.lights[l].caustic_flux > 0.0) return true;
+        if (light_is_pointlike(scene, l) && pilot.lights[l].caustic_flux > 0.0) return true;
     }
     return false;
 }
@@ -103,7 +108,7 @@ Decision decide_shooting(const Scene& scene, const ScenePilot& pilot) {
                            percent(kNegligibleShare) + "): the path tracer's own estimate suffices"};
     }
     return {true, "the caustic carries " + percent(share) + " of the lights' power" +
-                      (delta_caustic ? ", some of it from point-like lights the path tracer cannot hit"
+                      (delta_caustic ? ", some of it from point-like lights (or a sun) the path tracer cannot hit"
                                      : "")};
 }
 

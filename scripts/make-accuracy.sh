@@ -44,6 +44,7 @@ declare -A opts=(
     [ring-caustic]="--caustic-layer caustic"
     [crystal-spot-lead]="--caustic-layer caustic"
     [prism]="--caustic-layer caustic"
+    [sunlit-glass]="--caustic-layer caustic"
 )
 # The dispersive scenes' charts compare the caustic estimators themselves
 # (issue 14): photon map, illumination maps, progressive photon mapping and
@@ -54,7 +55,7 @@ declare -A recipe=(
     [prism]="$estimators"
 )
 scenes=("$@")
-[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism)
+[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism sunlit-glass)
 mkdir -p docs/accuracy
 for s in "${scenes[@]}"; do
     [ -n "${opts[$s]+x}" ] || { echo "make-accuracy: unknown scene '$s'" >&2; exit 2; }

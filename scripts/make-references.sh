@@ -44,9 +44,11 @@ declare -A extra=(
     # The spectrum on the card is one narrow beam's caustic: 4M photons per
     # iteration keep the first radius below the band's width.
     [prism]="--set shoot.photons=4000000 --set caustic.iterations=100"      # 6 min
+    # The sun's caustic is as sharp as the spot's: 4M photons per iteration.
+    [sunlit-glass]="--set shoot.photons=4000000 --set caustic.iterations=150" # 12 min
 )
 scenes=("$@")
-[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism)
+[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism sunlit-glass)
 for s in "${scenes[@]}"; do
     [ -n "${extra[$s]+x}" ] || { echo "make-references: unknown scene '$s'" >&2; exit 2; }
     echo "== $s"

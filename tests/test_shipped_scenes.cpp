@@ -79,7 +79,7 @@ TEST(ShippedScenes, CornellGlassRendersItsCausticUnderTheSphere) {
 // (cornell-glass 24.8, tumbler 5.0, gem 4.0, ring-caustic 6.4 in the
 // nephroid, crystal-spot 7.5 in the glass's striped shadow, crystal-cabinet
 // 2.2: there the shelf and the mirror spread caustic light over the whole
-// cabinet).
+// cabinet; sunlit-glass 5.9 in the bowl's focus of the sun).
 struct SmokeCase {
     const char* scene;
     float x0, y0, x1, y1;  // the caustic's rectangle, fractions of width and height
@@ -116,7 +116,8 @@ INSTANTIATE_TEST_SUITE_P(
                       SmokeCase{"ring-caustic", 0.30f, 0.43f, 0.50f, 0.60f, 3.2},
                       SmokeCase{"crystal-spot", 0.25f, 0.57f, 0.43f, 0.70f, 3.7},
                       SmokeCase{"crystal-spot-lead", 0.25f, 0.57f, 0.43f, 0.70f, 3.7},
-                      SmokeCase{"prism", 0.55f, 0.36f, 0.72f, 0.48f, 15.0}),
+                      SmokeCase{"prism", 0.55f, 0.36f, 0.72f, 0.48f, 15.0},
+                      SmokeCase{"sunlit-glass", 0.80f, 0.76f, 0.98f, 0.92f, 3.0}),
     [](const auto& p) { return testing::test_name(p.param.scene); });
 
 // The accuracy scripts know every shipped scene: each scene folder has an
