@@ -22,6 +22,7 @@ add_library(caustica_app STATIC
   cmd_bench.cpp
   cmd_compare.cpp
   cmd_config.cpp
+  cmd_convert.cpp
   cmd_converge.cpp
   cmd_mesh.cpp
   cmd_plan.cpp

@@ -16,6 +16,7 @@ void add_render_command(CLI::App& app);
 void add_bench_command(CLI::App& app);
 void add_compare_command(CLI::App& app);
 void add_config_command(CLI::App& app);
+void add_convert_command(CLI::App& app);
 void add_converge_command(CLI::App& app);
 void add_mesh_command(CLI::App& app);
 void add_plan_command(CLI::App& app);

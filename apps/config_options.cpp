@@ -4,7 +4,9 @@
 
 #include "apps/cli_checks.h"
 #include "apps/presets.h"
+#include "core/error.h"
 #include "core/io/file_read.h"
+#include "core/io/pbrt_import.h"
 
 namespace caustica {
 
@@ -21,6 +23,15 @@ std::optional<std::string> ConfigOptions::passes_file() const {
 
 PassConfig ConfigOptions::resolve() const {
     std::vector<PassConfig::ConfigLayer> layers;
+    // A pbrt file's Integrator depth and Sampler count, under everything
+    // else, when no passes file is given or beside it.
+    if (is_pbrt_file(scene) && !passes_file()) {
+        try {
+            layers.push_back({scene + " (Integrator, Sampler)", import_pbrt(scene).passes});
+        } catch (const InputError&) {
+            // The scene's own load reports it.
+        }
+    }
     for (const std::string& p : presets) layers.push_back(resolve_preset(p));
     return PassConfig::load(passes_file(), layers, overrides);
 }

@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
     caustica::add_bench_command(app);
     caustica::add_compare_command(app);
     caustica::add_config_command(app);
+    caustica::add_convert_command(app);
     caustica::add_converge_command(app);
     caustica::add_mesh_command(app);
     caustica::add_plan_command(app);

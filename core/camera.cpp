@@ -19,6 +19,7 @@ void Camera::prepare() {
     forward = glm::normalize(look_at - position);
     right = glm::normalize(glm::cross(forward, up));
     true_up = glm::cross(right, forward);
+    if (mirror) right = -right;
     tan_half_fov = std::tan(radians(fov_y) * 0.5f);
 }
 

@@ -9,6 +9,7 @@
 //   resolution = [384, 384]
 //   lens_radius = 0.0         # thin lens aperture radius; 0 = pinhole
 //   focus_distance = 3.6      # distance of the plane in focus (default: to look_at)
+//   mirror = false            # image +x the camera's left (a left-handed camera frame)
 #pragma once
 
 #include <cstdint>
@@ -37,6 +38,7 @@ struct Camera {
     int width = 256, height = 256;
     float lens_radius = 0.0f;
     float focus_distance = 1.0f;
+    bool mirror = false;  // image left to right along -right: the image mirrored
 
     // Derived by prepare().
     Vec3 forward, right, true_up;

@@ -14,11 +14,13 @@ public:
         : std::runtime_error(format(file, line, key, message)),
           file_(std::move(file)),
           line_(line),
-          key_(std::move(key)) {}
+          key_(std::move(key)),
+          message_(message) {}
 
     const std::string& file() const { return file_; }
     int line() const { return line_; }  // 0 when unknown
     const std::string& key() const { return key_; }
+    const std::string& message() const { return message_; }  // without file, line and key
 
     static std::string format(const std::string& file, int line, const std::string& key,
                               const std::string& message);
@@ -27,6 +29,7 @@ private:
     std::string file_;
     int line_;
     std::string key_;
+    std::string message_;
 };
 
 [[noreturn]] void check_failed(const char* expr, const char* file, int line);

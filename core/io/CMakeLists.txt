@@ -3,6 +3,7 @@ add_library(caustica_io STATIC
   ies.cpp
   image_io.cpp
   mesh_io.cpp
+  pbrt_import.cpp
   mesh_readers.cpp
   number_text.cpp
   obj_reader.cpp

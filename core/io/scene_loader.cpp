@@ -10,6 +10,7 @@
 #include "core/io/ies.h"
 #include "core/io/image_io.h"
 #include "core/io/mesh_io.h"
+#include "core/io/pbrt_import.h"
 #include "core/io/spectrum_csv.h"
 #include "core/io/toml_reader.h"
 #include "core/log.h"
@@ -190,6 +191,7 @@ Camera parse_camera(const TomlTable& t) {
         t.fail("up", "must not be parallel to the viewing direction");
     }
     c.focus_distance = checked_length(t, "focus_distance", t.number("focus_distance", distance));
+    c.mirror = t.boolean("mirror", false);
     t.finish();
     // Every derived quantity, and the rays through the film's corners and
     // the lens's rim, must be finite: the last word on what reaches the ray
@@ -487,14 +489,80 @@ fs::path mesh_path(const TomlTable& t, const LoadContext& ctx) {
     return fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
 }
 
+// A mesh given in the scene file itself: `positions` (x, y, z per vertex),
+// `indices` (three per triangle), optional `normals` (per vertex) and `uvs`
+// (u, v per vertex), all flat lists of numbers; checked as a mesh file's are.
+TriangleMeshData inline_mesh(const TomlTable& t) {
+    TriangleMeshData m;
+    const std::vector<double> p = t.number_list("positions");
+    if (p.empty() || p.size() % 3 != 0) t.fail("positions", "expected x, y, z for each vertex (a multiple of 3 numbers)");
+    const size_t n = p.size() / 3;
+    if (n > (size_t(1) << 31)) t.fail("positions", "too many vertices");
+    for (size_t i = 0; i < n; ++i) {
+        const DVec3 v(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
+        for (int k = 0; k < 3; ++k) {
+            if (!(std::abs(v[k]) <= kMaxCoordinate)) {
+                t.fail("positions", "vertex " + std::to_string(i) + " is not finite or lies outside +-" +
+                                        number_text(kMaxCoordinate));
+            }
+        }
+        m.positions.push_back(Vec3(v));
+    }
+    const std::vector<double> idx = t.number_list("indices");
+    if (idx.empty() || idx.size() % 3 != 0) t.fail("indices", "expected three vertex indices per triangle");
+    for (size_t i = 0; i < idx.size(); i += 3) {
+        uint32_t v[3];
+        for (int k = 0; k < 3; ++k) {
+            const double x = idx[i + k];
+            if (!(x >= 0 && x < double(n) && x == std::floor(x))) {
+                t.fail("indices", "index " + number_text(x) + " (triangle " + std::to_string(i / 3) +
+                                      ") is not a vertex: expected a whole number in [0, " +
+                                      std::to_string(n - 1) + "]");
+            }
+            v[k] = static_cast<uint32_t>(x);
+        }
+        if (is_degenerate(m.positions, v[0], v[1], v[2])) {
+            ++m.dropped_degenerate;
+            continue;
+        }
+        m.indices.insert(m.indices.end(), v, v + 3);
+    }
+    if (m.indices.empty()) t.fail("indices", "every triangle is degenerate (repeated vertex or zero area)");
+    if (t.has("normals")) {
+        const std::vector<double> q = t.number_list("normals");
+        if (q.size() != p.size()) t.fail("normals", "expected one normal (3 numbers) per vertex");
+        for (size_t i = 0; i < n; ++i) {
+            const auto u = safe_normalize(DVec3(q[3 * i], q[3 * i + 1], q[3 * i + 2]));
+            if (!u) t.fail("normals", "normal " + std::to_string(i) + " is zero or not finite");
+            m.normals.push_back(Vec3(*u));
+        }
+    }
+    if (t.has("uvs")) {
+        const std::vector<double> q = t.number_list("uvs");
+        if (q.size() != 2 * n) t.fail("uvs", "expected u, v (2 numbers) per vertex");
+        for (size_t i = 0; i < n; ++i) {
+            if (!(std::abs(q[2 * i]) < 1e30 && std::abs(q[2 * i + 1]) < 1e30)) t.fail("uvs", "not finite");
+            m.uvs.emplace_back(float(q[2 * i]), float(q[2 * i + 1]));
+        }
+    }
+    return m;
+}
+
 MeshGeometry load_mesh_shape(const TomlTable& t, const LoadContext& ctx, const Transform& tr) {
-    const fs::path p = mesh_path(t, ctx);
-    if (!fs::exists(p)) t.fail("file", "mesh file not found: " + p.string());
+    if (t.has("file") && t.has("positions")) t.fail("positions", "give file or positions and indices, not both");
+    const bool inline_data = t.has("positions") || t.has("indices");
+    const fs::path p = inline_data ? fs::path(t.file_of(t.has("positions") ? "positions" : "indices"))
+                                   : mesh_path(t, ctx);
+    if (!inline_data && !fs::exists(p)) t.fail("file", "mesh file not found: " + p.string());
     TriangleMeshData data;
-    try {
-        data = load_mesh(p.string());
-    } catch (const InputError& e) {
-        t.fail("file", e.what());
+    if (inline_data) {
+        data = inline_mesh(t);
+    } else {
+        try {
+            data = load_mesh(p.string());
+        } catch (const InputError& e) {
+            t.fail("file", e.what());
+        }
     }
     MeshGeometry m;
     m.positions = std::move(data.positions);
@@ -768,7 +836,10 @@ void parse_shape(const TomlTable& t, LoadContext& ctx) {
     const std::string name = t.string("name", type + std::to_string(ctx.scene->shapes.size()));
     const auto pieces = parse_geometry(t, type, ctx);
     if (type == "mesh" && std::holds_alternative<DielectricBsdf>(ctx.scene->materials[it->second])) {
-        warn_about_glass_mesh(std::get<MeshGeometry>(pieces[0]), mesh_path(t, ctx).string(), mat);
+        const std::string where = t.has("file") ? mesh_path(t, ctx).string()
+                                                : t.file_of("positions") + ":" + std::to_string(t.line_of("positions")) +
+                                                      ": " + name;
+        warn_about_glass_mesh(std::get<MeshGeometry>(pieces[0]), where, mat);
     }
     const auto emitter = t.table("emitter");
     if (emitter && pieces.size() > 1) t.fail("emitter", "capped cylinders cannot emit; use caps = \"none\"");
@@ -1093,8 +1164,23 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
 
 Scene load_scene(const std::string& path) {
     if (!fs::exists(path)) throw InputError(path, 0, "", "scene file not found");
+    if (is_pbrt_file(path)) return load_pbrt_scene(path);
     const toml::table root = parse_toml_file(path, "scene file");
     return load_from_table(root, path, fs::absolute(path).parent_path().string());
+}
+
+Scene load_pbrt_scene(const std::string& path) {
+    const PbrtImport imported = import_pbrt(path);
+    for (const std::string& w : imported.warnings) log_warning(w);
+    try {
+        return load_from_table(imported.scene, path, fs::absolute(path).parent_path().string());
+    } catch (const InputError& e) {
+        // What the loader found wrong in the imported scene, at the pbrt
+        // directive it came from.
+        const PbrtImport::Origin* o = imported.origin_of(e.key());
+        if (!o) throw;
+        throw InputError(o->file, o->line, e.key(), e.message());
+    }
 }
 
 Scene load_scene_from_string(const std::string& text, const std::string& source_name,

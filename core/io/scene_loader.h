@@ -9,7 +9,11 @@
 
 namespace caustica {
 
+// A path ending in .pbrt is a pbrt-v4 file (core/io/pbrt_import.h): its
+// warnings are logged, and what the loader refuses in it names the pbrt
+// file and the line of the directive the entry came from.
 Scene load_scene(const std::string& path);
+Scene load_pbrt_scene(const std::string& path);
 // Loads from TOML text; relative mesh and IES paths resolve against `base_dir`.
 Scene load_scene_from_string(const std::string& text, const std::string& source_name,
                              const std::string& base_dir);

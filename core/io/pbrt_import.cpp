@@ -1,0 +1,1281 @@
+#include "core/io/pbrt_import.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "core/error.h"
+#include "core/io/file_read.h"
+#include "core/io/image_io.h"
+#include "core/math.h"
+#include "core/spectral.h"
+#include "core/spectrum.h"
+
+namespace caustica {
+
+namespace fs = std::filesystem;
+
+const PbrtImport::Origin* PbrtImport::origin_of(const std::string& key) const {
+    const Origin* best = nullptr;
+    for (const Origin& o : origins) {
+        const bool prefix = key.compare(0, o.key.size(), o.key) == 0 &&
+                            (key.size() == o.key.size() || key[o.key.size()] == '.' || key[o.key.size()] == '[');
+        if (prefix && (!best || o.key.size() > best->key.size())) best = &o;
+    }
+    return best;
+}
+
+bool is_pbrt_file(const std::string& path) {
+    std::string ext = fs::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    return ext == ".pbrt";
+}
+
+namespace {
+
+constexpr int kMaxIncludeDepth = 32;
+constexpr double kPiDouble = 3.14159265358979323846;
+
+// ---------------------------------------------------------------- tokens
+
+struct Token {
+    enum Kind { Word, String, Number, Open, Close, End } kind = End;
+    std::string text;
+    double number = 0.0;
+    int line = 0;
+};
+
+class Lexer {
+  public:
+    Lexer(std::string text, std::string file, std::string dir)
+        : text_(std::move(text)), file_(std::move(file)), dir_(std::move(dir)) {}
+    const std::string& file() const { return file_; }
+    const std::string& dir() const { return dir_; }
+    int line() const { return line_; }
+
+    Token next() {
+        for (;;) {
+            while (pos_ < text_.size() && std::isspace(static_cast<unsigned char>(text_[pos_]))) {
+                if (text_[pos_] == '\n') ++line_;
+                ++pos_;
+            }
+            if (pos_ < text_.size() && text_[pos_] == '#') {
+                while (pos_ < text_.size() && text_[pos_] != '\n') ++pos_;
+                continue;
+            }
+            break;
+        }
+        Token t;
+        t.line = line_;
+        if (pos_ >= text_.size()) return t;
+        const char c = text_[pos_];
+        if (c == '[' || c == ']') {
+            ++pos_;
+            t.kind = c == '[' ? Token::Open : Token::Close;
+            t.text = std::string(1, c);
+            return t;
+        }
+        if (c == '"') {
+            ++pos_;
+            std::string s;
+            while (pos_ < text_.size() && text_[pos_] != '"') {
+                if (text_[pos_] == '\n') throw InputError(file_, line_, "", "unterminated string (a newline inside quotes)");
+                if (text_[pos_] == '\\' && pos_ + 1 < text_.size()) ++pos_;
+                s += text_[pos_++];
+            }
+            if (pos_ >= text_.size()) throw InputError(file_, line_, "", "unterminated string at the end of the file");
+            ++pos_;
+            t.kind = Token::String;
+            t.text = std::move(s);
+            return t;
+        }
+        const size_t start = pos_;
+        while (pos_ < text_.size() && !std::isspace(static_cast<unsigned char>(text_[pos_])) && text_[pos_] != '[' &&
+               text_[pos_] != ']' && text_[pos_] != '"' && text_[pos_] != '#') {
+            ++pos_;
+        }
+        t.text = text_.substr(start, pos_ - start);
+        const char f = t.text[0];
+        if (std::isdigit(static_cast<unsigned char>(f)) || f == '-' || f == '+' || f == '.') {
+            char* end = nullptr;
+            t.number = std::strtod(t.text.c_str(), &end);
+            if (end != t.text.c_str() + t.text.size()) throw InputError(file_, line_, "", "\"" + t.text + "\" is not a number");
+            if (!std::isfinite(t.number)) throw InputError(file_, line_, "", "\"" + t.text + "\" is not a finite number");
+            t.kind = Token::Number;
+        } else {
+            t.kind = Token::Word;
+        }
+        return t;
+    }
+
+  private:
+    std::string text_, file_, dir_;
+    size_t pos_ = 0;
+    int line_ = 1;
+};
+
+// ---------------------------------------------------------------- parameters
+
+struct Param {
+    std::string type, name;
+    std::vector<double> numbers;
+    std::vector<std::string> strings;
+    std::vector<bool> bools;
+    std::string file;
+    int line = 0;
+    mutable bool used = false;
+};
+
+// A spectrum-valued parameter: RGB, a blackbody temperature, a named
+// spectrum, sampled (wavelength, value) pairs, or a texture's name.
+struct SpectrumValue {
+    enum Kind { Rgb, Blackbody, Named, Samples, Texture } kind = Rgb;
+    Color rgb{0.0f};
+    double temperature = 0.0;
+    std::string name;
+    std::vector<double> samples;
+};
+
+class Params {
+  public:
+    std::vector<Param> list;
+    std::string directive;  // for messages: `Shape "sphere"`
+
+    const Param* find(const std::string& name) const {
+        for (const Param& p : list) {
+            if (p.name == name) {
+                p.used = true;
+                return &p;
+            }
+        }
+        return nullptr;
+    }
+    [[noreturn]] void fail(const Param& p, const std::string& message) const {
+        throw InputError(p.file, p.line, p.name, message);
+    }
+    double number(const std::string& name, double fallback) const {
+        const Param* p = find(name);
+        if (!p) return fallback;
+        if (p->type != "float" && p->type != "integer") fail(*p, "expected a float or integer parameter, found \"" + p->type + "\"");
+        if (p->numbers.size() != 1) fail(*p, "expected one number, found " + std::to_string(p->numbers.size()));
+        if (p->type == "integer" && p->numbers[0] != std::floor(p->numbers[0])) fail(*p, "an integer parameter must be a whole number");
+        return p->numbers[0];
+    }
+    bool boolean(const std::string& name, bool fallback) const {
+        const Param* p = find(name);
+        if (!p) return fallback;
+        if (p->type != "bool") fail(*p, "expected a bool parameter, found \"" + p->type + "\"");
+        if (p->bools.size() != 1) fail(*p, "expected one value, true or false");
+        return p->bools[0];
+    }
+    std::optional<std::string> string(const std::string& name) const {
+        const Param* p = find(name);
+        if (!p) return std::nullopt;
+        if (p->type != "string" && p->type != "texture") fail(*p, "expected a string parameter, found \"" + p->type + "\"");
+        if (p->strings.size() != 1) fail(*p, "expected one string");
+        return p->strings[0];
+    }
+    // n-tuples of numbers ("point3 P": 3 per point) of a type among `types`.
+    std::vector<double> numbers(const std::string& name, std::initializer_list<const char*> types, size_t per) const {
+        const Param* p = find(name);
+        if (!p) return {};
+        bool ok = false;
+        for (const char* t : types) ok = ok || p->type == t;
+        if (!ok) fail(*p, "unexpected parameter type \"" + p->type + "\"");
+        if (p->numbers.size() % per != 0 || (p->numbers.empty() && !p->strings.empty())) {
+            fail(*p, "expected a multiple of " + std::to_string(per) + " numbers, found " + std::to_string(p->numbers.size()));
+        }
+        return p->numbers;
+    }
+    std::optional<DVec3> point(const std::string& name) const {
+        const auto v = numbers(name, {"point3", "point", "vector3", "vector", "normal3", "normal"}, 3);
+        if (v.empty()) return std::nullopt;
+        if (v.size() != 3) fail(*find(name), "expected one point (3 numbers)");
+        return DVec3(v[0], v[1], v[2]);
+    }
+    std::optional<SpectrumValue> spectrum(const std::string& name) const {
+        const Param* p = find(name);
+        if (!p) return std::nullopt;
+        SpectrumValue s;
+        if (p->type == "rgb" || p->type == "color") {
+            if (p->numbers.size() != 3) fail(*p, "expected 3 numbers (r, g, b)");
+            s.rgb = Color(float(p->numbers[0]), float(p->numbers[1]), float(p->numbers[2]));
+            if (!s.rgb.is_finite()) fail(*p, "must be at most 3.4e38 in magnitude (a float)");
+        } else if (p->type == "blackbody") {
+            if (p->numbers.empty() || p->numbers.size() > 2) fail(*p, "expected a temperature in kelvin");
+            s.kind = SpectrumValue::Blackbody;
+            s.temperature = p->numbers[0];
+            if (!(s.temperature >= 500.0 && s.temperature <= 100000.0)) fail(*p, "the temperature must be in [500, 100000] K");
+        } else if (p->type == "spectrum") {
+            if (p->strings.size() == 1 && p->numbers.empty()) {
+                s.kind = SpectrumValue::Named;
+                s.name = p->strings[0];
+            } else if (!p->numbers.empty() && p->numbers.size() % 2 == 0) {
+                s.kind = SpectrumValue::Samples;
+                s.samples = p->numbers;
+            } else {
+                fail(*p, "expected a named spectrum or (wavelength, value) pairs");
+            }
+        } else if (p->type == "texture") {
+            if (p->strings.size() != 1) fail(*p, "expected one texture name");
+            s.kind = SpectrumValue::Texture;
+            s.name = p->strings[0];
+        } else if (p->type == "float") {
+            if (p->numbers.size() != 1) fail(*p, "expected one number");
+            s.rgb = Color(float(p->numbers[0]));
+        } else {
+            fail(*p, "unexpected parameter type \"" + p->type + "\" for a spectrum");
+        }
+        return s;
+    }
+};
+
+// ---------------------------------------------------------------- the reader
+
+toml::array number_array(const std::vector<double>& v) {
+    toml::array a;
+    for (double x : v) a.push_back(x);
+    return a;
+}
+toml::array vec3_array(const DVec3& v) { return toml::array{v.x, v.y, v.z}; }
+toml::array color_array(const Color& c) { return toml::array{double(c.r), double(c.g), double(c.b)}; }
+
+// Row by row, as scene.toml's `transform = { matrix = [...] }`.
+toml::table matrix_table(const glm::dmat4& m) {
+    std::vector<double> v(16);
+    for (int r = 0; r < 4; ++r) {
+        for (int c = 0; c < 4; ++c) v[4 * r + c] = m[c][r];
+    }
+    v[12] = v[13] = v[14] = 0.0;
+    v[15] = 1.0;
+    toml::table t;
+    t.insert_or_assign("matrix", number_array(v));
+    return t;
+}
+
+bool is_similarity(const glm::dmat4& m) {
+    const glm::dmat3 a(m);
+    const double s0 = glm::length(a[0]), s1 = glm::length(a[1]), s2 = glm::length(a[2]);
+    const double tol = 1e-5 * std::max({s0, s1, s2});
+    return std::abs(s0 - s1) <= tol && std::abs(s0 - s2) <= tol && std::abs(glm::dot(a[0], a[1])) <= tol * s0 &&
+           std::abs(glm::dot(a[0], a[2])) <= tol * s0 && std::abs(glm::dot(a[1], a[2])) <= tol * s0;
+}
+
+struct ShapeEntry {
+    toml::table shape;  // without its transform
+    glm::dmat4 m{1.0};  // world from object
+    std::string file;
+    int line = 0;
+};
+
+struct AreaLightState {
+    toml::table emitter;
+};
+
+struct GraphicsState {
+    glm::dmat4 ctm{1.0};
+    bool reverse = false;
+    std::string material;  // a key of the scene's materials; "" for the default
+    std::optional<AreaLightState> area;
+};
+
+class Importer {
+  public:
+    explicit Importer(PbrtImport& out) : out_(out) {}
+
+    void run(std::string text, const std::string& file, const std::string& dir) {
+        push(std::move(text), file, dir);
+        for (;;) {
+            const Token t = next();
+            if (t.kind == Token::End) break;
+            if (t.kind != Token::Word) throw InputError(file_(), t.line, "", "expected a directive, found \"" + t.text + "\"");
+            directive(t);
+        }
+        finish();
+    }
+
+  private:
+    PbrtImport& out_;
+    std::vector<std::unique_ptr<Lexer>> lexers_;
+    std::optional<Token> peeked_;
+    std::string peeked_file_;
+    std::string last_file_;
+
+    GraphicsState state_;
+    std::vector<GraphicsState> stack_;
+    std::vector<glm::dmat4> transform_stack_;
+    std::map<std::string, glm::dmat4> coordinate_systems_;
+    std::map<std::string, std::string> named_materials_;  // pbrt name -> key
+    struct Texture {
+        Color value{0.5f};
+    };
+    std::map<std::string, Texture> textures_;
+    std::map<std::string, std::vector<ShapeEntry>> objects_;
+    std::vector<ShapeEntry>* object_ = nullptr;  // inside ObjectBegin
+    std::string object_name_;
+    std::vector<ShapeEntry> shapes_;
+    toml::table materials_;
+    toml::array lights_;
+    int material_count_ = 0;
+    bool world_ = false;
+
+    // Camera and film, resolved at the end.
+    std::optional<glm::dmat4> camera_from_world_;
+    std::string camera_file_;
+    int camera_line_ = 0;
+    double fov_ = 90.0, lens_radius_ = 0.0, focal_distance_ = 1e6;
+    bool focal_given_ = false;
+    int xres_ = 1280, yres_ = 720;
+    std::optional<int> max_depth_, spp_;
+
+    const std::string& file_() const { return lexers_.empty() ? last_file_ : lexers_.back()->file(); }
+    const std::string& dir_() const { return lexers_.back()->dir(); }
+
+    void push(std::string text, const std::string& file, const std::string& dir) {
+        if (lexers_.size() >= kMaxIncludeDepth) {
+            throw InputError(file, 0, "Include", "Include nests more than " + std::to_string(kMaxIncludeDepth) + " deep (a cycle?)");
+        }
+        lexers_.push_back(std::make_unique<Lexer>(std::move(text), file, dir));
+    }
+
+    Token raw_next() {
+        while (!lexers_.empty()) {
+            Token t = lexers_.back()->next();
+            if (t.kind != Token::End) return t;
+            last_file_ = lexers_.back()->file();
+            if (lexers_.size() == 1) return t;
+            lexers_.pop_back();
+        }
+        return Token{};
+    }
+    Token next() {
+        if (peeked_) {
+            Token t = std::move(*peeked_);
+            peeked_.reset();
+            return t;
+        }
+        return raw_next();
+    }
+    const Token& peek() {
+        if (!peeked_) peeked_ = raw_next();
+        return *peeked_;
+    }
+
+    void warn(int line, const std::string& what) { warn_at(file_(), line, what); }
+    void warn_at(const std::string& file, int line, const std::string& what) {
+        out_.warnings.push_back(file + ":" + std::to_string(line) + ": " + what);
+    }
+
+    [[noreturn]] void fail(int line, const std::string& key, const std::string& message) {
+        throw InputError(file_(), line, key, message);
+    }
+
+    double number_token(const std::string& directive) {
+        const Token t = next();
+        if (t.kind != Token::Number) fail(t.line, directive, "expected a number, found \"" + t.text + "\"");
+        return t.number;
+    }
+    std::string string_token(const std::string& directive) {
+        const Token t = next();
+        if (t.kind != Token::String) fail(t.line, directive, "expected a quoted string, found \"" + t.text + "\"");
+        return t.text;
+    }
+    // n numbers, bare or in brackets.
+    std::vector<double> numbers(const std::string& directive, size_t n) {
+        std::vector<double> v;
+        const bool bracket = peek().kind == Token::Open;
+        if (bracket) next();
+        for (size_t i = 0; i < n; ++i) v.push_back(number_token(directive));
+        if (bracket) {
+            const Token t = next();
+            if (t.kind != Token::Close) fail(t.line, directive, "expected ] after " + std::to_string(n) + " numbers");
+        }
+        return v;
+    }
+
+    Params params(const std::string& directive) {
+        Params ps;
+        ps.directive = directive;
+        while (peek().kind == Token::String && peek().text.find_first_of(" \t") != std::string::npos) {
+            const Token decl = next();
+            std::istringstream in(decl.text);
+            Param p;
+            p.file = file_();
+            p.line = decl.line;
+            if (!(in >> p.type >> p.name)) fail(decl.line, directive, "a parameter needs \"type name\", found \"" + decl.text + "\"");
+            std::string extra;
+            if (in >> extra) fail(decl.line, p.name, "a parameter needs \"type name\", found \"" + decl.text + "\"");
+            const auto value = [&](const Token& v) {
+                if (v.kind == Token::Number) {
+                    p.numbers.push_back(v.number);
+                } else if (v.kind == Token::String) {
+                    if (p.type == "bool" && (v.text == "true" || v.text == "false")) {
+                        p.bools.push_back(v.text == "true");
+                    } else {
+                        p.strings.push_back(v.text);
+                    }
+                } else if (v.kind == Token::Word && (v.text == "true" || v.text == "false")) {
+                    p.bools.push_back(v.text == "true");
+                } else {
+                    fail(v.line, p.name, "unexpected \"" + v.text + "\" in a parameter's value");
+                }
+            };
+            if (peek().kind == Token::Open) {
+                next();
+                for (;;) {
+                    const Token v = next();
+                    if (v.kind == Token::Close) break;
+                    if (v.kind == Token::End) fail(decl.line, p.name, "a [ without its ]");
+                    value(v);
+                }
+            } else {
+                const Token v = next();
+                if (v.kind == Token::End) fail(decl.line, p.name, "the parameter has no value");
+                value(v);
+            }
+            if (p.type == "bool" && p.bools.empty()) fail(decl.line, p.name, "expected true or false");
+            ps.list.push_back(std::move(p));
+        }
+        return ps;
+    }
+
+    // Every parameter not read: one warning each.
+    void unused(const Params& ps) {
+        for (const Param& p : ps.list) {
+            if (!p.used) warn_at(p.file, p.line, ps.directive + ": parameter \"" + p.type + " " + p.name + "\" is not supported; ignored");
+        }
+    }
+    void ignore(const Params& ps, std::initializer_list<const char*> names) {
+        for (const char* n : names) ps.find(n);
+    }
+
+    void directive(const Token& t) {
+        const std::string& d = t.text;
+        const int line = t.line;
+        if (d == "Translate") {
+            const auto v = numbers(d, 3);
+            state_.ctm = state_.ctm * glm::translate(glm::dmat4(1.0), DVec3(v[0], v[1], v[2]));
+        } else if (d == "Scale") {
+            const auto v = numbers(d, 3);
+            state_.ctm = state_.ctm * glm::scale(glm::dmat4(1.0), DVec3(v[0], v[1], v[2]));
+        } else if (d == "Rotate") {
+            const auto v = numbers(d, 4);
+            const DVec3 axis(v[1], v[2], v[3]);
+            if (!(glm::length(axis) > 0.0)) fail(line, d, "the rotation axis must not be zero");
+            state_.ctm = state_.ctm * glm::rotate(glm::dmat4(1.0), std::fmod(v[0], 360.0) * kPiDouble / 180.0, glm::normalize(axis));
+        } else if (d == "LookAt") {
+            const auto v = numbers(d, 9);
+            state_.ctm = state_.ctm * look_at(line, DVec3(v[0], v[1], v[2]), DVec3(v[3], v[4], v[5]), DVec3(v[6], v[7], v[8]));
+        } else if (d == "Transform" || d == "ConcatTransform") {
+            const auto v = numbers(d, 16);
+            glm::dmat4 m;
+            for (int c = 0; c < 4; ++c) {
+                for (int r = 0; r < 4; ++r) m[c][r] = v[4 * c + r];  // pbrt: column by column
+            }
+            if (std::abs(glm::determinant(m)) < 1e-300) fail(line, d, "the matrix is singular");
+            state_.ctm = d == "Transform" ? m : state_.ctm * m;
+        } else if (d == "Identity") {
+            state_.ctm = glm::dmat4(1.0);
+        } else if (d == "CoordinateSystem") {
+            coordinate_systems_[string_token(d)] = state_.ctm;
+        } else if (d == "CoordSysTransform") {
+            const std::string name = string_token(d);
+            const auto it = coordinate_systems_.find(name);
+            if (it == coordinate_systems_.end()) fail(line, d, "no coordinate system named \"" + name + "\"");
+            state_.ctm = it->second;
+        } else if (d == "ReverseOrientation") {
+            state_.reverse = !state_.reverse;
+        } else if (d == "AttributeBegin") {
+            stack_.push_back(state_);
+        } else if (d == "AttributeEnd") {
+            if (stack_.empty()) fail(line, d, "AttributeEnd without AttributeBegin");
+            state_ = stack_.back();
+            stack_.pop_back();
+        } else if (d == "TransformBegin") {
+            transform_stack_.push_back(state_.ctm);
+        } else if (d == "TransformEnd") {
+            if (transform_stack_.empty()) fail(line, d, "TransformEnd without TransformBegin");
+            state_.ctm = transform_stack_.back();
+            transform_stack_.pop_back();
+        } else if (d == "WorldBegin") {
+            world_ = true;
+            state_.ctm = glm::dmat4(1.0);
+            coordinate_systems_["world"] = state_.ctm;
+        } else if (d == "WorldEnd") {
+            // pbrt-v3's end of the file; nothing to do.
+        } else if (d == "Camera") {
+            camera(line, string_token(d));
+        } else if (d == "Film") {
+            film(string_token(d));
+        } else if (d == "Sampler") {
+            const std::string type = string_token(d);
+            Params ps = params("Sampler \"" + type + "\"");
+            const double spp = ps.number("pixelsamples", 16);
+            if (!(spp >= 1 && spp <= 1e7)) ps.fail(*ps.find("pixelsamples"), "must be in [1, 10^7]");
+            if (ps.find("pixelsamples")) spp_ = int(spp);
+            ignore(ps, {"seed"});
+            unused(ps);
+        } else if (d == "Integrator") {
+            const std::string type = string_token(d);
+            Params ps = params("Integrator \"" + type + "\"");
+            const double depth = ps.number("maxdepth", 5);
+            if (!(depth >= 1 && depth <= 1024)) ps.fail(*ps.find("maxdepth"), "must be in [1, 1024]");
+            max_depth_ = int(depth);
+            // caustica's own passes replace any integrator; these only tune pbrt's.
+            ignore(ps, {"regularize", "lightsampler", "radius", "photonsperiteration", "iterations", "seed",
+                        "visualizestrategies", "visualizeweights", "maxcomponentvalue"});
+            unused(ps);
+        } else if (d == "PixelFilter") {
+            const std::string type = string_token(d);
+            Params ps = params("PixelFilter \"" + type + "\"");
+            const double xr = ps.number("xradius", 0.5), yr = ps.number("yradius", 0.5);
+            if (type != "box" || xr != 0.5 || yr != 0.5) {
+                warn(line, "PixelFilter \"" + type + "\": caustica's pixel filter is a one-pixel box; the filter is ignored");
+            }
+            for (Param& p : ps.list) p.used = true;
+        } else if (d == "Accelerator" || d == "ColorSpace" || d == "Option" || d == "Attribute" ||
+                   d == "MakeNamedMedium" || d == "MediumInterface" || d == "TransformTimes" || d == "ActiveTransform") {
+            skip_directive(line, d);
+        } else if (d == "Material") {
+            const std::string type = string_token(d);
+            Params ps = params("Material \"" + type + "\"");
+            state_.material = material(line, type, ps, "");
+        } else if (d == "MakeNamedMaterial") {
+            const std::string name = string_token(d);
+            Params ps = params("MakeNamedMaterial \"" + name + "\"");
+            const auto type = ps.string("type");
+            if (!type) fail(line, d, "a named material needs \"string type\"");
+            named_materials_[name] = material(line, *type, ps, name);
+        } else if (d == "NamedMaterial") {
+            const std::string name = string_token(d);
+            const auto it = named_materials_.find(name);
+            if (it == named_materials_.end()) fail(line, d, "no material named \"" + name + "\"");
+            state_.material = it->second;
+        } else if (d == "Texture") {
+            texture(line);
+        } else if (d == "LightSource") {
+            const std::string type = string_token(d);
+            Params ps = params("LightSource \"" + type + "\"");
+            light(line, type, ps);
+        } else if (d == "AreaLightSource") {
+            const std::string type = string_token(d);
+            Params ps = params("AreaLightSource \"" + type + "\"");
+            area_light(line, type, ps);
+        } else if (d == "Shape") {
+            const std::string type = string_token(d);
+            Params ps = params("Shape \"" + type + "\"");
+            shape(line, type, ps);
+        } else if (d == "ObjectBegin") {
+            if (object_) fail(line, d, "ObjectBegin inside the definition of \"" + object_name_ + "\"");
+            object_name_ = string_token(d);
+            stack_.push_back(state_);
+            object_ = &objects_[object_name_];
+            object_->clear();
+        } else if (d == "ObjectEnd") {
+            if (!object_) fail(line, d, "ObjectEnd without ObjectBegin");
+            object_ = nullptr;
+            if (stack_.empty()) fail(line, d, "ObjectEnd without ObjectBegin");
+            state_ = stack_.back();
+            stack_.pop_back();
+        } else if (d == "ObjectInstance") {
+            const std::string name = string_token(d);
+            const auto it = objects_.find(name);
+            if (it == objects_.end()) fail(line, d, "no object named \"" + name + "\"");
+            if (object_) fail(line, d, "ObjectInstance inside an object definition");
+            for (const ShapeEntry& e : it->second) {
+                ShapeEntry copy = e;
+                copy.m = state_.ctm * e.m;
+                copy.file = file_();
+                copy.line = line;
+                shapes_.push_back(std::move(copy));
+            }
+        } else if (d == "Include" || d == "Import") {
+            const std::string rel = string_token(d);
+            const fs::path p = fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(dir_()) / rel;
+            std::string text;
+            try {
+                text = read_input_file(p.string(), "pbrt file");
+            } catch (const InputError& e) {
+                fail(line, d, e.what());
+            }
+            push(std::move(text), p.string(), p.parent_path().string());
+        } else {
+            fail(line, "", "unknown directive \"" + d + "\"");
+        }
+    }
+
+    // A directive caustica has no use for: its arguments and parameters
+    // skipped, one warning.
+    void skip_directive(int line, const std::string& d) {
+        std::string what = d;
+        while (peek().kind == Token::String || peek().kind == Token::Number || peek().kind == Token::Open) {
+            if (peek().kind == Token::String && peek().text.find(' ') != std::string::npos) break;
+            const Token a = next();
+            if (a.kind == Token::Open) {
+                while (peek().kind != Token::Close && peek().kind != Token::End) next();
+                next();
+            } else if (a.kind == Token::String && what == d) {
+                what += " \"" + a.text + "\"";
+            }
+        }
+        Params ps = params(d);
+        for (Param& p : ps.list) p.used = true;
+        if (d == "ColorSpace" && what.find("\"srgb\"") != std::string::npos) return;
+        warn(line, what + " is not supported; ignored");
+    }
+
+    glm::dmat4 look_at(int line, const DVec3& pos, const DVec3& look, const DVec3& up) {
+        // The camera-from-world matrix of pbrt's LookAt (left-handed: +x
+        // is cross(up, dir)).
+        const DVec3 dir = look - pos;
+        if (!(glm::length(dir) > 0.0)) fail(line, "LookAt", "the eye and the target are the same point");
+        const DVec3 d = glm::normalize(dir);
+        const DVec3 r = glm::cross(glm::normalize(up), d);
+        if (!(glm::length(r) > 1e-12)) fail(line, "LookAt", "the up vector is parallel to the viewing direction");
+        const DVec3 right = glm::normalize(r);
+        const DVec3 new_up = glm::cross(d, right);
+        glm::dmat4 world_from_camera(1.0);
+        world_from_camera[0] = glm::dvec4(right, 0.0);
+        world_from_camera[1] = glm::dvec4(new_up, 0.0);
+        world_from_camera[2] = glm::dvec4(d, 0.0);
+        world_from_camera[3] = glm::dvec4(pos, 1.0);
+        return glm::inverse(world_from_camera);
+    }
+
+    void camera(int line, const std::string& type) {
+        Params ps = params("Camera \"" + type + "\"");
+        if (type != "perspective") warn(line, "Camera \"" + type + "\" is not supported; a perspective camera is used");
+        fov_ = ps.number("fov", 90.0);
+        if (!(fov_ > 0.0 && fov_ < 180.0)) ps.fail(*ps.find("fov"), "must be in (0, 180) degrees");
+        lens_radius_ = ps.number("lensradius", 0.0);
+        if (lens_radius_ < 0.0) ps.fail(*ps.find("lensradius"), "must be >= 0");
+        focal_given_ = ps.find("focaldistance") != nullptr;
+        focal_distance_ = ps.number("focaldistance", 1e6);
+        if (!(focal_distance_ > 0.0)) ps.fail(*ps.find("focaldistance"), "must be > 0");
+        ignore(ps, {"shutteropen", "shutterclose"});
+        unused(ps);
+        camera_from_world_ = state_.ctm;
+        camera_file_ = file_();
+        camera_line_ = line;
+        coordinate_systems_["camera"] = glm::inverse(state_.ctm);
+    }
+
+    void film(const std::string& type) {
+        Params ps = params("Film \"" + type + "\"");
+        const double x = ps.number("xresolution", 1280), y = ps.number("yresolution", 720);
+        if (!(x >= 1 && x <= 32768)) ps.fail(*ps.find("xresolution"), "must be in [1, 32768]");
+        if (!(y >= 1 && y <= 32768)) ps.fail(*ps.find("yresolution"), "must be in [1, 32768]");
+        xres_ = int(x);
+        yres_ = int(y);
+        // Where and how pbrt writes its image: nothing caustica renders depends on them.
+        ignore(ps, {"filename", "savefp16", "diagonal"});
+        unused(ps);
+    }
+
+    // ------------------------------------------------------------ colours
+
+    // The RGB of a reflectance-like value (texture: its constant, or an
+    // image's average).
+    Color reflectance_rgb(const Params& ps, const std::string& name, Color fallback, int line) {
+        const auto s = ps.spectrum(name);
+        if (!s) return fallback;
+        const Param& p = *ps.find(name);
+        switch (s->kind) {
+            case SpectrumValue::Rgb:
+                return s->rgb;
+            case SpectrumValue::Texture: {
+                const auto it = textures_.find(s->name);
+                if (it == textures_.end()) ps.fail(p, "no texture named \"" + s->name + "\"");
+                return it->second.value;
+            }
+            case SpectrumValue::Samples: {
+                // Its colour under D65, relative to D65's (a reflectance's RGB).
+                const auto f = sampled(s->samples, p, ps);
+                const auto d65 = *cie_illuminant("D65");
+                const Color white = rgb_of_spectrum([&](double l) { return d65(l); }, 1.0);
+                const Color c = rgb_of_spectrum([&](double l) { return d65(l) * f(l); }, 1.0);
+                warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\": a sampled reflectance becomes its RGB under D65");
+                return Color(c.r / white.r, c.g / white.g, c.b / white.b);
+            }
+            default:
+                warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\": only RGB, constant or texture reflectances are read; 0.5 is used");
+                (void)line;
+                return Color(0.5f);
+        }
+    }
+
+    std::function<double(double)> sampled(const std::vector<double>& v, const Param& p, const Params& ps) {
+        std::vector<std::pair<double, double>> pts;
+        for (size_t i = 0; i + 1 < v.size(); i += 2) {
+            if (!pts.empty() && !(v[i] > pts.back().first)) ps.fail(p, "wavelengths must increase");
+            pts.emplace_back(v[i], v[i + 1]);
+        }
+        return [pts](double l) {
+            if (l <= pts.front().first) return pts.front().second;
+            if (l >= pts.back().first) return pts.back().second;
+            auto it = std::lower_bound(pts.begin(), pts.end(), l, [](const auto& a, double x) { return a.first < x; });
+            const auto& b = *it;
+            const auto& a = *(it - 1);
+            return a.second + (b.second - a.second) * (l - a.first) / (b.first - a.first);
+        };
+    }
+
+    // An emitted quantity into `t`: RGB under `key` times `scale`, or a
+    // spectrum (temperature or a CIE illuminant) with `key` its integral
+    // over 360-830 nm such that the luminance is `scale`, pbrt-v4's
+    // normalisation of a light's spectrum.
+    void emission(toml::table& t, const std::string& key, const std::optional<SpectrumValue>& s, double scale,
+                  const Params& ps, const std::string& name) {
+        const auto by_spectrum = [&](const std::function<double(double)>& f) {
+            const double y = rgb_of_spectrum(f, 1.0).luminance();
+            t.insert_or_assign(key, y > 0.0 ? scale / y : 0.0);
+        };
+        if (!s) {
+            // pbrt's default: the colour space's illuminant (D65) of luminance 1.
+            t.insert_or_assign("spectrum", "D65");
+            by_spectrum([d = *cie_illuminant("D65")](double l) { return d(l); });
+            return;
+        }
+        const Param& p = *ps.find(name);
+        switch (s->kind) {
+            case SpectrumValue::Rgb:
+                t.insert_or_assign(key, color_array(s->rgb * float(scale)));
+                return;
+            case SpectrumValue::Blackbody:
+                t.insert_or_assign("temperature", s->temperature);
+                by_spectrum([T = s->temperature](double l) { return blackbody(T, l); });
+                return;
+            case SpectrumValue::Named: {
+                std::string n = s->name;
+                if (n.rfind("stdillum-", 0) == 0) n = n.substr(9);
+                if (const auto ill = cie_illuminant(n)) {
+                    t.insert_or_assign("spectrum", n);
+                    by_spectrum([d = *ill](double l) { return d(l); });
+                    return;
+                }
+                warn_at(p.file, p.line, ps.directive + ": spectrum \"" + s->name + "\" is not known; D65 is used");
+                t.insert_or_assign("spectrum", "D65");
+                by_spectrum([d = *cie_illuminant("D65")](double l) { return d(l); });
+                return;
+            }
+            case SpectrumValue::Samples: {
+                const auto f = sampled(s->samples, p, ps);
+                const double y = rgb_of_spectrum(f, 1.0).luminance();
+                const Color c = y > 0.0 ? rgb_of_spectrum(f, scale / y) : Color(0.0f);
+                warn_at(p.file, p.line, ps.directive + ": a sampled emission spectrum becomes its RGB");
+                t.insert_or_assign(key, color_array(Color(std::max(c.r, 0.0f), std::max(c.g, 0.0f), std::max(c.b, 0.0f))));
+                return;
+            }
+            case SpectrumValue::Texture:
+                ps.fail(p, "an emitted quantity cannot be a texture");
+        }
+    }
+
+    // The luminance (RGB units) of a light's value before `scale`.
+    static double luminance_of(const std::optional<SpectrumValue>& s) {
+        if (s && s->kind == SpectrumValue::Rgb) return s->rgb.luminance();
+        return 1.0;  // a spectrum is normalised to luminance 1
+    }
+
+    // ------------------------------------------------------------ materials
+
+    std::string material(int line, const std::string& type, const Params& ps, const std::string& name) {
+        toml::table m;
+        const std::string where = (name.empty() ? "Material \"" : "MakeNamedMaterial \"") + (name.empty() ? type : name) + "\"";
+        const auto nearest = [&](const std::string& what) {
+            warn(line, where + ": " + what);
+        };
+        ignore(ps, {"type"});
+        const auto warn_rough = [&] {
+            for (const char* r : {"roughness", "uroughness", "vroughness"}) {
+                if (ps.number(r, 0.0) > 0.0) nearest(std::string("\"") + r + "\" > 0: caustica's " + type + " is smooth");
+            }
+            ignore(ps, {"remaproughness"});
+        };
+        if (type == "diffuse") {
+            m.insert_or_assign("type", "diffuse");
+            m.insert_or_assign("albedo", color_array(clamp_reflectance(reflectance_rgb(ps, "reflectance", Color(0.5f), line))));
+        } else if (type == "coateddiffuse") {
+            const Color r = clamp_reflectance(reflectance_rgb(ps, "reflectance", Color(0.5f), line));
+            const double rough = ps.number("roughness", 0.0);
+            const double alpha = std::max(rough * rough, 1e-3);
+            const double exponent = std::clamp(2.0 / (alpha * alpha) - 2.0, 1.0, 10000.0);
+            m.insert_or_assign("type", "phong");
+            m.insert_or_assign("diffuse", color_array(r * 0.96f));
+            m.insert_or_assign("specular", toml::array{0.04, 0.04, 0.04});
+            m.insert_or_assign("exponent", exponent);
+            ignore(ps, {"thickness", "interface.eta", "eta", "g", "albedo", "maxdepth", "nsamples", "uroughness", "vroughness", "remaproughness"});
+            nearest("coateddiffuse becomes its nearest caustica material, phong (diffuse: the reflectance; specular 0.04, the coat's Fresnel at normal incidence)");
+        } else if (type == "conductor" || type == "coatedconductor") {
+            if (type == "coatedconductor") nearest("coatedconductor becomes a smooth conductor (no coat)");
+            warn_rough();
+            m.insert_or_assign("type", "conductor");
+            const auto metal_of = [](const std::string& n) -> std::string {
+                static const std::map<std::string, std::string> metals = {
+                    {"metal-Au", "gold"}, {"metal-Ag", "silver"}, {"metal-Cu", "copper"}, {"metal-Al", "aluminium"}};
+                for (const auto& [k, v] : metals) {
+                    if (n == k + "-eta" || n == k + "-k") return v;
+                }
+                return "";
+            };
+            const std::string eta_key = type == "coatedconductor" ? "conductor.eta" : "eta";
+            const std::string k_key = type == "coatedconductor" ? "conductor.k" : "k";
+            const std::string refl_key = type == "coatedconductor" ? "reflectance" : "reflectance";
+            const auto eta = ps.spectrum(eta_key), k = ps.spectrum(k_key);
+            if (const auto r = ps.spectrum(refl_key)) {
+                Color c = r->kind == SpectrumValue::Rgb ? r->rgb : reflectance_rgb(ps, refl_key, Color(0.9f), line);
+                if (c.max_component() >= 1.0f) {
+                    m.insert_or_assign("type", "mirror");
+                    m.insert_or_assign("reflectance", color_array(clamp_reflectance(c)));
+                } else {
+                    m.insert_or_assign("reflectance", color_array(clamp_reflectance(c)));
+                }
+            } else if (eta && eta->kind == SpectrumValue::Named) {
+                const std::string metal = metal_of(eta->name);
+                if (metal.empty()) {
+                    nearest("spectrum \"" + eta->name + "\" is not a known metal; copper is used");
+                    m.insert_or_assign("metal", "copper");
+                } else {
+                    m.insert_or_assign("metal", metal);
+                }
+            } else if (eta && k && eta->kind == SpectrumValue::Rgb && k->kind == SpectrumValue::Rgb) {
+                m.insert_or_assign("eta", color_array(eta->rgb));
+                m.insert_or_assign("k", color_array(k->rgb));
+            } else if (!eta && !k) {
+                m.insert_or_assign("metal", "copper");  // pbrt's default conductor
+            } else {
+                nearest("eta and k must both be RGB or eta a named metal; copper is used");
+                m.insert_or_assign("metal", "copper");
+            }
+            if (type == "coatedconductor") ignore(ps, {"interface.eta", "interface.roughness", "interface.uroughness",
+                                                        "interface.vroughness", "thickness", "g", "albedo", "maxdepth", "nsamples"});
+        } else if (type == "dielectric" || type == "thindielectric") {
+            if (type == "thindielectric") nearest("thindielectric becomes a solid dielectric (caustica has no thin sheets)");
+            warn_rough();
+            m.insert_or_assign("type", "dielectric");
+            const Param* p = ps.find("eta");
+            if (p && p->type == "spectrum") {
+                const auto s = ps.spectrum("eta");
+                static const std::map<std::string, std::string> glasses = {{"glass-BK7", "BK7"}, {"glass-BAF10", "BAF10"}};
+                const auto it = s->kind == SpectrumValue::Named ? glasses.find(s->name) : glasses.end();
+                if (it != glasses.end()) {
+                    m.insert_or_assign("glass", it->second);
+                } else {
+                    nearest("index spectrum \"" + (s->kind == SpectrumValue::Named ? s->name : std::string("(sampled)")) +
+                            "\" is not in caustica's catalogue; ior 1.5 is used");
+                    m.insert_or_assign("ior", 1.5);
+                }
+            } else {
+                const double eta = ps.number("eta", 1.5);
+                if (!(eta >= 1.0 / 10 && eta <= 10)) ps.fail(*ps.find("eta"), "must be in [0.1, 10]");
+                m.insert_or_assign("ior", eta < 1.0 ? 1.0 / eta : eta);
+                if (eta < 1.0) nearest("eta < 1 (inside out) becomes 1 / eta");
+            }
+        } else if (type == "interface") {
+            m.insert_or_assign("type", "diffuse");
+            m.insert_or_assign("albedo", 0.0);
+            nearest("interface (a medium boundary) is not modelled; its shapes are black");
+        } else {
+            m.insert_or_assign("type", "diffuse");
+            m.insert_or_assign("albedo", 0.5);
+            nearest("material \"" + type + "\" is not supported; a grey diffuse (0.5) is used");
+            for (const Param& q : ps.list) q.used = true;
+        }
+        for (const char* n : {"displacement", "normalmap"}) {
+            if (const Param* q = ps.find(n)) warn_at(q->file, q->line, where + ": \"" + n + "\" is not supported; ignored");
+        }
+        unused(ps);
+        const std::string key = name.empty() ? "pbrt" + std::to_string(material_count_++) : name;
+        materials_.insert_or_assign(key, std::move(m));
+        out_.origins.push_back({"materials." + key, file_(), line});
+        return key;
+    }
+
+    static Color clamp_reflectance(Color c) {
+        for (int k = 0; k < 3; ++k) c[k] = std::clamp(c[k], 0.0f, 1.0f);
+        return c;
+    }
+
+    std::string default_material() {
+        if (!materials_.contains("pbrt_default")) {
+            toml::table m;
+            m.insert_or_assign("type", "diffuse");
+            m.insert_or_assign("albedo", 0.5);
+            materials_.insert_or_assign("pbrt_default", std::move(m));
+        }
+        return "pbrt_default";
+    }
+
+    void texture(int line) {
+        const std::string name = string_token("Texture");
+        const std::string kind = string_token("Texture");
+        const std::string cls = string_token("Texture");
+        Params ps = params("Texture \"" + name + "\"");
+        Texture tex;
+        if (cls == "constant") {
+            tex.value = reflectance_rgb(ps, "value", Color(1.0f), line);
+        } else if (cls == "imagemap") {
+            const auto file = ps.string("filename");
+            if (!file) fail(line, "Texture", "an imagemap needs \"string filename\"");
+            const fs::path p = fs::path(*file).is_absolute() ? fs::path(*file) : fs::path(dir_()) / *file;
+            Color avg(0.5f);
+            try {
+                const LayeredImage img = read_image(p.string());
+                const ImageLayer* layer = img.find("");
+                if (!layer && !img.layers.empty()) layer = &img.layers.front();
+                if (layer) {
+                    double sum[3] = {0, 0, 0};
+                    const size_t n = size_t(img.width) * img.height;
+                    for (size_t i = 0; i < n; ++i) {
+                        for (int k = 0; k < 3; ++k) sum[k] += layer->rgb[3 * i + k];
+                    }
+                    avg = Color(float(sum[0] / n), float(sum[1] / n), float(sum[2] / n));
+                    // 8-bit images are sRGB-encoded: the average of their linear values.
+                }
+            } catch (const std::exception& e) {
+                fail(line, "Texture", std::string("imagemap \"") + *file + "\": " + e.what());
+            }
+            const double scale = ps.number("scale", 1.0);
+            tex.value = avg * float(scale);
+            ignore(ps, {"filter", "maxanisotropy", "wrap", "encoding", "invert", "mapping", "uscale", "vscale", "udelta", "vdelta"});
+            warn(line, "Texture \"" + name + "\": image textures are not mapped yet; the image's average colour is used");
+        } else if (cls == "scale" || cls == "mix") {
+            warn(line, "Texture \"" + name + "\": class \"" + cls + "\" is not supported; 0.5 is used");
+            for (const Param& p : ps.list) p.used = true;
+        } else {
+            warn(line, "Texture \"" + name + "\": class \"" + cls + "\" is not supported; 0.5 is used");
+            for (const Param& p : ps.list) p.used = true;
+        }
+        (void)kind;
+        unused(ps);
+        textures_[name] = tex;
+    }
+
+    // ------------------------------------------------------------ lights
+
+    DVec3 point_of(const glm::dmat4& m, const DVec3& p) { return DVec3(m * glm::dvec4(p, 1.0)); }
+    DVec3 vector_of(const glm::dmat4& m, const DVec3& v) { return glm::dmat3(m) * v; }
+
+    void light(int line, const std::string& type, const Params& ps) {
+        if (object_) fail(line, "LightSource", "lights inside an object definition are not supported");
+        toml::table l;
+        const double scale = ps.number("scale", 1.0);
+        if (!(scale >= 0.0)) ps.fail(*ps.find("scale"), "must be >= 0");
+        const double power = ps.number("power", -1.0);
+        if (type == "point" || type == "spot") {
+            const DVec3 from = point_of(state_.ctm, ps.point("from").value_or(DVec3(0.0)));
+            l.insert_or_assign("type", type);
+            l.insert_or_assign("position", vec3_array(from));
+            const auto I = ps.spectrum("I");
+            double s = scale;
+            double k_e = 4.0 * kPiDouble;
+            if (type == "spot") {
+                const DVec3 to = point_of(state_.ctm, ps.point("to").value_or(DVec3(0, 0, 1)));
+                const double cone = ps.number("coneangle", 30.0), delta = ps.number("conedeltaangle", 5.0);
+                if (!(cone > 0.0 && cone < 180.0)) ps.fail(*ps.find("coneangle"), "must be in (0, 180) degrees");
+                l.insert_or_assign("look_at", vec3_array(to));
+                l.insert_or_assign("cone_angle", 2.0 * cone);
+                l.insert_or_assign("falloff", std::clamp(delta, 0.0, cone));
+                const double cos_end = std::cos(cone * kPiDouble / 180.0);
+                const double cos_start = std::cos(std::max(0.0, cone - delta) * kPiDouble / 180.0);
+                k_e = 2.0 * kPiDouble * ((1.0 - cos_start) + (cos_start - cos_end) / 2.0);
+            }
+            // pbrt's "power" sets the luminance of the power (RGB units).
+            if (power > 0.0) s = power / k_e / std::max(1e-30, luminance_of(I));
+            emission(l, "intensity", I, s, ps, "I");
+        } else if (type == "distant") {
+            const DVec3 from = ps.point("from").value_or(DVec3(0.0)), to = ps.point("to").value_or(DVec3(0, 0, 1));
+            const DVec3 d = vector_of(state_.ctm, to - from);
+            if (!(glm::length(d) > 0.0)) fail(line, "to", "from and to must differ");
+            l.insert_or_assign("type", "sun");
+            l.insert_or_assign("direction", vec3_array(glm::normalize(d)));
+            l.insert_or_assign("angular_diameter", 0.0);
+            const auto L = ps.spectrum("L");
+            const double lux = ps.number("illuminance", -1.0);
+            double s = scale;
+            if (lux > 0.0) s = lux / kLumensPerWattD / std::max(1e-30, luminance_of(L));
+            emission(l, "irradiance", L, s, ps, "L");
+        } else if (type == "infinite") {
+            l.insert_or_assign("type", "environment");
+            if (const auto file = ps.string("filename")) {
+                warn(line, "LightSource \"infinite\": image environments (\"" + *file +
+                               "\", pbrt-v4's equal-area square maps) are not read yet; the light is left out");
+                for (const Param& p : ps.list) p.used = true;
+                unused(ps);
+                return;
+            }
+            const auto L = ps.spectrum("L");
+            Color c(1.0f);
+            if (L && L->kind == SpectrumValue::Rgb) {
+                c = L->rgb;
+            } else if (L) {
+                warn(line, "LightSource \"infinite\": a spectral L becomes RGB white of the same luminance");
+            }
+            double s = scale;
+            const double lux = ps.number("illuminance", -1.0);
+            if (lux > 0.0) s = lux / kLumensPerWattD / std::max(1e-30, double(c.luminance()) * kPiDouble);
+            l.insert_or_assign("radiance", color_array(c * float(s)));
+            if (const Param* p = ps.find("portal")) warn_at(p->file, p->line, "LightSource \"infinite\": portals are not supported; ignored");
+        } else {
+            warn(line, "LightSource \"" + type + "\" is not supported; the light is left out");
+            for (const Param& p : ps.list) p.used = true;
+            return;
+        }
+        unused(ps);
+        out_.origins.push_back({"lights[" + std::to_string(lights_.size()) + "]", file_(), line});
+        lights_.push_back(std::move(l));
+    }
+
+    static constexpr double kLumensPerWattD = 683.0;
+
+    void area_light(int line, const std::string& type, const Params& ps) {
+        if (type != "diffuse") {
+            warn(line, "AreaLightSource \"" + type + "\" is not supported; shapes after it do not emit");
+            for (const Param& p : ps.list) p.used = true;
+            state_.area.reset();
+            return;
+        }
+        AreaLightState a;
+        const double scale = ps.number("scale", 1.0);
+        if (!(scale >= 0.0)) ps.fail(*ps.find("scale"), "must be >= 0");
+        const bool two_sided = ps.boolean("twosided", false);
+        const auto L = ps.spectrum("L");
+        const double power = ps.number("power", -1.0);
+        if (power > 0.0) {
+            // pbrt scales the radiance so that the shape emits `power`; the
+            // loader does that from the shape's area (key `power`).
+            emission(a.emitter, "power", L, power / std::max(1e-30, luminance_of(L)), ps, "L");
+        } else {
+            emission(a.emitter, "radiance", L, scale, ps, "L");
+        }
+        if (two_sided) a.emitter.insert_or_assign("two_sided", true);
+        if (const Param* p = ps.find("filename")) warn_at(p->file, p->line, "AreaLightSource: image emission is not supported; ignored");
+        unused(ps);
+        state_.area = std::move(a);
+    }
+
+    // ------------------------------------------------------------ shapes
+
+    void add_shape(toml::table s, int line) {
+        s.insert_or_assign("material", state_.material.empty() ? default_material() : state_.material);
+        ShapeEntry e{std::move(s), state_.ctm, file_(), line};
+        if (state_.area && !object_) {
+            e.shape.insert_or_assign("emitter", state_.area->emitter);
+        } else if (state_.area && object_) {
+            warn(line, "an area light inside an object definition is not supported; the instance does not emit");
+        }
+        if (object_) {
+            object_->push_back(std::move(e));
+        } else {
+            shapes_.push_back(std::move(e));
+        }
+    }
+
+    void shape(int line, const std::string& type, const Params& ps) {
+        toml::table s;
+        const bool one_sided_emitter = state_.area && !state_.area->emitter.contains("two_sided");
+        if (type == "sphere") {
+            const double r = ps.number("radius", 1.0);
+            if (!(r > 0.0)) ps.fail(*ps.find("radius"), "must be > 0");
+            if (ps.number("zmin", -r) > -r || ps.number("zmax", r) < r || ps.number("phimax", 360.0) < 360.0) {
+                warn(line, "Shape \"sphere\": partial spheres (zmin, zmax, phimax) are not supported; the whole sphere is used");
+            }
+            if (state_.reverse && one_sided_emitter) warn(line, "Shape \"sphere\": ReverseOrientation of an emitting sphere is not supported; it emits outward");
+            if (!is_similarity(state_.ctm)) {
+                warn(line, "Shape \"sphere\": a non-uniform scale makes it an ellipsoid, approximated by 8192 triangles");
+                add_mesh_shape(sphere_mesh(r), line);
+                unused(ps);
+                return;
+            }
+            s.insert_or_assign("type", "sphere");
+            s.insert_or_assign("center", toml::array{0.0, 0.0, 0.0});
+            s.insert_or_assign("radius", r);
+        } else if (type == "disk") {
+            const double h = ps.number("height", 0.0), r = ps.number("radius", 1.0);
+            if (!(r > 0.0)) ps.fail(*ps.find("radius"), "must be > 0");
+            if (ps.number("innerradius", 0.0) > 0.0 || ps.number("phimax", 360.0) < 360.0) {
+                warn(line, "Shape \"disk\": annuli and partial disks (innerradius, phimax) are not supported; the whole disk is used");
+            }
+            s.insert_or_assign("type", "disk");
+            s.insert_or_assign("center", toml::array{0.0, 0.0, h});
+            s.insert_or_assign("normal", toml::array{0.0, 0.0, state_.reverse ? -1.0 : 1.0});
+            s.insert_or_assign("radius", r);
+            if (!is_similarity(state_.ctm)) fail(line, "Shape", "a disk under a non-uniform scale is not supported");
+        } else if (type == "cylinder") {
+            const double r = ps.number("radius", 1.0), z0 = ps.number("zmin", -1.0), z1 = ps.number("zmax", 1.0);
+            if (!(r > 0.0)) ps.fail(*ps.find("radius"), "must be > 0");
+            if (!(z1 != z0)) ps.fail(*ps.find("zmax"), "zmin and zmax must differ");
+            if (ps.number("phimax", 360.0) < 360.0) warn(line, "Shape \"cylinder\": partial cylinders (phimax) are not supported; the whole cylinder is used");
+            if (state_.reverse && one_sided_emitter) warn(line, "Shape \"cylinder\": ReverseOrientation of an emitting cylinder is not supported; it emits outward");
+            if (!is_similarity(state_.ctm)) fail(line, "Shape", "a cylinder under a non-uniform scale is not supported");
+            s.insert_or_assign("type", "cylinder");
+            s.insert_or_assign("base", toml::array{0.0, 0.0, std::min(z0, z1)});
+            s.insert_or_assign("axis", toml::array{0.0, 0.0, 1.0});
+            s.insert_or_assign("radius", r);
+            s.insert_or_assign("height", std::abs(z1 - z0));
+        } else if (type == "trianglemesh" || type == "bilinearmesh") {
+            const auto P = ps.numbers("P", {"point3", "point"}, 3);
+            if (P.empty()) fail(line, "P", "a " + type + " needs \"point3 P\"");
+            const size_t n = P.size() / 3;
+            std::vector<double> idx = ps.numbers("indices", {"integer"}, 1);
+            const size_t per = type == "trianglemesh" ? 3 : 4;
+            if (idx.empty()) {
+                if (n != per) fail(line, "indices", "without \"integer indices\" the mesh must have exactly " + std::to_string(per) + " vertices");
+                for (size_t i = 0; i < per; ++i) idx.push_back(double(i));
+            }
+            if (idx.size() % per != 0) ps.fail(*ps.find("indices"), "expected " + std::to_string(per) + " indices per " + (per == 3 ? "triangle" : "patch"));
+            for (double i : idx) {
+                if (!(i >= 0 && i < double(n))) ps.fail(*ps.find("indices"), "index " + std::to_string(i) + " is not a vertex (there are " + std::to_string(n) + ")");
+            }
+            std::vector<double> tri;
+            if (per == 4) {
+                // Patch corners p00, p10, p01, p11: two triangles.
+                for (size_t i = 0; i < idx.size(); i += 4) {
+                    const double a = idx[i], b = idx[i + 1], c = idx[i + 2], d = idx[i + 3];
+                    tri.insert(tri.end(), {a, b, d, a, d, c});
+                }
+                warn(line, "Shape \"bilinearmesh\": each patch becomes two triangles (exact where it is planar)");
+            } else {
+                tri = idx;
+            }
+            if (state_.reverse) {
+                for (size_t i = 0; i < tri.size(); i += 3) std::swap(tri[i + 1], tri[i + 2]);
+            }
+            s.insert_or_assign("type", "mesh");
+            s.insert_or_assign("positions", number_array(P));
+            s.insert_or_assign("indices", number_array(tri));
+            const auto N = ps.numbers("N", {"normal", "normal3"}, 3);
+            if (!N.empty()) {
+                if (N.size() != P.size()) ps.fail(*ps.find("N"), "expected one normal per vertex");
+                std::vector<double> nn = N;
+                if (state_.reverse) {
+                    for (double& x : nn) x = -x;
+                }
+                s.insert_or_assign("normals", number_array(nn));
+            }
+            const auto uv = ps.numbers("uv", {"point2", "float"}, 2);
+            if (!uv.empty()) {
+                if (uv.size() != 2 * n) ps.fail(*ps.find("uv"), "expected one (u, v) per vertex");
+                s.insert_or_assign("uvs", number_array(uv));
+            }
+            ignore(ps, {"faceIndices"});
+        } else if (type == "plymesh") {
+            const auto file = ps.string("filename");
+            if (!file) fail(line, "filename", "a plymesh needs \"string filename\"");
+            const fs::path p = fs::path(*file).is_absolute() ? fs::path(*file) : fs::path(dir_()) / *file;
+            s.insert_or_assign("type", "mesh");
+            s.insert_or_assign("file", fs::absolute(p).lexically_normal().string());
+            if (state_.reverse && one_sided_emitter) warn(line, "Shape \"plymesh\": ReverseOrientation of an emitting PLY mesh is not supported; it emits on its faces' counter-clockwise side");
+            if (const Param* d = ps.find("displacement")) warn_at(d->file, d->line, "Shape \"plymesh\": displacement is not supported; ignored");
+            ignore(ps, {"edgelength"});
+        } else {
+            warn(line, "Shape \"" + type + "\" is not supported; the shape is left out");
+            for (const Param& p : ps.list) p.used = true;
+            return;
+        }
+        for (const char* a : {"alpha", "emissionfilename"}) {
+            if (const Param* q = ps.find(a)) warn_at(q->file, q->line, "Shape \"" + type + "\": \"" + a + "\" is not supported; ignored");
+        }
+        unused(ps);
+        add_shape(std::move(s), line);
+    }
+
+    // A unit-free UV sphere of radius r (64 x 64 quads), for a sphere under a
+    // non-uniform scale.
+    toml::table sphere_mesh(double r) {
+        const int nu = 128, nv = 64;
+        std::vector<double> P, idx;
+        for (int j = 0; j <= nv; ++j) {
+            const double th = kPiDouble * j / nv;
+            for (int i = 0; i < nu; ++i) {
+                const double ph = 2 * kPiDouble * i / nu;
+                P.insert(P.end(), {r * std::sin(th) * std::cos(ph), r * std::sin(th) * std::sin(ph), r * std::cos(th)});
+            }
+        }
+        for (int j = 0; j < nv; ++j) {
+            for (int i = 0; i < nu; ++i) {
+                const double a = j * nu + i, b = j * nu + (i + 1) % nu, c = (j + 1) * nu + i, d = (j + 1) * nu + (i + 1) % nu;
+                if (j > 0) idx.insert(idx.end(), {a, c, b});
+                if (j + 1 < nv) idx.insert(idx.end(), {b, c, d});
+            }
+        }
+        toml::table s;
+        s.insert_or_assign("type", "mesh");
+        s.insert_or_assign("positions", number_array(P));
+        s.insert_or_assign("indices", number_array(idx));
+        return s;
+    }
+    void add_mesh_shape(toml::table s, int line) { add_shape(std::move(s), line); }
+
+    // ------------------------------------------------------------ the end
+
+    void finish() {
+        if (!stack_.empty()) warn_at(last_file_, 0, "the file ends inside AttributeBegin (" + std::to_string(stack_.size()) + " not ended)");
+        if (object_) fail(0, "ObjectBegin", "the file ends inside the definition of \"" + object_name_ + "\"");
+        if (!world_) warn_at(last_file_, 0, "the file has no WorldBegin");
+        toml::table& scene = out_.scene;
+        // The camera: pbrt's camera space looks down +z with +y up and +x
+        // to the image's right.
+        toml::table cam;
+        const glm::dmat4 world_from_camera = glm::inverse(camera_from_world_.value_or(glm::dmat4(1.0)));
+        const DVec3 pos = point_of(world_from_camera, DVec3(0.0));
+        const DVec3 fwd = glm::normalize(vector_of(world_from_camera, DVec3(0, 0, 1)));
+        const DVec3 up = glm::normalize(vector_of(world_from_camera, DVec3(0, 1, 0)));
+        const DVec3 right = glm::normalize(vector_of(world_from_camera, DVec3(1, 0, 0)));
+        const double aspect = double(xres_) / yres_;
+        const double fov_y = aspect >= 1.0 ? fov_ : 2.0 * std::atan(std::tan(fov_ * kPiDouble / 360.0) / aspect) * 180.0 / kPiDouble;
+        cam.insert_or_assign("position", vec3_array(pos));
+        cam.insert_or_assign("look_at", vec3_array(pos + fwd));
+        cam.insert_or_assign("up", vec3_array(up));
+        cam.insert_or_assign("fov_y", fov_y);
+        cam.insert_or_assign("resolution", toml::array{xres_, yres_});
+        if (lens_radius_ > 0.0) {
+            cam.insert_or_assign("lens_radius", lens_radius_);
+            cam.insert_or_assign("focus_distance", focal_distance_);
+        }
+        if (glm::dot(glm::cross(fwd, up), right) < 0.0) cam.insert_or_assign("mirror", true);
+        scene.insert_or_assign("camera", std::move(cam));
+        if (!camera_from_world_) warn_at(last_file_, 0, "the file has no Camera; pbrt's default (at the origin, looking down +z) is used");
+        out_.origins.push_back({"camera", camera_file_.empty() ? last_file_ : camera_file_, camera_line_});
+        scene.insert_or_assign("materials", std::move(materials_));
+        toml::array shapes;
+        for (ShapeEntry& e : shapes_) {
+            const bool identity = e.m == glm::dmat4(1.0);
+            if (!identity) e.shape.insert_or_assign("transform", matrix_table(e.m));
+            out_.origins.push_back({"shapes[" + std::to_string(shapes.size()) + "]", e.file, e.line});
+            shapes.push_back(std::move(e.shape));
+        }
+        scene.insert_or_assign("shapes", std::move(shapes));
+        scene.insert_or_assign("lights", std::move(lights_));
+        std::ostringstream passes;
+        const int depth = max_depth_.value_or(5);  // pbrt's default integrator's
+        passes << "# From the pbrt file's Integrator and Sampler.\n[gather]\nmax_depth = " << depth << "\n";
+        if (spp_) passes << "spp = " << *spp_ << "\n";
+        passes << "\n[shoot]\nmax_depth = " << std::max(1, depth - 1) << "\n";
+        out_.passes = passes.str();
+    }
+};
+
+}  // namespace
+
+PbrtImport import_pbrt_string(const std::string& text, const std::string& source_name, const std::string& base_dir) {
+    PbrtImport out;
+    Importer(out).run(text, source_name, base_dir);
+    return out;
+}
+
+PbrtImport import_pbrt(const std::string& path) {
+    const std::string text = read_input_file(path, "pbrt file");
+    return import_pbrt_string(text, path, fs::absolute(path).parent_path().string());
+}
+
+}  // namespace caustica

@@ -1,0 +1,385 @@
+// pbrt-v4 import (core/io/pbrt_import.h): each directive against what it
+// must produce, every unsupported construct warned with its file and line,
+// malformed files refused with theirs, and the canonical scenes' pbrt files
+// (../shared/scenes/pbrt, skipped without it) against their scene.toml:
+// the same camera, lights and materials, and images equal within noise.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "core/error.h"
+#include "core/io/pbrt_import.h"
+#include "core/io/scene_loader.h"
+#include "core/log.h"
+#include "tests/test_util.h"
+
+namespace caustica {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::TempDir;
+
+constexpr double kSigmas = 4.5;
+
+// Loads a pbrt text through the real loader (load_scene of a .pbrt file);
+// `warnings` receives the importer's.
+Scene load_text(const TempDir& dir, const std::string& text, std::vector<std::string>* warnings = nullptr,
+                const std::string& name = "scene.pbrt") {
+    const std::string path = dir.write(name, text);
+    if (warnings) *warnings = import_pbrt(path).warnings;
+    return load_scene(path);
+}
+
+std::string error_of(const TempDir& dir, const std::string& text) {
+    try {
+        load_text(dir, text);
+    } catch (const InputError& e) {
+        return e.what();
+    }
+    return "";
+}
+
+const char* kCamera = R"(
+Scale -1 1 1
+LookAt 0 1 4  0 1 0  0 1 0
+Camera "perspective" "float fov" 40
+Film "rgb" "integer xresolution" 64 "integer yresolution" 48 "string filename" "x.exr"
+WorldBegin
+)";
+
+TEST(PbrtImport, CameraFrameFovAndMirror) {
+    TempDir dir;
+    const Scene s = load_text(dir, std::string(kCamera) + "Shape \"sphere\"\n");
+    EXPECT_NEAR(glm::distance(s.camera.position, Vec3(0, 1, 4)), 0.0f, 1e-6f);
+    EXPECT_NEAR(glm::dot(s.camera.forward, Vec3(0, 0, -1)), 1.0f, 1e-6f);
+    EXPECT_NEAR(glm::dot(s.camera.true_up, Vec3(0, 1, 0)), 1.0f, 1e-6f);
+    EXPECT_FLOAT_EQ(s.camera.fov_y, 40.0f) << "fov is the shorter (vertical) axis's";
+    EXPECT_EQ(s.camera.width, 64);
+    EXPECT_EQ(s.camera.height, 48);
+    EXPECT_FALSE(s.camera.mirror) << "Scale -1 1 1 undoes LookAt's left-handedness";
+    // Image right is world +x here, as pbrt renders it.
+    EXPECT_NEAR(glm::dot(s.camera.right, Vec3(1, 0, 0)), 1.0f, 1e-6f);
+
+    // Without the flip pbrt's image is mirrored: image right is world -x.
+    const Scene m = load_text(dir, "LookAt 0 1 4  0 1 0  0 1 0\nCamera \"perspective\" \"float fov\" 40\n"
+                                   "Film \"rgb\" \"integer xresolution\" 48 \"integer yresolution\" 64\nWorldBegin\nShape \"sphere\"\n");
+    EXPECT_TRUE(m.camera.mirror);
+    EXPECT_NEAR(glm::dot(m.camera.right, Vec3(-1, 0, 0)), 1.0f, 1e-6f);
+    // Portrait: fov is the horizontal field's; fov_y = 2 atan(tan(20) / (48 / 64)).
+    EXPECT_NEAR(m.camera.fov_y, 2.0 * std::atan(std::tan(20.0 * kPi / 180.0) * 64.0 / 48.0) * 180.0 / kPi, 1e-4);
+}
+
+TEST(PbrtImport, ShapesUnderTransforms) {
+    TempDir dir;
+    const Scene s = load_text(dir, std::string(kCamera) + R"(
+AttributeBegin
+  Translate 0.5 1 -2
+  Scale 2 2 2
+  Shape "sphere" "float radius" 0.25
+AttributeEnd
+AttributeBegin
+  Rotate -90 1 0 0
+  Shape "cylinder" "float radius" 0.5 "float zmin" 0 "float zmax" 0.25
+AttributeEnd
+AttributeBegin
+  Translate 0 0.1 0
+  Rotate 90 1 0 0
+  Shape "disk" "float radius" 0.3 "float height" 0.2
+AttributeEnd
+Shape "trianglemesh" "point3 P" [0 0 0 1 0 0 1 0 1 0 0 1] "integer indices" [0 1 2 0 2 3] "point2 uv" [0 0 1 0 1 1 0 1]
+Shape "bilinearmesh" "point3 P" [0 2 0 1 2 0 0 2 1 1 2 1]
+)");
+    ASSERT_EQ(s.shapes.size(), 5u);
+    const auto& sphere = std::get<SphereGeometry>(s.shapes[0].geometry);
+    EXPECT_NEAR(glm::distance(sphere.center, Vec3(0.5f, 1, -2)), 0.0f, 1e-6f);
+    EXPECT_NEAR(sphere.radius, 0.5f, 1e-6f);
+    const auto& cyl = std::get<CylinderGeometry>(s.shapes[1].geometry);
+    EXPECT_NEAR(glm::dot(cyl.axis, Vec3(0, 1, 0)), 1.0f, 1e-6f) << "Rotate -90 about x maps +z to +y";
+    EXPECT_NEAR(cyl.height, 0.25f, 1e-6f);
+    const auto& disk = std::get<DiskGeometry>(s.shapes[2].geometry);
+    // Rotate 90 about x maps +z to -y; the disk at z = 0.2 lands at y = 0.1 - 0.2.
+    EXPECT_NEAR(glm::distance(disk.center, Vec3(0, -0.1f, 0)), 0.0f, 1e-6f);
+    EXPECT_NEAR(glm::dot(disk.normal, Vec3(0, -1, 0)), 1.0f, 1e-6f);
+    const auto& mesh = std::get<MeshGeometry>(s.shapes[3].geometry);
+    EXPECT_EQ(mesh.triangle_count(), 2u);
+    ASSERT_EQ(mesh.uvs.size(), 4u);
+    EXPECT_EQ(mesh.uvs[2], Vec2(1, 1));
+    const auto& patch = std::get<MeshGeometry>(s.shapes[4].geometry);
+    EXPECT_EQ(patch.triangle_count(), 2u) << "one bilinear patch, two triangles";
+    EXPECT_NEAR(shape_area(s.shapes[4].geometry), 1.0f, 1e-6f);
+}
+
+TEST(PbrtImport, MaterialsNamedAndNearest) {
+    TempDir dir;
+    std::vector<std::string> warnings;
+    const Scene s = load_text(dir, std::string(kCamera) + R"(
+MakeNamedMaterial "glass" "string type" "dielectric" "float eta" 1.6
+Texture "grey" "spectrum" "constant" "rgb value" [0.2 0.4 0.6]
+AttributeBegin
+  Material "diffuse" "texture reflectance" "grey"
+  Shape "sphere"
+AttributeEnd
+AttributeBegin
+  NamedMaterial "glass"
+  Shape "sphere"
+AttributeEnd
+AttributeBegin
+  Material "conductor" "rgb reflectance" [0.9 0.9 0.9]
+  Shape "sphere"
+  Material "conductor" "spectrum eta" "metal-Au-eta" "spectrum k" "metal-Au-k"
+  Shape "sphere"
+  Material "coateddiffuse" "rgb reflectance" [0.5 0.5 0.5] "float roughness" 0.1
+  Shape "sphere"
+AttributeEnd
+)",
+                              &warnings);
+    ASSERT_EQ(s.shapes.size(), 5u);
+    EXPECT_EQ(std::get<DiffuseBsdf>(s.materials[s.shapes[0].material]).albedo, Color(0.2f, 0.4f, 0.6f));
+    EXPECT_FLOAT_EQ(std::get<DielectricBsdf>(s.materials[s.shapes[1].material]).eta, 1.6f);
+    EXPECT_TRUE(std::holds_alternative<ConductorBsdf>(s.materials[s.shapes[2].material]));
+    EXPECT_TRUE(std::holds_alternative<ConductorBsdf>(s.materials[s.shapes[3].material]));
+    EXPECT_TRUE(std::holds_alternative<PhongBsdf>(s.materials[s.shapes[4].material]));
+    bool coated = false;
+    for (const std::string& w : warnings) coated = coated || w.find("coateddiffuse becomes") != std::string::npos;
+    EXPECT_TRUE(coated) << "the nearest material is warned";
+}
+
+TEST(PbrtImport, LightsAndTheirUnits) {
+    TempDir dir;
+    const Scene s = load_text(dir, std::string(kCamera) + R"(
+LightSource "point" "point3 from" [0 2 0] "rgb I" [1 2 3]
+LightSource "point" "point3 from" [0 2 0] "rgb I" [1 1 1] "float power" 10
+LightSource "spot" "point3 from" [0 2 0] "point3 to" [0 0 0] "float coneangle" 20 "float conedeltaangle" 5 "rgb I" [4 4 4]
+AttributeBegin
+  Rotate 90 0 0 1
+  LightSource "distant" "point3 from" [0 0 0] "point3 to" [1 0 0] "rgb L" [2 2 2]
+AttributeEnd
+LightSource "infinite" "rgb L" [0.5 0.5 0.5]
+LightSource "point" "point3 from" [0 2 0] "blackbody I" 3000 "float scale" 2
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [5 5 5] "bool twosided" true
+  Shape "sphere" "float radius" 0.1
+AttributeEnd
+)");
+    // The emitting shapes' lights come first (scene.toml's order: shapes, then lights).
+    ASSERT_EQ(s.lights.size(), 7u);
+    const auto& p = std::get<PointLight>(s.lights[1]);
+    EXPECT_EQ(p.I, Color(1, 2, 3));
+    EXPECT_NEAR(glm::distance(p.position, Vec3(0, 2, 0)), 0.0f, 1e-6f);
+    // "power" is the luminance of the power: 4 pi I.
+    EXPECT_NEAR(light_power(s.lights[2], s.shapes).luminance(), 10.0f, 1e-4f);
+    const auto& spot = std::get<SpotLight>(s.lights[3]);
+    EXPECT_NEAR(spot.cos_outer, std::cos(20.0 * kPi / 180.0), 1e-6);
+    EXPECT_NEAR(spot.cos_inner, std::cos(15.0 * kPi / 180.0), 1e-6);
+    const auto& sun = std::get<DistantLight>(s.lights[4]);
+    EXPECT_TRUE(sun.parallel());
+    // Travelling along +x turned 90 degrees about z: along +y, so the light is below.
+    EXPECT_NEAR(glm::dot(sun.frame.n, Vec3(0, -1, 0)), 1.0f, 1e-6f);
+    EXPECT_EQ(sun.L, Color(2.0f));
+    EXPECT_EQ(std::get<EnvironmentLight>(s.lights[5]).L, Color(0.5f));
+    // A blackbody's spectrum is normalised to luminance 1, times scale.
+    EXPECT_NEAR(std::get<PointLight>(s.lights[6]).I.luminance(), 2.0f, 2e-3f);
+    const auto& area = std::get<AreaLight>(s.lights[0]);
+    EXPECT_EQ(area.L, Color(5.0f));
+    EXPECT_TRUE(area.two_sided);
+}
+
+TEST(PbrtImport, IncludeAndInstancesFlattened) {
+    TempDir dir;
+    fs::create_directories(dir.path() / "parts");
+    dir.write("parts/drop.pbrt", "Shape \"sphere\" \"float radius\" 0.1\n");
+    const Scene s = load_text(dir, std::string(kCamera) + R"(
+ObjectBegin "drop"
+  Translate 0 1 0
+  Include "parts/drop.pbrt"
+ObjectEnd
+AttributeBegin
+  Translate 1 0 0
+  ObjectInstance "drop"
+AttributeEnd
+AttributeBegin
+  Translate -1 0 0
+  Scale 2 2 2
+  ObjectInstance "drop"
+AttributeEnd
+)");
+    ASSERT_EQ(s.shapes.size(), 2u);
+    const auto& a = std::get<SphereGeometry>(s.shapes[0].geometry);
+    const auto& b = std::get<SphereGeometry>(s.shapes[1].geometry);
+    EXPECT_NEAR(glm::distance(a.center, Vec3(1, 1, 0)), 0.0f, 1e-6f);
+    EXPECT_NEAR(glm::distance(b.center, Vec3(-1, 2, 0)), 0.0f, 1e-6f);
+    EXPECT_NEAR(b.radius, 0.2f, 1e-6f);
+}
+
+// Every construct caustica does not model is one warning naming its file
+// and line.
+TEST(PbrtImport, EveryUnsupportedFeatureIsWarned) {
+    TempDir dir;
+    struct Case {
+        const char* text;
+        const char* needle;
+    };
+    const Case cases[] = {
+        {"Shape \"sphere\" \"float zmax\" 0.5\n", "partial spheres"},
+        {"Shape \"disk\" \"float innerradius\" 0.5\n", "annuli"},
+        {"Shape \"curve\" \"point3 P\" [0 0 0 1 1 1 2 2 2 3 3 3]\n", "Shape \"curve\" is not supported"},
+        {"Shape \"loopsubdiv\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 2]\n", "Shape \"loopsubdiv\""},
+        {"Shape \"sphere\" \"float alpha\" 0.5\n", "\"alpha\" is not supported"},
+        {"Shape \"sphere\" \"float frobnicate\" 1\n", "\"float frobnicate\" is not supported"},
+        {"Material \"hair\"\nShape \"sphere\"\n", "material \"hair\" is not supported"},
+        {"Material \"dielectric\" \"float roughness\" 0.2\nShape \"sphere\"\n", "is smooth"},
+        {"Material \"thindielectric\"\nShape \"sphere\"\n", "thindielectric becomes"},
+        {"Material \"diffuse\" \"float displacement\" 0.1\nShape \"sphere\"\n", "\"displacement\" is not supported"},
+        {"LightSource \"goniometric\" \"string filename\" \"g.exr\"\nShape \"sphere\"\n", "\"goniometric\" is not supported"},
+        {"LightSource \"projection\" \"string filename\" \"g.exr\"\nShape \"sphere\"\n", "\"projection\" is not supported"},
+        {"LightSource \"infinite\" \"string filename\" \"sky.exr\"\nShape \"sphere\"\n", "image environments"},
+        {"LightSource \"infinite\" \"rgb L\" [1 1 1] \"point3 portal\" [0 0 0 1 0 0 1 1 0 0 1 0]\nShape \"sphere\"\n", "portals"},
+        {"AreaLightSource \"diffuse\" \"string filename\" \"e.exr\"\nShape \"sphere\"\n", "image emission"},
+        {"MakeNamedMedium \"fog\" \"string type\" \"homogeneous\"\nShape \"sphere\"\n", "MakeNamedMedium \"fog\" is not supported"},
+        {"MediumInterface \"fog\" \"\"\nShape \"sphere\"\n", "MediumInterface"},
+        {"Attribute \"shape\" \"float radius\" 2\nShape \"sphere\"\n", "Attribute"},
+        {"Option \"bool disablepixeljitter\" true\nShape \"sphere\"\n", "Option"},
+        {"ColorSpace \"aces2065-1\"\nShape \"sphere\"\n", "ColorSpace \"aces2065-1\""},
+        {"Texture \"t\" \"spectrum\" \"checkerboard\"\nShape \"sphere\"\n", "class \"checkerboard\""},
+        {"Shape \"sphere\"\nAttributeBegin\n", "ends inside AttributeBegin"},
+    };
+    const std::string head =
+        "LookAt 0 1 4  0 1 0  0 1 0\nCamera \"perspective\"\nPixelFilter \"gaussian\"\n"
+        "Film \"rgb\" \"integer xresolution\" 8 \"integer yresolution\" 8 \"float iso\" 200\nWorldBegin\n";
+    for (const Case& c : cases) {
+        std::vector<std::string> w;
+        load_text(dir, head + c.text, &w);
+        bool found = false;
+        for (const std::string& x : w) {
+            found = found || (x.find(c.needle) != std::string::npos && x.find("scene.pbrt:") != std::string::npos);
+        }
+        EXPECT_TRUE(found) << c.text << "has no warning with \"" << c.needle << "\"; warnings:\n"
+                           << [&] { std::string all; for (auto& x : w) all += "  " + x + "\n"; return all; }();
+        // The header's own unsupported pieces are warned too.
+        bool filter = false, iso = false;
+        for (const std::string& x : w) {
+            filter = filter || x.find("scene.pbrt:3: PixelFilter \"gaussian\"") != std::string::npos;
+            iso = iso || x.find("scene.pbrt:4: Film \"rgb\": parameter \"float iso\"") != std::string::npos;
+        }
+        EXPECT_TRUE(filter && iso);
+    }
+}
+
+TEST(PbrtImport, MalformedFilesNameFileAndLine) {
+    TempDir dir;
+    const std::string h = "LookAt 0 1 4  0 1 0  0 1 0\nCamera \"perspective\"\nWorldBegin\n";
+    const struct {
+        std::string text, needle;
+    } cases[] = {
+        {h + "Shape \"sphere\" \"float radius\" [ 1\n", "scene.pbrt:4: radius: a [ without its ]"},
+        {h + "Shape \"sphere \n", "scene.pbrt:4: unterminated string"},
+        {h + "Frobnicate 1 2\n", "scene.pbrt:4: unknown directive \"Frobnicate\""},
+        {h + "Translate 1 2\nShape \"sphere\"\n", "scene.pbrt:5: Translate: expected a number"},
+        {h + "Shape \"sphere\" \"float radius\" nan\n", "scene.pbrt:4: radius: unexpected \"nan\""},
+        {h + "Shape \"sphere\" \"float radius\" 1e999\n", "is not a finite number"},
+        {h + "Shape \"sphere\" \"float radius\" [1 2]\n", "scene.pbrt:4: radius: expected one number"},
+        {h + "Shape \"sphere\" \"float radius\" -1\n", "scene.pbrt:4: radius: must be > 0"},
+        {h + "Shape \"trianglemesh\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 5]\n", "indices: index 5"},
+        {h + "Shape \"trianglemesh\" \"point3 P\" [0 0 0 1 0]\n", "expected a multiple of 3"},
+        {h + "Include \"missing.pbrt\"\n", "scene.pbrt:4: Include:"},
+        {h + "NamedMaterial \"nothing\"\n", "no material named \"nothing\""},
+        {h + "ObjectInstance \"nothing\"\n", "no object named \"nothing\""},
+        {h + "AttributeEnd\n", "AttributeEnd without AttributeBegin"},
+        {h + "Rotate 10 0 0 0\n", "axis must not be zero"},
+        {h + "Include \"scene.pbrt\"\n", "nests more than 32"},
+        // The loader's own refusal, at the directive the entry came from.
+        {h + "\n\nAttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [3e38 3e38 3e38]\nShape \"sphere\" \"float radius\" 1000\nAttributeEnd\n",
+         "scene.pbrt:8: shapes[0].emitter"},
+    };
+    for (const auto& c : cases) {
+        const std::string e = error_of(dir, c.text);
+        EXPECT_NE(e.find(c.needle), std::string::npos) << c.text << "\ngave: " << e;
+    }
+}
+
+// `caustica convert` writes the scene.toml the import reads, and it loads
+// to the same scene.
+TEST(PbrtImport, ConvertWritesAnEquivalentSceneToml) {
+    TempDir dir;
+    const std::string pbrt = dir.write("scene.pbrt", std::string(kCamera) + R"(
+Integrator "path" "integer maxdepth" 7
+LightSource "spot" "point3 from" [0 2 0] "point3 to" [0 0 0] "float coneangle" 20 "rgb I" [4 4 4]
+Material "dielectric" "float eta" 1.5
+Shape "sphere" "float radius" 0.3
+Material "diffuse"
+Shape "trianglemesh" "point3 P" [-1 0 -1 1 0 -1 1 0 1 -1 0 1] "integer indices" [0 1 2 0 2 3]
+)");
+    fs::create_directories(dir.path() / "out");
+    const auto r = testing::run_caustica("convert " + pbrt + " --out " + dir.file("out/scene.toml"));
+    ASSERT_EQ(r.status, 0) << r.output;
+    ASSERT_TRUE(fs::exists(dir.file("out/passes.toml"))) << r.output;
+    EXPECT_NE(testing::read_text(dir.file("out/passes.toml")).find("max_depth = 7"), std::string::npos);
+    const Scene a = load_scene(pbrt), b = load_scene(dir.file("out/scene.toml"));
+    ASSERT_EQ(a.shapes.size(), b.shapes.size());
+    ASSERT_EQ(a.lights.size(), b.lights.size());
+    EXPECT_EQ(a.camera.to_string(), b.camera.to_string());
+    for (size_t i = 0; i < a.lights.size(); ++i) EXPECT_EQ(to_string(a.lights[i]), to_string(b.lights[i]));
+    EXPECT_NEAR(shape_area(a.shapes[1].geometry), shape_area(b.shapes[1].geometry), 1e-6f);
+    // It refuses to overwrite without --force.
+    const auto again = testing::run_caustica("convert " + pbrt + " --out " + dir.file("out/scene.toml"));
+    EXPECT_EQ(again.status, 2) << again.output;
+}
+
+// ---------------------------------------------------------------- canonical scenes
+
+struct Canonical {
+    const char* scene;  // scenes/NAME/scene.toml
+    const char* pbrt;   // ../shared/scenes/pbrt/NAME-path.pbrt
+};
+
+class CanonicalPbrt : public ::testing::TestWithParam<Canonical> {};
+
+// The pbrt file and the scene.toml of a canonical scene describe one scene:
+// the same camera, the same lights' power, and (path traced at 40 x 30
+// pixels, 64 samples each) the same image within the two estimates' noise,
+// over the whole image and in each quarter.
+TEST_P(CanonicalPbrt, MatchesItsSceneToml) {
+    const std::string shared = testing::shared_dir();
+    if (shared.empty()) GTEST_SKIP() << "../shared is not here";
+    const Canonical& c = GetParam();
+    Scene a = load_scene(testing::source_path(std::string("scenes/") + c.scene + "/scene.toml"));
+    Scene b = load_scene(shared + "/scenes/pbrt/" + c.pbrt);
+    EXPECT_NEAR(glm::distance(a.camera.position, b.camera.position), 0.0f, 1e-5f);
+    EXPECT_NEAR(glm::dot(a.camera.forward, b.camera.forward), 1.0f, 1e-6f);
+    EXPECT_NEAR(glm::dot(a.camera.right, b.camera.right), 1.0f, 1e-6f);
+    EXPECT_NEAR(a.camera.fov_y, b.camera.fov_y, 1e-4f);
+    EXPECT_EQ(a.camera.width, b.camera.width);
+    EXPECT_EQ(a.camera.height, b.camera.height);
+    Color pa(0.0f), pb(0.0f);
+    for (const Light& l : a.lights) pa += light_power(l, a.shapes);
+    for (const Light& l : b.lights) pb += light_power(l, b.shapes);
+    EXPECT_NEAR(pa.luminance(), pb.luminance(), 1e-3f * pa.luminance());
+    for (Scene* s : {&a, &b}) {
+        s->camera.width = 40;
+        s->camera.height = 30;
+        s->camera.prepare();
+    }
+    GatherConfig config;
+    config.max_depth = 10;
+    const int rects[5][4] = {{0, 0, 40, 30}, {0, 0, 20, 15}, {20, 0, 40, 15}, {0, 15, 20, 30}, {20, 15, 40, 30}};
+    for (const auto& r : rects) {
+        const auto ea = testing::estimate_region(a, config, r[0], r[1], r[2], r[3], 64, 11);
+        const auto eb = testing::estimate_region(b, config, r[0], r[1], r[2], r[3], 64, 12);
+        const double se = std::hypot(ea.total.standard_error(), eb.total.standard_error());
+        EXPECT_NEAR(eb.total.mean, ea.total.mean, kSigmas * se)
+            << c.pbrt << " region " << r[0] << "," << r[1] << "-" << r[2] << "," << r[3];
+        std::printf("[ %s %d,%d-%d,%d ] pbrt %.5f toml %.5f +- %.5f\n", c.scene, r[0], r[1], r[2], r[3], eb.total.mean,
+                    ea.total.mean, se);
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(Shared, CanonicalPbrt,
+                         ::testing::Values(Canonical{"cornell-glass", "cornell-glass-path.pbrt"},
+                                           Canonical{"crystal-spot", "crystal-spot-path.pbrt"},
+                                           Canonical{"ring-caustic", "ring-caustic-path.pbrt"}),
+                         [](const auto& p) { return testing::test_name(p.param.scene); });
+
+}  // namespace
+}  // namespace caustica
