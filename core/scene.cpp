@@ -63,6 +63,63 @@ void Scene::finalize() {
     rt = std::make_shared<EmbreeScene>(shapes);
 }
 
+namespace {
+
+// sqrt(uv area / surface area) at the hit: how many uv units a unit of
+// length on the surface spans, for the texture footprint.
+float uv_per_length(const Shape& shape, const SurfaceInteraction& si) {
+    return std::visit(
+        [&](const auto& g) -> float {
+            using T = std::decay_t<decltype(g)>;
+            if constexpr (std::is_same_v<T, MeshGeometry>) {
+                const float area = g.triangle_areas[si.primitive];
+                if (!(area > 0.0f)) return 0.0f;
+                if (g.uvs.empty()) return std::sqrt(0.5f / area);
+                const uint32_t* i = &g.indices[3 * size_t(si.primitive)];
+                const Vec2 a = g.uvs[i[1]] - g.uvs[i[0]], b = g.uvs[i[2]] - g.uvs[i[0]];
+                return std::sqrt(0.5f * std::abs(a.x * b.y - a.y * b.x) / area);
+            } else {
+                const float area = shape_area(shape.geometry);
+                return area > 0.0f ? 1.0f / std::sqrt(area) : 0.0f;
+            }
+        },
+        shape.geometry);
+}
+
+Color clamp_unit(const Color& c) { return {clamp01(c.r), clamp01(c.g), clamp01(c.b)}; }
+
+}  // namespace
+
+Material Scene::textured_material(const SurfaceInteraction& si, float width) const {
+    const Shape& shape = shapes[si.shape];
+    Material m = materials[shape.material];
+    if (!textured(shape.material) || !textures) return m;
+    const MaterialTextures& t = material_textures[shape.material];
+    const float k = uv_per_length(shape, si);
+    const auto value = [&](const TextureRef& r, const Color& fallback) {
+        if (!r.textured()) return fallback;
+        const float w = width * k * std::max(std::abs(r.uv_scale.x), std::abs(r.uv_scale.y));
+        return textures->lookup(static_cast<uint32_t>(r.texture), r.uv(si.sp.uv), w) * r.scale;
+    };
+    if (auto* d = std::get_if<DiffuseBsdf>(&m)) {
+        d->albedo = clamp_unit(value(t.a, d->albedo));
+    } else if (auto* p = std::get_if<PhongBsdf>(&m)) {
+        p->kd = clamp_unit(value(t.a, p->kd));
+        p->ks = clamp_unit(value(t.b, p->ks));
+        for (int i = 0; i < 3; ++i) {
+            const float sum = p->kd[i] + p->ks[i];
+            if (sum > 1.0f) {
+                p->kd[i] /= sum;
+                p->ks[i] /= sum;
+            }
+        }
+        if (t.exponent.textured()) {
+            p->exponent = std::clamp(value(t.exponent, Color(p->exponent)).luminance(), 0.0f, 1e6f);  // the loader's bound
+        }
+    }
+    return m;
+}
+
 bool Scene::has_dispersion() const {
     for (const auto& d : material_dispersion) {
         if (d && d->dispersive()) return true;

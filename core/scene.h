@@ -12,6 +12,7 @@
 #include "core/camera.h"
 #include "core/lights.h"
 #include "core/spectral.h"
+#include "core/texture.h"
 #include "core/sampling.h"
 #include "core/shapes.h"
 
@@ -49,6 +50,18 @@ struct Scene {
     std::vector<std::optional<Dispersion>> material_dispersion;
     std::vector<MaterialSpectrum> material_spectra;
     std::vector<EmitterSpectrum> light_spectra;
+    // Image textures (core/texture.h): the lookups, and each material's
+    // textured parameters (by material; empty when nothing is textured).
+    std::shared_ptr<const TextureLookup> textures;
+    std::vector<MaterialTextures> material_textures;
+    bool textured(uint32_t material) const {
+        return material < material_textures.size() && material_textures[material].any();
+    }
+    // The material of the hit with its textures looked up at the hit's uv,
+    // filtered over a footprint `width` wide (scene units; 0: the finest
+    // level). Reflectances are clamped to [0, 1], a Phong kd + ks scaled back
+    // to at most 1 per channel.
+    Material textured_material(const SurfaceInteraction& si, float width) const;
     // True when some dielectric's index varies with wavelength.
     bool has_dispersion() const;
 

@@ -303,6 +303,73 @@ Color store_reflectance(const Material& m, const MaterialSpectrum& s, const Path
     return Color(1.0f);
 }
 
+namespace {
+
+struct SmitsBasis {
+    SigmoidSpectrum cyan, magenta, yellow, red, green, blue;
+};
+
+const SmitsBasis& smits_basis() {
+    static const SmitsBasis basis = [] {
+        SmitsBasis b;
+        b.cyan = rgb_to_spectrum({0.0, 1.0, 1.0});
+        b.magenta = rgb_to_spectrum({1.0, 0.0, 1.0});
+        b.yellow = rgb_to_spectrum({1.0, 1.0, 0.0});
+        b.red = rgb_to_spectrum({1.0, 0.0, 0.0});
+        b.green = rgb_to_spectrum({0.0, 1.0, 0.0});
+        b.blue = rgb_to_spectrum({0.0, 0.0, 1.0});
+        return b;
+    }();
+    return basis;
+}
+
+float smits_at(const Color& c, double l) {
+    const SmitsBasis& b = smits_basis();
+    const double r = c.r, g = c.g, bl = c.b;
+    double v;
+    if (r <= g && r <= bl) {
+        v = r + (g <= bl ? (g - r) * b.cyan(l) + (bl - g) * b.blue(l) : (bl - r) * b.cyan(l) + (g - bl) * b.green(l));
+    } else if (g <= r && g <= bl) {
+        v = g + (r <= bl ? (r - g) * b.magenta(l) + (bl - r) * b.blue(l) : (bl - g) * b.magenta(l) + (r - bl) * b.red(l));
+    } else {
+        v = bl + (r <= g ? (r - bl) * b.yellow(l) + (g - r) * b.green(l) : (g - bl) * b.yellow(l) + (r - g) * b.red(l));
+    }
+    return static_cast<float>(std::clamp(v, 0.0, 1.0));
+}
+
+}  // namespace
+
+Color rgb_reflectance_at(const Color& rgb, const PathWavelengths& w) {
+    return {smits_at(rgb, w.lambda[0]), smits_at(rgb, w.lambda[1]), smits_at(rgb, w.lambda[2])};
+}
+
+Material textured_at_wavelengths(const Material& textured, Material resolved, const PathWavelengths& w) {
+    if (const auto* d = std::get_if<DiffuseBsdf>(&textured)) {
+        std::get<DiffuseBsdf>(resolved).albedo = rgb_reflectance_at(d->albedo, w);
+    } else if (const auto* p = std::get_if<PhongBsdf>(&textured)) {
+        PhongBsdf& q = std::get<PhongBsdf>(resolved);
+        q.kd = rgb_reflectance_at(p->kd, w);
+        q.ks = rgb_reflectance_at(p->ks, w);
+        q.exponent = p->exponent;
+        for (int i = 0; i < 3; ++i) {
+            const float sum = q.kd[i] + q.ks[i];
+            if (sum > 1.0f) {
+                q.kd[i] /= sum;
+                q.ks[i] /= sum;
+            }
+        }
+    }
+    return resolved;
+}
+
+Color textured_store_reflectance(const Material& textured, const PathWavelengths& w) {
+    if (const auto* d = std::get_if<DiffuseBsdf>(&textured)) return rgb_reflectance_at(d->albedo, w);
+    if (const auto* p = std::get_if<PhongBsdf>(&textured)) {
+        return rgb_reflectance_at(p->kd.luminance() > 0.0f ? p->kd : p->ks, w);
+    }
+    return Color(1.0f);
+}
+
 float EmitterSpectrum::operator()(float lambda_nm) const { return table_at(per_nm, lambda_nm); }
 
 Color EmitterSpectrum::at(const PathWavelengths& w) const {

@@ -102,6 +102,19 @@ Material at_wavelengths(const Material& m, const MaterialSpectrum& s, const Path
 // wavelengths: Lambertian albedo; Phong kd (ks where kd is 0); 1 otherwise.
 Color store_reflectance(const Material& m, const MaterialSpectrum& s, const PathWavelengths& w);
 
+// A reflectance given as RGB that varies from hit to hit (a texel), as a
+// spectrum at w's wavelengths: Smits's construction (1999) from white and
+// the six primary and secondary colours, each a sigmoid spectrum of our own
+// fit: rgb = min * white + (mid - min) * secondary + (max - mid) * primary,
+// so that the spectrum stays within [0, max(rgb)] and its RGB is rgb's up
+// to the basis fits' error (largest for saturated colours).
+Color rgb_reflectance_at(const Color& rgb, const PathWavelengths& w);
+// `resolved` (at_wavelengths of the material without its textures) with
+// the textured colours of `textured` (Scene::textured_material, RGB) at
+// w's wavelengths; store_reflectance of a textured receiver.
+Material textured_at_wavelengths(const Material& textured, Material resolved, const PathWavelengths& w);
+Color textured_store_reflectance(const Material& textured, const PathWavelengths& w);
+
 // An emitter's spectrum relative to its luminance: v(lambda) with
 // integral v y-bar = 1 (nm), tabulated at 1 nm over 360-830 nm. A
 // luminaire's radiometric value in RGB (lights.h: L, I, a sample's Li)

@@ -54,6 +54,7 @@ GatheringPass::GatheringPass(const Scene& scene, const GatherConfig& config,
     for (size_t l = 0; l < scene.lights.size(); ++l) {
         if (is_infinite(scene.lights[l])) infinite_lights_.push_back(static_cast<uint32_t>(l));
     }
+    pixel_angle_ = 2.0f * scene.camera.tan_half_fov / static_cast<float>(std::max(1, scene.camera.height));
     CHECK(!caustics_.uses(CausticCache::PhotonMap) || caustics_.photon_map != nullptr);
     CHECK(!caustics_.uses(CausticCache::IllumMaps) || caustics_.illum_maps != nullptr);
     // Spectral paths read the spectra Scene::finalize makes.
@@ -162,7 +163,11 @@ EstimatorSet GatheringPass::add_map_caustics(const LookupVertex& v, CausticEstim
 
 void GatheringPass::record_diagnostics(const LookupVertex& v, GatherScratch& scratch,
                                        SampleDiagnostics& diag) const {
-    if (diagnostics_.has(Diagnostic::Albedo)) diag.albedo = material_albedo(scene_.material_of(v.si));
+    if (diagnostics_.has(Diagnostic::Albedo)) {
+        diag.albedo = material_albedo(scene_.textured(scene_.shapes[v.si.shape].material)
+                                          ? scene_.textured_material(v.si, 0.0f)
+                                          : scene_.material_of(v.si));
+    }
     const SurfaceSide side = side_of(v.ng, v.frame.to_world(v.wo));
     if (diagnostics_.has(Diagnostic::IllumTexels) && caustics_.illum_maps) {
         const auto t =
@@ -254,6 +259,7 @@ struct GatheringPass::PathState {
     CausticEstimator selected = CausticEstimator::PathTraced;  // at the last D vertex
     float prev_bsdf_pdf = 0.0f;
     Vec3 prev_p{0.0f};
+    float path_length = 0.0f;  // from the camera, for the texture footprint
     PathWavelengths wl;  // spectral rendering only
     const PathWavelengths* spectral = nullptr;  // &wl when spectral
 };
@@ -398,7 +404,8 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
         s.wl = PathWavelengths::sample(sampler.get1d());
         s.spectral = &s.wl;
     }
-    Material resolved;  // the hit's material at the path's wavelengths
+    Material resolved;      // the hit's material at the path's wavelengths
+    Material textured_rgb;  // the hit's material with its textures looked up
     for (int depth = 0;; ++depth) {
         constexpr float kInfinity = std::numeric_limits<float>::infinity();
         scratch.counters.count(s.ray.o, s.ray.d, kInfinity, false, s.ray.origin_shape);
@@ -408,11 +415,21 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
             break;
         }
         const Material* material = &scene_.material_of(*si);
+        const uint32_t material_index = scene_.shapes[si->shape].material;
+        s.path_length += si->t;
+        const bool textured = scene_.textured(material_index);
+        if (textured) {
+            // Filtered over the ray cone's width at the hit (the path's
+            // length times a pixel's angle).
+            textured_rgb = scene_.textured_material(*si, s.path_length * pixel_angle_);
+        }
         bool dispersive = false;
         if (s.spectral) {
-            resolved = at_wavelengths(*material, scene_.material_spectra[scene_.shapes[si->shape].material],
-                                      s.wl, &dispersive);
+            resolved = at_wavelengths(*material, scene_.material_spectra[material_index], s.wl, &dispersive);
+            if (textured) resolved = textured_at_wavelengths(textured_rgb, resolved, s.wl);
             material = &resolved;
+        } else if (textured) {
+            material = &textured_rgb;
         }
         s.beta *= segment_transmittance(*material, s.ray.d, si->sp.ng, si->t);
         if (dispersive) s.wl.drop_secondary(s.beta);

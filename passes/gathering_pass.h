@@ -242,6 +242,7 @@ private:
     uint64_t seed_;
     DiagnosticSet diagnostics_;
     std::vector<uint32_t> infinite_lights_;  // indices of the environment and distant lights
+    float pixel_angle_ = 0.0f;  // a pixel's angle: a camera ray cone's width per unit of length
 };
 
 }  // namespace caustica

@@ -135,6 +135,14 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
     return e;
 }
 
+Color ShootingPass::receiver_reflectance(const SurfaceInteraction& si, const Material& m,
+                                         const MaterialSpectrum& s, const PathWavelengths& w) const {
+    if (scene_.textured(scene_.shapes[si.shape].material)) {
+        return textured_store_reflectance(scene_.textured_material(si, 0.0f), w);
+    }
+    return store_reflectance(m, s, w);
+}
+
 void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
                          std::vector<Photon>& out, PathCounters& counters) const {
     constexpr float kInfinity = std::numeric_limits<float>::infinity();
@@ -172,10 +180,10 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
                 // The smooth spectrum of an environment texel can dip below
                 // zero at a wavelength where the texel is saturated; a
                 // photon's XYZ must not (the map's shared-exponent power).
-                power = rgb_radiance_xyz(beta * store_reflectance(*hit, *spectrum, *wl), emitted.weight, *wl);
+                power = rgb_radiance_xyz(beta * receiver_reflectance(*si, *hit, *spectrum, *wl), emitted.weight, *wl);
                 power = Color(std::max(power.r, 0.0f), std::max(power.g, 0.0f), std::max(power.b, 0.0f));
             } else if (wl) {
-                power = emitted_xyz(emitted.weight * beta * store_reflectance(*hit, *spectrum, *wl),
+                power = emitted_xyz(emitted.weight * beta * receiver_reflectance(*si, *hit, *spectrum, *wl),
                                     scene_.light_spectra[emitted.light], *wl);
             }
             if (!power.is_finite() || power.is_black()) return;

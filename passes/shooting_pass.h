@@ -159,6 +159,10 @@ class ShootingPass {
     void trace(const EmittedPhoton& emitted, PixelSampler& sampler, std::vector<Photon>& out,
                PathCounters& counters) const;
     Chunk shoot_chunk(uint64_t first, uint64_t end) const;
+    // Spectral: the reflectance a photon landing on `m` stores
+    // (store_reflectance), its texture's at the hit when it has one.
+    Color receiver_reflectance(const SurfaceInteraction& si, const Material& m, const MaterialSpectrum& s,
+                               const PathWavelengths& w) const;
     // Chunks [begin, end) traced in parallel; throws Interrupted.
     void trace_batch(std::vector<Chunk>& chunks, size_t begin, size_t end,
                      const ShootControl& control) const;

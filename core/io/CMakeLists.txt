@@ -10,6 +10,7 @@ add_library(caustica_io STATIC
   ply_reader.cpp
   scene_loader.cpp
   spectrum_csv.cpp
+  texture_store.cpp
   toml_reader.cpp
 )
 target_include_directories(caustica_io PUBLIC ${PROJECT_SOURCE_DIR})

@@ -1091,7 +1091,7 @@ class Importer {
             }
             if (state_.reverse && one_sided_emitter) warn(line, "Shape \"sphere\": ReverseOrientation of an emitting sphere is not supported; it emits outward");
             if (!is_similarity(state_.ctm)) {
-                warn(line, "Shape \"sphere\": a non-uniform scale makes it an ellipsoid, approximated by 8192 triangles");
+                warn(line, "Shape \"sphere\": a non-uniform scale makes it an ellipsoid, approximated by 16,128 triangles");
                 add_mesh_shape(sphere_mesh(r), line);
                 unused(ps);
                 return;
@@ -1113,7 +1113,11 @@ class Importer {
         } else if (type == "cylinder") {
             const double r = ps.number("radius", 1.0), z0 = ps.number("zmin", -1.0), z1 = ps.number("zmax", 1.0);
             if (!(r > 0.0)) ps.fail(*ps.find("radius"), "must be > 0");
-            if (!(z1 != z0)) ps.fail(*ps.find("zmax"), "zmin and zmax must differ");
+            if (!(z1 != z0)) {
+                // One of the two is given (the defaults, -1 and 1, differ): the error names it.
+                const Param* given = ps.find("zmax");
+                ps.fail(given ? *given : *ps.find("zmin"), "zmin and zmax must differ");
+            }
             if (ps.number("phimax", 360.0) < 360.0) warn(line, "Shape \"cylinder\": partial cylinders (phimax) are not supported; the whole cylinder is used");
             if (state_.reverse && one_sided_emitter) warn(line, "Shape \"cylinder\": ReverseOrientation of an emitting cylinder is not supported; it emits outward");
             if (!is_similarity(state_.ctm)) fail(line, "Shape", "a cylinder under a non-uniform scale is not supported");
@@ -1189,8 +1193,8 @@ class Importer {
         add_shape(std::move(s), line);
     }
 
-    // A unit-free UV sphere of radius r (64 x 64 quads), for a sphere under a
-    // non-uniform scale.
+    // A UV sphere of radius r (128 x 64 quads, the poles' rows triangles:
+    // 16,128 triangles), for a sphere under a non-uniform scale.
     toml::table sphere_mesh(double r) {
         const int nu = 128, nv = 64;
         std::vector<double> P, idx;

@@ -11,6 +11,7 @@
 #include "core/io/image_io.h"
 #include "core/io/mesh_io.h"
 #include "core/io/pbrt_import.h"
+#include "core/io/texture_store.h"
 #include "core/io/spectrum_csv.h"
 #include "core/io/toml_reader.h"
 #include "core/log.h"
@@ -28,6 +29,7 @@ struct LoadContext {
     std::string base_dir;
     std::map<std::string, uint32_t> material_ids;
     Scene* scene = nullptr;
+    std::shared_ptr<TextureStore> textures;  // made at the first texture
 };
 
 // ---- numbers ----------------------------------------------------------------
@@ -299,18 +301,75 @@ std::optional<Dispersion> parse_dispersion(const TomlTable& t) {
     return d;
 }
 
-Material parse_material(const TomlTable& t, std::optional<Dispersion>* dispersion) {
+// A textured parameter: `key = { texture = "file", scale = 1 or [r, g, b],
+// uv_scale = [su, sv], uv_offset = [ou, ov], wrap = "repeat" | "clamp" |
+// "mirror", encoding = "auto" | "srgb" | "linear" }`. Returns the
+// texture's average times scale (what the planner and diagnostics see).
+Color parse_texture_ref(const TomlTable& owner, std::string_view key, LoadContext& ctx, TextureRef* ref,
+                        bool reflectance_scale) {
+    const TomlTable t = *owner.table(key);
+    const std::string rel = t.required_string("texture");
+    const fs::path p = fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
+    if (!fs::exists(p)) t.fail("texture", "texture file not found: " + p.string());
+    const std::string wrap = t.choice("wrap", "repeat", {"repeat", "clamp", "mirror"});
+    const std::string encoding = t.choice("encoding", "auto", {"auto", "srgb", "linear"});
+    ref->scale = float_color(t, "scale", Color(1.0f));
+    if (ref->scale.has_negative()) t.fail("scale", "must not be negative");
+    if (reflectance_scale && ref->scale.max_component() > 1.0f) t.fail("scale", "must not exceed 1 for a reflectance");
+    if (t.has("uv_scale")) {
+        const auto v = t.number_list("uv_scale");
+        if (v.size() != 2 || !(std::abs(v[0]) > 0 && std::abs(v[0]) < 1e6 && std::abs(v[1]) > 0 && std::abs(v[1]) < 1e6)) {
+            t.fail("uv_scale", "expected [su, sv], each non-zero and within 10^6");
+        }
+        ref->uv_scale = Vec2(float(v[0]), float(v[1]));
+    }
+    if (t.has("uv_offset")) {
+        const auto v = t.number_list("uv_offset");
+        if (v.size() != 2 || !(std::abs(v[0]) < 1e6 && std::abs(v[1]) < 1e6)) t.fail("uv_offset", "expected [ou, ov] within 10^6");
+        ref->uv_offset = Vec2(float(v[0]), float(v[1]));
+    }
+    t.finish();
+    if (!ctx.textures) ctx.textures = std::make_shared<TextureStore>();
+    try {
+        ref->texture = static_cast<int32_t>(ctx.textures->add(
+            p.string(),
+            encoding == "srgb" ? TextureStore::Encoding::Srgb
+                               : encoding == "linear" ? TextureStore::Encoding::Linear : TextureStore::Encoding::Auto,
+            wrap == "clamp" ? TextureStore::Wrap::Clamp
+                            : wrap == "mirror" ? TextureStore::Wrap::Mirror : TextureStore::Wrap::Repeat));
+    } catch (const std::exception& e) {
+        t.fail("texture", e.what());
+    }
+    // The coarsest level: the image's average.
+    return ctx.textures->lookup(static_cast<uint32_t>(ref->texture), Vec2(0.5f), 1e6f) * ref->scale;
+}
+
+// A reflectance that may be textured.
+Color textured_reflectance(const TomlTable& t, std::string_view key, Color fallback, LoadContext& ctx, TextureRef* ref) {
+    if (!t.table(key)) return reflectance(t, key, fallback);
+    const Color avg = parse_texture_ref(t, key, ctx, ref, true);
+    return Color(clamp01(avg.r), clamp01(avg.g), clamp01(avg.b));
+}
+
+Material parse_material(const TomlTable& t, std::optional<Dispersion>* dispersion, LoadContext& ctx,
+                        MaterialTextures* tex) {
     const std::string type =
         t.choice("type", "", {"diffuse", "phong", "mirror", "conductor", "dielectric"});
     Material m;
     if (type == "diffuse") {
-        m = DiffuseBsdf{reflectance(t, "albedo", Color(0.5f))};
+        m = DiffuseBsdf{textured_reflectance(t, "albedo", Color(0.5f), ctx, &tex->a)};
     } else if (type == "phong") {
         PhongBsdf p;
-        p.kd = reflectance(t, "diffuse", Color(0.5f));
-        p.ks = reflectance(t, "specular", Color(0.2f));
-        p.exponent = float_in(t, "exponent", 20.0, 0.0, kMaxPhongExponent);
-        if ((p.kd + p.ks).max_component() > 1.0f) {
+        p.kd = textured_reflectance(t, "diffuse", Color(0.5f), ctx, &tex->a);
+        p.ks = textured_reflectance(t, "specular", Color(0.2f), ctx, &tex->b);
+        if (t.table("exponent")) {
+            p.exponent = std::clamp(parse_texture_ref(t, "exponent", ctx, &tex->exponent, false).luminance(), 0.0f,
+                                    float(kMaxPhongExponent));
+        } else {
+            p.exponent = float_in(t, "exponent", 20.0, 0.0, kMaxPhongExponent);
+        }
+        // Textured: each lookup is scaled back to kd + ks <= 1 (Scene::textured_material).
+        if (!tex->any() && (p.kd + p.ks).max_component() > 1.0f) {
             t.fail("specular", "diffuse + specular must not exceed 1 per channel");
         }
         m = p;
@@ -1125,7 +1184,7 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
     scene.file = source;
     scene.name = output_name(source);
     const TomlTable t(root, "", source);
-    LoadContext ctx{base_dir, {}, &scene};
+    LoadContext ctx{base_dir, {}, &scene, nullptr};
 
     const auto camera = t.table("camera");
     if (!camera) t.fail("camera", "the scene needs a [camera] table");
@@ -1137,7 +1196,9 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
             const auto mt = mats->table(name);
             ctx.material_ids[name] = static_cast<uint32_t>(scene.materials.size());
             std::optional<Dispersion> dispersion;
-            scene.materials.push_back(parse_material(*mt, &dispersion));
+            MaterialTextures tex;
+            scene.materials.push_back(parse_material(*mt, &dispersion, ctx, &tex));
+            scene.material_textures.push_back(tex);
             scene.material_names.push_back(name);
             scene.material_dispersion.resize(scene.materials.size());
             scene.material_dispersion.back() = dispersion;
@@ -1146,6 +1207,13 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
     for (const TomlTable& s : t.table_array("shapes")) parse_shape(s, ctx);
     for (const TomlTable& l : t.table_array("lights")) parse_light(l, ctx);
     t.finish();
+    scene.textures = ctx.textures;
+    // Shorthand lights add black materials of their own: untextured.
+    scene.material_textures.resize(scene.materials.size());
+    if (std::none_of(scene.material_textures.begin(), scene.material_textures.end(),
+                     [](const MaterialTextures& m) { return m.any(); })) {
+        scene.material_textures.clear();
+    }
     if (scene.lights.empty()) log_warning(source + ": the scene has no light; the image will be black");
     if (scene.shapes.empty()) log_warning(source + ": the scene has no shapes");
     scene.finalize();
