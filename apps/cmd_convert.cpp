@@ -70,6 +70,20 @@ void convert(const ConvertOptions& o) {
         s.erase("indices");
         s.insert_or_assign("file", name);
     }
+    // Texture files relative to the scene.toml too.
+    if (toml::table* materials = imported.scene["materials"].as_table()) {
+        for (auto& [name, node] : *materials) {
+            toml::table* m = node.as_table();
+            if (!m) continue;
+            for (auto& [key, value] : *m) {
+                toml::table* t = value.as_table();
+                if (!t) continue;
+                if (const auto* f = (*t)["texture"].as_string()) {
+                    t->insert_or_assign("texture", fs::path(f->get()).lexically_relative(dir).string());
+                }
+            }
+        }
+    }
     std::ostringstream text;
     text << "# Converted by caustica convert from " << fs::path(o.input).filename().string() << " (pbrt-v4).\n";
     if (!imported.warnings.empty()) {

@@ -10,6 +10,7 @@
 #include <filesystem>
 
 #include "core/error.h"
+#include "core/io/image_io.h"
 #include "core/io/pbrt_import.h"
 #include "core/io/scene_loader.h"
 #include "core/log.h"
@@ -144,6 +145,26 @@ AttributeEnd
     bool coated = false;
     for (const std::string& w : warnings) coated = coated || w.find("coateddiffuse becomes") != std::string::npos;
     EXPECT_TRUE(coated) << "the nearest material is warned";
+}
+
+TEST(PbrtImport, ImageTexturesBecomeTextures) {
+    TempDir dir;
+    LayeredImage image;
+    image.width = image.height = 2;
+    image.layers.push_back(ImageLayer{"", {0.2f, 0.2f, 0.2f, 0.4f, 0.4f, 0.4f, 0.6f, 0.6f, 0.6f, 0.8f, 0.8f, 0.8f}});
+    write_exr(dir.file("t.exr"), image);
+    const Scene s = load_text(dir, std::string(kCamera) + R"(
+Texture "wood" "spectrum" "imagemap" "string filename" "t.exr" "float uscale" 4 "float vscale" 2 "float scale" 0.5
+Material "diffuse" "texture reflectance" "wood"
+Shape "sphere"
+)");
+    ASSERT_EQ(s.material_textures.size(), s.materials.size());
+    const MaterialTextures& t = s.material_textures[s.shapes[0].material];
+    ASSERT_TRUE(t.a.textured());
+    EXPECT_EQ(t.a.uv_scale, Vec2(4, 2));
+    EXPECT_EQ(t.a.scale, Color(0.5f));
+    // The material's own albedo is the texture's average times scale.
+    EXPECT_NEAR(std::get<DiffuseBsdf>(s.materials[s.shapes[0].material]).albedo.g, 0.25f, 1e-4f);
 }
 
 TEST(PbrtImport, LightsAndTheirUnits) {

@@ -317,6 +317,9 @@ class Importer {
     std::map<std::string, std::string> named_materials_;  // pbrt name -> key
     struct Texture {
         Color value{0.5f};
+        // An imagemap: the scene.toml texture table (texture, scale,
+        // uv_scale, uv_offset, wrap, encoding); empty for a constant.
+        toml::table image;
     };
     std::map<std::string, Texture> textures_;
     std::map<std::string, std::vector<ShapeEntry>> objects_;
@@ -713,6 +716,28 @@ class Importer {
         }
     }
 
+    // A reflectance into material table m under `key`: a colour, or where
+    // the parameter names an image texture, its texture table (times
+    // `factor`).
+    void insert_reflectance(toml::table& m, const std::string& key, const Params& ps, const std::string& name,
+                            Color fallback, int line, float factor) {
+        const auto s = ps.spectrum(name);
+        if (s && s->kind == SpectrumValue::Texture) {
+            const auto it = textures_.find(s->name);
+            if (it != textures_.end() && !it->second.image.empty()) {
+                toml::table t = it->second.image;
+                const double scale = t["scale"].value_or(1.0) * factor;
+                if (scale > 1.0) {
+                    warn(line, ps.directive + ": texture \"" + s->name + "\" scaled above 1 as a reflectance; clamped to 1");
+                }
+                if (scale != 1.0) t.insert_or_assign("scale", std::min(scale, 1.0));
+                m.insert_or_assign(key, std::move(t));
+                return;
+            }
+        }
+        m.insert_or_assign(key, color_array(clamp_reflectance(reflectance_rgb(ps, name, fallback, line) * factor)));
+    }
+
     std::function<double(double)> sampled(const std::vector<double>& v, const Param& p, const Params& ps) {
         std::vector<std::pair<double, double>> pts;
         for (size_t i = 0; i + 1 < v.size(); i += 2) {
@@ -803,14 +828,15 @@ class Importer {
         };
         if (type == "diffuse") {
             m.insert_or_assign("type", "diffuse");
-            m.insert_or_assign("albedo", color_array(clamp_reflectance(reflectance_rgb(ps, "reflectance", Color(0.5f), line))));
+            insert_reflectance(m, "albedo", ps, "reflectance", Color(0.5f), line, 1.0f);
         } else if (type == "coateddiffuse") {
             const Color r = clamp_reflectance(reflectance_rgb(ps, "reflectance", Color(0.5f), line));
             const double rough = ps.number("roughness", 0.0);
             const double alpha = std::max(rough * rough, 1e-3);
             const double exponent = std::clamp(2.0 / (alpha * alpha) - 2.0, 1.0, 10000.0);
             m.insert_or_assign("type", "phong");
-            m.insert_or_assign("diffuse", color_array(r * 0.96f));
+            insert_reflectance(m, "diffuse", ps, "reflectance", Color(0.5f), line, 0.96f);
+            (void)r;
             m.insert_or_assign("specular", toml::array{0.04, 0.04, 0.04});
             m.insert_or_assign("exponent", exponent);
             ignore(ps, {"thickness", "interface.eta", "eta", "g", "albedo", "maxdepth", "nsamples", "uroughness", "vroughness", "remaproughness"});
@@ -938,16 +964,43 @@ class Importer {
                     for (size_t i = 0; i < n; ++i) {
                         for (int k = 0; k < 3; ++k) sum[k] += layer->rgb[3 * i + k];
                     }
+                    // The raw average: only what a parameter that cannot be
+                    // textured (a conductor's reflectance) falls back to.
                     avg = Color(float(sum[0] / n), float(sum[1] / n), float(sum[2] / n));
-                    // 8-bit images are sRGB-encoded: the average of their linear values.
                 }
             } catch (const std::exception& e) {
                 fail(line, "Texture", std::string("imagemap \"") + *file + "\": " + e.what());
             }
             const double scale = ps.number("scale", 1.0);
+            if (!(scale >= 0.0)) ps.fail(*ps.find("scale"), "must be >= 0");
             tex.value = avg * float(scale);
-            ignore(ps, {"filter", "maxanisotropy", "wrap", "encoding", "invert", "mapping", "uscale", "vscale", "udelta", "vdelta"});
-            warn(line, "Texture \"" + name + "\": image textures are not mapped yet; the image's average colour is used");
+            // pbrt-v4's (s, t) = (uscale u + udelta, vscale v + vdelta), t = 0 at the image's bottom: caustica's uv.
+            toml::table t;
+            t.insert_or_assign("texture", fs::absolute(p).lexically_normal().string());
+            if (scale != 1.0) t.insert_or_assign("scale", scale);
+            const double su = ps.number("uscale", 1.0), sv = ps.number("vscale", 1.0);
+            const double du = ps.number("udelta", 0.0), dv = ps.number("vdelta", 0.0);
+            if (su != 1.0 || sv != 1.0) t.insert_or_assign("uv_scale", toml::array{su, sv});
+            if (du != 0.0 || dv != 0.0) t.insert_or_assign("uv_offset", toml::array{du, dv});
+            const std::string wrap = ps.string("wrap").value_or("repeat");
+            if (wrap == "clamp") {
+                t.insert_or_assign("wrap", "clamp");
+            } else if (wrap != "repeat") {
+                warn(line, "Texture \"" + name + "\": wrap \"" + wrap + "\" is not supported; repeat is used");
+            }
+            const std::string encoding = ps.string("encoding").value_or("");
+            if (encoding == "sRGB") {
+                t.insert_or_assign("encoding", "srgb");
+            } else if (encoding == "linear") {
+                t.insert_or_assign("encoding", "linear");
+            } else if (!encoding.empty()) {
+                warn(line, "Texture \"" + name + "\": encoding \"" + encoding + "\" is not supported; the file's own is used");
+            }
+            if (ps.boolean("invert", false)) warn(line, "Texture \"" + name + "\": invert is not supported; ignored");
+            const std::string mapping = ps.string("mapping").value_or("uv");
+            if (mapping != "uv") warn(line, "Texture \"" + name + "\": mapping \"" + mapping + "\" is not supported; the surface's uv is used");
+            ignore(ps, {"filter", "maxanisotropy"});
+            tex.image = std::move(t);
         } else if (cls == "scale" || cls == "mix") {
             warn(line, "Texture \"" + name + "\": class \"" + cls + "\" is not supported; 0.5 is used");
             for (const Param& p : ps.list) p.used = true;

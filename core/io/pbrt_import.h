@@ -8,8 +8,8 @@
 // (Translate, Scale, Rotate, LookAt, Transform, ConcatTransform, Identity,
 // CoordinateSystem, CoordSysTransform, TransformBegin/End,
 // ReverseOrientation), AttributeBegin/End, Material, MakeNamedMaterial,
-// NamedMaterial, Texture ("constant"; "imagemap" by its average colour, with
-// a warning), Shape (sphere, disk, cylinder, trianglemesh, plymesh,
+// NamedMaterial, Texture ("constant", "imagemap" as a texture of diffuse and
+// coateddiffuse reflectances), Shape (sphere, disk, cylinder, trianglemesh, plymesh,
 // bilinearmesh), LightSource (point, spot, distant, infinite with a
 // constant L), AreaLightSource "diffuse", ObjectBegin/End/ObjectInstance
 // (instances flattened into copies), Include and Import, and the

@@ -346,7 +346,7 @@ Color parse_texture_ref(const TomlTable& owner, std::string_view key, LoadContex
 
 // A reflectance that may be textured.
 Color textured_reflectance(const TomlTable& t, std::string_view key, Color fallback, LoadContext& ctx, TextureRef* ref) {
-    if (!t.table(key)) return reflectance(t, key, fallback);
+    if (!t.holds_table(key)) return reflectance(t, key, fallback);
     const Color avg = parse_texture_ref(t, key, ctx, ref, true);
     return Color(clamp01(avg.r), clamp01(avg.g), clamp01(avg.b));
 }
@@ -362,7 +362,7 @@ Material parse_material(const TomlTable& t, std::optional<Dispersion>* dispersio
         PhongBsdf p;
         p.kd = textured_reflectance(t, "diffuse", Color(0.5f), ctx, &tex->a);
         p.ks = textured_reflectance(t, "specular", Color(0.2f), ctx, &tex->b);
-        if (t.table("exponent")) {
+        if (t.holds_table("exponent")) {
             p.exponent = std::clamp(parse_texture_ref(t, "exponent", ctx, &tex->exponent, false).luminance(), 0.0f,
                                     float(kMaxPhongExponent));
         } else {

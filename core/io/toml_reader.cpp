@@ -484,6 +484,11 @@ bool TomlTable::holds_word(std::string_view key, std::string_view word) const {
     return s && s->get() == word;
 }
 
+bool TomlTable::holds_table(std::string_view key) const {
+    const toml::node* n = get(key);
+    return n && n->as_table();
+}
+
 bool TomlTable::holds_string(std::string_view key) const {
     const toml::node* n = get(key);
     return n && n->as_string();

@@ -74,6 +74,7 @@ public:
     // any other value is left to the key's own getter.
     bool holds_word(std::string_view key, std::string_view word) const;
     bool holds_string(std::string_view key) const;
+    bool holds_table(std::string_view key) const;
     std::string string(std::string_view key, const std::string& fallback) const;
     std::string required_string(std::string_view key) const;
     // Vectors, colours and point lists hold floats: an element beyond the
