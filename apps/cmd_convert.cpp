@@ -70,7 +70,16 @@ void convert(const ConvertOptions& o) {
         s.erase("indices");
         s.insert_or_assign("file", name);
     }
-    // Texture files relative to the scene.toml too.
+    // Environment images and texture files relative to the scene.toml too.
+    if (toml::array* lights = imported.scene["lights"].as_array()) {
+        for (auto& node : *lights) {
+            toml::table* l = node.as_table();
+            if (!l) continue;
+            if (const auto* f = (*l)["file"].as_string()) {
+                l->insert_or_assign("file", fs::path(f->get()).lexically_relative(dir).string());
+            }
+        }
+    }
     if (toml::table* materials = imported.scene["materials"].as_table()) {
         for (auto& [name, node] : *materials) {
             toml::table* m = node.as_table();

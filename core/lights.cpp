@@ -130,9 +130,40 @@ LightLeSample infinite_le(const BoundingSphere& world, const InfiniteDirectionSa
 
 // ---------------------------------------------------------------- environment map
 
-EnvironmentMap::EnvironmentMap(int w, int h, std::vector<Color> radiance)
-    : width(w), height(h), texels(std::move(radiance)), row_cos(size_t(h) + 1) {
+Vec3 EnvironmentMap::equal_area_direction(Vec2 st) {
+    // Clarberg's octahedral equal-area map: the square's diamond |u| + |v|
+    // <= 1 is the upper hemisphere, its corners the lower; the distance r
+    // from the centre along the diamond's rings gives z = 1 - r^2.
+    const float u = 2.0f * st.x - 1.0f, v = 2.0f * st.y - 1.0f;
+    const float au = std::abs(u), av = std::abs(v);
+    const float signed_distance = 1.0f - (au + av);
+    const float r = 1.0f - std::abs(signed_distance);
+    const float phi = (r == 0.0f ? 1.0f : (av - au) / r + 1.0f) * (kPi / 4.0f);
+    const float z = std::copysign(1.0f - r * r, signed_distance);
+    const float k = r * safe_sqrt(2.0f - r * r);
+    return glm::normalize(Vec3(std::copysign(std::cos(phi), u) * k, std::copysign(std::sin(phi), v) * k, z));
+}
+
+Vec2 EnvironmentMap::equal_area_square(const Vec3& d) {
+    const float x = std::abs(d.x), y = std::abs(d.y), z = std::abs(d.z);
+    const float r = safe_sqrt(1.0f - z);
+    const float phi = std::atan2(y, x);  // [0, pi/2]
+    float v = phi * (2.0f / kPi) * r;
+    float u = r - v;
+    if (d.z < 0.0f) {
+        const float t = u;
+        u = 1.0f - v;
+        v = 1.0f - t;
+    }
+    u = std::copysign(u, d.x);
+    v = std::copysign(v, d.y);
+    return {std::clamp(0.5f * (u + 1.0f), 0.0f, 1.0f), std::clamp(0.5f * (v + 1.0f), 0.0f, 1.0f)};
+}
+
+EnvironmentMap::EnvironmentMap(int w, int h, std::vector<Color> radiance, Mapping m)
+    : mapping(m), width(w), height(h), texels(std::move(radiance)), row_cos(size_t(h) + 1) {
     CHECK(w > 0 && h > 0 && texels.size() == size_t(w) * size_t(h));
+    CHECK(mapping == Mapping::Equirectangular || w == h);
     for (int y = 0; y <= h; ++y) row_cos[y] = static_cast<float>(std::cos(kPiDouble * y / h));
     row_cos[0] = 1.0f;
     row_cos[h] = -1.0f;
@@ -141,14 +172,19 @@ EnvironmentMap::EnvironmentMap(int w, int h, std::vector<Color> radiance)
     std::array<double, 3> sum{}, upper{};
     for (int y = 0; y < h; ++y) {
         const double omega = texel_solid_angle(y);
-        // The integral of cos theta over the texel's part above the horizon.
+        // The integral of cos theta over the texel's part above the horizon
+        // (equal-area: the texel's centre's cos times its solid angle).
         const double c0 = std::max(0.0f, row_cos[y]), c1 = std::max(0.0f, row_cos[y + 1]);
-        const double cos_omega = (2.0 * kPiDouble / w) * 0.5 * (c0 * c0 - c1 * c1);
+        const double row_cos_omega = (2.0 * kPiDouble / w) * 0.5 * (c0 * c0 - c1 * c1);
         double row = 0.0;
         for (int x = 0; x < w; ++x) {
             const Color& c = texels[size_t(y) * w + x];
             column_weight[x] = c.luminance();
             row += column_weight[x];
+            const double cos_omega =
+                mapping == Mapping::Equirectangular
+                    ? row_cos_omega
+                    : std::max(0.0f, equal_area_direction(Vec2((x + 0.5f) / w, (y + 0.5f) / h)).z) * omega;
             for (int k = 0; k < 3; ++k) {
                 sum[k] += c[k] * omega;
                 upper[k] += c[k] * cos_omega;
@@ -163,10 +199,17 @@ EnvironmentMap::EnvironmentMap(int w, int h, std::vector<Color> radiance)
 }
 
 float EnvironmentMap::texel_solid_angle(int row) const {
+    if (mapping == Mapping::EqualArea) return static_cast<float>(4.0 * kPiDouble / (double(width) * height));
     return static_cast<float>((2.0 * kPiDouble / width) * (double(row_cos[row]) - double(row_cos[row + 1])));
 }
 
 size_t EnvironmentMap::texel_of(const Vec3& local) const {
+    if (mapping == Mapping::EqualArea) {
+        const Vec2 st = equal_area_square(local);
+        const int x = std::clamp(static_cast<int>(st.x * width), 0, width - 1);
+        const int y = std::clamp(static_cast<int>(st.y * height), 0, height - 1);
+        return size_t(y) * width + x;
+    }
     const float c = std::clamp(local.y, -1.0f, 1.0f);
     int y = std::clamp(static_cast<int>(std::acos(c) * kInvPi * height), 0, height - 1);
     // The row whose [row_cos[y + 1], row_cos[y]] holds c, as sample() draws it.
@@ -184,12 +227,16 @@ std::optional<Vec3> EnvironmentMap::sample(Vec2 u, float* pdf, Color* L) const {
     const size_t x = columns[y].sample_discrete(u.x, &pmf_col, &fu);
     const float omega = texel_solid_angle(static_cast<int>(y));
     if (!(pmf_row > 0.0f && pmf_col > 0.0f && omega > 0.0f)) return std::nullopt;
+    *pdf = pmf_row * pmf_col / omega;
+    *L = texels[y * width + x];
+    if (mapping == Mapping::EqualArea) {
+        // Uniform in the square within the texel: uniform in solid angle.
+        return equal_area_direction(Vec2((static_cast<float>(x) + fu) / width, (static_cast<float>(y) + fv) / height));
+    }
     // Uniform in solid angle within the texel: cos theta uniform, phi uniform.
     const float cos_theta = std::clamp(row_cos[y] + fv * (row_cos[y + 1] - row_cos[y]), -1.0f, 1.0f);
     const float sin_theta = safe_sqrt(1.0f - cos_theta * cos_theta);
     const float phi = 2.0f * kPi * ((static_cast<float>(x) + fu) / width - 0.5f);
-    *pdf = pmf_row * pmf_col / omega;
-    *L = texels[y * width + x];
     return Vec3(sin_theta * std::sin(phi), cos_theta, -sin_theta * std::cos(phi));
 }
 

@@ -86,7 +86,14 @@ struct GoniometricLight {
 // view) and its right half lies toward +x. Lookups are nearest-texel: the
 // radiance is piecewise constant, exactly the function the sampling table
 // is built from, so that an image's power is its texels' sum.
+//
+// Or (Mapping::EqualArea) an equal-area octahedral square (Clarberg 2008,
+// the mapping pbrt-v4's image environments use): every texel covers the
+// same solid angle, 4 pi / (width height), +z its frame's pole, the image's
+// top row at square coordinate 0.
 struct EnvironmentMap {
+    enum class Mapping { Equirectangular, EqualArea };
+    Mapping mapping = Mapping::Equirectangular;
     int width = 0, height = 0;
     std::vector<Color> texels;  // radiance, rows top (zenith) to bottom
     std::vector<float> row_cos;  // cos theta at the rows' edges, height + 1
@@ -99,7 +106,13 @@ struct EnvironmentMap {
     // channel (what an upward horizontal plane receives, unoccluded).
     Color upper_irradiance{0.0f};
 
-    EnvironmentMap(int w, int h, std::vector<Color> radiance);
+    EnvironmentMap(int w, int h, std::vector<Color> radiance, Mapping mapping = Mapping::Equirectangular);
+    // The unit direction of square coordinates (s, t) in [0, 1]^2 (t = 0 the
+    // top row) and back: the equal-area mapping.
+    static Vec3 equal_area_direction(Vec2 st);
+    static Vec2 equal_area_square(const Vec3& d);
+    // The frame's up, which upper_irradiance is about: +y, or +z for EqualArea.
+    Vec3 up() const { return mapping == Mapping::EqualArea ? Vec3(0, 0, 1) : Vec3(0, 1, 0); }
     float texel_solid_angle(int row) const;
     size_t texel_of(const Vec3& local) const;
     Color lookup(const Vec3& local) const { return texels[texel_of(local)]; }
@@ -121,15 +134,11 @@ struct EnvironmentMap {
 struct EnvironmentLight {
     Color L{1.0f};  // constant radiance, or the image's multiplier
     std::shared_ptr<const EnvironmentMap> map;
-    float rotate_cos = 1.0f, rotate_sin = 0.0f;
+    glm::mat3 world_from_map{1.0f};  // a rotation (`rotate`, or a transform's)
     BoundingSphere world;
     std::string file;
-    Vec3 to_local(const Vec3& w) const {
-        return {rotate_cos * w.x - rotate_sin * w.z, w.y, rotate_sin * w.x + rotate_cos * w.z};
-    }
-    Vec3 to_world(const Vec3& l) const {
-        return {rotate_cos * l.x + rotate_sin * l.z, l.y, -rotate_sin * l.x + rotate_cos * l.z};
-    }
+    Vec3 to_local(const Vec3& w) const { return glm::transpose(world_from_map) * w; }
+    Vec3 to_world(const Vec3& l) const { return world_from_map * l; }
     // Radiance arriving from world direction w (unit, toward the environment).
     Color radiance(const Vec3& w) const { return map ? L * map->lookup(to_local(w)) : L; }
 };

@@ -15,6 +15,7 @@
 #include "core/io/image_io.h"
 #include "core/lights.h"
 #include "core/rng.h"
+#include "core/sampling.h"
 #include "passes/shooting_pass.h"
 #include "tests/test_util.h"
 
@@ -125,6 +126,59 @@ TEST(EnvironmentMap, DensityIntegratesToOneAndPowerIsTheImageIntegral) {
     l.world = BoundingSphere{Vec3(1, 2, 3), 1.5f};
     const Color p = light_power(Light(l), {});
     EXPECT_NEAR(p.g, kPiD * 1.5 * 1.5 * 2.0 * integral[1], 1e-5 * p.g);
+}
+
+// The equal-area square: every texel the same solid angle, the mapping and
+// its inverse each other's, the density a probability, samples by it.
+TEST(EnvironmentMap, EqualAreaMappingRoundTripsAndSamplesItsDensity) {
+    Rng rng(17);
+    for (int i = 0; i < 20000; ++i) {
+        const Vec3 d = sample_uniform_sphere(Vec2(rng.uniform(), rng.uniform()));
+        const Vec3 back = EnvironmentMap::equal_area_direction(EnvironmentMap::equal_area_square(d));
+        ASSERT_LT(glm::length(back - d), 2e-5f) << d.x << " " << d.y << " " << d.z;
+    }
+    // Equal areas: uniform square points are uniform directions (the
+    // fraction in the upper hemisphere and in a polar cap).
+    int upper = 0, cap = 0;
+    const int n = 200000;
+    for (int i = 0; i < n; ++i) {
+        const Vec3 d = EnvironmentMap::equal_area_direction(Vec2(rng.uniform(), rng.uniform()));
+        upper += d.z > 0.0f;
+        cap += d.z > 0.9f;
+    }
+    EXPECT_NEAR(upper, n * 0.5, kSigmas * std::sqrt(n * 0.25));
+    EXPECT_NEAR(cap, n * 0.05, kSigmas * std::sqrt(n * 0.05 * 0.95));
+
+    const EnvironmentMap base = random_map(16, 16, 9);
+    const EnvironmentMap m(16, 16, base.texels, EnvironmentMap::Mapping::EqualArea);
+    double total = 0.0, integral = 0.0;
+    for (int y = 0; y < 16; ++y) {
+        for (int x = 0; x < 16; ++x) {
+            const Vec3 d = EnvironmentMap::equal_area_direction(Vec2((x + 0.5f) / 16, (y + 0.5f) / 16));
+            ASSERT_EQ(m.texel_of(d), size_t(y) * 16 + x);
+            total += m.pdf(d) * 4 * kPiD / 256;
+            integral += m.texels[size_t(y) * 16 + x].g * 4 * kPiD / 256;
+        }
+    }
+    EXPECT_NEAR(total, 1.0, 1e-5);
+    EXPECT_NEAR(m.integral.g, integral, 1e-5 * integral);
+    std::vector<int> count(256, 0);
+    const int samples = 300000;
+    for (int i = 0; i < samples; ++i) {
+        float pdf = 0.0f;
+        Color L;
+        const auto d = m.sample(Vec2(rng.uniform(), rng.uniform()), &pdf, &L);
+        ASSERT_TRUE(d);
+        const size_t t = m.texel_of(*d);
+        ASSERT_EQ(L, m.texels[t]);
+        ASSERT_NEAR(pdf, m.pdf(*d), 1e-4f * pdf);
+        ++count[t];
+    }
+    for (int t = 0; t < 256; ++t) {
+        const Vec3 d = EnvironmentMap::equal_area_direction(Vec2((t % 16 + 0.5f) / 16, (t / 16 + 0.5f) / 16));
+        const double p = m.pdf(d) * 4 * kPiD / 256;
+        EXPECT_NEAR(count[t], samples * p, kSigmas * std::sqrt(samples * p * (1 - p)) + 1.0) << "texel " << t;
+    }
 }
 
 TEST(EnvironmentMap, SamplesFollowTheirDensity) {

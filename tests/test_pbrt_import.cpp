@@ -167,6 +167,36 @@ Shape "sphere"
     EXPECT_NEAR(std::get<DiffuseBsdf>(s.materials[s.shapes[0].material]).albedo.g, 0.25f, 1e-4f);
 }
 
+// pbrt-v4's image environment: an equal-area square in the light's frame
+// (+z up), turned by the CTM; here Rotate -90 about x takes its +z to
+// world +y, so the square's centre (the pole) is what straight up sees.
+TEST(PbrtImport, ImageEnvironmentIsEqualAreaInTheLightsFrame) {
+    TempDir dir;
+    const int n = 8;
+    LayeredImage image;
+    image.width = image.height = n;
+    ImageLayer layer{"", std::vector<float>(size_t(n) * n * 3, 0.1f)};
+    for (int k = 0; k < 3; ++k) layer.rgb[(size_t(n / 2) * n + n / 2) * 3 + k] = 7.0f;  // just right of and below the centre
+    image.layers.push_back(std::move(layer));
+    write_exr(dir.file("sky.exr"), image);
+    const Scene s = load_text(dir, std::string(kCamera) + R"(
+AttributeBegin
+  Rotate -90 1 0 0
+  LightSource "infinite" "string filename" "sky.exr" "float scale" 2
+AttributeEnd
+Shape "sphere"
+)");
+    const auto& env = std::get<EnvironmentLight>(s.lights[0]);
+    ASSERT_TRUE(env.map);
+    EXPECT_EQ(env.map->mapping, EnvironmentMap::Mapping::EqualArea);
+    // Square (0.5 + e, 0.5 + e) is direction (+x, +y, ~+z) in the light's
+    // frame: in the world, Rotate -90 about x takes (x, y, z) to (x, z, -y).
+    const Vec3 local = EnvironmentMap::equal_area_direction(Vec2(0.5f + 0.5f / n, 0.5f + 0.5f / n));
+    const Vec3 world(local.x, local.z, -local.y);
+    EXPECT_EQ(env.radiance(world), Color(14.0f));
+    EXPECT_EQ(env.radiance(Vec3(0, -1, 0)), Color(0.2f));
+}
+
 TEST(PbrtImport, LightsAndTheirUnits) {
     TempDir dir;
     const Scene s = load_text(dir, std::string(kCamera) + R"(
@@ -238,6 +268,10 @@ AttributeEnd
 // and line.
 TEST(PbrtImport, EveryUnsupportedFeatureIsWarned) {
     TempDir dir;
+    LayeredImage sky;
+    sky.width = sky.height = 4;
+    sky.layers.push_back(ImageLayer{"", std::vector<float>(48, 1.0f)});
+    write_exr(dir.file("sky.exr"), sky);
     struct Case {
         const char* text;
         const char* needle;
@@ -255,7 +289,7 @@ TEST(PbrtImport, EveryUnsupportedFeatureIsWarned) {
         {"Material \"diffuse\" \"float displacement\" 0.1\nShape \"sphere\"\n", "\"displacement\" is not supported"},
         {"LightSource \"goniometric\" \"string filename\" \"g.exr\"\nShape \"sphere\"\n", "\"goniometric\" is not supported"},
         {"LightSource \"projection\" \"string filename\" \"g.exr\"\nShape \"sphere\"\n", "\"projection\" is not supported"},
-        {"LightSource \"infinite\" \"string filename\" \"sky.exr\"\nShape \"sphere\"\n", "image environments"},
+        {"LightSource \"infinite\" \"string filename\" \"sky.exr\" \"rgb L\" [1 1 1]\nShape \"sphere\"\n", "L with filename"},
         {"LightSource \"infinite\" \"rgb L\" [1 1 1] \"point3 portal\" [0 0 0 1 0 0 1 1 0 0 1 0]\nShape \"sphere\"\n", "portals"},
         {"AreaLightSource \"diffuse\" \"string filename\" \"e.exr\"\nShape \"sphere\"\n", "image emission"},
         {"MakeNamedMedium \"fog\" \"string type\" \"homogeneous\"\nShape \"sphere\"\n", "MakeNamedMedium \"fog\" is not supported"},

@@ -1060,10 +1060,23 @@ class Importer {
         } else if (type == "infinite") {
             l.insert_or_assign("type", "environment");
             if (const auto file = ps.string("filename")) {
-                warn(line, "LightSource \"infinite\": image environments (\"" + *file +
-                               "\", pbrt-v4's equal-area square maps) are not read yet; the light is left out");
-                for (const Param& p : ps.list) p.used = true;
+                // pbrt-v4's image environments are equal-area squares in the
+                // light's frame (+z up), which the CTM turns.
+                const fs::path p = fs::path(*file).is_absolute() ? fs::path(*file) : fs::path(dir_()) / *file;
+                l.insert_or_assign("file", fs::absolute(p).lexically_normal().string());
+                l.insert_or_assign("mapping", "equal-area");
+                if (state_.ctm != glm::dmat4(1.0)) l.insert_or_assign("transform", matrix_table(glm::dmat4(glm::dmat3(state_.ctm))));
+                const double lux = ps.number("illuminance", -1.0);
+                if (lux > 0.0) {
+                    l.insert_or_assign("illuminance", lux);
+                } else if (scale != 1.0) {
+                    l.insert_or_assign("scale", scale);
+                }
+                if (ps.find("L")) warn(line, "LightSource \"infinite\": L with filename; the image is used");
+                if (const Param* q = ps.find("portal")) warn_at(q->file, q->line, "LightSource \"infinite\": portals are not supported; ignored");
                 unused(ps);
+                out_.origins.push_back({"lights[" + std::to_string(lights_.size()) + "]", file_(), line});
+                lights_.push_back(std::move(l));
                 return;
             }
             const auto L = ps.spectrum("L");

@@ -11,7 +11,7 @@
 // NamedMaterial, Texture ("constant", "imagemap" as a texture of diffuse and
 // coateddiffuse reflectances), Shape (sphere, disk, cylinder, trianglemesh, plymesh,
 // bilinearmesh), LightSource (point, spot, distant, infinite with a
-// constant L), AreaLightSource "diffuse", ObjectBegin/End/ObjectInstance
+// constant L or an equal-area image), AreaLightSource "diffuse", ObjectBegin/End/ObjectInstance
 // (instances flattened into copies), Include and Import, and the
 // Integrator's maxdepth and the Sampler's pixelsamples as pass settings.
 // Everything else — a directive, a parameter, a material or light caustica

@@ -955,7 +955,8 @@ Vec3 light_direction(const TomlTable& t, const Vec3& position, Vec3 fallback) {
 
 // An equirectangular environment image's radiance texels: finite, negative
 // values (a filter's ringing) clamped to 0 with a warning.
-std::shared_ptr<const EnvironmentMap> load_environment_map(const TomlTable& t, const fs::path& p) {
+std::shared_ptr<const EnvironmentMap> load_environment_map(const TomlTable& t, const fs::path& p,
+                                                           EnvironmentMap::Mapping mapping) {
     LayeredImage image;
     try {
         image = read_image(p.string());
@@ -966,6 +967,10 @@ std::shared_ptr<const EnvironmentMap> load_environment_map(const TomlTable& t, c
     if (!layer && !image.layers.empty()) layer = &image.layers.front();
     if (!layer) t.fail("file", p.string() + ": the image has no R, G, B channels");
     if (image.width < 2 || image.height < 1) t.fail("file", p.string() + ": the image is too small for an environment");
+    if (mapping == EnvironmentMap::Mapping::EqualArea && image.width != image.height) {
+        t.fail("mapping", p.string() + ": an equal-area map is square (the image is " + std::to_string(image.width) +
+                              " x " + std::to_string(image.height) + ")");
+    }
     std::vector<Color> texels(size_t(image.width) * size_t(image.height));
     size_t negative = 0;
     for (size_t i = 0; i < texels.size(); ++i) {
@@ -984,7 +989,7 @@ std::shared_ptr<const EnvironmentMap> load_environment_map(const TomlTable& t, c
         log_warning(t.file_of("file") + ":" + std::to_string(t.line_of("file")) + ": " + p.string() + ": " +
                     std::to_string(negative) + " pixels with a negative channel, taken as 0 there");
     }
-    return std::make_shared<const EnvironmentMap>(image.width, image.height, std::move(texels));
+    return std::make_shared<const EnvironmentMap>(image.width, image.height, std::move(texels), mapping);
 }
 
 void parse_environment(const TomlTable& t, Scene& scene, const LoadContext& ctx) {
@@ -1001,7 +1006,10 @@ void parse_environment(const TomlTable& t, Scene& scene, const LoadContext& ctx)
         const fs::path p = fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
         if (!fs::exists(p)) t.fail("file", "environment image not found: " + p.string());
         e.file = p.string();
-        e.map = load_environment_map(t, p);
+        const std::string mapping = t.choice("mapping", "equirectangular", {"equirectangular", "equal-area"});
+        e.map = load_environment_map(t, p,
+                                     mapping == "equal-area" ? EnvironmentMap::Mapping::EqualArea
+                                                             : EnvironmentMap::Mapping::Equirectangular);
         const double scale = t.number("scale", 1.0);
         if (!(scale >= 0.0)) t.fail("scale", "must be >= 0");
         e.L = Color(to_float(t, "scale", scale));
@@ -1021,9 +1029,19 @@ void parse_environment(const TomlTable& t, Scene& scene, const LoadContext& ctx)
         e.L = (e.map ? Color(1.0f) : e.L) * f;
         if (!e.L.is_finite()) t.fail("illuminance", "the radiance is not finite in single precision");
     }
-    const float rotate = radians(angle_degrees(t, "rotate", 0.0));
-    e.rotate_cos = std::cos(rotate);
-    e.rotate_sin = std::sin(rotate);
+    if (t.has("rotate") && t.has("transform")) t.fail("transform", "give rotate or transform, not both");
+    if (const auto tt = t.table("transform")) {
+        // A rotation (with at most a uniform scale, taken out).
+        const Transform tr = parse_transform(*tt);
+        const auto scale = tr.uniform_scale();
+        if (!scale) t.fail("transform", "an environment turns by a rotation only");
+        const glm::dmat3 r = glm::dmat3(tr.m) / *scale;
+        if (glm::determinant(r) < 0.0) t.fail("transform", "an environment turns by a rotation only (this one mirrors)");
+        e.world_from_map = glm::mat3(r);
+    } else {
+        const float rotate = radians(angle_degrees(t, "rotate", 0.0));
+        e.world_from_map = glm::mat3(glm::rotate(glm::mat4(1.0f), rotate, Vec3(0, 1, 0)));
+    }
     if (t.has("spectrum") || t.has("temperature")) {
         t.fail(t.has("spectrum") ? "spectrum" : "temperature",
                "an environment's colour is its RGB (image or radiance); spectral rendering upsamples it");
