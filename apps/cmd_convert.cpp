@@ -65,6 +65,9 @@ void convert(const ConvertOptions& o) {
                                      uint32_t((*idx)[k + 2].value_or(0.0)));
         }
         const std::string name = out.stem().string() + ".mesh" + std::to_string(ply++) + ".ply";
+        if (fs::exists(dir / name) && !o.force) {
+            throw InputError((dir / name).string(), 0, "", "exists; give --force to replace it");
+        }
         meshgen::write_ply((dir / name).string(), m, "caustica convert " + fs::path(o.input).filename().string());
         s.erase("positions");
         s.erase("indices");
@@ -100,6 +103,13 @@ void convert(const ConvertOptions& o) {
         for (const std::string& w : imported.warnings) text << "#   " << w << "\n";
     }
     text << "\n" << imported.scene << "\n";
+    // A scene file is at most 8 MiB (scenes/README.md): meshes with normals
+    // or uvs stay in it, and a large one would not load.
+    if (text.str().size() > (uint64_t(8) << 20)) {
+        throw InputError(o.input, 0, "",
+                         "the scene.toml would exceed 8 MiB (large meshes with normals or uvs stay inline); "
+                         "give such meshes as plymesh files");
+    }
     write_text_file_atomic(out.string(), text.str());
     if (!imported.passes.empty()) write_text_file_atomic(passes.string(), imported.passes);
     log_info("wrote " + out.string() + (imported.passes.empty() ? "" : " and " + passes.string()) + " (" +

@@ -128,7 +128,7 @@ struct EnvironmentMap {
 // sphere `world` (set by Scene::finalize).
 //   [[lights]]
 //   type = "environment"
-//   file = "sky.exr"        # or color = [r, g, b], a constant radiance
+//   file = "sky.exr"        # or radiance = [r, g, b], a constant
 //   rotate = 90.0           # degrees about +y
 //   scale = 1.0             # or illuminance = lux on an upward plane
 struct EnvironmentLight {

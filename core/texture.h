@@ -39,7 +39,7 @@ struct TextureRef {
 
 // A material's textured parameters (by material, Scene::material_textures):
 // a diffuse albedo; a Phong material's kd, ks and exponent (the exponent
-// from the texture's luminance times `scale`'s first channel).
+// is the luminance of the texel times `scale`).
 struct MaterialTextures {
     TextureRef a, b, exponent;  // diffuse: a = albedo; phong: a = kd, b = ks
     bool any() const { return a.textured() || b.textured() || exponent.textured(); }

@@ -51,11 +51,14 @@ std::string percent(double share) {
     return s.str();
 }
 
-// Lights whose caustic the path tracer cannot find, or hardly: delta
-// lights, and a sun, whose disc (0.53 degrees: 7e-5 sr) a path through
-// glass reaches once in tens of thousands of samples.
+// Lights whose caustic the path tracer cannot find, or finds poorly:
+// delta lights; a sun, whose disc (0.53 degrees: 7e-5 sr) a path through
+// glass reaches once in tens of thousands of samples; an environment,
+// whose bright texels (a sky's glow, an HDR's sun) do the same. Their
+// share of the lights' power says little besides: an infinite light's is
+// what crosses the whole scene's bounding sphere.
 bool light_is_pointlike(const Scene& scene, size_t l) {
-    return is_delta(scene.lights[l]) || std::holds_alternative<DistantLight>(scene.lights[l]);
+    return is_delta(scene.lights[l]) || is_infinite(scene.lights[l]);
 }
 
 // The receivers that hold kMainShare of the caustic flux, brightest first.
@@ -80,8 +83,8 @@ double footprint_of(const Scene& scene, const ReceiverPilot& r) {
     return glm::length(d) * 2.0 * scene.camera.tan_half_fov / scene.camera.height;
 }
 
-// True when a point-like light (point, spot, IES, sun) puts light into the
-// caustic: the path tracer cannot find that part.
+// True when a point-like light (point, spot, IES, sun, environment) puts
+// light into the caustic: the path tracer cannot find that part, or badly.
 bool has_delta_caustic(const Scene& scene, const ScenePilot& pilot) {
     for (size_t l = 0; l < pilot.lights.size(); ++l) {
         if (light_is_pointlike(scene, l) && pilot.lights[l].caustic_flux > 0.0) return true;
@@ -108,7 +111,7 @@ Decision decide_shooting(const Scene& scene, const ScenePilot& pilot) {
                            percent(kNegligibleShare) + "): the path tracer's own estimate suffices"};
     }
     return {true, "the caustic carries " + percent(share) + " of the lights' power" +
-                      (delta_caustic ? ", some of it from point-like lights (or a sun) the path tracer cannot hit"
+                      (delta_caustic ? ", some of it from point-like lights, a sun or an environment, which the path tracer finds poorly"
                                      : "")};
 }
 

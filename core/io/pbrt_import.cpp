@@ -279,6 +279,7 @@ struct ShapeEntry {
 
 struct AreaLightState {
     toml::table emitter;
+    bool power_given = false;  // "power": pbrt gives it to each shape (each triangle)
 };
 
 struct GraphicsState {
@@ -321,7 +322,8 @@ class Importer {
         // uv_scale, uv_offset, wrap, encoding); empty for a constant.
         toml::table image;
     };
-    std::map<std::string, Texture> textures_;
+    std::map<std::string, Texture> textures_;        // "spectrum" textures
+    std::map<std::string, Texture> float_textures_;  // "float" textures
     std::map<std::string, std::vector<ShapeEntry>> objects_;
     std::vector<ShapeEntry>* object_ = nullptr;  // inside ObjectBegin
     std::string object_name_;
@@ -341,7 +343,9 @@ class Importer {
     std::optional<int> max_depth_, spp_;
 
     const std::string& file_() const { return lexers_.empty() ? last_file_ : lexers_.back()->file(); }
-    const std::string& dir_() const { return lexers_.back()->dir(); }
+    // pbrt-v4 resolves every relative filename (Include, Import, textures,
+    // meshes, images) against the main file's directory.
+    const std::string& dir_() const { return lexers_.front()->dir(); }
 
     void push(std::string text, const std::string& file, const std::string& dir) {
         if (lexers_.size() >= kMaxIncludeDepth) {
@@ -620,6 +624,7 @@ class Importer {
     // skipped, one warning.
     void skip_directive(int line, const std::string& d) {
         std::string what = d;
+        if (d == "ActiveTransform" && peek().kind == Token::Word) what += " " + next().text;  // StartTime, EndTime, All
         while (peek().kind == Token::String || peek().kind == Token::Number || peek().kind == Token::Open) {
             if (peek().kind == Token::String && peek().text.find(' ') != std::string::npos) break;
             const Token a = next();
@@ -805,12 +810,6 @@ class Importer {
         }
     }
 
-    // The luminance (RGB units) of a light's value before `scale`.
-    static double luminance_of(const std::optional<SpectrumValue>& s) {
-        if (s && s->kind == SpectrumValue::Rgb) return s->rgb.luminance();
-        return 1.0;  // a spectrum is normalised to luminance 1
-    }
-
     // ------------------------------------------------------------ materials
 
     std::string material(int line, const std::string& type, const Params& ps, const std::string& name) {
@@ -822,7 +821,7 @@ class Importer {
         ignore(ps, {"type"});
         const auto warn_rough = [&] {
             for (const char* r : {"roughness", "uroughness", "vroughness"}) {
-                if (ps.number(r, 0.0) > 0.0) nearest(std::string("\"") + r + "\" > 0: caustica's " + type + " is smooth");
+                if (roughness_value(ps, r, line) > 0.0) nearest(std::string("\"") + r + "\" > 0: caustica's " + type + " is smooth");
             }
             ignore(ps, {"remaproughness"});
         };
@@ -831,15 +830,16 @@ class Importer {
             insert_reflectance(m, "albedo", ps, "reflectance", Color(0.5f), line, 1.0f);
         } else if (type == "coateddiffuse") {
             const Color r = clamp_reflectance(reflectance_rgb(ps, "reflectance", Color(0.5f), line));
-            const double rough = ps.number("roughness", 0.0);
-            const double alpha = std::max(rough * rough, 1e-3);
+            const double rough = roughness_value(ps, "roughness", line);
+            // pbrt-v4's alpha: sqrt(roughness) unless remaproughness is false.
+            const double alpha = std::max(ps.boolean("remaproughness", true) ? std::sqrt(rough) : rough, 1e-3);
             const double exponent = std::clamp(2.0 / (alpha * alpha) - 2.0, 1.0, 10000.0);
             m.insert_or_assign("type", "phong");
             insert_reflectance(m, "diffuse", ps, "reflectance", Color(0.5f), line, 0.96f);
             (void)r;
             m.insert_or_assign("specular", toml::array{0.04, 0.04, 0.04});
             m.insert_or_assign("exponent", exponent);
-            ignore(ps, {"thickness", "interface.eta", "eta", "g", "albedo", "maxdepth", "nsamples", "uroughness", "vroughness", "remaproughness"});
+            ignore(ps, {"thickness", "interface.eta", "eta", "g", "albedo", "maxdepth", "nsamples", "uroughness", "vroughness"});
             nearest("coateddiffuse becomes its nearest caustica material, phong (diffuse: the reflectance; specular 0.04, the coat's Fresnel at normal incidence)");
         } else if (type == "conductor" || type == "coatedconductor") {
             if (type == "coatedconductor") nearest("coatedconductor becomes a smooth conductor (no coat)");
@@ -907,9 +907,9 @@ class Importer {
                 if (eta < 1.0) nearest("eta < 1 (inside out) becomes 1 / eta");
             }
         } else if (type == "interface") {
-            m.insert_or_assign("type", "diffuse");
-            m.insert_or_assign("albedo", 0.0);
-            nearest("interface (a medium boundary) is not modelled; its shapes are black");
+            nearest("interface (a medium boundary) is not modelled; its shapes are left out");
+            unused(ps);
+            return kInterface;
         } else {
             m.insert_or_assign("type", "diffuse");
             m.insert_or_assign("albedo", 0.5);
@@ -920,10 +920,28 @@ class Importer {
             if (const Param* q = ps.find(n)) warn_at(q->file, q->line, where + ": \"" + n + "\" is not supported; ignored");
         }
         unused(ps);
-        const std::string key = name.empty() ? "pbrt" + std::to_string(material_count_++) : name;
+        // A key of its own: generated ones and named ones never collide, and
+        // a redefined name gets a new key (shapes made before keep the old).
+        std::string key = name.empty() ? "pbrt" + std::to_string(material_count_++) : name;
+        for (int k = 2; materials_.contains(key); ++k) {
+            key = (name.empty() ? "pbrt" + std::to_string(material_count_++) : name + "#" + std::to_string(k));
+        }
         materials_.insert_or_assign(key, std::move(m));
         out_.origins.push_back({"materials." + key, file_(), line});
         return key;
+    }
+
+    // A roughness: a number, or a texture's (constant) value, warned.
+    double roughness_value(const Params& ps, const std::string& name, int line) {
+        const Param* p = ps.find(name);
+        if (!p) return 0.0;
+        if (p->type == "texture") {
+            const auto it = float_textures_.find(p->strings.empty() ? "" : p->strings[0]);
+            warn(line, ps.directive + ": a textured \"" + name + "\" is not supported; " +
+                           (it != float_textures_.end() ? "its constant or average value" : "0") + " is used");
+            return it != float_textures_.end() ? it->second.value.luminance() : 0.0;
+        }
+        return ps.number(name, 0.0);
     }
 
     static Color clamp_reflectance(Color c) {
@@ -1008,9 +1026,8 @@ class Importer {
             warn(line, "Texture \"" + name + "\": class \"" + cls + "\" is not supported; 0.5 is used");
             for (const Param& p : ps.list) p.used = true;
         }
-        (void)kind;
         unused(ps);
-        textures_[name] = tex;
+        (kind == "float" ? float_textures_ : textures_)[name] = tex;
     }
 
     // ------------------------------------------------------------ lights
@@ -1042,8 +1059,10 @@ class Importer {
                 const double cos_start = std::cos(std::max(0.0, cone - delta) * kPiDouble / 180.0);
                 k_e = 2.0 * kPiDouble * ((1.0 - cos_start) + (cos_start - cos_end) / 2.0);
             }
-            // pbrt's "power" sets the luminance of the power (RGB units).
-            if (power > 0.0) s = power / k_e / std::max(1e-30, luminance_of(I));
+            // pbrt-v4's "power": scale times power / k_e, the spectrum
+            // normalised to luminance 1 (an RGB multiplier is kept, as pbrt
+            // keeps it); its units are the RGB ones, no 683.
+            if (power > 0.0) s = scale * power / k_e;
             emission(l, "intensity", I, s, ps, "I");
         } else if (type == "distant") {
             const DVec3 from = ps.point("from").value_or(DVec3(0.0)), to = ps.point("to").value_or(DVec3(0, 0, 1));
@@ -1055,7 +1074,7 @@ class Importer {
             const auto L = ps.spectrum("L");
             const double lux = ps.number("illuminance", -1.0);
             double s = scale;
-            if (lux > 0.0) s = lux / kLumensPerWattD / std::max(1e-30, luminance_of(L));
+            if (lux > 0.0) s = scale * lux;  // pbrt-v4: k_e = 1, RGB units
             emission(l, "irradiance", L, s, ps, "L");
         } else if (type == "infinite") {
             l.insert_or_assign("type", "environment");
@@ -1068,7 +1087,9 @@ class Importer {
                 if (state_.ctm != glm::dmat4(1.0)) l.insert_or_assign("transform", matrix_table(glm::dmat4(glm::dmat3(state_.ctm))));
                 const double lux = ps.number("illuminance", -1.0);
                 if (lux > 0.0) {
-                    l.insert_or_assign("illuminance", lux);
+                    // pbrt-v4's illuminance is in RGB units (no 683); the
+                    // scene.toml key is in lux.
+                    l.insert_or_assign("illuminance", lux * scale * kLumensPerWattD);
                 } else if (scale != 1.0) {
                     l.insert_or_assign("scale", scale);
                 }
@@ -1088,7 +1109,7 @@ class Importer {
             }
             double s = scale;
             const double lux = ps.number("illuminance", -1.0);
-            if (lux > 0.0) s = lux / kLumensPerWattD / std::max(1e-30, double(c.luminance()) * kPiDouble);
+            if (lux > 0.0) s = scale * lux / kPiDouble;  // pbrt-v4: k_e = pi over the upper hemisphere
             l.insert_or_assign("radiance", color_array(c * float(s)));
             if (const Param* p = ps.find("portal")) warn_at(p->file, p->line, "LightSource \"infinite\": portals are not supported; ignored");
         } else {
@@ -1102,6 +1123,7 @@ class Importer {
     }
 
     static constexpr double kLumensPerWattD = 683.0;
+    static inline const std::string kInterface = "\x01interface";  // no material: the shapes are left out
 
     void area_light(int line, const std::string& type, const Params& ps) {
         if (type != "diffuse") {
@@ -1119,7 +1141,8 @@ class Importer {
         if (power > 0.0) {
             // pbrt scales the radiance so that the shape emits `power`; the
             // loader does that from the shape's area (key `power`).
-            emission(a.emitter, "power", L, power / std::max(1e-30, luminance_of(L)), ps, "L");
+            emission(a.emitter, "power", L, scale * power, ps, "L");
+            a.power_given = true;
         } else {
             emission(a.emitter, "radiance", L, scale, ps, "L");
         }
@@ -1132,10 +1155,16 @@ class Importer {
     // ------------------------------------------------------------ shapes
 
     void add_shape(toml::table s, int line) {
+        if (state_.material == kInterface) return;  // warned where the material was made
         s.insert_or_assign("material", state_.material.empty() ? default_material() : state_.material);
         ShapeEntry e{std::move(s), state_.ctm, file_(), line};
         if (state_.area && !object_) {
             e.shape.insert_or_assign("emitter", state_.area->emitter);
+            const auto* idx = e.shape["indices"].as_array();
+            if (state_.area->power_given && (e.shape.contains("file") || (idx && idx->size() > 3))) {
+                warn(line, "AreaLightSource \"power\" on a mesh: pbrt-v4 gives that power to each triangle, "
+                           "caustica to the whole mesh");
+            }
         } else if (state_.area && object_) {
             warn(line, "an area light inside an object definition is not supported; the instance does not emit");
         }

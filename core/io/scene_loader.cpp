@@ -973,8 +973,17 @@ std::shared_ptr<const EnvironmentMap> load_environment_map(const TomlTable& t, c
     }
     std::vector<Color> texels(size_t(image.width) * size_t(image.height));
     size_t negative = 0;
+    // An 8-bit image (PNG, JPEG, ...) is sRGB-encoded: decoded to linear.
+    std::string ext = p.extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    const bool srgb = ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tga" || ext == ".bmp" || ext == ".gif";
+    const auto decode = [&](float v) {
+        if (!srgb) return v;
+        v = std::clamp(v, 0.0f, 1.0f);
+        return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
+    };
     for (size_t i = 0; i < texels.size(); ++i) {
-        Color c(layer->rgb[3 * i], layer->rgb[3 * i + 1], layer->rgb[3 * i + 2]);
+        Color c(decode(layer->rgb[3 * i]), decode(layer->rgb[3 * i + 1]), decode(layer->rgb[3 * i + 2]));
         if (!c.is_finite()) {
             t.fail("file", p.string() + ": pixel (" + std::to_string(i % image.width) + ", " +
                                std::to_string(i / image.width) + ") is not finite");
@@ -1235,8 +1244,15 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
     if (scene.lights.empty()) log_warning(source + ": the scene has no light; the image will be black");
     if (scene.shapes.empty()) log_warning(source + ": the scene has no shapes");
     scene.finalize();
-    // Each light's power was checked where it was made (check_light_power);
-    // an infinite light's needs the scene's bounds (finalize).
+    // An infinite light's power needs the scene's bounds (finalize).
+    for (size_t i = 0; i < scene.lights.size(); ++i) {
+        if (is_infinite(scene.lights[i]) && !light_power(scene.lights[i], scene.shapes).is_finite()) {
+            throw InputError(source, 0, "lights[" + std::to_string(i) + "]",
+                             "the light's power over the scene's bounding sphere is not finite in single "
+                             "precision; lower its radiance or the scene's size");
+        }
+    }
+    // Each light's power was checked where it was made (check_light_power).
     const bool all_dark =
         std::all_of(scene.lights.begin(), scene.lights.end(),
                     [&](const Light& l) { return light_power(l, scene.shapes).max_component() <= 0.0f; });

@@ -2,6 +2,7 @@
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
+#include <OpenImageIO/imageio.h>
 #include <OpenImageIO/texture.h>
 
 #include <atomic>
@@ -75,13 +76,27 @@ uint32_t TextureStore::add(const std::string& path, Encoding encoding, Wrap wrap
     const auto key = std::make_tuple(fs::absolute(path).lexically_normal().string(), int(encoding), int(wrap));
     if (const auto it = impl_->by_key.find(key); it != impl_->by_key.end()) return it->second;
     require_regular_file(path, "texture");
-    OIIO::ImageBuf in(path);
+    {
+        // The declared size first: a small file may declare a huge image.
+        auto probe = OIIO::ImageInput::open(path);
+        if (!probe) throw std::runtime_error(path + ": cannot read the texture: " + OIIO::geterror());
+        const OIIO::ImageSpec& d = probe->spec();
+        if (d.width < 1 || d.height < 1 || d.nchannels < 1) throw std::runtime_error(path + ": the texture has no pixels");
+        // The decoded channels, the linear copy, its RGB and the mip chain
+        // (4/3 of the top level), in floats.
+        const uint64_t bytes = uint64_t(d.width) * uint64_t(d.height) * (uint64_t(d.nchannels) * 8 + 12 + 16);
+        if (bytes > input_memory_budget()) {
+            throw std::runtime_error(path + ": the texture (" + std::to_string(d.width) + " x " + std::to_string(d.height) +
+                                     ") would need more than half the physical memory");
+        }
+    }
+    // Colour as stored, not multiplied by alpha (an RGBA PNG's albedo where
+    // alpha < 1 is its colour).
+    OIIO::ImageSpec read_config;
+    read_config.attribute("oiio:UnassociatedAlpha", 1);
+    OIIO::ImageBuf in(path, 0, 0, nullptr, &read_config);
     if (!in.read(0, 0, true, OIIO::TypeDesc::FLOAT)) throw std::runtime_error(path + ": cannot read the texture: " + in.geterror());
     const OIIO::ImageSpec spec = in.spec();
-    if (spec.width < 1 || spec.height < 1 || spec.nchannels < 1) throw std::runtime_error(path + ": the texture has no pixels");
-    if (uint64_t(spec.width) * uint64_t(spec.height) * 16 > input_memory_budget()) {
-        throw std::runtime_error(path + ": the texture would need more than half the physical memory");
-    }
     // The file's own pixel format (the buffer holds floats).
     const bool integer = !in.nativespec().format.is_floating_point();
     const std::string declared = in.nativespec().get_string_attribute("oiio:ColorSpace");
