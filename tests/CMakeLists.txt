@@ -21,6 +21,7 @@ add_executable(caustica_tests
   test_infinite_lights.cpp
   test_pbrt_import.cpp
   test_textures.cpp
+  test_gltf_import.cpp
   test_spectrum.cpp
   test_film.cpp
   test_gathering_pass.cpp

@@ -1,5 +1,6 @@
 add_library(caustica_io STATIC
   file_read.cpp
+  gltf_import.cpp
   ies.cpp
   image_io.cpp
   mesh_io.cpp
@@ -16,4 +17,4 @@ add_library(caustica_io STATIC
 target_include_directories(caustica_io PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(caustica_io
   PUBLIC caustica_core tomlplusplus::tomlplusplus
-  PRIVATE caustica_warnings PkgConfig::OIIO OpenEXR::OpenEXR TBB::tbb)
+  PRIVATE caustica_warnings PkgConfig::OIIO OpenEXR::OpenEXR TBB::tbb assimp::assimp nlohmann_json::nlohmann_json)

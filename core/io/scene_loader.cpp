@@ -1,6 +1,9 @@
 #include "core/io/scene_loader.h"
 
 #include <algorithm>
+#include <atomic>
+#include <set>
+#include <unistd.h>
 #include <cstdio>
 #include <filesystem>
 #include <glm/gtc/matrix_transform.hpp>
@@ -10,6 +13,7 @@
 #include "core/io/ies.h"
 #include "core/io/image_io.h"
 #include "core/io/mesh_io.h"
+#include "core/io/gltf_import.h"
 #include "core/io/pbrt_import.h"
 #include "core/io/texture_store.h"
 #include "core/io/spectrum_csv.h"
@@ -1197,6 +1201,140 @@ void parse_light(const TomlTable& t, LoadContext& ctx) {
     t.finish();
 }
 
+// ---- glTF imports ----------------------------------------------------------
+
+// The world transform of a generated shape table (its `transform.matrix`).
+glm::dmat4 table_matrix(const toml::table& shape) {
+    glm::dmat4 m(1.0);
+    if (const auto* tr = shape["transform"]["matrix"].as_array(); tr && tr->size() == 16) {
+        for (int r = 0; r < 4; ++r) {
+            for (int c = 0; c < 4; ++c) m[c][r] = (*tr)[size_t(4 * r + c)].value_or(0.0);
+        }
+    }
+    return m;
+}
+
+toml::array dvec3_array(const DVec3& v) { return toml::array{v.x, v.y, v.z}; }
+
+std::optional<DVec3> table_dvec3(const toml::table& t, std::string_view key) {
+    const auto* a = t[key].as_array();
+    if (!a || a->size() != 3) return std::nullopt;
+    return DVec3((*a)[0].value_or(0.0), (*a)[1].value_or(0.0), (*a)[2].value_or(0.0));
+}
+
+// Lays transform m over a generated light table (positions, targets and
+// directions).
+void transform_light(toml::table& l, const glm::dmat4& m) {
+    for (const char* key : {"position", "look_at"}) {
+        if (const auto p = table_dvec3(l, key)) l.insert_or_assign(key, dvec3_array(DVec3(m * glm::dvec4(*p, 1.0))));
+    }
+    if (const auto d = table_dvec3(l, "direction")) l.insert_or_assign("direction", dvec3_array(glm::dmat3(m) * *d));
+}
+
+// A temporary folder for a glTF file's embedded images, removed with it
+// (the texture store has made its own copies by then).
+struct TempFolder {
+    fs::path path;
+    TempFolder() {
+        static std::atomic<int> count{0};
+        path = fs::temp_directory_path() /
+               ("caustica-gltf-" + std::to_string(::getpid()) + "-" + std::to_string(count++));
+    }
+    ~TempFolder() {
+        std::error_code ec;
+        fs::remove_all(path, ec);
+    }
+};
+
+void parse_material_entry(const TomlTable& mt, const std::string& name, LoadContext& ctx) {
+    Scene& scene = *ctx.scene;
+    ctx.material_ids[name] = static_cast<uint32_t>(scene.materials.size());
+    std::optional<Dispersion> dispersion;
+    MaterialTextures tex;
+    scene.materials.push_back(parse_material(mt, &dispersion, ctx, &tex));
+    scene.material_textures.push_back(tex);
+    scene.material_names.push_back(name);
+    scene.material_dispersion.resize(scene.materials.size());
+    scene.material_dispersion.back() = dispersion;
+}
+
+// [[import]]: a glTF file's shapes, materials and lights, placed by
+// `transform`, its materials replaced by name (`materials = { "Glass" =
+// "crystal" }`, naming the scene's own).
+void parse_import(const TomlTable& t, LoadContext& ctx, int index) {
+    const std::string rel = t.required_string("file");
+    const fs::path p = fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
+    if (!is_gltf_file(p.string())) t.fail("file", "an import is a glTF 2.0 file (.gltf or .glb)");
+    if (!fs::exists(p)) t.fail("file", "glTF file not found: " + p.string());
+    glm::dmat4 placement(1.0);
+    if (const auto tt = t.table("transform")) placement = parse_transform(*tt).m;
+    std::map<std::string, std::string> overrides;
+    if (const auto mt = t.table("materials")) {
+        for (const std::string& k : mt->keys()) overrides[k] = mt->required_string(k);
+    }
+    const TempFolder temp;
+    GltfImport g;
+    try {
+        g = import_gltf(p.string(), temp.path.string());
+    } catch (const InputError& e) {
+        t.fail("file", e.what());
+    }
+    if (!g.warning.empty()) log_warning(g.warning);
+    const std::string prefix = "import[" + std::to_string(index) + "]";
+    std::map<std::string, std::string> key_to_material;  // glTF material key -> the scene's name
+    std::set<std::string> names;
+    for (const auto& [name, key] : g.material_keys) names.insert(name);
+    for (const auto& [name, target] : overrides) {
+        if (!names.count(name)) {
+            std::string list;
+            for (const std::string& n : names) list += (list.empty() ? "" : ", ") + ("\"" + n + "\"");
+            t.table("materials")->fail(name, "the glTF file has no material of this name (it has " + (list.empty() ? std::string("none") : list) + ")");
+        }
+        if (!ctx.material_ids.count(target)) t.table("materials")->fail(name, "no material named \"" + target + "\" in the scene");
+    }
+    const toml::table& materials = *g.scene["materials"].as_table();
+    for (const auto& [name, key] : g.material_keys) {
+        if (const auto o = overrides.find(name); o != overrides.end()) {
+            key_to_material[key] = o->second;
+            continue;
+        }
+        const std::string scene_name = fs::path(rel).filename().string() + ": " + key;
+        key_to_material[key] = scene_name;
+        parse_material_entry(TomlTable(*materials[key].as_table(), prefix + ".materials." + key, p.string()),
+                             scene_name, ctx);
+    }
+    if (const auto* def = materials["gltf_default"].as_table()) {
+        const std::string scene_name = fs::path(rel).filename().string() + ": gltf_default";
+        key_to_material["gltf_default"] = scene_name;
+        parse_material_entry(TomlTable(*def, prefix + ".materials.gltf_default", p.string()), scene_name, ctx);
+    }
+    toml::array& shapes = *g.scene["shapes"].as_array();
+    for (size_t i = 0; i < shapes.size(); ++i) {
+        toml::table& s = *shapes[i].as_table();
+        s.insert_or_assign("material", key_to_material[s["material"].value_or(std::string())]);
+        const glm::dmat4 m = placement * table_matrix(s);
+        if (m != glm::dmat4(1.0)) {
+            std::vector<double> v(16);
+            for (int r = 0; r < 4; ++r) {
+                for (int c = 0; c < 4; ++c) v[4 * r + c] = m[c][r];
+            }
+            toml::array a;
+            for (double x : v) a.push_back(x);
+            toml::table tr;
+            tr.insert_or_assign("matrix", std::move(a));
+            s.insert_or_assign("transform", std::move(tr));
+        }
+        parse_shape(TomlTable(s, prefix + ".shapes[" + std::to_string(i) + "]", p.string()), ctx);
+    }
+    toml::array& lights = *g.scene["lights"].as_array();
+    for (size_t i = 0; i < lights.size(); ++i) {
+        toml::table& l = *lights[i].as_table();
+        transform_light(l, placement);
+        parse_light(TomlTable(l, prefix + ".lights[" + std::to_string(i) + "]", p.string()), ctx);
+    }
+    t.finish();
+}
+
 std::string output_name(const std::string& path) {
     const fs::path p(path);
     if (p.filename() == "scene.toml") {
@@ -1231,6 +1369,8 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
             scene.material_dispersion.back() = dispersion;
         }
     }
+    int imports = 0;
+    for (const TomlTable& i : t.table_array("import")) parse_import(i, ctx, imports++);
     for (const TomlTable& s : t.table_array("shapes")) parse_shape(s, ctx);
     for (const TomlTable& l : t.table_array("lights")) parse_light(l, ctx);
     t.finish();
@@ -1267,7 +1407,48 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
 Scene load_scene(const std::string& path) {
     if (!fs::exists(path)) throw InputError(path, 0, "", "scene file not found");
     if (is_pbrt_file(path)) return load_pbrt_scene(path);
+    if (is_gltf_file(path)) return load_gltf_scene(path);
     const toml::table root = parse_toml_file(path, "scene file");
+    return load_from_table(root, path, fs::absolute(path).parent_path().string());
+}
+
+Scene load_gltf_scene(const std::string& path) {
+    // The file as one [[import]] of a scene of its own: its camera, or one
+    // looking at its bounds from +z.
+    GltfImport probe;
+    {
+        const TempFolder temp;
+        probe = import_gltf(path, temp.path.string());
+    }
+    toml::table root;
+    if (probe.has_camera) {
+        root.insert_or_assign("camera", *probe.scene["camera"].as_table());
+    } else {
+        DVec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
+        for (const auto& node : *probe.scene["shapes"].as_array()) {
+            const toml::table& s = *node.as_table();
+            const glm::dmat4 m = table_matrix(s);
+            const auto* pos = s["positions"].as_array();
+            for (size_t i = 0; pos && i + 2 < pos->size(); i += 3) {
+                const DVec3 q(m * glm::dvec4((*pos)[i].value_or(0.0), (*pos)[i + 1].value_or(0.0), (*pos)[i + 2].value_or(0.0), 1.0));
+                lo = glm::min(lo, q);
+                hi = glm::max(hi, q);
+            }
+        }
+        if (!(lo.x <= hi.x)) throw InputError(path, 0, "", "the glTF file has no camera and no triangles");
+        const DVec3 c = 0.5 * (lo + hi);
+        const double r = std::max(0.5 * glm::length(hi - lo), 1e-3);
+        toml::table cam;
+        cam.insert_or_assign("position", dvec3_array(c + DVec3(0, 0, r / std::tan(20.0 * 3.14159265358979323846 / 180.0) + r)));
+        cam.insert_or_assign("look_at", dvec3_array(c));
+        cam.insert_or_assign("fov_y", 40.0);
+        cam.insert_or_assign("resolution", toml::array{1280, 720});
+        root.insert_or_assign("camera", std::move(cam));
+        log_warning(path + ": the file has no camera; one looks at its bounds from +z (40 degrees, 1280 x 720)");
+    }
+    toml::table import;
+    import.insert_or_assign("file", fs::absolute(path).string());
+    root.insert_or_assign("import", toml::array{std::move(import)});
     return load_from_table(root, path, fs::absolute(path).parent_path().string());
 }
 

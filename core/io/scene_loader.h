@@ -14,6 +14,9 @@ namespace caustica {
 // file and the line of the directive the entry came from.
 Scene load_scene(const std::string& path);
 Scene load_pbrt_scene(const std::string& path);
+// A .gltf or .glb (core/io/gltf_import.h): the file as the one [[import]]
+// of a scene, with its camera (or one looking at its bounds).
+Scene load_gltf_scene(const std::string& path);
 // Loads from TOML text; relative mesh and IES paths resolve against `base_dir`.
 Scene load_scene_from_string(const std::string& text, const std::string& source_name,
                              const std::string& base_dir);

@@ -1,0 +1,536 @@
+#include "core/io/gltf_import.h"
+
+#include <assimp/material.h>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <assimp/Importer.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <glm/gtc/quaternion.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "core/error.h"
+#include "core/io/file_read.h"
+#include "core/math.h"
+
+namespace caustica {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+bool is_gltf_file(const std::string& path) {
+    std::string ext = fs::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    return ext == ".gltf" || ext == ".glb";
+}
+
+namespace {
+
+constexpr double kPiDouble = 3.14159265358979323846;
+
+// The glTF JSON of a .gltf, or a .glb's JSON chunk.
+json read_json(const std::string& path) {
+    const std::string bytes = read_input_file(path, "glTF file", input_memory_budget());
+    std::string text = bytes;
+    if (bytes.size() >= 12 && bytes.compare(0, 4, "glTF") == 0) {
+        uint32_t chunk_length = 0, chunk_type = 0;
+        if (bytes.size() < 20) throw InputError(path, 0, "", "truncated GLB header");
+        std::memcpy(&chunk_length, bytes.data() + 12, 4);
+        std::memcpy(&chunk_type, bytes.data() + 16, 4);
+        if (chunk_type != 0x4E4F534Au || uint64_t(chunk_length) + 20 > bytes.size()) {
+            throw InputError(path, 0, "", "the GLB file's first chunk is not its JSON");
+        }
+        text = bytes.substr(20, chunk_length);
+    }
+    try {
+        return json::parse(text);
+    } catch (const json::exception& e) {
+        throw InputError(path, 0, "", std::string("malformed glTF JSON: ") + e.what());
+    }
+}
+
+double number_or(const json& j, const char* key, double fallback) {
+    const auto it = j.find(key);
+    return it != j.end() && it->is_number() ? it->get<double>() : fallback;
+}
+
+glm::dmat4 to_dmat4(const aiMatrix4x4& a) {
+    glm::dmat4 m;
+    for (int r = 0; r < 4; ++r) {
+        for (int c = 0; c < 4; ++c) m[c][r] = a[r][c];
+    }
+    return m;
+}
+
+// A JSON node's local matrix (matrix, or translation * rotation * scale).
+glm::dmat4 node_matrix(const json& n) {
+    if (n.contains("matrix") && n["matrix"].is_array() && n["matrix"].size() == 16) {
+        glm::dmat4 m;
+        for (int i = 0; i < 16; ++i) m[i / 4][i % 4] = n["matrix"][i].is_number() ? n["matrix"][i].get<double>() : 0.0;
+        return m;
+    }
+    glm::dmat4 t(1.0), r(1.0), s(1.0);
+    if (n.contains("translation") && n["translation"].is_array() && n["translation"].size() == 3) {
+        const auto& v = n["translation"];
+        t = glm::translate(glm::dmat4(1.0), DVec3(v[0].is_number() ? v[0].get<double>() : 0.0,
+                                                  v[1].is_number() ? v[1].get<double>() : 0.0,
+                                                  v[2].is_number() ? v[2].get<double>() : 0.0));
+    }
+    if (n.contains("rotation") && n["rotation"].is_array() && n["rotation"].size() == 4) {
+        const auto& q = n["rotation"];
+        const auto at = [&](int i) { return q[i].is_number() ? q[i].get<double>() : 0.0; };
+        glm::dquat quat(at(3), at(0), at(1), at(2));  // glTF stores x, y, z, w
+        if (glm::length(quat) > 0.0) r = glm::mat4_cast(glm::normalize(quat));
+    }
+    if (n.contains("scale") && n["scale"].is_array() && n["scale"].size() == 3) {
+        const auto& v = n["scale"];
+        s = glm::scale(glm::dmat4(1.0), DVec3(v[0].is_number() ? v[0].get<double>() : 1.0,
+                                              v[1].is_number() ? v[1].get<double>() : 1.0,
+                                              v[2].is_number() ? v[2].get<double>() : 1.0));
+    }
+    return t * r * s;
+}
+
+toml::array number_array(const std::vector<double>& v) {
+    toml::array a;
+    for (double x : v) a.push_back(x);
+    return a;
+}
+toml::array vec3_array(const DVec3& v) { return toml::array{v.x, v.y, v.z}; }
+toml::array color_array(double r, double g, double b) { return toml::array{r, g, b}; }
+
+toml::table matrix_table(const glm::dmat4& m) {
+    std::vector<double> v(16);
+    for (int r = 0; r < 4; ++r) {
+        for (int c = 0; c < 4; ++c) v[4 * r + c] = m[c][r];
+    }
+    v[12] = v[13] = v[14] = 0.0;
+    v[15] = 1.0;
+    toml::table t;
+    t.insert_or_assign("matrix", number_array(v));
+    return t;
+}
+
+double luminance(double r, double g, double b) { return 0.2126 * r + 0.7152 * g + 0.0722 * b; }
+
+// What the import could not model: feature -> where.
+class Unsupported {
+  public:
+    void add(const std::string& feature, const std::string& where) { found_[feature].insert(where); }
+    std::string text(const std::string& file) const {
+        if (found_.empty()) return "";
+        std::string out = file + ": not modelled, left out or approximated:";
+        bool first = true;
+        for (const auto& [feature, where] : found_) {
+            out += first ? " " : "; ";
+            first = false;
+            out += feature;
+            if (!where.empty() && !(where.size() == 1 && where.begin()->empty())) {
+                out += " (";
+                size_t n = 0;
+                for (const std::string& w : where) {
+                    if (w.empty()) continue;
+                    if (n == 4) {
+                        out += ", ... " + std::to_string(where.size()) + " in all";
+                        break;
+                    }
+                    out += (n++ ? ", " : "") + w;
+                }
+                out += ")";
+            }
+        }
+        return out;
+    }
+
+  private:
+    std::map<std::string, std::set<std::string>> found_;
+};
+
+class Importer {
+  public:
+    Importer(const std::string& path, const std::string& temp_dir, GltfImport& out)
+        : path_(path), temp_dir_(temp_dir), out_(out) {}
+
+    void run() {
+        require_regular_file(path_, "glTF file");
+        json_ = read_json(path_);
+        Assimp::Importer importer;
+        // Lines and points are dropped by SortByPType + the loop below.
+        const aiScene* scene = importer.ReadFile(path_, aiProcess_Triangulate | aiProcess_SortByPType);
+        if (!scene || !scene->mRootNode || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE)) {
+            throw InputError(path_, 0, "", std::string("cannot read the glTF file: ") + importer.GetErrorString());
+        }
+        scene_ = scene;
+        check_extensions();
+        materials(*scene);
+        nodes(*scene->mRootNode, glm::dmat4(1.0));
+        json_nodes();
+        if (json_.contains("animations") && json_["animations"].is_array() && !json_["animations"].empty()) {
+            unsupported_.add("animations", "");
+        }
+        if (json_.contains("skins") && json_["skins"].is_array() && !json_["skins"].empty()) unsupported_.add("skins", "");
+        out_.scene.insert_or_assign("materials", std::move(materials_));
+        out_.scene.insert_or_assign("shapes", std::move(shapes_));
+        out_.scene.insert_or_assign("lights", std::move(lights_));
+        out_.warning = unsupported_.text(path_);
+    }
+
+  private:
+    std::string path_, temp_dir_;
+    GltfImport& out_;
+    json json_;
+    const aiScene* scene_ = nullptr;
+    toml::table materials_;
+    toml::array shapes_, lights_;
+    std::vector<std::string> material_keys_;  // by Assimp material index
+    std::vector<toml::table> emitters_;       // by material: an emitter table, or empty
+    Unsupported unsupported_;
+    // A material's features not modelled, reported once a mesh uses it.
+    std::vector<std::vector<std::pair<std::string, std::string>>> material_features_;
+    std::vector<bool> material_used_;
+    int embedded_ = 0;
+
+    void check_extensions() {
+        static const std::set<std::string> supported = {
+            "KHR_lights_punctual", "KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_volume",
+            "KHR_materials_emissive_strength", "KHR_materials_dispersion"};
+        if (!json_.contains("extensionsUsed") || !json_["extensionsUsed"].is_array()) return;
+        for (const auto& e : json_["extensionsUsed"]) {
+            if (e.is_string() && !supported.count(e.get<std::string>())) unsupported_.add("extension " + e.get<std::string>(), "");
+        }
+    }
+
+    const json* json_material(unsigned index) const {
+        if (!json_.contains("materials") || !json_["materials"].is_array()) return nullptr;
+        if (index >= json_["materials"].size()) return nullptr;
+        return &json_["materials"][index];
+    }
+
+    // A texture file for the texture system: an external file by its path
+    // relative to the glTF file, an embedded one written to temp_dir.
+    std::optional<std::string> texture_file(const aiMaterial& m, aiTextureType type) {
+        aiString p;
+        if (m.GetTexture(type, 0, &p) != AI_SUCCESS) return std::nullopt;
+        const std::string s = p.C_Str();
+        if (const aiTexture* t = scene_->GetEmbeddedTexture(s.c_str())) {
+            if (t->mHeight != 0) return std::nullopt;  // uncompressed texels: not written
+            fs::create_directories(temp_dir_);
+            const std::string hint = t->achFormatHint[0] ? t->achFormatHint : "png";
+            const fs::path file = fs::path(temp_dir_) / ("embedded" + std::to_string(embedded_++) + "." + hint);
+            std::ofstream f(file, std::ios::binary);
+            f.write(reinterpret_cast<const char*>(t->pcData), std::streamsize(t->mWidth));
+            if (!f) throw InputError(path_, 0, "", "cannot write an embedded texture to " + file.string());
+            return file.string();
+        }
+        const fs::path rel(s);
+        return (rel.is_absolute() ? rel : fs::absolute(path_).parent_path() / rel).lexically_normal().string();
+    }
+
+    void materials(const aiScene& scene) {
+        material_features_.resize(scene.mNumMaterials);
+        material_used_.assign(scene.mNumMaterials, false);
+        for (unsigned i = 0; i < scene.mNumMaterials; ++i) {
+            const auto feature = [&, i](const std::string& what, const std::string& where) {
+                material_features_[i].emplace_back(what, where);
+            };
+            const aiMaterial& m = *scene.mMaterials[i];
+            const json* jm = json_material(i);
+            aiString ainame;
+            m.Get(AI_MATKEY_NAME, ainame);
+            std::string name = ainame.length > 0 ? ainame.C_Str() : "material " + std::to_string(i);
+            std::string where = "\"";
+            where += name;
+            where += "\"";
+            std::string key = name;
+            for (int k = 2; materials_.contains(key); ++k) key = name + "#" + std::to_string(k);
+            aiColor4D base(1, 1, 1, 1);
+            m.Get(AI_MATKEY_BASE_COLOR, base);
+            float metallic = 1.0f, roughness = 1.0f, transmission = 0.0f, ior = 1.5f;
+            m.Get(AI_MATKEY_METALLIC_FACTOR, metallic);
+            m.Get(AI_MATKEY_ROUGHNESS_FACTOR, roughness);
+            m.Get(AI_MATKEY_TRANSMISSION_FACTOR, transmission);
+            m.Get(AI_MATKEY_REFRACTI, ior);
+            toml::table t;
+            if (transmission >= 0.5f) {
+                if (transmission < 1.0f) feature("partial transmission (taken as full)", where);
+                t.insert_or_assign("type", "dielectric");
+                const double eta = std::clamp(double(ior), 1.0, 10.0);
+                t.insert_or_assign("ior", eta);
+                if (jm && jm->contains("extensions") && (*jm)["extensions"].contains("KHR_materials_dispersion")) {
+                    const double d = number_or((*jm)["extensions"]["KHR_materials_dispersion"], "dispersion", 0.0);
+                    if (d > 0.0) t.insert_or_assign("abbe", std::clamp(20.0 / d, 1.0, 1000.0));
+                }
+                float thickness = 0.0f, distance = 0.0f;
+                aiColor3D attenuation(1, 1, 1);
+                m.Get(AI_MATKEY_VOLUME_THICKNESS_FACTOR, thickness);
+                const bool has_distance = m.Get(AI_MATKEY_VOLUME_ATTENUATION_DISTANCE, distance) == AI_SUCCESS;
+                m.Get(AI_MATKEY_VOLUME_ATTENUATION_COLOR, attenuation);
+                if (!(thickness > 0.0f)) feature("thin-walled transmission (no KHR_materials_volume thickness; solid glass used)", where);
+                if (has_distance && distance > 0.0f && std::isfinite(distance)) {
+                    // Beer-Lambert: the colour left after `distance` inside.
+                    const auto sigma = [&](float c) { return c > 0.0f ? std::min(-std::log(double(std::min(c, 1.0f))) / distance, 1e12) : 1e12; };
+                    t.insert_or_assign("absorption", color_array(sigma(attenuation.r), sigma(attenuation.g), sigma(attenuation.b)));
+                }
+                if (roughness > 0.05f) feature("rough transmission (caustica's glass is smooth)", where);
+                if (base.r < 0.999f || base.g < 0.999f || base.b < 0.999f) feature("a tinted glass surface (baseColor; the volume's attenuation is used)", where);
+            } else if (metallic >= 0.5f) {
+                if (metallic < 1.0f) feature("partial metallic (taken as metal)", where);
+                if (std::max({base.r, base.g, base.b}) >= 1.0f) {
+                    t.insert_or_assign("type", "mirror");
+                    t.insert_or_assign("reflectance", color_array(std::min(base.r, 1.0f), std::min(base.g, 1.0f), std::min(base.b, 1.0f)));
+                } else {
+                    t.insert_or_assign("type", "conductor");
+                    t.insert_or_assign("reflectance", color_array(std::max(base.r, 0.0f), std::max(base.g, 0.0f), std::max(base.b, 0.0f)));
+                }
+                if (roughness > 0.05f) feature("rough metal (caustica's conductors are smooth)", where);
+            } else {
+                if (metallic > 0.0f) feature("partial metallic (taken as dielectric)", where);
+                const auto c = [](float v) { return std::clamp(double(v), 0.0, 1.0); };
+                const auto tex = texture_file(m, aiTextureType_BASE_COLOR);
+                const auto tex2 = tex ? tex : texture_file(m, aiTextureType_DIFFUSE);
+                const auto colour = [&](double f) -> toml::table {
+                    toml::table x;
+                    x.insert_or_assign("texture", *tex2);
+                    const double r = c(base.r) * f, g = c(base.g) * f, b = c(base.b) * f;
+                    if (r != 1.0 || g != 1.0 || b != 1.0) x.insert_or_assign("scale", color_array(r, g, b));
+                    return x;
+                };
+                if (roughness >= 0.9f) {
+                    t.insert_or_assign("type", "diffuse");
+                    if (tex2) t.insert_or_assign("albedo", colour(1.0));
+                    else t.insert_or_assign("albedo", color_array(c(base.r), c(base.g), c(base.b)));
+                } else {
+                    // The nearest: Lambertian base under a 4 % Fresnel lobe.
+                    const double alpha = std::max(double(roughness) * roughness, 1e-3);
+                    t.insert_or_assign("type", "phong");
+                    if (tex2) t.insert_or_assign("diffuse", colour(0.96));
+                    else t.insert_or_assign("diffuse", color_array(c(base.r) * 0.96, c(base.g) * 0.96, c(base.b) * 0.96));
+                    t.insert_or_assign("specular", color_array(0.04, 0.04, 0.04));
+                    t.insert_or_assign("exponent", std::clamp(2.0 / (alpha * alpha) - 2.0, 0.0, 1e6));
+                }
+                if (base.a < 0.999f) feature("alpha (opacity)", where);
+            }
+            for (const auto& [type, what] : std::vector<std::pair<aiTextureType, const char*>>{
+                     {aiTextureType_NORMALS, "normal textures"},
+                     {aiTextureType_LIGHTMAP, "occlusion textures"},
+                     {aiTextureType_EMISSIVE, "emissive textures (the factor is used)"},
+                     {aiTextureType_UNKNOWN, "metallic-roughness textures (the factors are used)"},
+                     {aiTextureType_TRANSMISSION, "transmission and thickness textures"}}) {
+                if (m.GetTextureCount(type) > 0) feature(what, where);
+            }
+            if (transmission >= 0.5f || metallic >= 0.5f) {
+                if (m.GetTextureCount(aiTextureType_BASE_COLOR) + m.GetTextureCount(aiTextureType_DIFFUSE) > 0) {
+                    feature("base-colour textures on glass and metal", where);
+                }
+            }
+            // Emission: emissiveFactor times KHR_materials_emissive_strength.
+            aiColor3D emissive(0, 0, 0);
+            m.Get(AI_MATKEY_COLOR_EMISSIVE, emissive);
+            double strength = 1.0;
+            if (jm && jm->contains("extensions") && (*jm)["extensions"].contains("KHR_materials_emissive_strength")) {
+                strength = number_or((*jm)["extensions"]["KHR_materials_emissive_strength"], "emissiveStrength", 1.0);
+            }
+            toml::table emitter;
+            if (emissive.r + emissive.g + emissive.b > 0.0f && strength > 0.0) {
+                emitter.insert_or_assign("radiance", color_array(emissive.r * strength, emissive.g * strength, emissive.b * strength));
+                int two_sided = 0;
+                if (m.Get(AI_MATKEY_TWOSIDED, two_sided) == AI_SUCCESS && two_sided) emitter.insert_or_assign("two_sided", true);
+            }
+            emitters_.push_back(std::move(emitter));
+            materials_.insert_or_assign(key, std::move(t));
+            material_keys_.push_back(key);
+            out_.material_keys.emplace_back(name, key);
+        }
+    }
+
+    void nodes(const aiNode& node, const glm::dmat4& parent) {
+        const glm::dmat4 world = parent * to_dmat4(node.mTransformation);
+        for (unsigned k = 0; k < node.mNumMeshes; ++k) {
+            const aiMesh& mesh = *scene_->mMeshes[node.mMeshes[k]];
+            std::string where = "\"";  // built in steps: GCC 12's -Wrestrict misfires on a + chain
+            where += mesh.mName.C_Str();
+            where += "\"";
+            if (!(mesh.mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) {
+                unsupported_.add("points and lines", where);
+                continue;
+            }
+            std::vector<double> p, n, uv, idx;
+            for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+                p.insert(p.end(), {mesh.mVertices[v].x, mesh.mVertices[v].y, mesh.mVertices[v].z});
+                if (mesh.mNormals) n.insert(n.end(), {mesh.mNormals[v].x, mesh.mNormals[v].y, mesh.mNormals[v].z});
+                if (mesh.mTextureCoords[0]) uv.insert(uv.end(), {mesh.mTextureCoords[0][v].x, mesh.mTextureCoords[0][v].y});
+            }
+            for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
+                if (mesh.mFaces[f].mNumIndices != 3) continue;
+                for (int c = 0; c < 3; ++c) idx.push_back(mesh.mFaces[f].mIndices[c]);
+            }
+            if (idx.empty()) continue;
+            // A zero normal (some exporters write them) would be refused: flat then.
+            bool normals_ok = !n.empty();
+            for (size_t i = 0; normals_ok && i + 2 < n.size(); i += 3) {
+                normals_ok = std::isfinite(n[i]) && std::isfinite(n[i + 1]) && std::isfinite(n[i + 2]) &&
+                             (n[i] != 0.0 || n[i + 1] != 0.0 || n[i + 2] != 0.0);
+            }
+            if (!n.empty() && !normals_ok) unsupported_.add("zero or non-finite vertex normals (the mesh is shaded flat)", where);
+            if (mesh.mMaterialIndex < material_used_.size() && !material_used_[mesh.mMaterialIndex]) {
+                material_used_[mesh.mMaterialIndex] = true;
+                for (const auto& [what, at] : material_features_[mesh.mMaterialIndex]) unsupported_.add(what, at);
+            }
+            toml::table s;
+            s.insert_or_assign("type", "mesh");
+            s.insert_or_assign("name", std::string(node.mName.C_Str()));
+            s.insert_or_assign("material", mesh.mMaterialIndex < material_keys_.size() ? material_keys_[mesh.mMaterialIndex] : default_material());
+            s.insert_or_assign("positions", number_array(p));
+            s.insert_or_assign("indices", number_array(idx));
+            if (normals_ok) s.insert_or_assign("normals", number_array(n));
+            if (!uv.empty()) s.insert_or_assign("uvs", number_array(uv));
+            if (world != glm::dmat4(1.0)) s.insert_or_assign("transform", matrix_table(world));
+            if (mesh.mMaterialIndex < emitters_.size() && !emitters_[mesh.mMaterialIndex].empty()) {
+                s.insert_or_assign("emitter", emitters_[mesh.mMaterialIndex]);
+            }
+            if (mesh.mNumAnimMeshes > 0) unsupported_.add("morph targets", where);
+            shapes_.push_back(std::move(s));
+        }
+        for (unsigned c = 0; c < node.mNumChildren; ++c) nodes(*node.mChildren[c], world);
+    }
+
+    std::string default_material() {
+        if (!materials_.contains("gltf_default")) {
+            toml::table m;
+            m.insert_or_assign("type", "diffuse");
+            m.insert_or_assign("albedo", 0.5);
+            materials_.insert_or_assign("gltf_default", std::move(m));
+        }
+        return "gltf_default";
+    }
+
+    // Cameras and KHR_lights_punctual lights from the JSON node tree (their
+    // units as the spec gives them).
+    void json_nodes() {
+        if (!json_.contains("nodes") || !json_["nodes"].is_array()) return;
+        const json& nodes = json_["nodes"];
+        std::vector<int> roots;
+        const int scene = json_.contains("scene") && json_["scene"].is_number_integer() ? json_["scene"].get<int>() : 0;
+        if (json_.contains("scenes") && json_["scenes"].is_array() && scene >= 0 && size_t(scene) < json_["scenes"].size() &&
+            json_["scenes"][scene].contains("nodes")) {
+            for (const auto& r : json_["scenes"][scene]["nodes"]) {
+                if (r.is_number_integer()) roots.push_back(r.get<int>());
+            }
+        }
+        std::set<int> visited;
+        const std::function<void(int, const glm::dmat4&)> walk = [&](int i, const glm::dmat4& parent) {
+            if (i < 0 || size_t(i) >= nodes.size() || !visited.insert(i).second) return;  // a cycle is malformed: stop
+            const json& n = nodes[i];
+            const glm::dmat4 world = parent * node_matrix(n);
+            if (n.contains("camera") && n["camera"].is_number_integer() && !out_.has_camera) camera(n["camera"].get<int>(), world);
+            if (n.contains("extensions") && n["extensions"].contains("KHR_lights_punctual")) {
+                const json& l = n["extensions"]["KHR_lights_punctual"];
+                if (l.contains("light") && l["light"].is_number_integer()) light(l["light"].get<int>(), world);
+            }
+            if (n.contains("children") && n["children"].is_array()) {
+                for (const auto& c : n["children"]) {
+                    if (c.is_number_integer()) walk(c.get<int>(), world);
+                }
+            }
+        };
+        for (int r : roots) walk(r, glm::dmat4(1.0));
+    }
+
+    void camera(int index, const glm::dmat4& world) {
+        if (!json_.contains("cameras") || index < 0 || size_t(index) >= json_["cameras"].size()) return;
+        const json& c = json_["cameras"][index];
+        if (!c.contains("perspective")) {
+            unsupported_.add("orthographic cameras", "");
+            return;
+        }
+        const json& p = c["perspective"];
+        const double yfov = number_or(p, "yfov", 0.8);
+        const double aspect = number_or(p, "aspectRatio", 16.0 / 9.0);
+        const int height = 720;
+        const int width = std::clamp(int(std::lround(height * (aspect > 0.0 ? aspect : 16.0 / 9.0))), 1, 32768);
+        // A glTF camera looks down its -z with +y up.
+        const DVec3 pos(world * glm::dvec4(0, 0, 0, 1));
+        const DVec3 fwd = glm::normalize(glm::dmat3(world) * DVec3(0, 0, -1));
+        const DVec3 up = glm::normalize(glm::dmat3(world) * DVec3(0, 1, 0));
+        toml::table cam;
+        cam.insert_or_assign("position", vec3_array(pos));
+        cam.insert_or_assign("look_at", vec3_array(pos + fwd));
+        cam.insert_or_assign("up", vec3_array(up));
+        cam.insert_or_assign("fov_y", std::clamp(yfov * 180.0 / kPiDouble, 1e-3, 179.0));
+        cam.insert_or_assign("resolution", toml::array{width, height});
+        out_.scene.insert_or_assign("camera", std::move(cam));
+        out_.has_camera = true;
+    }
+
+    void light(int index, const glm::dmat4& world) {
+        if (!json_.contains("extensions") || !json_["extensions"].contains("KHR_lights_punctual")) return;
+        const json& all = json_["extensions"]["KHR_lights_punctual"]["lights"];
+        if (!all.is_array() || index < 0 || size_t(index) >= all.size()) return;
+        const json& l = all[index];
+        const std::string type = l.value("type", "");
+        double r = 1, g = 1, b = 1;
+        if (l.contains("color") && l["color"].is_array() && l["color"].size() == 3) {
+            r = l["color"][0].is_number() ? l["color"][0].get<double>() : 1.0;
+            g = l["color"][1].is_number() ? l["color"][1].get<double>() : 1.0;
+            b = l["color"][2].is_number() ? l["color"][2].get<double>() : 1.0;
+        }
+        const double intensity = number_or(l, "intensity", 1.0);
+        const double y = luminance(r, g, b);
+        const std::string name = l.value("name", "light " + std::to_string(index));
+        if (l.contains("range")) unsupported_.add("light range (lights fall off by distance alone)", "\"" + name + "\"");
+        // The emitted quantity is colour times intensity (candela or lux):
+        // its photometric value intensity * Y(colour), its chromaticity the colour's.
+        toml::table t;
+        const DVec3 pos(world * glm::dvec4(0, 0, 0, 1));
+        const DVec3 dir = glm::dmat3(world) * DVec3(0, 0, -1);
+        const auto colour = [&] {
+            if (y > 0.0) t.insert_or_assign("color", color_array(r, g, b));
+        };
+        if (type == "point" || type == "spot") {
+            t.insert_or_assign("type", type);
+            t.insert_or_assign("position", vec3_array(pos));
+            t.insert_or_assign("candela", std::max(0.0, intensity * y));
+            colour();
+            if (type == "spot") {
+                const json& s = l.contains("spot") ? l["spot"] : json::object();
+                const double outer = std::clamp(number_or(s, "outerConeAngle", kPiDouble / 4), 1e-4, kPiDouble / 2);
+                const double inner = std::clamp(number_or(s, "innerConeAngle", 0.0), 0.0, outer);
+                if (!(glm::length(dir) > 0.0)) return;
+                t.insert_or_assign("direction", vec3_array(glm::normalize(dir)));
+                t.insert_or_assign("cone_angle", 2.0 * outer * 180.0 / kPiDouble);
+                t.insert_or_assign("falloff", (outer - inner) * 180.0 / kPiDouble);
+            }
+        } else if (type == "directional") {
+            if (!(glm::length(dir) > 0.0)) return;
+            t.insert_or_assign("type", "sun");
+            t.insert_or_assign("direction", vec3_array(glm::normalize(dir)));
+            t.insert_or_assign("angular_diameter", 0.0);
+            t.insert_or_assign("illuminance", std::max(0.0, intensity * y));
+            colour();
+        } else {
+            unsupported_.add("light type \"" + type + "\"", "\"" + name + "\"");
+            return;
+        }
+        lights_.push_back(std::move(t));
+    }
+};
+
+}  // namespace
+
+GltfImport import_gltf(const std::string& path, const std::string& temp_dir) {
+    GltfImport out;
+    Importer(path, temp_dir, out).run();
+    return out;
+}
+
+}  // namespace caustica

@@ -1,0 +1,265 @@
+// glTF 2.0 import (core/io/gltf_import.h) on small files written here:
+// camera, node transforms and shared meshes, glass (transmission, ior,
+// volume, dispersion), metals, emission, KHR_lights_punctual in their units,
+// UVs against the image's orientation, the one warning that lists what is
+// not modelled, and [[import]] with a placement and material overrides.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstring>
+
+#include "core/error.h"
+#include "core/io/gltf_import.h"
+#include "core/io/scene_loader.h"
+#include "tests/test_util.h"
+
+namespace caustica {
+namespace {
+
+using json = nlohmann::json;
+using testing::TempDir;
+
+std::string base64(const std::string& in) {
+    static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    size_t i = 0;
+    for (; i + 2 < in.size(); i += 3) {
+        const uint32_t v = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8) | uint8_t(in[i + 2]);
+        for (int k = 18; k >= 0; k -= 6) out += t[(v >> k) & 63];
+    }
+    if (i < in.size()) {
+        uint32_t v = uint8_t(in[i]) << 16;
+        if (i + 1 < in.size()) v |= uint8_t(in[i + 1]) << 8;
+        out += t[(v >> 18) & 63];
+        out += t[(v >> 12) & 63];
+        out += i + 1 < in.size() ? t[(v >> 6) & 63] : '=';
+        out += '=';
+    }
+    return out;
+}
+
+// A glTF document with one buffer holding meshes added by add_mesh.
+struct Gltf {
+    json doc = {{"asset", {{"version", "2.0"}}}, {"scenes", json::array({{{"nodes", json::array()}}})}, {"scene", 0},
+                {"nodes", json::array()}, {"meshes", json::array()}, {"materials", json::array()},
+                {"accessors", json::array()}, {"bufferViews", json::array()}};
+    std::string bin;
+
+    int view(const void* data, size_t bytes, int target) {
+        while (bin.size() % 4) bin += '\0';
+        const size_t offset = bin.size();
+        bin.append(static_cast<const char*>(data), bytes);
+        doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}, {"target", target}});
+        return int(doc["bufferViews"].size() - 1);
+    }
+    int accessor(int view_index, int component, size_t count, const char* type, json extra = json::object()) {
+        json a = {{"bufferView", view_index}, {"componentType", component}, {"count", count}, {"type", type}};
+        a.update(extra);
+        doc["accessors"].push_back(a);
+        return int(doc["accessors"].size() - 1);
+    }
+    int add_mesh(const std::vector<float>& p, const std::vector<uint16_t>& idx, int material,
+                 const std::vector<float>& uv = {}) {
+        float lo[3] = {1e30f, 1e30f, 1e30f}, hi[3] = {-1e30f, -1e30f, -1e30f};
+        for (size_t i = 0; i < p.size(); ++i) lo[i % 3] = std::min(lo[i % 3], p[i]), hi[i % 3] = std::max(hi[i % 3], p[i]);
+        const int pa = accessor(view(p.data(), p.size() * 4, 34962), 5126, p.size() / 3, "VEC3",
+                                {{"min", {lo[0], lo[1], lo[2]}}, {"max", {hi[0], hi[1], hi[2]}}});
+        const int ia = accessor(view(idx.data(), idx.size() * 2, 34963), 5123, idx.size(), "SCALAR");
+        json prim = {{"attributes", {{"POSITION", pa}}}, {"indices", ia}, {"material", material}};
+        if (!uv.empty()) prim["attributes"]["TEXCOORD_0"] = accessor(view(uv.data(), uv.size() * 4, 34962), 5126, uv.size() / 2, "VEC2");
+        doc["meshes"].push_back({{"primitives", json::array({prim})}});
+        return int(doc["meshes"].size() - 1);
+    }
+    int add_node(json node, bool root = true) {
+        doc["nodes"].push_back(node);
+        const int i = int(doc["nodes"].size() - 1);
+        if (root) doc["scenes"][0]["nodes"].push_back(i);
+        return i;
+    }
+    std::string write(const TempDir& dir, const std::string& name) {
+        json d = doc;
+        d["buffers"] = json::array({{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64(bin)}}});
+        return dir.write(name, d.dump(1));
+    }
+};
+
+// A unit square in the xz plane (y = 0), and a small cube.
+const std::vector<float> kSquare = {-0.5f, 0, -0.5f, 0.5f, 0, -0.5f, 0.5f, 0, 0.5f, -0.5f, 0, 0.5f};
+const std::vector<uint16_t> kSquareIdx = {0, 2, 1, 0, 3, 2};
+
+Gltf sample_file() {
+    Gltf g;
+    g.doc["extensionsUsed"] = {"KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_volume",
+                               "KHR_materials_dispersion", "KHR_lights_punctual", "KHR_materials_clearcoat",
+                               "KHR_materials_emissive_strength"};
+    g.doc["materials"] = json::array({
+        {{"name", "Floor"}, {"pbrMetallicRoughness", {{"baseColorFactor", {0.8, 0.6, 0.4, 1}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}}},
+        {{"name", "Glass"},
+         {"pbrMetallicRoughness", {{"metallicFactor", 0.0}, {"roughnessFactor", 0.0}}},
+         {"extensions",
+          {{"KHR_materials_transmission", {{"transmissionFactor", 1.0}}},
+           {"KHR_materials_ior", {{"ior", 1.6}}},
+           {"KHR_materials_volume", {{"thicknessFactor", 0.02}, {"attenuationDistance", 0.1}, {"attenuationColor", {0.5, 0.8, 1.0}}}},
+           {"KHR_materials_dispersion", {{"dispersion", 0.4}}}}}},
+        {{"name", "Chrome"}, {"pbrMetallicRoughness", {{"baseColorFactor", {0.9, 0.9, 0.9, 1}}, {"metallicFactor", 1.0}, {"roughnessFactor", 0.3}}},
+         {"extensions", {{"KHR_materials_clearcoat", {{"clearcoatFactor", 1.0}}}}}},
+        {{"name", "Lamp"}, {"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 1}}, {"metallicFactor", 0.0}}},
+         {"emissiveFactor", {1.0, 0.5, 0.25}}, {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", 4.0}}}}}},
+    });
+    const int floor = g.add_mesh(kSquare, kSquareIdx, 0, {0, 0, 1, 0, 1, 1, 0, 1});
+    const int glass = g.add_mesh(kSquare, kSquareIdx, 1);
+    const int chrome = g.add_mesh(kSquare, kSquareIdx, 2);
+    const int lamp = g.add_mesh(kSquare, kSquareIdx, 3);
+    g.add_node({{"name", "floor"}, {"mesh", floor}, {"scale", {4, 1, 4}}});
+    // One mesh, two nodes: two copies.
+    g.add_node({{"name", "pane A"}, {"mesh", glass}, {"translation", {1, 0.5, 0}}});
+    g.add_node({{"name", "pane B"}, {"mesh", glass}, {"translation", {-1, 0.5, 0}}});
+    g.add_node({{"name", "chrome"}, {"mesh", chrome}, {"translation", {0, 1, -1}}});
+    g.add_node({{"name", "lamp"}, {"mesh", lamp}, {"translation", {0, 2, 0}}});
+    g.doc["cameras"] = json::array({{{"type", "perspective"}, {"perspective", {{"yfov", 0.6}, {"aspectRatio", 1.5}, {"znear", 0.01}}}}});
+    // Camera at (0, 1, 5) turned 90 degrees about y: it looks down -x.
+    const double h = std::sqrt(0.5);
+    g.add_node({{"name", "cam"}, {"camera", 0}, {"translation", {0, 1, 5}}, {"rotation", {0, h, 0, h}}});
+    g.doc["extensions"]["KHR_lights_punctual"]["lights"] = json::array({
+        {{"type", "point"}, {"intensity", 683.0}, {"color", {1, 1, 1}}},
+        {{"type", "spot"}, {"intensity", 10.0}, {"spot", {{"innerConeAngle", 0.2}, {"outerConeAngle", 0.5}}}},
+        {{"type", "directional"}, {"intensity", 1000.0}, {"color", {1, 0.9, 0.8}}},
+    });
+    // Lights: a child node carries its parent's transform.
+    const int child = g.add_node({{"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}, {"translation", {0, 1, 0}}}, false);
+    g.add_node({{"translation", {2, 2, 0}}, {"children", {child}}});
+    g.add_node({{"extensions", {{"KHR_lights_punctual", {{"light", 1}}}}}, {"translation", {0, 3, 0}}, {"rotation", {-h, 0, 0, h}}});
+    g.add_node({{"extensions", {{"KHR_lights_punctual", {{"light", 2}}}}}, {"rotation", {-h, 0, 0, h}}});
+    return g;
+}
+
+TEST(GltfImport, CameraTransformsMaterialsLightsAndItsWarning) {
+    TempDir dir;
+    const std::string path = sample_file().write(dir, "sample.gltf");
+    const GltfImport g = import_gltf(path, dir.file("tmp"));
+    // One warning naming what is not modelled.
+    EXPECT_NE(g.warning.find("extension KHR_materials_clearcoat"), std::string::npos) << g.warning;
+    EXPECT_NE(g.warning.find("rough metal"), std::string::npos) << g.warning;
+    EXPECT_NE(g.warning.find("\"Chrome\""), std::string::npos) << g.warning;
+    EXPECT_EQ(g.warning.find("KHR_materials_ior"), std::string::npos) << "supported: " << g.warning;
+
+    const Scene s = load_scene(path);
+    // Camera: (0, 1, 5), turned +90 degrees about y: -z becomes -x.
+    EXPECT_NEAR(glm::distance(s.camera.position, Vec3(0, 1, 5)), 0.0f, 1e-5f);
+    EXPECT_NEAR(glm::dot(s.camera.forward, Vec3(-1, 0, 0)), 1.0f, 1e-5f);
+    EXPECT_NEAR(s.camera.fov_y, 0.6 * 180.0 / kPi, 1e-3);
+    EXPECT_EQ(s.camera.width, 1080);
+    EXPECT_EQ(s.camera.height, 720);
+    // Shapes: floor, two panes of one mesh, chrome, lamp.
+    ASSERT_EQ(s.shapes.size(), 5u);
+    EXPECT_NEAR(shape_area(s.shapes[0].geometry), 16.0f, 1e-4f) << "the floor's node scale";
+    const auto centre = [&](int i) {
+        const auto& m = std::get<MeshGeometry>(s.shapes[i].geometry);
+        Vec3 c(0.0f);
+        for (const Vec3& p : m.positions) c += p;
+        return c / float(m.positions.size());
+    };
+    EXPECT_NEAR(glm::distance(centre(1), Vec3(1, 0.5f, 0)), 0.0f, 1e-5f);
+    EXPECT_NEAR(glm::distance(centre(2), Vec3(-1, 0.5f, 0)), 0.0f, 1e-5f);
+    // Materials.
+    EXPECT_EQ(std::get<DiffuseBsdf>(s.materials[s.shapes[0].material]).albedo, Color(0.8f, 0.6f, 0.4f));
+    const auto& glass = std::get<DielectricBsdf>(s.materials[s.shapes[1].material]);
+    EXPECT_NEAR(glass.eta, 1.6f, 1e-5f);
+    // Beer-Lambert: the attenuation colour after 0.1.
+    EXPECT_NEAR(glass.absorption.r, -std::log(0.5) / 0.1, 1e-3);
+    EXPECT_NEAR(glass.absorption.g, -std::log(0.8) / 0.1, 1e-3);
+    EXPECT_NEAR(glass.absorption.b, 0.0, 1e-6);
+    ASSERT_TRUE(s.material_dispersion[s.shapes[1].material]) << "dispersion 0.4 is an Abbe number of 50";
+    EXPECT_TRUE(std::holds_alternative<ConductorBsdf>(s.materials[s.shapes[3].material]));
+    // Emission: factor times strength.
+    ASSERT_GE(s.shapes[4].light, 0);
+    EXPECT_EQ(std::get<AreaLight>(s.lights[s.shapes[4].light]).L, Color(4.0f, 2.0f, 1.0f));
+    // Lights: 683 cd of white is 1 W/sr; the child at (2, 3, 0).
+    const PointLight* point = nullptr;
+    const SpotLight* spot = nullptr;
+    const DistantLight* sun = nullptr;
+    for (const Light& l : s.lights) {
+        if (const auto* p = std::get_if<PointLight>(&l)) point = p;
+        if (const auto* p = std::get_if<SpotLight>(&l)) spot = p;
+        if (const auto* p = std::get_if<DistantLight>(&l)) sun = p;
+    }
+    ASSERT_TRUE(point && spot && sun);
+    EXPECT_NEAR(point->I.g, 1.0f, 1e-5f);
+    EXPECT_NEAR(glm::distance(point->position, Vec3(2, 3, 0)), 0.0f, 1e-5f);
+    // The spot's -z turned -90 degrees about x points down.
+    EXPECT_NEAR(glm::dot(spot->frame.n, Vec3(0, -1, 0)), 1.0f, 1e-5f);
+    EXPECT_NEAR(spot->cos_outer, std::cos(0.5), 1e-5);
+    EXPECT_NEAR(spot->cos_inner, std::cos(0.2), 1e-5);
+    EXPECT_TRUE(sun->parallel());
+    EXPECT_NEAR(glm::dot(sun->frame.n, Vec3(0, 1, 0)), 1.0f, 1e-5f) << "light travels down: the sun is up";
+    EXPECT_NEAR(sun->L.luminance() * 683.0f, 1000.0f * Color(1, 0.9f, 0.8f).luminance(), 0.5f);
+}
+
+// glTF's texture coordinates start at the image's top left; caustica's v
+// runs up the image: (u, v) of the file becomes (u, 1 - v).
+TEST(GltfImport, UvsFollowTheImage) {
+    TempDir dir;
+    const std::string path = sample_file().write(dir, "sample.gltf");
+    const Scene s = load_scene(path);
+    const auto& m = std::get<MeshGeometry>(s.shapes[0].geometry);
+    ASSERT_EQ(m.uvs.size(), 4u);
+    EXPECT_NEAR(m.uvs[0].x, 0.0f, 1e-6f);
+    EXPECT_NEAR(m.uvs[0].y, 1.0f, 1e-6f) << "file (0, 0), the image's top left";
+    EXPECT_NEAR(m.uvs[2].y, 0.0f, 1e-6f) << "file (1, 1), its bottom right";
+}
+
+TEST(GltfImport, ImportPlacesAndOverridesMaterials) {
+    TempDir dir;
+    sample_file().write(dir, "sample.gltf");
+    const Scene s = testing::scene_from_string(R"(
+        [camera]
+        position = [0, 1, 6]
+        look_at = [0, 1, 0]
+        fov_y = 40
+        resolution = [8, 8]
+        [materials.crystal]
+        type = "dielectric"
+        glass = "lead crystal"
+        [[import]]
+        file = "sample.gltf"
+        transform = { translate = [10, 0, 0] }
+        materials = { Glass = "crystal" }
+    )",
+                                               dir.path().string());
+    ASSERT_EQ(s.shapes.size(), 5u);
+    EXPECT_EQ(s.material_names[s.shapes[1].material], "crystal");
+    EXPECT_EQ(s.material_names[s.shapes[0].material], "sample.gltf: Floor");
+    const auto& pane = std::get<MeshGeometry>(s.shapes[1].geometry);
+    EXPECT_NEAR(pane.positions[0].x, 10.5f, 1e-5f) << "placed by the import's transform";
+    const auto* point = [&]() -> const PointLight* {
+        for (const Light& l : s.lights) {
+            if (const auto* p = std::get_if<PointLight>(&l)) return p;
+        }
+        return nullptr;
+    }();
+    ASSERT_TRUE(point);
+    EXPECT_NEAR(glm::distance(point->position, Vec3(12, 3, 0)), 0.0f, 1e-5f);
+    EXPECT_NEAR(s.camera.position.z, 6.0f, 1e-6f) << "the scene's own camera";
+
+    const auto error_of = [&](const std::string& imp) -> std::string {
+        try {
+            testing::scene_from_string("[camera]\nposition = [0, 1, 6]\nlook_at = [0, 1, 0]\nfov_y = 40\nresolution = [8, 8]\n"
+                                       "[materials.crystal]\ntype = \"diffuse\"\n[[import]]\n" + imp,
+                                       dir.path().string());
+        } catch (const InputError& e) {
+            return e.what();
+        }
+        return "";
+    };
+    EXPECT_NE(error_of("file = \"sample.gltf\"\nmaterials = { Nothing = \"crystal\" }\n").find("has no material of this name"), std::string::npos);
+    EXPECT_NE(error_of("file = \"sample.gltf\"\nmaterials = { Glass = \"nothing\" }\n").find("no material named \"nothing\""), std::string::npos);
+    EXPECT_NE(error_of("file = \"none.glb\"\n").find("not found"), std::string::npos);
+    EXPECT_NE(error_of("file = \"scene.obj\"\n").find("glTF 2.0 file"), std::string::npos);
+    dir.write("broken.gltf", "{\"asset\": {\"version\": \"2.0\"}, \"nodes\": [");
+    EXPECT_NE(error_of("file = \"broken.gltf\"\n").find("import[0].file"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace caustica
