@@ -95,3 +95,9 @@ gtest_discover_tests(caustica_robustness_tests DISCOVERY_TIMEOUT 60
 if(CAUSTICA_FUZZ)
   add_subdirectory(fuzz)
 endif()
+
+# Every fuzz target replayed over its seeds in the normal build
+# (`ctest -L fuzz-replay`, tests/fuzz/replay.cmake).
+if(NOT CAUSTICA_FUZZ)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/fuzz/replay.cmake)
+endif()

@@ -43,6 +43,15 @@ bool is_pbrt_file(const std::string& path) {
 namespace {
 
 constexpr int kMaxIncludeDepth = 32;
+// What the inline meshes of one import may hold in all, in numbers
+// (positions, indices, normals and uvs; an ObjectInstance's copies count
+// again): each takes some 60 bytes in the table and more in the scene
+// built from it, and a few bytes of pbrt text can make 70,000 (an
+// ellipsoid) or copy any number of them (an instance).
+constexpr uint64_t kMaxInlineNumbers = uint64_t(1) << 24;
+// Shapes in all, instances' copies included (each a shape of the scene;
+// Embree instancing is not used yet).
+constexpr uint64_t kMaxShapes = uint64_t(1) << 20;
 constexpr double kPiDouble = 3.14159265358979323846;
 
 // ---------------------------------------------------------------- tokens
@@ -331,6 +340,8 @@ class Importer {
     toml::table materials_;
     toml::array lights_;
     int material_count_ = 0;
+    uint64_t inline_numbers_ = 0;
+    uint64_t shape_count_ = 0;
     bool world_ = false;
 
     // Camera and film, resolved at the end.
@@ -599,6 +610,7 @@ class Importer {
             if (it == objects_.end()) fail(line, d, "no object named \"" + name + "\"");
             if (object_) fail(line, d, "ObjectInstance inside an object definition");
             for (const ShapeEntry& e : it->second) {
+                charge(e.shape, line, d);
                 ShapeEntry copy = e;
                 copy.m = state_.ctm * e.m;
                 copy.file = file_();
@@ -949,15 +961,20 @@ class Importer {
         return c;
     }
 
+    // pbrt's default material (diffuse 0.5), under a key no named
+    // material has taken.
     std::string default_material() {
-        if (!materials_.contains("pbrt_default")) {
+        if (default_key_.empty()) {
+            default_key_ = "pbrt_default";
+            for (int k = 2; materials_.contains(default_key_); ++k) default_key_ = "pbrt_default#" + std::to_string(k);
             toml::table m;
             m.insert_or_assign("type", "diffuse");
             m.insert_or_assign("albedo", 0.5);
-            materials_.insert_or_assign("pbrt_default", std::move(m));
+            materials_.insert_or_assign(default_key_, std::move(m));
         }
-        return "pbrt_default";
+        return default_key_;
     }
+    std::string default_key_;
 
     void texture(int line) {
         const std::string name = string_token("Texture");
@@ -1154,8 +1171,23 @@ class Importer {
 
     // ------------------------------------------------------------ shapes
 
+    // Counts a shape's inline mesh against kMaxInlineNumbers.
+    void charge(const toml::table& s, int line, const std::string& directive) {
+        for (const char* k : {"positions", "indices", "normals", "uvs"}) {
+            if (const auto* a = s[k].as_array()) inline_numbers_ += a->size();
+        }
+        if (++shape_count_ > kMaxShapes) {
+            fail(line, directive, "more than " + std::to_string(kMaxShapes) + " shapes (with each instance's copies)");
+        }
+        if (inline_numbers_ > kMaxInlineNumbers) {
+            fail(line, directive, "the inline meshes hold more than " + std::to_string(kMaxInlineNumbers) +
+                                    " numbers in all (with each instance's copies); give large meshes as plymesh files");
+        }
+    }
+
     void add_shape(toml::table s, int line) {
         if (state_.material == kInterface) return;  // warned where the material was made
+        charge(s, line, "Shape");
         s.insert_or_assign("material", state_.material.empty() ? default_material() : state_.material);
         ShapeEntry e{std::move(s), state_.ctm, file_(), line};
         if (state_.area && !object_) {
