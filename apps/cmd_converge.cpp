@@ -698,7 +698,7 @@ void add_converge_command(CLI::App& app) {
         "--caustic-layer) of relative MSE against time, one curve per method, error bars over\n"
         "--repeats. Methods: default (the scene's passes.toml), " + builtin_preset_names() +
             ", or a TOML file laid over passes.toml like a preset.");
-    cmd->add_option("scene", o->config.scene, "scene file (scene.toml)")
+    cmd->add_option("scene", o->config.scene, "scene file (scene.toml, .pbrt, .gltf or .glb)")
         ->required()
         ->check(cli::regular_file("scene file"));
     cmd->add_option("--reference", o->reference,

@@ -55,7 +55,7 @@ void add_plan_command(CLI::App& app) {
         "rays) and print the plan made from it: whether to shoot photons and from which\n"
         "lights, which caustic estimator, how many photon paths, how fine the illumination\n"
         "maps' texels on each receiver, each with its reason (docs/planner.md).");
-    cmd->add_option("scene", o->config.scene, "scene file (scene.toml)")
+    cmd->add_option("scene", o->config.scene, "scene file (scene.toml, .pbrt, .gltf or .glb)")
         ->required()
         ->check(cli::regular_file("scene file"));
     add_config_options(cmd, o->config);

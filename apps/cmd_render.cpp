@@ -532,7 +532,7 @@ void add_render_command(CLI::App& app) {
         "exits with status 130 (nothing is written before the first camera sample); a\n"
         "second one ends it at once. A failed write (a full disk) keeps the earlier files\n"
         "and exits with status 1.");
-    cmd->add_option("scene", o->config.scene, "scene file (scene.toml)")
+    cmd->add_option("scene", o->config.scene, "scene file: scene.toml, a pbrt-v4 .pbrt (docs/pbrt.md) or a glTF 2.0 .gltf / .glb (docs/gltf.md)")
         ->required()
         ->check(cli::regular_file("scene file"));
     add_config_options(cmd, o->config);
