@@ -59,24 +59,6 @@ Flux stored_flux(const PhotonList& list, uint32_t surface) {
     return f;
 }
 
-// An equirectangular image of w x h texels, f(x, y) each.
-template <typename F>
-std::string write_environment(const TempDir& dir, const std::string& name, int w, int h, F f) {
-    LayeredImage image;
-    image.width = w;
-    image.height = h;
-    ImageLayer layer{"", std::vector<float>(size_t(w) * h * 3)};
-    for (int y = 0; y < h; ++y) {
-        for (int x = 0; x < w; ++x) {
-            const Color c = f(x, y);
-            for (int k = 0; k < 3; ++k) layer.rgb[(size_t(y) * w + x) * 3 + k] = c[k];
-        }
-    }
-    image.layers.push_back(std::move(layer));
-    const std::string path = dir.file(name);
-    write_exr(path, image);
-    return path;
-}
 
 // ---------------------------------------------------------------- the map
 
@@ -257,7 +239,7 @@ TEST(EnvironmentLight, FurnaceSphereIsOne) {
 // Next-event estimation and BSDF sampling meet through MIS at the patch.
 TEST(EnvironmentLight, PlaneUnderImageAndSunMatchesIrradiance) {
     TempDir dir;
-    write_environment(dir, "sky.exr", 64, 32, [](int x, int y) {
+    testing::write_exr_image(dir, "sky.exr", 64, 32, [](int x, int y) {
         if (y >= 16) return Color(0.0f);
         if (y >= 5 && y < 8 && x >= 40 && x < 44) return Color(40.0f, 30.0f, 20.0f);
         return Color(0.2f, 0.3f, 0.5f);
@@ -313,7 +295,7 @@ TEST(EnvironmentLight, PlaneUnderImageAndSunMatchesIrradiance) {
 TEST(InfiniteLightPhotons, SlabFluxMatchesFresnel) {
     TempDir dir;
     const int w = 64, h = 32, lit_rows = 2;
-    write_environment(dir, "zenith.exr", w, h, [&](int x, int y) {
+    testing::write_exr_image(dir, "zenith.exr", w, h, [&](int x, int y) {
         return y < lit_rows ? Color(1.0f + 0.5f * std::sin(x * 0.3f), 0.7f, 0.3f) : Color(0.0f);
     });
     const double eta = 1.5, thickness = 0.02, half = 10.0;
@@ -451,8 +433,8 @@ TEST(SunLight, CausticThroughSphereFocusesAtTheParaxialFocus) {
 
 TEST(InfiniteLightKeys, ClearErrors) {
     TempDir dir;
-    write_environment(dir, "sky.exr", 8, 4, [](int, int) { return Color(1.0f); });
-    write_environment(dir, "nan.exr", 8, 4, [](int x, int) { return x == 3 ? Color(NAN) : Color(1.0f); });
+    testing::write_exr_image(dir, "sky.exr", 8, 4, [](int, int) { return Color(1.0f); });
+    testing::write_exr_image(dir, "nan.exr", 8, 4, [](int x, int) { return x == 3 ? Color(NAN) : Color(1.0f); });
     const std::string head = R"(
         [camera]
         position = [0, 0, 4]

@@ -20,24 +20,6 @@ using testing::TempDir;
 
 constexpr double kSigmas = 4.5;
 
-// A w x h linear EXR, f(x, y) with y = 0 the top row.
-template <typename F>
-std::string write_image(const TempDir& dir, const std::string& name, int w, int h, F f) {
-    LayeredImage image;
-    image.width = w;
-    image.height = h;
-    ImageLayer layer{"", std::vector<float>(size_t(w) * h * 3)};
-    for (int y = 0; y < h; ++y) {
-        for (int x = 0; x < w; ++x) {
-            const Color c = f(x, y);
-            for (int k = 0; k < 3; ++k) layer.rgb[(size_t(y) * w + x) * 3 + k] = c[k];
-        }
-    }
-    image.layers.push_back(std::move(layer));
-    const std::string path = dir.file(name);
-    write_exr(path, image);
-    return path;
-}
 
 Color quadrant(int x, int y) {
     // Top-left red, top-right green, bottom-left blue, bottom-right grey.
@@ -47,7 +29,7 @@ Color quadrant(int x, int y) {
 
 TEST(TextureStore, TexelsAverageWrapAndOrientation) {
     TempDir dir;
-    const std::string path = write_image(dir, "q.exr", 4, 4, quadrant);
+    const std::string path = testing::write_exr_image(dir, "q.exr", 4, 4, quadrant);
     TextureStore store;
     const uint32_t t = store.add(path, TextureStore::Encoding::Auto, TextureStore::Wrap::Repeat);
     EXPECT_EQ(store.add(path, TextureStore::Encoding::Auto, TextureStore::Wrap::Repeat), t) << "added once";
@@ -93,7 +75,7 @@ TEST(TextureStore, EightBitImagesAreSrgbDecoded) {
 // (rgb_reflectance_at) brings the colour back within the basis fits' error.
 TEST(TexturedMaterial, PlaneUnderAConstantEnvironmentReflectsItsTexels) {
     TempDir dir;
-    write_image(dir, "q.exr", 4, 4, quadrant);
+    testing::write_exr_image(dir, "q.exr", 4, 4, quadrant);
     const Scene scene = scene_from_string(R"(
         [camera]
         position = [0, 4, 0]
@@ -173,8 +155,8 @@ TEST(TexturedMaterial, SmitsSpectraStayInRangeAndRoundTrip) {
 
 TEST(TexturedMaterial, LoaderRefusals) {
     TempDir dir;
-    write_image(dir, "q.exr", 4, 4, quadrant);
-    write_image(dir, "nan.exr", 2, 2, [](int x, int) { return x ? Color(NAN) : Color(0.5f); });
+    testing::write_exr_image(dir, "q.exr", 4, 4, quadrant);
+    testing::write_exr_image(dir, "nan.exr", 2, 2, [](int x, int) { return x ? Color(NAN) : Color(0.5f); });
     const auto error_of = [&](const std::string& albedo) -> std::string {
         try {
             scene_from_string("[camera]\nposition = [0, 0, 4]\nlook_at = [0, 0, 0]\nfov_y = 30\nresolution = [4, 4]\n"

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/io/image_io.h"
 #include "core/io/scene_loader.h"
 #include "passes/gathering_pass.h"
 
@@ -66,6 +67,26 @@ RegionEstimate estimate_region(const Scene& scene, const GatherConfig& config, i
                                int x1, int y1, int spp, uint64_t seed = 7,
                                int channel = -1 /* -1: luminance */,
                                const CausticSetup& caustics = CausticSetup{});
+
+// Writes a w x h linear EXR of f(x, y) (y = 0 the top row) as dir/name;
+// returns its path.
+template <typename F>
+std::string write_exr_image(const TempDir& dir, const std::string& name, int w, int h, F f) {
+    LayeredImage image;
+    image.width = w;
+    image.height = h;
+    ImageLayer layer{"", std::vector<float>(size_t(w) * h * 3)};
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            const Color c = f(x, y);
+            for (int k = 0; k < 3; ++k) layer.rgb[(size_t(y) * w + x) * 3 + k] = c[k];
+        }
+    }
+    image.layers.push_back(std::move(layer));
+    const std::string path = dir.file(name);
+    write_exr(path, image);
+    return path;
+}
 
 // Runs the caustica binary with `args`; its exit status and what it printed
 // (stdout and stderr).

@@ -21,6 +21,7 @@
 
 #include "core/error.h"
 #include "core/io/file_read.h"
+#include "core/io/toml_build.h"
 #include "core/math.h"
 
 namespace caustica {
@@ -101,25 +102,8 @@ glm::dmat4 node_matrix(const json& n) {
     return t * r * s;
 }
 
-toml::array number_array(const std::vector<double>& v) {
-    toml::array a;
-    for (double x : v) a.push_back(x);
-    return a;
-}
-toml::array vec3_array(const DVec3& v) { return toml::array{v.x, v.y, v.z}; }
 toml::array color_array(double r, double g, double b) { return toml::array{r, g, b}; }
 
-toml::table matrix_table(const glm::dmat4& m) {
-    std::vector<double> v(16);
-    for (int r = 0; r < 4; ++r) {
-        for (int c = 0; c < 4; ++c) v[4 * r + c] = m[c][r];
-    }
-    v[12] = v[13] = v[14] = 0.0;
-    v[15] = 1.0;
-    toml::table t;
-    t.insert_or_assign("matrix", number_array(v));
-    return t;
-}
 
 double luminance(double r, double g, double b) { return 0.2126 * r + 0.7152 * g + 0.0722 * b; }
 

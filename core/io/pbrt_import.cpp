@@ -16,6 +16,7 @@
 #include "core/error.h"
 #include "core/io/file_read.h"
 #include "core/io/image_io.h"
+#include "core/io/toml_build.h"
 #include "core/math.h"
 #include "core/spectral.h"
 #include "core/spectrum.h"
@@ -250,26 +251,8 @@ class Params {
 
 // ---------------------------------------------------------------- the reader
 
-toml::array number_array(const std::vector<double>& v) {
-    toml::array a;
-    for (double x : v) a.push_back(x);
-    return a;
-}
-toml::array vec3_array(const DVec3& v) { return toml::array{v.x, v.y, v.z}; }
 toml::array color_array(const Color& c) { return toml::array{double(c.r), double(c.g), double(c.b)}; }
 
-// Row by row, as scene.toml's `transform = { matrix = [...] }`.
-toml::table matrix_table(const glm::dmat4& m) {
-    std::vector<double> v(16);
-    for (int r = 0; r < 4; ++r) {
-        for (int c = 0; c < 4; ++c) v[4 * r + c] = m[c][r];
-    }
-    v[12] = v[13] = v[14] = 0.0;
-    v[15] = 1.0;
-    toml::table t;
-    t.insert_or_assign("matrix", number_array(v));
-    return t;
-}
 
 bool is_similarity(const glm::dmat4& m) {
     const glm::dmat3 a(m);

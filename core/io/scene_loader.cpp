@@ -16,6 +16,7 @@
 #include "core/io/gltf_import.h"
 #include "core/io/pbrt_import.h"
 #include "core/io/texture_store.h"
+#include "core/io/toml_build.h"
 #include "core/io/spectrum_csv.h"
 #include "core/io/toml_reader.h"
 #include "core/log.h"
@@ -1203,18 +1204,6 @@ void parse_light(const TomlTable& t, LoadContext& ctx) {
 
 // ---- glTF imports ----------------------------------------------------------
 
-// The world transform of a generated shape table (its `transform.matrix`).
-glm::dmat4 table_matrix(const toml::table& shape) {
-    glm::dmat4 m(1.0);
-    if (const auto* tr = shape["transform"]["matrix"].as_array(); tr && tr->size() == 16) {
-        for (int r = 0; r < 4; ++r) {
-            for (int c = 0; c < 4; ++c) m[c][r] = (*tr)[size_t(4 * r + c)].value_or(0.0);
-        }
-    }
-    return m;
-}
-
-toml::array dvec3_array(const DVec3& v) { return toml::array{v.x, v.y, v.z}; }
 
 std::optional<DVec3> table_dvec3(const toml::table& t, std::string_view key) {
     const auto* a = t[key].as_array();
@@ -1226,9 +1215,9 @@ std::optional<DVec3> table_dvec3(const toml::table& t, std::string_view key) {
 // directions).
 void transform_light(toml::table& l, const glm::dmat4& m) {
     for (const char* key : {"position", "look_at"}) {
-        if (const auto p = table_dvec3(l, key)) l.insert_or_assign(key, dvec3_array(DVec3(m * glm::dvec4(*p, 1.0))));
+        if (const auto p = table_dvec3(l, key)) l.insert_or_assign(key, vec3_array(DVec3(m * glm::dvec4(*p, 1.0))));
     }
-    if (const auto d = table_dvec3(l, "direction")) l.insert_or_assign("direction", dvec3_array(glm::dmat3(m) * *d));
+    if (const auto d = table_dvec3(l, "direction")) l.insert_or_assign("direction", vec3_array(glm::dmat3(m) * *d));
 }
 
 // A temporary folder for a glTF file's embedded images, removed with it
@@ -1313,17 +1302,7 @@ void parse_import(const TomlTable& t, LoadContext& ctx, int index) {
         toml::table& s = *shapes[i].as_table();
         s.insert_or_assign("material", key_to_material[s["material"].value_or(std::string())]);
         const glm::dmat4 m = placement * table_matrix(s);
-        if (m != glm::dmat4(1.0)) {
-            std::vector<double> v(16);
-            for (int r = 0; r < 4; ++r) {
-                for (int c = 0; c < 4; ++c) v[4 * r + c] = m[c][r];
-            }
-            toml::array a;
-            for (double x : v) a.push_back(x);
-            toml::table tr;
-            tr.insert_or_assign("matrix", std::move(a));
-            s.insert_or_assign("transform", std::move(tr));
-        }
+        if (m != glm::dmat4(1.0)) s.insert_or_assign("transform", matrix_table(m));
         parse_shape(TomlTable(s, prefix + ".shapes[" + std::to_string(i) + "]", p.string()), ctx);
     }
     toml::array& lights = *g.scene["lights"].as_array();
@@ -1439,8 +1418,8 @@ Scene load_gltf_scene(const std::string& path) {
         const DVec3 c = 0.5 * (lo + hi);
         const double r = std::max(0.5 * glm::length(hi - lo), 1e-3);
         toml::table cam;
-        cam.insert_or_assign("position", dvec3_array(c + DVec3(0, 0, r / std::tan(20.0 * 3.14159265358979323846 / 180.0) + r)));
-        cam.insert_or_assign("look_at", dvec3_array(c));
+        cam.insert_or_assign("position", vec3_array(c + DVec3(0, 0, r / std::tan(20.0 * 3.14159265358979323846 / 180.0) + r)));
+        cam.insert_or_assign("look_at", vec3_array(c));
         cam.insert_or_assign("fov_y", 40.0);
         cam.insert_or_assign("resolution", toml::array{1280, 720});
         root.insert_or_assign("camera", std::move(cam));
