@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 
 #include "core/error.h"
 #include "core/io/gltf_import.h"
@@ -259,6 +260,18 @@ TEST(GltfImport, ImportPlacesAndOverridesMaterials) {
     EXPECT_NE(error_of("file = \"scene.obj\"\n").find("glTF 2.0 file"), std::string::npos);
     dir.write("broken.gltf", "{\"asset\": {\"version\": \"2.0\"}, \"nodes\": [");
     EXPECT_NE(error_of("file = \"broken.gltf\"\n").find("import[0].file"), std::string::npos);
+}
+
+// From the command line: `caustica render model.gltf` renders it (its
+// camera, a preview), and the outputs are named after the file.
+TEST(GltfImport, RendersFromTheCommandLine) {
+    TempDir dir;
+    const std::string path = sample_file().write(dir, "sample.gltf");
+    const auto r = testing::run_caustica("render " + path + " --out " + dir.file("out") +
+                                         " --preset preview --scale 0.05 --quiet");
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_TRUE(std::filesystem::exists(dir.file("out/sample.exr")));
+    EXPECT_NE(r.output.find("not modelled"), std::string::npos) << "the one warning: " << r.output;
 }
 
 }  // namespace

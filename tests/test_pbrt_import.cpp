@@ -382,6 +382,23 @@ Shape "trianglemesh" "point3 P" [-1 0 -1 1 0 -1 1 0 1 -1 0 1] "integer indices" 
     EXPECT_EQ(again.status, 2) << again.output;
 }
 
+TEST(PbrtImport, RendersFromTheCommandLine) {
+    TempDir dir;
+    const std::string pbrt = dir.write("box.pbrt", std::string(kCamera) + R"(
+Integrator "path" "integer maxdepth" 4
+LightSource "point" "point3 from" [0 2 1] "rgb I" [2 2 2]
+Material "dielectric" "float eta" 1.5
+Shape "sphere" "float radius" 0.3
+Material "diffuse"
+Shape "trianglemesh" "point3 P" [-1 -0.3 -1 1 -0.3 -1 1 -0.3 1 -1 -0.3 1] "integer indices" [0 2 1 0 3 2]
+)");
+    const auto r = testing::run_caustica("render " + pbrt + " --out " + dir.file("out") + " --preset preview --quiet");
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_TRUE(fs::exists(dir.file("out/box.exr")));
+    // The Integrator's depth is the render's.
+    EXPECT_NE(testing::read_text(dir.file("out/box.stats.json")).find("\"max_depth\": 4"), std::string::npos);
+}
+
 // ---------------------------------------------------------------- canonical scenes
 
 struct Canonical {
