@@ -19,6 +19,9 @@ const ShapeGeometry& geometry_of(const AreaLight& l, std::span<const Shape> shap
     return shapes[l.shape].geometry;
 }
 
+// The surface coordinates of an area sample.
+Vec2 sample_uv(const ShapeGeometry& g, const AreaSample& as) { return surface_point(g, as.primitive, as.b, as.p).uv; }
+
 float spot_falloff(const SpotLight& l, float cos_theta) {
     return smoothstep(l.cos_outer, l.cos_inner, cos_theta);
 }
@@ -60,7 +63,8 @@ std::optional<LightLiSample> sample_sphere_cone(const AreaLight& l, const Sphere
     ls.wi = to_light / ls.distance;
     const Vec3 wi = ls.wi;
     ls.pdf = cone_pdf(one_minus_cos_max);
-    ls.Li = area_light_L(l, n, -wi);
+    ls.Li = l.textured() ? area_light_L(l, n, -wi, surface_point(s, 0, Vec2(0.0f), ls.p_light).uv)
+                         : area_light_L(l, n, -wi);
     return ls;
 }
 
@@ -82,7 +86,7 @@ std::optional<LightLiSample> sample_area_light(const AreaLight& l, std::span<con
     ls.pdf = as.pdf_area * dist2 / cos_light;
     ls.p_light = as.p;
     ls.n_light = as.n;
-    ls.Li = area_light_L(l, as.n, -ls.wi);
+    ls.Li = l.textured() ? area_light_L(l, as.n, -ls.wi, sample_uv(g, as)) : area_light_L(l, as.n, -ls.wi);
     return ls;
 }
 
@@ -316,9 +320,21 @@ void set_infinite_light_world(Light& light, const BoundingSphere& world) {
     if (auto* d = std::get_if<DistantLight>(&light)) d->world = world;
 }
 
-Color area_light_L(const AreaLight& light, const Vec3& n, const Vec3& w) {
-    return light.two_sided || glm::dot(n, w) > 0.0f ? light.L : Color(0.0f);
+Color area_light_L(const AreaLight& light, const Vec3& n, const Vec3& w, Vec2 uv) {
+    if (!light.two_sided && !(glm::dot(n, w) > 0.0f)) return Color(0.0f);
+    if (!light.textured()) return light.L;
+    // The finest level: an emitter's texture is seen sharp.
+    const Color t = light.textures->lookup(static_cast<uint32_t>(light.texture.texture), light.texture.uv(uv), 0.0f);
+    return light.L * light.texture.scale * Color(std::max(t.r, 0.0f), std::max(t.g, 0.0f), std::max(t.b, 0.0f));
 }
+
+bool emits_varying_rgb(const Light& light) {
+    if (std::holds_alternative<EnvironmentLight>(light)) return true;
+    if (const auto* a = std::get_if<AreaLight>(&light)) return a->textured();
+    return false;
+}
+
+
 
 Color delta_intensity(const Light& light, const Vec3& w) {
     return std::visit(
@@ -342,8 +358,10 @@ Color light_power(const Light& light, std::span<const Shape> shapes) {
         [&](const auto& l) -> Color {
             using T = std::decay_t<decltype(l)>;
             if constexpr (std::is_same_v<T, AreaLight>) {
-                // Phi = L pi A per emitting side (Lambertian).
-                return l.L * (kPi * shape_area(geometry_of(l, shapes)) * (l.two_sided ? 2.f : 1.f));
+                // Phi = L pi A per emitting side (Lambertian); a texture by
+                // its average (exact where the uv map is uniform in area).
+                return l.L * (l.textured() ? l.texture.scale * l.texture_average : Color(1.0f)) *
+                       (kPi * shape_area(geometry_of(l, shapes)) * (l.two_sided ? 2.f : 1.f));
             } else if constexpr (std::is_same_v<T, PointLight>) {
                 return l.I * (4.0f * kPi);
             } else if constexpr (std::is_same_v<T, SpotLight>) {
@@ -443,7 +461,8 @@ std::optional<LightLeSample> sample_le(const Light& light, std::span<const Shape
                 s.normal = n;
                 s.direction = frame.to_world(sample_cosine_hemisphere(u_dir));
                 // L cos / (pdf_A * cos / (sides * pi)) = sides * pi * L / pdf_A.
-                s.weight = l.L * (sides * kPi / as.pdf_area);
+                const Color L = l.textured() ? area_light_L(l, n, n, sample_uv(geometry_of(l, shapes), as)) : l.L;
+                s.weight = L * (sides * kPi / as.pdf_area);
             } else if constexpr (std::is_same_v<T, PointLight>) {
                 s.origin = l.position;
                 s.direction = sample_uniform_sphere(u_dir);
@@ -484,6 +503,7 @@ LightPositionSample sample_le_position(const Light& light, std::span<const Shape
                 ps.p = as.p;
                 ps.n = as.n;
                 ps.pdf_area = as.pdf_area;
+                if (l.textured()) ps.uv = sample_uv(geometry_of(l, shapes), as);
             } else if constexpr (std::is_same_v<T, EnvironmentLight> || std::is_same_v<T, DistantLight>) {
                 // No position: the shooting pass samples an infinite
                 // light's direction first (sample_infinite_direction).
@@ -500,7 +520,7 @@ LightPositionSample sample_le_position(const Light& light, std::span<const Shape
 
 Color emitted_radiance_or_intensity(const Light& light, const LightPositionSample& ps,
                                     const Vec3& w) {
-    if (const auto* l = std::get_if<AreaLight>(&light)) return area_light_L(*l, ps.n, w);
+    if (const auto* l = std::get_if<AreaLight>(&light)) return area_light_L(*l, ps.n, w, ps.uv);
     return delta_intensity(light, w);
 }
 

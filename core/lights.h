@@ -18,6 +18,7 @@
 #include "core/math.h"
 #include "core/sampling.h"
 #include "core/shapes.h"
+#include "core/texture.h"
 
 namespace caustica {
 
@@ -26,8 +27,14 @@ namespace caustica {
 //   [[shapes]] ... emitter = { radiance = [100, 100, 100] }   # or power / lumens
 struct AreaLight {
     uint32_t shape = 0;
-    Color L;                 // radiance
+    Color L;                 // radiance (times the texture's value, when textured)
     bool two_sided = false;
+    // A textured emitter: L times the texture at the point's surface
+    // coordinates (core/texture.h); `textures` is the scene's store.
+    TextureRef texture;
+    const TextureLookup* textures = nullptr;
+    Color texture_average{1.0f};  // the texture's average, for the light's power
+    bool textured() const { return texture.textured() && textures; }
 };
 
 // Isotropic point light.
@@ -213,8 +220,14 @@ std::optional<LightLiSample> sample_li(const Light& light, std::span<const Shape
 // at p_light with normal n_light (area lights only).
 float pdf_li(const Light& light, std::span<const Shape> shapes, const Vec3& ref,
              const Vec3& p_light, const Vec3& n_light);
-// Emitted radiance of an area light at a surface point with normal n toward w.
-Color area_light_L(const AreaLight& light, const Vec3& n, const Vec3& w);
+// Emitted radiance of an area light at a surface point with normal n and
+// surface coordinates uv (a textured emitter's) toward w.
+Color area_light_L(const AreaLight& light, const Vec3& n, const Vec3& w, Vec2 uv = Vec2(0.0f));
+// The light's radiance is RGB that varies from point to point or direction
+// to direction (an environment image, a textured emitter): spectral
+// rendering continues it as a smooth spectrum of its colour
+// (rgb_radiance_rgb), not as the light's own spectrum.
+bool emits_varying_rgb(const Light& light);
 std::optional<LightLeSample> sample_le(const Light& light, std::span<const Shape> shapes, float uc,
                                        Vec2 u_pos, Vec2 u_dir);
 // Intensity of a delta light toward world direction w (unit, from the light).
@@ -229,6 +242,7 @@ Color delta_intensity(const Light& light, const Vec3& w);
 struct LightPositionSample {
     Vec3 p;                 // emission point (the light's position for delta lights)
     Vec3 n{0.0f};           // the emitter's surface normal at p; zero for delta lights
+    Vec2 uv{0.0f};          // its surface coordinates (area lights)
     float pdf_area = 1.0f;  // density per unit area; 1 for delta lights
     bool delta = false;
 };

@@ -137,9 +137,11 @@ AreaSample sample_area(const ShapeGeometry& g, float uc, Vec2 u) {
                 const float a0 = triangle_area(s.v[0], s.v[1], s.v[3]);
                 const float total = s.area();
                 const Vec2 b = sample_uniform_triangle(u);
-                const Vec3 p = uc * total < a0 ? triangle_point(s.v[0], s.v[1], s.v[3], b)
-                                               : triangle_point(s.v[2], s.v[3], s.v[1], b);
-                return {p, s.normal(), 1.0f / total};
+                const bool first = uc * total < a0;
+                const Vec3 p = first ? triangle_point(s.v[0], s.v[1], s.v[3], b)
+                                     : triangle_point(s.v[2], s.v[3], s.v[1], b);
+                // surface_point's coordinates: the second triangle's are 1 - b.
+                return {p, s.normal(), 1.0f / total, 0u, first ? b : Vec2(1.0f) - b};
             } else if constexpr (std::is_same_v<T, DiskGeometry>) {
                 const Vec2 d = s.radius * sample_uniform_disk_concentric(u);
                 const Frame f = s.frame();
@@ -156,9 +158,10 @@ AreaSample sample_area(const ShapeGeometry& g, float uc, Vec2 u) {
                 const Vec3& a = s.positions[s.indices[3 * tri]];
                 const Vec3& b = s.positions[s.indices[3 * tri + 1]];
                 const Vec3& c = s.positions[s.indices[3 * tri + 2]];
-                const Vec3 p = triangle_point(a, b, c, sample_uniform_triangle(u));
-                return {p, glm::normalize(glm::cross(b - a, c - a)),
-                        static_cast<float>(1.0 / s.total_area)};
+                const Vec2 bary = sample_uniform_triangle(u);
+                const Vec3 p = triangle_point(a, b, c, bary);
+                return {p, glm::normalize(glm::cross(b - a, c - a)), static_cast<float>(1.0 / s.total_area),
+                        static_cast<uint32_t>(tri), bary};
             }
         },
         g);

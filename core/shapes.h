@@ -97,6 +97,10 @@ struct AreaSample {
     Vec3 p;
     Vec3 n;
     float pdf_area = 0.0f;
+    // The point as surface_point takes it (primitive, barycentrics), for
+    // its surface coordinates (a textured emitter's uv).
+    uint32_t primitive = 0;
+    Vec2 b{0.0f};
 };
 
 float shape_area(const ShapeGeometry& g);

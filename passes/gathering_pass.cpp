@@ -207,10 +207,10 @@ Color GatheringPass::light_sample(const LookupVertex& v, const Vec3& wo_world, s
     const float light_pdf = select_pmf * ls->pdf;
     const float w = ls->delta ? 1.0f : power_heuristic(light_pdf, bsdf_pdf(v.material, v.wo, wi));
     if (v.wl) {
-        // An environment's radiance is RGB that varies with direction: a
-        // smooth spectrum of its XYZ (rgb_radiance_rgb); the other lights'
-        // spectra are their own.
-        if (std::holds_alternative<EnvironmentLight>(scene_.lights[light])) {
+        // An environment's or a textured emitter's radiance is RGB that
+        // varies: a smooth spectrum of its XYZ (rgb_radiance_rgb); the
+        // other lights' spectra are their own.
+        if (emits_varying_rgb(scene_.lights[light])) {
             return rgb_radiance_rgb(v.beta * f * (w / light_pdf), ls->Li, *v.wl);
         }
         return emitted_rgb(v.beta * f * (ls->Li.luminance() * (w / light_pdf)), scene_.light_spectra[light],
@@ -278,7 +278,7 @@ void GatheringPass::add_emission(const PathState& s, const SurfaceInteraction& s
     if (shape.light < 0) return;
     const Vec3& ng = si.sp.ng;
     const auto& light = std::get<AreaLight>(scene_.lights[shape.light]);
-    const Color Le = area_light_L(light, ng, -s.ray.d);
+    const Color Le = area_light_L(light, ng, -s.ray.d, si.sp.uv);
     if (Le.is_black()) return;
     float w = 1.0f;
     if (!s.prev_specular) {
@@ -309,7 +309,7 @@ void GatheringPass::add_emitted(const PathState& s, size_t light, const Color& L
     // is applied as the film's value is made (emitted_rgb). An
     // environment's RGB varies with direction: the throughput alone, and
     // the film's value through a smooth spectrum of Le (rgb_radiance_rgb).
-    const bool rgb_varying = s.spectral && std::holds_alternative<EnvironmentLight>(scene_.lights[light]);
+    const bool rgb_varying = s.spectral && emits_varying_rgb(scene_.lights[light]);
     const Color L = !s.spectral ? s.beta * Le * w : rgb_varying ? s.beta * w : s.beta * (Le.luminance() * w);
     const auto film = [&](const Color& v) {
         if (!s.spectral) return v;

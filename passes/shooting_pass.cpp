@@ -126,9 +126,9 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
     if (config_.spectral) {
         e.wl = PathWavelengths::sample(sampler.get1d(), scene_.light_spectra[index].sampler);
         e.light = static_cast<uint32_t>(index);
-        // An environment's RGB varies with direction: the weight stays RGB
+        // An environment's or a textured emitter's RGB varies: the weight stays RGB
         // (its spectrum is made when the photon is stored, rgb_radiance_xyz).
-        e.rgb_varying = std::holds_alternative<EnvironmentLight>(light);
+        e.rgb_varying = emits_varying_rgb(light);
         if (!e.rgb_varying) e.weight = Color(e.weight.luminance());
     }
     if (!e.weight.is_finite() || e.weight.is_black()) return std::nullopt;

@@ -153,6 +153,67 @@ TEST(TexturedMaterial, SmitsSpectraStayInRangeAndRoundTrip) {
     EXPECT_LT(worst, 1e-3);
 }
 
+// A textured emitter: a downward quad 1 above a white floor, its radiance a
+// two-texel ramp (0 then 2, clamped), which bilinear filtering makes
+// L(u) = 2 clamp(2u - 1/2, 0, 1) along the quad's u (x + 1/2). The floor's
+// radiance at (x, 0, z) is albedo / pi times E = integral of L(u) / r^4 over
+// the quad (cos at both ends 1 / r): next-event estimation and the
+// emitter's hits (one bounce), against a 2D Simpson rule per pixel.
+TEST(TexturedEmitter, FloorIrradianceMatchesTheTexturedIntegral) {
+    TempDir dir;
+    testing::write_exr_image(dir, "ramp.exr", 2, 1, [](int x, int) { return Color(x ? 1.0f : 0.0f); });
+    const Scene scene = scene_from_string(R"(
+        [camera]
+        position = [0, 0.9, 0.0001]
+        look_at = [0, 0, 0]
+        fov_y = 60
+        resolution = [24, 24]
+        [materials.white]
+        type = "diffuse"
+        albedo = 0.5
+        [[shapes]]
+        type = "quad"
+        material = "white"
+        vertices = [[-3, 0, -3], [-3, 0, 3], [3, 0, 3], [3, 0, -3]]
+        [[lights]]
+        type = "quad"
+        vertices = [[-0.5, 1, -0.5], [0.5, 1, -0.5], [0.5, 1, 0.5], [-0.5, 1, 0.5]]
+        radiance = { texture = "ramp.exr", scale = 2, wrap = "clamp" }
+    )",
+                                          dir.path().string());
+    const auto L = [](double u) { return 2.0 * std::clamp(2.0 * u - 0.5, 0.0, 1.0); };
+    const auto radiance_at = [&](const Vec3& p) {
+        const auto row = [&](double ez) {
+            return testing::simpson(
+                [&](double ex) {
+                    const double r2 = (ex - p.x) * (ex - p.x) + 1.0 + (ez - p.z) * (ez - p.z);
+                    return L(ex + 0.5) / (r2 * r2);
+                },
+                -0.5, 0.5, 60);
+        };
+        return 0.5 / kPi * testing::simpson(row, -0.5, 0.5, 60);
+    };
+    for (const bool spectral : {false, true}) {
+        GatherConfig config;
+        config.max_depth = 1;
+        config.spectral = spectral;
+        for (const int x0 : {2, 10, 18}) {
+            const auto e = testing::estimate_region(scene, config, x0, 10, x0 + 4, 14, 512, 3, 1);
+            double expected = 0.0;
+            for (int y = 10; y < 14; ++y) {
+                for (int x = x0; x < x0 + 4; ++x) expected += testing::pixel_average_on_plane(scene.camera, x, y, 3, 0.0f, radiance_at);
+            }
+            expected /= 16.0;
+            EXPECT_NEAR(e.total.mean, expected, kSigmas * e.total.standard_error() + 2e-3 * expected)
+                << (spectral ? "spectral" : "RGB") << " pixels from x = " << x0;
+            std::printf("[ textured emitter %s x %d ] %.5f expected %.5f +- %.5f\n", spectral ? "spectral" : "RGB", x0,
+                        e.total.mean, expected, e.total.standard_error());
+        }
+    }
+    // Its power: the texture's average (1/2) times 2, times pi A.
+    EXPECT_NEAR(light_power(scene.lights[0], scene.shapes).g, kPi * 1.0f, 1e-4f);
+}
+
 TEST(TexturedMaterial, LoaderRefusals) {
     TempDir dir;
     testing::write_exr_image(dir, "q.exr", 4, 4, quadrant);

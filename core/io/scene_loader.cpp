@@ -879,11 +879,26 @@ Color parse_emitter_radiance(const TomlTable& t, float area, bool two_sided,
     return L;
 }
 
-void add_emitter(const TomlTable& e, Scene& scene, uint32_t shape_index, const LoadContext& ctx) {
+void add_emitter(const TomlTable& e, Scene& scene, uint32_t shape_index, LoadContext& ctx) {
     AreaLight l;
     l.shape = shape_index;
     l.two_sided = e.boolean("two_sided", false);
     const auto spectrum = parse_emission_spectrum(e, ctx.base_dir);
+    if (e.holds_table("radiance")) {
+        // A textured emitter: radiance = { texture = FILE, scale = ... }.
+        if (spectrum) e.fail("radiance", "a textured emitter's colour is its texture's; give no spectrum or temperature");
+        if (e.has("power") || e.has("lumens")) e.fail("radiance", "a textured emitter takes radiance only, not power or lumens");
+        parse_texture_ref(e, "radiance", ctx, &l.texture, false);
+        l.textures = ctx.textures.get();
+        l.texture_average = ctx.textures->lookup(static_cast<uint32_t>(l.texture.texture), Vec2(0.5f), 1e6f);
+        l.L = Color(1.0f);
+        check_light_power(e, "radiance", l, scene);
+        e.finish();
+        scene.shapes[shape_index].light = static_cast<int32_t>(scene.lights.size());
+        scene.lights.push_back(l);
+        set_light_spectrum(scene, std::nullopt);
+        return;
+    }
     l.L = parse_emitter_radiance(e, shape_area(scene.shapes[shape_index].geometry), l.two_sided, spectrum);
     check_light_power(e, given_key(e, {"radiance", "power", "lumens"}), l, scene);
     e.finish();
