@@ -44,7 +44,7 @@ declare -A opts=(
     [ring-caustic]="--caustic-layer caustic"
     [crystal-spot-lead]="--caustic-layer caustic"
     [prism]="--caustic-layer caustic"
-    [sunlit-glass]="--caustic-layer caustic"
+    [sunlit-glass]="--caustic-layer caustic --mask-emitters 500"
 )
 # The dispersive scenes' charts compare the caustic estimators themselves
 # (issue 14): photon map, illumination maps, progressive photon mapping and
@@ -53,6 +53,10 @@ estimators="--methods photonmap,illummap,progressive,pathtraced --times 5,15,60"
 declare -A recipe=(
     [gem]="--methods default,photonmap,illummap,progressive,pathtraced --times 5,15,60"
     [prism]="$estimators"
+    # The sun's and the sky's caustic: the planner against each estimator
+    # and path tracing alone (no hand-tuned configuration: the scene came
+    # after the planner).
+    [sunlit-glass]="--methods default,photonmap,illummap,pathtraced --times 5,15,60"
 )
 scenes=("$@")
 [ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism sunlit-glass)
