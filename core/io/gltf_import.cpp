@@ -65,6 +65,12 @@ double number_or(const json& j, const char* key, double fallback) {
     return it != j.end() && it->is_number() ? it->get<double>() : fallback;
 }
 
+// j[key] when it is a string (json::value throws for another type).
+std::string string_or(const json& j, const char* key, const std::string& fallback) {
+    const auto it = j.find(key);
+    return it != j.end() && it->is_string() ? it->get<std::string>() : fallback;
+}
+
 glm::dmat4 to_dmat4(const aiMatrix4x4& a) {
     glm::dmat4 m;
     for (int r = 0; r < 4; ++r) {
@@ -148,6 +154,7 @@ class Importer {
     void run() {
         require_regular_file(path_, "glTF file");
         json_ = read_json(path_);
+        check_before_assimp();
         Assimp::Importer importer;
         // Lines and points are dropped by SortByPType + the loop below.
         const aiScene* scene = importer.ReadFile(path_, aiProcess_Triangulate | aiProcess_SortByPType);
@@ -183,6 +190,37 @@ class Importer {
     std::vector<std::vector<std::pair<std::string, std::string>>> material_features_;
     std::vector<bool> material_used_;
     int embedded_ = 0;
+
+    // What Assimp 5.2 crashes on, refused before it reads the file: a glTF
+    // 1.0 file (its reader follows node cycles forever; caustica reads glTF
+    // 2.0 only), and an image media type without a '/' (it takes the
+    // subtype after a '/' that is not there).
+    void check_before_assimp() {
+        std::string version;
+        if (json_.is_object() && json_.contains("asset") && json_["asset"].is_object()) {
+            const auto it = json_["asset"].find("version");
+            if (it != json_["asset"].end() && it->is_string()) version = it->get<std::string>();
+        }
+        if (version.empty() || version[0] != '2') {
+            throw InputError(path_, 0, "asset.version", "\"" + version + "\": caustica reads glTF 2.0 files only");
+        }
+        if (json_.contains("images") && json_["images"].is_array()) {
+            for (size_t i = 0; i < json_["images"].size(); ++i) {
+                const json& img = json_["images"][i];
+                if (!img.is_object()) continue;
+                std::string type;
+                if (const auto m = img.find("mimeType"); m != img.end() && m->is_string()) type = m->get<std::string>();
+                if (const auto u = img.find("uri"); u != img.end() && u->is_string()) {
+                    const std::string uri = u->get<std::string>();
+                    if (uri.rfind("data:", 0) == 0) type = uri.substr(5, uri.find_first_of(";,") - 5);
+                }
+                if (!type.empty() && type.find('/') == std::string::npos) {
+                    throw InputError(path_, 0, "images[" + std::to_string(i) + "]",
+                                     "media type \"" + type + "\" is not a type/subtype (image/png)");
+                }
+            }
+        }
+    }
 
     void check_extensions() {
         static const std::set<std::string> supported = {
@@ -431,7 +469,11 @@ class Importer {
     }
 
     void camera(int index, const glm::dmat4& world) {
-        if (!json_.contains("cameras") || index < 0 || size_t(index) >= json_["cameras"].size()) return;
+        // (is_array: with a repeated key, Assimp reads the first and nlohmann the last.)
+        if (!json_.contains("cameras") || !json_["cameras"].is_array() || index < 0 ||
+            size_t(index) >= json_["cameras"].size()) {
+            return;
+        }
         const json& c = json_["cameras"][index];
         if (!c.contains("perspective")) {
             unsupported_.add("orthographic cameras", "");
@@ -457,11 +499,14 @@ class Importer {
     }
 
     void light(int index, const glm::dmat4& world) {
-        if (!json_.contains("extensions") || !json_["extensions"].contains("KHR_lights_punctual")) return;
+        if (!json_.contains("extensions") || !json_["extensions"].contains("KHR_lights_punctual") ||
+            !json_["extensions"]["KHR_lights_punctual"].is_object()) {
+            return;
+        }
         const json& all = json_["extensions"]["KHR_lights_punctual"]["lights"];
         if (!all.is_array() || index < 0 || size_t(index) >= all.size()) return;
         const json& l = all[index];
-        const std::string type = l.value("type", "");
+        const std::string type = string_or(l, "type", "");
         double r = 1, g = 1, b = 1;
         if (l.contains("color") && l["color"].is_array() && l["color"].size() == 3) {
             r = l["color"][0].is_number() ? l["color"][0].get<double>() : 1.0;
@@ -470,7 +515,7 @@ class Importer {
         }
         const double intensity = number_or(l, "intensity", 1.0);
         const double y = luminance(r, g, b);
-        const std::string name = l.value("name", "light " + std::to_string(index));
+        const std::string name = string_or(l, "name", "light " + std::to_string(index));
         if (l.contains("range")) unsupported_.add("light range (lights fall off by distance alone)", "\"" + name + "\"");
         // The emitted quantity is colour times intensity (candela or lux):
         // its photometric value intensity * Y(colour), its chromaticity the colour's.
