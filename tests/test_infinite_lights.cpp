@@ -286,6 +286,22 @@ TEST(EnvironmentLight, PlaneUnderImageAndSunMatchesIrradiance) {
 
 // ---------------------------------------------------------------- photons
 
+// A camera the photon tests do not use, a white Lambertian and a glass of
+// index 1.5.
+const char* kWhiteAndGlass = R"(
+        [camera]
+        position = [0, 3, 0.01]
+        look_at = [0, 0, 0]
+        fov_y = 30
+        resolution = [4, 4]
+        [materials.white]
+        type = "diffuse"
+        albedo = 1.0
+        [materials.glass]
+        type = "dielectric"
+        ior = 1.5
+)";
+
 // A large thin glass slab over a floor, lit straight down by a sun
 // (parallel, or the 0.53 degree disc) or by an environment image that is
 // black but for its top rows: the flux the floor receives through the slab
@@ -299,19 +315,7 @@ TEST(InfiniteLightPhotons, SlabFluxMatchesFresnel) {
         return y < lit_rows ? Color(1.0f + 0.5f * std::sin(x * 0.3f), 0.7f, 0.3f) : Color(0.0f);
     });
     const double eta = 1.5, thickness = 0.02, half = 10.0;
-    const std::string common = std::string(R"(
-        [camera]
-        position = [0, 3, 0.01]
-        look_at = [0, 0, 0]
-        fov_y = 30
-        resolution = [4, 4]
-        [materials.white]
-        type = "diffuse"
-        albedo = 1.0
-        [materials.glass]
-        type = "dielectric"
-        ior = 1.5
-    )") + testing::box("glass", Vec3(-half, 1, -half), Vec3(half, 1 + thickness, half)) +
+    const std::string common = std::string(kWhiteAndGlass) + testing::box("glass", Vec3(-half, 1, -half), Vec3(half, 1 + thickness, half)) +
                                testing::quad("white", Vec3(-100, 0, -100), Vec3(-100, 0, 100),
                                              Vec3(100, 0, 100), Vec3(100, 0, -100));
     const double area = 4 * half * half;
@@ -368,18 +372,7 @@ TEST(InfiniteLightPhotons, SlabFluxMatchesFresnel) {
 // that point, and the rays nearest the axis cross it at f.
 TEST(SunLight, CausticThroughSphereFocusesAtTheParaxialFocus) {
     const double R = 0.3, n = 1.5, f = n * R / (2 * (n - 1));
-    const Scene scene = scene_from_string(R"(
-        [camera]
-        position = [0, 3, 0.01]
-        look_at = [0, 0, 0]
-        fov_y = 30
-        resolution = [4, 4]
-        [materials.white]
-        type = "diffuse"
-        albedo = 1.0
-        [materials.glass]
-        type = "dielectric"
-        ior = 1.5
+    const Scene scene = scene_from_string(std::string(kWhiteAndGlass) + R"(
         [[shapes]]
         type = "quad"
         material = "white"

@@ -652,4 +652,9 @@ std::vector<std::string> remove_stale_temporaries(
     return removed;
 }
 
+float srgb_decode(float encoded) {
+    const float v = std::clamp(encoded, 0.0f, 1.0f);
+    return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
+}
+
 }  // namespace caustica

@@ -50,6 +50,10 @@ inline constexpr std::array<float, 8> kRec709Chromaticities = {0.64f, 0.33f, 0.3
 // A file's `chromaticities` attribute, or nullopt.
 std::optional<std::array<float, 8>> read_chromaticities(const std::string& path);
 
+// The exact sRGB EOTF (IEC 61966-2-1): encoded [0, 1] -> linear [0, 1]
+// (clamped to [0, 1] first): how 8-bit images become linear colours.
+float srgb_decode(float encoded);
+
 // Writes an 8-bit sRGB PNG preview: value * exposure, clamped to [0, 1],
 // then the sRGB transfer function. NaN/inf pixels are written as magenta so
 // that they are visible. Atomic like write_exr.

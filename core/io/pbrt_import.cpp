@@ -688,7 +688,7 @@ class Importer {
 
     // The RGB of a reflectance-like value (texture: its constant, or an
     // image's average).
-    Color reflectance_rgb(const Params& ps, const std::string& name, Color fallback, int line) {
+    Color reflectance_rgb(const Params& ps, const std::string& name, Color fallback) {
         const auto s = ps.spectrum(name);
         if (!s) return fallback;
         const Param& p = *ps.find(name);
@@ -711,7 +711,6 @@ class Importer {
             }
             default:
                 warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\": only RGB, constant or texture reflectances are read; 0.5 is used");
-                (void)line;
                 return Color(0.5f);
         }
     }
@@ -735,7 +734,7 @@ class Importer {
                 return;
             }
         }
-        m.insert_or_assign(key, color_array(clamp_reflectance(reflectance_rgb(ps, name, fallback, line) * factor)));
+        m.insert_or_assign(key, color_array(clamp_reflectance(reflectance_rgb(ps, name, fallback) * factor)));
     }
 
     std::function<double(double)> sampled(const std::vector<double>& v, const Param& p, const Params& ps) {
@@ -824,14 +823,12 @@ class Importer {
             m.insert_or_assign("type", "diffuse");
             insert_reflectance(m, "albedo", ps, "reflectance", Color(0.5f), line, 1.0f);
         } else if (type == "coateddiffuse") {
-            const Color r = clamp_reflectance(reflectance_rgb(ps, "reflectance", Color(0.5f), line));
             const double rough = roughness_value(ps, "roughness", line);
             // pbrt-v4's alpha: sqrt(roughness) unless remaproughness is false.
             const double alpha = std::max(ps.boolean("remaproughness", true) ? std::sqrt(rough) : rough, 1e-3);
             const double exponent = std::clamp(2.0 / (alpha * alpha) - 2.0, 1.0, 10000.0);
             m.insert_or_assign("type", "phong");
             insert_reflectance(m, "diffuse", ps, "reflectance", Color(0.5f), line, 0.96f);
-            (void)r;
             m.insert_or_assign("specular", toml::array{0.04, 0.04, 0.04});
             m.insert_or_assign("exponent", exponent);
             ignore(ps, {"thickness", "interface.eta", "eta", "g", "albedo", "maxdepth", "nsamples", "uroughness", "vroughness"});
@@ -853,7 +850,7 @@ class Importer {
             const std::string refl_key = type == "coatedconductor" ? "reflectance" : "reflectance";
             const auto eta = ps.spectrum(eta_key), k = ps.spectrum(k_key);
             if (const auto r = ps.spectrum(refl_key)) {
-                Color c = r->kind == SpectrumValue::Rgb ? r->rgb : reflectance_rgb(ps, refl_key, Color(0.9f), line);
+                Color c = r->kind == SpectrumValue::Rgb ? r->rgb : reflectance_rgb(ps, refl_key, Color(0.9f));
                 if (c.max_component() >= 1.0f) {
                     m.insert_or_assign("type", "mirror");
                     m.insert_or_assign("reflectance", color_array(clamp_reflectance(c)));
@@ -966,7 +963,7 @@ class Importer {
         Params ps = params("Texture \"" + name + "\"");
         Texture tex;
         if (cls == "constant") {
-            tex.value = reflectance_rgb(ps, "value", Color(1.0f), line);
+            tex.value = reflectance_rgb(ps, "value", Color(1.0f));
         } else if (cls == "imagemap") {
             const auto file = ps.string("filename");
             if (!file) fail(line, "Texture", "an imagemap needs \"string filename\"");

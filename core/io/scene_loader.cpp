@@ -997,11 +997,7 @@ std::shared_ptr<const EnvironmentMap> load_environment_map(const TomlTable& t, c
     std::string ext = p.extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
     const bool srgb = ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tga" || ext == ".bmp" || ext == ".gif";
-    const auto decode = [&](float v) {
-        if (!srgb) return v;
-        v = std::clamp(v, 0.0f, 1.0f);
-        return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
-    };
+    const auto decode = [&](float v) { return srgb ? srgb_decode(v) : v; };
     for (size_t i = 0; i < texels.size(); ++i) {
         Color c(decode(layer->rgb[3 * i]), decode(layer->rgb[3 * i + 1]), decode(layer->rgb[3 * i + 2]));
         if (!c.is_finite()) {
@@ -1352,15 +1348,7 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
     if (const auto mats = t.table("materials")) {
         for (const auto& [k, node] : *root["materials"].as_table()) {
             const std::string name(k.str());
-            const auto mt = mats->table(name);
-            ctx.material_ids[name] = static_cast<uint32_t>(scene.materials.size());
-            std::optional<Dispersion> dispersion;
-            MaterialTextures tex;
-            scene.materials.push_back(parse_material(*mt, &dispersion, ctx, &tex));
-            scene.material_textures.push_back(tex);
-            scene.material_names.push_back(name);
-            scene.material_dispersion.resize(scene.materials.size());
-            scene.material_dispersion.back() = dispersion;
+            parse_material_entry(*mats->table(name), name, ctx);
         }
     }
     int imports = 0;

@@ -17,16 +17,13 @@
 #include <unistd.h>
 
 #include "core/io/file_read.h"
+#include "core/io/image_io.h"
 
 namespace caustica {
 
 namespace fs = std::filesystem;
 
 namespace {
-
-float srgb_to_linear(float v) {
-    return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
-}
 
 OIIO::TextureOpt::Wrap wrap_of(TextureStore::Wrap w) {
     switch (w) {
@@ -116,7 +113,7 @@ uint32_t TextureStore::add(const std::string& path, Encoding encoding, Wrap wrap
                 throw std::runtime_error(path + ": pixel (" + std::to_string(i % spec.width) + ", " +
                                          std::to_string(i / spec.width) + ") is not finite");
             }
-            rgb[i * 3 + k] = srgb ? srgb_to_linear(std::clamp(v, 0.0f, 1.0f)) : v;
+            rgb[i * 3 + k] = srgb ? srgb_decode(v) : v;
         }
     }
     linear.set_pixels(linear.roi(), OIIO::TypeDesc::FLOAT, rgb.data());
