@@ -328,8 +328,17 @@ Color area_light_L(const AreaLight& light, const Vec3& n, const Vec3& w, Vec2 uv
     return light.L * light.texture.scale * Color(std::max(t.r, 0.0f), std::max(t.g, 0.0f), std::max(t.b, 0.0f));
 }
 
+Color GoniometricLight::unit_intensity(const Vec3& local) const {
+    return map ? map->lookup(local) : Color(distribution->intensity(local));
+}
+
+Color GoniometricLight::unit_integral() const {
+    return map ? map->integral : Color(static_cast<float>(distribution->integral()));
+}
+
 bool emits_varying_rgb(const Light& light) {
     if (std::holds_alternative<EnvironmentLight>(light)) return true;
+    if (const auto* g = std::get_if<GoniometricLight>(&light)) return g->map_coloured;
     if (const auto* a = std::get_if<AreaLight>(&light)) return a->textured();
     return false;
 }
@@ -345,7 +354,7 @@ Color delta_intensity(const Light& light, const Vec3& w) {
             } else if constexpr (std::is_same_v<T, SpotLight>) {
                 return l.I * spot_falloff(l, glm::dot(w, l.frame.n));
             } else if constexpr (std::is_same_v<T, GoniometricLight>) {
-                return l.I_per_unit * l.distribution->intensity(l.frame.to_local(w));
+                return l.I_per_unit * l.unit_intensity(l.frame.to_local(w));
             } else {
                 return Color(0.0f);
             }
@@ -370,7 +379,7 @@ Color light_power(const Light& light, std::span<const Shape> shapes) {
                 return l.I * (2.0f * kPi * ((1.0f - l.cos_inner) +
                                             0.5f * (l.cos_inner - l.cos_outer)));
             } else if constexpr (std::is_same_v<T, GoniometricLight>) {
-                return l.I_per_unit * static_cast<float>(l.distribution->integral());
+                return l.I_per_unit * l.unit_integral();
             } else if constexpr (std::is_same_v<T, EnvironmentLight>) {
                 // The flux through the disk of the world sphere facing each
                 // direction: pi R^2 times the integral of L over the sphere.
@@ -480,12 +489,21 @@ std::optional<LightLeSample> sample_le(const Light& light, std::span<const Shape
                 return infinite_le(l.world, *ds, u_pos);
             } else {
                 float pdf = 0.0f;
-                const Vec3 local = l.distribution->sample(u_dir, &pdf);
-                if (pdf <= 0.0f) return std::nullopt;
+                Vec3 local;
+                Color unit;
+                if (l.map) {
+                    const auto d = l.map->sample(u_dir, &pdf, &unit);
+                    if (!d) return std::nullopt;
+                    local = *d;
+                } else {
+                    local = l.distribution->sample(u_dir, &pdf);
+                    unit = Color(l.distribution->intensity(local));
+                }
+                if (!(pdf > 0.0f)) return std::nullopt;
                 s.origin = l.position;
                 s.direction = l.frame.to_world(local);
                 s.normal = s.direction;
-                s.weight = l.I_per_unit * (l.distribution->intensity(local) / pdf);
+                s.weight = l.I_per_unit * (unit / pdf);
             }
             return s;
         },
@@ -554,7 +572,8 @@ std::string to_string(const Light& light) {
                 out << "spot_light(intensity=" << l.I.to_string() << ", cos_inner=" << l.cos_inner
                     << ", cos_outer=" << l.cos_outer << ")";
             } else if constexpr (std::is_same_v<T, GoniometricLight>) {
-                out << "ies_light(file=" << l.file << ", scale=" << l.I_per_unit.to_string() << ")";
+                out << (l.map ? "goniometric_light(file=" : "ies_light(file=") << l.file
+                    << ", scale=" << l.I_per_unit.to_string() << ")";
             } else if constexpr (std::is_same_v<T, EnvironmentLight>) {
                 out << "environment_light(" << (l.map ? "file=" + l.file + ", scale=" : "radiance=")
                     << l.L.to_string() << ")";

@@ -75,12 +75,30 @@ struct SpotLight {
 //   rotate = 0.0
 //   scale = 1.0
 //   color = [1, 1, 1]
+//
+// Or an intensity image over the sphere of directions (`type =
+// "goniometric"`, pbrt-v4's goniometric light): an EnvironmentMap whose
+// texels are intensities, equirectangular or equal-area, in the frame that
+// `rotate` or `transform` gives; I(w) = I_per_unit times the texel toward w.
+//   [[lights]]
+//   type = "goniometric"
+//   file = "beam.exr"
+//   mapping = "equal-area"       # or "equirectangular" (the default)
+//   position = [0, 1.95, 0]
+//   intensity = [1, 1, 1]        # W/sr per unit of the image; or power, candela, lumens
+struct EnvironmentMap;
 struct GoniometricLight {
     Vec3 position{0.0f};
-    Frame frame;                    // +z = photometric nadir
-    Color I_per_unit;               // W/sr per unit of the table (candela)
-    std::shared_ptr<const GoniometricDistribution> distribution;
+    Frame frame;                    // IES: +z = photometric nadir; image: the map's axes
+    Color I_per_unit;               // W/sr per unit of the table (candela) or image
+    std::shared_ptr<const GoniometricDistribution> distribution;  // IES
+    std::shared_ptr<const EnvironmentMap> map;                    // or an image
+    bool map_coloured = false;      // the image's texels are not all grey
     std::string file;
+    // The table's or image's value toward a local unit direction, and its
+    // integral over the sphere.
+    Color unit_intensity(const Vec3& local) const;
+    Color unit_integral() const;
 };
 
 // An equirectangular radiance image over the sphere of directions, in the

@@ -20,7 +20,7 @@ Color light_color(const Light& light) {
         [](const auto& l) -> Color {
             using T = std::decay_t<decltype(l)>;
             if constexpr (std::is_same_v<T, AreaLight>) return l.L;
-            else if constexpr (std::is_same_v<T, GoniometricLight>) return l.I_per_unit;
+            else if constexpr (std::is_same_v<T, GoniometricLight>) return l.map ? l.I_per_unit * l.unit_integral() : l.I_per_unit;
             else if constexpr (std::is_same_v<T, EnvironmentLight>) return l.map ? l.L * l.map->integral : l.L;
             else if constexpr (std::is_same_v<T, DistantLight>) return l.L;
             else return l.I;

@@ -79,7 +79,7 @@ struct Gltf {
         if (root) doc["scenes"][0]["nodes"].push_back(i);
         return i;
     }
-    std::string write(const TempDir& dir, const std::string& name) {
+    std::string write(const TempDir& dir, const std::string& name) const {
         json d = doc;
         d["buffers"] = json::array({{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64(bin)}}});
         return dir.write(name, d.dump(1));
@@ -260,6 +260,46 @@ TEST(GltfImport, ImportPlacesAndOverridesMaterials) {
     EXPECT_NE(error_of("file = \"scene.obj\"\n").find("glTF 2.0 file"), std::string::npos);
     dir.write("broken.gltf", "{\"asset\": {\"version\": \"2.0\"}, \"nodes\": [");
     EXPECT_NE(error_of("file = \"broken.gltf\"\n").find("import[0].file"), std::string::npos);
+}
+
+// What Assimp 5.2 crashes on is refused before it reads the file, with an
+// error naming the key: a glTF 1.0 file, an image media type that is not
+// type/subtype, and a scene holding no node (with an animation channel naming
+// no node, Assimp dereferences the missing root).
+TEST(GltfImport, RefusesWhatAssimpCrashesOn) {
+    TempDir dir;
+    const auto error_of = [&](const Gltf& g) -> std::string {
+        const std::string path = g.write(dir, "refused.gltf");
+        try {
+            load_scene(path);
+        } catch (const InputError& e) {
+            return e.what();
+        }
+        return "";
+    };
+    Gltf g1 = sample_file();
+    g1.doc["asset"]["version"] = "1.0";
+    EXPECT_NE(error_of(g1).find("asset.version"), std::string::npos) << error_of(g1);
+    Gltf image = sample_file();
+    image.doc["images"] = json::array({{{"uri", "data:png;base64,AAAA"}}});
+    EXPECT_NE(error_of(image).find("images[0]"), std::string::npos) << error_of(image);
+    for (const json& roots : {json(), json::array(), json::array({"0"})}) {
+        Gltf empty = sample_file();
+        json channel = {{"sampler", 0}, {"target", {{"path", "rotation"}}}};
+        json sampler = {{"input", 0}, {"output", 0}};
+        json animation = json::object();
+        animation["channels"] = json::array({channel});
+        animation["samplers"] = json::array({sampler});
+        empty.doc["animations"] = json::array({animation});
+        if (roots.is_null()) {
+            empty.doc["scenes"][0].erase("nodes");
+        } else {
+            empty.doc["scenes"][0]["nodes"] = roots;
+        }
+        const std::string e = error_of(empty);
+        EXPECT_NE(e.find("scenes[0].nodes"), std::string::npos) << roots << ": " << e;
+        EXPECT_NE(e.find("nothing to render"), std::string::npos) << e;
+    }
 }
 
 // From the command line: `caustica render model.gltf` renders it (its

@@ -287,7 +287,7 @@ TEST(PbrtImport, EveryUnsupportedFeatureIsWarned) {
         {"Material \"dielectric\" \"float roughness\" 0.2\nShape \"sphere\"\n", "is smooth"},
         {"Material \"thindielectric\"\nShape \"sphere\"\n", "thindielectric becomes"},
         {"Material \"diffuse\" \"float displacement\" 0.1\nShape \"sphere\"\n", "\"displacement\" is not supported"},
-        {"LightSource \"goniometric\" \"string filename\" \"g.exr\"\nShape \"sphere\"\n", "\"goniometric\" is not supported"},
+        {"LightSource \"projection\" \"string filename\" \"g.exr\"\nShape \"sphere\"\n", "\"projection\" is not supported"},
         {"LightSource \"projection\" \"string filename\" \"g.exr\"\nShape \"sphere\"\n", "\"projection\" is not supported"},
         {"LightSource \"infinite\" \"string filename\" \"sky.exr\" \"rgb L\" [1 1 1]\nShape \"sphere\"\n", "L with filename"},
         {"LightSource \"infinite\" \"rgb L\" [1 1 1] \"point3 portal\" [0 0 0 1 0 0 1 1 0 0 1 0]\nShape \"sphere\"\n", "portals"},

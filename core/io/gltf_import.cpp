@@ -194,7 +194,9 @@ class Importer {
     // What Assimp 5.2 crashes on, refused before it reads the file: a glTF
     // 1.0 file (its reader follows node cycles forever; caustica reads glTF
     // 2.0 only), and an image media type without a '/' (it takes the
-    // subtype after a '/' that is not there).
+    // subtype after a '/' that is not there), and a scene without a node
+    // (nothing to render; with an animation channel that names no node, its
+    // animation import dereferences the missing root).
     void check_before_assimp() {
         std::string version;
         if (json_.is_object() && json_.contains("asset") && json_["asset"].is_object()) {
@@ -203,6 +205,22 @@ class Importer {
         }
         if (version.empty() || version[0] != '2') {
             throw InputError(path_, 0, "asset.version", "\"" + version + "\": caustica reads glTF 2.0 files only");
+        }
+        if (json_.contains("scenes") && json_["scenes"].is_array()) {
+            // The scene Assimp shows: "scene", or the first.
+            const auto sc = json_.find("scene");
+            const long long index = sc != json_.end() && sc->is_number_integer() ? sc->get<long long>() : 0;
+            if (index >= 0 && size_t(index) < json_["scenes"].size() && json_["scenes"][size_t(index)].is_object()) {
+                const json& scene = json_["scenes"][size_t(index)];
+                size_t roots = 0;
+                if (const auto n = scene.find("nodes"); n != scene.end() && n->is_array()) {
+                    for (const auto& r : *n) roots += r.is_number_integer() ? 1 : 0;
+                }
+                if (roots == 0) {
+                    throw InputError(path_, 0, "scenes[" + std::to_string(index) + "].nodes",
+                                     "the scene holds no nodes: nothing to render");
+                }
+            }
         }
         if (json_.contains("images") && json_["images"].is_array()) {
             for (size_t i = 0; i < json_["images"].size(); ++i) {

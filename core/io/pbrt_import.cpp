@@ -1061,6 +1061,29 @@ class Importer {
             // keeps it); its units are the RGB ones, no 683.
             if (power > 0.0) s = scale * power / k_e;
             emission(l, "intensity", I, s, ps, "I");
+        } else if (type == "goniometric") {
+            // pbrt-v4: an equal-area square of intensities at the CTM's
+            // origin, one channel (the average of R, G, B), in the light's
+            // frame with y and z swapped (the square's pole is the light's +y).
+            const auto file = ps.string("filename");
+            if (!file) fail(line, "filename", "a goniometric light needs its image (filename)");
+            const fs::path p = fs::path(*file).is_absolute() ? fs::path(*file) : fs::path(dir_()) / *file;
+            l.insert_or_assign("type", "goniometric");
+            l.insert_or_assign("file", fs::absolute(p).lexically_normal().string());
+            l.insert_or_assign("mapping", "equal-area");
+            l.insert_or_assign("monochrome", true);
+            l.insert_or_assign("position", vec3_array(point_of(state_.ctm, DVec3(0.0))));
+            const glm::dmat3 swap_yz(1, 0, 0, 0, 0, 1, 0, 1, 0);
+            const glm::dmat3 r = glm::dmat3(state_.ctm) * swap_yz;
+            l.insert_or_assign("transform", matrix_table(glm::dmat4(r)));
+            // "power": pbrt-v4 divides by the integral of the image over the
+            // sphere, as caustica's power does.
+            const auto I = ps.spectrum("I");
+            if (power > 0.0) {
+                emission(l, "power", I, scale * power, ps, "I");
+            } else {
+                emission(l, "intensity", I, scale, ps, "I");
+            }
         } else if (type == "distant") {
             const DVec3 from = ps.point("from").value_or(DVec3(0.0)), to = ps.point("to").value_or(DVec3(0, 0, 1));
             const DVec3 d = vector_of(state_.ctm, to - from);

@@ -976,7 +976,7 @@ Vec3 light_direction(const TomlTable& t, const Vec3& position, Vec3 fallback) {
 // An equirectangular environment image's radiance texels: finite, negative
 // values (a filter's ringing) clamped to 0 with a warning.
 std::shared_ptr<const EnvironmentMap> load_environment_map(const TomlTable& t, const fs::path& p,
-                                                           EnvironmentMap::Mapping mapping) {
+                                                           EnvironmentMap::Mapping mapping, bool grey = false) {
     LayeredImage image;
     try {
         image = read_image(p.string());
@@ -1008,13 +1008,76 @@ std::shared_ptr<const EnvironmentMap> load_environment_map(const TomlTable& t, c
             ++negative;
             c = Color(std::max(0.0f, c.r), std::max(0.0f, c.g), std::max(0.0f, c.b));
         }
-        texels[i] = c;
+        texels[i] = grey ? Color((c.r + c.g + c.b) / 3.0f) : c;
     }
     if (negative > 0) {
         log_warning(t.file_of("file") + ":" + std::to_string(t.line_of("file")) + ": " + p.string() + ": " +
                     std::to_string(negative) + " pixels with a negative channel, taken as 0 there");
     }
     return std::make_shared<const EnvironmentMap>(image.width, image.height, std::move(texels), mapping);
+}
+
+// The rotation from an image's frame to the world: `rotate` (degrees about
+// +y) or the rotation of a `transform` (a uniform scale taken out).
+glm::mat3 map_rotation(const TomlTable& t, const std::string& what, bool mirror_allowed = false) {
+    if (t.has("rotate") && t.has("transform")) t.fail("transform", "give rotate or transform, not both");
+    if (const auto tt = t.table("transform")) {
+        const Transform tr = parse_transform(*tt);
+        const auto scale = tr.uniform_scale();
+        if (!scale) t.fail("transform", what + " turns by a rotation only");
+        const glm::dmat3 r = glm::dmat3(tr.m) / *scale;
+        if (!mirror_allowed && glm::determinant(r) < 0.0) {
+            t.fail("transform", what + " turns by a rotation only (this one mirrors)");
+        }
+        return glm::mat3(r);
+    }
+    const float rotate = radians(angle_degrees(t, "rotate", 0.0));
+    return glm::mat3(glm::rotate(glm::mat4(1.0f), rotate, Vec3(0, 1, 0)));
+}
+
+// A point light whose intensity over the sphere is an image (pbrt-v4's
+// goniometric light): I(w) = intensity times the texel toward w.
+void parse_goniometric_image(const TomlTable& t, Scene& scene, const LoadContext& ctx, const Vec3& position,
+                             const std::optional<GivenSpectrum>& spectrum) {
+    GoniometricLight g;
+    g.position = position;
+    const std::string rel = t.required_string("file");
+    const fs::path p = fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
+    if (!fs::exists(p)) t.fail("file", "intensity image not found: " + p.string());
+    g.file = p.string();
+    const std::string mapping = t.choice("mapping", "equirectangular", {"equirectangular", "equal-area"});
+    // `monochrome`: each texel the average of its channels (as pbrt-v4 reads one).
+    const bool grey = t.boolean("monochrome", false);
+    g.map = load_environment_map(t, p,
+                                 mapping == "equal-area" ? EnvironmentMap::Mapping::EqualArea
+                                                         : EnvironmentMap::Mapping::Equirectangular,
+                                 grey);
+    for (const Color& c : g.map->texels) {
+        if (c.r != c.g || c.g != c.b) {
+            g.map_coloured = true;
+            break;
+        }
+    }
+    if (g.map_coloured && spectrum) {
+        t.fail(t.has("spectrum") ? "spectrum" : "temperature",
+               "the intensity image is coloured: its colour is its RGB, which spectral rendering upsamples "
+               "(a grey image takes a spectrum)");
+    }
+    const float integral = g.map->integral.luminance();
+    if (!(integral > 0.0f)) t.fail("file", p.string() + ": the intensity image is black");
+    // A mirror is allowed: pbrt-v4's goniometric frame swaps y and z.
+    const glm::mat3 r = map_rotation(t, "a goniometric image", true);
+    g.frame.s = r[0];
+    g.frame.t = r[1];
+    g.frame.n = r[2];
+    const bool given = t.has("intensity") || t.has("power") || t.has("candela") || t.has("lumens");
+    // Without a value, the image's own units (W/sr).
+    g.I_per_unit = given ? parse_intensity(t, integral, spectrum) : Color(1.0f);
+    if (!(g.I_per_unit * g.map->integral).is_finite()) {
+        t.fail(given ? intensity_key(t) : "file", "the light's power is not finite in single precision");
+    }
+    check_light_power(t, given ? intensity_key(t) : "file", g, scene);
+    scene.lights.push_back(g);
 }
 
 void parse_environment(const TomlTable& t, Scene& scene, const LoadContext& ctx) {
@@ -1054,19 +1117,7 @@ void parse_environment(const TomlTable& t, Scene& scene, const LoadContext& ctx)
         e.L = (e.map ? Color(1.0f) : e.L) * f;
         if (!e.L.is_finite()) t.fail("illuminance", "the radiance is not finite in single precision");
     }
-    if (t.has("rotate") && t.has("transform")) t.fail("transform", "give rotate or transform, not both");
-    if (const auto tt = t.table("transform")) {
-        // A rotation (with at most a uniform scale, taken out).
-        const Transform tr = parse_transform(*tt);
-        const auto scale = tr.uniform_scale();
-        if (!scale) t.fail("transform", "an environment turns by a rotation only");
-        const glm::dmat3 r = glm::dmat3(tr.m) / *scale;
-        if (glm::determinant(r) < 0.0) t.fail("transform", "an environment turns by a rotation only (this one mirrors)");
-        e.world_from_map = glm::mat3(r);
-    } else {
-        const float rotate = radians(angle_degrees(t, "rotate", 0.0));
-        e.world_from_map = glm::mat3(glm::rotate(glm::mat4(1.0f), rotate, Vec3(0, 1, 0)));
-    }
+    e.world_from_map = map_rotation(t, "an environment");
     if (t.has("spectrum") || t.has("temperature")) {
         t.fail(t.has("spectrum") ? "spectrum" : "temperature",
                "an environment's colour is its RGB (image or radiance); spectral rendering upsamples it");
@@ -1127,7 +1178,7 @@ void parse_sun(const TomlTable& t, Scene& scene, const LoadContext& ctx) {
 
 void parse_light(const TomlTable& t, LoadContext& ctx) {
     const std::string type = t.choice(
-        "type", "", {"point", "spot", "ies", "sphere", "quad", "disk", "environment", "sun", "distant"});
+        "type", "", {"point", "spot", "ies", "goniometric", "sphere", "quad", "disk", "environment", "sun", "distant"});
     Scene& scene = *ctx.scene;
     if (type == "environment") return parse_environment(t, scene, ctx);
     if (type == "sun" || type == "distant") return parse_sun(t, scene, ctx);
@@ -1144,7 +1195,9 @@ void parse_light(const TomlTable& t, LoadContext& ctx) {
     }
     const Vec3 position = required_point(t, "position");
     const auto spectrum = parse_emission_spectrum(t, ctx.base_dir);
-    if (type == "point") {
+    if (type == "goniometric") {
+        parse_goniometric_image(t, scene, ctx, position, spectrum);
+    } else if (type == "point") {
         const PointLight l{position, parse_intensity(t, 4.0f * kPi, spectrum)};
         check_light_power(t, intensity_key(t), l, scene);
         scene.lights.push_back(l);
