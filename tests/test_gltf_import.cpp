@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -260,6 +261,28 @@ TEST(GltfImport, ImportPlacesAndOverridesMaterials) {
     EXPECT_NE(error_of("file = \"scene.obj\"\n").find("glTF 2.0 file"), std::string::npos);
     dir.write("broken.gltf", "{\"asset\": {\"version\": \"2.0\"}, \"nodes\": [");
     EXPECT_NE(error_of("file = \"broken.gltf\"\n").find("import[0].file"), std::string::npos);
+
+    // The same file imported twice: its shapes twice, its materials once.
+    const Scene twice = testing::scene_from_string(
+        "[camera]\nposition = [0, 1, 6]\nlook_at = [0, 1, 0]\nfov_y = 40\nresolution = [8, 8]\n"
+        "[[import]]\nfile = \"sample.gltf\"\n[[import]]\nfile = \"sample.gltf\"\ntransform = { translate = [5, 0, 0] }\n",
+        dir.path().string());
+    ASSERT_EQ(twice.shapes.size(), 10u);
+    EXPECT_EQ(twice.shapes[0].material, twice.shapes[5].material);
+    EXPECT_EQ(std::count(twice.material_names.begin(), twice.material_names.end(), "sample.gltf: Floor"), 1);
+    // Another file of the same name, or a scene material holding the name: an error.
+    std::filesystem::create_directories(dir.file("other"));
+    sample_file().write(dir, "other/sample.gltf");
+    EXPECT_NE(error_of("file = \"sample.gltf\"\n[[import]]\nfile = \"other/sample.gltf\"\n").find("already named"),
+              std::string::npos);
+    const std::string own = "[camera]\nposition = [0, 1, 6]\nlook_at = [0, 1, 0]\nfov_y = 40\nresolution = [8, 8]\n"
+                            "[materials.\"sample.gltf: Floor\"]\ntype = \"diffuse\"\n[[import]]\nfile = \"sample.gltf\"\n";
+    try {
+        testing::scene_from_string(own, dir.path().string());
+        ADD_FAILURE() << "a scene material named like an import's";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("the scene's own materials"), std::string::npos) << e.what();
+    }
 }
 
 // What Assimp 5.2 crashes on is refused before it reads the file, with an

@@ -35,6 +35,9 @@ struct LoadContext {
     std::map<std::string, uint32_t> material_ids;
     Scene* scene = nullptr;
     std::shared_ptr<TextureStore> textures;  // made at the first texture
+    // Materials an [[import]] added, by scene name: the glTF file they came
+    // from (a second import of the same file shares them).
+    std::map<std::string, std::string> imported_materials;
 };
 
 // ---- numbers ----------------------------------------------------------------
@@ -1346,21 +1349,32 @@ void parse_import(const TomlTable& t, LoadContext& ctx, int index) {
         if (!ctx.material_ids.count(target)) t.table("materials")->fail(name, "no material named \"" + target + "\" in the scene");
     }
     const toml::table& materials = *g.scene["materials"].as_table();
+    const std::string canonical = fs::weakly_canonical(p).string();
+    // A file's material joins the scene as "FILE: NAME"; the same file
+    // imported again shares it; any other holder of the name is an error.
+    const auto add_material = [&](const std::string& key, const toml::table& table) {
+        const std::string scene_name = fs::path(rel).filename().string() + ": " + key;
+        key_to_material[key] = scene_name;
+        if (const auto it = ctx.imported_materials.find(scene_name); it != ctx.imported_materials.end()) {
+            if (it->second == canonical) return;
+            t.fail("file", "its material \"" + key + "\" would be named \"" + scene_name +
+                               "\", which an import of " + it->second + " already named; rename one of the files");
+        }
+        if (ctx.material_ids.count(scene_name)) {
+            t.fail("file", "its material \"" + key + "\" would be named \"" + scene_name +
+                               "\", the name of one of the scene's own materials; rename that one");
+        }
+        ctx.imported_materials[scene_name] = canonical;
+        parse_material_entry(TomlTable(table, prefix + ".materials." + key, p.string()), scene_name, ctx);
+    };
     for (const auto& [name, key] : g.material_keys) {
         if (const auto o = overrides.find(name); o != overrides.end()) {
             key_to_material[key] = o->second;
             continue;
         }
-        const std::string scene_name = fs::path(rel).filename().string() + ": " + key;
-        key_to_material[key] = scene_name;
-        parse_material_entry(TomlTable(*materials[key].as_table(), prefix + ".materials." + key, p.string()),
-                             scene_name, ctx);
+        add_material(key, *materials[key].as_table());
     }
-    if (const auto* def = materials["gltf_default"].as_table()) {
-        const std::string scene_name = fs::path(rel).filename().string() + ": gltf_default";
-        key_to_material["gltf_default"] = scene_name;
-        parse_material_entry(TomlTable(*def, prefix + ".materials.gltf_default", p.string()), scene_name, ctx);
-    }
+    if (const auto* def = materials["gltf_default"].as_table()) add_material("gltf_default", *def);
     toml::array& shapes = *g.scene["shapes"].as_array();
     for (size_t i = 0; i < shapes.size(); ++i) {
         toml::table& s = *shapes[i].as_table();
@@ -1392,7 +1406,7 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
     scene.file = source;
     scene.name = output_name(source);
     const TomlTable t(root, "", source);
-    LoadContext ctx{base_dir, {}, &scene, nullptr};
+    LoadContext ctx{base_dir, {}, &scene, nullptr, {}};
 
     const auto camera = t.table("camera");
     if (!camera) t.fail("camera", "the scene needs a [camera] table");

@@ -13,7 +13,7 @@ endforeach()
 
 set(_fuzz_dir ${CMAKE_CURRENT_LIST_DIR})
 add_test(NAME fuzz_replay.toml COMMAND fuzz_toml_replay --ext=.toml
-  ${PROJECT_SOURCE_DIR}/scenes ${PROJECT_SOURCE_DIR}/apps/presets)
+  ${PROJECT_SOURCE_DIR}/scenes ${PROJECT_SOURCE_DIR}/apps/presets ${_fuzz_dir}/toml_seeds)
 add_test(NAME fuzz_replay.ies COMMAND fuzz_ies_replay ${_fuzz_dir}/ies_seeds)
 # Each mesh behind its reader-choosing byte (0: PLY, 1: OBJ), as
 # make_mesh_seeds.sh writes them; at most 2 MiB each.
