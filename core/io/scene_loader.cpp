@@ -30,6 +30,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
+struct ImportedGltf;
+
 struct LoadContext {
     std::string base_dir;
     std::map<std::string, uint32_t> material_ids;
@@ -38,6 +40,8 @@ struct LoadContext {
     // Materials an [[import]] added, by scene name: the glTF file they came
     // from (a second import of the same file shares them).
     std::map<std::string, std::string> imported_materials;
+    // glTF files read so far, by canonical path: each is read once.
+    std::map<std::string, std::shared_ptr<const ImportedGltf>> gltf_files;
 };
 
 // ---- numbers ----------------------------------------------------------------
@@ -1300,7 +1304,24 @@ struct TempFolder {
         std::error_code ec;
         fs::remove_all(path, ec);
     }
+    TempFolder(const TempFolder&) = delete;
+    TempFolder& operator=(const TempFolder&) = delete;
 };
+
+// A glTF file as the importer read it, with the folder its embedded images
+// were written to (kept while the scene's textures are made from them).
+struct ImportedGltf {
+    std::shared_ptr<const TempFolder> temp;
+    GltfImport import;
+};
+
+std::shared_ptr<const ImportedGltf> read_gltf(const std::string& path) {
+    auto temp = std::make_shared<const TempFolder>();
+    auto imported = std::make_shared<ImportedGltf>();
+    imported->import = import_gltf(path, temp->path.string());
+    imported->temp = std::move(temp);
+    return imported;
+}
 
 void parse_material_entry(const TomlTable& mt, const std::string& name, LoadContext& ctx) {
     Scene& scene = *ctx.scene;
@@ -1328,14 +1349,18 @@ void parse_import(const TomlTable& t, LoadContext& ctx, int index) {
     if (const auto mt = t.table("materials")) {
         for (const std::string& k : mt->keys()) overrides[k] = mt->required_string(k);
     }
-    const TempFolder temp;
-    GltfImport g;
-    try {
-        g = import_gltf(p.string(), temp.path.string());
-    } catch (const InputError& e) {
-        t.fail("file", e.what());
+    const std::string canonical = fs::weakly_canonical(p).string();
+    auto& file = ctx.gltf_files[canonical];
+    if (!file) {
+        try {
+            file = read_gltf(p.string());
+        } catch (const InputError& e) {
+            ctx.gltf_files.erase(canonical);
+            t.fail("file", e.what());
+        }
+        if (!file->import.warning.empty()) log_warning(file->import.warning);
     }
-    if (!g.warning.empty()) log_warning(g.warning);
+    GltfImport g = file->import;  // placed and renamed below
     const std::string prefix = "import[" + std::to_string(index) + "]";
     std::map<std::string, std::string> key_to_material;  // glTF material key -> the scene's name
     std::set<std::string> names;
@@ -1349,7 +1374,6 @@ void parse_import(const TomlTable& t, LoadContext& ctx, int index) {
         if (!ctx.material_ids.count(target)) t.table("materials")->fail(name, "no material named \"" + target + "\" in the scene");
     }
     const toml::table& materials = *g.scene["materials"].as_table();
-    const std::string canonical = fs::weakly_canonical(p).string();
     // A file's material joins the scene as "FILE: NAME"; the same file
     // imported again shares it; any other holder of the name is an error.
     const auto add_material = [&](const std::string& key, const toml::table& table) {
@@ -1401,12 +1425,13 @@ std::string output_name(const std::string& path) {
     return p.stem().string();
 }
 
-Scene load_from_table(const toml::table& root, const std::string& source, const std::string& base_dir) {
+Scene load_from_table(const toml::table& root, const std::string& source, const std::string& base_dir,
+                      std::map<std::string, std::shared_ptr<const ImportedGltf>> gltf_files = {}) {
     Scene scene;
     scene.file = source;
     scene.name = output_name(source);
     const TomlTable t(root, "", source);
-    LoadContext ctx{base_dir, {}, &scene, nullptr, {}};
+    LoadContext ctx{base_dir, {}, &scene, nullptr, {}, std::move(gltf_files)};
 
     const auto camera = t.table("camera");
     if (!camera) t.fail("camera", "the scene needs a [camera] table");
@@ -1464,11 +1489,9 @@ Scene load_scene(const std::string& path) {
 Scene load_gltf_scene(const std::string& path) {
     // The file as one [[import]] of a scene of its own: its camera, or one
     // looking at its bounds from +z.
-    GltfImport probe;
-    {
-        const TempFolder temp;
-        probe = import_gltf(path, temp.path.string());
-    }
+    const std::shared_ptr<const ImportedGltf> file = read_gltf(path);
+    if (!file->import.warning.empty()) log_warning(file->import.warning);
+    const GltfImport& probe = file->import;
     toml::table root;
     if (probe.has_camera) {
         root.insert_or_assign("camera", *probe.scene["camera"].as_table());
@@ -1498,7 +1521,9 @@ Scene load_gltf_scene(const std::string& path) {
     toml::table import;
     import.insert_or_assign("file", fs::absolute(path).string());
     root.insert_or_assign("import", toml::array{std::move(import)});
-    return load_from_table(root, path, fs::absolute(path).parent_path().string());
+    // The import reads the file already read.
+    return load_from_table(root, path, fs::absolute(path).parent_path().string(),
+                           {{fs::weakly_canonical(fs::absolute(path)).string(), file}});
 }
 
 Scene load_pbrt_scene(const std::string& path) {
