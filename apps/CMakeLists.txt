@@ -10,6 +10,18 @@ foreach(preset ${CAUSTICA_PRESETS})
 endforeach()
 configure_file(presets.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/presets.cpp @ONLY)
 
+# The page of `caustica view` (apps/viewer/viewer.html) compiled in as a string.
+set(viewer_page ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer.html)
+file(READ ${viewer_page} VIEWER_PAGE)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${viewer_page})
+configure_file(viewer/viewer_page.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/viewer_page.cpp @ONLY)
+set_source_files_properties(${CMAKE_CURRENT_BINARY_DIR}/viewer_page.cpp PROPERTIES COMPILE_OPTIONS -Wno-overlength-strings)
+find_package(ZLIB REQUIRED)
+# cpp-httplib: Debian builds it as a library (its .pc file gives the macros
+# the header needs).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+
 add_subdirectory(meshgen)
 
 # Image comparison metrics (compare, converge and their tests).
@@ -27,10 +39,12 @@ add_library(caustica_app STATIC
   cmd_mesh.cpp
   cmd_plan.cpp
   cmd_render.cpp
+  cmd_view.cpp
   config_options.cpp
   progress.cpp
   render_output.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/presets.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/viewer_page.cpp
 )
 target_include_directories(caustica_app PUBLIC ${PROJECT_SOURCE_DIR})
 # The chart script of `caustica converge`, run with Debian's python3 (which
@@ -44,7 +58,7 @@ target_compile_definitions(caustica_app PRIVATE
   CAUSTICA_PYTHON="${CAUSTICA_PYTHON}"
   CAUSTICA_CHART_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_convergence.py")
 target_link_libraries(caustica_app PUBLIC caustica_passes caustica_meshgen caustica_image_metrics CLI11::CLI11 nlohmann_json::nlohmann_json
-  PRIVATE caustica_warnings)
+  PRIVATE caustica_warnings ZLIB::ZLIB PkgConfig::HTTPLIB)
 
 add_executable(caustica main.cpp)
 target_link_libraries(caustica PRIVATE caustica_app caustica_warnings)

@@ -20,5 +20,6 @@ void add_convert_command(CLI::App& app);
 void add_converge_command(CLI::App& app);
 void add_mesh_command(CLI::App& app);
 void add_plan_command(CLI::App& app);
+void add_view_command(CLI::App& app);
 
 }  // namespace caustica

@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
     caustica::add_converge_command(app);
     caustica::add_mesh_command(app);
     caustica::add_plan_command(app);
+    caustica::add_view_command(app);
     // Command-line errors in the shape of every other input error.
     app.failure_message([](const CLI::App* a, const CLI::Error& e) {
         return "caustica: error: command line: " + CLI::FailureMessage::simple(a, e);
