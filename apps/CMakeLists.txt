@@ -29,6 +29,13 @@ add_library(caustica_image_metrics STATIC image_metrics.cpp)
 target_include_directories(caustica_image_metrics PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(caustica_image_metrics PUBLIC caustica_io PRIVATE caustica_warnings)
 
+# The version and the commit, rewritten at every build when they change.
+add_custom_target(caustica_version_info
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DVERSION=${PROJECT_VERSION}
+    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/version_info.cpp -P ${PROJECT_SOURCE_DIR}/cmake/version_info.cmake
+  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/version_info.cpp
+  COMMENT "caustica version and commit")
+
 add_library(caustica_app STATIC
   cli_checks.cpp
   cmd_bench.cpp
@@ -45,7 +52,9 @@ add_library(caustica_app STATIC
   render_output.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/presets.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/viewer_page.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/version_info.cpp
 )
+add_dependencies(caustica_app caustica_version_info)
 target_include_directories(caustica_app PUBLIC ${PROJECT_SOURCE_DIR})
 # The chart script of `caustica converge`, run with Debian's python3 (which
 # has python3-matplotlib) in preference to another one on the PATH.

@@ -67,12 +67,28 @@ LayeredImage load(const std::string& path) {
     return image;
 }
 
-// The layer a user's name means: the name itself, else "combined" for "".
+// The estimator a render's "caustic" layer was made by (its EXR header's
+// caustica:caustic_estimator), or "" when the file does not say.
+std::string caustic_estimator(const std::string& path) {
+    try {
+        return read_image_attribute(path, "caustica:caustic_estimator");
+    } catch (const std::exception&) {
+        return "";
+    }
+}
+
+// The layer a user's name means: the name itself, else "combined" for "",
+// else for caustic_ESTIMATOR the "caustic" layer of a render whose chosen
+// estimator was ESTIMATOR.
 const ImageLayer& named_layer(const LayeredImage& image, const std::string& path,
                               const std::string& option, const std::string& name) {
     if (const ImageLayer* layer = image.find(name)) return *layer;
     if (name == "combined") {
         if (const ImageLayer* layer = image.find("")) return *layer;
+    }
+    if (name.starts_with("caustic_")) {
+        const ImageLayer* caustic = image.find("caustic");
+        if (caustic && caustic_estimator(path) == name.substr(8)) return *caustic;
     }
     throw InputError(path, 0, option,
                      "no layer \"" + name + "\" (layers in the file: " + layer_list(image) + ")");
@@ -195,6 +211,12 @@ nlohmann::ordered_json to_json(const CompareOptions& o, const CompareDomain& dom
                               {"excluded_pixels", domain.excluded_count()}};
     }
     j["ssim_window"] = kSsimWindow;
+    // What made each file's "caustic" layer (null where its header does not say).
+    const auto made_by = [](const std::string& path) {
+        const std::string e = caustic_estimator(path);
+        return e.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(e);
+    };
+    j["caustic_estimator"] = {{"image", made_by(o.image)}, {"reference", made_by(o.reference)}};
     j["layers"] = nlohmann::ordered_json::array();
     for (const LayerResult& r : results) {
         const ImageMetrics& m = r.metrics;
@@ -236,6 +258,11 @@ void print_table(const CompareOptions& o, const CompareDomain& domain,
         std::printf("mask       none\n");
     }
     std::printf("ssim       %s\n", kSsimWindow);
+    const std::string ea = caustic_estimator(o.image), eb = caustic_estimator(o.reference);
+    if (!ea.empty() || !eb.empty()) {
+        std::printf("caustic    made by %s (image), %s (reference)\n", ea.empty() ? "unknown" : ea.c_str(),
+                    eb.empty() ? "unknown" : eb.c_str());
+    }
     if (noise.image || noise.reference) {
         std::printf("noise      own relmse from the noise layers (two halves): image %s, reference %s\n",
                     noise.image ? number(*noise.image).c_str() : "unknown",

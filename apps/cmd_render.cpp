@@ -21,6 +21,7 @@
 #include "apps/interrupt_signals.h"
 #include "apps/progress.h"
 #include "apps/render_output.h"
+#include "apps/version.h"
 #include "core/error.h"
 #include "core/io/file_read.h"
 #include "core/io/number_text.h"
@@ -358,6 +359,7 @@ PreviewOptions preview_options(const OutputConfig& output) {
         if (d != Diagnostic::Albedo) p.self_scaled.insert(diagnostic_name(d));
     }
     p.self_scaled.insert("noise");
+    p.all_self_scaled = output.auto_exposure;
     return p;
 }
 
@@ -507,7 +509,14 @@ int run_render(const RenderOptions& o) {
         {"caustica:config", rendered.to_toml()},
         {"caustica:config_source", rendered.source},
         {"caustica:scene", o.config.scene},
-        {"caustica:seeds", join_seeds(r.seeds)}};
+        {"caustica:seeds", join_seeds(r.seeds)},
+        {"caustica:version", caustica_version_line()},
+        // The estimator the "caustic" layer is made by (compare's
+        // --layer caustic_<estimator> finds it there).
+        {"caustica:caustic_estimator", estimator_name(rendered.caustic.estimator)},
+        {"caustica:spp", std::to_string(r.gather.passes)},
+        {"caustica:photons", std::to_string(r.shoot.paths_emitted)},
+        {"caustica:render_seconds", std::to_string(stats["total_seconds"].get<double>())}};
     if (r.interrupted) attributes["caustica:interrupted"] = r.interrupted_during;
     const RenderOutputs out = write_render_outputs(o.out_dir, scene.name, image, stats, attributes,
                                                    preview_options(rendered.output));

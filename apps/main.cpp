@@ -5,6 +5,7 @@
 #include <exception>
 
 #include "apps/commands.h"
+#include "apps/version.h"
 #include "core/error.h"
 
 int main(int argc, char** argv) {
@@ -12,7 +13,7 @@ int main(int argc, char** argv) {
         "caustica - a two-pass hybrid renderer for scenes where light reaches diffuse surfaces\n"
         "through glass and mirrors. Run 'caustica COMMAND --help' for a command's options."};
     app.require_subcommand(1);
-    app.set_version_flag("--version", "caustica 0.1.0");
+    app.set_version_flag("--version", caustica::caustica_version_line());
     caustica::add_render_command(app);
     caustica::add_bench_command(app);
     caustica::add_compare_command(app);

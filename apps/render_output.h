@@ -28,6 +28,7 @@ struct PreviewOptions {
     bool png = true;
     float exposure = 1.0f;
     std::set<std::string> self_scaled;
+    bool all_self_scaled = false;  // output.auto_exposure: every layer scales itself
 };
 
 RenderOutputs write_render_outputs(const std::string& dir, const std::string& name,

@@ -479,6 +479,7 @@ const Section<OutputConfig>& output_section() {
                             layers, set_layers),
          boolean_field("png", &C::png),
          number_field("exposure", &C::exposure, Range{-20.0, 20.0}),
+         boolean_field("auto_exposure", &C::auto_exposure),
          boolean_field("noise_estimate", &C::noise_estimate)}};
     return s;
 }

@@ -104,6 +104,8 @@ std::vector<CausticEstimator> estimators_by_shape(const Scene& scene, const Caus
 // | png            | true    | write a PNG preview of every layer                   |
 // | exposure       | 0       | stops applied to the radiance layers' PNG previews,  |
 // |                |         | in [-20, 20] (diagnostic previews scale themselves)  |
+// | auto_exposure  | false   | each radiance layer's preview scaled by itself (its  |
+// |                |         | 99th-percentile value white), exposure then ignored  |
 // | noise_estimate | false   | render two independent halves (seeds s and s + 1,    |
 // |                |         | half the samples or time each), write their average  |
 // |                |         | and record the relative MSE between the halves in    |
@@ -115,6 +117,7 @@ struct OutputConfig {
     DiagnosticSet layers;
     bool png = true;
     float exposure = 0.0f;
+    bool auto_exposure = false;
     bool noise_estimate = false;
 };
 
