@@ -49,3 +49,26 @@ add_subdirectory(apps)
 
 enable_testing()
 add_subdirectory(tests)
+
+# `cmake --install build [--prefix P]`: the binary, the chart script of
+# caustica converge and the presets (also compiled in; installed to be read
+# and copied). `cpack --config build/CPackConfig.cmake` makes a .deb of it.
+include(GNUInstallDirs)
+install(TARGETS caustica RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES apps/plot_convergence.py DESTINATION ${CMAKE_INSTALL_DATADIR}/caustica)
+install(DIRECTORY apps/presets/ DESTINATION ${CMAKE_INSTALL_DATADIR}/caustica/presets FILES_MATCHING PATTERN "*.toml")
+install(FILES README.md LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR})
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME caustica)
+set(CPACK_PACKAGE_VENDOR "caustica")
+set(CPACK_PACKAGE_CONTACT "caustica developers <caustica@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "two-pass hybrid renderer for caustics through glass and mirrors")
+set(CPACK_DEBIAN_PACKAGE_SECTION graphics)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+# The shared libraries' packages, found by dpkg-shlibdeps; the chart script's.
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3")
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "python3-matplotlib")
+set(CPACK_PACKAGE_INSTALL_DIRECTORY caustica)
+set(CPACK_OUTPUT_FILE_PREFIX ${CMAKE_BINARY_DIR}/packages)
+include(CPack)

@@ -369,14 +369,16 @@ void check_options(ConvergeOptions& o) {
     }
 }
 
-// The chart script: beside the binary (the build copies it there), else in
-// the source tree.
+// The chart script: beside the binary (the build copies it there), in
+// ../share/caustica (cmake --install, the .deb), else in the source tree.
 std::string chart_script() {
     std::error_code ec;
     const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
     if (!ec) {
-        const auto beside = exe.parent_path() / "plot_convergence.py";
-        if (std::filesystem::exists(beside)) return beside.string();
+        for (const auto& p : {exe.parent_path() / "plot_convergence.py",
+                              exe.parent_path().parent_path() / "share" / "caustica" / "plot_convergence.py"}) {
+            if (std::filesystem::exists(p, ec)) return p.string();
+        }
     }
     return CAUSTICA_CHART_SCRIPT;
 }

@@ -356,7 +356,7 @@ PreviewOptions preview_options(const OutputConfig& output) {
     p.png = output.png;
     p.exposure = std::exp2(output.exposure);
     for (const Diagnostic d : kDiagnostics) {
-        if (d != Diagnostic::Albedo) p.self_scaled.insert(diagnostic_name(d));
+        if (d != Diagnostic::Albedo && d != Diagnostic::Normal) p.self_scaled.insert(diagnostic_name(d));
     }
     p.self_scaled.insert("noise");
     p.all_self_scaled = output.auto_exposure;

@@ -80,6 +80,12 @@ ViewFile load_file(const std::string& path) {
         throw InputError(path, 0, "", e.what());
     }
     if (f.image.layers.empty()) throw InputError(path, 0, "", "has no R, G, B layer");
+    // The alpha, shown as a layer of its own.
+    if (!f.image.alpha.empty() && !f.image.find("alpha")) {
+        ImageLayer a{"alpha", std::vector<float>(3 * f.image.alpha.size()), true};
+        for (size_t i = 0; i < f.image.alpha.size(); ++i) a.rgb[3 * i] = a.rgb[3 * i + 1] = a.rgb[3 * i + 2] = f.image.alpha[i];
+        f.image.layers.push_back(std::move(a));
+    }
     // NAME.exr's statistics are NAME.stats.json beside it.
     const fs::path stats = fs::path(path).parent_path() / (fs::path(path).stem().string() + ".stats.json");
     std::error_code ec;

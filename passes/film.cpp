@@ -1,6 +1,7 @@
 #include "passes/film.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <numeric>
 
@@ -27,6 +28,8 @@ const char* diagnostic_name(Diagnostic d) {
         case Diagnostic::Radius: return "radius";
         case Diagnostic::Albedo: return "albedo";
         case Diagnostic::Variance: return "variance";
+        case Diagnostic::Normal: return "normal";
+        case Diagnostic::Depth: return "depth";
     }
     return "?";
 }
@@ -41,6 +44,9 @@ Film::Film(int width, int height, DiagnosticSet diagnostics, EstimatorSet compar
     if (diagnostics.has(Diagnostic::IllumTexels)) texels_.resize(3 * n);
     if (diagnostics.has(Diagnostic::Variance)) squares_.resize(3 * n);
     if (diagnostics.has(Diagnostic::PhotonDensity)) density_.resize(n);
+    if (diagnostics.has(Diagnostic::Normal)) normal_.resize(3 * n);
+    if (diagnostics.has(Diagnostic::Depth)) depth_.resize(n);
+    hits_.resize(n);
     radius_sum_.resize(n);
     radius_count_.resize(n);
 }
@@ -67,6 +73,11 @@ void Film::add_sample(int x, int y, const PathContributions& c) {
     ++samples_[i];
     add_rgb(albedo_, i, c.diag.albedo);
     add_rgb(texels_, i, c.diag.texels);
+    if (c.diag.hit) {
+        ++hits_[i];
+        add_rgb(normal_, i, Color(c.diag.normal.x, c.diag.normal.y, c.diag.normal.z));
+        if (!depth_.empty()) depth_[i] += c.diag.depth;
+    }
     if (!squares_.empty()) {
         const Color L = c.total();
         add_rgb(squares_, i, L * L);
@@ -110,8 +121,11 @@ void Film::merge(const Film& other) {
     for (size_t i = 0; i < samples_.size(); ++i) {
         samples_[i] += other.samples_[i];
         radius_count_[i] += other.radius_count_[i];
+        hits_[i] += other.hits_[i];
     }
     add_all(albedo_, other.albedo_);
+    add_all(normal_, other.normal_);
+    add_all(depth_, other.depth_);
     add_all(texels_, other.texels_);
     add_all(squares_, other.squares_);
     // Tracked by both, or by neither from now on.
@@ -163,6 +177,10 @@ LayeredImage Film::to_image() const {
         if (compared_[e]) image.layers.push_back(layer_of(static_cast<int>(caustic_layer(e))));
     }
     add_diagnostic_layers(image);
+    image.alpha.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+        image.alpha[i] = samples_[i] ? static_cast<float>(double(hits_[i]) / samples_[i]) : 0.0f;
+    }
     return image;
 }
 
@@ -192,7 +210,7 @@ void Film::add_diagnostic_layers(LayeredImage& image) const {
         return layer;
     };
     auto grey = [&](Diagnostic d, auto value_at) {
-        ImageLayer layer{diagnostic_name(d), std::vector<float>(3 * n)};
+        ImageLayer layer{diagnostic_name(d), std::vector<float>(3 * n), true};
         for (size_t i = 0; i < n; ++i) {
             const float v = static_cast<float>(value_at(i));
             layer.rgb[3 * i] = layer.rgb[3 * i + 1] = layer.rgb[3 * i + 2] = v;
@@ -215,6 +233,23 @@ void Film::add_diagnostic_layers(LayeredImage& image) const {
                 }));
                 break;
             case Diagnostic::Variance: image.layers.push_back(variance_layer()); break;
+            case Diagnostic::Normal: {
+                // The mean of the samples that hit, renormalised.
+                ImageLayer layer{diagnostic_name(d), std::vector<float>(3 * n, 0.0f)};
+                for (size_t i = 0; i < n; ++i) {
+                    const double x = normal_[3 * i], y = normal_[3 * i + 1], z = normal_[3 * i + 2];
+                    const double len = std::sqrt(x * x + y * y + z * z);
+                    if (!(len > 0.0)) continue;
+                    layer.rgb[3 * i] = static_cast<float>(x / len);
+                    layer.rgb[3 * i + 1] = static_cast<float>(y / len);
+                    layer.rgb[3 * i + 2] = static_cast<float>(z / len);
+                }
+                image.layers.push_back(std::move(layer));
+                break;
+            }
+            case Diagnostic::Depth:
+                image.layers.push_back(grey(d, [&](size_t i) { return hits_[i] ? depth_[i] / hits_[i] : 0.0; }));
+                break;
         }
     }
 }

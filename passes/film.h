@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/color.h"
+#include "core/math.h"
 #include "core/io/image_io.h"
 #include "mapping/zeroed_allocator.h"
 #include "passes/caustic_estimators.h"
@@ -55,10 +56,18 @@ const char* path_class_name(PathClass c);
 // | `albedo`          | albedo of the first diffuse vertex (seen through glass too)   |
 // | `variance`        | sample variance of the combined radiance over the pixel's     |
 // |                   | samples (divide by spp for the variance of the pixel value)   |
-enum class Diagnostic : uint8_t { IllumTexels, PhotonDensity, Radius, Albedo, Variance };
+// | `normal`          | world-space shading normal at the camera ray's first hit,     |
+// |                   | turned toward the camera (x, y, z as R, G, B); 0 on a miss    |
+// | `depth`           | distance along the camera's view axis to the first hit, mean  |
+// |                   | over the samples that hit; 0 where none did                   |
+// photon_density, radius and depth are scalar layers (one channel in the
+// EXR). Every image also carries an alpha: the fraction of the pixel's
+// camera rays that hit the scene.
+enum class Diagnostic : uint8_t { IllumTexels, PhotonDensity, Radius, Albedo, Variance, Normal, Depth };
 inline constexpr Diagnostic kDiagnostics[] = {Diagnostic::IllumTexels, Diagnostic::PhotonDensity,
                                               Diagnostic::Radius, Diagnostic::Albedo,
-                                              Diagnostic::Variance};
+                                              Diagnostic::Variance, Diagnostic::Normal,
+                                              Diagnostic::Depth};
 const char* diagnostic_name(Diagnostic d);
 
 // A set of diagnostic layers.
@@ -73,6 +82,9 @@ struct DiagnosticSet {
 struct SampleDiagnostics {
     Color albedo;
     Color texels;
+    Vec3 normal{0.0f};            // at the first hit, toward the camera
+    float depth = 0.0f;           // along the view axis to the first hit
+    bool hit = false;             // the camera ray hit the scene
     float photon_density = 0.0f;  // 1/m^2
     float radius = 0.0f;          // 0: no photon-map lookup on this sample
 };
@@ -139,7 +151,9 @@ private:
     EstimatorSet compared_;
     std::array<PixelBuffer<double>, kPathClassCount> sums_;  // RGB per pixel
     PixelBuffer<uint32_t> samples_;
-    PixelBuffer<double> albedo_, texels_, squares_;  // RGB per pixel, when asked for
+    PixelBuffer<double> albedo_, texels_, squares_, normal_;  // RGB per pixel, when asked for
+    PixelBuffer<double> depth_;                      // per pixel, when asked for
+    PixelBuffer<uint32_t> hits_;                     // per pixel: samples whose camera ray hit
     PixelBuffer<float> rest_max_;                    // RGB per pixel, when asked for
     PixelBuffer<double> caustic_sq_;                 // RGB per pixel, when asked for
     PixelBuffer<double> density_;                    // per pixel, when asked for

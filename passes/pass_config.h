@@ -100,7 +100,8 @@ std::vector<CausticEstimator> estimators_by_shape(const Scene& scene, const Caus
 // | key            | default | meaning                                              |
 // |----------------|---------|------------------------------------------------------|
 // | layers         | []      | diagnostic layers (passes/film.h): "illummap_texels",|
-// |                |         | "photon_density", "radius", "albedo", "variance"     |
+// |                |         | "photon_density", "radius", "albedo", "variance",    |
+// |                |         | "normal", "depth"                                    |
 // | png            | true    | write a PNG preview of every layer                   |
 // | exposure       | 0       | stops applied to the radiance layers' PNG previews,  |
 // |                |         | in [-20, 20] (diagnostic previews scale themselves)  |

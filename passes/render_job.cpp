@@ -576,11 +576,13 @@ uint64_t render_buffer_bytes(int width, int height, const PassConfig& config) {
     const DiagnosticSet& d = config.output.layers;
     // Film: per pixel a sample count, an RGB double sum per path class, the
     // radius sum and count, and the diagnostics' sums.
-    uint64_t film = 4 + kPathClassCount * 24 + 8 + 4;
+    uint64_t film = 4 + kPathClassCount * 24 + 8 + 4 + 4;  // ... and the hit count (alpha)
     if (d.has(Diagnostic::Albedo)) film += 24;
     if (d.has(Diagnostic::IllumTexels)) film += 24;
     if (d.has(Diagnostic::Variance)) film += 24;
     if (d.has(Diagnostic::PhotonDensity)) film += 8;
+    if (d.has(Diagnostic::Normal)) film += 24;
+    if (d.has(Diagnostic::Depth)) film += 8;
     // Written layers, 3 floats each, and one more layer's worth for a
     // preview's percentile copy.
     const uint64_t layers = static_cast<uint64_t>(written_layer_count(config)) + 1;

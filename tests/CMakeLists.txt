@@ -104,3 +104,7 @@ endif()
 if(NOT CAUSTICA_FUZZ)
   include(${CMAKE_CURRENT_SOURCE_DIR}/fuzz/replay.cmake)
 endif()
+
+# cmake --install and CPack's .deb (tests/install_check.sh).
+add_test(NAME install_and_package COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install_check.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(install_and_package PROPERTIES TIMEOUT 300)

@@ -7,6 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <regex>
 #include <sstream>
@@ -81,6 +83,71 @@ TEST(Outputs, AutoExposureScalesEachPreview) {
     EXPECT_GT(sa, 2.0 * sp) << "mean preview value " << sp / plain.layers[0].rgb.size() << " -> " << sa / scaled.layers[0].rgb.size();
     const LayeredImage ea = read_image(dir.file("plain/cornell-glass.exr")), eb = read_image(dir.file("auto/cornell-glass.exr"));
     EXPECT_EQ(ea.find("caustic")->rgb, eb.find("caustic")->rgb);
+}
+
+// A quad at z = -2 facing a camera at the origin that looks down -z, over
+// the image's left half: alpha 1 there and 0 on the right, the depth
+// exactly 2 and the normal +z on the quad; depth and radius one channel
+// each (Z, radius.Y), the alpha the channel A.
+TEST(Outputs, CompositingLayersAlphaNormalDepth) {
+    TempDir dir;
+    std::filesystem::create_directories(dir.file("quad"));
+    dir.write("quad/scene.toml", R"(
+[camera]
+position = [0, 0, 0]
+look_at = [0, 0, -1]
+fov_y = 40
+resolution = [32, 16]
+[materials.white]
+type = "diffuse"
+[[shapes]]
+type = "quad"
+material = "white"
+vertices = [[-10, -10, -2], [0, -10, -2], [0, 10, -2], [-10, 10, -2]]
+[[lights]]
+type = "point"
+position = [0, 0, 0]
+intensity = 1
+)");
+    const auto r = run_caustica("render " + dir.file("quad/scene.toml") + " --preset preview --out " + dir.file("out") +
+                                " --set 'output.layers=[\"normal\", \"depth\", \"radius\", \"albedo\"]' --quiet");
+    ASSERT_EQ(r.status, 0) << r.output;
+    const std::string exr = dir.file("out/quad.exr");
+    const LayeredImage im = read_image(exr);
+    const ImageLayer* depth = im.find("depth");
+    const ImageLayer* normal = im.find("normal");
+    const ImageLayer* radius = im.find("radius");
+    ASSERT_TRUE(depth && normal && radius && im.find("albedo"));
+    EXPECT_TRUE(depth->scalar);
+    EXPECT_TRUE(radius->scalar);
+    EXPECT_FALSE(normal->scalar);
+    ASSERT_EQ(im.alpha.size(), size_t(32 * 16));
+    for (int y = 0; y < 16; ++y) {
+        for (int x = 0; x < 32; ++x) {
+            const size_t i = size_t(y) * 32 + x;
+            if (x < 15) {
+                EXPECT_EQ(im.alpha[i], 1.0f) << x << "," << y;
+                EXPECT_NEAR(depth->rgb[3 * i], 2.0f, 1e-5f) << x << "," << y;
+                EXPECT_NEAR(normal->rgb[3 * i + 2], 1.0f, 1e-6f);
+            } else if (x > 16) {
+                EXPECT_EQ(im.alpha[i], 0.0f) << x << "," << y;
+                EXPECT_EQ(depth->rgb[3 * i], 0.0f);
+                EXPECT_EQ(normal->rgb[3 * i + 2], 0.0f);
+            }
+        }
+    }
+    // The file's channels: one each for the scalar layers, A for the alpha.
+    LayeredImage copy = im;
+    copy.layers.erase(std::remove_if(copy.layers.begin(), copy.layers.end(), [](const ImageLayer& l) { return !l.name.empty() && l.name != "depth"; }),
+                      copy.layers.end());
+    write_exr(dir.file("two.exr"), copy);
+    const LayeredImage back = read_image(dir.file("two.exr"));
+    ASSERT_EQ(back.layers.size(), 2u);
+    EXPECT_EQ(back.alpha, im.alpha);
+    EXPECT_EQ(back.find("depth")->rgb, depth->rgb);
+    // compare reads the scalar layers as the others.
+    const auto c = run_caustica("compare " + exr + " " + exr + " --layer depth --json");
+    EXPECT_EQ(c.status, 0) << c.output;
 }
 
 }  // namespace

@@ -87,6 +87,7 @@ TEST(Viewer, PageInChromium) {
     for (const LayeredImage* im : {&ia, &ib}) {
         json layers = json::array();
         for (const ImageLayer& l : im->layers) layers.push_back(l.name.empty() ? "combined" : l.name);
+        if (!im->alpha.empty()) layers.push_back("alpha");  // the page shows the alpha as a layer
         files.push_back({{"name", "cornell-glass.exr"}, {"layers", layers}});
     }
     check["files"] = files;
@@ -99,6 +100,10 @@ TEST(Viewer, PageInChromium) {
         for (const ImageLayer& l : im.layers) {
             const size_t i = 3 * (size_t(y) * size_t(w) + size_t(x));
             layers[l.name.empty() ? "combined" : l.name] = {l.rgb[i], l.rgb[i + 1], l.rgb[i + 2]};
+        }
+        if (!im.alpha.empty()) {
+            const float cover = im.alpha[size_t(y) * size_t(w) + size_t(x)];
+            layers["alpha"] = {cover, cover, cover};
         }
         pixels.push_back({{"file", file}, {"x", x}, {"y", y}, {"layers", layers}});
     }

@@ -303,7 +303,13 @@ int rgb_component(const std::string& channel, std::string& layer) {
 struct LayerChannels {
     std::string name;
     std::array<int, 3> channel{-1, -1, -1};
+    bool scalar = false;  // one channel, channel[0]
 };
+
+// The file's channel for a scalar layer: Z for "depth", else <name>.Y.
+std::string scalar_channel_name(const std::string& layer) {
+    return layer == "depth" ? std::string("Z") : layer + ".Y";
+}
 
 // Groups the channels of one subimage into complete R,G,B triples, the
 // combined layer "" first, the others in file order.
@@ -325,6 +331,25 @@ std::vector<LayerChannels> group_rgb_channels(const OIIO::ImageSpec& spec,
     std::erase_if(groups, [](const LayerChannels& g) {
         return std::find(g.channel.begin(), g.channel.end(), -1) != g.channel.end();
     });
+    // Scalar layers: <name>.Y where <name> has no R, G, B, and Z as "depth".
+    for (int c = 0; c < spec.nchannels; ++c) {
+        const std::string& ch = spec.channel_name(c);
+        std::string layer;
+        if (ch == "Z") {
+            layer = "depth";
+        } else if (ch.size() > 2 && ch.ends_with(".Y")) {
+            layer = ch.substr(0, ch.size() - 2);
+        } else {
+            continue;
+        }
+        const bool taken = std::any_of(groups.begin(), groups.end(), [&](const LayerChannels& g) { return g.name == layer; });
+        if (!taken) groups.push_back(LayerChannels{layer, {c, c, c}, true});
+    }
+    // A single-channel image (grey, or grey and alpha): the combined layer.
+    const bool has_combined = std::any_of(groups.begin(), groups.end(), [](const LayerChannels& g) { return g.name.empty(); });
+    if (!has_combined && part_name.empty() && (spec.nchannels == 1 || (spec.nchannels == 2 && spec.alpha_channel == 1))) {
+        groups.push_back(LayerChannels{"", {0, 0, 0}, true});
+    }
     std::stable_partition(groups.begin(), groups.end(),
                           [](const LayerChannels& g) { return g.name.empty(); });
     return groups;
@@ -347,6 +372,10 @@ void check_layers(const std::string& path, const LayeredImage& image) {
             }
         }
     }
+    if (!image.alpha.empty() && image.alpha.size() != expected / 3) {
+        fail("cannot write EXR", path, "the alpha has " + std::to_string(image.alpha.size()) + " values, expected " +
+                                           std::to_string(expected / 3));
+    }
 }
 
 }  // namespace
@@ -364,15 +393,28 @@ std::unique_ptr<Temp> stage_exr(const std::string& path, const LayeredImage& ima
     for (const ImageLayer& layer : image.layers) {
         if (!layer.name.empty()) order.push_back(&layer);
     }
-    const int nchannels = int(order.size()) * 3;
+    // A scalar layer is one channel (its first); the combined layer's alpha
+    // follows its R, G, B as A.
+    const bool alpha = !image.alpha.empty();
+    int nchannels = alpha ? 1 : 0;
+    for (const ImageLayer* layer : order) nchannels += layer->scalar && !layer->name.empty() ? 1 : 3;
     OIIO::ImageSpec spec(image.width, image.height, nchannels, OIIO::TypeDesc::FLOAT);
     spec.channelnames.clear();
-    for (const ImageLayer* layer : order) {
-        const std::string prefix = layer->name.empty() ? std::string() : layer->name + ".";
-        for (const char* c : {"R", "G", "B"}) spec.channelnames.push_back(prefix + c);
-    }
     spec.alpha_channel = -1;
     spec.z_channel = -1;
+    for (const ImageLayer* layer : order) {
+        if (layer->scalar && !layer->name.empty()) {
+            if (layer->name == "depth") spec.z_channel = int(spec.channelnames.size());
+            spec.channelnames.push_back(scalar_channel_name(layer->name));
+            continue;
+        }
+        const std::string prefix = layer->name.empty() ? std::string() : layer->name + ".";
+        for (const char* c : {"R", "G", "B"}) spec.channelnames.push_back(prefix + c);
+        if (layer->name.empty() && alpha) {
+            spec.alpha_channel = int(spec.channelnames.size());
+            spec.channelnames.push_back("A");
+        }
+    }
     for (const auto& [name, value] : attributes) spec.attribute(name, value);
     spec.attribute("compression", "zip");  // after the map: ours wins
     // The primaries and white of the values: linear sRGB (Rec. 709, D65),
@@ -388,8 +430,10 @@ std::unique_ptr<Temp> stage_exr(const std::string& path, const LayeredImage& ima
                     float* dst = band + ((size_t(y - y0) * w + x) * size_t(nchannels));
                     for (const ImageLayer* layer : order) {
                         *dst++ = layer->rgb[src + 0];
+                        if (layer->scalar && !layer->name.empty()) continue;
                         *dst++ = layer->rgb[src + 1];
                         *dst++ = layer->rgb[src + 2];
+                        if (layer->name.empty() && alpha) *dst++ = image.alpha[size_t(y) * w + x];
                     }
                 }
             }
@@ -465,10 +509,25 @@ LayeredImage read_image(const std::string& path) {
             fail("cannot read image", path, oiio_error(in.get()));
         }
         for (const LayerChannels& g : groups) {
-            ImageLayer layer{g.name, std::vector<float>(pixels * 3)};
+            ImageLayer layer{g.name, std::vector<float>(pixels * 3), g.scalar};
             for (size_t p = 0; p < pixels; ++p) {
                 for (int k = 0; k < 3; ++k) {
                     layer.rgb[p * 3 + k] = pixels_in[p * nch + size_t(g.channel[k])];
+                }
+            }
+            // The combined layer's alpha: the channel A (or the spec's alpha).
+            if (g.name.empty() && image.alpha.empty()) {
+                int a = -1;
+                for (int c = 0; c < spec.nchannels; ++c) {
+                    if (spec.channel_name(c) == "A") a = c;
+                }
+                if (a < 0 && spec.alpha_channel >= 0 && spec.alpha_channel < spec.nchannels &&
+                    spec.channel_name(spec.alpha_channel).find('.') == std::string::npos) {
+                    a = spec.alpha_channel;
+                }
+                if (a >= 0) {
+                    image.alpha.resize(pixels);
+                    for (size_t p = 0; p < pixels; ++p) image.alpha[p] = pixels_in[p * nch + size_t(a)];
                 }
             }
             image.layers.push_back(std::move(layer));

@@ -17,27 +17,36 @@
 namespace caustica {
 
 // One RGB layer of width * height pixels, rows top to bottom, interleaved RGB
-// floats (linear Rec.709).
+// floats (linear Rec.709). A scalar layer (a depth, a radius, a density)
+// holds its value in all three and is stored as one channel.
 struct ImageLayer {
     std::string name;  // "" is the combined image, stored as plain R, G, B
     std::vector<float> rgb;
+    bool scalar = false;
 };
 
 struct LayeredImage {
     int width = 0, height = 0;
     std::vector<ImageLayer> layers;
+    // The combined image's coverage, width * height values in [0, 1], stored
+    // as the channel A; empty: none.
+    std::vector<float> alpha{};
     const ImageLayer* find(const std::string& name) const;
 };
 
-// Writes one multi-layer OpenEXR: the layer named "" as R,G,B, every other
-// layer as <name>.R, <name>.G, <name>.B (32-bit float, ZIP compression).
+// Writes one multi-layer OpenEXR: the layer named "" as R,G,B (and A with an
+// alpha), every other layer as <name>.R, <name>.G, <name>.B, a scalar layer
+// as the one channel <name>.Y, or Z for the scalar layer "depth" (32-bit
+// float, ZIP compression).
 // `attributes` become string attributes in the header. Throws
 // std::runtime_error naming the path on failure; the target is untouched then.
 void write_exr(const std::string& path, const LayeredImage& image,
                const std::map<std::string, std::string>& attributes = {});
 
 // Reads every RGB layer of an EXR (or any format OpenImageIO reads; a plain
-// RGB(A) file gives one layer ""). Channels that do not form an R,G,B triple
+// RGB(A) file gives one layer "", its A the alpha), and as scalar layers
+// each <name>.Y without R, G, B of that name, a Z as "depth", and the
+// one channel of a single-channel image as "". Channels that do not form an R,G,B triple
 // are ignored. Throws std::runtime_error naming the path.
 LayeredImage read_image(const std::string& path);
 // A string attribute of the file's header, "" when absent.
