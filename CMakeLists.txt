@@ -54,6 +54,9 @@ add_subdirectory(tests)
 # caustica converge and the presets (also compiled in; installed to be read
 # and copied). `cpack --config build/CPackConfig.cmake` makes a .deb of it.
 include(GNUInstallDirs)
+# Installing (and CPack, which installs first) builds nothing: the build
+# comes first, as the README says.
+set(CMAKE_SKIP_INSTALL_ALL_DEPENDENCY ON)
 install(TARGETS caustica RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES apps/plot_convergence.py DESTINATION ${CMAKE_INSTALL_DATADIR}/caustica)
 install(DIRECTORY apps/presets/ DESTINATION ${CMAKE_INSTALL_DATADIR}/caustica/presets FILES_MATCHING PATTERN "*.toml")
@@ -70,5 +73,4 @@ set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3")
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "python3-matplotlib")
 set(CPACK_PACKAGE_INSTALL_DIRECTORY caustica)
-set(CPACK_OUTPUT_FILE_PREFIX ${CMAKE_BINARY_DIR}/packages)
 include(CPack)

@@ -16,8 +16,9 @@ for p in preview final reference pathtraced photonmap illummap progressive spect
 done
 cpack --config "$build/CPackConfig.cmake" -B "$tmp/pkg" >/dev/null
 deb=$(ls "$tmp"/pkg/*.deb)
-dpkg-deb -c "$deb" | grep -q '\./usr/bin/caustica$'
-dpkg-deb -c "$deb" | grep -q '\./usr/share/caustica/plot_convergence.py$'
+contents=$(dpkg-deb -c "$deb")
+echo "$contents" | grep -q '\./usr/bin/caustica$'
+echo "$contents" | grep -q '\./usr/share/caustica/plot_convergence.py$'
 dpkg-deb -f "$deb" Depends | grep -q libembree
 dpkg-deb -f "$deb" Package | grep -qx caustica
 echo "install_check: installed and packaged ($(basename "$deb"))"

@@ -177,7 +177,8 @@ TEST_F(ImageIoTest, ExrAttributesRoundTrip) {
 
 TEST_F(ImageIoTest, ReadsRgbaExrWrittenByAnotherTool) {
     // A single-part EXR as pbrt writes it: R, G, B, A (plus a lone Z here),
-    // with no layer prefix. Alpha and Z are not RGB triples and are ignored.
+    // with no layer prefix: the combined layer, its alpha, and Z as the
+    // scalar layer "depth".
     const int width = 3, height = 2;
     std::vector<float> rgb(width * height * 3);
     for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = 0.25f * float(i) - 1.0f;
@@ -186,9 +187,13 @@ TEST_F(ImageIoTest, ReadsRgbaExrWrittenByAnotherTool) {
     const LayeredImage back = read_image(path("pbrt.exr"));
     EXPECT_EQ(back.width, width);
     EXPECT_EQ(back.height, height);
-    ASSERT_EQ(back.layers.size(), 1u);
+    ASSERT_EQ(back.layers.size(), 2u);
     EXPECT_EQ(back.layers[0].name, "");
     EXPECT_EQ(back.layers[0].rgb, rgb);
+    EXPECT_EQ(back.alpha, std::vector<float>(width * height, 0.5f));
+    EXPECT_EQ(back.layers[1].name, "depth");
+    EXPECT_TRUE(back.layers[1].scalar);
+    EXPECT_EQ(back.layers[1].rgb, std::vector<float>(width * height * 3, 7.0f));
 }
 
 TEST_F(ImageIoTest, PngPreviewUsesExactSrgbCurve) {
