@@ -5,7 +5,8 @@ target_link_libraries(caustica_test_util PUBLIC caustica_passes GTest::gtest
   PRIVATE caustica_warnings)
 target_compile_definitions(caustica_test_util PUBLIC
   CAUSTICA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  CAUSTICA_BINARY="$<TARGET_FILE:caustica>")
+  CAUSTICA_BINARY="$<TARGET_FILE:caustica>"
+  CAUSTICA_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 
 add_executable(caustica_tests
   chi2.cpp

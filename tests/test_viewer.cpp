@@ -5,7 +5,7 @@
 // which drives Debian's Chromium (headless, through npm's playwright-core)
 // over the served page and over the --html file: the layer list, the pixel
 // inspector, A/B flipping, the error numbers of a region, and screenshots
-// (written to view-screenshots/ in the test's working folder). Skipped, with
+// (written to build/tests/view-screenshots/). Skipped, with
 // a message, where Chromium, Node.js or playwright-core is missing
 // (scripts/install-test-deps.sh installs them).
 #include <gtest/gtest.h>
@@ -82,7 +82,7 @@ TEST(Viewer, PageInChromium) {
 
     json check;
     check["chromium"] = chromium_path();
-    check["screenshots"] = (fs::current_path() / "view-screenshots").string();
+    check["screenshots"] = (fs::path(CAUSTICA_TEST_OUTPUT_DIR) / "view-screenshots").string();
     json files = json::array();
     for (const LayeredImage* im : {&ia, &ib}) {
         json layers = json::array();
