@@ -531,9 +531,10 @@ void add_render_command(CLI::App& app) {
     auto o = std::make_shared<RenderOptions>();
     CLI::App* cmd = app.add_subcommand(
         "render",
-        "Render a scene: writes OUT/NAME.exr (combined R,G,B plus one <layer>.R/G/B per partial\n"
-        "solution: emission, direct, indirect, caustic, and caustic_<estimator> for each\n"
-        "estimator in caustic.compare, and the diagnostic layers of output.layers),\n"
+        "Render a scene: writes OUT/NAME.exr (combined R,G,B and its alpha A, plus one\n"
+        "<layer>.R/G/B per partial solution: emission, direct, indirect, caustic, and\n"
+        "caustic_<estimator> for each estimator in caustic.compare, and the diagnostic and\n"
+        "compositing layers of output.layers, one channel each for depth (Z) and the scalars),\n"
         "OUT/NAME.<layer>.png previews and OUT/NAME.stats.json. NAME is the scene's folder\n"
         "for scene.toml, else the file's stem. The pass configuration is passes.toml beside\n"
         "the scene (or --passes), then each --preset, then each --set; 'caustica config'\n"
