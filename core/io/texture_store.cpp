@@ -61,7 +61,10 @@ TextureStore::TextureStore() : impl_(std::make_unique<Impl>()) {
 }
 
 TextureStore::~TextureStore() {
-    OIIO::TextureSystem::destroy(impl_->system);
+    // With its private image cache (destroy() alone keeps the cache, its
+    // open files and tiles: about 150 KB a scene, which a process loading
+    // scenes one after another accumulated).
+    OIIO::TextureSystem::destroy(impl_->system, true);
     std::error_code ec;
     fs::remove_all(impl_->folder, ec);
 }

@@ -8,8 +8,7 @@
 // a bug (ours, or Assimp's when the stack is inside it). Two findings inside
 // the libraries are left out (__asan_default_options below): OpenImageIO
 // 2.4's TextureSystem::destroy deletes its object with the wrong size (each
-// time a scene with a texture is freed) and can leak its private image cache
-// (a load that fails after its first texture), and Assimp 5.2 leaks what it
+// time a scene with a texture is freed), and Assimp 5.2 leaks what it
 // allocated when it gives up on a file (a data URI with a bad base64
 // character).
 #include <cstddef>

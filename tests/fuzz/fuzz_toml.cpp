@@ -100,8 +100,8 @@ void write_assets() {
 }  // namespace
 
 // OpenImageIO 2.4's TextureSystem::destroy deletes its object with the
-// wrong size and can leak its private image cache (each scene with a
-// texture): theirs, left out as fuzz_gltf leaves them out.
+// wrong size (each scene with a texture), and leaks of its own: theirs,
+// left out as fuzz_gltf leaves them out.
 extern "C" const char* __asan_default_options() { return "new_delete_type_mismatch=0"; }
 extern "C" const char* __lsan_default_suppressions() { return "leak:libOpenImageIO\n"; }
 
