@@ -360,6 +360,8 @@ PreviewOptions preview_options(const OutputConfig& output) {
     }
     p.self_scaled.insert("noise");
     p.all_self_scaled = output.auto_exposure;
+    // Albedo and normal previews show their values as they are.
+    p.unscaled = {diagnostic_name(Diagnostic::Albedo), diagnostic_name(Diagnostic::Normal)};
     return p;
 }
 
@@ -513,7 +515,8 @@ int run_render(const RenderOptions& o) {
         {"caustica:version", caustica_version_line()},
         // The estimator the "caustic" layer is made by (compare's
         // --layer caustic_<estimator> finds it there).
-        {"caustica:caustic_estimator", estimator_name(rendered.caustic.estimator)},
+        {"caustica:caustic_estimator",
+         rendered.caustic.receivers.empty() ? std::string(estimator_name(rendered.caustic.estimator)) : "mixed"},
         {"caustica:spp", std::to_string(r.gather.passes)},
         {"caustica:photons", std::to_string(r.shoot.paths_emitted)},
         {"caustica:render_seconds", std::to_string(stats["total_seconds"].get<double>())}};

@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -138,7 +139,12 @@ ViewSet load_inputs(const ViewOptions& o) {
             set.reference = set.files.size() - 1;
         }
     }
-    if (set.files.empty()) throw InputError(kCommandLine, 0, "", "no image to show");
+    if (set.files.empty()) {
+        throw InputError(kCommandLine, 0, "", set.converge.is_null()
+                                                  ? "no image to show"
+                                                  : "no image to show: the converge folder holds no render (run "
+                                                    "caustica converge with --keep) and no --reference is given");
+    }
     return set;
 }
 
@@ -206,9 +212,18 @@ void write_html(const ViewSet& set, const std::string& path) {
             embed["layers"][std::to_string(f) + "/" + std::to_string(l)] = base64(deflate(bytes));
         }
     }
-    std::string data = embed.dump();
-    // Inside a <script>: no "</" may close it early.
-    for (size_t p = data.find("</"); p != std::string::npos; p = data.find("</", p + 3)) data.replace(p, 2, "<\\/");
+    // Names that are not UTF-8 are replaced, not refused; inside a <script>
+    // no '<' may open or close a tag: every one is written \u003c.
+    const std::string raw_json = embed.dump(-1, ' ', false, json::error_handler_t::replace);
+    std::string data;
+    data.reserve(raw_json.size());
+    for (const char c : raw_json) {
+        if (c == '<') {
+            data += "\\u003c";
+        } else {
+            data += c;
+        }
+    }
     std::string page = kViewerPage;
     const std::string marker = "/*CAUSTICA_EMBED*/";
     const size_t at = page.find(marker);
@@ -225,7 +240,7 @@ void write_html(const ViewSet& set, const std::string& path) {
 
 void serve(const ViewSet& set, const ViewOptions& o) {
     httplib::Server server;
-    const std::string manifest_text = manifest(set).dump();
+    const std::string manifest_text = manifest(set).dump(-1, ' ', false, json::error_handler_t::replace);
     server.Get("/", [](const httplib::Request&, httplib::Response& res) {
         res.set_content(kViewerPage, "text/html; charset=utf-8");
     });
@@ -249,10 +264,20 @@ void serve(const ViewSet& set, const ViewOptions& o) {
         throw std::runtime_error("cannot listen on " + host + ":" + std::to_string(port) +
                       " (in use? give another with --port, or --port 0 for any free one)");
     }
-    std::printf("caustica: serving %zu images on http://%s:%d/ (Ctrl-C stops)\n", set.files.size(), host.c_str(), port);
-    std::fflush(stdout);
+    // Only requests for this server by its own name (a page elsewhere that
+    // rebinds a host name to 127.0.0.1 gets nothing).
+    const std::set<std::string> hosts = {host + ":" + std::to_string(port), "localhost:" + std::to_string(port)};
+    server.set_pre_routing_handler([hosts](const httplib::Request& req, httplib::Response& res) {
+        if (hosts.count(req.get_header_value("Host"))) return httplib::Server::HandlerResponse::Unhandled;
+        res.status = 403;
+        return httplib::Server::HandlerResponse::Handled;
+    });
     const InterruptSignals signals;
     std::thread listener([&] { server.listen_after_bind(); });
+    // Running before it is told to stop (a stop() before would be lost).
+    while (!server.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::printf("caustica: serving %zu images on http://%s:%d/ (Ctrl-C stops)\n", set.files.size(), host.c_str(), port);
+    std::fflush(stdout);
     while (!signals.interrupted()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
     server.stop();
     listener.join();

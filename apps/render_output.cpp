@@ -62,8 +62,9 @@ RenderOutputs write_render_outputs(const std::string& dir, const std::string& na
         // one at a time, not in the jobs side by side (a 3840 x 3840
         // layer's copy is 177 MB; the memory check counts one).
         const float exposure =
-            previews.all_self_scaled || previews.self_scaled.count(layer.name) > 0 ? self_exposure(layer)
-                                                                                  : previews.exposure;
+            previews.unscaled.count(layer.name) > 0 ? 1.0f
+            : previews.all_self_scaled || previews.self_scaled.count(layer.name) > 0 ? self_exposure(layer)
+                                                                                      : previews.exposure;
         jobs.push_back([&image, &layer, png, exposure](StagedFiles& f) {
             f.add_png_preview(png, image.width, image.height, layer.rgb, exposure);
         });

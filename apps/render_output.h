@@ -28,7 +28,8 @@ struct PreviewOptions {
     bool png = true;
     float exposure = 1.0f;
     std::set<std::string> self_scaled;
-    bool all_self_scaled = false;  // output.auto_exposure: every layer scales itself
+    bool all_self_scaled = false;  // output.auto_exposure: every radiance layer scales itself
+    std::set<std::string> unscaled;  // layers previewed as they are (exposure 1)
 };
 
 RenderOutputs write_render_outputs(const std::string& dir, const std::string& name,

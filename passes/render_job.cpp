@@ -584,9 +584,9 @@ uint64_t render_buffer_bytes(int width, int height, const PassConfig& config) {
     if (d.has(Diagnostic::Normal)) film += 24;
     if (d.has(Diagnostic::Depth)) film += 8;
     // Written layers, 3 floats each, and one more layer's worth for a
-    // preview's percentile copy.
+    // preview's percentile copy; the alpha, one float.
     const uint64_t layers = static_cast<uint64_t>(written_layer_count(config)) + 1;
-    uint64_t per_pixel = film + layers * 12;
+    uint64_t per_pixel = film + layers * 12 + 4;
     if (config.caustic.progressive) per_pixel += 8;  // the per-pixel radii
     if (config.output.noise_estimate) {
         // Two films at once, then both halves' images and the noise layer.

@@ -9,7 +9,7 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 cmake --install "$build" --prefix "$tmp/usr" >/dev/null
 test -x "$tmp/usr/bin/caustica"
-"$tmp/usr/bin/caustica" --version | grep -Eq '^caustica [0-9.]+ \(commit [0-9a-f]+(-dirty)?|unknown\)'
+"$tmp/usr/bin/caustica" --version | grep -Eq '^caustica [0-9.]+ \(commit ([0-9a-f]+(-dirty)?|unknown)\)$'
 test -f "$tmp/usr/share/caustica/plot_convergence.py"
 for p in preview final reference pathtraced photonmap illummap progressive spectral rgb; do
     test -f "$tmp/usr/share/caustica/presets/$p.toml"

@@ -56,8 +56,9 @@ TEST(Viewer, CommandLineErrors) {
     EXPECT_EQ(r.status, 2) << r.output;
     EXPECT_NE(r.output.find("bad.exr"), std::string::npos) << r.output;
     EXPECT_FALSE(fs::exists(dir.file("v.html"))) << "nothing written";
-    r = run_caustica("view " + dir.file("bad.exr") + " --port 70000");
+    r = run_caustica("view " + dir.file("empty") + " --port 70000");
     EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_NE(r.output.find("--port"), std::string::npos) << r.output;
 }
 
 // Renders NAME with `seed` into dir/NAME (two images of the same scene).

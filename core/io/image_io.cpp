@@ -372,6 +372,7 @@ void check_layers(const std::string& path, const LayeredImage& image) {
             }
         }
     }
+    if (!image.alpha.empty() && !image.find("")) fail("cannot write EXR", path, "an alpha without the combined layer");
     if (!image.alpha.empty() && image.alpha.size() != expected / 3) {
         fail("cannot write EXR", path, "the alpha has " + std::to_string(image.alpha.size()) + " values, expected " +
                                            std::to_string(expected / 3));

@@ -1074,7 +1074,23 @@ class Importer {
             l.insert_or_assign("monochrome", true);
             l.insert_or_assign("position", vec3_array(point_of(state_.ctm, DVec3(0.0))));
             const glm::dmat3 swap_yz(1, 0, 0, 0, 0, 1, 0, 1, 0);
-            const glm::dmat3 r = glm::dmat3(state_.ctm) * swap_yz;
+            // The CTM's rotation: pbrt-v4 normalises the light-space
+            // direction of a scaled CTM; caustica's frame is a rotation
+            // (Gram-Schmidt of the CTM's columns, warned when it is not one).
+            glm::dmat3 c = glm::dmat3(state_.ctm);
+            const double s0 = glm::length(c[0]), s1 = glm::length(c[1]), s2 = glm::length(c[2]);
+            const bool uniform = std::abs(s0 - s1) <= 1e-9 * s0 && std::abs(s0 - s2) <= 1e-9 * s0 &&
+                                 std::abs(glm::dot(c[0], c[1])) <= 1e-9 * s0 * s1 &&
+                                 std::abs(glm::dot(c[0], c[2])) <= 1e-9 * s0 * s2 &&
+                                 std::abs(glm::dot(c[1], c[2])) <= 1e-9 * s1 * s2;
+            if (!uniform) {
+                warn(line, "LightSource \"goniometric\" under a non-uniform scale or shear: its rotation is used");
+                const glm::dvec3 x = glm::normalize(c[0]);
+                const glm::dvec3 y = glm::normalize(c[1] - glm::dot(c[1], x) * x);
+                const glm::dvec3 z = glm::cross(x, y) * (glm::determinant(c) < 0.0 ? -1.0 : 1.0);
+                c = glm::dmat3(x, y, z);
+            }
+            const glm::dmat3 r = c * swap_yz;
             l.insert_or_assign("transform", matrix_table(glm::dmat4(r)));
             // "power": pbrt-v4 divides by the integral of the image over the
             // sphere, as caustica's power does.
