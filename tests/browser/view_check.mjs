@@ -152,7 +152,14 @@ try {
   fail(String(e && e.stack || e));
 } finally {
   await browser.close();
-  if (server) server.kill("SIGINT");
+  if (server) {
+    // Ctrl-C stops the server, with status 0, within a few seconds.
+    const exited = new Promise((resolve) => server.on("exit", (code, signal) => resolve({ code, signal })));
+    server.kill("SIGINT");
+    const end = await Promise.race([exited, new Promise((resolve) => setTimeout(() => resolve(null), 5000))]);
+    if (!end) { fail("caustica view did not stop within 5 s of SIGINT"); server.kill("SIGKILL"); }
+    else if (end.code !== 0) fail("caustica view ended with " + JSON.stringify(end) + " after SIGINT");
+  }
 }
 console.log(failures.length === 0 ? "view_check: all checks passed" : "view_check: " + failures.length + " failures");
 process.exit(failures.length === 0 ? 0 : 1);
