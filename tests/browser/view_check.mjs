@@ -8,6 +8,7 @@
 //   compare: {a: [file, layer], b: [file, layer], region: [x0, y0, x1, y1], metrics: {...}} }
 // Exit 0 when every check passes; each failure is printed.
 import { spawn } from "node:child_process";
+import http from "node:http";
 import { readFileSync, mkdirSync } from "node:fs";
 import { createRequire } from "node:module";
 import path from "node:path";
@@ -35,6 +36,20 @@ if (check.serve) {
     });
     server.on("exit", (code) => reject(new Error("caustica view exited with " + code + ": " + text)));
   });
+}
+
+// The server answers only requests addressed to itself (no DNS rebinding).
+if (server) {
+  const u = new URL(url);
+  const status = (host) => new Promise((resolve) => {
+    const req = http.request({ host: u.hostname, port: u.port, path: "/manifest.json", headers: { Host: host } },
+                             (res) => { res.resume(); resolve(res.statusCode); });
+    req.on("error", (e) => resolve("error " + e.message));
+    req.end();
+  });
+  const own = await status(u.host), foreign = await status("attacker.example:" + u.port);
+  if (own !== 200) fail("manifest.json with the server's own Host: HTTP " + own);
+  if (foreign !== 403) fail("manifest.json with a foreign Host: HTTP " + foreign + ", not 403");
 }
 
 const browser = await chromium.launch({ executablePath: check.chromium, args: ["--no-sandbox"] });
