@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <set>
 #include <thread>
 
@@ -200,6 +201,26 @@ std::vector<std::string> list_items(const std::vector<std::string>& arguments,
         }
     }
     return items;
+}
+
+LayeredImage load_image(const std::string& path) {
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw InputError(path, 0, "", "no such file");
+    require_regular_file(path, "image");
+    LayeredImage image;
+    try {
+        image = read_image(path);
+    } catch (const InputError&) {
+        throw;  // names the file already
+    } catch (const std::runtime_error& e) {
+        // read_image's message names the path again; keep only its detail.
+        std::string detail = e.what();
+        const std::string prefix = "cannot read image '" + path + "': ";
+        if (detail.starts_with(prefix)) detail.erase(0, prefix.size());
+        throw InputError(path, 0, "", "cannot read image: " + detail);
+    }
+    if (image.layers.empty()) throw InputError(path, 0, "", "has no R,G,B layer");
+    return image;
 }
 
 void require_finite_layer(const std::string& path, const LayeredImage& image,

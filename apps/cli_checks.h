@@ -73,6 +73,12 @@ CLI::Validator regular_file(const std::string& what);
 std::vector<std::string> list_items(const std::vector<std::string>& arguments,
                                     const std::string& option);
 
+// An image a command reads (compare's, view's): the file must exist and be a
+// regular file (a FIFO or a device would block the image library or feed it
+// without end) holding at least one R,G,B layer; each failure is an
+// InputError naming the path.
+LayeredImage load_image(const std::string& path);
+
 // Throws InputError(path, 0, "", ...) unless every pixel of `layer` is
 // finite, naming the layer, how many values are NaN or infinite and the
 // first such pixel: an image metric over them would only print nan.

@@ -45,28 +45,6 @@ std::string layer_list(const LayeredImage& image) {
     return out;
 }
 
-LayeredImage load(const std::string& path) {
-    std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) throw InputError(path, 0, "", "no such file");
-    // Before the image library opens it: a FIFO or a device would block it
-    // or feed it without end.
-    require_regular_file(path, "image");
-    LayeredImage image;
-    try {
-        image = read_image(path);
-    } catch (const InputError&) {
-        throw;  // names the file already
-    } catch (const std::runtime_error& e) {
-        // read_image's message names the path again; keep only its detail.
-        std::string detail = e.what();
-        const std::string prefix = "cannot read image '" + path + "': ";
-        if (detail.starts_with(prefix)) detail.erase(0, prefix.size());
-        throw InputError(path, 0, "", "cannot read image: " + detail);
-    }
-    if (image.layers.empty()) throw InputError(path, 0, "", "has no R,G,B layer");
-    return image;
-}
-
 // The estimator a render's "caustic" layer was made by (its EXR header's
 // caustica:caustic_estimator), or "" when the file does not say.
 std::string caustic_estimator(const std::string& path) {
@@ -305,8 +283,8 @@ void check_options(const CompareOptions& o) {
 
 void run_compare(const CompareOptions& o) {
     check_options(o);
-    const LayeredImage a = load(o.image);
-    const LayeredImage b = load(o.reference);
+    const LayeredImage a = cli::load_image(o.image);
+    const LayeredImage b = cli::load_image(o.reference);
     const CompareDomain domain = make_domain(o, a, b);
     const std::vector<LayerPair> pairs = select_layers(o, a, b);
 

@@ -27,6 +27,7 @@
 #include <httplib.h>
 #include <nlohmann/json.hpp>
 
+#include "apps/cli_checks.h"
 #include "apps/commands.h"
 #include "apps/interrupt_signals.h"
 #include "core/error.h"
@@ -67,20 +68,12 @@ struct ViewSet {
 std::string layer_display_name(const ImageLayer& l) { return l.name.empty() ? "combined" : l.name; }
 
 ViewFile load_file(const std::string& path) {
-    require_regular_file(path, "image");
     ViewFile f;
     f.path = fs::absolute(path).lexically_normal().string();
     f.name = fs::path(path).filename().string();
     const fs::path parent = fs::absolute(path).lexically_normal().parent_path();
     f.group = parent.filename().empty() ? parent.string() : parent.filename().string();
-    try {
-        f.image = read_image(path);
-    } catch (const InputError&) {
-        throw;
-    } catch (const std::exception& e) {
-        throw InputError(path, 0, "", e.what());
-    }
-    if (f.image.layers.empty()) throw InputError(path, 0, "", "has no R, G, B layer");
+    f.image = cli::load_image(path);
     // The alpha, shown as a layer of its own.
     if (!f.image.alpha.empty() && !f.image.find("alpha")) {
         ImageLayer a{"alpha", std::vector<float>(3 * f.image.alpha.size()), true};

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <glm/glm.hpp>
 
 namespace caustica {
@@ -67,6 +68,20 @@ inline Vec3 spherical_direction(float sin_theta, float cos_theta, float phi) {
 
 // The geometric normal on the side of direction w.
 inline Vec3 facing(const Vec3& ng, const Vec3& w) { return glm::dot(ng, w) >= 0.0f ? ng : -ng; }
+
+// The uniform scale factor of a linear map that is a similarity (a
+// rotation, perhaps mirrored, times one scale: columns of equal length,
+// orthogonal to 1e-5 of it), or nullopt.
+inline std::optional<double> similarity_scale(const glm::dmat3& a) {
+    const double s0 = glm::length(a[0]), s1 = glm::length(a[1]), s2 = glm::length(a[2]);
+    const double tol = 1e-5 * std::max({s0, s1, s2});
+    if (std::abs(s0 - s1) > tol || std::abs(s0 - s2) > tol) return std::nullopt;
+    if (std::abs(glm::dot(a[0], a[1])) > tol * s0 || std::abs(glm::dot(a[0], a[2])) > tol * s0 ||
+        std::abs(glm::dot(a[1], a[2])) > tol * s0) {
+        return std::nullopt;
+    }
+    return s0;
+}
 
 // The squared difference d of a value from its reference r, relative to
 // r^2 + 0.01: one term of the relative MSE that image comparisons

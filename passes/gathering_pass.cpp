@@ -415,10 +415,15 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
             break;
         }
         if (depth == 0) {
-            // Compositing: coverage, the shading normal toward the camera, the depth.
+            // Compositing: coverage (every image's alpha), and the shading
+            // normal toward the camera and the depth where asked for.
             out.diag.hit = true;
-            out.diag.normal = glm::dot(si->sp.ns, s.ray.d) > 0.0f ? -si->sp.ns : si->sp.ns;
-            out.diag.depth = glm::dot(si->sp.p - scene_.camera.position, scene_.camera.forward);
+            if (diagnostics_.has(Diagnostic::Normal)) {
+                out.diag.normal = glm::dot(si->sp.ns, s.ray.d) > 0.0f ? -si->sp.ns : si->sp.ns;
+            }
+            if (diagnostics_.has(Diagnostic::Depth)) {
+                out.diag.depth = glm::dot(si->sp.p - scene_.camera.position, scene_.camera.forward);
+            }
         }
         const Material* material = &scene_.material_of(*si);
         const uint32_t material_index = scene_.shapes[si->shape].material;

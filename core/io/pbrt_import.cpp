@@ -340,6 +340,11 @@ class Importer {
     // pbrt-v4 resolves every relative filename (Include, Import, textures,
     // meshes, images) against the main file's directory.
     const std::string& dir_() const { return lexers_.front()->dir(); }
+    // A file a directive names, relative to the main file's folder (as
+    // pbrt-v4 resolves them) unless absolute.
+    fs::path path_of(const std::string& name) const {
+        return fs::path(name).is_absolute() ? fs::path(name) : fs::path(dir_()) / name;
+    }
 
     void push(std::string text, const std::string& file, const std::string& dir) {
         if (lexers_.size() >= kMaxIncludeDepth) {
@@ -602,7 +607,7 @@ class Importer {
             }
         } else if (d == "Include" || d == "Import") {
             const std::string rel = string_token(d);
-            const fs::path p = fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(dir_()) / rel;
+            const fs::path p = path_of(rel);
             std::string text;
             try {
                 text = read_input_file(p.string(), "pbrt file");
@@ -967,7 +972,7 @@ class Importer {
         } else if (cls == "imagemap") {
             const auto file = ps.string("filename");
             if (!file) fail(line, "Texture", "an imagemap needs \"string filename\"");
-            const fs::path p = fs::path(*file).is_absolute() ? fs::path(*file) : fs::path(dir_()) / *file;
+            const fs::path p = path_of(*file);
             Color avg(0.5f);
             try {
                 const LayeredImage img = read_image(p.string());
@@ -1067,7 +1072,7 @@ class Importer {
             // frame with y and z swapped (the square's pole is the light's +y).
             const auto file = ps.string("filename");
             if (!file) fail(line, "filename", "a goniometric light needs its image (filename)");
-            const fs::path p = fs::path(*file).is_absolute() ? fs::path(*file) : fs::path(dir_()) / *file;
+            const fs::path p = path_of(*file);
             l.insert_or_assign("type", "goniometric");
             l.insert_or_assign("file", fs::absolute(p).lexically_normal().string());
             l.insert_or_assign("mapping", "equal-area");
@@ -1076,14 +1081,10 @@ class Importer {
             const glm::dmat3 swap_yz(1, 0, 0, 0, 0, 1, 0, 1, 0);
             // The CTM's rotation: pbrt-v4 normalises the light-space
             // direction of a scaled CTM; caustica's frame is a rotation
-            // (Gram-Schmidt of the CTM's columns, warned when it is not one).
+            // (the loader takes a uniform scale out; anything else is
+            // replaced by Gram-Schmidt of the CTM's columns, warned).
             glm::dmat3 c = glm::dmat3(state_.ctm);
-            const double s0 = glm::length(c[0]), s1 = glm::length(c[1]), s2 = glm::length(c[2]);
-            const bool uniform = std::abs(s0 - s1) <= 1e-9 * s0 && std::abs(s0 - s2) <= 1e-9 * s0 &&
-                                 std::abs(glm::dot(c[0], c[1])) <= 1e-9 * s0 * s1 &&
-                                 std::abs(glm::dot(c[0], c[2])) <= 1e-9 * s0 * s2 &&
-                                 std::abs(glm::dot(c[1], c[2])) <= 1e-9 * s1 * s2;
-            if (!uniform) {
+            if (!similarity_scale(c)) {
                 warn(line, "LightSource \"goniometric\" under a non-uniform scale or shear: its rotation is used");
                 const glm::dvec3 x = glm::normalize(c[0]);
                 const glm::dvec3 y = glm::normalize(c[1] - glm::dot(c[1], x) * x);
@@ -1117,7 +1118,7 @@ class Importer {
             if (const auto file = ps.string("filename")) {
                 // pbrt-v4's image environments are equal-area squares in the
                 // light's frame (+z up), which the CTM turns.
-                const fs::path p = fs::path(*file).is_absolute() ? fs::path(*file) : fs::path(dir_()) / *file;
+                const fs::path p = path_of(*file);
                 l.insert_or_assign("file", fs::absolute(p).lexically_normal().string());
                 l.insert_or_assign("mapping", "equal-area");
                 if (state_.ctm != glm::dmat4(1.0)) l.insert_or_assign("transform", matrix_table(glm::dmat4(glm::dmat3(state_.ctm))));
@@ -1321,7 +1322,7 @@ class Importer {
         } else if (type == "plymesh") {
             const auto file = ps.string("filename");
             if (!file) fail(line, "filename", "a plymesh needs \"string filename\"");
-            const fs::path p = fs::path(*file).is_absolute() ? fs::path(*file) : fs::path(dir_()) / *file;
+            const fs::path p = path_of(*file);
             s.insert_or_assign("type", "mesh");
             s.insert_or_assign("file", fs::absolute(p).lexically_normal().string());
             if (state_.reverse && one_sided_emitter) warn(line, "Shape \"plymesh\": ReverseOrientation of an emitting PLY mesh is not supported; it emits on its faces' counter-clockwise side");

@@ -313,6 +313,13 @@ std::optional<Dispersion> parse_dispersion(const TomlTable& t) {
     return d;
 }
 
+// The file a scene key names (a required string), relative to the scene's
+// folder unless absolute.
+fs::path input_path(const TomlTable& t, std::string_view key, const LoadContext& ctx) {
+    const std::string rel = t.required_string(key);
+    return fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
+}
+
 // A textured parameter: `key = { texture = "file", scale = 1 or [r, g, b],
 // uv_scale = [su, sv], uv_offset = [ou, ov], wrap = "repeat" | "clamp" |
 // "mirror", encoding = "auto" | "srgb" | "linear" }`. Returns the
@@ -320,8 +327,7 @@ std::optional<Dispersion> parse_dispersion(const TomlTable& t) {
 Color parse_texture_ref(const TomlTable& owner, std::string_view key, LoadContext& ctx, TextureRef* ref,
                         bool reflectance_scale) {
     const TomlTable t = *owner.table(key);
-    const std::string rel = t.required_string("texture");
-    const fs::path p = fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
+    const fs::path p = input_path(t, "texture", ctx);
     if (!fs::exists(p)) t.fail("texture", "texture file not found: " + p.string());
     const std::string wrap = t.choice("wrap", "repeat", {"repeat", "clamp", "mirror"});
     const std::string encoding = t.choice("encoding", "auto", {"auto", "srgb", "linear"});
@@ -452,17 +458,7 @@ struct Transform {
         return Vec3(safe_normalize(normal_matrix * DVec3(n)).value_or(DVec3(0.0)));
     }
     // The uniform scale factor of a similarity transform, or nullopt.
-    std::optional<double> uniform_scale() const {
-        const glm::dmat3 a(m);
-        const double s0 = glm::length(a[0]), s1 = glm::length(a[1]), s2 = glm::length(a[2]);
-        const double tol = 1e-5 * std::max({s0, s1, s2});
-        if (std::abs(s0 - s1) > tol || std::abs(s0 - s2) > tol) return std::nullopt;
-        if (std::abs(glm::dot(a[0], a[1])) > tol * s0 || std::abs(glm::dot(a[0], a[2])) > tol * s0 ||
-            std::abs(glm::dot(a[1], a[2])) > tol * s0) {
-            return std::nullopt;
-        }
-        return s0;
-    }
+    std::optional<double> uniform_scale() const { return similarity_scale(glm::dmat3(m)); }
 };
 
 // Scale factors (the lengths of the linear part's columns) are bounded like
@@ -555,11 +551,6 @@ float scaled_length(const TomlTable& t, std::string_view key, const Transform& t
     return checked_length(t, key, r * *s, tr.identity ? "" : kAfterTransform);
 }
 
-fs::path mesh_path(const TomlTable& t, const LoadContext& ctx) {
-    const std::string rel = t.required_string("file");
-    return fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
-}
-
 // A mesh given in the scene file itself: `positions` (x, y, z per vertex),
 // `indices` (three per triangle), optional `normals` (per vertex) and `uvs`
 // (u, v per vertex), all flat lists of numbers; checked as a mesh file's are.
@@ -623,7 +614,7 @@ MeshGeometry load_mesh_shape(const TomlTable& t, const LoadContext& ctx, const T
     if (t.has("file") && t.has("positions")) t.fail("positions", "give file or positions and indices, not both");
     const bool inline_data = t.has("positions") || t.has("indices");
     const fs::path p = inline_data ? fs::path(t.file_of(t.has("positions") ? "positions" : "indices"))
-                                   : mesh_path(t, ctx);
+                                   : input_path(t, "file", ctx);
     if (!inline_data && !fs::exists(p)) t.fail("file", "mesh file not found: " + p.string());
     TriangleMeshData data;
     if (inline_data) {
@@ -922,7 +913,7 @@ void parse_shape(const TomlTable& t, LoadContext& ctx) {
     const std::string name = t.string("name", type + std::to_string(ctx.scene->shapes.size()));
     const auto pieces = parse_geometry(t, type, ctx);
     if (type == "mesh" && std::holds_alternative<DielectricBsdf>(ctx.scene->materials[it->second])) {
-        const std::string where = t.has("file") ? mesh_path(t, ctx).string()
+        const std::string where = t.has("file") ? input_path(t, "file", ctx).string()
                                                 : t.file_of("positions") + ":" + std::to_string(t.line_of("positions")) +
                                                       ": " + name;
         warn_about_glass_mesh(std::get<MeshGeometry>(pieces[0]), where, mat);
@@ -1048,8 +1039,7 @@ void parse_goniometric_image(const TomlTable& t, Scene& scene, const LoadContext
                              const std::optional<GivenSpectrum>& spectrum) {
     GoniometricLight g;
     g.position = position;
-    const std::string rel = t.required_string("file");
-    const fs::path p = fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
+    const fs::path p = input_path(t, "file", ctx);
     if (!fs::exists(p)) t.fail("file", "intensity image not found: " + p.string());
     g.file = p.string();
     const std::string mapping = t.choice("mapping", "equirectangular", {"equirectangular", "equal-area"});
@@ -1097,8 +1087,7 @@ void parse_environment(const TomlTable& t, Scene& scene, const LoadContext& ctx)
     }
     if (t.has("scale") && t.has("illuminance")) t.fail("illuminance", "give scale or illuminance, not both");
     if (t.has("file")) {
-        const std::string rel = t.required_string("file");
-        const fs::path p = fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
+        const fs::path p = input_path(t, "file", ctx);
         if (!fs::exists(p)) t.fail("file", "environment image not found: " + p.string());
         e.file = p.string();
         const std::string mapping = t.choice("mapping", "equirectangular", {"equirectangular", "equal-area"});
@@ -1233,8 +1222,7 @@ void parse_light(const TomlTable& t, LoadContext& ctx) {
     } else {
         GoniometricLight g;
         g.position = position;
-        const std::string rel = t.required_string("file");
-        const fs::path p = fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
+        const fs::path p = input_path(t, "file", ctx);
         if (!fs::exists(p)) t.fail("file", "IES file not found: " + p.string());
         g.file = p.string();
         IesProfile profile;
@@ -1339,8 +1327,7 @@ void parse_material_entry(const TomlTable& mt, const std::string& name, LoadCont
 // `transform`, its materials replaced by name (`materials = { "Glass" =
 // "crystal" }`, naming the scene's own).
 void parse_import(const TomlTable& t, LoadContext& ctx, int index) {
-    const std::string rel = t.required_string("file");
-    const fs::path p = fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
+    const fs::path p = input_path(t, "file", ctx);
     if (!is_gltf_file(p.string())) t.fail("file", "an import is a glTF 2.0 file (.gltf or .glb)");
     if (!fs::exists(p)) t.fail("file", "glTF file not found: " + p.string());
     glm::dmat4 placement(1.0);
@@ -1377,7 +1364,7 @@ void parse_import(const TomlTable& t, LoadContext& ctx, int index) {
     // A file's material joins the scene as "FILE: NAME"; the same file
     // imported again shares it; any other holder of the name is an error.
     const auto add_material = [&](const std::string& key, const toml::table& table) {
-        const std::string scene_name = fs::path(rel).filename().string() + ": " + key;
+        const std::string scene_name = p.filename().string() + ": " + key;
         key_to_material[key] = scene_name;
         if (const auto it = ctx.imported_materials.find(scene_name); it != ctx.imported_materials.end()) {
             if (it->second == canonical) return;
