@@ -27,6 +27,7 @@
 #include "core/io/number_text.h"
 #include "core/io/scene_loader.h"
 #include "core/log.h"
+#include "passes/light_groups.h"
 #include "passes/pass_config.h"
 #include "passes/render_job.h"
 #include "passes/scene_pilot.h"
@@ -103,8 +104,14 @@ std::string gibibytes(uint64_t bytes) {
 // Refuses, before any pass runs, a resolution whose film and image buffers
 // cannot fit in physical memory (they would fail with bad_alloc after the
 // shooting pass, or push the machine into swap).
-void check_buffers_fit(const RenderOptions& o, const Camera& camera, const PassConfig& config) {
-    const uint64_t need = render_buffer_bytes(camera.width, camera.height, config);
+size_t light_group_count(const Scene& scene, const PassConfig& config) {
+    return resolve_light_groups(scene, config.output.light_groups).count();
+}
+
+void check_buffers_fit(const RenderOptions& o, const Scene& scene, const PassConfig& config) {
+    const Camera& camera = scene.camera;
+    const uint64_t need =
+        render_buffer_bytes(camera.width, camera.height, config, light_group_count(scene, config));
     const uint64_t have = physical_memory_bytes();
     if (have == 0 || need <= have) return;
     const int line = scene_key_line(o.config.scene, "camera.resolution");
@@ -122,12 +129,13 @@ void check_buffers_fit(const RenderOptions& o, const Camera& camera, const PassC
 // with PNG previews (compression dominates), a third of that for the EXR
 // alone, plus a fixed 50 ms (files, fsync, renames).
 // The layers the EXR holds: those written, and the noise estimate's.
-int exr_layer_count(const PassConfig& config) {
-    return written_layer_count(config) + (config.output.noise_estimate ? 1 : 0);
+int exr_layer_count(const Scene& scene, const PassConfig& config) {
+    return written_layer_count(config, light_group_count(scene, config)) + (config.output.noise_estimate ? 1 : 0);
 }
 
-double expected_write_seconds(const Camera& camera, const PassConfig& config) {
-    const double layers = exr_layer_count(config);
+double expected_write_seconds(const Scene& scene, const PassConfig& config) {
+    const Camera& camera = scene.camera;
+    const double layers = exr_layer_count(scene, config);
     const double pixels = static_cast<double>(camera.width) * camera.height;
     return 0.05 + 3e-7 * pixels * layers * (config.output.png ? 1.2 : 0.4);
 }
@@ -145,7 +153,7 @@ void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
                                     const PassConfig& config) {
     if (!(o.time_limit > 0.0)) return;
     const Camera& camera = scene.camera;
-    const double write = expected_write_seconds(camera, config);
+    const double write = expected_write_seconds(scene, config);
     char text[640];
     if (write >= o.time_limit) {
         std::snprintf(text, sizeof text,
@@ -154,7 +162,7 @@ void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
                       "(--scale) or fewer outputs (output.png = false, output.layers)",
                       toml_double(o.time_limit).c_str(), camera.width, camera.height,
                       config.output.png ? " and the PNG previews" : "",
-                      exr_layer_count(config), write);
+                      exr_layer_count(scene, config), write);
         throw CLI::ValidationError("--time-limit", text);
     }
     const int hardware = std::max(1, tbb::this_task_arena::max_concurrency());
@@ -172,7 +180,7 @@ void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
                   "fewer outputs (output.png = false, output.layers)",
                   toml_double(o.time_limit).c_str(), camera.width, camera.height,
                   passes > 1 ? " (in each half of the noise estimate)" : "", pass, threads,
-                  config.output.png ? " and the PNG previews" : "", exr_layer_count(config), write);
+                  config.output.png ? " and the PNG previews" : "", exr_layer_count(scene, config), write);
     throw CLI::ValidationError("--time-limit", text);
 }
 
@@ -277,6 +285,9 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
     for (const CausticConfig::Receiver& rc : config.caustic.receivers) {
         stats["caustic"]["receivers"][rc.name] = estimator_name(rc.estimator);
     }
+    // Light groups: each group's lights, by the names they go by.
+    const LightGroups groups = resolve_light_groups(scene, config.output.light_groups);
+    for (size_t g = 0; g < groups.count(); ++g) stats["light_groups"][groups.names[g]] = groups.lights[g];
     stats["caustic"]["progressive"] = config.caustic.progressive;
     stats["caustic"]["iterations"] = r.iterations;
     if (config.caustic.progressive) stats["caustic"]["final_radius_scale"] = r.final_radius_scale;
@@ -423,7 +434,7 @@ int run_render(const RenderOptions& o) {
     }
     Scene scene = load_scene(o.config.scene);
     scene.camera.scale_resolution(o.scale);
-    check_buffers_fit(o, scene.camera, config);
+    check_buffers_fit(o, scene, config);
     check_time_limit_covers_writes(o, scene, config);
     check_receivers(scene, config);  // a receiver named is in the scene, before the folder
     const double load_seconds =
@@ -454,7 +465,7 @@ int run_render(const RenderOptions& o) {
         const double spent = std::max(
             process_seconds(), std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         control.time_limit_seconds =
-            std::max(1e-3, o.time_limit - spent - expected_write_seconds(scene.camera, config));
+            std::max(1e-3, o.time_limit - spent - expected_write_seconds(scene, config));
     }
     control.interrupt = signals.flag();
     const char* unit = config.caustic.progressive ? "iteration " : "pass ";

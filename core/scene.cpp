@@ -153,6 +153,16 @@ std::string receiver_name(const Scene& scene, uint32_t shape) {
     return name.empty() ? "shape " + std::to_string(shape) : name;
 }
 
+std::string light_name(const Scene& scene, size_t light) {
+    if (light < scene.light_names.size() && !scene.light_names[light].empty()) return scene.light_names[light];
+    if (const auto* a = std::get_if<AreaLight>(&scene.lights[light])) {
+        if (a->shape < scene.shapes.size() && !scene.shapes[a->shape].name.empty()) {
+            return scene.shapes[a->shape].name;
+        }
+    }
+    return "light" + std::to_string(light);
+}
+
 namespace {
 
 // Shape N of "#N" (digits only), else nullopt.

@@ -36,6 +36,9 @@ struct Scene {
     std::vector<std::string> material_names;
     std::vector<Shape> shapes;
     std::vector<Light> lights;
+    // By light, the name scene.toml gave it (`name`); empty or missing: none
+    // (light_name gives the name a light goes by).
+    std::vector<std::string> light_names;
     Distribution1D light_selection;  // lights by power, for next-event estimation
     Bounds3 bounds;
     std::shared_ptr<EmbreeScene> rt;
@@ -94,6 +97,11 @@ struct Scene {
 // A shape's name in passes.toml's per-receiver tables ([illummap]
 // receivers, [caustic] receivers) and in messages: its name, or "shape N".
 std::string receiver_name(const Scene& scene, uint32_t shape);
+
+// The name light `light` goes by in output.light_groups and messages: the
+// one scene.toml gave it, else its emitting shape's name for an area light,
+// else "lightN" (N its index in the scene's lights).
+std::string light_name(const Scene& scene, size_t light);
 
 // The shapes a per-receiver entry names: every shape of that name (as
 // receiver_name gives it), or "#N" for shape N alone. One map of the

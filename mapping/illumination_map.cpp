@@ -98,6 +98,7 @@ struct IlluminationMaps::Builder {
     const Scene& scene;
     const PhotonList& list;
     const IllumMapConfig& cfg;
+    const PowerMask& mask;
     const std::atomic<bool>* interrupt;
     std::vector<float> texels_per_unit;  // by shape (texels_by_shape)
     std::vector<uint32_t> walk_buffer;
@@ -212,10 +213,10 @@ struct IlluminationMaps::Builder {
         const uint32_t i = std::min(c.row_length(j) - 1, static_cast<uint32_t>(st.x * c.nu));
         return {i, j, true_texel_area(c, i, j)};
     }
-    void deposit_in_own_texel(const BuildChart& c, Color* texels, const Photon& p) {
+    void deposit_in_own_texel(const BuildChart& c, Color* texels, const Photon& p, const Color& power) {
         const OwnTexel t = own_texel(c, p);
         if (t.area > 0.0) {
-            texels[c.row_start[t.j] + t.i] += p.power / static_cast<float>(t.area);
+            texels[c.row_start[t.j] + t.i] += power / static_cast<float>(t.area);
         } else {
             ++maps.stats_.photons_dropped;
             --maps.stats_.photons_splatted;
@@ -225,11 +226,11 @@ struct IlluminationMaps::Builder {
 
 IlluminationMaps::IlluminationMaps(const Scene& scene, const PhotonList& photons,
                                    const IllumMapConfig& config,
-                                   const std::atomic<bool>* interrupt) {
+                                   const std::atomic<bool>* interrupt, const PowerMask& mask) {
     config.validate();
     throw_if_interrupted(interrupt, kPhase);
     const auto t0 = std::chrono::steady_clock::now();
-    Builder{*this, scene, photons, config, interrupt, texels_by_shape(scene, config), {}}.build();
+    Builder{*this, scene, photons, config, mask, interrupt, texels_by_shape(scene, config), {}}.build();
     throw_if_interrupted(interrupt, kPhase);
     stats_.build_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -532,7 +533,7 @@ void IlluminationMaps::Builder::build_analytic(AnalyticSide& a) const {
     auto start = std::chrono::steady_clock::now();
     auto lap_into = [&](double& phase) { lap_from(start, phase); };
     const BuildChart& c = a.chart;
-    SortedSplats splats = sort_splats(c, list.photons, *a.ids, interrupt, kPhase);
+    SortedSplats splats = sort_splats(c, list.photons, *a.ids, mask, interrupt, kPhase);
     lap_into(a.phases.group);
     const Bounds3 bounds = shape_bounds(scene.shapes[a.shape].geometry);
     analytic_radii(c, splats, glm::length(bounds.hi - bounds.lo));
@@ -649,6 +650,9 @@ void IlluminationMaps::Builder::splat_mesh(MeshBuild& b, std::span<const uint32_
     for (size_t n = 0; n < b.splats.size(); ++n) {
         poll();
         const Splat& s = b.splats[n];
+        // A masked photon (PowerMask) deposits nothing: its reach and mass
+        // serve its own deposit only.
+        if (s.power.is_black()) continue;
         reach(b, s, true);
         double mass = 0.0;
         for (uint32_t g : walk_buffer) {
@@ -657,7 +661,7 @@ void IlluminationMaps::Builder::splat_mesh(MeshBuild& b, std::span<const uint32_
         }
         lap(phases().normalise);
         if (!(mass > 0.0)) {
-            deposit_in_own_texel(b.charts[s.chart], texels_of(s.chart), list.photons[ids[n]]);
+            deposit_in_own_texel(b.charts[s.chart], texels_of(s.chart), list.photons[ids[n]], s.power);
             lap(phases().deposit);
             continue;
         }
@@ -691,7 +695,7 @@ void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side, con
     b.splats.resize(ids.size());
     for (size_t n = 0; n < ids.size(); ++n) {
         const Photon& p = list.photons[ids[n]];
-        b.splats[n] = {p.position, p.power, 0.0f, b.chart_of[p.primitive]};
+        b.splats[n] = {p.position, mask.power(p), 0.0f, b.chart_of[p.primitive]};
     }
     mesh_radii(m, walker, ids, face_photons, b.charts, b.splats);
     lap(phases().radius);
@@ -820,6 +824,21 @@ uint32_t IlluminationMaps::mapped_faces(uint32_t shape, SurfaceSide side) const 
 uint64_t IlluminationMaps::texel_count(uint32_t shape, SurfaceSide side) const {
     const SurfaceMap* m = find(shape, side);
     return m ? m->texels : 0;
+}
+
+void IlluminationMaps::add(const IlluminationMaps& other) {
+    CHECK(other.surface_of_ == surface_of_ && other.surfaces_.size() == surfaces_.size() &&
+          other.charts_.size() == charts_.size() && other.rows_ == rows_ &&
+          other.slots_.size() == slots_.size() && other.texels_.size() == texels_.size());
+    for (size_t i = 0; i < charts_.size(); ++i) {
+        CHECK(charts_[i].texel_base == other.charts_[i].texel_base && charts_[i].nu == other.charts_[i].nu &&
+              charts_[i].nv == other.charts_[i].nv);
+    }
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, texels_.size(), 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i < r.end(); ++i) texels_[i] += other.texels_[i];
+    });
+    for (size_t i = 0; i < surfaces_.size(); ++i) surfaces_[i].power += other.surfaces_[i].power;
+    stats_.build_seconds += other.stats_.build_seconds;
 }
 
 Color IlluminationMaps::integrated_power(uint32_t shape, SurfaceSide side) const {

@@ -274,9 +274,18 @@ class IlluminationMaps {
 public:
     IlluminationMaps() = default;  // no maps: every lookup is zero
     // Builds the maps; polls `interrupt` every few thousand photons and
-    // throws Interrupted when it is set.
+    // throws Interrupted when it is set. `mask` gives the power each photon
+    // deposits (PowerMask: one light group's maps); every photon counts in
+    // the charts and the adaptive footprints either way, so that maps built
+    // from one list under different masks have the same texels.
     IlluminationMaps(const Scene& scene, const PhotonList& photons, const IllumMapConfig& config,
-                     const std::atomic<bool>* interrupt = nullptr);
+                     const std::atomic<bool>* interrupt = nullptr, const PowerMask& mask = {});
+
+    // Adds the texels of `other`, built from the same photons and
+    // configuration under another mask (the same charts and texels, which
+    // it checks): the maps of the union of the masks' photons. Their
+    // statistics' photon counts are this map's; their build seconds add.
+    void add(const IlluminationMaps& other);
 
     // Caustic irradiance E (W/m^2) on `side` of a shape at surface
     // coordinates uv (core/shapes.h, SurfacePoint::uv; `primitive` is the

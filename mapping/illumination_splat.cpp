@@ -89,14 +89,14 @@ SortedSplats sort_by_tile(const BuildChart& c, size_t n, St&& st_of, Fill&& fill
 }  // namespace
 
 SortedSplats sort_splats(const BuildChart& c, std::span<const Photon> photons,
-                         std::span<const uint32_t> ids, const std::atomic<bool>* interrupt,
-                         const char* phase) {
+                         std::span<const uint32_t> ids, const PowerMask& mask,
+                         const std::atomic<bool>* interrupt, const char* phase) {
     // Pointers by value: the sort's stores cannot change them.
     const Photon* ph = photons.data();
     const uint32_t* id = ids.data();
     // A side's photons lie scattered through the list where many surfaces
     // share it: each pass fetches the records it will read a few photons
-    // ahead (68 bytes each, on one or two cache lines).
+    // ahead (72 bytes each, on one or two cache lines).
     constexpr size_t kAhead = 16;
     const size_t last = ids.empty() ? 0 : ids.size() - 1;
     auto ahead = [ph, id, last](size_t k) -> const Photon& {
@@ -108,13 +108,13 @@ SortedSplats sort_splats(const BuildChart& c, std::span<const Photon> photons,
             __builtin_prefetch(&ahead(k).uv);
             return photon_st(c, ph[id[k]]);
         },
-        [ph, id, &ahead](size_t k, Vec2 st, SideSplat& out) {
+        [ph, id, &ahead, &mask](size_t k, Vec2 st, SideSplat& out) {
             const Photon& next = ahead(k);
             __builtin_prefetch(&next.position);
             __builtin_prefetch(&next.uv);
             const Photon& p = ph[id[k]];
             out.x = p.position;
-            out.power = p.power;
+            out.power = mask.power(p);
             out.st = st;
         },
         interrupt, phase);

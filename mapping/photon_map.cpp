@@ -215,7 +215,9 @@ PhotonMap::~PhotonMap() = default;
 PhotonMap::PhotonMap(PhotonMap&&) noexcept = default;
 PhotonMap& PhotonMap::operator=(PhotonMap&&) noexcept = default;
 
-PhotonMap::PhotonMap(const PhotonList& list, int leaf_size, const std::atomic<bool>* interrupt) {
+PhotonMap::PhotonMap(const PhotonList& list, int leaf_size, const std::atomic<bool>* interrupt,
+                     std::span<const uint16_t> group_of_light)
+    : grouped_(!group_of_light.empty()) {
     throw_if_interrupted(interrupt, kPhase);
     const auto start = std::chrono::steady_clock::now();
     const std::vector<Photon>& photons = list.photons;
@@ -242,6 +244,7 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size, const std::atomic<bo
     normal_.resize(n);
     power_.resize(n);
     bounces_.resize(n);
+    if (grouped_) group_.resize(n);
     constexpr size_t kPrefetchAhead = 16;  // the gather in Morton order misses the cache
     for (size_t i = 0; i < n; ++i) {
         if (i + kPrefetchAhead < n) __builtin_prefetch(&photons[order[i + kPrefetchAhead]]);
@@ -254,6 +257,10 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size, const std::atomic<bo
         power_[i] = encode_power(p.power, scale);
         CHECK(p.bounces <= std::numeric_limits<uint16_t>::max());
         bounces_[i] = static_cast<uint16_t>(p.bounces);
+        if (grouped_) {
+            CHECK(p.light < group_of_light.size());
+            group_[i] = group_of_light[p.light];
+        }
     }
     throw_if_interrupted(interrupt, kPhase);
     if (n > 0) index_ = std::make_unique<Index>(positions_.data(), n, leaf_size);
@@ -265,7 +272,7 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size, const std::atomic<bo
 size_t PhotonMap::memory_bytes() const {
     return sizeof(*this) + positions_.capacity() * sizeof(float) +
            (wi_.capacity() + normal_.capacity() + power_.capacity()) * sizeof(uint32_t) +
-           bounces_.capacity() * sizeof(uint16_t) +
+           (bounces_.capacity() + group_.capacity()) * sizeof(uint16_t) +
            occupancy_.capacity() * sizeof(uint64_t) + (index_ ? index_->heap_bytes() : 0);
 }
 
@@ -522,29 +529,36 @@ Color PhotonMap::estimate_irradiance(const Vec3& p, const Vec3& n, const PhotonM
 Color PhotonMap::estimate_radiance(const Vec3& p, const Vec3& n_geometric, const Frame& shading,
                                    const Vec3& wo_local, const Material& m,
                                    const PhotonMapConfig& c, PhotonQuery& scratch,
-                                   float* radius_used, const PhotonSelection& select) const {
+                                   float* radius_used, const PhotonSelection& select,
+                                   std::span<Color> by_group) const {
     const Vec3 wo = shading.to_world(wo_local);
     const Vec3 n = facing(n_geometric, wo);
     const float r = gather(p, n, c, select, scratch);
     if (radius_used) *radius_used = r;
     Color L;
     if (!(r > 0.0f)) return L;
+    const bool split = grouped_ && !by_group.empty();
     // A Lambertian surface without shading normals reflects every accepted
     // photon (they all arrived on wo's side) by albedo / pi.
     if (is_lambertian(m) && std::abs(glm::dot(shading.n, n)) > 1.0f - 1e-6f) {
+        const Color f = diffuse_reflectance(m) * kInvPi;
         Color E;
         for (size_t i = 0; i < scratch.count_; ++i) {
             const PhotonNeighbor& q = scratch.found_[i];
-            E += power(q.index) * kernel_weight(c.kernel, std::sqrt(q.d2), r);
+            const Color e = power(q.index) * kernel_weight(c.kernel, std::sqrt(q.d2), r);
+            E += e;
+            if (split) by_group[group_[q.index]] += e * f;
         }
-        return E * diffuse_reflectance(m) * kInvPi;
+        return E * f;
     }
     for (size_t i = 0; i < scratch.count_; ++i) {
         const PhotonNeighbor& q = scratch.found_[i];
         const float w = kernel_weight(c.kernel, std::sqrt(q.d2), r);
         if (w == 0.0f) continue;
         const Vec3 wi_local = shading.to_local(wi(q.index));
-        L += bsdf_f(m, wo_local, wi_local, TransportMode::Radiance) * power(q.index) * w;
+        const Color l = bsdf_f(m, wo_local, wi_local, TransportMode::Radiance) * power(q.index) * w;
+        L += l;
+        if (split) by_group[group_[q.index]] += l;
     }
     return L;
 }

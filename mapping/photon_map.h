@@ -130,8 +130,12 @@ public:
     // FLANN's tree build itself cannot be interrupted, so the flag is
     // checked right before and after it (the whole build takes about 0.3 s
     // of CPU per 10^6 photons, bench_mapping BM_Build).
+    // `group_of_light` (by light, its group: passes/light_groups.h) keeps
+    // each photon's light group, so that estimates can be split by group;
+    // empty: none kept.
     explicit PhotonMap(const PhotonList& list, int leaf_size = kDefaultLeafSize,
-                       const std::atomic<bool>* interrupt = nullptr);
+                       const std::atomic<bool>* interrupt = nullptr,
+                       std::span<const uint16_t> group_of_light = {});
     ~PhotonMap();
     PhotonMap(PhotonMap&&) noexcept;
     PhotonMap& operator=(PhotonMap&&) noexcept;
@@ -155,6 +159,8 @@ public:
     Vec3 normal(size_t i) const;
     Color power(size_t i) const;
     int bounces(size_t i) const { return bounces_[i]; }  // specular bounces of its path
+    bool has_groups() const { return grouped_; }
+    int group(size_t i) const { return group_.empty() ? 0 : group_[i]; }  // its light group
 
     // Builds a coarse occupancy table (cells of `cell_size`, hashed into a
     // bit set) so that queries far from every photon return at once, without
@@ -180,10 +186,15 @@ public:
     // radius instead of the k nearest (progressive photon mapping,
     // passes/render_job.h), and a most number of specular bounces
     // (caustic.depth_budget = "path"; the k nearest among those).
+    // `by_group`, when the map keeps groups (has_groups) and it is not
+    // empty, receives each light group's share of the estimate (added to
+    // its entries, one per group): the same photons, kernel and radius, so
+    // the shares sum to the estimate.
     Color estimate_radiance(const Vec3& p, const Vec3& n_geometric, const Frame& shading,
                             const Vec3& wo_local, const Material& m, const PhotonMapConfig& c,
                             PhotonQuery& scratch, float* radius_used = nullptr,
-                            const PhotonSelection& select = {}) const;
+                            const PhotonSelection& select = {},
+                            std::span<Color> by_group = {}) const;
     // Irradiance E(p) = sum_i Phi_i K(d_i, r) on the side n points to, with
     // the same photon selection as estimate_radiance (diagnostics, tests).
     Color estimate_irradiance(const Vec3& p, const Vec3& n, const PhotonMapConfig& c,
@@ -207,6 +218,8 @@ private:
     std::vector<uint32_t> normal_;  // octahedral, 2 x 16 bits, on the arrival side
     std::vector<uint32_t> power_;   // Phi in W: 3 x 9-bit mantissas, 5-bit shared exponent
     std::vector<uint16_t> bounces_; // specular bounces of the photon's path (<= 1024)
+    std::vector<uint16_t> group_;   // light group of the photon's light; empty: not kept
+    bool grouped_ = false;          // built with groups
     float power_unit_[32] = {};     // W per mantissa step for each exponent
     std::unique_ptr<Index> index_;
     double build_seconds_ = 0.0;

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "core/color.h"
@@ -21,6 +22,21 @@ struct Photon {
     uint32_t primitive = 0;  // triangle index for meshes, 0 otherwise
     Vec2 uv;                 // surface coordinates (core/shapes.h, SurfacePoint::uv)
     uint32_t bounces = 0;    // specular scattering events on the path before arrival (>= 1)
+    uint32_t light = 0;      // the scene's light that emitted it (light groups, passes/light_groups.h)
+};
+
+// The power a cache takes from each photon: every photon's, or only that of
+// the photons of one light group (passes/light_groups.h), the others' zero
+// while they still count where a cache counts photons (the illumination
+// maps' adaptive footprints), so that every group's map has the footprints
+// of the whole.
+struct PowerMask {
+    std::span<const uint16_t> group_of_light;  // by light, its group; empty: every photon's power
+    uint16_t group = 0;
+    Color power(const Photon& p) const {
+        if (group_of_light.empty()) return p.power;
+        return p.light < group_of_light.size() && group_of_light[p.light] == group ? p.power : Color(0.0f);
+    }
 };
 
 struct PhotonList {

@@ -3,6 +3,7 @@ add_library(caustica_passes STATIC
   caustic_caches.cpp
   emission_targets.cpp
   film.cpp
+  light_groups.cpp
   gathering_pass.cpp
   pass_config.cpp
   render_job.cpp

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "core/log.h"
+#include "passes/light_groups.h"
 
 namespace caustica {
 
@@ -30,6 +31,7 @@ void empty_maps(CausticCaches& c, const PassConfig& config) {
     if (wants_cache(config, CausticCache::IllumMaps)) {
         c.illum_maps = std::make_unique<IlluminationMaps>();
         c.setup.illum_maps = c.illum_maps.get();
+        if (c.setup.group_count > 1) c.setup.illum_by_group.assign(c.setup.group_count, nullptr);
     }
     if (wants_cache(config, CausticCache::PhotonMap)) {
         c.photon_map = std::make_unique<PhotonMap>(PhotonList{});
@@ -92,6 +94,32 @@ std::optional<PhotonList> photons_read_by(const std::vector<CausticEstimator>& b
     return out;
 }
 
+// One illumination map per light group, each from every photon depositing
+// its group's power (PowerMask), and their sum as the whole
+// (passes/light_groups.h).
+void build_group_maps(CausticCaches& c, const Scene& scene, const PhotonList& photons,
+                      const PassConfig& config, const LightGroups& groups,
+                      const std::atomic<bool>* interrupt) {
+    std::vector<uint64_t> count(groups.count(), 0);
+    for (const Photon& p : photons.photons) {
+        if (p.light < groups.of_light.size()) ++count[groups.of_light[p.light]];
+    }
+    c.illum_group_maps.resize(groups.count());
+    c.setup.illum_by_group.assign(groups.count(), nullptr);
+    for (size_t g = 0; g < groups.count(); ++g) {
+        if (count[g] == 0) continue;
+        const PowerMask mask{groups.of_light, static_cast<uint16_t>(g)};
+        c.illum_group_maps[g] = std::make_unique<IlluminationMaps>(scene, photons, config.illummap, interrupt, mask);
+        c.setup.illum_by_group[g] = c.illum_group_maps[g].get();
+        if (!c.illum_maps) {
+            c.illum_maps = std::make_unique<IlluminationMaps>(*c.illum_group_maps[g]);
+        } else {
+            c.illum_maps->add(*c.illum_group_maps[g]);
+        }
+    }
+    if (!c.illum_maps) c.illum_maps = std::make_unique<IlluminationMaps>();
+}
+
 }  // namespace
 
 std::optional<PhotonList> photons_read_by(const Scene& scene, const PassConfig& config,
@@ -123,6 +151,16 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         c.setup.compare[e] = config.caustic.compares(e);
     }
     c.setup.photon_map_config = config.photonmap;
+    const LightGroups groups = resolve_light_groups(scene, config.output.light_groups);
+    c.setup.group_count = groups.count();
+    c.setup.group_of_light = groups.of_light;
+    if (notices) {
+        for (size_t g = 0; g < groups.count(); ++g) {
+            std::string lights;
+            for (const std::string& l : groups.lights[g]) lights += (lights.empty() ? "" : ", ") + l;
+            log_info("light group " + groups.names[g] + ": " + lights);
+        }
+    }
     if (notices) warn_about_small_k(config);
     if (!wants_photons(config)) return c;
     if (!scene.has_specular_shape()) {
@@ -170,14 +208,19 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         const PhotonList& splatted = splatted_own ? *splatted_own : photons;
         // Said before a build that may take seconds, so that it shows.
         if (notices) log_info("illumination maps: splatting " + std::to_string(splatted.photons.size()) + " photons");
-        c.illum_maps = std::make_unique<IlluminationMaps>(scene, splatted, config.illummap, interrupt);
+        if (groups.count() > 1) {
+            build_group_maps(c, scene, splatted, config, groups, interrupt);
+        } else {
+            c.illum_maps = std::make_unique<IlluminationMaps>(scene, splatted, config.illummap, interrupt);
+            if (groups.count() == 1) c.setup.illum_by_group = {c.illum_maps.get()};
+        }
         c.setup.illum_maps = c.illum_maps.get();
     }
     if (index) {
         const PhotonList& indexed = indexed_own ? *indexed_own : photons;
         if (notices) log_info("photon map: building the kd-tree over " + std::to_string(indexed.photons.size()) + " photons");
-        c.photon_map =
-            std::make_unique<PhotonMap>(indexed, PhotonMap::kDefaultLeafSize, interrupt);
+        c.photon_map = std::make_unique<PhotonMap>(indexed, PhotonMap::kDefaultLeafSize, interrupt,
+                                                   std::span<const uint16_t>(groups.of_light));
         c.photon_map->build_occupancy(2.0f * config.photonmap.max_radius);
         c.index_seconds = c.photon_map->build_seconds();
         c.setup.photon_map = c.photon_map.get();

@@ -27,9 +27,16 @@ struct CausticCaches {
     double index_seconds = 0.0;  // kd-tree build
     std::unique_ptr<PhotonMap> photon_map;
     std::unique_ptr<IlluminationMaps> illum_maps;
+    // With two or more light groups (passes/light_groups.h), each group's
+    // maps (null: none of its photons), illum_maps their sum.
+    std::vector<std::unique_ptr<IlluminationMaps>> illum_group_maps;
 
     size_t photon_map_bytes() const { return photon_map ? photon_map->memory_bytes() : 0; }
-    size_t illum_map_bytes() const { return illum_maps ? illum_maps->memory_bytes() : 0; }
+    size_t illum_map_bytes() const {
+        size_t bytes = illum_maps ? illum_maps->memory_bytes() : 0;
+        for (const auto& m : illum_group_maps) bytes += m ? m->memory_bytes() : 0;
+        return bytes;
+    }
 };
 
 // How the caches of a round are built: the interrupt flag, the shooting

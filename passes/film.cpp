@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include "core/error.h"
+#include "passes/light_groups.h"
 
 namespace caustica {
 
@@ -34,8 +35,10 @@ const char* diagnostic_name(Diagnostic d) {
     return "?";
 }
 
-Film::Film(int width, int height, DiagnosticSet diagnostics, EstimatorSet compared)
-    : width_(width), height_(height), diagnostics_(diagnostics), compared_(compared) {
+Film::Film(int width, int height, DiagnosticSet diagnostics, EstimatorSet compared,
+           std::vector<std::string> light_groups)
+    : width_(width), height_(height), diagnostics_(diagnostics), compared_(compared),
+      groups_(std::move(light_groups)) {
     const size_t n = static_cast<size_t>(width) * height;
     // resize on empty buffers: zero pages, no writes (PixelBuffer).
     samples_.resize(n);
@@ -47,6 +50,7 @@ Film::Film(int width, int height, DiagnosticSet diagnostics, EstimatorSet compar
     if (diagnostics.has(Diagnostic::Normal)) normal_.resize(3 * n);
     if (diagnostics.has(Diagnostic::Depth)) depth_.resize(n);
     hits_.resize(n);
+    group_sums_.resize(6 * groups_.size() * n);
     radius_sum_.resize(n);
     radius_count_.resize(n);
 }
@@ -70,6 +74,16 @@ void add_all(PixelBuffer<T>& into, const PixelBuffer<T>& from) {
 void Film::add_sample(int x, int y, const PathContributions& c) {
     const size_t i = static_cast<size_t>(y) * width_ + x;
     for (int k = 0; k < kPathClassCount; ++k) add_rgb(sums_[k], i, c.L[k]);
+    if (!groups_.empty() && !c.groups.empty()) {
+        CHECK(c.groups.size() == 2 * groups_.size());
+        double* g = group_sums_.data() + 6 * groups_.size() * i;
+        for (const Color& v : c.groups) {
+            g[0] += v.r;
+            g[1] += v.g;
+            g[2] += v.b;
+            g += 3;
+        }
+    }
     ++samples_[i];
     add_rgb(albedo_, i, c.diag.albedo);
     add_rgb(texels_, i, c.diag.texels);
@@ -116,7 +130,8 @@ float Film::mean_radius(int x, int y) const {
 void Film::merge(const Film& other) {
     CHECK(other.width_ == width_ && other.height_ == height_ &&
           other.diagnostics_.bits == diagnostics_.bits &&
-          other.compared_.values == compared_.values);
+          other.compared_.values == compared_.values && other.groups_ == groups_);
+    add_all(group_sums_, other.group_sums_);
     for (int k = 0; k < kPathClassCount; ++k) add_all(sums_[k], other.sums_[k]);
     for (size_t i = 0; i < samples_.size(); ++i) {
         samples_[i] += other.samples_[i];
@@ -176,6 +191,7 @@ LayeredImage Film::to_image() const {
     for (const CausticEstimator e : kCausticEstimators) {
         if (compared_[e]) image.layers.push_back(layer_of(static_cast<int>(caustic_layer(e))));
     }
+    add_group_layers(image);
     add_diagnostic_layers(image);
     image.alpha.resize(n);
     for (size_t i = 0; i < n; ++i) {
@@ -197,6 +213,22 @@ ImageLayer Film::combined_layer() const {
         combined.rgb[i] = static_cast<float>(sum);
     }
     return combined;
+}
+
+void Film::add_group_layers(LayeredImage& image) const {
+    const size_t n = static_cast<size_t>(width_) * height_, G = groups_.size();
+    for (size_t g = 0; g < G; ++g) {
+        for (int part = 0; part < 2; ++part) {
+            ImageLayer layer{part == 0 ? group_layer(groups_[g]) : group_caustic_layer(groups_[g]),
+                             std::vector<float>(3 * n)};
+            for (size_t i = 0; i < n; ++i) {
+                const double inv = samples_[i] ? 1.0 / samples_[i] : 0.0;
+                const double* sum = group_sums_.data() + 6 * G * i + 6 * g + 3 * part;
+                for (int ch = 0; ch < 3; ++ch) layer.rgb[3 * i + ch] = static_cast<float>(sum[ch] * inv);
+            }
+            image.layers.push_back(std::move(layer));
+        }
+    }
 }
 
 void Film::add_diagnostic_layers(LayeredImage& image) const {

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -93,7 +94,16 @@ struct SampleDiagnostics {
 struct PathContributions {
     std::array<Color, kPathClassCount> L{};
     SampleDiagnostics diag;
+    // Light groups (passes/light_groups.h): two entries per group, its share
+    // of the combined classes and of the caustic; empty without groups
+    // (it points into the task's scratch).
+    std::span<Color> groups;
     void add(PathClass c, const Color& v) { L[static_cast<int>(c)] += v; }
+    // Group g's share v of class c (a combined class; L is not changed).
+    void add_group(PathClass c, size_t g, const Color& v) {
+        groups[2 * g] += v;
+        if (c == PathClass::Caustic) groups[2 * g + 1] += v;
+    }
     Color total() const { return L[0] + L[1] + L[2] + L[3]; }
 };
 
@@ -102,7 +112,10 @@ public:
     // `diagnostics`: the diagnostic layers to accumulate. The lookup radius
     // is always accumulated (progressive rendering reads it). `compared`:
     // the estimators whose comparison layers (caustic_layer) the image has.
-    Film(int width, int height, DiagnosticSet diagnostics = {}, EstimatorSet compared = {});
+    // `light_groups`: the names of the light groups (passes/light_groups.h),
+    // each with a share of the image and of its caustic.
+    Film(int width, int height, DiagnosticSet diagnostics = {}, EstimatorSet compared = {},
+         std::vector<std::string> light_groups = {});
     int width() const { return width_; }
     int height() const { return height_; }
     // Adds one sample to pixel (x, y). Not thread-safe per pixel: each pixel
@@ -135,21 +148,27 @@ public:
     // renders become one.
     void merge(const Film& other);
     DiagnosticSet diagnostics() const { return diagnostics_; }
+    const std::vector<std::string>& light_groups() const { return groups_; }
     const EstimatorSet& compared() const { return compared_; }
     // The combined image ("") and one layer per combined path class, the
-    // comparison layers and the diagnostic layers, as pixel means.
+    // comparison layers, each light group's two (group_NAME, its share of
+    // the combined image, and caustic_group_NAME, of the caustic) and the
+    // diagnostic layers, as pixel means.
     LayeredImage to_image() const;
     // Its combined image ("") alone.
     ImageLayer combined_layer() const;
 
 private:
     void add_diagnostic_layers(LayeredImage& image) const;
+    void add_group_layers(LayeredImage& image) const;
     ImageLayer variance_layer() const;
 
     int width_, height_;
     DiagnosticSet diagnostics_;
     EstimatorSet compared_;
+    std::vector<std::string> groups_;
     std::array<PixelBuffer<double>, kPathClassCount> sums_;  // RGB per pixel
+    PixelBuffer<double> group_sums_;  // per pixel, per group: RGB of its share, RGB of its caustic
     PixelBuffer<uint32_t> samples_;
     PixelBuffer<double> albedo_, texels_, squares_, normal_;  // RGB per pixel, when asked for
     PixelBuffer<double> depth_;                      // per pixel, when asked for

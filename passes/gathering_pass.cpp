@@ -57,6 +57,8 @@ GatheringPass::GatheringPass(const Scene& scene, const GatherConfig& config,
     pixel_angle_ = 2.0f * scene.camera.tan_half_fov / static_cast<float>(std::max(1, scene.camera.height));
     CHECK(!caustics_.uses(CausticCache::PhotonMap) || caustics_.photon_map != nullptr);
     CHECK(!caustics_.uses(CausticCache::IllumMaps) || caustics_.illum_maps != nullptr);
+    CHECK(caustics_.group_count == 0 || caustics_.group_of_light.size() == scene.lights.size());
+    CHECK(caustics_.illum_by_group.empty() || caustics_.illum_by_group.size() == caustics_.group_count);
     // Spectral paths read the spectra Scene::finalize makes.
     CHECK(!config_.spectral || (scene.material_spectra.size() == scene.materials.size() &&
                                 scene.light_spectra.size() == scene.lights.size()));
@@ -105,8 +107,8 @@ Color GatheringPass::path_traced_share(const EstimatorSet& looked_up, CausticEst
 }
 
 std::optional<Color> GatheringPass::photon_map_caustic(const LookupVertex& v, const Color& beta,
-                                                       GatherScratch& scratch,
-                                                       SampleDiagnostics& diag) const {
+                                                       GatherScratch& scratch, SampleDiagnostics& diag,
+                                                       std::span<Color> parts) const {
     // Photon paths have at least one bounce: a budget below 1 leaves none.
     PhotonSelection select;
     if (caustics_.path_depth_budget) select.max_bounces = config_.max_depth - v.events;
@@ -118,23 +120,33 @@ std::optional<Color> GatheringPass::photon_map_caustic(const LookupVertex& v, co
     float radius = 0.0f;
     const Color L = beta * caustics_.photon_map->estimate_radiance(
                                v.si.sp.p, v.ng, v.frame, v.wo, v.lookup_material,
-                               caustics_.photon_map_config, scratch.photon_query, &radius, select);
+                               caustics_.photon_map_config, scratch.photon_query, &radius, select,
+                               parts);
+    for (Color& part : parts) part = beta * part;
     if (first) diag.radius = radius;
     return L;
 }
 
-Color GatheringPass::illum_map_caustic(const LookupVertex& v, const Color& beta) const {
+Color GatheringPass::illum_map_caustic(const LookupVertex& v, const Color& beta,
+                                       std::span<Color> parts) const {
     const SurfaceSide side = side_of(v.ng, v.frame.to_world(v.wo));
     const Color E = caustics_.illum_maps->irradiance(v.si.shape, v.si.primitive, v.si.sp.uv, side);
-    return beta * diffuse_reflectance(v.lookup_material) * E * kInvPi;
+    const Color f = beta * diffuse_reflectance(v.lookup_material) * kInvPi;
+    if (!parts.empty() && !caustics_.illum_by_group.empty()) {
+        for (size_t g = 0; g < parts.size(); ++g) {
+            const IlluminationMaps* m = caustics_.illum_by_group[g];
+            parts[g] = m ? f * m->irradiance(v.si.shape, v.si.primitive, v.si.sp.uv, side) : Color(0.0f);
+        }
+    }
+    return f * E;
 }
 
 std::optional<Color> GatheringPass::map_caustic(CausticCache cache, const LookupVertex& v,
                                                 const Color& beta, GatherScratch& scratch,
-                                                SampleDiagnostics& diag) const {
+                                                SampleDiagnostics& diag, std::span<Color> parts) const {
     switch (cache) {
-        case CausticCache::PhotonMap: return photon_map_caustic(v, beta, scratch, diag);
-        case CausticCache::IllumMaps: return illum_map_caustic(v, beta);
+        case CausticCache::PhotonMap: return photon_map_caustic(v, beta, scratch, diag, parts);
+        case CausticCache::IllumMaps: return illum_map_caustic(v, beta, parts);
         case CausticCache::None: break;
     }
     return std::nullopt;
@@ -152,11 +164,21 @@ EstimatorSet GatheringPass::add_map_caustics(const LookupVertex& v, CausticEstim
     if (!lookup || material_albedo(v.material).is_black()) return used;
     for (const CausticEstimator e : kCausticEstimators) {
         if (!used[e]) continue;
-        auto L = map_caustic(estimator_info(e).cache, v, v.wl ? Color(1.0f) : beta, scratch, out.diag);
+        // The selected estimator's shares by light group, when there are groups.
+        std::span<Color> parts;
+        if (selected == e && !out.groups.empty()) {
+            parts = std::span<Color>(scratch.group_parts).first(caustics_.group_count);
+            std::fill(parts.begin(), parts.end(), Color(0.0f));
+        }
+        auto L = map_caustic(estimator_info(e).cache, v, v.wl ? Color(1.0f) : beta, scratch, out.diag, parts);
         if (!L) continue;
         if (v.wl) L = cache_to_film(beta, *v.wl, *L);
         if (selected == e) out.add(PathClass::Caustic, *L);
         if (caustics_.compare[e]) out.add(caustic_layer(e), *L);
+        for (size_t g = 0; g < parts.size(); ++g) {
+            if (parts[g].is_black()) continue;
+            out.add_group(PathClass::Caustic, g, v.wl ? cache_to_film(beta, *v.wl, parts[g]) : parts[g]);
+        }
     }
     return used;
 }
@@ -220,20 +242,24 @@ Color GatheringPass::light_sample(const LookupVertex& v, const Vec3& wo_world, s
 }
 
 Color GatheringPass::estimate_direct(const LookupVertex& v, const Vec3& wo_world, float u_select,
-                                     Vec2 u_light, PixelSampler& sampler,
-                                     RayCounters& counters) const {
+                                     Vec2 u_light, PixelSampler& sampler, RayCounters& counters,
+                                     std::span<Color> by_group) const {
     const size_t n = scene_.lights.size();
     if (n == 0) return Color(0.0f);
+    const auto share = [&](size_t light, const Color& L) {
+        if (!by_group.empty()) by_group[group_of(light)] += L;
+        return L;
+    };
     if (n > kEveryLightLimit) {
         float pmf = 0.0f, uc = 0.0f;
         const size_t li = scene_.light_selection.sample_discrete(u_select, &pmf, &uc);
-        return light_sample(v, wo_world, li, pmf, uc, u_light, counters);
+        return share(li, light_sample(v, wo_world, li, pmf, uc, u_light, counters));
     }
-    Color L = light_sample(v, wo_world, 0, 1.0f, u_select, u_light, counters);
+    Color L = share(0, light_sample(v, wo_world, 0, 1.0f, u_select, u_light, counters));
     for (size_t i = 1; i < n; ++i) {
         const float uc = sampler.get1d();
         const Vec2 u = sampler.get2d();
-        L += light_sample(v, wo_world, i, 1.0f, uc, u, counters);
+        L += share(i, light_sample(v, wo_world, i, 1.0f, uc, u, counters));
     }
     return L;
 }
@@ -316,14 +342,19 @@ void GatheringPass::add_emitted(const PathState& s, size_t light, const Color& L
         return rgb_varying ? rgb_radiance_rgb(v, Le, *s.spectral)
                            : emitted_rgb(v, scene_.light_spectra[light], *s.spectral);
     };
+    // With light groups, each term is also its light's group's.
+    const auto add = [&](PathClass c, const Color& v) {
+        out.add(c, v);
+        if (!out.groups.empty()) out.add_group(c, group_of(light), v);
+    };
     if (s.diffuse_vertices == 0) {
-        out.add(PathClass::Emission, film(L));
+        add(PathClass::Emission, film(L));
     } else if (!s.specular_since_diffuse) {
-        out.add(s.diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect, film(L));
+        add(s.diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect, film(L));
     } else {
         // L S+ D ...: the path tracer's own caustic estimate, kept for the
         // part no lookup covered at that diffuse vertex.
-        out.add(PathClass::Caustic, film(L * s.keep[s.selected]));
+        add(PathClass::Caustic, film(L * s.keep[s.selected]));
         for (const CausticEstimator e : kCausticEstimators) {
             if (caustics_.compare[e]) out.add(caustic_layer(e), film(L * s.keep[e]));
         }
@@ -337,8 +368,17 @@ void GatheringPass::shade_diffuse_vertex(PathState& s, const LookupVertex& v,
     s.looked_up = add_map_caustics(v, s.selected, s.beta, scratch, out);
     if (v.diffuse_vertices == 1 && !diagnostics_.empty()) record_diagnostics(v, scratch, out.diag);
     const PathClass cls = v.diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect;
-    const Color direct = estimate_direct(v, -s.ray.d, u.light_select, u.light, sampler, scratch.counters);
+    std::span<Color> parts;
+    if (!out.groups.empty()) {
+        parts = std::span<Color>(scratch.group_parts).first(caustics_.group_count);
+        std::fill(parts.begin(), parts.end(), Color(0.0f));
+    }
+    const Color direct =
+        estimate_direct(v, -s.ray.d, u.light_select, u.light, sampler, scratch.counters, parts);
     out.add(cls, s.spectral ? direct : s.beta * direct);
+    for (size_t g = 0; g < parts.size(); ++g) {
+        if (!parts[g].is_black()) out.add_group(cls, g, s.spectral ? parts[g] : s.beta * parts[g]);
+    }
 }
 
 bool GatheringPass::continue_path(PathState& s, const LookupVertex& v, const VertexSamples& u,
@@ -396,6 +436,11 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
                                               GatherScratch& scratch) const {
     PixelSampler sampler(static_cast<uint32_t>(px), static_cast<uint32_t>(py), index, seed_);
     PathContributions out;
+    if (caustics_.group_count > 0) {
+        scratch.group_sums.assign(2 * caustics_.group_count, Color(0.0f));
+        scratch.group_parts.resize(caustics_.group_count);
+        out.groups = scratch.group_sums;
+    }
     const Vec2 film = Vec2(px, py) + sampler.get2d();
     const Vec2 lens = sampler.get2d();
     PathState s(scene_.camera.generate_ray(film, lens),
@@ -517,9 +562,13 @@ void GatheringPass::render_tile(Film& film, int x0, int y0, uint32_t index, int 
             PathContributions c = sample_pixel(x, y, index, scratch);
             bool finite = true;
             for (const Color& v : c.L) finite = finite && v.is_finite();
+            for (const Color& v : c.groups) finite = finite && v.is_finite();
             if (!finite) {
                 // Counted and reported; never written to the image.
+                const std::span<Color> groups = c.groups;
+                std::fill(groups.begin(), groups.end(), Color(0.0f));
                 c = PathContributions{};
+                c.groups = groups;
                 ++scratch.nonfinite;
             }
             film.add_sample(x, y, c);

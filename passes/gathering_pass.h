@@ -24,6 +24,7 @@
 #include <chrono>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -81,6 +82,13 @@ struct CausticSetup {
     // vertices (0: k nearest). Null and 0 outside progressive rendering.
     const std::vector<float>* pixel_radius = nullptr;
     float deep_radius = 0.0f;
+    // Light groups (passes/light_groups.h): by light, its group; the number
+    // of groups (0: none); with the illumination maps, each group's maps
+    // (null: a group whose photons deposited nothing), whose sum is
+    // illum_maps.
+    std::vector<uint16_t> group_of_light;
+    size_t group_count = 0;
+    std::vector<const IlluminationMaps*> illum_by_group;
 
     // The estimator selected on `shape`.
     CausticEstimator selected(uint32_t shape) const {
@@ -98,6 +106,9 @@ struct GatherScratch {
     PhotonQuery photon_query;
     uint64_t samples = 0;    // camera samples taken
     uint64_t nonfinite = 0;  // camera samples with a NaN or infinite value, dropped
+    // Light groups: a sample's shares (PathContributions::groups) and one
+    // lookup's or light sample's shares by group.
+    std::vector<Color> group_sums, group_parts;
 };
 
 struct GatherStats {
@@ -208,11 +219,17 @@ private:
                                   GatherScratch& scratch, PathContributions& out) const;
     // One estimator's cache lookup, times beta; nullopt for no lookup (no
     // cache, or a depth budget that leaves no photon).
+    // `parts`, when not empty, receives each light group's share of it
+    // (the same times beta), one entry per group.
     std::optional<Color> map_caustic(CausticCache cache, const LookupVertex& v, const Color& beta,
-                                     GatherScratch& scratch, SampleDiagnostics& diag) const;
+                                     GatherScratch& scratch, SampleDiagnostics& diag,
+                                     std::span<Color> parts) const;
     std::optional<Color> photon_map_caustic(const LookupVertex& v, const Color& beta,
-                                            GatherScratch& scratch, SampleDiagnostics& diag) const;
-    Color illum_map_caustic(const LookupVertex& v, const Color& beta) const;
+                                            GatherScratch& scratch, SampleDiagnostics& diag,
+                                            std::span<Color> parts) const;
+    Color illum_map_caustic(const LookupVertex& v, const Color& beta, std::span<Color> parts) const;
+    // The light group of light `l` (light groups only).
+    uint32_t group_of(size_t l) const { return caustics_.group_of_light[l]; }
     // Next-event estimation at a diffuse vertex (in spectral rendering
     // times the throughput v.beta and as the film's linear sRGB; in RGB
     // without the throughput): with at most
@@ -220,8 +237,10 @@ private:
     // light is not starved by a faint large one; with more, one light
     // chosen by power. `u_select` and `u_light` serve the first sample;
     // further lights draw their own dimensions from `sampler`.
+    // `by_group`, when not empty, receives each light group's share.
     Color estimate_direct(const LookupVertex& v, const Vec3& wo_world, float u_select, Vec2 u_light,
-                          PixelSampler& sampler, RayCounters& counters) const;
+                          PixelSampler& sampler, RayCounters& counters,
+                          std::span<Color> by_group = {}) const;
     Color light_sample(const LookupVertex& v, const Vec3& wo_world, size_t light,
                        float select_pmf, float uc, Vec2 u, RayCounters& counters) const;
     // A cache's XYZ estimate in spectral rendering (computed with beta 1)

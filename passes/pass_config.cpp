@@ -11,6 +11,7 @@
 #include "core/io/file_read.h"
 #include "core/io/number_text.h"
 #include "core/io/toml_reader.h"
+#include "passes/light_groups.h"
 
 namespace caustica {
 
@@ -27,7 +28,8 @@ namespace {
 
 // A key's value as read, before narrowing.
 using Value = std::variant<int64_t, double, bool, std::string, std::vector<std::string>,
-                           std::vector<IllumMapConfig::Receiver>, std::vector<CausticConfig::Receiver>>;
+                           std::vector<IllumMapConfig::Receiver>, std::vector<CausticConfig::Receiver>,
+                           LightGroupConfig>;
 
 // What is wrong with a value ("must be in [1, 1024]"), empty when nothing is.
 template <typename T>
@@ -453,6 +455,81 @@ const Section<IllumMapConfig>& illummap_section() {
     return s;
 }
 
+// A string as TOML writes it (quoted, escaped).
+std::string toml_quoted(const std::string& text) {
+    std::ostringstream out;
+    out << toml::toml_formatter{toml::value<std::string>(text),
+                                toml::toml_formatter::default_flags & ~toml::format_flags::allow_literal_strings};
+    return out.str();
+}
+
+// A light group's name becomes a layer name (group_NAME) and a file name
+// (NAME.group_NAME.png): letters, digits, '_' and '-'.
+bool valid_group_name(const std::string& name) {
+    if (name.empty() || name.size() > 64) return false;
+    return std::all_of(name.begin(), name.end(), [](char ch) {
+        return (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
+               ch == '_' || ch == '-';
+    });
+}
+
+// [output] light_groups: "each", or a table of group names, each a list of
+// light names. The names are matched against the scene where it is known
+// (resolve_light_groups).
+Field<OutputConfig> light_groups_field() {
+    using C = OutputConfig;
+    const std::string key = "light_groups";
+    return {key,
+            [key](const TomlTable& t, const C& c) -> Value {
+                if (!t.has(key)) return c.light_groups;
+                LightGroupConfig out;
+                if (t.holds_string(key)) {
+                    if (!t.holds_word(key, "each")) {
+                        t.fail(key, "must be \"each\" (one group per light) or a table of group names, "
+                                    "each a list of light names");
+                    }
+                    out.each = true;
+                    return out;
+                }
+                if (!t.holds_table(key)) {
+                    t.fail(key, "must be \"each\" or a table of group names, each a list of light names");
+                }
+                const TomlTable table = *t.table(key);
+                for (const std::string& name : table.keys()) {
+                    if (!valid_group_name(name)) {
+                        table.fail(name, "a group's name becomes a layer and file name: 1 to 64 letters, "
+                                         "digits, '_' or '-'");
+                    }
+                    if (name == kUngroupedLights) {
+                        table.fail(name, "\"" + std::string(kUngroupedLights) +
+                                             "\" is the group of the lights no group lists; choose another name");
+                    }
+                    const auto lights = table.string_list(name);
+                    if (!lights || lights->empty()) table.fail(name, "must be a list of one or more light names");
+                    for (const std::string& l : *lights) {
+                        if (l.empty()) table.fail(name, "a light's name must not be empty");
+                    }
+                    out.groups.push_back({name, *lights, table.file_of(name), table.line_of(name)});
+                }
+                if (out.groups.size() > kMaxLightGroups) {
+                    t.fail(key, "at most " + std::to_string(kMaxLightGroups) + " groups");
+                }
+                return out;
+            },
+            [](const Value&) { return std::string(); },
+            [](const Value& v, C& c) { c.light_groups = std::get<LightGroupConfig>(v); },
+            [](const C& c) -> std::string {
+                if (c.light_groups.each) return "\"each\"";
+                std::string out;
+                for (const LightGroupConfig::Group& g : c.light_groups.groups) {
+                    std::string list;
+                    for (const std::string& l : g.lights) list += (list.empty() ? "" : ", ") + toml_quoted(l);
+                    out += (out.empty() ? "{ " : ", ") + g.name + " = [" + list + "]";
+                }
+                return out.empty() ? std::string("{}") : out + " }";
+            }};
+}
+
 const Section<OutputConfig>& output_section() {
     using C = OutputConfig;
     std::vector<std::string> names;
@@ -477,6 +554,7 @@ const Section<OutputConfig>& output_section() {
         Ranges::AsRead,
         {name_list_field<C>("layers", names, "unknown layer", "expected some of", false,
                             layers, set_layers),
+         light_groups_field(),
          boolean_field("png", &C::png),
          number_field("exposure", &C::exposure, Range{-20.0, 20.0}),
          boolean_field("auto_exposure", &C::auto_exposure),
@@ -547,6 +625,7 @@ bool CausticConfig::needs(CausticCache c) const {
 void check_receivers(const Scene& scene, const PassConfig& config) {
     texels_by_shape(scene, config.illummap);
     estimators_by_shape(scene, config.caustic);
+    resolve_light_groups(scene, config.output.light_groups);
 }
 
 std::vector<CausticEstimator> estimators_by_shape(const Scene& scene, const CausticConfig& config) {

@@ -112,10 +112,38 @@ std::vector<CausticEstimator> estimators_by_shape(const Scene& scene, const Caus
 // |                |         | and record the relative MSE between the halves in    |
 // |                |         | stats.json ("noise")                                 |
 //
+// | light_groups   | {}      | split the image and its caustic by luminaire:      |
+// |                |         | "each" (one group per light) or a table of group   |
+// |                |         | names, each a list of light names ("#N": light N); |
+// |                |         | the lights no group lists form group "ungrouped"   |
+//
 //   [output]
 //   layers = ["illummap_texels", "radius"]
+//   light_groups = { lamps = ["desk", "floor"], sky = ["sun", "environment"] }
+//
+// Each group writes the layers group_NAME (its share of the combined
+// image) and caustic_group_NAME (of the caustic layer); the groups' layers
+// sum to the combined image and to the caustic (passes/light_groups.h).
+inline constexpr size_t kMaxLightGroups = 64;           // most groups, "ungrouped" included
+inline constexpr const char* kUngroupedLights = "ungrouped";  // the lights no group lists
+
+struct LightGroupConfig {
+    bool each = false;  // "each": one group per light
+    struct Group {
+        std::string name;
+        std::vector<std::string> lights;  // light names (light_name) or "#N"
+        std::string file;                 // where the entry is, for errors
+        int line = 0;
+        bool operator==(const Group& o) const { return name == o.name && lights == o.lights; }
+    };
+    std::vector<Group> groups;  // in key order
+    bool any() const { return each || !groups.empty(); }
+    bool operator==(const LightGroupConfig&) const = default;
+};
+
 struct OutputConfig {
     DiagnosticSet layers;
+    LightGroupConfig light_groups;
     bool png = true;
     float exposure = 0.0f;
     bool auto_exposure = false;
@@ -172,8 +200,8 @@ struct PassConfig {
 };
 
 // Every receiver named in `config` ([illummap] receivers, [caustic]
-// receivers) is a shape of `scene`; else the InputError of the first that
-// is not. Called before any pass (and before an output folder is made).
+// receivers) is a shape of `scene`, and every light output.light_groups
+// names one of its lights; else the InputError of the first that is not. Called before any pass (and before an output folder is made).
 void check_receivers(const Scene& scene, const PassConfig& config);
 
 // A configuration text as PassConfig::to_toml prints it, as JSON text with

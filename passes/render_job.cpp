@@ -1,3 +1,4 @@
+#include "passes/light_groups.h"
 #include "passes/render_job.h"
 
 #include <algorithm>
@@ -417,16 +418,18 @@ private:
     uint64_t round_samples_ = 0;  // camera samples of the round so far
 };
 
-// The film of a render with `config`: its diagnostic and comparison layers.
-Film film_for(const Camera& camera, const PassConfig& config) {
+// The film of a render with `config`: its diagnostic and comparison layers
+// and its light groups.
+Film film_for(const Scene& scene, const PassConfig& config) {
     EstimatorSet compared;
     for (const CausticEstimator e : kCausticEstimators) compared[e] = config.caustic.compares(e);
-    return Film(camera.width, camera.height, config.output.layers, compared);
+    return Film(scene.camera.width, scene.camera.height, config.output.layers, compared,
+                resolve_light_groups(scene, config.output.light_groups).names);
 }
 
 RenderResult render_once(const Scene& scene, const PassConfig& config, uint64_t seed,
                          const RenderControl& control, const RenderPlan* plan) {
-    RenderResult r(film_for(scene.camera, config));
+    RenderResult r(film_for(scene, config));
     r.seeds = {seed};
     RoundRenderer rounds(r, scene, config, seed, control, plan);
     const ScheduleResult done = run_schedule(rounds.schedule(), rounds.work(), control);
@@ -564,19 +567,20 @@ double progressive_radius_scale(double iteration, double alpha) {
     return std::exp(0.5 * (std::lgamma(i + alpha) - std::lgamma(1.0 + alpha) - std::lgamma(i + 1.0)));
 }
 
-int written_layer_count(const PassConfig& config) {
-    int layers = 1 + kCombinedClassCount;
+int written_layer_count(const PassConfig& config, size_t light_groups) {
+    int layers = 1 + kCombinedClassCount + 2 * static_cast<int>(light_groups);
     for (const CausticEstimator e : kCausticEstimators) layers += config.caustic.compares(e) ? 1 : 0;
     for (const Diagnostic d : kDiagnostics) layers += config.output.layers.has(d) ? 1 : 0;
     return layers;
 }
 
-uint64_t render_buffer_bytes(int width, int height, const PassConfig& config) {
+uint64_t render_buffer_bytes(int width, int height, const PassConfig& config, size_t light_groups) {
     const uint64_t pixels = uint64_t(std::max(width, 0)) * uint64_t(std::max(height, 0));
     const DiagnosticSet& d = config.output.layers;
     // Film: per pixel a sample count, an RGB double sum per path class, the
     // radius sum and count, and the diagnostics' sums.
     uint64_t film = 4 + kPathClassCount * 24 + 8 + 4 + 4;  // ... and the hit count (alpha)
+    film += 2 * 24 * uint64_t(light_groups);  // each group's share and caustic
     if (d.has(Diagnostic::Albedo)) film += 24;
     if (d.has(Diagnostic::IllumTexels)) film += 24;
     if (d.has(Diagnostic::Variance)) film += 24;
@@ -585,7 +589,7 @@ uint64_t render_buffer_bytes(int width, int height, const PassConfig& config) {
     if (d.has(Diagnostic::Depth)) film += 8;
     // Written layers, 3 floats each, and one more layer's worth for a
     // preview's percentile copy; the alpha, one float.
-    const uint64_t layers = static_cast<uint64_t>(written_layer_count(config)) + 1;
+    const uint64_t layers = static_cast<uint64_t>(written_layer_count(config, light_groups)) + 1;
     uint64_t per_pixel = film + layers * 12 + 4;
     if (config.caustic.progressive) per_pixel += 8;  // the per-pixel radii
     if (config.output.noise_estimate) {

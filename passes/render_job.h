@@ -129,12 +129,13 @@ int round_adaptive_k(int k, double round_paths, double first_paths);
 
 // Bytes the film and image buffers of a width x height render with
 // `config` take at their peak (films, the written layers, the noise
-// estimate's halves): what must fit in memory before any pass starts.
-uint64_t render_buffer_bytes(int width, int height, const PassConfig& config);
+// estimate's halves) and `light_groups` light groups: what must fit in
+// memory before any pass starts.
+uint64_t render_buffer_bytes(int width, int height, const PassConfig& config, size_t light_groups = 0);
 
 // The image layers a render with `config` writes: the combined image, the
-// combined classes, the compared estimators and the diagnostics (and the
-// noise estimate's "noise" layer besides).
-int written_layer_count(const PassConfig& config);
+// combined classes, the compared estimators, two per light group and the
+// diagnostics (and the noise estimate's "noise" layer besides).
+int written_layer_count(const PassConfig& config, size_t light_groups = 0);
 
 }  // namespace caustica

@@ -1,3 +1,4 @@
+#include "passes/light_groups.h"
 #include "passes/render_plan.h"
 
 #include <algorithm>
@@ -814,7 +815,14 @@ RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t see
     check_receivers(scene, config);  // a receiver named is in the scene: before the pilot
     PilotConfig pc;
     pc.time_texels = time_limit_seconds > 0.0 && (free.texels_per_unit || free.texel_budget);
-    const ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, seed, pc);
+    ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, seed, pc);
+    // With light groups the illumination maps are built once per group
+    // (passes/light_groups.h), each a whole build's work at most.
+    const size_t groups = resolve_light_groups(scene, config.output.light_groups).count();
+    if (groups > 1) {
+        pilot.texel_seconds *= static_cast<double>(groups);
+        pilot.texel_build_seconds *= static_cast<double>(groups);
+    }
     PlanInputs in;
     in.time_limit_seconds = time_limit_seconds;
     in.target_error = target_error;

@@ -73,6 +73,7 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
     const Light& light = scene_.lights[index];
 
     EmittedPhoton e;
+    e.light = static_cast<uint32_t>(index);
     if (is_infinite(light)) {
         // A direction first (by the environment's luminance, or in the
         // sun's disc), then a start on the plane facing it: uniform over
@@ -125,7 +126,6 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
     // now, the emitter's spectrum when the photon is stored.
     if (config_.spectral) {
         e.wl = PathWavelengths::sample(sampler.get1d(), scene_.light_spectra[index].sampler);
-        e.light = static_cast<uint32_t>(index);
         // An environment's or a textured emitter's RGB varies: the weight stays RGB
         // (its spectrum is made when the photon is stored, rgb_radiance_xyz).
         e.rgb_varying = emits_varying_rgb(light);
@@ -188,7 +188,7 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
             }
             if (!power.is_finite() || power.is_black()) return;
             out.push_back(Photon{si->sp.p, -ray.d, facing(ng, -ray.d), power, si->shape,
-                                 si->primitive, si->sp.uv, static_cast<uint32_t>(bounces)});
+                                 si->primitive, si->sp.uv, static_cast<uint32_t>(bounces), emitted.light});
             ++counters.photons_stored;
             return;
         }

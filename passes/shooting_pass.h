@@ -65,7 +65,7 @@ struct ShootingConfig {
     // Cap on the memory the stored photons may take; a path stores at most
     // one photon, so N photon paths need at most N * sizeof(Photon) bytes
     // (twice that for a moment, while the chunks are concatenated): 17 GiB,
-    // 2^28 photons of 68 bytes.
+    // 2.5 x 10^8 photons of 72 bytes.
     static constexpr uint64_t kMaxPhotonBytes = uint64_t{17} << 30;
     // Both the memory cap and the 32-bit Sobol' sample index bound N.
     static constexpr uint64_t kMaxPhotons =
@@ -102,7 +102,7 @@ struct EmittedPhoton {
     // luminance of the RGB weight, the spectrum of luminaire `light` applied
     // when the photon is stored (emitted_xyz, core/spectral.h).
     std::optional<PathWavelengths> wl;
-    uint32_t light = 0;
+    uint32_t light = 0;  // the luminaire emitting it
     // Spectral: `weight` is RGB that varies from photon to photon (an
     // environment's texel), not the luminance of a luminaire's spectrum.
     bool rgb_varying = false;

@@ -568,6 +568,8 @@ class Importer {
             unsupported_.add("light type \"" + type + "\"", "\"" + name + "\"");
             return;
         }
+        // The file's name for it, for output.light_groups.
+        if (const std::string given = string_or(l, "name", ""); !given.empty()) t.insert_or_assign("name", given);
         lights_.push_back(std::move(t));
     }
 };

@@ -1172,7 +1172,7 @@ void parse_sun(const TomlTable& t, Scene& scene, const LoadContext& ctx) {
     t.finish();
 }
 
-void parse_light(const TomlTable& t, LoadContext& ctx) {
+void parse_light_entry(const TomlTable& t, LoadContext& ctx) {
     const std::string type = t.choice(
         "type", "", {"point", "spot", "ies", "goniometric", "sphere", "quad", "disk", "environment", "sun", "distant"});
     Scene& scene = *ctx.scene;
@@ -1259,6 +1259,18 @@ void parse_light(const TomlTable& t, LoadContext& ctx) {
     }
     set_light_spectrum(scene, spectrum);
     t.finish();
+}
+
+// A [[lights]] entry, with its `name` (an emitting shape's is the shape's).
+void parse_light(const TomlTable& t, LoadContext& ctx) {
+    Scene& scene = *ctx.scene;
+    const size_t first = scene.lights.size();
+    const auto name = t.string("name");  // read first: the entry's own parser checks for unknown keys
+    if (name && name->empty()) t.fail("name", "must not be empty");
+    parse_light_entry(t, ctx);
+    if (!name) return;
+    scene.light_names.resize(scene.lights.size());
+    for (size_t l = first; l < scene.lights.size(); ++l) scene.light_names[l] = *name;
 }
 
 // ---- glTF imports ----------------------------------------------------------
