@@ -96,7 +96,7 @@ SortedSplats sort_splats(const BuildChart& c, std::span<const Photon> photons,
     const uint32_t* id = ids.data();
     // A side's photons lie scattered through the list where many surfaces
     // share it: each pass fetches the records it will read a few photons
-    // ahead (72 bytes each, on one or two cache lines).
+    // ahead (68 bytes each, on one or two cache lines).
     constexpr size_t kAhead = 16;
     const size_t last = ids.empty() ? 0 : ids.size() - 1;
     auto ahead = [ph, id, last](size_t k) -> const Photon& {

@@ -216,8 +216,8 @@ PhotonMap::PhotonMap(PhotonMap&&) noexcept = default;
 PhotonMap& PhotonMap::operator=(PhotonMap&&) noexcept = default;
 
 PhotonMap::PhotonMap(const PhotonList& list, int leaf_size, const std::atomic<bool>* interrupt,
-                     std::span<const uint16_t> group_of_light)
-    : grouped_(!group_of_light.empty()) {
+                     bool keep_groups)
+    : grouped_(keep_groups) {
     throw_if_interrupted(interrupt, kPhase);
     const auto start = std::chrono::steady_clock::now();
     const std::vector<Photon>& photons = list.photons;
@@ -255,12 +255,8 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size, const std::atomic<bo
         wi_[i] = encode_direction(p.wi);
         normal_[i] = encode_direction(p.normal);
         power_[i] = encode_power(p.power, scale);
-        CHECK(p.bounces <= std::numeric_limits<uint16_t>::max());
-        bounces_[i] = static_cast<uint16_t>(p.bounces);
-        if (grouped_) {
-            CHECK(p.light < group_of_light.size());
-            group_[i] = group_of_light[p.light];
-        }
+        bounces_[i] = p.bounces;
+        if (grouped_) group_[i] = p.group;
     }
     throw_if_interrupted(interrupt, kPhase);
     if (n > 0) index_ = std::make_unique<Index>(positions_.data(), n, leaf_size);

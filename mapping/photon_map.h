@@ -130,12 +130,10 @@ public:
     // FLANN's tree build itself cannot be interrupted, so the flag is
     // checked right before and after it (the whole build takes about 0.3 s
     // of CPU per 10^6 photons, bench_mapping BM_Build).
-    // `group_of_light` (by light, its group: passes/light_groups.h) keeps
-    // each photon's light group, so that estimates can be split by group;
-    // empty: none kept.
+    // `keep_groups` keeps each photon's light group (Photon::group,
+    // passes/light_groups.h), so that estimates can be split by group.
     explicit PhotonMap(const PhotonList& list, int leaf_size = kDefaultLeafSize,
-                       const std::atomic<bool>* interrupt = nullptr,
-                       std::span<const uint16_t> group_of_light = {});
+                       const std::atomic<bool>* interrupt = nullptr, bool keep_groups = false);
     ~PhotonMap();
     PhotonMap(PhotonMap&&) noexcept;
     PhotonMap& operator=(PhotonMap&&) noexcept;

@@ -5,7 +5,6 @@
 #pragma once
 
 #include <cstdint>
-#include <span>
 #include <vector>
 
 #include "core/color.h"
@@ -21,8 +20,8 @@ struct Photon {
     uint32_t surface = 0;    // shape index
     uint32_t primitive = 0;  // triangle index for meshes, 0 otherwise
     Vec2 uv;                 // surface coordinates (core/shapes.h, SurfacePoint::uv)
-    uint32_t bounces = 0;    // specular scattering events on the path before arrival (>= 1)
-    uint32_t light = 0;      // the scene's light that emitted it (light groups, passes/light_groups.h)
+    uint16_t bounces = 0;    // specular scattering events on the path before arrival (>= 1)
+    uint16_t group = 0;      // light group of the light that emitted it (passes/light_groups.h); 0 without
 };
 
 // The power a cache takes from each photon: every photon's, or only that of
@@ -31,12 +30,9 @@ struct Photon {
 // maps' adaptive footprints), so that every group's map has the footprints
 // of the whole.
 struct PowerMask {
-    std::span<const uint16_t> group_of_light;  // by light, its group; empty: every photon's power
-    uint16_t group = 0;
-    Color power(const Photon& p) const {
-        if (group_of_light.empty()) return p.power;
-        return p.light < group_of_light.size() && group_of_light[p.light] == group ? p.power : Color(0.0f);
-    }
+    bool masked = false;  // false: every photon's power
+    uint16_t group = 0;   // masked: only the photons of this group (Photon::group)
+    Color power(const Photon& p) const { return !masked || p.group == group ? p.power : Color(0.0f); }
 };
 
 struct PhotonList {

@@ -102,13 +102,13 @@ void build_group_maps(CausticCaches& c, const Scene& scene, const PhotonList& ph
                       const std::atomic<bool>* interrupt) {
     std::vector<uint64_t> count(groups.count(), 0);
     for (const Photon& p : photons.photons) {
-        if (p.light < groups.of_light.size()) ++count[groups.of_light[p.light]];
+        if (p.group < count.size()) ++count[p.group];
     }
     c.illum_group_maps.resize(groups.count());
     c.setup.illum_by_group.assign(groups.count(), nullptr);
     for (size_t g = 0; g < groups.count(); ++g) {
         if (count[g] == 0) continue;
-        const PowerMask mask{groups.of_light, static_cast<uint16_t>(g)};
+        const PowerMask mask{true, static_cast<uint16_t>(g)};
         c.illum_group_maps[g] = std::make_unique<IlluminationMaps>(scene, photons, config.illummap, interrupt, mask);
         c.setup.illum_by_group[g] = c.illum_group_maps[g].get();
         if (!c.illum_maps) {
@@ -170,10 +170,11 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         empty_maps(c, config);
         return c;
     }
-    const ShootingPass shoot =
+    ShootingPass shoot =
         control.light_weights.empty()
             ? ShootingPass(scene, config.shoot, seed)
             : ShootingPass(scene, config.shoot, seed, Distribution1D(control.light_weights));
+    shoot.set_light_groups(groups.of_light);
     ShootControl shoot_control;
     shoot_control.interrupt = interrupt;
     shoot_control.deadline = control.shoot_deadline;
@@ -219,8 +220,8 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
     if (index) {
         const PhotonList& indexed = indexed_own ? *indexed_own : photons;
         if (notices) log_info("photon map: building the kd-tree over " + std::to_string(indexed.photons.size()) + " photons");
-        c.photon_map = std::make_unique<PhotonMap>(indexed, PhotonMap::kDefaultLeafSize, interrupt,
-                                                   std::span<const uint16_t>(groups.of_light));
+        c.photon_map =
+            std::make_unique<PhotonMap>(indexed, PhotonMap::kDefaultLeafSize, interrupt, !groups.empty());
         c.photon_map->build_occupancy(2.0f * config.photonmap.max_radius);
         c.index_seconds = c.photon_map->build_seconds();
         c.setup.photon_map = c.photon_map.get();

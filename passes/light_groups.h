@@ -7,7 +7,8 @@
 // - the path tracer's terms (emission seen, next-event estimation,
 //   emitters found by BSDF sampling, the environment) each come from one
 //   light, whose group takes them;
-// - a photon carries the light that emitted it (Photon::light): a photon-map
+// - a photon carries the group of the light that emitted it (Photon::group,
+//   in the two bytes beside its bounce count): a photon-map
 //   estimate sums each group's photons with the kernel and radius of the
 //   whole estimate (the k nearest of every light), so the groups' terms
 //   add up to it;

@@ -188,7 +188,8 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
             }
             if (!power.is_finite() || power.is_black()) return;
             out.push_back(Photon{si->sp.p, -ray.d, facing(ng, -ray.d), power, si->shape,
-                                 si->primitive, si->sp.uv, static_cast<uint32_t>(bounces), emitted.light});
+                                 si->primitive, si->sp.uv, static_cast<uint16_t>(bounces),
+                                 group_of_light_.empty() ? uint16_t{0} : group_of_light_[emitted.light]});
             ++counters.photons_stored;
             return;
         }

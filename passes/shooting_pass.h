@@ -65,7 +65,7 @@ struct ShootingConfig {
     // Cap on the memory the stored photons may take; a path stores at most
     // one photon, so N photon paths need at most N * sizeof(Photon) bytes
     // (twice that for a moment, while the chunks are concatenated): 17 GiB,
-    // 2.5 x 10^8 photons of 72 bytes.
+    // 2^28 photons of 68 bytes.
     static constexpr uint64_t kMaxPhotonBytes = uint64_t{17} << 30;
     // Both the memory cap and the 32-bit Sobol' sample index bound N.
     static constexpr uint64_t kMaxPhotons =
@@ -143,6 +143,9 @@ class ShootingPass {
     // power. `cones` is scratch space, reused across calls.
     std::optional<EmittedPhoton> emit(PixelSampler& sampler, TargetCones& cones) const;
     const std::vector<BoundingSphere>& targets() const { return targets_; }
+    // Light groups (passes/light_groups.h): by light, its group, which each
+    // photon stores (Photon::group); empty: every photon's is 0.
+    void set_light_groups(std::vector<uint16_t> group_of_light) { group_of_light_ = std::move(group_of_light); }
 
   private:
     struct PathCounters {
@@ -182,6 +185,7 @@ class ShootingPass {
     std::vector<BoundingSphere> targets_;
     TargetDisks disks_;  // the targets seen along an infinite light's direction
     Distribution1D light_selection_;
+    std::vector<uint16_t> group_of_light_;
 };
 
 }  // namespace caustica

@@ -192,8 +192,8 @@ TEST(LightGroups, RefusesUnknownLightsAndALightInTwoGroups) {
 
 // ------------------------------------------------------------ the caches
 
-// Photons on the floor quad's front from three lights (light i % 3), in a
-// spot about its centre.
+// Photons on the floor quad's front in three light groups (group i % 3), in
+// a spot about its centre.
 PhotonList grouped_photons(const Scene& scene, size_t n, uint64_t seed) {
     Rng rng(seed);
     PhotonList list;
@@ -206,11 +206,11 @@ PhotonList grouped_photons(const Scene& scene, size_t n, uint64_t seed) {
         p.position = sp.p;
         p.normal = sp.ng;
         p.wi = glm::normalize(sp.ng + Vec3(0.2f, 0.0f, 0.1f));
-        p.light = static_cast<uint32_t>(i % 3);
-        p.power = Color(1e-4f * float(1 + p.light), 2e-4f, 1.5e-4f);
+        p.group = static_cast<uint16_t>(i % 3);
+        p.power = Color(1e-4f * float(1 + p.group), 2e-4f, 1.5e-4f);
         p.surface = 0;
         p.uv = uv;
-        p.bounces = 1 + static_cast<uint32_t>(i % 2);
+        p.bounces = static_cast<uint16_t>(1 + i % 2);
         list.photons.push_back(p);
     }
     list.paths_emitted = n;
@@ -220,8 +220,7 @@ PhotonList grouped_photons(const Scene& scene, size_t n, uint64_t seed) {
 TEST(LightGroups, PhotonMapSharesSumToTheEstimate) {
     const Scene scene = scene_from_string(two_light_scene());
     const PhotonList list = grouped_photons(scene, 20000, 5);
-    const std::vector<uint16_t> group_of_light = {0, 1, 2};
-    const PhotonMap map(list, PhotonMap::kDefaultLeafSize, nullptr, group_of_light);
+    const PhotonMap map(list, PhotonMap::kDefaultLeafSize, nullptr, true);
     const PhotonMap plain(list);
     ASSERT_TRUE(map.has_groups());
     PhotonMapConfig c;
@@ -254,13 +253,13 @@ TEST(LightGroups, PhotonMapSharesSumToTheEstimate) {
 
 TEST(LightGroups, MaskedIllumMapsHaveTheWholesFootprintsAndTheirGroupsPower) {
     const Scene scene = scene_from_string(two_light_scene());
-    const PhotonList list = grouped_photons(scene, 30000, 9);
+    PhotonList list = grouped_photons(scene, 30000, 9);
+    for (Photon& p : list.photons) p.group = p.group == 0 ? 0 : 1;  // two groups, of a third and two thirds
     IllumMapConfig config;
     config.texels_per_unit = 128;  // adaptive footprints over coarse lattices
-    const std::vector<uint16_t> group_of_light = {0, 1, 1};  // two groups: light 0, lights 1 and 2
     const IlluminationMaps whole(scene, list, config);
-    IlluminationMaps sum(scene, list, config, nullptr, PowerMask{group_of_light, 0});
-    const IlluminationMaps second(scene, list, config, nullptr, PowerMask{group_of_light, 1});
+    IlluminationMaps sum(scene, list, config, nullptr, PowerMask{true, 0});
+    const IlluminationMaps second(scene, list, config, nullptr, PowerMask{true, 1});
     for (int g = 0; g < 2; ++g) {
         const IlluminationMaps& m = g == 0 ? sum : second;
         // The footprints are the whole's: every photon visits the same texels.
@@ -269,7 +268,7 @@ TEST(LightGroups, MaskedIllumMapsHaveTheWholesFootprintsAndTheirGroupsPower) {
         // Each deposits its own group's power, no more.
         double power[3] = {0, 0, 0};
         for (const Photon& p : list.photons) {
-            if (group_of_light[p.light] != g) continue;
+            if (p.group != g) continue;
             for (int ch = 0; ch < 3; ++ch) power[ch] += p.power[ch];
         }
         const Color got = m.integrated_power(0, SurfaceSide::Front);
@@ -277,7 +276,7 @@ TEST(LightGroups, MaskedIllumMapsHaveTheWholesFootprintsAndTheirGroupsPower) {
     }
     // Their sum, texel by texel, is a map of every photon's power; looked
     // up anywhere it is the two lookups' sum.
-    const IlluminationMaps first(scene, list, config, nullptr, PowerMask{group_of_light, 0});
+    const IlluminationMaps first(scene, list, config, nullptr, PowerMask{true, 0});
     sum.add(second);
     Rng rng(4);
     double d2 = 0.0, w2 = 0.0;

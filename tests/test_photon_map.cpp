@@ -539,7 +539,7 @@ TEST(PhotonMapTest, BounceBudgetEstimatesFromTheShallowPhotonsOnly) {
     PhotonList all = random_cloud(30000, 6, true);
     PhotonList shallow;
     for (size_t i = 0; i < all.photons.size(); ++i) {
-        all.photons[i].bounces = 1 + static_cast<uint32_t>(i % 3);  // 1, 2, 3
+        all.photons[i].bounces = static_cast<uint16_t>(1 + i % 3);  // 1, 2, 3
         if (all.photons[i].bounces <= 2) shallow.photons.push_back(all.photons[i]);
     }
     const PhotonMap map(all), shallow_map(shallow);

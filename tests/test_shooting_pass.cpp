@@ -539,7 +539,7 @@ TEST(Shooting, SameSeedSameListForAnyThreadCount) {
         }
         ASSERT_GT(lists[0].photons.size(), 100u);
         ASSERT_EQ(lists[0].photons.size(), lists[1].photons.size());
-        static_assert(sizeof(Photon) == 72, "Photon has no padding to compare");
+        static_assert(sizeof(Photon) == 68, "Photon has no padding to compare");
         EXPECT_EQ(std::memcmp(lists[0].photons.data(), lists[1].photons.data(),
                               lists[0].photons.size() * sizeof(Photon)),
                   0);
