@@ -534,18 +534,21 @@ Color PhotonMap::estimate_radiance(const Vec3& p, const Vec3& n_geometric, const
     Color L;
     if (!(r > 0.0f)) return L;
     const bool split = grouped_ && !by_group.empty();
+    if (split) std::fill(by_group.begin(), by_group.end(), Color(0.0f));
     // A Lambertian surface without shading normals reflects every accepted
     // photon (they all arrived on wo's side) by albedo / pi.
     if (is_lambertian(m) && std::abs(glm::dot(shading.n, n)) > 1.0f - 1e-6f) {
-        const Color f = diffuse_reflectance(m) * kInvPi;
         Color E;
         for (size_t i = 0; i < scratch.count_; ++i) {
             const PhotonNeighbor& q = scratch.found_[i];
             const Color e = power(q.index) * kernel_weight(c.kernel, std::sqrt(q.d2), r);
             E += e;
-            if (split) by_group[group_[q.index]] += e * f;
+            if (split) by_group[group_[q.index]] += e;
         }
-        return E * f;
+        if (split) {
+            for (Color& part : by_group) part = part * diffuse_reflectance(m) * kInvPi;
+        }
+        return E * diffuse_reflectance(m) * kInvPi;
     }
     for (size_t i = 0; i < scratch.count_; ++i) {
         const PhotonNeighbor& q = scratch.found_[i];

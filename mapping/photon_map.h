@@ -185,9 +185,9 @@ public:
     // passes/render_job.h), and a most number of specular bounces
     // (caustic.depth_budget = "path"; the k nearest among those).
     // `by_group`, when the map keeps groups (has_groups) and it is not
-    // empty, receives each light group's share of the estimate (added to
-    // its entries, one per group): the same photons, kernel and radius, so
-    // the shares sum to the estimate.
+    // empty, is set to each light group's share of the estimate (one entry
+    // per group): the same photons, kernel and radius, so the shares sum to
+    // the estimate.
     Color estimate_radiance(const Vec3& p, const Vec3& n_geometric, const Frame& shading,
                             const Vec3& wo_local, const Material& m, const PhotonMapConfig& c,
                             PhotonQuery& scratch, float* radius_used = nullptr,

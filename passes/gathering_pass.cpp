@@ -131,14 +131,14 @@ Color GatheringPass::illum_map_caustic(const LookupVertex& v, const Color& beta,
                                        std::span<Color> parts) const {
     const SurfaceSide side = side_of(v.ng, v.frame.to_world(v.wo));
     const Color E = caustics_.illum_maps->irradiance(v.si.shape, v.si.primitive, v.si.sp.uv, side);
-    const Color f = beta * diffuse_reflectance(v.lookup_material) * kInvPi;
+    const Color rho = diffuse_reflectance(v.lookup_material);
     if (!parts.empty() && !caustics_.illum_by_group.empty()) {
         for (size_t g = 0; g < parts.size(); ++g) {
             const IlluminationMaps* m = caustics_.illum_by_group[g];
-            parts[g] = m ? f * m->irradiance(v.si.shape, v.si.primitive, v.si.sp.uv, side) : Color(0.0f);
+            if (m) parts[g] = beta * rho * m->irradiance(v.si.shape, v.si.primitive, v.si.sp.uv, side) * kInvPi;
         }
     }
-    return f * E;
+    return beta * rho * E * kInvPi;
 }
 
 std::optional<Color> GatheringPass::map_caustic(CausticCache cache, const LookupVertex& v,
