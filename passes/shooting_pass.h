@@ -183,6 +183,10 @@ class ShootingPass {
     ShootingConfig config_;
     uint64_t seed_;  // of the photon streams, decorrelated from the gathering pass's
     std::vector<BoundingSphere> targets_;
+    TargetTree target_tree_;  // their hierarchy, for the cones toward them (TargetCones)
+    // With more than TargetCones::kMaxCones targets, by light, the cut of the
+    // tree its cones come from (empty for infinite lights); else empty.
+    std::vector<std::vector<uint32_t>> light_cuts_;
     TargetDisks disks_;  // the targets seen along an infinite light's direction
     Distribution1D light_selection_;
     std::vector<uint16_t> group_of_light_;

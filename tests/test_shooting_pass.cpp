@@ -525,6 +525,161 @@ TEST(Shooting, TargetConesChiSquare) {
     EXPECT_TRUE(cones.empty());
 }
 
+// ------------------------------------------------------- many targets
+
+// Random small spheres in a box: a chandelier's drops.
+std::vector<BoundingSphere> random_spheres(size_t n, uint64_t seed) {
+    Rng rng(seed);
+    std::vector<BoundingSphere> out;
+    for (size_t i = 0; i < n; ++i) {
+        const Vec2 a = rng.uniform2();
+        const float b = rng.uniform();
+        out.push_back({Vec3(-1.0f + 2.0f * a.x, 0.5f + 0.5f * b, -1.0f + 2.0f * a.y), 0.01f + 0.04f * rng.uniform()});
+    }
+    return out;
+}
+
+// The disks along d that hold x, found by descending the tree, are those a
+// loop over every sphere finds; every leaf lies under exactly one node of a
+// cut, which has at most the nodes asked for.
+TEST(Shooting, TargetTreeFindsEveryCoveringDiskAndCutsCoverEveryLeafOnce) {
+    const std::vector<BoundingSphere> spheres = random_spheres(700, 3);
+    const TargetTree tree(spheres);
+    ASSERT_EQ(tree.size(), spheres.size());
+    Rng rng(8);
+    int hits = 0;
+    for (int i = 0; i < 20000; ++i) {
+        const Vec3 d = sample_uniform_sphere(rng.uniform2());
+        // Points on the spheres' disks half the time, anywhere near them otherwise.
+        Vec3 x;
+        if (i % 2 == 0) {
+            const BoundingSphere& s = spheres[static_cast<size_t>(rng.uniform() * spheres.size()) % spheres.size()];
+            const Frame f(d);
+            const Vec2 q = sample_uniform_disk_concentric(rng.uniform2()) * s.radius;
+            x = s.center + f.s * q.x + f.t * q.y;
+        } else {
+            const Vec2 a = rng.uniform2();
+            x = Vec3(-1.2f + 2.4f * a.x, 0.3f + rng.uniform(), -1.2f + 2.4f * a.y);
+        }
+        int brute = 0;
+        for (const BoundingSphere& s : spheres) {
+            const Vec3 q = x - s.center;
+            const Vec3 perpendicular = q - d * glm::dot(q, d);
+            brute += glm::dot(perpendicular, perpendicular) <= s.radius * s.radius * 1.0001f;
+        }
+        ASSERT_EQ(tree.covering(x, d), brute) << "sample " << i;
+        hits += brute;
+    }
+    EXPECT_GT(hits, 10000);
+    for (const Vec3 from : {Vec3(0, 2, 0), Vec3(0, 0.7f, 0), Vec3(3, 0.5f, 1)}) {
+        const std::vector<uint32_t> cut = tree.cut(from, TargetCones::kMaxCones);
+        ASSERT_FALSE(cut.empty());
+        EXPECT_LE(cut.size(), TargetCones::kMaxCones);
+        std::vector<int> under(spheres.size(), 0);
+        std::vector<uint32_t> stack(cut.begin(), cut.end());
+        while (!stack.empty()) {
+            const TargetTree::Node& n = tree.nodes()[stack.back()];
+            stack.pop_back();
+            if (n.right == TargetTree::kLeaf) {
+                ++under[n.left];
+                continue;
+            }
+            // A node's sphere holds its children's.
+            for (const uint32_t c : {n.left, n.right}) {
+                const BoundingSphere& cs = tree.nodes()[c].sphere;
+                EXPECT_LE(glm::length(cs.center - n.sphere.center) + cs.radius, n.sphere.radius * 1.00001f);
+                stack.push_back(c);
+            }
+        }
+        for (size_t k = 0; k < spheres.size(); ++k) ASSERT_EQ(under[k], 1) << "leaf " << k;
+    }
+    EXPECT_TRUE(TargetTree(random_spheres(TargetCones::kMaxCones, 1)).cut(Vec3(0), TargetCones::kMaxCones).empty());
+}
+
+// The cones of a cut, from points near the one it was made from (an area
+// light's), are a density over the sphere of directions (chi-square), and
+// every direction toward a sphere lies in one of them.
+TEST(Shooting, CutConesAreADensityThatCoversEveryTarget) {
+    const std::vector<BoundingSphere> spheres = random_spheres(500, 5);
+    const TargetTree tree(spheres);
+    const std::vector<uint32_t> cut = tree.cut(Vec3(0, 1.6f, 0), TargetCones::kMaxCones);
+    ASSERT_FALSE(cut.empty());
+    const std::pair<Vec3, DirectionCone> cases[] = {
+        {Vec3(0, 1.6f, 0), DirectionCone{Vec3(0, 0, 1), -1.0f}},        // from where the cut was made
+        {Vec3(0.2f, 1.6f, -0.1f), DirectionCone{Vec3(0, -1, 0), 0.0f}},  // another point of a downward emitter
+        {Vec3(0, 0.8f, 0), DirectionCone{Vec3(0, 0, 1), -1.0f}},        // among the targets
+    };
+    for (const auto& [p, emission] : cases) {
+        {
+            TargetCones cones;
+            cones.build(tree, cut, p, emission);
+            ASSERT_FALSE(cones.empty());
+            EXPECT_LE(cones.size(), TargetCones::kMaxCones);
+            Rng rng(2);
+            for (const BoundingSphere& s : spheres) {
+                // A direction toward a point of the sphere, inside the emission cone.
+                const Vec3 w = glm::normalize(s.center + s.radius * 0.99f * sample_uniform_sphere(rng.uniform2()) - p);
+                if (glm::dot(w, emission.axis) < emission.cos_max) continue;
+                EXPECT_GT(cones.pdf(w), 0.0f);
+            }
+            stats::Chi2Options options;
+            options.sample_count = 100000;
+            options.integration_steps = 48;
+            options.num_tests = 3;
+            const auto sampler = [&](Rng& r) -> std::optional<Vec3> {
+                float pdf = 0.0f;
+                const float uc = r.uniform();
+                return cones.sample(uc, r.uniform2(), &pdf);
+            };
+            const auto pdf = [&](const Vec3& w) { return cones.pdf(w); };
+            const stats::Chi2Result r = stats::chi2_test(sampler, pdf, options);
+            EXPECT_TRUE(r.passed) << r.message;
+            EXPECT_NEAR(r.pdf_integral, 1.0, 2e-3);
+            std::printf("[ cut cones ] %s\n", r.message.c_str());
+        }
+    }
+}
+
+// 150 glass drops (more targets than TargetCones::kMaxCones): targeted
+// emission, through each light's cut, stores the flux untargeted emission
+// stores, with a much smaller error, from a point light, a quad and the sun.
+TEST(Shooting, ManyTargetsKeepTheFluxAndTheGain) {
+    std::string drops = R"(
+        [materials.glass]
+        type = "dielectric"
+        ior = 1.5
+    )";
+    const std::vector<BoundingSphere> spheres = random_spheres(150, 11);
+    for (const BoundingSphere& s : spheres) {
+        drops += "[[shapes]]\ntype = \"sphere\"\nmaterial = \"glass\"\ncenter = [" + std::to_string(s.center.x) + ", " +
+                 std::to_string(s.center.y) + ", " + std::to_string(s.center.z) + "]\nradius = " +
+                 std::to_string(s.radius) + "\n";
+    }
+    const std::pair<const char*, const char*> lights[] = {
+        {"point", "[[lights]]\ntype = \"point\"\nposition = [0.1, 1.8, 0]\nintensity = 5\n"},
+        {"quad", "[[lights]]\ntype = \"quad\"\nvertices = [[-0.3, 2, -0.3], [0.3, 2, -0.3], [0.3, 2, 0.3], [-0.3, 2, 0.3]]\n"
+                 "radiance = 20\n"},
+        {"sun", "[[lights]]\ntype = \"sun\"\nelevation = 70\nirradiance = 10\n"},
+    };
+    for (const auto& [name, light] : lights) {
+        const Scene scene = scene_from_string(std::string(kHeader) + drops + floor_quad(20.0f) + light);
+        const uint64_t n = 300000;
+        ShootStats s_off, s_on;
+        const Flux off = stored_flux(shoot(scene, n, false, 5, &s_off));
+        const Flux on = stored_flux(shoot(scene, n, true, 6, &s_on));
+        for (int ch = 0; ch < 3; ++ch) {
+            const double combined = std::sqrt(sq(off.se[ch]) + sq(on.se[ch]));
+            EXPECT_NEAR(on.phi[ch], off.phi[ch], kSigmas * combined) << name << ", channel " << ch;
+        }
+        const double variance_ratio = sq(off.se[1] / on.se[1]);
+        std::printf("[ many targets %-5s ] targeted / untargeted flux = %.4f, variance untargeted / targeted = %.1f\n",
+                    name, on.phi[1] / off.phi[1], variance_ratio);
+        // From the quad the drops fill much of the lower hemisphere, so
+        // targeting gains less there (measured 2.4; 6.9 from the point light).
+        EXPECT_GT(variance_ratio, 1.5) << name;
+    }
+}
+
 // ---------------------------------------------------------------- determinism
 
 TEST(Shooting, SameSeedSameListForAnyThreadCount) {
