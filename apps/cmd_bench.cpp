@@ -1,6 +1,7 @@
 // `caustica bench gather`: the gathering pass's ray throughput next to the
 // bare ray engine's on the same scene and the very same rays, measured side
-// by side in alternating runs. `bench shoot`: the shooting pass's rates.
+// by side in alternating runs. `bench shoot`: the shooting pass's rates, and
+// its rays per second next to the bare engine's on the same rays.
 // `bench illummap`: the illumination-map build, phase by phase, on one
 // photon list.
 #include <tbb/global_control.h>
@@ -144,7 +145,10 @@ void run_shoot_bench(const ShootBenchOptions& o) {
     std::optional<tbb::global_control> threads;
     if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
     const ShootingPass shoot(scene, config.shoot, 1);
-    std::vector<double> paths_rate, stored_rate, build;
+    // The very rays of a run's paths, for the bare engine (the photon
+    // paths trace closest-hit rays only).
+    const std::vector<RecordedRay> rays = shoot.record_rays(config.shoot.photons);
+    std::vector<double> paths_rate, stored_rate, build, ray_rate, bare_rate, ratio;
     uint64_t stored = 0, emitted = 0;
     size_t bytes = 0;
     for (int i = 0; i < o.repeats; ++i) {
@@ -152,6 +156,12 @@ void run_shoot_bench(const ShootBenchOptions& o) {
         const PhotonList photons = shoot.run(&stats);
         paths_rate.push_back(stats.paths_emitted / stats.seconds);
         stored_rate.push_back(stats.photons_stored / stats.seconds);
+        if (!rays.empty()) {
+            uint64_t hits = 0;
+            ray_rate.push_back(stats.rays / stats.seconds);
+            bare_rate.push_back(replay(*scene.rt, rays, true, &hits));
+            ratio.push_back(ray_rate.back() / bare_rate.back());
+        }
         stored = stats.photons_stored;
         emitted = stats.paths_emitted;
         if (!photons.photons.empty()) {
@@ -160,10 +170,11 @@ void run_shoot_bench(const ShootBenchOptions& o) {
             bytes = map.memory_bytes();
         }
     }
-    std::printf("scene %s: %llu photon paths per run, %llu photons stored (targeting %s)\n",
+    std::printf("scene %s: %llu photon paths per run, %llu photons stored (targeting %s), %zu rays "
+                "(one per photon bounce)\n",
                 o.scene.c_str(), static_cast<unsigned long long>(emitted),
                 static_cast<unsigned long long>(stored),
-                config.shoot.target_specular ? "on" : "off");
+                config.shoot.target_specular ? "on" : "off", rays.size());
     std::printf("%-32s %14s %14s %14s\n", "", "min", "median", "max");
     auto row = [](const char* name, std::vector<double> v, double scale) {
         if (v.empty()) return;
@@ -173,6 +184,9 @@ void run_shoot_bench(const ShootBenchOptions& o) {
     };
     row("photon paths (M/s)", paths_rate, 1e-6);
     row("photons stored (M/s)", stored_rate, 1e-6);
+    row("shooting rays (M/s)", ray_rate, 1e-6);
+    row("bare: the same rays (M/s)", bare_rate, 1e-6);
+    row("ratio shooting / bare", ratio, 1.0);
     row("kd-tree build (s)", build, 1.0);
     if (stored > 0) {
         std::printf("photon map memory: %zu bytes, %.1f bytes per photon\n", bytes,
@@ -336,8 +350,9 @@ void add_bench_command(CLI::App& app) {
 
     auto so = std::make_shared<ShootBenchOptions>();
     CLI::App* shoot = bench->add_subcommand(
-        "shoot", "Photon paths and stored photons per second of the shooting pass, and the\n"
-                 "photon map's kd-tree build time and memory");
+        "shoot", "Photon paths and stored photons per second of the shooting pass, its rays per\n"
+                 "second next to the bare ray engine tracing exactly the same rays (one per photon\n"
+                 "bounce) and the ratio, and the photon map's kd-tree build time and memory");
     shoot->add_option("scene", so->scene, "scene file")
         ->required()
         ->check(cli::regular_file("scene file"));

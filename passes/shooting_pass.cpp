@@ -167,6 +167,7 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
     Material resolved;  // the hit's material at the path's wavelengths
     for (int bounces = 0;; ++bounces) {
         ++counters.rays;
+        if (counters.record) counters.record->push_back({ray.o, ray.d, kInfinity, false, ray.origin_shape});
         const auto si = scene_.intersect(ray, kInfinity);
         if (!si) return;
         const Material* hit = &scene_.material_of(*si);
@@ -234,6 +235,21 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
         if (bounces + 1 >= config_.rr_depth && !survive_roulette(beta, u.y, &beta)) return;
         if (!beta.is_finite()) return;
     }
+}
+
+std::vector<RecordedRay> ShootingPass::record_rays(uint64_t paths) const {
+    std::vector<RecordedRay> rays;
+    if (targets_.empty() || scene_.lights.empty() || !(light_selection_.integral() > 0.0)) return rays;
+    PathCounters counters;
+    counters.record = &rays;
+    std::vector<Photon> photons;
+    TargetCones cones;
+    for (uint64_t i = 0; i < paths; ++i) {
+        PixelSampler sampler(0, 0, static_cast<uint32_t>(i), seed_);
+        if (const auto emitted = emit(sampler, cones)) trace(*emitted, sampler, photons, counters);
+        photons.clear();
+    }
+    return rays;
 }
 
 ShootingPass::Chunk ShootingPass::shoot_chunk(uint64_t first, uint64_t end) const {

@@ -57,6 +57,7 @@
 #include "core/sampler.h"
 #include "core/scene.h"
 #include "mapping/photons.h"
+#include "passes/ray_counters.h"
 #include "passes/emission_targets.h"
 
 namespace caustica {
@@ -143,6 +144,10 @@ class ShootingPass {
     // power. `cones` is scratch space, reused across calls.
     std::optional<EmittedPhoton> emit(PixelSampler& sampler, TargetCones& cones) const;
     const std::vector<BoundingSphere>& targets() const { return targets_; }
+    // Every intersection ray of paths [0, paths), in path order, traced on
+    // the calling thread (`caustica bench shoot` replays them through the
+    // bare ray engine).
+    std::vector<RecordedRay> record_rays(uint64_t paths) const;
     // Light groups (passes/light_groups.h): by light, its group, which each
     // photon stores (Photon::group); empty: every photon's is 0.
     void set_light_groups(std::vector<uint16_t> group_of_light) { group_of_light_ = std::move(group_of_light); }
@@ -152,6 +157,7 @@ class ShootingPass {
         uint64_t photons_stored = 0;
         uint64_t paths_specular = 0;
         uint64_t rays = 0;
+        std::vector<RecordedRay>* record = nullptr;  // benchmarking: every ray traced
     };
     struct Chunk {
         std::vector<Photon> photons;
