@@ -272,6 +272,13 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
     stats["passes"]["build_index"]["seconds"] = r.index_seconds;
     stats["photons"]["emitted"] = r.shoot.paths_emitted;
     stats["photons"]["stored"] = r.shoot.photons_stored;
+    // The scene's geometry: the ray engine's structures and the meshes' arrays.
+    const SceneMemory sm = scene_memory(scene);
+    stats["memory"]["ray_engine_bytes"] = sm.ray_engine_bytes;
+    stats["memory"]["ray_engine_peak_bytes"] = sm.ray_engine_peak_bytes;
+    stats["memory"]["mesh_bytes"] = sm.mesh_bytes;
+    stats["memory"]["triangles"] = sm.triangles;
+    stats["memory"]["bytes_per_triangle"] = sm.bytes_per_triangle();
     stats["memory"]["photon_map_bytes"] = r.photon_map_bytes;
     stats["memory"]["illumination_map_bytes"] = r.illum_map_bytes;
     if (r.illum_stats) {

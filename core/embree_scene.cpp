@@ -35,13 +35,30 @@ void embree_error(void* user, RTCError code, const char* message) {
     if (sink->first.empty()) sink->first = text;
 }
 
+// The bytes the device holds, and the most it held (its memory monitor:
+// allocations count positive, frees negative).
+struct MemoryCount {
+    std::atomic<int64_t> bytes{0}, peak{0};
+};
+
+bool count_memory(void* user, ssize_t bytes, bool /*post*/) {
+    auto* m = static_cast<MemoryCount*>(user);
+    const int64_t now = m->bytes.fetch_add(bytes, std::memory_order_relaxed) + bytes;
+    int64_t peak = m->peak.load(std::memory_order_relaxed);
+    while (now > peak && !m->peak.compare_exchange_weak(peak, now, std::memory_order_relaxed)) {
+    }
+    return true;
+}
+
 struct DeviceHandle {
     RTCDevice device = nullptr;
     ErrorSink errors;
+    MemoryCount memory;
     DeviceHandle() {
         device = rtcNewDevice("verbose=0");
         if (!device) throw std::runtime_error("cannot create the Embree device");
         rtcSetDeviceErrorFunction(device, embree_error, &errors);
+        rtcSetDeviceMemoryMonitorFunction(device, count_memory, &memory);
     }
     ~DeviceHandle() { rtcReleaseDevice(device); }
     std::string first_error() {
@@ -228,6 +245,14 @@ EmbreeScene::~EmbreeScene() {
         log_warning(std::to_string(n) + (n == 1 ? " ray was" : " rays were") +
                     " not traced: not finite or beyond the ray engine's range");
     }
+}
+
+size_t EmbreeScene::memory_bytes() const {
+    return static_cast<size_t>(std::max<int64_t>(0, impl_->device.memory.bytes.load()));
+}
+
+size_t EmbreeScene::peak_memory_bytes() const {
+    return static_cast<size_t>(std::max<int64_t>(0, impl_->device.memory.peak.load()));
 }
 
 uint64_t EmbreeScene::dropped_rays() const {

@@ -47,6 +47,10 @@ public:
     bool occluded(const Vec3& o, const Vec3& d, float tmax,
                   uint32_t origin_shape = kNoShape) const;
     uint64_t dropped_rays() const;
+    // The bytes the ray engine holds (its acceleration structures), and the
+    // most it held while building them, by Embree's memory monitor.
+    size_t memory_bytes() const;
+    size_t peak_memory_bytes() const;
 
 private:
     struct Impl;

@@ -65,6 +65,7 @@ public:
     size_t sample_discrete(float u, float* pmf, float* u_remapped = nullptr) const;
     float discrete_pmf(size_t i) const;
     float func(size_t i) const { return func_[i]; }
+    size_t memory_bytes() const { return func_.capacity() * sizeof(float) + cdf_.capacity() * sizeof(double); }
 
 private:
     std::vector<float> func_;

@@ -153,6 +153,24 @@ std::string receiver_name(const Scene& scene, uint32_t shape) {
     return name.empty() ? "shape " + std::to_string(shape) : name;
 }
 
+SceneMemory scene_memory(const Scene& scene) {
+    SceneMemory m;
+    m.shapes = scene.shapes.size();
+    if (scene.rt) {
+        m.ray_engine_bytes = scene.rt->memory_bytes();
+        m.ray_engine_peak_bytes = scene.rt->peak_memory_bytes();
+    }
+    for (const Shape& shape : scene.shapes) {
+        const auto* mesh = std::get_if<MeshGeometry>(&shape.geometry);
+        if (!mesh) continue;
+        m.triangles += mesh->triangle_count();
+        m.mesh_bytes += mesh->positions.capacity() * sizeof(Vec3) + mesh->normals.capacity() * sizeof(Vec3) +
+                        mesh->uvs.capacity() * sizeof(Vec2) + mesh->indices.capacity() * sizeof(uint32_t) +
+                        mesh->triangle_areas.capacity() * sizeof(float) + mesh->area_distribution.memory_bytes();
+    }
+    return m;
+}
+
 std::string light_name(const Scene& scene, size_t light) {
     if (light < scene.light_names.size() && !scene.light_names[light].empty()) return scene.light_names[light];
     if (const auto* a = std::get_if<AreaLight>(&scene.lights[light])) {

@@ -94,6 +94,22 @@ struct Scene {
     std::string summary() const;
 };
 
+// What the scene's geometry takes in memory: the ray engine's structures
+// (Embree's memory monitor) and the meshes' own arrays (positions, normals,
+// uvs, indices, areas and sampling tables), and the triangles they hold.
+struct SceneMemory {
+    size_t ray_engine_bytes = 0;
+    size_t ray_engine_peak_bytes = 0;  // while it was built
+    size_t mesh_bytes = 0;
+    uint64_t triangles = 0;
+    uint64_t shapes = 0;
+    // (ray engine + meshes) per triangle; 0 without triangles.
+    double bytes_per_triangle() const {
+        return triangles ? static_cast<double>(ray_engine_bytes + mesh_bytes) / static_cast<double>(triangles) : 0.0;
+    }
+};
+SceneMemory scene_memory(const Scene& scene);
+
 // A shape's name in passes.toml's per-receiver tables ([illummap]
 // receivers, [caustic] receivers) and in messages: its name, or "shape N".
 std::string receiver_name(const Scene& scene, uint32_t shape);

@@ -537,3 +537,65 @@ TEST(CanonicalScene, CausticPhotonsLandAwayFromTheLight) {
 
 }  // namespace
 }  // namespace caustica
+
+namespace caustica {
+namespace {
+
+// An n x n grid of quads, 2 n^2 triangles, as an inline mesh.
+std::string grid_scene(int n) {
+    std::string positions, indices;
+    for (int j = 0; j <= n; ++j) {
+        for (int i = 0; i <= n; ++i) {
+            positions += std::to_string(-1.0 + 2.0 * i / n) + ", 0, " + std::to_string(-1.0 + 2.0 * j / n) + ", ";
+        }
+    }
+    for (int j = 0; j < n; ++j) {
+        for (int i = 0; i < n; ++i) {
+            const int a = j * (n + 1) + i, b = a + 1, c = a + n + 1, d = c + 1;
+            indices += std::to_string(a) + ", " + std::to_string(c) + ", " + std::to_string(b) + ", " +
+                       std::to_string(b) + ", " + std::to_string(c) + ", " + std::to_string(d) + ", ";
+        }
+    }
+    return R"(
+        [camera]
+        position = [0, 2, 2]
+        look_at = [0, 0, 0]
+        fov_y = 40
+        resolution = [8, 8]
+        [materials.white]
+        type = "diffuse"
+        [[shapes]]
+        type = "mesh"
+        material = "white"
+        positions = [)" + positions + R"(]
+        indices = [)" + indices + R"(]
+        [[lights]]
+        type = "point"
+        position = [0, 1, 0]
+        power = 1
+    )";
+}
+
+// The scene's memory (stats.json's memory.ray_engine_bytes, mesh_bytes,
+// triangles, bytes_per_triangle): the ray engine's bytes grow with the
+// triangles, about in proportion, and a triangle costs tens of bytes, not
+// none and not kilobytes.
+TEST(SceneMemory, GrowsWithTheTriangles) {
+    const Scene small = testing::scene_from_string(grid_scene(40));
+    const Scene large = testing::scene_from_string(grid_scene(160));
+    const SceneMemory a = scene_memory(small), b = scene_memory(large);
+    EXPECT_EQ(a.triangles, 2u * 40 * 40);
+    EXPECT_EQ(b.triangles, 2u * 160 * 160);
+    EXPECT_GE(a.ray_engine_peak_bytes, a.ray_engine_bytes);
+    EXPECT_GT(a.mesh_bytes, a.triangles * (3 * 4 + 4));  // indices and areas at least
+    const double ratio = static_cast<double>(b.ray_engine_bytes) / static_cast<double>(a.ray_engine_bytes);
+    std::printf("ray engine: %zu and %zu bytes (ratio %.2f for 16 times the triangles); %.1f and %.1f bytes per triangle\n",
+                a.ray_engine_bytes, b.ray_engine_bytes, ratio, a.bytes_per_triangle(), b.bytes_per_triangle());
+    EXPECT_GT(ratio, 8.0);
+    EXPECT_LT(ratio, 24.0);
+    EXPECT_GT(b.bytes_per_triangle(), 20.0);
+    EXPECT_LT(b.bytes_per_triangle(), 1000.0);
+}
+
+}  // namespace
+}  // namespace caustica
