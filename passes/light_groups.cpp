@@ -68,7 +68,7 @@ LightGroups resolve_light_groups(const Scene& scene, const LightGroupConfig& con
             out.lights.push_back({light_name(scene, l)});
             out.of_light.push_back(static_cast<uint16_t>(std::min<size_t>(l, 0xffff)));
         }
-        check_count(out, "", 0);
+        check_count(out, config.file, config.line);
         return out;
     }
     std::map<std::string, std::vector<size_t>> named;
@@ -117,8 +117,7 @@ LightGroups resolve_light_groups(const Scene& scene, const LightGroupConfig& con
             out.lights.back().push_back(light_name(scene, l));
         }
     }
-    const auto& first = config.groups.front();
-    check_count(out, first.file, first.line);
+    check_count(out, config.file, config.line);
     for (const int g : group_of) out.of_light.push_back(static_cast<uint16_t>(g));
     return out;
 }

@@ -483,6 +483,8 @@ Field<OutputConfig> light_groups_field() {
             [key](const TomlTable& t, const C& c) -> Value {
                 if (!t.has(key)) return c.light_groups;
                 LightGroupConfig out;
+                out.file = t.file_of(key);
+                out.line = t.line_of(key);
                 if (t.holds_string(key)) {
                     if (!t.holds_word(key, "each")) {
                         t.fail(key, "must be \"each\" (one group per light) or a table of group names, "

@@ -137,8 +137,10 @@ struct LightGroupConfig {
         bool operator==(const Group& o) const { return name == o.name && lights == o.lights; }
     };
     std::vector<Group> groups;  // in key order
+    std::string file;           // where light_groups is, for errors
+    int line = 0;
     bool any() const { return each || !groups.empty(); }
-    bool operator==(const LightGroupConfig&) const = default;
+    bool operator==(const LightGroupConfig& o) const { return each == o.each && groups == o.groups; }
 };
 
 struct OutputConfig {

@@ -184,6 +184,16 @@ TEST(LightGroups, RefusesUnknownLightsAndALightInTwoGroups) {
     const std::string twice = resolve_error(scene, c);
     EXPECT_NE(twice.find("passes.toml:8"), std::string::npos) << twice;
     EXPECT_NE(twice.find("already in group \"a\""), std::string::npos) << twice;
+    // "each" over more lights than a render holds groups.
+    std::string many = two_light_scene(false, false, false);
+    for (int i = 0; i < 70; ++i) many += "[[lights]]\ntype = \"point\"\nposition = [0, 1, 0]\npower = 1\n";
+    LightGroupConfig each;
+    each.each = true;
+    each.file = "passes.toml";
+    each.line = 9;
+    const std::string too_many = resolve_error(scene_from_string(many), each);
+    EXPECT_NE(too_many.find("passes.toml:9: output.light_groups: 70 groups, more than the 64"), std::string::npos)
+        << too_many;
     // A light's empty name is refused where the scene gives it.
     EXPECT_THROW(scene_from_string(two_light_scene(false, false, false) +
                                    "[[lights]]\ntype = \"point\"\nname = \"\"\nposition = [0, 1, 0]\npower = 1\n"),
