@@ -145,9 +145,10 @@ void run_shoot_bench(const ShootBenchOptions& o) {
     std::optional<tbb::global_control> threads;
     if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
     const ShootingPass shoot(scene, config.shoot, 1);
-    // The very rays of a run's paths, for the bare engine (the photon
-    // paths trace closest-hit rays only).
-    const std::vector<RecordedRay> rays = shoot.record_rays(config.shoot.photons);
+    // The very rays of a run's paths (its first 10^6), for the bare engine
+    // (the photon paths trace closest-hit rays only).
+    const uint64_t recorded_paths = std::min<uint64_t>(config.shoot.photons, 1'000'000);
+    const std::vector<RecordedRay> rays = shoot.record_rays(recorded_paths);
     std::vector<double> paths_rate, stored_rate, build, ray_rate, bare_rate, ratio;
     uint64_t stored = 0, emitted = 0;
     size_t bytes = 0;
@@ -170,11 +171,12 @@ void run_shoot_bench(const ShootBenchOptions& o) {
             bytes = map.memory_bytes();
         }
     }
-    std::printf("scene %s: %llu photon paths per run, %llu photons stored (targeting %s), %zu rays "
-                "(one per photon bounce)\n",
+    std::printf("scene %s: %llu photon paths per run, %llu photons stored (targeting %s); the bare "
+                "engine traces the %zu rays of the first %llu paths (one per photon bounce)\n",
                 o.scene.c_str(), static_cast<unsigned long long>(emitted),
                 static_cast<unsigned long long>(stored),
-                config.shoot.target_specular ? "on" : "off", rays.size());
+                config.shoot.target_specular ? "on" : "off", rays.size(),
+                static_cast<unsigned long long>(recorded_paths));
     std::printf("%-32s %14s %14s %14s\n", "", "min", "median", "max");
     auto row = [](const char* name, std::vector<double> v, double scale) {
         if (v.empty()) return;

@@ -529,12 +529,12 @@ Color PhotonMap::estimate_radiance(const Vec3& p, const Vec3& n_geometric, const
                                    std::span<Color> by_group) const {
     const Vec3 wo = shading.to_world(wo_local);
     const Vec3 n = facing(n_geometric, wo);
+    const bool split = grouped_ && !by_group.empty();
+    if (split) std::fill(by_group.begin(), by_group.end(), Color(0.0f));
     const float r = gather(p, n, c, select, scratch);
     if (radius_used) *radius_used = r;
     Color L;
     if (!(r > 0.0f)) return L;
-    const bool split = grouped_ && !by_group.empty();
-    if (split) std::fill(by_group.begin(), by_group.end(), Color(0.0f));
     // A Lambertian surface without shading normals reflects every accepted
     // photon (they all arrived on wo's side) by albedo / pi.
     if (is_lambertian(m) && std::abs(glm::dot(shading.n, n)) > 1.0f - 1e-6f) {
@@ -543,7 +543,10 @@ Color PhotonMap::estimate_radiance(const Vec3& p, const Vec3& n_geometric, const
             const PhotonNeighbor& q = scratch.found_[i];
             const Color e = power(q.index) * kernel_weight(c.kernel, std::sqrt(q.d2), r);
             E += e;
-            if (split) by_group[group_[q.index]] += e;
+            if (split) {
+                DCHECK(group_[q.index] < by_group.size());
+                by_group[group_[q.index]] += e;
+            }
         }
         if (split) {
             for (Color& part : by_group) part = part * diffuse_reflectance(m) * kInvPi;
@@ -557,7 +560,10 @@ Color PhotonMap::estimate_radiance(const Vec3& p, const Vec3& n_geometric, const
         const Vec3 wi_local = shading.to_local(wi(q.index));
         const Color l = bsdf_f(m, wo_local, wi_local, TransportMode::Radiance) * power(q.index) * w;
         L += l;
-        if (split) by_group[group_[q.index]] += l;
+        if (split) {
+            DCHECK(group_[q.index] < by_group.size());
+            by_group[group_[q.index]] += l;
+        }
     }
     return L;
 }

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "core/error.h"
+#include "core/io/file_read.h"
 #include "core/log.h"
 #include "passes/light_groups.h"
 
@@ -112,6 +114,19 @@ void build_group_maps(CausticCaches& c, const Scene& scene, const PhotonList& ph
         c.illum_group_maps[g] = std::make_unique<IlluminationMaps>(scene, photons, config.illummap, interrupt, mask);
         c.setup.illum_by_group[g] = c.illum_group_maps[g].get();
         if (!c.illum_maps) {
+            // Every group's maps have the first's texels: G of them and their
+            // sum must fit in memory.
+            const double need = double(groups.count() + 1) * double(c.illum_group_maps[g]->memory_bytes());
+            const double have = double(physical_memory_bytes());
+            if (have > 0.0 && need > 0.8 * have) {
+                const LightGroupConfig& lg = config.output.light_groups;
+                throw InputError(lg.file, lg.line, "output.light_groups",
+                                 std::to_string(groups.count()) + " light groups need " +
+                                     std::to_string(groups.count() + 1) + " illumination maps of " +
+                                     std::to_string(c.illum_group_maps[g]->memory_bytes() >> 20) +
+                                     " MiB each, more than the physical memory allows; use fewer groups, or fewer "
+                                     "texels (illummap.texels_per_unit, illummap.max_texels)");
+            }
             c.illum_maps = std::make_unique<IlluminationMaps>(*c.illum_group_maps[g]);
         } else {
             c.illum_maps->add(*c.illum_group_maps[g]);

@@ -110,8 +110,11 @@ float TargetCones::pdf(const Vec3& w) const {
     return static_cast<float>(inside) / total_solid_angle_;
 }
 
-TargetDisks::TargetDisks(std::vector<BoundingSphere> spheres) : tree_(std::move(spheres)) {
-    const auto leaves = tree_.leaves();
+TargetDisks::TargetDisks(std::vector<BoundingSphere> spheres)
+    : TargetDisks(std::make_shared<const TargetTree>(std::move(spheres))) {}
+
+TargetDisks::TargetDisks(std::shared_ptr<const TargetTree> tree) : tree_(std::move(tree)) {
+    const auto leaves = tree_->leaves();
     std::vector<float> r2(leaves.size());
     for (size_t k = 0; k < leaves.size(); ++k) {
         r2[k] = leaves[k].radius * leaves[k].radius;
@@ -126,10 +129,10 @@ Vec3 behind_world(const BoundingSphere& world, const Vec3& x, const Vec3& d) {
 
 TargetDisks::Origin TargetDisks::sample(const BoundingSphere& world, const Vec3& d, float uc, Vec2 u) const {
     Origin o;
-    if (tree_.empty() || !(total_area_ > 0.0)) return o;
+    if (tree_->empty() || !(total_area_ > 0.0)) return o;
     float pmf = 0.0f;
     const size_t k = choice_.sample_discrete(uc, &pmf);
-    const BoundingSphere& s = tree_.leaves()[k];
+    const BoundingSphere& s = tree_->leaves()[k];
     const Frame f(d);
     const Vec2 q = sample_uniform_disk_concentric(u) * s.radius;
     const Vec3 x = s.center + f.s * q.x + f.t * q.y;
@@ -140,7 +143,7 @@ TargetDisks::Origin TargetDisks::sample(const BoundingSphere& world, const Vec3&
 
 float TargetDisks::pdf(const Vec3& x, const Vec3& d) const {
     if (!(total_area_ > 0.0)) return 0.0f;
-    return static_cast<float>(tree_.covering(x, d) / total_area_);
+    return static_cast<float>(tree_->covering(x, d) / total_area_);
 }
 
 namespace {
@@ -175,6 +178,9 @@ BoundingSphere merged(const BoundingSphere& a, const BoundingSphere& b) {
 
 TargetTree::TargetTree(std::vector<BoundingSphere> leaves) : leaves_(std::move(leaves)) {
     if (leaves_.empty()) return;
+    // The loader keeps every coordinate finite (and the median split needs
+    // an order of the centres).
+    for (const BoundingSphere& s : leaves_) CHECK(is_finite(s.center) && std::isfinite(s.radius));
     std::vector<uint32_t> ids(leaves_.size());
     for (size_t i = 0; i < ids.size(); ++i) ids[i] = static_cast<uint32_t>(i);
     nodes_.reserve(2 * leaves_.size());

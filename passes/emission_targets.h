@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -115,7 +116,8 @@ class TargetCones {
 class TargetDisks {
   public:
     explicit TargetDisks(std::vector<BoundingSphere> spheres);
-    bool empty() const { return tree_.empty(); }
+    explicit TargetDisks(std::shared_ptr<const TargetTree> tree);  // shared with the cones
+    bool empty() const { return tree_->empty(); }
     struct Origin {
         Vec3 p;
         float pdf_area = 0.0f;
@@ -125,7 +127,7 @@ class TargetDisks {
     float pdf(const Vec3& x, const Vec3& d) const;
 
   private:
-    TargetTree tree_;           // the spheres, and their hierarchy for pdf()
+    std::shared_ptr<const TargetTree> tree_;  // the spheres, and their hierarchy for pdf()
     Distribution1D choice_;     // by r^2
     double total_area_ = 0.0;   // pi sum r^2
 };

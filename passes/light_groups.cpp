@@ -53,7 +53,7 @@ std::string group_caustic_layer(const std::string& group) { return "caustic_grou
 
 LightGroups resolve_light_groups(const Scene& scene, const LightGroupConfig& config) {
     LightGroups out;
-    if (!config.any() || scene.lights.empty()) return out;
+    if (!config.any()) return out;
     const size_t n = scene.lights.size();
     if (config.each) {
         std::map<std::string, int> uses;
@@ -86,8 +86,8 @@ LightGroups resolve_light_groups(const Scene& scene, const LightGroupConfig& con
             } else if (const auto i = light_index(name)) {
                 if (*i >= n) {
                     throw InputError(g.file, g.line, key,
-                                     "\"" + name + "\": the scene has " + std::to_string(n) + " lights (#0 to #" +
-                                         std::to_string(n - 1) + ")");
+                                     "\"" + name + "\": the scene has " + std::to_string(n) + " lights" +
+                                         (n > 0 ? " (#0 to #" + std::to_string(n - 1) + ")" : std::string()));
                 }
                 lights = {*i};
             } else {

@@ -119,7 +119,7 @@ std::vector<CausticEstimator> estimators_by_shape(const Scene& scene, const Caus
 //
 //   [output]
 //   layers = ["illummap_texels", "radius"]
-//   light_groups = { lamps = ["desk", "floor"], sky = ["sun", "environment"] }
+//   light_groups = { lamps = ["desk", "floor"], sky = ["#0", "#1"] }
 //
 // Each group writes the layers group_NAME (its share of the combined
 // image) and caustic_group_NAME (of the caustic layer); the groups' layers

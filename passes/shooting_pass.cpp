@@ -50,22 +50,23 @@ ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uin
       config_(config),
       seed_(hash_values(seed, kShootStream)),
       targets_(specular_bounding_spheres(scene)),
-      target_tree_(targets_),
-      disks_(targets_),
+      target_tree_(std::make_shared<const TargetTree>(targets_)),
+      disks_(target_tree_),
       light_selection_(std::move(light_selection)) {
     config_.validate();
     CHECK(light_selection_.size() == scene.lights.size());
     // Many targets: each luminaire's cut of their tree, from its centre
-    // (an area light's bounding sphere's, a point light's position).
+    // (an area light's bounding sphere's, a point light's position); none
+    // for a light that emits no photon here (the pilot's one-light passes).
     if (targets_.size() > TargetCones::kMaxCones) {
         light_cuts_.resize(scene.lights.size());
         for (size_t l = 0; l < scene.lights.size(); ++l) {
             const Light& light = scene.lights[l];
-            if (is_infinite(light)) continue;
+            if (is_infinite(light) || !(light_selection_.func(l) > 0.0f)) continue;
             const auto* area = std::get_if<AreaLight>(&light);
             const Vec3 from = area ? bounding_sphere(scene.shapes[area->shape].geometry).center
                                    : sample_le_position(light, scene.shapes, 0.5f, Vec2(0.5f)).p;
-            light_cuts_[l] = target_tree_.cut(from, TargetCones::kMaxCones);
+            light_cuts_[l] = target_tree_->cut(from, TargetCones::kMaxCones);
         }
     }
     // Spectral paths read the spectra Scene::finalize makes.
@@ -120,7 +121,7 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
         e.weight = le->weight / pmf;
     } else {
         const LightPositionSample ps = sample_le_position(light, scene_.shapes, uc, u_pos);
-        cones.build(target_tree_, light_cuts_.empty() ? std::span<const uint32_t>() : light_cuts_[index], ps.p,
+        cones.build(*target_tree_, light_cuts_.empty() ? std::span<const uint32_t>() : light_cuts_[index], ps.p,
                     emission_cone(light, ps));
         if (cones.empty()) return std::nullopt;
         float pdf_dir = 0.0f;

@@ -189,7 +189,7 @@ class ShootingPass {
     ShootingConfig config_;
     uint64_t seed_;  // of the photon streams, decorrelated from the gathering pass's
     std::vector<BoundingSphere> targets_;
-    TargetTree target_tree_;  // their hierarchy, for the cones toward them (TargetCones)
+    std::shared_ptr<const TargetTree> target_tree_;  // their hierarchy, for the cones and the disks
     // With more than TargetCones::kMaxCones targets, by light, the cut of the
     // tree its cones come from (empty for infinite lights); else empty.
     std::vector<std::vector<uint32_t>> light_cuts_;

@@ -184,6 +184,10 @@ TEST(LightGroups, RefusesUnknownLightsAndALightInTwoGroups) {
     const std::string twice = resolve_error(scene, c);
     EXPECT_NE(twice.find("passes.toml:8"), std::string::npos) << twice;
     EXPECT_NE(twice.find("already in group \"a\""), std::string::npos) << twice;
+    // A scene without lights: a group's light is still looked for.
+    c.groups = {{"a", {"left"}, "passes.toml", 7}};
+    EXPECT_NE(resolve_error(scene_from_string(two_light_scene(false, false, false)), c).find("no light is named"),
+              std::string::npos);
     // "each" over more lights than a render holds groups.
     std::string many = two_light_scene(false, false, false);
     for (int i = 0; i < 70; ++i) many += "[[lights]]\ntype = \"point\"\nposition = [0, 1, 0]\npower = 1\n";
