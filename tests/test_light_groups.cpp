@@ -11,8 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
+#include <filesystem>
 
 #include "core/io/image_io.h"
 #include "core/rng.h"
@@ -438,13 +437,6 @@ TEST(LightGroups, EachGroupEstimatesTheRenderWithOnlyItsLights) {
 
 // ------------------------------------------------------------ command line
 
-std::string slurp(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
 TEST(LightGroups, CommandLineWritesTheLayersAndListsTheGroups) {
     TempDir dir;
     const std::string scene = dir.write("scene.toml", two_light_scene());
@@ -460,7 +452,7 @@ TEST(LightGroups, CommandLineWritesTheLayersAndListsTheGroups) {
     for (const char* png : {"group_key", "caustic_group_key", "group_fill", "caustic_group_fill"}) {
         EXPECT_TRUE(std::filesystem::exists(dir.file("out/" + name + "." + png + ".png"))) << png;
     }
-    const nlohmann::json stats = nlohmann::json::parse(slurp(dir.file("out/" + name + ".stats.json")));
+    const nlohmann::json stats = nlohmann::json::parse(testing::read_text(dir.file("out/" + name + ".stats.json")));
     EXPECT_EQ(stats["light_groups"]["key"], nlohmann::json::array({"left"}));
     EXPECT_EQ(stats["light_groups"]["fill"], nlohmann::json::array({"right", "light2"}));
 

@@ -379,6 +379,17 @@ Scene balls_scene(const LightCase& c, const testing::TempDir& dir) {
                              dir.path().string());
 }
 
+// Targeted and untargeted emission's stored flux, each channel within
+// kSigmas of their combined standard error (and not zero).
+void expect_same_flux(const Flux& on, const Flux& off, const std::string& what) {
+    for (int ch = 0; ch < 3; ++ch) {
+        const double combined = std::sqrt(sq(off.se[ch]) + sq(on.se[ch]));
+        EXPECT_GT(on.phi[ch], 0.0) << what;
+        EXPECT_NEAR(on.phi[ch], off.phi[ch], kSigmas * combined)
+            << what << ", channel " << ch << ": targeted / untargeted = " << on.phi[ch] / off.phi[ch];
+    }
+}
+
 class TargetingByLight : public ::testing::TestWithParam<LightCase> {};
 
 // Targeted and untargeted emission store the same flux within their combined
@@ -391,13 +402,7 @@ TEST_P(TargetingByLight, SameFluxLowerVariance) {
     ShootStats s_off, s_on;
     const Flux off = stored_flux(shoot(scene, n, false, 5, &s_off));
     const Flux on = stored_flux(shoot(scene, n, true, 6, &s_on));
-    for (int ch = 0; ch < 3; ++ch) {
-        const double combined = std::sqrt(sq(off.se[ch]) + sq(on.se[ch]));
-        EXPECT_GT(on.phi[ch], 0.0) << c.name;
-        EXPECT_NEAR(on.phi[ch], off.phi[ch], kSigmas * combined)
-            << c.name << ", channel " << ch
-            << ": targeted / untargeted = " << on.phi[ch] / off.phi[ch];
-    }
+    expect_same_flux(on, off, c.name);
     const double variance_ratio = sq(off.se[1] / on.se[1]);
     std::printf(
         "[ targeting %-14s ] targeted / untargeted flux = %.4f +- %.4f, variance "
@@ -667,10 +672,7 @@ TEST(Shooting, ManyTargetsKeepTheFluxAndTheGain) {
         ShootStats s_off, s_on;
         const Flux off = stored_flux(shoot(scene, n, false, 5, &s_off));
         const Flux on = stored_flux(shoot(scene, n, true, 6, &s_on));
-        for (int ch = 0; ch < 3; ++ch) {
-            const double combined = std::sqrt(sq(off.se[ch]) + sq(on.se[ch]));
-            EXPECT_NEAR(on.phi[ch], off.phi[ch], kSigmas * combined) << name << ", channel " << ch;
-        }
+        expect_same_flux(on, off, name);
         const double variance_ratio = sq(off.se[1] / on.se[1]);
         std::printf("[ many targets %-5s ] targeted / untargeted flux = %.4f, variance untargeted / targeted = %.1f\n",
                     name, on.phi[1] / off.phi[1], variance_ratio);
