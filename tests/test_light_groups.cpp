@@ -12,6 +12,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <tuple>
 
 #include "core/io/image_io.h"
 #include "core/rng.h"
@@ -357,6 +358,30 @@ TEST(LightGroups, LayersSumToTheImageAndCausticWithEveryEstimator) {
             expect_groups_sum_to_the_whole(image, names);
         }
     }
+    // Infinite lights: the sun's photons start on its disks, and paths that
+    // leave the scene find the sun and the sky.
+    const Scene outdoor = scene_from_string(two_light_scene(true, false, false) + R"(
+        [[lights]]
+        type = "sun"
+        name = "sun"
+        elevation = 60
+        azimuth = 30
+        angular_diameter = 2
+        irradiance = 3
+        [[lights]]
+        type = "environment"
+        name = "sky"
+        radiance = [0.2, 0.3, 0.5]
+    )");
+    for (const char* estimator : {"photonmap", "illummap", "pathtraced"}) {
+        SCOPED_TRACE(std::string("outdoor ") + estimator);
+        const PassConfig config = PassConfig::load(
+            std::nullopt, {std::string("caustic.estimator=") + estimator, "shoot.photons=40000", "gather.spp=4",
+                           "output.light_groups={ daylight = [\"sun\", \"sky\"] }"});
+        const RenderResult r = render_scene(outdoor, config, 9, RenderControl{});
+        EXPECT_EQ(r.film.light_groups(), (std::vector<std::string>{"daylight", "ungrouped"}));
+        expect_groups_sum_to_the_whole(r.film.to_image(), r.film.light_groups());
+    }
     // Spectral transport: the caches hold XYZ, each group's share continued
     // along the path as the whole is.
     for (const char* estimator : {"photonmap", "illummap"}) {
@@ -432,6 +457,49 @@ TEST(LightGroups, EachGroupEstimatesTheRenderWithOnlyItsLights) {
             EXPECT_GT(p->alone.mean, 0.0);
             EXPECT_LT(std::abs(p->group.mean - p->alone.mean), 4.5 * se);
         }
+    }
+}
+
+// The same for the sun and the sky (photons started on the sun's disks,
+// paths leaving the scene) against a scene lit by them alone.
+TEST(LightGroups, DaylightGroupEstimatesTheSunAndSkyAlone) {
+    const std::string daylight = R"(
+        [[lights]]
+        type = "sun"
+        name = "sun"
+        elevation = 60
+        azimuth = 30
+        angular_diameter = 2
+        irradiance = 3
+        [[lights]]
+        type = "environment"
+        name = "sky"
+        radiance = [0.2, 0.3, 0.5]
+    )";
+    const Scene all = scene_from_string(two_light_scene(true, false, false) + daylight);
+    const Scene alone = scene_from_string(two_light_scene(false, false, false) + daylight);
+    const std::vector<std::string> common = {"caustic.estimator=photonmap", "shoot.photons=60000", "gather.spp=8",
+                                             "photonmap.k=32", "photonmap.max_radius=0.2"};
+    std::vector<std::string> grouped = common;
+    grouped.push_back("output.light_groups={ day = [\"sun\", \"sky\"] }");
+    const PassConfig with_groups = PassConfig::load(std::nullopt, grouped);
+    const PassConfig without = PassConfig::load(std::nullopt, common);
+    RunningStats share_g, share_a, caustic_g, caustic_a;
+    for (uint64_t seed = 1; seed <= 6; ++seed) {
+        const LayeredImage g = render_scene(all, with_groups, seed, RenderControl{}).film.to_image();
+        const LayeredImage a = render_scene(alone, without, 100 + seed, RenderControl{}).film.to_image();
+        share_g.add(layer_mean(g, "group_day"));
+        share_a.add(layer_mean(a, ""));
+        caustic_g.add(layer_mean(g, "caustic_group_day"));
+        caustic_a.add(layer_mean(a, "caustic"));
+    }
+    for (const auto& [group, single, what] : {std::tuple{&share_g, &share_a, "share"},
+                                              std::tuple{&caustic_g, &caustic_a, "caustic"}}) {
+        const double se = std::hypot(group->standard_error(), single->standard_error());
+        std::printf("day %s: group %.5g, alone %.5g, difference %.2f standard errors\n", what, group->mean,
+                    single->mean, (group->mean - single->mean) / se);
+        EXPECT_GT(single->mean, 0.0);
+        EXPECT_LT(std::abs(group->mean - single->mean), 4.5 * se);
     }
 }
 
