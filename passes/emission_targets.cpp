@@ -210,13 +210,15 @@ uint32_t TargetTree::build(std::vector<uint32_t>& ids, size_t lo, size_t hi) {
     return index;
 }
 
-std::vector<uint32_t> TargetTree::cut(const Vec3& from, size_t max_nodes) const {
+std::vector<uint32_t> TargetTree::cut(const Vec3& from, size_t max_nodes, const DirectionCone& emission) const {
     std::vector<uint32_t> out;
     if (leaves_.size() <= max_nodes) return out;
     // (solid angle from `from`, node), widest first; leaves at -1.
     std::vector<std::pair<float, uint32_t>> heap;
     const auto push = [&](uint32_t n) {
         const BoundingSphere& s = nodes_[n].sphere;
+        TargetCones::Cone cone;
+        if (!TargetCones::cone_toward(s, from, emission, &cone)) return;
         const Vec3 to_center = s.center - from;
         const float d2 = glm::dot(to_center, to_center), r2 = s.radius * s.radius;
         float omega = 4.0f * kPi;
@@ -225,7 +227,7 @@ std::vector<uint32_t> TargetTree::cut(const Vec3& from, size_t max_nodes) const 
         std::push_heap(heap.begin(), heap.end());
     };
     push(0);
-    while (heap.size() < max_nodes && heap.front().first >= 0.0f) {
+    while (!heap.empty() && heap.size() < max_nodes && heap.front().first >= 0.0f) {
         std::pop_heap(heap.begin(), heap.end());
         const uint32_t n = heap.back().second;
         heap.pop_back();
@@ -233,6 +235,7 @@ std::vector<uint32_t> TargetTree::cut(const Vec3& from, size_t max_nodes) const 
         push(nodes_[n].right);
     }
     for (const auto& [omega, n] : heap) out.push_back(n);
+    if (out.empty()) out.push_back(0);  // nothing reachable: the root, which misses too
     std::sort(out.begin(), out.end());
     return out;
 }

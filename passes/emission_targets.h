@@ -43,9 +43,14 @@ class TargetTree {
     // A cut of the tree for cones from near `from` (TargetCones): at most
     // max_nodes nodes, whose subtrees hold every leaf once, made from the
     // root by splitting the node of the widest cone from `from` while there
-    // is room. Empty when the tree has at most max_nodes leaves (the
-    // leaves themselves are then the cut). In node order.
-    std::vector<uint32_t> cut(const Vec3& from, size_t max_nodes) const;
+    // is room. A light that emits from `from` alone (a delta position) may
+    // give its `emission` cone: nodes whose cone from `from` misses it are
+    // left out with their subtrees (whose cones lie inside theirs), so that
+    // the cut spends no node on what the light cannot reach (all of them
+    // left out: the root alone, whose cone misses too). Empty when the tree
+    // has at most max_nodes leaves (the leaves themselves are then the cut).
+    // In node order.
+    std::vector<uint32_t> cut(const Vec3& from, size_t max_nodes, const DirectionCone& emission = {}) const;
 
     // The leaves whose disk along d (the projection of the sphere, with the
     // slack TargetDisks::pdf allows) holds x: the count a loop over every
@@ -91,7 +96,6 @@ class TargetCones {
     Vec3 sample(float uc, Vec2 u, float* pdf) const;
     float pdf(const Vec3& w) const;
 
-  private:
     struct Cone {
         Vec3 axis;
         float cos_max;        // -1: the whole sphere
@@ -100,6 +104,8 @@ class TargetCones {
     // The cone toward s from p limited by the emission cone as above; false
     // when the two do not meet.
     static bool cone_toward(const BoundingSphere& s, const Vec3& p, const DirectionCone& emission, Cone* out);
+
+  private:
     std::vector<Cone> cones_;
     float total_solid_angle_ = 0.0f;  // sum of 2 pi (1 - cos_max)
 };

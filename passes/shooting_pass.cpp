@@ -64,9 +64,15 @@ ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uin
             const Light& light = scene.lights[l];
             if (is_infinite(light) || !(light_selection_.func(l) > 0.0f)) continue;
             const auto* area = std::get_if<AreaLight>(&light);
-            const Vec3 from = area ? bounding_sphere(scene.shapes[area->shape].geometry).center
-                                   : sample_le_position(light, scene.shapes, 0.5f, Vec2(0.5f)).p;
-            light_cuts_[l] = target_tree_->cut(from, TargetCones::kMaxCones);
+            if (area) {
+                light_cuts_[l] = target_tree_->cut(bounding_sphere(scene.shapes[area->shape].geometry).center,
+                                                   TargetCones::kMaxCones);
+            } else {
+                // A point light emits from one point: its cut leaves out what
+                // its emission cone (a spot's) cannot reach.
+                const LightPositionSample ps = sample_le_position(light, scene.shapes, 0.5f, Vec2(0.5f));
+                light_cuts_[l] = target_tree_->cut(ps.p, TargetCones::kMaxCones, emission_cone(light, ps));
+            }
         }
     }
     // Spectral paths read the spectra Scene::finalize makes.

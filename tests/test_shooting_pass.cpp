@@ -599,6 +599,37 @@ TEST(Shooting, TargetTreeFindsEveryCoveringDiskAndCutsCoverEveryLeafOnce) {
         for (size_t k = 0; k < spheres.size(); ++k) ASSERT_EQ(under[k], 1) << "leaf " << k;
     }
     EXPECT_TRUE(TargetTree(random_spheres(TargetCones::kMaxCones, 1)).cut(Vec3(0), TargetCones::kMaxCones).empty());
+    // A spot's cut: every leaf its emission cone reaches lies under a node
+    // of the cut, and every node of the cut is reached.
+    const Vec3 from(0, 2, 0);
+    const DirectionCone spot{glm::normalize(Vec3(0.4f, -1.0f, 0.2f)), std::cos(radians(20.0f))};
+    const std::vector<uint32_t> cut = tree.cut(from, TargetCones::kMaxCones, spot);
+    std::vector<int> under(spheres.size(), 0);
+    std::vector<uint32_t> stack;
+    for (const uint32_t n : cut) {
+        TargetCones::Cone cone;
+        EXPECT_TRUE(TargetCones::cone_toward(tree.nodes()[n].sphere, from, spot, &cone));
+        stack.push_back(n);
+    }
+    while (!stack.empty()) {
+        const TargetTree::Node& n = tree.nodes()[stack.back()];
+        stack.pop_back();
+        if (n.right == TargetTree::kLeaf) {
+            ++under[n.left];
+        } else {
+            stack.push_back(n.left);
+            stack.push_back(n.right);
+        }
+    }
+    int reached = 0;
+    for (size_t k = 0; k < spheres.size(); ++k) {
+        TargetCones::Cone cone;
+        if (!TargetCones::cone_toward(spheres[k], from, spot, &cone)) continue;
+        ++reached;
+        EXPECT_EQ(under[k], 1) << "leaf " << k;
+    }
+    EXPECT_GT(reached, 10);
+    EXPECT_LT(reached, int(spheres.size()) / 2);
 }
 
 // The cones of a cut, from points near the one it was made from (an area
@@ -662,6 +693,8 @@ TEST(Shooting, ManyTargetsKeepTheFluxAndTheGain) {
     }
     const std::pair<const char*, const char*> lights[] = {
         {"point", "[[lights]]\ntype = \"point\"\nposition = [0.1, 1.8, 0]\nintensity = 5\n"},
+        {"spot", "[[lights]]\ntype = \"spot\"\nposition = [0.1, 1.8, 0]\nlook_at = [0.5, 0.7, 0.3]\n"
+                 "cone_angle = 50\nintensity = 5\n"},
         {"quad", "[[lights]]\ntype = \"quad\"\nvertices = [[-0.3, 2, -0.3], [0.3, 2, -0.3], [0.3, 2, 0.3], [-0.3, 2, 0.3]]\n"
                  "radiance = 20\n"},
         {"sun", "[[lights]]\ntype = \"sun\"\nelevation = 70\nirradiance = 10\n"},
