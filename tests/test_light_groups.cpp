@@ -87,6 +87,21 @@ std::string two_light_scene(bool left = true, bool right = true, bool top = true
     return s;
 }
 
+// A sun and a sky, named.
+const char* const kDaylight = R"(
+        [[lights]]
+        type = "sun"
+        name = "sun"
+        elevation = 60
+        azimuth = 30
+        angular_diameter = 2
+        irradiance = 3
+        [[lights]]
+        type = "environment"
+        name = "sky"
+        radiance = [0.2, 0.3, 0.5]
+)";
+
 // ------------------------------------------------------------ configuration
 
 TEST(LightGroupsConfig, ReadsEachOrATableAndPrintsItBack) {
@@ -360,19 +375,7 @@ TEST(LightGroups, LayersSumToTheImageAndCausticWithEveryEstimator) {
     }
     // Infinite lights: the sun's photons start on its disks, and paths that
     // leave the scene find the sun and the sky.
-    const Scene outdoor = scene_from_string(two_light_scene(true, false, false) + R"(
-        [[lights]]
-        type = "sun"
-        name = "sun"
-        elevation = 60
-        azimuth = 30
-        angular_diameter = 2
-        irradiance = 3
-        [[lights]]
-        type = "environment"
-        name = "sky"
-        radiance = [0.2, 0.3, 0.5]
-    )");
+    const Scene outdoor = scene_from_string(two_light_scene(true, false, false) + kDaylight);
     for (const char* estimator : {"photonmap", "illummap", "pathtraced"}) {
         SCOPED_TRACE(std::string("outdoor ") + estimator);
         const PassConfig config = PassConfig::load(
@@ -463,21 +466,8 @@ TEST(LightGroups, EachGroupEstimatesTheRenderWithOnlyItsLights) {
 // The same for the sun and the sky (photons started on the sun's disks,
 // paths leaving the scene) against a scene lit by them alone.
 TEST(LightGroups, DaylightGroupEstimatesTheSunAndSkyAlone) {
-    const std::string daylight = R"(
-        [[lights]]
-        type = "sun"
-        name = "sun"
-        elevation = 60
-        azimuth = 30
-        angular_diameter = 2
-        irradiance = 3
-        [[lights]]
-        type = "environment"
-        name = "sky"
-        radiance = [0.2, 0.3, 0.5]
-    )";
-    const Scene all = scene_from_string(two_light_scene(true, false, false) + daylight);
-    const Scene alone = scene_from_string(two_light_scene(false, false, false) + daylight);
+    const Scene all = scene_from_string(two_light_scene(true, false, false) + kDaylight);
+    const Scene alone = scene_from_string(two_light_scene(false, false, false) + kDaylight);
     const std::vector<std::string> common = {"caustic.estimator=photonmap", "shoot.photons=60000", "gather.spp=8",
                                              "photonmap.k=32", "photonmap.max_radius=0.2"};
     std::vector<std::string> grouped = common;
