@@ -155,7 +155,6 @@ std::string receiver_name(const Scene& scene, uint32_t shape) {
 
 SceneMemory scene_memory(const Scene& scene) {
     SceneMemory m;
-    m.shapes = scene.shapes.size();
     if (scene.rt) {
         m.ray_engine_bytes = scene.rt->memory_bytes();
         m.ray_engine_peak_bytes = scene.rt->peak_memory_bytes();

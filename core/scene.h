@@ -102,7 +102,6 @@ struct SceneMemory {
     size_t ray_engine_peak_bytes = 0;  // while it was built
     size_t mesh_bytes = 0;
     uint64_t triangles = 0;
-    uint64_t shapes = 0;
     // (ray engine + meshes) per triangle; 0 without triangles.
     double bytes_per_triangle() const {
         return triangles ? static_cast<double>(ray_engine_bytes + mesh_bytes) / static_cast<double>(triangles) : 0.0;

@@ -158,7 +158,6 @@ public:
     Color power(size_t i) const;
     int bounces(size_t i) const { return bounces_[i]; }  // specular bounces of its path
     bool has_groups() const { return grouped_; }
-    int group(size_t i) const { return group_.empty() ? 0 : group_[i]; }  // its light group
 
     // Builds a coarse occupancy table (cells of `cell_size`, hashed into a
     // bit set) so that queries far from every photon return at once, without

@@ -165,11 +165,8 @@ EstimatorSet GatheringPass::add_map_caustics(const LookupVertex& v, CausticEstim
     for (const CausticEstimator e : kCausticEstimators) {
         if (!used[e]) continue;
         // The selected estimator's shares by light group, when there are groups.
-        std::span<Color> parts;
-        if (selected == e && !out.groups.empty()) {
-            parts = std::span<Color>(scratch.group_parts).first(caustics_.group_count);
-            std::fill(parts.begin(), parts.end(), Color(0.0f));
-        }
+        const std::span<Color> parts =
+            selected == e && !out.groups.empty() ? scratch.zeroed_parts(caustics_.group_count) : std::span<Color>();
         auto L = map_caustic(estimator_info(e).cache, v, v.wl ? Color(1.0f) : beta, scratch, out.diag, parts);
         if (!L) continue;
         if (v.wl) L = cache_to_film(beta, *v.wl, *L);
@@ -368,11 +365,7 @@ void GatheringPass::shade_diffuse_vertex(PathState& s, const LookupVertex& v,
     s.looked_up = add_map_caustics(v, s.selected, s.beta, scratch, out);
     if (v.diffuse_vertices == 1 && !diagnostics_.empty()) record_diagnostics(v, scratch, out.diag);
     const PathClass cls = v.diffuse_vertices == 1 ? PathClass::Direct : PathClass::Indirect;
-    std::span<Color> parts;
-    if (!out.groups.empty()) {
-        parts = std::span<Color>(scratch.group_parts).first(caustics_.group_count);
-        std::fill(parts.begin(), parts.end(), Color(0.0f));
-    }
+    const std::span<Color> parts = out.groups.empty() ? std::span<Color>() : scratch.zeroed_parts(caustics_.group_count);
     const Color direct =
         estimate_direct(v, -s.ray.d, u.light_select, u.light, sampler, scratch.counters, parts);
     out.add(cls, s.spectral ? direct : s.beta * direct);

@@ -20,6 +20,7 @@
 //   max_depth = 10
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -109,6 +110,12 @@ struct GatherScratch {
     // Light groups: a sample's shares (PathContributions::groups) and one
     // lookup's or light sample's shares by group.
     std::vector<Color> group_sums, group_parts;
+    // The first n of group_parts, zeroed, for one lookup's or light sample's shares.
+    std::span<Color> zeroed_parts(size_t n) {
+        const std::span<Color> parts = std::span<Color>(group_parts).first(n);
+        std::fill(parts.begin(), parts.end(), Color(0.0f));
+        return parts;
+    }
 };
 
 struct GatherStats {

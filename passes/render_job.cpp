@@ -1,4 +1,3 @@
-#include "passes/light_groups.h"
 #include "passes/render_job.h"
 
 #include <algorithm>
@@ -12,6 +11,7 @@
 #include "core/rng.h"
 #include "passes/balanced_rounds.h"
 #include "passes/caustic_caches.h"
+#include "passes/light_groups.h"
 #include "passes/round_error.h"
 #include "passes/render_schedule.h"
 #include "passes/scene_pilot.h"

@@ -1,4 +1,3 @@
-#include "passes/light_groups.h"
 #include "passes/render_plan.h"
 
 #include <algorithm>
@@ -10,6 +9,7 @@
 #include <tbb/task_arena.h>
 
 #include "core/math.h"
+#include "passes/light_groups.h"
 
 namespace caustica {
 

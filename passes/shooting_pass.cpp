@@ -49,8 +49,7 @@ ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uin
     : scene_(scene),
       config_(config),
       seed_(hash_values(seed, kShootStream)),
-      targets_(specular_bounding_spheres(scene)),
-      target_tree_(std::make_shared<const TargetTree>(targets_)),
+      target_tree_(std::make_shared<const TargetTree>(specular_bounding_spheres(scene))),
       disks_(target_tree_),
       light_selection_(std::move(light_selection)) {
     config_.validate();
@@ -58,7 +57,7 @@ ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uin
     // Many targets: each luminaire's cut of their tree, from its centre
     // (an area light's bounding sphere's, a point light's position); none
     // for a light that emits no photon here (the pilot's one-light passes).
-    if (targets_.size() > TargetCones::kMaxCones) {
+    if (target_tree_->size() > TargetCones::kMaxCones) {
         light_cuts_.resize(scene.lights.size());
         for (size_t l = 0; l < scene.lights.size(); ++l) {
             const Light& light = scene.lights[l];
@@ -244,23 +243,19 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
     }
 }
 
+bool ShootingPass::emits() const {
+    return !target_tree_->empty() && !scene_.lights.empty() && light_selection_.integral() > 0.0;
+}
+
 std::vector<RecordedRay> ShootingPass::record_rays(uint64_t paths) const {
     std::vector<RecordedRay> rays;
-    if (targets_.empty() || scene_.lights.empty() || !(light_selection_.integral() > 0.0)) return rays;
-    PathCounters counters;
-    counters.record = &rays;
-    std::vector<Photon> photons;
-    TargetCones cones;
-    for (uint64_t i = 0; i < paths; ++i) {
-        PixelSampler sampler(0, 0, static_cast<uint32_t>(i), seed_);
-        if (const auto emitted = emit(sampler, cones)) trace(*emitted, sampler, photons, counters);
-        photons.clear();
-    }
+    if (emits()) shoot_chunk(0, paths, &rays);
     return rays;
 }
 
-ShootingPass::Chunk ShootingPass::shoot_chunk(uint64_t first, uint64_t end) const {
+ShootingPass::Chunk ShootingPass::shoot_chunk(uint64_t first, uint64_t end, std::vector<RecordedRay>* record) const {
     Chunk chunk;
+    chunk.counters.record = record;
     TargetCones cones;
     for (uint64_t i = first; i < end; ++i) {
         PixelSampler sampler(0, 0, static_cast<uint32_t>(i), seed_);
@@ -376,7 +371,7 @@ PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) con
     ShootStats local;
     local.paths_planned = config_.photons;
     PhotonList list;
-    if (!targets_.empty() && !scene_.lights.empty() && light_selection_.integral() > 0.0) {
+    if (emits()) {
         const uint64_t n = config_.photons;
         std::vector<Chunk> chunks(static_cast<size_t>((n + kChunkSize - 1) / kChunkSize));
         size_t done = 0;   // chunks traced: [0, done)

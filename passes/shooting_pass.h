@@ -57,8 +57,8 @@
 #include "core/sampler.h"
 #include "core/scene.h"
 #include "mapping/photons.h"
-#include "passes/ray_counters.h"
 #include "passes/emission_targets.h"
+#include "passes/ray_counters.h"
 
 namespace caustica {
 
@@ -143,7 +143,6 @@ class ShootingPass {
     // Phase "emit" for one path: the first ray, or nullopt when it carries no
     // power. `cones` is scratch space, reused across calls.
     std::optional<EmittedPhoton> emit(PixelSampler& sampler, TargetCones& cones) const;
-    const std::vector<BoundingSphere>& targets() const { return targets_; }
     // Every intersection ray of paths [0, paths), in path order, traced on
     // the calling thread (`caustica bench shoot` replays them through the
     // bare ray engine).
@@ -167,7 +166,11 @@ class ShootingPass {
     // Phase "trace": follows one emitted ray; appends at most one photon.
     void trace(const EmittedPhoton& emitted, PixelSampler& sampler, std::vector<Photon>& out,
                PathCounters& counters) const;
-    Chunk shoot_chunk(uint64_t first, uint64_t end) const;
+    // `record`, when given, receives every ray traced (record_rays).
+    Chunk shoot_chunk(uint64_t first, uint64_t end, std::vector<RecordedRay>* record = nullptr) const;
+    // There are specular targets and a light that emits photons: run()
+    // traces paths.
+    bool emits() const;
     // Spectral: the reflectance a photon landing on `m` stores
     // (store_reflectance), its texture's at the hit when it has one.
     Color receiver_reflectance(const SurfaceInteraction& si, const Material& m, const MaterialSpectrum& s,
@@ -188,8 +191,9 @@ class ShootingPass {
     const Scene& scene_;
     ShootingConfig config_;
     uint64_t seed_;  // of the photon streams, decorrelated from the gathering pass's
-    std::vector<BoundingSphere> targets_;
-    std::shared_ptr<const TargetTree> target_tree_;  // their hierarchy, for the cones and the disks
+    // The specular shapes' bounding spheres (specular_bounding_spheres) in
+    // their hierarchy, for the cones and the disks.
+    std::shared_ptr<const TargetTree> target_tree_;
     // With more than TargetCones::kMaxCones targets, by light, the cut of the
     // tree its cones come from (empty for infinite lights); else empty.
     std::vector<std::vector<uint32_t>> light_cuts_;
