@@ -169,7 +169,7 @@ void add_mesh_command(CLI::App& app) {
         "from outside; \"watertight yes\" means a closed 2-manifold (every edge shared by two\n"
         "triangles in opposite directions, no pinched, degenerate or duplicate ones). Kinds:\n" +
         kinds_help());
-    cmd->add_option("KIND", o->kind, "tumbler, wineglass, decanter, bowl or brilliant")->required();
+    cmd->add_option("KIND", o->kind, "tumbler, wineglass, decanter, bowl, drop or brilliant")->required();
     cmd->add_option("--out", o->out, "the PLY file to write (atomically)")
         ->type_name("FILE.ply")
         ->required();

@@ -279,6 +279,9 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
     stats["memory"]["mesh_bytes"] = sm.mesh_bytes;
     stats["memory"]["triangles"] = sm.triangles;
     stats["memory"]["bytes_per_triangle"] = sm.bytes_per_triangle();
+    stats["memory"]["instances"] = sm.instances;
+    stats["memory"]["scene_triangles"] = sm.scene_triangles;
+    stats["memory"]["bytes_per_scene_triangle"] = sm.bytes_per_scene_triangle();
     stats["memory"]["photon_map_bytes"] = r.photon_map_bytes;
     stats["memory"]["illumination_map_bytes"] = r.illum_map_bytes;
     if (r.illum_stats) {

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <mutex>
 #include <stdexcept>
 #include <string>
@@ -194,9 +195,37 @@ bool traceable(const Vec3& o, const Vec3& d, float tmax) {
 struct EmbreeScene::Impl {
     DeviceHandle device;
     RTCScene scene = nullptr;
+    // One scene per mesh that instances share, by the mesh.
+    std::map<const MeshGeometry*, RTCScene> instanced;
     std::atomic<uint64_t> dropped{0};
     ~Impl() {
         if (scene) rtcReleaseScene(scene);
+        for (auto& [mesh, s] : instanced) rtcReleaseScene(s);
+    }
+    // The scene of `mesh` for its instances: built on first use.
+    RTCScene instanced_scene(const MeshGeometry& mesh) {
+        RTCScene& s = instanced[&mesh];
+        if (s) return s;
+        s = rtcNewScene(device.device);
+        rtcSetSceneFlags(s, RTC_SCENE_FLAG_ROBUST);
+        rtcSetSceneBuildQuality(s, RTC_BUILD_QUALITY_HIGH);
+        RTCGeometry geom = make_mesh(device.device, mesh);
+        rtcCommitGeometry(geom);
+        rtcAttachGeometryByID(s, geom, 0);
+        rtcReleaseGeometry(geom);
+        rtcCommitScene(s);
+        return s;
+    }
+    RTCGeometry make_instance(const InstanceGeometry& g) {
+        RTCGeometry geom = rtcNewGeometry(device.device, RTC_GEOMETRY_TYPE_INSTANCE);
+        rtcSetGeometryInstancedScene(geom, instanced_scene(*g.mesh));
+        float xfm[12];  // 3x4, column major
+        for (int c = 0; c < 3; ++c) {
+            for (int r = 0; r < 3; ++r) xfm[3 * c + r] = g.linear[c][r];
+        }
+        for (int r = 0; r < 3; ++r) xfm[9 + r] = g.translation[r];
+        rtcSetGeometryTransform(geom, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
+        return geom;
     }
     // Counts a ray that cannot be traced; the first is described at once.
     void drop(const Vec3& o, const Vec3& d, float tmax) {
@@ -225,6 +254,8 @@ EmbreeScene::EmbreeScene(const std::vector<Shape>& shapes) : impl_(std::make_uni
                     return make_quad(device, s);
                 } else if constexpr (std::is_same_v<T, MeshGeometry>) {
                     return make_mesh(device, s);
+                } else if constexpr (std::is_same_v<T, InstanceGeometry>) {
+                    return impl_->make_instance(s);
                 } else {
                     return make_user_geometry(device, s);
                 }
@@ -285,7 +316,9 @@ std::optional<PreliminaryHit> EmbreeScene::intersect(const Vec3& o, const Vec3& 
     rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
     rtcIntersect1(impl_->scene, &context.context, &rh);
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
-    return PreliminaryHit{rh.ray.tfar, rh.hit.geomID, rh.hit.primID, Vec2(rh.hit.u, rh.hit.v)};
+    // A hit in an instance's mesh: the instance is the shape.
+    const uint32_t shape = rh.hit.instID[0] != RTC_INVALID_GEOMETRY_ID ? rh.hit.instID[0] : rh.hit.geomID;
+    return PreliminaryHit{rh.ray.tfar, shape, rh.hit.primID, Vec2(rh.hit.u, rh.hit.v)};
 }
 
 bool EmbreeScene::occluded(const Vec3& o, const Vec3& d, float tmax,

@@ -4,7 +4,9 @@
 // Quads and triangle meshes are Embree's native (watertight, robust-mode)
 // primitives; spheres, disks and cylinders are user geometry intersected in
 // double precision by core/shapes.cpp. Embree geometry IDs equal shape
-// indices.
+// indices. An instance (InstanceGeometry) is an Embree instance of a scene
+// built once per mesh that instances share; its hits report the instance's
+// shape index.
 #pragma once
 
 #include <cstdint>

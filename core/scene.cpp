@@ -1,6 +1,7 @@
 #include "core/scene.h"
 
 #include <sstream>
+#include <unordered_set>
 
 #include "core/embree_scene.h"
 #include "core/error.h"
@@ -71,12 +72,15 @@ float uv_per_length(const Shape& shape, const SurfaceInteraction& si) {
     return std::visit(
         [&](const auto& g) -> float {
             using T = std::decay_t<decltype(g)>;
-            if constexpr (std::is_same_v<T, MeshGeometry>) {
-                const float area = g.triangle_areas[si.primitive];
+            if constexpr (std::is_same_v<T, MeshGeometry> || std::is_same_v<T, InstanceGeometry>) {
+                const MeshGeometry* m;
+                if constexpr (std::is_same_v<T, MeshGeometry>) m = &g;
+                else m = g.mesh.get();
+                const float area = triangle_area_of(shape.geometry, si.primitive);
                 if (!(area > 0.0f)) return 0.0f;
-                if (g.uvs.empty()) return std::sqrt(0.5f / area);
-                const uint32_t* i = &g.indices[3 * size_t(si.primitive)];
-                const Vec2 a = g.uvs[i[1]] - g.uvs[i[0]], b = g.uvs[i[2]] - g.uvs[i[0]];
+                if (m->uvs.empty()) return std::sqrt(0.5f / area);
+                const uint32_t* i = &m->indices[3 * size_t(si.primitive)];
+                const Vec2 a = m->uvs[i[1]] - m->uvs[i[0]], b = m->uvs[i[2]] - m->uvs[i[0]];
                 return std::sqrt(0.5f * std::abs(a.x * b.y - a.y * b.x) / area);
             } else {
                 const float area = shape_area(shape.geometry);
@@ -153,19 +157,33 @@ std::string receiver_name(const Scene& scene, uint32_t shape) {
     return name.empty() ? "shape " + std::to_string(shape) : name;
 }
 
+size_t mesh_memory_bytes(const MeshGeometry& mesh) {
+    return mesh.positions.capacity() * sizeof(Vec3) + mesh.normals.capacity() * sizeof(Vec3) +
+           mesh.uvs.capacity() * sizeof(Vec2) + mesh.indices.capacity() * sizeof(uint32_t) +
+           mesh.triangle_areas.capacity() * sizeof(float) + mesh.area_distribution.memory_bytes();
+}
+
 SceneMemory scene_memory(const Scene& scene) {
     SceneMemory m;
     if (scene.rt) {
         m.ray_engine_bytes = scene.rt->memory_bytes();
         m.ray_engine_peak_bytes = scene.rt->peak_memory_bytes();
     }
+    std::unordered_set<const MeshGeometry*> shared;
+    const auto add_mesh = [&](const MeshGeometry& mesh) {
+        m.triangles += mesh.triangle_count();
+        m.mesh_bytes += mesh_memory_bytes(mesh);
+    };
     for (const Shape& shape : scene.shapes) {
-        const auto* mesh = std::get_if<MeshGeometry>(&shape.geometry);
-        if (!mesh) continue;
-        m.triangles += mesh->triangle_count();
-        m.mesh_bytes += mesh->positions.capacity() * sizeof(Vec3) + mesh->normals.capacity() * sizeof(Vec3) +
-                        mesh->uvs.capacity() * sizeof(Vec2) + mesh->indices.capacity() * sizeof(uint32_t) +
-                        mesh->triangle_areas.capacity() * sizeof(float) + mesh->area_distribution.memory_bytes();
+        if (const auto* mesh = std::get_if<MeshGeometry>(&shape.geometry)) {
+            add_mesh(*mesh);
+            m.scene_triangles += mesh->triangle_count();
+        }
+        if (const auto* i = std::get_if<InstanceGeometry>(&shape.geometry)) {
+            ++m.instances;
+            m.scene_triangles += i->mesh->triangle_count();
+            if (shared.insert(i->mesh.get()).second) add_mesh(*i->mesh);
+        }
     }
     return m;
 }
@@ -233,12 +251,18 @@ bool Scene::has_specular_shape() const {
 }
 
 std::string Scene::summary() const {
-    size_t triangles = 0;
+    size_t triangles = 0, instances = 0, instanced = 0;
     for (const Shape& s : shapes) {
         if (const auto* m = std::get_if<MeshGeometry>(&s.geometry)) triangles += m->triangle_count();
+        if (const auto* i = std::get_if<InstanceGeometry>(&s.geometry)) {
+            ++instances;
+            instanced += i->mesh->triangle_count();
+        }
     }
     std::ostringstream out;
-    out << name << ": " << shapes.size() << " shapes (" << triangles << " mesh triangles), "
+    out << name << ": " << shapes.size() << " shapes (" << triangles << " mesh triangles";
+    if (instances > 0) out << "; " << instances << " instances of " << instanced << " triangles";
+    out << "), "
         << materials.size() << " materials, " << lights.size() << " lights, " << camera.width
         << "x" << camera.height;
     return out.str();

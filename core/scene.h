@@ -97,17 +97,27 @@ struct Scene {
 // What the scene's geometry takes in memory: the ray engine's structures
 // (Embree's memory monitor) and the meshes' own arrays (positions, normals,
 // uvs, indices, areas and sampling tables), and the triangles they hold.
+// A mesh that instances share counts once in `mesh_bytes` and `triangles`;
+// `scene_triangles` counts the triangles as placed (each instance's own).
 struct SceneMemory {
     size_t ray_engine_bytes = 0;
     size_t ray_engine_peak_bytes = 0;  // while it was built
     size_t mesh_bytes = 0;
-    uint64_t triangles = 0;
+    uint64_t triangles = 0;  // stored: the meshes' and the shared meshes' once
+    uint64_t instances = 0;
+    uint64_t scene_triangles = 0;  // the meshes' and every instance's
     // (ray engine + meshes) per triangle; 0 without triangles.
     double bytes_per_triangle() const {
         return triangles ? static_cast<double>(ray_engine_bytes + mesh_bytes) / static_cast<double>(triangles) : 0.0;
     }
+    // (ray engine + meshes) per triangle as placed.
+    double bytes_per_scene_triangle() const {
+        return scene_triangles ? static_cast<double>(ray_engine_bytes + mesh_bytes) / static_cast<double>(scene_triangles) : 0.0;
+    }
 };
 SceneMemory scene_memory(const Scene& scene);
+// A mesh's arrays: positions, normals, uvs, indices, areas, sampling table.
+size_t mesh_memory_bytes(const MeshGeometry& mesh);
 
 // A shape's name in passes.toml's per-receiver tables ([illummap]
 // receivers, [caustic] receivers) and in messages: its name, or "shape N".

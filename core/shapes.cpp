@@ -60,6 +60,85 @@ void MeshGeometry::finalize() {
     area_distribution = Distribution1D(triangle_areas);
 }
 
+InstanceGeometry InstanceGeometry::make(std::shared_ptr<const MeshGeometry> mesh,
+                                       const glm::dmat4& to_world) {
+    InstanceGeometry g;
+    const glm::dmat3 a(to_world);
+    g.linear = glm::mat3(a);
+    g.translation = Vec3(to_world[3]);
+    g.normal_matrix = glm::mat3(glm::transpose(glm::inverse(a)));
+    g.mirrored = glm::determinant(a) < 0.0;
+    // The mesh's box, its 8 corners where the transform puts them.
+    Bounds3 box;
+    for (const Vec3& p : mesh->positions) box.extend(p);
+    for (int k = 0; k < 8; ++k) {
+        const Vec3 c((k & 1) ? box.hi.x : box.lo.x, (k & 2) ? box.hi.y : box.lo.y,
+                     (k & 4) ? box.hi.z : box.lo.z);
+        g.bounds.extend(g.point(c));
+    }
+    // The mesh's bounding sphere, its radius scaled by the linear part's
+    // largest singular value (power iteration on a^T a, in double; the
+    // estimate converges from below, hence the margin).
+    const BoundingSphere local = sphere_around(box.center(), mesh->positions);
+    const glm::dmat3 ata = glm::transpose(a) * a;
+    DVec3 v(1.0, 0.7548776662466927, 0.5698402909980532);
+    double sigma2 = 0.0;
+    for (int i = 0; i < 64; ++i) {
+        const DVec3 w = ata * v;
+        const double l = glm::length(w);
+        if (!(l > 0.0)) break;
+        sigma2 = glm::dot(v, w) / glm::dot(v, v);
+        v = w / l;
+    }
+    g.sphere = {g.point(local.center), static_cast<float>(local.radius * std::sqrt(sigma2) * (1.0 + 1e-4))};
+    g.mesh = std::move(mesh);
+    // A similarity scales every area alike; any other transform, face by face.
+    if (const auto scale = similarity_scale(a)) {
+        g.total_area = *scale * *scale * g.mesh->total_area;
+    } else {
+        for (uint32_t f = 0; f < g.mesh->triangle_count(); ++f) g.total_area += g.triangle_area(f);
+    }
+    return g;
+}
+
+void InstanceGeometry::triangle(uint32_t f, Vec3 out[3]) const {
+    for (int k = 0; k < 3; ++k) out[k] = point(mesh->positions[mesh->indices[3 * size_t(f) + k]]);
+}
+
+float InstanceGeometry::triangle_area(uint32_t f) const {
+    Vec3 v[3];
+    triangle(f, v);
+    return caustica::triangle_area(v[0], v[1], v[2]);
+}
+
+float triangle_area_of(const ShapeGeometry& g, uint32_t prim) {
+    if (const auto* m = std::get_if<MeshGeometry>(&g)) return m->triangle_areas[prim];
+    return std::get<InstanceGeometry>(g).triangle_area(prim);
+}
+
+Vec3 face_normal_of(const ShapeGeometry& g, uint32_t f) {
+    if (const auto* m = std::get_if<MeshGeometry>(&g)) return face_normal(*m, f);
+    const auto& i = std::get<InstanceGeometry>(g);
+    Vec3 v[3];
+    i.triangle(f, v);
+    const Vec3 n = glm::cross(v[1] - v[0], v[2] - v[0]);
+    const float l = glm::length(n);
+    return l > 0.0f ? (i.mirrored ? -n : n) / l : Vec3(0.0f);
+}
+
+MeshGeometry world_mesh(const InstanceGeometry& g) {
+    MeshGeometry m;
+    const MeshGeometry& o = *g.mesh;
+    m.positions.reserve(o.positions.size());
+    for (const Vec3& p : o.positions) m.positions.push_back(g.point(p));
+    m.normals.reserve(o.normals.size());
+    for (const Vec3& n : o.normals) m.normals.push_back(glm::normalize(g.normal_matrix * n));
+    m.uvs = o.uvs;
+    m.indices = o.indices;
+    m.finalize();
+    return m;
+}
+
 float shape_area(const ShapeGeometry& g) {
     return std::visit(
         [](const auto& s) -> float {
@@ -72,7 +151,7 @@ float shape_area(const ShapeGeometry& g) {
                 return kPi * s.radius * s.radius;
             } else if constexpr (std::is_same_v<T, CylinderGeometry>) {
                 return 2.0f * kPi * s.radius * s.height;
-            } else {
+            } else {  // MeshGeometry, InstanceGeometry
                 return static_cast<float>(s.total_area);
             }
         },
@@ -82,6 +161,9 @@ float shape_area(const ShapeGeometry& g) {
 uint32_t primitive_count(const ShapeGeometry& g) {
     if (const auto* m = std::get_if<MeshGeometry>(&g)) {
         return static_cast<uint32_t>(m->triangle_count());
+    }
+    if (const auto* i = std::get_if<InstanceGeometry>(&g)) {
+        return static_cast<uint32_t>(i->mesh->triangle_count());
     }
     return 1;
 }
@@ -109,8 +191,12 @@ Bounds3 primitive_bounds(const ShapeGeometry& g, uint32_t prim) {
                 b.extend(s.base + e);
                 b.extend(top - e);
                 b.extend(top + e);
-            } else {
+            } else if constexpr (std::is_same_v<T, MeshGeometry>) {
                 for (int k = 0; k < 3; ++k) b.extend(s.positions[s.indices[3 * prim + k]]);
+            } else {
+                Vec3 v[3];
+                s.triangle(prim, v);
+                for (const Vec3& p : v) b.extend(p);
             }
         },
         g);
@@ -123,6 +209,7 @@ Bounds3 shape_bounds(const ShapeGeometry& g) {
         for (const Vec3& p : m->positions) b.extend(p);
         return b;
     }
+    if (const auto* i = std::get_if<InstanceGeometry>(&g)) return i->bounds;
     return primitive_bounds(g, 0);
 }
 
@@ -152,6 +239,16 @@ AreaSample sample_area(const ShapeGeometry& g, float uc, Vec2 u) {
                 const Vec3 radial = f.s * std::cos(phi) + f.t * std::sin(phi);
                 return {s.base + s.axis * (u.x * s.height) + s.radius * radial, radial,
                         1.0f / shape_area(g)};
+            } else if constexpr (std::is_same_v<T, InstanceGeometry>) {
+                // By the mesh's own areas; the density is per world area.
+                float pmf = 0.0f;
+                const auto tri = static_cast<uint32_t>(s.mesh->area_distribution.sample_discrete(uc, &pmf));
+                Vec3 v[3];
+                s.triangle(tri, v);
+                const Vec2 bary = sample_uniform_triangle(u);
+                const Vec3 n = glm::normalize(glm::cross(v[1] - v[0], v[2] - v[0]));
+                return {triangle_point(v[0], v[1], v[2], bary), s.mirrored ? -n : n,
+                        pmf / s.triangle_area(tri), tri, bary};
             } else {
                 float pmf = 0.0f;
                 const size_t tri = s.area_distribution.sample_discrete(uc, &pmf);
@@ -273,6 +370,25 @@ SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const 
                 sp.ng = sp.ns = f.to_world(radial);
                 const float phi = std::atan2(radial.y, radial.x);
                 sp.uv = {(phi < 0 ? phi + 2 * kPi : phi) * kInv2Pi, local.z / s.height};
+            } else if constexpr (std::is_same_v<T, InstanceGeometry>) {
+                const MeshGeometry& m = *s.mesh;
+                const uint32_t i0 = m.indices[3 * prim], i1 = m.indices[3 * prim + 1],
+                               i2 = m.indices[3 * prim + 2];
+                Vec3 v[3];
+                s.triangle(prim, v);
+                sp.p = triangle_point(v[0], v[1], v[2], b);
+                sp.ng = glm::normalize(glm::cross(v[1] - v[0], v[2] - v[0]));
+                if (s.mirrored) sp.ng = -sp.ng;
+                sp.ns = sp.ng;
+                if (!m.normals.empty()) {
+                    const Vec3 ns = s.normal_matrix * ((1.0f - b.x - b.y) * m.normals[i0] + b.x * m.normals[i1] +
+                                                       b.y * m.normals[i2]);
+                    const float len = glm::length(ns);
+                    if (len > 0.0f) sp.ns = glm::dot(ns, sp.ng) < 0 ? -ns / len : ns / len;
+                }
+                sp.uv = m.uvs.empty() ? b
+                                      : (1.0f - b.x - b.y) * m.uvs[i0] + b.x * m.uvs[i1] +
+                                            b.y * m.uvs[i2];
             } else {
                 const uint32_t i0 = s.indices[3 * prim], i1 = s.indices[3 * prim + 1],
                                i2 = s.indices[3 * prim + 2];
@@ -312,6 +428,9 @@ bool outward_normal(const ShapeGeometry& g, uint32_t prim, const Vec3& p, Vec3* 
             } else if constexpr (std::is_same_v<T, CylinderGeometry>) {
                 const Vec3 d = p - s.base;
                 *n = d - s.axis * glm::dot(d, s.axis);
+            } else if constexpr (std::is_same_v<T, InstanceGeometry>) {
+                if (prim >= s.mesh->triangle_count()) return false;
+                *n = face_normal_of(g, prim);
             } else {
                 if (prim >= s.triangle_count()) return false;
                 *n = face_normal(s, prim);
@@ -334,6 +453,8 @@ BoundingSphere bounding_sphere(const ShapeGeometry& g) {
             } else if constexpr (std::is_same_v<T, CylinderGeometry>) {
                 return {s.base + (0.5f * s.height) * s.axis,
                         std::sqrt(s.radius * s.radius + 0.25f * s.height * s.height)};
+            } else if constexpr (std::is_same_v<T, InstanceGeometry>) {
+                return s.sphere;
             } else {
                 return sphere_around(shape_bounds(g).center(), s.positions);
             }
@@ -342,7 +463,7 @@ BoundingSphere bounding_sphere(const ShapeGeometry& g) {
 }
 
 std::string shape_type_name(const ShapeGeometry& g) {
-    static const char* names[] = {"sphere", "quad", "disk", "cylinder", "mesh"};
+    static const char* names[] = {"sphere", "quad", "disk", "cylinder", "mesh", "instance"};
     return names[g.index()];
 }
 

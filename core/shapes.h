@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <variant>
@@ -64,17 +65,6 @@ struct MeshGeometry {
     void finalize();  // fills triangle_areas, area_distribution, total_area
 };
 
-using ShapeGeometry =
-    std::variant<SphereGeometry, QuadGeometry, DiskGeometry, CylinderGeometry, MeshGeometry>;
-
-// A shape of the scene: its geometry and what it is made of.
-struct Shape {
-    std::string name;
-    ShapeGeometry geometry;
-    uint32_t material = 0;  // index into Scene::materials
-    int32_t light = -1;     // index into Scene::lights when the shape emits
-};
-
 struct Bounds3 {
     Vec3 lo{std::numeric_limits<float>::max()};
     Vec3 hi{-std::numeric_limits<float>::max()};
@@ -82,6 +72,46 @@ struct Bounds3 {
     void extend(const Bounds3& b) { lo = glm::min(lo, b.lo); hi = glm::max(hi, b.hi); }
     bool empty() const { return lo.x > hi.x; }
     Vec3 center() const { return 0.5f * (lo + hi); }
+};
+
+// A sphere that holds the whole shape.
+struct BoundingSphere {
+    Vec3 center{0.0f};
+    float radius = 0.0f;
+};
+
+// A mesh placed by an affine transform: an instance. The mesh, in its own
+// (object) space, is shared by every instance of it, and the ray engine
+// builds its hierarchy once (an Embree instance per shape); an instance
+// holds its transform alone. Primitives and barycentrics are the mesh's.
+// A mirroring transform keeps the mesh's vertex order (so barycentrics stay
+// the mesh's) and turns the geometric normal back outward instead.
+struct InstanceGeometry {
+    std::shared_ptr<const MeshGeometry> mesh;
+    glm::mat3 linear{1.0f};         // object to world, linear part
+    Vec3 translation{0.0f};
+    glm::mat3 normal_matrix{1.0f};  // inverse transpose of `linear`
+    bool mirrored = false;          // det(linear) < 0
+    Bounds3 bounds;                 // world space
+    BoundingSphere sphere;          // world space
+    double total_area = 0.0;        // world space
+    // `to_world` must be affine and invertible (the loader checks it).
+    static InstanceGeometry make(std::shared_ptr<const MeshGeometry> mesh, const glm::dmat4& to_world);
+    Vec3 point(const Vec3& p) const { return linear * p + translation; }
+    // Face f's vertices in world space, in the mesh's order.
+    void triangle(uint32_t f, Vec3 out[3]) const;
+    float triangle_area(uint32_t f) const;
+};
+
+using ShapeGeometry = std::variant<SphereGeometry, QuadGeometry, DiskGeometry, CylinderGeometry,
+                                   MeshGeometry, InstanceGeometry>;
+
+// A shape of the scene: its geometry and what it is made of.
+struct Shape {
+    std::string name;
+    ShapeGeometry geometry;
+    uint32_t material = 0;  // index into Scene::materials
+    int32_t light = -1;     // index into Scene::lights when the shape emits
 };
 
 // A point on a surface with what shading needs.
@@ -153,13 +183,21 @@ inline Vec3 face_normal(const MeshGeometry& m, uint32_t f) {
 // meshes; false for a primitive the shape does not have.
 bool outward_normal(const ShapeGeometry& g, uint32_t prim, const Vec3& p, Vec3* n);
 
-// A sphere that holds the whole shape.
-struct BoundingSphere {
-    Vec3 center{0.0f};
-    float radius = 0.0f;
-};
 BoundingSphere bounding_sphere(const ShapeGeometry& g);
 
 std::string shape_type_name(const ShapeGeometry& g);
+
+// Meshes and instances: shapes whose primitives are triangles.
+inline bool is_triangle_shape(const ShapeGeometry& g) {
+    return std::holds_alternative<MeshGeometry>(g) || std::holds_alternative<InstanceGeometry>(g);
+}
+// The world-space area of primitive `prim` of a mesh or an instance.
+float triangle_area_of(const ShapeGeometry& g, uint32_t prim);
+// Unit geometric normal of face f of a mesh or an instance, outward.
+Vec3 face_normal_of(const ShapeGeometry& g, uint32_t f);
+// An instance's triangles in world space, in the mesh's vertex order (a
+// mirrored instance's then wind clockwise): for builds that walk world
+// geometry (the illumination maps), kept only while they run.
+MeshGeometry world_mesh(const InstanceGeometry& g);
 
 }  // namespace caustica

@@ -164,7 +164,8 @@ struct IlluminationMaps::Builder {
     };
     void build_analytic(AnalyticSide& a) const;
     void analytic_radii(const BuildChart& c, SortedSplats& s, float r_cap) const;
-    void build_mesh(uint32_t shape, SurfaceSide side, const IdList& ids, FaceWalker& walker);
+    void build_mesh(uint32_t shape, const MeshGeometry& m, SurfaceSide side, const IdList& ids,
+                    FaceWalker& walker);
     void mesh_radii(const MeshGeometry& m, FaceWalker& walker, std::span<const uint32_t> ids,
                     std::span<const uint32_t> face_photons, std::span<const BuildChart> charts,
                     std::vector<Splat>& splats);
@@ -316,7 +317,7 @@ void IlluminationMaps::Builder::build_sides(const std::vector<IdList>& groups) {
     std::vector<AnalyticSide> analytic;
     for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
         const ShapeGeometry& g = scene.shapes[shape].geometry;
-        if (std::holds_alternative<MeshGeometry>(g)) continue;
+        if (is_triangle_shape(g)) continue;
         for (SurfaceSide side : {SurfaceSide::Front, SurfaceSide::Back}) {
             const IdList& ids = groups[2 * shape + static_cast<size_t>(side)];
             if (ids.empty()) continue;
@@ -358,7 +359,10 @@ void IlluminationMaps::Builder::build_sides(const std::vector<IdList>& groups) {
 
     for (uint32_t shape = 0; shape < scene.shapes.size(); ++shape) {
         const ShapeGeometry& g = scene.shapes[shape].geometry;
-        if (!std::holds_alternative<MeshGeometry>(g)) continue;
+        if (!is_triangle_shape(g)) continue;
+        // An instance's triangles in world space, while its sides build.
+        std::optional<MeshGeometry> world;
+        const MeshGeometry* mesh = std::get_if<MeshGeometry>(&g);
         std::optional<FaceWalker> walker;
         for (SurfaceSide side : {SurfaceSide::Front, SurfaceSide::Back}) {
             const auto& ids = groups[2 * shape + static_cast<size_t>(side)];
@@ -366,10 +370,11 @@ void IlluminationMaps::Builder::build_sides(const std::vector<IdList>& groups) {
             throw_if_interrupted(interrupt, kPhase);
             maps.stats_.photons_splatted += ids.size();
             if (!walker) {
-                walker.emplace(std::get<MeshGeometry>(g));
+                if (!mesh) mesh = &world.emplace(world_mesh(std::get<InstanceGeometry>(g)));
+                walker.emplace(*mesh);
                 lap(phases().charts);
             }
-            build_mesh(shape, side, ids, *walker);
+            build_mesh(shape, *mesh, side, ids, *walker);
         }
     }
 }
@@ -674,9 +679,9 @@ void IlluminationMaps::Builder::splat_mesh(MeshBuild& b, std::span<const uint32_
     }
 }
 
-void IlluminationMaps::Builder::build_mesh(uint32_t shape, SurfaceSide side, const IdList& ids,
-                                           FaceWalker& walker) {
-    const MeshGeometry& m = std::get<MeshGeometry>(scene.shapes[shape].geometry);
+// `m`: the shape's triangles in world space (an instance's, world_mesh).
+void IlluminationMaps::Builder::build_mesh(uint32_t shape, const MeshGeometry& m, SurfaceSide side,
+                                           const IdList& ids, FaceWalker& walker) {
     const size_t n_faces = m.triangle_count();
     std::vector<uint32_t> face_photons(n_faces, 0);
     for (uint32_t id : ids) ++face_photons[list.photons[id].primitive];

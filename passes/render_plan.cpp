@@ -373,7 +373,7 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
 // The surface a receiver's maps cover: a mesh's charts only where photons
 // land (at most 1.5 times their lit area), an analytic shape's whole area.
 double texel_area(const Scene& scene, const ReceiverPilot& r) {
-    const bool mesh = std::holds_alternative<MeshGeometry>(scene.shapes[r.shape].geometry);
+    const bool mesh = is_triangle_shape(scene.shapes[r.shape].geometry);
     return mesh ? std::min(r.area, 1.5 * r.lit_area) : r.area;
 }
 

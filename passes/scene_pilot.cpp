@@ -48,7 +48,7 @@ struct Coverage {
 };
 
 uint64_t coverage_cell(const Shape& shape, const Photon& p) {
-    if (std::holds_alternative<MeshGeometry>(shape.geometry)) return p.primitive;
+    if (is_triangle_shape(shape.geometry)) return p.primitive;
     const auto cell = [](float u) {
         return static_cast<uint64_t>(std::clamp(static_cast<int>(u * kUvCells), 0, kUvCells - 1));
     };
@@ -56,9 +56,7 @@ uint64_t coverage_cell(const Shape& shape, const Photon& p) {
 }
 
 double cell_area(const Shape& shape, uint64_t cell) {
-    if (const auto* m = std::get_if<MeshGeometry>(&shape.geometry)) {
-        return m->triangle_areas[cell];
-    }
+    if (is_triangle_shape(shape.geometry)) return triangle_area_of(shape.geometry, static_cast<uint32_t>(cell));
     return shape_area(shape.geometry) / (kUvCells * kUvCells);
 }
 
@@ -74,7 +72,7 @@ void finish_coverage(const Shape& shape, const Coverage& c, uint64_t paths, Rece
         weighted += static_cast<double>(n) * (static_cast<double>(n) / a);
     }
     r.lit_area = lit;
-    r.lit_faces = std::holds_alternative<MeshGeometry>(shape.geometry) ? c.cells.size() : 0;
+    r.lit_faces = is_triangle_shape(shape.geometry) ? c.cells.size() : 0;
     if (c.photons > 0 && paths > 0) {
         r.density_per_path = weighted / static_cast<double>(c.photons) / static_cast<double>(paths);
     }

@@ -121,8 +121,19 @@ Profile bowl_profile(double max_arc_step) {
                        side);
 }
 
+// A chandelier's crystal drop (a pendeloque), hanging from its tip: a round
+// belly 15 mm across tapering to the tip 48 mm above its bottom.
+Profile drop_profile(double max_arc_step) {
+    return ProfileBuilder(max_arc_step)
+        .corner({0, 0})
+        .corner({9 * mm, 0}, 7.5 * mm)
+        .corner({1.5 * mm, 46 * mm}, 1.5 * mm)
+        .corner({0, 48 * mm})
+        .build();
+}
+
 std::span<const GlasswareKind> glassware_kinds() {
-    static constexpr std::array<GlasswareKind, 4> kinds = {{
+    static constexpr std::array<GlasswareKind, 5> kinds = {{
         {"tumbler", "old-fashioned tumbler, 80 mm tall, 3 mm wall, 13 mm solid base",
          tumbler_profile},
         {"wineglass", "stemmed wine glass, 195 mm tall: foot, knopped stem, 2.5 mm tulip bowl",
@@ -130,6 +141,7 @@ std::span<const GlasswareKind> glassware_kinds() {
         {"decanter", "decanter, 263 mm tall, 4 mm wall, neck and flared lip, open top",
          decanter_profile},
         {"bowl", "shallow bowl, 205 mm across, 5 mm wall, on a low foot ring", bowl_profile},
+        {"drop", "chandelier crystal drop, 48 mm long, 15 mm across, solid, its tip up", drop_profile},
     }};
     return kinds;
 }

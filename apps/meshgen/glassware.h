@@ -12,6 +12,8 @@
 // |             |                         | bore, flared lip; open at the top              |
 // | bowl        | 63 x 102 mm             | shallow bowl, 5 mm wall, on a 48 mm foot ring  |
 // |             |                         | with a recessed underside                      |
+// | drop        | 48 x 9 mm               | a chandelier's solid crystal drop: round belly |
+// |             |                         | tapering to the tip it hangs from              |
 //
 // Open vessels are still closed solids of glass: outer wall up, round rim,
 // inner wall down to the inside bottom on the axis.
@@ -45,6 +47,7 @@ Profile tumbler_profile(double max_arc_step);
 Profile wineglass_profile(double max_arc_step);
 Profile decanter_profile(double max_arc_step);
 Profile bowl_profile(double max_arc_step);
+Profile drop_profile(double max_arc_step);
 
 struct GlasswareKind {
     const char* name;

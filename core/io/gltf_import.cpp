@@ -164,6 +164,8 @@ class Importer {
         scene_ = scene;
         check_extensions();
         materials(*scene);
+        mesh_uses_.assign(scene->mNumMeshes, 0);
+        count_mesh_uses(*scene->mRootNode);
         nodes(*scene->mRootNode, glm::dmat4(1.0));
         json_nodes();
         if (json_.contains("animations") && json_["animations"].is_array() && !json_["animations"].empty()) {
@@ -172,6 +174,7 @@ class Importer {
         if (json_.contains("skins") && json_["skins"].is_array() && !json_["skins"].empty()) unsupported_.add("skins", "");
         out_.scene.insert_or_assign("materials", std::move(materials_));
         out_.scene.insert_or_assign("shapes", std::move(shapes_));
+        if (!meshes_.empty()) out_.scene.insert_or_assign("meshes", std::move(meshes_));
         out_.scene.insert_or_assign("lights", std::move(lights_));
         out_.warning = unsupported_.text(path_);
     }
@@ -183,6 +186,10 @@ class Importer {
     const aiScene* scene_ = nullptr;
     toml::table materials_;
     toml::array shapes_, lights_;
+    // Meshes several nodes place (the scene's [meshes]), and how many
+    // nodes place each Assimp mesh.
+    toml::table meshes_;
+    std::vector<unsigned> mesh_uses_;
     std::vector<std::string> material_keys_;  // by Assimp material index
     std::vector<toml::table> emitters_;       // by material: an emitter table, or empty
     Unsupported unsupported_;
@@ -393,6 +400,13 @@ class Importer {
         }
     }
 
+    void count_mesh_uses(const aiNode& node) {
+        for (unsigned k = 0; k < node.mNumMeshes; ++k) {
+            if (node.mMeshes[k] < mesh_uses_.size()) ++mesh_uses_[node.mMeshes[k]];
+        }
+        for (unsigned c = 0; c < node.mNumChildren; ++c) count_mesh_uses(*node.mChildren[c]);
+    }
+
     void nodes(const aiNode& node, const glm::dmat4& parent) {
         const glm::dmat4 world = parent * to_dmat4(node.mTransformation);
         for (unsigned k = 0; k < node.mNumMeshes; ++k) {
@@ -427,17 +441,32 @@ class Importer {
                 for (const auto& [what, at] : material_features_[mesh.mMaterialIndex]) unsupported_.add(what, at);
             }
             toml::table s;
-            s.insert_or_assign("type", "mesh");
             s.insert_or_assign("name", std::string(node.mName.C_Str()));
             s.insert_or_assign("material", mesh.mMaterialIndex < material_keys_.size() ? material_keys_[mesh.mMaterialIndex] : default_material());
-            s.insert_or_assign("positions", number_array(p));
-            s.insert_or_assign("indices", number_array(idx));
-            if (normals_ok) s.insert_or_assign("normals", number_array(n));
-            if (!uv.empty()) s.insert_or_assign("uvs", number_array(uv));
-            if (world != glm::dmat4(1.0)) s.insert_or_assign("transform", matrix_table(world));
-            if (mesh.mMaterialIndex < emitters_.size() && !emitters_[mesh.mMaterialIndex].empty()) {
-                s.insert_or_assign("emitter", emitters_[mesh.mMaterialIndex]);
+            const bool emits = mesh.mMaterialIndex < emitters_.size() && !emitters_[mesh.mMaterialIndex].empty();
+            // A mesh that several nodes place is one shared mesh, each node
+            // an instance of it; an emitting one is copied (instances do not emit).
+            if (mesh_uses_[node.mMeshes[k]] > 1 && !emits) {
+                const std::string key = "mesh " + std::to_string(node.mMeshes[k]);
+                if (!meshes_.contains(key)) {
+                    toml::table m;
+                    m.insert_or_assign("positions", number_array(p));
+                    m.insert_or_assign("indices", number_array(idx));
+                    if (normals_ok) m.insert_or_assign("normals", number_array(n));
+                    if (!uv.empty()) m.insert_or_assign("uvs", number_array(uv));
+                    meshes_.insert_or_assign(key, std::move(m));
+                }
+                s.insert_or_assign("type", "instance");
+                s.insert_or_assign("mesh", key);
+            } else {
+                s.insert_or_assign("type", "mesh");
+                s.insert_or_assign("positions", number_array(p));
+                s.insert_or_assign("indices", number_array(idx));
+                if (normals_ok) s.insert_or_assign("normals", number_array(n));
+                if (!uv.empty()) s.insert_or_assign("uvs", number_array(uv));
             }
+            if (world != glm::dmat4(1.0)) s.insert_or_assign("transform", matrix_table(world));
+            if (emits) s.insert_or_assign("emitter", emitters_[mesh.mMaterialIndex]);
             if (mesh.mNumAnimMeshes > 0) unsupported_.add("morph targets", where);
             shapes_.push_back(std::move(s));
         }

@@ -4,7 +4,8 @@
 // model.glb` directly, or `[[import]]` from a scene.toml (docs/gltf.md).
 //
 // Read: the node hierarchy and its transforms (a mesh shared by several
-// nodes becomes one copy per node), perspective cameras, triangle meshes
+// nodes becomes one of the scene's [meshes], each node an instance of it;
+// an emitting one is copied per node), perspective cameras, triangle meshes
 // with normals and UVs, KHR_lights_punctual (point, spot, directional),
 // metallic-roughness materials mapped to the nearest caustica material with
 // their base-colour textures, KHR_materials_transmission + _ior + _volume
@@ -22,7 +23,7 @@
 namespace caustica {
 
 struct GltfImport {
-    toml::table scene;  // camera (if the file has one), materials, shapes, lights
+    toml::table scene;  // camera (if the file has one), materials, meshes, shapes, lights
     bool has_camera = false;
     std::string warning;  // "" or one line listing what is not modelled
     // Materials by their glTF names (unnamed: "material N"), as keys of

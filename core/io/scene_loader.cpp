@@ -10,6 +10,7 @@
 #include <limits>
 #include <map>
 
+#include "core/io/file_read.h"
 #include "core/io/ies.h"
 #include "core/io/image_io.h"
 #include "core/io/mesh_io.h"
@@ -42,6 +43,14 @@ struct LoadContext {
     std::map<std::string, std::string> imported_materials;
     // glTF files read so far, by canonical path: each is read once.
     std::map<std::string, std::shared_ptr<const ImportedGltf>> gltf_files;
+    // [meshes]: the meshes instances share, by name, with where each came
+    // from (for messages) and whether its glass check has run.
+    struct SharedMesh {
+        std::shared_ptr<const MeshGeometry> mesh;
+        std::string where;
+        bool glass_checked = false;
+    };
+    std::map<std::string, SharedMesh> meshes;
 };
 
 // ---- numbers ----------------------------------------------------------------
@@ -905,12 +914,160 @@ void add_emitter(const TomlTable& e, Scene& scene, uint32_t shape_index, LoadCon
     set_light_spectrum(scene, spectrum);
 }
 
+// ---- instances --------------------------------------------------------------
+
+// What one instance takes besides its mesh (shared): its shape record and
+// the ray engine's instance and its share of the top-level hierarchy
+// (measured with Embree's memory monitor: about 250 bytes, rounded up).
+constexpr uint64_t kInstanceBytes = sizeof(Shape) + 512;
+// Shape indices are 32-bit, and Embree's geometry IDs below 2^31.
+constexpr uint64_t kMaxShapes = uint64_t(1) << 30;
+
+// [meshes.NAME]: a mesh that [[shapes]] of type "instance" place, by file
+// or inline data (as a mesh shape's), with an optional `transform` of its
+// own applied to its vertices once.
+void parse_meshes(const TomlTable& t, LoadContext& ctx) {
+    for (const std::string& name : t.keys()) {
+        const TomlTable mt = *t.table(name);
+        Transform tr;
+        if (const auto tt = mt.table("transform")) tr = parse_transform(*tt);
+        LoadContext::SharedMesh m;
+        m.mesh = std::make_shared<const MeshGeometry>(load_mesh_shape(mt, ctx, tr));
+        m.where = mt.has("file") ? input_path(mt, "file", ctx).string()
+                                 : mt.file_of("positions") + ":" + std::to_string(mt.line_of("positions")) + ": meshes." + name;
+        mt.finish();
+        ctx.meshes[name] = std::move(m);
+    }
+}
+
+// The transforms of an instance entry: `transform` (default identity), then
+// each `repeat` ({ count, transform }, or an array of them, the first the
+// innermost): instance (i0, i1, ...) is S1^i1 S0^i0 T for steps S. The
+// count is checked against memory before any instance is made.
+std::vector<glm::dmat4> instance_transforms(const TomlTable& t, const LoadContext& ctx,
+                                            const MeshGeometry& mesh, const std::string& mesh_name) {
+    Transform base;
+    if (const auto tt = t.table("transform")) base = parse_transform(*tt);
+    std::vector<TomlTable> repeats;
+    if (t.holds_table("repeat")) repeats.push_back(*t.table("repeat"));
+    else repeats = t.table_array("repeat");
+    struct Step {
+        glm::dmat4 m;
+        uint64_t count;
+    };
+    std::vector<Step> steps;
+    uint64_t total = 1;
+    for (const TomlTable& r : repeats) {
+        const int64_t count = r.integer_in("count", -1, 1, int64_t(1) << 40);
+        if (count < 0) r.fail("count", "is required (how many times to place the mesh, a whole number >= 1)");
+        const auto tt = r.table("transform");
+        if (!tt) r.fail("transform", "is required (the step from one placement to the next)");
+        steps.push_back({parse_transform(*tt).m, static_cast<uint64_t>(count)});
+        r.finish();
+        total = total > (uint64_t(1) << 40) / static_cast<uint64_t>(count) ? (uint64_t(1) << 41)
+                                                                           : total * static_cast<uint64_t>(count);
+    }
+    const std::string_view key = repeats.empty() ? "mesh" : "repeat";
+    const uint64_t shapes = ctx.scene->shapes.size();
+    const uint64_t budget = input_memory_budget();
+    const double instanced = static_cast<double>(total) * static_cast<double>(mesh.triangle_count());
+    const auto describe = [&] {
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "%llu instances of mesh \"%s\" (%zu triangles: %.4g instanced triangles)",
+                      static_cast<unsigned long long>(total), mesh_name.c_str(), mesh.triangle_count(), instanced);
+        return std::string(buf);
+    };
+    if (total + shapes > kMaxShapes) {
+        t.fail(key, describe() + " would take the scene beyond " + std::to_string(kMaxShapes) + " shapes");
+    }
+    if (total * kInstanceBytes > budget) {
+        char buf[160];
+        std::snprintf(buf, sizeof buf, " would take %.1f GiB (%llu bytes each), more than the %.1f GiB a scene's input may take (half the physical memory)",
+                      static_cast<double>(total * kInstanceBytes) / (1 << 30),
+                      static_cast<unsigned long long>(kInstanceBytes), static_cast<double>(budget) / (1 << 30));
+        t.fail(key, describe() + buf);
+    }
+    std::vector<glm::dmat4> out;
+    out.reserve(total);
+    const auto place = [&](auto& self, size_t level, const glm::dmat4& left) -> void {
+        if (level == 0) {
+            out.push_back(left * base.m);
+            return;
+        }
+        glm::dmat4 m = left;
+        for (uint64_t i = 0; i < steps[level - 1].count; ++i) {
+            self(self, level - 1, m);
+            m = m * steps[level - 1].m;
+        }
+    };
+    place(place, steps.size(), glm::dmat4(1.0));
+    return out;
+}
+
+// A [[shapes]] entry of type "instance": `mesh` (a [meshes] name) placed by
+// its transforms, each placement a shape of its own.
+void parse_instances(const TomlTable& t, LoadContext& ctx, const std::string& name, uint32_t material) {
+    const std::string mesh_name = t.required_string("mesh");
+    const auto found = ctx.meshes.find(mesh_name);
+    if (found == ctx.meshes.end()) {
+        std::string names;
+        for (const auto& [n, m] : ctx.meshes) names += (names.empty() ? "" : ", ") + ("\"" + n + "\"");
+        t.fail("mesh", "no mesh named \"" + mesh_name + "\" in [meshes] (" +
+                           (names.empty() ? std::string("the scene has none") : "it has " + names) + ")");
+    }
+    if (t.has("emitter")) t.fail("emitter", "an instance cannot emit light; make the emitter a shape of type \"mesh\"");
+    LoadContext::SharedMesh& shared = found->second;
+    if (!shared.glass_checked && std::holds_alternative<DielectricBsdf>(ctx.scene->materials[material])) {
+        warn_about_glass_mesh(*shared.mesh, shared.where, ctx.scene->material_names[material]);
+        shared.glass_checked = true;
+    }
+    const std::vector<glm::dmat4> placements = instance_transforms(t, ctx, *shared.mesh, mesh_name);
+    Bounds3 box;
+    for (const Vec3& p : shared.mesh->positions) box.extend(p);
+    const std::string_view key = t.has("repeat") ? "repeat" : "transform";
+    for (size_t k = 0; k < placements.size(); ++k) {
+        const glm::dmat4& m = placements[k];
+        const std::string which = placements.size() > 1 ? " (instance " + std::to_string(k) + ")" : "";
+        // Each placement as parse_transform checks one, and its box's corners
+        // (which hold every vertex) scene points.
+        Transform tr;
+        tr.m = m;
+        const glm::dmat3 a(m);
+        double product = 1.0;
+        for (int c = 0; c < 3; ++c) {
+            const double sc = glm::length(a[c]);
+            if (!(sc >= kMinScale && sc <= kMaxScale)) {
+                t.fail(key, "scale factors must be in [" + number_text(kMinScale) + ", " + number_text(kMaxScale) +
+                                "] (found " + number_text(sc) + which + ")");
+            }
+            product *= sc;
+        }
+        if (!(std::abs(glm::determinant(a)) >= kMinSkew * product)) t.fail(key, "the transform is singular" + which);
+        for (int c = 0; c < 8; ++c) {
+            const DVec3 corner((c & 1) ? box.hi.x : box.lo.x, (c & 2) ? box.hi.y : box.lo.y, (c & 4) ? box.hi.z : box.lo.z);
+            const DVec3 q = tr.point(corner);
+            for (int i = 0; i < 3; ++i) {
+                if (!(std::abs(q[i]) <= kMaxCoordinate)) {
+                    t.fail(key, "the mesh's bounds reach " + number_text(q[i]) + which + ", outside +-" +
+                                    number_text(kMaxCoordinate));
+                }
+            }
+        }
+        ctx.scene->shapes.push_back(Shape{name, InstanceGeometry::make(shared.mesh, m), material, -1});
+    }
+}
+
 void parse_shape(const TomlTable& t, LoadContext& ctx) {
-    const std::string type = t.choice("type", "", {"sphere", "quad", "disk", "cylinder", "mesh"});
+    const std::string type = t.choice("type", "", {"sphere", "quad", "disk", "cylinder", "mesh", "instance"});
     const std::string mat = t.required_string("material");
     const auto it = ctx.material_ids.find(mat);
     if (it == ctx.material_ids.end()) t.fail("material", "no material named \"" + mat + "\"");
     const std::string name = t.string("name", type + std::to_string(ctx.scene->shapes.size()));
+    if (type == "instance") {
+        parse_instances(t, ctx, name, it->second);
+        t.finish();
+        return;
+    }
     const auto pieces = parse_geometry(t, type, ctx);
     if (type == "mesh" && std::holds_alternative<DielectricBsdf>(ctx.scene->materials[it->second])) {
         const std::string where = t.has("file") ? input_path(t, "file", ctx).string()
@@ -1398,10 +1555,21 @@ void parse_import(const TomlTable& t, LoadContext& ctx, int index) {
         add_material(key, *materials[key].as_table());
     }
     if (const auto* def = materials["gltf_default"].as_table()) add_material("gltf_default", *def);
+    // The file's shared meshes join the scene's [meshes] as "FILE: KEY" by
+    // its canonical path (so a second import of the file shares them too).
+    if (const toml::table* meshes = g.scene["meshes"].as_table()) {
+        toml::table renamed;
+        for (const auto& [key, node] : *meshes) {
+            const std::string name = canonical + ": " + std::string(key.str());
+            if (!ctx.meshes.count(name)) renamed.insert_or_assign(name, node);
+        }
+        parse_meshes(TomlTable(renamed, prefix + ".meshes", p.string()), ctx);
+    }
     toml::array& shapes = *g.scene["shapes"].as_array();
     for (size_t i = 0; i < shapes.size(); ++i) {
         toml::table& s = *shapes[i].as_table();
         s.insert_or_assign("material", key_to_material[s["material"].value_or(std::string())]);
+        if (const auto mesh = s["mesh"].value<std::string>()) s.insert_or_assign("mesh", canonical + ": " + *mesh);
         const glm::dmat4 m = placement * table_matrix(s);
         if (m != glm::dmat4(1.0)) s.insert_or_assign("transform", matrix_table(m));
         parse_shape(TomlTable(s, prefix + ".shapes[" + std::to_string(i) + "]", p.string()), ctx);
@@ -1430,7 +1598,7 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
     scene.file = source;
     scene.name = output_name(source);
     const TomlTable t(root, "", source);
-    LoadContext ctx{base_dir, {}, &scene, nullptr, {}, std::move(gltf_files)};
+    LoadContext ctx{base_dir, {}, &scene, nullptr, {}, std::move(gltf_files), {}};
 
     const auto camera = t.table("camera");
     if (!camera) t.fail("camera", "the scene needs a [camera] table");
@@ -1443,6 +1611,7 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
         }
     }
     int imports = 0;
+    if (const auto meshes = t.table("meshes")) parse_meshes(*meshes, ctx);
     for (const TomlTable& i : t.table_array("import")) parse_import(i, ctx, imports++);
     for (const TomlTable& s : t.table_array("shapes")) parse_shape(s, ctx);
     for (const TomlTable& l : t.table_array("lights")) parse_light(l, ctx);
