@@ -381,8 +381,10 @@ SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const 
                 if (s.mirrored) sp.ng = -sp.ng;
                 sp.ns = sp.ng;
                 if (!m.normals.empty()) {
-                    const Vec3 ns = s.normal_matrix * ((1.0f - b.x - b.y) * m.normals[i0] + b.x * m.normals[i1] +
-                                                       b.y * m.normals[i2]);
+                    // Each vertex normal placed and normalised, then
+                    // interpolated: the flattened mesh's (world_mesh).
+                    const auto placed = [&](uint32_t i) { return glm::normalize(s.normal_matrix * m.normals[i]); };
+                    const Vec3 ns = (1.0f - b.x - b.y) * placed(i0) + b.x * placed(i1) + b.y * placed(i2);
                     const float len = glm::length(ns);
                     if (len > 0.0f) sp.ns = glm::dot(ns, sp.ng) < 0 ? -ns / len : ns / len;
                 }

@@ -24,6 +24,7 @@ add_executable(caustica_tests
   test_viewer.cpp
   test_outputs.cpp
   test_light_groups.cpp
+  test_instancing.cpp
   test_pbrt_import.cpp
   test_textures.cpp
   test_gltf_import.cpp

@@ -115,7 +115,7 @@ Gltf sample_file() {
     const int chrome = g.add_mesh(kSquare, kSquareIdx, 2);
     const int lamp = g.add_mesh(kSquare, kSquareIdx, 3);
     g.add_node({{"name", "floor"}, {"mesh", floor}, {"scale", {4, 1, 4}}});
-    // One mesh, two nodes: two copies.
+    // One mesh, two nodes: two instances of it.
     g.add_node({{"name", "pane A"}, {"mesh", glass}, {"translation", {1, 0.5, 0}}});
     g.add_node({{"name", "pane B"}, {"mesh", glass}, {"translation", {-1, 0.5, 0}}});
     g.add_node({{"name", "chrome"}, {"mesh", chrome}, {"translation", {0, 1, -1}}});
@@ -157,14 +157,16 @@ TEST(GltfImport, CameraTransformsMaterialsLightsAndItsWarning) {
     // Shapes: floor, two panes of one mesh, chrome, lamp.
     ASSERT_EQ(s.shapes.size(), 5u);
     EXPECT_NEAR(shape_area(s.shapes[0].geometry), 16.0f, 1e-4f) << "the floor's node scale";
-    const auto centre = [&](int i) {
-        const auto& m = std::get<MeshGeometry>(s.shapes[i].geometry);
-        Vec3 c(0.0f);
-        for (const Vec3& p : m.positions) c += p;
-        return c / float(m.positions.size());
-    };
+    const auto centre = [&](int i) { return shape_bounds(s.shapes[i].geometry).center(); };
     EXPECT_NEAR(glm::distance(centre(1), Vec3(1, 0.5f, 0)), 0.0f, 1e-5f);
     EXPECT_NEAR(glm::distance(centre(2), Vec3(-1, 0.5f, 0)), 0.0f, 1e-5f);
+    // The panes are instances of one shared mesh; the floor, placed once, a mesh.
+    EXPECT_TRUE(std::holds_alternative<MeshGeometry>(s.shapes[0].geometry));
+    const auto* pane_a = std::get_if<InstanceGeometry>(&s.shapes[1].geometry);
+    const auto* pane_b = std::get_if<InstanceGeometry>(&s.shapes[2].geometry);
+    ASSERT_TRUE(pane_a && pane_b);
+    EXPECT_EQ(pane_a->mesh.get(), pane_b->mesh.get());
+    EXPECT_NEAR(shape_area(s.shapes[1].geometry), 1.0f, 1e-5f);
     // Materials.
     EXPECT_EQ(std::get<DiffuseBsdf>(s.materials[s.shapes[0].material]).albedo, Color(0.8f, 0.6f, 0.4f));
     const auto& glass = std::get<DielectricBsdf>(s.materials[s.shapes[1].material]);
@@ -233,8 +235,8 @@ TEST(GltfImport, ImportPlacesAndOverridesMaterials) {
     ASSERT_EQ(s.shapes.size(), 5u);
     EXPECT_EQ(s.material_names[s.shapes[1].material], "crystal");
     EXPECT_EQ(s.material_names[s.shapes[0].material], "sample.gltf: Floor");
-    const auto& pane = std::get<MeshGeometry>(s.shapes[1].geometry);
-    EXPECT_NEAR(pane.positions[0].x, 10.5f, 1e-5f) << "placed by the import's transform";
+    const auto& pane = std::get<InstanceGeometry>(s.shapes[1].geometry);
+    EXPECT_NEAR(pane.point(pane.mesh->positions[0]).x, 10.5f, 1e-5f) << "placed by the import's transform";
     const auto* point = [&]() -> const PointLight* {
         for (const Light& l : s.lights) {
             if (const auto* p = std::get_if<PointLight>(&l)) return p;
@@ -270,6 +272,9 @@ TEST(GltfImport, ImportPlacesAndOverridesMaterials) {
     ASSERT_EQ(twice.shapes.size(), 10u);
     EXPECT_EQ(twice.shapes[0].material, twice.shapes[5].material);
     EXPECT_EQ(std::count(twice.material_names.begin(), twice.material_names.end(), "sample.gltf: Floor"), 1);
+    EXPECT_EQ(std::get<InstanceGeometry>(twice.shapes[1].geometry).mesh.get(),
+              std::get<InstanceGeometry>(twice.shapes[7].geometry).mesh.get())
+        << "both imports' panes share the file's mesh";
     // Another file of the same name, or a scene material holding the name: an error.
     std::filesystem::create_directories(dir.file("other"));
     sample_file().write(dir, "other/sample.gltf");

@@ -958,8 +958,8 @@ std::vector<glm::dmat4> instance_transforms(const TomlTable& t, const LoadContex
     std::vector<Step> steps;
     uint64_t total = 1;
     for (const TomlTable& r : repeats) {
-        const int64_t count = r.integer_in("count", -1, 1, int64_t(1) << 40);
-        if (count < 0) r.fail("count", "is required (how many times to place the mesh, a whole number >= 1)");
+        if (!r.has("count")) r.fail("count", "is required (how many times to place the mesh, a whole number >= 1)");
+        const int64_t count = r.integer_in("count", 1, 1, int64_t(1) << 40);
         const auto tt = r.table("transform");
         if (!tt) r.fail("transform", "is required (the step from one placement to the next)");
         steps.push_back({parse_transform(*tt).m, static_cast<uint64_t>(count)});
