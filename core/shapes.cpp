@@ -60,8 +60,15 @@ void MeshGeometry::finalize() {
     area_distribution = Distribution1D(triangle_areas);
 }
 
+InstanceGeometry::Extent InstanceGeometry::mesh_extent(const MeshGeometry& mesh) {
+    Extent e;
+    for (const Vec3& p : mesh.positions) e.box.extend(p);
+    e.sphere = sphere_around(e.box.center(), mesh.positions);
+    return e;
+}
+
 InstanceGeometry InstanceGeometry::make(std::shared_ptr<const MeshGeometry> mesh,
-                                       const glm::dmat4& to_world) {
+                                       const glm::dmat4& to_world, const Extent& extent) {
     InstanceGeometry g;
     const glm::dmat3 a(to_world);
     g.linear = glm::mat3(a);
@@ -69,8 +76,7 @@ InstanceGeometry InstanceGeometry::make(std::shared_ptr<const MeshGeometry> mesh
     g.normal_matrix = glm::mat3(glm::transpose(glm::inverse(a)));
     g.mirrored = glm::determinant(a) < 0.0;
     // The mesh's box, its 8 corners where the transform puts them.
-    Bounds3 box;
-    for (const Vec3& p : mesh->positions) box.extend(p);
+    const Bounds3& box = extent.box;
     for (int k = 0; k < 8; ++k) {
         const Vec3 c((k & 1) ? box.hi.x : box.lo.x, (k & 2) ? box.hi.y : box.lo.y,
                      (k & 4) ? box.hi.z : box.lo.z);
@@ -79,7 +85,7 @@ InstanceGeometry InstanceGeometry::make(std::shared_ptr<const MeshGeometry> mesh
     // The mesh's bounding sphere, its radius scaled by the linear part's
     // largest singular value (power iteration on a^T a, in double; the
     // estimate converges from below, hence the margin).
-    const BoundingSphere local = sphere_around(box.center(), mesh->positions);
+    const BoundingSphere& local = extent.sphere;
     const glm::dmat3 ata = glm::transpose(a) * a;
     DVec3 v(1.0, 0.7548776662466927, 0.5698402909980532);
     double sigma2 = 0.0;

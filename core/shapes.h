@@ -95,8 +95,16 @@ struct InstanceGeometry {
     Bounds3 bounds;                 // world space
     BoundingSphere sphere;          // world space
     double total_area = 0.0;        // world space
+    // The mesh's own box and bounding sphere (mesh_extent), computed once
+    // for all its instances.
+    struct Extent {
+        Bounds3 box;
+        BoundingSphere sphere;
+    };
+    static Extent mesh_extent(const MeshGeometry& mesh);
     // `to_world` must be affine and invertible (the loader checks it).
-    static InstanceGeometry make(std::shared_ptr<const MeshGeometry> mesh, const glm::dmat4& to_world);
+    static InstanceGeometry make(std::shared_ptr<const MeshGeometry> mesh, const glm::dmat4& to_world,
+                                 const Extent& extent);
     Vec3 point(const Vec3& p) const { return linear * p + translation; }
     // Face f's vertices in world space, in the mesh's order.
     void triangle(uint32_t f, Vec3 out[3]) const;

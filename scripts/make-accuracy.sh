@@ -45,6 +45,7 @@ declare -A opts=(
     [crystal-spot-lead]="--caustic-layer caustic"
     [prism]="--caustic-layer caustic"
     [sunlit-glass]="--caustic-layer caustic --mask-emitters 500"
+    [chandelier]="--caustic-layer caustic"
 )
 # The dispersive scenes' charts compare the caustic estimators themselves
 # (issue 14): photon map, illumination maps, progressive photon mapping and
@@ -59,7 +60,7 @@ declare -A recipe=(
     [sunlit-glass]="--methods default,photonmap,illummap,pathtraced --times 5,15,60"
 )
 scenes=("$@")
-[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism sunlit-glass)
+[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism sunlit-glass chandelier)
 mkdir -p docs/accuracy
 for s in "${scenes[@]}"; do
     [ -n "${opts[$s]+x}" ] || { echo "make-accuracy: unknown scene '$s'" >&2; exit 2; }

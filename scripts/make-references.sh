@@ -46,9 +46,11 @@ declare -A extra=(
     [prism]="--set shoot.photons=4000000 --set caustic.iterations=100"      # 6 min
     # The sun's caustic is as sharp as the spot's: 4M photons per iteration.
     [sunlit-glass]="--set shoot.photons=4000000 --set caustic.iterations=150" # 12 min
+    # The drops' rosette on the ceiling and their streaks on the walls.
+    [chandelier]="--set shoot.photons=4000000 --set caustic.iterations=100"
 )
 scenes=("$@")
-[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism sunlit-glass)
+[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism sunlit-glass chandelier)
 for s in "${scenes[@]}"; do
     [ -n "${extra[$s]+x}" ] || { echo "make-references: unknown scene '$s'" >&2; exit 2; }
     echo "== $s"

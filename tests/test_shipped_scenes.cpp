@@ -79,7 +79,9 @@ TEST(ShippedScenes, CornellGlassRendersItsCausticUnderTheSphere) {
 // (cornell-glass 24.8, tumbler 5.0, gem 4.0, ring-caustic 6.4 in the
 // nephroid, crystal-spot 7.5 in the glass's striped shadow, crystal-cabinet
 // 2.2: there the shelf and the mirror spread caustic light over the whole
-// cabinet; sunlit-glass 5.9 in the bowl's focus of the sun).
+// cabinet; sunlit-glass 5.9 in the bowl's focus of the sun; chandelier 2.1
+// in the rosette its bowl of drops throws on the ceiling, which spread
+// caustic light over the whole room).
 struct SmokeCase {
     const char* scene;
     float x0, y0, x1, y1;  // the caustic's rectangle, fractions of width and height
@@ -117,7 +119,8 @@ INSTANTIATE_TEST_SUITE_P(
                       SmokeCase{"crystal-spot", 0.25f, 0.57f, 0.43f, 0.70f, 3.7},
                       SmokeCase{"crystal-spot-lead", 0.25f, 0.57f, 0.43f, 0.70f, 3.7},
                       SmokeCase{"prism", 0.55f, 0.36f, 0.72f, 0.48f, 15.0},
-                      SmokeCase{"sunlit-glass", 0.80f, 0.76f, 0.98f, 0.92f, 3.0}),
+                      SmokeCase{"sunlit-glass", 0.80f, 0.76f, 0.98f, 0.92f, 3.0},
+                      SmokeCase{"chandelier", 0.35f, 0.0f, 0.62f, 0.12f, 1.05}),
     [](const auto& p) { return testing::test_name(p.param.scene); });
 
 // The accuracy scripts know every shipped scene: each scene folder has an

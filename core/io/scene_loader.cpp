@@ -47,6 +47,7 @@ struct LoadContext {
     // from (for messages) and whether its glass check has run.
     struct SharedMesh {
         std::shared_ptr<const MeshGeometry> mesh;
+        InstanceGeometry::Extent extent;
         std::string where;
         bool glass_checked = false;
     };
@@ -916,10 +917,12 @@ void add_emitter(const TomlTable& e, Scene& scene, uint32_t shape_index, LoadCon
 
 // ---- instances --------------------------------------------------------------
 
-// What one instance takes besides its mesh (shared): its shape record and
-// the ray engine's instance and its share of the top-level hierarchy
-// (measured with Embree's memory monitor: about 250 bytes, rounded up).
-constexpr uint64_t kInstanceBytes = sizeof(Shape) + 512;
+// What one instance takes besides its mesh (shared): its shape record, the
+// ray engine's instance and its share of the top-level hierarchy, and the
+// passes' per-shape tables. Measured: 622 bytes per instance in the peak
+// memory of a render of 10^6 instances against 10^3 (of which the ray
+// engine's, by Embree's memory monitor, 93).
+constexpr uint64_t kInstanceBytes = 640;
 // Shape indices are 32-bit, and Embree's geometry IDs below 2^31.
 constexpr uint64_t kMaxShapes = uint64_t(1) << 30;
 
@@ -933,6 +936,7 @@ void parse_meshes(const TomlTable& t, LoadContext& ctx) {
         if (const auto tt = mt.table("transform")) tr = parse_transform(*tt);
         LoadContext::SharedMesh m;
         m.mesh = std::make_shared<const MeshGeometry>(load_mesh_shape(mt, ctx, tr));
+        m.extent = InstanceGeometry::mesh_extent(*m.mesh);
         m.where = mt.has("file") ? input_path(mt, "file", ctx).string()
                                  : mt.file_of("positions") + ":" + std::to_string(mt.line_of("positions")) + ": meshes." + name;
         mt.finish();
@@ -1022,8 +1026,7 @@ void parse_instances(const TomlTable& t, LoadContext& ctx, const std::string& na
         shared.glass_checked = true;
     }
     const std::vector<glm::dmat4> placements = instance_transforms(t, ctx, *shared.mesh, mesh_name);
-    Bounds3 box;
-    for (const Vec3& p : shared.mesh->positions) box.extend(p);
+    const Bounds3& box = shared.extent.box;
     const std::string_view key = t.has("repeat") ? "repeat" : "transform";
     for (size_t k = 0; k < placements.size(); ++k) {
         const glm::dmat4& m = placements[k];
@@ -1053,7 +1056,7 @@ void parse_instances(const TomlTable& t, LoadContext& ctx, const std::string& na
                 }
             }
         }
-        ctx.scene->shapes.push_back(Shape{name, InstanceGeometry::make(shared.mesh, m), material, -1});
+        ctx.scene->shapes.push_back(Shape{name, InstanceGeometry::make(shared.mesh, m, shared.extent), material, -1});
     }
 }
 
