@@ -43,17 +43,16 @@ void convert(const ConvertOptions& o) {
             throw InputError(p.string(), 0, "", "exists; give --force to replace it");
         }
     }
-    toml::array* shapes = imported.scene["shapes"].as_array();
+    // Each mesh shape's and each shared mesh's ([meshes]) geometry.
     int ply = 0;
-    for (size_t i = 0; shapes && i < shapes->size(); ++i) {
-        toml::table& s = *(*shapes)[i].as_table();
+    const auto write_mesh = [&](toml::table& s) {
         if (const auto* f = s["file"].as_string()) {
             // Paths relative to the scene.toml.
             s.insert_or_assign("file", fs::path(f->get()).lexically_relative(dir).string());
-            continue;
+            return;
         }
         const auto* pos = s["positions"].as_array();
-        if (!pos || pos->size() / 3 <= kInlineVertices || s.contains("normals") || s.contains("uvs")) continue;
+        if (!pos || pos->size() / 3 <= kInlineVertices || s.contains("normals") || s.contains("uvs")) return;
         meshgen::TriMesh m;
         for (size_t k = 0; k + 2 < pos->size(); k += 3) {
             m.positions.emplace_back(float((*pos)[k].value_or(0.0)), float((*pos)[k + 1].value_or(0.0)),
@@ -72,6 +71,12 @@ void convert(const ConvertOptions& o) {
         s.erase("positions");
         s.erase("indices");
         s.insert_or_assign("file", name);
+    };
+    if (toml::array* shapes = imported.scene["shapes"].as_array()) {
+        for (auto& node : *shapes) write_mesh(*node.as_table());
+    }
+    if (toml::table* meshes = imported.scene["meshes"].as_table()) {
+        for (auto& [key, node] : *meshes) write_mesh(*node.as_table());
     }
     // Environment images and texture files relative to the scene.toml too.
     if (toml::array* lights = imported.scene["lights"].as_array()) {

@@ -237,7 +237,7 @@ AttributeEnd
     EXPECT_TRUE(area.two_sided);
 }
 
-TEST(PbrtImport, IncludeAndInstancesFlattened) {
+TEST(PbrtImport, IncludeAndInstances) {
     TempDir dir;
     fs::create_directories(dir.path() / "parts");
     dir.write("parts/drop.pbrt", "Shape \"sphere\" \"float radius\" 0.1\n");
@@ -262,6 +262,26 @@ AttributeEnd
     EXPECT_NEAR(glm::distance(a.center, Vec3(1, 1, 0)), 0.0f, 1e-6f);
     EXPECT_NEAR(glm::distance(b.center, Vec3(-1, 2, 0)), 0.0f, 1e-6f);
     EXPECT_NEAR(b.radius, 0.2f, 1e-6f);
+
+    // An object's mesh: one shared mesh (its transform within the object
+    // applied once), each instance an InstanceGeometry of it; an object
+    // defined again is another mesh.
+    const char* pane = "Shape \"trianglemesh\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 2]\n";
+    const Scene m = load_text(dir, std::string(kCamera) + "ObjectBegin \"pane\"\n  Translate 0 0 1\n  " + pane +
+                                       "ObjectEnd\n"
+                                       "AttributeBegin\n  Translate 1 0 0\n  ObjectInstance \"pane\"\nAttributeEnd\n"
+                                       "AttributeBegin\n  Scale 2 2 2\n  ObjectInstance \"pane\"\nAttributeEnd\n"
+                                       "ObjectBegin \"pane\"\n  " + pane + "ObjectEnd\nObjectInstance \"pane\"\n");
+    ASSERT_EQ(m.shapes.size(), 3u);
+    const auto& p0 = std::get<InstanceGeometry>(m.shapes[0].geometry);
+    const auto& p1 = std::get<InstanceGeometry>(m.shapes[1].geometry);
+    const auto& p2 = std::get<InstanceGeometry>(m.shapes[2].geometry);
+    EXPECT_EQ(p0.mesh.get(), p1.mesh.get());
+    EXPECT_NE(p0.mesh.get(), p2.mesh.get()) << "the second definition";
+    EXPECT_NEAR(glm::distance(p0.point(p0.mesh->positions[1]), Vec3(2, 0, 1)), 0.0f, 1e-6f);
+    EXPECT_NEAR(glm::distance(p1.point(p1.mesh->positions[1]), Vec3(2, 0, 2)), 0.0f, 1e-6f);
+    EXPECT_NEAR(glm::distance(p2.point(p2.mesh->positions[1]), Vec3(1, 0, 0)), 0.0f, 1e-6f);
+    EXPECT_NEAR(shape_area(m.shapes[1].geometry), 2.0f, 1e-6f);
 }
 
 // Every construct caustica does not model is one warning naming its file

@@ -50,9 +50,10 @@ constexpr int kMaxIncludeDepth = 32;
 // built from it, and a few bytes of pbrt text can make 70,000 (an
 // ellipsoid) or copy any number of them (an instance).
 constexpr uint64_t kMaxInlineNumbers = uint64_t(1) << 24;
-// Shapes in all, instances' copies included (each a shape of the scene;
-// Embree instancing is not used yet).
-constexpr uint64_t kMaxShapes = uint64_t(1) << 20;
+// Shapes in all, instances included: an ObjectInstance's meshes are
+// instances of meshes defined once (the scene's [meshes]), some 640 bytes
+// each; its analytic shapes are copies.
+constexpr uint64_t kMaxShapes = uint64_t(1) << 22;
 constexpr double kPiDouble = 3.14159265358979323846;
 
 // ---------------------------------------------------------------- tokens
@@ -317,6 +318,11 @@ class Importer {
     std::map<std::string, Texture> textures_;        // "spectrum" textures
     std::map<std::string, Texture> float_textures_;  // "float" textures
     std::map<std::string, std::vector<ShapeEntry>> objects_;
+    // By object name, which ObjectBegin defined it (a name may be defined
+    // again); the meshes instances share, by key.
+    std::map<std::string, int> object_generation_;
+    int object_definitions_ = 0;
+    toml::table meshes_;
     std::vector<ShapeEntry>* object_ = nullptr;  // inside ObjectBegin
     std::string object_name_;
     std::vector<ShapeEntry> shapes_;
@@ -586,6 +592,7 @@ class Importer {
             stack_.push_back(state_);
             object_ = &objects_[object_name_];
             object_->clear();
+            object_generation_[object_name_] = ++object_definitions_;
         } else if (d == "ObjectEnd") {
             if (!object_) fail(line, d, "ObjectEnd without ObjectBegin");
             object_ = nullptr;
@@ -597,13 +604,20 @@ class Importer {
             const auto it = objects_.find(name);
             if (it == objects_.end()) fail(line, d, "no object named \"" + name + "\"");
             if (object_) fail(line, d, "ObjectInstance inside an object definition");
-            for (const ShapeEntry& e : it->second) {
-                charge(e.shape, line, d);
-                ShapeEntry copy = e;
-                copy.m = state_.ctm * e.m;
-                copy.file = file_();
-                copy.line = line;
-                shapes_.push_back(std::move(copy));
+            for (size_t k = 0; k < it->second.size(); ++k) {
+                const ShapeEntry& e = it->second[k];
+                ShapeEntry placed = e;
+                placed.m = state_.ctm;
+                placed.file = file_();
+                placed.line = line;
+                if (instanced_mesh(name, k, e, placed.shape)) {
+                    count_shape(line, d);
+                } else {
+                    charge(e.shape, line, d);
+                    placed.shape = e.shape;
+                    placed.m = state_.ctm * e.m;
+                }
+                shapes_.push_back(std::move(placed));
             }
         } else if (d == "Include" || d == "Import") {
             const std::string rel = string_token(d);
@@ -1191,18 +1205,48 @@ class Importer {
 
     // ------------------------------------------------------------ shapes
 
+    void count_shape(int line, const std::string& directive) {
+        if (++shape_count_ > kMaxShapes) {
+            fail(line, directive, "more than " + std::to_string(kMaxShapes) + " shapes (with each instance's copies)");
+        }
+    }
+
     // Counts a shape's inline mesh against kMaxInlineNumbers.
     void charge(const toml::table& s, int line, const std::string& directive) {
         for (const char* k : {"positions", "indices", "normals", "uvs"}) {
             if (const auto* a = s[k].as_array()) inline_numbers_ += a->size();
         }
-        if (++shape_count_ > kMaxShapes) {
-            fail(line, directive, "more than " + std::to_string(kMaxShapes) + " shapes (with each instance's copies)");
-        }
+        count_shape(line, directive);
         if (inline_numbers_ > kMaxInlineNumbers) {
             fail(line, directive, "the inline meshes hold more than " + std::to_string(kMaxInlineNumbers) +
                                     " numbers in all (with each instance's copies); give large meshes as plymesh files");
         }
+    }
+
+    // Entry k of object `name` as an instance (`out`: type "instance", its
+    // material and name) of a mesh of the scene's [meshes], which holds the
+    // entry's geometry and its transform within the object, defined at the
+    // object's first instance. False for a shape that is not a mesh (copied
+    // instead).
+    bool instanced_mesh(const std::string& name, size_t k, const ShapeEntry& e, toml::table& out) {
+        if (e.shape["type"].value_or(std::string()) != "mesh") return false;
+        const std::string key = "object \"" + name + "\" (definition " + std::to_string(object_generation_[name]) +
+                                ") shape " + std::to_string(k);
+        if (!meshes_.contains(key)) {
+            toml::table m;
+            for (const char* g : {"file", "positions", "indices", "normals", "uvs"}) {
+                if (const toml::node* v = e.shape.get(g)) m.insert_or_assign(g, *v);
+            }
+            if (e.m != glm::dmat4(1.0)) m.insert_or_assign("transform", matrix_table(e.m));
+            meshes_.insert_or_assign(key, std::move(m));
+        }
+        out = toml::table{};
+        out.insert_or_assign("type", "instance");
+        out.insert_or_assign("mesh", key);
+        for (const char* c : {"material", "name"}) {
+            if (const toml::node* v = e.shape.get(c)) out.insert_or_assign(c, *v);
+        }
+        return true;
     }
 
     void add_shape(toml::table s, int line) {
@@ -1406,6 +1450,7 @@ class Importer {
             shapes.push_back(std::move(e.shape));
         }
         scene.insert_or_assign("shapes", std::move(shapes));
+        if (!meshes_.empty()) scene.insert_or_assign("meshes", std::move(meshes_));
         scene.insert_or_assign("lights", std::move(lights_));
         std::ostringstream passes;
         const int depth = max_depth_.value_or(5);  // pbrt's default integrator's
