@@ -496,18 +496,23 @@ TEST(MeshgenPly, WritesAtomically) {
 }
 
 // The committed files in scenes/meshes are what the generator makes with the
-// defaults (the commands in scenes/meshes/README.md), to 0.1 um, a few float
+// defaults, the drop with 128 segments on y = 0 (the commands in
+// scenes/meshes/README.md), to 0.1 um, a few float
 // ulps (another libm may round a sine differently), and stay under 1 MB.
 TEST(MeshgenShipped, FilesInScenesMeshesMatchTheGenerator) {
     const std::filesystem::path dir =
         std::filesystem::path(CAUSTICA_SOURCE_DIR) / "scenes" / "meshes";
     const LatheParams defaults;
+    LatheParams drop_params;  // the chandelier's: finer, its belly on y = 0
+    drop_params.segments = 128;
+    drop_params.lift = 0.0;
     const std::vector<std::pair<std::string, TriMesh>> shipped = {
         {"tumbler.ply", glassware_mesh(tumbler_profile, defaults)},
         {"wineglass-lathe.ply", glassware_mesh(wineglass_profile, defaults)},
         {"decanter.ply", glassware_mesh(decanter_profile, defaults)},
         {"bowl.ply", glassware_mesh(bowl_profile, defaults)},
-        {"brilliant.ply", brilliant(BrilliantCut{}).mesh}};
+        {"brilliant.ply", brilliant(BrilliantCut{}).mesh},
+        {"drop.ply", glassware_mesh(drop_profile, drop_params)}};
     for (const auto& [file, mesh] : shipped) {
         SCOPED_TRACE(file);
         const std::filesystem::path path = dir / file;
