@@ -1,5 +1,7 @@
 #include "core/io/file_read.h"
 
+#include <atomic>
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -43,10 +45,17 @@ uint64_t physical_memory_bytes() {
     return pages > 0 && page_size > 0 ? uint64_t(pages) * uint64_t(page_size) : 0;
 }
 
+namespace {
+std::atomic<uint64_t> budget_override{0};
+}  // namespace
+
 uint64_t input_memory_budget() {
+    if (const uint64_t b = budget_override.load(std::memory_order_relaxed)) return b;
     const uint64_t memory = physical_memory_bytes();
     return memory > 0 ? memory / 2 : uint64_t(1) << 34;
 }
+
+void set_input_memory_budget(uint64_t bytes) { budget_override.store(bytes, std::memory_order_relaxed); }
 
 void require_regular_file(const std::string& path, const std::string& what) {
     struct stat st {};

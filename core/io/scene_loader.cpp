@@ -984,10 +984,10 @@ std::vector<glm::dmat4> instance_transforms(const TomlTable& t, const LoadContex
     if (total + shapes > kMaxShapes) {
         t.fail(key, describe() + " would take the scene beyond " + std::to_string(kMaxShapes) + " shapes");
     }
-    if (total * kInstanceBytes > budget) {
+    if ((total + shapes) * kInstanceBytes > budget) {
         char buf[160];
-        std::snprintf(buf, sizeof buf, " would take %.1f GiB (%llu bytes each), more than the %.1f GiB a scene's input may take (half the physical memory)",
-                      static_cast<double>(total * kInstanceBytes) / (1 << 30),
+        std::snprintf(buf, sizeof buf, " would take %.1f GiB (%llu bytes each, with the scene's other shapes), more than the %.1f GiB a scene's input may take (half the physical memory)",
+                      static_cast<double>((total + shapes) * kInstanceBytes) / (1 << 30),
                       static_cast<unsigned long long>(kInstanceBytes), static_cast<double>(budget) / (1 << 30));
         t.fail(key, describe() + buf);
     }

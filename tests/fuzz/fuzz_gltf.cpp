@@ -22,6 +22,7 @@
 #include <unistd.h>
 
 #include "core/error.h"
+#include "core/io/file_read.h"
 #include "core/io/scene_loader.h"
 #include "core/log.h"
 
@@ -58,6 +59,9 @@ extern "C" const char* __lsan_default_suppressions() { return "leak:libassimp.so
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
     set_log_level(LogLevel::Warning);
+    // Inputs (meshes, images, instances) held to 256 MiB, under the
+    // fuzzer's own 2 GiB limit.
+    set_input_memory_budget(uint64_t(256) << 20);
     work_dir();
     std::atexit(remove_work_dir);
     return 0;

@@ -16,6 +16,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/io/file_read.h"
 #include "core/io/pbrt_import.h"
 #include "core/io/scene_loader.h"
 #include "core/log.h"
@@ -76,6 +77,9 @@ void check_origins(const PbrtImport& imported) {
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
     set_log_level(LogLevel::Warning);
+    // Inputs (meshes, images, instances) held to 256 MiB, under the
+    // fuzzer's own 2 GiB limit.
+    set_input_memory_budget(uint64_t(256) << 20);
     empty_dir();
     return 0;
 }

@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -21,6 +22,7 @@
 #include <unistd.h>
 
 #include "core/error.h"
+#include "core/io/file_read.h"
 #include "core/io/image_io.h"
 #include "core/io/scene_loader.h"
 #include "core/io/toml_reader.h"
@@ -107,6 +109,9 @@ extern "C" const char* __lsan_default_suppressions() { return "leak:libOpenImage
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
     set_log_level(LogLevel::Warning);
+    // Inputs (meshes, images, instances) held to 256 MiB, under the
+    // fuzzer's own 2 GiB limit.
+    set_input_memory_budget(uint64_t(256) << 20);
     write_assets();
     std::atexit(remove_asset_dir);
     return 0;
@@ -114,18 +119,33 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::string text(reinterpret_cast<const char*>(data), size);
+    toml::table root;
     try {
-        const toml::table root = parse_toml_string(text, "fuzz.toml");
+        root = parse_toml_string(text, "fuzz.toml");
         // The lexical scan that guards toml++ must never count less nesting
         // than toml++ builds.
         if (key_depth(root) > toml_key_nesting(text)) std::abort();
     } catch (const InputError&) {
         return 0;
     }
+    // One document holds both files: the scene is read without the pass
+    // configuration's tables (so that a seed's receivers and light groups
+    // are resolved against its shapes and lights), the configuration from
+    // the whole (where the scene's tables are unknown keys, or not).
+    std::string scene_text = text;
+    bool has_passes = false;
+    for (const char* section : {"gather", "caustic", "shoot", "photonmap", "illummap", "output", "render"}) {
+        has_passes |= root.erase(section) > 0;
+    }
+    if (has_passes) {
+        std::ostringstream out;
+        out << root;
+        scene_text = out.str();
+    }
     std::optional<Scene> scene;
     try {
         // File names resolve into the folder of assets.
-        scene = load_scene_from_string(text, "fuzz.toml", asset_dir().string());
+        scene = load_scene_from_string(scene_text, "fuzz.toml", asset_dir().string());
     } catch (const InputError& e) {
         // For checking seeds: CAUSTICA_FUZZ_PRINT_ERRORS=1 fuzz_toml_replay DIR.
         if (std::getenv("CAUSTICA_FUZZ_PRINT_ERRORS")) std::fprintf(stderr, "%s\n", e.what());
