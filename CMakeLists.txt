@@ -13,6 +13,11 @@ option(CAUSTICA_WERROR "Treat warnings as errors" OFF)
 option(CAUSTICA_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(CAUSTICA_BENCHMARKS "Build the Google Benchmark binaries" ON)
 option(CAUSTICA_FUZZ "Build the libFuzzer targets of tests/fuzz (needs clang)" OFF)
+# Rendering across processes with Open MPI (core/distributed.h): AUTO builds
+# it when Open MPI's development files are found, ON requires them, OFF
+# leaves it out (one process).
+set(CAUSTICA_MPI AUTO CACHE STRING "Build MPI distribution (AUTO, ON or OFF)")
+set_property(CACHE CAUSTICA_MPI PROPERTY STRINGS AUTO ON OFF)
 
 find_package(embree 3 REQUIRED)
 find_package(flann REQUIRED)
@@ -25,6 +30,20 @@ find_package(nlohmann_json REQUIRED)
 find_package(assimp REQUIRED)
 find_package(GTest REQUIRED)
 find_package(PkgConfig REQUIRED)
+set(CAUSTICA_HAVE_MPI OFF)
+# The C API only (MPI_CXX_SKIP_MPICXX: not the deprecated C++ bindings).
+set(MPI_CXX_SKIP_MPICXX ON)
+if(NOT CAUSTICA_MPI STREQUAL "OFF")
+  if(CAUSTICA_MPI STREQUAL "ON")
+    find_package(MPI REQUIRED COMPONENTS CXX)
+  else()
+    find_package(MPI QUIET COMPONENTS CXX)
+  endif()
+  if(MPI_CXX_FOUND)
+    set(CAUSTICA_HAVE_MPI ON)
+  endif()
+endif()
+message(STATUS "caustica: MPI distribution ${CAUSTICA_HAVE_MPI}")
 # OpenImageIO's CMake config on Debian 12 points at a missing opencv4 include dir.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 

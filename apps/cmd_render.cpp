@@ -22,6 +22,7 @@
 #include "apps/progress.h"
 #include "apps/render_output.h"
 #include "apps/version.h"
+#include "core/distributed.h"
 #include "core/error.h"
 #include "core/io/file_read.h"
 #include "core/io/number_text.h"
@@ -272,6 +273,11 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
     stats["passes"]["build_index"]["seconds"] = r.index_seconds;
     stats["photons"]["emitted"] = r.shoot.paths_emitted;
     stats["photons"]["stored"] = r.shoot.photons_stored;
+    // Across ranks (core/distributed.h): how many, and what rank 0's
+    // collectives moved and took.
+    stats["mpi"]["ranks"] = dist::size();
+    stats["mpi"]["bytes_moved"] = dist::bytes_moved();
+    stats["mpi"]["seconds"] = dist::seconds_in_collectives();
     // The scene's geometry: the ray engine's structures and the meshes' arrays.
     const SceneMemory sm = scene_memory(scene);
     stats["memory"]["ray_engine_bytes"] = sm.ray_engine_bytes;
@@ -442,6 +448,12 @@ int run_render(const RenderOptions& o) {
             "estimates its own error); the configuration sets shoot.photons = " +
             std::to_string(config.shoot.photons));
     }
+    if (dist::active() && (o.time_limit > 0.0 || !o.target_error.empty())) {
+        throw InputError("command line", 0, o.time_limit > 0.0 ? "--time-limit" : "--target-error",
+                         "a render across " + std::to_string(dist::size()) +
+                             " ranks (mpirun) runs a fixed amount of work: give shoot.photons and "
+                             "gather.spp (or caustic.iterations), not a time limit or a target error");
+    }
     Scene scene = load_scene(o.config.scene);
     scene.camera.scale_resolution(o.scale);
     check_buffers_fit(o, scene, config);
@@ -454,7 +466,7 @@ int run_render(const RenderOptions& o) {
     if (!o.reference.empty()) {
         reference = load_round_reference(o.reference, scene.camera, o.mask_emitters);
     }
-    prepare_output_folder(o.out_dir, scene.name);
+    if (dist::root()) prepare_output_folder(o.out_dir, scene.name);
 
     std::optional<tbb::global_control> threads;
     if (o.threads > 0) {
@@ -522,6 +534,7 @@ int run_render(const RenderOptions& o) {
                     done + ", " + std::to_string(static_cast<uint64_t>(rays_per_second)) + " rays/s");
     const PassConfig& rendered = r.config;  // the plan's choices laid in
     report(r, rendered.caustic.progressive, rendered.output.noise_estimate);
+    if (!dist::root()) return 0;  // rank 0 writes the outputs
 
     nlohmann::json stats = render_stats(o, scene, rendered, r, load_seconds, thread_count, measured);
     stats["total_seconds"] =

@@ -6,9 +6,29 @@
 
 #include "apps/commands.h"
 #include "apps/version.h"
+#include "core/distributed.h"
 #include "core/error.h"
 
+namespace {
+
+// An error, and across ranks the others ended too. An input error every
+// rank meets alike is said once, by rank 0; any other by the rank it befell.
+int fail(int status, const char* what) {
+    if (caustica::dist::root()) {
+        std::fprintf(stderr, "caustica: error: %s\n", what);
+    } else if (status != 2) {
+        std::fprintf(stderr, "caustica: error: rank %d: %s\n", caustica::dist::rank(), what);
+    }
+    std::fflush(stderr);
+    caustica::dist::abort_all(status);
+    return status;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
+    // Under mpirun, one rank of a distributed render (core/distributed.h).
+    caustica::dist::init(&argc, &argv);
     CLI::App app{
         "caustica - a two-pass hybrid renderer for scenes where light reaches diffuse surfaces\n"
         "through glass and mirrors. Run 'caustica COMMAND --help' for a command's options."};
@@ -34,11 +54,9 @@ int main(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
         return app.exit(e) == 0 ? 0 : 2;
     } catch (const caustica::InputError& e) {
-        std::fprintf(stderr, "caustica: error: %s\n", e.what());
-        return 2;
+        return fail(2, e.what());
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "caustica: error: %s\n", e.what());
-        return 1;
+        return fail(1, e.what());
     }
     return 0;
 }

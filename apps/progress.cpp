@@ -6,10 +6,13 @@
 #include <cmath>
 #include <cstdio>
 
+#include "core/distributed.h"
+
 namespace caustica {
 
 ProgressReporter::ProgressReporter(std::string label, bool quiet)
-    : label_(std::move(label)), quiet_(quiet), tty_(isatty(STDERR_FILENO) != 0) {}
+    // Across ranks rank 0 reports for all.
+    : label_(std::move(label)), quiet_(quiet || dist::rank() > 0), tty_(isatty(STDERR_FILENO) != 0) {}
 
 void ProgressReporter::update(double fraction, double elapsed, const std::string& detail) {
     if (quiet_) return;

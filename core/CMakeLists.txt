@@ -9,6 +9,7 @@ add_library(caustica_core STATIC
   camera.cpp
   color.cpp
   dispersion.cpp
+  distributed.cpp
   embree_scene.cpp
   error.cpp
   goniometric.cpp
@@ -28,5 +29,9 @@ target_include_directories(caustica_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(caustica_core
   PUBLIC glm::glm caustica_options
   PRIVATE caustica_warnings embree)
+if(CAUSTICA_HAVE_MPI)
+  target_compile_definitions(caustica_core PRIVATE CAUSTICA_HAVE_MPI)
+  target_link_libraries(caustica_core PUBLIC MPI::MPI_CXX)
+endif()
 
 add_subdirectory(io)

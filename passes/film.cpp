@@ -5,6 +5,7 @@
 #include <limits>
 #include <numeric>
 
+#include "core/distributed.h"
 #include "core/error.h"
 #include "passes/light_groups.h"
 
@@ -156,6 +157,25 @@ void Film::merge(const Film& other) {
     }
     add_all(density_, other.density_);
     add_all(radius_sum_, other.radius_sum_);
+}
+
+void Film::sum_across_ranks() {
+    if (!dist::active()) return;
+    const auto sum = [](auto& buffer) { dist::allreduce_sum(buffer.data(), buffer.size()); };
+    sum(group_sums_);
+    for (auto& layer : sums_) sum(layer);
+    sum(samples_);
+    sum(radius_count_);
+    sum(hits_);
+    sum(albedo_);
+    sum(normal_);
+    sum(depth_);
+    sum(texels_);
+    sum(squares_);
+    dist::allreduce_max(rest_max_.data(), rest_max_.size());
+    sum(caustic_sq_);
+    sum(density_);
+    sum(radius_sum_);
 }
 
 uint64_t Film::total_samples() const {

@@ -147,6 +147,10 @@ public:
     // Adds another film's samples (same size and layers): two independent
     // renders become one.
     void merge(const Film& other);
+    // Across ranks (core/distributed.h): every rank's film, each pixel
+    // sampled by one rank and zero in the others, summed into each (the
+    // whole image, exactly: x + 0 = x). Nothing with one rank.
+    void sum_across_ranks();
     DiagnosticSet diagnostics() const { return diagnostics_; }
     const std::vector<std::string>& light_groups() const { return groups_; }
     const EstimatorSet& compared() const { return compared_; }

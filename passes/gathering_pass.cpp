@@ -9,6 +9,7 @@
 #include <limits>
 #include <sstream>
 
+#include "core/distributed.h"
 #include "core/error.h"
 #include "core/sampler.h"
 #include "core/scattering.h"
@@ -513,13 +514,16 @@ GatherStats GatheringPass::render_pass(Film& film, int index, const std::atomic<
     // Each pixel is sampled once per pass either way: a whole pass's image
     // is the same.
     const bool spread = cut_at && cut_at->spread;
+    // Across ranks (core/distributed.h), tile t is rank t mod N's.
+    const int tiles_x = (w + ts - 1) / ts, ranks = dist::size(), rank = dist::rank();
     for (int sweep = spread ? 0 : -1; sweep < (spread ? kPassSweeps : 0) && !stop(); ++sweep) {
         tbb::parallel_for(
-            tbb::blocked_range2d<int>(0, (h + ts - 1) / ts, 1, 0, (w + ts - 1) / ts, 1),
+            tbb::blocked_range2d<int>(0, (h + ts - 1) / ts, 1, 0, tiles_x, 1),
             [&](const tbb::blocked_range2d<int>& r) {
                 GatherScratch& local = scratch.local();
                 for (int ty = r.rows().begin(); ty < r.rows().end(); ++ty) {
                     for (int tx = r.cols().begin(); tx < r.cols().end(); ++tx) {
+                        if (ranks > 1 && (ty * tiles_x + tx) % ranks != rank) continue;
                         if (stop()) return;
                         render_tile(film, tx * ts, ty * ts, static_cast<uint32_t>(index), sweep, local);
                     }

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <utility>
 
+#include "core/distributed.h"
+#include "core/error.h"
 #include "core/interrupt.h"
 #include "core/log.h"
 #include "core/math.h"
@@ -148,6 +150,10 @@ public:
                   const RenderControl& control, const RenderPlan* plan)
         : r_(r), scene_(scene), config_(config), seed_(seed), control_(control), plan_(plan),
           start_(std::chrono::steady_clock::now()) {
+        // Across ranks every decision must be the same on each: rounds that
+        // the measured time or error size are not distributed yet (the
+        // command line refuses a time limit or a target error first).
+        CHECK(!dist::active() || (!balanced() && !(control.time_limit_seconds > 0.0)));
         if (balanced()) {
             tracker_.emplace(r.film.width(), r.film.height());
             if (r.film.total_samples() == 0) {
@@ -317,7 +323,14 @@ private:
 
     void finish(const RoundPlan& round) {
         if (progressive() && round.index == 1 && config_.caustic.initial_radius <= 0.0f) {
-            radii_.start(r_.film, config_.caustic, config_.photonmap.max_radius);
+            if (dist::active()) {
+                // Every rank's radii from the whole image.
+                Film whole = r_.film;
+                whole.sum_across_ranks();
+                radii_.start(whole, config_.caustic, config_.photonmap.max_radius);
+            } else {
+                radii_.start(r_.film, config_.caustic, config_.photonmap.max_radius);
+            }
         }
         if (!tracker_) return;
         // A round the deadline cut before its first tile has no samples to
@@ -432,7 +445,19 @@ RenderResult render_once(const Scene& scene, const PassConfig& config, uint64_t 
     RenderResult r(film_for(scene, config));
     r.seeds = {seed};
     RoundRenderer rounds(r, scene, config, seed, control, plan);
-    const ScheduleResult done = run_schedule(rounds.schedule(), rounds.work(), control);
+    ScheduleResult done = run_schedule(rounds.schedule(), rounds.work(), control);
+    if (dist::active()) {
+        // Across ranks: the whole image in every rank's film, and the
+        // gathering pass's counts summed.
+        r.film.sum_across_ranks();
+        uint64_t counts[4] = {done.gather.samples, done.gather.rays, done.gather.shadow_rays,
+                              done.gather.nonfinite_samples};
+        dist::allreduce_sum(counts, 4);
+        done.gather.samples = counts[0];
+        done.gather.rays = counts[1];
+        done.gather.shadow_rays = counts[2];
+        done.gather.nonfinite_samples = counts[3];
+    }
     RenderCounters gathered;
     gathered.gather = done.gather;
     gathered.iterations = done.rounds;
@@ -647,6 +672,13 @@ RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t
         log_info(std::string("spectral transport (") +
                  (config.render.spectral_auto ? "a dielectric of the scene disperses" : "render.spectral = true") +
                  "): three wavelengths per camera and photon path");
+    }
+    // Across ranks every rank planned alone, from the same scene and seed:
+    // without a time limit the plan does not depend on the clock, so the
+    // configurations are the same; checked, since the image would not be.
+    if (dist::active() && !dist::same_on_all(std::hash<std::string>{}(rendered.to_toml()))) {
+        throw std::runtime_error("the ranks planned the render differently; give the keys the plan chose "
+                                 "(caustica plan lists them) in passes.toml or with --set");
     }
     const RenderPlan* p = plan ? &*plan : nullptr;
     RenderResult r = rendered.output.noise_estimate ? render_halves(scene, rendered, seed, rest, p)

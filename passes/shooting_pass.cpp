@@ -6,9 +6,12 @@
 #include <tbb/parallel_for.h>
 
 #include <chrono>
+#include <cstring>
 #include <limits>
 #include <sstream>
+#include <type_traits>
 
+#include "core/distributed.h"
 #include "core/error.h"
 #include "core/interrupt.h"
 #include "core/rng.h"
@@ -278,6 +281,20 @@ void ShootingPass::append(std::vector<Chunk>& chunks, size_t begin, size_t end, 
     }
 }
 
+// Every rank's photons, in rank order, and the counts summed.
+void ShootingPass::gather_ranks(PhotonList& list, ShootStats& stats) {
+    static_assert(std::is_trivially_copyable_v<Photon>);
+    const std::vector<unsigned char> all =
+        dist::allgather(list.photons.data(), list.photons.size() * sizeof(Photon));
+    list.photons.resize(all.size() / sizeof(Photon));
+    if (!all.empty()) std::memcpy(list.photons.data(), all.data(), all.size());
+    uint64_t counts[3] = {stats.photons_stored, stats.paths_specular, stats.rays};
+    dist::allreduce_sum(counts, 3);
+    stats.photons_stored = counts[0];
+    stats.paths_specular = counts[1];
+    stats.rays = counts[2];
+}
+
 void ShootingPass::normalise(PhotonList& list, uint64_t paths_emitted) {
     list.paths_emitted = paths_emitted;
     const float inv_paths = static_cast<float>(1.0 / static_cast<double>(paths_emitted));
@@ -374,24 +391,34 @@ PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) con
     if (emits()) {
         const uint64_t n = config_.photons;
         std::vector<Chunk> chunks(static_cast<size_t>((n + kChunkSize - 1) / kChunkSize));
-        size_t done = 0;   // chunks traced: [0, done)
-        size_t batch = std::min<size_t>(4, chunks.size());  // the first, whatever the deadline
+        // Across ranks (core/distributed.h): this rank's contiguous range of
+        // chunks, all of them (no deadline: the ranks stop alike), its
+        // photons then gathered in rank order, which is chunk order.
+        const bool distributed = dist::active();
+        ShootControl own = control;
+        if (distributed) own.deadline.reset();
+        const size_t first = chunks.size() * static_cast<size_t>(dist::rank()) / static_cast<size_t>(dist::size());
+        const size_t last = chunks.size() * static_cast<size_t>(dist::rank() + 1) / static_cast<size_t>(dist::size());
+        size_t done = first;  // chunks traced: [first, done)
+        size_t batch = std::min<size_t>(4, last - first);  // the first, whatever the deadline
         while (batch > 0) {
             const auto batch_start = Clock::now();
-            trace_batch(chunks, done, done + batch, control);
-            if (done == 0) reserve(list, chunks, batch, seconds_between(batch_start, Clock::now()), control);
+            trace_batch(chunks, done, done + batch, own);
+            if (done == first) reserve(list, chunks, batch, seconds_between(batch_start, Clock::now()), own);
             append(chunks, done, done + batch, list, local);
             done += batch;
-            if (control.progress) {
-                control.progress(std::min<uint64_t>(n, done * kChunkSize), n,
-                                 seconds_between(start, Clock::now()));
+            if (own.progress) {
+                const uint64_t traced = std::min<uint64_t>(n, (done - first) * kChunkSize);
+                const uint64_t planned = std::min<uint64_t>(n, (last - first) * kChunkSize);
+                own.progress(traced, planned, seconds_between(start, Clock::now()));
             }
             const double per_chunk = seconds_between(batch_start, Clock::now()) / batch;
-            batch = next_batch(per_chunk, chunks.size() - done, control);
+            batch = next_batch(per_chunk, last - done, own);
         }
-        const uint64_t emitted = std::min<uint64_t>(n, done * kChunkSize);
+        const uint64_t emitted = distributed ? n : std::min<uint64_t>(n, done * kChunkSize);
         normalise(list, emitted);
         local.paths_emitted = emitted;
+        if (distributed) gather_ranks(list, local);
     }
     local.seconds = seconds_between(start, Clock::now());
     if (stats) *stats = local;

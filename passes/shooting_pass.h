@@ -186,6 +186,7 @@ class ShootingPass {
     // is in, the powers are divided by the paths emitted (normalise).
     static void append(std::vector<Chunk>& chunks, size_t begin, size_t end, PhotonList& list,
                        ShootStats& stats);
+    static void gather_ranks(PhotonList& list, ShootStats& stats);
     static void normalise(PhotonList& list, uint64_t paths_emitted);
 
     const Scene& scene_;

@@ -1,0 +1,183 @@
+#include "core/distributed.h"
+
+#include <algorithm>
+#include <chrono>
+#include <climits>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+
+#ifdef CAUSTICA_HAVE_MPI
+#include <mpi.h>
+#endif
+
+namespace caustica::dist {
+
+namespace {
+
+int g_rank = 0, g_size = 1;
+[[maybe_unused]] bool g_started = false;
+uint64_t g_bytes = 0;
+double g_seconds = 0.0;
+
+// Times one collective into g_seconds.
+struct Timed {
+    std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+    ~Timed() { g_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); }
+};
+
+#ifdef CAUSTICA_HAVE_MPI
+// MPI counts are int: large buffers go in pieces of at most 2^30 elements.
+constexpr size_t kPiece = size_t(1) << 30;
+
+template <class T>
+void reduce_in_pieces(T* data, size_t n, MPI_Datatype type, MPI_Op op) {
+    if (!g_started) return;
+    Timed timed;
+    for (size_t at = 0; at < n; at += kPiece) {
+        const int count = static_cast<int>(std::min(kPiece, n - at));
+        MPI_Allreduce(MPI_IN_PLACE, data + at, count, type, op, MPI_COMM_WORLD);
+    }
+    g_bytes += 2 * n * sizeof(T);
+}
+#endif
+
+}  // namespace
+
+bool built_with_mpi() {
+#ifdef CAUSTICA_HAVE_MPI
+    return true;
+#else
+    return false;
+#endif
+}
+
+void init(int* argc, char*** argv) {
+#ifdef CAUSTICA_HAVE_MPI
+    if (!std::getenv("OMPI_COMM_WORLD_SIZE") && !std::getenv("PMI_SIZE")) return;
+    int provided = 0;
+    // Only the main thread calls MPI; TBB's workers never do.
+    MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
+    g_started = true;
+    MPI_Comm_rank(MPI_COMM_WORLD, &g_rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &g_size);
+    std::atexit(finalize);
+#else
+    (void)argc;
+    (void)argv;
+#endif
+}
+
+void finalize() {
+#ifdef CAUSTICA_HAVE_MPI
+    if (!g_started) return;
+    g_started = false;
+    int finalized = 0;
+    MPI_Finalized(&finalized);
+    if (!finalized) MPI_Finalize();
+#endif
+}
+
+void abort_all(int status) {
+#ifdef CAUSTICA_HAVE_MPI
+    if (g_started && g_size > 1) MPI_Abort(MPI_COMM_WORLD, status);
+#else
+    (void)status;
+#endif
+}
+
+int rank() { return g_rank; }
+int size() { return g_size; }
+
+std::vector<unsigned char> allgather(const void* data, size_t bytes) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    if (g_size == 1) return std::vector<unsigned char>(p, p + bytes);
+#ifdef CAUSTICA_HAVE_MPI
+    Timed timed;
+    std::vector<uint64_t> sizes(static_cast<size_t>(g_size));
+    uint64_t mine = bytes;
+    MPI_Allgather(&mine, 1, MPI_UINT64_T, sizes.data(), 1, MPI_UINT64_T, MPI_COMM_WORLD);
+    uint64_t total = 0;
+    for (uint64_t s : sizes) total += s;
+    std::vector<unsigned char> out(total);
+    // Each rank's bytes broadcast from it in pieces (counts are int).
+    uint64_t offset = 0;
+    for (int r = 0; r < g_size; ++r) {
+        unsigned char* dst = out.data() + offset;
+        if (r == g_rank && bytes > 0) std::memcpy(dst, p, bytes);
+        for (uint64_t at = 0; at < sizes[r]; at += kPiece) {
+            const int count = static_cast<int>(std::min<uint64_t>(kPiece, sizes[r] - at));
+            MPI_Bcast(dst + at, count, MPI_UNSIGNED_CHAR, r, MPI_COMM_WORLD);
+        }
+        offset += sizes[r];
+    }
+    g_bytes += total;
+    return out;
+#else
+    return std::vector<unsigned char>(p, p + bytes);
+#endif
+}
+
+void allreduce_sum(double* data, size_t n) {
+#ifdef CAUSTICA_HAVE_MPI
+    reduce_in_pieces(data, n, MPI_DOUBLE, MPI_SUM);
+#else
+    (void)data;
+    (void)n;
+#endif
+}
+
+void allreduce_sum(uint32_t* data, size_t n) {
+#ifdef CAUSTICA_HAVE_MPI
+    reduce_in_pieces(data, n, MPI_UINT32_T, MPI_SUM);
+#else
+    (void)data;
+    (void)n;
+#endif
+}
+
+void allreduce_sum(uint64_t* data, size_t n) {
+#ifdef CAUSTICA_HAVE_MPI
+    reduce_in_pieces(data, n, MPI_UINT64_T, MPI_SUM);
+#else
+    (void)data;
+    (void)n;
+#endif
+}
+
+void allreduce_max(float* data, size_t n) {
+#ifdef CAUSTICA_HAVE_MPI
+    reduce_in_pieces(data, n, MPI_FLOAT, MPI_MAX);
+#else
+    (void)data;
+    (void)n;
+#endif
+}
+
+void broadcast(double* data, size_t n) {
+#ifdef CAUSTICA_HAVE_MPI
+    if (!g_started) return;
+    Timed timed;
+    MPI_Bcast(data, static_cast<int>(n), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+    g_bytes += n * sizeof(double);
+#else
+    (void)data;
+    (void)n;
+#endif
+}
+
+bool same_on_all(uint64_t value) {
+    if (g_size == 1) return true;
+    uint64_t lo = value, hi = value;
+#ifdef CAUSTICA_HAVE_MPI
+    Timed timed;
+    MPI_Allreduce(MPI_IN_PLACE, &lo, 1, MPI_UINT64_T, MPI_MIN, MPI_COMM_WORLD);
+    MPI_Allreduce(MPI_IN_PLACE, &hi, 1, MPI_UINT64_T, MPI_MAX, MPI_COMM_WORLD);
+#endif
+    return lo == hi;
+}
+
+uint64_t bytes_moved() { return g_bytes; }
+double seconds_in_collectives() { return g_seconds; }
+
+}  // namespace caustica::dist

@@ -1,0 +1,56 @@
+// Rendering across processes (MPI, Open MPI): `mpirun -np N caustica
+// render ...` runs N ranks of one render. Every rank loads the scene and
+// plans alike; the shooting pass splits its photon paths into contiguous
+// ranges of whole chunks, one per rank, and gathers every rank's photons in
+// rank order (the single process's chunk order), so that each rank builds
+// the same caches from the same list; the gathering pass gives each rank
+// the tiles t with t mod N = rank; the films are summed (each pixel held by
+// one rank, the others' zero) where the whole image is read and at the end,
+// and rank 0 writes the outputs. For a fixed seed the image is the single
+// process's, bit for bit (docs/scaling.md).
+//
+// Without MPI at build time (CAUSTICA_MPI off or Open MPI not found), or
+// when the process was not started by mpirun, there is one rank and every
+// collective below is the identity.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace caustica::dist {
+
+// Starts MPI when the process runs under mpirun (Open MPI's
+// OMPI_COMM_WORLD_SIZE, or PMI_SIZE, in the environment) and the build has
+// it; else nothing. finalize() ends it (atexit too).
+void init(int* argc, char*** argv);
+void finalize();
+// Ends every rank with `status` (MPI_Abort): a rank that fails cannot leave
+// the others waiting in a collective. Returns without MPI running.
+void abort_all(int status);
+
+int rank();
+int size();
+inline bool root() { return rank() == 0; }
+inline bool active() { return size() > 1; }
+// Whether this build can distribute (CAUSTICA_MPI found Open MPI).
+bool built_with_mpi();
+
+// Every rank's bytes, concatenated in rank order, on every rank.
+std::vector<unsigned char> allgather(const void* data, size_t bytes);
+// Element-wise sums (and maxima) over the ranks, in place, on every rank.
+void allreduce_sum(double* data, size_t n);
+void allreduce_sum(uint32_t* data, size_t n);
+void allreduce_sum(uint64_t* data, size_t n);
+void allreduce_max(float* data, size_t n);
+// Rank 0's value on every rank.
+void broadcast(double* data, size_t n);
+// True when every rank holds the same value.
+bool same_on_all(uint64_t value);
+// Bytes moved by the collectives above so far on this rank (what it sent
+// plus what it received), and their wall time: stats.json's `mpi`.
+uint64_t bytes_moved();
+double seconds_in_collectives();
+
+}  // namespace caustica::dist
