@@ -77,8 +77,10 @@ RegionEstimate estimate_region(const Scene& scene, const GatherConfig& config, i
     return est;
 }
 
-RunResult run_caustica(const std::string& args) {
-    const std::string cmd = std::string(CAUSTICA_BINARY) + " " + args + " 2>&1";
+RunResult run_caustica(const std::string& args) { return run_command(std::string(CAUSTICA_BINARY) + " " + args); }
+
+RunResult run_command(const std::string& command) {
+    const std::string cmd = command + " 2>&1";
     FILE* pipe = popen(cmd.c_str(), "r");
     std::string out;
     std::array<char, 4096> buf{};

@@ -95,6 +95,8 @@ struct RunResult {
     std::string output;
 };
 RunResult run_caustica(const std::string& args);
+// Any shell command, its status and output (stdout and stderr).
+RunResult run_command(const std::string& command);
 
 // A GoogleTest-safe name ([A-Za-z0-9_]) from a description, for the names of
 // parameterised cases.

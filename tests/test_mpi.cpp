@@ -1,0 +1,137 @@
+// Rendering across processes (core/distributed.h): `mpirun -np N caustica
+// render` writes the image a single process writes, bit for bit, for a
+// fixed seed: every layer of the EXR, with illumination maps and light
+// groups on 2 ranks, and progressive photon mapping on 3 (more ranks than
+// cores: oversubscribed). Only rank 0 writes; stats.json counts the ranks;
+// a time limit is refused across ranks. Skipped when the build has no MPI or
+// mpirun is not installed.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include "core/distributed.h"
+#include "core/io/image_io.h"
+#include "tests/test_util.h"
+
+namespace caustica {
+namespace {
+
+using testing::TempDir;
+
+bool have_mpirun() { return std::system("command -v mpirun > /dev/null 2>&1") == 0; }
+
+// mpirun as any user (CI runs as root) on as many slots as asked.
+std::string mpirun(int ranks) {
+    return "mpirun --allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " ";
+}
+
+const char* kScene = R"(
+[camera]
+position = [0, 2.6, 2.4]
+look_at = [0, 0.2, 0]
+fov_y = 45
+resolution = [40, 30]
+[materials.white]
+type = "diffuse"
+albedo = 0.7
+[materials.glass]
+type = "dielectric"
+ior = 1.5
+[[shapes]]
+type = "quad"
+name = "floor"
+material = "white"
+vertices = [[-3, 0, -3], [-3, 0, 3], [3, 0, 3], [3, 0, -3]]
+[[shapes]]
+type = "sphere"
+material = "glass"
+center = [0, 0.5, 0]
+radius = 0.4
+[[lights]]
+type = "point"
+name = "key"
+position = [-1, 2, 0]
+power = 20
+[[lights]]
+type = "sphere"
+name = "fill"
+center = [1, 2, 0.5]
+radius = 0.1
+power = 10
+)";
+
+void expect_same_images(const std::string& a, const std::string& b) {
+    const LayeredImage x = read_image(a), y = read_image(b);
+    ASSERT_EQ(x.width, y.width);
+    ASSERT_EQ(x.height, y.height);
+    ASSERT_EQ(x.layers.size(), y.layers.size());
+    for (size_t k = 0; k < x.layers.size(); ++k) {
+        SCOPED_TRACE("layer \"" + x.layers[k].name + "\"");
+        EXPECT_EQ(x.layers[k].name, y.layers[k].name);
+        ASSERT_EQ(x.layers[k].rgb.size(), y.layers[k].rgb.size());
+        size_t differ = 0;
+        for (size_t i = 0; i < x.layers[k].rgb.size(); ++i) differ += x.layers[k].rgb[i] != y.layers[k].rgb[i];
+        EXPECT_EQ(differ, 0u) << "values that differ";
+    }
+}
+
+struct Case {
+    const char* name;
+    int ranks;
+    const char* settings;
+};
+
+class MpiRender : public ::testing::TestWithParam<Case> {};
+
+TEST_P(MpiRender, IsTheSingleProcessImageBitForBit) {
+    if (!dist::built_with_mpi()) GTEST_SKIP() << "built without MPI (CAUSTICA_MPI)";
+    if (!have_mpirun()) GTEST_SKIP() << "mpirun is not installed";
+    const Case& c = GetParam();
+    TempDir dir;
+    const std::string scene = dir.write("scene.toml", kScene);
+    const std::string args = "render " + scene + " --seed 11 --quiet " + c.settings;
+    const auto one = testing::run_caustica(args + " --out " + dir.file("one"));
+    ASSERT_EQ(one.status, 0) << one.output;
+    const auto many =
+        testing::run_command(mpirun(c.ranks) + CAUSTICA_BINARY + " " + args + " --out " + dir.file("many"));
+    ASSERT_EQ(many.status, 0) << many.output;
+    expect_same_images(dir.file("one/" + dir.path().filename().string() + ".exr"),
+                       dir.file("many/" + dir.path().filename().string() + ".exr"));
+    const nlohmann::json stats =
+        nlohmann::json::parse(testing::read_text(dir.file("many/" + dir.path().filename().string() + ".stats.json")));
+    EXPECT_EQ(stats["mpi"]["ranks"], c.ranks);
+    EXPECT_GT(stats["mpi"]["bytes_moved"].get<uint64_t>(), 0u);
+    EXPECT_EQ(stats["photons"]["stored"],
+              nlohmann::json::parse(testing::read_text(dir.file("one/" + dir.path().filename().string() + ".stats.json")))["photons"]["stored"]);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Renders, MpiRender,
+    ::testing::Values(Case{"illummap_groups", 2,
+                           "--set caustic.estimator=illummap --set shoot.photons=60000 --set gather.spp=4 "
+                           "--set 'output.light_groups=\"each\"' --set 'output.layers=[\"albedo\", \"variance\", \"radius\"]'"},
+                      Case{"progressive_photonmap", 3,
+                           "--set caustic.estimator=photonmap --set caustic.progressive=true "
+                           "--set caustic.iterations=3 --set shoot.photons=30000 --set caustic.iteration_spp=2"}),
+    [](const auto& p) { return std::string(p.param.name); });
+
+TEST(MpiRender, RefusesATimeLimitAcrossRanks) {
+    if (!dist::built_with_mpi()) GTEST_SKIP() << "built without MPI (CAUSTICA_MPI)";
+    if (!have_mpirun()) GTEST_SKIP() << "mpirun is not installed";
+    TempDir dir;
+    const std::string scene = dir.write("scene.toml", kScene);
+    const auto r = testing::run_command(mpirun(2) + CAUSTICA_BINARY + " render " + scene + " --time-limit 5 --out " +
+                                        dir.file("out"));
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_NE(r.output.find("--time-limit: a render across 2 ranks (mpirun) runs a fixed amount of work"),
+              std::string::npos)
+        << r.output;
+    EXPECT_FALSE(std::filesystem::exists(dir.file("out")));
+}
+
+}  // namespace
+}  // namespace caustica
