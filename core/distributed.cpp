@@ -27,7 +27,7 @@ struct Timed {
 };
 
 #ifdef CAUSTICA_HAVE_MPI
-// MPI counts are int: large buffers go in pieces of at most 2^30 elements.
+// MPI counts are int: large reductions go in pieces of at most 2^30 elements.
 constexpr size_t kPiece = size_t(1) << 30;
 
 template <class T>
@@ -89,32 +89,55 @@ void abort_all(int status) {
 int rank() { return g_rank; }
 int size() { return g_size; }
 
-std::vector<unsigned char> allgather(const void* data, size_t bytes) {
-    const auto* p = static_cast<const unsigned char*>(data);
-    if (g_size == 1) return std::vector<unsigned char>(p, p + bytes);
+std::vector<uint64_t> allgather_counts(uint64_t mine) {
+    std::vector<uint64_t> counts(static_cast<size_t>(g_size), mine);
 #ifdef CAUSTICA_HAVE_MPI
+    if (g_size > 1) {
+        Timed timed;
+        unsigned long long m = mine;
+        std::vector<unsigned long long> all(counts.size());
+        MPI_Allgather(&m, 1, MPI_UNSIGNED_LONG_LONG, all.data(), 1, MPI_UNSIGNED_LONG_LONG, MPI_COMM_WORLD);
+        for (size_t r = 0; r < all.size(); ++r) counts[r] = all[r];
+    }
+#endif
+    return counts;
+}
+
+void allgather_in_place(void* buffer, const std::vector<uint64_t>& counts, size_t element_bytes) {
+#ifdef CAUSTICA_HAVE_MPI
+    if (g_size == 1) return;
     Timed timed;
-    std::vector<uint64_t> sizes(static_cast<size_t>(g_size));
-    uint64_t mine = bytes;
-    MPI_Allgather(&mine, 1, MPI_UINT64_T, sizes.data(), 1, MPI_UINT64_T, MPI_COMM_WORLD);
+    auto* out = static_cast<unsigned char*>(buffer);
+    const size_t n = counts.size();
     uint64_t total = 0;
-    for (uint64_t s : sizes) total += s;
-    std::vector<unsigned char> out(total);
-    // Each rank's bytes broadcast from it in pieces (counts are int).
-    uint64_t offset = 0;
-    for (int r = 0; r < g_size; ++r) {
-        unsigned char* dst = out.data() + offset;
-        if (r == g_rank && bytes > 0) std::memcpy(dst, p, bytes);
-        for (uint64_t at = 0; at < sizes[r]; at += kPiece) {
-            const int count = static_cast<int>(std::min<uint64_t>(kPiece, sizes[r] - at));
-            MPI_Bcast(dst + at, count, MPI_UNSIGNED_CHAR, r, MPI_COMM_WORLD);
+    for (uint64_t c : counts) total += c * element_bytes;
+    if (total <= static_cast<uint64_t>(INT_MAX)) {
+        // One Allgatherv of bytes.
+        std::vector<int> bytes(n), displs(n);
+        uint64_t at = 0;
+        for (size_t r = 0; r < n; ++r) {
+            bytes[r] = static_cast<int>(counts[r] * element_bytes);
+            displs[r] = static_cast<int>(at);
+            at += counts[r] * element_bytes;
         }
-        offset += sizes[r];
+        MPI_Allgatherv(MPI_IN_PLACE, 0, MPI_BYTE, out, bytes.data(), displs.data(), MPI_BYTE, MPI_COMM_WORLD);
+    } else {
+        // Beyond int counts: each rank's bytes broadcast from it in pieces.
+        uint64_t offset = 0;
+        for (size_t r = 0; r < n; ++r) {
+            const uint64_t size = counts[r] * element_bytes;
+            for (uint64_t at = 0; at < size; at += kPiece) {
+                const int piece = static_cast<int>(std::min<uint64_t>(kPiece, size - at));
+                MPI_Bcast(out + offset + at, piece, MPI_BYTE, static_cast<int>(r), MPI_COMM_WORLD);
+            }
+            offset += size;
+        }
     }
     g_bytes += total;
-    return out;
 #else
-    return std::vector<unsigned char>(p, p + bytes);
+    (void)buffer;
+    (void)counts;
+    (void)element_bytes;
 #endif
 }
 

@@ -37,8 +37,12 @@ inline bool active() { return size() > 1; }
 // Whether this build can distribute (CAUSTICA_MPI found Open MPI).
 bool built_with_mpi();
 
-// Every rank's bytes, concatenated in rank order, on every rank.
-std::vector<unsigned char> allgather(const void* data, size_t bytes);
+// Every rank's count, on every rank, in rank order.
+std::vector<uint64_t> allgather_counts(uint64_t mine);
+// Every rank's elements, in rank order, gathered in place: `buffer` holds
+// sum(counts) elements of `element_bytes`, this rank's already at its
+// place (after the lower ranks'); the others' are written into theirs.
+void allgather_in_place(void* buffer, const std::vector<uint64_t>& counts, size_t element_bytes);
 // Element-wise sums (and maxima) over the ranks, in place, on every rank.
 void allreduce_sum(double* data, size_t n);
 void allreduce_sum(uint32_t* data, size_t n);

@@ -281,18 +281,26 @@ void ShootingPass::append(std::vector<Chunk>& chunks, size_t begin, size_t end, 
     }
 }
 
-// Every rank's photons, in rank order, and the counts summed.
+// Every rank's photons, in rank order, and the counts summed. The list
+// grows in place (its room for the whole pass was reserved), this rank's
+// photons moved to their place after the lower ranks'.
 void ShootingPass::gather_ranks(PhotonList& list, ShootStats& stats) {
     static_assert(std::is_trivially_copyable_v<Photon>);
-    const std::vector<unsigned char> all =
-        dist::allgather(list.photons.data(), list.photons.size() * sizeof(Photon));
-    list.photons.resize(all.size() / sizeof(Photon));
-    if (!all.empty()) std::memcpy(list.photons.data(), all.data(), all.size());
-    uint64_t counts[3] = {stats.photons_stored, stats.paths_specular, stats.rays};
-    dist::allreduce_sum(counts, 3);
-    stats.photons_stored = counts[0];
-    stats.paths_specular = counts[1];
-    stats.rays = counts[2];
+    const std::vector<uint64_t> counts = dist::allgather_counts(list.photons.size());
+    uint64_t before = 0, total = 0;
+    for (size_t r = 0; r < counts.size(); ++r) {
+        if (static_cast<int>(r) < dist::rank()) before += counts[r];
+        total += counts[r];
+    }
+    const size_t mine = list.photons.size();
+    list.photons.resize(total);
+    if (before > 0 && mine > 0) std::memmove(&list.photons[before], &list.photons[0], mine * sizeof(Photon));
+    dist::allgather_in_place(list.photons.data(), counts, sizeof(Photon));
+    uint64_t sums[3] = {stats.photons_stored, stats.paths_specular, stats.rays};
+    dist::allreduce_sum(sums, 3);
+    stats.photons_stored = sums[0];
+    stats.paths_specular = sums[1];
+    stats.rays = sums[2];
 }
 
 void ShootingPass::normalise(PhotonList& list, uint64_t paths_emitted) {
@@ -371,7 +379,11 @@ void ShootingPass::reserve(PhotonList& list, const std::vector<Chunk>& chunks, s
         expected_chunks = std::min(expected_chunks,
                                    first_batch * (1.0 + left / std::max(first_seconds, 1e-9)));
     }
-    list.photons.reserve(static_cast<size_t>(1.05 * per_chunk_stored * expected_chunks) + 4096);
+    // Across ranks the list will hold every rank's photons, estimated from
+    // this rank's first batch alone: a wider margin, so that gathering
+    // them does not copy the list (the room is address space until written).
+    const double margin = dist::active() ? 1.25 : 1.05;
+    list.photons.reserve(static_cast<size_t>(margin * per_chunk_stored * expected_chunks) + 4096);
 }
 
 // The paths are traced in batches of whole chunks, sized from the rate so
