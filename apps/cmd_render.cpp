@@ -578,7 +578,10 @@ void add_render_command(CLI::App& app) {
         "prints it resolved. Ctrl-C or SIGTERM stops the render, writes what it has and\n"
         "exits with status 130 (nothing is written before the first camera sample); a\n"
         "second one ends it at once. A failed write (a full disk) keeps the earlier files\n"
-        "and exits with status 1.");
+        "and exits with status 1. Under mpirun (a build with Open MPI), 'mpirun -np N\n"
+        "caustica render ...' is one render on N ranks, the single process's image bit for\n"
+        "bit; it takes a fixed amount of work, not --time-limit or --target-error\n"
+        "(docs/scaling.md).");
     cmd->add_option("scene", o->config.scene, "scene file: scene.toml, a pbrt-v4 .pbrt (docs/pbrt.md) or a glTF 2.0 .gltf / .glb (docs/gltf.md)")
         ->required()
         ->check(cli::regular_file("scene file"));
