@@ -12,6 +12,7 @@
 #include <ctime>
 #include <filesystem>
 #include <memory>
+#include <atomic>
 #include <optional>
 
 #include "apps/cli_checks.h"
@@ -478,7 +479,12 @@ int run_render(const RenderOptions& o) {
     // Installed until the outputs are written: an interrupt during the
     // writes lets them finish (a second one ends the process, leaving only
     // a temporary, which the next render into the folder removes).
-    const InterruptSignals signals;
+    // Across ranks a signal is not caught: each rank would stop at its own
+    // point and leave the others waiting in a collective, so Ctrl-C (mpirun
+    // passes SIGTERM on) ends every rank at once, writing nothing.
+    std::optional<InterruptSignals> caught;
+    if (!dist::active()) caught.emplace();
+    static const std::atomic<bool> never{false};
     ProgressReporter progress(config.caustic.progressive ? "render" : "gather", o.quiet);
     RenderControl control;
     if (o.time_limit > 0.0) {
@@ -489,7 +495,7 @@ int run_render(const RenderOptions& o) {
         control.time_limit_seconds =
             std::max(1e-3, o.time_limit - spent - expected_write_seconds(scene, config));
     }
-    control.interrupt = signals.flag();
+    control.interrupt = caught ? caught->flag() : &never;
     const char* unit = config.caustic.progressive ? "iteration " : "pass ";
     // The shooting pass's own progress, closed when the gathering's begins.
     ProgressReporter shooting("shoot", o.quiet);
@@ -522,7 +528,7 @@ int run_render(const RenderOptions& o) {
     const RenderResult r = render_scene(scene, config, o.seed, control);
     close_shooting();
     if (r.interrupted && r.gather.samples == 0) {
-        log_warning(std::string(signals.signal_name()) + " during " + r.interrupted_during +
+        log_warning(std::string(caught->signal_name()) + " during " + r.interrupted_during +
                     ", before any camera sample: nothing written (earlier files in " +
                     o.out_dir + " are left as they were)");
         return InterruptSignals::kExitStatus;
@@ -559,7 +565,7 @@ int run_render(const RenderOptions& o) {
                                                    preview_options(rendered.output));
     log_info("wrote " + out.exr + ", " + std::to_string(out.pngs.size()) + " previews, " +
              out.stats);
-    return signals.interrupted() ? InterruptSignals::kExitStatus : 0;
+    return caught && caught->interrupted() ? InterruptSignals::kExitStatus : 0;
 }
 
 }  // namespace
@@ -580,8 +586,8 @@ void add_render_command(CLI::App& app) {
         "second one ends it at once. A failed write (a full disk) keeps the earlier files\n"
         "and exits with status 1. Under mpirun (a build with Open MPI), 'mpirun -np N\n"
         "caustica render ...' is one render on N ranks, the single process's image bit for\n"
-        "bit; it takes a fixed amount of work, not --time-limit or --target-error\n"
-        "(docs/scaling.md).");
+        "bit; it takes a fixed amount of work, not --time-limit or --target-error, and\n"
+        "Ctrl-C ends every rank at once, writing nothing (docs/scaling.md).");
     cmd->add_option("scene", o->config.scene, "scene file: scene.toml, a pbrt-v4 .pbrt (docs/pbrt.md) or a glTF 2.0 .gltf / .glb (docs/gltf.md)")
         ->required()
         ->check(cli::regular_file("scene file"));

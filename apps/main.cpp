@@ -1,8 +1,11 @@
 // caustica: a two-pass hybrid renderer for caustics through glass and mirrors.
 #include <CLI/CLI.hpp>
 
+#include <chrono>
 #include <cstdio>
 #include <exception>
+#include <string_view>
+#include <thread>
 
 #include "apps/commands.h"
 #include "apps/version.h"
@@ -11,12 +14,15 @@
 
 namespace {
 
-// An error, and across ranks the others ended too. An input error every
-// rank meets alike is said once, by rank 0; any other by the rank it befell.
+// An error, and across ranks the others ended too. Rank 0 says its error
+// and ends every rank at once; another rank waits a second first, so that
+// an error every rank meets alike (the same input) is said once, by rank
+// 0, and one of its own alone is said with its rank.
 int fail(int status, const char* what) {
     if (caustica::dist::root()) {
         std::fprintf(stderr, "caustica: error: %s\n", what);
-    } else if (status != 2) {
+    } else {
+        std::this_thread::sleep_for(std::chrono::seconds(1));
         std::fprintf(stderr, "caustica: error: rank %d: %s\n", caustica::dist::rank(), what);
     }
     std::fflush(stderr);
@@ -29,6 +35,9 @@ int fail(int status, const char* what) {
 int main(int argc, char** argv) {
     // Under mpirun, one rank of a distributed render (core/distributed.h).
     caustica::dist::init(&argc, &argv);
+    if (caustica::dist::active() && (argc < 2 || std::string_view(argv[1]) != "render")) {
+        return fail(2, "command line: only 'caustica render' runs across ranks (mpirun); run the others alone");
+    }
     CLI::App app{
         "caustica - a two-pass hybrid renderer for scenes where light reaches diffuse surfaces\n"
         "through glass and mirrors. Run 'caustica COMMAND --help' for a command's options."};

@@ -27,8 +27,9 @@ struct Timed {
 };
 
 #ifdef CAUSTICA_HAVE_MPI
-// MPI counts are int: large reductions go in pieces of at most 2^30 elements.
-constexpr size_t kPiece = size_t(1) << 30;
+// MPI counts are int: large reductions (and broadcasts) go in pieces of at
+// most 2^27 elements.
+constexpr size_t kPiece = size_t(1) << 27;
 
 template <class T>
 void reduce_in_pieces(T* data, size_t n, MPI_Datatype type, MPI_Op op) {
@@ -44,6 +45,24 @@ void reduce_in_pieces(T* data, size_t n, MPI_Datatype type, MPI_Op op) {
 
 }  // namespace
 
+bool launched_by_mpi() {
+    for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK"}) {
+        if (std::getenv(v)) return true;
+    }
+    return false;
+}
+
+int local_size() {
+    // Open MPI's ranks on this node; one elsewhere (a per-node budget then
+    // errs on the generous side).
+    if (g_size == 1) return 1;
+    if (const char* v = std::getenv("OMPI_COMM_WORLD_LOCAL_SIZE")) {
+        const int n = std::atoi(v);
+        if (n >= 1) return n;
+    }
+    return 1;
+}
+
 bool built_with_mpi() {
 #ifdef CAUSTICA_HAVE_MPI
     return true;
@@ -54,7 +73,7 @@ bool built_with_mpi() {
 
 void init(int* argc, char*** argv) {
 #ifdef CAUSTICA_HAVE_MPI
-    if (!std::getenv("OMPI_COMM_WORLD_SIZE") && !std::getenv("PMI_SIZE")) return;
+    if (!launched_by_mpi()) return;
     int provided = 0;
     // Only the main thread calls MPI; TBB's workers never do.
     MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);

@@ -21,9 +21,8 @@
 
 namespace caustica::dist {
 
-// Starts MPI when the process runs under mpirun (Open MPI's
-// OMPI_COMM_WORLD_SIZE, or PMI_SIZE, in the environment) and the build has
-// it; else nothing. finalize() ends it (atexit too).
+// Starts MPI when the process runs under mpirun (launched_by_mpi) and the
+// build has it; else nothing. finalize() ends it (atexit too).
 void init(int* argc, char*** argv);
 void finalize();
 // Ends every rank with `status` (MPI_Abort): a rank that fails cannot leave
@@ -32,6 +31,12 @@ void abort_all(int status);
 
 int rank();
 int size();
+// The ranks on this machine (Open MPI's OMPI_COMM_WORLD_LOCAL_SIZE), which
+// share its memory: input_memory_budget divides by it.
+int local_size();
+// Whether mpirun (or srun) started this process: Open MPI's, PMI's or
+// PMIx's variables in the environment.
+bool launched_by_mpi();
 inline bool root() { return rank() == 0; }
 inline bool active() { return size() > 1; }
 // Whether this build can distribute (CAUSTICA_MPI found Open MPI).

@@ -82,28 +82,30 @@ InstanceGeometry InstanceGeometry::make(std::shared_ptr<const MeshGeometry> mesh
                      (k & 4) ? box.hi.z : box.lo.z);
         g.bounds.extend(g.point(c));
     }
-    // The mesh's bounding sphere, its radius scaled by the linear part's
-    // largest singular value (power iteration on a^T a, in double; the
-    // estimate converges from below, hence the margin).
+    // The mesh's bounding sphere, its radius scaled by a bound on the linear
+    // part's largest singular value: a similarity's scale, else the least
+    // of two upper bounds on the largest eigenvalue of a^T a, its Frobenius
+    // norm and its largest Gershgorin row sum (the float radius rounded up).
     const BoundingSphere& local = extent.sphere;
-    const glm::dmat3 ata = glm::transpose(a) * a;
-    DVec3 v(1.0, 0.7548776662466927, 0.5698402909980532);
-    double sigma2 = 0.0;
-    for (int i = 0; i < 64; ++i) {
-        const DVec3 w = ata * v;
-        const double l = glm::length(w);
-        if (!(l > 0.0)) break;
-        sigma2 = glm::dot(v, w) / glm::dot(v, v);
-        v = w / l;
-    }
-    g.sphere = {g.point(local.center), static_cast<float>(local.radius * std::sqrt(sigma2) * (1.0 + 1e-4))};
-    g.mesh = std::move(mesh);
-    // A similarity scales every area alike; any other transform, face by face.
+    double sigma = 0.0;
     if (const auto scale = similarity_scale(a)) {
-        g.total_area = *scale * *scale * g.mesh->total_area;
+        g.scale = *scale;
+        sigma = *scale;
     } else {
-        for (uint32_t f = 0; f < g.mesh->triangle_count(); ++f) g.total_area += g.triangle_area(f);
+        const glm::dmat3 ata = glm::transpose(a) * a;
+        double frobenius2 = 0.0, gershgorin = 0.0;
+        for (int r = 0; r < 3; ++r) {
+            double row = 0.0;
+            for (int c = 0; c < 3; ++c) {
+                row += std::abs(ata[c][r]);
+                frobenius2 += ata[c][r] * ata[c][r];
+            }
+            gershgorin = std::max(gershgorin, row);
+        }
+        sigma = std::sqrt(std::min(std::sqrt(frobenius2), gershgorin));
     }
+    g.sphere = {g.point(local.center), static_cast<float>(local.radius * sigma * (1.0 + 1e-6))};
+    g.mesh = std::move(mesh);
     return g;
 }
 
@@ -117,6 +119,20 @@ float InstanceGeometry::triangle_area(uint32_t f) const {
     return caustica::triangle_area(v[0], v[1], v[2]);
 }
 
+Vec3 InstanceGeometry::face_normal(uint32_t f) const {
+    const Vec3 n = caustica::face_normal(*mesh, f);
+    const Vec3 w = normal_matrix * n;
+    const float l = glm::length(w);
+    return l > 0.0f ? w / l : Vec3(0.0f);
+}
+
+double InstanceGeometry::area() const {
+    if (scale > 0.0) return scale * scale * mesh->total_area;
+    double sum = 0.0;
+    for (uint32_t f = 0; f < mesh->triangle_count(); ++f) sum += triangle_area(f);
+    return sum;
+}
+
 float triangle_area_of(const ShapeGeometry& g, uint32_t prim) {
     if (const auto* m = std::get_if<MeshGeometry>(&g)) return m->triangle_areas[prim];
     return std::get<InstanceGeometry>(g).triangle_area(prim);
@@ -124,12 +140,7 @@ float triangle_area_of(const ShapeGeometry& g, uint32_t prim) {
 
 Vec3 face_normal_of(const ShapeGeometry& g, uint32_t f) {
     if (const auto* m = std::get_if<MeshGeometry>(&g)) return face_normal(*m, f);
-    const auto& i = std::get<InstanceGeometry>(g);
-    Vec3 v[3];
-    i.triangle(f, v);
-    const Vec3 n = glm::cross(v[1] - v[0], v[2] - v[0]);
-    const float l = glm::length(n);
-    return l > 0.0f ? (i.mirrored ? -n : n) / l : Vec3(0.0f);
+    return std::get<InstanceGeometry>(g).face_normal(f);
 }
 
 MeshGeometry world_mesh(const InstanceGeometry& g) {
@@ -157,7 +168,9 @@ float shape_area(const ShapeGeometry& g) {
                 return kPi * s.radius * s.radius;
             } else if constexpr (std::is_same_v<T, CylinderGeometry>) {
                 return 2.0f * kPi * s.radius * s.height;
-            } else {  // MeshGeometry, InstanceGeometry
+            } else if constexpr (std::is_same_v<T, InstanceGeometry>) {
+                return static_cast<float>(s.area());
+            } else {
                 return static_cast<float>(s.total_area);
             }
         },
@@ -252,9 +265,8 @@ AreaSample sample_area(const ShapeGeometry& g, float uc, Vec2 u) {
                 Vec3 v[3];
                 s.triangle(tri, v);
                 const Vec2 bary = sample_uniform_triangle(u);
-                const Vec3 n = glm::normalize(glm::cross(v[1] - v[0], v[2] - v[0]));
-                return {triangle_point(v[0], v[1], v[2], bary), s.mirrored ? -n : n,
-                        pmf / s.triangle_area(tri), tri, bary};
+                return {triangle_point(v[0], v[1], v[2], bary), s.face_normal(tri), pmf / s.triangle_area(tri), tri,
+                        bary};
             } else {
                 float pmf = 0.0f;
                 const size_t tri = s.area_distribution.sample_discrete(uc, &pmf);
@@ -383,8 +395,7 @@ SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const 
                 Vec3 v[3];
                 s.triangle(prim, v);
                 sp.p = triangle_point(v[0], v[1], v[2], b);
-                sp.ng = glm::normalize(glm::cross(v[1] - v[0], v[2] - v[0]));
-                if (s.mirrored) sp.ng = -sp.ng;
+                sp.ng = s.face_normal(prim);
                 sp.ns = sp.ng;
                 if (!m.normals.empty()) {
                     // Each vertex normal placed and normalised, then

@@ -94,7 +94,7 @@ struct InstanceGeometry {
     bool mirrored = false;          // det(linear) < 0
     Bounds3 bounds;                 // world space
     BoundingSphere sphere;          // world space
-    double total_area = 0.0;        // world space
+    double scale = 0.0;             // a similarity's uniform scale; 0: another transform
     // The mesh's own box and bounding sphere (mesh_extent), computed once
     // for all its instances.
     struct Extent {
@@ -109,6 +109,13 @@ struct InstanceGeometry {
     // Face f's vertices in world space, in the mesh's order.
     void triangle(uint32_t f, Vec3 out[3]) const;
     float triangle_area(uint32_t f) const;
+    // Unit outward normal of face f: the mesh's face normal through the
+    // inverse transpose (outward under a mirror too, and never NaN where the
+    // world triangle's float vertices collapse).
+    Vec3 face_normal(uint32_t f) const;
+    // The world-space area: a similarity's scale^2 times the mesh's, else
+    // summed face by face (O(triangles): asked for once per use, not kept).
+    double area() const;
 };
 
 using ShapeGeometry = std::variant<SphereGeometry, QuadGeometry, DiskGeometry, CylinderGeometry,

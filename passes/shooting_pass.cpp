@@ -368,10 +368,10 @@ void ShootingPass::trace_batch(std::vector<Chunk>& chunks, size_t begin, size_t 
 // Room for what the whole pass would store at the first batch's rate
 // (address space only, until written), so that the list does not grow by
 // copies; under a deadline, only for what fits before it at that rate.
-void ShootingPass::reserve(PhotonList& list, const std::vector<Chunk>& chunks, size_t first_batch,
+void ShootingPass::reserve(PhotonList& list, const std::vector<Chunk>& chunks, size_t first, size_t first_batch,
                            double first_seconds, const ShootControl& control) {
     size_t stored = 0;
-    for (size_t c = 0; c < first_batch; ++c) stored += chunks[c].photons.size();
+    for (size_t c = first; c < first + first_batch; ++c) stored += chunks[c].photons.size();
     const double per_chunk_stored = static_cast<double>(stored) / static_cast<double>(first_batch);
     double expected_chunks = static_cast<double>(chunks.size());
     if (control.deadline) {
@@ -381,7 +381,7 @@ void ShootingPass::reserve(PhotonList& list, const std::vector<Chunk>& chunks, s
     }
     // Across ranks the list will hold every rank's photons, estimated from
     // this rank's first batch alone: a wider margin, so that gathering
-    // them does not copy the list (the room is address space until written).
+    // them does not copy the list.
     const double margin = dist::active() ? 1.25 : 1.05;
     list.photons.reserve(static_cast<size_t>(margin * per_chunk_stored * expected_chunks) + 4096);
 }
@@ -416,7 +416,7 @@ PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) con
         while (batch > 0) {
             const auto batch_start = Clock::now();
             trace_batch(chunks, done, done + batch, own);
-            if (done == first) reserve(list, chunks, batch, seconds_between(batch_start, Clock::now()), own);
+            if (done == first) reserve(list, chunks, first, batch, seconds_between(batch_start, Clock::now()), own);
             append(chunks, done, done + batch, list, local);
             done += batch;
             if (own.progress) {

@@ -179,7 +179,7 @@ class ShootingPass {
     void trace_batch(std::vector<Chunk>& chunks, size_t begin, size_t end,
                      const ShootControl& control) const;
     // Reserves the list's room after the first batch (shooting_pass.cpp).
-    static void reserve(PhotonList& list, const std::vector<Chunk>& chunks, size_t first_batch,
+    static void reserve(PhotonList& list, const std::vector<Chunk>& chunks, size_t first, size_t first_batch,
                         double first_seconds, const ShootControl& control);
     // Phase "store": chunks [begin, end) appended to the list in chunk
     // order (and freed), their counters added to `stats`; once every chunk

@@ -55,10 +55,15 @@ const char* kTransforms[] = {
     "{ scale = [-0.25, 0.3, 0.35], translate = [0, 0.45, -0.5] }",
 };
 
+// The mirrored one is diffuse: a receiver of caustics, whose illumination
+// maps are built on its triangles in world space.
+const char* material_of(const char* transform) { return transform == kTransforms[2] ? "white" : "glass"; }
+
 std::string instanced_scene() {
     std::string s = std::string(kHeader) + "[meshes.gem]\n" + kOctahedron;
     for (const char* t : kTransforms) {
-        s += std::string("[[shapes]]\ntype = \"instance\"\nmesh = \"gem\"\nmaterial = \"glass\"\ntransform = ") + t + "\n";
+        s += std::string("[[shapes]]\ntype = \"instance\"\nmesh = \"gem\"\nmaterial = \"") + material_of(t) +
+             "\"\ntransform = " + t + "\n";
     }
     return s;
 }
@@ -66,7 +71,8 @@ std::string instanced_scene() {
 std::string flattened_scene() {
     std::string s = kHeader;
     for (const char* t : kTransforms) {
-        s += std::string("[[shapes]]\ntype = \"mesh\"\nmaterial = \"glass\"\n") + kOctahedron + "transform = " + t + "\n";
+        s += std::string("[[shapes]]\ntype = \"mesh\"\nmaterial = \"") + material_of(t) + "\"\n" + kOctahedron +
+             "transform = " + t + "\n";
     }
     return s;
 }
@@ -216,6 +222,18 @@ TEST(Instancing, RefusesWhatCannotLoadNamingTheKey) {
            "scale factors must be in");
     expect("repeat = { count = 20, transform = { translate = [1e11, 0, 0] } }\n", "shapes[0].repeat",
            "(instance 10), outside +-");
+    // Nesting beyond 8 levels; and a long name, which every instance copies,
+    // counted in what they take.
+    {
+        std::string r = "repeat = [";
+        for (int k = 0; k < 9; ++k) r += std::string(k ? ", " : "") + "{ count = 1, transform = { translate = [0, 0, 0] } }";
+        const std::string e = load_error(repeated(r + "]\n"));
+        EXPECT_NE(e.find("shapes[0].repeat: at most 8 nested repeats (found 9)"), std::string::npos) << e;
+        std::string named = repeated("repeat = { count = 1000000, transform = { translate = [0, 0, 1e-6] } }\n");
+        named.replace(named.find("name = \"ring\""), 13, "name = \"" + std::string(200000, 'x') + "\"");
+        const std::string big = load_error(named);
+        EXPECT_NE(big.find("(200640 bytes each"), std::string::npos) << big.substr(0, 300);
+    }
     // Counts that could not fit, refused before any instance is made: 2^40
     // instances pass the shapes a scene can index, 10^9 of them (below that)
     // the memory they would take.

@@ -12,7 +12,7 @@
 // |             |                         | bore, flared lip; open at the top              |
 // | bowl        | 63 x 102 mm             | shallow bowl, 5 mm wall, on a 48 mm foot ring  |
 // |             |                         | with a recessed underside                      |
-// | drop        | 48 x 9 mm               | a chandelier's solid crystal drop: round belly |
+// | drop        | 48 x 7.7 mm             | a chandelier's solid crystal drop: round belly |
 // |             |                         | tapering to the tip it hangs from              |
 //
 // Open vessels are still closed solids of glass: outer wall up, round rim,

@@ -1,15 +1,15 @@
 #include "core/io/file_read.h"
 
-#include <atomic>
-
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 
+#include "core/distributed.h"
 #include "core/error.h"
 
 namespace caustica {
@@ -52,7 +52,9 @@ std::atomic<uint64_t> budget_override{0};
 uint64_t input_memory_budget() {
     if (const uint64_t b = budget_override.load(std::memory_order_relaxed)) return b;
     const uint64_t memory = physical_memory_bytes();
-    return memory > 0 ? memory / 2 : uint64_t(1) << 34;
+    // The ranks of a render across processes on this machine share it.
+    const auto local = static_cast<uint64_t>(dist::local_size());
+    return (memory > 0 ? memory / 2 : uint64_t(1) << 34) / local;
 }
 
 void set_input_memory_budget(uint64_t bytes) { budget_override.store(bytes, std::memory_order_relaxed); }

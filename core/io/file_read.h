@@ -21,7 +21,8 @@ inline constexpr uint64_t kMaxTextInputBytes = uint64_t(64) << 20;
 uint64_t physical_memory_bytes();
 
 // What one such input may take: half the physical memory (16 GiB when the
-// system does not say), or what set_input_memory_budget set.
+// system does not say), shared by the ranks of a render across processes
+// on this machine (core/distributed.h), or what set_input_memory_budget set.
 uint64_t input_memory_budget();
 // Sets input_memory_budget's value for this process (0: back to half the
 // physical memory): the fuzz targets hold it under the fuzzer's own limit.

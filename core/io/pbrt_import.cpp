@@ -54,6 +54,10 @@ constexpr uint64_t kMaxInlineNumbers = uint64_t(1) << 24;
 // instances of meshes defined once (the scene's [meshes]), some 640 bytes
 // each; its analytic shapes are copies.
 constexpr uint64_t kMaxShapes = uint64_t(1) << 22;
+// What an instance of an object's mesh takes while imported and loaded: its
+// table (type, mesh, material, name and a 16-number transform, some 1.5 to
+// 2 KB in toml++) and its shape (640 bytes, core/io/scene_loader.cpp).
+constexpr uint64_t kInstanceTableBytes = 2048 + 640;
 constexpr double kPiDouble = 3.14159265358979323846;
 
 // ---------------------------------------------------------------- tokens
@@ -323,6 +327,7 @@ class Importer {
     std::map<std::string, int> object_generation_;
     int object_definitions_ = 0;
     toml::table meshes_;
+    uint64_t instance_bytes_ = 0;
     std::vector<ShapeEntry>* object_ = nullptr;  // inside ObjectBegin
     std::string object_name_;
     std::vector<ShapeEntry> shapes_;
@@ -612,6 +617,13 @@ class Importer {
                 placed.line = line;
                 if (instanced_mesh(name, k, e, placed.shape)) {
                     count_shape(line, d);
+                    // Its table here and its shape in the scene.
+                    instance_bytes_ += kInstanceTableBytes;
+                    if (instance_bytes_ > input_memory_budget()) {
+                        fail(line, d, "the instances would take more than the " +
+                                          std::to_string(input_memory_budget() >> 20) +
+                                          " MiB a scene's input may take (half the physical memory)");
+                    }
                 } else {
                     charge(e.shape, line, d);
                     placed.shape = e.shape;
@@ -1230,9 +1242,11 @@ class Importer {
     // instead).
     bool instanced_mesh(const std::string& name, size_t k, const ShapeEntry& e, toml::table& out) {
         if (e.shape["type"].value_or(std::string()) != "mesh") return false;
-        const std::string key = "object \"" + name + "\" (definition " + std::to_string(object_generation_[name]) +
-                                ") shape " + std::to_string(k);
+        // A bare key (the object's name may hold anything), its errors
+        // reported at the Shape directive (origins).
+        const std::string key = "object" + std::to_string(object_generation_[name]) + "_shape" + std::to_string(k);
         if (!meshes_.contains(key)) {
+            out_.origins.push_back({"meshes." + key, e.file, e.line});
             toml::table m;
             for (const char* g : {"file", "positions", "indices", "normals", "uvs"}) {
                 if (const toml::node* v = e.shape.get(g)) m.insert_or_assign(g, *v);

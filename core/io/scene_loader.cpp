@@ -925,6 +925,8 @@ void add_emitter(const TomlTable& e, Scene& scene, uint32_t shape_index, LoadCon
 constexpr uint64_t kInstanceBytes = 640;
 // Shape indices are 32-bit, and Embree's geometry IDs below 2^31.
 constexpr uint64_t kMaxShapes = uint64_t(1) << 30;
+// Rings of rings of tiers...: more levels than this is a mistake.
+constexpr size_t kMaxRepeatLevels = 8;
 
 // [meshes.NAME]: a mesh that [[shapes]] of type "instance" place, by file
 // or inline data (as a mesh shape's), with an optional `transform` of its
@@ -949,18 +951,24 @@ void parse_meshes(const TomlTable& t, LoadContext& ctx) {
 // innermost): instance (i0, i1, ...) is S1^i1 S0^i0 T for steps S. The
 // count is checked against memory before any instance is made.
 std::vector<glm::dmat4> instance_transforms(const TomlTable& t, const LoadContext& ctx,
-                                            const MeshGeometry& mesh, const std::string& mesh_name) {
+                                            const MeshGeometry& mesh, const std::string& mesh_name,
+                                            uint64_t name_bytes) {
     Transform base;
     if (const auto tt = t.table("transform")) base = parse_transform(*tt);
     std::vector<TomlTable> repeats;
     if (t.holds_table("repeat")) repeats.push_back(*t.table("repeat"));
     else repeats = t.table_array("repeat");
+    if (repeats.size() > kMaxRepeatLevels) {
+        t.fail("repeat", "at most " + std::to_string(kMaxRepeatLevels) + " nested repeats (found " +
+                             std::to_string(repeats.size()) + ")");
+    }
     struct Step {
         glm::dmat4 m;
         uint64_t count;
     };
     std::vector<Step> steps;
     uint64_t total = 1;
+    bool beyond = false;  // the product passed 2^40
     for (const TomlTable& r : repeats) {
         if (!r.has("count")) r.fail("count", "is required (how many times to place the mesh, a whole number >= 1)");
         const int64_t count = r.integer_in("count", 1, 1, int64_t(1) << 40);
@@ -968,8 +976,8 @@ std::vector<glm::dmat4> instance_transforms(const TomlTable& t, const LoadContex
         if (!tt) r.fail("transform", "is required (the step from one placement to the next)");
         steps.push_back({parse_transform(*tt).m, static_cast<uint64_t>(count)});
         r.finish();
-        total = total > (uint64_t(1) << 40) / static_cast<uint64_t>(count) ? (uint64_t(1) << 41)
-                                                                           : total * static_cast<uint64_t>(count);
+        if (total > (uint64_t(1) << 40) / static_cast<uint64_t>(count)) beyond = true;
+        total = beyond ? (uint64_t(1) << 41) : total * static_cast<uint64_t>(count);
     }
     const std::string_view key = repeats.empty() ? "mesh" : "repeat";
     const uint64_t shapes = ctx.scene->shapes.size();
@@ -977,18 +985,25 @@ std::vector<glm::dmat4> instance_transforms(const TomlTable& t, const LoadContex
     const double instanced = static_cast<double>(total) * static_cast<double>(mesh.triangle_count());
     const auto describe = [&] {
         char buf[200];
-        std::snprintf(buf, sizeof buf, "%llu instances of mesh \"%s\" (%zu triangles: %.4g instanced triangles)",
-                      static_cast<unsigned long long>(total), mesh_name.c_str(), mesh.triangle_count(), instanced);
+        if (beyond) {
+            std::snprintf(buf, sizeof buf, "more than 2^40 instances of mesh \"%s\" (%zu triangles each)",
+                          mesh_name.c_str(), mesh.triangle_count());
+        } else {
+            std::snprintf(buf, sizeof buf, "%llu instances of mesh \"%s\" (%zu triangles: %.4g instanced triangles)",
+                          static_cast<unsigned long long>(total), mesh_name.c_str(), mesh.triangle_count(), instanced);
+        }
         return std::string(buf);
     };
     if (total + shapes > kMaxShapes) {
         t.fail(key, describe() + " would take the scene beyond " + std::to_string(kMaxShapes) + " shapes");
     }
-    if ((total + shapes) * kInstanceBytes > budget) {
+    // Each instance holds a copy of the entry's name too.
+    const uint64_t each = kInstanceBytes + name_bytes;
+    if ((total + shapes) * each > budget) {
         char buf[160];
         std::snprintf(buf, sizeof buf, " would take %.1f GiB (%llu bytes each, with the scene's other shapes), more than the %.1f GiB a scene's input may take (half the physical memory)",
-                      static_cast<double>((total + shapes) * kInstanceBytes) / (1 << 30),
-                      static_cast<unsigned long long>(kInstanceBytes), static_cast<double>(budget) / (1 << 30));
+                      static_cast<double>((total + shapes) * each) / (1 << 30),
+                      static_cast<unsigned long long>(each), static_cast<double>(budget) / (1 << 30));
         t.fail(key, describe() + buf);
     }
     std::vector<glm::dmat4> out;
@@ -1025,7 +1040,7 @@ void parse_instances(const TomlTable& t, LoadContext& ctx, const std::string& na
         warn_about_glass_mesh(*shared.mesh, shared.where, ctx.scene->material_names[material]);
         shared.glass_checked = true;
     }
-    const std::vector<glm::dmat4> placements = instance_transforms(t, ctx, *shared.mesh, mesh_name);
+    const std::vector<glm::dmat4> placements = instance_transforms(t, ctx, *shared.mesh, mesh_name, name.size());
     const Bounds3& box = shared.extent.box;
     const std::string_view key = t.has("repeat") ? "repeat" : "transform";
     for (size_t k = 0; k < placements.size(); ++k) {
