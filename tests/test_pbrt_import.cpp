@@ -367,6 +367,9 @@ TEST(PbrtImport, MalformedFilesNameFileAndLine) {
         // The loader's own refusal, at the directive the entry came from.
         {h + "\n\nAttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [3e38 3e38 3e38]\nShape \"sphere\" \"float radius\" 1000\nAttributeEnd\n",
          "scene.pbrt:8: shapes[0].emitter"},
+        // An object's mesh: at its Shape directive, not its instance.
+        {h + "ObjectBegin \"o\"\nShape \"plymesh\" \"string filename\" \"missing.ply\"\nObjectEnd\nObjectInstance \"o\"\n",
+         "scene.pbrt:5: meshes.object1_shape0.file: mesh file not found"},
     };
     for (const auto& c : cases) {
         const std::string e = error_of(dir, c.text);
