@@ -160,53 +160,17 @@ void allgather_in_place(void* buffer, const std::vector<uint64_t>& counts, size_
 #endif
 }
 
-void allreduce_sum(double* data, size_t n) {
 #ifdef CAUSTICA_HAVE_MPI
-    reduce_in_pieces(data, n, MPI_DOUBLE, MPI_SUM);
+void allreduce_sum(double* data, size_t n) { reduce_in_pieces(data, n, MPI_DOUBLE, MPI_SUM); }
+void allreduce_sum(uint32_t* data, size_t n) { reduce_in_pieces(data, n, MPI_UINT32_T, MPI_SUM); }
+void allreduce_sum(uint64_t* data, size_t n) { reduce_in_pieces(data, n, MPI_UINT64_T, MPI_SUM); }
+void allreduce_max(float* data, size_t n) { reduce_in_pieces(data, n, MPI_FLOAT, MPI_MAX); }
 #else
-    (void)data;
-    (void)n;
+void allreduce_sum(double*, size_t) {}
+void allreduce_sum(uint32_t*, size_t) {}
+void allreduce_sum(uint64_t*, size_t) {}
+void allreduce_max(float*, size_t) {}
 #endif
-}
-
-void allreduce_sum(uint32_t* data, size_t n) {
-#ifdef CAUSTICA_HAVE_MPI
-    reduce_in_pieces(data, n, MPI_UINT32_T, MPI_SUM);
-#else
-    (void)data;
-    (void)n;
-#endif
-}
-
-void allreduce_sum(uint64_t* data, size_t n) {
-#ifdef CAUSTICA_HAVE_MPI
-    reduce_in_pieces(data, n, MPI_UINT64_T, MPI_SUM);
-#else
-    (void)data;
-    (void)n;
-#endif
-}
-
-void allreduce_max(float* data, size_t n) {
-#ifdef CAUSTICA_HAVE_MPI
-    reduce_in_pieces(data, n, MPI_FLOAT, MPI_MAX);
-#else
-    (void)data;
-    (void)n;
-#endif
-}
-
-void broadcast(double* data, size_t n) {
-#ifdef CAUSTICA_HAVE_MPI
-    if (!g_started) return;
-    Timed timed;
-    MPI_Bcast(data, static_cast<int>(n), MPI_DOUBLE, 0, MPI_COMM_WORLD);
-    g_bytes += n * sizeof(double);
-#else
-    (void)data;
-    (void)n;
-#endif
-}
 
 bool same_on_all(uint64_t value) {
     if (g_size == 1) return true;

@@ -53,8 +53,6 @@ void allreduce_sum(double* data, size_t n);
 void allreduce_sum(uint32_t* data, size_t n);
 void allreduce_sum(uint64_t* data, size_t n);
 void allreduce_max(float* data, size_t n);
-// Rank 0's value on every rank.
-void broadcast(double* data, size_t n);
 // True when every rank holds the same value.
 bool same_on_all(uint64_t value);
 // Bytes moved by the collectives above so far on this rank (what it sent
