@@ -85,13 +85,14 @@ struct BoundingSphere {
 // builds its hierarchy once (an Embree instance per shape); an instance
 // holds its transform alone. Primitives and barycentrics are the mesh's.
 // A mirroring transform keeps the mesh's vertex order (so barycentrics stay
-// the mesh's) and turns the geometric normal back outward instead.
+// the mesh's, and its world triangles wind clockwise); normals go through
+// the inverse transpose, which keeps them outward either way.
 struct InstanceGeometry {
     std::shared_ptr<const MeshGeometry> mesh;
     glm::mat3 linear{1.0f};         // object to world, linear part
     Vec3 translation{0.0f};
     glm::mat3 normal_matrix{1.0f};  // inverse transpose of `linear`
-    bool mirrored = false;          // det(linear) < 0
+    bool mirrored = false;          // det(linear) < 0 (for messages and tests)
     Bounds3 bounds;                 // world space
     BoundingSphere sphere;          // world space
     double scale = 0.0;             // a similarity's uniform scale; 0: another transform

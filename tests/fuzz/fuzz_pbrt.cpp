@@ -66,6 +66,10 @@ void check_origins(const PbrtImport& imported) {
             require(*i < shapes->size());
         } else if (const auto j = index_of(o.key, "lights[")) {
             require(*j < lights->size());
+        } else if (o.key.rfind("meshes.", 0) == 0) {
+            // An object's mesh, which its instances share.
+            const auto* meshes = scene["meshes"].as_table();
+            require(meshes && meshes->contains(o.key.substr(7)));
         } else {
             require(o.key.rfind("materials.", 0) == 0 && materials->contains(o.key.substr(10)));
         }
