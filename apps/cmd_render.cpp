@@ -114,7 +114,9 @@ void check_buffers_fit(const RenderOptions& o, const Scene& scene, const PassCon
     const Camera& camera = scene.camera;
     const uint64_t need =
         render_buffer_bytes(camera.width, camera.height, config, light_group_count(scene, config));
-    const uint64_t have = physical_memory_bytes();
+    // The ranks of a render across processes on this machine each hold a
+    // film (core/distributed.h).
+    const uint64_t have = physical_memory_bytes() / static_cast<uint64_t>(dist::local_size());
     if (have == 0 || need <= have) return;
     const int line = scene_key_line(o.config.scene, "camera.resolution");
     std::string size = std::to_string(camera.width) + "x" + std::to_string(camera.height);
@@ -123,7 +125,8 @@ void check_buffers_fit(const RenderOptions& o, const Scene& scene, const PassCon
                      size + " needs about " + gibibytes(need) +
                          " for the film and image buffers of the layers configured, more than "
                          "the " + gibibytes(have) +
-                         " of physical memory; lower the resolution or use --scale");
+                         " of physical memory" + (dist::active() ? std::string(" (this rank's share)") : std::string()) +
+                         "; lower the resolution or use --scale");
 }
 
 // What writing the EXR and the previews is expected to take, so that a

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "core/distributed.h"
 #include "core/error.h"
 #include "core/io/file_read.h"
 #include "core/log.h"
@@ -117,7 +118,8 @@ void build_group_maps(CausticCaches& c, const Scene& scene, const PhotonList& ph
             // Every group's maps have the first's texels: G of them and their
             // sum must fit in memory.
             const double need = double(groups.count() + 1) * double(c.illum_group_maps[g]->memory_bytes());
-            const double have = double(physical_memory_bytes());
+            // The ranks on this machine each build them (core/distributed.h).
+            const double have = double(physical_memory_bytes()) / dist::local_size();
             if (have > 0.0 && need > 0.8 * have) {
                 const LightGroupConfig& lg = config.output.light_groups;
                 throw InputError(lg.file, lg.line, "output.light_groups",
