@@ -29,6 +29,22 @@ std::optional<double> nearest_root(double a, double b, double c, double tmin, do
     return std::nullopt;
 }
 
+// Face prim's shading normal at barycentrics b (its vertex normals, each
+// through `place`, interpolated and turned to sp.ng's side; sp.ng without
+// vertex normals) and its uv (the vertices' uvs interpolated, else b).
+template <typename Place>
+void shade_face(const MeshGeometry& m, uint32_t prim, Vec2 b, Place place, SurfacePoint& sp) {
+    const uint32_t* i = &m.indices[3 * size_t(prim)];
+    sp.ns = sp.ng;
+    if (!m.normals.empty()) {
+        const Vec3 ns = (1.0f - b.x - b.y) * place(m.normals[i[0]]) + b.x * place(m.normals[i[1]]) +
+                        b.y * place(m.normals[i[2]]);
+        const float len = glm::length(ns);
+        if (len > 0.0f) sp.ns = glm::dot(ns, sp.ng) < 0 ? -ns / len : ns / len;
+    }
+    sp.uv = m.uvs.empty() ? b : (1.0f - b.x - b.y) * m.uvs[i[0]] + b.x * m.uvs[i[1]] + b.y * m.uvs[i[2]];
+}
+
 // A sphere around the centre c that holds every point in `points`.
 template <typename Points>
 BoundingSphere sphere_around(const Vec3& c, const Points& points) {
@@ -76,12 +92,7 @@ InstanceGeometry InstanceGeometry::make(std::shared_ptr<const MeshGeometry> mesh
     g.normal_matrix = glm::mat3(glm::transpose(glm::inverse(a)));
     g.mirrored = glm::determinant(a) < 0.0;
     // The mesh's box, its 8 corners where the transform puts them.
-    const Bounds3& box = extent.box;
-    for (int k = 0; k < 8; ++k) {
-        const Vec3 c((k & 1) ? box.hi.x : box.lo.x, (k & 2) ? box.hi.y : box.lo.y,
-                     (k & 4) ? box.hi.z : box.lo.z);
-        g.bounds.extend(g.point(c));
-    }
+    for (int k = 0; k < 8; ++k) g.bounds.extend(g.point(extent.box.corner(k)));
     // The mesh's bounding sphere, its radius scaled by a bound on the linear
     // part's largest singular value: a similarity's scale, else the least
     // of two upper bounds on the largest eigenvalue of a^T a, its Frobenius
@@ -149,7 +160,7 @@ MeshGeometry world_mesh(const InstanceGeometry& g) {
     m.positions.reserve(o.positions.size());
     for (const Vec3& p : o.positions) m.positions.push_back(g.point(p));
     m.normals.reserve(o.normals.size());
-    for (const Vec3& n : o.normals) m.normals.push_back(glm::normalize(g.normal_matrix * n));
+    for (const Vec3& n : o.normals) m.normals.push_back(g.shading_normal(n));
     m.uvs = o.uvs;
     m.indices = o.indices;
     m.finalize();
@@ -389,41 +400,19 @@ SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const 
                 const float phi = std::atan2(radial.y, radial.x);
                 sp.uv = {(phi < 0 ? phi + 2 * kPi : phi) * kInv2Pi, local.z / s.height};
             } else if constexpr (std::is_same_v<T, InstanceGeometry>) {
-                const MeshGeometry& m = *s.mesh;
-                const uint32_t i0 = m.indices[3 * prim], i1 = m.indices[3 * prim + 1],
-                               i2 = m.indices[3 * prim + 2];
                 Vec3 v[3];
                 s.triangle(prim, v);
                 sp.p = triangle_point(v[0], v[1], v[2], b);
                 sp.ng = s.face_normal(prim);
-                sp.ns = sp.ng;
-                if (!m.normals.empty()) {
-                    // Each vertex normal placed and normalised, then
-                    // interpolated: the flattened mesh's (world_mesh).
-                    const auto placed = [&](uint32_t i) { return glm::normalize(s.normal_matrix * m.normals[i]); };
-                    const Vec3 ns = (1.0f - b.x - b.y) * placed(i0) + b.x * placed(i1) + b.y * placed(i2);
-                    const float len = glm::length(ns);
-                    if (len > 0.0f) sp.ns = glm::dot(ns, sp.ng) < 0 ? -ns / len : ns / len;
-                }
-                sp.uv = m.uvs.empty() ? b
-                                      : (1.0f - b.x - b.y) * m.uvs[i0] + b.x * m.uvs[i1] +
-                                            b.y * m.uvs[i2];
+                // Each vertex normal placed, then interpolated: the
+                // flattened mesh's (world_mesh).
+                shade_face(*s.mesh, prim, b, [&](const Vec3& n) { return s.shading_normal(n); }, sp);
             } else {
-                const uint32_t i0 = s.indices[3 * prim], i1 = s.indices[3 * prim + 1],
-                               i2 = s.indices[3 * prim + 2];
-                const Vec3 &a = s.positions[i0], &bb = s.positions[i1], &c = s.positions[i2];
+                const uint32_t* i = &s.indices[3 * size_t(prim)];
+                const Vec3 &a = s.positions[i[0]], &bb = s.positions[i[1]], &c = s.positions[i[2]];
                 sp.p = triangle_point(a, bb, c, b);
                 sp.ng = glm::normalize(glm::cross(bb - a, c - a));
-                sp.ns = sp.ng;
-                if (!s.normals.empty()) {
-                    const Vec3 ns = (1.0f - b.x - b.y) * s.normals[i0] + b.x * s.normals[i1] +
-                                    b.y * s.normals[i2];
-                    const float len = glm::length(ns);
-                    if (len > 0.0f) sp.ns = glm::dot(ns, sp.ng) < 0 ? -ns / len : ns / len;
-                }
-                sp.uv = s.uvs.empty() ? b
-                                      : (1.0f - b.x - b.y) * s.uvs[i0] + b.x * s.uvs[i1] +
-                                            b.y * s.uvs[i2];
+                shade_face(s, prim, b, [](const Vec3& n) { return n; }, sp);
             }
             return sp;
         },
@@ -475,7 +464,7 @@ BoundingSphere bounding_sphere(const ShapeGeometry& g) {
             } else if constexpr (std::is_same_v<T, InstanceGeometry>) {
                 return s.sphere;
             } else {
-                return sphere_around(shape_bounds(g).center(), s.positions);
+                return InstanceGeometry::mesh_extent(s).sphere;
             }
         },
         g);

@@ -72,6 +72,10 @@ struct Bounds3 {
     void extend(const Bounds3& b) { lo = glm::min(lo, b.lo); hi = glm::max(hi, b.hi); }
     bool empty() const { return lo.x > hi.x; }
     Vec3 center() const { return 0.5f * (lo + hi); }
+    // Corner k of 8: bit 0 picks x's end, bit 1 y's, bit 2 z's.
+    Vec3 corner(int k) const {
+        return {(k & 1) ? hi.x : lo.x, (k & 2) ? hi.y : lo.y, (k & 4) ? hi.z : lo.z};
+    }
 };
 
 // A sphere that holds the whole shape.
@@ -114,6 +118,8 @@ struct InstanceGeometry {
     // inverse transpose (outward under a mirror too, and never NaN where the
     // world triangle's float vertices collapse).
     Vec3 face_normal(uint32_t f) const;
+    // A vertex normal of the mesh placed: through the inverse transpose, unit.
+    Vec3 shading_normal(const Vec3& n) const { return glm::normalize(normal_matrix * n); }
     // The world-space area: a similarity's scale^2 times the mesh's, else
     // summed face by face (O(triangles): asked for once per use, not kept).
     double area() const;

@@ -446,24 +446,25 @@ class Importer {
             const bool emits = mesh.mMaterialIndex < emitters_.size() && !emitters_[mesh.mMaterialIndex].empty();
             // A mesh that several nodes place is one shared mesh, each node
             // an instance of it; an emitting one is copied (instances do not emit).
+            // The geometry's keys, in the shape or in the shared mesh.
+            const auto add_geometry = [&](toml::table& t) {
+                t.insert_or_assign("positions", number_array(p));
+                t.insert_or_assign("indices", number_array(idx));
+                if (normals_ok) t.insert_or_assign("normals", number_array(n));
+                if (!uv.empty()) t.insert_or_assign("uvs", number_array(uv));
+            };
             if (mesh_uses_[node.mMeshes[k]] > 1 && !emits) {
                 const std::string key = "mesh " + std::to_string(node.mMeshes[k]);
                 if (!meshes_.contains(key)) {
                     toml::table m;
-                    m.insert_or_assign("positions", number_array(p));
-                    m.insert_or_assign("indices", number_array(idx));
-                    if (normals_ok) m.insert_or_assign("normals", number_array(n));
-                    if (!uv.empty()) m.insert_or_assign("uvs", number_array(uv));
+                    add_geometry(m);
                     meshes_.insert_or_assign(key, std::move(m));
                 }
                 s.insert_or_assign("type", "instance");
                 s.insert_or_assign("mesh", key);
             } else {
                 s.insert_or_assign("type", "mesh");
-                s.insert_or_assign("positions", number_array(p));
-                s.insert_or_assign("indices", number_array(idx));
-                if (normals_ok) s.insert_or_assign("normals", number_array(n));
-                if (!uv.empty()) s.insert_or_assign("uvs", number_array(uv));
+                add_geometry(s);
             }
             if (world != glm::dmat4(1.0)) s.insert_or_assign("transform", matrix_table(world));
             if (emits) s.insert_or_assign("emitter", emitters_[mesh.mMaterialIndex]);

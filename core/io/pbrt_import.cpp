@@ -16,6 +16,7 @@
 #include "core/error.h"
 #include "core/io/file_read.h"
 #include "core/io/image_io.h"
+#include "core/io/scene_loader.h"
 #include "core/io/toml_build.h"
 #include "core/math.h"
 #include "core/spectral.h"
@@ -56,8 +57,8 @@ constexpr uint64_t kMaxInlineNumbers = uint64_t(1) << 24;
 constexpr uint64_t kMaxShapes = uint64_t(1) << 22;
 // What an instance of an object's mesh takes while imported and loaded: its
 // table (type, mesh, material, name and a 16-number transform, some 1.5 to
-// 2 KB in toml++) and its shape (640 bytes, core/io/scene_loader.cpp).
-constexpr uint64_t kInstanceTableBytes = 2048 + 640;
+// 2 KB in toml++) and its shape (kInstanceBytes, core/io/scene_loader.h).
+constexpr uint64_t kInstanceTableBytes = 2048 + kInstanceBytes;
 constexpr double kPiDouble = 3.14159265358979323846;
 
 // ---------------------------------------------------------------- tokens

@@ -479,19 +479,20 @@ struct Transform {
 constexpr double kMinScale = kMinLength, kMaxScale = 1.0 / kMinLength;
 constexpr double kMinSkew = 1e-9;
 
-void check_linear_part(const TomlTable& t, std::string_view key, Transform& tr) {
+// `which` names the placement in messages (" (instance 3)"), or is empty.
+void check_linear_part(const TomlTable& t, std::string_view key, Transform& tr, const std::string& which = "") {
     const glm::dmat3 a(tr.m);
     double product = 1.0;
     for (int c = 0; c < 3; ++c) {
         const double s = glm::length(a[c]);
         if (!(s >= kMinScale && s <= kMaxScale)) {
             t.fail(key, "scale factors must be in [" + number_text(kMinScale) + ", " +
-                            number_text(kMaxScale) + "] (found " + number_text(s) + ")");
+                            number_text(kMaxScale) + "] (found " + number_text(s) + which + ")");
         }
         product *= s;
     }
     if (!(std::abs(glm::determinant(a)) >= kMinSkew * product)) {
-        t.fail(key, "the transform is singular (it flattens the shape)");
+        t.fail(key, "the transform is singular (it flattens the shape)" + which);
     }
     tr.normal_matrix = glm::transpose(glm::inverse(a));
 }
@@ -917,12 +918,6 @@ void add_emitter(const TomlTable& e, Scene& scene, uint32_t shape_index, LoadCon
 
 // ---- instances --------------------------------------------------------------
 
-// What one instance takes besides its mesh (shared): its shape record, the
-// ray engine's instance and its share of the top-level hierarchy, and the
-// passes' per-shape tables. Measured: 622 bytes per instance in the peak
-// memory of a render of 10^6 instances against 10^3 (of which the ray
-// engine's, by Embree's memory monitor, 93).
-constexpr uint64_t kInstanceBytes = 640;
 // Shape indices are 32-bit, and Embree's geometry IDs below 2^31.
 constexpr uint64_t kMaxShapes = uint64_t(1) << 30;
 // Rings of rings of tiers...: more levels than this is a mistake.
@@ -1050,20 +1045,9 @@ void parse_instances(const TomlTable& t, LoadContext& ctx, const std::string& na
         // (which hold every vertex) scene points.
         Transform tr;
         tr.m = m;
-        const glm::dmat3 a(m);
-        double product = 1.0;
-        for (int c = 0; c < 3; ++c) {
-            const double sc = glm::length(a[c]);
-            if (!(sc >= kMinScale && sc <= kMaxScale)) {
-                t.fail(key, "scale factors must be in [" + number_text(kMinScale) + ", " + number_text(kMaxScale) +
-                                "] (found " + number_text(sc) + which + ")");
-            }
-            product *= sc;
-        }
-        if (!(std::abs(glm::determinant(a)) >= kMinSkew * product)) t.fail(key, "the transform is singular" + which);
+        check_linear_part(t, key, tr, which);
         for (int c = 0; c < 8; ++c) {
-            const DVec3 corner((c & 1) ? box.hi.x : box.lo.x, (c & 2) ? box.hi.y : box.lo.y, (c & 4) ? box.hi.z : box.lo.z);
-            const DVec3 q = tr.point(corner);
+            const DVec3 q = tr.point(DVec3(box.corner(c)));
             for (int i = 0; i < 3; ++i) {
                 if (!(std::abs(q[i]) <= kMaxCoordinate)) {
                     t.fail(key, "the mesh's bounds reach " + number_text(q[i]) + which + ", outside +-" +

@@ -2,12 +2,21 @@
 // Every mistake is an InputError naming the file, line and key.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <string_view>
 
 #include "core/scene.h"
 
 namespace caustica {
+
+// What one instance of a shared mesh takes besides the mesh: its shape
+// record, the ray engine's instance and its share of the top-level
+// hierarchy, and the passes' per-shape tables. Measured: 622 bytes per
+// instance in the peak memory of a render of 10^6 instances against 10^3
+// (of which the ray engine's, by Embree's memory monitor, 93). The loader
+// and the pbrt import count instances against the input budget by it.
+inline constexpr uint64_t kInstanceBytes = 640;
 
 // A path ending in .pbrt is a pbrt-v4 file (core/io/pbrt_import.h): its
 // warnings are logged, and what the loader refuses in it names the pbrt
