@@ -37,16 +37,17 @@ Vec3 point_on(const Plane& plane, Vec2 u) { return plane.origin + plane.u * u.x 
 
 PhotonList make_photons(size_t n, uint64_t seed) {
     PhotonList list;
-    list.photons.resize(n);
+    list.photons.reserve(n);
     list.paths_emitted = 4 * n;
     Rng rng(seed);
     for (size_t i = 0; i < n; ++i) {
         const Plane& plane = kPlanes[rng.next_u32() % 4];
-        Photon& p = list.photons[i];
+        Photon p;
         p.position = point_on(plane, rng.uniform2());
         p.normal = plane.n;
         p.wi = Frame(plane.n).to_world(sample_cosine_hemisphere(rng.uniform2()));
         p.power = Color(1.0f, 0.8f, 0.6f) * (1.0f / static_cast<float>(n));
+        list.photons.push_back(p);
     }
     return list;
 }

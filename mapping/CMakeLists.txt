@@ -5,6 +5,7 @@ add_library(caustica_mapping STATIC
   illumination_map.cpp
   illumination_splat.cpp
   kernels.cpp
+  photons.cpp
   photon_map.cpp
 )
 target_include_directories(caustica_mapping PUBLIC ${PROJECT_SOURCE_DIR})

@@ -240,16 +240,17 @@ double cut_texel_area(const BuildChart& c, uint32_t i, uint32_t j) {
 
 // The chart coordinates of a photon: from its uv, or for a face from its
 // position (robust whether or not the mesh has UVs).
-Vec2 photon_st(const BuildChart& c, const Photon& p) {
+Vec2 photon_st(const BuildChart& c, const PhotonRecords& photons, size_t i) {
     if (c.kind == ChartKind::Face) {
         if (!(c.lower.jac > 0.0f)) return Vec2(1.0f / 3.0f);
-        Vec2 st = glm::max(c.lower.project(p.position), Vec2(0.0f));
+        Vec2 st = glm::max(c.lower.project(photons.position(i)), Vec2(0.0f));
         const float sum = st.x + st.y;
         if (sum > 1.0f) st /= sum;
         return st;
     }
     const float* m = c.st_from_uv;
-    float s = m[0] * p.uv.x + m[1] * p.uv.y + m[2], t = m[3] * p.uv.x + m[4] * p.uv.y + m[5];
+    const Vec2 uv = photons.uv(i);
+    float s = m[0] * uv.x + m[1] * uv.y + m[2], t = m[3] * uv.x + m[4] * uv.y + m[5];
     s = c.periodic ? s - std::floor(s) : clamp01(s);
     return {s, clamp01(t)};
 }

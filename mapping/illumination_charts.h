@@ -171,6 +171,6 @@ inline uint32_t uniform_texels(const BuildChart& c, uint32_t j) {
 
 // The chart coordinates of a photon: from its uv, or for a face from its
 // position (robust whether or not the mesh has UVs).
-Vec2 photon_st(const BuildChart& c, const Photon& p);
+Vec2 photon_st(const BuildChart& c, const PhotonRecords& photons, size_t i);
 
 }  // namespace caustica::illum_detail

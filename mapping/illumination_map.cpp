@@ -208,14 +208,14 @@ struct IlluminationMaps::Builder {
         uint32_t i = 0, j = 0;
         double area = 0.0;
     };
-    static OwnTexel own_texel(const BuildChart& c, const Photon& p) {
-        const Vec2 st = photon_st(c, p);
+    static OwnTexel own_texel(const BuildChart& c, const PhotonRecords& photons, size_t id) {
+        const Vec2 st = photon_st(c, photons, id);
         const uint32_t j = std::min(c.nv - 1, static_cast<uint32_t>(st.y * c.nv));
         const uint32_t i = std::min(c.row_length(j) - 1, static_cast<uint32_t>(st.x * c.nu));
         return {i, j, true_texel_area(c, i, j)};
     }
-    void deposit_in_own_texel(const BuildChart& c, Color* texels, const Photon& p, const Color& power) {
-        const OwnTexel t = own_texel(c, p);
+    void deposit_in_own_texel(const BuildChart& c, Color* texels, size_t id, const Color& power) {
+        const OwnTexel t = own_texel(c, list.photons, id);
         if (t.area > 0.0) {
             texels[c.row_start[t.j] + t.i] += power / static_cast<float>(t.area);
         } else {
@@ -588,7 +588,7 @@ void IlluminationMaps::Builder::mesh_radii(const MeshGeometry& m, FaceWalker& wa
         if (face_photons[c.face] < k) continue;
         auto& pyr = pyramids[splats[n].chart];
         if (!pyr) pyr.emplace(c, interrupt, kPhase);
-        pyr->add(photon_st(c, list.photons[ids[n]]));
+        pyr->add(photon_st(c, list.photons, ids[n]));
     }
     for (auto& pyr : pyramids) {
         if (pyr) pyr->finish();
@@ -598,7 +598,7 @@ void IlluminationMaps::Builder::mesh_radii(const MeshGeometry& m, FaceWalker& wa
         const uint32_t chart = splats[n].chart;
         DensityPyramid::Window w;
         if (pyramids[chart]) {
-            w = pyramids[chart]->query(photon_st(charts[chart], list.photons[ids[n]]), k);
+            w = pyramids[chart]->query(photon_st(charts[chart], list.photons, ids[n]), k);
         }
         if (w.count < k) w = neighbourhood(chart);
         splats[n].r = cfg.radius_scale * density_radius(w.count, w.area, cfg.adaptive_k);
@@ -666,7 +666,7 @@ void IlluminationMaps::Builder::splat_mesh(MeshBuild& b, std::span<const uint32_
         }
         lap(phases().normalise);
         if (!(mass > 0.0)) {
-            deposit_in_own_texel(b.charts[s.chart], texels_of(s.chart), list.photons[ids[n]], s.power);
+            deposit_in_own_texel(b.charts[s.chart], texels_of(s.chart), ids[n], s.power);
             lap(phases().deposit);
             continue;
         }
@@ -684,7 +684,7 @@ void IlluminationMaps::Builder::build_mesh(uint32_t shape, const MeshGeometry& m
                                            const IdList& ids, FaceWalker& walker) {
     const size_t n_faces = m.triangle_count();
     std::vector<uint32_t> face_photons(n_faces, 0);
-    for (uint32_t id : ids) ++face_photons[list.photons[id].primitive];
+    for (uint32_t id : ids) ++face_photons[list.photons.primitive(id)];
 
     // Charts of the faces with photons, at the density that fits max_texels.
     MeshBuild b{m, walker, {}, std::vector<uint32_t>(n_faces, kNone), {}};
@@ -699,7 +699,7 @@ void IlluminationMaps::Builder::build_mesh(uint32_t shape, const MeshGeometry& m
 
     b.splats.resize(ids.size());
     for (size_t n = 0; n < ids.size(); ++n) {
-        const Photon& p = list.photons[ids[n]];
+        const Photon p = list.photons[ids[n]];
         b.splats[n] = {p.position, mask.power(p), 0.0f, b.chart_of[p.primitive]};
     }
     mesh_radii(m, walker, ids, face_photons, b.charts, b.splats);

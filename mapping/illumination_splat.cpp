@@ -88,33 +88,32 @@ SortedSplats sort_by_tile(const BuildChart& c, size_t n, St&& st_of, Fill&& fill
 
 }  // namespace
 
-SortedSplats sort_splats(const BuildChart& c, std::span<const Photon> photons,
+SortedSplats sort_splats(const BuildChart& c, const PhotonRecords& photons,
                          std::span<const uint32_t> ids, const PowerMask& mask,
                          const std::atomic<bool>* interrupt, const char* phase) {
     // Pointers by value: the sort's stores cannot change them.
-    const Photon* ph = photons.data();
+    const PhotonRecord* ph = photons.data();
+    const PhotonRecords* list = &photons;
     const uint32_t* id = ids.data();
     // A side's photons lie scattered through the list where many surfaces
     // share it: each pass fetches the records it will read a few photons
-    // ahead (68 bytes each, on one or two cache lines).
+    // ahead (32 bytes each, on one cache line or two).
     constexpr size_t kAhead = 16;
     const size_t last = ids.empty() ? 0 : ids.size() - 1;
-    auto ahead = [ph, id, last](size_t k) -> const Photon& {
-        return ph[id[std::min(k + kAhead, last)]];
+    auto ahead = [ph, id, last](size_t k) -> const PhotonRecord* {
+        return ph + id[std::min(k + kAhead, last)];
     };
     return sort_by_tile(
         c, ids.size(),
-        [&c, ph, id, &ahead](size_t k) {
-            __builtin_prefetch(&ahead(k).uv);
-            return photon_st(c, ph[id[k]]);
+        [&c, list, id, &ahead](size_t k) {
+            __builtin_prefetch(ahead(k));
+            return photon_st(c, *list, id[k]);
         },
-        [ph, id, &ahead, &mask](size_t k, Vec2 st, SideSplat& out) {
-            const Photon& next = ahead(k);
-            __builtin_prefetch(&next.position);
-            __builtin_prefetch(&next.uv);
-            const Photon& p = ph[id[k]];
-            out.x = p.position;
-            out.power = mask.power(p);
+        [list, id, &ahead, &mask](size_t k, Vec2 st, SideSplat& out) {
+            __builtin_prefetch(ahead(k));
+            const size_t i = id[k];
+            out.x = list->position(i);
+            out.power = mask.masked && list->group(i) != mask.group ? Color(0.0f) : list->power(i);
             out.st = st;
         },
         interrupt, phase);

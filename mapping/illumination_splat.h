@@ -72,7 +72,7 @@ struct SortedSplats {
 // The photons `ids` of chart c's side, sorted. Polls `interrupt` and throws
 // Interrupted naming `phase` when it is set.
 // Each splat's power is mask.power of its photon.
-SortedSplats sort_splats(const BuildChart& c, std::span<const Photon> photons,
+SortedSplats sort_splats(const BuildChart& c, const PhotonRecords& photons,
                          std::span<const uint32_t> ids, const PowerMask& mask,
                          const std::atomic<bool>* interrupt, const char* phase);
 

@@ -54,36 +54,10 @@ void PhotonMapConfig::validate() const {
 
 namespace {
 
-// Octahedral map of a unit vector to two 16-bit snorm values.
-uint32_t encode_direction(const Vec3& v) {
-    const float l1 = std::abs(v.x) + std::abs(v.y) + std::abs(v.z);
-    float x = v.x / l1, y = v.y / l1;
-    if (v.z < 0.0f) {
-        const float fx = (1.0f - std::abs(y)) * (x >= 0.0f ? 1.0f : -1.0f);
-        const float fy = (1.0f - std::abs(x)) * (y >= 0.0f ? 1.0f : -1.0f);
-        x = fx;
-        y = fy;
-    }
-    const auto q = [](float f) {
-        const auto s = static_cast<int16_t>(std::lround(std::clamp(f, -1.0f, 1.0f) * 32767.0f));
-        return static_cast<uint32_t>(static_cast<uint16_t>(s));
-    };
-    return q(x) | (q(y) << 16);
-}
-
-// The decoded direction before normalisation: a positive multiple of it, so
-// enough for sign tests.
-Vec3 decode_direction_unnormalised(uint32_t code) {
-    const float x = static_cast<float>(static_cast<int16_t>(code & 0xffffu)) * (1.0f / 32767.0f);
-    const float y = static_cast<float>(static_cast<int16_t>(code >> 16)) * (1.0f / 32767.0f);
-    Vec3 v(x, y, 1.0f - std::abs(x) - std::abs(y));
-    const float t = std::max(-v.z, 0.0f);
-    v.x += v.x >= 0.0f ? -t : t;
-    v.y += v.y >= 0.0f ? -t : t;
-    return v;
-}
-
-Vec3 decode_direction(uint32_t code) { return glm::normalize(decode_direction_unnormalised(code)); }
+// Directions keep the list's octahedral codes (mapping/photons.h).
+Vec3 decode_direction(uint32_t code) { return unit_octahedral(code, kPhotonNormalBits); }
+Vec3 decode_wi(uint32_t code) { return unit_octahedral(code, kPhotonWiBits); }
+Vec3 decode_wi_unnormalised(uint32_t code) { return decode_octahedral(code, kPhotonWiBits); }
 
 // Power relative to the map's largest channel `scale`, in the manner of
 // the RGB9E5 shared-exponent format: value = scale m 2^(E - 9), m a 9-bit
@@ -128,11 +102,11 @@ uint64_t spread_bits(uint32_t v) {
     return x;
 }
 
-std::vector<uint32_t> morton_order(const std::vector<Photon>& photons) {
+std::vector<uint32_t> morton_order(const PhotonRecords& photons) {
     Vec3 lo(INFINITY), hi(-INFINITY);
-    for (const Photon& p : photons) {
-        lo = glm::min(lo, p.position);
-        hi = glm::max(hi, p.position);
+    for (size_t i = 0; i < photons.size(); ++i) {
+        lo = glm::min(lo, photons.position(i));
+        hi = glm::max(hi, photons.position(i));
     }
     const float extent = std::max(max_component(hi - lo), 1e-30f);
     const float to_cells = 2097151.0f / extent;
@@ -142,7 +116,7 @@ std::vector<uint32_t> morton_order(const std::vector<Photon>& photons) {
     };
     std::vector<Keyed> keys(photons.size());
     for (size_t i = 0; i < photons.size(); ++i) {
-        const Vec3 q = (photons[i].position - lo) * to_cells;
+        const Vec3 q = (photons.position(i) - lo) * to_cells;
         keys[i] = {spread_bits(static_cast<uint32_t>(q.x)) |
                        spread_bits(static_cast<uint32_t>(q.y)) << 1 |
                        spread_bits(static_cast<uint32_t>(q.z)) << 2,
@@ -158,7 +132,7 @@ std::vector<uint32_t> morton_order(const std::vector<Photon>& photons) {
 
 }  // namespace
 
-Vec3 PhotonMap::wi(size_t i) const { return decode_direction(wi_[i]); }
+Vec3 PhotonMap::wi(size_t i) const { return decode_wi(wi_[i]); }
 Vec3 PhotonMap::normal(size_t i) const { return decode_direction(normal_[i]); }
 
 Color PhotonMap::power(size_t i) const {
@@ -220,20 +194,29 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size, const std::atomic<bo
     : grouped_(keep_groups) {
     throw_if_interrupted(interrupt, kPhase);
     const auto start = std::chrono::steady_clock::now();
-    const std::vector<Photon>& photons = list.photons;
+    const PhotonRecords& photons = list.photons;
     const size_t n = photons.size();
     CHECK(n <= static_cast<size_t>(INT_MAX));  // FLANN indexes with int
     CHECK(leaf_size >= 1);
 
-    float scale = 0.0f;
-    for (const Photon& p : photons) {
-        CHECK(is_finite(p.position));
-        scale = std::max(scale, std::max(p.power.max_component(), 0.0f));
+    // The scale: the least power of two times the list's own unit at or
+    // above the largest channel, so that the list's 9-bit mantissas carry
+    // over exactly (mapping/photons.h).
+    float largest = 0.0f;
+    for (size_t i = 0; i < n; ++i) {
+        CHECK(is_finite(photons.position(i)));
+        largest = std::max(largest, std::max(photons.power(i).max_component(), 0.0f));
     }
-    if (scale > 0.0f) {
-        for (int e = 0; e < 32; ++e) {
-            power_unit_[e] = static_cast<float>(
-                std::ldexp(static_cast<double>(scale), e + kPowerExponentMin - kPowerMantissaBits));
+    float scale = 0.0f;
+    if (largest > 0.0f) {
+        const double unit = photons.scale();
+        int e = 0;
+        std::frexp(static_cast<double>(largest) / unit, &e);  // largest < unit 2^e
+        scale = static_cast<float>(std::ldexp(unit, e));
+        if (!(scale >= largest) || !std::isfinite(scale)) scale = largest;  // denormal or huge units
+        for (int k = 0; k < 32; ++k) {
+            power_unit_[k] = static_cast<float>(
+                std::ldexp(static_cast<double>(scale), k + kPowerExponentMin - kPowerMantissaBits));
         }
     }
 
@@ -247,16 +230,17 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size, const std::atomic<bo
     if (grouped_) group_.resize(n);
     constexpr size_t kPrefetchAhead = 16;  // the gather in Morton order misses the cache
     for (size_t i = 0; i < n; ++i) {
-        if (i + kPrefetchAhead < n) __builtin_prefetch(&photons[order[i + kPrefetchAhead]]);
-        const Photon& p = photons[order[i]];
-        positions_[3 * i] = p.position.x;
-        positions_[3 * i + 1] = p.position.y;
-        positions_[3 * i + 2] = p.position.z;
-        wi_[i] = encode_direction(p.wi);
-        normal_[i] = encode_direction(p.normal);
-        power_[i] = encode_power(p.power, scale);
-        bounces_[i] = p.bounces;
-        if (grouped_) group_[i] = p.group;
+        if (i + kPrefetchAhead < n) __builtin_prefetch(&photons.data()[order[i + kPrefetchAhead]]);
+        const size_t j = order[i];
+        const Vec3 x = photons.position(j);
+        positions_[3 * i] = x.x;
+        positions_[3 * i + 1] = x.y;
+        positions_[3 * i + 2] = x.z;
+        wi_[i] = photons.wi_code(j);
+        normal_[i] = photons.normal_code(j);
+        power_[i] = encode_power(photons.power(j), scale);
+        bounces_[i] = photons.bounces(j);
+        if (grouped_) group_[i] = photons.group(j);
     }
     throw_if_interrupted(interrupt, kPhase);
     if (n > 0) index_ = std::make_unique<Index>(positions_.data(), n, leaf_size);
@@ -405,7 +389,7 @@ struct Acceptance {
     bool operator()(uint32_t i, float r2) const {
         return bounces[i] <= max_bounces &&
                glm::dot(decode_direction(normals[i]), n) >= normal_cos && near_plane(i, r2) &&
-               glm::dot(decode_direction_unnormalised(wis[i]), n) > 0.0f;
+               glm::dot(decode_wi_unnormalised(wis[i]), n) > 0.0f;
     }
 };
 

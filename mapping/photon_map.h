@@ -211,8 +211,8 @@ private:
                         const PhotonSelection& select, PhotonQuery& scratch) const;
 
     std::vector<float> positions_;  // x, y, z per photon, scene units
-    std::vector<uint32_t> wi_;      // octahedral, 2 x 16 bits, toward the photon's origin
-    std::vector<uint32_t> normal_;  // octahedral, 2 x 16 bits, on the arrival side
+    std::vector<uint32_t> wi_;      // the list's octahedral code (2 x 12 bits), toward the photon's origin
+    std::vector<uint32_t> normal_;  // the list's octahedral code (2 x 10 bits), on the arrival side
     std::vector<uint32_t> power_;   // Phi in W: 3 x 9-bit mantissas, 5-bit shared exponent
     std::vector<uint16_t> bounces_; // specular bounces of the photon's path (<= 1024)
     std::vector<uint16_t> group_;   // light group of the photon's light; empty: not kept

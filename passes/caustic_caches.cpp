@@ -89,10 +89,14 @@ std::optional<PhotonList> photons_read_by(const std::vector<CausticEstimator>& b
     if (!shapes) return std::nullopt;
     PhotonList out;
     out.paths_emitted = photons.paths_emitted;
-    out.photons.reserve(static_cast<size_t>(std::count_if(
-        photons.photons.begin(), photons.photons.end(), [&](const Photon& p) { return reads(*shapes, p); })));
-    for (const Photon& p : photons.photons) {
-        if (reads(*shapes, p)) out.photons.push_back(p);
+    const PhotonRecords& all = photons.photons;
+    const auto read = [&](size_t i) { return all.surface(i) < shapes->size() && (*shapes)[all.surface(i)]; };
+    size_t n = 0;
+    for (size_t i = 0; i < all.size(); ++i) n += read(i);
+    out.photons.scale_power(all.scale());  // the same units: the records copied as they are
+    out.photons.reserve(n);
+    for (size_t i = 0; i < all.size(); ++i) {
+        if (read(i)) out.photons.push_record(all, i);
     }
     return out;
 }
@@ -104,8 +108,8 @@ void build_group_maps(CausticCaches& c, const Scene& scene, const PhotonList& ph
                       const PassConfig& config, const LightGroups& groups,
                       const std::atomic<bool>* interrupt) {
     std::vector<uint64_t> count(groups.count(), 0);
-    for (const Photon& p : photons.photons) {
-        if (p.group < count.size()) ++count[p.group];
+    for (size_t i = 0; i < photons.photons.size(); ++i) {
+        if (photons.photons.group(i) < count.size()) ++count[photons.photons.group(i)];
     }
     c.illum_group_maps.resize(groups.count());
     c.setup.illum_by_group.assign(groups.count(), nullptr);
@@ -217,7 +221,7 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
     if (splat) {
         if (const auto shapes = shapes_reading(by_shape, config, CausticCache::IllumMaps)) {
             if (!index || indexed_own) {
-                std::erase_if(photons.photons, [&](const Photon& p) { return !reads(*shapes, p); });
+                photons.photons.erase_if([&](const Photon& p) { return !reads(*shapes, p); });
                 photons.photons.shrink_to_fit();
             } else {
                 splatted_own = photons_read_by(by_shape, config, CausticCache::IllumMaps, photons);

@@ -268,7 +268,7 @@ std::string photons_range(int64_t n) {
     msg << "must be in [1, " << kMax << "]";
     if (n > 0) {
         msg << ": " << n << " photon paths may store up to "
-            << static_cast<double>(n) * sizeof(Photon) / double(uint64_t{1} << 30)
+            << static_cast<double>(n) * sizeof(PhotonRecord) / double(uint64_t{1} << 30)
             << " GiB of photons, above the cap of " << (ShootingConfig::kMaxPhotonBytes >> 30)
             << " GiB";
     }

@@ -355,7 +355,7 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
     }
     // The stored photons must fit: at most the cap of the shooting pass.
     const double per_path = std::max(pilot.photons_per_path, 1e-9);
-    const double cap = double(ShootingConfig::kMaxPhotonBytes / sizeof(Photon)) / per_path;
+    const double cap = double(ShootingConfig::kMaxPhotonBytes / sizeof(PhotonRecord)) / per_path;
     if (n > cap) {
         n = cap;
         reason += "; capped by the photons' memory";

@@ -47,7 +47,7 @@ struct Coverage {
     double flux = 0.0;
 };
 
-uint64_t coverage_cell(const Shape& shape, const Photon& p) {
+uint64_t coverage_cell(const Shape& shape, const Photon& p) {  // p.uv: that of primitive 0 (mapping/photons.h)
     if (is_triangle_shape(shape.geometry)) return p.primitive;
     const auto cell = [](float u) {
         return static_cast<uint64_t>(std::clamp(static_cast<int>(u * kUvCells), 0, kUvCells - 1));
@@ -113,7 +113,7 @@ void photon_pilot(const Scene& scene, const ShootingConfig& shoot, uint64_t seed
         paths[l] = stats.paths_emitted;
         out.paths += stats.paths_emitted;
         path_rays += stats.rays;
-        photons.photons.insert(photons.photons.end(), list.photons.begin(), list.photons.end());
+        photons.photons.append(list.photons);
         photons.paths_emitted += stats.paths_emitted;
         for (const Photon& p : list.photons) {
             const double y = p.power.luminance();

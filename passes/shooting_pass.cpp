@@ -168,7 +168,7 @@ Color ShootingPass::receiver_reflectance(const SurfaceInteraction& si, const Mat
 }
 
 void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
-                         std::vector<Photon>& out, PathCounters& counters) const {
+                         PhotonRecords& out, PathCounters& counters) const {
     constexpr float kInfinity = std::numeric_limits<float>::infinity();
     Ray ray = emitted.ray;
     Color beta(1.0f);  // throughput of the specular chain
@@ -212,9 +212,11 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
                                     scene_.light_spectra[emitted.light], *wl);
             }
             if (!power.is_finite() || power.is_black()) return;
-            out.push_back(Photon{si->sp.p, -ray.d, facing(ng, -ray.d), power, si->shape,
-                                 si->primitive, si->sp.uv, static_cast<uint16_t>(bounces),
-                                 group_of_light_.empty() ? uint16_t{0} : group_of_light_[emitted.light]});
+            const Photon photon{si->sp.p, -ray.d, facing(ng, -ray.d), power, si->shape,
+                                si->primitive, si->sp.uv, static_cast<uint16_t>(bounces),
+                                group_of_light_.empty() ? uint16_t{0} : group_of_light_[emitted.light]};
+            out.push_back(photon);
+            if (counters.exact) counters.exact->push_back(photon);
             ++counters.photons_stored;
             return;
         }
@@ -256,9 +258,20 @@ std::vector<RecordedRay> ShootingPass::record_rays(uint64_t paths) const {
     return rays;
 }
 
-ShootingPass::Chunk ShootingPass::shoot_chunk(uint64_t first, uint64_t end, std::vector<RecordedRay>* record) const {
+std::vector<Photon> ShootingPass::exact_photons(uint64_t paths) const {
+    std::vector<Photon> photons;
+    if (!emits() || paths == 0) return photons;
+    shoot_chunk(0, paths, nullptr, &photons);
+    const float inv_paths = static_cast<float>(1.0 / static_cast<double>(paths));
+    for (Photon& p : photons) p.power = p.power * inv_paths;
+    return photons;
+}
+
+ShootingPass::Chunk ShootingPass::shoot_chunk(uint64_t first, uint64_t end, std::vector<RecordedRay>* record,
+                                              std::vector<Photon>* exact) const {
     Chunk chunk;
     chunk.counters.record = record;
+    chunk.counters.exact = exact;
     TargetCones cones;
     for (uint64_t i = first; i < end; ++i) {
         PixelSampler sampler(0, 0, static_cast<uint32_t>(i), seed_);
@@ -272,9 +285,8 @@ ShootingPass::Chunk ShootingPass::shoot_chunk(uint64_t first, uint64_t end, std:
 void ShootingPass::append(std::vector<Chunk>& chunks, size_t begin, size_t end, PhotonList& list,
                           ShootStats& stats) {
     for (size_t c = begin; c < end; ++c) {
-        const std::vector<Photon>& ph = chunks[c].photons;
-        list.photons.insert(list.photons.end(), ph.begin(), ph.end());
-        std::vector<Photon>().swap(chunks[c].photons);
+        list.photons.append(chunks[c].photons);
+        chunks[c].photons = PhotonRecords();
         stats.photons_stored += chunks[c].counters.photons_stored;
         stats.paths_specular += chunks[c].counters.paths_specular;
         stats.rays += chunks[c].counters.rays;
@@ -285,7 +297,7 @@ void ShootingPass::append(std::vector<Chunk>& chunks, size_t begin, size_t end, 
 // grows in place (its room for the whole pass was reserved), this rank's
 // photons moved to their place after the lower ranks'.
 void ShootingPass::gather_ranks(PhotonList& list, ShootStats& stats) {
-    static_assert(std::is_trivially_copyable_v<Photon>);
+    static_assert(std::is_trivially_copyable_v<PhotonRecord>);
     const std::vector<uint64_t> counts = dist::allgather_counts(list.photons.size());
     uint64_t before = 0, total = 0;
     for (size_t r = 0; r < counts.size(); ++r) {
@@ -294,8 +306,10 @@ void ShootingPass::gather_ranks(PhotonList& list, ShootStats& stats) {
     }
     const size_t mine = list.photons.size();
     list.photons.resize(total);
-    if (before > 0 && mine > 0) std::memmove(&list.photons[before], &list.photons[0], mine * sizeof(Photon));
-    dist::allgather_in_place(list.photons.data(), counts, sizeof(Photon));
+    if (before > 0 && mine > 0) {
+        std::memmove(list.photons.data() + before, list.photons.data(), mine * sizeof(PhotonRecord));
+    }
+    dist::allgather_in_place(list.photons.data(), counts, sizeof(PhotonRecord));
     uint64_t sums[3] = {stats.photons_stored, stats.paths_specular, stats.rays};
     dist::allreduce_sum(sums, 3);
     stats.photons_stored = sums[0];
@@ -305,18 +319,17 @@ void ShootingPass::gather_ranks(PhotonList& list, ShootStats& stats) {
 
 void ShootingPass::normalise(PhotonList& list, uint64_t paths_emitted) {
     list.paths_emitted = paths_emitted;
-    const float inv_paths = static_cast<float>(1.0 / static_cast<double>(paths_emitted));
+    // The records keep their codes; their unit divides by the paths.
+    list.photons.scale_power(1.0 / static_cast<double>(paths_emitted));
+    // An underflow to zero carries nothing.
     std::atomic<bool> underflow{false};
     tbb::parallel_for(tbb::blocked_range<size_t>(0, list.photons.size(), 1 << 16),
                       [&](const tbb::blocked_range<size_t>& r) {
                           for (size_t i = r.begin(); i < r.end(); ++i) {
-                              Photon& p = list.photons[i];
-                              p.power = p.power * inv_paths;
-                              if (p.power.is_black()) underflow.store(true, std::memory_order_relaxed);
+                              if (list.photons.power(i).is_black()) underflow.store(true, std::memory_order_relaxed);
                           }
                       });
-    // An underflow to zero carries nothing.
-    if (underflow) std::erase_if(list.photons, [](const Photon& p) { return p.power.is_black(); });
+    if (underflow) list.photons.erase_if([](const Photon& p) { return p.power.is_black(); });
 }
 
 PhotonList ShootingPass::run(ShootStats* stats, const std::atomic<bool>* interrupt) const {

@@ -64,13 +64,13 @@ namespace caustica {
 
 struct ShootingConfig {
     // Cap on the memory the stored photons may take; a path stores at most
-    // one photon, so N photon paths need at most N * sizeof(Photon) bytes
-    // (twice that for a moment, while the chunks are concatenated): 17 GiB,
-    // 2^28 photons of 68 bytes.
+    // one photon, so N photon paths need at most N * sizeof(PhotonRecord)
+    // bytes (twice that for a moment, while the chunks are concatenated):
+    // 17 GiB, 2^29.1 photons of 32 bytes.
     static constexpr uint64_t kMaxPhotonBytes = uint64_t{17} << 30;
     // Both the memory cap and the 32-bit Sobol' sample index bound N.
     static constexpr uint64_t kMaxPhotons =
-        std::min<uint64_t>(kMaxPhotonBytes / sizeof(Photon), uint64_t{1} << 32);
+        std::min<uint64_t>(kMaxPhotonBytes / sizeof(PhotonRecord), uint64_t{1} << 32);
 
     uint64_t photons = 1'000'000;  // photon paths emitted
     bool photons_auto = false;     // "auto": the planner chooses (passes/render_plan.h)
@@ -147,6 +147,10 @@ class ShootingPass {
     // the calling thread (`caustica bench shoot` replays them through the
     // bare ray engine).
     std::vector<RecordedRay> record_rays(uint64_t paths) const;
+    // The photons of paths [0, paths), in path order, traced on the calling
+    // thread, as the pass finds them, before the list quantises them
+    // (mapping/photons.h): for checks of the transport to float precision.
+    std::vector<Photon> exact_photons(uint64_t paths) const;
     // Light groups (passes/light_groups.h): by light, its group, which each
     // photon stores (Photon::group); empty: every photon's is 0.
     void set_light_groups(std::vector<uint16_t> group_of_light) { group_of_light_ = std::move(group_of_light); }
@@ -157,17 +161,19 @@ class ShootingPass {
         uint64_t paths_specular = 0;
         uint64_t rays = 0;
         std::vector<RecordedRay>* record = nullptr;  // benchmarking: every ray traced
+        std::vector<Photon>* exact = nullptr;        // exact_photons: each photon unquantised
     };
     struct Chunk {
-        std::vector<Photon> photons;
+        PhotonRecords photons;
         PathCounters counters;
     };
 
     // Phase "trace": follows one emitted ray; appends at most one photon.
-    void trace(const EmittedPhoton& emitted, PixelSampler& sampler, std::vector<Photon>& out,
+    void trace(const EmittedPhoton& emitted, PixelSampler& sampler, PhotonRecords& out,
                PathCounters& counters) const;
     // `record`, when given, receives every ray traced (record_rays).
-    Chunk shoot_chunk(uint64_t first, uint64_t end, std::vector<RecordedRay>* record = nullptr) const;
+    Chunk shoot_chunk(uint64_t first, uint64_t end, std::vector<RecordedRay>* record = nullptr,
+                      std::vector<Photon>* exact = nullptr) const;
     // There are specular targets and a light that emits photons: run()
     // traces paths.
     bool emits() const;

@@ -43,6 +43,7 @@ add_executable(caustica_tests
   test_meshgen.cpp
   test_meshgen_gem.cpp
   test_photon_map.cpp
+  test_photon_records.cpp
   test_planner.cpp
   test_balanced_rounds.cpp
   test_progressive.cpp

@@ -480,7 +480,7 @@ TEST(Shooting, ConfigParsesChecksAndPrints) {
 
     EXPECT_NE(passes_error("[shoot]\nphotons = 0\n").find("photons"), std::string::npos);
     EXPECT_NE(passes_error("[shoot]\nphotons = -5\n").find("photons"), std::string::npos);
-    const std::string huge = passes_error("[shoot]\nphotons = 300_000_000\n");
+    const std::string huge = passes_error("[shoot]\nphotons = 600_000_000\n");
     EXPECT_NE(huge.find("photons"), std::string::npos) << huge;
     EXPECT_NE(huge.find("17 GiB"), std::string::npos) << huge;
     EXPECT_NE(passes_error("[shoot]\nphotons = 4294967297\n").find("photons"), std::string::npos)

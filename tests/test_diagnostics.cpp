@@ -50,10 +50,13 @@ TEST(GatherDiagnostics, PhotonDensityAndRadiusMatchTheClosedForm) {
     RunningStats density_ratio, radius_ratio;
     double bias_bound = 0.0;
     for (uint64_t seed = 1; seed <= 6; ++seed) {
-        const PhotonList photons = ShootingPass(scene, config.shoot, seed).run(nullptr);
-        ASSERT_GT(photons.photons.size(), 10000u);
-        const float phi = photons.photons[0].power.r;
-        for (const Photon& p : photons.photons) ASSERT_NEAR(p.power.r, phi, 1e-5f * phi);
+        // The photons as traced (the list rounds each power at random to
+        // its 9-bit mantissas, mapping/photons.h): every one of one power.
+        const std::vector<Photon> photons =
+            ShootingPass(scene, config.shoot, seed).exact_photons(config.shoot.photons);
+        ASSERT_GT(photons.size(), 10000u);
+        const float phi = photons[0].power.r;
+        for (const Photon& p : photons) ASSERT_NEAR(p.power.r, phi, 1e-5f * phi);
         const RenderResult r = render_scene(scene, config, seed, RenderControl{});
         const LayeredImage image = r.film.to_image();
         const auto& density = image.find("photon_density")->rgb;

@@ -511,8 +511,9 @@ TEST(IllumMapMesh, OnlyFacesWithPhotonsGetTexels) {
         }
     }
     PhotonList with_invalid = list;
-    with_invalid.photons.push_back(list.photons[0]);
-    with_invalid.photons.back().primitive = 32;
+    Photon invalid = list.photons[0];
+    invalid.primitive = 32;
+    with_invalid.photons.push_back(invalid);
     const IlluminationMaps maps(scene, with_invalid, fixed_radius(0.05f, 64));
     EXPECT_EQ(maps.stats().photons_dropped, 1u);
     EXPECT_EQ(maps.mapped_faces(0, SurfaceSide::Front), 2u);
@@ -763,7 +764,7 @@ TEST(IllumMapResolution, EachReceiverTakesItsOwnDensity) {
     PhotonList list = uniform_on_quad(scene, 0, N, E0, 3);
     for (uint32_t shape : {1u, 2u}) {
         const PhotonList more = uniform_on_quad(scene, shape, N, E0, 4 + shape);
-        list.photons.insert(list.photons.end(), more.photons.begin(), more.photons.end());
+        list.photons.append(more.photons);
     }
     IllumMapConfig c = fixed_radius(0.1f, 64);
     c.receivers = {{"quad0", 16.0f, "passes.toml", 3},
@@ -826,7 +827,7 @@ TEST(IllumMapAdaptive, FootprintsHoldAboutKPhotons) {
     PhotonList list = uniform_on_quad(scene, 0, 100'000, E_sparse, 12, {0.0f, 0.0f}, {0.5f, 1.0f});
     const PhotonList dense =
         uniform_on_quad(scene, 0, 1'600'000, E_dense, 13, {0.5f, 0.0f}, {1.0f, 1.0f});
-    list.photons.insert(list.photons.end(), dense.photons.begin(), dense.photons.end());
+    list.photons.append(dense.photons);
     IllumMapConfig config;
     config.adaptive_k = 64;
     config.texels_per_unit = 512;
@@ -929,10 +930,10 @@ TEST(IllumMapBuild, OneAndTwoThreadsGiveIdenticalMaps) {
     }
     for (int i = 0; i < 12'000; ++i) {
         const auto f = static_cast<uint32_t>(i % 2 ? 9 : rng.uniform() * mesh.triangle_count());
-        list.photons.push_back(mesh_photon(scene, 4, std::min(f, 31u),
-                                           sample_uniform_triangle(rng.uniform2()),
-                                           Color(2e-4f)));
-        if (i % 5 == 0) list.photons.back().normal = list.photons.back().wi = -list.photons.back().wi;
+        Photon p = mesh_photon(scene, 4, std::min(f, 31u), sample_uniform_triangle(rng.uniform2()),
+                               Color(2e-4f));
+        if (i % 5 == 0) p.normal = p.wi = -p.wi;
+        list.photons.push_back(p);
     }
     IllumMapConfig adaptive;
     adaptive.texels_per_unit = 200;
@@ -1195,8 +1196,7 @@ TEST(IllumMapCoarse, UniformIrradianceOnEveryChartKind) {
                 by_shape[shape].photons.push_back(analytic_photon(scene, shape, s.p, power));
             }
         }
-        list.photons.insert(list.photons.end(), by_shape[shape].photons.begin(),
-                            by_shape[shape].photons.end());
+        list.photons.append(by_shape[shape].photons);
     }
     IllumMapConfig coarse = fixed_radius(r, 90), fine = coarse;
     fine.coarse_levels = false;

@@ -388,11 +388,15 @@ TEST(SunLight, CausticThroughSphereFocusesAtTheParaxialFocus) {
         angular_diameter = 0
         irradiance = 1.0
     )");
-    const PhotonList list = shoot(scene, 200000);
+    // The photons as traced: the list's directions are 12-bit octahedral
+    // codes (mapping/photons.h), good to 1e-3 rad, not to float precision.
+    ShootingConfig config;
+    config.photons = 200000;
+    const std::vector<Photon> photons = ShootingPass(scene, config, 1).exact_photons(config.photons);
     const DVec3 c(0, 1, 0);
     double worst = 0.0, paraxial_sum = 0.0;
     int checked = 0, paraxial = 0;
-    for (const Photon& p : list.photons) {
+    for (const Photon& p : photons) {
         if (p.surface != 0 || p.bounces != 2) continue;
         const DVec3 x(p.position), w(p.wi);
         const double b = glm::length(glm::cross(c - x, w));

@@ -283,7 +283,7 @@ TEST(LightGroups, PhotonMapSharesSumToTheEstimate) {
 TEST(LightGroups, MaskedIllumMapsHaveTheWholesFootprintsAndTheirGroupsPower) {
     const Scene scene = scene_from_string(two_light_scene());
     PhotonList list = grouped_photons(scene, 30000, 9);
-    for (Photon& p : list.photons) p.group = p.group == 0 ? 0 : 1;  // two groups, of a third and two thirds
+    list.photons.update([](Photon& p) { p.group = p.group == 0 ? 0 : 1; });  // two groups, of a third and two thirds
     IllumMapConfig config;
     config.texels_per_unit = 128;  // adaptive footprints over coarse lattices
     const IlluminationMaps whole(scene, list, config);

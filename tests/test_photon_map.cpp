@@ -248,59 +248,79 @@ TEST(PhotonMapTest, MemoryPerPhotonIsAtMost48Bytes) {
 
 TEST(PhotonMapTest, DecodesWhatWasStored) {
     Rng rng(8);
-    PhotonList list;
+    std::vector<Photon> input;
     for (int i = 0; i < 20000; ++i) {
         Photon p;
         p.position = {rng.uniform(), rng.uniform(), rng.uniform()};
         p.wi = random_unit(rng);
         p.normal = random_unit(rng);
-        // Powers over 9 decades (the encoding is relative to the largest
-        // photon and keeps full precision down to 2^-31 of it), with channels
-        // of different sizes.
+        // Powers over 9 decades (the encoding keeps full precision down to
+        // 2^-31 of the largest photon), with channels of different sizes.
         const float scale = std::pow(10.0f, -9.0f * rng.uniform());
         p.power = Color(rng.uniform(), rng.uniform(), rng.uniform()) * scale;
-        list.photons.push_back(p);
+        input.push_back(p);
     }
-    list.photons[7].wi = {0, 0, -1};  // the octahedron's folded corners and edges
-    list.photons[8].normal = {0, 0, 1};
-    list.photons[9].wi = glm::normalize(Vec3(1, -1, 0));
-    list.photons[10].power = Color(0.0f);
-    list.photons[11].power = Color(1.0f, 0.5f, 0.25f);  // powers of two: exact
-    list.photons[12].power = Color(0.5f, 0.125f, 0.0f);
+    input[7].wi = {0, 0, -1};  // the octahedron's folded corners and edges
+    input[8].normal = {0, 0, 1};
+    input[9].wi = glm::normalize(Vec3(1, -1, 0));
+    input[10].power = Color(0.0f);
+    input[11].power = Color(1.0f, 0.5f, 0.25f);  // powers of two: exact
+    input[12].power = Color(0.5f, 0.125f, 0.0f);
+    PhotonList list;
+    for (const Photon& p : input) list.photons.push_back(p);
+    // The map keeps what the list stores, exactly: its directions' codes and
+    // its powers' mantissas.
     const PhotonMap map(list);
-    std::map<std::tuple<float, float, float>, const Photon*> by_position;
+    std::map<std::tuple<float, float, float>, size_t> by_position;
     float map_scale = 0.0f;  // the largest channel of all
-    for (const Photon& p : list.photons) {
-        by_position[{p.position.x, p.position.y, p.position.z}] = &p;
-        map_scale = std::max(map_scale, p.power.max_component());
+    for (size_t i = 0; i < input.size(); ++i) {
+        const Vec3& x = input[i].position;
+        by_position[{x.x, x.y, x.z}] = i;
+        map_scale = std::max(map_scale, input[i].power.max_component());
     }
+    int top = 0;
+    std::frexp(map_scale, &top);
+    const float pow2_scale = std::ldexp(1.0f, top);
     // Angle between unit vectors, accurate for small angles.
     const auto angle = [](const Vec3& a, const Vec3& b) {
         const glm::dvec3 da(a), db(b);
         return std::atan2(glm::length(glm::cross(da, db)), glm::dot(da, db));
     };
-    double max_angle = 0.0;
+    double max_wi = 0.0, max_normal = 0.0;
     for (size_t i = 0; i < map.size(); ++i) {
         const Vec3 x = map.position(i);
-        const Photon& p = *by_position.at({x.x, x.y, x.z});
-        max_angle = std::max(max_angle, angle(map.wi(i), p.wi));
-        max_angle = std::max(max_angle, angle(map.normal(i), p.normal));
+        const size_t j = by_position.at({x.x, x.y, x.z});
+        const Photon& p = input[j];
+        const Photon stored = list.photons[j];
+        EXPECT_EQ(map.wi(i), stored.wi);
+        EXPECT_EQ(map.normal(i), stored.normal);
+        // Above the map's floor, 2^-31 of its scale (the least power of two
+        // above the largest channel), the list's mantissas carry over.
+        if (stored.power.max_component() >= pow2_scale * 0x1p-31f) {
+            EXPECT_EQ(map.power(i), stored.power) << "photon " << j;
+        }
+        max_wi = std::max(max_wi, angle(map.wi(i), p.wi));
+        max_normal = std::max(max_normal, angle(map.normal(i), p.normal));
         const Color got = map.power(i);
         const float largest = p.power.max_component();
         for (int c = 0; c < 3; ++c) {
-            // Shared exponent: each channel to half a step, within largest /
-            // 511, but no finer than half the smallest step, 2^-40 of the
-            // map's largest channel.
-            EXPECT_NEAR(got[c], p.power[c], largest * (1.001f / 511.0f) + map_scale * 0x1p-40f)
+            // Shared exponent: each channel in the list to within a step
+            // (rounded at random), largest / 256; in the map to half its
+            // smallest step, 2^-40 of its scale, below its floor.
+            EXPECT_NEAR(got[c], p.power[c], largest * (1.001f / 256.0f) + pow2_scale * 0x1p-40f)
                 << "photon " << i;
         }
     }
-    EXPECT_LT(max_angle, 1e-4);
+    // Octahedral codes of 12 and 10 bits per coordinate: at most 0.0593
+    // and 0.236 degrees off, the largest errors over 2 10^7 random unit
+    // vectors (mapping/photons.h).
+    EXPECT_LT(max_wi, 0.06 * kPi / 180.0);
+    EXPECT_LT(max_normal, 0.24 * kPi / 180.0);
     for (size_t i = 0; i < map.size(); ++i) {
         const Vec3 x = map.position(i);
         for (const int j : {11, 12}) {
-            if (x == list.photons[j].position) {
-                EXPECT_EQ(map.power(i), list.photons[j].power);
+            if (x == input[j].position) {
+                EXPECT_EQ(map.power(i), input[j].power);
             }
         }
     }
@@ -331,7 +351,7 @@ TEST(PhotonMapTest, UniformIrradianceWithinCountTolerance) {
             c.k = k;
             c.max_radius = 0.2f;
             PhotonQuery scratch;
-            testing::RunningStats ratio;
+            testing::RunningStats ratio, hue;
             float r = 0.0f;
             const int grid = 16;
             for (int i = 0; i < grid; ++i) {
@@ -341,9 +361,15 @@ TEST(PhotonMapTest, UniformIrradianceWithinCountTolerance) {
                     const Color E = map.estimate_irradiance(p, {0, 0, 1}, c, scratch, &r);
                     ASSERT_LT(2.0f * r, 0.6f / grid) << "discs overlap";
                     ratio.add(E.r / phi_total.r);
-                    EXPECT_NEAR(E.g / E.r, 0.5f, 1e-6f);
+                    // Each photon's mantissas are rounded at random
+                    // (mapping/photons.h): red's to 1/256 of it, green's,
+                    // half as large, to 1/128, so any estimate's g / r is
+                    // within 0.5 (1/128 + 1/256) of 0.5, and on average 0.5.
+                    EXPECT_NEAR(E.g / E.r, 0.5f, 0.5f * (1.0f / 128 + 1.0f / 256));
+                    hue.add(E.g / E.r);
                 }
             }
+            EXPECT_NEAR(hue.mean, 0.5, 4.0 * hue.standard_error() + 1e-7) << "green is unbiased";
             const double rel_se = std::sqrt((1.0 + kernel_weight_variance(kernel)) / (k - 2));
             std::printf(
                 "%-12s k=%3d: mean E / E_true %.4f (+- %.4f), spread %.4f (predicted %.4f)\n",
@@ -391,7 +417,7 @@ TEST(PhotonMapTest, PhongRadianceDependsOnDirection) {
     Rng rng(3);
     PhotonList list;
     add_rectangle(list, rng, 50000, {0, 0, 0}, {1, 0, 0}, 1, {0, 1, 0}, 1, {0, 0, 1}, Color(1e-5f));
-    for (Photon& p : list.photons) p.wi = wi0;
+    list.photons.update([&](Photon& p) { p.wi = wi0; });
     const PhotonMap map(list);
     const Material satin = PhongBsdf{Color(0.2f), Color(0.6f), 30.0f};
     PhotonMapConfig c;
@@ -404,7 +430,12 @@ TEST(PhotonMapTest, PhongRadianceDependsOnDirection) {
     for (const Vec3& wo : {mirror, away, Vec3(0, 0, 1)}) {
         const Color L = map.estimate_radiance(p, {0, 0, 1}, shading, wo, satin, c, scratch);
         const Color f = bsdf_f(satin, wo, wi0, TransportMode::Radiance);
-        EXPECT_NEAR(L.r, f.r * E.r, 2e-3f * f.r * E.r);
+        // The stored wi is off by up to 0.0593 degrees (mapping/photons.h),
+        // which moves the lobe cos^30(alpha) by up to 30 tan(alpha) times
+        // that angle, alpha the angle from the mirror direction.
+        const float alpha = std::acos(std::min(1.0f, glm::dot(wo, mirror)));
+        const float lobe = 30.0f * std::tan(alpha) * (0.0593f * kPi / 180.0f);
+        EXPECT_NEAR(L.r, f.r * E.r, (2e-3f + lobe) * f.r * E.r);
     }
     EXPECT_GT(map.estimate_radiance(p, {0, 0, 1}, shading, mirror, satin, c, scratch).r,
               10.0f * map.estimate_radiance(p, {0, 0, 1}, shading, away, satin, c, scratch).r);
@@ -539,8 +570,10 @@ TEST(PhotonMapTest, BounceBudgetEstimatesFromTheShallowPhotonsOnly) {
     PhotonList all = random_cloud(30000, 6, true);
     PhotonList shallow;
     for (size_t i = 0; i < all.photons.size(); ++i) {
-        all.photons[i].bounces = static_cast<uint16_t>(1 + i % 3);  // 1, 2, 3
-        if (all.photons[i].bounces <= 2) shallow.photons.push_back(all.photons[i]);
+        Photon p = all.photons[i];
+        p.bounces = static_cast<uint16_t>(1 + i % 3);  // 1, 2, 3
+        all.photons.set(i, p);
+        if (p.bounces <= 2) shallow.photons.push_back(p);
     }
     const PhotonMap map(all), shallow_map(shallow);
     std::map<int, size_t> counts;

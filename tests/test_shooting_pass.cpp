@@ -729,17 +729,49 @@ TEST(Shooting, SameSeedSameListForAnyThreadCount) {
         }
         ASSERT_GT(lists[0].photons.size(), 100u);
         ASSERT_EQ(lists[0].photons.size(), lists[1].photons.size());
-        static_assert(sizeof(Photon) == 68, "Photon has no padding to compare");
+        static_assert(sizeof(PhotonRecord) == 32, "PhotonRecord has no padding to compare");
         EXPECT_EQ(std::memcmp(lists[0].photons.data(), lists[1].photons.data(),
-                              lists[0].photons.size() * sizeof(Photon)),
+                              lists[0].photons.size() * sizeof(PhotonRecord)),
                   0);
         EXPECT_EQ(stats[0].rays, stats[1].rays);
         EXPECT_EQ(stats[0].paths_specular, stats[1].paths_specular);
         const PhotonList other = shoot(scene, 50000, target, 10);
         EXPECT_FALSE(other.photons.size() == lists[0].photons.size() &&
                      std::memcmp(other.photons.data(), lists[0].photons.data(),
-                                 other.photons.size() * sizeof(Photon)) == 0)
+                                 other.photons.size() * sizeof(PhotonRecord)) == 0)
             << "another seed gives other photons";
+    }
+}
+
+// The stored list is the photons as traced, quantised as mapping/photons.h
+// says, in path order.
+TEST(Shooting, StoredListIsTheExactPhotonsQuantised) {
+    testing::TempDir dir;
+    const Scene scene = balls_scene(light_cases()[3], dir);
+    ShootingConfig config;
+    config.photons = 20000;
+    const ShootingPass pass(scene, config, 5);
+    PhotonList list;
+    {
+        tbb::task_arena arena(1);
+        arena.execute([&] { list = pass.run(nullptr); });
+    }
+    const std::vector<Photon> exact = pass.exact_photons(config.photons);
+    ASSERT_GT(exact.size(), 100u);
+    ASSERT_EQ(list.photons.size(), exact.size());
+    for (size_t i = 0; i < exact.size(); ++i) {
+        const Photon s = list.photons[i], &e = exact[i];
+        ASSERT_EQ(s.position, e.position) << i;
+        EXPECT_EQ(s.surface, e.surface);
+        EXPECT_EQ(s.primitive, e.primitive);
+        EXPECT_EQ(s.bounces, e.bounces);
+        const auto angle = [](const Vec3& a, const Vec3& b) {  // accurate for small angles
+            const glm::dvec3 da(a), db(b);
+            return std::atan2(glm::length(glm::cross(da, db)), glm::dot(da, db));
+        };
+        EXPECT_LT(angle(s.wi, e.wi), 0.06 * kPi / 180.0) << i;
+        EXPECT_LT(angle(s.normal, e.normal), 0.24 * kPi / 180.0) << i;
+        for (int c = 0; c < 3; ++c) EXPECT_NEAR(s.power[c], e.power[c], e.power.max_component() / 255.0f) << i;
     }
 }
 
@@ -809,7 +841,7 @@ TEST(Shooting, ConfigDefaultsAndValidate) {
     EXPECT_TRUE(d.target_specular);
     EXPECT_EQ(d.max_depth, 16);
     EXPECT_EQ(d.rr_depth, 4);
-    EXPECT_EQ(ShootingConfig::kMaxPhotons, uint64_t{1} << 28);
+    EXPECT_EQ(ShootingConfig::kMaxPhotons, (uint64_t{17} << 30) / 32);  // 17 GiB of 32-byte records
 
     ShootingConfig bad;
     bad.photons = 0;
