@@ -191,6 +191,8 @@ void run_shoot_bench(const ShootBenchOptions& o) {
     row("ratio shooting / bare", ratio, 1.0);
     row("kd-tree build (s)", build, 1.0);
     if (stored > 0) {
+        std::printf("photon list: %zu records of %zu bytes (%.1f MB)\n", stored, sizeof(PhotonRecord),
+                    static_cast<double>(stored * sizeof(PhotonRecord)) * 1e-6);
         std::printf("photon map memory: %zu bytes, %.1f bytes per photon\n", bytes,
                     static_cast<double>(bytes) / static_cast<double>(stored));
     }

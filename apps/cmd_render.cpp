@@ -173,7 +173,10 @@ void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
     const int hardware = std::max(1, tbb::this_task_arena::max_concurrency());
     const int threads = o.threads > 0 ? std::min(o.threads, hardware) : hardware;
     const int passes = config.output.noise_estimate ? 2 : 1;
-    const double pass = passes * estimate_sample_pass_seconds(scene, config.gather, o.seed, threads);
+    // Across ranks each takes 1/N of the pixels' tiles; the slowest rank's
+    // estimate, so that every rank refuses alike.
+    const double pass =
+        passes * dist::slowest(estimate_sample_pass_seconds(scene, config.gather, o.seed, threads)) / dist::size();
     // The estimate is from a sparse grid on one thread, scaled by the
     // threads: a margin for its own noise (a loaded machine) before a
     // limit is refused for it.
@@ -452,12 +455,6 @@ int run_render(const RenderOptions& o) {
             "estimates its own error); the configuration sets shoot.photons = " +
             std::to_string(config.shoot.photons));
     }
-    if (dist::active() && (o.time_limit > 0.0 || !o.target_error.empty())) {
-        throw InputError("command line", 0, o.time_limit > 0.0 ? "--time-limit" : "--target-error",
-                         "a render across " + std::to_string(dist::size()) +
-                             " ranks (mpirun) runs a fixed amount of work: give shoot.photons and "
-                             "gather.spp (or caustic.iterations), not a time limit or a target error");
-    }
     Scene scene = load_scene(o.config.scene);
     scene.camera.scale_resolution(o.scale);
     check_buffers_fit(o, scene, config);
@@ -493,8 +490,9 @@ int run_render(const RenderOptions& o) {
     if (o.time_limit > 0.0) {
         // The limit covers the whole command: what loading took, and what
         // writing the files will take, are not the passes'.
-        const double spent = std::max(
-            process_seconds(), std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        // Across ranks, the slowest rank's: every rank plans with one limit.
+        const double spent = dist::slowest(std::max(
+            process_seconds(), std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()));
         control.time_limit_seconds =
             std::max(1e-3, o.time_limit - spent - expected_write_seconds(scene, config));
     }

@@ -165,12 +165,27 @@ void allreduce_sum(double* data, size_t n) { reduce_in_pieces(data, n, MPI_DOUBL
 void allreduce_sum(uint32_t* data, size_t n) { reduce_in_pieces(data, n, MPI_UINT32_T, MPI_SUM); }
 void allreduce_sum(uint64_t* data, size_t n) { reduce_in_pieces(data, n, MPI_UINT64_T, MPI_SUM); }
 void allreduce_max(float* data, size_t n) { reduce_in_pieces(data, n, MPI_FLOAT, MPI_MAX); }
+void allreduce_max(double* data, size_t n) { reduce_in_pieces(data, n, MPI_DOUBLE, MPI_MAX); }
+void allreduce_min(uint64_t* data, size_t n) { reduce_in_pieces(data, n, MPI_UINT64_T, MPI_MIN); }
 #else
 void allreduce_sum(double*, size_t) {}
 void allreduce_sum(uint32_t*, size_t) {}
 void allreduce_sum(uint64_t*, size_t) {}
 void allreduce_max(float*, size_t) {}
+void allreduce_max(double*, size_t) {}
+void allreduce_min(uint64_t*, size_t) {}
 #endif
+
+double slowest(double seconds) {
+    allreduce_max(&seconds, 1);
+    return seconds;
+}
+
+bool any_rank(bool value) {
+    uint64_t v = value ? 1 : 0;
+    allreduce_sum(&v, 1);
+    return v > 0;
+}
 
 bool same_on_all(uint64_t value) {
     if (g_size == 1) return true;

@@ -53,6 +53,13 @@ void allreduce_sum(double* data, size_t n);
 void allreduce_sum(uint32_t* data, size_t n);
 void allreduce_sum(uint64_t* data, size_t n);
 void allreduce_max(float* data, size_t n);
+void allreduce_max(double* data, size_t n);
+void allreduce_min(uint64_t* data, size_t n);
+// Under a time limit every rank decides alike from the same clock: the
+// slowest rank's (the largest of every rank's `seconds`), and whether any
+// rank saw `value`.
+double slowest(double seconds);
+bool any_rank(bool value);
 // True when every rank holds the same value.
 bool same_on_all(uint64_t value);
 // Bytes moved by the collectives above so far on this rank (what it sent

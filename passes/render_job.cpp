@@ -150,10 +150,6 @@ public:
                   const RenderControl& control, const RenderPlan* plan)
         : r_(r), scene_(scene), config_(config), seed_(seed), control_(control), plan_(plan),
           start_(std::chrono::steady_clock::now()) {
-        // Across ranks every decision must be the same on each: rounds that
-        // the measured time or error size are not distributed yet (the
-        // command line refuses a time limit or a target error first).
-        CHECK(!dist::active() || (!balanced() && !(control.time_limit_seconds > 0.0)));
         if (balanced()) {
             tracker_.emplace(r.film.width(), r.film.height());
             if (r.film.total_samples() == 0) {
@@ -252,7 +248,9 @@ private:
         if (i == 1) first_photons_ = photons;
         photons_before_ += photons;
         last_photons_ = photons;
-        last_photon_seconds_ = since_start() - t0;
+        // Across ranks the slowest rank's times size the next round on
+        // every rank (passes/render_schedule.cpp).
+        last_photon_seconds_ = dist::slowest(since_start() - t0);
         photon_seconds_ += last_photon_seconds_;
         return true;
     }
@@ -271,7 +269,7 @@ private:
         const double t0 = since_start();
         GatherStats g = gather_->render_pass(r_.film, index, control_.interrupt, cut_at);
         round_samples_ += g.samples;
-        last_pass_seconds_ = since_start() - t0;
+        last_pass_seconds_ = dist::slowest(since_start() - t0);
         gather_seconds_ += last_pass_seconds_;
         ++passes_done_;
         return g;
@@ -335,11 +333,21 @@ private:
         if (!tracker_) return;
         // A round the deadline cut before its first tile has no samples to
         // measure: it is not a round of the estimate.
-        if (round_samples_ == 0) return;
+        uint64_t samples = round_samples_;
+        dist::allreduce_sum(&samples, 1);
+        if (samples == 0) return;
+        // Across ranks the estimate is the whole image's on every rank, so
+        // that each sizes the next round alike.
+        std::optional<Film> whole;
+        if (dist::active()) {
+            whole.emplace(r_.film);
+            whole->sum_across_ranks();
+        }
+        const Film& film = whole ? *whole : r_.film;
         // A round without photons has no caustic: any weight will do.
-        tracker_->add_round(r_.film, std::max(last_photons_, 1.0), round.reuse_caches,
+        tracker_->add_round(film, std::max(last_photons_, 1.0), round.reuse_caches,
                             progressive() ? r_.final_radius_scale : 1.0);
-        const ErrorEstimate e = tracker_->estimate(r_.film);
+        const ErrorEstimate e = tracker_->estimate(film);
         RoundRecord rec;
         rec.round = round.index;
         rec.continued = round.reuse_caches;
@@ -362,7 +370,7 @@ private:
             first_estimate_ = control_.target_caustic_layer ? e.caustic_layer_relmse : e.relmse;
         }
         r_.rounds.push_back(rec);
-        if (control_.round_done) control_.round_done(rec, r_.film);
+        if (control_.round_done) control_.round_done(rec, film);
     }
 
     // The next balanced round (passes/balanced_rounds.h); the first as the
@@ -657,9 +665,9 @@ RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t
         for (const std::string& w : plan->warnings) log_warning(w);
         rendered = plan->apply(config);
         if (control.time_limit_seconds > 0.0) {
-            // The pilot's time is the budget's too.
+            // The pilot's time is the budget's too (across ranks the slowest's).
             const double spent =
-                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+                dist::slowest(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
             rest.time_limit_seconds = std::max(1e-3, control.time_limit_seconds - spent);
         }
     }
@@ -673,9 +681,9 @@ RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t
                  (config.render.spectral_auto ? "a dielectric of the scene disperses" : "render.spectral = true") +
                  "): three wavelengths per camera and photon path");
     }
-    // Across ranks every rank planned alone, from the same scene and seed:
-    // without a time limit the plan does not depend on the clock, so the
-    // configurations are the same; checked, since the image would not be.
+    // Across ranks every rank planned alone, from the same scene and seed
+    // and, under a time limit, the slowest rank's timings (plan_scene), so
+    // the configurations are the same; checked, since the image would not be.
     if (dist::active() && !dist::same_on_all(std::hash<std::string>{}(rendered.to_toml()))) {
         throw std::runtime_error("the ranks planned the render differently; give the keys the plan chose "
                                  "(caustica plan lists them) in passes.toml or with --set");

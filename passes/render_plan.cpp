@@ -1,5 +1,7 @@
 #include "passes/render_plan.h"
 
+#include "core/distributed.h"
+
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
@@ -8,6 +10,7 @@
 
 #include <tbb/task_arena.h>
 
+#include "core/distributed.h"
 #include "core/math.h"
 #include "passes/light_groups.h"
 
@@ -816,6 +819,27 @@ RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t see
     PilotConfig pc;
     pc.time_texels = time_limit_seconds > 0.0 && (free.texels_per_unit || free.texel_budget);
     ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, seed, pc);
+    double threads_inverse = 1.0 / std::max(1, tbb::this_task_arena::max_concurrency());
+    if (dist::active()) {
+        // Across ranks (core/distributed.h) every rank plans from the same
+        // figures, the slowest rank's, so that the plans agree (checked in
+        // render_scene). The photon paths and the camera samples divide
+        // among the ranks; the caches do not (every rank builds them whole).
+        double t[6] = {pilot.shoot_seconds,
+                       pilot.paths_per_second > 0.0 ? 1.0 / pilot.paths_per_second : 0.0,
+                       pilot.sample_seconds,
+                       pilot.texel_seconds,
+                       pilot.texel_build_seconds,
+                       threads_inverse};
+        dist::allreduce_max(t, 6);
+        const double ranks = static_cast<double>(dist::size());
+        pilot.shoot_seconds = t[0];
+        pilot.paths_per_second = t[1] > 0.0 ? ranks / t[1] : 0.0;
+        pilot.sample_seconds = t[2] / ranks;
+        pilot.texel_seconds = t[3];
+        pilot.texel_build_seconds = t[4];
+        threads_inverse = t[5];
+    }
     // With light groups the illumination maps are built once per group
     // (passes/light_groups.h), each a whole build's work at most.
     const size_t groups = resolve_light_groups(scene, config.output.light_groups).count();
@@ -826,7 +850,7 @@ RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t see
     PlanInputs in;
     in.time_limit_seconds = time_limit_seconds;
     in.target_error = target_error;
-    in.threads_inverse = 1.0 / std::max(1, tbb::this_task_arena::max_concurrency());
+    in.threads_inverse = threads_inverse;
     in.free = free;
     RenderPlan plan = make_plan(scene, config, pilot, in);
     plan.pilot_seconds = pilot.seconds;

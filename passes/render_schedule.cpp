@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 
+#include "core/distributed.h"
+
 namespace caustica {
 
 namespace {
@@ -13,7 +15,11 @@ double seconds_between(Clock::time_point a, Clock::time_point b) {
     return std::chrono::duration<double>(b - a).count();
 }
 
-// The schedule's clock, counters and stop decisions for one run.
+// The schedule's clock, counters and stop decisions for one run. Across
+// ranks (core/distributed.h) every figure a decision reads is the slowest
+// rank's, and a pass the deadline cut on any rank is cut on all, so that
+// every rank runs the same rounds and passes, and each collective has all
+// of them.
 class Scheduler {
 public:
     Scheduler(const Schedule& schedule, const RoundWork& work, const RenderControl& control)
@@ -37,9 +43,10 @@ public:
                 // A round's finish (the error estimate, a reference's
                 // comparison) grows with the image: a 3840 x 3840 round's
                 // took 4 s. The longest so far is kept back from the passes.
-                finish_reserve_ = std::max(finish_reserve_, seconds_between(finish_start, Clock::now()));
+                finish_reserve_ =
+                    std::max(finish_reserve_, dist::slowest(seconds_between(finish_start, Clock::now())));
             }
-            state_.last_round_seconds = seconds_between(round_start, Clock::now());
+            state_.last_round_seconds = dist::slowest(seconds_between(round_start, Clock::now()));
             if (!go_on || stop_for_interrupt()) break;
             report(ProgressUnit::Rounds, state_.rounds);
             if (!schedule_.policy_keeps_deadline && past_deadline(state_.last_round_seconds)) break;
@@ -53,7 +60,7 @@ private:
     bool interrupt_set() const { return control_.interrupt && control_.interrupt->load(); }
 
     const ScheduleState& measured() {
-        state_.elapsed = seconds_between(start_, Clock::now());
+        state_.elapsed = dist::slowest(seconds_between(start_, Clock::now()));
         return state_;
     }
 
@@ -72,7 +79,7 @@ private:
 
     void report(ProgressUnit unit, int done) {
         if (unit != schedule_.unit || !control_.progress) return;
-        const double elapsed = measured().elapsed;
+        const double elapsed = seconds_between(start_, Clock::now());  // this rank's: a report only
         const int planned = timed() ? 0 : schedule_.planned;
         const double fraction = schedule_.fraction ? std::clamp(schedule_.fraction(elapsed), 0.0, 1.0)
                                 : timed() ? std::min(1.0, elapsed / state_.time_limit)
@@ -98,8 +105,9 @@ private:
                                  // A pass a quarter slower than the last would reach it.
                                  measured().elapsed + 1.25 * state_.last_pass_seconds >= at};
             }
-            const GatherStats pass = work_.sample_pass(round.first_pass + k, cut_at);
-            state_.last_pass_seconds = seconds_between(pass_start, Clock::now());
+            GatherStats pass = work_.sample_pass(round.first_pass + k, cut_at);
+            if (dist::active()) pass.cut = dist::any_rank(pass.cut);
+            state_.last_pass_seconds = dist::slowest(seconds_between(pass_start, Clock::now()));
             state_.next_pass = round.first_pass + k + 1;
             result_.gather.accumulate(pass);
             // An interrupt during the pass (or right after it) leaves it

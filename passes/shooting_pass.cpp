@@ -417,30 +417,47 @@ PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) con
         const uint64_t n = config_.photons;
         std::vector<Chunk> chunks(static_cast<size_t>((n + kChunkSize - 1) / kChunkSize));
         // Across ranks (core/distributed.h): this rank's contiguous range of
-        // chunks, all of them (no deadline: the ranks stop alike), its
-        // photons then gathered in rank order, which is chunk order.
+        // chunks, its photons then gathered in rank order, which is chunk
+        // order. The ranks trace batches in step: each batch's size is the
+        // least any rank with chunks left proposes (at the slowest rank's
+        // rate, under the deadline of each), so that a deadline stops every
+        // rank after the same batch. Without a deadline every rank traces
+        // its whole range, and the list is the single process's.
         const bool distributed = dist::active();
-        ShootControl own = control;
-        if (distributed) own.deadline.reset();
+        const ShootControl& own = control;
         const size_t first = chunks.size() * static_cast<size_t>(dist::rank()) / static_cast<size_t>(dist::size());
         const size_t last = chunks.size() * static_cast<size_t>(dist::rank() + 1) / static_cast<size_t>(dist::size());
+        // The agreed batch: of the proposals of the ranks with chunks left.
+        const auto agreed = [distributed](size_t proposed, size_t left) -> size_t {
+            if (!distributed) return proposed;
+            uint64_t b = left > 0 ? proposed : std::numeric_limits<uint64_t>::max();
+            dist::allreduce_min(&b, 1);
+            return b == std::numeric_limits<uint64_t>::max() ? 0 : static_cast<size_t>(b);
+        };
         size_t done = first;  // chunks traced: [first, done)
-        size_t batch = std::min<size_t>(4, last - first);  // the first, whatever the deadline
+        // The first batch, whatever the deadline.
+        size_t batch = agreed(std::min<size_t>(4, last - first), last - first);
         while (batch > 0) {
+            const size_t mine = std::min(batch, last - done);
             const auto batch_start = Clock::now();
-            trace_batch(chunks, done, done + batch, own);
-            if (done == first) reserve(list, chunks, first, batch, seconds_between(batch_start, Clock::now()), own);
-            append(chunks, done, done + batch, list, local);
-            done += batch;
+            if (mine > 0) trace_batch(chunks, done, done + mine, own);
+            if (done == first && mine > 0) {
+                reserve(list, chunks, first, mine, seconds_between(batch_start, Clock::now()), own);
+            }
+            append(chunks, done, done + mine, list, local);
+            done += mine;
             if (own.progress) {
                 const uint64_t traced = std::min<uint64_t>(n, (done - first) * kChunkSize);
                 const uint64_t planned = std::min<uint64_t>(n, (last - first) * kChunkSize);
                 own.progress(traced, planned, seconds_between(start, Clock::now()));
             }
-            const double per_chunk = seconds_between(batch_start, Clock::now()) / batch;
-            batch = next_batch(per_chunk, last - done, own);
+            double per_chunk = seconds_between(batch_start, Clock::now()) / std::max<size_t>(mine, 1);
+            if (distributed) per_chunk = dist::slowest(per_chunk);
+            batch = agreed(next_batch(per_chunk, last - done, own), last - done);
         }
-        const uint64_t emitted = distributed ? n : std::min<uint64_t>(n, done * kChunkSize);
+        // The paths traced: on every rank a prefix of its range.
+        uint64_t emitted = std::min<uint64_t>(n, done * kChunkSize) - std::min<uint64_t>(n, first * kChunkSize);
+        if (distributed) dist::allreduce_sum(&emitted, 1);
         normalise(list, emitted);
         local.paths_emitted = emitted;
         if (distributed) gather_ranks(list, local);

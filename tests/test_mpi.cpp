@@ -2,13 +2,14 @@
 // render` writes the image a single process writes, bit for bit, for a
 // fixed seed: every layer of the EXR, with illumination maps and light
 // groups on 2 ranks, and progressive photon mapping on 3 (more ranks than
-// cores: oversubscribed). Only rank 0 writes; stats.json counts the ranks;
-// a time limit is refused across ranks. Skipped when the build has no MPI or
-// mpirun is not installed.
+// cores: oversubscribed). Only rank 0 writes; stats.json counts the ranks.
+// A time limit or a target error is kept in rounds the ranks run alike.
+// Skipped when the build has no MPI or mpirun is not installed.
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
@@ -119,18 +120,45 @@ INSTANTIATE_TEST_SUITE_P(
                            "--set caustic.iterations=3 --set shoot.photons=30000 --set caustic.iteration_spp=2"}),
     [](const auto& p) { return std::string(p.param.name); });
 
-TEST(MpiRender, RefusesATimeLimitAcrossRanks) {
+// Under a time limit the ranks plan from the slowest rank's timings and
+// run the same balanced rounds, the deadline the slowest rank's
+// (passes/render_schedule.cpp): the render keeps the limit, runs several
+// rounds, and its image is the single process's within noise (the mean of
+// the per-pixel differences within 5 of its standard errors). A target
+// error is kept alike.
+TEST(MpiRender, KeepsATimeLimitInSynchronisedRounds) {
     if (!dist::built_with_mpi()) GTEST_SKIP() << "built without MPI (CAUSTICA_MPI)";
     if (!have_mpirun()) GTEST_SKIP() << "mpirun is not installed";
     TempDir dir;
     const std::string scene = dir.write("scene.toml", kScene);
-    const auto r = testing::run_command(mpirun(2) + CAUSTICA_BINARY + " render " + scene + " --time-limit 5 --out " +
-                                        dir.file("out"));
-    EXPECT_EQ(r.status, 2) << r.output;
-    EXPECT_NE(r.output.find("--time-limit: a render across 2 ranks (mpirun) runs a fixed amount of work"),
-              std::string::npos)
-        << r.output;
-    EXPECT_FALSE(std::filesystem::exists(dir.file("out")));
+    const std::string name = dir.path().filename().string();
+    const std::string args = "render " + scene + " --seed 5 --quiet --time-limit 4 --set shoot.photons=auto";
+    const auto many = testing::run_command(mpirun(2) + CAUSTICA_BINARY + " " + args + " --out " + dir.file("many"));
+    ASSERT_EQ(many.status, 0) << many.output;
+    const auto one = testing::run_caustica(args + " --out " + dir.file("one"));
+    ASSERT_EQ(one.status, 0) << one.output;
+    const nlohmann::json stats = nlohmann::json::parse(testing::read_text(dir.file("many/" + name + ".stats.json")));
+    EXPECT_EQ(stats["mpi"]["ranks"], 2);
+    EXPECT_LE(stats["total_seconds"].get<double>(), 4.0) << "the limit kept";
+    ASSERT_TRUE(stats.contains("rounds"));
+    EXPECT_GE(stats["rounds"].size(), 2u) << "balanced rounds, sized alike on both ranks";
+    const LayeredImage a = read_image(dir.file("many/" + name + ".exr"));
+    const LayeredImage b = read_image(dir.file("one/" + name + ".exr"));
+    ASSERT_EQ(a.layers[0].rgb.size(), b.layers[0].rgb.size());
+    testing::RunningStats d;
+    for (size_t i = 0; i < a.layers[0].rgb.size(); ++i) {
+        ASSERT_TRUE(std::isfinite(a.layers[0].rgb[i]));
+        d.add(static_cast<double>(a.layers[0].rgb[i]) - static_cast<double>(b.layers[0].rgb[i]));
+    }
+    EXPECT_LT(std::abs(d.mean), 5.0 * d.standard_error()) << "mean difference " << d.mean;
+
+    const auto target = testing::run_command(mpirun(2) + CAUSTICA_BINARY + " render " + scene +
+                                             " --seed 5 --quiet --target-error 0.05 --set shoot.photons=auto --out " +
+                                             dir.file("target"));
+    ASSERT_EQ(target.status, 0) << target.output;
+    const nlohmann::json t = nlohmann::json::parse(testing::read_text(dir.file("target/" + name + ".stats.json")));
+    ASSERT_TRUE(t.contains("rounds"));
+    EXPECT_GE(t["rounds"].size(), 1u);
 }
 
 }  // namespace
