@@ -208,12 +208,21 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size, const std::atomic<bo
         largest = std::max(largest, std::max(photons.power(i).max_component(), 0.0f));
     }
     float scale = 0.0f;
+    // A list exponent E is this map's E - shift (-1: not a power of two of
+    // the list's unit; each power then encoded anew).
+    int shift = -1;
     if (largest > 0.0f) {
         const double unit = photons.scale();
         int e = 0;
         std::frexp(static_cast<double>(largest) / unit, &e);  // largest < unit 2^e
         scale = static_cast<float>(std::ldexp(unit, e));
-        if (!(scale >= largest) || !std::isfinite(scale)) scale = largest;  // denormal or huge units
+        // value = unit m 2^(E - 136) = scale m 2^(E_map - 9), E_map = E - 127 - e
+        // and the code's exponent E_map - kPowerExponentMin.
+        shift = 127 + e + kPowerExponentMin;
+        if (!(scale >= largest) || !std::isfinite(scale)) {
+            scale = largest;  // denormal or huge units
+            shift = -1;
+        }
         for (int k = 0; k < 32; ++k) {
             power_unit_[k] = static_cast<float>(
                 std::ldexp(static_cast<double>(scale), k + kPowerExponentMin - kPowerMantissaBits));
@@ -236,11 +245,17 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size, const std::atomic<bo
         positions_[3 * i] = x.x;
         positions_[3 * i + 1] = x.y;
         positions_[3 * i + 2] = x.z;
-        wi_[i] = photons.wi_code(j);
-        normal_[i] = photons.normal_code(j);
-        power_[i] = encode_power(photons.power(j), scale);
-        bounces_[i] = photons.bounces(j);
-        if (grouped_) group_[i] = photons.group(j);
+        const PhotonRecords::Codes k = photons.codes(j);
+        wi_[i] = k.wi;
+        normal_[i] = k.normal;
+        const int code_exponent = static_cast<int>(k.power_exponent) - shift;
+        if (shift >= 0 && k.power_exponent != 0 && code_exponent >= 0 && code_exponent < 32) {
+            power_[i] = static_cast<uint32_t>(code_exponent) << 27 | k.power_mantissas;
+        } else {
+            power_[i] = encode_power(photons.power(j), scale);  // none, or below the map's floor
+        }
+        bounces_[i] = k.bounces;
+        if (grouped_) group_[i] = k.group;
     }
     throw_if_interrupted(interrupt, kPhase);
     if (n > 0) index_ = std::make_unique<Index>(positions_.data(), n, leaf_size);

@@ -222,6 +222,24 @@ uint32_t PhotonRecords::normal_code(size_t i) const {
     return Bits128(records_[i].bits).get(kNormalAt, 2 * kNormalBits);
 }
 
+uint32_t PhotonRecords::power_exponent(size_t i) const {
+    return Bits128(records_[i].bits).get(kExponentAt, kExponentBits);
+}
+
+uint32_t PhotonRecords::power_mantissas(size_t i) const {
+    return Bits128(records_[i].bits).get(kMantissaAt, 3 * kMantissaBits);
+}
+
+PhotonRecords::Codes PhotonRecords::codes(size_t i) const {
+    const Bits128 b(records_[i].bits);
+    return {b.get(kWiAt, 2 * kWiBits),
+            b.get(kNormalAt, 2 * kNormalBits),
+            b.get(kExponentAt, kExponentBits),
+            b.get(kMantissaAt, 3 * kMantissaBits),
+            static_cast<uint16_t>(b.get(kBouncesAt, kBouncesBits)),
+            static_cast<uint16_t>(b.get(kGroupAt, kGroupBits))};
+}
+
 void PhotonRecords::append(const PhotonRecords& other) {
     if (other.scale_ == scale_) {
         records_.insert(records_.end(), other.records_.begin(), other.records_.end());

@@ -118,6 +118,17 @@ class PhotonRecords {
     // kPhotonNormalBits).
     uint32_t wi_code(size_t i) const;
     uint32_t normal_code(size_t i) const;
+    // The power as stored: its exponent (0: none, 255: not finite; else a
+    // step of power_unit(exponent)) and its three 9-bit mantissas, red in
+    // the lowest bits.
+    uint32_t power_exponent(size_t i) const;
+    uint32_t power_mantissas(size_t i) const;
+    // All the codes above at once.
+    struct Codes {
+        uint32_t wi, normal, power_exponent, power_mantissas;
+        uint16_t bounces, group;
+    };
+    Codes codes(size_t i) const;
 
     // Appends `other`'s photons: its records as they are when its scale is
     // this list's, else re-encoded in this list's units.
