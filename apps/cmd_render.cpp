@@ -196,8 +196,8 @@ void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
 // (field 22, clock ticks since boot) against CLOCK_BOOTTIME; 0 where the
 // system does not say. The dynamic loader and the libraries' own start-up
 // run before main, and a time limit covers them too.
-double process_seconds() {
-    std::FILE* f = std::fopen("/proc/self/stat", "r");
+double process_seconds(const std::string& stat = "/proc/self/stat") {
+    std::FILE* f = std::fopen(stat.c_str(), "r");
     if (!f) return 0.0;
     char buf[1024];
     const size_t n = std::fread(buf, 1, sizeof buf - 1, f);
@@ -218,6 +218,14 @@ double process_seconds() {
     const double seconds = static_cast<double>(now.tv_sec) + 1e-9 * static_cast<double>(now.tv_nsec) -
                            ticks / static_cast<double>(hz);
     return seconds > 0.0 && seconds < 1e6 ? seconds : 0.0;
+}
+
+// Under mpirun, seconds since the launcher started this rank's parent (on
+// the machine mpirun runs on, mpirun itself): its own start-up is the
+// command's time too. 0 when not launched by MPI.
+double launcher_seconds() {
+    if (!dist::launched_by_mpi()) return 0.0;
+    return process_seconds("/proc/" + std::to_string(::getppid()) + "/stat");
 }
 
 std::string join_seeds(const std::vector<uint64_t>& seeds) {
@@ -491,10 +499,11 @@ int run_render(const RenderOptions& o) {
         // The limit covers the whole command: what loading took, and what
         // writing the files will take, are not the passes'.
         // Across ranks, the slowest rank's: every rank plans with one limit.
-        const double spent = dist::slowest(std::max(
-            process_seconds(), std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()));
-        control.time_limit_seconds =
-            std::max(1e-3, o.time_limit - spent - expected_write_seconds(scene, config));
+        const double spent = dist::slowest(
+            std::max({process_seconds(), launcher_seconds(),
+                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}));
+        control.time_limit_seconds = std::max(
+            1e-3, o.time_limit - spent - expected_write_seconds(scene, config) - dist::slowest(dist::init_seconds()));
     }
     control.interrupt = caught ? caught->flag() : &never;
     const char* unit = config.caustic.progressive ? "iteration " : "pass ";
@@ -587,8 +596,9 @@ void add_render_command(CLI::App& app) {
         "second one ends it at once. A failed write (a full disk) keeps the earlier files\n"
         "and exits with status 1. Under mpirun (a build with Open MPI), 'mpirun -np N\n"
         "caustica render ...' is one render on N ranks, the single process's image bit for\n"
-        "bit; it takes a fixed amount of work, not --time-limit or --target-error, and\n"
-        "Ctrl-C ends every rank at once, writing nothing (docs/scaling.md).");
+        "bit for a fixed amount of work; under --time-limit or --target-error the ranks\n"
+        "plan and run their rounds alike, by the slowest rank's clock. Ctrl-C ends every\n"
+        "rank at once, writing nothing (docs/scaling.md).");
     cmd->add_option("scene", o->config.scene, "scene file: scene.toml, a pbrt-v4 .pbrt (docs/pbrt.md) or a glTF 2.0 .gltf / .glb (docs/gltf.md)")
         ->required()
         ->check(cli::regular_file("scene file"));

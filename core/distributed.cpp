@@ -18,6 +18,7 @@ namespace {
 int g_rank = 0, g_size = 1;
 [[maybe_unused]] bool g_started = false;
 uint64_t g_bytes = 0;
+double g_init_seconds = 0.0;
 double g_seconds = 0.0;
 
 // Times one collective into g_seconds.
@@ -75,8 +76,10 @@ void init(int* argc, char*** argv) {
 #ifdef CAUSTICA_HAVE_MPI
     if (!launched_by_mpi()) return;
     int provided = 0;
+    const auto start = std::chrono::steady_clock::now();
     // Only the main thread calls MPI; TBB's workers never do.
     MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
+    g_init_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     g_started = true;
     MPI_Comm_rank(MPI_COMM_WORLD, &g_rank);
     MPI_Comm_size(MPI_COMM_WORLD, &g_size);
@@ -197,6 +200,8 @@ bool same_on_all(uint64_t value) {
 #endif
     return lo == hi;
 }
+
+double init_seconds() { return g_init_seconds; }
 
 uint64_t bytes_moved() { return g_bytes; }
 double seconds_in_collectives() { return g_seconds; }

@@ -62,6 +62,10 @@ double slowest(double seconds);
 bool any_rank(bool value);
 // True when every rank holds the same value.
 bool same_on_all(uint64_t value);
+// How long MPI's start took on this rank (0 without MPI): a time limit
+// keeps as much back for its end (MPI_Finalize and mpirun's own exit,
+// measured at a fifth of it on this machine).
+double init_seconds();
 // Bytes moved by the collectives above so far on this rank (what it sent
 // plus what it received), and their wall time: stats.json's `mpi`.
 uint64_t bytes_moved();
