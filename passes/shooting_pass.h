@@ -33,7 +33,7 @@
 // | key             | default   | meaning                                            |
 // |-----------------|-----------|----------------------------------------------------|
 // | photons         | 1000000   | photon paths emitted N, in [1, kMaxPhotons]        |
-// |                 |           | (2^28: at most 17 GiB of stored Photon records)    |
+// |                 |           | (570 425 344: 17 GiB of 32-byte photon records)    |
 // | target_specular | true      | aim photons only at the specular shapes' bounding  |
 // |                 |           | spheres (same flux, far less noise)                |
 // | max_depth       | 16        | specular bounces per path, in [1, 1024]            |
