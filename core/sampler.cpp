@@ -8,12 +8,12 @@ namespace caustica {
 
 namespace {
 
-uint32_t reverse_bits(uint32_t x) {
-    x = ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
-    x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
+// The bytes reversed by one instruction, then the bits within each byte.
+constexpr uint32_t reverse_bits(uint32_t x) {
+    x = __builtin_bswap32(x);
     x = ((x >> 4) & 0x0f0f0f0fu) | ((x & 0x0f0f0f0fu) << 4);
-    x = ((x >> 8) & 0x00ff00ffu) | ((x & 0x00ff00ffu) << 8);
-    return (x >> 16) | (x << 16);
+    x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
+    return ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
 }
 
 // Laine-Karras style permutation, Burley's constants: an Owen scramble of the
@@ -51,6 +51,21 @@ constexpr std::array<std::array<uint32_t, 256>, 4> kSobol1Bytes = [] {
     return t;
 }();
 
+// The same, each entry's bits reversed: reverse_bits(sobol_dim1(i)), the
+// reversal being linear over XOR, without reversing the sum.
+constexpr std::array<std::array<uint32_t, 256>, 4> kSobol1BytesReversed = [] {
+    std::array<std::array<uint32_t, 256>, 4> t{};
+    for (int b = 0; b < 4; ++b) {
+        for (uint32_t x = 0; x < 256; ++x) t[b][x] = reverse_bits(kSobol1Bytes[b][x]);
+    }
+    return t;
+}();
+
+uint32_t sobol_dim1_reversed(uint32_t index) {
+    return kSobol1BytesReversed[0][index & 0xffu] ^ kSobol1BytesReversed[1][(index >> 8) & 0xffu] ^
+           kSobol1BytesReversed[2][(index >> 16) & 0xffu] ^ kSobol1BytesReversed[3][index >> 24];
+}
+
 }  // namespace
 
 uint32_t sobol_dim0(uint32_t index) { return reverse_bits(index); }
@@ -86,7 +101,9 @@ Vec2 PixelSampler::get2d() {
     const uint32_t shuffled =
         reverse_bits(laine_karras_permutation(index_, static_cast<uint32_t>(key)));
     const uint32_t x = laine_karras_permutation(shuffled, static_cast<uint32_t>(key >> 32));
-    const uint32_t y = owen_scramble(sobol_dim1(shuffled), static_cast<uint32_t>(mix_bits(key)));
+    // owen_scramble(sobol_dim1(shuffled), seed), one reversal saved.
+    const uint32_t y =
+        reverse_bits(laine_karras_permutation(sobol_dim1_reversed(shuffled), static_cast<uint32_t>(mix_bits(key))));
     return {u32_to_unit_float(reverse_bits(x)), u32_to_unit_float(y)};
 }
 
