@@ -25,9 +25,11 @@ using testing::TempDir;
 
 bool have_mpirun() { return std::system("command -v mpirun > /dev/null 2>&1") == 0; }
 
-// mpirun as any user (CI runs as root) on as many slots as asked.
+// mpirun as any user (CI runs as root) on as many slots as asked; ended
+// after 2 minutes (status 124), so that ranks that part ways and wait for
+// each other in different collectives fail the test instead of hanging it.
 std::string mpirun(int ranks) {
-    return "mpirun --allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " ";
+    return "timeout -k 5 120 mpirun --allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " ";
 }
 
 const char* kScene = R"(
