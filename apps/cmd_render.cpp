@@ -220,12 +220,15 @@ double process_seconds(const std::string& stat = "/proc/self/stat") {
     return seconds > 0.0 && seconds < 1e6 ? seconds : 0.0;
 }
 
-// Under mpirun, seconds since the launcher started this rank's parent (on
-// the machine mpirun runs on, mpirun itself): its own start-up is the
-// command's time too. 0 when not launched by MPI.
+// Across ranks, seconds since this rank's parent started (on the machine
+// mpirun runs on, mpirun itself): the launcher's start-up is the command's
+// time too. 0 for one process, and when the parent started more than 5 s
+// before this process (a shell that inherited MPI's variables, a
+// persistent daemon: not a launch of this render).
 double launcher_seconds() {
-    if (!dist::launched_by_mpi()) return 0.0;
-    return process_seconds("/proc/" + std::to_string(::getppid()) + "/stat");
+    if (!dist::active()) return 0.0;
+    const double parent = process_seconds("/proc/" + std::to_string(::getppid()) + "/stat");
+    return parent <= process_seconds() + 5.0 ? parent : 0.0;
 }
 
 std::string join_seeds(const std::vector<uint64_t>& seeds) {

@@ -4,9 +4,11 @@
 // Storage per photon: position 12 bytes (float x, y, z, contiguous so that
 // flann::Matrix<float> wraps them without a copy), incident direction and
 // normal 4 bytes each (octahedral, Cigolle et al. 2014, "A Survey of
-// Efficient Representations for Independent Unit Vectors", 2 x 16-bit snorm),
-// power 4 bytes (three 9-bit mantissas and a 5-bit exponent shared by the
-// channels, relative to the map's largest channel), specular bounces 2 bytes
+// Efficient Representations for Independent Unit Vectors": the photon
+// list's codes, 2 x 12-bit and 2 x 10-bit snorm, mapping/photons.h),
+// power 4 bytes (the list's three 9-bit mantissas and a 5-bit exponent
+// shared by the channels, relative to the least power of two of the list's
+// unit above the largest channel), specular bounces 2 bytes
 // (shoot.max_depth is at most 1024). The kd-tree is built without FLANN's
 // `reorder` (which would copy the positions); instead the photons are stored
 // along a Morton curve, so a leaf's photons sit close in memory anyway.

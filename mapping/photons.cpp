@@ -4,6 +4,7 @@
 #include <bit>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include "core/error.h"
 #include "core/rng.h"
@@ -104,14 +105,25 @@ PhotonRecords::PhotonRecords(std::initializer_list<Photon> photons) {
     for (const Photon& p : photons) push_back(p);
 }
 
+namespace {
+
+std::shared_ptr<const std::array<float, 256>> unit_table(double s) {
+    auto t = std::make_shared<std::array<float, 256>>();
+    (*t)[0] = 0.0f;
+    for (uint32_t e = 1; e < kExponentNaN; ++e) {
+        (*t)[e] = static_cast<float>(std::ldexp(s, static_cast<int>(e) - kBias - kMantissaBits));
+    }
+    (*t)[kExponentNaN] = std::numeric_limits<float>::quiet_NaN();
+    return t;
+}
+
+}  // namespace
+
 void PhotonRecords::set_scale(double s) {
     CHECK(s > 0.0 && std::isfinite(s));
+    static const std::shared_ptr<const UnitTable> kUnitOne = unit_table(1.0);
     scale_ = s;
-    unit_[0] = 0.0f;
-    for (uint32_t e = 1; e < kExponentNaN; ++e) {
-        unit_[e] = static_cast<float>(std::ldexp(s, static_cast<int>(e) - kBias - kMantissaBits));
-    }
-    unit_[kExponentNaN] = std::numeric_limits<float>::quiet_NaN();
+    unit_ = s == 1.0 ? kUnitOne : unit_table(s);
 }
 
 PhotonRecord PhotonRecords::encode(const Photon& p) const {
@@ -152,7 +164,10 @@ PhotonRecord PhotonRecords::encode(const Photon& p) const {
             int e = 0;
             std::frexp(largest, &e);  // largest < 2^e: mantissa < 512
             e = std::max(e, 1 - kBias);
-            if (std::floor(std::ldexp(largest, kMantissaBits - e) + u) > kMantissaMax) ++e;
+            // The exponent does not depend on u, so every channel is rounded
+            // at random at a fixed step (unbiased); at it the largest
+            // channel's floor(x + u) stays below 512.
+            if (std::ldexp(largest, kMantissaBits - e) > kMantissaMax) ++e;
             e = std::min(e, 254 - kBias);  // saturates far beyond any light's power
             uint32_t m[3];
             for (int i = 0; i < 3; ++i) {
@@ -171,7 +186,7 @@ PhotonRecord PhotonRecords::encode(const Photon& p) const {
 
 Color PhotonRecords::power_of(const PhotonRecord& r) const {
     const Bits128 b(r.bits);
-    const float unit = unit_[b.get(kExponentAt, kExponentBits)];
+    const float unit = (*unit_)[b.get(kExponentAt, kExponentBits)];
     return Color(static_cast<float>(b.get(kMantissaAt, kMantissaBits)) * unit,
                  static_cast<float>(b.get(kMantissaAt + kMantissaBits, kMantissaBits)) * unit,
                  static_cast<float>(b.get(kMantissaAt + 2 * kMantissaBits, kMantissaBits)) * unit);

@@ -12,7 +12,7 @@
 // | wi        | octahedral, 2 x 12-bit snorm                     | < 0.06 degrees   |
 // | normal    | octahedral, 2 x 10-bit snorm                     | < 0.24 degrees   |
 // | power     | 3 x 9-bit mantissas, 8-bit shared exponent, in   | each channel     |
-// |           | units of the list's power scale, rounded at      | within largest / 256, |
+// |           | units of the list's power scale, rounded at      | within largest / 255, |
 // |           | random (unbiased; see photons.cpp)               | expected error 0 |
 // | surface   | 30 bits (a scene holds at most 2^30 shapes)      | none             |
 // | primitive | 32 bits; for primitive 0 this word holds the uv  | none             |
@@ -35,6 +35,7 @@
 #include <cstdint>
 #include <initializer_list>
 #include <iterator>
+#include <memory>
 #include <vector>
 
 #include "core/color.h"
@@ -59,7 +60,7 @@ struct Photon {
 struct PhotonRecord {
     float position[3];
     uint32_t slot;     // primitive; for primitive 0, u | v << 16 (16-bit unorm)
-    uint32_t bits[4];  // surface 30 | wi 24 | normal 20 | power 35 | bounces 11 | group 7 | 1 unused
+    uint32_t bits[4];  // surface 30 | wi 24 | normal 20 | power 35 | bounces 11 | group 7 | uv in slot 1
 };
 static_assert(sizeof(PhotonRecord) == 32);
 
@@ -157,7 +158,7 @@ class PhotonRecords {
     // Multiplies every power by f > 0: exact, the records unchanged.
     void scale_power(double f) { set_scale(scale_ * f); }
     // W per mantissa step at each stored exponent, this list's scale applied.
-    float power_unit(uint32_t exponent) const { return unit_[exponent]; }
+    float power_unit(uint32_t exponent) const { return (*unit_)[exponent]; }
 
     class const_iterator {
       public:
@@ -193,9 +194,12 @@ class PhotonRecords {
     Color power_of(const PhotonRecord& r) const;
     void set_scale(double s);
 
+    using UnitTable = std::array<float, 256>;
     std::vector<PhotonRecord> records_;
     double scale_ = 1.0;
-    std::array<float, 256> unit_{};
+    // Shared: the lists of unit 1 (the shooting pass's chunks, one per 4096
+    // paths) hold one table between them.
+    std::shared_ptr<const UnitTable> unit_;
 };
 
 // The power a cache takes from each photon: every photon's, or only that of

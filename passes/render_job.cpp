@@ -625,6 +625,9 @@ uint64_t render_buffer_bytes(int width, int height, const PassConfig& config, si
     const uint64_t layers = static_cast<uint64_t>(written_layer_count(config, light_groups)) + 1;
     uint64_t per_pixel = film + layers * 12 + 4;
     if (config.caustic.progressive) per_pixel += 8;  // the per-pixel radii
+    // Across ranks, a summed copy of the film where the whole image is
+    // read: each balanced round's error, the first progressive round's radii.
+    if (dist::active()) per_pixel += film;
     if (config.output.noise_estimate) {
         // Two films at once, then both halves' images and the noise layer.
         per_pixel += film + 2 * (1 + kCombinedClassCount) * 12 + 2 * 12;

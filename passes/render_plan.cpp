@@ -823,8 +823,10 @@ RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t see
     if (dist::active()) {
         // Across ranks (core/distributed.h) every rank plans from the same
         // figures, the slowest rank's, so that the plans agree (checked in
-        // render_scene). The photon paths and the camera samples divide
-        // among the ranks; the caches do not (every rank builds them whole).
+        // render_scene). The pilot's photon paths were already shot across
+        // the ranks (its rate is theirs together); its camera samples were
+        // timed on each rank alone, and a render's divide among the ranks;
+        // the caches do not (every rank builds them whole).
         double t[6] = {pilot.shoot_seconds,
                        pilot.paths_per_second > 0.0 ? 1.0 / pilot.paths_per_second : 0.0,
                        pilot.sample_seconds,
@@ -834,7 +836,7 @@ RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t see
         dist::allreduce_max(t, 6);
         const double ranks = static_cast<double>(dist::size());
         pilot.shoot_seconds = t[0];
-        pilot.paths_per_second = t[1] > 0.0 ? ranks / t[1] : 0.0;
+        pilot.paths_per_second = t[1] > 0.0 ? 1.0 / t[1] : 0.0;
         pilot.sample_seconds = t[2] / ranks;
         pilot.texel_seconds = t[3];
         pilot.texel_build_seconds = t[4];

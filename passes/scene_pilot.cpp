@@ -113,6 +113,9 @@ void photon_pilot(const Scene& scene, const ShootingConfig& shoot, uint64_t seed
         paths[l] = stats.paths_emitted;
         out.paths += stats.paths_emitted;
         path_rays += stats.rays;
+        // In the first list's unit, so that equal units copy the records
+        // as they are rather than round them again.
+        if (photons.photons.empty()) photons.photons.scale_power(list.photons.scale() / photons.photons.scale());
         photons.photons.append(list.photons);
         photons.paths_emitted += stats.paths_emitted;
         for (const Photon& p : list.photons) {

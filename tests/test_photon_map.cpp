@@ -305,9 +305,9 @@ TEST(PhotonMapTest, DecodesWhatWasStored) {
         const float largest = p.power.max_component();
         for (int c = 0; c < 3; ++c) {
             // Shared exponent: each channel in the list to within a step
-            // (rounded at random), largest / 256; in the map to half its
+            // (rounded at random), largest / 255; in the map to half its
             // smallest step, 2^-40 of its scale, below its floor.
-            EXPECT_NEAR(got[c], p.power[c], largest * (1.001f / 256.0f) + pow2_scale * 0x1p-40f)
+            EXPECT_NEAR(got[c], p.power[c], largest * (1.001f / 255.0f) + pow2_scale * 0x1p-40f)
                 << "photon " << i;
         }
     }

@@ -123,8 +123,8 @@ TEST(PhotonRecords, PowersAreUnbiased) {
             p.surface = static_cast<uint32_t>(i % 7);
             list.push_back(p);
             const Color got = list.back().power;
-            EXPECT_NEAR(got.r, power.r, power.r / 256.0f) << value;
-            EXPECT_NEAR(got.g, power.g, power.r / 256.0f) << value;
+            EXPECT_NEAR(got.r, power.r, power.r / 255.0f) << value;
+            EXPECT_NEAR(got.g, power.g, power.r / 255.0f) << value;
             EXPECT_EQ(got.b, 0.0f);
             r.add(got.r / value);
             g.add(got.g / value);
@@ -184,7 +184,7 @@ TEST(PhotonRecords, ScaleIsExactAndAppendKeepsUnits) {
     ASSERT_EQ(other.size(), list.size());
     for (size_t i = 0; i < list.size(); ++i) {
         const Color a = list.power(i), b = other.power(i);
-        for (int c = 0; c < 3; ++c) EXPECT_NEAR(b[c], a[c], a.max_component() / 256.0f) << i;
+        for (int c = 0; c < 3; ++c) EXPECT_NEAR(b[c], a[c], a.max_component() / 255.0f) << i;
         EXPECT_EQ(other.position(i), list.position(i));
     }
     // Iteration, update and erase_if read and write Photon values.
