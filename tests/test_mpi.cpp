@@ -154,6 +154,18 @@ TEST(MpiRender, KeepsATimeLimitInSynchronisedRounds) {
     }
     EXPECT_LT(std::abs(d.mean), 5.0 * d.standard_error()) << "mean difference " << d.mean;
 
+    // Progressive photon mapping, iterations until the deadline: the first
+    // iteration's radii from the whole image, the stop the slowest rank's.
+    const auto progressive = testing::run_command(
+        mpirun(2) + CAUSTICA_BINARY + " render " + scene +
+        " --seed 5 --quiet --time-limit 3 --set caustic.estimator=photonmap --set caustic.progressive=true"
+        " --set shoot.photons=20000 --out " + dir.file("progressive"));
+    ASSERT_EQ(progressive.status, 0) << progressive.output;
+    const nlohmann::json p =
+        nlohmann::json::parse(testing::read_text(dir.file("progressive/" + name + ".stats.json")));
+    EXPECT_LE(p["total_seconds"].get<double>(), 3.0);
+    EXPECT_GE(p["caustic"]["iterations"].get<int>(), 2);
+
     const auto target = testing::run_command(mpirun(2) + CAUSTICA_BINARY + " render " + scene +
                                              " --seed 5 --quiet --target-error 0.05 --set shoot.photons=auto --out " +
                                              dir.file("target"));
