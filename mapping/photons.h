@@ -25,9 +25,10 @@
 // report, and what their illumination-map charts and the scene pilot's
 // coverage read; the charts of meshes and instances place a photon by its
 // position and triangle, never its uv, which decodes as (0, 0) for their
-// other faces. Ratios of powers that are powers of two (equal powers in
-// particular) stay exact, and normalising the list by the paths emitted
-// changes its scale, not its records.
+// other faces. A power the mantissas hold (a 9-bit integer times a power
+// of two of the unit) stays exact; any other is rounded up or down at
+// random, so that its expectation is exact. Normalising the list by the
+// paths emitted changes its scale, not its records.
 #pragma once
 
 #include <array>
