@@ -699,8 +699,9 @@ void IlluminationMaps::Builder::build_mesh(uint32_t shape, const MeshGeometry& m
 
     b.splats.resize(ids.size());
     for (size_t n = 0; n < ids.size(); ++n) {
-        const Photon p = list.photons[ids[n]];
-        b.splats[n] = {p.position, mask.power(p), 0.0f, b.chart_of[p.primitive]};
+        const uint32_t id = ids[n];
+        b.splats[n] = {list.photons.position(id), mask.power(list.photons, id), 0.0f,
+                       b.chart_of[list.photons.primitive(id)]};
     }
     mesh_radii(m, walker, ids, face_photons, b.charts, b.splats);
     lap(phases().radius);

@@ -113,7 +113,7 @@ SortedSplats sort_splats(const BuildChart& c, const PhotonRecords& photons,
             __builtin_prefetch(ahead(k));
             const size_t i = id[k];
             out.x = list->position(i);
-            out.power = mask.masked && list->group(i) != mask.group ? Color(0.0f) : list->power(i);
+            out.power = mask.power(*list, i);
             out.st = st;
         },
         interrupt, phase);

@@ -59,6 +59,14 @@ struct Bits128 {
     }
 };
 
+// The slot's two readings (PhotonRecord::slot).
+uint32_t primitive_of(const PhotonRecord& r) { return Bits128(r.bits).get(kUvSlotAt, 1) ? 0 : r.slot; }
+
+Vec2 uv_of(const PhotonRecord& r) {
+    if (!Bits128(r.bits).get(kUvSlotAt, 1)) return Vec2(0.0f);
+    return Vec2(static_cast<float>(r.slot & 0xffffu), static_cast<float>(r.slot >> 16)) * (1.0f / 65535.0f);
+}
+
 uint32_t encode_unorm16(float f) {
     if (!(f > 0.0f)) return 0;  // NaN too
     return static_cast<uint32_t>(std::lround(std::min(f, 1.0f) * 65535.0f));
@@ -200,28 +208,16 @@ Photon PhotonRecords::decode(const PhotonRecord& r) const {
     p.normal = unit_octahedral(b.get(kNormalAt, 2 * kNormalBits), kNormalBits);
     p.power = power_of(r);
     p.surface = b.get(kSurfaceAt, kSurfaceBits);
-    if (b.get(kUvSlotAt, 1)) {
-        p.primitive = 0;
-        p.uv = Vec2(static_cast<float>(r.slot & 0xffffu), static_cast<float>(r.slot >> 16)) * (1.0f / 65535.0f);
-    } else {
-        p.primitive = r.slot;
-        p.uv = Vec2(0.0f);
-    }
+    p.primitive = primitive_of(r);
+    p.uv = uv_of(r);
     p.bounces = static_cast<uint16_t>(b.get(kBouncesAt, kBouncesBits));
     p.group = static_cast<uint16_t>(b.get(kGroupAt, kGroupBits));
     return p;
 }
 
-uint32_t PhotonRecords::primitive(size_t i) const {
-    const PhotonRecord& r = records_[i];
-    return Bits128(r.bits).get(kUvSlotAt, 1) ? 0 : r.slot;
-}
+uint32_t PhotonRecords::primitive(size_t i) const { return primitive_of(records_[i]); }
 
-Vec2 PhotonRecords::uv(size_t i) const {
-    const PhotonRecord& r = records_[i];
-    if (!Bits128(r.bits).get(kUvSlotAt, 1)) return Vec2(0.0f);
-    return Vec2(static_cast<float>(r.slot & 0xffffu), static_cast<float>(r.slot >> 16)) * (1.0f / 65535.0f);
-}
+Vec2 PhotonRecords::uv(size_t i) const { return uv_of(records_[i]); }
 
 uint16_t PhotonRecords::group(size_t i) const {
     return static_cast<uint16_t>(Bits128(records_[i].bits).get(kGroupAt, kGroupBits));
@@ -229,20 +225,6 @@ uint16_t PhotonRecords::group(size_t i) const {
 
 uint16_t PhotonRecords::bounces(size_t i) const {
     return static_cast<uint16_t>(Bits128(records_[i].bits).get(kBouncesAt, kBouncesBits));
-}
-
-uint32_t PhotonRecords::wi_code(size_t i) const { return Bits128(records_[i].bits).get(kWiAt, 2 * kWiBits); }
-
-uint32_t PhotonRecords::normal_code(size_t i) const {
-    return Bits128(records_[i].bits).get(kNormalAt, 2 * kNormalBits);
-}
-
-uint32_t PhotonRecords::power_exponent(size_t i) const {
-    return Bits128(records_[i].bits).get(kExponentAt, kExponentBits);
-}
-
-uint32_t PhotonRecords::power_mantissas(size_t i) const {
-    return Bits128(records_[i].bits).get(kMantissaAt, 3 * kMantissaBits);
 }
 
 PhotonRecords::Codes PhotonRecords::codes(size_t i) const {

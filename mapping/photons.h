@@ -88,14 +88,11 @@ class PhotonRecords {
     size_t size() const { return records_.size(); }
     bool empty() const { return records_.empty(); }
     void reserve(size_t n) { records_.reserve(n); }
-    size_t capacity() const { return records_.capacity(); }
-    void clear() { records_.clear(); }
     void shrink_to_fit() { records_.shrink_to_fit(); }
     // New records are zero: photons of no power at the origin.
     void resize(size_t n) { records_.resize(n, PhotonRecord{}); }
     PhotonRecord* data() { return records_.data(); }
     const PhotonRecord* data() const { return records_.data(); }
-    const std::vector<PhotonRecord>& records() const { return records_; }
 
     // Powers are encoded in units of the scale (W): non-negative channels
     // (a negative one is stored as 0; a non-finite power as NaN, so that
@@ -116,16 +113,11 @@ class PhotonRecords {
     Color power(size_t i) const { return power_of(records_[i]); }
     uint16_t group(size_t i) const;
     uint16_t bounces(size_t i) const;
-    // The octahedral codes as stored (decode_octahedral with kPhotonWiBits,
-    // kPhotonNormalBits).
-    uint32_t wi_code(size_t i) const;
-    uint32_t normal_code(size_t i) const;
-    // The power as stored: its exponent (0: none, 255: not finite; else a
-    // step of power_unit(exponent)) and its three 9-bit mantissas, red in
-    // the lowest bits.
-    uint32_t power_exponent(size_t i) const;
-    uint32_t power_mantissas(size_t i) const;
-    // All the codes above at once.
+    // The codes as stored: the octahedral directions (decode_octahedral
+    // with kPhotonWiBits, kPhotonNormalBits), the power's exponent (0:
+    // none, 255: not finite; else a step of the list's unit times
+    // 2^(exponent - 136)) and its three 9-bit mantissas, red in the lowest
+    // bits, the bounces and the group.
     struct Codes {
         uint32_t wi, normal, power_exponent, power_mantissas;
         uint16_t bounces, group;
@@ -158,8 +150,6 @@ class PhotonRecords {
     double scale() const { return scale_; }
     // Multiplies every power by f > 0: exact, the records unchanged.
     void scale_power(double f) { set_scale(scale_ * f); }
-    // W per mantissa step at each stored exponent, this list's scale applied.
-    float power_unit(uint32_t exponent) const { return (*unit_)[exponent]; }
 
     class const_iterator {
       public:
@@ -212,6 +202,9 @@ struct PowerMask {
     bool masked = false;  // false: every photon's power
     uint16_t group = 0;   // masked: only the photons of this group (Photon::group)
     Color power(const Photon& p) const { return !masked || p.group == group ? p.power : Color(0.0f); }
+    Color power(const PhotonRecords& list, size_t i) const {
+        return !masked || list.group(i) == group ? list.power(i) : Color(0.0f);
+    }
 };
 
 struct PhotonList {

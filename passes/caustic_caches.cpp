@@ -78,8 +78,8 @@ std::optional<std::vector<bool>> shapes_reading(const std::vector<CausticEstimat
     return reads;
 }
 
-bool reads(const std::vector<bool>& shapes, const Photon& p) {
-    return p.surface < shapes.size() && shapes[p.surface];
+bool reads(const std::vector<bool>& shapes, uint32_t surface) {
+    return surface < shapes.size() && shapes[surface];
 }
 
 std::optional<PhotonList> photons_read_by(const std::vector<CausticEstimator>& by_shape,
@@ -90,13 +90,12 @@ std::optional<PhotonList> photons_read_by(const std::vector<CausticEstimator>& b
     PhotonList out;
     out.paths_emitted = photons.paths_emitted;
     const PhotonRecords& all = photons.photons;
-    const auto read = [&](size_t i) { return all.surface(i) < shapes->size() && (*shapes)[all.surface(i)]; };
     size_t n = 0;
-    for (size_t i = 0; i < all.size(); ++i) n += read(i);
+    for (size_t i = 0; i < all.size(); ++i) n += reads(*shapes, all.surface(i));
     out.photons.scale_power(all.scale());  // the same units: the records copied as they are
     out.photons.reserve(n);
     for (size_t i = 0; i < all.size(); ++i) {
-        if (read(i)) out.photons.push_record(all, i);
+        if (reads(*shapes, all.surface(i))) out.photons.push_record(all, i);
     }
     return out;
 }
@@ -221,7 +220,7 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
     if (splat) {
         if (const auto shapes = shapes_reading(by_shape, config, CausticCache::IllumMaps)) {
             if (!index || indexed_own) {
-                photons.photons.erase_if([&](const Photon& p) { return !reads(*shapes, p); });
+                photons.photons.erase_if([&](const Photon& p) { return !reads(*shapes, p.surface); });
                 photons.photons.shrink_to_fit();
             } else {
                 splatted_own = photons_read_by(by_shape, config, CausticCache::IllumMaps, photons);

@@ -424,7 +424,6 @@ PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) con
         // rank after the same batch. Without a deadline every rank traces
         // its whole range, and the list is the single process's.
         const bool distributed = dist::active();
-        const ShootControl& own = control;
         const size_t first = chunks.size() * static_cast<size_t>(dist::rank()) / static_cast<size_t>(dist::size());
         const size_t last = chunks.size() * static_cast<size_t>(dist::rank() + 1) / static_cast<size_t>(dist::size());
         // The agreed batch: of the proposals of the ranks with chunks left.
@@ -440,20 +439,20 @@ PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) con
         while (batch > 0) {
             const size_t mine = std::min(batch, last - done);
             const auto batch_start = Clock::now();
-            if (mine > 0) trace_batch(chunks, done, done + mine, own);
+            if (mine > 0) trace_batch(chunks, done, done + mine, control);
             if (done == first && mine > 0) {
-                reserve(list, chunks, first, mine, seconds_between(batch_start, Clock::now()), own);
+                reserve(list, chunks, first, mine, seconds_between(batch_start, Clock::now()), control);
             }
             append(chunks, done, done + mine, list, local);
             done += mine;
-            if (own.progress) {
+            if (control.progress) {
                 const uint64_t traced = std::min<uint64_t>(n, (done - first) * kChunkSize);
                 const uint64_t planned = std::min<uint64_t>(n, (last - first) * kChunkSize);
-                own.progress(traced, planned, seconds_between(start, Clock::now()));
+                control.progress(traced, planned, seconds_between(start, Clock::now()));
             }
             double per_chunk = seconds_between(batch_start, Clock::now()) / std::max<size_t>(mine, 1);
             if (distributed) per_chunk = dist::slowest(per_chunk);
-            batch = agreed(next_batch(per_chunk, last - done, own), last - done);
+            batch = agreed(next_batch(per_chunk, last - done, control), last - done);
         }
         // The paths traced: on every rank a prefix of its range.
         uint64_t emitted = std::min<uint64_t>(n, done * kChunkSize) - std::min<uint64_t>(n, first * kChunkSize);
