@@ -17,6 +17,7 @@ add_library(caustica_core STATIC
   log.cpp
   math.cpp
   mesh_check.cpp
+  motion.cpp
   sampler.cpp
   sampling.cpp
   scene.cpp

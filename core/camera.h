@@ -10,10 +10,13 @@
 //   lens_radius = 0.0         # thin lens aperture radius; 0 = pinhole
 //   focus_distance = 3.6      # distance of the plane in focus (default: to look_at)
 //   mirror = false            # image +x the camera's left (a left-handed camera frame)
+//   shutter = [0.0, 1.0]      # motion blur: the shutter's open and close times
+//   motion = [{ time = 0.0, position = [...], look_at = [...] }, ...]  # a moving camera
 #pragma once
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "core/math.h"
 
@@ -28,6 +31,9 @@ struct Ray {
     // The sphere or cylinder whose surface the origin lies on, not offset
     // from it (Scene::spawn_ray): its intersector skips the origin itself.
     uint32_t origin_shape = kNoShape;
+    // The time it is traced at, normalised to the camera's shutter
+    // (core/motion.h); 0 when nothing moves.
+    float time = 0.0f;
 };
 
 struct Camera {
@@ -39,6 +45,20 @@ struct Camera {
     float lens_radius = 0.0f;
     float focus_distance = 1.0f;
     bool mirror = false;  // image left to right along -right: the image mirrored
+    // Motion blur (core/motion.h): the shutter's open and close times in
+    // the scene's time (open == close: no shutter, nothing is blurred), and
+    // a moving camera's keyframes (time normalised to the shutter,
+    // increasing; position and look_at interpolated linearly between them,
+    // held before the first and after the last). Empty: the camera holds
+    // still at position, look_at.
+    double shutter_open = 0.0, shutter_close = 0.0;
+    struct Key {
+        double time = 0.0;
+        Vec3 position{0.0f}, look_at{0.0f};
+    };
+    std::vector<Key> keys;
+    bool has_shutter() const { return shutter_close > shutter_open; }
+    bool moves() const { return !keys.empty(); }
 
     // Derived by prepare().
     Vec3 forward, right, true_up;
@@ -51,6 +71,11 @@ struct Camera {
     // Ray through film position (x, y) in pixels (x right, y down, pixel
     // centres at i + 0.5), lens sample u in [0,1)^2.
     Ray generate_ray(Vec2 film, Vec2 u_lens) const;
+    // The ray at normalised shutter time `time` (a moving camera placed by
+    // its keyframes there), carrying the time.
+    Ray generate_ray(Vec2 film, Vec2 u_lens, float time) const;
+    // The camera as placed at normalised time `time` (itself when it holds still).
+    Camera at(float time) const;
     std::string to_string() const;
 };
 

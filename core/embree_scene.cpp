@@ -14,6 +14,7 @@
 #include <type_traits>
 
 #include "core/log.h"
+#include "core/motion.h"
 #include "core/shapes.h"
 
 namespace caustica {
@@ -201,6 +202,7 @@ struct EmbreeScene::Impl {
     ~Impl() {
         if (scene) rtcReleaseScene(scene);
         for (auto& [mesh, s] : instanced) rtcReleaseScene(s);
+        for (RTCScene s : moving) rtcReleaseScene(s);
     }
     // The scene of `mesh` for its instances: built on first use.
     RTCScene instanced_scene(const MeshGeometry& mesh) {
@@ -226,6 +228,46 @@ struct EmbreeScene::Impl {
         for (int r = 0; r < 3; ++r) xfm[9 + r] = g.translation[r];
         rtcSetGeometryTransform(geom, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
         return geom;
+    }
+    // Moving shapes' scenes (each the shape as placed, by its shape ID).
+    std::vector<RTCScene> moving;
+    // A motion-blur instance of `geom` (attached to a scene of its own by
+    // `id`) moved by `motion`.
+    RTCGeometry make_moving(RTCGeometry geom, uint32_t id, const ShapeMotion& motion) {
+        RTCScene s = rtcNewScene(device.device);
+        moving.push_back(s);
+        rtcSetSceneFlags(s, RTC_SCENE_FLAG_ROBUST);
+        rtcSetSceneBuildQuality(s, RTC_BUILD_QUALITY_HIGH);
+        rtcCommitGeometry(geom);
+        rtcAttachGeometryByID(s, geom, id);
+        rtcReleaseGeometry(geom);
+        rtcCommitScene(s);
+        RTCGeometry inst = rtcNewGeometry(device.device, RTC_GEOMETRY_TYPE_INSTANCE);
+        rtcSetGeometryInstancedScene(inst, s);
+        const std::vector<MotionStep> steps = motion.steps();
+        rtcSetGeometryTimeStepCount(inst, static_cast<unsigned>(steps.size()));
+        for (size_t i = 0; i < steps.size(); ++i) {
+            // T R S, S the scale with the shift that takes the pivot to
+            // the origin first (Embree's RTCQuaternionDecomposition).
+            const MotionStep& m = steps[i];
+            RTCQuaternionDecomposition qd;
+            rtcInitQuaternionDecomposition(&qd);
+            qd.scale_x = static_cast<float>(m.scale.x);
+            qd.scale_y = static_cast<float>(m.scale.y);
+            qd.scale_z = static_cast<float>(m.scale.z);
+            qd.shift_x = static_cast<float>(-m.scale.x * motion.pivot.x);
+            qd.shift_y = static_cast<float>(-m.scale.y * motion.pivot.y);
+            qd.shift_z = static_cast<float>(-m.scale.z * motion.pivot.z);
+            qd.quaternion_r = static_cast<float>(m.rotation.w);
+            qd.quaternion_i = static_cast<float>(m.rotation.x);
+            qd.quaternion_j = static_cast<float>(m.rotation.y);
+            qd.quaternion_k = static_cast<float>(m.rotation.z);
+            qd.translation_x = static_cast<float>(motion.pivot.x + m.translate.x);
+            qd.translation_y = static_cast<float>(motion.pivot.y + m.translate.y);
+            qd.translation_z = static_cast<float>(motion.pivot.z + m.translate.z);
+            rtcSetGeometryTransformQuaternion(inst, static_cast<unsigned>(i), &qd);
+        }
+        return inst;
     }
     // Counts a ray that cannot be traced; the first is described at once.
     void drop(const Vec3& o, const Vec3& d, float tmax) {
@@ -261,6 +303,7 @@ EmbreeScene::EmbreeScene(const std::vector<Shape>& shapes) : impl_(std::make_uni
                 }
             },
             g);
+        if (shapes[id].motion) geom = impl_->make_moving(geom, id, *shapes[id].motion);
         rtcCommitGeometry(geom);
         rtcAttachGeometryByID(impl_->scene, geom, id);
         rtcReleaseGeometry(geom);
@@ -291,7 +334,7 @@ uint64_t EmbreeScene::dropped_rays() const {
 }
 
 std::optional<PreliminaryHit> EmbreeScene::intersect(const Vec3& o, const Vec3& d, float tmax,
-                                                     uint32_t origin_shape) const {
+                                                     uint32_t origin_shape, float time) const {
     if (!traceable(o, d, tmax)) {
         impl_->drop(o, d, tmax);
         return std::nullopt;
@@ -308,7 +351,7 @@ std::optional<PreliminaryHit> EmbreeScene::intersect(const Vec3& o, const Vec3& 
     rh.ray.dir_z = d.z;
     rh.ray.tnear = 0.0f;
     rh.ray.tfar = tmax;
-    rh.ray.time = 0.0f;
+    rh.ray.time = time;
     rh.ray.mask = 0xffffffffu;
     rh.ray.id = 0;
     rh.ray.flags = 0;
@@ -322,7 +365,7 @@ std::optional<PreliminaryHit> EmbreeScene::intersect(const Vec3& o, const Vec3& 
 }
 
 bool EmbreeScene::occluded(const Vec3& o, const Vec3& d, float tmax,
-                           uint32_t origin_shape) const {
+                           uint32_t origin_shape, float time) const {
     if (!traceable(o, d, tmax)) {
         impl_->drop(o, d, tmax);
         return true;
@@ -339,12 +382,22 @@ bool EmbreeScene::occluded(const Vec3& o, const Vec3& d, float tmax,
     ray.dir_z = d.z;
     ray.tnear = 0.0f;
     ray.tfar = tmax;
-    ray.time = 0.0f;
+    ray.time = time;
     ray.mask = 0xffffffffu;
     ray.id = 0;
     ray.flags = 0;
     rtcOccluded1(impl_->scene, &context.context, &ray);
     return ray.tfar < 0.0f;
+}
+
+glm::mat4 EmbreeScene::motion_transform(uint32_t shape, float time) const {
+    float xfm[16];  // 4x4, column major
+    rtcGetGeometryTransform(rtcGetGeometry(impl_->scene, shape), time, RTC_FORMAT_FLOAT4X4_COLUMN_MAJOR, xfm);
+    glm::mat4 m;
+    for (int c = 0; c < 4; ++c) {
+        for (int r = 0; r < 4; ++r) m[c][r] = xfm[4 * c + r];
+    }
+    return m;
 }
 
 }  // namespace caustica

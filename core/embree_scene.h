@@ -6,7 +6,9 @@
 // double precision by core/shapes.cpp. Embree geometry IDs equal shape
 // indices. An instance (InstanceGeometry) is an Embree instance of a scene
 // built once per mesh that instances share; its hits report the instance's
-// shape index.
+// shape index. A moving shape (Shape::motion) is an Embree motion-blur
+// instance, with its transform's steps in decomposed (quaternion) form, of
+// a scene holding the shape as placed; its hits report its shape index too.
 #pragma once
 
 #include <cstdint>
@@ -44,10 +46,16 @@ public:
     // misses, and as a shadow ray it is blocked, so it adds no light. Such
     // rays are counted (dropped_rays); the first is described in a warning
     // at once, and the count in another when the scene is destroyed.
+    //
+    // `time`: the ray's time, normalised to the shutter (core/motion.h).
     std::optional<PreliminaryHit> intersect(const Vec3& o, const Vec3& d, float tmax,
-                                            uint32_t origin_shape = kNoShape) const;
+                                            uint32_t origin_shape = kNoShape, float time = 0.0f) const;
     bool occluded(const Vec3& o, const Vec3& d, float tmax,
-                  uint32_t origin_shape = kNoShape) const;
+                  uint32_t origin_shape = kNoShape, float time = 0.0f) const;
+    // A moving shape's (Shape::motion) object-to-world transform at
+    // normalised time `time`, as the ray engine interpolates it for its
+    // hits (an Embree motion-blur instance of the shape as placed).
+    glm::mat4 motion_transform(uint32_t shape, float time) const;
     uint64_t dropped_rays() const;
     // The bytes the ray engine holds (its acceleration structures), and the
     // most it held while building them, by Embree's memory monitor.

@@ -4,6 +4,7 @@
 #include <unordered_set>
 
 #include "core/embree_scene.h"
+#include "core/motion.h"
 #include "core/error.h"
 
 namespace caustica {
@@ -34,7 +35,7 @@ Color light_color(const Light& light) {
 void Scene::finalize() {
     camera.prepare();
     bounds = Bounds3{};
-    for (const Shape& s : shapes) bounds.extend(shape_bounds(s.geometry));
+    for (uint32_t i = 0; i < shapes.size(); ++i) bounds.extend(shape_world_bounds(i));
     for (const Light& l : lights) {
         if (const auto* p = std::get_if<PointLight>(&l)) bounds.extend(p->position);
         if (const auto* p = std::get_if<SpotLight>(&l)) bounds.extend(p->position);
@@ -132,24 +133,62 @@ bool Scene::has_dispersion() const {
 }
 
 std::optional<SurfaceInteraction> Scene::intersect(const Ray& ray, float tmax) const {
-    const auto hit = rt->intersect(ray.o, ray.d, tmax, ray.origin_shape);
+    const auto hit = rt->intersect(ray.o, ray.d, tmax, ray.origin_shape, ray.time);
     if (!hit) return std::nullopt;
     SurfaceInteraction si;
     si.t = hit->t;
     si.shape = hit->shape;
     si.primitive = hit->primitive;
-    si.sp = surface_point(shapes[hit->shape].geometry, hit->primitive, hit->b,
-                          ray.o + hit->t * ray.d);
+    si.time = ray.time;
+    const Shape& shape = shapes[hit->shape];
+    if (!shape.motion) {
+        si.sp = surface_point(shape.geometry, hit->primitive, hit->b, ray.o + hit->t * ray.d);
+        return si;
+    }
+    // A moving shape: its point as placed, found through the transform the
+    // ray engine moved it by at the ray's time, then moved there.
+    const glm::dmat4 m(rt->motion_transform(hit->shape, ray.time));
+    const glm::dmat4 inv = glm::inverse(m);
+    const DVec3 p_world = DVec3(ray.o) + static_cast<double>(hit->t) * DVec3(ray.d);
+    const SurfacePoint local =
+        surface_point(shape.geometry, hit->primitive, hit->b, Vec3(DVec3(inv * glm::dvec4(p_world, 1.0))));
+    const glm::dmat3 normal_matrix = glm::transpose(glm::dmat3(inv));
+    si.sp.p = Vec3(DVec3(m * glm::dvec4(DVec3(local.p), 1.0)));
+    si.sp.ng = Vec3(glm::normalize(normal_matrix * DVec3(local.ng)));
+    si.sp.ns = Vec3(glm::normalize(normal_matrix * DVec3(local.ns)));
+    si.sp.uv = local.uv;
     return si;
 }
 
-bool Scene::occluded(const Vec3& o, const Vec3& d, float tmax, uint32_t origin_shape) const {
-    return rt->occluded(o, d, tmax, origin_shape);
+bool Scene::occluded(const Vec3& o, const Vec3& d, float tmax, uint32_t origin_shape, float time) const {
+    return rt->occluded(o, d, tmax, origin_shape, time);
 }
 
 Ray Scene::spawn_ray(const SurfaceInteraction& si, const Vec3& w) const {
-    if (spawns_from_surface(shapes[si.shape].geometry)) return Ray{si.sp.p, w, si.shape};
-    return Ray{offset_ray_origin(si.sp.p, facing(si.sp.ng, w)), w};
+    if (spawns_from_surface(shapes[si.shape].geometry)) return Ray{si.sp.p, w, si.shape, si.time};
+    return Ray{offset_ray_origin(si.sp.p, facing(si.sp.ng, w)), w, kNoShape, si.time};
+}
+
+bool Scene::has_motion() const { return camera.moves() || shapes_move(); }
+
+bool Scene::shapes_move() const {
+    for (const Shape& s : shapes) {
+        if (s.motion) return true;
+    }
+    return false;
+}
+
+Bounds3 Scene::shape_world_bounds(uint32_t i) const {
+    const Shape& s = shapes[i];
+    const Bounds3 b = shape_bounds(s.geometry);
+    return s.motion ? swept_bounds(b, *s.motion) : b;
+}
+
+BoundingSphere Scene::shape_world_sphere(uint32_t i) const {
+    const Shape& s = shapes[i];
+    if (!s.motion) return bounding_sphere(s.geometry);
+    const Bounds3 b = shape_world_bounds(i);
+    return BoundingSphere{b.center(), 0.5f * glm::length(b.hi - b.lo) * 1.0001f};
 }
 
 std::string receiver_name(const Scene& scene, uint32_t shape) {

@@ -26,6 +26,7 @@ struct SurfaceInteraction {
     float t = 0.0f;
     uint32_t shape = 0;
     uint32_t primitive = 0;
+    float time = 0.0f;  // the ray's (Ray::time); a moving shape's point is where it is then
 };
 
 struct Scene {
@@ -78,14 +79,25 @@ struct Scene {
     void finalize();
 
     std::optional<SurfaceInteraction> intersect(const Ray& ray, float tmax) const;
-    // True when anything blocks the segment (0, tmax) along the ray.
+    // True when anything blocks the segment (0, tmax) along the ray, at
+    // normalised shutter time `time`.
     bool occluded(const Vec3& o, const Vec3& d, float tmax,
-                  uint32_t origin_shape = kNoShape) const;
+                  uint32_t origin_shape = kNoShape, float time = 0.0f) const;
     // A ray leaving the surface point of `si` in direction w (or, for a
     // shadow ray, toward w's side): from the point itself on spheres and
     // cylinders (their intersectors skip the origin, core/shapes.h), else
-    // from the point offset off the surface (offset_ray_origin).
+    // from the point offset off the surface (offset_ray_origin). It carries
+    // the time of si.
     Ray spawn_ray(const SurfaceInteraction& si, const Vec3& w) const;
+    // Whether some shape moves or the camera does (motion blur,
+    // core/motion.h): only then do rays carry times.
+    bool has_motion() const;
+    // Whether some shape moves (the photons' paths then carry times too).
+    bool shapes_move() const;
+    // Shape i's bounds over the whole shutter (its swept bounds when it moves).
+    Bounds3 shape_world_bounds(uint32_t i) const;
+    // A sphere holding shape i over the whole shutter.
+    BoundingSphere shape_world_sphere(uint32_t i) const;
 
     const Material& material_of(const SurfaceInteraction& si) const {
         return materials[shapes[si.shape].material];

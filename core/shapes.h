@@ -128,12 +128,17 @@ struct InstanceGeometry {
 using ShapeGeometry = std::variant<SphereGeometry, QuadGeometry, DiskGeometry, CylinderGeometry,
                                    MeshGeometry, InstanceGeometry>;
 
+struct ShapeMotion;  // core/motion.h
+
 // A shape of the scene: its geometry and what it is made of.
 struct Shape {
     std::string name;
     ShapeGeometry geometry;
     uint32_t material = 0;  // index into Scene::materials
     int32_t light = -1;     // index into Scene::lights when the shape emits
+    // Its motion over the shutter (core/motion.h), or null: it holds still.
+    // `geometry` is then the shape as placed, before the motion moves it.
+    std::shared_ptr<const ShapeMotion> motion = nullptr;
 };
 
 // A point on a surface with what shading needs.

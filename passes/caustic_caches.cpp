@@ -140,6 +140,74 @@ void build_group_maps(CausticCaches& c, const Scene& scene, const PhotonList& ph
     if (!c.illum_maps) c.illum_maps = std::make_unique<IlluminationMaps>();
 }
 
+// The caches `config` asks for, from `photons` (build_caustic_caches).
+void build_maps(CausticCaches& c, const Scene& scene, const PassConfig& config, PhotonList photons,
+                const LightGroups& groups, bool notices, const std::atomic<bool>* interrupt) {
+    if (photons.photons.empty()) {
+        empty_maps(c, config);
+        return;
+    }
+    // Where receivers have estimators of their own, each cache its shapes'
+    // photons (photons_read_by): the photon map's copied first, then the
+    // list itself cut down to the texels' in place when nothing else reads
+    // it, so that the photons are held about once, not twice.
+    const bool index = wants_cache(config, CausticCache::PhotonMap);
+    const bool splat = wants_cache(config, CausticCache::IllumMaps);
+    std::optional<PhotonList> indexed_own;
+    const std::vector<CausticEstimator>& by_shape = c.setup.by_shape;
+    if (index) indexed_own = photons_read_by(by_shape, config, CausticCache::PhotonMap, photons);
+    std::optional<PhotonList> splatted_own;
+    if (splat) {
+        if (const auto shapes = shapes_reading(by_shape, config, CausticCache::IllumMaps)) {
+            if (!index || indexed_own) {
+                photons.photons.erase_if([&](const Photon& p) { return !reads(*shapes, p.surface); });
+                photons.photons.shrink_to_fit();
+            } else {
+                splatted_own = photons_read_by(by_shape, config, CausticCache::IllumMaps, photons);
+            }
+        }
+        const PhotonList& splatted = splatted_own ? *splatted_own : photons;
+        // Said before a build that may take seconds, so that it shows.
+        if (notices) log_info("illumination maps: splatting " + std::to_string(splatted.photons.size()) + " photons");
+        if (groups.count() > 1) {
+            build_group_maps(c, scene, splatted, config, groups, interrupt);
+        } else {
+            c.illum_maps = std::make_unique<IlluminationMaps>(scene, splatted, config.illummap, interrupt);
+            if (groups.count() == 1) c.setup.illum_by_group = {c.illum_maps.get()};
+        }
+        c.setup.illum_maps = c.illum_maps.get();
+    }
+    if (index) {
+        const PhotonList& indexed = indexed_own ? *indexed_own : photons;
+        if (notices) log_info("photon map: building the kd-tree over " + std::to_string(indexed.photons.size()) + " photons");
+        c.photon_map =
+            std::make_unique<PhotonMap>(indexed, PhotonMap::kDefaultLeafSize, interrupt, !groups.empty());
+        c.photon_map->build_occupancy(2.0f * config.photonmap.max_radius);
+        c.index_seconds = c.photon_map->build_seconds();
+        c.setup.photon_map = c.photon_map.get();
+    }
+}
+
+// The illumination maps are built on each surface as scene.toml places it,
+// and place a mesh's or a quad's photons by their position: a moving
+// receiver's caustic comes from the photon map (in the world, at each
+// slice of the shutter) or the path tracer instead (docs/motion.md).
+void refuse_moving_texel_receivers(const Scene& scene, const PassConfig& config, const CausticSetup& setup) {
+    if (!scene.shapes_move()) return;
+    for (uint32_t i = 0; i < scene.shapes.size(); ++i) {
+        const Shape& shape = scene.shapes[i];
+        if (!shape.motion || is_specular(scene.materials[shape.material])) continue;
+        if (setup.selected(i) != CausticEstimator::IllumMap && !config.caustic.compares(CausticEstimator::IllumMap)) {
+            continue;
+        }
+        throw InputError(scene.file, 0, "shapes." + receiver_name(scene, i) + ".motion",
+                         "the moving shape \"" + receiver_name(scene, i) +
+                             "\" receives caustics from the illumination maps, which hold a surface still; "
+                             "give it the photon map in the pass configuration ([caustic] receivers = { \"" +
+                             receiver_name(scene, i) + "\" = \"photonmap\" }) or the path tracer (\"pathtraced\")");
+    }
+}
+
 }  // namespace
 
 std::optional<PhotonList> photons_read_by(const Scene& scene, const PassConfig& config,
@@ -183,6 +251,7 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
     }
     if (notices) warn_about_small_k(config);
     if (!wants_photons(config)) return c;
+    refuse_moving_texel_receivers(scene, config, c.setup);
     if (!scene.has_specular_shape()) {
         if (notices) {
             log_info("no specular shape in the scene: skipping the shooting pass (no caustics)");
@@ -207,45 +276,45 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         empty_maps(c, config);
         return c;
     }
-    // Where receivers have estimators of their own, each cache its shapes'
-    // photons (photons_read_by): the photon map's copied first, then the
-    // list itself cut down to the texels' in place when nothing else reads
-    // it, so that the photons are held about once, not twice.
-    const bool index = wants_cache(config, CausticCache::PhotonMap);
-    const bool splat = wants_cache(config, CausticCache::IllumMaps);
-    std::optional<PhotonList> indexed_own;
-    const std::vector<CausticEstimator>& by_shape = c.setup.by_shape;
-    if (index) indexed_own = photons_read_by(by_shape, config, CausticCache::PhotonMap, photons);
-    std::optional<PhotonList> splatted_own;
-    if (splat) {
-        if (const auto shapes = shapes_reading(by_shape, config, CausticCache::IllumMaps)) {
-            if (!index || indexed_own) {
-                photons.photons.erase_if([&](const Photon& p) { return !reads(*shapes, p.surface); });
-                photons.photons.shrink_to_fit();
-            } else {
-                splatted_own = photons_read_by(by_shape, config, CausticCache::IllumMaps, photons);
-            }
-        }
-        const PhotonList& splatted = splatted_own ? *splatted_own : photons;
-        // Said before a build that may take seconds, so that it shows.
-        if (notices) log_info("illumination maps: splatting " + std::to_string(splatted.photons.size()) + " photons");
-        if (groups.count() > 1) {
-            build_group_maps(c, scene, splatted, config, groups, interrupt);
-        } else {
-            c.illum_maps = std::make_unique<IlluminationMaps>(scene, splatted, config.illummap, interrupt);
-            if (groups.count() == 1) c.setup.illum_by_group = {c.illum_maps.get()};
-        }
-        c.setup.illum_maps = c.illum_maps.get();
+    const int slices = scene.shapes_move() ? config.shoot.time_slices : 1;
+    if (slices > 1 && groups.count() > 0) {
+        // The photon's group field holds its slice of the shutter.
+        const LightGroupConfig& lg = config.output.light_groups;
+        throw InputError(lg.file, lg.line, "output.light_groups",
+                         "light groups are not available in a scene whose shapes move (motion blur); "
+                         "leave output.light_groups out, or set shoot.time_slices = 1");
     }
-    if (index) {
-        const PhotonList& indexed = indexed_own ? *indexed_own : photons;
-        if (notices) log_info("photon map: building the kd-tree over " + std::to_string(indexed.photons.size()) + " photons");
-        c.photon_map =
-            std::make_unique<PhotonMap>(indexed, PhotonMap::kDefaultLeafSize, interrupt, !groups.empty());
-        c.photon_map->build_occupancy(2.0f * config.photonmap.max_radius);
-        c.index_seconds = c.photon_map->build_seconds();
-        c.setup.photon_map = c.photon_map.get();
+    if (slices <= 1) {
+        build_maps(c, scene, config, std::move(photons), groups, notices, interrupt);
+        return c;
     }
+    // Motion blur: the caches of each slice of the shutter, from the
+    // photons whose paths' times fall in it (their group, ShootingPass),
+    // their power times the slices (each holds 1 / slices of the paths
+    // emitted, in expectation); c's own maps are the first slice's.
+    if (notices) log_info("motion blur: caches for each of " + std::to_string(slices) + " slices of the shutter");
+    c.time_slices.resize(static_cast<size_t>(slices));
+    for (int k = 0; k < slices; ++k) {
+        PhotonList part;
+        part.paths_emitted = photons.paths_emitted;
+        const PhotonRecords& all = photons.photons;
+        size_t n = 0;
+        for (size_t i = 0; i < all.size(); ++i) n += all.group(i) == k;
+        part.photons.scale_power(all.scale());  // the same units: the records copied as they are
+        part.photons.reserve(n);
+        for (size_t i = 0; i < all.size(); ++i) {
+            if (all.group(i) == k) part.photons.push_record(all, i);
+        }
+        part.photons.scale_power(static_cast<double>(slices));
+        CausticCaches& slice = c.time_slices[static_cast<size_t>(k)];
+        slice.setup.by_shape = c.setup.by_shape;
+        build_maps(slice, scene, config, std::move(part), groups, notices && k == 0, interrupt);
+        c.index_seconds += slice.index_seconds;
+        c.setup.photon_by_time.push_back(slice.photon_map.get());
+        c.setup.illum_by_time.push_back(slice.illum_maps.get());
+    }
+    c.setup.photon_map = c.setup.photon_by_time.front();
+    c.setup.illum_maps = c.setup.illum_by_time.front();
     return c;
 }
 

@@ -30,11 +30,20 @@ struct CausticCaches {
     // With two or more light groups (passes/light_groups.h), each group's
     // maps (null: none of its photons), illum_maps their sum.
     std::vector<std::unique_ptr<IlluminationMaps>> illum_group_maps;
+    // Motion blur (docs/motion.md): each slice of the shutter's caches
+    // (none in a scene that holds still); photon_map and illum_maps are
+    // then the first slice's.
+    std::vector<CausticCaches> time_slices;
 
-    size_t photon_map_bytes() const { return photon_map ? photon_map->memory_bytes() : 0; }
+    size_t photon_map_bytes() const {
+        size_t bytes = time_slices.empty() && photon_map ? photon_map->memory_bytes() : 0;
+        for (const CausticCaches& s : time_slices) bytes += s.photon_map_bytes();
+        return bytes;
+    }
     size_t illum_map_bytes() const {
-        size_t bytes = illum_maps ? illum_maps->memory_bytes() : 0;
+        size_t bytes = time_slices.empty() && illum_maps ? illum_maps->memory_bytes() : 0;
         for (const auto& m : illum_group_maps) bytes += m ? m->memory_bytes() : 0;
+        for (const CausticCaches& s : time_slices) bytes += s.illum_map_bytes();
         return bytes;
     }
 };

@@ -15,9 +15,10 @@ float sin_from_cos(float c) { return safe_sqrt(1.0f - c * c); }
 
 std::vector<BoundingSphere> specular_bounding_spheres(const Scene& scene) {
     std::vector<BoundingSphere> spheres;
-    for (const Shape& shape : scene.shapes) {
-        if (!is_specular(scene.materials[shape.material])) continue;
-        BoundingSphere b = bounding_sphere(shape.geometry);
+    for (uint32_t i = 0; i < scene.shapes.size(); ++i) {
+        if (!is_specular(scene.materials[scene.shapes[i].material])) continue;
+        // A moving caster's sphere holds it over the whole shutter.
+        BoundingSphere b = scene.shape_world_sphere(i);
         // A little slack, so that float round-off in the cone test never
         // excludes a ray that grazes the shape.
         b.radius = b.radius * 1.0001f + 1e-6f * max_component(glm::abs(b.center));

@@ -50,7 +50,8 @@ void GatherStats::accumulate(const GatherStats& later) {
 GatheringPass::GatheringPass(const Scene& scene, const GatherConfig& config,
                              const CausticSetup& caustics, uint64_t seed,
                              DiagnosticSet diagnostics)
-    : scene_(scene), config_(config), caustics_(caustics), seed_(seed), diagnostics_(diagnostics) {
+    : scene_(scene), config_(config), caustics_(caustics), seed_(seed), diagnostics_(diagnostics),
+      motion_(scene.has_motion()) {
     config_.validate();
     for (size_t l = 0; l < scene.lights.size(); ++l) {
         if (is_infinite(scene.lights[l])) infinite_lights_.push_back(static_cast<uint32_t>(l));
@@ -74,7 +75,7 @@ bool GatheringPass::shadow_ray_blocked(const SurfaceInteraction& si, const Light
     if (ls.infinite) {
         constexpr float kInfinity = std::numeric_limits<float>::infinity();
         counters.count(o, ls.wi, kInfinity, true, from.origin_shape);
-        return scene_.occluded(o, ls.wi, kInfinity, from.origin_shape);
+        return scene_.occluded(o, ls.wi, kInfinity, from.origin_shape, si.time);
     }
     const Vec3 target =
         ls.delta ? ls.p_light : offset_ray_origin(ls.p_light, facing(ls.n_light, o - ls.p_light));
@@ -82,7 +83,7 @@ bool GatheringPass::shadow_ray_blocked(const SurfaceInteraction& si, const Light
     const float dist = glm::length(d);
     if (dist == 0.0f) return false;
     counters.count(o, d / dist, dist, true, from.origin_shape);
-    return scene_.occluded(o, d / dist, dist, from.origin_shape);
+    return scene_.occluded(o, d / dist, dist, from.origin_shape, si.time);
 }
 
 // The share of the path tracer's own caustic estimate (emission reached
@@ -119,7 +120,7 @@ std::optional<Color> GatheringPass::photon_map_caustic(const LookupVertex& v, co
                                                           : 0.0f)
                                 : caustics_.deep_radius;
     float radius = 0.0f;
-    const Color L = beta * caustics_.photon_map->estimate_radiance(
+    const Color L = beta * photon_map_at(v.si.time)->estimate_radiance(
                                v.si.sp.p, v.ng, v.frame, v.wo, v.lookup_material,
                                caustics_.photon_map_config, scratch.photon_query, &radius, select,
                                parts);
@@ -131,7 +132,7 @@ std::optional<Color> GatheringPass::photon_map_caustic(const LookupVertex& v, co
 Color GatheringPass::illum_map_caustic(const LookupVertex& v, const Color& beta,
                                        std::span<Color> parts) const {
     const SurfaceSide side = side_of(v.ng, v.frame.to_world(v.wo));
-    const Color E = caustics_.illum_maps->irradiance(v.si.shape, v.si.primitive, v.si.sp.uv, side);
+    const Color E = illum_maps_at(v.si.time)->irradiance(v.si.shape, v.si.primitive, v.si.sp.uv, side);
     const Color rho = diffuse_reflectance(v.lookup_material);
     if (!parts.empty() && !caustics_.illum_by_group.empty()) {
         for (size_t g = 0; g < parts.size(); ++g) {
@@ -191,14 +192,14 @@ void GatheringPass::record_diagnostics(const LookupVertex& v, GatherScratch& scr
     const SurfaceSide side = side_of(v.ng, v.frame.to_world(v.wo));
     if (diagnostics_.has(Diagnostic::IllumTexels) && caustics_.illum_maps) {
         const auto t =
-            caustics_.illum_maps->texel_view(v.si.shape, v.si.primitive, v.si.sp.uv, side);
+            illum_maps_at(v.si.time)->texel_view(v.si.shape, v.si.primitive, v.si.sp.uv, side);
         diag.texels = t.E * (t.odd ? 0.75f : 1.0f);
     }
     if (diagnostics_.has(Diagnostic::PhotonDensity) && caustics_.photon_map) {
         const PhotonMapConfig& c = caustics_.photon_map_config;
         const Vec3 n = facing(v.ng, v.frame.to_world(v.wo));
         float r = 0.0f;
-        caustics_.photon_map->estimate_irradiance(v.si.sp.p, n, c, scratch.photon_query, &r);
+        photon_map_at(v.si.time)->estimate_irradiance(v.si.sp.p, n, c, scratch.photon_query, &r);
         const size_t count = PhotonMap::last_count(scratch.photon_query);
         // (k - 1) / (pi r^2) when the k-th photon set the radius (photon_map.h).
         const size_t carried = count >= static_cast<size_t>(c.k) ? count - 1 : count;
@@ -437,10 +438,15 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
     }
     const Vec2 film = Vec2(px, py) + sampler.get2d();
     const Vec2 lens = sampler.get2d();
-    PathState s(scene_.camera.generate_ray(film, lens),
+    const float u_wavelength = config_.spectral ? sampler.get1d() : 0.0f;
+    // Motion blur: the sample's time over the shutter, stratified with the
+    // pixel's other samples (the sampler's next dimension), drawn only when
+    // something moves, so that still scenes keep their sequences.
+    const float time = motion_ ? std::min(sampler.get1d(), kOneMinusEpsilon) : 0.0f;
+    PathState s(motion_ ? scene_.camera.generate_ray(film, lens, time) : scene_.camera.generate_ray(film, lens),
                 static_cast<size_t>(py) * scene_.camera.width + px);
     if (config_.spectral) {
-        s.wl = PathWavelengths::sample(sampler.get1d());
+        s.wl = PathWavelengths::sample(u_wavelength);
         s.spectral = &s.wl;
     }
     Material resolved;      // the hit's material at the path's wavelengths

@@ -90,6 +90,11 @@ struct CausticSetup {
     std::vector<uint16_t> group_of_light;
     size_t group_count = 0;
     std::vector<const IlluminationMaps*> illum_by_group;
+    // Motion blur (docs/motion.md): each slice of the shutter's photon map
+    // and illumination maps (empty: one of each, photon_map and
+    // illum_maps); a camera path at time t looks up the slice holding t.
+    std::vector<const PhotonMap*> photon_by_time;
+    std::vector<const IlluminationMaps*> illum_by_time;
 
     // The estimator selected on `shape`.
     CausticEstimator selected(uint32_t shape) const {
@@ -267,6 +272,19 @@ private:
     CausticSetup caustics_;
     uint64_t seed_;
     DiagnosticSet diagnostics_;
+    bool motion_ = false;  // the scene moves: camera samples carry times (Scene::has_motion)
+    // Motion blur: the caches of the slice of the shutter holding normalised time t.
+    size_t time_slice(float time, size_t slices) const {
+        return std::min(slices - 1, static_cast<size_t>(time * static_cast<float>(slices)));
+    }
+    const PhotonMap* photon_map_at(float time) const {
+        const auto& by_time = caustics_.photon_by_time;
+        return by_time.empty() ? caustics_.photon_map : by_time[time_slice(time, by_time.size())];
+    }
+    const IlluminationMaps* illum_maps_at(float time) const {
+        const auto& by_time = caustics_.illum_by_time;
+        return by_time.empty() ? caustics_.illum_maps : by_time[time_slice(time, by_time.size())];
+    }
     std::vector<uint32_t> infinite_lights_;  // indices of the environment and distant lights
     float pixel_angle_ = 0.0f;  // a pixel's angle: a camera ray cone's width per unit of length
 };

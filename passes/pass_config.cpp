@@ -282,7 +282,9 @@ const Section<ShootingConfig>& shoot_section() {
                                           "a number of photon paths"),
                                boolean_field("target_specular", &C::target_specular),
                                integer_field("max_depth", &C::max_depth, IntRange{1, 1024}),
-                               integer_field("rr_depth", &C::rr_depth, IntRange{1, 1024})}};
+                               integer_field("rr_depth", &C::rr_depth, IntRange{1, 1024}),
+                               integer_field("time_slices", &C::time_slices,
+                                             IntRange{1, ShootingConfig::kMaxTimeSlices})}};
     return s;
 }
 

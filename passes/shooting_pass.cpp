@@ -54,7 +54,8 @@ ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uin
       seed_(hash_values(seed, kShootStream)),
       target_tree_(std::make_shared<const TargetTree>(specular_bounding_spheres(scene))),
       disks_(target_tree_),
-      light_selection_(std::move(light_selection)) {
+      light_selection_(std::move(light_selection)),
+      motion_(scene.shapes_move()) {
     config_.validate();
     CHECK(light_selection_.size() == scene.lights.size());
     // Many targets: each luminaire's cut of their tree, from its centre
@@ -156,6 +157,15 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
         if (!e.rgb_varying) e.weight = Color(e.weight.luminance());
     }
     if (!e.weight.is_finite() || e.weight.is_black()) return std::nullopt;
+    // Motion blur: the path's time, by a dimension of its own (drawn only
+    // when something moves, so that still scenes keep their sequences),
+    // and the slice of the shutter holding it.
+    if (motion_) {
+        const float u_time = std::min(sampler.get1d(), kOneMinusEpsilon);
+        e.ray.time = u_time;
+        e.slice = static_cast<uint16_t>(
+            std::min(config_.time_slices - 1, static_cast<int>(u_time * static_cast<float>(config_.time_slices))));
+    }
     return e;
 }
 
@@ -214,7 +224,8 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
             if (!power.is_finite() || power.is_black()) return;
             const Photon photon{si->sp.p, -ray.d, facing(ng, -ray.d), power, si->shape,
                                 si->primitive, si->sp.uv, static_cast<uint16_t>(bounces),
-                                group_of_light_.empty() ? uint16_t{0} : group_of_light_[emitted.light]};
+                                motion_ ? emitted.slice
+                                        : group_of_light_.empty() ? uint16_t{0} : group_of_light_[emitted.light]};
             out.push_back(photon);
             if (counters.exact) counters.exact->push_back(photon);
             ++counters.photons_stored;

@@ -38,6 +38,8 @@
 // |                 |           | spheres (same flux, far less noise)                |
 // | max_depth       | 16        | specular bounces per path, in [1, 1024]            |
 // | rr_depth        | 4         | specular bounces before Russian roulette, >= 1     |
+// | time_slices     | 8         | motion blur: the shutter's slices, each with       |
+// |                 |           | caches of its own, in [1, 128] (docs/motion.md)    |
 //
 //   [shoot]
 //   photons = 2_000_000
@@ -77,6 +79,12 @@ struct ShootingConfig {
     bool target_specular = true;
     int max_depth = 16;  // specular bounces
     int rr_depth = 4;
+    // Motion blur (docs/motion.md): when something moves, each photon path
+    // has a time over the shutter (a dimension of its own), and its photon
+    // belongs to the slice of the shutter that holds it; each slice has
+    // caches of its own. Unused in a scene that holds still.
+    int time_slices = 8;
+    static constexpr int kMaxTimeSlices = 128;  // the photon record's group field
     // Spectral transport (core/spectral.h): not a key of [shoot], set from
     // [render] spectral for the render (render_scene).
     bool spectral = false;
@@ -107,6 +115,8 @@ struct EmittedPhoton {
     // Spectral: `weight` is RGB that varies from photon to photon (an
     // environment's texel), not the luminance of a luminaire's spectrum.
     bool rgb_varying = false;
+    // Motion blur: the shutter's slice holding the path's time (ray.time).
+    uint16_t slice = 0;
 };
 
 // How a shooting pass may end early, and how it reports.
@@ -207,6 +217,9 @@ class ShootingPass {
     TargetDisks disks_;  // the targets seen along an infinite light's direction
     Distribution1D light_selection_;
     std::vector<uint16_t> group_of_light_;
+    // Some shape moves (Scene::shapes_move): paths carry times, and each
+    // photon's group is its slice of the shutter, not its light's group.
+    bool motion_ = false;
 };
 
 }  // namespace caustica

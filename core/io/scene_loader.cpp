@@ -22,6 +22,7 @@
 #include "core/io/toml_reader.h"
 #include "core/log.h"
 #include "core/mesh_check.h"
+#include "core/motion.h"
 #include "core/photometry.h"
 #include "core/spectral.h"
 
@@ -184,6 +185,57 @@ float angle_degrees(const TomlTable& t, std::string_view key, double fallback) {
 
 // ---- camera -----------------------------------------------------------------
 
+// A keyframe's time, in the shutter's [open, close], normalised to [0, 1];
+// after the previous keyframe's (`previous`, normalised; < 0: the first).
+double keyframe_time(const TomlTable& k, double open, double close, double previous) {
+    const auto time = k.number("time");
+    if (!time) k.fail("time", "is required (a keyframe's time, within the camera's shutter)");
+    if (!std::isfinite(*time)) k.fail("time", "must be finite");
+    if (*time < open || *time > close) {
+        k.fail("time", "must be within the camera's shutter [" + number_text(open) + ", " + number_text(close) +
+                           "] (found " + number_text(*time) + ")");
+    }
+    const double tau = (*time - open) / (close - open);
+    if (previous >= 0.0 && !(tau > previous)) k.fail("time", "must be later than the keyframe before it");
+    return tau;
+}
+
+// [camera] shutter = [open, close] and a moving camera's motion keyframes.
+void parse_shutter(const TomlTable& t, Camera& c) {
+    if (t.has("shutter")) {
+        const auto v = t.number_list("shutter");
+        if (v.size() != 2) t.fail("shutter", "expected [open, close]");
+        if (!std::isfinite(v[0]) || !std::isfinite(v[1])) t.fail("shutter", "must be finite");
+        if (!(v[1] >= v[0])) t.fail("shutter", "must close no earlier than it opens ([open, close])");
+        if (v[1] > v[0] && !((v[1] - v[0]) / std::max(std::abs(v[0]), std::abs(v[1])) > 1e-6)) {
+            t.fail("shutter", "is open too briefly for its times in single precision");
+        }
+        c.shutter_open = v[0];
+        c.shutter_close = v[1];
+    }
+    if (!t.has("motion")) return;
+    if (!c.has_shutter()) t.fail("motion", "a moving camera needs a shutter (shutter = [open, close], open < close)");
+    const std::vector<TomlTable> keys = t.table_array("motion");
+    if (keys.size() < 2) t.fail("motion", "give at least two keyframes (one gives no motion)");
+    double previous = -1.0;
+    for (const TomlTable& k : keys) {
+        Camera::Key key;
+        key.time = keyframe_time(k, c.shutter_open, c.shutter_close, previous);
+        previous = key.time;
+        key.position = required_point(k, "position");
+        key.look_at = required_point(k, "look_at");
+        const DVec3 forward = DVec3(key.look_at) - DVec3(key.position);
+        if (!(glm::length(forward) >= kMinLength)) {
+            k.fail("look_at", "must be at least " + number_text(kMinLength) + " from position");
+        }
+        if (glm::length(glm::cross(glm::normalize(forward), DVec3(c.up))) < 1e-6) {
+            k.fail("look_at", "must not look along the camera's up");
+        }
+        k.finish();
+        c.keys.push_back(key);
+    }
+}
+
 Camera parse_camera(const TomlTable& t) {
     Camera c;
     c.position = required_point(t, "position");
@@ -216,6 +268,7 @@ Camera parse_camera(const TomlTable& t) {
     }
     c.focus_distance = checked_length(t, "focus_distance", t.number("focus_distance", distance));
     c.mirror = t.boolean("mirror", false);
+    parse_shutter(t, c);
     t.finish();
     // Every derived quantity, and the rays through the film's corners and
     // the lens's rim, must be finite: the last word on what reaches the ray
@@ -1059,6 +1112,55 @@ void parse_instances(const TomlTable& t, LoadContext& ctx, const std::string& na
     }
 }
 
+// A shape's [shapes.motion]: its keyframes over the camera's shutter
+// (core/motion.h).
+std::shared_ptr<const ShapeMotion> parse_motion(const TomlTable& t, const Camera& camera) {
+    auto motion = std::make_shared<ShapeMotion>();
+    if (!camera.has_shutter()) {
+        t.fail("keyframes", "a moving shape needs the camera's shutter ([camera] shutter = [open, close], open < close)");
+    }
+    if (const auto p = dvec3(t, "pivot")) motion->pivot = DVec3(checked_point(t, "pivot", *p));
+    const std::vector<TomlTable> keys = t.table_array("keyframes");
+    if (keys.size() < 2) t.fail("keyframes", "give at least two keyframes (one gives no motion)");
+    double previous = -1.0;
+    for (size_t i = 0; i < keys.size(); ++i) {
+        const TomlTable& k = keys[i];
+        MotionKey key;
+        key.time = keyframe_time(k, camera.shutter_open, camera.shutter_close, previous);
+        previous = key.time;
+        if (const auto v = dvec3(k, "translate")) key.translate = DVec3(checked_point(k, "translate", *v));
+        if (k.has("rotate")) {
+            const auto v = k.number_list("rotate");
+            if (v.size() != 4) k.fail("rotate", "expected [angle_degrees, axis_x, axis_y, axis_z]");
+            const auto axis = safe_normalize(DVec3(v[1], v[2], v[3]));
+            if (!axis) k.fail("rotate", "the axis must not be zero");
+            key.rotation = glm::angleAxis(glm::radians(std::fmod(v[0], 720.0)), *axis);
+        }
+        if (const auto v = dvec3(k, "scale")) {
+            for (int c = 0; c < 3; ++c) {
+                if (!((*v)[c] >= kMinScale && (*v)[c] <= kMaxScale)) {
+                    k.fail("scale", "factors must be in [" + number_text(kMinScale) + ", " + number_text(kMaxScale) +
+                                        "] (found " + number_text((*v)[c]) + ")");
+                }
+            }
+            key.scale = *v;
+        }
+        if (i > 0) {
+            // Interpolated the shorter way: half a turn between keyframes
+            // has no shorter way.
+            const double c = std::abs(glm::dot(motion->keys.back().rotation, key.rotation));
+            if (2.0 * std::acos(std::min(1.0, c)) > glm::radians(179.9)) {
+                k.fail("rotate", "turns half a turn or more from the keyframe before it: the way it turns "
+                                 "is ambiguous (add a keyframe between them)");
+            }
+        }
+        k.finish();
+        motion->keys.push_back(key);
+    }
+    t.finish();
+    return motion;
+}
+
 void parse_shape(const TomlTable& t, LoadContext& ctx) {
     const std::string type = t.choice("type", "", {"sphere", "quad", "disk", "cylinder", "mesh", "instance"});
     const std::string mat = t.required_string("material");
@@ -1066,6 +1168,7 @@ void parse_shape(const TomlTable& t, LoadContext& ctx) {
     if (it == ctx.material_ids.end()) t.fail("material", "no material named \"" + mat + "\"");
     const std::string name = t.string("name", type + std::to_string(ctx.scene->shapes.size()));
     if (type == "instance") {
+        if (t.has("motion")) t.fail("motion", "instances cannot move (give the moving shape as a mesh)");
         parse_instances(t, ctx, name, it->second);
         t.finish();
         return;
@@ -1079,8 +1182,13 @@ void parse_shape(const TomlTable& t, LoadContext& ctx) {
     }
     const auto emitter = t.table("emitter");
     if (emitter && pieces.size() > 1) t.fail("emitter", "capped cylinders cannot emit; use caps = \"none\"");
+    std::shared_ptr<const ShapeMotion> motion;
+    if (const auto mt = t.table("motion")) {
+        if (emitter) t.fail("motion", "an emitting shape cannot move (only shapes that do not emit have motion)");
+        motion = parse_motion(*mt, ctx.scene->camera);
+    }
     for (const ShapeGeometry& g : pieces) {
-        ctx.scene->shapes.push_back(Shape{name, g, it->second, -1});
+        ctx.scene->shapes.push_back(Shape{name, g, it->second, -1, motion});
     }
     if (emitter) add_emitter(*emitter, *ctx.scene, static_cast<uint32_t>(ctx.scene->shapes.size() - 1), ctx);
     t.finish();
