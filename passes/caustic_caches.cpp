@@ -22,6 +22,10 @@ bool wants_cache(const PassConfig& config, CausticCache c) {
     return false;
 }
 
+int time_slices(const Scene& scene, const PassConfig& config) {
+    return scene.shapes_move() ? config.shoot.time_slices : 1;
+}
+
 bool wants_photons(const PassConfig& config) {
     return wants_cache(config, CausticCache::PhotonMap) ||
            wants_cache(config, CausticCache::IllumMaps);
@@ -276,7 +280,7 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         empty_maps(c, config);
         return c;
     }
-    const int slices = scene.shapes_move() ? config.shoot.time_slices : 1;
+    const int slices = time_slices(scene, config);
     if (slices > 1 && groups.count() > 0) {
         // The photon's group field holds its slice of the shutter.
         const LightGroupConfig& lg = config.output.light_groups;

@@ -81,6 +81,10 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
 std::optional<PhotonList> photons_read_by(const Scene& scene, const PassConfig& config,
                                           CausticCache cache, const PhotonList& photons);
 
+// Motion blur: the slices of the shutter with caches of their own
+// (shoot.time_slices when some shape moves, else 1).
+int time_slices(const Scene& scene, const PassConfig& config);
+
 // Whether the configuration asks for cache c (estimators and diagnostics).
 bool wants_cache(const PassConfig& config, CausticCache c);
 // Either cache: the shooting pass runs (when the scene has a specular shape).

@@ -37,6 +37,15 @@ RenderCounters cache_counters(const CausticCaches& c) {
         r.illum_stats = c.illum_maps->stats();
         r.illummap_seconds = c.illum_maps->stats().build_seconds;
     }
+    // Motion blur: the first slice's maps stand for all; the builds' times add up.
+    if (!c.time_slices.empty() && c.time_slices.front().illum_maps) {
+        r.illum_stats = c.time_slices.front().illum_maps->stats();
+        r.illummap_seconds = 0.0;
+        for (const CausticCaches& s : c.time_slices) {
+            if (s.illum_maps) r.illummap_seconds += s.illum_maps->stats().build_seconds;
+        }
+        r.illum_stats->build_seconds = r.illummap_seconds;
+    }
     return r;
 }
 
@@ -45,6 +54,13 @@ void log_caches(const CausticCaches& c) {
         log_info("shoot: " + std::to_string(c.shoot.paths_emitted) + " paths, " +
                  std::to_string(c.shoot.photons_stored) + " photons stored in " +
                  std::to_string(c.shoot.seconds) + " s");
+    }
+    if (!c.time_slices.empty()) {
+        // Motion blur: the first slice of the shutter's caches, for all.
+        log_info("motion blur: " + std::to_string(c.time_slices.size()) +
+                 " slices of the shutter, each with caches of its own; the first slice's:");
+        log_caches(c.time_slices.front());
+        return;
     }
     if (c.illum_maps && c.illum_maps->stats().charts > 0) log_info(c.illum_maps->summary());
     if (c.photon_map && c.photon_map->size() > 0) {

@@ -12,6 +12,7 @@
 
 #include "core/distributed.h"
 #include "core/math.h"
+#include "passes/caustic_caches.h"
 #include "passes/light_groups.h"
 
 namespace caustica {
@@ -321,11 +322,14 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
                       const ReceiverPilot& main, CausticEstimator estimator,
                       const PlanInputs& in, RenderPlan& plan) {
     const double r_target = kFootprintsPerRadius * footprint_of(scene, main);
-    const double wanted = paths_wanted(scene, config, main, estimator);
+    // Motion blur: the radius in each slice of the shutter, from its share.
+    const int slices = time_slices(scene, config);
+    const double wanted = paths_wanted(scene, config, main, estimator) * slices;
     double n = std::clamp(wanted, double(kMinPhotons), double(kMaxPlannedPhotons));
     std::string reason = "a density-estimation radius of " + fmt(kFootprintsPerRadius, 2) +
                          " pixel footprints (" + fmt(r_target * 1e3, 3) + " mm) on " +
-                         receiver_name(scene, main.shape);
+                         receiver_name(scene, main.shape) +
+                         (slices > 1 ? " in each of " + std::to_string(slices) + " slices of the shutter" : "");
     if ((in.time_limit_seconds > 0.0 || in.target_error > 0.0) && !config.caustic.progressive) {
         // Balanced rounds: the first round's photons, at least those the
         // radius wants and about 1/64 of the time limit's worth (a quarter
@@ -499,6 +503,8 @@ float plan_texels(const Scene& scene, const PassConfig& config, const ScenePilot
     // round rebuilds its texels, so about kRoundsBuilt lattices of
     // texel_seconds a texel, within kLatticeShare of the time.
     double cap = std::max(static_cast<double>(config.illummap.max_texels), double(kPlannedTexels));
+    // Motion blur: the maps of every slice of the shutter share the cap.
+    cap /= time_slices(scene, config);
     const std::vector<CausticEstimator> by_shape = plan_estimators(scene, config, plan);
     for (const ReceiverPilot& r : pilot.receivers) {
         if (r.photons == 0 || !gets_texels(config, by_shape, r.shape)) continue;
@@ -653,7 +659,10 @@ double plan_cache(const Scene& scene, const PassConfig& config, const ScenePilot
     if (std::find(by_shape.begin(), by_shape.end(), CausticEstimator::IllumMap) != by_shape.end() ||
         config.caustic.compares(CausticEstimator::IllumMap)) {
         if (in.free.texels_per_unit) {
-            plan.texels_per_unit = plan_texels(scene, config, pilot, plan.photons, in, plan, shortfall);
+            // Motion blur: each slice of the shutter has maps of its own,
+            // from its share of the photons.
+            plan.texels_per_unit = plan_texels(scene, config, pilot, plan.photons / time_slices(scene, config), in,
+                                               plan, shortfall);
         } else if (in.free.texel_budget) {
             budget_texels(scene, config, pilot, in, plan);
         } else {
@@ -722,6 +731,21 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
             plan.caustic_receivers.push_back({names[r->shape], CausticEstimator::PhotonMap, "(plan)", 0});
             plan.rows.push_back({"estimator on " + receiver_name(scene, r->shape),
                                  estimator_name(CausticEstimator::PhotonMap), why});
+        }
+        // A moving receiver (motion blur) takes the photon map, which holds
+        // photons where they landed at their time: texels hold a surface
+        // still (docs/motion.md).
+        if (plan.estimator == CausticEstimator::IllumMap && scene.shapes_move()) {
+            const std::vector<bool> by_hand = hand_set_estimators(scene, config);
+            std::vector<bool> own(scene.shapes.size(), false);
+            for (const auto& [r, why] : choice.own) own[r->shape] = true;
+            for (uint32_t i = 0; i < scene.shapes.size(); ++i) {
+                const Shape& shape = scene.shapes[i];
+                if (!shape.motion || own[i] || by_hand[i] || is_specular(scene.materials[shape.material])) continue;
+                plan.caustic_receivers.push_back({names[i], CausticEstimator::PhotonMap, "(plan)", 0});
+                plan.rows.push_back({"estimator on " + receiver_name(scene, i), estimator_name(CausticEstimator::PhotonMap),
+                                     "it moves (motion blur): texels would hold it still"});
+            }
         }
     } else {
         plan.rows.push_back({"estimator", estimator_name(plan.estimator), "set in the configuration"});

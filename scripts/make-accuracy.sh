@@ -46,6 +46,7 @@ declare -A opts=(
     [prism]="--caustic-layer caustic"
     [sunlit-glass]="--caustic-layer caustic --mask-emitters 500"
     [chandelier]="--caustic-layer caustic"
+    [turntable]="--caustic-layer caustic"
 )
 # The dispersive scenes' charts compare the caustic estimators themselves
 # (issue 14): photon map, illumination maps, progressive photon mapping and
@@ -58,9 +59,11 @@ declare -A recipe=(
     # and path tracing alone (no hand-tuned configuration: the scene came
     # after the planner).
     [sunlit-glass]="--methods default,photonmap,illummap,pathtraced --times 5,15,60"
+    # The turning tumbler (motion blur; no hand-tuned configuration either).
+    [turntable]="--methods default,photonmap,illummap,pathtraced --times 5,15,60"
 )
 scenes=("$@")
-[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism sunlit-glass chandelier)
+[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism sunlit-glass chandelier turntable)
 mkdir -p docs/accuracy
 for s in "${scenes[@]}"; do
     [ -n "${opts[$s]+x}" ] || { echo "make-accuracy: unknown scene '$s'" >&2; exit 2; }

@@ -48,9 +48,12 @@ declare -A extra=(
     [sunlit-glass]="--set shoot.photons=4000000 --set caustic.iterations=150" # 12 min
     # The drops' rosette on the ceiling and their streaks on the walls.
     [chandelier]="--set shoot.photons=4000000 --set caustic.iterations=100"
+    # Motion blur: every iteration's photons are split over the shutter's 16
+    # slices (docs/motion.md), so 4M per iteration keep each slice's radius.
+    [turntable]="--set shoot.photons=4000000 --set caustic.iterations=100"
 )
 scenes=("$@")
-[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism sunlit-glass chandelier)
+[ ${#scenes[@]} -gt 0 ] || scenes=(cornell-glass crystal-cabinet gem tumbler crystal-spot ring-caustic crystal-spot-lead prism sunlit-glass chandelier turntable)
 for s in "${scenes[@]}"; do
     [ -n "${extra[$s]+x}" ] || { echo "make-references: unknown scene '$s'" >&2; exit 2; }
     echo "== $s"

@@ -25,6 +25,7 @@ add_executable(caustica_tests
   test_outputs.cpp
   test_light_groups.cpp
   test_instancing.cpp
+  test_motion.cpp
   test_mpi.cpp
   test_pbrt_import.cpp
   test_textures.cpp
