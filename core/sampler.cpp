@@ -1,5 +1,7 @@
 #include "core/sampler.h"
 
+#include <algorithm>
+
 #include <array>
 
 #include "core/rng.h"
@@ -77,6 +79,15 @@ uint32_t sobol_dim1(uint32_t index) {
 
 uint32_t owen_scramble(uint32_t x, uint32_t seed) {
     return reverse_bits(laine_karras_permutation(reverse_bits(x), seed));
+}
+
+float time_sample(uint32_t index, uint64_t key) {
+    double inverse = 0.0, digit = 1.0 / 3.0;
+    for (uint32_t i = index; i > 0; i /= 3, digit /= 3.0) inverse += (i % 3) * digit;
+    const double offset = static_cast<double>(mix_bits(key) >> 11) * 0x1p-53;
+    double t = inverse + offset;
+    if (t >= 1.0) t -= 1.0;
+    return std::min(static_cast<float>(t), kOneMinusEpsilon);
 }
 
 PixelSampler::PixelSampler(uint32_t px, uint32_t py, uint32_t sample_index, uint64_t seed)

@@ -17,6 +17,17 @@ uint32_t sobol_dim1(uint32_t index);
 // Nested uniform (Owen) scramble of a 32-bit fixed-point value.
 uint32_t owen_scramble(uint32_t x, uint32_t seed);
 
+// Motion blur's time of sample `index` in [0, 1) (docs/motion.md): the
+// base-3 radical inverse of the index, rotated by an offset hashed from
+// `key` (Cranley-Patterson). Base 3 keeps the times of a pixel's samples,
+// or of a shooting pass's paths, stratified, and uncorrelated with the
+// base-2 Sobol' dimensions: a padded Sobol' dimension would tie each slice
+// of the shutter to one stratum of every other dimension (the samples
+// whose times share their leading bits share the leading bits of their
+// other coordinates too), so that a slice's photons would all leave from
+// one strip of the light.
+float time_sample(uint32_t index, uint64_t key);
+
 // One pixel sample's stream of dimensions. get1d()/get2d() consume the next
 // dimension; a path vertex draws its numbers in a fixed order.
 class PixelSampler {

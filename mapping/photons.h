@@ -210,6 +210,10 @@ struct PowerMask {
 struct PhotonList {
     PhotonRecords photons;
     uint64_t paths_emitted = 0;  // photon paths traced, stored or not
+    // Motion blur (docs/motion.md): the paths traced in each slice of the
+    // shutter, whose photons hold the slice in their group field; empty
+    // when nothing moves.
+    std::vector<uint64_t> paths_by_slice;
     // Summed in double: a float sum of 10^6 small powers drifts by percents.
     Color total_power() const {
         double sum[3] = {0.0, 0.0, 0.0};

@@ -294,8 +294,8 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
     }
     // Motion blur: the caches of each slice of the shutter, from the
     // photons whose paths' times fall in it (their group, ShootingPass),
-    // their power times the slices (each holds 1 / slices of the paths
-    // emitted, in expectation); c's own maps are the first slice's.
+    // their power over the slice's own paths (PhotonList::paths_by_slice);
+    // c's own maps are the first slice's.
     if (notices) log_info("motion blur: caches for each of " + std::to_string(slices) + " slices of the shutter");
     c.time_slices.resize(static_cast<size_t>(slices));
     for (int k = 0; k < slices; ++k) {
@@ -309,7 +309,13 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         for (size_t i = 0; i < all.size(); ++i) {
             if (all.group(i) == k) part.photons.push_record(all, i);
         }
-        part.photons.scale_power(static_cast<double>(slices));
+        // Each slice's power over its own paths: the list's unit divides by
+        // all the paths emitted.
+        const uint64_t in_slice =
+            photons.paths_by_slice.size() == static_cast<size_t>(slices) ? photons.paths_by_slice[k] : 0;
+        if (in_slice == 0) part.photons = PhotonRecords();  // no path of this slice was traced
+        part.photons.scale_power(in_slice > 0 ? static_cast<double>(photons.paths_emitted) / static_cast<double>(in_slice)
+                                              : 1.0);
         CausticCaches& slice = c.time_slices[static_cast<size_t>(k)];
         slice.setup.by_shape = c.setup.by_shape;
         build_maps(slice, scene, config, std::move(part), groups, notices && k == 0, interrupt);

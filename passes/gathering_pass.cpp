@@ -12,10 +12,16 @@
 #include "core/distributed.h"
 #include "core/error.h"
 #include "core/sampler.h"
+#include "core/rng.h"
 #include "core/scattering.h"
 #include "passes/render_schedule.h"
 
 namespace caustica {
+
+namespace {
+// The key of the camera samples' times (time_sample).
+constexpr uint64_t kTimeStream = 0x74696d65ULL;  // "time"
+}  // namespace
 
 void GatherConfig::validate() const {
     if (spp < 1 || max_depth < 1 || rr_depth < 1 || tile_size < 4) {
@@ -439,10 +445,11 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
     const Vec2 film = Vec2(px, py) + sampler.get2d();
     const Vec2 lens = sampler.get2d();
     const float u_wavelength = config_.spectral ? sampler.get1d() : 0.0f;
-    // Motion blur: the sample's time over the shutter, stratified with the
-    // pixel's other samples (the sampler's next dimension), drawn only when
-    // something moves, so that still scenes keep their sequences.
-    const float time = motion_ ? std::min(sampler.get1d(), kOneMinusEpsilon) : 0.0f;
+    // Motion blur: the sample's time over the shutter, stratified over the
+    // pixel's samples and uncorrelated with their other dimensions
+    // (time_sample); it takes no dimension of the sampler, so the rest of
+    // the path draws what it would in a still scene.
+    const float time = motion_ ? time_sample(index, hash_values(seed_, kTimeStream, px, py)) : 0.0f;
     PathState s(motion_ ? scene_.camera.generate_ray(film, lens, time) : scene_.camera.generate_ray(film, lens),
                 static_cast<size_t>(py) * scene_.camera.width + px);
     if (config_.spectral) {

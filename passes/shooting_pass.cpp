@@ -57,6 +57,16 @@ ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uin
       light_selection_(std::move(light_selection)),
       motion_(scene.shapes_move()) {
     config_.validate();
+    // Motion blur: blocks of a power of two of consecutive paths, at least
+    // four per slice in every chunk, so that any whole chunk traced has
+    // paths in every slice; an aligned block of 2^m Sobol' indices is a
+    // stratified set of points (the slices' photons leave from all over the
+    // light, each slice's about as evenly as a shooting pass of its own).
+    if (motion_) {
+        const uint64_t per_slice = std::min<uint64_t>(config_.photons, kChunkSize) / (4 * config_.time_slices);
+        slice_block_ = 1;
+        while (slice_block_ * 2 <= per_slice) slice_block_ *= 2;
+    }
     CHECK(light_selection_.size() == scene.lights.size());
     // Many targets: each luminaire's cut of their tree, from its centre
     // (an area light's bounding sphere's, a point light's position); none
@@ -86,7 +96,7 @@ ShootingPass::ShootingPass(const Scene& scene, const ShootingConfig& config, uin
 // Dimensions: light choice (1D, its remainder picks the point on an area
 // light), position (2D), direction (2D), cone choice (1D); then one 2D sample
 // per specular bounce (lobe choice, roulette).
-std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCones& cones) const {
+std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCones& cones, uint32_t path) const {
     const float u_light = sampler.get1d();
     const Vec2 u_pos = sampler.get2d();
     const Vec2 u_dir = sampler.get2d();
@@ -157,14 +167,15 @@ std::optional<EmittedPhoton> ShootingPass::emit(PixelSampler& sampler, TargetCon
         if (!e.rgb_varying) e.weight = Color(e.weight.luminance());
     }
     if (!e.weight.is_finite() || e.weight.is_black()) return std::nullopt;
-    // Motion blur: the path's time, by a dimension of its own (drawn only
-    // when something moves, so that still scenes keep their sequences),
-    // and the slice of the shutter holding it.
+    // Motion blur: the path's slice of the shutter (slice_of: blocks of
+    // consecutive paths, in turn), and its time within the slice
+    // (time_sample: stratified, uncorrelated with the path's other
+    // dimensions, and taking none of the sampler's).
     if (motion_) {
-        const float u_time = std::min(sampler.get1d(), kOneMinusEpsilon);
-        e.ray.time = u_time;
-        e.slice = static_cast<uint16_t>(
-            std::min(config_.time_slices - 1, static_cast<int>(u_time * static_cast<float>(config_.time_slices))));
+        e.slice = slice_of(path);
+        const float u = time_sample(static_cast<uint32_t>(index_in_slice(path)), hash_combine(seed_, e.slice));
+        e.ray.time = std::min((static_cast<float>(e.slice) + u) / static_cast<float>(config_.time_slices),
+                              kOneMinusEpsilon);
     }
     return e;
 }
@@ -285,8 +296,11 @@ ShootingPass::Chunk ShootingPass::shoot_chunk(uint64_t first, uint64_t end, std:
     chunk.counters.exact = exact;
     TargetCones cones;
     for (uint64_t i = first; i < end; ++i) {
-        PixelSampler sampler(0, 0, static_cast<uint32_t>(i), seed_);
-        if (const auto emitted = emit(sampler, cones)) {
+        // Motion blur: each slice of the shutter its own sequence of paths
+        // (path_sampler), so that its photons are as evenly spread as a
+        // shooting pass's of as many paths.
+        PixelSampler sampler = motion_ ? path_sampler(i) : PixelSampler(0, 0, static_cast<uint32_t>(i), seed_);
+        if (const auto emitted = emit(sampler, cones, static_cast<uint32_t>(i))) {
             trace(*emitted, sampler, chunk.photons, chunk.counters);
         }
     }
@@ -470,6 +484,16 @@ PhotonList ShootingPass::run(ShootStats* stats, const ShootControl& control) con
         if (distributed) dist::allreduce_sum(&emitted, 1);
         normalise(list, emitted);
         local.paths_emitted = emitted;
+        if (motion_) {
+            // The paths traced in each slice of the shutter, over the ranks.
+            list.paths_by_slice.assign(static_cast<size_t>(config_.time_slices), 0);
+            const uint64_t a = std::min<uint64_t>(n, first * kChunkSize), b = std::min<uint64_t>(n, done * kChunkSize);
+            for (uint64_t block = a / slice_block_; block * slice_block_ < b; ++block) {
+                const uint64_t lo = std::max(a, block * slice_block_), hi = std::min(b, (block + 1) * slice_block_);
+                list.paths_by_slice[slice_of(block * slice_block_)] += hi - lo;
+            }
+            if (distributed) dist::allreduce_sum(list.paths_by_slice.data(), list.paths_by_slice.size());
+        }
         if (distributed) gather_ranks(list, local);
     }
     local.seconds = seconds_between(start, Clock::now());

@@ -299,6 +299,82 @@ TEST(Motion, ReceiverSlidingUnderAStillCausticKeepsItInPlace) {
     EXPECT_GT(total, 0.0);
 }
 
+double caustic_rel_mse(const LayeredImage& a, const LayeredImage& b) {
+    const ImageLayer& x = layer_of(a, "caustic");
+    const ImageLayer& y = layer_of(b, "caustic");
+    double sum = 0.0;
+    for (size_t i = 0; i < x.rgb.size(); ++i) {
+        const double d = x.rgb[i] - y.rgb[i];
+        sum += d * d / (double(y.rgb[i]) * y.rgb[i] + 1e-2);
+    }
+    return sum / static_cast<double>(x.rgb.size());
+}
+
+// A tracking shot: the camera moves with a glass sphere under parallel
+// light, so the sphere and its caustic hold still in the image, which is a
+// still render's. Caches that ignored time (one slice) would gather every
+// time's photons at each point and smear the caustic along the whole way;
+// slices of the shutter keep it in place (docs/motion.md measures the
+// error against the number of slices).
+TEST(Motion, TrackingShotKeepsTheCausticSharpWithSlices) {
+    const std::string body = R"(
+[materials.floor]
+type = "diffuse"
+albedo = 0.7
+[materials.glass]
+type = "dielectric"
+ior = 1.5
+[[shapes]]
+type = "quad"
+material = "floor"
+vertices = [[-20, 0, -20], [-20, 0, 20], [20, 0, 20], [20, 0, -20]]
+[[shapes]]
+type = "sphere"
+material = "glass"
+center = [-0.4, 0.45, 0]
+radius = 0.25
+MOTION
+[[lights]]
+type = "distant"
+direction = [0.3, -1.0, -0.2]
+angular_diameter = 0
+irradiance = 3.0
+)";
+    const std::string camera = R"(
+[camera]
+position = [-0.4, 1.5, 1.1]
+look_at = [-0.4, 0.0, 0.0]
+fov_y = 34
+resolution = [48, 36]
+)";
+    const std::string moving_camera =
+        camera + "shutter = [0, 1]\nmotion = [{ time = 0, position = [-0.4, 1.5, 1.1], look_at = [-0.4, 0, 0] }, "
+                 "{ time = 1, position = [0.4, 1.5, 1.1], look_at = [0.4, 0, 0] }]\n";
+    auto with = [&](const std::string& cam, const std::string& motion) {
+        std::string b = body;
+        b.replace(b.find("MOTION"), 6, motion);
+        return scene_from_string(cam + b);
+    };
+    const Scene still = with(camera, "");
+    const Scene tracking =
+        with(moving_camera, "[shapes.motion]\nkeyframes = [{ time = 0 }, { time = 1, translate = [0.8, 0, 0] }]");
+    const auto config = [](int slices, int photons) {
+        return PassConfig::load(std::nullopt, {"caustic.estimator=photonmap", "shoot.photons=" + std::to_string(photons),
+                                               "gather.spp=16", "shoot.time_slices=" + std::to_string(slices)});
+    };
+    const LayeredImage reference = render_scene(still, config(1, 400000), 1, RenderControl{}).film.to_image();
+    const double noise = caustic_rel_mse(render_scene(still, config(1, 100000), 2, RenderControl{}).film.to_image(), reference);
+    const double one = caustic_rel_mse(render_scene(tracking, config(1, 400000), 3, RenderControl{}).film.to_image(), reference);
+    const double sixteen =
+        caustic_rel_mse(render_scene(tracking, config(16, 400000), 3, RenderControl{}).film.to_image(), reference);
+    std::printf("caustic relMSE against the still: 1 slice %.3g, 16 slices %.3g; a still of 1/4 the photons %.3g\n", one,
+                sixteen, noise);
+    // Measured: 1 slice 0.32, 16 slices 0.0028 (25 000 paths each), a
+    // still of 100 000 paths 0.0074 (its noise against the reference).
+    EXPECT_GT(one, 30.0 * noise);
+    EXPECT_LT(sixteen, 4.0 * noise);
+}
+
 TEST(Motion, RendersAreDeterministicForASeed) {
     const PassConfig config = PassConfig::load(std::nullopt, {"shoot.photons=20000", "gather.spp=4"});
     const Scene scene = scene_from_string(ball_scene(

@@ -81,7 +81,8 @@ TEST(ShippedScenes, CornellGlassRendersItsCausticUnderTheSphere) {
 // 2.2: there the shelf and the mirror spread caustic light over the whole
 // cabinet; sunlit-glass 5.9 in the bowl's focus of the sun; chandelier 2.1
 // in the rosette its bowl of drops throws on the ceiling, which spread
-// caustic light over the whole room).
+// caustic light over the whole room; turntable 7.4 in the focus smeared
+// along its arc in front of the turning glass).
 struct SmokeCase {
     const char* scene;
     float x0, y0, x1, y1;  // the caustic's rectangle, fractions of width and height
@@ -120,7 +121,8 @@ INSTANTIATE_TEST_SUITE_P(
                       SmokeCase{"crystal-spot-lead", 0.25f, 0.57f, 0.43f, 0.70f, 3.7},
                       SmokeCase{"prism", 0.55f, 0.36f, 0.72f, 0.48f, 15.0},
                       SmokeCase{"sunlit-glass", 0.80f, 0.76f, 0.98f, 0.92f, 3.0},
-                      SmokeCase{"chandelier", 0.35f, 0.0f, 0.62f, 0.12f, 1.05}),
+                      SmokeCase{"chandelier", 0.35f, 0.0f, 0.62f, 0.12f, 1.05},
+                      SmokeCase{"turntable", 0.58f, 0.50f, 0.70f, 0.70f, 3.7}),
     [](const auto& p) { return testing::test_name(p.param.scene); });
 
 // The accuracy scripts know every shipped scene: each scene folder has an
