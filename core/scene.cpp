@@ -1,6 +1,8 @@
 #include "core/scene.h"
 
+#include <algorithm>
 #include <sstream>
+#include <tuple>
 #include <unordered_set>
 
 #include "core/embree_scene.h"
@@ -184,11 +186,47 @@ Bounds3 Scene::shape_world_bounds(uint32_t i) const {
     return s.motion ? swept_bounds(b, *s.motion) : b;
 }
 
-BoundingSphere Scene::shape_world_sphere(uint32_t i) const {
+std::vector<BoundingSphere> Scene::shape_world_spheres(uint32_t i) const {
     const Shape& s = shapes[i];
-    if (!s.motion) return bounding_sphere(s.geometry);
-    const Bounds3 b = shape_world_bounds(i);
-    return BoundingSphere{b.center(), 0.5f * glm::length(b.hi - b.lo) * 1.0001f};
+    const BoundingSphere own = bounding_sphere(s.geometry);
+    if (!s.motion) return {own};
+    // The shape's own sphere where its motion puts it at times close enough
+    // that it moves at most a quarter of its radius from one to the next (the ray
+    // engine's steps, each split so, at most 1024 in all); between two
+    // times, a sphere about the midpoint of the centres holding both,
+    // widened by how far a rotation between them bows the centre's path off
+    // the chord.
+    const ShapeMotion& m = *s.motion;
+    const auto placed = [&](double tau) {
+        const MotionStep step = m.at(tau);
+        const DVec3 c = DVec3(motion_matrix(step, m.pivot) * glm::dvec4(DVec3(own.center), 1.0));
+        const double r = own.radius * std::max({std::abs(step.scale.x), std::abs(step.scale.y), std::abs(step.scale.z)});
+        return std::tuple{step, c, r};
+    };
+    std::vector<double> times;
+    const int steps = m.step_count();
+    for (int k = 0; k + 1 < steps; ++k) {
+        const double t0 = double(k) / (steps - 1), t1 = double(k + 1) / (steps - 1);
+        const auto [s0, c0, r0] = placed(t0);
+        const auto [s1, c1, r1] = placed(t1);
+        const double r = std::max({r0, r1, 1e-30});
+        const int pieces = static_cast<int>(std::clamp(std::ceil(4.0 * glm::length(c1 - c0) / r), 1.0, 1024.0 / (steps - 1)));
+        for (int p = 0; p < pieces; ++p) times.push_back(t0 + (t1 - t0) * p / pieces);
+    }
+    times.push_back(1.0);
+    std::vector<BoundingSphere> out;
+    for (size_t k = 0; k + 1 < times.size(); ++k) {
+        const auto [s0, c0, r0] = placed(times[k]);
+        const auto [s1, c1, r1] = placed(times[k + 1]);
+        const double half_chord = 0.5 * glm::length(c1 - c0);
+        const double cos_half = std::min(1.0, std::abs(glm::dot(s0.rotation, s1.rotation)));
+        const double from_pivot =
+            std::max(glm::length(c0 - (m.pivot + s0.translate)), glm::length(c1 - (m.pivot + s1.translate)));
+        const double r = std::max(r0, r1) + half_chord + from_pivot * (1.0 - cos_half);
+        const DVec3 c = 0.5 * (c0 + c1);
+        out.push_back({Vec3(c), static_cast<float>(r * (1.0 + 1e-5) + 1e-6 * glm::length(c))});
+    }
+    return out;
 }
 
 std::string receiver_name(const Scene& scene, uint32_t shape) {

@@ -96,8 +96,10 @@ struct Scene {
     bool shapes_move() const;
     // Shape i's bounds over the whole shutter (its swept bounds when it moves).
     Bounds3 shape_world_bounds(uint32_t i) const;
-    // A sphere holding shape i over the whole shutter.
-    BoundingSphere shape_world_sphere(uint32_t i) const;
+    // Spheres that together hold shape i over the whole shutter: its
+    // bounding sphere when it holds still, else one for each step of its
+    // motion (core/motion.h) holding the shape from that step to the next.
+    std::vector<BoundingSphere> shape_world_spheres(uint32_t i) const;
 
     const Material& material_of(const SurfaceInteraction& si) const {
         return materials[shapes[si.shape].material];

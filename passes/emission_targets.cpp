@@ -17,12 +17,13 @@ std::vector<BoundingSphere> specular_bounding_spheres(const Scene& scene) {
     std::vector<BoundingSphere> spheres;
     for (uint32_t i = 0; i < scene.shapes.size(); ++i) {
         if (!is_specular(scene.materials[scene.shapes[i].material])) continue;
-        // A moving caster's sphere holds it over the whole shutter.
-        BoundingSphere b = scene.shape_world_sphere(i);
-        // A little slack, so that float round-off in the cone test never
-        // excludes a ray that grazes the shape.
-        b.radius = b.radius * 1.0001f + 1e-6f * max_component(glm::abs(b.center));
-        spheres.push_back(b);
+        // A moving caster: spheres that hold it over the whole shutter.
+        for (BoundingSphere b : scene.shape_world_spheres(i)) {
+            // A little slack, so that float round-off in the cone test never
+            // excludes a ray that grazes the shape.
+            b.radius = b.radius * 1.0001f + 1e-6f * max_component(glm::abs(b.center));
+            spheres.push_back(b);
+        }
     }
     return spheres;
 }

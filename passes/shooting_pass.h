@@ -38,7 +38,7 @@
 // |                 |           | spheres (same flux, far less noise)                |
 // | max_depth       | 16        | specular bounces per path, in [1, 1024]            |
 // | rr_depth        | 4         | specular bounces before Russian roulette, >= 1     |
-// | time_slices     | 8         | motion blur: the shutter's slices, each with       |
+// | time_slices     | 16        | motion blur: the shutter's slices, each with       |
 // |                 |           | caches of its own, in [1, 128] (docs/motion.md)    |
 //
 //   [shoot]
@@ -84,7 +84,7 @@ struct ShootingConfig {
     // has a time over the shutter (a dimension of its own), and its photon
     // belongs to the slice of the shutter that holds it; each slice has
     // caches of its own. Unused in a scene that holds still.
-    int time_slices = 8;
+    int time_slices = 16;
     static constexpr int kMaxTimeSlices = 128;  // the photon record's group field
     // Spectral transport (core/spectral.h): not a key of [shoot], set from
     // [render] spectral for the render (render_scene).
