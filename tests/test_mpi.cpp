@@ -82,10 +82,25 @@ void expect_same_images(const std::string& a, const std::string& b) {
     }
 }
 
+// kScene with the camera's shutter, the glass sphere moving and the
+// camera too (motion blur, docs/motion.md): the photon paths' slices of
+// the shutter follow their indices, and each slice's paths are summed over
+// the ranks.
+std::string moving_scene() {
+    std::string s = kScene;
+    s.replace(s.find("resolution = [40, 30]"), 21,
+              "resolution = [40, 30]\nshutter = [0, 1]\nmotion = [{ time = 0, position = [0, 2.6, 2.4], look_at = [0, "
+              "0.2, 0] }, { time = 1, position = [0.3, 2.6, 2.4], look_at = [0, 0.2, 0] }]");
+    s.replace(s.find("radius = 0.4"), 12,
+              "radius = 0.4\n[shapes.motion]\nkeyframes = [{ time = 0 }, { time = 1, translate = [0.4, 0, 0] }]");
+    return s;
+}
+
 struct Case {
     const char* name;
     int ranks;
     const char* settings;
+    bool moving = false;
 };
 
 class MpiRender : public ::testing::TestWithParam<Case> {};
@@ -95,7 +110,7 @@ TEST_P(MpiRender, IsTheSingleProcessImageBitForBit) {
     if (!have_mpirun()) GTEST_SKIP() << "mpirun is not installed";
     const Case& c = GetParam();
     TempDir dir;
-    const std::string scene = dir.write("scene.toml", kScene);
+    const std::string scene = dir.write("scene.toml", c.moving ? moving_scene() : std::string(kScene));
     const std::string args = "render " + scene + " --seed 11 --quiet " + c.settings;
     const auto one = testing::run_caustica(args + " --out " + dir.file("one"));
     ASSERT_EQ(one.status, 0) << one.output;
@@ -119,7 +134,11 @@ INSTANTIATE_TEST_SUITE_P(
                            "--set 'output.light_groups=\"each\"' --set 'output.layers=[\"albedo\", \"variance\", \"radius\"]'"},
                       Case{"progressive_photonmap", 3,
                            "--set caustic.estimator=photonmap --set caustic.progressive=true "
-                           "--set caustic.iterations=3 --set shoot.photons=30000 --set caustic.iteration_spp=2"}),
+                           "--set caustic.iterations=3 --set shoot.photons=30000 --set caustic.iteration_spp=2"},
+                      Case{"motion_blur", 2,
+                           "--set caustic.estimator=photonmap --set shoot.photons=60000 --set gather.spp=4 "
+                           "--set shoot.time_slices=8",
+                           true}),
     [](const auto& p) { return std::string(p.param.name); });
 
 // Under a time limit the ranks plan from the slowest rank's timings and
