@@ -86,22 +86,35 @@ bool reads(const std::vector<bool>& shapes, uint32_t surface) {
     return surface < shapes.size() && shapes[surface];
 }
 
+// The records of `photons` in `parts` lists, record i in list part(i) (none
+// for a part >= parts), copied as they are: in the list's unit, each list
+// holding the paths emitted of the whole.
+template <typename Part>
+std::vector<PhotonList> split_photons(const PhotonList& photons, size_t parts, Part part) {
+    const PhotonRecords& all = photons.photons;
+    std::vector<size_t> count(parts, 0);
+    for (size_t i = 0; i < all.size(); ++i) {
+        if (const size_t p = part(i); p < parts) ++count[p];
+    }
+    std::vector<PhotonList> out(parts);
+    for (size_t p = 0; p < parts; ++p) {
+        out[p].paths_emitted = photons.paths_emitted;
+        out[p].photons.scale_power(all.scale());
+        out[p].photons.reserve(count[p]);
+    }
+    for (size_t i = 0; i < all.size(); ++i) {
+        if (const size_t p = part(i); p < parts) out[p].photons.push_record(all, i);
+    }
+    return out;
+}
+
 std::optional<PhotonList> photons_read_by(const std::vector<CausticEstimator>& by_shape,
                                           const PassConfig& config, CausticCache cache,
                                           const PhotonList& photons) {
     const auto shapes = shapes_reading(by_shape, config, cache);
     if (!shapes) return std::nullopt;
-    PhotonList out;
-    out.paths_emitted = photons.paths_emitted;
-    const PhotonRecords& all = photons.photons;
-    size_t n = 0;
-    for (size_t i = 0; i < all.size(); ++i) n += reads(*shapes, all.surface(i));
-    out.photons.scale_power(all.scale());  // the same units: the records copied as they are
-    out.photons.reserve(n);
-    for (size_t i = 0; i < all.size(); ++i) {
-        if (reads(*shapes, all.surface(i))) out.photons.push_record(all, i);
-    }
-    return out;
+    return split_photons(photons, 1, [&](size_t i) -> size_t { return reads(*shapes, photons.photons.surface(i)) ? 0 : 1; })
+        .front();
 }
 
 // One illumination map per light group, each from every photon depositing
@@ -298,24 +311,18 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
     // c's own maps are the first slice's.
     if (notices) log_info("motion blur: caches for each of " + std::to_string(slices) + " slices of the shutter");
     c.time_slices.resize(static_cast<size_t>(slices));
+    std::vector<PhotonList> parts =
+        split_photons(photons, static_cast<size_t>(slices), [&](size_t i) -> size_t { return photons.photons.group(i); });
+    const uint64_t emitted = photons.paths_emitted;
+    const std::vector<uint64_t> by_slice = std::move(photons.paths_by_slice);
+    photons = PhotonList();  // held once: in its slices now
     for (int k = 0; k < slices; ++k) {
-        PhotonList part;
-        part.paths_emitted = photons.paths_emitted;
-        const PhotonRecords& all = photons.photons;
-        size_t n = 0;
-        for (size_t i = 0; i < all.size(); ++i) n += all.group(i) == k;
-        part.photons.scale_power(all.scale());  // the same units: the records copied as they are
-        part.photons.reserve(n);
-        for (size_t i = 0; i < all.size(); ++i) {
-            if (all.group(i) == k) part.photons.push_record(all, i);
-        }
+        PhotonList& part = parts[static_cast<size_t>(k)];
         // Each slice's power over its own paths: the list's unit divides by
         // all the paths emitted.
-        const uint64_t in_slice =
-            photons.paths_by_slice.size() == static_cast<size_t>(slices) ? photons.paths_by_slice[k] : 0;
+        const uint64_t in_slice = by_slice.size() == static_cast<size_t>(slices) ? by_slice[k] : 0;
         if (in_slice == 0) part.photons = PhotonRecords();  // no path of this slice was traced
-        part.photons.scale_power(in_slice > 0 ? static_cast<double>(photons.paths_emitted) / static_cast<double>(in_slice)
-                                              : 1.0);
+        part.photons.scale_power(in_slice > 0 ? static_cast<double>(emitted) / static_cast<double>(in_slice) : 1.0);
         CausticCaches& slice = c.time_slices[static_cast<size_t>(k)];
         slice.setup.by_shape = c.setup.by_shape;
         build_maps(slice, scene, config, std::move(part), groups, notices && k == 0, interrupt);
