@@ -30,6 +30,7 @@
 #include "core/io/scene_loader.h"
 #include "core/log.h"
 #include "passes/light_groups.h"
+#include "passes/caustic_caches.h"
 #include "passes/pass_config.h"
 #include "passes/render_job.h"
 #include "passes/scene_pilot.h"
@@ -291,6 +292,16 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
     stats["passes"]["build_index"]["seconds"] = r.index_seconds;
     stats["photons"]["emitted"] = r.shoot.paths_emitted;
     stats["photons"]["stored"] = r.shoot.photons_stored;
+    // Motion blur (docs/motion.md): the shutter, what moves, and the slices
+    // of the shutter the caches were built for.
+    if (scene.camera.has_shutter()) {
+        size_t moving = 0;
+        for (const Shape& s : scene.shapes) moving += s.motion != nullptr;
+        stats["motion"]["shutter"] = {scene.camera.shutter_open, scene.camera.shutter_close};
+        stats["motion"]["moving_shapes"] = moving;
+        stats["motion"]["camera_moves"] = scene.camera.moves();
+        stats["motion"]["time_slices"] = time_slices(scene, config);
+    }
     // Across ranks (core/distributed.h): how many, and what rank 0's
     // collectives moved and took.
     stats["mpi"]["ranks"] = dist::size();

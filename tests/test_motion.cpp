@@ -6,6 +6,7 @@
 // keeps the caustic where it is in the world; renders are deterministic;
 // bad keyframes are refused naming the key.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <cstdio>
@@ -387,6 +388,23 @@ TEST(Motion, RendersAreDeterministicForASeed) {
     const LayeredImage c = render_scene(scene, config, 10, RenderControl{}).film.to_image();
     EXPECT_EQ(layer_of(a, "").rgb, layer_of(b, "").rgb);
     EXPECT_NE(layer_of(a, "").rgb, layer_of(c, "").rgb);
+}
+
+// From the command line: the render's stats.json says what moved and the
+// slices of the shutter its caches were built for.
+TEST(Motion, StatsSayWhatMoved) {
+    testing::TempDir dir;
+    const std::string scene = dir.write(
+        "moving.toml", ball_scene("shutter = [2, 3]", "center = [-0.3, 0.45, 0]",
+                                  "[shapes.motion]\nkeyframes = [{ time = 2 }, { time = 3, translate = [0.6, 0, 0] }]"));
+    const auto r = testing::run_caustica("render " + scene + " --out " + dir.file("out") +
+                                         " --set shoot.photons=20000 --set gather.spp=2 --set shoot.time_slices=4 --quiet");
+    ASSERT_EQ(r.status, 0) << r.output;
+    const nlohmann::json stats = nlohmann::json::parse(testing::read_text(dir.file("out/moving.stats.json")));
+    EXPECT_EQ(stats["motion"]["shutter"], nlohmann::json({2.0, 3.0}));
+    EXPECT_EQ(stats["motion"]["moving_shapes"], 1);
+    EXPECT_EQ(stats["motion"]["camera_moves"], false);
+    EXPECT_EQ(stats["motion"]["time_slices"], 4);
 }
 
 std::string load_error(const std::string& toml) {
