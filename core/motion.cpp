@@ -77,26 +77,44 @@ bool ShapeMotion::still() const {
 }
 
 Bounds3 swept_bounds(const Bounds3& box, const ShapeMotion& motion) {
-    const std::vector<MotionStep> steps = motion.steps();
+    // The ray engine's steps, each split so that the shape turns at most 2
+    // degrees from one sample to the next (at most 64 parts a step), and
+    // the keyframes.
+    const int steps = motion.step_count();
+    std::vector<double> times;
+    for (int k = 0; k + 1 < steps; ++k) {
+        const double t0 = double(k) / (steps - 1), t1 = double(k + 1) / (steps - 1);
+        const double c = std::min(1.0, std::abs(glm::dot(motion.at(t0).rotation, motion.at(t1).rotation)));
+        const int parts = static_cast<int>(std::clamp(std::ceil(2.0 * std::acos(c) / glm::radians(2.0)), 1.0, 64.0));
+        for (int p = 0; p < parts; ++p) times.push_back(t0 + (t1 - t0) * p / parts);
+    }
+    times.push_back(1.0);
+    // The keyframes too: the motion turns a corner at each.
+    for (const MotionKey& k : motion.keys) times.push_back(std::clamp(k.time, 0.0, 1.0));
+    std::sort(times.begin(), times.end());
+    times.erase(std::unique(times.begin(), times.end()), times.end());
     Bounds3 out;
     double pad = 0.0;
-    for (size_t i = 0; i < steps.size(); ++i) {
-        const glm::dmat4 m = motion_matrix(steps[i], motion.pivot);
-        double r = 0.0;
-        for (int k = 0; k < 8; ++k) {
-            const DVec3 c(box.corner(k));
-            out.extend(Vec3(DVec3(m * glm::dvec4(c, 1.0))));
-            r = std::max(r, glm::length((c - motion.pivot) * steps[i].scale));
-        }
+    MotionStep prev;
+    for (size_t i = 0; i < times.size(); ++i) {
+        const MotionStep step = motion.at(times[i]);
+        const glm::dmat4 m = motion_matrix(step, motion.pivot);
+        for (int k = 0; k < 8; ++k) out.extend(Vec3(DVec3(m * glm::dvec4(DVec3(box.corner(k)), 1.0))));
         if (i > 0) {
-            const double cos_half = std::min(1.0, std::abs(glm::dot(steps[i - 1].rotation, steps[i].rotation)));
-            // The largest radius of the two steps, as scales interpolate too.
-            double r_prev = 0.0;
+            // Between two samples a corner leaves their chord by at most its
+            // distance from the axis times (1 / cos(half the turn) - 1), and
+            // by the change of scale turned through the angle.
+            const double cos_half = std::min(1.0, std::abs(glm::dot(prev.rotation, step.rotation)));
+            const double angle = 2.0 * std::acos(cos_half);
+            double r = 0.0, grow = 0.0;
             for (int k = 0; k < 8; ++k) {
-                r_prev = std::max(r_prev, glm::length((DVec3(box.corner(k)) - motion.pivot) * steps[i - 1].scale));
+                const DVec3 d = DVec3(box.corner(k)) - motion.pivot;
+                r = std::max({r, glm::length(d * step.scale), glm::length(d * prev.scale)});
+                grow = std::max(grow, glm::length(d * (step.scale - prev.scale)));
             }
-            if (cos_half > 0.0) pad = std::max(pad, std::max(r, r_prev) * (1.0 / cos_half - 1.0));
+            if (cos_half > 0.0) pad = std::max(pad, r * (1.0 / cos_half - 1.0) + 0.5 * angle * grow);
         }
+        prev = step;
     }
     const Vec3 p(static_cast<float>(pad * 1.0001 + 1e-6 * (glm::length(DVec3(out.hi)) + glm::length(DVec3(out.lo)))));
     out.lo -= p;

@@ -66,8 +66,10 @@ struct ShapeMotion {
 glm::dmat4 motion_matrix(const MotionStep& s, const DVec3& pivot);
 
 // A box holding `box` moved by `motion` at every time of the shutter: the
-// box's corners at every step, padded by what a rotation between two steps
-// can sweep beyond the chords (r (1 / cos(half the step's angle) - 1)).
+// box's corners at samples of the motion at most 2 degrees of turn apart,
+// padded by what the motion between two samples can sweep beyond their
+// chords (a turn bows a corner out by r (1 / cos(half the angle) - 1), a
+// change of scale turned with it by up to half the angle times the change).
 Bounds3 swept_bounds(const Bounds3& box, const ShapeMotion& motion);
 
 }  // namespace caustica

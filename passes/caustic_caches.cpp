@@ -217,7 +217,20 @@ void refuse_moving_texel_receivers(const Scene& scene, const PassConfig& config,
         if (setup.selected(i) != CausticEstimator::IllumMap && !config.caustic.compares(CausticEstimator::IllumMap)) {
             continue;
         }
-        throw InputError(scene.file, 0, "shapes." + receiver_name(scene, i) + ".motion",
+        // The key that gave it texels: its receivers entry, else the
+        // estimator or the compared layers.
+        std::string file = config.source, key = config.caustic.compares(CausticEstimator::IllumMap)
+                                                    ? "caustic.compare"
+                                                    : "caustic.estimator";
+        int line = 0;
+        std::string by_index = std::to_string(i);
+        by_index.insert(by_index.begin(), '#');
+        for (const CausticConfig::Receiver& r : config.caustic.receivers) {
+            if (r.estimator == CausticEstimator::IllumMap && (r.name == receiver_name(scene, i) || r.name == by_index)) {
+                file = r.file, line = r.line, key = "caustic.receivers." + r.name;
+            }
+        }
+        throw InputError(file, line, key,
                          "the moving shape \"" + receiver_name(scene, i) +
                              "\" receives caustics from the illumination maps, which hold a surface still; "
                              "give it the photon map in the pass configuration ([caustic] receivers = { \"" +
@@ -269,6 +282,13 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
     if (notices) warn_about_small_k(config);
     if (!wants_photons(config)) return c;
     refuse_moving_texel_receivers(scene, config, c.setup);
+    if (scene.shapes_move() && groups.count() > 0) {
+        // The photon's group field holds its slice of the shutter.
+        const LightGroupConfig& lg = config.output.light_groups;
+        throw InputError(lg.file, lg.line, "output.light_groups",
+                         "light groups are not available in a scene whose shapes move (motion blur): "
+                         "leave output.light_groups out");
+    }
     if (!scene.has_specular_shape()) {
         if (notices) {
             log_info("no specular shape in the scene: skipping the shooting pass (no caustics)");
@@ -294,13 +314,6 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         return c;
     }
     const int slices = time_slices(scene, config);
-    if (slices > 1 && groups.count() > 0) {
-        // The photon's group field holds its slice of the shutter.
-        const LightGroupConfig& lg = config.output.light_groups;
-        throw InputError(lg.file, lg.line, "output.light_groups",
-                         "light groups are not available in a scene whose shapes move (motion blur); "
-                         "leave output.light_groups out, or set shoot.time_slices = 1");
-    }
     if (slices <= 1) {
         build_maps(c, scene, config, std::move(photons), groups, notices, interrupt);
         return c;
@@ -315,6 +328,12 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         split_photons(photons, static_cast<size_t>(slices), [&](size_t i) -> size_t { return photons.photons.group(i); });
     const uint64_t emitted = photons.paths_emitted;
     const std::vector<uint64_t> by_slice = std::move(photons.paths_by_slice);
+    if (notices && std::count(by_slice.begin(), by_slice.end(), uint64_t{0}) > 0) {
+        log_warning(std::to_string(std::count(by_slice.begin(), by_slice.end(), uint64_t{0})) + " of the " +
+                    std::to_string(slices) + " slices of the shutter got no photon path (" + std::to_string(emitted) +
+                    " traced): camera samples at their times see no caustic; trace more photon paths or set fewer "
+                    "slices (shoot.time_slices)");
+    }
     photons = PhotonList();  // held once: in its slices now
     for (int k = 0; k < slices; ++k) {
         PhotonList& part = parts[static_cast<size_t>(k)];
@@ -326,6 +345,19 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         CausticCaches& slice = c.time_slices[static_cast<size_t>(k)];
         slice.setup.by_shape = c.setup.by_shape;
         build_maps(slice, scene, config, std::move(part), groups, notices && k == 0, interrupt);
+        if (k == 0 && slice.illum_maps) {
+            // Every slice's maps have the first's texels: all of them must
+            // fit in memory (each rank on this machine builds them).
+            const double need = double(slices) * double(slice.illum_maps->memory_bytes());
+            const double have = double(physical_memory_bytes()) / dist::local_size();
+            if (have > 0.0 && need > 0.8 * have) {
+                throw InputError(config.source, 0, "shoot.time_slices",
+                                 std::to_string(slices) + " slices of the shutter need " + std::to_string(slices) +
+                                     " illumination maps of " + std::to_string(slice.illum_maps->memory_bytes() >> 20) +
+                                     " MiB each, more than the physical memory allows; use fewer slices, fewer texels "
+                                     "(illummap.texels_per_unit, illummap.max_texels) or the photon map");
+            }
+        }
         c.index_seconds += slice.index_seconds;
         c.setup.photon_by_time.push_back(slice.photon_map.get());
         c.setup.illum_by_time.push_back(slice.illum_maps.get());

@@ -27,11 +27,12 @@ constexpr const char* kPhase = "the shooting pass";  // in interrupt messages
 
 void ShootingConfig::validate() const {
     if (photons < 1 || photons > kMaxPhotons || max_depth < 1 || max_depth > 1024 || rr_depth < 1 ||
-        rr_depth > 1024) {
+        rr_depth > 1024 || time_slices < 1 || time_slices > kMaxTimeSlices) {
         throw InputError("", 0, "shoot",
                          "invalid shooting configuration: photons must be in [1, " +
                              std::to_string(kMaxPhotons) +
-                             "], max_depth and rr_depth in [1, 1024]");
+                             "], max_depth and rr_depth in [1, 1024], time_slices in [1, " +
+                             std::to_string(kMaxTimeSlices) + "]");
     }
 }
 

@@ -38,6 +38,39 @@ ShapeMotion turning_motion(bool on_grid) {
     return m;
 }
 
+// The swept bounds hold every corner of a box turning and scaling at once
+// (the bound pads the chords between its samples), over random motions.
+TEST(Motion, SweptBoundsHoldTheBoxAtEveryTime) {
+    Rng rng(17);
+    const Bounds3 box{Vec3(-0.3f, -0.1f, -0.5f), Vec3(0.4f, 0.6f, 0.2f)};
+    for (int c = 0; c < 200; ++c) {
+        ShapeMotion m;
+        m.pivot = DVec3(rng.uniform() - 0.5, rng.uniform() - 0.5, rng.uniform() - 0.5);
+        const int keys = 2 + c % 3;
+        for (int k = 0; k < keys; ++k) {
+            MotionKey key;
+            key.time = k == 0 ? 0.0 : k == keys - 1 ? 1.0 : (k + 0.3 * rng.uniform()) / (keys - 1);
+            key.translate = DVec3(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5;
+            const DVec3 axis = glm::normalize(DVec3(rng.uniform() - 0.5, rng.uniform() - 0.5, rng.uniform() - 0.5));
+            key.rotation = glm::angleAxis(glm::radians(179.0 * rng.uniform()) * k, axis);
+            if (k > 0 && glm::dot(m.keys.back().rotation, key.rotation) < 0.0) key.rotation = -key.rotation;
+            key.scale = DVec3(0.3 + 3.0 * rng.uniform(), 0.3 + 3.0 * rng.uniform(), 0.3 + 3.0 * rng.uniform());
+            m.keys.push_back(key);
+        }
+        const Bounds3 b = swept_bounds(box, m);
+        for (int i = 0; i <= 400; ++i) {
+            const glm::dmat4 mt = m.matrix(i / 400.0);
+            for (int k = 0; k < 8; ++k) {
+                const DVec3 p = DVec3(mt * glm::dvec4(DVec3(box.corner(k)), 1.0));
+                for (int a = 0; a < 3; ++a) {
+                    ASSERT_GE(p[a], b.lo[a] - 1e-6) << "motion " << c << " time " << i / 400.0;
+                    ASSERT_LE(p[a], b.hi[a] + 1e-6) << "motion " << c << " time " << i / 400.0;
+                }
+            }
+        }
+    }
+}
+
 TEST(Motion, InterpolatesTheKeyframesAndHoldsOutsideThem) {
     ShapeMotion m = turning_motion(true);
     EXPECT_EQ(m.step_count(), 5);  // keys at 0, 1/4, 1
@@ -455,10 +488,43 @@ TEST(Motion, BadKeyframesAreRefusedNamingTheKey) {
         EXPECT_NE(error.find(c.expect), std::string::npos) << "expected \"" << c.expect << "\", got: " << error;
         EXPECT_NE(error.find(":"), std::string::npos) << error;  // file:line: key
     }
+    // Turns as written: 0 to 200 or 360 degrees in one step would go the
+    // other way or nowhere; in steps of 90 they are kept.
+    for (const char* turn : {"200", "360", "-190"}) {
+        const std::string e = load_error(sphere(shutter, std::string("[shapes.motion]\nkeyframes = [{ time = 0 }, { time = 1, rotate = [") +
+                                                             turn + ", 0, 1, 0] }]"));
+        EXPECT_NE(e.find("half a turn"), std::string::npos) << turn << ": " << e;
+    }
+    EXPECT_EQ(load_error(sphere(shutter, "[shapes.motion]\nkeyframes = [{ time = 0 }, { time = 0.5, rotate = [90, 0, 1, 0] }, "
+                                         "{ time = 1, rotate = [180, 0, 1, 0] }, { time = 1.5, rotate = [270, 0, 1, 0] }, "
+                                         "{ time = 2, rotate = [360, 0, 1, 0] }]")),
+              "");
+    // A moving camera that passes through its look_at between keyframes.
+    const std::string through = load_error(sphere(shutter + "\nmotion = [{ time = 0, position = [0, 2, 1], look_at = [0, 0, 0] }, "
+                                                            "{ time = 2, position = [0, -2, -1], look_at = [0, 0, 0] }]",
+                                                  ""));
+    EXPECT_NE(through.find("between keyframes"), std::string::npos) << through;
     // An emitter cannot move.
     const std::string emitter = ball_scene(shutter, "center = [0, 0.5, 0]\nemitter = { power = 1 }",
                                            "[shapes.motion]\nkeyframes = [{ time = 0 }, { time = 1 }]");
     EXPECT_NE(load_error(emitter).find("cannot move"), std::string::npos) << load_error(emitter);
+}
+
+TEST(Motion, LightGroupsAreRefusedWhileShapesMove) {
+    const Scene scene = scene_from_string(ball_scene(
+        "shutter = [0, 1]", "center = [0, 0.45, 0]",
+        "[shapes.motion]\nkeyframes = [{ time = 0 }, { time = 1, translate = [0.1, 0, 0] }]"));
+    for (const char* slices : {"1", "16"}) {
+        const PassConfig config = PassConfig::load(
+            std::nullopt, {"output.light_groups=\"each\"", "shoot.photons=1000", "gather.spp=1",
+                           std::string("shoot.time_slices=") + slices});
+        try {
+            render_scene(scene, config, 1, RenderControl{});
+            FAIL() << "light groups rendered with a moving shape, " << slices << " slice(s)";
+        } catch (const InputError& e) {
+            EXPECT_NE(std::string(e.what()).find("output.light_groups"), std::string::npos) << e.what();
+        }
+    }
 }
 
 TEST(Motion, MovingReceiverOnIlluminationMapsIsRefused) {

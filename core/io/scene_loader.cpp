@@ -234,6 +234,19 @@ void parse_shutter(const TomlTable& t, Camera& c) {
         k.finish();
         c.keys.push_back(key);
     }
+    // Between keyframes too the camera must look somewhere and not along up.
+    for (size_t i = 0; i + 1 < c.keys.size(); ++i) {
+        for (int j = 1; j < 64; ++j) {
+            const double f = j / 64.0;
+            const DVec3 p = glm::mix(DVec3(c.keys[i].position), DVec3(c.keys[i + 1].position), f);
+            const DVec3 l = glm::mix(DVec3(c.keys[i].look_at), DVec3(c.keys[i + 1].look_at), f);
+            const double d = glm::length(l - p);
+            if (!(d >= kMinLength) || glm::length(glm::cross((l - p) / d, DVec3(c.up))) < 1e-6) {
+                t.fail("motion", "between keyframes " + std::to_string(i) + " and " + std::to_string(i + 1) +
+                                     " the camera's position reaches its look_at or looks along up");
+            }
+        }
+    }
 }
 
 Camera parse_camera(const TomlTable& t) {
@@ -1148,8 +1161,10 @@ std::shared_ptr<const ShapeMotion> parse_motion(const TomlTable& t, const Camera
         if (i > 0) {
             // Interpolated the shorter way: half a turn between keyframes
             // has no shorter way.
-            const double c = std::abs(glm::dot(motion->keys.back().rotation, key.rotation));
-            if (2.0 * std::acos(std::min(1.0, c)) > glm::radians(179.9)) {
+            // The quaternions as written (an angle of 360 is -1, not 1): the
+            // turn between them is 2 acos of their dot product.
+            const double c = glm::dot(motion->keys.back().rotation, key.rotation);
+            if (2.0 * std::acos(std::clamp(c, -1.0, 1.0)) > glm::radians(179.9)) {
                 k.fail("rotate", "turns half a turn or more from the keyframe before it: the way it turns "
                                  "is ambiguous (add a keyframe between them)");
             }
