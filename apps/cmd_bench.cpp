@@ -75,8 +75,8 @@ double replay(const EmbreeScene& rt, const std::vector<RecordedRay>& rays, bool 
                           for (size_t i = r.begin(); i < r.end(); ++i) {
                               const RecordedRay& ray = rays[i];
                               local += ray.shadow && !closest_only
-                                           ? rt.occluded(ray.o, ray.d, ray.tmax, ray.origin_shape)
-                                           : rt.intersect(ray.o, ray.d, ray.tmax, ray.origin_shape)
+                                           ? rt.occluded(ray.o, ray.d, ray.tmax, ray.origin_shape, ray.time)
+                                           : rt.intersect(ray.o, ray.d, ray.tmax, ray.origin_shape, ray.time)
                                                  .has_value();
                           }
                           hit_count += local;

@@ -80,7 +80,7 @@ bool GatheringPass::shadow_ray_blocked(const SurfaceInteraction& si, const Light
     const Vec3 o = from.o;
     if (ls.infinite) {
         constexpr float kInfinity = std::numeric_limits<float>::infinity();
-        counters.count(o, ls.wi, kInfinity, true, from.origin_shape);
+        counters.count(o, ls.wi, kInfinity, true, from.origin_shape, si.time);
         return scene_.occluded(o, ls.wi, kInfinity, from.origin_shape, si.time);
     }
     const Vec3 target =
@@ -88,7 +88,7 @@ bool GatheringPass::shadow_ray_blocked(const SurfaceInteraction& si, const Light
     const Vec3 d = target - o;
     const float dist = glm::length(d);
     if (dist == 0.0f) return false;
-    counters.count(o, d / dist, dist, true, from.origin_shape);
+    counters.count(o, d / dist, dist, true, from.origin_shape, si.time);
     return scene_.occluded(o, d / dist, dist, from.origin_shape, si.time);
 }
 
@@ -460,7 +460,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
     Material textured_rgb;  // the hit's material with its textures looked up
     for (int depth = 0;; ++depth) {
         constexpr float kInfinity = std::numeric_limits<float>::infinity();
-        scratch.counters.count(s.ray.o, s.ray.d, kInfinity, false, s.ray.origin_shape);
+        scratch.counters.count(s.ray.o, s.ray.d, kInfinity, false, s.ray.origin_shape, s.ray.time);
         const auto si = scene_.intersect(s.ray, kInfinity);
         if (!si) {
             if (!infinite_lights_.empty()) add_escaped(s, out);

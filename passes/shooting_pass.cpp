@@ -198,7 +198,7 @@ void ShootingPass::trace(const EmittedPhoton& emitted, PixelSampler& sampler,
     Material resolved;  // the hit's material at the path's wavelengths
     for (int bounces = 0;; ++bounces) {
         ++counters.rays;
-        if (counters.record) counters.record->push_back({ray.o, ray.d, kInfinity, false, ray.origin_shape});
+        if (counters.record) counters.record->push_back({ray.o, ray.d, kInfinity, false, ray.origin_shape, ray.time});
         const auto si = scene_.intersect(ray, kInfinity);
         if (!si) return;
         const Material* hit = &scene_.material_of(*si);
