@@ -191,9 +191,10 @@ std::vector<BoundingSphere> Scene::shape_world_spheres(uint32_t i) const {
     const BoundingSphere own = bounding_sphere(s.geometry);
     if (!s.motion) return {own};
     // The shape's own sphere where its motion puts it at times close enough
-    // that it moves at most a quarter of its radius from one to the next (the ray
-    // engine's steps, each split so, at most 1024 in all); between two
-    // times, a sphere about the midpoint of the centres holding both,
+    // that it moves at most a quarter of its radius from one to the next
+    // (the ray engine's steps, each split so, at most 1024 in all) and at
+    // the keyframes; between two times, a sphere about the midpoint of the
+    // centres holding both,
     // widened by how far a rotation between them bows the centre's path off
     // the chord.
     const ShapeMotion& m = *s.motion;
@@ -214,6 +215,10 @@ std::vector<BoundingSphere> Scene::shape_world_spheres(uint32_t i) const {
         for (int p = 0; p < pieces; ++p) times.push_back(t0 + (t1 - t0) * p / pieces);
     }
     times.push_back(1.0);
+    // The keyframes too: the way bends at each.
+    for (const MotionKey& k : m.keys) times.push_back(std::clamp(k.time, 0.0, 1.0));
+    std::sort(times.begin(), times.end());
+    times.erase(std::unique(times.begin(), times.end()), times.end());
     std::vector<BoundingSphere> out;
     for (size_t k = 0; k + 1 < times.size(); ++k) {
         const auto [s0, c0, r0] = placed(times[k]);

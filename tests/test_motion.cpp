@@ -169,6 +169,17 @@ keyframes = [{ time = 2, translate = [-1, 0, 0] },
         const auto other = scene.intersect(ray, 100.0f);
         EXPECT_TRUE(!other || std::abs(other->t - si->t) > 1e-3);
     }
+    // The photon targets hold the sphere at every time: some target sphere
+    // holds it whole.
+    const std::vector<BoundingSphere> targets = scene.shape_world_spheres(0);
+    for (int i = 0; i <= 1000; ++i) {
+        const glm::dmat4 mt = m.matrix(i / 1000.0);
+        const DVec3 c = DVec3(mt * glm::dvec4(0, 0, 0, 1));
+        const double r = 0.5 * glm::length(DVec3(mt[0]));
+        bool held = false;
+        for (const BoundingSphere& t : targets) held |= glm::length(DVec3(t.center) - c) + r <= t.radius * (1 + 1e-6);
+        EXPECT_TRUE(held) << "time " << i / 1000.0;
+    }
     // The bounds hold the sphere over the whole shutter.
     const Bounds3 b = scene.shape_world_bounds(0);
     for (int i = 0; i <= 100; ++i) {
