@@ -21,11 +21,10 @@ uint32_t owen_scramble(uint32_t x, uint32_t seed);
 // base-3 radical inverse of the index, rotated by an offset hashed from
 // `key` (Cranley-Patterson). Base 3 keeps the times of a pixel's samples,
 // or of a shooting pass's paths, stratified, and uncorrelated with the
-// base-2 Sobol' dimensions: a padded Sobol' dimension would tie each slice
-// of the shutter to one stratum of every other dimension (the samples
-// whose times share their leading bits share the leading bits of their
-// other coordinates too), so that a slice's photons would all leave from
-// one strip of the light.
+// base-2 Sobol' dimensions by construction: a padded Sobol' dimension
+// takes the same sample index, so a slice of the shutter (the samples whose
+// times share their leading bits) could favour strata of the other
+// dimensions.
 float time_sample(uint32_t index, uint64_t key);
 
 // One pixel sample's stream of dimensions. get1d()/get2d() consume the next

@@ -235,10 +235,9 @@ class ShootingPass {
         const uint64_t k = static_cast<uint64_t>(config_.time_slices);
         return (path / (slice_block_ * k)) * slice_block_ + path % slice_block_;
     }
-    // Motion blur: path i's sampler, its slice's own sequence (a subset of
-    // one sequence, the slices' photons were a random thinning of it, whose
-    // density estimates measured 1-2 % further from the converged caustic
-    // than a sequence of their own count).
+    // Motion blur: path i's sampler, its slice's own sequence, so that a
+    // slice's photons are a low-discrepancy set of their own count rather
+    // than a thinning of one sequence.
     PixelSampler path_sampler(uint64_t path) const {
         return PixelSampler(0, 0, static_cast<uint32_t>(index_in_slice(path)), hash_combine(seed_, slice_of(path)));
     }
