@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <tuple>
 #include <utility>
 
 #include "core/sampling.h"
@@ -71,15 +70,6 @@ std::pair<Vec3, Vec3> placement_at(const std::vector<Camera::Key>& keys, float t
 
 Ray Camera::generate_ray(Vec2 film, Vec2 u_lens) const {
     return ray_from(*this, CameraFrame{position, forward, right, true_up}, film, u_lens);
-}
-
-Camera Camera::at(float time) const {
-    Camera c = *this;
-    if (keys.empty()) return c;
-    std::tie(c.position, c.look_at) = placement_at(keys, time);
-    c.keys.clear();
-    c.prepare();
-    return c;
 }
 
 Ray Camera::generate_ray(Vec2 film, Vec2 u_lens, float time) const {

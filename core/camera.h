@@ -74,8 +74,6 @@ struct Camera {
     // The ray at normalised shutter time `time` (a moving camera placed by
     // its keyframes there), carrying the time.
     Ray generate_ray(Vec2 film, Vec2 u_lens, float time) const;
-    // The camera as placed at normalised time `time` (itself when it holds still).
-    Camera at(float time) const;
     std::string to_string() const;
 };
 

@@ -66,33 +66,12 @@ std::vector<MotionStep> ShapeMotion::steps() const {
     return out;
 }
 
-bool ShapeMotion::still() const {
-    for (const MotionKey& k : keys) {
-        if (k.translate != keys.front().translate || k.scale != keys.front().scale ||
-            std::abs(glm::dot(k.rotation, keys.front().rotation)) < 1.0 - 1e-15) {
-            return false;
-        }
-    }
-    return true;
-}
-
 Bounds3 swept_bounds(const Bounds3& box, const ShapeMotion& motion) {
-    // The ray engine's steps, each split so that the shape turns at most 2
-    // degrees from one sample to the next (at most 64 parts a step), and
-    // the keyframes.
-    const int steps = motion.step_count();
-    std::vector<double> times;
-    for (int k = 0; k + 1 < steps; ++k) {
-        const double t0 = double(k) / (steps - 1), t1 = double(k + 1) / (steps - 1);
+    // Samples at most 2 degrees of turn apart (at most 64 a step).
+    const std::vector<double> times = motion.sample_times([&](double t0, double t1) {
         const double c = std::min(1.0, std::abs(glm::dot(motion.at(t0).rotation, motion.at(t1).rotation)));
-        const int parts = static_cast<int>(std::clamp(std::ceil(2.0 * std::acos(c) / glm::radians(2.0)), 1.0, 64.0));
-        for (int p = 0; p < parts; ++p) times.push_back(t0 + (t1 - t0) * p / parts);
-    }
-    times.push_back(1.0);
-    // The keyframes too: the motion turns a corner at each.
-    for (const MotionKey& k : motion.keys) times.push_back(std::clamp(k.time, 0.0, 1.0));
-    std::sort(times.begin(), times.end());
-    times.erase(std::unique(times.begin(), times.end()), times.end());
+        return static_cast<int>(std::clamp(std::ceil(2.0 * std::acos(c) / glm::radians(2.0)), 1.0, 64.0));
+    });
     Bounds3 out;
     double pad = 0.0;
     MotionStep prev;

@@ -20,6 +20,7 @@
 
 #include <glm/gtc/quaternion.hpp>
 
+#include <algorithm>
 #include <vector>
 
 #include "core/math.h"
@@ -58,9 +59,29 @@ struct ShapeMotion {
     // same (shorter) way.
     int step_count() const;
     std::vector<MotionStep> steps() const;
-    // Whether nothing moves (every key the same transform).
-    bool still() const;
+    // Sample times of the motion, increasing: 0, 1, every keyframe's (the
+    // way bends there), and each of the ray engine's steps [t0, t1] split
+    // into parts(t0, t1) equal parts, so that the motion between two
+    // samples is as smooth as a caller needs.
+    template <typename Parts>
+    std::vector<double> sample_times(Parts parts) const;
 };
+
+template <typename Parts>
+std::vector<double> ShapeMotion::sample_times(Parts parts) const {
+    const int n = step_count();
+    std::vector<double> times;
+    for (int k = 0; k + 1 < n; ++k) {
+        const double t0 = double(k) / (n - 1), t1 = double(k + 1) / (n - 1);
+        const int count = parts(t0, t1);
+        for (int p = 0; p < count; ++p) times.push_back(t0 + (t1 - t0) * p / count);
+    }
+    times.push_back(1.0);
+    for (const MotionKey& k : keys) times.push_back(std::clamp(k.time, 0.0, 1.0));
+    std::sort(times.begin(), times.end());
+    times.erase(std::unique(times.begin(), times.end()), times.end());
+    return times;
+}
 
 // The matrix of a transform given by its parts about `pivot`.
 glm::dmat4 motion_matrix(const MotionStep& s, const DVec3& pivot);

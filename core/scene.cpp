@@ -193,10 +193,9 @@ std::vector<BoundingSphere> Scene::shape_world_spheres(uint32_t i) const {
     // The shape's own sphere where its motion puts it at times close enough
     // that it moves at most a quarter of its radius from one to the next
     // (the ray engine's steps, each split so, at most 1024 in all) and at
-    // the keyframes; between two times, a sphere about the midpoint of the
-    // centres holding both,
-    // widened by how far a rotation between them bows the centre's path off
-    // the chord.
+    // the keyframes (ShapeMotion::sample_times); between two times, a
+    // sphere about the midpoint of the centres holding both, widened by how
+    // far a rotation between them bows the centre's path off the chord.
     const ShapeMotion& m = *s.motion;
     const auto placed = [&](double tau) {
         const MotionStep step = m.at(tau);
@@ -204,21 +203,13 @@ std::vector<BoundingSphere> Scene::shape_world_spheres(uint32_t i) const {
         const double r = own.radius * std::max({std::abs(step.scale.x), std::abs(step.scale.y), std::abs(step.scale.z)});
         return std::tuple{step, c, r};
     };
-    std::vector<double> times;
     const int steps = m.step_count();
-    for (int k = 0; k + 1 < steps; ++k) {
-        const double t0 = double(k) / (steps - 1), t1 = double(k + 1) / (steps - 1);
+    const std::vector<double> times = m.sample_times([&](double t0, double t1) {
         const auto [s0, c0, r0] = placed(t0);
         const auto [s1, c1, r1] = placed(t1);
         const double r = std::max({r0, r1, 1e-30});
-        const int pieces = static_cast<int>(std::clamp(std::ceil(4.0 * glm::length(c1 - c0) / r), 1.0, 1024.0 / (steps - 1)));
-        for (int p = 0; p < pieces; ++p) times.push_back(t0 + (t1 - t0) * p / pieces);
-    }
-    times.push_back(1.0);
-    // The keyframes too: the way bends at each.
-    for (const MotionKey& k : m.keys) times.push_back(std::clamp(k.time, 0.0, 1.0));
-    std::sort(times.begin(), times.end());
-    times.erase(std::unique(times.begin(), times.end()), times.end());
+        return static_cast<int>(std::clamp(std::ceil(4.0 * glm::length(c1 - c0) / r), 1.0, 1024.0 / (steps - 1)));
+    });
     std::vector<BoundingSphere> out;
     for (size_t k = 0; k + 1 < times.size(); ++k) {
         const auto [s0, c0, r0] = placed(times[k]);

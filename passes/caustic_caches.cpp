@@ -328,6 +328,7 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         split_photons(photons, static_cast<size_t>(slices), [&](size_t i) -> size_t { return photons.photons.group(i); });
     const uint64_t emitted = photons.paths_emitted;
     const std::vector<uint64_t> by_slice = std::move(photons.paths_by_slice);
+    CHECK(by_slice.size() == static_cast<size_t>(slices));  // the shooting pass counts them when shapes move
     if (notices && std::count(by_slice.begin(), by_slice.end(), uint64_t{0}) > 0) {
         log_warning(std::to_string(std::count(by_slice.begin(), by_slice.end(), uint64_t{0})) + " of the " +
                     std::to_string(slices) + " slices of the shutter got no photon path (" + std::to_string(emitted) +
@@ -339,7 +340,7 @@ CausticCaches build_caustic_caches(const Scene& scene, const PassConfig& config,
         PhotonList& part = parts[static_cast<size_t>(k)];
         // Each slice's power over its own paths: the list's unit divides by
         // all the paths emitted.
-        const uint64_t in_slice = by_slice.size() == static_cast<size_t>(slices) ? by_slice[k] : 0;
+        const uint64_t in_slice = by_slice[static_cast<size_t>(k)];
         if (in_slice == 0) part.photons = PhotonRecords();  // no path of this slice was traced
         part.photons.scale_power(in_slice > 0 ? static_cast<double>(emitted) / static_cast<double>(in_slice) : 1.0);
         CausticCaches& slice = c.time_slices[static_cast<size_t>(k)];

@@ -450,8 +450,7 @@ PathContributions GatheringPass::sample_pixel(int px, int py, uint32_t index,
     // (time_sample); it takes no dimension of the sampler, so the rest of
     // the path draws what it would in a still scene.
     const float time = motion_ ? time_sample(index, hash_values(seed_, kTimeStream, px, py)) : 0.0f;
-    PathState s(motion_ ? scene_.camera.generate_ray(film, lens, time) : scene_.camera.generate_ray(film, lens),
-                static_cast<size_t>(py) * scene_.camera.width + px);
+    PathState s(scene_.camera.generate_ray(film, lens, time), static_cast<size_t>(py) * scene_.camera.width + px);
     if (config_.spectral) {
         s.wl = PathWavelengths::sample(u_wavelength);
         s.spectral = &s.wl;

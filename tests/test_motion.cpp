@@ -91,7 +91,6 @@ TEST(Motion, InterpolatesTheKeyframesAndHoldsOutsideThem) {
     late.keys[0].time = 0.5;
     late.keys.erase(late.keys.begin() + 1);
     EXPECT_EQ(late.matrix(0.1), late.matrix(0.5));
-    EXPECT_FALSE(g.still());
 }
 
 // The ray engine's transform at time t (what it meets rays by) equals the
