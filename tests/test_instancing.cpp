@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <string>
 
+#include "apps/image_metrics.h"
 #include "core/error.h"
 #include "core/rng.h"
 #include "core/scene.h"
@@ -265,15 +266,9 @@ double layer_mean(const LayeredImage& image, const std::string& name) {
     return sum / static_cast<double>(layer->rgb.size() / 3);
 }
 
+// Layer `name`'s relative MSE (caustica compare's relmse).
 double rel_mse(const LayeredImage& a, const LayeredImage& b, const std::string& name) {
-    const ImageLayer* x = a.find(name);
-    const ImageLayer* y = b.find(name);
-    double sum = 0.0;
-    for (size_t i = 0; i < x->rgb.size(); ++i) {
-        const double d = x->rgb[i] - y->rgb[i];
-        sum += d * d / (double(y->rgb[i]) * y->rgb[i] + 1e-2);
-    }
-    return sum / static_cast<double>(x->rgb.size());
+    return compare_layers(*a.find(name), *b.find(name), CompareDomain::whole(a.width, a.height)).relmse;
 }
 
 // The octahedra over a floor under a small sphere light, instanced and

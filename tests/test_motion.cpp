@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "apps/image_metrics.h"
 #include "core/embree_scene.h"
 #include "core/error.h"
 #include "core/motion.h"
@@ -343,15 +344,9 @@ TEST(Motion, ReceiverSlidingUnderAStillCausticKeepsItInPlace) {
     EXPECT_GT(total, 0.0);
 }
 
+// The caustic layer's relative MSE (caustica compare's relmse).
 double caustic_rel_mse(const LayeredImage& a, const LayeredImage& b) {
-    const ImageLayer& x = layer_of(a, "caustic");
-    const ImageLayer& y = layer_of(b, "caustic");
-    double sum = 0.0;
-    for (size_t i = 0; i < x.rgb.size(); ++i) {
-        const double d = x.rgb[i] - y.rgb[i];
-        sum += d * d / (double(y.rgb[i]) * y.rgb[i] + 1e-2);
-    }
-    return sum / static_cast<double>(x.rgb.size());
+    return compare_layers(layer_of(a, "caustic"), layer_of(b, "caustic"), CompareDomain::whole(a.width, a.height)).relmse;
 }
 
 // A tracking shot: the camera moves with a glass sphere under parallel
@@ -413,7 +408,7 @@ resolution = [48, 36]
         caustic_rel_mse(render_scene(tracking, config(16, 400000), 3, RenderControl{}).film.to_image(), reference);
     std::printf("caustic relMSE against the still: 1 slice %.3g, 16 slices %.3g; a still of 1/4 the photons %.3g\n", one,
                 sixteen, noise);
-    // Measured: 1 slice 0.32, 16 slices 0.0028 (25 000 paths each), a
+    // Measured: 1 slice 0.32, 16 slices 0.0021 (25 000 paths each), a
     // still of 100 000 paths 0.0074 (its noise against the reference).
     EXPECT_GT(one, 30.0 * noise);
     EXPECT_LT(sixteen, 4.0 * noise);
