@@ -1,6 +1,14 @@
 // Tests of core/io/image_io: multi-layer EXR round trip, header attributes, the
-// 8-bit sRGB preview, and atomic writes.
+// 8-bit sRGB preview, and atomic writes; other tools' multi-part EXRs; and
+// the image module (OpenImageIO), loaded only for other formats.
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfMultiPartOutputFile.h>
+#include <ImfOutputPart.h>
+#include <ImfPartType.h>
 #include <gtest/gtest.h>
+#include <half.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -294,6 +302,129 @@ TEST_F(ImageIoTest, ReadMissingFileThrowsNamingPath) {
         EXPECT_NE(std::string(e.what()).find(missing), std::string::npos) << e.what();
     }
     EXPECT_THROW(read_image_attribute(missing, "x"), std::runtime_error);
+}
+
+// A multi-part EXR as compositing tools write it: part 0 the beauty (R and G
+// as half floats, B as float, A), part 1 a layer stored as plain R, G, B
+// under the part's name, part 2 a depth Z, part 3 of another size (left
+// out); every part's data window offset from the origin.
+void write_multipart_exr(const std::string& path, int width, int height) {
+    const Imath::Box2i window(Imath::V2i(2, 3), Imath::V2i(2 + width - 1, 3 + height - 1));
+    const Imath::Box2i other(Imath::V2i(0, 0), Imath::V2i(width, height));
+    std::vector<Imf::Header> headers;
+    const auto part = [&](const char* name, const Imath::Box2i& dw,
+                          std::vector<std::pair<const char*, Imf::PixelType>> channels) {
+        Imf::Header h(window, dw);  // one display window for every part
+        h.setName(name);
+        h.setType(Imf::SCANLINEIMAGE);
+        h.compression() = Imf::PIZ_COMPRESSION;
+        for (const auto& [c, type] : channels) h.channels().insert(c, Imf::Channel(type));
+        headers.push_back(h);
+    };
+    part("beauty", window, {{"R", Imf::HALF}, {"G", Imf::HALF}, {"B", Imf::FLOAT}, {"A", Imf::FLOAT}});
+    part("caustic", window, {{"R", Imf::FLOAT}, {"G", Imf::FLOAT}, {"B", Imf::FLOAT}});
+    part("depthpass", window, {{"Z", Imf::FLOAT}});
+    part("thumbnail", other, {{"R", Imf::FLOAT}, {"G", Imf::FLOAT}, {"B", Imf::FLOAT}});
+    Imf::MultiPartOutputFile file(path.c_str(), headers.data(), int(headers.size()));
+    // Values exact in half floats: v(p, k) = (p * 3 + k) / 4 + part.
+    const auto value = [](size_t p, int k, int part_index) { return float(p * 3 + size_t(k)) * 0.25f + float(part_index); };
+    for (int i = 0; i < 4; ++i) {
+        Imf::OutputPart out(file, i);
+        const Imath::Box2i dw = headers[size_t(i)].dataWindow();
+        const size_t w = size_t(dw.max.x - dw.min.x + 1), h = size_t(dw.max.y - dw.min.y + 1);
+        std::vector<std::vector<float>> planes;
+        std::vector<std::vector<half>> halves;
+        Imf::FrameBuffer frame;
+        for (auto it = headers[size_t(i)].channels().begin(); it != headers[size_t(i)].channels().end(); ++it) {
+            const std::string name = it.name();
+            const int k = name == "R" ? 0 : name == "G" ? 1 : name == "B" ? 2 : -1;
+            std::vector<float> plane(w * h);
+            for (size_t p = 0; p < w * h; ++p) plane[p] = name == "A" ? 0.5f : name == "Z" ? 7.0f + float(p) : value(p, k, i);
+            if (it.channel().type == Imf::HALF) {
+                halves.emplace_back(plane.begin(), plane.end());
+                frame.insert(name, Imf::Slice::Make(Imf::HALF, halves.back().data(), dw, sizeof(half), w * sizeof(half)));
+            } else {
+                planes.push_back(std::move(plane));
+                frame.insert(name, Imf::Slice::Make(Imf::FLOAT, planes.back().data(), dw, sizeof(float), w * sizeof(float)));
+            }
+        }
+        // (Moving an inner vector as the outer one grows keeps its buffer.)
+        out.setFrameBuffer(frame);
+        out.writePixels(int(h));
+    }
+}
+
+TEST_F(ImageIoTest, ReadsMultiPartExrOfAnotherTool) {
+    const int width = 4, height = 3;
+    write_multipart_exr(path("parts.exr"), width, height);
+    const LayeredImage back = read_image(path("parts.exr"));
+    EXPECT_EQ(back.width, width);
+    EXPECT_EQ(back.height, height);
+    std::vector<std::string> names;
+    for (const ImageLayer& l : back.layers) names.push_back(l.name);
+    EXPECT_EQ(names, (std::vector<std::string>{"", "caustic", "depth"}));
+    const size_t n = size_t(width) * size_t(height);
+    for (size_t p = 0; p < n; ++p) {
+        for (int k = 0; k < 3; ++k) {
+            ASSERT_EQ(back.find("")->rgb[p * 3 + size_t(k)], float(p * 3 + size_t(k)) * 0.25f) << p << " " << k;
+            ASSERT_EQ(back.find("caustic")->rgb[p * 3 + size_t(k)], float(p * 3 + size_t(k)) * 0.25f + 1.0f);
+            ASSERT_EQ(back.find("depth")->rgb[p * 3 + size_t(k)], 7.0f + float(p));
+        }
+    }
+    EXPECT_TRUE(back.find("depth")->scalar);
+    EXPECT_EQ(back.alpha, std::vector<float>(n, 0.5f));
+    // No string attribute, and no chromaticities, in such a file.
+    EXPECT_EQ(read_image_attribute(path("parts.exr"), "caustica:seeds"), "");
+    EXPECT_EQ(read_image_attribute(path("parts.exr"), "compression"), "piz");
+    EXPECT_FALSE(read_chromaticities(path("parts.exr")).has_value());
+}
+
+TEST_F(ImageIoTest, RefusesBrokenExrNamingThePath) {
+    write_exr(path("whole.exr"), make_layered_image(40, 40));
+    std::ifstream in(path("whole.exr"), std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    // Cut short (after the magic number), and text named .exr.
+    for (const size_t keep : {size_t(4), size_t(40), bytes.size() / 2, bytes.size() - 1}) {
+        std::ofstream(path("cut.exr"), std::ios::binary) << bytes.substr(0, keep);
+        try {
+            (void)read_image(path("cut.exr"));
+            ADD_FAILURE() << "a file cut to " << keep << " bytes was read";
+        } catch (const std::runtime_error& e) {
+            EXPECT_NE(std::string(e.what()).find(path("cut.exr")), std::string::npos) << e.what();
+        }
+    }
+    std::ofstream(path("text.exr")) << "not an image\n";
+    try {
+        (void)read_image(path("text.exr"));
+        ADD_FAILURE() << "text was read as an EXR";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find("not an OpenEXR file"), std::string::npos) << e.what();
+    }
+}
+
+// The image module (OpenImageIO, core/io/image_module.h) is loaded by a
+// process that reads a PNG, and by none that only writes and reads EXRs
+// and writes PNGs: what every render and comparison of renders does. The
+// dynamic loader names every object it loads under LD_DEBUG=files.
+TEST_F(ImageIoTest, OnlyOtherFormatsLoadTheImageModule) {
+    write_exr(path("a.exr"), make_layered_image(4, 4));
+    write_png_preview(path("a.png"), 1, 1, {0.5f, 0.25f, 1.0f});
+    const auto loads_module = [](const std::string& args) {
+        const testing::RunResult r = testing::run_command("LD_DEBUG=files " + std::string(CAUSTICA_BINARY) + " " + args);
+        EXPECT_EQ(r.status, 0) << r.output;
+        return r.output.find("libcaustica_oiio.so") != std::string::npos;
+    };
+    EXPECT_FALSE(loads_module("compare " + path("a.exr") + " " + path("a.exr")));
+    EXPECT_FALSE(loads_module("--version"));
+    EXPECT_TRUE(loads_module("compare " + path("a.png") + " " + path("a.png")));
+    // Without the module beside it, a copy of the binary still reads EXRs,
+    // and names the module it lacks for a PNG.
+    fs::copy_file(CAUSTICA_BINARY, path("caustica"));
+    EXPECT_EQ(testing::run_command(path("caustica") + " compare " + path("a.exr") + " " + path("a.exr")).status, 0);
+    const testing::RunResult r = testing::run_command(path("caustica") + " compare " + path("a.png") + " " + path("a.png"));
+    EXPECT_NE(r.status, 0);
+    EXPECT_NE(r.output.find("cannot load the image module libcaustica_oiio.so"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(path("a.png")), std::string::npos) << r.output;
 }
 
 }  // namespace

@@ -1,10 +1,12 @@
-// Image files through OpenImageIO (the only file that includes it).
+// Image files: OpenEXR's files through OpenEXR, PNG previews through
+// libpng, and every other format through OpenImageIO in its module
+// (core/io/image_module.h), loaded only when such a file is read.
 //
 // Atomic writes: every file is first written to ".NAME.tmp-<pid>-<n>.<ext>"
 // in the target's folder, then renamed over the target (rename(2) replaces
-// atomically within one file system). OpenImageIO writes through an IOProxy
-// of our own that checks every write(2) itself, because the libraries
-// beneath it do not report every short write (a full disk gave truncated
+// atomically within one file system). The libraries write through a stream
+// of our own that checks every write(2) itself (an image library that
+// did not report every short write once gave, on a full disk, truncated
 // files that were renamed into place). Each temporary is fsync'ed before the
 // rename, so that a file renamed over a good one is complete on disk. A Temp
 // guard removes the temporary on every failure path, so a failed write
@@ -13,8 +15,20 @@
 // target's name and its dead (or reused) PID.
 #include "core/io/image_io.h"
 
-#include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/imageio.h>
+#include <ImfChannelList.h>
+#include <ImfChromaticities.h>
+#include <ImfCompressionAttribute.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfIO.h>
+#include <ImfInputPart.h>
+#include <ImfMultiPartInputFile.h>
+#include <ImfOutputFile.h>
+#include <ImfPartType.h>
+#include <ImfStandardAttributes.h>
+#include <ImfStringAttribute.h>
+#include <ImfThreading.h>
+#include <png.h>
 #include <tbb/parallel_for.h>
 #include <fcntl.h>
 #include <signal.h>
@@ -35,9 +49,11 @@
 #include <mutex>
 #include <stdexcept>
 #include <string_view>
+#include <thread>
 
 #include "core/error.h"
 #include "core/io/file_read.h"
+#include "core/io/image_module.h"
 
 namespace caustica {
 
@@ -62,22 +78,22 @@ namespace {
 constexpr const char* kTempMarker = ".tmp-";
 
 // Writes at explicit offsets to a file descriptor, checking every byte; the
-// first failure (errno) is kept and reported after the library is done.
-class CheckedOutput final : public OIIO::Filesystem::IOProxy {
+// first failure (errno) is kept, and reported as errno once the library
+// is done (clearer than the library's text).
+class CheckedOutput {
   public:
-    CheckedOutput(int fd, const std::string& name) : IOProxy(name, Write), fd_(fd) {}
-    const char* proxytype() const override { return "caustica-checked"; }
-    size_t write(const void* buf, size_t size) override {
-        const size_t n = pwrite(buf, size, m_pos);
-        m_pos += static_cast<int64_t>(n);
+    explicit CheckedOutput(int fd) : fd_(fd) {}
+    size_t write(const void* buf, size_t size) {
+        const size_t n = pwrite(buf, size, pos_);
+        pos_ += n;
         return n;
     }
-    size_t pwrite(const void* buf, size_t size, int64_t offset) override {
+    size_t pwrite(const void* buf, size_t size, uint64_t offset) {
         std::lock_guard<std::mutex> lock(mutex_);
         const char* p = static_cast<const char*>(buf);
         size_t done = 0;
         while (done < size) {
-            const ssize_t k = ::pwrite(fd_, p + done, size - done, offset + off_t(done));
+            const ssize_t k = ::pwrite(fd_, p + done, size - done, off_t(offset + done));
             if (k < 0 && errno == EINTR) continue;
             if (k <= 0) {
                 if (error_ == 0) error_ = k < 0 ? errno : EIO;
@@ -85,19 +101,34 @@ class CheckedOutput final : public OIIO::Filesystem::IOProxy {
             }
             done += size_t(k);
         }
-        end_ = std::max(end_, uint64_t(offset) + done);
+        end_ = std::max(end_, offset + done);
         return done;
     }
-    size_t read(void*, size_t) override { return 0; }
-    size_t pread(void*, size_t, int64_t) override { return 0; }
-    size_t size() const override { return size_t(end_); }
+    uint64_t position() const { return pos_; }
+    void seek(uint64_t pos) { pos_ = pos; }
+    uint64_t size() const { return end_; }
     int error() const { return error_; }
 
   private:
     int fd_;
     std::mutex mutex_;
-    uint64_t end_ = 0;
+    uint64_t pos_ = 0, end_ = 0;
     int error_ = 0;
+};
+
+// OpenEXR's output stream over a CheckedOutput: a failed write throws (the
+// library stops), and the errno is the CheckedOutput's.
+class ExrStream final : public Imf::OStream {
+  public:
+    ExrStream(CheckedOutput& out, const char* name) : Imf::OStream(name), out_(out) {}
+    void write(const char c[], int n) override {
+        if (n > 0 && out_.write(c, size_t(n)) != size_t(n)) throw std::runtime_error("write failed");
+    }
+    uint64_t tellp() override { return out_.position(); }
+    void seekp(uint64_t pos) override { out_.seek(pos); }
+
+  private:
+    CheckedOutput& out_;
 };
 
 std::string temp_name(const std::string& target, const std::string& extension) {
@@ -223,60 +254,9 @@ namespace {
 
 using Temp = StagedFiles::Temp;
 
-std::string oiio_error(const OIIO::ImageOutput* out) {
-    std::string message = out ? out->geterror() : std::string();
-    if (message.empty()) message = OIIO::geterror();
-    return message.empty() ? std::string("unknown OpenImageIO error") : message;
-}
-
-std::string oiio_error(const OIIO::ImageInput* in) {
-    std::string message = in ? in->geterror() : std::string();
-    if (message.empty()) message = OIIO::geterror();
-    return message.empty() ? std::string("unknown OpenImageIO error") : message;
-}
-
-// Writes `spec` with pixels produced row band by row band by
-// `fill(y0, y1, band)` (interleaved, spec.format, rows y0..y1-1) into a new
-// temporary beside `path`, so that a many-layer image never needs a second
-// full-size interleaved copy. Returns the complete, synced temporary.
-template <typename T, typename Fill>
-std::unique_ptr<Temp> stage_image(const std::string& path, const char* format,
-                                  const char* extension, const char* what,
-                                  const OIIO::ImageSpec& spec, Fill fill) {
-    auto temp = std::make_unique<Temp>(path, extension, what);
-    CheckedOutput proxy(temp->fd, temp->path);
-    {
-        std::unique_ptr<OIIO::ImageOutput> out = OIIO::ImageOutput::create(format);
-        if (!out) fail(what, path, oiio_error(out.get()));
-        if (!out->supports("ioproxy") || !out->set_ioproxy(&proxy)) {
-            fail(what, path, std::string("OpenImageIO cannot write ") + format + " through a proxy");
-        }
-        if (!out->open(temp->path, spec)) {
-            if (proxy.error() != 0) temp->fail_errno(proxy.error(), "writing");
-            fail(what, path, oiio_error(out.get()));
-        }
-        constexpr int kBandRows = 64;
-        const size_t row_values = size_t(spec.width) * size_t(spec.nchannels);
-        std::vector<T> band(row_values * kBandRows);
-        for (int y0 = 0; y0 < spec.height; y0 += kBandRows) {
-            const int y1 = std::min(spec.height, y0 + kBandRows);
-            fill(y0, y1, band.data());
-            const bool ok = out->write_scanlines(y0, y1, 0, spec.format, band.data());
-            // A failing disk is named by errno, clearer than the library's text.
-            if (proxy.error() != 0) temp->fail_errno(proxy.error(), "writing");
-            if (!ok) fail(what, path, oiio_error(out.get()));
-        }
-        const bool closed = out->close();
-        if (proxy.error() != 0) temp->fail_errno(proxy.error(), "writing");
-        if (!closed) fail(what, path, oiio_error(out.get()));
-    }
-    temp->finish(&proxy, proxy.size());
-    return temp;
-}
-
 std::unique_ptr<Temp> stage_text(const std::string& path, const std::string& text) {
     auto temp = std::make_unique<Temp>(path, "", "cannot write");
-    CheckedOutput proxy(temp->fd, temp->path);
+    CheckedOutput proxy(temp->fd);
     proxy.write(text.data(), text.size());
     temp->finish(&proxy, text.size());
     return temp;
@@ -313,12 +293,12 @@ std::string scalar_channel_name(const std::string& layer) {
 
 // Groups the channels of one subimage into complete R,G,B triples, the
 // combined layer "" first, the others in file order.
-std::vector<LayerChannels> group_rgb_channels(const OIIO::ImageSpec& spec,
+std::vector<LayerChannels> group_rgb_channels(const ForeignImageSpec& spec,
                                               const std::string& part_name) {
     std::vector<LayerChannels> groups;
     for (int c = 0; c < spec.nchannels; ++c) {
         std::string layer;
-        const int component = rgb_component(spec.channel_name(c), layer);
+        const int component = rgb_component(spec.channels[size_t(c)], layer);
         if (component < 0) continue;
         // A later part of a multi-part EXR may store its layer as plain R,G,B
         // with the layer name as the part name.
@@ -333,7 +313,7 @@ std::vector<LayerChannels> group_rgb_channels(const OIIO::ImageSpec& spec,
     });
     // Scalar layers: <name>.Y where <name> has no R, G, B, and Z as "depth".
     for (int c = 0; c < spec.nchannels; ++c) {
-        const std::string& ch = spec.channel_name(c);
+        const std::string& ch = spec.channels[size_t(c)];
         std::string layer;
         if (ch == "Z") {
             layer = "depth";
@@ -347,8 +327,10 @@ std::vector<LayerChannels> group_rgb_channels(const OIIO::ImageSpec& spec,
     }
     // A single-channel image (grey, or grey and alpha): the combined layer.
     const bool has_combined = std::any_of(groups.begin(), groups.end(), [](const LayerChannels& g) { return g.name.empty(); });
-    if (!has_combined && part_name.empty() && (spec.nchannels == 1 || (spec.nchannels == 2 && spec.alpha_channel == 1))) {
-        groups.push_back(LayerChannels{"", {0, 0, 0}, true});
+    if (!has_combined && part_name.empty() &&
+        (spec.nchannels == 1 || (spec.nchannels == 2 && (spec.alpha_channel == 0 || spec.alpha_channel == 1)))) {
+        const int grey = spec.nchannels == 2 && spec.alpha_channel == 0 ? 1 : 0;
+        groups.push_back(LayerChannels{"", {grey, grey, grey}, true});
     }
     std::stable_partition(groups.begin(), groups.end(),
                           [](const LayerChannels& g) { return g.name.empty(); });
@@ -383,6 +365,13 @@ void check_layers(const std::string& path, const LayeredImage& image) {
 
 namespace {
 
+// OpenEXR's worker threads (it compresses and decompresses blocks of
+// scanlines on them), one per hardware thread, set once.
+void set_exr_threads() {
+    static std::once_flag once;
+    std::call_once(once, [] { Imf::setGlobalThreadCount(int(std::max(1u, std::thread::hardware_concurrency()))); });
+}
+
 std::unique_ptr<Temp> stage_exr(const std::string& path, const LayeredImage& image,
                                 const std::map<std::string, std::string>& attributes) {
     check_layers(path, image);
@@ -397,48 +386,54 @@ std::unique_ptr<Temp> stage_exr(const std::string& path, const LayeredImage& ima
     // A scalar layer is one channel (its first); the combined layer's alpha
     // follows its R, G, B as A.
     const bool alpha = !image.alpha.empty();
-    int nchannels = alpha ? 1 : 0;
-    for (const ImageLayer* layer : order) nchannels += layer->scalar && !layer->name.empty() ? 1 : 3;
-    OIIO::ImageSpec spec(image.width, image.height, nchannels, OIIO::TypeDesc::FLOAT);
-    spec.channelnames.clear();
-    spec.alpha_channel = -1;
-    spec.z_channel = -1;
+    const char* what = "cannot write EXR";
+    Imf::Header header(image.width, image.height);
+    header.compression() = Imf::ZIP_COMPRESSION;
+    // The primaries and white of the values: linear sRGB (Rec. 709, D65),
+    // what the film holds in RGB and in spectral rendering alike.
+    const auto& c = kRec709Chromaticities;
+    Imf::addChromaticities(header, Imf::Chromaticities(Imath::V2f(c[0], c[1]), Imath::V2f(c[2], c[3]),
+                                                       Imath::V2f(c[4], c[5]), Imath::V2f(c[6], c[7])));
+    // The caller's string attributes; a name the header has already
+    // (compression, chromaticities, the windows) keeps the header's value.
+    for (const auto& [name, value] : attributes) {
+        if (!name.empty() && header.find(name) == header.end()) {
+            header.insert(name, Imf::StringAttribute(value));
+        }
+    }
+    // Every channel a slice of its layer's interleaved RGB in place: no
+    // interleaved copy of the whole image.
+    const size_t w = size_t(image.width);
+    Imf::FrameBuffer frame;
+    const auto add = [&](const std::string& name, const float* base, size_t stride) {
+        header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+        frame.insert(name, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(const_cast<float*>(base)),
+                                      stride * sizeof(float), stride * w * sizeof(float)));
+    };
     for (const ImageLayer* layer : order) {
         if (layer->scalar && !layer->name.empty()) {
-            if (layer->name == "depth") spec.z_channel = int(spec.channelnames.size());
-            spec.channelnames.push_back(scalar_channel_name(layer->name));
+            add(scalar_channel_name(layer->name), layer->rgb.data(), 3);
             continue;
         }
         const std::string prefix = layer->name.empty() ? std::string() : layer->name + ".";
-        for (const char* c : {"R", "G", "B"}) spec.channelnames.push_back(prefix + c);
-        if (layer->name.empty() && alpha) {
-            spec.alpha_channel = int(spec.channelnames.size());
-            spec.channelnames.push_back("A");
-        }
+        for (int k = 0; k < 3; ++k) add(prefix + "RGB"[k], layer->rgb.data() + k, 3);
+        if (layer->name.empty() && alpha) add("A", image.alpha.data(), 1);
     }
-    for (const auto& [name, value] : attributes) spec.attribute(name, value);
-    spec.attribute("compression", "zip");  // after the map: ours wins
-    // The primaries and white of the values: linear sRGB (Rec. 709, D65),
-    // what the film holds in RGB and in spectral rendering alike.
-    spec.attribute("chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8), kRec709Chromaticities.data());
-
-    return stage_image<float>(
-        path, "openexr", ".exr", "cannot write EXR", spec, [&](int y0, int y1, float* band) {
-            const size_t w = size_t(image.width);
-            for (int y = y0; y < y1; ++y) {
-                for (size_t x = 0; x < w; ++x) {
-                    const size_t src = (size_t(y) * w + x) * 3;
-                    float* dst = band + ((size_t(y - y0) * w + x) * size_t(nchannels));
-                    for (const ImageLayer* layer : order) {
-                        *dst++ = layer->rgb[src + 0];
-                        if (layer->scalar && !layer->name.empty()) continue;
-                        *dst++ = layer->rgb[src + 1];
-                        *dst++ = layer->rgb[src + 2];
-                        if (layer->name.empty() && alpha) *dst++ = image.alpha[size_t(y) * w + x];
-                    }
-                }
-            }
-        });
+    auto temp = std::make_unique<Temp>(path, ".exr", what);
+    CheckedOutput out(temp->fd);
+    try {
+        set_exr_threads();
+        ExrStream stream(out, temp->path.c_str());
+        Imf::OutputFile file(stream, header);
+        file.setFrameBuffer(frame);
+        file.writePixels(image.height);
+    } catch (const std::exception& e) {
+        if (out.error() != 0) temp->fail_errno(out.error(), "writing");
+        fail(what, path, e.what());
+    }
+    if (out.error() != 0) temp->fail_errno(out.error(), "writing");
+    temp->finish(&out, out.size());
+    return temp;
 }
 
 }  // namespace
@@ -454,10 +449,9 @@ namespace {
 // one whose pixels could not fit in half the physical memory (a 1 KB file
 // may claim 100000 x 100000 pixels). Counted in double: the product of
 // declared sizes may not fit in 64 bits.
-void check_declared_size(const std::string& path, OIIO::ImageInput& in) {
+void check_declared_size(const std::string& path, const std::vector<ForeignImageSpec>& specs) {
     double bytes = 0.0;
-    for (int subimage = 0; in.seek_subimage(subimage, 0); ++subimage) {
-        const OIIO::ImageSpec& spec = in.spec();
+    for (const ForeignImageSpec& spec : specs) {
         if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) {
             throw InputError(path, 0, "", "the image declares an empty size (" +
                                               std::to_string(spec.width) + "x" +
@@ -476,39 +470,172 @@ void check_declared_size(const std::string& path, OIIO::ImageInput& in) {
                       bytes / double(1ull << 30), budget / double(1ull << 30));
         throw InputError(path, 0, "", text);
     }
-    in.seek_subimage(0, 0);
+}
+
+// Whether the file is an OpenEXR (its magic number). Only a regular file is
+// opened (a FIFO would block), and without blocking.
+bool is_exr_file(const std::string& path) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+    if (fd < 0) fail("cannot read image", path, std::strerror(errno));
+    struct stat st {};
+    if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+        ::close(fd);
+        fail("cannot read image", path, "not a regular file");
+    }
+    unsigned char magic[4] = {0, 0, 0, 0};
+    const ssize_t n = ::pread(fd, magic, sizeof magic, 0);
+    ::close(fd);
+    return n == 4 && magic[0] == 0x76 && magic[1] == 0x2f && magic[2] == 0x31 && magic[3] == 0x01;
+}
+
+bool has_exr_extension(const std::string& path) {
+    std::string ext = fs::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return std::tolower(ch); });
+    return ext == ".exr";
+}
+
+// The alpha channel as image libraries name it: A (or a, Alpha), of no layer.
+int exr_alpha_channel(const std::vector<std::string>& channels) {
+    for (size_t c = 0; c < channels.size(); ++c) {
+        const std::string& n = channels[c];
+        if (n == "A" || n == "a" || n == "Alpha" || n == "alpha") return int(c);
+    }
+    return -1;
+}
+
+// An OpenEXR file's parts as specs, and their pixels.
+class ExrReader {
+  public:
+    explicit ExrReader(const std::string& path) : path_(path) {
+        try {
+            file_ = std::make_unique<Imf::MultiPartInputFile>(path.c_str());
+            for (int i = 0; i < file_->parts(); ++i) specs_.push_back(spec_of(file_->header(i)));
+        } catch (const std::exception& e) {
+            fail("cannot read image", path, e.what());
+        }
+    }
+    const std::vector<ForeignImageSpec>& specs() const { return specs_; }
+    const Imf::Header& header(int part) const { return file_->header(part); }
+
+    // Every channel of part `part`, as floats, interleaved.
+    std::vector<float> pixels(int part) const {
+        const ForeignImageSpec& spec = specs_[size_t(part)];
+        const size_t nch = size_t(spec.nchannels);
+        std::vector<float> values(size_t(spec.width) * size_t(spec.height) * nch);
+        try {
+            Imf::InputPart in(*file_, part);
+            const Imath::Box2i dw = in.header().dataWindow();
+            Imf::FrameBuffer frame;
+            for (size_t c = 0; c < nch; ++c) {
+                frame.insert(spec.channels[c],
+                             Imf::Slice::Make(Imf::FLOAT, values.data() + c, dw, nch * sizeof(float),
+                                              nch * size_t(spec.width) * sizeof(float)));
+            }
+            in.setFrameBuffer(frame);
+            in.readPixels(dw.min.y, dw.max.y);
+        } catch (const std::exception& e) {
+            fail("cannot read image", path_, e.what());
+        }
+        return values;
+    }
+
+  private:
+    ForeignImageSpec spec_of(const Imf::Header& h) const {
+        ForeignImageSpec s;
+        const Imath::Box2i dw = h.dataWindow();
+        const int64_t width = int64_t(dw.max.x) - dw.min.x + 1, height = int64_t(dw.max.y) - dw.min.y + 1;
+        if (width <= 0 || height <= 0 || width > INT32_MAX || height > INT32_MAX) {
+            throw InputError(path_, 0, "", "the image declares an empty or impossible data window");
+        }
+        s.width = int(width);
+        s.height = int(height);
+        s.deep = h.hasType() && Imf::isDeepData(h.type());
+        s.floating = true;
+        if (h.hasName()) s.name = h.name();
+        for (auto it = h.channels().begin(); it != h.channels().end(); ++it) {
+            if (it.channel().xSampling != 1 || it.channel().ySampling != 1) {
+                fail("cannot read image", path_, std::string("channel ") + it.name() + " is subsampled");
+            }
+            s.channels.push_back(it.name());
+        }
+        s.nchannels = int(s.channels.size());
+        s.alpha_channel = exr_alpha_channel(s.channels);
+        return s;
+    }
+
+    std::string path_;
+    std::unique_ptr<Imf::MultiPartInputFile> file_;
+    std::vector<ForeignImageSpec> specs_;
+};
+
+// OpenImageIO's names of OpenEXR's compressions (its "compression"
+// attribute, which caustica's EXRs have always been read by).
+std::string compression_name(Imf::Compression c) {
+    switch (c) {
+        case Imf::NO_COMPRESSION: return "none";
+        case Imf::RLE_COMPRESSION: return "rle";
+        case Imf::ZIPS_COMPRESSION: return "zips";
+        case Imf::ZIP_COMPRESSION: return "zip";
+        case Imf::PIZ_COMPRESSION: return "piz";
+        case Imf::PXR24_COMPRESSION: return "pxr24";
+        case Imf::B44_COMPRESSION: return "b44";
+        case Imf::B44A_COMPRESSION: return "b44a";
+        case Imf::DWAA_COMPRESSION: return "dwaa";
+        case Imf::DWAB_COMPRESSION: return "dwab";
+        default: return "";
+    }
+}
+
+// An image format other than OpenEXR: through the image module; its
+// failures name the file.
+template <typename F>
+auto through_module(const std::string& path, F f) {
+    if (has_exr_extension(path)) fail("cannot read image", path, "not an OpenEXR file");
+    try {
+        return f(image_module());
+    } catch (const InputError&) {
+        throw;
+    } catch (const std::runtime_error& e) {
+        fail("cannot read image", path, e.what());
+    }
 }
 
 }  // namespace
 
 LayeredImage read_image(const std::string& path) {
-    std::unique_ptr<OIIO::ImageInput> in = OIIO::ImageInput::open(path);
-    if (!in) fail("cannot read image", path, oiio_error(in.get()));
-    check_declared_size(path, *in);
+    std::unique_ptr<ExrReader> exr;
+    std::vector<ForeignImageSpec> specs;
+    if (is_exr_file(path)) {
+        exr = std::make_unique<ExrReader>(path);
+        specs = exr->specs();
+    } else {
+        specs = through_module(path, [&](const ImageModule& m) { return m.specs(path, false); });
+    }
+    if (specs.empty()) fail("cannot read image", path, "it holds no image");
+    check_declared_size(path, specs);
+    const auto read_pixels = [&](int subimage) {
+        if (exr) return exr->pixels(subimage);
+        return through_module(path, [&](const ImageModule& m) { return m.pixels(path, subimage, false); });
+    };
     LayeredImage image;
-    image.width = in->spec().width;
-    image.height = in->spec().height;
+    image.width = specs[0].width;
+    image.height = specs[0].height;
     // Every subimage (EXR part) of the first one's size contributes its RGB
     // layers; a layer name seen in an earlier part wins. Sizes are those of
     // the data window.
-    for (int subimage = 0; in->seek_subimage(subimage, 0); ++subimage) {
-        const OIIO::ImageSpec spec = in->spec();
+    for (int subimage = 0; subimage < int(specs.size()); ++subimage) {
+        const ForeignImageSpec& spec = specs[size_t(subimage)];
         if (spec.deep) fail("cannot read image", path, "deep images are not supported");
         if (spec.width != image.width || spec.height != image.height) continue;
-        const std::string part_name =
-            subimage == 0 ? std::string()
-                          : std::string(spec.get_string_attribute("oiio:subimagename"));
+        const std::string part_name = subimage == 0 ? std::string() : spec.name;
         std::vector<LayerChannels> groups = group_rgb_channels(spec, part_name);
         std::erase_if(groups, [&](const LayerChannels& g) { return image.find(g.name); });
         if (groups.empty()) continue;
 
         const size_t pixels = size_t(spec.width) * size_t(spec.height);
         const size_t nch = size_t(spec.nchannels);
-        std::vector<float> pixels_in(pixels * nch);
-        if (!in->read_image(subimage, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT,
-                            pixels_in.data())) {
-            fail("cannot read image", path, oiio_error(in.get()));
-        }
+        const std::vector<float> pixels_in = read_pixels(subimage);
+        if (pixels_in.size() != pixels * nch) fail("cannot read image", path, "the pixels read do not fill the image");
         for (const LayerChannels& g : groups) {
             ImageLayer layer{g.name, std::vector<float>(pixels * 3), g.scalar};
             for (size_t p = 0; p < pixels; ++p) {
@@ -520,10 +647,10 @@ LayeredImage read_image(const std::string& path) {
             if (g.name.empty() && image.alpha.empty()) {
                 int a = -1;
                 for (int c = 0; c < spec.nchannels; ++c) {
-                    if (spec.channel_name(c) == "A") a = c;
+                    if (spec.channels[size_t(c)] == "A") a = c;
                 }
                 if (a < 0 && spec.alpha_channel >= 0 && spec.alpha_channel < spec.nchannels &&
-                    spec.channel_name(spec.alpha_channel).find('.') == std::string::npos) {
+                    spec.channels[size_t(spec.alpha_channel)].find('.') == std::string::npos) {
                     a = spec.alpha_channel;
                 }
                 if (a >= 0) {
@@ -540,63 +667,129 @@ LayeredImage read_image(const std::string& path) {
 }
 
 std::optional<std::array<float, 8>> read_chromaticities(const std::string& path) {
-    auto in = OIIO::ImageInput::open(path);
-    if (!in) return std::nullopt;
-    const OIIO::ParamValue* p = in->spec().find_attribute("chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8));
-    if (!p) return std::nullopt;
-    std::array<float, 8> c;
-    std::copy_n(static_cast<const float*>(p->data()), 8, c.begin());
-    return c;
+    try {
+        if (!is_exr_file(path)) {
+            return through_module(path, [&](const ImageModule& m) { return m.chromaticities(path); });
+        }
+        const ExrReader exr(path);
+        if (exr.specs().empty() || !Imf::hasChromaticities(exr.header(0))) return std::nullopt;
+        const Imf::Chromaticities& c = Imf::chromaticities(exr.header(0));
+        return std::array<float, 8>{c.red.x, c.red.y, c.green.x, c.green.y, c.blue.x, c.blue.y, c.white.x, c.white.y};
+    } catch (const std::runtime_error&) {
+        return std::nullopt;
+    }
 }
 
 std::string read_image_attribute(const std::string& path, const std::string& name) {
-    std::unique_ptr<OIIO::ImageInput> in = OIIO::ImageInput::open(path);
-    if (!in) fail("cannot read image", path, oiio_error(in.get()));
-    return std::string(in->spec().get_string_attribute(name));
+    if (!is_exr_file(path)) {
+        return through_module(path, [&](const ImageModule& m) { return m.string_attribute(path, name); });
+    }
+    const ExrReader exr(path);
+    if (exr.specs().empty()) return "";
+    const Imf::Header& h = exr.header(0);
+    if (name == "compression") return compression_name(h.compression());
+    const auto* a = h.findTypedAttribute<Imf::StringAttribute>(name);
+    return a ? a->value() : std::string();
 }
 
 namespace {
 
-// The spec of an 8-bit sRGB PNG, after checking that `values` fill it.
-OIIO::ImageSpec png_spec(const std::string& path, int width, int height, size_t values) {
+// Checks that `values` fill an 8-bit RGB PNG of width x height.
+void check_png_size(const std::string& path, int width, int height, size_t values) {
     if (width <= 0 || height <= 0) fail("cannot write PNG", path, "empty image");
     if (values != size_t(width) * size_t(height) * 3) {
         fail("cannot write PNG", path,
              std::to_string(values) + " values for a " + std::to_string(width) + "x" +
                  std::to_string(height) + " RGB image");
     }
-    OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
-    spec.attribute("oiio:ColorSpace", "sRGB");
+}
+
+// libpng's writes go to the CheckedOutput; its errors (png_error) come back
+// here by longjmp, so nothing with a destructor lives in png_encode's frame.
+struct PngSink {
+    CheckedOutput* out;
+    char message[200];
+};
+
+void png_write_data(png_structp png, png_bytep data, png_size_t size) {
+    auto* sink = static_cast<PngSink*>(png_get_io_ptr(png));
+    if (sink->out->write(data, size) != size) png_error(png, "write failed");
+}
+
+void png_flush_data(png_structp) {}
+
+void png_error_message(png_structp png, png_const_charp message) {
+    auto* sink = static_cast<PngSink*>(png_get_error_ptr(png));
+    std::snprintf(sink->message, sizeof sink->message, "%s", message ? message : "libpng error");
+    png_longjmp(png, 1);
+}
+
+void png_warning_message(png_structp, png_const_charp) {}
+
+// An 8-bit sRGB PNG of `rows` (height pointers to width * 3 bytes); false
+// with sink->message on failure.
+bool png_encode(PngSink* sink, int width, int height, png_bytep* rows) {
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, sink, png_error_message, png_warning_message);
+    if (!png) {
+        std::snprintf(sink->message, sizeof sink->message, "out of memory");
+        return false;
+    }
+    png_infop info = png_create_info_struct(png);
+    if (!info || setjmp(png_jmpbuf(png))) {
+        if (!info) std::snprintf(sink->message, sizeof sink->message, "out of memory");
+        png_destroy_write_struct(&png, &info);
+        return false;
+    }
+    png_set_write_fn(png, sink, png_write_data, png_flush_data);
     // zlib's fastest level: previews are written at the end of every render
     // (inside its time limit), and level 1 writes them several times faster
     // than the default 6 for files about a fifth larger.
-    spec.attribute("png:compressionLevel", 1);
-    return spec;
+    png_set_compression_level(png, 1);
+    png_set_IHDR(png, info, png_uint_32(width), png_uint_32(height), 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
+                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_ABSOLUTE);
+    png_set_rows(png, info, rows);
+    png_write_png(png, info, PNG_TRANSFORM_IDENTITY, nullptr);
+    png_destroy_write_struct(&png, &info);
+    return true;
+}
+
+// Stages the PNG of `pixels` (width * height * 3 bytes, rows top to bottom).
+std::unique_ptr<Temp> stage_png(const std::string& path, int width, int height, const std::vector<uint8_t>& pixels) {
+    const char* what = "cannot write PNG";
+    auto temp = std::make_unique<Temp>(path, ".png", what);
+    CheckedOutput out(temp->fd);
+    std::vector<png_bytep> rows(static_cast<size_t>(height));
+    for (size_t y = 0; y < rows.size(); ++y) {
+        rows[y] = const_cast<png_bytep>(pixels.data() + y * size_t(width) * 3);
+    }
+    PngSink sink{&out, {0}};
+    const bool ok = png_encode(&sink, width, height, rows.data());
+    if (out.error() != 0) temp->fail_errno(out.error(), "writing");
+    if (!ok) fail(what, path, sink.message);
+    temp->finish(&out, out.size());
+    return temp;
 }
 
 std::unique_ptr<Temp> stage_png_preview(const std::string& path, int width, int height,
                                         const std::vector<float>& rgb, float exposure) {
-    const OIIO::ImageSpec spec = png_spec(path, width, height, rgb.size());
-    return stage_image<uint8_t>(
-        path, "png", ".png", "cannot write PNG", spec, [&](int y0, int y1, uint8_t* band) {
-            const size_t begin = size_t(y0) * size_t(width) * 3;
-            const size_t end = size_t(y1) * size_t(width) * 3;
-            for (size_t i = begin; i < end; i += 3) {
-                uint8_t* dst = band + (i - begin);
-                const bool finite =
-                    std::isfinite(rgb[i]) && std::isfinite(rgb[i + 1]) && std::isfinite(rgb[i + 2]);
-                if (!finite) {
-                    dst[0] = 255, dst[1] = 0, dst[2] = 255;  // magenta marks NaN/inf
-                    continue;
-                }
-                for (int k = 0; k < 3; ++k) {
-                    // A NaN product (0 * inf exposure) clamps to 0 via the ! test.
-                    const float v = rgb[i + k] * exposure;
-                    const float linear = !(v > 0.0f) ? 0.0f : std::min(v, 1.0f);
-                    dst[k] = uint8_t(std::lround(srgb_oetf(linear) * 255.0f));
-                }
-            }
-        });
+    check_png_size(path, width, height, rgb.size());
+    std::vector<uint8_t> encoded(rgb.size());
+    for (size_t i = 0; i < rgb.size(); i += 3) {
+        uint8_t* dst = encoded.data() + i;
+        const bool finite = std::isfinite(rgb[i]) && std::isfinite(rgb[i + 1]) && std::isfinite(rgb[i + 2]);
+        if (!finite) {
+            dst[0] = 255, dst[1] = 0, dst[2] = 255;  // magenta marks NaN/inf
+            continue;
+        }
+        for (int k = 0; k < 3; ++k) {
+            // A NaN product (0 * inf exposure) clamps to 0 via the ! test.
+            const float v = rgb[i + k] * exposure;
+            const float linear = !(v > 0.0f) ? 0.0f : std::min(v, 1.0f);
+            dst[k] = uint8_t(std::lround(srgb_oetf(linear) * 255.0f));
+        }
+    }
+    return stage_png(path, width, height, encoded);
 }
 
 }  // namespace
@@ -608,14 +801,8 @@ void write_png_preview(const std::string& path, int width, int height,
 
 void write_png_rgb8(const std::string& path, int width, int height,
                     const std::vector<uint8_t>& rgb) {
-    const OIIO::ImageSpec spec = png_spec(path, width, height, rgb.size());
-    stage_image<uint8_t>(path, "png", ".png", "cannot write PNG", spec,
-                         [&](int y0, int y1, uint8_t* band) {
-                             const size_t row = size_t(width) * 3;
-                             std::copy(rgb.begin() + std::ptrdiff_t(size_t(y0) * row),
-                                       rgb.begin() + std::ptrdiff_t(size_t(y1) * row), band);
-                         })
-        ->commit();
+    check_png_size(path, width, height, rgb.size());
+    stage_png(path, width, height, rgb)->commit();
 }
 
 void write_text_file_atomic(const std::string& path, const std::string& text) {
