@@ -402,6 +402,52 @@ TEST_F(ImageIoTest, RefusesBrokenExrNamingThePath) {
     }
 }
 
+// What an EXR's header declares is checked before OpenEXR reads it
+// (core/io/exr_header.h): each case patches one field of a valid file.
+TEST_F(ImageIoTest, RefusesHeadersThatDeclareMoreThanTheFileHolds) {
+    write_exr(path("ok.exr"), make_layered_image(4, 4), {{"caustica:version", "0.1.0"}});
+    std::ifstream in(path("ok.exr"), std::ios::binary);
+    const std::string good((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const auto patched = [&](const std::string& after, size_t skip, const std::string& bytes) {
+        std::string b = good;
+        const size_t at = b.find(after);
+        EXPECT_NE(at, std::string::npos) << after;
+        b.replace(at + after.size() + skip, bytes.size(), bytes);
+        return b;
+    };
+    const auto le32 = [](uint32_t v) {
+        return std::string{char(v & 0xff), char((v >> 8) & 0xff), char((v >> 16) & 0xff), char(v >> 24)};
+    };
+    struct Case {
+        std::string bytes, message;
+    };
+    const std::string window = std::string("dataWindow") + '\0' + "box2i" + '\0';
+    const std::vector<Case> cases = {
+        // A string attribute of 2 GB in a file of a few KB.
+        {patched(std::string("caustica:version") + '\0' + "string" + '\0', 0, le32(0x7fffff00u)),
+         "the attribute caustica:version declares 2147483392 bytes, more than the"},
+        // 2^30 scanlines: as many chunk offsets as the file has no room for.
+        {patched(window, 4 + 12, le32(1u << 30)), "chunks, more than a file of"},
+        // 2^30 columns: pixels beyond the input memory budget.
+        {patched(window, 4 + 8, le32(1u << 30)), "more than an input may take"},
+        // An empty data window (xmax < xmin = 0).
+        {patched(window, 4 + 8, le32(0xfffffff0u)), "the data window is empty"},
+        // No magic number.
+        {std::string("\x76\x2f\x31\x01", 4) + "\x02", "the file ends inside the version"},
+    };
+    for (const Case& c : cases) {
+        std::ofstream(path("bad.exr"), std::ios::binary | std::ios::trunc) << c.bytes;
+        try {
+            (void)read_image(path("bad.exr"));
+            ADD_FAILURE() << "read: " << c.message;
+        } catch (const std::runtime_error& e) {
+            const std::string m = e.what();
+            EXPECT_NE(m.find(path("bad.exr")), std::string::npos) << m;
+            EXPECT_NE(m.find(c.message), std::string::npos) << m;
+        }
+    }
+}
+
 // The image module (OpenImageIO, core/io/image_module.h) is loaded by a
 // process that reads a PNG, and by none that only writes and reads EXRs
 // and writes PNGs: what every render and comparison of renders does. The

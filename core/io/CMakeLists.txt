@@ -1,4 +1,5 @@
 add_library(caustica_io STATIC
+  exr_header.cpp
   file_read.cpp
   gltf_import.cpp
   ies.cpp

@@ -52,6 +52,7 @@
 #include <thread>
 
 #include "core/error.h"
+#include "core/io/exr_header.h"
 #include "core/io/file_read.h"
 #include "core/io/image_module.h"
 
@@ -507,6 +508,7 @@ int exr_alpha_channel(const std::vector<std::string>& channels) {
 class ExrReader {
   public:
     explicit ExrReader(const std::string& path) : path_(path) {
+        check_headers();
         try {
             file_ = std::make_unique<Imf::MultiPartInputFile>(path.c_str());
             for (int i = 0; i < file_->parts(); ++i) specs_.push_back(spec_of(file_->header(i)));
@@ -540,6 +542,35 @@ class ExrReader {
     }
 
   private:
+    // What the headers declare, checked before OpenEXR trusts it
+    // (core/io/exr_header.h).
+    void check_headers() const {
+        const int fd = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+        if (fd < 0) fail("cannot read image", path_, std::strerror(errno));
+        struct stat st {};
+        if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+            ::close(fd);
+            fail("cannot read image", path_, "not a regular file");
+        }
+        const auto read = [fd](uint64_t offset, size_t n, char* out) {
+            size_t done = 0;
+            while (done < n) {
+                const ssize_t k = ::pread(fd, out + done, n - done, off_t(offset + done));
+                if (k < 0 && errno == EINTR) continue;
+                if (k <= 0) break;
+                done += size_t(k);
+            }
+            return done;
+        };
+        try {
+            (void)check_exr_headers(path_, uint64_t(st.st_size), read);
+        } catch (...) {
+            ::close(fd);
+            throw;
+        }
+        ::close(fd);
+    }
+
     ForeignImageSpec spec_of(const Imf::Header& h) const {
         ForeignImageSpec s;
         const Imath::Box2i dw = h.dataWindow();
