@@ -143,8 +143,12 @@ std::optional<SurfaceInteraction> Scene::intersect(const Ray& ray, float tmax) c
     si.primitive = hit->primitive;
     si.time = ray.time;
     const Shape& shape = shapes[hit->shape];
+    // The surface coordinates are read by textures, emitters, photons and
+    // lookups on receivers (non-specular shapes); a specular shape's hit
+    // skips an analytic shape's trigonometry for them (surface_point).
+    const bool with_uv = shape.light >= 0 || !is_specular(materials[shape.material]) || textured(shape.material);
     if (!shape.motion) {
-        si.sp = surface_point(shape.geometry, hit->primitive, hit->b, ray.o + hit->t * ray.d);
+        si.sp = surface_point(shape.geometry, hit->primitive, hit->b, ray.o + hit->t * ray.d, with_uv);
         return si;
     }
     // A moving shape: its point as placed, found through the transform the
@@ -153,7 +157,7 @@ std::optional<SurfaceInteraction> Scene::intersect(const Ray& ray, float tmax) c
     const glm::dmat4 inv = glm::inverse(m);
     const DVec3 p_world = DVec3(ray.o) + static_cast<double>(hit->t) * DVec3(ray.d);
     const SurfacePoint local =
-        surface_point(shape.geometry, hit->primitive, hit->b, Vec3(DVec3(inv * glm::dvec4(p_world, 1.0))));
+        surface_point(shape.geometry, hit->primitive, hit->b, Vec3(DVec3(inv * glm::dvec4(p_world, 1.0))), with_uv);
     const glm::dmat3 normal_matrix = glm::transpose(glm::dmat3(inv));
     si.sp.p = Vec3(DVec3(m * glm::dvec4(DVec3(local.p), 1.0)));
     si.sp.ng = Vec3(glm::normalize(normal_matrix * DVec3(local.ng)));

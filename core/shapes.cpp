@@ -363,7 +363,7 @@ std::optional<double> intersect_cylinder(const CylinderGeometry& s, const DVec3&
     return std::nullopt;
 }
 
-SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const Vec3& p_hit) {
+SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const Vec3& p_hit, bool with_uv) {
     return std::visit(
         [&](const auto& s) -> SurfacePoint {
             using T = std::decay_t<decltype(s)>;
@@ -373,6 +373,7 @@ SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const 
                 // Re-project onto the surface to remove the error of o + t d.
                 sp.p = s.center + s.radius * n;
                 sp.ng = sp.ns = n;
+                if (!with_uv) return sp;
                 const float phi = std::atan2(n.z, n.x);
                 sp.uv = {(phi < 0 ? phi + 2 * kPi : phi) * kInv2Pi,
                          std::acos(std::clamp(n.y, -1.0f, 1.0f)) * kInvPi};
@@ -388,6 +389,7 @@ SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const 
                 local.z = 0.0f;
                 sp.p = s.center + f.to_world(local);
                 sp.ng = sp.ns = s.normal;
+                if (!with_uv) return sp;
                 const float phi = std::atan2(local.y, local.x);
                 sp.uv = {std::sqrt(local.x * local.x + local.y * local.y) / s.radius,
                          (phi < 0 ? phi + 2 * kPi : phi) * kInv2Pi};
@@ -397,6 +399,7 @@ SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const 
                 const Vec3 radial = glm::normalize(Vec3(local.x, local.y, 0.0f));
                 sp.p = s.base + f.to_world(Vec3(s.radius * radial.x, s.radius * radial.y, local.z));
                 sp.ng = sp.ns = f.to_world(radial);
+                if (!with_uv) return sp;
                 const float phi = std::atan2(radial.y, radial.x);
                 sp.uv = {(phi < 0 ? phi + 2 * kPi : phi) * kInv2Pi, local.z / s.height};
             } else if constexpr (std::is_same_v<T, InstanceGeometry>) {

@@ -192,8 +192,11 @@ std::optional<double> intersect_cylinder(const CylinderGeometry& s, const DVec3&
 bool spawns_from_surface(const ShapeGeometry& g);
 
 // Surface point from a hit. `b` is the ray engine's barycentric (u, v) for
-// triangles and quads; analytic shapes recompute from `p_hit`.
-SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const Vec3& p_hit);
+// triangles and quads; analytic shapes recompute from `p_hit`. Without
+// `with_uv`, a sphere's, a disk's and a cylinder's uv (an atan2, and an
+// acos for the sphere) are left at 0: what a hit on a specular, untextured,
+// non-emitting shape needs (Scene::intersect); every other field is the same.
+SurfacePoint surface_point(const ShapeGeometry& g, uint32_t prim, Vec2 b, const Vec3& p_hit, bool with_uv = true);
 
 // Unit normal of face f (zero for a degenerate face).
 inline Vec3 face_normal(const MeshGeometry& m, uint32_t f) {

@@ -511,9 +511,17 @@ class ExrReader {
         check_headers();
         try {
             file_ = std::make_unique<Imf::MultiPartInputFile>(path.c_str());
-            for (int i = 0; i < file_->parts(); ++i) specs_.push_back(spec_of(file_->header(i)));
         } catch (const std::exception& e) {
             fail("cannot read image", path, e.what());
+        }
+        for (int i = 0; i < file_->parts(); ++i) {
+            // A file cut short (a render killed while writing it, a partial
+            // copy) lacks chunks, which OpenEXR would leave as they were:
+            // zeros, read as black pixels.
+            if (!file_->partComplete(i)) {
+                fail("cannot read image", path, "part " + std::to_string(i) + " lacks some of its pixels (a truncated file?)");
+            }
+            specs_.push_back(spec_of(file_->header(i)));
         }
     }
     const std::vector<ForeignImageSpec>& specs() const { return specs_; }

@@ -24,8 +24,10 @@ std::string g_path;
 }  // namespace
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
-    // Under the fuzzer's own memory limit (-rss_limit_mb, 2 GB by default).
-    caustica::set_input_memory_budget(uint64_t(512) << 20);
+    // Well under the fuzzer's own memory limit (-rss_limit_mb, 2 GB by
+    // default), and small enough that a tiny file declaring an image as
+    // large as the budget decodes in well under a second.
+    caustica::set_input_memory_budget(uint64_t(64) << 20);
     g_path = (std::filesystem::temp_directory_path() / ("caustica-fuzz-exr-" + std::to_string(::getpid()) + ".exr"))
                  .string();
     return 0;
