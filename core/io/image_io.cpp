@@ -473,20 +473,47 @@ void check_declared_size(const std::string& path, const std::vector<ForeignImage
     }
 }
 
-// Whether the file is an OpenEXR (its magic number). Only a regular file is
-// opened (a FIFO would block), and without blocking.
-bool is_exr_file(const std::string& path) {
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
-    if (fd < 0) fail("cannot read image", path, std::strerror(errno));
-    struct stat st {};
-    if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-        ::close(fd);
-        fail("cannot read image", path, "not a regular file");
+// A regular file opened for reading (a FIFO would block: it is refused,
+// and opened without blocking), closed on destruction.
+class InputFile {
+  public:
+    explicit InputFile(const std::string& path) : fd_(::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK)) {
+        if (fd_ < 0) fail("cannot read image", path, std::strerror(errno));
+        struct stat st {};
+        if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
+            ::close(fd_);
+            fail("cannot read image", path, "not a regular file");
+        }
+        size_ = uint64_t(st.st_size);
     }
+    InputFile(const InputFile&) = delete;
+    InputFile& operator=(const InputFile&) = delete;
+    ~InputFile() { ::close(fd_); }
+    uint64_t size() const { return size_; }
+    // Up to `n` bytes at `offset` (fewer only at the end of the file or on
+    // an error).
+    size_t read(uint64_t offset, size_t n, char* out) const {
+        size_t done = 0;
+        while (done < n) {
+            const ssize_t k = ::pread(fd_, out + done, n - done, off_t(offset + done));
+            if (k < 0 && errno == EINTR) continue;
+            if (k <= 0) break;
+            done += size_t(k);
+        }
+        return done;
+    }
+
+  private:
+    int fd_;
+    uint64_t size_ = 0;
+};
+
+// Whether the file is an OpenEXR (its magic number).
+bool is_exr_file(const std::string& path) {
+    const InputFile file(path);
     unsigned char magic[4] = {0, 0, 0, 0};
-    const ssize_t n = ::pread(fd, magic, sizeof magic, 0);
-    ::close(fd);
-    return n == 4 && magic[0] == 0x76 && magic[1] == 0x2f && magic[2] == 0x31 && magic[3] == 0x01;
+    return file.read(0, 4, reinterpret_cast<char*>(magic)) == 4 && magic[0] == 0x76 && magic[1] == 0x2f &&
+           magic[2] == 0x31 && magic[3] == 0x01;
 }
 
 bool has_exr_extension(const std::string& path) {
@@ -553,30 +580,10 @@ class ExrReader {
     // What the headers declare, checked before OpenEXR trusts it
     // (core/io/exr_header.h).
     void check_headers() const {
-        const int fd = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
-        if (fd < 0) fail("cannot read image", path_, std::strerror(errno));
-        struct stat st {};
-        if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-            ::close(fd);
-            fail("cannot read image", path_, "not a regular file");
-        }
-        const auto read = [fd](uint64_t offset, size_t n, char* out) {
-            size_t done = 0;
-            while (done < n) {
-                const ssize_t k = ::pread(fd, out + done, n - done, off_t(offset + done));
-                if (k < 0 && errno == EINTR) continue;
-                if (k <= 0) break;
-                done += size_t(k);
-            }
-            return done;
-        };
-        try {
-            (void)check_exr_headers(path_, uint64_t(st.st_size), read);
-        } catch (...) {
-            ::close(fd);
-            throw;
-        }
-        ::close(fd);
+        const InputFile file(path_);
+        (void)check_exr_headers(path_, file.size(), [&](uint64_t offset, size_t n, char* out) {
+            return file.read(offset, n, out);
+        });
     }
 
     ForeignImageSpec spec_of(const Imf::Header& h) const {
