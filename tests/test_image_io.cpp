@@ -432,9 +432,38 @@ TEST_F(ImageIoTest, RefusesHeadersThatDeclareMoreThanTheFileHolds) {
         {patched(window, 4 + 8, le32(1u << 30)), "more than an input may take"},
         // An empty data window (xmax < xmin = 0).
         {patched(window, 4 + 8, le32(0xfffffff0u)), "the data window is empty"},
+        // The chunk offset table zeroed, every chunk there (a writer
+        // killed before it closed the file): the table of this file's one
+        // chunk is the 8 bytes before it, holding its offset.
+        {[&] {
+             std::string b = good;
+             for (size_t p = 8; p + 16 <= b.size(); ++p) {
+                 uint64_t v = 0;
+                 for (int k = 7; k >= 0; --k) v = v << 8 | uint8_t(b[p + size_t(k)]);
+                 if (v == p + 8) {
+                     b.replace(p, 8, std::string(8, '\0'));
+                     break;
+                 }
+             }
+             EXPECT_NE(b, good);
+             return b;
+         }(),
+         "chunk offset table is incomplete"},
         // No magic number.
         {std::string("\x76\x2f\x31\x01", 4) + "\x02", "the file ends inside the version"},
     };
+    // Attribute names longer than 31 characters in a file without the
+    // long-names flag (0x400 of the version): read, as OpenEXR reads them.
+    write_exr(path("long.exr"), make_layered_image(2, 2), {{"caustica:an_attribute_name_of_forty_chars", "x"}});
+    {
+        std::ifstream long_in(path("long.exr"), std::ios::binary);
+        std::string b((std::istreambuf_iterator<char>(long_in)), std::istreambuf_iterator<char>());
+        ASSERT_TRUE(b[5] & 0x04) << "OpenEXR sets the flag";
+        b[5] = char(b[5] & ~0x04);
+        std::ofstream(path("long.exr"), std::ios::binary | std::ios::trunc) << b;
+        EXPECT_EQ(read_image_attribute(path("long.exr"), "caustica:an_attribute_name_of_forty_chars"), "x");
+        EXPECT_EQ(read_image(path("long.exr")).layers.size(), 3u);
+    }
     for (const Case& c : cases) {
         std::ofstream(path("bad.exr"), std::ios::binary | std::ios::trunc) << c.bytes;
         try {

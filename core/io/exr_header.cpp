@@ -80,8 +80,8 @@ class Cursor {
     std::vector<char> block_;
 };
 
-// Scanlines per chunk of each of OpenEXR's compressions (unknown ones: 1,
-// which bounds the chunks from above: the check below stays a lower bound).
+// Scanlines per chunk of each of OpenEXR's compressions (unknown ones: 1;
+// OpenEXR refuses those itself, and this only words the refusal).
 int64_t lines_per_chunk(uint8_t compression) {
     switch (compression) {
         case 3: case 5: return 16;                     // ZIP, PXR24
@@ -114,8 +114,18 @@ void read_attribute(Cursor& in, const std::string& name, const std::string& type
     } else if (type == "chlist" && name == "channels") {
         for (;;) {
             if (in.position() >= end) in.refuse("the channel list has no end");
-            if (in.name(255, "a channel name").empty()) break;
-            in.skip(16, "a channel");
+            const std::string channel = in.name(255, "a channel name");
+            if (channel.empty()) break;
+            const uint32_t pixel_type = in.u32("a channel");  // UINT, HALF, FLOAT
+            in.skip(4, "a channel");                          // pLinear, reserved
+            const int32_t x_sampling = in.i32("a channel"), y_sampling = in.i32("a channel");
+            if (pixel_type > 2) in.refuse("channel " + channel + " has no pixel type (" + std::to_string(pixel_type) + ")");
+            // Subsampled channels (OpenEXR's luminance-chroma images) are not
+            // read, and OpenEXR sizes its buffers by whatever they declare.
+            if (x_sampling != 1 || y_sampling != 1) {
+                in.refuse("channel " + channel + " is subsampled (" + std::to_string(x_sampling) + " x " +
+                          std::to_string(y_sampling) + "), which is not supported");
+            }
             ++part.declared.channels;
         }
     } else if (type == "compression" && name == "compression") {
@@ -133,13 +143,19 @@ void read_attribute(Cursor& in, const std::string& name, const std::string& type
         part.chunk_count = in.i32("the chunk count");
         if (part.chunk_count < 0) in.refuse("the chunk count is negative");
     } else if (type == "string" && name == "type") {
+        // scanlineimage, tiledimage, deepscanline or deeptile.
+        if (size > 64) in.refuse("the part's type is " + std::to_string(size) + " bytes long");
         std::string value(size, '\0');
         in.bytes(value.data(), size, "the part's type");
         part.declared.deep = value.starts_with("deep");
     } else if (type == "preview") {
         if (size < 8) in.refuse("the preview " + name + " is too short");
         const uint64_t w = in.u32("a preview"), h = in.u32("a preview");
-        if (w * h * 4 != size - 8) in.refuse("the preview " + name + " declares more pixels than it holds");
+        // w * h * 4 == size - 8, without the product overflowing.
+        const uint64_t pixels = (size - 8) / 4;
+        if ((size - 8) % 4 != 0 || (w == 0 ? pixels != 0 : h != pixels / w || pixels % w != 0)) {
+            in.refuse("the preview " + name + " declares other pixels than it holds");
+        }
     } else if (type == "stringvector") {
         while (in.position() < end) {
             const int32_t n = in.i32("a string vector");
@@ -158,7 +174,9 @@ std::vector<ExrPartDeclared> check_exr_headers(const std::string& path, uint64_t
     if (in.u32("the magic number") != 20000630u) in.refuse("no OpenEXR magic number");
     const uint32_t version = in.u32("the version");
     const bool multipart = version & 0x1000u;
-    const size_t max_name = version & 0x400u ? 255 : 31;
+    // Names of up to 255 characters whatever the long-names flag (0x400)
+    // says, as OpenEXR reads them (other writers do not all set it).
+    const size_t max_name = 255;
     std::vector<Part> parts;
     for (;;) {
         Part part;
@@ -176,6 +194,7 @@ std::vector<ExrPartDeclared> check_exr_headers(const std::string& path, uint64_t
             read_attribute(in, name, type, uint64_t(size), part);
             name = in.name(max_name, "an attribute name");
         }
+        if (!part.has_window) in.refuse("part " + std::to_string(parts.size()) + " has no data window");
         parts.push_back(part);
         if (!multipart) break;
     }
@@ -183,7 +202,6 @@ std::vector<ExrPartDeclared> check_exr_headers(const std::string& path, uint64_t
     double offset_bytes = 0.0;
     double pixel_bytes = 0.0;
     for (const Part& p : parts) {
-        if (!p.has_window) in.refuse("a part has no data window");
         // Each chunk's offset is 8 bytes of the file: at least the
         // chunks of the first (or only) level must have room.
         // (In double: 2^32 x 2^32 tiles of one pixel overflow 64 bits.)

@@ -8,9 +8,11 @@
 // lists itself, touching only the bytes the file has, and refuses what a
 // file of its size cannot hold: an attribute larger than the rest of the
 // file, a preview or a string vector whose inner sizes exceed their
-// attribute, more chunks than the file has room for offsets of, a missing
-// or empty data window, and pixels that could not fit in the input memory
-// budget (file_read.h).
+// attribute, a channel of no pixel type or subsampled (a fuzzed ySampling
+// of -1179647 made OpenEXR allocate 1.8 GB; caustica reads no subsampled
+// channel anyway), more chunks than the file has room for offsets of, a
+// missing or empty data window, and pixels that could not fit in the input
+// memory budget (file_read.h).
 #pragma once
 
 #include <cstdint>

@@ -536,17 +536,23 @@ class ExrReader {
   public:
     explicit ExrReader(const std::string& path) : path_(path) {
         check_headers();
+        set_exr_threads();  // its blocks decoded side by side
         try {
             file_ = std::make_unique<Imf::MultiPartInputFile>(path.c_str());
         } catch (const std::exception& e) {
             fail("cannot read image", path, e.what());
         }
         for (int i = 0; i < file_->parts(); ++i) {
-            // A file cut short (a render killed while writing it, a partial
-            // copy) lacks chunks, which OpenEXR would leave as they were:
-            // zeros, read as black pixels.
+            // A file cut short (a partial copy, a writer killed before it
+            // closed the file) has an incomplete chunk offset table;
+            // OpenEXR rebuilds what it can by scanning the chunks and
+            // leaves the pixels of missing ones as they were: zeros, read
+            // as black. Refused, even where every chunk is there after all
+            // (the table alone zeroed): the file was not closed.
             if (!file_->partComplete(i)) {
-                fail("cannot read image", path, "part " + std::to_string(i) + " lacks some of its pixels (a truncated file?)");
+                fail("cannot read image", path,
+                     "part " + std::to_string(i) +
+                         "'s chunk offset table is incomplete (a file cut short, or not closed by its writer)");
             }
             specs_.push_back(spec_of(file_->header(i)));
         }
@@ -598,12 +604,8 @@ class ExrReader {
         s.deep = h.hasType() && Imf::isDeepData(h.type());
         s.floating = true;
         if (h.hasName()) s.name = h.name();
-        for (auto it = h.channels().begin(); it != h.channels().end(); ++it) {
-            if (it.channel().xSampling != 1 || it.channel().ySampling != 1) {
-                fail("cannot read image", path_, std::string("channel ") + it.name() + " is subsampled");
-            }
-            s.channels.push_back(it.name());
-        }
+        // (Subsampled channels were refused by check_headers.)
+        for (auto it = h.channels().begin(); it != h.channels().end(); ++it) s.channels.push_back(it.name());
         s.nchannels = int(s.channels.size());
         s.alpha_channel = exr_alpha_channel(s.channels);
         return s;
@@ -781,8 +783,13 @@ bool png_encode(PngSink* sink, int width, int height, png_bytep* rows) {
         return false;
     }
     png_infop info = png_create_info_struct(png);
-    if (!info || setjmp(png_jmpbuf(png))) {
-        if (!info) std::snprintf(sink->message, sizeof sink->message, "out of memory");
+    if (!info) {
+        std::snprintf(sink->message, sizeof sink->message, "out of memory");
+        png_destroy_write_struct(&png, nullptr);
+        return false;
+    }
+    // setjmp alone as the condition of an if: where the C standard allows it.
+    if (setjmp(png_jmpbuf(png))) {
         png_destroy_write_struct(&png, &info);
         return false;
     }

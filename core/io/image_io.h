@@ -1,4 +1,5 @@
-// Image files: the only place that talks to OpenImageIO / OpenEXR.
+// Image files: the only place that talks to OpenEXR and libpng, and, through
+// the image module (core/io/image_module.h), to OpenImageIO.
 // Every write goes to a temporary file in the target's folder, every byte of
 // it checked, is synced to disk and only then renamed over the target, so an
 // interrupted run or a full disk never leaves a truncated file behind and
