@@ -21,6 +21,10 @@
 #include <flann/util/matrix.h>
 #include <flann/util/params.h>
 #include <flann/util/result_set.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <charconv>
@@ -104,31 +108,48 @@ uint64_t spread_bits(uint32_t v) {
     return x;
 }
 
+// Photons per task of the map's build.
+constexpr size_t kGrain = 16384;
+
+// The photons' order along a Morton curve over their bounds. Each step
+// runs on the worker threads; the order is the same for any thread count
+// (the keys break ties by index, so the sorted order is unique).
 std::vector<uint32_t> morton_order(const PhotonRecords& photons) {
-    Vec3 lo(INFINITY), hi(-INFINITY);
-    for (size_t i = 0; i < photons.size(); ++i) {
-        lo = glm::min(lo, photons.position(i));
-        hi = glm::max(hi, photons.position(i));
-    }
+    const size_t n = photons.size();
+    using Box = std::pair<Vec3, Vec3>;
+    const Box box = tbb::parallel_reduce(
+        tbb::blocked_range<size_t>(0, n, kGrain), Box{Vec3(INFINITY), Vec3(-INFINITY)},
+        [&](const tbb::blocked_range<size_t>& r, Box b) {
+            for (size_t i = r.begin(); i < r.end(); ++i) {
+                b.first = glm::min(b.first, photons.position(i));
+                b.second = glm::max(b.second, photons.position(i));
+            }
+            return b;
+        },
+        [](const Box& a, const Box& b) { return Box{glm::min(a.first, b.first), glm::max(a.second, b.second)}; });
+    const Vec3 lo = box.first, hi = box.second;
     const float extent = std::max(max_component(hi - lo), 1e-30f);
     const float to_cells = 2097151.0f / extent;
     struct Keyed {
         uint64_t code;
         uint32_t index;
     };
-    std::vector<Keyed> keys(photons.size());
-    for (size_t i = 0; i < photons.size(); ++i) {
-        const Vec3 q = (photons.position(i) - lo) * to_cells;
-        keys[i] = {spread_bits(static_cast<uint32_t>(q.x)) |
-                       spread_bits(static_cast<uint32_t>(q.y)) << 1 |
-                       spread_bits(static_cast<uint32_t>(q.z)) << 2,
-                   static_cast<uint32_t>(i)};
-    }
-    std::sort(keys.begin(), keys.end(), [](const Keyed& a, const Keyed& b) {
+    std::vector<Keyed> keys(n);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, kGrain), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i < r.end(); ++i) {
+            const Vec3 q = (photons.position(i) - lo) * to_cells;
+            keys[i] = {spread_bits(static_cast<uint32_t>(q.x)) | spread_bits(static_cast<uint32_t>(q.y)) << 1 |
+                           spread_bits(static_cast<uint32_t>(q.z)) << 2,
+                       static_cast<uint32_t>(i)};
+        }
+    });
+    tbb::parallel_sort(keys.begin(), keys.end(), [](const Keyed& a, const Keyed& b) {
         return a.code < b.code || (a.code == b.code && a.index < b.index);
     });
-    std::vector<uint32_t> order(photons.size());
-    for (size_t i = 0; i < keys.size(); ++i) order[i] = keys[i].index;
+    std::vector<uint32_t> order(n);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, kGrain), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i < r.end(); ++i) order[i] = keys[i].index;
+    });
     return order;
 }
 
@@ -204,11 +225,16 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size, const std::atomic<bo
     // The scale: the least power of two times the list's own unit at or
     // above the largest channel, so that the list's 9-bit mantissas carry
     // over exactly (mapping/photons.h).
-    float largest = 0.0f;
-    for (size_t i = 0; i < n; ++i) {
-        CHECK(is_finite(photons.position(i)));
-        largest = std::max(largest, std::max(photons.power(i).max_component(), 0.0f));
-    }
+    const float largest = tbb::parallel_reduce(
+        tbb::blocked_range<size_t>(0, n, kGrain), 0.0f,
+        [&](const tbb::blocked_range<size_t>& r, float m) {
+            for (size_t i = r.begin(); i < r.end(); ++i) {
+                CHECK(is_finite(photons.position(i)));
+                m = std::max(m, std::max(photons.power(i).max_component(), 0.0f));
+            }
+            return m;
+        },
+        [](float a, float b) { return std::max(a, b); });
     float scale = 0.0f;
     // A list exponent E is this map's E - shift (-1: not a power of two of
     // the list's unit; each power then encoded anew).
@@ -240,25 +266,27 @@ PhotonMap::PhotonMap(const PhotonList& list, int leaf_size, const std::atomic<bo
     bounces_.resize(n);
     if (grouped_) group_.resize(n);
     constexpr size_t kPrefetchAhead = 16;  // the gather in Morton order misses the cache
-    for (size_t i = 0; i < n; ++i) {
-        if (i + kPrefetchAhead < n) __builtin_prefetch(&photons.data()[order[i + kPrefetchAhead]]);
-        const size_t j = order[i];
-        const Vec3 x = photons.position(j);
-        positions_[3 * i] = x.x;
-        positions_[3 * i + 1] = x.y;
-        positions_[3 * i + 2] = x.z;
-        const PhotonRecords::Codes k = photons.codes(j);
-        wi_[i] = k.wi;
-        normal_[i] = k.normal;
-        const int code_exponent = static_cast<int>(k.power_exponent) - shift;
-        if (shift >= 0 && k.power_exponent != 0 && code_exponent >= 0 && code_exponent < 32) {
-            power_[i] = static_cast<uint32_t>(code_exponent) << 27 | k.power_mantissas;
-        } else {
-            power_[i] = encode_power(photons.power(j), scale);  // none, or below the map's floor
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, kGrain), [&](const tbb::blocked_range<size_t>& range) {
+        for (size_t i = range.begin(); i < range.end(); ++i) {
+            if (i + kPrefetchAhead < n) __builtin_prefetch(&photons.data()[order[i + kPrefetchAhead]]);
+            const size_t j = order[i];
+            const Vec3 x = photons.position(j);
+            positions_[3 * i] = x.x;
+            positions_[3 * i + 1] = x.y;
+            positions_[3 * i + 2] = x.z;
+            const PhotonRecords::Codes k = photons.codes(j);
+            wi_[i] = k.wi;
+            normal_[i] = k.normal;
+            const int code_exponent = static_cast<int>(k.power_exponent) - shift;
+            if (shift >= 0 && k.power_exponent != 0 && code_exponent >= 0 && code_exponent < 32) {
+                power_[i] = static_cast<uint32_t>(code_exponent) << 27 | k.power_mantissas;
+            } else {
+                power_[i] = encode_power(photons.power(j), scale);  // none, or below the map's floor
+            }
+            bounces_[i] = k.bounces;
+            if (grouped_) group_[i] = k.group;
         }
-        bounces_[i] = k.bounces;
-        if (grouped_) group_[i] = k.group;
-    }
+    });
     throw_if_interrupted(interrupt, kPhase);
     if (n > 0) index_ = std::make_unique<Index>(positions_.data(), n, leaf_size);
     throw_if_interrupted(interrupt, kPhase);
