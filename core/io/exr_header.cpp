@@ -100,18 +100,47 @@ struct Part {
     int64_t chunk_count = -1;  // the chunkCount attribute, -1 when absent
 };
 
-// One attribute's value, `size` bytes from the cursor.
+// The bytes OpenEXR reads for a value of each of its fixed-size types,
+// whatever size the file declares: a size that differs would put OpenEXR
+// out of step with the attribute list (and read the next attribute from
+// the middle of this one).
+int64_t fixed_size(const std::string& type) {
+    static const std::pair<const char*, int64_t> kSizes[] = {
+        {"box2i", 16}, {"box2f", 16},   {"chromaticities", 32}, {"compression", 1}, {"deepImageState", 1},
+        {"double", 8}, {"envmap", 1},   {"float", 4},           {"int", 4},         {"keycode", 28},
+        {"lineOrder", 1}, {"m33f", 36}, {"m33d", 72},           {"m44f", 64},       {"m44d", 128},
+        {"rational", 8}, {"tiledesc", 9}, {"timecode", 8},      {"v2i", 8},         {"v2f", 8},
+        {"v2d", 16},   {"v3i", 12},     {"v3f", 12},            {"v3d", 24},
+    };
+    for (const auto& [t, n] : kSizes) {
+        if (type == t) return n;
+    }
+    return -1;
+}
+
+// One attribute's value, `size` bytes from the cursor. OpenEXR reads the
+// types it knows by their own layout, not by the declared size: each must
+// take exactly its declared bytes (other types it keeps as opaque bytes).
 void read_attribute(Cursor& in, const std::string& name, const std::string& type, uint64_t size, Part& part) {
     const uint64_t end = in.position() + size;
+    const int64_t fixed = fixed_size(type);
+    if (fixed >= 0 && int64_t(size) != fixed) {
+        in.refuse("the attribute " + name + " of type " + type + " is " + std::to_string(size) + " bytes, not " +
+                  std::to_string(fixed));
+    }
+    if ((type == "floatvector" && size % 4 != 0) || (type == "idmanifest" && size < 4)) {
+        in.refuse("the attribute " + name + " of type " + type + " has an impossible size (" + std::to_string(size) + ")");
+    }
     if (type == "box2i" && name == "dataWindow") {
-        if (size != 16) in.refuse("the data window is not 16 bytes");
         const int64_t x0 = in.i32("the data window"), y0 = in.i32("the data window");
         const int64_t x1 = in.i32("the data window"), y1 = in.i32("the data window");
         if (x1 < x0 || y1 < y0) in.refuse("the data window is empty");
         part.declared.width = x1 - x0 + 1;
         part.declared.height = y1 - y0 + 1;
         part.has_window = true;
-    } else if (type == "chlist" && name == "channels") {
+    } else if (type == "chlist") {
+        // Read up to its terminating empty name, as OpenEXR reads it.
+        const bool channels = name == "channels";
         for (;;) {
             if (in.position() >= end) in.refuse("the channel list has no end");
             const std::string channel = in.name(255, "a channel name");
@@ -119,6 +148,7 @@ void read_attribute(Cursor& in, const std::string& name, const std::string& type
             const uint32_t pixel_type = in.u32("a channel");  // UINT, HALF, FLOAT
             in.skip(4, "a channel");                          // pLinear, reserved
             const int32_t x_sampling = in.i32("a channel"), y_sampling = in.i32("a channel");
+            if (!channels) continue;  // another list: only its layout matters
             if (pixel_type > 2) in.refuse("channel " + channel + " has no pixel type (" + std::to_string(pixel_type) + ")");
             // Subsampled channels (OpenEXR's luminance-chroma images) are not
             // read, and OpenEXR sizes its buffers by whatever they declare.
@@ -128,18 +158,16 @@ void read_attribute(Cursor& in, const std::string& name, const std::string& type
             }
             ++part.declared.channels;
         }
+        if (in.position() != end) in.refuse("the channel list " + name + " is not as long as it declares");
     } else if (type == "compression" && name == "compression") {
-        if (size != 1) in.refuse("the compression is not 1 byte");
         part.compression = in.u8("the compression");
     } else if (type == "tiledesc" && name == "tiles") {
-        if (size != 9) in.refuse("the tile description is not 9 bytes");
         part.tile_x = in.u32("the tile description");
         part.tile_y = in.u32("the tile description");
         in.skip(1, "the tile description");
         if (part.tile_x == 0 || part.tile_y == 0) in.refuse("a tile is empty");
         part.tiled = true;
     } else if (type == "int" && name == "chunkCount") {
-        if (size != 4) in.refuse("the chunk count is not 4 bytes");
         part.chunk_count = in.i32("the chunk count");
         if (part.chunk_count < 0) in.refuse("the chunk count is negative");
     } else if (type == "string" && name == "type") {

@@ -4,10 +4,15 @@
 // attribute declared 1.6 GB made it allocate and clear 1.6 GB before it
 // found the end of the file (found by fuzz_exr; OpenImageIO, which read
 // EXRs before, did the same), and a data window of 2^31 lines makes it
-// allocate a table of 2^31 chunk offsets. This parser walks the attribute
-// lists itself, touching only the bytes the file has, and refuses what a
-// file of its size cannot hold: an attribute larger than the rest of the
-// file, a preview or a string vector whose inner sizes exceed their
+// allocate a table of 2^31 chunk offsets; and OpenEXR reads the types it
+// knows by their own layout whatever size the file declares, so that an
+// attribute of the wrong size puts it out of step with the list (the next
+// "attribute" read from the middle of this one declared a 1.9 GB string).
+// This parser walks the attribute lists itself, touching only the bytes the
+// file has, and refuses what a file of its size cannot hold or OpenEXR
+// would misread: an attribute larger than the rest of the file, a known
+// type's value not exactly its declared size (a fixed-size type, a channel
+// list up to its terminating null), a preview or a string vector whose inner sizes exceed their
 // attribute, a channel of no pixel type or subsampled (a fuzzed ySampling
 // of -1179647 made OpenEXR allocate 1.8 GB; caustica reads no subsampled
 // channel anyway), more chunks than the file has room for offsets of, a
