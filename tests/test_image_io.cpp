@@ -500,6 +500,24 @@ TEST_F(ImageIoTest, OnlyOtherFormatsLoadTheImageModule) {
     EXPECT_NE(r.status, 0);
     EXPECT_NE(r.output.find("cannot load the image module libcaustica_oiio.so"), std::string::npos) << r.output;
     EXPECT_NE(r.output.find(path("a.png")), std::string::npos) << r.output;
+    // A scene with a texture: the texture's file named too, nothing written.
+    std::ofstream(path("scene.toml")) << "[camera]\nposition = [0, 4, 0]\nlook_at = [0, 0, 0]\nup = [0, 0, -1]\n"
+                                         "fov_y = 20\nresolution = [8, 8]\n"
+                                         "[materials.tex]\ntype = \"diffuse\"\nalbedo = { texture = \"a.png\" }\n"
+                                         "[[shapes]]\ntype = \"quad\"\nmaterial = \"tex\"\n"
+                                         "vertices = [[-1, 0, 1], [1, 0, 1], [1, 0, -1], [-1, 0, -1]]\n"
+                                         "[[lights]]\ntype = \"environment\"\nradiance = [1, 1, 1]\n";
+    const testing::RunResult t =
+        testing::run_command(path("caustica") + " render " + path("scene.toml") + " --out " + path("out"));
+    EXPECT_NE(t.status, 0);
+    EXPECT_NE(t.output.find("cannot load the image module"), std::string::npos) << t.output;
+    EXPECT_NE(t.output.find("a.png"), std::string::npos) << t.output;
+    EXPECT_FALSE(fs::exists(path("out/scene.exr")));
+    // With the module, the same scene renders.
+    EXPECT_EQ(testing::run_command(std::string(CAUSTICA_BINARY) + " render " + path("scene.toml") + " --out " + path("out") +
+                                   " --set gather.spp=1")
+                  .status,
+              0);
 }
 
 }  // namespace

@@ -62,8 +62,14 @@ uint32_t TextureStore::add(const std::string& path, Encoding encoding, Wrap wrap
     const auto key = std::make_tuple(fs::absolute(path).lexically_normal().string(), int(encoding), int(wrap));
     if (const auto it = impl_->by_key.find(key); it != impl_->by_key.end()) return it->second;
     require_regular_file(path, "texture");
-    const ImageModule& module = image_module();
     const auto fail = [&](const std::string& detail) { throw std::runtime_error(path + ": " + detail); };
+    const ImageModule* loaded = nullptr;
+    try {
+        loaded = &image_module();
+    } catch (const std::runtime_error& e) {
+        fail(std::string("cannot read the texture: ") + e.what());
+    }
+    const ImageModule& module = *loaded;
     // The declared size first: a small file may declare a huge image.
     // Colour as stored, not multiplied by alpha (an RGBA PNG's albedo
     // where alpha < 1 is its colour).
