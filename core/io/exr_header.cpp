@@ -166,6 +166,14 @@ void read_attribute(Cursor& in, const std::string& name, const std::string& type
         part.tile_y = in.u32("the tile description");
         in.skip(1, "the tile description");
         if (part.tile_x == 0 || part.tile_y == 0) in.refuse("a tile is empty");
+        // OpenEXR sizes its tile buffers by the tiles, whatever the data
+        // window: tiles of 16 M pixels (4096 x 4096) are far above any
+        // writer's (64 x 64 is usual), and above them a 630-byte file made
+        // it allocate hundreds of MB.
+        if (uint64_t(part.tile_x) * part.tile_y > (uint64_t(1) << 24)) {
+            in.refuse("its tiles of " + std::to_string(part.tile_x) + " x " + std::to_string(part.tile_y) +
+                      " pixels are larger than 16 M pixels");
+        }
         part.tiled = true;
     } else if (type == "int" && name == "chunkCount") {
         part.chunk_count = in.i32("the chunk count");
