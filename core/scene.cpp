@@ -145,8 +145,14 @@ std::optional<SurfaceInteraction> Scene::intersect(const Ray& ray, float tmax) c
     const Shape& shape = shapes[hit->shape];
     // The surface coordinates are read by textures, emitters, photons and
     // lookups on receivers (non-specular shapes); a specular shape's hit
-    // skips an analytic shape's trigonometry for them (surface_point).
-    const bool with_uv = shape.light >= 0 || !is_specular(materials[shape.material]) || textured(shape.material);
+    // skips an analytic shape's trigonometry for them (surface_point). A
+    // mesh's, a quad's and an instance's cost nothing: asked for without
+    // looking at the material.
+    const bool trig_uv = std::holds_alternative<SphereGeometry>(shape.geometry) ||
+                         std::holds_alternative<DiskGeometry>(shape.geometry) ||
+                         std::holds_alternative<CylinderGeometry>(shape.geometry);
+    const bool with_uv =
+        !trig_uv || shape.light >= 0 || !is_specular(materials[shape.material]) || textured(shape.material);
     if (!shape.motion) {
         si.sp = surface_point(shape.geometry, hit->primitive, hit->b, ray.o + hit->t * ray.d, with_uv);
         return si;

@@ -509,8 +509,7 @@ class InputFile {
 };
 
 // Whether the file is an OpenEXR (its magic number).
-bool is_exr_file(const std::string& path) {
-    const InputFile file(path);
+bool has_exr_magic(const InputFile& file) {
     unsigned char magic[4] = {0, 0, 0, 0};
     return file.read(0, 4, reinterpret_cast<char*>(magic)) == 4 && magic[0] == 0x76 && magic[1] == 0x2f &&
            magic[2] == 0x31 && magic[3] == 0x01;
@@ -531,11 +530,15 @@ int exr_alpha_channel(const std::vector<std::string>& channels) {
     return -1;
 }
 
-// An OpenEXR file's parts as specs, and their pixels.
+// An OpenEXR file's parts as specs, and their pixels. `file` is the same
+// file open, for the check of its headers (core/io/exr_header.h) before
+// OpenEXR trusts what they declare.
 class ExrReader {
   public:
-    explicit ExrReader(const std::string& path) : path_(path) {
-        check_headers();
+    ExrReader(const std::string& path, const InputFile& file) : path_(path) {
+        (void)check_exr_headers(path_, file.size(), [&](uint64_t offset, size_t n, char* out) {
+            return file.read(offset, n, out);
+        });
         set_exr_threads();  // its blocks decoded side by side
         try {
             file_ = std::make_unique<Imf::MultiPartInputFile>(path.c_str());
@@ -583,15 +586,6 @@ class ExrReader {
     }
 
   private:
-    // What the headers declare, checked before OpenEXR trusts it
-    // (core/io/exr_header.h).
-    void check_headers() const {
-        const InputFile file(path_);
-        (void)check_exr_headers(path_, file.size(), [&](uint64_t offset, size_t n, char* out) {
-            return file.read(offset, n, out);
-        });
-    }
-
     ForeignImageSpec spec_of(const Imf::Header& h) const {
         ForeignImageSpec s;
         const Imath::Box2i dw = h.dataWindow();
@@ -604,7 +598,7 @@ class ExrReader {
         s.deep = h.hasType() && Imf::isDeepData(h.type());
         s.floating = true;
         if (h.hasName()) s.name = h.name();
-        // (Subsampled channels were refused by check_headers.)
+        // (Subsampled channels were refused by check_exr_headers.)
         for (auto it = h.channels().begin(); it != h.channels().end(); ++it) s.channels.push_back(it.name());
         s.nchannels = int(s.channels.size());
         s.alpha_channel = exr_alpha_channel(s.channels);
@@ -615,6 +609,14 @@ class ExrReader {
     std::unique_ptr<Imf::MultiPartInputFile> file_;
     std::vector<ForeignImageSpec> specs_;
 };
+
+// The file read as an OpenEXR, or null when it is not one (by its magic
+// number): one regular file opened once for the probe and the header check.
+std::unique_ptr<ExrReader> open_exr(const std::string& path) {
+    const InputFile file(path);
+    if (!has_exr_magic(file)) return nullptr;
+    return std::make_unique<ExrReader>(path, file);
+}
 
 // OpenImageIO's names of OpenEXR's compressions (its "compression"
 // attribute, which caustica's EXRs have always been read by).
@@ -651,10 +653,9 @@ auto through_module(const std::string& path, F f) {
 }  // namespace
 
 LayeredImage read_image(const std::string& path) {
-    std::unique_ptr<ExrReader> exr;
+    const std::unique_ptr<ExrReader> exr = open_exr(path);
     std::vector<ForeignImageSpec> specs;
-    if (is_exr_file(path)) {
-        exr = std::make_unique<ExrReader>(path);
+    if (exr) {
         specs = exr->specs();
     } else {
         specs = through_module(path, [&](const ImageModule& m) { return m.specs(path, false); });
@@ -716,12 +717,10 @@ LayeredImage read_image(const std::string& path) {
 
 std::optional<std::array<float, 8>> read_chromaticities(const std::string& path) {
     try {
-        if (!is_exr_file(path)) {
-            return through_module(path, [&](const ImageModule& m) { return m.chromaticities(path); });
-        }
-        const ExrReader exr(path);
-        if (exr.specs().empty() || !Imf::hasChromaticities(exr.header(0))) return std::nullopt;
-        const Imf::Chromaticities& c = Imf::chromaticities(exr.header(0));
+        const std::unique_ptr<ExrReader> exr = open_exr(path);
+        if (!exr) return through_module(path, [&](const ImageModule& m) { return m.chromaticities(path); });
+        if (exr->specs().empty() || !Imf::hasChromaticities(exr->header(0))) return std::nullopt;
+        const Imf::Chromaticities& c = Imf::chromaticities(exr->header(0));
         return std::array<float, 8>{c.red.x, c.red.y, c.green.x, c.green.y, c.blue.x, c.blue.y, c.white.x, c.white.y};
     } catch (const std::runtime_error&) {
         return std::nullopt;
@@ -729,12 +728,10 @@ std::optional<std::array<float, 8>> read_chromaticities(const std::string& path)
 }
 
 std::string read_image_attribute(const std::string& path, const std::string& name) {
-    if (!is_exr_file(path)) {
-        return through_module(path, [&](const ImageModule& m) { return m.string_attribute(path, name); });
-    }
-    const ExrReader exr(path);
-    if (exr.specs().empty()) return "";
-    const Imf::Header& h = exr.header(0);
+    const std::unique_ptr<ExrReader> exr = open_exr(path);
+    if (!exr) return through_module(path, [&](const ImageModule& m) { return m.string_attribute(path, name); });
+    if (exr->specs().empty()) return "";
+    const Imf::Header& h = exr->header(0);
     if (name == "compression") return compression_name(h.compression());
     const auto* a = h.findTypedAttribute<Imf::StringAttribute>(name);
     return a ? a->value() : std::string();
