@@ -27,6 +27,7 @@ constexpr double kSmallCurvedPixels = 48.0; // a curved receiver narrower than t
 constexpr double kGlossyShare = 0.02;       // of the caustic reflected by glossy lobes: texels miss it
 constexpr double kFootprintsPerRadius = 1.5;  // the density estimate's radius, in pixel footprints
 constexpr double kRoundsPerLimit = 64.0;    // a time limit's first round: this fraction of it
+constexpr double kFirstRoundShare = 0.25;   // a time limit's first round: at most this share of its paths
 constexpr double kRoundSeconds = 0.25;      // a target error's first round
 constexpr uint64_t kMinPhotons = uint64_t{1} << 16;
 constexpr uint32_t kPlannedTexels = 32'000'000;  // 384 MB of texels
@@ -338,6 +339,19 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
         const double round_seconds = in.time_limit_seconds > 0.0 ? in.time_limit_seconds / kRoundsPerLimit
                                                                  : kRoundSeconds;
         n = std::max(n, round_seconds * pilot.paths_per_second);
+        // A time limit caps it at kFirstRoundShare of the limit's photon
+        // paths at the pilot's rate (a pilot's small batches trace more
+        // slowly than a pass's): the first round's shooting, map build and
+        // sample passes then fit, and the rounds after it, which the time
+        // left sizes, add paths as the measured error asks. Uncapped, a
+        // turntable's 16 slices asked 17 s of shooting at any limit, and
+        // an image got one sample per pixel.
+        const double most = in.time_limit_seconds * kFirstRoundShare * pilot.paths_per_second;
+        if (in.time_limit_seconds > 0.0 && n > most) {
+            n = std::max(most, double(kMinPhotons));
+            reason += "; capped at " + percent(kFirstRoundShare) + " of the time limit's paths at the pilot's rate (" +
+                      fmt(pilot.paths_per_second / 1e6, 3) + " M/s), the rounds after it adding more";
+        }
         plan.rounds = true;
         const double pass_seconds = sample_pass_seconds(pilot.sample_seconds, scene.camera, in.threads_inverse);
         const double shoot_seconds = pilot.paths_per_second > 0.0 ? n / pilot.paths_per_second : 0.0;
@@ -377,11 +391,12 @@ uint64_t plan_photons(const Scene& scene, const PassConfig& config, const SceneP
     return photons;
 }
 
-// The surface a receiver's maps cover: a mesh's charts only where photons
-// land (at most 1.5 times their lit area), an analytic shape's whole area.
+// The surface a receiver's maps cover: a mesh's charts only on the faces
+// where photons land (at most 1.5 times their area), an analytic shape's
+// whole area.
 double texel_area(const Scene& scene, const ReceiverPilot& r) {
     const bool mesh = is_triangle_shape(scene.shapes[r.shape].geometry);
-    return mesh ? std::min(r.area, 1.5 * r.lit_area) : r.area;
+    return mesh ? std::min(r.area, 1.5 * r.lit_face_area) : r.area;
 }
 
 // Seconds of one build of `texels` texels, by the pilot's timed builds.

@@ -40,42 +40,129 @@ constexpr int kUvCells = 64;  // per direction, for the photons' coverage of an 
 constexpr uint64_t kCameraStream = 0x70696c6f74ULL;  // "pilot"
 
 // Where one shape's pilot photons fell: cells of its (u, v) square, or
-// faces for a mesh.
+// for a mesh cells within its faces.
 struct Coverage {
     std::unordered_map<uint64_t, uint64_t> cells;
     uint64_t photons = 0;
     double flux = 0.0;
 };
 
-uint64_t coverage_cell(const Shape& shape, const Photon& p) {  // p.uv: that of primitive 0 (mapping/photons.h)
-    if (is_triangle_shape(shape.geometry)) return p.primitive;
+// A mesh face is cut into n x n congruent triangles (its edges in n
+// parts), n such that each is about as large as a cell of an analytic
+// shape: 1/kUvCells^2 of the mesh's area. A floor of two triangles is then
+// covered as finely as a quad; a face smaller than that is one cell. The
+// faces alone took a 64 m^2 floor of two triangles lit over 2.5 m^2 for
+// lit all over, and its photon density for 25 times too low.
+struct MeshCells {
+    double target = 0.0;  // a cell's area (m^2)
+    uint32_t cuts(double face_area) const {
+        if (!(target > 0.0) || !(face_area > target)) return 1;
+        return static_cast<uint32_t>(std::min(std::ceil(std::sqrt(face_area / target)), 1024.0));
+    }
+};
+
+void face_vertices(const ShapeGeometry& g, uint32_t f, Vec3 out[3]) {
+    if (const auto* m = std::get_if<MeshGeometry>(&g)) {
+        for (int k = 0; k < 3; ++k) out[k] = m->positions[m->indices[3 * size_t{f} + k]];
+    } else {
+        std::get<InstanceGeometry>(g).triangle(f, out);
+    }
+}
+
+// The cell of face f's n x n subdivision holding p: the lattice square
+// (i, j) of its barycentric coordinates times n, and which of the square's
+// two triangles.
+uint64_t face_cell(const ShapeGeometry& g, uint32_t f, uint32_t n, const Vec3& p) {
+    if (n <= 1) return uint64_t{f} << 32;
+    Vec3 v[3];
+    face_vertices(g, f, v);
+    const glm::dvec3 e1 = glm::dvec3(v[1]) - glm::dvec3(v[0]), e2 = glm::dvec3(v[2]) - glm::dvec3(v[0]);
+    const glm::dvec3 d = glm::dvec3(p) - glm::dvec3(v[0]);
+    const double d11 = glm::dot(e1, e1), d12 = glm::dot(e1, e2), d22 = glm::dot(e2, e2);
+    const double det = d11 * d22 - d12 * d12;
+    double b1 = 0.0, b2 = 0.0;
+    if (det > 0.0) {
+        const double p1 = glm::dot(d, e1), p2 = glm::dot(d, e2);
+        b1 = std::clamp((d22 * p1 - d12 * p2) / det, 0.0, 1.0);
+        b2 = std::clamp((d11 * p2 - d12 * p1) / det, 0.0, 1.0 - b1);
+    }
+    const double s = b1 * n, t = b2 * n;
+    uint32_t i = std::min(static_cast<uint32_t>(s), n - 1), j = std::min(static_cast<uint32_t>(t), n - 1);
+    bool upper = (s - i) + (t - j) > 1.0;
+    if (i + j > n - 1) j = n - 1 - i, upper = false;  // rounding past the far edge
+    if (i + j == n - 1) upper = false;                // the far edge's squares are half in
+    return (uint64_t{f} << 32) | ((uint64_t{i} * n + j) * 2 + (upper ? 1 : 0));
+}
+
+uint64_t coverage_cell(const Shape& shape, const MeshCells& mesh, const Photon& p) {  // p.uv: that of primitive 0 (mapping/photons.h)
+    if (is_triangle_shape(shape.geometry)) {
+        return face_cell(shape.geometry, p.primitive, mesh.cuts(triangle_area_of(shape.geometry, p.primitive)), p.position);
+    }
     const auto cell = [](float u) {
         return static_cast<uint64_t>(std::clamp(static_cast<int>(u * kUvCells), 0, kUvCells - 1));
     };
     return cell(p.uv.x) * kUvCells + cell(p.uv.y);
 }
 
-double cell_area(const Shape& shape, uint64_t cell) {
-    if (is_triangle_shape(shape.geometry)) return triangle_area_of(shape.geometry, static_cast<uint32_t>(cell));
+double cell_area(const Shape& shape, const MeshCells& mesh, uint64_t cell) {
+    if (is_triangle_shape(shape.geometry)) {
+        const double a = triangle_area_of(shape.geometry, static_cast<uint32_t>(cell >> 32));
+        const double n = mesh.cuts(a);
+        return a / (n * n);
+    }
     return shape_area(shape.geometry) / (kUvCells * kUvCells);
 }
 
 // The lit area, and the density around a typical photon (each photon
 // weighs the density of its cell), per pilot path.
-void finish_coverage(const Shape& shape, const Coverage& c, uint64_t paths, ReceiverPilot& r) {
+void finish_coverage(const Shape& shape, const MeshCells& mesh, const Coverage& c, uint64_t paths,
+                     ReceiverPilot& r) {
     r.photons = c.photons;
     r.flux = c.flux;
-    double lit = 0.0, weighted = 0.0;
+    double lit = 0.0, weighted = 0.0, face_area = 0.0;
+    std::unordered_map<uint32_t, bool> faces;
     for (const auto& [cell, n] : c.cells) {
-        const double a = std::max(cell_area(shape, cell), 1e-30);
+        const double a = std::max(cell_area(shape, mesh, cell), 1e-30);
         lit += a;
         weighted += static_cast<double>(n) * (static_cast<double>(n) / a);
+        if (is_triangle_shape(shape.geometry) && faces.emplace(static_cast<uint32_t>(cell >> 32), true).second) {
+            face_area += triangle_area_of(shape.geometry, static_cast<uint32_t>(cell >> 32));
+        }
     }
     r.lit_area = lit;
-    r.lit_faces = is_triangle_shape(shape.geometry) ? c.cells.size() : 0;
+    r.lit_faces = faces.size();
+    r.lit_face_area = is_triangle_shape(shape.geometry) ? face_area : lit;
     if (c.photons > 0 && paths > 0) {
         r.density_per_path = weighted / static_cast<double>(c.photons) / static_cast<double>(paths);
     }
+}
+
+// Quads, disks, and meshes whose vertices lie in one plane (within 1e-5
+// of their extent; an instance's transform keeps a plane flat), such as
+// the floors of imported scenes.
+bool flat(const ShapeGeometry& g) {
+    if (std::holds_alternative<QuadGeometry>(g) || std::holds_alternative<DiskGeometry>(g)) return true;
+    const MeshGeometry* m = std::get_if<MeshGeometry>(&g);
+    if (const auto* inst = std::get_if<InstanceGeometry>(&g)) m = inst->mesh.get();
+    if (!m || m->triangle_count() == 0) return false;
+    // The plane of the largest face.
+    uint32_t big = 0;
+    for (uint32_t f = 1; f < m->triangle_count(); ++f) {
+        if (m->triangle_areas[f] > m->triangle_areas[big]) big = f;
+    }
+    const glm::dvec3 a(m->positions[m->indices[3 * size_t{big}]]), b(m->positions[m->indices[3 * size_t{big} + 1]]),
+        c(m->positions[m->indices[3 * size_t{big} + 2]]);
+    const glm::dvec3 cross = glm::cross(b - a, c - a);
+    const double len = glm::length(cross);
+    if (!(len > 0.0)) return false;
+    const glm::dvec3 n = cross / len;
+    Bounds3 box;
+    for (const Vec3& p : m->positions) box.extend(p);
+    const double tolerance = 1e-5 * glm::length(glm::dvec3(box.hi) - glm::dvec3(box.lo));
+    for (const Vec3& p : m->positions) {
+        if (std::abs(glm::dot(glm::dvec3(p) - a, n)) > tolerance) return false;
+    }
+    return true;
 }
 
 ReceiverPilot& receiver_of(std::vector<ReceiverPilot>& all, std::vector<int>& index,
@@ -85,8 +172,7 @@ ReceiverPilot& receiver_of(std::vector<ReceiverPilot>& all, std::vector<int>& in
         ReceiverPilot r;
         r.shape = shape;
         r.area = shape_area(scene.shapes[shape].geometry);
-        r.curved = !std::holds_alternative<QuadGeometry>(scene.shapes[shape].geometry) &&
-                   !std::holds_alternative<DiskGeometry>(scene.shapes[shape].geometry);
+        r.curved = !flat(scene.shapes[shape].geometry);
         all.push_back(r);
     }
     return all[static_cast<size_t>(index[shape])];
@@ -96,6 +182,12 @@ void photon_pilot(const Scene& scene, const ShootingConfig& shoot, uint64_t seed
                   const PilotConfig& config, ScenePilot& out, std::vector<int>& index,
                   PhotonList& photons) {
     std::vector<Coverage> coverage(scene.shapes.size());
+    std::vector<MeshCells> mesh_cells(scene.shapes.size());
+    for (uint32_t i = 0; i < scene.shapes.size(); ++i) {
+        if (is_triangle_shape(scene.shapes[i].geometry)) {
+            mesh_cells[i].target = shape_area(scene.shapes[i].geometry) / (kUvCells * kUvCells);
+        }
+    }
     ShootingConfig c = shoot;
     c.photons = config.paths_per_light;
     c.max_depth = std::min(c.max_depth, config.max_depth);
@@ -123,7 +215,7 @@ void photon_pilot(const Scene& scene, const ShootingConfig& shoot, uint64_t seed
             lp.caustic_flux += y;
             ++lp.photons;
             Coverage& cov = coverage[p.surface];
-            ++cov.cells[coverage_cell(scene.shapes[p.surface], p)];
+            ++cov.cells[coverage_cell(scene.shapes[p.surface], mesh_cells[p.surface], p)];
             ++cov.photons;
             cov.flux += y;
         }
@@ -149,7 +241,7 @@ void photon_pilot(const Scene& scene, const ShootingConfig& shoot, uint64_t seed
     const uint64_t mean_paths = scene.lights.empty() ? 0 : out.paths / scene.lights.size();
     for (uint32_t s = 0; s < scene.shapes.size(); ++s) {
         if (coverage[s].photons == 0) continue;
-        finish_coverage(scene.shapes[s], coverage[s], mean_paths,
+        finish_coverage(scene.shapes[s], mesh_cells[s], coverage[s], mean_paths,
                         receiver_of(out.receivers, index, scene, s));
     }
 }

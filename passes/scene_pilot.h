@@ -43,14 +43,15 @@ struct ReceiverPilot {
     uint64_t photons = 0;     // pilot photons stored on it
     double flux = 0.0;        // their power, luminance (W, for one full render's worth)
     double area = 0.0;        // the shape's area (m^2)
-    double lit_area = 0.0;    // the part of it the photons covered (m^2)
+    double lit_area = 0.0;    // the part of it the photons covered (m^2): cells of about 1/4096 of it
+    double lit_face_area = 0.0;  // meshes: the faces holding photons, whole (m^2); else lit_area
     // Photons per m^2 around a typical photon, per pilot photon path: the
     // density of a render of N paths is N times this.
     double density_per_path = 0.0;
     uint64_t camera_hits = 0;     // camera rays whose first diffuse vertex is on it
     double pixel_footprint = 0.0; // side of a pixel on it (m), a low percentile; 0: unseen
     size_t lit_faces = 0;         // meshes: faces holding pilot photons
-    bool curved = false;          // sphere, cylinder or a mesh
+    bool curved = false;          // sphere, cylinder or a mesh not in one plane
 };
 
 struct LightPilot {

@@ -316,6 +316,77 @@ TEST(Planner, ATimeLimitPlansBalancedRounds) {
     EXPECT_TRUE(plan.apply(PassConfig{}).caustic.progressive);
 }
 
+// Under a time limit the first round traces at most a quarter of the
+// limit's photon paths at the pilot's rate, whatever the radius wants: a
+// pilot as slow as a loaded machine's (or a turntable's slices wanting
+// many times the paths) otherwise had the first round's shooting take the
+// whole limit, and the image one sample per pixel.
+TEST(Planner, ATimeLimitCapsTheFirstRoundAtAQuarterOfItsPaths) {
+    Scene scene = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    scene.camera.scale_resolution(64.0);  // 4096 x 3072: a fine radius, many paths
+    PassConfig config;
+    ScenePilot pilot = run_pilot(scene, config.shoot, config.gather, 1);
+    // The paths the radius wants: a target error's first round, at a
+    // pilot rate too low to raise it.
+    pilot.paths_per_second = 1.0;
+    PlanInputs by_error;
+    by_error.target_error = 0.01;
+    const RenderPlan radius = make_plan(scene, config, pilot, by_error);
+    ASSERT_TRUE(radius.shoot) << radius.table();
+    const double wanted = static_cast<double>(radius.photons);
+    ASSERT_GT(wanted, 5.0 * 65536.0) << radius.table();
+    // A rate at which a quarter of 8 s affords a fifth of them.
+    pilot.paths_per_second = wanted / 5.0 / (0.25 * 8.0);
+    PlanInputs in;
+    in.time_limit_seconds = 8.0;
+    const RenderPlan timed = make_plan(scene, config, pilot, in);
+    ASSERT_TRUE(timed.shoot && timed.rounds) << timed.table();
+    EXPECT_NEAR(static_cast<double>(timed.photons), wanted / 5.0, 1.0) << timed.table();
+    EXPECT_NE(timed.table().find("capped at 25 % of the time limit's paths"), std::string::npos) << timed.table();
+    // At a rate that affords them, at least the radius's paths.
+    pilot.paths_per_second *= 100.0;
+    const RenderPlan fast = make_plan(scene, config, pilot, in);
+    EXPECT_GE(static_cast<double>(fast.photons), wanted) << fast.table();
+    EXPECT_EQ(fast.table().find("capped at"), std::string::npos) << fast.table();
+}
+
+// A floor of two triangles is covered by the pilot as finely as the quad
+// of the same corners (cells within each face of about 1/4096 of the
+// mesh's area), is flat, and wants about as many photon paths: covered
+// face by face it was lit all over, its density 25 times too low and its
+// photon count as many times too high. The two cover the same photons by
+// cells of different shapes (a 64 x 64 grid, 2 x 46^2 triangles), which
+// the bounds allow for.
+TEST(Planner, AFloorOfTwoTrianglesIsCoveredLikeTheQuad) {
+    const char* kMeshFloor = R"(
+    [[shapes]]
+    name = "floor"
+    type = "mesh"
+    material = "white"
+    positions = [-4, 0, -4, -4, 0, 4, 4, 0, 4, 4, 0, -4]
+    indices = [0, 1, 2, 0, 2, 3]
+)";
+    const Scene quad = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    const Scene mesh = scene_from_string(std::string(kCamera) + kMeshFloor + kGlassBall + kLightAbove);
+    PassConfig config;
+    const ScenePilot q = run_pilot(quad, config.shoot, config.gather, 1);
+    const ScenePilot m = run_pilot(mesh, config.shoot, config.gather, 1);
+    const ReceiverPilot* qf = q.receiver(0);
+    const ReceiverPilot* mf = m.receiver(0);
+    ASSERT_TRUE(qf && mf);
+    ASSERT_GT(qf->photons, 1000u);
+    EXPECT_FALSE(mf->curved);
+    EXPECT_LT(qf->lit_area, 0.25 * qf->area);
+    EXPECT_NEAR(mf->lit_area / qf->lit_area, 1.0, 0.2);
+    EXPECT_NEAR(mf->density_per_path / qf->density_per_path, 1.0, 0.2);
+    EXPECT_DOUBLE_EQ(mf->lit_face_area, 64.0);  // both faces hold photons: their charts
+    PlanInputs in;
+    in.time_limit_seconds = 8.0;
+    const RenderPlan qp = make_plan(quad, config, q, in), mp = make_plan(mesh, config, m, in);
+    EXPECT_NEAR(static_cast<double>(mp.photons) / static_cast<double>(qp.photons), 1.0, 0.25)
+        << qp.table() << mp.table();
+}
+
 // A hand-set texel density is kept unless its build would not fit the time
 // limit; then it is lowered to what a quarter of the time affords at the
 // pilot's seconds per texel, with a warning.
