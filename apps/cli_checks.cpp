@@ -129,7 +129,8 @@ CLI::Validator integer_in(int64_t lo, int64_t hi) {
         "in " + range);
 }
 
-CLI::Validator time_limit() { return number_in(0.0, kMaxSeconds); }
+// Strictly positive: a limit of 0 was taken for no limit, silently.
+CLI::Validator time_limit() { return number_in(0.0, kMaxSeconds, true); }
 
 CLI::Validator seed_value() {
     const std::string range = "[0, " + std::to_string(kMaxSeed) + "]";

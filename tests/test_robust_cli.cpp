@@ -103,14 +103,18 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(
         // NaN passed CLI11's range checks; huge budgets ran for ever.
         BadValue{"render", "SCENE --out OUT --time-limit nan",
-                 "--time-limit: expected a finite number in [0, 1e6], got \"nan\""},
+                 "--time-limit: expected a finite number in (0, 1e6], got \"nan\""},
         BadValue{"render", "SCENE --out OUT --time-limit 1e308",
-                 "--time-limit: expected a finite number in [0, 1e6], got \"1e308\""},
+                 "--time-limit: expected a finite number in (0, 1e6], got \"1e308\""},
         BadValue{"render", "SCENE --out OUT --time-limit 1000001", "got \"1000001\""},
         BadValue{"render", "SCENE --out OUT --time-limit inf", "--time-limit"},
         BadValue{"render", "SCENE --out OUT --time-limit -1", "--time-limit"},
+        // 0 was taken for no limit at all.
+        BadValue{"render", "SCENE --out OUT --time-limit 0",
+                 "--time-limit: expected a finite number in (0, 1e6], got \"0\""},
+        BadValue{"plan", "SCENE --time-limit 0", "--time-limit: expected a finite number in (0, 1e6]"},
         BadValue{"render", "SCENE --out OUT --time-limit 5s",
-                 "--time-limit: expected a number in [0, 1e6], got \"5s\""},
+                 "--time-limit: expected a number in (0, 1e6], got \"5s\""},
         // A limit the writes alone overrun: a 3840 x 3840 render at 20 s took 46 s.
         BadValue{"render", "SCENE --out OUT --scale 16 --time-limit 0.1",
                  "--time-limit: 0.1 s cannot be kept at 256x192: writing the EXR and the PNG "
@@ -127,7 +131,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadValue{"bench gather", "SCENE --repeats 0", "--repeats: expected an integer in [1, 1000]"},
         BadValue{"bench shoot", "SCENE --repeats 1e3", "--repeats: expected an integer"},
         BadValue{"bench illummap", "SCENE --time-limit nan",
-                 "--time-limit: expected a finite number in [0, 1e6], got \"nan\""},
+                 "--time-limit: expected a finite number in (0, 1e6], got \"nan\""},
         BadValue{"compare", "SCENE SCENE --mask-emitters nan", "--mask-emitters"},
         // Seeds: -1 wrapped to 2^64 - 1, 2^64 and more clamped.
         BadValue{"render", "SCENE --out OUT --seed -1",
