@@ -749,7 +749,18 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
         merge_layer(root, parse_toml_string(preset.text, preset.source), preset.source);
         config.source += " + " + preset.source;
     }
-    if (!overrides.empty()) config.source += " + --set";
+    if (!overrides.empty()) {
+        // Each value of the files is checked as written, before --set
+        // replaces any: a bad value in a file is the file's mistake (named
+        // by its line) even where --set overrides the key.
+        PassConfig unused = config;
+        const TomlTable files(root, "", config.source);
+        for_each_section([&](const auto& section, auto member) {
+            if (const auto table = files.table(section.name)) parse_section(section, *table, unused.*member);
+        });
+        files.finish();
+        config.source += " + --set";
+    }
     for (const std::string& o : overrides) apply_override(root, o);
     const TomlTable t(root, "", config.source);
     for_each_section([&](const auto& section, auto member) {

@@ -37,6 +37,25 @@ TEST(PassConfigText, RoundTripsInProcess) {
     EXPECT_NE(text.find("layers = [\"radius\", \"variance\"]"), std::string::npos) << text;
 }
 
+// A bad value in a file is an error naming its line even where --set
+// replaces the key (it was silently overridden); a good one is replaced.
+TEST(PassConfigText, AFilesBadValueIsAnErrorUnderASetOfTheSameKey) {
+    TempDir dir;
+    const std::string bad = dir.write("passes.toml", "[gather]\nspp = \"many\"\n");
+    try {
+        (void)PassConfig::load(bad, {"gather.spp=1"});
+        FAIL() << "the file's spp = \"many\" was accepted";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("passes.toml:2: gather.spp"), std::string::npos) << e.what();
+    }
+    const std::string negative = dir.write("neg.toml", "[gather]\nspp = -5\n");
+    EXPECT_THROW((void)PassConfig::load(negative, {"gather.spp=1"}), InputError);
+    const std::string unknown = dir.write("unknown.toml", "[gather]\nspp = 4\nsamples = 3\n");
+    EXPECT_THROW((void)PassConfig::load(unknown, {"gather.spp=1"}), InputError);
+    const std::string good = dir.write("good.toml", "[gather]\nspp = 4\n");
+    EXPECT_EQ(PassConfig::load(good, {"gather.spp=1"}).gather.spp, 1);
+}
+
 TEST(PassConfigText, ConvertsToJsonWithTheSameValues) {
     const PassConfig c = PassConfig::load(std::nullopt, {"photonmap.k=17", "caustic.alpha=0.7"});
     const nlohmann::json json = nlohmann::json::parse(config_toml_to_json(c.to_toml()));
