@@ -2,8 +2,10 @@
 // write the layers, previews and statistics.
 #include <tbb/global_control.h>
 #include <tbb/task_arena.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -139,11 +141,26 @@ int exr_layer_count(const Scene& scene, const PassConfig& config) {
     return written_layer_count(config, light_group_count(scene, config)) + (config.output.noise_estimate ? 1 : 0);
 }
 
-double expected_write_seconds(const Scene& scene, const PassConfig& config) {
+// How many times slower than its own CPU time the process has run since it
+// started (`wall` seconds ago): 3 where it had a third of a core. The
+// writes' rates above are an idle machine's; on a loaded one they take
+// this many times longer (a 2 s render on a third of a core spent 0.6 s
+// writing 0.2 s of files, and ended at 2.8 s). Waiting for the disk counts
+// as load too; at most 4, so that a cold start's reads do not refuse a
+// limit that only a loaded machine could not keep.
+double slowdown(double wall) {
+    rusage u{};
+    if (wall < 0.02 || ::getrusage(RUSAGE_SELF, &u) != 0) return 1.0;
+    const double cpu = static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+                       1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+    return cpu > 0.0 ? std::clamp(wall / cpu, 1.0, 4.0) : 1.0;
+}
+
+double expected_write_seconds(const Scene& scene, const PassConfig& config, double slow = 1.0) {
     const Camera& camera = scene.camera;
     const double layers = exr_layer_count(scene, config);
     const double pixels = static_cast<double>(camera.width) * camera.height;
-    return 0.05 + 3e-7 * pixels * layers * (config.output.png ? 1.2 : 0.4);
+    return slow * (0.05 + 3e-7 * pixels * layers * (config.output.png ? 1.2 : 0.4));
 }
 
 // A time limit that the outputs' writing, with every pixel's first camera
@@ -155,20 +172,31 @@ double expected_write_seconds(const Scene& scene, const PassConfig& config) {
 // 21 s of writes. The pass is estimated from the camera pilot's grid,
 // timed before any cache exists (the planner's pilot times it again: a
 // few milliseconds on the shipped scenes).
+double process_seconds(const std::string& stat);
+double launcher_seconds();
+
 void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
-                                    const PassConfig& config) {
+                                    const PassConfig& config, double spent) {
     if (!(o.time_limit > 0.0)) return;
     const Camera& camera = scene.camera;
-    const double write = expected_write_seconds(scene, config);
-    char text[640];
-    if (write >= o.time_limit) {
+    const double write = expected_write_seconds(scene, config, dist::slowest(slowdown(spent)));
+    char text[800];
+    // What start-up and loading the scene took counts too: on a loaded
+    // machine a 2 s limit found 1.2 s of it spent here, and the first
+    // sample and the writes took the render to 3.8 s.
+    char spent_text[160] = "";
+    if (spent >= 0.05) {
+        std::snprintf(spent_text, sizeof spent_text, ", after the %.3g s that starting and loading the scene took",
+                      spent);
+    }
+    if (spent + write >= o.time_limit) {
         std::snprintf(text, sizeof text,
                       "%s s cannot be kept at %dx%d: writing the EXR%s of its %d layers is expected "
-                      "to take about %.3g s by itself; give a longer limit, a lower resolution "
+                      "to take about %.3g s by itself%s; give a longer limit, a lower resolution "
                       "(--scale) or fewer outputs (output.png = false, output.layers)",
                       toml_double(o.time_limit).c_str(), camera.width, camera.height,
                       config.output.png ? " and the PNG previews" : "",
-                      exr_layer_count(scene, config), write);
+                      exr_layer_count(scene, config), write, spent_text);
         throw CLI::ValidationError("--time-limit", text);
     }
     const int hardware = std::max(1, tbb::this_task_arena::max_concurrency());
@@ -181,15 +209,16 @@ void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
     // The estimate is from a sparse grid on one thread, scaled by the
     // threads: a margin for its own noise (a loaded machine) before a
     // limit is refused for it.
-    if (write + 0.75 * pass < o.time_limit) return;
+    if (spent + write + 0.75 * pass < o.time_limit) return;
     std::snprintf(text, sizeof text,
                   "%s s cannot be kept at %dx%d: every pixel's first camera sample%s is expected "
                   "to take about %.3g s on %d thread(s), and writing the EXR%s of its %d "
-                  "layers about %.3g s; give a longer limit, a lower resolution (--scale) or "
+                  "layers about %.3g s%s; give a longer limit, a lower resolution (--scale) or "
                   "fewer outputs (output.png = false, output.layers)",
                   toml_double(o.time_limit).c_str(), camera.width, camera.height,
                   passes > 1 ? " (in each half of the noise estimate)" : "", pass, threads,
-                  config.output.png ? " and the PNG previews" : "", exr_layer_count(scene, config), write);
+                  config.output.png ? " and the PNG previews" : "", exr_layer_count(scene, config), write,
+                  spent_text);
     throw CLI::ValidationError("--time-limit", text);
 }
 
@@ -197,7 +226,7 @@ void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
 // (field 22, clock ticks since boot) against CLOCK_BOOTTIME; 0 where the
 // system does not say. The dynamic loader and the libraries' own start-up
 // run before main, and a time limit covers them too.
-double process_seconds(const std::string& stat = "/proc/self/stat") {
+double process_seconds(const std::string& stat) {
     std::FILE* f = std::fopen(stat.c_str(), "r");
     if (!f) return 0.0;
     char buf[1024];
@@ -229,7 +258,7 @@ double process_seconds(const std::string& stat = "/proc/self/stat") {
 double launcher_seconds() {
     if (!dist::active()) return 0.0;
     const double parent = process_seconds("/proc/" + std::to_string(::getppid()) + "/stat");
-    return parent <= process_seconds() + 5.0 ? parent : 0.0;
+    return parent <= process_seconds("/proc/self/stat") + 5.0 ? parent : 0.0;
 }
 
 std::string join_seeds(const std::vector<uint64_t>& seeds) {
@@ -480,7 +509,12 @@ int run_render(const RenderOptions& o) {
     Scene scene = load_scene(o.config.scene);
     scene.camera.scale_resolution(o.scale);
     check_buffers_fit(o, scene, config);
-    check_time_limit_covers_writes(o, scene, config);
+    if (o.time_limit > 0.0) {
+        const double spent = dist::slowest(
+            std::max({process_seconds("/proc/self/stat"), launcher_seconds(),
+                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}));
+        check_time_limit_covers_writes(o, scene, config, spent);
+    }
     check_receivers(scene, config);  // a receiver named is in the scene, before the folder
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -514,10 +548,11 @@ int run_render(const RenderOptions& o) {
         // writing the files will take, are not the passes'.
         // Across ranks, the slowest rank's: every rank plans with one limit.
         const double spent = dist::slowest(
-            std::max({process_seconds(), launcher_seconds(),
+            std::max({process_seconds("/proc/self/stat"), launcher_seconds(),
                       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}));
         control.time_limit_seconds = std::max(
-            1e-3, o.time_limit - spent - expected_write_seconds(scene, config) - dist::slowest(dist::init_seconds()));
+            1e-3, o.time_limit - spent - expected_write_seconds(scene, config, dist::slowest(slowdown(spent))) -
+                      dist::slowest(dist::init_seconds()));
     }
     control.interrupt = caught ? caught->flag() : &never;
     const char* unit = config.caustic.progressive ? "iteration " : "pass ";

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <utility>
 
 #include "core/distributed.h"
@@ -667,6 +668,29 @@ RenderPlan plan_render(const Scene& scene, const PassConfig& config, uint64_t se
     return plan;
 }
 
+// The least a render can do once planned, every pixel's first sample
+// (each half's, with the noise estimate) and, when it shoots, the fewest
+// photon paths a round takes, must fit the time left (writes already
+// set aside), with the margin for the pilot's own noise that the check
+// before loading allows (apps/cmd_render.cpp): otherwise the limit cannot
+// be kept, and the render is refused before it writes anything. On a
+// loaded core a 2 s limit left 0.3 s after loading and the pilot, and the
+// render took 3.8 s.
+void check_time_left(const RenderPlan& plan, const PassConfig& config, double left) {
+    const double passes = config.output.noise_estimate ? 2.0 : 1.0;
+    const double least = passes * plan.pass_seconds + plan.least_shoot_seconds;
+    if (0.75 * least <= left) return;
+    char text[480];
+    std::snprintf(text, sizeof text,
+                  "cannot be kept: after starting, loading the scene and planning, %.3g s are left for "
+                  "the passes, and every pixel's first camera sample%s is expected to take about %.3g s "
+                  "and the fewest photons a round shoots %.3g s; give a longer limit or a lower "
+                  "resolution (--scale)",
+                  std::max(left, 0.0), passes > 1 ? " (in each half of the noise estimate)" : "",
+                  passes * plan.pass_seconds, plan.least_shoot_seconds);
+    throw InputError("command line", 0, "--time-limit", text);
+}
+
 }  // namespace
 
 RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
@@ -688,6 +712,7 @@ RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t
             const double spent =
                 dist::slowest(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
             rest.time_limit_seconds = std::max(1e-3, control.time_limit_seconds - spent);
+            check_time_left(*plan, config, control.time_limit_seconds - spent);
         }
     }
     // Spectral or RGB transport, "auto" resolved for the scene: both passes

@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/io/image_io.h"
+#include "passes/render_job.h"
 #include "passes/render_plan.h"
 #include "passes/scene_pilot.h"
 #include "passes/shooting_pass.h"
@@ -698,6 +699,24 @@ TimedRender render_glass_in_two_seconds(testing::TempDir& dir, const std::string
 // the shooting pass stops at its deadline and the render, files written,
 // ends near the limit. (A timing, with a tolerance far above the contract's
 // 3 % + 0.5 s, so that a loaded machine does not fail it.)
+// A render whose time left after the pilot cannot hold every pixel's
+// first sample is refused then, naming --time-limit, before any pass (on a
+// loaded core a 2 s limit left 0.3 s after loading and planning, and the
+// render took 3.8 s). Here the limit is gone by the time the plan is made.
+TEST(TimeLimit, ARenderThePilotFindsOutOfTimeIsRefused) {
+    const Scene scene = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    const PassConfig config = PassConfig::load(std::nullopt, {});
+    RenderControl control;
+    control.time_limit_seconds = 1e-3;
+    try {
+        (void)render_scene(scene, config, 1, control);
+        FAIL() << "rendered in 1 ms";
+    } catch (const InputError& e) {
+        EXPECT_EQ(e.key(), "--time-limit") << e.what();
+        EXPECT_NE(e.message().find("cannot be kept"), std::string::npos) << e.what();
+    }
+}
+
 TEST(TimeLimit, CoversAShootingPassThatWouldTakeMinutes) {
     testing::TempDir dir;
     const auto [r, wall] = render_glass_in_two_seconds(
