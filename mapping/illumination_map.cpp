@@ -35,7 +35,7 @@ using namespace illum_detail;  // the builder's charts, footprints and density p
 void IllumMapConfig::validate() const {
     const bool ok = texels_per_unit > 0.0f && texels_per_unit <= kMaxTexelsPerUnit &&
                     max_texels >= 1 && max_texels <= kMaxTexels && splat_radius >= 0.0f &&
-                    splat_radius <= kMaxSplatRadius && adaptive_k >= 1 &&
+                    splat_radius <= static_cast<float>(kMaxSplatRadius) && adaptive_k >= 1 &&
                     adaptive_k <= kMaxAdaptiveK && radius_scale > 0.0f && radius_scale <= 1.0f;
     if (!ok) {
         throw InputError("", 0, "illummap",

@@ -56,6 +56,15 @@ TEST(PassConfigText, AFilesBadValueIsAnErrorUnderASetOfTheSameKey) {
     EXPECT_EQ(PassConfig::load(good, {"gather.spp=1"}).gather.spp, 1);
 }
 
+// The largest splat radius the key accepts is one the maps accept once
+// stored as a float (1e30 rounds up; it was refused later by a message
+// quoting [0, 1e30]).
+TEST(PassConfigText, TheLargestSplatRadiusAcceptedIsValidAsStored) {
+    const PassConfig c = PassConfig::load(std::nullopt, {"illummap.splat_radius=1e30"});
+    EXPECT_NO_THROW(c.illummap.validate());
+    EXPECT_THROW((void)PassConfig::load(std::nullopt, {"illummap.splat_radius=2e30"}), InputError);
+}
+
 TEST(PassConfigText, ConvertsToJsonWithTheSameValues) {
     const PassConfig c = PassConfig::load(std::nullopt, {"photonmap.k=17", "caustic.alpha=0.7"});
     const nlohmann::json json = nlohmann::json::parse(config_toml_to_json(c.to_toml()));
