@@ -88,12 +88,12 @@ RoundReference load_round_reference(const std::string& path, const Camera& camer
                                     double mask_emitters) {
     const LayeredImage ref = read_image(path);
     if (ref.width != camera.width || ref.height != camera.height) {
-        throw std::runtime_error(path + ": the reference is " + std::to_string(ref.width) + "x" +
-                                 std::to_string(ref.height) + ", the render " +
-                                 std::to_string(camera.width) + "x" + std::to_string(camera.height));
+        throw InputError(path, 0, "", "the reference is " + std::to_string(ref.width) + "x" +
+                                          std::to_string(ref.height) + ", the render " +
+                                          std::to_string(camera.width) + "x" + std::to_string(camera.height));
     }
     const ImageLayer* combined = ref.find("");
-    if (!combined) throw std::runtime_error(path + ": no R,G,B layer");
+    if (!combined) throw InputError(path, 0, "", "no R,G,B layer");
     RoundReference r{*combined, std::nullopt, CompareDomain::whole(ref.width, ref.height)};
     if (const ImageLayer* c = ref.find("caustic")) r.caustic = *c;
     if (mask_emitters >= 0.0) r.domain.excluded = emitter_mask(*combined, ref.width, ref.height, mask_emitters);
@@ -501,10 +501,10 @@ int run_render(const RenderOptions& o) {
     const auto t0 = std::chrono::steady_clock::now();
     const PassConfig config = o.config.resolve();
     if (!o.target_error.empty() && !config.shoot.photons_auto) {
-        throw std::runtime_error(
-            "--target-error needs shoot.photons = \"auto\" (the render in balanced rounds "
-            "estimates its own error); the configuration sets shoot.photons = " +
-            std::to_string(config.shoot.photons));
+        throw InputError("command line", 0, "--target-error",
+                         "needs shoot.photons = \"auto\" (the render in balanced rounds "
+                         "estimates its own error); the configuration sets shoot.photons = " +
+                             std::to_string(config.shoot.photons));
     }
     Scene scene = load_scene(o.config.scene);
     scene.camera.scale_resolution(o.scale);
@@ -652,7 +652,10 @@ void add_render_command(CLI::App& app) {
         ->required()
         ->check(cli::regular_file("scene file"));
     add_config_options(cmd, o->config);
-    cmd->add_option("--out", o->out_dir, "output folder (created if missing)")->capture_default_str();
+    cmd->add_option("--out", o->out_dir, "output folder (created if missing)")
+        ->capture_default_str()
+        ->check(CLI::Validator([](std::string& dir) { return dir.empty() ? std::string("an empty folder name") : std::string(); },
+                               ""));
     cmd->add_option("--threads", o->threads, cli::kThreadsHelp)
         ->transform(cli::thread_count())->capture_default_str();
     cmd->add_option("--seed", o->seed,
@@ -685,7 +688,7 @@ void add_render_command(CLI::App& app) {
             },
             "E|caustic:E"))
         ->type_name("E");
-    cmd->add_option("--reference", o->reference,
+    CLI::Option* reference = cmd->add_option("--reference", o->reference,
                     "a reference EXR of the same size: after every balanced round the render logs\n"
                     "its relative MSE against it (and the caustic layer's, if the reference has\n"
                     "one), and stats.json records them per round")
@@ -694,7 +697,8 @@ void add_render_command(CLI::App& app) {
                     "with --reference: leave out pixels whose reference luminance is above T (a\n"
                     "finite T >= 0), grown by 2 pixels, as caustica converge does")
         ->check(cli::number_in(0.0, 1e30))
-        ->type_name("T");
+        ->type_name("T")
+        ->needs(reference);
     cmd->add_flag("--quiet", o->quiet, "only warnings and errors on stderr");
     cmd->callback([o] {
         const int status = run_render(*o);

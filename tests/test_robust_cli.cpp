@@ -109,6 +109,10 @@ INSTANTIATE_TEST_SUITE_P(
         BadValue{"render", "SCENE --out OUT --time-limit 1000001", "got \"1000001\""},
         BadValue{"render", "SCENE --out OUT --time-limit inf", "--time-limit"},
         BadValue{"render", "SCENE --out OUT --time-limit -1", "--time-limit"},
+        // Exit status 1 and silence before: a usage mistake is status 2.
+        BadValue{"render", "SCENE --out OUT --mask-emitters 20", "--mask-emitters requires --reference"},
+        BadValue{"render", "SCENE --out OUT --target-error 0.01 --set shoot.photons=1000",
+                 "--target-error: needs shoot.photons = \"auto\""},
         // 0 was taken for no limit at all.
         BadValue{"render", "SCENE --out OUT --time-limit 0",
                  "--time-limit: expected a finite number in (0, 1e6], got \"0\""},
@@ -357,6 +361,27 @@ TEST(CliScene, RefusesAFolderOrFifoAsTheSceneOfEveryCommand) {
             << command << "\n" << r.output;
     }
     EXPECT_TRUE(nothing_in(dir.path() / "out"));
+}
+
+// A mesh or an image given as the scene is said to be one (it was read as
+// TOML, a syntax error at its first byte); a reference of another size,
+// and an empty --out, are usage mistakes (status 2, they were 1).
+TEST(CliScene, RefusesAMeshAsTheSceneAndAReferenceOfAnotherSize) {
+    TempDir dir;
+    const std::string mesh = dir.write("drop.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    RunResult r = run("render " + mesh + " --out " + dir.file("out"));
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_TRUE(contains(r.output, "drop.obj: a .obj file is not a scene")) << r.output;
+    EXPECT_TRUE(contains(r.output, "type = \"mesh\"")) << r.output;
+    const std::string scene = write_scene(dir);
+    const std::string ref = testing::write_exr_image(dir, "ref.exr", 8, 8, [](int, int) { return Color(0.5f); });
+    r = run("render " + scene + " --time-limit 5 --reference " + ref + " --out " + dir.file("out"));  // 16 x 12
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_TRUE(contains(r.output, "ref.exr: the reference is 8x8, the render 16x12")) << r.output;
+    EXPECT_TRUE(nothing_in(dir.path() / "out"));
+    r = run("render " + scene + " --out ''");
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_TRUE(contains(r.output, "--out: an empty folder name")) << r.output;
 }
 
 // ---- converge: lists and CSV files ------------------------------------------

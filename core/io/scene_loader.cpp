@@ -1775,6 +1775,24 @@ Scene load_scene(const std::string& path) {
     if (!fs::exists(path)) throw InputError(path, 0, "", "scene file not found");
     if (is_pbrt_file(path)) return load_pbrt_scene(path);
     if (is_gltf_file(path)) return load_gltf_scene(path);
+    // A mesh or an image given where a scene goes: said so, rather than
+    // read as TOML and reported as a syntax error at its first byte.
+    std::string ext = fs::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    static const char* const kNotScenes[] = {".obj", ".ply", ".stl", ".fbx", ".dae", ".3ds", ".blend", ".abc",
+                                             ".usd", ".usda", ".usdc", ".usdz", ".exr", ".png", ".hdr", ".jpg",
+                                             ".jpeg", ".tif", ".tiff", ".ies"};
+    for (const char* e : kNotScenes) {
+        if (ext == e) {
+            throw InputError(path, 0, "",
+                             "a " + ext + " file is not a scene: a scene is a TOML file (scenes/README.md), "
+                             "a pbrt-v4 file (.pbrt) or a glTF 2.0 file (.gltf, .glb)" +
+                                 (ext == ".obj" || ext == ".ply"
+                                      ? std::string("; a mesh goes in a scene as a shape of type = \"mesh\" "
+                                                    "with file = \"...\"")
+                                      : std::string()));
+        }
+    }
     const toml::table root = parse_toml_file(path, "scene file");
     return load_from_table(root, path, fs::absolute(path).parent_path().string());
 }
