@@ -301,6 +301,17 @@ nlohmann::json rounds_json(const std::vector<RoundRecord>& rounds,
     return list;
 }
 
+// The pixels the last pass reached hold a sample more than gather.spp:
+// the deadline cut it, or an interrupt stopped it (between tiles, or after
+// its last tile, when it is not counted as a whole pass); its samples are
+// then more than the whole passes' (of both halves, with the noise
+// estimate: `passes` and `samples` are their sums).
+bool last_pass_partial(const RenderResult& r, const Camera& camera) {
+    if (r.gather.cut) return true;
+    const uint64_t pixels = static_cast<uint64_t>(camera.width) * static_cast<uint64_t>(camera.height);
+    return r.interrupted && r.gather.samples > static_cast<uint64_t>(r.gather.passes) * pixels;
+}
+
 nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const PassConfig& config,
                             const RenderResult& r, double load_seconds, int thread_count,
                             const std::vector<std::pair<double, double>>& measured) {
@@ -370,7 +381,7 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
     stats["gather"]["nonfinite_samples"] = gs.nonfinite_samples;
     // The deadline cut the last pass (of either half, with the noise
     // estimate): the pixels it reached hold a sample more than gather.spp.
-    stats["gather"]["last_pass_partial"] = gs.cut;
+    stats["gather"]["last_pass_partial"] = last_pass_partial(r, scene.camera);
     stats["rays"]["traced"] = gs.rays;
     stats["rays"]["shadow"] = gs.shadow_rays;
     stats["rays"]["per_second"] = gs.seconds > 0.0 ? gs.rays / gs.seconds : 0.0;
@@ -409,14 +420,14 @@ nlohmann::json render_stats(const RenderOptions& o, const Scene& scene, const Pa
     return stats;
 }
 
-void report(const RenderResult& r, bool progressive, bool noise_estimate) {
+void report(const RenderResult& r, const Camera& camera, bool progressive, bool noise_estimate) {
     if (r.gather.nonfinite_samples > 0) {
         log_warning(std::to_string(r.gather.nonfinite_samples) +
                     " camera samples had a NaN or infinite value and were dropped");
     }
     if (r.interrupted) {
         // A build interrupted between progressive iterations cuts no pass short.
-        const bool partial_pass = r.interrupted_during.find("gathering") != std::string::npos;
+        const bool partial_pass = last_pass_partial(r, camera);
         log_warning("interrupted during " + r.interrupted_during + ": writing the " +
                     std::to_string(r.gather.passes) + " whole sample passes done so far" +
                     (partial_pass ? " (and a partial one)" : ""));
@@ -598,7 +609,7 @@ int run_render(const RenderOptions& o) {
     progress.finish(r.gather.seconds,
                     done + ", " + std::to_string(static_cast<uint64_t>(rays_per_second)) + " rays/s");
     const PassConfig& rendered = r.config;  // the plan's choices laid in
-    report(r, rendered.caustic.progressive, rendered.output.noise_estimate);
+    report(r, scene.camera, rendered.caustic.progressive, rendered.output.noise_estimate);
     if (!dist::root()) return 0;  // rank 0 writes the outputs
 
     nlohmann::json stats = render_stats(o, scene, rendered, r, load_seconds, thread_count, measured);

@@ -426,6 +426,17 @@ TEST(RobustOutput, SigintDuringTheGatheringPassWritesThePartialImageAndExits130)
     EXPECT_TRUE(stats["interrupted"].get<bool>());
     EXPECT_EQ(stats["interrupted_during"], "the gathering pass");
     EXPECT_GT(stats["gather"]["samples"].get<uint64_t>(), 0u);
+    // The samples are the whole passes' and, when the interrupt stopped a
+    // pass (between tiles, or after its last one, uncounted), that pass's
+    // share: then it is said to be partial (it said false with 9 passes'
+    // samples and more).
+    const uint64_t pixels = stats["resolution"][0].get<uint64_t>() * stats["resolution"][1].get<uint64_t>();
+    const uint64_t samples = stats["gather"]["samples"].get<uint64_t>();
+    const uint64_t whole = stats["gather"]["spp"].get<uint64_t>() * pixels;
+    EXPECT_GE(samples, whole) << stats;
+    EXPECT_LE(samples, whole + pixels) << stats;
+    EXPECT_EQ(stats["gather"]["last_pass_partial"].get<bool>(), samples != whole) << stats;
+    EXPECT_EQ(child.output().find("(and a partial one)") != std::string::npos, samples != whole) << child.output();
     EXPECT_EQ(read_image_attribute(dir.file("out/floor.exr"), "caustica:interrupted"),
               "the gathering pass");
 }
