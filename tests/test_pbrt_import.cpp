@@ -356,7 +356,7 @@ TEST(PbrtImport, MalformedFilesNameFileAndLine) {
         {h + "Shape \"sphere\" \"float radius\" 1e999\n", "is not a finite number"},
         {h + "Shape \"sphere\" \"float radius\" [1 2]\n", "scene.pbrt:4: radius: expected one number"},
         {h + "Shape \"sphere\" \"float radius\" -1\n", "scene.pbrt:4: radius: must be > 0"},
-        {h + "Shape \"trianglemesh\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 5]\n", "indices: index 5"},
+        {h + "Shape \"trianglemesh\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 5]\n", "indices: index 5 is not a vertex (there are 3)"},
         {h + "Shape \"trianglemesh\" \"point3 P\" [0 0 0 1 0]\n", "expected a multiple of 3"},
         {h + "Include \"missing.pbrt\"\n", "scene.pbrt:4: Include:"},
         {h + "NamedMaterial \"nothing\"\n", "no material named \"nothing\""},

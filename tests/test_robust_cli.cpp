@@ -113,6 +113,9 @@ INSTANTIATE_TEST_SUITE_P(
         BadValue{"render", "SCENE --out OUT --mask-emitters 20", "--mask-emitters requires --reference"},
         BadValue{"render", "SCENE --out OUT --target-error 0.01 --set shoot.photons=1000",
                  "--target-error: needs shoot.photons = \"auto\""},
+        // 1e6 is an integer; 1e30 is one too large, not "a number".
+        BadValue{"config", "SCENE --set shoot.photons=1e30",
+                 "shoot.photons: expected an integer, found a whole number too large for one (1e+30)"},
         // 0 was taken for no limit at all.
         BadValue{"render", "SCENE --out OUT --time-limit 0",
                  "--time-limit: expected a finite number in (0, 1e6], got \"0\""},

@@ -16,6 +16,7 @@
 #include "core/error.h"
 #include "core/io/file_read.h"
 #include "core/io/image_io.h"
+#include "core/io/number_text.h"
 #include "core/io/scene_loader.h"
 #include "core/io/toml_build.h"
 #include "core/math.h"
@@ -1344,7 +1345,7 @@ class Importer {
             }
             if (idx.size() % per != 0) ps.fail(*ps.find("indices"), "expected " + std::to_string(per) + " indices per " + (per == 3 ? "triangle" : "patch"));
             for (double i : idx) {
-                if (!(i >= 0 && i < double(n))) ps.fail(*ps.find("indices"), "index " + std::to_string(i) + " is not a vertex (there are " + std::to_string(n) + ")");
+                if (!(i >= 0 && i < double(n))) ps.fail(*ps.find("indices"), "index " + (i == std::floor(i) && std::abs(i) < 1e15 ? std::to_string(static_cast<long long>(i)) : toml_double(i)) + " is not a vertex (there are " + std::to_string(n) + ")");
             }
             std::vector<double> tri;
             if (per == 4) {

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "core/io/file_read.h"
+#include "core/io/number_text.h"
 
 namespace caustica {
 
@@ -434,6 +435,10 @@ std::optional<int64_t> TomlTable::integer(std::string_view key) const {
         const double d = f->get();
         if (std::isfinite(d) && d == std::floor(d) && std::abs(d) < 9.0e15) {
             return static_cast<int64_t>(d);
+        }
+        // A whole number too large for an integer: the range is the mistake.
+        if (std::isfinite(d) && d == std::floor(d)) {
+            fail(key, "expected an integer, found a whole number too large for one (" + toml_double(d) + ")");
         }
     }
     fail(key, "expected an integer, found " + type_name(*n));
