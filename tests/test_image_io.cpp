@@ -21,6 +21,7 @@
 #include <stdexcept>
 
 #include "core/io/image_io.h"
+#include "core/io/image_module.h"
 #include "tests/test_util.h"
 
 namespace caustica {
@@ -521,4 +522,138 @@ TEST_F(ImageIoTest, OnlyOtherFormatsLoadTheImageModule) {
 }
 
 }  // namespace
+}  // namespace caustica
+
+// ---- Radiance HDR (core/io/rgbe.h) ------------------------------------------
+
+namespace caustica {
+namespace {
+
+// An RGBE file of w x h pixels, pixel (x, y) = (x, y, x + y, 128 + (x % 3))
+// as bytes; each scanline run-length encoded (a run, then literals, in
+// each plane) when `rle`, flat otherwise.
+std::string rgbe_file(int w, int h, bool rle, const std::string& header = "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n") {
+    std::string out = header + "EXPOSURE=2.0\n\n-Y " + std::to_string(h) + " +X " + std::to_string(w) + "\n";
+    const auto byte = [](int x, int y, int c) {
+        const int v[4] = {x, y, x + y, 128 + x % 3};
+        return static_cast<char>(v[c] & 0xff);
+    };
+    for (int y = 0; y < h; ++y) {
+        if (!rle) {
+            for (int x = 0; x < w; ++x) {
+                for (int c = 0; c < 4; ++c) out += byte(x, y, c);
+            }
+            continue;
+        }
+        out += '\x02';
+        out += '\x02';
+        out += static_cast<char>(w >> 8);
+        out += static_cast<char>(w & 0xff);
+        for (int c = 0; c < 4; ++c) {
+            // Plane c: its first pixel as a run of 1 when it differs from
+            // the second, else the literal spans; the blue plane of row 0
+            // as a run over x < 3 of its value there only where equal.
+            int x = 0;
+            while (x < w) {
+                int run = 1;
+                while (x + run < w && run < 127 && byte(x + run, y, c) == byte(x, y, c)) ++run;
+                if (run >= 3) {
+                    out += static_cast<char>(128 + run);
+                    out += byte(x, y, c);
+                    x += run;
+                    continue;
+                }
+                int lit = 1;
+                while (x + lit < w && lit < 128) ++lit;
+                out += static_cast<char>(lit);
+                for (int k = 0; k < lit; ++k) out += byte(x + k, y, c);
+                x += lit;
+            }
+        }
+    }
+    return out;
+}
+
+float rgbe_value(int mantissa, int exponent) { return static_cast<float>(std::ldexp(double(mantissa), exponent - 136)); }
+
+}  // namespace
+
+// Flat and run-length encoded scanlines decode to mantissa x 2^(E - 136),
+// without loading the image module, and exactly as the module reads them.
+TEST_F(ImageIoTest, ReadsRadianceHdrWithoutTheModuleAsTheModuleDoes) {
+    for (const bool rle : {false, true}) {
+        const std::string file = path(rle ? "rle.hdr" : "flat.hdr");
+        std::ofstream(file, std::ios::binary) << rgbe_file(40, 5, rle);
+        const LayeredImage image = read_image(file);
+        ASSERT_EQ(image.width, 40);
+        ASSERT_EQ(image.height, 5);
+        ASSERT_EQ(image.layers.size(), 1u);
+        const std::vector<float>& rgb = image.layers[0].rgb;
+        for (int y = 0; y < 5; ++y) {
+            for (int x = 0; x < 40; ++x) {
+                const int e = 128 + x % 3;
+                const size_t i = (size_t(y) * 40 + x) * 3;
+                EXPECT_EQ(rgb[i], rgbe_value(x, e)) << x << "," << y;
+                EXPECT_EQ(rgb[i + 1], rgbe_value(y, e));
+                EXPECT_EQ(rgb[i + 2], rgbe_value(x + y, e));
+            }
+        }
+        const std::vector<float> module = image_module().pixels(file, 0, false);
+        ASSERT_EQ(module.size(), rgb.size());
+        for (size_t i = 0; i < rgb.size(); ++i) ASSERT_EQ(module[i], rgb[i]) << i;
+    }
+    // The shipped sky, as the module reads it.
+    const std::string sky = std::string(CAUSTICA_SOURCE_DIR) + "/scenes/sunlit-glass/sky.hdr";
+    const LayeredImage mine = read_image(sky);
+    const std::vector<float> module = image_module().pixels(sky, 0, false);
+    ASSERT_EQ(module.size(), mine.layers.at(0).rgb.size());
+    EXPECT_TRUE(module == mine.layers[0].rgb);
+    // Not loaded for one by the command line either.
+    std::ofstream(path("a.hdr"), std::ios::binary) << rgbe_file(8, 2, true);
+    const testing::RunResult r = testing::run_command("LD_DEBUG=files " + std::string(CAUSTICA_BINARY) + " compare " +
+                                                      path("a.hdr") + " " + path("a.hdr"));
+    EXPECT_EQ(r.status, 0) << r.output;
+    EXPECT_EQ(r.output.find("libcaustica_oiio.so"), std::string::npos) << r.output;
+}
+
+// Truncated, overflowing and ill-declared files are refused naming the
+// file; other orientations and XYZE pixels are left to the module.
+TEST_F(ImageIoTest, RefusesBrokenRadianceHdrNamingThePath) {
+    const std::string good = rgbe_file(16, 4, true);
+    struct Case {
+        std::string name, bytes, expect;
+    };
+    std::string overflow = rgbe_file(16, 1, true);
+    overflow[overflow.find("\x02\x02") + 4] = static_cast<char>(128 + 100);  // a run of 100 in a row of 16
+    const std::vector<Case> cases = {
+        {"truncated.hdr", good.substr(0, good.size() - 5), "its pixels end at row 3 of 4"},
+        {"noend.hdr", "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n", "its header has no end"},
+        {"format.hdr", "#?RADIANCE\nFORMAT=16-bit\n\n-Y 1 +X 1\n\x80\x80\x80\x80", "unknown FORMAT"},
+        {"resolution.hdr", "#?RADIANCE\n\n-Y 1 +X\n", "its resolution line is not"},
+        {"zero.hdr", "#?RADIANCE\n\n-Y 0 +X 4\n", "it declares an image of 4 x 0 pixels"},
+        {"huge.hdr", "#?RADIANCE\n\n-Y 16000000 +X 16000000\n", "the image's declared size (16000000 x 16000000) needs"},
+        {"overflow.hdr", overflow, "overflows it"},
+        {"width.hdr", rgbe_file(16, 1, true).replace(rgbe_file(16, 1, true).find("\x02\x02") + 3, 1, "\x11"),
+         "row 0 declares 17 pixels, the image 16"},
+        {"magic.hdr", "P6\n1 1\n255\n", "it does not begin with"},
+    };
+    for (const Case& c : cases) {
+        std::ofstream(path(c.name), std::ios::binary) << c.bytes;
+        try {
+            (void)read_image(path(c.name));
+            ADD_FAILURE() << c.name << " was read";
+        } catch (const InputError& e) {
+            EXPECT_NE(std::string(e.what()).find(path(c.name)), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find(c.expect), std::string::npos) << c.name << ": " << e.what();
+        }
+    }
+    // Rows from the bottom: left to the module, which reads them.
+    std::string up = rgbe_file(16, 4, false);
+    up.replace(up.find("-Y 4"), 4, "+Y 4");
+    std::ofstream(path("up.hdr"), std::ios::binary) << up;
+    const LayeredImage a = read_image(path("up.hdr"));
+    EXPECT_EQ(a.width, 16);
+    EXPECT_EQ(a.height, 4);
+}
+
 }  // namespace caustica

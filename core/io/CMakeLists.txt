@@ -11,6 +11,7 @@ add_library(caustica_io STATIC
   number_text.cpp
   obj_reader.cpp
   ply_reader.cpp
+  rgbe.cpp
   scene_loader.cpp
   spectrum_csv.cpp
   texture_store.cpp

@@ -55,6 +55,7 @@
 #include "core/io/exr_header.h"
 #include "core/io/file_read.h"
 #include "core/io/image_module.h"
+#include "core/io/rgbe.h"
 
 namespace caustica {
 
@@ -652,7 +653,33 @@ auto through_module(const std::string& path, F f) {
 
 }  // namespace
 
+namespace {
+
+// A Radiance HDR file by its extension: read here (core/io/rgbe.h) unless it
+// is a variant the image module reads (nullopt).
+bool has_rgbe_extension(const std::string& path) {
+    std::string ext = fs::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    return ext == ".hdr" || ext == ".pic" || ext == ".rgbe";
+}
+
+std::optional<LayeredImage> read_rgbe_file(const std::string& path) {
+    if (!has_rgbe_extension(path)) return std::nullopt;
+    const std::string bytes = read_input_file(path, "image", input_memory_budget());
+    std::optional<RgbeImage> hdr = decode_rgbe(
+        path, std::span(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size()), input_memory_budget());
+    if (!hdr) return std::nullopt;
+    LayeredImage image;
+    image.width = hdr->width;
+    image.height = hdr->height;
+    image.layers.push_back(ImageLayer{"", std::move(hdr->rgb)});
+    return image;
+}
+
+}  // namespace
+
 LayeredImage read_image(const std::string& path) {
+    if (std::optional<LayeredImage> hdr = read_rgbe_file(path)) return std::move(*hdr);
     const std::unique_ptr<ExrReader> exr = open_exr(path);
     std::vector<ForeignImageSpec> specs;
     if (exr) {
@@ -716,6 +743,7 @@ LayeredImage read_image(const std::string& path) {
 }
 
 std::optional<std::array<float, 8>> read_chromaticities(const std::string& path) {
+    if (has_rgbe_extension(path)) return std::nullopt;  // Rec. 709, as the module reads a Radiance file
     try {
         const std::unique_ptr<ExrReader> exr = open_exr(path);
         if (!exr) return through_module(path, [&](const ImageModule& m) { return m.chromaticities(path); });
@@ -728,6 +756,7 @@ std::optional<std::array<float, 8>> read_chromaticities(const std::string& path)
 }
 
 std::string read_image_attribute(const std::string& path, const std::string& name) {
+    if (has_rgbe_extension(path)) return "";  // a Radiance file's are not read (core/io/rgbe.h)
     const std::unique_ptr<ExrReader> exr = open_exr(path);
     if (!exr) return through_module(path, [&](const ImageModule& m) { return m.string_attribute(path, name); });
     if (exr->specs().empty()) return "";

@@ -4,7 +4,7 @@
 # these; a crash, an abort or an escaping exception on any seed fails.
 # Included from tests/CMakeLists.txt when CAUSTICA_FUZZ is off (the fuzz
 # build replays with `build-fuzz/bin/fuzz_x -runs=0 DIR`).
-set(CAUSTICA_FUZZ_TARGETS fuzz_toml fuzz_ies fuzz_mesh fuzz_spectrum fuzz_pbrt fuzz_gltf fuzz_exr)
+set(CAUSTICA_FUZZ_TARGETS fuzz_toml fuzz_ies fuzz_mesh fuzz_spectrum fuzz_pbrt fuzz_gltf fuzz_exr fuzz_hdr)
 foreach(target ${CAUSTICA_FUZZ_TARGETS})
   add_executable(${target}_replay ${CMAKE_CURRENT_LIST_DIR}/${target}.cpp
     ${CMAKE_CURRENT_LIST_DIR}/replay_main.cpp)
@@ -24,5 +24,7 @@ add_test(NAME fuzz_replay.spectrum COMMAND fuzz_spectrum_replay ${_fuzz_dir}/spe
 add_test(NAME fuzz_replay.pbrt COMMAND fuzz_pbrt_replay --ext=.pbrt ${_fuzz_dir}/pbrt_seeds)
 add_test(NAME fuzz_replay.gltf COMMAND fuzz_gltf_replay --ext=.gltf,.glb ${_fuzz_dir}/gltf_seeds)
 add_test(NAME fuzz_replay.exr COMMAND fuzz_exr_replay --ext=.exr ${_fuzz_dir}/exr_seeds)
+add_test(NAME fuzz_replay.hdr COMMAND fuzz_hdr_replay --ext=.hdr
+  ${_fuzz_dir}/hdr_seeds ${PROJECT_SOURCE_DIR}/scenes/sunlit-glass)
 set_tests_properties(fuzz_replay.toml fuzz_replay.ies fuzz_replay.mesh fuzz_replay.spectrum
-  fuzz_replay.pbrt fuzz_replay.gltf fuzz_replay.exr PROPERTIES LABELS fuzz-replay TIMEOUT 120)
+  fuzz_replay.pbrt fuzz_replay.gltf fuzz_replay.exr fuzz_replay.hdr PROPERTIES LABELS fuzz-replay TIMEOUT 120)
