@@ -627,6 +627,7 @@ TEST_F(ImageIoTest, RefusesBrokenRadianceHdrNamingThePath) {
     overflow[overflow.find("\x02\x02") + 4] = static_cast<char>(128 + 100);  // a run of 100 in a row of 16
     const std::vector<Case> cases = {
         {"truncated.hdr", good.substr(0, good.size() - 5), "its pixels end at row 3 of 4"},
+        {"short.hdr", "#?RADIANCE\n\n-Y 4096 +X 4096\n\x02\x02\x10\x00", "cannot hold 4096 rows of 4096"},
         {"noend.hdr", "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n", "its header has no end"},
         {"format.hdr", "#?RADIANCE\nFORMAT=16-bit\n\n-Y 1 +X 1\n\x80\x80\x80\x80", "unknown FORMAT"},
         {"resolution.hdr", "#?RADIANCE\n\n-Y 1 +X\n", "its resolution line is not"},

@@ -93,6 +93,16 @@ std::optional<RgbeImage> decode_rgbe(const std::string& path, std::span<const un
                              " MiB to read, more than an input may take (" + std::to_string(max_bytes >> 20) + " MiB)");
     }
     at = end + 1;
+    // The fewest bytes the rows can take (runs of 127 in every plane, or
+    // flat pixels where a row cannot be run-length encoded): a file that
+    // declares more rows than it can hold is refused before its pixels
+    // are allocated (a 30-byte file declaring 4096 x 4096 took 192 MB).
+    const uint64_t wide = uint64_t(*w);
+    const uint64_t least_row = wide >= 8 && wide <= 0x7fff ? 4 + 4 * 2 * ((wide + 126) / 127) : 4 * wide;
+    if (uint64_t(bytes.size() - at) / least_row < uint64_t(*h)) {
+        malformed(path, "its " + std::to_string(bytes.size() - at) + " bytes of pixels cannot hold " +
+                            std::to_string(*h) + " rows of " + std::to_string(*w));
+    }
 
     RgbeImage image;
     image.width = *w;
