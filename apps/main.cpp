@@ -61,7 +61,11 @@ int main(int argc, char** argv) {
     } catch (const caustica::ExitStatus& e) {
         return e.code;
     } catch (const CLI::ParseError& e) {
-        return app.exit(e) == 0 ? 0 : 2;
+        // A command-line error (a scene file missing on one node) ends
+        // every rank: the others would wait for this one forever.
+        const int status = app.exit(e) == 0 ? 0 : 2;
+        if (status != 0) caustica::dist::abort_all(status);
+        return status;
     } catch (const caustica::InputError& e) {
         return fail(2, e.what());
     } catch (const std::exception& e) {

@@ -696,6 +696,12 @@ void check_time_left(const RenderPlan& plan, const PassConfig& config, double le
 RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
                           const RenderControl& control) {
     const auto start = std::chrono::steady_clock::now();
+    // Across ranks one seed: each rank's share of the paths and tiles is the
+    // single render's only with the same one (a rank given another rendered
+    // an image that was neither seed's).
+    if (dist::active() && !dist::same_on_all(seed)) {
+        throw std::runtime_error("the ranks were given different seeds (--seed): every rank renders with the same one");
+    }
     // A receiver named in [illummap] or [caustic] receivers that the scene
     // lacks fails now, not after the shooting pass.
     check_receivers(scene, config);
@@ -729,8 +735,9 @@ RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t
     // and, under a time limit, the slowest rank's timings (plan_scene), so
     // the configurations are the same; checked, since the image would not be.
     if (dist::active() && !dist::same_on_all(std::hash<std::string>{}(rendered.to_toml()))) {
-        throw std::runtime_error("the ranks planned the render differently; give the keys the plan chose "
-                                 "(caustica plan lists them) in passes.toml or with --set");
+        throw std::runtime_error("the ranks' configurations differ (their passes files or --set, or the plans "
+                                 "they made); give every rank the same, and the keys the plan chose (caustica "
+                                 "plan lists them) in passes.toml or with --set");
     }
     const RenderPlan* p = plan ? &*plan : nullptr;
     RenderResult r = rendered.output.noise_estimate ? render_halves(scene, rendered, seed, rest, p)

@@ -194,5 +194,29 @@ TEST(MpiRender, KeepsATimeLimitInSynchronisedRounds) {
     EXPECT_GE(t["rounds"].size(), 1u);
 }
 
+// A rank whose command line is wrong (its scene missing on its node) ends
+// every rank, which waited for it forever; and ranks given different seeds
+// are refused, whose image was neither seed's.
+TEST(MpiRender, ARanksOwnMistakeEndsEveryRank) {
+    if (!dist::built_with_mpi()) GTEST_SKIP() << "built without MPI (CAUSTICA_MPI)";
+    if (!have_mpirun()) GTEST_SKIP() << "mpirun is not installed";
+    TempDir dir;
+    const std::string scene = dir.write("scene.toml", kScene);
+    const std::string mpmd = "timeout -k 5 60 mpirun --allow-run-as-root --oversubscribe ";
+    const auto missing = testing::run_command(
+        mpmd + "-np 1 " + CAUSTICA_BINARY + " render " + scene + " --quiet --out " + dir.file("a") + " : -np 1 " +
+        CAUSTICA_BINARY + " render " + dir.file("nosuch.toml") + " --quiet --out " + dir.file("a"));
+    EXPECT_NE(missing.status, 0) << missing.output;
+    EXPECT_NE(missing.status, 124) << "a rank waited for the one that failed: " << missing.output;
+    EXPECT_NE(missing.output.find("nosuch.toml"), std::string::npos) << missing.output;
+    const auto seeds = testing::run_command(
+        mpmd + "-np 1 " + CAUSTICA_BINARY + " render " + scene + " --quiet --set gather.spp=2 --out " +
+        dir.file("b") + " : -np 1 " + CAUSTICA_BINARY + " render " + scene +
+        " --quiet --set gather.spp=2 --seed 5 --out " + dir.file("b"));
+    EXPECT_NE(seeds.status, 0) << seeds.output;
+    EXPECT_NE(seeds.status, 124) << seeds.output;
+    EXPECT_NE(seeds.output.find("different seeds (--seed)"), std::string::npos) << seeds.output;
+}
+
 }  // namespace
 }  // namespace caustica
