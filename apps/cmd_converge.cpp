@@ -672,7 +672,19 @@ void run_converge(ConvergeOptions& o) {
     check_options(o);
     if (!o.baseline.empty()) check_baseline(o.baseline);
     std::vector<Method> methods;
-    for (const std::string& m : o.methods) methods.push_back(resolve_method(m));
+    for (const std::string& m : o.methods) {
+        methods.push_back(resolve_method(m));
+        // Two files of one stem (a/fast.toml, b/fast.toml; default.toml and
+        // "default") would share their rows, chart line and kept renders.
+        for (size_t i = 0; i + 1 < methods.size(); ++i) {
+            if (methods[i].name == methods.back().name) {
+                throw InputError(kCommandLine, 0, "--methods",
+                                 cli::quote_text(o.methods[i]) + " and " + cli::quote_text(m) +
+                                     " are both called " + cli::quote_text(methods.back().name) +
+                                     " in the results: rename one");
+            }
+        }
+    }
     const std::vector<PassConfig> configs = method_configs(o, methods);
     if (!o.from.empty() && std::filesystem::absolute(o.from) == std::filesystem::absolute(o.out_dir)) {
         throw InputError(kCommandLine, 0, "--out", "must differ from --from (its CSV is read)");

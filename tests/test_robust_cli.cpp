@@ -488,6 +488,20 @@ TEST_F(ConvergeInput, RefusesAFolderAsBaseline) {
     EXPECT_TRUE(nothing_in(out_));
 }
 
+// Two methods the results would call alike (their files' stems) are
+// refused: their rows, chart line and kept renders were one method's.
+TEST_F(ConvergeInput, RefusesTwoMethodsOfOneName) {
+    const std::string a = dir_.write("a/fast.toml", "[gather]\nspp = 1\n");
+    const std::string b = dir_.write("b/fast.toml", "[gather]\nspp = 2\n");
+    const std::string d = dir_.write("c/default.toml", "[gather]\nspp = 2\n");
+    for (const std::string& methods : {a + "," + b, "default," + d}) {
+        const RunResult r = converge("--reference " + dir_.file("missing.exr") + " --methods " + methods + " --times 1");
+        EXPECT_EQ(r.status, 2) << r.output;
+        EXPECT_TRUE(contains(r.output, "--methods: ") && contains(r.output, "rename one")) << r.output;
+        EXPECT_TRUE(nothing_in(out_));
+    }
+}
+
 TEST_F(ConvergeInput, AcceptsTheShippedBaseline) {
     // The documented format, as docs/accuracy.md uses it (read before the
     // missing reference is noticed).
