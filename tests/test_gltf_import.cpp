@@ -137,6 +137,43 @@ Gltf sample_file() {
     return g;
 }
 
+// Assimp numbers materials as primitives first use them and adds the glTF
+// default last: materials used in another order than declared keep their
+// own extensions (the glass's dispersion was read from the floor's entry
+// and lost), an unused default is not listed (a file of two materials
+// listed "material 2"), and a used one is named as what it is.
+TEST(GltfImport, MaterialsUsedOutOfOrderKeepTheirExtensions) {
+    TempDir dir;
+    Gltf g = sample_file();
+    g.doc["meshes"] = json::array();
+    g.doc["nodes"] = json::array();
+    g.doc["scenes"][0]["nodes"] = json::array();
+    const int glass = g.add_mesh(kSquare, kSquareIdx, 1);  // Glass first used, Floor second
+    const int floor = g.add_mesh(kSquare, kSquareIdx, 0);
+    g.add_node({{"name", "pane"}, {"mesh", glass}, {"translation", {0, 0.5, 0}}});
+    g.add_node({{"name", "floor"}, {"mesh", floor}, {"scale", {4, 1, 4}}});
+    const std::string path = g.write(dir, "order.gltf");
+    const Scene s = load_scene(path);
+    ASSERT_EQ(s.shapes.size(), 2u);
+    const auto& pane = std::get<DielectricBsdf>(s.materials[s.shapes[0].material]);
+    EXPECT_NEAR(pane.eta, 1.6f, 1e-5f);
+    EXPECT_TRUE(s.material_dispersion[s.shapes[0].material]) << "the Glass entry's KHR_materials_dispersion";
+    EXPECT_NEAR(pane.absorption.r, -std::log(0.5) / 0.1, 1e-3) << "its KHR_materials_volume";
+    EXPECT_EQ(std::get<DiffuseBsdf>(s.materials[s.shapes[1].material]).albedo, Color(0.8f, 0.6f, 0.4f));
+    const GltfImport imported = import_gltf(path, dir.file("tmp"));
+    std::vector<std::string> names;
+    for (const auto& [name, key] : imported.material_keys) names.push_back(name);
+    EXPECT_EQ(names, (std::vector<std::string>{"Glass", "Floor"})) << "no default material listed";
+    // A primitive without a material: the glTF default, by that name.
+    Gltf bare = g;
+    bare.doc["meshes"][1]["primitives"][0].erase("material");
+    const GltfImport d = import_gltf(bare.write(dir, "bare.gltf"), dir.file("tmp2"));
+    names.clear();
+    for (const auto& [name, key] : d.material_keys) names.push_back(name);
+    EXPECT_EQ(names, (std::vector<std::string>{"Glass", "glTF default material"}));
+    EXPECT_NE(d.warning.find("\"glTF default material\""), std::string::npos) << d.warning;
+}
+
 TEST(GltfImport, CameraTransformsMaterialsLightsAndItsWarning) {
     TempDir dir;
     const std::string path = sample_file().write(dir, "sample.gltf");

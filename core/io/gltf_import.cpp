@@ -172,6 +172,13 @@ class Importer {
             unsupported_.add("animations", "");
         }
         if (json_.contains("skins") && json_["skins"].is_array() && !json_["skins"].empty()) unsupported_.add("skins", "");
+        // The material Assimp adds beyond the file's own (its default) is
+        // left out unless a primitive without a material uses it: a file of
+        // two materials listed a third, "material 2".
+        if (!material_keys_.empty() && !material_used_.back() && default_material_last_) {
+            materials_.erase(material_keys_.back());
+            std::erase_if(out_.material_keys, [&](const auto& nk) { return nk.second == material_keys_.back(); });
+        }
         out_.scene.insert_or_assign("materials", std::move(materials_));
         out_.scene.insert_or_assign("shapes", std::move(shapes_));
         if (!meshes_.empty()) out_.scene.insert_or_assign("meshes", std::move(meshes_));
@@ -191,6 +198,7 @@ class Importer {
     toml::table meshes_;
     std::vector<unsigned> mesh_uses_;
     std::vector<std::string> material_keys_;  // by Assimp material index
+    bool default_material_last_ = false;       // Assimp's glTF default material is the last
     std::vector<toml::table> emitters_;       // by material: an emitter table, or empty
     Unsupported unsupported_;
     // A material's features not modelled, reported once a mesh uses it.
@@ -257,6 +265,23 @@ class Importer {
         }
     }
 
+    // The file's material of this name when exactly one has it; else the
+    // one at `index`.
+    const json* json_material_named(const std::string& name, unsigned index) const {
+        if (!name.empty() && json_.contains("materials") && json_["materials"].is_array()) {
+            const json* found = nullptr;
+            int count = 0;
+            for (const json& m : json_["materials"]) {
+                if (m.is_object() && m.contains("name") && m["name"].is_string() && m["name"].get<std::string>() == name) {
+                    found = &m;
+                    ++count;
+                }
+            }
+            if (count == 1) return found;
+        }
+        return json_material(index);
+    }
+
     const json* json_material(unsigned index) const {
         if (!json_.contains("materials") || !json_["materials"].is_array()) return nullptr;
         if (index >= json_["materials"].size()) return nullptr;
@@ -291,10 +316,20 @@ class Importer {
                 material_features_[i].emplace_back(what, where);
             };
             const aiMaterial& m = *scene.mMaterials[i];
-            const json* jm = json_material(i);
             aiString ainame;
             m.Get(AI_MATKEY_NAME, ainame);
-            std::string name = ainame.length > 0 ? ainame.C_Str() : "material " + std::to_string(i);
+            // Assimp numbers the materials in the order primitives first use
+            // them, not the file's (an unused one is left out), and adds the
+            // glTF default material last, for primitives without one. The
+            // file's own entry (its extensions) is found by name; by index
+            // only when the names do not tell (a glass whose dispersion
+            // extension was read from the floor's entry lost it).
+            const bool assimp_default = i + 1 == scene.mNumMaterials && ainame.length == 0;
+            if (assimp_default) default_material_last_ = true;
+            const json* jm = assimp_default ? nullptr : json_material_named(ainame.C_Str(), i);
+            std::string name = ainame.length > 0 ? ainame.C_Str()
+                               : assimp_default    ? std::string("glTF default material")
+                                                   : "material " + std::to_string(i);
             std::string where = "\"";
             where += name;
             where += "\"";
