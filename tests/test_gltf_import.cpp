@@ -174,6 +174,26 @@ TEST(GltfImport, MaterialsUsedOutOfOrderKeepTheirExtensions) {
     EXPECT_NE(d.warning.find("\"glTF default material\""), std::string::npos) << d.warning;
 }
 
+// Values outside the glTF specification are corrected with a word in the
+// warning, not silently: a base colour above 1, an index of refraction
+// below 1, an attenuation distance that is not positive.
+TEST(GltfImport, OutOfRangeMaterialValuesAreWarnedOf) {
+    TempDir dir;
+    Gltf g = sample_file();
+    g.doc["materials"][0]["pbrMetallicRoughness"]["baseColorFactor"] = {1.5, 0.8, 0.8, 1};
+    g.doc["materials"][1]["extensions"]["KHR_materials_ior"]["ior"] = 0.5;
+    g.doc["materials"][1]["extensions"]["KHR_materials_volume"]["attenuationDistance"] = -1.0;
+    const GltfImport imported = import_gltf(g.write(dir, "bad.gltf"), dir.file("tmp"));
+    EXPECT_NE(imported.warning.find("a base colour above 1 (clamped to 1"), std::string::npos) << imported.warning;
+    EXPECT_NE(imported.warning.find("an index of refraction outside [1, 10] (0.5, taken as 1)"), std::string::npos)
+        << imported.warning;
+    EXPECT_NE(imported.warning.find("an attenuationDistance that is not a positive number"), std::string::npos)
+        << imported.warning;
+    const GltfImport good = import_gltf(sample_file().write(dir, "good.gltf"), dir.file("tmp2"));
+    EXPECT_EQ(good.warning.find("base colour above"), std::string::npos) << good.warning;
+    EXPECT_EQ(good.warning.find("index of refraction outside"), std::string::npos) << good.warning;
+}
+
 TEST(GltfImport, CameraTransformsMaterialsLightsAndItsWarning) {
     TempDir dir;
     const std::string path = sample_file().write(dir, "sample.gltf");

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -347,6 +348,12 @@ class Importer {
                 if (transmission < 1.0f) feature("partial transmission (taken as full)", where);
                 t.insert_or_assign("type", "dielectric");
                 const double eta = std::clamp(double(ior), 1.0, 10.0);
+                if (!(ior >= 1.0f && ior <= 10.0f)) {
+                    char text[96];
+                    std::snprintf(text, sizeof text, "an index of refraction outside [1, 10] (%g, taken as %g)",
+                                  double(ior), eta);
+                    feature(text, where);
+                }
                 t.insert_or_assign("ior", eta);
                 if (jm && jm->contains("extensions") && (*jm)["extensions"].contains("KHR_materials_dispersion")) {
                     const double d = number_or((*jm)["extensions"]["KHR_materials_dispersion"], "dispersion", 0.0);
@@ -358,6 +365,9 @@ class Importer {
                 const bool has_distance = m.Get(AI_MATKEY_VOLUME_ATTENUATION_DISTANCE, distance) == AI_SUCCESS;
                 m.Get(AI_MATKEY_VOLUME_ATTENUATION_COLOR, attenuation);
                 if (!(thickness > 0.0f)) feature("thin-walled transmission (no KHR_materials_volume thickness; solid glass used)", where);
+                if (has_distance && !(distance > 0.0f && std::isfinite(distance))) {
+                    feature("an attenuationDistance that is not a positive number (no absorption)", where);
+                }
                 if (has_distance && distance > 0.0f && std::isfinite(distance)) {
                     // Beer-Lambert: the colour left after `distance` inside.
                     const auto sigma = [&](float c) { return c > 0.0f ? std::min(-std::log(double(std::min(c, 1.0f))) / distance, 1e12) : 1e12; };
@@ -387,6 +397,9 @@ class Importer {
                     if (r != 1.0 || g != 1.0 || b != 1.0) x.insert_or_assign("scale", color_array(r, g, b));
                     return x;
                 };
+                if (std::max({base.r, base.g, base.b}) > 1.0f) {
+                    feature("a base colour above 1 (clamped to 1: a surface reflects no more than it receives)", where);
+                }
                 if (roughness >= 0.9f) {
                     t.insert_or_assign("type", "diffuse");
                     if (tex2) t.insert_or_assign("albedo", colour(1.0));

@@ -1818,7 +1818,7 @@ Scene load_gltf_scene(const std::string& path) {
                 hi = glm::max(hi, q);
             }
         }
-        if (!(lo.x <= hi.x)) throw InputError(path, 0, "", "the glTF file has no camera and no triangles");
+        if (!(lo.x <= hi.x)) throw InputError(path, 0, "", "the glTF file has no perspective camera and no triangles");
         const DVec3 c = 0.5 * (lo + hi);
         const double r = std::max(0.5 * glm::length(hi - lo), 1e-3);
         toml::table cam;
@@ -1827,7 +1827,7 @@ Scene load_gltf_scene(const std::string& path) {
         cam.insert_or_assign("fov_y", 40.0);
         cam.insert_or_assign("resolution", toml::array{1280, 720});
         root.insert_or_assign("camera", std::move(cam));
-        log_warning(path + ": the file has no camera; one looks at its bounds from +z (40 degrees, 1280 x 720)");
+        log_warning(path + ": the file has no perspective camera; one looks at its bounds from +z (40 degrees, 1280 x 720)");
     }
     toml::table import;
     import.insert_or_assign("file", fs::absolute(path).string());
