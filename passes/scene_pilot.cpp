@@ -182,12 +182,9 @@ void photon_pilot(const Scene& scene, const ShootingConfig& shoot, uint64_t seed
                   const PilotConfig& config, ScenePilot& out, std::vector<int>& index,
                   PhotonList& photons) {
     std::vector<Coverage> coverage(scene.shapes.size());
+    // A mesh's cell size once a photon lands on it (an instance's area is
+    // summed face by face).
     std::vector<MeshCells> mesh_cells(scene.shapes.size());
-    for (uint32_t i = 0; i < scene.shapes.size(); ++i) {
-        if (is_triangle_shape(scene.shapes[i].geometry)) {
-            mesh_cells[i].target = shape_area(scene.shapes[i].geometry) / (kUvCells * kUvCells);
-        }
-    }
     ShootingConfig c = shoot;
     c.photons = config.paths_per_light;
     c.max_depth = std::min(c.max_depth, config.max_depth);
@@ -215,6 +212,9 @@ void photon_pilot(const Scene& scene, const ShootingConfig& shoot, uint64_t seed
             lp.caustic_flux += y;
             ++lp.photons;
             Coverage& cov = coverage[p.surface];
+            if (cov.photons == 0 && is_triangle_shape(scene.shapes[p.surface].geometry)) {
+                mesh_cells[p.surface].target = shape_area(scene.shapes[p.surface].geometry) / (kUvCells * kUvCells);
+            }
             ++cov.cells[coverage_cell(scene.shapes[p.surface], mesh_cells[p.surface], p)];
             ++cov.photons;
             cov.flux += y;
