@@ -318,7 +318,8 @@ TEST(PbrtImport, EveryUnsupportedFeatureIsWarned) {
         {"Option \"bool disablepixeljitter\" true\nShape \"sphere\"\n", "Option"},
         {"ColorSpace \"aces2065-1\"\nShape \"sphere\"\n", "ColorSpace \"aces2065-1\""},
         {"Texture \"t\" \"spectrum\" \"checkerboard\"\nShape \"sphere\"\n", "class \"checkerboard\""},
-        {"Shape \"sphere\"\nAttributeBegin\n", "ends inside AttributeBegin"},
+        // Named where the one not ended began (it named the file read last, at line 0).
+        {"Shape \"sphere\"\nAttributeBegin\n", "scene.pbrt:7: this AttributeBegin is not ended before the end of the scene (1 not ended)"},
     };
     const std::string head =
         "LookAt 0 1 4  0 1 0  0 1 0\nCamera \"perspective\"\nPixelFilter \"gaussian\"\n"

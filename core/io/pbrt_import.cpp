@@ -312,6 +312,7 @@ class Importer {
 
     GraphicsState state_;
     std::vector<GraphicsState> stack_;
+    std::vector<std::pair<std::string, int>> attribute_begins_;  // each of stack_'s file and line
     std::vector<glm::dmat4> transform_stack_;
     std::map<std::string, glm::dmat4> coordinate_systems_;
     std::map<std::string, std::string> named_materials_;  // pbrt name -> key
@@ -515,10 +516,12 @@ class Importer {
             state_.reverse = !state_.reverse;
         } else if (d == "AttributeBegin") {
             stack_.push_back(state_);
+            attribute_begins_.emplace_back(file_(), line);
         } else if (d == "AttributeEnd") {
             if (stack_.empty()) fail(line, d, "AttributeEnd without AttributeBegin");
             state_ = stack_.back();
             stack_.pop_back();
+            attribute_begins_.pop_back();
         } else if (d == "TransformBegin") {
             transform_stack_.push_back(state_.ctm);
         } else if (d == "TransformEnd") {
@@ -1430,7 +1433,13 @@ class Importer {
     // ------------------------------------------------------------ the end
 
     void finish() {
-        if (!stack_.empty()) warn_at(last_file_, 0, "the file ends inside AttributeBegin (" + std::to_string(stack_.size()) + " not ended)");
+        if (!stack_.empty()) {
+            // Where the innermost one not ended began (not the file that
+            // happened to be read last, at line 0).
+            const auto& [file, at] = attribute_begins_.back();
+            warn_at(file, at, "this AttributeBegin is not ended before the end of the scene (" +
+                                  std::to_string(stack_.size()) + " not ended)");
+        }
         if (object_) fail(0, "ObjectBegin", "the file ends inside the definition of \"" + object_name_ + "\"");
         if (!world_) warn_at(last_file_, 0, "the file has no WorldBegin");
         toml::table& scene = out_.scene;
