@@ -521,7 +521,7 @@ class Importer {
             if (stack_.empty()) fail(line, d, "AttributeEnd without AttributeBegin");
             state_ = stack_.back();
             stack_.pop_back();
-            attribute_begins_.pop_back();
+            if (!attribute_begins_.empty()) attribute_begins_.pop_back();
         } else if (d == "TransformBegin") {
             transform_stack_.push_back(state_.ctm);
         } else if (d == "TransformEnd") {
@@ -599,7 +599,8 @@ class Importer {
         } else if (d == "ObjectBegin") {
             if (object_) fail(line, d, "ObjectBegin inside the definition of \"" + object_name_ + "\"");
             object_name_ = string_token(d);
-            stack_.push_back(state_);
+            stack_.push_back(state_);  // an AttributeBegin too, as in pbrt-v4
+            attribute_begins_.emplace_back(file_(), line);
             object_ = &objects_[object_name_];
             object_->clear();
             object_generation_[object_name_] = ++object_definitions_;
@@ -609,6 +610,7 @@ class Importer {
             if (stack_.empty()) fail(line, d, "ObjectEnd without ObjectBegin");
             state_ = stack_.back();
             stack_.pop_back();
+            if (!attribute_begins_.empty()) attribute_begins_.pop_back();
         } else if (d == "ObjectInstance") {
             const std::string name = string_token(d);
             const auto it = objects_.find(name);
@@ -1436,7 +1438,8 @@ class Importer {
         if (!stack_.empty()) {
             // Where the innermost one not ended began (not the file that
             // happened to be read last, at line 0).
-            const auto& [file, at] = attribute_begins_.back();
+            const auto [file, at] = attribute_begins_.empty() ? std::pair<std::string, int>(last_file_, 0)
+                                                               : attribute_begins_.back();
             warn_at(file, at, "this AttributeBegin is not ended before the end of the scene (" +
                                   std::to_string(stack_.size()) + " not ended)");
         }
