@@ -101,6 +101,12 @@ INSTANTIATE_TEST_SUITE_P(
 INSTANTIATE_TEST_SUITE_P(
     Shapes, RobustSceneRejects,
     ::testing::Values(
+        // A name the system cannot look up escaped as a filesystem error
+        // (found fuzzing pbrt files, whose meshes load the same way).
+        BadScene{"mesh file name too long",
+                 kHeader + "[[shapes]]\ntype = \"mesh\"\nmaterial = \"white\"\nfile = \"" + std::string(300, 'w') +
+                     ".ply\"\n",
+                 "test.toml:11: shapes[0].file: "},
         BadScene{"sphere centre 1e39",
                  kHeader + "[[shapes]]\ntype = \"sphere\"\nmaterial = \"white\"\n"
                            "center = [0, 1e39, 0]\nradius = 1\n",

@@ -396,6 +396,16 @@ fs::path input_path(const TomlTable& t, std::string_view key, const LoadContext&
     return fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(ctx.base_dir) / rel;
 }
 
+// Whether a file the scene names exists; a name the system cannot look up
+// (too long, a component not a folder) is an error naming the key (the
+// throwing fs::exists escaped as a filesystem error, found fuzzing).
+bool named_file_exists(const TomlTable& t, std::string_view key, const fs::path& p) {
+    std::error_code ec;
+    const bool found = fs::exists(p, ec);
+    if (ec && ec != std::errc::no_such_file_or_directory) t.fail(key, p.string() + ": " + ec.message());
+    return found;
+}
+
 // A textured parameter: `key = { texture = "file", scale = 1 or [r, g, b],
 // uv_scale = [su, sv], uv_offset = [ou, ov], wrap = "repeat" | "clamp" |
 // "mirror", encoding = "auto" | "srgb" | "linear" }`. Returns the
@@ -404,7 +414,7 @@ Color parse_texture_ref(const TomlTable& owner, std::string_view key, LoadContex
                         bool reflectance_scale) {
     const TomlTable t = *owner.table(key);
     const fs::path p = input_path(t, "texture", ctx);
-    if (!fs::exists(p)) t.fail("texture", "texture file not found: " + p.string());
+    if (!named_file_exists(t, "texture", p)) t.fail("texture", "texture file not found: " + p.string());
     const std::string wrap = t.choice("wrap", "repeat", {"repeat", "clamp", "mirror"});
     const std::string encoding = t.choice("encoding", "auto", {"auto", "srgb", "linear"});
     ref->scale = float_color(t, "scale", Color(1.0f));
@@ -692,7 +702,7 @@ MeshGeometry load_mesh_shape(const TomlTable& t, const LoadContext& ctx, const T
     const bool inline_data = t.has("positions") || t.has("indices");
     const fs::path p = inline_data ? fs::path(t.file_of(t.has("positions") ? "positions" : "indices"))
                                    : input_path(t, "file", ctx);
-    if (!inline_data && !fs::exists(p)) t.fail("file", "mesh file not found: " + p.string());
+    if (!inline_data && !named_file_exists(t, "file", p)) t.fail("file", "mesh file not found: " + p.string());
     TriangleMeshData data;
     if (inline_data) {
         data = inline_mesh(t);
@@ -869,7 +879,7 @@ std::optional<GivenSpectrum> parse_emission_spectrum(const TomlTable& t, const s
             g = GivenSpectrum{[s = *ill](double l) { return s(l); }};
         } else if (fs::path(*name).extension() == ".csv") {
             const fs::path p = fs::path(*name).is_absolute() ? fs::path(*name) : fs::path(base_dir) / *name;
-            if (!fs::exists(p)) t.fail("spectrum", "spectrum file not found: " + p.string());
+            if (!named_file_exists(t, "spectrum", p)) t.fail("spectrum", "spectrum file not found: " + p.string());
             MeasuredSpectrum m;
             try {
                 m = load_spectrum_csv(p.string());
@@ -1322,7 +1332,7 @@ void parse_goniometric_image(const TomlTable& t, Scene& scene, const LoadContext
     GoniometricLight g;
     g.position = position;
     const fs::path p = input_path(t, "file", ctx);
-    if (!fs::exists(p)) t.fail("file", "intensity image not found: " + p.string());
+    if (!named_file_exists(t, "file", p)) t.fail("file", "intensity image not found: " + p.string());
     g.file = p.string();
     const std::string mapping = t.choice("mapping", "equirectangular", {"equirectangular", "equal-area"});
     // `monochrome`: each texel the average of its channels (as pbrt-v4 reads one).
@@ -1370,7 +1380,7 @@ void parse_environment(const TomlTable& t, Scene& scene, const LoadContext& ctx)
     if (t.has("scale") && t.has("illuminance")) t.fail("illuminance", "give scale or illuminance, not both");
     if (t.has("file")) {
         const fs::path p = input_path(t, "file", ctx);
-        if (!fs::exists(p)) t.fail("file", "environment image not found: " + p.string());
+        if (!named_file_exists(t, "file", p)) t.fail("file", "environment image not found: " + p.string());
         e.file = p.string();
         const std::string mapping = t.choice("mapping", "equirectangular", {"equirectangular", "equal-area"});
         e.map = load_environment_map(t, p,
@@ -1505,7 +1515,7 @@ void parse_light_entry(const TomlTable& t, LoadContext& ctx) {
         GoniometricLight g;
         g.position = position;
         const fs::path p = input_path(t, "file", ctx);
-        if (!fs::exists(p)) t.fail("file", "IES file not found: " + p.string());
+        if (!named_file_exists(t, "file", p)) t.fail("file", "IES file not found: " + p.string());
         g.file = p.string();
         IesProfile profile;
         try {
@@ -1623,7 +1633,7 @@ void parse_material_entry(const TomlTable& mt, const std::string& name, LoadCont
 void parse_import(const TomlTable& t, LoadContext& ctx, int index) {
     const fs::path p = input_path(t, "file", ctx);
     if (!is_gltf_file(p.string())) t.fail("file", "an import is a glTF 2.0 file (.gltf or .glb)");
-    if (!fs::exists(p)) t.fail("file", "glTF file not found: " + p.string());
+    if (!named_file_exists(t, "file", p)) t.fail("file", "glTF file not found: " + p.string());
     glm::dmat4 placement(1.0);
     if (const auto tt = t.table("transform")) placement = parse_transform(*tt).m;
     std::map<std::string, std::string> overrides;
@@ -1772,7 +1782,10 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
 }  // namespace
 
 Scene load_scene(const std::string& path) {
-    if (!fs::exists(path)) throw InputError(path, 0, "", "scene file not found");
+    std::error_code ec;
+    if (!fs::exists(path, ec)) {
+        throw InputError(path, 0, "", ec && ec != std::errc::no_such_file_or_directory ? ec.message() : "scene file not found");
+    }
     if (is_pbrt_file(path)) return load_pbrt_scene(path);
     if (is_gltf_file(path)) return load_gltf_scene(path);
     // A mesh or an image given where a scene goes: said so, rather than
