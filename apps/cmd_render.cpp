@@ -163,6 +163,17 @@ double expected_write_seconds(const Scene& scene, const PassConfig& config, doub
     return slow * (0.05 + 3e-7 * pixels * layers * (config.output.png ? 1.2 : 0.4));
 }
 
+double process_seconds(const std::string& stat = "/proc/self/stat");
+double launcher_seconds();
+
+// What the command has spent so far, start-up included (`t0`: the start of
+// run_render); across ranks the slowest rank's, so that every rank plans
+// and refuses with one figure.
+double seconds_spent(std::chrono::steady_clock::time_point t0) {
+    return dist::slowest(std::max({process_seconds(), launcher_seconds(),
+                                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}));
+}
+
 // A time limit that the outputs' writing, with every pixel's first camera
 // sample, would overrun cannot be kept: refused before anything is
 // rendered or written (exit status 2). The deadline cuts a sample pass
@@ -172,9 +183,6 @@ double expected_write_seconds(const Scene& scene, const PassConfig& config, doub
 // 21 s of writes. The pass is estimated from the camera pilot's grid,
 // timed before any cache exists (the planner's pilot times it again: a
 // few milliseconds on the shipped scenes).
-double process_seconds(const std::string& stat);
-double launcher_seconds();
-
 void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
                                     const PassConfig& config, double spent) {
     if (!(o.time_limit > 0.0)) return;
@@ -258,7 +266,7 @@ double process_seconds(const std::string& stat) {
 double launcher_seconds() {
     if (!dist::active()) return 0.0;
     const double parent = process_seconds("/proc/" + std::to_string(::getppid()) + "/stat");
-    return parent <= process_seconds("/proc/self/stat") + 5.0 ? parent : 0.0;
+    return parent <= process_seconds() + 5.0 ? parent : 0.0;
 }
 
 std::string join_seeds(const std::vector<uint64_t>& seeds) {
@@ -520,12 +528,7 @@ int run_render(const RenderOptions& o) {
     Scene scene = load_scene(o.config.scene);
     scene.camera.scale_resolution(o.scale);
     check_buffers_fit(o, scene, config);
-    if (o.time_limit > 0.0) {
-        const double spent = dist::slowest(
-            std::max({process_seconds("/proc/self/stat"), launcher_seconds(),
-                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}));
-        check_time_limit_covers_writes(o, scene, config, spent);
-    }
+    if (o.time_limit > 0.0) check_time_limit_covers_writes(o, scene, config, seconds_spent(t0));
     check_receivers(scene, config);  // a receiver named is in the scene, before the folder
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -558,9 +561,7 @@ int run_render(const RenderOptions& o) {
         // The limit covers the whole command: what loading took, and what
         // writing the files will take, are not the passes'.
         // Across ranks, the slowest rank's: every rank plans with one limit.
-        const double spent = dist::slowest(
-            std::max({process_seconds("/proc/self/stat"), launcher_seconds(),
-                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}));
+        const double spent = seconds_spent(t0);
         control.time_limit_seconds = std::max(
             1e-3, o.time_limit - spent - expected_write_seconds(scene, config, dist::slowest(slowdown(spent))) -
                       dist::slowest(dist::init_seconds()));

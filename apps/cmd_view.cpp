@@ -102,9 +102,7 @@ ViewSet load_inputs(const ViewOptions& o) {
         if (fs::is_directory(in, ec)) {
             std::vector<fs::path> exrs;
             for (const auto& e : fs::directory_iterator(in, ec)) {
-                std::string ext = e.path().extension().string();
-                std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-                if (ext == ".exr" && e.is_regular_file(ec)) exrs.push_back(e.path());
+                if (lowercase_extension(e.path().string()) == ".exr" && e.is_regular_file(ec)) exrs.push_back(e.path());
             }
             std::sort(exrs.begin(), exrs.end());
             const fs::path csv = fs::path(in) / "convergence.csv";

@@ -749,24 +749,24 @@ PassConfig PassConfig::load(const std::optional<std::string>& file,
         merge_layer(root, parse_toml_string(preset.text, preset.source), preset.source);
         config.source += " + " + preset.source;
     }
+    // Every section of `t` parsed into `into`, and no key left unread.
+    const auto parse_tables = [](const TomlTable& t, PassConfig& into) {
+        for_each_section([&](const auto& section, auto member) {
+            if (const auto table = t.table(section.name)) parse_section(section, *table, into.*member);
+        });
+        t.finish();
+    };
     if (!overrides.empty()) {
         // Each value of the files is checked as written, before --set
         // replaces any: a bad value in a file is the file's mistake (named
         // by its line) even where --set overrides the key.
         PassConfig unused = config;
-        const TomlTable files(root, "", config.source);
-        for_each_section([&](const auto& section, auto member) {
-            if (const auto table = files.table(section.name)) parse_section(section, *table, unused.*member);
-        });
-        files.finish();
+        parse_tables(TomlTable(root, "", config.source), unused);
         config.source += " + --set";
     }
     for (const std::string& o : overrides) apply_override(root, o);
     const TomlTable t(root, "", config.source);
-    for_each_section([&](const auto& section, auto member) {
-        if (const auto table = t.table(section.name)) parse_section(section, *table, config.*member);
-    });
-    t.finish();
+    parse_tables(t, config);
     if (config.caustic.path_depth_budget) {
         // Only from a [caustic] table that says depth_budget = "path".
         const TomlTable c = *t.table("caustic");

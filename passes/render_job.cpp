@@ -678,7 +678,7 @@ RenderPlan plan_render(const Scene& scene, const PassConfig& config, uint64_t se
 // render took 3.8 s.
 void check_time_left(const RenderPlan& plan, const PassConfig& config, double left) {
     const double passes = config.output.noise_estimate ? 2.0 : 1.0;
-    const double least = passes * plan.pass_seconds + plan.least_shoot_seconds;
+    const double least = passes * plan.pass_seconds + plan.least_shoot_seconds();
     if (0.75 * least <= left) return;
     char text[480];
     std::snprintf(text, sizeof text,
@@ -687,7 +687,7 @@ void check_time_left(const RenderPlan& plan, const PassConfig& config, double le
                   "and the fewest photons a round shoots %.3g s; give a longer limit or a lower "
                   "resolution (--scale)",
                   std::max(left, 0.0), passes > 1 ? " (in each half of the noise estimate)" : "",
-                  passes * plan.pass_seconds, plan.least_shoot_seconds);
+                  passes * plan.pass_seconds, plan.least_shoot_seconds());
     throw InputError("command line", 0, "--time-limit", text);
 }
 
@@ -715,10 +715,10 @@ RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t
         rendered = plan->apply(config);
         if (control.time_limit_seconds > 0.0) {
             // The pilot's time is the budget's too (across ranks the slowest's).
-            const double spent =
-                dist::slowest(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-            rest.time_limit_seconds = std::max(1e-3, control.time_limit_seconds - spent);
-            check_time_left(*plan, config, control.time_limit_seconds - spent);
+            const double left = control.time_limit_seconds -
+                                dist::slowest(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+            check_time_left(*plan, config, left);
+            rest.time_limit_seconds = std::max(1e-3, left);
         }
     }
     // Spectral or RGB transport, "auto" resolved for the scene: both passes

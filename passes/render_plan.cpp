@@ -898,10 +898,11 @@ RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t see
     plan.pilot_paths = pilot.paths;
     plan.pilot_paths_per_second = pilot.paths_per_second;
     plan.pass_seconds = sample_pass_seconds(pilot.sample_seconds, scene.camera, threads_inverse);
-    if (plan.shoot && pilot.paths_per_second > 0.0) {
-        plan.least_shoot_seconds = static_cast<double>(kMinPhotons) / pilot.paths_per_second;
-    }
     return plan;
+}
+
+double RenderPlan::least_shoot_seconds() const {
+    return shoot && pilot_paths_per_second > 0.0 ? static_cast<double>(kMinPhotons) / pilot_paths_per_second : 0.0;
 }
 
 std::string RenderPlan::table() const {

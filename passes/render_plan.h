@@ -75,11 +75,11 @@ struct RenderPlan {
     uint64_t pilot_paths = 0;
     double pilot_paths_per_second = 0.0;
     // One sample pass of the whole image, as the pilot's camera samples
-    // (path traced, without caches) time it at the render's threads; and
-    // the fewest photon paths a round shoots, at the pilot's rate (0
-    // without shooting).
+    // (path traced, without caches) time it at the render's threads.
     double pass_seconds = 0.0;
-    double least_shoot_seconds = 0.0;
+    // The fewest photon paths a round shoots, at the pilot's rate (0
+    // without shooting).
+    double least_shoot_seconds() const;
 
     // The configuration with the plan's choices laid over the keys it decided.
     PassConfig apply(const PassConfig& config) const;

@@ -5,9 +5,11 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 
 #include "core/distributed.h"
 #include "core/error.h"
@@ -58,6 +60,12 @@ uint64_t input_memory_budget() {
 }
 
 void set_input_memory_budget(uint64_t bytes) { budget_override.store(bytes, std::memory_order_relaxed); }
+
+std::string lowercase_extension(const std::string& path) {
+    std::string ext = std::filesystem::path(path).extension().string();
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return ext;
+}
 
 void require_regular_file(const std::string& path, const std::string& what) {
     struct stat st {};

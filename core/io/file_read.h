@@ -28,6 +28,9 @@ uint64_t input_memory_budget();
 // physical memory): the fuzz targets hold it under the fuzzer's own limit.
 void set_input_memory_budget(uint64_t bytes);
 
+// A path's extension in lower case, with its dot (".exr"); "" without one.
+std::string lowercase_extension(const std::string& path);
+
 // Throws InputError(path, 0, "", ...) unless `path` names an existing regular
 // file (after following symlinks); `what` says what the file is for in the
 // message ("scene file", "IES file").

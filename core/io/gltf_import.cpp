@@ -31,8 +31,7 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 bool is_gltf_file(const std::string& path) {
-    std::string ext = fs::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    const std::string ext = lowercase_extension(path);
     return ext == ".gltf" || ext == ".glb";
 }
 
@@ -176,7 +175,7 @@ class Importer {
         // The material Assimp adds beyond the file's own (its default) is
         // left out unless a primitive without a material uses it: a file of
         // two materials listed a third, "material 2".
-        if (!material_keys_.empty() && !material_used_.back() && default_material_last_) {
+        if (!material_keys_.empty() && !material_used_.back() && is_assimp_default(*scene, scene->mNumMaterials - 1)) {
             materials_.erase(material_keys_.back());
             std::erase_if(out_.material_keys, [&](const auto& nk) { return nk.second == material_keys_.back(); });
         }
@@ -199,7 +198,6 @@ class Importer {
     toml::table meshes_;
     std::vector<unsigned> mesh_uses_;
     std::vector<std::string> material_keys_;  // by Assimp material index
-    bool default_material_last_ = false;       // Assimp's glTF default material is the last
     std::vector<toml::table> emitters_;       // by material: an emitter table, or empty
     Unsupported unsupported_;
     // A material's features not modelled, reported once a mesh uses it.
@@ -266,6 +264,15 @@ class Importer {
         }
     }
 
+    // Assimp numbers the materials in the order primitives first use them
+    // and adds the glTF default material last, unnamed, for primitives
+    // without one: whether material i is that one.
+    static bool is_assimp_default(const aiScene& scene, unsigned i) {
+        aiString name;
+        scene.mMaterials[i]->Get(AI_MATKEY_NAME, name);
+        return i + 1 == scene.mNumMaterials && name.length == 0;
+    }
+
     // The file's material of this name when exactly one has it; else the
     // one at `index`.
     const json* json_material_named(const std::string& name, unsigned index) const {
@@ -319,14 +326,12 @@ class Importer {
             const aiMaterial& m = *scene.mMaterials[i];
             aiString ainame;
             m.Get(AI_MATKEY_NAME, ainame);
-            // Assimp numbers the materials in the order primitives first use
-            // them, not the file's (an unused one is left out), and adds the
-            // glTF default material last, for primitives without one. The
-            // file's own entry (its extensions) is found by name; by index
-            // only when the names do not tell (a glass whose dispersion
-            // extension was read from the floor's entry lost it).
-            const bool assimp_default = i + 1 == scene.mNumMaterials && ainame.length == 0;
-            if (assimp_default) default_material_last_ = true;
+            // Assimp's order is not the file's (is_assimp_default; an unused
+            // material is left out): the file's own entry (its extensions)
+            // is found by name, by index only when the names do not tell (a
+            // glass whose dispersion extension was read from the floor's
+            // entry lost it).
+            const bool assimp_default = is_assimp_default(scene, i);
             const json* jm = assimp_default ? nullptr : json_material_named(ainame.C_Str(), i);
             std::string name = ainame.length > 0 ? ainame.C_Str()
                                : assimp_default    ? std::string("glTF default material")

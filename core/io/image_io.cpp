@@ -516,11 +516,7 @@ bool has_exr_magic(const InputFile& file) {
            magic[2] == 0x31 && magic[3] == 0x01;
 }
 
-bool has_exr_extension(const std::string& path) {
-    std::string ext = fs::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return std::tolower(ch); });
-    return ext == ".exr";
-}
+bool has_exr_extension(const std::string& path) { return lowercase_extension(path) == ".exr"; }
 
 // The alpha channel as image libraries name it: A (or a, Alpha), of no layer.
 int exr_alpha_channel(const std::vector<std::string>& channels) {
@@ -651,18 +647,14 @@ auto through_module(const std::string& path, F f) {
     }
 }
 
-}  // namespace
-
-namespace {
-
-// A Radiance HDR file by its extension: read here (core/io/rgbe.h) unless it
-// is a variant the image module reads (nullopt).
+// A Radiance HDR file, by its extension.
 bool has_rgbe_extension(const std::string& path) {
-    std::string ext = fs::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    const std::string ext = lowercase_extension(path);
     return ext == ".hdr" || ext == ".pic" || ext == ".rgbe";
 }
 
+// A Radiance HDR file read here (core/io/rgbe.h); nullopt for another
+// file, or a variant the image module reads.
 std::optional<LayeredImage> read_rgbe_file(const std::string& path) {
     if (!has_rgbe_extension(path)) return std::nullopt;
     const std::string bytes = read_input_file(path, "image", input_memory_budget());

@@ -27,8 +27,7 @@ namespace fs = std::filesystem;
 enum class MeshFormat { kPly, kObj };
 
 MeshFormat format_of(const std::string& path) {
-    std::string ext = fs::path(path).extension().string();
-    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    const std::string ext = lowercase_extension(path);
     if (ext == ".ply") return MeshFormat::kPly;
     if (ext == ".obj") return MeshFormat::kObj;
     throw InputError(path, 0, "",

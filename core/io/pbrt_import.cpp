@@ -38,9 +38,7 @@ const PbrtImport::Origin* PbrtImport::origin_of(const std::string& key) const {
 }
 
 bool is_pbrt_file(const std::string& path) {
-    std::string ext = fs::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-    return ext == ".pbrt";
+    return lowercase_extension(path) == ".pbrt";
 }
 
 namespace {

@@ -1284,8 +1284,7 @@ std::shared_ptr<const EnvironmentMap> load_environment_map(const TomlTable& t, c
     std::vector<Color> texels(size_t(image.width) * size_t(image.height));
     size_t negative = 0;
     // An 8-bit image (PNG, JPEG, ...) is sRGB-encoded: decoded to linear.
-    std::string ext = p.extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    const std::string ext = lowercase_extension(p.string());
     const bool srgb = ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tga" || ext == ".bmp" || ext == ".gif";
     const auto decode = [&](float v) { return srgb ? srgb_decode(v) : v; };
     for (size_t i = 0; i < texels.size(); ++i) {
@@ -1790,8 +1789,7 @@ Scene load_scene(const std::string& path) {
     if (is_gltf_file(path)) return load_gltf_scene(path);
     // A mesh or an image given where a scene goes: said so, rather than
     // read as TOML and reported as a syntax error at its first byte.
-    std::string ext = fs::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    const std::string ext = lowercase_extension(path);
     static const char* const kNotScenes[] = {".obj", ".ply", ".stl", ".fbx", ".dae", ".3ds", ".blend", ".abc",
                                              ".usd", ".usda", ".usdc", ".usdz", ".exr", ".png", ".hdr", ".jpg",
                                              ".jpeg", ".tif", ".tiff", ".ies"};
