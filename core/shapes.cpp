@@ -300,15 +300,17 @@ std::optional<double> intersect_sphere(const SphereGeometry& s, const DVec3& o, 
     const DVec3 f = o - DVec3(s.center);
     const double a = glm::dot(d, d);
     const double b = 2.0 * glm::dot(f, d);
+    // From the surface the roots are 0 (the origin) and -b / a: heading
+    // outside (b >= 0) nothing is hit, found before any division.
+    if (from_surface && !(b < 0.0)) return std::nullopt;
     const double r = s.radius;
     const DVec3 l = f - (glm::dot(f, d) / a) * d;
     const double disc = 4.0 * a * (r * r - glm::dot(l, l));
     if (disc < 0.0) return std::nullopt;
     const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
     if (from_surface) {
-        // Roots 0 (the origin) and -b / a; heading inside (b < 0) the far
-        // one is q / a, q = (|b| + sqrt(disc)) / 2 without cancellation.
-        if (!(b < 0.0)) return std::nullopt;
+        // Heading inside, the far root is q / a, q = (|b| + sqrt(disc)) / 2
+        // without cancellation.
         const double t = q / a;
         return t > tmin && t < tmax ? std::optional(t) : std::nullopt;
     }
