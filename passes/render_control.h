@@ -38,7 +38,9 @@ struct RenderControl {
     const std::atomic<bool>* interrupt = nullptr;
     // Called after each sample pass (each iteration when progressive) with
     // (passes or iterations done, planned ones or 0 when time-limited,
-    // seconds since the render began, fraction done in [0, 1]).
+    // seconds since the render began, fraction of the whole render done in
+    // [0, 1]: of the time limit, or of the time the planned passes will
+    // have taken at the rate of those done).
     std::function<void(int, int, double, double)> progress;
     // Called during the shooting pass of the first round, a few times a
     // second, with (paths traced, paths planned, seconds since the render

@@ -47,6 +47,7 @@ public:
                     std::max(finish_reserve_, dist::slowest(seconds_between(finish_start, Clock::now())));
             }
             state_.last_round_seconds = dist::slowest(seconds_between(round_start, Clock::now()));
+            round_seconds_ += state_.last_round_seconds;
             if (!go_on || stop_for_interrupt()) break;
             report(ProgressUnit::Rounds, state_.rounds);
             if (!schedule_.policy_keeps_deadline && past_deadline(state_.last_round_seconds)) break;
@@ -81,9 +82,15 @@ private:
         if (unit != schedule_.unit || !control_.progress) return;
         const double elapsed = seconds_between(start_, Clock::now());  // this rank's: a report only
         const int planned = timed() ? 0 : schedule_.planned;
+        // Units counted against their plan: the fraction of the whole
+        // render, the rest being the units left at the rate of those done,
+        // so that the report's ETA is theirs (the pilot and the shooting
+        // before them are not).
+        const double spent = unit == ProgressUnit::Passes ? pass_seconds_ : round_seconds_;
+        const double left = done > 0 ? spent / done * std::max(0, planned - done) : 0.0;
         const double fraction = schedule_.fraction ? std::clamp(schedule_.fraction(elapsed), 0.0, 1.0)
                                 : timed() ? std::min(1.0, elapsed / state_.time_limit)
-                                : planned > 0 ? static_cast<double>(done) / planned
+                                : planned > 0 ? (done >= planned ? 1.0 : elapsed / (elapsed + left))
                                               : 0.0;
         control_.progress(done, planned, elapsed, fraction);
     }
@@ -108,6 +115,7 @@ private:
             GatherStats pass = work_.sample_pass(round.first_pass + k, cut_at);
             if (dist::active()) pass.cut = dist::any_rank(pass.cut);
             state_.last_pass_seconds = dist::slowest(seconds_between(pass_start, Clock::now()));
+            pass_seconds_ += state_.last_pass_seconds;
             state_.next_pass = round.first_pass + k + 1;
             result_.gather.accumulate(pass);
             // An interrupt during the pass (or right after it) leaves it
@@ -133,6 +141,7 @@ private:
     ScheduleState state_;
     ScheduleResult result_;
     double finish_reserve_ = 0.0;  // seconds: the longest round finish so far
+    double pass_seconds_ = 0.0, round_seconds_ = 0.0;  // the time the passes and rounds took
 };
 
 }  // namespace

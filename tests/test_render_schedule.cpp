@@ -61,6 +61,39 @@ TEST(RenderSchedule, ProgressByPassesInOneRound) {
     EXPECT_EQ(rec.progress, (std::vector<int>{1, 2, 3, 4}));
 }
 
+// Passes counted against their plan report the fraction of the whole
+// render: the time before them (the shooting, in a round's caches) is not
+// theirs, so the ETA it implies is the passes left at the rate of those
+// done, not the whole elapsed time scaled.
+TEST(RenderSchedule, TheEtaOfCountedPassesLeavesOutTheCaches) {
+    RoundWork w;
+    w.prepare = [](const RoundPlan&) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        return true;
+    };
+    w.sample_pass = [](int, auto) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        return GatherStats{};
+    };
+    std::vector<double> eta, fraction;
+    double first_elapsed = 0.0;
+    RenderControl c;
+    c.progress = [&](int done, int planned, double elapsed, double f) {
+        EXPECT_EQ(planned, 4);
+        if (done == 1) first_elapsed = elapsed;
+        fraction.push_back(f);
+        eta.push_back(f > 0.0 ? elapsed * (1.0 - f) / f : -1.0);
+    };
+    run_schedule(Schedule{repeated_rounds(1, 4), ProgressUnit::Passes, 4, false, {}}, w, c);
+    ASSERT_EQ(eta.size(), 4u);
+    EXPECT_GE(first_elapsed, 0.1);
+    // Three passes of about 1 ms left, not three times the 100 ms before.
+    EXPECT_GT(fraction[0], 0.25);
+    EXPECT_LT(eta[0], 0.5 * first_elapsed);
+    EXPECT_GT(eta[0], 0.0);
+    EXPECT_EQ(fraction.back(), 1.0);
+}
+
 // An interrupt during a pass leaves it partial: its samples are kept, it is
 // not a whole pass, and no later pass or round begins.
 TEST(RenderSchedule, AnInterruptEndsTheRenderAtThePass) {
