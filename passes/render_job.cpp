@@ -541,6 +541,8 @@ RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_
     half.caustic.iterations = (config.caustic.iterations + 1) / 2;
     RenderControl half_control = control;
     half_control.time_limit_seconds = control.time_limit_seconds / 2.0;
+    // Each half shoots and gathers on its own: its log lines follow these.
+    log_info("noise estimate: the first half (seed " + std::to_string(seed) + ")");
     RenderResult a = render_once(scene, half, seed, half_control, plan);
     if (interrupted(control)) {
         // No second half: the result is the first half alone, without a
@@ -551,6 +553,7 @@ RenderResult render_halves(const Scene& scene, const PassConfig& config, uint64_
         }
         return a;
     }
+    log_info("noise estimate: the second half (seed " + std::to_string(seed + 1) + ")");
     RenderResult b = render_once(scene, half, seed + 1, half_control, plan);
     if (b.interrupted && b.gather.samples == 0) {
         // Interrupted before the second half took a sample.
