@@ -50,6 +50,7 @@ add_library(caustica_app STATIC
   config_options.cpp
   progress.cpp
   render_output.cpp
+  render_stats.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/presets.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/viewer_page.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/version_info.cpp

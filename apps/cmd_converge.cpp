@@ -22,6 +22,7 @@
 #include "apps/config_options.h"
 #include "apps/image_metrics.h"
 #include "apps/interrupt_signals.h"
+#include "apps/render_stats.h"
 #include "apps/presets.h"
 #include "core/error.h"
 #include "core/io/file_read.h"
@@ -183,6 +184,11 @@ std::string kept_path(const std::string& dir, const Row& row) {
     char name[256];
     std::snprintf(name, sizeof name, "%s-%gs-%d.exr", row.method.c_str(), row.requested, row.repeat);
     return (std::filesystem::path(dir) / name).string();
+}
+
+// Its statistics: METHOD-Ts-REPEAT.stats.json beside it.
+std::string kept_stats_path(const std::string& exr) {
+    return std::filesystem::path(exr).replace_extension(".stats.json").string();
 }
 
 // The cells of one CSV line (no quoting: none of the files read here
@@ -547,6 +553,7 @@ struct ConvergeRun {
     const LayeredImage& ref;
     const Domains& domains;
     const std::optional<ReferenceNoise>& noise;
+    double load_seconds = 0.0;  // the scene's
     std::string csv;
     size_t runs = 0;
     std::vector<Row> rows;
@@ -604,8 +611,16 @@ std::optional<Row> render_row(const ConvergeRun& run, const Method& method, cons
     const LayeredImage image = r.film.to_image();
     measure_into(run, *image.find(""), row);
     if (run.o.keep) {
-        write_exr(kept_path(run.o.out_dir, row), image,
-                  {{"caustica:config", config.to_toml()}, {"caustica:seeds", std::to_string(seed)}});
+        // With its statistics beside it, as a render's (`caustica view`
+        // shows them and the configuration keys that differ).
+        const std::string path = kept_path(run.o.out_dir, row);
+        const int threads = static_cast<int>(
+            tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+        nlohmann::json stats =
+            render_stats({run.o.config.scene, seed, t, run.load_seconds, threads}, run.scene, r.config, r, {});
+        stats["total_seconds"] = row.seconds;
+        write_exr(path, image, {{"caustica:config", r.config.to_toml()}, {"caustica:seeds", std::to_string(seed)}});
+        write_text_file_atomic(kept_stats_path(path), stats.dump(2) + "\n");
     }
     return row;
 }
@@ -690,13 +705,15 @@ void run_converge(ConvergeOptions& o) {
         throw InputError(kCommandLine, 0, "--out", "must differ from --from (its CSV is read)");
     }
     const LayeredImage ref = read_reference(o);
+    const auto load_start = std::chrono::steady_clock::now();
     const Scene scene = load_scene(o.config.scene);
+    const double load_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - load_start).count();
     check_reference_size(o, ref, scene);
     const Domains domains = make_domains(o, ref);
     const std::optional<ReferenceNoise> noise = reference_noise(ref, domains);
     log_reference_noise(noise);
     if (!o.from.empty()) return measure_kept(o, ref, domains, noise, scene.name);
-    ConvergeRun run{o, scene, ref, domains, noise, {}, 0, {}, 0};
+    ConvergeRun run{o, scene, ref, domains, noise, load_seconds, {}, 0, {}, 0};
     render_and_measure(run, methods, configs);
 }
 
@@ -753,7 +770,8 @@ void add_converge_command(CLI::App& app) {
         "seed of the first repeat, 0 to 2^63-1 (default: 1, or above the reference's own\n"
         "seeds, which renders must not share)")
         ->transform(cli::seed_value());
-    cmd->add_flag("--keep", o->keep, "also write every render as OUT/METHOD-Ts-REPEAT.exr");
+    cmd->add_flag("--keep", o->keep, "also write every render as OUT/METHOD-Ts-REPEAT.exr, its statistics as\n"
+                                  "OUT/METHOD-Ts-REPEAT.stats.json");
     cmd->add_flag("--no-chart", o->no_chart, "write the CSV only");
     cmd->add_flag("--rounds", o->rounds,
                   "also measure every balanced round of each render (shoot.photons = \"auto\",\n"

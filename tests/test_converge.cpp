@@ -7,6 +7,8 @@
 #include <iterator>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "core/io/image_io.h"
 #include "tests/test_util.h"
 
@@ -169,6 +171,22 @@ TEST_F(Converge, MeasuresKeptRendersAgainstAnotherReference) {
         " --times 0.3 --region 8,8,16,16 --keep --no-chart --out " + dir_.file("conv"));
     ASSERT_EQ(r.status, 0) << r.output;
     EXPECT_TRUE(std::filesystem::exists(dir_.file("conv/pathtraced-0.3s-0.exr")));
+    // Each kept render has its statistics beside it, as a render's: the
+    // row's samples and seed, the method's estimator, its time limit.
+    const auto kept = read_csv(dir_.file("conv/convergence.csv"));
+    ASSERT_EQ(kept.size(), 3u);
+    for (size_t i = 1; i < kept.size(); ++i) {
+        const std::string stats_file = dir_.file("conv/" + kept[i][0] + "-0.3s-0.stats.json");
+        ASSERT_TRUE(std::filesystem::exists(stats_file)) << stats_file;
+        const auto stats = nlohmann::json::parse(testing::read_text(stats_file));
+        EXPECT_EQ(std::to_string(stats["gather"]["spp"].get<int>()), kept[i][3]);
+        EXPECT_EQ(std::to_string(stats["seed"].get<uint64_t>()), kept[i][6]);
+        EXPECT_DOUBLE_EQ(stats["time_limit_seconds"].get<double>(), 0.3);
+        if (kept[i][0] == "pathtraced") {
+            EXPECT_EQ(stats["caustic"]["estimator"], "pathtraced");
+        }
+        EXPECT_TRUE(stats.contains("config_toml"));
+    }
     const RunResult same = testing::run_caustica(
         "converge " + scene_ + " --reference " + reference_ + " --region 8,8,16,16 --no-chart" +
         " --from " + dir_.file("conv") + " --out " + dir_.file("same"));
