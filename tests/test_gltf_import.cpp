@@ -174,6 +174,73 @@ TEST(GltfImport, MaterialsUsedOutOfOrderKeepTheirExtensions) {
     EXPECT_NE(d.warning.find("\"glTF default material\""), std::string::npos) << d.warning;
 }
 
+// Materials without a name, or sharing one, are told apart by their index
+// in the file whatever order Assimp gives them: the emitter first used
+// takes its own emissiveFactor and strength (the other's strength of 40
+// made it 40 times too bright), and a plain glass beside an unused
+// dispersive one does not disperse.
+TEST(GltfImport, UnnamedAndSameNamedMaterialsKeepTheirOwnExtensions) {
+    TempDir dir;
+    for (const bool same_name : {false, true}) {
+        Gltf g;
+        g.doc["extensionsUsed"] = {"KHR_materials_emissive_strength", "KHR_materials_transmission",
+                                   "KHR_materials_dispersion"};
+        g.doc["materials"] = json::array({
+            {{"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 1}}, {"metallicFactor", 0.0}}},
+             {"emissiveFactor", {0.0, 0.0, 0.0}},
+             {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", 40.0}}}}}},
+            {{"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 1}}, {"metallicFactor", 0.0}}},
+             {"emissiveFactor", {0.5, 0.5, 0.5}}},
+            {{"pbrMetallicRoughness", {{"metallicFactor", 0.0}, {"roughnessFactor", 0.0}}},
+             {"extensions", {{"KHR_materials_transmission", {{"transmissionFactor", 1.0}}},
+                             {"KHR_materials_dispersion", {{"dispersion", 0.5}}}}}},
+            {{"pbrMetallicRoughness", {{"metallicFactor", 0.0}, {"roughnessFactor", 0.0}}},
+             {"extensions", {{"KHR_materials_transmission", {{"transmissionFactor", 1.0}}}}}},
+        });
+        if (same_name) {
+            for (auto& m : g.doc["materials"]) m["name"] = "Material";
+        }
+        g.add_node({{"name", "lamp"}, {"mesh", g.add_mesh(kSquare, kSquareIdx, 1)}, {"translation", {0, 2, 0}}});
+        g.add_node({{"name", "pane"}, {"mesh", g.add_mesh(kSquare, kSquareIdx, 3)}, {"translation", {0, 1, 0}}});
+        const Scene s = load_scene(g.write(dir, same_name ? "same.gltf" : "unnamed.gltf"));
+        ASSERT_EQ(s.shapes.size(), 2u);
+        ASSERT_GE(s.shapes[0].light, 0);
+        EXPECT_EQ(std::get<AreaLight>(s.lights[s.shapes[0].light]).L, Color(0.5f)) << "same name: " << same_name;
+        EXPECT_FALSE(s.material_dispersion[s.shapes[1].material]) << "same name: " << same_name;
+    }
+}
+
+// A glTF uri is a URI reference: "box%20data.bin" is the file "box data.bin"
+// (a buffer, and an image); a binary file is read as one whatever its
+// name's extension says.
+TEST(GltfImport, PercentEncodedUrisAndABinaryFileNamedGltf) {
+    TempDir dir;
+    Gltf g = sample_file();
+    json doc = g.doc;
+    doc["buffers"] = json::array({{{"byteLength", g.bin.size()}, {"uri", "box%20data%E2%9D%A4.bin"}}});
+    dir.write("box data\xe2\x9d\xa4.bin", g.bin);
+    const std::string path = dir.write("encoded.gltf", doc.dump());
+    const Scene s = load_scene(path);
+    EXPECT_EQ(s.shapes.size(), load_scene(g.write(dir, "embedded.gltf")).shapes.size());
+    // The same file as a GLB container, under a .gltf name and a .glb one.
+    std::string json_text = g.doc.dump();
+    json_text.resize((json_text.size() + 3) / 4 * 4, ' ');
+    json glb_doc = json::parse(json_text);
+    glb_doc["buffers"] = json::array({{{"byteLength", g.bin.size()}}});
+    json_text = glb_doc.dump();
+    json_text.resize((json_text.size() + 3) / 4 * 4, ' ');
+    std::string bin = g.bin;
+    bin.resize((bin.size() + 3) / 4 * 4, '\0');
+    const auto u32 = [](uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+    const std::string glb = "glTF" + u32(2) + u32(uint32_t(12 + 8 + json_text.size() + 8 + bin.size())) +
+                            u32(uint32_t(json_text.size())) + "JSON" + json_text + u32(uint32_t(bin.size())) +
+                            std::string("BIN\0", 4) + bin;
+    for (const char* name : {"binary.glb", "binary.gltf"}) {
+        const Scene b = load_scene(dir.write(name, glb));
+        EXPECT_EQ(b.shapes.size(), s.shapes.size()) << name;
+    }
+}
+
 // Values outside the glTF specification are corrected with a word in the
 // warning, not silently: a base colour above 1, an index of refraction
 // below 1, an attenuation distance that is not positive.

@@ -1,5 +1,7 @@
 #include "core/io/gltf_import.h"
 
+#include <assimp/DefaultIOSystem.h>
+#include <assimp/MemoryIOWrapper.h>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -39,26 +41,127 @@ namespace {
 
 constexpr double kPiDouble = 3.14159265358979323846;
 
-// The glTF JSON of a .gltf, or a .glb's JSON chunk.
-json read_json(const std::string& path) {
-    const std::string bytes = read_input_file(path, "glTF file", input_memory_budget());
-    std::string text = bytes;
-    if (bytes.size() >= 12 && bytes.compare(0, 4, "glTF") == 0) {
-        uint32_t chunk_length = 0, chunk_type = 0;
-        if (bytes.size() < 20) throw InputError(path, 0, "", "truncated GLB header");
-        std::memcpy(&chunk_length, bytes.data() + 12, 4);
-        std::memcpy(&chunk_type, bytes.data() + 16, 4);
-        if (chunk_type != 0x4E4F534Au || uint64_t(chunk_length) + 20 > bytes.size()) {
-            throw InputError(path, 0, "", "the GLB file's first chunk is not its JSON");
+// A glTF file as read: its bytes, whether they are a binary container
+// (GLB, told by its magic, whatever the file's extension), and its JSON
+// (a .glb's first chunk).
+struct GltfFile {
+    std::string bytes;
+    bool glb = false;
+    size_t json_end = 0;  // a GLB's: the byte after its JSON chunk
+    json doc;
+};
+
+GltfFile read_gltf(const std::string& path) {
+    GltfFile f;
+    f.bytes = read_input_file(path, "glTF file", input_memory_budget());
+    std::string text = f.bytes;
+    f.glb = f.bytes.size() >= 4 && f.bytes.compare(0, 4, "glTF") == 0;
+    if (f.glb) {
+        uint32_t length = 0, chunk_length = 0, chunk_type = 0;
+        if (f.bytes.size() < 20) {
+            throw InputError(path, 0, "", "truncated: a GLB header and its first chunk's take 20 bytes, the file has " +
+                                              std::to_string(f.bytes.size()));
         }
-        text = bytes.substr(20, chunk_length);
+        std::memcpy(&length, f.bytes.data() + 8, 4);
+        std::memcpy(&chunk_length, f.bytes.data() + 12, 4);
+        std::memcpy(&chunk_type, f.bytes.data() + 16, 4);
+        if (chunk_type != 0x4E4F534Au) throw InputError(path, 0, "", "the GLB file's first chunk is not its JSON");
+        if (length > f.bytes.size() || uint64_t(chunk_length) + 20 > f.bytes.size()) {
+            throw InputError(path, 0, "",
+                             "truncated: its header declares " + std::to_string(length) + " bytes and its JSON chunk " +
+                                 std::to_string(chunk_length) + ", the file has " + std::to_string(f.bytes.size()));
+        }
+        text = f.bytes.substr(20, chunk_length);
+        f.json_end = 20 + size_t(chunk_length);
     }
     try {
-        return json::parse(text);
+        f.doc = json::parse(text);
     } catch (const json::exception& e) {
         throw InputError(path, 0, "", std::string("malformed glTF JSON: ") + e.what());
     }
+    return f;
 }
+
+// The name a material is given for Assimp: Assimp numbers materials in the
+// order primitives first use them, leaves out unused ones and adds its own
+// default last, so a material's own JSON entry (its extensions) is found by
+// the index this name carries, whatever its name in the file (none, or one
+// it shares with another).
+constexpr const char* kMaterialTag = "\x1f" "caustica material ";
+
+std::optional<unsigned> tagged_material(const aiString& name) {
+    const std::string s = name.C_Str();
+    const std::string tag = kMaterialTag;
+    if (s.rfind(tag, 0) != 0) return std::nullopt;
+    return static_cast<unsigned>(std::stoul(s.substr(tag.size())));
+}
+
+// The file Assimp reads: the JSON with every material tagged by its index,
+// re-assembled into a GLB's container for a binary file.
+std::string tagged_bytes(const GltfFile& f) {
+    json doc = f.doc;
+    if (doc.contains("materials") && doc["materials"].is_array()) {
+        for (size_t i = 0; i < doc["materials"].size(); ++i) {
+            if (doc["materials"][i].is_object()) doc["materials"][i]["name"] = kMaterialTag + std::to_string(i);
+        }
+    }
+    std::string text = doc.dump();
+    if (!f.glb) return text;
+    while (text.size() % 4 != 0) text += ' ';
+    const std::string rest = f.bytes.substr(f.json_end);
+    const uint32_t chunk_length = static_cast<uint32_t>(text.size());
+    const uint32_t total = static_cast<uint32_t>(20 + text.size() + rest.size());
+    std::string out = f.bytes.substr(0, 8);  // magic and version
+    out.append(reinterpret_cast<const char*>(&total), 4);
+    out.append(reinterpret_cast<const char*>(&chunk_length), 4);
+    out.append(f.bytes, 16, 4);  // the chunk type, JSON
+    return out + text + rest;
+}
+
+// A URI's percent-encoded octets decoded ("box%20data.bin" -> "box data.bin"):
+// glTF's uris are URI references, so a space or a non-ASCII name is
+// encoded; a malformed escape is kept as it is.
+std::string percent_decoded(const std::string& uri) {
+    std::string out;
+    out.reserve(uri.size());
+    const auto hex = [](char c) -> int {
+        if (c >= '0' && c <= '9') return c - '0';
+        if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+        if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+        return -1;
+    };
+    for (size_t i = 0; i < uri.size(); ++i) {
+        if (uri[i] == '%' && i + 2 < uri.size() && hex(uri[i + 1]) >= 0 && hex(uri[i + 2]) >= 0) {
+            out += static_cast<char>(hex(uri[i + 1]) * 16 + hex(uri[i + 2]));
+            i += 2;
+        } else {
+            out += uri[i];
+        }
+    }
+    return out;
+}
+
+// What Assimp opens: the main file from memory (tagged_bytes, under a name
+// whose extension says its format), the files it refers to from disk, a
+// percent-encoded name decoded when no file has it as it is written.
+class GltfFileSystem : public Assimp::DefaultIOSystem {
+  public:
+    GltfFileSystem(std::string main, std::string bytes) : main_(std::move(main)), bytes_(std::move(bytes)) {}
+    bool Exists(const char* file) const override {
+        return file == main_ || DefaultIOSystem::Exists(file) || DefaultIOSystem::Exists(percent_decoded(file).c_str());
+    }
+    Assimp::IOStream* Open(const char* file, const char* mode) override {
+        if (file == main_) return new Assimp::MemoryIOStream(reinterpret_cast<const uint8_t*>(bytes_.data()), bytes_.size());
+        if (!DefaultIOSystem::Exists(file)) {
+            const std::string decoded = percent_decoded(file);
+            if (DefaultIOSystem::Exists(decoded.c_str())) return DefaultIOSystem::Open(decoded.c_str(), mode);
+        }
+        return DefaultIOSystem::Open(file, mode);
+    }
+
+  private:
+    std::string main_, bytes_;
+};
 
 double number_or(const json& j, const char* key, double fallback) {
     const auto it = j.find(key);
@@ -153,11 +256,16 @@ class Importer {
 
     void run() {
         require_regular_file(path_, "glTF file");
-        json_ = read_json(path_);
+        const GltfFile file = read_gltf(path_);
+        json_ = file.doc;
         check_before_assimp();
         Assimp::Importer importer;
+        // Assimp picks its reader by the name's extension: the main file's
+        // name as Assimp sees it says what its bytes are.
+        const fs::path as_read = fs::path(path_).replace_extension(file.glb ? ".glb" : ".gltf");
+        importer.SetIOHandler(new GltfFileSystem(as_read.string(), tagged_bytes(file)));  // Assimp owns it
         // Lines and points are dropped by SortByPType + the loop below.
-        const aiScene* scene = importer.ReadFile(path_, aiProcess_Triangulate | aiProcess_SortByPType);
+        const aiScene* scene = importer.ReadFile(as_read.string(), aiProcess_Triangulate | aiProcess_SortByPType);
         if (!scene || !scene->mRootNode || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE)) {
             throw InputError(path_, 0, "", std::string("cannot read the glTF file: ") + importer.GetErrorString());
         }
@@ -264,30 +372,12 @@ class Importer {
         }
     }
 
-    // Assimp numbers the materials in the order primitives first use them
-    // and adds the glTF default material last, unnamed, for primitives
-    // without one: whether material i is that one.
+    // Assimp adds the glTF default material, for primitives without one:
+    // whether material i is that one (the file's carry kMaterialTag).
     static bool is_assimp_default(const aiScene& scene, unsigned i) {
         aiString name;
         scene.mMaterials[i]->Get(AI_MATKEY_NAME, name);
-        return i + 1 == scene.mNumMaterials && name.length == 0;
-    }
-
-    // The file's material of this name when exactly one has it; else the
-    // one at `index`.
-    const json* json_material_named(const std::string& name, unsigned index) const {
-        if (!name.empty() && json_.contains("materials") && json_["materials"].is_array()) {
-            const json* found = nullptr;
-            int count = 0;
-            for (const json& m : json_["materials"]) {
-                if (m.is_object() && m.contains("name") && m["name"].is_string() && m["name"].get<std::string>() == name) {
-                    found = &m;
-                    ++count;
-                }
-            }
-            if (count == 1) return found;
-        }
-        return json_material(index);
+        return !tagged_material(name);
     }
 
     const json* json_material(unsigned index) const {
@@ -312,8 +402,21 @@ class Importer {
             if (!f) throw InputError(path_, 0, "", "cannot write an embedded texture to " + file.string());
             return file.string();
         }
-        const fs::path rel(s);
-        return (rel.is_absolute() ? rel : fs::absolute(path_).parent_path() / rel).lexically_normal().string();
+        // A uri as written, or percent-decoded when no file has it as written.
+        const auto resolved = [&](const std::string& uri) {
+            const fs::path rel(uri);
+            return (rel.is_absolute() ? rel : fs::absolute(path_).parent_path() / rel).lexically_normal();
+        };
+        const auto exists = [](const fs::path& file) {
+            std::error_code ec;  // a name the system cannot look up: not there
+            return fs::exists(file, ec);
+        };
+        const fs::path as_written = resolved(s);
+        if (!exists(as_written)) {
+            const fs::path decoded = resolved(percent_decoded(s));
+            if (exists(decoded)) return decoded.string();
+        }
+        return as_written.string();
     }
 
     void materials(const aiScene& scene) {
@@ -326,16 +429,15 @@ class Importer {
             const aiMaterial& m = *scene.mMaterials[i];
             aiString ainame;
             m.Get(AI_MATKEY_NAME, ainame);
-            // Assimp's order is not the file's (is_assimp_default; an unused
-            // material is left out): the file's own entry (its extensions)
-            // is found by name, by index only when the names do not tell (a
-            // glass whose dispersion extension was read from the floor's
-            // entry lost it).
-            const bool assimp_default = is_assimp_default(scene, i);
-            const json* jm = assimp_default ? nullptr : json_material_named(ainame.C_Str(), i);
-            std::string name = ainame.length > 0 ? ainame.C_Str()
-                               : assimp_default    ? std::string("glTF default material")
-                                                   : "material " + std::to_string(i);
+            // Assimp's order is not the file's (kMaterialTag): the file's own
+            // entry (its extensions, its name) is the one the tag names.
+            const std::optional<unsigned> index = tagged_material(ainame);
+            const json* jm = index ? json_material(*index) : nullptr;
+            std::string name = !index ? std::string("glTF default material")
+                               : jm && jm->is_object() && jm->contains("name") && (*jm)["name"].is_string() &&
+                                       !(*jm)["name"].get<std::string>().empty()
+                                   ? (*jm)["name"].get<std::string>()
+                                   : "material " + std::to_string(*index);
             std::string where = "\"";
             where += name;
             where += "\"";
