@@ -241,6 +241,76 @@ TEST(GltfImport, PercentEncodedUrisAndABinaryFileNamedGltf) {
     }
 }
 
+// What the file requires and caustica does not read refuses it (quantized
+// positions read as floats collapsed a mesh); an accessor whose import
+// would not fit is refused before anything is allocated for it.
+TEST(GltfImport, RefusesRequiredExtensionsItLacksAndAccessorsThatWouldNotFit) {
+    TempDir dir;
+    Gltf g = sample_file();
+    g.doc["extensionsUsed"].push_back("KHR_mesh_quantization");
+    g.doc["extensionsRequired"] = {"KHR_mesh_quantization"};
+    try {
+        load_scene(g.write(dir, "quantized.gltf"));
+        ADD_FAILURE() << "a required extension caustica lacks";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("extensionsRequired: the file requires KHR_mesh_quantization"),
+                  std::string::npos) << e.what();
+    }
+    Gltf big = sample_file();
+    // 10^9 vertices, all zero but for a sparse few: a tiny file.
+    big.doc["accessors"][0].erase("bufferView");
+    big.doc["accessors"][0]["count"] = 1000000000;
+    try {
+        load_scene(big.write(dir, "sparse.gltf"));
+        ADD_FAILURE() << "an accessor of 10^9 vertices";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("accessors[0]: 1000000000 elements"), std::string::npos) << e.what();
+    }
+}
+
+// The glTF default material (rough white metal) and rough metals are a
+// glossy lobe, not a mirror (a file without materials rendered black); an
+// absent attenuationDistance (infinite) is not warned of; vertex colours,
+// alpha modes and a second uv set are; a camera under a mirroring node
+// sees the mirrored image.
+TEST(GltfImport, RoughMetalsUnreadFeaturesAndAMirroredCamera) {
+    TempDir dir;
+    Gltf g = sample_file();
+    g.doc["meshes"][0]["primitives"][0].erase("material");
+    g.doc["materials"][1]["extensions"]["KHR_materials_volume"].erase("attenuationDistance");
+    g.doc["materials"][2]["pbrMetallicRoughness"]["roughnessFactor"] = 0.8;
+    g.doc["materials"][3]["alphaMode"] = "MASK";
+    g.doc["materials"][3]["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", 0}, {"texCoord", 1}};
+    g.doc["textures"] = json::array({{{"source", 0}}});
+    g.doc["images"] = json::array({{{"uri", "missing.png"}}});
+    // A COLOR_0 on the lamp's square.
+    const std::vector<float> colours(16, 0.5f);
+    g.doc["meshes"][3]["primitives"][0]["attributes"]["COLOR_0"] =
+        g.accessor(g.view(colours.data(), colours.size() * 4, 34962), 5126, 4, "VEC4");
+    // The camera node under a parent that mirrors x.
+    const int cam = 5;
+    ASSERT_TRUE(g.doc["nodes"][cam].contains("camera"));
+    auto& roots = g.doc["scenes"][0]["nodes"];
+    roots.erase(std::remove(roots.begin(), roots.end(), json(cam)), roots.end());
+    g.add_node({{"name", "mirror"}, {"scale", {-1, 1, 1}}, {"children", {cam}}});
+    const GltfImport imported = import_gltf(g.write(dir, "features.gltf"), dir.file("tmp"));
+    const std::string& w = imported.warning;
+    EXPECT_NE(w.find("rough metal (a Phong lobe of its roughness"), std::string::npos) << w;
+    EXPECT_NE(w.find("\"glTF default material\""), std::string::npos) << w;
+    EXPECT_EQ(w.find("attenuationDistance"), std::string::npos) << w;
+    EXPECT_NE(w.find("vertex colours (COLOR_0"), std::string::npos) << w;
+    EXPECT_NE(w.find("alpha (alphaMode MASK"), std::string::npos) << w;
+    EXPECT_NE(w.find("another uv set than TEXCOORD_0"), std::string::npos) << w;
+    EXPECT_EQ(imported.scene["camera"]["mirror"].value_or(false), true);
+    const toml::table* chrome = imported.scene["materials"]["Chrome"].as_table();
+    ASSERT_NE(chrome, nullptr);
+    EXPECT_EQ((*chrome)["type"].value_or(std::string()), "phong");
+    const toml::table* fallback = imported.scene["materials"]["glTF default material"].as_table();
+    ASSERT_NE(fallback, nullptr);
+    EXPECT_EQ((*fallback)["type"].value_or(std::string()), "phong");
+    EXPECT_EQ((*fallback)["exponent"].value_or(-1.0), 0.0) << "roughness 1: the widest lobe";
+}
+
 // Values outside the glTF specification are corrected with a word in the
 // warning, not silently: a base colour above 1, an index of refraction
 // below 1, an attenuation distance that is not positive.

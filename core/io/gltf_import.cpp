@@ -41,6 +41,10 @@ namespace {
 
 constexpr double kPiDouble = 3.14159265358979323846;
 
+// A metal rougher than this is a glossy Phong lobe, a smoother one a
+// smooth conductor (warned as rough above 0.05).
+constexpr float kRoughMetal = 0.5f;
+
 // A glTF file as read: its bytes, whether they are a binary container
 // (GLB, told by its magic, whatever the file's extension), and its JSON
 // (a .glb's first chunk).
@@ -259,6 +263,8 @@ class Importer {
         const GltfFile file = read_gltf(path_);
         json_ = file.doc;
         check_before_assimp();
+        check_extensions();
+        check_accessor_sizes();
         Assimp::Importer importer;
         // Assimp picks its reader by the name's extension: the main file's
         // name as Assimp sees it says what its bytes are.
@@ -270,7 +276,6 @@ class Importer {
             throw InputError(path_, 0, "", std::string("cannot read the glTF file: ") + importer.GetErrorString());
         }
         scene_ = scene;
-        check_extensions();
         materials(*scene);
         mesh_uses_.assign(scene->mNumMeshes, 0);
         count_mesh_uses(*scene->mRootNode);
@@ -366,9 +371,51 @@ class Importer {
         static const std::set<std::string> supported = {
             "KHR_lights_punctual", "KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_volume",
             "KHR_materials_emissive_strength", "KHR_materials_dispersion"};
+        // One the file requires cannot be approximated: the asset is not
+        // what it says without it (quantized positions read as floats
+        // collapsed a mesh), and a reader that lacks it must refuse it.
+        if (json_.contains("extensionsRequired") && json_["extensionsRequired"].is_array()) {
+            for (const auto& e : json_["extensionsRequired"]) {
+                if (e.is_string() && !supported.count(e.get<std::string>())) {
+                    throw InputError(path_, 0, "extensionsRequired",
+                                     "the file requires " + e.get<std::string>() + ", which caustica does not read");
+                }
+            }
+        }
         if (!json_.contains("extensionsUsed") || !json_["extensionsUsed"].is_array()) return;
         for (const auto& e : json_["extensionsUsed"]) {
             if (e.is_string() && !supported.count(e.get<std::string>())) unsupported_.add("extension " + e.get<std::string>(), "");
+        }
+    }
+
+    // What the meshes' accessors take once imported, refused before Assimp
+    // allocates it: each of their numbers becomes a value of the scene's
+    // table beside Assimp's copy (about 160 bytes a number, measured on a
+    // mesh of 1.2 M triangles), so a small file with a sparse accessor of
+    // 10^8 vertices is refused here, not out of memory.
+    void check_accessor_sizes() const {
+        if (!json_.contains("accessors") || !json_["accessors"].is_array()) return;
+        static const std::map<std::string, int> kComponents = {{"SCALAR", 1}, {"VEC2", 2}, {"VEC3", 3}, {"VEC4", 4},
+                                                               {"MAT2", 4},   {"MAT3", 9}, {"MAT4", 16}};
+        constexpr double kBytesPerNumber = 160.0;
+        const double budget = double(input_memory_budget());
+        double total = 0.0;
+        for (size_t i = 0; i < json_["accessors"].size(); ++i) {
+            const json& a = json_["accessors"][i];
+            if (!a.is_object()) continue;
+            const double count = number_or(a, "count", 0.0);
+            const auto type = kComponents.find(string_or(a, "type", ""));
+            const double bytes = std::max(count, 0.0) * (type == kComponents.end() ? 1 : type->second) * kBytesPerNumber;
+            total += bytes;
+            if (bytes > budget || total > budget) {
+                char text[256];
+                std::snprintf(text, sizeof text,
+                              "%.0f elements%s: importing them would take about %.3g GB, more than the %.3g GB "
+                              "the input may take on this machine",
+                              count, bytes > budget ? "" : " (with the accessors before it)",
+                              (bytes > budget ? bytes : total) * 1e-9, budget * 1e-9);
+                throw InputError(path_, 0, "accessors[" + std::to_string(i) + "]", text);
+            }
         }
     }
 
@@ -469,7 +516,13 @@ class Importer {
                 float thickness = 0.0f, distance = 0.0f;
                 aiColor3D attenuation(1, 1, 1);
                 m.Get(AI_MATKEY_VOLUME_THICKNESS_FACTOR, thickness);
-                const bool has_distance = m.Get(AI_MATKEY_VOLUME_ATTENUATION_DISTANCE, distance) == AI_SUCCESS;
+                // Absent, the distance is infinite (no absorption): only a
+                // value the file gives is checked (Assimp reports its default).
+                const bool has_distance = jm && jm->contains("extensions") && (*jm)["extensions"].is_object() &&
+                                          (*jm)["extensions"].contains("KHR_materials_volume") &&
+                                          (*jm)["extensions"]["KHR_materials_volume"].is_object() &&
+                                          (*jm)["extensions"]["KHR_materials_volume"].contains("attenuationDistance") &&
+                                          m.Get(AI_MATKEY_VOLUME_ATTENUATION_DISTANCE, distance) == AI_SUCCESS;
                 m.Get(AI_MATKEY_VOLUME_ATTENUATION_COLOR, attenuation);
                 if (!(thickness > 0.0f)) feature("thin-walled transmission (no KHR_materials_volume thickness; solid glass used)", where);
                 if (has_distance && !(distance > 0.0f && std::isfinite(distance))) {
@@ -482,6 +535,19 @@ class Importer {
                 }
                 if (roughness > 0.05f) feature("rough transmission (caustica's glass is smooth)", where);
                 if (base.r < 0.999f || base.g < 0.999f || base.b < 0.999f) feature("a tinted glass surface (baseColor; the volume's attenuation is used)", where);
+            } else if (metallic >= 0.5f && roughness > kRoughMetal) {
+                // A rough metal is a glossy lobe of its colour, not a mirror
+                // (the glTF default material, rough white metal, rendered
+                // black as one): Phong's lobe of the roughness, no diffuse.
+                if (metallic < 1.0f) feature("partial metallic (taken as metal)", where);
+                feature("rough metal (a Phong lobe of its roughness: caustica's conductors are smooth)", where);
+                const double alpha = double(roughness) * roughness;
+                t.insert_or_assign("type", "phong");
+                t.insert_or_assign("diffuse", 0.0);
+                t.insert_or_assign("specular", color_array(std::clamp(double(base.r), 0.0, 1.0),
+                                                           std::clamp(double(base.g), 0.0, 1.0),
+                                                           std::clamp(double(base.b), 0.0, 1.0)));
+                t.insert_or_assign("exponent", std::clamp(2.0 / (alpha * alpha) - 2.0, 0.0, 1e6));
             } else if (metallic >= 0.5f) {
                 if (metallic < 1.0f) feature("partial metallic (taken as metal)", where);
                 if (std::max({base.r, base.g, base.b}) >= 1.0f) {
@@ -521,6 +587,18 @@ class Importer {
                     t.insert_or_assign("exponent", std::clamp(2.0 / (alpha * alpha) - 2.0, 0.0, 1e6));
                 }
                 if (base.a < 0.999f) feature("alpha (opacity)", where);
+            }
+            if (jm && jm->is_object()) {
+                const std::string alpha_mode = string_or(*jm, "alphaMode", "OPAQUE");
+                if (alpha_mode == "MASK" || alpha_mode == "BLEND") feature("alpha (alphaMode " + alpha_mode + "; opaque)", where);
+                // A base-colour texture on a second uv set: caustica reads TEXCOORD_0.
+                const auto pbr = jm->find("pbrMetallicRoughness");
+                if (pbr != jm->end() && pbr->is_object()) {
+                    const auto info = pbr->find("baseColorTexture");
+                    if (info != pbr->end() && info->is_object() && number_or(*info, "texCoord", 0.0) != 0.0) {
+                        feature("a texture on another uv set than TEXCOORD_0 (TEXCOORD_0 is used)", where);
+                    }
+                }
             }
             for (const auto& [type, what] : std::vector<std::pair<aiTextureType, const char*>>{
                      {aiTextureType_NORMALS, "normal textures"},
@@ -624,6 +702,7 @@ class Importer {
             if (world != glm::dmat4(1.0)) s.insert_or_assign("transform", matrix_table(world));
             if (emits) s.insert_or_assign("emitter", emitters_[mesh.mMaterialIndex]);
             if (mesh.mNumAnimMeshes > 0) unsupported_.add("morph targets", where);
+            if (mesh.mColors[0]) unsupported_.add("vertex colours (COLOR_0; the material's colour is used)", where);
             shapes_.push_back(std::move(s));
         }
         for (unsigned c = 0; c < node.mNumChildren; ++c) nodes(*node.mChildren[c], world);
@@ -696,6 +775,9 @@ class Importer {
         cam.insert_or_assign("look_at", vec3_array(pos + fwd));
         cam.insert_or_assign("up", vec3_array(up));
         cam.insert_or_assign("fov_y", std::clamp(yfov * 180.0 / kPiDouble, 1e-3, 179.0));
+        // The camera's +x is the image's right: under a mirroring transform
+        // it is the left of cross(forward, up), caustica's right.
+        if (glm::determinant(glm::dmat3(world)) < 0.0) cam.insert_or_assign("mirror", true);
         cam.insert_or_assign("resolution", toml::array{width, height});
         out_.scene.insert_or_assign("camera", std::move(cam));
         out_.has_camera = true;
