@@ -51,6 +51,7 @@ add_library(caustica_app STATIC
   progress.cpp
   render_output.cpp
   render_stats.cpp
+  time_limit_watchdog.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/presets.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/viewer_page.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/version_info.cpp

@@ -25,6 +25,7 @@
 #include "apps/progress.h"
 #include "apps/render_output.h"
 #include "apps/render_stats.h"
+#include "apps/time_limit_watchdog.h"
 #include "apps/version.h"
 #include "core/distributed.h"
 #include "core/error.h"
@@ -374,10 +375,31 @@ int run_render(const RenderOptions& o) {
                          "estimates its own error); the configuration sets shoot.photons = " +
                              std::to_string(config.shoot.photons));
     }
+    // A time limit that loading or planning alone overruns is refused when
+    // too little of it is left, not after (a 1.2 M-triangle glTF took 7.7 s
+    // to load under --time-limit 3). One process only: across ranks a rank
+    // that ended alone would leave the others in a collective.
+    std::optional<TimeLimitWatchdog> watchdog;
+    if (o.time_limit > 0.0 && !dist::active()) {
+        const auto now = std::chrono::steady_clock::now();
+        watchdog.emplace(t0, now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                      std::chrono::duration<double>(o.time_limit - seconds_spent(t0))),
+                         toml_double(o.time_limit));
+        watchdog->set_phase("while loading the scene");
+    }
     Scene scene = load_scene(o.config.scene);
     scene.camera.scale_resolution(o.scale);
     check_buffers_fit(o, scene, config);
     if (o.time_limit > 0.0) check_time_limit_covers_writes(o, scene, config, seconds_spent(t0));
+    if (watchdog) {
+        // Rounds begun later than the writes allow cannot end in time.
+        const double spent = seconds_spent(t0);
+        const double write = expected_write_seconds(scene, config, slowdown(spent));
+        watchdog->tighten(std::chrono::steady_clock::now() +
+                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                              std::chrono::duration<double>(o.time_limit - spent - write)));
+        watchdog->set_phase("while planning the render");
+    }
     check_receivers(scene, config);  // a receiver named is in the scene, before the folder
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -443,6 +465,9 @@ int run_render(const RenderOptions& o) {
                             (planned > 0 ? "/" + std::to_string(planned) : std::string()));
     };
     control.plan_line = [](const std::string& line) { log_info("plan: " + line); };
+    control.rounds_begin = [&watchdog] {
+        if (watchdog) watchdog->disarm();
+    };
     std::vector<std::pair<double, double>> measured;  // per round: relMSE, caustic layer's (-1: none)
     set_round_reports(o, reference, control, measured);
     const RenderResult r = render_scene(scene, config, o.seed, control);

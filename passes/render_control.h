@@ -46,6 +46,9 @@ struct RenderControl {
     // second, with (paths traced, paths planned, seconds since the render
     // began, fraction done in [0, 1]).
     std::function<void(uint64_t, uint64_t, double, double)> shoot_progress;
+    // Called once the render's rounds begin (after the plan and its check
+    // of the time left): from then on its own deadlines keep the limit.
+    std::function<void()> rounds_begin;
     // Called with each line of the plan when the planner decided a key.
     std::function<void(const std::string&)> plan_line;
     // > 0: a render in balanced rounds stops when its error estimate falls

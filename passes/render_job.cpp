@@ -743,6 +743,7 @@ RenderResult render_scene(const Scene& scene, const PassConfig& config, uint64_t
                                  "plan lists them) in passes.toml or with --set");
     }
     const RenderPlan* p = plan ? &*plan : nullptr;
+    if (control.rounds_begin) control.rounds_begin();
     RenderResult r = rendered.output.noise_estimate ? render_halves(scene, rendered, seed, rest, p)
                                                     : render_once(scene, rendered, seed, rest, p);
     r.plan = std::move(plan);

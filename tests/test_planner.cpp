@@ -3,6 +3,7 @@
 // and the shooting pass under a deadline.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -715,6 +716,50 @@ TEST(TimeLimit, ARenderThePilotFindsOutOfTimeIsRefused) {
         EXPECT_EQ(e.key(), "--time-limit") << e.what();
         EXPECT_NE(e.message().find("cannot be kept"), std::string::npos) << e.what();
     }
+}
+
+// A scene that takes longer to load than the limit allows is refused when
+// too little of the limit is left, not when loading ends (a 1.2 M-triangle
+// glTF took 7.7 s to load under --time-limit 3, and was refused then):
+// here a mesh of 2 M triangles against a limit of 0.2 s. The message says
+// what the time went on; no output is written.
+TEST(TimeLimit, ASceneThatLoadsPastTheLimitIsRefusedWithinIt) {
+    testing::TempDir dir;
+    constexpr int n = 1000;  // n x n quads
+    std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string((n + 1) * (n + 1)) +
+                      "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
+                      std::to_string(2 * n * n) + "\nproperty list uchar int vertex_indices\nend_header\n";
+    const auto put = [&ply](const void* p, size_t bytes) { ply.append(static_cast<const char*>(p), bytes); };
+    for (int j = 0; j <= n; ++j) {
+        for (int i = 0; i <= n; ++i) {
+            const float v[3] = {float(i) / n - 0.5f, 0.0f, float(j) / n - 0.5f};
+            put(v, sizeof v);
+        }
+    }
+    for (int j = 0; j < n; ++j) {
+        for (int i = 0; i < n; ++i) {
+            const int a = j * (n + 1) + i, b = a + 1, c = a + n + 1, d = c + 1;
+            for (const std::array<int, 3>& t : {std::array<int, 3>{a, c, b}, std::array<int, 3>{b, c, d}}) {
+                const uint8_t three = 3;
+                put(&three, 1);
+                put(t.data(), 12);
+            }
+        }
+    }
+    dir.write("big/floor.ply", ply);
+    const std::string scene = dir.write(
+        "big/scene.toml", std::string(kCamera) + kLightAbove +
+                              "[[shapes]]\ntype = \"mesh\"\nmaterial = \"white\"\nfile = \"floor.ply\"\n");
+    const auto start = std::chrono::steady_clock::now();
+    const testing::RunResult r = testing::run_caustica("render " + scene + " --time-limit 0.2 --out " + dir.file("out"));
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_NE(r.output.find("--time-limit: 0.2 s cannot be kept"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("while loading the scene"), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(dir.file("out/big.exr")));
+    // Loading it whole takes several times the limit; the refusal comes
+    // within it, with a tolerance for a loaded test machine.
+    EXPECT_LT(wall, 0.2 + 1.0) << r.output;
 }
 
 TEST(TimeLimit, CoversAShootingPassThatWouldTakeMinutes) {

@@ -1582,14 +1582,17 @@ void transform_light(toml::table& l, const glm::dmat4& m) {
     if (const auto d = table_dvec3(l, "direction")) l.insert_or_assign("direction", vec3_array(glm::dmat3(m) * *d));
 }
 
+// This process's folders for glTF files' embedded images: the prefix of
+// their names.
+std::string import_temporary_prefix() { return "caustica-gltf-" + std::to_string(::getpid()) + "-"; }
+
 // A temporary folder for a glTF file's embedded images, removed with it
 // (the texture store has made its own copies by then).
 struct TempFolder {
     fs::path path;
     TempFolder() {
         static std::atomic<int> count{0};
-        path = fs::temp_directory_path() /
-               ("caustica-gltf-" + std::to_string(::getpid()) + "-" + std::to_string(count++));
+        path = fs::temp_directory_path() / (import_temporary_prefix() + std::to_string(count++));
     }
     ~TempFolder() {
         std::error_code ec;
@@ -1866,6 +1869,17 @@ Scene load_scene_from_string(const std::string& text, const std::string& source_
                              const std::string& base_dir) {
     const toml::table root = parse_toml_string(text, source_name);
     return load_from_table(root, source_name, base_dir);
+}
+
+void remove_import_temporaries() {
+    std::error_code ec;
+    const std::string prefix = import_temporary_prefix();
+    for (fs::directory_iterator it(fs::temp_directory_path(ec), ec), end; !ec && it != end; it.increment(ec)) {
+        if (it->path().filename().string().rfind(prefix, 0) == 0) {
+            std::error_code remove_ec;
+            fs::remove_all(it->path(), remove_ec);
+        }
+    }
 }
 
 int scene_key_line(const std::string& path, std::string_view dotted_key) {

@@ -30,6 +30,11 @@ Scene load_gltf_scene(const std::string& path);
 Scene load_scene_from_string(const std::string& text, const std::string& source_name,
                              const std::string& base_dir);
 
+// Removes the folders this process made for glTF files' embedded images,
+// for a process that ends without unwinding (apps/time_limit_watchdog.h);
+// otherwise each goes with its import.
+void remove_import_temporaries();
+
 // The line of a dotted key ("camera.resolution") in the scene file `path`,
 // for messages about a scene that has loaded; 0 when the key is absent or
 // the file can no longer be read.
