@@ -17,6 +17,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
@@ -25,6 +26,7 @@
 #include <vector>
 
 #include <httplib.h>
+#include <sys/socket.h>
 #include <nlohmann/json.hpp>
 
 #include "apps/cli_checks.h"
@@ -231,6 +233,14 @@ void write_html(const ViewSet& set, const std::string& path) {
 
 void serve(const ViewSet& set, const ViewOptions& o) {
     httplib::Server server;
+    // The library's default also sets SO_REUSEPORT, with which a second
+    // viewer on the same port listened beside the first and the kernel
+    // split the requests between them: the address alone is reused (a
+    // port a viewer just left), and a port in use is refused.
+    server.set_socket_options([](socket_t sock) {
+        int yes = 1;
+        ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, reinterpret_cast<const void*>(&yes), sizeof yes);
+    });
     const std::string manifest_text = manifest(set).dump(-1, ' ', false, json::error_handler_t::replace);
     server.Get("/", [](const httplib::Request&, httplib::Response& res) {
         res.set_content(kViewerPage, "text/html; charset=utf-8");
@@ -238,8 +248,14 @@ void serve(const ViewSet& set, const ViewOptions& o) {
     server.Get("/manifest.json", [&](const httplib::Request&, httplib::Response& res) {
         res.set_content(manifest_text, "application/json");
     });
+    // No favicon: answered, so that a browser logs no failed request.
+    server.Get("/favicon.ico", [](const httplib::Request&, httplib::Response& res) { res.status = 204; });
     server.Get(R"(/layer/(\d+)/(\d+))", [&](const httplib::Request& req, httplib::Response& res) {
-        const size_t f = std::stoul(req.matches[1]), l = std::stoul(req.matches[2]);
+        // Indices past the end, however many digits, are not found.
+        const auto index = [](const std::string& digits) {
+            return digits.size() > 9 ? std::numeric_limits<size_t>::max() : size_t(std::stoul(digits));
+        };
+        const size_t f = index(req.matches[1]), l = index(req.matches[2]);
         if (f >= set.files.size() || l >= set.files[f].image.layers.size()) {
             res.status = 404;
             return;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -60,11 +61,23 @@ std::string format_double(double v) {
 // ---- regions and masks ------------------------------------------------------
 
 std::optional<PixelRect> PixelRect::parse(const std::string& text) {
+    // Each a whole int: a number beyond it is refused, not wrapped into
+    // another region (4294967297 read as 1).
     int v[4];
-    char end = 0;
-    if (std::sscanf(text.c_str(), "%d,%d,%d,%d%c", &v[0], &v[1], &v[2], &v[3], &end) != 4) {
-        return std::nullopt;
+    const char* at = text.data();
+    const char* const end = text.data() + text.size();
+    for (int i = 0; i < 4; ++i) {
+        if (i > 0) {
+            if (at == end || *at != ',') return std::nullopt;
+            ++at;
+        }
+        while (at != end && (*at == ' ' || *at == '\t')) ++at;
+        if (at != end && *at == '+') ++at;
+        const auto [next, error] = std::from_chars(at, end, v[i]);
+        if (error != std::errc()) return std::nullopt;
+        at = next;
     }
+    if (at != end) return std::nullopt;
     return PixelRect{v[0], v[1], v[2], v[3]};
 }
 

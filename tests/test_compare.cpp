@@ -488,6 +488,10 @@ INSTANTIATE_TEST_SUITE_P(
         CompareError{"@/a.exr @/b.exr --region 3,3,3,5", "--region: region 3,3,3,5 is empty"},
         CompareError{"@/a.exr @/b.exr --region 1,2,3", "--region: expected x0,y0,x1,y1"},
         CompareError{"@/a.exr @/b.exr --region 1,2,3,4x", "--region: expected x0,y0,x1,y1"},
+        // A number beyond an int is refused as given, not wrapped into another region.
+        CompareError{"@/a.exr @/b.exr --region 0,0,4294967297,5",
+                     "--region: expected x0,y0,x1,y1 (four integers), got \"0,0,4294967297,5\""},
+        CompareError{"@/a.exr @/b.exr --region 0,0,99999999999999999999,5", "got \"0,0,99999999999999999999,5\""},
         CompareError{"@/a.exr @/foo.exr", "foo.exr: no layer in common with"},
         CompareError{"@/a.exr @/foo.exr --mask-emitters 20",
                      "foo.exr: --mask-emitters: needs the reference's combined R,G,B layer"},

@@ -12,10 +12,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
+
+#include <signal.h>
 
 #include "core/io/image_io.h"
 #include "tests/test_util.h"
@@ -59,6 +63,50 @@ TEST(Viewer, CommandLineErrors) {
     r = run_caustica("view " + dir.file("empty") + " --port 70000");
     EXPECT_EQ(r.status, 2) << r.output;
     EXPECT_NE(r.output.find("--port"), std::string::npos) << r.output;
+}
+
+// A port another viewer serves on is in use: the second viewer exits 1
+// saying so (with the library's default socket options it listened beside
+// the first, and the kernel split the requests between the two); the
+// server answers a favicon request and indices past the end, however
+// long, with no error.
+TEST(Viewer, APortAnotherViewerServesIsInUse) {
+    TempDir dir;
+    const std::string image = write_exr_image(dir, "a.exr", 4, 3, [](int x, int y) { return Color(float(x + y)); });
+    // The shell prints its pid and becomes the first viewer.
+    const std::string cmd = "echo $$; exec " + std::string(CAUSTICA_BINARY) + " view " + image + " --port 0 2>&1";
+    FILE* first = ::popen(cmd.c_str(), "r");
+    ASSERT_NE(first, nullptr);
+    char line[512];
+    ASSERT_NE(std::fgets(line, sizeof line, first), nullptr);
+    const int pid = std::atoi(line);
+    std::string port;
+    while (port.empty() && std::fgets(line, sizeof line, first)) {
+        const std::string text = line;
+        const size_t at = text.find("http://127.0.0.1:");
+        if (at != std::string::npos) port = text.substr(at + 17, text.find('/', at + 17) - at - 17);
+    }
+    ASSERT_FALSE(port.empty());
+    const auto second = run_caustica("view " + image + " --port " + port);
+    EXPECT_EQ(second.status, 1) << second.output;
+    EXPECT_NE(second.output.find("cannot listen on 127.0.0.1:" + port + " (in use?"), std::string::npos)
+        << second.output;
+    const auto status = [&port](const std::string& path) {
+        const std::string curl = "curl -s -o /dev/null -w '%{http_code}' http://127.0.0.1:" + port + path;
+        FILE* p = ::popen(curl.c_str(), "r");
+        char code[16] = "";
+        if (p && !std::fgets(code, sizeof code, p)) code[0] = 0;
+        if (p) ::pclose(p);
+        return std::string(code);
+    };
+    if (std::system("command -v curl > /dev/null") == 0) {
+        EXPECT_EQ(status("/favicon.ico"), "204");
+        EXPECT_EQ(status("/layer/99999999999999999999999/0"), "404");
+        EXPECT_EQ(status("/layer/0/18446744073709551616"), "404");
+        EXPECT_EQ(status("/layer/0/0"), "200");
+    }
+    ::kill(pid, SIGTERM);
+    ::pclose(first);
 }
 
 // Renders NAME with `seed` into dir/NAME (two images of the same scene).
