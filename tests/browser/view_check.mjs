@@ -160,7 +160,34 @@ try {
   else if (!near(drawn.relmse, c.metrics.relmse, 1e-9)) fail("the drawn region's relmse is " + drawn.relmse);
   await shot("region");
 
-  // 5. Statistics beside each render.
+  // 5. The split line is grabbed where it is drawn: dragging it moves the
+  // split, not the image (its grab zone was off by up to half a column).
+  await page.evaluate(() => window.caustica.setMode("split"));
+  await page.waitForTimeout(200);
+  const line = await page.evaluate(() => {
+    const s = window.caustica.state, r = document.getElementById("canvas").getBoundingClientRect();
+    return { x: r.left + s.ox + Math.round(s.split * window.caustica.files[s.a.file].width) * s.scale + 0.5, y: r.top + s.oy + 10,
+             split: s.split, ox: s.ox };
+  });
+  await page.mouse.move(line.x, line.y);
+  await page.mouse.down();
+  await page.mouse.move(line.x - 40, line.y, { steps: 4 });
+  await page.mouse.up();
+  const moved = await page.evaluate(() => ({ split: window.caustica.state.split, ox: window.caustica.state.ox }));
+  if (!(moved.split < line.split)) fail("dragging the split line left it at " + moved.split + " (was " + line.split + ")");
+  if (moved.ox !== line.ox) fail("dragging the split line panned the image");
+  await page.evaluate(() => window.caustica.setMode("a"));
+  // The keys work after the exposure slider is used (it kept the focus).
+  await page.locator("#exposure").focus();
+  await page.keyboard.press("ArrowRight");
+  await page.waitForTimeout(100);
+  const set = Number(await page.locator("#exposureNum").inputValue());
+  await page.keyboard.press("+");
+  await page.waitForTimeout(100);
+  const raised = Number(await page.locator("#exposureNum").inputValue());
+  if (!near(raised, set + 0.5, 1e-9)) fail("+ after the slider: exposure " + raised + ", not " + (set + 0.5));
+
+  // 6. Statistics beside each render.
   const stats = await page.evaluate(() => document.getElementById("stats").textContent);
   for (const word of check.stats_words || []) if (!stats.includes(word)) fail("the statistics do not show " + word);
 } catch (e) {
