@@ -266,6 +266,28 @@ TEST(GltfImport, RefusesRequiredExtensionsItLacksAndAccessorsThatWouldNotFit) {
     } catch (const InputError& e) {
         EXPECT_NE(std::string(e.what()).find("accessors[0]: 1000000000 elements"), std::string::npos) << e.what();
     }
+    // Accessors laid out against the specification: refused, naming them
+    // (Assimp read them as given: a mesh lost or garbled without a word).
+    const auto refused = [&](Gltf bad, const std::string& name, const std::string& expect) {
+        try {
+            load_scene(bad.write(dir, name));
+            ADD_FAILURE() << name;
+        } catch (const InputError& e) {
+            EXPECT_NE(std::string(e.what()).find(expect), std::string::npos) << e.what();
+        }
+    };
+    Gltf misaligned = sample_file();
+    misaligned.doc["accessors"][0]["byteOffset"] = 2;
+    refused(misaligned, "misaligned.gltf", "accessors[0]: starts at byte 2 of its buffer, not a multiple of its components' 4 bytes");
+    Gltf stride = sample_file();
+    stride.doc["bufferViews"][0]["byteStride"] = 8;
+    refused(stride, "stride.gltf", "accessors[0]: its buffer view's byteStride 8 is shorter than an element (12 bytes)");
+    Gltf beyond = sample_file();
+    beyond.doc["accessors"][0]["count"] = 5;
+    refused(beyond, "beyond.gltf", "accessors[0]: its 5 elements reach byte 60 of buffer view 0, which holds 48");
+    Gltf odd = sample_file();
+    odd.doc["accessors"][1]["count"] = 5;
+    refused(odd, "odd.gltf", "meshes[0].primitives[0].indices: a triangle list of 5 indices, not a multiple of 3");
 }
 
 // The glTF default material (rough white metal) and rough metals are a

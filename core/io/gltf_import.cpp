@@ -265,6 +265,7 @@ class Importer {
         check_before_assimp();
         check_extensions();
         check_accessor_sizes();
+        check_triangle_counts();
         Assimp::Importer importer;
         // Assimp picks its reader by the name's extension: the main file's
         // name as Assimp sees it says what its bytes are.
@@ -388,6 +389,82 @@ class Importer {
         }
     }
 
+    // An accessor's bytes as the specification requires them (Assimp reads
+    // what it is given: a misaligned offset lost a mesh, a short stride
+    // garbled one, without a word): each component at a multiple of its
+    // size, a stride no shorter than an element, the elements inside
+    // their buffer view.
+    void check_accessor_layout(const json& a, size_t i, int components) const {
+        const auto view_index = a.find("bufferView");
+        if (view_index == a.end() || !view_index->is_number_integer()) return;  // sparse or zero
+        if (!json_.contains("bufferViews") || !json_["bufferViews"].is_array()) return;
+        const long long v = view_index->get<long long>();
+        if (v < 0 || size_t(v) >= json_["bufferViews"].size() || !json_["bufferViews"][size_t(v)].is_object()) return;
+        const json& view = json_["bufferViews"][size_t(v)];
+        static const std::map<int, int> kComponentBytes = {{5120, 1}, {5121, 1}, {5122, 2}, {5123, 2}, {5125, 4}, {5126, 4}};
+        const auto size = kComponentBytes.find(int(number_or(a, "componentType", 0.0)));
+        if (size == kComponentBytes.end()) return;
+        const std::string key = "accessors[" + std::to_string(i) + "]";
+        const double offset = number_or(a, "byteOffset", 0.0) + number_or(view, "byteOffset", 0.0);
+        if (std::fmod(offset, size->second) != 0.0) {
+            throw InputError(path_, 0, key, "starts at byte " + std::to_string(static_cast<long long>(offset)) +
+                                                " of its buffer, not a multiple of its components' " +
+                                                std::to_string(size->second) + " bytes");
+        }
+        const double element = double(components) * size->second;
+        const double stride = number_or(view, "byteStride", element);
+        if (stride < element) {
+            throw InputError(path_, 0, key, "its buffer view's byteStride " + std::to_string(static_cast<long long>(stride)) +
+                                                " is shorter than an element (" + std::to_string(static_cast<long long>(element)) +
+                                                " bytes)");
+        }
+        const double count = number_or(a, "count", 0.0);
+        const double reach = number_or(a, "byteOffset", 0.0) + (count > 0.0 ? (count - 1.0) * stride + element : 0.0);
+        const double length = number_or(view, "byteLength", 0.0);
+        if (reach > length) {
+            throw InputError(path_, 0, key, "its " + std::to_string(static_cast<long long>(count)) + " elements reach byte " +
+                                                std::to_string(static_cast<long long>(reach)) + " of buffer view " +
+                                                std::to_string(v) + ", which holds " +
+                                                std::to_string(static_cast<long long>(length)));
+        }
+    }
+
+    // A triangle list's indices (or vertices, without indices) come in
+    // threes: a remainder is a truncated file (Assimp dropped the last
+    // triangle without a word).
+    void check_triangle_counts() const {
+        if (!json_.contains("meshes") || !json_["meshes"].is_array() || !json_.contains("accessors") ||
+            !json_["accessors"].is_array()) {
+            return;
+        }
+        const json& accessors = json_["accessors"];
+        for (size_t m = 0; m < json_["meshes"].size(); ++m) {
+            const json& mesh = json_["meshes"][m];
+            if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
+            for (size_t p = 0; p < mesh["primitives"].size(); ++p) {
+                const json& prim = mesh["primitives"][p];
+                if (!prim.is_object() || number_or(prim, "mode", 4.0) != 4.0) continue;
+                long long index = -1;
+                std::string what = "indices";
+                if (prim.contains("indices") && prim["indices"].is_number_integer()) {
+                    index = prim["indices"].get<long long>();
+                } else if (prim.contains("attributes") && prim["attributes"].is_object() &&
+                           prim["attributes"].contains("POSITION") && prim["attributes"]["POSITION"].is_number_integer()) {
+                    index = prim["attributes"]["POSITION"].get<long long>();
+                    what = "attributes.POSITION";
+                }
+                if (index < 0 || size_t(index) >= accessors.size() || !accessors[size_t(index)].is_object()) continue;
+                const double count = number_or(accessors[size_t(index)], "count", 0.0);
+                if (std::fmod(count, 3.0) != 0.0) {
+                    throw InputError(path_, 0,
+                                     "meshes[" + std::to_string(m) + "].primitives[" + std::to_string(p) + "]." + what,
+                                     "a triangle list of " + std::to_string(static_cast<long long>(count)) +
+                                         " indices, not a multiple of 3");
+                }
+            }
+        }
+    }
+
     // What the meshes' accessors take once imported, refused before Assimp
     // allocates it: each of their numbers becomes a value of the scene's
     // table beside Assimp's copy (about 160 bytes a number, measured on a
@@ -407,6 +484,7 @@ class Importer {
             const auto type = kComponents.find(string_or(a, "type", ""));
             const double bytes = std::max(count, 0.0) * (type == kComponents.end() ? 1 : type->second) * kBytesPerNumber;
             total += bytes;
+            check_accessor_layout(a, i, type == kComponents.end() ? 1 : type->second);
             if (bytes > budget || total > budget) {
                 char text[256];
                 std::snprintf(text, sizeof text,
