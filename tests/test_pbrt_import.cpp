@@ -147,6 +147,47 @@ AttributeEnd
     EXPECT_TRUE(coated) << "the nearest material is warned";
 }
 
+// The table of the material of the import's shape `i`.
+const toml::table& material_of(const PbrtImport& im, size_t i) {
+    const std::string key = (*im.scene["shapes"].as_array())[i].as_table()->get("material")->value_or(std::string());
+    return *im.scene["materials"][key].as_table();
+}
+
+std::vector<double> numbers_of(const toml::node* n) {
+    std::vector<double> v;
+    if (const auto* a = n ? n->as_array() : nullptr) {
+        for (const auto& x : *a) v.push_back(x.value_or(0.0));
+    } else if (n) {
+        v.push_back(n->value_or(0.0));
+    }
+    return v;
+}
+
+// A sampled reflectance is the RGB that reproduces it under D65, its values
+// as they are (only a light's spectrum is normalised): a constant 0.25 is
+// 0.25, not rescaled to 1.
+TEST(PbrtImport, SampledReflectanceKeepsItsValues) {
+    const PbrtImport im = import_pbrt_string(std::string(kCamera) + R"(
+Material "diffuse" "spectrum reflectance" [300 0.25 800 0.25]
+Shape "sphere"
+Material "coateddiffuse" "spectrum reflectance" [300 0.5 800 0.5]
+Shape "sphere"
+Material "diffuse" "spectrum reflectance" [400 0.1 700 0.6]
+Shape "sphere"
+)",
+                                             "scene.pbrt", ".");
+    const auto a = numbers_of(material_of(im, 0).get("albedo"));
+    ASSERT_EQ(a.size(), 3u);
+    for (double x : a) EXPECT_NEAR(x, 0.25, 1e-6);
+    for (double x : numbers_of(material_of(im, 1).get("diffuse"))) EXPECT_NEAR(x, 0.5 * 0.96, 1e-6);
+    // Rising towards the red: more red than blue, and no channel rescaled to 1.
+    const auto c = numbers_of(material_of(im, 2).get("albedo"));
+    ASSERT_EQ(c.size(), 3u);
+    EXPECT_GT(c[0], c[2]);
+    EXPECT_LT(c[0], 0.6);
+    EXPECT_GT(c[2], 0.1);
+}
+
 TEST(PbrtImport, ImageTexturesBecomeTextures) {
     TempDir dir;
     LayeredImage image;

@@ -737,13 +737,15 @@ class Importer {
                 return it->second.value;
             }
             case SpectrumValue::Samples: {
-                // Its colour under D65, relative to D65's (a reflectance's RGB).
+                // Its colour under D65, as the project takes a reflectance's
+                // (core/spectrum.h), per channel over D65's own so that a
+                // constant reflectance keeps its value: the values as they
+                // are, not normalised as a light's spectrum is.
                 const auto f = sampled(s->samples, p, ps);
-                const auto d65 = *cie_illuminant("D65");
-                const Color white = rgb_of_spectrum([&](double l) { return d65(l); }, 1.0);
-                const Color c = rgb_of_spectrum([&](double l) { return d65(l) * f(l); }, 1.0);
+                const auto c = reflectance_to_linear_srgb(f);
+                const auto white = reflectance_to_linear_srgb([](double) { return 1.0; });
                 warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\": a sampled reflectance becomes its RGB under D65");
-                return Color(c.r / white.r, c.g / white.g, c.b / white.b);
+                return Color(float(c[0] / white[0]), float(c[1] / white[1]), float(c[2] / white[2]));
             }
             default:
                 warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\": only RGB, constant or texture reflectances are read; 0.5 is used");
