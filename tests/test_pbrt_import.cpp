@@ -278,6 +278,41 @@ AttributeEnd
     EXPECT_TRUE(area.two_sided);
 }
 
+// pbrt-v4 emits on the side of a mesh's normals N (its triangles face
+// their interpolated N; ReverseOrientation negates N), not on the side its
+// winding gives: an emitting mesh's triangles are wound to face their
+// normals, under mirrors too. Without an area light the winding is kept.
+TEST(PbrtImport, EmittingMeshFacesItsNormals) {
+    TempDir dir;
+    // Wound to face down (-y), normals up.
+    const std::string quad = "Shape \"trianglemesh\" \"point3 P\" [-1 2 -1 1 2 -1 1 2 1 -1 2 1] \"integer indices\" [0 1 2 0 2 3]";
+    const auto facing = [](const Shape& shape) {
+        const auto& m = std::get<MeshGeometry>(shape.geometry);
+        std::vector<float> ys;
+        for (size_t t = 0; t < m.triangle_count(); ++t) {
+            const Vec3 a = m.positions[m.indices[3 * t]], b = m.positions[m.indices[3 * t + 1]], c = m.positions[m.indices[3 * t + 2]];
+            ys.push_back(glm::normalize(glm::cross(b - a, c - a)).y);
+        }
+        return ys;
+    };
+    const Scene s = load_text(dir, std::string(kCamera) +
+                                       "AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [1 1 1]\n" + quad +
+                                       " \"normal N\" [0 1 0 0 1 0 0 1 0 0 1 0]\n"
+                                       // ReverseOrientation negates N (pbrt-v4's mesh): down, so it faces down.
+                                       "ReverseOrientation\n" + quad + " \"normal N\" [0 1 0 0 1 0 0 1 0 0 1 0]\n"
+                                       "AttributeEnd\n"
+                                       // A mirror of y: the normals (inverse transpose) point down in the world.
+                                       "AttributeBegin\nScale 1 -1 1\nAreaLightSource \"diffuse\" \"rgb L\" [1 1 1]\n" + quad +
+                                       " \"normal N\" [0 1 0 0 1 0 0 1 0 0 1 0]\nAttributeEnd\n"
+                                       // Not emitting: its winding, as given.
+                                       + quad + " \"normal N\" [0 1 0 0 1 0 0 1 0 0 1 0]\n");
+    ASSERT_EQ(s.shapes.size(), 4u);
+    for (float y : facing(s.shapes[0])) EXPECT_NEAR(y, 1.0f, 1e-6f) << "faces its normals, up";
+    for (float y : facing(s.shapes[1])) EXPECT_NEAR(y, -1.0f, 1e-6f) << "ReverseOrientation: its normals negated, down";
+    for (float y : facing(s.shapes[2])) EXPECT_NEAR(y, -1.0f, 1e-6f) << "mirrored: its normals point down";
+    for (float y : facing(s.shapes[3])) EXPECT_NEAR(y, -1.0f, 1e-6f) << "no area light: the winding's side";
+}
+
 TEST(PbrtImport, IncludeAndInstances) {
     TempDir dir;
     fs::create_directories(dir.path() / "parts");

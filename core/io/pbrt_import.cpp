@@ -1368,7 +1368,6 @@ class Importer {
             }
             s.insert_or_assign("type", "mesh");
             s.insert_or_assign("positions", number_array(P));
-            s.insert_or_assign("indices", number_array(tri));
             const auto N = ps.numbers("N", {"normal", "normal3"}, 3);
             if (!N.empty()) {
                 if (N.size() != P.size()) ps.fail(*ps.find("N"), "expected one normal per vertex");
@@ -1377,7 +1376,9 @@ class Importer {
                     for (double& x : nn) x = -x;
                 }
                 s.insert_or_assign("normals", number_array(nn));
+                if (state_.area) orient_to_normals(tri, P, nn);
             }
+            s.insert_or_assign("indices", number_array(tri));
             const auto uv = ps.numbers("uv", {"point2", "float"}, 2);
             if (!uv.empty()) {
                 if (uv.size() != 2 * n) ps.fail(*ps.find("uv"), "expected one (u, v) per vertex");
@@ -1403,6 +1404,28 @@ class Importer {
         }
         unused(ps);
         add_shape(std::move(s), line);
+    }
+
+    // pbrt-v4 emits on the side of a mesh's normals N where it has them
+    // (its triangles face their interpolated N, whatever their winding,
+    // ReverseOrientation having negated N), caustica on the side its
+    // triangles wind counter-clockwise: each triangle whose geometric normal
+    // (as the loader places it, through the CTM's inverse transpose) points
+    // away from the mean of its three normals is wound the other way.
+    void orient_to_normals(std::vector<double>& tri, const std::vector<double>& P, const std::vector<double>& N) const {
+        const glm::dmat3 normal_matrix = glm::transpose(glm::inverse(glm::dmat3(state_.ctm)));
+        const auto at = [](const std::vector<double>& v, double i) {
+            const size_t k = 3 * size_t(i);
+            return DVec3(v[k], v[k + 1], v[k + 2]);
+        };
+        const auto unit = [](const DVec3& v) { return glm::length(v) > 0.0 ? v / glm::length(v) : DVec3(0.0); };
+        for (size_t i = 0; i + 2 < tri.size(); i += 3) {
+            const DVec3 a = at(P, tri[i]), b = at(P, tri[i + 1]), c = at(P, tri[i + 2]);
+            const DVec3 g = normal_matrix * glm::cross(b - a, c - a);
+            DVec3 mean(0.0);
+            for (int k = 0; k < 3; ++k) mean += unit(normal_matrix * at(N, tri[i + k]));
+            if (glm::dot(g, mean) < 0.0) std::swap(tri[i + 1], tri[i + 2]);
+        }
     }
 
     // A UV sphere of radius r (128 x 64 quads, the poles' rows triangles:
