@@ -112,6 +112,74 @@ Shape "bilinearmesh" "point3 P" [0 2 0 1 2 0 0 2 1 1 2 1]
     EXPECT_NEAR(shape_area(s.shapes[4].geometry), 1.0f, 1e-6f);
 }
 
+// A disk or cylinder under a scale that is not uniform in its plane (across
+// its axis) is an ellipse (an elliptic cylinder): a mesh of the transformed
+// shape, warned. Scaled only along its normal (its axis), it is still a
+// disk (a round cylinder) and stays analytic.
+TEST(PbrtImport, DisksAndCylindersUnderNonUniformScales) {
+    TempDir dir;
+    std::vector<std::string> warnings;
+    const Scene s = load_text(dir, std::string(kCamera) + R"(
+AttributeBegin
+  Scale 2 1 1
+  Shape "disk" "float radius" 1 "float height" 0.5
+  Shape "disk" "float radius" 1 "float innerradius" 0.5
+  Shape "cylinder" "float radius" 1 "float zmin" 0 "float zmax" 0.5
+AttributeEnd
+AttributeBegin
+  Scale 1 1 3
+  Shape "disk" "float radius" 1 "float height" 0.5
+  Shape "cylinder" "float radius" 1 "float zmin" -1 "float zmax" 1
+AttributeEnd
+AttributeBegin
+  Scale 1 2 1
+  Rotate -90 1 0 0
+  Shape "disk" "float radius" 1
+AttributeEnd
+)",
+                              &warnings);
+    ASSERT_EQ(s.shapes.size(), 6u);
+    const auto box = [](const Shape& shape) {
+        Bounds3 b;
+        for (const Vec3& p : std::get<MeshGeometry>(shape.geometry).positions) b.extend(p);
+        return b;
+    };
+    const auto near = [](const Vec3& a, const Vec3& b) { return glm::distance(a, b) < 1e-5f; };
+    const auto str = [](const Vec3& v) { return " (" + std::to_string(v.x) + ", " + std::to_string(v.y) + ", " + std::to_string(v.z) + ")"; };
+    // The ellipse of semi-axes 2 and 1 at z = 0.5: its box, and its area
+    // within the inscribed 128-gon's deficit (2e-4 of it).
+    const Bounds3 e = box(s.shapes[0]);
+    EXPECT_TRUE(near(e.lo, Vec3(-2, -1, 0.5f)) && near(e.hi, Vec3(2, 1, 0.5f))) << str(e.lo) << str(e.hi);
+    const float ellipse = float(kPi) * 2.0f;
+    EXPECT_NEAR(shape_area(s.shapes[0].geometry), ellipse, 1e-3f * ellipse);
+    EXPECT_NEAR(shape_area(s.shapes[1].geometry), 0.75f * ellipse, 1e-3f * ellipse) << "the annulus";
+    // The elliptic cylinder: the ellipse's perimeter (Ramanujan's, exact to
+    // 1e-5 here) times its height.
+    const Bounds3 c = box(s.shapes[2]);
+    EXPECT_TRUE(near(c.lo, Vec3(-2, -1, 0)) && near(c.hi, Vec3(2, 1, 0.5f))) << str(c.lo) << str(c.hi);
+    const float perimeter = float(kPi) * (9.0f - std::sqrt(35.0f));
+    EXPECT_NEAR(shape_area(s.shapes[2].geometry), 0.5f * perimeter, 1e-3f * perimeter);
+    const auto& side = std::get<MeshGeometry>(s.shapes[2].geometry);
+    ASSERT_FALSE(side.normals.empty());
+    EXPECT_NEAR(glm::dot(side.normals[0], Vec3(1, 0, 0)), 1.0f, 1e-5f) << "its normals face away from the axis";
+    // Scaled along the normal (the axis) only: analytic.
+    const auto& d = std::get<DiskGeometry>(s.shapes[3].geometry);
+    EXPECT_TRUE(near(d.center, Vec3(0, 0, 1.5f))) << str(d.center);
+    EXPECT_NEAR(glm::dot(d.normal, Vec3(0, 0, 1)), 1.0f, 1e-6f);
+    EXPECT_NEAR(d.radius, 1.0f, 1e-6f);
+    const auto& cyl = std::get<CylinderGeometry>(s.shapes[4].geometry);
+    EXPECT_TRUE(near(cyl.base, Vec3(0, 0, -3))) << str(cyl.base);
+    EXPECT_NEAR(cyl.height, 6.0f, 1e-5f);
+    EXPECT_NEAR(cyl.radius, 1.0f, 1e-6f);
+    // A disk turned into the xz plane and stretched along y, its normal.
+    const auto& f = std::get<DiskGeometry>(s.shapes[5].geometry);
+    EXPECT_NEAR(glm::dot(f.normal, Vec3(0, 1, 0)), 1.0f, 1e-6f);
+    EXPECT_NEAR(f.radius, 1.0f, 1e-6f);
+    int meshes = 0;
+    for (const std::string& w : warnings) meshes += w.find("approximated by") != std::string::npos;
+    EXPECT_EQ(meshes, 3) << "each tessellated shape warned, the analytic ones not";
+}
+
 TEST(PbrtImport, MaterialsNamedAndNearest) {
     TempDir dir;
     std::vector<std::string> warnings;

@@ -267,6 +267,14 @@ bool is_similarity(const glm::dmat4& m) {
            std::abs(glm::dot(a[0], a[2])) <= tol * s0 && std::abs(glm::dot(a[1], a[2])) <= tol * s0;
 }
 
+// Whether linear map `a` keeps circles in the plane its first two columns
+// span round: those columns orthogonal and of one length.
+bool round_in_plane(const glm::dmat3& a) {
+    const double s0 = glm::length(a[0]), s1 = glm::length(a[1]);
+    const double tol = 1e-5 * std::max(s0, s1);
+    return std::abs(s0 - s1) <= tol && std::abs(glm::dot(a[0], a[1])) <= tol * s0;
+}
+
 struct ShapeEntry {
     toml::table shape;  // without its transform
     glm::dmat4 m{1.0};  // world from object
@@ -1270,11 +1278,13 @@ class Importer {
         return true;
     }
 
-    void add_shape(toml::table s, int line) {
+    // A shape placed by the CTM, or by `m` where the shape is written in a
+    // frame of its own (a disk or cylinder whose CTM is not a similarity).
+    void add_shape(toml::table s, int line, const std::optional<glm::dmat4>& m = std::nullopt) {
         if (state_.material == kInterface) return;  // warned where the material was made
         charge(s, line, "Shape");
         s.insert_or_assign("material", state_.material.empty() ? default_material() : state_.material);
-        ShapeEntry e{std::move(s), state_.ctm, file_(), line};
+        ShapeEntry e{std::move(s), m.value_or(state_.ctm), file_(), line};
         if (state_.area && !object_) {
             e.shape.insert_or_assign("emitter", state_.area->emitter);
             const auto* idx = e.shape["indices"].as_array();
@@ -1294,6 +1304,7 @@ class Importer {
 
     void shape(int line, const std::string& type, const Params& ps) {
         toml::table s;
+        std::optional<glm::dmat4> frame;  // where the shape is written in a frame of its own
         const bool one_sided_emitter = state_.area && !state_.area->emitter.contains("two_sided");
         if (type == "sphere") {
             const double r = ps.number("radius", 1.0);
@@ -1314,14 +1325,41 @@ class Importer {
         } else if (type == "disk") {
             const double h = ps.number("height", 0.0), r = ps.number("radius", 1.0);
             if (!(r > 0.0)) ps.fail(*ps.find("radius"), "must be > 0");
-            if (ps.number("innerradius", 0.0) > 0.0 || ps.number("phimax", 360.0) < 360.0) {
+            const double ri = ps.number("innerradius", 0.0);
+            const bool partial = ps.number("phimax", 360.0) < 360.0;
+            const glm::dmat3 a(state_.ctm);
+            if (!round_in_plane(a)) {
+                // An ellipse (or an elliptic annulus): a mesh in the disk's
+                // own space, placed by the CTM.
+                const bool annulus = ri > 0.0 && ri < r;
+                if (partial || (ri > 0.0 && !annulus)) {
+                    warn(line, "Shape \"disk\": partial disks (phimax) and an innerradius not below the radius are not supported; the whole disk is used");
+                }
+                toml::table m = disk_mesh(r, annulus ? ri : 0.0, h);
+                warn(line, "Shape \"disk\": a non-uniform scale in its plane makes it an ellipse, approximated by " +
+                               std::to_string(m["indices"].as_array()->size() / 3) + " triangles");
+                unused(ps);
+                add_shape(std::move(m), line);
+                return;
+            }
+            if (ri > 0.0 || partial) {
                 warn(line, "Shape \"disk\": annuli and partial disks (innerradius, phimax) are not supported; the whole disk is used");
             }
             s.insert_or_assign("type", "disk");
-            s.insert_or_assign("center", toml::array{0.0, 0.0, h});
-            s.insert_or_assign("normal", toml::array{0.0, 0.0, state_.reverse ? -1.0 : 1.0});
             s.insert_or_assign("radius", r);
-            if (!is_similarity(state_.ctm)) fail(line, "Shape", "a disk under a non-uniform scale is not supported");
+            s.insert_or_assign("normal", toml::array{0.0, 0.0, state_.reverse ? -1.0 : 1.0});
+            if (is_similarity(state_.ctm)) {
+                s.insert_or_assign("center", toml::array{0.0, 0.0, h});
+            } else {
+                // Round in its plane, scaled or sheared along its normal
+                // only: the same disk in a similar frame (the plane's two
+                // axes, and its normal as long, on the side the CTM's z is)
+                // whose origin is the disk's centre.
+                const DVec3 n = glm::normalize(glm::cross(a[0], a[1])) * (glm::determinant(a) < 0.0 ? -1.0 : 1.0);
+                frame = glm::dmat4(glm::dvec4(a[0], 0.0), glm::dvec4(a[1], 0.0), glm::dvec4(glm::length(a[0]) * n, 0.0),
+                                   glm::dvec4(point_of(state_.ctm, DVec3(0.0, 0.0, h)), 1.0));
+                s.insert_or_assign("center", toml::array{0.0, 0.0, 0.0});
+            }
         } else if (type == "cylinder") {
             const double r = ps.number("radius", 1.0), z0 = ps.number("zmin", -1.0), z1 = ps.number("zmax", 1.0);
             if (!(r > 0.0)) ps.fail(*ps.find("radius"), "must be > 0");
@@ -1331,13 +1369,33 @@ class Importer {
                 ps.fail(given ? *given : *ps.find("zmin"), "zmin and zmax must differ");
             }
             if (ps.number("phimax", 360.0) < 360.0) warn(line, "Shape \"cylinder\": partial cylinders (phimax) are not supported; the whole cylinder is used");
+            const glm::dmat3 a(state_.ctm);
+            const double tol = 1e-5 * glm::length(a[0]) * glm::length(a[2]);
+            if (!round_in_plane(a) || std::abs(glm::dot(a[0], a[2])) > tol || std::abs(glm::dot(a[1], a[2])) > tol) {
+                // An elliptic (or oblique) cylinder: a mesh in the
+                // cylinder's own space, placed by the CTM.
+                toml::table m = cylinder_mesh(r, std::min(z0, z1), std::max(z0, z1));
+                warn(line, "Shape \"cylinder\": a non-uniform scale across its axis (or a shear) makes it an elliptic cylinder, approximated by " +
+                               std::to_string(m["indices"].as_array()->size() / 3) + " triangles");
+                unused(ps);
+                add_shape(std::move(m), line);
+                return;
+            }
             if (state_.reverse && one_sided_emitter) warn(line, "Shape \"cylinder\": ReverseOrientation of an emitting cylinder is not supported; it emits outward");
-            if (!is_similarity(state_.ctm)) fail(line, "Shape", "a cylinder under a non-uniform scale is not supported");
             s.insert_or_assign("type", "cylinder");
-            s.insert_or_assign("base", toml::array{0.0, 0.0, std::min(z0, z1)});
             s.insert_or_assign("axis", toml::array{0.0, 0.0, 1.0});
             s.insert_or_assign("radius", r);
-            s.insert_or_assign("height", std::abs(z1 - z0));
+            // Round across its axis, scaled along it only: the same
+            // cylinder in a similar frame (the axis as long as the
+            // cross-section's), its heights scaled.
+            const double k = glm::length(a[2]) / glm::length(a[0]);
+            if (!is_similarity(state_.ctm)) {
+                frame = state_.ctm;
+                (*frame)[2] = glm::dvec4(a[2] / k, 0.0);
+            }
+            const double zs = frame ? k : 1.0;
+            s.insert_or_assign("base", toml::array{0.0, 0.0, std::min(z0, z1) * zs});
+            s.insert_or_assign("height", std::abs(z1 - z0) * zs);
         } else if (type == "trianglemesh" || type == "bilinearmesh") {
             const auto P = ps.numbers("P", {"point3", "point"}, 3);
             if (P.empty()) fail(line, "P", "a " + type + " needs \"point3 P\"");
@@ -1403,7 +1461,7 @@ class Importer {
             if (const Param* q = ps.find(a)) warn_at(q->file, q->line, "Shape \"" + type + "\": \"" + a + "\" is not supported; ignored");
         }
         unused(ps);
-        add_shape(std::move(s), line);
+        add_shape(std::move(s), line, frame);
     }
 
     // pbrt-v4 emits on the side of a mesh's normals N where it has them
@@ -1454,6 +1512,74 @@ class Importer {
         return s;
     }
     void add_mesh_shape(toml::table s, int line) { add_shape(std::move(s), line); }
+
+    static constexpr int kRoundSegments = 128;  // a tessellated disk's and cylinder's, around
+
+    // pbrt's disk at height h (radius r, inner radius ri) as triangles,
+    // counter-clockwise seen from +z (from -z under ReverseOrientation):
+    // a fan of 128, or 256 between two rings for an annulus.
+    toml::table disk_mesh(double r, double ri, double h) const {
+        std::vector<double> P, idx;
+        const int n = kRoundSegments;
+        for (int i = 0; i < n; ++i) {
+            const double ph = 2 * kPiDouble * i / n;
+            P.insert(P.end(), {r * std::cos(ph), r * std::sin(ph), h});
+        }
+        if (ri > 0.0) {
+            for (int i = 0; i < n; ++i) {
+                const double ph = 2 * kPiDouble * i / n;
+                P.insert(P.end(), {ri * std::cos(ph), ri * std::sin(ph), h});
+            }
+        } else {
+            P.insert(P.end(), {0.0, 0.0, h});
+        }
+        for (int i = 0; i < n; ++i) {
+            const double o0 = i, o1 = (i + 1) % n;
+            if (ri > 0.0) {
+                const double i0 = n + i, i1 = n + (i + 1) % n;
+                idx.insert(idx.end(), {i0, o0, o1, i0, o1, i1});
+            } else {
+                idx.insert(idx.end(), {double(n), o0, o1});
+            }
+        }
+        if (state_.reverse) {
+            for (size_t i = 0; i < idx.size(); i += 3) std::swap(idx[i + 1], idx[i + 2]);
+        }
+        toml::table s;
+        s.insert_or_assign("type", "mesh");
+        s.insert_or_assign("positions", number_array(P));
+        s.insert_or_assign("indices", number_array(idx));
+        return s;
+    }
+
+    // pbrt's cylinder (open, radius r, from z0 to z1) as 256 triangles
+    // with its normals, facing away from the axis (towards it under
+    // ReverseOrientation).
+    toml::table cylinder_mesh(double r, double z0, double z1) const {
+        std::vector<double> P, N, idx;
+        const int n = kRoundSegments;
+        const double side = state_.reverse ? -1.0 : 1.0;
+        for (const double z : {z0, z1}) {
+            for (int i = 0; i < n; ++i) {
+                const double ph = 2 * kPiDouble * i / n;
+                P.insert(P.end(), {r * std::cos(ph), r * std::sin(ph), z});
+                N.insert(N.end(), {side * std::cos(ph), side * std::sin(ph), 0.0});
+            }
+        }
+        for (int i = 0; i < n; ++i) {
+            const double b0 = i, b1 = (i + 1) % n, t0 = n + i, t1 = n + (i + 1) % n;
+            idx.insert(idx.end(), {b0, b1, t1, b0, t1, t0});
+        }
+        if (state_.reverse) {
+            for (size_t i = 0; i < idx.size(); i += 3) std::swap(idx[i + 1], idx[i + 2]);
+        }
+        toml::table s;
+        s.insert_or_assign("type", "mesh");
+        s.insert_or_assign("positions", number_array(P));
+        s.insert_or_assign("indices", number_array(idx));
+        s.insert_or_assign("normals", number_array(N));
+        return s;
+    }
 
     // ------------------------------------------------------------ the end
 
