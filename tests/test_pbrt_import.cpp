@@ -256,6 +256,35 @@ Shape "sphere"
     EXPECT_GT(c[2], 0.1);
 }
 
+// A sampled index of refraction: its value at 587.56 nm (interpolated) is
+// the ior; where it varies over the visible, its Abbe number from n_F, n_d
+// and n_C, warned as approximated. A constant one is exact, unwarned.
+TEST(PbrtImport, SampledIndexOfRefraction) {
+    const PbrtImport im = import_pbrt_string(std::string(kCamera) + R"(
+Material "dielectric" "spectrum eta" [300 1.7 800 1.7]
+Shape "sphere"
+Material "dielectric" "spectrum eta" [400 1.53 500 1.52 600 1.515 700 1.51]
+Shape "sphere"
+)",
+                                             "scene.pbrt", ".");
+    const toml::table& flat = material_of(im, 0);
+    EXPECT_NEAR(flat["ior"].value_or(0.0), 1.7, 1e-12);
+    EXPECT_FALSE(flat.contains("abbe"));
+    EXPECT_FALSE(flat.contains("glass"));
+    const toml::table& dispersive = material_of(im, 1);
+    // n_d between 500 and 600 nm, n_F between 400 and 500, n_C between 600 and 700.
+    const double nd = 1.52 - 0.005 * 0.8756, nF = 1.53 - 0.01 * 0.8613, nC = 1.515 - 0.005 * 0.5627;
+    EXPECT_NEAR(dispersive["ior"].value_or(0.0), nd, 1e-9);
+    EXPECT_NEAR(dispersive["abbe"].value_or(0.0), (nd - 1.0) / (nF - nC), 1e-6);
+    int first = 0, second = 0;
+    for (const std::string& w : im.warnings) {
+        first += w.rfind("scene.pbrt:8:", 0) == 0;
+        second += w.rfind("scene.pbrt:10:", 0) == 0 && w.find("Abbe number") != std::string::npos;
+    }
+    EXPECT_EQ(first, 0) << "a constant index is exact";
+    EXPECT_EQ(second, 1) << "the dispersion is approximated";
+}
+
 TEST(PbrtImport, ImageTexturesBecomeTextures) {
     TempDir dir;
     LayeredImage image;

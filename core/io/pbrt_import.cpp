@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
@@ -933,6 +934,8 @@ class Importer {
                 const auto it = s->kind == SpectrumValue::Named ? glasses.find(s->name) : glasses.end();
                 if (it != glasses.end()) {
                     m.insert_or_assign("glass", it->second);
+                } else if (s->kind == SpectrumValue::Samples) {
+                    sampled_index(m, sampled(s->samples, *p, ps), *p, ps);
                 } else {
                     nearest("index spectrum \"" + (s->kind == SpectrumValue::Named ? s->name : std::string("(sampled)")) +
                             "\" is not in caustica's catalogue; ior 1.5 is used");
@@ -967,6 +970,46 @@ class Importer {
         materials_.insert_or_assign(key, std::move(m));
         out_.origins.push_back({"materials." + key, file_(), line});
         return key;
+    }
+
+    // An index of refraction given as (wavelength, value) pairs: its value
+    // at the d line (587.56 nm) is the dielectric's ior; where it varies
+    // over 400-700 nm, its dispersion as caustica's dielectric expresses
+    // one, the Abbe number V_d = (n_d - 1) / (n_F - n_C) (F 486.13 nm, C
+    // 656.27 nm) of the Cauchy curve through n_d (scenes/README.md,
+    // "Dispersion"), warned as approximated.
+    void sampled_index(toml::table& m, const std::function<double(double)>& n, const Param& p, const Params& ps) {
+        const double nd = n(587.56), nF = n(486.13), nC = n(656.27);
+        if (!(nd >= 0.1 && nd <= 10.0)) ps.fail(p, "the index at 587.56 nm is " + toml_double(nd) + ", not in [0.1, 10]");
+        double lo = nd, hi = nd;
+        for (double l = 400.0; l <= 700.0; l += 1.0) {
+            lo = std::min(lo, n(l));
+            hi = std::max(hi, n(l));
+        }
+        const std::string what = ps.directive + ": the sampled \"" + p.name + "\"";
+        if (nd < 1.0) {
+            m.insert_or_assign("ior", 1.0 / nd);
+            warn_at(p.file, p.line, what + ": n_d < 1 (inside out) becomes 1 / n_d" +
+                                        std::string(hi - lo > 1e-6 * nd ? ", without its dispersion" : ""));
+            return;
+        }
+        m.insert_or_assign("ior", nd);
+        if (!(hi - lo > 1e-6 * nd)) return;  // constant over the visible: exact
+        const double v = nF > nC ? (nd - 1.0) / (nF - nC) : 0.0;
+        if (!(v > 0.0)) {
+            warn_at(p.file, p.line, what + " does not fall from blue to red (n_F <= n_C): its value at 587.56 nm is used, without dispersion");
+            return;
+        }
+        const double abbe = std::clamp(v, 1.0, 1000.0);
+        m.insert_or_assign("abbe", abbe);
+        const auto brief = [](double x) {
+            char text[32];
+            std::snprintf(text, sizeof text, "%.6g", x);
+            return std::string(text);
+        };
+        warn_at(p.file, p.line, what + " becomes n_d " + brief(nd) + " and the Abbe number " + brief(abbe) +
+                                    (abbe != v ? " (its own, " + brief(v) + ", clamped to [1, 1000])" : "") +
+                                    ": caustica's Cauchy curve through n_d, an approximation of the spectrum");
     }
 
     // A roughness: a number, or a texture's (constant) value, warned.
