@@ -5,6 +5,7 @@
 // the same camera, lights and materials, and images equal within noise.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -537,7 +538,9 @@ TEST(PbrtImport, MalformedFilesNameFileAndLine) {
         {h + "ObjectInstance \"nothing\"\n", "no object named \"nothing\""},
         {h + "AttributeEnd\n", "AttributeEnd without AttributeBegin"},
         {h + "Rotate 10 0 0 0\n", "axis must not be zero"},
-        {h + "Include \"scene.pbrt\"\n", "nests more than 32"},
+        // At the Include that nests too deep, and at the ObjectBegin not ended.
+        {h + "Include \"scene.pbrt\"\n", "scene.pbrt:4: Include: Include nests more than 32 deep"},
+        {h + "ObjectBegin \"a\"\nShape \"sphere\"\n", "scene.pbrt:4: ObjectBegin: the file ends inside the definition of \"a\""},
         // The loader's own refusal, at the directive the entry came from.
         {h + "\n\nAttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [3e38 3e38 3e38]\nShape \"sphere\" \"float radius\" 1000\nAttributeEnd\n",
          "scene.pbrt:8: shapes[0].emitter"},
@@ -549,6 +552,19 @@ TEST(PbrtImport, MalformedFilesNameFileAndLine) {
         const std::string e = error_of(dir, c.text);
         EXPECT_NE(e.find(c.needle), std::string::npos) << c.text << "\ngave: " << e;
     }
+}
+
+// What concerns a file as a whole names it without a line; a missing
+// Camera is named at the WorldBegin it should have come before.
+TEST(PbrtImport, WarningsNameTheirLineOrTheFile) {
+    TempDir dir;
+    const std::string path = dir.write("scene.pbrt", "Shape \"sphere\"\n");
+    std::vector<std::string> w = import_pbrt(path).warnings;
+    EXPECT_NE(std::find(w.begin(), w.end(), path + ": the file has no WorldBegin"), w.end());
+    EXPECT_NE(std::find(w.begin(), w.end(), path + ": the file has no Camera; pbrt's default (at the origin, looking down +z) is used"), w.end());
+    w = import_pbrt(dir.write("scene.pbrt", "\nWorldBegin\nShape \"sphere\"\n")).warnings;
+    ASSERT_EQ(w.size(), 1u);
+    EXPECT_EQ(w[0], path + ":2: WorldBegin without a Camera before it; pbrt's default (at the origin, looking down +z) is used");
 }
 
 // `caustica convert` writes the scene.toml the import reads, and it loads

@@ -340,6 +340,8 @@ class Importer {
     uint64_t instance_bytes_ = 0;
     std::vector<ShapeEntry>* object_ = nullptr;  // inside ObjectBegin
     std::string object_name_;
+    std::string object_file_;  // the ObjectBegin's
+    int object_line_ = 0;
     std::vector<ShapeEntry> shapes_;
     toml::table materials_;
     toml::array lights_;
@@ -347,6 +349,8 @@ class Importer {
     uint64_t inline_numbers_ = 0;
     uint64_t shape_count_ = 0;
     bool world_ = false;
+    std::string world_file_;  // the WorldBegin's
+    int world_line_ = 0;
 
     // Camera and film, resolved at the end.
     std::optional<glm::dmat4> camera_from_world_;
@@ -367,9 +371,11 @@ class Importer {
         return fs::path(name).is_absolute() ? fs::path(name) : fs::path(dir_()) / name;
     }
 
-    void push(std::string text, const std::string& file, const std::string& dir) {
+    // A file to read next: the main one, or one an Include at `line` of
+    // the file being read names (an error there if it nests too deep).
+    void push(std::string text, const std::string& file, const std::string& dir, int line = 0) {
         if (lexers_.size() >= kMaxIncludeDepth) {
-            throw InputError(file, 0, "Include", "Include nests more than " + std::to_string(kMaxIncludeDepth) + " deep (a cycle?)");
+            fail(line, "Include", "Include nests more than " + std::to_string(kMaxIncludeDepth) + " deep (a cycle?)");
         }
         lexers_.push_back(std::make_unique<Lexer>(std::move(text), file, dir));
     }
@@ -398,8 +404,9 @@ class Importer {
     }
 
     void warn(int line, const std::string& what) { warn_at(file_(), line, what); }
+    // "file:line: what", or "file: what" for a file as a whole (line 0).
     void warn_at(const std::string& file, int line, const std::string& what) {
-        out_.warnings.push_back(file + ":" + std::to_string(line) + ": " + what);
+        out_.warnings.push_back(file + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " + what);
     }
 
     [[noreturn]] void fail(int line, const std::string& key, const std::string& message) {
@@ -537,6 +544,8 @@ class Importer {
             transform_stack_.pop_back();
         } else if (d == "WorldBegin") {
             world_ = true;
+            world_file_ = file_();
+            world_line_ = line;
             state_.ctm = glm::dmat4(1.0);
             coordinate_systems_["world"] = state_.ctm;
         } else if (d == "WorldEnd") {
@@ -606,6 +615,8 @@ class Importer {
         } else if (d == "ObjectBegin") {
             if (object_) fail(line, d, "ObjectBegin inside the definition of \"" + object_name_ + "\"");
             object_name_ = string_token(d);
+            object_file_ = file_();
+            object_line_ = line;
             stack_.push_back(state_);  // an AttributeBegin too, as in pbrt-v4
             attribute_begins_.emplace_back(file_(), line);
             object_ = &objects_[object_name_];
@@ -654,7 +665,7 @@ class Importer {
             } catch (const InputError& e) {
                 fail(line, d, e.what());
             }
-            push(std::move(text), p.string(), p.parent_path().string());
+            push(std::move(text), p.string(), p.parent_path().string(), line);
         } else {
             fail(line, "", "unknown directive \"" + d + "\"");
         }
@@ -1635,8 +1646,12 @@ class Importer {
             warn_at(file, at, "this AttributeBegin is not ended before the end of the scene (" +
                                   std::to_string(stack_.size()) + " not ended)");
         }
-        if (object_) fail(0, "ObjectBegin", "the file ends inside the definition of \"" + object_name_ + "\"");
-        if (!world_) warn_at(last_file_, 0, "the file has no WorldBegin");
+        if (object_) {
+            throw InputError(object_file_, object_line_, "ObjectBegin",
+                             "the file ends inside the definition of \"" + object_name_ + "\" (no ObjectEnd)");
+        }
+        const std::string& main_file = lexers_.front()->file();
+        if (!world_) warn_at(main_file, 0, "the file has no WorldBegin");
         toml::table& scene = out_.scene;
         // The camera: pbrt's camera space looks down +z with +y up and +x
         // to the image's right.
@@ -1659,8 +1674,14 @@ class Importer {
         }
         if (glm::dot(glm::cross(fwd, up), right) < 0.0) cam.insert_or_assign("mirror", true);
         scene.insert_or_assign("camera", std::move(cam));
-        if (!camera_from_world_) warn_at(last_file_, 0, "the file has no Camera; pbrt's default (at the origin, looking down +z) is used");
-        out_.origins.push_back({"camera", camera_file_.empty() ? last_file_ : camera_file_, camera_line_});
+        if (!camera_from_world_) {
+            // Where the camera would have been given: before WorldBegin.
+            camera_file_ = world_ ? world_file_ : main_file;
+            camera_line_ = world_ ? world_line_ : 0;
+            warn_at(camera_file_, camera_line_, std::string(world_ ? "WorldBegin without a Camera before it" : "the file has no Camera") +
+                                                    "; pbrt's default (at the origin, looking down +z) is used");
+        }
+        out_.origins.push_back({"camera", camera_file_, camera_line_});
         scene.insert_or_assign("materials", std::move(materials_));
         toml::array shapes;
         for (ShapeEntry& e : shapes_) {
