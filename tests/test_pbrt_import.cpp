@@ -441,11 +441,13 @@ AttributeEnd
     // applied once), each instance an InstanceGeometry of it; an object
     // defined again is another mesh.
     const char* pane = "Shape \"trianglemesh\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 2]\n";
+    std::vector<std::string> warnings;
     const Scene m = load_text(dir, std::string(kCamera) + "ObjectBegin \"pane\"\n  Translate 0 0 1\n  " + pane +
                                        "ObjectEnd\n"
                                        "AttributeBegin\n  Translate 1 0 0\n  ObjectInstance \"pane\"\nAttributeEnd\n"
                                        "AttributeBegin\n  Scale 2 2 2\n  ObjectInstance \"pane\"\nAttributeEnd\n"
-                                       "ObjectBegin \"pane\"\n  " + pane + "ObjectEnd\nObjectInstance \"pane\"\n");
+                                       "ObjectBegin \"pane\"\n  " + pane + "ObjectEnd\nObjectInstance \"pane\"\n",
+                              &warnings);
     ASSERT_EQ(m.shapes.size(), 3u);
     const auto& p0 = std::get<InstanceGeometry>(m.shapes[0].geometry);
     const auto& p1 = std::get<InstanceGeometry>(m.shapes[1].geometry);
@@ -456,6 +458,13 @@ AttributeEnd
     EXPECT_NEAR(glm::distance(p1.point(p1.mesh->positions[1]), Vec3(2, 0, 2)), 0.0f, 1e-6f);
     EXPECT_NEAR(glm::distance(p2.point(p2.mesh->positions[1]), Vec3(1, 0, 0)), 0.0f, 1e-6f);
     EXPECT_NEAR(shape_area(m.shapes[1].geometry), 2.0f, 1e-6f);
+    // The redefinition is warned at its line (pbrt-v4 refuses it), naming the first.
+    const std::string path = dir.file("scene.pbrt");
+    EXPECT_NE(std::find(warnings.begin(), warnings.end(),
+                        path + ":19: ObjectBegin \"pane\": the object is defined again (first at " + path +
+                            ":7); the instances after this use this definition, those before it the earlier one"),
+              warnings.end())
+        << [&] { std::string all; for (auto& x : warnings) all += "  " + x + "\n"; return all; }();
 }
 
 // Every construct caustica does not model is one warning naming its file

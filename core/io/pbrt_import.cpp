@@ -342,6 +342,7 @@ class Importer {
     std::string object_name_;
     std::string object_file_;  // the ObjectBegin's
     int object_line_ = 0;
+    std::map<std::string, std::pair<std::string, int>> object_begins_;  // by name, the first ObjectBegin's file and line
     std::vector<ShapeEntry> shapes_;
     toml::table materials_;
     toml::array lights_;
@@ -617,6 +618,13 @@ class Importer {
             object_name_ = string_token(d);
             object_file_ = file_();
             object_line_ = line;
+            if (const auto it = object_begins_.find(object_name_); it != object_begins_.end()) {
+                // pbrt-v4 refuses a redefinition; caustica takes the later
+                // one for the instances after it, as their file reads.
+                warn(line, "ObjectBegin \"" + object_name_ + "\": the object is defined again (first at " + it->second.first + ":" +
+                               std::to_string(it->second.second) + "); the instances after this use this definition, those before it the earlier one");
+            }
+            object_begins_[object_name_] = {object_file_, object_line_};
             stack_.push_back(state_);  // an AttributeBegin too, as in pbrt-v4
             attribute_begins_.emplace_back(file_(), line);
             object_ = &objects_[object_name_];
