@@ -528,6 +528,7 @@ TEST(PbrtImport, EveryUnsupportedFeatureIsWarned) {
 
 TEST(PbrtImport, MalformedFilesNameFileAndLine) {
     TempDir dir;
+    dir.write("loop.pbrt", "\nInclude \"loop.pbrt\"\n");
     const std::string h = "LookAt 0 1 4  0 1 0  0 1 0\nCamera \"perspective\"\nWorldBegin\n";
     const struct {
         std::string text, needle;
@@ -545,10 +546,18 @@ TEST(PbrtImport, MalformedFilesNameFileAndLine) {
         {h + "Include \"missing.pbrt\"\n", "scene.pbrt:4: Include:"},
         {h + "NamedMaterial \"nothing\"\n", "no material named \"nothing\""},
         {h + "ObjectInstance \"nothing\"\n", "no object named \"nothing\""},
+        // Options inside the world block, as pbrt-v4 refuses them.
+        {h + "LookAt 0 0 -5 0 0 0 0 1 0\nCamera \"perspective\"\n", "scene.pbrt:5: Camera: options directive Camera inside the world block (after the WorldBegin at "},
+        {h + "Film \"rgb\"\n", "scene.pbrt:4: Film: options directive Film inside the world block"},
+        {h + "Sampler \"halton\"\n", "scene.pbrt:4: Sampler: options directive Sampler inside the world block"},
+        {h + "Integrator \"path\"\n", "scene.pbrt:4: Integrator: options directive Integrator inside the world block"},
+        {h + "PixelFilter \"box\"\n", "scene.pbrt:4: PixelFilter: options directive PixelFilter inside the world block"},
+        {h + "Accelerator \"bvh\"\n", "scene.pbrt:4: Accelerator: options directive Accelerator inside the world block"},
+        {h + "WorldBegin\n", "scene.pbrt:4: WorldBegin: options directive WorldBegin inside the world block (after the WorldBegin at " },
         {h + "AttributeEnd\n", "AttributeEnd without AttributeBegin"},
         {h + "Rotate 10 0 0 0\n", "axis must not be zero"},
         // At the Include that nests too deep, and at the ObjectBegin not ended.
-        {h + "Include \"scene.pbrt\"\n", "scene.pbrt:4: Include: Include nests more than 32 deep"},
+        {h + "Include \"loop.pbrt\"\n", "loop.pbrt:2: Include: Include nests more than 32 deep"},
         {h + "ObjectBegin \"a\"\nShape \"sphere\"\n", "scene.pbrt:4: ObjectBegin: the file ends inside the definition of \"a\""},
         // The loader's own refusal, at the directive the entry came from.
         {h + "\n\nAttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [3e38 3e38 3e38]\nShape \"sphere\" \"float radius\" 1000\nAttributeEnd\n",
@@ -580,8 +589,7 @@ TEST(PbrtImport, WarningsNameTheirLineOrTheFile) {
 // to the same scene.
 TEST(PbrtImport, ConvertWritesAnEquivalentSceneToml) {
     TempDir dir;
-    const std::string pbrt = dir.write("scene.pbrt", std::string(kCamera) + R"(
-Integrator "path" "integer maxdepth" 7
+    const std::string pbrt = dir.write("scene.pbrt", "Integrator \"path\" \"integer maxdepth\" 7" + std::string(kCamera) + R"(
 LightSource "spot" "point3 from" [0 2 0] "point3 to" [0 0 0] "float coneangle" 20 "rgb I" [4 4 4]
 Material "dielectric" "float eta" 1.5
 Shape "sphere" "float radius" 0.3
@@ -606,8 +614,7 @@ Shape "trianglemesh" "point3 P" [-1 0 -1 1 0 -1 1 0 1 -1 0 1] "integer indices" 
 
 TEST(PbrtImport, RendersFromTheCommandLine) {
     TempDir dir;
-    const std::string pbrt = dir.write("box.pbrt", std::string(kCamera) + R"(
-Integrator "path" "integer maxdepth" 4
+    const std::string pbrt = dir.write("box.pbrt", "Integrator \"path\" \"integer maxdepth\" 4" + std::string(kCamera) + R"(
 LightSource "point" "point3 from" [0 2 1] "rgb I" [2 2 2]
 Material "dielectric" "float eta" 1.5
 Shape "sphere" "float radius" 0.3

@@ -496,6 +496,14 @@ class Importer {
     void directive(const Token& t) {
         const std::string& d = t.text;
         const int line = t.line;
+        if (world_ && (d == "Camera" || d == "Film" || d == "Sampler" || d == "Integrator" || d == "PixelFilter" ||
+                       d == "Accelerator" || d == "WorldBegin")) {
+            // pbrt-v4 stops at these ("options cannot be set inside the
+            // world block"): the camera, image and renderer are fixed at
+            // WorldBegin.
+            fail(line, d, "options directive " + d + " inside the world block (after the WorldBegin at " + world_file_ + ":" +
+                              std::to_string(world_line_) + "); pbrt-v4 refuses it: options go before WorldBegin");
+        }
         if (d == "Translate") {
             const auto v = numbers(d, 3);
             state_.ctm = state_.ctm * glm::translate(glm::dmat4(1.0), DVec3(v[0], v[1], v[2]));
