@@ -286,6 +286,40 @@ Shape "sphere"
     EXPECT_EQ(second, 1) << "the dispersion is approximated";
 }
 
+// A reflectance outside [0, 1] is clamped per channel, warned at its
+// parameter (pbrt-v4 refuses it); one inside is not warned.
+TEST(PbrtImport, OutOfRangeReflectanceIsClampedAndWarned) {
+    const PbrtImport im = import_pbrt_string(std::string(kCamera) + R"(
+Material "diffuse" "rgb reflectance" [1.5 0.5 -0.1]
+Shape "sphere"
+Material "diffuse" "spectrum reflectance" [300 1.2 800 1.2]
+Shape "sphere"
+Material "diffuse" "rgb reflectance" [1 0.5 0]
+Shape "sphere"
+Material "conductor" "rgb reflectance" [1.2 0.9 0.9]
+Shape "sphere"
+)",
+                                             "scene.pbrt", ".");
+    const auto a = numbers_of(material_of(im, 0).get("albedo"));
+    EXPECT_EQ(a, (std::vector<double>{1.0, 0.5, 0.0}));
+    EXPECT_NE(std::find(im.warnings.begin(), im.warnings.end(),
+                        "scene.pbrt:8: Material \"diffuse\": \"reflectance\" [1.5, 0.5, -0.1] is outside [0, 1] as a reflectance; "
+                        "clamped to [1.0, 0.5, 0.0]"),
+              im.warnings.end());
+    for (double x : numbers_of(material_of(im, 1).get("albedo"))) EXPECT_EQ(x, 1.0);
+    int sampled = 0, inside = 0, conductor = 0;
+    for (const std::string& w : im.warnings) {
+        const bool outside = w.find("is outside [0, 1] as a reflectance") != std::string::npos;
+        sampled += outside && w.rfind("scene.pbrt:10:", 0) == 0;
+        inside += outside && w.rfind("scene.pbrt:12:", 0) == 0;
+        conductor += outside && w.rfind("scene.pbrt:14:", 0) == 0;
+    }
+    EXPECT_EQ(sampled, 1);
+    EXPECT_EQ(inside, 0);
+    EXPECT_EQ(conductor, 1);
+    EXPECT_EQ(numbers_of(material_of(im, 3).get("reflectance")), (std::vector<double>{1.0, 0.9f, 0.9f}));
+}
+
 TEST(PbrtImport, ImageTexturesBecomeTextures) {
     TempDir dir;
     LayeredImage image;

@@ -808,7 +808,21 @@ class Importer {
                 return;
             }
         }
-        m.insert_or_assign(key, color_array(clamp_reflectance(reflectance_rgb(ps, name, fallback) * factor)));
+        m.insert_or_assign(key, color_array(checked_reflectance(reflectance_rgb(ps, name, fallback), ps, name) * factor));
+    }
+
+    // A reflectance clamped to [0, 1] per channel, warned at its parameter
+    // where it is outside (pbrt-v4 refuses an RGB albedo outside [0, 1]).
+    Color checked_reflectance(const Color& c, const Params& ps, const std::string& name) {
+        const Color k = clamp_reflectance(c);
+        if (!(k == c)) {
+            const Param& p = *ps.find(name);
+            const auto text = [](const Color& x) {
+                return "[" + toml_float(x.r) + ", " + toml_float(x.g) + ", " + toml_float(x.b) + "]";
+            };
+            warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\" " + text(c) + " is outside [0, 1] as a reflectance; clamped to " + text(k));
+        }
+        return k;
     }
 
     std::function<double(double)> sampled(const std::vector<double>& v, const Param& p, const Params& ps) {
@@ -924,13 +938,9 @@ class Importer {
             const std::string refl_key = type == "coatedconductor" ? "reflectance" : "reflectance";
             const auto eta = ps.spectrum(eta_key), k = ps.spectrum(k_key);
             if (const auto r = ps.spectrum(refl_key)) {
-                Color c = r->kind == SpectrumValue::Rgb ? r->rgb : reflectance_rgb(ps, refl_key, Color(0.9f));
-                if (c.max_component() >= 1.0f) {
-                    m.insert_or_assign("type", "mirror");
-                    m.insert_or_assign("reflectance", color_array(clamp_reflectance(c)));
-                } else {
-                    m.insert_or_assign("reflectance", color_array(clamp_reflectance(c)));
-                }
+                const Color c = checked_reflectance(r->kind == SpectrumValue::Rgb ? r->rgb : reflectance_rgb(ps, refl_key, Color(0.9f)), ps, refl_key);
+                if (c.max_component() >= 1.0f) m.insert_or_assign("type", "mirror");
+                m.insert_or_assign("reflectance", color_array(c));
             } else if (eta && eta->kind == SpectrumValue::Named) {
                 const std::string metal = metal_of(eta->name);
                 if (metal.empty()) {
