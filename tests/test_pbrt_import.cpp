@@ -570,6 +570,8 @@ TEST(PbrtImport, MalformedFilesNameFileAndLine) {
         {h + "Shape \"sphere\" \"float radius\" [ 1\n", "scene.pbrt:4: radius: a [ without its ]"},
         {h + "Shape \"sphere \n", "scene.pbrt:4: unterminated string"},
         {h + "Frobnicate 1 2\n", "scene.pbrt:4: unknown directive \"Frobnicate\""},
+        // pbrt-v4's escapes only.
+        {h + "Shape \"plymesh\" \"string filename\" \"a\\qb.ply\"\n", "scene.pbrt:4: unexpected escaped character \\q in a string"},
         {h + "Translate 1 2\nShape \"sphere\"\n", "scene.pbrt:5: Translate: expected a number"},
         {h + "Shape \"sphere\" \"float radius\" nan\n", "scene.pbrt:4: radius: unexpected \"nan\""},
         {h + "Shape \"sphere\" \"float radius\" 1e999\n", "is not a finite number"},
@@ -604,6 +606,34 @@ TEST(PbrtImport, MalformedFilesNameFileAndLine) {
         const std::string e = error_of(dir, c.text);
         EXPECT_NE(e.find(c.needle), std::string::npos) << c.text << "\ngave: " << e;
     }
+}
+
+// A parameter given twice: the later is used, as in pbrt-v4, and the earlier
+// is warned as given twice (not as unsupported). A partial sphere is one
+// warning, whatever it gives; escapes are pbrt-v4's.
+TEST(PbrtImport, RepeatedParametersPartialSpheresAndEscapes) {
+    const PbrtImport im = import_pbrt_string(std::string(kCamera) + R"(
+Shape "sphere" "float radius" 1 "float radius" 2
+Shape "sphere" "float zmax" 0.5 "float phimax" 180
+Material "coateddiffuse"
+Shape "plymesh" "string filename" "a\"b\tc.ply"
+)",
+                                             "scene.pbrt", "/x");
+    const auto& shapes = *im.scene["shapes"].as_array();
+    EXPECT_EQ(shapes[0].as_table()->get("radius")->value_or(0.0), 2.0);
+    EXPECT_EQ(shapes[2].as_table()->get("file")->value_or(std::string()), "/x/a\"b\tc.ply");
+    std::vector<std::string> on8, on9;
+    bool coated = false;
+    for (const std::string& w : im.warnings) {
+        if (w.rfind("scene.pbrt:8:", 0) == 0) on8.push_back(w);
+        if (w.rfind("scene.pbrt:9:", 0) == 0) on9.push_back(w);
+        coated = coated || w.find("diffuse: the reflectance times 0.96") != std::string::npos;
+    }
+    ASSERT_EQ(on8.size(), 1u);
+    EXPECT_EQ(on8[0], "scene.pbrt:8: Shape \"sphere\": parameter \"radius\" is given twice; the later one (\"float radius\" at line 8) is used, as pbrt-v4 does");
+    ASSERT_EQ(on9.size(), 1u) << on9[1];
+    EXPECT_NE(on9[0].find("partial spheres"), std::string::npos);
+    EXPECT_TRUE(coated) << "the coateddiffuse warning says what it writes";
 }
 
 // What concerns a file as a whole names it without a line; a missing

@@ -105,7 +105,11 @@ class Lexer {
             std::string s;
             while (pos_ < text_.size() && text_[pos_] != '"') {
                 if (text_[pos_] == '\n') throw InputError(file_, line_, "", "unterminated string (a newline inside quotes)");
-                if (text_[pos_] == '\\' && pos_ + 1 < text_.size()) ++pos_;
+                if (text_[pos_] == '\\' && pos_ + 1 < text_.size()) {
+                    s += escaped(text_[++pos_]);
+                    ++pos_;
+                    continue;
+                }
                 s += text_[pos_++];
             }
             if (pos_ >= text_.size()) throw InputError(file_, line_, "", "unterminated string at the end of the file");
@@ -137,6 +141,28 @@ class Lexer {
     std::string text_, file_, dir_;
     size_t pos_ = 0;
     int line_ = 1;
+
+    // The character a backslash and `c` stand for in a string: pbrt-v4's
+    // escapes, any other an error.
+    char escaped(char c) const {
+        switch (c) {
+            case 'b': return '\b';
+            case 'f': return '\f';
+            case 'n': return '\n';
+            case 'r': return '\r';
+            case 't': return '\t';
+            case '\\': return '\\';
+            case '\'': return '\'';
+            case '"': return '"';
+            default: break;
+        }
+        const auto u = static_cast<unsigned char>(c);
+        char hex[8];
+        std::snprintf(hex, sizeof hex, "\\x%02x", u);
+        const std::string shown = std::isprint(u) ? std::string("\\") + c : std::string("\\ and byte ") + hex;
+        throw InputError(file_, line_, "", "unexpected escaped character " + shown +
+                                               " in a string (the escapes are \\b \\f \\n \\r \\t \\\\ \\' \\\")");
+    }
 };
 
 // ---------------------------------------------------------------- parameters
@@ -166,11 +192,13 @@ class Params {
     std::vector<Param> list;
     std::string directive;  // for messages: `Shape "sphere"`
 
+    // The parameter of that name; of two, the later (pbrt-v4's lookup
+    // order: it reverses a directive's parameters).
     const Param* find(const std::string& name) const {
-        for (const Param& p : list) {
-            if (p.name == name) {
-                p.used = true;
-                return &p;
+        for (auto p = list.rbegin(); p != list.rend(); ++p) {
+            if (p->name == name) {
+                p->used = true;
+                return &*p;
             }
         }
         return nullptr;
@@ -485,8 +513,16 @@ class Importer {
 
     // Every parameter not read: one warning each.
     void unused(const Params& ps) {
-        for (const Param& p : ps.list) {
-            if (!p.used) warn_at(p.file, p.line, ps.directive + ": parameter \"" + p.type + " " + p.name + "\" is not supported; ignored");
+        for (size_t i = 0; i < ps.list.size(); ++i) {
+            const Param& p = ps.list[i];
+            if (p.used) continue;
+            const auto later = std::find_if(ps.list.begin() + i + 1, ps.list.end(), [&](const Param& q) { return q.name == p.name; });
+            if (later != ps.list.end()) {
+                warn_at(p.file, p.line, ps.directive + ": parameter \"" + p.name + "\" is given twice; the later one (\"" + later->type + " " +
+                                            later->name + "\" at line " + std::to_string(later->line) + ") is used, as pbrt-v4 does");
+            } else {
+                warn_at(p.file, p.line, ps.directive + ": parameter \"" + p.type + " " + p.name + "\" is not supported; ignored");
+            }
         }
     }
     void ignore(const Params& ps, std::initializer_list<const char*> names) {
@@ -818,7 +854,9 @@ class Importer {
         if (!(k == c)) {
             const Param& p = *ps.find(name);
             const auto text = [](const Color& x) {
-                return "[" + toml_float(x.r) + ", " + toml_float(x.g) + ", " + toml_float(x.b) + "]";
+                std::string t = "[";
+                for (int i = 0; i < 3; ++i) t.append(i ? ", " : "").append(toml_float(x[i]));
+                return t.append("]");
             };
             warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\" " + text(c) + " is outside [0, 1] as a reflectance; clamped to " + text(k));
         }
@@ -920,7 +958,7 @@ class Importer {
             m.insert_or_assign("specular", toml::array{0.04, 0.04, 0.04});
             m.insert_or_assign("exponent", exponent);
             ignore(ps, {"thickness", "interface.eta", "eta", "g", "albedo", "maxdepth", "nsamples", "uroughness", "vroughness"});
-            nearest("coateddiffuse becomes its nearest caustica material, phong (diffuse: the reflectance; specular 0.04, the coat's Fresnel at normal incidence)");
+            nearest("coateddiffuse becomes its nearest caustica material, phong (diffuse: the reflectance times 0.96; specular 0.04, the coat's Fresnel at normal incidence)");
         } else if (type == "conductor" || type == "coatedconductor") {
             if (type == "coatedconductor") nearest("coatedconductor becomes a smooth conductor (no coat)");
             warn_rough();
@@ -1389,7 +1427,9 @@ class Importer {
         if (type == "sphere") {
             const double r = ps.number("radius", 1.0);
             if (!(r > 0.0)) ps.fail(*ps.find("radius"), "must be > 0");
-            if (ps.number("zmin", -r) > -r || ps.number("zmax", r) < r || ps.number("phimax", 360.0) < 360.0) {
+            // All three read (and so marked used) before the one warning.
+            const double zmin = ps.number("zmin", -r), zmax = ps.number("zmax", r), phimax = ps.number("phimax", 360.0);
+            if (zmin > -r || zmax < r || phimax < 360.0) {
                 warn(line, "Shape \"sphere\": partial spheres (zmin, zmax, phimax) are not supported; the whole sphere is used");
             }
             if (state_.reverse && one_sided_emitter) warn(line, "Shape \"sphere\": ReverseOrientation of an emitting sphere is not supported; it emits outward");
