@@ -57,7 +57,7 @@ add_executable(caustica_tests
 )
 target_link_libraries(caustica_tests PRIVATE caustica_test_util caustica_passes caustica_meshgen
   caustica_image_metrics GTest::gtest
-  GTest::gtest_main nlohmann_json::nlohmann_json caustica_warnings assimp::assimp OpenEXR::OpenEXR)
+  GTest::gtest_main nlohmann_json::nlohmann_json caustica_warnings assimp::assimp OpenEXR::OpenEXR ZLIB::ZLIB)
 add_dependencies(caustica_tests caustica)
 
 # The stability suite (docs/stability.md): each case a scene in

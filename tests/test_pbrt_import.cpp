@@ -4,6 +4,7 @@
 // (../shared/scenes/pbrt, skipped without it) against their scene.toml:
 // the same camera, lights and materials, and images equal within noise.
 #include <gtest/gtest.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cmath>
@@ -12,6 +13,7 @@
 
 #include "core/error.h"
 #include "core/io/image_io.h"
+#include "core/io/mesh_io.h"
 #include "core/io/pbrt_import.h"
 #include "core/io/scene_loader.h"
 #include "core/log.h"
@@ -690,6 +692,62 @@ Shape "trianglemesh" "point3 P" [-1 -0.3 -1 1 -0.3 -1 1 -0.3 1 -1 -0.3 1] "integ
     EXPECT_TRUE(fs::exists(dir.file("out/box.exr")));
     // The Integrator's depth is the render's.
     EXPECT_NE(testing::read_text(dir.file("out/box.stats.json")).find("\"max_depth\": 4"), std::string::npos);
+}
+
+// `text` as a gzip file (one member, zlib's default compression).
+std::string gzipped(const std::string& text) {
+    z_stream z{};
+    EXPECT_EQ(deflateInit2(&z, Z_DEFAULT_COMPRESSION, Z_DEFLATED, 16 + MAX_WBITS, 8, Z_DEFAULT_STRATEGY), Z_OK);
+    std::string out(deflateBound(&z, uLong(text.size())) + 64, '\0');
+    z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(text.data()));
+    z.avail_in = uInt(text.size());
+    z.next_out = reinterpret_cast<Bytef*>(out.data());
+    z.avail_out = uInt(out.size());
+    EXPECT_EQ(deflate(&z, Z_FINISH), Z_STREAM_END);
+    out.resize(out.size() - z.avail_out);
+    deflateEnd(&z);
+    return out;
+}
+
+// A plymesh may be a gzipped PLY, as pbrt-v4 reads one: decompressed in
+// memory, within the input memory budget.
+TEST(PbrtImport, GzippedPlyMeshes) {
+    TempDir dir;
+    const std::string ply =
+        "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+        "element face 2\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n";
+    dir.write("meshes/square.ply.gz", gzipped(ply));
+    const Scene s = load_text(dir, std::string(kCamera) + "Shape \"plymesh\" \"string filename\" \"meshes/square.ply.gz\"\n");
+    ASSERT_EQ(s.shapes.size(), 1u);
+    EXPECT_EQ(std::get<MeshGeometry>(s.shapes[0].geometry).triangle_count(), 2u);
+    EXPECT_NEAR(shape_area(s.shapes[0].geometry), 1.0f, 1e-6f);
+    // Two members concatenated are one file.
+    const std::string half = ply.substr(0, 100);
+    dir.write("two.PLY.GZ", gzipped(half) + gzipped(ply.substr(100)));
+    EXPECT_EQ(load_mesh(dir.file("two.PLY.GZ")).indices.size(), 6u);
+    const auto error = [&](const std::string& path, uint64_t budget) {
+        try {
+            load_mesh(path, budget);
+        } catch (const InputError& e) {
+            return std::string(e.what());
+        }
+        return std::string("(no error)");
+    };
+    // Beyond the budget: refused while it inflates (a small file of a
+    // million bytes of text).
+    std::string big = ply;
+    big.append(size_t(1) << 20, ' ');
+    const std::string bomb = dir.write("big.ply.gz", gzipped(big));
+    ASSERT_LT(fs::file_size(bomb), 8192u);
+    EXPECT_EQ(error(bomb, 65536),
+              bomb + ": the gzip file decompresses to more than the " + std::to_string(65536 - fs::file_size(bomb)) +
+                  " bytes allowed for it (what an input may take in memory)");
+    // Not gzip, cut short.
+    const std::string plain = dir.write("plain.ply.gz", ply);
+    EXPECT_EQ(error(plain, 1 << 20), plain + ": not a gzip file (its first two bytes are not 1f 8b)");
+    const std::string whole = gzipped(ply);
+    const std::string cut = dir.write("cut.ply.gz", whole.substr(0, whole.size() / 2));
+    EXPECT_EQ(error(cut, 1 << 20), cut + ": not a readable gzip file: it ends inside its compressed data");
 }
 
 // ---------------------------------------------------------------- canonical scenes

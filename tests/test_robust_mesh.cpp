@@ -192,7 +192,7 @@ TEST(RobustMesh, IndexOutOfRange) {
 
 TEST(RobustMesh, UnsupportedExtensionsAreRefused) {
     TempDir dir;
-    for (const char* name : {"cube.stl", "cube.off", "cube", "cube.PLY.gz"}) {
+    for (const char* name : {"cube.stl", "cube.off", "cube", "cube.OBJ.gz", "cube.gz"}) {
         const std::string path = dir.write(name, ascii_square());
         const std::string message = mesh_error(path);
         EXPECT_HAS(message, "PLY (.ply");

@@ -2,6 +2,7 @@ add_library(caustica_io STATIC
   exr_header.cpp
   file_read.cpp
   gltf_import.cpp
+  gzip.cpp
   ies.cpp
   image_io.cpp
   image_module_loader.cpp
@@ -20,7 +21,7 @@ add_library(caustica_io STATIC
 target_include_directories(caustica_io PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(caustica_io
   PUBLIC caustica_core tomlplusplus::tomlplusplus
-  PRIVATE caustica_warnings OpenEXR::OpenEXR PNG::PNG TBB::tbb assimp::assimp nlohmann_json::nlohmann_json
+  PRIVATE caustica_warnings OpenEXR::OpenEXR PNG::PNG TBB::tbb assimp::assimp nlohmann_json::nlohmann_json ZLIB::ZLIB
           ${CMAKE_DL_LIBS})
 
 # OpenImageIO in a module of its own (core/io/image_module.h): the formats

@@ -15,6 +15,7 @@
 
 #include "core/error.h"
 #include "core/io/file_read.h"
+#include "core/io/gzip.h"
 #include "core/io/mesh_readers.h"
 #include "core/log.h"
 
@@ -26,14 +27,17 @@ namespace fs = std::filesystem;
 
 enum class MeshFormat { kPly, kObj };
 
-MeshFormat format_of(const std::string& path) {
-    const std::string ext = lowercase_extension(path);
-    if (ext == ".ply") return MeshFormat::kPly;
+// The format by the extension; `gzipped` for a .ply.gz (as pbrt-v4 reads).
+MeshFormat format_of(const std::string& path, bool& gzipped) {
+    std::string ext = lowercase_extension(path);
+    gzipped = ext == ".gz";
+    if (gzipped) ext = lowercase_extension(path.substr(0, path.size() - 3)) + ext;
+    if (ext == ".ply" || ext == ".ply.gz") return MeshFormat::kPly;
     if (ext == ".obj") return MeshFormat::kObj;
     throw InputError(path, 0, "",
                      (ext.empty() ? std::string("a mesh file without an extension")
                                   : "unsupported mesh format '" + ext + "'") +
-                         ": meshes are PLY (.ply, ASCII or binary) or Wavefront OBJ (.obj)");
+                         ": meshes are PLY (.ply, ASCII or binary, or gzipped .ply.gz) or Wavefront OBJ (.obj)");
 }
 
 // Per-vertex normals and UVs are kept only when all of them are usable.
@@ -88,8 +92,11 @@ TriangleMeshData load_mesh(const std::string& path) {
 }
 
 TriangleMeshData load_mesh(const std::string& path, uint64_t memory_budget) {
-    const MeshFormat format = format_of(path);
-    const std::string bytes = read_input_file(path, "mesh file", memory_budget);
+    bool gzipped = false;
+    const MeshFormat format = format_of(path, gzipped);
+    std::string bytes = read_input_file(path, "mesh file", memory_budget);
+    // Decompressed in memory, within what the budget leaves beside the file.
+    if (gzipped) bytes = gunzip(path, bytes, memory_budget - bytes.size());
     MeshBudget budget(memory_budget - bytes.size());
     MeshReadResult read = format == MeshFormat::kPly ? read_ply(path, bytes, budget)
                                                      : read_obj(path, bytes, budget);

@@ -1,5 +1,6 @@
-// Triangle mesh files: PLY (ASCII, binary little and big endian) and
-// Wavefront OBJ, read by the checked readers of core/io/mesh_readers.h.
+// Triangle mesh files: PLY (ASCII, binary little and big endian, or either
+// gzipped) and Wavefront OBJ, read by the checked readers of
+// core/io/mesh_readers.h.
 #pragma once
 
 #include <cstdint>
@@ -11,7 +12,8 @@
 
 namespace caustica {
 
-// Loads the mesh of a .ply or .obj file (by its extension, in any case) into
+// Loads the mesh of a .ply, .ply.gz or .obj file (by its extension, in any
+// case; a .ply.gz decompressed in memory within the budget) into
 // one triangle list (polygons are triangulated, vertices are not welded, no
 // normals are invented). Throws InputError naming the path for another
 // extension, a missing file or one that is not a regular file, a truncated
