@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "core/bsdf.h"
 #include "core/error.h"
 #include "core/io/image_io.h"
 #include "core/io/mesh_io.h"
@@ -320,6 +321,49 @@ Shape "sphere"
     EXPECT_EQ(inside, 0);
     EXPECT_EQ(conductor, 1);
     EXPECT_EQ(numbers_of(material_of(im, 3).get("reflectance")), (std::vector<double>{1.0, 0.9f, 0.9f}));
+}
+
+// A conductor's eta and k given as spectra, in a file (relative to the main
+// file's folder, as pbrt-v4 reads one) or as (wavelength, value) pairs:
+// their RGB under D65, as a reflectance's (a constant keeps its value),
+// warned; the one not given is pbrt's default, copper's.
+TEST(PbrtImport, ConductorSpectraFromFilesAndPairs) {
+    TempDir dir;
+    dir.write("spds/flat.eta.spd", "# wavelength eta\n300 0.5\n800 0.5\n");
+    dir.write("spds/au.eta.spd", "400 1.66 450 1.5 500 0.95 550 0.43\n600 0.25 650 0.16 700 0.16\n");
+    dir.write("spds/bad.k.spd", "400 3\n500 x\n");
+    const PbrtImport im = import_pbrt(dir.write("scene.pbrt", std::string(kCamera) + R"(
+Material "conductor" "spectrum eta" "spds/flat.eta.spd" "spectrum k" [300 3 800 3]
+Shape "sphere"
+Material "conductor" "spectrum eta" "spds/au.eta.spd" "rgb k" [4 2.4 1.6]
+Shape "sphere"
+Material "conductor" "spectrum eta" "spds/flat.eta.spd"
+Shape "sphere"
+Material "conductor" "spectrum eta" "metal-Au-eta" "spectrum k" "metal-Au-k"
+Shape "sphere"
+)"));
+    const auto near = [](const std::vector<double>& v, double x) {
+        return v.size() == 3 && std::abs(v[0] - x) < 1e-5 && std::abs(v[1] - x) < 1e-5 && std::abs(v[2] - x) < 1e-5;
+    };
+    EXPECT_TRUE(near(numbers_of(material_of(im, 0).get("eta")), 0.5));
+    EXPECT_TRUE(near(numbers_of(material_of(im, 0).get("k")), 3.0));
+    // Gold's index falls from blue to red.
+    const auto au = numbers_of(material_of(im, 1).get("eta"));
+    ASSERT_EQ(au.size(), 3u);
+    EXPECT_GT(au[2], au[1]);
+    EXPECT_GT(au[1], au[0]);
+    EXPECT_EQ(numbers_of(material_of(im, 1).get("k")), (std::vector<double>{4.0, 2.4f, 1.6f}));
+    // k not given: copper's.
+    Color cu_eta, cu_k;
+    ASSERT_TRUE(named_metal("copper", &cu_eta, &cu_k));
+    EXPECT_EQ(numbers_of(material_of(im, 2).get("k")), (std::vector<double>{cu_k.r, cu_k.g, cu_k.b}));
+    EXPECT_EQ(material_of(im, 3)["metal"].value_or(std::string()), "gold");
+    int files = 0;
+    for (const std::string& w : im.warnings) files += w.find("from the file \"spds/") != std::string::npos;
+    EXPECT_EQ(files, 3);
+    // A file that is not pairs of numbers: its own line.
+    const std::string e = error_of(dir, std::string(kCamera) + "Material \"conductor\" \"spectrum eta\" \"spds/flat.eta.spd\" \"spectrum k\" \"spds/bad.k.spd\"\nShape \"sphere\"\n");
+    EXPECT_EQ(e, dir.file("spds/bad.k.spd") + ":2: \"x\" is not a finite number");
 }
 
 TEST(PbrtImport, ImageTexturesBecomeTextures) {

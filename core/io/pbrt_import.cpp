@@ -14,6 +14,7 @@
 
 #include <glm/gtc/matrix_transform.hpp>
 
+#include "core/bsdf.h"
 #include "core/error.h"
 #include "core/io/file_read.h"
 #include "core/io/image_io.h"
@@ -979,22 +980,32 @@ class Importer {
                 const Color c = checked_reflectance(r->kind == SpectrumValue::Rgb ? r->rgb : reflectance_rgb(ps, refl_key, Color(0.9f)), ps, refl_key);
                 if (c.max_component() >= 1.0f) m.insert_or_assign("type", "mirror");
                 m.insert_or_assign("reflectance", color_array(c));
-            } else if (eta && eta->kind == SpectrumValue::Named) {
-                const std::string metal = metal_of(eta->name);
-                if (metal.empty()) {
-                    nearest("spectrum \"" + eta->name + "\" is not a known metal; copper is used");
-                    m.insert_or_assign("metal", "copper");
-                } else {
-                    m.insert_or_assign("metal", metal);
-                }
-            } else if (eta && k && eta->kind == SpectrumValue::Rgb && k->kind == SpectrumValue::Rgb) {
-                m.insert_or_assign("eta", color_array(eta->rgb));
-                m.insert_or_assign("k", color_array(k->rgb));
+            } else if (eta && eta->kind == SpectrumValue::Named && !metal_of(eta->name).empty() &&
+                       (!k || (k->kind == SpectrumValue::Named && metal_of(k->name) == metal_of(eta->name)))) {
+                m.insert_or_assign("metal", metal_of(eta->name));
             } else if (!eta && !k) {
                 m.insert_or_assign("metal", "copper");  // pbrt's default conductor
             } else {
-                nearest("eta and k must both be RGB or eta a named metal; copper is used");
-                m.insert_or_assign("metal", "copper");
+                // Each as RGB: given so, a named metal's, or a spectrum
+                // (pairs, or a file) reduced to RGB; the one not given is
+                // pbrt's default, copper's.
+                const auto rgb_of = [&](const std::optional<SpectrumValue>& v, const std::string& key, bool is_k) -> std::optional<Color> {
+                    Color e, kk;
+                    if (!v) {
+                        named_metal("copper", &e, &kk);
+                        return is_k ? kk : e;
+                    }
+                    return conductor_rgb(*v, *ps.find(key), ps, metal_of, is_k);
+                };
+                const auto e = rgb_of(eta, eta_key, false), kk = rgb_of(k, k_key, true);
+                if (e && kk) {
+                    m.insert_or_assign("eta", color_array(*e));
+                    m.insert_or_assign("k", color_array(*kk));
+                } else {
+                    const auto& unknown = e ? *k : *eta;
+                    nearest("spectrum \"" + unknown.name + "\" is neither a known metal nor a spectrum file; copper is used");
+                    m.insert_or_assign("metal", "copper");
+                }
             }
             if (type == "coatedconductor") ignore(ps, {"interface.eta", "interface.roughness", "interface.uroughness",
                                                         "interface.vroughness", "thickness", "g", "albedo", "maxdepth", "nsamples"});
@@ -1085,6 +1096,84 @@ class Importer {
         warn_at(p.file, p.line, what + " becomes n_d " + brief(nd) + " and the Abbe number " + brief(abbe) +
                                     (abbe != v ? " (its own, " + brief(v) + ", clamped to [1, 1000])" : "") +
                                     ": caustica's Cauchy curve through n_d, an approximation of the spectrum");
+    }
+
+    // A conductor's eta or k (`is_k`) as RGB: as given, a named metal's
+    // (core/bsdf.h), or a spectrum — (wavelength, value) pairs, or a file of
+    // them relative to the main file's folder, as pbrt-v4 reads one —
+    // reduced to RGB as a reflectance is (reflectance_rgb), warned. None for
+    // a name that is neither a metal nor a file, or a texture.
+    std::optional<Color> conductor_rgb(const SpectrumValue& v, const Param& p, const Params& ps,
+                                       const std::function<std::string(const std::string&)>& metal_of, bool is_k) {
+        std::vector<double> samples;
+        std::string from;
+        switch (v.kind) {
+            case SpectrumValue::Rgb:
+                return v.rgb;
+            case SpectrumValue::Samples:
+                samples = v.samples;
+                from = "(wavelength, value) pairs";
+                break;
+            case SpectrumValue::Named: {
+                Color e, k;
+                const std::string metal = metal_of(v.name);
+                if (!metal.empty() && named_metal(metal, &e, &k)) return is_k ? k : e;
+                const fs::path path = path_of(v.name);
+                std::error_code ec;
+                if (!fs::is_regular_file(path, ec)) return std::nullopt;
+                samples = spectrum_file(path.string(), p, ps);
+                from = "the file \"" + v.name + "\"";
+                break;
+            }
+            default:
+                return std::nullopt;
+        }
+        const auto f = sampled(samples, p, ps);
+        const auto c = reflectance_to_linear_srgb(f);
+        const auto white = reflectance_to_linear_srgb([](double) { return 1.0; });
+        Color rgb;
+        for (int i = 0; i < 3; ++i) rgb[i] = std::clamp(float(c[i] / white[i]), 0.0f, 1000.0f);
+        warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\" from " + from +
+                                    " becomes its RGB under D65 (caustica's conductors take eta and k per RGB channel)");
+        return rgb;
+    }
+
+    // A pbrt-v4 spectrum file: (wavelength, value) pairs, numbers
+    // separated by white space, '#' to the end of a line a comment.
+    std::vector<double> spectrum_file(const std::string& path, const Param& p, const Params& ps) {
+        std::string text;
+        try {
+            text = read_input_file(path, "spectrum file");
+        } catch (const InputError& e) {
+            ps.fail(p, e.what());
+        }
+        std::vector<double> v;
+        int line = 1;
+        for (size_t i = 0; i < text.size();) {
+            const char c = text[i];
+            if (c == '\n') ++line;
+            if (std::isspace(static_cast<unsigned char>(c))) {
+                ++i;
+            } else if (c == '#') {
+                while (i < text.size() && text[i] != '\n') ++i;
+            } else {
+                size_t j = i;
+                while (j < text.size() && !std::isspace(static_cast<unsigned char>(text[j])) && text[j] != '#') ++j;
+                const std::string token = text.substr(i, j - i);
+                char* end = nullptr;
+                const double x = std::strtod(token.c_str(), &end);
+                if (token.empty() || end != token.c_str() + token.size() || !std::isfinite(x)) {
+                    throw InputError(path, line, "", "\"" + token.substr(0, 40) + "\" is not a finite number");
+                }
+                v.push_back(x);
+                i = j;
+            }
+        }
+        if (v.size() < 4 || v.size() % 2 != 0) {
+            throw InputError(path, 0, "", "a spectrum file holds (wavelength, value) pairs, at least two; this one has " +
+                                              std::to_string(v.size()) + " numbers");
+        }
+        return v;
     }
 
     // A roughness: a number, or a texture's (constant) value, warned.
