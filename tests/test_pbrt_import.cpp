@@ -280,6 +280,12 @@ Shape "sphere"
     const double nd = 1.52 - 0.005 * 0.8756, nF = 1.53 - 0.01 * 0.8613, nC = 1.515 - 0.005 * 0.5627;
     EXPECT_NEAR(dispersive["ior"].value_or(0.0), nd, 1e-9);
     EXPECT_NEAR(dispersive["abbe"].value_or(0.0), (nd - 1.0) / (nF - nC), 1e-6);
+    // From a spectrum file, relative to the main file's folder.
+    TempDir dir;
+    dir.write("spds/glass.eta.spd", "# a flint\n400 1.53\n500 1.52\n600 1.515\n700 1.51\n");
+    const PbrtImport file = import_pbrt(dir.write("scene.pbrt", std::string(kCamera) + "Material \"dielectric\" \"spectrum eta\" \"spds/glass.eta.spd\"\nShape \"sphere\"\n"));
+    EXPECT_NEAR(material_of(file, 0)["ior"].value_or(0.0), nd, 1e-9);
+    EXPECT_NEAR(material_of(file, 0)["abbe"].value_or(0.0), (nd - 1.0) / (nF - nC), 1e-6);
     int first = 0, second = 0;
     for (const std::string& w : im.warnings) {
         first += w.rfind("scene.pbrt:8:", 0) == 0;

@@ -1022,9 +1022,12 @@ class Importer {
                     m.insert_or_assign("glass", it->second);
                 } else if (s->kind == SpectrumValue::Samples) {
                     sampled_index(m, sampled(s->samples, *p, ps), *p, ps);
+                } else if (std::error_code ec; s->kind == SpectrumValue::Named && fs::is_regular_file(path_of(s->name), ec)) {
+                    // A spectrum file, relative to the main file's folder.
+                    sampled_index(m, sampled(spectrum_file(path_of(s->name).string(), *p, ps), *p, ps), *p, ps);
                 } else {
                     nearest("index spectrum \"" + (s->kind == SpectrumValue::Named ? s->name : std::string("(sampled)")) +
-                            "\" is not in caustica's catalogue; ior 1.5 is used");
+                            "\" is neither in caustica's catalogue nor a spectrum file; ior 1.5 is used");
                     m.insert_or_assign("ior", 1.5);
                 }
             } else {
