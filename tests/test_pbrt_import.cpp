@@ -624,6 +624,7 @@ TEST(PbrtImport, MalformedFilesNameFileAndLine) {
         {h + "Frobnicate 1 2\n", "scene.pbrt:4: unknown directive \"Frobnicate\""},
         // pbrt-v4's escapes only.
         {h + "Shape \"plymesh\" \"string filename\" \"a\\qb.ply\"\n", "scene.pbrt:4: unexpected escaped character \\q in a string"},
+        {h + "Shape \"plymesh\" \"string filename\" \"a\\\x01" "b.ply\"\n", "scene.pbrt:4: unexpected escaped character (a backslash before byte 0x01) in a string"},
         {h + "Translate 1 2\nShape \"sphere\"\n", "scene.pbrt:5: Translate: expected a number"},
         {h + "Shape \"sphere\" \"float radius\" nan\n", "scene.pbrt:4: radius: unexpected \"nan\""},
         {h + "Shape \"sphere\" \"float radius\" 1e999\n", "is not a finite number"},
@@ -699,6 +700,11 @@ TEST(PbrtImport, WarningsNameTheirLineOrTheFile) {
     w = import_pbrt(dir.write("scene.pbrt", "\nWorldBegin\nShape \"sphere\"\n")).warnings;
     ASSERT_EQ(w.size(), 1u);
     EXPECT_EQ(w[0], path + ":2: WorldBegin without a Camera before it; pbrt's default (at the origin, looking down +z) is used");
+    // An object defined a third time still names its first definition.
+    w = import_pbrt(dir.write("scene.pbrt", "WorldBegin\nObjectBegin \"a\"\nObjectEnd\nObjectBegin \"a\"\nObjectEnd\nObjectBegin \"a\"\nObjectEnd\n")).warnings;
+    int first = 0;
+    for (const std::string& x : w) first += x.rfind(path + ":6: ObjectBegin \"a\": the object is defined again (first at " + path + ":2)", 0) == 0;
+    EXPECT_EQ(first, 1);
 }
 
 // `caustica convert` writes the scene.toml the import reads, and it loads

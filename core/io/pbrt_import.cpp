@@ -158,10 +158,9 @@ class Lexer {
             default: break;
         }
         const auto u = static_cast<unsigned char>(c);
-        char hex[8];
-        std::snprintf(hex, sizeof hex, "\\x%02x", u);
-        const std::string shown = std::isprint(u) ? std::string("\\") + c : std::string("\\ and byte ") + hex;
-        throw InputError(file_, line_, "", "unexpected escaped character " + shown +
+        char shown[40];
+        std::snprintf(shown, sizeof shown, std::isprint(u) ? "\\%c" : "(a backslash before byte 0x%02x)", u);
+        throw InputError(file_, line_, "", std::string("unexpected escaped character ") + shown +
                                                " in a string (the escapes are \\b \\f \\n \\r \\t \\\\ \\' \\\")");
     }
 };
@@ -669,7 +668,7 @@ class Importer {
                 warn(line, "ObjectBegin \"" + object_name_ + "\": the object is defined again (first at " + it->second.first + ":" +
                                std::to_string(it->second.second) + "); the instances after this use this definition, those before it the earlier one");
             }
-            object_begins_[object_name_] = {object_file_, object_line_};
+            object_begins_.try_emplace(object_name_, object_file_, object_line_);
             stack_.push_back(state_);  // an AttributeBegin too, as in pbrt-v4
             attribute_begins_.emplace_back(file_(), line);
             object_ = &objects_[object_name_];
