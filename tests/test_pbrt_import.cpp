@@ -4,13 +4,17 @@
 // (../shared/scenes/pbrt, skipped without it) against their scene.toml:
 // the same camera, lights and materials, and images equal within noise.
 #include <gtest/gtest.h>
+#include <zlib.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 
+#include "core/bsdf.h"
 #include "core/error.h"
 #include "core/io/image_io.h"
+#include "core/io/mesh_io.h"
 #include "core/io/pbrt_import.h"
 #include "core/io/scene_loader.h"
 #include "core/log.h"
@@ -112,6 +116,74 @@ Shape "bilinearmesh" "point3 P" [0 2 0 1 2 0 0 2 1 1 2 1]
     EXPECT_NEAR(shape_area(s.shapes[4].geometry), 1.0f, 1e-6f);
 }
 
+// A disk or cylinder under a scale that is not uniform in its plane (across
+// its axis) is an ellipse (an elliptic cylinder): a mesh of the transformed
+// shape, warned. Scaled only along its normal (its axis), it is still a
+// disk (a round cylinder) and stays analytic.
+TEST(PbrtImport, DisksAndCylindersUnderNonUniformScales) {
+    TempDir dir;
+    std::vector<std::string> warnings;
+    const Scene s = load_text(dir, std::string(kCamera) + R"(
+AttributeBegin
+  Scale 2 1 1
+  Shape "disk" "float radius" 1 "float height" 0.5
+  Shape "disk" "float radius" 1 "float innerradius" 0.5
+  Shape "cylinder" "float radius" 1 "float zmin" 0 "float zmax" 0.5
+AttributeEnd
+AttributeBegin
+  Scale 1 1 3
+  Shape "disk" "float radius" 1 "float height" 0.5
+  Shape "cylinder" "float radius" 1 "float zmin" -1 "float zmax" 1
+AttributeEnd
+AttributeBegin
+  Scale 1 2 1
+  Rotate -90 1 0 0
+  Shape "disk" "float radius" 1
+AttributeEnd
+)",
+                              &warnings);
+    ASSERT_EQ(s.shapes.size(), 6u);
+    const auto box = [](const Shape& shape) {
+        Bounds3 b;
+        for (const Vec3& p : std::get<MeshGeometry>(shape.geometry).positions) b.extend(p);
+        return b;
+    };
+    const auto near = [](const Vec3& a, const Vec3& b) { return glm::distance(a, b) < 1e-5f; };
+    const auto str = [](const Vec3& v) { return " (" + std::to_string(v.x) + ", " + std::to_string(v.y) + ", " + std::to_string(v.z) + ")"; };
+    // The ellipse of semi-axes 2 and 1 at z = 0.5: its box, and its area
+    // within the inscribed 128-gon's deficit (2e-4 of it).
+    const Bounds3 e = box(s.shapes[0]);
+    EXPECT_TRUE(near(e.lo, Vec3(-2, -1, 0.5f)) && near(e.hi, Vec3(2, 1, 0.5f))) << str(e.lo) << str(e.hi);
+    const float ellipse = float(kPi) * 2.0f;
+    EXPECT_NEAR(shape_area(s.shapes[0].geometry), ellipse, 1e-3f * ellipse);
+    EXPECT_NEAR(shape_area(s.shapes[1].geometry), 0.75f * ellipse, 1e-3f * ellipse) << "the annulus";
+    // The elliptic cylinder: the ellipse's perimeter (Ramanujan's, exact to
+    // 1e-5 here) times its height.
+    const Bounds3 c = box(s.shapes[2]);
+    EXPECT_TRUE(near(c.lo, Vec3(-2, -1, 0)) && near(c.hi, Vec3(2, 1, 0.5f))) << str(c.lo) << str(c.hi);
+    const float perimeter = float(kPi) * (9.0f - std::sqrt(35.0f));
+    EXPECT_NEAR(shape_area(s.shapes[2].geometry), 0.5f * perimeter, 1e-3f * perimeter);
+    const auto& side = std::get<MeshGeometry>(s.shapes[2].geometry);
+    ASSERT_FALSE(side.normals.empty());
+    EXPECT_NEAR(glm::dot(side.normals[0], Vec3(1, 0, 0)), 1.0f, 1e-5f) << "its normals face away from the axis";
+    // Scaled along the normal (the axis) only: analytic.
+    const auto& d = std::get<DiskGeometry>(s.shapes[3].geometry);
+    EXPECT_TRUE(near(d.center, Vec3(0, 0, 1.5f))) << str(d.center);
+    EXPECT_NEAR(glm::dot(d.normal, Vec3(0, 0, 1)), 1.0f, 1e-6f);
+    EXPECT_NEAR(d.radius, 1.0f, 1e-6f);
+    const auto& cyl = std::get<CylinderGeometry>(s.shapes[4].geometry);
+    EXPECT_TRUE(near(cyl.base, Vec3(0, 0, -3))) << str(cyl.base);
+    EXPECT_NEAR(cyl.height, 6.0f, 1e-5f);
+    EXPECT_NEAR(cyl.radius, 1.0f, 1e-6f);
+    // A disk turned into the xz plane and stretched along y, its normal.
+    const auto& f = std::get<DiskGeometry>(s.shapes[5].geometry);
+    EXPECT_NEAR(glm::dot(f.normal, Vec3(0, 1, 0)), 1.0f, 1e-6f);
+    EXPECT_NEAR(f.radius, 1.0f, 1e-6f);
+    int meshes = 0;
+    for (const std::string& w : warnings) meshes += w.find("approximated by") != std::string::npos;
+    EXPECT_EQ(meshes, 3) << "each tessellated shape warned, the analytic ones not";
+}
+
 TEST(PbrtImport, MaterialsNamedAndNearest) {
     TempDir dir;
     std::vector<std::string> warnings;
@@ -145,6 +217,159 @@ AttributeEnd
     bool coated = false;
     for (const std::string& w : warnings) coated = coated || w.find("coateddiffuse becomes") != std::string::npos;
     EXPECT_TRUE(coated) << "the nearest material is warned";
+}
+
+// The table of the material of the import's shape `i`.
+const toml::table& material_of(const PbrtImport& im, size_t i) {
+    const std::string key = (*im.scene["shapes"].as_array())[i].as_table()->get("material")->value_or(std::string());
+    return *im.scene["materials"][key].as_table();
+}
+
+std::vector<double> numbers_of(const toml::node* n) {
+    std::vector<double> v;
+    if (const auto* a = n ? n->as_array() : nullptr) {
+        for (const auto& x : *a) v.push_back(x.value_or(0.0));
+    } else if (n) {
+        v.push_back(n->value_or(0.0));
+    }
+    return v;
+}
+
+// A sampled reflectance is the RGB that reproduces it under D65, its values
+// as they are (only a light's spectrum is normalised): a constant 0.25 is
+// 0.25, not rescaled to 1.
+TEST(PbrtImport, SampledReflectanceKeepsItsValues) {
+    const PbrtImport im = import_pbrt_string(std::string(kCamera) + R"(
+Material "diffuse" "spectrum reflectance" [300 0.25 800 0.25]
+Shape "sphere"
+Material "coateddiffuse" "spectrum reflectance" [300 0.5 800 0.5]
+Shape "sphere"
+Material "diffuse" "spectrum reflectance" [400 0.1 700 0.6]
+Shape "sphere"
+)",
+                                             "scene.pbrt", ".");
+    const auto a = numbers_of(material_of(im, 0).get("albedo"));
+    ASSERT_EQ(a.size(), 3u);
+    for (double x : a) EXPECT_NEAR(x, 0.25, 1e-6);
+    for (double x : numbers_of(material_of(im, 1).get("diffuse"))) EXPECT_NEAR(x, 0.5 * 0.96, 1e-6);
+    // Rising towards the red: more red than blue, and no channel rescaled to 1.
+    const auto c = numbers_of(material_of(im, 2).get("albedo"));
+    ASSERT_EQ(c.size(), 3u);
+    EXPECT_GT(c[0], c[2]);
+    EXPECT_LT(c[0], 0.6);
+    EXPECT_GT(c[2], 0.1);
+}
+
+// A sampled index of refraction: its value at 587.56 nm (interpolated) is
+// the ior; where it varies over the visible, its Abbe number from n_F, n_d
+// and n_C, warned as approximated. A constant one is exact, unwarned.
+TEST(PbrtImport, SampledIndexOfRefraction) {
+    const PbrtImport im = import_pbrt_string(std::string(kCamera) + R"(
+Material "dielectric" "spectrum eta" [300 1.7 800 1.7]
+Shape "sphere"
+Material "dielectric" "spectrum eta" [400 1.53 500 1.52 600 1.515 700 1.51]
+Shape "sphere"
+)",
+                                             "scene.pbrt", ".");
+    const toml::table& flat = material_of(im, 0);
+    EXPECT_NEAR(flat["ior"].value_or(0.0), 1.7, 1e-12);
+    EXPECT_FALSE(flat.contains("abbe"));
+    EXPECT_FALSE(flat.contains("glass"));
+    const toml::table& dispersive = material_of(im, 1);
+    // n_d between 500 and 600 nm, n_F between 400 and 500, n_C between 600 and 700.
+    const double nd = 1.52 - 0.005 * 0.8756, nF = 1.53 - 0.01 * 0.8613, nC = 1.515 - 0.005 * 0.5627;
+    EXPECT_NEAR(dispersive["ior"].value_or(0.0), nd, 1e-9);
+    EXPECT_NEAR(dispersive["abbe"].value_or(0.0), (nd - 1.0) / (nF - nC), 1e-6);
+    // From a spectrum file, relative to the main file's folder.
+    TempDir dir;
+    dir.write("spds/glass.eta.spd", "# a flint\n400 1.53\n500 1.52\n600 1.515\n700 1.51\n");
+    const PbrtImport file = import_pbrt(dir.write("scene.pbrt", std::string(kCamera) + "Material \"dielectric\" \"spectrum eta\" \"spds/glass.eta.spd\"\nShape \"sphere\"\n"));
+    EXPECT_NEAR(material_of(file, 0)["ior"].value_or(0.0), nd, 1e-9);
+    EXPECT_NEAR(material_of(file, 0)["abbe"].value_or(0.0), (nd - 1.0) / (nF - nC), 1e-6);
+    int first = 0, second = 0;
+    for (const std::string& w : im.warnings) {
+        first += w.rfind("scene.pbrt:8:", 0) == 0;
+        second += w.rfind("scene.pbrt:10:", 0) == 0 && w.find("Abbe number") != std::string::npos;
+    }
+    EXPECT_EQ(first, 0) << "a constant index is exact";
+    EXPECT_EQ(second, 1) << "the dispersion is approximated";
+}
+
+// A reflectance outside [0, 1] is clamped per channel, warned at its
+// parameter (pbrt-v4 refuses it); one inside is not warned.
+TEST(PbrtImport, OutOfRangeReflectanceIsClampedAndWarned) {
+    const PbrtImport im = import_pbrt_string(std::string(kCamera) + R"(
+Material "diffuse" "rgb reflectance" [1.5 0.5 -0.1]
+Shape "sphere"
+Material "diffuse" "spectrum reflectance" [300 1.2 800 1.2]
+Shape "sphere"
+Material "diffuse" "rgb reflectance" [1 0.5 0]
+Shape "sphere"
+Material "conductor" "rgb reflectance" [1.2 0.9 0.9]
+Shape "sphere"
+)",
+                                             "scene.pbrt", ".");
+    const auto a = numbers_of(material_of(im, 0).get("albedo"));
+    EXPECT_EQ(a, (std::vector<double>{1.0, 0.5, 0.0}));
+    EXPECT_NE(std::find(im.warnings.begin(), im.warnings.end(),
+                        "scene.pbrt:8: Material \"diffuse\": \"reflectance\" [1.5, 0.5, -0.1] is outside [0, 1] as a reflectance; "
+                        "clamped to [1.0, 0.5, 0.0]"),
+              im.warnings.end());
+    for (double x : numbers_of(material_of(im, 1).get("albedo"))) EXPECT_EQ(x, 1.0);
+    int sampled = 0, inside = 0, conductor = 0;
+    for (const std::string& w : im.warnings) {
+        const bool outside = w.find("is outside [0, 1] as a reflectance") != std::string::npos;
+        sampled += outside && w.rfind("scene.pbrt:10:", 0) == 0;
+        inside += outside && w.rfind("scene.pbrt:12:", 0) == 0;
+        conductor += outside && w.rfind("scene.pbrt:14:", 0) == 0;
+    }
+    EXPECT_EQ(sampled, 1);
+    EXPECT_EQ(inside, 0);
+    EXPECT_EQ(conductor, 1);
+    EXPECT_EQ(numbers_of(material_of(im, 3).get("reflectance")), (std::vector<double>{1.0, 0.9f, 0.9f}));
+}
+
+// A conductor's eta and k given as spectra, in a file (relative to the main
+// file's folder, as pbrt-v4 reads one) or as (wavelength, value) pairs:
+// their RGB under D65, as a reflectance's (a constant keeps its value),
+// warned; the one not given is pbrt's default, copper's.
+TEST(PbrtImport, ConductorSpectraFromFilesAndPairs) {
+    TempDir dir;
+    dir.write("spds/flat.eta.spd", "# wavelength eta\n300 0.5\n800 0.5\n");
+    dir.write("spds/au.eta.spd", "400 1.66 450 1.5 500 0.95 550 0.43\n600 0.25 650 0.16 700 0.16\n");
+    dir.write("spds/bad.k.spd", "400 3\n500 x\n");
+    const PbrtImport im = import_pbrt(dir.write("scene.pbrt", std::string(kCamera) + R"(
+Material "conductor" "spectrum eta" "spds/flat.eta.spd" "spectrum k" [300 3 800 3]
+Shape "sphere"
+Material "conductor" "spectrum eta" "spds/au.eta.spd" "rgb k" [4 2.4 1.6]
+Shape "sphere"
+Material "conductor" "spectrum eta" "spds/flat.eta.spd"
+Shape "sphere"
+Material "conductor" "spectrum eta" "metal-Au-eta" "spectrum k" "metal-Au-k"
+Shape "sphere"
+)"));
+    const auto near = [](const std::vector<double>& v, double x) {
+        return v.size() == 3 && std::abs(v[0] - x) < 1e-5 && std::abs(v[1] - x) < 1e-5 && std::abs(v[2] - x) < 1e-5;
+    };
+    EXPECT_TRUE(near(numbers_of(material_of(im, 0).get("eta")), 0.5));
+    EXPECT_TRUE(near(numbers_of(material_of(im, 0).get("k")), 3.0));
+    // Gold's index falls from blue to red.
+    const auto au = numbers_of(material_of(im, 1).get("eta"));
+    ASSERT_EQ(au.size(), 3u);
+    EXPECT_GT(au[2], au[1]);
+    EXPECT_GT(au[1], au[0]);
+    EXPECT_EQ(numbers_of(material_of(im, 1).get("k")), (std::vector<double>{4.0, 2.4f, 1.6f}));
+    // k not given: copper's.
+    Color cu_eta, cu_k;
+    ASSERT_TRUE(named_metal("copper", &cu_eta, &cu_k));
+    EXPECT_EQ(numbers_of(material_of(im, 2).get("k")), (std::vector<double>{cu_k.r, cu_k.g, cu_k.b}));
+    EXPECT_EQ(material_of(im, 3)["metal"].value_or(std::string()), "gold");
+    int files = 0;
+    for (const std::string& w : im.warnings) files += w.find("from the file \"spds/") != std::string::npos;
+    EXPECT_EQ(files, 3);
+    // A file that is not pairs of numbers: its own line.
+    const std::string e = error_of(dir, std::string(kCamera) + "Material \"conductor\" \"spectrum eta\" \"spds/flat.eta.spd\" \"spectrum k\" \"spds/bad.k.spd\"\nShape \"sphere\"\n");
+    EXPECT_EQ(e, dir.file("spds/bad.k.spd") + ":2: \"x\" is not a finite number");
 }
 
 TEST(PbrtImport, ImageTexturesBecomeTextures) {
@@ -237,6 +462,41 @@ AttributeEnd
     EXPECT_TRUE(area.two_sided);
 }
 
+// pbrt-v4 emits on the side of a mesh's normals N (its triangles face
+// their interpolated N; ReverseOrientation negates N), not on the side its
+// winding gives: an emitting mesh's triangles are wound to face their
+// normals, under mirrors too. Without an area light the winding is kept.
+TEST(PbrtImport, EmittingMeshFacesItsNormals) {
+    TempDir dir;
+    // Wound to face down (-y), normals up.
+    const std::string quad = "Shape \"trianglemesh\" \"point3 P\" [-1 2 -1 1 2 -1 1 2 1 -1 2 1] \"integer indices\" [0 1 2 0 2 3]";
+    const auto facing = [](const Shape& shape) {
+        const auto& m = std::get<MeshGeometry>(shape.geometry);
+        std::vector<float> ys;
+        for (size_t t = 0; t < m.triangle_count(); ++t) {
+            const Vec3 a = m.positions[m.indices[3 * t]], b = m.positions[m.indices[3 * t + 1]], c = m.positions[m.indices[3 * t + 2]];
+            ys.push_back(glm::normalize(glm::cross(b - a, c - a)).y);
+        }
+        return ys;
+    };
+    const Scene s = load_text(dir, std::string(kCamera) +
+                                       "AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [1 1 1]\n" + quad +
+                                       " \"normal N\" [0 1 0 0 1 0 0 1 0 0 1 0]\n"
+                                       // ReverseOrientation negates N (pbrt-v4's mesh): down, so it faces down.
+                                       "ReverseOrientation\n" + quad + " \"normal N\" [0 1 0 0 1 0 0 1 0 0 1 0]\n"
+                                       "AttributeEnd\n"
+                                       // A mirror of y: the normals (inverse transpose) point down in the world.
+                                       "AttributeBegin\nScale 1 -1 1\nAreaLightSource \"diffuse\" \"rgb L\" [1 1 1]\n" + quad +
+                                       " \"normal N\" [0 1 0 0 1 0 0 1 0 0 1 0]\nAttributeEnd\n"
+                                       // Not emitting: its winding, as given.
+                                       + quad + " \"normal N\" [0 1 0 0 1 0 0 1 0 0 1 0]\n");
+    ASSERT_EQ(s.shapes.size(), 4u);
+    for (float y : facing(s.shapes[0])) EXPECT_NEAR(y, 1.0f, 1e-6f) << "faces its normals, up";
+    for (float y : facing(s.shapes[1])) EXPECT_NEAR(y, -1.0f, 1e-6f) << "ReverseOrientation: its normals negated, down";
+    for (float y : facing(s.shapes[2])) EXPECT_NEAR(y, -1.0f, 1e-6f) << "mirrored: its normals point down";
+    for (float y : facing(s.shapes[3])) EXPECT_NEAR(y, -1.0f, 1e-6f) << "no area light: the winding's side";
+}
+
 TEST(PbrtImport, IncludeAndInstances) {
     TempDir dir;
     fs::create_directories(dir.path() / "parts");
@@ -267,11 +527,13 @@ AttributeEnd
     // applied once), each instance an InstanceGeometry of it; an object
     // defined again is another mesh.
     const char* pane = "Shape \"trianglemesh\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 2]\n";
+    std::vector<std::string> warnings;
     const Scene m = load_text(dir, std::string(kCamera) + "ObjectBegin \"pane\"\n  Translate 0 0 1\n  " + pane +
                                        "ObjectEnd\n"
                                        "AttributeBegin\n  Translate 1 0 0\n  ObjectInstance \"pane\"\nAttributeEnd\n"
                                        "AttributeBegin\n  Scale 2 2 2\n  ObjectInstance \"pane\"\nAttributeEnd\n"
-                                       "ObjectBegin \"pane\"\n  " + pane + "ObjectEnd\nObjectInstance \"pane\"\n");
+                                       "ObjectBegin \"pane\"\n  " + pane + "ObjectEnd\nObjectInstance \"pane\"\n",
+                              &warnings);
     ASSERT_EQ(m.shapes.size(), 3u);
     const auto& p0 = std::get<InstanceGeometry>(m.shapes[0].geometry);
     const auto& p1 = std::get<InstanceGeometry>(m.shapes[1].geometry);
@@ -282,6 +544,13 @@ AttributeEnd
     EXPECT_NEAR(glm::distance(p1.point(p1.mesh->positions[1]), Vec3(2, 0, 2)), 0.0f, 1e-6f);
     EXPECT_NEAR(glm::distance(p2.point(p2.mesh->positions[1]), Vec3(1, 0, 0)), 0.0f, 1e-6f);
     EXPECT_NEAR(shape_area(m.shapes[1].geometry), 2.0f, 1e-6f);
+    // The redefinition is warned at its line (pbrt-v4 refuses it), naming the first.
+    const std::string path = dir.file("scene.pbrt");
+    EXPECT_NE(std::find(warnings.begin(), warnings.end(),
+                        path + ":19: ObjectBegin \"pane\": the object is defined again (first at " + path +
+                            ":7); the instances after this use this definition, those before it the earlier one"),
+              warnings.end())
+        << [&] { std::string all; for (auto& x : warnings) all += "  " + x + "\n"; return all; }();
 }
 
 // Every construct caustica does not model is one warning naming its file
@@ -345,6 +614,7 @@ TEST(PbrtImport, EveryUnsupportedFeatureIsWarned) {
 
 TEST(PbrtImport, MalformedFilesNameFileAndLine) {
     TempDir dir;
+    dir.write("loop.pbrt", "\nInclude \"loop.pbrt\"\n");
     const std::string h = "LookAt 0 1 4  0 1 0  0 1 0\nCamera \"perspective\"\nWorldBegin\n";
     const struct {
         std::string text, needle;
@@ -352,6 +622,9 @@ TEST(PbrtImport, MalformedFilesNameFileAndLine) {
         {h + "Shape \"sphere\" \"float radius\" [ 1\n", "scene.pbrt:4: radius: a [ without its ]"},
         {h + "Shape \"sphere \n", "scene.pbrt:4: unterminated string"},
         {h + "Frobnicate 1 2\n", "scene.pbrt:4: unknown directive \"Frobnicate\""},
+        // pbrt-v4's escapes only.
+        {h + "Shape \"plymesh\" \"string filename\" \"a\\qb.ply\"\n", "scene.pbrt:4: unexpected escaped character \\q in a string"},
+        {h + "Shape \"plymesh\" \"string filename\" \"a\\\x01" "b.ply\"\n", "scene.pbrt:4: unexpected escaped character (a backslash before byte 0x01) in a string"},
         {h + "Translate 1 2\nShape \"sphere\"\n", "scene.pbrt:5: Translate: expected a number"},
         {h + "Shape \"sphere\" \"float radius\" nan\n", "scene.pbrt:4: radius: unexpected \"nan\""},
         {h + "Shape \"sphere\" \"float radius\" 1e999\n", "is not a finite number"},
@@ -362,9 +635,19 @@ TEST(PbrtImport, MalformedFilesNameFileAndLine) {
         {h + "Include \"missing.pbrt\"\n", "scene.pbrt:4: Include:"},
         {h + "NamedMaterial \"nothing\"\n", "no material named \"nothing\""},
         {h + "ObjectInstance \"nothing\"\n", "no object named \"nothing\""},
+        // Options inside the world block, as pbrt-v4 refuses them.
+        {h + "LookAt 0 0 -5 0 0 0 0 1 0\nCamera \"perspective\"\n", "scene.pbrt:5: Camera: options directive Camera inside the world block (after the WorldBegin at "},
+        {h + "Film \"rgb\"\n", "scene.pbrt:4: Film: options directive Film inside the world block"},
+        {h + "Sampler \"halton\"\n", "scene.pbrt:4: Sampler: options directive Sampler inside the world block"},
+        {h + "Integrator \"path\"\n", "scene.pbrt:4: Integrator: options directive Integrator inside the world block"},
+        {h + "PixelFilter \"box\"\n", "scene.pbrt:4: PixelFilter: options directive PixelFilter inside the world block"},
+        {h + "Accelerator \"bvh\"\n", "scene.pbrt:4: Accelerator: options directive Accelerator inside the world block"},
+        {h + "WorldBegin\n", "scene.pbrt:4: WorldBegin: options directive WorldBegin inside the world block (after the WorldBegin at " },
         {h + "AttributeEnd\n", "AttributeEnd without AttributeBegin"},
         {h + "Rotate 10 0 0 0\n", "axis must not be zero"},
-        {h + "Include \"scene.pbrt\"\n", "nests more than 32"},
+        // At the Include that nests too deep, and at the ObjectBegin not ended.
+        {h + "Include \"loop.pbrt\"\n", "loop.pbrt:2: Include: Include nests more than 32 deep"},
+        {h + "ObjectBegin \"a\"\nShape \"sphere\"\n", "scene.pbrt:4: ObjectBegin: the file ends inside the definition of \"a\""},
         // The loader's own refusal, at the directive the entry came from.
         {h + "\n\nAttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [3e38 3e38 3e38]\nShape \"sphere\" \"float radius\" 1000\nAttributeEnd\n",
          "scene.pbrt:8: shapes[0].emitter"},
@@ -378,12 +661,57 @@ TEST(PbrtImport, MalformedFilesNameFileAndLine) {
     }
 }
 
+// A parameter given twice: the later is used, as in pbrt-v4, and the earlier
+// is warned as given twice (not as unsupported). A partial sphere is one
+// warning, whatever it gives; escapes are pbrt-v4's.
+TEST(PbrtImport, RepeatedParametersPartialSpheresAndEscapes) {
+    const PbrtImport im = import_pbrt_string(std::string(kCamera) + R"(
+Shape "sphere" "float radius" 1 "float radius" 2
+Shape "sphere" "float zmax" 0.5 "float phimax" 180
+Material "coateddiffuse"
+Shape "plymesh" "string filename" "a\"b\tc.ply"
+)",
+                                             "scene.pbrt", "/x");
+    const auto& shapes = *im.scene["shapes"].as_array();
+    EXPECT_EQ(shapes[0].as_table()->get("radius")->value_or(0.0), 2.0);
+    EXPECT_EQ(shapes[2].as_table()->get("file")->value_or(std::string()), "/x/a\"b\tc.ply");
+    std::vector<std::string> on8, on9;
+    bool coated = false;
+    for (const std::string& w : im.warnings) {
+        if (w.rfind("scene.pbrt:8:", 0) == 0) on8.push_back(w);
+        if (w.rfind("scene.pbrt:9:", 0) == 0) on9.push_back(w);
+        coated = coated || w.find("diffuse: the reflectance times 0.96") != std::string::npos;
+    }
+    ASSERT_EQ(on8.size(), 1u);
+    EXPECT_EQ(on8[0], "scene.pbrt:8: Shape \"sphere\": parameter \"radius\" is given twice; the later one (\"float radius\" at line 8) is used, as pbrt-v4 does");
+    ASSERT_EQ(on9.size(), 1u) << on9[1];
+    EXPECT_NE(on9[0].find("partial spheres"), std::string::npos);
+    EXPECT_TRUE(coated) << "the coateddiffuse warning says what it writes";
+}
+
+// What concerns a file as a whole names it without a line; a missing
+// Camera is named at the WorldBegin it should have come before.
+TEST(PbrtImport, WarningsNameTheirLineOrTheFile) {
+    TempDir dir;
+    const std::string path = dir.write("scene.pbrt", "Shape \"sphere\"\n");
+    std::vector<std::string> w = import_pbrt(path).warnings;
+    EXPECT_NE(std::find(w.begin(), w.end(), path + ": the file has no WorldBegin"), w.end());
+    EXPECT_NE(std::find(w.begin(), w.end(), path + ": the file has no Camera; pbrt's default (at the origin, looking down +z) is used"), w.end());
+    w = import_pbrt(dir.write("scene.pbrt", "\nWorldBegin\nShape \"sphere\"\n")).warnings;
+    ASSERT_EQ(w.size(), 1u);
+    EXPECT_EQ(w[0], path + ":2: WorldBegin without a Camera before it; pbrt's default (at the origin, looking down +z) is used");
+    // An object defined a third time still names its first definition.
+    w = import_pbrt(dir.write("scene.pbrt", "WorldBegin\nObjectBegin \"a\"\nObjectEnd\nObjectBegin \"a\"\nObjectEnd\nObjectBegin \"a\"\nObjectEnd\n")).warnings;
+    int first = 0;
+    for (const std::string& x : w) first += x.rfind(path + ":6: ObjectBegin \"a\": the object is defined again (first at " + path + ":2)", 0) == 0;
+    EXPECT_EQ(first, 1);
+}
+
 // `caustica convert` writes the scene.toml the import reads, and it loads
 // to the same scene.
 TEST(PbrtImport, ConvertWritesAnEquivalentSceneToml) {
     TempDir dir;
-    const std::string pbrt = dir.write("scene.pbrt", std::string(kCamera) + R"(
-Integrator "path" "integer maxdepth" 7
+    const std::string pbrt = dir.write("scene.pbrt", "Integrator \"path\" \"integer maxdepth\" 7" + std::string(kCamera) + R"(
 LightSource "spot" "point3 from" [0 2 0] "point3 to" [0 0 0] "float coneangle" 20 "rgb I" [4 4 4]
 Material "dielectric" "float eta" 1.5
 Shape "sphere" "float radius" 0.3
@@ -408,8 +736,7 @@ Shape "trianglemesh" "point3 P" [-1 0 -1 1 0 -1 1 0 1 -1 0 1] "integer indices" 
 
 TEST(PbrtImport, RendersFromTheCommandLine) {
     TempDir dir;
-    const std::string pbrt = dir.write("box.pbrt", std::string(kCamera) + R"(
-Integrator "path" "integer maxdepth" 4
+    const std::string pbrt = dir.write("box.pbrt", "Integrator \"path\" \"integer maxdepth\" 4" + std::string(kCamera) + R"(
 LightSource "point" "point3 from" [0 2 1] "rgb I" [2 2 2]
 Material "dielectric" "float eta" 1.5
 Shape "sphere" "float radius" 0.3
@@ -421,6 +748,62 @@ Shape "trianglemesh" "point3 P" [-1 -0.3 -1 1 -0.3 -1 1 -0.3 1 -1 -0.3 1] "integ
     EXPECT_TRUE(fs::exists(dir.file("out/box.exr")));
     // The Integrator's depth is the render's.
     EXPECT_NE(testing::read_text(dir.file("out/box.stats.json")).find("\"max_depth\": 4"), std::string::npos);
+}
+
+// `text` as a gzip file (one member, zlib's default compression).
+std::string gzipped(const std::string& text) {
+    z_stream z{};
+    EXPECT_EQ(deflateInit2(&z, Z_DEFAULT_COMPRESSION, Z_DEFLATED, 16 + MAX_WBITS, 8, Z_DEFAULT_STRATEGY), Z_OK);
+    std::string out(deflateBound(&z, uLong(text.size())) + 64, '\0');
+    z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(text.data()));
+    z.avail_in = uInt(text.size());
+    z.next_out = reinterpret_cast<Bytef*>(out.data());
+    z.avail_out = uInt(out.size());
+    EXPECT_EQ(deflate(&z, Z_FINISH), Z_STREAM_END);
+    out.resize(out.size() - z.avail_out);
+    deflateEnd(&z);
+    return out;
+}
+
+// A plymesh may be a gzipped PLY, as pbrt-v4 reads one: decompressed in
+// memory, within the input memory budget.
+TEST(PbrtImport, GzippedPlyMeshes) {
+    TempDir dir;
+    const std::string ply =
+        "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+        "element face 2\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n";
+    dir.write("meshes/square.ply.gz", gzipped(ply));
+    const Scene s = load_text(dir, std::string(kCamera) + "Shape \"plymesh\" \"string filename\" \"meshes/square.ply.gz\"\n");
+    ASSERT_EQ(s.shapes.size(), 1u);
+    EXPECT_EQ(std::get<MeshGeometry>(s.shapes[0].geometry).triangle_count(), 2u);
+    EXPECT_NEAR(shape_area(s.shapes[0].geometry), 1.0f, 1e-6f);
+    // Two members concatenated are one file.
+    const std::string half = ply.substr(0, 100);
+    dir.write("two.PLY.GZ", gzipped(half) + gzipped(ply.substr(100)));
+    EXPECT_EQ(load_mesh(dir.file("two.PLY.GZ")).indices.size(), 6u);
+    const auto error = [&](const std::string& path, uint64_t budget) {
+        try {
+            load_mesh(path, budget);
+        } catch (const InputError& e) {
+            return std::string(e.what());
+        }
+        return std::string("(no error)");
+    };
+    // Beyond the budget: refused while it inflates (a small file of a
+    // million bytes of text).
+    std::string big = ply;
+    big.append(size_t(1) << 20, ' ');
+    const std::string bomb = dir.write("big.ply.gz", gzipped(big));
+    ASSERT_LT(fs::file_size(bomb), 8192u);
+    EXPECT_EQ(error(bomb, 65536),
+              bomb + ": the gzip file decompresses to more than the " + std::to_string(65536 - fs::file_size(bomb)) +
+                  " bytes allowed for it (what an input may take in memory)");
+    // Not gzip, cut short.
+    const std::string plain = dir.write("plain.ply.gz", ply);
+    EXPECT_EQ(error(plain, 1 << 20), plain + ": not a gzip file (its first two bytes are not 1f 8b)");
+    const std::string whole = gzipped(ply);
+    const std::string cut = dir.write("cut.ply.gz", whole.substr(0, whole.size() / 2));
+    EXPECT_EQ(error(cut, 1 << 20), cut + ": not a readable gzip file: it ends inside its compressed data");
 }
 
 // ---------------------------------------------------------------- canonical scenes

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
@@ -13,6 +14,7 @@
 
 #include <glm/gtc/matrix_transform.hpp>
 
+#include "core/bsdf.h"
 #include "core/error.h"
 #include "core/io/file_read.h"
 #include "core/io/image_io.h"
@@ -104,7 +106,11 @@ class Lexer {
             std::string s;
             while (pos_ < text_.size() && text_[pos_] != '"') {
                 if (text_[pos_] == '\n') throw InputError(file_, line_, "", "unterminated string (a newline inside quotes)");
-                if (text_[pos_] == '\\' && pos_ + 1 < text_.size()) ++pos_;
+                if (text_[pos_] == '\\' && pos_ + 1 < text_.size()) {
+                    s += escaped(text_[++pos_]);
+                    ++pos_;
+                    continue;
+                }
                 s += text_[pos_++];
             }
             if (pos_ >= text_.size()) throw InputError(file_, line_, "", "unterminated string at the end of the file");
@@ -136,6 +142,27 @@ class Lexer {
     std::string text_, file_, dir_;
     size_t pos_ = 0;
     int line_ = 1;
+
+    // The character a backslash and `c` stand for in a string: pbrt-v4's
+    // escapes, any other an error.
+    char escaped(char c) const {
+        switch (c) {
+            case 'b': return '\b';
+            case 'f': return '\f';
+            case 'n': return '\n';
+            case 'r': return '\r';
+            case 't': return '\t';
+            case '\\': return '\\';
+            case '\'': return '\'';
+            case '"': return '"';
+            default: break;
+        }
+        const auto u = static_cast<unsigned char>(c);
+        char shown[40];
+        std::snprintf(shown, sizeof shown, std::isprint(u) ? "\\%c" : "(a backslash before byte 0x%02x)", u);
+        throw InputError(file_, line_, "", std::string("unexpected escaped character ") + shown +
+                                               " in a string (the escapes are \\b \\f \\n \\r \\t \\\\ \\' \\\")");
+    }
 };
 
 // ---------------------------------------------------------------- parameters
@@ -165,11 +192,13 @@ class Params {
     std::vector<Param> list;
     std::string directive;  // for messages: `Shape "sphere"`
 
+    // The parameter of that name; of two, the later (pbrt-v4's lookup
+    // order: it reverses a directive's parameters).
     const Param* find(const std::string& name) const {
-        for (const Param& p : list) {
-            if (p.name == name) {
-                p.used = true;
-                return &p;
+        for (auto p = list.rbegin(); p != list.rend(); ++p) {
+            if (p->name == name) {
+                p->used = true;
+                return &*p;
             }
         }
         return nullptr;
@@ -267,6 +296,14 @@ bool is_similarity(const glm::dmat4& m) {
            std::abs(glm::dot(a[0], a[2])) <= tol * s0 && std::abs(glm::dot(a[1], a[2])) <= tol * s0;
 }
 
+// Whether linear map `a` keeps circles in the plane its first two columns
+// span round: those columns orthogonal and of one length.
+bool round_in_plane(const glm::dmat3& a) {
+    const double s0 = glm::length(a[0]), s1 = glm::length(a[1]);
+    const double tol = 1e-5 * std::max(s0, s1);
+    return std::abs(s0 - s1) <= tol && std::abs(glm::dot(a[0], a[1])) <= tol * s0;
+}
+
 struct ShapeEntry {
     toml::table shape;  // without its transform
     glm::dmat4 m{1.0};  // world from object
@@ -331,6 +368,9 @@ class Importer {
     uint64_t instance_bytes_ = 0;
     std::vector<ShapeEntry>* object_ = nullptr;  // inside ObjectBegin
     std::string object_name_;
+    std::string object_file_;  // the ObjectBegin's
+    int object_line_ = 0;
+    std::map<std::string, std::pair<std::string, int>> object_begins_;  // by name, the first ObjectBegin's file and line
     std::vector<ShapeEntry> shapes_;
     toml::table materials_;
     toml::array lights_;
@@ -338,6 +378,8 @@ class Importer {
     uint64_t inline_numbers_ = 0;
     uint64_t shape_count_ = 0;
     bool world_ = false;
+    std::string world_file_;  // the WorldBegin's
+    int world_line_ = 0;
 
     // Camera and film, resolved at the end.
     std::optional<glm::dmat4> camera_from_world_;
@@ -358,9 +400,11 @@ class Importer {
         return fs::path(name).is_absolute() ? fs::path(name) : fs::path(dir_()) / name;
     }
 
-    void push(std::string text, const std::string& file, const std::string& dir) {
+    // A file to read next: the main one, or one an Include at `line` of
+    // the file being read names (an error there if it nests too deep).
+    void push(std::string text, const std::string& file, const std::string& dir, int line = 0) {
         if (lexers_.size() >= kMaxIncludeDepth) {
-            throw InputError(file, 0, "Include", "Include nests more than " + std::to_string(kMaxIncludeDepth) + " deep (a cycle?)");
+            fail(line, "Include", "Include nests more than " + std::to_string(kMaxIncludeDepth) + " deep (a cycle?)");
         }
         lexers_.push_back(std::make_unique<Lexer>(std::move(text), file, dir));
     }
@@ -389,8 +433,9 @@ class Importer {
     }
 
     void warn(int line, const std::string& what) { warn_at(file_(), line, what); }
+    // "file:line: what", or "file: what" for a file as a whole (line 0).
     void warn_at(const std::string& file, int line, const std::string& what) {
-        out_.warnings.push_back(file + ":" + std::to_string(line) + ": " + what);
+        out_.warnings.push_back(file + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " + what);
     }
 
     [[noreturn]] void fail(int line, const std::string& key, const std::string& message) {
@@ -468,8 +513,16 @@ class Importer {
 
     // Every parameter not read: one warning each.
     void unused(const Params& ps) {
-        for (const Param& p : ps.list) {
-            if (!p.used) warn_at(p.file, p.line, ps.directive + ": parameter \"" + p.type + " " + p.name + "\" is not supported; ignored");
+        for (size_t i = 0; i < ps.list.size(); ++i) {
+            const Param& p = ps.list[i];
+            if (p.used) continue;
+            const auto later = std::find_if(ps.list.begin() + i + 1, ps.list.end(), [&](const Param& q) { return q.name == p.name; });
+            if (later != ps.list.end()) {
+                warn_at(p.file, p.line, ps.directive + ": parameter \"" + p.name + "\" is given twice; the later one (\"" + later->type + " " +
+                                            later->name + "\" at line " + std::to_string(later->line) + ") is used, as pbrt-v4 does");
+            } else {
+                warn_at(p.file, p.line, ps.directive + ": parameter \"" + p.type + " " + p.name + "\" is not supported; ignored");
+            }
         }
     }
     void ignore(const Params& ps, std::initializer_list<const char*> names) {
@@ -479,6 +532,14 @@ class Importer {
     void directive(const Token& t) {
         const std::string& d = t.text;
         const int line = t.line;
+        if (world_ && (d == "Camera" || d == "Film" || d == "Sampler" || d == "Integrator" || d == "PixelFilter" ||
+                       d == "Accelerator" || d == "WorldBegin")) {
+            // pbrt-v4 stops at these ("options cannot be set inside the
+            // world block"): the camera, image and renderer are fixed at
+            // WorldBegin.
+            fail(line, d, "options directive " + d + " inside the world block (after the WorldBegin at " + world_file_ + ":" +
+                              std::to_string(world_line_) + "); pbrt-v4 refuses it: options go before WorldBegin");
+        }
         if (d == "Translate") {
             const auto v = numbers(d, 3);
             state_.ctm = state_.ctm * glm::translate(glm::dmat4(1.0), DVec3(v[0], v[1], v[2]));
@@ -528,6 +589,8 @@ class Importer {
             transform_stack_.pop_back();
         } else if (d == "WorldBegin") {
             world_ = true;
+            world_file_ = file_();
+            world_line_ = line;
             state_.ctm = glm::dmat4(1.0);
             coordinate_systems_["world"] = state_.ctm;
         } else if (d == "WorldEnd") {
@@ -597,6 +660,15 @@ class Importer {
         } else if (d == "ObjectBegin") {
             if (object_) fail(line, d, "ObjectBegin inside the definition of \"" + object_name_ + "\"");
             object_name_ = string_token(d);
+            object_file_ = file_();
+            object_line_ = line;
+            if (const auto it = object_begins_.find(object_name_); it != object_begins_.end()) {
+                // pbrt-v4 refuses a redefinition; caustica takes the later
+                // one for the instances after it, as their file reads.
+                warn(line, "ObjectBegin \"" + object_name_ + "\": the object is defined again (first at " + it->second.first + ":" +
+                               std::to_string(it->second.second) + "); the instances after this use this definition, those before it the earlier one");
+            }
+            object_begins_.try_emplace(object_name_, object_file_, object_line_);
             stack_.push_back(state_);  // an AttributeBegin too, as in pbrt-v4
             attribute_begins_.emplace_back(file_(), line);
             object_ = &objects_[object_name_];
@@ -645,7 +717,7 @@ class Importer {
             } catch (const InputError& e) {
                 fail(line, d, e.what());
             }
-            push(std::move(text), p.string(), p.parent_path().string());
+            push(std::move(text), p.string(), p.parent_path().string(), line);
         } else {
             fail(line, "", "unknown directive \"" + d + "\"");
         }
@@ -737,13 +809,15 @@ class Importer {
                 return it->second.value;
             }
             case SpectrumValue::Samples: {
-                // Its colour under D65, relative to D65's (a reflectance's RGB).
+                // Its colour under D65, as the project takes a reflectance's
+                // (core/spectrum.h), per channel over D65's own so that a
+                // constant reflectance keeps its value: the values as they
+                // are, not normalised as a light's spectrum is.
                 const auto f = sampled(s->samples, p, ps);
-                const auto d65 = *cie_illuminant("D65");
-                const Color white = rgb_of_spectrum([&](double l) { return d65(l); }, 1.0);
-                const Color c = rgb_of_spectrum([&](double l) { return d65(l) * f(l); }, 1.0);
+                const auto c = reflectance_to_linear_srgb(f);
+                const auto white = reflectance_to_linear_srgb([](double) { return 1.0; });
                 warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\": a sampled reflectance becomes its RGB under D65");
-                return Color(c.r / white.r, c.g / white.g, c.b / white.b);
+                return Color(float(c[0] / white[0]), float(c[1] / white[1]), float(c[2] / white[2]));
             }
             default:
                 warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\": only RGB, constant or texture reflectances are read; 0.5 is used");
@@ -770,7 +844,23 @@ class Importer {
                 return;
             }
         }
-        m.insert_or_assign(key, color_array(clamp_reflectance(reflectance_rgb(ps, name, fallback) * factor)));
+        m.insert_or_assign(key, color_array(checked_reflectance(reflectance_rgb(ps, name, fallback), ps, name) * factor));
+    }
+
+    // A reflectance clamped to [0, 1] per channel, warned at its parameter
+    // where it is outside (pbrt-v4 refuses an RGB albedo outside [0, 1]).
+    Color checked_reflectance(const Color& c, const Params& ps, const std::string& name) {
+        const Color k = clamp_reflectance(c);
+        if (!(k == c)) {
+            const Param& p = *ps.find(name);
+            const auto text = [](const Color& x) {
+                std::string t = "[";
+                for (int i = 0; i < 3; ++i) t.append(i ? ", " : "").append(toml_float(x[i]));
+                return t.append("]");
+            };
+            warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\" " + text(c) + " is outside [0, 1] as a reflectance; clamped to " + text(k));
+        }
+        return k;
     }
 
     std::function<double(double)> sampled(const std::vector<double>& v, const Param& p, const Params& ps) {
@@ -868,7 +958,7 @@ class Importer {
             m.insert_or_assign("specular", toml::array{0.04, 0.04, 0.04});
             m.insert_or_assign("exponent", exponent);
             ignore(ps, {"thickness", "interface.eta", "eta", "g", "albedo", "maxdepth", "nsamples", "uroughness", "vroughness"});
-            nearest("coateddiffuse becomes its nearest caustica material, phong (diffuse: the reflectance; specular 0.04, the coat's Fresnel at normal incidence)");
+            nearest("coateddiffuse becomes its nearest caustica material, phong (diffuse: the reflectance times 0.96; specular 0.04, the coat's Fresnel at normal incidence)");
         } else if (type == "conductor" || type == "coatedconductor") {
             if (type == "coatedconductor") nearest("coatedconductor becomes a smooth conductor (no coat)");
             warn_rough();
@@ -886,29 +976,35 @@ class Importer {
             const std::string refl_key = type == "coatedconductor" ? "reflectance" : "reflectance";
             const auto eta = ps.spectrum(eta_key), k = ps.spectrum(k_key);
             if (const auto r = ps.spectrum(refl_key)) {
-                Color c = r->kind == SpectrumValue::Rgb ? r->rgb : reflectance_rgb(ps, refl_key, Color(0.9f));
-                if (c.max_component() >= 1.0f) {
-                    m.insert_or_assign("type", "mirror");
-                    m.insert_or_assign("reflectance", color_array(clamp_reflectance(c)));
-                } else {
-                    m.insert_or_assign("reflectance", color_array(clamp_reflectance(c)));
-                }
-            } else if (eta && eta->kind == SpectrumValue::Named) {
-                const std::string metal = metal_of(eta->name);
-                if (metal.empty()) {
-                    nearest("spectrum \"" + eta->name + "\" is not a known metal; copper is used");
-                    m.insert_or_assign("metal", "copper");
-                } else {
-                    m.insert_or_assign("metal", metal);
-                }
-            } else if (eta && k && eta->kind == SpectrumValue::Rgb && k->kind == SpectrumValue::Rgb) {
-                m.insert_or_assign("eta", color_array(eta->rgb));
-                m.insert_or_assign("k", color_array(k->rgb));
+                const Color c = checked_reflectance(r->kind == SpectrumValue::Rgb ? r->rgb : reflectance_rgb(ps, refl_key, Color(0.9f)), ps, refl_key);
+                if (c.max_component() >= 1.0f) m.insert_or_assign("type", "mirror");
+                m.insert_or_assign("reflectance", color_array(c));
+            } else if (eta && eta->kind == SpectrumValue::Named && !metal_of(eta->name).empty() &&
+                       (!k || (k->kind == SpectrumValue::Named && metal_of(k->name) == metal_of(eta->name)))) {
+                m.insert_or_assign("metal", metal_of(eta->name));
             } else if (!eta && !k) {
                 m.insert_or_assign("metal", "copper");  // pbrt's default conductor
             } else {
-                nearest("eta and k must both be RGB or eta a named metal; copper is used");
-                m.insert_or_assign("metal", "copper");
+                // Each as RGB: given so, a named metal's, or a spectrum
+                // (pairs, or a file) reduced to RGB; the one not given is
+                // pbrt's default, copper's.
+                const auto rgb_of = [&](const std::optional<SpectrumValue>& v, const std::string& key, bool is_k) -> std::optional<Color> {
+                    Color e, kk;
+                    if (!v) {
+                        named_metal("copper", &e, &kk);
+                        return is_k ? kk : e;
+                    }
+                    return conductor_rgb(*v, *ps.find(key), ps, metal_of, is_k);
+                };
+                const auto e = rgb_of(eta, eta_key, false), kk = rgb_of(k, k_key, true);
+                if (e && kk) {
+                    m.insert_or_assign("eta", color_array(*e));
+                    m.insert_or_assign("k", color_array(*kk));
+                } else {
+                    const auto& unknown = e ? *k : *eta;
+                    nearest("spectrum \"" + unknown.name + "\" is neither a known metal nor a spectrum file; copper is used");
+                    m.insert_or_assign("metal", "copper");
+                }
             }
             if (type == "coatedconductor") ignore(ps, {"interface.eta", "interface.roughness", "interface.uroughness",
                                                         "interface.vroughness", "thickness", "g", "albedo", "maxdepth", "nsamples"});
@@ -923,9 +1019,14 @@ class Importer {
                 const auto it = s->kind == SpectrumValue::Named ? glasses.find(s->name) : glasses.end();
                 if (it != glasses.end()) {
                     m.insert_or_assign("glass", it->second);
+                } else if (s->kind == SpectrumValue::Samples) {
+                    sampled_index(m, sampled(s->samples, *p, ps), *p, ps);
+                } else if (std::error_code ec; s->kind == SpectrumValue::Named && fs::is_regular_file(path_of(s->name), ec)) {
+                    // A spectrum file, relative to the main file's folder.
+                    sampled_index(m, sampled(spectrum_file(path_of(s->name).string(), *p, ps), *p, ps), *p, ps);
                 } else {
                     nearest("index spectrum \"" + (s->kind == SpectrumValue::Named ? s->name : std::string("(sampled)")) +
-                            "\" is not in caustica's catalogue; ior 1.5 is used");
+                            "\" is neither in caustica's catalogue nor a spectrum file; ior 1.5 is used");
                     m.insert_or_assign("ior", 1.5);
                 }
             } else {
@@ -957,6 +1058,124 @@ class Importer {
         materials_.insert_or_assign(key, std::move(m));
         out_.origins.push_back({"materials." + key, file_(), line});
         return key;
+    }
+
+    // An index of refraction given as (wavelength, value) pairs: its value
+    // at the d line (587.56 nm) is the dielectric's ior; where it varies
+    // over 400-700 nm, its dispersion as caustica's dielectric expresses
+    // one, the Abbe number V_d = (n_d - 1) / (n_F - n_C) (F 486.13 nm, C
+    // 656.27 nm) of the Cauchy curve through n_d (scenes/README.md,
+    // "Dispersion"), warned as approximated.
+    void sampled_index(toml::table& m, const std::function<double(double)>& n, const Param& p, const Params& ps) {
+        const double nd = n(587.56), nF = n(486.13), nC = n(656.27);
+        if (!(nd >= 0.1 && nd <= 10.0)) ps.fail(p, "the index at 587.56 nm is " + toml_double(nd) + ", not in [0.1, 10]");
+        double lo = nd, hi = nd;
+        for (double l = 400.0; l <= 700.0; l += 1.0) {
+            lo = std::min(lo, n(l));
+            hi = std::max(hi, n(l));
+        }
+        const std::string what = ps.directive + ": the sampled \"" + p.name + "\"";
+        if (nd < 1.0) {
+            m.insert_or_assign("ior", 1.0 / nd);
+            warn_at(p.file, p.line, what + ": n_d < 1 (inside out) becomes 1 / n_d" +
+                                        std::string(hi - lo > 1e-6 * nd ? ", without its dispersion" : ""));
+            return;
+        }
+        m.insert_or_assign("ior", nd);
+        if (!(hi - lo > 1e-6 * nd)) return;  // constant over the visible: exact
+        const double v = nF > nC ? (nd - 1.0) / (nF - nC) : 0.0;
+        if (!(v > 0.0)) {
+            warn_at(p.file, p.line, what + " does not fall from blue to red (n_F <= n_C): its value at 587.56 nm is used, without dispersion");
+            return;
+        }
+        const double abbe = std::clamp(v, 1.0, 1000.0);
+        m.insert_or_assign("abbe", abbe);
+        const auto brief = [](double x) {
+            char text[32];
+            std::snprintf(text, sizeof text, "%.6g", x);
+            return std::string(text);
+        };
+        warn_at(p.file, p.line, what + " becomes n_d " + brief(nd) + " and the Abbe number " + brief(abbe) +
+                                    (abbe != v ? " (its own, " + brief(v) + ", clamped to [1, 1000])" : "") +
+                                    ": caustica's Cauchy curve through n_d, an approximation of the spectrum");
+    }
+
+    // A conductor's eta or k (`is_k`) as RGB: as given, a named metal's
+    // (core/bsdf.h), or a spectrum — (wavelength, value) pairs, or a file of
+    // them relative to the main file's folder, as pbrt-v4 reads one —
+    // reduced to RGB as a reflectance is (reflectance_rgb), warned. None for
+    // a name that is neither a metal nor a file, or a texture.
+    std::optional<Color> conductor_rgb(const SpectrumValue& v, const Param& p, const Params& ps,
+                                       const std::function<std::string(const std::string&)>& metal_of, bool is_k) {
+        std::vector<double> samples;
+        std::string from;
+        switch (v.kind) {
+            case SpectrumValue::Rgb:
+                return v.rgb;
+            case SpectrumValue::Samples:
+                samples = v.samples;
+                from = "(wavelength, value) pairs";
+                break;
+            case SpectrumValue::Named: {
+                Color e, k;
+                const std::string metal = metal_of(v.name);
+                if (!metal.empty() && named_metal(metal, &e, &k)) return is_k ? k : e;
+                const fs::path path = path_of(v.name);
+                std::error_code ec;
+                if (!fs::is_regular_file(path, ec)) return std::nullopt;
+                samples = spectrum_file(path.string(), p, ps);
+                from = "the file \"" + v.name + "\"";
+                break;
+            }
+            default:
+                return std::nullopt;
+        }
+        const auto f = sampled(samples, p, ps);
+        const auto c = reflectance_to_linear_srgb(f);
+        const auto white = reflectance_to_linear_srgb([](double) { return 1.0; });
+        Color rgb;
+        for (int i = 0; i < 3; ++i) rgb[i] = std::clamp(float(c[i] / white[i]), 0.0f, 1000.0f);
+        warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\" from " + from +
+                                    " becomes its RGB under D65 (caustica's conductors take eta and k per RGB channel)");
+        return rgb;
+    }
+
+    // A pbrt-v4 spectrum file: (wavelength, value) pairs, numbers
+    // separated by white space, '#' to the end of a line a comment.
+    std::vector<double> spectrum_file(const std::string& path, const Param& p, const Params& ps) {
+        std::string text;
+        try {
+            text = read_input_file(path, "spectrum file");
+        } catch (const InputError& e) {
+            ps.fail(p, e.what());
+        }
+        std::vector<double> v;
+        int line = 1;
+        for (size_t i = 0; i < text.size();) {
+            const char c = text[i];
+            if (c == '\n') ++line;
+            if (std::isspace(static_cast<unsigned char>(c))) {
+                ++i;
+            } else if (c == '#') {
+                while (i < text.size() && text[i] != '\n') ++i;
+            } else {
+                size_t j = i;
+                while (j < text.size() && !std::isspace(static_cast<unsigned char>(text[j])) && text[j] != '#') ++j;
+                const std::string token = text.substr(i, j - i);
+                char* end = nullptr;
+                const double x = std::strtod(token.c_str(), &end);
+                if (token.empty() || end != token.c_str() + token.size() || !std::isfinite(x)) {
+                    throw InputError(path, line, "", "\"" + token.substr(0, 40) + "\" is not a finite number");
+                }
+                v.push_back(x);
+                i = j;
+            }
+        }
+        if (v.size() < 4 || v.size() % 2 != 0) {
+            throw InputError(path, 0, "", "a spectrum file holds (wavelength, value) pairs, at least two; this one has " +
+                                              std::to_string(v.size()) + " numbers");
+        }
+        return v;
     }
 
     // A roughness: a number, or a texture's (constant) value, warned.
@@ -1268,11 +1487,13 @@ class Importer {
         return true;
     }
 
-    void add_shape(toml::table s, int line) {
+    // A shape placed by the CTM, or by `m` where the shape is written in a
+    // frame of its own (a disk or cylinder whose CTM is not a similarity).
+    void add_shape(toml::table s, int line, const std::optional<glm::dmat4>& m = std::nullopt) {
         if (state_.material == kInterface) return;  // warned where the material was made
         charge(s, line, "Shape");
         s.insert_or_assign("material", state_.material.empty() ? default_material() : state_.material);
-        ShapeEntry e{std::move(s), state_.ctm, file_(), line};
+        ShapeEntry e{std::move(s), m.value_or(state_.ctm), file_(), line};
         if (state_.area && !object_) {
             e.shape.insert_or_assign("emitter", state_.area->emitter);
             const auto* idx = e.shape["indices"].as_array();
@@ -1292,11 +1513,14 @@ class Importer {
 
     void shape(int line, const std::string& type, const Params& ps) {
         toml::table s;
+        std::optional<glm::dmat4> frame;  // where the shape is written in a frame of its own
         const bool one_sided_emitter = state_.area && !state_.area->emitter.contains("two_sided");
         if (type == "sphere") {
             const double r = ps.number("radius", 1.0);
             if (!(r > 0.0)) ps.fail(*ps.find("radius"), "must be > 0");
-            if (ps.number("zmin", -r) > -r || ps.number("zmax", r) < r || ps.number("phimax", 360.0) < 360.0) {
+            // All three read (and so marked used) before the one warning.
+            const double zmin = ps.number("zmin", -r), zmax = ps.number("zmax", r), phimax = ps.number("phimax", 360.0);
+            if (zmin > -r || zmax < r || phimax < 360.0) {
                 warn(line, "Shape \"sphere\": partial spheres (zmin, zmax, phimax) are not supported; the whole sphere is used");
             }
             if (state_.reverse && one_sided_emitter) warn(line, "Shape \"sphere\": ReverseOrientation of an emitting sphere is not supported; it emits outward");
@@ -1312,14 +1536,41 @@ class Importer {
         } else if (type == "disk") {
             const double h = ps.number("height", 0.0), r = ps.number("radius", 1.0);
             if (!(r > 0.0)) ps.fail(*ps.find("radius"), "must be > 0");
-            if (ps.number("innerradius", 0.0) > 0.0 || ps.number("phimax", 360.0) < 360.0) {
+            const double ri = ps.number("innerradius", 0.0);
+            const bool partial = ps.number("phimax", 360.0) < 360.0;
+            const glm::dmat3 a(state_.ctm);
+            if (!round_in_plane(a)) {
+                // An ellipse (or an elliptic annulus): a mesh in the disk's
+                // own space, placed by the CTM.
+                const bool annulus = ri > 0.0 && ri < r;
+                if (partial || (ri > 0.0 && !annulus)) {
+                    warn(line, "Shape \"disk\": partial disks (phimax) and an innerradius not below the radius are not supported; the whole disk is used");
+                }
+                toml::table m = disk_mesh(r, annulus ? ri : 0.0, h);
+                warn(line, "Shape \"disk\": a non-uniform scale in its plane makes it an ellipse, approximated by " +
+                               std::to_string(m["indices"].as_array()->size() / 3) + " triangles");
+                unused(ps);
+                add_shape(std::move(m), line);
+                return;
+            }
+            if (ri > 0.0 || partial) {
                 warn(line, "Shape \"disk\": annuli and partial disks (innerradius, phimax) are not supported; the whole disk is used");
             }
             s.insert_or_assign("type", "disk");
-            s.insert_or_assign("center", toml::array{0.0, 0.0, h});
-            s.insert_or_assign("normal", toml::array{0.0, 0.0, state_.reverse ? -1.0 : 1.0});
             s.insert_or_assign("radius", r);
-            if (!is_similarity(state_.ctm)) fail(line, "Shape", "a disk under a non-uniform scale is not supported");
+            s.insert_or_assign("normal", toml::array{0.0, 0.0, state_.reverse ? -1.0 : 1.0});
+            if (is_similarity(state_.ctm)) {
+                s.insert_or_assign("center", toml::array{0.0, 0.0, h});
+            } else {
+                // Round in its plane, scaled or sheared along its normal
+                // only: the same disk in a similar frame (the plane's two
+                // axes, and its normal as long, on the side the CTM's z is)
+                // whose origin is the disk's centre.
+                const DVec3 n = glm::normalize(glm::cross(a[0], a[1])) * (glm::determinant(a) < 0.0 ? -1.0 : 1.0);
+                frame = glm::dmat4(glm::dvec4(a[0], 0.0), glm::dvec4(a[1], 0.0), glm::dvec4(glm::length(a[0]) * n, 0.0),
+                                   glm::dvec4(point_of(state_.ctm, DVec3(0.0, 0.0, h)), 1.0));
+                s.insert_or_assign("center", toml::array{0.0, 0.0, 0.0});
+            }
         } else if (type == "cylinder") {
             const double r = ps.number("radius", 1.0), z0 = ps.number("zmin", -1.0), z1 = ps.number("zmax", 1.0);
             if (!(r > 0.0)) ps.fail(*ps.find("radius"), "must be > 0");
@@ -1329,13 +1580,33 @@ class Importer {
                 ps.fail(given ? *given : *ps.find("zmin"), "zmin and zmax must differ");
             }
             if (ps.number("phimax", 360.0) < 360.0) warn(line, "Shape \"cylinder\": partial cylinders (phimax) are not supported; the whole cylinder is used");
+            const glm::dmat3 a(state_.ctm);
+            const double tol = 1e-5 * glm::length(a[0]) * glm::length(a[2]);
+            if (!round_in_plane(a) || std::abs(glm::dot(a[0], a[2])) > tol || std::abs(glm::dot(a[1], a[2])) > tol) {
+                // An elliptic (or oblique) cylinder: a mesh in the
+                // cylinder's own space, placed by the CTM.
+                toml::table m = cylinder_mesh(r, std::min(z0, z1), std::max(z0, z1));
+                warn(line, "Shape \"cylinder\": a non-uniform scale across its axis (or a shear) makes it an elliptic cylinder, approximated by " +
+                               std::to_string(m["indices"].as_array()->size() / 3) + " triangles");
+                unused(ps);
+                add_shape(std::move(m), line);
+                return;
+            }
             if (state_.reverse && one_sided_emitter) warn(line, "Shape \"cylinder\": ReverseOrientation of an emitting cylinder is not supported; it emits outward");
-            if (!is_similarity(state_.ctm)) fail(line, "Shape", "a cylinder under a non-uniform scale is not supported");
             s.insert_or_assign("type", "cylinder");
-            s.insert_or_assign("base", toml::array{0.0, 0.0, std::min(z0, z1)});
             s.insert_or_assign("axis", toml::array{0.0, 0.0, 1.0});
             s.insert_or_assign("radius", r);
-            s.insert_or_assign("height", std::abs(z1 - z0));
+            // Round across its axis, scaled along it only: the same
+            // cylinder in a similar frame (the axis as long as the
+            // cross-section's), its heights scaled.
+            const double k = glm::length(a[2]) / glm::length(a[0]);
+            if (!is_similarity(state_.ctm)) {
+                frame = state_.ctm;
+                (*frame)[2] = glm::dvec4(a[2] / k, 0.0);
+            }
+            const double zs = frame ? k : 1.0;
+            s.insert_or_assign("base", toml::array{0.0, 0.0, std::min(z0, z1) * zs});
+            s.insert_or_assign("height", std::abs(z1 - z0) * zs);
         } else if (type == "trianglemesh" || type == "bilinearmesh") {
             const auto P = ps.numbers("P", {"point3", "point"}, 3);
             if (P.empty()) fail(line, "P", "a " + type + " needs \"point3 P\"");
@@ -1366,7 +1637,6 @@ class Importer {
             }
             s.insert_or_assign("type", "mesh");
             s.insert_or_assign("positions", number_array(P));
-            s.insert_or_assign("indices", number_array(tri));
             const auto N = ps.numbers("N", {"normal", "normal3"}, 3);
             if (!N.empty()) {
                 if (N.size() != P.size()) ps.fail(*ps.find("N"), "expected one normal per vertex");
@@ -1375,7 +1645,9 @@ class Importer {
                     for (double& x : nn) x = -x;
                 }
                 s.insert_or_assign("normals", number_array(nn));
+                if (state_.area) orient_to_normals(tri, P, nn);
             }
+            s.insert_or_assign("indices", number_array(tri));
             const auto uv = ps.numbers("uv", {"point2", "float"}, 2);
             if (!uv.empty()) {
                 if (uv.size() != 2 * n) ps.fail(*ps.find("uv"), "expected one (u, v) per vertex");
@@ -1400,7 +1672,29 @@ class Importer {
             if (const Param* q = ps.find(a)) warn_at(q->file, q->line, "Shape \"" + type + "\": \"" + a + "\" is not supported; ignored");
         }
         unused(ps);
-        add_shape(std::move(s), line);
+        add_shape(std::move(s), line, frame);
+    }
+
+    // pbrt-v4 emits on the side of a mesh's normals N where it has them
+    // (its triangles face their interpolated N, whatever their winding,
+    // ReverseOrientation having negated N), caustica on the side its
+    // triangles wind counter-clockwise: each triangle whose geometric normal
+    // (as the loader places it, through the CTM's inverse transpose) points
+    // away from the mean of its three normals is wound the other way.
+    void orient_to_normals(std::vector<double>& tri, const std::vector<double>& P, const std::vector<double>& N) const {
+        const glm::dmat3 normal_matrix = glm::transpose(glm::inverse(glm::dmat3(state_.ctm)));
+        const auto at = [](const std::vector<double>& v, double i) {
+            const size_t k = 3 * size_t(i);
+            return DVec3(v[k], v[k + 1], v[k + 2]);
+        };
+        const auto unit = [](const DVec3& v) { return glm::length(v) > 0.0 ? v / glm::length(v) : DVec3(0.0); };
+        for (size_t i = 0; i + 2 < tri.size(); i += 3) {
+            const DVec3 a = at(P, tri[i]), b = at(P, tri[i + 1]), c = at(P, tri[i + 2]);
+            const DVec3 g = normal_matrix * glm::cross(b - a, c - a);
+            DVec3 mean(0.0);
+            for (int k = 0; k < 3; ++k) mean += unit(normal_matrix * at(N, tri[i + k]));
+            if (glm::dot(g, mean) < 0.0) std::swap(tri[i + 1], tri[i + 2]);
+        }
     }
 
     // A UV sphere of radius r (128 x 64 quads, the poles' rows triangles:
@@ -1430,6 +1724,74 @@ class Importer {
     }
     void add_mesh_shape(toml::table s, int line) { add_shape(std::move(s), line); }
 
+    static constexpr int kRoundSegments = 128;  // a tessellated disk's and cylinder's, around
+
+    // pbrt's disk at height h (radius r, inner radius ri) as triangles,
+    // counter-clockwise seen from +z (from -z under ReverseOrientation):
+    // a fan of 128, or 256 between two rings for an annulus.
+    toml::table disk_mesh(double r, double ri, double h) const {
+        std::vector<double> P, idx;
+        const int n = kRoundSegments;
+        for (int i = 0; i < n; ++i) {
+            const double ph = 2 * kPiDouble * i / n;
+            P.insert(P.end(), {r * std::cos(ph), r * std::sin(ph), h});
+        }
+        if (ri > 0.0) {
+            for (int i = 0; i < n; ++i) {
+                const double ph = 2 * kPiDouble * i / n;
+                P.insert(P.end(), {ri * std::cos(ph), ri * std::sin(ph), h});
+            }
+        } else {
+            P.insert(P.end(), {0.0, 0.0, h});
+        }
+        for (int i = 0; i < n; ++i) {
+            const double o0 = i, o1 = (i + 1) % n;
+            if (ri > 0.0) {
+                const double i0 = n + i, i1 = n + (i + 1) % n;
+                idx.insert(idx.end(), {i0, o0, o1, i0, o1, i1});
+            } else {
+                idx.insert(idx.end(), {double(n), o0, o1});
+            }
+        }
+        if (state_.reverse) {
+            for (size_t i = 0; i < idx.size(); i += 3) std::swap(idx[i + 1], idx[i + 2]);
+        }
+        toml::table s;
+        s.insert_or_assign("type", "mesh");
+        s.insert_or_assign("positions", number_array(P));
+        s.insert_or_assign("indices", number_array(idx));
+        return s;
+    }
+
+    // pbrt's cylinder (open, radius r, from z0 to z1) as 256 triangles
+    // with its normals, facing away from the axis (towards it under
+    // ReverseOrientation).
+    toml::table cylinder_mesh(double r, double z0, double z1) const {
+        std::vector<double> P, N, idx;
+        const int n = kRoundSegments;
+        const double side = state_.reverse ? -1.0 : 1.0;
+        for (const double z : {z0, z1}) {
+            for (int i = 0; i < n; ++i) {
+                const double ph = 2 * kPiDouble * i / n;
+                P.insert(P.end(), {r * std::cos(ph), r * std::sin(ph), z});
+                N.insert(N.end(), {side * std::cos(ph), side * std::sin(ph), 0.0});
+            }
+        }
+        for (int i = 0; i < n; ++i) {
+            const double b0 = i, b1 = (i + 1) % n, t0 = n + i, t1 = n + (i + 1) % n;
+            idx.insert(idx.end(), {b0, b1, t1, b0, t1, t0});
+        }
+        if (state_.reverse) {
+            for (size_t i = 0; i < idx.size(); i += 3) std::swap(idx[i + 1], idx[i + 2]);
+        }
+        toml::table s;
+        s.insert_or_assign("type", "mesh");
+        s.insert_or_assign("positions", number_array(P));
+        s.insert_or_assign("indices", number_array(idx));
+        s.insert_or_assign("normals", number_array(N));
+        return s;
+    }
+
     // ------------------------------------------------------------ the end
 
     void finish() {
@@ -1441,8 +1803,12 @@ class Importer {
             warn_at(file, at, "this AttributeBegin is not ended before the end of the scene (" +
                                   std::to_string(stack_.size()) + " not ended)");
         }
-        if (object_) fail(0, "ObjectBegin", "the file ends inside the definition of \"" + object_name_ + "\"");
-        if (!world_) warn_at(last_file_, 0, "the file has no WorldBegin");
+        if (object_) {
+            throw InputError(object_file_, object_line_, "ObjectBegin",
+                             "the file ends inside the definition of \"" + object_name_ + "\" (no ObjectEnd)");
+        }
+        const std::string& main_file = lexers_.front()->file();
+        if (!world_) warn_at(main_file, 0, "the file has no WorldBegin");
         toml::table& scene = out_.scene;
         // The camera: pbrt's camera space looks down +z with +y up and +x
         // to the image's right.
@@ -1465,8 +1831,14 @@ class Importer {
         }
         if (glm::dot(glm::cross(fwd, up), right) < 0.0) cam.insert_or_assign("mirror", true);
         scene.insert_or_assign("camera", std::move(cam));
-        if (!camera_from_world_) warn_at(last_file_, 0, "the file has no Camera; pbrt's default (at the origin, looking down +z) is used");
-        out_.origins.push_back({"camera", camera_file_.empty() ? last_file_ : camera_file_, camera_line_});
+        if (!camera_from_world_) {
+            // Where the camera would have been given: before WorldBegin.
+            camera_file_ = world_ ? world_file_ : main_file;
+            camera_line_ = world_ ? world_line_ : 0;
+            warn_at(camera_file_, camera_line_, std::string(world_ ? "WorldBegin without a Camera before it" : "the file has no Camera") +
+                                                    "; pbrt's default (at the origin, looking down +z) is used");
+        }
+        out_.origins.push_back({"camera", camera_file_, camera_line_});
         scene.insert_or_assign("materials", std::move(materials_));
         toml::array shapes;
         for (ShapeEntry& e : shapes_) {
