@@ -382,9 +382,19 @@ TEST(Planner, AFloorOfTwoTrianglesIsCoveredLikeTheQuad) {
     EXPECT_NEAR(mf->lit_area / qf->lit_area, 1.0, 0.2);
     EXPECT_NEAR(mf->density_per_path / qf->density_per_path, 1.0, 0.2);
     EXPECT_DOUBLE_EQ(mf->lit_face_area, 64.0);  // both faces hold photons: their charts
+    // The plans compared on coverage alone: the mesh's pilot takes the
+    // quad's timings (each pilot's own, measured apart, moved the ratio
+    // by up to a quarter on a loaded machine).
+    ScenePilot mt = m;
+    mt.shoot_seconds = q.shoot_seconds;
+    mt.paths_per_second = q.paths_per_second;
+    mt.sample_seconds = q.sample_seconds;
+    mt.texel_seconds = q.texel_seconds;
+    mt.texel_build_seconds = q.texel_build_seconds;
+    mt.seconds = q.seconds;
     PlanInputs in;
     in.time_limit_seconds = 8.0;
-    const RenderPlan qp = make_plan(quad, config, q, in), mp = make_plan(mesh, config, m, in);
+    const RenderPlan qp = make_plan(quad, config, q, in), mp = make_plan(mesh, config, mt, in);
     EXPECT_NEAR(static_cast<double>(mp.photons) / static_cast<double>(qp.photons), 1.0, 0.25)
         << qp.table() << mp.table();
 }
