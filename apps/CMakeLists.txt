@@ -16,7 +16,6 @@ file(READ ${viewer_page} VIEWER_PAGE)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${viewer_page})
 configure_file(viewer/viewer_page.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/viewer_page.cpp @ONLY)
 set_source_files_properties(${CMAKE_CURRENT_BINARY_DIR}/viewer_page.cpp PROPERTIES COMPILE_OPTIONS -Wno-overlength-strings)
-find_package(ZLIB REQUIRED)
 # cpp-httplib: Debian builds it as a library (its .pc file gives the macros
 # the header needs).
 find_package(PkgConfig REQUIRED)

@@ -12,7 +12,7 @@
 // coateddiffuse reflectances), Shape (sphere, disk, cylinder, trianglemesh, plymesh,
 // bilinearmesh), LightSource (point, spot, distant, infinite with a
 // constant L or an equal-area image), AreaLightSource "diffuse", ObjectBegin/End/ObjectInstance
-// (instances flattened into copies), Include and Import, and the
+// (an object's meshes shared, each instance placing them: docs/pbrt.md), Include and Import, and the
 // Integrator's maxdepth and the Sampler's pixelsamples as pass settings.
 // Everything else — a directive, a parameter, a material or light caustica
 // does not model — is one warning with its file and line; nothing is
