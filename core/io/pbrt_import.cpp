@@ -1753,14 +1753,7 @@ class Importer {
                 idx.insert(idx.end(), {double(n), o0, o1});
             }
         }
-        if (state_.reverse) {
-            for (size_t i = 0; i < idx.size(); i += 3) std::swap(idx[i + 1], idx[i + 2]);
-        }
-        toml::table s;
-        s.insert_or_assign("type", "mesh");
-        s.insert_or_assign("positions", number_array(P));
-        s.insert_or_assign("indices", number_array(idx));
-        return s;
+        return tessellated_mesh(P, idx, {});
     }
 
     // pbrt's cylinder (open, radius r, from z0 to z1) as 256 triangles
@@ -1781,6 +1774,13 @@ class Importer {
             const double b0 = i, b1 = (i + 1) % n, t0 = n + i, t1 = n + (i + 1) % n;
             idx.insert(idx.end(), {b0, b1, t1, b0, t1, t0});
         }
+        return tessellated_mesh(P, idx, N);
+    }
+
+    // A tessellated shape's mesh table, its triangles wound the other way
+    // under ReverseOrientation (`normals` empty: flat).
+    toml::table tessellated_mesh(const std::vector<double>& P, std::vector<double> idx,
+                                 const std::vector<double>& normals) const {
         if (state_.reverse) {
             for (size_t i = 0; i < idx.size(); i += 3) std::swap(idx[i + 1], idx[i + 2]);
         }
@@ -1788,7 +1788,7 @@ class Importer {
         s.insert_or_assign("type", "mesh");
         s.insert_or_assign("positions", number_array(P));
         s.insert_or_assign("indices", number_array(idx));
-        s.insert_or_assign("normals", number_array(N));
+        if (!normals.empty()) s.insert_or_assign("normals", number_array(normals));
         return s;
     }
 
