@@ -7,6 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -331,6 +333,59 @@ TEST(GltfImport, RoughMetalsUnreadFeaturesAndAMirroredCamera) {
     ASSERT_NE(fallback, nullptr);
     EXPECT_EQ((*fallback)["type"].value_or(std::string()), "phong");
     EXPECT_EQ((*fallback)["exponent"].value_or(-1.0), 0.0) << "roughness 1: the widest lobe";
+}
+
+// A mesh of more than 65536 vertices goes to the scene as a PLY file in
+// the import's temporary folder (as numbers of the scene's table, 1.2 M
+// triangles took 6.4 s and 1.26 GB to load), the same geometry; the
+// folder goes with the load. A position that is not finite is an error
+// naming the glTF mesh.
+TEST(GltfImport, LargeMeshesGoThroughAMeshFileAndBadPositionsNameTheMesh) {
+    TempDir dir;
+    constexpr int n = 300;  // n x n quads: 90601 vertices
+    std::vector<float> p;
+    std::vector<uint16_t> unused;
+    for (int j = 0; j <= n; ++j) {
+        for (int i = 0; i <= n; ++i) p.insert(p.end(), {float(i) / n - 0.5f, 0.0f, float(j) / n - 0.5f});
+    }
+    std::vector<uint32_t> idx;
+    for (int j = 0; j < n; ++j) {
+        for (int i = 0; i < n; ++i) {
+            const uint32_t a = j * (n + 1) + i, b = a + 1, c = a + n + 1, d = c + 1;
+            idx.insert(idx.end(), {a, c, b, b, c, d});
+        }
+    }
+    Gltf g = sample_file();
+    const int pa = g.accessor(g.view(p.data(), p.size() * 4, 34962), 5126, p.size() / 3, "VEC3",
+                              {{"min", {-0.5, 0, -0.5}}, {"max", {0.5, 0, 0.5}}});
+    const int ia = g.accessor(g.view(idx.data(), idx.size() * 4, 34963), 5125, idx.size(), "SCALAR");
+    g.doc["meshes"][0]["primitives"][0] = {{"attributes", {{"POSITION", pa}}}, {"indices", ia}, {"material", 0}};
+    const std::string path = g.write(dir, "large.gltf");
+    {
+        const GltfImport imported = import_gltf(path, dir.file("tmp"));
+        const toml::table& floor = *imported.scene["shapes"][0].as_table();
+        ASSERT_TRUE(floor.contains("file"));
+        EXPECT_FALSE(floor.contains("positions"));
+        EXPECT_TRUE(std::filesystem::exists(floor["file"].value_or(std::string())));
+    }
+    const Scene s = load_scene(path);
+    const auto& mesh = std::get<MeshGeometry>(s.shapes[0].geometry);
+    EXPECT_EQ(mesh.triangle_count(), size_t(2 * n * n));
+    EXPECT_NEAR(mesh.total_area, 16.0, 1e-3) << "the unit grid under the floor node's scale of 4";
+    for (const auto& e : std::filesystem::directory_iterator(std::filesystem::temp_directory_path())) {
+        EXPECT_NE(e.path().filename().string().rfind("caustica-gltf-" + std::to_string(::getpid()) + "-", 0), 0u)
+            << e.path() << " left behind";
+    }
+    p[3 * 7 + 1] = std::nanf("");
+    Gltf bad = g;
+    bad.bin.replace(bad.doc["bufferViews"][pa]["byteOffset"].get<size_t>(), p.size() * 4,
+                    std::string(reinterpret_cast<const char*>(p.data()), p.size() * 4));
+    try {
+        load_scene(bad.write(dir, "nan.gltf"));
+        ADD_FAILURE() << "a NaN vertex";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("vertex 7's position is not finite"), std::string::npos) << e.what();
+    }
 }
 
 // Values outside the glTF specification are corrected with a word in the
