@@ -121,13 +121,15 @@ Decision decide_shooting(const Scene& scene, const ScenePilot& pilot) {
                                      : "")};
 }
 
-void plan_lights(const ScenePilot& pilot, RenderPlan& plan) {
+void plan_lights(const Scene& scene, const ScenePilot& pilot, RenderPlan& plan) {
     const double flux = pilot.caustic_flux();
     plan.light_weights.assign(pilot.lights.size(), 0.0f);
     for (size_t l = 0; l < pilot.lights.size(); ++l) {
         const LightPilot& lp = pilot.lights[l];
         plan.light_weights[l] = static_cast<float>(lp.caustic_flux);
-        const std::string subject = "light " + std::to_string(l);
+        // By its index, and the name the scene gave it (a glTF light's).
+        std::string subject = "light " + std::to_string(l);
+        if (l < scene.light_names.size() && !scene.light_names[l].empty()) subject += " \"" + scene.light_names[l] + "\"";
         if (lp.caustic_flux > 0.0) {
             plan.rows.push_back({subject, percent(lp.caustic_flux / flux) + " of the photons",
                                  "its share of the caustic flux (" + std::to_string(lp.photons) +
@@ -731,7 +733,7 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
         return plan;
     }
     if (in.free.photons) {
-        plan_lights(pilot, plan);
+        plan_lights(scene, pilot, plan);
     } else {
         plan.rows.push_back({"lights", "by power", "shoot.photons is set in the configuration"});
     }

@@ -297,7 +297,12 @@ TEST(Planner, ALightWhosePhotonsNeverReachASpecularSurfaceGetsNone) {
     ASSERT_EQ(plan.light_weights.size(), 2u);
     EXPECT_GT(plan.light_weights[0], 0.0f);
     EXPECT_EQ(plan.light_weights[1], 0.0f);
+    ASSERT_NE(row(plan, "light 1"), nullptr);
     EXPECT_EQ(row(plan, "light 1")->choice, "no photons");
+    // A named light's row says its name too (a glTF file's lights have theirs).
+    std::string named = toml;
+    named.insert(named.rfind("type = \"spot\""), "name = \"away\"\n    ");
+    ASSERT_NE(row(plan_for(named), "light 1 \"away\""), nullptr);
 }
 
 TEST(Planner, AnExplicitEstimatorIsKept) {
