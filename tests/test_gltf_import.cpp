@@ -386,6 +386,17 @@ TEST(GltfImport, LargeMeshesGoThroughAMeshFileAndBadPositionsNameTheMesh) {
     } catch (const InputError& e) {
         EXPECT_NE(std::string(e.what()).find("vertex 7's position is not finite"), std::string::npos) << e.what();
     }
+    // What the loader refuses in an imported node is said of the node by its name.
+    Gltf far = sample_file();
+    const std::vector<float> away = {-0.5f, 0, -0.5f, 0.5f, 0, -0.5f, 0.5f, 0, 0.5f, -0.5f, 0, 1e13f};
+    far.doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"] =
+        far.accessor(far.view(away.data(), away.size() * 4, 34962), 5126, 4, "VEC3");
+    try {
+        load_scene(far.write(dir, "far.gltf"));
+        ADD_FAILURE() << "a vertex 1e13 away";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("import[0].node \"floor\".positions"), std::string::npos) << e.what();
+    }
 }
 
 // Values outside the glTF specification are corrected with a word in the

@@ -1702,6 +1702,13 @@ void parse_import(const TomlTable& t, LoadContext& ctx, int index) {
         }
         parse_meshes(TomlTable(renamed, prefix + ".meshes", p.string()), ctx);
     }
+    // What a message about an entry names: the glTF node or light by its
+    // name in the file, else the entry's place in the import's lists.
+    const auto entry_key = [&prefix](const toml::table& entry, const char* kind, const char* list, size_t i) {
+        const std::string name = entry["name"].value_or(std::string());
+        return prefix + (name.empty() ? "." + std::string(list) + "[" + std::to_string(i) + "]"
+                                      : "." + std::string(kind) + " \"" + name + "\"");
+    };
     toml::array& shapes = *g.scene["shapes"].as_array();
     for (size_t i = 0; i < shapes.size(); ++i) {
         toml::table& s = *shapes[i].as_table();
@@ -1709,13 +1716,13 @@ void parse_import(const TomlTable& t, LoadContext& ctx, int index) {
         if (const auto mesh = s["mesh"].value<std::string>()) s.insert_or_assign("mesh", canonical + ": " + *mesh);
         const glm::dmat4 m = placement * table_matrix(s);
         if (m != glm::dmat4(1.0)) s.insert_or_assign("transform", matrix_table(m));
-        parse_shape(TomlTable(s, prefix + ".shapes[" + std::to_string(i) + "]", p.string()), ctx);
+        parse_shape(TomlTable(s, entry_key(s, "node", "shapes", i), p.string()), ctx);
     }
     toml::array& lights = *g.scene["lights"].as_array();
     for (size_t i = 0; i < lights.size(); ++i) {
         toml::table& l = *lights[i].as_table();
         transform_light(l, placement);
-        parse_light(TomlTable(l, prefix + ".lights[" + std::to_string(i) + "]", p.string()), ctx);
+        parse_light(TomlTable(l, entry_key(l, "light", "lights", i), p.string()), ctx);
     }
     t.finish();
 }
