@@ -290,6 +290,13 @@ TEST(GltfImport, RefusesRequiredExtensionsItLacksAndAccessorsThatWouldNotFit) {
     Gltf odd = sample_file();
     odd.doc["accessors"][1]["count"] = 5;
     refused(odd, "odd.gltf", "meshes[0].primitives[0].indices: a triangle list of 5 indices, not a multiple of 3");
+    // An index beyond the vertices (Assimp left its triangle out), read
+    // from the data uri's bytes.
+    Gltf far = sample_file();
+    const uint16_t nine = 9;
+    far.bin.replace(far.doc["bufferViews"][1]["byteOffset"].get<size_t>() + 2 * 4, 2,
+                    std::string(reinterpret_cast<const char*>(&nine), 2));
+    refused(far, "index.gltf", "meshes[0].primitives[0].indices: index 4 is 9, beyond the 4 vertices of its POSITION accessor");
 }
 
 // The glTF default material (rough white metal) and rough metals are a

@@ -127,6 +127,32 @@ std::string tagged_bytes(const GltfFile& f) {
     return out + text + rest;
 }
 
+// A data uri's base64 text decoded (white space and padding skipped; a
+// character outside the alphabet ends it).
+std::string base64_decoded(std::string_view text) {
+    std::string out;
+    out.reserve(text.size() / 4 * 3);
+    uint32_t bits = 0;
+    int have = 0;
+    for (const char c : text) {
+        int v = -1;
+        if (c >= 'A' && c <= 'Z') v = c - 'A';
+        else if (c >= 'a' && c <= 'z') v = c - 'a' + 26;
+        else if (c >= '0' && c <= '9') v = c - '0' + 52;
+        else if (c == '+' || c == '-') v = 62;
+        else if (c == '/' || c == '_') v = 63;
+        else if (c == '=' || c == ' ' || c == '\n' || c == '\r' || c == '\t') continue;
+        else break;
+        bits = (bits << 6) | uint32_t(v);
+        have += 6;
+        if (have >= 8) {
+            have -= 8;
+            out += static_cast<char>((bits >> have) & 0xffu);
+        }
+    }
+    return out;
+}
+
 // A URI's percent-encoded octets decoded ("box%20data.bin" -> "box data.bin"):
 // glTF's uris are URI references, so a space or a non-ASCII name is
 // encoded; a malformed escape is kept as it is.
@@ -271,6 +297,7 @@ class Importer {
         check_extensions();
         check_accessor_sizes();
         check_triangle_counts();
+        check_index_ranges(file);
         Assimp::Importer importer;
         // Assimp picks its reader by the name's extension: the main file's
         // name as Assimp sees it says what its bytes are.
@@ -465,6 +492,101 @@ class Importer {
                                      "meshes[" + std::to_string(m) + "].primitives[" + std::to_string(p) + "]." + what,
                                      "a triangle list of " + std::to_string(static_cast<long long>(count)) +
                                          " indices, not a multiple of 3");
+                }
+            }
+        }
+    }
+
+    // The bytes of buffer b: a GLB's BIN chunk (its buffer without a uri),
+    // a data uri's, or the file its uri names (percent-decoded when no file
+    // has the name as written); nullopt where they cannot be had (Assimp
+    // then says why).
+    std::optional<std::string> buffer_bytes(const GltfFile& f, size_t b) const {
+        if (!json_.contains("buffers") || !json_["buffers"].is_array() || b >= json_["buffers"].size() ||
+            !json_["buffers"][b].is_object()) {
+            return std::nullopt;
+        }
+        const std::string uri = string_or(json_["buffers"][b], "uri", "");
+        if (uri.empty()) {
+            if (!f.glb || b != 0 || f.json_end + 8 > f.bytes.size()) return std::nullopt;
+            uint32_t length = 0;
+            std::memcpy(&length, f.bytes.data() + f.json_end, 4);
+            if (f.bytes.compare(f.json_end + 4, 4, std::string("BIN\0", 4)) != 0 ||
+                uint64_t(f.json_end) + 8 + length > f.bytes.size()) {
+                return std::nullopt;
+            }
+            return f.bytes.substr(f.json_end + 8, length);
+        }
+        if (uri.rfind("data:", 0) == 0) {
+            const size_t comma = uri.find(',');
+            if (comma == std::string::npos || uri.rfind(";base64", comma) == std::string::npos) return std::nullopt;
+            return base64_decoded(std::string_view(uri).substr(comma + 1));
+        }
+        std::error_code ec;
+        const fs::path dir = fs::absolute(path_).parent_path();
+        fs::path file = dir / uri;
+        if (!fs::is_regular_file(file, ec)) file = dir / percent_decoded(uri);
+        if (!fs::is_regular_file(file, ec)) return std::nullopt;
+        return read_input_file(file.string(), "glTF buffer", input_memory_budget());
+    }
+
+    // A triangle list's indices below its vertex count (Assimp left out,
+    // without a word, each triangle using one beyond: a mesh lost some).
+    void check_index_ranges(const GltfFile& f) const {
+        if (!json_.contains("meshes") || !json_["meshes"].is_array() || !json_.contains("accessors") ||
+            !json_["accessors"].is_array() || !json_.contains("bufferViews") || !json_["bufferViews"].is_array()) {
+            return;
+        }
+        const json& accessors = json_["accessors"];
+        const json& views = json_["bufferViews"];
+        std::map<size_t, std::optional<std::string>> buffers;  // read once, when an index needs them
+        const auto accessor_at = [&](const json& prim, const char* key, const char* attribute) -> const json* {
+            const json* holder = attribute ? (prim.contains("attributes") && prim["attributes"].is_object()
+                                                  ? &prim["attributes"]
+                                                  : nullptr)
+                                           : &prim;
+            const char* name = attribute ? attribute : key;
+            if (!holder || !holder->contains(name) || !(*holder)[name].is_number_integer()) return nullptr;
+            const long long i = (*holder)[name].get<long long>();
+            return i >= 0 && size_t(i) < accessors.size() && accessors[size_t(i)].is_object() ? &accessors[size_t(i)] : nullptr;
+        };
+        for (size_t m = 0; m < json_["meshes"].size(); ++m) {
+            const json& mesh = json_["meshes"][m];
+            if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
+            for (size_t p = 0; p < mesh["primitives"].size(); ++p) {
+                const json& prim = mesh["primitives"][p];
+                if (!prim.is_object() || number_or(prim, "mode", 4.0) != 4.0) continue;
+                const json* indices = accessor_at(prim, "indices", nullptr);
+                const json* positions = accessor_at(prim, nullptr, "POSITION");
+                if (!indices || !positions || indices->contains("sparse")) continue;
+                const int type = int(number_or(*indices, "componentType", 0.0));
+                const size_t size = type == 5121 ? 1 : type == 5123 ? 2 : type == 5125 ? 4 : 0;
+                const auto view_index = indices->find("bufferView");
+                if (size == 0 || view_index == indices->end() || !view_index->is_number_integer()) continue;
+                const long long v = view_index->get<long long>();
+                if (v < 0 || size_t(v) >= views.size() || !views[size_t(v)].is_object()) continue;
+                const json& view = views[size_t(v)];
+                const double buffer = number_or(view, "buffer", -1.0);
+                if (!(buffer >= 0.0) || buffer != std::floor(buffer)) continue;
+                auto [it, fresh] = buffers.try_emplace(size_t(buffer));
+                if (fresh) it->second = buffer_bytes(f, size_t(buffer));
+                if (!it->second) continue;
+                const std::string& bytes = *it->second;
+                const double start = number_or(view, "byteOffset", 0.0) + number_or(*indices, "byteOffset", 0.0);
+                const double stride = number_or(view, "byteStride", double(size));
+                const double count = number_or(*indices, "count", 0.0);
+                const double vertices = number_or(*positions, "count", 0.0);
+                if (!(count > 0.0) || start < 0.0 || start + (count - 1.0) * stride + double(size) > double(bytes.size())) continue;
+                for (size_t k = 0; k < size_t(count); ++k) {
+                    uint32_t value = 0;
+                    std::memcpy(&value, bytes.data() + size_t(start + double(k) * stride), size);
+                    if (double(value) >= vertices) {
+                        throw InputError(path_, 0,
+                                         "meshes[" + std::to_string(m) + "].primitives[" + std::to_string(p) + "].indices",
+                                         "index " + std::to_string(k) + " is " + std::to_string(value) +
+                                             ", beyond the " + std::to_string(static_cast<long long>(vertices)) +
+                                             " vertices of its POSITION accessor");
+                    }
                 }
             }
         }
