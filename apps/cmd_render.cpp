@@ -387,10 +387,23 @@ int run_render(const RenderOptions& o) {
                          toml_double(o.time_limit));
         watchdog->set_phase("while loading the scene");
     }
-    Scene scene = load_scene(o.config.scene);
+    // A refusal thrown here disarms the watchdog where it is thrown, not
+    // once the scene (possibly gigabytes) has been freed on the way out:
+    // the watchdog's message would replace the more exact one.
+    const auto disarming = [&watchdog](auto&& step) -> decltype(auto) {
+        try {
+            return step();
+        } catch (...) {
+            if (watchdog) watchdog->disarm();
+            throw;
+        }
+    };
+    Scene scene = disarming([&] { return load_scene(o.config.scene); });
     scene.camera.scale_resolution(o.scale);
-    check_buffers_fit(o, scene, config);
-    if (o.time_limit > 0.0) check_time_limit_covers_writes(o, scene, config, seconds_spent(t0));
+    disarming([&] {
+        check_buffers_fit(o, scene, config);
+        if (o.time_limit > 0.0) check_time_limit_covers_writes(o, scene, config, seconds_spent(t0));
+    });
     if (watchdog) {
         // Rounds begun later than the writes allow cannot end in time.
         const double spent = seconds_spent(t0);
@@ -400,15 +413,15 @@ int run_render(const RenderOptions& o) {
                               std::chrono::duration<double>(o.time_limit - spent - write)));
         watchdog->set_phase("while planning the render");
     }
-    check_receivers(scene, config);  // a receiver named is in the scene, before the folder
+    disarming([&] { check_receivers(scene, config); });  // a receiver named is in the scene, before the folder
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log_info("loaded " + scene.summary() + " in " + std::to_string(load_seconds) + " s");
     std::optional<RoundReference> reference;
     if (!o.reference.empty()) {
-        reference = load_round_reference(o.reference, scene.camera, o.mask_emitters);
+        reference = disarming([&] { return load_round_reference(o.reference, scene.camera, o.mask_emitters); });
     }
-    if (dist::root()) prepare_output_folder(o.out_dir, scene.name);
+    if (dist::root()) disarming([&] { prepare_output_folder(o.out_dir, scene.name); });
 
     std::optional<tbb::global_control> threads;
     if (o.threads > 0) {
@@ -470,7 +483,7 @@ int run_render(const RenderOptions& o) {
     };
     std::vector<std::pair<double, double>> measured;  // per round: relMSE, caustic layer's (-1: none)
     set_round_reports(o, reference, control, measured);
-    const RenderResult r = render_scene(scene, config, o.seed, control);
+    const RenderResult r = disarming([&] { return render_scene(scene, config, o.seed, control); });
     close_shooting();
     if (r.interrupted && r.gather.samples == 0) {
         log_warning(std::string(caught->signal_name()) + " during " + r.interrupted_during +

@@ -72,7 +72,10 @@ std::optional<PixelRect> PixelRect::parse(const std::string& text) {
             ++at;
         }
         while (at != end && (*at == ' ' || *at == '\t')) ++at;
-        if (at != end && *at == '+') ++at;
+        if (at != end && *at == '+') {
+            ++at;
+            if (at != end && *at == '-') return std::nullopt;  // "+-5"
+        }
         const auto [next, error] = std::from_chars(at, end, v[i]);
         if (error != std::errc()) return std::nullopt;
         at = next;

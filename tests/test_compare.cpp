@@ -492,6 +492,7 @@ INSTANTIATE_TEST_SUITE_P(
         CompareError{"@/a.exr @/b.exr --region 0,0,4294967297,5",
                      "--region: expected x0,y0,x1,y1 (four integers), got \"0,0,4294967297,5\""},
         CompareError{"@/a.exr @/b.exr --region 0,0,99999999999999999999,5", "got \"0,0,99999999999999999999,5\""},
+        CompareError{"@/a.exr @/b.exr --region +-1,0,4,4", "got \"+-1,0,4,4\""},
         CompareError{"@/a.exr @/foo.exr", "foo.exr: no layer in common with"},
         CompareError{"@/a.exr @/foo.exr --mask-emitters 20",
                      "foo.exr: --mask-emitters: needs the reference's combined R,G,B layer"},

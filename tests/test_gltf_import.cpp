@@ -378,6 +378,12 @@ TEST(GltfImport, LargeMeshesGoThroughAMeshFileAndBadPositionsNameTheMesh) {
     const Scene s = load_scene(path);
     const auto& mesh = std::get<MeshGeometry>(s.shapes[0].geometry);
     EXPECT_EQ(mesh.triangle_count(), size_t(2 * n * n));
+    // Without a camera the one made frames the large mesh too (the bounds
+    // were read from the shapes' positions, which it no longer has).
+    Gltf uncamera = g;
+    uncamera.doc["scenes"][0]["nodes"] = {0};  // the large floor alone
+    const Scene framed = load_scene(uncamera.write(dir, "uncamera.gltf"));
+    EXPECT_NEAR(glm::length(framed.camera.look_at), 0.0, 1e-6) << "the floor's centre";
     EXPECT_NEAR(mesh.total_area, 16.0, 1e-3) << "the unit grid under the floor node's scale of 4";
     for (const auto& e : std::filesystem::directory_iterator(std::filesystem::temp_directory_path())) {
         EXPECT_NE(e.path().filename().string().rfind("caustica-gltf-" + std::to_string(::getpid()) + "-", 0), 0u)

@@ -181,22 +181,39 @@ std::string percent_decoded(const std::string& uri) {
 // percent-encoded name decoded when no file has it as it is written.
 class GltfFileSystem : public Assimp::DefaultIOSystem {
   public:
-    GltfFileSystem(std::string main, std::string bytes) : main_(std::move(main)), bytes_(std::move(bytes)) {}
+    GltfFileSystem(std::string main, std::string bytes)
+        : main_(std::move(main)), dir_(fs::path(main_).parent_path().string() + "/"), bytes_(std::move(bytes)) {}
     bool Exists(const char* file) const override {
-        return file == main_ || DefaultIOSystem::Exists(file) || DefaultIOSystem::Exists(percent_decoded(file).c_str());
+        return file == main_ || DefaultIOSystem::Exists(file) || DefaultIOSystem::Exists(decoded(file).c_str());
     }
     Assimp::IOStream* Open(const char* file, const char* mode) override {
         if (file == main_) return new Assimp::MemoryIOStream(reinterpret_cast<const uint8_t*>(bytes_.data()), bytes_.size());
         if (!DefaultIOSystem::Exists(file)) {
-            const std::string decoded = percent_decoded(file);
-            if (DefaultIOSystem::Exists(decoded.c_str())) return DefaultIOSystem::Open(decoded.c_str(), mode);
+            const std::string name = decoded(file);
+            if (DefaultIOSystem::Exists(name.c_str())) return DefaultIOSystem::Open(name.c_str(), mode);
         }
         return DefaultIOSystem::Open(file, mode);
     }
 
   private:
-    std::string main_, bytes_;
+    // The uri's part decoded, not the folder Assimp put before it (a
+    // folder named with a literal "%20" stays as it is); a name that
+    // decodes to a NUL names no file.
+    std::string decoded(const std::string& file) const {
+        const bool in_dir = file.rfind(dir_, 0) == 0;
+        const std::string name = in_dir ? dir_ + percent_decoded(file.substr(dir_.size())) : percent_decoded(file);
+        return name.find('\0') == std::string::npos ? name : std::string();
+    }
+    std::string main_, dir_, bytes_;
 };
+
+// A count or offset from the file for a message, as the file gives it
+// (a double of any size: no conversion to an integer type).
+std::string whole(double v) {
+    char text[64];
+    std::snprintf(text, sizeof text, "%.0f", v);
+    return text;
+}
 
 double number_or(const json& j, const char* key, double fallback) {
     const auto it = j.find(key);
@@ -434,30 +451,31 @@ class Importer {
         if (v < 0 || size_t(v) >= json_["bufferViews"].size() || !json_["bufferViews"][size_t(v)].is_object()) return;
         const json& view = json_["bufferViews"][size_t(v)];
         static const std::map<int, int> kComponentBytes = {{5120, 1}, {5121, 1}, {5122, 2}, {5123, 2}, {5125, 4}, {5126, 4}};
-        const auto size = kComponentBytes.find(int(number_or(a, "componentType", 0.0)));
+        const double component = number_or(a, "componentType", 0.0);
+        const auto size = kComponentBytes.find(std::abs(component) < 1e9 ? int(component) : 0);
         if (size == kComponentBytes.end()) return;
         const std::string key = "accessors[" + std::to_string(i) + "]";
         const double offset = number_or(a, "byteOffset", 0.0) + number_or(view, "byteOffset", 0.0);
         if (std::fmod(offset, size->second) != 0.0) {
-            throw InputError(path_, 0, key, "starts at byte " + std::to_string(static_cast<long long>(offset)) +
+            throw InputError(path_, 0, key, "starts at byte " + whole(offset) +
                                                 " of its buffer, not a multiple of its components' " +
                                                 std::to_string(size->second) + " bytes");
         }
         const double element = double(components) * size->second;
         const double stride = number_or(view, "byteStride", element);
         if (stride < element) {
-            throw InputError(path_, 0, key, "its buffer view's byteStride " + std::to_string(static_cast<long long>(stride)) +
-                                                " is shorter than an element (" + std::to_string(static_cast<long long>(element)) +
+            throw InputError(path_, 0, key, "its buffer view's byteStride " + whole(stride) +
+                                                " is shorter than an element (" + whole(element) +
                                                 " bytes)");
         }
         const double count = number_or(a, "count", 0.0);
         const double reach = number_or(a, "byteOffset", 0.0) + (count > 0.0 ? (count - 1.0) * stride + element : 0.0);
         const double length = number_or(view, "byteLength", 0.0);
         if (reach > length) {
-            throw InputError(path_, 0, key, "its " + std::to_string(static_cast<long long>(count)) + " elements reach byte " +
-                                                std::to_string(static_cast<long long>(reach)) + " of buffer view " +
+            throw InputError(path_, 0, key, "its " + whole(count) + " elements reach byte " +
+                                                whole(reach) + " of buffer view " +
                                                 std::to_string(v) + ", which holds " +
-                                                std::to_string(static_cast<long long>(length)));
+                                                whole(length));
         }
     }
 
@@ -490,7 +508,7 @@ class Importer {
                 if (std::fmod(count, 3.0) != 0.0) {
                     throw InputError(path_, 0,
                                      "meshes[" + std::to_string(m) + "].primitives[" + std::to_string(p) + "]." + what,
-                                     "a triangle list of " + std::to_string(static_cast<long long>(count)) +
+                                     "a triangle list of " + whole(count) +
                                          " indices, not a multiple of 3");
                 }
             }
@@ -525,7 +543,10 @@ class Importer {
         std::error_code ec;
         const fs::path dir = fs::absolute(path_).parent_path();
         fs::path file = dir / uri;
-        if (!fs::is_regular_file(file, ec)) file = dir / percent_decoded(uri);
+        if (const std::string name = percent_decoded(uri); !fs::is_regular_file(file, ec)) {
+            if (name.find('\0') != std::string::npos) return std::nullopt;
+            file = dir / name;
+        }
         if (!fs::is_regular_file(file, ec)) return std::nullopt;
         return read_input_file(file.string(), "glTF buffer", input_memory_budget());
     }
@@ -559,7 +580,8 @@ class Importer {
                 const json* indices = accessor_at(prim, "indices", nullptr);
                 const json* positions = accessor_at(prim, nullptr, "POSITION");
                 if (!indices || !positions || indices->contains("sparse")) continue;
-                const int type = int(number_or(*indices, "componentType", 0.0));
+                const double component = number_or(*indices, "componentType", 0.0);
+                const int type = std::abs(component) < 1e9 ? int(component) : 0;
                 const size_t size = type == 5121 ? 1 : type == 5123 ? 2 : type == 5125 ? 4 : 0;
                 const auto view_index = indices->find("bufferView");
                 if (size == 0 || view_index == indices->end() || !view_index->is_number_integer()) continue;
@@ -584,7 +606,7 @@ class Importer {
                         throw InputError(path_, 0,
                                          "meshes[" + std::to_string(m) + "].primitives[" + std::to_string(p) + "].indices",
                                          "index " + std::to_string(k) + " is " + std::to_string(value) +
-                                             ", beyond the " + std::to_string(static_cast<long long>(vertices)) +
+                                             ", beyond the " + whole(vertices) +
                                              " vertices of its POSITION accessor");
                     }
                 }
@@ -601,7 +623,10 @@ class Importer {
         if (!json_.contains("accessors") || !json_["accessors"].is_array()) return;
         static const std::map<std::string, int> kComponents = {{"SCALAR", 1}, {"VEC2", 2}, {"VEC3", 3}, {"VEC4", 4},
                                                                {"MAT2", 4},   {"MAT3", 9}, {"MAT4", 16}};
-        constexpr double kBytesPerNumber = 160.0;
+        // A mesh of more than kInlineVertices vertices goes through a PLY
+        // file instead (Importer::write_mesh_file): about 33 bytes a
+        // number (274 MB for the 1.2 M triangles' 8.4 M numbers).
+        constexpr double kBytesPerNumber = 160.0, kBytesPerFileNumber = 40.0;
         const double budget = double(input_memory_budget());
         double total = 0.0;
         for (size_t i = 0; i < json_["accessors"].size(); ++i) {
@@ -609,7 +634,8 @@ class Importer {
             if (!a.is_object()) continue;
             const double count = number_or(a, "count", 0.0);
             const auto type = kComponents.find(string_or(a, "type", ""));
-            const double bytes = std::max(count, 0.0) * (type == kComponents.end() ? 1 : type->second) * kBytesPerNumber;
+            const double bytes = std::max(count, 0.0) * (type == kComponents.end() ? 1 : type->second) *
+                                 (count > double(kInlineVertices) ? kBytesPerFileNumber : kBytesPerNumber);
             total += bytes;
             check_accessor_layout(a, i, type == kComponents.end() ? 1 : type->second);
             if (bytes > budget || total > budget) {
@@ -664,8 +690,8 @@ class Importer {
             return fs::exists(file, ec);
         };
         const fs::path as_written = resolved(s);
-        if (!exists(as_written)) {
-            const fs::path decoded = resolved(percent_decoded(s));
+        if (const std::string name = percent_decoded(s); !exists(as_written) && name.find('\0') == std::string::npos) {
+            const fs::path decoded = resolved(name);
             if (exists(decoded)) return decoded.string();
         }
         return as_written.string();
@@ -890,6 +916,11 @@ class Importer {
                     throw InputError(path_, 0, "mesh " + where,
                                      "vertex " + std::to_string(i / 3) + "'s position is not finite");
                 }
+            }
+            for (size_t i = 0; i + 2 < p.size(); i += 3) {
+                const DVec3 q(world * glm::dvec4(p[i], p[i + 1], p[i + 2], 1.0));
+                out_.bounds_lo = glm::min(out_.bounds_lo, q);
+                out_.bounds_hi = glm::max(out_.bounds_hi, q);
             }
             const auto add_geometry = [&](toml::table& t) {
                 if (p.size() / 3 > kInlineVertices) {

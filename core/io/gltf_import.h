@@ -15,10 +15,13 @@
 // in one warning naming each feature and where it is used.
 #pragma once
 
+#include <limits>
 #include <string>
 #include <vector>
 
 #include <toml++/toml.h>
+
+#include "core/math.h"
 
 namespace caustica {
 
@@ -29,6 +32,10 @@ struct GltfImport {
     // Materials by their glTF names (unnamed: "material N"), as keys of
     // scene["materials"] (for [[import]] overrides).
     std::vector<std::pair<std::string, std::string>> material_keys;
+    // The world bounds of every triangle the shapes place (instances and
+    // meshes read from a file included), for a camera that frames them;
+    // lo > hi: none.
+    DVec3 bounds_lo{std::numeric_limits<double>::max()}, bounds_hi{-std::numeric_limits<double>::max()};
 };
 
 // Throws InputError(path, 0, "", message) for a file Assimp cannot read, a

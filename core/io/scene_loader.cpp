@@ -1828,17 +1828,9 @@ Scene load_gltf_scene(const std::string& path) {
     if (probe.has_camera) {
         root.insert_or_assign("camera", *probe.scene["camera"].as_table());
     } else {
-        DVec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
-        for (const auto& node : *probe.scene["shapes"].as_array()) {
-            const toml::table& s = *node.as_table();
-            const glm::dmat4 m = table_matrix(s);
-            const auto* pos = s["positions"].as_array();
-            for (size_t i = 0; pos && i + 2 < pos->size(); i += 3) {
-                const DVec3 q(m * glm::dvec4((*pos)[i].value_or(0.0), (*pos)[i + 1].value_or(0.0), (*pos)[i + 2].value_or(0.0), 1.0));
-                lo = glm::min(lo, q);
-                hi = glm::max(hi, q);
-            }
-        }
+        // Every triangle the file places, instances and meshes read from a
+        // file too (the shapes' own positions held only the small meshes).
+        const DVec3 lo = probe.bounds_lo, hi = probe.bounds_hi;
         if (!(lo.x <= hi.x)) throw InputError(path, 0, "", "the glTF file has no perspective camera and no triangles");
         const DVec3 c = 0.5 * (lo + hi);
         const double r = std::max(0.5 * glm::length(hi - lo), 1e-3);
