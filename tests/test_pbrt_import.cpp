@@ -687,6 +687,29 @@ Shape "plymesh" "string filename" "a\"b\tc.ply"
     ASSERT_EQ(on9.size(), 1u) << on9[1];
     EXPECT_NE(on9[0].find("partial spheres"), std::string::npos);
     EXPECT_TRUE(coated) << "the coateddiffuse warning says what it writes";
+    // Given three times, the last is used and each earlier one names it.
+    const PbrtImport thrice = import_pbrt_string(std::string(kCamera) + R"(
+Shape "sphere"
+  "float radius" 1
+  "float radius" 2
+  "float radius" 3
+Material "conductor" "spectrum eta" "metal-Au-eta"
+Shape "sphere"
+)",
+                                                 "scene.pbrt", "/x");
+    EXPECT_EQ((*thrice.scene["shapes"].as_array())[0].as_table()->get("radius")->value_or(0.0), 3.0);
+    int naming_the_last = 0;
+    for (const std::string& w : thrice.warnings) naming_the_last += w.find("at line 11) is used") != std::string::npos;
+    EXPECT_EQ(naming_the_last, 2);
+    // A named metal's eta alone: its k is pbrt-v4's default, copper's,
+    // not the named metal's.
+    const toml::table* gold = nullptr;
+    for (const auto& [name, node] : *thrice.scene["materials"].as_table()) {
+        if (node.as_table()->get("type")->value_or(std::string()) == "conductor") gold = node.as_table();
+    }
+    ASSERT_NE(gold, nullptr);
+    EXPECT_FALSE(gold->contains("metal"));
+    EXPECT_TRUE(gold->contains("eta") && gold->contains("k"));
 }
 
 // What concerns a file as a whole names it without a line; a missing

@@ -516,10 +516,13 @@ class Importer {
         for (size_t i = 0; i < ps.list.size(); ++i) {
             const Param& p = ps.list[i];
             if (p.used) continue;
-            const auto later = std::find_if(ps.list.begin() + i + 1, ps.list.end(), [&](const Param& q) { return q.name == p.name; });
-            if (later != ps.list.end()) {
-                warn_at(p.file, p.line, ps.directive + ": parameter \"" + p.name + "\" is given twice; the later one (\"" + later->type + " " +
-                                            later->name + "\" at line " + std::to_string(later->line) + ") is used, as pbrt-v4 does");
+            // The one used is the last of the name (pbrt-v4 reads a
+            // directive's parameters from the end).
+            const auto last = std::find_if(ps.list.rbegin(), ps.list.rend(), [&](const Param& q) { return q.name == p.name; });
+            const auto later = &*last != &p ? std::optional<const Param*>(&*last) : std::nullopt;
+            if (later) {
+                warn_at(p.file, p.line, ps.directive + ": parameter \"" + p.name + "\" is given twice; the later one (\"" + (*later)->type + " " +
+                                            (*later)->name + "\" at line " + std::to_string((*later)->line) + ") is used, as pbrt-v4 does");
             } else {
                 warn_at(p.file, p.line, ps.directive + ": parameter \"" + p.type + " " + p.name + "\" is not supported; ignored");
             }
@@ -979,8 +982,10 @@ class Importer {
                 const Color c = checked_reflectance(r->kind == SpectrumValue::Rgb ? r->rgb : reflectance_rgb(ps, refl_key, Color(0.9f)), ps, refl_key);
                 if (c.max_component() >= 1.0f) m.insert_or_assign("type", "mirror");
                 m.insert_or_assign("reflectance", color_array(c));
-            } else if (eta && eta->kind == SpectrumValue::Named && !metal_of(eta->name).empty() &&
-                       (!k || (k->kind == SpectrumValue::Named && metal_of(k->name) == metal_of(eta->name)))) {
+            } else if (eta && eta->kind == SpectrumValue::Named && !metal_of(eta->name).empty() && k &&
+                       k->kind == SpectrumValue::Named && metal_of(k->name) == metal_of(eta->name)) {
+                // Both of one named metal (with one of them alone, the other
+                // is pbrt's default, copper's: below).
                 m.insert_or_assign("metal", metal_of(eta->name));
             } else if (!eta && !k) {
                 m.insert_or_assign("metal", "copper");  // pbrt's default conductor
