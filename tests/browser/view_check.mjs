@@ -177,9 +177,26 @@ try {
   if (!(moved.split < line.split)) fail("dragging the split line left it at " + moved.split + " (was " + line.split + ")");
   if (moved.ox !== line.ox) fail("dragging the split line panned the image");
   await page.evaluate(() => window.caustica.setMode("a"));
-  // The keys work after the exposure slider is used (it kept the focus).
+  // The keys work after the exposure slider is set with the mouse (it
+  // kept the focus); set with the keyboard, its arrows go on setting it.
+  // (A pointer's setting as the browser delivers it: pointerdown, then
+  // change; headless clicks on the range input do not reach it.)
+  const setByPointer = (value) => page.evaluate((v) => {
+    const el = document.getElementById("exposure");
+    el.focus();
+    el.dispatchEvent(new PointerEvent("pointerdown", { bubbles: true }));
+    el.value = String(v);
+    el.dispatchEvent(new Event("input", { bubbles: true }));
+    el.dispatchEvent(new Event("change", { bubbles: true }));
+  }, value);
   await page.locator("#exposure").focus();
+  const unstepped = Number(await page.locator("#exposureNum").inputValue());
   await page.keyboard.press("ArrowRight");
+  await page.keyboard.press("ArrowRight");
+  await page.waitForTimeout(100);
+  const stepped = Number(await page.locator("#exposureNum").inputValue());
+  if (!near(stepped, unstepped + 0.2, 1e-9)) fail("two arrows on the slider: exposure " + stepped + ", not " + (unstepped + 0.2));
+  await setByPointer(1.5);
   await page.waitForTimeout(100);
   const set = Number(await page.locator("#exposureNum").inputValue());
   await page.keyboard.press("+");
