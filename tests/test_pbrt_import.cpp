@@ -712,6 +712,22 @@ Shape "sphere"
     EXPECT_TRUE(gold->contains("eta") && gold->contains("k"));
 }
 
+// A transform that flattens an analytic shape (a Scale of 0) leaves it
+// out with a warning at its line: nothing of it is seen (its frame was a
+// matrix of NaNs the loader refused without saying why).
+TEST(PbrtImport, AFlattenedAnalyticShapeIsLeftOut) {
+    for (const char* scale : {"1 1 0", "0 0 1", "1e-200 1e-200 1"}) {
+        const PbrtImport im = import_pbrt_string(std::string(kCamera) + "AttributeBegin\nScale " + scale +
+                                                     "\nShape \"cylinder\"\nShape \"disk\"\nShape \"sphere\"\nAttributeEnd\n"
+                                                     "Shape \"sphere\"\n",
+                                                 "scene.pbrt", "/x");
+        EXPECT_EQ(im.scene["shapes"].as_array()->size(), 1u) << scale;
+        int flattened = 0;
+        for (const std::string& w : im.warnings) flattened += w.find("the current transform flattens it") != std::string::npos;
+        EXPECT_EQ(flattened, 3) << scale;
+    }
+}
+
 // What concerns a file as a whole names it without a line; a missing
 // Camera is named at the WorldBegin it should have come before.
 TEST(PbrtImport, WarningsNameTheirLineOrTheFile) {

@@ -1520,6 +1520,16 @@ class Importer {
         toml::table s;
         std::optional<glm::dmat4> frame;  // where the shape is written in a frame of its own
         const bool one_sided_emitter = state_.area && !state_.area->emitter.contains("two_sided");
+        if (type == "sphere" || type == "disk" || type == "cylinder") {
+            // A transform that flattens the shape (a Scale of 0) has no
+            // frame for it: nothing of it is seen, as in pbrt-v4.
+            const glm::dmat3 a(state_.ctm);
+            const double size = glm::length(a[0]) * glm::length(a[1]) * glm::length(a[2]);
+            if (!(std::abs(glm::determinant(a)) > 1e-12 * size) || !(size > 0.0)) {
+                warn(line, "Shape \"" + type + "\": the current transform flattens it (a scale of 0, or a singular matrix); left out");
+                return;
+            }
+        }
         if (type == "sphere") {
             const double r = ps.number("radius", 1.0);
             if (!(r > 0.0)) ps.fail(*ps.find("radius"), "must be > 0");
