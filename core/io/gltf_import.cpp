@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -924,7 +925,7 @@ class Importer {
             }
             const auto add_geometry = [&](toml::table& t) {
                 if (p.size() / 3 > kInlineVertices) {
-                    t.insert_or_assign("file", write_mesh_file(p, normals_ok ? n : std::vector<double>(), uv, idx));
+                    t.insert_or_assign("file", write_mesh_file(mesh.mName.C_Str(), p, normals_ok ? n : std::vector<double>(), uv, idx));
                     return;
                 }
                 t.insert_or_assign("positions", number_array(p));
@@ -959,10 +960,17 @@ class Importer {
     // reader: as numbers of the scene's table, a mesh of 1.2 M triangles
     // took 6.4 s and 1.26 GB to load, as a PLY file 2.1 s and 215 MB. The
     // values are the same floats.
-    std::string write_mesh_file(const std::vector<double>& p, const std::vector<double>& n,
+    std::string write_mesh_file(const std::string& mesh_name, const std::vector<double>& p, const std::vector<double>& n,
                                 const std::vector<double>& uv, const std::vector<double>& idx) {
         fs::create_directories(temp_dir_);
-        const fs::path file = fs::path(temp_dir_) / ("mesh" + std::to_string(mesh_files_++) + ".ply");
+        // Named after the glTF file and mesh, for the mesh reader's
+        // messages about it (its dropped degenerate triangles).
+        std::string label = fs::path(path_).filename().string() + "." + mesh_name;
+        for (char& c : label) {
+            if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '_')) c = '_';
+        }
+        if (label.size() > 100) label.resize(100);
+        const fs::path file = fs::path(temp_dir_) / (label + "." + std::to_string(mesh_files_++) + ".ply");
         const size_t vertices = p.size() / 3, triangles = idx.size() / 3;
         std::string out = "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(vertices) +
                           "\nproperty float x\nproperty float y\nproperty float z\n";
