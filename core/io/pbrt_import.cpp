@@ -1007,7 +1007,13 @@ class Importer {
                     m.insert_or_assign("k", color_array(*kk));
                 } else {
                     const auto& unknown = e ? *k : *eta;
-                    nearest("spectrum \"" + unknown.name + "\" is neither a known metal nor a spectrum file; copper is used");
+                    const std::string which = e ? k_key : eta_key;
+                    nearest(unknown.kind == SpectrumValue::Named
+                                ? "spectrum \"" + unknown.name + "\" is neither a known metal nor a spectrum file; copper is used"
+                                : "a " + std::string(unknown.kind == SpectrumValue::Blackbody ? "blackbody"
+                                               : unknown.kind == SpectrumValue::Texture ? "texture"
+                                                                                         : "spectrum") +
+                                      " \"" + which + "\" is not read for a conductor; copper is used");
                     m.insert_or_assign("metal", "copper");
                 }
             }
