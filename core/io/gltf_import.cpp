@@ -489,29 +489,38 @@ class Importer {
             return;
         }
         const json& accessors = json_["accessors"];
+        for_each_triangle_list([&](size_t m, size_t p, const json& prim) {
+            long long index = -1;
+            std::string what = "indices";
+            if (prim.contains("indices") && prim["indices"].is_number_integer()) {
+                index = prim["indices"].get<long long>();
+            } else if (prim.contains("attributes") && prim["attributes"].is_object() &&
+                       prim["attributes"].contains("POSITION") && prim["attributes"]["POSITION"].is_number_integer()) {
+                index = prim["attributes"]["POSITION"].get<long long>();
+                what = "attributes.POSITION";
+            }
+            if (index < 0 || size_t(index) >= accessors.size() || !accessors[size_t(index)].is_object()) return;
+            const double count = number_or(accessors[size_t(index)], "count", 0.0);
+            if (std::fmod(count, 3.0) != 0.0) {
+                throw InputError(path_, 0,
+                                 "meshes[" + std::to_string(m) + "].primitives[" + std::to_string(p) + "]." + what,
+                                 "a triangle list of " + whole(count) +
+                                     " indices, not a multiple of 3");
+            }
+        });
+    }
+
+    // f(mesh index, primitive index, primitive) for each primitive of the
+    // file's meshes that is a triangle list (mode 4, the default).
+    template <typename F>
+    void for_each_triangle_list(F f) const {
+        if (!json_.contains("meshes") || !json_["meshes"].is_array()) return;
         for (size_t m = 0; m < json_["meshes"].size(); ++m) {
             const json& mesh = json_["meshes"][m];
             if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
             for (size_t p = 0; p < mesh["primitives"].size(); ++p) {
                 const json& prim = mesh["primitives"][p];
-                if (!prim.is_object() || number_or(prim, "mode", 4.0) != 4.0) continue;
-                long long index = -1;
-                std::string what = "indices";
-                if (prim.contains("indices") && prim["indices"].is_number_integer()) {
-                    index = prim["indices"].get<long long>();
-                } else if (prim.contains("attributes") && prim["attributes"].is_object() &&
-                           prim["attributes"].contains("POSITION") && prim["attributes"]["POSITION"].is_number_integer()) {
-                    index = prim["attributes"]["POSITION"].get<long long>();
-                    what = "attributes.POSITION";
-                }
-                if (index < 0 || size_t(index) >= accessors.size() || !accessors[size_t(index)].is_object()) continue;
-                const double count = number_or(accessors[size_t(index)], "count", 0.0);
-                if (std::fmod(count, 3.0) != 0.0) {
-                    throw InputError(path_, 0,
-                                     "meshes[" + std::to_string(m) + "].primitives[" + std::to_string(p) + "]." + what,
-                                     "a triangle list of " + whole(count) +
-                                         " indices, not a multiple of 3");
-                }
+                if (prim.is_object() && number_or(prim, "mode", 4.0) == 4.0) f(m, p, prim);
             }
         }
     }
@@ -572,47 +581,41 @@ class Importer {
             const long long i = (*holder)[name].get<long long>();
             return i >= 0 && size_t(i) < accessors.size() && accessors[size_t(i)].is_object() ? &accessors[size_t(i)] : nullptr;
         };
-        for (size_t m = 0; m < json_["meshes"].size(); ++m) {
-            const json& mesh = json_["meshes"][m];
-            if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
-            for (size_t p = 0; p < mesh["primitives"].size(); ++p) {
-                const json& prim = mesh["primitives"][p];
-                if (!prim.is_object() || number_or(prim, "mode", 4.0) != 4.0) continue;
-                const json* indices = accessor_at(prim, "indices", nullptr);
-                const json* positions = accessor_at(prim, nullptr, "POSITION");
-                if (!indices || !positions || indices->contains("sparse")) continue;
-                const double component = number_or(*indices, "componentType", 0.0);
-                const int type = std::abs(component) < 1e9 ? int(component) : 0;
-                const size_t size = type == 5121 ? 1 : type == 5123 ? 2 : type == 5125 ? 4 : 0;
-                const auto view_index = indices->find("bufferView");
-                if (size == 0 || view_index == indices->end() || !view_index->is_number_integer()) continue;
-                const long long v = view_index->get<long long>();
-                if (v < 0 || size_t(v) >= views.size() || !views[size_t(v)].is_object()) continue;
-                const json& view = views[size_t(v)];
-                const double buffer = number_or(view, "buffer", -1.0);
-                if (!(buffer >= 0.0) || buffer != std::floor(buffer)) continue;
-                auto [it, fresh] = buffers.try_emplace(size_t(buffer));
-                if (fresh) it->second = buffer_bytes(f, size_t(buffer));
-                if (!it->second) continue;
-                const std::string& bytes = *it->second;
-                const double start = number_or(view, "byteOffset", 0.0) + number_or(*indices, "byteOffset", 0.0);
-                const double stride = number_or(view, "byteStride", double(size));
-                const double count = number_or(*indices, "count", 0.0);
-                const double vertices = number_or(*positions, "count", 0.0);
-                if (!(count > 0.0) || start < 0.0 || start + (count - 1.0) * stride + double(size) > double(bytes.size())) continue;
-                for (size_t k = 0; k < size_t(count); ++k) {
-                    uint32_t value = 0;
-                    std::memcpy(&value, bytes.data() + size_t(start + double(k) * stride), size);
-                    if (double(value) >= vertices) {
-                        throw InputError(path_, 0,
-                                         "meshes[" + std::to_string(m) + "].primitives[" + std::to_string(p) + "].indices",
-                                         "index " + std::to_string(k) + " is " + std::to_string(value) +
-                                             ", beyond the " + whole(vertices) +
-                                             " vertices of its POSITION accessor");
-                    }
+        for_each_triangle_list([&](size_t m, size_t p, const json& prim) {
+            const json* indices = accessor_at(prim, "indices", nullptr);
+            const json* positions = accessor_at(prim, nullptr, "POSITION");
+            if (!indices || !positions || indices->contains("sparse")) return;
+            const double component = number_or(*indices, "componentType", 0.0);
+            const int type = std::abs(component) < 1e9 ? int(component) : 0;
+            const size_t size = type == 5121 ? 1 : type == 5123 ? 2 : type == 5125 ? 4 : 0;
+            const auto view_index = indices->find("bufferView");
+            if (size == 0 || view_index == indices->end() || !view_index->is_number_integer()) return;
+            const long long v = view_index->get<long long>();
+            if (v < 0 || size_t(v) >= views.size() || !views[size_t(v)].is_object()) return;
+            const json& view = views[size_t(v)];
+            const double buffer = number_or(view, "buffer", -1.0);
+            if (!(buffer >= 0.0) || buffer != std::floor(buffer)) return;
+            auto [it, fresh] = buffers.try_emplace(size_t(buffer));
+            if (fresh) it->second = buffer_bytes(f, size_t(buffer));
+            if (!it->second) return;
+            const std::string& bytes = *it->second;
+            const double start = number_or(view, "byteOffset", 0.0) + number_or(*indices, "byteOffset", 0.0);
+            const double stride = number_or(view, "byteStride", double(size));
+            const double count = number_or(*indices, "count", 0.0);
+            const double vertices = number_or(*positions, "count", 0.0);
+            if (!(count > 0.0) || start < 0.0 || start + (count - 1.0) * stride + double(size) > double(bytes.size())) return;
+            for (size_t k = 0; k < size_t(count); ++k) {
+                uint32_t value = 0;
+                std::memcpy(&value, bytes.data() + size_t(start + double(k) * stride), size);
+                if (double(value) >= vertices) {
+                    throw InputError(path_, 0,
+                                     "meshes[" + std::to_string(m) + "].primitives[" + std::to_string(p) + "].indices",
+                                     "index " + std::to_string(k) + " is " + std::to_string(value) +
+                                         ", beyond the " + whole(vertices) +
+                                         " vertices of its POSITION accessor");
                 }
             }
-        }
+        });
     }
 
     // What the meshes' accessors take once imported, refused before Assimp
