@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 
@@ -224,6 +225,9 @@ TEST(GltfImport, PercentEncodedUrisAndABinaryFileNamedGltf) {
     const std::string path = dir.write("encoded.gltf", doc.dump());
     const Scene s = load_scene(path);
     EXPECT_EQ(s.shapes.size(), load_scene(g.write(dir, "embedded.gltf")).shapes.size());
+    // Named from its own folder, without one (Assimp then asks for the uri alone).
+    EXPECT_EQ(std::system(("cd '" + dir.file("") + "' && " + CAUSTICA_BINARY + " plan encoded.gltf --threads 1 > /dev/null 2>&1").c_str()),
+              0);
     // The same file as a GLB container, under a .gltf name and a .glb one.
     std::string json_text = g.doc.dump();
     json_text.resize((json_text.size() + 3) / 4 * 4, ' ');

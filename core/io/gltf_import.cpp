@@ -58,6 +58,9 @@ struct GltfFile {
     std::string bytes;
     bool glb = false;
     size_t json_end = 0;  // a GLB's: the byte after its JSON chunk
+    // A GLB's BIN chunk (its buffer without a uri), when one follows the
+    // JSON whole.
+    std::optional<std::string_view> bin;
     json doc;
 };
 
@@ -83,6 +86,12 @@ GltfFile read_gltf(const std::string& path) {
         }
         text = f.bytes.substr(20, chunk_length);
         f.json_end = 20 + size_t(chunk_length);
+        uint32_t bin_length = 0;
+        if (f.json_end + 8 <= f.bytes.size()) std::memcpy(&bin_length, f.bytes.data() + f.json_end, 4);
+        if (f.json_end + 8 <= f.bytes.size() && f.bytes.compare(f.json_end + 4, 4, std::string("BIN\0", 4)) == 0 &&
+            uint64_t(f.json_end) + 8 + bin_length <= f.bytes.size()) {
+            f.bin = std::string_view(f.bytes).substr(f.json_end + 8, bin_length);
+        }
     }
     try {
         f.doc = json::parse(text);
@@ -177,33 +186,50 @@ std::string percent_decoded(const std::string& uri) {
     return out;
 }
 
+// The file a uri names in `dir`: as written when a file has that name,
+// else percent-decoded when one has that (a name decoding to a NUL names
+// none), else as written. An absolute uri is itself.
+fs::path uri_file(const fs::path& dir, const std::string& uri) {
+    const auto exists = [](const fs::path& file) {
+        std::error_code ec;  // a name the system cannot look up: not there
+        return fs::exists(file, ec);
+    };
+    const fs::path as_written = dir / uri;
+    if (exists(as_written)) return as_written;
+    const std::string name = percent_decoded(uri);
+    if (name.find('\0') != std::string::npos) return as_written;
+    const fs::path decoded = dir / name;
+    return exists(decoded) ? decoded : as_written;
+}
+
 // What Assimp opens: the main file from memory (tagged_bytes, under a name
 // whose extension says its format), the files it refers to from disk, a
 // percent-encoded name decoded when no file has it as it is written.
 class GltfFileSystem : public Assimp::DefaultIOSystem {
   public:
     GltfFileSystem(std::string main, std::string bytes)
-        : main_(std::move(main)), dir_(fs::path(main_).parent_path().string() + "/"), bytes_(std::move(bytes)) {}
+        : main_(std::move(main)), dir_(folder_of(main_)), bytes_(std::move(bytes)) {}
     bool Exists(const char* file) const override {
-        return file == main_ || DefaultIOSystem::Exists(file) || DefaultIOSystem::Exists(decoded(file).c_str());
+        return file == main_ || DefaultIOSystem::Exists(found(file).c_str());
     }
     Assimp::IOStream* Open(const char* file, const char* mode) override {
         if (file == main_) return new Assimp::MemoryIOStream(reinterpret_cast<const uint8_t*>(bytes_.data()), bytes_.size());
-        if (!DefaultIOSystem::Exists(file)) {
-            const std::string name = decoded(file);
-            if (DefaultIOSystem::Exists(name.c_str())) return DefaultIOSystem::Open(name.c_str(), mode);
-        }
-        return DefaultIOSystem::Open(file, mode);
+        return DefaultIOSystem::Open(found(file).c_str(), mode);
     }
 
   private:
-    // The uri's part decoded, not the folder Assimp put before it (a
-    // folder named with a literal "%20" stays as it is); a name that
-    // decodes to a NUL names no file.
-    std::string decoded(const std::string& file) const {
-        const bool in_dir = file.rfind(dir_, 0) == 0;
-        const std::string name = in_dir ? dir_ + percent_decoded(file.substr(dir_.size())) : percent_decoded(file);
-        return name.find('\0') == std::string::npos ? name : std::string();
+    // The folder Assimp puts before a uri: the main file's as given ("" for
+    // a name without one).
+    static std::string folder_of(const std::string& main) {
+        const std::string dir = fs::path(main).parent_path().string();
+        return dir.empty() ? dir : dir + "/";
+    }
+    // The file Assimp asks for, the uri after the folder it put before it
+    // looked up as uri_file does (a folder named with a literal "%20"
+    // stays as it is).
+    std::string found(const std::string& file) const {
+        if (file.rfind(dir_, 0) != 0) return file;
+        return uri_file(dir_, file.substr(dir_.size())).string();
     }
     std::string main_, dir_, bytes_;
 };
@@ -219,6 +245,13 @@ std::string whole(double v) {
 double number_or(const json& j, const char* key, double fallback) {
     const auto it = j.find(key);
     return it != j.end() && it->is_number() ? it->get<double>() : fallback;
+}
+
+// The bytes of one component of an accessor's componentType (BYTE to
+// FLOAT); 0 for another.
+int component_bytes(const json& accessor) {
+    const double type = number_or(accessor, "componentType", 0.0);
+    return type == 5120 || type == 5121 ? 1 : type == 5122 || type == 5123 ? 2 : type == 5125 || type == 5126 ? 4 : 0;
 }
 
 // j[key] when it is a string (json::value throws for another type).
@@ -451,18 +484,16 @@ class Importer {
         const long long v = view_index->get<long long>();
         if (v < 0 || size_t(v) >= json_["bufferViews"].size() || !json_["bufferViews"][size_t(v)].is_object()) return;
         const json& view = json_["bufferViews"][size_t(v)];
-        static const std::map<int, int> kComponentBytes = {{5120, 1}, {5121, 1}, {5122, 2}, {5123, 2}, {5125, 4}, {5126, 4}};
-        const double component = number_or(a, "componentType", 0.0);
-        const auto size = kComponentBytes.find(std::abs(component) < 1e9 ? int(component) : 0);
-        if (size == kComponentBytes.end()) return;
+        const int size = component_bytes(a);
+        if (size == 0) return;
         const std::string key = "accessors[" + std::to_string(i) + "]";
         const double offset = number_or(a, "byteOffset", 0.0) + number_or(view, "byteOffset", 0.0);
-        if (std::fmod(offset, size->second) != 0.0) {
+        if (std::fmod(offset, size) != 0.0) {
             throw InputError(path_, 0, key, "starts at byte " + whole(offset) +
                                                 " of its buffer, not a multiple of its components' " +
-                                                std::to_string(size->second) + " bytes");
+                                                std::to_string(size) + " bytes");
         }
-        const double element = double(components) * size->second;
+        const double element = double(components) * size;
         const double stride = number_or(view, "byteStride", element);
         if (stride < element) {
             throw InputError(path_, 0, key, "its buffer view's byteStride " + whole(stride) +
@@ -484,23 +515,12 @@ class Importer {
     // threes: a remainder is a truncated file (Assimp dropped the last
     // triangle without a word).
     void check_triangle_counts() const {
-        if (!json_.contains("meshes") || !json_["meshes"].is_array() || !json_.contains("accessors") ||
-            !json_["accessors"].is_array()) {
-            return;
-        }
-        const json& accessors = json_["accessors"];
         for_each_triangle_list([&](size_t m, size_t p, const json& prim) {
-            long long index = -1;
-            std::string what = "indices";
-            if (prim.contains("indices") && prim["indices"].is_number_integer()) {
-                index = prim["indices"].get<long long>();
-            } else if (prim.contains("attributes") && prim["attributes"].is_object() &&
-                       prim["attributes"].contains("POSITION") && prim["attributes"]["POSITION"].is_number_integer()) {
-                index = prim["attributes"]["POSITION"].get<long long>();
-                what = "attributes.POSITION";
-            }
-            if (index < 0 || size_t(index) >= accessors.size() || !accessors[size_t(index)].is_object()) return;
-            const double count = number_or(accessors[size_t(index)], "count", 0.0);
+            const bool indexed = prim.contains("indices") && prim["indices"].is_number_integer();
+            const json* counted = indexed ? accessor_of(prim, "indices") : position_accessor(prim);
+            const std::string what = indexed ? "indices" : "attributes.POSITION";
+            if (!counted) return;
+            const double count = number_or(*counted, "count", 0.0);
             if (std::fmod(count, 3.0) != 0.0) {
                 throw InputError(path_, 0,
                                  "meshes[" + std::to_string(m) + "].primitives[" + std::to_string(p) + "]." + what,
@@ -508,6 +528,21 @@ class Importer {
                                      " indices, not a multiple of 3");
             }
         });
+    }
+
+    // The accessor holder[key] names (a primitive's "indices", its
+    // attributes' "POSITION"); nullptr when it names none.
+    const json* accessor_of(const json& holder, const char* key) const {
+        if (!holder.is_object() || !holder.contains(key) || !holder[key].is_number_integer() ||
+            !json_.contains("accessors") || !json_["accessors"].is_array()) {
+            return nullptr;
+        }
+        const long long i = holder[key].get<long long>();
+        const json& accessors = json_["accessors"];
+        return i >= 0 && size_t(i) < accessors.size() && accessors[size_t(i)].is_object() ? &accessors[size_t(i)] : nullptr;
+    }
+    const json* position_accessor(const json& prim) const {
+        return prim.contains("attributes") ? accessor_of(prim["attributes"], "POSITION") : nullptr;
     }
 
     // f(mesh index, primitive index, primitive) for each primitive of the
@@ -535,28 +570,14 @@ class Importer {
             return std::nullopt;
         }
         const std::string uri = string_or(json_["buffers"][b], "uri", "");
-        if (uri.empty()) {
-            if (!f.glb || b != 0 || f.json_end + 8 > f.bytes.size()) return std::nullopt;
-            uint32_t length = 0;
-            std::memcpy(&length, f.bytes.data() + f.json_end, 4);
-            if (f.bytes.compare(f.json_end + 4, 4, std::string("BIN\0", 4)) != 0 ||
-                uint64_t(f.json_end) + 8 + length > f.bytes.size()) {
-                return std::nullopt;
-            }
-            return f.bytes.substr(f.json_end + 8, length);
-        }
+        if (uri.empty()) return b == 0 && f.bin ? std::optional<std::string>(*f.bin) : std::nullopt;
         if (uri.rfind("data:", 0) == 0) {
             const size_t comma = uri.find(',');
             if (comma == std::string::npos || uri.rfind(";base64", comma) == std::string::npos) return std::nullopt;
             return base64_decoded(std::string_view(uri).substr(comma + 1));
         }
         std::error_code ec;
-        const fs::path dir = fs::absolute(path_).parent_path();
-        fs::path file = dir / uri;
-        if (const std::string name = percent_decoded(uri); !fs::is_regular_file(file, ec)) {
-            if (name.find('\0') != std::string::npos) return std::nullopt;
-            file = dir / name;
-        }
+        const fs::path file = uri_file(fs::absolute(path_).parent_path(), uri);
         if (!fs::is_regular_file(file, ec)) return std::nullopt;
         return read_input_file(file.string(), "glTF buffer", input_memory_budget());
     }
@@ -564,30 +585,16 @@ class Importer {
     // A triangle list's indices below its vertex count (Assimp left out,
     // without a word, each triangle using one beyond: a mesh lost some).
     void check_index_ranges(const GltfFile& f) const {
-        if (!json_.contains("meshes") || !json_["meshes"].is_array() || !json_.contains("accessors") ||
-            !json_["accessors"].is_array() || !json_.contains("bufferViews") || !json_["bufferViews"].is_array()) {
-            return;
-        }
-        const json& accessors = json_["accessors"];
+        if (!json_.contains("bufferViews") || !json_["bufferViews"].is_array()) return;
         const json& views = json_["bufferViews"];
         std::map<size_t, std::optional<std::string>> buffers;  // read once, when an index needs them
-        const auto accessor_at = [&](const json& prim, const char* key, const char* attribute) -> const json* {
-            const json* holder = attribute ? (prim.contains("attributes") && prim["attributes"].is_object()
-                                                  ? &prim["attributes"]
-                                                  : nullptr)
-                                           : &prim;
-            const char* name = attribute ? attribute : key;
-            if (!holder || !holder->contains(name) || !(*holder)[name].is_number_integer()) return nullptr;
-            const long long i = (*holder)[name].get<long long>();
-            return i >= 0 && size_t(i) < accessors.size() && accessors[size_t(i)].is_object() ? &accessors[size_t(i)] : nullptr;
-        };
         for_each_triangle_list([&](size_t m, size_t p, const json& prim) {
-            const json* indices = accessor_at(prim, "indices", nullptr);
-            const json* positions = accessor_at(prim, nullptr, "POSITION");
+            const json* indices = accessor_of(prim, "indices");
+            const json* positions = position_accessor(prim);
             if (!indices || !positions || indices->contains("sparse")) return;
-            const double component = number_or(*indices, "componentType", 0.0);
-            const int type = std::abs(component) < 1e9 ? int(component) : 0;
-            const size_t size = type == 5121 ? 1 : type == 5123 ? 2 : type == 5125 ? 4 : 0;
+            // Indices are unsigned: UNSIGNED_BYTE, _SHORT or _INT.
+            const double type = number_or(*indices, "componentType", 0.0);
+            const size_t size = type == 5121 || type == 5123 || type == 5125 ? size_t(component_bytes(*indices)) : 0;
             const auto view_index = indices->find("bufferView");
             if (size == 0 || view_index == indices->end() || !view_index->is_number_integer()) return;
             const long long v = view_index->get<long long>();
@@ -638,10 +645,11 @@ class Importer {
             if (!a.is_object()) continue;
             const double count = number_or(a, "count", 0.0);
             const auto type = kComponents.find(string_or(a, "type", ""));
-            const double bytes = std::max(count, 0.0) * (type == kComponents.end() ? 1 : type->second) *
+            const int components = type == kComponents.end() ? 1 : type->second;
+            const double bytes = std::max(count, 0.0) * components *
                                  (count > double(kInlineVertices) ? kBytesPerFileNumber : kBytesPerNumber);
             total += bytes;
-            check_accessor_layout(a, i, type == kComponents.end() ? 1 : type->second);
+            check_accessor_layout(a, i, components);
             if (bytes > budget || total > budget) {
                 char text[256];
                 std::snprintf(text, sizeof text,
@@ -684,21 +692,7 @@ class Importer {
             if (!f) throw InputError(path_, 0, "", "cannot write an embedded texture to " + file.string());
             return file.string();
         }
-        // A uri as written, or percent-decoded when no file has it as written.
-        const auto resolved = [&](const std::string& uri) {
-            const fs::path rel(uri);
-            return (rel.is_absolute() ? rel : fs::absolute(path_).parent_path() / rel).lexically_normal();
-        };
-        const auto exists = [](const fs::path& file) {
-            std::error_code ec;  // a name the system cannot look up: not there
-            return fs::exists(file, ec);
-        };
-        const fs::path as_written = resolved(s);
-        if (const std::string name = percent_decoded(s); !exists(as_written) && name.find('\0') == std::string::npos) {
-            const fs::path decoded = resolved(name);
-            if (exists(decoded)) return decoded.string();
-        }
-        return as_written.string();
+        return uri_file(fs::absolute(path_).parent_path(), s).lexically_normal().string();
     }
 
     void materials(const aiScene& scene) {
@@ -915,13 +909,11 @@ class Importer {
             // A mesh that several nodes place is one shared mesh, each node
             // an instance of it; an emitting one is copied (instances do not emit).
             // The geometry's keys, in the shape or in the shared mesh.
-            for (size_t i = 0; i < p.size(); ++i) {
-                if (!std::isfinite(p[i])) {
+            for (size_t i = 0; i + 2 < p.size(); i += 3) {
+                if (!std::isfinite(p[i]) || !std::isfinite(p[i + 1]) || !std::isfinite(p[i + 2])) {
                     throw InputError(path_, 0, "mesh " + where,
                                      "vertex " + std::to_string(i / 3) + "'s position is not finite");
                 }
-            }
-            for (size_t i = 0; i + 2 < p.size(); i += 3) {
                 const DVec3 q(world * glm::dvec4(p[i], p[i + 1], p[i + 2], 1.0));
                 out_.bounds_lo = glm::min(out_.bounds_lo, q);
                 out_.bounds_hi = glm::max(out_.bounds_hi, q);
