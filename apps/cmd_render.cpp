@@ -381,10 +381,7 @@ int run_render(const RenderOptions& o) {
     // that ended alone would leave the others in a collective.
     std::optional<TimeLimitWatchdog> watchdog;
     if (o.time_limit > 0.0 && !dist::active()) {
-        const auto now = std::chrono::steady_clock::now();
-        watchdog.emplace(t0, now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                      std::chrono::duration<double>(o.time_limit - seconds_spent(t0))),
-                         toml_double(o.time_limit));
+        watchdog.emplace(t0, o.time_limit - seconds_spent(t0), toml_double(o.time_limit));
         watchdog->set_phase("while loading the scene");
     }
     // A refusal thrown here disarms the watchdog where it is thrown, not
@@ -408,9 +405,7 @@ int run_render(const RenderOptions& o) {
         // Rounds begun later than the writes allow cannot end in time.
         const double spent = seconds_spent(t0);
         const double write = expected_write_seconds(scene, config, slowdown(spent));
-        watchdog->tighten(std::chrono::steady_clock::now() +
-                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                              std::chrono::duration<double>(o.time_limit - spent - write)));
+        watchdog->tighten(o.time_limit - spent - write);
         watchdog->set_phase("while planning the render");
     }
     disarming([&] { check_receivers(scene, config); });  // a receiver named is in the scene, before the folder

@@ -7,8 +7,17 @@
 
 namespace caustica {
 
-TimeLimitWatchdog::TimeLimitWatchdog(Clock::time_point start, Clock::time_point deadline, std::string limit_text)
-    : start_(start), deadline_(deadline), limit_text_(std::move(limit_text)), thread_([this] { run(); }) {}
+namespace {
+
+TimeLimitWatchdog::Clock::time_point from_now(double seconds) {
+    return TimeLimitWatchdog::Clock::now() + std::chrono::duration_cast<TimeLimitWatchdog::Clock::duration>(
+                                                 std::chrono::duration<double>(seconds));
+}
+
+}  // namespace
+
+TimeLimitWatchdog::TimeLimitWatchdog(Clock::time_point start, double seconds_left, std::string limit_text)
+    : start_(start), deadline_(from_now(seconds_left)), limit_text_(std::move(limit_text)), thread_([this] { run(); }) {}
 
 TimeLimitWatchdog::~TimeLimitWatchdog() {
     disarm();
@@ -17,7 +26,8 @@ TimeLimitWatchdog::~TimeLimitWatchdog() {
 
 void TimeLimitWatchdog::set_phase(const char* phase) { phase_.store(phase); }
 
-void TimeLimitWatchdog::tighten(Clock::time_point deadline) {
+void TimeLimitWatchdog::tighten(double seconds_left) {
+    const Clock::time_point deadline = from_now(seconds_left);
     std::lock_guard lock(mutex_);
     if (deadline < deadline_) deadline_ = deadline;
     wake_.notify_all();

@@ -20,17 +20,18 @@ namespace caustica {
 class TimeLimitWatchdog {
 public:
     using Clock = std::chrono::steady_clock;
-    // Refuses at `deadline` (exit status 2, the message naming
-    // --time-limit and `limit_text`, the limit as given) unless disarmed.
-    TimeLimitWatchdog(Clock::time_point start, Clock::time_point deadline, std::string limit_text);
+    // Refuses `seconds_left` from now (exit status 2, the message naming
+    // --time-limit and `limit_text`, the limit as given, and the time since
+    // `start`) unless disarmed.
+    TimeLimitWatchdog(Clock::time_point start, double seconds_left, std::string limit_text);
     ~TimeLimitWatchdog();  // disarms
     TimeLimitWatchdog(const TimeLimitWatchdog&) = delete;
     TimeLimitWatchdog& operator=(const TimeLimitWatchdog&) = delete;
 
     // What the render is doing, for the message ("while loading the scene").
     void set_phase(const char* phase);
-    // An earlier deadline, once the writes' time is known.
-    void tighten(Clock::time_point deadline);
+    // An earlier deadline, `seconds_left` from now (once the writes' time is known).
+    void tighten(double seconds_left);
     // The camera samples begin: the render's own deadlines keep the limit now.
     void disarm();
 
