@@ -812,15 +812,10 @@ class Importer {
                 return it->second.value;
             }
             case SpectrumValue::Samples: {
-                // Its colour under D65, as the project takes a reflectance's
-                // (core/spectrum.h), per channel over D65's own so that a
-                // constant reflectance keeps its value: the values as they
-                // are, not normalised as a light's spectrum is.
-                const auto f = sampled(s->samples, p, ps);
-                const auto c = reflectance_to_linear_srgb(f);
-                const auto white = reflectance_to_linear_srgb([](double) { return 1.0; });
+                // The values as they are (rgb_under_d65), not normalised
+                // as a light's spectrum is.
                 warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\": a sampled reflectance becomes its RGB under D65");
-                return Color(float(c[0] / white[0]), float(c[1] / white[1]), float(c[2] / white[2]));
+                return rgb_under_d65(sampled(s->samples, p, ps));
             }
             default:
                 warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\": only RGB, constant or texture reflectances are read; 0.5 is used");
@@ -864,6 +859,15 @@ class Importer {
             warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\" " + text(c) + " is outside [0, 1] as a reflectance; clamped to " + text(k));
         }
         return k;
+    }
+
+    // A spectrum's colour under D65 as the project takes a reflectance's
+    // (core/spectrum.h), per channel over D65's own, so that a constant
+    // keeps its value.
+    static Color rgb_under_d65(const std::function<double(double)>& f) {
+        const auto c = reflectance_to_linear_srgb(f);
+        const auto white = reflectance_to_linear_srgb([](double) { return 1.0; });
+        return Color(float(c[0] / white[0]), float(c[1] / white[1]), float(c[2] / white[2]));
     }
 
     std::function<double(double)> sampled(const std::vector<double>& v, const Param& p, const Params& ps) {
@@ -1141,11 +1145,8 @@ class Importer {
             default:
                 return std::nullopt;
         }
-        const auto f = sampled(samples, p, ps);
-        const auto c = reflectance_to_linear_srgb(f);
-        const auto white = reflectance_to_linear_srgb([](double) { return 1.0; });
-        Color rgb;
-        for (int i = 0; i < 3; ++i) rgb[i] = std::clamp(float(c[i] / white[i]), 0.0f, 1000.0f);
+        Color rgb = rgb_under_d65(sampled(samples, p, ps));
+        for (int i = 0; i < 3; ++i) rgb[i] = std::clamp(rgb[i], 0.0f, 1000.0f);
         warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\" from " + from +
                                     " becomes its RGB under D65 (caustica's conductors take eta and k per RGB channel)");
         return rgb;
