@@ -260,6 +260,23 @@ Shape "sphere"
     EXPECT_GT(c[2], 0.1);
 }
 
+// Outside its samples a sampled reflectance is 0, as pbrt-v4's piecewise
+// linear spectrum is: a band of 0.5 over 500-600 nm is green, its red and
+// blue well below 0.5 (held at its end values it would be a grey 0.5).
+TEST(PbrtImport, ASampledReflectanceIsZeroOutsideItsSamples) {
+    const PbrtImport im = import_pbrt_string(std::string(kCamera) + R"(
+Material "diffuse" "spectrum reflectance" [500 0.5 600 0.5]
+Shape "sphere"
+)",
+                                             "scene.pbrt", ".");
+    const auto c = numbers_of(material_of(im, 0).get("albedo"));
+    ASSERT_EQ(c.size(), 3u);
+    EXPECT_GT(c[1], 0.3);
+    EXPECT_LT(c[0], 0.35);
+    EXPECT_LT(c[2], 0.1);
+    EXPECT_GT(c[1], c[0]);
+}
+
 // A sampled index of refraction: its value at 587.56 nm (interpolated) is
 // the ior; where it varies over the visible, its Abbe number from n_F, n_d
 // and n_C, warned as approximated. A constant one is exact, unwarned.
@@ -489,12 +506,38 @@ TEST(PbrtImport, EmittingMeshFacesItsNormals) {
                                        "AttributeBegin\nScale 1 -1 1\nAreaLightSource \"diffuse\" \"rgb L\" [1 1 1]\n" + quad +
                                        " \"normal N\" [0 1 0 0 1 0 0 1 0 0 1 0]\nAttributeEnd\n"
                                        // Not emitting: its winding, as given.
-                                       + quad + " \"normal N\" [0 1 0 0 1 0 0 1 0 0 1 0]\n");
-    ASSERT_EQ(s.shapes.size(), 4u);
+                                       + quad + " \"normal N\" [0 1 0 0 1 0 0 1 0 0 1 0]\n"
+                                       // Without N, ReverseOrientation turns the winding's side: up.
+                                       "AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [1 1 1]\nReverseOrientation\n" +
+                                       quad + "\nAttributeEnd\n");
+    ASSERT_EQ(s.shapes.size(), 5u);
     for (float y : facing(s.shapes[0])) EXPECT_NEAR(y, 1.0f, 1e-6f) << "faces its normals, up";
     for (float y : facing(s.shapes[1])) EXPECT_NEAR(y, -1.0f, 1e-6f) << "ReverseOrientation: its normals negated, down";
     for (float y : facing(s.shapes[2])) EXPECT_NEAR(y, -1.0f, 1e-6f) << "mirrored: its normals point down";
     for (float y : facing(s.shapes[3])) EXPECT_NEAR(y, -1.0f, 1e-6f) << "no area light: the winding's side";
+    for (float y : facing(s.shapes[4])) EXPECT_NEAR(y, 1.0f, 1e-6f) << "no N, ReverseOrientation: the clockwise side";
+    const auto& reversed = std::get<MeshGeometry>(s.shapes[1].geometry);
+    ASSERT_FALSE(reversed.normals.empty());
+    EXPECT_NEAR(reversed.normals[0].y, -1.0f, 1e-6f) << "its shading normals negated with it";
+
+    // The same from a PLY file with normals, as a plymesh: the file's normals decide.
+    dir.write("panel.ply",
+              "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+              "property float nx\nproperty float ny\nproperty float nz\nelement face 2\n"
+              "property list uchar int vertex_indices\nend_header\n"
+              "-1 2 -1 0 1 0\n1 2 -1 0 1 0\n1 2 1 0 1 0\n-1 2 1 0 1 0\n3 0 1 2\n3 0 2 3\n");
+    const Scene ply = load_text(dir, std::string(kCamera) +
+                                         "AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [1 1 1]\n"
+                                         "Shape \"plymesh\" \"string filename\" \"panel.ply\"\n"
+                                         "ReverseOrientation\nShape \"plymesh\" \"string filename\" \"panel.ply\"\nAttributeEnd\n"
+                                         "Shape \"plymesh\" \"string filename\" \"panel.ply\"\n"
+                                         "AttributeBegin\nReverseOrientation\nShape \"plymesh\" \"string filename\" \"panel.ply\"\nAttributeEnd\n");
+    ASSERT_EQ(ply.shapes.size(), 4u);
+    for (float y : facing(ply.shapes[0])) EXPECT_NEAR(y, 1.0f, 1e-6f) << "plymesh: faces its file's normals, up";
+    for (float y : facing(ply.shapes[1])) EXPECT_NEAR(y, -1.0f, 1e-6f) << "plymesh, ReverseOrientation: down";
+    for (float y : facing(ply.shapes[2])) EXPECT_NEAR(y, -1.0f, 1e-6f) << "plymesh without an area light: its winding";
+    for (float y : facing(ply.shapes[3])) EXPECT_NEAR(y, 1.0f, 1e-6f) << "plymesh, ReverseOrientation, not emitting: turned round as a trianglemesh is";
+    EXPECT_NEAR(std::get<MeshGeometry>(ply.shapes[3].geometry).normals[0].y, -1.0f, 1e-6f);
 }
 
 TEST(PbrtImport, IncludeAndInstances) {

@@ -309,6 +309,9 @@ INSTANTIATE_TEST_SUITE_P(
                  "[[shapes]]\ntype = \"sphere\"\nmaterial = \"white\"\ncenter = [0, 0, 0]\n"
                  "radius = 1\ntransform = { scale = [1, 2, 1] }\n",
                  "shapes[0].transform: analytic shapes take only rotation"},
+        BadInput{"unknown winding", "[[shapes]]\ntype = \"mesh\"\nmaterial = \"white\"\n"
+                                    "positions = [0, 0, 0, 1, 0, 0, 0, 1, 0]\nindices = [0, 1, 2]\nwinding = \"cw\"\n",
+                 ":14: shapes[0].winding: unknown value \"cw\""},
         BadInput{"TOML syntax", "[[shapes]\ntype = \"sphere\"\n", ":9: TOML syntax error"}),
     [](const auto& param) { return testing::test_name(param.param.what); });
 
@@ -329,6 +332,34 @@ TEST(SceneLoader, DropsDegenerateTriangles) {
         kHeader + "[[shapes]]\ntype = \"mesh\"\nmaterial = \"white\"\nfile = \"mesh.obj\"\n",
         dir.path().string());
     EXPECT_EQ(std::get<MeshGeometry>(s.shapes[0].geometry).triangle_count(), 1u);
+}
+
+// A mesh triangle faces its counter-clockwise side; `winding = "normals"`
+// its vertex normals' side whatever its winding; `reverse` the other side,
+// normals negated too.
+TEST(SceneLoader, AMeshFacesItsWindingItsNormalsOrTheOtherSide) {
+    // Two triangles in z = 0: the first wound to face +z, the second -z; normals +z.
+    const std::string mesh = "[[shapes]]\ntype = \"mesh\"\nmaterial = \"white\"\n"
+                             "positions = [0, 0, 0, 1, 0, 0, 0, 1, 0, 2, 0, 0, 3, 0, 0, 2, 1, 0]\n"
+                             "indices = [0, 1, 2, 3, 5, 4]\nnormals = [0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1]\n";
+    const auto facing = [&](const std::string& keys) {
+        const Scene s = testing::scene_from_string(kHeader + mesh + keys, ".");
+        const auto& m = std::get<MeshGeometry>(s.shapes[0].geometry);
+        std::vector<float> z;
+        for (size_t t = 0; t < m.triangle_count(); ++t) {
+            const Vec3 a = m.positions[m.indices[3 * t]], b = m.positions[m.indices[3 * t + 1]], c = m.positions[m.indices[3 * t + 2]];
+            z.push_back(glm::normalize(glm::cross(b - a, c - a)).z);
+        }
+        z.push_back(m.normals[0].z);
+        return z;
+    };
+    EXPECT_EQ(facing(""), (std::vector<float>{1.0f, -1.0f, 1.0f}));
+    EXPECT_EQ(facing("winding = \"counter-clockwise\"\n"), (std::vector<float>{1.0f, -1.0f, 1.0f}));
+    EXPECT_EQ(facing("winding = \"normals\"\n"), (std::vector<float>{1.0f, 1.0f, 1.0f}));
+    EXPECT_EQ(facing("winding = \"normals\"\nreverse = true\n"), (std::vector<float>{-1.0f, -1.0f, -1.0f}));
+    EXPECT_EQ(facing("reverse = true\n"), (std::vector<float>{-1.0f, 1.0f, -1.0f}));
+    // Under a mirroring transform the normals go with the surface: still its side.
+    EXPECT_EQ(facing("winding = \"normals\"\ntransform = { scale = [1, 1, -1] }\n"), (std::vector<float>{-1.0f, -1.0f, -1.0f}));
 }
 
 TEST(SceneLoader, FindsTheLineOfADottedKey) {

@@ -815,7 +815,7 @@ class Importer {
                 // The values as they are (rgb_under_d65), not normalised
                 // as a light's spectrum is.
                 warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\": a sampled reflectance becomes its RGB under D65");
-                return rgb_under_d65(sampled(s->samples, p, ps));
+                return rgb_under_d65(sampled(s->samples, p, ps, Outside::Zero));
             }
             default:
                 warn_at(p.file, p.line, ps.directive + ": \"" + p.name + "\": only RGB, constant or texture reflectances are read; 0.5 is used");
@@ -870,15 +870,23 @@ class Importer {
         return Color(float(c[0] / white[0]), float(c[1] / white[1]), float(c[2] / white[2]));
     }
 
-    std::function<double(double)> sampled(const std::vector<double>& v, const Param& p, const Params& ps) {
+    // (wavelength, value) pairs as a function of the wavelength, linear
+    // between them. Outside them a reflectance's or an emission's is 0, as
+    // pbrt-v4's PiecewiseLinear spectrum is (`Outside::Zero`); an index's
+    // and a conductor's eta and k hold their end values (`Outside::Hold`),
+    // where pbrt-v4's 0 would be no refraction, or no Fresnel term at all.
+    enum class Outside { Zero, Hold };
+    std::function<double(double)> sampled(const std::vector<double>& v, const Param& p, const Params& ps,
+                                          Outside outside = Outside::Hold) {
         std::vector<std::pair<double, double>> pts;
         for (size_t i = 0; i + 1 < v.size(); i += 2) {
             if (!pts.empty() && !(v[i] > pts.back().first)) ps.fail(p, "wavelengths must increase");
             pts.emplace_back(v[i], v[i + 1]);
         }
-        return [pts](double l) {
-            if (l <= pts.front().first) return pts.front().second;
-            if (l >= pts.back().first) return pts.back().second;
+        const bool zero = outside == Outside::Zero;
+        return [pts, zero](double l) {
+            if (l <= pts.front().first) return zero && l < pts.front().first ? 0.0 : pts.front().second;
+            if (l >= pts.back().first) return zero && l > pts.back().first ? 0.0 : pts.back().second;
             auto it = std::lower_bound(pts.begin(), pts.end(), l, [](const auto& a, double x) { return a.first < x; });
             const auto& b = *it;
             const auto& a = *(it - 1);
@@ -925,7 +933,7 @@ class Importer {
                 return;
             }
             case SpectrumValue::Samples: {
-                const auto f = sampled(s->samples, p, ps);
+                const auto f = sampled(s->samples, p, ps, Outside::Zero);
                 const double y = rgb_of_spectrum(f, 1.0).luminance();
                 const Color c = y > 0.0 ? rgb_of_spectrum(f, scale / y) : Color(0.0f);
                 warn_at(p.file, p.line, ps.directive + ": a sampled emission spectrum becomes its RGB");
@@ -1484,7 +1492,7 @@ class Importer {
         if (!meshes_.contains(key)) {
             out_.origins.push_back({"meshes." + key, e.file, e.line});
             toml::table m;
-            for (const char* g : {"file", "positions", "indices", "normals", "uvs"}) {
+            for (const char* g : {"file", "positions", "indices", "normals", "uvs", "winding", "reverse"}) {
                 if (const toml::node* v = e.shape.get(g)) m.insert_or_assign(g, *v);
             }
             if (e.m != glm::dmat4(1.0)) m.insert_or_assign("transform", matrix_table(e.m));
@@ -1667,7 +1675,9 @@ class Importer {
                     for (double& x : nn) x = -x;
                 }
                 s.insert_or_assign("normals", number_array(nn));
-                if (state_.area) orient_to_normals(tri, P, nn);
+                // Wound the other way and N negated above: the emitting side
+                // is -N's, or without N the clockwise one, as pbrt-v4's.
+                if (state_.area) s.insert_or_assign("winding", "normals");
             }
             s.insert_or_assign("indices", number_array(tri));
             const auto uv = ps.numbers("uv", {"point2", "float"}, 2);
@@ -1682,7 +1692,10 @@ class Importer {
             const fs::path p = path_of(*file);
             s.insert_or_assign("type", "mesh");
             s.insert_or_assign("file", fs::absolute(p).lexically_normal().string());
-            if (state_.reverse && one_sided_emitter) warn(line, "Shape \"plymesh\": ReverseOrientation of an emitting PLY mesh is not supported; it emits on its faces' counter-clockwise side");
+            // pbrt-v4's mesh faces its N where it has them (the file's),
+            // else its winding's side; ReverseOrientation turns either.
+            if (state_.area) s.insert_or_assign("winding", "normals");
+            if (state_.reverse) s.insert_or_assign("reverse", true);
             if (const Param* d = ps.find("displacement")) warn_at(d->file, d->line, "Shape \"plymesh\": displacement is not supported; ignored");
             ignore(ps, {"edgelength"});
         } else {
@@ -1695,28 +1708,6 @@ class Importer {
         }
         unused(ps);
         add_shape(std::move(s), line, frame);
-    }
-
-    // pbrt-v4 emits on the side of a mesh's normals N where it has them
-    // (its triangles face their interpolated N, whatever their winding,
-    // ReverseOrientation having negated N), caustica on the side its
-    // triangles wind counter-clockwise: each triangle whose geometric normal
-    // (as the loader places it, through the CTM's inverse transpose) points
-    // away from the mean of its three normals is wound the other way.
-    void orient_to_normals(std::vector<double>& tri, const std::vector<double>& P, const std::vector<double>& N) const {
-        const glm::dmat3 normal_matrix = glm::transpose(glm::inverse(glm::dmat3(state_.ctm)));
-        const auto at = [](const std::vector<double>& v, double i) {
-            const size_t k = 3 * size_t(i);
-            return DVec3(v[k], v[k + 1], v[k + 2]);
-        };
-        const auto unit = [](const DVec3& v) { return glm::length(v) > 0.0 ? v / glm::length(v) : DVec3(0.0); };
-        for (size_t i = 0; i + 2 < tri.size(); i += 3) {
-            const DVec3 a = at(P, tri[i]), b = at(P, tri[i + 1]), c = at(P, tri[i + 2]);
-            const DVec3 g = normal_matrix * glm::cross(b - a, c - a);
-            DVec3 mean(0.0);
-            for (int k = 0; k < 3; ++k) mean += unit(normal_matrix * at(N, tri[i + k]));
-            if (glm::dot(g, mean) < 0.0) std::swap(tri[i + 1], tri[i + 2]);
-        }
     }
 
     // A UV sphere of radius r (128 x 64 quads, the poles' rows triangles:

@@ -738,6 +738,23 @@ MeshGeometry load_mesh_shape(const TomlTable& t, const LoadContext& ctx, const T
             for (size_t i = 0; i < m.indices.size(); i += 3) std::swap(m.indices[i + 1], m.indices[i + 2]);
         }
     }
+    // The side a triangle faces (an emitter's, a dielectric's outside): its
+    // counter-clockwise one, or where `winding = "normals"` the side of the
+    // mean of its vertex normals (a mesh without normals keeps its winding);
+    // `reverse` then turns the whole surface inside out, normals too.
+    const std::string winding = t.choice("winding", "counter-clockwise", {"counter-clockwise", "normals"});
+    if (winding == "normals" && !m.normals.empty()) {
+        for (size_t i = 0; i < m.indices.size(); i += 3) {
+            const uint32_t a = m.indices[i], b = m.indices[i + 1], c = m.indices[i + 2];
+            const DVec3 pa(m.positions[a]), pb(m.positions[b]), pc(m.positions[c]);
+            const DVec3 mean = DVec3(m.normals[a]) + DVec3(m.normals[b]) + DVec3(m.normals[c]);
+            if (glm::dot(glm::cross(pb - pa, pc - pa), mean) < 0.0) std::swap(m.indices[i + 1], m.indices[i + 2]);
+        }
+    }
+    if (t.boolean("reverse", false)) {
+        for (size_t i = 0; i < m.indices.size(); i += 3) std::swap(m.indices[i + 1], m.indices[i + 2]);
+        for (Vec3& n : m.normals) n = -n;
+    }
     m.finalize();
     return m;
 }
