@@ -596,6 +596,46 @@ AttributeEnd
         << [&] { std::string all; for (auto& x : warnings) all += "  " + x + "\n"; return all; }();
 }
 
+// An object's sphere, disk or cylinder under an instance's non-uniform
+// transform becomes what the same shape becomes outside an object: a disk
+// or cylinder scaled along its normal or axis stays analytic (in a frame
+// of its own), one made an ellipse or an ellipsoid a mesh, which the
+// instances share. Each has the area of the shape placed directly.
+TEST(PbrtImport, AnalyticShapesUnderANonUniformInstanceAreTheDirectOnes) {
+    TempDir dir;
+    const std::string shapes = "Shape \"disk\" \"float radius\" 1 \"float height\" 0.5\n"
+                               "Shape \"cylinder\" \"float radius\" 1\n"
+                               "Shape \"sphere\" \"float radius\" 1\n";
+    const char* transforms[] = {"Scale 1 1 3", "Scale 2 1 1", "Rotate 30 0 1 0\nScale 2 1 1", "Scale 2 2 2"};
+    std::string instanced = "ObjectBegin \"o\"\n" + shapes + "ObjectEnd\n", direct;
+    for (const char* t : transforms) {
+        instanced += "AttributeBegin\n" + std::string(t) + "\nObjectInstance \"o\"\nAttributeEnd\n";
+        direct += "AttributeBegin\n" + std::string(t) + "\n" + shapes + "AttributeEnd\n";
+    }
+    std::vector<std::string> warnings;
+    const Scene a = load_text(dir, std::string(kCamera) + instanced, &warnings);
+    const Scene b = load_text(dir, std::string(kCamera) + direct);
+    ASSERT_EQ(a.shapes.size(), 12u);
+    ASSERT_EQ(b.shapes.size(), 12u);
+    for (size_t i = 0; i < 12; ++i) {
+        const float direct_area = shape_area(b.shapes[i].geometry);
+        EXPECT_NEAR(shape_area(a.shapes[i].geometry), direct_area, 1e-5f * direct_area) << "shape " << i;
+    }
+    // Scaled along its normal or axis: analytic, as placed directly.
+    EXPECT_TRUE(std::holds_alternative<DiskGeometry>(a.shapes[0].geometry));
+    EXPECT_TRUE(std::holds_alternative<CylinderGeometry>(a.shapes[1].geometry));
+    EXPECT_NEAR(shape_area(a.shapes[1].geometry), 12.0f * kPi, 1e-4f);
+    EXPECT_NEAR(std::get<DiskGeometry>(a.shapes[0].geometry).center.z, 1.5f, 1e-6f);
+    // An ellipse, an elliptic cylinder and ellipsoids: one shared mesh each.
+    for (size_t i : {2u, 3u, 4u, 5u, 7u, 8u}) EXPECT_TRUE(std::holds_alternative<InstanceGeometry>(a.shapes[i].geometry)) << i;
+    EXPECT_EQ(std::get<InstanceGeometry>(a.shapes[3].geometry).mesh.get(), std::get<InstanceGeometry>(a.shapes[6].geometry).mesh.get());
+    // A uniform scale: analytic.
+    EXPECT_TRUE(std::holds_alternative<SphereGeometry>(a.shapes[11].geometry));
+    int tessellated = 0;
+    for (const std::string& w : warnings) tessellated += w.find("of object \"o\": the ObjectInstance at") != std::string::npos;
+    EXPECT_EQ(tessellated, 3) << "warned once for each shape, at the first instance that needs it";
+}
+
 // Every construct caustica does not model is one warning naming its file
 // and line.
 TEST(PbrtImport, EveryUnsupportedFeatureIsWarned) {

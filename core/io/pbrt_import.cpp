@@ -304,6 +304,36 @@ bool round_in_plane(const glm::dmat3& a) {
     return std::abs(s0 - s1) <= tol && std::abs(glm::dot(a[0], a[1])) <= tol * s0;
 }
 
+DVec3 point_of(const glm::dmat4& m, const DVec3& p) { return DVec3(m * glm::dvec4(p, 1.0)); }
+
+// A disk of normal +z at height h that `m` keeps round but scales or shears
+// along its normal: the same disk in a similar frame (the plane's two axes,
+// and its normal as long, on the side m's z is) whose origin is the disk's
+// centre. None where m makes it an ellipse.
+std::optional<glm::dmat4> round_disk_frame(const glm::dmat4& m, double h) {
+    const glm::dmat3 a(m);
+    if (!round_in_plane(a)) return std::nullopt;
+    const DVec3 n = glm::normalize(glm::cross(a[0], a[1])) * (glm::determinant(a) < 0.0 ? -1.0 : 1.0);
+    return glm::dmat4(glm::dvec4(a[0], 0.0), glm::dvec4(a[1], 0.0), glm::dvec4(glm::length(a[0]) * n, 0.0),
+                      glm::dvec4(point_of(m, DVec3(0.0, 0.0, h)), 1.0));
+}
+
+// A cylinder of axis z that `m` keeps round across its axis, scaled along
+// it only: the same cylinder in a similar frame (the axis as long as the
+// cross-section's), its heights scaled by `*k`. None where m makes it
+// elliptic or oblique.
+std::optional<glm::dmat4> round_cylinder_frame(const glm::dmat4& m, double* k) {
+    const glm::dmat3 a(m);
+    const double tol = 1e-5 * glm::length(a[0]) * glm::length(a[2]);
+    if (!round_in_plane(a) || std::abs(glm::dot(a[0], a[2])) > tol || std::abs(glm::dot(a[1], a[2])) > tol) {
+        return std::nullopt;
+    }
+    *k = glm::length(a[2]) / glm::length(a[0]);
+    glm::dmat4 frame = m;
+    frame[2] = glm::dvec4(a[2] / *k, 0.0);
+    return frame;
+}
+
 struct ShapeEntry {
     toml::table shape;  // without its transform
     glm::dmat4 m{1.0};  // world from object
@@ -695,7 +725,14 @@ class Importer {
                 placed.m = state_.ctm;
                 placed.file = file_();
                 placed.line = line;
-                if (instanced_mesh(name, k, e, placed.shape)) {
+                // A mesh, or an analytic shape the instance's transform
+                // makes an ellipse or an ellipsoid: an instance of a shared
+                // mesh. Another analytic shape: copied, in a frame of its
+                // own where the transform scales it along its normal or axis.
+                std::optional<ShapeEntry> copied = analytic_placed(e, state_.ctm * e.m);
+                std::optional<ShapeEntry> tessellated;
+                if (!copied && !is_mesh(e)) tessellated = tessellate_in_instance(name, k, e, line);
+                if (instanced_mesh(name, k, tessellated ? *tessellated : e, placed.shape)) {
                     count_shape(line, d);
                     // Its table here and its shape in the scene.
                     instance_bytes_ += kInstanceTableBytes;
@@ -705,9 +742,9 @@ class Importer {
                                           " MiB a scene's input may take (half the physical memory)");
                     }
                 } else {
-                    charge(e.shape, line, d);
-                    placed.shape = e.shape;
-                    placed.m = state_.ctm * e.m;
+                    charge(copied->shape, line, d);
+                    placed.shape = copied->shape;
+                    placed.m = copied->m;
                 }
                 shapes_.push_back(std::move(placed));
             }
@@ -1304,7 +1341,6 @@ class Importer {
 
     // ------------------------------------------------------------ lights
 
-    DVec3 point_of(const glm::dmat4& m, const DVec3& p) { return DVec3(m * glm::dvec4(p, 1.0)); }
     DVec3 vector_of(const glm::dmat4& m, const DVec3& v) { return glm::dmat3(m) * v; }
 
     void light(int line, const std::string& type, const Params& ps) {
@@ -1469,14 +1505,94 @@ class Importer {
 
     // Counts a shape's inline mesh against kMaxInlineNumbers.
     void charge(const toml::table& s, int line, const std::string& directive) {
+        count_shape(line, directive);
+        charge_numbers(s, line, directive);
+    }
+    void charge_numbers(const toml::table& s, int line, const std::string& directive) {
         for (const char* k : {"positions", "indices", "normals", "uvs"}) {
             if (const auto* a = s[k].as_array()) inline_numbers_ += a->size();
         }
-        count_shape(line, directive);
         if (inline_numbers_ > kMaxInlineNumbers) {
             fail(line, directive, "the inline meshes hold more than " + std::to_string(kMaxInlineNumbers) +
                                     " numbers in all (with each instance's copies); give large meshes as plymesh files");
         }
+    }
+
+    // Entry e of an object placed by `m` (the instance's transform times
+    // the entry's own frame), as the loader takes it: as it is where m is a
+    // similarity or e no analytic shape; a disk or cylinder that m keeps
+    // round in a frame of its own, as outside an object. None where m makes
+    // the shape an ellipsoid, an ellipse or an elliptic cylinder.
+    static std::optional<ShapeEntry> analytic_placed(const ShapeEntry& e, const glm::dmat4& m) {
+        if (is_mesh(e)) return std::nullopt;
+        ShapeEntry out = e;
+        out.m = m;
+        const std::string type = e.shape["type"].value_or(std::string());
+        if ((type != "sphere" && type != "disk" && type != "cylinder") || is_similarity(m)) return out;
+        const auto z_of = [&](const char* key) { return axis_z(e.shape, key); };
+        if (type == "disk") {
+            const auto frame = round_disk_frame(m, z_of("center"));
+            if (!frame) return std::nullopt;
+            out.m = *frame;
+            out.shape.insert_or_assign("center", toml::array{0.0, 0.0, 0.0});
+            return out;
+        }
+        if (type == "cylinder") {
+            double k = 1.0;
+            const auto frame = round_cylinder_frame(m, &k);
+            if (!frame) return std::nullopt;
+            out.m = *frame;
+            out.shape.insert_or_assign("base", toml::array{0.0, 0.0, z_of("base") * k});
+            out.shape.insert_or_assign("height", e.shape["height"].value_or(0.0) * k);
+            return out;
+        }
+        return std::nullopt;
+    }
+
+    static bool is_mesh(const ShapeEntry& e) { return e.shape["type"].value_or(std::string()) == "mesh"; }
+
+    // The z of an analytic shape's point or direction `key` (written in its
+    // own frame: on its z axis).
+    static double axis_z(const toml::table& shape, const char* key) {
+        const auto* v = shape[key].as_array();
+        return v && v->size() == 3 ? v->get(2)->value_or(0.0) : 0.0;
+    }
+
+    // Entry k of object `name`, analytic, as the mesh the same shape becomes
+    // outside an object under a non-uniform scale (an ellipsoid, an ellipse,
+    // an elliptic or oblique cylinder), in the entry's own frame: defined
+    // once with the object's meshes, so that each instance places it.
+    // Warned once per entry, at the first instance that needs it.
+    ShapeEntry tessellate_in_instance(const std::string& name, size_t k, const ShapeEntry& e, int line) {
+        const toml::table& a = e.shape;
+        const std::string type = a["type"].value_or(std::string());
+        const auto z_of = [&](const char* key) { return axis_z(a, key); };
+        const double r = a["radius"].value_or(1.0);
+        toml::table m;
+        std::string what;
+        if (type == "sphere") {
+            m = sphere_mesh(r);
+            what = "an ellipsoid";
+        } else if (type == "disk") {
+            m = disk_mesh(r, 0.0, z_of("center"), z_of("normal") < 0.0);
+            what = "an ellipse";
+        } else {
+            const double z0 = z_of("base");
+            m = cylinder_mesh(r, z0, z0 + a["height"].value_or(0.0), false);
+            what = "an elliptic cylinder";
+        }
+        if (const toml::node* material = a.get("material")) m.insert_or_assign("material", *material);
+        const std::string key = "object" + std::to_string(object_generation_[name]) + "_shape" + std::to_string(k);
+        if (!meshes_.contains(key)) {
+            charge_numbers(m, line, "ObjectInstance");
+            warn_at(e.file, e.line, "Shape \"" + type + "\" of object \"" + name + "\": the ObjectInstance at " + file_() +
+                                        ":" + std::to_string(line) + " makes it " + what +
+                                        ", approximated by " + std::to_string(m["indices"].as_array()->size() / 3) +
+                                        " triangles (the instances that need it share one mesh)");
+        }
+        ShapeEntry out = e;
+        out.shape = std::move(m);
+        return out;
     }
 
     // Entry k of object `name` as an instance (`out`: type "instance", its
@@ -1568,15 +1684,15 @@ class Importer {
             if (!(r > 0.0)) ps.fail(*ps.find("radius"), "must be > 0");
             const double ri = ps.number("innerradius", 0.0);
             const bool partial = ps.number("phimax", 360.0) < 360.0;
-            const glm::dmat3 a(state_.ctm);
-            if (!round_in_plane(a)) {
+            const std::optional<glm::dmat4> round = round_disk_frame(state_.ctm, h);
+            if (!round) {
                 // An ellipse (or an elliptic annulus): a mesh in the disk's
                 // own space, placed by the CTM.
                 const bool annulus = ri > 0.0 && ri < r;
                 if (partial || (ri > 0.0 && !annulus)) {
                     warn(line, "Shape \"disk\": partial disks (phimax) and an innerradius not below the radius are not supported; the whole disk is used");
                 }
-                toml::table m = disk_mesh(r, annulus ? ri : 0.0, h);
+                toml::table m = disk_mesh(r, annulus ? ri : 0.0, h, state_.reverse);
                 warn(line, "Shape \"disk\": a non-uniform scale in its plane makes it an ellipse, approximated by " +
                                std::to_string(m["indices"].as_array()->size() / 3) + " triangles");
                 unused(ps);
@@ -1592,13 +1708,8 @@ class Importer {
             if (is_similarity(state_.ctm)) {
                 s.insert_or_assign("center", toml::array{0.0, 0.0, h});
             } else {
-                // Round in its plane, scaled or sheared along its normal
-                // only: the same disk in a similar frame (the plane's two
-                // axes, and its normal as long, on the side the CTM's z is)
-                // whose origin is the disk's centre.
-                const DVec3 n = glm::normalize(glm::cross(a[0], a[1])) * (glm::determinant(a) < 0.0 ? -1.0 : 1.0);
-                frame = glm::dmat4(glm::dvec4(a[0], 0.0), glm::dvec4(a[1], 0.0), glm::dvec4(glm::length(a[0]) * n, 0.0),
-                                   glm::dvec4(point_of(state_.ctm, DVec3(0.0, 0.0, h)), 1.0));
+                // Round in its plane, scaled or sheared along its normal only.
+                frame = round;
                 s.insert_or_assign("center", toml::array{0.0, 0.0, 0.0});
             }
         } else if (type == "cylinder") {
@@ -1610,12 +1721,12 @@ class Importer {
                 ps.fail(given ? *given : *ps.find("zmin"), "zmin and zmax must differ");
             }
             if (ps.number("phimax", 360.0) < 360.0) warn(line, "Shape \"cylinder\": partial cylinders (phimax) are not supported; the whole cylinder is used");
-            const glm::dmat3 a(state_.ctm);
-            const double tol = 1e-5 * glm::length(a[0]) * glm::length(a[2]);
-            if (!round_in_plane(a) || std::abs(glm::dot(a[0], a[2])) > tol || std::abs(glm::dot(a[1], a[2])) > tol) {
+            double k = 1.0;
+            const std::optional<glm::dmat4> round = round_cylinder_frame(state_.ctm, &k);
+            if (!round) {
                 // An elliptic (or oblique) cylinder: a mesh in the
                 // cylinder's own space, placed by the CTM.
-                toml::table m = cylinder_mesh(r, std::min(z0, z1), std::max(z0, z1));
+                toml::table m = cylinder_mesh(r, std::min(z0, z1), std::max(z0, z1), state_.reverse);
                 warn(line, "Shape \"cylinder\": a non-uniform scale across its axis (or a shear) makes it an elliptic cylinder, approximated by " +
                                std::to_string(m["indices"].as_array()->size() / 3) + " triangles");
                 unused(ps);
@@ -1626,14 +1737,9 @@ class Importer {
             s.insert_or_assign("type", "cylinder");
             s.insert_or_assign("axis", toml::array{0.0, 0.0, 1.0});
             s.insert_or_assign("radius", r);
-            // Round across its axis, scaled along it only: the same
-            // cylinder in a similar frame (the axis as long as the
-            // cross-section's), its heights scaled.
-            const double k = glm::length(a[2]) / glm::length(a[0]);
-            if (!is_similarity(state_.ctm)) {
-                frame = state_.ctm;
-                (*frame)[2] = glm::dvec4(a[2] / k, 0.0);
-            }
+            // Round across its axis, scaled along it only: in a frame of
+            // its own, its heights scaled.
+            if (!is_similarity(state_.ctm)) frame = round;
             const double zs = frame ? k : 1.0;
             s.insert_or_assign("base", toml::array{0.0, 0.0, std::min(z0, z1) * zs});
             s.insert_or_assign("height", std::abs(z1 - z0) * zs);
@@ -1742,7 +1848,7 @@ class Importer {
     // pbrt's disk at height h (radius r, inner radius ri) as triangles,
     // counter-clockwise seen from +z (from -z under ReverseOrientation):
     // a fan of 128, or 256 between two rings for an annulus.
-    toml::table disk_mesh(double r, double ri, double h) const {
+    toml::table disk_mesh(double r, double ri, double h, bool reverse) const {
         std::vector<double> P, idx;
         const int n = kRoundSegments;
         for (int i = 0; i < n; ++i) {
@@ -1766,16 +1872,16 @@ class Importer {
                 idx.insert(idx.end(), {double(n), o0, o1});
             }
         }
-        return tessellated_mesh(P, idx, {});
+        return tessellated_mesh(P, idx, {}, reverse);
     }
 
     // pbrt's cylinder (open, radius r, from z0 to z1) as 256 triangles
     // with its normals, facing away from the axis (towards it under
     // ReverseOrientation).
-    toml::table cylinder_mesh(double r, double z0, double z1) const {
+    toml::table cylinder_mesh(double r, double z0, double z1, bool reverse) const {
         std::vector<double> P, N, idx;
         const int n = kRoundSegments;
-        const double side = state_.reverse ? -1.0 : 1.0;
+        const double side = reverse ? -1.0 : 1.0;
         for (const double z : {z0, z1}) {
             for (int i = 0; i < n; ++i) {
                 const double ph = 2 * kPiDouble * i / n;
@@ -1787,14 +1893,14 @@ class Importer {
             const double b0 = i, b1 = (i + 1) % n, t0 = n + i, t1 = n + (i + 1) % n;
             idx.insert(idx.end(), {b0, b1, t1, b0, t1, t0});
         }
-        return tessellated_mesh(P, idx, N);
+        return tessellated_mesh(P, idx, N, reverse);
     }
 
     // A tessellated shape's mesh table, its triangles wound the other way
-    // under ReverseOrientation (`normals` empty: flat).
+    // where `reverse` (ReverseOrientation; `normals` empty: flat).
     toml::table tessellated_mesh(const std::vector<double>& P, std::vector<double> idx,
-                                 const std::vector<double>& normals) const {
-        if (state_.reverse) {
+                                 const std::vector<double>& normals, bool reverse) const {
+        if (reverse) {
             for (size_t i = 0; i < idx.size(); i += 3) std::swap(idx[i + 1], idx[i + 2]);
         }
         toml::table s;
