@@ -172,6 +172,30 @@ TEST(Viewer, PageInChromium) {
                         {"metrics", cj["layers"][0]}};
     check["stats_words"] = {"spp", "estimator", "photons emitted"};
 
+    // A converge folder's CSV with three repeats at each time, given out of
+    // order: the chart's line joins their medians (at their median
+    // seconds), not every repeat in turn.
+    const std::string head = "method,requested_seconds,seconds,spp,photons,iterations,seed,repeat,rmse,relmse,mae,"
+                             "mean_ratio,ssim,caustic_rmse,caustic_relmse,caustic_mae,caustic_mean_ratio,"
+                             "caustic_ssim,reference_relmse,reference_caustic_relmse\n";
+    std::string csv = head;
+    const auto row = [&](const char* method, double requested, double seconds, int repeat, double relmse) {
+        char line[256];
+        std::snprintf(line, sizeof line, "%s,%g,%.3f,4,1000,1,%d,%d,0.1,%g,0.1,1,0.9,0.1,0.2,0.1,1,0.9,,\n", method,
+                      requested, seconds, 7 + repeat, repeat, relmse);
+        csv += line;
+    };
+    row("illummap", 2, 2.10, 0, 0.040);
+    row("illummap", 1, 1.05, 0, 0.090);
+    row("illummap", 2, 2.02, 1, 0.030);
+    row("illummap", 1, 1.01, 1, 0.070);
+    row("illummap", 2, 2.30, 2, 0.050);
+    row("illummap", 1, 1.20, 2, 0.080);
+    row("photonmap", 1, 1.10, 0, 0.100);
+    row("photonmap", 1, 1.00, 1, 0.120);
+    dir.write("conv/convergence.csv", csv);
+    check["converge_lines"] = {{"illummap", {{1.05, 0.080}, {2.10, 0.040}}}, {"photonmap", {{1.05, 0.110}}}};
+
     const auto run_check = [&](const std::string& name, const json& how) {
         json c = check;
         c["name"] = name;
@@ -188,9 +212,9 @@ TEST(Viewer, PageInChromium) {
         std::printf("%s", out.c_str());
     };
     // Served on a free port...
-    run_check("served", {{"serve", {CAUSTICA_BINARY, "view", dir.file("a"), dir.file("b"), "--port", "0"}}});
+    run_check("served", {{"serve", {CAUSTICA_BINARY, "view", dir.file("a"), dir.file("b"), dir.file("conv"), "--port", "0"}}});
     // ... and as one offline file.
-    const auto html = run_caustica("view " + dir.file("a") + " " + dir.file("b") + " --html " + dir.file("view.html"));
+    const auto html = run_caustica("view " + dir.file("a") + " " + dir.file("b") + " " + dir.file("conv") + " --html " + dir.file("view.html"));
     ASSERT_EQ(html.status, 0) << html.output;
     run_check("offline", {{"url", "file://" + dir.file("view.html")}});
 }

@@ -5,7 +5,8 @@
 //   node view_check.mjs CHECK.json
 // CHECK.json: { url | serve: [caustica, args...], chromium, screenshots,
 //   files: [{name, layers: [...]}], pixels: [{file, x, y, layers: {name: [r, g, b]}}],
-//   compare: {a: [file, layer], b: [file, layer], region: [x0, y0, x1, y1], metrics: {...}} }
+//   compare: {a: [file, layer], b: [file, layer], region: [x0, y0, x1, y1], metrics: {...}},
+//   converge_lines: {method: [[seconds, relmse], ...]} (optional) }
 // Exit 0 when every check passes; each failure is printed.
 import { spawn } from "node:child_process";
 import http from "node:http";
@@ -207,6 +208,21 @@ try {
   // 6. Statistics beside each render.
   const stats = await page.evaluate(() => document.getElementById("stats").textContent);
   for (const word of check.stats_words || []) if (!stats.includes(word)) fail("the statistics do not show " + word);
+
+  // 7. A converge folder's chart: each method's line through the medians of
+  // its repeats at each requested time, in time order.
+  if (check.converge_lines) {
+    const lines = await page.evaluate(() => window.caustica.convergeLines || null);
+    if (!lines) fail("no converge chart");
+    for (const [method, want] of Object.entries(check.converge_lines)) {
+      const got = (lines || {})[method] || [];
+      if (got.length !== want.length) { fail("converge " + method + ": " + got.length + " line points, not " + want.length); continue; }
+      want.forEach(([t, e], i) => {
+        if (!near(got[i].t, t, 1e-9) || !near(got[i].e, e, 1e-9)) fail("converge " + method + " point " + i + ": (" + got[i].t + ", " + got[i].e + "), not (" + t + ", " + e + ")");
+      });
+    }
+    await shot("converge");
+  }
 } catch (e) {
   fail(String(e && e.stack || e));
 } finally {
