@@ -412,7 +412,9 @@ TEST(GltfImport, LargeMeshesGoThroughAMeshFileAndBadPositionsNameTheMesh) {
         load_scene(far.write(dir, "far.gltf"));
         ADD_FAILURE() << "a vertex 1e13 away";
     } catch (const InputError& e) {
-        EXPECT_NE(std::string(e.what()).find("import[0].node \"floor\".positions"), std::string::npos) << e.what();
+        // The file rendered as the scene: its own keys, without the import's place.
+        EXPECT_NE(std::string(e.what()).find("far.gltf: node \"floor\".positions"), std::string::npos) << e.what();
+        EXPECT_EQ(std::string(e.what()).find("import["), std::string::npos) << e.what();
     }
 }
 

@@ -53,6 +53,10 @@ struct LoadContext {
         bool glass_checked = false;
     };
     std::map<std::string, SharedMesh> meshes;
+    // A glTF file rendered as the scene itself (load_gltf_scene): its one
+    // import's keys are the file's own, without the `import[0].` of a
+    // scene's list.
+    bool whole_gltf = false;
 };
 
 // ---- numbers ----------------------------------------------------------------
@@ -1671,7 +1675,8 @@ void parse_import(const TomlTable& t, LoadContext& ctx, int index) {
         if (!file->import.warning.empty()) log_warning(file->import.warning);
     }
     GltfImport g = file->import;  // placed and renamed below
-    const std::string prefix = "import[" + std::to_string(index) + "]";
+    const std::string prefix = ctx.whole_gltf ? std::string() : "import[" + std::to_string(index) + "]";
+    const auto under = [&prefix](const std::string& key) { return prefix.empty() ? key : prefix + "." + key; };
     std::map<std::string, std::string> key_to_material;  // glTF material key -> the scene's name
     std::set<std::string> names;
     for (const auto& [name, key] : g.material_keys) names.insert(name);
@@ -1699,7 +1704,7 @@ void parse_import(const TomlTable& t, LoadContext& ctx, int index) {
                                "\", the name of one of the scene's own materials; rename that one");
         }
         ctx.imported_materials[scene_name] = canonical;
-        parse_material_entry(TomlTable(table, prefix + ".materials." + key, p.string()), scene_name, ctx);
+        parse_material_entry(TomlTable(table, under("materials." + key), p.string()), scene_name, ctx);
     };
     for (const auto& [name, key] : g.material_keys) {
         if (const auto o = overrides.find(name); o != overrides.end()) {
@@ -1717,14 +1722,14 @@ void parse_import(const TomlTable& t, LoadContext& ctx, int index) {
             const std::string name = canonical + ": " + std::string(key.str());
             if (!ctx.meshes.count(name)) renamed.insert_or_assign(name, node);
         }
-        parse_meshes(TomlTable(renamed, prefix + ".meshes", p.string()), ctx);
+        parse_meshes(TomlTable(renamed, under("meshes"), p.string()), ctx);
     }
     // What a message about an entry names: the glTF node or light by its
     // name in the file, else the entry's place in the import's lists.
-    const auto entry_key = [&prefix](const toml::table& entry, const char* kind, const char* list, size_t i) {
+    const auto entry_key = [&under](const toml::table& entry, const char* kind, const char* list, size_t i) {
         const std::string name = entry["name"].value_or(std::string());
-        return prefix + (name.empty() ? "." + std::string(list) + "[" + std::to_string(i) + "]"
-                                      : "." + std::string(kind) + " \"" + name + "\"");
+        return under(name.empty() ? std::string(list) + "[" + std::to_string(i) + "]"
+                                  : std::string(kind) + " \"" + name + "\"");
     };
     toml::array& shapes = *g.scene["shapes"].as_array();
     for (size_t i = 0; i < shapes.size(); ++i) {
@@ -1754,12 +1759,13 @@ std::string output_name(const std::string& path) {
 }
 
 Scene load_from_table(const toml::table& root, const std::string& source, const std::string& base_dir,
-                      std::map<std::string, std::shared_ptr<const ImportedGltf>> gltf_files = {}) {
+                      std::map<std::string, std::shared_ptr<const ImportedGltf>> gltf_files = {},
+                      bool whole_gltf = false) {
     Scene scene;
     scene.file = source;
     scene.name = output_name(source);
     const TomlTable t(root, "", source);
-    LoadContext ctx{base_dir, {}, &scene, nullptr, {}, std::move(gltf_files), {}};
+    LoadContext ctx{base_dir, {}, &scene, nullptr, {}, std::move(gltf_files), {}, whole_gltf};
 
     const auto camera = t.table("camera");
     if (!camera) t.fail("camera", "the scene needs a [camera] table");
@@ -1863,8 +1869,15 @@ Scene load_gltf_scene(const std::string& path) {
     import.insert_or_assign("file", fs::absolute(path).string());
     root.insert_or_assign("import", toml::array{std::move(import)});
     // The import reads the file already read.
-    return load_from_table(root, path, fs::absolute(path).parent_path().string(),
-                           {{fs::weakly_canonical(fs::absolute(path)).string(), file}});
+    try {
+        return load_from_table(root, path, fs::absolute(path).parent_path().string(),
+                               {{fs::weakly_canonical(fs::absolute(path)).string(), file}}, true);
+    } catch (const InputError& e) {
+        // What the import table itself is refused for (its `file`) is the
+        // file's own error, without a key.
+        if (e.key().rfind("import[0]", 0) != 0) throw;
+        throw InputError(e.file(), e.line(), "", e.message());
+    }
 }
 
 Scene load_pbrt_scene(const std::string& path) {
