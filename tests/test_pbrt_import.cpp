@@ -540,6 +540,40 @@ TEST(PbrtImport, EmittingMeshFacesItsNormals) {
     EXPECT_NEAR(std::get<MeshGeometry>(ply.shapes[3].geometry).normals[0].y, -1.0f, 1e-6f);
 }
 
+// An emitting sphere or cylinder under ReverseOrientation emits inward in
+// pbrt-v4 (a sphere around the scene lighting it): a mesh whose every
+// triangle faces the centre or the axis. Without an area light, or without
+// ReverseOrientation, they stay analytic.
+TEST(PbrtImport, AnEmittingSphereOrCylinderUnderReverseOrientationFacesIn) {
+    TempDir dir;
+    std::vector<std::string> warnings;
+    const Scene s = load_text(dir, std::string(kCamera) +
+                                       "AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [1 1 1]\nReverseOrientation\n"
+                                       "Shape \"sphere\" \"float radius\" 20\n"
+                                       "Shape \"cylinder\" \"float radius\" 5 \"float zmin\" -1 \"float zmax\" 1\nAttributeEnd\n"
+                                       "AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [1 1 1]\nShape \"sphere\" \"float radius\" 0.5\nAttributeEnd\n"
+                                       "AttributeBegin\nReverseOrientation\nShape \"sphere\" \"float radius\" 0.5\nAttributeEnd\n",
+                              &warnings);
+    ASSERT_EQ(s.shapes.size(), 4u);
+    for (size_t k : {0u, 1u}) {
+        const auto& m = std::get<MeshGeometry>(s.shapes[k].geometry);
+        size_t outward = 0;
+        for (size_t t = 0; t < m.triangle_count(); ++t) {
+            const Vec3 a = m.positions[m.indices[3 * t]], b = m.positions[m.indices[3 * t + 1]], c = m.positions[m.indices[3 * t + 2]];
+            Vec3 from_centre = (a + b + c) / 3.0f;
+            if (k == 1) from_centre.z = 0.0f;  // the cylinder's axis is z
+            outward += glm::dot(glm::cross(b - a, c - a), from_centre) > 0.0f;
+        }
+        EXPECT_GT(m.triangle_count(), 200u);
+        EXPECT_EQ(outward, 0u) << (k == 0 ? "sphere" : "cylinder") << ": every triangle faces in";
+    }
+    EXPECT_TRUE(std::holds_alternative<SphereGeometry>(s.shapes[2].geometry)) << "emitting outward: analytic";
+    EXPECT_TRUE(std::holds_alternative<SphereGeometry>(s.shapes[3].geometry)) << "not emitting: analytic";
+    int inward = 0;
+    for (const std::string& w : warnings) inward += w.find("under ReverseOrientation emits inward, as a mesh") != std::string::npos;
+    EXPECT_EQ(inward, 2);
+}
+
 TEST(PbrtImport, IncludeAndInstances) {
     TempDir dir;
     fs::create_directories(dir.path() / "parts");

@@ -1571,7 +1571,7 @@ class Importer {
         toml::table m;
         std::string what;
         if (type == "sphere") {
-            m = sphere_mesh(r);
+            m = sphere_mesh(r, false);
             what = "an ellipsoid";
         } else if (type == "disk") {
             m = disk_mesh(r, 0.0, z_of("center"), z_of("normal") < 0.0);
@@ -1669,10 +1669,16 @@ class Importer {
             if (zmin > -r || zmax < r || phimax < 360.0) {
                 warn(line, "Shape \"sphere\": partial spheres (zmin, zmax, phimax) are not supported; the whole sphere is used");
             }
-            if (state_.reverse && one_sided_emitter) warn(line, "Shape \"sphere\": ReverseOrientation of an emitting sphere is not supported; it emits outward");
-            if (!is_similarity(state_.ctm)) {
-                warn(line, "Shape \"sphere\": a non-uniform scale makes it an ellipsoid, approximated by 16,128 triangles");
-                add_mesh_shape(sphere_mesh(r), line);
+            // Emitting inward (ReverseOrientation: pbrt-v4's way of
+            // lighting a scene from a sphere around it), or an ellipsoid: a
+            // mesh, its triangles facing in where it emits inward.
+            const bool inward = state_.reverse && one_sided_emitter;
+            if (inward || !is_similarity(state_.ctm)) {
+                warn(line, std::string("Shape \"sphere\": ") +
+                               (inward ? "an emitting sphere under ReverseOrientation emits inward, as a mesh"
+                                       : "a non-uniform scale makes it an ellipsoid") +
+                               ", approximated by 16,128 triangles");
+                add_mesh_shape(sphere_mesh(r, state_.reverse), line);
                 unused(ps);
                 return;
             }
@@ -1723,17 +1729,20 @@ class Importer {
             if (ps.number("phimax", 360.0) < 360.0) warn(line, "Shape \"cylinder\": partial cylinders (phimax) are not supported; the whole cylinder is used");
             double k = 1.0;
             const std::optional<glm::dmat4> round = round_cylinder_frame(state_.ctm, &k);
-            if (!round) {
-                // An elliptic (or oblique) cylinder: a mesh in the
-                // cylinder's own space, placed by the CTM.
+            const bool inward = state_.reverse && one_sided_emitter;
+            if (!round || inward) {
+                // An elliptic (or oblique) cylinder, or one emitting inward
+                // (ReverseOrientation): a mesh in the cylinder's own space,
+                // placed by the CTM.
                 toml::table m = cylinder_mesh(r, std::min(z0, z1), std::max(z0, z1), state_.reverse);
-                warn(line, "Shape \"cylinder\": a non-uniform scale across its axis (or a shear) makes it an elliptic cylinder, approximated by " +
-                               std::to_string(m["indices"].as_array()->size() / 3) + " triangles");
+                warn(line, std::string("Shape \"cylinder\": ") +
+                               (round ? "an emitting cylinder under ReverseOrientation emits inward, as a mesh"
+                                      : "a non-uniform scale across its axis (or a shear) makes it an elliptic cylinder") +
+                               ", approximated by " + std::to_string(m["indices"].as_array()->size() / 3) + " triangles");
                 unused(ps);
                 add_shape(std::move(m), line);
                 return;
             }
-            if (state_.reverse && one_sided_emitter) warn(line, "Shape \"cylinder\": ReverseOrientation of an emitting cylinder is not supported; it emits outward");
             s.insert_or_assign("type", "cylinder");
             s.insert_or_assign("axis", toml::array{0.0, 0.0, 1.0});
             s.insert_or_assign("radius", r);
@@ -1817,8 +1826,9 @@ class Importer {
     }
 
     // A UV sphere of radius r (128 x 64 quads, the poles' rows triangles:
-    // 16,128 triangles), for a sphere under a non-uniform scale.
-    toml::table sphere_mesh(double r) {
+    // 16,128 triangles) facing out, or in where `reverse`, for a sphere
+    // under a non-uniform scale or one emitting inward.
+    toml::table sphere_mesh(double r, bool reverse) {
         const int nu = 128, nv = 64;
         std::vector<double> P, idx;
         for (int j = 0; j <= nv; ++j) {
@@ -1835,11 +1845,7 @@ class Importer {
                 if (j + 1 < nv) idx.insert(idx.end(), {b, c, d});
             }
         }
-        toml::table s;
-        s.insert_or_assign("type", "mesh");
-        s.insert_or_assign("positions", number_array(P));
-        s.insert_or_assign("indices", number_array(idx));
-        return s;
+        return tessellated_mesh(P, idx, {}, reverse);
     }
     void add_mesh_shape(toml::table s, int line) { add_shape(std::move(s), line); }
 
