@@ -97,8 +97,8 @@ struct Named {
 };
 
 // Published coefficients (Sellmeier, C in um^2):
-// - N-BK7 ("BK7"), N-BAF10 ("BAF10"), SF11 and F2: the Schott optical
-//   glass catalogue.
+// - N-BK7 ("BK7"), N-BAF10 ("BAF10"), SF11, F2, N-FK51A, N-LASF9, N-SF5
+//   and N-SF10: the Schott optical glass catalogue.
 // - Fused silica: I. H. Malitson, JOSA 55, 1205 (1965).
 // - Sapphire (ordinary ray): I. H. Malitson and M. J. Dodge, JOSA 62,
 //   1405 (1972).
@@ -118,6 +118,14 @@ const Named kCatalogue[] = {
                                                 {0.013188707, 0.0623068142, 155.23629, 0.0}); }},
     {"F2", [] { return Dispersion::sellmeier({1.34533359, 0.209073176, 0.937357162, 0.0},
                                               {0.00997743871, 0.0470450767, 111.886764, 0.0}); }},
+    {"N-FK51A", [] { return Dispersion::sellmeier({0.971247817, 0.216901417, 0.904651666, 0.0},
+                                                   {0.00472301995, 0.0153575612, 168.68133, 0.0}); }},
+    {"N-LASF9", [] { return Dispersion::sellmeier({2.00029547, 0.298926886, 1.80691843, 0.0},
+                                                   {0.0121426017, 0.0538736236, 156.530829, 0.0}); }},
+    {"N-SF5", [] { return Dispersion::sellmeier({1.52481889, 0.187085527, 1.42729015, 0.0},
+                                                 {0.011254756, 0.0588995392, 129.141675, 0.0}); }},
+    {"N-SF10", [] { return Dispersion::sellmeier({1.62153902, 0.256287842, 1.64447552, 0.0},
+                                                  {0.0122241457, 0.0595736775, 147.468793, 0.0}); }},
     {"fused silica", [] {
          return Dispersion::sellmeier({0.6961663, 0.4079426, 0.8974794, 0.0},
                                       {0.0684043 * 0.0684043, 0.1162414 * 0.1162414, 9.896161 * 9.896161, 0.0});
@@ -140,8 +148,10 @@ const Named kCatalogue[] = {
 
 // Lower case, without spaces, dashes and underscores; "N-BK7" and
 // "N-BAF10" are the catalogue's BK7 and BAF10 (their coefficients are the
-// lead-free glasses'). SF11 and F2 are the lead glasses: N-SF11 and N-F2
-// are other glasses, not in the catalogue.
+// lead-free glasses'), "FK51A" and "LASF9" its N-FK51A and N-LASF9 (the
+// only ones Schott makes). SF11 and F2 are the lead glasses: N-SF11 and
+// N-F2 are other glasses, not in the catalogue; N-SF5 and N-SF10 are the
+// lead-free ones, and SF5 and SF10 other glasses.
 std::string glass_key(std::string_view name) {
     std::string key;
     for (char c : name) {
@@ -149,6 +159,8 @@ std::string glass_key(std::string_view name) {
         key += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     }
     if (key == "nbk7" || key == "nbaf10") key.erase(0, 1);
+    if (key == "fk51a") key = "nfk51a";
+    if (key == "lasf9") key = "nlasf9";
     if (key == "lf5") key = "leadcrystal";
     return key;
 }

@@ -26,6 +26,10 @@ const Published kPublished[] = {
     {"F2", 1.62004, 36.37, 0.0, 0.0},
     {"fused silica", 1.45846, 67.82, 1.46313, 1.45637},
     {"LF5", 1.58144, 40.85, 0.0, 0.0},
+    {"N-FK51A", 1.48656, 84.47, 0.0, 0.0},
+    {"N-LASF9", 1.85025, 32.17, 0.0, 0.0},
+    {"N-SF5", 1.67271, 32.25, 0.0, 0.0},
+    {"N-SF10", 1.72828, 28.53, 0.0, 0.0},
 };
 
 TEST(Dispersion, NamedGlassesMatchTheirPublishedIndices) {
@@ -70,6 +74,9 @@ TEST(Dispersion, NamesIgnoreCaseSpacesAndTheLeadFreePrefix) {
     EXPECT_TRUE(named_glass("Fused-Silica").has_value());
     EXPECT_FALSE(named_glass("unobtainium").has_value());
     EXPECT_FALSE(named_glass("N-SF11").has_value()) << "another glass than SF11";
+    EXPECT_FALSE(named_glass("SF5").has_value()) << "another glass than N-SF5";
+    for (const char* n : {"FK51A", "N-FK51A", "n fk51a"}) EXPECT_TRUE(named_glass(n).has_value()) << n;
+    EXPECT_EQ(named_glass("LASF9")->ior(500.0), named_glass("N-LASF9")->ior(500.0));
     EXPECT_FALSE(named_glass("").has_value());
 }
 

@@ -12,6 +12,7 @@
 #include <filesystem>
 
 #include "core/bsdf.h"
+#include "core/dispersion.h"
 #include "core/error.h"
 #include "core/io/image_io.h"
 #include "core/io/mesh_io.h"
@@ -310,6 +311,24 @@ Shape "sphere"
     }
     EXPECT_EQ(first, 0) << "a constant index is exact";
     EXPECT_EQ(second, 1) << "the dispersion is approximated";
+}
+
+// pbrt-v4's named glasses are caustica's catalogue glasses, each its own
+// (LASF9 does not become BK7), unwarned.
+TEST(PbrtImport, NamedGlassesAreTheCataloguesOwn) {
+    const std::pair<const char*, const char*> names[] = {
+        {"glass-BK7", "BK7"},         {"glass-BAF10", "BAF10"}, {"glass-FK51A", "N-FK51A"}, {"glass-LASF9", "N-LASF9"},
+        {"glass-F5", "N-SF5"},        {"glass-F10", "N-SF10"},  {"glass-F11", "SF11"}};
+    std::string text = kCamera;
+    for (const auto& [pbrt, ours] : names) text += "Material \"dielectric\" \"spectrum eta\" \"" + std::string(pbrt) + "\"\nShape \"sphere\"\n";
+    const PbrtImport im = import_pbrt_string(text, "scene.pbrt", ".");
+    for (size_t k = 0; k < std::size(names); ++k) {
+        const toml::table& m = material_of(im, k);
+        EXPECT_EQ(m["glass"].value_or(std::string()), names[k].second) << names[k].first;
+        ASSERT_TRUE(named_glass(names[k].second).has_value()) << names[k].second;
+    }
+    EXPECT_NEAR(named_glass("N-LASF9")->ior(kLineD), 1.850, 1e-3);
+    for (const std::string& w : im.warnings) EXPECT_EQ(w.find("glass-"), std::string::npos) << w;
 }
 
 // A reflectance outside [0, 1] is clamped per channel, warned at its

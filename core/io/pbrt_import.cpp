@@ -1075,7 +1075,13 @@ class Importer {
             const Param* p = ps.find("eta");
             if (p && p->type == "spectrum") {
                 const auto s = ps.spectrum("eta");
-                static const std::map<std::string, std::string> glasses = {{"glass-BK7", "BK7"}, {"glass-BAF10", "BAF10"}};
+                // pbrt-v4's named glasses (its F5, F10, F11 are SF5, SF10, SF11):
+                // caustica's, N-SF5 and N-SF10 standing for the lead glasses
+                // (within 3e-5 of their n_d and 0.12 of their Abbe number).
+                static const std::map<std::string, std::string> glasses = {
+                    {"glass-BK7", "BK7"},         {"glass-BAF10", "BAF10"}, {"glass-FK51A", "N-FK51A"},
+                    {"glass-LASF9", "N-LASF9"}, {"glass-F5", "N-SF5"},    {"glass-F10", "N-SF10"},
+                    {"glass-F11", "SF11"}};
                 const auto it = s->kind == SpectrumValue::Named ? glasses.find(s->name) : glasses.end();
                 if (it != glasses.end()) {
                     m.insert_or_assign("glass", it->second);
