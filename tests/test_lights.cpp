@@ -224,6 +224,69 @@ TEST(Lights, GoniometricLightPowerEqualsFileLumens) {
     }
 }
 
+// What a light's photometric keys refuse, at the key: a negative colour,
+// a colour without a photometric value, lumens with scale, a scale past
+// the IES bound; an infinite light too bright for single precision is
+// reported at its own line.
+TEST(Lights, PhotometricKeysAreCheckedAtTheKey) {
+    TempDir dir;
+    dir.write("down.ies",
+              "IESNA:LM-63-2002\n[TEST] test\nTILT=NONE\n"
+              "1 -1 1 3 1 1 2 0 0 0\n1 1 10\n0 45 90\n0\n1000 1000 1000\n");
+    const auto error_of = [&](const std::string& lights) {
+        try {
+            scene_with(lights, dir.path().string());
+        } catch (const InputError& e) {
+            return std::string(e.what());
+        }
+        return std::string();
+    };
+    const std::string ies = "[[lights]]\ntype = \"ies\"\nfile = \"down.ies\"\nposition = [0, 1, 0]\n";
+    EXPECT_NE(error_of(ies + "color = [-1, 1, 1]\n").find("lights[0].color: must not be negative"), std::string::npos);
+    EXPECT_NE(error_of(ies + "lumens = 500\nscale = 2\n").find("lights[0].lumens: give lumens"), std::string::npos);
+    EXPECT_NE(error_of(ies + "scale = 1e13\n").find("lights[0].scale: the luminaire's peak, 1e+16 cd, exceeds 1e+15 cd"),
+              std::string::npos)
+        << error_of(ies + "scale = 1e13\n");
+    EXPECT_EQ(error_of(ies + "scale = 1e11\n"), "");
+    const std::string point = "[[lights]]\ntype = \"point\"\nposition = [0, 1, 0]\n";
+    EXPECT_NE(error_of(point + "candela = 100\ncolor = [1, 1, -0.5]\n").find(":14: lights[0].color: must not be negative"),
+              std::string::npos)
+        << error_of(point + "candela = 100\ncolor = [1, 1, -0.5]\n");
+    EXPECT_NE(error_of(point + "intensity = 1\ncolor = [1, 0, 0]\n").find("lights[0].color: goes with candela or lumens"),
+              std::string::npos);
+    testing::write_exr_image(dir, "grey.exr", 4, 2, [](int, int) { return Color(1.0f); });
+    EXPECT_NE(error_of("[[lights]]\ntype = \"goniometric\"\nfile = \"grey.exr\"\nposition = [0, 1, 0]\ncolor = [1, 0.5, 0.2]\n")
+                  .find("lights[0].color: goes with candela or lumens"),
+              std::string::npos);
+    // One texel of 1e38: a finite integral, but not over a floor 20 wide.
+    testing::write_exr_image(dir, "blinding.exr", 8, 4, [](int x, int y) { return Color(x == 3 && y == 1 ? 1e38f : 0.0f); });
+    const std::string blinding = "[[shapes]]\ntype = \"quad\"\nmaterial = \"black\"\n"
+                                 "vertices = [[-10, 0, -10], [-10, 0, 10], [10, 0, 10], [10, 0, -10]]\n"
+                                 "[[lights]]\ntype = \"environment\"\nfile = \"blinding.exr\"\n";
+    EXPECT_NE(error_of(blinding).find(":16: lights[0].file: the light's power over the scene's bounding sphere"), std::string::npos)
+        << error_of(blinding);
+}
+
+// An environment image one pixel wide is the same over every longitude:
+// a 1 x 1 image is a constant sky, in either mapping.
+TEST(Lights, AOnePixelEnvironmentIsAConstantSky) {
+    TempDir dir;
+    testing::write_exr_image(dir, "sky.exr", 1, 1, [](int, int) { return Color(0.25f, 0.5f, 1.0f); });
+    for (const char* mapping : {"equirectangular", "equal-area"}) {
+        const Scene s = scene_with("[[lights]]\ntype = \"environment\"\nfile = \"sky.exr\"\nmapping = \"" +
+                                       std::string(mapping) + "\"\n",
+                                   dir.path().string());
+        const auto& e = std::get<EnvironmentLight>(s.lights[0]);
+        Rng rng(3);
+        for (int i = 0; i < 100; ++i) {
+            const Color c = e.radiance(sample_uniform_sphere(rng.uniform2()));
+            EXPECT_NEAR(c.r, 0.25f, 1e-6f) << mapping;
+            EXPECT_NEAR(c.g, 0.5f, 1e-6f) << mapping;
+            EXPECT_NEAR(c.b, 1.0f, 1e-6f) << mapping;
+        }
+    }
+}
+
 TEST(Photometry, ConversionIsInOnePlace) {
     const Color c = photometric_to_radiometric(683.0f, Color(1.0f, 0.5f, 0.25f));
     EXPECT_NEAR(c.luminance(), 1.0f, 1e-6f);

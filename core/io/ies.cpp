@@ -37,9 +37,7 @@ namespace {
 // Degrees: tolerance when classifying angle ranges.
 constexpr float kAngleEps = kIesAngleToleranceDeg;
 constexpr int kMaxAngles = 100000;  // guards allocations against garbage counts
-// No luminaire comes near this (the brightest searchlights reach about 10^9
-// cd); larger values, summed in float over a table, would overflow.
-constexpr double kMaxCandela = 1e15;
+constexpr double kMaxCandela = kMaxIesCandela;
 // A 1-degree table over the whole sphere (181 x 361 values) is about 500 kB.
 constexpr uint64_t kMaxIesBytes = uint64_t(16) << 20;
 
@@ -237,12 +235,30 @@ bool classify_horizontal(NumberReader& in, IesProfile& p) {
         back = front + 360.0f;
         p.symmetry = IesSymmetry::Full;
     } else if (near(front, 0.0f) && back > 180.0f && back < 360.0f) {
-        front = 0.0f;  // no symmetry; the last angle wraps around to 360 = 0
+        // No symmetry, the last angle one step short of 360 (0, 10, ...,
+        // 350): it wraps around to 360 = 0. A gap unlike the table's steps
+        // (0..270 in steps of 10, or 0 and 270 alone) is a table cut short
+        // or a mistake, not a grid.
+        float widest = 0.0f, narrowest = 360.0f;
+        for (size_t i = 1; i < h.size(); ++i) {
+            widest = std::max(widest, h[i] - h[i - 1]);
+            narrowest = std::min(narrowest, h[i] - h[i - 1]);
+        }
+        const float gap = 360.0f - back;
+        if (gap > widest + kAngleEps || gap < narrowest - kAngleEps) {
+            in.fail("horizontal angles",
+                    "the range 0.." + to_text(back) + " leaves " + to_text(gap) +
+                        " degrees before 360, not one of its steps (" + to_text(narrowest) + " to " +
+                        to_text(widest) + "): type C expects 0, 0..90, 0..180, 0..360 (or one step short of 360), "
+                        "90..270 or a 360-degree span");
+        }
+        front = 0.0f;
         p.symmetry = IesSymmetry::Full;
     } else {
         in.fail("horizontal angles",
                 "unsupported range " + to_text(front) + ".." + to_text(back) +
-                    " (type C expects 0, 0..90, 0..180, 0..360, 90..270 or a 360-degree span)");
+                    " (type C expects 0, 0..90, 0..180, 0..360 (or one step short of 360), 90..270 or a "
+                    "360-degree span)");
     }
     return true;
 }
@@ -342,6 +358,13 @@ IesProfile parse_ies(const std::string& text, const std::string& file_name) {
     int nv = 0, nh = 0;
     const double factor = read_lamp_lines(in, pre, p, &nv, &nh);
     p.vertical_deg = read_angles(in, "vertical angles", nv, 0.0f, 180.0f);
+    // Type C measures from nadir (0) or, for a luminaire lighting only
+    // upward, from the horizontal (90); a table starting elsewhere would
+    // leave a dark hole around nadir that the luminaire does not have.
+    if (!near(p.vertical_deg.front(), 0.0f) && !near(p.vertical_deg.front(), 90.0f)) {
+        in.fail("vertical angles", "the first is " + to_text(p.vertical_deg.front()) +
+                                       ": type C starts at 0 (nadir) or 90 (the horizontal)");
+    }
     p.horizontal_deg = read_angles(in, "horizontal angles", nh, -360.0f, 360.0f);
     const bool standard_form = classify_horizontal(in, p);
     read_candela(in, p, factor);

@@ -57,6 +57,15 @@ struct LoadContext {
     // import's keys are the file's own, without the `import[0].` of a
     // scene's list.
     bool whole_gltf = false;
+    // Where each infinite light was given (by its index in scene.lights):
+    // its power, checked once the scene's bounds are known, is reported
+    // there.
+    struct Origin {
+        std::string file;
+        int line = 0;
+        std::string key;
+    };
+    std::map<size_t, Origin> infinite_origins;
 };
 
 // ---- numbers ----------------------------------------------------------------
@@ -950,7 +959,10 @@ Color radiometric_value(const TomlTable& t, std::string_view key, const std::opt
 }
 
 Color photometric_color(const TomlTable& t, const std::optional<GivenSpectrum>& g) {
-    return g ? spectrum_rgb(*g, 1.0) : float_color(t, "color", Color(1.0f));
+    if (g) return spectrum_rgb(*g, 1.0);
+    const Color c = float_color(t, "color", Color(1.0f));
+    if (c.has_negative()) t.fail("color", "must not be negative");
+    return c;
 }
 
 // The light just pushed takes spectrum g (else finalize upsamples its colour).
@@ -1248,6 +1260,10 @@ Color parse_intensity(const TomlTable& t, float power_per_intensity,
                       const std::optional<GivenSpectrum>& spectrum) {
     const int given = t.has("intensity") + t.has("power") + t.has("candela") + t.has("lumens");
     if (given != 1) t.fail("intensity", "give exactly one of intensity, power, candela, lumens");
+    if (t.has("color") && !t.has("candela") && !t.has("lumens")) {
+        t.fail("color", "goes with candela or lumens (a photometric value's colour); intensity and power take "
+                        "their colour as [r, g, b]");
+    }
     // A colour goes with photometric quantities only (radiometric ones are RGB).
     const auto color = [&] { return photometric_color(t, spectrum); };
     Color I;
@@ -1297,7 +1313,7 @@ std::shared_ptr<const EnvironmentMap> load_environment_map(const TomlTable& t, c
     const ImageLayer* layer = image.find("");
     if (!layer && !image.layers.empty()) layer = &image.layers.front();
     if (!layer) t.fail("file", p.string() + ": the image has no R, G, B channels");
-    if (image.width < 2 || image.height < 1) t.fail("file", p.string() + ": the image is too small for an environment");
+    if (image.width < 1 || image.height < 1) t.fail("file", p.string() + ": the image has no pixels");
     if (mapping == EnvironmentMap::Mapping::EqualArea && image.width != image.height) {
         t.fail("mapping", p.string() + ": an equal-area map is square (the image is " + std::to_string(image.width) +
                               " x " + std::to_string(image.height) + ")");
@@ -1324,7 +1340,21 @@ std::shared_ptr<const EnvironmentMap> load_environment_map(const TomlTable& t, c
         log_warning(t.file_of("file") + ":" + std::to_string(t.line_of("file")) + ": " + p.string() + ": " +
                     std::to_string(negative) + " pixels with a negative channel, taken as 0 there");
     }
-    return std::make_shared<const EnvironmentMap>(image.width, image.height, std::move(texels), mapping);
+    // An image one pixel wide (a 1 x 1 constant sky, a column of
+    // latitudes) holds the same over every longitude: each row doubled,
+    // the same map for any lookup (an equal-area one doubled both ways).
+    int width = image.width, height = image.height;
+    if (width == 1) {
+        const bool square = mapping == EnvironmentMap::Mapping::EqualArea;
+        std::vector<Color> doubled;
+        for (int y = 0; y < height; ++y) {
+            for (int copy = 0; copy < (square ? 2 : 1); ++copy) doubled.insert(doubled.end(), 2, texels[size_t(y)]);
+        }
+        texels = std::move(doubled);
+        width = 2;
+        if (square) height *= 2;
+    }
+    return std::make_shared<const EnvironmentMap>(width, height, std::move(texels), mapping);
 }
 
 // The rotation from an image's frame to the world: `rotate` (degrees about
@@ -1380,6 +1410,10 @@ void parse_goniometric_image(const TomlTable& t, Scene& scene, const LoadContext
     g.frame.t = r[1];
     g.frame.n = r[2];
     const bool given = t.has("intensity") || t.has("power") || t.has("candela") || t.has("lumens");
+    if (!given && t.has("color")) {
+        t.fail("color", "goes with candela or lumens (a photometric value's colour); without a value the "
+                        "image's own RGB is its colour");
+    }
     // Without a value, the image's own units (W/sr).
     g.I_per_unit = given ? parse_intensity(t, integral, spectrum) : Color(1.0f);
     if (!(g.I_per_unit * g.map->integral).is_finite()) {
@@ -1554,6 +1588,9 @@ void parse_light_entry(const TomlTable& t, LoadContext& ctx) {
         const Color color = photometric_color(t, spectrum);
         const double scale_value = t.number("scale", 1.0);
         if (!(scale_value >= 0.0)) t.fail("scale", "must be >= 0");
+        if (t.has("scale") && t.has("lumens")) {
+            t.fail("lumens", "give lumens (the total flux) or scale (a factor on the file's candela), not both");
+        }
         double scale = to_float(t, "scale", scale_value);
         std::string_view power_key = t.has("scale") ? "scale" : "file";
         if (const auto lm = t.number("lumens")) {
@@ -1562,6 +1599,11 @@ void parse_light_entry(const TomlTable& t, LoadContext& ctx) {
             scale *= *lm / dist->integral();
             power_key = "lumens";
             warn_if_colour_is_dark(t, "lumens");
+        }
+        // The file's own bound on a candela value (load_ies), scaled too.
+        if (!(double(dist->max_intensity()) * scale <= kMaxIesCandela)) {
+            t.fail(power_key, "the luminaire's peak, " + number_text(double(dist->max_intensity()) * scale) + " cd, exceeds " +
+                                  number_text(kMaxIesCandela) + " cd");
         }
         // Candela to W/sr (core/photometry.h).
         g.I_per_unit = photometric_to_radiometric(to_float(t, power_key, scale), color);
@@ -1580,6 +1622,17 @@ void parse_light(const TomlTable& t, LoadContext& ctx) {
     const auto name = t.string("name");  // read first: the entry's own parser checks for unknown keys
     if (name && name->empty()) t.fail("name", "must not be empty");
     parse_light_entry(t, ctx);
+    for (size_t l = first; l < scene.lights.size(); ++l) {
+        if (!is_infinite(scene.lights[l])) continue;
+        std::string_view key = "type";
+        for (std::string_view k : {"file", "radiance", "illuminance", "irradiance", "scale"}) {
+            if (t.has(k)) {
+                key = k;
+                break;
+            }
+        }
+        ctx.infinite_origins[l] = {t.file_of(key), t.line_of(key), t.key_path(key)};
+    }
     if (!name) return;
     scene.light_names.resize(scene.lights.size());
     for (size_t l = first; l < scene.lights.size(); ++l) scene.light_names[l] = *name;
@@ -1765,7 +1818,7 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
     scene.file = source;
     scene.name = output_name(source);
     const TomlTable t(root, "", source);
-    LoadContext ctx{base_dir, {}, &scene, nullptr, {}, std::move(gltf_files), {}, whole_gltf};
+    LoadContext ctx{base_dir, {}, &scene, nullptr, {}, std::move(gltf_files), {}, whole_gltf, {}};
 
     const auto camera = t.table("camera");
     if (!camera) t.fail("camera", "the scene needs a [camera] table");
@@ -1796,7 +1849,10 @@ Scene load_from_table(const toml::table& root, const std::string& source, const 
     // An infinite light's power needs the scene's bounds (finalize).
     for (size_t i = 0; i < scene.lights.size(); ++i) {
         if (is_infinite(scene.lights[i]) && !light_power(scene.lights[i], scene.shapes).is_finite()) {
-            throw InputError(source, 0, "lights[" + std::to_string(i) + "]",
+            const auto o = ctx.infinite_origins.find(i);
+            throw InputError(o != ctx.infinite_origins.end() ? o->second.file : source,
+                             o != ctx.infinite_origins.end() ? o->second.line : 0,
+                             o != ctx.infinite_origins.end() ? o->second.key : "lights[" + std::to_string(i) + "]",
                              "the light's power over the scene's bounding sphere is not finite in single "
                              "precision; lower its radiance or the scene's size");
         }
