@@ -158,6 +158,11 @@ double slowdown(double wall) {
     return cpu > 0.0 ? std::clamp(wall / cpu, 1.0, 4.0) : 1.0;
 }
 
+// The slowdown the plan and the first pass's estimate take: below 1.25 (an
+// idle machine's start-up, its page faults and reads, runs about 1.1), none,
+// so that an idle machine plans as it always has.
+double pilot_slowdown(double slow) { return slow >= 1.25 ? slow : 1.0; }
+
 double expected_write_seconds(const Scene& scene, const PassConfig& config, double slow = 1.0) {
     const Camera& camera = scene.camera;
     const double layers = exr_layer_count(scene, config);
@@ -189,7 +194,8 @@ void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
                                     const PassConfig& config, double spent) {
     if (!(o.time_limit > 0.0)) return;
     const Camera& camera = scene.camera;
-    const double write = expected_write_seconds(scene, config, dist::slowest(slowdown(spent)));
+    const double slow = dist::slowest(slowdown(spent));
+    const double write = expected_write_seconds(scene, config, slow);
     char text[800];
     // What start-up and loading the scene took counts too: on a loaded
     // machine a 2 s limit found 1.2 s of it spent here, and the first
@@ -214,8 +220,11 @@ void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
     const int passes = config.output.noise_estimate ? 2 : 1;
     // Across ranks each takes 1/N of the pixels' tiles; the slowest rank's
     // estimate, so that every rank refuses alike.
-    const double pass =
-        passes * dist::slowest(estimate_sample_pass_seconds(scene, config.gather, o.seed, threads)) / dist::size();
+    // On a loaded machine, as many times longer as the process has run
+    // slower than its CPU time (scale_pilot_timings).
+    const double pass = pilot_slowdown(slow) * passes *
+                        dist::slowest(estimate_sample_pass_seconds(scene, config.gather, o.seed, threads)) /
+                        dist::size();
     // The estimate is from a sparse grid on one thread, scaled by the
     // threads: a margin for its own noise (a loaded machine) before a
     // limit is refused for it.
@@ -441,9 +450,21 @@ int run_render(const RenderOptions& o) {
         // writing the files will take, are not the passes'.
         // Across ranks, the slowest rank's: every rank plans with one limit.
         const double spent = seconds_spent(t0);
+        const double slow = dist::slowest(slowdown(spent));
         control.time_limit_seconds = std::max(
-            1e-3, o.time_limit - spent - expected_write_seconds(scene, config, dist::slowest(slowdown(spent))) -
+            1e-3, o.time_limit - spent - expected_write_seconds(scene, config, slow) -
                       dist::slowest(dist::init_seconds()));
+        // The plan takes the pilot's timings as long as the process runs
+        // (a time-shared core gives a pilot of milliseconds whole).
+        control.slowdown = pilot_slowdown(slow);
+        if (control.slowdown > 1.0) {
+            char text[200];
+            std::snprintf(text, sizeof text,
+                          "the process has run %.2g times slower than its CPU time (a loaded machine): the "
+                          "plan takes the pilot's timings that many times longer",
+                          slow);
+            log_info(text);
+        }
     }
     control.interrupt = caught ? caught->flag() : &never;
     const char* unit = config.caustic.progressive ? "iteration " : "pass ";

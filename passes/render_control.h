@@ -35,6 +35,10 @@ struct RoundRecord {
 // How long to run and how to report, set by the command line.
 struct RenderControl {
     double time_limit_seconds = 0.0;  // > 0: the budget of every phase, caches included
+    // How many times slower than its own CPU time the process has run (1:
+    // an idle machine); under a time limit the plan takes the pilot's
+    // timings this many times longer (plan_scene).
+    double slowdown = 1.0;
     const std::atomic<bool>* interrupt = nullptr;
     // Called after each sample pass (each iteration when progressive) with
     // (passes or iterations done, planned ones or 0 when time-limited,

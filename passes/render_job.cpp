@@ -662,7 +662,7 @@ namespace {
 RenderPlan plan_render(const Scene& scene, const PassConfig& config, uint64_t seed,
                        const RenderControl& control, const PlanFreedom& free) {
     RenderPlan plan =
-        plan_scene(scene, config, seed, control.time_limit_seconds, free, control.target_error);
+        plan_scene(scene, config, seed, control.time_limit_seconds, free, control.target_error, control.slowdown);
     if (control.plan_line) {
         for (const PlanRow& row : plan.rows) {
             control.plan_line(row.subject + ": " + row.choice + " (" + row.reason + ")");

@@ -855,7 +855,8 @@ PassConfig RenderPlan::apply(const PassConfig& config) const {
 }
 
 RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
-                      double time_limit_seconds, const PlanFreedom& free, double target_error) {
+                      double time_limit_seconds, const PlanFreedom& free, double target_error,
+                      double slowdown) {
     check_receivers(scene, config);  // a receiver named is in the scene: before the pilot
     PilotConfig pc;
     pc.time_texels = time_limit_seconds > 0.0 && (free.texels_per_unit || free.texel_budget);
@@ -883,6 +884,7 @@ RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t see
         pilot.texel_build_seconds = t[4];
         threads_inverse = t[5];
     }
+    if (time_limit_seconds > 0.0) scale_pilot_timings(pilot, slowdown);
     // With light groups the illumination maps are built once per group
     // (passes/light_groups.h), each a whole build's work at most.
     const size_t groups = resolve_light_groups(scene, config.output.light_groups).count();

@@ -105,9 +105,11 @@ RenderPlan make_plan(const Scene& scene, const PassConfig& config, const ScenePi
 
 // The pilot (seed `seed`), then the plan for a render of `time_limit_seconds`
 // (0: none) or to `target_error` (0: none) on the threads the caller
-// allows, deciding the keys `free`.
+// allows, deciding the keys `free`. Under a time limit the pilot's timings
+// are scaled by `slowdown` (scale_pilot_timings: how many times slower than
+// its CPU time the process has run, the same on every rank).
 RenderPlan plan_scene(const Scene& scene, const PassConfig& config, uint64_t seed,
                       double time_limit_seconds, const PlanFreedom& free,
-                      double target_error = 0.0);
+                      double target_error = 0.0, double slowdown = 1.0);
 
 }  // namespace caustica

@@ -398,6 +398,15 @@ ScenePilot run_pilot(const Scene& scene, const ShootingConfig& shoot, const Gath
     return out;
 }
 
+void scale_pilot_timings(ScenePilot& pilot, double slowdown) {
+    if (!(slowdown > 1.0)) return;
+    pilot.shoot_seconds *= slowdown;
+    pilot.paths_per_second /= slowdown;
+    pilot.sample_seconds *= slowdown;
+    pilot.texel_seconds *= slowdown;
+    pilot.texel_build_seconds *= slowdown;
+}
+
 double sample_pass_seconds(double sample_seconds, const Camera& camera, double threads_inverse) {
     return sample_seconds * threads_inverse * camera.width * camera.height;
 }

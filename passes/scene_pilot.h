@@ -90,6 +90,15 @@ struct ScenePilot {
 ScenePilot run_pilot(const Scene& scene, const ShootingConfig& shoot, const GatherConfig& gather,
                      uint64_t seed, const PilotConfig& config = {});
 
+// The pilot's timings as a process running `slowdown` times slower than its
+// own CPU time will see them (a loaded machine): each time that many times
+// longer, each rate that many times lower. The pilot's own timings are of a
+// few milliseconds, which a time-shared core gives whole as often as not
+// (on a third of a core its one sample pass was estimated at 0.6 s and took
+// 2 s); the process's wall time over its CPU time since it started is the
+// steadier figure.
+void scale_pilot_timings(ScenePilot& pilot, double slowdown);
+
 // Wall seconds of a sample pass over `camera`'s image at `sample_seconds`
 // of CPU per camera sample (ScenePilot::sample_seconds), on 1 /
 // `threads_inverse` workers.

@@ -357,6 +357,47 @@ TEST(Planner, ATimeLimitCapsTheFirstRoundAtAQuarterOfItsPaths) {
     EXPECT_EQ(fast.table().find("capped at"), std::string::npos) << fast.table();
 }
 
+// On a loaded machine the pilot's timings (milliseconds, which a
+// time-shared core gives whole) are taken as many times longer as the
+// process runs slower than its CPU time: the first round's cap and the
+// first pass's estimate shrink and grow by that factor, and an idle
+// machine's (a slowdown of 1) plan is as before.
+TEST(Planner, ALoadedMachinesSlowdownScalesThePilotsTimings) {
+    ScenePilot pilot;
+    pilot.shoot_seconds = 0.1;
+    pilot.paths_per_second = 3e6;
+    pilot.sample_seconds = 2e-6;
+    pilot.texel_seconds = 1e-8;
+    pilot.texel_build_seconds = 0.01;
+    ScenePilot idle = pilot;
+    scale_pilot_timings(idle, 1.0);
+    EXPECT_EQ(idle.paths_per_second, pilot.paths_per_second);
+    EXPECT_EQ(idle.sample_seconds, pilot.sample_seconds);
+    ScenePilot loaded = pilot;
+    scale_pilot_timings(loaded, 3.0);
+    EXPECT_DOUBLE_EQ(loaded.shoot_seconds, 0.3);
+    EXPECT_DOUBLE_EQ(loaded.paths_per_second, 1e6);
+    EXPECT_DOUBLE_EQ(loaded.sample_seconds, 6e-6);
+    EXPECT_DOUBLE_EQ(loaded.texel_seconds, 3e-8);
+    EXPECT_DOUBLE_EQ(loaded.texel_build_seconds, 0.03);
+
+    // Through the plan: a third of the first round's paths where the cap
+    // binds, and a first pass three times as long.
+    Scene scene = scene_from_string(std::string(kCamera) + kFloor + kGlassBall + kLightAbove);
+    scene.camera.scale_resolution(64.0);
+    PassConfig config;
+    ScenePilot measured = run_pilot(scene, config.shoot, config.gather, 1);
+    measured.paths_per_second = 2e5;  // a cap of 0.25 * 8 s * 2e5 = 4e5 paths
+    PlanInputs in;
+    in.time_limit_seconds = 8.0;
+    const RenderPlan fast = make_plan(scene, config, measured, in);
+    scale_pilot_timings(measured, 3.0);
+    const RenderPlan slow = make_plan(scene, config, measured, in);
+    ASSERT_TRUE(fast.shoot && slow.shoot) << fast.table();
+    EXPECT_NEAR(static_cast<double>(fast.photons), 4e5, 1.0) << fast.table();
+    EXPECT_NEAR(static_cast<double>(slow.photons), 4e5 / 3.0, 1.0) << slow.table();
+}
+
 // A floor of two triangles is covered by the pilot as finely as the quad
 // of the same corners (cells within each face of about 1/4096 of the
 // mesh's area), is flat, and wants about as many photon paths: covered
