@@ -22,6 +22,9 @@ int max_threads() {
 
 std::optional<double> parse_number(const std::string& text) {
     if (text.empty() || std::isspace(static_cast<unsigned char>(text.front()))) return std::nullopt;
+    // Decimal only: strtod reads "0x10" as 16, a typing mistake taken as a
+    // number.
+    if (text.find_first_of("xX") != std::string::npos) return std::nullopt;
     const char* begin = text.c_str();
     char* end = nullptr;
     errno = 0;

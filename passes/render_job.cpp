@@ -491,6 +491,12 @@ RenderResult render_once(const Scene& scene, const PassConfig& config, uint64_t 
         r.interrupted = true;
         r.interrupted_during = "the gathering pass";
     }
+    // Balanced rounds the deadline ended (a round's passes cut at it, or
+    // no round begun after it) stop for the time limit: the schedule
+    // asked for no other reason.
+    if (plan && plan->rounds && r.stopped_because.empty() && !r.interrupted && control.time_limit_seconds > 0.0) {
+        r.stopped_because = "the time limit";
+    }
     return r;
 }
 

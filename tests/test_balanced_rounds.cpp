@@ -698,8 +698,11 @@ TEST(BalancedRounds, ADominantCausticGetsMorePhotonTimeThanAFaintOne) {
             "render " + scenes[i] + " --time-limit 4 --out " + dir.file("out" + std::to_string(i)));
         ASSERT_EQ(r.status, 0) << r.output;
         const std::string name = i == 0 ? "bright" : "faint";
-        share[i] = shares_of(
-            testing::read_text(dir.file("out" + std::to_string(i) + "/" + name + ".stats.json")));
+        const std::string stats = testing::read_text(dir.file("out" + std::to_string(i) + "/" + name + ".stats.json"));
+        share[i] = shares_of(stats);
+        // Why it stopped, whether the deadline cut its last pass or no
+        // round was begun after it.
+        EXPECT_EQ(nlohmann::json::parse(stats).value("stopped_because", ""), "the time limit") << stats;
     }
     EXPECT_GT(share[0].aimed, 1.5 * share[1].aimed) << share[0].aimed << " " << share[1].aimed;
     EXPECT_GT(share[0].spent, share[1].spent) << share[0].spent << " " << share[1].spent;

@@ -122,6 +122,9 @@ INSTANTIATE_TEST_SUITE_P(
         BadValue{"plan", "SCENE --time-limit 0", "--time-limit: expected a finite number in (0, 1e6]"},
         BadValue{"render", "SCENE --out OUT --time-limit 5s",
                  "--time-limit: expected a number in (0, 1e6], got \"5s\""},
+        // strtod reads hexadecimal: 0x10 was taken as 16 s.
+        BadValue{"render", "SCENE --out OUT --time-limit 0x10",
+                 "--time-limit: expected a number in (0, 1e6], got \"0x10\""},
         // A limit the writes alone overrun: a 3840 x 3840 render at 20 s took 46 s.
         BadValue{"render", "SCENE --out OUT --scale 16 --time-limit 0.1",
                  "--time-limit: 0.1 s cannot be kept at 256x192: writing the EXR and the PNG "
@@ -376,6 +379,10 @@ TEST(CliScene, RefusesAMeshAsTheSceneAndAReferenceOfAnotherSize) {
     EXPECT_EQ(r.status, 2) << r.output;
     EXPECT_TRUE(contains(r.output, "drop.obj: a .obj file is not a scene")) << r.output;
     EXPECT_TRUE(contains(r.output, "type = \"mesh\"")) << r.output;
+    // A JSON scene (another renderer's) is said to be one, not a TOML syntax error.
+    r = run("render " + dir.write("scene.json", "{\"camera\": {}}\n") + " --out " + dir.file("out"));
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_TRUE(contains(r.output, "scene.json: a .json file is not a scene")) << r.output;
     const std::string scene = write_scene(dir);
     const std::string ref = testing::write_exr_image(dir, "ref.exr", 8, 8, [](int, int) { return Color(0.5f); });
     r = run("render " + scene + " --time-limit 5 --reference " + ref + " --out " + dir.file("out"));  // 16 x 12

@@ -1879,7 +1879,7 @@ Scene load_scene(const std::string& path) {
     // A mesh or an image given where a scene goes: said so, rather than
     // read as TOML and reported as a syntax error at its first byte.
     const std::string ext = lowercase_extension(path);
-    static const char* const kNotScenes[] = {".obj", ".ply", ".stl", ".fbx", ".dae", ".3ds", ".blend", ".abc",
+    static const char* const kNotScenes[] = {".obj", ".ply", ".json", ".xml", ".stl", ".fbx", ".dae", ".3ds", ".blend", ".abc",
                                              ".usd", ".usda", ".usdc", ".usdz", ".exr", ".png", ".hdr", ".jpg",
                                              ".jpeg", ".tif", ".tiff", ".ies"};
     for (const char* e : kNotScenes) {
