@@ -153,8 +153,14 @@ int exr_layer_count(const Scene& scene, const PassConfig& config) {
 double slowdown(double wall) {
     rusage u{};
     if (wall < 0.02 || ::getrusage(RUSAGE_SELF, &u) != 0) return 1.0;
-    const double cpu = static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
-                       1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+    double cpu = static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+                 1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+    // MPI's start waits for the other ranks and the launcher, which is no
+    // load: left out (under mpirun a rank otherwise planned as on a loaded
+    // machine, and wrote its limit off).
+    wall -= dist::init_seconds();
+    cpu -= dist::init_cpu_seconds();
+    if (wall < 0.02) return 1.0;
     return cpu > 0.0 ? std::clamp(wall / cpu, 1.0, 4.0) : 1.0;
 }
 

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <exception>
+#include <string>
 #include <string_view>
 #include <thread>
 
@@ -54,7 +55,9 @@ int main(int argc, char** argv) {
     caustica::add_view_command(app);
     // Command-line errors in the shape of every other input error.
     app.failure_message([](const CLI::App* a, const CLI::Error& e) {
-        return "caustica: error: command line: " + CLI::FailureMessage::simple(a, e);
+        const std::string rank =
+            caustica::dist::root() ? std::string() : "rank " + std::to_string(caustica::dist::rank()) + ": ";
+        return "caustica: error: " + rank + "command line: " + CLI::FailureMessage::simple(a, e);
     });
     try {
         app.parse(argc, argv);
@@ -62,7 +65,12 @@ int main(int argc, char** argv) {
         return e.code;
     } catch (const CLI::ParseError& e) {
         // A command-line error (a scene file missing on one node) ends
-        // every rank: the others would wait for this one forever.
+        // every rank: the others would wait for this one forever. As in
+        // fail(), a rank other than 0 waits a second before saying it, so
+        // that an error every rank meets alike is said once, by rank 0.
+        if (caustica::dist::active() && !caustica::dist::root() && e.get_exit_code() != 0) {
+            std::this_thread::sleep_for(std::chrono::seconds(1));
+        }
         const int status = app.exit(e) == 0 ? 0 : 2;
         if (status != 0) caustica::dist::abort_all(status);
         return status;

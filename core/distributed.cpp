@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <stdexcept>
+#include <sys/resource.h>
 
 #ifdef CAUSTICA_HAVE_MPI
 #include <mpi.h>
@@ -19,6 +20,15 @@ int g_rank = 0, g_size = 1;
 [[maybe_unused]] bool g_started = false;
 uint64_t g_bytes = 0;
 double g_init_seconds = 0.0;
+double g_init_cpu_seconds = 0.0;
+
+// CPU seconds (user + system) the process has used so far.
+[[maybe_unused]] double process_cpu_seconds() {
+    rusage u{};
+    if (::getrusage(RUSAGE_SELF, &u) != 0) return 0.0;
+    return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+           1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 double g_seconds = 0.0;
 
 // Times one collective into g_seconds.
@@ -77,9 +87,11 @@ void init(int* argc, char*** argv) {
     if (!launched_by_mpi()) return;
     int provided = 0;
     const auto start = std::chrono::steady_clock::now();
+    const double cpu_start = process_cpu_seconds();
     // Only the main thread calls MPI; TBB's workers never do.
     MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
     g_init_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    g_init_cpu_seconds = process_cpu_seconds() - cpu_start;
     g_started = true;
     MPI_Comm_rank(MPI_COMM_WORLD, &g_rank);
     MPI_Comm_size(MPI_COMM_WORLD, &g_size);
@@ -202,6 +214,7 @@ bool same_on_all(uint64_t value) {
 }
 
 double init_seconds() { return g_init_seconds; }
+double init_cpu_seconds() { return g_init_cpu_seconds; }
 
 uint64_t bytes_moved() { return g_bytes; }
 double seconds_in_collectives() { return g_seconds; }

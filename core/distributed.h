@@ -66,6 +66,9 @@ bool same_on_all(uint64_t value);
 // keeps as much back for its end (MPI_Finalize and mpirun's own exit,
 // measured at a fifth of it on this machine).
 double init_seconds();
+// The CPU seconds MPI's start used on this rank (0 without MPI): with
+// init_seconds, left out of how much slower than its CPU time a rank runs.
+double init_cpu_seconds();
 // Bytes moved by the collectives above so far on this rank (what it sent
 // plus what it received), and their wall time: stats.json's `mpi`.
 uint64_t bytes_moved();
