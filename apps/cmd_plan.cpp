@@ -9,6 +9,7 @@
 #include "apps/config_options.h"
 #include "core/log.h"
 #include "core/io/scene_loader.h"
+#include "core/process_load.h"
 #include "passes/render_plan.h"
 
 #include <tbb/global_control.h>
@@ -33,8 +34,10 @@ void run_plan(const PlanOptions& o) {
     if (o.threads > 0) threads.emplace(tbb::global_control::max_allowed_parallelism, o.threads);
     // The keys the render would plan: those left "auto" (an explicit value
     // shows as "set in the configuration").
-    const RenderPlan plan =
-        plan_scene(scene, config, o.seed, o.time_limit, plan_freedom(config, o.time_limit));
+    // On a loaded machine, the pilot's timings as long as a render's would
+    // take them (core/process_load.h).
+    const RenderPlan plan = plan_scene(scene, config, o.seed, o.time_limit, plan_freedom(config, o.time_limit), 0.0,
+                                       planning_slowdown());
     for (const std::string& w : plan.warnings) log_warning(w);
     char limit[64] = "";
     if (o.time_limit > 0.0) std::snprintf(limit, sizeof limit, ", %.4g s", o.time_limit);

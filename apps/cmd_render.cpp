@@ -32,6 +32,7 @@
 #include "core/io/file_read.h"
 #include "core/io/number_text.h"
 #include "core/io/scene_loader.h"
+#include "core/process_load.h"
 #include "core/log.h"
 #include "passes/light_groups.h"
 #include "passes/caustic_caches.h"
@@ -150,7 +151,12 @@ int exr_layer_count(const Scene& scene, const PassConfig& config) {
 // writing 0.2 s of files, and ended at 2.8 s). Waiting for the disk counts
 // as load too; at most 4, so that a cold start's reads do not refuse a
 // limit that only a loaded machine could not keep.
-double slowdown(double wall) {
+double process_seconds(const std::string& stat = "/proc/self/stat");
+
+double slowdown() {
+    // This process's own age (not the launcher's, nor another rank's
+    // load: the command's `spent` holds those).
+    double wall = process_seconds();
     rusage u{};
     if (wall < 0.02 || ::getrusage(RUSAGE_SELF, &u) != 0) return 1.0;
     double cpu = static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
@@ -164,10 +170,10 @@ double slowdown(double wall) {
     return cpu > 0.0 ? std::clamp(wall / cpu, 1.0, 4.0) : 1.0;
 }
 
-// The slowdown the plan and the first pass's estimate take: below 1.25 (an
-// idle machine's start-up, its page faults and reads, runs about 1.1), none,
-// so that an idle machine plans as it always has.
-double pilot_slowdown(double slow) { return slow >= 1.25 ? slow : 1.0; }
+// The slowdown the plan and the first pass's estimate take, across ranks the
+// slowest's: the main thread's wait for a core (core/process_load.h: a cold
+// disk, a launcher or another rank is no load on the pilot's timings).
+double pilot_slowdown() { return dist::slowest(planning_slowdown()); }
 
 double expected_write_seconds(const Scene& scene, const PassConfig& config, double slow = 1.0) {
     const Camera& camera = scene.camera;
@@ -176,7 +182,6 @@ double expected_write_seconds(const Scene& scene, const PassConfig& config, doub
     return slow * (0.05 + 3e-7 * pixels * layers * (config.output.png ? 1.2 : 0.4));
 }
 
-double process_seconds(const std::string& stat = "/proc/self/stat");
 double launcher_seconds();
 
 // What the command has spent so far, start-up included (`t0`: the start of
@@ -200,7 +205,7 @@ void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
                                     const PassConfig& config, double spent) {
     if (!(o.time_limit > 0.0)) return;
     const Camera& camera = scene.camera;
-    const double slow = dist::slowest(slowdown(spent));
+    const double slow = dist::slowest(slowdown());
     const double write = expected_write_seconds(scene, config, slow);
     char text[800];
     // What start-up and loading the scene took counts too: on a loaded
@@ -228,7 +233,7 @@ void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
     // estimate, so that every rank refuses alike.
     // On a loaded machine, as many times longer as the process has run
     // slower than its CPU time (scale_pilot_timings).
-    const double pass = pilot_slowdown(slow) * passes *
+    const double pass = pilot_slowdown() * passes *
                         dist::slowest(estimate_sample_pass_seconds(scene, config.gather, o.seed, threads)) /
                         dist::size();
     // The estimate is from a sparse grid on one thread, scaled by the
@@ -419,7 +424,7 @@ int run_render(const RenderOptions& o) {
     if (watchdog) {
         // Rounds begun later than the writes allow cannot end in time.
         const double spent = seconds_spent(t0);
-        const double write = expected_write_seconds(scene, config, slowdown(spent));
+        const double write = expected_write_seconds(scene, config, slowdown());
         watchdog->tighten(o.time_limit - spent - write);
         watchdog->set_phase("while planning the render");
     }
@@ -456,19 +461,20 @@ int run_render(const RenderOptions& o) {
         // writing the files will take, are not the passes'.
         // Across ranks, the slowest rank's: every rank plans with one limit.
         const double spent = seconds_spent(t0);
-        const double slow = dist::slowest(slowdown(spent));
+        const double slow = dist::slowest(slowdown());
         control.time_limit_seconds = std::max(
             1e-3, o.time_limit - spent - expected_write_seconds(scene, config, slow) -
                       dist::slowest(dist::init_seconds()));
-        // The plan takes the pilot's timings as long as the process runs
-        // (a time-shared core gives a pilot of milliseconds whole).
-        control.slowdown = pilot_slowdown(slow);
+        // The plan takes the pilot's timings as long as the process's work
+        // takes on a shared core (a time-shared core gives a pilot of
+        // milliseconds whole).
+        control.slowdown = pilot_slowdown();
         if (control.slowdown > 1.0) {
             char text[200];
             std::snprintf(text, sizeof text,
-                          "the process has run %.2g times slower than its CPU time (a loaded machine): the "
-                          "plan takes the pilot's timings that many times longer",
-                          slow);
+                          "a loaded machine: the process waits for a core, its work taking about %.2g times "
+                          "its CPU time; the plan takes the pilot's timings that many times longer",
+                          control.slowdown);
             log_info(text);
         }
     }

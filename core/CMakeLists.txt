@@ -18,6 +18,7 @@ add_library(caustica_core STATIC
   math.cpp
   mesh_check.cpp
   motion.cpp
+  process_load.cpp
   sampler.cpp
   sampling.cpp
   scene.cpp

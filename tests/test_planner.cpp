@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/io/image_io.h"
+#include "core/process_load.h"
 #include "passes/render_job.h"
 #include "passes/render_plan.h"
 #include "passes/scene_pilot.h"
@@ -369,10 +370,6 @@ TEST(Planner, ALoadedMachinesSlowdownScalesThePilotsTimings) {
     pilot.sample_seconds = 2e-6;
     pilot.texel_seconds = 1e-8;
     pilot.texel_build_seconds = 0.01;
-    ScenePilot idle = pilot;
-    scale_pilot_timings(idle, 1.0);
-    EXPECT_EQ(idle.paths_per_second, pilot.paths_per_second);
-    EXPECT_EQ(idle.sample_seconds, pilot.sample_seconds);
     ScenePilot loaded = pilot;
     scale_pilot_timings(loaded, 3.0);
     EXPECT_DOUBLE_EQ(loaded.shoot_seconds, 0.3);
@@ -396,6 +393,31 @@ TEST(Planner, ALoadedMachinesSlowdownScalesThePilotsTimings) {
     ASSERT_TRUE(fast.shoot && slow.shoot) << fast.table();
     EXPECT_NEAR(static_cast<double>(fast.photons), 4e5, 1.0) << fast.table();
     EXPECT_NEAR(static_cast<double>(slow.photons), 4e5 / 3.0, 1.0) << slow.table();
+}
+
+// The slowdown is the scheduler's: the time the main thread waited for a
+// core over the time it ran (/proc/self/schedstat), not wall time over CPU
+// time, which a cold disk, a launcher's start or another rank's load had
+// raised (an idle 2-rank render planned as on a core shared three ways).
+// An idle machine's, and a thread that has run too little to tell, give
+// no slowdown at all.
+TEST(Planner, TheSlowdownIsTheWaitForACore) {
+    EXPECT_DOUBLE_EQ(cpu_contention(0.5, 1.0), 3.0);      // a third of a core
+    EXPECT_DOUBLE_EQ(cpu_contention(0.5, 0.0), 1.0);      // idle
+    EXPECT_DOUBLE_EQ(cpu_contention(0.01, 1.0), 1.0);     // too little run to tell
+    EXPECT_DOUBLE_EQ(cpu_contention(0.5, 100.0), 4.0);    // at most 4
+    EXPECT_DOUBLE_EQ(planning_slowdown(1.1), 1.0);        // an idle start-up's noise
+    EXPECT_DOUBLE_EQ(planning_slowdown(1.3), 1.3);
+    testing::TempDir dir;
+    // Nanoseconds on the CPU, waiting to run, time slices.
+    EXPECT_DOUBLE_EQ(cpu_contention(dir.write("loaded", "600000000 1200000000 180\n")), 3.0);
+    EXPECT_DOUBLE_EQ(cpu_contention(dir.write("garbled", "x\n")), 1.0);
+    EXPECT_DOUBLE_EQ(cpu_contention(dir.file("missing")), 1.0);
+    // This process, which has run on an idle core or a loaded one: a
+    // factor in [1, 4] either way.
+    const double own = cpu_contention();
+    EXPECT_GE(own, 1.0);
+    EXPECT_LE(own, 4.0);
 }
 
 // A floor of two triangles is covered by the pilot as finely as the quad
