@@ -389,28 +389,35 @@ TEST(IesParse, RejectsUnsupportedInput) {
 
     // Type C measures from nadir (or, upward only, the horizontal): a table
     // from 10 degrees would leave a dark hole at nadir.
+    // Said at the first angle's line, the angles spread over two.
     t = axial_table();
     t.vertical = {10, 30, 60, 90};
-    const std::string hole = ies_text(t);
-    const int hole_line = count_lines(hole.substr(0, hole.find("10 30 60 90"))) + 1;
+    std::string hole = ies_text(t);
+    const size_t at = hole.find("10 30 60 90");
+    hole.replace(at, 11, "10 30\n60 90");
+    const int hole_line = count_lines(hole.substr(0, at)) + 1;
     expect_input_error([&] { parse_ies(hole, "hole.ies"); }, "hole.ies", hole_line, "type C starts at 0 (nadir) or 90");
 
     // A table of steps of 10 up to 270 is cut short, not a grid one step
-    // short of 360 (which 0..350 is, and is read).
-    for (const int last : {270, 350}) {
+    // short of 360 (which 0..350 is, and is read; 0..359.9 too).
+    for (const int last : {270, 350, 359}) {
         Table cut{{0, 90}, {}, {}};
         for (int c = 0; c <= last; c += 10) {
             cut.horizontal.push_back(c);
             cut.candela.insert(cut.candela.end(), {100, 50});
         }
+        if (last == 359) {
+            cut.horizontal.push_back(359.9);
+            cut.candela.insert(cut.candela.end(), {100, 50});
+        }
         const std::string text_cut = ies_text(cut);
-        if (last == 350) {
+        if (last != 270) {
             EXPECT_EQ(parse_ies(text_cut, "grid.ies").symmetry, IesSymmetry::Full);
             continue;
         }
         const int cut_line = count_lines(text_cut.substr(0, text_cut.find("0 10 20"))) + 1;
         expect_input_error([&] { parse_ies(text_cut, "cut.ies"); }, "cut.ies", cut_line,
-                           "leaves 90 degrees before 360, not one of its steps");
+                           "leaves 90 degrees before 360, more than its widest step (10)");
     }
 
     EXPECT_THROW(parse_ies("IESNA:LM-63-2002\n[TEST] no tilt\n", "x.ies"), InputError);

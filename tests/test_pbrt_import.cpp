@@ -656,7 +656,8 @@ AttributeEnd
 // instances share. Each has the area of the shape placed directly.
 TEST(PbrtImport, AnalyticShapesUnderANonUniformInstanceAreTheDirectOnes) {
     TempDir dir;
-    const std::string shapes = "Shape \"disk\" \"float radius\" 1 \"float height\" 0.5\n"
+    // The disk an annulus: an ellipse keeps its hole, instanced or not.
+    const std::string shapes = "Shape \"disk\" \"float radius\" 1 \"float height\" 0.5 \"float innerradius\" 0.4\n"
                                "Shape \"cylinder\" \"float radius\" 1\n"
                                "Shape \"sphere\" \"float radius\" 1\n";
     const char* transforms[] = {"Scale 1 1 3", "Scale 2 1 1", "Rotate 30 0 1 0\nScale 2 1 1", "Scale 2 2 2"};

@@ -190,12 +190,19 @@ void skip_tilt_block(NumberReader& in) {
 }
 
 // Strictly ascending angles within [lo, hi].
+// `vertical`: type C's vertical angles, which start at 0 (nadir) or, for
+// a luminaire lighting only upward, at 90 (the horizontal): a table
+// starting elsewhere would leave a dark hole around nadir that the
+// luminaire does not have. Said at the first angle's line.
 std::vector<float> read_angles(NumberReader& in, const std::string& key, int n, float lo,
-                               float hi) {
+                               float hi, bool vertical = false) {
     std::vector<float> angles(static_cast<size_t>(n));
     for (int i = 0; i < n; ++i) {
         const std::string what = "angle " + std::to_string(i + 1) + " of " + std::to_string(n);
         const float a = static_cast<float>(in.number(key, what));
+        if (vertical && i == 0 && !near(a, 0.0f) && !near(a, 90.0f)) {
+            in.fail(key, "the first is " + to_text(a) + ": type C starts at 0 (nadir) or 90 (the horizontal)");
+        }
         if (a < lo - kAngleEps || a > hi + kAngleEps) {
             in.fail(key,
                     "angle " + to_text(a) + " outside [" + to_text(lo) + ", " + to_text(hi) + "]");
@@ -235,29 +242,26 @@ bool classify_horizontal(NumberReader& in, IesProfile& p) {
         back = front + 360.0f;
         p.symmetry = IesSymmetry::Full;
     } else if (near(front, 0.0f) && back > 180.0f && back < 360.0f) {
-        // No symmetry, the last angle one step short of 360 (0, 10, ...,
-        // 350): it wraps around to 360 = 0. A gap unlike the table's steps
-        // (0..270 in steps of 10, or 0 and 270 alone) is a table cut short
-        // or a mistake, not a grid.
-        float widest = 0.0f, narrowest = 360.0f;
-        for (size_t i = 1; i < h.size(); ++i) {
-            widest = std::max(widest, h[i] - h[i - 1]);
-            narrowest = std::min(narrowest, h[i] - h[i - 1]);
-        }
+        // No symmetry, the last angle at most a step short of 360 (0, 10,
+        // ..., 350; or 359.9, 360 badly rounded): it wraps around to 360 =
+        // 0. A gap wider than any of the table's steps (0..270 in steps of
+        // 10) is a table cut short, not a grid.
+        float widest = 0.0f;
+        for (size_t i = 1; i < h.size(); ++i) widest = std::max(widest, h[i] - h[i - 1]);
         const float gap = 360.0f - back;
-        if (gap > widest + kAngleEps || gap < narrowest - kAngleEps) {
+        if (gap > widest + kAngleEps) {
             in.fail("horizontal angles",
                     "the range 0.." + to_text(back) + " leaves " + to_text(gap) +
-                        " degrees before 360, not one of its steps (" + to_text(narrowest) + " to " +
-                        to_text(widest) + "): type C expects 0, 0..90, 0..180, 0..360 (or one step short of 360), "
-                        "90..270 or a 360-degree span");
+                        " degrees before 360, more than its widest step (" + to_text(widest) +
+                        "): type C expects 0, 0..90, 0..180, 0..360 (or up to a step short of 360), 90..270 or a "
+                        "360-degree span");
         }
         front = 0.0f;
         p.symmetry = IesSymmetry::Full;
     } else {
         in.fail("horizontal angles",
                 "unsupported range " + to_text(front) + ".." + to_text(back) +
-                    " (type C expects 0, 0..90, 0..180, 0..360 (or one step short of 360), 90..270 or a "
+                    " (type C expects 0, 0..90, 0..180, 0..360 (or up to a step short of 360), 90..270 or a "
                     "360-degree span)");
     }
     return true;
@@ -357,14 +361,7 @@ IesProfile parse_ies(const std::string& text, const std::string& file_name) {
     }
     int nv = 0, nh = 0;
     const double factor = read_lamp_lines(in, pre, p, &nv, &nh);
-    p.vertical_deg = read_angles(in, "vertical angles", nv, 0.0f, 180.0f);
-    // Type C measures from nadir (0) or, for a luminaire lighting only
-    // upward, from the horizontal (90); a table starting elsewhere would
-    // leave a dark hole around nadir that the luminaire does not have.
-    if (!near(p.vertical_deg.front(), 0.0f) && !near(p.vertical_deg.front(), 90.0f)) {
-        in.fail("vertical angles", "the first is " + to_text(p.vertical_deg.front()) +
-                                       ": type C starts at 0 (nadir) or 90 (the horizontal)");
-    }
+    p.vertical_deg = read_angles(in, "vertical angles", nv, 0.0f, 180.0f, true);
     p.horizontal_deg = read_angles(in, "horizontal angles", nh, -360.0f, 360.0f);
     const bool standard_form = classify_horizontal(in, p);
     read_candela(in, p, factor);

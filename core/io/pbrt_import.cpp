@@ -339,6 +339,11 @@ struct ShapeEntry {
     glm::dmat4 m{1.0};  // world from object
     std::string file;
     int line = 0;
+    // What an analytic shape's table does not say and its mesh needs, made
+    // for an instance that does not keep it analytic: ReverseOrientation
+    // where it was defined, a disk's inner radius.
+    bool reverse = false;
+    double inner_radius = 0.0;
 };
 
 struct AreaLightState {
@@ -1576,15 +1581,19 @@ class Importer {
         const double r = a["radius"].value_or(1.0);
         toml::table m;
         std::string what;
+        // As shape() makes each outside an object: a sphere facing out (no
+        // emitter is in an object), a disk and a cylinder turned round by
+        // ReverseOrientation, an elliptic annulus kept.
         if (type == "sphere") {
             m = sphere_mesh(r, false);
             what = "an ellipsoid";
         } else if (type == "disk") {
-            m = disk_mesh(r, 0.0, z_of("center"), z_of("normal") < 0.0);
+            const bool annulus = e.inner_radius > 0.0 && e.inner_radius < r;
+            m = disk_mesh(r, annulus ? e.inner_radius : 0.0, z_of("center"), e.reverse);
             what = "an ellipse";
         } else {
             const double z0 = z_of("base");
-            m = cylinder_mesh(r, z0, z0 + a["height"].value_or(0.0), false);
+            m = cylinder_mesh(r, z0, z0 + a["height"].value_or(0.0), e.reverse);
             what = "an elliptic cylinder";
         }
         if (const toml::node* material = a.get("material")) m.insert_or_assign("material", *material);
@@ -1631,11 +1640,12 @@ class Importer {
 
     // A shape placed by the CTM, or by `m` where the shape is written in a
     // frame of its own (a disk or cylinder whose CTM is not a similarity).
-    void add_shape(toml::table s, int line, const std::optional<glm::dmat4>& m = std::nullopt) {
+    void add_shape(toml::table s, int line, const std::optional<glm::dmat4>& m = std::nullopt,
+                   double inner_radius = 0.0) {
         if (state_.material == kInterface) return;  // warned where the material was made
         charge(s, line, "Shape");
         s.insert_or_assign("material", state_.material.empty() ? default_material() : state_.material);
-        ShapeEntry e{std::move(s), m.value_or(state_.ctm), file_(), line};
+        ShapeEntry e{std::move(s), m.value_or(state_.ctm), file_(), line, state_.reverse, inner_radius};
         if (state_.area && !object_) {
             e.shape.insert_or_assign("emitter", state_.area->emitter);
             const auto* idx = e.shape["indices"].as_array();
@@ -1684,7 +1694,9 @@ class Importer {
                                (inward ? "an emitting sphere under ReverseOrientation emits inward, as a mesh"
                                        : "a non-uniform scale makes it an ellipsoid") +
                                ", approximated by 16,128 triangles");
-                add_mesh_shape(sphere_mesh(r, state_.reverse), line);
+                // Not emitting, it faces out as an analytic sphere does
+                // (caustica's spheres have no inside-out).
+                add_mesh_shape(sphere_mesh(r, inward), line);
                 unused(ps);
                 return;
             }
@@ -1828,7 +1840,7 @@ class Importer {
             if (const Param* q = ps.find(a)) warn_at(q->file, q->line, "Shape \"" + type + "\": \"" + a + "\" is not supported; ignored");
         }
         unused(ps);
-        add_shape(std::move(s), line, frame);
+        add_shape(std::move(s), line, frame, type == "disk" ? ps.number("innerradius", 0.0) : 0.0);
     }
 
     // A UV sphere of radius r (128 x 64 quads, the poles' rows triangles:
@@ -1836,20 +1848,27 @@ class Importer {
     // under a non-uniform scale or one emitting inward.
     toml::table sphere_mesh(double r, bool reverse) {
         const int nu = 128, nv = 64;
-        std::vector<double> P, idx;
-        for (int j = 0; j <= nv; ++j) {
+        // One vertex at each pole (index 0 the north, +z; the last the
+        // south), rows 1 to nv - 1 between: a closed surface, whose glass
+        // check finds no boundary.
+        std::vector<double> P{0.0, 0.0, r}, idx;
+        for (int j = 1; j < nv; ++j) {
             const double th = kPiDouble * j / nv;
             for (int i = 0; i < nu; ++i) {
                 const double ph = 2 * kPiDouble * i / nu;
                 P.insert(P.end(), {r * std::sin(th) * std::cos(ph), r * std::sin(th) * std::sin(ph), r * std::cos(th)});
             }
         }
-        for (int j = 0; j < nv; ++j) {
-            for (int i = 0; i < nu; ++i) {
-                const double a = j * nu + i, b = j * nu + (i + 1) % nu, c = (j + 1) * nu + i, d = (j + 1) * nu + (i + 1) % nu;
-                if (j > 0) idx.insert(idx.end(), {a, c, b});
-                if (j + 1 < nv) idx.insert(idx.end(), {b, c, d});
+        const double south = 1.0 + double(nu) * (nv - 1);
+        P.insert(P.end(), {0.0, 0.0, -r});
+        const auto at = [&](int j, int i) { return 1.0 + double(j - 1) * nu + double(i % nu); };
+        for (int i = 0; i < nu; ++i) {
+            idx.insert(idx.end(), {0.0, at(1, i), at(1, i + 1)});
+            for (int j = 1; j + 1 < nv; ++j) {
+                const double a = at(j, i), b = at(j, i + 1), c = at(j + 1, i), d = at(j + 1, i + 1);
+                idx.insert(idx.end(), {a, c, b, b, c, d});
             }
+            idx.insert(idx.end(), {at(nv - 1, i), south, at(nv - 1, i + 1)});
         }
         return tessellated_mesh(P, idx, {}, reverse);
     }
