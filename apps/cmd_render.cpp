@@ -145,7 +145,7 @@ int exr_layer_count(const Scene& scene, const PassConfig& config) {
 }
 
 // How many times slower than its own CPU time the process has run since it
-// started (`wall` seconds ago): 3 where it had a third of a core. The
+// started (MPI's start left out): 3 where it had a third of a core. The
 // writes' rates above are an idle machine's; on a loaded one they take
 // this many times longer (a 2 s render on a third of a core spent 0.6 s
 // writing 0.2 s of files, and ended at 2.8 s). Waiting for the disk counts
@@ -231,8 +231,8 @@ void check_time_limit_covers_writes(const RenderOptions& o, const Scene& scene,
     const int passes = config.output.noise_estimate ? 2 : 1;
     // Across ranks each takes 1/N of the pixels' tiles; the slowest rank's
     // estimate, so that every rank refuses alike.
-    // On a loaded machine, as many times longer as the process has run
-    // slower than its CPU time (scale_pilot_timings).
+    // On a loaded machine, as many times longer as the main thread's work
+    // takes for want of a core (pilot_slowdown, as the plan takes it).
     const double pass = pilot_slowdown() * passes *
                         dist::slowest(estimate_sample_pass_seconds(scene, config.gather, o.seed, threads)) /
                         dist::size();
