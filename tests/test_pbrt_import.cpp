@@ -690,6 +690,21 @@ TEST(PbrtImport, AnalyticShapesUnderANonUniformInstanceAreTheDirectOnes) {
     EXPECT_EQ(tessellated, 3) << "warned once for each shape, at the first instance that needs it";
 }
 
+// The loader's glass check of an object's mesh (a shared mesh the
+// importer made) names the object's Shape line, not line 0 of the file.
+TEST(PbrtImport, AGlassObjectMeshIsWarnedOfAtItsShapeLine) {
+    TempDir dir;
+    ::testing::internal::CaptureStderr();
+    load_text(dir, std::string(kCamera) + "Material \"dielectric\" \"float eta\" 1.5\nObjectBegin \"pane\"\n"
+                                          "Shape \"trianglemesh\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 2]\n"
+                                          "ObjectEnd\nObjectInstance \"pane\"\n");
+    const std::string err = ::testing::internal::GetCapturedStderr();
+    const std::string camera = kCamera;
+    const int shape_line = static_cast<int>(std::count(camera.begin(), camera.end(), '\n')) + 3;
+    EXPECT_NE(err.find("scene.pbrt:" + std::to_string(shape_line) + ": meshes.object1_shape0: glass mesh"), std::string::npos)
+        << err;
+}
+
 // Every construct caustica does not model is one warning naming its file
 // and line.
 TEST(PbrtImport, EveryUnsupportedFeatureIsWarned) {

@@ -6,6 +6,7 @@
 #include <unistd.h>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <glm/gtc/matrix_transform.hpp>
 #include <limits>
 #include <map>
@@ -66,6 +67,10 @@ struct LoadContext {
         std::string key;
     };
     std::map<size_t, Origin> infinite_origins;
+    // Where a generated scene's key came from (a pbrt-v4 file's directive),
+    // for the messages that are not errors (errors are placed by the
+    // caller); null for a scene file of its own.
+    std::function<std::optional<Origin>(const std::string& key)> origin_of;
 };
 
 // ---- numbers ----------------------------------------------------------------
@@ -1045,6 +1050,11 @@ void parse_meshes(const TomlTable& t, LoadContext& ctx) {
         m.extent = InstanceGeometry::mesh_extent(*m.mesh);
         m.where = mt.has("file") ? input_path(mt, "file", ctx).string()
                                  : mt.file_of("positions") + ":" + std::to_string(mt.line_of("positions")) + ": meshes." + name;
+        if (ctx.origin_of && !mt.has("file")) {
+            if (const auto o = ctx.origin_of(mt.key_path("positions"))) {
+                m.where = o->file + ":" + std::to_string(o->line) + ": meshes." + name;
+            }
+        }
         mt.finish();
         ctx.meshes[name] = std::move(m);
     }
@@ -1813,12 +1823,13 @@ std::string output_name(const std::string& path) {
 
 Scene load_from_table(const toml::table& root, const std::string& source, const std::string& base_dir,
                       std::map<std::string, std::shared_ptr<const ImportedGltf>> gltf_files = {},
-                      bool whole_gltf = false) {
+                      bool whole_gltf = false,
+                      std::function<std::optional<LoadContext::Origin>(const std::string&)> origin_of = {}) {
     Scene scene;
     scene.file = source;
     scene.name = output_name(source);
     const TomlTable t(root, "", source);
-    LoadContext ctx{base_dir, {}, &scene, nullptr, {}, std::move(gltf_files), {}, whole_gltf, {}};
+    LoadContext ctx{base_dir, {}, &scene, nullptr, {}, std::move(gltf_files), {}, whole_gltf, {}, std::move(origin_of)};
 
     const auto camera = t.table("camera");
     if (!camera) t.fail("camera", "the scene needs a [camera] table");
@@ -1940,7 +1951,13 @@ Scene load_pbrt_scene(const std::string& path) {
     const PbrtImport imported = import_pbrt(path);
     for (const std::string& w : imported.warnings) log_warning(w);
     try {
-        return load_from_table(imported.scene, path, fs::absolute(path).parent_path().string());
+        // A shared mesh's glass warning names the object's Shape line.
+        const auto origin = [&imported](const std::string& key) -> std::optional<LoadContext::Origin> {
+            const PbrtImport::Origin* o = imported.origin_of(key);
+            if (!o) return std::nullopt;
+            return LoadContext::Origin{o->file, o->line, key};
+        };
+        return load_from_table(imported.scene, path, fs::absolute(path).parent_path().string(), {}, false, origin);
     } catch (const InputError& e) {
         // What the loader found wrong in the imported scene, at the pbrt
         // directive it came from.
