@@ -2,7 +2,6 @@
 // write the layers, previews and statistics.
 #include <tbb/global_control.h>
 #include <tbb/task_arena.h>
-#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -157,10 +156,8 @@ double slowdown() {
     // This process's own age (not the launcher's, nor another rank's
     // load: the command's `spent` holds those).
     double wall = process_seconds();
-    rusage u{};
-    if (wall < 0.02 || ::getrusage(RUSAGE_SELF, &u) != 0) return 1.0;
-    double cpu = static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
-                 1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+    if (wall < 0.02) return 1.0;
+    double cpu = process_cpu_seconds();
     // MPI's start waits for the other ranks and the launcher, which is no
     // load: left out (under mpirun a rank otherwise planned as on a loaded
     // machine, and wrote its limit off).

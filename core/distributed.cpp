@@ -6,7 +6,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <stdexcept>
-#include <sys/resource.h>
+
+#include "core/process_load.h"
 
 #ifdef CAUSTICA_HAVE_MPI
 #include <mpi.h>
@@ -21,14 +22,6 @@ int g_rank = 0, g_size = 1;
 uint64_t g_bytes = 0;
 double g_init_seconds = 0.0;
 double g_init_cpu_seconds = 0.0;
-
-// CPU seconds (user + system) the process has used so far.
-[[maybe_unused]] double process_cpu_seconds() {
-    rusage u{};
-    if (::getrusage(RUSAGE_SELF, &u) != 0) return 0.0;
-    return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
-           1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
 double g_seconds = 0.0;
 
 // Times one collective into g_seconds.

@@ -1,9 +1,18 @@
 #include "core/process_load.h"
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <cstdio>
 
 namespace caustica {
+
+double process_cpu_seconds() {
+    rusage u{};
+    if (::getrusage(RUSAGE_SELF, &u) != 0) return 0.0;
+    return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+           1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 double cpu_contention(double running_seconds, double waiting_seconds) {
     if (!(running_seconds >= 0.05) || !(waiting_seconds >= 0.0)) return 1.0;

@@ -7,6 +7,10 @@
 
 namespace caustica {
 
+// CPU seconds (user + system, every thread) the process has used so far; 0
+// where the system does not say.
+double process_cpu_seconds();
+
 // How many times longer than its time on a CPU the main thread has taken
 // for want of one: (time running + time runnable but waiting for a CPU) /
 // time running, from the scheduler's own account (/proc/self/schedstat,

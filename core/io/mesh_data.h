@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "core/math.h"
@@ -19,5 +20,12 @@ struct TriangleMeshData {
     size_t dropped_degenerate = 0;  // zero-area triangles removed at load
     size_t triangle_count() const { return indices.size() / 3; }
 };
+
+// Every triangle of a list of three indices each wound the other way, so
+// that its other side faces out.
+template <typename Index>
+void reverse_winding(std::vector<Index>& indices) {
+    for (size_t i = 0; i + 2 < indices.size(); i += 3) std::swap(indices[i + 1], indices[i + 2]);
+}
 
 }  // namespace caustica

@@ -18,6 +18,7 @@
 #include "core/error.h"
 #include "core/io/file_read.h"
 #include "core/io/image_io.h"
+#include "core/io/mesh_data.h"
 #include "core/io/number_text.h"
 #include "core/io/scene_loader.h"
 #include "core/io/toml_build.h"
@@ -1588,8 +1589,7 @@ class Importer {
             m = sphere_mesh(r, false);
             what = "an ellipsoid";
         } else if (type == "disk") {
-            const bool annulus = e.inner_radius > 0.0 && e.inner_radius < r;
-            m = disk_mesh(r, annulus ? e.inner_radius : 0.0, z_of("center"), e.reverse);
+            m = disk_mesh(r, e.inner_radius, z_of("center"), e.reverse);
             what = "an ellipse";
         } else {
             const double z0 = z_of("base");
@@ -1716,7 +1716,7 @@ class Importer {
                 if (partial || (ri > 0.0 && !annulus)) {
                     warn(line, "Shape \"disk\": partial disks (phimax) and an innerradius not below the radius are not supported; the whole disk is used");
                 }
-                toml::table m = disk_mesh(r, annulus ? ri : 0.0, h, state_.reverse);
+                toml::table m = disk_mesh(r, ri, h, state_.reverse);
                 warn(line, "Shape \"disk\": a non-uniform scale in its plane makes it an ellipse, approximated by " +
                                std::to_string(m["indices"].as_array()->size() / 3) + " triangles");
                 unused(ps);
@@ -1795,9 +1795,7 @@ class Importer {
             } else {
                 tri = idx;
             }
-            if (state_.reverse) {
-                for (size_t i = 0; i < tri.size(); i += 3) std::swap(tri[i + 1], tri[i + 2]);
-            }
+            if (state_.reverse) reverse_winding(tri);
             s.insert_or_assign("type", "mesh");
             s.insert_or_assign("positions", number_array(P));
             const auto N = ps.numbers("N", {"normal", "normal3"}, 3);
@@ -1880,6 +1878,7 @@ class Importer {
     // counter-clockwise seen from +z (from -z under ReverseOrientation):
     // a fan of 128, or 256 between two rings for an annulus.
     toml::table disk_mesh(double r, double ri, double h, bool reverse) const {
+        if (!(ri < r)) ri = 0.0;  // an inner radius not below the radius: the whole disk
         std::vector<double> P, idx;
         const int n = kRoundSegments;
         for (int i = 0; i < n; ++i) {
@@ -1931,9 +1930,7 @@ class Importer {
     // where `reverse` (ReverseOrientation; `normals` empty: flat).
     toml::table tessellated_mesh(const std::vector<double>& P, std::vector<double> idx,
                                  const std::vector<double>& normals, bool reverse) const {
-        if (reverse) {
-            for (size_t i = 0; i < idx.size(); i += 3) std::swap(idx[i + 1], idx[i + 2]);
-        }
+        if (reverse) reverse_winding(idx);
         toml::table s;
         s.insert_or_assign("type", "mesh");
         s.insert_or_assign("positions", number_array(P));

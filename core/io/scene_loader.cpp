@@ -752,9 +752,7 @@ MeshGeometry load_mesh_shape(const TomlTable& t, const LoadContext& ctx, const T
     if (!tr.identity) {
         for (Vec3& n : m.normals) n = tr.normal(n);
         // A mirroring transform flips the winding: restore counter-clockwise.
-        if (glm::determinant(glm::dmat3(tr.m)) < 0.0) {
-            for (size_t i = 0; i < m.indices.size(); i += 3) std::swap(m.indices[i + 1], m.indices[i + 2]);
-        }
+        if (glm::determinant(glm::dmat3(tr.m)) < 0.0) reverse_winding(m.indices);
     }
     // The side a triangle faces (an emitter's, a dielectric's outside): its
     // counter-clockwise one, or where `winding = "normals"` the side of the
@@ -770,7 +768,7 @@ MeshGeometry load_mesh_shape(const TomlTable& t, const LoadContext& ctx, const T
         }
     }
     if (t.boolean("reverse", false)) {
-        for (size_t i = 0; i < m.indices.size(); i += 3) std::swap(m.indices[i + 1], m.indices[i + 2]);
+        reverse_winding(m.indices);
         for (Vec3& n : m.normals) n = -n;
     }
     m.finalize();
