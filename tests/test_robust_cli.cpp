@@ -198,7 +198,9 @@ TEST(CliValues, IntegersAreDecimalAndTheLimitsAreUsable) {
 // A limit that every pixel's first sample overruns, with the writes well
 // inside it: the camera inside a mirror sphere, each of 256 x 192 samples
 // 1024 bounces on one thread (about 11 s a pass where the writes take
-// 0.08 s), refused at 0.5 s before anything is written.
+// 0.08 s), refused at 2 s before anything is written. (At 0.5 s a start
+// slowed by a loaded machine, 0.45 s of it, was refused by the watchdog
+// first, rightly but with another message.)
 TEST(CliValues, ALimitOnePassWouldOverrunIsRefused) {
     TempDir dir;
     const std::string scene = dir.write("m/scene.toml", R"([camera]
@@ -227,9 +229,9 @@ intensity = 1
 )");
     const RunResult r = run("render " + scene + " --out " + dir.file("out") +
                             " --scale 16 --threads 1 --set gather.max_depth=1024 --set "
-                            "gather.rr_depth=1024 --set output.png=false --time-limit 0.5");
+                            "gather.rr_depth=1024 --set output.png=false --time-limit 2");
     EXPECT_EQ(r.status, 2) << r.output;
-    EXPECT_TRUE(contains(r.output, "--time-limit: 0.5 s cannot be kept at 256x192: every pixel's "
+    EXPECT_TRUE(contains(r.output, "--time-limit: 2.0 s cannot be kept at 256x192: every pixel's "
                                    "first camera sample is expected to take about"))
         << r.output;
     EXPECT_TRUE(contains(r.output, "on 1 thread(s), and writing the EXR of its 5 layers about"))
